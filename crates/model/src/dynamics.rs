@@ -1,0 +1,553 @@
+//! Joint-space dynamics: CRBA, the tree-sparse `L^T D L` factorization of
+//! `A`, RNEA, ABA, and the centre of mass.
+
+use crate::data::Data;
+use crate::kinematics::{forward_kinematics, joint_motion, joint_placement, update_axes};
+use crate::model::{JointKind, Model};
+use crate::spatial::{Force, Motion, Se3, Vec3};
+
+/// Composite-rigid-body algorithm: the joint-space inertia matrix `A(q)`.
+///
+/// Input `q` (nq). Writes `data.mass_matrix` (nv x nv, both triangles),
+/// and as by-products `data.world_from_body` and `data.axes_world`.
+///
+/// Computed in the world frame: composite inertias are summed in world
+/// coordinates, so that `A[k][l] = S_l^T (I^c_k S_k)` needs no transform along
+/// the chain (Featherstone, RBDA §6.2, world-frame variant).
+pub fn crba(model: &Model, data: &mut Data, q: &[f64]) {
+    forward_kinematics(model, data, q);
+    update_axes(model, data);
+    let nv = model.nv;
+    for i in 0..model.n_bodies() {
+        data.composite[i] = model.bodies[i].inertia.transformed(&data.world_from_body[i]);
+    }
+    for i in (0..model.n_bodies()).rev() {
+        if let Some(p) = model.bodies[i].parent {
+            let c = data.composite[i];
+            data.composite[p.0] = data.composite[p.0].add(&c);
+        }
+    }
+    let m = &mut data.mass_matrix;
+    if model.has_mimic {
+        m.fill(0.0);
+    }
+    for i in 0..model.n_bodies() {
+        let ic = data.composite[i];
+        let k0 = model.body_axis[i];
+        let nk = model.bodies[i].kind.nv();
+        for k in k0..k0 + nk {
+            let f = ic.mul_motion(&data.axes_world[k]);
+            let (dk, gk) = (model.axis_dof[k], model.axis_scale[k]);
+            // Same body: axes l <= k.
+            for l in k0..=k {
+                let val = gk * model.axis_scale[l] * data.axes_world[l].dot_force(&f);
+                put(m, nv, dk, model.axis_dof[l], val, model.has_mimic, k == l);
+            }
+            // Ancestors.
+            let mut j = model.bodies[i].parent;
+            while let Some(jb) = j {
+                let l0 = model.body_axis[jb.0];
+                for l in l0..l0 + model.bodies[jb.0].kind.nv() {
+                    let val = gk * model.axis_scale[l] * data.axes_world[l].dot_force(&f);
+                    put(m, nv, dk, model.axis_dof[l], val, model.has_mimic, false);
+                }
+                j = model.bodies[jb.0].parent;
+            }
+        }
+    }
+}
+
+/// Writes (or, with honoured mimic joints, accumulates) `A[a][b]` and its
+/// symmetric entry; `same_axis` marks a diagonal entry of the unreduced matrix.
+#[inline(always)]
+fn put(m: &mut [f64], nv: usize, a: usize, b: usize, val: f64, accumulate: bool, same_axis: bool) {
+    if accumulate {
+        m[a + b * nv] += val;
+        if !same_axis {
+            m[b + a * nv] += val;
+        }
+    } else {
+        m[a + b * nv] = val;
+        m[b + a * nv] = val;
+    }
+}
+
+/// Factorizes `A = L^T D L` exploiting the tree's sparsity (Featherstone's
+/// LTDL, RBDA §6.5: no fill-in outside the ancestor pattern).
+///
+/// Requires [`crba`]. Writes `data.mass_factor`.
+pub fn cholesky_decompose(model: &Model, data: &mut Data) {
+    let nv = model.nv;
+    let h = &mut data.mass_factor;
+    // Row-major copy; A is symmetric so the column-major layout reads the same.
+    h.copy_from_slice(&data.mass_matrix);
+    let lambda = &model.dof_parent;
+    for k in (0..nv).rev() {
+        let dk = h[k * nv + k];
+        let mut i = lambda[k];
+        while let Some(ii) = i {
+            let a = h[k * nv + ii] / dk;
+            let mut j = Some(ii);
+            while let Some(jj) = j {
+                h[ii * nv + jj] -= a * h[k * nv + jj];
+                j = lambda[jj];
+            }
+            h[k * nv + ii] = a;
+            i = lambda[ii];
+        }
+    }
+}
+
+/// Solves `A x = b` in place with the factor of [`cholesky_decompose`].
+pub fn cholesky_solve(model: &Model, data: &Data, x: &mut [f64]) {
+    let nv = model.nv;
+    assert_eq!(x.len(), nv, "right-hand side has the wrong size");
+    let h = &data.mass_factor;
+    let lambda = &model.dof_parent;
+    // L^T y = b
+    for i in (0..nv).rev() {
+        let xi = x[i];
+        let mut j = lambda[i];
+        while let Some(jj) = j {
+            x[jj] -= h[i * nv + jj] * xi;
+            j = lambda[jj];
+        }
+    }
+    for i in 0..nv {
+        x[i] /= h[i * nv + i];
+    }
+    // L x = z
+    for i in 0..nv {
+        let mut acc = x[i];
+        let mut j = lambda[i];
+        while let Some(jj) = j {
+            acc -= h[i * nv + jj] * x[jj];
+            j = lambda[jj];
+        }
+        x[i] = acc;
+    }
+}
+
+/// `A^-1 B` in place for a column-major `nv x ncols` block `b`.
+pub fn cholesky_solve_columns(model: &Model, data: &Data, b: faer::MatMut<'_, f64>) {
+    let mut b = b;
+    assert_eq!(b.nrows(), model.nv, "right-hand side has the wrong number of rows");
+    for c in 0..b.ncols() {
+        let col = b.as_mut().col_mut(c);
+        let col = col.try_as_col_major_mut().expect("faer columns are contiguous");
+        cholesky_solve(model, data, col.as_slice_mut());
+    }
+}
+
+/// `A^-1`. Requires [`cholesky_decompose`]. Writes `data.mass_matrix_inv`.
+pub fn mass_matrix_inverse(model: &Model, data: &mut Data) {
+    let nv = model.nv;
+    let mut inv = core::mem::take(&mut data.mass_matrix_inv);
+    inv.fill(0.0);
+    for c in 0..nv {
+        let col = &mut inv[c * nv..(c + 1) * nv];
+        col[c] = 1.0;
+        cholesky_solve(model, data, col);
+    }
+    data.mass_matrix_inv = inv;
+}
+
+/// Recursive Newton-Euler: `tau = A(q) a + b(q, v) + g(q)`.
+///
+/// Inputs `q` (nq), `v` (nv), `a` (nv). Writes `data.tau` (and body
+/// velocities, accelerations and forces). Returns `&data.tau`.
+pub fn rnea<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[f64], a: &[f64]) -> &'d [f64] {
+    assert_eq!(q.len(), model.nq, "q has the wrong size");
+    assert_eq!(v.len(), model.nv, "v has the wrong size");
+    assert_eq!(a.len(), model.nv, "a has the wrong size");
+    rnea_into(model, data, q, Some(v), Some(a), Target::Tau);
+    &data.tau
+}
+
+/// `b(q, v) + g(q)`, the nonlinear effects (RNEA with `a = 0`).
+/// Writes `data.nonlinear_effects`.
+pub fn nonlinear_effects<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[f64]) -> &'d [f64] {
+    assert_eq!(q.len(), model.nq, "q has the wrong size");
+    assert_eq!(v.len(), model.nv, "v has the wrong size");
+    rnea_into(model, data, q, Some(v), None, Target::Nle);
+    &data.nonlinear_effects
+}
+
+/// `g(q)`, the generalized gravity (RNEA with `v = a = 0`).
+/// Writes `data.gravity_torque`.
+pub fn gravity_torques<'d>(model: &Model, data: &'d mut Data, q: &[f64]) -> &'d [f64] {
+    assert_eq!(q.len(), model.nq, "q has the wrong size");
+    rnea_into(model, data, q, None, None, Target::Gravity);
+    &data.gravity_torque
+}
+
+#[derive(Clone, Copy)]
+enum Target {
+    Tau,
+    Nle,
+    Gravity,
+}
+
+fn rnea_into(model: &Model, data: &mut Data, q: &[f64], v: Option<&[f64]>, a: Option<&[f64]>, target: Target) {
+    let minus_g = Motion::new(-model.gravity, Vec3::ZERO);
+    for (i, b) in model.bodies.iter().enumerate() {
+        let li_m_i = joint_placement(b, q);
+        data.parent_from_body[i] = li_m_i;
+        let (v_p, a_p) = match b.parent {
+            Some(p) => (data.velocity[p.0], data.acceleration_gravity[p.0]),
+            None => (Motion::ZERO, minus_g),
+        };
+        let mut ai = li_m_i.inv_act_motion(&a_p);
+        let vi = match v {
+            Some(v) => {
+                let sq = joint_motion(b, v);
+                let vi = li_m_i.inv_act_motion(&v_p) + sq;
+                ai += vi.cross_motion(&sq);
+                vi
+            }
+            None => Motion::ZERO,
+        };
+        if let Some(a) = a {
+            ai += joint_motion(b, a);
+        }
+        data.velocity[i] = vi;
+        data.acceleration_gravity[i] = ai;
+        let inertia = &b.inertia;
+        let mut f = inertia.mul_motion(&ai);
+        if v.is_some() {
+            f += vi.cross_force(&inertia.mul_motion(&vi));
+        }
+        data.force[i] = f;
+    }
+    let out = match target {
+        Target::Tau => &mut data.tau,
+        Target::Nle => &mut data.nonlinear_effects,
+        Target::Gravity => &mut data.gravity_torque,
+    };
+    if model.has_mimic {
+        out.fill(0.0);
+    }
+    for i in (0..model.n_bodies()).rev() {
+        let b = &model.bodies[i];
+        let f = data.force[i];
+        match b.kind {
+            JointKind::Free => {
+                let arr = f.to_array();
+                out[b.idx_v..b.idx_v + 6].copy_from_slice(&arr);
+            }
+            k => {
+                let t = k.axis_motion().dot_force(&f);
+                match b.mimic {
+                    Some(m) => out[b.idx_v] += m.multiplier * t,
+                    None => out[b.idx_v] = t,
+                }
+            }
+        }
+        if let Some(p) = b.parent {
+            let fp = data.parent_from_body[i].act_force(&f);
+            data.force[p.0] += fp;
+        }
+    }
+}
+
+/// Forward dynamics `qdd = A^-1 (tau - b - g)` by the articulated-body
+/// algorithm (Featherstone, RBDA §7.3), O(n).
+///
+/// Inputs `q` (nq), `v` (nv), `tau` (nv; for a floating base the first six
+/// entries are a wrench on the base, usually zero). Writes `data.ddq` and
+/// returns it. Models with honoured mimic joints (whose coupling ABA cannot
+/// express) are solved by CRBA and the sparse factorization instead.
+pub fn aba<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[f64], tau: &[f64]) -> &'d [f64] {
+    assert_eq!(q.len(), model.nq, "q has the wrong size");
+    assert_eq!(v.len(), model.nv, "v has the wrong size");
+    assert_eq!(tau.len(), model.nv, "tau has the wrong size");
+    if model.has_mimic {
+        return forward_dynamics_cholesky(model, data, q, v, tau);
+    }
+    let nb = model.n_bodies();
+    // Pass 1: kinematics, bias accelerations c_i, rigid inertias, bias forces.
+    for (i, b) in model.bodies.iter().enumerate() {
+        let li_m_i = joint_placement(b, q);
+        data.parent_from_body[i] = li_m_i;
+        let v_p = match b.parent {
+            Some(p) => data.velocity[p.0],
+            None => Motion::ZERO,
+        };
+        let sq = joint_motion(b, v);
+        let vi = li_m_i.inv_act_motion(&v_p) + sq;
+        data.velocity[i] = vi;
+        data.bias_acc[i] = vi.cross_motion(&sq);
+        data.articulated[i] = b.inertia.to_matrix();
+        data.bias_force[i] = vi.cross_force(&b.inertia.mul_motion(&vi));
+    }
+    // Pass 2: articulated inertias, leaves to root.
+    for i in (0..nb).rev() {
+        let b = &model.bodies[i];
+        let ia = data.articulated[i];
+        let pa = data.bias_force[i];
+        match b.kind {
+            JointKind::Free => {
+                // The root's 6 DoF are solved in pass 3; nothing to propagate.
+                let k = model.body_axis[i];
+                data.aba_tau[k] = 0.0;
+            }
+            kind => {
+                let k = model.body_axis[i];
+                let s = kind.axis_motion();
+                let u = ia.mul_motion(&s);
+                let d = s.dot_force(&u);
+                let uu = tau[b.idx_v] - s.dot_force(&pa);
+                data.aba_u[k] = u;
+                data.aba_d[k] = d;
+                data.aba_tau[k] = uu;
+                if let Some(p) = b.parent {
+                    let ua = u.to_array();
+                    let inv_d = 1.0 / d;
+                    let mut ia2 = ia;
+                    for r in 0..6 {
+                        let ur = ua[r] * inv_d;
+                        for c in 0..6 {
+                            ia2.0[r][c] -= ur * ua[c];
+                        }
+                    }
+                    let pa2 = pa + ia2.mul_motion(&data.bias_acc[i]) + Force::new(u.linear.scale(uu * inv_d), u.angular.scale(uu * inv_d));
+                    let x = &data.parent_from_body[i];
+                    let ia_p = ia2.transformed(x);
+                    data.articulated[p.0].add_assign(&ia_p);
+                    let fp = x.act_force(&pa2);
+                    data.bias_force[p.0] += fp;
+                }
+            }
+        }
+    }
+    // Pass 3: accelerations, root to leaves.
+    let minus_g = Motion::new(-model.gravity, Vec3::ZERO);
+    for (i, b) in model.bodies.iter().enumerate() {
+        let x = &data.parent_from_body[i];
+        let a_p = match b.parent {
+            Some(p) => data.acceleration_gravity[p.0],
+            None => minus_g,
+        };
+        let a_pre = x.inv_act_motion(&a_p) + data.bias_acc[i];
+        match b.kind {
+            JointKind::Free => {
+                // IA (a_pre + qdd) + pA = tau_base  =>  qdd = IA^-1 (tau - pA - IA a_pre)
+                let ia = &data.articulated[i];
+                let rhs_f = data.bias_force[i] + ia.mul_motion(&a_pre);
+                let t = &tau[b.idx_v..b.idx_v + 6];
+                let mut rhs = [0.0; 6];
+                let rf = rhs_f.to_array();
+                for r in 0..6 {
+                    rhs[r] = t[r] - rf[r];
+                }
+                let qdd = solve6(&ia.0, rhs);
+                data.ddq[b.idx_v..b.idx_v + 6].copy_from_slice(&qdd);
+                data.acceleration_gravity[i] = a_pre + Motion::from_array(&qdd);
+            }
+            kind => {
+                let k = model.body_axis[i];
+                let u = data.aba_u[k];
+                let qdd = (data.aba_tau[k] - a_pre.dot_force(&u)) / data.aba_d[k];
+                data.ddq[b.idx_v] = qdd;
+                data.acceleration_gravity[i] = a_pre + kind.axis_motion().scale(qdd);
+            }
+        }
+    }
+    &data.ddq
+}
+
+/// Solves a symmetric positive-definite 6x6 system by Cholesky.
+fn solve6(a: &[[f64; 6]; 6], mut b: [f64; 6]) -> [f64; 6] {
+    let mut l = [[0.0; 6]; 6];
+    for j in 0..6 {
+        let mut d = a[j][j];
+        for k in 0..j {
+            d -= l[j][k] * l[j][k];
+        }
+        let d = d.sqrt();
+        l[j][j] = d;
+        for i in j + 1..6 {
+            let mut s = a[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            l[i][j] = s / d;
+        }
+    }
+    for i in 0..6 {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i][k] * b[k];
+        }
+        b[i] = s / l[i][i];
+    }
+    for i in (0..6).rev() {
+        let mut s = b[i];
+        for k in i + 1..6 {
+            s -= l[k][i] * b[k];
+        }
+        b[i] = s / l[i][i];
+    }
+    b
+}
+
+/// Forward dynamics by CRBA, RNEA and the sparse factorization:
+/// `qdd = A^-1 (tau - nle)`. Writes `data.mass_matrix`, `data.mass_factor`,
+/// `data.nonlinear_effects` and `data.ddq`.
+pub fn forward_dynamics_cholesky<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+) -> &'d [f64] {
+    crba(model, data, q);
+    cholesky_decompose(model, data);
+    nonlinear_effects(model, data, q, v);
+    let mut ddq = core::mem::take(&mut data.ddq);
+    for ((d, t), n) in ddq.iter_mut().zip(tau).zip(&data.nonlinear_effects) {
+        *d = t - n;
+    }
+    cholesky_solve(model, data, &mut ddq);
+    data.ddq = ddq;
+    &data.ddq
+}
+
+/// Forward dynamics; [`aba`] (the fastest path for a tree).
+pub fn forward_dynamics<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[f64], tau: &[f64]) -> &'d [f64] {
+    aba(model, data, q, v, tau)
+}
+
+/// Centre of mass (and, with `v`, its velocity) in the world.
+///
+/// Writes `data.com`, `data.com_velocity` (zero without `v`), `data.mass`,
+/// and the body placements (and velocities).
+pub fn center_of_mass(model: &Model, data: &mut Data, q: &[f64], v: Option<&[f64]>) -> Vec3 {
+    match v {
+        Some(v) => crate::forward_velocity(model, data, q, v),
+        None => forward_kinematics(model, data, q),
+    }
+    let mut h = Vec3::ZERO;
+    let mut p = Vec3::ZERO;
+    let mut m = 0.0;
+    for (i, b) in model.bodies.iter().enumerate() {
+        let o = &data.world_from_body[i];
+        let inertia = &b.inertia;
+        m += inertia.mass;
+        h += o.act_point(&inertia.com()).scale(inertia.mass);
+        if v.is_some() {
+            let vi = &data.velocity[i];
+            let c = inertia.com();
+            p += o.rotation.mul_vec(&(vi.linear + vi.angular.cross(&c))).scale(inertia.mass);
+        }
+    }
+    data.mass = m;
+    data.com = h.scale(1.0 / m);
+    data.com_velocity = p.scale(1.0 / m);
+    data.com
+}
+
+/// The centre-of-mass Jacobian `J_com` (3 x nv) and the centre of mass.
+///
+/// Writes `data.com_jacobian`, `data.com`, `data.world_from_body`,
+/// `data.axes_world`. Uses subtree masses: column `k` of a joint of body `i`
+/// is `(m_i^sub S_lin + S_ang x h_i^sub) / M` with `h^sub` the subtree's
+/// first moment of mass in the world.
+pub fn com_jacobian(model: &Model, data: &mut Data, q: &[f64]) {
+    forward_kinematics(model, data, q);
+    update_axes(model, data);
+    let nb = model.n_bodies();
+    // composite[i].mass / first_moment: subtree mass and world first moment.
+    for i in 0..nb {
+        let inertia = &model.bodies[i].inertia;
+        let o = &data.world_from_body[i];
+        data.composite[i].mass = inertia.mass;
+        data.composite[i].first_moment = o.act_point(&inertia.com()).scale(inertia.mass);
+    }
+    for i in (0..nb).rev() {
+        if let Some(p) = model.bodies[i].parent {
+            let (m, h) = (data.composite[i].mass, data.composite[i].first_moment);
+            data.composite[p.0].mass += m;
+            data.composite[p.0].first_moment += h;
+        }
+    }
+    let total: f64 = (0..nb).filter(|&i| model.bodies[i].parent.is_none()).map(|i| data.composite[i].mass).sum();
+    let h_total = (0..nb)
+        .filter(|&i| model.bodies[i].parent.is_none())
+        .fold(Vec3::ZERO, |acc, i| acc + data.composite[i].first_moment);
+    data.mass = total;
+    data.com = h_total.scale(1.0 / total);
+    let inv_m = 1.0 / total;
+    if model.has_mimic {
+        data.com_jacobian.fill(0.0);
+    }
+    for k in 0..model.axis_body.len() {
+        let i = model.axis_body[k];
+        let s = &data.axes_world[k];
+        let c = &data.composite[i];
+        let col = (s.linear.scale(c.mass) + s.angular.cross(&c.first_moment)).scale(inv_m * model.axis_scale[k]);
+        let d = model.axis_dof[k];
+        let out = &mut data.com_jacobian[3 * d..3 * d + 3];
+        if model.has_mimic {
+            for r in 0..3 {
+                out[r] += col.0[r];
+            }
+        } else {
+            out.copy_from_slice(&col.0);
+        }
+    }
+}
+
+/// `Jdot_com v`: the centre-of-mass acceleration when `qdd = 0`.
+///
+/// Runs [`crate::forward_acceleration`] with `a = 0` on `data` and writes
+/// `data.com_drift` (also `data.com`, `data.com_velocity`).
+pub fn com_drift(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Vec3 {
+    let mut zero = core::mem::take(&mut data.scratch_nv);
+    zero.fill(0.0);
+    crate::forward_acceleration(model, data, q, v, &zero);
+    data.scratch_nv = zero;
+    let mut acc = Vec3::ZERO;
+    let mut h = Vec3::ZERO;
+    let mut p = Vec3::ZERO;
+    let mut m = 0.0;
+    for (i, b) in model.bodies.iter().enumerate() {
+        let inertia = &b.inertia;
+        let c = inertia.com();
+        let o: &Se3 = &data.world_from_body[i];
+        let vi = &data.velocity[i];
+        let ai = &data.acceleration[i];
+        let vc = vi.linear + vi.angular.cross(&c);
+        let ac = ai.linear + ai.angular.cross(&c) + vi.angular.cross(&vc);
+        acc += o.rotation.mul_vec(&ac).scale(inertia.mass);
+        p += o.rotation.mul_vec(&vc).scale(inertia.mass);
+        h += o.act_point(&c).scale(inertia.mass);
+        m += inertia.mass;
+    }
+    data.mass = m;
+    data.com = h.scale(1.0 / m);
+    data.com_velocity = p.scale(1.0 / m);
+    data.com_drift = acc.scale(1.0 / m);
+    data.com_drift
+}
+
+/// Kinetic energy `1/2 v^T A v`. Requires [`crate::forward_velocity`].
+pub fn kinetic_energy(model: &Model, data: &Data) -> f64 {
+    model
+        .bodies
+        .iter()
+        .zip(&data.velocity)
+        .map(|(b, v)| 0.5 * v.dot_force(&b.inertia.mul_motion(v)))
+        .sum()
+}
+
+/// Potential energy `-sum m g . c` (zero at the world origin).
+/// Requires [`forward_kinematics`].
+pub fn potential_energy(model: &Model, data: &Data) -> f64 {
+    model
+        .bodies
+        .iter()
+        .zip(&data.world_from_body)
+        .map(|(b, o)| -b.inertia.mass * model.gravity.dot(&o.act_point(&b.inertia.com())))
+        .sum()
+}

@@ -1,0 +1,70 @@
+//! # strata-model
+//!
+//! Rigid-body kinematics and dynamics of a robot described by URDF, for the
+//! Strata whole-body controller.
+//!
+//! A [`Model`] is built once from URDF with [`ModelBuilder`] and never
+//! changes; a [`Data`] holds every buffer the algorithms write into, so that
+//! after `Data::new` no algorithm allocates. Every algorithm has the shape
+//! `algo(&model, &mut data, inputs)` (Pinocchio's Model/Data split).
+//!
+//! ## Conventions (DESIGN.md §3)
+//! - Floating base: `q = [p_base (3), quat_base (4, x y z w), joints]`,
+//!   `v = [v_base (3), w_base (3), joint rates]`, base twist in the base frame.
+//! - DoF order: depth-first walk of the URDF tree in declaration order.
+//! - Spatial vectors linear first; frame Jacobians world-aligned at the frame
+//!   origin ([`Reference::LocalWorldAligned`]) unless asked otherwise.
+//! - Fixed joints are merged: their child's inertia moves to the moving
+//!   ancestor, and the child stays addressable as a frame.
+//! - SI units.
+//!
+//! ## Algorithms
+//! | algorithm | writes |
+//! |---|---|
+//! | [`forward_kinematics`], [`forward_velocity`], [`forward_acceleration`], [`update_frame_placements`] | placements, body twists and accelerations |
+//! | [`compute_joint_jacobians`], [`frame_jacobian`] | world motion axes; a frame's 6 x nv Jacobian |
+//! | [`frame_velocity`], [`frame_classical_acceleration`] | frame twist; `Jdot v` |
+//! | [`crba`], [`cholesky_decompose`], [`cholesky_solve`], [`mass_matrix_inverse`] | `A`, its tree-sparse `L^T D L` factor, `A^-1 b`, `A^-1` |
+//! | [`rnea`], [`nonlinear_effects`], [`gravity_torques`] | `tau`, `b + g`, `g` |
+//! | [`aba`], [`forward_dynamics_cholesky`] | `qdd` |
+//! | [`center_of_mass`], [`com_jacobian`], [`com_drift`] | CoM, `J_com`, `Jdot_com v` |
+//! | [`integrate`], [`difference`] | configuration-space arithmetic |
+//!
+//! ## Limits
+//! - Joint types: revolute, continuous, prismatic, fixed, plus the free-flyer
+//!   root. URDF `floating`, `planar` and `spherical` joints are refused.
+//! - A continuous joint has one configuration coordinate (its angle), not
+//!   Pinocchio's `(cos, sin)` pair.
+//! - Visual and collision geometry, transmissions and Gazebo tags are not read
+//!   here; mesh files are never opened.
+//! - Mimic joints are independent DoFs unless [`ModelBuilder::honour_mimic`];
+//!   honoured mimic joints make the factorization dense and [`aba`] falls back
+//!   to the Cholesky path.
+//! - Algorithms panic on inputs of the wrong size (a programming error);
+//!   validate untrusted input at the boundary.
+#![warn(missing_docs)]
+
+mod configuration;
+mod data;
+mod dynamics;
+mod error;
+mod kinematics;
+mod model;
+pub mod spatial;
+mod urdf;
+
+pub use configuration::{difference, integrate, normalize, random_configuration, SplitMix64};
+pub use data::Data;
+pub use dynamics::{
+    aba, center_of_mass, cholesky_decompose, cholesky_solve, cholesky_solve_columns, com_drift, com_jacobian,
+    crba, forward_dynamics, forward_dynamics_cholesky, gravity_torques, kinetic_energy, mass_matrix_inverse,
+    nonlinear_effects, potential_energy, rnea,
+};
+pub use error::ModelError;
+pub use kinematics::{
+    compute_joint_jacobians, forward_acceleration, forward_kinematics, forward_velocity, frame_acceleration,
+    frame_classical_acceleration, frame_jacobian, frame_velocity, frames_forward_kinematics,
+    update_frame_placements, Reference,
+};
+pub use model::{Body, BodyId, Frame, FrameId, JointKind, JointLimits, Mimic, Model};
+pub use urdf::ModelBuilder;
