@@ -28,9 +28,20 @@ pub fn crba(model: &Model, data: &mut Data, q: &[f64]) {
         }
     }
     let m = &mut data.mass_matrix;
-    if model.has_mimic {
-        m.fill(0.0);
+    if !model.has_mimic {
+        // Axis k is DoF k: row k of A is non-zero on k and its DoF ancestors.
+        for k in 0..nv {
+            let f = data.composite[model.axis_body[k]].mul_motion(&data.axes_world[k]);
+            m[k + k * nv] = data.axes_world[k].dot_force(&f);
+            for &j in model.dof_ancestors(k) {
+                let val = data.axes_world[j].dot_force(&f);
+                m[k + j * nv] = val;
+                m[j + k * nv] = val;
+            }
+        }
+        return;
     }
+    m.fill(0.0);
     for i in 0..model.n_bodies() {
         let ic = data.composite[i];
         let k0 = model.body_axis[i];
@@ -41,7 +52,7 @@ pub fn crba(model: &Model, data: &mut Data, q: &[f64]) {
             // Same body: axes l <= k.
             for l in k0..=k {
                 let val = gk * model.axis_scale[l] * data.axes_world[l].dot_force(&f);
-                put(m, nv, dk, model.axis_dof[l], val, model.has_mimic, k == l);
+                accumulate(m, nv, dk, model.axis_dof[l], val, k == l);
             }
             // Ancestors.
             let mut j = model.bodies[i].parent;
@@ -49,7 +60,7 @@ pub fn crba(model: &Model, data: &mut Data, q: &[f64]) {
                 let l0 = model.body_axis[jb.0];
                 for l in l0..l0 + model.bodies[jb.0].kind.nv() {
                     let val = gk * model.axis_scale[l] * data.axes_world[l].dot_force(&f);
-                    put(m, nv, dk, model.axis_dof[l], val, model.has_mimic, false);
+                    accumulate(m, nv, dk, model.axis_dof[l], val, false);
                 }
                 j = model.bodies[jb.0].parent;
             }
@@ -57,18 +68,13 @@ pub fn crba(model: &Model, data: &mut Data, q: &[f64]) {
     }
 }
 
-/// Writes (or, with honoured mimic joints, accumulates) `A[a][b]` and its
-/// symmetric entry; `same_axis` marks a diagonal entry of the unreduced matrix.
+/// Accumulates `A[a][b]` and its symmetric entry (`A = G^T A_full G` for
+/// honoured mimic joints); `same_axis` marks a diagonal entry of `A_full`.
 #[inline(always)]
-fn put(m: &mut [f64], nv: usize, a: usize, b: usize, val: f64, accumulate: bool, same_axis: bool) {
-    if accumulate {
-        m[a + b * nv] += val;
-        if !same_axis {
-            m[b + a * nv] += val;
-        }
-    } else {
-        m[a + b * nv] = val;
-        m[b + a * nv] = val;
+fn accumulate(m: &mut [f64], nv: usize, a: usize, b: usize, val: f64, same_axis: bool) {
+    m[a + b * nv] += val;
+    if !same_axis {
+        m[b + a * nv] += val;
     }
 }
 
@@ -81,19 +87,19 @@ pub fn cholesky_decompose(model: &Model, data: &mut Data) {
     let h = &mut data.mass_factor;
     // Row-major copy; A is symmetric so the column-major layout reads the same.
     h.copy_from_slice(&data.mass_matrix);
-    let lambda = &model.dof_parent;
     for k in (0..nv).rev() {
-        let dk = h[k * nv + k];
-        let mut i = lambda[k];
-        while let Some(ii) = i {
-            let a = h[k * nv + ii] / dk;
-            let mut j = Some(ii);
-            while let Some(jj) = j {
-                h[ii * nv + jj] -= a * h[k * nv + jj];
-                j = lambda[jj];
+        let anc = model.dof_ancestors(k);
+        let (upper, lower) = h.split_at_mut(k * nv);
+        let row_k = &mut lower[..nv];
+        let inv_dk = 1.0 / row_k[k];
+        for (idx, &i) in anc.iter().enumerate() {
+            let a = row_k[i] * inv_dk;
+            // Row i's pattern is i and its ancestors: the tail of k's list.
+            let row_i = &mut upper[i * nv..(i + 1) * nv];
+            for &j in &anc[idx..] {
+                row_i[j] -= a * row_k[j];
             }
-            h[k * nv + ii] = a;
-            i = lambda[ii];
+            row_k[i] = a;
         }
     }
 }
@@ -103,26 +109,22 @@ pub fn cholesky_solve(model: &Model, data: &Data, x: &mut [f64]) {
     let nv = model.nv;
     assert_eq!(x.len(), nv, "right-hand side has the wrong size");
     let h = &data.mass_factor;
-    let lambda = &model.dof_parent;
     // L^T y = b
     for i in (0..nv).rev() {
         let xi = x[i];
-        let mut j = lambda[i];
-        while let Some(jj) = j {
-            x[jj] -= h[i * nv + jj] * xi;
-            j = lambda[jj];
+        if xi != 0.0 {
+            let row = &h[i * nv..(i + 1) * nv];
+            for &j in model.dof_ancestors(i) {
+                x[j] -= row[j] * xi;
+            }
         }
     }
+    // D z = y, then L x = z
     for i in 0..nv {
-        x[i] /= h[i * nv + i];
-    }
-    // L x = z
-    for i in 0..nv {
-        let mut acc = x[i];
-        let mut j = lambda[i];
-        while let Some(jj) = j {
-            acc -= h[i * nv + jj] * x[jj];
-            j = lambda[jj];
+        let row = &h[i * nv..(i + 1) * nv];
+        let mut acc = x[i] / row[i];
+        for &j in model.dof_ancestors(i) {
+            acc -= row[j] * x[j];
         }
         x[i] = acc;
     }
@@ -140,6 +142,9 @@ pub fn cholesky_solve_columns(model: &Model, data: &Data, b: faer::MatMut<'_, f6
 }
 
 /// `A^-1`. Requires [`cholesky_decompose`]. Writes `data.mass_matrix_inv`.
+///
+/// One sparse solve per column; the back-substitution of a unit column only
+/// touches that DoF's ancestors.
 pub fn mass_matrix_inverse(model: &Model, data: &mut Data) {
     let nv = model.nv;
     let mut inv = core::mem::take(&mut data.mass_matrix_inv);
@@ -237,9 +242,12 @@ fn rnea_into(model: &Model, data: &mut Data, q: &[f64], v: Option<&[f64]>, a: Op
             }
             k => {
                 let t = k.axis_motion().dot_force(&f);
-                match b.mimic {
-                    Some(m) => out[b.idx_v] += m.multiplier * t,
-                    None => out[b.idx_v] = t,
+                // A master's entry also receives its mimic joints' torques,
+                // which the backward pass may visit first: accumulate.
+                match (b.mimic, model.has_mimic) {
+                    (Some(m), _) => out[b.idx_v] += m.multiplier * t,
+                    (None, true) => out[b.idx_v] += t,
+                    (None, false) => out[b.idx_v] = t,
                 }
             }
         }

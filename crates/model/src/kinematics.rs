@@ -52,9 +52,15 @@ pub(crate) fn joint_placement(b: &Body, q: &[f64]) -> Se3 {
             Se3::new(Mat3::from_quaternion(&quat), Vec3::new(q[i], q[i + 1], q[i + 2]))
         }
         JointKind::Revolute { axis } => {
-            let r = Mat3::from_axis_angle(&axis, joint_position(b, q));
             let p = &b.parent_from_joint;
-            Se3::new(p.rotation.mul_mat(&r), p.translation)
+            let th = joint_position(b, q);
+            match b.aligned {
+                Some((i, sign)) => {
+                    let (s, c) = (sign * th).sin_cos();
+                    Se3::new(rotate_about_coordinate_axis(&p.rotation, i, c, s), p.translation)
+                }
+                None => Se3::new(p.rotation.mul_mat(&Mat3::from_axis_angle(&axis, th)), p.translation),
+            }
         }
         JointKind::Prismatic { axis } => {
             let d = axis.scale(joint_position(b, q));
@@ -62,6 +68,20 @@ pub(crate) fn joint_placement(b: &Body, q: &[f64]) -> Se3 {
             Se3::new(p.rotation, p.translation + p.rotation.mul_vec(&d))
         }
     }
+}
+
+/// `r * R_i(theta)` for a rotation about coordinate axis `i`, given
+/// `c = cos theta`, `s = sin theta`: only two columns of `r` mix.
+#[inline(always)]
+fn rotate_about_coordinate_axis(r: &Mat3, i: usize, c: f64, s: f64) -> Mat3 {
+    let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+    let mut out = *r;
+    for row in 0..3 {
+        let (a, b) = (r.0[row][j], r.0[row][k]);
+        out.0[row][j] = c * a + s * b;
+        out.0[row][k] = -s * a + c * b;
+    }
+    out
 }
 
 /// Spatial velocity contributed by the joint, `S qd`, in the body frame.

@@ -115,6 +115,9 @@ pub struct Body {
     pub damping: f64,
     /// Coulomb friction (URDF `<dynamics friction>`), N m or N.
     pub friction: f64,
+    /// For a 1-DoF joint whose axis is a coordinate axis: its index and
+    /// sign, so that kinematics can skip the general axis-angle product.
+    pub(crate) aligned: Option<(usize, f64)>,
 }
 
 /// An addressable frame rigidly attached to a body (or to the world).
@@ -152,10 +155,13 @@ pub struct Model {
     pub limits: Vec<JointLimits>,
     /// Gravity acceleration in the world frame (default `[0, 0, -9.81]`).
     pub gravity: Vec3,
-    /// Per velocity coordinate: the previous coordinate in the tree
-    /// (the DoF-level parent `lambda(k)`), used by the sparse factorization.
-    /// A model with honoured mimic joints uses a chain (dense factorization).
-    pub(crate) dof_parent: Vec<Option<usize>>,
+    /// Ancestors of each velocity coordinate in the DoF-level tree
+    /// (`lambda(k)`, `lambda(lambda(k))`, ...; nearest first), stored flat:
+    /// those of `k` are `dof_ancestors[dof_ancestors_start[k]..dof_ancestors_start[k + 1]]`.
+    /// The sparse factorization of `A` only touches these entries. A model
+    /// with honoured mimic joints uses a chain (dense factorization).
+    pub(crate) dof_ancestors: Vec<usize>,
+    pub(crate) dof_ancestors_start: Vec<usize>,
     /// Motion axes: one per 1-DoF body and six for the free-flyer. Axis `k`
     /// belongs to `axis_body[k]`, drives velocity coordinate `axis_dof[k]`
     /// with factor `axis_scale[k]` (the mimic multiplier, 1 otherwise).
@@ -212,6 +218,13 @@ impl Model {
     /// to the world are not included.
     pub fn total_mass(&self) -> f64 {
         self.bodies.iter().map(|b| b.inertia.mass).sum()
+    }
+    /// Ancestors of velocity coordinate `k` in the DoF tree, nearest first:
+    /// the columns where row `k` of `A` (and of its factor) can be non-zero
+    /// left of the diagonal.
+    #[inline(always)]
+    pub fn dof_ancestors(&self, k: usize) -> &[usize] {
+        &self.dof_ancestors[self.dof_ancestors_start[k]..self.dof_ancestors_start[k + 1]]
     }
     /// Limits of the joint of body `b` (unbounded for the free-flyer).
     pub fn body_limits(&self, b: BodyId) -> JointLimits {

@@ -611,16 +611,33 @@ impl Inertia {
     pub fn transformed(&self, a_from_b: &Se3) -> Inertia {
         let r = &a_from_b.rotation;
         let p = a_from_b.translation;
-        let h_rot = r.mul_vec(&self.first_moment);
-        let i_rot = r.mul_mat(&self.rotational).mul_mat_tr(r);
-        // I_a = I_rot - m [p]x[p]x - [p]x[h]x - [h]x[p]x  (parallel axis with offset)
-        let px = Mat3::skew(&p);
-        let hx = Mat3::skew(&h_rot);
-        let rotational = i_rot
-            .sub(&px.mul_mat(&px).scale(self.mass))
-            .sub(&px.mul_mat(&hx))
-            .sub(&hx.mul_mat(&px));
-        Inertia { mass: self.mass, first_moment: h_rot + p.scale(self.mass), rotational }
+        let h = r.mul_vec(&self.first_moment);
+        // R I R^T, exploiting symmetry of the result.
+        let ri = r.mul_mat(&self.rotational);
+        let mut out = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in i..3 {
+                let x = ri.0[i][0] * r.0[j][0] + ri.0[i][1] * r.0[j][1] + ri.0[i][2] * r.0[j][2];
+                out[i][j] = x;
+            }
+        }
+        // Parallel axis with the offset p and the rotated first moment h:
+        // I_a = R I R^T - m [p]x[p]x - [p]x[h]x - [h]x[p]x, and
+        // [a]x[b]x = b a^T - (a.b) 1, so
+        // I_a = R I R^T - m (p p^T - |p|^2 1) - (h p^T + p h^T) + 2 (p.h) 1.
+        let m = self.mass;
+        let diag = m * p.dot(&p) + 2.0 * p.dot(&h);
+        for i in 0..3 {
+            for j in i..3 {
+                let mut x = out[i][j] - m * p.0[i] * p.0[j] - (h.0[i] * p.0[j] + p.0[i] * h.0[j]);
+                if i == j {
+                    x += diag;
+                }
+                out[i][j] = x;
+                out[j][i] = x;
+            }
+        }
+        Inertia { mass: m, first_moment: h + p.scale(m), rotational: Mat3(out) }
     }
     /// Element-wise sum (inertias of rigidly joined bodies in one frame).
     #[inline(always)]

@@ -308,6 +308,17 @@ impl ModelBuilder {
             }
         }
 
+        let mut dof_ancestors = Vec::new();
+        let mut dof_ancestors_start = vec![0];
+        for k in 0..nv {
+            let mut a = dof_parent[k];
+            while let Some(i) = a {
+                dof_ancestors.push(i);
+                a = dof_parent[i];
+            }
+            dof_ancestors_start.push(dof_ancestors.len());
+        }
+
         Ok(Model {
             name: robot.name.clone(),
             limits: st.limits,
@@ -317,7 +328,8 @@ impl ModelBuilder {
             nv,
             dof_names,
             gravity: self.gravity.unwrap_or(Vec3::new(0.0, 0.0, -9.81)),
-            dof_parent,
+            dof_ancestors,
+            dof_ancestors_start,
             axis_body,
             axis_dof,
             axis_scale,
@@ -357,10 +369,20 @@ impl State {
             mimic: None,
             damping,
             friction,
+            aligned: aligned_axis(&kind),
         });
         self.limits.push(limits);
         self.bodies.len() - 1
     }
+}
+
+fn aligned_axis(kind: &JointKind) -> Option<(usize, f64)> {
+    let axis = match kind {
+        JointKind::Revolute { axis } | JointKind::Prismatic { axis } => axis,
+        JointKind::Free => return None,
+    };
+    (0..3).find(|&i| axis.0[i].abs() == 1.0 && axis.0[(i + 1) % 3] == 0.0 && axis.0[(i + 2) % 3] == 0.0)
+        .map(|i| (i, axis.0[i]))
 }
 
 fn pose(p: &urdf_rs::Pose) -> Se3 {
