@@ -1,1 +1,59 @@
-fn main(){}
+//! `strata`: the command-line front end of the Strata whole-body controller.
+//!
+//! Thin by design: argument parsing (clap derive) and input/output live here,
+//! every computation lives in the library crates. One module per command
+//! group under `cmd/`, each exposing `pub fn run(args) -> Result<(), CliError>`.
+//!
+//! Adding a command group (`sim`, `up`, `controller`, ...):
+//! 1. write `src/cmd/<group>.rs` with a clap `Args` struct and `run`;
+//! 2. add `pub mod <group>;` to `src/cmd/mod.rs`;
+//! 3. add a variant to [`Command`] and one arm to [`run`].
+//!
+//! Exit codes: 0 success, 2 bad input (bad file, bad JSON, unknown names,
+//! bad arguments — clap uses 2 as well), 1 any other failure.
+
+mod cmd;
+mod error;
+mod json;
+mod output;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use crate::error::CliError;
+
+/// Strata: prioritized whole-body control for humanoids.
+#[derive(Debug, Parser)]
+#[command(name = "strata", version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// One variant per command group.
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Inspect a URDF model and evaluate its kinematics and dynamics.
+    Model(cmd::model::ModelArgs),
+    /// Time the kinematics and dynamics kernels on a model.
+    Bench(cmd::bench::BenchArgs),
+}
+
+fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Model(args) => cmd::model::run(args),
+        Command::Bench(args) => cmd::bench::run(args),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

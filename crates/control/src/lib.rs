@@ -1,1 +1,64 @@
-//! strata-control (in progress)
+//! # strata-control
+//!
+//! The prioritized whole-body control hierarchy of Sentis & Khatib (2006):
+//! support contacts, constraints (joint limits, near-body obstacles,
+//! self-collision), an optional balance level, operational tasks and
+//! postures, for fixed- or free-floating-base robots, with a feasibility
+//! monitor on every primitive. Pure, synchronous and allocation-free in its
+//! cycle ([`Controller::update`]); everything is validated and allocated when
+//! the hierarchy is built.
+//!
+//! ## How it computes
+//! See [`hierarchy`] for the full derivation. In short: with `A = R^T R` the
+//! tree-sparse square-root factor of the joint-space inertia, whitened
+//! Jacobian rows `Ĵ = J R^-1` turn the paper's dynamically consistent
+//! null spaces into orthogonal projections; levels are solved in priority
+//! order for the whitened acceleration; the torques are its inverse dynamics
+//! under the support constraint, with the internal support forces chosen for
+//! least torque.
+//!
+//! ## Notation (paper symbol -> name here)
+//! | paper | here | meaning |
+//! |---|---|---|
+//! | `A` | `Data::mass_matrix` | joint-space inertia |
+//! | `b + g` | `Data::nonlinear_effects` | Coriolis/centrifugal and gravity forces |
+//! | `J_k`, `J_s` | raw rows of a level | task / support Jacobian (world-aligned, linear first) |
+//! | `J_{k\|prev}` | projected rows (`Ĵ P_prev`, un-whitened by `R^T`) | prioritized Jacobian (Eq. 4, 5, 25) |
+//! | `Lambda_k` | `(Ĵ_k Ĵ_k^T)^-1` | unconstrained task inertia |
+//! | `Lambda*_{k\|prev}` | `(Ĵ_{k\|prev} Ĵ_{k\|prev}^T)^+` | prioritized task inertia (Eq. 7) |
+//! | `N_prev` | `P_prev = I - Q Q^T` (whitened) | dynamically consistent null space |
+//! | `F*` | `fstar` | desired task acceleration from the control law (Eq. 11, 13, 14) |
+//! | `mu, p` | implicit | compensated exactly by the inverse dynamics |
+//! | `Gamma` | [`CycleOutput::torque`] | actuated joint torques |
+//! | `F_support` | [`CycleOutput::support_forces`] | implied support reactions (Eq. 21) |
+//!
+//! ## Feasibility
+//! A primitive's margin is the smallest eigenvalue of its prioritized inverse
+//! inertia `Ĵ_{k|prev} Ĵ_{k|prev}^T` over the largest diagonal entry of the
+//! unprioritized `Ĵ_k Ĵ_k^T`. Directions below `discard_threshold` are not
+//! controlled (infeasible tasks keep controlling their feasible directions);
+//! the flag drops below `feasibility_threshold` and recovers with hysteresis.
+//!
+//! ## Limits
+//! - A level has at most [`MAX_LEVEL_ROWS`] live rows; the controller tracks
+//!   at most [`MAX_OBSTACLES`] world obstacles.
+//! - Blending (a primitive switched on or off, a constraint row entering its
+//!   zone) weights and damps the rows in transit, so priorities are exact only
+//!   once every transition has finished.
+//! - The effort posture differentiates gravity torques analytically for
+//!   revolute joints; prismatic joints are skipped.
+#![warn(missing_docs)]
+
+pub mod eigen;
+mod error;
+pub mod geometry;
+pub mod hierarchy;
+mod spec;
+
+pub use error::{ControlError, CycleError};
+pub use geometry::Shape;
+pub use hierarchy::{
+    ActivationChange, Controller, CycleEvents, CycleOutput, FeasibilityFlip, Primitive, PrimitiveState, MAX_LEVEL_ROWS,
+    MAX_OBSTACLES,
+};
+pub use spec::{Category, Gains, Goal, HierarchySpec, Law, LevelSpec, MirrorPair, Options, PrimitiveKind, PrimitiveSpec};

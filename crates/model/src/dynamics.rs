@@ -464,8 +464,122 @@ pub fn center_of_mass(model: &Model, data: &mut Data, q: &[f64], v: Option<&[f64
 pub fn com_jacobian(model: &Model, data: &mut Data, q: &[f64]) {
     forward_kinematics(model, data, q);
     update_axes(model, data);
+    com_jacobian_from_kinematics(model, data);
+}
+
+/// `Jdot_com v`: the centre-of-mass acceleration when `qdd = 0`.
+///
+/// Runs [`crate::forward_acceleration`] with `a = 0` on `data` and writes
+/// `data.com_drift` (also `data.com`, `data.com_velocity`).
+pub fn com_drift(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Vec3 {
+    let mut zero = core::mem::take(&mut data.scratch_nv);
+    zero.fill(0.0);
+    crate::forward_acceleration(model, data, q, v, &zero);
+    data.scratch_nv = zero;
+    com_drift_from_kinematics(model, data)
+}
+
+/// Kinetic energy `1/2 v^T A v`. Requires [`crate::forward_velocity`].
+pub fn kinetic_energy(model: &Model, data: &Data) -> f64 {
+    model
+        .bodies
+        .iter()
+        .zip(&data.velocity)
+        .map(|(b, v)| 0.5 * v.dot_force(&b.inertia.mul_motion(v)))
+        .sum()
+}
+
+/// Potential energy `-sum m g . c` (zero at the world origin).
+/// Requires [`forward_kinematics`].
+pub fn potential_energy(model: &Model, data: &Data) -> f64 {
+    model
+        .bodies
+        .iter()
+        .zip(&data.world_from_body)
+        .map(|(b, o)| -b.inertia.mass * model.gravity.dot(&o.act_point(&b.inertia.com())))
+        .sum()
+}
+
+/// `x <- R^-T x` for the square-root factor `R = D^{1/2} L` of `A = R^T R`.
+///
+/// Requires [`cholesky_decompose`]. A Jacobian row `j` becomes its
+/// "whitened" form `R^-T j^T`, in which `J A^-1 J^T` is a plain Gram matrix;
+/// for a row that only involves a frame's ancestors the result only involves
+/// them too, so this costs O(depth) for a limb.
+pub fn cholesky_rt_solve(model: &Model, data: &Data, x: &mut [f64]) {
+    let nv = model.nv;
+    assert_eq!(x.len(), nv, "vector has the wrong size");
+    let h = &data.mass_factor;
+    for i in (0..nv).rev() {
+        let xi = x[i];
+        if xi != 0.0 {
+            let row = &h[i * nv..(i + 1) * nv];
+            for &j in model.dof_ancestors(i) {
+                x[j] -= row[j] * xi;
+            }
+        }
+    }
+    for i in 0..nv {
+        x[i] /= h[i * nv + i].sqrt();
+    }
+}
+
+/// `x <- R^-1 x` for `R = D^{1/2} L` (maps whitened accelerations back to `qdd`).
+/// Requires [`cholesky_decompose`].
+pub fn cholesky_r_solve(model: &Model, data: &Data, x: &mut [f64]) {
+    let nv = model.nv;
+    assert_eq!(x.len(), nv, "vector has the wrong size");
+    let h = &data.mass_factor;
+    for i in 0..nv {
+        let row = &h[i * nv..(i + 1) * nv];
+        let mut acc = x[i] / row[i].sqrt();
+        for &j in model.dof_ancestors(i) {
+            acc -= row[j] * x[j];
+        }
+        x[i] = acc;
+    }
+}
+
+/// `x <- R x = D^{1/2} L x` (whitens an acceleration). Requires [`cholesky_decompose`].
+pub fn cholesky_r_mul(model: &Model, data: &Data, x: &mut [f64]) {
+    let nv = model.nv;
+    assert_eq!(x.len(), nv, "vector has the wrong size");
+    let h = &data.mass_factor;
+    for i in (0..nv).rev() {
+        let row = &h[i * nv..(i + 1) * nv];
+        let mut acc = x[i];
+        for &j in model.dof_ancestors(i) {
+            acc += row[j] * x[j];
+        }
+        x[i] = acc * row[i].sqrt();
+    }
+}
+
+/// `x <- R^T x = L^T D^{1/2} x`; with `u = R qdd`, `A qdd = R^T u`.
+/// Requires [`cholesky_decompose`].
+pub fn cholesky_rt_mul(model: &Model, data: &Data, x: &mut [f64]) {
+    let nv = model.nv;
+    assert_eq!(x.len(), nv, "vector has the wrong size");
+    let h = &data.mass_factor;
+    for i in 0..nv {
+        x[i] *= h[i * nv + i].sqrt();
+    }
+    for i in 0..nv {
+        let xi = x[i];
+        if xi != 0.0 {
+            let row = &h[i * nv..(i + 1) * nv];
+            for &j in model.dof_ancestors(i) {
+                x[j] += row[j] * xi;
+            }
+        }
+    }
+}
+
+/// The CoM Jacobian from the current kinematics: like [`com_jacobian`]
+/// without its forward-kinematics pass. Requires [`crate::compute_joint_jacobians`]
+/// (or [`crba`]) at the same `q`.
+pub fn com_jacobian_from_kinematics(model: &Model, data: &mut Data) {
     let nb = model.n_bodies();
-    // composite[i].mass / first_moment: subtree mass and world first moment.
     for i in 0..nb {
         let inertia = &model.bodies[i].inertia;
         let o = &data.world_from_body[i];
@@ -479,10 +593,12 @@ pub fn com_jacobian(model: &Model, data: &mut Data, q: &[f64]) {
             data.composite[p.0].first_moment += h;
         }
     }
-    let total: f64 = (0..nb).filter(|&i| model.bodies[i].parent.is_none()).map(|i| data.composite[i].mass).sum();
-    let h_total = (0..nb)
-        .filter(|&i| model.bodies[i].parent.is_none())
-        .fold(Vec3::ZERO, |acc, i| acc + data.composite[i].first_moment);
+    let mut total = 0.0;
+    let mut h_total = Vec3::ZERO;
+    for i in (0..nb).filter(|&i| model.bodies[i].parent.is_none()) {
+        total += data.composite[i].mass;
+        h_total += data.composite[i].first_moment;
+    }
     data.mass = total;
     data.com = h_total.scale(1.0 / total);
     let inv_m = 1.0 / total;
@@ -506,15 +622,10 @@ pub fn com_jacobian(model: &Model, data: &mut Data, q: &[f64]) {
     }
 }
 
-/// `Jdot_com v`: the centre-of-mass acceleration when `qdd = 0`.
-///
-/// Runs [`crate::forward_acceleration`] with `a = 0` on `data` and writes
-/// `data.com_drift` (also `data.com`, `data.com_velocity`).
-pub fn com_drift(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Vec3 {
-    let mut zero = core::mem::take(&mut data.scratch_nv);
-    zero.fill(0.0);
-    crate::forward_acceleration(model, data, q, v, &zero);
-    data.scratch_nv = zero;
+/// `Jdot_com v` (and the CoM and its velocity) from the current body
+/// velocities and drift accelerations. Requires [`crate::forward_acceleration`]
+/// with `a = 0`. Writes `data.com`, `data.com_velocity`, `data.com_drift`.
+pub fn com_drift_from_kinematics(model: &Model, data: &mut Data) -> Vec3 {
     let mut acc = Vec3::ZERO;
     let mut h = Vec3::ZERO;
     let mut p = Vec3::ZERO;
@@ -537,25 +648,4 @@ pub fn com_drift(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Vec3 {
     data.com_velocity = p.scale(1.0 / m);
     data.com_drift = acc.scale(1.0 / m);
     data.com_drift
-}
-
-/// Kinetic energy `1/2 v^T A v`. Requires [`crate::forward_velocity`].
-pub fn kinetic_energy(model: &Model, data: &Data) -> f64 {
-    model
-        .bodies
-        .iter()
-        .zip(&data.velocity)
-        .map(|(b, v)| 0.5 * v.dot_force(&b.inertia.mul_motion(v)))
-        .sum()
-}
-
-/// Potential energy `-sum m g . c` (zero at the world origin).
-/// Requires [`forward_kinematics`].
-pub fn potential_energy(model: &Model, data: &Data) -> f64 {
-    model
-        .bodies
-        .iter()
-        .zip(&data.world_from_body)
-        .map(|(b, o)| -b.inertia.mass * model.gravity.dot(&o.act_point(&b.inertia.com())))
-        .sum()
 }

@@ -296,3 +296,48 @@ pub fn frame_jacobian(model: &Model, data: &Data, f: FrameId, reference: Referen
         }
     }
 }
+
+/// One row of a point Jacobian: `direction^T J_p` where `J_p` is the
+/// (world-aligned) linear Jacobian of the point `point_world` rigidly attached
+/// to `body`. Used for distance constraints: with `direction` the unit
+/// normal, this row maps `v` to the rate of change of the distance.
+///
+/// Requires [`compute_joint_jacobians`]; `out` (nv) is overwritten.
+pub fn point_jacobian_row(
+    model: &Model,
+    data: &Data,
+    body: crate::BodyId,
+    point_world: &Vec3,
+    direction: &Vec3,
+    out: &mut [f64],
+) {
+    assert_eq!(out.len(), model.nv, "row has the wrong size");
+    out.fill(0.0);
+    let pxn = point_world.cross(direction);
+    let mut b = Some(body);
+    while let Some(bb) = b {
+        let k0 = model.body_axis[bb.0];
+        for k in k0..k0 + model.bodies[bb.0].kind.nv() {
+            let s = &data.axes_world[k];
+            // n . (S_lin + S_ang x p) = n . S_lin + S_ang . (p x n)
+            out[model.axis_dof[k]] += model.axis_scale[k] * (direction.dot(&s.linear) + s.angular.dot(&pxn));
+        }
+        b = model.bodies[bb.0].parent;
+    }
+}
+
+/// Classical (world-frame) acceleration of a point given in `body`'s frame:
+/// with `a = 0` in [`forward_acceleration`], the drift `Jdot_p v` of that point.
+pub fn point_classical_acceleration(data: &Data, body: crate::BodyId, point_in_body: &Vec3) -> Vec3 {
+    let v = &data.velocity[body.0];
+    let a = &data.acceleration[body.0];
+    let vp = v.linear + v.angular.cross(point_in_body);
+    let ap = a.linear + a.angular.cross(point_in_body) + v.angular.cross(&vp);
+    data.world_from_body[body.0].rotation.mul_vec(&ap)
+}
+
+/// World velocity of a point given in `body`'s frame. Requires [`forward_velocity`].
+pub fn point_velocity(data: &Data, body: crate::BodyId, point_in_body: &Vec3) -> Vec3 {
+    let v = &data.velocity[body.0];
+    data.world_from_body[body.0].rotation.mul_vec(&(v.linear + v.angular.cross(point_in_body)))
+}

@@ -25,6 +25,8 @@
 //! | [`compute_joint_jacobians`], [`frame_jacobian`] | world motion axes; a frame's 6 x nv Jacobian |
 //! | [`frame_velocity`], [`frame_classical_acceleration`] | frame twist; `Jdot v` |
 //! | [`crba`], [`cholesky_decompose`], [`cholesky_solve`], [`mass_matrix_inverse`] | `A`, its tree-sparse `L^T D L` factor, `A^-1 b`, `A^-1` |
+//! | [`cholesky_rt_solve`], [`cholesky_r_solve`], [`cholesky_r_mul`], [`cholesky_rt_mul`] | products with the square-root factor `R = D^{1/2} L`, `A = R^T R` |
+//! | [`point_jacobian_row`], [`point_classical_acceleration`], [`point_velocity`] | distance-constraint rows for points on bodies |
 //! | [`rnea`], [`nonlinear_effects`], [`gravity_torques`] | `tau`, `b + g`, `g` |
 //! | [`aba`], [`forward_dynamics_cholesky`] | `qdd` |
 //! | [`center_of_mass`], [`com_jacobian`], [`com_drift`] | CoM, `J_com`, `Jdot_com v` |
@@ -44,6 +46,7 @@
 //!   validate untrusted input at the boundary.
 #![warn(missing_docs)]
 
+pub mod collision;
 mod configuration;
 mod data;
 mod dynamics;
@@ -53,18 +56,20 @@ mod model;
 pub mod spatial;
 mod urdf;
 
+pub use collision::{Capsule, CollisionBox, CollisionError, RobotCollision, Sole};
 pub use configuration::{difference, integrate, normalize, random_configuration, SplitMix64};
 pub use data::Data;
 pub use dynamics::{
-    aba, center_of_mass, cholesky_decompose, cholesky_solve, cholesky_solve_columns, com_drift, com_jacobian,
-    crba, forward_dynamics, forward_dynamics_cholesky, gravity_torques, kinetic_energy, mass_matrix_inverse,
+    aba, center_of_mass, cholesky_decompose, cholesky_r_mul, cholesky_r_solve, cholesky_rt_mul, cholesky_rt_solve,
+    cholesky_solve, cholesky_solve_columns, com_drift, com_drift_from_kinematics, com_jacobian,
+    com_jacobian_from_kinematics, crba, forward_dynamics, forward_dynamics_cholesky, gravity_torques, kinetic_energy, mass_matrix_inverse,
     nonlinear_effects, potential_energy, rnea,
 };
 pub use error::ModelError;
 pub use kinematics::{
     compute_joint_jacobians, forward_acceleration, forward_kinematics, forward_velocity, frame_acceleration,
     frame_classical_acceleration, frame_jacobian, frame_velocity, frames_forward_kinematics,
-    update_frame_placements, Reference,
+    point_classical_acceleration, point_jacobian_row, point_velocity, update_frame_placements, Reference,
 };
 pub use model::{Body, BodyId, Frame, FrameId, JointKind, JointLimits, Mimic, Model};
 pub use urdf::ModelBuilder;

@@ -1,0 +1,2046 @@
+//! The prioritized whole-body controller: levels of primitives, projections,
+//! feasibility, torques.
+//!
+//! # How the cycle computes (see the crate docs for the notation)
+//!
+//! With the tree-sparse factor `A = R^T R` (`R = D^{1/2} L`), every Jacobian
+//! row `j` is whitened, `ĵ = R^-T j^T`, so that `J A^-1 J^T = Ĵ Ĵ^T` and the
+//! dynamically consistent projections of the paper become orthogonal
+//! projections in whitened coordinates. The unknown is the whitened
+//! acceleration `u = R qdd`; a task's acceleration is `xdd = Ĵ u + Jdot v`.
+//! Levels are solved in order: level `k`'s rows are projected onto the
+//! complement of every higher level (`Ĵ_{k|prev} = Ĵ_k P_prev`, Eq. 4, 5, 25),
+//! their Gram matrix is the prioritized inverse inertia
+//! `Lambda*_{k|prev}^-1 = Ĵ_{k|prev} Ĵ_{k|prev}^T` (Eq. 7), whose eigenvalues are
+//! the feasibility monitor, and the level adds the minimum-norm correction
+//! that makes its rows reach `F*` in its feasible directions. Supports come
+//! first with `F* = 0` (contacts do not accelerate, Eq. 22). The torques then
+//! follow by inverse dynamics of `qdd = R^-1 u`:
+//! `A qdd + b + g = R^T u + b + g = U^T Gamma + J_s^T f_s`, whose six base
+//! rows fix the support forces' resultant and whose actuated rows give
+//! `Gamma` (Eq. 21). Among the support-force distributions that realise the
+//! same motion (internal forces between feet), the one of least torque norm
+//! is chosen. This equals the paper's `Gamma = sum J*^T (Lambda* F* + mu* + p*)`
+//! up to those internal forces, with `mu*` and `p*` compensated exactly.
+
+use std::sync::Arc;
+
+use strata_model::spatial::{Mat3, Vec3};
+use strata_model::{
+    cholesky_decompose, cholesky_r_mul, cholesky_r_solve, cholesky_rt_mul, cholesky_rt_solve,
+    com_drift_from_kinematics, com_jacobian_from_kinematics, crba, forward_acceleration, frame_classical_acceleration,
+    frame_jacobian, nonlinear_effects, point_classical_acceleration, point_jacobian_row, update_frame_placements,
+    BodyId, Data, FrameId, JointKind, Model, Reference, RobotCollision,
+};
+
+use crate::eigen::{symmetric_eigen, MAX_DIM};
+use crate::error::{ControlError, CycleError};
+use crate::geometry::{capsule_shape, segment_segment, Shape};
+use crate::spec::{Category, Gains, Goal, HierarchySpec, Law, Options, PrimitiveKind};
+
+/// Most world obstacles the controller tracks at once.
+pub const MAX_OBSTACLES: usize = 8;
+/// Most rows of one level (the eigen-solver's limit).
+pub const MAX_LEVEL_ROWS: usize = MAX_DIM;
+
+/// Blend state of a primitive or a constraint row.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Blend {
+    target: bool,
+    alpha: f64,
+}
+
+impl Blend {
+    fn new(on: bool) -> Self {
+        Blend { target: on, alpha: if on { 1.0 } else { 0.0 } }
+    }
+    fn step(&mut self, dt: f64, blend_time: f64) {
+        let rate = if blend_time > 0.0 { dt / blend_time } else { 1.0 };
+        if self.target {
+            self.alpha = (self.alpha + rate).min(1.0);
+        } else {
+            self.alpha = (self.alpha - rate).max(0.0);
+        }
+    }
+    /// Smoothstep of the linear ramp: continuous slope at both ends.
+    fn weight(&self) -> f64 {
+        let a = self.alpha;
+        a * a * (3.0 - 2.0 * a)
+    }
+    fn live(&self) -> bool {
+        self.alpha > 0.0 || self.target
+    }
+}
+
+/// One distance-type constraint row (a joint-limit side, an obstacle pair,
+/// a self-collision pair).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct ConstraintRow {
+    blend: Blend,
+    distance: f64,
+    /// Positive when the lower levels would move away from the limit.
+    pressure: f64,
+    /// Row of this cycle's level, when live.
+    row: Option<usize>,
+}
+
+impl ConstraintRow {
+    fn new() -> Self {
+        ConstraintRow { blend: Blend::new(false), distance: f64::INFINITY, pressure: 0.0, row: None }
+    }
+}
+
+#[derive(Clone, Debug)]
+struct LimitRow {
+    dof: usize,
+    /// +1: the lower limit (distance `q - lower`); -1: the upper limit (`upper - q`).
+    side: f64,
+    limit: f64,
+    state: ConstraintRow,
+}
+
+#[derive(Clone, Debug)]
+struct CapsuleRef {
+    body: BodyId,
+    a: Vec3,
+    b: Vec3,
+    radius: f64,
+}
+
+#[derive(Clone, Debug)]
+enum Resolved {
+    /// Position / orientation / pose of a frame point. `sel[..n]` lists the
+    /// controlled rows (0-2 linear, 3-5 angular).
+    Frame { frame: FrameId, body: BodyId, offset: Vec3, sel: [usize; 6], n: usize },
+    Com { sel: [usize; 6], n: usize },
+    JointPosture { dofs: Vec<usize> },
+    EffortPosture { dofs: Vec<usize> },
+    Symmetry { pairs: Vec<(usize, usize, f64)> },
+    JointLimits { rows: Vec<LimitRow> },
+    Obstacles { capsules: Vec<usize>, rows: Vec<ConstraintRow> },
+    SelfCollision { pairs: Vec<(usize, usize)>, rows: Vec<ConstraintRow> },
+    Foot { frame: FrameId, body: BodyId, offset: Vec3, sole_from_body: Mat3, half: [f64; 2], friction: f64 },
+    Point { frame: FrameId, body: BodyId, offset: Vec3, friction: f64 },
+}
+
+/// What a primitive reports after each cycle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PrimitiveState {
+    /// Operating coordinates of the controlled rows (task rows; posture:
+    /// empty; constraints: the smallest distance in `x[0]`).
+    pub x: [f64; 6],
+    /// Their velocities `J v`.
+    pub xdot: [f64; 6],
+    /// Number of rows this cycle.
+    pub rows: usize,
+    /// The task-space force it commands, `Lambda* (F* - ...)` (N, N m).
+    pub force: [f64; 6],
+    /// Constraints: whether any row is active; others: whether enabled.
+    pub active: bool,
+    /// Whether the primitive is feasible (with hysteresis).
+    pub feasible: bool,
+    /// Feasibility margin: smallest eigenvalue of the prioritized inverse
+    /// inertia over the largest diagonal entry of the unprioritized one
+    /// (1 for an unconstrained, well-conditioned task; 0 when singular). For
+    /// supports: the smallest normalised slack of unilaterality, friction and
+    /// centre of pressure.
+    pub margin: f64,
+    /// Number of directions discarded as infeasible.
+    pub discarded: usize,
+    /// Blend weight in [0, 1].
+    pub activation: f64,
+    /// Supports: contact wrench at the contact point (world axes, N and N m).
+    pub wrench: [f64; 6],
+    /// Task error norm (m, rad, or joint-space rad for postures).
+    pub error: f64,
+    /// The desired task acceleration `F*` of each row from the control law.
+    pub fstar: [f64; 6],
+}
+
+impl PrimitiveState {
+    fn new() -> Self {
+        PrimitiveState {
+            x: [0.0; 6],
+            xdot: [0.0; 6],
+            rows: 0,
+            force: [0.0; 6],
+            active: false,
+            feasible: true,
+            margin: 1.0,
+            discarded: 0,
+            activation: 0.0,
+            wrench: [0.0; 6],
+            error: 0.0,
+            fstar: [0.0; 6],
+        }
+    }
+}
+
+/// A control primitive inside a built hierarchy.
+#[derive(Clone, Debug)]
+pub struct Primitive {
+    /// Name.
+    pub name: String,
+    /// What it controls, as specified.
+    pub kind: PrimitiveKind,
+    /// Its level index.
+    pub level: usize,
+    /// Control law.
+    pub law: Law,
+    /// Current gains.
+    pub gains: Gains,
+    /// Last cycle's readouts.
+    pub state: PrimitiveState,
+    resolved: Resolved,
+    blend: Blend,
+    goal_position: Vec3,
+    goal_orientation: Mat3,
+    goal_velocity: [f64; 6],
+    goal_acceleration: [f64; 6],
+    goal_force: [f64; 6],
+    measured_force: [f64; 6],
+    goal_posture: Vec<f64>,
+    has_goal_position: bool,
+    has_goal_orientation: bool,
+    has_goal_posture: bool,
+    row_start: usize,
+    row_count: usize,
+}
+
+impl Primitive {
+    /// The desired position (frame point or CoM).
+    pub fn goal_position(&self) -> [f64; 3] {
+        self.goal_position.0
+    }
+    /// The desired orientation as a quaternion `[x, y, z, w]`.
+    pub fn goal_orientation(&self) -> [f64; 4] {
+        self.goal_orientation.to_quaternion()
+    }
+    /// The posture's optimal joint values.
+    pub fn goal_posture(&self) -> &[f64] {
+        &self.goal_posture
+    }
+    /// Whether the primitive is enabled (its blend target).
+    pub fn enabled(&self) -> bool {
+        self.blend.target
+    }
+    /// Number of rows it can have at most.
+    fn max_rows(&self) -> usize {
+        match &self.resolved {
+            Resolved::Frame { n, .. } | Resolved::Com { n, .. } => *n,
+            Resolved::JointLimits { rows } => rows.len(),
+            Resolved::Obstacles { rows, .. } | Resolved::SelfCollision { rows, .. } => rows.len(),
+            Resolved::Foot { .. } => 6,
+            Resolved::Point { .. } => 3,
+            _ => 0,
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+struct Level {
+    name: String,
+    category: Category,
+    primitives: Vec<usize>,
+    max_rows: usize,
+}
+
+/// The result of a cycle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CycleOutput {
+    /// Actuated joint torques `Gamma` (n_actuated), in model DoF order after the base.
+    pub torque: Vec<f64>,
+    /// Whether any torque hit its effort limit.
+    pub saturated: bool,
+    /// Joint accelerations the hierarchy commands (nv).
+    pub qdd: Vec<f64>,
+    /// Generalized force `A qdd + b + g` (nv).
+    pub generalized_force: Vec<f64>,
+    /// Implied support reaction forces, stacked per support row.
+    pub support_forces: Vec<f64>,
+    /// Whether a floating robot had no active support this cycle.
+    pub unsupported: bool,
+}
+
+/// A feasibility flip of one primitive, reported by [`Controller::update`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FeasibilityFlip {
+    /// Primitive index.
+    pub primitive: usize,
+    /// New flag.
+    pub feasible: bool,
+    /// Margin at the flip.
+    pub margin: f64,
+}
+
+/// A constraint activation change.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ActivationChange {
+    /// Primitive index.
+    pub primitive: usize,
+    /// New state.
+    pub active: bool,
+}
+
+/// Events of the last cycle (preallocated, cleared each cycle).
+#[derive(Clone, Debug, Default)]
+pub struct CycleEvents {
+    /// Feasibility flips.
+    pub feasibility: Vec<FeasibilityFlip>,
+    /// Constraint activations and releases.
+    pub activations: Vec<ActivationChange>,
+}
+
+/// Preallocated per-cycle buffers.
+#[derive(Clone, Debug)]
+struct Workspace {
+    /// Raw Jacobian rows of the current level (row-major, rows x nv).
+    jac: Vec<f64>,
+    /// Whitened rows `R^-T j^T` of the current level.
+    white: Vec<f64>,
+    /// Projected whitened rows.
+    proj: Vec<f64>,
+    /// Jdot v per row.
+    drift: Vec<f64>,
+    /// F* per row.
+    fstar: Vec<f64>,
+    /// Row weights (blend).
+    weight: Vec<f64>,
+    /// Orthonormal basis of the higher levels' whitened directions (rows).
+    basis: Vec<f64>,
+    basis_rank: usize,
+    /// Gram matrices and eigen scratch.
+    gram: Vec<f64>,
+    gram0_diag: Vec<f64>,
+    eig_a: Vec<f64>,
+    eig_vals: Vec<f64>,
+    eig_vecs: Vec<f64>,
+    /// Whitened acceleration and scratch.
+    u: Vec<f64>,
+    tmp: Vec<f64>,
+    tmp2: Vec<f64>,
+    rhs: Vec<f64>,
+    coef: Vec<f64>,
+    scaled: Vec<f64>,
+    /// 6 x nv scratch for frame Jacobians (row-major).
+    frame_j: Vec<f64>,
+    /// Lower-level residual bookkeeping for constraint release.
+    lower_white: Vec<f64>,
+    lower_resid: Vec<f64>,
+    lower_rows: usize,
+    posture_white: Vec<f64>,
+    /// Normalised projected whitened directions of live constraint rows.
+    dirs: Vec<f64>,
+    dir_base: usize,
+    /// Support rows: raw Jacobians (row-major) and metadata.
+    support_jac: Vec<f64>,
+    support_rows: usize,
+    support_weight: Vec<f64>,
+    /// Support force solve scratch.
+    h: Vec<f64>,
+    kb: Vec<f64>,
+    lambda: Vec<f64>,
+    subtree_mass: Vec<f64>,
+    subtree_moment: Vec<Vec3>,
+    grad: Vec<f64>,
+}
+
+/// The prioritized whole-body controller for one robot.
+///
+/// Build it once from a [`HierarchySpec`] (validation and every allocation
+/// happen here); then call [`Controller::update`] every cycle. Goals and
+/// gains change between cycles through [`Controller::set_goal`] and
+/// [`Controller::set_gains`] without rebuilding.
+#[derive(Clone, Debug)]
+pub struct Controller {
+    model: Arc<Model>,
+    data: Data,
+    options: Options,
+    levels: Vec<Level>,
+    primitives: Vec<Primitive>,
+    capsules: Vec<CapsuleRef>,
+    obstacles: Vec<Shape>,
+    obstacle_velocity: Vec<Vec3>,
+    ws: Workspace,
+    output: CycleOutput,
+    events: CycleEvents,
+    actuated: Vec<usize>,
+    effort: Vec<f64>,
+    first_cycle: bool,
+    q: Vec<f64>,
+    v: Vec<f64>,
+}
+
+fn normalize_rows(axes: &[bool]) -> ([usize; 6], usize) {
+    let mut sel = [0usize; 6];
+    let mut n = 0;
+    for (i, &on) in axes.iter().enumerate() {
+        if on {
+            sel[n] = i;
+            n += 1;
+        }
+    }
+    (sel, n)
+}
+
+fn finite(x: &[f64]) -> bool {
+    x.iter().all(|v| v.is_finite())
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Validates gains for a primitive.
+fn check_gains(name: &str, law: &Law, g: &Gains) -> Result<(), ControlError> {
+    let bad = |field: &'static str, reason: &str| ControlError::OutOfRange {
+        primitive: name.to_string(),
+        field,
+        reason: reason.to_string(),
+    };
+    let nf = |field| ControlError::NonFinite { primitive: name.to_string(), field };
+    if !finite(&g.stiffness) {
+        return Err(nf("stiffness"));
+    }
+    if !finite(&g.damping) {
+        return Err(nf("damping"));
+    }
+    if !finite(&g.inertia) {
+        return Err(nf("inertia"));
+    }
+    for (field, x) in [
+        ("max_velocity", g.max_velocity),
+        ("max_angular_velocity", g.max_angular_velocity),
+        ("max_force", g.max_force),
+        ("force_gain", g.force_gain),
+        ("safety_distance", g.safety_distance),
+        ("activation_distance", g.activation_distance),
+        ("hysteresis", g.hysteresis),
+    ] {
+        if x.is_nan() || (x.is_infinite() && !matches!(field, "max_velocity" | "max_angular_velocity" | "max_force")) {
+            return Err(nf(field));
+        }
+    }
+    if g.stiffness.iter().any(|x| *x < 0.0) {
+        return Err(bad("stiffness", "must be >= 0"));
+    }
+    if g.damping.iter().any(|x| *x < 0.0) {
+        return Err(bad("damping", "must be >= 0"));
+    }
+    if matches!(law, Law::Impedance) && g.inertia.iter().any(|x| *x <= 0.0) {
+        return Err(bad("inertia", "must be > 0 for impedance control"));
+    }
+    if g.max_velocity <= 0.0 || g.max_angular_velocity <= 0.0 {
+        return Err(bad("max_velocity", "must be > 0"));
+    }
+    if g.max_force <= 0.0 {
+        return Err(bad("max_force", "must be > 0"));
+    }
+    if g.force_gain < 0.0 {
+        return Err(bad("force_gain", "must be >= 0"));
+    }
+    if g.safety_distance < 0.0 {
+        return Err(bad("safety_distance", "must be >= 0"));
+    }
+    if g.activation_distance <= g.safety_distance {
+        return Err(bad("activation_distance", "must be greater than safety_distance"));
+    }
+    if g.hysteresis < 0.0 {
+        return Err(bad("hysteresis", "must be >= 0"));
+    }
+    Ok(())
+}
+
+impl Controller {
+    /// Builds and validates a hierarchy for `model`. `collision` is needed by
+    /// obstacle, self-collision and foot primitives.
+    pub fn new(
+        model: Arc<Model>,
+        collision: Option<&RobotCollision>,
+        spec: &HierarchySpec,
+    ) -> Result<Controller, ControlError> {
+        let nv = model.nv;
+        let floating = model.is_floating();
+        let actuated: Vec<usize> = if floating { (6..nv).collect() } else { (0..nv).collect() };
+        let limits = model.dof_limits();
+        let effort: Vec<f64> = actuated.iter().map(|&d| limits[d].effort).collect();
+        let o = &spec.options;
+        for (field, x) in [
+            ("discard_threshold", o.discard_threshold),
+            ("feasibility_threshold", o.feasibility_threshold),
+            ("feasibility_hysteresis", o.feasibility_hysteresis),
+            ("blend_time", o.blend_time),
+        ] {
+            if !x.is_finite() || x < 0.0 {
+                return Err(ControlError::OutOfRange {
+                    primitive: "options".into(),
+                    field,
+                    reason: "must be finite and >= 0".into(),
+                });
+            }
+        }
+        if spec.levels.is_empty() {
+            return Err(ControlError::Invalid { reason: "the hierarchy has no levels".into() });
+        }
+        let mut capsules = Vec::new();
+        let mut capsule_names = Vec::new();
+        if let Some(c) = collision {
+            for cap in &c.capsules {
+                let f = model
+                    .frame_id(&cap.link)
+                    .ok_or_else(|| ControlError::UnknownFrame { primitive: cap.name.clone(), name: cap.link.clone() })?;
+                let fr = &model.frames[f.0];
+                let Some(body) = fr.body else { continue };
+                let x = fr.body_from_frame;
+                capsules.push(CapsuleRef {
+                    body,
+                    a: x.act_point(&Vec3(cap.a)),
+                    b: x.act_point(&Vec3(cap.b)),
+                    radius: cap.radius,
+                });
+                capsule_names.push(cap.name.clone());
+            }
+        }
+        let mut levels = Vec::new();
+        let mut primitives: Vec<Primitive> = Vec::new();
+        let mut previous: Option<Category> = None;
+        for (li, lspec) in spec.levels.iter().enumerate() {
+            if let Some(p) = previous {
+                if lspec.category < p {
+                    return Err(ControlError::LevelOrder {
+                        level: lspec.name.clone(),
+                        category: lspec.category.name(),
+                        previous: p.name(),
+                    });
+                }
+            }
+            previous = Some(lspec.category);
+            if lspec.primitives.is_empty() {
+                return Err(ControlError::Invalid { reason: format!("level '{}' has no primitives", lspec.name) });
+            }
+            let mut level = Level { name: lspec.name.clone(), category: lspec.category, primitives: Vec::new(), max_rows: 0 };
+            for ps in &lspec.primitives {
+                if primitives.iter().any(|p| p.name == ps.name) {
+                    return Err(ControlError::DuplicateName { name: ps.name.clone() });
+                }
+                let cat = ps.kind.category();
+                let fits = cat == lspec.category || (cat == Category::Task && lspec.category == Category::Balance);
+                if !fits {
+                    return Err(ControlError::WrongCategory {
+                        primitive: ps.name.clone(),
+                        kind: cat.name(),
+                        level: lspec.category.name(),
+                    });
+                }
+                check_gains(&ps.name, &ps.law, &ps.gains)?;
+                let resolved = resolve(&model, collision, &capsule_names, &capsules, &actuated, &limits, ps)?;
+                let mut prim = Primitive {
+                    name: ps.name.clone(),
+                    kind: ps.kind.clone(),
+                    level: li,
+                    law: ps.law,
+                    gains: ps.gains,
+                    state: PrimitiveState::new(),
+                    resolved,
+                    blend: Blend::new(ps.enabled),
+                    goal_position: Vec3::ZERO,
+                    goal_orientation: Mat3::IDENTITY,
+                    goal_velocity: [0.0; 6],
+                    goal_acceleration: [0.0; 6],
+                    goal_force: [0.0; 6],
+                    measured_force: [0.0; 6],
+                    goal_posture: Vec::new(),
+                    has_goal_position: false,
+                    has_goal_orientation: false,
+                    has_goal_posture: false,
+                    row_start: 0,
+                    row_count: 0,
+                };
+                let n_posture = match &prim.resolved {
+                    Resolved::JointPosture { dofs } => dofs.len(),
+                    _ => 0,
+                };
+                prim.goal_posture = vec![0.0; n_posture];
+                apply_goal(&model, &mut prim, &ps.goal)?;
+                level.max_rows += prim.max_rows();
+                level.primitives.push(primitives.len());
+                primitives.push(prim);
+            }
+            // Constraint levels activate only a few rows at once; cap them.
+            let cap = if lspec.category == Category::Support { 6 * 4 } else { MAX_LEVEL_ROWS };
+            if lspec.category != Category::Constraint && lspec.category != Category::Posture && level.max_rows > cap {
+                return Err(ControlError::Invalid {
+                    reason: format!("level '{}' has {} rows, more than {}", lspec.name, level.max_rows, cap),
+                });
+            }
+            level.max_rows = level.max_rows.min(cap);
+            levels.push(level);
+        }
+        let max_rows = levels.iter().map(|l| l.max_rows).max().unwrap_or(0).max(6);
+        let total_rank: usize = levels.iter().map(|l| l.max_rows).sum::<usize>().min(nv);
+        let lower_cap: usize = levels.iter().map(|l| l.max_rows).sum();
+        let nb = model.n_bodies();
+        let constraint_rows: usize =
+            levels.iter().filter(|l| l.category == Category::Constraint).map(|l| l.max_rows).sum();
+        let support_rows: usize =
+            levels.iter().filter(|l| l.category == Category::Support).map(|l| l.max_rows).sum::<usize>().max(1);
+        let ws = Workspace {
+            jac: vec![0.0; max_rows * nv],
+            white: vec![0.0; max_rows * nv],
+            proj: vec![0.0; max_rows * nv],
+            drift: vec![0.0; max_rows],
+            fstar: vec![0.0; max_rows],
+            weight: vec![0.0; max_rows],
+            basis: vec![0.0; total_rank.max(1) * nv],
+            basis_rank: 0,
+            gram: vec![0.0; max_rows * max_rows],
+            gram0_diag: vec![0.0; max_rows],
+            eig_a: vec![0.0; MAX_DIM * MAX_DIM],
+            eig_vals: vec![0.0; MAX_DIM],
+            eig_vecs: vec![0.0; MAX_DIM * MAX_DIM],
+            u: vec![0.0; nv],
+            tmp: vec![0.0; nv],
+            tmp2: vec![0.0; nv],
+            rhs: vec![0.0; max_rows],
+            coef: vec![0.0; max_rows],
+            scaled: vec![0.0; max_rows],
+            frame_j: vec![0.0; 6 * nv],
+            lower_white: vec![0.0; lower_cap.max(1) * nv],
+            lower_resid: vec![0.0; lower_cap.max(1)],
+            lower_rows: 0,
+            posture_white: vec![0.0; nv],
+            dirs: vec![0.0; constraint_rows.max(1) * nv],
+            dir_base: 0,
+            support_jac: vec![0.0; support_rows * nv],
+            support_rows: 0,
+            support_weight: vec![0.0; support_rows],
+            h: vec![0.0; (support_rows + 6) * (support_rows + 6)],
+            kb: vec![0.0; (support_rows + 6) * (support_rows + 6)],
+            lambda: vec![0.0; support_rows + 6],
+            subtree_mass: vec![0.0; nb],
+            subtree_moment: vec![Vec3::ZERO; nb],
+            grad: vec![0.0; nv],
+        };
+        let na = actuated.len();
+        Ok(Controller {
+            data: Data::new(&model),
+            options: spec.options,
+            levels,
+            primitives,
+            capsules,
+            obstacles: Vec::with_capacity(MAX_OBSTACLES),
+            obstacle_velocity: Vec::with_capacity(MAX_OBSTACLES),
+            ws,
+            output: CycleOutput {
+                torque: vec![0.0; na],
+                saturated: false,
+                qdd: vec![0.0; nv],
+                generalized_force: vec![0.0; nv],
+                support_forces: vec![0.0; support_rows],
+                unsupported: false,
+            },
+            events: CycleEvents {
+                feasibility: Vec::with_capacity(64),
+                activations: Vec::with_capacity(64),
+            },
+            actuated,
+            effort,
+            first_cycle: true,
+            q: vec![0.0; model.nq],
+            v: vec![0.0; nv],
+            model,
+        })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+    /// Every primitive, in level order.
+    pub fn primitives(&self) -> &[Primitive] {
+        &self.primitives
+    }
+    /// A primitive's index by name.
+    pub fn primitive_index(&self, name: &str) -> Option<usize> {
+        self.primitives.iter().position(|p| p.name == name)
+    }
+    /// A primitive by name.
+    pub fn primitive(&self, name: &str) -> Option<&Primitive> {
+        self.primitives.iter().find(|p| p.name == name)
+    }
+    /// Names and categories of the levels, highest priority first.
+    pub fn levels(&self) -> impl Iterator<Item = (&str, Category)> {
+        self.levels.iter().map(|l| (l.name.as_str(), l.category))
+    }
+    /// The kinematics and dynamics workspace of the last cycle.
+    pub fn data(&self) -> &Data {
+        &self.data
+    }
+    /// Last cycle's output.
+    pub fn output(&self) -> &CycleOutput {
+        &self.output
+    }
+    /// Last cycle's events.
+    pub fn events(&self) -> &CycleEvents {
+        &self.events
+    }
+    /// Options.
+    pub fn options(&self) -> &Options {
+        &self.options
+    }
+
+    /// Writes a goal (validated; unknown fields for the kind are errors).
+    pub fn set_goal(&mut self, name: &str, goal: &Goal) -> Result<(), ControlError> {
+        let i = self.primitive_index(name).ok_or_else(|| ControlError::UnknownPrimitive { name: name.to_string() })?;
+        let model = self.model.clone();
+        apply_goal(&model, &mut self.primitives[i], goal)
+    }
+
+    /// Writes gains (validated).
+    pub fn set_gains(&mut self, name: &str, gains: &Gains) -> Result<(), ControlError> {
+        let i = self.primitive_index(name).ok_or_else(|| ControlError::UnknownPrimitive { name: name.to_string() })?;
+        let p = &mut self.primitives[i];
+        check_gains(&p.name, &p.law, gains)?;
+        p.gains = *gains;
+        Ok(())
+    }
+
+    /// Enables or disables a primitive; it blends in or out over the blend time.
+    pub fn set_enabled(&mut self, name: &str, enabled: bool) -> Result<(), ControlError> {
+        let i = self.primitive_index(name).ok_or_else(|| ControlError::UnknownPrimitive { name: name.to_string() })?;
+        self.primitives[i].blend.target = enabled;
+        Ok(())
+    }
+
+    /// Replaces the world obstacles (at most [`MAX_OBSTACLES`]); velocities
+    /// are optional (zero when absent).
+    pub fn set_obstacles(&mut self, obstacles: &[Shape], velocities: &[Vec3]) -> Result<(), ControlError> {
+        if obstacles.len() > MAX_OBSTACLES {
+            return Err(ControlError::OutOfRange {
+                primitive: "obstacles".into(),
+                field: "count",
+                reason: format!("at most {MAX_OBSTACLES} obstacles"),
+            });
+        }
+        if let Some(i) = obstacles.iter().position(|s| !s.is_valid()) {
+            return Err(ControlError::OutOfRange {
+                primitive: "obstacles".into(),
+                field: "shape",
+                reason: format!("obstacle {i} has a non-finite or negative size"),
+            });
+        }
+        if !velocities.is_empty() && velocities.len() != obstacles.len() {
+            return Err(ControlError::WrongSize {
+                primitive: "obstacles".into(),
+                field: "velocities",
+                got: velocities.len(),
+                expected: obstacles.len(),
+            });
+        }
+        self.obstacles.clear();
+        self.obstacles.extend_from_slice(obstacles);
+        self.obstacle_velocity.clear();
+        for i in 0..obstacles.len() {
+            self.obstacle_velocity.push(velocities.get(i).copied().unwrap_or(Vec3::ZERO));
+        }
+        Ok(())
+    }
+
+    /// The world obstacles.
+    pub fn obstacles(&self) -> &[Shape] {
+        &self.obstacles
+    }
+
+    /// Runs one control cycle at state `(q, v)` advancing blends by `dt`.
+    /// Allocation-free. On error the caller should hold safely.
+    pub fn update(&mut self, q: &[f64], v: &[f64], dt: f64) -> Result<&CycleOutput, CycleError> {
+        let model = self.model.clone();
+        let m = &*model;
+        let nv = m.nv;
+        if q.len() != m.nq || v.len() != nv {
+            return Err(CycleError::WrongStateSize);
+        }
+        if !finite(q) || !finite(v) || !dt.is_finite() {
+            return Err(CycleError::NonFiniteState);
+        }
+        self.q.copy_from_slice(q);
+        self.v.copy_from_slice(v);
+        self.events.feasibility.clear();
+        self.events.activations.clear();
+
+        // Model update: A and its factor, b + g, drift accelerations.
+        let d = &mut self.data;
+        crba(m, d, q);
+        update_frame_placements(m, d);
+        cholesky_decompose(m, d);
+        nonlinear_effects(m, d, q, v);
+        let zero = &mut self.ws.tmp;
+        zero.fill(0.0);
+        forward_acceleration(m, d, q, v, zero);
+        com_jacobian_from_kinematics(m, d);
+        com_drift_from_kinematics(m, d);
+
+        if self.first_cycle {
+            self.hold_current_goals();
+            self.first_cycle = false;
+        }
+        let blend_time = self.options.blend_time;
+        for p in &mut self.primitives {
+            p.blend.step(dt, blend_time);
+        }
+        self.update_constraint_activation(dt);
+
+        self.ws.u.fill(0.0);
+        self.ws.basis_rank = 0;
+        self.ws.support_rows = 0;
+        self.ws.lower_rows = 0;
+        self.ws.dir_base = 0;
+        self.ws.posture_white.fill(0.0);
+        let mut have_support = false;
+        for li in 0..self.levels.len() {
+            let category = self.levels[li].category;
+            if category == Category::Posture {
+                self.solve_postures(li);
+            } else {
+                let rows = self.fill_level_rows(li);
+                if rows > 0 {
+                    if category == Category::Support {
+                        have_support = true;
+                    }
+                    self.solve_level(li, rows);
+                }
+            }
+        }
+        self.update_constraint_pressure();
+        self.compute_torques(have_support)?;
+        Ok(&self.output)
+    }
+
+    /// Goals left unset hold the state of the first cycle.
+    fn hold_current_goals(&mut self) {
+        let d = &self.data;
+        for p in &mut self.primitives {
+            match &p.resolved {
+                Resolved::Frame { frame, offset, .. } => {
+                    let o = d.world_from_frame[frame.0];
+                    if !p.has_goal_position {
+                        p.goal_position = o.act_point(offset);
+                        p.has_goal_position = true;
+                    }
+                    if !p.has_goal_orientation {
+                        p.goal_orientation = o.rotation;
+                        p.has_goal_orientation = true;
+                    }
+                }
+                Resolved::Com { .. } => {
+                    if !p.has_goal_position {
+                        p.goal_position = d.com;
+                        p.has_goal_position = true;
+                    }
+                }
+                Resolved::JointPosture { dofs } => {
+                    if !p.has_goal_posture {
+                        for (k, &dof) in dofs.iter().enumerate() {
+                            p.goal_posture[k] = self.q[dof + 1 - usize::from(!self.model.is_floating())];
+                        }
+                        p.has_goal_posture = true;
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// Distances and activation of constraint rows.
+    fn update_constraint_activation(&mut self, dt: f64) {
+        let blend_time = self.options.blend_time;
+        let floating = self.model.is_floating();
+        for pi in 0..self.primitives.len() {
+            let gains = self.primitives[pi].gains;
+            let enabled = self.primitives[pi].blend.target;
+            let (zone, release) = (gains.activation_distance, gains.activation_distance * (1.0 + gains.hysteresis));
+            let was_active = self.primitives[pi].state.active;
+            let mut any_active = false;
+            let mut min_d = f64::INFINITY;
+            let q = &self.q;
+            match &mut self.primitives[pi].resolved {
+                Resolved::JointLimits { rows } => {
+                    for r in rows.iter_mut() {
+                        let qj = if floating { q[r.dof + 1] } else { q[r.dof] };
+                        let dist = r.side * (qj - r.limit);
+                        r.state.distance = dist;
+                        update_row_activation(&mut r.state, enabled, zone, release, gains.safety_distance, dt, blend_time);
+                        any_active |= r.state.blend.target;
+                        min_d = min_d.min(dist);
+                    }
+                }
+                Resolved::Obstacles { capsules, rows } => {
+                    for (ci, &c) in capsules.iter().enumerate() {
+                        let cap = &self.capsules[c];
+                        let o = self.data.world_from_body[cap.body.0];
+                        let (a, b) = (o.act_point(&cap.a), o.act_point(&cap.b));
+                        for oi in 0..MAX_OBSTACLES {
+                            let r = &mut rows[ci * MAX_OBSTACLES + oi];
+                            r.distance = match self.obstacles.get(oi) {
+                                Some(s) => capsule_shape(&a, &b, cap.radius, s).distance,
+                                None => f64::INFINITY,
+                            };
+                            update_row_activation(r, enabled, zone, release, gains.safety_distance, dt, blend_time);
+                            any_active |= r.blend.target;
+                            min_d = min_d.min(r.distance);
+                        }
+                    }
+                }
+                Resolved::SelfCollision { pairs, rows } => {
+                    for (k, &(c1, c2)) in pairs.iter().enumerate() {
+                        let (k1, k2) = (&self.capsules[c1], &self.capsules[c2]);
+                        let (o1, o2) = (self.data.world_from_body[k1.body.0], self.data.world_from_body[k2.body.0]);
+                        let (p, qq) = segment_segment(
+                            &o1.act_point(&k1.a),
+                            &o1.act_point(&k1.b),
+                            &o2.act_point(&k2.a),
+                            &o2.act_point(&k2.b),
+                        );
+                        let r = &mut rows[k];
+                        r.distance = (p - qq).norm() - k1.radius - k2.radius;
+                        update_row_activation(r, enabled, zone, release, gains.safety_distance, dt, blend_time);
+                        any_active |= r.blend.target;
+                        min_d = min_d.min(r.distance);
+                    }
+                }
+                _ => continue,
+            }
+            let p = &mut self.primitives[pi];
+            p.state.active = any_active;
+            p.state.x[0] = min_d;
+            if any_active != was_active && self.events.activations.len() < self.events.activations.capacity() {
+                self.events.activations.push(ActivationChange { primitive: pi, active: any_active });
+            }
+        }
+    }
+
+    /// Fills the raw Jacobian rows, drifts and desired accelerations of a
+    /// level (constraint and support rows only when live). Returns the row count.
+    fn fill_level_rows(&mut self, li: usize) -> usize {
+        let mut row = 0;
+        let level_cap = self.levels[li].max_rows;
+        for k in 0..self.levels[li].primitives.len() {
+            let pi = self.levels[li].primitives[k];
+            let start = row;
+            let alpha_p = self.primitives[pi].blend.weight();
+            if !self.primitives[pi].blend.live() {
+                self.primitives[pi].row_start = start;
+                self.primitives[pi].row_count = 0;
+                self.primitives[pi].state.rows = 0;
+                self.primitives[pi].state.activation = 0.0;
+                continue;
+            }
+            row = self.fill_primitive_rows(pi, row, level_cap, alpha_p);
+            let p = &mut self.primitives[pi];
+            p.row_start = start;
+            p.row_count = row - start;
+            p.state.rows = row - start;
+            p.state.activation = alpha_p;
+        }
+        row
+    }
+
+    fn fill_primitive_rows(&mut self, pi: usize, mut row: usize, cap: usize, alpha_p: f64) -> usize {
+        let m = &*self.model;
+        let nv = m.nv;
+        let d = &self.data;
+        let ws = &mut self.ws;
+        let v = &self.v;
+        let p = &mut self.primitives[pi];
+        let support_rows = match p.resolved {
+            Resolved::Foot { .. } => 6,
+            _ => 3,
+        };
+        match &mut p.resolved {
+            Resolved::Frame { frame, body, offset, sel, n } => {
+                let fj = faer::MatMut::from_row_major_slice_mut(&mut ws.frame_j, 6, nv);
+                frame_jacobian(m, d, *frame, Reference::LocalWorldAligned, fj);
+                let o = d.world_from_frame[frame.0];
+                shift_linear_rows(&mut ws.frame_j, nv, &o.rotation.mul_vec(offset));
+                let acc = frame_classical_acceleration(m, d, *frame, Reference::LocalWorldAligned);
+                let pd = point_classical_acceleration(d, *body, &(m.frames[frame.0].body_from_frame.act_point(offset)));
+                let drift6 = [pd.x(), pd.y(), pd.z(), acc.angular.x(), acc.angular.y(), acc.angular.z()];
+                let pos = o.act_point(offset);
+                let err_lin = p.goal_position - pos;
+                let err_ang = p.goal_orientation.mul_mat_tr(&o.rotation).log();
+                let err6 = [err_lin.x(), err_lin.y(), err_lin.z(), err_ang.x(), err_ang.y(), err_ang.z()];
+                let x6 = [pos.x(), pos.y(), pos.z(), 0.0, 0.0, 0.0];
+                let mut vel6 = [0.0; 6];
+                for (r, out) in vel6.iter_mut().enumerate() {
+                    *out = dot(&ws.frame_j[r * nv..(r + 1) * nv], v);
+                }
+                let fstar = task_law(p.law, &p.gains, &err6, &vel6, &p.goal_velocity, &p.goal_acceleration, &p.measured_force);
+                let mut err2 = 0.0;
+                for (i, &s) in sel[..*n].iter().enumerate() {
+                    ws.jac[(row + i) * nv..(row + i + 1) * nv].copy_from_slice(&ws.frame_j[s * nv..(s + 1) * nv]);
+                    ws.drift[row + i] = drift6[s];
+                    ws.fstar[row + i] = fstar[s];
+                    ws.weight[row + i] = alpha_p;
+                    p.state.fstar[i] = fstar[s];
+                    p.state.x[i] = x6[s];
+                    p.state.xdot[i] = vel6[s];
+                    err2 += err6[s] * err6[s];
+                }
+                p.state.error = err2.sqrt();
+                row += *n;
+            }
+            Resolved::Com { sel, n } => {
+                let com = d.com;
+                let err = p.goal_position - com;
+                let mut vel = [0.0; 6];
+                for (r, out) in vel.iter_mut().enumerate().take(3) {
+                    *out = (0..nv).map(|c| d.com_jacobian[3 * c + r] * v[c]).sum();
+                }
+                let err6 = [err.x(), err.y(), err.z(), 0.0, 0.0, 0.0];
+                let fstar = task_law(p.law, &p.gains, &err6, &vel, &p.goal_velocity, &p.goal_acceleration, &p.measured_force);
+                let mut err2 = 0.0;
+                for (i, &s) in sel[..*n].iter().enumerate() {
+                    let out = &mut ws.jac[(row + i) * nv..(row + i + 1) * nv];
+                    for (c, o) in out.iter_mut().enumerate() {
+                        *o = d.com_jacobian[3 * c + s];
+                    }
+                    ws.drift[row + i] = d.com_drift.0[s];
+                    ws.fstar[row + i] = fstar[s];
+                    ws.weight[row + i] = alpha_p;
+                    p.state.fstar[i] = fstar[s];
+                    p.state.x[i] = com.0[s];
+                    p.state.xdot[i] = vel[s];
+                    err2 += err6[s] * err6[s];
+                }
+                p.state.error = err2.sqrt();
+                row += *n;
+            }
+            Resolved::JointLimits { rows } => {
+                let g = p.gains;
+                for r in rows.iter_mut() {
+                    r.state.row = None;
+                    if !r.state.blend.live() || row >= cap {
+                        continue;
+                    }
+                    let out = &mut ws.jac[row * nv..(row + 1) * nv];
+                    out.fill(0.0);
+                    out[r.dof] = r.side;
+                    let rate = r.side * v[r.dof];
+                    ws.drift[row] = 0.0;
+                    ws.fstar[row] = constraint_law(&g, r.state.distance, rate, r.state.pressure);
+                    ws.weight[row] = alpha_p * r.state.blend.weight();
+                    r.state.row = Some(ws.dir_base + row);
+                    row += 1;
+                }
+            }
+            Resolved::Obstacles { capsules, rows } => {
+                let g = p.gains;
+                for (ci, &c) in capsules.iter().enumerate() {
+                    let capr = &self.capsules[c];
+                    let o = d.world_from_body[capr.body.0];
+                    let (a, b) = (o.act_point(&capr.a), o.act_point(&capr.b));
+                    for oi in 0..self.obstacles.len() {
+                        let r = &mut rows[ci * MAX_OBSTACLES + oi];
+                        r.row = None;
+                        if !r.blend.live() || row >= cap {
+                            continue;
+                        }
+                        let prox = capsule_shape(&a, &b, capr.radius, &self.obstacles[oi]);
+                        let out = &mut ws.jac[row * nv..(row + 1) * nv];
+                        point_jacobian_row(m, d, capr.body, &prox.point_robot, &prox.normal, out);
+                        let local = o.inv_act_point(&prox.point_robot);
+                        let rate = dot(out, v) - prox.normal.dot(&self.obstacle_velocity[oi]);
+                        ws.drift[row] = prox.normal.dot(&point_classical_acceleration(d, capr.body, &local));
+                        ws.fstar[row] = constraint_law(&g, prox.distance, rate, r.pressure);
+                        ws.weight[row] = alpha_p * r.blend.weight();
+                        r.row = Some(ws.dir_base + row);
+                        row += 1;
+                    }
+                }
+            }
+            Resolved::SelfCollision { pairs, rows } => {
+                let g = p.gains;
+                for (k, &(c1, c2)) in pairs.iter().enumerate() {
+                    let r = &mut rows[k];
+                    r.row = None;
+                    if !r.blend.live() || row >= cap {
+                        continue;
+                    }
+                    let (k1, k2) = (&self.capsules[c1], &self.capsules[c2]);
+                    let (o1, o2) = (d.world_from_body[k1.body.0], d.world_from_body[k2.body.0]);
+                    let (p1, p2) =
+                        segment_segment(&o1.act_point(&k1.a), &o1.act_point(&k1.b), &o2.act_point(&k2.a), &o2.act_point(&k2.b));
+                    let diff = p1 - p2;
+                    let len = diff.norm();
+                    let n = if len > 1e-12 { diff.scale(1.0 / len) } else { Vec3::new(0.0, 0.0, 1.0) };
+                    let (s1, s2) = (p1 - n.scale(k1.radius), p2 + n.scale(k2.radius));
+                    let out = &mut ws.jac[row * nv..(row + 1) * nv];
+                    point_jacobian_row(m, d, k1.body, &s1, &n, out);
+                    point_jacobian_row(m, d, k2.body, &s2, &n, &mut ws.tmp2);
+                    for (o, t) in out.iter_mut().zip(&ws.tmp2) {
+                        *o -= t;
+                    }
+                    let rate = dot(out, v);
+                    let a1 = point_classical_acceleration(d, k1.body, &o1.inv_act_point(&s1));
+                    let a2 = point_classical_acceleration(d, k2.body, &o2.inv_act_point(&s2));
+                    ws.drift[row] = n.dot(&(a1 - a2));
+                    ws.fstar[row] = constraint_law(&g, len - k1.radius - k2.radius, rate, r.pressure);
+                    ws.weight[row] = alpha_p * r.blend.weight();
+                    r.row = Some(ws.dir_base + row);
+                    row += 1;
+                }
+            }
+            Resolved::Foot { frame, body, offset, .. } | Resolved::Point { frame, body, offset, .. } => {
+                let n = support_rows;
+                let fj = faer::MatMut::from_row_major_slice_mut(&mut ws.frame_j, 6, nv);
+                frame_jacobian(m, d, *frame, Reference::LocalWorldAligned, fj);
+                let ob = d.world_from_body[body.0];
+                let pw = ob.act_point(offset);
+                let r_off = pw - d.world_from_frame[frame.0].translation;
+                shift_linear_rows(&mut ws.frame_j, nv, &r_off);
+                let lin_acc = point_classical_acceleration(d, *body, offset);
+                let ang_acc = ob.rotation.mul_vec(&d.acceleration[body.0].angular);
+                let drift6 = [lin_acc.x(), lin_acc.y(), lin_acc.z(), ang_acc.x(), ang_acc.y(), ang_acc.z()];
+                for i in 0..n {
+                    ws.jac[(row + i) * nv..(row + i + 1) * nv].copy_from_slice(&ws.frame_j[i * nv..(i + 1) * nv]);
+                    ws.drift[row + i] = drift6[i];
+                    ws.fstar[row + i] = 0.0;
+                    ws.weight[row + i] = alpha_p;
+                    p.state.xdot[i] = dot(&ws.frame_j[i * nv..(i + 1) * nv], v);
+                }
+                p.state.x[..3].copy_from_slice(&pw.0);
+                row += n;
+            }
+            _ => {}
+        }
+        row
+    }
+
+    /// Solves one level of `rows` rows (already filled).
+    fn solve_level(&mut self, li: usize, rows: usize) {
+        let m = &*self.model;
+        let nv = m.nv;
+        let d = &self.data;
+        let ws = &mut self.ws;
+        let is_support = self.levels[li].category == Category::Support;
+        // Whiten and project.
+        for r in 0..rows {
+            let w = &mut ws.white[r * nv..(r + 1) * nv];
+            w.copy_from_slice(&ws.jac[r * nv..(r + 1) * nv]);
+            cholesky_rt_solve(m, d, w);
+            ws.gram0_diag[r] = dot(w, w);
+            let p = &mut ws.proj[r * nv..(r + 1) * nv];
+            p.copy_from_slice(w);
+            for b in 0..ws.basis_rank {
+                let q = &ws.basis[b * nv..(b + 1) * nv];
+                let c = dot(q, p);
+                for (x, y) in p.iter_mut().zip(q) {
+                    *x -= c * y;
+                }
+            }
+            // Residual: F* - Jdot v - J qdd_so_far (= ĵ . u).
+            ws.rhs[r] = ws.fstar[r] - ws.drift[r] - dot(w, &ws.u);
+        }
+        if is_support {
+            let n0 = ws.support_rows;
+            ws.support_jac[n0 * nv..(n0 + rows) * nv].copy_from_slice(&ws.jac[..rows * nv]);
+            ws.support_weight[n0..n0 + rows].copy_from_slice(&ws.weight[..rows]);
+            ws.support_rows += rows;
+        }
+        // Gram of the projected rows: the prioritized inverse inertia.
+        for i in 0..rows {
+            for j in i..rows {
+                let g = dot(&ws.proj[i * nv..(i + 1) * nv], &ws.proj[j * nv..(j + 1) * nv]);
+                ws.gram[i * rows + j] = g;
+                ws.gram[j * rows + i] = g;
+            }
+        }
+        // Rows are normalised by their unprioritized inverse inertia
+        // (s_i = diag(Ĵ Ĵ^T)^-1/2), so that eigenvalues are dimensionless:
+        // the fraction of a row's mobility that the higher levels leave it.
+        for i in 0..rows {
+            let g0 = ws.gram0_diag[i];
+            ws.gram0_diag[i] = if g0 > 1e-300 { 1.0 / g0.sqrt() } else { 0.0 };
+        }
+        // Per-primitive feasibility from its normalised diagonal block.
+        let level_prims = self.levels[li].primitives.len();
+        let opts = self.options;
+        for k in 0..level_prims {
+            let pi = self.levels[li].primitives[k];
+            let (start, count) = (self.primitives[pi].row_start, self.primitives[pi].row_count);
+            if count == 0 || is_support {
+                continue;
+            }
+            let n = count.min(MAX_DIM);
+            for i in 0..n {
+                for j in 0..n {
+                    let (si, sj) = (ws.gram0_diag[start + i], ws.gram0_diag[start + j]);
+                    ws.eig_a[i * n + j] = si * ws.gram[(start + i) * rows + start + j] * sj;
+                }
+            }
+            symmetric_eigen(n, &mut ws.eig_a, &mut ws.eig_vals, &mut ws.eig_vecs);
+            let margin = ws.eig_vals[0].max(0.0);
+            let discarded = ws.eig_vals[..n].iter().filter(|&&l| l < opts.discard_threshold).count();
+            let p = &mut self.primitives[pi];
+            p.state.margin = margin;
+            p.state.discarded = discarded;
+            let was = p.state.feasible;
+            let now = if was {
+                margin >= opts.feasibility_threshold
+            } else {
+                margin > opts.feasibility_threshold * (1.0 + opts.feasibility_hysteresis)
+            };
+            p.state.feasible = now;
+            if now != was && self.events.feasibility.len() < self.events.feasibility.capacity() {
+                self.events.feasibility.push(FeasibilityFlip { primitive: pi, feasible: now, margin });
+            }
+        }
+        // Weighted, damped level solve (exact when every weight is 1):
+        // omega_i = w_i s_i, Gn = Omega G Omega + diag(1 - w).
+        let n = rows.min(MAX_DIM);
+        for i in 0..n {
+            ws.coef[i] = ws.weight[i] * ws.gram0_diag[i];
+        }
+        for i in 0..n {
+            for j in 0..n {
+                let g = ws.coef[i] * ws.gram[i * rows + j] * ws.coef[j];
+                ws.eig_a[i * n + j] = g + if i == j { 1.0 - ws.weight[i] } else { 0.0 };
+            }
+        }
+        symmetric_eigen(n, &mut ws.eig_a, &mut ws.eig_vals, &mut ws.eig_vecs);
+        let tol = opts.discard_threshold;
+        // coef = Omega V diag(1/lambda) V^T Omega rhs over the kept directions.
+        for i in 0..n {
+            ws.scaled[i] = ws.coef[i] * ws.rhs[i];
+        }
+        for i in 0..n {
+            ws.rhs[i] = 0.0;
+        }
+        for k in 0..n {
+            let lam = ws.eig_vals[k];
+            if lam <= tol {
+                continue;
+            }
+            let mut s = 0.0;
+            for i in 0..n {
+                s += ws.eig_vecs[i * n + k] * ws.scaled[i];
+            }
+            s /= lam;
+            for i in 0..n {
+                ws.rhs[i] += ws.eig_vecs[i * n + k] * s;
+            }
+        }
+        for i in 0..n {
+            ws.rhs[i] *= ws.coef[i];
+        }
+        // Now rhs holds the level's row forces Lambda* r, coef the row scales.
+        core::mem::swap(&mut ws.rhs, &mut ws.coef);
+        // Commanded task forces Lambda* r per primitive (reporting) and the
+        // max-force limit.
+        for k in 0..level_prims {
+            let pi = self.levels[li].primitives[k];
+            let (start, count) = (self.primitives[pi].row_start, self.primitives[pi].row_count);
+            let p = &mut self.primitives[pi];
+            if count == 0 {
+                continue;
+            }
+            let mut norm2 = 0.0;
+            for i in 0..count.min(6) {
+                p.state.force[i] = ws.coef[start + i];
+                norm2 += ws.coef[start + i] * ws.coef[start + i];
+            }
+            let norm = norm2.sqrt();
+            if norm > p.gains.max_force && !is_support {
+                let s = p.gains.max_force / norm;
+                for i in start..start + count {
+                    ws.coef[i] *= s;
+                }
+                for f in p.state.force.iter_mut().take(count.min(6)) {
+                    *f *= s;
+                }
+            }
+        }
+        // u += P^T coef (projected rows), and extend the basis with the
+        // level's kept directions: q_k = W proj^T v_k / sqrt(lambda_k).
+        for i in 0..n {
+            let c = ws.coef[i];
+            if c != 0.0 {
+                let p = &ws.proj[i * nv..(i + 1) * nv];
+                for (x, y) in ws.u.iter_mut().zip(p) {
+                    *x += c * y;
+                }
+            }
+        }
+        for k in 0..n {
+            let lam = ws.eig_vals[k];
+            if lam <= tol || ws.basis_rank * nv >= ws.basis.len() {
+                continue;
+            }
+            let b0 = ws.basis_rank * nv;
+            let inv = 1.0 / lam.sqrt();
+            for c in 0..nv {
+                let mut s = 0.0;
+                for i in 0..n {
+                    s += ws.eig_vecs[i * n + k] * ws.rhs[i] * ws.proj[i * nv + c];
+                }
+                ws.basis[b0 + c] = s * inv;
+            }
+            ws.basis_rank += 1;
+        }
+        if self.levels[li].category == Category::Constraint {
+            let base = ws.dir_base;
+            for r in 0..rows {
+                let p = &ws.proj[r * nv..(r + 1) * nv];
+                let norm = dot(p, p).sqrt();
+                let out = &mut ws.dirs[(base + r) * nv..(base + r + 1) * nv];
+                if norm > 0.0 {
+                    for (o, x) in out.iter_mut().zip(p) {
+                        *o = x / norm;
+                    }
+                } else {
+                    out.fill(0.0);
+                }
+            }
+            ws.dir_base += rows;
+        }
+        // Keep whitened rows of non-support levels for the constraint
+        // release test of higher constraint rows.
+        if !is_support && self.levels[li].category != Category::Constraint {
+            let l0 = ws.lower_rows;
+            let fit = rows.min(ws.lower_resid.len().saturating_sub(l0));
+            ws.lower_white[l0 * nv..(l0 + fit) * nv].copy_from_slice(&ws.white[..fit * nv]);
+            for r in 0..fit {
+                ws.lower_resid[l0 + r] = ws.fstar[r] - ws.drift[r];
+            }
+            ws.lower_rows += fit;
+        }
+    }
+
+    /// Postures of a level: project the whitened desired acceleration change
+    /// onto the residual null space (dynamically consistent, minimum kinetic
+    /// metric) and add it.
+    fn solve_postures(&mut self, li: usize) {
+        self.compute_subtree_moments();
+        let m = &*self.model;
+        let nv = m.nv;
+        let floating = m.is_floating();
+        let qoff = usize::from(floating);
+        // Current qdd of the higher levels.
+        self.ws.tmp.copy_from_slice(&self.ws.u);
+        cholesky_r_solve(m, &self.data, &mut self.ws.tmp);
+        self.ws.tmp2.fill(0.0);
+        for k in 0..self.levels[li].primitives.len() {
+            let pi = self.levels[li].primitives[k];
+            let alpha = self.primitives[pi].blend.weight();
+            let p = &self.primitives[pi];
+            if alpha <= 0.0 {
+                continue;
+            }
+            let g = p.gains;
+            let (kp, kd) = (g.stiffness[0], g.damping[0]);
+            let vmax = g.max_velocity;
+            let ws = &mut self.ws;
+            let mut err2 = 0.0;
+            match &p.resolved {
+                Resolved::JointPosture { dofs } => {
+                    for (i, &dof) in dofs.iter().enumerate() {
+                        let e = p.goal_posture[i] - self.q[dof + qoff];
+                        err2 += e * e;
+                        let vdes = if kd > 0.0 { (kp / kd * e).clamp(-vmax, vmax) } else { 0.0 };
+                        let acc = if kd > 0.0 { kd * (vdes - self.v[dof]) } else { kp * e };
+                        ws.tmp2[dof] += alpha * (acc - ws.tmp[dof]);
+                    }
+                }
+                Resolved::EffortPosture { dofs } => {
+                    effort_gradient(m, &self.data, dofs, &ws.subtree_mass, &ws.subtree_moment, &mut ws.grad);
+                    for &dof in dofs.iter() {
+                        let gr = ws.grad[dof];
+                        err2 += gr * gr;
+                        let vdes = (-kp * gr / kd.max(1e-9)).clamp(-vmax, vmax);
+                        let acc = kd * (vdes - self.v[dof]);
+                        ws.tmp2[dof] += alpha * (acc - ws.tmp[dof]);
+                    }
+                }
+                Resolved::Symmetry { pairs } => {
+                    for &(l, r, s) in pairs.iter() {
+                        let e = self.q[l + qoff] - s * self.q[r + qoff];
+                        let ed = self.v[l] - s * self.v[r];
+                        err2 += e * e;
+                        // Desired change of (qdd_l - s qdd_r), split between the two joints.
+                        let change = -(kp * e + kd * ed) - (ws.tmp[l] - s * ws.tmp[r]);
+                        ws.tmp2[l] += alpha * 0.5 * change;
+                        ws.tmp2[r] -= alpha * 0.5 * s * change;
+                    }
+                }
+                _ => {}
+            }
+            self.primitives[pi].state.error = err2.sqrt();
+            self.primitives[pi].state.activation = alpha;
+        }
+        let ws = &mut self.ws;
+        // Whiten the desired change and project out every higher direction.
+        cholesky_r_mul(m, &self.data, &mut ws.tmp2);
+        ws.posture_white.copy_from_slice(&ws.tmp2);
+        for b in 0..ws.basis_rank {
+            let q = &ws.basis[b * nv..(b + 1) * nv];
+            let c = dot(q, &ws.tmp2);
+            for (x, y) in ws.tmp2.iter_mut().zip(q) {
+                *x -= c * y;
+            }
+        }
+        for (x, y) in ws.u.iter_mut().zip(&ws.tmp2) {
+            *x += y;
+        }
+    }
+
+    /// Subtree masses and first moments (world) for the effort posture.
+    fn compute_subtree_moments(&mut self) {
+        let m = &*self.model;
+        let d = &self.data;
+        let ws = &mut self.ws;
+        for (i, b) in m.bodies.iter().enumerate() {
+            ws.subtree_mass[i] = b.inertia.mass;
+            ws.subtree_moment[i] = d.world_from_body[i].act_point(&b.inertia.com()).scale(b.inertia.mass);
+        }
+        for i in (0..m.n_bodies()).rev() {
+            if let Some(p) = m.bodies[i].parent {
+                let (mm, h) = (ws.subtree_mass[i], ws.subtree_moment[i]);
+                ws.subtree_mass[p.0] += mm;
+                ws.subtree_moment[p.0] += h;
+            }
+        }
+    }
+
+    /// After the solve: the lower levels' pull on each live constraint row
+    /// (positive when moving away from the limit would help them).
+    fn update_constraint_pressure(&mut self) {
+        let m = &*self.model;
+        let nv = m.nv;
+        let ws = &mut self.ws;
+        // Final whitened residuals of the lower task rows.
+        for r in 0..ws.lower_rows {
+            ws.lower_resid[r] -= dot(&ws.lower_white[r * nv..(r + 1) * nv], &ws.u);
+        }
+        let ws = &self.ws;
+        let pressure = |row: Option<usize>| -> f64 {
+            let Some(i) = row else { return 0.0 };
+            let dir = &ws.dirs[i * nv..(i + 1) * nv];
+            let mut p = dot(dir, &ws.posture_white);
+            for r in 0..ws.lower_rows {
+                p += ws.lower_resid[r] * dot(&ws.lower_white[r * nv..(r + 1) * nv], dir);
+            }
+            p
+        };
+        for p in &mut self.primitives {
+            match &mut p.resolved {
+                Resolved::JointLimits { rows } => {
+                    for r in rows.iter_mut() {
+                        r.state.pressure = pressure(r.state.row);
+                    }
+                }
+                Resolved::Obstacles { rows, .. } | Resolved::SelfCollision { rows, .. } => {
+                    for r in rows.iter_mut() {
+                        r.pressure = pressure(r.row);
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// Inverse dynamics of the commanded acceleration and the support forces.
+    fn compute_torques(&mut self, have_support: bool) -> Result<(), CycleError> {
+        let m = &*self.model;
+        let nv = m.nv;
+        let d = &self.data;
+        let ws = &mut self.ws;
+        let out = &mut self.output;
+        out.qdd.copy_from_slice(&ws.u);
+        cholesky_r_solve(m, d, &mut out.qdd);
+        out.generalized_force.copy_from_slice(&ws.u);
+        cholesky_rt_mul(m, d, &mut out.generalized_force);
+        for (f, n) in out.generalized_force.iter_mut().zip(&d.nonlinear_effects) {
+            *f += n;
+        }
+        // Interaction-force compensation of impedance tasks (Eq. 10).
+        for p in &self.primitives {
+            if let (Law::Impedance, Resolved::Frame { frame, .. }) = (&p.law, &p.resolved) {
+                if p.measured_force.iter().any(|x| *x != 0.0) {
+                    let fj = faer::MatMut::from_row_major_slice_mut(&mut ws.frame_j, 6, nv);
+                    frame_jacobian(m, d, *frame, Reference::LocalWorldAligned, fj);
+                    for c in 0..nv {
+                        let mut s = 0.0;
+                        for r in 0..6 {
+                            s += ws.frame_j[r * nv + c] * p.measured_force[r];
+                        }
+                        out.generalized_force[c] += p.blend.weight() * s;
+                    }
+                }
+            }
+        }
+        let floating = m.is_floating();
+        let ns = ws.support_rows;
+        out.support_forces.fill(0.0);
+        out.unsupported = floating && !have_support;
+        if floating && have_support && ns > 0 {
+            solve_support_forces(ws, &out.generalized_force, nv, ns);
+            out.support_forces[..ns].copy_from_slice(&ws.lambda[..ns]);
+        }
+        // Gamma = f_act - J_s,act^T lambda.
+        out.saturated = false;
+        for (i, &dof) in self.actuated.iter().enumerate() {
+            let mut t = out.generalized_force[dof];
+            if floating && have_support {
+                for r in 0..ns {
+                    t -= ws.support_jac[r * nv + dof] * ws.lambda[r];
+                }
+            }
+            if !t.is_finite() {
+                return Err(CycleError::NonFiniteTorque);
+            }
+            if self.options.saturate_torques && t.abs() > self.effort[i] {
+                t = t.signum() * self.effort[i];
+                out.saturated = true;
+            }
+            out.torque[i] = t;
+        }
+        // Support feasibility and wrenches.
+        let mut row = 0;
+        for p in &mut self.primitives {
+            match &p.resolved {
+                Resolved::Foot { sole_from_body, half, friction, body, .. } => {
+                    if p.row_count == 0 {
+                        continue;
+                    }
+                    let l = &ws.lambda[row..row + 6];
+                    p.state.wrench.copy_from_slice(l);
+                    let r = d.world_from_body[body.0].rotation.mul_mat(&sole_from_body.transpose());
+                    let f = r.tr_mul_vec(&Vec3::new(l[0], l[1], l[2]));
+                    let t = r.tr_mul_vec(&Vec3::new(l[3], l[4], l[5]));
+                    p.state.margin = contact_margin(&f, Some((&t, half)), *friction);
+                    row += 6;
+                }
+                Resolved::Point { friction, .. } => {
+                    if p.row_count == 0 {
+                        continue;
+                    }
+                    let l = &ws.lambda[row..row + 3];
+                    p.state.wrench[..3].copy_from_slice(l);
+                    p.state.margin = contact_margin(&Vec3::new(l[0], l[1], l[2]), None, *friction);
+                    row += 3;
+                }
+                _ => continue,
+            }
+            let was = p.state.feasible;
+            let now = if was { p.state.margin > 0.0 } else { p.state.margin > 0.02 };
+            p.state.feasible = now;
+            p.state.active = p.row_count > 0;
+        }
+        Ok(())
+    }
+}
+
+/// Moves the linear rows of a 6 x nv world-aligned Jacobian (row-major) from
+/// its frame origin to the point `origin + r`: `lin += ang x r`.
+fn shift_linear_rows(j: &mut [f64], nv: usize, r: &Vec3) {
+    for c in 0..nv {
+        let ang = Vec3::new(j[3 * nv + c], j[4 * nv + c], j[5 * nv + c]);
+        let add = ang.cross(r);
+        for k in 0..3 {
+            j[k * nv + c] += add.0[k];
+        }
+    }
+}
+
+/// The potential-field law of a distance constraint (Eq. 14), as a desired
+/// acceleration of the distance: push back to the safety distance when
+/// inside it, otherwise hold (damp the approach); settle at the safety
+/// distance while lower levels keep pushing toward the limit.
+fn constraint_law(g: &Gains, distance: f64, rate: f64, pressure: f64) -> f64 {
+    let (kp, kd) = (g.stiffness[0], g.damping[0]);
+    let s = g.safety_distance;
+    if distance < s || pressure < 0.0 {
+        kp * (s - distance) - kd * rate
+    } else {
+        -kd * rate
+    }
+}
+
+/// Updates a constraint row's activation: on inside the activation zone,
+/// off beyond the release distance, or when it is outside the safety distance
+/// and the lower levels pull away from it.
+fn update_row_activation(
+    r: &mut ConstraintRow,
+    enabled: bool,
+    zone: f64,
+    release: f64,
+    safety: f64,
+    dt: f64,
+    blend_time: f64,
+) {
+    if !enabled {
+        r.blend.target = false;
+    } else if r.blend.target {
+        if r.distance > release || (r.distance >= safety && r.pressure > 0.0) {
+            r.blend.target = false;
+        }
+    } else if r.distance < zone {
+        r.blend.target = true;
+    }
+    r.blend.step(dt, blend_time);
+}
+
+/// PD (with velocity saturation), impedance or hybrid law for 6 task rows.
+fn task_law(
+    law: Law,
+    g: &Gains,
+    err: &[f64; 6],
+    vel: &[f64; 6],
+    v_goal: &[f64; 6],
+    a_goal: &[f64; 6],
+    f_int: &[f64; 6],
+) -> [f64; 6] {
+    let mut out = [0.0; 6];
+    match law {
+        Law::Impedance => {
+            for i in 0..6 {
+                out[i] = a_goal[i]
+                    + (g.damping[i] * (v_goal[i] - vel[i]) + g.stiffness[i] * err[i] + f_int[i]) / g.inertia[i];
+            }
+        }
+        Law::Pd | Law::Hybrid { .. } => {
+            for (block, vmax) in [(0usize, g.max_velocity), (3usize, g.max_angular_velocity)] {
+                let mut vdes = [0.0; 3];
+                let mut norm2 = 0.0;
+                for i in 0..3 {
+                    let k = block + i;
+                    vdes[i] = if g.damping[k] > 0.0 { g.stiffness[k] / g.damping[k] * err[k] } else { 0.0 };
+                    norm2 += vdes[i] * vdes[i];
+                }
+                let norm = norm2.sqrt();
+                let nu = if norm > vmax { vmax / norm } else { 1.0 };
+                for i in 0..3 {
+                    let k = block + i;
+                    out[k] = if g.damping[k] > 0.0 {
+                        a_goal[k] + g.damping[k] * (nu * vdes[i] + v_goal[k] - vel[k])
+                    } else {
+                        a_goal[k] + g.stiffness[k] * err[k]
+                    };
+                }
+            }
+            if let Law::Hybrid { force_axes } = law {
+                for i in 0..6 {
+                    if force_axes[i] {
+                        // Force rows: F* is filled with the force itself; the
+                        // level solve scales by the task inverse inertia.
+                        out[i] = 0.0;
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Smallest normalised slack of a contact wrench: normal force, friction
+/// cone and (for feet) centre of pressure. `f`, `t` in the sole frame
+/// (z normal, pointing from the ground into the foot).
+fn contact_margin(f: &Vec3, torque: Option<(&Vec3, &[f64; 2])>, mu: f64) -> f64 {
+    let fz = f.z();
+    if fz <= 0.0 {
+        return fz.min(0.0) / (1.0 + f.norm());
+    }
+    let ft = (f.x() * f.x() + f.y() * f.y()).sqrt();
+    let mut margin = (mu * fz - ft) / (mu * fz);
+    if let Some((t, half)) = torque {
+        // CoP: p_x = -t_y / f_z, p_y = t_x / f_z.
+        let cx = -t.y() / fz;
+        let cy = t.x() / fz;
+        margin = margin.min(1.0 - cx.abs() / half[0]).min(1.0 - cy.abs() / half[1]);
+    }
+    margin
+}
+
+/// Support forces `lambda` of least torque norm that balance the base rows:
+/// minimize `|f_a - J_a^T lambda|^2 + eps |lambda|_W^2` s.t. `J_b^T lambda = f_b`.
+fn solve_support_forces(ws: &mut Workspace, f: &[f64], nv: usize, ns: usize) {
+    let nk = ns + 6;
+    let h = &mut ws.h;
+    h[..nk * nk].fill(0.0);
+    let rhs = &mut ws.lambda;
+    for i in 0..ns {
+        let ji = &ws.support_jac[i * nv..(i + 1) * nv];
+        for j in i..ns {
+            let jj = &ws.support_jac[j * nv..(j + 1) * nv];
+            let s = dot(&ji[6..], &jj[6..]);
+            h[i * nk + j] = s;
+            h[j * nk + i] = s;
+        }
+        let w = ws.support_weight[i].max(1e-3);
+        let eps = if i % 6 < 3 { 1e-6 } else { 1e-4 };
+        h[i * nk + i] += eps / (w * w);
+        rhs[i] = dot(&ji[6..], &f[6..]);
+        for b in 0..6 {
+            h[i * nk + ns + b] = ji[b];
+            h[(ns + b) * nk + i] = ji[b];
+        }
+    }
+    for b in 0..6 {
+        rhs[ns + b] = f[b];
+    }
+    // Solve the symmetric indefinite KKT system by LDL^T without pivoting on
+    // the (positive definite) H block first: Schur complement on the
+    // multipliers.
+    let kb = &mut ws.kb;
+    kb[..nk * nk].copy_from_slice(&h[..nk * nk]);
+    ldlt_solve(kb, nk, rhs);
+}
+
+/// In-place `LDL^T` solve of a symmetric quasi-definite matrix (H positive
+/// definite, then the negative definite Schur block): stable without pivoting.
+fn ldlt_solve(a: &mut [f64], n: usize, b: &mut [f64]) {
+    for j in 0..n {
+        let mut dj = a[j * n + j];
+        for k in 0..j {
+            dj -= a[j * n + k] * a[j * n + k] * a[k * n + k];
+        }
+        if dj.abs() < 1e-300 {
+            dj = -1e-12;
+        }
+        a[j * n + j] = dj;
+        for i in j + 1..n {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= a[i * n + k] * a[j * n + k] * a[k * n + k];
+            }
+            a[i * n + j] = s / dj;
+        }
+    }
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= a[i * n + k] * b[k];
+        }
+        b[i] = s;
+    }
+    for i in 0..n {
+        b[i] /= a[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= a[k * n + i] * b[k];
+        }
+        b[i] = s;
+    }
+}
+
+/// Gradient of `1/2 sum_j g_j^2` over the selected revolute joints, with
+/// `g_j = -a_j . (r_j x g)`, `r_j = h_j - m_j o_j` the subtree's first
+/// moment about the joint (see the crate docs for the derivative).
+fn effort_gradient(m: &Model, d: &Data, dofs: &[usize], mass: &[f64], moment: &[Vec3], grad: &mut [f64]) {
+    grad.fill(0.0);
+    let g = m.gravity;
+    let axis_of = |b: usize| -> Option<(Vec3, Vec3)> {
+        match m.bodies[b].kind {
+            JointKind::Revolute { axis } => {
+                let o = &d.world_from_body[b];
+                Some((o.rotation.mul_vec(&axis), o.translation))
+            }
+            _ => None,
+        }
+    };
+    let body_of_dof = |dof: usize| m.bodies.iter().position(|b| b.idx_v == dof && b.mimic.is_none());
+    for &j in dofs {
+        let Some(bj) = body_of_dof(j) else { continue };
+        let Some((aj, oj)) = axis_of(bj) else { continue };
+        let rj = moment[bj] - oj.scale(mass[bj]);
+        let gj = -aj.dot(&rj.cross(&g));
+        for &i in dofs {
+            let Some(bi) = body_of_dof(i) else { continue };
+            let Some((ai, oi)) = axis_of(bi) else { continue };
+            let dg = if is_ancestor_or_self(m, bi, bj) {
+                -((ai.cross(&aj)).dot(&rj.cross(&g)) + aj.dot(&(ai.cross(&rj)).cross(&g)))
+            } else if is_ancestor_or_self(m, bj, bi) {
+                let ri = moment[bi] - oi.scale(mass[bi]);
+                -aj.dot(&(ai.cross(&ri)).cross(&g))
+            } else {
+                0.0
+            };
+            grad[i] += gj * dg;
+        }
+    }
+}
+
+fn is_ancestor_or_self(m: &Model, a: usize, mut b: usize) -> bool {
+    loop {
+        if a == b {
+            return true;
+        }
+        match m.bodies[b].parent {
+            Some(p) => b = p.0,
+            None => return false,
+        }
+    }
+}
+
+fn apply_goal(model: &Model, p: &mut Primitive, goal: &Goal) -> Result<(), ControlError> {
+    let name = &p.name;
+    let nf = |field| ControlError::NonFinite { primitive: name.clone(), field };
+    let na = |field| ControlError::NotApplicable { primitive: name.clone(), kind: p.kind.name(), field };
+    let is_task = matches!(p.resolved, Resolved::Frame { .. } | Resolved::Com { .. });
+    let has_orientation = matches!(p.kind, PrimitiveKind::Orientation { .. } | PrimitiveKind::Pose { .. });
+    let has_position = matches!(
+        p.kind,
+        PrimitiveKind::Position { .. } | PrimitiveKind::Pose { .. } | PrimitiveKind::CenterOfMass { .. }
+    );
+    if let Some(x) = &goal.position {
+        if !has_position {
+            return Err(na("position"));
+        }
+        if !finite(x) {
+            return Err(nf("position"));
+        }
+    }
+    if let Some(x) = &goal.orientation {
+        if !has_orientation {
+            return Err(na("orientation"));
+        }
+        if !finite(x) {
+            return Err(nf("orientation"));
+        }
+        let n = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if (n - 1.0).abs() > 1e-3 {
+            return Err(ControlError::OutOfRange {
+                primitive: name.clone(),
+                field: "orientation",
+                reason: format!("quaternion norm {n} is not 1"),
+            });
+        }
+    }
+    for (field, x) in [
+        ("velocity", &goal.velocity),
+        ("acceleration", &goal.acceleration),
+        ("force", &goal.force),
+        ("measured_force", &goal.measured_force),
+    ] {
+        if let Some(x) = x {
+            if !is_task {
+                return Err(na(field));
+            }
+            if !finite(x) {
+                return Err(nf(field));
+            }
+        }
+    }
+    if let Some(x) = &goal.posture {
+        let Resolved::JointPosture { dofs } = &p.resolved else { return Err(na("posture")) };
+        if x.len() != dofs.len() {
+            return Err(ControlError::WrongSize { primitive: name.clone(), field: "posture", got: x.len(), expected: dofs.len() });
+        }
+        if !finite(x) {
+            return Err(nf("posture"));
+        }
+        let limits = model.dof_limits();
+        for (k, (&dof, &val)) in dofs.iter().zip(x).enumerate() {
+            let l = limits[dof];
+            if val < l.lower || val > l.upper {
+                return Err(ControlError::OutOfRange {
+                    primitive: name.clone(),
+                    field: "posture",
+                    reason: format!("value {k} ({}) = {val} is outside [{}, {}]", model.dof_names[dof], l.lower, l.upper),
+                });
+            }
+        }
+    }
+    // Everything valid: apply.
+    if let Some(x) = goal.position {
+        p.goal_position = Vec3(x);
+        p.has_goal_position = true;
+    }
+    if let Some(x) = goal.orientation {
+        let n = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        p.goal_orientation = Mat3::from_quaternion(&[x[0] / n, x[1] / n, x[2] / n, x[3] / n]);
+        p.has_goal_orientation = true;
+    }
+    if let Some(x) = goal.velocity {
+        p.goal_velocity = x;
+    }
+    if let Some(x) = goal.acceleration {
+        p.goal_acceleration = x;
+    }
+    if let Some(x) = goal.force {
+        p.goal_force = x;
+    }
+    if let Some(x) = goal.measured_force {
+        p.measured_force = x;
+    }
+    if let Some(x) = &goal.posture {
+        p.goal_posture.copy_from_slice(x);
+        p.has_goal_posture = true;
+    }
+    Ok(())
+}
+
+fn resolve(
+    model: &Model,
+    collision: Option<&RobotCollision>,
+    capsule_names: &[String],
+    capsules: &[CapsuleRef],
+    actuated: &[usize],
+    limits: &[strata_model::JointLimits],
+    ps: &crate::spec::PrimitiveSpec,
+) -> Result<Resolved, ControlError> {
+    let name = &ps.name;
+    let frame = |f: &str| -> Result<(FrameId, BodyId), ControlError> {
+        let id = model.frame_id(f).ok_or_else(|| ControlError::UnknownFrame { primitive: name.clone(), name: f.to_string() })?;
+        let body = model.frames[id.0].body.ok_or_else(|| ControlError::OutOfRange {
+            primitive: name.clone(),
+            field: "frame",
+            reason: format!("frame '{f}' is fixed to the world"),
+        })?;
+        Ok((id, body))
+    };
+    let dofs = |joints: &[String]| -> Result<Vec<usize>, ControlError> {
+        if joints.is_empty() {
+            return Ok(actuated.to_vec());
+        }
+        joints
+            .iter()
+            .map(|j| match model.dof_index(j) {
+                Some(d) if actuated.contains(&d) => Ok(d),
+                _ => Err(ControlError::UnknownJoint { primitive: name.clone(), name: j.clone() }),
+            })
+            .collect()
+    };
+    let check3 = |x: &[f64; 3], field| if finite(x) { Ok(()) } else { Err(ControlError::NonFinite { primitive: name.clone(), field }) };
+    let need_collision = || collision.ok_or_else(|| ControlError::NoCollisionModel { primitive: name.clone() });
+    let capsule_index = |c: &str| {
+        capsule_names
+            .iter()
+            .position(|n| n == c)
+            .ok_or_else(|| ControlError::UnknownGeometry { primitive: name.clone(), name: c.to_string() })
+    };
+    let no_rows = |axes: &[bool]| -> Result<(), ControlError> {
+        if axes.iter().any(|a| *a) {
+            Ok(())
+        } else {
+            Err(ControlError::OutOfRange { primitive: name.clone(), field: "axes", reason: "no axis selected".into() })
+        }
+    };
+    Ok(match &ps.kind {
+        PrimitiveKind::Position { frame: f, offset, axes } => {
+            check3(offset, "offset")?;
+            no_rows(axes)?;
+            let (frame, body) = frame(f)?;
+            let (sel, n) = normalize_rows(&[axes[0], axes[1], axes[2], false, false, false]);
+            Resolved::Frame { frame, body, offset: Vec3(*offset), sel, n }
+        }
+        PrimitiveKind::Orientation { frame: f, axes } => {
+            no_rows(axes)?;
+            let (frame, body) = frame(f)?;
+            let (sel, n) = normalize_rows(&[false, false, false, axes[0], axes[1], axes[2]]);
+            Resolved::Frame { frame, body, offset: Vec3::ZERO, sel, n }
+        }
+        PrimitiveKind::Pose { frame: f, offset, axes } => {
+            check3(offset, "offset")?;
+            no_rows(axes)?;
+            let (frame, body) = frame(f)?;
+            let (sel, n) = normalize_rows(axes);
+            Resolved::Frame { frame, body, offset: Vec3(*offset), sel, n }
+        }
+        PrimitiveKind::CenterOfMass { axes } => {
+            no_rows(axes)?;
+            let (sel, n) = normalize_rows(&[axes[0], axes[1], axes[2], false, false, false]);
+            Resolved::Com { sel, n }
+        }
+        PrimitiveKind::JointPosture { joints } => Resolved::JointPosture { dofs: dofs(joints)? },
+        PrimitiveKind::EffortPosture { joints } => Resolved::EffortPosture { dofs: dofs(joints)? },
+        PrimitiveKind::SymmetryPosture { pairs } => {
+            let mut out = Vec::new();
+            for pr in pairs {
+                let l = dofs(std::slice::from_ref(&pr.left))?[0];
+                let r = dofs(std::slice::from_ref(&pr.right))?[0];
+                if !pr.sign.is_finite() {
+                    return Err(ControlError::NonFinite { primitive: name.clone(), field: "sign" });
+                }
+                out.push((l, r, pr.sign));
+            }
+            Resolved::Symmetry { pairs: out }
+        }
+        PrimitiveKind::JointLimits { joints } => {
+            let mut rows = Vec::new();
+            for d in dofs(joints)? {
+                let l = limits[d];
+                if l.lower.is_finite() {
+                    rows.push(LimitRow { dof: d, side: 1.0, limit: l.lower, state: ConstraintRow::new() });
+                }
+                if l.upper.is_finite() {
+                    rows.push(LimitRow { dof: d, side: -1.0, limit: l.upper, state: ConstraintRow::new() });
+                }
+            }
+            Resolved::JointLimits { rows }
+        }
+        PrimitiveKind::Obstacles { capsules: names } => {
+            need_collision()?;
+            let idx: Vec<usize> = if names.is_empty() {
+                (0..capsules.len()).collect()
+            } else {
+                names.iter().map(|c| capsule_index(c)).collect::<Result<_, _>>()?
+            };
+            let rows = vec![ConstraintRow::new(); idx.len() * MAX_OBSTACLES];
+            Resolved::Obstacles { capsules: idx, rows }
+        }
+        PrimitiveKind::SelfCollision { pairs } => {
+            let c = need_collision()?;
+            let list: Vec<[String; 2]> = if pairs.is_empty() { c.self_collision_pairs.clone() } else { pairs.clone() };
+            let mut out = Vec::new();
+            for [a, b] in &list {
+                out.push((capsule_index(a)?, capsule_index(b)?));
+            }
+            let rows = vec![ConstraintRow::new(); out.len()];
+            Resolved::SelfCollision { pairs: out, rows }
+        }
+        PrimitiveKind::Foot { sole, friction } => {
+            let c = need_collision()?;
+            let s = c.sole(sole).ok_or_else(|| ControlError::UnknownGeometry { primitive: name.clone(), name: sole.clone() })?;
+            if !friction.is_finite() || *friction <= 0.0 {
+                return Err(ControlError::OutOfRange { primitive: name.clone(), field: "friction", reason: "must be > 0".into() });
+            }
+            let (fid, body) = frame(&s.link)?;
+            let x = model.frames[fid.0].body_from_frame;
+            let n_body = x.rotation.mul_vec(&Vec3(s.normal));
+            Resolved::Foot {
+                frame: fid,
+                body,
+                offset: x.act_point(&Vec3(s.center)),
+                sole_from_body: sole_rotation(&n_body, &x.rotation).transpose(),
+                half: s.half_extents,
+                friction: *friction,
+            }
+        }
+        PrimitiveKind::PointContact { frame: f, offset, friction } => {
+            check3(offset, "offset")?;
+            if !friction.is_finite() || *friction <= 0.0 {
+                return Err(ControlError::OutOfRange { primitive: name.clone(), field: "friction", reason: "must be > 0".into() });
+            }
+            let (fid, body) = frame(f)?;
+            let x = model.frames[fid.0].body_from_frame;
+            Resolved::Point { frame: fid, body, offset: x.act_point(&Vec3(*offset)), friction: *friction }
+        }
+    })
+}
+
+/// A rotation `body_from_sole` whose z axis is the sole normal (in the body)
+/// and whose x axis follows the link frame's x as closely as possible.
+fn sole_rotation(n: &Vec3, body_from_link: &Mat3) -> Mat3 {
+    let z = n.scale(1.0 / n.norm());
+    let lx = body_from_link.col(0);
+    let mut x = lx - z.scale(lx.dot(&z));
+    if x.norm() < 1e-9 {
+        x = Vec3::new(0.0, 1.0, 0.0).cross(&z);
+    }
+    let x = x.scale(1.0 / x.norm());
+    let y = z.cross(&x);
+    Mat3([[x.x(), y.x(), z.x()], [x.y(), y.y(), z.y()], [x.z(), y.z(), z.z()]])
+}

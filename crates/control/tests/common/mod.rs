@@ -1,0 +1,221 @@
+//! Shared fixtures for the control tests: JVRC-1, the reference hierarchy,
+//! and a model-matched plant that imposes the support constraints exactly.
+#![allow(dead_code)]
+
+use std::sync::Arc;
+
+use strata_control::*;
+use strata_model::spatial::Vec3;
+use strata_model::*;
+
+pub fn root() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+pub fn jvrc1() -> (Arc<Model>, RobotCollision) {
+    let urdf = root().join("robots/jvrc1/jvrc1.urdf");
+    let model = ModelBuilder::new().floating(true).build_from_file(&urdf).unwrap();
+    let collision = RobotCollision::from_json_file(root().join("robots/jvrc1/collision.json")).unwrap();
+    (Arc::new(model), collision)
+}
+
+pub fn planar3() -> Arc<Model> {
+    Arc::new(ModelBuilder::new().build_from_file(root().join("robots/planar3/planar3.urdf")).unwrap())
+}
+
+pub fn xarm7() -> Arc<Model> {
+    Arc::new(ModelBuilder::new().build_from_file(root().join("robots/xarm7/xarm7.urdf")).unwrap())
+}
+
+/// The standing posture of the collision file, base at 0.8 m.
+pub fn standing(model: &Model, collision: &RobotCollision) -> Vec<f64> {
+    let mut q = collision.standing_configuration(model).unwrap();
+    q[2] = 0.8;
+    q
+}
+
+pub fn gains(kp: f64, kd: f64) -> Gains {
+    Gains { stiffness: [kp; 6], damping: [kd; 6], max_velocity: 10.0, max_angular_velocity: 10.0, ..Gains::default() }
+}
+
+pub fn level(name: &str, category: Category, primitives: Vec<PrimitiveSpec>) -> LevelSpec {
+    LevelSpec { name: name.into(), category, primitives }
+}
+
+pub fn feet() -> LevelSpec {
+    level(
+        "supports",
+        Category::Support,
+        vec![
+            PrimitiveSpec::new("left_foot", PrimitiveKind::Foot { sole: "left_foot".into(), friction: 0.8 }),
+            PrimitiveSpec::new("right_foot", PrimitiveKind::Foot { sole: "right_foot".into(), friction: 0.8 }),
+        ],
+    )
+}
+
+/// The reference hierarchy of the benchmark: two feet, joint limits,
+/// obstacles, CoM, right-hand 6D, head orientation, whole-body posture.
+pub fn reference_spec() -> HierarchySpec {
+    HierarchySpec {
+        levels: vec![
+            feet(),
+            level(
+                "constraints",
+                Category::Constraint,
+                vec![
+                    PrimitiveSpec::new("joint_limits", PrimitiveKind::JointLimits { joints: vec![] }).with_gains(Gains {
+                        safety_distance: 0.03,
+                        activation_distance: 0.1,
+                        ..gains(400.0, 40.0)
+                    }),
+                    PrimitiveSpec::new("obstacles", PrimitiveKind::Obstacles { capsules: vec![] }).with_gains(Gains {
+                        safety_distance: 0.05,
+                        activation_distance: 0.15,
+                        ..gains(400.0, 40.0)
+                    }),
+                ],
+            ),
+            level(
+                "balance",
+                Category::Balance,
+                vec![PrimitiveSpec::new("com", PrimitiveKind::CenterOfMass { axes: [true, true, false] })
+                    .with_gains(gains(100.0, 20.0))],
+            ),
+            level(
+                "tasks",
+                Category::Task,
+                vec![
+                    PrimitiveSpec::new(
+                        "right_hand",
+                        PrimitiveKind::Pose { frame: "r_wrist".into(), offset: [0.0; 3], axes: [true; 6] },
+                    )
+                    .with_gains(gains(100.0, 20.0)),
+                    PrimitiveSpec::new("head", PrimitiveKind::Orientation { frame: "NECK_P_S".into(), axes: [true; 3] })
+                        .with_gains(gains(100.0, 20.0)),
+                ],
+            ),
+            level(
+                "postures",
+                Category::Posture,
+                vec![PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] }).with_gains(gains(50.0, 14.0))],
+            ),
+        ],
+        options: Options::default(),
+    }
+}
+
+/// Stacked support Jacobian (rows) and drift of the controller's supports,
+/// taken from its primitives' contact points.
+pub struct SupportSet {
+    pub frames: Vec<(FrameId, Vec3, usize)>,
+}
+
+impl SupportSet {
+    /// The soles of the collision model, as 6D contacts.
+    pub fn feet(model: &Model, c: &RobotCollision) -> Self {
+        let mut frames = Vec::new();
+        for name in ["left_foot", "right_foot"] {
+            let s = c.sole(name).unwrap();
+            frames.push((model.frame(&s.link).unwrap(), Vec3(s.center), 6));
+        }
+        SupportSet { frames }
+    }
+    pub fn rows(&self) -> usize {
+        self.frames.iter().map(|f| f.2).sum()
+    }
+    /// J_s (rows x nv, row-major) and Jdot_s v, from `data` after
+    /// `compute_joint_jacobians` + `update_frame_placements` + `forward_acceleration(a = 0)`.
+    pub fn jacobian(&self, m: &Model, d: &Data) -> (Vec<f64>, Vec<f64>) {
+        let nv = m.nv;
+        let mut j = vec![0.0; self.rows() * nv];
+        let mut drift = vec![0.0; self.rows()];
+        let mut row = 0;
+        for &(f, offset, n) in &self.frames {
+            let mut fj = faer::Mat::<f64>::zeros(6, nv);
+            frame_jacobian(m, d, f, Reference::LocalWorldAligned, fj.as_mut());
+            let o = d.world_from_frame[f.0];
+            let r = o.rotation.mul_vec(&offset);
+            let body = m.frames[f.0].body.unwrap();
+            let in_body = m.frames[f.0].body_from_frame.act_point(&offset);
+            let lin = point_classical_acceleration(d, body, &in_body);
+            let ang = frame_classical_acceleration(m, d, f, Reference::LocalWorldAligned).angular;
+            let dr = [lin.x(), lin.y(), lin.z(), ang.x(), ang.y(), ang.z()];
+            for i in 0..n {
+                for c in 0..nv {
+                    let mut x = fj[(i, c)];
+                    if i < 3 {
+                        let a = Vec3::new(fj[(3, c)], fj[(4, c)], fj[(5, c)]);
+                        x += a.cross(&r).0[i];
+                    }
+                    j[(row + i) * nv + c] = x;
+                }
+                drift[row + i] = dr[i];
+            }
+            row += n;
+        }
+        (j, drift)
+    }
+}
+
+/// Model-matched forward dynamics with the supports imposed exactly:
+/// `A qdd + b + g = U^T tau + J_s^T lambda`, `J_s qdd + Jdot_s v = 0`.
+/// Returns `(qdd, lambda)`.
+pub fn constrained_qdd(m: &Model, d: &mut Data, q: &[f64], v: &[f64], tau: &[f64], s: &SupportSet) -> (Vec<f64>, Vec<f64>) {
+    let nv = m.nv;
+    crba(m, d, q);
+    update_frame_placements(m, d);
+    cholesky_decompose(m, d);
+    let zero = vec![0.0; nv];
+    forward_acceleration(m, d, q, v, &zero);
+    let (j, drift) = s.jacobian(m, d);
+    let nle = nonlinear_effects(m, d, q, v).to_vec();
+    // Need placements again after RNEA (it does not touch them).
+    let mut f = vec![0.0; nv];
+    let off = nv - tau.len();
+    for i in 0..nv {
+        f[i] = -nle[i] + if i >= off { tau[i - off] } else { 0.0 };
+    }
+    let mut a0 = f.clone();
+    cholesky_solve(m, d, &mut a0);
+    let ns = s.rows();
+    // Y = A^-1 J^T
+    let mut y = vec![0.0; ns * nv];
+    for r in 0..ns {
+        let col = &mut y[r * nv..(r + 1) * nv];
+        col.copy_from_slice(&j[r * nv..(r + 1) * nv]);
+        cholesky_solve(m, d, col);
+    }
+    let mut g = faer::Mat::<f64>::zeros(ns, ns);
+    let mut rhs = faer::Mat::<f64>::zeros(ns, 1);
+    for a in 0..ns {
+        for b in 0..ns {
+            g[(a, b)] = (0..nv).map(|c| j[a * nv + c] * y[b * nv + c]).sum();
+        }
+        rhs[(a, 0)] = -drift[a] - (0..nv).map(|c| j[a * nv + c] * a0[c]).sum::<f64>();
+    }
+    let lambda = faer::linalg::solvers::Solve::solve(&g.llt(faer::Side::Lower).unwrap(), &rhs);
+    let mut qdd = a0;
+    for r in 0..ns {
+        for c in 0..nv {
+            qdd[c] += y[r * nv + c] * lambda[(r, 0)];
+        }
+    }
+    (qdd, (0..ns).map(|r| lambda[(r, 0)]).collect())
+}
+
+/// Semi-implicit Euler on the manifold.
+pub fn step(m: &Model, q: &mut Vec<f64>, v: &mut [f64], qdd: &[f64], dt: f64) {
+    for (vi, a) in v.iter_mut().zip(qdd) {
+        *vi += dt * a;
+    }
+    let dq: Vec<f64> = v.iter().map(|x| x * dt).collect();
+    let mut out = q.clone();
+    integrate(m, q, &dq, &mut out);
+    *q = out;
+}
+
+/// Task acceleration of a controller primitive's rows given qdd: J qdd + Jdot v,
+/// recomputed independently from the model.
+pub fn max_abs(a: &[f64]) -> f64 {
+    a.iter().fold(0.0, |m, x| m.max(x.abs()))
+}

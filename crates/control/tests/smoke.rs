@@ -1,0 +1,24 @@
+//! The reference hierarchy runs on JVRC-1 and its torques, fed to a
+//! model-matched plant with exact supports, give back the commanded motion.
+mod common;
+use common::*;
+use strata_control::*;
+
+#[test]
+fn reference_cycle_torques_reproduce_the_commanded_acceleration_and_support_forces() {
+    let (model, collision) = jvrc1();
+    let mut c = Controller::new(model.clone(), Some(&collision), &reference_spec()).unwrap();
+    let q = standing(&model, &collision);
+    let v = vec![0.0; model.nv];
+    let out = c.update(&q, &v, 0.001).unwrap().clone();
+    let supports = SupportSet::feet(&model, &collision);
+    let mut d = strata_model::Data::new(&model);
+    let (qdd, lambda) = constrained_qdd(&model, &mut d, &q, &v, &out.torque, &supports);
+    let qdd_err = qdd.iter().zip(&out.qdd).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let lambda_err = lambda.iter().zip(&out.support_forces).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(qdd_err < 1e-8, "qdd error {qdd_err:e}");
+    assert!(lambda_err < 1e-6, "support force error {lambda_err:e}");
+    let weight = model.total_mass() * 9.81;
+    let fz = out.support_forces[2] + out.support_forces[8];
+    assert!((fz - weight).abs() < 1e-6 * weight, "feet carry the weight: {fz} vs {weight}");
+}

@@ -1,0 +1,262 @@
+//! `strata bench`: times the kinematics and dynamics kernels in-process on
+//! one model, as a quick check on a given machine (the criterion benches in
+//! `crates/model/benches` are the reference measurements).
+//!
+//! Method: a pool of [`POOL_SIZE`] random states (seeded [`SplitMix64`], so
+//! every run times the same states); for each kernel a warm-up that also
+//! sizes a batch to about [`Plan::batch`] of work, then `--samples` timed
+//! batches cycling through the pool. Each batch gives one time per call
+//! (batch time / calls); the report is the median and the 99th percentile of
+//! those. Batching keeps `Instant::now` (tens of ns) out of sub-microsecond
+//! kernels.
+//!
+//! Extending: everything timed goes through [`time_per_call`], and a kernel
+//! is one entry of [`KERNELS`]. A `--cycle` flag would build the controller,
+//! time its whole cycle (and each stage for the breakdown) with
+//! [`time_per_call`], and add to [`BenchReport`] a field
+//! `#[serde(skip_serializing_if = "Option::is_none")] control_cycle:
+//! Option<CycleTiming>` with `CycleTiming { #[serde(flatten)] total: Timing,
+//! breakdown: OrderedMap<&'static str, Timing> }`, so the JSON without the
+//! flag stays exactly as it is.
+
+use std::fmt::Write as _;
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use clap::Args;
+use serde::Serialize;
+use strata_model::{
+    Data, Model, SplitMix64, aba, com_jacobian, compute_joint_jacobians, crba, forward_kinematics,
+    random_configuration, rnea,
+};
+
+use crate::cmd::load_model;
+use crate::error::CliError;
+use crate::json::OrderedMap;
+use crate::output::{emit, to_json_line};
+
+/// The model timed when `--urdf` is omitted (with a floating base),
+/// relative to the current directory.
+pub const DEFAULT_URDF: &str = "robots/jvrc1/jvrc1.urdf";
+
+/// Number of random states the kernels cycle through.
+pub const POOL_SIZE: usize = 256;
+
+/// Seed of the state pool.
+const SEED: u64 = 0x5354_5241_5441; // "STRATA"
+
+/// `strata bench [--urdf PATH] [--floating] [--json] [--samples N]`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// The URDF to time [default: robots/jvrc1/jvrc1.urdf with a floating base].
+    #[arg(long, value_name = "PATH")]
+    urdf: Option<PathBuf>,
+    /// Add a floating base (implied when --urdf is omitted).
+    #[arg(long)]
+    floating: bool,
+    /// Print JSON: `{"nv": N, "kernels": {"<name>": {"median_ns": .., "p99_ns": ..}, ..}}`.
+    #[arg(long)]
+    json: bool,
+    /// Timed batches per kernel.
+    #[arg(long, value_name = "N", default_value_t = 1000, value_parser = clap::value_parser!(u32).range(1..))]
+    samples: u32,
+}
+
+/// Runs `bench`.
+pub fn run(args: BenchArgs) -> Result<(), CliError> {
+    let (path, floating) = match &args.urdf {
+        Some(p) => (p.clone(), args.floating),
+        None => (default_urdf()?, true),
+    };
+    let model = load_model(&path, floating)?;
+    let plan = Plan { samples: args.samples as usize, ..Plan::default() };
+    let report = bench_kernels(&model, &plan);
+    let text = if args.json { to_json_line(&report) } else { render_text(&model, &path, &plan, &report) };
+    emit(&text, None)
+}
+
+fn default_urdf() -> Result<PathBuf, CliError> {
+    let p = Path::new(DEFAULT_URDF);
+    if p.is_file() {
+        Ok(p.to_path_buf())
+    } else {
+        let cwd = std::env::current_dir().unwrap_or_else(|_| PathBuf::from("?"));
+        Err(CliError::DefaultUrdfMissing { default: p.to_path_buf(), cwd })
+    }
+}
+
+// ---------------------------------------------------------------- timing
+
+/// How to time one thing.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// Untimed calls before timing; also sizes the batch.
+    pub warmup: Duration,
+    /// Target duration of one timed batch.
+    pub batch: Duration,
+    /// Number of timed batches.
+    pub samples: usize,
+}
+
+impl Default for Plan {
+    /// About 0.2 s per kernel.
+    fn default() -> Self {
+        Plan { warmup: Duration::from_millis(100), batch: Duration::from_micros(100), samples: 1000 }
+    }
+}
+
+/// Per-call time of one timed thing, in nanoseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Timing {
+    /// Median over the batches.
+    pub median_ns: f64,
+    /// 99th percentile over the batches.
+    pub p99_ns: f64,
+}
+
+/// A [`Timing`] and the batch length it was measured with.
+#[derive(Debug, Clone, Copy)]
+pub struct Measured {
+    /// The timing.
+    pub timing: Timing,
+    /// Calls per timed batch.
+    pub calls_per_batch: usize,
+}
+
+/// Times `call(i)`, `i` counting calls from 0 (index a state pool with
+/// `i % len`), following `plan`.
+pub fn time_per_call(plan: &Plan, mut call: impl FnMut(usize)) -> Measured {
+    let mut i = 0;
+    let start = Instant::now();
+    while i == 0 || start.elapsed() < plan.warmup {
+        call(i);
+        i += 1;
+    }
+    let per_call = start.elapsed().as_secs_f64() / i as f64;
+    let calls_per_batch = ((plan.batch.as_secs_f64() / per_call.max(1e-12)).round() as usize).clamp(1, 1 << 24);
+
+    let mut ns_per_call = Vec::with_capacity(plan.samples);
+    for _ in 0..plan.samples.max(1) {
+        let t0 = Instant::now();
+        for _ in 0..calls_per_batch {
+            call(i);
+            i += 1;
+        }
+        ns_per_call.push(t0.elapsed().as_nanos() as f64 / calls_per_batch as f64);
+    }
+    ns_per_call.sort_by(f64::total_cmp);
+    let timing = Timing { median_ns: percentile(&ns_per_call, 0.5), p99_ns: percentile(&ns_per_call, 0.99) };
+    Measured { timing, calls_per_batch }
+}
+
+/// Linear interpolation between the closest ranks of a sorted, non-empty slice.
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    let pos = p * (sorted.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
+}
+
+// ---------------------------------------------------------------- kernels
+
+/// One random state: `q` (nq); `v`, `a`, `tau` (nv).
+pub struct State {
+    /// Configuration.
+    pub q: Vec<f64>,
+    /// Velocity.
+    pub v: Vec<f64>,
+    /// Acceleration.
+    pub a: Vec<f64>,
+    /// Generalized force.
+    pub tau: Vec<f64>,
+}
+
+/// `n` random states: `q` from [`random_configuration`], `v`, `a` and `tau`
+/// uniform in `[-1, 1)`.
+pub fn random_states(model: &Model, n: usize, seed: u64) -> Vec<State> {
+    let mut rng = SplitMix64(seed);
+    let vector = |rng: &mut SplitMix64| (0..model.nv).map(|_| rng.range(-1.0, 1.0)).collect::<Vec<_>>();
+    (0..n)
+        .map(|_| {
+            let q = random_configuration(model, &mut || rng.uniform());
+            State { q, v: vector(&mut rng), a: vector(&mut rng), tau: vector(&mut rng) }
+        })
+        .collect()
+}
+
+/// A timed kernel: its report name and one call on one state.
+pub struct Kernel {
+    /// Name in the report (the JSON key).
+    pub name: &'static str,
+    /// One call.
+    pub call: fn(&Model, &mut Data, &State),
+}
+
+/// Every kernel, in report order.
+pub const KERNELS: [Kernel; 6] = [
+    Kernel { name: "forward_kinematics", call: |m, d, s| forward_kinematics(m, d, &s.q) },
+    // FK plus the world motion axis of every joint (Pinocchio's computeJointJacobians).
+    Kernel { name: "jacobians", call: |m, d, s| compute_joint_jacobians(m, d, &s.q) },
+    Kernel { name: "crba", call: |m, d, s| crba(m, d, &s.q) },
+    Kernel {
+        name: "rnea",
+        call: |m, d, s| {
+            rnea(m, d, &s.q, &s.v, &s.a);
+        },
+    },
+    Kernel {
+        name: "forward_dynamics",
+        call: |m, d, s| {
+            aba(m, d, &s.q, &s.v, &s.tau);
+        },
+    },
+    // The centre of mass and its Jacobian.
+    Kernel { name: "com_jacobian", call: |m, d, s| com_jacobian(m, d, &s.q) },
+];
+
+/// The result of `strata bench` (`--json` prints it as is).
+#[derive(Debug, Serialize)]
+pub struct BenchReport {
+    /// Degrees of freedom of the model.
+    pub nv: usize,
+    /// Per kernel, in [`KERNELS`] order.
+    pub kernels: OrderedMap<&'static str, Timing>,
+    /// Calls per batch of each kernel (text report only).
+    #[serde(skip)]
+    pub calls_per_batch: Vec<usize>,
+}
+
+/// Times every kernel of [`KERNELS`] on `model`.
+pub fn bench_kernels(model: &Model, plan: &Plan) -> BenchReport {
+    let pool = random_states(model, POOL_SIZE, SEED);
+    let mut data = Data::new(model);
+    let mut report = BenchReport { nv: model.nv, kernels: OrderedMap::default(), calls_per_batch: Vec::new() };
+    for k in &KERNELS {
+        let m = time_per_call(plan, |i| {
+            (k.call)(model, &mut data, black_box(&pool[i % pool.len()]));
+            black_box(&data);
+        });
+        report.kernels.push(k.name, m.timing);
+        report.calls_per_batch.push(m.calls_per_batch);
+    }
+    report
+}
+
+fn render_text(model: &Model, path: &Path, plan: &Plan, report: &BenchReport) -> String {
+    let mut s = String::new();
+    let base = if model.is_floating() { "floating base" } else { "fixed base" };
+    // Writing into a String cannot fail.
+    let _ = writeln!(s, "{} ({}): {base}, nq {}, nv {}", model.name, path.display(), model.nq, model.nv);
+    let _ = writeln!(
+        s,
+        "{POOL_SIZE} random states; per kernel {} ms warm-up, then {} batches of ~{} us; ns per call",
+        plan.warmup.as_millis(),
+        plan.samples,
+        plan.batch.as_micros()
+    );
+    let _ = writeln!(s, "{:<20} {:>12} {:>12} {:>12}", "kernel", "median ns", "p99 ns", "calls/batch");
+    for ((name, t), calls) in report.kernels.0.iter().zip(&report.calls_per_batch) {
+        let _ = writeln!(s, "{name:<20} {:>12.1} {:>12.1} {calls:>12}", t.median_ns, t.p99_ns);
+    }
+    s
+}
