@@ -230,7 +230,11 @@ mod tests {
             0.05,
             &Shape::Box { center: Vec3::ZERO, rotation: Mat3::IDENTITY, half_extents: Vec3::new(0.2, 0.2, 0.2) },
         );
-        assert!((p.distance - (0.5 + 0.5 * 0.25 * 0.0 - 0.2 - 0.05)).abs() < 0.01, "{p:?}");
+        // Closest approach beyond the box's +x edge: minimise
+        // (x - 0.2)^2 + (0.55 - 0.25 x)^2 -> x = 0.675 / 2.125.
+        let x = 0.675 / 2.125;
+        let expect = ((x - 0.2f64).powi(2) + (0.55 - 0.25 * x).powi(2)).sqrt() - 0.05;
+        assert!((p.distance - expect).abs() < 1e-6, "{p:?} vs {expect}");
         assert!(p.normal.z() > 0.9);
     }
 
