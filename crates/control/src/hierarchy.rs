@@ -309,6 +309,10 @@ struct Workspace {
     /// Orthonormal basis of the higher levels' whitened directions (rows).
     basis: Vec<f64>,
     basis_rank: usize,
+    /// The same directions as joint-space rows, Euclidean-orthonormal.
+    joint_basis: Vec<f64>,
+    joint_weight: Vec<f64>,
+    joint_rank: usize,
     /// Gram matrices and eigen scratch.
     gram: Vec<f64>,
     gram0_diag: Vec<f64>,
@@ -325,9 +329,8 @@ struct Workspace {
     /// 6 x nv scratch for frame Jacobians (row-major).
     frame_j: Vec<f64>,
     /// Lower-level residual bookkeeping for constraint release.
-    lower_white: Vec<f64>,
-    lower_resid: Vec<f64>,
-    lower_rows: usize,
+    lower_u: Vec<f64>,
+    lower_levels: usize,
     posture_white: Vec<f64>,
     /// Normalised projected whitened directions of live constraint rows.
     dirs: Vec<f64>,
@@ -578,7 +581,6 @@ impl Controller {
         }
         let max_rows = levels.iter().map(|l| l.max_rows).max().unwrap_or(0).max(6);
         let total_rank: usize = levels.iter().map(|l| l.max_rows).sum::<usize>().min(nv);
-        let lower_cap: usize = levels.iter().map(|l| l.max_rows).sum();
         let nb = model.n_bodies();
         let constraint_rows: usize =
             levels.iter().filter(|l| l.category == Category::Constraint).map(|l| l.max_rows).sum();
@@ -593,6 +595,9 @@ impl Controller {
             weight: vec![0.0; max_rows],
             basis: vec![0.0; total_rank.max(1) * nv],
             basis_rank: 0,
+            joint_basis: vec![0.0; total_rank.max(1) * nv],
+            joint_weight: vec![0.0; total_rank.max(1)],
+            joint_rank: 0,
             gram: vec![0.0; max_rows * max_rows],
             gram0_diag: vec![0.0; max_rows],
             eig_a: vec![0.0; MAX_DIM * MAX_DIM],
@@ -605,9 +610,8 @@ impl Controller {
             coef: vec![0.0; max_rows],
             scaled: vec![0.0; max_rows],
             frame_j: vec![0.0; 6 * nv],
-            lower_white: vec![0.0; lower_cap.max(1) * nv],
-            lower_resid: vec![0.0; lower_cap.max(1)],
-            lower_rows: 0,
+            lower_u: vec![0.0; levels.len() * nv],
+            lower_levels: 0,
             posture_white: vec![0.0; nv],
             dirs: vec![0.0; constraint_rows.max(1) * nv],
             dir_base: 0,
@@ -792,8 +796,9 @@ impl Controller {
 
         self.ws.u.fill(0.0);
         self.ws.basis_rank = 0;
+        self.ws.joint_rank = 0;
         self.ws.support_rows = 0;
-        self.ws.lower_rows = 0;
+        self.ws.lower_levels = 0;
         self.ws.dir_base = 0;
         self.ws.posture_white.fill(0.0);
         let mut have_support = false;
@@ -1027,8 +1032,8 @@ impl Controller {
                     out[r.dof] = r.side;
                     let rate = r.side * v[r.dof];
                     ws.drift[row] = 0.0;
-                    ws.fstar[row] = constraint_law(&g, r.state.distance, rate, r.state.pressure);
-                    ws.weight[row] = alpha_p * r.state.blend.weight();
+                    ws.fstar[row] = constraint_law(&g, r.state.distance, rate);
+                    ws.weight[row] = alpha_p * r.state.weight(&g);
                     r.state.row = Some(ws.dir_base + row);
                     row += 1;
                 }
@@ -1051,8 +1056,8 @@ impl Controller {
                         let local = o.inv_act_point(&prox.point_robot);
                         let rate = dot(out, v) - prox.normal.dot(&self.obstacle_velocity[oi]);
                         ws.drift[row] = prox.normal.dot(&point_classical_acceleration(d, capr.body, &local));
-                        ws.fstar[row] = constraint_law(&g, prox.distance, rate, r.pressure);
-                        ws.weight[row] = alpha_p * r.blend.weight();
+                        ws.fstar[row] = constraint_law(&g, prox.distance, rate);
+                        ws.weight[row] = alpha_p * r.weight(&g);
                         r.row = Some(ws.dir_base + row);
                         row += 1;
                     }
@@ -1084,8 +1089,8 @@ impl Controller {
                     let a1 = point_classical_acceleration(d, k1.body, &o1.inv_act_point(&s1));
                     let a2 = point_classical_acceleration(d, k2.body, &o2.inv_act_point(&s2));
                     ws.drift[row] = n.dot(&(a1 - a2));
-                    ws.fstar[row] = constraint_law(&g, len - k1.radius - k2.radius, rate, r.pressure);
-                    ws.weight[row] = alpha_p * r.blend.weight();
+                    ws.fstar[row] = constraint_law(&g, len - k1.radius - k2.radius, rate);
+                    ws.weight[row] = alpha_p * r.weight(&g);
                     r.row = Some(ws.dir_base + row);
                     row += 1;
                 }
@@ -1181,6 +1186,7 @@ impl Controller {
             symmetric_eigen(n, &mut ws.eig_a, &mut ws.eig_vals, &mut ws.eig_vecs);
             let margin = ws.eig_vals[0].max(0.0);
             let discarded = ws.eig_vals[..n].iter().filter(|&&l| l < opts.discard_threshold).count();
+
             let p = &mut self.primitives[pi];
             p.state.margin = margin;
             p.state.discarded = discarded;
@@ -1208,8 +1214,11 @@ impl Controller {
             }
         }
         symmetric_eigen(n, &mut ws.eig_a, &mut ws.eig_vals, &mut ws.eig_vecs);
-        let tol = opts.discard_threshold;
-        // coef = Omega V diag(1/lambda) V^T Omega rhs over the kept directions.
+        let tau = opts.discard_threshold;
+        // Singular-value filtering: directions with lambda >= tau are solved
+        // exactly; below, the gain lambda / tau^2 fades continuously to zero
+        // (damped least squares), so nothing jumps when a direction becomes
+        // infeasible. coef = Omega V f(Lambda) V^T Omega rhs.
         for i in 0..n {
             ws.scaled[i] = ws.coef[i] * ws.rhs[i];
         }
@@ -1218,14 +1227,14 @@ impl Controller {
         }
         for k in 0..n {
             let lam = ws.eig_vals[k];
-            if lam <= tol {
+            if lam <= 0.0 {
                 continue;
             }
             let mut s = 0.0;
             for i in 0..n {
                 s += ws.eig_vecs[i * n + k] * ws.scaled[i];
             }
-            s /= lam;
+            s *= if lam >= tau { 1.0 / lam } else { lam / (tau * tau) };
             for i in 0..n {
                 ws.rhs[i] += ws.eig_vecs[i * n + k] * s;
             }
@@ -1273,11 +1282,14 @@ impl Controller {
         }
         for k in 0..n {
             let lam = ws.eig_vals[k];
-            if lam <= tol || ws.basis_rank * nv >= ws.basis.len() {
+            // Projection weight lambda f(lambda) = min(1, (lambda / tau)^2):
+            // lower levels regain a fading direction continuously.
+            let keep = if lam >= tau { 1.0 } else { (lam / tau) * (lam / tau) };
+            if keep < 1e-6 || ws.basis_rank * nv >= ws.basis.len() {
                 continue;
             }
             let b0 = ws.basis_rank * nv;
-            let inv = 1.0 / lam.sqrt();
+            let inv = keep.sqrt() / lam.sqrt();
             for c in 0..nv {
                 let mut s = 0.0;
                 for i in 0..n {
@@ -1286,6 +1298,28 @@ impl Controller {
                 ws.basis[b0 + c] = s * inv;
             }
             ws.basis_rank += 1;
+            // The same direction as a joint-space row (R^T q), orthonormalised
+            // in the Euclidean metric, for the posture's projection.
+            ws.tmp.copy_from_slice(&ws.basis[b0..b0 + nv]);
+            cholesky_rt_mul(m, d, &mut ws.tmp);
+            let n0 = dot(&ws.tmp, &ws.tmp).sqrt();
+            for b in 0..ws.joint_rank {
+                let e = &ws.joint_basis[b * nv..(b + 1) * nv];
+                let c = dot(e, &ws.tmp);
+                for (x, y) in ws.tmp.iter_mut().zip(e) {
+                    *x -= c * y;
+                }
+            }
+            let n1 = dot(&ws.tmp, &ws.tmp).sqrt();
+            if n1 > 1e-9 * n0 && ws.joint_rank * nv < ws.joint_basis.len() {
+                // Euclidean-orthonormal, carrying the same projection weight.
+                let e0 = ws.joint_rank * nv;
+                for c in 0..nv {
+                    ws.joint_basis[e0 + c] = ws.tmp[c] / n1;
+                }
+                ws.joint_weight[ws.joint_rank] = keep;
+                ws.joint_rank += 1;
+            }
         }
         if self.levels[li].category == Category::Constraint {
             let base = ws.dir_base;
@@ -1303,22 +1337,41 @@ impl Controller {
             }
             ws.dir_base += rows;
         }
-        // Keep whitened rows of non-support levels for the constraint
-        // release test of higher constraint rows.
-        if !is_support && self.levels[li].category != Category::Constraint {
-            let l0 = ws.lower_rows;
-            let fit = rows.min(ws.lower_resid.len().saturating_sub(l0));
-            ws.lower_white[l0 * nv..(l0 + fit) * nv].copy_from_slice(&ws.white[..fit * nv]);
-            for r in 0..fit {
-                ws.lower_resid[l0 + r] = ws.fstar[r] - ws.drift[r];
+        // For the release test of live constraint rows: what this level
+        // would do on its own, its minimum-norm whitened acceleration
+        // u_l = Ĵ^T (Ĵ Ĵ^T)^-1 (F* - Jdot v), ignoring every higher level.
+        if !is_support && self.levels[li].category != Category::Constraint && ws.dir_base > 0 {
+            let slot = ws.lower_levels;
+            if slot < ws.lower_u.len() / nv {
+                let n = rows.min(MAX_DIM);
+                let mut dmax: f64 = 0.0;
+                for i in 0..n {
+                    for j in 0..n {
+                        let g = dot(&ws.white[i * nv..(i + 1) * nv], &ws.white[j * nv..(j + 1) * nv]);
+                        ws.eig_a[i * n + j] = g;
+                    }
+                    dmax = dmax.max(ws.eig_a[i * n + i]);
+                    ws.scaled[i] = ws.fstar[i] - ws.drift[i];
+                }
+                for i in 0..n {
+                    ws.eig_a[i * n + i] += 1e-6 * dmax;
+                }
+                ldlt_solve(&mut ws.eig_a, n, &mut ws.scaled);
+                let out = &mut ws.lower_u[slot * nv..(slot + 1) * nv];
+                out.fill(0.0);
+                for i in 0..n {
+                    let y = ws.scaled[i];
+                    for (o, w) in out.iter_mut().zip(&ws.white[i * nv..(i + 1) * nv]) {
+                        *o += y * w;
+                    }
+                }
+                ws.lower_levels += 1;
             }
-            ws.lower_rows += fit;
         }
     }
 
-    /// Postures of a level: project the whitened desired acceleration change
-    /// onto the residual null space (dynamically consistent, minimum kinetic
-    /// metric) and add it.
+    /// Postures of a level: the desired joint-acceleration change, projected
+    /// onto the residual null space of the higher levels, is added.
     fn solve_postures(&mut self, li: usize) {
         self.compute_subtree_moments();
         let m = &*self.model;
@@ -1378,16 +1431,20 @@ impl Controller {
             self.primitives[pi].state.activation = alpha;
         }
         let ws = &mut self.ws;
-        // Whiten the desired change and project out every higher direction.
-        cholesky_r_mul(m, &self.data, &mut ws.tmp2);
+        // Project the desired joint-acceleration change onto the null space
+        // of every higher level's kept rows (Euclidean in joint space, so
+        // that each free joint tracks its own goal; any such change leaves
+        // the higher levels' accelerations untouched), then whiten and add.
         ws.posture_white.copy_from_slice(&ws.tmp2);
-        for b in 0..ws.basis_rank {
-            let q = &ws.basis[b * nv..(b + 1) * nv];
-            let c = dot(q, &ws.tmp2);
-            for (x, y) in ws.tmp2.iter_mut().zip(q) {
+        cholesky_r_mul(m, &self.data, &mut ws.posture_white);
+        for b in 0..ws.joint_rank {
+            let e = &ws.joint_basis[b * nv..(b + 1) * nv];
+            let c = ws.joint_weight[b] * dot(e, &ws.tmp2);
+            for (x, y) in ws.tmp2.iter_mut().zip(e) {
                 *x -= c * y;
             }
         }
+        cholesky_r_mul(m, &self.data, &mut ws.tmp2);
         for (x, y) in ws.u.iter_mut().zip(&ws.tmp2) {
             *x += y;
         }
@@ -1416,20 +1473,20 @@ impl Controller {
     fn update_constraint_pressure(&mut self) {
         let m = &*self.model;
         let nv = m.nv;
-        let ws = &mut self.ws;
-        // Final whitened residuals of the lower task rows.
-        for r in 0..ws.lower_rows {
-            ws.lower_resid[r] -= dot(&ws.lower_white[r * nv..(r + 1) * nv], &ws.u);
-        }
         let ws = &self.ws;
+        // The highest lower level with an opinion along the row decides;
+        // postures only when no task cares.
         let pressure = |row: Option<usize>| -> f64 {
             let Some(i) = row else { return 0.0 };
             let dir = &ws.dirs[i * nv..(i + 1) * nv];
-            let mut p = dot(dir, &ws.posture_white);
-            for r in 0..ws.lower_rows {
-                p += ws.lower_resid[r] * dot(&ws.lower_white[r * nv..(r + 1) * nv], dir);
+            for l in 0..ws.lower_levels {
+                let u = &ws.lower_u[l * nv..(l + 1) * nv];
+                let p = dot(dir, u);
+                if p.abs() > 1e-3 * dot(u, u).sqrt() {
+                    return p;
+                }
             }
-            p
+            dot(dir, &ws.posture_white)
         };
         for p in &mut self.primitives {
             match &mut p.resolved {
@@ -1553,22 +1610,25 @@ fn shift_linear_rows(j: &mut [f64], nv: usize, r: &Vec3) {
 }
 
 /// The potential-field law of a distance constraint (Eq. 14), as a desired
-/// acceleration of the distance: push back to the safety distance when
-/// inside it, otherwise hold (damp the approach); settle at the safety
-/// distance while lower levels keep pushing toward the limit.
-fn constraint_law(g: &Gains, distance: f64, rate: f64, pressure: f64) -> f64 {
+/// acceleration of the distance `d`: inside the safety distance, a spring
+/// back to it; everywhere, damping of the motion; and braking, at least the
+/// deceleration that stops an approach before the safety distance
+/// (`-d' |d'| / 2 room`, continuous in `d'`, so the law never jumps).
+fn constraint_law(g: &Gains, distance: f64, rate: f64) -> f64 {
     let (kp, kd) = (g.stiffness[0], g.damping[0]);
     let s = g.safety_distance;
-    if distance < s || pressure < 0.0 {
-        kp * (s - distance) - kd * rate
-    } else {
-        -kd * rate
-    }
+    let spring = if distance < s { kp * (s - distance) } else { 0.0 };
+    let room = (distance - s).max(0.5 * distance).max(0.2 * s).max(1e-3);
+    let braking = -rate * rate.abs() / (2.0 * room);
+    (spring - kd * rate).max(braking)
 }
 
-/// Updates a constraint row's activation: on inside the activation zone,
-/// off beyond the release distance, or when it is outside the safety distance
-/// and the lower levels pull away from it.
+/// Updates a constraint row's activation. A row goes live as soon as it
+/// enters the activation zone (its weight, [`ConstraintRow::weight`], is then
+/// still zero, so nothing jumps); it is released beyond
+/// `activation_distance * (1 + hysteresis)`, or, outside the safety distance,
+/// when the lower levels pull away from the limit (it then blends out over
+/// the blend time, and blends back in five times faster if they push again).
 fn update_row_activation(
     r: &mut ConstraintRow,
     enabled: bool,
@@ -1578,16 +1638,30 @@ fn update_row_activation(
     dt: f64,
     blend_time: f64,
 ) {
-    if !enabled {
+    let was_live = r.blend.live();
+    if !enabled || r.distance > release {
         r.blend.target = false;
-    } else if r.blend.target {
-        if r.distance > release || (r.distance >= safety && r.pressure > 0.0) {
-            r.blend.target = false;
-        }
     } else if r.distance < zone {
-        r.blend.target = true;
+        if !was_live {
+            // Entering the zone: the proximity weight starts at zero.
+            r.blend = Blend::new(true);
+        } else {
+            r.blend.target = !(r.distance >= safety && r.pressure > 0.0);
+        }
     }
-    r.blend.step(dt, blend_time);
+    let time = if r.blend.target { 0.2 * blend_time } else { blend_time };
+    r.blend.step(dt, time);
+}
+
+impl ConstraintRow {
+    /// Row weight: a smooth proximity ramp over the outer 40 % of the zone
+    /// (0 at the activation distance, 1 from there on toward the limit) times
+    /// the release blend.
+    fn weight(&self, g: &Gains) -> f64 {
+        let span = (0.4 * (g.activation_distance - g.safety_distance)).max(1e-12);
+        let x = ((g.activation_distance - self.distance) / span).clamp(0.0, 1.0);
+        x * x * (3.0 - 2.0 * x) * self.blend.weight()
+    }
 }
 
 /// PD (with velocity saturation), impedance or hybrid law for 6 task rows.

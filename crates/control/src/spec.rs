@@ -296,9 +296,10 @@ impl PrimitiveSpec {
 /// Options of the hierarchy.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Options {
-    /// Directions of a level whose eigenvalue of the prioritized inverse
-    /// inertia falls below `discard_threshold` times the level's
-    /// unprioritized scale are discarded (not controlled).
+    /// Directions of a level whose normalised eigenvalue of the prioritized
+    /// inverse inertia (the fraction of their unprioritized mobility left)
+    /// falls below `discard_threshold` are damped: their gain fades as
+    /// `lambda / threshold^2` toward zero, and lower levels regain them.
     pub discard_threshold: f64,
     /// A primitive is infeasible when its margin falls below this.
     pub feasibility_threshold: f64,
@@ -313,8 +314,8 @@ pub struct Options {
 impl Default for Options {
     fn default() -> Self {
         Options {
-            discard_threshold: 1e-6,
-            feasibility_threshold: 1e-3,
+            discard_threshold: 1e-2,
+            feasibility_threshold: 5e-3,
             feasibility_hysteresis: 0.5,
             blend_time: 0.05,
             saturate_torques: true,
