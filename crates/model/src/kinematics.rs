@@ -206,7 +206,10 @@ pub fn frame_acceleration(model: &Model, data: &Data, f: FrameId, reference: Ref
 /// frame origin's position (linear part) and the angular acceleration.
 /// Requires [`forward_acceleration`]. With `a = 0` and
 /// [`Reference::LocalWorldAligned`] this is `Jdot v` for the world-aligned
-/// frame Jacobian, the `mu` term a task needs.
+/// frame Jacobian, the `mu` term a task needs. A classical acceleration is a
+/// property of the frame's origin, so [`Reference::World`] gives the same
+/// world-axes vector as `LocalWorldAligned` (unlike Pinocchio's `WORLD`,
+/// which is a spatial quantity at the world origin).
 pub fn frame_classical_acceleration(model: &Model, data: &Data, f: FrameId, reference: Reference) -> Motion {
     let frame = &model.frames[f.0];
     let Some(b) = frame.body else { return Motion::ZERO };

@@ -69,10 +69,11 @@ impl ModelBuilder {
     }
 
     fn build_named(&self, text: &str, origin: &str) -> Result<Model, ModelError> {
-        if text.contains("xmlns:xacro") || text.contains("<xacro:") {
+        let markup = without_comments(text);
+        if markup.contains("xmlns:xacro") || markup.contains("<xacro:") {
             return Err(ModelError::Xacro { path: origin.to_string() });
         }
-        check_joint_types(text)?;
+        check_joint_types(&markup)?;
         let robot =
             urdf_rs::read_from_string(text).map_err(|e| ModelError::Malformed { message: e.to_string() })?;
         self.build(&robot)
@@ -237,6 +238,14 @@ impl ModelBuilder {
                 return Err(ModelError::MissingInertia { link: b.name.clone(), joint: b.joint_name.clone() });
             }
         }
+        // A massless free-flyer root with a single moving child can follow
+        // that joint with its own six DoF: the joint-space inertia is singular.
+        if let Some(root) = st.bodies.first().filter(|b| b.kind == JointKind::Free) {
+            let children = st.bodies.iter().filter(|b| b.parent == Some(BodyId(0))).count();
+            if root.inertia.mass <= 0.0 && children < 2 {
+                return Err(ModelError::MissingInertia { link: root.name.clone(), joint: root.joint_name.clone() });
+            }
+        }
 
         // Degrees of freedom, in body order; honoured mimic joints take none.
         let mimic_bodies: HashMap<usize, (String, f64, f64)> =
@@ -263,9 +272,12 @@ impl ModelBuilder {
                 .bodies
                 .iter()
                 .position(|b| &b.joint_name == master)
-                .ok_or_else(|| ModelError::InvalidMimic {
-                    joint: st.bodies[i].joint_name.clone(),
-                    master: master.clone(),
+                .ok_or_else(|| {
+                    if joint_names.contains_key(master.as_str()) {
+                        ModelError::InvalidMimic { joint: st.bodies[i].joint_name.clone(), master: master.clone() }
+                    } else {
+                        ModelError::UnknownJoint { name: master.clone() }
+                    }
                 })?;
             if mimic_bodies.contains_key(&m) || st.bodies[m].kind == JointKind::Free {
                 return Err(ModelError::InvalidMimic { joint: st.bodies[i].joint_name.clone(), master: master.clone() });
@@ -490,6 +502,31 @@ fn validate_numbers(robot: &urdf_rs::Robot) -> Result<(), ModelError> {
         }
     }
     Ok(())
+}
+
+/// The text with XML comments and CDATA sections blanked out, so that tag
+/// scans do not see commented-out elements.
+fn without_comments(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    loop {
+        let c = rest.find("<!--");
+        let d = rest.find("<![CDATA[");
+        let (start, close) = match (c, d) {
+            (Some(a), Some(b)) if b < a => (b, "]]>"),
+            (Some(a), _) => (a, "-->"),
+            (None, Some(b)) => (b, "]]>"),
+            (None, None) => {
+                out.push_str(rest);
+                return out;
+            }
+        };
+        out.push_str(&rest[..start]);
+        match rest[start..].find(close) {
+            Some(e) => rest = &rest[start + e + close.len()..],
+            None => return out,
+        }
+    }
 }
 
 /// Scans `<joint ... type="...">` tags so that an unknown type is reported

@@ -1,0 +1,183 @@
+//! After `Data::new`, no algorithm of strata-model touches the heap
+//! (DESIGN.md §2, the real-time rule): a counting global allocator wraps the
+//! system allocator and counts allocations, zeroed allocations and
+//! reallocations made on the current thread while counting is switched on.
+//!
+//! The flag and the counter are thread-local, so the test harness's other
+//! threads (other tests, output capture) never pollute the count; this file is
+//! its own test binary so that the allocator wraps nothing else.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use common::*;
+use faer::Mat;
+use strata_model::*;
+
+struct CountingAllocator;
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn note_allocation() {
+    // `try_with`: the allocator may run while thread-locals are torn down.
+    if COUNTING.try_with(Cell::get).unwrap_or(false) {
+        let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+    }
+}
+
+// SAFETY: every call is forwarded unchanged to `System`; the bookkeeping
+// only touches const-initialised thread-locals without destructors, which
+// never allocate.
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note_allocation();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note_allocation();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note_allocation();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+/// Number of heap allocations `f` makes on this thread.
+fn allocations(f: impl FnOnce()) -> usize {
+    ALLOCATIONS.with(|n| n.set(0));
+    COUNTING.with(|c| c.set(true));
+    f();
+    COUNTING.with(|c| c.set(false));
+    ALLOCATIONS.with(Cell::get)
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    // Without this, a broken counter would make the real test pass vacuously.
+    let n = allocations(|| {
+        let v: Vec<u64> = Vec::with_capacity(16);
+        std::hint::black_box(&v);
+    });
+    assert_eq!(n, 1);
+    let n = allocations(|| {
+        let mut v: Vec<u64> = Vec::with_capacity(1);
+        v.extend([1, 2, 3, 4, 5]);
+        std::hint::black_box(&v);
+    });
+    assert!(n >= 2, "allocation and growth: {n}");
+    assert_eq!(allocations(|| std::hint::black_box(())), 0);
+}
+
+/// Runs every algorithm on `model` and returns the names of those that allocated.
+fn allocating_algorithms(model: &Model) -> Vec<(&'static str, usize)> {
+    // Everything the algorithms read is prepared before counting starts.
+    let mut rng = SplitMix64(301);
+    let q = random_q(model, &mut rng);
+    let v = random_vec(model.nv, &mut rng, 1.0);
+    let a = random_vec(model.nv, &mut rng, 1.0);
+    let tau = random_vec(model.nv, &mut rng, 1.0);
+    let mut q_out = vec![0.0; model.nq];
+    let mut v_out = vec![0.0; model.nv];
+    let mut x = random_vec(model.nv, &mut rng, 1.0);
+    let mut j = Mat::<f64>::zeros(6, model.nv);
+    let mut b = Mat::<f64>::zeros(model.nv, 3);
+    let f = model.frame("R_WRIST_Y_S").or_else(|_| model.frame("link7")).unwrap();
+    let mut data = Data::new(model);
+    let mut found: Vec<(&'static str, usize)> = Vec::with_capacity(64);
+
+    macro_rules! check {
+        ($name:literal, $body:expr) => {{
+            let n = allocations(|| {
+                std::hint::black_box($body);
+            });
+            if n > 0 {
+                found.push(($name, n));
+            }
+        }};
+    }
+
+    check!("forward_kinematics", forward_kinematics(model, &mut data, &q));
+    check!("forward_velocity", forward_velocity(model, &mut data, &q, &v));
+    check!("forward_acceleration", forward_acceleration(model, &mut data, &q, &v, &a));
+    check!("update_frame_placements", update_frame_placements(model, &mut data));
+    check!("frames_forward_kinematics", frames_forward_kinematics(model, &mut data, &q));
+    check!("frame_velocity", frame_velocity(model, &data, f, Reference::LocalWorldAligned));
+    check!("frame_acceleration", frame_acceleration(model, &data, f, Reference::Local));
+    check!("frame_classical_acceleration", frame_classical_acceleration(model, &data, f, Reference::LocalWorldAligned));
+    check!("compute_joint_jacobians", compute_joint_jacobians(model, &mut data, &q));
+    for (name, r) in [
+        ("frame_jacobian (LocalWorldAligned)", Reference::LocalWorldAligned),
+        ("frame_jacobian (Local)", Reference::Local),
+        ("frame_jacobian (World)", Reference::World),
+    ] {
+        let n = allocations(|| frame_jacobian(model, &data, f, r, j.as_mut()));
+        if n > 0 {
+            found.push((name, n));
+        }
+    }
+    check!("crba", crba(model, &mut data, &q));
+    check!("cholesky_decompose", cholesky_decompose(model, &mut data));
+    check!("cholesky_solve", cholesky_solve(model, &data, &mut x));
+    check!("cholesky_solve_columns", cholesky_solve_columns(model, &data, b.as_mut()));
+    check!("mass_matrix_inverse", mass_matrix_inverse(model, &mut data));
+    check!("rnea", {
+        rnea(model, &mut data, &q, &v, &a);
+    });
+    check!("nonlinear_effects", {
+        nonlinear_effects(model, &mut data, &q, &v);
+    });
+    check!("gravity_torques", {
+        gravity_torques(model, &mut data, &q);
+    });
+    check!("aba", {
+        aba(model, &mut data, &q, &v, &tau);
+    });
+    check!("forward_dynamics", {
+        forward_dynamics(model, &mut data, &q, &v, &tau);
+    });
+    check!("forward_dynamics_cholesky", {
+        forward_dynamics_cholesky(model, &mut data, &q, &v, &tau);
+    });
+    check!("center_of_mass", center_of_mass(model, &mut data, &q, Some(&v)));
+    check!("com_jacobian", com_jacobian(model, &mut data, &q));
+    check!("com_drift", com_drift(model, &mut data, &q, &v));
+    check!("kinetic_energy", kinetic_energy(model, &data));
+    check!("potential_energy", potential_energy(model, &data));
+    check!("integrate", integrate(model, &q, &v, &mut q_out));
+    check!("difference", difference(model, &q, &q_out, &mut v_out));
+    check!("normalize", normalize(model, &mut q_out));
+    found
+}
+
+#[test]
+fn no_algorithm_allocates_after_data_new() {
+    // All in one test so that the allocator's thread-local flag is only ever
+    // set on this thread, one kernel at a time.
+    for (name, model) in [
+        ("jvrc1 floating", jvrc1()),
+        ("xarm7", xarm7()),
+        (
+            "jvrc1 floating with honoured mimic joints",
+            ModelBuilder::new().floating(true).honour_mimic(true).build_from_file(robot_path("jvrc1")).unwrap(),
+        ),
+    ] {
+        let found = allocating_algorithms(&model);
+        assert!(found.is_empty(), "{name}: these allocate (name, allocations): {found:?}");
+    }
+}
