@@ -306,6 +306,9 @@ struct Workspace {
     fstar: Vec<f64>,
     /// Row weights (blend).
     weight: Vec<f64>,
+    /// Normalisation block of each row: rows of one primitive with the same
+    /// units (linear or angular) share a scale.
+    block: Vec<usize>,
     /// Orthonormal basis of the higher levels' whitened directions (rows).
     basis: Vec<f64>,
     basis_rank: usize,
@@ -593,6 +596,7 @@ impl Controller {
             drift: vec![0.0; max_rows],
             fstar: vec![0.0; max_rows],
             weight: vec![0.0; max_rows],
+            block: vec![0; max_rows],
             basis: vec![0.0; total_rank.max(1) * nv],
             basis_rank: 0,
             joint_basis: vec![0.0; total_rank.max(1) * nv],
@@ -986,6 +990,7 @@ impl Controller {
                     ws.drift[row + i] = drift6[s];
                     ws.fstar[row + i] = fstar[s];
                     ws.weight[row + i] = alpha_p;
+                    ws.block[row + i] = 2 * pi + usize::from(s >= 3);
                     p.state.fstar[i] = fstar[s];
                     p.state.x[i] = x6[s];
                     p.state.xdot[i] = vel6[s];
@@ -1012,6 +1017,7 @@ impl Controller {
                     ws.drift[row + i] = d.com_drift.0[s];
                     ws.fstar[row + i] = fstar[s];
                     ws.weight[row + i] = alpha_p;
+                    ws.block[row + i] = 2 * pi;
                     p.state.fstar[i] = fstar[s];
                     p.state.x[i] = com.0[s];
                     p.state.xdot[i] = vel[s];
@@ -1035,6 +1041,7 @@ impl Controller {
                     ws.fstar[row] = constraint_law(&g, r.state.distance, rate);
                     ws.weight[row] = alpha_p * r.state.weight(&g);
                     r.state.row = Some(ws.dir_base + row);
+                    ws.block[row] = usize::MAX - row;
                     row += 1;
                 }
             }
@@ -1059,6 +1066,7 @@ impl Controller {
                         ws.fstar[row] = constraint_law(&g, prox.distance, rate);
                         ws.weight[row] = alpha_p * r.weight(&g);
                         r.row = Some(ws.dir_base + row);
+                        ws.block[row] = usize::MAX - row;
                         row += 1;
                     }
                 }
@@ -1092,6 +1100,7 @@ impl Controller {
                     ws.fstar[row] = constraint_law(&g, len - k1.radius - k2.radius, rate);
                     ws.weight[row] = alpha_p * r.weight(&g);
                     r.row = Some(ws.dir_base + row);
+                    ws.block[row] = usize::MAX - row;
                     row += 1;
                 }
             }
@@ -1111,6 +1120,7 @@ impl Controller {
                     ws.drift[row + i] = drift6[i];
                     ws.fstar[row + i] = 0.0;
                     ws.weight[row + i] = alpha_p;
+                    ws.block[row + i] = 2 * pi + usize::from(i >= 3);
                     p.state.xdot[i] = dot(&ws.frame_j[i * nv..(i + 1) * nv], v);
                 }
                 p.state.x[..3].copy_from_slice(&pw.0);
@@ -1163,10 +1173,19 @@ impl Controller {
         // Rows are normalised by their unprioritized inverse inertia
         // (s_i = diag(Ĵ Ĵ^T)^-1/2), so that eigenvalues are dimensionless:
         // the fraction of a row's mobility that the higher levels leave it.
+        // Scale per block (a primitive's linear or angular rows): the largest
+        // unprioritized diagonal, so that a row whose own mobility collapses
+        // (a stretched arm) shows up as a small eigenvalue.
         for i in 0..rows {
-            let g0 = ws.gram0_diag[i];
-            ws.gram0_diag[i] = if g0 > 1e-300 { 1.0 / g0.sqrt() } else { 0.0 };
+            let mut g0: f64 = 0.0;
+            for j in 0..rows {
+                if ws.block[j] == ws.block[i] {
+                    g0 = g0.max(ws.gram0_diag[j]);
+                }
+            }
+            ws.scaled[i] = if g0 > 1e-300 { 1.0 / g0.sqrt() } else { 0.0 };
         }
+        ws.gram0_diag[..rows].copy_from_slice(&ws.scaled[..rows]);
         // Per-primitive feasibility from its normalised diagonal block.
         let level_prims = self.levels[li].primitives.len();
         let opts = self.options;
@@ -1214,7 +1233,8 @@ impl Controller {
             }
         }
         symmetric_eigen(n, &mut ws.eig_a, &mut ws.eig_vals, &mut ws.eig_vecs);
-        let tau = opts.discard_threshold;
+        // Supports are physical: they are never damped, only rank-checked.
+        let tau = if is_support { 1e-9 } else { opts.discard_threshold };
         // Singular-value filtering: directions with lambda >= tau are solved
         // exactly; below, the gain lambda / tau^2 fades continuously to zero
         // (damped least squares), so nothing jumps when a direction becomes
@@ -1654,11 +1674,12 @@ fn update_row_activation(
 }
 
 impl ConstraintRow {
-    /// Row weight: a smooth proximity ramp over the outer 40 % of the zone
-    /// (0 at the activation distance, 1 from there on toward the limit) times
-    /// the release blend.
+    /// Row weight: a smooth proximity ramp across the zone (0 at the
+    /// activation distance, 1 at the safety distance and closer) times the
+    /// release blend. Lower levels keep part of a joint's motion until it is
+    /// at its safety distance, and nothing jumps as a row goes live.
     fn weight(&self, g: &Gains) -> f64 {
-        let span = (0.4 * (g.activation_distance - g.safety_distance)).max(1e-12);
+        let span = (g.activation_distance - g.safety_distance).max(1e-12);
         let x = ((g.activation_distance - self.distance) / span).clamp(0.0, 1.0);
         x * x * (3.0 - 2.0 * x) * self.blend.weight()
     }

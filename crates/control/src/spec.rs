@@ -314,8 +314,8 @@ pub struct Options {
 impl Default for Options {
     fn default() -> Self {
         Options {
-            discard_threshold: 1e-2,
-            feasibility_threshold: 5e-3,
+            discard_threshold: 5e-2,
+            feasibility_threshold: 3e-2,
             feasibility_hysteresis: 0.5,
             blend_time: 0.05,
             saturate_torques: true,
