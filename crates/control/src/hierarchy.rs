@@ -311,11 +311,14 @@ struct Workspace {
     block: Vec<usize>,
     /// Orthonormal basis of the higher levels' whitened directions (rows).
     basis: Vec<f64>,
+    basis_keep: Vec<f64>,
     basis_rank: usize,
-    /// The same directions as joint-space rows, Euclidean-orthonormal.
-    joint_basis: Vec<f64>,
-    joint_weight: Vec<f64>,
-    joint_rank: usize,
+    /// Posture projection scratch: the higher levels' directions as
+    /// joint-space rows `R^T q`, their Gram and solve.
+    held_jac: Vec<f64>,
+    held_gram: Vec<f64>,
+    held_coef: Vec<f64>,
+    chol: Vec<f64>,
     /// Gram matrices and eigen scratch.
     gram: Vec<f64>,
     gram0_diag: Vec<f64>,
@@ -598,10 +601,12 @@ impl Controller {
             weight: vec![0.0; max_rows],
             block: vec![0; max_rows],
             basis: vec![0.0; total_rank.max(1) * nv],
+            basis_keep: vec![0.0; total_rank.max(1)],
             basis_rank: 0,
-            joint_basis: vec![0.0; total_rank.max(1) * nv],
-            joint_weight: vec![0.0; total_rank.max(1)],
-            joint_rank: 0,
+            held_jac: vec![0.0; total_rank.max(1) * nv],
+            held_gram: vec![0.0; total_rank.max(1) * total_rank.max(1)],
+            held_coef: vec![0.0; total_rank.max(1)],
+            chol: vec![0.0; MAX_DIM * MAX_DIM],
             gram: vec![0.0; max_rows * max_rows],
             gram0_diag: vec![0.0; max_rows],
             eig_a: vec![0.0; MAX_DIM * MAX_DIM],
@@ -800,7 +805,6 @@ impl Controller {
 
         self.ws.u.fill(0.0);
         self.ws.basis_rank = 0;
-        self.ws.joint_rank = 0;
         self.ws.support_rows = 0;
         self.ws.lower_levels = 0;
         self.ws.dir_base = 0;
@@ -1148,7 +1152,7 @@ impl Controller {
             p.copy_from_slice(w);
             for b in 0..ws.basis_rank {
                 let q = &ws.basis[b * nv..(b + 1) * nv];
-                let c = dot(q, p);
+                let c = ws.basis_keep[b] * dot(q, p);
                 for (x, y) in p.iter_mut().zip(q) {
                     *x -= c * y;
                 }
@@ -1232,31 +1236,71 @@ impl Controller {
                 ws.eig_a[i * n + j] = g + if i == j { 1.0 - ws.weight[i] } else { 0.0 };
             }
         }
-        symmetric_eigen(n, &mut ws.eig_a, &mut ws.eig_vals, &mut ws.eig_vecs);
         // Supports are physical: they are never damped, only rank-checked.
         let tau = if is_support { 1e-9 } else { opts.discard_threshold };
-        // Singular-value filtering: directions with lambda >= tau are solved
-        // exactly; below, the gain lambda / tau^2 fades continuously to zero
-        // (damped least squares), so nothing jumps when a direction becomes
-        // infeasible. coef = Omega V f(Lambda) V^T Omega rhs.
         for i in 0..n {
             ws.scaled[i] = ws.coef[i] * ws.rhs[i];
         }
+        // Fast path: if Gn - tau I is positive definite every direction is
+        // solved exactly, by Cholesky (Gn = L L^T, basis rows L^-1 Omega proj).
+        // Otherwise, singular-value filtering by eigen-decomposition:
+        // lambda >= tau exact, below the gain lambda / tau^2 fades to zero
+        // (damped least squares), so nothing jumps when a direction becomes
+        // infeasible. Either way `eig_vecs` ends as T (basis row k =
+        // sum_i T[k][i] omega_i proj_i) and `eig_vals` as the keep weights.
+        ws.chol[..n * n].copy_from_slice(&ws.eig_a[..n * n]);
         for i in 0..n {
-            ws.rhs[i] = 0.0;
+            ws.chol[i * n + i] -= tau;
         }
-        for k in 0..n {
-            let lam = ws.eig_vals[k];
-            if lam <= 0.0 {
-                continue;
+        if cholesky_in_place(&mut ws.chol, n) {
+            ws.chol[..n * n].copy_from_slice(&ws.eig_a[..n * n]);
+            cholesky_in_place(&mut ws.chol, n);
+            // rhs = Gn^-1 scaled
+            ws.rhs[..n].copy_from_slice(&ws.scaled[..n]);
+            cholesky_solve_small(&ws.chol, n, &mut ws.rhs);
+            // T = L^-1 (lower triangular), keep = 1.
+            for k in 0..n {
+                for i in 0..n {
+                    ws.eig_vecs[k * n + i] = if i == k { 1.0 } else { 0.0 };
+                }
+                forward_substitute(&ws.chol, n, &mut ws.eig_vecs[k * n..(k + 1) * n]);
+                ws.eig_vals[k] = 1.0;
             }
-            let mut s = 0.0;
-            for i in 0..n {
-                s += ws.eig_vecs[i * n + k] * ws.scaled[i];
+            // eig_vecs row k now holds L^-1 e_k as a column: transpose into T.
+            for k in 0..n {
+                for i in 0..k {
+                    ws.eig_vecs.swap(k * n + i, i * n + k);
+                }
             }
-            s *= if lam >= tau { 1.0 / lam } else { lam / (tau * tau) };
+        } else {
+            symmetric_eigen(n, &mut ws.eig_a, &mut ws.eig_vals, &mut ws.eig_vecs);
             for i in 0..n {
-                ws.rhs[i] += ws.eig_vecs[i * n + k] * s;
+                ws.rhs[i] = 0.0;
+            }
+            for k in 0..n {
+                let lam = ws.eig_vals[k];
+                if lam <= 0.0 {
+                    continue;
+                }
+                let mut s = 0.0;
+                for i in 0..n {
+                    s += ws.eig_vecs[i * n + k] * ws.scaled[i];
+                }
+                s *= if lam >= tau { 1.0 / lam } else { lam / (tau * tau) };
+                for i in 0..n {
+                    ws.rhs[i] += ws.eig_vecs[i * n + k] * s;
+                }
+            }
+            // T[k][i] = v_ik sqrt(keep_k / lambda_k), keep = min(1, (lambda / tau)^2).
+            ws.chol[..n * n].copy_from_slice(&ws.eig_vecs[..n * n]);
+            for k in 0..n {
+                let lam = ws.eig_vals[k];
+                let keep = if lam >= tau { 1.0 } else { (lam / tau) * (lam / tau) };
+                let f = if lam > 0.0 { (keep / lam).sqrt() } else { 0.0 };
+                for i in 0..n {
+                    ws.eig_vecs[k * n + i] = ws.chol[i * n + k] * f;
+                }
+                ws.eig_vals[k] = keep;
             }
         }
         for i in 0..n {
@@ -1301,45 +1345,24 @@ impl Controller {
             }
         }
         for k in 0..n {
-            let lam = ws.eig_vals[k];
-            // Projection weight lambda f(lambda) = min(1, (lambda / tau)^2):
-            // lower levels regain a fading direction continuously.
-            let keep = if lam >= tau { 1.0 } else { (lam / tau) * (lam / tau) };
+            let keep = ws.eig_vals[k];
             if keep < 1e-6 || ws.basis_rank * nv >= ws.basis.len() {
                 continue;
             }
             let b0 = ws.basis_rank * nv;
-            let inv = keep.sqrt() / lam.sqrt();
-            for c in 0..nv {
-                let mut s = 0.0;
-                for i in 0..n {
-                    s += ws.eig_vecs[i * n + k] * ws.rhs[i] * ws.proj[i * nv + c];
+            ws.basis[b0..b0 + nv].fill(0.0);
+            // Unit direction; its projection weight is kept apart.
+            let unit = 1.0 / keep.sqrt();
+            for i in 0..n {
+                let c = unit * ws.eig_vecs[k * n + i] * ws.rhs[i];
+                if c != 0.0 {
+                    for (x, y) in ws.basis[b0..b0 + nv].iter_mut().zip(&ws.proj[i * nv..(i + 1) * nv]) {
+                        *x += c * y;
+                    }
                 }
-                ws.basis[b0 + c] = s * inv;
             }
+            ws.basis_keep[ws.basis_rank] = keep;
             ws.basis_rank += 1;
-            // The same direction as a joint-space row (R^T q), orthonormalised
-            // in the Euclidean metric, for the posture's projection.
-            ws.tmp.copy_from_slice(&ws.basis[b0..b0 + nv]);
-            cholesky_rt_mul(m, d, &mut ws.tmp);
-            let n0 = dot(&ws.tmp, &ws.tmp).sqrt();
-            for b in 0..ws.joint_rank {
-                let e = &ws.joint_basis[b * nv..(b + 1) * nv];
-                let c = dot(e, &ws.tmp);
-                for (x, y) in ws.tmp.iter_mut().zip(e) {
-                    *x -= c * y;
-                }
-            }
-            let n1 = dot(&ws.tmp, &ws.tmp).sqrt();
-            if n1 > 1e-9 * n0 && ws.joint_rank * nv < ws.joint_basis.len() {
-                // Euclidean-orthonormal, carrying the same projection weight.
-                let e0 = ws.joint_rank * nv;
-                for c in 0..nv {
-                    ws.joint_basis[e0 + c] = ws.tmp[c] / n1;
-                }
-                ws.joint_weight[ws.joint_rank] = keep;
-                ws.joint_rank += 1;
-            }
         }
         if self.levels[li].category == Category::Constraint {
             let base = ws.dir_base;
@@ -1393,7 +1416,9 @@ impl Controller {
     /// Postures of a level: the desired joint-acceleration change, projected
     /// onto the residual null space of the higher levels, is added.
     fn solve_postures(&mut self, li: usize) {
-        self.compute_subtree_moments();
+        if self.levels[li].primitives.iter().any(|&p| matches!(self.primitives[p].resolved, Resolved::EffortPosture { .. })) {
+            self.compute_subtree_moments();
+        }
         let m = &*self.model;
         let nv = m.nv;
         let floating = m.is_floating();
@@ -1452,16 +1477,39 @@ impl Controller {
         }
         let ws = &mut self.ws;
         // Project the desired joint-acceleration change onto the null space
-        // of every higher level's kept rows (Euclidean in joint space, so
+        // of every higher level's directions, Euclidean in joint space (so
         // that each free joint tracks its own goal; any such change leaves
-        // the higher levels' accelerations untouched), then whiten and add.
+        // the higher levels' accelerations untouched). The directions are the
+        // whitened basis mapped back to joint-space rows, b_k = R^T q_k, with
+        // their projection weights w_k: D' = D - B^T W (W B B^T W + E)^-1 W B D,
+        // E = diag((1 - w) |b|^2), exact where w = 1, fading with w.
         ws.posture_white.copy_from_slice(&ws.tmp2);
         cholesky_r_mul(m, &self.data, &mut ws.posture_white);
-        for b in 0..ws.joint_rank {
-            let e = &ws.joint_basis[b * nv..(b + 1) * nv];
-            let c = ws.joint_weight[b] * dot(e, &ws.tmp2);
-            for (x, y) in ws.tmp2.iter_mut().zip(e) {
-                *x -= c * y;
+        let nh = ws.basis_rank;
+        for k in 0..nh {
+            let b = &mut ws.held_jac[k * nv..(k + 1) * nv];
+            b.copy_from_slice(&ws.basis[k * nv..(k + 1) * nv]);
+            cholesky_rt_mul(m, &self.data, b);
+        }
+        for i in 0..nh {
+            let wi = ws.basis_keep[i];
+            let bi = &ws.held_jac[i * nv..(i + 1) * nv];
+            ws.held_coef[i] = wi * dot(bi, &ws.tmp2);
+            for j in i..nh {
+                let g = wi * ws.basis_keep[j] * dot(bi, &ws.held_jac[j * nv..(j + 1) * nv]);
+                ws.held_gram[i * nh + j] = g;
+                ws.held_gram[j * nh + i] = g;
+            }
+            let norm2 = dot(bi, bi);
+            ws.held_gram[i * nh + i] += (1.0 - wi) * norm2;
+        }
+        semidefinite_solve(&mut ws.held_gram, nh, &mut ws.held_coef);
+        for i in 0..nh {
+            let c = ws.basis_keep[i] * ws.held_coef[i];
+            if c != 0.0 {
+                for (x, y) in ws.tmp2.iter_mut().zip(&ws.held_jac[i * nv..(i + 1) * nv]) {
+                    *x -= c * y;
+                }
             }
         }
         cholesky_r_mul(m, &self.data, &mut ws.tmp2);
@@ -1789,6 +1837,104 @@ fn solve_support_forces(ws: &mut Workspace, f: &[f64], nv: usize, ns: usize) {
     let kb = &mut ws.kb;
     kb[..nk * nk].copy_from_slice(&h[..nk * nk]);
     ldlt_solve(kb, nk, rhs);
+}
+
+/// In-place Cholesky `A = L L^T` of a small row-major matrix (lower triangle
+/// written, upper left alone). False when `A` is not positive definite.
+fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        if d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = s / d;
+        }
+    }
+    true
+}
+
+/// `x <- L^-1 x` for the lower factor of [`cholesky_in_place`].
+fn forward_substitute(l: &[f64], n: usize, x: &mut [f64]) {
+    for i in 0..n {
+        let mut s = x[i];
+        for k in 0..i {
+            s -= l[i * n + k] * x[k];
+        }
+        x[i] = s / l[i * n + i];
+    }
+}
+
+/// `x <- A^-1 x` with the factor of [`cholesky_in_place`].
+fn cholesky_solve_small(l: &[f64], n: usize, x: &mut [f64]) {
+    forward_substitute(l, n, x);
+    for i in (0..n).rev() {
+        let mut s = x[i];
+        for k in i + 1..n {
+            s -= l[k * n + i] * x[k];
+        }
+        x[i] = s / l[i * n + i];
+    }
+}
+
+/// Solves `A x = b` for a symmetric positive semi-definite `A` by Cholesky,
+/// treating pivots below `1e-10` of the diagonal as dependent rows (their
+/// unknowns are set to zero).
+fn semidefinite_solve(a: &mut [f64], n: usize, b: &mut [f64]) {
+    let scale = (0..n).map(|i| a[i * n + i]).fold(0.0, f64::max).max(1e-300);
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        if d <= 1e-10 * scale {
+            a[j * n + j] = 0.0;
+            for i in j + 1..n {
+                a[i * n + j] = 0.0;
+            }
+            continue;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = s / d;
+        }
+    }
+    for i in 0..n {
+        if a[i * n + i] == 0.0 {
+            b[i] = 0.0;
+            continue;
+        }
+        let mut s = b[i];
+        for k in 0..i {
+            s -= a[i * n + k] * b[k];
+        }
+        b[i] = s / a[i * n + i];
+    }
+    for i in (0..n).rev() {
+        if a[i * n + i] == 0.0 {
+            b[i] = 0.0;
+            continue;
+        }
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= a[k * n + i] * b[k];
+        }
+        b[i] = s / a[i * n + i];
+    }
 }
 
 /// In-place `LDL^T` solve of a symmetric quasi-definite matrix (H positive

@@ -53,6 +53,7 @@ pub mod eigen;
 mod error;
 pub mod geometry;
 pub mod hierarchy;
+pub mod reference;
 mod spec;
 
 pub use error::{ControlError, CycleError};

@@ -301,7 +301,8 @@ pub struct Options {
     /// falls below `discard_threshold` are damped: their gain fades as
     /// `lambda / threshold^2` toward zero, and lower levels regain them.
     pub discard_threshold: f64,
-    /// A primitive is infeasible when its margin falls below this.
+    /// A primitive is infeasible when its margin falls below this (by
+    /// default where its directions start to be damped).
     pub feasibility_threshold: f64,
     /// It is feasible again above `feasibility_threshold * (1 + feasibility_hysteresis)`.
     pub feasibility_hysteresis: f64,
@@ -315,7 +316,7 @@ impl Default for Options {
     fn default() -> Self {
         Options {
             discard_threshold: 5e-2,
-            feasibility_threshold: 3e-2,
+            feasibility_threshold: 5e-2,
             feasibility_hysteresis: 0.5,
             blend_time: 0.05,
             saturate_torques: true,
