@@ -27,10 +27,9 @@ use std::sync::Arc;
 
 use strata_model::spatial::{Mat3, Vec3};
 use strata_model::{
-    cholesky_decompose, cholesky_r_mul, cholesky_r_solve, cholesky_rt_mul, cholesky_rt_solve,
-    com_drift_from_kinematics, com_jacobian_from_kinematics, crba, forward_acceleration, frame_classical_acceleration,
-    frame_jacobian, nonlinear_effects, point_classical_acceleration, point_jacobian_row, update_frame_placements,
-    BodyId, Data, FrameId, JointKind, Model, Reference, RobotCollision,
+    cholesky_r_mul, cholesky_r_solve, cholesky_rt_mul, cholesky_rt_solve, frame_classical_acceleration, frame_jacobian,
+    point_classical_acceleration, point_jacobian_row, update_dynamics, BodyId, Data, FrameId, JointKind, Model,
+    Reference, RobotCollision,
 };
 
 use crate::eigen::{symmetric_eigen, MAX_DIM};
@@ -205,6 +204,8 @@ pub struct Primitive {
     has_goal_posture: bool,
     row_start: usize,
     row_count: usize,
+    /// Last cycle's eigenvector of the smallest feasibility eigenvalue.
+    min_vector: [f64; 6],
 }
 
 impl Primitive {
@@ -396,8 +397,26 @@ fn finite(x: &[f64]) -> bool {
     x.iter().all(|v| v.is_finite())
 }
 
+/// Dot product with four independent accumulators (the sequential sum of an
+/// iterator cannot be vectorised; this is the kernel of every projection).
+#[inline]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let chunks = n / 4;
+    for c in 0..chunks {
+        let i = 4 * c;
+        acc[0] += a[i] * b[i];
+        acc[1] += a[i + 1] * b[i + 1];
+        acc[2] += a[i + 2] * b[i + 2];
+        acc[3] += a[i + 3] * b[i + 3];
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for i in 4 * chunks..n {
+        s += a[i] * b[i];
+    }
+    s
 }
 
 /// Validates gains for a primitive.
@@ -564,6 +583,7 @@ impl Controller {
                     has_goal_posture: false,
                     row_start: 0,
                     row_count: 0,
+                    min_vector: [1.0; 6],
                 };
                 let n_posture = match &prim.resolved {
                     Resolved::JointPosture { dofs } => dofs.len(),
@@ -782,16 +802,7 @@ impl Controller {
         self.events.activations.clear();
 
         // Model update: A and its factor, b + g, drift accelerations.
-        let d = &mut self.data;
-        crba(m, d, q);
-        update_frame_placements(m, d);
-        cholesky_decompose(m, d);
-        nonlinear_effects(m, d, q, v);
-        let zero = &mut self.ws.tmp;
-        zero.fill(0.0);
-        forward_acceleration(m, d, q, v, zero);
-        com_jacobian_from_kinematics(m, d);
-        com_drift_from_kinematics(m, d);
+        update_dynamics(m, &mut self.data, q, v);
 
         if self.first_cycle {
             self.hold_current_goals();
@@ -1206,10 +1217,27 @@ impl Controller {
                     ws.eig_a[i * n + j] = si * ws.gram[(start + i) * rows + start + j] * sj;
                 }
             }
-            symmetric_eigen(n, &mut ws.eig_a, &mut ws.eig_vals, &mut ws.eig_vecs);
-            let margin = ws.eig_vals[0].max(0.0);
-            let discarded = ws.eig_vals[..n].iter().filter(|&&l| l < opts.discard_threshold).count();
-
+            // Well-conditioned blocks (Gn - tau I positive definite): the
+            // smallest eigenvalue by inverse iteration on the Cholesky factor,
+            // warm-started from last cycle's vector. Otherwise a full
+            // eigen-decomposition also counts the damped directions.
+            ws.chol[..n * n].copy_from_slice(&ws.eig_a[..n * n]);
+            for i in 0..n {
+                ws.chol[i * n + i] -= opts.discard_threshold;
+            }
+            let (margin, discarded) = if n <= 6 && cholesky_in_place(&mut ws.chol, n) {
+                ws.chol[..n * n].copy_from_slice(&ws.eig_a[..n * n]);
+                cholesky_in_place(&mut ws.chol, n);
+                let x = &mut self.primitives[pi].min_vector;
+                (smallest_eigenvalue(&ws.eig_a, &ws.chol, n, x), 0)
+            } else {
+                symmetric_eigen(n, &mut ws.eig_a, &mut ws.eig_vals, &mut ws.eig_vecs);
+                let x = &mut self.primitives[pi].min_vector;
+                for i in 0..n.min(6) {
+                    x[i] = ws.eig_vecs[i * n];
+                }
+                (ws.eig_vals[0].max(0.0), ws.eig_vals[..n].iter().filter(|&&l| l < opts.discard_threshold).count())
+            };
             let p = &mut self.primitives[pi];
             p.state.margin = margin;
             p.state.discarded = discarded;
@@ -1861,6 +1889,37 @@ fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
         }
     }
     true
+}
+
+/// Smallest eigenvalue of the symmetric positive-definite `a` (factor `l`)
+/// by three steps of inverse iteration from `x` (updated in place), as the
+/// Rayleigh quotient, which never falls below the true value.
+fn smallest_eigenvalue(a: &[f64], l: &[f64], n: usize, x: &mut [f64; 6]) -> f64 {
+    let n6 = n.min(6);
+    let mut norm = x[..n6].iter().map(|v| v * v).sum::<f64>().sqrt();
+    if !(norm > 1e-12) || !norm.is_finite() {
+        x[..n6].fill(1.0);
+        norm = (n6 as f64).sqrt();
+    }
+    for v in x[..n6].iter_mut() {
+        *v /= norm;
+    }
+    for _ in 0..3 {
+        cholesky_solve_small(l, n6, &mut x[..n6]);
+        let norm = x[..n6].iter().map(|v| v * v).sum::<f64>().sqrt();
+        for v in x[..n6].iter_mut() {
+            *v /= norm;
+        }
+    }
+    let mut rq = 0.0;
+    for i in 0..n6 {
+        let mut ax = 0.0;
+        for j in 0..n6 {
+            ax += a[i * n + j] * x[j];
+        }
+        rq += x[i] * ax;
+    }
+    rq
 }
 
 /// `x <- L^-1 x` for the lower factor of [`cholesky_in_place`].

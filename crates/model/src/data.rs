@@ -36,6 +36,10 @@ pub struct Data {
     /// `L^T D L` factor of `A` (unit lower `L` below the diagonal, `D` on it),
     /// row-major ([`crate::cholesky_decompose`]).
     pub mass_factor: Vec<f64>,
+    /// `sqrt(D)` and `1 / sqrt(D)` of the factor ([`crate::cholesky_decompose`]).
+    pub factor_sqrt_d: Vec<f64>,
+    /// See `factor_sqrt_d`.
+    pub factor_inv_sqrt_d: Vec<f64>,
     /// `A^-1`, `nv x nv` column-major ([`crate::mass_matrix_inverse`]).
     pub mass_matrix_inv: Vec<f64>,
     /// `tau`: generalized forces from [`crate::rnea`].
@@ -85,6 +89,8 @@ impl Data {
             mass_matrix: vec![0.0; nv * nv],
             mass_factor: vec![0.0; nv * nv],
             mass_matrix_inv: vec![0.0; nv * nv],
+            factor_sqrt_d: vec![0.0; nv],
+            factor_inv_sqrt_d: vec![0.0; nv],
             tau: vec![0.0; nv],
             nonlinear_effects: vec![0.0; nv],
             gravity_torque: vec![0.0; nv],

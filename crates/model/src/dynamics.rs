@@ -17,6 +17,12 @@ use crate::spatial::{Force, Motion, Se3, Vec3};
 pub fn crba(model: &Model, data: &mut Data, q: &[f64]) {
     forward_kinematics(model, data, q);
     update_axes(model, data);
+    crba_from_kinematics(model, data);
+}
+
+/// CRBA from the current placements and motion axes (after
+/// [`crate::compute_joint_jacobians`] or [`update_dynamics`]).
+pub(crate) fn crba_from_kinematics(model: &Model, data: &mut Data) {
     let nv = model.nv;
     for i in 0..model.n_bodies() {
         data.composite[i] = model.bodies[i].inertia.transformed(&data.world_from_body[i]);
@@ -101,6 +107,11 @@ pub fn cholesky_decompose(model: &Model, data: &mut Data) {
             }
             row_k[i] = a;
         }
+    }
+    for k in 0..nv {
+        let s = h[k * nv + k].sqrt();
+        data.factor_sqrt_d[k] = s;
+        data.factor_inv_sqrt_d[k] = 1.0 / s;
     }
 }
 
@@ -519,8 +530,8 @@ pub fn cholesky_rt_solve(model: &Model, data: &Data, x: &mut [f64]) {
             }
         }
     }
-    for i in 0..nv {
-        x[i] /= h[i * nv + i].sqrt();
+    for (xi, s) in x.iter_mut().zip(&data.factor_inv_sqrt_d) {
+        *xi *= s;
     }
 }
 
@@ -532,7 +543,7 @@ pub fn cholesky_r_solve(model: &Model, data: &Data, x: &mut [f64]) {
     let h = &data.mass_factor;
     for i in 0..nv {
         let row = &h[i * nv..(i + 1) * nv];
-        let mut acc = x[i] / row[i].sqrt();
+        let mut acc = x[i] * data.factor_inv_sqrt_d[i];
         for &j in model.dof_ancestors(i) {
             acc -= row[j] * x[j];
         }
@@ -551,7 +562,7 @@ pub fn cholesky_r_mul(model: &Model, data: &Data, x: &mut [f64]) {
         for &j in model.dof_ancestors(i) {
             acc += row[j] * x[j];
         }
-        x[i] = acc * row[i].sqrt();
+        x[i] = acc * data.factor_sqrt_d[i];
     }
 }
 
@@ -561,8 +572,8 @@ pub fn cholesky_rt_mul(model: &Model, data: &Data, x: &mut [f64]) {
     let nv = model.nv;
     assert_eq!(x.len(), nv, "vector has the wrong size");
     let h = &data.mass_factor;
-    for i in 0..nv {
-        x[i] *= h[i * nv + i].sqrt();
+    for (xi, s) in x.iter_mut().zip(&data.factor_sqrt_d) {
+        *xi *= s;
     }
     for i in 0..nv {
         let xi = x[i];
@@ -648,4 +659,70 @@ pub fn com_drift_from_kinematics(model: &Model, data: &mut Data) -> Vec3 {
     data.com_velocity = p.scale(1.0 / m);
     data.com_drift = acc.scale(1.0 / m);
     data.com_drift
+}
+
+/// Everything a whole-body controller needs each cycle, in one pass over the
+/// tree: body and frame placements, world motion axes (for frame and point
+/// Jacobians), body velocities and drift accelerations (`qdd = 0`, for
+/// `Jdot v`), `b + g`, the joint-space inertia `A` and its factor, the centre
+/// of mass, its Jacobian and `Jdot_com v`.
+///
+/// Equivalent to `crba`, `update_frame_placements`, `cholesky_decompose`,
+/// `nonlinear_effects`, `forward_acceleration(q, v, 0)`,
+/// `com_jacobian_from_kinematics` and `com_drift_from_kinematics`, with the
+/// shared forward pass done once.
+pub fn update_dynamics(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
+    assert_eq!(q.len(), model.nq, "q has the wrong size");
+    assert_eq!(v.len(), model.nv, "v has the wrong size");
+    let g = model.gravity;
+    for (i, b) in model.bodies.iter().enumerate() {
+        let li_m_i = joint_placement(b, q);
+        data.parent_from_body[i] = li_m_i;
+        let (o_m_p, v_p, a_p) = match b.parent {
+            Some(p) => (data.world_from_body[p.0], data.velocity[p.0], data.acceleration[p.0]),
+            None => (Se3::IDENTITY, Motion::ZERO, Motion::ZERO),
+        };
+        let o_m_i = o_m_p.compose(&li_m_i);
+        data.world_from_body[i] = o_m_i;
+        let sq = joint_motion(b, v);
+        let vi = li_m_i.inv_act_motion(&v_p) + sq;
+        let ai = li_m_i.inv_act_motion(&a_p) + vi.cross_motion(&sq);
+        data.velocity[i] = vi;
+        data.acceleration[i] = ai;
+        // Gravity enters as a fictitious upward acceleration of the world,
+        // seen in the body frame: (R^T (-g), 0).
+        let a_gf = ai + Motion::new(o_m_i.rotation.tr_mul_vec(&(-g)), Vec3::ZERO);
+        data.acceleration_gravity[i] = a_gf;
+        let inertia = &b.inertia;
+        data.force[i] = inertia.mul_motion(&a_gf) + vi.cross_force(&inertia.mul_motion(&vi));
+    }
+    let out = &mut data.nonlinear_effects;
+    if model.has_mimic {
+        out.fill(0.0);
+    }
+    for i in (0..model.n_bodies()).rev() {
+        let b = &model.bodies[i];
+        let f = data.force[i];
+        match b.kind {
+            JointKind::Free => out[b.idx_v..b.idx_v + 6].copy_from_slice(&f.to_array()),
+            k => {
+                let t = k.axis_motion().dot_force(&f);
+                match (b.mimic, model.has_mimic) {
+                    (Some(m), _) => out[b.idx_v] += m.multiplier * t,
+                    (None, true) => out[b.idx_v] += t,
+                    (None, false) => out[b.idx_v] = t,
+                }
+            }
+        }
+        if let Some(p) = b.parent {
+            let fp = data.parent_from_body[i].act_force(&f);
+            data.force[p.0] += fp;
+        }
+    }
+    update_axes(model, data);
+    crate::update_frame_placements(model, data);
+    crba_from_kinematics(model, data);
+    cholesky_decompose(model, data);
+    com_jacobian_from_kinematics(model, data);
+    com_drift_from_kinematics(model, data);
 }

@@ -29,6 +29,7 @@
 //! | [`point_jacobian_row`], [`point_classical_acceleration`], [`point_velocity`] | distance-constraint rows for points on bodies |
 //! | [`rnea`], [`nonlinear_effects`], [`gravity_torques`] | `tau`, `b + g`, `g` |
 //! | [`aba`], [`forward_dynamics_cholesky`] | `qdd` |
+//! | [`update_dynamics`] | all of a control cycle's kinematics and dynamics in one pass |
 //! | [`center_of_mass`], [`com_jacobian`], [`com_drift`] | CoM, `J_com`, `Jdot_com v` |
 //! | [`integrate`], [`difference`] | configuration-space arithmetic |
 //!
@@ -63,7 +64,7 @@ pub use dynamics::{
     aba, center_of_mass, cholesky_decompose, cholesky_r_mul, cholesky_r_solve, cholesky_rt_mul, cholesky_rt_solve,
     cholesky_solve, cholesky_solve_columns, com_drift, com_drift_from_kinematics, com_jacobian,
     com_jacobian_from_kinematics, crba, forward_dynamics, forward_dynamics_cholesky, gravity_torques, kinetic_energy, mass_matrix_inverse,
-    nonlinear_effects, potential_energy, rnea,
+    nonlinear_effects, potential_energy, rnea, update_dynamics,
 };
 pub use error::ModelError;
 pub use kinematics::{
