@@ -84,6 +84,10 @@ pub enum CliError {
         /// Which output.
         what: &'static str,
     },
+    /// A command's input is unusable for a reason the message states (a
+    /// missing collision model, a hierarchy that does not fit the robot).
+    #[error("{0}")]
+    Input(String),
     /// Writing the output failed.
     #[error("cannot write {target}: {message}")]
     WriteOutput {
@@ -105,7 +109,8 @@ impl CliError {
             | CliError::InvalidJson { .. }
             | CliError::InvalidValue { .. }
             | CliError::UnknownJoints { .. }
-            | CliError::NonFiniteResult { .. } => 2,
+            | CliError::NonFiniteResult { .. }
+            | CliError::Input(_) => 2,
             CliError::WriteOutput { .. } => 1,
         }
     }

@@ -460,3 +460,23 @@ fn bench_prints_a_table_of_the_kernels() {
         assert!(text.lines().any(|l| l.starts_with(k)), "{k} missing: {text}");
     }
 }
+
+#[test]
+fn bench_cycle_adds_the_reference_control_cycle_with_its_breakdown() {
+    let out = strata().args(["bench", "--cycle", "--json", "--samples", "2"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cycle = &report["control_cycle"];
+    assert!(cycle["median_ns"].as_f64().unwrap() > 0.0);
+    assert!(cycle["p99_ns"].as_f64().is_some());
+    for part in ["dynamics", "hierarchy"] {
+        assert!(cycle["breakdown"][part]["median_ns"].as_f64().is_some(), "{part}");
+    }
+}
+
+#[test]
+fn bench_cycle_on_a_robot_without_collision_model_is_a_clear_error() {
+    let out = strata().args(["bench", "--cycle", "--samples", "2", "--floating", "--urdf"]).arg(urdf("xarm7")).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("collision.json"));
+}

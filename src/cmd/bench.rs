@@ -10,14 +10,14 @@
 //! those. Batching keeps `Instant::now` (tens of ns) out of sub-microsecond
 //! kernels.
 //!
-//! Extending: everything timed goes through [`time_per_call`], and a kernel
-//! is one entry of [`KERNELS`]. A `--cycle` flag would build the controller,
-//! time its whole cycle (and each stage for the breakdown) with
-//! [`time_per_call`], and add to [`BenchReport`] a field
-//! `#[serde(skip_serializing_if = "Option::is_none")] control_cycle:
-//! Option<CycleTiming>` with `CycleTiming { #[serde(flatten)] total: Timing,
-//! breakdown: OrderedMap<&'static str, Timing> }`, so the JSON without the
-//! flag stays exactly as it is.
+//! `--cycle` also times the reference control cycle of
+//! `strata_control::reference` (two feet, joint limits live on three joints,
+//! an obstacle, CoM, right-hand 6D, head orientation, whole-body posture) on
+//! that humanoid, with the collision model `collision.json` beside the URDF,
+//! and adds `"control_cycle": {"median_ns", "p99_ns", "breakdown": {"dynamics",
+//! "hierarchy"}}` to the report: `dynamics` is the model update of the cycle
+//! (one fused pass, CRBA, factorization), `hierarchy` the rest (projections,
+//! feasibility, torques), as the difference of medians.
 
 use std::fmt::Write as _;
 use std::hint::black_box;
@@ -58,6 +58,9 @@ pub struct BenchArgs {
     /// Print JSON: `{"nv": N, "kernels": {"<name>": {"median_ns": .., "p99_ns": ..}, ..}}`.
     #[arg(long)]
     json: bool,
+    /// Also time the reference control cycle (needs `collision.json` beside the URDF).
+    #[arg(long)]
+    cycle: bool,
     /// Timed batches per kernel.
     #[arg(long, value_name = "N", default_value_t = 1000, value_parser = clap::value_parser!(u32).range(1..))]
     samples: u32,
@@ -71,7 +74,10 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
     };
     let model = load_model(&path, floating)?;
     let plan = Plan { samples: args.samples as usize, ..Plan::default() };
-    let report = bench_kernels(&model, &plan);
+    let mut report = bench_kernels(&model, &plan);
+    if args.cycle {
+        report.control_cycle = Some(bench_cycle(model.clone(), &path, &plan)?);
+    }
     let text = if args.json { to_json_line(&report) } else { render_text(&model, &path, &plan, &report) };
     emit(&text, None)
 }
@@ -224,13 +230,70 @@ pub struct BenchReport {
     /// Calls per batch of each kernel (text report only).
     #[serde(skip)]
     pub calls_per_batch: Vec<usize>,
+    /// The reference control cycle, with `--cycle`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub control_cycle: Option<CycleTiming>,
+}
+
+/// Timing of the reference control cycle and its parts.
+#[derive(Debug, Serialize)]
+pub struct CycleTiming {
+    /// The whole cycle.
+    #[serde(flatten)]
+    pub total: Timing,
+    /// `dynamics` (model update) and `hierarchy` (the rest).
+    pub breakdown: OrderedMap<&'static str, Timing>,
+}
+
+/// Times the reference control cycle on `model` (a humanoid with the
+/// reference primitive set and a `collision.json` beside its URDF).
+pub fn bench_cycle(model: Model, urdf: &Path, plan: &Plan) -> Result<CycleTiming, CliError> {
+    let collision_path = urdf.with_file_name("collision.json");
+    let collision = strata_model::RobotCollision::from_json_file(&collision_path)
+        .map_err(|e| CliError::Input(format!("{}: {e}", collision_path.display())))?;
+    if !model.is_floating() {
+        return Err(CliError::Input("--cycle needs a floating-base humanoid (add --floating)".into()));
+    }
+    let model = std::sync::Arc::new(model);
+    let mut ctrl = strata_control::Controller::new(model.clone(), Some(&collision), &strata_control::reference::hierarchy())
+        .map_err(|e| CliError::Input(format!("the reference hierarchy does not fit this robot: {e}")))?;
+    let states: Vec<_> = (0..64).map(|s| strata_control::reference::state(&model, &collision, s)).collect();
+    ctrl.set_obstacles(&[strata_control::reference::obstacle(&model, &states[0].0)], &[])
+        .map_err(|e| CliError::Input(e.to_string()))?;
+    let mut failure = None;
+    let total = time_per_call(plan, |i| {
+        let (q, v) = &states[i % states.len()];
+        if let Err(e) = ctrl.update(black_box(q), black_box(v), 0.001) {
+            failure = Some(e);
+        }
+    });
+    if let Some(e) = failure {
+        return Err(CliError::Input(format!("the reference cycle failed: {e}")));
+    }
+    let mut data = Data::new(&model);
+    let dynamics = time_per_call(plan, |i| {
+        let (q, v) = &states[i % states.len()];
+        strata_model::update_dynamics(&model, &mut data, black_box(q), black_box(v));
+        black_box(&data);
+    });
+    let mut breakdown = OrderedMap::default();
+    breakdown.push("dynamics", dynamics.timing);
+    breakdown.push(
+        "hierarchy",
+        Timing {
+            median_ns: (total.timing.median_ns - dynamics.timing.median_ns).max(0.0),
+            p99_ns: (total.timing.p99_ns - dynamics.timing.p99_ns).max(0.0),
+        },
+    );
+    Ok(CycleTiming { total: total.timing, breakdown })
 }
 
 /// Times every kernel of [`KERNELS`] on `model`.
 pub fn bench_kernels(model: &Model, plan: &Plan) -> BenchReport {
     let pool = random_states(model, POOL_SIZE, SEED);
     let mut data = Data::new(model);
-    let mut report = BenchReport { nv: model.nv, kernels: OrderedMap::default(), calls_per_batch: Vec::new() };
+    let mut report =
+        BenchReport { nv: model.nv, kernels: OrderedMap::default(), calls_per_batch: Vec::new(), control_cycle: None };
     for k in &KERNELS {
         let m = time_per_call(plan, |i| {
             (k.call)(model, &mut data, black_box(&pool[i % pool.len()]));
@@ -257,6 +320,12 @@ fn render_text(model: &Model, path: &Path, plan: &Plan, report: &BenchReport) ->
     let _ = writeln!(s, "{:<20} {:>12} {:>12} {:>12}", "kernel", "median ns", "p99 ns", "calls/batch");
     for ((name, t), calls) in report.kernels.0.iter().zip(&report.calls_per_batch) {
         let _ = writeln!(s, "{name:<20} {:>12.1} {:>12.1} {calls:>12}", t.median_ns, t.p99_ns);
+    }
+    if let Some(c) = &report.control_cycle {
+        let _ = writeln!(s, "{:<20} {:>12.1} {:>12.1}", "control_cycle", c.total.median_ns, c.total.p99_ns);
+        for (name, t) in &c.breakdown.0 {
+            let _ = writeln!(s, "  {name:<18} {:>12.1} {:>12.1}", t.median_ns, t.p99_ns);
+        }
     }
     s
 }
