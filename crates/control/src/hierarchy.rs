@@ -301,6 +301,8 @@ struct Workspace {
     white: Vec<f64>,
     /// Projected whitened rows.
     proj: Vec<f64>,
+    /// The same projections applied to the raw rows.
+    raw_proj: Vec<f64>,
     /// Jdot v per row.
     drift: Vec<f64>,
     /// F* per row.
@@ -616,6 +618,7 @@ impl Controller {
             jac: vec![0.0; max_rows * nv],
             white: vec![0.0; max_rows * nv],
             proj: vec![0.0; max_rows * nv],
+            raw_proj: vec![0.0; max_rows * nv],
             drift: vec![0.0; max_rows],
             fstar: vec![0.0; max_rows],
             weight: vec![0.0; max_rows],
@@ -1161,10 +1164,18 @@ impl Controller {
             ws.gram0_diag[r] = dot(w, w);
             let p = &mut ws.proj[r * nv..(r + 1) * nv];
             p.copy_from_slice(w);
+            // The same projection carried out on the raw row (R^T proj), with
+            // the joint-space images b = R^T q of the basis: the posture needs
+            // the joint-space rows and this avoids a triangular product each.
+            let rp = &mut ws.raw_proj[r * nv..(r + 1) * nv];
+            rp.copy_from_slice(&ws.jac[r * nv..(r + 1) * nv]);
             for b in 0..ws.basis_rank {
                 let q = &ws.basis[b * nv..(b + 1) * nv];
                 let c = ws.basis_keep[b] * dot(q, p);
                 for (x, y) in p.iter_mut().zip(q) {
+                    *x -= c * y;
+                }
+                for (x, y) in rp.iter_mut().zip(&ws.held_jac[b * nv..(b + 1) * nv]) {
                     *x -= c * y;
                 }
             }
@@ -1379,12 +1390,16 @@ impl Controller {
             }
             let b0 = ws.basis_rank * nv;
             ws.basis[b0..b0 + nv].fill(0.0);
+            ws.held_jac[b0..b0 + nv].fill(0.0);
             // Unit direction; its projection weight is kept apart.
             let unit = 1.0 / keep.sqrt();
             for i in 0..n {
                 let c = unit * ws.eig_vecs[k * n + i] * ws.rhs[i];
                 if c != 0.0 {
                     for (x, y) in ws.basis[b0..b0 + nv].iter_mut().zip(&ws.proj[i * nv..(i + 1) * nv]) {
+                        *x += c * y;
+                    }
+                    for (x, y) in ws.held_jac[b0..b0 + nv].iter_mut().zip(&ws.raw_proj[i * nv..(i + 1) * nv]) {
                         *x += c * y;
                     }
                 }
@@ -1514,11 +1529,6 @@ impl Controller {
         ws.posture_white.copy_from_slice(&ws.tmp2);
         cholesky_r_mul(m, &self.data, &mut ws.posture_white);
         let nh = ws.basis_rank;
-        for k in 0..nh {
-            let b = &mut ws.held_jac[k * nv..(k + 1) * nv];
-            b.copy_from_slice(&ws.basis[k * nv..(k + 1) * nv]);
-            cholesky_rt_mul(m, &self.data, b);
-        }
         for i in 0..nh {
             let wi = ws.basis_keep[i];
             let bi = &ws.held_jac[i * nv..(i + 1) * nv];
