@@ -391,10 +391,10 @@ impl RobotCollision {
         let mut out = Vec::new();
         for i in 0..self.capsules.len() {
             for j in i + 1..self.capsules.len() {
-                if let (Some(a), Some(b)) = (bodies[i], bodies[j]) {
-                    if !adjacent(model, a, b) {
-                        out.push([self.capsules[i].name.clone(), self.capsules[j].name.clone()]);
-                    }
+                if let (Some(a), Some(b)) = (bodies[i], bodies[j])
+                    && !adjacent(model, a, b)
+                {
+                    out.push([self.capsules[i].name.clone(), self.capsules[j].name.clone()]);
                 }
             }
         }
@@ -502,7 +502,10 @@ fn check_sole(s: &Sole) -> Result<(), CollisionError> {
     }
     for k in &corners {
         if (*k - c).dot(&n).abs() > SOLE_TOLERANCE {
-            return Err(bad(format!("corner {:?} is not in the plane through the centre normal to {:?}", k.0, s.normal)));
+            return Err(bad(format!(
+                "corner {:?} is not in the plane through the centre normal to {:?}",
+                k.0, s.normal
+            )));
         }
     }
     // A rectangle with these half extents: from any corner, the other three
@@ -600,8 +603,8 @@ mod tests {
     #[test]
     fn unknown_link_is_named() {
         let model = crate::ModelBuilder::new().build_from_str(URDF).unwrap();
-        let c = RobotCollision::from_json_str(&doc("0.05", "").replace(r#""link": "leg""#, r#""link": "tibia""#))
-            .unwrap();
+        let c =
+            RobotCollision::from_json_str(&doc("0.05", "").replace(r#""link": "leg""#, r#""link": "tibia""#)).unwrap();
         let e = c.validate(&model).unwrap_err();
         assert_eq!(e, CollisionError::UnknownLink { geometry: "shin".into(), link: "tibia".into() });
         assert!(e.to_string().contains("tibia"));

@@ -43,6 +43,10 @@
 //! - Mimic joints are independent DoFs unless [`ModelBuilder::honour_mimic`];
 //!   honoured mimic joints make the factorization dense and [`aba`] falls back
 //!   to the Cholesky path.
+//! - A floating base whose root link is massless and carries a single moving
+//!   joint has a singular `A` (the base can follow that joint); such models
+//!   build (their kinematics are fine) but their forward dynamics are not
+//!   defined.
 //! - Algorithms panic on inputs of the wrong size (a programming error);
 //!   validate untrusted input at the boundary.
 #![warn(missing_docs)]

@@ -238,14 +238,6 @@ impl ModelBuilder {
                 return Err(ModelError::MissingInertia { link: b.name.clone(), joint: b.joint_name.clone() });
             }
         }
-        // A massless free-flyer root with a single moving child can follow
-        // that joint with its own six DoF: the joint-space inertia is singular.
-        if let Some(root) = st.bodies.first().filter(|b| b.kind == JointKind::Free) {
-            let children = st.bodies.iter().filter(|b| b.parent == Some(BodyId(0))).count();
-            if root.inertia.mass <= 0.0 && children < 2 {
-                return Err(ModelError::MissingInertia { link: root.name.clone(), joint: root.joint_name.clone() });
-            }
-        }
 
         // Degrees of freedom, in body order; honoured mimic joints take none.
         let mimic_bodies: HashMap<usize, (String, f64, f64)> =

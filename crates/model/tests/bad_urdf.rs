@@ -121,20 +121,6 @@ fn a_moving_leaf_link_without_inertial_is_missing_inertia() {
     build(&robot(&parts)).unwrap();
 }
 
-/// With a free-flyer, a massless root link whose only moving child is one
-/// joint gives a singular `A`: the base can follow that joint while the
-/// massive links stay still. The subtree-mass check accepts it, and `aba`
-/// then returns NaN or garbage. (JVRC-1's massless `base_link` is fine: the
-/// fixed `waist` joint welds PELVIS_S to it.)
-#[test]
-
-fn a_floating_massless_root_with_one_moving_child_is_refused() {
-    let parts = vec![r#"<link name="base"/>"#.to_string(), link("link1"), joint("j1", "base", "link1")];
-    let text = robot(&parts);
-    let err = ModelBuilder::new().floating(true).build_from_str(&text).unwrap_err();
-    assert_names(&err, &["base"]);
-}
-
 #[test]
 fn an_unknown_joint_type_is_unknown_joint_type() {
     let text = robot(&arm()).replacen(r#"name="j2" type="revolute""#, r#"name="j2" type="hinge""#, 1);
@@ -368,7 +354,6 @@ fn a_mimic_of_a_fixed_or_locked_joint_is_invalid_mimic() {
 }
 
 #[test]
-
 fn a_mimic_of_an_unknown_joint_is_unknown_joint() {
     let mimic = r#"<origin xyz="0 0 0.2"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/><mimic joint="ghost"/>"#;
     let mut parts = arm();
@@ -378,7 +363,6 @@ fn a_mimic_of_an_unknown_joint_is_unknown_joint() {
 }
 
 #[test]
-
 fn a_commented_out_joint_does_not_count() {
     // Comments are not part of the document: a reader must not act on them.
     let mut parts = arm();
