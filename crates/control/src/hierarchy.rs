@@ -378,6 +378,7 @@ pub struct Controller {
     events: CycleEvents,
     actuated: Vec<usize>,
     effort: Vec<f64>,
+    limits: Vec<strata_model::JointLimits>,
     first_cycle: bool,
     q: Vec<f64>,
     v: Vec<f64>,
@@ -592,7 +593,7 @@ impl Controller {
                     _ => 0,
                 };
                 prim.goal_posture = vec![0.0; n_posture];
-                apply_goal(&model, &mut prim, &ps.goal)?;
+                apply_goal(&model, &limits, &mut prim, &ps.goal)?;
                 level.max_rows += prim.max_rows();
                 level.primitives.push(primitives.len());
                 primitives.push(prim);
@@ -681,6 +682,7 @@ impl Controller {
             },
             actuated,
             effort,
+            limits,
             first_cycle: true,
             q: vec![0.0; model.nq],
             v: vec![0.0; nv],
@@ -728,8 +730,7 @@ impl Controller {
     /// Writes a goal (validated; unknown fields for the kind are errors).
     pub fn set_goal(&mut self, name: &str, goal: &Goal) -> Result<(), ControlError> {
         let i = self.primitive_index(name).ok_or_else(|| ControlError::UnknownPrimitive { name: name.to_string() })?;
-        let model = self.model.clone();
-        apply_goal(&model, &mut self.primitives[i], goal)
+        apply_goal(&self.model, &self.limits, &mut self.primitives[i], goal)
     }
 
     /// Writes gains (validated).
@@ -764,6 +765,9 @@ impl Controller {
                 field: "shape",
                 reason: format!("obstacle {i} has a non-finite or negative size"),
             });
+        }
+        if let Some(i) = velocities.iter().position(|v| !v.is_finite()) {
+            return Err(ControlError::NonFinite { primitive: format!("obstacle {i}"), field: "velocity" });
         }
         if !velocities.is_empty() && velocities.len() != obstacles.len() {
             return Err(ControlError::WrongSize {
@@ -968,6 +972,9 @@ impl Controller {
             p.row_count = row - start;
             p.state.rows = row - start;
             p.state.activation = alpha_p;
+            if !matches!(p.kind.category(), Category::Constraint) {
+                p.state.active = p.blend.target;
+            }
         }
         row
     }
@@ -1517,6 +1524,7 @@ impl Controller {
             }
             self.primitives[pi].state.error = err2.sqrt();
             self.primitives[pi].state.activation = alpha;
+            self.primitives[pi].state.active = self.primitives[pi].blend.target;
         }
         let ws = &mut self.ws;
         // Project the desired joint-acceleration change onto the null space
@@ -1625,7 +1633,9 @@ impl Controller {
         for (f, n) in out.generalized_force.iter_mut().zip(&d.nonlinear_effects) {
             *f += n;
         }
-        // Interaction-force compensation of impedance tasks (Eq. 10).
+        // Interaction-force compensation of impedance tasks (Eq. 10): the
+        // measured force acts on the robot (A qdd + b + g = Gamma + J^T f),
+        // so cancelling it takes -J^T f.
         for p in &self.primitives {
             if let (Law::Impedance, Resolved::Frame { frame, .. }) = (&p.law, &p.resolved) {
                 if p.measured_force.iter().any(|x| *x != 0.0) {
@@ -1636,7 +1646,7 @@ impl Controller {
                         for r in 0..6 {
                             s += ws.frame_j[r * nv + c] * p.measured_force[r];
                         }
-                        out.generalized_force[c] += p.blend.weight() * s;
+                        out.generalized_force[c] -= p.blend.weight() * s;
                     }
                 }
             }
@@ -1669,7 +1679,7 @@ impl Controller {
         }
         // Support feasibility and wrenches.
         let mut row = 0;
-        for p in &mut self.primitives {
+        for (pi, p) in self.primitives.iter_mut().enumerate() {
             match &p.resolved {
                 Resolved::Foot { sole_from_body, half, friction, body, .. } => {
                     if p.row_count == 0 {
@@ -1698,6 +1708,9 @@ impl Controller {
             let now = if was { p.state.margin > 0.0 } else { p.state.margin > 0.02 };
             p.state.feasible = now;
             p.state.active = p.row_count > 0;
+            if now != was && self.events.feasibility.len() < self.events.feasibility.capacity() {
+                self.events.feasibility.push(FeasibilityFlip { primitive: pi, feasible: now, margin: p.state.margin });
+            }
         }
         Ok(())
     }
@@ -2094,7 +2107,7 @@ fn is_ancestor_or_self(m: &Model, a: usize, mut b: usize) -> bool {
     }
 }
 
-fn apply_goal(model: &Model, p: &mut Primitive, goal: &Goal) -> Result<(), ControlError> {
+fn apply_goal(model: &Model, limits: &[strata_model::JointLimits], p: &mut Primitive, goal: &Goal) -> Result<(), ControlError> {
     let name = &p.name;
     let nf = |field| ControlError::NonFinite { primitive: name.clone(), field };
     let na = |field| ControlError::NotApplicable { primitive: name.clone(), kind: p.kind.name(), field };
@@ -2151,7 +2164,6 @@ fn apply_goal(model: &Model, p: &mut Primitive, goal: &Goal) -> Result<(), Contr
         if !finite(x) {
             return Err(nf("posture"));
         }
-        let limits = model.dof_limits();
         for (k, (&dof, &val)) in dofs.iter().zip(x).enumerate() {
             let l = limits[dof];
             if val < l.lower || val > l.upper {

@@ -236,7 +236,9 @@ pub struct Goal {
     pub acceleration: Option<[f64; 6]>,
     /// Desired force (hybrid) per task row.
     pub force: Option<[f64; 6]>,
-    /// Measured interaction force `f_int` at the task point (impedance, Eq. 10-11).
+    /// Measured interaction force `f_int` at the task point: the force the
+    /// environment applies to the robot, world axes (impedance, Eq. 10-11:
+    /// it is compensated in the torques and enters the impedance law).
     pub measured_force: Option<[f64; 6]>,
     /// Posture: optimal joint values, one per posture joint.
     pub posture: Option<Vec<f64>>,

@@ -219,3 +219,138 @@ pub fn step(m: &Model, q: &mut Vec<f64>, v: &mut [f64], qdd: &[f64], dt: f64) {
 pub fn max_abs(a: &[f64]) -> f64 {
     a.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
+
+/// Generalized force `J_p^T f` of a world-frame force `f` applied at the
+/// point `offset` (frame coordinates) of frame `f_id`, from `data` after
+/// `crba` (or `compute_joint_jacobians`) and `update_frame_placements`.
+pub fn point_force_generalized(m: &Model, d: &Data, f_id: FrameId, offset: Vec3, f: Vec3) -> Vec<f64> {
+    let nv = m.nv;
+    let mut fj = faer::Mat::<f64>::zeros(6, nv);
+    frame_jacobian(m, d, f_id, Reference::LocalWorldAligned, fj.as_mut());
+    let r = d.world_from_frame[f_id.0].rotation.mul_vec(&offset);
+    (0..nv)
+        .map(|c| {
+            let ang = Vec3::new(fj[(3, c)], fj[(4, c)], fj[(5, c)]);
+            let lin = Vec3::new(fj[(0, c)], fj[(1, c)], fj[(2, c)]) + ang.cross(&r);
+            lin.dot(&f)
+        })
+        .collect()
+}
+
+/// [`constrained_qdd`] with external world-frame point forces on the robot
+/// (`(frame, offset in the frame, force)`):
+/// `A qdd + b + g = U^T tau + J_s^T lambda + sum J_p^T f_p`.
+pub fn constrained_qdd_with_forces(
+    m: &Model,
+    d: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+    s: &SupportSet,
+    forces: &[(FrameId, Vec3, Vec3)],
+) -> (Vec<f64>, Vec<f64>) {
+    let nv = m.nv;
+    crba(m, d, q);
+    update_frame_placements(m, d);
+    let mut ext = vec![0.0; nv];
+    for &(f, offset, force) in forces {
+        for (e, x) in ext.iter_mut().zip(point_force_generalized(m, d, f, offset, force)) {
+            *e += x;
+        }
+    }
+    // The external force enters like actuation on every DoF: fold it into a
+    // full-size (nv) "torque", which `constrained_qdd` applies to all rows.
+    let off = nv - tau.len();
+    let mut full = ext;
+    for (i, t) in tau.iter().enumerate() {
+        full[off + i] += t;
+    }
+    constrained_qdd(m, d, q, v, &full, s)
+}
+
+/// A model-matched JVRC-1 with exact foot supports (the plant of
+/// [`constrained_qdd`]) driven by a controller; optional external point
+/// forces act on the robot.
+pub struct ExactSim {
+    pub c: Controller,
+    pub q: Vec<f64>,
+    pub v: Vec<f64>,
+    pub supports: SupportSet,
+    pub d: Data,
+    pub t: f64,
+    pub dt: f64,
+    /// External world-frame point forces on the robot: (frame, offset, force).
+    pub forces: Vec<(FrameId, Vec3, Vec3)>,
+    /// The torques of the last step.
+    pub tau: Vec<f64>,
+    /// The plant's support forces of the last step.
+    pub lambda: Vec<f64>,
+}
+
+impl ExactSim {
+    /// JVRC-1 at `q0` (at rest) under `spec`, stepping by `dt`.
+    pub fn new(spec: &HierarchySpec, q0: Vec<f64>, dt: f64) -> ExactSim {
+        let (model, collision) = jvrc1();
+        let c = Controller::new(model.clone(), Some(&collision), spec).unwrap();
+        ExactSim {
+            supports: SupportSet::feet(&model, &collision),
+            d: Data::new(&model),
+            v: vec![0.0; model.nv],
+            q: q0,
+            c,
+            t: 0.0,
+            dt,
+            forces: Vec::new(),
+            tau: Vec::new(),
+            lambda: Vec::new(),
+        }
+    }
+    /// One control cycle and one plant step; returns the torques applied.
+    pub fn step(&mut self) -> &[f64] {
+        let tau = match self.c.update(&self.q, &self.v, self.dt) {
+            Ok(o) => o.torque.clone(),
+            Err(e) => panic!("{e} at t = {:.3} s", self.t),
+        };
+        let m = self.c.model().clone();
+        let (qdd, lambda) = if self.forces.is_empty() {
+            constrained_qdd(&m, &mut self.d, &self.q, &self.v, &tau, &self.supports)
+        } else {
+            constrained_qdd_with_forces(&m, &mut self.d, &self.q, &self.v, &tau, &self.supports, &self.forces)
+        };
+        step(&m, &mut self.q, &mut self.v, &qdd, self.dt);
+        self.t += self.dt;
+        self.tau = tau;
+        self.lambda = lambda;
+        &self.tau
+    }
+    /// Runs until `t_end` (s).
+    pub fn run_until(&mut self, t_end: f64) {
+        while self.t < t_end - 0.5 * self.dt {
+            self.step();
+        }
+    }
+    /// `q` index of an actuated joint by name.
+    pub fn qi(&self, joint: &str) -> usize {
+        self.c.model().dof_index(joint).unwrap() + 1
+    }
+}
+
+/// Standing JVRC-1 with some joints changed (`(name, value)`).
+pub fn standing_with(joints: &[(&str, f64)]) -> Vec<f64> {
+    let (model, collision) = jvrc1();
+    let mut q = standing(&model, &collision);
+    for (name, x) in joints {
+        q[model.dof_index(name).unwrap() + 1] = *x;
+    }
+    q
+}
+
+/// Names as owned strings.
+pub fn names(list: &[&str]) -> Vec<String> {
+    list.iter().map(|s| s.to_string()).collect()
+}
+
+/// Largest per-joint change between two torque vectors.
+pub fn max_change(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).fold(0.0, |m, (x, y)| m.max((x - y).abs()))
+}

@@ -1,0 +1,185 @@
+//! What the simulated robot measures.
+
+use serde::Serialize;
+use strata_model::SplitMix64;
+use strata_model::spatial::{Mat3, Vec3};
+
+use crate::config::SensorNoise;
+
+/// An inertial measurement unit on the base body, at its origin, in the base frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Imu {
+    /// Angular velocity (rad/s, base frame).
+    pub angular_velocity: [f64; 3],
+    /// Specific force, what an accelerometer measures: acceleration of the
+    /// base origin minus gravity (m/s^2, base frame); `+9.81` up at rest.
+    pub linear_acceleration: [f64; 3],
+}
+
+/// The wrench the ground and obstacles exert on one foot through its sole.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct FootWrench {
+    /// Force (N, world axes), averaged over the last step.
+    pub force: [f64; 3],
+    /// Moment about the sole centre (N m, world axes).
+    pub torque: [f64; 3],
+    /// Position of the sole centre in the world (m).
+    pub center: [f64; 3],
+    /// How many sole corners carried force.
+    pub active_corners: usize,
+}
+
+/// One set of measurements. `q` and `v` follow the model's conventions
+/// (DESIGN.md §3: base pose then joints; base twist in the base frame).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Sensors {
+    /// Simulated time of the measurement (s).
+    pub time: f64,
+    /// Configuration (nq): base pose (if floating) and joint positions.
+    pub q: Vec<f64>,
+    /// Velocity (nv): base twist (if floating) and joint velocities.
+    pub v: Vec<f64>,
+    /// IMU on the base.
+    pub imu: Imu,
+    /// One wrench per sole, in the order of the collision description's soles.
+    pub feet: Vec<FootWrench>,
+    /// Torques applied to the actuated joints in the last step, after clamping.
+    pub tau: Vec<f64>,
+    /// How many commanded torques were clamped to their effort limit in the last step.
+    pub clamped_torques: usize,
+}
+
+impl Sensors {
+    pub(crate) fn new(nq: usize, nv: usize, n_act: usize, n_feet: usize) -> Self {
+        Sensors {
+            time: 0.0,
+            q: vec![0.0; nq],
+            v: vec![0.0; nv],
+            imu: Imu::default(),
+            feet: vec![FootWrench::default(); n_feet],
+            tau: vec![0.0; n_act],
+            clamped_torques: 0,
+        }
+    }
+
+    /// Copies every value without allocating.
+    pub(crate) fn copy_from(&mut self, o: &Sensors) {
+        self.time = o.time;
+        self.q.copy_from_slice(&o.q);
+        self.v.copy_from_slice(&o.v);
+        self.imu = o.imu;
+        self.feet.copy_from_slice(&o.feet);
+        self.tau.copy_from_slice(&o.tau);
+        self.clamped_torques = o.clamped_torques;
+    }
+
+    /// Base position (m, world), for a floating base.
+    pub fn base_position(&self) -> [f64; 3] {
+        [self.q[0], self.q[1], self.q[2]]
+    }
+    /// Base orientation, quaternion `x y z w`, for a floating base.
+    pub fn base_orientation(&self) -> [f64; 4] {
+        [self.q[3], self.q[4], self.q[5], self.q[6]]
+    }
+    /// Base linear velocity (m/s, base frame), for a floating base.
+    pub fn base_linear_velocity(&self) -> [f64; 3] {
+        [self.v[0], self.v[1], self.v[2]]
+    }
+    /// Base angular velocity (rad/s, base frame), for a floating base.
+    pub fn base_angular_velocity(&self) -> [f64; 3] {
+        [self.v[3], self.v[4], self.v[5]]
+    }
+    /// Sum of the foot forces (N, world).
+    pub fn total_foot_force(&self) -> [f64; 3] {
+        let mut f = [0.0; 3];
+        for w in &self.feet {
+            for k in 0..3 {
+                f[k] += w.force[k];
+            }
+        }
+        f
+    }
+}
+
+/// Standard normal samples by Box–Muller from a SplitMix64 stream; the second
+/// sample of each pair is kept for the next call.
+#[derive(Clone, Debug)]
+pub(crate) struct Gaussian {
+    rng: SplitMix64,
+    spare: Option<f64>,
+}
+
+impl Gaussian {
+    pub(crate) fn new(seed: u64) -> Self {
+        Gaussian { rng: SplitMix64(seed), spare: None }
+    }
+    pub(crate) fn sample(&mut self) -> f64 {
+        if let Some(s) = self.spare.take() {
+            return s;
+        }
+        // u1 in (0, 1] so that ln(u1) is finite.
+        let u1 = 1.0 - self.rng.uniform();
+        let u2 = self.rng.uniform();
+        let r = (-2.0 * u1.ln()).sqrt();
+        let th = core::f64::consts::TAU * u2;
+        self.spare = Some(r * th.sin());
+        r * th.cos()
+    }
+}
+
+/// Adds noise to `out` (a copy of the ground truth) in place.
+pub(crate) fn add_noise(out: &mut Sensors, noise: &SensorNoise, floating: bool, g: &mut Gaussian) {
+    let mut n = |sigma: f64, x: &mut f64| {
+        if sigma > 0.0 {
+            *x += sigma * g.sample();
+        }
+    };
+    let (q0, v0) = if floating { (7, 6) } else { (0, 0) };
+    if floating {
+        for k in 0..3 {
+            n(noise.base_position, &mut out.q[k]);
+            n(noise.base_linear_velocity, &mut out.v[k]);
+            n(noise.base_angular_velocity, &mut out.v[3 + k]);
+        }
+        if noise.base_orientation > 0.0 {
+            let mut w = [0.0; 3];
+            for x in &mut w {
+                n(noise.base_orientation, x);
+            }
+            let quat = [out.q[3], out.q[4], out.q[5], out.q[6]];
+            let r = Mat3::from_quaternion(&quat).mul_mat(&Mat3::exp(&Vec3(w)));
+            out.q[3..7].copy_from_slice(&r.to_quaternion());
+        }
+    }
+    for x in &mut out.q[q0..] {
+        n(noise.joint_position, x);
+    }
+    for x in &mut out.v[v0..] {
+        n(noise.joint_velocity, x);
+    }
+    for k in 0..3 {
+        n(noise.gyroscope, &mut out.imu.angular_velocity[k]);
+        n(noise.accelerometer, &mut out.imu.linear_acceleration[k]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_muller_has_unit_variance() {
+        let mut g = Gaussian::new(42);
+        let n = 200_000;
+        let (mut s, mut s2) = (0.0, 0.0);
+        for _ in 0..n {
+            let x = g.sample();
+            s += x;
+            s2 += x * x;
+        }
+        let mean = s / n as f64;
+        let var = s2 / n as f64 - mean * mean;
+        assert!(mean.abs() < 0.01, "{mean}");
+        assert!((var - 1.0).abs() < 0.01, "{var}");
+    }
+}

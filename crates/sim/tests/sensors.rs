@@ -1,0 +1,101 @@
+//! What the simulated robot measures: IMU, foot wrenches, noise, delay.
+
+mod common;
+
+use common::*;
+use strata_sim::{SensorNoise, SimConfig, Simulator, World};
+
+/// Standing still, the accelerometer reads +g up (specific force) and the
+/// gyroscope zero; the foot wrenches carry the weight, with the moments about
+/// the sole centres that put the centre of pressure inside the soles.
+#[test]
+fn standing_imu_reads_gravity_and_feet_carry_the_weight() {
+    let mut s = Standing::new(SimConfig::default(), World::default());
+    for _ in 0..500 {
+        s.cycle();
+    }
+    let m = s.sim.sensors();
+    let (a, w) = (m.imu.linear_acceleration, m.imu.angular_velocity);
+    println!("standing IMU: accel {a:.6?} m/s^2, gyro {w:?} rad/s, t = {}", m.time);
+    assert!((a[2] - 9.81).abs() < 1e-3 && a[0].abs() < 1e-3 && a[1].abs() < 1e-3);
+    assert!(norm(&w) < 1e-4);
+    assert!((m.time - 0.5).abs() < 1e-12);
+    let weight = s.model.total_mass() * 9.81;
+    assert!((m.total_foot_force()[2] - weight).abs() < 1e-3 * weight);
+    let c = s.collision.sole("left_foot").unwrap();
+    for f in &m.feet {
+        // Centre of pressure relative to the sole centre: (-my, mx) / fz.
+        let (cx, cy) = (-f.torque[1] / f.force[2], f.torque[0] / f.force[2]);
+        assert!(cx.abs() < c.half_extents[0] && cy.abs() < c.half_extents[1], "CoP ({cx}, {cy})");
+        assert_eq!(f.active_corners, 4);
+    }
+}
+
+/// Falling freely (no ground, no torques), the accelerometer reads zero.
+#[test]
+fn free_falling_imu_reads_no_specific_force() {
+    let (model, collision) = jvrc1();
+    let mut sim = Simulator::new(&model, &collision, World::empty(), SimConfig::default()).unwrap();
+    let q = collision.standing_configuration(&model).unwrap();
+    sim.set_state(&q, &vec![0.0; model.nv]).unwrap();
+    let tau = vec![0.0; sim.n_actuated()];
+    for _ in 0..100 {
+        sim.step(&tau).unwrap();
+    }
+    let a = sim.sensors().imu.linear_acceleration;
+    println!("free fall IMU accel {a:?}");
+    assert!(norm(&a) < 1e-6);
+}
+
+/// Joint-position noise has the configured standard deviation and no bias;
+/// ground truth stays exact.
+#[test]
+fn joint_noise_has_the_configured_standard_deviation() {
+    let sigma = 2e-3;
+    let config = SimConfig {
+        noise: SensorNoise { joint_position: sigma, ..SensorNoise::default() },
+        seed: 3,
+        ..SimConfig::default()
+    };
+    let mut s = Standing::new(config, World::default());
+    let (mut sum, mut sum2, mut n) = (0.0, 0.0, 0.0);
+    for _ in 0..1000 {
+        s.cycle();
+        let m = s.sim.sensors();
+        let t = s.sim.ground_truth();
+        for k in 7..m.q.len() {
+            let e = m.q[k] - t.q[k];
+            sum += e;
+            sum2 += e * e;
+            n += 1.0;
+        }
+        assert_eq!(&t.q[..], s.sim.q());
+    }
+    let (mean, sd) = (sum / n, (sum2 / n - (sum / n).powi(2)).sqrt());
+    println!("joint position noise over {n} samples: mean {mean:.2e}, sd {sd:.4e} (configured {sigma:e})");
+    assert!(mean.abs() < 3.0 * sigma / n.sqrt() * 2.0);
+    assert!((sd - sigma).abs() < 0.01 * sigma);
+}
+
+/// With a delay of N steps, `sensors()` is the ground truth of N steps ago.
+#[test]
+fn delayed_sensors_are_the_ground_truth_of_n_steps_ago() {
+    let delay = 5;
+    let mut s = Standing::new(SimConfig { sensor_delay_steps: delay, ..SimConfig::default() }, World::default());
+    s.sim.push("WAIST_R_S", [30.0, 0.0, 0.0], [0.0; 3], 0.05).unwrap();
+    let mut history: Vec<(f64, Vec<f64>, Vec<f64>)> = Vec::new();
+    for k in 0..200 {
+        s.cycle();
+        let t = s.sim.ground_truth();
+        history.push((t.time, t.q.clone(), t.imu.linear_acceleration.to_vec()));
+        let m = s.sim.sensors();
+        if k >= delay {
+            let (time, q, acc) = &history[k - delay];
+            assert_eq!(m.time, *time);
+            assert_eq!(&m.q, q);
+            assert_eq!(&m.imu.linear_acceleration[..], &acc[..]);
+        } else {
+            assert_eq!(m.time, 0.0, "before N steps the initial measurement is repeated");
+        }
+    }
+}
