@@ -38,12 +38,15 @@ enum Command {
     Model(cmd::model::ModelArgs),
     /// Time the kinematics and dynamics kernels on a model.
     Bench(cmd::bench::BenchArgs),
+    /// Simulate a humanoid standing (gravity compensation), with pushes.
+    Sim(cmd::sim::SimArgs),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Model(args) => cmd::model::run(args),
         Command::Bench(args) => cmd::bench::run(args),
+        Command::Sim(args) => cmd::sim::run(args),
     }
 }
 

@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod model;
+pub mod sim;
 
 use std::path::{Path, PathBuf};
 

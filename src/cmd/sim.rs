@@ -1,0 +1,54 @@
+//! `strata sim`: a headless simulation of a humanoid standing under
+//! contact-consistent gravity compensation, with optional pushes, and a
+//! summary (real-time factor, base height, sinking, penetration, fall).
+
+use std::path::PathBuf;
+
+use clap::Args;
+use strata_model::RobotCollision;
+use strata_sim::{PushSpec, StandingOptions, run_standing};
+
+use crate::cmd::load_model;
+use crate::error::CliError;
+use crate::output::{emit, to_json_line};
+
+/// `strata sim --urdf PATH --seconds S [--push LINK:FX,FY,FZ@T[+DURATION]] [--seed N] [--json]`.
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// The humanoid's URDF (a floating base is added); its collision model is
+    /// `collision.json` beside it, or the URDF's collision tags.
+    #[arg(long, value_name = "PATH", default_value = "robots/jvrc1/jvrc1.urdf")]
+    urdf: PathBuf,
+    /// Simulated time (s).
+    #[arg(long, value_name = "S", default_value_t = 5.0)]
+    seconds: f64,
+    /// A push: a force (N, world axes) on a link at time T for DURATION s (default 0.1).
+    #[arg(long, value_name = "LINK:FX,FY,FZ@T[+DURATION]")]
+    push: Vec<String>,
+    /// Seed of the sensor noise and of anything random.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `sim`.
+pub fn run(args: SimArgs) -> Result<(), CliError> {
+    if !args.seconds.is_finite() || args.seconds < 0.0 {
+        return Err(CliError::Input(format!("--seconds must be a non-negative number, got {}", args.seconds)));
+    }
+    let model = load_model(&args.urdf, true)?;
+    let collision = RobotCollision::for_urdf_file(&args.urdf)
+        .map_err(|e| CliError::Input(format!("{}: collision model: {e}", args.urdf.display())))?;
+    let pushes = args
+        .push
+        .iter()
+        .map(|p| p.parse::<PushSpec>().map_err(|e| CliError::Input(format!("--push {p}: {e}"))))
+        .collect::<Result<Vec<_>, _>>()?;
+    let options = StandingOptions { seconds: args.seconds, pushes, seed: args.seed, ..StandingOptions::default() };
+    let summary =
+        run_standing(&model, &collision, &options).map_err(|e| CliError::Input(format!("simulation: {e}")))?;
+    let text = if args.json { to_json_line(&summary) } else { format!("{summary}\n") };
+    emit(&text, None)
+}
