@@ -11,11 +11,11 @@ use crate::geometry::Shape;
 use crate::spec::{Category, Gains, Goal, HierarchySpec, LevelSpec, Options, PrimitiveKind, PrimitiveSpec};
 
 /// Body joints (no fingers) whose limits the reference cycle guards.
-pub const GUARDED_JOINTS: [&str; 29] = [
+pub const GUARDED_JOINTS: [&str; 32] = [
     "WAIST_Y", "WAIST_P", "WAIST_R", "NECK_Y", "NECK_R", "NECK_P", "R_HIP_P", "R_HIP_R", "R_HIP_Y", "R_KNEE",
     "R_ANKLE_R", "R_ANKLE_P", "L_HIP_P", "L_HIP_R", "L_HIP_Y", "L_KNEE", "L_ANKLE_R", "L_ANKLE_P", "R_SHOULDER_P",
     "R_SHOULDER_R", "R_SHOULDER_Y", "R_ELBOW_P", "R_ELBOW_Y", "R_WRIST_R", "R_WRIST_Y", "L_SHOULDER_P",
-    "L_SHOULDER_R", "L_SHOULDER_Y", "L_ELBOW_P",
+    "L_SHOULDER_R", "L_SHOULDER_Y", "L_ELBOW_P", "L_ELBOW_Y", "L_WRIST_R", "L_WRIST_Y",
 ];
 
 fn gains(kp: f64, kd: f64) -> Gains {
@@ -46,7 +46,7 @@ pub fn hierarchy() -> HierarchySpec {
                     .with_gains(Gains { safety_distance: 0.05, activation_distance: 0.2, ..gains(400.0, 40.0) }),
                     PrimitiveSpec::new(
                         "obstacles",
-                        PrimitiveKind::Obstacles { capsules: vec!["right_forearm".into(), "right_hand".into()] },
+                        PrimitiveKind::Obstacles { capsules: vec!["right_forearm".into(), "right_upper_arm".into()] },
                     )
                     .with_gains(Gains { safety_distance: 0.05, activation_distance: 0.15, ..gains(400.0, 40.0) }),
                 ],
@@ -83,16 +83,24 @@ pub fn hierarchy() -> HierarchySpec {
 }
 
 /// A state of the reference cycle: standing, with three guarded joints
-/// inside their activation zones (waist yaw, right elbow, right wrist roll)
+/// inside their activation zones (waist yaw, left elbow, left wrist roll —
+/// away from the right hand and the head, so that every task stays feasible)
 /// and a small random velocity from `seed`.
 pub fn state(model: &Model, collision: &RobotCollision, seed: u64) -> (Vec<f64>, Vec<f64>) {
     let mut q = collision.standing_configuration(model).unwrap_or_else(|_| model.neutral());
     q[2] = 0.8;
     let lim = model.dof_limits();
-    for (name, offset) in [("WAIST_Y", 0.1), ("R_ELBOW_P", -0.12), ("R_WRIST_R", 0.12)] {
+    for (name, offset) in [("WAIST_Y", 0.1), ("L_ELBOW_P", 0.12), ("L_WRIST_R", 0.12)] {
         if let Some(d) = model.dof_index(name) {
             let l = lim[d];
             q[d + 1] = if offset > 0.0 { l.upper - offset } else { l.lower - offset };
+        }
+    }
+    // The right arm a little off its hanging pose: there the forearm roll
+    // and the wrist yaw line up and the hand loses an orientation direction.
+    for (name, value) in [("R_ELBOW_P", -1.3), ("R_WRIST_R", 0.6)] {
+        if let Some(d) = model.dof_index(name) {
+            q[d + 1] = value;
         }
     }
     let mut rng = strata_model::SplitMix64(seed);
@@ -106,5 +114,5 @@ pub fn obstacle(model: &Model, q: &[f64]) -> Shape {
     let mut d = strata_model::Data::new(model);
     strata_model::frames_forward_kinematics(model, &mut d, q);
     let elbow = model.frame("R_ELBOW_P_S").map(|f| d.world_from_frame[f.0].translation).unwrap_or(Vec3::ZERO);
-    Shape::Sphere { center: elbow + Vec3::new(0.0, -0.23, -0.1), radius: 0.05 }
+    Shape::Sphere { center: elbow + Vec3::new(0.0, -0.2, -0.05), radius: 0.05 }
 }
