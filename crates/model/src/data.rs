@@ -69,6 +69,7 @@ pub struct Data {
     pub(crate) aba_d: Vec<f64>,
     pub(crate) aba_tau: Vec<f64>,
     pub(crate) scratch_nv: Vec<f64>,
+    pub(crate) factor_inv: Vec<f64>,
 }
 
 impl Data {
@@ -108,6 +109,7 @@ impl Data {
             aba_d: vec![0.0; na],
             aba_tau: vec![0.0; na],
             scratch_nv: vec![0.0; nv],
+            factor_inv: vec![0.0; nv * nv],
         }
     }
 

@@ -154,18 +154,44 @@ pub fn cholesky_solve_columns(model: &Model, data: &Data, b: faer::MatMut<'_, f6
 
 /// `A^-1`. Requires [`cholesky_decompose`]. Writes `data.mass_matrix_inv`.
 ///
-/// One sparse solve per column; the back-substitution of a unit column only
-/// touches that DoF's ancestors.
+/// With `A = L^T D L`, `A^-1 = X D^-1 X^T` for `X = L^-1`. Column `k` of
+/// `X` is non-zero only on `k`'s descendants, which the depth-first DoF order
+/// makes a contiguous range, so `A^-1 = sum_k x_k x_k^T / D_k` is a sum of
+/// dense outer products on diagonal blocks: O(sum of squared subtree sizes).
 pub fn mass_matrix_inverse(model: &Model, data: &mut Data) {
     let nv = model.nv;
-    let mut inv = core::mem::take(&mut data.mass_matrix_inv);
+    let h = &data.mass_factor;
+    let x = &mut data.factor_inv;
+    let inv = &mut data.mass_matrix_inv;
     inv.fill(0.0);
-    for c in 0..nv {
-        let col = &mut inv[c * nv..(c + 1) * nv];
-        col[c] = 1.0;
-        cholesky_solve(model, data, col);
+    for k in 0..nv {
+        let end = model.dof_subtree_end[k];
+        // x_k = L^-1 e_k on [k, end): x_i = -sum_{j in anc(i), j >= k} L_ij x_j.
+        let col = &mut x[k * nv..(k + 1) * nv];
+        col[k] = 1.0;
+        for i in k + 1..end {
+            let row = &h[i * nv..(i + 1) * nv];
+            let mut s = 0.0;
+            for &j in model.dof_ancestors(i) {
+                if j < k {
+                    break;
+                }
+                s -= row[j] * col[j];
+            }
+            col[i] = s;
+        }
+        let w = 1.0 / h[k * nv + k];
+        for b in k..end {
+            let xb = col[b] * w;
+            if xb == 0.0 {
+                continue;
+            }
+            let out = &mut inv[b * nv..(b + 1) * nv];
+            for (o, xa) in out[k..end].iter_mut().zip(&col[k..end]) {
+                *o += xb * xa;
+            }
+        }
     }
-    data.mass_matrix_inv = inv;
 }
 
 /// Recursive Newton-Euler: `tau = A(q) a + b(q, v) + g(q)`.

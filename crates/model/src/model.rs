@@ -162,6 +162,9 @@ pub struct Model {
     /// with honoured mimic joints uses a chain (dense factorization).
     pub(crate) dof_ancestors: Vec<usize>,
     pub(crate) dof_ancestors_start: Vec<usize>,
+    /// One past the last descendant of each DoF (descendants are contiguous
+    /// in depth-first order): `k`'s subtree is `k..dof_subtree_end[k]`.
+    pub(crate) dof_subtree_end: Vec<usize>,
     /// Motion axes: one per 1-DoF body and six for the free-flyer. Axis `k`
     /// belongs to `axis_body[k]`, drives velocity coordinate `axis_dof[k]`
     /// with factor `axis_scale[k]` (the mimic multiplier, 1 otherwise).

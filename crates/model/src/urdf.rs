@@ -323,6 +323,13 @@ impl ModelBuilder {
             dof_ancestors_start.push(dof_ancestors.len());
         }
 
+        let mut dof_subtree_end: Vec<usize> = (0..nv).map(|k| k + 1).collect();
+        for i in 0..nv {
+            for &a in &dof_ancestors[dof_ancestors_start[i]..dof_ancestors_start[i + 1]] {
+                dof_subtree_end[a] = dof_subtree_end[a].max(i + 1);
+            }
+        }
+
         Ok(Model {
             name: robot.name.clone(),
             limits: st.limits,
@@ -334,6 +341,7 @@ impl ModelBuilder {
             gravity: self.gravity.unwrap_or(Vec3::new(0.0, 0.0, -9.81)),
             dof_ancestors,
             dof_ancestors_start,
+            dof_subtree_end,
             axis_body,
             axis_dof,
             axis_scale,
