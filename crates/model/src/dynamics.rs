@@ -261,11 +261,22 @@ fn rnea_into(model: &Model, data: &mut Data, q: &[f64], v: Option<&[f64]>, a: Op
         }
         data.force[i] = f;
     }
-    let out = match target {
-        Target::Tau => &mut data.tau,
-        Target::Nle => &mut data.nonlinear_effects,
-        Target::Gravity => &mut data.gravity_torque,
+    let mut out = match target {
+        Target::Tau => core::mem::take(&mut data.tau),
+        Target::Nle => core::mem::take(&mut data.nonlinear_effects),
+        Target::Gravity => core::mem::take(&mut data.gravity_torque),
     };
+    backward_pass(model, data, &mut out);
+    match target {
+        Target::Tau => data.tau = out,
+        Target::Nle => data.nonlinear_effects = out,
+        Target::Gravity => data.gravity_torque = out,
+    }
+}
+
+/// The RNEA backward pass: projects `data.force` (accumulated leaves to
+/// root) onto each joint's motion subspace, writing generalized forces.
+fn backward_pass(model: &Model, data: &mut Data, out: &mut [f64]) {
     if model.has_mimic {
         out.fill(0.0);
     }
@@ -273,10 +284,7 @@ fn rnea_into(model: &Model, data: &mut Data, q: &[f64], v: Option<&[f64]>, a: Op
         let b = &model.bodies[i];
         let f = data.force[i];
         match b.kind {
-            JointKind::Free => {
-                let arr = f.to_array();
-                out[b.idx_v..b.idx_v + 6].copy_from_slice(&arr);
-            }
+            JointKind::Free => out[b.idx_v..b.idx_v + 6].copy_from_slice(&f.to_array()),
             k => {
                 let t = k.axis_motion().dot_force(&f);
                 // A master's entry also receives its mimic joints' torques,
@@ -722,29 +730,9 @@ pub fn update_dynamics(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
         let inertia = &b.inertia;
         data.force[i] = inertia.mul_motion(&a_gf) + vi.cross_force(&inertia.mul_motion(&vi));
     }
-    let out = &mut data.nonlinear_effects;
-    if model.has_mimic {
-        out.fill(0.0);
-    }
-    for i in (0..model.n_bodies()).rev() {
-        let b = &model.bodies[i];
-        let f = data.force[i];
-        match b.kind {
-            JointKind::Free => out[b.idx_v..b.idx_v + 6].copy_from_slice(&f.to_array()),
-            k => {
-                let t = k.axis_motion().dot_force(&f);
-                match (b.mimic, model.has_mimic) {
-                    (Some(m), _) => out[b.idx_v] += m.multiplier * t,
-                    (None, true) => out[b.idx_v] += t,
-                    (None, false) => out[b.idx_v] = t,
-                }
-            }
-        }
-        if let Some(p) = b.parent {
-            let fp = data.parent_from_body[i].act_force(&f);
-            data.force[p.0] += fp;
-        }
-    }
+    let mut out = core::mem::take(&mut data.nonlinear_effects);
+    backward_pass(model, data, &mut out);
+    data.nonlinear_effects = out;
     update_axes(model, data);
     crate::update_frame_placements(model, data);
     crba_from_kinematics(model, data);
