@@ -1,1 +1,103 @@
-//! strata-schemas (in progress)
+//! # strata-schemas
+//!
+//! The wire contract of Strata (DESIGN.md §5): the Zenoh key expressions,
+//! the JSON payloads that travel on them, the behaviour composition the
+//! HTTP supervisor accepts, and their JSON Schemas. Data types only (serde
+//! and schemars), plus pure validation and conversion into
+//! `strata-control` types: no I/O, no threads, no async. Input is checked
+//! here, at the boundary, so that nothing malformed, non-finite, of the
+//! wrong size or out of range reaches the control cycle.
+//!
+//! ## Keys and payloads
+//! | key (`strata/<robot>/...`) | direction | payload |
+//! |---|---|---|
+//! | `state` | robot -> controller | [`RobotStateMsg`] |
+//! | `command` | controller -> robot | [`CommandMsg`] |
+//! | `primitives` | query | a JSON array of [`PrimitiveInfo`] |
+//! | `primitives/<p>/state` | published | [`PrimitiveStateMsg`] |
+//! | `primitives/<p>/jacobian` | query | [`JacobianMsg`] |
+//! | `primitives/<p>/effective_mass` | query | [`EffectiveMassMsg`] |
+//! | `primitives/<p>/goal` | subscribed | [`GoalMsg`] |
+//! | `primitives/<p>/gains` | subscribed | [`GainsMsg`] |
+//! | `behaviour` | query | [`BehaviourSpec`] |
+//! | `events` | published | [`EventMsg`] |
+//! | `alive` | liveliness token | none |
+//!
+//! [`keys`] builds and parses them; robot ids and primitive names are
+//! `[a-z0-9_]`, 1 to 64 characters. Every payload is a JSON object with
+//! snake_case fields; unknown fields are refused, so a typo never passes
+//! silently. Conventions are DESIGN.md §3: SI units, spatial vectors linear
+//! first, world axes, quaternions `[x, y, z, w]`, stamps in seconds.
+//!
+//! A refused payload gives a [`WireError`]: a stable snake_case `code`
+//! (listed in [`code`]), a message, and the JSON `path` of the field
+//! (`levels[2].primitives[0].gains.stiffness`). Parse with [`from_json`] or
+//! [`from_json_slice`] to get one for serde's own errors too; the controller
+//! answers a bad query with an [`ErrorMsg`] and reports a bad write as a
+//! `rejected_input` [`EventMsg`].
+//!
+//! ## The robot protocol
+//! What a hardware driver (or the simulator) implements to be driven by the
+//! controller:
+//! 1. Publish a [`RobotStateMsg`] on `strata/<robot>/state` at the control
+//!    rate: `stamp` (s, a monotonic robot clock), `q` and `v` in the model's
+//!    conventions (floating base first: `q = [p (3), quat x y z w (4),
+//!    joints]`, `v = [v (3), w (3), joint rates]`, the base twist in the base
+//!    frame; joints in the URDF's depth-first order), optionally the
+//!    measured `contact_forces` and the `dof_names` the controller will check.
+//! 2. Subscribe to `strata/<robot>/command`. A [`CommandMsg`] with
+//!    `"mode":"torque"` carries one torque per actuated joint (`tau`, same
+//!    order, no base) computed from the state of the same `stamp`; apply it
+//!    until the next command. `"mode":"damping"` asks for a safe hold: damp
+//!    every joint with the driver's own damping.
+//! 3. Hold safely on its own too: when no command arrives for a few control
+//!    periods, or a command answers a stamp much older than the latest
+//!    state, switch to damping. The controller stops commanding when states
+//!    stop arriving (a `watchdog` event with `"tripped":"robot_state"`).
+//!
+//! ```json
+//! {"stamp": 12.001, "q": [0, 0, 0.8, 0, 0, 0, 1, 0.1, ...], "v": [0, 0, 0, 0, 0, 0, 0, ...]}
+//! {"stamp": 12.001, "mode": "torque", "tau": [1.5, -0.2, ...]}
+//! ```
+//!
+//! ## JSON Schema
+//! [`all_schemas`] generates a draft 2020-12 schema for every payload; they
+//! are committed as `schemas/json/<name>.schema.json`, so that a client in
+//! any language can validate, and a test fails when they drift from the
+//! types (`cargo run -p strata-schemas --bin generate-schemas` rewrites them).
+//!
+//! ## Limits
+//! - JSON carries no NaN or infinity: non-finite numbers are refused
+//!   (`1e400` and `NaN` literals give `non_finite`). An unlimited maximum
+//!   gain is written `null`.
+//! - A goal's 3-value spatial vector is the linear part; a per-axis gain's 3
+//!   values apply to the linear and the angular rows alike.
+//! - What needs the robot model (frame, joint and geometry names, posture
+//!   limits, row counts) is checked by `strata_control::Controller::new`;
+//!   [`BehaviourSpec::locate`] puts the JSON path on its errors.
+//! - The schemas describe structure (types, array lengths, tags, required
+//!   and unknown fields) and simple ranges. Finiteness, unit quaternions,
+//!   names and rules that relate fields (`activation_distance >
+//!   safety_distance`, level order) are checked by the conversions only.
+#![warn(missing_docs)]
+
+pub mod behaviour;
+mod error;
+mod event;
+mod gains;
+mod goal;
+pub mod keys;
+mod robot;
+mod schema;
+mod telemetry;
+
+pub use behaviour::{
+    BehaviourSpec, CategoryMsg, KindMsg, LawMsg, LevelMsg, MirrorPairMsg, OptionsMsg, Policy, PrimitiveMsg, ShapeMsg,
+};
+pub use error::{ErrorMsg, WireError, code, from_json, from_json_slice};
+pub use event::{ControllerStatus, EventMsg, Watchdog};
+pub use gains::{GainsMsg, PerAxis};
+pub use goal::{GoalMsg, QUATERNION_TOLERANCE};
+pub use robot::{CommandMode, CommandMsg, ContactForceMsg, RobotStateMsg};
+pub use schema::{all_schemas, schema_files};
+pub use telemetry::{EffectiveMassMsg, JacobianMsg, PrimitiveInfo, PrimitiveStateMsg, row_labels};

@@ -1,0 +1,146 @@
+//! `strata/<robot>/events`: what happened, one JSON object per sample,
+//! tagged by `type`.
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use strata_control::{CycleEvents, Primitive};
+
+use crate::behaviour::Policy;
+use crate::error::WireError;
+
+/// Which watchdog tripped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Watchdog {
+    /// No robot state within the timeout: the controller commands `damping`.
+    RobotState,
+    /// A `continuous` goal stream went silent: the primitive holds where it is.
+    GoalStream,
+}
+
+/// Whether the controller runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerStatus {
+    /// Running its cycle and commanding torques.
+    Up,
+    /// Stopped, or holding safely (damping) after a failure.
+    Down,
+}
+
+/// An event. Every event has `stamp`: controller time, the stamp of the
+/// robot state of the cycle that saw it (s).
+///
+/// `{"type":"feasibility","primitive":"right_hand","feasible":false,"margin":0.012,"stamp":12.5}`
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum EventMsg {
+    /// A primitive's feasibility flag flipped.
+    Feasibility {
+        /// Primitive name.
+        primitive: String,
+        /// The new flag.
+        feasible: bool,
+        /// Its margin at the flip.
+        margin: f64,
+        /// Controller time (s).
+        stamp: f64,
+    },
+    /// A constraint became active (a row entered its zone) or released.
+    Activation {
+        /// Primitive name.
+        primitive: String,
+        /// The new state.
+        active: bool,
+        /// Controller time (s).
+        stamp: f64,
+    },
+    /// Input on a key was refused; it never reached the cycle.
+    RejectedInput {
+        /// The key it arrived on.
+        key: String,
+        /// The stable error code.
+        code: String,
+        /// JSON path of the offending field; empty for the whole payload.
+        path: String,
+        /// What is wrong.
+        reason: String,
+        /// Controller time (s).
+        stamp: f64,
+    },
+    /// A watchdog tripped.
+    Watchdog {
+        /// Which one.
+        tripped: Watchdog,
+        /// The primitive whose goal stream stopped (`goal_stream`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        primitive: Option<String>,
+        /// Time since the last message (s).
+        silence: f64,
+        /// Controller time (s).
+        stamp: f64,
+    },
+    /// A cycle finished after its deadline.
+    DeadlineMiss {
+        /// Cycle number since the controller started.
+        cycle: u64,
+        /// How late (ns).
+        overrun_ns: u64,
+        /// Controller time (s).
+        stamp: f64,
+    },
+    /// The controller came up or went down.
+    Controller {
+        /// Its status.
+        status: ControllerStatus,
+        /// Why, when it went down.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        reason: Option<String>,
+        /// Controller time (s).
+        stamp: f64,
+    },
+    /// The supervisor applied an infeasibility policy.
+    Policy {
+        /// The behaviour.
+        behaviour: String,
+        /// The primitive that became infeasible.
+        primitive: String,
+        /// What was done.
+        action: Policy,
+        /// Details (the goal restored, the fallback switched to).
+        detail: String,
+        /// Stamp of the feasibility event that triggered it (s).
+        stamp: f64,
+    },
+}
+
+impl EventMsg {
+    /// The event for input refused on `key`.
+    pub fn rejected(key: &str, err: &WireError, stamp: f64) -> Self {
+        EventMsg::RejectedInput {
+            key: key.to_string(),
+            code: err.code.to_string(),
+            path: err.path.clone(),
+            reason: err.message.clone(),
+            stamp,
+        }
+    }
+
+    /// The events of a cycle: feasibility flips, then activation changes;
+    /// `primitives` are the controller's (`Controller::primitives`).
+    pub fn from_cycle(events: &CycleEvents, primitives: &[Primitive], stamp: f64) -> Vec<EventMsg> {
+        let name = |i: usize| primitives.get(i).map_or_else(|| format!("#{i}"), |p| p.name.clone());
+        let flips = events.feasibility.iter().map(|f| EventMsg::Feasibility {
+            primitive: name(f.primitive),
+            feasible: f.feasible,
+            margin: f.margin,
+            stamp,
+        });
+        let activations = events.activations.iter().map(|a| EventMsg::Activation {
+            primitive: name(a.primitive),
+            active: a.active,
+            stamp,
+        });
+        flips.chain(activations).collect()
+    }
+}
