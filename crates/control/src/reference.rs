@@ -46,7 +46,7 @@ pub fn hierarchy() -> HierarchySpec {
                     .with_gains(Gains { safety_distance: 0.05, activation_distance: 0.2, ..gains(400.0, 40.0) }),
                     PrimitiveSpec::new(
                         "obstacles",
-                        PrimitiveKind::Obstacles { capsules: vec!["right_forearm".into(), "right_upper_arm".into()] },
+                        PrimitiveKind::Obstacles { capsules: vec!["right_forearm".into()] },
                     )
                     .with_gains(Gains { safety_distance: 0.05, activation_distance: 0.15, ..gains(400.0, 40.0) }),
                 ],
