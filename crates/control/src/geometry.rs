@@ -2,6 +2,7 @@
 //! (spheres, capsules, oriented boxes), for the distance constraints of
 //! Eq. 14 and Eq. 17.
 
+use strata_model::geometry;
 use strata_model::spatial::{Mat3, Vec3};
 
 /// A world obstacle.
@@ -52,66 +53,10 @@ impl Shape {
     }
 }
 
-/// Closest point parameters between segments `p0 + s d1` and `q0 + t d2`,
-/// `s, t` in `[0, 1]` (Ericson, Real-Time Collision Detection §5.1.9).
+/// Closest points between segments `p0`-`p1` and `q0`-`q1`.
 pub fn segment_segment(p0: &Vec3, p1: &Vec3, q0: &Vec3, q1: &Vec3) -> (Vec3, Vec3) {
-    let d1 = *p1 - *p0;
-    let d2 = *q1 - *q0;
-    let r = *p0 - *q0;
-    let a = d1.dot(&d1);
-    let e = d2.dot(&d2);
-    let f = d2.dot(&r);
-    let eps = 1e-14;
-    let (s, t);
-    if a <= eps && e <= eps {
-        return (*p0, *q0);
-    }
-    if a <= eps {
-        s = 0.0;
-        t = (f / e).clamp(0.0, 1.0);
-    } else {
-        let c = d1.dot(&r);
-        if e <= eps {
-            t = 0.0;
-            s = (-c / a).clamp(0.0, 1.0);
-        } else {
-            let b = d1.dot(&d2);
-            let denom = a * e - b * b;
-            let mut ss = if denom > eps { ((b * f - c * e) / denom).clamp(0.0, 1.0) } else { 0.0 };
-            let mut tt = (b * ss + f) / e;
-            if tt < 0.0 {
-                tt = 0.0;
-                ss = (-c / a).clamp(0.0, 1.0);
-            } else if tt > 1.0 {
-                tt = 1.0;
-                ss = ((b - c) / a).clamp(0.0, 1.0);
-            }
-            s = ss;
-            t = tt;
-        }
-    }
-    (*p0 + d1.scale(s), *q0 + d2.scale(t))
-}
-
-fn closest_on_segment(a: &Vec3, b: &Vec3, p: &Vec3) -> Vec3 {
-    let d = *b - *a;
-    let dd = d.dot(&d);
-    if dd <= 1e-14 {
-        return *a;
-    }
-    let t = ((*p - *a).dot(&d) / dd).clamp(0.0, 1.0);
-    *a + d.scale(t)
-}
-
-/// Closest point on an oriented box (surface or inside) to `p`.
-fn closest_on_box(center: &Vec3, rotation: &Mat3, half: &Vec3, p: &Vec3) -> Vec3 {
-    let local = rotation.tr_mul_vec(&(*p - *center));
-    let c = Vec3::new(
-        local.x().clamp(-half.x(), half.x()),
-        local.y().clamp(-half.y(), half.y()),
-        local.z().clamp(-half.z(), half.z()),
-    );
-    *center + rotation.mul_vec(&c)
+    let (s, t) = geometry::segment_segment(p0, p1, q0, q1);
+    (geometry::lerp(p0, p1, s), geometry::lerp(q0, q1, t))
 }
 
 /// Result of a distance query between a robot capsule and another shape.
@@ -143,7 +88,7 @@ fn proximity_from_axes(on_robot_axis: Vec3, r_robot: f64, on_other_core: Vec3, r
 pub fn capsule_shape(a: &Vec3, b: &Vec3, r: f64, shape: &Shape) -> Proximity {
     match shape {
         Shape::Sphere { center, radius } => {
-            let p = closest_on_segment(a, b, center);
+            let p = geometry::lerp(a, b, geometry::segment_param(a, b, center));
             proximity_from_axes(p, r, *center, *radius)
         }
         Shape::Capsule { a: qa, b: qb, radius } => {
@@ -151,57 +96,10 @@ pub fn capsule_shape(a: &Vec3, b: &Vec3, r: f64, shape: &Shape) -> Proximity {
             proximity_from_axes(p, r, q, *radius)
         }
         Shape::Box { center, rotation, half_extents } => {
-            // Minimise over the segment: a few steps of golden-section search
-            // on the convex distance function, then the exact box point.
-            let f = |t: f64| {
-                let p = *a + (*b - *a).scale(t);
-                (p - closest_on_box(center, rotation, half_extents, &p)).norm()
-            };
-            let (mut lo, mut hi) = (0.0f64, 1.0f64);
-            let g = 0.618_033_988_749_895;
-            let mut x1 = hi - g * (hi - lo);
-            let mut x2 = lo + g * (hi - lo);
-            let (mut f1, mut f2) = (f(x1), f(x2));
-            for _ in 0..40 {
-                if f1 < f2 {
-                    hi = x2;
-                    x2 = x1;
-                    f2 = f1;
-                    x1 = hi - g * (hi - lo);
-                    f1 = f(x1);
-                } else {
-                    lo = x1;
-                    x1 = x2;
-                    f1 = f2;
-                    x2 = lo + g * (hi - lo);
-                    f2 = f(x2);
-                }
-            }
-            let t = 0.5 * (lo + hi);
-            let p = *a + (*b - *a).scale(t);
-            let q = closest_on_box(center, rotation, half_extents, &p);
-            let d = p - q;
-            let len = d.norm();
-            if len > 1e-9 {
-                let n = d.scale(1.0 / len);
-                Proximity { distance: len - r, point_robot: p - n.scale(r), point_other: q, normal: n }
-            } else {
-                // Segment inside the box: push out along the box face nearest to p.
-                let local = rotation.tr_mul_vec(&(p - *center));
-                let mut axis = 0;
-                let mut best = f64::INFINITY;
-                for i in 0..3 {
-                    let gap = half_extents.0[i] - local.0[i].abs();
-                    if gap < best {
-                        best = gap;
-                        axis = i;
-                    }
-                }
-                let mut nl = Vec3::ZERO;
-                nl.0[axis] = if local.0[axis] >= 0.0 { 1.0 } else { -1.0 };
-                let n = rotation.mul_vec(&nl);
-                Proximity { distance: -best - r, point_robot: p - n.scale(r), point_other: p + n.scale(best), normal: n }
-            }
+            let t = geometry::segment_box_param(a, b, rotation, center, half_extents);
+            let p = geometry::lerp(a, b, t);
+            let (d, n) = geometry::box_sdf(rotation, center, half_extents, &p);
+            Proximity { distance: d - r, point_robot: p - n.scale(r), point_other: p - n.scale(d), normal: n }
         }
     }
 }

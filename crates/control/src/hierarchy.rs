@@ -536,15 +536,14 @@ impl Controller {
         let mut primitives: Vec<Primitive> = Vec::new();
         let mut previous: Option<Category> = None;
         for (li, lspec) in spec.levels.iter().enumerate() {
-            if let Some(p) = previous {
-                if lspec.category < p {
+            if let Some(p) = previous
+                && lspec.category < p {
                     return Err(ControlError::LevelOrder {
                         level: lspec.name.clone(),
                         category: lspec.category.name(),
                         previous: p.name(),
                     });
                 }
-            }
             previous = Some(lspec.category);
             if lspec.primitives.is_empty() {
                 return Err(ControlError::Invalid { reason: format!("level '{}' has no primitives", lspec.name) });
@@ -863,20 +862,18 @@ impl Controller {
                         p.has_goal_orientation = true;
                     }
                 }
-                Resolved::Com { .. } => {
-                    if !p.has_goal_position {
+                Resolved::Com { .. }
+                    if !p.has_goal_position => {
                         p.goal_position = d.com;
                         p.has_goal_position = true;
                     }
-                }
-                Resolved::JointPosture { dofs } => {
-                    if !p.has_goal_posture {
+                Resolved::JointPosture { dofs }
+                    if !p.has_goal_posture => {
                         for (k, &dof) in dofs.iter().enumerate() {
                             p.goal_posture[k] = self.q[dof + 1 - usize::from(!self.model.is_floating())];
                         }
                         p.has_goal_posture = true;
                     }
-                }
                 _ => {}
             }
         }
@@ -1637,8 +1634,8 @@ impl Controller {
         // measured force acts on the robot (A qdd + b + g = Gamma + J^T f),
         // so cancelling it takes -J^T f.
         for p in &self.primitives {
-            if let (Law::Impedance, Resolved::Frame { frame, .. }) = (&p.law, &p.resolved) {
-                if p.measured_force.iter().any(|x| *x != 0.0) {
+            if let (Law::Impedance, Resolved::Frame { frame, .. }) = (&p.law, &p.resolved)
+                && p.measured_force.iter().any(|x| *x != 0.0) {
                     let fj = faer::MatMut::from_row_major_slice_mut(&mut ws.frame_j, 6, nv);
                     frame_jacobian(m, d, *frame, Reference::LocalWorldAligned, fj);
                     for c in 0..nv {
@@ -1649,7 +1646,6 @@ impl Controller {
                         out.generalized_force[c] -= p.blend.weight() * s;
                     }
                 }
-            }
         }
         let floating = m.is_floating();
         let ns = ws.support_rows;
@@ -1879,9 +1875,7 @@ fn solve_support_forces(ws: &mut Workspace, f: &[f64], nv: usize, ns: usize) {
             h[(ns + b) * nk + i] = ji[b];
         }
     }
-    for b in 0..6 {
-        rhs[ns + b] = f[b];
-    }
+    rhs[ns..ns + 6].copy_from_slice(&f[..6]);
     // Solve the symmetric indefinite KKT system by LDL^T without pivoting on
     // the (positive definite) H block first: Schur complement on the
     // multipliers.
@@ -1920,7 +1914,7 @@ fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
 fn smallest_eigenvalue(a: &[f64], l: &[f64], n: usize, x: &mut [f64; 6]) -> f64 {
     let n6 = n.min(6);
     let mut norm = x[..n6].iter().map(|v| v * v).sum::<f64>().sqrt();
-    if !(norm > 1e-12) || !norm.is_finite() {
+    if norm.is_nan() || norm <= 1e-12 || !norm.is_finite() {
         x[..n6].fill(1.0);
         norm = (n6 as f64).sqrt();
     }

@@ -56,6 +56,7 @@ mod configuration;
 mod data;
 mod dynamics;
 mod error;
+pub mod geometry;
 mod kinematics;
 mod model;
 pub mod spatial;

@@ -192,11 +192,10 @@ impl ModelBuilder {
                     limits,
                     damping,
                 );
-                if self.honour_mimic {
-                    if let Some(m) = &j.mimic {
+                if self.honour_mimic
+                    && let Some(m) = &j.mimic {
                         mimic_of.push((b, m.joint.clone(), m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0)));
                     }
-                }
                 placed[c] = Some((Some(b), Se3::IDENTITY));
             } else {
                 let at_value = match (locked, kind) {
@@ -490,16 +489,14 @@ fn validate_numbers(robot: &urdf_rs::Robot) -> Result<(), ModelError> {
         {
             return Err(nf(el(), "limit lower/upper"));
         }
-        if let Some(d) = &j.dynamics {
-            if !d.damping.is_finite() || !d.friction.is_finite() {
+        if let Some(d) = &j.dynamics
+            && (!d.damping.is_finite() || !d.friction.is_finite()) {
                 return Err(nf(el(), "dynamics"));
             }
-        }
-        if let Some(m) = &j.mimic {
-            if m.multiplier.is_some_and(|x| !x.is_finite()) || m.offset.is_some_and(|x| !x.is_finite()) {
+        if let Some(m) = &j.mimic
+            && (m.multiplier.is_some_and(|x| !x.is_finite()) || m.offset.is_some_and(|x| !x.is_finite())) {
                 return Err(nf(el(), "mimic"));
             }
-        }
     }
     Ok(())
 }
@@ -541,12 +538,11 @@ fn check_joint_types(text: &str) -> Result<(), ModelError> {
         if !tag.starts_with(|c: char| c.is_whitespace()) {
             continue;
         }
-        if let Some(kind) = attribute(tag, "type") {
-            if !KNOWN.contains(&kind) {
+        if let Some(kind) = attribute(tag, "type")
+            && !KNOWN.contains(&kind) {
                 let joint = attribute(tag, "name").unwrap_or("?").to_string();
                 return Err(ModelError::UnknownJointType { joint, kind: kind.to_string() });
             }
-        }
     }
     Ok(())
 }
@@ -556,8 +552,8 @@ fn attribute<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
     while let Some(pos) = rest.find(name) {
         let before_ok = pos == 0 || rest[..pos].ends_with(|c: char| c.is_whitespace());
         let after = rest[pos + name.len()..].trim_start();
-        if before_ok {
-            if let Some(after_eq) = after.strip_prefix('=') {
+        if before_ok
+            && let Some(after_eq) = after.strip_prefix('=') {
                 let after_eq = after_eq.trim_start();
                 let quote = after_eq.chars().next()?;
                 if quote == '"' || quote == '\'' {
@@ -565,7 +561,6 @@ fn attribute<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
                     return body.find(quote).map(|e| &body[..e]);
                 }
             }
-        }
         rest = &rest[pos + name.len()..];
     }
     None
