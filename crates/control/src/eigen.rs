@@ -142,7 +142,7 @@ fn tridiagonal_ql(n: usize, d: &mut [f64], e: &mut [f64; MAX_DIM], z: &mut [f64]
                 return false;
             }
             let mut g = (d[l + 1] - d[l]) / (2.0 * e[l]);
-            let mut r = g.hypot(1.0);
+            let mut r = hypot(g, 1.0);
             g = d[m] - d[l] + e[l] / (g + if g >= 0.0 { r.abs() } else { -r.abs() });
             let (mut s, mut c, mut p) = (1.0, 1.0, 0.0);
             let mut i = m;
@@ -151,7 +151,7 @@ fn tridiagonal_ql(n: usize, d: &mut [f64], e: &mut [f64; MAX_DIM], z: &mut [f64]
                 i -= 1;
                 let f = s * e[i];
                 let b = c * e[i];
-                r = f.hypot(g);
+                r = hypot(f, g);
                 e[i + 1] = r;
                 if r == 0.0 {
                     d[i + 1] -= p;
@@ -181,6 +181,13 @@ fn tridiagonal_ql(n: usize, d: &mut [f64], e: &mut [f64; MAX_DIM], z: &mut [f64]
         }
     }
     true
+}
+
+/// `sqrt(a^2 + b^2)` without libm's slow path; exact enough for the
+/// magnitudes of inverse inertias (falls back to `hypot` near overflow).
+#[inline(always)]
+fn hypot(a: f64, b: f64) -> f64 {
+    if a.abs() < 1e150 && b.abs() < 1e150 { (a * a + b * b).sqrt() } else { a.hypot(b) }
 }
 
 fn sort_ascending(n: usize, values: &mut [f64], vectors: &mut [f64]) {
