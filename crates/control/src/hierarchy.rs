@@ -139,7 +139,7 @@ pub struct PrimitiveState {
     /// Whether the primitive is feasible (with hysteresis).
     pub feasible: bool,
     /// Feasibility margin: smallest eigenvalue of the prioritized inverse
-    /// inertia over the largest diagonal entry of the unprioritized one
+    /// inertia, rows scaled by their block's largest unprioritized diagonal
     /// (1 for an unconstrained, well-conditioned task; 0 when singular). For
     /// supports: the smallest normalised slack of unilaterality, friction and
     /// centre of pressure.

@@ -34,12 +34,24 @@
 //!
 //! ## Feasibility
 //! A primitive's margin is the smallest eigenvalue of its prioritized inverse
-//! inertia `Ĵ_{k|prev} Ĵ_{k|prev}^T` over the largest diagonal entry of the
-//! unprioritized `Ĵ_k Ĵ_k^T`. Directions below `discard_threshold` are not
-//! controlled (infeasible tasks keep controlling their feasible directions);
-//! the flag drops below `feasibility_threshold` and recovers with hysteresis.
+//! inertia `Ĵ_{k|prev} Ĵ_{k|prev}^T`, with each row scaled by the largest
+//! unprioritized diagonal entry of its block (the primitive's linear or
+//! angular rows): the fraction of its mobility that the higher levels and the
+//! configuration leave it (1 for a well-conditioned, unconstrained task, 0 at
+//! a singularity). Directions below `discard_threshold` (5 % by default) are
+//! damped — their gain fades as `lambda / threshold^2` — so an infeasible task
+//! keeps controlling its feasible directions; the flag drops below
+//! `feasibility_threshold` and recovers with hysteresis. Eigenvalues come
+//! from a Cholesky test and inverse iteration when a block is well
+//! conditioned, from a Householder + QL eigen-decomposition otherwise.
 //!
 //! ## Limits
+//! - The hybrid law's force rows are not driven by the goal force yet (see
+//!   [`Law::Hybrid`]).
+//! - Blending is continuous for the tasks and constraints themselves, but the
+//!   posture's projection does not yet fade with the blend weight of a
+//!   direction entering or leaving, so the torque can step by a few N m at
+//!   the start or end of some transitions.
 //! - A level has at most [`MAX_LEVEL_ROWS`] live rows; the controller tracks
 //!   at most [`MAX_OBSTACLES`] world obstacles.
 //! - Blending (a primitive switched on or off, a constraint row entering its
