@@ -309,6 +309,9 @@ struct Workspace {
     fstar: Vec<f64>,
     /// Row weights (blend).
     weight: Vec<f64>,
+    /// Hybrid control: the commanded force of a force-controlled row (NaN
+    /// for every other row).
+    force_row: Vec<f64>,
     /// Normalisation block of each row: rows of one primitive with the same
     /// units (linear or angular) share a scale.
     block: Vec<usize>,
@@ -622,6 +625,7 @@ impl Controller {
             drift: vec![0.0; max_rows],
             fstar: vec![0.0; max_rows],
             weight: vec![0.0; max_rows],
+            force_row: vec![f64::NAN; max_rows],
             block: vec![0; max_rows],
             basis: vec![0.0; total_rank.max(1) * nv],
             basis_keep: vec![0.0; total_rank.max(1)],
@@ -1013,6 +1017,7 @@ impl Controller {
                     ws.fstar[row + i] = fstar[s];
                     ws.weight[row + i] = alpha_p;
                     ws.block[row + i] = 2 * pi + usize::from(s >= 3);
+                    ws.force_row[row + i] = hybrid_force(&p.law, &p.gains, s, &p.goal_force, &p.measured_force);
                     p.state.fstar[i] = fstar[s];
                     p.state.x[i] = x6[s];
                     p.state.xdot[i] = vel6[s];
@@ -1040,6 +1045,7 @@ impl Controller {
                     ws.fstar[row + i] = fstar[s];
                     ws.weight[row + i] = alpha_p;
                     ws.block[row + i] = 2 * pi;
+                    ws.force_row[row + i] = hybrid_force(&p.law, &p.gains, s, &p.goal_force, &p.measured_force);
                     p.state.fstar[i] = fstar[s];
                     p.state.x[i] = com.0[s];
                     p.state.xdot[i] = vel[s];
@@ -1064,6 +1070,7 @@ impl Controller {
                     ws.weight[row] = alpha_p * r.state.weight(&g);
                     r.state.row = Some(ws.dir_base + row);
                     ws.block[row] = usize::MAX - row;
+                    ws.force_row[row] = f64::NAN;
                     row += 1;
                 }
             }
@@ -1089,6 +1096,8 @@ impl Controller {
                         ws.weight[row] = alpha_p * r.weight(&g);
                         r.row = Some(ws.dir_base + row);
                         ws.block[row] = usize::MAX - row;
+                        ws.force_row[row] = f64::NAN;
+                    ws.force_row[row] = f64::NAN;
                         row += 1;
                     }
                 }
@@ -1123,6 +1132,7 @@ impl Controller {
                     ws.weight[row] = alpha_p * r.weight(&g);
                     r.row = Some(ws.dir_base + row);
                     ws.block[row] = usize::MAX - row;
+                    ws.force_row[row] = f64::NAN;
                     row += 1;
                 }
             }
@@ -1143,6 +1153,7 @@ impl Controller {
                     ws.fstar[row + i] = 0.0;
                     ws.weight[row + i] = alpha_p;
                     ws.block[row + i] = 2 * pi + usize::from(i >= 3);
+                    ws.force_row[row + i] = f64::NAN;
                     p.state.xdot[i] = dot(&ws.frame_j[i * nv..(i + 1) * nv], v);
                 }
                 p.state.x[..3].copy_from_slice(&pw.0);
@@ -1198,6 +1209,31 @@ impl Controller {
                 let g = dot(&ws.proj[i * nv..(i + 1) * nv], &ws.proj[j * nv..(j + 1) * nv]);
                 ws.gram[i * rows + j] = g;
                 ws.gram[j * rows + i] = g;
+            }
+        }
+        // Hybrid position/force (Eq. 13): a force row's task force is the
+        // commanded one, c_f = f, and the motion rows solve for what is left,
+        // G_mm c_m = r_m - G_mf f; force rows drop out of the level solve
+        // (weight 0) and are added back after it.
+        let mut any_force = false;
+        for i in 0..rows {
+            let f = ws.force_row[i];
+            if f.is_nan() {
+                continue;
+            }
+            any_force = true;
+            for j in 0..rows {
+                if ws.force_row[j].is_nan() {
+                    ws.rhs[j] -= ws.gram[j * rows + i] * ws.weight[i] * f;
+                }
+            }
+        }
+        if any_force {
+            for i in 0..rows {
+                if !ws.force_row[i].is_nan() {
+                    ws.force_row[i] *= ws.weight[i];
+                    ws.weight[i] = 0.0;
+                }
             }
         }
         // Rows are normalised by their unprioritized inverse inertia
@@ -1351,6 +1387,13 @@ impl Controller {
         }
         // Now rhs holds the level's row forces Lambda* r, coef the row scales.
         core::mem::swap(&mut ws.rhs, &mut ws.coef);
+        if any_force {
+            for i in 0..n {
+                if !ws.force_row[i].is_nan() {
+                    ws.coef[i] = ws.force_row[i];
+                }
+            }
+        }
         // Commanded task forces Lambda* r per primitive (reporting) and the
         // max-force limit.
         for k in 0..level_prims {
@@ -1387,6 +1430,7 @@ impl Controller {
                 }
             }
         }
+        let level_rank0 = ws.basis_rank;
         for k in 0..n {
             let keep = ws.eig_vals[k];
             if keep < 1e-6 || ws.basis_rank * nv >= ws.basis.len() {
@@ -1410,6 +1454,43 @@ impl Controller {
             }
             ws.basis_keep[ws.basis_rank] = keep;
             ws.basis_rank += 1;
+        }
+        // Force rows are task directions too: lower levels must not move
+        // along them. Add their projected rows to the basis (Gram-Schmidt
+        // against this level's directions, in both whitened and joint space).
+        if any_force {
+            for i in 0..n {
+                if ws.force_row[i].is_nan() || ws.basis_rank * nv >= ws.basis.len() {
+                    continue;
+                }
+                let b0 = ws.basis_rank * nv;
+                for c in 0..nv {
+                    ws.basis[b0 + c] = ws.proj[i * nv + c];
+                    ws.held_jac[b0 + c] = ws.raw_proj[i * nv + c];
+                }
+                for b in level_rank0..ws.basis_rank {
+                    let (head, tail) = ws.basis.split_at_mut(b0);
+                    let q = &head[b * nv..(b + 1) * nv];
+                    let c = ws.basis_keep[b] * dot(q, &tail[..nv]);
+                    for (x, y) in tail[..nv].iter_mut().zip(q) {
+                        *x -= c * y;
+                    }
+                    let (hh, ht) = ws.held_jac.split_at_mut(b0);
+                    for (x, y) in ht[..nv].iter_mut().zip(&hh[b * nv..(b + 1) * nv]) {
+                        *x -= c * y;
+                    }
+                }
+                let norm = dot(&ws.basis[b0..b0 + nv], &ws.basis[b0..b0 + nv]).sqrt();
+                if norm < 1e-9 {
+                    continue;
+                }
+                for c in 0..nv {
+                    ws.basis[b0 + c] /= norm;
+                    ws.held_jac[b0 + c] /= norm;
+                }
+                ws.basis_keep[ws.basis_rank] = 1.0;
+                ws.basis_rank += 1;
+            }
         }
         if self.levels[li].category == Category::Constraint {
             let base = ws.dir_base;
@@ -1830,6 +1911,15 @@ fn task_law(
         }
     }
     out
+}
+
+/// The commanded force of row `s` of a hybrid task, `f_d + k_f (f_d - f_m)`,
+/// or NaN when the row is motion-controlled (or the law is not hybrid).
+fn hybrid_force(law: &Law, g: &Gains, s: usize, goal: &[f64; 6], measured: &[f64; 6]) -> f64 {
+    match law {
+        Law::Hybrid { force_axes } if force_axes[s] => goal[s] + g.force_gain * (goal[s] - measured[s]),
+        _ => f64::NAN,
+    }
 }
 
 /// Smallest normalised slack of a contact wrench: normal force, friction

@@ -46,8 +46,6 @@
 //! conditioned, from a Householder + QL eigen-decomposition otherwise.
 //!
 //! ## Limits
-//! - The hybrid law's force rows are not driven by the goal force yet (see
-//!   [`Law::Hybrid`]).
 //! - Blending is continuous for the tasks and constraints themselves, but the
 //!   posture's projection does not yet fade with the blend weight of a
 //!   direction entering or leaving, so the torque can step by a few N m at

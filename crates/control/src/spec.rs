@@ -171,10 +171,10 @@ pub enum Law {
     /// Impedance (Eq. 11): `F* = a_d + M^-1 (D (v_d - xdot) + K e + f_int)`.
     Impedance,
     /// Hybrid position/force (Eq. 13): rows outside `force_axes` follow the
-    /// PD law (`Omega_m`); rows in `force_axes` (`Omega_f`) carry no motion
-    /// law (`F* = 0`). Driving them with the goal force is not implemented
-    /// yet: `Goal::force` and `Gains::force_gain` are validated and stored
-    /// but not used.
+    /// PD law (`Omega_m`); rows in `force_axes` (`Omega_f`) command the task
+    /// force `f_d + k_f (f_d - f_m)` (goal force, `force_gain`, measured
+    /// force) and carry no motion law. The motion rows are solved for what
+    /// the force rows leave, and lower levels cannot move along either.
     Hybrid {
         /// Force-controlled rows (same row order as the task).
         force_axes: [bool; 6],
@@ -198,8 +198,7 @@ pub struct Gains {
     pub max_angular_velocity: f64,
     /// Maximum task force `|Lambda* F*|` (N); infinity for none.
     pub max_force: f64,
-    /// Gain of the force loop in hybrid control (dimensionless; stored, not
-    /// yet used, see [`Law::Hybrid`]).
+    /// Gain of the force loop in hybrid control (dimensionless).
     pub force_gain: f64,
     /// Constraints: the distance to keep (m, or rad for joint limits).
     pub safety_distance: f64,

@@ -238,15 +238,16 @@ fn hybrid_motion_rows_track_position_and_force_rows_carry_no_motion_law() {
     let xy_err = (h.x[0] - goal.x()).hypot(h.x[1] - goal.y());
     println!("hybrid: xy error {xy_err:.2e} m after 1.5 s; z moved {:.2e} m (its 5 cm goal ignored)", h.x[2] - w0.z());
     assert!(xy_err < 1e-3, "the motion rows track the goal ({xy_err} m off)");
-    assert!((h.x[2] - w0.z()).abs() < 0.01, "the z goal is not tracked by the force row");
+    // With a zero goal force the z row commands no force at all: the hand is
+    // free along z (it moves with the inertial coupling of the xy motion, not
+    // toward its z goal under a spring).
+    assert_eq!(h.force[2], 0.0, "the force row commands the (zero) goal force");
 }
 
 /// Eq. 13: the force rows command the goal force (`Omega_f`), the others
-/// the PD law (`Omega_m`). The hybrid law zeroes the force rows' `F*` and
-/// never reads the goal force (nor `force_gain`): the commanded force in the
-/// pushing row stays near zero instead of following the goal.
+/// the PD law (`Omega_m`), and the commanded force follows a goal change at
+/// once.
 #[test]
-#[ignore = "bug: the hybrid law ignores Goal::force (task_law sets F* = 0 in force rows; goal_force is never read)"]
 fn hybrid_force_rows_command_the_goal_force_while_motion_rows_track_position() {
     let w0 = wrist0();
     let z_table = w0.z() - 0.005;
