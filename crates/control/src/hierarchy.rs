@@ -206,6 +206,36 @@ pub struct Primitive {
     row_count: usize,
     /// Last cycle's eigenvector of the smallest feasibility eigenvalue.
     min_vector: [f64; 6],
+    /// Last cycle's rows, for [`Controller::jacobians`] and
+    /// [`Controller::effective_masses`].
+    readout: RowsReadout,
+}
+
+/// A primitive's rows of the last cycle (row-major, `rows x nv`).
+#[derive(Clone, Debug, Default)]
+struct RowsReadout {
+    rows: usize,
+    jacobian: Vec<f64>,
+    prioritized: Vec<f64>,
+    white: Vec<f64>,
+    white_prioritized: Vec<f64>,
+    drift: Vec<f64>,
+}
+
+/// A primitive's Jacobians from the last cycle, `rows x nv` row-major, in
+/// the model's DoF order (`Model::dof_names`).
+#[derive(Clone, Copy, Debug)]
+pub struct PrimitiveJacobians<'a> {
+    /// Number of rows.
+    pub rows: usize,
+    /// `J`: the task Jacobian (world axes, linear rows first).
+    pub jacobian: &'a [f64],
+    /// `J_{k|prev}`: the prioritized Jacobian, `J` in the dynamically
+    /// consistent null space of every higher level (Eq. 4, 5, 25); its
+    /// `J A^-1 J^T` is `Lambda*^-1`.
+    pub prioritized: &'a [f64],
+    /// `Jdot v` per row.
+    pub drift: &'a [f64],
 }
 
 impl Primitive {
@@ -589,6 +619,16 @@ impl Controller {
                     row_start: 0,
                     row_count: 0,
                     min_vector: [1.0; 6],
+                    readout: RowsReadout::default(),
+                };
+                let cap = prim.max_rows().min(MAX_LEVEL_ROWS);
+                prim.readout = RowsReadout {
+                    rows: 0,
+                    jacobian: vec![0.0; cap * nv],
+                    prioritized: vec![0.0; cap * nv],
+                    white: vec![0.0; cap * nv],
+                    white_prioritized: vec![0.0; cap * nv],
+                    drift: vec![0.0; cap],
                 };
                 let n_posture = match &prim.resolved {
                     Resolved::JointPosture { dofs } => dofs.len(),
@@ -728,6 +768,53 @@ impl Controller {
     /// Options.
     pub fn options(&self) -> &Options {
         &self.options
+    }
+
+    /// The Jacobians of primitive `index` from the last cycle.
+    pub fn jacobians(&self, index: usize) -> PrimitiveJacobians<'_> {
+        let r = &self.primitives[index].readout;
+        let nv = self.model.nv;
+        PrimitiveJacobians {
+            rows: r.rows,
+            jacobian: &r.jacobian[..r.rows * nv],
+            prioritized: &r.prioritized[..r.rows * nv],
+            drift: &r.drift[..r.rows],
+        }
+    }
+
+    /// The effective masses of primitive `index` from the last cycle:
+    /// `Lambda = (J A^-1 J^T)^-1` (unconstrained) and the prioritized
+    /// `Lambda* = (J_{k|prev} A^-1 J_{k|prev}^T)^+` (Eq. 7; the pseudo-inverse
+    /// drops directions below 1e-12 of the largest), each `rows x rows`
+    /// row-major into the caller's buffers (at least `rows^2` long). Returns
+    /// `rows`. Allocation-free.
+    pub fn effective_masses(&self, index: usize, lambda: &mut [f64], lambda_star: &mut [f64]) -> usize {
+        let r = &self.primitives[index].readout;
+        let (n, nv) = (r.rows.min(MAX_DIM), self.model.nv);
+        for (rows, out) in [(&r.white, &mut *lambda), (&r.white_prioritized, &mut *lambda_star)] {
+            let mut a = [0.0; MAX_DIM * MAX_DIM];
+            let mut vals = [0.0; MAX_DIM];
+            let mut vecs = [0.0; MAX_DIM * MAX_DIM];
+            for i in 0..n {
+                for j in 0..n {
+                    a[i * n + j] = dot(&rows[i * nv..(i + 1) * nv], &rows[j * nv..(j + 1) * nv]);
+                }
+            }
+            symmetric_eigen(n, &mut a, &mut vals, &mut vecs);
+            let top = vals[..n].iter().cloned().fold(0.0, f64::max);
+            for i in 0..n {
+                for j in 0..n {
+                    let mut s = 0.0;
+                    for k in 0..n {
+                        if vals[k] > 1e-12 * top {
+                            s += vecs[i * n + k] * vecs[j * n + k] / vals[k];
+                        }
+                    }
+                    out[i * n + j] = s;
+                }
+            }
+        }
+        n
     }
 
     /// Writes a goal (validated; unknown fields for the kind are errors).
@@ -1196,6 +1283,19 @@ impl Controller {
             }
             // Residual: F* - Jdot v - J qdd_so_far (= ĵ . u).
             ws.rhs[r] = ws.fstar[r] - ws.drift[r] - dot(w, &ws.u);
+        }
+        // Keep each primitive's rows for the read-out API.
+        for k in 0..self.levels[li].primitives.len() {
+            let p = &mut self.primitives[self.levels[li].primitives[k]];
+            let (start, count) = (p.row_start, p.row_count.min(p.readout.drift.len()));
+            let r = &mut p.readout;
+            r.rows = count;
+            let span = start * nv..(start + count) * nv;
+            r.jacobian[..count * nv].copy_from_slice(&ws.jac[span.clone()]);
+            r.prioritized[..count * nv].copy_from_slice(&ws.raw_proj[span.clone()]);
+            r.white[..count * nv].copy_from_slice(&ws.white[span.clone()]);
+            r.white_prioritized[..count * nv].copy_from_slice(&ws.proj[span]);
+            r.drift[..count].copy_from_slice(&ws.drift[start..start + count]);
         }
         if is_support {
             let n0 = ws.support_rows;

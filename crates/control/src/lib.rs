@@ -69,7 +69,8 @@ mod spec;
 pub use error::{ControlError, CycleError};
 pub use geometry::Shape;
 pub use hierarchy::{
-    ActivationChange, Controller, CycleEvents, CycleOutput, FeasibilityFlip, Primitive, PrimitiveState, MAX_LEVEL_ROWS,
+    ActivationChange, Controller, CycleEvents, CycleOutput, FeasibilityFlip, Primitive, PrimitiveJacobians,
+    PrimitiveState, MAX_LEVEL_ROWS,
     MAX_OBSTACLES,
 };
 pub use spec::{Category, Gains, Goal, HierarchySpec, Law, LevelSpec, MirrorPair, Options, PrimitiveKind, PrimitiveSpec};
