@@ -65,6 +65,7 @@ pub mod geometry;
 pub mod hierarchy;
 pub mod reference;
 mod spec;
+mod switcher;
 
 pub use error::{ControlError, CycleError};
 pub use geometry::Shape;
@@ -73,4 +74,5 @@ pub use hierarchy::{
     PrimitiveState, MAX_LEVEL_ROWS,
     MAX_OBSTACLES,
 };
+pub use switcher::Switcher;
 pub use spec::{Category, Gains, Goal, HierarchySpec, Law, LevelSpec, MirrorPair, Options, PrimitiveKind, PrimitiveSpec};
