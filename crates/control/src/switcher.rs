@@ -66,12 +66,11 @@ impl Switcher {
             for (t, n) in self.torque.iter_mut().zip(t_next) {
                 *t = (1.0 - w) * *t + w * n;
             }
-            if self.alpha >= 1.0 {
-                if let Some(next) = self.next.take() {
+            if self.alpha >= 1.0
+                && let Some(next) = self.next.take() {
                     let old = core::mem::replace(&mut self.current, next);
                     self.retired = Some(old);
                 }
-            }
         }
         Ok(&self.torque)
     }
