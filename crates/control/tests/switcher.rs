@@ -52,11 +52,10 @@ fn largest_step(blend_time: f64) -> (f64, bool) {
         }
         let tau = sw.update(&q, &v, 0.001).unwrap().to_vec();
         retired |= sw.take_retired().is_some();
-        if let Some(p) = &prev {
-            if k >= 50 {
+        if let Some(p) = &prev
+            && k >= 50 {
                 largest = largest.max(tau.iter().zip(p).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
             }
-        }
         prev = Some(tau.clone());
         let (qdd, _) = constrained_qdd(&model, &mut d, &q, &v, &tau, &supports);
         step(&model, &mut q, &mut v, &qdd, 0.001);
