@@ -348,6 +348,10 @@ struct Workspace {
     /// Orthonormal basis of the higher levels' whitened directions (rows).
     basis: Vec<f64>,
     basis_keep: Vec<f64>,
+    /// One past the last non-zero entry of each basis vector.
+    basis_hi: Vec<usize>,
+    /// One past the last non-zero entry of each projected row.
+    row_hi: Vec<usize>,
     basis_rank: usize,
     /// Posture projection scratch: the higher levels' directions as
     /// joint-space rows `R^T q`, their Gram and solve.
@@ -669,6 +673,8 @@ impl Controller {
             block: vec![0; max_rows],
             basis: vec![0.0; total_rank.max(1) * nv],
             basis_keep: vec![0.0; total_rank.max(1)],
+            basis_hi: vec![0; total_rank.max(1)],
+            row_hi: vec![0; max_rows],
             basis_rank: 0,
             held_jac: vec![0.0; total_rank.max(1) * nv],
             held_gram: vec![0.0; total_rank.max(1) * total_rank.max(1)],
@@ -1264,6 +1270,13 @@ impl Controller {
             w.copy_from_slice(&ws.jac[r * nv..(r + 1) * nv]);
             cholesky_rt_solve(m, d, w);
             ws.gram0_diag[r] = dot(w, w);
+            // Rows and basis vectors vanish past their last non-zero DoF
+            // (supports only touch the base and legs): work on that prefix.
+            let mut hi = nv;
+            while hi > 0 && w[hi - 1] == 0.0 {
+                hi -= 1;
+            }
+            let own_hi = hi;
             let p = &mut ws.proj[r * nv..(r + 1) * nv];
             p.copy_from_slice(w);
             // The same projection carried out on the raw row (R^T proj), with
@@ -1272,17 +1285,23 @@ impl Controller {
             let rp = &mut ws.raw_proj[r * nv..(r + 1) * nv];
             rp.copy_from_slice(&ws.jac[r * nv..(r + 1) * nv]);
             for b in 0..ws.basis_rank {
-                let q = &ws.basis[b * nv..(b + 1) * nv];
-                let c = ws.basis_keep[b] * dot(q, p);
-                for (x, y) in p.iter_mut().zip(q) {
+                let hb = ws.basis_hi[b];
+                let q = &ws.basis[b * nv..b * nv + hb];
+                let c = ws.basis_keep[b] * dot(q, &p[..hb]);
+                if c == 0.0 {
+                    continue;
+                }
+                hi = hi.max(hb);
+                for (x, y) in p[..hb].iter_mut().zip(q) {
                     *x -= c * y;
                 }
-                for (x, y) in rp.iter_mut().zip(&ws.held_jac[b * nv..(b + 1) * nv]) {
+                for (x, y) in rp[..hb].iter_mut().zip(&ws.held_jac[b * nv..b * nv + hb]) {
                     *x -= c * y;
                 }
             }
+            ws.row_hi[r] = hi;
             // Residual: F* - Jdot v - J qdd_so_far (= ĵ . u).
-            ws.rhs[r] = ws.fstar[r] - ws.drift[r] - dot(w, &ws.u);
+            ws.rhs[r] = ws.fstar[r] - ws.drift[r] - dot(&w[..own_hi], &ws.u[..own_hi]);
         }
         // Keep each primitive's rows for the read-out API.
         for k in 0..self.levels[li].primitives.len() {
@@ -1306,7 +1325,8 @@ impl Controller {
         // Gram of the projected rows: the prioritized inverse inertia.
         for i in 0..rows {
             for j in i..rows {
-                let g = dot(&ws.proj[i * nv..(i + 1) * nv], &ws.proj[j * nv..(j + 1) * nv]);
+                let h = ws.row_hi[i].min(ws.row_hi[j]);
+                let g = dot(&ws.proj[i * nv..i * nv + h], &ws.proj[j * nv..j * nv + h]);
                 ws.gram[i * rows + j] = g;
                 ws.gram[j * rows + i] = g;
             }
@@ -1541,17 +1561,21 @@ impl Controller {
             ws.held_jac[b0..b0 + nv].fill(0.0);
             // Unit direction; its projection weight is kept apart.
             let unit = 1.0 / keep.sqrt();
+            let mut hb = 0;
             for i in 0..n {
                 let c = unit * ws.eig_vecs[k * n + i] * ws.rhs[i];
                 if c != 0.0 {
-                    for (x, y) in ws.basis[b0..b0 + nv].iter_mut().zip(&ws.proj[i * nv..(i + 1) * nv]) {
+                    let h = ws.row_hi[i];
+                    hb = hb.max(h);
+                    for (x, y) in ws.basis[b0..b0 + h].iter_mut().zip(&ws.proj[i * nv..i * nv + h]) {
                         *x += c * y;
                     }
-                    for (x, y) in ws.held_jac[b0..b0 + nv].iter_mut().zip(&ws.raw_proj[i * nv..(i + 1) * nv]) {
+                    for (x, y) in ws.held_jac[b0..b0 + h].iter_mut().zip(&ws.raw_proj[i * nv..i * nv + h]) {
                         *x += c * y;
                     }
                 }
             }
+            ws.basis_hi[ws.basis_rank] = hb;
             ws.basis_keep[ws.basis_rank] = keep;
             ws.basis_rank += 1;
         }
@@ -1589,6 +1613,7 @@ impl Controller {
                     ws.held_jac[b0 + c] /= norm;
                 }
                 ws.basis_keep[ws.basis_rank] = 1.0;
+                ws.basis_hi[ws.basis_rank] = nv;
                 ws.basis_rank += 1;
             }
         }
@@ -1717,10 +1742,12 @@ impl Controller {
         let nh = ws.basis_rank;
         for i in 0..nh {
             let wi = ws.basis_keep[i];
-            let bi = &ws.held_jac[i * nv..(i + 1) * nv];
-            ws.held_coef[i] = wi * dot(bi, &ws.tmp2);
+            let hi = ws.basis_hi[i];
+            let bi = &ws.held_jac[i * nv..i * nv + hi];
+            ws.held_coef[i] = wi * dot(bi, &ws.tmp2[..hi]);
             for j in i..nh {
-                let g = wi * ws.basis_keep[j] * dot(bi, &ws.held_jac[j * nv..(j + 1) * nv]);
+                let h = hi.min(ws.basis_hi[j]);
+                let g = wi * ws.basis_keep[j] * dot(&bi[..h], &ws.held_jac[j * nv..j * nv + h]);
                 ws.held_gram[i * nh + j] = g;
                 ws.held_gram[j * nh + i] = g;
             }
@@ -1730,8 +1757,9 @@ impl Controller {
         semidefinite_solve(&mut ws.held_gram, nh, &mut ws.held_coef);
         for i in 0..nh {
             let c = ws.basis_keep[i] * ws.held_coef[i];
+            let hi = ws.basis_hi[i];
             if c != 0.0 {
-                for (x, y) in ws.tmp2.iter_mut().zip(&ws.held_jac[i * nv..(i + 1) * nv]) {
+                for (x, y) in ws.tmp2[..hi].iter_mut().zip(&ws.held_jac[i * nv..i * nv + hi]) {
                     *x -= c * y;
                 }
             }
