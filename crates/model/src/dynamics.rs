@@ -555,7 +555,12 @@ pub fn cholesky_rt_solve(model: &Model, data: &Data, x: &mut [f64]) {
     let nv = model.nv;
     assert_eq!(x.len(), nv, "vector has the wrong size");
     let h = &data.mass_factor;
-    for i in (0..nv).rev() {
+    // Only ancestors of non-zero entries change: start at the last one.
+    let mut hi = nv;
+    while hi > 0 && x[hi - 1] == 0.0 {
+        hi -= 1;
+    }
+    for i in (0..hi).rev() {
         let xi = x[i];
         if xi != 0.0 {
             let row = &h[i * nv..(i + 1) * nv];
@@ -564,7 +569,7 @@ pub fn cholesky_rt_solve(model: &Model, data: &Data, x: &mut [f64]) {
             }
         }
     }
-    for (xi, s) in x.iter_mut().zip(&data.factor_inv_sqrt_d) {
+    for (xi, s) in x[..hi].iter_mut().zip(&data.factor_inv_sqrt_d) {
         *xi *= s;
     }
 }
