@@ -1544,8 +1544,9 @@ impl Controller {
         for i in 0..n {
             let c = ws.coef[i];
             if c != 0.0 {
-                let p = &ws.proj[i * nv..(i + 1) * nv];
-                for (x, y) in ws.u.iter_mut().zip(p) {
+                let h = ws.row_hi[i];
+                let p = &ws.proj[i * nv..i * nv + h];
+                for (x, y) in ws.u[..h].iter_mut().zip(p) {
                     *x += c * y;
                 }
             }
