@@ -22,6 +22,17 @@
 //! same motion (internal forces between feet), the one of least torque norm
 //! is chosen. This equals the paper's `Gamma = sum J*^T (Lambda* F* + mu* + p*)`
 //! up to those internal forces, with `mu*` and `p*` compensated exactly.
+//!
+//! Postures are the exception to the whitened metric: a posture's desired
+//! joint-acceleration change is projected onto the null space of every
+//! higher level's directions *in joint space* (their images `R^T q`), so
+//! that each free joint tracks its own goal; in the kinetic-energy metric
+//! light links (fingers) would absorb the error. Either projection leaves
+//! the higher levels' accelerations untouched.
+//!
+//! Whitened rows and basis vectors vanish past their last non-zero DoF (a
+//! foot's rows only involve the base and that leg), and every product works
+//! on that prefix.
 
 use std::sync::Arc;
 
