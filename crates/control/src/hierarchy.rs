@@ -396,6 +396,7 @@ struct Workspace {
     support_jac: Vec<f64>,
     support_rows: usize,
     support_weight: Vec<f64>,
+    support_end: Vec<usize>,
     /// Support force solve scratch.
     h: Vec<f64>,
     kb: Vec<f64>,
@@ -711,6 +712,7 @@ impl Controller {
             support_jac: vec![0.0; support_rows * nv],
             support_rows: 0,
             support_weight: vec![0.0; support_rows],
+            support_end: vec![0; support_rows],
             h: vec![0.0; (support_rows + 6) * (support_rows + 6)],
             kb: vec![0.0; (support_rows + 6) * (support_rows + 6)],
             lambda: vec![0.0; support_rows + 6],
@@ -2088,18 +2090,25 @@ fn solve_support_forces(ws: &mut Workspace, f: &[f64], nv: usize, ns: usize) {
     let h = &mut ws.h;
     h[..nk * nk].fill(0.0);
     let rhs = &mut ws.lambda;
+    // Support rows end at their limb's last DoF: dot over that prefix.
+    for i in 0..ns {
+        let r = &ws.support_jac[i * nv..(i + 1) * nv];
+        ws.support_end[i] = r.iter().rposition(|x| *x != 0.0).map_or(6, |k| (k + 1).max(6));
+    }
     for i in 0..ns {
         let ji = &ws.support_jac[i * nv..(i + 1) * nv];
+        let hi = ws.support_end[i];
         for j in i..ns {
             let jj = &ws.support_jac[j * nv..(j + 1) * nv];
-            let s = dot(&ji[6..], &jj[6..]);
+            let h_ij = hi.min(ws.support_end[j]);
+            let s = dot(&ji[6..h_ij], &jj[6..h_ij]);
             h[i * nk + j] = s;
             h[j * nk + i] = s;
         }
         let w = ws.support_weight[i].max(1e-3);
         let eps = if i % 6 < 3 { 1e-6 } else { 1e-4 };
         h[i * nk + i] += eps / (w * w);
-        rhs[i] = dot(&ji[6..], &f[6..]);
+        rhs[i] = dot(&ji[6..hi], &f[6..hi]);
         for b in 0..6 {
             h[i * nk + ns + b] = ji[b];
             h[(ns + b) * nk + i] = ji[b];
