@@ -1409,11 +1409,20 @@ impl Controller {
             for i in 0..n {
                 ws.chol[i * n + i] -= opts.discard_threshold;
             }
+            let well_conditioned = n <= 6 && cholesky_in_place(&mut ws.chol, n);
+            ws.chol[..n * n].copy_from_slice(&ws.eig_a[..n * n]);
             let (margin, discarded) = if n <= 6 && cholesky_in_place(&mut ws.chol, n) {
-                ws.chol[..n * n].copy_from_slice(&ws.eig_a[..n * n]);
-                cholesky_in_place(&mut ws.chol, n);
+                // Positive definite: the smallest eigenvalue by inverse
+                // iteration; the damped directions, if any, are counted by
+                // Sylvester's law of inertia on Gn - tau I.
                 let x = &mut self.primitives[pi].min_vector;
-                (smallest_eigenvalue(&ws.eig_a, &ws.chol, n, x), 0)
+                let margin = smallest_eigenvalue(&ws.eig_a, &ws.chol, n, x);
+                let discarded = if well_conditioned {
+                    0
+                } else {
+                    negative_pivots(&ws.eig_a, n, opts.discard_threshold, &mut ws.eig_vecs)
+                };
+                (margin, discarded)
             } else {
                 symmetric_eigen(n, &mut ws.eig_a, &mut ws.eig_vals, &mut ws.eig_vecs);
                 let x = &mut self.primitives[pi].min_vector;
@@ -2176,6 +2185,36 @@ fn smallest_eigenvalue(a: &[f64], l: &[f64], n: usize, x: &mut [f64; 6]) -> f64 
         rq += x[i] * ax;
     }
     rq
+}
+
+/// Number of eigenvalues of the symmetric `a` below `shift`: the negative
+/// pivots of an `LDL^T` of `a - shift I` (Sylvester's law of inertia).
+/// `scratch` holds at least `n^2` values.
+fn negative_pivots(a: &[f64], n: usize, shift: f64, scratch: &mut [f64]) -> usize {
+    let l = &mut scratch[..n * n];
+    l.copy_from_slice(&a[..n * n]);
+    let mut negative = 0;
+    for j in 0..n {
+        let mut d = l[j * n + j] - shift;
+        for k in 0..j {
+            d -= l[j * n + k] * l[j * n + k] * l[k * n + k];
+        }
+        if d.abs() < 1e-300 {
+            d = -1e-300;
+        }
+        l[j * n + j] = d;
+        if d < 0.0 {
+            negative += 1;
+        }
+        for i in j + 1..n {
+            let mut s = l[i * n + j];
+            for k in 0..j {
+                s -= l[i * n + k] * l[j * n + k] * l[k * n + k];
+            }
+            l[i * n + j] = s / d;
+        }
+    }
+    negative
 }
 
 /// `x <- L^-1 x` for the lower factor of [`cholesky_in_place`].
