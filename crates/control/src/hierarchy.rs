@@ -231,6 +231,8 @@ struct RowsReadout {
     white: Vec<f64>,
     white_prioritized: Vec<f64>,
     drift: Vec<f64>,
+    /// One past the last non-zero DoF of each kept row.
+    hi: Vec<usize>,
 }
 
 /// A primitive's Jacobians from the last cycle, `rows x nv` row-major, in
@@ -645,6 +647,7 @@ impl Controller {
                     white: vec![0.0; cap * nv],
                     white_prioritized: vec![0.0; cap * nv],
                     drift: vec![0.0; cap],
+                    hi: vec![nv; cap],
                 };
                 let n_posture = match &prim.resolved {
                     Resolved::JointPosture { dofs } => dofs.len(),
@@ -1322,11 +1325,24 @@ impl Controller {
             let (start, count) = (p.row_start, p.row_count.min(p.readout.drift.len()));
             let r = &mut p.readout;
             r.rows = count;
-            let span = start * nv..(start + count) * nv;
-            r.jacobian[..count * nv].copy_from_slice(&ws.jac[span.clone()]);
-            r.prioritized[..count * nv].copy_from_slice(&ws.raw_proj[span.clone()]);
-            r.white[..count * nv].copy_from_slice(&ws.white[span.clone()]);
-            r.white_prioritized[..count * nv].copy_from_slice(&ws.proj[span]);
+            // Rows are zero past their last non-zero DoF: copy that prefix
+            // and clear what a longer row of an earlier cycle left.
+            for i in 0..count {
+                let (h, old) = (ws.row_hi[start + i], r.hi[i]);
+                let (dst, src) = (i * nv, (start + i) * nv);
+                for (out, from) in [
+                    (&mut r.jacobian, &ws.jac),
+                    (&mut r.prioritized, &ws.raw_proj),
+                    (&mut r.white, &ws.white),
+                    (&mut r.white_prioritized, &ws.proj),
+                ] {
+                    out[dst..dst + h].copy_from_slice(&from[src..src + h]);
+                    if old > h {
+                        out[dst + h..dst + old].fill(0.0);
+                    }
+                }
+                r.hi[i] = h;
+            }
             r.drift[..count].copy_from_slice(&ws.drift[start..start + count]);
         }
         if is_support {
