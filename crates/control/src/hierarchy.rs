@@ -36,6 +36,7 @@
 
 use std::sync::Arc;
 
+use strata_model::dense;
 use strata_model::spatial::{Mat3, Vec3};
 use strata_model::{
     cholesky_r_mul, cholesky_r_solve, cholesky_rt_mul, cholesky_rt_solve, frame_classical_acceleration, frame_jacobian,
@@ -1425,9 +1426,9 @@ impl Controller {
             for i in 0..n {
                 ws.chol[i * n + i] -= opts.discard_threshold;
             }
-            let well_conditioned = n <= 6 && cholesky_in_place(&mut ws.chol, n);
+            let well_conditioned = n <= 6 && dense::cholesky_in_place(&mut ws.chol, n);
             ws.chol[..n * n].copy_from_slice(&ws.eig_a[..n * n]);
-            let (margin, discarded) = if n <= 6 && cholesky_in_place(&mut ws.chol, n) {
+            let (margin, discarded) = if n <= 6 && dense::cholesky_in_place(&mut ws.chol, n) {
                 // Positive definite: the smallest eigenvalue by inverse
                 // iteration; the damped directions, if any, are counted by
                 // Sylvester's law of inertia on Gn - tau I.
@@ -1489,18 +1490,18 @@ impl Controller {
         for i in 0..n {
             ws.chol[i * n + i] -= tau;
         }
-        if cholesky_in_place(&mut ws.chol, n) {
+        if dense::cholesky_in_place(&mut ws.chol, n) {
             ws.chol[..n * n].copy_from_slice(&ws.eig_a[..n * n]);
-            cholesky_in_place(&mut ws.chol, n);
+            dense::cholesky_in_place(&mut ws.chol, n);
             // rhs = Gn^-1 scaled
             ws.rhs[..n].copy_from_slice(&ws.scaled[..n]);
-            cholesky_solve_small(&ws.chol, n, &mut ws.rhs);
+            dense::solve(&ws.chol, n, &mut ws.rhs);
             // T = L^-1 (lower triangular), keep = 1.
             for k in 0..n {
                 for i in 0..n {
                     ws.eig_vecs[k * n + i] = if i == k { 1.0 } else { 0.0 };
                 }
-                forward_substitute(&ws.chol, n, &mut ws.eig_vecs[k * n..(k + 1) * n]);
+                dense::forward_substitute(&ws.chol, n, &mut ws.eig_vecs[k * n..(k + 1) * n]);
                 ws.eig_vals[k] = 1.0;
             }
             // eig_vecs row k now holds L^-1 e_k as a column: transpose into T.
@@ -2148,29 +2149,6 @@ fn solve_support_forces(ws: &mut Workspace, f: &[f64], nv: usize, ns: usize) {
     ldlt_solve(kb, nk, rhs);
 }
 
-/// In-place Cholesky `A = L L^T` of a small row-major matrix (lower triangle
-/// written, upper left alone). False when `A` is not positive definite.
-fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
-        }
-        if d <= 0.0 || !d.is_finite() {
-            return false;
-        }
-        let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = s / d;
-        }
-    }
-    true
-}
 
 /// Smallest eigenvalue of the symmetric positive-definite `a` (factor `l`)
 /// by three steps of inverse iteration from `x` (updated in place), as the
@@ -2186,7 +2164,7 @@ fn smallest_eigenvalue(a: &[f64], l: &[f64], n: usize, x: &mut [f64; 6]) -> f64 
         *v /= norm;
     }
     for _ in 0..3 {
-        cholesky_solve_small(l, n6, &mut x[..n6]);
+        dense::solve(l, n6, &mut x[..n6]);
         let norm = x[..n6].iter().map(|v| v * v).sum::<f64>().sqrt();
         for v in x[..n6].iter_mut() {
             *v /= norm;
@@ -2233,28 +2211,7 @@ fn negative_pivots(a: &[f64], n: usize, shift: f64, scratch: &mut [f64]) -> usiz
     negative
 }
 
-/// `x <- L^-1 x` for the lower factor of [`cholesky_in_place`].
-fn forward_substitute(l: &[f64], n: usize, x: &mut [f64]) {
-    for i in 0..n {
-        let mut s = x[i];
-        for k in 0..i {
-            s -= l[i * n + k] * x[k];
-        }
-        x[i] = s / l[i * n + i];
-    }
-}
 
-/// `x <- A^-1 x` with the factor of [`cholesky_in_place`].
-fn cholesky_solve_small(l: &[f64], n: usize, x: &mut [f64]) {
-    forward_substitute(l, n, x);
-    for i in (0..n).rev() {
-        let mut s = x[i];
-        for k in i + 1..n {
-            s -= l[k * n + i] * x[k];
-        }
-        x[i] = s / l[i * n + i];
-    }
-}
 
 /// Solves `A x = b` for a symmetric positive semi-definite `A` by Cholesky,
 /// treating pivots below `1e-10` of the diagonal as dependent rows (their

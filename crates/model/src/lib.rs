@@ -54,6 +54,7 @@
 pub mod collision;
 mod configuration;
 mod data;
+pub mod dense;
 mod dynamics;
 mod error;
 pub mod geometry;

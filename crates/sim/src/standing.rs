@@ -40,39 +40,14 @@ pub struct GravityCompensation {
 /// Solves the 6 x 6 symmetric positive-definite system `a x = b` by Cholesky
 /// (`None` when `a` is not positive definite).
 fn solve6(a: &[[f64; 6]; 6], mut b: [f64; 6]) -> Option<[f64; 6]> {
-    let mut l = [[0.0; 6]; 6];
-    for j in 0..6 {
-        let mut d = a[j][j];
-        for k in 0..j {
-            d -= l[j][k] * l[j][k];
-        }
-        if d.partial_cmp(&0.0) != Some(core::cmp::Ordering::Greater) {
-            return None;
-        }
-        let d = d.sqrt();
-        l[j][j] = d;
-        for i in j + 1..6 {
-            let mut s = a[i][j];
-            for k in 0..j {
-                s -= l[i][k] * l[j][k];
-            }
-            l[i][j] = s / d;
-        }
+    let mut l = [0.0; 36];
+    for (i, row) in a.iter().enumerate() {
+        l[6 * i..6 * i + 6].copy_from_slice(row);
     }
-    for i in 0..6 {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[i][k] * b[k];
-        }
-        b[i] = s / l[i][i];
+    if !strata_model::dense::cholesky_in_place(&mut l, 6) {
+        return None;
     }
-    for i in (0..6).rev() {
-        let mut s = b[i];
-        for k in i + 1..6 {
-            s -= l[k][i] * b[k];
-        }
-        b[i] = s / l[i][i];
-    }
+    strata_model::dense::solve(&l, 6, &mut b);
     Some(b)
 }
 

@@ -511,38 +511,10 @@ impl Simulator {
                 }
                 rhs[i] = -rows.b[r] - dot(&rows.w[r * n..r * n + n], &cand[..n]);
             }
-            for j in 0..na {
-                let mut dj = m[j * na + j];
-                for k in 0..j {
-                    dj -= m[j * na + k] * m[j * na + k];
-                }
-                if dj.partial_cmp(&0.0) != Some(core::cmp::Ordering::Greater) {
-                    return false;
-                }
-                let dj = dj.sqrt();
-                m[j * na + j] = dj;
-                for i in j + 1..na {
-                    let mut x = m[i * na + j];
-                    for k in 0..j {
-                        x -= m[i * na + k] * m[j * na + k];
-                    }
-                    m[i * na + j] = x / dj;
-                }
+            if !strata_model::dense::cholesky_in_place(&mut m[..na * na], na) {
+                return false;
             }
-            for i in 0..na {
-                let mut x = rhs[i];
-                for k in 0..i {
-                    x -= m[i * na + k] * rhs[k];
-                }
-                rhs[i] = x / m[i * na + i];
-            }
-            for i in (0..na).rev() {
-                let mut x = rhs[i];
-                for k in i + 1..na {
-                    x -= m[k * na + i] * rhs[k];
-                }
-                rhs[i] = x / m[i * na + i];
-            }
+            strata_model::dense::solve(&m[..na * na], na, &mut rhs[..na]);
             for (i, &r) in act.iter().enumerate() {
                 cand[r] = rhs[i];
             }

@@ -1,0 +1,72 @@
+//! Small dense symmetric positive-definite solves (row-major, `n x n`),
+//! shared by the articulated-body root solve, the controller's level solves
+//! and the simulator's contact active sets. Allocation-free.
+
+/// In-place Cholesky `A = L L^T`: reads the lower triangle of `a` and
+/// overwrites it with `L` (the upper triangle is left alone). False when `A`
+/// is not positive definite (a pivot is not finite and positive), with `a`
+/// partly overwritten.
+pub fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = s / d;
+        }
+    }
+    true
+}
+
+/// `x <- L^-1 x` for the factor of [`cholesky_in_place`].
+pub fn forward_substitute(l: &[f64], n: usize, x: &mut [f64]) {
+    for i in 0..n {
+        let mut s = x[i];
+        for k in 0..i {
+            s -= l[i * n + k] * x[k];
+        }
+        x[i] = s / l[i * n + i];
+    }
+}
+
+/// `x <- A^-1 x` with the factor of [`cholesky_in_place`].
+pub fn solve(l: &[f64], n: usize, x: &mut [f64]) {
+    forward_substitute(l, n, x);
+    for i in (0..n).rev() {
+        let mut s = x[i];
+        for k in i + 1..n {
+            s -= l[k * n + i] * x[k];
+        }
+        x[i] = s / l[i * n + i];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cholesky_solves_a_positive_definite_system_and_refuses_an_indefinite_one() {
+        let a = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0];
+        let mut l = a;
+        assert!(cholesky_in_place(&mut l, 3));
+        let mut x = [1.0, -2.0, 0.5];
+        solve(&l, 3, &mut x);
+        for i in 0..3 {
+            let ax: f64 = (0..3).map(|j| a[i * 3 + j] * x[j]).sum();
+            assert!((ax - [1.0, -2.0, 0.5][i]).abs() < 1e-14);
+        }
+        let mut bad = [1.0, 2.0, 2.0, 1.0];
+        assert!(!cholesky_in_place(&mut bad, 2));
+    }
+}
