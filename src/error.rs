@@ -125,5 +125,9 @@ fn urdf_message(path: &std::path::Path, source: &ModelError) -> String {
 }
 
 fn at_field(field: &str) -> &str {
-    if field.is_empty() || field == "." { "document" } else { field }
+    if field.is_empty() || field == "." {
+        "document"
+    } else {
+        field
+    }
 }

@@ -34,7 +34,9 @@ impl<K: Serialize, V: Serialize> Serialize for OrderedMap<K, V> {
 /// Rows of a column-major `nrows x ncols` matrix, for JSON (`[[row], ...]`).
 pub fn rows_of_column_major(m: &[f64], nrows: usize, ncols: usize) -> Vec<Vec<f64>> {
     debug_assert_eq!(m.len(), nrows * ncols);
-    (0..nrows).map(|r| (0..ncols).map(|c| m[c * nrows + r]).collect()).collect()
+    (0..nrows)
+        .map(|r| (0..ncols).map(|c| m[c * nrows + r]).collect())
+        .collect()
 }
 
 /// A limit for JSON: `null` when unbounded.

@@ -11,14 +11,19 @@ use crate::error::CliError;
 /// an error: the reader has what it wanted.
 pub fn emit(text: &str, path: Option<&Path>) -> Result<(), CliError> {
     match path {
-        Some(p) => std::fs::write(p, text)
-            .map_err(|e| CliError::WriteOutput { target: p.display().to_string(), message: e.to_string() }),
+        Some(p) => std::fs::write(p, text).map_err(|e| CliError::WriteOutput {
+            target: p.display().to_string(),
+            message: e.to_string(),
+        }),
         None => {
             let mut out = std::io::stdout().lock();
             match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
                 Ok(()) => Ok(()),
                 Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-                Err(e) => Err(CliError::WriteOutput { target: "standard output".into(), message: e.to_string() }),
+                Err(e) => Err(CliError::WriteOutput {
+                    target: "standard output".into(),
+                    message: e.to_string(),
+                }),
             }
         }
     }

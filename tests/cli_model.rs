@@ -5,7 +5,9 @@ use std::path::PathBuf;
 
 use assert_cmd::Command;
 use serde_json::{Value, json};
-use strata_model::{Data, Model, ModelBuilder, center_of_mass, crba, gravity_torques, nonlinear_effects, rnea};
+use strata_model::{
+    Data, Model, ModelBuilder, center_of_mass, crba, gravity_torques, nonlinear_effects, rnea,
+};
 
 const TOL: f64 = 1e-12;
 
@@ -14,11 +16,17 @@ fn repo() -> PathBuf {
 }
 
 fn urdf(robot: &str) -> PathBuf {
-    repo().join("robots").join(robot).join(format!("{robot}.urdf"))
+    repo()
+        .join("robots")
+        .join(robot)
+        .join(format!("{robot}.urdf"))
 }
 
 fn model(robot: &str, floating: bool) -> Model {
-    ModelBuilder::new().floating(floating).build_from_file(urdf(robot)).unwrap()
+    ModelBuilder::new()
+        .floating(floating)
+        .build_from_file(urdf(robot))
+        .unwrap()
 }
 
 /// `strata ...` run from the repository root.
@@ -34,7 +42,10 @@ fn eval(robot: &str, floating: bool, input: &str) -> std::process::Output {
     let path = dir.path().join("in.json");
     std::fs::write(&path, input).unwrap();
     let mut cmd = strata();
-    cmd.args(["model", "eval", "--urdf"]).arg(urdf(robot)).arg("--input").arg(&path);
+    cmd.args(["model", "eval", "--urdf"])
+        .arg(urdf(robot))
+        .arg("--input")
+        .arg(&path);
     if floating {
         cmd.arg("--floating");
     }
@@ -43,7 +54,11 @@ fn eval(robot: &str, floating: bool, input: &str) -> std::process::Output {
 
 fn eval_ok(robot: &str, floating: bool, input: &Value) -> Value {
     let out = eval(robot, floating, &input.to_string());
-    assert!(out.status.success(), "eval failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "eval failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
@@ -53,7 +68,10 @@ fn assert_bad_input(out: &std::process::Output) -> String {
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     assert_eq!(out.status.code(), Some(2), "stderr: {stderr}");
     assert!(stderr.starts_with("error: "), "stderr: {stderr}");
-    assert!(!stderr.contains("panicked") && !stderr.contains("RUST_BACKTRACE"), "stderr: {stderr}");
+    assert!(
+        !stderr.contains("panicked") && !stderr.contains("RUST_BACKTRACE"),
+        "stderr: {stderr}"
+    );
     assert!(out.stdout.is_empty(), "nothing on stdout after an error");
     stderr
 }
@@ -63,7 +81,11 @@ fn eval_err(robot: &str, floating: bool, input: &str) -> String {
 }
 
 fn floats(v: &Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
 }
 
 fn matrix(v: &Value) -> Vec<Vec<f64>> {
@@ -73,7 +95,10 @@ fn matrix(v: &Value) -> Vec<Vec<f64>> {
 fn assert_close(got: &[f64], want: &[f64], what: &str) {
     assert_eq!(got.len(), want.len(), "{what}: length");
     for (k, (g, w)) in got.iter().zip(want).enumerate() {
-        assert!((g - w).abs() <= TOL * (1.0 + w.abs()), "{what}[{k}]: got {g}, want {w}");
+        assert!(
+            (g - w).abs() <= TOL * (1.0 + w.abs()),
+            "{what}[{k}]: got {g}, want {w}"
+        );
     }
 }
 
@@ -99,7 +124,11 @@ fn urdf_link_names(robot: &str) -> Vec<String> {
 
 #[test]
 fn info_on_jvrc1_lists_fifty_dofs_and_mass_62_4() {
-    let out = strata().args(["model", "info", "--floating", "--urdf"]).arg(urdf("jvrc1")).output().unwrap();
+    let out = strata()
+        .args(["model", "info", "--floating", "--urdf"])
+        .arg(urdf("jvrc1"))
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("robot    jvrc1"), "{text}");
@@ -110,10 +139,18 @@ fn info_on_jvrc1_lists_fifty_dofs_and_mass_62_4() {
     let m = model("jvrc1", true);
     assert_eq!(m.dof_names.len(), 50);
     for name in &m.dof_names {
-        assert!(text.lines().any(|l| l.split_whitespace().nth(1) == Some(name)), "DoF {name} not listed");
+        assert!(
+            text.lines()
+                .any(|l| l.split_whitespace().nth(1) == Some(name)),
+            "DoF {name} not listed"
+        );
     }
 
-    let out = strata().args(["model", "info", "--json", "--floating", "--urdf"]).arg(urdf("jvrc1")).output().unwrap();
+    let out = strata()
+        .args(["model", "info", "--json", "--floating", "--urdf"])
+        .arg(urdf("jvrc1"))
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let info: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(info["name"], "jvrc1");
@@ -122,23 +159,48 @@ fn info_on_jvrc1_lists_fifty_dofs_and_mass_62_4() {
     assert_eq!(info["dof_names"], json!(m.dof_names));
     assert!((info["mass"].as_f64().unwrap() - 62.4).abs() < 1e-9);
     assert_eq!(info["frames"].as_array().unwrap().len(), 60);
-    let knee = info["dofs"].as_array().unwrap().iter().find(|d| d["name"] == "R_KNEE").unwrap();
+    let knee = info["dofs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|d| d["name"] == "R_KNEE")
+        .unwrap();
     assert!(knee["lower"].is_number() && knee["effort"].is_number());
     assert!(info["dofs"][0]["lower"].is_null(), "the base has no limits");
 }
 
 #[test]
 fn info_shows_the_tree_limits_and_fixed_joint_frames_of_planar3() {
-    let out = strata().args(["model", "info", "--urdf"]).arg(urdf("planar3")).output().unwrap();
+    let out = strata()
+        .args(["model", "info", "--urdf"])
+        .arg(urdf("planar3"))
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    assert!(text.contains("base     fixed (welded to the world: base)"), "{text}");
+    assert!(
+        text.contains("base     fixed (welded to the world: base)"),
+        "{text}"
+    );
     // Indentation by depth: body, joint, type, axis.
-    assert!(text.lines().any(|l| l.starts_with("      link3") && l.ends_with("joint3  revolute   [0 1 0]")), "{text}");
-    assert!(text.lines().any(|l| l.split_whitespace().collect::<Vec<_>>() == ["0", "joint1", "-3", "3", "10", "100"]));
-    assert!(text.contains("  link3: link3, tool"), "the fixed tool link is a frame of link3: {text}");
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("      link3") && l.ends_with("joint3  revolute   [0 1 0]")),
+        "{text}"
+    );
+    assert!(text.lines().any(
+        |l| l.split_whitespace().collect::<Vec<_>>() == ["0", "joint1", "-3", "3", "10", "100"]
+    ));
+    assert!(
+        text.contains("  link3: link3, tool"),
+        "the fixed tool link is a frame of link3: {text}"
+    );
 
-    let out = strata().args(["model", "info", "--json", "--urdf"]).arg(urdf("planar3")).output().unwrap();
+    let out = strata()
+        .args(["model", "info", "--json", "--urdf"])
+        .arg(urdf("planar3"))
+        .output()
+        .unwrap();
     let info: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(info["bodies"][2]["frames"], json!(["link3", "tool"]));
     assert_eq!(info["bodies"][2]["parent"], "link2");
@@ -163,25 +225,49 @@ fn eval_on_planar3_matches_strata_model_computed_directly() {
     let m = model("planar3", false);
     let mut d = Data::new(&m);
     assert_close(&floats(&s["tau"]), rnea(&m, &mut d, &q, &v, &a), "tau");
-    assert_close(&floats(&s["nonlinear_effects"]), nonlinear_effects(&m, &mut d, &q, &v), "nonlinear_effects");
-    assert_close(&floats(&s["gravity"]), gravity_torques(&m, &mut d, &q), "gravity");
+    assert_close(
+        &floats(&s["nonlinear_effects"]),
+        nonlinear_effects(&m, &mut d, &q, &v),
+        "nonlinear_effects",
+    );
+    assert_close(
+        &floats(&s["gravity"]),
+        gravity_torques(&m, &mut d, &q),
+        "gravity",
+    );
     crba(&m, &mut d, &q);
     for (r, row) in matrix(&s["mass_matrix"]).iter().enumerate() {
         let want: Vec<f64> = (0..3).map(|c| d.mass_matrix[c * 3 + r]).collect();
         assert_close(row, &want, "mass_matrix row");
     }
-    assert_close(&floats(&s["com"]), &center_of_mass(&m, &mut d, &q, None).0, "com");
+    assert_close(
+        &floats(&s["com"]),
+        &center_of_mass(&m, &mut d, &q, None).0,
+        "com",
+    );
 }
 
 #[test]
 fn eval_treats_absent_joints_and_values_as_zero() {
     let m = model("planar3", false);
     let mut d = Data::new(&m);
-    let out = eval_ok("planar3", false, &json!({"samples": [{}, {"joints": {"joint2": {"v": 1.0}}}]}));
+    let out = eval_ok(
+        "planar3",
+        false,
+        &json!({"samples": [{}, {"joints": {"joint2": {"v": 1.0}}}]}),
+    );
     let zero = [0.0; 3];
-    assert_close(&floats(&out["samples"][0]["tau"]), gravity_torques(&m, &mut d, &zero), "tau at rest");
+    assert_close(
+        &floats(&out["samples"][0]["tau"]),
+        gravity_torques(&m, &mut d, &zero),
+        "tau at rest",
+    );
     let v = [0.0, 1.0, 0.0];
-    assert_close(&floats(&out["samples"][1]["tau"]), rnea(&m, &mut d, &zero, &v, &zero), "tau with v only");
+    assert_close(
+        &floats(&out["samples"][1]["tau"]),
+        rnea(&m, &mut d, &zero, &v, &zero),
+        "tau with v only",
+    );
 }
 
 #[test]
@@ -190,7 +276,11 @@ fn eval_frame_jacobian_is_world_aligned_at_the_frame_origin() {
     // turns about +y, so the tool's origin moves along -z by the lever arm.
     let out = eval_ok("planar3", false, &json!({"samples": [{}]}));
     let tool = &out["samples"][0]["frames"]["tool"];
-    assert_close(&floats(&tool["position"]), &[2.4, 0.0, 0.0], "tool position");
+    assert_close(
+        &floats(&tool["position"]),
+        &[2.4, 0.0, 0.0],
+        "tool position",
+    );
     let j = matrix(&tool["jacobian"]);
     assert_eq!((j.len(), j[0].len()), (6, 3));
     assert_close(&j[2], &[-2.4, -1.4, -0.6], "linear z row");
@@ -213,8 +303,13 @@ fn eval_on_floating_jvrc1_uses_the_base_entry() {
     let out = eval_ok("jvrc1", true, &input);
     let m = model("jvrc1", true);
     assert_eq!(out["dof_names"], json!(m.dof_names));
-    let base_names = json!(["base_x", "base_y", "base_z", "base_rx", "base_ry", "base_rz"]);
-    assert_eq!(out["dof_names"].as_array().unwrap()[..6], base_names.as_array().unwrap()[..]);
+    let base_names = json!([
+        "base_x", "base_y", "base_z", "base_rx", "base_ry", "base_rz"
+    ]);
+    assert_eq!(
+        out["dof_names"].as_array().unwrap()[..6],
+        base_names.as_array().unwrap()[..]
+    );
 
     let mut q = m.neutral();
     q[..7].copy_from_slice(&[0.1, -0.2, 0.85, 0.0, 0.0, s, c]);
@@ -226,16 +321,26 @@ fn eval_on_floating_jvrc1_uses_the_base_entry() {
     q[knee.idx_q] = 0.6;
     v[knee.idx_v] = -0.4;
     a[knee.idx_v] = 1.0;
-    q[m.joint_body("L_SHOULDER_P").map(|b| m.bodies[b.0].idx_q).unwrap()] = -0.3;
+    q[m.joint_body("L_SHOULDER_P")
+        .map(|b| m.bodies[b.0].idx_q)
+        .unwrap()] = -0.3;
     let mut d = Data::new(&m);
     let sample = &out["samples"][0];
     assert_close(&floats(&sample["tau"]), rnea(&m, &mut d, &q, &v, &a), "tau");
 
     let base = &sample["frames"]["base_link"];
-    assert_close(&floats(&base["position"]), &[0.1, -0.2, 0.85], "base position");
+    assert_close(
+        &floats(&base["position"]),
+        &[0.1, -0.2, 0.85],
+        "base position",
+    );
     let rot = matrix(&base["rotation"]);
     let (cz, sz) = (0.3f64.cos(), 0.3f64.sin());
-    assert_close(&rot.concat(), &[cz, -sz, 0.0, sz, cz, 0.0, 0.0, 0.0, 1.0], "base rotation (yaw 0.3)");
+    assert_close(
+        &rot.concat(),
+        &[cz, -sz, 0.0, sz, cz, 0.0, 0.0, 0.0, 1.0],
+        "base rotation (yaw 0.3)",
+    );
     assert_eq!(matrix(&sample["mass_matrix"]).len(), 50);
     assert!(matrix(&sample["mass_matrix"]).iter().all(|r| r.len() == 50));
     let j = matrix(&sample["frames"]["R_ANKLE_P_S"]["jacobian"]);
@@ -261,7 +366,11 @@ fn eval_normalizes_a_nearly_unit_quaternion() {
     let input = json!({"samples": [{"base": {"orientation_xyzw": [0.0, 0.0, 0.0, 1.0 + 5e-7]}}]});
     let out = eval_ok("planar3", true, &input);
     let rot = matrix(&out["samples"][0]["frames"]["base"]["rotation"]);
-    assert_close(&rot.concat(), &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0], "identity");
+    assert_close(
+        &rot.concat(),
+        &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        "identity",
+    );
 }
 
 #[test]
@@ -299,69 +408,136 @@ fn eval_names_every_unknown_joint_and_exits_2() {
 
 #[test]
 fn eval_refuses_base_dof_names_as_joints() {
-    let err = eval_err("planar3", true, r#"{"samples":[{"joints":{"base_x":{"q":1}}}]}"#);
+    let err = eval_err(
+        "planar3",
+        true,
+        r#"{"samples":[{"joints":{"base_x":{"q":1}}}]}"#,
+    );
     assert!(err.contains("'base_x'"), "{err}");
 }
 
 #[test]
 fn eval_rejects_malformed_json_with_exit_2() {
-    let err = eval_err("planar3", false, r#"{"samples":[{"joints":{"joint1":{"q":0.1}}"#);
+    let err = eval_err(
+        "planar3",
+        false,
+        r#"{"samples":[{"joints":{"joint1":{"q":0.1}}"#,
+    );
     assert!(err.contains("in.json"), "{err}");
     assert!(err.contains("line 1"), "{err}");
     eval_err("planar3", false, "");
     eval_err("planar3", false, r#"{"samples":[]} trailing"#);
-    eval_err("planar3", false, r#"{"samples":[{"joints":{"joint1":{"q":NaN}}}]}"#);
+    eval_err(
+        "planar3",
+        false,
+        r#"{"samples":[{"joints":{"joint1":{"q":NaN}}}]}"#,
+    );
 }
 
 #[test]
 fn eval_rejects_an_out_of_range_number_naming_sample_and_field() {
-    let err = eval_err("planar3", false, r#"{"samples":[{},{"joints":{"joint2":{"v":1e400}}}]}"#);
+    let err = eval_err(
+        "planar3",
+        false,
+        r#"{"samples":[{},{"joints":{"joint2":{"v":1e400}}}]}"#,
+    );
     assert!(err.contains("samples[1].joints.joint2.v"), "{err}");
-    let err = eval_err("planar3", true, r#"{"samples":[{"base":{"angular_velocity":[0,-1e999,0]}}]}"#);
+    let err = eval_err(
+        "planar3",
+        true,
+        r#"{"samples":[{"base":{"angular_velocity":[0,-1e999,0]}}]}"#,
+    );
     assert!(err.contains("samples[0].base.angular_velocity"), "{err}");
 }
 
 #[test]
 fn eval_rejects_a_wrong_length_array_naming_sample_and_field() {
-    let err = eval_err("jvrc1", true, r#"{"samples":[{},{},{"base":{"position":[0,0]}}]}"#);
+    let err = eval_err(
+        "jvrc1",
+        true,
+        r#"{"samples":[{},{},{"base":{"position":[0,0]}}]}"#,
+    );
     assert!(err.contains("samples[2].base.position"), "{err}");
-    let err = eval_err("jvrc1", true, r#"{"samples":[{"base":{"orientation_xyzw":[0,0,0,1,0]}}]}"#);
+    let err = eval_err(
+        "jvrc1",
+        true,
+        r#"{"samples":[{"base":{"orientation_xyzw":[0,0,0,1,0]}}]}"#,
+    );
     assert!(err.contains("samples[0].base.orientation_xyzw"), "{err}");
 }
 
 #[test]
 fn eval_rejects_a_non_unit_quaternion_naming_sample_and_field() {
-    let err = eval_err("jvrc1", true, r#"{"samples":[{"base":{"orientation_xyzw":[0,0,0,0.5]}}]}"#);
+    let err = eval_err(
+        "jvrc1",
+        true,
+        r#"{"samples":[{"base":{"orientation_xyzw":[0,0,0,0.5]}}]}"#,
+    );
     assert!(err.contains("samples[0].base.orientation_xyzw"), "{err}");
     assert!(err.contains("norm"), "{err}");
 }
 
 #[test]
 fn eval_rejects_unknown_fields_naming_them() {
-    let err = eval_err("planar3", false, r#"{"samples":[{"joints":{"joint1":{"q":0,"qd":1}}}]}"#);
-    assert!(err.contains("samples[0].joints.joint1") && err.contains("`qd`"), "{err}");
-    let err = eval_err("jvrc1", true, r#"{"samples":[{"base":{"orientation_wxyz":[1,0,0,0]}}]}"#);
-    assert!(err.contains("samples[0].base") && err.contains("`orientation_wxyz`"), "{err}");
+    let err = eval_err(
+        "planar3",
+        false,
+        r#"{"samples":[{"joints":{"joint1":{"q":0,"qd":1}}}]}"#,
+    );
+    assert!(
+        err.contains("samples[0].joints.joint1") && err.contains("`qd`"),
+        "{err}"
+    );
+    let err = eval_err(
+        "jvrc1",
+        true,
+        r#"{"samples":[{"base":{"orientation_wxyz":[1,0,0,0]}}]}"#,
+    );
+    assert!(
+        err.contains("samples[0].base") && err.contains("`orientation_wxyz`"),
+        "{err}"
+    );
     let err = eval_err("planar3", false, r#"{"samples":[],"robot":"planar3"}"#);
     assert!(err.contains("`robot`"), "{err}");
 }
 
 #[test]
 fn eval_rejects_a_joint_given_twice_in_one_sample() {
-    let err = eval_err("planar3", false, r#"{"samples":[{"joints":{"joint1":{"q":1},"joint1":{"q":2}}}]}"#);
-    assert!(err.contains("samples[0].joints") && err.contains("`joint1` is given twice"), "{err}");
+    let err = eval_err(
+        "planar3",
+        false,
+        r#"{"samples":[{"joints":{"joint1":{"q":1},"joint1":{"q":2}}}]}"#,
+    );
+    assert!(
+        err.contains("samples[0].joints") && err.contains("`joint1` is given twice"),
+        "{err}"
+    );
 }
 
 #[test]
 fn eval_explains_a_joint_given_as_a_bare_number() {
-    let err = eval_err("planar3", false, r#"{"samples":[{"joints":{"joint1":0.5}}]}"#);
-    assert!(err.contains("samples[0].joints.joint1") && err.contains("expected a joint object"), "{err}");
+    let err = eval_err(
+        "planar3",
+        false,
+        r#"{"samples":[{"joints":{"joint1":0.5}}]}"#,
+    );
+    assert!(
+        err.contains("samples[0].joints.joint1") && err.contains("expected a joint object"),
+        "{err}"
+    );
 }
 
 #[test]
 fn eval_rejects_a_base_for_a_fixed_base_robot() {
-    let err = eval_err("planar3", false, r#"{"samples":[{"base":{"position":[0,0,1]}}]}"#);
-    assert!(err.contains("samples[0].base") && err.contains("fixed base"), "{err}");
+    let err = eval_err(
+        "planar3",
+        false,
+        r#"{"samples":[{"base":{"position":[0,0,1]}}]}"#,
+    );
+    assert!(
+        err.contains("samples[0].base") && err.contains("fixed base"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -382,7 +558,14 @@ fn eval_on_a_missing_input_file_exits_2() {
 fn a_missing_urdf_exits_2_naming_the_path() {
     let runs: [&[&str]; 3] = [
         &["model", "info", "--urdf", "no/such/robot.urdf"],
-        &["model", "eval", "--urdf", "no/such/robot.urdf", "--input", "in.json"],
+        &[
+            "model",
+            "eval",
+            "--urdf",
+            "no/such/robot.urdf",
+            "--input",
+            "in.json",
+        ],
         &["bench", "--urdf", "no/such/robot.urdf", "--samples", "1"],
     ];
     for args in runs {
@@ -393,25 +576,69 @@ fn a_missing_urdf_exits_2_naming_the_path() {
 
 #[test]
 fn a_file_that_is_not_urdf_exits_2() {
-    let err = assert_bad_input(&strata().args(["model", "info", "--urdf", "Cargo.toml"]).output().unwrap());
+    let err = assert_bad_input(
+        &strata()
+            .args(["model", "info", "--urdf", "Cargo.toml"])
+            .output()
+            .unwrap(),
+    );
     assert!(err.contains("Cargo.toml"), "{err}");
 }
 
 #[test]
 fn bad_arguments_exit_2() {
-    assert_eq!(strata().args(["model", "info"]).output().unwrap().status.code(), Some(2));
-    assert_eq!(strata().args(["bench", "--samples", "0"]).output().unwrap().status.code(), Some(2));
-    assert_eq!(strata().args(["no-such-command"]).output().unwrap().status.code(), Some(2));
+    assert_eq!(
+        strata()
+            .args(["model", "info"])
+            .output()
+            .unwrap()
+            .status
+            .code(),
+        Some(2)
+    );
+    assert_eq!(
+        strata()
+            .args(["bench", "--samples", "0"])
+            .output()
+            .unwrap()
+            .status
+            .code(),
+        Some(2)
+    );
+    assert_eq!(
+        strata()
+            .args(["no-such-command"])
+            .output()
+            .unwrap()
+            .status
+            .code(),
+        Some(2)
+    );
 }
 
 // ------------------------------------------------------------------ bench
 
-const KERNELS: [&str; 6] = ["forward_kinematics", "jacobians", "crba", "rnea", "forward_dynamics", "com_jacobian"];
+const KERNELS: [&str; 6] = [
+    "forward_kinematics",
+    "jacobians",
+    "crba",
+    "rnea",
+    "forward_dynamics",
+    "com_jacobian",
+];
 
 #[test]
 fn bench_json_has_the_six_kernels_with_positive_medians() {
-    let out = strata().args(["bench", "--json", "--samples", "3", "--urdf"]).arg(urdf("xarm7")).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = strata()
+        .args(["bench", "--json", "--samples", "3", "--urdf"])
+        .arg(urdf("xarm7"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let report: Value = serde_json::from_slice(&out.stdout).unwrap();
     let top: Vec<&String> = report.as_object().unwrap().keys().collect();
     assert_eq!(top, ["kernels", "nv"]);
@@ -425,15 +652,28 @@ fn bench_json_has_the_six_kernels_with_positive_medians() {
     for (name, t) in kernels {
         let keys: Vec<&String> = t.as_object().unwrap().keys().collect();
         assert_eq!(keys, ["median_ns", "p99_ns"], "{name}");
-        let (median, p99) = (t["median_ns"].as_f64().unwrap(), t["p99_ns"].as_f64().unwrap());
-        assert!(median > 0.0 && p99 >= median, "{name}: median {median}, p99 {p99}");
+        let (median, p99) = (
+            t["median_ns"].as_f64().unwrap(),
+            t["p99_ns"].as_f64().unwrap(),
+        );
+        assert!(
+            median > 0.0 && p99 >= median,
+            "{name}: median {median}, p99 {p99}"
+        );
     }
 }
 
 #[test]
 fn bench_defaults_to_floating_jvrc1_in_the_repository() {
-    let out = strata().args(["bench", "--json", "--samples", "2"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = strata()
+        .args(["bench", "--json", "--samples", "2"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let report: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["nv"], 50);
 }
@@ -447,36 +687,63 @@ fn bench_without_urdf_outside_the_repository_explains_the_default() {
         .output()
         .unwrap();
     let err = assert_bad_input(&out);
-    assert!(err.contains("robots/jvrc1/jvrc1.urdf") && err.contains("--urdf"), "{err}");
+    assert!(
+        err.contains("robots/jvrc1/jvrc1.urdf") && err.contains("--urdf"),
+        "{err}"
+    );
 }
 
 #[test]
 fn bench_prints_a_table_of_the_kernels() {
-    let out = strata().args(["bench", "--samples", "2", "--urdf"]).arg(urdf("planar3")).output().unwrap();
+    let out = strata()
+        .args(["bench", "--samples", "2", "--urdf"])
+        .arg(urdf("planar3"))
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    assert!(text.contains("median ns") && text.contains("p99 ns"), "{text}");
+    assert!(
+        text.contains("median ns") && text.contains("p99 ns"),
+        "{text}"
+    );
     for k in KERNELS {
-        assert!(text.lines().any(|l| l.starts_with(k)), "{k} missing: {text}");
+        assert!(
+            text.lines().any(|l| l.starts_with(k)),
+            "{k} missing: {text}"
+        );
     }
 }
 
 #[test]
 fn bench_cycle_adds_the_reference_control_cycle_with_its_breakdown() {
-    let out = strata().args(["bench", "--cycle", "--json", "--samples", "2"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = strata()
+        .args(["bench", "--cycle", "--json", "--samples", "2"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let report: Value = serde_json::from_slice(&out.stdout).unwrap();
     let cycle = &report["control_cycle"];
     assert!(cycle["median_ns"].as_f64().unwrap() > 0.0);
     assert!(cycle["p99_ns"].as_f64().is_some());
     for part in ["dynamics", "hierarchy"] {
-        assert!(cycle["breakdown"][part]["median_ns"].as_f64().is_some(), "{part}");
+        assert!(
+            cycle["breakdown"][part]["median_ns"].as_f64().is_some(),
+            "{part}"
+        );
     }
 }
 
 #[test]
 fn bench_cycle_on_a_robot_without_collision_model_is_a_clear_error() {
-    let out = strata().args(["bench", "--cycle", "--samples", "2", "--floating", "--urdf"]).arg(urdf("xarm7")).output().unwrap();
+    let out = strata()
+        .args(["bench", "--cycle", "--samples", "2", "--floating", "--urdf"])
+        .arg(urdf("xarm7"))
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("collision.json"));
 }

@@ -10,10 +10,24 @@ fn strata() -> Command {
 
 #[test]
 fn sim_json_reports_a_standing_robot_that_does_not_sink_or_fall() {
-    let out = strata().args(["sim", "--seconds", "0.5", "--json"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = strata()
+        .args(["sim", "--seconds", "0.5", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let s: Value = serde_json::from_slice(&out.stdout).unwrap();
-    for key in ["real_time_factor", "sim_seconds", "final_base_height", "max_sink", "max_penetration", "fell"] {
+    for key in [
+        "real_time_factor",
+        "sim_seconds",
+        "final_base_height",
+        "max_sink",
+        "max_penetration",
+        "fell",
+    ] {
         assert!(!s[key].is_null(), "{key} missing in {s}");
     }
     assert_eq!(s["fell"], false);
@@ -24,11 +38,28 @@ fn sim_json_reports_a_standing_robot_that_does_not_sink_or_fall() {
 
 #[test]
 fn sim_with_a_push_reports_it_and_a_malformed_push_is_a_clear_error() {
-    let out = strata().args(["sim", "--seconds", "0.3", "--push", "PELVIS_S:20,0,0@0.1", "--json"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = strata()
+        .args([
+            "sim",
+            "--seconds",
+            "0.3",
+            "--push",
+            "PELVIS_S:20,0,0@0.1",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let s: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(s["pushes"], 1);
-    let bad = strata().args(["sim", "--seconds", "0.1", "--push", "PELVIS_S:20,0@0.1"]).output().unwrap();
+    let bad = strata()
+        .args(["sim", "--seconds", "0.1", "--push", "PELVIS_S:20,0@0.1"])
+        .output()
+        .unwrap();
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--push"));
     let neg = strata().args(["sim", "--seconds", "-1"]).output().unwrap();

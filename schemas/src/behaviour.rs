@@ -4,8 +4,8 @@
 use schemars::JsonSchema;
 use serde::{Deserialize, Deserializer, Serialize};
 use strata_control::{
-    Category, ControlError, Gains, HierarchySpec, Law, LevelSpec, MAX_OBSTACLES, MirrorPair, Options, PrimitiveKind,
-    PrimitiveSpec, Shape,
+    Category, ControlError, Gains, HierarchySpec, Law, LevelSpec, MAX_OBSTACLES, MirrorPair,
+    Options, PrimitiveKind, PrimitiveSpec, Shape,
 };
 use strata_model::spatial::{Mat3, Vec3};
 
@@ -388,56 +388,98 @@ impl KindMsg {
     pub fn to_kind(&self) -> Result<PrimitiveKind, WireError> {
         let name = |field: &str, s: &str| {
             if s.is_empty() {
-                Err(WireError::new(code::INVALID_VALUE, field, "must not be empty"))
+                Err(WireError::new(
+                    code::INVALID_VALUE,
+                    field,
+                    "must not be empty",
+                ))
             } else {
                 Ok(s.to_string())
             }
         };
         let names = |field: &str, list: &[String]| -> Result<Vec<String>, WireError> {
-            list.iter().enumerate().map(|(i, s)| name(&format!("{field}[{i}]"), s)).collect()
+            list.iter()
+                .enumerate()
+                .map(|(i, s)| name(&format!("{field}[{i}]"), s))
+                .collect()
         };
         let axes = |a: &[bool]| {
             if a.iter().any(|x| *x) {
                 Ok(())
             } else {
-                Err(WireError::new(code::INVALID_VALUE, "axes", "no axis selected"))
+                Err(WireError::new(
+                    code::INVALID_VALUE,
+                    "axes",
+                    "no axis selected",
+                ))
             }
         };
         let friction = |mu: f64| {
             if mu.is_finite() && mu > 0.0 {
                 Ok(mu)
             } else {
-                Err(WireError::new(code::OUT_OF_RANGE, "friction", format!("{mu} is out of range: must be > 0")))
+                Err(WireError::new(
+                    code::OUT_OF_RANGE,
+                    "friction",
+                    format!("{mu} is out of range: must be > 0"),
+                ))
             }
         };
         Ok(match self {
-            KindMsg::Position { frame, offset, axes: a } => {
+            KindMsg::Position {
+                frame,
+                offset,
+                axes: a,
+            } => {
                 check_finite("offset", offset)?;
                 axes(a)?;
-                PrimitiveKind::Position { frame: name("frame", frame)?, offset: *offset, axes: *a }
+                PrimitiveKind::Position {
+                    frame: name("frame", frame)?,
+                    offset: *offset,
+                    axes: *a,
+                }
             }
             KindMsg::Orientation { frame, axes: a } => {
                 axes(a)?;
-                PrimitiveKind::Orientation { frame: name("frame", frame)?, axes: *a }
+                PrimitiveKind::Orientation {
+                    frame: name("frame", frame)?,
+                    axes: *a,
+                }
             }
-            KindMsg::Pose { frame, offset, axes: a } => {
+            KindMsg::Pose {
+                frame,
+                offset,
+                axes: a,
+            } => {
                 check_finite("offset", offset)?;
                 axes(a)?;
-                PrimitiveKind::Pose { frame: name("frame", frame)?, offset: *offset, axes: *a }
+                PrimitiveKind::Pose {
+                    frame: name("frame", frame)?,
+                    offset: *offset,
+                    axes: *a,
+                }
             }
             KindMsg::CenterOfMass { axes: a } => {
                 axes(a)?;
                 PrimitiveKind::CenterOfMass { axes: *a }
             }
-            KindMsg::JointPosture { joints } => PrimitiveKind::JointPosture { joints: names("joints", joints)? },
-            KindMsg::EffortPosture { joints } => PrimitiveKind::EffortPosture { joints: names("joints", joints)? },
+            KindMsg::JointPosture { joints } => PrimitiveKind::JointPosture {
+                joints: names("joints", joints)?,
+            },
+            KindMsg::EffortPosture { joints } => PrimitiveKind::EffortPosture {
+                joints: names("joints", joints)?,
+            },
             KindMsg::SymmetryPosture { pairs } => {
                 let mut out = Vec::with_capacity(pairs.len());
                 for (i, p) in pairs.iter().enumerate() {
                     let at = format!("pairs[{i}]");
                     if p.sign != 1.0 && p.sign != -1.0 {
                         let msg = format!("{} is not 1 or -1", p.sign);
-                        return Err(WireError::new(code::INVALID_VALUE, format!("{at}.sign"), msg));
+                        return Err(WireError::new(
+                            code::INVALID_VALUE,
+                            format!("{at}.sign"),
+                            msg,
+                        ));
                     }
                     out.push(MirrorPair {
                         left: name(&format!("{at}.left"), &p.left)?,
@@ -447,21 +489,37 @@ impl KindMsg {
                 }
                 PrimitiveKind::SymmetryPosture { pairs: out }
             }
-            KindMsg::JointLimits { joints } => PrimitiveKind::JointLimits { joints: names("joints", joints)? },
-            KindMsg::Obstacles { capsules } => PrimitiveKind::Obstacles { capsules: names("capsules", capsules)? },
+            KindMsg::JointLimits { joints } => PrimitiveKind::JointLimits {
+                joints: names("joints", joints)?,
+            },
+            KindMsg::Obstacles { capsules } => PrimitiveKind::Obstacles {
+                capsules: names("capsules", capsules)?,
+            },
             KindMsg::SelfCollision { pairs } => {
                 let mut out = Vec::with_capacity(pairs.len());
                 for (i, [a, b]) in pairs.iter().enumerate() {
-                    out.push([name(&format!("pairs[{i}][0]"), a)?, name(&format!("pairs[{i}][1]"), b)?]);
+                    out.push([
+                        name(&format!("pairs[{i}][0]"), a)?,
+                        name(&format!("pairs[{i}][1]"), b)?,
+                    ]);
                 }
                 PrimitiveKind::SelfCollision { pairs: out }
             }
-            KindMsg::Foot { sole, friction: mu } => {
-                PrimitiveKind::Foot { sole: name("sole", sole)?, friction: friction(*mu)? }
-            }
-            KindMsg::PointContact { frame, offset, friction: mu } => {
+            KindMsg::Foot { sole, friction: mu } => PrimitiveKind::Foot {
+                sole: name("sole", sole)?,
+                friction: friction(*mu)?,
+            },
+            KindMsg::PointContact {
+                frame,
+                offset,
+                friction: mu,
+            } => {
                 check_finite("offset", offset)?;
-                PrimitiveKind::PointContact { frame: name("frame", frame)?, offset: *offset, friction: friction(*mu)? }
+                PrimitiveKind::PointContact {
+                    frame: name("frame", frame)?,
+                    offset: *offset,
+                    friction: friction(*mu)?,
+                }
             }
         })
     }
@@ -470,12 +528,14 @@ impl KindMsg {
     /// locating the controller's `Unknown*` errors.
     fn name_path(&self, target: &str) -> String {
         let find = |field: &str, list: &[String]| {
-            list.iter().position(|s| s == target).map_or_else(|| field.to_string(), |i| format!("{field}[{i}]"))
+            list.iter()
+                .position(|s| s == target)
+                .map_or_else(|| field.to_string(), |i| format!("{field}[{i}]"))
         };
         match self {
-            KindMsg::JointPosture { joints } | KindMsg::EffortPosture { joints } | KindMsg::JointLimits { joints } => {
-                find("joints", joints)
-            }
+            KindMsg::JointPosture { joints }
+            | KindMsg::EffortPosture { joints }
+            | KindMsg::JointLimits { joints } => find("joints", joints),
             KindMsg::Obstacles { capsules } => find("capsules", capsules),
             KindMsg::SymmetryPosture { pairs } => pairs
                 .iter()
@@ -489,7 +549,11 @@ impl KindMsg {
             KindMsg::SelfCollision { pairs } => pairs
                 .iter()
                 .enumerate()
-                .find_map(|(i, p)| p.iter().position(|s| s == target).map(|k| format!("pairs[{i}][{k}]")))
+                .find_map(|(i, p)| {
+                    p.iter()
+                        .position(|s| s == target)
+                        .map(|k| format!("pairs[{i}][{k}]"))
+                })
                 .unwrap_or_else(|| "pairs".into()),
             KindMsg::Foot { .. } => "sole".into(),
             KindMsg::Position { .. }
@@ -504,25 +568,51 @@ impl KindMsg {
 impl From<&PrimitiveKind> for KindMsg {
     fn from(k: &PrimitiveKind) -> Self {
         match k.clone() {
-            PrimitiveKind::Position { frame, offset, axes } => KindMsg::Position { frame, offset, axes },
+            PrimitiveKind::Position {
+                frame,
+                offset,
+                axes,
+            } => KindMsg::Position {
+                frame,
+                offset,
+                axes,
+            },
             PrimitiveKind::Orientation { frame, axes } => KindMsg::Orientation { frame, axes },
-            PrimitiveKind::Pose { frame, offset, axes } => KindMsg::Pose { frame, offset, axes },
+            PrimitiveKind::Pose {
+                frame,
+                offset,
+                axes,
+            } => KindMsg::Pose {
+                frame,
+                offset,
+                axes,
+            },
             PrimitiveKind::CenterOfMass { axes } => KindMsg::CenterOfMass { axes },
             PrimitiveKind::JointPosture { joints } => KindMsg::JointPosture { joints },
             PrimitiveKind::EffortPosture { joints } => KindMsg::EffortPosture { joints },
             PrimitiveKind::SymmetryPosture { pairs } => KindMsg::SymmetryPosture {
                 pairs: pairs
                     .into_iter()
-                    .map(|p| MirrorPairMsg { left: p.left, right: p.right, sign: p.sign })
+                    .map(|p| MirrorPairMsg {
+                        left: p.left,
+                        right: p.right,
+                        sign: p.sign,
+                    })
                     .collect(),
             },
             PrimitiveKind::JointLimits { joints } => KindMsg::JointLimits { joints },
             PrimitiveKind::Obstacles { capsules } => KindMsg::Obstacles { capsules },
             PrimitiveKind::SelfCollision { pairs } => KindMsg::SelfCollision { pairs },
             PrimitiveKind::Foot { sole, friction } => KindMsg::Foot { sole, friction },
-            PrimitiveKind::PointContact { frame, offset, friction } => {
-                KindMsg::PointContact { frame, offset, friction }
-            }
+            PrimitiveKind::PointContact {
+                frame,
+                offset,
+                friction,
+            } => KindMsg::PointContact {
+                frame,
+                offset,
+                friction,
+            },
         }
     }
 }
@@ -557,14 +647,30 @@ impl OptionsMsg {
     pub fn to_options(&self) -> Result<Options, WireError> {
         let mut o = Options::default();
         for (field, v, out) in [
-            ("discard_threshold", self.discard_threshold, &mut o.discard_threshold),
-            ("feasibility_threshold", self.feasibility_threshold, &mut o.feasibility_threshold),
-            ("feasibility_hysteresis", self.feasibility_hysteresis, &mut o.feasibility_hysteresis),
+            (
+                "discard_threshold",
+                self.discard_threshold,
+                &mut o.discard_threshold,
+            ),
+            (
+                "feasibility_threshold",
+                self.feasibility_threshold,
+                &mut o.feasibility_threshold,
+            ),
+            (
+                "feasibility_hysteresis",
+                self.feasibility_hysteresis,
+                &mut o.feasibility_hysteresis,
+            ),
             ("blend_time", self.blend_time, &mut o.blend_time),
         ] {
             if let Some(x) = v {
                 if !x.is_finite() {
-                    return Err(WireError::new(code::NON_FINITE, field, "value is not finite"));
+                    return Err(WireError::new(
+                        code::NON_FINITE,
+                        field,
+                        "value is not finite",
+                    ));
                 }
                 if x < 0.0 {
                     return Err(WireError::new(
@@ -656,7 +762,11 @@ impl ShapeMsg {
             match values.iter().position(|x| *x < 0.0) {
                 None => Ok(()),
                 Some(i) => {
-                    let path = if values.len() == 1 { field.to_string() } else { format!("{field}[{i}]") };
+                    let path = if values.len() == 1 {
+                        field.to_string()
+                    } else {
+                        format!("{field}[{i}]")
+                    };
                     Err(WireError::new(code::OUT_OF_RANGE, path, "must be >= 0"))
                 }
             }
@@ -665,15 +775,26 @@ impl ShapeMsg {
             ShapeMsg::Sphere { center, radius } => {
                 check_finite("center", center)?;
                 non_negative("radius", &[*radius])?;
-                Shape::Sphere { center: Vec3(*center), radius: *radius }
+                Shape::Sphere {
+                    center: Vec3(*center),
+                    radius: *radius,
+                }
             }
             ShapeMsg::Capsule { a, b, radius } => {
                 check_finite("a", a)?;
                 check_finite("b", b)?;
                 non_negative("radius", &[*radius])?;
-                Shape::Capsule { a: Vec3(*a), b: Vec3(*b), radius: *radius }
+                Shape::Capsule {
+                    a: Vec3(*a),
+                    b: Vec3(*b),
+                    radius: *radius,
+                }
             }
-            ShapeMsg::Box { center, orientation, half_extents } => {
+            ShapeMsg::Box {
+                center,
+                orientation,
+                half_extents,
+            } => {
                 check_finite("center", center)?;
                 let q = unit_quaternion(orientation).map_err(|e| e.within("orientation"))?;
                 non_negative("half_extents", half_extents)?;
@@ -692,7 +813,10 @@ impl PrimitiveMsg {
     pub fn to_primitive_spec(&self) -> Result<PrimitiveSpec, WireError> {
         check_id(&self.name, "name")?;
         let kind = self.kind.to_kind().map_err(|e| e.within("kind"))?;
-        let gains = self.gains.apply_to(&Gains::default()).map_err(|e| e.within("gains"))?;
+        let gains = self
+            .gains
+            .apply_to(&Gains::default())
+            .map_err(|e| e.within("gains"))?;
         if self.goal.continuous {
             return Err(WireError::new(
                 code::NOT_APPLICABLE,
@@ -704,7 +828,14 @@ impl PrimitiveMsg {
         if let Some(f) = &self.fallback {
             check_id(f, "fallback")?;
         }
-        Ok(PrimitiveSpec { name: self.name.clone(), kind, law: self.law.into(), gains, goal, enabled: self.enabled })
+        Ok(PrimitiveSpec {
+            name: self.name.clone(),
+            kind,
+            law: self.law.into(),
+            gains,
+            goal,
+            enabled: self.enabled,
+        })
     }
 }
 
@@ -720,7 +851,11 @@ impl BehaviourSpec {
         if let Some(f) = &self.fallback {
             check_id(f, "fallback")?;
             if *f == self.name {
-                return Err(WireError::new(code::INVALID_VALUE, "fallback", "a behaviour cannot fall back to itself"));
+                return Err(WireError::new(
+                    code::INVALID_VALUE,
+                    "fallback",
+                    "a behaviour cannot fall back to itself",
+                ));
             }
         }
         if self.policy == Policy::Switch && self.fallback.is_none() {
@@ -731,7 +866,11 @@ impl BehaviourSpec {
             ));
         }
         if self.levels.is_empty() {
-            return Err(WireError::new(code::EMPTY, "levels", "a behaviour needs at least one level"));
+            return Err(WireError::new(
+                code::EMPTY,
+                "levels",
+                "a behaviour needs at least one level",
+            ));
         }
         let options = self.options.to_options().map_err(|e| e.within("options"))?;
         let mut levels: Vec<LevelSpec> = Vec::with_capacity(self.levels.len());
@@ -744,8 +883,16 @@ impl BehaviourSpec {
             }
             let category = Category::from(level.category);
             if let Some(prev) = levels.last().filter(|l| l.category > category) {
-                let msg = format!("a {} level cannot come after a {} level", category.name(), prev.category.name());
-                return Err(WireError::new(code::LEVEL_ORDER, join(&lp, "category"), msg));
+                let msg = format!(
+                    "a {} level cannot come after a {} level",
+                    category.name(),
+                    prev.category.name()
+                );
+                return Err(WireError::new(
+                    code::LEVEL_ORDER,
+                    join(&lp, "category"),
+                    msg,
+                ));
             }
             if level.primitives.is_empty() {
                 return Err(WireError::new(
@@ -758,23 +905,42 @@ impl BehaviourSpec {
             for (pi, p) in level.primitives.iter().enumerate() {
                 let pp = format!("{lp}.primitives[{pi}]");
                 let spec = p.to_primitive_spec().map_err(|e| e.within(&pp))?;
-                let taken = levels.iter().flat_map(|l| &l.primitives).chain(&primitives).any(|q| q.name == spec.name);
+                let taken = levels
+                    .iter()
+                    .flat_map(|l| &l.primitives)
+                    .chain(&primitives)
+                    .any(|q| q.name == spec.name);
                 if taken {
                     let msg = format!("a primitive named '{}' comes earlier", spec.name);
                     return Err(WireError::new(code::DUPLICATE_NAME, join(&pp, "name"), msg));
                 }
                 let own = spec.kind.category();
                 if !(own == category || (own == Category::Task && category == Category::Balance)) {
-                    let msg = format!("a {} primitive cannot be in a {} level", own.name(), category.name());
+                    let msg = format!(
+                        "a {} primitive cannot be in a {} level",
+                        own.name(),
+                        category.name()
+                    );
                     return Err(WireError::new(code::WRONG_CATEGORY, join(&pp, "kind"), msg));
                 }
-                if p.policy == Some(Policy::Switch) && p.fallback.is_none() && self.fallback.is_none() {
+                if p.policy == Some(Policy::Switch)
+                    && p.fallback.is_none()
+                    && self.fallback.is_none()
+                {
                     let msg = "the switch policy needs a fallback behaviour";
-                    return Err(WireError::new(code::MISSING_FIELD, join(&pp, "fallback"), msg));
+                    return Err(WireError::new(
+                        code::MISSING_FIELD,
+                        join(&pp, "fallback"),
+                        msg,
+                    ));
                 }
                 primitives.push(spec);
             }
-            levels.push(LevelSpec { name: level.name.clone(), category, primitives });
+            levels.push(LevelSpec {
+                name: level.name.clone(),
+                category,
+                primitives,
+            });
         }
         Ok(HierarchySpec { levels, options })
     }
@@ -782,21 +948,34 @@ impl BehaviourSpec {
     /// The world obstacles, validated (at most `strata_control::MAX_OBSTACLES`).
     pub fn obstacles(&self) -> Result<Vec<Shape>, WireError> {
         if self.obstacles.len() > MAX_OBSTACLES {
-            let msg = format!("{} obstacles, at most {MAX_OBSTACLES}", self.obstacles.len());
+            let msg = format!(
+                "{} obstacles, at most {MAX_OBSTACLES}",
+                self.obstacles.len()
+            );
             return Err(WireError::new(code::OUT_OF_RANGE, "obstacles", msg));
         }
         self.obstacles
             .iter()
             .enumerate()
-            .map(|(i, s)| s.to_shape().map_err(|e| e.within(&format!("obstacles[{i}]"))))
+            .map(|(i, s)| {
+                s.to_shape()
+                    .map_err(|e| e.within(&format!("obstacles[{i}]")))
+            })
             .collect()
     }
 
     /// The policy and fallback that apply to a primitive, `None` for an
     /// unknown primitive.
     pub fn policy_for(&self, primitive: &str) -> Option<(Policy, Option<&str>)> {
-        let p = self.levels.iter().flat_map(|l| &l.primitives).find(|p| p.name == primitive)?;
-        Some((p.policy.unwrap_or(self.policy), p.fallback.as_deref().or(self.fallback.as_deref())))
+        let p = self
+            .levels
+            .iter()
+            .flat_map(|l| &l.primitives)
+            .find(|p| p.name == primitive)?;
+        Some((
+            p.policy.unwrap_or(self.policy),
+            p.fallback.as_deref().or(self.fallback.as_deref()),
+        ))
     }
 
     /// A refusal of `strata_control::Controller::new` for this behaviour's
@@ -809,7 +988,10 @@ impl BehaviourSpec {
             .iter()
             .enumerate()
             .flat_map(|(li, l)| {
-                l.primitives.iter().enumerate().map(move |(pi, p)| (format!("levels[{li}].primitives[{pi}]"), p))
+                l.primitives
+                    .iter()
+                    .enumerate()
+                    .map(move |(pi, p)| (format!("levels[{li}].primitives[{pi}]"), p))
             })
             .collect();
         let find = |name: &str| primitives.iter().find(|(_, p)| p.name == name);
@@ -827,7 +1009,8 @@ impl BehaviourSpec {
                 let second = primitives.iter().filter(|(_, p)| p.name == *name).nth(1);
                 second.map_or_else(String::new, |(p, _)| join(p, "name"))
             }
-            ControlError::OutOfRange { primitive, .. } | ControlError::NonFinite { primitive, .. }
+            ControlError::OutOfRange { primitive, .. }
+            | ControlError::NonFinite { primitive, .. }
                 if primitive == "options" =>
             {
                 join("options", &field)
@@ -838,7 +1021,8 @@ impl BehaviourSpec {
                 Some((path, p)) => join(path, &join("kind", &p.kind.name_path(name))),
                 None => String::new(),
             },
-            ControlError::NoCollisionModel { primitive } | ControlError::WrongCategory { primitive, .. } => {
+            ControlError::NoCollisionModel { primitive }
+            | ControlError::WrongCategory { primitive, .. } => {
                 find(primitive).map_or_else(String::new, |(p, _)| join(p, "kind"))
             }
             ControlError::NonFinite { primitive, .. }
@@ -856,8 +1040,10 @@ impl BehaviourSpec {
 /// The part of a primitive that a field of a `ControlError` belongs to.
 fn section(field: &str) -> &'static str {
     match field {
-        "position" | "orientation" | "velocity" | "acceleration" | "force" | "measured_force" | "posture" => "goal",
-        "frame" | "offset" | "axes" | "friction" | "sign" | "joints" | "capsules" | "pairs" | "sole" => "kind",
+        "position" | "orientation" | "velocity" | "acceleration" | "force" | "measured_force"
+        | "posture" => "goal",
+        "frame" | "offset" | "axes" | "friction" | "sign" | "joints" | "capsules" | "pairs"
+        | "sole" => "kind",
         _ => "gains",
     }
 }

@@ -84,13 +84,21 @@ pub struct WireError {
 }
 
 fn located(path: &str) -> String {
-    if path.is_empty() { String::new() } else { format!("{path}: ") }
+    if path.is_empty() {
+        String::new()
+    } else {
+        format!("{path}: ")
+    }
 }
 
 impl WireError {
     /// An error of `code` at `path`.
     pub fn new(code: &'static str, path: impl Into<String>, message: impl Into<String>) -> Self {
-        WireError { code, message: message.into(), path: path.into() }
+        WireError {
+            code,
+            message: message.into(),
+            path: path.into(),
+        }
     }
 
     /// The same error seen from a parent: `prefix` is prepended to the path
@@ -151,7 +159,11 @@ pub struct ErrorMsg {
 
 impl From<&WireError> for ErrorMsg {
     fn from(e: &WireError) -> Self {
-        ErrorMsg { code: e.code.to_string(), message: e.message.clone(), path: e.path.clone() }
+        ErrorMsg {
+            code: e.code.to_string(),
+            message: e.message.clone(),
+            path: e.path.clone(),
+        }
     }
 }
 
@@ -169,8 +181,19 @@ pub fn from_json_slice<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, WireError
         // `.` is the root; a trailing `?` is a key serde_json had not read
         // yet when the text ended.
         let path = e.path().to_string();
-        let path = path.strip_suffix(".?").or_else(|| path.strip_suffix('?')).unwrap_or(&path);
-        classify(bytes, if path == "." { String::new() } else { path.to_string() }, &e.into_inner())
+        let path = path
+            .strip_suffix(".?")
+            .or_else(|| path.strip_suffix('?'))
+            .unwrap_or(&path);
+        classify(
+            bytes,
+            if path == "." {
+                String::new()
+            } else {
+                path.to_string()
+            },
+            &e.into_inner(),
+        )
     })?;
     de.end().map_err(|e| classify(bytes, String::new(), &e))?;
     Ok(value)
@@ -185,7 +208,9 @@ fn classify(bytes: &[u8], mut path: String, e: &serde_json::Error) -> WireError 
     let mut message = full.strip_suffix(&suffix).unwrap_or(&full).to_string();
     // A path below `path`, from `deserialize_tagged`.
     while let Some(rest) = message.strip_prefix(SUBPATH) {
-        let Some((sub, inner)) = rest.split_once(SUBPATH) else { break };
+        let Some((sub, inner)) = rest.split_once(SUBPATH) else {
+            break;
+        };
         path = join(&path, sub);
         message = inner.to_string();
     }
@@ -194,13 +219,18 @@ fn classify(bytes: &[u8], mut path: String, e: &serde_json::Error) -> WireError 
             // serde_path_to_error has the unknown key in the path for plain
             // structs, not for tagged enums; a missing one never.
             let field = message.split('`').nth(1).unwrap_or("");
-            let named =
-                if path == field || path.ends_with(&format!(".{field}")) { path.clone() } else { join(&path, field) };
+            let named = if path == field || path.ends_with(&format!(".{field}")) {
+                path.clone()
+            } else {
+                join(&path, field)
+            };
             let (code, path) = if message.starts_with("unknown field") {
                 (code::UNKNOWN_FIELD, named)
             } else if message.starts_with("missing field") {
                 (code::MISSING_FIELD, named)
-            } else if message.starts_with("invalid type: string") && names_non_finite(&quoted_string(&message)) {
+            } else if message.starts_with("invalid type: string")
+                && names_non_finite(&quoted_string(&message))
+            {
                 (code::NON_FINITE, path)
             } else if message.starts_with("invalid type") {
                 (code::INVALID_TYPE, path)
@@ -214,10 +244,18 @@ fn classify(bytes: &[u8], mut path: String, e: &serde_json::Error) -> WireError 
             WireError::new(code, path, message)
         }
         serde_json::error::Category::Syntax if message.starts_with("number out of range") => {
-            WireError::new(code::NON_FINITE, path, "number is beyond the range of f64 (not finite)")
+            WireError::new(
+                code::NON_FINITE,
+                path,
+                "number is beyond the range of f64 (not finite)",
+            )
         }
         serde_json::error::Category::Syntax if non_finite_literal(bytes, e.line(), e.column()) => {
-            WireError::new(code::NON_FINITE, path, "NaN and Infinity are not JSON numbers; send finite values")
+            WireError::new(
+                code::NON_FINITE,
+                path,
+                "NaN and Infinity are not JSON numbers; send finite values",
+            )
         }
         _ => WireError::new(code::INVALID_JSON, path, message),
     }
@@ -241,7 +279,12 @@ fn non_finite_literal(bytes: &[u8], line: usize, column: usize) -> bool {
     let Some(line_start) = (if line <= 1 {
         Some(0)
     } else {
-        bytes.iter().enumerate().filter(|(_, b)| **b == b'\n').nth(line - 2).map(|(i, _)| i + 1)
+        bytes
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| **b == b'\n')
+            .nth(line - 2)
+            .map(|(i, _)| i + 1)
     }) else {
         return false;
     };
@@ -263,7 +306,9 @@ const SUBPATH: char = '\u{1f}';
 /// errors inside it (`kind` instead of `kind.axes`); this keeps it.
 pub(crate) fn deserialize_tagged<'de, D, T>(
     deserializer: D,
-    external: impl FnOnce(serde_path_to_error::Deserializer<'_, '_, Value>) -> Result<T, serde_json::Error>,
+    external: impl FnOnce(
+        serde_path_to_error::Deserializer<'_, '_, Value>,
+    ) -> Result<T, serde_json::Error>,
 ) -> Result<T, D::Error>
 where
     D: Deserializer<'de>,
@@ -274,7 +319,12 @@ where
     let mut map = Map::<String, Value>::deserialize(deserializer)?;
     let tag = match map.remove("type") {
         Some(Value::String(tag)) => tag,
-        Some(_) => return Err(nested("type", &"invalid type: expected the variant name as a string")),
+        Some(_) => {
+            return Err(nested(
+                "type",
+                &"invalid type: expected the variant name as a string",
+            ));
+        }
         None => return Err(nested("type", &"missing field `type`")),
     };
     let mut track = Track::new();
@@ -285,12 +335,17 @@ where
             return nested("type", &message);
         }
         // The first segment is the variant.
-        let below = track.path().iter().skip(1).fold(String::new(), |path, segment| match segment {
-            Segment::Seq { index } => format!("{path}[{index}]"),
-            Segment::Map { key } => join(&path, key),
-            Segment::Enum { variant } => join(&path, variant),
-            Segment::Unknown => join(&path, "?"),
-        });
+        let below =
+            track
+                .path()
+                .iter()
+                .skip(1)
+                .fold(String::new(), |path, segment| match segment {
+                    Segment::Seq { index } => format!("{path}[{index}]"),
+                    Segment::Map { key } => join(&path, key),
+                    Segment::Enum { variant } => join(&path, variant),
+                    Segment::Unknown => join(&path, "?"),
+                });
         nested(&below, &message)
     })
 }
@@ -299,6 +354,10 @@ where
 pub(crate) fn check_finite(field: &str, values: &[f64]) -> Result<(), WireError> {
     match values.iter().position(|x| !x.is_finite()) {
         None => Ok(()),
-        Some(i) => Err(WireError::new(code::NON_FINITE, format!("{field}[{i}]"), "value is not finite")),
+        Some(i) => Err(WireError::new(
+            code::NON_FINITE,
+            format!("{field}[{i}]"),
+            "value is not finite",
+        )),
     }
 }

@@ -129,7 +129,11 @@ impl EventMsg {
     /// The events of a cycle: feasibility flips, then activation changes;
     /// `primitives` are the controller's (`Controller::primitives`).
     pub fn from_cycle(events: &CycleEvents, primitives: &[Primitive], stamp: f64) -> Vec<EventMsg> {
-        let name = |i: usize| primitives.get(i).map_or_else(|| format!("#{i}"), |p| p.name.clone());
+        let name = |i: usize| {
+            primitives
+                .get(i)
+                .map_or_else(|| format!("#{i}"), |p| p.name.clone())
+        };
         let flips = events.feasibility.iter().map(|f| EventMsg::Feasibility {
             primitive: name(f.primitive),
             feasible: f.feasible,

@@ -36,7 +36,11 @@ impl PerAxis {
         match v.len() {
             3 => Ok([v[0], v[1], v[2], v[0], v[1], v[2]]),
             6 => Ok([v[0], v[1], v[2], v[3], v[4], v[5]]),
-            n => Err(WireError::new(code::WRONG_LENGTH, "", format!("{n} values, expected a number, 3 or 6 values"))),
+            n => Err(WireError::new(
+                code::WRONG_LENGTH,
+                "",
+                format!("{n} values, expected a number, 3 or 6 values"),
+            )),
         }
     }
 }
@@ -44,7 +48,11 @@ impl PerAxis {
 impl From<[f64; 6]> for PerAxis {
     /// One number when every row has the same value.
     fn from(v: [f64; 6]) -> Self {
-        if v.iter().all(|x| *x == v[0]) { PerAxis::Uniform(v[0]) } else { PerAxis::Axes(v.to_vec()) }
+        if v.iter().all(|x| *x == v[0]) {
+            PerAxis::Uniform(v[0])
+        } else {
+            PerAxis::Axes(v.to_vec())
+        }
     }
 }
 
@@ -113,15 +121,27 @@ pub struct GainsMsg {
     pub inertia: Option<PerAxis>,
     /// Largest linear velocity the PD law commands (m/s; rad/s for
     /// postures); `null` for none.
-    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "limit")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "limit"
+    )]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub max_velocity: Option<Option<f64>>,
     /// Largest angular velocity the PD law commands (rad/s); `null` for none.
-    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "limit")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "limit"
+    )]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub max_angular_velocity: Option<Option<f64>>,
     /// Largest task force `|Lambda* F*|` (N); `null` for none.
-    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "limit")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "limit"
+    )]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub max_force: Option<Option<f64>>,
     /// Gain of the force loop of the hybrid law (dimensionless).
@@ -155,7 +175,11 @@ fn check_number(x: f64, strict: bool) -> Result<(), WireError> {
     }
     if x < 0.0 || (strict && x == 0.0) {
         let op = if strict { ">" } else { ">=" };
-        return Err(WireError::new(code::OUT_OF_RANGE, "", format!("{x} is out of range: must be {op} 0")));
+        return Err(WireError::new(
+            code::OUT_OF_RANGE,
+            "",
+            format!("{x} is out of range: must be {op} 0"),
+        ));
     }
     Ok(())
 }
@@ -174,7 +198,11 @@ impl GainsMsg {
         g.inertia = axes("inertia", &self.inertia, g.inertia, true)?;
         for (field, v, out) in [
             ("max_velocity", self.max_velocity, &mut g.max_velocity),
-            ("max_angular_velocity", self.max_angular_velocity, &mut g.max_angular_velocity),
+            (
+                "max_angular_velocity",
+                self.max_angular_velocity,
+                &mut g.max_angular_velocity,
+            ),
             ("max_force", self.max_force, &mut g.max_force),
         ] {
             match v {
@@ -188,8 +216,16 @@ impl GainsMsg {
         }
         for (field, v, out) in [
             ("force_gain", self.force_gain, &mut g.force_gain),
-            ("safety_distance", self.safety_distance, &mut g.safety_distance),
-            ("activation_distance", self.activation_distance, &mut g.activation_distance),
+            (
+                "safety_distance",
+                self.safety_distance,
+                &mut g.safety_distance,
+            ),
+            (
+                "activation_distance",
+                self.activation_distance,
+                &mut g.activation_distance,
+            ),
             ("hysteresis", self.hysteresis, &mut g.hysteresis),
         ] {
             if let Some(x) = v {

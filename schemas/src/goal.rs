@@ -122,7 +122,9 @@ pub(crate) fn unit_quaternion(q: &[f64; 4]) -> Result<[f64; 4], WireError> {
         return Err(WireError::new(
             code::NON_UNIT_QUATERNION,
             "",
-            format!("quaternion [x, y, z, w] has norm {n}, expected 1 (within {QUATERNION_TOLERANCE})"),
+            format!(
+                "quaternion [x, y, z, w] has norm {n}, expected 1 (within {QUATERNION_TOLERANCE})"
+            ),
         ));
     }
     Ok(q.map(|x| x / n))

@@ -64,12 +64,16 @@ impl fmt::Display for Id {
 
 /// Checks the id rule, reporting `path` on failure.
 pub(crate) fn check_id(name: &str, path: &str) -> Result<(), WireError> {
-    let ok_chars = name.bytes().all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_');
+    let ok_chars = name
+        .bytes()
+        .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_');
     if name.is_empty() || name.len() > MAX_ID_LEN || !ok_chars {
         return Err(WireError::new(
             code::INVALID_ID,
             path,
-            format!("'{name}' is not a valid name: use 1 to {MAX_ID_LEN} characters of a-z, 0-9 and _"),
+            format!(
+                "'{name}' is not a valid name: use 1 to {MAX_ID_LEN} characters of a-z, 0-9 and _"
+            ),
         ));
     }
     Ok(())
@@ -176,7 +180,13 @@ impl Key {
     /// Parses a concrete key (no wildcards). Errors carry the code
     /// `invalid_key`, or `invalid_id` for a malformed robot or primitive name.
     pub fn parse(key: &str) -> Result<Key, WireError> {
-        let bad = |why: &str| WireError::new(code::INVALID_KEY, "", format!("'{key}' is not a Strata key: {why}"));
+        let bad = |why: &str| {
+            WireError::new(
+                code::INVALID_KEY,
+                "",
+                format!("'{key}' is not a Strata key: {why}"),
+            )
+        };
         let chunks: Vec<&str> = key.split('/').collect();
         if chunks[0] != ROOT {
             return Err(bad("it does not start with 'strata/'"));
@@ -188,16 +198,25 @@ impl Key {
                     .into_iter()
                     .find(|t| t.as_str() == chunks[2])
                     .ok_or_else(|| bad("unknown robot topic"))?;
-                Ok(Key::Robot { robot: robot()?, topic })
+                Ok(Key::Robot {
+                    robot: robot()?,
+                    topic,
+                })
             }
             5 if chunks[2] == "primitives" => {
                 let topic = PrimitiveTopic::ALL
                     .into_iter()
                     .find(|t| t.as_str() == chunks[4])
                     .ok_or_else(|| bad("unknown primitive topic"))?;
-                Ok(Key::Primitive { robot: robot()?, primitive: Id::new(chunks[3])?, topic })
+                Ok(Key::Primitive {
+                    robot: robot()?,
+                    primitive: Id::new(chunks[3])?,
+                    topic,
+                })
             }
-            _ => Err(bad("expected strata/<robot>/<topic> or strata/<robot>/primitives/<primitive>/<topic>")),
+            _ => Err(bad(
+                "expected strata/<robot>/<topic> or strata/<robot>/primitives/<primitive>/<topic>",
+            )),
         }
     }
 
@@ -213,8 +232,16 @@ impl fmt::Display for Key {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Key::Robot { robot, topic } => write!(f, "{ROOT}/{robot}/{}", topic.as_str()),
-            Key::Primitive { robot, primitive, topic } => {
-                write!(f, "{ROOT}/{robot}/primitives/{primitive}/{}", topic.as_str())
+            Key::Primitive {
+                robot,
+                primitive,
+                topic,
+            } => {
+                write!(
+                    f,
+                    "{ROOT}/{robot}/primitives/{primitive}/{}",
+                    topic.as_str()
+                )
             }
         }
     }
@@ -223,17 +250,34 @@ impl fmt::Display for Key {
 /// Parses a concrete primitive key into `(robot, primitive, topic)`.
 pub fn parse_primitive_key(key: &str) -> Result<(Id, Id, PrimitiveTopic), WireError> {
     match Key::parse(key)? {
-        Key::Primitive { robot, primitive, topic } => Ok((robot, primitive, topic)),
-        Key::Robot { .. } => Err(WireError::new(code::INVALID_KEY, "", format!("'{key}' is not a primitive key"))),
+        Key::Primitive {
+            robot,
+            primitive,
+            topic,
+        } => Ok((robot, primitive, topic)),
+        Key::Robot { .. } => Err(WireError::new(
+            code::INVALID_KEY,
+            "",
+            format!("'{key}' is not a primitive key"),
+        )),
     }
 }
 
 fn robot_key(robot: &Id, topic: RobotTopic) -> String {
-    Key::Robot { robot: robot.clone(), topic }.to_string()
+    Key::Robot {
+        robot: robot.clone(),
+        topic,
+    }
+    .to_string()
 }
 
 fn primitive_key(robot: &Id, primitive: &Id, topic: PrimitiveTopic) -> String {
-    Key::Primitive { robot: robot.clone(), primitive: primitive.clone(), topic }.to_string()
+    Key::Primitive {
+        robot: robot.clone(),
+        primitive: primitive.clone(),
+        topic,
+    }
+    .to_string()
 }
 
 /// `strata/<robot>/state`.

@@ -92,7 +92,8 @@ mod schema;
 mod telemetry;
 
 pub use behaviour::{
-    BehaviourSpec, CategoryMsg, KindMsg, LawMsg, LevelMsg, MirrorPairMsg, OptionsMsg, Policy, PrimitiveMsg, ShapeMsg,
+    BehaviourSpec, CategoryMsg, KindMsg, LawMsg, LevelMsg, MirrorPairMsg, OptionsMsg, Policy,
+    PrimitiveMsg, ShapeMsg,
 };
 pub use error::{ErrorMsg, WireError, code, from_json, from_json_slice};
 pub use event::{ControllerStatus, EventMsg, Watchdog};

@@ -49,7 +49,11 @@ impl RobotStateMsg {
     /// DoF names when given. Errors name the field (`q`, `v[7]`, `dof_names[3]`).
     pub fn validate(&self, model: &Model) -> Result<(), WireError> {
         if !self.stamp.is_finite() || self.stamp < 0.0 {
-            return Err(WireError::new(code::OUT_OF_RANGE, "stamp", "must be finite and >= 0"));
+            return Err(WireError::new(
+                code::OUT_OF_RANGE,
+                "stamp",
+                "must be finite and >= 0",
+            ));
         }
         check_len("q", self.q.len(), model.nq)?;
         check_len("v", self.v.len(), model.nv)?;
@@ -109,7 +113,11 @@ impl CommandMsg {
     /// torque per actuated joint; DoF names, when given, the actuated ones.
     pub fn validate(&self, model: &Model) -> Result<(), WireError> {
         if !self.stamp.is_finite() {
-            return Err(WireError::new(code::NON_FINITE, "stamp", "value is not finite"));
+            return Err(WireError::new(
+                code::NON_FINITE,
+                "stamp",
+                "value is not finite",
+            ));
         }
         if self.mode == CommandMode::Torque {
             check_len("tau", self.tau.len(), model.n_actuated())?;
@@ -124,7 +132,11 @@ impl CommandMsg {
 
 fn check_len(field: &str, got: usize, expected: usize) -> Result<(), WireError> {
     if got != expected {
-        return Err(WireError::new(code::WRONG_LENGTH, field, format!("{got} values, expected {expected}")));
+        return Err(WireError::new(
+            code::WRONG_LENGTH,
+            field,
+            format!("{got} values, expected {expected}"),
+        ));
     }
     Ok(())
 }

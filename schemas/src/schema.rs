@@ -6,8 +6,8 @@ use schemars::{JsonSchema, Schema, SchemaGenerator, json_schema};
 use serde_json::Value;
 
 use crate::{
-    BehaviourSpec, CommandMsg, EffectiveMassMsg, ErrorMsg, EventMsg, GainsMsg, GoalMsg, JacobianMsg, PrimitiveInfo,
-    PrimitiveStateMsg, RobotStateMsg,
+    BehaviourSpec, CommandMsg, EffectiveMassMsg, ErrorMsg, EventMsg, GainsMsg, GoalMsg,
+    JacobianMsg, PrimitiveInfo, PrimitiveStateMsg, RobotStateMsg,
 };
 
 fn schema_of<T: JsonSchema>() -> Value {
@@ -40,7 +40,8 @@ pub fn schema_files() -> Vec<(String, String)> {
     all_schemas()
         .into_iter()
         .map(|(name, value)| {
-            let mut text = serde_json::to_string_pretty(&sorted(value)).expect("a JSON value always serializes");
+            let mut text = serde_json::to_string_pretty(&sorted(value))
+                .expect("a JSON value always serializes");
             text.push('\n');
             (format!("{name}.schema.json"), text)
         })

@@ -61,7 +61,12 @@ pub struct PrimitiveStateMsg {
 
 impl PrimitiveStateMsg {
     /// The readouts of `state`, a primitive of `kind`, at `stamp`.
-    pub fn from_state(name: &str, kind: &PrimitiveKind, state: &PrimitiveState, stamp: f64) -> Self {
+    pub fn from_state(
+        name: &str,
+        kind: &PrimitiveKind,
+        state: &PrimitiveState,
+        stamp: f64,
+    ) -> Self {
         let n = state.rows.min(6);
         let mut msg = PrimitiveStateMsg {
             name: name.to_string(),
@@ -106,10 +111,18 @@ impl PrimitiveStateMsg {
 pub fn row_labels(kind: &PrimitiveKind) -> Option<Vec<String>> {
     const ALL: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
     let pick = |axes: &[bool], first: usize| {
-        Some(axes.iter().enumerate().filter(|(_, on)| **on).map(|(i, _)| ALL[first + i].to_string()).collect())
+        Some(
+            axes.iter()
+                .enumerate()
+                .filter(|(_, on)| **on)
+                .map(|(i, _)| ALL[first + i].to_string())
+                .collect(),
+        )
     };
     match kind {
-        PrimitiveKind::Position { axes, .. } | PrimitiveKind::CenterOfMass { axes } => pick(axes, 0),
+        PrimitiveKind::Position { axes, .. } | PrimitiveKind::CenterOfMass { axes } => {
+            pick(axes, 0)
+        }
         PrimitiveKind::Orientation { axes, .. } => pick(axes, 3),
         PrimitiveKind::Pose { axes, .. } => pick(axes, 0),
         PrimitiveKind::Foot { .. } => pick(&[true; 6], 0),
@@ -121,12 +134,20 @@ pub fn row_labels(kind: &PrimitiveKind) -> Option<Vec<String>> {
 /// Checks a matrix of `rows` rows of `cols` finite values.
 fn check_matrix(field: &str, m: &[Vec<f64>], rows: usize, cols: usize) -> Result<(), WireError> {
     if m.len() != rows {
-        return Err(WireError::new(code::WRONG_LENGTH, field, format!("{} rows, expected {rows}", m.len())));
+        return Err(WireError::new(
+            code::WRONG_LENGTH,
+            field,
+            format!("{} rows, expected {rows}", m.len()),
+        ));
     }
     for (i, row) in m.iter().enumerate() {
         let path = format!("{field}[{i}]");
         if row.len() != cols {
-            return Err(WireError::new(code::WRONG_LENGTH, path, format!("{} columns, expected {cols}", row.len())));
+            return Err(WireError::new(
+                code::WRONG_LENGTH,
+                path,
+                format!("{} columns, expected {cols}", row.len()),
+            ));
         }
         crate::error::check_finite(&path, row)?;
     }
@@ -227,17 +248,30 @@ impl PrimitiveInfo {
         let goal = GoalMsg {
             position: has_position(&p.kind).then(|| p.goal_position()),
             orientation: has_orientation(&p.kind).then(|| p.goal_orientation()),
-            posture: matches!(p.kind, PrimitiveKind::JointPosture { .. }).then(|| p.goal_posture().to_vec()),
+            posture: matches!(p.kind, PrimitiveKind::JointPosture { .. })
+                .then(|| p.goal_posture().to_vec()),
             ..GoalMsg::default()
         };
-        let mut readable: Vec<&str> = vec!["active", "activation", "feasible", "margin", "discarded", "rows"];
+        let mut readable: Vec<&str> = vec![
+            "active",
+            "activation",
+            "feasible",
+            "margin",
+            "discarded",
+            "rows",
+        ];
         let mut writable: Vec<&str> = Vec::new();
         match p.kind.category() {
             Category::Task | Category::Balance => {
                 readable.extend(["position", "velocity", "force", "error"]);
                 writable.extend(goal.position.map(|_| "goal.position"));
                 writable.extend(goal.orientation.map(|_| "goal.orientation"));
-                writable.extend(["goal.velocity", "goal.acceleration", "goal.force", "goal.measured_force"]);
+                writable.extend([
+                    "goal.velocity",
+                    "goal.acceleration",
+                    "goal.force",
+                    "goal.measured_force",
+                ]);
                 writable.extend(["gains.stiffness", "gains.damping", "gains.max_velocity"]);
                 writable.extend(["gains.max_angular_velocity", "gains.max_force"]);
                 match p.law {
@@ -278,9 +312,17 @@ impl PrimitiveInfo {
 }
 
 fn has_position(kind: &PrimitiveKind) -> bool {
-    matches!(kind, PrimitiveKind::Position { .. } | PrimitiveKind::Pose { .. } | PrimitiveKind::CenterOfMass { .. })
+    matches!(
+        kind,
+        PrimitiveKind::Position { .. }
+            | PrimitiveKind::Pose { .. }
+            | PrimitiveKind::CenterOfMass { .. }
+    )
 }
 
 fn has_orientation(kind: &PrimitiveKind) -> bool {
-    matches!(kind, PrimitiveKind::Orientation { .. } | PrimitiveKind::Pose { .. })
+    matches!(
+        kind,
+        PrimitiveKind::Orientation { .. } | PrimitiveKind::Pose { .. }
+    )
 }

@@ -13,8 +13,12 @@ fn root() -> std::path::PathBuf {
 }
 
 fn jvrc1() -> (Arc<Model>, RobotCollision) {
-    let model = ModelBuilder::new().floating(true).build_from_file(root().join("robots/jvrc1/jvrc1.urdf")).unwrap();
-    let collision = RobotCollision::from_json_file(root().join("robots/jvrc1/collision.json")).unwrap();
+    let model = ModelBuilder::new()
+        .floating(true)
+        .build_from_file(root().join("robots/jvrc1/jvrc1.urdf"))
+        .unwrap();
+    let collision =
+        RobotCollision::from_json_file(root().join("robots/jvrc1/collision.json")).unwrap();
     (Arc::new(model), collision)
 }
 
@@ -67,35 +71,72 @@ fn a_stand_behaviour_builds_a_controller_on_jvrc1() {
 
     // What the controller reports about it travels as the wire types.
     let levels: Vec<(String, Category)> = ctl.levels().map(|(n, c)| (n.to_string(), c)).collect();
-    let listing: Vec<PrimitiveInfo> =
-        ctl.primitives().iter().map(|p| PrimitiveInfo::new(p, &levels[p.level].0, levels[p.level].1)).collect();
+    let listing: Vec<PrimitiveInfo> = ctl
+        .primitives()
+        .iter()
+        .map(|p| PrimitiveInfo::new(p, &levels[p.level].0, levels[p.level].1))
+        .collect();
     let text = serde_json::to_string(&listing).unwrap();
     assert_eq!(from_json::<Vec<PrimitiveInfo>>(&text).unwrap(), listing);
     for (info, p) in listing.iter().zip(ctl.primitives()) {
-        let declared = behaviour.levels.iter().flat_map(|l| &l.primitives).find(|d| d.name == info.name).unwrap();
+        let declared = behaviour
+            .levels
+            .iter()
+            .flat_map(|l| &l.primitives)
+            .find(|d| d.name == info.name)
+            .unwrap();
         assert_eq!(info.kind, declared.kind, "{}", info.name);
-        assert_eq!(info.gains.apply_to(&Gains::default()).unwrap(), p.gains, "{}", info.name);
+        assert_eq!(
+            info.gains.apply_to(&Gains::default()).unwrap(),
+            p.gains,
+            "{}",
+            info.name
+        );
         let state = PrimitiveStateMsg::from_state(&p.name, &p.kind, &p.state, 12.5);
         let text = serde_json::to_string(&state).unwrap();
-        assert_eq!(from_json::<PrimitiveStateMsg>(&text).unwrap(), state, "{text}");
+        assert_eq!(
+            from_json::<PrimitiveStateMsg>(&text).unwrap(),
+            state,
+            "{text}"
+        );
     }
     let info = |name: &str| listing.iter().find(|i| i.name == name).unwrap();
     let torso = info("torso");
     assert!(torso.writable.contains(&"goal.orientation".to_string()));
     assert!(!torso.writable.contains(&"goal.position".to_string()));
-    assert_eq!((torso.level, torso.category, torso.level_name.as_str()), (3, CategoryMsg::Task, "tasks"));
+    assert_eq!(
+        (torso.level, torso.category, torso.level_name.as_str()),
+        (3, CategoryMsg::Task, "tasks")
+    );
     assert_eq!(torso.goal.orientation, Some([0.0, 0.0, 0.0, 1.0]));
-    assert!(info("posture").writable.contains(&"goal.posture".to_string()));
+    assert!(
+        info("posture")
+            .writable
+            .contains(&"goal.posture".to_string())
+    );
     assert!(info("left_foot").readable.contains(&"wrench".to_string()));
-    assert!(info("joint_limits").writable.contains(&"gains.safety_distance".to_string()));
+    assert!(
+        info("joint_limits")
+            .writable
+            .contains(&"gains.safety_distance".to_string())
+    );
 
     let com = ctl.primitive("com").unwrap();
     let state = PrimitiveStateMsg::from_state(&com.name, &com.kind, &com.state, 12.5);
-    assert_eq!((state.kind.as_str(), state.rows, state.position.len()), ("center_of_mass", 2, 2));
-    assert_eq!(row_labels(&com.kind), Some(vec!["x".to_string(), "y".to_string()]));
+    assert_eq!(
+        (state.kind.as_str(), state.rows, state.position.len()),
+        ("center_of_mass", 2, 2)
+    );
+    assert_eq!(
+        row_labels(&com.kind),
+        Some(vec!["x".to_string(), "y".to_string()])
+    );
     let foot = ctl.primitive("left_foot").unwrap();
     let state = PrimitiveStateMsg::from_state(&foot.name, &foot.kind, &foot.state, 12.5);
-    assert!(state.wrench.unwrap()[2] > 0.0, "the left foot carries weight: {state:?}");
+    assert!(
+        state.wrench.unwrap()[2] > 0.0,
+        "the left foot carries weight: {state:?}"
+    );
     let limits = ctl.primitive("joint_limits").unwrap();
     let state = PrimitiveStateMsg::from_state(&limits.name, &limits.kind, &limits.state, 12.5);
     assert!(state.distance.is_some() && state.position.is_empty());
@@ -113,7 +154,11 @@ fn the_stand_behaviour_converts_field_by_field() {
     assert_eq!(from_json::<BehaviourSpec>(&text).unwrap(), behaviour);
 
     let spec = behaviour.to_spec().unwrap();
-    let names: Vec<(&str, Category)> = spec.levels.iter().map(|l| (l.name.as_str(), l.category)).collect();
+    let names: Vec<(&str, Category)> = spec
+        .levels
+        .iter()
+        .map(|l| (l.name.as_str(), l.category))
+        .collect();
     assert_eq!(
         names,
         [
@@ -126,17 +171,36 @@ fn the_stand_behaviour_converts_field_by_field() {
     );
     assert_eq!(spec.options.blend_time, 0.1);
     let torso = &spec.levels[3].primitives[1];
-    assert_eq!(torso.kind, PrimitiveKind::Orientation { frame: "WAIST_R_S".into(), axes: [true; 3] });
-    assert_eq!(torso.gains.stiffness, [100.0, 100.0, 50.0, 100.0, 100.0, 50.0]);
+    assert_eq!(
+        torso.kind,
+        PrimitiveKind::Orientation {
+            frame: "WAIST_R_S".into(),
+            axes: [true; 3]
+        }
+    );
+    assert_eq!(
+        torso.gains.stiffness,
+        [100.0, 100.0, 50.0, 100.0, 100.0, 50.0]
+    );
     assert_eq!(torso.gains.max_angular_velocity, f64::INFINITY);
     assert_eq!(torso.law, Law::Pd);
     assert!(torso.enabled);
     let pelvis = &spec.levels[3].primitives[0];
     assert_eq!(
         pelvis.kind,
-        PrimitiveKind::Position { frame: "PELVIS_S".into(), offset: [0.0; 3], axes: [false, false, true] }
+        PrimitiveKind::Position {
+            frame: "PELVIS_S".into(),
+            offset: [0.0; 3],
+            axes: [false, false, true]
+        }
     );
-    assert_eq!(spec.levels[0].primitives[0].kind, PrimitiveKind::Foot { sole: "left_foot".into(), friction: 0.8 });
+    assert_eq!(
+        spec.levels[0].primitives[0].kind,
+        PrimitiveKind::Foot {
+            sole: "left_foot".into(),
+            friction: 0.8
+        }
+    );
 
     assert_eq!(behaviour.policy_for("com"), Some((Policy::Halt, None)));
     assert_eq!(behaviour.policy_for("torso"), Some((Policy::Retreat, None)));
@@ -170,7 +234,11 @@ fn bad_fields_are_refused_with_their_json_path() {
             code::UNKNOWN_VARIANT,
             "levels[3].primitives[0].kind.type",
         ),
-        (edited(|v| v["levels"][1]["category"] = json!("constraints")), code::UNKNOWN_VARIANT, "levels[1].category"),
+        (
+            edited(|v| v["levels"][1]["category"] = json!("constraints")),
+            code::UNKNOWN_VARIANT,
+            "levels[1].category",
+        ),
         (
             edited(|v| v["levels"][2]["primitives"][0]["gains"]["stiffness"] = json!(-100)),
             code::OUT_OF_RANGE,
@@ -197,7 +265,14 @@ fn bad_fields_are_refused_with_their_json_path() {
             "levels[0].primitives[0].kind.frame",
         ),
         (
-            edited(|v| drop(v["levels"][0]["primitives"][0]["kind"].as_object_mut().unwrap().remove("friction"))),
+            edited(|v| {
+                drop(
+                    v["levels"][0]["primitives"][0]["kind"]
+                        .as_object_mut()
+                        .unwrap()
+                        .remove("friction"),
+                )
+            }),
             code::MISSING_FIELD,
             "levels[0].primitives[0].kind.friction",
         ),
@@ -207,7 +282,9 @@ fn bad_fields_are_refused_with_their_json_path() {
             "levels[0].primitives[0].kind.friction",
         ),
         (
-            edited(|v| v["levels"][3]["primitives"][0]["kind"]["axes"] = json!([false, false, false])),
+            edited(|v| {
+                v["levels"][3]["primitives"][0]["kind"]["axes"] = json!([false, false, false])
+            }),
             code::INVALID_VALUE,
             "levels[3].primitives[0].kind.axes",
         ),
@@ -222,12 +299,16 @@ fn bad_fields_are_refused_with_their_json_path() {
             "levels[3].primitives[0].kind.frame",
         ),
         (
-            edited(|v| v["levels"][3]["primitives"][1]["goal"]["orientation"] = json!([0, 0, 1, 1])),
+            edited(|v| {
+                v["levels"][3]["primitives"][1]["goal"]["orientation"] = json!([0, 0, 1, 1])
+            }),
             code::NON_UNIT_QUATERNION,
             "levels[3].primitives[1].goal.orientation",
         ),
         (
-            edited(|v| v["levels"][3]["primitives"][1]["goal"]["orientation"] = json!([0, 0, "NaN", 1])),
+            edited(|v| {
+                v["levels"][3]["primitives"][1]["goal"]["orientation"] = json!([0, 0, "NaN", 1])
+            }),
             code::NON_FINITE,
             "levels[3].primitives[1].goal.orientation[2]",
         ),
@@ -247,7 +328,9 @@ fn bad_fields_are_refused_with_their_json_path() {
             "levels[3].primitives[1].law",
         ),
         (
-            edited(|v| v["levels"][3]["primitives"][1]["law"] = json!({"hybrid": {"force_axes": [true]}})),
+            edited(|v| {
+                v["levels"][3]["primitives"][1]["law"] = json!({"hybrid": {"force_axes": [true]}})
+            }),
             code::WRONG_LENGTH,
             "levels[3].primitives[1].law.hybrid.force_axes",
         ),
@@ -281,8 +364,16 @@ fn bad_fields_are_refused_with_their_json_path() {
             code::DUPLICATE_NAME,
             "levels[3].primitives[1].name",
         ),
-        (edited(|v| v["levels"][4]["name"] = json!("tasks")), code::DUPLICATE_NAME, "levels[4].name"),
-        (edited(|v| v["levels"][4]["name"] = json!("")), code::INVALID_ID, "levels[4].name"),
+        (
+            edited(|v| v["levels"][4]["name"] = json!("tasks")),
+            code::DUPLICATE_NAME,
+            "levels[4].name",
+        ),
+        (
+            edited(|v| v["levels"][4]["name"] = json!("")),
+            code::INVALID_ID,
+            "levels[4].name",
+        ),
         (
             edited(
                 |v| v["levels"][3]["primitives"][0] = json!({"name": "hand_contact", "kind": {"type": "point_contact", "frame": "r_wrist", "friction": 0.5}}),
@@ -295,16 +386,52 @@ fn bad_fields_are_refused_with_their_json_path() {
             code::WRONG_CATEGORY,
             "levels[2].primitives[0].kind",
         ),
-        (edited(|v| v["levels"].as_array_mut().unwrap().swap(0, 1)), code::LEVEL_ORDER, "levels[1].category"),
-        (edited(|v| v["levels"][1]["primitives"] = json!([])), code::EMPTY, "levels[1].primitives"),
+        (
+            edited(|v| v["levels"].as_array_mut().unwrap().swap(0, 1)),
+            code::LEVEL_ORDER,
+            "levels[1].category",
+        ),
+        (
+            edited(|v| v["levels"][1]["primitives"] = json!([])),
+            code::EMPTY,
+            "levels[1].primitives",
+        ),
         (edited(|v| v["levels"] = json!([])), code::EMPTY, "levels"),
-        (edited(|v| v["name"] = json!("stand up")), code::INVALID_ID, "name"),
-        (edited(|v| v["policy"] = json!("switch")), code::MISSING_FIELD, "fallback"),
-        (edited(|v| v["fallback"] = json!("stand")), code::INVALID_VALUE, "fallback"),
-        (edited(|v| v["options"]["blend_time"] = json!(-1)), code::OUT_OF_RANGE, "options.blend_time"),
-        (edited(|v| v["options"]["blend"] = json!(1)), code::UNKNOWN_FIELD, "options.blend"),
-        (edited(|v| v["obstacles"][0]["radius"] = json!(-0.1)), code::OUT_OF_RANGE, "obstacles[0].radius"),
-        (edited(|v| v["obstacles"][0]["type"] = json!("cube")), code::UNKNOWN_VARIANT, "obstacles[0].type"),
+        (
+            edited(|v| v["name"] = json!("stand up")),
+            code::INVALID_ID,
+            "name",
+        ),
+        (
+            edited(|v| v["policy"] = json!("switch")),
+            code::MISSING_FIELD,
+            "fallback",
+        ),
+        (
+            edited(|v| v["fallback"] = json!("stand")),
+            code::INVALID_VALUE,
+            "fallback",
+        ),
+        (
+            edited(|v| v["options"]["blend_time"] = json!(-1)),
+            code::OUT_OF_RANGE,
+            "options.blend_time",
+        ),
+        (
+            edited(|v| v["options"]["blend"] = json!(1)),
+            code::UNKNOWN_FIELD,
+            "options.blend",
+        ),
+        (
+            edited(|v| v["obstacles"][0]["radius"] = json!(-0.1)),
+            code::OUT_OF_RANGE,
+            "obstacles[0].radius",
+        ),
+        (
+            edited(|v| v["obstacles"][0]["type"] = json!("cube")),
+            code::UNKNOWN_VARIANT,
+            "obstacles[0].type",
+        ),
         (
             edited(|v| v["obstacles"][1]["half_extents"] = json!([0.1, -1, 0.1])),
             code::OUT_OF_RANGE,
@@ -316,12 +443,24 @@ fn bad_fields_are_refused_with_their_json_path() {
             "obstacles[1].orientation",
         ),
         (
-            edited(|v| v["obstacles"] = json!(vec![json!({"type": "sphere", "center": [0, 0, 0], "radius": 1}); 9])),
+            edited(|v| {
+                v["obstacles"] = json!(vec![
+                    json!({"type": "sphere", "center": [0, 0, 0], "radius": 1});
+                    9
+                ])
+            }),
             code::OUT_OF_RANGE,
             "obstacles",
         ),
         (
-            edited(|v| drop(v["levels"][3]["primitives"][0]["kind"].as_object_mut().unwrap().remove("type"))),
+            edited(|v| {
+                drop(
+                    v["levels"][3]["primitives"][0]["kind"]
+                        .as_object_mut()
+                        .unwrap()
+                        .remove("type"),
+                )
+            }),
             code::MISSING_FIELD,
             "levels[3].primitives[0].kind.type",
         ),
@@ -341,87 +480,199 @@ fn bad_fields_are_refused_with_their_json_path() {
             "levels[3].primitives[0].kind",
         ),
         (
-            edited(|v| {
-                v["levels"][4]["primitives"][0]["kind"] =
-                    json!({"type": "symmetry_posture", "pairs": [{"left": "L_KNEE", "right": "R_KNEE"}]})
-            }),
+            edited(
+                |v| v["levels"][4]["primitives"][0]["kind"] = json!({"type": "symmetry_posture", "pairs": [{"left": "L_KNEE", "right": "R_KNEE"}]}),
+            ),
             code::MISSING_FIELD,
             "levels[4].primitives[0].kind.pairs[0].sign",
         ),
-        (edited(|v| v["obstacles"][0]["center"] = json!([0, 0])), code::WRONG_LENGTH, "obstacles[0].center"),
-        (edited(|v| v["extra"] = json!(1)), code::UNKNOWN_FIELD, "extra"),
-        (edited(|v| drop(v.as_object_mut().unwrap().remove("name"))), code::MISSING_FIELD, "name"),
+        (
+            edited(|v| v["obstacles"][0]["center"] = json!([0, 0])),
+            code::WRONG_LENGTH,
+            "obstacles[0].center",
+        ),
+        (
+            edited(|v| v["extra"] = json!(1)),
+            code::UNKNOWN_FIELD,
+            "extra",
+        ),
+        (
+            edited(|v| drop(v.as_object_mut().unwrap().remove("name"))),
+            code::MISSING_FIELD,
+            "name",
+        ),
     ];
     for (v, code, path) in &cases {
         assert_err(&spec_error(v), code, path);
     }
     // serde_json::Value cannot hold 1e400: edit the text.
-    let text = edited(|v| v["levels"][3]["primitives"][0]["kind"]["offset"] = json!("here")).to_string();
+    let text =
+        edited(|v| v["levels"][3]["primitives"][0]["kind"]["offset"] = json!("here")).to_string();
     let e = from_json::<BehaviourSpec>(&text.replace(r#""here""#, "[0, 0, 1e400]")).unwrap_err();
-    assert_err(&e, code::NON_FINITE, "levels[3].primitives[0].kind.offset[2]");
+    assert_err(
+        &e,
+        code::NON_FINITE,
+        "levels[3].primitives[0].kind.offset[2]",
+    );
 }
 
 #[test]
 fn kind_details_are_checked_with_paths() {
     let sym = KindMsg::SymmetryPosture {
         pairs: vec![
-            MirrorPairMsg { left: "L_HIP_P".into(), right: "R_HIP_P".into(), sign: 1.0 },
-            MirrorPairMsg { left: "L_HIP_R".into(), right: "R_HIP_R".into(), sign: 0.5 },
+            MirrorPairMsg {
+                left: "L_HIP_P".into(),
+                right: "R_HIP_P".into(),
+                sign: 1.0,
+            },
+            MirrorPairMsg {
+                left: "L_HIP_R".into(),
+                right: "R_HIP_R".into(),
+                sign: 0.5,
+            },
         ],
     };
-    assert_err(&sym.to_kind().unwrap_err(), code::INVALID_VALUE, "pairs[1].sign");
-    let pairs = KindMsg::SelfCollision { pairs: vec![["left_hand".into(), String::new()]] };
-    assert_err(&pairs.to_kind().unwrap_err(), code::INVALID_VALUE, "pairs[0][1]");
-    let joints = KindMsg::JointLimits { joints: vec!["R_KNEE".into(), String::new()] };
-    assert_err(&joints.to_kind().unwrap_err(), code::INVALID_VALUE, "joints[1]");
-    let point = KindMsg::PointContact { frame: "r_wrist".into(), offset: [0.0; 3], friction: f64::NAN };
-    assert_err(&point.to_kind().unwrap_err(), code::OUT_OF_RANGE, "friction");
+    assert_err(
+        &sym.to_kind().unwrap_err(),
+        code::INVALID_VALUE,
+        "pairs[1].sign",
+    );
+    let pairs = KindMsg::SelfCollision {
+        pairs: vec![["left_hand".into(), String::new()]],
+    };
+    assert_err(
+        &pairs.to_kind().unwrap_err(),
+        code::INVALID_VALUE,
+        "pairs[0][1]",
+    );
+    let joints = KindMsg::JointLimits {
+        joints: vec!["R_KNEE".into(), String::new()],
+    };
+    assert_err(
+        &joints.to_kind().unwrap_err(),
+        code::INVALID_VALUE,
+        "joints[1]",
+    );
+    let point = KindMsg::PointContact {
+        frame: "r_wrist".into(),
+        offset: [0.0; 3],
+        friction: f64::NAN,
+    };
+    assert_err(
+        &point.to_kind().unwrap_err(),
+        code::OUT_OF_RANGE,
+        "friction",
+    );
 }
 
 #[test]
 fn every_kind_converts_both_ways() {
     let kinds = [
-        PrimitiveKind::Position { frame: "r_wrist".into(), offset: [0.0, 0.0, -0.1], axes: [true, false, true] },
-        PrimitiveKind::Orientation { frame: "NECK_P_S".into(), axes: [true; 3] },
-        PrimitiveKind::Pose { frame: "r_wrist".into(), offset: [0.0; 3], axes: [true, true, true, false, false, true] },
-        PrimitiveKind::CenterOfMass { axes: [true, true, false] },
-        PrimitiveKind::JointPosture { joints: vec![] },
-        PrimitiveKind::EffortPosture { joints: vec!["R_KNEE".into()] },
-        PrimitiveKind::SymmetryPosture {
-            pairs: vec![MirrorPair { left: "L_HIP_R".into(), right: "R_HIP_R".into(), sign: -1.0 }],
+        PrimitiveKind::Position {
+            frame: "r_wrist".into(),
+            offset: [0.0, 0.0, -0.1],
+            axes: [true, false, true],
         },
-        PrimitiveKind::JointLimits { joints: vec!["R_KNEE".into(), "L_KNEE".into()] },
-        PrimitiveKind::Obstacles { capsules: vec!["right_hand".into()] },
-        PrimitiveKind::SelfCollision { pairs: vec![["left_hand".into(), "right_hand".into()]] },
-        PrimitiveKind::Foot { sole: "left_foot".into(), friction: 0.7 },
-        PrimitiveKind::PointContact { frame: "r_wrist".into(), offset: [0.0; 3], friction: 0.5 },
+        PrimitiveKind::Orientation {
+            frame: "NECK_P_S".into(),
+            axes: [true; 3],
+        },
+        PrimitiveKind::Pose {
+            frame: "r_wrist".into(),
+            offset: [0.0; 3],
+            axes: [true, true, true, false, false, true],
+        },
+        PrimitiveKind::CenterOfMass {
+            axes: [true, true, false],
+        },
+        PrimitiveKind::JointPosture { joints: vec![] },
+        PrimitiveKind::EffortPosture {
+            joints: vec!["R_KNEE".into()],
+        },
+        PrimitiveKind::SymmetryPosture {
+            pairs: vec![MirrorPair {
+                left: "L_HIP_R".into(),
+                right: "R_HIP_R".into(),
+                sign: -1.0,
+            }],
+        },
+        PrimitiveKind::JointLimits {
+            joints: vec!["R_KNEE".into(), "L_KNEE".into()],
+        },
+        PrimitiveKind::Obstacles {
+            capsules: vec!["right_hand".into()],
+        },
+        PrimitiveKind::SelfCollision {
+            pairs: vec![["left_hand".into(), "right_hand".into()]],
+        },
+        PrimitiveKind::Foot {
+            sole: "left_foot".into(),
+            friction: 0.7,
+        },
+        PrimitiveKind::PointContact {
+            frame: "r_wrist".into(),
+            offset: [0.0; 3],
+            friction: 0.5,
+        },
     ];
     for kind in &kinds {
         let msg = KindMsg::from(kind);
         assert_eq!(&msg.to_kind().unwrap(), kind);
         let text = serde_json::to_string(&msg).unwrap();
         assert_eq!(from_json::<KindMsg>(&text).unwrap(), msg);
-        let tag = serde_json::to_value(&msg).unwrap()["type"].as_str().unwrap().to_string();
+        let tag = serde_json::to_value(&msg).unwrap()["type"]
+            .as_str()
+            .unwrap()
+            .to_string();
         assert_eq!(tag, kind.name(), "the wire tag is the kind's name");
     }
-    for law in [Law::Pd, Law::Impedance, Law::Hybrid { force_axes: [false, false, true, false, false, false] }] {
+    for law in [
+        Law::Pd,
+        Law::Impedance,
+        Law::Hybrid {
+            force_axes: [false, false, true, false, false, false],
+        },
+    ] {
         let msg = LawMsg::from(law);
         assert_eq!(Law::from(msg), law);
-        assert_eq!(from_json::<LawMsg>(&serde_json::to_string(&msg).unwrap()).unwrap(), msg);
+        assert_eq!(
+            from_json::<LawMsg>(&serde_json::to_string(&msg).unwrap()).unwrap(),
+            msg
+        );
     }
     assert_eq!(serde_json::to_value(LawMsg::Pd).unwrap(), json!("pd"));
-    for c in [Category::Support, Category::Constraint, Category::Balance, Category::Task, Category::Posture] {
+    for c in [
+        Category::Support,
+        Category::Constraint,
+        Category::Balance,
+        Category::Task,
+        Category::Posture,
+    ] {
         let msg = CategoryMsg::from(c);
         assert_eq!(Category::from(msg), c);
         assert_eq!(serde_json::to_value(msg).unwrap(), json!(c.name()));
     }
     for s in [
-        ShapeMsg::Sphere { center: [1.0, 0.0, 1.0], radius: 0.1 },
-        ShapeMsg::Capsule { a: [0.0; 3], b: [0.0, 0.0, 1.0], radius: 0.05 },
-        ShapeMsg::Box { center: [1.0, 0.0, 0.5], orientation: [0.0, 0.0, 0.0, 1.0], half_extents: [0.1, 1.0, 0.5] },
+        ShapeMsg::Sphere {
+            center: [1.0, 0.0, 1.0],
+            radius: 0.1,
+        },
+        ShapeMsg::Capsule {
+            a: [0.0; 3],
+            b: [0.0, 0.0, 1.0],
+            radius: 0.05,
+        },
+        ShapeMsg::Box {
+            center: [1.0, 0.0, 0.5],
+            orientation: [0.0, 0.0, 0.0, 1.0],
+            half_extents: [0.1, 1.0, 0.5],
+        },
     ] {
         assert!(s.to_shape().unwrap().is_valid());
-        assert_eq!(from_json::<ShapeMsg>(&serde_json::to_string(&s).unwrap()).unwrap(), s);
+        assert_eq!(
+            from_json::<ShapeMsg>(&serde_json::to_string(&s).unwrap()).unwrap(),
+            s
+        );
     }
 }
 
@@ -445,12 +696,16 @@ fn controller_refusals_get_a_json_path() {
             "levels[0].primitives[1].kind.sole",
         ),
         (
-            edited(|v| v["levels"][4]["primitives"][0]["kind"]["joints"] = json!(["R_KNEE", "KNEE"])),
+            edited(|v| {
+                v["levels"][4]["primitives"][0]["kind"]["joints"] = json!(["R_KNEE", "KNEE"])
+            }),
             code::UNKNOWN_JOINT,
             "levels[4].primitives[0].kind.joints[1]",
         ),
         (
-            edited(|v| v["levels"][1]["primitives"][1]["kind"]["capsules"] = json!(["head", "tail"])),
+            edited(|v| {
+                v["levels"][1]["primitives"][1]["kind"]["capsules"] = json!(["head", "tail"])
+            }),
             code::UNKNOWN_GEOMETRY,
             "levels[1].primitives[1].kind.capsules[1]",
         ),
@@ -469,16 +724,33 @@ fn controller_refusals_get_a_json_path() {
         assert_err(&refusal(v, Some(&collision)), code, path);
     }
     // Feet need the collision model.
-    assert_err(&refusal(edited(|_| {}), None), code::NO_COLLISION_MODEL, "levels[0].primitives[0].kind");
+    assert_err(
+        &refusal(edited(|_| {}), None),
+        code::NO_COLLISION_MODEL,
+        "levels[0].primitives[0].kind",
+    );
 
     // A goal or gain write refused by a running controller names the field.
-    let mut ctl = Controller::new(model.clone(), Some(&collision), &stand().to_spec().unwrap()).unwrap();
+    let mut ctl =
+        Controller::new(model.clone(), Some(&collision), &stand().to_spec().unwrap()).unwrap();
     let goal: GoalMsg = from_json(r#"{"posture":[0.1]}"#).unwrap();
-    let err = ctl.set_goal("posture", &goal.to_goal().unwrap()).unwrap_err();
-    assert_err(&WireError::from_control(&err), code::WRONG_LENGTH, "posture");
+    let err = ctl
+        .set_goal("posture", &goal.to_goal().unwrap())
+        .unwrap_err();
+    assert_err(
+        &WireError::from_control(&err),
+        code::WRONG_LENGTH,
+        "posture",
+    );
     let goal: GoalMsg = from_json(r#"{"orientation":[0,0,0,1]}"#).unwrap();
     let err = ctl.set_goal("com", &goal.to_goal().unwrap()).unwrap_err();
-    assert_err(&WireError::from_control(&err), code::NOT_APPLICABLE, "orientation");
-    let err = ctl.set_goal("nobody", &goal.to_goal().unwrap()).unwrap_err();
+    assert_err(
+        &WireError::from_control(&err),
+        code::NOT_APPLICABLE,
+        "orientation",
+    );
+    let err = ctl
+        .set_goal("nobody", &goal.to_goal().unwrap())
+        .unwrap_err();
     assert_err(&WireError::from_control(&err), code::UNKNOWN_PRIMITIVE, "");
 }

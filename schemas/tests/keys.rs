@@ -16,18 +16,39 @@ fn every_key_of_the_design() {
     assert_eq!(keys::behaviour(&r), "strata/jvrc1/behaviour");
     assert_eq!(keys::events(&r), "strata/jvrc1/events");
     assert_eq!(keys::alive(&r), "strata/jvrc1/alive");
-    assert_eq!(keys::primitive_state(&r, &p), "strata/jvrc1/primitives/right_hand/state");
-    assert_eq!(keys::jacobian(&r, &p), "strata/jvrc1/primitives/right_hand/jacobian");
-    assert_eq!(keys::effective_mass(&r, &p), "strata/jvrc1/primitives/right_hand/effective_mass");
-    assert_eq!(keys::goal(&r, &p), "strata/jvrc1/primitives/right_hand/goal");
-    assert_eq!(keys::gains(&r, &p), "strata/jvrc1/primitives/right_hand/gains");
+    assert_eq!(
+        keys::primitive_state(&r, &p),
+        "strata/jvrc1/primitives/right_hand/state"
+    );
+    assert_eq!(
+        keys::jacobian(&r, &p),
+        "strata/jvrc1/primitives/right_hand/jacobian"
+    );
+    assert_eq!(
+        keys::effective_mass(&r, &p),
+        "strata/jvrc1/primitives/right_hand/effective_mass"
+    );
+    assert_eq!(
+        keys::goal(&r, &p),
+        "strata/jvrc1/primitives/right_hand/goal"
+    );
+    assert_eq!(
+        keys::gains(&r, &p),
+        "strata/jvrc1/primitives/right_hand/gains"
+    );
 }
 
 #[test]
 fn wildcards_for_subscriptions() {
     let r = id("jvrc1");
-    assert_eq!(keys::every_primitive(&r, PrimitiveTopic::Goal), "strata/jvrc1/primitives/*/goal");
-    assert_eq!(keys::every_primitive(&r, PrimitiveTopic::Gains), "strata/jvrc1/primitives/*/gains");
+    assert_eq!(
+        keys::every_primitive(&r, PrimitiveTopic::Goal),
+        "strata/jvrc1/primitives/*/goal"
+    );
+    assert_eq!(
+        keys::every_primitive(&r, PrimitiveTopic::Gains),
+        "strata/jvrc1/primitives/*/gains"
+    );
     assert_eq!(keys::every_robot(RobotTopic::Alive), "strata/*/alive");
     // A wildcard is not a concrete key.
     let e = Key::parse(&keys::every_primitive(&r, PrimitiveTopic::Goal)).unwrap_err();
@@ -38,12 +59,19 @@ fn wildcards_for_subscriptions() {
 fn every_concrete_key_parses_back() {
     let (r, p) = (id("robot_2"), id("com"));
     for topic in RobotTopic::ALL {
-        let key = Key::Robot { robot: r.clone(), topic };
+        let key = Key::Robot {
+            robot: r.clone(),
+            topic,
+        };
         assert_eq!(Key::parse(&key.to_string()).unwrap(), key);
         assert_eq!(key.robot(), &r);
     }
     for topic in PrimitiveTopic::ALL {
-        let key = Key::Primitive { robot: r.clone(), primitive: p.clone(), topic };
+        let key = Key::Primitive {
+            robot: r.clone(),
+            primitive: p.clone(),
+            topic,
+        };
         assert_eq!(Key::parse(&key.to_string()).unwrap(), key);
         let (robot, primitive, t) = keys::parse_primitive_key(&key.to_string()).unwrap();
         assert_eq!((robot, primitive, t), (r.clone(), p.clone(), topic));
@@ -53,13 +81,31 @@ fn every_concrete_key_parses_back() {
 #[test]
 fn malformed_ids_are_refused() {
     let long = "a".repeat(keys::MAX_ID_LEN + 1);
-    for bad in ["", "Right_hand", "right-hand", "right hand", "*", "**", "@x", "é", long.as_str()] {
+    for bad in [
+        "",
+        "Right_hand",
+        "right-hand",
+        "right hand",
+        "*",
+        "**",
+        "@x",
+        "é",
+        long.as_str(),
+    ] {
         let e = Id::new(bad).unwrap_err();
         assert_eq!(e.code, code::INVALID_ID, "{bad:?}");
         let key = format!("strata/jvrc1/primitives/{bad}/goal");
-        assert_eq!(Key::parse(&key).unwrap_err().code, code::INVALID_ID, "{key}");
+        assert_eq!(
+            Key::parse(&key).unwrap_err().code,
+            code::INVALID_ID,
+            "{key}"
+        );
         let key = format!("strata/{bad}/state");
-        assert_eq!(Key::parse(&key).unwrap_err().code, code::INVALID_ID, "{key}");
+        assert_eq!(
+            Key::parse(&key).unwrap_err().code,
+            code::INVALID_ID,
+            "{key}"
+        );
     }
     assert!(Id::new(&"a".repeat(keys::MAX_ID_LEN)).is_ok());
     assert!(Id::new("0").is_ok());

@@ -15,7 +15,12 @@ fn root() -> std::path::PathBuf {
 }
 
 fn jvrc1() -> Arc<Model> {
-    Arc::new(ModelBuilder::new().floating(true).build_from_file(root().join("robots/jvrc1/jvrc1.urdf")).unwrap())
+    Arc::new(
+        ModelBuilder::new()
+            .floating(true)
+            .build_from_file(root().join("robots/jvrc1/jvrc1.urdf"))
+            .unwrap(),
+    )
 }
 
 /// Serializes, parses back, and compares; also through `serde_json::Value`.
@@ -43,22 +48,37 @@ fn assert_err(e: &WireError, code: &str, path: &str) {
 #[test]
 fn minimal_goals_parse() {
     let g: GoalMsg = from_json(r#"{"position":[0.3,-0.2,1.0]}"#).unwrap();
-    assert_eq!(g.to_goal().unwrap(), Goal { position: Some([0.3, -0.2, 1.0]), ..Goal::default() });
+    assert_eq!(
+        g.to_goal().unwrap(),
+        Goal {
+            position: Some([0.3, -0.2, 1.0]),
+            ..Goal::default()
+        }
+    );
 
     let g: GoalMsg = from_json(r#"{"position":[0.3,-0.2,1],"orientation":[0,0,0,1]}"#).unwrap();
     let goal = g.to_goal().unwrap();
     assert_eq!(goal.orientation, Some([0.0, 0.0, 0.0, 1.0]));
 
-    let g: GoalMsg =
-        from_json(r#"{"position":[0,0,1],"velocity":[0.1,0,0],"force":[0,0,-5,0,0,0.5],"continuous":true}"#).unwrap();
+    let g: GoalMsg = from_json(
+        r#"{"position":[0,0,1],"velocity":[0.1,0,0],"force":[0,0,-5,0,0,0.5],"continuous":true}"#,
+    )
+    .unwrap();
     assert!(g.continuous);
     let goal = g.to_goal().unwrap();
-    assert_eq!(goal.velocity, Some([0.1, 0.0, 0.0, 0.0, 0.0, 0.0]), "a 3-vector is the linear part");
+    assert_eq!(
+        goal.velocity,
+        Some([0.1, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        "a 3-vector is the linear part"
+    );
     assert_eq!(goal.force, Some([0.0, 0.0, -5.0, 0.0, 0.0, 0.5]));
 
     let g: GoalMsg = from_json(r#"{"posture":[0.1,-0.2]}"#).unwrap();
     assert_eq!(g.to_goal().unwrap().posture, Some(vec![0.1, -0.2]));
-    assert_eq!(from_json::<GoalMsg>("{}").unwrap().to_goal().unwrap(), Goal::default());
+    assert_eq!(
+        from_json::<GoalMsg>("{}").unwrap().to_goal().unwrap(),
+        Goal::default()
+    );
 }
 
 #[test]
@@ -66,27 +86,58 @@ fn a_near_unit_quaternion_is_normalised_and_others_refused() {
     let g: GoalMsg = from_json(r#"{"orientation":[0,0,0,1.0005]}"#).unwrap();
     assert_eq!(g.to_goal().unwrap().orientation, Some([0.0, 0.0, 0.0, 1.0]));
     let s = std::f64::consts::FRAC_1_SQRT_2;
-    let g = GoalMsg { orientation: Some([0.0, 0.0, s, s]), ..GoalMsg::default() };
+    let g = GoalMsg {
+        orientation: Some([0.0, 0.0, s, s]),
+        ..GoalMsg::default()
+    };
     let q = g.to_goal().unwrap().orientation.unwrap();
     assert!((q.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-15);
 
     for bad in ["[0,0,0,2]", "[0,0,0,0]", "[0,0,0,0.998]"] {
         let g: GoalMsg = from_json(&format!(r#"{{"orientation":{bad}}}"#)).unwrap();
-        assert_err(&g.to_goal().unwrap_err(), code::NON_UNIT_QUATERNION, "orientation");
+        assert_err(
+            &g.to_goal().unwrap_err(),
+            code::NON_UNIT_QUATERNION,
+            "orientation",
+        );
     }
 }
 
 #[test]
 fn goal_errors_name_the_field() {
-    assert_err(&parse_err::<GoalMsg>(r#"{"postion":[0,0,1]}"#), code::UNKNOWN_FIELD, "postion");
-    assert_err(&parse_err::<GoalMsg>(r#"{"position":[0,0]}"#), code::WRONG_LENGTH, "position");
-    assert_err(&parse_err::<GoalMsg>(r#"{"orientation":[0,0,1]}"#), code::WRONG_LENGTH, "orientation");
-    assert_err(&parse_err::<GoalMsg>(r#"{"position":"up"}"#), code::INVALID_TYPE, "position");
-    assert_err(&parse_err::<GoalMsg>(r#"{"continuous":1}"#), code::INVALID_TYPE, "continuous");
+    assert_err(
+        &parse_err::<GoalMsg>(r#"{"postion":[0,0,1]}"#),
+        code::UNKNOWN_FIELD,
+        "postion",
+    );
+    assert_err(
+        &parse_err::<GoalMsg>(r#"{"position":[0,0]}"#),
+        code::WRONG_LENGTH,
+        "position",
+    );
+    assert_err(
+        &parse_err::<GoalMsg>(r#"{"orientation":[0,0,1]}"#),
+        code::WRONG_LENGTH,
+        "orientation",
+    );
+    assert_err(
+        &parse_err::<GoalMsg>(r#"{"position":"up"}"#),
+        code::INVALID_TYPE,
+        "position",
+    );
+    assert_err(
+        &parse_err::<GoalMsg>(r#"{"continuous":1}"#),
+        code::INVALID_TYPE,
+        "continuous",
+    );
     let g: GoalMsg = from_json(r#"{"velocity":[1,2,3,4]}"#).unwrap();
     assert_err(&g.to_goal().unwrap_err(), code::WRONG_LENGTH, "velocity");
     let g: GoalMsg = from_json(r#"{"measured_force":[]}"#).unwrap();
-    assert_err(&g.to_goal().unwrap_err(), code::WRONG_LENGTH, "measured_force");
+    assert_err(
+        &g.to_goal().unwrap_err(),
+        code::WRONG_LENGTH,
+        "measured_force",
+    );
 }
 
 #[test]
@@ -107,27 +158,75 @@ fn non_finite_numbers_are_refused() {
     ] {
         assert_err(&parse_err::<GoalMsg>(json), code::NON_FINITE, path);
     }
-    assert_err(&parse_err::<GainsMsg>(r#"{"stiffness":1e400}"#), code::NON_FINITE, "stiffness");
-    assert_err(&parse_err::<GainsMsg>(r#"{"damping":[1,2,"NaN"]}"#), code::NON_FINITE, "damping[2]");
+    assert_err(
+        &parse_err::<GainsMsg>(r#"{"stiffness":1e400}"#),
+        code::NON_FINITE,
+        "stiffness",
+    );
+    assert_err(
+        &parse_err::<GainsMsg>(r#"{"damping":[1,2,"NaN"]}"#),
+        code::NON_FINITE,
+        "damping[2]",
+    );
     // Other strings are plain type errors.
-    assert_err(&parse_err::<GoalMsg>(r#"{"position":[0,0,"one"]}"#), code::INVALID_TYPE, "position[2]");
+    assert_err(
+        &parse_err::<GoalMsg>(r#"{"position":[0,0,"one"]}"#),
+        code::INVALID_TYPE,
+        "position[2]",
+    );
 
     // Values built in Rust are checked by the conversions.
-    let g = GoalMsg { position: Some([0.0, f64::NAN, 0.0]), ..GoalMsg::default() };
+    let g = GoalMsg {
+        position: Some([0.0, f64::NAN, 0.0]),
+        ..GoalMsg::default()
+    };
     assert_err(&g.to_goal().unwrap_err(), code::NON_FINITE, "position[1]");
-    let g = GoalMsg { orientation: Some([0.0, 0.0, 0.0, f64::INFINITY]), ..GoalMsg::default() };
-    assert_err(&g.to_goal().unwrap_err(), code::NON_FINITE, "orientation[3]");
-    let g = GoalMsg { acceleration: Some(vec![0.0, 0.0, f64::NAN]), ..GoalMsg::default() };
-    assert_err(&g.to_goal().unwrap_err(), code::NON_FINITE, "acceleration[2]");
-    let g = GainsMsg { force_gain: Some(f64::NAN), ..GainsMsg::default() };
-    assert_err(&g.apply_to(&Gains::default()).unwrap_err(), code::NON_FINITE, "force_gain");
-    let g = GainsMsg { damping: Some(PerAxis::Axes(vec![1.0, f64::INFINITY, 1.0])), ..GainsMsg::default() };
-    assert_err(&g.apply_to(&Gains::default()).unwrap_err(), code::NON_FINITE, "damping[1]");
+    let g = GoalMsg {
+        orientation: Some([0.0, 0.0, 0.0, f64::INFINITY]),
+        ..GoalMsg::default()
+    };
+    assert_err(
+        &g.to_goal().unwrap_err(),
+        code::NON_FINITE,
+        "orientation[3]",
+    );
+    let g = GoalMsg {
+        acceleration: Some(vec![0.0, 0.0, f64::NAN]),
+        ..GoalMsg::default()
+    };
+    assert_err(
+        &g.to_goal().unwrap_err(),
+        code::NON_FINITE,
+        "acceleration[2]",
+    );
+    let g = GainsMsg {
+        force_gain: Some(f64::NAN),
+        ..GainsMsg::default()
+    };
+    assert_err(
+        &g.apply_to(&Gains::default()).unwrap_err(),
+        code::NON_FINITE,
+        "force_gain",
+    );
+    let g = GainsMsg {
+        damping: Some(PerAxis::Axes(vec![1.0, f64::INFINITY, 1.0])),
+        ..GainsMsg::default()
+    };
+    assert_err(
+        &g.apply_to(&Gains::default()).unwrap_err(),
+        code::NON_FINITE,
+        "damping[1]",
+    );
 }
 
 #[test]
 fn malformed_json_is_refused() {
-    for json in [r#"{"position":[0,0,1]"#, r#"{"position":[0,0,1]} x"#, "", "position"] {
+    for json in [
+        r#"{"position":[0,0,1]"#,
+        r#"{"position":[0,0,1]} x"#,
+        "",
+        "position",
+    ] {
         assert_err(&parse_err::<GoalMsg>(json), code::INVALID_JSON, "");
     }
     assert_err(&parse_err::<GoalMsg>("true"), code::INVALID_TYPE, "");
@@ -140,15 +239,33 @@ fn malformed_json_is_refused() {
 #[test]
 fn minimal_gains_parse_and_absent_fields_keep_current() {
     let g: GainsMsg = from_json(r#"{"stiffness":100,"damping":20,"max_velocity":0.5}"#).unwrap();
-    let current = Gains { safety_distance: 0.02, max_force: 50.0, ..Gains::default() };
+    let current = Gains {
+        safety_distance: 0.02,
+        max_force: 50.0,
+        ..Gains::default()
+    };
     let out = g.apply_to(&current).unwrap();
-    assert_eq!(out, Gains { stiffness: [100.0; 6], damping: [20.0; 6], max_velocity: 0.5, ..current });
+    assert_eq!(
+        out,
+        Gains {
+            stiffness: [100.0; 6],
+            damping: [20.0; 6],
+            max_velocity: 0.5,
+            ..current
+        }
+    );
 
     let g: GainsMsg = from_json(r#"{"stiffness":[1,2,3]}"#).unwrap();
-    assert_eq!(g.apply_to(&current).unwrap().stiffness, [1.0, 2.0, 3.0, 1.0, 2.0, 3.0]);
+    assert_eq!(
+        g.apply_to(&current).unwrap().stiffness,
+        [1.0, 2.0, 3.0, 1.0, 2.0, 3.0]
+    );
     let g: GainsMsg = from_json(r#"{"damping":[1,2,3,4,5,6],"inertia":2}"#).unwrap();
     let out = g.apply_to(&current).unwrap();
-    assert_eq!((out.damping, out.inertia), ([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [2.0; 6]));
+    assert_eq!(
+        (out.damping, out.inertia),
+        ([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [2.0; 6])
+    );
 
     // `null` lifts a limit; absent keeps it.
     let g: GainsMsg = from_json(r#"{"max_force":null}"#).unwrap();
@@ -162,7 +279,13 @@ fn minimal_gains_parse_and_absent_fields_keep_current() {
     .unwrap();
     let out = g.apply_to(&current).unwrap();
     assert_eq!(
-        (out.max_angular_velocity, out.force_gain, out.safety_distance, out.activation_distance, out.hysteresis),
+        (
+            out.max_angular_velocity,
+            out.force_gain,
+            out.safety_distance,
+            out.activation_distance,
+            out.hysteresis
+        ),
         (3.0, 0.5, 0.1, 0.3, 0.0)
     );
 }
@@ -171,17 +294,37 @@ fn minimal_gains_parse_and_absent_fields_keep_current() {
 fn bad_gains_name_the_field() {
     let cases = [
         (r#"{"stiffness":-1}"#, code::OUT_OF_RANGE, "stiffness"),
-        (r#"{"stiffness":[1,-2,3]}"#, code::OUT_OF_RANGE, "stiffness[1]"),
+        (
+            r#"{"stiffness":[1,-2,3]}"#,
+            code::OUT_OF_RANGE,
+            "stiffness[1]",
+        ),
         (r#"{"damping":-0.1}"#, code::OUT_OF_RANGE, "damping"),
         (r#"{"inertia":0}"#, code::OUT_OF_RANGE, "inertia"),
         (r#"{"max_velocity":0}"#, code::OUT_OF_RANGE, "max_velocity"),
-        (r#"{"max_angular_velocity":-1}"#, code::OUT_OF_RANGE, "max_angular_velocity"),
+        (
+            r#"{"max_angular_velocity":-1}"#,
+            code::OUT_OF_RANGE,
+            "max_angular_velocity",
+        ),
         (r#"{"max_force":-5}"#, code::OUT_OF_RANGE, "max_force"),
         (r#"{"force_gain":-1}"#, code::OUT_OF_RANGE, "force_gain"),
         (r#"{"hysteresis":-0.5}"#, code::OUT_OF_RANGE, "hysteresis"),
-        (r#"{"safety_distance":-0.01}"#, code::OUT_OF_RANGE, "safety_distance"),
-        (r#"{"activation_distance":0.01}"#, code::OUT_OF_RANGE, "activation_distance"),
-        (r#"{"safety_distance":0.5}"#, code::OUT_OF_RANGE, "safety_distance"),
+        (
+            r#"{"safety_distance":-0.01}"#,
+            code::OUT_OF_RANGE,
+            "safety_distance",
+        ),
+        (
+            r#"{"activation_distance":0.01}"#,
+            code::OUT_OF_RANGE,
+            "activation_distance",
+        ),
+        (
+            r#"{"safety_distance":0.5}"#,
+            code::OUT_OF_RANGE,
+            "safety_distance",
+        ),
         (r#"{"stiffness":[1,2]}"#, code::WRONG_LENGTH, "stiffness"),
         (r#"{"damping":[]}"#, code::WRONG_LENGTH, "damping"),
     ];
@@ -189,10 +332,26 @@ fn bad_gains_name_the_field() {
         let g: GainsMsg = from_json(json).unwrap_or_else(|e| panic!("{json}: {e}"));
         assert_err(&g.apply_to(&Gains::default()).unwrap_err(), code, path);
     }
-    assert_err(&parse_err::<GainsMsg>(r#"{"stifness":1}"#), code::UNKNOWN_FIELD, "stifness");
-    assert_err(&parse_err::<GainsMsg>(r#"{"stiffness":"high"}"#), code::INVALID_TYPE, "stiffness");
-    assert_err(&parse_err::<GainsMsg>(r#"{"stiffness":[1,true,3]}"#), code::INVALID_TYPE, "stiffness[1]");
-    assert_err(&parse_err::<GainsMsg>(r#"{"max_force":"none"}"#), code::INVALID_TYPE, "max_force");
+    assert_err(
+        &parse_err::<GainsMsg>(r#"{"stifness":1}"#),
+        code::UNKNOWN_FIELD,
+        "stifness",
+    );
+    assert_err(
+        &parse_err::<GainsMsg>(r#"{"stiffness":"high"}"#),
+        code::INVALID_TYPE,
+        "stiffness",
+    );
+    assert_err(
+        &parse_err::<GainsMsg>(r#"{"stiffness":[1,true,3]}"#),
+        code::INVALID_TYPE,
+        "stiffness[1]",
+    );
+    assert_err(
+        &parse_err::<GainsMsg>(r#"{"max_force":"none"}"#),
+        code::INVALID_TYPE,
+        "max_force",
+    );
 }
 
 #[test]
@@ -208,7 +367,11 @@ fn gains_and_goals_convert_both_ways() {
     ] {
         let msg = GainsMsg::from(&gains);
         round_trip(&msg);
-        let other = Gains { stiffness: [7.0; 6], max_force: 1.0, ..Gains::default() };
+        let other = Gains {
+            stiffness: [7.0; 6],
+            max_force: 1.0,
+            ..Gains::default()
+        };
         assert_eq!(msg.apply_to(&other).unwrap(), gains);
     }
     let goal = Goal {
@@ -231,30 +394,59 @@ fn the_feasibility_event_has_its_documented_form() {
     let e: EventMsg = from_json(json).unwrap();
     assert_eq!(
         e,
-        EventMsg::Feasibility { primitive: "right_hand".into(), feasible: false, margin: 0.012, stamp: 12.5 }
+        EventMsg::Feasibility {
+            primitive: "right_hand".into(),
+            feasible: false,
+            margin: 0.012,
+            stamp: 12.5
+        }
     );
-    assert_eq!(serde_json::to_value(&e).unwrap(), serde_json::from_str::<serde_json::Value>(json).unwrap());
+    assert_eq!(
+        serde_json::to_value(&e).unwrap(),
+        serde_json::from_str::<serde_json::Value>(json).unwrap()
+    );
 
-    assert_err(&parse_err::<EventMsg>(r#"{"type":"feasibilty","primitive":"a"}"#), code::UNKNOWN_VARIANT, "type");
     assert_err(
-        &parse_err::<EventMsg>(r#"{"type":"feasibility","primitive":"a","feasible":true,"stamp":1}"#),
+        &parse_err::<EventMsg>(r#"{"type":"feasibilty","primitive":"a"}"#),
+        code::UNKNOWN_VARIANT,
+        "type",
+    );
+    assert_err(
+        &parse_err::<EventMsg>(
+            r#"{"type":"feasibility","primitive":"a","feasible":true,"stamp":1}"#,
+        ),
         code::MISSING_FIELD,
         "margin",
     );
     assert_err(
-        &parse_err::<EventMsg>(r#"{"type":"activation","primitive":"a","active":true,"stamp":1,"x":0}"#),
+        &parse_err::<EventMsg>(
+            r#"{"type":"activation","primitive":"a","active":true,"stamp":1,"x":0}"#,
+        ),
         code::UNKNOWN_FIELD,
         "x",
     );
-    assert_err(&parse_err::<EventMsg>(r#"{"primitive":"a"}"#), code::MISSING_FIELD, "type");
+    assert_err(
+        &parse_err::<EventMsg>(r#"{"primitive":"a"}"#),
+        code::MISSING_FIELD,
+        "type",
+    );
 }
 
 #[test]
 fn every_event_round_trips() {
     let err = WireError::new(code::NON_FINITE, "position[2]", "value is not finite");
     let events = [
-        EventMsg::Feasibility { primitive: "com".into(), feasible: true, margin: 0.4, stamp: 1.0 },
-        EventMsg::Activation { primitive: "joint_limits".into(), active: true, stamp: 1.5 },
+        EventMsg::Feasibility {
+            primitive: "com".into(),
+            feasible: true,
+            margin: 0.4,
+            stamp: 1.0,
+        },
+        EventMsg::Activation {
+            primitive: "joint_limits".into(),
+            active: true,
+            stamp: 1.5,
+        },
         EventMsg::rejected("strata/jvrc1/primitives/com/goal", &err, 2.0),
         EventMsg::Watchdog {
             tripped: Watchdog::GoalStream,
@@ -262,10 +454,27 @@ fn every_event_round_trips() {
             silence: 0.25,
             stamp: 3.0,
         },
-        EventMsg::Watchdog { tripped: Watchdog::RobotState, primitive: None, silence: 0.05, stamp: 3.5 },
-        EventMsg::DeadlineMiss { cycle: 1234, overrun_ns: 150_000, stamp: 4.0 },
-        EventMsg::Controller { status: ControllerStatus::Up, reason: None, stamp: 0.0 },
-        EventMsg::Controller { status: ControllerStatus::Down, reason: Some("robot state lost".into()), stamp: 9.0 },
+        EventMsg::Watchdog {
+            tripped: Watchdog::RobotState,
+            primitive: None,
+            silence: 0.05,
+            stamp: 3.5,
+        },
+        EventMsg::DeadlineMiss {
+            cycle: 1234,
+            overrun_ns: 150_000,
+            stamp: 4.0,
+        },
+        EventMsg::Controller {
+            status: ControllerStatus::Up,
+            reason: None,
+            stamp: 0.0,
+        },
+        EventMsg::Controller {
+            status: ControllerStatus::Down,
+            reason: Some("robot state lost".into()),
+            stamp: 9.0,
+        },
         EventMsg::Policy {
             behaviour: "reach".into(),
             primitive: "right_hand".into(),
@@ -279,20 +488,44 @@ fn every_event_round_trips() {
     }
     let v = serde_json::to_value(&events[2]).unwrap();
     assert_eq!(v["type"], "rejected_input");
-    assert_eq!((v["code"].as_str(), v["path"].as_str()), (Some("non_finite"), Some("position[2]")));
-    assert_eq!(serde_json::to_value(&events[5]).unwrap()["type"], "deadline_miss");
-    assert_eq!(serde_json::to_value(&events[3]).unwrap()["tripped"], "goal_stream");
+    assert_eq!(
+        (v["code"].as_str(), v["path"].as_str()),
+        (Some("non_finite"), Some("position[2]"))
+    );
+    assert_eq!(
+        serde_json::to_value(&events[5]).unwrap()["type"],
+        "deadline_miss"
+    );
+    assert_eq!(
+        serde_json::to_value(&events[3]).unwrap()["tripped"],
+        "goal_stream"
+    );
 }
 
 #[test]
 fn error_replies_round_trip() {
-    let e = WireError::new(code::OUT_OF_RANGE, "levels[2].primitives[0].gains.stiffness", "-1 is out of range");
-    assert_eq!(e.to_string(), "levels[2].primitives[0].gains.stiffness: -1 is out of range");
+    let e = WireError::new(
+        code::OUT_OF_RANGE,
+        "levels[2].primitives[0].gains.stiffness",
+        "-1 is out of range",
+    );
+    assert_eq!(
+        e.to_string(),
+        "levels[2].primitives[0].gains.stiffness: -1 is out of range"
+    );
     let msg = ErrorMsg::from(&e);
     round_trip(&msg);
     assert_eq!(msg.code, "out_of_range");
-    assert_eq!(e.clone().within("body").path, "body.levels[2].primitives[0].gains.stiffness");
-    assert_eq!(WireError::new(code::NON_FINITE, "[1]", "x").within("q").path, "q[1]");
+    assert_eq!(
+        e.clone().within("body").path,
+        "body.levels[2].primitives[0].gains.stiffness"
+    );
+    assert_eq!(
+        WireError::new(code::NON_FINITE, "[1]", "x")
+            .within("q")
+            .path,
+        "q[1]"
+    );
     assert_eq!(WireError::new(code::EMPTY, "", "x").to_string(), "x");
 }
 
@@ -311,7 +544,10 @@ fn robot_state_and_command_follow_the_model() {
     assert!(state.contact_forces.is_empty() && state.dof_names.is_none());
 
     let full = RobotStateMsg {
-        contact_forces: vec![ContactForceMsg { name: "left_foot".into(), wrench: [0.0, 0.0, 300.0, 0.0, 1.0, 0.0] }],
+        contact_forces: vec![ContactForceMsg {
+            name: "left_foot".into(),
+            wrench: [0.0, 0.0, 300.0, 0.0, 1.0, 0.0],
+        }],
         dof_names: Some(model.dof_names.clone()),
         ..state.clone()
     };
@@ -323,7 +559,11 @@ fn robot_state_and_command_follow_the_model() {
         f(&mut s);
         s.validate(&model).unwrap_err()
     };
-    assert_err(&bad(&|s| s.q.truncate(s.q.len() - 1)), code::WRONG_LENGTH, "q");
+    assert_err(
+        &bad(&|s| s.q.truncate(s.q.len() - 1)),
+        code::WRONG_LENGTH,
+        "q",
+    );
     assert_err(&bad(&|s| s.v.push(0.0)), code::WRONG_LENGTH, "v");
     assert_err(&bad(&|s| s.v[7] = f64::NAN), code::NON_FINITE, "v[7]");
     assert_err(&bad(&|s| s.q[6] = 2.0), code::NON_UNIT_QUATERNION, "q");
@@ -333,10 +573,26 @@ fn robot_state_and_command_follow_the_model() {
         code::NON_FINITE,
         "contact_forces[0].wrench[2]",
     );
-    assert_err(&bad(&|s| s.dof_names.as_mut().unwrap().swap(7, 8)), code::INVALID_VALUE, "dof_names[7]");
-    assert_err(&bad(&|s| drop(s.dof_names.as_mut().unwrap().pop())), code::WRONG_LENGTH, "dof_names");
-    assert_err(&parse_err::<RobotStateMsg>(r#"{"stamp":0,"q":[],"v":[],"tau":[]}"#), code::UNKNOWN_FIELD, "tau");
-    assert_err(&parse_err::<RobotStateMsg>(r#"{"stamp":0,"q":[]}"#), code::MISSING_FIELD, "v");
+    assert_err(
+        &bad(&|s| s.dof_names.as_mut().unwrap().swap(7, 8)),
+        code::INVALID_VALUE,
+        "dof_names[7]",
+    );
+    assert_err(
+        &bad(&|s| drop(s.dof_names.as_mut().unwrap().pop())),
+        code::WRONG_LENGTH,
+        "dof_names",
+    );
+    assert_err(
+        &parse_err::<RobotStateMsg>(r#"{"stamp":0,"q":[],"v":[],"tau":[]}"#),
+        code::UNKNOWN_FIELD,
+        "tau",
+    );
+    assert_err(
+        &parse_err::<RobotStateMsg>(r#"{"stamp":0,"q":[]}"#),
+        code::MISSING_FIELD,
+        "v",
+    );
 
     let na = model.n_actuated();
     let cmd: CommandMsg = from_json(&format!(
@@ -345,18 +601,39 @@ fn robot_state_and_command_follow_the_model() {
     ))
     .unwrap();
     cmd.validate(&model).unwrap();
-    let named = CommandMsg { dof_names: Some(model.dof_names[6..].to_vec()), ..cmd.clone() };
+    let named = CommandMsg {
+        dof_names: Some(model.dof_names[6..].to_vec()),
+        ..cmd.clone()
+    };
     named.validate(&model).unwrap();
     round_trip(&named);
     let hold: CommandMsg = from_json(r#"{"stamp":3,"mode":"damping"}"#).unwrap();
     hold.validate(&model).unwrap();
     assert_eq!(hold.mode, CommandMode::Damping);
     round_trip(&hold);
-    let short = CommandMsg { tau: vec![0.0; na - 1], ..cmd.clone() };
-    assert_err(&short.validate(&model).unwrap_err(), code::WRONG_LENGTH, "tau");
-    let wrong = CommandMsg { dof_names: Some(model.dof_names[..na].to_vec()), ..cmd.clone() };
-    assert_err(&wrong.validate(&model).unwrap_err(), code::INVALID_VALUE, "dof_names[0]");
-    assert_err(&parse_err::<CommandMsg>(r#"{"stamp":0,"mode":"position","tau":[]}"#), code::UNKNOWN_VARIANT, "mode");
+    let short = CommandMsg {
+        tau: vec![0.0; na - 1],
+        ..cmd.clone()
+    };
+    assert_err(
+        &short.validate(&model).unwrap_err(),
+        code::WRONG_LENGTH,
+        "tau",
+    );
+    let wrong = CommandMsg {
+        dof_names: Some(model.dof_names[..na].to_vec()),
+        ..cmd.clone()
+    };
+    assert_err(
+        &wrong.validate(&model).unwrap_err(),
+        code::INVALID_VALUE,
+        "dof_names[0]",
+    );
+    assert_err(
+        &parse_err::<CommandMsg>(r#"{"stamp":0,"mode":"position","tau":[]}"#),
+        code::UNKNOWN_VARIANT,
+        "mode",
+    );
 }
 
 #[test]
@@ -373,13 +650,21 @@ fn jacobian_and_effective_mass_check_their_shapes() {
     round_trip(&jac);
     let mut bad = jac.clone();
     bad.prioritized_jacobian[1].pop();
-    assert_err(&bad.validate().unwrap_err(), code::WRONG_LENGTH, "prioritized_jacobian[1]");
+    assert_err(
+        &bad.validate().unwrap_err(),
+        code::WRONG_LENGTH,
+        "prioritized_jacobian[1]",
+    );
     let mut bad = jac.clone();
     bad.jacobian.pop();
     assert_err(&bad.validate().unwrap_err(), code::WRONG_LENGTH, "jacobian");
     let mut bad = jac.clone();
     bad.jacobian[0][2] = f64::NAN;
-    assert_err(&bad.validate().unwrap_err(), code::NON_FINITE, "jacobian[0][2]");
+    assert_err(
+        &bad.validate().unwrap_err(),
+        code::NON_FINITE,
+        "jacobian[0][2]",
+    );
 
     let mass = EffectiveMassMsg {
         primitive: "com".into(),
@@ -392,5 +677,9 @@ fn jacobian_and_effective_mass_check_their_shapes() {
     round_trip(&mass);
     let mut bad = mass.clone();
     bad.lambda[0].push(0.0);
-    assert_err(&bad.validate().unwrap_err(), code::WRONG_LENGTH, "lambda[0]");
+    assert_err(
+        &bad.validate().unwrap_err(),
+        code::WRONG_LENGTH,
+        "lambda[0]",
+    );
 }

@@ -5,7 +5,8 @@ use std::path::Path;
 use serde_json::Value;
 use strata_schemas::{all_schemas, schema_files};
 
-const REGENERATE: &str = "run `cargo run -p strata-schemas --bin generate-schemas` and commit schemas/json";
+const REGENERATE: &str =
+    "run `cargo run -p strata-schemas --bin generate-schemas` and commit schemas/json";
 
 #[test]
 fn committed_schemas_match_the_types() {
@@ -23,7 +24,11 @@ fn committed_schemas_match_the_types() {
             drift.push(format!("{name} has no type any more"));
         }
     }
-    assert!(drift.is_empty(), "schemas/json is out of date ({}): {REGENERATE}", drift.join(", "));
+    assert!(
+        drift.is_empty(),
+        "schemas/json is out of date ({}): {REGENERATE}",
+        drift.join(", ")
+    );
 }
 
 /// Every object schema refuses unknown properties, as the parser does.
@@ -31,13 +36,20 @@ fn assert_closed(value: &Value, at: &str) {
     match value {
         Value::Object(map) => {
             if map.contains_key("properties") {
-                assert_eq!(map.get("additionalProperties"), Some(&Value::Bool(false)), "{at} accepts unknown fields");
+                assert_eq!(
+                    map.get("additionalProperties"),
+                    Some(&Value::Bool(false)),
+                    "{at} accepts unknown fields"
+                );
             }
             for (k, v) in map {
                 assert_closed(v, &format!("{at}/{k}"));
             }
         }
-        Value::Array(items) => items.iter().enumerate().for_each(|(i, v)| assert_closed(v, &format!("{at}/{i}"))),
+        Value::Array(items) => items
+            .iter()
+            .enumerate()
+            .for_each(|(i, v)| assert_closed(v, &format!("{at}/{i}"))),
         _ => {}
     }
 }
@@ -46,14 +58,25 @@ fn assert_closed(value: &Value, at: &str) {
 fn every_schema_is_draft_2020_12_and_closed() {
     let schemas = all_schemas();
     let names: Vec<&str> = schemas.iter().map(|(n, _)| *n).collect();
-    for expected in ["goal", "gains", "primitive_state", "event", "robot_state", "command", "jacobian"] {
+    for expected in [
+        "goal",
+        "gains",
+        "primitive_state",
+        "event",
+        "robot_state",
+        "command",
+        "jacobian",
+    ] {
         assert!(names.contains(&expected), "{expected}");
     }
     for expected in ["effective_mass", "primitives", "behaviour", "error"] {
         assert!(names.contains(&expected), "{expected}");
     }
     for (name, schema) in &schemas {
-        assert_eq!(schema["$schema"], "https://json-schema.org/draft/2020-12/schema", "{name}");
+        assert_eq!(
+            schema["$schema"], "https://json-schema.org/draft/2020-12/schema",
+            "{name}"
+        );
         assert_closed(schema, name);
     }
 }

@@ -73,12 +73,19 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
         None => (default_urdf()?, true),
     };
     let model = load_model(&path, floating)?;
-    let plan = Plan { samples: args.samples as usize, ..Plan::default() };
+    let plan = Plan {
+        samples: args.samples as usize,
+        ..Plan::default()
+    };
     let mut report = bench_kernels(&model, &plan);
     if args.cycle {
         report.control_cycle = Some(bench_cycle(model.clone(), &path, &plan)?);
     }
-    let text = if args.json { to_json_line(&report) } else { render_text(&model, &path, &plan, &report) };
+    let text = if args.json {
+        to_json_line(&report)
+    } else {
+        render_text(&model, &path, &plan, &report)
+    };
     emit(&text, None)
 }
 
@@ -88,7 +95,10 @@ fn default_urdf() -> Result<PathBuf, CliError> {
         Ok(p.to_path_buf())
     } else {
         let cwd = std::env::current_dir().unwrap_or_else(|_| PathBuf::from("?"));
-        Err(CliError::DefaultUrdfMissing { default: p.to_path_buf(), cwd })
+        Err(CliError::DefaultUrdfMissing {
+            default: p.to_path_buf(),
+            cwd,
+        })
     }
 }
 
@@ -108,7 +118,11 @@ pub struct Plan {
 impl Default for Plan {
     /// About 0.2 s per kernel.
     fn default() -> Self {
-        Plan { warmup: Duration::from_millis(100), batch: Duration::from_micros(100), samples: 1000 }
+        Plan {
+            warmup: Duration::from_millis(100),
+            batch: Duration::from_micros(100),
+            samples: 1000,
+        }
     }
 }
 
@@ -140,7 +154,8 @@ pub fn time_per_call(plan: &Plan, mut call: impl FnMut(usize)) -> Measured {
         i += 1;
     }
     let per_call = start.elapsed().as_secs_f64() / i as f64;
-    let calls_per_batch = ((plan.batch.as_secs_f64() / per_call.max(1e-12)).round() as usize).clamp(1, 1 << 24);
+    let calls_per_batch =
+        ((plan.batch.as_secs_f64() / per_call.max(1e-12)).round() as usize).clamp(1, 1 << 24);
 
     let mut ns_per_call = Vec::with_capacity(plan.samples);
     for _ in 0..plan.samples.max(1) {
@@ -152,8 +167,14 @@ pub fn time_per_call(plan: &Plan, mut call: impl FnMut(usize)) -> Measured {
         ns_per_call.push(t0.elapsed().as_nanos() as f64 / calls_per_batch as f64);
     }
     ns_per_call.sort_by(f64::total_cmp);
-    let timing = Timing { median_ns: percentile(&ns_per_call, 0.5), p99_ns: percentile(&ns_per_call, 0.99) };
-    Measured { timing, calls_per_batch }
+    let timing = Timing {
+        median_ns: percentile(&ns_per_call, 0.5),
+        p99_ns: percentile(&ns_per_call, 0.99),
+    };
+    Measured {
+        timing,
+        calls_per_batch,
+    }
 }
 
 /// Linear interpolation between the closest ranks of a sorted, non-empty slice.
@@ -181,11 +202,20 @@ pub struct State {
 /// uniform in `[-1, 1)`.
 pub fn random_states(model: &Model, n: usize, seed: u64) -> Vec<State> {
     let mut rng = SplitMix64(seed);
-    let vector = |rng: &mut SplitMix64| (0..model.nv).map(|_| rng.range(-1.0, 1.0)).collect::<Vec<_>>();
+    let vector = |rng: &mut SplitMix64| {
+        (0..model.nv)
+            .map(|_| rng.range(-1.0, 1.0))
+            .collect::<Vec<_>>()
+    };
     (0..n)
         .map(|_| {
             let q = random_configuration(model, &mut || rng.uniform());
-            State { q, v: vector(&mut rng), a: vector(&mut rng), tau: vector(&mut rng) }
+            State {
+                q,
+                v: vector(&mut rng),
+                a: vector(&mut rng),
+                tau: vector(&mut rng),
+            }
         })
         .collect()
 }
@@ -200,10 +230,19 @@ pub struct Kernel {
 
 /// Every kernel, in report order.
 pub const KERNELS: [Kernel; 6] = [
-    Kernel { name: "forward_kinematics", call: |m, d, s| forward_kinematics(m, d, &s.q) },
+    Kernel {
+        name: "forward_kinematics",
+        call: |m, d, s| forward_kinematics(m, d, &s.q),
+    },
     // FK plus the world motion axis of every joint (Pinocchio's computeJointJacobians).
-    Kernel { name: "jacobians", call: |m, d, s| compute_joint_jacobians(m, d, &s.q) },
-    Kernel { name: "crba", call: |m, d, s| crba(m, d, &s.q) },
+    Kernel {
+        name: "jacobians",
+        call: |m, d, s| compute_joint_jacobians(m, d, &s.q),
+    },
+    Kernel {
+        name: "crba",
+        call: |m, d, s| crba(m, d, &s.q),
+    },
     Kernel {
         name: "rnea",
         call: |m, d, s| {
@@ -217,7 +256,10 @@ pub const KERNELS: [Kernel; 6] = [
         },
     },
     // The centre of mass and its Jacobian.
-    Kernel { name: "com_jacobian", call: |m, d, s| com_jacobian(m, d, &s.q) },
+    Kernel {
+        name: "com_jacobian",
+        call: |m, d, s| com_jacobian(m, d, &s.q),
+    },
 ];
 
 /// The result of `strata bench` (`--json` prints it as is).
@@ -252,14 +294,29 @@ pub fn bench_cycle(model: Model, urdf: &Path, plan: &Plan) -> Result<CycleTiming
     let collision = strata_model::RobotCollision::from_json_file(&collision_path)
         .map_err(|e| CliError::Input(format!("{}: {e}", collision_path.display())))?;
     if !model.is_floating() {
-        return Err(CliError::Input("--cycle needs a floating-base humanoid (add --floating)".into()));
+        return Err(CliError::Input(
+            "--cycle needs a floating-base humanoid (add --floating)".into(),
+        ));
     }
     let model = std::sync::Arc::new(model);
-    let mut ctrl = strata_control::Controller::new(model.clone(), Some(&collision), &strata_control::reference::hierarchy())
-        .map_err(|e| CliError::Input(format!("the reference hierarchy does not fit this robot: {e}")))?;
-    let states: Vec<_> = (0..64).map(|s| strata_control::reference::state(&model, &collision, s)).collect();
-    ctrl.set_obstacles(&[strata_control::reference::obstacle(&model, &states[0].0)], &[])
-        .map_err(|e| CliError::Input(e.to_string()))?;
+    let mut ctrl = strata_control::Controller::new(
+        model.clone(),
+        Some(&collision),
+        &strata_control::reference::hierarchy(),
+    )
+    .map_err(|e| {
+        CliError::Input(format!(
+            "the reference hierarchy does not fit this robot: {e}"
+        ))
+    })?;
+    let states: Vec<_> = (0..64)
+        .map(|s| strata_control::reference::state(&model, &collision, s))
+        .collect();
+    ctrl.set_obstacles(
+        &[strata_control::reference::obstacle(&model, &states[0].0)],
+        &[],
+    )
+    .map_err(|e| CliError::Input(e.to_string()))?;
     let mut failure = None;
     let total = time_per_call(plan, |i| {
         let (q, v) = &states[i % states.len()];
@@ -285,15 +342,22 @@ pub fn bench_cycle(model: Model, urdf: &Path, plan: &Plan) -> Result<CycleTiming
             p99_ns: (total.timing.p99_ns - dynamics.timing.p99_ns).max(0.0),
         },
     );
-    Ok(CycleTiming { total: total.timing, breakdown })
+    Ok(CycleTiming {
+        total: total.timing,
+        breakdown,
+    })
 }
 
 /// Times every kernel of [`KERNELS`] on `model`.
 pub fn bench_kernels(model: &Model, plan: &Plan) -> BenchReport {
     let pool = random_states(model, POOL_SIZE, SEED);
     let mut data = Data::new(model);
-    let mut report =
-        BenchReport { nv: model.nv, kernels: OrderedMap::default(), calls_per_batch: Vec::new(), control_cycle: None };
+    let mut report = BenchReport {
+        nv: model.nv,
+        kernels: OrderedMap::default(),
+        calls_per_batch: Vec::new(),
+        control_cycle: None,
+    };
     for k in &KERNELS {
         let m = time_per_call(plan, |i| {
             (k.call)(model, &mut data, black_box(&pool[i % pool.len()]));
@@ -307,9 +371,20 @@ pub fn bench_kernels(model: &Model, plan: &Plan) -> BenchReport {
 
 fn render_text(model: &Model, path: &Path, plan: &Plan, report: &BenchReport) -> String {
     let mut s = String::new();
-    let base = if model.is_floating() { "floating base" } else { "fixed base" };
+    let base = if model.is_floating() {
+        "floating base"
+    } else {
+        "fixed base"
+    };
     // Writing into a String cannot fail.
-    let _ = writeln!(s, "{} ({}): {base}, nq {}, nv {}", model.name, path.display(), model.nq, model.nv);
+    let _ = writeln!(
+        s,
+        "{} ({}): {base}, nq {}, nv {}",
+        model.name,
+        path.display(),
+        model.nq,
+        model.nv
+    );
     let _ = writeln!(
         s,
         "{POOL_SIZE} random states; per kernel {} ms warm-up, then {} batches of ~{} us; ns per call",
@@ -317,12 +392,24 @@ fn render_text(model: &Model, path: &Path, plan: &Plan, report: &BenchReport) ->
         plan.samples,
         plan.batch.as_micros()
     );
-    let _ = writeln!(s, "{:<20} {:>12} {:>12} {:>12}", "kernel", "median ns", "p99 ns", "calls/batch");
+    let _ = writeln!(
+        s,
+        "{:<20} {:>12} {:>12} {:>12}",
+        "kernel", "median ns", "p99 ns", "calls/batch"
+    );
     for ((name, t), calls) in report.kernels.0.iter().zip(&report.calls_per_batch) {
-        let _ = writeln!(s, "{name:<20} {:>12.1} {:>12.1} {calls:>12}", t.median_ns, t.p99_ns);
+        let _ = writeln!(
+            s,
+            "{name:<20} {:>12.1} {:>12.1} {calls:>12}",
+            t.median_ns, t.p99_ns
+        );
     }
     if let Some(c) = &report.control_cycle {
-        let _ = writeln!(s, "{:<20} {:>12.1} {:>12.1}", "control_cycle", c.total.median_ns, c.total.p99_ns);
+        let _ = writeln!(
+            s,
+            "{:<20} {:>12.1} {:>12.1}",
+            "control_cycle", c.total.median_ns, c.total.p99_ns
+        );
         for (name, t) in &c.breakdown.0 {
             let _ = writeln!(s, "  {name:<18} {:>12.1} {:>12.1}", t.median_ns, t.p99_ns);
         }

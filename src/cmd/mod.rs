@@ -36,5 +36,8 @@ pub fn load_model(path: &Path, floating: bool) -> Result<Model, CliError> {
     ModelBuilder::new()
         .floating(floating)
         .build_from_file(path)
-        .map_err(|source| CliError::Urdf { path: path.to_path_buf(), source })
+        .map_err(|source| CliError::Urdf {
+            path: path.to_path_buf(),
+            source,
+        })
 }

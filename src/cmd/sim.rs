@@ -36,7 +36,10 @@ pub struct SimArgs {
 /// Runs `sim`.
 pub fn run(args: SimArgs) -> Result<(), CliError> {
     if !args.seconds.is_finite() || args.seconds < 0.0 {
-        return Err(CliError::Input(format!("--seconds must be a non-negative number, got {}", args.seconds)));
+        return Err(CliError::Input(format!(
+            "--seconds must be a non-negative number, got {}",
+            args.seconds
+        )));
     }
     let model = load_model(&args.urdf, true)?;
     let collision = RobotCollision::for_urdf_file(&args.urdf)
@@ -44,11 +47,23 @@ pub fn run(args: SimArgs) -> Result<(), CliError> {
     let pushes = args
         .push
         .iter()
-        .map(|p| p.parse::<PushSpec>().map_err(|e| CliError::Input(format!("--push {p}: {e}"))))
+        .map(|p| {
+            p.parse::<PushSpec>()
+                .map_err(|e| CliError::Input(format!("--push {p}: {e}")))
+        })
         .collect::<Result<Vec<_>, _>>()?;
-    let options = StandingOptions { seconds: args.seconds, pushes, seed: args.seed, ..StandingOptions::default() };
-    let summary =
-        run_standing(&model, &collision, &options).map_err(|e| CliError::Input(format!("simulation: {e}")))?;
-    let text = if args.json { to_json_line(&summary) } else { format!("{summary}\n") };
+    let options = StandingOptions {
+        seconds: args.seconds,
+        pushes,
+        seed: args.seed,
+        ..StandingOptions::default()
+    };
+    let summary = run_standing(&model, &collision, &options)
+        .map_err(|e| CliError::Input(format!("simulation: {e}")))?;
+    let text = if args.json {
+        to_json_line(&summary)
+    } else {
+        format!("{summary}\n")
+    };
     emit(&text, None)
 }

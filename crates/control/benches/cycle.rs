@@ -5,29 +5,47 @@
 
 use std::sync::Arc;
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use strata_control::{eigen::symmetric_eigen, reference, Controller};
+use strata_control::{Controller, eigen::symmetric_eigen, reference};
 use strata_model::*;
 
 fn bench(c: &mut Criterion) {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/jvrc1");
-    let model = Arc::new(ModelBuilder::new().floating(true).build_from_file(format!("{root}/jvrc1.urdf")).unwrap());
+    let model = Arc::new(
+        ModelBuilder::new()
+            .floating(true)
+            .build_from_file(format!("{root}/jvrc1.urdf"))
+            .unwrap(),
+    );
     let collision = RobotCollision::from_json_file(format!("{root}/collision.json")).unwrap();
-    let mut ctrl = Controller::new(model.clone(), Some(&collision), &reference::hierarchy()).unwrap();
-    let states: Vec<_> = (0..64).map(|s| reference::state(&model, &collision, s)).collect();
-    ctrl.set_obstacles(&[reference::obstacle(&model, &states[0].0)], &[]).unwrap();
+    let mut ctrl =
+        Controller::new(model.clone(), Some(&collision), &reference::hierarchy()).unwrap();
+    let states: Vec<_> = (0..64)
+        .map(|s| reference::state(&model, &collision, s))
+        .collect();
+    ctrl.set_obstacles(&[reference::obstacle(&model, &states[0].0)], &[])
+        .unwrap();
     for _ in 0..200 {
         ctrl.update(&states[0].0, &states[0].1, 0.001).unwrap();
     }
-    let live: usize = ctrl.primitives().iter().filter(|p| p.name == "joint_limits" || p.name == "obstacles").map(|p| p.state.rows).sum();
+    let live: usize = ctrl
+        .primitives()
+        .iter()
+        .filter(|p| p.name == "joint_limits" || p.name == "obstacles")
+        .map(|p| p.state.rows)
+        .sum();
     eprintln!("reference cycle: {live} live constraint rows");
     let mut g = c.benchmark_group("jvrc1");
     let mut k = 0;
     g.bench_function("control_cycle", |b| {
         b.iter(|| {
             k = (k + 1) % states.len();
-            black_box(ctrl.update(&states[k].0, &states[k].1, 0.001).unwrap().torque[0])
+            black_box(
+                ctrl.update(&states[k].0, &states[k].1, 0.001)
+                    .unwrap()
+                    .torque[0],
+            )
         })
     });
     let mut d = Data::new(&model);
@@ -57,7 +75,11 @@ fn bench(c: &mut Criterion) {
             for &n in &sizes {
                 for i in 0..n {
                     for j in 0..n {
-                        a[i * n + j] = if i == j { 2.0 + i as f64 } else { 0.1 / (1.0 + (i + j) as f64) };
+                        a[i * n + j] = if i == j {
+                            2.0 + i as f64
+                        } else {
+                            0.1 / (1.0 + (i + j) as f64)
+                        };
                     }
                 }
                 symmetric_eigen(n, &mut a, &mut vals, &mut vecs);

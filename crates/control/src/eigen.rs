@@ -187,7 +187,11 @@ fn tridiagonal_ql(n: usize, d: &mut [f64], e: &mut [f64; MAX_DIM], z: &mut [f64]
 /// magnitudes of inverse inertias (falls back to `hypot` near overflow).
 #[inline(always)]
 fn hypot(a: f64, b: f64) -> f64 {
-    if a.abs() < 1e150 && b.abs() < 1e150 { (a * a + b * b).sqrt() } else { a.hypot(b) }
+    if a.abs() < 1e150 && b.abs() < 1e150 {
+        (a * a + b * b).sqrt()
+    } else {
+        a.hypot(b)
+    }
 }
 
 fn sort_ascending(n: usize, values: &mut [f64], vectors: &mut [f64]) {
@@ -215,7 +219,10 @@ pub fn jacobi_eigen(n: usize, a: &mut [f64], values: &mut [f64], vectors: &mut [
             a[i * n + j] = a[j * n + i];
         }
     }
-    let scale: f64 = (0..n).map(|i| a[i * n + i].abs()).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+    let scale: f64 = (0..n)
+        .map(|i| a[i * n + i].abs())
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
     for _sweep in 0..30 {
         let mut off = 0.0;
         for i in 0..n {
@@ -274,7 +281,9 @@ mod tests {
         let mut m = vec![0.0; n * n];
         for i in 0..n {
             for j in i..n {
-                *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                *seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 let x = ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5;
                 m[i * n + j] = x;
                 m[j * n + i] = x;
@@ -293,10 +302,15 @@ mod tests {
                 symmetric_eigen(n, &mut a, &mut vals, &mut vecs);
                 for i in 0..n {
                     for j in 0..n {
-                        let r: f64 = (0..n).map(|k| vecs[i * n + k] * vals[k] * vecs[j * n + k]).sum();
+                        let r: f64 = (0..n)
+                            .map(|k| vecs[i * n + k] * vals[k] * vecs[j * n + k])
+                            .sum();
                         assert!((r - orig[i * n + j]).abs() < 1e-12, "n {n}: reconstruction");
                         let o: f64 = (0..n).map(|k| vecs[k * n + i] * vecs[k * n + j]).sum();
-                        assert!((o - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12, "n {n}: orthonormal");
+                        assert!(
+                            (o - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12,
+                            "n {n}: orthonormal"
+                        );
                     }
                 }
                 let (mut b, mut jv, mut jw) = (orig.clone(), vec![0.0; n], vec![0.0; n * n]);
@@ -324,7 +338,9 @@ mod tests {
         let mut seed = 1u64;
         for i in 0..n {
             for j in i..n {
-                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 let x = ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5;
                 m[i * n + j] = x;
                 m[j * n + i] = x;
@@ -335,7 +351,9 @@ mod tests {
         jacobi_eigen(n, &mut m, &mut vals, &mut vecs);
         for i in 0..n {
             for j in 0..n {
-                let r: f64 = (0..n).map(|k| vecs[i * n + k] * vals[k] * vecs[j * n + k]).sum();
+                let r: f64 = (0..n)
+                    .map(|k| vecs[i * n + k] * vals[k] * vecs[j * n + k])
+                    .sum();
                 assert!((r - orig[i * n + j]).abs() < 1e-12);
             }
         }

@@ -39,11 +39,17 @@ impl Shape {
     /// True when every number is finite and sizes are non-negative.
     pub fn is_valid(&self) -> bool {
         match self {
-            Shape::Sphere { center, radius } => center.is_finite() && radius.is_finite() && *radius >= 0.0,
+            Shape::Sphere { center, radius } => {
+                center.is_finite() && radius.is_finite() && *radius >= 0.0
+            }
             Shape::Capsule { a, b, radius } => {
                 a.is_finite() && b.is_finite() && radius.is_finite() && *radius >= 0.0
             }
-            Shape::Box { center, rotation, half_extents } => {
+            Shape::Box {
+                center,
+                rotation,
+                half_extents,
+            } => {
                 center.is_finite()
                     && rotation.0.iter().flatten().all(|x| x.is_finite())
                     && half_extents.is_finite()
@@ -72,10 +78,19 @@ pub struct Proximity {
     pub normal: Vec3,
 }
 
-fn proximity_from_axes(on_robot_axis: Vec3, r_robot: f64, on_other_core: Vec3, r_other: f64) -> Proximity {
+fn proximity_from_axes(
+    on_robot_axis: Vec3,
+    r_robot: f64,
+    on_other_core: Vec3,
+    r_other: f64,
+) -> Proximity {
     let d = on_robot_axis - on_other_core;
     let len = d.norm();
-    let normal = if len > 1e-12 { d.scale(1.0 / len) } else { Vec3::new(0.0, 0.0, 1.0) };
+    let normal = if len > 1e-12 {
+        d.scale(1.0 / len)
+    } else {
+        Vec3::new(0.0, 0.0, 1.0)
+    };
     Proximity {
         distance: len - r_robot - r_other,
         point_robot: on_robot_axis - normal.scale(r_robot),
@@ -91,15 +106,28 @@ pub fn capsule_shape(a: &Vec3, b: &Vec3, r: f64, shape: &Shape) -> Proximity {
             let p = geometry::lerp(a, b, geometry::segment_param(a, b, center));
             proximity_from_axes(p, r, *center, *radius)
         }
-        Shape::Capsule { a: qa, b: qb, radius } => {
+        Shape::Capsule {
+            a: qa,
+            b: qb,
+            radius,
+        } => {
             let (p, q) = segment_segment(a, b, qa, qb);
             proximity_from_axes(p, r, q, *radius)
         }
-        Shape::Box { center, rotation, half_extents } => {
+        Shape::Box {
+            center,
+            rotation,
+            half_extents,
+        } => {
             let t = geometry::segment_box_param(a, b, rotation, center, half_extents);
             let p = geometry::lerp(a, b, t);
             let (d, n) = geometry::box_sdf(rotation, center, half_extents, &p);
-            Proximity { distance: d - r, point_robot: p - n.scale(r), point_other: p - n.scale(d), normal: n }
+            Proximity {
+                distance: d - r,
+                point_robot: p - n.scale(r),
+                point_other: p - n.scale(d),
+                normal: n,
+            }
         }
     }
 }
@@ -114,7 +142,10 @@ mod tests {
             &Vec3::new(0.0, 0.0, 0.0),
             &Vec3::new(1.0, 0.0, 0.0),
             0.1,
-            &Shape::Sphere { center: Vec3::new(0.5, 1.0, 0.0), radius: 0.2 },
+            &Shape::Sphere {
+                center: Vec3::new(0.5, 1.0, 0.0),
+                radius: 0.2,
+            },
         );
         assert!((p.distance - 0.7).abs() < 1e-12);
         assert!((p.normal - Vec3::new(0.0, -1.0, 0.0)).norm() < 1e-12);
@@ -126,7 +157,11 @@ mod tests {
             &Vec3::new(-1.0, 0.0, 1.0),
             &Vec3::new(1.0, 0.0, 0.5),
             0.05,
-            &Shape::Box { center: Vec3::ZERO, rotation: Mat3::IDENTITY, half_extents: Vec3::new(0.2, 0.2, 0.2) },
+            &Shape::Box {
+                center: Vec3::ZERO,
+                rotation: Mat3::IDENTITY,
+                half_extents: Vec3::new(0.2, 0.2, 0.2),
+            },
         );
         // Closest approach beyond the box's +x edge: minimise
         // (x - 0.2)^2 + (0.55 - 0.25 x)^2 -> x = 0.675 / 2.125.

@@ -39,14 +39,14 @@ use std::sync::Arc;
 use strata_model::dense;
 use strata_model::spatial::{Mat3, Vec3};
 use strata_model::{
-    cholesky_r_mul, cholesky_r_solve, cholesky_rt_mul, cholesky_rt_solve, frame_classical_acceleration, frame_jacobian,
-    point_classical_acceleration, point_jacobian_row, update_dynamics, BodyId, Data, FrameId, JointKind, Model,
-    Reference, RobotCollision,
+    BodyId, Data, FrameId, JointKind, Model, Reference, RobotCollision, cholesky_r_mul,
+    cholesky_r_solve, cholesky_rt_mul, cholesky_rt_solve, frame_classical_acceleration,
+    frame_jacobian, point_classical_acceleration, point_jacobian_row, update_dynamics,
 };
 
-use crate::eigen::{symmetric_eigen, MAX_DIM};
+use crate::eigen::{MAX_DIM, symmetric_eigen};
 use crate::error::{ControlError, CycleError};
-use crate::geometry::{capsule_shape, segment_segment, Shape};
+use crate::geometry::{Shape, capsule_shape, segment_segment};
 use crate::spec::{Category, Gains, Goal, HierarchySpec, Law, Options, PrimitiveKind};
 
 /// Most world obstacles the controller tracks at once.
@@ -63,10 +63,17 @@ struct Blend {
 
 impl Blend {
     fn new(on: bool) -> Self {
-        Blend { target: on, alpha: if on { 1.0 } else { 0.0 } }
+        Blend {
+            target: on,
+            alpha: if on { 1.0 } else { 0.0 },
+        }
     }
     fn step(&mut self, dt: f64, blend_time: f64) {
-        let rate = if blend_time > 0.0 { dt / blend_time } else { 1.0 };
+        let rate = if blend_time > 0.0 {
+            dt / blend_time
+        } else {
+            1.0
+        };
         if self.target {
             self.alpha = (self.alpha + rate).min(1.0);
         } else {
@@ -97,7 +104,12 @@ struct ConstraintRow {
 
 impl ConstraintRow {
     fn new() -> Self {
-        ConstraintRow { blend: Blend::new(false), distance: f64::INFINITY, pressure: 0.0, row: None }
+        ConstraintRow {
+            blend: Blend::new(false),
+            distance: f64::INFINITY,
+            pressure: 0.0,
+            row: None,
+        }
     }
 }
 
@@ -122,16 +134,51 @@ struct CapsuleRef {
 enum Resolved {
     /// Position / orientation / pose of a frame point. `sel[..n]` lists the
     /// controlled rows (0-2 linear, 3-5 angular).
-    Frame { frame: FrameId, body: BodyId, offset: Vec3, sel: [usize; 6], n: usize },
-    Com { sel: [usize; 6], n: usize },
-    JointPosture { dofs: Vec<usize> },
-    EffortPosture { dofs: Vec<usize> },
-    Symmetry { pairs: Vec<(usize, usize, f64)> },
-    JointLimits { rows: Vec<LimitRow> },
-    Obstacles { capsules: Vec<usize>, rows: Vec<ConstraintRow> },
-    SelfCollision { pairs: Vec<(usize, usize)>, rows: Vec<ConstraintRow> },
-    Foot { frame: FrameId, body: BodyId, offset: Vec3, sole_from_body: Mat3, half: [f64; 2], friction: f64 },
-    Point { frame: FrameId, body: BodyId, offset: Vec3, friction: f64 },
+    Frame {
+        frame: FrameId,
+        body: BodyId,
+        offset: Vec3,
+        sel: [usize; 6],
+        n: usize,
+    },
+    Com {
+        sel: [usize; 6],
+        n: usize,
+    },
+    JointPosture {
+        dofs: Vec<usize>,
+    },
+    EffortPosture {
+        dofs: Vec<usize>,
+    },
+    Symmetry {
+        pairs: Vec<(usize, usize, f64)>,
+    },
+    JointLimits {
+        rows: Vec<LimitRow>,
+    },
+    Obstacles {
+        capsules: Vec<usize>,
+        rows: Vec<ConstraintRow>,
+    },
+    SelfCollision {
+        pairs: Vec<(usize, usize)>,
+        rows: Vec<ConstraintRow>,
+    },
+    Foot {
+        frame: FrameId,
+        body: BodyId,
+        offset: Vec3,
+        sole_from_body: Mat3,
+        half: [f64; 2],
+        friction: f64,
+    },
+    Point {
+        frame: FrameId,
+        body: BodyId,
+        offset: Vec3,
+        friction: f64,
+    },
 }
 
 /// What a primitive reports after each cycle.
@@ -481,7 +528,10 @@ fn check_gains(name: &str, law: &Law, g: &Gains) -> Result<(), ControlError> {
         field,
         reason: reason.to_string(),
     };
-    let nf = |field| ControlError::NonFinite { primitive: name.to_string(), field };
+    let nf = |field| ControlError::NonFinite {
+        primitive: name.to_string(),
+        field,
+    };
     if !finite(&g.stiffness) {
         return Err(nf("stiffness"));
     }
@@ -500,7 +550,10 @@ fn check_gains(name: &str, law: &Law, g: &Gains) -> Result<(), ControlError> {
         ("activation_distance", g.activation_distance),
         ("hysteresis", g.hysteresis),
     ] {
-        if x.is_nan() || (x.is_infinite() && !matches!(field, "max_velocity" | "max_angular_velocity" | "max_force")) {
+        if x.is_nan()
+            || (x.is_infinite()
+                && !matches!(field, "max_velocity" | "max_angular_velocity" | "max_force"))
+        {
             return Err(nf(field));
         }
     }
@@ -526,7 +579,10 @@ fn check_gains(name: &str, law: &Law, g: &Gains) -> Result<(), ControlError> {
         return Err(bad("safety_distance", "must be >= 0"));
     }
     if g.activation_distance <= g.safety_distance {
-        return Err(bad("activation_distance", "must be greater than safety_distance"));
+        return Err(bad(
+            "activation_distance",
+            "must be greater than safety_distance",
+        ));
     }
     if g.hysteresis < 0.0 {
         return Err(bad("hysteresis", "must be >= 0"));
@@ -544,7 +600,11 @@ impl Controller {
     ) -> Result<Controller, ControlError> {
         let nv = model.nv;
         let floating = model.is_floating();
-        let actuated: Vec<usize> = if floating { (6..nv).collect() } else { (0..nv).collect() };
+        let actuated: Vec<usize> = if floating {
+            (6..nv).collect()
+        } else {
+            (0..nv).collect()
+        };
         let limits = model.dof_limits();
         let effort: Vec<f64> = actuated.iter().map(|&d| limits[d].effort).collect();
         let o = &spec.options;
@@ -563,7 +623,9 @@ impl Controller {
             }
         }
         if spec.levels.is_empty() {
-            return Err(ControlError::Invalid { reason: "the hierarchy has no levels".into() });
+            return Err(ControlError::Invalid {
+                reason: "the hierarchy has no levels".into(),
+            });
         }
         let mut capsules = Vec::new();
         let mut capsule_names = Vec::new();
@@ -571,7 +633,10 @@ impl Controller {
             for cap in &c.capsules {
                 let f = model
                     .frame_id(&cap.link)
-                    .ok_or_else(|| ControlError::UnknownFrame { primitive: cap.name.clone(), name: cap.link.clone() })?;
+                    .ok_or_else(|| ControlError::UnknownFrame {
+                        primitive: cap.name.clone(),
+                        name: cap.link.clone(),
+                    })?;
                 let fr = &model.frames[f.0];
                 let Some(body) = fr.body else { continue };
                 let x = fr.body_from_frame;
@@ -589,24 +654,35 @@ impl Controller {
         let mut previous: Option<Category> = None;
         for (li, lspec) in spec.levels.iter().enumerate() {
             if let Some(p) = previous
-                && lspec.category < p {
-                    return Err(ControlError::LevelOrder {
-                        level: lspec.name.clone(),
-                        category: lspec.category.name(),
-                        previous: p.name(),
-                    });
-                }
+                && lspec.category < p
+            {
+                return Err(ControlError::LevelOrder {
+                    level: lspec.name.clone(),
+                    category: lspec.category.name(),
+                    previous: p.name(),
+                });
+            }
             previous = Some(lspec.category);
             if lspec.primitives.is_empty() {
-                return Err(ControlError::Invalid { reason: format!("level '{}' has no primitives", lspec.name) });
+                return Err(ControlError::Invalid {
+                    reason: format!("level '{}' has no primitives", lspec.name),
+                });
             }
-            let mut level = Level { name: lspec.name.clone(), category: lspec.category, primitives: Vec::new(), max_rows: 0 };
+            let mut level = Level {
+                name: lspec.name.clone(),
+                category: lspec.category,
+                primitives: Vec::new(),
+                max_rows: 0,
+            };
             for ps in &lspec.primitives {
                 if primitives.iter().any(|p| p.name == ps.name) {
-                    return Err(ControlError::DuplicateName { name: ps.name.clone() });
+                    return Err(ControlError::DuplicateName {
+                        name: ps.name.clone(),
+                    });
                 }
                 let cat = ps.kind.category();
-                let fits = cat == lspec.category || (cat == Category::Task && lspec.category == Category::Balance);
+                let fits = cat == lspec.category
+                    || (cat == Category::Task && lspec.category == Category::Balance);
                 if !fits {
                     return Err(ControlError::WrongCategory {
                         primitive: ps.name.clone(),
@@ -615,7 +691,15 @@ impl Controller {
                     });
                 }
                 check_gains(&ps.name, &ps.law, &ps.gains)?;
-                let resolved = resolve(&model, collision, &capsule_names, &capsules, &actuated, &limits, ps)?;
+                let resolved = resolve(
+                    &model,
+                    collision,
+                    &capsule_names,
+                    &capsules,
+                    &actuated,
+                    &limits,
+                    ps,
+                )?;
                 let mut prim = Primitive {
                     name: ps.name.clone(),
                     kind: ps.kind.clone(),
@@ -661,10 +745,20 @@ impl Controller {
                 primitives.push(prim);
             }
             // Constraint levels activate only a few rows at once; cap them.
-            let cap = if lspec.category == Category::Support { 6 * 4 } else { MAX_LEVEL_ROWS };
-            if lspec.category != Category::Constraint && lspec.category != Category::Posture && level.max_rows > cap {
+            let cap = if lspec.category == Category::Support {
+                6 * 4
+            } else {
+                MAX_LEVEL_ROWS
+            };
+            if lspec.category != Category::Constraint
+                && lspec.category != Category::Posture
+                && level.max_rows > cap
+            {
                 return Err(ControlError::Invalid {
-                    reason: format!("level '{}' has {} rows, more than {}", lspec.name, level.max_rows, cap),
+                    reason: format!(
+                        "level '{}' has {} rows, more than {}",
+                        lspec.name, level.max_rows, cap
+                    ),
                 });
             }
             level.max_rows = level.max_rows.min(cap);
@@ -673,10 +767,17 @@ impl Controller {
         let max_rows = levels.iter().map(|l| l.max_rows).max().unwrap_or(0).max(6);
         let total_rank: usize = levels.iter().map(|l| l.max_rows).sum::<usize>().min(nv);
         let nb = model.n_bodies();
-        let constraint_rows: usize =
-            levels.iter().filter(|l| l.category == Category::Constraint).map(|l| l.max_rows).sum();
-        let support_rows: usize =
-            levels.iter().filter(|l| l.category == Category::Support).map(|l| l.max_rows).sum::<usize>().max(1);
+        let constraint_rows: usize = levels
+            .iter()
+            .filter(|l| l.category == Category::Constraint)
+            .map(|l| l.max_rows)
+            .sum();
+        let support_rows: usize = levels
+            .iter()
+            .filter(|l| l.category == Category::Support)
+            .map(|l| l.max_rows)
+            .sum::<usize>()
+            .max(1);
         let ws = Workspace {
             jac: vec![0.0; max_rows * nv],
             white: vec![0.0; max_rows * nv],
@@ -811,10 +912,18 @@ impl Controller {
     /// drops directions below 1e-12 of the largest), each `rows x rows`
     /// row-major into the caller's buffers (at least `rows^2` long). Returns
     /// `rows`. Allocation-free.
-    pub fn effective_masses(&self, index: usize, lambda: &mut [f64], lambda_star: &mut [f64]) -> usize {
+    pub fn effective_masses(
+        &self,
+        index: usize,
+        lambda: &mut [f64],
+        lambda_star: &mut [f64],
+    ) -> usize {
         let r = &self.primitives[index].readout;
         let (n, nv) = (r.rows.min(MAX_DIM), self.model.nv);
-        for (rows, out) in [(&r.white, &mut *lambda), (&r.white_prioritized, &mut *lambda_star)] {
+        for (rows, out) in [
+            (&r.white, &mut *lambda),
+            (&r.white_prioritized, &mut *lambda_star),
+        ] {
             let mut a = [0.0; MAX_DIM * MAX_DIM];
             let mut vals = [0.0; MAX_DIM];
             let mut vecs = [0.0; MAX_DIM * MAX_DIM];
@@ -842,13 +951,21 @@ impl Controller {
 
     /// Writes a goal (validated; unknown fields for the kind are errors).
     pub fn set_goal(&mut self, name: &str, goal: &Goal) -> Result<(), ControlError> {
-        let i = self.primitive_index(name).ok_or_else(|| ControlError::UnknownPrimitive { name: name.to_string() })?;
+        let i = self
+            .primitive_index(name)
+            .ok_or_else(|| ControlError::UnknownPrimitive {
+                name: name.to_string(),
+            })?;
         apply_goal(&self.model, &self.limits, &mut self.primitives[i], goal)
     }
 
     /// Writes gains (validated).
     pub fn set_gains(&mut self, name: &str, gains: &Gains) -> Result<(), ControlError> {
-        let i = self.primitive_index(name).ok_or_else(|| ControlError::UnknownPrimitive { name: name.to_string() })?;
+        let i = self
+            .primitive_index(name)
+            .ok_or_else(|| ControlError::UnknownPrimitive {
+                name: name.to_string(),
+            })?;
         let p = &mut self.primitives[i];
         check_gains(&p.name, &p.law, gains)?;
         p.gains = *gains;
@@ -857,14 +974,22 @@ impl Controller {
 
     /// Enables or disables a primitive; it blends in or out over the blend time.
     pub fn set_enabled(&mut self, name: &str, enabled: bool) -> Result<(), ControlError> {
-        let i = self.primitive_index(name).ok_or_else(|| ControlError::UnknownPrimitive { name: name.to_string() })?;
+        let i = self
+            .primitive_index(name)
+            .ok_or_else(|| ControlError::UnknownPrimitive {
+                name: name.to_string(),
+            })?;
         self.primitives[i].blend.target = enabled;
         Ok(())
     }
 
     /// Replaces the world obstacles (at most [`MAX_OBSTACLES`]); velocities
     /// are optional (zero when absent).
-    pub fn set_obstacles(&mut self, obstacles: &[Shape], velocities: &[Vec3]) -> Result<(), ControlError> {
+    pub fn set_obstacles(
+        &mut self,
+        obstacles: &[Shape],
+        velocities: &[Vec3],
+    ) -> Result<(), ControlError> {
         if obstacles.len() > MAX_OBSTACLES {
             return Err(ControlError::OutOfRange {
                 primitive: "obstacles".into(),
@@ -880,7 +1005,10 @@ impl Controller {
             });
         }
         if let Some(i) = velocities.iter().position(|v| !v.is_finite()) {
-            return Err(ControlError::NonFinite { primitive: format!("obstacle {i}"), field: "velocity" });
+            return Err(ControlError::NonFinite {
+                primitive: format!("obstacle {i}"),
+                field: "velocity",
+            });
         }
         if !velocities.is_empty() && velocities.len() != obstacles.len() {
             return Err(ControlError::WrongSize {
@@ -894,7 +1022,8 @@ impl Controller {
         self.obstacles.extend_from_slice(obstacles);
         self.obstacle_velocity.clear();
         for i in 0..obstacles.len() {
-            self.obstacle_velocity.push(velocities.get(i).copied().unwrap_or(Vec3::ZERO));
+            self.obstacle_velocity
+                .push(velocities.get(i).copied().unwrap_or(Vec3::ZERO));
         }
         Ok(())
     }
@@ -976,18 +1105,17 @@ impl Controller {
                         p.has_goal_orientation = true;
                     }
                 }
-                Resolved::Com { .. }
-                    if !p.has_goal_position => {
-                        p.goal_position = d.com;
-                        p.has_goal_position = true;
+                Resolved::Com { .. } if !p.has_goal_position => {
+                    p.goal_position = d.com;
+                    p.has_goal_position = true;
+                }
+                Resolved::JointPosture { dofs } if !p.has_goal_posture => {
+                    for (k, &dof) in dofs.iter().enumerate() {
+                        p.goal_posture[k] =
+                            self.q[dof + 1 - usize::from(!self.model.is_floating())];
                     }
-                Resolved::JointPosture { dofs }
-                    if !p.has_goal_posture => {
-                        for (k, &dof) in dofs.iter().enumerate() {
-                            p.goal_posture[k] = self.q[dof + 1 - usize::from(!self.model.is_floating())];
-                        }
-                        p.has_goal_posture = true;
-                    }
+                    p.has_goal_posture = true;
+                }
                 _ => {}
             }
         }
@@ -1000,7 +1128,10 @@ impl Controller {
         for pi in 0..self.primitives.len() {
             let gains = self.primitives[pi].gains;
             let enabled = self.primitives[pi].blend.target;
-            let (zone, release) = (gains.activation_distance, gains.activation_distance * (1.0 + gains.hysteresis));
+            let (zone, release) = (
+                gains.activation_distance,
+                gains.activation_distance * (1.0 + gains.hysteresis),
+            );
             let was_active = self.primitives[pi].state.active;
             let mut any_active = false;
             let mut min_d = f64::INFINITY;
@@ -1011,7 +1142,15 @@ impl Controller {
                         let qj = if floating { q[r.dof + 1] } else { q[r.dof] };
                         let dist = r.side * (qj - r.limit);
                         r.state.distance = dist;
-                        update_row_activation(&mut r.state, enabled, zone, release, gains.safety_distance, dt, blend_time);
+                        update_row_activation(
+                            &mut r.state,
+                            enabled,
+                            zone,
+                            release,
+                            gains.safety_distance,
+                            dt,
+                            blend_time,
+                        );
                         any_active |= r.state.blend.target;
                         min_d = min_d.min(dist);
                     }
@@ -1027,7 +1166,15 @@ impl Controller {
                                 Some(s) => capsule_shape(&a, &b, cap.radius, s).distance,
                                 None => f64::INFINITY,
                             };
-                            update_row_activation(r, enabled, zone, release, gains.safety_distance, dt, blend_time);
+                            update_row_activation(
+                                r,
+                                enabled,
+                                zone,
+                                release,
+                                gains.safety_distance,
+                                dt,
+                                blend_time,
+                            );
                             any_active |= r.blend.target;
                             min_d = min_d.min(r.distance);
                         }
@@ -1036,7 +1183,10 @@ impl Controller {
                 Resolved::SelfCollision { pairs, rows } => {
                     for (k, &(c1, c2)) in pairs.iter().enumerate() {
                         let (k1, k2) = (&self.capsules[c1], &self.capsules[c2]);
-                        let (o1, o2) = (self.data.world_from_body[k1.body.0], self.data.world_from_body[k2.body.0]);
+                        let (o1, o2) = (
+                            self.data.world_from_body[k1.body.0],
+                            self.data.world_from_body[k2.body.0],
+                        );
                         let (p, qq) = segment_segment(
                             &o1.act_point(&k1.a),
                             &o1.act_point(&k1.b),
@@ -1045,7 +1195,15 @@ impl Controller {
                         );
                         let r = &mut rows[k];
                         r.distance = (p - qq).norm() - k1.radius - k2.radius;
-                        update_row_activation(r, enabled, zone, release, gains.safety_distance, dt, blend_time);
+                        update_row_activation(
+                            r,
+                            enabled,
+                            zone,
+                            release,
+                            gains.safety_distance,
+                            dt,
+                            blend_time,
+                        );
                         any_active |= r.blend.target;
                         min_d = min_d.min(r.distance);
                     }
@@ -1055,8 +1213,13 @@ impl Controller {
             let p = &mut self.primitives[pi];
             p.state.active = any_active;
             p.state.x[0] = min_d;
-            if any_active != was_active && self.events.activations.len() < self.events.activations.capacity() {
-                self.events.activations.push(ActivationChange { primitive: pi, active: any_active });
+            if any_active != was_active
+                && self.events.activations.len() < self.events.activations.capacity()
+            {
+                self.events.activations.push(ActivationChange {
+                    primitive: pi,
+                    active: any_active,
+                });
             }
         }
     }
@@ -1090,7 +1253,13 @@ impl Controller {
         row
     }
 
-    fn fill_primitive_rows(&mut self, pi: usize, mut row: usize, cap: usize, alpha_p: f64) -> usize {
+    fn fill_primitive_rows(
+        &mut self,
+        pi: usize,
+        mut row: usize,
+        cap: usize,
+        alpha_p: f64,
+    ) -> usize {
         let m = &*self.model;
         let nv = m.nv;
         let d = &self.data;
@@ -1102,32 +1271,66 @@ impl Controller {
             _ => 3,
         };
         match &mut p.resolved {
-            Resolved::Frame { frame, body, offset, sel, n } => {
+            Resolved::Frame {
+                frame,
+                body,
+                offset,
+                sel,
+                n,
+            } => {
                 let fj = faer::MatMut::from_row_major_slice_mut(&mut ws.frame_j, 6, nv);
                 frame_jacobian(m, d, *frame, Reference::LocalWorldAligned, fj);
                 let o = d.world_from_frame[frame.0];
                 shift_linear_rows(&mut ws.frame_j, nv, &o.rotation.mul_vec(offset));
                 let acc = frame_classical_acceleration(m, d, *frame, Reference::LocalWorldAligned);
-                let pd = point_classical_acceleration(d, *body, &(m.frames[frame.0].body_from_frame.act_point(offset)));
-                let drift6 = [pd.x(), pd.y(), pd.z(), acc.angular.x(), acc.angular.y(), acc.angular.z()];
+                let pd = point_classical_acceleration(
+                    d,
+                    *body,
+                    &(m.frames[frame.0].body_from_frame.act_point(offset)),
+                );
+                let drift6 = [
+                    pd.x(),
+                    pd.y(),
+                    pd.z(),
+                    acc.angular.x(),
+                    acc.angular.y(),
+                    acc.angular.z(),
+                ];
                 let pos = o.act_point(offset);
                 let err_lin = p.goal_position - pos;
                 let err_ang = p.goal_orientation.mul_mat_tr(&o.rotation).log();
-                let err6 = [err_lin.x(), err_lin.y(), err_lin.z(), err_ang.x(), err_ang.y(), err_ang.z()];
+                let err6 = [
+                    err_lin.x(),
+                    err_lin.y(),
+                    err_lin.z(),
+                    err_ang.x(),
+                    err_ang.y(),
+                    err_ang.z(),
+                ];
                 let x6 = [pos.x(), pos.y(), pos.z(), 0.0, 0.0, 0.0];
                 let mut vel6 = [0.0; 6];
                 for (r, out) in vel6.iter_mut().enumerate() {
                     *out = dot(&ws.frame_j[r * nv..(r + 1) * nv], v);
                 }
-                let fstar = task_law(p.law, &p.gains, &err6, &vel6, &p.goal_velocity, &p.goal_acceleration, &p.measured_force);
+                let fstar = task_law(
+                    p.law,
+                    &p.gains,
+                    &err6,
+                    &vel6,
+                    &p.goal_velocity,
+                    &p.goal_acceleration,
+                    &p.measured_force,
+                );
                 let mut err2 = 0.0;
                 for (i, &s) in sel[..*n].iter().enumerate() {
-                    ws.jac[(row + i) * nv..(row + i + 1) * nv].copy_from_slice(&ws.frame_j[s * nv..(s + 1) * nv]);
+                    ws.jac[(row + i) * nv..(row + i + 1) * nv]
+                        .copy_from_slice(&ws.frame_j[s * nv..(s + 1) * nv]);
                     ws.drift[row + i] = drift6[s];
                     ws.fstar[row + i] = fstar[s];
                     ws.weight[row + i] = alpha_p;
                     ws.block[row + i] = 2 * pi + usize::from(s >= 3);
-                    ws.force_row[row + i] = hybrid_force(&p.law, &p.gains, s, &p.goal_force, &p.measured_force);
+                    ws.force_row[row + i] =
+                        hybrid_force(&p.law, &p.gains, s, &p.goal_force, &p.measured_force);
                     p.state.fstar[i] = fstar[s];
                     p.state.x[i] = x6[s];
                     p.state.xdot[i] = vel6[s];
@@ -1144,7 +1347,15 @@ impl Controller {
                     *out = (0..nv).map(|c| d.com_jacobian[3 * c + r] * v[c]).sum();
                 }
                 let err6 = [err.x(), err.y(), err.z(), 0.0, 0.0, 0.0];
-                let fstar = task_law(p.law, &p.gains, &err6, &vel, &p.goal_velocity, &p.goal_acceleration, &p.measured_force);
+                let fstar = task_law(
+                    p.law,
+                    &p.gains,
+                    &err6,
+                    &vel,
+                    &p.goal_velocity,
+                    &p.goal_acceleration,
+                    &p.measured_force,
+                );
                 let mut err2 = 0.0;
                 for (i, &s) in sel[..*n].iter().enumerate() {
                     let out = &mut ws.jac[(row + i) * nv..(row + i + 1) * nv];
@@ -1155,7 +1366,8 @@ impl Controller {
                     ws.fstar[row + i] = fstar[s];
                     ws.weight[row + i] = alpha_p;
                     ws.block[row + i] = 2 * pi;
-                    ws.force_row[row + i] = hybrid_force(&p.law, &p.gains, s, &p.goal_force, &p.measured_force);
+                    ws.force_row[row + i] =
+                        hybrid_force(&p.law, &p.gains, s, &p.goal_force, &p.measured_force);
                     p.state.fstar[i] = fstar[s];
                     p.state.x[i] = com.0[s];
                     p.state.xdot[i] = vel[s];
@@ -1201,13 +1413,15 @@ impl Controller {
                         point_jacobian_row(m, d, capr.body, &prox.point_robot, &prox.normal, out);
                         let local = o.inv_act_point(&prox.point_robot);
                         let rate = dot(out, v) - prox.normal.dot(&self.obstacle_velocity[oi]);
-                        ws.drift[row] = prox.normal.dot(&point_classical_acceleration(d, capr.body, &local));
+                        ws.drift[row] = prox
+                            .normal
+                            .dot(&point_classical_acceleration(d, capr.body, &local));
                         ws.fstar[row] = constraint_law(&g, prox.distance, rate);
                         ws.weight[row] = alpha_p * r.weight(&g);
                         r.row = Some(ws.dir_base + row);
                         ws.block[row] = usize::MAX - row;
                         ws.force_row[row] = f64::NAN;
-                    ws.force_row[row] = f64::NAN;
+                        ws.force_row[row] = f64::NAN;
                         row += 1;
                     }
                 }
@@ -1222,11 +1436,19 @@ impl Controller {
                     }
                     let (k1, k2) = (&self.capsules[c1], &self.capsules[c2]);
                     let (o1, o2) = (d.world_from_body[k1.body.0], d.world_from_body[k2.body.0]);
-                    let (p1, p2) =
-                        segment_segment(&o1.act_point(&k1.a), &o1.act_point(&k1.b), &o2.act_point(&k2.a), &o2.act_point(&k2.b));
+                    let (p1, p2) = segment_segment(
+                        &o1.act_point(&k1.a),
+                        &o1.act_point(&k1.b),
+                        &o2.act_point(&k2.a),
+                        &o2.act_point(&k2.b),
+                    );
                     let diff = p1 - p2;
                     let len = diff.norm();
-                    let n = if len > 1e-12 { diff.scale(1.0 / len) } else { Vec3::new(0.0, 0.0, 1.0) };
+                    let n = if len > 1e-12 {
+                        diff.scale(1.0 / len)
+                    } else {
+                        Vec3::new(0.0, 0.0, 1.0)
+                    };
                     let (s1, s2) = (p1 - n.scale(k1.radius), p2 + n.scale(k2.radius));
                     let out = &mut ws.jac[row * nv..(row + 1) * nv];
                     point_jacobian_row(m, d, k1.body, &s1, &n, out);
@@ -1246,7 +1468,18 @@ impl Controller {
                     row += 1;
                 }
             }
-            Resolved::Foot { frame, body, offset, .. } | Resolved::Point { frame, body, offset, .. } => {
+            Resolved::Foot {
+                frame,
+                body,
+                offset,
+                ..
+            }
+            | Resolved::Point {
+                frame,
+                body,
+                offset,
+                ..
+            } => {
                 let n = support_rows;
                 let fj = faer::MatMut::from_row_major_slice_mut(&mut ws.frame_j, 6, nv);
                 frame_jacobian(m, d, *frame, Reference::LocalWorldAligned, fj);
@@ -1256,9 +1489,17 @@ impl Controller {
                 shift_linear_rows(&mut ws.frame_j, nv, &r_off);
                 let lin_acc = point_classical_acceleration(d, *body, offset);
                 let ang_acc = ob.rotation.mul_vec(&d.acceleration[body.0].angular);
-                let drift6 = [lin_acc.x(), lin_acc.y(), lin_acc.z(), ang_acc.x(), ang_acc.y(), ang_acc.z()];
+                let drift6 = [
+                    lin_acc.x(),
+                    lin_acc.y(),
+                    lin_acc.z(),
+                    ang_acc.x(),
+                    ang_acc.y(),
+                    ang_acc.z(),
+                ];
                 for i in 0..n {
-                    ws.jac[(row + i) * nv..(row + i + 1) * nv].copy_from_slice(&ws.frame_j[i * nv..(i + 1) * nv]);
+                    ws.jac[(row + i) * nv..(row + i + 1) * nv]
+                        .copy_from_slice(&ws.frame_j[i * nv..(i + 1) * nv]);
                     ws.drift[row + i] = drift6[i];
                     ws.fstar[row + i] = 0.0;
                     ws.weight[row + i] = alpha_p;
@@ -1446,7 +1687,13 @@ impl Controller {
                 for i in 0..n.min(6) {
                     x[i] = ws.eig_vecs[i * n];
                 }
-                (ws.eig_vals[0].max(0.0), ws.eig_vals[..n].iter().filter(|&&l| l < opts.discard_threshold).count())
+                (
+                    ws.eig_vals[0].max(0.0),
+                    ws.eig_vals[..n]
+                        .iter()
+                        .filter(|&&l| l < opts.discard_threshold)
+                        .count(),
+                )
             };
             let p = &mut self.primitives[pi];
             p.state.margin = margin;
@@ -1459,7 +1706,11 @@ impl Controller {
             };
             p.state.feasible = now;
             if now != was && self.events.feasibility.len() < self.events.feasibility.capacity() {
-                self.events.feasibility.push(FeasibilityFlip { primitive: pi, feasible: now, margin });
+                self.events.feasibility.push(FeasibilityFlip {
+                    primitive: pi,
+                    feasible: now,
+                    margin,
+                });
             }
         }
         // Weighted, damped level solve (exact when every weight is 1):
@@ -1475,7 +1726,11 @@ impl Controller {
             }
         }
         // Supports are physical: they are never damped, only rank-checked.
-        let tau = if is_support { 1e-9 } else { opts.discard_threshold };
+        let tau = if is_support {
+            1e-9
+        } else {
+            opts.discard_threshold
+        };
         for i in 0..n {
             ws.scaled[i] = ws.coef[i] * ws.rhs[i];
         }
@@ -1524,7 +1779,11 @@ impl Controller {
                 for i in 0..n {
                     s += ws.eig_vecs[i * n + k] * ws.scaled[i];
                 }
-                s *= if lam >= tau { 1.0 / lam } else { lam / (tau * tau) };
+                s *= if lam >= tau {
+                    1.0 / lam
+                } else {
+                    lam / (tau * tau)
+                };
                 for i in 0..n {
                     ws.rhs[i] += ws.eig_vecs[i * n + k] * s;
                 }
@@ -1533,7 +1792,11 @@ impl Controller {
             ws.chol[..n * n].copy_from_slice(&ws.eig_vecs[..n * n]);
             for k in 0..n {
                 let lam = ws.eig_vals[k];
-                let keep = if lam >= tau { 1.0 } else { (lam / tau) * (lam / tau) };
+                let keep = if lam >= tau {
+                    1.0
+                } else {
+                    (lam / tau) * (lam / tau)
+                };
                 let f = if lam > 0.0 { (keep / lam).sqrt() } else { 0.0 };
                 for i in 0..n {
                     ws.eig_vecs[k * n + i] = ws.chol[i * n + k] * f;
@@ -1607,10 +1870,16 @@ impl Controller {
                 if c != 0.0 {
                     let h = ws.row_hi[i];
                     hb = hb.max(h);
-                    for (x, y) in ws.basis[b0..b0 + h].iter_mut().zip(&ws.proj[i * nv..i * nv + h]) {
+                    for (x, y) in ws.basis[b0..b0 + h]
+                        .iter_mut()
+                        .zip(&ws.proj[i * nv..i * nv + h])
+                    {
                         *x += c * y;
                     }
-                    for (x, y) in ws.held_jac[b0..b0 + h].iter_mut().zip(&ws.raw_proj[i * nv..i * nv + h]) {
+                    for (x, y) in ws.held_jac[b0..b0 + h]
+                        .iter_mut()
+                        .zip(&ws.raw_proj[i * nv..i * nv + h])
+                    {
                         *x += c * y;
                     }
                 }
@@ -1683,7 +1952,10 @@ impl Controller {
                 let mut dmax: f64 = 0.0;
                 for i in 0..n {
                     for j in 0..n {
-                        let g = dot(&ws.white[i * nv..(i + 1) * nv], &ws.white[j * nv..(j + 1) * nv]);
+                        let g = dot(
+                            &ws.white[i * nv..(i + 1) * nv],
+                            &ws.white[j * nv..(j + 1) * nv],
+                        );
                         ws.eig_a[i * n + j] = g;
                     }
                     dmax = dmax.max(ws.eig_a[i * n + i]);
@@ -1709,7 +1981,11 @@ impl Controller {
     /// Postures of a level: the desired joint-acceleration change, projected
     /// onto the residual null space of the higher levels, is added.
     fn solve_postures(&mut self, li: usize) {
-        if self.levels[li].primitives.iter().any(|&p| matches!(self.primitives[p].resolved, Resolved::EffortPosture { .. })) {
+        if self.levels[li]
+            .primitives
+            .iter()
+            .any(|&p| matches!(self.primitives[p].resolved, Resolved::EffortPosture { .. }))
+        {
             self.compute_subtree_moments();
         }
         let m = &*self.model;
@@ -1737,13 +2013,28 @@ impl Controller {
                     for (i, &dof) in dofs.iter().enumerate() {
                         let e = p.goal_posture[i] - self.q[dof + qoff];
                         err2 += e * e;
-                        let vdes = if kd > 0.0 { (kp / kd * e).clamp(-vmax, vmax) } else { 0.0 };
-                        let acc = if kd > 0.0 { kd * (vdes - self.v[dof]) } else { kp * e };
+                        let vdes = if kd > 0.0 {
+                            (kp / kd * e).clamp(-vmax, vmax)
+                        } else {
+                            0.0
+                        };
+                        let acc = if kd > 0.0 {
+                            kd * (vdes - self.v[dof])
+                        } else {
+                            kp * e
+                        };
                         ws.tmp2[dof] += alpha * (acc - ws.tmp[dof]);
                     }
                 }
                 Resolved::EffortPosture { dofs } => {
-                    effort_gradient(m, &self.data, dofs, &ws.subtree_mass, &ws.subtree_moment, &mut ws.grad);
+                    effort_gradient(
+                        m,
+                        &self.data,
+                        dofs,
+                        &ws.subtree_mass,
+                        &ws.subtree_moment,
+                        &mut ws.grad,
+                    );
                     for &dof in dofs.iter() {
                         let gr = ws.grad[dof];
                         err2 += gr * gr;
@@ -1799,7 +2090,10 @@ impl Controller {
             let c = ws.basis_keep[i] * ws.held_coef[i];
             let hi = ws.basis_hi[i];
             if c != 0.0 {
-                for (x, y) in ws.tmp2[..hi].iter_mut().zip(&ws.held_jac[i * nv..i * nv + hi]) {
+                for (x, y) in ws.tmp2[..hi]
+                    .iter_mut()
+                    .zip(&ws.held_jac[i * nv..i * nv + hi])
+                {
                     *x -= c * y;
                 }
             }
@@ -1817,7 +2111,9 @@ impl Controller {
         let ws = &mut self.ws;
         for (i, b) in m.bodies.iter().enumerate() {
             ws.subtree_mass[i] = b.inertia.mass;
-            ws.subtree_moment[i] = d.world_from_body[i].act_point(&b.inertia.com()).scale(b.inertia.mass);
+            ws.subtree_moment[i] = d.world_from_body[i]
+                .act_point(&b.inertia.com())
+                .scale(b.inertia.mass);
         }
         for i in (0..m.n_bodies()).rev() {
             if let Some(p) = m.bodies[i].parent {
@@ -1884,17 +2180,18 @@ impl Controller {
         // so cancelling it takes -J^T f.
         for p in &self.primitives {
             if let (Law::Impedance, Resolved::Frame { frame, .. }) = (&p.law, &p.resolved)
-                && p.measured_force.iter().any(|x| *x != 0.0) {
-                    let fj = faer::MatMut::from_row_major_slice_mut(&mut ws.frame_j, 6, nv);
-                    frame_jacobian(m, d, *frame, Reference::LocalWorldAligned, fj);
-                    for c in 0..nv {
-                        let mut s = 0.0;
-                        for r in 0..6 {
-                            s += ws.frame_j[r * nv + c] * p.measured_force[r];
-                        }
-                        out.generalized_force[c] -= p.blend.weight() * s;
+                && p.measured_force.iter().any(|x| *x != 0.0)
+            {
+                let fj = faer::MatMut::from_row_major_slice_mut(&mut ws.frame_j, 6, nv);
+                frame_jacobian(m, d, *frame, Reference::LocalWorldAligned, fj);
+                for c in 0..nv {
+                    let mut s = 0.0;
+                    for r in 0..6 {
+                        s += ws.frame_j[r * nv + c] * p.measured_force[r];
                     }
+                    out.generalized_force[c] -= p.blend.weight() * s;
                 }
+            }
         }
         let floating = m.is_floating();
         let ns = ws.support_rows;
@@ -1926,13 +2223,21 @@ impl Controller {
         let mut row = 0;
         for (pi, p) in self.primitives.iter_mut().enumerate() {
             match &p.resolved {
-                Resolved::Foot { sole_from_body, half, friction, body, .. } => {
+                Resolved::Foot {
+                    sole_from_body,
+                    half,
+                    friction,
+                    body,
+                    ..
+                } => {
                     if p.row_count == 0 {
                         continue;
                     }
                     let l = &ws.lambda[row..row + 6];
                     p.state.wrench.copy_from_slice(l);
-                    let r = d.world_from_body[body.0].rotation.mul_mat(&sole_from_body.transpose());
+                    let r = d.world_from_body[body.0]
+                        .rotation
+                        .mul_mat(&sole_from_body.transpose());
                     let f = r.tr_mul_vec(&Vec3::new(l[0], l[1], l[2]));
                     let t = r.tr_mul_vec(&Vec3::new(l[3], l[4], l[5]));
                     p.state.margin = contact_margin(&f, Some((&t, half)), *friction);
@@ -1950,11 +2255,19 @@ impl Controller {
                 _ => continue,
             }
             let was = p.state.feasible;
-            let now = if was { p.state.margin > 0.0 } else { p.state.margin > 0.02 };
+            let now = if was {
+                p.state.margin > 0.0
+            } else {
+                p.state.margin > 0.02
+            };
             p.state.feasible = now;
             p.state.active = p.row_count > 0;
             if now != was && self.events.feasibility.len() < self.events.feasibility.capacity() {
-                self.events.feasibility.push(FeasibilityFlip { primitive: pi, feasible: now, margin: p.state.margin });
+                self.events.feasibility.push(FeasibilityFlip {
+                    primitive: pi,
+                    feasible: now,
+                    margin: p.state.margin,
+                });
             }
         }
         Ok(())
@@ -1981,7 +2294,11 @@ fn shift_linear_rows(j: &mut [f64], nv: usize, r: &Vec3) {
 fn constraint_law(g: &Gains, distance: f64, rate: f64) -> f64 {
     let (kp, kd) = (g.stiffness[0], g.damping[0]);
     let s = g.safety_distance;
-    let spring = if distance < s { kp * (s - distance) } else { 0.0 };
+    let spring = if distance < s {
+        kp * (s - distance)
+    } else {
+        0.0
+    };
     let room = (distance - s).max(0.5 * distance).max(0.2 * s).max(1e-3);
     let braking = -rate * rate.abs() / (2.0 * room);
     (spring - kd * rate).max(braking)
@@ -2013,7 +2330,11 @@ fn update_row_activation(
             r.blend.target = !(r.distance >= safety && r.pressure > 0.0);
         }
     }
-    let time = if r.blend.target { 0.2 * blend_time } else { blend_time };
+    let time = if r.blend.target {
+        0.2 * blend_time
+    } else {
+        blend_time
+    };
     r.blend.step(dt, time);
 }
 
@@ -2044,7 +2365,8 @@ fn task_law(
         Law::Impedance => {
             for i in 0..6 {
                 out[i] = a_goal[i]
-                    + (g.damping[i] * (v_goal[i] - vel[i]) + g.stiffness[i] * err[i] + f_int[i]) / g.inertia[i];
+                    + (g.damping[i] * (v_goal[i] - vel[i]) + g.stiffness[i] * err[i] + f_int[i])
+                        / g.inertia[i];
             }
         }
         Law::Pd | Law::Hybrid { .. } => {
@@ -2053,7 +2375,11 @@ fn task_law(
                 let mut norm2 = 0.0;
                 for i in 0..3 {
                     let k = block + i;
-                    vdes[i] = if g.damping[k] > 0.0 { g.stiffness[k] / g.damping[k] * err[k] } else { 0.0 };
+                    vdes[i] = if g.damping[k] > 0.0 {
+                        g.stiffness[k] / g.damping[k] * err[k]
+                    } else {
+                        0.0
+                    };
                     norm2 += vdes[i] * vdes[i];
                 }
                 let norm = norm2.sqrt();
@@ -2085,7 +2411,9 @@ fn task_law(
 /// or NaN when the row is motion-controlled (or the law is not hybrid).
 fn hybrid_force(law: &Law, g: &Gains, s: usize, goal: &[f64; 6], measured: &[f64; 6]) -> f64 {
     match law {
-        Law::Hybrid { force_axes } if force_axes[s] => goal[s] + g.force_gain * (goal[s] - measured[s]),
+        Law::Hybrid { force_axes } if force_axes[s] => {
+            goal[s] + g.force_gain * (goal[s] - measured[s])
+        }
         _ => f64::NAN,
     }
 }
@@ -2104,7 +2432,9 @@ fn contact_margin(f: &Vec3, torque: Option<(&Vec3, &[f64; 2])>, mu: f64) -> f64 
         // CoP: p_x = -t_y / f_z, p_y = t_x / f_z.
         let cx = -t.y() / fz;
         let cy = t.x() / fz;
-        margin = margin.min(1.0 - cx.abs() / half[0]).min(1.0 - cy.abs() / half[1]);
+        margin = margin
+            .min(1.0 - cx.abs() / half[0])
+            .min(1.0 - cy.abs() / half[1]);
     }
     margin
 }
@@ -2119,7 +2449,10 @@ fn solve_support_forces(ws: &mut Workspace, f: &[f64], nv: usize, ns: usize) {
     // Support rows end at their limb's last DoF: dot over that prefix.
     for i in 0..ns {
         let r = &ws.support_jac[i * nv..(i + 1) * nv];
-        ws.support_end[i] = r.iter().rposition(|x| *x != 0.0).map_or(6, |k| (k + 1).max(6));
+        ws.support_end[i] = r
+            .iter()
+            .rposition(|x| *x != 0.0)
+            .map_or(6, |k| (k + 1).max(6));
     }
     for i in 0..ns {
         let ji = &ws.support_jac[i * nv..(i + 1) * nv];
@@ -2148,7 +2481,6 @@ fn solve_support_forces(ws: &mut Workspace, f: &[f64], nv: usize, ns: usize) {
     kb[..nk * nk].copy_from_slice(&h[..nk * nk]);
     ldlt_solve(kb, nk, rhs);
 }
-
 
 /// Smallest eigenvalue of the symmetric positive-definite `a` (factor `l`)
 /// by three steps of inverse iteration from `x` (updated in place), as the
@@ -2210,8 +2542,6 @@ fn negative_pivots(a: &[f64], n: usize, shift: f64, scratch: &mut [f64]) -> usiz
     }
     negative
 }
-
-
 
 /// Solves `A x = b` for a symmetric positive semi-definite `A` by Cholesky,
 /// treating pivots below `1e-10` of the diagonal as dependent rows (their
@@ -2306,7 +2636,14 @@ fn ldlt_solve(a: &mut [f64], n: usize, b: &mut [f64]) {
 /// Gradient of `1/2 sum_j g_j^2` over the selected revolute joints, with
 /// `g_j = -a_j . (r_j x g)`, `r_j = h_j - m_j o_j` the subtree's first
 /// moment about the joint (see the crate docs for the derivative).
-fn effort_gradient(m: &Model, d: &Data, dofs: &[usize], mass: &[f64], moment: &[Vec3], grad: &mut [f64]) {
+fn effort_gradient(
+    m: &Model,
+    d: &Data,
+    dofs: &[usize],
+    mass: &[f64],
+    moment: &[Vec3],
+    grad: &mut [f64],
+) {
     grad.fill(0.0);
     let g = m.gravity;
     let axis_of = |b: usize| -> Option<(Vec3, Vec3)> {
@@ -2318,15 +2655,23 @@ fn effort_gradient(m: &Model, d: &Data, dofs: &[usize], mass: &[f64], moment: &[
             _ => None,
         }
     };
-    let body_of_dof = |dof: usize| m.bodies.iter().position(|b| b.idx_v == dof && b.mimic.is_none());
+    let body_of_dof = |dof: usize| {
+        m.bodies
+            .iter()
+            .position(|b| b.idx_v == dof && b.mimic.is_none())
+    };
     for &j in dofs {
         let Some(bj) = body_of_dof(j) else { continue };
-        let Some((aj, oj)) = axis_of(bj) else { continue };
+        let Some((aj, oj)) = axis_of(bj) else {
+            continue;
+        };
         let rj = moment[bj] - oj.scale(mass[bj]);
         let gj = -aj.dot(&rj.cross(&g));
         for &i in dofs {
             let Some(bi) = body_of_dof(i) else { continue };
-            let Some((ai, oi)) = axis_of(bi) else { continue };
+            let Some((ai, oi)) = axis_of(bi) else {
+                continue;
+            };
             let dg = if is_ancestor_or_self(m, bi, bj) {
                 -((ai.cross(&aj)).dot(&rj.cross(&g)) + aj.dot(&(ai.cross(&rj)).cross(&g)))
             } else if is_ancestor_or_self(m, bj, bi) {
@@ -2352,15 +2697,32 @@ fn is_ancestor_or_self(m: &Model, a: usize, mut b: usize) -> bool {
     }
 }
 
-fn apply_goal(model: &Model, limits: &[strata_model::JointLimits], p: &mut Primitive, goal: &Goal) -> Result<(), ControlError> {
+fn apply_goal(
+    model: &Model,
+    limits: &[strata_model::JointLimits],
+    p: &mut Primitive,
+    goal: &Goal,
+) -> Result<(), ControlError> {
     let name = &p.name;
-    let nf = |field| ControlError::NonFinite { primitive: name.clone(), field };
-    let na = |field| ControlError::NotApplicable { primitive: name.clone(), kind: p.kind.name(), field };
+    let nf = |field| ControlError::NonFinite {
+        primitive: name.clone(),
+        field,
+    };
+    let na = |field| ControlError::NotApplicable {
+        primitive: name.clone(),
+        kind: p.kind.name(),
+        field,
+    };
     let is_task = matches!(p.resolved, Resolved::Frame { .. } | Resolved::Com { .. });
-    let has_orientation = matches!(p.kind, PrimitiveKind::Orientation { .. } | PrimitiveKind::Pose { .. });
+    let has_orientation = matches!(
+        p.kind,
+        PrimitiveKind::Orientation { .. } | PrimitiveKind::Pose { .. }
+    );
     let has_position = matches!(
         p.kind,
-        PrimitiveKind::Position { .. } | PrimitiveKind::Pose { .. } | PrimitiveKind::CenterOfMass { .. }
+        PrimitiveKind::Position { .. }
+            | PrimitiveKind::Pose { .. }
+            | PrimitiveKind::CenterOfMass { .. }
     );
     if let Some(x) = &goal.position {
         if !has_position {
@@ -2402,9 +2764,16 @@ fn apply_goal(model: &Model, limits: &[strata_model::JointLimits], p: &mut Primi
         }
     }
     if let Some(x) = &goal.posture {
-        let Resolved::JointPosture { dofs } = &p.resolved else { return Err(na("posture")) };
+        let Resolved::JointPosture { dofs } = &p.resolved else {
+            return Err(na("posture"));
+        };
         if x.len() != dofs.len() {
-            return Err(ControlError::WrongSize { primitive: name.clone(), field: "posture", got: x.len(), expected: dofs.len() });
+            return Err(ControlError::WrongSize {
+                primitive: name.clone(),
+                field: "posture",
+                got: x.len(),
+                expected: dofs.len(),
+            });
         }
         if !finite(x) {
             return Err(nf("posture"));
@@ -2415,7 +2784,10 @@ fn apply_goal(model: &Model, limits: &[strata_model::JointLimits], p: &mut Primi
                 return Err(ControlError::OutOfRange {
                     primitive: name.clone(),
                     field: "posture",
-                    reason: format!("value {k} ({}) = {val} is outside [{}, {}]", model.dof_names[dof], l.lower, l.upper),
+                    reason: format!(
+                        "value {k} ({}) = {val} is outside [{}, {}]",
+                        model.dof_names[dof], l.lower, l.upper
+                    ),
                 });
             }
         }
@@ -2460,12 +2832,19 @@ fn resolve(
 ) -> Result<Resolved, ControlError> {
     let name = &ps.name;
     let frame = |f: &str| -> Result<(FrameId, BodyId), ControlError> {
-        let id = model.frame_id(f).ok_or_else(|| ControlError::UnknownFrame { primitive: name.clone(), name: f.to_string() })?;
-        let body = model.frames[id.0].body.ok_or_else(|| ControlError::OutOfRange {
-            primitive: name.clone(),
-            field: "frame",
-            reason: format!("frame '{f}' is fixed to the world"),
-        })?;
+        let id = model
+            .frame_id(f)
+            .ok_or_else(|| ControlError::UnknownFrame {
+                primitive: name.clone(),
+                name: f.to_string(),
+            })?;
+        let body = model.frames[id.0]
+            .body
+            .ok_or_else(|| ControlError::OutOfRange {
+                primitive: name.clone(),
+                field: "frame",
+                reason: format!("frame '{f}' is fixed to the world"),
+            })?;
         Ok((id, body))
     };
     let dofs = |joints: &[String]| -> Result<Vec<usize>, ControlError> {
@@ -2476,60 +2855,116 @@ fn resolve(
             .iter()
             .map(|j| match model.dof_index(j) {
                 Some(d) if actuated.contains(&d) => Ok(d),
-                _ => Err(ControlError::UnknownJoint { primitive: name.clone(), name: j.clone() }),
+                _ => Err(ControlError::UnknownJoint {
+                    primitive: name.clone(),
+                    name: j.clone(),
+                }),
             })
             .collect()
     };
-    let check3 = |x: &[f64; 3], field| if finite(x) { Ok(()) } else { Err(ControlError::NonFinite { primitive: name.clone(), field }) };
-    let need_collision = || collision.ok_or_else(|| ControlError::NoCollisionModel { primitive: name.clone() });
+    let check3 = |x: &[f64; 3], field| {
+        if finite(x) {
+            Ok(())
+        } else {
+            Err(ControlError::NonFinite {
+                primitive: name.clone(),
+                field,
+            })
+        }
+    };
+    let need_collision = || {
+        collision.ok_or_else(|| ControlError::NoCollisionModel {
+            primitive: name.clone(),
+        })
+    };
     let capsule_index = |c: &str| {
         capsule_names
             .iter()
             .position(|n| n == c)
-            .ok_or_else(|| ControlError::UnknownGeometry { primitive: name.clone(), name: c.to_string() })
+            .ok_or_else(|| ControlError::UnknownGeometry {
+                primitive: name.clone(),
+                name: c.to_string(),
+            })
     };
     let no_rows = |axes: &[bool]| -> Result<(), ControlError> {
         if axes.iter().any(|a| *a) {
             Ok(())
         } else {
-            Err(ControlError::OutOfRange { primitive: name.clone(), field: "axes", reason: "no axis selected".into() })
+            Err(ControlError::OutOfRange {
+                primitive: name.clone(),
+                field: "axes",
+                reason: "no axis selected".into(),
+            })
         }
     };
     Ok(match &ps.kind {
-        PrimitiveKind::Position { frame: f, offset, axes } => {
+        PrimitiveKind::Position {
+            frame: f,
+            offset,
+            axes,
+        } => {
             check3(offset, "offset")?;
             no_rows(axes)?;
             let (frame, body) = frame(f)?;
             let (sel, n) = normalize_rows(&[axes[0], axes[1], axes[2], false, false, false]);
-            Resolved::Frame { frame, body, offset: Vec3(*offset), sel, n }
+            Resolved::Frame {
+                frame,
+                body,
+                offset: Vec3(*offset),
+                sel,
+                n,
+            }
         }
         PrimitiveKind::Orientation { frame: f, axes } => {
             no_rows(axes)?;
             let (frame, body) = frame(f)?;
             let (sel, n) = normalize_rows(&[false, false, false, axes[0], axes[1], axes[2]]);
-            Resolved::Frame { frame, body, offset: Vec3::ZERO, sel, n }
+            Resolved::Frame {
+                frame,
+                body,
+                offset: Vec3::ZERO,
+                sel,
+                n,
+            }
         }
-        PrimitiveKind::Pose { frame: f, offset, axes } => {
+        PrimitiveKind::Pose {
+            frame: f,
+            offset,
+            axes,
+        } => {
             check3(offset, "offset")?;
             no_rows(axes)?;
             let (frame, body) = frame(f)?;
             let (sel, n) = normalize_rows(axes);
-            Resolved::Frame { frame, body, offset: Vec3(*offset), sel, n }
+            Resolved::Frame {
+                frame,
+                body,
+                offset: Vec3(*offset),
+                sel,
+                n,
+            }
         }
         PrimitiveKind::CenterOfMass { axes } => {
             no_rows(axes)?;
             let (sel, n) = normalize_rows(&[axes[0], axes[1], axes[2], false, false, false]);
             Resolved::Com { sel, n }
         }
-        PrimitiveKind::JointPosture { joints } => Resolved::JointPosture { dofs: dofs(joints)? },
-        PrimitiveKind::EffortPosture { joints } => Resolved::EffortPosture { dofs: dofs(joints)? },
+        PrimitiveKind::JointPosture { joints } => Resolved::JointPosture {
+            dofs: dofs(joints)?,
+        },
+        PrimitiveKind::EffortPosture { joints } => Resolved::EffortPosture {
+            dofs: dofs(joints)?,
+        },
         PrimitiveKind::SymmetryPosture { pairs } => {
             let mut out = Vec::new();
             for pr in pairs {
                 let l = dofs(std::slice::from_ref(&pr.left))?[0];
                 let r = dofs(std::slice::from_ref(&pr.right))?[0];
                 if !pr.sign.is_finite() {
-                    return Err(ControlError::NonFinite { primitive: name.clone(), field: "sign" });
+                    return Err(ControlError::NonFinite {
+                        primitive: name.clone(),
+                        field: "sign",
+                    });
                 }
                 out.push((l, r, pr.sign));
             }
@@ -2540,10 +2975,20 @@ fn resolve(
             for d in dofs(joints)? {
                 let l = limits[d];
                 if l.lower.is_finite() {
-                    rows.push(LimitRow { dof: d, side: 1.0, limit: l.lower, state: ConstraintRow::new() });
+                    rows.push(LimitRow {
+                        dof: d,
+                        side: 1.0,
+                        limit: l.lower,
+                        state: ConstraintRow::new(),
+                    });
                 }
                 if l.upper.is_finite() {
-                    rows.push(LimitRow { dof: d, side: -1.0, limit: l.upper, state: ConstraintRow::new() });
+                    rows.push(LimitRow {
+                        dof: d,
+                        side: -1.0,
+                        limit: l.upper,
+                        state: ConstraintRow::new(),
+                    });
                 }
             }
             Resolved::JointLimits { rows }
@@ -2553,14 +2998,24 @@ fn resolve(
             let idx: Vec<usize> = if names.is_empty() {
                 (0..capsules.len()).collect()
             } else {
-                names.iter().map(|c| capsule_index(c)).collect::<Result<_, _>>()?
+                names
+                    .iter()
+                    .map(|c| capsule_index(c))
+                    .collect::<Result<_, _>>()?
             };
             let rows = vec![ConstraintRow::new(); idx.len() * MAX_OBSTACLES];
-            Resolved::Obstacles { capsules: idx, rows }
+            Resolved::Obstacles {
+                capsules: idx,
+                rows,
+            }
         }
         PrimitiveKind::SelfCollision { pairs } => {
             let c = need_collision()?;
-            let list: Vec<[String; 2]> = if pairs.is_empty() { c.self_collision_pairs.clone() } else { pairs.clone() };
+            let list: Vec<[String; 2]> = if pairs.is_empty() {
+                c.self_collision_pairs.clone()
+            } else {
+                pairs.clone()
+            };
             let mut out = Vec::new();
             for [a, b] in &list {
                 out.push((capsule_index(a)?, capsule_index(b)?));
@@ -2570,9 +3025,16 @@ fn resolve(
         }
         PrimitiveKind::Foot { sole, friction } => {
             let c = need_collision()?;
-            let s = c.sole(sole).ok_or_else(|| ControlError::UnknownGeometry { primitive: name.clone(), name: sole.clone() })?;
+            let s = c.sole(sole).ok_or_else(|| ControlError::UnknownGeometry {
+                primitive: name.clone(),
+                name: sole.clone(),
+            })?;
             if !friction.is_finite() || *friction <= 0.0 {
-                return Err(ControlError::OutOfRange { primitive: name.clone(), field: "friction", reason: "must be > 0".into() });
+                return Err(ControlError::OutOfRange {
+                    primitive: name.clone(),
+                    field: "friction",
+                    reason: "must be > 0".into(),
+                });
             }
             let (fid, body) = frame(&s.link)?;
             let x = model.frames[fid.0].body_from_frame;
@@ -2586,14 +3048,27 @@ fn resolve(
                 friction: *friction,
             }
         }
-        PrimitiveKind::PointContact { frame: f, offset, friction } => {
+        PrimitiveKind::PointContact {
+            frame: f,
+            offset,
+            friction,
+        } => {
             check3(offset, "offset")?;
             if !friction.is_finite() || *friction <= 0.0 {
-                return Err(ControlError::OutOfRange { primitive: name.clone(), field: "friction", reason: "must be > 0".into() });
+                return Err(ControlError::OutOfRange {
+                    primitive: name.clone(),
+                    field: "friction",
+                    reason: "must be > 0".into(),
+                });
             }
             let (fid, body) = frame(f)?;
             let x = model.frames[fid.0].body_from_frame;
-            Resolved::Point { frame: fid, body, offset: x.act_point(&Vec3(*offset)), friction: *friction }
+            Resolved::Point {
+                frame: fid,
+                body,
+                offset: x.act_point(&Vec3(*offset)),
+                friction: *friction,
+            }
         }
     })
 }
@@ -2609,5 +3084,9 @@ fn sole_rotation(n: &Vec3, body_from_link: &Mat3) -> Mat3 {
     }
     let x = x.scale(1.0 / x.norm());
     let y = z.cross(&x);
-    Mat3([[x.x(), y.x(), z.x()], [x.y(), y.y(), z.y()], [x.z(), y.z(), z.z()]])
+    Mat3([
+        [x.x(), y.x(), z.x()],
+        [x.y(), y.y(), z.y()],
+        [x.z(), y.z(), z.z()],
+    ])
 }

@@ -70,9 +70,11 @@ mod switcher;
 pub use error::{ControlError, CycleError};
 pub use geometry::Shape;
 pub use hierarchy::{
-    ActivationChange, Controller, CycleEvents, CycleOutput, FeasibilityFlip, Primitive, PrimitiveJacobians,
-    PrimitiveState, MAX_LEVEL_ROWS,
-    MAX_OBSTACLES,
+    ActivationChange, Controller, CycleEvents, CycleOutput, FeasibilityFlip, MAX_LEVEL_ROWS,
+    MAX_OBSTACLES, Primitive, PrimitiveJacobians, PrimitiveState,
+};
+pub use spec::{
+    Category, Gains, Goal, HierarchySpec, Law, LevelSpec, MirrorPair, Options, PrimitiveKind,
+    PrimitiveSpec,
 };
 pub use switcher::Switcher;
-pub use spec::{Category, Gains, Goal, HierarchySpec, Law, LevelSpec, MirrorPair, Options, PrimitiveKind, PrimitiveSpec};

@@ -8,31 +8,81 @@ use strata_model::spatial::Vec3;
 use strata_model::{Model, RobotCollision};
 
 use crate::geometry::Shape;
-use crate::spec::{Category, Gains, Goal, HierarchySpec, LevelSpec, Options, PrimitiveKind, PrimitiveSpec};
+use crate::spec::{
+    Category, Gains, Goal, HierarchySpec, LevelSpec, Options, PrimitiveKind, PrimitiveSpec,
+};
 
 /// Body joints (no fingers) whose limits the reference cycle guards.
 pub const GUARDED_JOINTS: [&str; 32] = [
-    "WAIST_Y", "WAIST_P", "WAIST_R", "NECK_Y", "NECK_R", "NECK_P", "R_HIP_P", "R_HIP_R", "R_HIP_Y", "R_KNEE",
-    "R_ANKLE_R", "R_ANKLE_P", "L_HIP_P", "L_HIP_R", "L_HIP_Y", "L_KNEE", "L_ANKLE_R", "L_ANKLE_P", "R_SHOULDER_P",
-    "R_SHOULDER_R", "R_SHOULDER_Y", "R_ELBOW_P", "R_ELBOW_Y", "R_WRIST_R", "R_WRIST_Y", "L_SHOULDER_P",
-    "L_SHOULDER_R", "L_SHOULDER_Y", "L_ELBOW_P", "L_ELBOW_Y", "L_WRIST_R", "L_WRIST_Y",
+    "WAIST_Y",
+    "WAIST_P",
+    "WAIST_R",
+    "NECK_Y",
+    "NECK_R",
+    "NECK_P",
+    "R_HIP_P",
+    "R_HIP_R",
+    "R_HIP_Y",
+    "R_KNEE",
+    "R_ANKLE_R",
+    "R_ANKLE_P",
+    "L_HIP_P",
+    "L_HIP_R",
+    "L_HIP_Y",
+    "L_KNEE",
+    "L_ANKLE_R",
+    "L_ANKLE_P",
+    "R_SHOULDER_P",
+    "R_SHOULDER_R",
+    "R_SHOULDER_Y",
+    "R_ELBOW_P",
+    "R_ELBOW_Y",
+    "R_WRIST_R",
+    "R_WRIST_Y",
+    "L_SHOULDER_P",
+    "L_SHOULDER_R",
+    "L_SHOULDER_Y",
+    "L_ELBOW_P",
+    "L_ELBOW_Y",
+    "L_WRIST_R",
+    "L_WRIST_Y",
 ];
 
 fn gains(kp: f64, kd: f64) -> Gains {
-    Gains { stiffness: [kp; 6], damping: [kd; 6], ..Gains::default() }
+    Gains {
+        stiffness: [kp; 6],
+        damping: [kd; 6],
+        ..Gains::default()
+    }
 }
 
 /// The reference hierarchy (primitive names as the shipped behaviours use them).
 pub fn hierarchy() -> HierarchySpec {
-    let level = |name: &str, category, primitives| LevelSpec { name: name.into(), category, primitives };
+    let level = |name: &str, category, primitives| LevelSpec {
+        name: name.into(),
+        category,
+        primitives,
+    };
     HierarchySpec {
         levels: vec![
             level(
                 "supports",
                 Category::Support,
                 vec![
-                    PrimitiveSpec::new("left_foot", PrimitiveKind::Foot { sole: "left_foot".into(), friction: 0.8 }),
-                    PrimitiveSpec::new("right_foot", PrimitiveKind::Foot { sole: "right_foot".into(), friction: 0.8 }),
+                    PrimitiveSpec::new(
+                        "left_foot",
+                        PrimitiveKind::Foot {
+                            sole: "left_foot".into(),
+                            friction: 0.8,
+                        },
+                    ),
+                    PrimitiveSpec::new(
+                        "right_foot",
+                        PrimitiveKind::Foot {
+                            sole: "right_foot".into(),
+                            friction: 0.8,
+                        },
+                    ),
                 ],
             ),
             level(
@@ -41,21 +91,40 @@ pub fn hierarchy() -> HierarchySpec {
                 vec![
                     PrimitiveSpec::new(
                         "joint_limits",
-                        PrimitiveKind::JointLimits { joints: GUARDED_JOINTS.iter().map(|s| s.to_string()).collect() },
+                        PrimitiveKind::JointLimits {
+                            joints: GUARDED_JOINTS.iter().map(|s| s.to_string()).collect(),
+                        },
                     )
-                    .with_gains(Gains { safety_distance: 0.05, activation_distance: 0.2, ..gains(400.0, 40.0) }),
+                    .with_gains(Gains {
+                        safety_distance: 0.05,
+                        activation_distance: 0.2,
+                        ..gains(400.0, 40.0)
+                    }),
                     PrimitiveSpec::new(
                         "obstacles",
-                        PrimitiveKind::Obstacles { capsules: vec!["right_forearm".into()] },
+                        PrimitiveKind::Obstacles {
+                            capsules: vec!["right_forearm".into()],
+                        },
                     )
-                    .with_gains(Gains { safety_distance: 0.05, activation_distance: 0.15, ..gains(400.0, 40.0) }),
+                    .with_gains(Gains {
+                        safety_distance: 0.05,
+                        activation_distance: 0.15,
+                        ..gains(400.0, 40.0)
+                    }),
                 ],
             ),
             level(
                 "balance",
                 Category::Balance,
-                vec![PrimitiveSpec::new("com", PrimitiveKind::CenterOfMass { axes: [true, true, false] })
-                    .with_gains(gains(100.0, 20.0))],
+                vec![
+                    PrimitiveSpec::new(
+                        "com",
+                        PrimitiveKind::CenterOfMass {
+                            axes: [true, true, false],
+                        },
+                    )
+                    .with_gains(gains(100.0, 20.0)),
+                ],
             ),
             level(
                 "tasks",
@@ -63,19 +132,37 @@ pub fn hierarchy() -> HierarchySpec {
                 vec![
                     PrimitiveSpec::new(
                         "right_hand",
-                        PrimitiveKind::Pose { frame: "r_wrist".into(), offset: [0.0; 3], axes: [true; 6] },
+                        PrimitiveKind::Pose {
+                            frame: "r_wrist".into(),
+                            offset: [0.0; 3],
+                            axes: [true; 6],
+                        },
                     )
-                    .with_gains(Gains { max_velocity: 0.5, ..gains(100.0, 20.0) }),
-                    PrimitiveSpec::new("head", PrimitiveKind::Orientation { frame: "NECK_P_S".into(), axes: [true; 3] })
-                        .with_gains(gains(100.0, 20.0)),
+                    .with_gains(Gains {
+                        max_velocity: 0.5,
+                        ..gains(100.0, 20.0)
+                    }),
+                    PrimitiveSpec::new(
+                        "head",
+                        PrimitiveKind::Orientation {
+                            frame: "NECK_P_S".into(),
+                            axes: [true; 3],
+                        },
+                    )
+                    .with_gains(gains(100.0, 20.0)),
                 ],
             ),
             level(
                 "postures",
                 Category::Posture,
-                vec![PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
-                    .with_gains(Gains { max_velocity: 1.0, ..gains(30.0, 11.0) })
-                    .with_goal(Goal::default())],
+                vec![
+                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
+                        .with_gains(Gains {
+                            max_velocity: 1.0,
+                            ..gains(30.0, 11.0)
+                        })
+                        .with_goal(Goal::default()),
+                ],
             ),
         ],
         options: Options::default(),
@@ -87,13 +174,19 @@ pub fn hierarchy() -> HierarchySpec {
 /// away from the right hand and the head, so that every task stays feasible)
 /// and a small random velocity from `seed`.
 pub fn state(model: &Model, collision: &RobotCollision, seed: u64) -> (Vec<f64>, Vec<f64>) {
-    let mut q = collision.standing_configuration(model).unwrap_or_else(|_| model.neutral());
+    let mut q = collision
+        .standing_configuration(model)
+        .unwrap_or_else(|_| model.neutral());
     q[2] = 0.8;
     let lim = model.dof_limits();
     for (name, offset) in [("WAIST_Y", 0.1), ("L_ELBOW_P", 0.12), ("L_WRIST_R", 0.12)] {
         if let Some(d) = model.dof_index(name) {
             let l = lim[d];
-            q[d + 1] = if offset > 0.0 { l.upper - offset } else { l.lower - offset };
+            q[d + 1] = if offset > 0.0 {
+                l.upper - offset
+            } else {
+                l.lower - offset
+            };
         }
     }
     // The right arm a little off its hanging pose: there the forearm roll
@@ -113,6 +206,12 @@ pub fn state(model: &Model, collision: &RobotCollision, seed: u64) -> (Vec<f64>,
 pub fn obstacle(model: &Model, q: &[f64]) -> Shape {
     let mut d = strata_model::Data::new(model);
     strata_model::frames_forward_kinematics(model, &mut d, q);
-    let elbow = model.frame("R_ELBOW_P_S").map(|f| d.world_from_frame[f.0].translation).unwrap_or(Vec3::ZERO);
-    Shape::Sphere { center: elbow + Vec3::new(0.0, -0.2, -0.05), radius: 0.05 }
+    let elbow = model
+        .frame("R_ELBOW_P_S")
+        .map(|f| d.world_from_frame[f.0].translation)
+        .unwrap_or(Vec3::ZERO);
+    Shape::Sphere {
+        center: elbow + Vec3::new(0.0, -0.2, -0.05),
+        radius: 0.05,
+    }
 }

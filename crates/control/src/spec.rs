@@ -137,9 +137,9 @@ impl PrimitiveKind {
             PrimitiveKind::JointPosture { .. }
             | PrimitiveKind::EffortPosture { .. }
             | PrimitiveKind::SymmetryPosture { .. } => Category::Posture,
-            PrimitiveKind::JointLimits { .. } | PrimitiveKind::Obstacles { .. } | PrimitiveKind::SelfCollision { .. } => {
-                Category::Constraint
-            }
+            PrimitiveKind::JointLimits { .. }
+            | PrimitiveKind::Obstacles { .. }
+            | PrimitiveKind::SelfCollision { .. } => Category::Constraint,
             PrimitiveKind::Foot { .. } | PrimitiveKind::PointContact { .. } => Category::Support,
         }
     }
@@ -279,7 +279,14 @@ pub struct PrimitiveSpec {
 impl PrimitiveSpec {
     /// A primitive with default gains, PD law, no goal, enabled.
     pub fn new(name: impl Into<String>, kind: PrimitiveKind) -> Self {
-        PrimitiveSpec { name: name.into(), kind, law: Law::Pd, gains: Gains::default(), goal: Goal::default(), enabled: true }
+        PrimitiveSpec {
+            name: name.into(),
+            kind,
+            law: Law::Pd,
+            gains: Gains::default(),
+            goal: Goal::default(),
+            enabled: true,
+        }
     }
     /// Sets the gains.
     pub fn with_gains(mut self, gains: Gains) -> Self {

@@ -22,7 +22,14 @@ impl Switcher {
     /// Starts with `controller`; switches blend over `blend_time` seconds.
     pub fn new(controller: Controller, blend_time: f64) -> Self {
         let na = controller.model().n_actuated();
-        Switcher { current: controller, next: None, retired: None, alpha: 0.0, blend_time: blend_time.max(0.0), torque: vec![0.0; na] }
+        Switcher {
+            current: controller,
+            next: None,
+            retired: None,
+            alpha: 0.0,
+            blend_time: blend_time.max(0.0),
+            torque: vec![0.0; na],
+        }
     }
     /// The hierarchy in control (the old one until a blend completes).
     pub fn current(&self) -> &Controller {
@@ -58,7 +65,11 @@ impl Switcher {
         let out = self.current.update(q, v, dt)?;
         self.torque.copy_from_slice(&out.torque);
         if let Some(next) = &mut self.next {
-            let rate = if self.blend_time > 0.0 { dt / self.blend_time } else { 1.0 };
+            let rate = if self.blend_time > 0.0 {
+                dt / self.blend_time
+            } else {
+                1.0
+            };
             self.alpha = (self.alpha + rate).min(1.0);
             let a = self.alpha;
             let w = a * a * (3.0 - 2.0 * a);
@@ -67,10 +78,11 @@ impl Switcher {
                 *t = (1.0 - w) * *t + w * n;
             }
             if self.alpha >= 1.0
-                && let Some(next) = self.next.take() {
-                    let old = core::mem::replace(&mut self.current, next);
-                    self.retired = Some(old);
-                }
+                && let Some(next) = self.next.take()
+            {
+                let old = core::mem::replace(&mut self.current, next);
+                self.retired = Some(old);
+            }
         }
         Ok(&self.torque)
     }

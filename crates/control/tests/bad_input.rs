@@ -27,7 +27,10 @@ fn build(spec: &HierarchySpec) -> Result<Controller, ControlError> {
 /// The error of a spec that must be refused; its message must name `culprit`.
 fn refused(spec: &HierarchySpec, culprit: &str) -> ControlError {
     let e = build(spec).expect_err("the hierarchy should be refused");
-    assert!(e.to_string().contains(culprit), "'{e}' does not name '{culprit}'");
+    assert!(
+        e.to_string().contains(culprit),
+        "'{e}' does not name '{culprit}'"
+    );
     e
 }
 
@@ -36,7 +39,11 @@ fn hand(kind: PrimitiveKind) -> PrimitiveSpec {
 }
 
 fn wrist() -> PrimitiveKind {
-    PrimitiveKind::Position { frame: "r_wrist".into(), offset: [0.0; 3], axes: [true; 3] }
+    PrimitiveKind::Position {
+        frame: "r_wrist".into(),
+        offset: [0.0; 3],
+        axes: [true; 3],
+    }
 }
 
 /// Feet, a hand task and a posture; `extra` joins the task level.
@@ -45,7 +52,14 @@ fn spec_with_task(extra: PrimitiveSpec) -> HierarchySpec {
         levels: vec![
             feet(),
             level("tasks", Category::Task, vec![extra]),
-            level("postures", Category::Posture, vec![PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })]),
+            level(
+                "postures",
+                Category::Posture,
+                vec![PrimitiveSpec::new(
+                    "posture",
+                    PrimitiveKind::JointPosture { joints: vec![] },
+                )],
+            ),
         ],
         options: Options::default(),
     }
@@ -54,7 +68,8 @@ fn spec_with_task(extra: PrimitiveSpec) -> HierarchySpec {
 /// Feet, one constraint and a posture.
 fn spec_with_constraint(c: PrimitiveSpec) -> HierarchySpec {
     let mut s = spec_with_task(hand(wrist()));
-    s.levels.insert(1, level("constraints", Category::Constraint, vec![c]));
+    s.levels
+        .insert(1, level("constraints", Category::Constraint, vec![c]));
     s
 }
 
@@ -67,45 +82,115 @@ fn spec_with_posture(p: PrimitiveSpec) -> HierarchySpec {
 #[test]
 fn the_test_specs_themselves_are_valid() {
     build(&spec_with_task(hand(wrist()))).unwrap();
-    build(&spec_with_constraint(PrimitiveSpec::new("limits", PrimitiveKind::JointLimits { joints: vec![] }))).unwrap();
+    build(&spec_with_constraint(PrimitiveSpec::new(
+        "limits",
+        PrimitiveKind::JointLimits { joints: vec![] },
+    )))
+    .unwrap();
     build(&reference_spec()).unwrap();
 }
 
 #[test]
 fn an_unknown_frame_is_named() {
     let e = refused(
-        &spec_with_task(hand(PrimitiveKind::Position { frame: "r_wirst".into(), offset: [0.0; 3], axes: [true; 3] })),
+        &spec_with_task(hand(PrimitiveKind::Position {
+            frame: "r_wirst".into(),
+            offset: [0.0; 3],
+            axes: [true; 3],
+        })),
         "r_wirst",
     );
-    assert_eq!(e, ControlError::UnknownFrame { primitive: "hand".into(), name: "r_wirst".into() });
+    assert_eq!(
+        e,
+        ControlError::UnknownFrame {
+            primitive: "hand".into(),
+            name: "r_wirst".into()
+        }
+    );
     let e = refused(
-        &spec_with_task(PrimitiveSpec::new("head", PrimitiveKind::Orientation { frame: "NECK_Q_S".into(), axes: [true; 3] })),
+        &spec_with_task(PrimitiveSpec::new(
+            "head",
+            PrimitiveKind::Orientation {
+                frame: "NECK_Q_S".into(),
+                axes: [true; 3],
+            },
+        )),
         "NECK_Q_S",
     );
     assert!(matches!(e, ControlError::UnknownFrame { ref primitive, .. } if primitive == "head"));
     let mut s = spec_with_task(hand(wrist()));
     s.levels[0].primitives.push(PrimitiveSpec::new(
         "touch",
-        PrimitiveKind::PointContact { frame: "l_palm".into(), offset: [0.0; 3], friction: 0.5 },
+        PrimitiveKind::PointContact {
+            frame: "l_palm".into(),
+            offset: [0.0; 3],
+            friction: 0.5,
+        },
     ));
-    assert!(matches!(refused(&s, "l_palm"), ControlError::UnknownFrame { .. }));
+    assert!(matches!(
+        refused(&s, "l_palm"),
+        ControlError::UnknownFrame { .. }
+    ));
 }
 
 #[test]
 fn an_unknown_joint_is_named_in_every_joint_list() {
     let bad = names(&["R_ELBOW_P", "R_ELBOW_X"]);
-    let e = refused(&spec_with_posture(PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: bad.clone() })), "R_ELBOW_X");
-    assert_eq!(e, ControlError::UnknownJoint { primitive: "posture".into(), name: "R_ELBOW_X".into() });
-    let e = refused(&spec_with_posture(PrimitiveSpec::new("effort", PrimitiveKind::EffortPosture { joints: bad.clone() })), "R_ELBOW_X");
+    let e = refused(
+        &spec_with_posture(PrimitiveSpec::new(
+            "posture",
+            PrimitiveKind::JointPosture {
+                joints: bad.clone(),
+            },
+        )),
+        "R_ELBOW_X",
+    );
+    assert_eq!(
+        e,
+        ControlError::UnknownJoint {
+            primitive: "posture".into(),
+            name: "R_ELBOW_X".into()
+        }
+    );
+    let e = refused(
+        &spec_with_posture(PrimitiveSpec::new(
+            "effort",
+            PrimitiveKind::EffortPosture {
+                joints: bad.clone(),
+            },
+        )),
+        "R_ELBOW_X",
+    );
     assert!(matches!(e, ControlError::UnknownJoint { .. }));
-    let pairs = vec![MirrorPair { left: "L_ELBOW_P".into(), right: "R_ELBOW_X".into(), sign: 1.0 }];
-    let e = refused(&spec_with_posture(PrimitiveSpec::new("mirror", PrimitiveKind::SymmetryPosture { pairs })), "R_ELBOW_X");
+    let pairs = vec![MirrorPair {
+        left: "L_ELBOW_P".into(),
+        right: "R_ELBOW_X".into(),
+        sign: 1.0,
+    }];
+    let e = refused(
+        &spec_with_posture(PrimitiveSpec::new(
+            "mirror",
+            PrimitiveKind::SymmetryPosture { pairs },
+        )),
+        "R_ELBOW_X",
+    );
     assert!(matches!(e, ControlError::UnknownJoint { .. }));
-    let e = refused(&spec_with_constraint(PrimitiveSpec::new("limits", PrimitiveKind::JointLimits { joints: bad })), "R_ELBOW_X");
+    let e = refused(
+        &spec_with_constraint(PrimitiveSpec::new(
+            "limits",
+            PrimitiveKind::JointLimits { joints: bad },
+        )),
+        "R_ELBOW_X",
+    );
     assert!(matches!(e, ControlError::UnknownJoint { ref primitive, .. } if primitive == "limits"));
     // The floating base is not an actuated joint.
     let e = refused(
-        &spec_with_posture(PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: names(&["base_x"]) })),
+        &spec_with_posture(PrimitiveSpec::new(
+            "posture",
+            PrimitiveKind::JointPosture {
+                joints: names(&["base_x"]),
+            },
+        )),
         "base_x",
     );
     assert!(matches!(e, ControlError::UnknownJoint { .. }));
@@ -114,29 +199,59 @@ fn an_unknown_joint_is_named_in_every_joint_list() {
 #[test]
 fn an_unknown_capsule_or_sole_is_named() {
     let e = refused(
-        &spec_with_constraint(PrimitiveSpec::new("obstacles", PrimitiveKind::Obstacles { capsules: names(&["right_forearm", "tail"]) })),
+        &spec_with_constraint(PrimitiveSpec::new(
+            "obstacles",
+            PrimitiveKind::Obstacles {
+                capsules: names(&["right_forearm", "tail"]),
+            },
+        )),
         "tail",
     );
-    assert_eq!(e, ControlError::UnknownGeometry { primitive: "obstacles".into(), name: "tail".into() });
+    assert_eq!(
+        e,
+        ControlError::UnknownGeometry {
+            primitive: "obstacles".into(),
+            name: "tail".into()
+        }
+    );
     let e = refused(
         &spec_with_constraint(PrimitiveSpec::new(
             "self",
-            PrimitiveKind::SelfCollision { pairs: vec![["left_hand".into(), "right_wing".into()]] },
+            PrimitiveKind::SelfCollision {
+                pairs: vec![["left_hand".into(), "right_wing".into()]],
+            },
         )),
         "right_wing",
     );
     assert!(matches!(e, ControlError::UnknownGeometry { .. }));
     let mut s = spec_with_task(hand(wrist()));
-    s.levels[0].primitives[1] = PrimitiveSpec::new("right_foot", PrimitiveKind::Foot { sole: "middle_foot".into(), friction: 0.8 });
+    s.levels[0].primitives[1] = PrimitiveSpec::new(
+        "right_foot",
+        PrimitiveKind::Foot {
+            sole: "middle_foot".into(),
+            friction: 0.8,
+        },
+    );
     let e = refused(&s, "middle_foot");
-    assert_eq!(e, ControlError::UnknownGeometry { primitive: "right_foot".into(), name: "middle_foot".into() });
+    assert_eq!(
+        e,
+        ControlError::UnknownGeometry {
+            primitive: "right_foot".into(),
+            name: "middle_foot".into()
+        }
+    );
 }
 
 #[test]
 fn collision_primitives_without_a_collision_model_are_refused() {
     let (model, _) = robot();
     let e = Controller::new(model.clone(), None, &spec_with_task(hand(wrist()))).unwrap_err();
-    assert_eq!(e, ControlError::NoCollisionModel { primitive: "left_foot".into() });
+    assert_eq!(
+        e,
+        ControlError::NoCollisionModel {
+            primitive: "left_foot".into()
+        }
+    );
     assert!(e.to_string().contains("left_foot"));
 }
 
@@ -145,50 +260,161 @@ fn duplicate_primitive_names_are_refused_across_levels() {
     let mut s = spec_with_task(hand(wrist()));
     s.levels[2].primitives[0].name = "hand".into();
     let e = refused(&s, "hand");
-    assert_eq!(e, ControlError::DuplicateName { name: "hand".into() });
+    assert_eq!(
+        e,
+        ControlError::DuplicateName {
+            name: "hand".into()
+        }
+    );
     let mut s = spec_with_task(hand(wrist()));
-    s.levels[1].primitives.push(hand(PrimitiveKind::Orientation { frame: "r_wrist".into(), axes: [true; 3] }));
-    assert!(matches!(refused(&s, "hand"), ControlError::DuplicateName { .. }));
+    s.levels[1]
+        .primitives
+        .push(hand(PrimitiveKind::Orientation {
+            frame: "r_wrist".into(),
+            axes: [true; 3],
+        }));
+    assert!(matches!(
+        refused(&s, "hand"),
+        ControlError::DuplicateName { .. }
+    ));
 }
 
 #[test]
 fn a_primitive_in_a_level_of_another_category_is_refused() {
     let e = refused(
-        &spec_with_task(PrimitiveSpec::new("foot", PrimitiveKind::Foot { sole: "left_foot".into(), friction: 0.8 })),
+        &spec_with_task(PrimitiveSpec::new(
+            "foot",
+            PrimitiveKind::Foot {
+                sole: "left_foot".into(),
+                friction: 0.8,
+            },
+        )),
         "foot",
     );
-    assert_eq!(e, ControlError::WrongCategory { primitive: "foot".into(), kind: "support", level: "task" });
-    let e = refused(&spec_with_task(PrimitiveSpec::new("p", PrimitiveKind::JointPosture { joints: vec![] })), "posture");
-    assert!(matches!(e, ControlError::WrongCategory { kind: "posture", level: "task", .. }));
+    assert_eq!(
+        e,
+        ControlError::WrongCategory {
+            primitive: "foot".into(),
+            kind: "support",
+            level: "task"
+        }
+    );
+    let e = refused(
+        &spec_with_task(PrimitiveSpec::new(
+            "p",
+            PrimitiveKind::JointPosture { joints: vec![] },
+        )),
+        "posture",
+    );
+    assert!(matches!(
+        e,
+        ControlError::WrongCategory {
+            kind: "posture",
+            level: "task",
+            ..
+        }
+    ));
     let e = refused(&spec_with_constraint(hand(wrist())), "hand");
-    assert!(matches!(e, ControlError::WrongCategory { kind: "task", level: "constraint", .. }));
-    let e = refused(&spec_with_posture(PrimitiveSpec::new("arm", wrist())), "arm");
-    assert!(matches!(e, ControlError::WrongCategory { kind: "task", level: "posture", .. }));
+    assert!(matches!(
+        e,
+        ControlError::WrongCategory {
+            kind: "task",
+            level: "constraint",
+            ..
+        }
+    ));
+    let e = refused(
+        &spec_with_posture(PrimitiveSpec::new("arm", wrist())),
+        "arm",
+    );
+    assert!(matches!(
+        e,
+        ControlError::WrongCategory {
+            kind: "task",
+            level: "posture",
+            ..
+        }
+    ));
     // Tasks may sit in a balance level; nothing else may.
     let mut s = spec_with_task(hand(wrist()));
-    s.levels.insert(1, level("balance", Category::Balance, vec![PrimitiveSpec::new("com", PrimitiveKind::CenterOfMass { axes: [true; 3] })]));
+    s.levels.insert(
+        1,
+        level(
+            "balance",
+            Category::Balance,
+            vec![PrimitiveSpec::new(
+                "com",
+                PrimitiveKind::CenterOfMass { axes: [true; 3] },
+            )],
+        ),
+    );
     build(&s).unwrap();
-    s.levels[1].primitives.push(PrimitiveSpec::new("limits", PrimitiveKind::JointLimits { joints: vec![] }));
-    assert!(matches!(refused(&s, "limits"), ControlError::WrongCategory { kind: "constraint", level: "balance", .. }));
+    s.levels[1].primitives.push(PrimitiveSpec::new(
+        "limits",
+        PrimitiveKind::JointLimits { joints: vec![] },
+    ));
+    assert!(matches!(
+        refused(&s, "limits"),
+        ControlError::WrongCategory {
+            kind: "constraint",
+            level: "balance",
+            ..
+        }
+    ));
 }
 
 #[test]
 fn levels_out_of_hierarchy_order_are_refused() {
     // Tasks above constraints.
-    let mut s = spec_with_constraint(PrimitiveSpec::new("limits", PrimitiveKind::JointLimits { joints: vec![] }));
+    let mut s = spec_with_constraint(PrimitiveSpec::new(
+        "limits",
+        PrimitiveKind::JointLimits { joints: vec![] },
+    ));
     s.levels.swap(1, 2);
     let e = refused(&s, "constraints");
-    assert_eq!(e, ControlError::LevelOrder { level: "constraints".into(), category: "constraint", previous: "task" });
+    assert_eq!(
+        e,
+        ControlError::LevelOrder {
+            level: "constraints".into(),
+            category: "constraint",
+            previous: "task"
+        }
+    );
     // Postures above tasks, and supports below everything.
     let mut s = spec_with_task(hand(wrist()));
     s.levels.swap(1, 2);
-    assert!(matches!(refused(&s, "tasks"), ControlError::LevelOrder { previous: "posture", .. }));
+    assert!(matches!(
+        refused(&s, "tasks"),
+        ControlError::LevelOrder {
+            previous: "posture",
+            ..
+        }
+    ));
     let mut s = spec_with_task(hand(wrist()));
     s.levels.rotate_left(1);
-    assert!(matches!(refused(&s, "supports"), ControlError::LevelOrder { category: "support", .. }));
+    assert!(matches!(
+        refused(&s, "supports"),
+        ControlError::LevelOrder {
+            category: "support",
+            ..
+        }
+    ));
     // Two levels of one category in a row are fine (priorities among tasks).
     let mut s = spec_with_task(hand(wrist()));
-    s.levels.insert(2, level("more_tasks", Category::Task, vec![PrimitiveSpec::new("head", PrimitiveKind::Orientation { frame: "NECK_P_S".into(), axes: [true; 3] })]));
+    s.levels.insert(
+        2,
+        level(
+            "more_tasks",
+            Category::Task,
+            vec![PrimitiveSpec::new(
+                "head",
+                PrimitiveKind::Orientation {
+                    frame: "NECK_P_S".into(),
+                    axes: [true; 3],
+                },
+            )],
+        ),
+    );
     build(&s).unwrap();
 }
 
@@ -197,16 +423,35 @@ fn empty_hierarchies_and_empty_levels_are_refused() {
     let e = build(&HierarchySpec::default()).unwrap_err();
     assert!(matches!(e, ControlError::Invalid { .. }), "{e}");
     let mut s = spec_with_task(hand(wrist()));
-    s.levels.insert(1, level("nothing_here", Category::Constraint, vec![]));
-    assert!(matches!(refused(&s, "nothing_here"), ControlError::Invalid { .. }));
+    s.levels
+        .insert(1, level("nothing_here", Category::Constraint, vec![]));
+    assert!(matches!(
+        refused(&s, "nothing_here"),
+        ControlError::Invalid { .. }
+    ));
 }
 
 #[test]
 fn a_level_with_more_rows_than_the_solver_takes_is_refused() {
-    let poses: Vec<PrimitiveSpec> = ["r_wrist", "l_wrist", "NECK_P_S", "R_ELBOW_P_S", "L_ELBOW_P_S"]
-        .iter()
-        .map(|f| PrimitiveSpec::new(format!("pose_{f}"), PrimitiveKind::Pose { frame: f.to_string(), offset: [0.0; 3], axes: [true; 6] }))
-        .collect();
+    let poses: Vec<PrimitiveSpec> = [
+        "r_wrist",
+        "l_wrist",
+        "NECK_P_S",
+        "R_ELBOW_P_S",
+        "L_ELBOW_P_S",
+    ]
+    .iter()
+    .map(|f| {
+        PrimitiveSpec::new(
+            format!("pose_{f}"),
+            PrimitiveKind::Pose {
+                frame: f.to_string(),
+                offset: [0.0; 3],
+                axes: [true; 6],
+            },
+        )
+    })
+    .collect();
     let mut s = spec_with_task(hand(wrist()));
     s.levels[1].primitives = poses;
     assert!(matches!(refused(&s, "tasks"), ControlError::Invalid { .. }));
@@ -218,36 +463,133 @@ fn negative_or_non_finite_gains_are_refused_at_build() {
     let base = gains(100.0, 20.0);
     let mut g = base;
     g.stiffness[2] = -1.0;
-    assert!(matches!(refused(&with(g), "hand"), ControlError::OutOfRange { field: "stiffness", .. }));
+    assert!(matches!(
+        refused(&with(g), "hand"),
+        ControlError::OutOfRange {
+            field: "stiffness",
+            ..
+        }
+    ));
     let mut g = base;
     g.damping[0] = -0.1;
-    assert!(matches!(refused(&with(g), "hand"), ControlError::OutOfRange { field: "damping", .. }));
+    assert!(matches!(
+        refused(&with(g), "hand"),
+        ControlError::OutOfRange {
+            field: "damping",
+            ..
+        }
+    ));
     let mut g = base;
     g.stiffness[1] = f64::NAN;
-    assert_eq!(refused(&with(g), "stiffness"), ControlError::NonFinite { primitive: "hand".into(), field: "stiffness" });
+    assert_eq!(
+        refused(&with(g), "stiffness"),
+        ControlError::NonFinite {
+            primitive: "hand".into(),
+            field: "stiffness"
+        }
+    );
     let mut g = base;
     g.damping[5] = f64::INFINITY;
-    assert!(matches!(refused(&with(g), "hand"), ControlError::NonFinite { field: "damping", .. }));
+    assert!(matches!(
+        refused(&with(g), "hand"),
+        ControlError::NonFinite {
+            field: "damping",
+            ..
+        }
+    ));
     for (field, g) in [
-        ("max_velocity", Gains { max_velocity: f64::NAN, ..base }),
-        ("max_force", Gains { max_force: f64::NAN, ..base }),
-        ("force_gain", Gains { force_gain: f64::INFINITY, ..base }),
-        ("safety_distance", Gains { safety_distance: f64::INFINITY, ..base }),
-        ("hysteresis", Gains { hysteresis: f64::NAN, ..base }),
+        (
+            "max_velocity",
+            Gains {
+                max_velocity: f64::NAN,
+                ..base
+            },
+        ),
+        (
+            "max_force",
+            Gains {
+                max_force: f64::NAN,
+                ..base
+            },
+        ),
+        (
+            "force_gain",
+            Gains {
+                force_gain: f64::INFINITY,
+                ..base
+            },
+        ),
+        (
+            "safety_distance",
+            Gains {
+                safety_distance: f64::INFINITY,
+                ..base
+            },
+        ),
+        (
+            "hysteresis",
+            Gains {
+                hysteresis: f64::NAN,
+                ..base
+            },
+        ),
     ] {
-        assert_eq!(refused(&with(g), field), ControlError::NonFinite { primitive: "hand".into(), field });
+        assert_eq!(
+            refused(&with(g), field),
+            ControlError::NonFinite {
+                primitive: "hand".into(),
+                field
+            }
+        );
     }
     for (field, g) in [
-        ("max_velocity", Gains { max_velocity: 0.0, ..base }),
-        ("max_velocity", Gains { max_angular_velocity: -1.0, ..base }),
-        ("max_force", Gains { max_force: 0.0, ..base }),
-        ("force_gain", Gains { force_gain: -0.5, ..base }),
-        ("hysteresis", Gains { hysteresis: -0.1, ..base }),
+        (
+            "max_velocity",
+            Gains {
+                max_velocity: 0.0,
+                ..base
+            },
+        ),
+        (
+            "max_velocity",
+            Gains {
+                max_angular_velocity: -1.0,
+                ..base
+            },
+        ),
+        (
+            "max_force",
+            Gains {
+                max_force: 0.0,
+                ..base
+            },
+        ),
+        (
+            "force_gain",
+            Gains {
+                force_gain: -0.5,
+                ..base
+            },
+        ),
+        (
+            "hysteresis",
+            Gains {
+                hysteresis: -0.1,
+                ..base
+            },
+        ),
     ] {
-        assert!(matches!(refused(&with(g), field), ControlError::OutOfRange { field: f, .. } if f == field));
+        assert!(
+            matches!(refused(&with(g), field), ControlError::OutOfRange { field: f, .. } if f == field)
+        );
     }
     // Unlimited speeds and forces are allowed.
-    build(&with(Gains { max_velocity: f64::INFINITY, max_force: f64::INFINITY, ..base })).unwrap();
+    build(&with(Gains {
+        max_velocity: f64::INFINITY,
+        max_force: f64::INFINITY,
+        ..base
+    }))
+    .unwrap();
 }
 
 #[test]
@@ -257,7 +599,11 @@ fn an_impedance_law_needs_a_positive_inertia() {
     let s = spec_with_task(hand(wrist()).with_law(Law::Impedance).with_gains(g));
     assert_eq!(
         refused(&s, "inertia"),
-        ControlError::OutOfRange { primitive: "hand".into(), field: "inertia", reason: "must be > 0 for impedance control".into() }
+        ControlError::OutOfRange {
+            primitive: "hand".into(),
+            field: "inertia",
+            reason: "must be > 0 for impedance control".into()
+        }
     );
     // The PD law does not use it.
     build(&spec_with_task(hand(wrist()).with_gains(g))).unwrap();
@@ -267,70 +613,192 @@ fn an_impedance_law_needs_a_positive_inertia() {
 fn a_safety_distance_at_or_beyond_the_activation_distance_is_refused() {
     for (safety, activation) in [(0.2, 0.1), (0.1, 0.1)] {
         let s = spec_with_constraint(
-            PrimitiveSpec::new("limits", PrimitiveKind::JointLimits { joints: vec![] })
-                .with_gains(Gains { safety_distance: safety, activation_distance: activation, ..Gains::default() }),
+            PrimitiveSpec::new("limits", PrimitiveKind::JointLimits { joints: vec![] }).with_gains(
+                Gains {
+                    safety_distance: safety,
+                    activation_distance: activation,
+                    ..Gains::default()
+                },
+            ),
         );
         let e = refused(&s, "limits");
-        assert!(matches!(e, ControlError::OutOfRange { field: "activation_distance", .. }), "{e}");
+        assert!(
+            matches!(
+                e,
+                ControlError::OutOfRange {
+                    field: "activation_distance",
+                    ..
+                }
+            ),
+            "{e}"
+        );
     }
     let s = spec_with_constraint(
-        PrimitiveSpec::new("limits", PrimitiveKind::JointLimits { joints: vec![] }).with_gains(Gains { safety_distance: -0.01, ..Gains::default() }),
+        PrimitiveSpec::new("limits", PrimitiveKind::JointLimits { joints: vec![] }).with_gains(
+            Gains {
+                safety_distance: -0.01,
+                ..Gains::default()
+            },
+        ),
     );
-    assert!(matches!(refused(&s, "limits"), ControlError::OutOfRange { field: "safety_distance", .. }));
+    assert!(matches!(
+        refused(&s, "limits"),
+        ControlError::OutOfRange {
+            field: "safety_distance",
+            ..
+        }
+    ));
 }
 
 #[test]
 fn a_non_finite_offset_is_refused() {
-    let s = spec_with_task(hand(PrimitiveKind::Position { frame: "r_wrist".into(), offset: [0.0, f64::NAN, 0.0], axes: [true; 3] }));
-    assert_eq!(refused(&s, "offset"), ControlError::NonFinite { primitive: "hand".into(), field: "offset" });
-    let s = spec_with_task(hand(PrimitiveKind::Pose { frame: "r_wrist".into(), offset: [f64::INFINITY, 0.0, 0.0], axes: [true; 6] }));
-    assert!(matches!(refused(&s, "hand"), ControlError::NonFinite { field: "offset", .. }));
+    let s = spec_with_task(hand(PrimitiveKind::Position {
+        frame: "r_wrist".into(),
+        offset: [0.0, f64::NAN, 0.0],
+        axes: [true; 3],
+    }));
+    assert_eq!(
+        refused(&s, "offset"),
+        ControlError::NonFinite {
+            primitive: "hand".into(),
+            field: "offset"
+        }
+    );
+    let s = spec_with_task(hand(PrimitiveKind::Pose {
+        frame: "r_wrist".into(),
+        offset: [f64::INFINITY, 0.0, 0.0],
+        axes: [true; 6],
+    }));
+    assert!(matches!(
+        refused(&s, "hand"),
+        ControlError::NonFinite {
+            field: "offset",
+            ..
+        }
+    ));
     let mut s = spec_with_task(hand(wrist()));
     s.levels[0].primitives.push(PrimitiveSpec::new(
         "touch",
-        PrimitiveKind::PointContact { frame: "l_wrist".into(), offset: [0.0, 0.0, f64::NAN], friction: 0.5 },
+        PrimitiveKind::PointContact {
+            frame: "l_wrist".into(),
+            offset: [0.0, 0.0, f64::NAN],
+            friction: 0.5,
+        },
     ));
-    assert!(matches!(refused(&s, "touch"), ControlError::NonFinite { field: "offset", .. }));
+    assert!(matches!(
+        refused(&s, "touch"),
+        ControlError::NonFinite {
+            field: "offset",
+            ..
+        }
+    ));
 }
 
 #[test]
 fn a_task_with_no_axis_selected_is_refused() {
     for kind in [
-        PrimitiveKind::Position { frame: "r_wrist".into(), offset: [0.0; 3], axes: [false; 3] },
-        PrimitiveKind::Orientation { frame: "r_wrist".into(), axes: [false; 3] },
-        PrimitiveKind::Pose { frame: "r_wrist".into(), offset: [0.0; 3], axes: [false; 6] },
+        PrimitiveKind::Position {
+            frame: "r_wrist".into(),
+            offset: [0.0; 3],
+            axes: [false; 3],
+        },
+        PrimitiveKind::Orientation {
+            frame: "r_wrist".into(),
+            axes: [false; 3],
+        },
+        PrimitiveKind::Pose {
+            frame: "r_wrist".into(),
+            offset: [0.0; 3],
+            axes: [false; 6],
+        },
         PrimitiveKind::CenterOfMass { axes: [false; 3] },
     ] {
         let e = refused(&spec_with_task(hand(kind.clone())), "hand");
-        assert!(matches!(e, ControlError::OutOfRange { field: "axes", .. }), "{kind:?}: {e}");
+        assert!(
+            matches!(e, ControlError::OutOfRange { field: "axes", .. }),
+            "{kind:?}: {e}"
+        );
     }
 }
 
 #[test]
 fn a_non_positive_friction_or_bad_options_are_refused() {
     let mut s = spec_with_task(hand(wrist()));
-    s.levels[0].primitives[0] = PrimitiveSpec::new("left_foot", PrimitiveKind::Foot { sole: "left_foot".into(), friction: 0.0 });
-    assert!(matches!(refused(&s, "left_foot"), ControlError::OutOfRange { field: "friction", .. }));
+    s.levels[0].primitives[0] = PrimitiveSpec::new(
+        "left_foot",
+        PrimitiveKind::Foot {
+            sole: "left_foot".into(),
+            friction: 0.0,
+        },
+    );
+    assert!(matches!(
+        refused(&s, "left_foot"),
+        ControlError::OutOfRange {
+            field: "friction",
+            ..
+        }
+    ));
     for (field, o) in [
-        ("blend_time", Options { blend_time: -0.01, ..Options::default() }),
-        ("discard_threshold", Options { discard_threshold: f64::NAN, ..Options::default() }),
-        ("feasibility_threshold", Options { feasibility_threshold: f64::INFINITY, ..Options::default() }),
+        (
+            "blend_time",
+            Options {
+                blend_time: -0.01,
+                ..Options::default()
+            },
+        ),
+        (
+            "discard_threshold",
+            Options {
+                discard_threshold: f64::NAN,
+                ..Options::default()
+            },
+        ),
+        (
+            "feasibility_threshold",
+            Options {
+                feasibility_threshold: f64::INFINITY,
+                ..Options::default()
+            },
+        ),
     ] {
         let mut s = spec_with_task(hand(wrist()));
         s.options = o;
-        assert!(matches!(refused(&s, field), ControlError::OutOfRange { field: f, .. } if f == field));
+        assert!(
+            matches!(refused(&s, field), ControlError::OutOfRange { field: f, .. } if f == field)
+        );
     }
 }
 
 #[test]
 fn an_invalid_initial_goal_is_refused_at_build() {
-    let s = spec_with_task(hand(wrist()).with_goal(Goal { position: Some([0.3, f64::NAN, 1.0]), ..Goal::default() }));
-    assert_eq!(refused(&s, "position"), ControlError::NonFinite { primitive: "hand".into(), field: "position" });
-    let s = spec_with_task(
-        hand(PrimitiveKind::Orientation { frame: "r_wrist".into(), axes: [true; 3] })
-            .with_goal(Goal { orientation: Some([0.0, 0.0, 0.0, 2.0]), ..Goal::default() }),
+    let s = spec_with_task(hand(wrist()).with_goal(Goal {
+        position: Some([0.3, f64::NAN, 1.0]),
+        ..Goal::default()
+    }));
+    assert_eq!(
+        refused(&s, "position"),
+        ControlError::NonFinite {
+            primitive: "hand".into(),
+            field: "position"
+        }
     );
-    assert!(matches!(refused(&s, "hand"), ControlError::OutOfRange { field: "orientation", .. }));
+    let s = spec_with_task(
+        hand(PrimitiveKind::Orientation {
+            frame: "r_wrist".into(),
+            axes: [true; 3],
+        })
+        .with_goal(Goal {
+            orientation: Some([0.0, 0.0, 0.0, 2.0]),
+            ..Goal::default()
+        }),
+    );
+    assert!(matches!(
+        refused(&s, "hand"),
+        ControlError::OutOfRange {
+            field: "orientation",
+            ..
+        }
+    ));
 }
 
 // ---------------------------------------------------------------- run time
@@ -340,7 +808,9 @@ fn running() -> (Controller, Vec<f64>, Vec<f64>) {
     let (model, collision) = robot();
     let mut c = build(&reference_spec()).unwrap();
     let q = standing(model, collision);
-    let v: Vec<f64> = (0..model.nv).map(|k| 0.01 * ((k % 5) as f64 - 2.0)).collect();
+    let v: Vec<f64> = (0..model.nv)
+        .map(|k| 0.01 * ((k % 5) as f64 - 2.0))
+        .collect();
     c.update(&q, &v, 0.001).unwrap();
     (c, q, v)
 }
@@ -361,115 +831,287 @@ fn assert_same_cycles(a: &mut Controller, b: &mut Controller, q: &[f64], v: &[f6
 fn set_goal_refuses_bad_goals_and_keeps_the_previous_one() {
     let (mut c, q, v) = running();
     let nj = c.model().nv - 6;
-    c.set_goal("right_hand", &Goal { position: Some([0.3, -0.3, 1.0]), ..Goal::default() }).unwrap();
+    c.set_goal(
+        "right_hand",
+        &Goal {
+            position: Some([0.3, -0.3, 1.0]),
+            ..Goal::default()
+        },
+    )
+    .unwrap();
     let mut reference = c.clone();
     let nan = f64::NAN;
     let posture_ok: Vec<f64> = (0..nj).map(|k| q[k + 7]).collect();
     let cases: Vec<(&str, Goal, ControlError)> = vec![
         (
             "nobody",
-            Goal { position: Some([0.0; 3]), ..Goal::default() },
-            ControlError::UnknownPrimitive { name: "nobody".into() },
+            Goal {
+                position: Some([0.0; 3]),
+                ..Goal::default()
+            },
+            ControlError::UnknownPrimitive {
+                name: "nobody".into(),
+            },
         ),
         (
             "right_hand",
             // A valid position with an invalid velocity: nothing is applied.
-            Goal { position: Some([0.5, -0.2, 0.9]), velocity: Some([0.0, nan, 0.0, 0.0, 0.0, 0.0]), ..Goal::default() },
-            ControlError::NonFinite { primitive: "right_hand".into(), field: "velocity" },
+            Goal {
+                position: Some([0.5, -0.2, 0.9]),
+                velocity: Some([0.0, nan, 0.0, 0.0, 0.0, 0.0]),
+                ..Goal::default()
+            },
+            ControlError::NonFinite {
+                primitive: "right_hand".into(),
+                field: "velocity",
+            },
         ),
         (
             "right_hand",
-            Goal { position: Some([f64::INFINITY, 0.0, 1.0]), ..Goal::default() },
-            ControlError::NonFinite { primitive: "right_hand".into(), field: "position" },
+            Goal {
+                position: Some([f64::INFINITY, 0.0, 1.0]),
+                ..Goal::default()
+            },
+            ControlError::NonFinite {
+                primitive: "right_hand".into(),
+                field: "position",
+            },
         ),
         (
             "head",
-            Goal { orientation: Some([0.0, nan, 0.0, 1.0]), ..Goal::default() },
-            ControlError::NonFinite { primitive: "head".into(), field: "orientation" },
+            Goal {
+                orientation: Some([0.0, nan, 0.0, 1.0]),
+                ..Goal::default()
+            },
+            ControlError::NonFinite {
+                primitive: "head".into(),
+                field: "orientation",
+            },
         ),
         (
             "right_hand",
-            Goal { force: Some([0.0, 0.0, nan, 0.0, 0.0, 0.0]), ..Goal::default() },
-            ControlError::NonFinite { primitive: "right_hand".into(), field: "force" },
+            Goal {
+                force: Some([0.0, 0.0, nan, 0.0, 0.0, 0.0]),
+                ..Goal::default()
+            },
+            ControlError::NonFinite {
+                primitive: "right_hand".into(),
+                field: "force",
+            },
         ),
         (
             "right_hand",
-            Goal { measured_force: Some([f64::NEG_INFINITY, 0.0, 0.0, 0.0, 0.0, 0.0]), ..Goal::default() },
-            ControlError::NonFinite { primitive: "right_hand".into(), field: "measured_force" },
+            Goal {
+                measured_force: Some([f64::NEG_INFINITY, 0.0, 0.0, 0.0, 0.0, 0.0]),
+                ..Goal::default()
+            },
+            ControlError::NonFinite {
+                primitive: "right_hand".into(),
+                field: "measured_force",
+            },
         ),
         (
             "right_hand",
-            Goal { acceleration: Some([nan; 6]), ..Goal::default() },
-            ControlError::NonFinite { primitive: "right_hand".into(), field: "acceleration" },
+            Goal {
+                acceleration: Some([nan; 6]),
+                ..Goal::default()
+            },
+            ControlError::NonFinite {
+                primitive: "right_hand".into(),
+                field: "acceleration",
+            },
         ),
         (
             "posture",
-            Goal { posture: Some(vec![0.0; nj - 1]), ..Goal::default() },
-            ControlError::WrongSize { primitive: "posture".into(), field: "posture", got: nj - 1, expected: nj },
+            Goal {
+                posture: Some(vec![0.0; nj - 1]),
+                ..Goal::default()
+            },
+            ControlError::WrongSize {
+                primitive: "posture".into(),
+                field: "posture",
+                got: nj - 1,
+                expected: nj,
+            },
         ),
         (
             "posture",
-            Goal { posture: Some(posture_ok.iter().enumerate().map(|(k, x)| if k == 3 { nan } else { *x }).collect()), ..Goal::default() },
-            ControlError::NonFinite { primitive: "posture".into(), field: "posture" },
+            Goal {
+                posture: Some(
+                    posture_ok
+                        .iter()
+                        .enumerate()
+                        .map(|(k, x)| if k == 3 { nan } else { *x })
+                        .collect(),
+                ),
+                ..Goal::default()
+            },
+            ControlError::NonFinite {
+                primitive: "posture".into(),
+                field: "posture",
+            },
         ),
         (
             "com",
-            Goal { orientation: Some([0.0, 0.0, 0.0, 1.0]), ..Goal::default() },
-            ControlError::NotApplicable { primitive: "com".into(), kind: "center_of_mass", field: "orientation" },
+            Goal {
+                orientation: Some([0.0, 0.0, 0.0, 1.0]),
+                ..Goal::default()
+            },
+            ControlError::NotApplicable {
+                primitive: "com".into(),
+                kind: "center_of_mass",
+                field: "orientation",
+            },
         ),
         (
             "head",
-            Goal { position: Some([0.0, 0.0, 1.5]), ..Goal::default() },
-            ControlError::NotApplicable { primitive: "head".into(), kind: "orientation", field: "position" },
+            Goal {
+                position: Some([0.0, 0.0, 1.5]),
+                ..Goal::default()
+            },
+            ControlError::NotApplicable {
+                primitive: "head".into(),
+                kind: "orientation",
+                field: "position",
+            },
         ),
         (
             "right_hand",
-            Goal { posture: Some(posture_ok.clone()), ..Goal::default() },
-            ControlError::NotApplicable { primitive: "right_hand".into(), kind: "pose", field: "posture" },
+            Goal {
+                posture: Some(posture_ok.clone()),
+                ..Goal::default()
+            },
+            ControlError::NotApplicable {
+                primitive: "right_hand".into(),
+                kind: "pose",
+                field: "posture",
+            },
         ),
         (
             "posture",
-            Goal { velocity: Some([0.0; 6]), ..Goal::default() },
-            ControlError::NotApplicable { primitive: "posture".into(), kind: "joint_posture", field: "velocity" },
+            Goal {
+                velocity: Some([0.0; 6]),
+                ..Goal::default()
+            },
+            ControlError::NotApplicable {
+                primitive: "posture".into(),
+                kind: "joint_posture",
+                field: "velocity",
+            },
         ),
         (
             "joint_limits",
-            Goal { position: Some([0.0; 3]), ..Goal::default() },
-            ControlError::NotApplicable { primitive: "joint_limits".into(), kind: "joint_limits", field: "position" },
+            Goal {
+                position: Some([0.0; 3]),
+                ..Goal::default()
+            },
+            ControlError::NotApplicable {
+                primitive: "joint_limits".into(),
+                kind: "joint_limits",
+                field: "position",
+            },
         ),
         (
             "left_foot",
-            Goal { force: Some([0.0; 6]), ..Goal::default() },
-            ControlError::NotApplicable { primitive: "left_foot".into(), kind: "foot", field: "force" },
+            Goal {
+                force: Some([0.0; 6]),
+                ..Goal::default()
+            },
+            ControlError::NotApplicable {
+                primitive: "left_foot".into(),
+                kind: "foot",
+                field: "force",
+            },
         ),
     ];
     for (name, goal, expect) in cases {
-        assert_eq!(c.set_goal(name, &goal), Err(expect), "goal {goal:?} for {name}");
+        assert_eq!(
+            c.set_goal(name, &goal),
+            Err(expect),
+            "goal {goal:?} for {name}"
+        );
     }
     // Out-of-range values, with a reason that names the value.
-    let e = c.set_goal("head", &Goal { orientation: Some([0.0, 0.0, 0.6, 0.6]), ..Goal::default() }).unwrap_err();
-    assert!(matches!(e, ControlError::OutOfRange { field: "orientation", .. }), "{e}");
+    let e = c
+        .set_goal(
+            "head",
+            &Goal {
+                orientation: Some([0.0, 0.0, 0.6, 0.6]),
+                ..Goal::default()
+            },
+        )
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ControlError::OutOfRange {
+                field: "orientation",
+                ..
+            }
+        ),
+        "{e}"
+    );
     assert!(e.to_string().contains("head"));
     let knee = c.model().dof_index("R_KNEE").unwrap() - 6;
     let mut bent = posture_ok.clone();
     bent[knee] = -0.1; // below the knee's lower limit of 0
-    let e = c.set_goal("posture", &Goal { posture: Some(bent), ..Goal::default() }).unwrap_err();
-    assert!(matches!(e, ControlError::OutOfRange { field: "posture", .. }), "{e}");
+    let e = c
+        .set_goal(
+            "posture",
+            &Goal {
+                posture: Some(bent),
+                ..Goal::default()
+            },
+        )
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ControlError::OutOfRange {
+                field: "posture",
+                ..
+            }
+        ),
+        "{e}"
+    );
     assert!(e.to_string().contains("R_KNEE"), "'{e}' names the joint");
     // Nothing of it reached the controller.
-    assert_eq!(c.primitive("right_hand").unwrap().goal_position(), [0.3, -0.3, 1.0]);
+    assert_eq!(
+        c.primitive("right_hand").unwrap().goal_position(),
+        [0.3, -0.3, 1.0]
+    );
     assert_same_cycles(&mut c, &mut reference, &q, &v);
     // And a valid goal still goes through.
-    c.set_goal("right_hand", &Goal { position: Some([0.5, -0.2, 0.9]), ..Goal::default() }).unwrap();
-    assert_eq!(c.primitive("right_hand").unwrap().goal_position(), [0.5, -0.2, 0.9]);
+    c.set_goal(
+        "right_hand",
+        &Goal {
+            position: Some([0.5, -0.2, 0.9]),
+            ..Goal::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        c.primitive("right_hand").unwrap().goal_position(),
+        [0.5, -0.2, 0.9]
+    );
 }
 
 #[test]
 fn a_nearly_unit_quaternion_is_accepted_and_normalised() {
     let (mut c, _, _) = running();
-    c.set_goal("head", &Goal { orientation: Some([0.0, 0.0, 0.0, 1.0005]), ..Goal::default() }).unwrap();
+    c.set_goal(
+        "head",
+        &Goal {
+            orientation: Some([0.0, 0.0, 0.0, 1.0005]),
+            ..Goal::default()
+        },
+    )
+    .unwrap();
     let o = c.primitive("head").unwrap().goal_orientation();
-    assert!((o.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-12, "{o:?}");
+    assert!(
+        (o.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-12,
+        "{o:?}"
+    );
 }
 
 #[test]
@@ -482,40 +1124,104 @@ fn set_gains_refuses_bad_gains_and_keeps_the_previous_ones() {
     neg.stiffness[0] = -5.0;
     let mut nan = base;
     nan.damping[1] = f64::NAN;
-    assert!(matches!(c.set_gains("com", &neg), Err(ControlError::OutOfRange { field: "stiffness", .. })));
-    assert_eq!(c.set_gains("com", &nan), Err(ControlError::NonFinite { primitive: "com".into(), field: "damping" }));
     assert!(matches!(
-        c.set_gains("obstacles", &Gains { safety_distance: 0.3, activation_distance: 0.2, ..base }),
-        Err(ControlError::OutOfRange { field: "activation_distance", .. })
+        c.set_gains("com", &neg),
+        Err(ControlError::OutOfRange {
+            field: "stiffness",
+            ..
+        })
     ));
-    assert_eq!(c.set_gains("nobody", &base), Err(ControlError::UnknownPrimitive { name: "nobody".into() }));
+    assert_eq!(
+        c.set_gains("com", &nan),
+        Err(ControlError::NonFinite {
+            primitive: "com".into(),
+            field: "damping"
+        })
+    );
+    assert!(matches!(
+        c.set_gains(
+            "obstacles",
+            &Gains {
+                safety_distance: 0.3,
+                activation_distance: 0.2,
+                ..base
+            }
+        ),
+        Err(ControlError::OutOfRange {
+            field: "activation_distance",
+            ..
+        })
+    ));
+    assert_eq!(
+        c.set_gains("nobody", &base),
+        Err(ControlError::UnknownPrimitive {
+            name: "nobody".into()
+        })
+    );
     assert_eq!(c.primitive("com").unwrap().gains, before);
     assert_same_cycles(&mut c, &mut reference, &q, &v);
-    assert_eq!(c.set_enabled("nobody", true), Err(ControlError::UnknownPrimitive { name: "nobody".into() }));
+    assert_eq!(
+        c.set_enabled("nobody", true),
+        Err(ControlError::UnknownPrimitive {
+            name: "nobody".into()
+        })
+    );
 }
 
 #[test]
 fn set_obstacles_refuses_bad_shapes_and_keeps_the_previous_ones() {
     let (mut c, q, v) = running();
-    let ball = Shape::Sphere { center: Vec3::new(0.3, -0.4, 0.9), radius: 0.05 };
-    c.set_obstacles(&[ball], &[Vec3::new(0.0, 0.1, 0.0)]).unwrap();
+    let ball = Shape::Sphere {
+        center: Vec3::new(0.3, -0.4, 0.9),
+        radius: 0.05,
+    };
+    c.set_obstacles(&[ball], &[Vec3::new(0.0, 0.1, 0.0)])
+        .unwrap();
     let mut reference = c.clone();
     let too_many = vec![ball; MAX_OBSTACLES + 1];
-    assert!(matches!(c.set_obstacles(&too_many, &[]), Err(ControlError::OutOfRange { field: "count", .. })));
+    assert!(matches!(
+        c.set_obstacles(&too_many, &[]),
+        Err(ControlError::OutOfRange { field: "count", .. })
+    ));
     let bad_shapes = [
-        Shape::Sphere { center: Vec3::new(f64::NAN, 0.0, 1.0), radius: 0.1 },
-        Shape::Sphere { center: Vec3::new(0.3, 0.0, 1.0), radius: -0.1 },
-        Shape::Capsule { a: Vec3::ZERO, b: Vec3::new(0.0, f64::INFINITY, 0.0), radius: 0.1 },
-        Shape::Box { center: Vec3::ZERO, rotation: Mat3::IDENTITY, half_extents: Vec3::new(0.1, -0.1, 0.1) },
+        Shape::Sphere {
+            center: Vec3::new(f64::NAN, 0.0, 1.0),
+            radius: 0.1,
+        },
+        Shape::Sphere {
+            center: Vec3::new(0.3, 0.0, 1.0),
+            radius: -0.1,
+        },
+        Shape::Capsule {
+            a: Vec3::ZERO,
+            b: Vec3::new(0.0, f64::INFINITY, 0.0),
+            radius: 0.1,
+        },
+        Shape::Box {
+            center: Vec3::ZERO,
+            rotation: Mat3::IDENTITY,
+            half_extents: Vec3::new(0.1, -0.1, 0.1),
+        },
     ];
     for s in bad_shapes {
         let e = c.set_obstacles(&[ball, s], &[]).unwrap_err();
-        assert!(matches!(e, ControlError::OutOfRange { field: "shape", .. }), "{s:?}: {e}");
-        assert!(e.to_string().contains("obstacle 1"), "'{e}' names the obstacle");
+        assert!(
+            matches!(e, ControlError::OutOfRange { field: "shape", .. }),
+            "{s:?}: {e}"
+        );
+        assert!(
+            e.to_string().contains("obstacle 1"),
+            "'{e}' names the obstacle"
+        );
     }
     assert_eq!(
         c.set_obstacles(&[ball, ball], &[Vec3::ZERO]),
-        Err(ControlError::WrongSize { primitive: "obstacles".into(), field: "velocities", got: 1, expected: 2 })
+        Err(ControlError::WrongSize {
+            primitive: "obstacles".into(),
+            field: "velocities",
+            got: 1,
+            expected: 2
+        })
     );
     assert_eq!(c.obstacles(), &[ball]);
     assert_same_cycles(&mut c, &mut reference, &q, &v);
@@ -528,9 +1234,18 @@ fn set_obstacles_refuses_bad_shapes_and_keeps_the_previous_ones() {
 #[test]
 fn set_obstacles_refuses_a_non_finite_velocity() {
     let (mut c, _, _) = running();
-    let ball = Shape::Sphere { center: Vec3::new(0.3, -0.4, 0.9), radius: 0.05 };
+    let ball = Shape::Sphere {
+        center: Vec3::new(0.3, -0.4, 0.9),
+        radius: 0.05,
+    };
     let e = c.set_obstacles(&[ball], &[Vec3::new(0.0, f64::NAN, 0.0)]);
-    assert!(matches!(e, Err(ControlError::NonFinite { .. } | ControlError::OutOfRange { .. })), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            Err(ControlError::NonFinite { .. } | ControlError::OutOfRange { .. })
+        ),
+        "{e:?}"
+    );
     assert!(c.obstacles().is_empty());
 }
 
@@ -539,8 +1254,14 @@ fn update_refuses_a_bad_state_and_keeps_working() {
     let (mut c, q, v) = running();
     let mut reference = c.clone();
     let (nq, nv) = (q.len(), v.len());
-    assert_eq!(c.update(&q[..nq - 1], &v, 0.001), Err(CycleError::WrongStateSize));
-    assert_eq!(c.update(&q, &[v.as_slice(), &[0.0]].concat(), 0.001), Err(CycleError::WrongStateSize));
+    assert_eq!(
+        c.update(&q[..nq - 1], &v, 0.001),
+        Err(CycleError::WrongStateSize)
+    );
+    assert_eq!(
+        c.update(&q, &[v.as_slice(), &[0.0]].concat(), 0.001),
+        Err(CycleError::WrongStateSize)
+    );
     assert_eq!(c.update(&[], &[], 0.001), Err(CycleError::WrongStateSize));
     let mut bad_q = q.clone();
     bad_q[20] = f64::NAN;
@@ -557,7 +1278,9 @@ fn update_refuses_a_bad_state_and_keeps_working() {
 
 fn unit_quaternion() -> impl Strategy<Value = [f64; 4]> {
     prop::array::uniform4(-1.0f64..1.0)
-        .prop_filter("not too short", |x| x.iter().map(|v| v * v).sum::<f64>() > 0.01)
+        .prop_filter("not too short", |x| {
+            x.iter().map(|v| v * v).sum::<f64>() > 0.01
+        })
         .prop_map(|x| {
             let n = x.iter().map(|v| v * v).sum::<f64>().sqrt();
             [x[0] / n, x[1] / n, x[2] / n, x[3] / n]
@@ -572,17 +1295,24 @@ fn valid_gains() -> impl Strategy<Value = Gains> {
         (0.01f64..5.0, 0.01f64..5.0, 1.0f64..1000.0),
         (0.0f64..0.1, 0.01f64..0.3, 0.0f64..1.0),
     )
-        .prop_map(|(stiffness, damping, (max_velocity, max_angular_velocity, max_force), (safety, span, hysteresis))| Gains {
-            stiffness,
-            damping,
-            max_velocity,
-            max_angular_velocity,
-            max_force,
-            safety_distance: safety,
-            activation_distance: safety + span,
-            hysteresis,
-            ..Gains::default()
-        })
+        .prop_map(
+            |(
+                stiffness,
+                damping,
+                (max_velocity, max_angular_velocity, max_force),
+                (safety, span, hysteresis),
+            )| Gains {
+                stiffness,
+                damping,
+                max_velocity,
+                max_angular_velocity,
+                max_force,
+                safety_distance: safety,
+                activation_distance: safety + span,
+                hysteresis,
+                ..Gains::default()
+            },
+        )
 }
 
 #[derive(Debug, Clone)]
@@ -607,16 +1337,18 @@ fn cases() -> impl Strategy<Value = Case> {
         prop::collection::vec(valid_gains(), 8),
         any::<u64>(),
     )
-        .prop_map(|((com, hand, obstacle), (hand_orientation, head), posture, gains, seed)| Case {
-            com,
-            hand,
-            hand_orientation,
-            head,
-            posture,
-            gains,
-            obstacle,
-            seed,
-        })
+        .prop_map(
+            |((com, hand, obstacle), (hand_orientation, head), posture, gains, seed)| Case {
+                com,
+                hand,
+                hand_orientation,
+                head,
+                posture,
+                gains,
+                obstacle,
+                seed,
+            },
+        )
 }
 
 proptest! {

@@ -24,7 +24,14 @@ fn hand_at(q: &[f64], frame: &str) -> [f64; 3] {
         levels: vec![level(
             "tasks",
             Category::Task,
-            vec![PrimitiveSpec::new("probe", PrimitiveKind::Position { frame: frame.into(), offset: [0.0; 3], axes: [true; 3] })],
+            vec![PrimitiveSpec::new(
+                "probe",
+                PrimitiveKind::Position {
+                    frame: frame.into(),
+                    offset: [0.0; 3],
+                    axes: [true; 3],
+                },
+            )],
         )],
         options: Options::default(),
     };
@@ -43,29 +50,61 @@ fn switch_spec(blend_time: f64) -> HierarchySpec {
             level(
                 "balance",
                 Category::Balance,
-                vec![PrimitiveSpec::new("com", PrimitiveKind::CenterOfMass { axes: [true, true, false] }).with_gains(gains(100.0, 20.0))],
+                vec![
+                    PrimitiveSpec::new(
+                        "com",
+                        PrimitiveKind::CenterOfMass {
+                            axes: [true, true, false],
+                        },
+                    )
+                    .with_gains(gains(100.0, 20.0)),
+                ],
             ),
             level(
                 "tasks",
                 Category::Task,
                 vec![
-                    PrimitiveSpec::new("right_hand", PrimitiveKind::Position { frame: "r_wrist".into(), offset: [0.0; 3], axes: [true; 3] })
-                        .with_gains(gains(100.0, 20.0)),
+                    PrimitiveSpec::new(
+                        "right_hand",
+                        PrimitiveKind::Position {
+                            frame: "r_wrist".into(),
+                            offset: [0.0; 3],
+                            axes: [true; 3],
+                        },
+                    )
+                    .with_gains(gains(100.0, 20.0)),
                     PrimitiveSpec {
                         enabled: false,
-                        ..PrimitiveSpec::new("left_hand", PrimitiveKind::Position { frame: "l_wrist".into(), offset: [0.0; 3], axes: [true; 3] })
-                            .with_gains(gains(100.0, 20.0))
-                            .with_goal(Goal { position: Some([h[0] + 0.1, h[1], h[2]]), ..Goal::default() })
+                        ..PrimitiveSpec::new(
+                            "left_hand",
+                            PrimitiveKind::Position {
+                                frame: "l_wrist".into(),
+                                offset: [0.0; 3],
+                                axes: [true; 3],
+                            },
+                        )
+                        .with_gains(gains(100.0, 20.0))
+                        .with_goal(Goal {
+                            position: Some([h[0] + 0.1, h[1], h[2]]),
+                            ..Goal::default()
+                        })
                     },
                 ],
             ),
             level(
                 "postures",
                 Category::Posture,
-                vec![PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] }).with_gains(gains(30.0, 11.0))],
+                vec![
+                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
+                        .with_gains(gains(30.0, 11.0)),
+                ],
             ),
         ],
-        options: Options { blend_time, saturate_torques: false, ..Options::default() },
+        options: Options {
+            blend_time,
+            saturate_torques: false,
+            ..Options::default()
+        },
     }
 }
 
@@ -78,14 +117,25 @@ struct Run {
 impl Run {
     /// Largest per-cycle torque change over cycles `from..to`.
     fn max_step(&self, from: usize, to: usize) -> f64 {
-        (from.max(1)..to.min(self.torques.len())).map(|k| max_change(&self.torques[k], &self.torques[k - 1])).fold(0.0, f64::max)
+        (from.max(1)..to.min(self.torques.len()))
+            .map(|k| max_change(&self.torques[k], &self.torques[k - 1]))
+            .fold(0.0, f64::max)
     }
 }
 
 /// Runs `spec` for `cycles`, calling `at(k, controller)` before cycle `k`.
-fn run(spec: &HierarchySpec, cycles: usize, watch: &str, mut at: impl FnMut(usize, &mut Controller)) -> Run {
+fn run(
+    spec: &HierarchySpec,
+    cycles: usize,
+    watch: &str,
+    mut at: impl FnMut(usize, &mut Controller),
+) -> Run {
     let mut sim = ExactSim::new(spec, start(), DT);
-    let mut r = Run { torques: Vec::new(), activation: Vec::new(), margin: Vec::new() };
+    let mut r = Run {
+        torques: Vec::new(),
+        activation: Vec::new(),
+        margin: Vec::new(),
+    };
     for k in 0..cycles {
         at(k, &mut sim.c);
         r.torques.push(sim.step().to_vec());
@@ -110,19 +160,41 @@ fn enabling_a_task_blends_it_in_over_the_blend_time() {
     let quiet = blended.max_step(1, SWITCH);
     let jump = instant.max_step(SWITCH - 1, SWITCH + 150);
     let ramp = blended.max_step(SWITCH - 1, SWITCH + 150);
-    println!("before the switch {quiet:.2e} N m; instant jump {jump:.2} N m; blended largest step {ramp:.3} N m ({:.1} %)", 100.0 * ramp / jump);
-    assert!(blended.margin[SWITCH + 60] > 0.1, "the hand task is feasible (margin {})", blended.margin[SWITCH + 60]);
-    assert!(quiet < 1e-6, "standing still before the switch ({quiet} N m per cycle)");
+    println!(
+        "before the switch {quiet:.2e} N m; instant jump {jump:.2} N m; blended largest step {ramp:.3} N m ({:.1} %)",
+        100.0 * ramp / jump
+    );
+    assert!(
+        blended.margin[SWITCH + 60] > 0.1,
+        "the hand task is feasible (margin {})",
+        blended.margin[SWITCH + 60]
+    );
+    assert!(
+        quiet < 1e-6,
+        "standing still before the switch ({quiet} N m per cycle)"
+    );
     assert!(jump > 5.0, "the instant switch jumps ({jump} N m)");
-    assert!(ramp < 0.1 * jump, "blended step {ramp} vs instant jump {jump}");
+    assert!(
+        ramp < 0.1 * jump,
+        "blended step {ramp} vs instant jump {jump}"
+    );
     // The weight ramps from 0 to 1 over the blend time (50 cycles), smoothly.
     assert_eq!(blended.activation[SWITCH - 1], 0.0);
     assert!(blended.activation[SWITCH + 10] > 0.0 && blended.activation[SWITCH + 10] < 0.2);
-    assert!((blended.activation[SWITCH + 24] - 0.5).abs() < 0.05, "{}", blended.activation[SWITCH + 24]);
+    assert!(
+        (blended.activation[SWITCH + 24] - 0.5).abs() < 0.05,
+        "{}",
+        blended.activation[SWITCH + 24]
+    );
     assert_eq!(blended.activation[SWITCH + 49], 1.0);
     assert_eq!(instant.activation[SWITCH], 1.0);
-    let largest_weight_step = (SWITCH..SWITCH + 60).map(|k| blended.activation[k] - blended.activation[k - 1]).fold(0.0, f64::max);
-    assert!(largest_weight_step <= 1.5 * DT / 0.05 + 1e-12, "smoothstep slope is at most 1.5 / blend_time");
+    let largest_weight_step = (SWITCH..SWITCH + 60)
+        .map(|k| blended.activation[k] - blended.activation[k - 1])
+        .fold(0.0, f64::max);
+    assert!(
+        largest_weight_step <= 1.5 * DT / 0.05 + 1e-12,
+        "smoothstep slope is at most 1.5 / blend_time"
+    );
 }
 
 /// The same switch for a 6D pose. On JVRC-1 the left-hand pose has one
@@ -139,7 +211,11 @@ fn enabling_a_task_blends_it_in_over_the_blend_time() {
 fn enabling_a_pose_task_with_a_damped_direction_blends_it_in() {
     let pose = |blend_time| {
         let mut s = switch_spec(blend_time);
-        s.levels[2].primitives[1].kind = PrimitiveKind::Pose { frame: "l_wrist".into(), offset: [0.0; 3], axes: [true; 6] };
+        s.levels[2].primitives[1].kind = PrimitiveKind::Pose {
+            frame: "l_wrist".into(),
+            offset: [0.0; 3],
+            axes: [true; 6],
+        };
         s
     };
     let enable = |k: usize, c: &mut Controller| {
@@ -151,9 +227,15 @@ fn enabling_a_pose_task_with_a_damped_direction_blends_it_in() {
     let instant = run(&pose(0.0), SWITCH + 150, "left_hand", enable);
     let jump = instant.max_step(SWITCH - 1, SWITCH + 150);
     let ramp = blended.max_step(SWITCH - 1, SWITCH + 150);
-    println!("pose: instant jump {jump:.2} N m; blended largest step {ramp:.3} N m ({:.1} %)", 100.0 * ramp / jump);
+    println!(
+        "pose: instant jump {jump:.2} N m; blended largest step {ramp:.3} N m ({:.1} %)",
+        100.0 * ramp / jump
+    );
     assert!(jump > 5.0);
-    assert!(ramp < 0.1 * jump, "blended step {ramp} vs instant jump {jump}");
+    assert!(
+        ramp < 0.1 * jump,
+        "blended step {ramp} vs instant jump {jump}"
+    );
 }
 
 /// At the last cycle of the blend-out (weight 0.0012 -> 0) the torques step
@@ -182,9 +264,15 @@ fn disabling_a_task_blends_it_out_over_the_blend_time() {
     let jump = instant.max_step(OFF - 1, OFF + 150);
     let ramp = blended.max_step(OFF - 1, OFF + 150);
     let before = blended.max_step(OFF - 50, OFF);
-    println!("disable: steps before {before:.3} N m; instant jump {jump:.2} N m; blended largest step {ramp:.3} N m ({:.1} %)", 100.0 * ramp / jump);
+    println!(
+        "disable: steps before {before:.3} N m; instant jump {jump:.2} N m; blended largest step {ramp:.3} N m ({:.1} %)",
+        100.0 * ramp / jump
+    );
     assert!(jump > 5.0, "the instant switch jumps ({jump} N m)");
-    assert!(ramp < 0.1 * jump, "blended step {ramp} vs instant jump {jump}");
+    assert!(
+        ramp < 0.1 * jump,
+        "blended step {ramp} vs instant jump {jump}"
+    );
     assert!(blended.activation[OFF + 10] > 0.8 && blended.activation[OFF + 10] < 1.0);
     assert_eq!(blended.activation[OFF + 49], 0.0);
     assert_eq!(instant.activation[OFF], 0.0);
@@ -196,7 +284,11 @@ fn obstacle_spec() -> HierarchySpec {
     let mut s = switch_spec(0.05);
     s.levels[2].primitives[1] = PrimitiveSpec::new(
         "left_hand",
-        PrimitiveKind::Position { frame: "l_wrist".into(), offset: [0.0; 3], axes: [true; 3] },
+        PrimitiveKind::Position {
+            frame: "l_wrist".into(),
+            offset: [0.0; 3],
+            axes: [true; 3],
+        },
     )
     .with_gains(gains(100.0, 20.0));
     s.levels.insert(
@@ -204,11 +296,19 @@ fn obstacle_spec() -> HierarchySpec {
         level(
             "constraints",
             Category::Constraint,
-            vec![PrimitiveSpec::new(
-                "obstacles",
-                PrimitiveKind::Obstacles { capsules: names(&["left_forearm", "left_upper_arm", "left_hand"]) },
-            )
-            .with_gains(Gains { safety_distance: 0.05, activation_distance: 0.15, ..gains(400.0, 40.0) })],
+            vec![
+                PrimitiveSpec::new(
+                    "obstacles",
+                    PrimitiveKind::Obstacles {
+                        capsules: names(&["left_forearm", "left_upper_arm", "left_hand"]),
+                    },
+                )
+                .with_gains(Gains {
+                    safety_distance: 0.05,
+                    activation_distance: 0.15,
+                    ..gains(400.0, 40.0)
+                }),
+            ],
         ),
     );
     s
@@ -237,10 +337,23 @@ fn approach(cycles: usize) -> Approach {
     };
     let speed = 0.2;
     let mut sim = ExactSim::new(&obstacle_spec(), q, DT);
-    let mut a = Approach { torques: Vec::new(), distance: Vec::new(), rows: Vec::new(), entered: usize::MAX };
+    let mut a = Approach {
+        torques: Vec::new(),
+        distance: Vec::new(),
+        rows: Vec::new(),
+        entered: usize::MAX,
+    };
     for k in 0..cycles {
         let center = elbow + Vec3::new(0.0, 0.35 - speed * k as f64 * DT, 0.0);
-        sim.c.set_obstacles(&[Shape::Sphere { center, radius: 0.05 }], &[Vec3::new(0.0, -speed, 0.0)]).unwrap();
+        sim.c
+            .set_obstacles(
+                &[Shape::Sphere {
+                    center,
+                    radius: 0.05,
+                }],
+                &[Vec3::new(0.0, -speed, 0.0)],
+            )
+            .unwrap();
         a.torques.push(sim.step().to_vec());
         let p = sim.c.primitive("obstacles").unwrap();
         a.distance.push(p.state.x[0]);
@@ -262,13 +375,22 @@ fn steps(t: &[Vec<f64>]) -> Vec<f64> {
 fn an_obstacle_entering_the_activation_zone_ramps_the_constraint_in_without_a_torque_jump() {
     let a = approach(STOP);
     let k_in = a.entered;
-    assert!(k_in < STOP - WINDOW, "the obstacle entered the activation zone");
+    assert!(
+        k_in < STOP - WINDOW,
+        "the obstacle entered the activation zone"
+    );
     let end = k_in + WINDOW;
     let s = steps(&a.torques[..end]);
     let quiet = s[..k_in - 1].iter().copied().fold(0.0, f64::max);
     let largest = s[k_in - 1..].iter().copied().fold(0.0, f64::max);
-    let total = a.torques[k_in..end].iter().map(|t| max_change(t, &a.torques[k_in - 1])).fold(0.0, f64::max);
-    let min_distance = a.distance[..end].iter().copied().fold(f64::INFINITY, f64::min);
+    let total = a.torques[k_in..end]
+        .iter()
+        .map(|t| max_change(t, &a.torques[k_in - 1]))
+        .fold(0.0, f64::max);
+    let min_distance = a.distance[..end]
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
     println!(
         "entered at cycle {k_in} (distance {:.3} m); steps before {quiet:.2e} N m; largest step in the next {WINDOW} cycles \
          {largest:.3} N m; torque change {total:.2} N m ({:.2} %); closest {min_distance:.3} m, rows {}",
@@ -276,13 +398,22 @@ fn an_obstacle_entering_the_activation_zone_ramps_the_constraint_in_without_a_to
         100.0 * largest / total,
         a.rows[end - 1]
     );
-    assert!(quiet < 1e-6, "standing still before ({quiet} N m per cycle)");
+    assert!(
+        quiet < 1e-6,
+        "standing still before ({quiet} N m per cycle)"
+    );
     assert!(a.rows[end - 1] >= 2, "two capsules' rows are in");
     // An instant activation would move the torques by a good part of the
     // total in one cycle; here the largest step is a few per cent of it.
     assert!(total > 1.0, "the constraint did work ({total} N m)");
-    assert!(largest < 0.1 * total, "largest per-cycle step {largest} N m vs total change {total} N m");
-    assert!(min_distance > 0.05, "clearance {min_distance} kept above the safety distance");
+    assert!(
+        largest < 0.1 * total,
+        "largest per-cycle step {largest} N m vs total change {total} N m"
+    );
+    assert!(
+        min_distance > 0.05,
+        "clearance {min_distance} kept above the safety distance"
+    );
 }
 
 const WINDOW: usize = 500;
@@ -304,8 +435,19 @@ fn a_constraint_row_released_and_re_entering_keeps_the_torque_continuous() {
     let from = a.entered + WINDOW;
     let changes = (from..STOP).filter(|&k| a.rows[k] != a.rows[k - 1]).count();
     let (k_max, largest) =
-        s[from..STOP - 1].iter().copied().enumerate().fold((0, 0.0), |m, (k, x)| if x > m.1 { (k + from + 1, x) } else { m });
-    println!("{changes} row count changes while approaching; largest step {largest:.3} N m at cycle {k_max} ({} -> {} rows)", a.rows[k_max - 1], a.rows[k_max]);
+        s[from..STOP - 1]
+            .iter()
+            .copied()
+            .enumerate()
+            .fold(
+                (0, 0.0),
+                |m, (k, x)| if x > m.1 { (k + from + 1, x) } else { m },
+            );
+    println!(
+        "{changes} row count changes while approaching; largest step {largest:.3} N m at cycle {k_max} ({} -> {} rows)",
+        a.rows[k_max - 1],
+        a.rows[k_max]
+    );
     assert!(changes > 0, "the test exercises a release");
     assert!(largest < 1.0, "largest per-cycle step {largest} N m");
 }
@@ -317,9 +459,15 @@ fn a_constraint_row_released_and_re_entering_keeps_the_torque_continuous() {
 fn a_task_and_a_posture_report_active_while_enabled() {
     let mut sim = ExactSim::new(&switch_spec(0.05), start(), DT);
     sim.step();
-    assert!(!sim.c.primitive("left_hand").unwrap().state.active, "disabled");
+    assert!(
+        !sim.c.primitive("left_hand").unwrap().state.active,
+        "disabled"
+    );
     for name in ["com", "right_hand", "posture"] {
-        assert!(sim.c.primitive(name).unwrap().state.active, "{name} is enabled but reports inactive");
+        assert!(
+            sim.c.primitive(name).unwrap().state.active,
+            "{name} is enabled but reports inactive"
+        );
     }
     sim.c.set_enabled("left_hand", true).unwrap();
     sim.step();

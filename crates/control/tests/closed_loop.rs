@@ -11,19 +11,56 @@ const DT: f64 = 0.002;
 /// The joints whose limits the tests guard: waist, knees and the right arm
 /// (the joints of the paper's Fig. 7).
 fn body_joints() -> Vec<String> {
-    ["WAIST_Y", "WAIST_P", "WAIST_R", "R_KNEE", "L_KNEE", "R_SHOULDER_P", "R_SHOULDER_R", "R_SHOULDER_Y", "R_ELBOW_P", "R_ELBOW_Y", "R_WRIST_R", "R_WRIST_Y"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect()
+    [
+        "WAIST_Y",
+        "WAIST_P",
+        "WAIST_R",
+        "R_KNEE",
+        "L_KNEE",
+        "R_SHOULDER_P",
+        "R_SHOULDER_R",
+        "R_SHOULDER_Y",
+        "R_ELBOW_P",
+        "R_ELBOW_Y",
+        "R_WRIST_R",
+        "R_WRIST_Y",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
 }
 
 fn reach_spec(target: [f64; 3], with_obstacles: bool) -> HierarchySpec {
-    let mut constraints = vec![PrimitiveSpec::new("joint_limits", PrimitiveKind::JointLimits { joints: body_joints() })
-        .with_gains(Gains { safety_distance: 0.05, activation_distance: 0.2, ..gains(400.0, 40.0) })];
+    let mut constraints = vec![
+        PrimitiveSpec::new(
+            "joint_limits",
+            PrimitiveKind::JointLimits {
+                joints: body_joints(),
+            },
+        )
+        .with_gains(Gains {
+            safety_distance: 0.05,
+            activation_distance: 0.2,
+            ..gains(400.0, 40.0)
+        }),
+    ];
     if with_obstacles {
         constraints.push(
-            PrimitiveSpec::new("obstacles", PrimitiveKind::Obstacles { capsules: vec!["right_forearm".into(), "right_upper_arm".into(), "right_hand".into()] })
-                .with_gains(Gains { safety_distance: 0.05, activation_distance: 0.15, ..gains(400.0, 40.0) }),
+            PrimitiveSpec::new(
+                "obstacles",
+                PrimitiveKind::Obstacles {
+                    capsules: vec![
+                        "right_forearm".into(),
+                        "right_upper_arm".into(),
+                        "right_hand".into(),
+                    ],
+                },
+            )
+            .with_gains(Gains {
+                safety_distance: 0.05,
+                activation_distance: 0.15,
+                ..gains(400.0, 40.0)
+            }),
         );
     }
     HierarchySpec {
@@ -33,20 +70,48 @@ fn reach_spec(target: [f64; 3], with_obstacles: bool) -> HierarchySpec {
             level(
                 "balance",
                 Category::Balance,
-                vec![PrimitiveSpec::new("com", PrimitiveKind::CenterOfMass { axes: [true, true, false] }).with_gains(gains(100.0, 20.0))],
+                vec![
+                    PrimitiveSpec::new(
+                        "com",
+                        PrimitiveKind::CenterOfMass {
+                            axes: [true, true, false],
+                        },
+                    )
+                    .with_gains(gains(100.0, 20.0)),
+                ],
             ),
             level(
                 "tasks",
                 Category::Task,
-                vec![PrimitiveSpec::new("right_hand", PrimitiveKind::Position { frame: "r_wrist".into(), offset: [0.0; 3], axes: [true; 3] })
-                    .with_gains(Gains { max_velocity: 0.25, ..gains(100.0, 20.0) })
-                    .with_goal(Goal { position: Some(target), ..Goal::default() })],
+                vec![
+                    PrimitiveSpec::new(
+                        "right_hand",
+                        PrimitiveKind::Position {
+                            frame: "r_wrist".into(),
+                            offset: [0.0; 3],
+                            axes: [true; 3],
+                        },
+                    )
+                    .with_gains(Gains {
+                        max_velocity: 0.25,
+                        ..gains(100.0, 20.0)
+                    })
+                    .with_goal(Goal {
+                        position: Some(target),
+                        ..Goal::default()
+                    }),
+                ],
             ),
             level(
                 "postures",
                 Category::Posture,
-                vec![PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
-                    .with_gains(Gains { max_velocity: 1.0, ..gains(30.0, 11.0) })],
+                vec![
+                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
+                        .with_gains(Gains {
+                            max_velocity: 1.0,
+                            ..gains(30.0, 11.0)
+                        }),
+                ],
             ),
         ],
         options: Options::default(),
@@ -67,7 +132,14 @@ impl Sim {
         let (model, collision) = jvrc1();
         let c = Controller::new(model.clone(), Some(&collision), spec).unwrap();
         let q = standing(&model, &collision);
-        Sim { supports: SupportSet::feet(&model, &collision), d: strata_model::Data::new(&model), v: vec![0.0; model.nv], q, c, t: 0.0 }
+        Sim {
+            supports: SupportSet::feet(&model, &collision),
+            d: strata_model::Data::new(&model),
+            v: vec![0.0; model.nv],
+            q,
+            c,
+            t: 0.0,
+        }
     }
     fn step(&mut self) {
         let tau = match self.c.update(&self.q, &self.v, DT) {
@@ -97,10 +169,16 @@ impl Sim {
 }
 
 #[test]
-fn an_unreachable_hand_target_flips_feasibility_while_limits_hold_and_feasible_directions_converge() {
+fn an_unreachable_hand_target_flips_feasibility_while_limits_hold_and_feasible_directions_converge()
+{
     let (model, collision) = jvrc1();
     let q0 = standing(&model, &collision);
-    let mut probe = Controller::new(model.clone(), Some(&collision), &reach_spec([0.0; 3], false)).unwrap();
+    let mut probe = Controller::new(
+        model.clone(),
+        Some(&collision),
+        &reach_spec([0.0; 3], false),
+    )
+    .unwrap();
     probe.update(&q0, &vec![0.0; model.nv], DT).unwrap();
     let start = {
         let p = probe.primitive("right_hand").unwrap();
@@ -131,11 +209,20 @@ fn an_unreachable_hand_target_flips_feasibility_while_limits_hold_and_feasible_d
         "infeasible at {infeasible_at:?}, min margin {min_margin:.2e}, worst violation {worst_violation:.4}, hand {:?}, lateral {lateral:.4}, limits active {limits_active}",
         hand
     );
-    assert!(worst_violation <= 0.0, "a joint limit was crossed by {worst_violation} rad");
-    assert!(infeasible_at.is_some(), "the hand task never became infeasible (min margin {min_margin:e})");
+    assert!(
+        worst_violation <= 0.0,
+        "a joint limit was crossed by {worst_violation} rad"
+    );
+    assert!(
+        infeasible_at.is_some(),
+        "the hand task never became infeasible (min margin {min_margin:e})"
+    );
     assert!(min_margin < sim.c.options().feasibility_threshold);
     assert!(limits_active, "joint-limit avoidance never activated");
-    assert!(hand.x() - start.x() > 0.15, "the hand moved toward the target");
+    assert!(
+        hand.x() - start.x() > 0.15,
+        "the hand moved toward the target"
+    );
 }
 
 #[test]
@@ -143,7 +230,15 @@ fn an_obstacle_pushed_into_the_forearm_keeps_its_clearance_while_the_hand_holds(
     let mut sim = Sim::new(&reach_spec([0.0; 3], true));
     sim.step();
     let hand0 = sim.hand();
-    sim.c.set_goal("right_hand", &Goal { position: Some(hand0.0), ..Goal::default() }).unwrap();
+    sim.c
+        .set_goal(
+            "right_hand",
+            &Goal {
+                position: Some(hand0.0),
+                ..Goal::default()
+            },
+        )
+        .unwrap();
     // Locate the right forearm and drive a sphere at it from the side.
     let m = sim.c.model().clone();
     let f = m.frame("R_ELBOW_P_S").unwrap();
@@ -158,7 +253,12 @@ fn an_obstacle_pushed_into_the_forearm_keeps_its_clearance_while_the_hand_holds(
         let s = (sim.t.min(1.5)) * 0.2;
         let center = start + Vec3::new(0.0, s, 0.0);
         let speed = if sim.t < 1.5 { 0.2 } else { 0.0 };
-        sim.c.set_obstacles(&[Shape::Sphere { center, radius }], &[Vec3::new(0.0, speed, 0.0)]).unwrap();
+        sim.c
+            .set_obstacles(
+                &[Shape::Sphere { center, radius }],
+                &[Vec3::new(0.0, speed, 0.0)],
+            )
+            .unwrap();
         sim.step();
         let obs = sim.c.primitive("obstacles").unwrap();
         activated |= obs.state.active;
@@ -167,8 +267,16 @@ fn an_obstacle_pushed_into_the_forearm_keeps_its_clearance_while_the_hand_holds(
             max_hand_err = max_hand_err.max((sim.hand() - hand0).norm());
         }
     }
-    println!("min clearance {min_clearance:.4}, max hand error {max_hand_err:.4}, activated {activated}");
+    println!(
+        "min clearance {min_clearance:.4}, max hand error {max_hand_err:.4}, activated {activated}"
+    );
     assert!(activated, "the obstacle constraint activated");
-    assert!(min_clearance > 0.05 - 0.01, "clearance {min_clearance} fell below the safety distance");
-    assert!(max_hand_err < 0.02, "the hand task continued (error {max_hand_err})");
+    assert!(
+        min_clearance > 0.05 - 0.01,
+        "clearance {min_clearance} fell below the safety distance"
+    );
+    assert!(
+        max_hand_err < 0.02,
+        "the hand task continued (error {max_hand_err})"
+    );
 }

@@ -35,24 +35,45 @@ fn spec(tasks: Vec<PrimitiveSpec>) -> HierarchySpec {
             level(
                 "balance",
                 Category::Balance,
-                vec![PrimitiveSpec::new("com", PrimitiveKind::CenterOfMass { axes: [true, true, false] }).with_gains(gains(100.0, 20.0))],
+                vec![
+                    PrimitiveSpec::new(
+                        "com",
+                        PrimitiveKind::CenterOfMass {
+                            axes: [true, true, false],
+                        },
+                    )
+                    .with_gains(gains(100.0, 20.0)),
+                ],
             ),
             level("tasks", Category::Task, tasks),
             level(
                 "postures",
                 Category::Posture,
-                vec![PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] }).with_gains(gains(30.0, 11.0))],
+                vec![
+                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
+                        .with_gains(gains(30.0, 11.0)),
+                ],
             ),
         ],
-        options: Options { saturate_torques: false, ..Options::default() },
+        options: Options {
+            saturate_torques: false,
+            ..Options::default()
+        },
     }
 }
 
 fn hand_task(law: Law, g: Gains, goal: Goal) -> PrimitiveSpec {
-    PrimitiveSpec::new("hand", PrimitiveKind::Position { frame: "r_wrist".into(), offset: [0.0; 3], axes: [true; 3] })
-        .with_law(law)
-        .with_gains(g)
-        .with_goal(goal)
+    PrimitiveSpec::new(
+        "hand",
+        PrimitiveKind::Position {
+            frame: "r_wrist".into(),
+            offset: [0.0; 3],
+            axes: [true; 3],
+        },
+    )
+    .with_law(law)
+    .with_gains(g)
+    .with_goal(goal)
 }
 
 fn norm3(x: &[f64]) -> f64 {
@@ -69,10 +90,32 @@ fn pd_toward_a_far_target_commands_the_capped_speed_and_the_hand_never_exceeds_i
     let yaw = 0.6f64;
     let head_goal = [0.0, 0.0, (yaw / 2.0).sin(), (yaw / 2.0).cos()];
     let s = spec(vec![
-        hand_task(Law::Pd, Gains { max_velocity: vmax, ..gains(kp, kd) }, Goal { position: Some(goal.0), ..Goal::default() }),
-        PrimitiveSpec::new("head", PrimitiveKind::Orientation { frame: "NECK_P_S".into(), axes: [true; 3] })
-            .with_gains(Gains { max_angular_velocity: wmax, ..gains(kp, kd) })
-            .with_goal(Goal { orientation: Some(head_goal), ..Goal::default() }),
+        hand_task(
+            Law::Pd,
+            Gains {
+                max_velocity: vmax,
+                ..gains(kp, kd)
+            },
+            Goal {
+                position: Some(goal.0),
+                ..Goal::default()
+            },
+        ),
+        PrimitiveSpec::new(
+            "head",
+            PrimitiveKind::Orientation {
+                frame: "NECK_P_S".into(),
+                axes: [true; 3],
+            },
+        )
+        .with_gains(Gains {
+            max_angular_velocity: wmax,
+            ..gains(kp, kd)
+        })
+        .with_goal(Goal {
+            orientation: Some(head_goal),
+            ..Goal::default()
+        }),
     ]);
     let mut sim = ExactSim::new(&s, start(), DT);
     let (mut top_speed, mut top_rate): (f64, f64) = (0.0, 0.0);
@@ -86,7 +129,11 @@ fn pd_toward_a_far_target_commands_the_capped_speed_and_the_hand_never_exceeds_i
             // Saturated: F* = K_d (v_max e / |e| - xdot), row by row.
             for i in 0..3 {
                 let expect = kd * (vmax * e[i] / en - h.xdot[i]);
-                assert!((h.fstar[i] - expect).abs() < 1e-9, "row {i}: F* {} vs {expect}", h.fstar[i]);
+                assert!(
+                    (h.fstar[i] - expect).abs() < 1e-9,
+                    "row {i}: F* {} vs {expect}",
+                    h.fstar[i]
+                );
             }
             law_checked += 1;
         }
@@ -100,17 +147,33 @@ fn pd_toward_a_far_target_commands_the_capped_speed_and_the_hand_never_exceeds_i
          head: top rate {top_rate:.4} rad/s (cap {wmax}), error {:.2e} rad",
         h.error, head.error
     );
-    assert!(law_checked > 1000, "the law was saturated for most of the reach ({law_checked} cycles)");
-    assert!(top_speed > 0.95 * vmax && top_speed < 1.02 * vmax, "hand top speed {top_speed}");
-    assert!(top_rate > 0.95 * wmax && top_rate < 1.02 * wmax, "head top rate {top_rate}");
-    assert!(h.error < 2e-3 && head.error < 2e-3, "both reach their goals");
+    assert!(
+        law_checked > 1000,
+        "the law was saturated for most of the reach ({law_checked} cycles)"
+    );
+    assert!(
+        top_speed > 0.95 * vmax && top_speed < 1.02 * vmax,
+        "hand top speed {top_speed}"
+    );
+    assert!(
+        top_rate > 0.95 * wmax && top_rate < 1.02 * wmax,
+        "head top rate {top_rate}"
+    );
+    assert!(
+        h.error < 2e-3 && head.error < 2e-3,
+        "both reach their goals"
+    );
 }
 
 /// Impedance gains per axis: stiffness K, inertia M, damping ratio 0.9.
 fn impedance_gains() -> Gains {
     let k = [300.0, 600.0, 900.0];
     let m = 2.0;
-    let mut g = Gains { inertia: [m; 6], max_velocity: f64::INFINITY, ..Gains::default() };
+    let mut g = Gains {
+        inertia: [m; 6],
+        max_velocity: f64::INFINITY,
+        ..Gains::default()
+    };
     for i in 0..3 {
         g.stiffness[i] = k[i];
         g.damping[i] = 2.0 * 0.9 * (k[i] * m).sqrt();
@@ -129,7 +192,13 @@ fn the_impedance_law_commands_eq_11_from_the_measured_state() {
     let s = spec(vec![hand_task(
         Law::Impedance,
         g,
-        Goal { position: Some(goal.0), velocity: Some(v_goal), acceleration: Some(a_goal), measured_force: Some(f_int), ..Goal::default() },
+        Goal {
+            position: Some(goal.0),
+            velocity: Some(v_goal),
+            acceleration: Some(a_goal),
+            measured_force: Some(f_int),
+            ..Goal::default()
+        },
     )]);
     let mut sim = ExactSim::new(&s, start(), DT);
     for _ in 0..50 {
@@ -137,8 +206,14 @@ fn the_impedance_law_commands_eq_11_from_the_measured_state() {
         let h = &sim.c.primitive("hand").unwrap().state;
         for i in 0..3 {
             let e = goal.0[i] - h.x[i];
-            let expect = a_goal[i] + (g.damping[i] * (v_goal[i] - h.xdot[i]) + g.stiffness[i] * e + f_int[i]) / g.inertia[i];
-            assert!((h.fstar[i] - expect).abs() < 1e-9 * expect.abs().max(1.0), "row {i}: F* {} vs {expect}", h.fstar[i]);
+            let expect = a_goal[i]
+                + (g.damping[i] * (v_goal[i] - h.xdot[i]) + g.stiffness[i] * e + f_int[i])
+                    / g.inertia[i];
+            assert!(
+                (h.fstar[i] - expect).abs() < 1e-9 * expect.abs().max(1.0),
+                "row {i}: F* {} vs {expect}",
+                h.fstar[i]
+            );
         }
     }
 }
@@ -151,7 +226,14 @@ fn without_interaction_the_impedance_hand_moves_as_its_mass_damper_spring() {
     let w0 = wrist0();
     let step = [0.02, -0.02, 0.02];
     let goal = w0 + Vec3(step);
-    let s = spec(vec![hand_task(Law::Impedance, g, Goal { position: Some(goal.0), ..Goal::default() })]);
+    let s = spec(vec![hand_task(
+        Law::Impedance,
+        g,
+        Goal {
+            position: Some(goal.0),
+            ..Goal::default()
+        },
+    )]);
     let mut sim = ExactSim::new(&s, start(), DT);
     // Model state: deviation from the goal and its rate, semi-implicit Euler
     // like the plant.
@@ -174,8 +256,13 @@ fn without_interaction_the_impedance_hand_moves_as_its_mass_damper_spring() {
             worst = worst.max((p.0[i] - goal.0[i] - x[i]).abs());
         }
     }
-    println!("largest deviation from the mass-damper-spring model over 1 s: {worst:.2e} m (step 2 cm)");
-    assert!(worst < 2e-4, "the hand follows M x'' + D x' + K x = 0 to {worst} m");
+    println!(
+        "largest deviation from the mass-damper-spring model over 1 s: {worst:.2e} m (step 2 cm)"
+    );
+    assert!(
+        worst < 2e-4,
+        "the hand follows M x'' + D x' + K x = 0 to {worst} m"
+    );
 }
 
 /// A wrist force sensor reads the force the environment applies to the
@@ -197,15 +284,31 @@ fn a_measured_interaction_force_deflects_the_impedance_hand_by_f_over_k() {
     let x_d = sim.c.primitive("hand").unwrap().goal_position();
     let wrist = sim.c.model().frame("r_wrist").unwrap();
     sim.forces = vec![(wrist, Vec3::ZERO, f)];
-    sim.c.set_goal("hand", &Goal { measured_force: Some([f.x(), f.y(), f.z(), 0.0, 0.0, 0.0]), ..Goal::default() }).unwrap();
+    sim.c
+        .set_goal(
+            "hand",
+            &Goal {
+                measured_force: Some([f.x(), f.y(), f.z(), 0.0, 0.0, 0.0]),
+                ..Goal::default()
+            },
+        )
+        .unwrap();
     sim.run_until(2.5);
     let h = &sim.c.primitive("hand").unwrap().state;
     let deflection: Vec<f64> = (0..3).map(|i| h.x[i] - x_d[i]).collect();
     let expect: Vec<f64> = (0..3).map(|i| f.0[i] / g.stiffness[i]).collect();
-    println!("deflection {deflection:.5?} m, f/K {expect:.5?} m, hand speed {:.1e} m/s", norm3(&h.xdot));
+    println!(
+        "deflection {deflection:.5?} m, f/K {expect:.5?} m, hand speed {:.1e} m/s",
+        norm3(&h.xdot)
+    );
     assert!(norm3(&h.xdot) < 1e-4, "at steady state");
     for i in 0..3 {
-        assert!((deflection[i] - expect[i]).abs() < 0.02 * expect[i].abs(), "axis {i}: {} vs f/K = {}", deflection[i], expect[i]);
+        assert!(
+            (deflection[i] - expect[i]).abs() < 0.02 * expect[i].abs(),
+            "axis {i}: {} vs f/K = {}",
+            deflection[i],
+            expect[i]
+        );
     }
 }
 
@@ -214,7 +317,11 @@ fn a_measured_interaction_force_deflects_the_impedance_hand_by_f_over_k() {
 fn table_force(sim: &ExactSim, z_table: f64) -> Vec3 {
     let h = &sim.c.primitive("hand").unwrap().state;
     let pen = z_table - h.x[2];
-    if pen > 0.0 { Vec3::new(0.0, 0.0, (2e4 * pen - 200.0 * h.xdot[2]).max(0.0)) } else { Vec3::ZERO }
+    if pen > 0.0 {
+        Vec3::new(0.0, 0.0, (2e4 * pen - 200.0 * h.xdot[2]).max(0.0))
+    } else {
+        Vec3::ZERO
+    }
 }
 
 #[test]
@@ -224,9 +331,14 @@ fn hybrid_motion_rows_track_position_and_force_rows_carry_no_motion_law() {
     let w0 = wrist0();
     let goal = w0 + Vec3::new(0.04, -0.03, 0.05);
     let s = spec(vec![hand_task(
-        Law::Hybrid { force_axes: [false, false, true, false, false, false] },
+        Law::Hybrid {
+            force_axes: [false, false, true, false, false, false],
+        },
         gains(100.0, 20.0),
-        Goal { position: Some(goal.0), ..Goal::default() },
+        Goal {
+            position: Some(goal.0),
+            ..Goal::default()
+        },
     )]);
     let mut sim = ExactSim::new(&s, start(), DT);
     while sim.t < 1.5 {
@@ -236,12 +348,21 @@ fn hybrid_motion_rows_track_position_and_force_rows_carry_no_motion_law() {
     }
     let h = &sim.c.primitive("hand").unwrap().state;
     let xy_err = (h.x[0] - goal.x()).hypot(h.x[1] - goal.y());
-    println!("hybrid: xy error {xy_err:.2e} m after 1.5 s; z moved {:.2e} m (its 5 cm goal ignored)", h.x[2] - w0.z());
-    assert!(xy_err < 1e-3, "the motion rows track the goal ({xy_err} m off)");
+    println!(
+        "hybrid: xy error {xy_err:.2e} m after 1.5 s; z moved {:.2e} m (its 5 cm goal ignored)",
+        h.x[2] - w0.z()
+    );
+    assert!(
+        xy_err < 1e-3,
+        "the motion rows track the goal ({xy_err} m off)"
+    );
     // With a zero goal force the z row commands no force at all: the hand is
     // free along z (it moves with the inertial coupling of the xy motion, not
     // toward its z goal under a spring).
-    assert_eq!(h.force[2], 0.0, "the force row commands the (zero) goal force");
+    assert_eq!(
+        h.force[2], 0.0,
+        "the force row commands the (zero) goal force"
+    );
 }
 
 /// Eq. 13: the force rows command the goal force (`Omega_f`), the others
@@ -253,9 +374,15 @@ fn hybrid_force_rows_command_the_goal_force_while_motion_rows_track_position() {
     let z_table = w0.z() - 0.005;
     let goal_xy = w0 + Vec3::new(0.04, -0.03, 0.0);
     let s = spec(vec![hand_task(
-        Law::Hybrid { force_axes: [false, false, true, false, false, false] },
+        Law::Hybrid {
+            force_axes: [false, false, true, false, false, false],
+        },
         gains(100.0, 20.0),
-        Goal { position: Some(goal_xy.0), force: Some([0.0, 0.0, -10.0, 0.0, 0.0, 0.0]), ..Goal::default() },
+        Goal {
+            position: Some(goal_xy.0),
+            force: Some([0.0, 0.0, -10.0, 0.0, 0.0, 0.0]),
+            ..Goal::default()
+        },
     )]);
     let mut sim = ExactSim::new(&s, start(), DT);
     let wrist = sim.c.model().frame("r_wrist").unwrap();
@@ -270,7 +397,15 @@ fn hybrid_force_rows_command_the_goal_force_while_motion_rows_track_position() {
         }
         if (sim.t - 1.0).abs() < 0.5 * DT {
             // The goal force changes: the commanded force follows at once.
-            sim.c.set_goal("hand", &Goal { force: Some([0.0, 0.0, -20.0, 0.0, 0.0, 0.0]), ..Goal::default() }).unwrap();
+            sim.c
+                .set_goal(
+                    "hand",
+                    &Goal {
+                        force: Some([0.0, 0.0, -20.0, 0.0, 0.0, 0.0]),
+                        ..Goal::default()
+                    },
+                )
+                .unwrap();
         }
         if sim.t > 1.0 + 1.5 * DT {
             assert!((fz + 20.0).abs() < 1e-6, "force row after the change: {fz}");
@@ -278,9 +413,18 @@ fn hybrid_force_rows_command_the_goal_force_while_motion_rows_track_position() {
     }
     let h = &sim.c.primitive("hand").unwrap().state;
     let xy_err = (h.x[0] - goal_xy.x()).hypot(h.x[1] - goal_xy.y());
-    println!("force row: worst |force + 10| {worst_force:.2e} N; xy error {xy_err:.2e} m; table force {:.2} N", table_force(&sim, z_table).z());
-    assert!(worst_force < 1e-6, "the force row commands the goal force ({worst_force} N off)");
-    assert!(xy_err < 2e-3, "the motion rows track the goal ({xy_err} m off)");
+    println!(
+        "force row: worst |force + 10| {worst_force:.2e} N; xy error {xy_err:.2e} m; table force {:.2} N",
+        table_force(&sim, z_table).z()
+    );
+    assert!(
+        worst_force < 1e-6,
+        "the force row commands the goal force ({worst_force} N off)"
+    );
+    assert!(
+        xy_err < 2e-3,
+        "the motion rows track the goal ({xy_err} m off)"
+    );
 }
 
 #[test]
@@ -288,9 +432,29 @@ fn max_force_caps_the_commanded_task_force() {
     let cap = 5.0;
     let w0 = wrist0();
     let goal = w0 + Vec3::new(0.15, 0.0, 0.1);
-    let g = Gains { max_velocity: f64::INFINITY, ..gains(400.0, 40.0) };
-    let capped = spec(vec![hand_task(Law::Pd, Gains { max_force: cap, ..g }, Goal { position: Some(goal.0), ..Goal::default() })]);
-    let free = spec(vec![hand_task(Law::Pd, g, Goal { position: Some(goal.0), ..Goal::default() })]);
+    let g = Gains {
+        max_velocity: f64::INFINITY,
+        ..gains(400.0, 40.0)
+    };
+    let capped = spec(vec![hand_task(
+        Law::Pd,
+        Gains {
+            max_force: cap,
+            ..g
+        },
+        Goal {
+            position: Some(goal.0),
+            ..Goal::default()
+        },
+    )]);
+    let free = spec(vec![hand_task(
+        Law::Pd,
+        g,
+        Goal {
+            position: Some(goal.0),
+            ..Goal::default()
+        },
+    )]);
     let mut probe = ExactSim::new(&free, start(), DT);
     probe.step();
     let uncapped = norm3(&probe.c.primitive("hand").unwrap().state.force);
@@ -307,8 +471,13 @@ fn max_force_caps_the_commanded_task_force() {
         }
     }
     let err = sim.c.primitive("hand").unwrap().state.error;
-    println!("uncapped first-cycle force {uncapped:.1} N; capped: largest {worst:.6} N, {at_cap} cycles at the cap, error {e0:.3} -> {err:.3} m");
-    assert!(uncapped > 10.0 * cap, "the law asks for much more than the cap ({uncapped} N)");
+    println!(
+        "uncapped first-cycle force {uncapped:.1} N; capped: largest {worst:.6} N, {at_cap} cycles at the cap, error {e0:.3} -> {err:.3} m"
+    );
+    assert!(
+        uncapped > 10.0 * cap,
+        "the law asks for much more than the cap ({uncapped} N)"
+    );
     assert!(worst <= cap * (1.0 + 1e-12), "|force| reached {worst} N");
     assert!(at_cap > 100, "the cap was in force ({at_cap} cycles)");
     assert!(err < 0.5 * e0, "the hand still moves toward its goal");

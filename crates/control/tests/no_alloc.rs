@@ -81,11 +81,23 @@ fn every_kind_spec() -> HierarchySpec {
     let mut supports = feet();
     supports.primitives.push(PrimitiveSpec::new(
         "right_hand_contact",
-        PrimitiveKind::PointContact { frame: "r_wrist".into(), offset: [0.0, 0.0, -0.05], friction: 0.6 },
+        PrimitiveKind::PointContact {
+            frame: "r_wrist".into(),
+            offset: [0.0, 0.0, -0.05],
+            friction: 0.6,
+        },
     ));
-    let constraint_gains = Gains { safety_distance: 0.03, activation_distance: 0.15, ..gains(400.0, 40.0) };
+    let constraint_gains = Gains {
+        safety_distance: 0.03,
+        activation_distance: 0.15,
+        ..gains(400.0, 40.0)
+    };
     let arms: Vec<String> = ARM_L.iter().chain(&ARM_R).map(|s| s.to_string()).collect();
-    let mirror = |joint: &str, sign: f64| MirrorPair { left: format!("L_{joint}"), right: format!("R_{joint}"), sign };
+    let mirror = |joint: &str, sign: f64| MirrorPair {
+        left: format!("L_{joint}"),
+        right: format!("R_{joint}"),
+        sign,
+    };
     HierarchySpec {
         levels: vec![
             supports,
@@ -93,46 +105,91 @@ fn every_kind_spec() -> HierarchySpec {
                 "constraints",
                 Category::Constraint,
                 vec![
-                    PrimitiveSpec::new("joint_limits", PrimitiveKind::JointLimits { joints: vec![] })
-                        .with_gains(Gains { activation_distance: 0.1, ..constraint_gains }),
-                    PrimitiveSpec::new("obstacles", PrimitiveKind::Obstacles { capsules: vec![] }).with_gains(constraint_gains),
-                    PrimitiveSpec::new("self_collision", PrimitiveKind::SelfCollision { pairs: vec![] })
+                    PrimitiveSpec::new(
+                        "joint_limits",
+                        PrimitiveKind::JointLimits { joints: vec![] },
+                    )
+                    .with_gains(Gains {
+                        activation_distance: 0.1,
+                        ..constraint_gains
+                    }),
+                    PrimitiveSpec::new("obstacles", PrimitiveKind::Obstacles { capsules: vec![] })
                         .with_gains(constraint_gains),
+                    PrimitiveSpec::new(
+                        "self_collision",
+                        PrimitiveKind::SelfCollision { pairs: vec![] },
+                    )
+                    .with_gains(constraint_gains),
                 ],
             ),
             level(
                 "balance",
                 Category::Balance,
-                vec![PrimitiveSpec::new("com", PrimitiveKind::CenterOfMass { axes: [true, true, false] })
-                    .with_gains(gains(100.0, 20.0))],
+                vec![
+                    PrimitiveSpec::new(
+                        "com",
+                        PrimitiveKind::CenterOfMass {
+                            axes: [true, true, false],
+                        },
+                    )
+                    .with_gains(gains(100.0, 20.0)),
+                ],
             ),
             level(
                 "tasks",
                 Category::Task,
                 vec![
-                    PrimitiveSpec::new("left_hand", PrimitiveKind::Pose { frame: "l_wrist".into(), offset: [0.0; 3], axes: [true; 6] })
-                        .with_gains(gains(100.0, 20.0)),
+                    PrimitiveSpec::new(
+                        "left_hand",
+                        PrimitiveKind::Pose {
+                            frame: "l_wrist".into(),
+                            offset: [0.0; 3],
+                            axes: [true; 6],
+                        },
+                    )
+                    .with_gains(gains(100.0, 20.0)),
                     PrimitiveSpec::new(
                         "right_hand",
-                        PrimitiveKind::Position { frame: "r_wrist".into(), offset: [0.0; 3], axes: [true; 3] },
+                        PrimitiveKind::Position {
+                            frame: "r_wrist".into(),
+                            offset: [0.0; 3],
+                            axes: [true; 3],
+                        },
                     )
-                    .with_law(Law::Hybrid { force_axes: [false, false, true, false, false, false] })
+                    .with_law(Law::Hybrid {
+                        force_axes: [false, false, true, false, false, false],
+                    })
                     .with_gains(gains(100.0, 20.0)),
-                    PrimitiveSpec::new("head", PrimitiveKind::Orientation { frame: "NECK_P_S".into(), axes: [true; 3] })
-                        .with_law(Law::Impedance)
-                        .with_gains(Gains { inertia: [2.0; 6], ..gains(50.0, 15.0) }),
+                    PrimitiveSpec::new(
+                        "head",
+                        PrimitiveKind::Orientation {
+                            frame: "NECK_P_S".into(),
+                            axes: [true; 3],
+                        },
+                    )
+                    .with_law(Law::Impedance)
+                    .with_gains(Gains {
+                        inertia: [2.0; 6],
+                        ..gains(50.0, 15.0)
+                    }),
                 ],
             ),
             level(
                 "postures",
                 Category::Posture,
                 vec![
-                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] }).with_gains(gains(30.0, 11.0)),
-                    PrimitiveSpec::new("effort", PrimitiveKind::EffortPosture { joints: arms }).with_gains(gains(5.0, 5.0)),
+                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
+                        .with_gains(gains(30.0, 11.0)),
+                    PrimitiveSpec::new("effort", PrimitiveKind::EffortPosture { joints: arms })
+                        .with_gains(gains(5.0, 5.0)),
                     PrimitiveSpec::new(
                         "symmetry",
                         PrimitiveKind::SymmetryPosture {
-                            pairs: vec![mirror("SHOULDER_P", 1.0), mirror("SHOULDER_R", -1.0), mirror("ELBOW_P", 1.0)],
+                            pairs: vec![
+                                mirror("SHOULDER_P", 1.0),
+                                mirror("SHOULDER_R", -1.0),
+                                mirror("ELBOW_P", 1.0),
+                            ],
                         },
                     )
                     .with_gains(gains(20.0, 9.0)),
@@ -148,7 +205,10 @@ fn every_kind_spec() -> HierarchySpec {
 fn sphere_near_left_forearm(c: &Controller, s: f64) -> Shape {
     let f = c.model().frame("L_ELBOW_P_S").unwrap();
     let elbow = c.data().world_from_frame[f.0].translation;
-    Shape::Sphere { center: elbow + Vec3::new(0.0, 0.16 - s, -0.08), radius: 0.04 }
+    Shape::Sphere {
+        center: elbow + Vec3::new(0.0, 0.16 - s, -0.08),
+        radius: 0.04,
+    }
 }
 
 #[test]
@@ -160,7 +220,11 @@ fn update_and_the_setters_allocate_nothing_after_the_first_cycle_with_every_prim
     let q0 = standing_with(&[("L_ELBOW_P", -0.04), ("R_SHOULDER_P", -0.3)]);
     let v0 = vec![0.0; model.nv];
     c.update(&q0, &v0, 0.001).unwrap();
-    c.set_obstacles(&[sphere_near_left_forearm(&c, 0.0)], &[Vec3::new(0.0, -0.1, 0.0)]).unwrap();
+    c.set_obstacles(
+        &[sphere_near_left_forearm(&c, 0.0)],
+        &[Vec3::new(0.0, -0.1, 0.0)],
+    )
+    .unwrap();
     c.update(&q0, &v0, 0.001).unwrap();
 
     // Everything the loop touches is built before counting starts.
@@ -176,8 +240,14 @@ fn update_and_the_setters_allocate_nothing_after_the_first_cycle_with_every_prim
             }
         })
         .collect();
-    let force_goal = Goal { force: Some([0.0, 0.0, -5.0, 0.0, 0.0, 0.0]), ..Goal::default() };
-    let contact_goal = Goal { measured_force: Some([0.0, 0.0, 0.0, 0.5, 0.0, 0.0]), ..Goal::default() };
+    let force_goal = Goal {
+        force: Some([0.0, 0.0, -5.0, 0.0, 0.0, 0.0]),
+        ..Goal::default()
+    };
+    let contact_goal = Goal {
+        measured_force: Some([0.0, 0.0, 0.0, 0.5, 0.0, 0.0]),
+        ..Goal::default()
+    };
     let soft = gains(80.0, 18.0);
     let stiff = gains(120.0, 22.0);
     let bad_q = {
@@ -203,8 +273,10 @@ fn update_and_the_setters_allocate_nothing_after_the_first_cycle_with_every_prim
             c.set_goal("left_hand", &goals[k]).unwrap();
             c.set_goal("right_hand", &force_goal).unwrap();
             c.set_goal("head", &contact_goal).unwrap();
-            c.set_gains("com", if k % 2 == 0 { &soft } else { &stiff }).unwrap();
-            c.set_obstacles(&[sphere], &[Vec3::new(0.0, -0.5, 0.0)]).unwrap();
+            c.set_gains("com", if k % 2 == 0 { &soft } else { &stiff })
+                .unwrap();
+            c.set_obstacles(&[sphere], &[Vec3::new(0.0, -0.5, 0.0)])
+                .unwrap();
             c.set_enabled("head", k % 20 < 15).unwrap();
             assert_eq!(c.update(&bad_q, &v, 0.002), Err(CycleError::NonFiniteState));
             let out = c.update(&q, &v, 0.002).unwrap();
@@ -212,14 +284,24 @@ fn update_and_the_setters_allocate_nothing_after_the_first_cycle_with_every_prim
         });
         assert_eq!(n, 0, "cycle {k}: {n} heap operations");
         if k == 0 {
-            live = c.primitives().iter().map(|p| (p.name.clone(), false)).collect();
+            live = c
+                .primitives()
+                .iter()
+                .map(|p| (p.name.clone(), false))
+                .collect();
         }
         for (p, seen) in c.primitives().iter().zip(live.iter_mut()) {
             let constraint = matches!(
                 p.kind,
-                PrimitiveKind::JointLimits { .. } | PrimitiveKind::Obstacles { .. } | PrimitiveKind::SelfCollision { .. }
+                PrimitiveKind::JointLimits { .. }
+                    | PrimitiveKind::Obstacles { .. }
+                    | PrimitiveKind::SelfCollision { .. }
             );
-            seen.1 |= if constraint { p.state.rows > 0 } else { p.state.activation > 0.0 };
+            seen.1 |= if constraint {
+                p.state.rows > 0
+            } else {
+                p.state.activation > 0.0
+            };
         }
     }
     assert!(torque_sum.is_finite() && torque_sum > 0.0);
@@ -230,7 +312,10 @@ fn update_and_the_setters_allocate_nothing_after_the_first_cycle_with_every_prim
         assert!(*seen, "{name} was never live");
     }
     assert!(c.primitive("joint_limits").unwrap().state.active);
-    assert!(c.primitive("obstacles").unwrap().state.active, "the sphere is inside the activation zone");
+    assert!(
+        c.primitive("obstacles").unwrap().state.active,
+        "the sphere is inside the activation zone"
+    );
 }
 
 /// `apply_goal` validates a posture against `Model::dof_limits()`, which
@@ -241,7 +326,10 @@ fn set_goal_with_a_posture_allocates_nothing() {
     let mut c = Controller::new(model.clone(), Some(&collision), &every_kind_spec()).unwrap();
     let q = standing(&model, &collision);
     c.update(&q, &vec![0.0; model.nv], 0.001).unwrap();
-    let goal = Goal { posture: Some((6..model.nv).map(|k| q[k + 1]).collect()), ..Goal::default() };
+    let goal = Goal {
+        posture: Some((6..model.nv).map(|k| q[k + 1]).collect()),
+        ..Goal::default()
+    };
     let (n, r) = heap_ops(|| c.set_goal("posture", &goal));
     r.unwrap();
     assert_eq!(n, 0, "set_goal with a posture made {n} heap operations");

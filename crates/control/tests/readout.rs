@@ -17,19 +17,31 @@ fn jacobians_and_effective_masses_match_the_model_and_respect_priority() {
     let (model, collision) = jvrc1();
     let mut c = Controller::new(model.clone(), Some(&collision), &reference::hierarchy()).unwrap();
     let (q, v) = reference::state(&model, &collision, 3);
-    c.set_obstacles(&[reference::obstacle(&model, &q)], &[]).unwrap();
+    c.set_obstacles(&[reference::obstacle(&model, &q)], &[])
+        .unwrap();
     c.update(&q, &v, 0.001).unwrap();
     let nv = model.nv;
     let mut d = Data::new(&model);
     crba(&model, &mut d, &q);
-    let ainv = d.mass_matrix().to_owned().llt(faer::Side::Lower).unwrap().inverse();
+    let ainv = d
+        .mass_matrix()
+        .to_owned()
+        .llt(faer::Side::Lower)
+        .unwrap()
+        .inverse();
     // The hand's raw Jacobian is the frame Jacobian of r_wrist.
     let hand = c.primitive_index("right_hand").unwrap();
     let jh = c.jacobians(hand);
     assert_eq!(jh.rows, 6);
     update_frame_placements(&model, &mut d);
     let mut fj = faer::Mat::<f64>::zeros(6, nv);
-    frame_jacobian(&model, &d, model.frame("r_wrist").unwrap(), Reference::LocalWorldAligned, fj.as_mut());
+    frame_jacobian(
+        &model,
+        &d,
+        model.frame("r_wrist").unwrap(),
+        Reference::LocalWorldAligned,
+        fj.as_mut(),
+    );
     for r in 0..6 {
         for k in 0..nv {
             assert!((jh.jacobian[r * nv + k] - fj[(r, k)]).abs() < 1e-12);
@@ -39,11 +51,17 @@ fn jacobians_and_effective_masses_match_the_model_and_respect_priority() {
     let mut lambda_star = vec![0.0; 36];
     assert_eq!(c.effective_masses(hand, &mut lambda, &mut lambda_star), 6);
     let j = mat(6, nv, jh.jacobian);
-    let expect = (&j * &ainv * j.transpose()).llt(faer::Side::Lower).unwrap().inverse();
+    let expect = (&j * &ainv * j.transpose())
+        .llt(faer::Side::Lower)
+        .unwrap()
+        .inverse();
     for r in 0..6 {
         for k in 0..6 {
             let e = expect[(r, k)];
-            assert!((lambda[r * 6 + k] - e).abs() < 1e-8 * e.abs().max(1.0), "Lambda[{r}][{k}]");
+            assert!(
+                (lambda[r * 6 + k] - e).abs() < 1e-8 * e.abs().max(1.0),
+                "Lambda[{r}][{k}]"
+            );
         }
     }
     // Lambda* is the pseudo-inverse of J_p A^-1 J_p^T: Lambda* G Lambda* = Lambda*.
@@ -53,7 +71,10 @@ fn jacobians_and_effective_masses_match_the_model_and_respect_priority() {
     let back = &ls * &g * &ls;
     for r in 0..6 {
         for k in 0..6 {
-            assert!((back[(r, k)] - ls[(r, k)]).abs() < 1e-6 * ls[(r, k)].abs().max(1.0), "Lambda* G Lambda*");
+            assert!(
+                (back[(r, k)] - ls[(r, k)]).abs() < 1e-6 * ls[(r, k)].abs().max(1.0),
+                "Lambda* G Lambda*"
+            );
         }
     }
     // Priority: the supports do not feel the hand's prioritized directions.
@@ -61,7 +82,13 @@ fn jacobians_and_effective_masses_match_the_model_and_respect_priority() {
         let s = c.jacobians(c.primitive_index(foot).unwrap());
         let js = mat(s.rows, nv, s.jacobian);
         let coupling = &js * &ainv * jp.transpose();
-        let worst = (0..s.rows).flat_map(|r| (0..6).map(move |k| (r, k))).map(|(r, k)| coupling[(r, k)].abs()).fold(0.0, f64::max);
-        assert!(worst < 1e-9, "{foot} couples with the hand's prioritized rows: {worst:e}");
+        let worst = (0..s.rows)
+            .flat_map(|r| (0..6).map(move |k| (r, k)))
+            .map(|(r, k)| coupling[(r, k)].abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst < 1e-9,
+            "{foot} couples with the hand's prioritized rows: {worst:e}"
+        );
     }
 }

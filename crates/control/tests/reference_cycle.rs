@@ -3,29 +3,46 @@
 //! right-hand 6D task close to its feasibility threshold (one direction
 //! damped: the arm also carries two obstacle rows).
 use std::sync::Arc;
-use strata_control::{reference, Controller};
+use strata_control::{Controller, reference};
 use strata_model::*;
 
 #[test]
 fn reference_cycle_has_three_live_limit_rows_one_obstacle_row_and_feasible_tasks() {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/jvrc1");
-    let model = Arc::new(ModelBuilder::new().floating(true).build_from_file(format!("{root}/jvrc1.urdf")).unwrap());
+    let model = Arc::new(
+        ModelBuilder::new()
+            .floating(true)
+            .build_from_file(format!("{root}/jvrc1.urdf"))
+            .unwrap(),
+    );
     let collision = RobotCollision::from_json_file(format!("{root}/collision.json")).unwrap();
     let mut c = Controller::new(model.clone(), Some(&collision), &reference::hierarchy()).unwrap();
     let (q, v) = reference::state(&model, &collision, 0);
-    c.set_obstacles(&[reference::obstacle(&model, &q)], &[]).unwrap();
+    c.set_obstacles(&[reference::obstacle(&model, &q)], &[])
+        .unwrap();
     for _ in 0..100 {
         c.update(&q, &v, 0.001).unwrap();
     }
     for p in c.primitives() {
-        println!("{:12} rows {:2} margin {:.3} feasible {} discarded {}", p.name, p.state.rows, p.state.margin, p.state.feasible, p.state.discarded);
+        println!(
+            "{:12} rows {:2} margin {:.3} feasible {} discarded {}",
+            p.name, p.state.rows, p.state.margin, p.state.feasible, p.state.discarded
+        );
     }
     assert_eq!(c.primitive("joint_limits").unwrap().state.rows, 3);
     assert!(c.primitive("obstacles").unwrap().state.rows >= 1);
     for name in ["com", "head"] {
         let p = c.primitive(name).unwrap();
-        assert!(p.state.feasible && p.state.discarded == 0, "{name}: margin {}", p.state.margin);
+        assert!(
+            p.state.feasible && p.state.discarded == 0,
+            "{name}: margin {}",
+            p.state.margin
+        );
     }
     let hand = c.primitive("right_hand").unwrap();
-    assert!(hand.state.margin > 0.02 && hand.state.discarded <= 1, "right hand margin {}", hand.state.margin);
+    assert!(
+        hand.state.margin > 0.02 && hand.state.discarded <= 1,
+        "right hand margin {}",
+        hand.state.margin
+    );
 }

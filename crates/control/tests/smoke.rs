@@ -15,14 +15,27 @@ fn reference_cycle_torques_reproduce_the_commanded_acceleration_and_support_forc
     let supports = SupportSet::feet(&model, &collision);
     let mut d = strata_model::Data::new(&model);
     let (qdd, lambda) = constrained_qdd(&model, &mut d, &q, &v, &out.torque, &supports);
-    let qdd_err = qdd.iter().zip(&out.qdd).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-    let lambda_err = lambda.iter().zip(&out.support_forces).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let qdd_err = qdd
+        .iter()
+        .zip(&out.qdd)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let lambda_err = lambda
+        .iter()
+        .zip(&out.support_forces)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
     assert!(qdd_err < 1e-8, "qdd error {qdd_err:e}");
     assert!(lambda_err < 1e-6, "support force error {lambda_err:e}");
     // Newton for the whole robot: the vertical support force is M (g + com_zdd).
     strata_model::com_jacobian(&model, &mut d, &q);
-    let com_zdd: f64 = (0..model.nv).map(|k| d.com_jacobian()[(2, k)] * qdd[k]).sum();
+    let com_zdd: f64 = (0..model.nv)
+        .map(|k| d.com_jacobian()[(2, k)] * qdd[k])
+        .sum();
     let expect = model.total_mass() * (9.81 + com_zdd);
     let fz = out.support_forces[2] + out.support_forces[8];
-    assert!((fz - expect).abs() < 1e-6 * expect, "vertical support force {fz} vs M (g + com_zdd) = {expect}");
+    assert!(
+        (fz - expect).abs() < 1e-6 * expect,
+        "vertical support force {fz} vs M (g + com_zdd) = {expect}"
+    );
 }

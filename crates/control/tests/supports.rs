@@ -21,21 +21,44 @@ fn standing_spec() -> HierarchySpec {
             level(
                 "balance",
                 Category::Balance,
-                vec![PrimitiveSpec::new("com", PrimitiveKind::CenterOfMass { axes: [true, true, false] }).with_gains(gains(100.0, 20.0))],
+                vec![
+                    PrimitiveSpec::new(
+                        "com",
+                        PrimitiveKind::CenterOfMass {
+                            axes: [true, true, false],
+                        },
+                    )
+                    .with_gains(gains(100.0, 20.0)),
+                ],
             ),
             level(
                 "tasks",
                 Category::Task,
-                vec![PrimitiveSpec::new("hand", PrimitiveKind::Position { frame: "r_wrist".into(), offset: [0.0; 3], axes: [true; 3] })
-                    .with_gains(gains(100.0, 20.0))],
+                vec![
+                    PrimitiveSpec::new(
+                        "hand",
+                        PrimitiveKind::Position {
+                            frame: "r_wrist".into(),
+                            offset: [0.0; 3],
+                            axes: [true; 3],
+                        },
+                    )
+                    .with_gains(gains(100.0, 20.0)),
+                ],
             ),
             level(
                 "postures",
                 Category::Posture,
-                vec![PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] }).with_gains(gains(30.0, 11.0))],
+                vec![
+                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
+                        .with_gains(gains(30.0, 11.0)),
+                ],
             ),
         ],
-        options: Options { saturate_torques: false, ..Options::default() },
+        options: Options {
+            saturate_torques: false,
+            ..Options::default()
+        },
     }
 }
 
@@ -60,13 +83,28 @@ fn standing_symmetric_both_feet_carry_half_the_weight_with_positive_margins() {
     for name in ["left_foot", "right_foot"] {
         let s = &c.primitive(name).unwrap().state;
         println!("{name}: margin {:.3}, wrench {:.3?}", s.margin, s.wrench);
-        assert!(s.feasible && s.margin > 0.3, "{name} is comfortably feasible (margin {})", s.margin);
+        assert!(
+            s.feasible && s.margin > 0.3,
+            "{name} is comfortably feasible (margin {})",
+            s.margin
+        );
         assert!(s.wrench[2] > 0.0);
     }
-    assert!((l[2] + r[2] - weight).abs() < 1e-6 * weight, "normal forces {} + {} vs weight {weight}", l[2], r[2]);
-    assert!((l[2] - r[2]).abs() < 1e-6 * weight, "a symmetric stance shares the weight equally");
+    assert!(
+        (l[2] + r[2] - weight).abs() < 1e-6 * weight,
+        "normal forces {} + {} vs weight {weight}",
+        l[2],
+        r[2]
+    );
+    assert!(
+        (l[2] - r[2]).abs() < 1e-6 * weight,
+        "a symmetric stance shares the weight equally"
+    );
     for i in [0, 1, 3, 5] {
-        assert!(l[i].abs() < 1e-6 && r[i].abs() < 1e-6, "no tangential force or yaw/roll moment at rest (row {i})");
+        assert!(
+            l[i].abs() < 1e-6 && r[i].abs() < 1e-6,
+            "no tangential force or yaw/roll moment at rest (row {i})"
+        );
     }
 }
 
@@ -78,8 +116,22 @@ fn the_reported_wrenches_are_the_support_force_slices_and_what_the_plant_produce
     let mut rng = SplitMix64(7);
     let q0 = standing(&model, &collision);
     c.update(&q0, &vec![0.0; model.nv], 0.001).unwrap();
-    c.set_goal("hand", &Goal { position: Some([0.3, -0.25, 1.0]), ..Goal::default() }).unwrap();
-    c.set_goal("com", &Goal { position: Some([0.05, 0.02, 0.0]), ..Goal::default() }).unwrap();
+    c.set_goal(
+        "hand",
+        &Goal {
+            position: Some([0.3, -0.25, 1.0]),
+            ..Goal::default()
+        },
+    )
+    .unwrap();
+    c.set_goal(
+        "com",
+        &Goal {
+            position: Some([0.05, 0.02, 0.0]),
+            ..Goal::default()
+        },
+    )
+    .unwrap();
     let mut d = Data::new(&model);
     for _ in 0..5 {
         let mut q = q0.clone();
@@ -92,8 +144,17 @@ fn the_reported_wrenches_are_the_support_force_slices_and_what_the_plant_produce
         assert_eq!(&wrench(&c, "left_foot")[..], &out.support_forces[..6]);
         assert_eq!(&wrench(&c, "right_foot")[..], &out.support_forces[6..12]);
         let (_, lambda) = constrained_qdd(&model, &mut d, &q, &v, &out.torque, &supports);
-        let e = max_abs(&lambda.iter().zip(&out.support_forces).map(|(a, b)| a - b).collect::<Vec<_>>());
-        assert!(e < 1e-6 * max_abs(&lambda), "plant support forces differ by {e:e}");
+        let e = max_abs(
+            &lambda
+                .iter()
+                .zip(&out.support_forces)
+                .map(|(a, b)| a - b)
+                .collect::<Vec<_>>(),
+        );
+        assert!(
+            e < 1e-6 * max_abs(&lambda),
+            "plant support forces differ by {e:e}"
+        );
     }
 }
 
@@ -104,13 +165,21 @@ fn a_point_contact_reports_its_force_and_the_plant_agrees() {
     let mut spec = standing_spec();
     spec.levels[0].primitives.push(PrimitiveSpec::new(
         "hand_contact",
-        PrimitiveKind::PointContact { frame: "l_wrist".into(), offset, friction: 0.6 },
+        PrimitiveKind::PointContact {
+            frame: "l_wrist".into(),
+            offset,
+            friction: 0.6,
+        },
     ));
     let mut c = Controller::new(model.clone(), Some(&collision), &spec).unwrap();
     let mut supports = SupportSet::feet(&model, &collision);
-    supports.frames.push((model.frame("l_wrist").unwrap(), Vec3(offset), 3));
+    supports
+        .frames
+        .push((model.frame("l_wrist").unwrap(), Vec3(offset), 3));
     let q = standing(&model, &collision);
-    let v: Vec<f64> = (0..model.nv).map(|k| 0.05 * ((k % 7) as f64 - 3.0)).collect();
+    let v: Vec<f64> = (0..model.nv)
+        .map(|k| 0.05 * ((k % 7) as f64 - 3.0))
+        .collect();
     let out = c.update(&q, &v, 0.001).unwrap().clone();
     assert_eq!(out.support_forces.len(), 15);
     let w = wrench(&c, "hand_contact");
@@ -118,23 +187,53 @@ fn a_point_contact_reports_its_force_and_the_plant_agrees() {
     assert_eq!(&w[3..], &[0.0; 3]);
     let mut d = Data::new(&model);
     let (_, lambda) = constrained_qdd(&model, &mut d, &q, &v, &out.torque, &supports);
-    let e = max_abs(&lambda.iter().zip(&out.support_forces).map(|(a, b)| a - b).collect::<Vec<_>>());
-    assert!(e < 1e-6 * max_abs(&lambda), "plant support forces differ by {e:e}");
+    let e = max_abs(
+        &lambda
+            .iter()
+            .zip(&out.support_forces)
+            .map(|(a, b)| a - b)
+            .collect::<Vec<_>>(),
+    );
+    assert!(
+        e < 1e-6 * max_abs(&lambda),
+        "plant support forces differ by {e:e}"
+    );
     // Newton: the supports carry the weight plus the CoM's acceleration.
     let mut d2 = Data::new(&model);
     com_jacobian(&model, &mut d2, &q);
-    let com_zdd: f64 = (0..model.nv).map(|k| d2.com_jacobian()[(2, k)] * out.qdd[k]).sum::<f64>() + com_drift(&model, &mut d2, &q, &v).z();
+    let com_zdd: f64 = (0..model.nv)
+        .map(|k| d2.com_jacobian()[(2, k)] * out.qdd[k])
+        .sum::<f64>()
+        + com_drift(&model, &mut d2, &q, &v).z();
     let fz = out.support_forces[2] + out.support_forces[8] + out.support_forces[14];
     let expect = model.total_mass() * (G + com_zdd);
-    assert!((fz - expect).abs() < 1e-6 * expect, "vertical support force {fz} vs M (g + com_zdd) = {expect}");
+    assert!(
+        (fz - expect).abs() < 1e-6 * expect,
+        "vertical support force {fz} vs M (g + com_zdd) = {expect}"
+    );
 }
 
 /// One cycle at rest with the CoM commanded to accelerate by `a` (world
 /// x, y): feed-forward only, no feedback gains.
 fn with_com_acceleration(a: [f64; 2]) -> Controller {
     let (mut c, q, v) = standing_controller();
-    c.set_gains("com", &Gains { stiffness: [0.0; 6], damping: [0.0; 6], ..gains(0.0, 0.0) }).unwrap();
-    c.set_goal("com", &Goal { acceleration: Some([a[0], a[1], 0.0, 0.0, 0.0, 0.0]), ..Goal::default() }).unwrap();
+    c.set_gains(
+        "com",
+        &Gains {
+            stiffness: [0.0; 6],
+            damping: [0.0; 6],
+            ..gains(0.0, 0.0)
+        },
+    )
+    .unwrap();
+    c.set_goal(
+        "com",
+        &Goal {
+            acceleration: Some([a[0], a[1], 0.0, 0.0, 0.0, 0.0]),
+            ..Goal::default()
+        },
+    )
+    .unwrap();
     c.update(&q, &v, 0.001).unwrap();
     let com = &c.primitive("com").unwrap().state;
     assert!((com.fstar[0] - a[0]).abs() < 1e-12 && (com.fstar[1] - a[1]).abs() < 1e-12);
@@ -146,15 +245,38 @@ fn a_large_lateral_com_acceleration_unloads_a_foot_and_makes_it_infeasible() {
     let c = with_com_acceleration([0.0, 4.0]);
     let m = c.model().total_mass();
     let (l, r) = (wrench(&c, "left_foot"), wrench(&c, "right_foot"));
-    let (sl, sr) = (&c.primitive("left_foot").unwrap().state, &c.primitive("right_foot").unwrap().state);
-    println!("left fz {:.1} N margin {:.3}; right fz {:.1} N margin {:.3}", l[2], sl.margin, r[2], sr.margin);
+    let (sl, sr) = (
+        &c.primitive("left_foot").unwrap().state,
+        &c.primitive("right_foot").unwrap().state,
+    );
+    println!(
+        "left fz {:.1} N margin {:.3}; right fz {:.1} N margin {:.3}",
+        l[2], sl.margin, r[2], sr.margin
+    );
     // Newton: the horizontal support force accelerates the whole mass.
-    assert!((l[1] + r[1] - m * 4.0).abs() < 1e-6 * m * 4.0, "lateral force {} vs M a {}", l[1] + r[1], m * 4.0);
+    assert!(
+        (l[1] + r[1] - m * 4.0).abs() < 1e-6 * m * 4.0,
+        "lateral force {} vs M a {}",
+        l[1] + r[1],
+        m * 4.0
+    );
     // Pushing the CoM to the left tips the robot onto its right foot: the
     // left foot would have to pull on the floor.
-    assert!(l[2] < 0.0, "the left foot would need a negative normal force ({})", l[2]);
-    assert!(sl.margin < 0.0 && !sl.feasible, "the left foot is infeasible (margin {})", sl.margin);
-    assert!(r[2] > m * G, "the right foot carries more than the weight ({})", r[2]);
+    assert!(
+        l[2] < 0.0,
+        "the left foot would need a negative normal force ({})",
+        l[2]
+    );
+    assert!(
+        sl.margin < 0.0 && !sl.feasible,
+        "the left foot is infeasible (margin {})",
+        sl.margin
+    );
+    assert!(
+        r[2] > m * G,
+        "the right foot carries more than the weight ({})",
+        r[2]
+    );
 }
 
 #[test]
@@ -169,10 +291,20 @@ fn a_large_forward_com_acceleration_moves_the_centre_of_pressure_past_the_heels(
         // about the sole centre. Accelerating the CoM forward at constant
         // height needs the CoP behind it (x_cop = x_com - h a / g).
         let cop_x = -w[4] / w[2];
-        println!("{name}: fz {:.1} N, CoP x {:.3} m (half length {half_length}), margin {:.3}", w[2], cop_x, s.margin);
+        println!(
+            "{name}: fz {:.1} N, CoP x {:.3} m (half length {half_length}), margin {:.3}",
+            w[2], cop_x, s.margin
+        );
         assert!(w[2] > 0.0, "still pressing on the floor");
-        assert!(cop_x < -half_length, "the centre of pressure leaves the sole at the heel ({cop_x} m)");
-        assert!(s.margin < 0.0 && !s.feasible, "{name} is infeasible (margin {})", s.margin);
+        assert!(
+            cop_x < -half_length,
+            "the centre of pressure leaves the sole at the heel ({cop_x} m)"
+        );
+        assert!(
+            s.margin < 0.0 && !s.feasible,
+            "{name} is infeasible (margin {})",
+            s.margin
+        );
     }
 }
 
@@ -183,29 +315,68 @@ fn a_com_goal_far_outside_the_support_polygon_makes_the_feet_infeasible() {
     let com = c.primitive("com").unwrap().state.x;
     // 0.5 m ahead of the toes: the PD law (K_p 100, K_d 20) commands a
     // forward CoM acceleration the feet cannot provide.
-    c.set_goal("com", &Goal { position: Some([com[0] + 0.5, com[1], 0.0]), ..Goal::default() }).unwrap();
+    c.set_goal(
+        "com",
+        &Goal {
+            position: Some([com[0] + 0.5, com[1], 0.0]),
+            ..Goal::default()
+        },
+    )
+    .unwrap();
     c.update(&q, &v, 0.001).unwrap();
-    let infeasible: Vec<&str> =
-        ["left_foot", "right_foot"].into_iter().filter(|n| !c.primitive(n).unwrap().state.feasible).collect();
+    let infeasible: Vec<&str> = ["left_foot", "right_foot"]
+        .into_iter()
+        .filter(|n| !c.primitive(n).unwrap().state.feasible)
+        .collect();
     for name in ["left_foot", "right_foot"] {
         let s = &c.primitive(name).unwrap().state;
         println!("{name}: margin {:.2}, wrench {:.1?}", s.margin, s.wrench);
     }
     assert!(c.primitive("com").unwrap().state.fstar[0] > 10.0);
-    assert_eq!(infeasible.len(), 2, "both feet are infeasible: {infeasible:?}");
+    assert_eq!(
+        infeasible.len(),
+        2,
+        "both feet are infeasible: {infeasible:?}"
+    );
 }
 
 #[test]
 fn a_support_regains_feasibility_when_the_demand_is_lifted() {
     let (mut c, q, v) = standing_controller();
-    c.set_gains("com", &Gains { stiffness: [0.0; 6], damping: [0.0; 6], ..gains(0.0, 0.0) }).unwrap();
-    c.set_goal("com", &Goal { acceleration: Some([0.0, 4.0, 0.0, 0.0, 0.0, 0.0]), ..Goal::default() }).unwrap();
+    c.set_gains(
+        "com",
+        &Gains {
+            stiffness: [0.0; 6],
+            damping: [0.0; 6],
+            ..gains(0.0, 0.0)
+        },
+    )
+    .unwrap();
+    c.set_goal(
+        "com",
+        &Goal {
+            acceleration: Some([0.0, 4.0, 0.0, 0.0, 0.0, 0.0]),
+            ..Goal::default()
+        },
+    )
+    .unwrap();
     c.update(&q, &v, 0.001).unwrap();
     assert!(!c.primitive("left_foot").unwrap().state.feasible);
-    c.set_goal("com", &Goal { acceleration: Some([0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), ..Goal::default() }).unwrap();
+    c.set_goal(
+        "com",
+        &Goal {
+            acceleration: Some([0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+            ..Goal::default()
+        },
+    )
+    .unwrap();
     c.update(&q, &v, 0.001).unwrap();
     let s = &c.primitive("left_foot").unwrap().state;
-    assert!(s.feasible && s.margin > 0.3, "feasible again at rest (margin {})", s.margin);
+    assert!(
+        s.feasible && s.margin > 0.3,
+        "feasible again at rest (margin {})",
+        s.margin
+    );
 }
 
 /// DESIGN §4: "crossing the threshold flips the feasibility flag and emits
@@ -218,7 +389,10 @@ fn a_support_feasibility_flip_is_reported_as_an_event() {
     let left = c.primitive_index("left_foot").unwrap();
     assert!(!c.primitive("left_foot").unwrap().state.feasible);
     assert!(
-        c.events().feasibility.iter().any(|f| f.primitive == left && !f.feasible),
+        c.events()
+            .feasibility
+            .iter()
+            .any(|f| f.primitive == left && !f.feasible),
         "events: {:?}",
         c.events().feasibility
     );

@@ -10,8 +10,27 @@ fn stand() -> HierarchySpec {
     HierarchySpec {
         levels: vec![
             feet(),
-            level("balance", Category::Balance, vec![PrimitiveSpec::new("com", PrimitiveKind::CenterOfMass { axes: [true, true, false] }).with_gains(gains(100.0, 20.0))]),
-            level("postures", Category::Posture, vec![PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] }).with_gains(gains(30.0, 11.0))]),
+            level(
+                "balance",
+                Category::Balance,
+                vec![
+                    PrimitiveSpec::new(
+                        "com",
+                        PrimitiveKind::CenterOfMass {
+                            axes: [true, true, false],
+                        },
+                    )
+                    .with_gains(gains(100.0, 20.0)),
+                ],
+            ),
+            level(
+                "postures",
+                Category::Posture,
+                vec![
+                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
+                        .with_gains(gains(30.0, 11.0)),
+                ],
+            ),
         ],
         options: Options::default(),
     }
@@ -24,9 +43,21 @@ fn reach(target: [f64; 3]) -> HierarchySpec {
         level(
             "tasks",
             Category::Task,
-            vec![PrimitiveSpec::new("right_hand", PrimitiveKind::Position { frame: "r_wrist".into(), offset: [0.0; 3], axes: [true; 3] })
+            vec![
+                PrimitiveSpec::new(
+                    "right_hand",
+                    PrimitiveKind::Position {
+                        frame: "r_wrist".into(),
+                        offset: [0.0; 3],
+                        axes: [true; 3],
+                    },
+                )
                 .with_gains(gains(100.0, 20.0))
-                .with_goal(Goal { position: Some(target), ..Goal::default() })],
+                .with_goal(Goal {
+                    position: Some(target),
+                    ..Goal::default()
+                }),
+            ],
         ),
     );
     s
@@ -39,7 +70,10 @@ fn largest_step(blend_time: f64) -> (f64, bool) {
     probe.update(&q0, &vec![0.0; model.nv], 0.001).unwrap();
     let h = probe.primitive("right_hand").unwrap().state.x;
     let target = [h[0] + 0.15, h[1], h[2] + 0.1];
-    let mut sw = Switcher::new(Controller::new(model.clone(), Some(&collision), &stand()).unwrap(), blend_time);
+    let mut sw = Switcher::new(
+        Controller::new(model.clone(), Some(&collision), &stand()).unwrap(),
+        blend_time,
+    );
     let supports = SupportSet::feet(&model, &collision);
     let mut d = strata_model::Data::new(&model);
     let (mut q, mut v) = (q0, vec![0.0; model.nv]);
@@ -48,19 +82,33 @@ fn largest_step(blend_time: f64) -> (f64, bool) {
     let mut retired = false;
     for k in 0..200 {
         if k == 50 {
-            assert!(sw.switch_to(Controller::new(model.clone(), Some(&collision), &reach(target)).unwrap()).is_none());
+            assert!(
+                sw.switch_to(
+                    Controller::new(model.clone(), Some(&collision), &reach(target)).unwrap()
+                )
+                .is_none()
+            );
         }
         let tau = sw.update(&q, &v, 0.001).unwrap().to_vec();
         retired |= sw.take_retired().is_some();
         if let Some(p) = &prev
-            && k >= 50 {
-                largest = largest.max(tau.iter().zip(p).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
-            }
+            && k >= 50
+        {
+            largest = largest.max(
+                tau.iter()
+                    .zip(p)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max),
+            );
+        }
         prev = Some(tau.clone());
         let (qdd, _) = constrained_qdd(&model, &mut d, &q, &v, &tau, &supports);
         step(&model, &mut q, &mut v, &qdd, 0.001);
     }
-    assert!(sw.current().primitive("right_hand").is_some(), "the new hierarchy is in control");
+    assert!(
+        sw.current().primitive("right_hand").is_some(),
+        "the new hierarchy is in control"
+    );
     assert!(!sw.switching());
     (largest, retired)
 }
@@ -72,5 +120,8 @@ fn a_behaviour_switch_blends_the_torques_and_retires_the_old_hierarchy() {
     println!("instant switch step {instant:.2} N m, blended largest step {blended:.3} N m");
     assert!(retired, "the old hierarchy is handed back");
     assert!(instant > 5.0, "the instant switch jumps ({instant} N m)");
-    assert!(blended < 0.15 * instant, "blended {blended} N m vs instant {instant} N m");
+    assert!(
+        blended < 0.15 * instant,
+        "blended {blended} N m vs instant {instant} N m"
+    );
 }

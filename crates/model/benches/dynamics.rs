@@ -3,7 +3,7 @@
 //! takes the next state from a pool of 1024 random states, as the Pinocchio
 //! benchmark does.
 
-use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use strata_model::*;
 
@@ -16,7 +16,11 @@ struct Pool {
 fn pool(model: &Model) -> Pool {
     let mut rng = SplitMix64(7);
     let n = 1024;
-    let mut p = Pool { q: Vec::new(), v: Vec::new(), a: Vec::new() };
+    let mut p = Pool {
+        q: Vec::new(),
+        v: Vec::new(),
+        a: Vec::new(),
+    };
     for _ in 0..n {
         p.q.push(random_configuration(model, &mut || rng.uniform()));
         p.v.push((0..model.nv).map(|_| rng.range(-1.0, 1.0)).collect());
@@ -27,7 +31,10 @@ fn pool(model: &Model) -> Pool {
 
 fn bench(c: &mut Criterion) {
     let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/jvrc1/jvrc1.urdf");
-    let model = ModelBuilder::new().floating(true).build_from_file(urdf).unwrap();
+    let model = ModelBuilder::new()
+        .floating(true)
+        .build_from_file(urdf)
+        .unwrap();
     let mut data = Data::new(&model);
     let p = pool(&model);
     let mut g = c.benchmark_group("jvrc1");
@@ -46,27 +53,46 @@ fn bench(c: &mut Criterion) {
             });
         };
     }
-    kernel!("forward_kinematics", |i| forward_kinematics(&model, &mut data, &p.q[i]));
-    kernel!("forward_kinematics_q_v_a", |i| forward_acceleration(&model, &mut data, &p.q[i], &p.v[i], &p.a[i]));
-    kernel!("compute_joint_jacobians", |i| compute_joint_jacobians(&model, &mut data, &p.q[i]));
+    kernel!("forward_kinematics", |i| forward_kinematics(
+        &model, &mut data, &p.q[i]
+    ));
+    kernel!("forward_kinematics_q_v_a", |i| forward_acceleration(
+        &model, &mut data, &p.q[i], &p.v[i], &p.a[i]
+    ));
+    kernel!("compute_joint_jacobians", |i| compute_joint_jacobians(
+        &model, &mut data, &p.q[i]
+    ));
     kernel!("crba", |i| crba(&model, &mut data, &p.q[i]));
     kernel!("crba_cholesky", |i| {
         crba(&model, &mut data, &p.q[i]);
         cholesky_decompose(&model, &mut data)
     });
-    kernel!("rnea", |i| rnea(&model, &mut data, &p.q[i], &p.v[i], &p.a[i])[0]);
-    kernel!("nonlinear_effects", |i| nonlinear_effects(&model, &mut data, &p.q[i], &p.v[i])[0]);
-    kernel!("gravity_torques", |i| gravity_torques(&model, &mut data, &p.q[i])[0]);
-    kernel!("aba", |i| aba(&model, &mut data, &p.q[i], &p.v[i], &p.a[i])[0]);
-    kernel!("forward_dynamics_cholesky", |i| forward_dynamics_cholesky(&model, &mut data, &p.q[i], &p.v[i], &p.a[i])[0]);
+    kernel!("rnea", |i| rnea(
+        &model, &mut data, &p.q[i], &p.v[i], &p.a[i]
+    )[0]);
+    kernel!("nonlinear_effects", |i| nonlinear_effects(
+        &model, &mut data, &p.q[i], &p.v[i]
+    )[0]);
+    kernel!("gravity_torques", |i| gravity_torques(
+        &model, &mut data, &p.q[i]
+    )[0]);
+    kernel!("aba", |i| aba(&model, &mut data, &p.q[i], &p.v[i], &p.a[i])
+        [0]);
+    kernel!("forward_dynamics_cholesky", |i| forward_dynamics_cholesky(
+        &model, &mut data, &p.q[i], &p.v[i], &p.a[i]
+    )[0]);
     kernel!("mass_matrix_inverse", |i| {
         crba(&model, &mut data, &p.q[i]);
         cholesky_decompose(&model, &mut data);
         mass_matrix_inverse(&model, &mut data)
     });
-    kernel!("center_of_mass", |i| center_of_mass(&model, &mut data, &p.q[i], None));
+    kernel!("center_of_mass", |i| center_of_mass(
+        &model, &mut data, &p.q[i], None
+    ));
     kernel!("com_jacobian", |i| com_jacobian(&model, &mut data, &p.q[i]));
-    let rf = model.frame("r_wrist").unwrap_or(FrameId(model.frames.len() - 1));
+    let rf = model
+        .frame("r_wrist")
+        .unwrap_or(FrameId(model.frames.len() - 1));
     let mut j = faer::Mat::<f64>::zeros(6, model.nv);
     compute_joint_jacobians(&model, &mut data, &p.q[0]);
     g.bench_function("frame_jacobian", |b| {

@@ -262,8 +262,9 @@ impl RobotCollision {
     /// and extents, consistent soles, unique names, pairs naming capsules.
     /// Call [`RobotCollision::validate`] with the model next.
     pub fn from_json_str(text: &str) -> Result<Self, CollisionError> {
-        let c: RobotCollision =
-            serde_json::from_str(text).map_err(|e| CollisionError::Json { message: e.to_string() })?;
+        let c: RobotCollision = serde_json::from_str(text).map_err(|e| CollisionError::Json {
+            message: e.to_string(),
+        })?;
         c.check()?;
         Ok(c)
     }
@@ -271,8 +272,10 @@ impl RobotCollision {
     /// Reads [`RobotCollision::from_json_str`] from a file.
     pub fn from_json_file(path: impl AsRef<std::path::Path>) -> Result<Self, CollisionError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| CollisionError::Io { path: path.display().to_string(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| CollisionError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
         Self::from_json_str(&text)
     }
 
@@ -281,17 +284,26 @@ impl RobotCollision {
     /// become boxes; meshes are skipped. Geometries are named after the
     /// element's `name` attribute, or `<link>_<index>` without one.
     pub fn from_urdf_str(urdf: &str) -> Result<Self, CollisionError> {
-        let robot = urdf_rs::read_from_string(urdf).map_err(|e| CollisionError::Urdf { message: e.to_string() })?;
-        let mut out = RobotCollision { robot: Some(robot.name.clone()), ..Default::default() };
+        let robot = urdf_rs::read_from_string(urdf).map_err(|e| CollisionError::Urdf {
+            message: e.to_string(),
+        })?;
+        let mut out = RobotCollision {
+            robot: Some(robot.name.clone()),
+            ..Default::default()
+        };
         for link in &robot.links {
             for (i, col) in link.collision.iter().enumerate() {
-                let name = col.name.clone().unwrap_or_else(|| format!("{}_{}", link.name, i));
+                let name = col
+                    .name
+                    .clone()
+                    .unwrap_or_else(|| format!("{}_{}", link.name, i));
                 let [r, p, y] = col.origin.rpy.0;
                 let rot = Mat3::from_rpy(r, p, y);
                 let centre = Vec3(col.origin.xyz.0);
                 let axis = rot.col(2);
                 match &col.geometry {
-                    urdf_rs::Geometry::Cylinder { radius, length } | urdf_rs::Geometry::Capsule { radius, length } => {
+                    urdf_rs::Geometry::Cylinder { radius, length }
+                    | urdf_rs::Geometry::Capsule { radius, length } => {
                         let half = axis.scale(0.5 * length);
                         out.capsules.push(Capsule {
                             name,
@@ -332,8 +344,10 @@ impl RobotCollision {
         if beside.is_file() {
             return Self::from_json_file(beside);
         }
-        let text = std::fs::read_to_string(urdf_path)
-            .map_err(|e| CollisionError::Io { path: urdf_path.display().to_string(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(urdf_path).map_err(|e| CollisionError::Io {
+            path: urdf_path.display().to_string(),
+            message: e.to_string(),
+        })?;
         Self::from_urdf_str(&text)
     }
 
@@ -344,7 +358,10 @@ impl RobotCollision {
         let link = |geometry: &str, link: &str| {
             model
                 .frame_id(link)
-                .ok_or_else(|| CollisionError::UnknownLink { geometry: geometry.to_string(), link: link.to_string() })
+                .ok_or_else(|| CollisionError::UnknownLink {
+                    geometry: geometry.to_string(),
+                    link: link.to_string(),
+                })
         };
         for c in &self.capsules {
             link(&c.name, &c.link)?;
@@ -356,12 +373,19 @@ impl RobotCollision {
             link(&s.name, &s.link)?;
         }
         for [a, b] in &self.self_collision_pairs {
-            let ca = self.capsule(a).ok_or_else(|| CollisionError::UnknownCapsule { name: a.clone() })?;
-            let cb = self.capsule(b).ok_or_else(|| CollisionError::UnknownCapsule { name: b.clone() })?;
+            let ca = self
+                .capsule(a)
+                .ok_or_else(|| CollisionError::UnknownCapsule { name: a.clone() })?;
+            let cb = self
+                .capsule(b)
+                .ok_or_else(|| CollisionError::UnknownCapsule { name: b.clone() })?;
             let ba = model.frames[link(&ca.name, &ca.link)?.0].body;
             let bb = model.frames[link(&cb.name, &cb.link)?.0].body;
             if adjacent(model, ba, bb) {
-                return Err(CollisionError::AdjacentPair { a: a.clone(), b: b.clone() });
+                return Err(CollisionError::AdjacentPair {
+                    a: a.clone(),
+                    b: b.clone(),
+                });
             }
         }
         for name in self.standing_posture.keys() {
@@ -386,8 +410,11 @@ impl RobotCollision {
     /// of `capsules`), a starting point for `self_collision_pairs`. Capsules
     /// on unknown links are left out.
     pub fn non_adjacent_pairs(&self, model: &Model) -> Vec<[String; 2]> {
-        let bodies: Vec<Option<Option<BodyId>>> =
-            self.capsules.iter().map(|c| model.frame_id(&c.link).map(|f| model.frames[f.0].body)).collect();
+        let bodies: Vec<Option<Option<BodyId>>> = self
+            .capsules
+            .iter()
+            .map(|c| model.frame_id(&c.link).map(|f| model.frames[f.0].body))
+            .collect();
         let mut out = Vec::new();
         for i in 0..self.capsules.len() {
             for j in i + 1..self.capsules.len() {
@@ -424,10 +451,15 @@ impl RobotCollision {
             .collect();
         for (i, n) in all.iter().enumerate() {
             if all[..i].contains(n) {
-                return Err(CollisionError::DuplicateName { name: n.to_string() });
+                return Err(CollisionError::DuplicateName {
+                    name: n.to_string(),
+                });
             }
         }
-        let nf = |g: &str, field| CollisionError::NonFinite { geometry: g.to_string(), field };
+        let nf = |g: &str, field| CollisionError::NonFinite {
+            geometry: g.to_string(),
+            field,
+        };
         for c in &self.capsules {
             if !finite3(&c.a) {
                 return Err(nf(&c.name, "a"));
@@ -436,7 +468,10 @@ impl RobotCollision {
                 return Err(nf(&c.name, "b"));
             }
             if !(c.radius.is_finite() && c.radius > 0.0) {
-                return Err(CollisionError::InvalidRadius { geometry: c.name.clone(), radius: c.radius });
+                return Err(CollisionError::InvalidRadius {
+                    geometry: c.name.clone(),
+                    radius: c.radius,
+                });
             }
         }
         for b in &self.boxes {
@@ -450,7 +485,10 @@ impl RobotCollision {
                 return Err(nf(&b.name, "half_extents"));
             }
             if b.half_extents.iter().any(|&h| h <= 0.0) {
-                return Err(CollisionError::InvalidBox { geometry: b.name.clone(), half_extents: b.half_extents });
+                return Err(CollisionError::InvalidBox {
+                    geometry: b.name.clone(),
+                    half_extents: b.half_extents,
+                });
             }
         }
         for s in &self.soles {
@@ -473,8 +511,14 @@ impl RobotCollision {
 }
 
 fn check_sole(s: &Sole) -> Result<(), CollisionError> {
-    let nf = |field| CollisionError::NonFinite { geometry: s.name.clone(), field };
-    let bad = |reason: String| CollisionError::InvalidSole { sole: s.name.clone(), reason };
+    let nf = |field| CollisionError::NonFinite {
+        geometry: s.name.clone(),
+        field,
+    };
+    let bad = |reason: String| CollisionError::InvalidSole {
+        sole: s.name.clone(),
+        reason,
+    };
     if !finite3(&s.center) {
         return Err(nf("center"));
     }
@@ -488,7 +532,10 @@ fn check_sole(s: &Sole) -> Result<(), CollisionError> {
         return Err(nf("corners"));
     }
     if s.half_extents.iter().any(|&h| h <= 0.0) {
-        return Err(bad(format!("half extents {:?} must be positive", s.half_extents)));
+        return Err(bad(format!(
+            "half extents {:?} must be positive",
+            s.half_extents
+        )));
     }
     let n = Vec3(s.normal);
     if (n.norm() - 1.0).abs() > SOLE_TOLERANCE {
@@ -496,9 +543,15 @@ fn check_sole(s: &Sole) -> Result<(), CollisionError> {
     }
     let c = Vec3(s.center);
     let corners: Vec<Vec3> = s.corners.iter().map(|k| Vec3(*k)).collect();
-    let centroid = corners.iter().fold(Vec3::ZERO, |acc, k| acc + *k).scale(0.25);
+    let centroid = corners
+        .iter()
+        .fold(Vec3::ZERO, |acc, k| acc + *k)
+        .scale(0.25);
     if (centroid - c).norm() > SOLE_TOLERANCE {
-        return Err(bad(format!("the corners' centroid {:?} is not the centre {:?}", centroid.0, s.center)));
+        return Err(bad(format!(
+            "the corners' centroid {:?} is not the centre {:?}",
+            centroid.0, s.center
+        )));
     }
     for k in &corners {
         if (*k - c).dot(&n).abs() > SOLE_TOLERANCE {
@@ -523,7 +576,11 @@ fn check_sole(s: &Sole) -> Result<(), CollisionError> {
             }
         }
         got.sort_by(f64::total_cmp);
-        if got.iter().zip(&expect).any(|(g, e)| (g - e).abs() > SOLE_TOLERANCE) {
+        if got
+            .iter()
+            .zip(&expect)
+            .any(|(g, e)| (g - e).abs() > SOLE_TOLERANCE)
+        {
             return Err(bad(format!(
                 "corners do not form a {} x {} rectangle (distances from corner {i}: {got:?})",
                 2.0 * hx,
@@ -584,17 +641,29 @@ mod tests {
     fn negative_or_non_finite_radius_is_refused() {
         for r in ["-0.1", "0"] {
             let e = RobotCollision::from_json_str(&doc(r, "")).unwrap_err();
-            assert!(matches!(e, CollisionError::InvalidRadius { ref geometry, .. } if geometry == "shin"), "{e}");
+            assert!(
+                matches!(e, CollisionError::InvalidRadius { ref geometry, .. } if geometry == "shin"),
+                "{e}"
+            );
         }
         // JSON has no NaN literal; a huge number overflows to infinity in serde_json's parser.
         let e = RobotCollision::from_json_str(&doc("1e400", "")).unwrap_err();
-        assert!(matches!(e, CollisionError::Json { .. } | CollisionError::InvalidRadius { .. }), "{e}");
+        assert!(
+            matches!(
+                e,
+                CollisionError::Json { .. } | CollisionError::InvalidRadius { .. }
+            ),
+            "{e}"
+        );
     }
 
     #[test]
     fn unknown_fields_are_refused() {
         let e = RobotCollision::from_json_str(&doc("0.05", r#", "capsuls": []"#)).unwrap_err();
-        assert!(matches!(e, CollisionError::Json { ref message } if message.contains("capsuls")), "{e}");
+        assert!(
+            matches!(e, CollisionError::Json { ref message } if message.contains("capsuls")),
+            "{e}"
+        );
         let text = doc("0.05", "").replace(r#""radius": 0.05"#, r#""radius": 0.05, "colour": 1"#);
         let e = RobotCollision::from_json_str(&text).unwrap_err();
         assert!(e.to_string().contains("colour"), "{e}");
@@ -603,21 +672,41 @@ mod tests {
     #[test]
     fn unknown_link_is_named() {
         let model = crate::ModelBuilder::new().build_from_str(URDF).unwrap();
-        let c =
-            RobotCollision::from_json_str(&doc("0.05", "").replace(r#""link": "leg""#, r#""link": "tibia""#)).unwrap();
+        let c = RobotCollision::from_json_str(
+            &doc("0.05", "").replace(r#""link": "leg""#, r#""link": "tibia""#),
+        )
+        .unwrap();
         let e = c.validate(&model).unwrap_err();
-        assert_eq!(e, CollisionError::UnknownLink { geometry: "shin".into(), link: "tibia".into() });
+        assert_eq!(
+            e,
+            CollisionError::UnknownLink {
+                geometry: "shin".into(),
+                link: "tibia".into()
+            }
+        );
         assert!(e.to_string().contains("tibia"));
     }
 
     #[test]
     fn inconsistent_soles_are_refused() {
-        let moved = doc("0.05", "").replace("[0.1, 0.05, -0.1], [-0.1, 0.05", "[0.1, 0.05, -0.09], [-0.1, 0.05");
-        assert!(matches!(RobotCollision::from_json_str(&moved), Err(CollisionError::InvalidSole { .. })));
+        let moved = doc("0.05", "").replace(
+            "[0.1, 0.05, -0.1], [-0.1, 0.05",
+            "[0.1, 0.05, -0.09], [-0.1, 0.05",
+        );
+        assert!(matches!(
+            RobotCollision::from_json_str(&moved),
+            Err(CollisionError::InvalidSole { .. })
+        ));
         let wrong_extent = doc("0.05", "").replace("[0.1, 0.05]", "[0.1, 0.06]");
-        assert!(matches!(RobotCollision::from_json_str(&wrong_extent), Err(CollisionError::InvalidSole { .. })));
+        assert!(matches!(
+            RobotCollision::from_json_str(&wrong_extent),
+            Err(CollisionError::InvalidSole { .. })
+        ));
         let not_unit = doc("0.05", "").replace("[0, 0, 1]", "[0, 0, 2]");
-        assert!(matches!(RobotCollision::from_json_str(&not_unit), Err(CollisionError::InvalidSole { .. })));
+        assert!(matches!(
+            RobotCollision::from_json_str(&not_unit),
+            Err(CollisionError::InvalidSole { .. })
+        ));
     }
 
     #[test]
@@ -628,13 +717,27 @@ mod tests {
             { "name": "shin", "link": "leg", "a": [0,0,0], "b": [0,0,-0.3], "radius": 0.05 },
             { "name": "toe", "link": "foot", "a": [0,0,0], "b": [0.1,0,0], "radius": 0.02 } ],
             "self_collision_pairs": [PAIRS] }"#;
-        let c = RobotCollision::from_json_str(&two.replace("PAIRS", r#"["torso", "toe"]"#)).unwrap();
+        let c =
+            RobotCollision::from_json_str(&two.replace("PAIRS", r#"["torso", "toe"]"#)).unwrap();
         c.validate(&model).unwrap();
-        let c = RobotCollision::from_json_str(&two.replace("PAIRS", r#"["torso", "shin"]"#)).unwrap();
-        assert!(matches!(c.validate(&model), Err(CollisionError::AdjacentPair { .. })));
-        let e = RobotCollision::from_json_str(&two.replace("PAIRS", r#"["torso", "hand"]"#)).unwrap_err();
-        assert_eq!(e, CollisionError::UnknownCapsule { name: "hand".into() });
-        assert_eq!(c.non_adjacent_pairs(&model), vec![["torso".to_string(), "toe".to_string()]]);
+        let c =
+            RobotCollision::from_json_str(&two.replace("PAIRS", r#"["torso", "shin"]"#)).unwrap();
+        assert!(matches!(
+            c.validate(&model),
+            Err(CollisionError::AdjacentPair { .. })
+        ));
+        let e = RobotCollision::from_json_str(&two.replace("PAIRS", r#"["torso", "hand"]"#))
+            .unwrap_err();
+        assert_eq!(
+            e,
+            CollisionError::UnknownCapsule {
+                name: "hand".into()
+            }
+        );
+        assert_eq!(
+            c.non_adjacent_pairs(&model),
+            vec![["torso".to_string(), "toe".to_string()]]
+        );
     }
 
     #[test]
@@ -645,7 +748,11 @@ mod tests {
         let cyl = &c.capsules[0];
         assert_eq!(cyl.name, "base_0");
         // Pitched by 90 degrees: the cylinder axis is the link's x axis.
-        assert!((cyl.a[0] - 0.2).abs() < 1e-12 && (cyl.b[0] + 0.2).abs() < 1e-12 && (cyl.a[2] - 0.5).abs() < 1e-12);
+        assert!(
+            (cyl.a[0] - 0.2).abs() < 1e-12
+                && (cyl.b[0] + 0.2).abs() < 1e-12
+                && (cyl.a[2] - 0.5).abs() < 1e-12
+        );
         assert_eq!(c.capsules[1].name, "ball");
         assert_eq!(c.capsules[1].a, c.capsules[1].b);
         let b = &c.boxes[0];
@@ -656,12 +763,24 @@ mod tests {
 
     #[test]
     fn standing_posture_maps_to_a_configuration() {
-        let model = crate::ModelBuilder::new().floating(true).build_from_str(URDF).unwrap();
+        let model = crate::ModelBuilder::new()
+            .floating(true)
+            .build_from_str(URDF)
+            .unwrap();
         let c = RobotCollision::from_json_str(r#"{ "standing_posture": { "hip": 0.3 } }"#).unwrap();
         c.validate(&model).unwrap();
         let q = c.standing_configuration(&model).unwrap();
-        assert_eq!(q[model.bodies[model.joint_body("hip").unwrap().0].idx_q], 0.3);
-        let c = RobotCollision::from_json_str(r#"{ "standing_posture": { "knee": 0.3 } }"#).unwrap();
-        assert_eq!(c.validate(&model), Err(CollisionError::UnknownJoint { name: "knee".into() }));
+        assert_eq!(
+            q[model.bodies[model.joint_body("hip").unwrap().0].idx_q],
+            0.3
+        );
+        let c =
+            RobotCollision::from_json_str(r#"{ "standing_posture": { "knee": 0.3 } }"#).unwrap();
+        assert_eq!(
+            c.validate(&model),
+            Err(CollisionError::UnknownJoint {
+                name: "knee".into()
+            })
+        );
     }
 }

@@ -32,7 +32,10 @@ pub fn integrate(model: &Model, q: &[f64], v: &[f64], q_out: &mut [f64]) {
         match b.kind {
             JointKind::Free => {
                 let m = free_placement(&q[iq..iq + 7]);
-                let t = Motion::new(Vec3::new(v[iv], v[iv + 1], v[iv + 2]), Vec3::new(v[iv + 3], v[iv + 4], v[iv + 5]));
+                let t = Motion::new(
+                    Vec3::new(v[iv], v[iv + 1], v[iv + 2]),
+                    Vec3::new(v[iv + 3], v[iv + 4], v[iv + 5]),
+                );
                 write_free(&mut q_out[iq..iq + 7], &m.compose(&Se3::exp(&t)));
             }
             _ => q_out[iq] = q[iq] + v[iv],
@@ -98,7 +101,11 @@ pub fn random_configuration(model: &Model, uniform: &mut impl FnMut() -> f64) ->
             }
             _ => {
                 let pi = core::f64::consts::PI;
-                let lo = if lim.lower.is_finite() { lim.lower } else { -pi };
+                let lo = if lim.lower.is_finite() {
+                    lim.lower
+                } else {
+                    -pi
+                };
                 let hi = if lim.upper.is_finite() { lim.upper } else { pi };
                 q[b.idx_q] = lo + (hi - lo) * uniform();
             }

@@ -25,7 +25,9 @@ pub fn crba(model: &Model, data: &mut Data, q: &[f64]) {
 pub(crate) fn crba_from_kinematics(model: &Model, data: &mut Data) {
     let nv = model.nv;
     for i in 0..model.n_bodies() {
-        data.composite[i] = model.bodies[i].inertia.transformed(&data.world_from_body[i]);
+        data.composite[i] = model.bodies[i]
+            .inertia
+            .transformed(&data.world_from_body[i]);
     }
     for i in (0..model.n_bodies()).rev() {
         if let Some(p) = model.bodies[i].parent {
@@ -144,10 +146,16 @@ pub fn cholesky_solve(model: &Model, data: &Data, x: &mut [f64]) {
 /// `A^-1 B` in place for a column-major `nv x ncols` block `b`.
 pub fn cholesky_solve_columns(model: &Model, data: &Data, b: faer::MatMut<'_, f64>) {
     let mut b = b;
-    assert_eq!(b.nrows(), model.nv, "right-hand side has the wrong number of rows");
+    assert_eq!(
+        b.nrows(),
+        model.nv,
+        "right-hand side has the wrong number of rows"
+    );
     for c in 0..b.ncols() {
         let col = b.as_mut().col_mut(c);
-        let col = col.try_as_col_major_mut().expect("faer columns are contiguous");
+        let col = col
+            .try_as_col_major_mut()
+            .expect("faer columns are contiguous");
         cholesky_solve(model, data, col.as_slice_mut());
     }
 }
@@ -230,7 +238,14 @@ enum Target {
     Gravity,
 }
 
-fn rnea_into(model: &Model, data: &mut Data, q: &[f64], v: Option<&[f64]>, a: Option<&[f64]>, target: Target) {
+fn rnea_into(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: Option<&[f64]>,
+    a: Option<&[f64]>,
+    target: Target,
+) {
     let minus_g = Motion::new(-model.gravity, Vec3::ZERO);
     for (i, b) in model.bodies.iter().enumerate() {
         let li_m_i = joint_placement(b, q);
@@ -363,7 +378,9 @@ pub fn aba<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[f64], tau: &[f
                             ia2.0[r][c] -= ur * ua[c];
                         }
                     }
-                    let pa2 = pa + ia2.mul_motion(&data.bias_acc[i]) + Force::new(u.linear.scale(uu * inv_d), u.angular.scale(uu * inv_d));
+                    let pa2 = pa
+                        + ia2.mul_motion(&data.bias_acc[i])
+                        + Force::new(u.linear.scale(uu * inv_d), u.angular.scale(uu * inv_d));
                     let x = &data.parent_from_body[i];
                     let ia_p = ia2.transformed(x);
                     data.articulated[p.0].add_assign(&ia_p);
@@ -446,7 +463,13 @@ pub fn forward_dynamics_cholesky<'d>(
 }
 
 /// Forward dynamics; [`aba`] (the fastest path for a tree).
-pub fn forward_dynamics<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[f64], tau: &[f64]) -> &'d [f64] {
+pub fn forward_dynamics<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+) -> &'d [f64] {
     aba(model, data, q, v, tau)
 }
 
@@ -470,7 +493,10 @@ pub fn center_of_mass(model: &Model, data: &mut Data, q: &[f64], v: Option<&[f64
         if v.is_some() {
             let vi = &data.velocity[i];
             let c = inertia.com();
-            p += o.rotation.mul_vec(&(vi.linear + vi.angular.cross(&c))).scale(inertia.mass);
+            p += o
+                .rotation
+                .mul_vec(&(vi.linear + vi.angular.cross(&c)))
+                .scale(inertia.mass);
         }
     }
     data.mass = m;
@@ -638,7 +664,8 @@ pub fn com_jacobian_from_kinematics(model: &Model, data: &mut Data) {
         let i = model.axis_body[k];
         let s = &data.axes_world[k];
         let c = &data.composite[i];
-        let col = (s.linear.scale(c.mass) + s.angular.cross(&c.first_moment)).scale(inv_m * model.axis_scale[k]);
+        let col = (s.linear.scale(c.mass) + s.angular.cross(&c.first_moment))
+            .scale(inv_m * model.axis_scale[k]);
         let d = model.axis_dof[k];
         let out = &mut data.com_jacobian[3 * d..3 * d + 3];
         if model.has_mimic {
@@ -697,7 +724,11 @@ pub fn update_dynamics(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
         let li_m_i = joint_placement(b, q);
         data.parent_from_body[i] = li_m_i;
         let (o_m_p, v_p, a_p) = match b.parent {
-            Some(p) => (data.world_from_body[p.0], data.velocity[p.0], data.acceleration[p.0]),
+            Some(p) => (
+                data.world_from_body[p.0],
+                data.velocity[p.0],
+                data.acceleration[p.0],
+            ),
             None => (Se3::IDENTITY, Motion::ZERO, Motion::ZERO),
         };
         let o_m_i = o_m_p.compose(&li_m_i);

@@ -37,7 +37,9 @@ pub enum ModelError {
         kind: String,
     },
     /// A URDF joint type that Strata does not model (floating, planar, spherical).
-    #[error("joint '{joint}' has type '{kind}', which is not supported (use revolute, continuous, prismatic or fixed)")]
+    #[error(
+        "joint '{joint}' has type '{kind}', which is not supported (use revolute, continuous, prismatic or fixed)"
+    )]
     UnsupportedJointType {
         /// The joint's name.
         joint: String,
@@ -95,7 +97,9 @@ pub enum ModelError {
     NoLinks,
     /// A moving joint carries no mass at all: its whole subtree is massless,
     /// which makes the joint-space inertia singular.
-    #[error("link '{link}' moves (joint '{joint}') but it and everything attached to it carry no inertia")]
+    #[error(
+        "link '{link}' moves (joint '{joint}') but it and everything attached to it carry no inertia"
+    )]
     MissingInertia {
         /// The link.
         link: String,

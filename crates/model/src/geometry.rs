@@ -10,7 +10,11 @@ use crate::spatial::{Mat3, Vec3};
 pub fn segment_param(a: &Vec3, b: &Vec3, p: &Vec3) -> f64 {
     let ab = *b - *a;
     let l2 = ab.dot(&ab);
-    if l2 <= 1e-24 { 0.0 } else { ((*p - *a).dot(&ab) / l2).clamp(0.0, 1.0) }
+    if l2 <= 1e-24 {
+        0.0
+    } else {
+        ((*p - *a).dot(&ab) / l2).clamp(0.0, 1.0)
+    }
 }
 
 /// The point `a + t (b - a)`.
@@ -23,7 +27,11 @@ pub fn lerp(a: &Vec3, b: &Vec3, t: f64) -> Vec3 {
 #[inline]
 pub fn unit_or(d: Vec3, fallback: Vec3) -> (Vec3, f64) {
     let n = d.norm();
-    if n > 1e-12 { (d.scale(1.0 / n), n) } else { (fallback, 0.0) }
+    if n > 1e-12 {
+        (d.scale(1.0 / n), n)
+    } else {
+        (fallback, 0.0)
+    }
 }
 
 /// Signed distance from `p` to a box, and the outward normal at the closest
@@ -81,7 +89,11 @@ pub fn segment_segment(p1: &Vec3, q1: &Vec3, p2: &Vec3, q2: &Vec3) -> (f64, f64)
     }
     let b = d1.dot(&d2);
     let denom = a * e - b * b;
-    let mut s = if denom > EPS * a * e { ((b * f - c * e) / denom).clamp(0.0, 1.0) } else { 0.5 };
+    let mut s = if denom > EPS * a * e {
+        ((b * f - c * e) / denom).clamp(0.0, 1.0)
+    } else {
+        0.5
+    };
     let mut t = (b * s + f) / e;
     if t < 0.0 {
         t = 0.0;

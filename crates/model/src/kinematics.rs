@@ -43,13 +43,17 @@ pub(crate) fn joint_placement(b: &Body, q: &[f64]) -> Se3 {
         JointKind::Free => {
             let i = b.idx_q;
             let mut quat = [q[i + 3], q[i + 4], q[i + 5], q[i + 6]];
-            let n = (quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3]).sqrt();
+            let n = (quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3])
+                .sqrt();
             if n > 0.0 {
                 for x in &mut quat {
                     *x /= n;
                 }
             }
-            Se3::new(Mat3::from_quaternion(&quat), Vec3::new(q[i], q[i + 1], q[i + 2]))
+            Se3::new(
+                Mat3::from_quaternion(&quat),
+                Vec3::new(q[i], q[i + 1], q[i + 2]),
+            )
         }
         JointKind::Revolute { axis } => {
             let p = &b.parent_from_joint;
@@ -57,9 +61,15 @@ pub(crate) fn joint_placement(b: &Body, q: &[f64]) -> Se3 {
             match b.aligned {
                 Some((i, sign)) => {
                     let (s, c) = (sign * th).sin_cos();
-                    Se3::new(rotate_about_coordinate_axis(&p.rotation, i, c, s), p.translation)
+                    Se3::new(
+                        rotate_about_coordinate_axis(&p.rotation, i, c, s),
+                        p.translation,
+                    )
                 }
-                None => Se3::new(p.rotation.mul_mat(&Mat3::from_axis_angle(&axis, th)), p.translation),
+                None => Se3::new(
+                    p.rotation.mul_mat(&Mat3::from_axis_angle(&axis, th)),
+                    p.translation,
+                ),
             }
         }
         JointKind::Prismatic { axis } => {
@@ -90,7 +100,10 @@ pub(crate) fn joint_motion(b: &Body, v: &[f64]) -> Motion {
     match b.kind {
         JointKind::Free => {
             let i = b.idx_v;
-            Motion::new(Vec3::new(v[i], v[i + 1], v[i + 2]), Vec3::new(v[i + 3], v[i + 4], v[i + 5]))
+            Motion::new(
+                Vec3::new(v[i], v[i + 1], v[i + 2]),
+                Vec3::new(v[i + 3], v[i + 4], v[i + 5]),
+            )
         }
         k => k.axis_motion().scale(joint_rate(b, v)),
     }
@@ -108,12 +121,22 @@ fn check(model: &Model, q: &[f64], v: Option<&[f64]>, a: Option<&[f64]>) {
 
 /// One forward pass; `VEL`/`ACC` select which quantities are propagated.
 #[inline(always)]
-fn forward_pass<const VEL: bool, const ACC: bool>(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a: &[f64]) {
+fn forward_pass<const VEL: bool, const ACC: bool>(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+) {
     for (i, b) in model.bodies.iter().enumerate() {
         let li_m_i = joint_placement(b, q);
         data.parent_from_body[i] = li_m_i;
         let (o_m_p, v_p, a_p) = match b.parent {
-            Some(p) => (data.world_from_body[p.0], data.velocity[p.0], data.acceleration[p.0]),
+            Some(p) => (
+                data.world_from_body[p.0],
+                data.velocity[p.0],
+                data.acceleration[p.0],
+            ),
             None => (Se3::IDENTITY, Motion::ZERO, Motion::ZERO),
         };
         data.world_from_body[i] = o_m_p.compose(&li_m_i);
@@ -122,7 +145,8 @@ fn forward_pass<const VEL: bool, const ACC: bool>(model: &Model, data: &mut Data
             let vi = li_m_i.inv_act_motion(&v_p) + sq;
             data.velocity[i] = vi;
             if ACC {
-                data.acceleration[i] = li_m_i.inv_act_motion(&a_p) + joint_motion(b, a) + vi.cross_motion(&sq);
+                data.acceleration[i] =
+                    li_m_i.inv_act_motion(&a_p) + joint_motion(b, a) + vi.cross_motion(&sq);
             }
         }
     }
@@ -172,16 +196,25 @@ pub fn frames_forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
 
 /// Re-expresses a twist or spatial acceleration given in a body frame at the
 /// frame `f`, in the requested reference.
-fn express_motion(model: &Model, data: &Data, f: FrameId, m_body: &Motion, reference: Reference) -> Motion {
+fn express_motion(
+    model: &Model,
+    data: &Data,
+    f: FrameId,
+    m_body: &Motion,
+    reference: Reference,
+) -> Motion {
     let frame = &model.frames[f.0];
-    let Some(b) = frame.body else { return Motion::ZERO };
+    let Some(b) = frame.body else {
+        return Motion::ZERO;
+    };
     let local = frame.body_from_frame.inv_act_motion(m_body);
     let o_m_f = data.world_from_body[b.0].compose(&frame.body_from_frame);
     match reference {
         Reference::Local => local,
-        Reference::LocalWorldAligned => {
-            Motion::new(o_m_f.rotation.mul_vec(&local.linear), o_m_f.rotation.mul_vec(&local.angular))
-        }
+        Reference::LocalWorldAligned => Motion::new(
+            o_m_f.rotation.mul_vec(&local.linear),
+            o_m_f.rotation.mul_vec(&local.angular),
+        ),
         Reference::World => o_m_f.act_motion(&local),
     }
 }
@@ -210,9 +243,16 @@ pub fn frame_acceleration(model: &Model, data: &Data, f: FrameId, reference: Ref
 /// property of the frame's origin, so [`Reference::World`] gives the same
 /// world-axes vector as `LocalWorldAligned` (unlike Pinocchio's `WORLD`,
 /// which is a spatial quantity at the world origin).
-pub fn frame_classical_acceleration(model: &Model, data: &Data, f: FrameId, reference: Reference) -> Motion {
+pub fn frame_classical_acceleration(
+    model: &Model,
+    data: &Data,
+    f: FrameId,
+    reference: Reference,
+) -> Motion {
     let frame = &model.frames[f.0];
-    let Some(b) = frame.body else { return Motion::ZERO };
+    let Some(b) = frame.body else {
+        return Motion::ZERO;
+    };
     let x = &frame.body_from_frame;
     let v = x.inv_act_motion(&data.velocity[b.0]);
     let a = x.inv_act_motion(&data.acceleration[b.0]);
@@ -264,8 +304,17 @@ pub(crate) fn update_axes(model: &Model, data: &mut Data) {
 /// reference. Requires [`compute_joint_jacobians`] at the same `q`.
 ///
 /// `out` must be 6 x nv; it is overwritten.
-pub fn frame_jacobian(model: &Model, data: &Data, f: FrameId, reference: Reference, mut out: MatMut<'_, f64>) {
-    assert!(out.nrows() == 6 && out.ncols() == model.nv, "frame Jacobian output must be 6 x nv");
+pub fn frame_jacobian(
+    model: &Model,
+    data: &Data,
+    f: FrameId,
+    reference: Reference,
+    mut out: MatMut<'_, f64>,
+) {
+    assert!(
+        out.nrows() == 6 && out.ncols() == model.nv,
+        "frame Jacobian output must be 6 x nv"
+    );
     out.fill(0.0);
     let frame = &model.frames[f.0];
     let Some(mut body) = frame.body else { return };
@@ -323,7 +372,8 @@ pub fn point_jacobian_row(
         for k in k0..k0 + model.bodies[bb.0].kind.nv() {
             let s = &data.axes_world[k];
             // n . (S_lin + S_ang x p) = n . S_lin + S_ang . (p x n)
-            out[model.axis_dof[k]] += model.axis_scale[k] * (direction.dot(&s.linear) + s.angular.dot(&pxn));
+            out[model.axis_dof[k]] +=
+                model.axis_scale[k] * (direction.dot(&s.linear) + s.angular.dot(&pxn));
         }
         b = model.bodies[bb.0].parent;
     }
@@ -331,7 +381,11 @@ pub fn point_jacobian_row(
 
 /// Classical (world-frame) acceleration of a point given in `body`'s frame:
 /// with `a = 0` in [`forward_acceleration`], the drift `Jdot_p v` of that point.
-pub fn point_classical_acceleration(data: &Data, body: crate::BodyId, point_in_body: &Vec3) -> Vec3 {
+pub fn point_classical_acceleration(
+    data: &Data,
+    body: crate::BodyId,
+    point_in_body: &Vec3,
+) -> Vec3 {
     let v = &data.velocity[body.0];
     let a = &data.acceleration[body.0];
     let vp = v.linear + v.angular.cross(point_in_body);
@@ -342,5 +396,7 @@ pub fn point_classical_acceleration(data: &Data, body: crate::BodyId, point_in_b
 /// World velocity of a point given in `body`'s frame. Requires [`forward_velocity`].
 pub fn point_velocity(data: &Data, body: crate::BodyId, point_in_body: &Vec3) -> Vec3 {
     let v = &data.velocity[body.0];
-    data.world_from_body[body.0].rotation.mul_vec(&(v.linear + v.angular.cross(point_in_body)))
+    data.world_from_body[body.0]
+        .rotation
+        .mul_vec(&(v.linear + v.angular.cross(point_in_body)))
 }

@@ -64,19 +64,21 @@ pub mod spatial;
 mod urdf;
 
 pub use collision::{Capsule, CollisionBox, CollisionError, RobotCollision, Sole};
-pub use configuration::{difference, integrate, normalize, random_configuration, SplitMix64};
+pub use configuration::{SplitMix64, difference, integrate, normalize, random_configuration};
 pub use data::Data;
 pub use dynamics::{
-    aba, center_of_mass, cholesky_decompose, cholesky_r_mul, cholesky_r_solve, cholesky_rt_mul, cholesky_rt_solve,
-    cholesky_solve, cholesky_solve_columns, com_drift, com_drift_from_kinematics, com_jacobian,
-    com_jacobian_from_kinematics, crba, forward_dynamics, forward_dynamics_cholesky, gravity_torques, kinetic_energy, mass_matrix_inverse,
+    aba, center_of_mass, cholesky_decompose, cholesky_r_mul, cholesky_r_solve, cholesky_rt_mul,
+    cholesky_rt_solve, cholesky_solve, cholesky_solve_columns, com_drift,
+    com_drift_from_kinematics, com_jacobian, com_jacobian_from_kinematics, crba, forward_dynamics,
+    forward_dynamics_cholesky, gravity_torques, kinetic_energy, mass_matrix_inverse,
     nonlinear_effects, potential_energy, rnea, update_dynamics,
 };
 pub use error::ModelError;
 pub use kinematics::{
-    compute_joint_jacobians, forward_acceleration, forward_kinematics, forward_velocity, frame_acceleration,
-    frame_classical_acceleration, frame_jacobian, frame_velocity, frames_forward_kinematics,
-    point_classical_acceleration, point_jacobian_row, point_velocity, update_frame_placements, Reference,
+    Reference, compute_joint_jacobians, forward_acceleration, forward_kinematics, forward_velocity,
+    frame_acceleration, frame_classical_acceleration, frame_jacobian, frame_velocity,
+    frames_forward_kinematics, point_classical_acceleration, point_jacobian_row, point_velocity,
+    update_frame_placements,
 };
 pub use model::{Body, BodyId, Frame, FrameId, JointKind, JointLimits, Mimic, Model};
 pub use urdf::ModelBuilder;

@@ -180,11 +180,17 @@ pub struct Model {
 impl Model {
     /// Whether the model has a floating base.
     pub fn is_floating(&self) -> bool {
-        self.bodies.first().is_some_and(|b| b.kind == JointKind::Free)
+        self.bodies
+            .first()
+            .is_some_and(|b| b.kind == JointKind::Free)
     }
     /// Number of actuated velocity coordinates (`nv - 6` for a floating base).
     pub fn n_actuated(&self) -> usize {
-        if self.is_floating() { self.nv - 6 } else { self.nv }
+        if self.is_floating() {
+            self.nv - 6
+        } else {
+            self.nv
+        }
     }
     /// Number of moving bodies.
     pub fn n_bodies(&self) -> usize {
@@ -196,11 +202,17 @@ impl Model {
     }
     /// Looks up a frame, or an error naming it.
     pub fn frame(&self, name: &str) -> Result<FrameId, crate::ModelError> {
-        self.frame_id(name).ok_or_else(|| crate::ModelError::UnknownFrame { name: name.to_string() })
+        self.frame_id(name)
+            .ok_or_else(|| crate::ModelError::UnknownFrame {
+                name: name.to_string(),
+            })
     }
     /// Looks up a body by the name of its joint.
     pub fn joint_body(&self, joint: &str) -> Option<BodyId> {
-        self.bodies.iter().position(|b| b.joint_name == joint).map(BodyId)
+        self.bodies
+            .iter()
+            .position(|b| b.joint_name == joint)
+            .map(BodyId)
     }
     /// The velocity index of a (non-base) degree of freedom by joint name.
     pub fn dof_index(&self, joint: &str) -> Option<usize> {

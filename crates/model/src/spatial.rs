@@ -275,20 +275,45 @@ impl Mat3 {
         let tr = m[0][0] + m[1][1] + m[2][2];
         let q = if tr > 0.0 {
             let s = (tr + 1.0).sqrt() * 2.0;
-            [(m[2][1] - m[1][2]) / s, (m[0][2] - m[2][0]) / s, (m[1][0] - m[0][1]) / s, 0.25 * s]
+            [
+                (m[2][1] - m[1][2]) / s,
+                (m[0][2] - m[2][0]) / s,
+                (m[1][0] - m[0][1]) / s,
+                0.25 * s,
+            ]
         } else if m[0][0] > m[1][1] && m[0][0] > m[2][2] {
             let s = (1.0 + m[0][0] - m[1][1] - m[2][2]).sqrt() * 2.0;
-            [0.25 * s, (m[0][1] + m[1][0]) / s, (m[0][2] + m[2][0]) / s, (m[2][1] - m[1][2]) / s]
+            [
+                0.25 * s,
+                (m[0][1] + m[1][0]) / s,
+                (m[0][2] + m[2][0]) / s,
+                (m[2][1] - m[1][2]) / s,
+            ]
         } else if m[1][1] > m[2][2] {
             let s = (1.0 + m[1][1] - m[0][0] - m[2][2]).sqrt() * 2.0;
-            [(m[0][1] + m[1][0]) / s, 0.25 * s, (m[1][2] + m[2][1]) / s, (m[0][2] - m[2][0]) / s]
+            [
+                (m[0][1] + m[1][0]) / s,
+                0.25 * s,
+                (m[1][2] + m[2][1]) / s,
+                (m[0][2] - m[2][0]) / s,
+            ]
         } else {
             let s = (1.0 + m[2][2] - m[0][0] - m[1][1]).sqrt() * 2.0;
-            [(m[0][2] + m[2][0]) / s, (m[1][2] + m[2][1]) / s, 0.25 * s, (m[1][0] - m[0][1]) / s]
+            [
+                (m[0][2] + m[2][0]) / s,
+                (m[1][2] + m[2][1]) / s,
+                0.25 * s,
+                (m[1][0] - m[0][1]) / s,
+            ]
         };
         let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
         let sign = if q[3] < 0.0 { -1.0 } else { 1.0 };
-        [sign * q[0] / n, sign * q[1] / n, sign * q[2] / n, sign * q[3] / n]
+        [
+            sign * q[0] / n,
+            sign * q[1] / n,
+            sign * q[2] / n,
+            sign * q[3] / n,
+        ]
     }
     /// SO(3) exponential: the rotation `exp([w]x)`.
     pub fn exp(w: &Vec3) -> Mat3 {
@@ -347,12 +372,18 @@ pub struct Se3 {
 
 impl Se3 {
     /// The identity transform.
-    pub const IDENTITY: Se3 = Se3 { rotation: Mat3::IDENTITY, translation: Vec3::ZERO };
+    pub const IDENTITY: Se3 = Se3 {
+        rotation: Mat3::IDENTITY,
+        translation: Vec3::ZERO,
+    };
 
     /// Builds a transform.
     #[inline(always)]
     pub const fn new(rotation: Mat3, translation: Vec3) -> Self {
-        Se3 { rotation, translation }
+        Se3 {
+            rotation,
+            translation,
+        }
     }
     /// Composition: `a_from_b * b_from_c = a_from_c`.
     #[inline(always)]
@@ -366,7 +397,10 @@ impl Se3 {
     #[inline(always)]
     pub fn inverse(&self) -> Se3 {
         let rt = self.rotation.transpose();
-        Se3 { rotation: rt, translation: -rt.mul_vec(&self.translation) }
+        Se3 {
+            rotation: rt,
+            translation: -rt.mul_vec(&self.translation),
+        }
     }
     /// Maps a point of frame b to frame a.
     #[inline(always)]
@@ -389,7 +423,10 @@ impl Se3 {
     #[inline(always)]
     pub fn inv_act_motion(&self, m: &Motion) -> Motion {
         let lin = m.linear - self.translation.cross(&m.angular);
-        Motion { linear: self.rotation.tr_mul_vec(&lin), angular: self.rotation.tr_mul_vec(&m.angular) }
+        Motion {
+            linear: self.rotation.tr_mul_vec(&lin),
+            angular: self.rotation.tr_mul_vec(&m.angular),
+        }
     }
     /// Force transform: a wrench expressed in b, re-expressed in a.
     #[inline(always)]
@@ -409,10 +446,16 @@ impl Se3 {
         let (c1, c2) = if th < 1e-6 {
             (0.5 - th * th / 24.0, 1.0 / 6.0 - th * th / 120.0)
         } else {
-            ((1.0 - th.cos()) / (th * th), (th - th.sin()) / (th * th * th))
+            (
+                (1.0 - th.cos()) / (th * th),
+                (th - th.sin()) / (th * th * th),
+            )
         };
         let v = Mat3::IDENTITY.add(&wx.scale(c1)).add(&wx2.scale(c2));
-        Se3 { rotation: r, translation: v.mul_vec(&m.linear) }
+        Se3 {
+            rotation: r,
+            translation: v.mul_vec(&m.linear),
+        }
     }
     /// SE(3) logarithm: the twist `(v, w)` with `exp(v, w) = self`.
     pub fn log(&self) -> Motion {
@@ -427,7 +470,10 @@ impl Se3 {
             (1.0 - th * th.sin() / (2.0 * (1.0 - th.cos()))) / (th * th)
         };
         let vinv = Mat3::IDENTITY.sub(&wx.scale(0.5)).add(&wx2.scale(c));
-        Motion { linear: vinv.mul_vec(&self.translation), angular: w }
+        Motion {
+            linear: vinv.mul_vec(&self.translation),
+            angular: w,
+        }
     }
 }
 
@@ -443,7 +489,10 @@ pub struct Motion {
 
 impl Motion {
     /// The zero twist.
-    pub const ZERO: Motion = Motion { linear: Vec3::ZERO, angular: Vec3::ZERO };
+    pub const ZERO: Motion = Motion {
+        linear: Vec3::ZERO,
+        angular: Vec3::ZERO,
+    };
 
     /// Builds a motion from its parts.
     #[inline(always)]
@@ -474,7 +523,10 @@ impl Motion {
     /// Multiplies both parts by `s`.
     #[inline(always)]
     pub fn scale(&self, s: f64) -> Motion {
-        Motion { linear: self.linear.scale(s), angular: self.angular.scale(s) }
+        Motion {
+            linear: self.linear.scale(s),
+            angular: self.angular.scale(s),
+        }
     }
     /// As a 6-array, linear first.
     #[inline(always)]
@@ -485,7 +537,10 @@ impl Motion {
     /// From a 6-array, linear first.
     #[inline(always)]
     pub fn from_array(x: &[f64; 6]) -> Motion {
-        Motion { linear: Vec3([x[0], x[1], x[2]]), angular: Vec3([x[3], x[4], x[5]]) }
+        Motion {
+            linear: Vec3([x[0], x[1], x[2]]),
+            angular: Vec3([x[3], x[4], x[5]]),
+        }
     }
 }
 
@@ -493,14 +548,20 @@ impl Add for Motion {
     type Output = Motion;
     #[inline(always)]
     fn add(self, o: Motion) -> Motion {
-        Motion { linear: self.linear + o.linear, angular: self.angular + o.angular }
+        Motion {
+            linear: self.linear + o.linear,
+            angular: self.angular + o.angular,
+        }
     }
 }
 impl Sub for Motion {
     type Output = Motion;
     #[inline(always)]
     fn sub(self, o: Motion) -> Motion {
-        Motion { linear: self.linear - o.linear, angular: self.angular - o.angular }
+        Motion {
+            linear: self.linear - o.linear,
+            angular: self.angular - o.angular,
+        }
     }
 }
 impl AddAssign for Motion {
@@ -522,7 +583,10 @@ pub struct Force {
 
 impl Force {
     /// The zero wrench.
-    pub const ZERO: Force = Force { linear: Vec3::ZERO, angular: Vec3::ZERO };
+    pub const ZERO: Force = Force {
+        linear: Vec3::ZERO,
+        angular: Vec3::ZERO,
+    };
 
     /// Builds a wrench from its parts.
     #[inline(always)]
@@ -541,14 +605,20 @@ impl Add for Force {
     type Output = Force;
     #[inline(always)]
     fn add(self, o: Force) -> Force {
-        Force { linear: self.linear + o.linear, angular: self.angular + o.angular }
+        Force {
+            linear: self.linear + o.linear,
+            angular: self.angular + o.angular,
+        }
     }
 }
 impl Sub for Force {
     type Output = Force;
     #[inline(always)]
     fn sub(self, o: Force) -> Force {
-        Force { linear: self.linear - o.linear, angular: self.angular - o.angular }
+        Force {
+            linear: self.linear - o.linear,
+            angular: self.angular - o.angular,
+        }
     }
 }
 impl AddAssign for Force {
@@ -582,7 +652,11 @@ pub struct Inertia {
 
 impl Inertia {
     /// The zero inertia.
-    pub const ZERO: Inertia = Inertia { mass: 0.0, first_moment: Vec3::ZERO, rotational: Mat3::ZERO };
+    pub const ZERO: Inertia = Inertia {
+        mass: 0.0,
+        first_moment: Vec3::ZERO,
+        rotational: Mat3::ZERO,
+    };
 
     /// From mass, centre of mass and rotational inertia about the centre of mass.
     pub fn from_com(mass: f64, com: Vec3, inertia_at_com: Mat3) -> Self {
@@ -595,7 +669,11 @@ impl Inertia {
     }
     /// Centre of mass (the origin for a massless body).
     pub fn com(&self) -> Vec3 {
-        if self.mass > 0.0 { self.first_moment.scale(1.0 / self.mass) } else { Vec3::ZERO }
+        if self.mass > 0.0 {
+            self.first_moment.scale(1.0 / self.mass)
+        } else {
+            Vec3::ZERO
+        }
     }
     /// Momentum `I v` of a twist `v` expressed in the same frame.
     #[inline(always)]
@@ -637,7 +715,11 @@ impl Inertia {
                 out[j][i] = x;
             }
         }
-        Inertia { mass: m, first_moment: h + p.scale(m), rotational: Mat3(out) }
+        Inertia {
+            mass: m,
+            first_moment: h + p.scale(m),
+            rotational: Mat3(out),
+        }
     }
     /// Element-wise sum (inertias of rigidly joined bodies in one frame).
     #[inline(always)]
@@ -688,7 +770,10 @@ impl Mat6 {
             let r = &self.0[i];
             *yi = r[0] * x[0] + r[1] * x[1] + r[2] * x[2] + r[3] * x[3] + r[4] * x[4] + r[5] * x[5];
         }
-        Force { linear: Vec3([y[0], y[1], y[2]]), angular: Vec3([y[3], y[4], y[5]]) }
+        Force {
+            linear: Vec3([y[0], y[1], y[2]]),
+            angular: Vec3([y[3], y[4], y[5]]),
+        }
     }
     /// Congruence `X* self X^-1` that re-expresses an articulated inertia given
     /// in frame b in frame a, for `a_from_b = x`. Works block-wise.
@@ -767,7 +852,10 @@ mod tests {
             Vec3::new(0.1, -0.2, 0.3),
             Mat3([[0.3, 0.01, 0.02], [0.01, 0.4, 0.03], [0.02, 0.03, 0.5]]),
         );
-        let x = Se3::new(Mat3::exp(&Vec3::new(0.4, 0.2, -0.3)), Vec3::new(0.5, -0.7, 0.2));
+        let x = Se3::new(
+            Mat3::exp(&Vec3::new(0.4, 0.2, -0.3)),
+            Vec3::new(0.5, -0.7, 0.2),
+        );
         let a = i.transformed(&x).to_matrix();
         let b = i.to_matrix().transformed(&x);
         for r in 0..6 {

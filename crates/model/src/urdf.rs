@@ -59,8 +59,10 @@ impl ModelBuilder {
     /// Reads and builds a URDF file.
     pub fn build_from_file(&self, path: impl AsRef<std::path::Path>) -> Result<Model, ModelError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ModelError::Io { path: path.display().to_string(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
         self.build_named(&text, &path.display().to_string())
     }
     /// Builds from URDF text.
@@ -71,11 +73,14 @@ impl ModelBuilder {
     fn build_named(&self, text: &str, origin: &str) -> Result<Model, ModelError> {
         let markup = without_comments(text);
         if markup.contains("xmlns:xacro") || markup.contains("<xacro:") {
-            return Err(ModelError::Xacro { path: origin.to_string() });
+            return Err(ModelError::Xacro {
+                path: origin.to_string(),
+            });
         }
         check_joint_types(&markup)?;
-        let robot =
-            urdf_rs::read_from_string(text).map_err(|e| ModelError::Malformed { message: e.to_string() })?;
+        let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Malformed {
+            message: e.to_string(),
+        })?;
         self.build(&robot)
     }
 
@@ -87,13 +92,19 @@ impl ModelBuilder {
         let mut link_index = HashMap::new();
         for (i, l) in robot.links.iter().enumerate() {
             if link_index.insert(l.name.as_str(), i).is_some() {
-                return Err(ModelError::DuplicateName { kind: "link", name: l.name.clone() });
+                return Err(ModelError::DuplicateName {
+                    kind: "link",
+                    name: l.name.clone(),
+                });
             }
         }
         let mut joint_names = HashMap::new();
         for (i, j) in robot.joints.iter().enumerate() {
             if joint_names.insert(j.name.as_str(), i).is_some() {
-                return Err(ModelError::DuplicateName { kind: "joint", name: j.name.clone() });
+                return Err(ModelError::DuplicateName {
+                    kind: "joint",
+                    name: j.name.clone(),
+                });
             }
         }
         for (name, _) in &self.locked {
@@ -105,12 +116,20 @@ impl ModelBuilder {
         let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
         let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
         for (ji, j) in robot.joints.iter().enumerate() {
-            let p = *link_index
-                .get(j.parent.link.as_str())
-                .ok_or_else(|| ModelError::UnknownLink { joint: j.name.clone(), link: j.parent.link.clone() })?;
-            let c = *link_index
-                .get(j.child.link.as_str())
-                .ok_or_else(|| ModelError::UnknownLink { joint: j.name.clone(), link: j.child.link.clone() })?;
+            let p =
+                *link_index
+                    .get(j.parent.link.as_str())
+                    .ok_or_else(|| ModelError::UnknownLink {
+                        joint: j.name.clone(),
+                        link: j.parent.link.clone(),
+                    })?;
+            let c =
+                *link_index
+                    .get(j.child.link.as_str())
+                    .ok_or_else(|| ModelError::UnknownLink {
+                        joint: j.name.clone(),
+                        link: j.child.link.clone(),
+                    })?;
             if let Some(prev) = parent_joint[c] {
                 return Err(ModelError::MultipleParents {
                     link: j.child.link.clone(),
@@ -121,9 +140,15 @@ impl ModelBuilder {
             parent_joint[c] = Some(ji);
             children[p].push(ji);
         }
-        let roots: Vec<usize> = (0..robot.links.len()).filter(|&l| parent_joint[l].is_none()).collect();
+        let roots: Vec<usize> = (0..robot.links.len())
+            .filter(|&l| parent_joint[l].is_none())
+            .collect();
         let root = match roots.as_slice() {
-            [] => return Err(ModelError::JointCycle { link: robot.links[0].name.clone() }),
+            [] => {
+                return Err(ModelError::JointCycle {
+                    link: robot.links[0].name.clone(),
+                });
+            }
             [r] => *r,
             _ => {
                 return Err(ModelError::MultipleRoots {
@@ -157,22 +182,41 @@ impl ModelBuilder {
             let j = &robot.joints[ji];
             let p = link_index[j.parent.link.as_str()];
             let c = link_index[j.child.link.as_str()];
-            let (pbody, body_from_parent_link) = placed[p].expect("parent placed before child in a DFS");
+            let (pbody, body_from_parent_link) =
+                placed[p].expect("parent placed before child in a DFS");
             let origin = pose(&j.origin);
             let body_from_joint = body_from_parent_link.compose(&origin);
-            let locked = self.locked.iter().find(|(n, _)| n == &j.name).map(|(_, v)| *v);
+            let locked = self
+                .locked
+                .iter()
+                .find(|(n, _)| n == &j.name)
+                .map(|(_, v)| *v);
             let axis = Vec3(j.axis.xyz.0);
             let moving = !matches!(j.joint_type, urdf_rs::JointType::Fixed) && locked.is_none();
-            if matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous | urdf_rs::JointType::Prismatic)
-                && axis.norm() < 1e-12
+            if matches!(
+                j.joint_type,
+                urdf_rs::JointType::Revolute
+                    | urdf_rs::JointType::Continuous
+                    | urdf_rs::JointType::Prismatic
+            ) && axis.norm() < 1e-12
             {
-                return Err(ModelError::ZeroAxis { joint: j.name.clone() });
+                return Err(ModelError::ZeroAxis {
+                    joint: j.name.clone(),
+                });
             }
-            let unit = if axis.norm() > 0.0 { axis.scale(1.0 / axis.norm()) } else { axis };
+            let unit = if axis.norm() > 0.0 {
+                axis.scale(1.0 / axis.norm())
+            } else {
+                axis
+            };
             let kind = match j.joint_type {
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => JointKind::Revolute { axis: unit },
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                    JointKind::Revolute { axis: unit }
+                }
                 urdf_rs::JointType::Prismatic => JointKind::Prismatic { axis: unit },
-                urdf_rs::JointType::Fixed => JointKind::Revolute { axis: Vec3::new(0.0, 0.0, 1.0) },
+                urdf_rs::JointType::Fixed => JointKind::Revolute {
+                    axis: Vec3::new(0.0, 0.0, 1.0),
+                },
                 ref other => {
                     return Err(ModelError::UnsupportedJointType {
                         joint: j.name.clone(),
@@ -182,7 +226,10 @@ impl ModelBuilder {
             };
             if moving {
                 let limits = joint_limits(j)?;
-                let damping = j.dynamics.as_ref().map_or((0.0, 0.0), |d| (d.damping, d.friction));
+                let damping = j
+                    .dynamics
+                    .as_ref()
+                    .map_or((0.0, 0.0), |d| (d.damping, d.friction));
                 let b = st.push_body(
                     j.child.link.clone(),
                     j.name.clone(),
@@ -193,16 +240,26 @@ impl ModelBuilder {
                     damping,
                 );
                 if self.honour_mimic
-                    && let Some(m) = &j.mimic {
-                        mimic_of.push((b, m.joint.clone(), m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0)));
-                    }
+                    && let Some(m) = &j.mimic
+                {
+                    mimic_of.push((
+                        b,
+                        m.joint.clone(),
+                        m.multiplier.unwrap_or(1.0),
+                        m.offset.unwrap_or(0.0),
+                    ));
+                }
                 placed[c] = Some((Some(b), Se3::IDENTITY));
             } else {
                 let at_value = match (locked, kind) {
-                    (Some(v), JointKind::Revolute { axis }) if j.joint_type != urdf_rs::JointType::Fixed => {
+                    (Some(v), JointKind::Revolute { axis })
+                        if j.joint_type != urdf_rs::JointType::Fixed =>
+                    {
                         Se3::new(Mat3::from_axis_angle(&axis, v), Vec3::ZERO)
                     }
-                    (Some(v), JointKind::Prismatic { axis }) => Se3::new(Mat3::IDENTITY, axis.scale(v)),
+                    (Some(v), JointKind::Prismatic { axis }) => {
+                        Se3::new(Mat3::IDENTITY, axis.scale(v))
+                    }
                     _ => Se3::IDENTITY,
                 };
                 placed[c] = Some((pbody, body_from_joint.compose(&at_value)));
@@ -210,7 +267,9 @@ impl ModelBuilder {
             stack.extend(children[c].iter().rev().copied());
         }
         if let Some(l) = placed.iter().position(|p| p.is_none()) {
-            return Err(ModelError::JointCycle { link: robot.links[l].name.clone() });
+            return Err(ModelError::JointCycle {
+                link: robot.links[l].name.clone(),
+            });
         }
 
         // Inertias of every link into its body; frames for every link.
@@ -219,9 +278,15 @@ impl ModelBuilder {
             let (body, body_from_link) = placed[li].expect("all links placed");
             let inertia = link_inertia(link)?;
             if let Some(b) = body {
-                st.bodies[b].inertia = st.bodies[b].inertia.add(&inertia.transformed(&body_from_link));
+                st.bodies[b].inertia = st.bodies[b]
+                    .inertia
+                    .add(&inertia.transformed(&body_from_link));
             }
-            frames.push(Frame { name: link.name.clone(), body: body.map(BodyId), body_from_frame: body_from_link });
+            frames.push(Frame {
+                name: link.name.clone(),
+                body: body.map(BodyId),
+                body_from_frame: body_from_link,
+            });
         }
 
         // Every moving joint must carry some mass in its subtree.
@@ -234,13 +299,18 @@ impl ModelBuilder {
         }
         for (i, b) in st.bodies.iter().enumerate() {
             if subtree_mass[i] <= 0.0 {
-                return Err(ModelError::MissingInertia { link: b.name.clone(), joint: b.joint_name.clone() });
+                return Err(ModelError::MissingInertia {
+                    link: b.name.clone(),
+                    joint: b.joint_name.clone(),
+                });
             }
         }
 
         // Degrees of freedom, in body order; honoured mimic joints take none.
-        let mimic_bodies: HashMap<usize, (String, f64, f64)> =
-            mimic_of.into_iter().map(|(b, m, k, o)| (b, (m, k, o))).collect();
+        let mimic_bodies: HashMap<usize, (String, f64, f64)> = mimic_of
+            .into_iter()
+            .map(|(b, m, k, o)| (b, (m, k, o)))
+            .collect();
         let mut nq = 0;
         let mut nv = 0;
         let mut dof_names = Vec::new();
@@ -253,7 +323,12 @@ impl ModelBuilder {
             nq += b.kind.nq();
             nv += b.kind.nv();
             if b.kind == JointKind::Free {
-                dof_names.extend(["base_x", "base_y", "base_z", "base_rx", "base_ry", "base_rz"].map(String::from));
+                dof_names.extend(
+                    [
+                        "base_x", "base_y", "base_z", "base_rx", "base_ry", "base_rz",
+                    ]
+                    .map(String::from),
+                );
             } else {
                 dof_names.push(b.joint_name.clone());
             }
@@ -265,19 +340,30 @@ impl ModelBuilder {
                 .position(|b| &b.joint_name == master)
                 .ok_or_else(|| {
                     if joint_names.contains_key(master.as_str()) {
-                        ModelError::InvalidMimic { joint: st.bodies[i].joint_name.clone(), master: master.clone() }
+                        ModelError::InvalidMimic {
+                            joint: st.bodies[i].joint_name.clone(),
+                            master: master.clone(),
+                        }
                     } else {
-                        ModelError::UnknownJoint { name: master.clone() }
+                        ModelError::UnknownJoint {
+                            name: master.clone(),
+                        }
                     }
                 })?;
             if mimic_bodies.contains_key(&m) || st.bodies[m].kind == JointKind::Free {
-                return Err(ModelError::InvalidMimic { joint: st.bodies[i].joint_name.clone(), master: master.clone() });
+                return Err(ModelError::InvalidMimic {
+                    joint: st.bodies[i].joint_name.clone(),
+                    master: master.clone(),
+                });
             }
             let (iq, iv) = (st.bodies[m].idx_q, st.bodies[m].idx_v);
             let b = &mut st.bodies[i];
             b.idx_q = iq;
             b.idx_v = iv;
-            b.mimic = Some(Mimic { multiplier: *k, offset: *o });
+            b.mimic = Some(Mimic {
+                multiplier: *k,
+                offset: *o,
+            });
         }
         // Motion axes and the DoF-level tree.
         let mut axis_body = Vec::new();
@@ -305,7 +391,8 @@ impl ModelBuilder {
                     dof_parent[b.idx_v + k] = if k > 0 {
                         Some(b.idx_v + k - 1)
                     } else {
-                        b.parent.map(|BodyId(p)| st.bodies[p].idx_v + st.bodies[p].kind.nv() - 1)
+                        b.parent
+                            .map(|BodyId(p)| st.bodies[p].idx_v + st.bodies[p].kind.nv() - 1)
                     };
                 }
             }
@@ -392,7 +479,10 @@ fn aligned_axis(kind: &JointKind) -> Option<(usize, f64)> {
         JointKind::Revolute { axis } | JointKind::Prismatic { axis } => axis,
         JointKind::Free => return None,
     };
-    (0..3).find(|&i| axis.0[i].abs() == 1.0 && axis.0[(i + 1) % 3] == 0.0 && axis.0[(i + 2) % 3] == 0.0)
+    (0..3)
+        .find(|&i| {
+            axis.0[i].abs() == 1.0 && axis.0[(i + 1) % 3] == 0.0 && axis.0[(i + 2) % 3] == 0.0
+        })
         .map(|i| (i, axis.0[i]))
 }
 
@@ -413,13 +503,25 @@ fn joint_limits(j: &urdf_rs::Joint) -> Result<JointLimits, ModelError> {
         }),
         _ => {
             if l.lower > l.upper {
-                return Err(ModelError::InvalidLimits { joint: j.name.clone(), lower: l.lower, upper: l.upper });
+                return Err(ModelError::InvalidLimits {
+                    joint: j.name.clone(),
+                    lower: l.lower,
+                    upper: l.upper,
+                });
             }
             // URDF 1.0: a revolute joint without <limit> has lower = upper = 0;
             // read that as "no position limit" rather than a locked joint.
-            let (lower, upper) =
-                if l.lower == 0.0 && l.upper == 0.0 { (f64::NEG_INFINITY, f64::INFINITY) } else { (l.lower, l.upper) };
-            Ok(JointLimits { lower, upper, effort: inf_if_zero(l.effort), velocity: inf_if_zero(l.velocity) })
+            let (lower, upper) = if l.lower == 0.0 && l.upper == 0.0 {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            } else {
+                (l.lower, l.upper)
+            };
+            Ok(JointLimits {
+                lower,
+                upper,
+                effort: inf_if_zero(l.effort),
+                velocity: inf_if_zero(l.velocity),
+            })
         }
     }
 }
@@ -428,8 +530,15 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<Inertia, ModelError> {
     let i = &link.inertial;
     let m = i.mass.value;
     let t = &i.inertia;
-    let tensor = Mat3([[t.ixx, t.ixy, t.ixz], [t.ixy, t.iyy, t.iyz], [t.ixz, t.iyz, t.izz]]);
-    let bad = |reason: String| ModelError::InvalidInertia { link: link.name.clone(), reason };
+    let tensor = Mat3([
+        [t.ixx, t.ixy, t.ixz],
+        [t.ixy, t.iyy, t.iyz],
+        [t.ixz, t.iyz, t.izz],
+    ]);
+    let bad = |reason: String| ModelError::InvalidInertia {
+        link: link.name.clone(),
+        reason,
+    };
     if m < 0.0 {
         return Err(bad(format!("negative mass {m}")));
     }
@@ -451,29 +560,52 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<Inertia, ModelError> {
         )));
     }
     let origin = pose(&i.origin);
-    let at_com = origin.rotation.mul_mat(&tensor).mul_mat_tr(&origin.rotation);
+    let at_com = origin
+        .rotation
+        .mul_mat(&tensor)
+        .mul_mat_tr(&origin.rotation);
     Ok(Inertia::from_com(m, origin.translation, at_com))
 }
 
 fn validate_numbers(robot: &urdf_rs::Robot) -> Result<(), ModelError> {
-    let nf = |element: String, field: &str| ModelError::NonFinite { element, field: field.to_string() };
+    let nf = |element: String, field: &str| ModelError::NonFinite {
+        element,
+        field: field.to_string(),
+    };
     for l in &robot.links {
         let i = &l.inertial;
         let el = || format!("link '{}'", l.name);
-        if !i.origin.xyz.0.iter().chain(&i.origin.rpy.0).all(|x| x.is_finite()) {
+        if !i
+            .origin
+            .xyz
+            .0
+            .iter()
+            .chain(&i.origin.rpy.0)
+            .all(|x| x.is_finite())
+        {
             return Err(nf(el(), "inertial origin"));
         }
         if !i.mass.value.is_finite() {
             return Err(nf(el(), "inertial mass"));
         }
         let t = &i.inertia;
-        if ![t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz].iter().all(|x| x.is_finite()) {
+        if ![t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz]
+            .iter()
+            .all(|x| x.is_finite())
+        {
             return Err(nf(el(), "inertial inertia"));
         }
     }
     for j in &robot.joints {
         let el = || format!("joint '{}'", j.name);
-        if !j.origin.xyz.0.iter().chain(&j.origin.rpy.0).all(|x| x.is_finite()) {
+        if !j
+            .origin
+            .xyz
+            .0
+            .iter()
+            .chain(&j.origin.rpy.0)
+            .all(|x| x.is_finite())
+        {
             return Err(nf(el(), "origin"));
         }
         if !j.axis.xyz.0.iter().all(|x| x.is_finite()) {
@@ -483,20 +615,25 @@ fn validate_numbers(robot: &urdf_rs::Robot) -> Result<(), ModelError> {
         if l.lower.is_nan() || l.upper.is_nan() || l.effort.is_nan() || l.velocity.is_nan() {
             return Err(nf(el(), "limit"));
         }
-        if matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic)
-            && (l.lower.is_infinite() || l.upper.is_infinite())
+        if matches!(
+            j.joint_type,
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic
+        ) && (l.lower.is_infinite() || l.upper.is_infinite())
             && !(l.lower == f64::NEG_INFINITY && l.upper == f64::INFINITY)
         {
             return Err(nf(el(), "limit lower/upper"));
         }
         if let Some(d) = &j.dynamics
-            && (!d.damping.is_finite() || !d.friction.is_finite()) {
-                return Err(nf(el(), "dynamics"));
-            }
+            && (!d.damping.is_finite() || !d.friction.is_finite())
+        {
+            return Err(nf(el(), "dynamics"));
+        }
         if let Some(m) = &j.mimic
-            && (m.multiplier.is_some_and(|x| !x.is_finite()) || m.offset.is_some_and(|x| !x.is_finite())) {
-                return Err(nf(el(), "mimic"));
-            }
+            && (m.multiplier.is_some_and(|x| !x.is_finite())
+                || m.offset.is_some_and(|x| !x.is_finite()))
+        {
+            return Err(nf(el(), "mimic"));
+        }
     }
     Ok(())
 }
@@ -529,7 +666,15 @@ fn without_comments(text: &str) -> String {
 /// Scans `<joint ... type="...">` tags so that an unknown type is reported
 /// with the joint's name (the XML deserializer's message would not name it).
 fn check_joint_types(text: &str) -> Result<(), ModelError> {
-    const KNOWN: [&str; 7] = ["revolute", "continuous", "prismatic", "fixed", "floating", "planar", "spherical"];
+    const KNOWN: [&str; 7] = [
+        "revolute",
+        "continuous",
+        "prismatic",
+        "fixed",
+        "floating",
+        "planar",
+        "spherical",
+    ];
     let mut rest = text;
     while let Some(pos) = rest.find("<joint") {
         rest = &rest[pos + 6..];
@@ -539,10 +684,14 @@ fn check_joint_types(text: &str) -> Result<(), ModelError> {
             continue;
         }
         if let Some(kind) = attribute(tag, "type")
-            && !KNOWN.contains(&kind) {
-                let joint = attribute(tag, "name").unwrap_or("?").to_string();
-                return Err(ModelError::UnknownJointType { joint, kind: kind.to_string() });
-            }
+            && !KNOWN.contains(&kind)
+        {
+            let joint = attribute(tag, "name").unwrap_or("?").to_string();
+            return Err(ModelError::UnknownJointType {
+                joint,
+                kind: kind.to_string(),
+            });
+        }
     }
     Ok(())
 }
@@ -552,15 +701,14 @@ fn attribute<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
     while let Some(pos) = rest.find(name) {
         let before_ok = pos == 0 || rest[..pos].ends_with(|c: char| c.is_whitespace());
         let after = rest[pos + name.len()..].trim_start();
-        if before_ok
-            && let Some(after_eq) = after.strip_prefix('=') {
-                let after_eq = after_eq.trim_start();
-                let quote = after_eq.chars().next()?;
-                if quote == '"' || quote == '\'' {
-                    let body = &after_eq[1..];
-                    return body.find(quote).map(|e| &body[..e]);
-                }
+        if before_ok && let Some(after_eq) = after.strip_prefix('=') {
+            let after_eq = after_eq.trim_start();
+            let quote = after_eq.chars().next()?;
+            if quote == '"' || quote == '\'' {
+                let body = &after_eq[1..];
+                return body.find(quote).map(|e| &body[..e]);
             }
+        }
         rest = &rest[pos + name.len()..];
     }
     None

@@ -34,11 +34,16 @@ fn joint(name: &str, parent: &str, child: &str) -> String {
 }
 
 fn joint_with(name: &str, kind: &str, parent: &str, child: &str, inner: &str) -> String {
-    format!(r#"<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>{inner}</joint>"#)
+    format!(
+        r#"<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>{inner}</joint>"#
+    )
 }
 
 fn robot(parts: &[String]) -> String {
-    format!("<?xml version=\"1.0\"?>\n<robot name=\"bad\">\n{}\n</robot>\n", parts.join("\n"))
+    format!(
+        "<?xml version=\"1.0\"?>\n<robot name=\"bad\">\n{}\n</robot>\n",
+        parts.join("\n")
+    )
 }
 
 /// base -> (j1) -> link1 -> (j2) -> link2: a valid two-joint arm.
@@ -90,21 +95,38 @@ fn malformed_xml_is_malformed() {
 #[test]
 fn a_moving_link_with_non_positive_definite_inertia_is_invalid_inertia() {
     for (inertia, why) in [
-        (r#"<inertia ixx="-0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>"#, "negative ixx"),
-        (r#"<inertia ixx="0.1" ixy="0.2" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>"#, "indefinite 2x2 minor"),
-        (r#"<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0"/>"#, "singular"),
+        (
+            r#"<inertia ixx="-0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>"#,
+            "negative ixx",
+        ),
+        (
+            r#"<inertia ixx="0.1" ixy="0.2" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>"#,
+            "indefinite 2x2 minor",
+        ),
+        (
+            r#"<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0"/>"#,
+            "singular",
+        ),
     ] {
         let mut parts = arm();
         parts[2] = link_with("link2", &format!(r#"<mass value="1"/>{inertia}"#));
         let err = build(&robot(&parts)).unwrap_err();
-        assert!(matches!(&err, ModelError::InvalidInertia { link, .. } if link == "link2"), "{why}: {err:?}");
+        assert!(
+            matches!(&err, ModelError::InvalidInertia { link, .. } if link == "link2"),
+            "{why}: {err:?}"
+        );
         assert_names(&err, &["link2"]);
     }
     let mut parts = arm();
-    parts[2] =
-        link_with("link2", r#"<mass value="-1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>"#);
+    parts[2] = link_with(
+        "link2",
+        r#"<mass value="-1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>"#,
+    );
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(matches!(&err, ModelError::InvalidInertia { link, .. } if link == "link2"), "negative mass: {err:?}");
+    assert!(
+        matches!(&err, ModelError::InvalidInertia { link, .. } if link == "link2"),
+        "negative mass: {err:?}"
+    );
 }
 
 #[test]
@@ -112,7 +134,10 @@ fn a_moving_leaf_link_without_inertial_is_missing_inertia() {
     let mut parts = arm();
     parts[2] = r#"<link name="link2"/>"#.to_string();
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(matches!(&err, ModelError::MissingInertia { link, joint } if link == "link2" && joint == "j2"), "{err:?}");
+    assert!(
+        matches!(&err, ModelError::MissingInertia { link, joint } if link == "link2" && joint == "j2"),
+        "{err:?}"
+    );
     assert_names(&err, &["link2", "j2"]);
     // A massless leaf on a fixed joint is fine (a sensor frame).
     let mut parts = arm();
@@ -123,7 +148,11 @@ fn a_moving_leaf_link_without_inertial_is_missing_inertia() {
 
 #[test]
 fn an_unknown_joint_type_is_unknown_joint_type() {
-    let text = robot(&arm()).replacen(r#"name="j2" type="revolute""#, r#"name="j2" type="hinge""#, 1);
+    let text = robot(&arm()).replacen(
+        r#"name="j2" type="revolute""#,
+        r#"name="j2" type="hinge""#,
+        1,
+    );
     let err = build(&text).unwrap_err();
     assert!(
         matches!(&err, ModelError::UnknownJointType { joint, kind } if joint == "j2" && kind == "hinge"),
@@ -135,7 +164,11 @@ fn an_unknown_joint_type_is_unknown_joint_type() {
 #[test]
 fn urdf_joint_types_that_strata_does_not_model_are_unsupported() {
     for kind in ["floating", "planar"] {
-        let text = robot(&arm()).replacen(r#"name="j2" type="revolute""#, &format!(r#"name="j2" type="{kind}""#), 1);
+        let text = robot(&arm()).replacen(
+            r#"name="j2" type="revolute""#,
+            &format!(r#"name="j2" type="{kind}""#),
+            1,
+        );
         let err = build(&text).unwrap_err();
         assert!(
             matches!(&err, ModelError::UnsupportedJointType { joint, kind: k } if joint == "j2" && k == kind),
@@ -148,21 +181,41 @@ fn urdf_joint_types_that_strata_does_not_model_are_unsupported() {
 #[test]
 fn a_joint_cycle_is_joint_cycle() {
     // Every link has a parent: no root at all.
-    let parts =
-        vec![link("a"), link("b"), link("c"), joint("ab", "a", "b"), joint("bc", "b", "c"), joint("ca", "c", "a")];
+    let parts = vec![
+        link("a"),
+        link("b"),
+        link("c"),
+        joint("ab", "a", "b"),
+        joint("bc", "b", "c"),
+        joint("ca", "c", "a"),
+    ];
     let err = build(&robot(&parts)).unwrap_err();
     assert!(matches!(err, ModelError::JointCycle { .. }), "{err:?}");
     assert_names(&err, &["cycle"]);
     // A cycle beside a valid tree: the root is found, the cycle is not reachable.
     let mut parts = arm();
-    parts.extend([link("x"), link("y"), joint("xy", "x", "y"), joint("yx", "y", "x")]);
+    parts.extend([
+        link("x"),
+        link("y"),
+        joint("xy", "x", "y"),
+        joint("yx", "y", "x"),
+    ]);
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(matches!(&err, ModelError::JointCycle { link } if link == "x" || link == "y"), "{err:?}");
+    assert!(
+        matches!(&err, ModelError::JointCycle { link } if link == "x" || link == "y"),
+        "{err:?}"
+    );
     // A joint from a link to itself.
     let mut parts = arm();
     parts.push(joint("self", "link2", "link2"));
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(matches!(err, ModelError::JointCycle { .. } | ModelError::MultipleParents { .. }), "{err:?}");
+    assert!(
+        matches!(
+            err,
+            ModelError::JointCycle { .. } | ModelError::MultipleParents { .. }
+        ),
+        "{err:?}"
+    );
 }
 
 #[test]
@@ -182,23 +235,34 @@ fn a_link_with_two_parent_joints_is_multiple_parents() {
     let mut parts = arm();
     parts.push(joint("j3", "base", "link2"));
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(matches!(&err, ModelError::MultipleParents { link, .. } if link == "link2"), "{err:?}");
+    assert!(
+        matches!(&err, ModelError::MultipleParents { link, .. } if link == "link2"),
+        "{err:?}"
+    );
     assert_names(&err, &["link2", "j2", "j3"]);
 }
 
 #[test]
 fn a_xacro_file_is_xacro() {
-    let text = robot(&arm())
-        .replace(r#"<robot name="bad">"#, r#"<robot name="bad" xmlns:xacro="http://www.ros.org/wiki/xacro">"#);
+    let text = robot(&arm()).replace(
+        r#"<robot name="bad">"#,
+        r#"<robot name="bad" xmlns:xacro="http://www.ros.org/wiki/xacro">"#,
+    );
     let err = build(&text).unwrap_err();
     assert!(matches!(err, ModelError::Xacro { .. }), "{err:?}");
     assert_names(&err, &["xacro"]);
     // From a file, the message names the file.
-    let path = std::env::temp_dir().join(format!("strata-model-bad-urdf-{}.urdf.xacro", std::process::id()));
+    let path = std::env::temp_dir().join(format!(
+        "strata-model-bad-urdf-{}.urdf.xacro",
+        std::process::id()
+    ));
     std::fs::write(&path, &text).unwrap();
     let err = ModelBuilder::new().build_from_file(&path).unwrap_err();
     std::fs::remove_file(&path).unwrap();
-    assert!(matches!(&err, ModelError::Xacro { path: p } if p.contains("strata-model-bad-urdf")), "{err:?}");
+    assert!(
+        matches!(&err, ModelError::Xacro { path: p } if p.contains("strata-model-bad-urdf")),
+        "{err:?}"
+    );
     assert_names(&err, &["strata-model-bad-urdf"]);
 }
 
@@ -246,7 +310,10 @@ fn non_finite_numbers_are_non_finite() {
         (arm_text.replacen(r#"upper="1""#, r#"upper="inf""#, 1), "j1", "limit"),
     ];
     for (text, element, field) in cases {
-        assert_ne!(text, arm_text, "the case for {element} {field} did not change the text");
+        assert_ne!(
+            text, arm_text,
+            "the case for {element} {field} did not change the text"
+        );
         let err = build(&text).unwrap_err();
         assert!(
             matches!(&err, ModelError::NonFinite { element: e, field: f } if e.contains(element) && f.contains(field)),
@@ -275,13 +342,19 @@ fn duplicate_names_are_duplicate_name() {
     let mut parts = arm();
     parts.push(link("link1"));
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(matches!(&err, ModelError::DuplicateName { kind: "link", name } if name == "link1"), "{err:?}");
+    assert!(
+        matches!(&err, ModelError::DuplicateName { kind: "link", name } if name == "link1"),
+        "{err:?}"
+    );
     assert_names(&err, &["link", "link1"]);
     let mut parts = arm();
     parts.push(link("link3"));
     parts.push(joint("j2", "link2", "link3"));
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(matches!(&err, ModelError::DuplicateName { kind: "joint", name } if name == "j2"), "{err:?}");
+    assert!(
+        matches!(&err, ModelError::DuplicateName { kind: "joint", name } if name == "j2"),
+        "{err:?}"
+    );
     assert_names(&err, &["joint", "j2"]);
 }
 
@@ -297,7 +370,10 @@ fn a_zero_axis_is_zero_axis() {
             r#"<axis xyz="0 0 0"/><limit lower="-1" upper="1" effort="10" velocity="1"/>"#,
         );
         let err = build(&robot(&parts)).unwrap_err();
-        assert!(matches!(&err, ModelError::ZeroAxis { joint } if joint == "j2"), "{kind}: {err:?}");
+        assert!(
+            matches!(&err, ModelError::ZeroAxis { joint } if joint == "j2"),
+            "{kind}: {err:?}"
+        );
         assert_names(&err, &["j2"]);
     }
 }
@@ -315,25 +391,43 @@ fn lower_limit_above_upper_is_invalid_limits() {
 
 #[test]
 fn locking_an_unknown_joint_is_unknown_joint() {
-    let err = ModelBuilder::new().lock_joint("elbow", 0.1).build_from_str(&robot(&arm())).unwrap_err();
-    assert!(matches!(&err, ModelError::UnknownJoint { name } if name == "elbow"), "{err:?}");
+    let err = ModelBuilder::new()
+        .lock_joint("elbow", 0.1)
+        .build_from_str(&robot(&arm()))
+        .unwrap_err();
+    assert!(
+        matches!(&err, ModelError::UnknownJoint { name } if name == "elbow"),
+        "{err:?}"
+    );
     assert_names(&err, &["elbow"]);
-    let err = ModelBuilder::new().lock_joint("nope", 0.0).build_from_file(robot_path("jvrc1")).unwrap_err();
-    assert!(matches!(&err, ModelError::UnknownJoint { name } if name == "nope"), "{err:?}");
+    let err = ModelBuilder::new()
+        .lock_joint("nope", 0.0)
+        .build_from_file(robot_path("jvrc1"))
+        .unwrap_err();
+    assert!(
+        matches!(&err, ModelError::UnknownJoint { name } if name == "nope"),
+        "{err:?}"
+    );
 }
 
 #[test]
 fn a_file_that_does_not_exist_is_io() {
     let path = repo_root().join("robots/no_such_robot/no_such_robot.urdf");
     let err = ModelBuilder::new().build_from_file(&path).unwrap_err();
-    assert!(matches!(&err, ModelError::Io { path: p, .. } if p.contains("no_such_robot.urdf")), "{err:?}");
+    assert!(
+        matches!(&err, ModelError::Io { path: p, .. } if p.contains("no_such_robot.urdf")),
+        "{err:?}"
+    );
     assert_names(&err, &["no_such_robot.urdf"]);
 }
 
 #[test]
 fn a_urdf_without_links_is_refused() {
     let err = build(r#"<robot name="empty"></robot>"#).unwrap_err();
-    assert!(matches!(err, ModelError::NoLinks | ModelError::Malformed { .. }), "{err:?}");
+    assert!(
+        matches!(err, ModelError::NoLinks | ModelError::Malformed { .. }),
+        "{err:?}"
+    );
 }
 
 #[test]
@@ -343,14 +437,38 @@ fn a_mimic_of_a_fixed_or_locked_joint_is_invalid_mimic() {
     parts[4] = joint_with("j2", "revolute", "link1", "link2", mimic);
     let text = robot(&parts);
     // Honoured, it follows j1; not honoured, it is an independent dof.
-    assert_eq!(ModelBuilder::new().honour_mimic(true).build_from_str(&text).unwrap().nv, 1);
+    assert_eq!(
+        ModelBuilder::new()
+            .honour_mimic(true)
+            .build_from_str(&text)
+            .unwrap()
+            .nv,
+        1
+    );
     assert_eq!(ModelBuilder::new().build_from_str(&text).unwrap().nv, 2);
-    let err = ModelBuilder::new().honour_mimic(true).lock_joint("j1", 0.2).build_from_str(&text).unwrap_err();
-    assert!(matches!(&err, ModelError::InvalidMimic { joint, master } if joint == "j2" && master == "j1"), "{err:?}");
+    let err = ModelBuilder::new()
+        .honour_mimic(true)
+        .lock_joint("j1", 0.2)
+        .build_from_str(&text)
+        .unwrap_err();
+    assert!(
+        matches!(&err, ModelError::InvalidMimic { joint, master } if joint == "j2" && master == "j1"),
+        "{err:?}"
+    );
     assert_names(&err, &["j2", "j1"]);
-    let fixed = text.replacen(r#"name="j1" type="revolute""#, r#"name="j1" type="fixed""#, 1);
-    let err = ModelBuilder::new().honour_mimic(true).build_from_str(&fixed).unwrap_err();
-    assert!(matches!(&err, ModelError::InvalidMimic { joint, master } if joint == "j2" && master == "j1"), "{err:?}");
+    let fixed = text.replacen(
+        r#"name="j1" type="revolute""#,
+        r#"name="j1" type="fixed""#,
+        1,
+    );
+    let err = ModelBuilder::new()
+        .honour_mimic(true)
+        .build_from_str(&fixed)
+        .unwrap_err();
+    assert!(
+        matches!(&err, ModelError::InvalidMimic { joint, master } if joint == "j2" && master == "j1"),
+        "{err:?}"
+    );
 }
 
 #[test]
@@ -358,8 +476,14 @@ fn a_mimic_of_an_unknown_joint_is_unknown_joint() {
     let mimic = r#"<origin xyz="0 0 0.2"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/><mimic joint="ghost"/>"#;
     let mut parts = arm();
     parts[4] = joint_with("j2", "revolute", "link1", "link2", mimic);
-    let err = ModelBuilder::new().honour_mimic(true).build_from_str(&robot(&parts)).unwrap_err();
-    assert!(matches!(&err, ModelError::UnknownJoint { name } if name == "ghost"), "{err:?}");
+    let err = ModelBuilder::new()
+        .honour_mimic(true)
+        .build_from_str(&robot(&parts))
+        .unwrap_err();
+    assert!(
+        matches!(&err, ModelError::UnknownJoint { name } if name == "ghost"),
+        "{err:?}"
+    );
 }
 
 #[test]
@@ -400,8 +524,13 @@ fn errors_are_std_errors_that_compare_and_clone() {
 /// Builds `text` with a few option sets; when a model is accepted, runs every
 /// algorithm once on a random state (a valid model must not make them panic).
 fn build_and_run(text: &str) {
-    for builder in [ModelBuilder::new(), ModelBuilder::new().floating(true).honour_mimic(true)] {
-        let Ok(model) = builder.build_from_str(text) else { continue };
+    for builder in [
+        ModelBuilder::new(),
+        ModelBuilder::new().floating(true).honour_mimic(true),
+    ] {
+        let Ok(model) = builder.build_from_str(text) else {
+            continue;
+        };
         let mut data = Data::new(&model);
         let mut rng = SplitMix64(1);
         let q = random_q(&model, &mut rng);

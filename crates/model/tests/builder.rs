@@ -36,7 +36,10 @@ fn cases() -> Vec<(&'static str, urdf_rs::Robot, Model, bool)> {
     let mut out: Vec<_> = [("jvrc1", true), ("xarm7", false), ("planar3", false)]
         .into_iter()
         .map(|(name, floating)| {
-            let model = ModelBuilder::new().floating(floating).build_from_file(robot_path(name)).unwrap();
+            let model = ModelBuilder::new()
+                .floating(floating)
+                .build_from_file(robot_path(name))
+                .unwrap();
             (name, urdf(name), model, floating)
         })
         .collect();
@@ -59,7 +62,9 @@ fn axis_angle(axis: [f64; 3], angle: f64) -> Mat3 {
     let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
     let a = Vec3::new(axis[0] / n, axis[1] / n, axis[2] / n);
     let k = Mat3::skew(&a);
-    Mat3::IDENTITY.add(&k.scale(angle.sin())).add(&k.mul_mat(&k).scale(1.0 - angle.cos()))
+    Mat3::IDENTITY
+        .add(&k.scale(angle.sin()))
+        .add(&k.mul_mat(&k).scale(1.0 - angle.cos()))
 }
 
 fn pose(p: &urdf_rs::Pose) -> Se3 {
@@ -81,7 +86,11 @@ fn depth_first_joints(robot: &urdf_rs::Robot) -> Vec<String> {
             walk(robot, &j.child.link, out);
         }
     }
-    let root = robot.links.iter().find(|l| robot.joints.iter().all(|j| j.child.link != l.name)).unwrap();
+    let root = robot
+        .links
+        .iter()
+        .find(|l| robot.joints.iter().all(|j| j.child.link != l.name))
+        .unwrap();
     let mut out = Vec::new();
     walk(robot, &root.name, &mut out);
     out
@@ -89,9 +98,17 @@ fn depth_first_joints(robot: &urdf_rs::Robot) -> Vec<String> {
 
 /// World placement of every URDF link at `q`, by walking the URDF tree.
 /// `position(joint)` gives a moving joint's position.
-fn urdf_placements(robot: &urdf_rs::Robot, root: Se3, position: &dyn Fn(&str) -> f64) -> HashMap<String, Se3> {
+fn urdf_placements(
+    robot: &urdf_rs::Robot,
+    root: Se3,
+    position: &dyn Fn(&str) -> f64,
+) -> HashMap<String, Se3> {
     let mut placed = HashMap::new();
-    let root_link = robot.links.iter().find(|l| robot.joints.iter().all(|j| j.child.link != l.name)).unwrap();
+    let root_link = robot
+        .links
+        .iter()
+        .find(|l| robot.joints.iter().all(|j| j.child.link != l.name))
+        .unwrap();
     placed.insert(root_link.name.clone(), root);
     let mut stack = vec![root_link.name.clone()];
     while let Some(link) = stack.pop() {
@@ -117,9 +134,19 @@ fn urdf_placements(robot: &urdf_rs::Robot, root: Se3, position: &dyn Fn(&str) ->
 
 #[track_caller]
 fn assert_se3_close(what: &str, got: &Se3, want: &Se3, tol: f64) {
-    assert_vec_close(&format!("{what} translation"), &got.translation.0, &want.translation.0, tol);
+    assert_vec_close(
+        &format!("{what} translation"),
+        &got.translation.0,
+        &want.translation.0,
+        tol,
+    );
     for r in 0..3 {
-        assert_vec_close(&format!("{what} rotation row {r}"), &got.rotation.0[r], &want.rotation.0[r], tol);
+        assert_vec_close(
+            &format!("{what} rotation row {r}"),
+            &got.rotation.0[r],
+            &want.rotation.0[r],
+            tol,
+        );
     }
 }
 
@@ -129,9 +156,21 @@ fn base_placement(q: &[f64]) -> Se3 {
     let n = (x * x + y * y + z * z + w * w).sqrt();
     let (x, y, z, w) = (x / n, y / n, z / n, w / n);
     let r = Mat3([
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - w * z),
+            2.0 * (x * z + w * y),
+        ],
+        [
+            2.0 * (x * y + w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - w * x),
+        ],
+        [
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
     ]);
     Se3::new(r, Vec3::new(q[0], q[1], q[2]))
 }
@@ -141,7 +180,10 @@ fn every_urdf_link_is_a_frame_in_declaration_order() {
     for (name, robot, model, _) in cases() {
         let links: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
         let frames: Vec<&str> = model.frames.iter().map(|f| f.name.as_str()).collect();
-        assert_eq!(frames, links, "{name}: frames are the URDF links in declaration order");
+        assert_eq!(
+            frames, links,
+            "{name}: frames are the URDF links in declaration order"
+        );
         for l in &links {
             assert!(model.frame_id(l).is_some(), "{name}: link {l} has no frame");
         }
@@ -167,7 +209,9 @@ fn every_urdf_link_is_a_frame_in_declaration_order() {
     ] {
         model.frame(l).unwrap_or_else(|e| panic!("{e}"));
     }
-    assert!(matches!(model.frame("no_such_link"), Err(ModelError::UnknownFrame { name }) if name == "no_such_link"));
+    assert!(
+        matches!(model.frame("no_such_link"), Err(ModelError::UnknownFrame { name }) if name == "no_such_link")
+    );
 }
 
 #[test]
@@ -178,7 +222,11 @@ fn every_frame_sits_where_the_urdf_tree_puts_it() {
         for _ in 0..3 {
             let q = random_q(&model, &mut rng);
             frames_forward_kinematics(&model, &mut data, &q);
-            let root = if floating { base_placement(&q) } else { Se3::IDENTITY };
+            let root = if floating {
+                base_placement(&q)
+            } else {
+                Se3::IDENTITY
+            };
             let position = |j: &str| q[model.bodies[model.joint_body(j).unwrap().0].idx_q];
             let want = urdf_placements(&robot, root, &position);
             for (fi, f) in model.frames.iter().enumerate() {
@@ -196,8 +244,11 @@ fn every_frame_sits_where_the_urdf_tree_puts_it() {
 #[test]
 fn fixed_joint_children_inertia_is_merged_into_the_moving_ancestor() {
     for (name, robot, model, _) in cases() {
-        let inertial: HashMap<&str, &urdf_rs::Inertial> =
-            robot.links.iter().map(|l| (l.name.as_str(), &l.inertial)).collect();
+        let inertial: HashMap<&str, &urdf_rs::Inertial> = robot
+            .links
+            .iter()
+            .map(|l| (l.name.as_str(), &l.inertial))
+            .collect();
         for (bi, body) in model.bodies.iter().enumerate() {
             let (mut m, mut h, mut rot) = (0.0, Vec3::ZERO, Mat3::ZERO);
             for f in model.frames.iter().filter(|f| f.body == Some(BodyId(bi))) {
@@ -207,20 +258,35 @@ fn fixed_joint_children_inertia_is_merged_into_the_moving_ancestor() {
                     continue;
                 }
                 let t = &i.inertia;
-                let tensor = Mat3([[t.ixx, t.ixy, t.ixz], [t.ixy, t.iyy, t.iyz], [t.ixz, t.iyz, t.izz]]);
+                let tensor = Mat3([
+                    [t.ixx, t.ixy, t.ixz],
+                    [t.ixy, t.iyy, t.iyz],
+                    [t.ixz, t.iyz, t.izz],
+                ]);
                 let x = f.body_from_frame.compose(&pose(&i.origin));
                 let c = x.translation;
                 let at_com = x.rotation.mul_mat(&tensor).mul_mat_tr(&x.rotation);
                 // Parallel axis: I_o = I_c + m (|c|² E - c cᵀ).
-                let cc = Mat3(core::array::from_fn(|r| core::array::from_fn(|s| c.0[r] * c.0[s])));
+                let cc = Mat3(core::array::from_fn(|r| {
+                    core::array::from_fn(|s| c.0[r] * c.0[s])
+                }));
                 let shift = Mat3::IDENTITY.scale(c.dot(&c)).sub(&cc).scale(ml);
                 m += ml;
                 h += c.scale(ml);
                 rot = rot.add(&at_com).add(&shift);
             }
             let what = format!("{name}: body {} (joint {})", body.name, body.joint_name);
-            assert!(close(body.inertia.mass, m, 1e-12), "{what}: mass {} vs {m}", body.inertia.mass);
-            assert_vec_close(&format!("{what} first moment"), &body.inertia.first_moment.0, &h.0, 1e-12);
+            assert!(
+                close(body.inertia.mass, m, 1e-12),
+                "{what}: mass {} vs {m}",
+                body.inertia.mass
+            );
+            assert_vec_close(
+                &format!("{what} first moment"),
+                &body.inertia.first_moment.0,
+                &h.0,
+                1e-12,
+            );
             for r in 0..3 {
                 assert_vec_close(
                     &format!("{what} rotational row {r}"),
@@ -235,9 +301,23 @@ fn fixed_joint_children_inertia_is_merged_into_the_moving_ancestor() {
 
 #[test]
 fn total_mass_is_the_urdf_sum_of_link_masses() {
-    let sum = |robot: &urdf_rs::Robot| robot.links.iter().map(|l| l.inertial.mass.value).sum::<f64>();
-    let link_mass =
-        |robot: &urdf_rs::Robot, n: &str| robot.links.iter().find(|l| l.name == n).unwrap().inertial.mass.value;
+    let sum = |robot: &urdf_rs::Robot| {
+        robot
+            .links
+            .iter()
+            .map(|l| l.inertial.mass.value)
+            .sum::<f64>()
+    };
+    let link_mass = |robot: &urdf_rs::Robot, n: &str| {
+        robot
+            .links
+            .iter()
+            .find(|l| l.name == n)
+            .unwrap()
+            .inertial
+            .mass
+            .value
+    };
     let robot = urdf("jvrc1");
     assert!(close(sum(&robot), 62.4, 1e-12));
     assert!(
@@ -248,11 +328,21 @@ fn total_mass_is_the_urdf_sum_of_link_masses() {
     );
     assert!(close(Data::new(&jvrc1()).mass, 62.4, 1e-12));
     // With a fixed base, PELVIS_S is welded to the world (joint `waist`) and not counted.
-    let fixed = ModelBuilder::new().build_from_file(robot_path("jvrc1")).unwrap();
+    let fixed = ModelBuilder::new()
+        .build_from_file(robot_path("jvrc1"))
+        .unwrap();
     assert_eq!((fixed.nq, fixed.nv), (44, 44));
-    assert!(close(fixed.total_mass(), sum(&robot) - link_mass(&robot, "PELVIS_S"), 1e-12));
+    assert!(close(
+        fixed.total_mass(),
+        sum(&robot) - link_mass(&robot, "PELVIS_S"),
+        1e-12
+    ));
     let robot = urdf("xarm7");
-    assert!(close(xarm7().total_mass(), sum(&robot) - link_mass(&robot, "link_base"), 1e-12));
+    assert!(close(
+        xarm7().total_mass(),
+        sum(&robot) - link_mass(&robot, "link_base"),
+        1e-12
+    ));
     assert!(close(xarm7().total_mass(), 10.4315, 1e-12));
     assert!(close(planar3().total_mass(), 2.4, 1e-12));
 }
@@ -276,16 +366,24 @@ fn kinetic_energy_equals_the_sum_over_urdf_links() {
                     continue;
                 }
                 let t = &i.inertia;
-                let tensor = Mat3([[t.ixx, t.ixy, t.ixz], [t.ixy, t.iyy, t.iyz], [t.ixz, t.iyz, t.izz]]);
+                let tensor = Mat3([
+                    [t.ixx, t.ixy, t.ixz],
+                    [t.ixy, t.iyy, t.iyz],
+                    [t.ixz, t.iyz, t.izz],
+                ]);
                 let o = data.world_from_frame[fi].compose(&pose(&i.origin));
                 let tw = frame_velocity(&model, &data, FrameId(fi), Reference::LocalWorldAligned);
                 let r = o.translation - data.world_from_frame[fi].translation;
                 let vc = tw.linear + tw.angular.cross(&r);
                 let iw = o.rotation.mul_mat(&tensor).mul_mat_tr(&o.rotation);
-                ke += 0.5 * i.mass.value * vc.dot(&vc) + 0.5 * tw.angular.dot(&iw.mul_vec(&tw.angular));
+                ke += 0.5 * i.mass.value * vc.dot(&vc)
+                    + 0.5 * tw.angular.dot(&iw.mul_vec(&tw.angular));
             }
             let got = kinetic_energy(&model, &data);
-            assert!(close(got, ke, 1e-12), "{name} state {s}: kinetic energy {got} vs link sum {ke}");
+            assert!(
+                close(got, ke, 1e-12),
+                "{name} state {s}: kinetic energy {got} vs link sum {ke}"
+            );
         }
     }
 }
@@ -295,7 +393,12 @@ fn dof_names_follow_the_depth_first_walk_in_declaration_order() {
     for (name, robot, model, floating) in cases() {
         let mut want: Vec<String> = Vec::new();
         if floating {
-            want.extend(["base_x", "base_y", "base_z", "base_rx", "base_ry", "base_rz"].map(String::from));
+            want.extend(
+                [
+                    "base_x", "base_y", "base_z", "base_rx", "base_ry", "base_rz",
+                ]
+                .map(String::from),
+            );
         }
         want.extend(depth_first_joints(&robot));
         assert_eq!(model.dof_names, want, "{name}");
@@ -304,10 +407,20 @@ fn dof_names_follow_the_depth_first_walk_in_declaration_order() {
         // Bodies are stored parent first, and each joint's velocity index is its name's.
         for (i, b) in model.bodies.iter().enumerate() {
             if let Some(p) = b.parent {
-                assert!(p.0 < i, "{name}: body {} has parent {} after it", b.name, p.0);
+                assert!(
+                    p.0 < i,
+                    "{name}: body {} has parent {} after it",
+                    b.name,
+                    p.0
+                );
             }
             if b.kind != JointKind::Free {
-                assert_eq!(model.dof_index(&b.joint_name), Some(b.idx_v), "{name}: {}", b.joint_name);
+                assert_eq!(
+                    model.dof_index(&b.joint_name),
+                    Some(b.idx_v),
+                    "{name}: {}",
+                    b.joint_name
+                );
             }
         }
     }
@@ -328,23 +441,44 @@ fn dof_names_follow_the_depth_first_walk_in_declaration_order() {
     }
     star += "</robot>";
     for floating in [false, true] {
-        let model = ModelBuilder::new().floating(floating).build_from_str(&star).unwrap();
-        let joints: Vec<&str> =
-            model.dof_names.iter().map(String::as_str).filter(|n| !n.starts_with("base_")).collect();
-        assert_eq!(joints, ["zc", "zc2", "ya", "ya2", "xb", "xb2"], "star, floating {floating}");
+        let model = ModelBuilder::new()
+            .floating(floating)
+            .build_from_str(&star)
+            .unwrap();
+        let joints: Vec<&str> = model
+            .dof_names
+            .iter()
+            .map(String::as_str)
+            .filter(|n| !n.starts_with("base_"))
+            .collect();
+        assert_eq!(
+            joints,
+            ["zc", "zc2", "ya", "ya2", "xb", "xb2"],
+            "star, floating {floating}"
+        );
         assert_eq!(model.dof_names, {
             let mut w: Vec<String> = Vec::new();
             if floating {
-                w.extend(["base_x", "base_y", "base_z", "base_rx", "base_ry", "base_rz"].map(String::from));
+                w.extend(
+                    [
+                        "base_x", "base_y", "base_z", "base_rx", "base_ry", "base_rz",
+                    ]
+                    .map(String::from),
+                );
             }
-            w.extend(depth_first_joints(&urdf_rs::read_from_string(&star).unwrap()));
+            w.extend(depth_first_joints(
+                &urdf_rs::read_from_string(&star).unwrap(),
+            ));
             w
         });
     }
     let model = jvrc1();
     // The file declares the right leg first (Pinocchio sorts by name instead).
     assert_eq!(&model.dof_names[6..9], ["R_HIP_P", "R_HIP_R", "R_HIP_Y"]);
-    assert_eq!(xarm7().dof_names, (1..=7).map(|k| format!("joint{k}")).collect::<Vec<_>>());
+    assert_eq!(
+        xarm7().dof_names,
+        (1..=7).map(|k| format!("joint{k}")).collect::<Vec<_>>()
+    );
 }
 
 /// The 10 mimic finger joints of JVRC-1 and the two thumbs they follow, with
@@ -366,7 +500,12 @@ const LOCKED: [(&str, f64); 12] = [
 
 /// The full model's `q` for a reduced model's `q`: shared joints copied by
 /// name, the others from `other(joint, q_reduced)`.
-fn full_q(full: &Model, red: &Model, q_red: &[f64], other: &dyn Fn(&str, &[f64]) -> f64) -> Vec<f64> {
+fn full_q(
+    full: &Model,
+    red: &Model,
+    q_red: &[f64],
+    other: &dyn Fn(&str, &[f64]) -> f64,
+) -> Vec<f64> {
     let mut q = full.neutral();
     for b in &full.bodies {
         if b.kind == JointKind::Free {
@@ -391,11 +530,18 @@ fn locked_joints_give_the_full_dynamics_with_those_joints_fixed() {
     let red = builder.build_from_file(robot_path("jvrc1")).unwrap();
     assert_eq!((red.nq, red.nv), (51 - 12, 50 - 12));
     for (j, _) in LOCKED {
-        assert!(red.dof_index(j).is_none() && red.joint_body(j).is_none(), "{j} is still a joint");
+        assert!(
+            red.dof_index(j).is_none() && red.joint_body(j).is_none(),
+            "{j} is still a joint"
+        );
     }
     assert!(close(red.total_mass(), full.total_mass(), 1e-12));
     // keep[k] = index in the full model of the reduced model's dof k.
-    let keep: Vec<usize> = red.dof_names.iter().map(|n| full.dof_index(n).unwrap()).collect();
+    let keep: Vec<usize> = red
+        .dof_names
+        .iter()
+        .map(|n| full.dof_index(n).unwrap())
+        .collect();
     let locked: HashMap<&str, f64> = LOCKED.into_iter().collect();
     let (mut df, mut dr) = (Data::new(&full), Data::new(&red));
     let mut rng = SplitMix64(203);
@@ -421,7 +567,12 @@ fn locked_joints_give_the_full_dynamics_with_those_joints_fixed() {
         let tf = rnea(&full, &mut df, &qf, &vf, &af).to_vec();
         let tr = rnea(&red, &mut dr, &qr, &vr, &ar).to_vec();
         let want: Vec<f64> = keep.iter().map(|&i| tf[i]).collect();
-        assert_vec_close(&format!("state {s}: reduced rnea vs full rnea restricted"), &tr, &want, 1e-12);
+        assert_vec_close(
+            &format!("state {s}: reduced rnea vs full rnea restricted"),
+            &tr,
+            &want,
+            1e-12,
+        );
         // Every frame, the locked fingers included, is where the full model puts it.
         frames_forward_kinematics(&full, &mut df, &qf);
         frames_forward_kinematics(&red, &mut dr, &qr);
@@ -444,9 +595,16 @@ fn mimic_tags(robot: &urdf_rs::Robot) -> HashMap<String, (String, f64, f64)> {
         .joints
         .iter()
         .filter_map(|j| {
-            j.mimic
-                .as_ref()
-                .map(|m| (j.name.clone(), (m.joint.clone(), m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0))))
+            j.mimic.as_ref().map(|m| {
+                (
+                    j.name.clone(),
+                    (
+                        m.joint.clone(),
+                        m.multiplier.unwrap_or(1.0),
+                        m.offset.unwrap_or(0.0),
+                    ),
+                )
+            })
         })
         .collect()
 }
@@ -455,9 +613,18 @@ fn mimic_tags(robot: &urdf_rs::Robot) -> HashMap<String, (String, f64, f64)> {
 /// offset is exercised too.
 fn jvrc1_text_with_offsets() -> String {
     let text = robot_text("jvrc1")
-        .replace(r#"multiplier="2" offset="0""#, r#"multiplier="2" offset="0.1""#)
-        .replace(r#"multiplier="-2" offset="0""#, r#"multiplier="-2" offset="-0.05""#);
-    assert_eq!(text.matches(r#"offset="0.1""#).count() + text.matches(r#"offset="-0.05""#).count(), 10);
+        .replace(
+            r#"multiplier="2" offset="0""#,
+            r#"multiplier="2" offset="0.1""#,
+        )
+        .replace(
+            r#"multiplier="-2" offset="0""#,
+            r#"multiplier="-2" offset="-0.05""#,
+        );
+    assert_eq!(
+        text.matches(r#"offset="0.1""#).count() + text.matches(r#"offset="-0.05""#).count(),
+        10
+    );
     text
 }
 
@@ -471,8 +638,15 @@ struct MimicCase {
 
 fn mimic_case() -> MimicCase {
     let text = jvrc1_text_with_offsets();
-    let full = ModelBuilder::new().floating(true).build_from_str(&text).unwrap();
-    let red = ModelBuilder::new().floating(true).honour_mimic(true).build_from_str(&text).unwrap();
+    let full = ModelBuilder::new()
+        .floating(true)
+        .build_from_str(&text)
+        .unwrap();
+    let red = ModelBuilder::new()
+        .floating(true)
+        .honour_mimic(true)
+        .build_from_str(&text)
+        .unwrap();
     let mimic = mimic_tags(&urdf_rs::read_from_string(&text).unwrap());
     assert_eq!(mimic.len(), 10);
     let mut g = Mat::<f64>::zeros(full.nv, red.nv);
@@ -483,13 +657,21 @@ fn mimic_case() -> MimicCase {
             (None, None) => panic!("dof {n} is neither kept nor a mimic joint"),
         }
     }
-    MimicCase { full, red, mimic, g }
+    MimicCase {
+        full,
+        red,
+        mimic,
+        g,
+    }
 }
 
 impl MimicCase {
     /// `(q_full, v_full, a_full, q_red, v_red, a_red)` for a random reduced state.
     #[allow(clippy::type_complexity)]
-    fn state(&self, rng: &mut SplitMix64) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+    fn state(
+        &self,
+        rng: &mut SplitMix64,
+    ) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
         let qr = random_q(&self.red, rng);
         let vr = random_vec(self.red.nv, rng, 1.0);
         let ar = random_vec(self.red.nv, rng, 1.0);
@@ -509,14 +691,24 @@ impl MimicCase {
 
 #[test]
 fn honoured_mimic_joints_have_no_dof_and_follow_their_master() {
-    let model = ModelBuilder::new().floating(true).honour_mimic(true).build_from_file(robot_path("jvrc1")).unwrap();
+    let model = ModelBuilder::new()
+        .floating(true)
+        .honour_mimic(true)
+        .build_from_file(robot_path("jvrc1"))
+        .unwrap();
     assert_eq!((model.nq, model.nv), (51 - 10, 50 - 10));
     let c = mimic_case();
     assert_eq!((c.red.nq, c.red.nv), (41, 40));
     for (j, (master, _, _)) in &c.mimic {
         assert!(c.red.dof_index(j).is_none(), "{j} has a dof");
-        assert!(c.red.joint_body(j).is_some(), "{j} is still a joint (a body)");
-        assert!(c.red.dof_index(master).is_some(), "master {master} has no dof");
+        assert!(
+            c.red.joint_body(j).is_some(),
+            "{j} is still a joint (a body)"
+        );
+        assert!(
+            c.red.dof_index(master).is_some(),
+            "master {master} has no dof"
+        );
     }
     let (mut df, mut dr) = (Data::new(&c.full), Data::new(&c.red));
     let mut rng = SplitMix64(204);
@@ -535,30 +727,62 @@ fn honoured_mimic_joints_have_no_dof_and_follow_their_master() {
         // Frame Jacobians: J = J_full G; frame velocities agree.
         compute_joint_jacobians(&c.full, &mut df, &qf);
         compute_joint_jacobians(&c.red, &mut dr, &qr);
-        for fname in ["R_LTHUMB_S", "R_LINDEX_S", "L_LLITTLE_S", "L_WRIST_Y_S", "rhsensor"] {
+        for fname in [
+            "R_LTHUMB_S",
+            "R_LINDEX_S",
+            "L_LLITTLE_S",
+            "L_WRIST_Y_S",
+            "rhsensor",
+        ] {
             let f = c.red.frame(fname).unwrap();
-            for r in [Reference::LocalWorldAligned, Reference::Local, Reference::World] {
+            for r in [
+                Reference::LocalWorldAligned,
+                Reference::Local,
+                Reference::World,
+            ] {
                 let jr = jacobian(&c.red, &dr, f, r);
                 let jf = mat_mul(jacobian(&c.full, &df, f, r).as_ref(), c.g.as_ref());
-                assert_mat_close(&format!("state {s}: {fname} {r:?} Jacobian"), jr.as_ref(), jf.as_ref(), 1e-12);
+                assert_mat_close(
+                    &format!("state {s}: {fname} {r:?} Jacobian"),
+                    jr.as_ref(),
+                    jf.as_ref(),
+                    1e-12,
+                );
             }
         }
         // CoM Jacobian: J_com = J_com_full G.
         com_jacobian(&c.full, &mut df, &qf);
         com_jacobian(&c.red, &mut dr, &qr);
         let want = mat_mul(df.com_jacobian(), c.g.as_ref());
-        assert_mat_close(&format!("state {s}: J_com"), dr.com_jacobian(), want.as_ref(), 1e-12);
+        assert_mat_close(
+            &format!("state {s}: J_com"),
+            dr.com_jacobian(),
+            want.as_ref(),
+            1e-12,
+        );
         forward_velocity(&c.full, &mut df, &qf, &vf);
         forward_velocity(&c.red, &mut dr, &qr, &vr);
         let f = c.red.frame("R_LLITTLE_S").unwrap();
-        let (a, b) =
-            (frame_velocity(&c.red, &dr, f, Reference::World), frame_velocity(&c.full, &df, f, Reference::World));
-        assert_vec_close(&format!("state {s}: fingertip velocity"), &a.to_array(), &b.to_array(), 1e-12);
+        let (a, b) = (
+            frame_velocity(&c.red, &dr, f, Reference::World),
+            frame_velocity(&c.full, &df, f, Reference::World),
+        );
+        assert_vec_close(
+            &format!("state {s}: fingertip velocity"),
+            &a.to_array(),
+            &b.to_array(),
+            1e-12,
+        );
         // The mimic model's position vector integrates only the free dofs.
         let q2 = integrated(&c.red, &qr, &vr);
         let mut back = vec![0.0; c.red.nv];
         difference(&c.red, &qr, &q2, &mut back);
-        assert_vec_close(&format!("state {s}: difference(integrate)"), &back, &vr, 1e-10);
+        assert_vec_close(
+            &format!("state {s}: difference(integrate)"),
+            &back,
+            &vr,
+            1e-10,
+        );
     }
 }
 
@@ -571,14 +795,27 @@ fn honoured_mimic_mass_matrix_is_g_transpose_a_full_g() {
         let (qf, _, _, qr, _, _) = c.state(&mut rng);
         crba(&c.full, &mut df, &qf);
         crba(&c.red, &mut dr, &qr);
-        let want = mat_mul(mat_mul(c.g.transpose(), df.mass_matrix()).as_ref(), c.g.as_ref());
-        assert_mat_close(&format!("state {s}: A"), dr.mass_matrix(), want.as_ref(), 1e-12);
+        let want = mat_mul(
+            mat_mul(c.g.transpose(), df.mass_matrix()).as_ref(),
+            c.g.as_ref(),
+        );
+        assert_mat_close(
+            &format!("state {s}: A"),
+            dr.mass_matrix(),
+            want.as_ref(),
+            1e-12,
+        );
         // The dense factorization of the coupled A still solves A x = b.
         cholesky_decompose(&c.red, &mut dr);
         let b = random_vec(c.red.nv, &mut rng, 1.0);
         let mut x = b.clone();
         cholesky_solve(&c.red, &dr, &mut x);
-        assert_vec_close(&format!("state {s}: A (A⁻¹ b)"), &mat_vec(dr.mass_matrix(), &x), &b, 1e-10);
+        assert_vec_close(
+            &format!("state {s}: A (A⁻¹ b)"),
+            &mat_vec(dr.mass_matrix(), &x),
+            &b,
+            1e-10,
+        );
     }
 }
 
@@ -592,11 +829,26 @@ fn honoured_mimic_inverse_dynamics_is_g_transpose_tau_full() {
     for s in 0..3 {
         let (qf, vf, af, qr, vr, ar) = c.state(&mut rng);
         let want = c.gt(rnea(&c.full, &mut df, &qf, &vf, &af));
-        assert_vec_close(&format!("state {s}: rnea"), rnea(&c.red, &mut dr, &qr, &vr, &ar), &want, 1e-12);
+        assert_vec_close(
+            &format!("state {s}: rnea"),
+            rnea(&c.red, &mut dr, &qr, &vr, &ar),
+            &want,
+            1e-12,
+        );
         let want = c.gt(nonlinear_effects(&c.full, &mut df, &qf, &vf));
-        assert_vec_close(&format!("state {s}: nle"), nonlinear_effects(&c.red, &mut dr, &qr, &vr), &want, 1e-12);
+        assert_vec_close(
+            &format!("state {s}: nle"),
+            nonlinear_effects(&c.red, &mut dr, &qr, &vr),
+            &want,
+            1e-12,
+        );
         let want = c.gt(gravity_torques(&c.full, &mut df, &qf));
-        assert_vec_close(&format!("state {s}: g"), gravity_torques(&c.red, &mut dr, &qr), &want, 1e-12);
+        assert_vec_close(
+            &format!("state {s}: g"),
+            gravity_torques(&c.red, &mut dr, &qr),
+            &want,
+            1e-12,
+        );
     }
 }
 
@@ -608,10 +860,20 @@ fn honoured_mimic_aba_inverts_rnea() {
     for s in 0..3 {
         let (qf, vf, af, qr, vr, ar) = c.state(&mut rng);
         let tau = rnea(&c.red, &mut dr, &qr, &vr, &ar).to_vec();
-        assert_vec_close(&format!("state {s}: aba(rnea(a))"), aba(&c.red, &mut dr, &qr, &vr, &tau), &ar, 1e-9);
+        assert_vec_close(
+            &format!("state {s}: aba(rnea(a))"),
+            aba(&c.red, &mut dr, &qr, &vr, &tau),
+            &ar,
+            1e-9,
+        );
         // And against the physically right torques Gᵀ tau_full.
         let tau = c.gt(rnea(&c.full, &mut df, &qf, &vf, &af));
-        assert_vec_close(&format!("state {s}: aba(Gᵀ tau_full)"), aba(&c.red, &mut dr, &qr, &vr, &tau), &ar, 1e-9);
+        assert_vec_close(
+            &format!("state {s}: aba(Gᵀ tau_full)"),
+            aba(&c.red, &mut dr, &qr, &vr, &tau),
+            &ar,
+            1e-9,
+        );
     }
 }
 
@@ -622,8 +884,17 @@ fn joint_limits_are_read_from_the_urdf() {
     let model = jvrc1();
     let limits = model.dof_limits();
     let check = |joint: &str, lower: f64, upper: f64, effort: f64, velocity: f64| {
-        let want = JointLimits { lower, upper, effort, velocity };
-        assert_eq!(model.body_limits(model.joint_body(joint).unwrap()), want, "{joint}");
+        let want = JointLimits {
+            lower,
+            upper,
+            effort,
+            velocity,
+        };
+        assert_eq!(
+            model.body_limits(model.joint_body(joint).unwrap()),
+            want,
+            "{joint}"
+        );
         assert_eq!(limits[model.dof_index(joint).unwrap()], want, "{joint}");
     };
     // Values as written in robots/jvrc1/jvrc1.urdf.
@@ -636,10 +907,23 @@ fn joint_limits_are_read_from_the_urdf() {
         assert_eq!(*l, JointLimits::NONE, "base dof {k} is unbounded");
     }
     let x = xarm7();
-    assert_eq!(x.dof_limits()[3], JointLimits { lower: -0.19198, upper: 3.927, effort: 30.0, velocity: 3.14 });
+    assert_eq!(
+        x.dof_limits()[3],
+        JointLimits {
+            lower: -0.19198,
+            upper: 3.927,
+            effort: 30.0,
+            velocity: 3.14
+        }
+    );
     assert_eq!(
         x.dof_limits()[5],
-        JointLimits { lower: -1.69297, upper: 3.141592653589793, effort: 20.0, velocity: 3.14 }
+        JointLimits {
+            lower: -1.69297,
+            upper: 3.141592653589793,
+            effort: 20.0,
+            velocity: 3.14
+        }
     );
     // random_configuration stays inside the limits.
     let mut rng = SplitMix64(208);
@@ -647,7 +931,12 @@ fn joint_limits_are_read_from_the_urdf() {
         let q = random_q(&model, &mut rng);
         for b in model.bodies.iter().filter(|b| b.kind != JointKind::Free) {
             let l = model.body_limits(model.joint_body(&b.joint_name).unwrap());
-            assert!(l.lower <= q[b.idx_q] && q[b.idx_q] <= l.upper, "{} = {}", b.joint_name, q[b.idx_q]);
+            assert!(
+                l.lower <= q[b.idx_q] && q[b.idx_q] <= l.upper,
+                "{} = {}",
+                b.joint_name,
+                q[b.idx_q]
+            );
         }
     }
 }
@@ -680,11 +969,26 @@ fn continuous_joint_has_infinite_position_limits() {
     );
     let model = ModelBuilder::new().build_from_str(&text).unwrap();
     assert_eq!(model.dof_names, ["spin", "free_elbow"]);
-    assert_eq!((model.nq, model.nv), (2, 2), "a continuous joint has one coordinate");
+    assert_eq!(
+        (model.nq, model.nv),
+        (2, 2),
+        "a continuous joint has one coordinate"
+    );
     let spin = model.body_limits(model.joint_body("spin").unwrap());
-    assert_eq!(spin, JointLimits { lower: f64::NEG_INFINITY, upper: f64::INFINITY, effort: 5.0, velocity: 2.0 });
+    assert_eq!(
+        spin,
+        JointLimits {
+            lower: f64::NEG_INFINITY,
+            upper: f64::INFINITY,
+            effort: 5.0,
+            velocity: 2.0
+        }
+    );
     // A revolute joint without <limit> (URDF 1.0) is read as unlimited too.
-    assert_eq!(model.body_limits(model.joint_body("free_elbow").unwrap()), JointLimits::NONE);
+    assert_eq!(
+        model.body_limits(model.joint_body("free_elbow").unwrap()),
+        JointLimits::NONE
+    );
     // Random configurations of unbounded joints fall in [-pi, pi]; the
     // continuous joint integrates past pi without wrapping.
     let mut rng = SplitMix64(209);
@@ -709,21 +1013,43 @@ fn prismatic_joint_translates_along_its_axis() {
     let mut data = Data::new(&model);
     let b = model.frame("b").unwrap();
     frames_forward_kinematics(&model, &mut data, &[0.0, 0.25]);
-    assert_vec_close("b position", &data.world_from_frame[b.0].translation.0, &[0.3, 0.0, 0.25], 1e-15);
+    assert_vec_close(
+        "b position",
+        &data.world_from_frame[b.0].translation.0,
+        &[0.3, 0.0, 0.25],
+        1e-15,
+    );
     // The slide carries link b (2 kg) straight up: A[1][1] = 2, g[1] = 2 * 9.81.
     crba(&model, &mut data, &[0.7, 0.25]);
     assert!(close(data.mass_matrix()[(1, 1)], 2.0, 1e-12));
     let g = gravity_torques(&model, &mut data, &[0.7, 0.25]).to_vec();
-    assert!(close(g[1], 2.0 * 9.81, 1e-12) && g[0].abs() < 1e-12, "{g:?}");
-    assert_eq!(model.body_limits(BodyId(1)), JointLimits { lower: -0.1, upper: 0.4, effort: 50.0, velocity: 1.0 });
+    assert!(
+        close(g[1], 2.0 * 9.81, 1e-12) && g[0].abs() < 1e-12,
+        "{g:?}"
+    );
+    assert_eq!(
+        model.body_limits(BodyId(1)),
+        JointLimits {
+            lower: -0.1,
+            upper: 0.4,
+            effort: 50.0,
+            velocity: 1.0
+        }
+    );
 }
 
 #[test]
 fn gravity_override_scales_generalized_gravity() {
     let q = [0.3, -0.5, 1.1];
     let default = planar3();
-    let moon = ModelBuilder::new().gravity([0.0, 0.0, -1.62]).build_from_file(robot_path("planar3")).unwrap();
-    let weightless = ModelBuilder::new().gravity([0.0, 0.0, 0.0]).build_from_file(robot_path("planar3")).unwrap();
+    let moon = ModelBuilder::new()
+        .gravity([0.0, 0.0, -1.62])
+        .build_from_file(robot_path("planar3"))
+        .unwrap();
+    let weightless = ModelBuilder::new()
+        .gravity([0.0, 0.0, 0.0])
+        .build_from_file(robot_path("planar3"))
+        .unwrap();
     let g = gravity_torques(&default, &mut Data::new(&default), &q).to_vec();
     let gm = gravity_torques(&moon, &mut Data::new(&moon), &q).to_vec();
     assert_vec_close("moon gravity", &gm, &scaled(&g, 1.62 / 9.81), 1e-12);

@@ -62,9 +62,17 @@ fn placement_derivatives(model: &Model, data: &mut Data, q: &[f64]) -> Vec<Vec<(
 fn assert_column(what: &str, j: &Mat<f64>, k: usize, lin: Vec3, ang: Vec3) {
     for r in 0..3 {
         let (a, b) = (j[(r, k)], lin.0[r]);
-        assert!(close(a, b, TOL), "{what} linear row {r}: J {a} vs finite difference {b} (diff {:e})", a - b);
+        assert!(
+            close(a, b, TOL),
+            "{what} linear row {r}: J {a} vs finite difference {b} (diff {:e})",
+            a - b
+        );
         let (a, b) = (j[(3 + r, k)], ang.0[r]);
-        assert!(close(a, b, TOL), "{what} angular row {r}: J {a} vs finite difference {b} (diff {:e})", a - b);
+        assert!(
+            close(a, b, TOL),
+            "{what} angular row {r}: J {a} vs finite difference {b} (diff {:e})",
+            a - b
+        );
     }
 }
 
@@ -89,9 +97,21 @@ fn check_frame_jacobians(model: &Model, seed: u64, states: usize) {
                 let ang = r.mul_vec(&ang_local);
                 let name = format!("state {s} frame {} dof {}", frame.name, model.dof_names[k]);
                 assert_column(&format!("{name} LocalWorldAligned"), &lwa, k, lin, ang);
-                assert_column(&format!("{name} Local"), &local, k, r.tr_mul_vec(&lin), ang_local);
+                assert_column(
+                    &format!("{name} Local"),
+                    &local,
+                    k,
+                    r.tr_mul_vec(&lin),
+                    ang_local,
+                );
                 // The World Jacobian is the twist of the point at the world origin.
-                assert_column(&format!("{name} World"), &world, k, lin - ang.cross(&p), ang);
+                assert_column(
+                    &format!("{name} World"),
+                    &world,
+                    k,
+                    lin - ang.cross(&p),
+                    ang,
+                );
             }
         }
     }
@@ -131,9 +151,15 @@ fn check_reference_relations(model: &Model, seed: u64) {
             for r in 0..3 {
                 let what = format!("frame {} dof {} row {r}", frame.name, model.dof_names[k]);
                 assert!(close(local[(r, k)], ll.0[r], 1e-12), "{what}: Local linear");
-                assert!(close(local[(3 + r, k)], la.0[r], 1e-12), "{what}: Local angular");
+                assert!(
+                    close(local[(3 + r, k)], la.0[r], 1e-12),
+                    "{what}: Local angular"
+                );
                 assert!(close(world[(r, k)], wl.0[r], 1e-12), "{what}: World linear");
-                assert!(close(world[(3 + r, k)], ang.0[r], 1e-12), "{what}: World angular");
+                assert!(
+                    close(world[(3 + r, k)], ang.0[r], 1e-12),
+                    "{what}: World angular"
+                );
             }
         }
     }
@@ -159,14 +185,22 @@ fn check_jdot_v(model: &Model, seed: u64, states: usize) {
     let mut rng = SplitMix64(seed);
     let mut data = Data::new(model);
     let h = EPS;
-    let refs = [Reference::LocalWorldAligned, Reference::Local, Reference::World];
+    let refs = [
+        Reference::LocalWorldAligned,
+        Reference::Local,
+        Reference::World,
+    ];
     for s in 0..states {
         let q = random_q(model, &mut rng);
         let v = random_vec(model.nv, &mut rng, 1.0);
         let jv_at = |data: &mut Data, t: f64| -> Vec<Vec<Vec<f64>>> {
             compute_joint_jacobians(model, data, &integrated(model, &q, &scaled(&v, t)));
             (0..model.frames.len())
-                .map(|fi| refs.iter().map(|&r| mat_vec(jacobian(model, data, FrameId(fi), r).as_ref(), &v)).collect())
+                .map(|fi| {
+                    refs.iter()
+                        .map(|&r| mat_vec(jacobian(model, data, FrameId(fi), r).as_ref(), &v))
+                        .collect()
+                })
                 .collect()
         };
         let plus = jv_at(&mut data, h);
@@ -174,21 +208,50 @@ fn check_jdot_v(model: &Model, seed: u64, states: usize) {
         forward_acceleration(model, &mut data, &q, &v, &vec![0.0; model.nv]);
         for (fi, frame) in model.frames.iter().enumerate() {
             let f = FrameId(fi);
-            let fd: Vec<Vec<f64>> = (0..3).map(|r| scaled(&sub(&plus[fi][r], &minus[fi][r]), 0.5 / h)).collect();
+            let fd: Vec<Vec<f64>> = (0..3)
+                .map(|r| scaled(&sub(&plus[fi][r], &minus[fi][r]), 0.5 / h))
+                .collect();
             let name = format!("state {s} frame {}", frame.name);
-            let classical = frame_classical_acceleration(model, &data, f, Reference::LocalWorldAligned).to_array();
-            assert_vec_close(&format!("{name} Jdot v (LocalWorldAligned, classical)"), &classical, &fd[0], TOL);
+            let classical =
+                frame_classical_acceleration(model, &data, f, Reference::LocalWorldAligned)
+                    .to_array();
+            assert_vec_close(
+                &format!("{name} Jdot v (LocalWorldAligned, classical)"),
+                &classical,
+                &fd[0],
+                TOL,
+            );
             let local = frame_acceleration(model, &data, f, Reference::Local).to_array();
-            assert_vec_close(&format!("{name} spatial acceleration (Local)"), &local, &fd[1], TOL);
+            assert_vec_close(
+                &format!("{name} spatial acceleration (Local)"),
+                &local,
+                &fd[1],
+                TOL,
+            );
             let world = frame_acceleration(model, &data, f, Reference::World).to_array();
-            assert_vec_close(&format!("{name} spatial acceleration (World)"), &world, &fd[2], TOL);
+            assert_vec_close(
+                &format!("{name} spatial acceleration (World)"),
+                &world,
+                &fd[2],
+                TOL,
+            );
             // The classical acceleration in local axes is the world-aligned one rotated.
             let r = world_from_frame_rotation(model, &data, f);
             let cl = frame_classical_acceleration(model, &data, f, Reference::Local);
             let cw = Vec3::new(classical[0], classical[1], classical[2]);
             let aw = Vec3::new(classical[3], classical[4], classical[5]);
-            assert_vec_close(&format!("{name} classical Local linear"), &cl.linear.0, &r.tr_mul_vec(&cw).0, 1e-12);
-            assert_vec_close(&format!("{name} classical Local angular"), &cl.angular.0, &r.tr_mul_vec(&aw).0, 1e-12);
+            assert_vec_close(
+                &format!("{name} classical Local linear"),
+                &cl.linear.0,
+                &r.tr_mul_vec(&cw).0,
+                1e-12,
+            );
+            assert_vec_close(
+                &format!("{name} classical Local angular"),
+                &cl.angular.0,
+                &r.tr_mul_vec(&aw).0,
+                1e-12,
+            );
         }
     }
 }
@@ -198,7 +261,11 @@ fn check_jdot_v(model: &Model, seed: u64, states: usize) {
 fn world_from_frame_rotation(model: &Model, data: &Data, f: FrameId) -> Mat3 {
     let frame = &model.frames[f.0];
     match frame.body {
-        Some(b) => data.world_from_body[b.0].compose(&frame.body_from_frame).rotation,
+        Some(b) => {
+            data.world_from_body[b.0]
+                .compose(&frame.body_from_frame)
+                .rotation
+        }
         None => frame.body_from_frame.rotation,
     }
 }
@@ -230,10 +297,20 @@ fn check_com_jacobian(model: &Model, seed: u64, states: usize) {
         for k in 0..model.nv {
             let dq = scaled(&unit(model.nv, k), EPS);
             let p = center_of_mass(model, &mut data, &integrated(model, &q, &dq), None);
-            let m = center_of_mass(model, &mut data, &integrated(model, &q, &scaled(&dq, -1.0)), None);
+            let m = center_of_mass(
+                model,
+                &mut data,
+                &integrated(model, &q, &scaled(&dq, -1.0)),
+                None,
+            );
             let fd = (p - m).scale(0.5 / EPS);
             let col: Vec<f64> = (0..3).map(|r| jcom[(r, k)]).collect();
-            assert_vec_close(&format!("state {s} J_com column {}", model.dof_names[k]), &col, &fd.0, TOL);
+            assert_vec_close(
+                &format!("state {s} J_com column {}", model.dof_names[k]),
+                &col,
+                &fd.0,
+                TOL,
+            );
         }
     }
 }
@@ -272,13 +349,21 @@ fn check_com_drift(model: &Model, seed: u64, states: usize) {
             com_jacobian(model, data, &integrated(model, &q, &scaled(&v, t)));
             mat_vec(data.com_jacobian(), &v)
         };
-        let fd = scaled(&sub(&jv_at(&mut data, EPS), &jv_at(&mut data, -EPS)), 0.5 / EPS);
+        let fd = scaled(
+            &sub(&jv_at(&mut data, EPS), &jv_at(&mut data, -EPS)),
+            0.5 / EPS,
+        );
         let drift = com_drift(model, &mut data, &q, &v);
         assert_vec_close(&format!("state {s} com_drift"), &drift.0, &fd, TOL);
         com_jacobian(model, &mut data, &q);
         let jv = mat_vec(data.com_jacobian(), &v);
         center_of_mass(model, &mut data, &q, Some(&v));
-        assert_vec_close(&format!("state {s} com velocity"), &data.com_velocity.0, &jv, 1e-12);
+        assert_vec_close(
+            &format!("state {s} com velocity"),
+            &data.com_velocity.0,
+            &jv,
+            1e-12,
+        );
     }
 }
 
@@ -307,17 +392,33 @@ fn check_frame_velocity(model: &Model, seed: u64, states: usize) {
         compute_joint_jacobians(model, &mut data, &q);
         let jv: Vec<Vec<Vec<f64>>> = (0..model.frames.len())
             .map(|fi| {
-                [Reference::LocalWorldAligned, Reference::Local, Reference::World]
-                    .iter()
-                    .map(|&r| mat_vec(jacobian(model, &data, FrameId(fi), r).as_ref(), &v))
-                    .collect()
+                [
+                    Reference::LocalWorldAligned,
+                    Reference::Local,
+                    Reference::World,
+                ]
+                .iter()
+                .map(|&r| mat_vec(jacobian(model, &data, FrameId(fi), r).as_ref(), &v))
+                .collect()
             })
             .collect();
         forward_velocity(model, &mut data, &q, &v);
         for (fi, frame) in model.frames.iter().enumerate() {
-            for (ri, r) in [Reference::LocalWorldAligned, Reference::Local, Reference::World].into_iter().enumerate() {
+            for (ri, r) in [
+                Reference::LocalWorldAligned,
+                Reference::Local,
+                Reference::World,
+            ]
+            .into_iter()
+            .enumerate()
+            {
                 let got = frame_velocity(model, &data, FrameId(fi), r).to_array();
-                assert_vec_close(&format!("state {s} frame {} {r:?} velocity", frame.name), &got, &jv[fi][ri], 1e-12);
+                assert_vec_close(
+                    &format!("state {s} frame {} {r:?} velocity", frame.name),
+                    &got,
+                    &jv[fi][ri],
+                    1e-12,
+                );
             }
         }
     }
@@ -367,14 +468,24 @@ fn check_difference_inverts_integrate(model: &Model, seed: u64) {
         // Keep the base rotation below pi, where log is the inverse of exp.
         let v = random_vec(model.nv, &mut rng, 1.5);
         difference(model, &q, &integrated(model, &q, &v), &mut v_out);
-        assert_vec_close(&format!("state {s}: difference(q, integrate(q, v))"), &v_out, &v, 1e-10);
+        assert_vec_close(
+            &format!("state {s}: difference(q, integrate(q, v))"),
+            &v_out,
+            &v,
+            1e-10,
+        );
         // And the other way round: q0 (+) (q1 (-) q0) is q1 (same placement).
         let q1 = random_q(model, &mut rng);
         difference(model, &q, &q1, &mut v_out);
         let back = integrated(model, &q, &v_out);
         let mut rest = vec![0.0; model.nv];
         difference(model, &q1, &back, &mut rest);
-        assert_vec_close(&format!("state {s}: q1 (-) (q0 (+) (q1 (-) q0))"), &rest, &vec![0.0; model.nv], 1e-10);
+        assert_vec_close(
+            &format!("state {s}: q1 (-) (q0 (+) (q1 (-) q0))"),
+            &rest,
+            &vec![0.0; model.nv],
+            1e-10,
+        );
     }
 }
 

@@ -45,7 +45,11 @@ fn oblique_model() -> &'static Model {
 }
 
 fn robots() -> [(&'static str, &'static Model); 3] {
-    [("jvrc1", jvrc1_model()), ("xarm7", xarm7_model()), ("oblique floating", oblique_model())]
+    [
+        ("jvrc1", jvrc1_model()),
+        ("xarm7", xarm7_model()),
+        ("oblique floating", oblique_model()),
+    ]
 }
 
 /// A random state `(q, v, a)`, with `v` and `a` uniform in `[-1, 1]`.
@@ -60,7 +64,11 @@ fn state(model: &Model, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
 fn config() -> ProptestConfig {
     // A few dozen cases: CI runs debug builds on two cores. No regression
     // files are written into the source tree; a failing seed is printed.
-    ProptestConfig { cases: 24, failure_persistence: None, ..ProptestConfig::default() }
+    ProptestConfig {
+        cases: 24,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    }
 }
 
 /// The unit lower `L` and the diagonal `D` of `data.mass_factor` (row-major,
@@ -76,7 +84,9 @@ fn factor_product(nv: usize, h: &[f64]) -> (Mat<f64>, Vec<f64>) {
         }
     });
     let d: Vec<f64> = (0..nv).map(|k| h[k * nv + k]).collect();
-    let ltdl = Mat::from_fn(nv, nv, |i, j| (0..nv).map(|k| l[(k, i)] * d[k] * l[(k, j)]).sum());
+    let ltdl = Mat::from_fn(nv, nv, |i, j| {
+        (0..nv).map(|k| l[(k, i)] * d[k] * l[(k, j)]).sum()
+    });
     (ltdl, d)
 }
 
@@ -233,7 +243,10 @@ fn a_free_rigid_body_at_rest_falls_with_gravity() {
   <link name="brick"><inertial><origin xyz="0.2 -0.1 0.3" rpy="0.4 0.1 -0.2"/><mass value="3"/>
     <inertia ixx="0.05" ixy="0.01" ixz="0" iyy="0.04" iyz="0.005" izz="0.03"/></inertial></link>
 </robot>"#;
-    let model = ModelBuilder::new().floating(true).build_from_str(text).unwrap();
+    let model = ModelBuilder::new()
+        .floating(true)
+        .build_from_str(text)
+        .unwrap();
     assert_eq!((model.nq, model.nv), (7, 6));
     let mut data = Data::new(&model);
     let mut rng = SplitMix64(104);
@@ -242,8 +255,18 @@ fn a_free_rigid_body_at_rest_falls_with_gravity() {
         forward_kinematics(&model, &mut data, &q);
         let g = data.world_from_body[0].rotation.tr_mul_vec(&model.gravity);
         let want = [g.0[0], g.0[1], g.0[2], 0.0, 0.0, 0.0];
-        assert_vec_close(&format!("state {s}: aba"), aba(&model, &mut data, &q, &[0.0; 6], &[0.0; 6]), &want, 1e-12);
-        assert_vec_close(&format!("state {s}: rnea"), rnea(&model, &mut data, &q, &[0.0; 6], &want), &[0.0; 6], 1e-12);
+        assert_vec_close(
+            &format!("state {s}: aba"),
+            aba(&model, &mut data, &q, &[0.0; 6], &[0.0; 6]),
+            &want,
+            1e-12,
+        );
+        assert_vec_close(
+            &format!("state {s}: rnea"),
+            rnea(&model, &mut data, &q, &[0.0; 6], &want),
+            &[0.0; 6],
+            1e-12,
+        );
     }
 }
 
@@ -328,7 +351,10 @@ fn planar3_mass_matrix(q: &[f64]) -> [[f64; 3]; 3] {
         let inertia = MASS[k] * L[k] * L[k] / 12.0;
         for i in 0..=k {
             for j in 0..=k {
-                let (ci, cj) = (com_jacobian_column(&phi, k, i), com_jacobian_column(&phi, k, j));
+                let (ci, cj) = (
+                    com_jacobian_column(&phi, k, i),
+                    com_jacobian_column(&phi, k, j),
+                );
                 m[i][j] += MASS[k] * (ci[0] * cj[0] + ci[1] * cj[1]) + inertia;
             }
         }
@@ -356,11 +382,20 @@ fn planar3_gravity(q: &[f64]) -> [f64; 3] {
 fn planar3_closed_form_reproduces_the_readme_values_at_zero() {
     // Guards the hand derivation itself against the README's numbers.
     let m = planar3_mass_matrix(&[0.0; 3]);
-    let want = [[4.608, 1.8946667, 0.396], [1.8946667, 0.9146667, 0.216], [0.396, 0.216, 0.072]];
+    let want = [
+        [4.608, 1.8946667, 0.396],
+        [1.8946667, 0.9146667, 0.216],
+        [0.396, 0.216, 0.072],
+    ];
     for r in 0..3 {
         assert_vec_close(&format!("closed-form M(0) row {r}"), &m[r], &want[r], 1e-7);
     }
-    assert_vec_close("closed-form g(0)", &planar3_gravity(&[0.0; 3]), &[-28.2528, -9.6138, -1.7658], 1e-12);
+    assert_vec_close(
+        "closed-form g(0)",
+        &planar3_gravity(&[0.0; 3]),
+        &[-28.2528, -9.6138, -1.7658],
+        1e-12,
+    );
     assert_vec_close(
         "closed-form tau(0, 0, 0) = g(0)",
         &planar3_tau(&[0.0; 3], &[0.0; 3], &[0.0; 3]),
@@ -397,11 +432,26 @@ fn planar3_inverse_dynamics_matches_closed_form() {
         let v = random_vec(3, &mut rng, 3.0);
         let a = random_vec(3, &mut rng, 3.0);
         let want = planar3_tau(&q, &v, &a);
-        assert_vec_close(&format!("state {s} rnea"), rnea(&model, &mut data, &q, &v, &a), &want, 1e-12);
+        assert_vec_close(
+            &format!("state {s} rnea"),
+            rnea(&model, &mut data, &q, &v, &a),
+            &want,
+            1e-12,
+        );
         let nle = planar3_tau(&q, &v, &[0.0; 3]);
-        assert_vec_close(&format!("state {s} nle"), nonlinear_effects(&model, &mut data, &q, &v), &nle, 1e-12);
+        assert_vec_close(
+            &format!("state {s} nle"),
+            nonlinear_effects(&model, &mut data, &q, &v),
+            &nle,
+            1e-12,
+        );
         // And forward dynamics recovers a from the closed-form torques.
-        assert_vec_close(&format!("state {s} aba"), aba(&model, &mut data, &q, &v, &want), &a, 1e-10);
+        assert_vec_close(
+            &format!("state {s} aba"),
+            aba(&model, &mut data, &q, &v, &want),
+            &a,
+            1e-10,
+        );
     }
 }
 
@@ -415,10 +465,16 @@ fn planar3_tool_frame_and_com_match_closed_form() {
         let q = random_q(&model, &mut rng);
         let phi = angles(&q);
         frames_forward_kinematics(&model, &mut data, &q);
-        let tip: [f64; 2] =
-            (0..3).fold([0.0; 2], |acc, j| [acc[0] + L[j] * u(phi[j])[0], acc[1] + L[j] * u(phi[j])[1]]);
+        let tip: [f64; 2] = (0..3).fold([0.0; 2], |acc, j| {
+            [acc[0] + L[j] * u(phi[j])[0], acc[1] + L[j] * u(phi[j])[1]]
+        });
         let p = data.world_from_frame[tool.0].translation;
-        assert_vec_close(&format!("state {s} tool position"), &p.0, &[tip[0], 0.0, tip[1]], 1e-12);
+        assert_vec_close(
+            &format!("state {s} tool position"),
+            &p.0,
+            &[tip[0], 0.0, tip[1]],
+            1e-12,
+        );
         let mut com = [0.0; 2];
         for k in 0..3 {
             let mut pk = [0.0; 2];
@@ -431,7 +487,12 @@ fn planar3_tool_frame_and_com_match_closed_form() {
             com[1] += MASS[k] * pk[1] / 2.4;
         }
         let c = center_of_mass(&model, &mut data, &q, None);
-        assert_vec_close(&format!("state {s} centre of mass"), &c.0, &[com[0], 0.0, com[1]], 1e-12);
+        assert_vec_close(
+            &format!("state {s} centre of mass"),
+            &c.0,
+            &[com[0], 0.0, com[1]],
+            1e-12,
+        );
     }
     assert!(close(model.total_mass(), 2.4, 1e-12));
 }

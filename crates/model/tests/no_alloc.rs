@@ -97,7 +97,10 @@ fn allocating_algorithms(model: &Model) -> Vec<(&'static str, usize)> {
     let mut x = random_vec(model.nv, &mut rng, 1.0);
     let mut j = Mat::<f64>::zeros(6, model.nv);
     let mut b = Mat::<f64>::zeros(model.nv, 3);
-    let f = model.frame("R_WRIST_Y_S").or_else(|_| model.frame("link7")).unwrap();
+    let f = model
+        .frame("R_WRIST_Y_S")
+        .or_else(|_| model.frame("link7"))
+        .unwrap();
     let mut data = Data::new(model);
     let mut found: Vec<(&'static str, usize)> = Vec::with_capacity(64);
 
@@ -112,17 +115,47 @@ fn allocating_algorithms(model: &Model) -> Vec<(&'static str, usize)> {
         }};
     }
 
-    check!("forward_kinematics", forward_kinematics(model, &mut data, &q));
-    check!("forward_velocity", forward_velocity(model, &mut data, &q, &v));
-    check!("forward_acceleration", forward_acceleration(model, &mut data, &q, &v, &a));
-    check!("update_frame_placements", update_frame_placements(model, &mut data));
-    check!("frames_forward_kinematics", frames_forward_kinematics(model, &mut data, &q));
-    check!("frame_velocity", frame_velocity(model, &data, f, Reference::LocalWorldAligned));
-    check!("frame_acceleration", frame_acceleration(model, &data, f, Reference::Local));
-    check!("frame_classical_acceleration", frame_classical_acceleration(model, &data, f, Reference::LocalWorldAligned));
-    check!("compute_joint_jacobians", compute_joint_jacobians(model, &mut data, &q));
+    check!(
+        "forward_kinematics",
+        forward_kinematics(model, &mut data, &q)
+    );
+    check!(
+        "forward_velocity",
+        forward_velocity(model, &mut data, &q, &v)
+    );
+    check!(
+        "forward_acceleration",
+        forward_acceleration(model, &mut data, &q, &v, &a)
+    );
+    check!(
+        "update_frame_placements",
+        update_frame_placements(model, &mut data)
+    );
+    check!(
+        "frames_forward_kinematics",
+        frames_forward_kinematics(model, &mut data, &q)
+    );
+    check!(
+        "frame_velocity",
+        frame_velocity(model, &data, f, Reference::LocalWorldAligned)
+    );
+    check!(
+        "frame_acceleration",
+        frame_acceleration(model, &data, f, Reference::Local)
+    );
+    check!(
+        "frame_classical_acceleration",
+        frame_classical_acceleration(model, &data, f, Reference::LocalWorldAligned)
+    );
+    check!(
+        "compute_joint_jacobians",
+        compute_joint_jacobians(model, &mut data, &q)
+    );
     for (name, r) in [
-        ("frame_jacobian (LocalWorldAligned)", Reference::LocalWorldAligned),
+        (
+            "frame_jacobian (LocalWorldAligned)",
+            Reference::LocalWorldAligned,
+        ),
         ("frame_jacobian (Local)", Reference::Local),
         ("frame_jacobian (World)", Reference::World),
     ] {
@@ -134,7 +167,10 @@ fn allocating_algorithms(model: &Model) -> Vec<(&'static str, usize)> {
     check!("crba", crba(model, &mut data, &q));
     check!("cholesky_decompose", cholesky_decompose(model, &mut data));
     check!("cholesky_solve", cholesky_solve(model, &data, &mut x));
-    check!("cholesky_solve_columns", cholesky_solve_columns(model, &data, b.as_mut()));
+    check!(
+        "cholesky_solve_columns",
+        cholesky_solve_columns(model, &data, b.as_mut())
+    );
     check!("mass_matrix_inverse", mass_matrix_inverse(model, &mut data));
     check!("rnea", {
         rnea(model, &mut data, &q, &v, &a);
@@ -154,7 +190,10 @@ fn allocating_algorithms(model: &Model) -> Vec<(&'static str, usize)> {
     check!("forward_dynamics_cholesky", {
         forward_dynamics_cholesky(model, &mut data, &q, &v, &tau);
     });
-    check!("center_of_mass", center_of_mass(model, &mut data, &q, Some(&v)));
+    check!(
+        "center_of_mass",
+        center_of_mass(model, &mut data, &q, Some(&v))
+    );
     check!("com_jacobian", com_jacobian(model, &mut data, &q));
     check!("com_drift", com_drift(model, &mut data, &q, &v));
     check!("kinetic_energy", kinetic_energy(model, &data));
@@ -174,10 +213,17 @@ fn no_algorithm_allocates_after_data_new() {
         ("xarm7", xarm7()),
         (
             "jvrc1 floating with honoured mimic joints",
-            ModelBuilder::new().floating(true).honour_mimic(true).build_from_file(robot_path("jvrc1")).unwrap(),
+            ModelBuilder::new()
+                .floating(true)
+                .honour_mimic(true)
+                .build_from_file(robot_path("jvrc1"))
+                .unwrap(),
         ),
     ] {
         let found = allocating_algorithms(&model);
-        assert!(found.is_empty(), "{name}: these allocate (name, allocations): {found:?}");
+        assert!(
+            found.is_empty(),
+            "{name}: these allocate (name, allocations): {found:?}"
+        );
     }
 }

@@ -42,7 +42,11 @@ const TOL: f64 = 1e-9;
 
 /// |a - b| <= tol * max(1, |b|): relative for large values, absolute near zero.
 fn assert_close(what: &str, a: f64, b: f64) {
-    assert!((a - b).abs() <= TOL * b.abs().max(1.0), "{what}: strata {a} vs pinocchio {b} (diff {:e})", a - b);
+    assert!(
+        (a - b).abs() <= TOL * b.abs().max(1.0),
+        "{what}: strata {a} vs pinocchio {b} (diff {:e})",
+        a - b
+    );
 }
 
 fn root() -> std::path::PathBuf {
@@ -57,11 +61,20 @@ struct Case {
 }
 
 fn load(name: &str) -> Case {
-    let text = std::fs::read_to_string(root().join(format!("crates/model/tests/fixtures/{name}.json"))).unwrap();
+    let text =
+        std::fs::read_to_string(root().join(format!("crates/model/tests/fixtures/{name}.json")))
+            .unwrap();
     let fx: Fixture = serde_json::from_str(&text).unwrap();
-    let model = ModelBuilder::new().floating(fx.floating).build_from_file(root().join(&fx.urdf)).unwrap();
+    let model = ModelBuilder::new()
+        .floating(fx.floating)
+        .build_from_file(root().join(&fx.urdf))
+        .unwrap();
     assert_eq!(model.nv, fx.dof_names.len());
-    let perm = fx.dof_names.iter().map(|n| model.dof_index(n).unwrap_or_else(|| panic!("dof {n}"))).collect();
+    let perm = fx
+        .dof_names
+        .iter()
+        .map(|n| model.dof_index(n).unwrap_or_else(|| panic!("dof {n}")))
+        .collect();
     Case { fx, model, perm }
 }
 
@@ -101,28 +114,51 @@ fn check_robot(name: &str) {
         let mm = d.mass_matrix();
         for (i, row) in s.mass_matrix.iter().enumerate() {
             for (j, x) in row.iter().enumerate() {
-                assert_close(&format!("{name}#{si} A[{}][{}]", m.dof_names[p[i]], m.dof_names[p[j]]), mm[(p[i], p[j])], *x);
+                assert_close(
+                    &format!(
+                        "{name}#{si} A[{}][{}]",
+                        m.dof_names[p[i]], m.dof_names[p[j]]
+                    ),
+                    mm[(p[i], p[j])],
+                    *x,
+                );
             }
         }
         let check_vec = |what: &str, ours: &[f64], theirs: &[f64]| {
             for (i, x) in theirs.iter().enumerate() {
-                assert_close(&format!("{name}#{si} {what}[{}]", m.dof_names[p[i]]), ours[p[i]], *x);
+                assert_close(
+                    &format!("{name}#{si} {what}[{}]", m.dof_names[p[i]]),
+                    ours[p[i]],
+                    *x,
+                );
             }
         };
         check_vec("tau", rnea(m, &mut d, &q, &v, &a), &s.tau);
-        check_vec("nle", nonlinear_effects(m, &mut d, &q, &v), &s.nonlinear_effects);
+        check_vec(
+            "nle",
+            nonlinear_effects(m, &mut d, &q, &v),
+            &s.nonlinear_effects,
+        );
         check_vec("g", gravity_torques(m, &mut d, &q), &s.gravity_torque);
 
         com_jacobian(m, &mut d, &q);
         for k in 0..3 {
             assert_close(&format!("{name}#{si} com[{k}]"), d.com.0[k], s.com[k]);
             for (i, x) in s.com_jacobian[k].iter().enumerate() {
-                assert_close(&format!("{name}#{si} Jcom[{k}][{i}]"), d.com_jacobian()[(k, p[i])], *x);
+                assert_close(
+                    &format!("{name}#{si} Jcom[{k}][{i}]"),
+                    d.com_jacobian()[(k, p[i])],
+                    *x,
+                );
             }
         }
         let drift = com_drift(m, &mut d, &q, &v);
         for k in 0..3 {
-            assert_close(&format!("{name}#{si} com drift[{k}]"), drift.0[k], s.com_drift[k]);
+            assert_close(
+                &format!("{name}#{si} com drift[{k}]"),
+                drift.0[k],
+                s.com_drift[k],
+            );
         }
 
         compute_joint_jacobians(m, &mut d, &q);
@@ -133,15 +169,27 @@ fn check_robot(name: &str) {
             let f = m.frame(fname).unwrap();
             let o = d.world_from_frame[f.0];
             for r in 0..3 {
-                assert_close(&format!("{name}#{si} {fname} p[{r}]"), o.translation.0[r], fr.position[r]);
+                assert_close(
+                    &format!("{name}#{si} {fname} p[{r}]"),
+                    o.translation.0[r],
+                    fr.position[r],
+                );
                 for c in 0..3 {
-                    assert_close(&format!("{name}#{si} {fname} R[{r}][{c}]"), o.rotation.0[r][c], fr.rotation[r][c]);
+                    assert_close(
+                        &format!("{name}#{si} {fname} R[{r}][{c}]"),
+                        o.rotation.0[r][c],
+                        fr.rotation[r][c],
+                    );
                 }
             }
             frame_jacobian(m, &d, f, Reference::LocalWorldAligned, j.as_mut());
             for r in 0..6 {
                 for (i, x) in fr.jacobian[r].iter().enumerate() {
-                    assert_close(&format!("{name}#{si} {fname} J[{r}][{}]", m.dof_names[p[i]]), j[(r, p[i])], *x);
+                    assert_close(
+                        &format!("{name}#{si} {fname} J[{r}][{}]", m.dof_names[p[i]]),
+                        j[(r, p[i])],
+                        *x,
+                    );
                 }
             }
         }
@@ -149,9 +197,14 @@ fn check_robot(name: &str) {
         forward_acceleration(m, &mut d, &q, &v, &zero);
         for (fname, fr) in &s.frames {
             let f = m.frame(fname).unwrap();
-            let jdv = frame_classical_acceleration(m, &d, f, Reference::LocalWorldAligned).to_array();
+            let jdv =
+                frame_classical_acceleration(m, &d, f, Reference::LocalWorldAligned).to_array();
             for r in 0..6 {
-                assert_close(&format!("{name}#{si} {fname} Jdot v[{r}]"), jdv[r], fr.jdot_v[r]);
+                assert_close(
+                    &format!("{name}#{si} {fname} Jdot v[{r}]"),
+                    jdv[r],
+                    fr.jdot_v[r],
+                );
             }
         }
     }

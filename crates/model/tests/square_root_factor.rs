@@ -7,11 +7,18 @@ use strata_model::*;
 
 fn jvrc1(honour_mimic: bool) -> Model {
     let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/jvrc1/jvrc1.urdf");
-    ModelBuilder::new().floating(true).honour_mimic(honour_mimic).build_from_file(urdf).unwrap()
+    ModelBuilder::new()
+        .floating(true)
+        .honour_mimic(honour_mimic)
+        .build_from_file(urdf)
+        .unwrap()
 }
 
 fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -24,7 +31,9 @@ fn square_root_factor_products_reproduce_the_mass_matrix() {
         crba(&m, &mut d, &q);
         cholesky_decompose(&m, &mut d);
         let x: Vec<f64> = (0..m.nv).map(|_| rng.range(-1.0, 1.0)).collect();
-        let ax: Vec<f64> = (0..m.nv).map(|i| (0..m.nv).map(|j| d.mass_matrix()[(i, j)] * x[j]).sum()).collect();
+        let ax: Vec<f64> = (0..m.nv)
+            .map(|i| (0..m.nv).map(|j| d.mass_matrix()[(i, j)] * x[j]).sum())
+            .collect();
         let mut y = x.clone();
         cholesky_r_mul(&m, &d, &mut y);
         cholesky_rt_mul(&m, &d, &mut y);

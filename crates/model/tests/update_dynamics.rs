@@ -6,7 +6,11 @@ use strata_model::*;
 fn fused_update_matches_the_separate_algorithms() {
     let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/jvrc1/jvrc1.urdf");
     for mimic in [false, true] {
-        let m = ModelBuilder::new().floating(true).honour_mimic(mimic).build_from_file(urdf).unwrap();
+        let m = ModelBuilder::new()
+            .floating(true)
+            .honour_mimic(mimic)
+            .build_from_file(urdf)
+            .unwrap();
         let (mut a, mut b) = (Data::new(&m), Data::new(&m));
         let mut rng = SplitMix64(21);
         let q = random_configuration(&m, &mut || rng.uniform());
@@ -21,7 +25,10 @@ fn fused_update_matches_the_separate_algorithms() {
         com_drift_from_kinematics(&m, &mut b);
         let close = |x: &[f64], y: &[f64], what: &str| {
             for (i, (p, r)) in x.iter().zip(y).enumerate() {
-                assert!((p - r).abs() <= 1e-12 * r.abs().max(1.0), "{what}[{i}]: {p} vs {r}");
+                assert!(
+                    (p - r).abs() <= 1e-12 * r.abs().max(1.0),
+                    "{what}[{i}]: {p} vs {r}"
+                );
             }
         };
         close(&a.mass_matrix, &b.mass_matrix, "A");

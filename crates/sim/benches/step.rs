@@ -16,17 +16,24 @@ use strata_sim::{SimConfig, Simulator, StandingController, StandingGains, World}
 
 fn jvrc1() -> (Model, RobotCollision) {
     let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/jvrc1/jvrc1.urdf");
-    let model = ModelBuilder::new().floating(true).build_from_file(urdf).unwrap();
+    let model = ModelBuilder::new()
+        .floating(true)
+        .build_from_file(urdf)
+        .unwrap();
     let collision = RobotCollision::for_urdf_file(urdf).unwrap();
     (model, collision)
 }
 
 fn bench(c: &mut Criterion) {
     let (model, collision) = jvrc1();
-    let mut sim = Simulator::new(&model, &collision, World::default(), SimConfig::default()).unwrap();
-    let q0 = sim.stand(&collision.standing_configuration(&model).unwrap()).unwrap();
+    let mut sim =
+        Simulator::new(&model, &collision, World::default(), SimConfig::default()).unwrap();
+    let q0 = sim
+        .stand(&collision.standing_configuration(&model).unwrap())
+        .unwrap();
     let v0 = vec![0.0; model.nv];
-    let mut ctrl = StandingController::new(&model, &collision, &q0, StandingGains::default()).unwrap();
+    let mut ctrl =
+        StandingController::new(&model, &collision, &q0, StandingGains::default()).unwrap();
     let mut tau = vec![0.0; sim.n_actuated()];
     // Settle, then check the scene is what the benchmark claims.
     for _ in 0..200 {
@@ -34,7 +41,11 @@ fn bench(c: &mut Criterion) {
         ctrl.compute(&model, &s.q, &s.v, &mut tau);
         sim.step(&tau).unwrap();
     }
-    assert_eq!(sim.last_report().contacts, 8, "JVRC-1 should stand on its 8 sole corners");
+    assert_eq!(
+        sim.last_report().contacts,
+        8,
+        "JVRC-1 should stand on its 8 sole corners"
+    );
     let (mut sweeps, mut direct) = (0, 0);
     for _ in 0..1000 {
         let s = sim.sensors();
@@ -79,7 +90,9 @@ fn bench(c: &mut Criterion) {
     let q = q0.clone();
     let v: Vec<f64> = (0..model.nv).map(|k| 0.01 * k as f64).collect();
     let tau_full = vec![0.0; model.nv];
-    g.bench_function("kernel_crba_jvrc1", |b| b.iter(|| strata_model::crba(&model, &mut data, black_box(&q))));
+    g.bench_function("kernel_crba_jvrc1", |b| {
+        b.iter(|| strata_model::crba(&model, &mut data, black_box(&q)))
+    });
     g.bench_function("kernel_nonlinear_effects_jvrc1", |b| {
         b.iter(|| {
             strata_model::nonlinear_effects(&model, &mut data, black_box(&q), black_box(&v));
@@ -87,7 +100,13 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("kernel_aba_jvrc1", |b| {
         b.iter(|| {
-            strata_model::aba(&model, &mut data, black_box(&q), black_box(&v), black_box(&tau_full));
+            strata_model::aba(
+                &model,
+                &mut data,
+                black_box(&q),
+                black_box(&v),
+                black_box(&tau_full),
+            );
         })
     });
     g.finish();

@@ -43,7 +43,12 @@ pub struct ContactParams {
 
 impl Default for ContactParams {
     fn default() -> Self {
-        ContactParams { baumgarte: 0.2, slop: 1e-4, margin: 0.01, regularization: 1e-6 }
+        ContactParams {
+            baumgarte: 0.2,
+            slop: 1e-4,
+            margin: 0.01,
+            regularization: 1e-6,
+        }
     }
 }
 
@@ -68,7 +73,12 @@ pub struct SolverParams {
 
 impl Default for SolverParams {
     fn default() -> Self {
-        SolverParams { max_iterations: 100, tolerance: 1e-7, warm_start: true, direct: true }
+        SolverParams {
+            max_iterations: 100,
+            tolerance: 1e-7,
+            warm_start: true,
+            direct: true,
+        }
     }
 }
 
@@ -212,8 +222,12 @@ impl Default for SimConfig {
 impl SimConfig {
     /// Checks ranges; every error names the field.
     pub fn validate(&self) -> Result<(), SimError> {
-        let bad =
-            |field: &'static str, reason: &str| Err(SimError::InvalidConfig { field, reason: reason.to_string() });
+        let bad = |field: &'static str, reason: &str| {
+            Err(SimError::InvalidConfig {
+                field,
+                reason: reason.to_string(),
+            })
+        };
         let nonneg = |x: f64| x.is_finite() && x >= 0.0;
         if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 0.01) {
             return bad("dt", "must be in (0, 0.01] s");
@@ -275,12 +289,24 @@ impl SimConfig {
                 return bad("mismatch.random_mass_spread", "must be in [0, 1)");
             }
             if !nonneg(m.random_com_offset) {
-                return bad("mismatch.random_com_offset", "must be finite and non-negative");
+                return bad(
+                    "mismatch.random_com_offset",
+                    "must be finite and non-negative",
+                );
             }
-            if m.link_mass_scales.iter().any(|s| !(s.scale.is_finite() && s.scale > 0.0)) {
-                return bad("mismatch.link_mass_scales", "every scale must be finite and positive");
+            if m.link_mass_scales
+                .iter()
+                .any(|s| !(s.scale.is_finite() && s.scale > 0.0))
+            {
+                return bad(
+                    "mismatch.link_mass_scales",
+                    "every scale must be finite and positive",
+                );
             }
-            if m.com_offsets.iter().any(|o| !o.offset.iter().all(|x| x.is_finite())) {
+            if m.com_offsets
+                .iter()
+                .any(|o| !o.offset.iter().all(|x| x.is_finite()))
+            {
                 return bad("mismatch.com_offsets", "every offset must be finite");
             }
         }

@@ -67,10 +67,23 @@ impl TreeFactor {
             }
         }
         anc_off.push(anc.len());
-        debug_assert!(model.bodies.iter().all(|b| b.kind == JointKind::Free || b.mimic.is_none()));
+        debug_assert!(
+            model
+                .bodies
+                .iter()
+                .all(|b| b.kind == JointKind::Free || b.mimic.is_none())
+        );
         let n_l = anc.len();
         let anc_row = anc.iter().map(|&j| anc_off[j]).collect();
-        TreeFactor { nv, anc_off, anc, anc_row, l: vec![0.0; n_l], d: vec![0.0; nv], dinv: vec![0.0; nv] }
+        TreeFactor {
+            nv,
+            anc_off,
+            anc,
+            anc_row,
+            l: vec![0.0; n_l],
+            d: vec![0.0; nv],
+            dinv: vec![0.0; nv],
+        }
     }
 
     /// Ancestors of DoF `k`, nearest first.
@@ -205,7 +218,10 @@ mod tests {
     #[test]
     fn matches_strata_model_solve_and_delassus() {
         let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/jvrc1/jvrc1.urdf");
-        let model = ModelBuilder::new().floating(true).build_from_file(urdf).unwrap();
+        let model = ModelBuilder::new()
+            .floating(true)
+            .build_from_file(urdf)
+            .unwrap();
         let mut data = strata_model::Data::new(&model);
         let mut rng = SplitMix64(3);
         let q = strata_model::random_configuration(&model, &mut || rng.uniform());
@@ -231,13 +247,18 @@ mod tests {
         let rhs: f64 = (0..model.nv).map(|k| xu[k] * xb[k] * f.dinv()[k]).sum();
         assert!((lhs - rhs).abs() < 1e-10 * lhs.abs().max(1.0));
         // Extra diagonal terms.
-        let extra: Vec<f64> = (0..model.nv).map(|k| if k >= 6 { 0.5 } else { 0.0 }).collect();
+        let extra: Vec<f64> = (0..model.nv)
+            .map(|k| if k >= 6 { 0.5 } else { 0.0 })
+            .collect();
         assert!(f.factor(&data.mass_matrix, &extra));
         let mut x3 = b.clone();
         f.solve(&mut x3);
         let nv = model.nv;
         for r in 0..nv {
-            let ax: f64 = (0..nv).map(|c| data.mass_matrix[r + c * nv] * x3[c]).sum::<f64>() + extra[r] * x3[r];
+            let ax: f64 = (0..nv)
+                .map(|c| data.mass_matrix[r + c * nv] * x3[c])
+                .sum::<f64>()
+                + extra[r] * x3[r];
             assert!((ax - b[r]).abs() < 1e-9, "row {r}: {ax} vs {}", b[r]);
         }
     }

@@ -4,7 +4,9 @@
 //! shape towards the robot, and the point on the robot's surface where the
 //! contact force acts. Fixed iteration counts keep them deterministic.
 
-use strata_model::geometry::{box_sdf, lerp, segment_box_param, segment_param, segment_segment, unit_or};
+use strata_model::geometry::{
+    box_sdf, lerp, segment_box_param, segment_param, segment_segment, unit_or,
+};
 use strata_model::spatial::{Mat3, Vec3};
 
 /// Result of a distance query.
@@ -21,37 +23,73 @@ pub(crate) struct Hit {
 /// A world shape placed in the world.
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Placed {
-    Box { rotation: Mat3, center: Vec3, half: Vec3 },
-    Sphere { center: Vec3, radius: f64 },
-    Capsule { a: Vec3, b: Vec3, radius: f64 },
+    Box {
+        rotation: Mat3,
+        center: Vec3,
+        half: Vec3,
+    },
+    Sphere {
+        center: Vec3,
+        radius: f64,
+    },
+    Capsule {
+        a: Vec3,
+        b: Vec3,
+        radius: f64,
+    },
 }
 
 /// A sphere of the robot (centre `c`, radius `r`, `r = 0` for a point) against a world shape.
 pub(crate) fn sphere_vs(c: &Vec3, r: f64, shape: &Placed) -> Hit {
     match *shape {
-        Placed::Box { rotation, center, half } => {
+        Placed::Box {
+            rotation,
+            center,
+            half,
+        } => {
             let (d, n) = box_sdf(&rotation, &center, &half, c);
-            Hit { distance: d - r, normal: n, point: *c - n.scale(r) }
+            Hit {
+                distance: d - r,
+                normal: n,
+                point: *c - n.scale(r),
+            }
         }
         Placed::Sphere { center, radius } => {
             let (n, d) = unit_or(*c - center, Vec3::new(0.0, 0.0, 1.0));
-            Hit { distance: d - radius - r, normal: n, point: *c - n.scale(r) }
+            Hit {
+                distance: d - radius - r,
+                normal: n,
+                point: *c - n.scale(r),
+            }
         }
         Placed::Capsule { a, b, radius } => {
             let s = lerp(&a, &b, segment_param(&a, &b, c));
             let (n, d) = unit_or(*c - s, Vec3::new(0.0, 0.0, 1.0));
-            Hit { distance: d - radius - r, normal: n, point: *c - n.scale(r) }
+            Hit {
+                distance: d - radius - r,
+                normal: n,
+                point: *c - n.scale(r),
+            }
         }
     }
 }
 
-
 /// Up to three contacts between a robot capsule and a world shape: for a box,
 /// the deepest point and both ends; for a sphere or capsule, the closest
 /// points. `out` receives `(sub_index, hit)`; returns how many were written.
-pub(crate) fn capsule_vs(a: &Vec3, b: &Vec3, r: f64, shape: &Placed, out: &mut [(u8, Hit); 3]) -> usize {
+pub(crate) fn capsule_vs(
+    a: &Vec3,
+    b: &Vec3,
+    r: f64,
+    shape: &Placed,
+    out: &mut [(u8, Hit); 3],
+) -> usize {
     match *shape {
-        Placed::Box { rotation, center, half } => {
+        Placed::Box {
+            rotation,
+            center,
+            half,
+        } => {
             let t = segment_box_param(a, b, &rotation, &center, &half);
             out[0] = (0, sphere_vs(&lerp(a, b, t), r, shape));
             let mut n = 1;
@@ -65,7 +103,10 @@ pub(crate) fn capsule_vs(a: &Vec3, b: &Vec3, r: f64, shape: &Placed, out: &mut [
             n
         }
         Placed::Sphere { center, .. } => {
-            out[0] = (0, sphere_vs(&lerp(a, b, segment_param(a, b, &center)), r, shape));
+            out[0] = (
+                0,
+                sphere_vs(&lerp(a, b, segment_param(a, b, &center)), r, shape),
+            );
             1
         }
         Placed::Capsule { a: a2, b: b2, .. } => {
@@ -83,7 +124,11 @@ pub(crate) fn capsule_capsule(a1: &Vec3, b1: &Vec3, r1: f64, a2: &Vec3, b2: &Vec
     let c1 = lerp(a1, b1, s);
     let c2 = lerp(a2, b2, t);
     let (n, d) = unit_or(c1 - c2, Vec3::new(0.0, 0.0, 1.0));
-    Hit { distance: d - r1 - r2, normal: n, point: c1 - n.scale(r1) }
+    Hit {
+        distance: d - r1 - r2,
+        normal: n,
+        point: c1 - n.scale(r1),
+    }
 }
 
 #[cfg(test)]
@@ -125,14 +170,29 @@ mod tests {
 
     #[test]
     fn capsule_into_box_finds_the_deepest_point() {
-        let shape = Placed::Box { rotation: Mat3::IDENTITY, center: Vec3::ZERO, half: Vec3::new(1.0, 1.0, 1.0) };
+        let shape = Placed::Box {
+            rotation: Mat3::IDENTITY,
+            center: Vec3::ZERO,
+            half: Vec3::new(1.0, 1.0, 1.0),
+        };
         // A tilted capsule poking into the top face at x = 0.3.
         let a = Vec3::new(0.3, 0.0, 0.95);
         let b = Vec3::new(-0.7, 0.0, 2.0);
-        let mut out = [(0u8, Hit { distance: 0.0, normal: Vec3::ZERO, point: Vec3::ZERO }); 3];
+        let mut out = [(
+            0u8,
+            Hit {
+                distance: 0.0,
+                normal: Vec3::ZERO,
+                point: Vec3::ZERO,
+            },
+        ); 3];
         let n = capsule_vs(&a, &b, 0.1, &shape, &mut out);
         assert!(n >= 1);
-        assert!((out[0].1.distance + 0.15).abs() < 1e-9, "{}", out[0].1.distance);
+        assert!(
+            (out[0].1.distance + 0.15).abs() < 1e-9,
+            "{}",
+            out[0].1.distance
+        );
         assert!((out[0].1.normal.z() - 1.0).abs() < 1e-12);
     }
 }

@@ -96,13 +96,14 @@ mod standing;
 mod world;
 
 pub use config::{
-    ContactParams, Integrator, LinkOffset, LinkScale, ModelMismatch, SensorNoise, SimConfig, SolverParams,
+    ContactParams, Integrator, LinkOffset, LinkScale, ModelMismatch, SensorNoise, SimConfig,
+    SolverParams,
 };
 pub use error::{SimError, StepError};
 pub use sensors::{FootWrench, Imu, Sensors};
 pub use sim::{Against, Contact, Geometry, MAX_PUSHES, Simulator, State, StepReport};
 pub use standing::{
-    DEFAULT_PUSH_DURATION, FootForce, GravityCompensation, PushSpec, StandingController, StandingGains,
-    StandingOptions, StandingSummary, run_standing,
+    DEFAULT_PUSH_DURATION, FootForce, GravityCompensation, PushSpec, StandingController,
+    StandingGains, StandingOptions, StandingSummary, run_standing,
 };
 pub use world::{Obstacle, Shape, World};

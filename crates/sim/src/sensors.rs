@@ -111,7 +111,10 @@ pub(crate) struct Gaussian {
 
 impl Gaussian {
     pub(crate) fn new(seed: u64) -> Self {
-        Gaussian { rng: SplitMix64(seed), spare: None }
+        Gaussian {
+            rng: SplitMix64(seed),
+            spare: None,
+        }
     }
     pub(crate) fn sample(&mut self) -> f64 {
         if let Some(s) = self.spare.take() {

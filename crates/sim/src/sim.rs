@@ -281,14 +281,25 @@ fn quat_rotation(q: &[f64]) -> Mat3 {
 }
 
 /// The plant: `model` with the mass and centre-of-mass changes of `m` applied.
-pub(crate) fn apply_mismatch(model: &Model, m: &ModelMismatch, seed: u64) -> Result<Model, SimError> {
+pub(crate) fn apply_mismatch(
+    model: &Model,
+    m: &ModelMismatch,
+    seed: u64,
+) -> Result<Model, SimError> {
     let mut plant = model.clone();
     let nb = plant.bodies.len();
     let mut scale = vec![m.mass_scale; nb];
     let mut offset = vec![Vec3::ZERO; nb];
     let body_of = |link: &str| -> Result<usize, SimError> {
-        let f = model.frame_id(link).ok_or_else(|| SimError::UnknownLink { name: link.to_string() })?;
-        model.frames[f.0].body.map(|b| b.0).ok_or_else(|| SimError::UnknownLink { name: link.to_string() })
+        let f = model.frame_id(link).ok_or_else(|| SimError::UnknownLink {
+            name: link.to_string(),
+        })?;
+        model.frames[f.0]
+            .body
+            .map(|b| b.0)
+            .ok_or_else(|| SimError::UnknownLink {
+                name: link.to_string(),
+            })
     };
     for s in &m.link_mass_scales {
         scale[body_of(&s.link)?] *= s.scale;
@@ -301,7 +312,11 @@ pub(crate) fn apply_mismatch(model: &Model, m: &ModelMismatch, seed: u64) -> Res
     let mut rng = SplitMix64(seed ^ 0x6d69_736d_6174_6368);
     for i in 0..nb {
         let u = rng.range(-1.0, 1.0);
-        let d = Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+        let d = Vec3::new(
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+        );
         scale[i] *= 1.0 + m.random_mass_spread * u;
         offset[i] += d.scale(m.random_com_offset);
     }
@@ -324,16 +339,25 @@ impl Simulator {
     /// modified under [`SimConfig::mismatch`]) with its collision geometry,
     /// in `world`. The state starts at the neutral configuration at rest; use
     /// [`Simulator::set_state`] or [`Simulator::stand`].
-    pub fn new(model: &Model, collision: &RobotCollision, world: World, config: SimConfig) -> Result<Self, SimError> {
+    pub fn new(
+        model: &Model,
+        collision: &RobotCollision,
+        world: World,
+        config: SimConfig,
+    ) -> Result<Self, SimError> {
         config.validate()?;
         collision.validate(model)?;
         if model.bodies.iter().any(|b| b.mimic.is_some()) {
             return Err(SimError::UnsupportedModel {
-                reason: "honoured mimic joints (build the model without ModelBuilder::honour_mimic)".into(),
+                reason:
+                    "honoured mimic joints (build the model without ModelBuilder::honour_mimic)"
+                        .into(),
             });
         }
         if model.nv == 0 {
-            return Err(SimError::UnsupportedModel { reason: "the model has no degree of freedom".into() });
+            return Err(SimError::UnsupportedModel {
+                reason: "the model has no degree of freedom".into(),
+            });
         }
         let plant = match &config.mismatch {
             Some(m) => apply_mismatch(model, m, config.seed)?,
@@ -388,17 +412,26 @@ impl Simulator {
             sole_names.push(s.name.clone());
             match body_from(&s.link) {
                 Some((b, x)) => {
-                    soles.push(SoleGeom { body: b, center: x.act_point(&Vec3(s.center)) });
+                    soles.push(SoleGeom {
+                        body: b,
+                        center: x.act_point(&Vec3(s.center)),
+                    });
                     for (k, c) in s.corners.iter().enumerate() {
                         points.push(PointGeom {
                             body: b,
                             local: x.act_point(&Vec3(*c)),
-                            geometry: Geometry::SoleCorner { sole: si, corner: k },
+                            geometry: Geometry::SoleCorner {
+                                sole: si,
+                                corner: k,
+                            },
                         });
                     }
                 }
                 // A sole welded to the world never moves: keep its slot, no points.
-                None => soles.push(SoleGeom { body: usize::MAX, center: Vec3::ZERO }),
+                None => soles.push(SoleGeom {
+                    body: usize::MAX,
+                    center: Vec3::ZERO,
+                }),
             }
         }
         for (bi, bx) in collision.boxes.iter().enumerate() {
@@ -407,7 +440,10 @@ impl Simulator {
                     points.push(PointGeom {
                         body: b,
                         local: x.act_point(&Vec3(*c)),
-                        geometry: Geometry::BoxCorner { index: bi, corner: k },
+                        geometry: Geometry::BoxCorner {
+                            index: bi,
+                            corner: k,
+                        },
                     });
                 }
             }
@@ -428,8 +464,16 @@ impl Simulator {
         }
         let mut pairs = Vec::new();
         for [a, b] in &collision.self_collision_pairs {
-            let ia = collision.capsules.iter().position(|c| &c.name == a).expect("validated");
-            let ib = collision.capsules.iter().position(|c| &c.name == b).expect("validated");
+            let ia = collision
+                .capsules
+                .iter()
+                .position(|c| &c.name == a)
+                .expect("validated");
+            let ib = collision
+                .capsules
+                .iter()
+                .position(|c| &c.name == b)
+                .expect("validated");
             if capsule_slot[ia] != usize::MAX && capsule_slot[ib] != usize::MAX {
                 pairs.push((capsule_slot[ia], capsule_slot[ib]));
             }
@@ -564,7 +608,11 @@ impl Simulator {
     }
     /// The state (ground truth).
     pub fn state(&self) -> State<'_> {
-        State { time: self.time(), q: &self.q, v: &self.v }
+        State {
+            time: self.time(),
+            q: &self.q,
+            v: &self.v,
+        }
     }
     /// Configuration (nq), ground truth.
     pub fn q(&self) -> &[f64] {
@@ -620,13 +668,24 @@ impl Simulator {
     /// Replaces the world; sizes the buffers for its obstacles.
     pub fn set_world(&mut self, world: World) -> Result<(), SimError> {
         if world.ground.is_some_and(|g| !g.is_finite()) {
-            return Err(SimError::NonFinite { what: "ground height" });
+            return Err(SimError::NonFinite {
+                what: "ground height",
+            });
         }
         for o in &world.obstacles {
-            o.is_valid().map_err(|reason| SimError::InvalidObstacle { name: o.name.clone(), reason })?;
+            o.is_valid().map_err(|reason| SimError::InvalidObstacle {
+                name: o.name.clone(),
+                reason,
+            })?;
         }
         let n = world.obstacles.len();
-        self.placed = vec![Placed::Sphere { center: Vec3::ZERO, radius: 0.0 }; n];
+        self.placed = vec![
+            Placed::Sphere {
+                center: Vec3::ZERO,
+                radius: 0.0
+            };
+            n
+        ];
         self.obstacle_radius = vec![0.0; n];
         self.world = world;
         // Contact keys name obstacles by index: start the warm start afresh.
@@ -641,10 +700,18 @@ impl Simulator {
     pub fn set_state(&mut self, q: &[f64], v: &[f64]) -> Result<(), SimError> {
         let (nq, nv) = (self.model.nq, self.model.nv);
         if q.len() != nq {
-            return Err(SimError::WrongSize { what: "q", got: q.len(), expected: nq });
+            return Err(SimError::WrongSize {
+                what: "q",
+                got: q.len(),
+                expected: nq,
+            });
         }
         if v.len() != nv {
-            return Err(SimError::WrongSize { what: "v", got: v.len(), expected: nv });
+            return Err(SimError::WrongSize {
+                what: "v",
+                got: v.len(),
+                expected: nv,
+            });
         }
         if !q.iter().all(|x| x.is_finite()) {
             return Err(SimError::NonFinite { what: "q" });
@@ -653,7 +720,9 @@ impl Simulator {
             return Err(SimError::NonFinite { what: "v" });
         }
         if self.floating && q[3..7].iter().all(|x| *x == 0.0) {
-            return Err(SimError::NonFinite { what: "q (zero base quaternion)" });
+            return Err(SimError::NonFinite {
+                what: "q (zero base quaternion)",
+            });
         }
         self.q.copy_from_slice(q);
         strata_model::normalize(&self.model, &mut self.q);
@@ -670,8 +739,16 @@ impl Simulator {
         self.truth.time = self.time();
         self.truth.q.copy_from_slice(&self.q);
         self.truth.v.copy_from_slice(&self.v);
-        let r = if self.floating { quat_rotation(&self.q[3..7]) } else { Mat3::IDENTITY };
-        self.truth.imu.angular_velocity = if self.floating { [self.v[3], self.v[4], self.v[5]] } else { [0.0; 3] };
+        let r = if self.floating {
+            quat_rotation(&self.q[3..7])
+        } else {
+            Mat3::IDENTITY
+        };
+        self.truth.imu.angular_velocity = if self.floating {
+            [self.v[3], self.v[4], self.v[5]]
+        } else {
+            [0.0; 3]
+        };
         self.truth.imu.linear_acceleration = r.tr_mul_vec(&(-g)).0;
         self.truth.feet.fill(FootWrench::default());
         self.truth.tau.fill(0.0);
@@ -679,7 +756,12 @@ impl Simulator {
         for i in 0..self.ring.len() {
             let (ring, truth) = (&mut self.ring, &self.truth);
             ring[i].copy_from(truth);
-            add_noise(&mut ring[i], &self.config.noise, self.floating, &mut self.gauss);
+            add_noise(
+                &mut ring[i],
+                &self.config.noise,
+                self.floating,
+                &mut self.gauss,
+            );
         }
         self.ring_head = 0;
         Ok(())
@@ -691,17 +773,26 @@ impl Simulator {
     /// lowest point of any geometry) touches the ground (`z = 0` without one).
     pub fn standing_configuration(&mut self, posture: &[f64]) -> Result<Vec<f64>, SimError> {
         if posture.len() != self.model.nq {
-            return Err(SimError::WrongSize { what: "posture", got: posture.len(), expected: self.model.nq });
+            return Err(SimError::WrongSize {
+                what: "posture",
+                got: posture.len(),
+                expected: self.model.nq,
+            });
         }
         if !self.floating {
-            return Err(SimError::UnsupportedModel { reason: "placing on the ground needs a floating base".into() });
+            return Err(SimError::UnsupportedModel {
+                reason: "placing on the ground needs a floating base".into(),
+            });
         }
         let mut q = posture.to_vec();
         strata_model::normalize(&self.model, &mut q);
         strata_model::forward_kinematics(&self.model, &mut self.data, &q);
         let ground = self.world.ground.unwrap_or(0.0);
         let mut lowest = f64::INFINITY;
-        let has_soles = self.points.iter().any(|p| matches!(p.geometry, Geometry::SoleCorner { .. }));
+        let has_soles = self
+            .points
+            .iter()
+            .any(|p| matches!(p.geometry, Geometry::SoleCorner { .. }));
         for p in &self.points {
             if has_soles && !matches!(p.geometry, Geometry::SoleCorner { .. }) {
                 continue;
@@ -711,7 +802,9 @@ impl Simulator {
         if !has_soles {
             for c in &self.capsules {
                 let x = &self.data.world_from_body[c.body];
-                lowest = lowest.min(x.act_point(&c.a).z() - c.radius).min(x.act_point(&c.b).z() - c.radius);
+                lowest = lowest
+                    .min(x.act_point(&c.a).z() - c.radius)
+                    .min(x.act_point(&c.b).z() - c.radius);
             }
         }
         if !lowest.is_finite() {
@@ -734,7 +827,13 @@ impl Simulator {
 
     /// Applies a wrench (world axes; `force` at the origin of `link`, plus
     /// `torque`) from now on for `duration` seconds.
-    pub fn push(&mut self, link: &str, force: [f64; 3], torque: [f64; 3], duration: f64) -> Result<(), SimError> {
+    pub fn push(
+        &mut self,
+        link: &str,
+        force: [f64; 3],
+        torque: [f64; 3],
+        duration: f64,
+    ) -> Result<(), SimError> {
         let now = self.time();
         self.schedule_push(link, force, torque, None, now, duration)
     }
@@ -751,18 +850,30 @@ impl Simulator {
         start: f64,
         duration: f64,
     ) -> Result<(), SimError> {
-        let f = self.model.frame_id(link).ok_or_else(|| SimError::UnknownLink { name: link.to_string() })?;
+        let f = self
+            .model
+            .frame_id(link)
+            .ok_or_else(|| SimError::UnknownLink {
+                name: link.to_string(),
+            })?;
         let frame = &self.model.frames[f.0];
         let Some(body) = frame.body else {
-            return Err(SimError::UnknownLink { name: format!("{link} (welded to the world)") });
+            return Err(SimError::UnknownLink {
+                name: format!("{link} (welded to the world)"),
+            });
         };
         let p = point.unwrap_or([0.0; 3]);
-        if !force.iter().chain(&torque).chain(&p).all(|x| x.is_finite()) || !start.is_finite() || !duration.is_finite()
+        if !force.iter().chain(&torque).chain(&p).all(|x| x.is_finite())
+            || !start.is_finite()
+            || !duration.is_finite()
         {
             return Err(SimError::NonFinite { what: "push" });
         }
         if duration < 0.0 {
-            return Err(SimError::InvalidPush { text: link.to_string(), reason: "negative duration" });
+            return Err(SimError::InvalidPush {
+                text: link.to_string(),
+                reason: "negative duration",
+            });
         }
         let now = self.time();
         let slot = self
@@ -799,7 +910,10 @@ impl Simulator {
     /// unchanged. Does not allocate.
     pub fn step(&mut self, tau_actuated: &[f64]) -> Result<StepReport, StepError> {
         if tau_actuated.len() != self.n_act {
-            return Err(StepError::WrongTorqueCount { got: tau_actuated.len(), expected: self.n_act });
+            return Err(StepError::WrongTorqueCount {
+                got: tau_actuated.len(),
+                expected: self.n_act,
+            });
         }
         if let Some(index) = tau_actuated.iter().position(|t| !t.is_finite()) {
             return Err(StepError::NonFiniteTorque { index });
@@ -810,7 +924,11 @@ impl Simulator {
         self.tau[..off].fill(0.0);
         for (k, &t) in tau_actuated.iter().enumerate() {
             let e = self.effort[off + k];
-            let tc = if self.config.torque_limits { t.clamp(-e, e) } else { t };
+            let tc = if self.config.torque_limits {
+                t.clamp(-e, e)
+            } else {
+                t
+            };
             if tc != t {
                 clamped += 1;
             }
@@ -849,8 +967,10 @@ impl Simulator {
                 return Err(StepError::SingularMassMatrix);
             }
             for k in 0..nv {
-                self.v_free[k] =
-                    h * (self.tau[k] + self.tau_ext[k] - self.data.nonlinear_effects[k] - self.damping[k] * self.v[k]);
+                self.v_free[k] = h
+                    * (self.tau[k] + self.tau_ext[k]
+                        - self.data.nonlinear_effects[k]
+                        - self.damping[k] * self.v[k]);
             }
             self.factor.solve(&mut self.v_free);
             for k in 0..nv {
@@ -864,7 +984,12 @@ impl Simulator {
             self.apply_impulses(h);
             self.integrate_positions(h);
         }
-        if !self.v_next.iter().chain(&self.q_next).all(|x| x.is_finite()) {
+        if !self
+            .v_next
+            .iter()
+            .chain(&self.q_next)
+            .all(|x| x.is_finite())
+        {
             return Err(StepError::Diverged);
         }
         self.update_sensors(h, clamped);
@@ -926,7 +1051,11 @@ impl Simulator {
     /// Linear velocity of world point `p` per unit rate of DoF `k`.
     #[inline(always)]
     fn point_column(&self, k: usize, p: &Vec3) -> Vec3 {
-        if self.ax_rot[k] { self.ax_w[k].cross(&(*p - self.ax_o[k])) } else { self.ax_w[k] }
+        if self.ax_rot[k] {
+            self.ax_w[k].cross(&(*p - self.ax_o[k]))
+        } else {
+            self.ax_w[k]
+        }
     }
 
     /// Generalized forces of the pushes acting at time `t` into `tau_ext`.
@@ -979,7 +1108,11 @@ impl Simulator {
     /// Index in `q` of a joint DoF (`None` for the free-flyer's).
     #[inline]
     fn dof_q(&self, k: usize) -> Option<usize> {
-        if self.floating { if k < 6 { None } else { Some(k + 1) } } else { Some(k) }
+        if self.floating {
+            if k < 6 { None } else { Some(k + 1) }
+        } else {
+            Some(k)
+        }
     }
 
     /// `q_next = q (+) h v_next`.
@@ -1015,7 +1148,13 @@ impl Simulator {
             }
             strata_model::integrate(&self.model, &self.q, &self.rk.dq, &mut self.rk.q);
             self.stage_torque(true);
-            strata_model::aba(&self.model, &mut self.data, &self.rk.q, &self.rk.v, &self.rk.tau);
+            strata_model::aba(
+                &self.model,
+                &mut self.data,
+                &self.rk.q,
+                &self.rk.v,
+                &self.rk.tau,
+            );
             for k in 0..nv {
                 self.rk.ka[k] += w * self.data.ddq[k];
             }

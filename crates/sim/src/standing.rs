@@ -60,13 +60,21 @@ impl GravityCompensation {
     }
 
     /// With the named soles as supports.
-    pub fn with_feet(model: &Model, collision: &RobotCollision, feet: &[&str]) -> Result<Self, SimError> {
+    pub fn with_feet(
+        model: &Model,
+        collision: &RobotCollision,
+        feet: &[&str],
+    ) -> Result<Self, SimError> {
         collision.validate(model)?;
         let mut out = Vec::new();
         for name in feet {
-            let s = collision.sole(name).ok_or_else(|| SimError::UnknownLink { name: name.to_string() })?;
+            let s = collision.sole(name).ok_or_else(|| SimError::UnknownLink {
+                name: name.to_string(),
+            })?;
             out.push((
-                model.frame(&s.link).map_err(|_| SimError::UnknownLink { name: s.link.clone() })?,
+                model.frame(&s.link).map_err(|_| SimError::UnknownLink {
+                    name: s.link.clone(),
+                })?,
                 Vec3(s.center),
             ));
         }
@@ -107,9 +115,17 @@ impl GravityCompensation {
         for (i, &(frame, centre)) in self.feet.iter().enumerate() {
             let jac = &mut self.jac[6 * nv * i..6 * nv * (i + 1)];
             let view = faer::MatMut::from_column_major_slice_mut(jac, 6, nv);
-            strata_model::frame_jacobian(model, &self.data, frame, Reference::LocalWorldAligned, view);
+            strata_model::frame_jacobian(
+                model,
+                &self.data,
+                frame,
+                Reference::LocalWorldAligned,
+                view,
+            );
             // Move the reference point from the frame origin to the sole centre.
-            let r = self.data.world_from_frame[frame.0].rotation.mul_vec(&centre);
+            let r = self.data.world_from_frame[frame.0]
+                .rotation
+                .mul_vec(&centre);
             for c in 0..nv {
                 let col = &mut jac[6 * c..6 * c + 6];
                 let w = Vec3::new(col[3], col[4], col[5]);
@@ -133,7 +149,9 @@ impl GravityCompensation {
                 }
             }
         }
-        let gb = [self.g[0], self.g[1], self.g[2], self.g[3], self.g[4], self.g[5]];
+        let gb = [
+            self.g[0], self.g[1], self.g[2], self.g[3], self.g[4], self.g[5],
+        ];
         let Some(y) = solve6(&gm, gb) else { return };
         for i in 0..nf {
             let jac = &self.jac[6 * nv * i..6 * nv * (i + 1)];
@@ -178,7 +196,10 @@ impl Default for StandingGains {
     /// without the gravity compensation (it would sag ~0.1 rad); it removes
     /// the drift of the neutral equilibrium and resists pushes.
     fn default() -> Self {
-        StandingGains { frequency: 10.0, damping_ratio: 1.0 }
+        StandingGains {
+            frequency: 10.0,
+            damping_ratio: 1.0,
+        }
     }
 }
 
@@ -247,7 +268,11 @@ fn support_inverse_inertia(model: &Model, feet: &[(FrameId, Vec3)], q: &[f64]) -
             for k in 0..c {
                 v -= l[r * m + k] * l[c * m + k];
             }
-            l[r * m + c] = if r == c { v.max(1e-300).sqrt() } else { v / l[c * m + c] };
+            l[r * m + c] = if r == c {
+                v.max(1e-300).sqrt()
+            } else {
+                v / l[c * m + c]
+            };
         }
     }
     let mut z = vec![0.0; na * m];
@@ -279,7 +304,12 @@ fn symmetric_eigen(a: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
     for i in 0..n {
         v[i * n + i] = 1.0;
     }
-    let scale: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt().max(f64::MIN_POSITIVE);
+    let scale: f64 = a
+        .iter()
+        .map(|x| x * x)
+        .sum::<f64>()
+        .sqrt()
+        .max(f64::MIN_POSITIVE);
     for _sweep in 0..100 {
         let off: f64 = (0..n)
             .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
@@ -344,14 +374,21 @@ impl StandingController {
         gains: StandingGains,
     ) -> Result<Self, SimError> {
         if q_ref.len() != model.nq {
-            return Err(SimError::WrongSize { what: "q_ref", got: q_ref.len(), expected: model.nq });
+            return Err(SimError::WrongSize {
+                what: "q_ref",
+                got: q_ref.len(),
+                expected: model.nq,
+            });
         }
         if !(gains.frequency.is_finite()
             && gains.frequency >= 0.0
             && gains.damping_ratio.is_finite()
             && gains.damping_ratio >= 0.0)
         {
-            return Err(SimError::InvalidConfig { field: "gains", reason: "must be finite and non-negative".into() });
+            return Err(SimError::InvalidConfig {
+                field: "gains",
+                reason: "must be finite and non-negative".into(),
+            });
         }
         let compensation = GravityCompensation::new(model, collision)?;
         let na = model.n_actuated();
@@ -437,24 +474,40 @@ impl FromStr for PushSpec {
     /// `LINK:FX,FY,FZ@T` or `LINK:FX,FY,FZ@T+DURATION` (N, s; duration
     /// [`DEFAULT_PUSH_DURATION`] when omitted), e.g. `WAIST_R_S:40,0,0@1.0+0.2`.
     fn from_str(s: &str) -> Result<Self, SimError> {
-        let bad = |reason| SimError::InvalidPush { text: s.to_string(), reason };
-        let (link, rest) = s.split_once(':').ok_or_else(|| bad("expected LINK:FX,FY,FZ@T"))?;
-        let (force, time) = rest.split_once('@').ok_or_else(|| bad("expected @T after the force"))?;
+        let bad = |reason| SimError::InvalidPush {
+            text: s.to_string(),
+            reason,
+        };
+        let (link, rest) = s
+            .split_once(':')
+            .ok_or_else(|| bad("expected LINK:FX,FY,FZ@T"))?;
+        let (force, time) = rest
+            .split_once('@')
+            .ok_or_else(|| bad("expected @T after the force"))?;
         let mut f = [0.0f64; 3];
         let parts: Vec<&str> = force.split(',').collect();
         if parts.len() != 3 {
             return Err(bad("the force needs three components FX,FY,FZ"));
         }
         for (x, p) in f.iter_mut().zip(&parts) {
-            *x = p.trim().parse().map_err(|_| bad("a force component is not a number"))?;
+            *x = p
+                .trim()
+                .parse()
+                .map_err(|_| bad("a force component is not a number"))?;
         }
         let (start, duration) = match time.split_once('+') {
             Some((t, d)) => (t, Some(d)),
             None => (time, None),
         };
-        let start: f64 = start.trim().parse().map_err(|_| bad("the start time is not a number"))?;
+        let start: f64 = start
+            .trim()
+            .parse()
+            .map_err(|_| bad("the start time is not a number"))?;
         let duration: f64 = match duration {
-            Some(d) => d.trim().parse().map_err(|_| bad("the duration is not a number"))?,
+            Some(d) => d
+                .trim()
+                .parse()
+                .map_err(|_| bad("the duration is not a number"))?,
             None => DEFAULT_PUSH_DURATION,
         };
         if link.is_empty() {
@@ -466,7 +519,13 @@ impl FromStr for PushSpec {
         if start < 0.0 || duration < 0.0 {
             return Err(bad("negative start time or duration"));
         }
-        Ok(PushSpec { link: link.to_string(), force: f, torque: [0.0; 3], start, duration })
+        Ok(PushSpec {
+            link: link.to_string(),
+            force: f,
+            torque: [0.0; 3],
+            start,
+            duration,
+        })
     }
 }
 
@@ -576,14 +635,26 @@ impl fmt::Display for StandingSummary {
             self.final_base_height,
             self.max_sink * 1e3
         )?;
-        writeln!(f, "  penetration   max {:.3} mm", self.max_penetration * 1e3)?;
+        writeln!(
+            f,
+            "  penetration   max {:.3} mm",
+            self.max_penetration * 1e3
+        )?;
         match self.fell_at {
             Some(t) if self.fell => writeln!(f, "  fell          YES, at {t:.3} s")?,
             _ => writeln!(f, "  fell          no")?,
         }
-        let feet: Vec<String> =
-            self.final_foot_forces.iter().map(|ff| format!("{} {:.1} N", ff.name, ff.force[2])).collect();
-        writeln!(f, "  feet (fz)     {} (weight {:.1} N)", feet.join(", "), self.weight)?;
+        let feet: Vec<String> = self
+            .final_foot_forces
+            .iter()
+            .map(|ff| format!("{} {:.1} N", ff.name, ff.force[2]))
+            .collect();
+        writeln!(
+            f,
+            "  feet (fz)     {} (weight {:.1} N)",
+            feet.join(", "),
+            self.weight
+        )?;
         write!(
             f,
             "  pushes {}, solver sweeps {:.1} per step, at most {} contacts, torques clamped in {} steps",
@@ -602,7 +673,10 @@ pub fn run_standing(
     options: &StandingOptions,
 ) -> Result<StandingSummary, SimError> {
     if !(options.seconds.is_finite() && options.seconds >= 0.0) {
-        return Err(SimError::InvalidConfig { field: "seconds", reason: "must be finite and non-negative".into() });
+        return Err(SimError::InvalidConfig {
+            field: "seconds",
+            reason: "must be finite and non-negative".into(),
+        });
     }
     let mut config = options.config.clone();
     config.seed = options.seed;
@@ -634,7 +708,10 @@ pub fn run_standing(
         let mut touched = false;
         for c in sim.contacts() {
             max_pen = max_pen.max(c.penetration());
-            if c.against == Against::Ground && !matches!(c.geometry, Geometry::SoleCorner { .. }) && c.distance <= 0.0 {
+            if c.against == Against::Ground
+                && !matches!(c.geometry, Geometry::SoleCorner { .. })
+                && c.distance <= 0.0
+            {
                 touched = true;
             }
         }
@@ -652,7 +729,10 @@ pub fn run_standing(
         .foot_names()
         .iter()
         .zip(&truth.feet)
-        .map(|(name, w)| FootForce { name: name.clone(), force: w.force })
+        .map(|(name, w)| FootForce {
+            name: name.clone(),
+            force: w.force,
+        })
         .collect();
     Ok(StandingSummary {
         robot: model.name.clone(),
@@ -660,7 +740,11 @@ pub fn run_standing(
         steps: n_steps,
         dt,
         wall_seconds: wall,
-        real_time_factor: if wall > 0.0 { sim_seconds / wall } else { f64::INFINITY },
+        real_time_factor: if wall > 0.0 {
+            sim_seconds / wall
+        } else {
+            f64::INFINITY
+        },
         initial_base_height: z0,
         final_base_height: sim.q()[2],
         max_sink: max_sink.max(0.0),
@@ -669,7 +753,11 @@ pub fn run_standing(
         fell_at,
         pushes: options.pushes.len(),
         clamped_steps: clamped,
-        mean_solver_iterations: if n_steps > 0 { sweeps as f64 / n_steps as f64 } else { 0.0 },
+        mean_solver_iterations: if n_steps > 0 {
+            sweeps as f64 / n_steps as f64
+        } else {
+            0.0
+        },
         max_contacts,
         weight: sim.model().total_mass() * sim.model().gravity.norm(),
         final_foot_forces,

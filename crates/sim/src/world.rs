@@ -93,7 +93,10 @@ impl Obstacle {
         let ok = match self.shape {
             Shape::Box { half_extents } => half_extents.iter().all(|h| h.is_finite() && *h > 0.0),
             Shape::Sphere { radius } => radius.is_finite() && radius > 0.0,
-            Shape::Capsule { half_length, radius } => {
+            Shape::Capsule {
+                half_length,
+                radius,
+            } => {
                 half_length.is_finite() && half_length >= 0.0 && radius.is_finite() && radius > 0.0
             }
         };
@@ -118,14 +121,20 @@ pub struct World {
 impl Default for World {
     /// Flat ground at `z = 0`, no obstacles.
     fn default() -> Self {
-        World { ground: Some(0.0), obstacles: Vec::new() }
+        World {
+            ground: Some(0.0),
+            obstacles: Vec::new(),
+        }
     }
 }
 
 impl World {
     /// No ground and no obstacles (free fall or floating in space).
     pub fn empty() -> Self {
-        World { ground: None, obstacles: Vec::new() }
+        World {
+            ground: None,
+            obstacles: Vec::new(),
+        }
     }
     /// Adds an obstacle.
     pub fn with(mut self, obstacle: Obstacle) -> Self {

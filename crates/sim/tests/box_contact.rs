@@ -27,8 +27,16 @@ fn dropped_box_settles_flat_without_bouncing_or_sinking() {
 
 fn drop_box(dt: f64) {
     let (model, collision) = box_body(SIZE, 2.0);
-    let mut sim =
-        Simulator::new(&model, &collision, World::default(), SimConfig { dt, ..SimConfig::default() }).unwrap();
+    let mut sim = Simulator::new(
+        &model,
+        &collision,
+        World::default(),
+        SimConfig {
+            dt,
+            ..SimConfig::default()
+        },
+    )
+    .unwrap();
     let o = quat([0.1, -0.15, 0.3]);
     let q = [0.0, 0.0, 0.3, o[0], o[1], o[2], o[3]];
     sim.set_state(&q, &[0.2, 0.0, -1.0, 0.5, 1.0, 0.2]).unwrap();
@@ -37,7 +45,11 @@ fn drop_box(dt: f64) {
     let steps = (3.0 / dt).round() as usize;
     for i in 0..steps {
         sim.step(&[]).unwrap();
-        let pen = sim.contacts().iter().map(|c| c.penetration()).fold(0.0, f64::max);
+        let pen = sim
+            .contacts()
+            .iter()
+            .map(|c| c.penetration())
+            .fold(0.0, f64::max);
         let touching = sim.contacts().iter().any(|c| c.normal_force() > 0.0);
         if (i as f64) * dt < 1.0 {
             max_pen_impact = max_pen_impact.max(pen);
@@ -64,7 +76,12 @@ fn drop_box(dt: f64) {
     assert_eq!(liftoffs_after_1s, 0, "the box keeps bouncing");
     assert!(speed < 1e-4, "not at rest: |v| = {speed}");
     assert!((1.0 - up) < 1e-6, "not flat");
-    assert!((q[2] - SIZE[2] / 2.0).abs() < 2e-4, "rests at {} instead of {}", q[2], SIZE[2] / 2.0);
+    assert!(
+        (q[2] - SIZE[2] / 2.0).abs() < 2e-4,
+        "rests at {} instead of {}",
+        q[2],
+        SIZE[2] / 2.0
+    );
     assert!(max_pen_impact < 5e-3);
     assert!(max_pen_rest < 2e-4);
     assert_eq!(sim.last_report().contacts, 4);
@@ -75,18 +92,31 @@ fn drop_box(dt: f64) {
 /// displacement along the slope after `seconds`.
 fn slide(angle: f64, mu: f64, seconds: f64) -> f64 {
     let (model, collision) = box_body(SIZE, 2.0);
-    let slope =
-        Obstacle::new("slope", Shape::Box { half_extents: [5.0, 5.0, 0.5] }, [0.0; 3]).rotated([0.0, angle, 0.0]);
+    let slope = Obstacle::new(
+        "slope",
+        Shape::Box {
+            half_extents: [5.0, 5.0, 0.5],
+        },
+        [0.0; 3],
+    )
+    .rotated([0.0, angle, 0.0]);
     let r = Mat3::exp(&Vec3([0.0, angle, 0.0]));
     let centre = r.mul_vec(&Vec3([0.0, 0.0, -0.5]));
     let mut slope = slope;
     slope.position = centre.0;
-    let world = World { ground: None, obstacles: vec![slope] };
-    let config = SimConfig { friction: mu, ..SimConfig::default() };
+    let world = World {
+        ground: None,
+        obstacles: vec![slope],
+    };
+    let config = SimConfig {
+        friction: mu,
+        ..SimConfig::default()
+    };
     let mut sim = Simulator::new(&model, &collision, world, config).unwrap();
     let p0 = r.mul_vec(&Vec3([0.0, 0.0, SIZE[2] / 2.0]));
     let o = r.to_quaternion();
-    sim.set_state(&[p0.x(), p0.y(), p0.z(), o[0], o[1], o[2], o[3]], &[0.0; 6]).unwrap();
+    sim.set_state(&[p0.x(), p0.y(), p0.z(), o[0], o[1], o[2], o[3]], &[0.0; 6])
+        .unwrap();
     for _ in 0..(seconds / 1e-3).round() as usize {
         sim.step(&[]).unwrap();
     }
@@ -113,5 +143,8 @@ fn box_on_a_slope_above_the_friction_angle_slides_as_coulomb_predicts() {
     // a = g (sin - mu cos), from rest: d = a t^2 / 2.
     let expected = 0.5 * 9.81 * (angle.sin() - mu * angle.cos());
     println!("slope 35 deg, mu 0.5: slid {d:.4} m in 1 s, Coulomb predicts {expected:.4} m");
-    assert!((d - expected).abs() < 0.03 * expected, "slid {d}, expected {expected}");
+    assert!(
+        (d - expected).abs() < 0.03 * expected,
+        "slid {d}, expected {expected}"
+    );
 }

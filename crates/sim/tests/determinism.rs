@@ -24,7 +24,10 @@ fn busy_config(seed: u64) -> SimConfig {
         mismatch: Some(ModelMismatch {
             random_mass_spread: 0.05,
             random_com_offset: 0.002,
-            link_mass_scales: vec![LinkScale { link: "WAIST_R_S".into(), scale: 1.02 }],
+            link_mass_scales: vec![LinkScale {
+                link: "WAIST_R_S".into(),
+                scale: 1.02,
+            }],
             ..ModelMismatch::default()
         }),
         ..SimConfig::default()
@@ -35,7 +38,9 @@ fn busy_config(seed: u64) -> SimConfig {
 /// sensors feeding the controller; a push; obstacles moving) as bits.
 fn record(seed: u64) -> Vec<u64> {
     let mut s = Standing::new(busy_config(seed), busy_world());
-    s.sim.push("WAIST_R_S", [30.0, 10.0, 0.0], [0.0, 0.0, 2.0], 0.2).unwrap();
+    s.sim
+        .push("WAIST_R_S", [30.0, 10.0, 0.0], [0.0, 0.0, 2.0], 0.2)
+        .unwrap();
     let mut out = Vec::new();
     for _ in 0..600 {
         s.cycle();

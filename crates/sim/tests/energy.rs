@@ -25,8 +25,20 @@ fn passive(integrator: Integrator) -> SimConfig {
 
 /// Runs `seconds` with zero torques; returns the largest |E - E0| (total
 /// energy, sampled every 10 steps) and the largest kinetic energy seen.
-fn run(model: &Model, integrator: Integrator, q: &[f64], v: &[f64], seconds: f64) -> (f64, f64, f64) {
-    let mut sim = Simulator::new(model, &RobotCollision::default(), World::empty(), passive(integrator)).unwrap();
+fn run(
+    model: &Model,
+    integrator: Integrator,
+    q: &[f64],
+    v: &[f64],
+    seconds: f64,
+) -> (f64, f64, f64) {
+    let mut sim = Simulator::new(
+        model,
+        &RobotCollision::default(),
+        World::empty(),
+        passive(integrator),
+    )
+    .unwrap();
     sim.set_state(q, v).unwrap();
     let e0 = sim.kinetic_energy() + sim.potential_energy();
     let k0 = sim.kinetic_energy();
@@ -35,7 +47,10 @@ fn run(model: &Model, integrator: Integrator, q: &[f64], v: &[f64], seconds: f64
     let steps = (seconds / sim.config().dt).round() as usize;
     for i in 0..steps {
         let report = sim.step(&tau).unwrap();
-        assert_eq!(report.integrator, integrator, "no step should have fallen back");
+        assert_eq!(
+            report.integrator, integrator,
+            "no step should have fallen back"
+        );
         if i % 10 == 9 || i + 1 == steps {
             let k = sim.kinetic_energy();
             max_k = max_k.max(k);
@@ -46,10 +61,21 @@ fn run(model: &Model, integrator: Integrator, q: &[f64], v: &[f64], seconds: f64
 }
 
 fn jvrc1_floating_without_gravity() -> (Model, Vec<f64>, Vec<f64>) {
-    let model =
-        ModelBuilder::new().floating(true).gravity([0.0; 3]).build_from_file(robot_path("jvrc1/jvrc1.urdf")).unwrap();
+    let model = ModelBuilder::new()
+        .floating(true)
+        .gravity([0.0; 3])
+        .build_from_file(robot_path("jvrc1/jvrc1.urdf"))
+        .unwrap();
     let mut rng = SplitMix64(11);
-    let v = (0..model.nv).map(|k| if k < 6 { rng.range(-0.2, 0.2) } else { rng.range(-0.5, 0.5) }).collect();
+    let v = (0..model.nv)
+        .map(|k| {
+            if k < 6 {
+                rng.range(-0.2, 0.2)
+            } else {
+                rng.range(-0.5, 0.5)
+            }
+        })
+        .collect();
     (model.clone(), model.neutral(), v)
 }
 
@@ -59,7 +85,10 @@ fn jvrc1_floating_without_gravity() -> (Model, Vec<f64>, Vec<f64>) {
 fn passive_jvrc1_keeps_its_kinetic_energy_for_ten_seconds_with_rk4() {
     let (model, q, v) = jvrc1_floating_without_gravity();
     let (max_de, _, k0) = run(&model, Integrator::RungeKutta4, &q, &v, 10.0);
-    println!("JVRC-1, no gravity, RK4, 10 s at 1 kHz: max |dKE| / KE0 = {:.3e} (KE0 {k0:.4} J)", max_de / k0);
+    println!(
+        "JVRC-1, no gravity, RK4, 10 s at 1 kHz: max |dKE| / KE0 = {:.3e} (KE0 {k0:.4} J)",
+        max_de / k0
+    );
     assert!(max_de / k0 < 1e-4);
 }
 
@@ -69,7 +98,10 @@ fn passive_jvrc1_keeps_its_kinetic_energy_for_ten_seconds_with_rk4() {
 fn passive_jvrc1_semi_implicit_energy_drift_is_small_over_one_second() {
     let (model, q, v) = jvrc1_floating_without_gravity();
     let (max_de, _, k0) = run(&model, Integrator::SemiImplicitEuler, &q, &v, 1.0);
-    println!("JVRC-1, no gravity, semi-implicit Euler, 1 s at 1 kHz: max |dKE| / KE0 = {:.3e}", max_de / k0);
+    println!(
+        "JVRC-1, no gravity, semi-implicit Euler, 1 s at 1 kHz: max |dKE| / KE0 = {:.3e}",
+        max_de / k0
+    );
     assert!(max_de / k0 < 1e-3);
 }
 
@@ -77,7 +109,9 @@ fn passive_jvrc1_semi_implicit_energy_drift_is_small_over_one_second() {
 /// drift of RK4 over 10 s stays below 1e-4 of the peak kinetic energy.
 #[test]
 fn swinging_xarm7_total_energy_drift_is_bounded_with_rk4() {
-    let model = ModelBuilder::new().build_from_file(robot_path("xarm7/xarm7.urdf")).unwrap();
+    let model = ModelBuilder::new()
+        .build_from_file(robot_path("xarm7/xarm7.urdf"))
+        .unwrap();
     let mut q = model.neutral();
     q[1] = 1.2;
     q[3] = 0.5;
@@ -95,9 +129,14 @@ fn swinging_xarm7_total_energy_drift_is_bounded_with_rk4() {
 /// energy drift is reported (it is first order in dt) and bounded.
 #[test]
 fn swinging_planar3_total_energy_drift_with_semi_implicit_euler_is_reported() {
-    let model = ModelBuilder::new().build_from_file(robot_path("planar3/planar3.urdf")).unwrap();
+    let model = ModelBuilder::new()
+        .build_from_file(robot_path("planar3/planar3.urdf"))
+        .unwrap();
     let q = [0.3, 0.5, -0.4];
-    for (integrator, bound) in [(Integrator::SemiImplicitEuler, 0.1), (Integrator::RungeKutta4, 1e-6)] {
+    for (integrator, bound) in [
+        (Integrator::SemiImplicitEuler, 0.1),
+        (Integrator::RungeKutta4, 1e-6),
+    ] {
         let (max_de, max_k, _) = run(&model, integrator, &q, &[0.0; 3], 10.0);
         println!(
             "planar3, gravity, {integrator:?}, 10 s at 1 kHz: max |dE| = {max_de:.3e} J, peak KE {max_k:.2} J, ratio {:.3e}",

@@ -64,7 +64,13 @@ fn commanded_torques_are_clamped_to_the_effort_limit_and_reported() {
     assert_eq!(s.ground_truth().clamped_torques, 1);
     let r = s.step(&[3.0]).unwrap();
     assert_eq!(r.clamped_torques, 0);
-    let mut s = sim(&model, SimConfig { torque_limits: false, ..SimConfig::default() });
+    let mut s = sim(
+        &model,
+        SimConfig {
+            torque_limits: false,
+            ..SimConfig::default()
+        },
+    );
     assert_eq!(s.step(&[-100.0]).unwrap().clamped_torques, 0);
     assert_eq!(s.ground_truth().tau[0], -100.0);
 }
@@ -73,8 +79,16 @@ fn commanded_torques_are_clamped_to_the_effort_limit_and_reported() {
 /// 2 ms): the implicit step decays monotonically.
 #[test]
 fn stiff_joint_damping_is_integrated_implicitly() {
-    let model = ModelBuilder::new().gravity([0.0; 3]).build_from_str(&pendulum_text()).unwrap();
-    let config = SimConfig { dt: 2e-3, joint_damping: Some(1e4), joint_limits: false, ..SimConfig::default() };
+    let model = ModelBuilder::new()
+        .gravity([0.0; 3])
+        .build_from_str(&pendulum_text())
+        .unwrap();
+    let config = SimConfig {
+        dt: 2e-3,
+        joint_damping: Some(1e4),
+        joint_limits: false,
+        ..SimConfig::default()
+    };
     let mut s = sim(&model, config);
     s.set_state(&[0.0], &[1.0]).unwrap();
     let mut prev = 1.0;
@@ -112,7 +126,10 @@ fn coulomb_joint_friction_holds_below_and_slips_above_its_torque() {
     for _ in 0..1000 {
         s.step(&[0.0]).unwrap();
     }
-    println!("friction 6 N m vs gravity 4.905 N m: q after 1 s = {:.3e}", s.q()[0]);
+    println!(
+        "friction 6 N m vs gravity 4.905 N m: q after 1 s = {:.3e}",
+        s.q()[0]
+    );
     // The Delassus regularization lets it creep by ~1e-6 of the free motion per step.
     assert!(s.q()[0].abs() < 1e-6);
 
@@ -122,10 +139,19 @@ fn coulomb_joint_friction_holds_below_and_slips_above_its_torque() {
         s.step(&[0.0]).unwrap();
     }
     let expected = 0.5 * (GRAVITY_TORQUE - 3.0) / INERTIA * 0.1f64.powi(2);
-    println!("friction 3 N m: q after 0.1 s = {:.5}, constant-torque estimate {expected:.5}", s.q()[0]);
+    println!(
+        "friction 3 N m: q after 0.1 s = {:.5}, constant-torque estimate {expected:.5}",
+        s.q()[0]
+    );
     assert!((s.q()[0] - expected).abs() < 0.05 * expected);
     // The config can override the URDF value.
-    let mut s = sim(&slips, SimConfig { joint_friction: Some(10.0), ..SimConfig::default() });
+    let mut s = sim(
+        &slips,
+        SimConfig {
+            joint_friction: Some(10.0),
+            ..SimConfig::default()
+        },
+    );
     for _ in 0..100 {
         s.step(&[0.0]).unwrap();
     }

@@ -37,15 +37,31 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn step_and_standing_controller_allocate_nothing() {
     let config = SimConfig {
-        noise: SensorNoise { joint_position: 1e-4, joint_velocity: 1e-3, gyroscope: 1e-3, ..SensorNoise::default() },
+        noise: SensorNoise {
+            joint_position: 1e-4,
+            joint_velocity: 1e-3,
+            gyroscope: 1e-3,
+            ..SensorNoise::default()
+        },
         sensor_delay_steps: 3,
         joint_friction: Some(0.05),
         ..SimConfig::default()
     };
     let world = busy_world();
     let mut s = Standing::new(config, world);
-    s.sim.push("WAIST_R_S", [20.0, 0.0, 0.0], [0.0; 3], 0.3).unwrap();
-    s.sim.schedule_push("L_WRIST_Y_S", [0.0, 0.0, -10.0], [0.0; 3], Some([0.0, 0.0, -0.1]), 0.35, 0.2).unwrap();
+    s.sim
+        .push("WAIST_R_S", [20.0, 0.0, 0.0], [0.0; 3], 0.3)
+        .unwrap();
+    s.sim
+        .schedule_push(
+            "L_WRIST_Y_S",
+            [0.0, 0.0, -10.0],
+            [0.0; 3],
+            Some([0.0, 0.0, -0.1]),
+            0.35,
+            0.2,
+        )
+        .unwrap();
     for _ in 0..20 {
         s.cycle();
     }
@@ -66,6 +82,14 @@ fn step_and_standing_controller_allocate_nothing() {
     }
     let after = ALLOCATIONS.load(Ordering::Relaxed);
     println!("contacts with ground, table, ball, pole: {seen:?}; at most {rows} rows");
-    assert!(seen.iter().all(|&n| n > 0), "every obstacle should be touched: {seen:?}");
-    assert_eq!(after - before, 0, "{} allocations in 600 control cycles", after - before);
+    assert!(
+        seen.iter().all(|&n| n > 0),
+        "every obstacle should be touched: {seen:?}"
+    );
+    assert_eq!(
+        after - before,
+        0,
+        "{} allocations in 600 control cycles",
+        after - before
+    );
 }

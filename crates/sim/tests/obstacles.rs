@@ -11,10 +11,23 @@ use strata_sim::{Against, Geometry, Obstacle, Shape, SimConfig, Simulator, World
 #[test]
 fn a_moving_wall_pushes_a_box_along_the_ground() {
     let (model, collision) = box_body([0.3, 0.2, 0.1], 2.0);
-    let wall = Obstacle::new("wall", Shape::Box { half_extents: [0.05, 1.0, 0.5] }, [-0.35, 0.0, 0.5])
-        .moving([0.2, 0.0, 0.0], [0.0; 3]);
-    let mut sim = Simulator::new(&model, &collision, World::default().with(wall), SimConfig::default()).unwrap();
-    sim.set_state(&[0.0, 0.0, 0.05, 0.0, 0.0, 0.0, 1.0], &[0.0; 6]).unwrap();
+    let wall = Obstacle::new(
+        "wall",
+        Shape::Box {
+            half_extents: [0.05, 1.0, 0.5],
+        },
+        [-0.35, 0.0, 0.5],
+    )
+    .moving([0.2, 0.0, 0.0], [0.0; 3]);
+    let mut sim = Simulator::new(
+        &model,
+        &collision,
+        World::default().with(wall),
+        SimConfig::default(),
+    )
+    .unwrap();
+    sim.set_state(&[0.0, 0.0, 0.05, 0.0, 0.0, 0.0, 1.0], &[0.0; 6])
+        .unwrap();
     for _ in 0..3000 {
         sim.step(&[]).unwrap();
     }
@@ -25,7 +38,11 @@ fn a_moving_wall_pushes_a_box_along_the_ground() {
     assert!((wall_x - 0.25).abs() < 1e-9);
     assert!((x - front).abs() < 2e-3, "box at {x}, wall face at {front}");
     assert!((vx - 0.2).abs() < 2e-3);
-    assert!(sim.contacts().iter().any(|c| c.against == Against::Obstacle(0) && c.normal_force() > 0.0));
+    assert!(
+        sim.contacts()
+            .iter()
+            .any(|c| c.against == Against::Obstacle(0) && c.normal_force() > 0.0)
+    );
 }
 
 /// A rod (a URDF cylinder, simulated as a capsule) dropped onto a table
@@ -36,17 +53,41 @@ fn a_capsule_lands_on_a_table_and_lies_flat() {
       <inertial><mass value="1"/><inertia ixx="0.0021" ixy="0" ixz="0" iyy="0.0021" iyz="0" izz="0.0002"/></inertial>
       <collision><origin rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.02" length="0.5"/></geometry></collision>
     </link></robot>"#;
-    let model = ModelBuilder::new().floating(true).build_from_str(urdf).unwrap();
+    let model = ModelBuilder::new()
+        .floating(true)
+        .build_from_str(urdf)
+        .unwrap();
     let collision = RobotCollision::from_urdf_str(urdf).unwrap();
-    let table = Obstacle::new("table", Shape::Box { half_extents: [0.5, 0.5, 0.02] }, [0.0, 0.0, 0.7]);
-    let mut sim = Simulator::new(&model, &collision, World::empty().with(table), SimConfig::default()).unwrap();
-    let tilt = strata_model::spatial::Mat3::exp(&strata_model::spatial::Vec3([0.05, 0.1, 0.0])).to_quaternion();
-    sim.set_state(&[0.0, 0.0, 0.9, tilt[0], tilt[1], tilt[2], tilt[3]], &[0.0; 6]).unwrap();
+    let table = Obstacle::new(
+        "table",
+        Shape::Box {
+            half_extents: [0.5, 0.5, 0.02],
+        },
+        [0.0, 0.0, 0.7],
+    );
+    let mut sim = Simulator::new(
+        &model,
+        &collision,
+        World::empty().with(table),
+        SimConfig::default(),
+    )
+    .unwrap();
+    let tilt = strata_model::spatial::Mat3::exp(&strata_model::spatial::Vec3([0.05, 0.1, 0.0]))
+        .to_quaternion();
+    sim.set_state(
+        &[0.0, 0.0, 0.9, tilt[0], tilt[1], tilt[2], tilt[3]],
+        &[0.0; 6],
+    )
+    .unwrap();
     for _ in 0..2000 {
         sim.step(&[]).unwrap();
     }
     let z = sim.q()[2];
-    let resting: Vec<_> = sim.contacts().iter().filter(|c| c.normal_force() > 0.0).collect();
+    let resting: Vec<_> = sim
+        .contacts()
+        .iter()
+        .filter(|c| c.normal_force() > 0.0)
+        .collect();
     // A rod may roll on the table: only the vertical motion must have stopped.
     let vz = sim.v()[2];
     println!(
@@ -66,24 +107,47 @@ fn a_rod_falling_on_a_ball_and_a_bar_rests_on_both() {
       <inertial><mass value="1"/><inertia ixx="0.0002" ixy="0" ixz="0" iyy="0.0301" iyz="0" izz="0.0301"/></inertial>
       <collision><origin rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.02" length="0.6"/></geometry></collision>
     </link></robot>"#;
-    let model = ModelBuilder::new().floating(true).build_from_str(urdf).unwrap();
+    let model = ModelBuilder::new()
+        .floating(true)
+        .build_from_str(urdf)
+        .unwrap();
     let collision = RobotCollision::from_urdf_str(urdf).unwrap();
-    let world = World::empty().with(Obstacle::new("ball", Shape::Sphere { radius: 0.05 }, [0.2, 0.0, 0.0])).with(
-        Obstacle::new("bar", Shape::Capsule { half_length: 0.5, radius: 0.05 }, [-0.2, 0.0, 0.0]).rotated([
-            std::f64::consts::FRAC_PI_2,
-            0.0,
-            0.0,
-        ]),
-    );
+    let world = World::empty()
+        .with(Obstacle::new(
+            "ball",
+            Shape::Sphere { radius: 0.05 },
+            [0.2, 0.0, 0.0],
+        ))
+        .with(
+            Obstacle::new(
+                "bar",
+                Shape::Capsule {
+                    half_length: 0.5,
+                    radius: 0.05,
+                },
+                [-0.2, 0.0, 0.0],
+            )
+            .rotated([std::f64::consts::FRAC_PI_2, 0.0, 0.0]),
+        );
     let mut sim = Simulator::new(&model, &collision, world, SimConfig::default()).unwrap();
-    sim.set_state(&[0.0, 0.0, 0.4, 0.0, 0.0, 0.0, 1.0], &[0.0, 0.0, -1.0, 0.0, 0.0, 0.0]).unwrap();
+    sim.set_state(
+        &[0.0, 0.0, 0.4, 0.0, 0.0, 0.0, 1.0],
+        &[0.0, 0.0, -1.0, 0.0, 0.0, 0.0],
+    )
+    .unwrap();
     let mut lowest = f64::MAX;
     for _ in 0..1500 {
         sim.step(&[]).unwrap();
         lowest = lowest.min(sim.q()[2]);
     }
-    let on_ball = sim.contacts().iter().any(|c| c.against == Against::Obstacle(0) && c.normal_force() > 0.0);
-    let on_bar = sim.contacts().iter().any(|c| c.against == Against::Obstacle(1) && c.normal_force() > 0.0);
+    let on_ball = sim
+        .contacts()
+        .iter()
+        .any(|c| c.against == Against::Obstacle(0) && c.normal_force() > 0.0);
+    let on_bar = sim
+        .contacts()
+        .iter()
+        .any(|c| c.against == Against::Obstacle(1) && c.normal_force() > 0.0);
     println!(
         "rod on a ball and a bar: rests at z = {:.5} m (expected 0.07), lowest {lowest:.5} m, on ball {on_ball}, on bar {on_bar}",
         sim.q()[2]
@@ -99,7 +163,10 @@ fn a_rod_falling_on_a_ball_and_a_bar_rests_on_both() {
 #[test]
 fn self_collision_keeps_the_arms_from_passing_through_each_other() {
     let urdf = robot_path("jvrc1/jvrc1.urdf");
-    let model = ModelBuilder::new().floating(false).build_from_file(&urdf).unwrap();
+    let model = ModelBuilder::new()
+        .floating(false)
+        .build_from_file(&urdf)
+        .unwrap();
     let collision = RobotCollision::for_urdf_file(&urdf).unwrap();
     // Arms forward, elbows bent, forearms turned inwards across the chest.
     let target: Vec<(usize, f64)> = [
@@ -114,7 +181,10 @@ fn self_collision_keeps_the_arms_from_passing_through_each_other() {
     .map(|(j, x)| (model.dof_index(j).unwrap(), *x))
     .collect();
     let run = |self_collision: bool| {
-        let config = SimConfig { self_collision, ..SimConfig::default() };
+        let config = SimConfig {
+            self_collision,
+            ..SimConfig::default()
+        };
         let mut sim = Simulator::new(&model, &collision, World::empty(), config).unwrap();
         let mut gc = strata_sim::GravityCompensation::new(&model, &collision).unwrap();
         let mut tau = vec![0.0; model.nv];
@@ -134,7 +204,11 @@ fn self_collision_keeps_the_arms_from_passing_through_each_other() {
                 }
             }
         }
-        (self_contacts, deepest, closest_pair(&model, &collision, sim.q()))
+        (
+            self_contacts,
+            deepest,
+            closest_pair(&model, &collision, sim.q()),
+        )
     };
     let (n_on, pen_on, d_on) = run(true);
     let (n_off, _, d_off) = run(false);
@@ -160,7 +234,11 @@ fn closest_pair(model: &strata_model::Model, c: &RobotCollision, q: &[f64]) -> (
     let seg = |name: &str| {
         let cap = c.capsule(name).unwrap();
         let x = data.world_from_frame[model.frame(&cap.link).unwrap().0];
-        (x.act_point(&Vec3(cap.a)), x.act_point(&Vec3(cap.b)), cap.radius)
+        (
+            x.act_point(&Vec3(cap.a)),
+            x.act_point(&Vec3(cap.b)),
+            cap.radius,
+        )
     };
     let mut out = (f64::MAX, String::new());
     for [n1, n2] in &c.self_collision_pairs {

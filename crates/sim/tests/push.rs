@@ -45,7 +45,11 @@ fn a_torso_push_changes_the_foot_wrenches_by_the_push_in_static_equilibrium() {
     }
     let feet = sum.map(|x| x / n);
     let expected = [-push[0], -push[1], weight - push[2]];
-    let err = norm(&[feet[0] - expected[0], feet[1] - expected[1], feet[2] - expected[2]]);
+    let err = norm(&[
+        feet[0] - expected[0],
+        feet[1] - expected[1],
+        feet[2] - expected[2],
+    ]);
     let residual_moment = moment.scale(1.0 / n).norm();
     println!(
         "before the push: feet {before:.3?} N (weight {weight:.3} N); pushed {push:?} N: feet {feet:.3?} N, \
@@ -54,14 +58,19 @@ fn a_torso_push_changes_the_foot_wrenches_by_the_push_in_static_equilibrium() {
     );
     assert!(err < 0.01 * norm(&expected));
     // 1 % of the weight times a 1 m lever.
-    assert!(residual_moment < 0.01 * weight, "moments do not balance: {residual_moment} N m");
+    assert!(
+        residual_moment < 0.01 * weight,
+        "moments do not balance: {residual_moment} N m"
+    );
     // After the push ends the feet carry the weight alone again.
     for _ in 0..2500 {
         s.cycle();
     }
     let after = s.sim.ground_truth().total_foot_force();
     println!("after the push: feet {after:.3?} N");
-    assert!((after[2] - weight).abs() < 0.01 * weight && after[0].abs() < 1.0 && after[1].abs() < 1.0);
+    assert!(
+        (after[2] - weight).abs() < 0.01 * weight && after[0].abs() < 1.0 && after[1].abs() < 1.0
+    );
 }
 
 /// A push at a point away from the link origin, scheduled in the future,
@@ -69,7 +78,16 @@ fn a_torso_push_changes_the_foot_wrenches_by_the_push_in_static_equilibrium() {
 #[test]
 fn a_scheduled_push_at_a_point_acts_only_during_its_window() {
     let mut s = Standing::new(SimConfig::default(), World::default());
-    s.sim.schedule_push("R_WRIST_Y_S", [0.0, 0.0, -10.0], [0.0; 3], Some([0.0, 0.0, -0.1]), 0.1, 1.5).unwrap();
+    s.sim
+        .schedule_push(
+            "R_WRIST_Y_S",
+            [0.0, 0.0, -10.0],
+            [0.0; 3],
+            Some([0.0, 0.0, -0.1]),
+            0.1,
+            1.5,
+        )
+        .unwrap();
     let weight = s.model.total_mass() * 9.81;
     let mut fz = Vec::new();
     for _ in 0..3000 {

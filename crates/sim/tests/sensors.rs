@@ -16,7 +16,10 @@ fn standing_imu_reads_gravity_and_feet_carry_the_weight() {
     }
     let m = s.sim.sensors();
     let (a, w) = (m.imu.linear_acceleration, m.imu.angular_velocity);
-    println!("standing IMU: accel {a:.6?} m/s^2, gyro {w:?} rad/s, t = {}", m.time);
+    println!(
+        "standing IMU: accel {a:.6?} m/s^2, gyro {w:?} rad/s, t = {}",
+        m.time
+    );
     assert!((a[2] - 9.81).abs() < 1e-3 && a[0].abs() < 1e-3 && a[1].abs() < 1e-3);
     assert!(norm(&w) < 1e-4);
     assert!((m.time - 0.5).abs() < 1e-12);
@@ -26,7 +29,10 @@ fn standing_imu_reads_gravity_and_feet_carry_the_weight() {
     for f in &m.feet {
         // Centre of pressure relative to the sole centre: (-my, mx) / fz.
         let (cx, cy) = (-f.torque[1] / f.force[2], f.torque[0] / f.force[2]);
-        assert!(cx.abs() < c.half_extents[0] && cy.abs() < c.half_extents[1], "CoP ({cx}, {cy})");
+        assert!(
+            cx.abs() < c.half_extents[0] && cy.abs() < c.half_extents[1],
+            "CoP ({cx}, {cy})"
+        );
         assert_eq!(f.active_corners, 4);
     }
 }
@@ -53,7 +59,10 @@ fn free_falling_imu_reads_no_specific_force() {
 fn joint_noise_has_the_configured_standard_deviation() {
     let sigma = 2e-3;
     let config = SimConfig {
-        noise: SensorNoise { joint_position: sigma, ..SensorNoise::default() },
+        noise: SensorNoise {
+            joint_position: sigma,
+            ..SensorNoise::default()
+        },
         seed: 3,
         ..SimConfig::default()
     };
@@ -72,7 +81,9 @@ fn joint_noise_has_the_configured_standard_deviation() {
         assert_eq!(&t.q[..], s.sim.q());
     }
     let (mean, sd) = (sum / n, (sum2 / n - (sum / n).powi(2)).sqrt());
-    println!("joint position noise over {n} samples: mean {mean:.2e}, sd {sd:.4e} (configured {sigma:e})");
+    println!(
+        "joint position noise over {n} samples: mean {mean:.2e}, sd {sd:.4e} (configured {sigma:e})"
+    );
     assert!(mean.abs() < 3.0 * sigma / n.sqrt() * 2.0);
     assert!((sd - sigma).abs() < 0.01 * sigma);
 }
@@ -81,8 +92,16 @@ fn joint_noise_has_the_configured_standard_deviation() {
 #[test]
 fn delayed_sensors_are_the_ground_truth_of_n_steps_ago() {
     let delay = 5;
-    let mut s = Standing::new(SimConfig { sensor_delay_steps: delay, ..SimConfig::default() }, World::default());
-    s.sim.push("WAIST_R_S", [30.0, 0.0, 0.0], [0.0; 3], 0.05).unwrap();
+    let mut s = Standing::new(
+        SimConfig {
+            sensor_delay_steps: delay,
+            ..SimConfig::default()
+        },
+        World::default(),
+    );
+    s.sim
+        .push("WAIST_R_S", [30.0, 0.0, 0.0], [0.0; 3], 0.05)
+        .unwrap();
     let mut history: Vec<(f64, Vec<f64>, Vec<f64>)> = Vec::new();
     for k in 0..200 {
         s.cycle();
@@ -95,7 +114,10 @@ fn delayed_sensors_are_the_ground_truth_of_n_steps_ago() {
             assert_eq!(&m.q, q);
             assert_eq!(&m.imu.linear_acceleration[..], &acc[..]);
         } else {
-            assert_eq!(m.time, 0.0, "before N steps the initial measurement is repeated");
+            assert_eq!(
+                m.time, 0.0,
+                "before N steps the initial measurement is repeated"
+            );
         }
     }
 }

@@ -5,7 +5,8 @@ mod common;
 
 use common::*;
 use strata_sim::{
-    Against, Geometry, SimConfig, StandingController, StandingGains, StandingOptions, World, run_standing,
+    Against, Geometry, SimConfig, StandingController, StandingGains, StandingOptions, World,
+    run_standing,
 };
 
 #[test]
@@ -20,12 +21,9 @@ fn jvrc1_collapses_with_zero_torques() {
     println!("zero torques: base {z0:.4} m -> {z:.4} m after 1 s");
     assert!(z < z0 - 0.3, "the base only dropped {} m", z0 - z);
     // Something other than the soles ended up on the ground.
-    assert!(
-        s.sim
-            .contacts()
-            .iter()
-            .any(|c| c.against == Against::Ground && !matches!(c.geometry, Geometry::SoleCorner { .. }))
-    );
+    assert!(s.sim.contacts().iter().any(
+        |c| c.against == Against::Ground && !matches!(c.geometry, Geometry::SoleCorner { .. })
+    ));
 }
 
 /// Contact-consistent gravity compensation (`g(q) = S^T tau + J_c^T F`, the
@@ -73,8 +71,9 @@ fn jvrc1_stands_for_ten_seconds_with_contact_consistent_gravity_compensation() {
 #[test]
 fn the_pd_alone_does_not_hold_jvrc1() {
     let mut s = Standing::new(SimConfig::default(), World::default());
-    let mut pd =
-        StandingController::new(&s.model, &s.collision, &s.q0, StandingGains::default()).unwrap().without_feedforward();
+    let mut pd = StandingController::new(&s.model, &s.collision, &s.q0, StandingGains::default())
+        .unwrap()
+        .without_feedforward();
     let mut tau = vec![0.0; s.sim.n_actuated()];
     for _ in 0..1000 {
         let sensors = s.sim.sensors();
@@ -89,7 +88,10 @@ fn the_pd_alone_does_not_hold_jvrc1() {
 /// At 2 ms steps the same standing stays up too (the step is stable there).
 #[test]
 fn jvrc1_stands_at_two_millisecond_steps() {
-    let config = SimConfig { dt: 2e-3, ..SimConfig::default() };
+    let config = SimConfig {
+        dt: 2e-3,
+        ..SimConfig::default()
+    };
     let mut s = Standing::new(config, World::default());
     let mut max_dev = 0.0f64;
     for _ in 0..1500 {
@@ -118,7 +120,10 @@ fn run_standing_summarizes_a_short_run() {
     assert!(summary.max_sink < 0.01 && summary.max_penetration < 1e-3);
     assert!(summary.real_time_factor > 0.0);
     let text = summary.to_string();
-    assert!(text.contains("fell          no") && text.contains("left_foot"), "{text}");
+    assert!(
+        text.contains("fell          no") && text.contains("left_foot"),
+        "{text}"
+    );
     let json = serde_json::to_value(&summary).unwrap();
     assert_eq!(json["fell"], false);
     assert!(json["real_time_factor"].is_number());

@@ -24,7 +24,11 @@ fn write(dir: &Path) -> std::io::Result<usize> {
     let files = strata_schemas::schema_files();
     for entry in std::fs::read_dir(dir)? {
         let path = entry?.path();
-        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_string();
+        let name = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or_default()
+            .to_string();
         if name.ends_with(".schema.json") && !files.iter().any(|(f, _)| *f == name) {
             std::fs::remove_file(&path)?;
         }

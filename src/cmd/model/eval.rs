@@ -20,8 +20,8 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use serde::{Deserialize, Serialize};
 use strata_model::{
-    Data, FrameId, JointKind, Model, Reference, com_jacobian, compute_joint_jacobians, crba, frame_jacobian,
-    gravity_torques, nonlinear_effects, rnea, update_frame_placements,
+    Data, FrameId, JointKind, Model, Reference, com_jacobian, compute_joint_jacobians, crba,
+    frame_jacobian, gravity_torques, nonlinear_effects, rnea, update_frame_placements,
 };
 
 use crate::cmd::UrdfArgs;
@@ -48,8 +48,10 @@ pub struct EvalArgs {
 /// Runs `model eval`.
 pub fn run(args: EvalArgs) -> Result<(), CliError> {
     let model = args.urdf.load()?;
-    let text = std::fs::read_to_string(&args.input)
-        .map_err(|e| CliError::ReadInput { path: args.input.clone(), message: e.to_string() })?;
+    let text = std::fs::read_to_string(&args.input).map_err(|e| CliError::ReadInput {
+        path: args.input.clone(),
+        message: e.to_string(),
+    })?;
     let input = parse_input(&text, &args.input)?;
     let states = states_of(&model, &input, &args.input)?;
     let out = evaluate(&model, &states)?;
@@ -67,7 +69,10 @@ struct EvalInput {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, expecting = "a sample object {\"base\": {...}, \"joints\": {...}}")]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a sample object {\"base\": {...}, \"joints\": {...}}"
+)]
 struct SampleInput {
     base: Option<BaseInput>,
     joints: Option<Joints>,
@@ -75,7 +80,10 @@ struct SampleInput {
 
 /// The floating base's state; twist and its derivative in the base frame.
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, expecting = "a base object {\"position\": [x, y, z], ...}")]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a base object {\"position\": [x, y, z], ...}"
+)]
 struct BaseInput {
     position: Option<[f64; 3]>,
     orientation_xyzw: Option<[f64; 4]>,
@@ -86,7 +94,10 @@ struct BaseInput {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, expecting = "a joint object {\"q\": .., \"v\": .., \"a\": ..}")]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a joint object {\"q\": .., \"v\": .., \"a\": ..}"
+)]
 struct JointInput {
     q: Option<f64>,
     v: Option<f64>,
@@ -106,11 +117,16 @@ impl<'de> Deserialize<'de> for Joints {
             fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
                 f.write_str("an object of joints {\"NAME\": {\"q\": .., \"v\": .., \"a\": ..}}")
             }
-            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Joints, A::Error> {
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<Joints, A::Error> {
                 let mut joints: Vec<(String, JointInput)> = Vec::new();
                 while let Some(name) = map.next_key::<String>()? {
                     if joints.iter().any(|(n, _)| *n == name) {
-                        return Err(serde::de::Error::custom(format_args!("joint `{name}` is given twice")));
+                        return Err(serde::de::Error::custom(format_args!(
+                            "joint `{name}` is given twice"
+                        )));
                     }
                     let joint = map.next_value()?;
                     joints.push((name, joint));
@@ -127,11 +143,12 @@ impl<'de> Deserialize<'de> for Joints {
 /// out-of-range number such as `1e400` before any type sees it).
 fn parse_input(text: &str, path: &Path) -> Result<EvalInput, CliError> {
     let mut de = serde_json::Deserializer::from_str(text);
-    let input: EvalInput = serde_path_to_error::deserialize(&mut de).map_err(|e| CliError::InvalidJson {
-        path: path.to_path_buf(),
-        field: e.path().to_string(),
-        message: e.into_inner().to_string(),
-    })?;
+    let input: EvalInput =
+        serde_path_to_error::deserialize(&mut de).map_err(|e| CliError::InvalidJson {
+            path: path.to_path_buf(),
+            field: e.path().to_string(),
+            message: e.into_inner().to_string(),
+        })?;
     de.end().map_err(|e| CliError::InvalidJson {
         path: path.to_path_buf(),
         field: String::new(),
@@ -174,7 +191,12 @@ fn states_of(model: &Model, input: &EvalInput, path: &Path) -> Result<Vec<State>
 }
 
 /// Unknown joint names, collected over all samples so that one error lists them all.
-fn check_joint_names(model: &Model, dofs: &DofIndex, input: &EvalInput, path: &Path) -> Result<(), CliError> {
+fn check_joint_names(
+    model: &Model,
+    dofs: &DofIndex,
+    input: &EvalInput,
+    path: &Path,
+) -> Result<(), CliError> {
     let mut unknown: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
     for (i, s) in input.samples.iter().enumerate() {
         for (name, _) in s.joints.iter().flat_map(|j| &j.0) {
@@ -194,14 +216,23 @@ fn check_joint_names(model: &Model, dofs: &DofIndex, input: &EvalInput, path: &P
             format!("'{name}' (sample{plural} {})", list.join(", "))
         })
         .collect();
-    Err(CliError::UnknownJoints { path: path.to_path_buf(), robot: model.name.clone(), names })
+    Err(CliError::UnknownJoints {
+        path: path.to_path_buf(),
+        robot: model.name.clone(),
+        names,
+    })
 }
 
 /// A field path and what is wrong with it.
 type FieldError = (String, String);
 
 /// The state of sample `i`; its joint names are known to be in `dofs`.
-fn state_of(model: &Model, dofs: &DofIndex, i: usize, sample: &SampleInput) -> Result<State, FieldError> {
+fn state_of(
+    model: &Model,
+    dofs: &DofIndex,
+    i: usize,
+    sample: &SampleInput,
+) -> Result<State, FieldError> {
     // serde_json already refuses NaN, infinities and out-of-range numbers;
     // this keeps the guarantee independent of the parser.
     let finite = |field: String, xs: &[f64]| match xs.iter().find(|x| !x.is_finite()) {
@@ -215,7 +246,10 @@ fn state_of(model: &Model, dofs: &DofIndex, i: usize, sample: &SampleInput) -> R
         if !model.is_floating() {
             return Err((
                 format!("samples[{i}].base"),
-                format!("robot '{}' has a fixed base; remove `base` or load it with --floating", model.name),
+                format!(
+                    "robot '{}' has a fixed base; remove `base` or load it with --floating",
+                    model.name
+                ),
             ));
         }
         let root = &model.bodies[0];
@@ -252,7 +286,11 @@ fn state_of(model: &Model, dofs: &DofIndex, i: usize, sample: &SampleInput) -> R
     }
     for (name, j) in sample.joints.iter().flat_map(|j| &j.0) {
         let (iq, iv) = dofs[name.as_str()];
-        for (key, given, target) in [("q", j.q, &mut q[iq]), ("v", j.v, &mut v[iv]), ("a", j.a, &mut a[iv])] {
+        for (key, given, target) in [
+            ("q", j.q, &mut q[iq]),
+            ("v", j.v, &mut v[iv]),
+            ("a", j.a, &mut a[iv]),
+        ] {
             if let Some(x) = given {
                 finite(format!("samples[{i}].joints.{name}.{key}"), &[x])?;
                 *target = x;
@@ -329,10 +367,22 @@ fn evaluate<'m>(model: &'m Model, states: &[State]) -> Result<EvalOutput<'m>, Cl
         update_frame_placements(model, &mut data);
         let mut frames = OrderedMap::default();
         for (k, frame) in model.frames.iter().enumerate() {
-            frame_jacobian(model, &data, FrameId(k), Reference::LocalWorldAligned, jac.as_mut());
-            let jacobian: Vec<Vec<f64>> = (0..6).map(|r| (0..nv).map(|c| jac[(r, c)]).collect()).collect();
+            frame_jacobian(
+                model,
+                &data,
+                FrameId(k),
+                Reference::LocalWorldAligned,
+                jac.as_mut(),
+            );
+            let jacobian: Vec<Vec<f64>> = (0..6)
+                .map(|r| (0..nv).map(|c| jac[(r, c)]).collect())
+                .collect();
             let placement = &data.world_from_frame[k];
-            let out = FrameOutput { position: placement.translation.0, rotation: placement.rotation.0, jacobian };
+            let out = FrameOutput {
+                position: placement.translation.0,
+                rotation: placement.rotation.0,
+                jacobian,
+            };
             if !all_finite(&out.position) || !out.jacobian.iter().all(|r| all_finite(r)) {
                 return Err(nonfinite("frames"));
             }
@@ -349,7 +399,10 @@ fn evaluate<'m>(model: &'m Model, states: &[State]) -> Result<EvalOutput<'m>, Cl
             frames,
         });
     }
-    Ok(EvalOutput { dof_names: &model.dof_names, samples })
+    Ok(EvalOutput {
+        dof_names: &model.dof_names,
+        samples,
+    })
 }
 
 fn all_finite(xs: &[f64]) -> bool {

@@ -24,7 +24,11 @@ pub struct InfoArgs {
 /// Runs `model info`.
 pub fn run(args: InfoArgs) -> Result<(), CliError> {
     let model = args.urdf.load()?;
-    let text = if args.json { to_json_line(&Info::of(&model)) } else { render_text(&model) };
+    let text = if args.json {
+        to_json_line(&Info::of(&model))
+    } else {
+        render_text(&model)
+    };
     emit(&text, None)
 }
 
@@ -120,7 +124,10 @@ impl<'m> Info<'m> {
             frames: model
                 .frames
                 .iter()
-                .map(|f| FrameInfo { name: &f.name, body: f.body.map(|b| model.bodies[b.0].name.as_str()) })
+                .map(|f| FrameInfo {
+                    name: &f.name,
+                    body: f.body.map(|b| model.bodies[b.0].name.as_str()),
+                })
                 .collect(),
         }
     }
@@ -133,37 +140,74 @@ fn render_text(model: &Model) -> String {
     let _ = writeln!(s, "robot    {}", info.name);
     if info.floating {
         let root = &model.bodies[0];
-        let _ = writeln!(s, "base     floating (joint '{}' above link '{}')", root.joint_name, root.name);
+        let _ = writeln!(
+            s,
+            "base     floating (joint '{}' above link '{}')",
+            root.joint_name, root.name
+        );
     } else {
-        let _ = writeln!(s, "base     fixed (welded to the world: {})", info.world_frames.join(", "));
+        let _ = writeln!(
+            s,
+            "base     fixed (welded to the world: {})",
+            info.world_frames.join(", ")
+        );
     }
     let _ = writeln!(s, "nq, nv   {}, {}", info.nq, info.nv);
     let _ = writeln!(s, "mass     {} kg (moving bodies)", fmt_num(info.mass));
 
-    let _ = writeln!(s, "\nkinematic tree ({} bodies): body, joint, type, axis in the joint frame", info.bodies.len());
-    let name_w = info.bodies.iter().map(|b| 2 * b.depth + b.name.len()).max().unwrap_or(0);
+    let _ = writeln!(
+        s,
+        "\nkinematic tree ({} bodies): body, joint, type, axis in the joint frame",
+        info.bodies.len()
+    );
+    let name_w = info
+        .bodies
+        .iter()
+        .map(|b| 2 * b.depth + b.name.len())
+        .max()
+        .unwrap_or(0);
     let joint_w = info.bodies.iter().map(|b| b.joint.len()).max().unwrap_or(0);
     for b in &info.bodies {
         let indented = format!("{}{}", "  ".repeat(b.depth), b.name);
-        let axis = b.axis.map_or(String::new(), |a| format!("[{} {} {}]", fmt_num(a[0]), fmt_num(a[1]), fmt_num(a[2])));
-        let line = format!("  {indented:name_w$}  {:joint_w$}  {:9}  {axis}", b.joint, b.kind);
+        let axis = b.axis.map_or(String::new(), |a| {
+            format!("[{} {} {}]", fmt_num(a[0]), fmt_num(a[1]), fmt_num(a[2]))
+        });
+        let line = format!(
+            "  {indented:name_w$}  {:joint_w$}  {:9}  {axis}",
+            b.joint, b.kind
+        );
         let _ = writeln!(s, "{}", line.trim_end());
     }
 
-    let _ = writeln!(s, "\ndegrees of freedom ({}): position limits, velocity, effort (- for none)", info.dofs.len());
+    let _ = writeln!(
+        s,
+        "\ndegrees of freedom ({}): position limits, velocity, effort (- for none)",
+        info.dofs.len()
+    );
     let rows: Vec<[String; 6]> = info
         .dofs
         .iter()
         .enumerate()
         .map(|(i, d)| {
             let f = |x: Option<f64>| x.map_or("-".to_string(), fmt_num);
-            [i.to_string(), d.name.to_string(), f(d.lower), f(d.upper), f(d.velocity), f(d.effort)]
+            [
+                i.to_string(),
+                d.name.to_string(),
+                f(d.lower),
+                f(d.upper),
+                f(d.velocity),
+                f(d.effort),
+            ]
         })
         .collect();
     let header = ["#", "name", "lower", "upper", "velocity", "effort"].map(String::from);
     write_table(&mut s, &header, &rows);
 
-    let _ = writeln!(s, "\nframes ({}): links attached to each body (fixed joints merged)", model.frames.len());
+    let _ = writeln!(
+        s,
+        "\nframes ({}): links attached to each body (fixed joints merged)",
+        model.frames.len()
+    );
     if !info.world_frames.is_empty() {
         let _ = writeln!(s, "  world: {}", info.world_frames.join(", "));
     }
@@ -199,7 +243,12 @@ fn depths(model: &Model) -> Vec<usize> {
 }
 
 fn frames_on(model: &Model, body: Option<BodyId>) -> Vec<&str> {
-    let mut v: Vec<&str> = model.frames.iter().filter(|f| f.body == body).map(|f| f.name.as_str()).collect();
+    let mut v: Vec<&str> = model
+        .frames
+        .iter()
+        .filter(|f| f.body == body)
+        .map(|f| f.name.as_str())
+        .collect();
     // The body's own link first, the others in URDF declaration order.
     if let Some(b) = body {
         let own = model.bodies[b.0].name.as_str();
@@ -234,6 +283,14 @@ fn axis(b: &Body) -> Option<[f64; 3]> {
 /// (`62.400000000000034` -> `62.4`, `3.0` -> `3`).
 fn fmt_num(x: f64) -> String {
     let s = format!("{x:.6}");
-    let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.') } else { &s };
-    if s == "-0" { "0".to_string() } else { s.to_string() }
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        &s
+    };
+    if s == "-0" {
+        "0".to_string()
+    } else {
+        s.to_string()
+    }
 }

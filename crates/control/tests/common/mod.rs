@@ -14,17 +14,29 @@ pub fn root() -> std::path::PathBuf {
 
 pub fn jvrc1() -> (Arc<Model>, RobotCollision) {
     let urdf = root().join("robots/jvrc1/jvrc1.urdf");
-    let model = ModelBuilder::new().floating(true).build_from_file(&urdf).unwrap();
-    let collision = RobotCollision::from_json_file(root().join("robots/jvrc1/collision.json")).unwrap();
+    let model = ModelBuilder::new()
+        .floating(true)
+        .build_from_file(&urdf)
+        .unwrap();
+    let collision =
+        RobotCollision::from_json_file(root().join("robots/jvrc1/collision.json")).unwrap();
     (Arc::new(model), collision)
 }
 
 pub fn planar3() -> Arc<Model> {
-    Arc::new(ModelBuilder::new().build_from_file(root().join("robots/planar3/planar3.urdf")).unwrap())
+    Arc::new(
+        ModelBuilder::new()
+            .build_from_file(root().join("robots/planar3/planar3.urdf"))
+            .unwrap(),
+    )
 }
 
 pub fn xarm7() -> Arc<Model> {
-    Arc::new(ModelBuilder::new().build_from_file(root().join("robots/xarm7/xarm7.urdf")).unwrap())
+    Arc::new(
+        ModelBuilder::new()
+            .build_from_file(root().join("robots/xarm7/xarm7.urdf"))
+            .unwrap(),
+    )
 }
 
 /// The standing posture of the collision file, base at 0.8 m.
@@ -35,11 +47,21 @@ pub fn standing(model: &Model, collision: &RobotCollision) -> Vec<f64> {
 }
 
 pub fn gains(kp: f64, kd: f64) -> Gains {
-    Gains { stiffness: [kp; 6], damping: [kd; 6], max_velocity: 10.0, max_angular_velocity: 10.0, ..Gains::default() }
+    Gains {
+        stiffness: [kp; 6],
+        damping: [kd; 6],
+        max_velocity: 10.0,
+        max_angular_velocity: 10.0,
+        ..Gains::default()
+    }
 }
 
 pub fn level(name: &str, category: Category, primitives: Vec<PrimitiveSpec>) -> LevelSpec {
-    LevelSpec { name: name.into(), category, primitives }
+    LevelSpec {
+        name: name.into(),
+        category,
+        primitives,
+    }
 }
 
 pub fn feet() -> LevelSpec {
@@ -47,8 +69,20 @@ pub fn feet() -> LevelSpec {
         "supports",
         Category::Support,
         vec![
-            PrimitiveSpec::new("left_foot", PrimitiveKind::Foot { sole: "left_foot".into(), friction: 0.8 }),
-            PrimitiveSpec::new("right_foot", PrimitiveKind::Foot { sole: "right_foot".into(), friction: 0.8 }),
+            PrimitiveSpec::new(
+                "left_foot",
+                PrimitiveKind::Foot {
+                    sole: "left_foot".into(),
+                    friction: 0.8,
+                },
+            ),
+            PrimitiveSpec::new(
+                "right_foot",
+                PrimitiveKind::Foot {
+                    sole: "right_foot".into(),
+                    friction: 0.8,
+                },
+            ),
         ],
     )
 }
@@ -63,23 +97,35 @@ pub fn reference_spec() -> HierarchySpec {
                 "constraints",
                 Category::Constraint,
                 vec![
-                    PrimitiveSpec::new("joint_limits", PrimitiveKind::JointLimits { joints: vec![] }).with_gains(Gains {
+                    PrimitiveSpec::new(
+                        "joint_limits",
+                        PrimitiveKind::JointLimits { joints: vec![] },
+                    )
+                    .with_gains(Gains {
                         safety_distance: 0.03,
                         activation_distance: 0.1,
                         ..gains(400.0, 40.0)
                     }),
-                    PrimitiveSpec::new("obstacles", PrimitiveKind::Obstacles { capsules: vec![] }).with_gains(Gains {
-                        safety_distance: 0.05,
-                        activation_distance: 0.15,
-                        ..gains(400.0, 40.0)
-                    }),
+                    PrimitiveSpec::new("obstacles", PrimitiveKind::Obstacles { capsules: vec![] })
+                        .with_gains(Gains {
+                            safety_distance: 0.05,
+                            activation_distance: 0.15,
+                            ..gains(400.0, 40.0)
+                        }),
                 ],
             ),
             level(
                 "balance",
                 Category::Balance,
-                vec![PrimitiveSpec::new("com", PrimitiveKind::CenterOfMass { axes: [true, true, false] })
-                    .with_gains(gains(100.0, 20.0))],
+                vec![
+                    PrimitiveSpec::new(
+                        "com",
+                        PrimitiveKind::CenterOfMass {
+                            axes: [true, true, false],
+                        },
+                    )
+                    .with_gains(gains(100.0, 20.0)),
+                ],
             ),
             level(
                 "tasks",
@@ -87,17 +133,30 @@ pub fn reference_spec() -> HierarchySpec {
                 vec![
                     PrimitiveSpec::new(
                         "right_hand",
-                        PrimitiveKind::Pose { frame: "r_wrist".into(), offset: [0.0; 3], axes: [true; 6] },
+                        PrimitiveKind::Pose {
+                            frame: "r_wrist".into(),
+                            offset: [0.0; 3],
+                            axes: [true; 6],
+                        },
                     )
                     .with_gains(gains(100.0, 20.0)),
-                    PrimitiveSpec::new("head", PrimitiveKind::Orientation { frame: "NECK_P_S".into(), axes: [true; 3] })
-                        .with_gains(gains(100.0, 20.0)),
+                    PrimitiveSpec::new(
+                        "head",
+                        PrimitiveKind::Orientation {
+                            frame: "NECK_P_S".into(),
+                            axes: [true; 3],
+                        },
+                    )
+                    .with_gains(gains(100.0, 20.0)),
                 ],
             ),
             level(
                 "postures",
                 Category::Posture,
-                vec![PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] }).with_gains(gains(50.0, 14.0))],
+                vec![
+                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
+                        .with_gains(gains(50.0, 14.0)),
+                ],
             ),
         ],
         options: Options::default(),
@@ -160,7 +219,14 @@ impl SupportSet {
 /// Model-matched forward dynamics with the supports imposed exactly:
 /// `A qdd + b + g = U^T tau + J_s^T lambda`, `J_s qdd + Jdot_s v = 0`.
 /// Returns `(qdd, lambda)`.
-pub fn constrained_qdd(m: &Model, d: &mut Data, q: &[f64], v: &[f64], tau: &[f64], s: &SupportSet) -> (Vec<f64>, Vec<f64>) {
+pub fn constrained_qdd(
+    m: &Model,
+    d: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+    s: &SupportSet,
+) -> (Vec<f64>, Vec<f64>) {
     let nv = m.nv;
     crba(m, d, q);
     update_frame_placements(m, d);
@@ -223,7 +289,13 @@ pub fn max_abs(a: &[f64]) -> f64 {
 /// Generalized force `J_p^T f` of a world-frame force `f` applied at the
 /// point `offset` (frame coordinates) of frame `f_id`, from `data` after
 /// `crba` (or `compute_joint_jacobians`) and `update_frame_placements`.
-pub fn point_force_generalized(m: &Model, d: &Data, f_id: FrameId, offset: Vec3, f: Vec3) -> Vec<f64> {
+pub fn point_force_generalized(
+    m: &Model,
+    d: &Data,
+    f_id: FrameId,
+    offset: Vec3,
+    f: Vec3,
+) -> Vec<f64> {
     let nv = m.nv;
     let mut fj = faer::Mat::<f64>::zeros(6, nv);
     frame_jacobian(m, d, f_id, Reference::LocalWorldAligned, fj.as_mut());
@@ -254,7 +326,10 @@ pub fn constrained_qdd_with_forces(
     update_frame_placements(m, d);
     let mut ext = vec![0.0; nv];
     for &(f, offset, force) in forces {
-        for (e, x) in ext.iter_mut().zip(point_force_generalized(m, d, f, offset, force)) {
+        for (e, x) in ext
+            .iter_mut()
+            .zip(point_force_generalized(m, d, f, offset, force))
+        {
             *e += x;
         }
     }
@@ -315,7 +390,15 @@ impl ExactSim {
         let (qdd, lambda) = if self.forces.is_empty() {
             constrained_qdd(&m, &mut self.d, &self.q, &self.v, &tau, &self.supports)
         } else {
-            constrained_qdd_with_forces(&m, &mut self.d, &self.q, &self.v, &tau, &self.supports, &self.forces)
+            constrained_qdd_with_forces(
+                &m,
+                &mut self.d,
+                &self.q,
+                &self.v,
+                &tau,
+                &self.supports,
+                &self.forces,
+            )
         };
         step(&m, &mut self.q, &mut self.v, &qdd, self.dt);
         self.t += self.dt;

@@ -18,7 +18,10 @@ pub fn repo_root() -> PathBuf {
 
 /// `robots/<name>/<name>.urdf`.
 pub fn robot_path(name: &str) -> PathBuf {
-    repo_root().join("robots").join(name).join(format!("{name}.urdf"))
+    repo_root()
+        .join("robots")
+        .join(name)
+        .join(format!("{name}.urdf"))
 }
 
 /// The text of `robots/<name>/<name>.urdf`.
@@ -28,17 +31,24 @@ pub fn robot_text(name: &str) -> String {
 
 /// JVRC-1 with a free-flyer root (nq 51, nv 50).
 pub fn jvrc1() -> Model {
-    ModelBuilder::new().floating(true).build_from_file(robot_path("jvrc1")).unwrap()
+    ModelBuilder::new()
+        .floating(true)
+        .build_from_file(robot_path("jvrc1"))
+        .unwrap()
 }
 
 /// xArm 7, fixed base (nq = nv = 7).
 pub fn xarm7() -> Model {
-    ModelBuilder::new().build_from_file(robot_path("xarm7")).unwrap()
+    ModelBuilder::new()
+        .build_from_file(robot_path("xarm7"))
+        .unwrap()
 }
 
 /// planar3, fixed base (nq = nv = 3).
 pub fn planar3() -> Model {
-    ModelBuilder::new().build_from_file(robot_path("planar3")).unwrap()
+    ModelBuilder::new()
+        .build_from_file(robot_path("planar3"))
+        .unwrap()
 }
 
 /// A random configuration of `model` drawn from `rng`.
@@ -68,18 +78,30 @@ pub fn close(a: f64, b: f64, tol: f64) -> bool {
 pub fn assert_vec_close(what: &str, got: &[f64], want: &[f64], tol: f64) {
     assert_eq!(got.len(), want.len(), "{what}: lengths differ");
     for (i, (a, b)) in got.iter().zip(want).enumerate() {
-        assert!(close(*a, *b, tol), "{what}[{i}]: got {a}, want {b} (diff {:e}, tol {tol:e})", a - b);
+        assert!(
+            close(*a, *b, tol),
+            "{what}[{i}]: got {a}, want {b} (diff {:e}, tol {tol:e})",
+            a - b
+        );
     }
 }
 
 /// Asserts [`close`] entry by entry on two matrices of the same shape.
 #[track_caller]
 pub fn assert_mat_close(what: &str, got: MatRef<'_, f64>, want: MatRef<'_, f64>, tol: f64) {
-    assert_eq!((got.nrows(), got.ncols()), (want.nrows(), want.ncols()), "{what}: shapes differ");
+    assert_eq!(
+        (got.nrows(), got.ncols()),
+        (want.nrows(), want.ncols()),
+        "{what}: shapes differ"
+    );
     for c in 0..want.ncols() {
         for r in 0..want.nrows() {
             let (a, b) = (got[(r, c)], want[(r, c)]);
-            assert!(close(a, b, tol), "{what}[{r}][{c}]: got {a}, want {b} (diff {:e}, tol {tol:e})", a - b);
+            assert!(
+                close(a, b, tol),
+                "{what}[{r}][{c}]: got {a}, want {b} (diff {:e}, tol {tol:e})",
+                a - b
+            );
         }
     }
 }
@@ -87,13 +109,17 @@ pub fn assert_mat_close(what: &str, got: MatRef<'_, f64>, want: MatRef<'_, f64>,
 /// `M x` for a dense matrix.
 pub fn mat_vec(m: MatRef<'_, f64>, x: &[f64]) -> Vec<f64> {
     assert_eq!(m.ncols(), x.len());
-    (0..m.nrows()).map(|r| (0..m.ncols()).map(|c| m[(r, c)] * x[c]).sum()).collect()
+    (0..m.nrows())
+        .map(|r| (0..m.ncols()).map(|c| m[(r, c)] * x[c]).sum())
+        .collect()
 }
 
 /// `A B` for dense matrices (naive triple loop).
 pub fn mat_mul(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
     assert_eq!(a.ncols(), b.nrows());
-    Mat::from_fn(a.nrows(), b.ncols(), |r, c| (0..a.ncols()).map(|k| a[(r, k)] * b[(k, c)]).sum())
+    Mat::from_fn(a.nrows(), b.ncols(), |r, c| {
+        (0..a.ncols()).map(|k| a[(r, k)] * b[(k, c)]).sum()
+    })
 }
 
 /// `x . y`.
@@ -207,5 +233,8 @@ pub const OBLIQUE_URDF: &str = r#"<?xml version="1.0"?>
 
 /// [`OBLIQUE_URDF`] with a fixed (`floating = false`) or free-flyer base.
 pub fn oblique(floating: bool) -> Model {
-    ModelBuilder::new().floating(floating).build_from_str(OBLIQUE_URDF).unwrap()
+    ModelBuilder::new()
+        .floating(floating)
+        .build_from_str(OBLIQUE_URDF)
+        .unwrap()
 }

@@ -41,7 +41,15 @@ impl Simulator {
             distance: hit.distance,
             force: [0.0; 3],
         });
-        self.work.push(ContactWork { body_b, n: hit.normal, t1, t2, mu, v_other, key });
+        self.work.push(ContactWork {
+            body_b,
+            n: hit.normal,
+            t1,
+            t2,
+            mu,
+            v_other,
+            key,
+        });
     }
 
     /// Finds every pair of surfaces closer than the margin.
@@ -55,20 +63,37 @@ impl Simulator {
             let r = quat_rotation(&o.orientation);
             let c = Vec3(o.position);
             let (placed, bound) = match o.shape {
-                Shape::Box { half_extents } => {
-                    (Placed::Box { rotation: r, center: c, half: Vec3(half_extents) }, Vec3(half_extents).norm())
-                }
+                Shape::Box { half_extents } => (
+                    Placed::Box {
+                        rotation: r,
+                        center: c,
+                        half: Vec3(half_extents),
+                    },
+                    Vec3(half_extents).norm(),
+                ),
                 Shape::Sphere { radius } => (Placed::Sphere { center: c, radius }, radius),
-                Shape::Capsule { half_length, radius } => {
+                Shape::Capsule {
+                    half_length,
+                    radius,
+                } => {
                     let ax = r.col(2).scale(half_length);
-                    (Placed::Capsule { a: c + ax, b: c - ax, radius }, half_length + radius)
+                    (
+                        Placed::Capsule {
+                            a: c + ax,
+                            b: c - ax,
+                            radius,
+                        },
+                        half_length + radius,
+                    )
                 }
             };
             self.placed[i] = placed;
             self.obstacle_radius[i] = bound;
         }
         let ez = Vec3::new(0.0, 0.0, 1.0);
-        let key = |geom: usize, other: usize, sub: u8| ((geom as u64) << 32) | ((other as u64) << 4) | sub as u64;
+        let key = |geom: usize, other: usize, sub: u8| {
+            ((geom as u64) << 32) | ((other as u64) << 4) | sub as u64
+        };
         let np = self.points.len();
         for gi in 0..np {
             let pg = self.points[gi];
@@ -76,8 +101,19 @@ impl Simulator {
             if let Some(gz) = self.world.ground {
                 let d = p.z() - gz;
                 if d < margin {
-                    let hit = Hit { distance: d, normal: ez, point: p };
-                    self.add_contact(pg.geometry, Against::Ground, pg.body, None, hit, key(gi, 0, 0));
+                    let hit = Hit {
+                        distance: d,
+                        normal: ez,
+                        point: p,
+                    };
+                    self.add_contact(
+                        pg.geometry,
+                        Against::Ground,
+                        pg.body,
+                        None,
+                        hit,
+                        key(gi, 0, 0),
+                    );
                 }
             }
             for oi in 0..nobs {
@@ -87,11 +123,25 @@ impl Simulator {
                 }
                 let hit = geometry::sphere_vs(&p, 0.0, &self.placed[oi]);
                 if hit.distance < margin {
-                    self.add_contact(pg.geometry, Against::Obstacle(oi), pg.body, None, hit, key(gi, 1 + oi, 0));
+                    self.add_contact(
+                        pg.geometry,
+                        Against::Obstacle(oi),
+                        pg.body,
+                        None,
+                        hit,
+                        key(gi, 1 + oi, 0),
+                    );
                 }
             }
         }
-        let mut buf = [(0u8, Hit { distance: 0.0, normal: ez, point: Vec3::ZERO }); 3];
+        let mut buf = [(
+            0u8,
+            Hit {
+                distance: 0.0,
+                normal: ez,
+                point: Vec3::ZERO,
+            },
+        ); 3];
         for ci in 0..self.capsules.len() {
             let cg = self.capsules[ci];
             let x = &self.data.world_from_body[cg.body];
@@ -109,8 +159,19 @@ impl Simulator {
                     }
                     let d = e.z() - r - gz;
                     if d < margin {
-                        let hit = Hit { distance: d, normal: ez, point: e - ez.scale(r) };
-                        self.add_contact(geom, Against::Ground, cg.body, None, hit, key(np + ci, 0, sub));
+                        let hit = Hit {
+                            distance: d,
+                            normal: ez,
+                            point: e - ez.scale(r),
+                        };
+                        self.add_contact(
+                            geom,
+                            Against::Ground,
+                            cg.body,
+                            None,
+                            hit,
+                            key(np + ci, 0, sub),
+                        );
                     }
                 }
             }
@@ -119,7 +180,11 @@ impl Simulator {
                 let t = {
                     let ab = b - a;
                     let l2 = ab.dot(&ab);
-                    if l2 > 0.0 { ((centre - a).dot(&ab) / l2).clamp(0.0, 1.0) } else { 0.0 }
+                    if l2 > 0.0 {
+                        ((centre - a).dot(&ab) / l2).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    }
                 };
                 let closest = a + (b - a).scale(t);
                 if (closest - centre).norm() - self.obstacle_radius[oi] - r > margin {
@@ -128,7 +193,14 @@ impl Simulator {
                 let n = geometry::capsule_vs(&a, &b, r, &self.placed[oi], &mut buf);
                 for &(sub, hit) in &buf[..n] {
                     if hit.distance < margin {
-                        self.add_contact(geom, Against::Obstacle(oi), cg.body, None, hit, key(np + ci, 1 + oi, sub));
+                        self.add_contact(
+                            geom,
+                            Against::Obstacle(oi),
+                            cg.body,
+                            None,
+                            hit,
+                            key(np + ci, 1 + oi, sub),
+                        );
                     }
                 }
             }
@@ -140,7 +212,8 @@ impl Simulator {
                 let ((a1, b1), (a2, b2)) = (self.cap_world[i], self.cap_world[j]);
                 // Bounding spheres first.
                 let (m1, m2) = ((a1 + b1).scale(0.5), (a2 + b2).scale(0.5));
-                let reach = 0.5 * ((b1 - a1).norm() + (b2 - a2).norm()) + ci.radius + cj.radius + margin;
+                let reach =
+                    0.5 * ((b1 - a1).norm() + (b2 - a2).norm()) + ci.radius + cj.radius + margin;
                 if (m1 - m2).norm() > reach {
                     continue;
                 }
@@ -148,7 +221,14 @@ impl Simulator {
                 if hit.distance < margin {
                     let geom = Geometry::Capsule { index: ci.index };
                     let k = key(np + i, 1 + nobs + j, 0);
-                    self.add_contact(geom, Against::Capsule(cj.index), ci.body, Some(cj.body), hit, k);
+                    self.add_contact(
+                        geom,
+                        Against::Capsule(cj.index),
+                        ci.body,
+                        Some(cj.body),
+                        hit,
+                        k,
+                    );
                 }
             }
         }

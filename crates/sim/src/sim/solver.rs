@@ -104,7 +104,16 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 impl Simulator {
     /// Adds one row on the single DoF `k` (`sign` +1 or -1).
     #[allow(clippy::too_many_arguments)]
-    fn add_dof_row(&mut self, k: usize, sign: f64, kind: RowKind, lo: f64, hi: f64, target: f64, warm: f64) {
+    fn add_dof_row(
+        &mut self,
+        k: usize,
+        sign: f64,
+        kind: RowKind,
+        lo: f64,
+        hi: f64,
+        target: f64,
+        warm: f64,
+    ) {
         let nv = self.model.nv;
         let rows = &mut self.rows;
         let r = rows.n;
@@ -122,10 +131,17 @@ impl Simulator {
         rows.b[r] = sign * self.v_free[k] - target;
         rows.lo[r] = lo;
         rows.hi[r] = hi;
-        rows.lambda[r] = if self.config.solver.warm_start { warm.clamp(lo, hi) } else { 0.0 };
+        rows.lambda[r] = if self.config.solver.warm_start {
+            warm.clamp(lo, hi)
+        } else {
+            0.0
+        };
         rows.kind[r] = kind;
         rows.path[r] = true;
-        self.factor.solve_lt_sparse(&mut rows.x[r * nv..(r + 1) * nv], &rows.sup[start..start + len]);
+        self.factor.solve_lt_sparse(
+            &mut rows.x[r * nv..(r + 1) * nv],
+            &rows.sup[start..start + len],
+        );
         rows.n += 1;
     }
 
@@ -208,8 +224,16 @@ impl Simulator {
                 }
             }
             let phi = con.distance;
-            let bias = if phi >= 0.0 { -phi / h } else { cp.baumgarte * (-phi - cp.slop).max(0.0) / h };
-            let target = [cw.n.dot(&cw.v_other) + bias, cw.t1.dot(&cw.v_other), cw.t2.dot(&cw.v_other)];
+            let bias = if phi >= 0.0 {
+                -phi / h
+            } else {
+                cp.baumgarte * (-phi - cp.slop).max(0.0) / h
+            };
+            let target = [
+                cw.n.dot(&cw.v_other) + bias,
+                cw.t1.dot(&cw.v_other),
+                cw.t2.dot(&cw.v_other),
+            ];
             // Warm start: the previous impulse of the same feature, its
             // friction part re-projected on the new tangents.
             let mut lam = [0.0; 3];
@@ -239,7 +263,8 @@ impl Simulator {
                 let rows = &mut self.rows;
                 let (x0, rest) = rows.x[r0 * nv..(r0 + 3) * nv].split_at_mut(nv);
                 let (x1, x2) = rest.split_at_mut(nv);
-                self.factor.solve_lt_sparse3([x0, x1, x2], &rows.sup[start..start + len]);
+                self.factor
+                    .solve_lt_sparse3([x0, x1, x2], &rows.sup[start..start + len]);
             }
             self.rows.n += 3;
         }
@@ -248,19 +273,41 @@ impl Simulator {
             for k in 0..nv {
                 let Some(iq) = self.dof_q(k) else { continue };
                 let qk = self.q[iq];
-                let bias = |phi: f64| if phi >= 0.0 { -phi / h } else { cp.baumgarte * (-phi - cp.slop).max(0.0) / h };
+                let bias = |phi: f64| {
+                    if phi >= 0.0 {
+                        -phi / h
+                    } else {
+                        cp.baumgarte * (-phi - cp.slop).max(0.0) / h
+                    }
+                };
                 if self.lower[k].is_finite() {
                     let phi = qk - self.lower[k];
                     if phi + h * self.v_free[k] < JOINT_LIMIT_MARGIN {
                         let w = self.prev_limit[k][0];
-                        self.add_dof_row(k, 1.0, RowKind::LimitLower(k), 0.0, f64::INFINITY, bias(phi), w);
+                        self.add_dof_row(
+                            k,
+                            1.0,
+                            RowKind::LimitLower(k),
+                            0.0,
+                            f64::INFINITY,
+                            bias(phi),
+                            w,
+                        );
                     }
                 }
                 if self.upper[k].is_finite() {
                     let phi = self.upper[k] - qk;
                     if phi - h * self.v_free[k] < JOINT_LIMIT_MARGIN {
                         let w = self.prev_limit[k][1];
-                        self.add_dof_row(k, -1.0, RowKind::LimitUpper(k), 0.0, f64::INFINITY, bias(phi), w);
+                        self.add_dof_row(
+                            k,
+                            -1.0,
+                            RowKind::LimitUpper(k),
+                            0.0,
+                            f64::INFINITY,
+                            bias(phi),
+                            w,
+                        );
                     }
                 }
             }
@@ -306,7 +353,11 @@ impl Simulator {
                     la
                 } else if both_paths {
                     let m = la.min(lb);
-                    rows.sup[sa..sa + m].iter().zip(&rows.sup[sb..sb + m]).take_while(|(x, y)| x == y).count()
+                    rows.sup[sa..sa + m]
+                        .iter()
+                        .zip(&rows.sup[sb..sb + m])
+                        .take_while(|(x, y)| x == y)
+                        .count()
                 } else {
                     0
                 };
@@ -317,9 +368,11 @@ impl Simulator {
                     let xb = |j: usize| &rows.xc[(b0 + j) * nv..(b0 + j) * nv + p];
                     match (na, nb) {
                         (3, 3) => {
-                            let (a_0, a_1, a_2, b_0, b_1, b_2) = (xa(0), xa(1), xa(2), xb(0), xb(1), xb(2));
+                            let (a_0, a_1, a_2, b_0, b_1, b_2) =
+                                (xa(0), xa(1), xa(2), xb(0), xb(1), xb(2));
                             for t in 0..p {
-                                let (u0, u1, u2, w0, w1, w2) = (a_0[t], a_1[t], a_2[t], b_0[t], b_1[t], b_2[t]);
+                                let (u0, u1, u2, w0, w1, w2) =
+                                    (a_0[t], a_1[t], a_2[t], b_0[t], b_1[t], b_2[t]);
                                 acc[0][0] += u0 * w0;
                                 acc[0][1] += u0 * w1;
                                 acc[0][2] += u0 * w2;
@@ -354,7 +407,11 @@ impl Simulator {
                         let xdc_r = &rows.xdc[r * nv..r * nv + la];
                         for s in b0..b0 + nb {
                             let xs = &rows.x[s * nv..(s + 1) * nv];
-                            let acc = rows.sup[sa..sa + la].iter().zip(xdc_r).map(|(&k, a)| a * xs[k]).sum::<f64>();
+                            let acc = rows.sup[sa..sa + la]
+                                .iter()
+                                .zip(xdc_r)
+                                .map(|(&k, a)| a * xs[k])
+                                .sum::<f64>();
                             rows.w[r * n + s] = acc;
                             rows.w[s * n + r] = acc;
                         }
@@ -415,12 +472,19 @@ impl Simulator {
             let ln = (lam[r] - un / wnn).max(0.0);
             delta = delta.max(wnn * (ln - lam[r]).abs());
             lam[r] = ln;
-            let (a, bb, cc) = (w[(r + 1) * n + r + 1], w[(r + 1) * n + r + 2], w[(r + 2) * n + r + 2]);
+            let (a, bb, cc) = (
+                w[(r + 1) * n + r + 1],
+                w[(r + 1) * n + r + 2],
+                w[(r + 2) * n + r + 2],
+            );
             let det = a * cc - bb * bb;
             let u1 = rows.b[r + 1] + dot(r + 1, lam);
             let u2 = rows.b[r + 2] + dot(r + 2, lam);
             let (mut t1, mut t2) = if det > 0.0 {
-                (lam[r + 1] - (cc * u1 - bb * u2) / det, lam[r + 2] - (a * u2 - bb * u1) / det)
+                (
+                    lam[r + 1] - (cc * u1 - bb * u2) / det,
+                    lam[r + 2] - (a * u2 - bb * u1) / det,
+                )
             } else {
                 (0.0, 0.0)
             };
@@ -441,7 +505,9 @@ impl Simulator {
                     t2 *= s;
                 }
             }
-            delta = delta.max(a * (t1 - lam[r + 1]).abs()).max(cc * (t2 - lam[r + 2]).abs());
+            delta = delta
+                .max(a * (t1 - lam[r + 1]).abs())
+                .max(cc * (t2 - lam[r + 2]).abs());
             lam[r + 1] = t1;
             lam[r + 2] = t2;
         }
@@ -477,7 +543,11 @@ impl Simulator {
         for r in 0..n {
             let l = rows.lambda[r];
             d.state[r] = if r < rows.n_contact {
-                if rows.lambda[r - r % 3] > 0.0 { RowState::Active } else { RowState::Free }
+                if rows.lambda[r - r % 3] > 0.0 {
+                    RowState::Active
+                } else {
+                    RowState::Free
+                }
             } else {
                 match rows.kind[r] {
                     RowKind::Friction(_) if l <= rows.lo[r] || l >= rows.hi[r] => RowState::Fixed,
@@ -492,7 +562,11 @@ impl Simulator {
         for _attempt in 0..4 {
             d.active.clear();
             for r in 0..n {
-                cand[r] = if d.state[r] == RowState::Fixed { rows.lambda[r] } else { 0.0 };
+                cand[r] = if d.state[r] == RowState::Fixed {
+                    rows.lambda[r]
+                } else {
+                    0.0
+                };
                 if d.state[r] == RowState::Active {
                     d.active.push(r);
                 }
@@ -527,7 +601,10 @@ impl Simulator {
                 }
             }
             for r in rows.n_contact..n {
-                if d.state[r] == RowState::Active && !matches!(rows.kind[r], RowKind::Friction(_)) && cand[r] < 0.0 {
+                if d.state[r] == RowState::Active
+                    && !matches!(rows.kind[r], RowKind::Friction(_))
+                    && cand[r] < 0.0
+                {
                     d.state[r] = RowState::Free;
                     dropped = true;
                 }
@@ -608,7 +685,11 @@ impl Simulator {
         self.prev_tangent.clear();
         for c in 0..self.contacts.len() {
             let cw = &self.work[c];
-            let (ln, l1, l2) = (rows.lambda[3 * c], rows.lambda[3 * c + 1], rows.lambda[3 * c + 2]);
+            let (ln, l1, l2) = (
+                rows.lambda[3 * c],
+                rows.lambda[3 * c + 1],
+                rows.lambda[3 * c + 2],
+            );
             let ft = cw.t1.scale(l1) + cw.t2.scale(l2);
             let f = cw.n.scale(ln) + ft;
             self.contacts[c].force = f.scale(1.0 / h).0;

@@ -11,7 +11,10 @@ pub fn robot_path(rel: &str) -> String {
 /// JVRC-1 with a floating base and its collision file.
 pub fn jvrc1() -> (Model, RobotCollision) {
     let urdf = robot_path("jvrc1/jvrc1.urdf");
-    let model = ModelBuilder::new().floating(true).build_from_file(&urdf).unwrap();
+    let model = ModelBuilder::new()
+        .floating(true)
+        .build_from_file(&urdf)
+        .unwrap();
     let collision = RobotCollision::for_urdf_file(&urdf).unwrap();
     (model, collision)
 }
@@ -20,7 +23,11 @@ pub fn jvrc1() -> (Model, RobotCollision) {
 /// eight corners are its contact points (via the URDF fallback).
 pub fn box_urdf(size: [f64; 3], mass: f64) -> String {
     let [x, y, z] = size;
-    let (ixx, iyy, izz) = (mass * (y * y + z * z) / 12.0, mass * (x * x + z * z) / 12.0, mass * (x * x + y * y) / 12.0);
+    let (ixx, iyy, izz) = (
+        mass * (y * y + z * z) / 12.0,
+        mass * (x * x + z * z) / 12.0,
+        mass * (x * x + y * y) / 12.0,
+    );
     format!(
         r#"<robot name="box">
   <link name="box">
@@ -33,7 +40,10 @@ pub fn box_urdf(size: [f64; 3], mass: f64) -> String {
 
 pub fn box_body(size: [f64; 3], mass: f64) -> (Model, RobotCollision) {
     let urdf = box_urdf(size, mass);
-    let model = ModelBuilder::new().floating(true).build_from_str(&urdf).unwrap();
+    let model = ModelBuilder::new()
+        .floating(true)
+        .build_from_str(&urdf)
+        .unwrap();
     let collision = RobotCollision::from_urdf_str(&urdf).unwrap();
     (model, collision)
 }
@@ -52,10 +62,20 @@ impl Standing {
     pub fn new(config: SimConfig, world: World) -> Self {
         let (model, collision) = jvrc1();
         let mut sim = Simulator::new(&model, &collision, world, config).unwrap();
-        let q0 = sim.stand(&collision.standing_configuration(&model).unwrap()).unwrap();
-        let ctrl = StandingController::new(&model, &collision, &q0, StandingGains::default()).unwrap();
+        let q0 = sim
+            .stand(&collision.standing_configuration(&model).unwrap())
+            .unwrap();
+        let ctrl =
+            StandingController::new(&model, &collision, &q0, StandingGains::default()).unwrap();
         let tau = vec![0.0; sim.n_actuated()];
-        Standing { model, collision, sim, ctrl, q0, tau }
+        Standing {
+            model,
+            collision,
+            sim,
+            ctrl,
+            q0,
+            tau,
+        }
     }
 
     /// One control cycle: controller on the sensors, then a step.
@@ -76,10 +96,27 @@ pub fn norm(v: &[f64]) -> f64 {
 pub fn busy_world() -> World {
     use strata_sim::{Obstacle, Shape};
     World::default()
-        .with(Obstacle::new("table", Shape::Box { half_extents: [0.1, 0.1, 0.02] }, [0.2, -0.38, 0.655]))
+        .with(Obstacle::new(
+            "table",
+            Shape::Box {
+                half_extents: [0.1, 0.1, 0.02],
+            },
+            [0.2, -0.38, 0.655],
+        ))
         .with(
-            Obstacle::new("ball", Shape::Sphere { radius: 0.05 }, [0.183, 0.39 + 0.0415 + 0.055, 0.717])
-                .moving([0.0, -0.05, 0.0], [0.0, 0.0, 0.5]),
+            Obstacle::new(
+                "ball",
+                Shape::Sphere { radius: 0.05 },
+                [0.183, 0.39 + 0.0415 + 0.055, 0.717],
+            )
+            .moving([0.0, -0.05, 0.0], [0.0, 0.0, 0.5]),
         )
-        .with(Obstacle::new("pole", Shape::Capsule { half_length: 0.3, radius: 0.03 }, [0.25, -0.096, 0.3]))
+        .with(Obstacle::new(
+            "pole",
+            Shape::Capsule {
+                half_length: 0.3,
+                radius: 0.03,
+            },
+            [0.25, -0.096, 0.3],
+        ))
 }
