@@ -87,80 +87,11 @@ pub fn feet() -> LevelSpec {
     )
 }
 
-/// The reference hierarchy of the benchmark: two feet, joint limits,
-/// obstacles, CoM, right-hand 6D, head orientation, whole-body posture.
+/// The reference hierarchy of the benchmarks (`strata_control::reference`):
+/// two feet, joint limits, an obstacle constraint, CoM, right-hand 6D, head
+/// orientation, whole-body posture.
 pub fn reference_spec() -> HierarchySpec {
-    HierarchySpec {
-        levels: vec![
-            feet(),
-            level(
-                "constraints",
-                Category::Constraint,
-                vec![
-                    PrimitiveSpec::new(
-                        "joint_limits",
-                        PrimitiveKind::JointLimits { joints: vec![] },
-                    )
-                    .with_gains(Gains {
-                        safety_distance: 0.03,
-                        activation_distance: 0.1,
-                        ..gains(400.0, 40.0)
-                    }),
-                    PrimitiveSpec::new("obstacles", PrimitiveKind::Obstacles { capsules: vec![] })
-                        .with_gains(Gains {
-                            safety_distance: 0.05,
-                            activation_distance: 0.15,
-                            ..gains(400.0, 40.0)
-                        }),
-                ],
-            ),
-            level(
-                "balance",
-                Category::Balance,
-                vec![
-                    PrimitiveSpec::new(
-                        "com",
-                        PrimitiveKind::CenterOfMass {
-                            axes: [true, true, false],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                ],
-            ),
-            level(
-                "tasks",
-                Category::Task,
-                vec![
-                    PrimitiveSpec::new(
-                        "right_hand",
-                        PrimitiveKind::Pose {
-                            frame: "r_wrist".into(),
-                            offset: [0.0; 3],
-                            axes: [true; 6],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                    PrimitiveSpec::new(
-                        "head",
-                        PrimitiveKind::Orientation {
-                            frame: "NECK_P_S".into(),
-                            axes: [true; 3],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                ],
-            ),
-            level(
-                "postures",
-                Category::Posture,
-                vec![
-                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
-                        .with_gains(gains(50.0, 14.0)),
-                ],
-            ),
-        ],
-        options: Options::default(),
-    }
+    reference::hierarchy()
 }
 
 /// Stacked support Jacobian (rows) and drift of the controller's supports,
