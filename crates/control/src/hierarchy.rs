@@ -37,7 +37,7 @@
 use std::sync::Arc;
 
 use strata_model::dense;
-use strata_model::spatial::{Mat3, Vec3};
+use strata_model::spatial::{Mat3, Se3, Vec3};
 use strata_model::{
     BodyId, Data, FrameId, JointKind, Model, Reference, RobotCollision, cholesky_r_mul,
     cholesky_r_solve, cholesky_rt_mul, cholesky_rt_solve, frame_classical_acceleration,
@@ -46,7 +46,7 @@ use strata_model::{
 
 use crate::eigen::{MAX_DIM, symmetric_eigen};
 use crate::error::{ControlError, CycleError};
-use crate::geometry::{Shape, capsule_shape, segment_segment};
+use crate::geometry::{Proximity, Shape, capsule_shape, segment_segment};
 use crate::spec::{Category, Gains, Goal, HierarchySpec, Law, Options, PrimitiveKind};
 
 /// Most world obstacles the controller tracks at once.
@@ -100,6 +100,9 @@ struct ConstraintRow {
     pressure: f64,
     /// Row of this cycle's level, when live.
     row: Option<usize>,
+    /// Distance rows (obstacles, self-collision): this cycle's closest
+    /// points, found once by the activation test and reused for the row.
+    proximity: Proximity,
 }
 
 impl ConstraintRow {
@@ -109,7 +112,38 @@ impl ConstraintRow {
             distance: f64::INFINITY,
             pressure: 0.0,
             row: None,
+            proximity: Proximity {
+                distance: f64::INFINITY,
+                point_robot: Vec3::ZERO,
+                point_other: Vec3::ZERO,
+                normal: Vec3::new(0.0, 0.0, 1.0),
+            },
         }
+    }
+}
+
+/// Closest points between two of the robot's capsules (in the world):
+/// `point_robot` on the first, `point_other` on the second, the normal
+/// pointing from the second to the first.
+fn capsule_pair_proximity(k1: &CapsuleRef, o1: &Se3, k2: &CapsuleRef, o2: &Se3) -> Proximity {
+    let (p1, p2) = segment_segment(
+        &o1.act_point(&k1.a),
+        &o1.act_point(&k1.b),
+        &o2.act_point(&k2.a),
+        &o2.act_point(&k2.b),
+    );
+    let diff = p1 - p2;
+    let len = diff.norm();
+    let normal = if len > 1e-12 {
+        diff.scale(1.0 / len)
+    } else {
+        Vec3::new(0.0, 0.0, 1.0)
+    };
+    Proximity {
+        distance: len - k1.radius - k2.radius,
+        point_robot: p1 - normal.scale(k1.radius),
+        point_other: p2 + normal.scale(k2.radius),
+        normal,
     }
 }
 
@@ -1162,10 +1196,12 @@ impl Controller {
                         let (a, b) = (o.act_point(&cap.a), o.act_point(&cap.b));
                         for oi in 0..MAX_OBSTACLES {
                             let r = &mut rows[ci * MAX_OBSTACLES + oi];
-                            r.distance = match self.obstacles.get(oi) {
-                                Some(s) => capsule_shape(&a, &b, cap.radius, s).distance,
-                                None => f64::INFINITY,
-                            };
+                            if let Some(s) = self.obstacles.get(oi) {
+                                r.proximity = capsule_shape(&a, &b, cap.radius, s);
+                                r.distance = r.proximity.distance;
+                            } else {
+                                r.distance = f64::INFINITY;
+                            }
                             update_row_activation(
                                 r,
                                 enabled,
@@ -1183,18 +1219,14 @@ impl Controller {
                 Resolved::SelfCollision { pairs, rows } => {
                     for (k, &(c1, c2)) in pairs.iter().enumerate() {
                         let (k1, k2) = (&self.capsules[c1], &self.capsules[c2]);
-                        let (o1, o2) = (
-                            self.data.world_from_body[k1.body.0],
-                            self.data.world_from_body[k2.body.0],
-                        );
-                        let (p, qq) = segment_segment(
-                            &o1.act_point(&k1.a),
-                            &o1.act_point(&k1.b),
-                            &o2.act_point(&k2.a),
-                            &o2.act_point(&k2.b),
-                        );
                         let r = &mut rows[k];
-                        r.distance = (p - qq).norm() - k1.radius - k2.radius;
+                        r.proximity = capsule_pair_proximity(
+                            k1,
+                            &self.data.world_from_body[k1.body.0],
+                            k2,
+                            &self.data.world_from_body[k2.body.0],
+                        );
+                        r.distance = r.proximity.distance;
                         update_row_activation(
                             r,
                             enabled,
@@ -1401,14 +1433,13 @@ impl Controller {
                 for (ci, &c) in capsules.iter().enumerate() {
                     let capr = &self.capsules[c];
                     let o = d.world_from_body[capr.body.0];
-                    let (a, b) = (o.act_point(&capr.a), o.act_point(&capr.b));
                     for oi in 0..self.obstacles.len() {
                         let r = &mut rows[ci * MAX_OBSTACLES + oi];
                         r.row = None;
                         if !r.blend.live() || row >= cap {
                             continue;
                         }
-                        let prox = capsule_shape(&a, &b, capr.radius, &self.obstacles[oi]);
+                        let prox = r.proximity;
                         let out = &mut ws.jac[row * nv..(row + 1) * nv];
                         point_jacobian_row(m, d, capr.body, &prox.point_robot, &prox.normal, out);
                         let local = o.inv_act_point(&prox.point_robot);
@@ -1420,7 +1451,6 @@ impl Controller {
                         ws.weight[row] = alpha_p * r.weight(&g);
                         r.row = Some(ws.dir_base + row);
                         ws.block[row] = usize::MAX - row;
-                        ws.force_row[row] = f64::NAN;
                         ws.force_row[row] = f64::NAN;
                         row += 1;
                     }
@@ -1436,20 +1466,8 @@ impl Controller {
                     }
                     let (k1, k2) = (&self.capsules[c1], &self.capsules[c2]);
                     let (o1, o2) = (d.world_from_body[k1.body.0], d.world_from_body[k2.body.0]);
-                    let (p1, p2) = segment_segment(
-                        &o1.act_point(&k1.a),
-                        &o1.act_point(&k1.b),
-                        &o2.act_point(&k2.a),
-                        &o2.act_point(&k2.b),
-                    );
-                    let diff = p1 - p2;
-                    let len = diff.norm();
-                    let n = if len > 1e-12 {
-                        diff.scale(1.0 / len)
-                    } else {
-                        Vec3::new(0.0, 0.0, 1.0)
-                    };
-                    let (s1, s2) = (p1 - n.scale(k1.radius), p2 + n.scale(k2.radius));
+                    let prox = r.proximity;
+                    let (s1, s2, n) = (prox.point_robot, prox.point_other, prox.normal);
                     let out = &mut ws.jac[row * nv..(row + 1) * nv];
                     point_jacobian_row(m, d, k1.body, &s1, &n, out);
                     point_jacobian_row(m, d, k2.body, &s2, &n, &mut ws.tmp2);
@@ -1460,7 +1478,7 @@ impl Controller {
                     let a1 = point_classical_acceleration(d, k1.body, &o1.inv_act_point(&s1));
                     let a2 = point_classical_acceleration(d, k2.body, &o2.inv_act_point(&s2));
                     ws.drift[row] = n.dot(&(a1 - a2));
-                    ws.fstar[row] = constraint_law(&g, len - k1.radius - k2.radius, rate);
+                    ws.fstar[row] = constraint_law(&g, prox.distance, rate);
                     ws.weight[row] = alpha_p * r.weight(&g);
                     r.row = Some(ws.dir_base + row);
                     ws.block[row] = usize::MAX - row;
