@@ -1,0 +1,160 @@
+//! The simulator node over a real Zenoh session on loopback: it publishes
+//! states, applies valid torque commands, refuses bad ones and holds the
+//! robot up on its own when no controller commands it.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use strata_schemas::keys::{self, Id};
+use strata_schemas::{CommandMode, CommandMsg, RobotStateMsg};
+use strata_simulator::{SimulatorConfig, start};
+use tokio::time::timeout;
+
+fn robot_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../robots/jvrc1")
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn peer(listen: Option<u16>, connect: Option<u16>) -> zenoh::Config {
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", r#""peer""#).unwrap();
+    c.insert_json5("scouting/multicast/enabled", "false")
+        .unwrap();
+    let endpoints = |p: Option<u16>| match p {
+        Some(p) => format!(r#"["tcp/127.0.0.1:{p}"]"#),
+        None => "[]".to_string(),
+    };
+    c.insert_json5("listen/endpoints", &endpoints(listen))
+        .unwrap();
+    c.insert_json5("connect/endpoints", &endpoints(connect))
+        .unwrap();
+    c
+}
+
+async fn sessions() -> (zenoh::Session, zenoh::Session) {
+    let port = free_port();
+    let a = zenoh::open(peer(Some(port), None)).await.unwrap();
+    let b = zenoh::open(peer(None, Some(port))).await.unwrap();
+    (a, b)
+}
+
+fn config(real_time: bool) -> SimulatorConfig {
+    let mut c = SimulatorConfig::new(Id::new("jvrc1").unwrap(), robot_dir());
+    c.real_time = real_time;
+    c
+}
+
+/// Receives states until `pred` holds for one (or the timeout expires).
+async fn wait_state(
+    states: &zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>,
+    mut pred: impl FnMut(&RobotStateMsg) -> bool,
+) -> RobotStateMsg {
+    timeout(Duration::from_secs(20), async {
+        loop {
+            let sample = states.recv_async().await.unwrap();
+            let msg: RobotStateMsg =
+                strata_schemas::from_json_slice(&sample.payload().to_bytes()).unwrap();
+            if pred(&msg) {
+                return msg;
+            }
+        }
+    })
+    .await
+    .expect("no matching state in time")
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn publishes_states_that_follow_the_model_conventions_and_holds_the_robot_up() {
+    let (node, client) = sessions().await;
+    let robot = Id::new("jvrc1").unwrap();
+    let states = client
+        .declare_subscriber(keys::state(&robot))
+        .await
+        .unwrap();
+    let sim = start(node, config(false)).await.unwrap();
+    let first = wait_state(&states, |_| true).await;
+    let (model, _) = strata_simulator::load_robot(&robot, &robot_dir()).unwrap();
+    first.validate(&model).unwrap();
+    assert_eq!(first.contact_forces.len(), 2, "one wrench per sole");
+    let z0 = first.q[2];
+    // No controller: the simulator's own safe hold keeps it standing.
+    let later = wait_state(&states, |s| s.stamp > 1.0).await;
+    assert!(
+        (later.q[2] - z0).abs() < 0.02,
+        "base height {} -> {}",
+        z0,
+        later.q[2]
+    );
+    let support: f64 = later.contact_forces.iter().map(|c| c.wrench[2]).sum();
+    assert!(
+        support > 0.9 * model.total_mass() * 9.81,
+        "feet carry {support} N"
+    );
+    let stats = sim.shutdown().unwrap();
+    assert!(stats.held_steps >= 1000, "{stats:?}");
+    assert_eq!(stats.commands, 0);
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn applies_valid_torque_commands_and_refuses_bad_ones() {
+    let (node, client) = sessions().await;
+    let robot = Id::new("jvrc1").unwrap();
+    let states = client
+        .declare_subscriber(keys::state(&robot))
+        .await
+        .unwrap();
+    let commands = client
+        .declare_publisher(keys::command(&robot))
+        .await
+        .unwrap();
+    let sim = start(node, config(true)).await.unwrap();
+    let state = wait_state(&states, |_| true).await;
+    let na = state.v.len() - 6;
+    timeout(Duration::from_secs(10), async {
+        while !commands.matching_status().await.unwrap().matching() {
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+    })
+    .await
+    .unwrap();
+    let bad = [
+        "{not json".to_string(),
+        r#"{"stamp":0,"mode":"torque","tau":[1,2]}"#.to_string(),
+        r#"{"stamp":0,"mode":"torque","tau":[],"extra":1}"#.to_string(),
+        r#"{"stamp":0,"mode":"warp"}"#.to_string(),
+    ];
+    for b in &bad {
+        commands.put(b.as_bytes()).await.unwrap();
+    }
+    let zero = CommandMsg {
+        stamp: state.stamp,
+        mode: CommandMode::Torque,
+        tau: vec![0.0; na],
+        dof_names: None,
+    };
+    commands
+        .put(serde_json::to_vec(&zero).unwrap())
+        .await
+        .unwrap();
+    timeout(Duration::from_secs(10), async {
+        loop {
+            let s = sim.stats();
+            if s.commands >= 1 && s.rejected_commands >= bad.len() as u64 {
+                return;
+            }
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+    })
+    .await
+    .expect("commands not counted");
+    let stats = sim.shutdown().unwrap();
+    assert_eq!(stats.rejected_commands, bad.len() as u64);
+    assert_eq!(stats.commands, 1);
+}
