@@ -88,6 +88,10 @@ pub enum CliError {
     /// missing collision model, a hierarchy that does not fit the robot).
     #[error("{0}")]
     Input(String),
+    /// A service (Zenoh session, controller, supervisor) failed to start or
+    /// stopped with an error.
+    #[error("{0}")]
+    Service(String),
     /// Writing the output failed.
     #[error("cannot write {target}: {message}")]
     WriteOutput {
@@ -111,7 +115,7 @@ impl CliError {
             | CliError::UnknownJoints { .. }
             | CliError::NonFiniteResult { .. }
             | CliError::Input(_) => 2,
-            CliError::WriteOutput { .. } => 1,
+            CliError::WriteOutput { .. } | CliError::Service(_) => 1,
         }
     }
 }

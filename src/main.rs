@@ -40,6 +40,12 @@ enum Command {
     Bench(cmd::bench::BenchArgs),
     /// Simulate a humanoid standing (gravity compensation), with pushes.
     Sim(cmd::sim::SimArgs),
+    /// Run the simulated robot as a Zenoh node (the robot protocol).
+    Simulator(cmd::simulator::SimulatorArgs),
+    /// Send hand targets to a primitive over Zenoh (keyboard or script).
+    Teleop(cmd::teleop::TeleopArgs),
+    /// Print live events, feasibility flags and margins from Zenoh.
+    Watch(cmd::watch::WatchArgs),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
@@ -47,6 +53,9 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Model(args) => cmd::model::run(args),
         Command::Bench(args) => cmd::bench::run(args),
         Command::Sim(args) => cmd::sim::run(args),
+        Command::Simulator(args) => cmd::simulator::run(args),
+        Command::Teleop(args) => cmd::teleop::run(args),
+        Command::Watch(args) => cmd::watch::run(args),
     }
 }
 

@@ -3,7 +3,11 @@
 
 pub mod bench;
 pub mod model;
+pub mod net;
 pub mod sim;
+pub mod simulator;
+pub mod teleop;
+pub mod watch;
 
 use std::path::{Path, PathBuf};
 
