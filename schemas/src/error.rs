@@ -62,6 +62,9 @@ pub mod code {
     pub const NO_COLLISION_MODEL: &str = "no_collision_model";
     /// No primitive of that name.
     pub const UNKNOWN_PRIMITIVE: &str = "unknown_primitive";
+    /// The controller's queue toward its control loop is full: the input was
+    /// dropped (send it again; a teleoperation stream just sends the next).
+    pub const QUEUE_FULL: &str = "queue_full";
     /// A hierarchy that the controller cannot build for other reasons (too
     /// many rows for its workspace limits).
     pub const INVALID_HIERARCHY: &str = "invalid_hierarchy";

@@ -11,6 +11,8 @@
 //! strata/<robot>/primitives/<p>/gains           subscribed         (GainsMsg)
 //! strata/<robot>/behaviour                      query              (BehaviourSpec)
 //! strata/<robot>/events                         events             (EventMsg)
+//! strata/<robot>/telemetry                      loop statistics    (TelemetryMsg)
+//! strata/<robot>/obstacles                      subscribed         (Vec<ShapeMsg>)
 //! strata/<robot>/alive                          liveliness token
 //! ```
 //!
@@ -94,17 +96,23 @@ pub enum RobotTopic {
     Events,
     /// `alive`: the liveliness token of a running controller.
     Alive,
+    /// `telemetry`: the control loop's own statistics, published.
+    Telemetry,
+    /// `obstacles`: subscribed; replaces the world obstacles.
+    Obstacles,
 }
 
 impl RobotTopic {
     /// Every robot-level topic.
-    pub const ALL: [RobotTopic; 6] = [
+    pub const ALL: [RobotTopic; 8] = [
         RobotTopic::State,
         RobotTopic::Command,
         RobotTopic::Primitives,
         RobotTopic::Behaviour,
         RobotTopic::Events,
         RobotTopic::Alive,
+        RobotTopic::Telemetry,
+        RobotTopic::Obstacles,
     ];
     /// The key chunk.
     pub fn as_str(self) -> &'static str {
@@ -115,6 +123,8 @@ impl RobotTopic {
             RobotTopic::Behaviour => "behaviour",
             RobotTopic::Events => "events",
             RobotTopic::Alive => "alive",
+            RobotTopic::Telemetry => "telemetry",
+            RobotTopic::Obstacles => "obstacles",
         }
     }
 }
@@ -304,6 +314,16 @@ pub fn events(robot: &Id) -> String {
 pub fn alive(robot: &Id) -> String {
     robot_key(robot, RobotTopic::Alive)
 }
+/// `strata/<robot>/telemetry`.
+pub fn telemetry(robot: &Id) -> String {
+    robot_key(robot, RobotTopic::Telemetry)
+}
+
+/// `strata/<robot>/obstacles`.
+pub fn obstacles(robot: &Id) -> String {
+    robot_key(robot, RobotTopic::Obstacles)
+}
+
 /// `strata/<robot>/primitives/<p>/state`.
 pub fn primitive_state(robot: &Id, primitive: &Id) -> String {
     primitive_key(robot, primitive, PrimitiveTopic::State)

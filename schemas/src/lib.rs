@@ -21,6 +21,8 @@
 //! | `primitives/<p>/gains` | subscribed | [`GainsMsg`] |
 //! | `behaviour` | query | [`BehaviourSpec`] |
 //! | `events` | published | [`EventMsg`] |
+//! | `telemetry` | published | [`TelemetryMsg`] |
+//! | `obstacles` | subscribed | a JSON array of [`ShapeMsg`] |
 //! | `alive` | liveliness token | none |
 //!
 //! [`keys`] builds and parses them; robot ids and primitive names are
@@ -87,6 +89,7 @@ mod event;
 mod gains;
 mod goal;
 pub mod keys;
+mod loop_stats;
 mod robot;
 mod schema;
 mod telemetry;
@@ -99,6 +102,7 @@ pub use error::{ErrorMsg, WireError, code, from_json, from_json_slice};
 pub use event::{ControllerStatus, EventMsg, Watchdog};
 pub use gains::{GainsMsg, PerAxis};
 pub use goal::{GoalMsg, QUATERNION_TOLERANCE};
+pub use loop_stats::TelemetryMsg;
 pub use robot::{CommandMode, CommandMsg, ContactForceMsg, RobotStateMsg};
 pub use schema::{all_schemas, schema_files};
 pub use telemetry::{EffectiveMassMsg, JacobianMsg, PrimitiveInfo, PrimitiveStateMsg, row_labels};
