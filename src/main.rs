@@ -34,6 +34,14 @@ struct Cli {
 /// One variant per command group.
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run the simulated robot, its controller and the supervisor in one process.
+    Up(cmd::services::UpCmd),
+    /// Run the control service (in-process simulated robot, or an external robot).
+    Controller(cmd::services::ControllerCmd),
+    /// Run the HTTP supervisor (behaviours, policies) for the controllers on Zenoh.
+    Supervisor(cmd::services::SupervisorCmd),
+    /// Run a scripted scenario on the simulated robot and summarize it.
+    Scenario(cmd::scenario::ScenarioArgs),
     /// Inspect a URDF model and evaluate its kinematics and dynamics.
     Model(cmd::model::ModelArgs),
     /// Time the kinematics and dynamics kernels on a model.
@@ -50,6 +58,10 @@ enum Command {
 
 fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
+        Command::Up(args) => cmd::services::run_up(args),
+        Command::Controller(args) => cmd::services::run_controller(args),
+        Command::Supervisor(args) => cmd::services::run_supervisor(args),
+        Command::Scenario(args) => cmd::scenario::run(args),
         Command::Model(args) => cmd::model::run(args),
         Command::Bench(args) => cmd::bench::run(args),
         Command::Sim(args) => cmd::sim::run(args),

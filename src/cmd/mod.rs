@@ -4,6 +4,8 @@
 pub mod bench;
 pub mod model;
 pub mod net;
+pub mod scenario;
+pub mod services;
 pub mod sim;
 pub mod simulator;
 pub mod teleop;

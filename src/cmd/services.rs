@@ -1,0 +1,325 @@
+//! `strata controller`, `strata supervisor` and `strata up`: the services,
+//! separately (multi-process, or on several hosts with a Zenoh router) or
+//! all in one process with the simulated robot.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use clap::{Args, ValueEnum};
+use strata_controller::{Backend, Clock, ControllerConfig, ControllerHandle};
+use strata_schemas::keys::{self, Id, PrimitiveTopic};
+use strata_schemas::{BehaviourSpec, PrimitiveStateMsg, from_json_slice};
+use strata_sim::SimConfig;
+use strata_supervisor::{SupervisorConfig, SupervisorHandle};
+
+use crate::cmd::net::{self, DEFAULT_ENDPOINT, ZenohArgs};
+use crate::error::CliError;
+
+/// Where the robot is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BackendArg {
+    /// The simulated robot, stepped by the control loop in real time.
+    Sim,
+    /// A robot (or `strata simulator`) speaking the robot protocol on Zenoh.
+    External,
+}
+
+/// What the controller runs.
+#[derive(Debug, Args)]
+pub struct ControllerArgs {
+    /// Robot id: its folder under `--robots` and the `<robot>` of the keys.
+    #[arg(long, default_value = "jvrc1")]
+    pub robot: String,
+    /// Folder of the robot folders.
+    #[arg(long, default_value = "robots", value_name = "DIR")]
+    pub robots: PathBuf,
+    /// The behaviour to start with: a name in `<robots>/<robot>/behaviours/`
+    /// or a JSON file.
+    #[arg(long, default_value = "stand")]
+    pub behaviour: String,
+    /// Control rate (Hz).
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate: f64,
+    /// Rate of the primitive state publications (Hz).
+    #[arg(long, default_value_t = 100.0)]
+    pub publish_rate: f64,
+}
+
+impl ControllerArgs {
+    fn config(&self, backend: Backend) -> Result<ControllerConfig, CliError> {
+        let robot = net::robot_id(&self.robot)?;
+        let robot_dir = self.robots.join(robot.as_str());
+        let behaviour = load_behaviour(&robot_dir, &self.behaviour)?;
+        let mut config = ControllerConfig::new(robot, robot_dir, behaviour);
+        config.rate = self.rate;
+        config.publish_rate = self.publish_rate.min(self.rate);
+        config.backend = backend;
+        config
+            .validate()
+            .map_err(|e| CliError::Input(e.to_string()))?;
+        Ok(config)
+    }
+}
+
+/// `strata controller`
+#[derive(Debug, Args)]
+pub struct ControllerCmd {
+    #[command(flatten)]
+    pub controller: ControllerArgs,
+    /// Where the robot is.
+    #[arg(long, value_enum, default_value = "sim")]
+    pub backend: BackendArg,
+    /// Zenoh session (default: listen on tcp/127.0.0.1:7447).
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}
+
+/// `strata supervisor`
+#[derive(Debug, Args)]
+pub struct SupervisorCmd {
+    /// Folder of the robot folders (URDFs and behaviour libraries).
+    #[arg(long, default_value = "robots", value_name = "DIR")]
+    pub robots: PathBuf,
+    /// HTTP address (loopback by default).
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub http: SocketAddr,
+    /// Require the token on read routes too.
+    #[arg(long)]
+    pub closed_reads: bool,
+    /// Zenoh session (default: connect to tcp/127.0.0.1:7447).
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}
+
+/// `strata up`
+#[derive(Debug, Args)]
+pub struct UpCmd {
+    #[command(flatten)]
+    pub controller: ControllerArgs,
+    /// HTTP address of the supervisor.
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub http: SocketAddr,
+    /// Stop after this many seconds (default: run until ctrl-c).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// Zenoh session (default: listen on tcp/127.0.0.1:7447).
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}
+
+/// A behaviour by name (`<robot_dir>/behaviours/<name>.json`) or path.
+pub fn load_behaviour(robot_dir: &Path, name_or_path: &str) -> Result<BehaviourSpec, CliError> {
+    let as_path = PathBuf::from(name_or_path);
+    let path = if as_path.extension().is_some_and(|e| e == "json") || as_path.is_file() {
+        as_path
+    } else {
+        robot_dir
+            .join("behaviours")
+            .join(format!("{name_or_path}.json"))
+    };
+    let text = std::fs::read(&path).map_err(|e| CliError::ReadInput {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    let spec: BehaviourSpec = from_json_slice(&text).map_err(|e| CliError::InvalidJson {
+        path: path.clone(),
+        field: e.path.clone(),
+        message: e.message.clone(),
+    })?;
+    spec.to_spec().map_err(|e| CliError::InvalidValue {
+        path: path.clone(),
+        field: e.path.clone(),
+        message: e.message.clone(),
+    })?;
+    Ok(spec)
+}
+
+fn in_process() -> Backend {
+    Backend::InProcess {
+        sim: SimConfig::default(),
+        clock: Clock::RealTime,
+    }
+}
+
+async fn start_controller(
+    session: &zenoh::Session,
+    config: ControllerConfig,
+) -> Result<ControllerHandle, CliError> {
+    strata_controller::start(session.clone(), config)
+        .await
+        .map_err(|e| CliError::Service(format!("controller: {e}")))
+}
+
+async fn start_supervisor(
+    session: &zenoh::Session,
+    robots: &Path,
+    http: SocketAddr,
+    closed_reads: bool,
+) -> Result<SupervisorHandle, CliError> {
+    let config = SupervisorConfig {
+        robots_dir: robots.to_path_buf(),
+        bind: http,
+        open_reads: !closed_reads,
+        ..SupervisorConfig::from_env()
+    };
+    strata_supervisor::start(session.clone(), config)
+        .await
+        .map_err(|e| CliError::Service(format!("supervisor: {e}")))
+}
+
+fn print_token(sup: &SupervisorHandle) {
+    if std::env::var(strata_supervisor::TOKEN_ENV).is_ok_and(|t| !t.is_empty()) {
+        eprintln!("  token       from ${}", strata_supervisor::TOKEN_ENV);
+    } else {
+        eprintln!(
+            "  token       {} (set ${} to choose one)",
+            sup.token(),
+            strata_supervisor::TOKEN_ENV
+        );
+    }
+}
+
+/// Runs the controller until ctrl-c.
+pub fn run_controller(args: ControllerCmd) -> Result<(), CliError> {
+    let backend = match args.backend {
+        BackendArg::Sim => in_process(),
+        BackendArg::External => Backend::External,
+    };
+    let config = args.controller.config(backend)?;
+    net::block_on(async move {
+        let session = args.zenoh.open(&[DEFAULT_ENDPOINT], &[]).await?;
+        let robot = config.robot.clone();
+        let behaviour = config.behaviour.name.clone();
+        let controller = start_controller(&session, config).await?;
+        eprintln!(
+            "strata controller: robot '{}' running '{behaviour}' at {} Hz (keys strata/{}/...; ctrl-c stops)",
+            robot.as_str(),
+            args.controller.rate,
+            robot.as_str()
+        );
+        net::ctrl_c().await;
+        eprintln!("{}", controller.shutdown().await);
+        Ok(())
+    })
+}
+
+/// Runs the supervisor until ctrl-c.
+pub fn run_supervisor(args: SupervisorCmd) -> Result<(), CliError> {
+    net::block_on(async move {
+        let session = args.zenoh.open(&[], &[DEFAULT_ENDPOINT]).await?;
+        let sup = start_supervisor(&session, &args.robots, args.http, args.closed_reads).await?;
+        eprintln!(
+            "strata supervisor: http://{} (ctrl-c stops)",
+            sup.local_addr()
+        );
+        print_token(&sup);
+        net::ctrl_c().await;
+        sup.shutdown().await;
+        Ok(())
+    })
+}
+
+/// Runs the simulated robot, its controller and the supervisor in one
+/// process until ctrl-c (or `--seconds`).
+pub fn run_up(args: UpCmd) -> Result<(), CliError> {
+    let config = args.controller.config(in_process())?;
+    net::block_on(async move {
+        let session = args.zenoh.open(&[DEFAULT_ENDPOINT], &[]).await?;
+        let robot = config.robot.clone();
+        let behaviour = config.behaviour.name.clone();
+        let controller = start_controller(&session, config).await?;
+        let sup = match start_supervisor(&session, &args.controller.robots, args.http, false).await
+        {
+            Ok(s) => s,
+            Err(e) => {
+                controller.shutdown().await;
+                return Err(e);
+            }
+        };
+        let endpoints = if args.zenoh.listen.is_empty() && args.zenoh.config.is_none() {
+            DEFAULT_ENDPOINT.to_string()
+        } else {
+            args.zenoh.listen.join(", ")
+        };
+        let r = robot.as_str();
+        eprintln!("strata up: simulated '{r}' standing, behaviour '{behaviour}'");
+        eprintln!(
+            "  http        http://{}/v1/robots  (API: /openapi.json)",
+            sup.local_addr()
+        );
+        print_token(&sup);
+        eprintln!("  zenoh       {endpoints}  (keys strata/{r}/...)");
+        eprintln!(
+            "  teleop      strata teleop --robot {r} --primitive right_hand  (after activating `reach`)"
+        );
+        eprintln!("  watch       strata watch --robot {r} primitives");
+        eprintln!("  ctrl-c stops");
+        let status = status_line(&session, &controller, &robot);
+        match args.seconds {
+            Some(s) => {
+                tokio::select! {
+                    () = net::ctrl_c() => {}
+                    () = tokio::time::sleep(Duration::from_secs_f64(s.max(0.0))) => {}
+                    r = status => r?,
+                }
+            }
+            None => {
+                tokio::select! {
+                    () = net::ctrl_c() => {}
+                    r = status => r?,
+                }
+            }
+        }
+        eprintln!();
+        sup.shutdown().await;
+        eprintln!("{}", controller.shutdown().await);
+        Ok(())
+    })
+}
+
+/// Prints one refreshed line: cycle time, feasibility, balance.
+async fn status_line(
+    session: &zenoh::Session,
+    controller: &ControllerHandle,
+    robot: &Id,
+) -> Result<(), CliError> {
+    let states = session
+        .declare_subscriber(keys::every_primitive(robot, PrimitiveTopic::State))
+        .await
+        .map_err(|e| CliError::Service(format!("zenoh: {e}")))?;
+    let mut feasible: BTreeMap<String, bool> = BTreeMap::new();
+    let mut tick = tokio::time::interval(Duration::from_millis(500));
+    let start_height = controller.robot_state().map(|s| s.q[2]);
+    loop {
+        tokio::select! {
+            s = states.recv_async() => {
+                let Ok(s) = s else { return Ok(()) };
+                if let Ok(m) = from_json_slice::<PrimitiveStateMsg>(&s.payload().to_bytes()) {
+                    feasible.insert(m.name, m.feasible);
+                }
+            }
+            _ = tick.tick() => {
+                let stats = controller.stats();
+                let infeasible: Vec<&str> = feasible.iter().filter(|(_, f)| !**f).map(|(n, _)| n.as_str()).collect();
+                let height = controller.robot_state().map(|s| s.q[2]);
+                let balance = match (height, start_height) {
+                    (Some(h), Some(h0)) if h < 0.5 * h0 => "FALLEN".to_string(),
+                    (Some(h), _) => format!("base {h:.3} m"),
+                    _ => "no state".to_string(),
+                };
+                let feas = if infeasible.is_empty() { "all feasible".to_string() } else { format!("infeasible: {}", infeasible.join(",")) };
+                eprint!(
+                    "\r  t={:8.2} s  cycle {:5.1} us (p99 {:5.1})  misses {}  {feas}  {balance}      ",
+                    stats.stamp,
+                    stats.compute_median_ns as f64 / 1e3,
+                    stats.compute_p99_ns as f64 / 1e3,
+                    stats.deadline_misses,
+                );
+                let _ = std::io::stderr().flush();
+            }
+        }
+    }
+}
