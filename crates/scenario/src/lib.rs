@@ -1,1 +1,132 @@
-//! Placeholder: this crate is being written.
+//! # strata-scenario
+//!
+//! Scripted scenarios of the paper's behaviours on the simulated JVRC-1:
+//! the `strata-control` hierarchy of a shipped behaviour
+//! (`robots/jvrc1/behaviours/*.json`) in closed loop with `strata-sim`
+//! (floating base, PGS contacts), headless, synchronous and faster than real
+//! time. Each run returns a [`ScenarioSummary`] (JSON via serde, text via
+//! `Display`) and, given an output folder, writes `<scenario>.json` and a
+//! PNG plot `<scenario>.png` beside it.
+//!
+//! | scenario | behaviour | what it shows |
+//! |---|---|---|
+//! | `reach` | `reach` | three right-hand targets in turn: error, settling time, CoM excursion |
+//! | `joint_limits` | `reach` | paper Fig. 7: a target out of reach; limits hold, the flag drops, feasible directions converge |
+//! | `obstacle` | `reach` | paper Fig. 8: a sphere approaches the forearm while the hand tracks a circle |
+//! | `wall` | `reach_beyond_wall` | paper Fig. 10: a target behind a wall; clearance, hand error, balance |
+//! | `push` | `stand` | a push on the torso; recovery without a step |
+//! | `self_collision` | `reach` | both hands commanded across each other; capsule distances |
+//! | `effective_inertia` | `reach` | paper Fig. 5: the hand's `Lambda` and `Lambda*` along a reach |
+//!
+//! ## The loop
+//! One control cycle per simulator step (1 ms): the controller reads the
+//! simulated sensors (`Simulator::sensors`) and its torques drive the next
+//! step. The robot starts at rest on the ground in the collision file's
+//! standing posture (`Simulator::stand`); unset task goals hold the first
+//! cycle's state. Obstacles of a behaviour are also rigid bodies of the
+//! simulated world.
+//!
+//! ## Common figures
+//! `fell` (base below half its start height, or a non-foot geometry on the
+//! ground), `max_joint_limit_violation` (over the joints the behaviour's
+//! joint-limit constraint guards), `max_foot_slip`, `max_com_excursion`,
+//! `sim_seconds` and `real_time_factor` (wall clock, not reproducible) are
+//! measured in every scenario; every scenario also checks that the robot did
+//! not fall, the limits held and the feet did not slip (< 5 mm).
+//!
+//! ## Per-sample hook
+//! [`ScenarioOptions::recorder`] receives a [`Sample`] every cycle: time,
+//! `q`, task goals and positions, obstacles, planned and measured support
+//! forces, and the effective masses `Lambda`, `Lambda*` of the operational
+//! tasks.
+//!
+//! ## Limits
+//! - JVRC-1 only (the behaviours name its links and soles).
+//! - Text in the plot needs a TrueType font found at run time; without one
+//!   the plot is drawn without text.
+#![warn(missing_docs)]
+
+mod error;
+mod options;
+mod plot;
+mod record;
+mod rig;
+mod robot;
+mod scenarios;
+mod summary;
+
+use std::path::Path;
+
+pub use error::ScenarioError;
+pub use options::{Length, ScenarioOptions, SharedRecorder};
+pub use record::{EffectiveMassSample, Recorder, Sample, SupportSample, TaskSample};
+pub use robot::{ROBOT, Robot};
+pub use summary::{Check, ScenarioSummary};
+
+use plot::Panel;
+
+type Script = fn(&ScenarioOptions) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError>;
+
+const SCENARIOS: [(&str, Script); 7] = [
+    ("reach", scenarios::reach::run),
+    ("joint_limits", scenarios::joint_limits::run),
+    ("obstacle", scenarios::obstacle::run),
+    ("wall", scenarios::wall::run),
+    ("push", scenarios::push::run),
+    ("self_collision", scenarios::self_collision::run),
+    ("effective_inertia", scenarios::effective_inertia::run),
+];
+
+const NAMES: [&str; 7] = [
+    "reach",
+    "joint_limits",
+    "obstacle",
+    "wall",
+    "push",
+    "self_collision",
+    "effective_inertia",
+];
+
+/// The scenario names, in the order of the table above.
+pub fn list() -> &'static [&'static str] {
+    &NAMES
+}
+
+/// Runs scenario `name`. With [`ScenarioOptions::output_dir`] set, writes
+/// `<name>.json` (the summary) and `<name>.png` (the plot) there.
+pub fn run(name: &str, options: &ScenarioOptions) -> Result<ScenarioSummary, ScenarioError> {
+    let script = SCENARIOS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, s)| *s)
+        .ok_or_else(|| ScenarioError::UnknownScenario {
+            name: name.to_string(),
+            known: NAMES.join(", "),
+        })?;
+    let (mut summary, panels) = script(options)?;
+    if let Some(dir) = &options.output_dir {
+        write_outputs(dir, &mut summary, &panels, options.font.as_deref())?;
+    }
+    Ok(summary)
+}
+
+fn write_outputs(
+    dir: &Path,
+    summary: &mut ScenarioSummary,
+    panels: &[Panel],
+    font: Option<&Path>,
+) -> Result<(), ScenarioError> {
+    let output = |path: &Path, message: String| ScenarioError::Output {
+        path: path.to_path_buf(),
+        message,
+    };
+    std::fs::create_dir_all(dir).map_err(|e| output(dir, e.to_string()))?;
+    let png = dir.join(format!("{}.png", summary.scenario));
+    let title = format!("strata scenario {}", summary.scenario);
+    plot::write(&png, &title, panels, font).map_err(|m| output(&png, m))?;
+    summary.plot = Some(png.display().to_string());
+    let json = dir.join(format!("{}.json", summary.scenario));
+    let text = serde_json::to_string_pretty(summary).map_err(|e| output(&json, e.to_string()))?;
+    std::fs::write(&json, text + "\n").map_err(|e| output(&json, e.to_string()))?;
+    Ok(())
+}

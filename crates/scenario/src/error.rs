@@ -1,0 +1,81 @@
+//! Why a scenario could not run.
+
+use std::path::PathBuf;
+
+use thiserror::Error;
+
+/// A scenario could not be set up or run to its end. A scenario that runs
+/// but misses its acceptance is not an error: its summary says `passed: false`.
+#[derive(Debug, Error)]
+pub enum ScenarioError {
+    /// No scenario has this name.
+    #[error("unknown scenario '{name}' (known: {known})")]
+    UnknownScenario {
+        /// The name asked for.
+        name: String,
+        /// The known names, comma-separated.
+        known: String,
+    },
+    /// A robot or behaviour file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The robot model could not be built.
+    #[error("robot model {path}: {source}")]
+    Model {
+        /// The URDF file.
+        path: PathBuf,
+        /// The cause.
+        source: strata_model::ModelError,
+    },
+    /// The collision description could not be read.
+    #[error("collision description {path}: {source}")]
+    Collision {
+        /// The collision file.
+        path: PathBuf,
+        /// The cause.
+        source: strata_model::CollisionError,
+    },
+    /// A behaviour file is not a valid behaviour.
+    #[error("behaviour {path}: {message}")]
+    Behaviour {
+        /// The behaviour file.
+        path: PathBuf,
+        /// The field path and reason.
+        message: String,
+    },
+    /// The controller refused a hierarchy, a goal or an obstacle.
+    #[error("controller: {0}")]
+    Control(#[from] strata_control::ControlError),
+    /// A control cycle failed.
+    #[error("control cycle at t = {time:.3} s: {source}")]
+    Cycle {
+        /// Simulated time.
+        time: f64,
+        /// The cause.
+        source: strata_control::CycleError,
+    },
+    /// The simulator refused its set-up.
+    #[error("simulator: {0}")]
+    Sim(#[from] strata_sim::SimError),
+    /// A simulation step failed.
+    #[error("simulation step at t = {time:.3} s: {source}")]
+    Step {
+        /// Simulated time.
+        time: f64,
+        /// The cause.
+        source: strata_sim::StepError,
+    },
+    /// The plot or the summary could not be written.
+    #[error("output {path}: {message}")]
+    Output {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        message: String,
+    },
+}

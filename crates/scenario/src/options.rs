@@ -1,0 +1,70 @@
+//! How a scenario is run: where the robots are, where the outputs go, the
+//! seed, the length, and the per-sample hook.
+
+use std::cell::RefCell;
+use std::fmt;
+use std::path::PathBuf;
+use std::rc::Rc;
+
+use crate::record::Recorder;
+
+/// A recorder shared with the caller, who reads it back after the run.
+pub type SharedRecorder = Rc<RefCell<dyn Recorder>>;
+
+/// How long a scenario runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Length {
+    /// The scenario as specified (a few simulated seconds per phase).
+    #[default]
+    Full,
+    /// The same script with shorter phases, for debug-build tests; the
+    /// acceptance is the same.
+    Short,
+}
+
+/// Options of [`crate::run`].
+#[derive(Clone)]
+pub struct ScenarioOptions {
+    /// The `robots/` folder (holding `jvrc1/jvrc1.urdf`, `jvrc1/collision.json`
+    /// and `jvrc1/behaviours/*.json`).
+    pub robots_dir: PathBuf,
+    /// Where `<scenario>.json` and `<scenario>.png` are written; `None`
+    /// writes nothing.
+    pub output_dir: Option<PathBuf>,
+    /// Seed of the simulator's noise and of any randomised part of a script.
+    pub seed: u64,
+    /// Full or short.
+    pub length: Length,
+    /// A TrueType font for the plot's text; `None` tries the usual system
+    /// fonts. Without a font the plot is drawn without text.
+    pub font: Option<PathBuf>,
+    /// Receives every control cycle's [`crate::Sample`].
+    pub recorder: Option<SharedRecorder>,
+}
+
+impl ScenarioOptions {
+    /// Options for `robots_dir`, writing nothing, seed 0, full length.
+    pub fn new(robots_dir: impl Into<PathBuf>) -> Self {
+        ScenarioOptions {
+            robots_dir: robots_dir.into(),
+            output_dir: None,
+            seed: 0,
+            length: Length::Full,
+            font: None,
+            recorder: None,
+        }
+    }
+}
+
+impl fmt::Debug for ScenarioOptions {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("ScenarioOptions")
+            .field("robots_dir", &self.robots_dir)
+            .field("output_dir", &self.output_dir)
+            .field("seed", &self.seed)
+            .field("length", &self.length)
+            .field("font", &self.font)
+            .field("recorder", &self.recorder.is_some())
+            .finish()
+    }
+}

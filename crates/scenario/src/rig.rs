@@ -1,0 +1,420 @@
+//! The closed loop every scenario runs: the behaviour's controller at the
+//! simulator's rate (one control cycle per 1 ms step), reading the simulated
+//! sensors and writing torques, plus the measurements every summary shares
+//! (fall, joint-limit violation, foot slip) and the per-sample hook.
+
+use std::time::Instant;
+
+use strata_control::{Controller, Goal, PrimitiveKind, Shape};
+use strata_model::spatial::Vec3;
+use strata_model::{Data, FrameId};
+use strata_sim::{Against, Geometry, Obstacle, SimConfig, Simulator, World};
+
+use crate::error::ScenarioError;
+use crate::options::ScenarioOptions;
+use crate::record::{EffectiveMassSample, Sample, SupportSample, TaskSample};
+use crate::robot::Robot;
+
+/// The robot standing in the simulator under one behaviour's controller.
+pub(crate) struct Rig {
+    pub robot: Robot,
+    pub controller: Controller,
+    pub sim: Simulator,
+    /// Measurement workspace (kinematics of the simulated state).
+    pub data: Data,
+    options: ScenarioOptions,
+    /// Base height at the start.
+    pub z0: f64,
+    /// Horizontal CoM position at the start.
+    pub com0: Vec3,
+    /// Base below half its start height, or a non-foot geometry on the ground.
+    pub fell: bool,
+    /// Largest `max(lower - q, q - upper)` over the guarded joints (rad).
+    pub max_violation: f64,
+    /// The DoF of `max_violation`.
+    pub worst_dof: Option<usize>,
+    /// Largest horizontal displacement of a sole centre (m).
+    pub max_slip: f64,
+    /// Largest horizontal CoM excursion from the start (m).
+    pub max_com_excursion: f64,
+    com: Vec3,
+    guarded: Vec<usize>,
+    soles: Vec<(FrameId, Vec3, Vec3)>,
+    foot_sensors: Vec<(usize, Option<usize>)>,
+    /// `(time, primitive index, feasible)` of every feasibility flip.
+    pub flips: Vec<(f64, usize, bool)>,
+    sample: Sample,
+    wall: f64,
+    dt: f64,
+}
+
+/// A controller obstacle as a simulated rigid body.
+pub(crate) fn sim_obstacle(name: &str, shape: &Shape) -> Obstacle {
+    match *shape {
+        Shape::Sphere { center, radius } => {
+            Obstacle::new(name, strata_sim::Shape::Sphere { radius }, center.0)
+        }
+        Shape::Capsule { a, b, radius } => {
+            let axis = b - a;
+            let len = axis.norm();
+            let z = Vec3::new(0.0, 0.0, 1.0);
+            let rot = z.cross(&axis);
+            let angle = if len > 1e-12 {
+                (z.dot(&axis) / len).clamp(-1.0, 1.0).acos()
+            } else {
+                0.0
+            };
+            let rv = if rot.norm() > 1e-12 {
+                rot.scale(angle / rot.norm())
+            } else if angle > 1.0 {
+                Vec3::new(std::f64::consts::PI, 0.0, 0.0)
+            } else {
+                Vec3::ZERO
+            };
+            let mid = (a + b).scale(0.5);
+            Obstacle::new(
+                name,
+                strata_sim::Shape::Capsule {
+                    half_length: 0.5 * len,
+                    radius,
+                },
+                mid.0,
+            )
+            .rotated(rv.0)
+        }
+        Shape::Box {
+            center,
+            rotation,
+            half_extents,
+        } => {
+            let mut o = Obstacle::new(
+                name,
+                strata_sim::Shape::Box {
+                    half_extents: half_extents.0,
+                },
+                center.0,
+            );
+            o.orientation = rotation.to_quaternion();
+            o
+        }
+    }
+}
+
+impl Rig {
+    /// Stands the robot (the collision file's standing posture) in `world`
+    /// under `behaviour`, whose obstacles are also placed in the simulated
+    /// world.
+    pub fn new(
+        options: &ScenarioOptions,
+        behaviour: &str,
+        world: World,
+    ) -> Result<Rig, ScenarioError> {
+        let robot = Robot::load(&options.robots_dir)?;
+        let spec = robot.behaviour(behaviour)?;
+        let controller = robot.controller(&spec)?;
+        let mut world = world;
+        for (i, shape) in controller.obstacles().iter().enumerate() {
+            world
+                .obstacles
+                .push(sim_obstacle(&format!("{behaviour}_{i}"), shape));
+        }
+        let config = SimConfig {
+            seed: options.seed,
+            ..SimConfig::default()
+        };
+        let mut sim = Simulator::new(&robot.model, &robot.collision, world, config)?;
+        let posture = robot
+            .collision
+            .standing_configuration(&robot.model)
+            .map_err(|source| ScenarioError::Collision {
+                path: robot.dir.join("collision.json"),
+                source,
+            })?;
+        let q0 = sim.stand(&posture)?;
+        let model = robot.model.clone();
+        let mut data = Data::new(&model);
+        let com0 = strata_model::center_of_mass(&model, &mut data, &q0, None);
+        strata_model::frames_forward_kinematics(&model, &mut data, &q0);
+        let guarded = guarded_dofs(&controller);
+        let mut soles = Vec::new();
+        let mut foot_sensors = Vec::new();
+        for sole in &robot.collision.soles {
+            if let Some(f) = model.frame_id(&sole.link) {
+                let c = data.world_from_frame[f.0].act_point(&Vec3(sole.center));
+                soles.push((f, Vec3(sole.center), c));
+            }
+        }
+        for (i, p) in controller.primitives().iter().enumerate() {
+            if let PrimitiveKind::Foot { sole, .. } = &p.kind {
+                foot_sensors.push((i, sim.foot_index(sole)));
+            }
+        }
+        let dt = sim.config().dt;
+        let mut rig = Rig {
+            z0: q0[2],
+            com0,
+            robot,
+            controller,
+            sim,
+            data,
+            options: options.clone(),
+            fell: false,
+            max_violation: f64::NEG_INFINITY,
+            worst_dof: None,
+            max_slip: 0.0,
+            max_com_excursion: 0.0,
+            com: com0,
+            guarded,
+            soles,
+            foot_sensors,
+            flips: Vec::new(),
+            sample: Sample::default(),
+            wall: 0.0,
+            dt,
+        };
+        rig.measure();
+        Ok(rig)
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.sim.time()
+    }
+
+    /// Simulated seconds over wall-clock seconds of the loop so far.
+    pub fn real_time_factor(&self) -> f64 {
+        if self.wall > 0.0 {
+            self.time() / self.wall
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// One control cycle and one simulation step.
+    pub fn step(&mut self) -> Result<(), ScenarioError> {
+        let start = Instant::now();
+        let time = self.time();
+        let sensors = self.sim.sensors();
+        let out = self
+            .controller
+            .update(&sensors.q, &sensors.v, self.dt)
+            .map_err(|source| ScenarioError::Cycle { time, source })?;
+        self.sim
+            .step(&out.torque)
+            .map_err(|source| ScenarioError::Step { time, source })?;
+        self.wall += start.elapsed().as_secs_f64();
+        for flip in &self.controller.events().feasibility {
+            self.flips.push((time, flip.primitive, flip.feasible));
+        }
+        self.measure();
+        if let Some(recorder) = self.options.recorder.clone() {
+            self.fill_sample();
+            recorder.borrow_mut().record(&self.sample);
+        }
+        Ok(())
+    }
+
+    fn measure(&mut self) {
+        let model = self.robot.model.clone();
+        let q = self.sim.q();
+        let com = strata_model::center_of_mass(&model, &mut self.data, q, None);
+        strata_model::frames_forward_kinematics(&model, &mut self.data, q);
+        let lim = model.dof_limits();
+        for &k in &self.guarded {
+            let x = q[k + 1];
+            let violation = (lim[k].lower - x).max(x - lim[k].upper);
+            if violation > self.max_violation {
+                self.max_violation = violation;
+                self.worst_dof = Some(k);
+            }
+        }
+        for (f, local, start) in &self.soles {
+            let c = self.data.world_from_frame[f.0].act_point(local);
+            let d = c - *start;
+            self.max_slip = self.max_slip.max(d.x().hypot(d.y()));
+        }
+        self.com = com;
+        let dc = com - self.com0;
+        self.max_com_excursion = self.max_com_excursion.max(dc.x().hypot(dc.y()));
+        if q[2] < 0.5 * self.z0 {
+            self.fell = true;
+        }
+        let off_foot = self.sim.contacts().iter().any(|c| {
+            c.against == Against::Ground && !matches!(c.geometry, Geometry::SoleCorner { .. })
+        });
+        if off_foot {
+            self.fell = true;
+        }
+    }
+
+    fn fill_sample(&mut self) {
+        let s = &mut self.sample;
+        s.time = self.sim.time();
+        s.q.clear();
+        s.q.extend_from_slice(self.sim.q());
+        s.tasks.clear();
+        s.effective_masses.clear();
+        let mut lambda = [0.0; 36];
+        let mut lambda_star = [0.0; 36];
+        for (i, p) in self.controller.primitives().iter().enumerate() {
+            let positional = matches!(
+                p.kind,
+                PrimitiveKind::Position { .. }
+                    | PrimitiveKind::Pose { .. }
+                    | PrimitiveKind::CenterOfMass { .. }
+            );
+            if !positional {
+                continue;
+            }
+            s.tasks.push(TaskSample {
+                name: p.name.clone(),
+                goal: p.goal_position(),
+                position: [p.state.x[0], p.state.x[1], p.state.x[2]],
+                error: p.state.error,
+                feasible: p.state.feasible,
+                margin: p.state.margin,
+            });
+            let n = self
+                .controller
+                .effective_masses(i, &mut lambda, &mut lambda_star);
+            s.effective_masses.push(EffectiveMassSample {
+                name: p.name.clone(),
+                rows: n,
+                lambda: lambda[..n * n].to_vec(),
+                lambda_star: lambda_star[..n * n].to_vec(),
+            });
+        }
+        s.obstacles.clear();
+        s.obstacles.extend_from_slice(self.controller.obstacles());
+        s.supports.clear();
+        let feet = &self.sim.ground_truth().feet;
+        for &(i, sensor) in &self.foot_sensors {
+            let p = &self.controller.primitives()[i];
+            s.supports.push(SupportSample {
+                name: p.name.clone(),
+                planned: p.state.wrench,
+                measured_force: sensor
+                    .and_then(|k| feet.get(k))
+                    .map_or([0.0; 3], |f| f.force),
+            });
+        }
+    }
+
+    /// The controlled point of a position-like task (m, world).
+    pub fn position(&self, name: &str) -> Vec3 {
+        self.controller.primitive(name).map_or(Vec3::ZERO, |p| {
+            Vec3::new(p.state.x[0], p.state.x[1], p.state.x[2])
+        })
+    }
+
+    /// The goal position of a task.
+    pub fn goal(&self, name: &str) -> Vec3 {
+        self.controller
+            .primitive(name)
+            .map_or(Vec3::ZERO, |p| Vec3(p.goal_position()))
+    }
+
+    /// Sets a task's goal position.
+    pub fn set_target(&mut self, name: &str, target: Vec3) -> Result<(), ScenarioError> {
+        self.controller.set_goal(
+            name,
+            &Goal {
+                position: Some(target.0),
+                ..Goal::default()
+            },
+        )?;
+        Ok(())
+    }
+
+    /// A primitive's index, or a behaviour error naming it.
+    pub fn index(&self, name: &str) -> Result<usize, ScenarioError> {
+        self.controller.primitive_index(name).ok_or_else(|| {
+            ScenarioError::Control(strata_control::ControlError::UnknownPrimitive {
+                name: name.to_string(),
+            })
+        })
+    }
+
+    /// The first time primitive `index` became infeasible at or after `since`.
+    pub fn first_infeasible(&self, index: usize, since: f64) -> Option<f64> {
+        self.flips
+            .iter()
+            .find(|(t, i, feasible)| *i == index && !feasible && *t >= since)
+            .map(|(t, _, _)| *t)
+    }
+
+    /// Centre of mass of the simulated state (m, world).
+    pub fn com(&self) -> Vec3 {
+        self.com
+    }
+
+    /// Origin of a frame (m, world); the origin for an unknown frame.
+    pub fn frame_position(&self, name: &str) -> Vec3 {
+        self.robot
+            .model
+            .frame_id(name)
+            .map_or(Vec3::ZERO, |f| self.data.world_from_frame[f.0].translation)
+    }
+
+    /// World endpoints and radius of a robot capsule.
+    pub fn capsule(&self, name: &str) -> Option<(Vec3, Vec3, f64)> {
+        let c = self.robot.collision.capsule(name)?;
+        let f = self.robot.model.frame_id(&c.link)?;
+        let x = &self.data.world_from_frame[f.0];
+        Some((x.act_point(&Vec3(c.a)), x.act_point(&Vec3(c.b)), c.radius))
+    }
+
+    /// Smallest signed distance between the named robot capsules and the
+    /// controller's world obstacles (m).
+    pub fn clearance(&self, capsules: &[&str]) -> f64 {
+        let mut d = f64::INFINITY;
+        for name in capsules {
+            if let Some((a, b, r)) = self.capsule(name) {
+                for shape in self.controller.obstacles() {
+                    d = d.min(strata_control::geometry::capsule_shape(&a, &b, r, shape).distance);
+                }
+            }
+        }
+        d
+    }
+
+    /// Signed distance between two robot capsules (m).
+    pub fn capsule_distance(&self, first: &str, second: &str) -> f64 {
+        match (self.capsule(first), self.capsule(second)) {
+            (Some((a, b, r)), Some((c, d, s))) => {
+                let shape = Shape::Capsule {
+                    a: c,
+                    b: d,
+                    radius: s,
+                };
+                strata_control::geometry::capsule_shape(&a, &b, r, &shape).distance
+            }
+            _ => f64::INFINITY,
+        }
+    }
+}
+
+/// The DoFs of the behaviour's joint-limit constraint (every DoF with finite
+/// limits when it lists none, or when the behaviour has none).
+fn guarded_dofs(controller: &Controller) -> Vec<usize> {
+    let model = controller.model();
+    let lim = model.dof_limits();
+    let listed: Vec<usize> = controller
+        .primitives()
+        .iter()
+        .filter_map(|p| match &p.kind {
+            PrimitiveKind::JointLimits { joints } => Some(joints),
+            _ => None,
+        })
+        .flatten()
+        .filter_map(|j| model.dof_index(j))
+        .collect();
+    if listed.is_empty() {
+        let start = if model.is_floating() { 6 } else { 0 };
+        (start..model.nv)
+            .filter(|&k| lim[k].lower.is_finite() && lim[k].upper.is_finite())
+            .collect()
+    } else {
+        listed
+    }
+}

@@ -1,0 +1,120 @@
+//! `joint_limits` (paper Fig. 7): a right-hand target out of reach. The
+//! joint-limit constraint keeps every guarded joint inside its limits, the
+//! hand task becomes infeasible, and it keeps converging in the directions
+//! it can still move.
+
+use strata_model::spatial::Vec3;
+use strata_sim::World;
+
+use super::Run;
+use crate::error::ScenarioError;
+use crate::options::ScenarioOptions;
+use crate::plot::Panel;
+use crate::summary::ScenarioSummary;
+
+/// Arm joints plotted against their limits.
+const PLOTTED: [&str; 3] = ["R_SHOULDER_P", "R_ELBOW_P", "WAIST_P"];
+
+/// Largest tolerated hand error across the arm (m).
+const LATERAL_TOLERANCE: f64 = 0.02;
+
+/// The frame at the right shoulder.
+const SHOULDER: &str = "R_SHOULDER_P_S";
+
+pub(crate) fn run(
+    options: &ScenarioOptions,
+) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError> {
+    let mut run = Run::new("joint_limits", options, "reach", World::default())?;
+    let duration = run.seconds(5.0, 2.5);
+    run.rig.step()?;
+    let start = run.rig.position("right_hand");
+    // 1.2 m ahead of the hand at shoulder height: beyond the arm's reach.
+    let target = Vec3::new(start.x() + 1.2, start.y(), 1.35);
+    let hand = run.rig.index("right_hand")?;
+    let model = run.rig.robot.model.clone();
+    let lim = model.dof_limits();
+    let dofs: Vec<usize> = PLOTTED.iter().filter_map(|j| model.dof_index(j)).collect();
+    let mut labels = Vec::new();
+    for j in PLOTTED {
+        labels.push(format!("{j} - upper"));
+        labels.push(format!("{j} - lower"));
+    }
+    let label_refs: Vec<&str> = labels.iter().map(String::as_str).collect();
+    run.panels = vec![
+        Panel::new("right hand error", "m", &["error", "across the arm"]),
+        Panel::new(
+            "joint positions relative to their limits",
+            "rad",
+            &label_refs,
+        ),
+        Panel::new(
+            "right hand feasibility margin",
+            "-",
+            &["margin", "threshold"],
+        ),
+    ];
+    let threshold = run.rig.controller.options().feasibility_threshold;
+    run.rig.set_target("right_hand", target)?;
+    let t_cmd = run.rig.time();
+    run.until(
+        t_cmd + duration,
+        |_| Ok(()),
+        |rig, panels| {
+            let t = rig.time();
+            let p = rig.position("right_hand");
+            let shoulder = rig.frame_position(SHOULDER);
+            panels[0].push(t, &[(target - p).norm(), lateral(shoulder, target, p)]);
+            let q = rig.sim.q();
+            let rel: Vec<f64> = dofs
+                .iter()
+                .flat_map(|&k| [q[k + 1] - lim[k].upper, q[k + 1] - lim[k].lower])
+                .collect();
+            panels[1].push(t, &rel);
+            let m = rig.controller.primitives()[hand].state.margin;
+            panels[2].push(t, &[m, threshold]);
+        },
+    )?;
+    let p = run.rig.position("right_hand");
+    let lat = lateral(run.rig.frame_position(SHOULDER), target, p);
+    let advanced = (p - start).dot(&(target - start)) / (target - start).norm();
+    let event = run.rig.first_infeasible(hand, t_cmd).map(|t| t - t_cmd);
+    let s = &mut run.summary;
+    s.final_task_error = Some(lat);
+    s.infeasible_event_after = event;
+    s.figure("distance_to_target", (target - p).norm());
+    s.figure("advance_toward_target", advanced);
+    s.figure("target", target.0);
+    s.check(
+        "the hand task became infeasible",
+        event.is_some(),
+        match event {
+            Some(t) => format!("flag false {t:.3} s after the command"),
+            None => "never".into(),
+        },
+    );
+    s.check(
+        "feasible directions converged",
+        lat < LATERAL_TOLERANCE,
+        format!("error across the arm {:.2} mm", 1e3 * lat),
+    );
+    s.check(
+        "the hand moved toward the target",
+        advanced > 0.15,
+        format!("{advanced:.3} m along the line"),
+    );
+    Ok(run.finish())
+}
+
+/// The hand error `target - hand` without its component along the arm
+/// (shoulder to hand): the direction the stretched arm can no longer move
+/// in. What is left is the error in the directions that stay feasible.
+fn lateral(shoulder: Vec3, target: Vec3, hand: Vec3) -> f64 {
+    let arm = hand - shoulder;
+    let n = arm.norm();
+    let e = target - hand;
+    if n < 1e-9 {
+        return e.norm();
+    }
+    let dir = arm.scale(1.0 / n);
+    (e - dir.scale(e.dot(&dir))).norm()
+}

@@ -1,0 +1,137 @@
+//! `obstacle` (paper Fig. 8): a sphere approaches the right forearm while
+//! the right hand tracks a slowly moving target. The obstacle constraint
+//! keeps the arm's clearance above the safety distance; the hand keeps
+//! tracking with what the constraint leaves it.
+
+use std::f64::consts::TAU;
+
+use strata_control::{Goal, Shape};
+use strata_model::spatial::Vec3;
+use strata_sim::World;
+
+use super::Run;
+use crate::error::ScenarioError;
+use crate::options::ScenarioOptions;
+use crate::plot::Panel;
+use crate::rig::sim_obstacle;
+use crate::summary::ScenarioSummary;
+
+/// The right arm's capsules, which the constraint guards.
+pub(crate) const ARM: [&str; 3] = ["right_hand", "right_forearm", "right_upper_arm"];
+/// Sphere radius (m).
+const RADIUS: f64 = 0.06;
+/// Sphere speed toward the forearm (m/s).
+const SPEED: f64 = 0.2;
+/// Clearance may dip this far below the safety distance (m).
+const CLEARANCE_TOLERANCE: f64 = 0.01;
+/// Circle the hand target follows: radius (m) and frequency (Hz).
+const CIRCLE: (f64, f64) = (0.03, 0.25);
+/// Largest tolerated hand tracking error (m).
+const TRACKING_TOLERANCE: f64 = 0.03;
+
+pub(crate) fn run(
+    options: &ScenarioOptions,
+) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError> {
+    let mut run = Run::new("obstacle", options, "reach", World::default())?;
+    let approach = run.seconds(1.5, 1.0);
+    let hold = run.seconds(1.5, 0.5);
+    run.rig.step()?;
+    let hand0 = run.rig.position("right_hand");
+    let elbow = run.rig.frame_position("R_ELBOW_P_S");
+    // Where the sphere stops, its surface would cut 1 cm into the forearm
+    // left where it is: the arm has to give way.
+    let end = elbow + Vec3::new(0.0, -0.1, -0.05);
+    let start = end - Vec3::new(0.0, SPEED * approach, 0.0);
+    let sphere = |c: Vec3| Shape::Sphere {
+        center: c,
+        radius: RADIUS,
+    };
+    run.rig
+        .sim
+        .set_world(World::default().with(sim_obstacle("sphere", &sphere(start))))?;
+    let safety = run
+        .rig
+        .controller
+        .primitive("obstacles")
+        .map_or(0.0, |p| p.gains.safety_distance);
+    run.panels = vec![
+        Panel::new("arm clearance", "m", &["clearance", "safety distance"]),
+        Panel::new("right hand tracking error", "m", &["error"]),
+        Panel::new("feasibility margin", "-", &["right_hand", "obstacles"]),
+    ];
+    let t0 = run.rig.time();
+    let mut min_clearance = f64::INFINITY;
+    let mut max_error: f64 = 0.0;
+    let mut activated = false;
+    run.until(
+        t0 + approach + hold,
+        |rig| {
+            let t = rig.time() - t0;
+            let moving = t < approach;
+            let center = start + Vec3::new(0.0, SPEED * t.min(approach), 0.0);
+            let velocity = Vec3::new(0.0, if moving { SPEED } else { 0.0 }, 0.0);
+            rig.controller
+                .set_obstacles(&[sphere(center)], &[velocity])?;
+            if let Some(o) = rig.sim.obstacle_mut(0) {
+                o.position = center.0;
+                o.linear_velocity = velocity.0;
+            }
+            let (r, f) = CIRCLE;
+            let w = TAU * f;
+            let (s, c) = (w * t).sin_cos();
+            let goal = Goal {
+                position: Some((hand0 + Vec3::new(0.0, r * s, r * (c - 1.0))).0),
+                velocity: Some([0.0, r * w * c, -r * w * s, 0.0, 0.0, 0.0]),
+                ..Goal::default()
+            };
+            rig.controller.set_goal("right_hand", &goal)?;
+            Ok(())
+        },
+        |rig, panels| {
+            let t = rig.time();
+            let c = rig.clearance(&ARM);
+            let e = (rig.position("right_hand") - rig.goal("right_hand")).norm();
+            panels[0].push(t, &[c, safety]);
+            panels[1].push(t, &[e]);
+            let m = |n: &str| {
+                rig.controller
+                    .primitive(n)
+                    .map_or(f64::NAN, |p| p.state.margin)
+            };
+            panels[2].push(t, &[m("right_hand"), m("obstacles")]);
+        },
+    )?;
+    for &(_, c) in &run.panels[0].series[0].points {
+        min_clearance = min_clearance.min(c);
+    }
+    for &(_, e) in &run.panels[1].series[0].points {
+        max_error = max_error.max(e);
+    }
+    activated |= run
+        .rig
+        .controller
+        .primitive("obstacles")
+        .is_some_and(|p| p.state.active);
+    let final_error = (run.rig.position("right_hand") - run.rig.goal("right_hand")).norm();
+    let s = &mut run.summary;
+    s.min_clearance = Some(min_clearance);
+    s.safety_distance = Some(safety);
+    s.final_task_error = Some(final_error);
+    s.max_task_error = Some(max_error);
+    s.figure("constraint_active_at_end", activated);
+    s.check(
+        "clearance kept",
+        min_clearance >= safety - CLEARANCE_TOLERANCE,
+        format!(
+            "min clearance {:.1} mm vs safety distance {:.1} mm",
+            1e3 * min_clearance,
+            1e3 * safety
+        ),
+    );
+    s.check(
+        "the hand kept tracking",
+        max_error < TRACKING_TOLERANCE,
+        format!("largest tracking error {:.1} mm", 1e3 * max_error),
+    );
+    Ok(run.finish())
+}

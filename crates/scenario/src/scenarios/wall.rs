@@ -1,0 +1,124 @@
+//! `wall` (paper Fig. 10): `reach_beyond_wall`, a right-hand target behind
+//! a wall. The wall constraint keeps the arm off the wall, the hand gets as
+//! close as the wall lets it, and the robot keeps its balance.
+
+use strata_model::spatial::Vec3;
+use strata_sim::World;
+
+use super::Run;
+use super::obstacle::ARM;
+use crate::error::ScenarioError;
+use crate::options::ScenarioOptions;
+use crate::plot::Panel;
+use crate::summary::ScenarioSummary;
+
+/// Clearance may dip this far below the safety distance (m).
+const CLEARANCE_TOLERANCE: f64 = 0.01;
+/// Target behind the wall, from the wall's centre (m, world).
+const BEHIND: [f64; 3] = [0.12, 0.0, -0.05];
+
+pub(crate) fn run(
+    options: &ScenarioOptions,
+) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError> {
+    let mut run = Run::new("wall", options, "reach_beyond_wall", World::default())?;
+    let duration = run.seconds(5.0, 2.5);
+    let Some(strata_control::Shape::Box { center, .. }) =
+        run.rig.controller.obstacles().first().copied()
+    else {
+        return Err(ScenarioError::Behaviour {
+            path: run
+                .rig
+                .robot
+                .behaviours_dir()
+                .join("reach_beyond_wall.json"),
+            message: "obstacles: the behaviour needs a wall (a box) as its first obstacle".into(),
+        });
+    };
+    let safety = run
+        .rig
+        .controller
+        .primitive("obstacles")
+        .map_or(0.0, |p| p.gains.safety_distance);
+    run.panels = vec![
+        Panel::new(
+            "arm clearance to the wall",
+            "m",
+            &["clearance", "safety distance"],
+        ),
+        Panel::new("right hand error", "m", &["distance to the target"]),
+        Panel::new("balance", "m", &["horizontal CoM error"]),
+        Panel::new("feasibility margin", "-", &["right_hand", "com"]),
+    ];
+    run.rig.step()?;
+    let start = run.rig.position("right_hand");
+    let target = center + Vec3(BEHIND);
+    run.rig.set_target("right_hand", target)?;
+    let hand = run.rig.index("right_hand")?;
+    let t_cmd = run.rig.time();
+    run.until(
+        t_cmd + duration,
+        |_| Ok(()),
+        |rig, panels| {
+            let t = rig.time();
+            panels[0].push(t, &[rig.clearance(&ARM), safety]);
+            panels[1].push(t, &[(rig.position("right_hand") - target).norm()]);
+            let com_error = rig
+                .controller
+                .primitive("com")
+                .map_or(f64::NAN, |p| p.state.error);
+            panels[2].push(t, &[com_error]);
+            let m = |n: &str| {
+                rig.controller
+                    .primitive(n)
+                    .map_or(f64::NAN, |p| p.state.margin)
+            };
+            panels[3].push(t, &[m("right_hand"), m("com")]);
+        },
+    )?;
+    let min_clearance = run.panels[0].series[0]
+        .points
+        .iter()
+        .map(|p| p.1)
+        .fold(f64::INFINITY, f64::min);
+    let max_com_error = run.panels[2].series[0]
+        .points
+        .iter()
+        .map(|p| p.1)
+        .fold(0.0, f64::max);
+    let p = run.rig.position("right_hand");
+    let final_error = (p - target).norm();
+    let initial_error = (start - target).norm();
+    let event = run.rig.first_infeasible(hand, t_cmd).map(|t| t - t_cmd);
+    let s = &mut run.summary;
+    s.min_clearance = Some(min_clearance);
+    s.safety_distance = Some(safety);
+    s.final_task_error = Some(final_error);
+    s.max_task_error = Some(initial_error);
+    s.infeasible_event_after = event;
+    s.figure("max_com_error", max_com_error);
+    s.figure("target", target.0);
+    s.figure("wall_center", center.0);
+    s.check(
+        "the arm kept off the wall",
+        min_clearance >= safety - CLEARANCE_TOLERANCE,
+        format!(
+            "min clearance {:.1} mm vs safety distance {:.1} mm",
+            1e3 * min_clearance,
+            1e3 * safety
+        ),
+    );
+    s.check(
+        "the hand got closer to the target",
+        final_error < 0.5 * initial_error,
+        format!(
+            "{:.3} m from the target (start {:.3} m)",
+            final_error, initial_error
+        ),
+    );
+    s.check(
+        "balance kept",
+        max_com_error < 0.02,
+        format!("largest CoM error {:.1} mm", 1e3 * max_com_error),
+    );
+    Ok(run.finish())
+}
