@@ -1,1 +1,169 @@
-//! Placeholder: this crate is being written.
+//! # strata-supervisor
+//!
+//! Strata's HTTP supervisor (issue #6, DESIGN.md §6): it discovers running
+//! controllers by their Zenoh liveliness tokens, holds a behaviour library
+//! per robot, validates and activates compositions on demand, streams
+//! events, and applies each behaviour's infeasibility policy.
+//!
+//! ## Use
+//! ```no_run
+//! # async fn run(session: zenoh::Session) -> Result<(), strata_supervisor::SupervisorError> {
+//! let handle = strata_supervisor::start(session, strata_supervisor::SupervisorConfig::from_env()).await?;
+//! println!("supervisor on http://{} (token {})", handle.local_addr(), handle.token());
+//! handle.shutdown().await;
+//! # Ok(()) }
+//! ```
+//! [`router`] gives the axum router alone for tests; [`AppState::new`]
+//! makes its state without discovering anything.
+//!
+//! ## Robots and behaviours
+//! Every `<robots_dir>/<robot>/<robot>.urdf` is a robot (its id is the
+//! folder name), loaded with a floating base as the controller does, with
+//! `collision.json` beside it when present. Its `behaviours/*.json` are the
+//! library, loaded at start; a file that does not validate is skipped with
+//! a warning. `POST /v1/robots/{robot}/behaviours` adds to the library in
+//! memory only (nothing is written to disk). A composition is validated
+//! before anything is sent: `BehaviourSpec` parsing, `to_spec`, a trial
+//! `strata_control::Controller::new` on the model, the obstacles, and
+//! fallbacks that must name behaviours of the library; each failure is a
+//! 422 with the JSON path of the field. Robots discovered alive that have
+//! no folder are listed, without a model; behaviours cannot be validated,
+//! added or activated for them (404).
+//!
+//! ## The Zenoh contract
+//! - `strata/*/alive` (liveliness subscriber with history, and a
+//!   liveliness get at start): which controllers are up; every change is a
+//!   `controller` event (its `stamp` is the latest controller time seen).
+//! - `strata/<robot>/behaviour`: a get without payload reads the active
+//!   behaviour, with a `BehaviourSpec` payload activates one; an error
+//!   reply carries an `ErrorMsg` (a 422 with its code and path).
+//! - `strata/<robot>/primitives`: the listing of `GET .../primitives`.
+//! - `strata/*/primitives/*/state` and `.../goal` are followed: the latest
+//!   state of each primitive, and every goal sent (by this supervisor or a
+//!   teleoperation client).
+//! - `strata/*/events` is followed (from other sessions) and streamed; the
+//!   supervisor publishes its own `policy` events there.
+//!
+//! ## Policies
+//! See [`policy`]: on a `feasibility` event with `feasible: false` for a
+//! primitive of the active behaviour, `BehaviourSpec::policy_for` picks
+//! halt, retreat, switch or notify. The reaction time (event receipt to
+//! action sent) ends the `policy` event's detail (`(reaction 0.120 ms)`)
+//! and is summed up per robot on `GET /v1/robots` (`policy_reaction`: last,
+//! max and a histogram). A primitive's feasibility is tracked from the
+//! `feasibility` events only (not from its state publications).
+//!
+//! ## Resilience
+//! When a controller's token returns, the active behaviour is re-applied;
+//! when the supervisor finds a running controller and knows no active
+//! behaviour for it (its own restart), it adopts the controller's. Locks
+//! are never held across an await.
+//!
+//! ## Limits
+//! - A `PATCH` is checked for numbers and shapes (and gains against what
+//!   the supervisor knows of the primitive's gains), not for which fields
+//!   the primitive's kind accepts: the controller refuses those with a
+//!   `rejected_input` event.
+//! - `halt` holds point tasks (position, pose, centre of mass) only: a
+//!   state publication has no orientation or posture readout.
+//! - Behaviours added over HTTP are lost on restart.
+//! - Events of the supervisor's own (a behaviour activated) are the
+//!   `behaviour` type of [`SupervisorEvent`], not part of `EventMsg`.
+#![warn(missing_docs)]
+
+mod config;
+mod error;
+pub mod events;
+pub mod http;
+mod link;
+pub mod policy;
+mod problem;
+mod robots;
+mod state;
+mod validate;
+
+use std::net::SocketAddr;
+
+use tokio::task::JoinHandle;
+
+pub use config::{SupervisorConfig, TOKEN_ENV};
+pub use error::SupervisorError;
+pub use events::{ActivationSource, AnyEvent, RobotEvent, SupervisorEvent};
+pub use http::router;
+pub use problem::{ApiError, PROBLEM_JSON, Problem};
+pub use state::AppState;
+
+/// A running supervisor.
+#[derive(Debug)]
+pub struct SupervisorHandle {
+    state: AppState,
+    local_addr: SocketAddr,
+    server: JoinHandle<()>,
+    ingest: JoinHandle<()>,
+}
+
+/// Loads the robots, follows the controllers over `session`, and serves
+/// the HTTP API on `config.bind`.
+pub async fn start(
+    session: zenoh::Session,
+    config: SupervisorConfig,
+) -> Result<SupervisorHandle, SupervisorError> {
+    let bind = config.bind;
+    let state = AppState::new(session.clone(), config)?;
+    let listener =
+        tokio::net::TcpListener::bind(bind)
+            .await
+            .map_err(|e| SupervisorError::Bind {
+                addr: bind.to_string(),
+                message: e.to_string(),
+            })?;
+    let local_addr = listener.local_addr().map_err(|e| SupervisorError::Bind {
+        addr: bind.to_string(),
+        message: e.to_string(),
+    })?;
+    let subs = link::subscribe(&session).await?;
+    let ingest = tokio::spawn(link::run(state.clone(), subs, state.stopping()));
+    let app = router(state.clone()).into_make_service_with_connect_info::<SocketAddr>();
+    let mut until = state.stopping();
+    let server = tokio::spawn(async move {
+        let served = axum::serve(listener, app)
+            .with_graceful_shutdown(async move {
+                let _ = until.wait_for(|s| *s).await;
+            })
+            .await;
+        if let Err(e) = served {
+            tracing::error!(error = %e, "HTTP server failed");
+        }
+    });
+    Ok(SupervisorHandle {
+        state,
+        local_addr,
+        server,
+        ingest,
+    })
+}
+
+impl SupervisorHandle {
+    /// Where the HTTP server listens.
+    pub fn local_addr(&self) -> SocketAddr {
+        self.local_addr
+    }
+
+    /// The bearer token of the write routes (print it once).
+    pub fn token(&self) -> &str {
+        self.state.token()
+    }
+
+    /// The shared state (for [`router`] in tests, or to follow events).
+    pub fn state(&self) -> &AppState {
+        &self.state
+    }
+
+    /// Stops serving (open event streams end) and undeclares the
+    /// subscriptions; the controllers keep running.
+    pub async fn shutdown(self) {
+        self.state.stop();
+        let _ = self.server.await;
+        let _ = self.ingest.await;
+    }
+}

@@ -1,0 +1,316 @@
+//! The handlers of HTTP API v1.
+
+use std::sync::Arc;
+
+use axum::Json;
+use axum::body::Bytes;
+use axum::extract::{FromRequest, Path, Request, State};
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use strata_control::Gains;
+use strata_schemas::{BehaviourSpec, WireError, code, from_json_slice};
+
+use crate::events::ActivationSource;
+use crate::http::views::{
+    ActivateByName, BehaviourSchema, Health, PrimitivePatch, PrimitiveView, RobotSummary,
+};
+use crate::link;
+use crate::problem::{ApiError, Problem};
+use crate::robots::Robot;
+use crate::state::AppState;
+
+/// The raw body; an oversize one is a 413 problem.
+pub(crate) struct Body(pub Bytes);
+
+impl<S: Send + Sync> FromRequest<S> for Body {
+    type Rejection = ApiError;
+    async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
+        Bytes::from_request(req, state)
+            .await
+            .map(Body)
+            .map_err(|e| {
+                if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                    ApiError::new(
+                        StatusCode::PAYLOAD_TOO_LARGE,
+                        "the request body is too large",
+                    )
+                } else {
+                    ApiError::new(
+                        StatusCode::BAD_REQUEST,
+                        "the request body could not be read",
+                    )
+                }
+            })
+    }
+}
+
+/// Parses a body: 400 when it is not JSON at all, 422 (with the path)
+/// when it is JSON of the wrong shape.
+fn parse<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    // Syntax first, so that a truncated body is "malformed" (400) whatever
+    // field it stops in; a non-finite literal is a bad number (422).
+    from_json_slice::<serde::de::IgnoredAny>(bytes).map_err(|e| ApiError::input(&e))?;
+    from_json_slice(bytes).map_err(|e| ApiError::input(&e))
+}
+
+fn robot(state: &AppState, id: &str) -> Result<Arc<Robot>, ApiError> {
+    state
+        .robots()
+        .get(id)
+        .ok_or_else(|| ApiError::not_found(format!("no robot named '{id}'")))
+}
+
+/// A robot with a model (the ones behaviours can be validated for).
+fn modelled(state: &AppState, id: &str) -> Result<Arc<Robot>, ApiError> {
+    let r = robot(state, id)?;
+    if r.model.is_none() {
+        return Err(ApiError::not_found(format!(
+            "robot '{id}' has no model in the robots folder"
+        )));
+    }
+    Ok(r)
+}
+
+/// Parses and validates a composition for `robot`.
+fn checked(robot: &Robot, bytes: &[u8]) -> Result<BehaviourSpec, ApiError> {
+    let spec: BehaviourSpec = parse(bytes)?;
+    let model = robot
+        .model
+        .as_ref()
+        .ok_or_else(|| ApiError::not_found(format!("robot '{}' has no model", robot.id)))?;
+    model
+        .check(&spec, |f| robot.has_behaviour(f))
+        .map_err(|e| ApiError::input(&e))?;
+    Ok(spec)
+}
+
+/// Liveness of the supervisor itself.
+#[utoipa::path(get, path = "/healthz", responses((status = 200, body = Health)))]
+pub(crate) async fn healthz() -> Json<Health> {
+    Json(Health {
+        status: "ok".into(),
+    })
+}
+
+/// Every robot: those of the robots folder and those discovered alive.
+#[utoipa::path(get, path = "/v1/robots", responses(
+    (status = 200, body = [RobotSummary]),
+    (status = 401, body = Problem, content_type = "application/problem+json"),
+))]
+pub(crate) async fn list_robots(State(state): State<AppState>) -> Json<Vec<RobotSummary>> {
+    let robots = state
+        .robots()
+        .all()
+        .into_iter()
+        .map(|r| {
+            let live =
+                r.with_live(|l| (l.alive, l.active.as_ref().map(|s| s.name.clone()), l.stamp));
+            RobotSummary {
+                id: r.id.clone(),
+                alive: live.0,
+                model: r.model.is_some(),
+                active_behaviour: live.1,
+                behaviours: r.behaviours().into_iter().map(|b| b.name).collect(),
+                stamp: live.2,
+                policy_reaction: r.reactions().into(),
+            }
+        })
+        .collect();
+    Json(robots)
+}
+
+/// The controller's primitives with the latest state of each.
+#[utoipa::path(get, path = "/v1/robots/{robot}/primitives",
+    params(("robot" = String, Path, description = "robot id")),
+    responses(
+        (status = 200, body = [PrimitiveView]),
+        (status = 404, body = Problem, content_type = "application/problem+json"),
+        (status = 503, body = Problem, content_type = "application/problem+json"),
+        (status = 504, body = Problem, content_type = "application/problem+json"),
+    ))]
+pub(crate) async fn list_primitives(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<Vec<PrimitiveView>>, ApiError> {
+    let r = robot(&state, &id)?;
+    let infos = link::primitives(&state, &r).await?;
+    let views = r.with_live(|l| {
+        infos
+            .into_iter()
+            .map(|info| PrimitiveView {
+                state: l.primitives.get(&info.name).and_then(|t| t.state.clone()),
+                info,
+            })
+            .collect()
+    });
+    Ok(Json(views))
+}
+
+/// The robot's behaviour library.
+#[utoipa::path(get, path = "/v1/robots/{robot}/behaviours",
+    params(("robot" = String, Path, description = "robot id")),
+    responses(
+        (status = 200, body = [BehaviourSchema]),
+        (status = 404, body = Problem, content_type = "application/problem+json"),
+    ))]
+pub(crate) async fn list_behaviours(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<Vec<BehaviourSpec>>, ApiError> {
+    Ok(Json(robot(&state, &id)?.behaviours()))
+}
+
+/// Adds a composition to the library (in memory) after validating it.
+#[utoipa::path(post, path = "/v1/robots/{robot}/behaviours",
+    params(("robot" = String, Path, description = "robot id")),
+    request_body = BehaviourSchema,
+    security(("bearer" = [])),
+    responses(
+        (status = 201, body = BehaviourSchema),
+        (status = 400, body = Problem, content_type = "application/problem+json"),
+        (status = 401, body = Problem, content_type = "application/problem+json"),
+        (status = 403, body = Problem, content_type = "application/problem+json"),
+        (status = 404, body = Problem, content_type = "application/problem+json"),
+        (status = 409, body = Problem, content_type = "application/problem+json"),
+        (status = 413, body = Problem, content_type = "application/problem+json"),
+        (status = 422, body = Problem, content_type = "application/problem+json"),
+    ))]
+pub(crate) async fn add_behaviour(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    Body(body): Body,
+) -> Result<Response, ApiError> {
+    let r = modelled(&state, &id)?;
+    let spec = checked(&r, &body)?;
+    if !r.add_behaviour(spec.clone()) {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            format!("the library already has a behaviour named '{}'", spec.name),
+        ));
+    }
+    Ok((StatusCode::CREATED, Json(spec)).into_response())
+}
+
+/// The active behaviour.
+#[utoipa::path(get, path = "/v1/robots/{robot}/behaviour",
+    params(("robot" = String, Path, description = "robot id")),
+    responses(
+        (status = 200, body = BehaviourSchema),
+        (status = 404, body = Problem, content_type = "application/problem+json"),
+    ))]
+pub(crate) async fn active_behaviour(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<BehaviourSpec>, ApiError> {
+    robot(&state, &id)?
+        .with_live(|l| l.active.clone())
+        .map(Json)
+        .ok_or_else(|| ApiError::not_found(format!("robot '{id}' has no known active behaviour")))
+}
+
+/// Activates a behaviour of the library (`{"name": "reach"}`) or an inline
+/// composition; answers the spec the controller accepted.
+#[utoipa::path(put, path = "/v1/robots/{robot}/behaviour",
+    params(("robot" = String, Path, description = "robot id")),
+    request_body(content = ActivateByName, description = "`{\"name\": ...}` or a whole BehaviourSpec"),
+    security(("bearer" = [])),
+    responses(
+        (status = 200, body = BehaviourSchema),
+        (status = 400, body = Problem, content_type = "application/problem+json"),
+        (status = 401, body = Problem, content_type = "application/problem+json"),
+        (status = 403, body = Problem, content_type = "application/problem+json"),
+        (status = 404, body = Problem, content_type = "application/problem+json"),
+        (status = 409, body = Problem, content_type = "application/problem+json"),
+        (status = 413, body = Problem, content_type = "application/problem+json"),
+        (status = 422, body = Problem, content_type = "application/problem+json"),
+        (status = 503, body = Problem, content_type = "application/problem+json"),
+        (status = 504, body = Problem, content_type = "application/problem+json"),
+    ))]
+pub(crate) async fn activate(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    Body(body): Body,
+) -> Result<Json<BehaviourSpec>, ApiError> {
+    let r = modelled(&state, &id)?;
+    let value: serde_json::Value = parse(&body)?;
+    let by_name = value
+        .as_object()
+        .is_some_and(|o| o.len() == 1 && o.contains_key("name"));
+    let spec = if by_name {
+        let ActivateByName { name } = parse(&body)?;
+        r.behaviour(&name).ok_or_else(|| {
+            ApiError::not_found(format!("robot '{id}' has no behaviour named '{name}'"))
+        })?
+    } else {
+        checked(&r, &body)?
+    };
+    let accepted = link::activate(&state, &r, &spec, ActivationSource::Request, || {}).await?;
+    Ok(Json(accepted))
+}
+
+/// Sends a goal and/or gains to a primitive of the active behaviour.
+#[utoipa::path(patch, path = "/v1/robots/{robot}/primitives/{name}",
+    params(("robot" = String, Path, description = "robot id"), ("name" = String, Path, description = "primitive name")),
+    request_body = PrimitivePatch,
+    security(("bearer" = [])),
+    responses(
+        (status = 202, body = PrimitivePatch),
+        (status = 400, body = Problem, content_type = "application/problem+json"),
+        (status = 401, body = Problem, content_type = "application/problem+json"),
+        (status = 403, body = Problem, content_type = "application/problem+json"),
+        (status = 404, body = Problem, content_type = "application/problem+json"),
+        (status = 413, body = Problem, content_type = "application/problem+json"),
+        (status = 422, body = Problem, content_type = "application/problem+json"),
+        (status = 503, body = Problem, content_type = "application/problem+json"),
+    ))]
+pub(crate) async fn patch_primitive(
+    State(state): State<AppState>,
+    Path((id, name)): Path<(String, String)>,
+    Body(body): Body,
+) -> Result<Response, ApiError> {
+    let r = robot(&state, &id)?;
+    let patch: PrimitivePatch = parse(&body)?;
+    if patch.goal.is_none() && patch.gains.is_none() {
+        let e = WireError::new(code::EMPTY, "", "send a goal, gains, or both");
+        return Err(ApiError::input(&e));
+    }
+    // The gains the primitive has, as far as the supervisor knows: its
+    // behaviour's over the defaults, then what was sent since.
+    let current = r.with_live(|l| {
+        let spec = l.active.as_ref()?;
+        let p = spec
+            .levels
+            .iter()
+            .flat_map(|lv| &lv.primitives)
+            .find(|p| p.name == name)?;
+        let tracked = l.primitives.get(&name).and_then(|t| t.gains);
+        Some(tracked.unwrap_or_else(|| p.gains.apply_to(&Gains::default()).unwrap_or_default()))
+    });
+    let current = current.ok_or_else(|| {
+        ApiError::not_found(format!(
+            "the active behaviour of robot '{id}' has no primitive named '{name}'"
+        ))
+    })?;
+    if let Some(goal) = &patch.goal {
+        goal.to_goal()
+            .map_err(|e| ApiError::input(&e.within("goal")))?;
+    }
+    let gains = match &patch.gains {
+        Some(g) => Some(
+            g.apply_to(&current)
+                .map_err(|e| ApiError::input(&e.within("gains")))?,
+        ),
+        None => None,
+    };
+    if !r.with_live(|l| l.alive) {
+        return Err(ApiError::not_alive(&id));
+    }
+    if let Some(goal) = &patch.goal {
+        link::put_goal(&state, &id, &name, goal).await?;
+    }
+    if let (Some(msg), Some(g)) = (&patch.gains, gains) {
+        link::put_gains(&state, &id, &name, msg).await?;
+        r.with_live(|l| l.primitives.entry(name.clone()).or_default().gains = Some(g));
+    }
+    Ok((StatusCode::ACCEPTED, Json(patch)).into_response())
+}

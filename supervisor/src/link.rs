@@ -1,0 +1,544 @@
+//! The supervisor's side of the Zenoh contract with the controllers:
+//! discovery by liveliness, queries of the `behaviour` and `primitives`
+//! queryables, goal and gain writes, and the ingest loop that follows
+//! events, goals and primitive states and applies the policies.
+//!
+//! Every subscription feeds one channel from its callback, stamped at
+//! receipt, so that the loop sees samples in arrival order (a goal sent
+//! just before a feasibility flip is known when the flip is handled) and
+//! the policy reaction time starts when the event arrived.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use strata_schemas::keys::{self, Id, PrimitiveTopic, RobotTopic};
+use strata_schemas::{
+    BehaviourSpec, ControllerStatus, ErrorMsg, EventMsg, GainsMsg, GoalMsg, PrimitiveInfo,
+    PrimitiveStateMsg, from_json_slice,
+};
+use tokio::sync::{mpsc, watch};
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::query::Reply;
+use zenoh::sample::{Locality, Sample, SampleKind};
+
+use crate::error::SupervisorError;
+use crate::events::{ActivationSource, AnyEvent, SupervisorEvent};
+use crate::policy::{Action, decide};
+use crate::problem::ApiError;
+use crate::robots::Robot;
+use crate::state::AppState;
+
+/// Samples waiting for the loop; beyond it, the newest are dropped (and logged).
+const INGEST_BACKLOG: usize = 8192;
+
+/// What the loop handles.
+#[derive(Debug)]
+enum Input {
+    Alive {
+        robot: String,
+        up: bool,
+    },
+    Event {
+        robot: String,
+        at: Instant,
+        event: EventMsg,
+    },
+    Goal {
+        robot: String,
+        primitive: String,
+        goal: GoalMsg,
+    },
+    State {
+        robot: String,
+        primitive: String,
+        state: PrimitiveStateMsg,
+    },
+}
+
+fn id(name: &str) -> Result<Id, ApiError> {
+    Id::new(name).map_err(|_| ApiError::not_found(format!("no robot or primitive named '{name}'")))
+}
+
+/// Whether `robot`'s controller is alive; 503 otherwise.
+fn require_alive(robot: &Robot) -> Result<(), ApiError> {
+    if robot.with_live(|l| l.alive) {
+        Ok(())
+    } else {
+        Err(ApiError::not_alive(&robot.id))
+    }
+}
+
+/// The first reply of a query, as bytes; 504 when none comes in time.
+async fn first_reply(
+    state: &AppState,
+    robot: &str,
+    replies: FifoChannelHandler<Reply>,
+) -> Result<Result<Vec<u8>, Vec<u8>>, ApiError> {
+    let timeout = state.config().query_timeout;
+    match tokio::time::timeout(timeout, replies.recv_async()).await {
+        Ok(Ok(reply)) => Ok(match reply.result() {
+            Ok(sample) => Ok(sample.payload().to_bytes().into_owned()),
+            Err(err) => Err(err.payload().to_bytes().into_owned()),
+        }),
+        Ok(Err(_)) | Err(_) => Err(ApiError::timeout(robot)),
+    }
+}
+
+/// Sends a query and returns its reply channel.
+async fn query(
+    state: &AppState,
+    robot: &str,
+    key: String,
+    payload: Option<Vec<u8>>,
+) -> Result<FifoChannelHandler<Reply>, ApiError> {
+    // Zenoh's own timeout ends the query with an error reply ("Timeout");
+    // it is set beyond ours so that a silent controller is a 504, not an
+    // unreadable error.
+    let get = state
+        .session()
+        .get(key)
+        .timeout(2 * state.config().query_timeout);
+    let sent = match payload {
+        Some(p) => get.payload(p).await,
+        None => get.await,
+    };
+    sent.map_err(|e| {
+        tracing::warn!(robot, error = %e, "query failed");
+        ApiError::bad_gateway(robot)
+    })
+}
+
+/// The controller's reply to a behaviour: the accepted spec, or its refusal
+/// (422 with the controller's code and path).
+async fn accepted_spec(
+    state: &AppState,
+    robot: &str,
+    replies: FifoChannelHandler<Reply>,
+) -> Result<BehaviourSpec, ApiError> {
+    match first_reply(state, robot, replies).await? {
+        Ok(bytes) => from_json_slice(&bytes).map_err(|e| {
+            tracing::warn!(robot, error = %e, "unreadable behaviour reply");
+            ApiError::bad_gateway(robot)
+        }),
+        Err(bytes) => match from_json_slice::<ErrorMsg>(&bytes) {
+            Ok(msg) => Err(ApiError::refused(
+                axum::http::StatusCode::UNPROCESSABLE_ENTITY,
+                msg,
+            )),
+            Err(e) => {
+                tracing::warn!(robot, error = %e, "unreadable error reply");
+                Err(ApiError::bad_gateway(robot))
+            }
+        },
+    }
+}
+
+/// Activates `spec` (already validated) on `robot`'s controller: 503 when
+/// it is not alive, 409 while another activation is in flight, 504 without
+/// an answer, 422 when the controller refuses it. On success the spec the
+/// controller accepted is active and a `behaviour` event is streamed.
+/// `sent` runs once the spec is on its way (the policy times its reaction
+/// there).
+pub(crate) async fn activate(
+    state: &AppState,
+    robot: &Robot,
+    spec: &BehaviourSpec,
+    source: ActivationSource,
+    sent: impl FnOnce(),
+) -> Result<BehaviourSpec, ApiError> {
+    require_alive(robot)?;
+    let Some(_guard) = robot.begin_activation() else {
+        return Err(ApiError::new(
+            axum::http::StatusCode::CONFLICT,
+            format!("another activation is in flight on robot '{}'", robot.id),
+        ));
+    };
+    let key = keys::behaviour(&id(&robot.id)?);
+    let payload = serde_json::to_vec(spec).map_err(|_| ApiError::bad_gateway(&robot.id))?;
+    let replies = query(state, &robot.id, key, Some(payload)).await?;
+    sent();
+    let accepted = accepted_spec(state, &robot.id, replies).await?;
+    robot.set_active(accepted.clone());
+    state.broadcast(
+        &robot.id,
+        AnyEvent::Supervisor(SupervisorEvent::Behaviour {
+            behaviour: accepted.name.clone(),
+            source,
+        }),
+    );
+    Ok(accepted)
+}
+
+/// The controller's active behaviour (a query without payload).
+pub(crate) async fn active_behaviour(
+    state: &AppState,
+    robot: &Robot,
+) -> Result<BehaviourSpec, ApiError> {
+    require_alive(robot)?;
+    let key = keys::behaviour(&id(&robot.id)?);
+    let replies = query(state, &robot.id, key, None).await?;
+    accepted_spec(state, &robot.id, replies).await
+}
+
+/// The controller's primitive listing.
+pub(crate) async fn primitives(
+    state: &AppState,
+    robot: &Robot,
+) -> Result<Vec<PrimitiveInfo>, ApiError> {
+    require_alive(robot)?;
+    let key = keys::primitives(&id(&robot.id)?);
+    let replies = query(state, &robot.id, key, None).await?;
+    match first_reply(state, &robot.id, replies).await? {
+        Ok(bytes) => from_json_slice(&bytes).map_err(|e| {
+            tracing::warn!(robot = %robot.id, error = %e, "unreadable primitives reply");
+            ApiError::bad_gateway(&robot.id)
+        }),
+        Err(_) => Err(ApiError::bad_gateway(&robot.id)),
+    }
+}
+
+async fn put_json(
+    state: &AppState,
+    key: String,
+    value: &impl serde::Serialize,
+) -> Result<(), ApiError> {
+    let bytes = serde_json::to_vec(value).map_err(|_| ApiError::bad_gateway(&key))?;
+    state.session().put(&key, bytes).await.map_err(|e| {
+        tracing::warn!(key, error = %e, "put failed");
+        ApiError::bad_gateway(&key)
+    })
+}
+
+/// Puts a goal on `strata/<robot>/primitives/<p>/goal`.
+pub(crate) async fn put_goal(
+    state: &AppState,
+    robot: &str,
+    primitive: &str,
+    goal: &GoalMsg,
+) -> Result<(), ApiError> {
+    put_json(state, keys::goal(&id(robot)?, &id(primitive)?), goal).await
+}
+
+/// Puts gains on `strata/<robot>/primitives/<p>/gains`.
+pub(crate) async fn put_gains(
+    state: &AppState,
+    robot: &str,
+    primitive: &str,
+    gains: &GainsMsg,
+) -> Result<(), ApiError> {
+    put_json(state, keys::gains(&id(robot)?, &id(primitive)?), gains).await
+}
+
+/// Publishes one of the supervisor's events on `strata/<robot>/events` and
+/// streams it.
+async fn publish(state: &AppState, robot: &str, event: EventMsg) {
+    if let Ok(robot_id) = Id::new(robot)
+        && let Err(e) = put_json(state, keys::events(&robot_id), &event).await
+    {
+        tracing::warn!(robot, detail = %e.detail, "policy event not published");
+    }
+    state.broadcast(robot, AnyEvent::Wire(event));
+}
+
+/// The running subscriptions; dropping them undeclares them.
+pub(crate) struct Subscriptions {
+    _held: Vec<zenoh::pubsub::Subscriber<()>>,
+    inputs: mpsc::Receiver<Input>,
+}
+
+/// Declares the subscriptions and asks who is alive.
+pub(crate) async fn subscribe(session: &zenoh::Session) -> Result<Subscriptions, SupervisorError> {
+    let (tx, inputs) = mpsc::channel(INGEST_BACKLOG);
+    let zerr = |e: zenoh::Error| SupervisorError::Zenoh(e.to_string());
+    let send = |tx: &mpsc::Sender<Input>, input: Input| {
+        if tx.try_send(input).is_err() {
+            tracing::warn!("ingest backlog full: sample dropped");
+        }
+    };
+    let mut held = Vec::new();
+
+    let t = tx.clone();
+    held.push(
+        session
+            .liveliness()
+            .declare_subscriber(keys::every_robot(RobotTopic::Alive))
+            .history(true)
+            .callback(move |s: Sample| {
+                if let Some(robot) = robot_of(&s) {
+                    send(
+                        &t,
+                        Input::Alive {
+                            robot,
+                            up: s.kind() == SampleKind::Put,
+                        },
+                    );
+                }
+            })
+            .await
+            .map_err(zerr)?,
+    );
+    let t = tx.clone();
+    held.push(
+        session
+            .declare_subscriber(keys::every_robot(RobotTopic::Events))
+            .allowed_origin(Locality::Remote)
+            .callback(move |s: Sample| {
+                let at = Instant::now();
+                let Some(robot) = robot_of(&s) else { return };
+                match from_json_slice::<EventMsg>(&s.payload().to_bytes()) {
+                    Ok(event) => send(&t, Input::Event { robot, at, event }),
+                    Err(e) => tracing::debug!(key = %s.key_expr(), error = %e, "unreadable event"),
+                }
+            })
+            .await
+            .map_err(zerr)?,
+    );
+    for topic in [PrimitiveTopic::Goal, PrimitiveTopic::State] {
+        let t = tx.clone();
+        held.push(
+            session
+                .declare_subscriber(format!("{}/*/primitives/*/{}", keys::ROOT, topic.as_str()))
+                .callback(move |s: Sample| {
+                    let Ok((robot, primitive, _)) =
+                        keys::parse_primitive_key(s.key_expr().as_str())
+                    else {
+                        return;
+                    };
+                    let (robot, primitive) = (robot.to_string(), primitive.to_string());
+                    let bytes = s.payload().to_bytes();
+                    let input = match topic {
+                        PrimitiveTopic::Goal => from_json_slice(&bytes).map(|goal| Input::Goal {
+                            robot,
+                            primitive,
+                            goal,
+                        }),
+                        _ => from_json_slice(&bytes).map(|state| Input::State {
+                            robot,
+                            primitive,
+                            state,
+                        }),
+                    };
+                    match input {
+                        Ok(i) => send(&t, i),
+                        Err(e) => {
+                            tracing::debug!(key = %s.key_expr(), error = %e, "unreadable sample")
+                        }
+                    }
+                })
+                .await
+                .map_err(zerr)?,
+        );
+    }
+    let t = tx;
+    session
+        .liveliness()
+        .get(keys::every_robot(RobotTopic::Alive))
+        .callback(move |reply: Reply| {
+            if let Ok(s) = reply.result()
+                && let Some(robot) = robot_of(s)
+            {
+                send(&t, Input::Alive { robot, up: true });
+            }
+        })
+        .await
+        .map_err(zerr)?;
+    Ok(Subscriptions {
+        _held: held,
+        inputs,
+    })
+}
+
+/// The `<robot>` of `strata/<robot>/...`.
+fn robot_of(s: &Sample) -> Option<String> {
+    let mut chunks = s.key_expr().as_str().split('/');
+    (chunks.next() == Some(keys::ROOT)).then_some(())?;
+    let robot = chunks.next()?;
+    Id::new(robot).ok().map(|_| robot.to_string())
+}
+
+/// The ingest loop: runs until `stop` turns true or is dropped.
+pub(crate) async fn run(state: AppState, mut subs: Subscriptions, mut stop: watch::Receiver<bool>) {
+    loop {
+        let input = tokio::select! {
+            _ = stop.wait_for(|s| *s) => return,
+            input = subs.inputs.recv() => match input {
+                Some(i) => i,
+                None => return,
+            },
+        };
+        handle(&state, input).await;
+    }
+}
+
+async fn handle(state: &AppState, input: Input) {
+    match input {
+        Input::Alive { robot, up } => {
+            let r = state.robots().get_or_discover(&robot);
+            let (changed, stamp) =
+                r.with_live(|l| (std::mem::replace(&mut l.alive, up) != up, l.stamp));
+            if !changed {
+                return;
+            }
+            let event = EventMsg::Controller {
+                status: if up {
+                    ControllerStatus::Up
+                } else {
+                    ControllerStatus::Down
+                },
+                reason: (!up).then(|| "liveliness token withdrawn".to_string()),
+                stamp,
+            };
+            state.broadcast(&robot, AnyEvent::Wire(event));
+            if up {
+                tokio::spawn(controller_up(state.clone(), r));
+            }
+        }
+        Input::Goal {
+            robot,
+            primitive,
+            goal,
+        } => {
+            let r = state.robots().get_or_discover(&robot);
+            r.with_live(|l| l.primitives.entry(primitive).or_default().goal_seen(&goal));
+        }
+        Input::State {
+            robot,
+            primitive,
+            state: msg,
+        } => {
+            let r = state.robots().get_or_discover(&robot);
+            r.with_live(|l| {
+                l.stamp = l.stamp.max(msg.stamp);
+                l.primitives.entry(primitive).or_default().state = Some(msg);
+            });
+        }
+        Input::Event { robot, at, event } => {
+            let r = state.robots().get_or_discover(&robot);
+            let decision = r.with_live(|l| {
+                let EventMsg::Feasibility {
+                    primitive,
+                    feasible,
+                    stamp,
+                    ..
+                } = &event
+                else {
+                    return None;
+                };
+                l.stamp = l.stamp.max(*stamp);
+                l.primitives
+                    .entry(primitive.clone())
+                    .or_default()
+                    .feasibility(*feasible);
+                if *feasible {
+                    return None;
+                }
+                decide(l, primitive).map(|d| (d, primitive.clone(), *stamp))
+            });
+            state.broadcast(&robot, AnyEvent::Wire(event));
+            if let Some((decision, primitive, stamp)) = decision {
+                react(state, r, decision, primitive, stamp, at).await;
+            }
+        }
+    }
+}
+
+/// Carries out a policy decision and publishes its `policy` event, whose
+/// detail ends with the reaction time.
+async fn react(
+    state: &AppState,
+    robot: Arc<Robot>,
+    decision: crate::policy::Decision,
+    primitive: String,
+    stamp: f64,
+    at: Instant,
+) {
+    let event = move |detail: String, reaction: f64| EventMsg::Policy {
+        behaviour: decision.behaviour.clone(),
+        primitive: primitive.clone(),
+        action: decision.policy,
+        detail: format!("{detail} (reaction {:.3} ms)", reaction * 1e3),
+        stamp,
+    };
+    match decision.action {
+        Action::Nothing => {
+            let reaction = at.elapsed().as_secs_f64();
+            robot.record_reaction(reaction);
+            publish(state, &robot.id, event(decision.detail.clone(), reaction)).await;
+        }
+        Action::Goals(ref goals) => {
+            let mut detail = decision.detail.clone();
+            for (p, goal) in goals {
+                if let Err(e) = put_goal(state, &robot.id, p, goal).await {
+                    detail = format!("{detail}; {p}: {}", e.detail);
+                }
+            }
+            let reaction = at.elapsed().as_secs_f64();
+            robot.record_reaction(reaction);
+            publish(state, &robot.id, event(detail, reaction)).await;
+        }
+        Action::Switch(ref fallback) => {
+            let Some(spec) = robot.behaviour(fallback) else {
+                let reaction = at.elapsed().as_secs_f64();
+                let detail = format!("the fallback {fallback} is not in the library");
+                publish(state, &robot.id, event(detail, reaction)).await;
+                return;
+            };
+            let state = state.clone();
+            let detail = decision.detail.clone();
+            // The activation waits for the controller's reply: off the loop.
+            tokio::spawn(async move {
+                let (tx, rx) = tokio::sync::oneshot::channel();
+                let r = robot.clone();
+                let activation =
+                    activate(&state, &robot, &spec, ActivationSource::Policy, move || {
+                        let reaction = at.elapsed().as_secs_f64();
+                        r.record_reaction(reaction);
+                        let _ = tx.send(reaction);
+                    });
+                let result = activation.await;
+                match (rx.await, result) {
+                    (Ok(reaction), _) => publish(&state, &robot.id, event(detail, reaction)).await,
+                    (Err(_), Err(e)) => {
+                        let reaction = at.elapsed().as_secs_f64();
+                        let detail = format!("switch to {} not sent: {}", spec.name, e.detail);
+                        publish(&state, &robot.id, event(detail, reaction)).await;
+                    }
+                    (Err(_), Ok(_)) => {}
+                }
+            });
+        }
+    }
+}
+
+/// A controller came up: re-apply the active behaviour, or adopt the
+/// controller's when the supervisor knows none.
+async fn controller_up(state: AppState, robot: Arc<Robot>) {
+    match robot.with_live(|l| l.active.clone()) {
+        Some(spec) => {
+            if let Err(e) =
+                activate(&state, &robot, &spec, ActivationSource::Reapplied, || {}).await
+            {
+                tracing::warn!(robot = %robot.id, detail = %e.detail, "re-applying the active behaviour failed");
+            }
+        }
+        None => match active_behaviour(&state, &robot).await {
+            Ok(spec) => {
+                let adopted = robot.with_live(|l| l.active.is_none());
+                if adopted {
+                    let name = spec.name.clone();
+                    robot.set_active(spec);
+                    state.broadcast(
+                        &robot.id,
+                        AnyEvent::Supervisor(SupervisorEvent::Behaviour {
+                            behaviour: name,
+                            source: ActivationSource::Adopted,
+                        }),
+                    );
+                }
+            }
+            Err(e) => {
+                tracing::warn!(robot = %robot.id, detail = %e.detail, "reading the controller's behaviour failed")
+            }
+        },
+    }
+}

@@ -1,0 +1,360 @@
+//! What the supervisor knows about each robot: its model and behaviour
+//! library (from `robots/<robot>/`), whether its controller is alive, the
+//! active behaviour, and per primitive the latest state, the goals seen and
+//! the gains sent.
+//!
+//! Locks are short and synchronous (`std::sync`), taken by small methods
+//! that never await; a poisoned lock is taken over (the data are plain
+//! values, valid after any panic).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError, RwLock};
+
+use strata_control::Gains;
+use strata_schemas::{BehaviourSpec, GoalMsg, PrimitiveStateMsg, WireError, from_json_slice};
+
+use crate::error::SupervisorError;
+use crate::policy::ReactionStats;
+use crate::validate::RobotModel;
+
+pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// One primitive as the supervisor sees it.
+#[derive(Clone, Debug)]
+pub(crate) struct PrimitiveTrack {
+    /// Its latest state publication.
+    pub state: Option<PrimitiveStateMsg>,
+    /// Feasible, as of the latest state or feasibility event.
+    pub feasible: bool,
+    /// The goal in force: every goal seen since the activation, merged
+    /// (absent fields keep their value); `None` before the first.
+    pub goal: Option<GoalMsg>,
+    /// The last goal under which the primitive was feasible (the `retreat` target).
+    pub feasible_goal: Option<GoalMsg>,
+    /// Its gains as far as the supervisor has set them.
+    pub gains: Option<Gains>,
+}
+
+impl Default for PrimitiveTrack {
+    fn default() -> Self {
+        PrimitiveTrack {
+            state: None,
+            feasible: true,
+            goal: None,
+            feasible_goal: None,
+            gains: None,
+        }
+    }
+}
+
+impl PrimitiveTrack {
+    /// A goal arrived. The goal it replaces was in force while the
+    /// primitive was feasible, so it becomes the retreat target.
+    pub fn goal_seen(&mut self, goal: &GoalMsg) {
+        if self.feasible && self.goal.is_some() {
+            self.feasible_goal = self.goal.clone();
+        }
+        let merged = merge(self.goal.take().unwrap_or_default(), goal);
+        self.goal = Some(merged);
+    }
+
+    /// The feasibility flag flipped (or a state reported it).
+    pub fn feasibility(&mut self, feasible: bool) {
+        if feasible && !self.feasible && self.goal.is_some() {
+            self.feasible_goal = self.goal.clone();
+        }
+        self.feasible = feasible;
+    }
+}
+
+/// `base` with the fields that `update` sets replaced.
+fn merge(mut base: GoalMsg, update: &GoalMsg) -> GoalMsg {
+    macro_rules! take {
+        ($($f:ident),*) => { $( if update.$f.is_some() { base.$f = update.$f.clone(); } )* };
+    }
+    take!(
+        position,
+        orientation,
+        velocity,
+        acceleration,
+        force,
+        measured_force,
+        posture
+    );
+    base.continuous = false;
+    base
+}
+
+/// The live part of a robot.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Live {
+    /// Its controller's liveliness token is present.
+    pub alive: bool,
+    /// The active behaviour (set by an activation or adopted from the controller).
+    pub active: Option<BehaviourSpec>,
+    /// Primitives by name.
+    pub primitives: BTreeMap<String, PrimitiveTrack>,
+    /// The latest controller time seen (s).
+    pub stamp: f64,
+}
+
+/// A robot.
+#[derive(Debug)]
+pub(crate) struct Robot {
+    /// Its id.
+    pub id: String,
+    /// Its model; `None` for a robot discovered on the network that has no
+    /// folder in `robots/`.
+    pub model: Option<RobotModel>,
+    library: RwLock<BTreeMap<String, BehaviourSpec>>,
+    live: Mutex<Live>,
+    activating: AtomicBool,
+    reaction: Mutex<ReactionStats>,
+}
+
+/// Marks an activation in flight; dropping it ends it.
+pub(crate) struct Activating<'a>(&'a AtomicBool);
+
+impl Drop for Activating<'_> {
+    fn drop(&mut self) {
+        self.0.store(false, Ordering::Release);
+    }
+}
+
+impl Robot {
+    fn new(id: String, model: Option<RobotModel>) -> Self {
+        Robot {
+            id,
+            model,
+            library: RwLock::new(BTreeMap::new()),
+            live: Mutex::new(Live::default()),
+            activating: AtomicBool::new(false),
+            reaction: Mutex::new(ReactionStats::default()),
+        }
+    }
+
+    /// Runs `f` on the live state.
+    pub fn with_live<R>(&self, f: impl FnOnce(&mut Live) -> R) -> R {
+        f(&mut lock(&self.live))
+    }
+
+    /// The library, sorted by name.
+    pub fn behaviours(&self) -> Vec<BehaviourSpec> {
+        let lib = self.library.read().unwrap_or_else(PoisonError::into_inner);
+        lib.values().cloned().collect()
+    }
+
+    /// A behaviour of the library.
+    pub fn behaviour(&self, name: &str) -> Option<BehaviourSpec> {
+        let lib = self.library.read().unwrap_or_else(PoisonError::into_inner);
+        lib.get(name).cloned()
+    }
+
+    /// Whether the library has `name`.
+    pub fn has_behaviour(&self, name: &str) -> bool {
+        let lib = self.library.read().unwrap_or_else(PoisonError::into_inner);
+        lib.contains_key(name)
+    }
+
+    /// Adds a behaviour unless its name is taken; `false` when it is.
+    pub fn add_behaviour(&self, spec: BehaviourSpec) -> bool {
+        let mut lib = self.library.write().unwrap_or_else(PoisonError::into_inner);
+        if lib.contains_key(&spec.name) {
+            return false;
+        }
+        lib.insert(spec.name.clone(), spec);
+        true
+    }
+
+    /// Starts an activation; `None` while another one is in flight.
+    pub fn begin_activation(&self) -> Option<Activating<'_>> {
+        self.activating
+            .compare_exchange(false, true, Ordering::AcqRel, Ordering::Acquire)
+            .ok()
+            .map(|_| Activating(&self.activating))
+    }
+
+    /// Records a policy reaction time.
+    pub fn record_reaction(&self, seconds: f64) {
+        lock(&self.reaction).record(seconds);
+    }
+
+    /// The policy reaction times so far.
+    pub fn reactions(&self) -> ReactionStats {
+        lock(&self.reaction).clone()
+    }
+
+    /// `spec` accepted by the controller: it is active, and the goals seen
+    /// under the previous behaviour no longer apply.
+    pub fn set_active(&self, spec: BehaviourSpec) {
+        let mut live = lock(&self.live);
+        for track in live.primitives.values_mut() {
+            track.goal = None;
+            track.feasible_goal = None;
+            track.gains = None;
+            track.feasible = true;
+        }
+        live.active = Some(spec);
+    }
+}
+
+/// Every robot: those of the robots folder, and those discovered on the
+/// network (without a model).
+#[derive(Debug, Default)]
+pub(crate) struct Robots {
+    map: RwLock<BTreeMap<String, Arc<Robot>>>,
+}
+
+impl Robots {
+    /// Loads every `<dir>/<robot>/<robot>.urdf` and its
+    /// `behaviours/*.json`. Behaviours that do not validate are skipped with
+    /// a warning. A missing folder gives no robots.
+    pub fn load(dir: &Path) -> Result<Robots, SupervisorError> {
+        let robots = Robots::default();
+        if !dir.is_dir() {
+            tracing::warn!(dir = %dir.display(), "no robots folder: no robot models");
+            return Ok(robots);
+        }
+        let entries = std::fs::read_dir(dir).map_err(|e| SupervisorError::RobotsDir {
+            path: dir.display().to_string(),
+            message: e.to_string(),
+        })?;
+        let mut names: Vec<String> = entries
+            .filter_map(Result::ok)
+            .filter_map(|e| e.file_name().into_string().ok())
+            .filter(|n| strata_schemas::keys::Id::new(n).is_ok())
+            .collect();
+        names.sort();
+        for name in names {
+            let urdf = dir.join(&name).join(format!("{name}.urdf"));
+            if !urdf.is_file() {
+                continue;
+            }
+            let model = RobotModel::load(&urdf)?;
+            let robot = Robot::new(name.clone(), Some(model));
+            load_library(&robot, &dir.join(&name).join("behaviours"));
+            robots.insert(robot);
+        }
+        Ok(robots)
+    }
+
+    fn insert(&self, robot: Robot) -> Arc<Robot> {
+        let mut map = self.map.write().unwrap_or_else(PoisonError::into_inner);
+        map.entry(robot.id.clone())
+            .or_insert_with(|| Arc::new(robot))
+            .clone()
+    }
+
+    /// A robot by id.
+    pub fn get(&self, id: &str) -> Option<Arc<Robot>> {
+        let map = self.map.read().unwrap_or_else(PoisonError::into_inner);
+        map.get(id).cloned()
+    }
+
+    /// A robot by id, added (without a model) when it is new.
+    pub fn get_or_discover(&self, id: &str) -> Arc<Robot> {
+        match self.get(id) {
+            Some(r) => r,
+            None => self.insert(Robot::new(id.to_string(), None)),
+        }
+    }
+
+    /// Every robot, by id.
+    pub fn all(&self) -> Vec<Arc<Robot>> {
+        let map = self.map.read().unwrap_or_else(PoisonError::into_inner);
+        map.values().cloned().collect()
+    }
+}
+
+/// Reads, validates and adds the behaviour files of `dir`. Fallbacks may
+/// name behaviours of later files, so a file whose only fault is an
+/// unknown fallback is retried until no more are added.
+fn load_library(robot: &Robot, dir: &Path) {
+    let Some(model) = &robot.model else { return };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let mut files: Vec<_> = entries
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    files.sort();
+    let mut pending: Vec<(String, BehaviourSpec)> = Vec::new();
+    for path in files {
+        let shown = path.display().to_string();
+        let parsed: Result<BehaviourSpec, WireError> = std::fs::read(&path)
+            .map_err(|e| WireError::new(strata_schemas::code::INVALID_JSON, "", e.to_string()))
+            .and_then(|bytes| from_json_slice(&bytes));
+        match parsed {
+            Ok(spec) => pending.push((shown, spec)),
+            Err(e) => tracing::warn!(file = %shown, error = %e, "behaviour skipped"),
+        }
+    }
+    loop {
+        let before = pending.len();
+        let mut failed = Vec::new();
+        for (file, spec) in pending {
+            match model.check(&spec, |f| robot.has_behaviour(f)) {
+                Ok(()) => {
+                    if !robot.add_behaviour(spec) {
+                        tracing::warn!(file = %file, "behaviour skipped: its name is taken");
+                    }
+                }
+                Err(e) => failed.push((file, spec, e)),
+            }
+        }
+        if failed.len() == before || failed.is_empty() {
+            for (file, _, e) in failed {
+                tracing::warn!(file = %file, error = %e, "behaviour skipped");
+            }
+            return;
+        }
+        pending = failed.into_iter().map(|(f, s, _)| (f, s)).collect();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(x: f64) -> GoalMsg {
+        GoalMsg {
+            position: Some([x, 0.0, 1.0]),
+            ..GoalMsg::default()
+        }
+    }
+
+    #[test]
+    fn the_goal_replaced_while_feasible_becomes_the_retreat_target() {
+        let mut t = PrimitiveTrack::default();
+        t.goal_seen(&at(0.3));
+        assert_eq!(t.feasible_goal, None);
+        t.goal_seen(&at(2.0));
+        assert_eq!(t.feasible_goal, Some(at(0.3)));
+        t.feasibility(false);
+        t.goal_seen(&at(3.0));
+        assert_eq!(t.feasible_goal, Some(at(0.3)));
+        t.feasibility(true);
+        assert_eq!(t.feasible_goal, Some(at(3.0)));
+    }
+
+    #[test]
+    fn goals_merge_field_by_field() {
+        let mut t = PrimitiveTrack::default();
+        t.goal_seen(&at(0.3));
+        t.goal_seen(&GoalMsg {
+            orientation: Some([0.0, 0.0, 0.0, 1.0]),
+            continuous: true,
+            ..GoalMsg::default()
+        });
+        let g = t.goal.unwrap();
+        assert_eq!(g.position, Some([0.3, 0.0, 1.0]));
+        assert_eq!(g.orientation, Some([0.0, 0.0, 0.0, 1.0]));
+        assert!(!g.continuous);
+    }
+}

@@ -1,0 +1,445 @@
+//! Shared test fixtures: a robots folder with JVRC-1 and the fixture
+//! behaviours, loopback Zenoh peers, a fake controller, and HTTP helpers.
+#![allow(dead_code)]
+
+use std::net::{SocketAddr, TcpListener};
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use axum::body::Body;
+use axum::extract::ConnectInfo;
+use axum::http::{Request, StatusCode};
+use http_body_util::BodyExt;
+use serde_json::Value;
+use strata_control::Controller;
+use strata_model::{ModelBuilder, RobotCollision};
+use strata_schemas::{
+    BehaviourSpec, ErrorMsg, EventMsg, GoalMsg, PrimitiveInfo, PrimitiveStateMsg,
+};
+use strata_supervisor::{AppState, RobotEvent, SupervisorConfig};
+use tokio::sync::mpsc;
+use tower::ServiceExt;
+use zenoh::Session;
+use zenoh::pubsub::Publisher;
+
+/// Every await in the tests is bounded by this.
+pub const T: Duration = Duration::from_secs(10);
+
+pub const ROBOT: &str = "jvrc1";
+
+pub fn repo() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+}
+
+pub fn fixture(name: &str) -> Value {
+    let path = format!(
+        "{}/tests/fixtures/jvrc1/{name}.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// `reach` with `policy` for its right hand.
+pub fn reach_with(policy: &str) -> Value {
+    let mut r = fixture("reach");
+    r["policy"] = Value::from(policy);
+    r
+}
+
+/// A robots folder: `jvrc1/` with the model and the fixture behaviours.
+pub fn robots_dir() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let jvrc = dir.path().join(ROBOT);
+    std::fs::create_dir_all(jvrc.join("behaviours")).unwrap();
+    for f in ["jvrc1.urdf", "collision.json"] {
+        std::fs::copy(repo().join("robots/jvrc1").join(f), jvrc.join(f)).unwrap();
+    }
+    for b in ["stand", "reach"] {
+        std::fs::write(
+            jvrc.join("behaviours").join(format!("{b}.json")),
+            fixture(b).to_string(),
+        )
+        .unwrap();
+    }
+    dir
+}
+
+pub fn config(dir: &Path) -> SupervisorConfig {
+    SupervisorConfig {
+        robots_dir: dir.to_path_buf(),
+        bind: SocketAddr::from(([127, 0, 0, 1], 0)),
+        token: Some("secret".into()),
+        query_timeout: Duration::from_millis(500),
+        ..SupervisorConfig::default()
+    }
+}
+
+pub fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// A loopback peer: listening on `listen`, connecting to `connect`.
+pub async fn peer(listen: Option<u16>, connect: Option<u16>) -> Session {
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", r#""peer""#).unwrap();
+    c.insert_json5("scouting/multicast/enabled", "false")
+        .unwrap();
+    let listen: Vec<String> = listen
+        .iter()
+        .map(|p| format!("tcp/127.0.0.1:{p}"))
+        .collect();
+    let connect: Vec<String> = connect
+        .iter()
+        .map(|p| format!("tcp/127.0.0.1:{p}"))
+        .collect();
+    c.insert_json5("listen/endpoints", &serde_json::to_string(&listen).unwrap())
+        .unwrap();
+    c.insert_json5(
+        "connect/endpoints",
+        &serde_json::to_string(&connect).unwrap(),
+    )
+    .unwrap();
+    tokio::time::timeout(T, zenoh::open(c))
+        .await
+        .unwrap()
+        .unwrap()
+}
+
+/// A session that sees no controller.
+pub async fn lonely_state(dir: &Path) -> AppState {
+    AppState::new(peer(None, None).await, config(dir)).unwrap()
+}
+
+/// Sends a request through the router from a loopback peer.
+pub async fn call(
+    state: &AppState,
+    method: &str,
+    uri: &str,
+    token: Option<&str>,
+    body: Option<String>,
+) -> (StatusCode, String, Value) {
+    call_from(
+        state,
+        method,
+        uri,
+        token,
+        body,
+        SocketAddr::from(([127, 0, 0, 1], 40000)),
+    )
+    .await
+}
+
+pub async fn call_from(
+    state: &AppState,
+    method: &str,
+    uri: &str,
+    token: Option<&str>,
+    body: Option<String>,
+    peer: SocketAddr,
+) -> (StatusCode, String, Value) {
+    let mut req = Request::builder().method(method).uri(uri);
+    if let Some(t) = token {
+        req = req.header("authorization", format!("Bearer {t}"));
+    }
+    if body.is_some() {
+        req = req.header("content-type", "application/json");
+    }
+    let mut req = req.body(body.map_or_else(Body::empty, Body::from)).unwrap();
+    req.extensions_mut().insert(ConnectInfo(peer));
+    let response = tokio::time::timeout(T, strata_supervisor::router(state.clone()).oneshot(req))
+        .await
+        .unwrap()
+        .unwrap();
+    let status = response.status();
+    let content_type = response
+        .headers()
+        .get("content-type")
+        .map(|v| v.to_str().unwrap().to_string())
+        .unwrap_or_default();
+    let bytes = tokio::time::timeout(T, response.into_body().collect())
+        .await
+        .unwrap()
+        .unwrap()
+        .to_bytes();
+    let json = serde_json::from_slice(&bytes).unwrap_or(Value::Null);
+    (status, content_type, json)
+}
+
+/// Waits for the next event that `pick` accepts.
+pub async fn next_event(
+    rx: &mut tokio::sync::broadcast::Receiver<RobotEvent>,
+    pick: impl Fn(&RobotEvent) -> bool,
+) -> RobotEvent {
+    tokio::time::timeout(T, async {
+        loop {
+            let e = rx.recv().await.unwrap();
+            if pick(&e) {
+                return e;
+            }
+        }
+    })
+    .await
+    .expect("event within the timeout")
+}
+
+/// How the fake controller answers behaviour queries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Answer {
+    /// Accepts every spec.
+    Accept,
+    /// Refuses every spec with an `ErrorMsg`.
+    Refuse,
+    /// Never answers.
+    Silent,
+}
+
+/// A controller that keeps the contract without controlling anything.
+pub struct FakeController {
+    pub session: Session,
+    pub robot: String,
+    /// The specs it received for activation.
+    pub received: mpsc::UnboundedReceiver<BehaviourSpec>,
+    /// The goals put on its primitives, by primitive.
+    pub goals: mpsc::UnboundedReceiver<(String, GoalMsg)>,
+    events: Publisher<'static>,
+    active: Arc<Mutex<BehaviourSpec>>,
+    _token: zenoh::liveliness::LivelinessToken,
+    _queryables: Vec<zenoh::query::Queryable<()>>,
+    _goals: zenoh::pubsub::Subscriber<()>,
+}
+
+fn infos(spec: &BehaviourSpec) -> Vec<PrimitiveInfo> {
+    let urdf = repo().join("robots/jvrc1/jvrc1.urdf");
+    let model = ModelBuilder::new()
+        .floating(true)
+        .build_from_file(&urdf)
+        .unwrap();
+    let collision = RobotCollision::for_urdf_file(&urdf).unwrap();
+    let c = Controller::new(Arc::new(model), Some(&collision), &spec.to_spec().unwrap()).unwrap();
+    let levels: Vec<_> = c.levels().collect();
+    c.primitives()
+        .iter()
+        .map(|p| {
+            let (name, category) = levels[p.level];
+            PrimitiveInfo::new(p, name, category)
+        })
+        .collect()
+}
+
+impl FakeController {
+    /// Connects to `port`, runs `active` and answers as `answer` says.
+    pub async fn start(port: u16, active: BehaviourSpec, answer: Answer) -> FakeController {
+        let session = peer(None, Some(port)).await;
+        let robot = ROBOT.to_string();
+        let active = Arc::new(Mutex::new(active));
+        let (tx, received) = mpsc::unbounded_channel();
+        let (gtx, goals) = mpsc::unbounded_channel();
+
+        let a = active.clone();
+        let behaviour = session
+            .declare_queryable(format!("strata/{robot}/behaviour"))
+            .callback(move |q| {
+                if answer == Answer::Silent {
+                    if let Some(p) = q.payload() {
+                        tx.send(serde_json::from_slice(&p.to_bytes()).unwrap())
+                            .unwrap();
+                    }
+                    // Never replied nor finished: the asker times out.
+                    std::mem::forget(q);
+                    return;
+                }
+                let key = q.key_expr().clone();
+                let reply = match q.payload() {
+                    None => Ok(serde_json::to_vec(&*a.lock().unwrap()).unwrap()),
+                    Some(p) => {
+                        let spec: BehaviourSpec = serde_json::from_slice(&p.to_bytes()).unwrap();
+                        tx.send(spec.clone()).unwrap();
+                        if answer == Answer::Refuse {
+                            let e = ErrorMsg {
+                                code: "unknown_frame".into(),
+                                message: "no frame named 'x'".into(),
+                                path: "levels[0].primitives[0].kind.frame".into(),
+                            };
+                            Err(serde_json::to_vec(&e).unwrap())
+                        } else {
+                            *a.lock().unwrap() = spec.clone();
+                            Ok(serde_json::to_vec(&spec).unwrap())
+                        }
+                    }
+                };
+                tokio::spawn(async move {
+                    match reply {
+                        Ok(b) => q.reply(key, b).await.unwrap(),
+                        Err(b) => q.reply_err(b).await.unwrap(),
+                    }
+                });
+            })
+            .await
+            .unwrap();
+        let a = active.clone();
+        let primitives = session
+            .declare_queryable(format!("strata/{robot}/primitives"))
+            .callback(move |q| {
+                if answer == Answer::Silent {
+                    std::mem::forget(q);
+                    return;
+                }
+                let body = serde_json::to_vec(&infos(&a.lock().unwrap())).unwrap();
+                tokio::spawn(async move {
+                    q.reply(q.key_expr().clone(), body).await.unwrap();
+                });
+            })
+            .await
+            .unwrap();
+        let goal_sub = session
+            .declare_subscriber(format!("strata/{robot}/primitives/*/goal"))
+            .callback(move |s| {
+                let key = s.key_expr().as_str().to_string();
+                let primitive = key.split('/').nth(3).unwrap().to_string();
+                let goal: GoalMsg = serde_json::from_slice(&s.payload().to_bytes()).unwrap();
+                let _ = gtx.send((primitive, goal));
+            })
+            .await
+            .unwrap();
+        let events = session
+            .declare_publisher(format!("strata/{robot}/events"))
+            .await
+            .unwrap();
+        let token = session
+            .liveliness()
+            .declare_token(format!("strata/{robot}/alive"))
+            .await
+            .unwrap();
+        FakeController {
+            session,
+            robot,
+            received,
+            goals,
+            events,
+            active,
+            _token: token,
+            _queryables: vec![behaviour, primitives],
+            _goals: goal_sub,
+        }
+    }
+
+    /// Waits until the supervisor's event subscription reaches this session.
+    pub async fn wait_for_listener(&self) {
+        tokio::time::timeout(T, async {
+            let listener = self.events.matching_listener().await.unwrap();
+            if self.events.matching_status().await.unwrap().matching() {
+                return;
+            }
+            while let Ok(s) = listener.recv_async().await {
+                if s.matching() {
+                    return;
+                }
+            }
+        })
+        .await
+        .unwrap();
+    }
+
+    pub async fn event(&self, e: &EventMsg) {
+        self.events
+            .put(serde_json::to_vec(e).unwrap())
+            .await
+            .unwrap();
+    }
+
+    pub async fn feasibility(&self, primitive: &str, feasible: bool) {
+        let e = EventMsg::Feasibility {
+            primitive: primitive.into(),
+            feasible,
+            margin: if feasible { 0.5 } else { 0.01 },
+            stamp: 2.0,
+        };
+        self.event(&e).await;
+    }
+
+    /// Publishes a state of a point task at `position` (its row values).
+    pub async fn state(&self, primitive: &str, position: Vec<f64>) {
+        let s = PrimitiveStateMsg {
+            name: primitive.into(),
+            kind: "position".into(),
+            stamp: 1.5,
+            rows: position.len(),
+            position,
+            velocity: vec![],
+            force: vec![],
+            distance: None,
+            wrench: None,
+            active: true,
+            activation: 1.0,
+            feasible: true,
+            margin: 0.5,
+            discarded: 0,
+            error: 0.0,
+        };
+        self.session
+            .put(
+                format!("strata/{}/primitives/{primitive}/state", self.robot),
+                serde_json::to_vec(&s).unwrap(),
+            )
+            .await
+            .unwrap();
+    }
+
+    /// Puts a goal as a teleoperation client would.
+    pub async fn teleop(&self, primitive: &str, position: [f64; 3]) {
+        let g = GoalMsg {
+            position: Some(position),
+            ..GoalMsg::default()
+        };
+        self.session
+            .put(
+                format!("strata/{}/primitives/{primitive}/goal", self.robot),
+                serde_json::to_vec(&g).unwrap(),
+            )
+            .await
+            .unwrap();
+    }
+
+    pub fn active(&self) -> BehaviourSpec {
+        self.active.lock().unwrap().clone()
+    }
+
+    pub async fn next_goal(&mut self) -> (String, GoalMsg) {
+        tokio::time::timeout(T, self.goals.recv())
+            .await
+            .unwrap()
+            .unwrap()
+    }
+
+    pub async fn next_received(&mut self) -> BehaviourSpec {
+        tokio::time::timeout(T, self.received.recv())
+            .await
+            .unwrap()
+            .unwrap()
+    }
+
+    pub async fn stop(self) {
+        let FakeController {
+            session,
+            _token,
+            _queryables,
+            _goals,
+            events,
+            ..
+        } = self;
+        drop((_token, _queryables, _goals, events));
+        tokio::time::timeout(T, session.close())
+            .await
+            .unwrap()
+            .unwrap();
+    }
+}
+
+pub fn spec(v: &Value) -> BehaviourSpec {
+    serde_json::from_value(v.clone()).unwrap()
+}

@@ -1,0 +1,610 @@
+//! Router tests (`tower::ServiceExt::oneshot`): every route and every error
+//! status of issue #6. The 503/504/409 cases run against a fake controller.
+
+mod common;
+
+use std::net::SocketAddr;
+
+use axum::http::StatusCode;
+use common::*;
+use serde_json::{Value, json};
+use strata_supervisor::PROBLEM_JSON;
+
+fn assert_problem(got: &(StatusCode, String, Value), status: StatusCode) {
+    assert_eq!(got.0, status, "{:?}", got.2);
+    assert_eq!(got.1, PROBLEM_JSON);
+    assert_eq!(got.2["status"], status.as_u16());
+    assert!(got.2["detail"].is_string());
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn healthz_and_openapi_are_open() {
+    let dir = robots_dir();
+    let s = lonely_state(dir.path()).await;
+    let h = call(&s, "GET", "/healthz", None, None).await;
+    assert_eq!((h.0, h.2), (StatusCode::OK, json!({"status": "ok"})));
+    let (status, _, doc) = call(&s, "GET", "/openapi.json", None, None).await;
+    assert_eq!(status, StatusCode::OK);
+    for path in [
+        "/v1/robots",
+        "/v1/robots/{robot}/primitives",
+        "/v1/robots/{robot}/primitives/{name}",
+        "/v1/robots/{robot}/behaviours",
+        "/v1/robots/{robot}/behaviour",
+        "/v1/events",
+        "/healthz",
+    ] {
+        assert!(doc["paths"][path].is_object(), "{path} missing");
+    }
+    let schemas = &doc["components"]["schemas"];
+    for name in [
+        "BehaviourSpec",
+        "EventMsg",
+        "GoalMsg",
+        "GainsMsg",
+        "PrimitiveInfo",
+        "Problem",
+        "RobotSummary",
+    ] {
+        assert!(schemas[name].is_object(), "{name} missing");
+    }
+    // The wire schemas' definitions are components and referenced there.
+    assert!(schemas["LevelMsg"].is_object());
+    let text = doc.to_string();
+    assert!(!text.contains("#/$defs/"));
+    assert_eq!(
+        doc["paths"]["/v1/robots/{robot}/behaviours"]["post"]["requestBody"]["content"]["application/json"]
+            ["schema"]["$ref"],
+        "#/components/schemas/BehaviourSpec"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn robots_and_the_library_load_from_the_robots_folder() {
+    let dir = robots_dir();
+    let s = lonely_state(dir.path()).await;
+    let (status, _, robots) = call(&s, "GET", "/v1/robots", None, None).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(robots[0]["id"], ROBOT);
+    assert_eq!(robots[0]["alive"], false);
+    assert_eq!(robots[0]["model"], true);
+    assert_eq!(robots[0]["behaviours"], json!(["reach", "stand"]));
+    assert_eq!(robots[0]["policy_reaction"]["count"], 0);
+    let (status, _, lib) = call(&s, "GET", "/v1/robots/jvrc1/behaviours", None, None).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(lib.as_array().unwrap().len(), 2);
+    assert_eq!(lib[0]["name"], "reach");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_behaviour_file_that_does_not_validate_is_skipped() {
+    let dir = robots_dir();
+    let mut bad = fixture("stand");
+    bad["name"] = json!("broken");
+    bad["levels"][0]["primitives"][0]["kind"]["sole"] = json!("no_such_sole");
+    std::fs::write(
+        dir.path().join("jvrc1/behaviours/broken.json"),
+        bad.to_string(),
+    )
+    .unwrap();
+    std::fs::write(dir.path().join("jvrc1/behaviours/junk.json"), "{").unwrap();
+    let s = lonely_state(dir.path()).await;
+    let (_, _, robots) = call(&s, "GET", "/v1/robots", None, None).await;
+    assert_eq!(robots[0]["behaviours"], json!(["reach", "stand"]));
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_valid_composition_is_added_to_the_library() {
+    let dir = robots_dir();
+    let s = lonely_state(dir.path()).await;
+    let mut b = fixture("reach");
+    b["name"] = json!("reach_left");
+    b["levels"][3]["primitives"][0]["kind"]["frame"] = json!("l_wrist");
+    let (status, _, body) = call(
+        &s,
+        "POST",
+        "/v1/robots/jvrc1/behaviours",
+        Some("secret"),
+        Some(b.to_string()),
+    )
+    .await;
+    assert_eq!(status, StatusCode::CREATED, "{body}");
+    assert_eq!(body["name"], "reach_left");
+    let (_, _, lib) = call(&s, "GET", "/v1/robots/jvrc1/behaviours", None, None).await;
+    assert_eq!(lib.as_array().unwrap().len(), 3);
+    // The same name again conflicts.
+    let again = call(
+        &s,
+        "POST",
+        "/v1/robots/jvrc1/behaviours",
+        Some("secret"),
+        Some(b.to_string()),
+    )
+    .await;
+    assert_problem(&again, StatusCode::CONFLICT);
+}
+
+/// A change to a fixture.
+type Edit = Box<dyn Fn(&mut Value)>;
+
+/// Each refusal is a 422 with the JSON path of the bad field.
+#[tokio::test(flavor = "multi_thread")]
+async fn invalid_compositions_are_422_with_the_json_path() {
+    let dir = robots_dir();
+    let s = lonely_state(dir.path()).await;
+    let cases: Vec<(&str, Edit, &str, &str)> = vec![
+        (
+            "unknown link",
+            Box::new(|b| b["levels"][3]["primitives"][0]["kind"]["frame"] = json!("no_link")),
+            "unknown_frame",
+            "levels[3].primitives[0].kind.frame",
+        ),
+        (
+            "unknown joint",
+            Box::new(|b| b["levels"][1]["primitives"][0]["kind"]["joints"][0] = json!("NO_JOINT")),
+            "unknown_joint",
+            "levels[1].primitives[0].kind.joints[0]",
+        ),
+        (
+            "unknown kind",
+            Box::new(|b| b["levels"][3]["primitives"][0]["kind"]["type"] = json!("teleport")),
+            "unknown_variant",
+            "levels[3].primitives[0].kind.type",
+        ),
+        (
+            "duplicate name",
+            Box::new(|b| b["levels"][3]["primitives"][1]["name"] = json!("right_hand")),
+            "duplicate_name",
+            "levels[3].primitives[1].name",
+        ),
+        (
+            "task above a constraint",
+            Box::new(|b| {
+                b.as_object_mut().unwrap()["levels"]
+                    .as_array_mut()
+                    .unwrap()
+                    .swap(1, 3)
+            }),
+            "level_order",
+            "levels[2].category",
+        ),
+        (
+            "negative gain",
+            Box::new(|b| b["levels"][3]["primitives"][0]["gains"]["stiffness"] = json!(-1)),
+            "out_of_range",
+            "levels[3].primitives[0].gains.stiffness",
+        ),
+        (
+            "number out of range",
+            Box::new(|b| b["levels"][3]["primitives"][0]["gains"]["damping"] = json!("NaN")),
+            "non_finite",
+            "levels[3].primitives[0].gains.damping",
+        ),
+        (
+            "unknown field",
+            Box::new(|b| b["levels"][3]["primitives"][0]["gain"] = json!({})),
+            "unknown_field",
+            "levels[3].primitives[0].gain",
+        ),
+        (
+            "unknown fallback",
+            Box::new(|b| b["fallback"] = json!("crouch")),
+            "invalid_value",
+            "fallback",
+        ),
+        (
+            "bad name",
+            Box::new(|b| b["name"] = json!("Reach Left")),
+            "invalid_id",
+            "name",
+        ),
+    ];
+    for (what, edit, code, path) in cases {
+        let mut b = fixture("reach");
+        b["name"] = json!("candidate");
+        edit(&mut b);
+        let got = call(
+            &s,
+            "POST",
+            "/v1/robots/jvrc1/behaviours",
+            Some("secret"),
+            Some(b.to_string()),
+        )
+        .await;
+        assert_problem(&got, StatusCode::UNPROCESSABLE_ENTITY);
+        assert_eq!(
+            (got.2["code"].as_str(), got.2["path"].as_str()),
+            (Some(code), Some(path)),
+            "{what}: {}",
+            got.2
+        );
+    }
+    // The 1e400 literal is out of f64's range.
+    let text = fixture("reach")
+        .to_string()
+        .replacen("\"stiffness\":100", "\"stiffness\":1e400", 1);
+    let got = call(
+        &s,
+        "POST",
+        "/v1/robots/jvrc1/behaviours",
+        Some("secret"),
+        Some(text),
+    )
+    .await;
+    assert_problem(&got, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(got.2["code"], "non_finite");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn malformed_json_is_400() {
+    let dir = robots_dir();
+    let s = lonely_state(dir.path()).await;
+    for (method, uri) in [
+        ("POST", "/v1/robots/jvrc1/behaviours"),
+        ("PUT", "/v1/robots/jvrc1/behaviour"),
+        ("PATCH", "/v1/robots/jvrc1/primitives/right_hand"),
+    ] {
+        let got = call(&s, method, uri, Some("secret"), Some("{\"name\": ".into())).await;
+        assert_problem(&got, StatusCode::BAD_REQUEST);
+        assert_eq!(got.2["code"], "invalid_json");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn write_routes_need_the_token() {
+    let dir = robots_dir();
+    let s = lonely_state(dir.path()).await;
+    let body = Some(json!({"name": "stand"}).to_string());
+    for (method, uri) in [
+        ("POST", "/v1/robots/jvrc1/behaviours"),
+        ("PUT", "/v1/robots/jvrc1/behaviour"),
+        ("PATCH", "/v1/robots/jvrc1/primitives/right_hand"),
+    ] {
+        assert_problem(
+            &call(&s, method, uri, None, body.clone()).await,
+            StatusCode::UNAUTHORIZED,
+        );
+        assert_problem(
+            &call(&s, method, uri, Some("guess"), body.clone()).await,
+            StatusCode::FORBIDDEN,
+        );
+    }
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn reads_are_open_on_loopback_only_unless_configured() {
+    let dir = robots_dir();
+    let s = lonely_state(dir.path()).await;
+    let remote = SocketAddr::from(([192, 168, 1, 20], 40000));
+    let got = call_from(&s, "GET", "/v1/robots", None, None, remote).await;
+    assert_problem(&got, StatusCode::UNAUTHORIZED);
+    let got = call_from(&s, "GET", "/v1/robots", Some("secret"), None, remote).await;
+    assert_eq!(got.0, StatusCode::OK);
+
+    let closed = strata_supervisor::AppState::new(
+        peer(None, None).await,
+        strata_supervisor::SupervisorConfig {
+            open_reads: false,
+            ..config(dir.path())
+        },
+    )
+    .unwrap();
+    assert_problem(
+        &call(&closed, "GET", "/v1/robots", None, None).await,
+        StatusCode::UNAUTHORIZED,
+    );
+    assert_eq!(
+        call(&closed, "GET", "/v1/robots", Some("secret"), None)
+            .await
+            .0,
+        StatusCode::OK
+    );
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn unknown_names_are_404() {
+    let dir = robots_dir();
+    let s = lonely_state(dir.path()).await;
+    let cases = [
+        ("GET", "/v1/robots/nobody/behaviours", None),
+        ("GET", "/v1/robots/nobody/behaviour", None),
+        ("GET", "/v1/robots/nobody/primitives", None),
+        (
+            "POST",
+            "/v1/robots/nobody/behaviours",
+            Some(fixture("stand").to_string()),
+        ),
+        (
+            "PUT",
+            "/v1/robots/nobody/behaviour",
+            Some(json!({"name": "stand"}).to_string()),
+        ),
+        (
+            "PUT",
+            "/v1/robots/jvrc1/behaviour",
+            Some(json!({"name": "moonwalk"}).to_string()),
+        ),
+        (
+            "PATCH",
+            "/v1/robots/jvrc1/primitives/tail",
+            Some(json!({"goal": {"position": [0, 0, 1]}}).to_string()),
+        ),
+        ("GET", "/v1/robots/jvrc1/behaviour", None),
+        ("GET", "/v2/anything", None),
+    ];
+    for (method, uri, body) in cases {
+        assert_problem(
+            &call(&s, method, uri, Some("secret"), body).await,
+            StatusCode::NOT_FOUND,
+        );
+    }
+    let got = call(&s, "DELETE", "/v1/robots", Some("secret"), None).await;
+    assert_problem(&got, StatusCode::METHOD_NOT_ALLOWED);
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn an_oversize_body_is_413() {
+    let dir = robots_dir();
+    let s = strata_supervisor::AppState::new(
+        peer(None, None).await,
+        strata_supervisor::SupervisorConfig {
+            body_limit: 1024,
+            ..config(dir.path())
+        },
+    )
+    .unwrap();
+    let mut b = fixture("reach");
+    b["description"] = json!("x".repeat(4096));
+    let got = call(
+        &s,
+        "POST",
+        "/v1/robots/jvrc1/behaviours",
+        Some("secret"),
+        Some(b.to_string()),
+    )
+    .await;
+    assert_problem(&got, StatusCode::PAYLOAD_TOO_LARGE);
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn controller_routes_without_a_live_controller_are_503() {
+    let dir = robots_dir();
+    let s = lonely_state(dir.path()).await;
+    let cases = [
+        ("GET", "/v1/robots/jvrc1/primitives", None),
+        (
+            "PUT",
+            "/v1/robots/jvrc1/behaviour",
+            Some(json!({"name": "reach"}).to_string()),
+        ),
+        (
+            "PUT",
+            "/v1/robots/jvrc1/behaviour",
+            Some(fixture("stand").to_string()),
+        ),
+    ];
+    for (method, uri, body) in cases {
+        assert_problem(
+            &call(&s, method, uri, Some("secret"), body).await,
+            StatusCode::SERVICE_UNAVAILABLE,
+        );
+    }
+}
+
+/// A started supervisor and a fake controller it has found and adopted.
+async fn with_controller(
+    answer: Answer,
+) -> (
+    tempfile::TempDir,
+    strata_supervisor::SupervisorHandle,
+    FakeController,
+) {
+    let dir = robots_dir();
+    let port = free_port();
+    let session = peer(Some(port), None).await;
+    let handle = strata_supervisor::start(session, config(dir.path()))
+        .await
+        .unwrap();
+    let mut events = handle.state().subscribe();
+    let fake = FakeController::start(port, spec(&fixture("stand")), answer).await;
+    next_event(&mut events, |e| {
+        matches!(
+            &e.event,
+            strata_supervisor::AnyEvent::Wire(strata_schemas::EventMsg::Controller { .. })
+        )
+    })
+    .await;
+    if answer != Answer::Silent {
+        next_event(&mut events, |e| {
+            matches!(e.event, strata_supervisor::AnyEvent::Supervisor(_))
+        })
+        .await;
+    }
+    (dir, handle, fake)
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_controller_that_never_answers_is_504_and_a_second_activation_meanwhile_is_409() {
+    let (_dir, handle, mut fake) = with_controller(Answer::Silent).await;
+    let s = handle.state().clone();
+    assert_problem(
+        &call(&s, "GET", "/v1/robots/jvrc1/primitives", None, None).await,
+        StatusCode::GATEWAY_TIMEOUT,
+    );
+    let first = {
+        let s = s.clone();
+        tokio::spawn(async move {
+            call(
+                &s,
+                "PUT",
+                "/v1/robots/jvrc1/behaviour",
+                Some("secret"),
+                Some(json!({"name": "reach"}).to_string()),
+            )
+            .await
+        })
+    };
+    assert_eq!(fake.next_received().await.name, "reach");
+    let second = call(
+        &s,
+        "PUT",
+        "/v1/robots/jvrc1/behaviour",
+        Some("secret"),
+        Some(json!({"name": "stand"}).to_string()),
+    )
+    .await;
+    assert_problem(&second, StatusCode::CONFLICT);
+    let first = tokio::time::timeout(T, first).await.unwrap().unwrap();
+    assert_problem(&first, StatusCode::GATEWAY_TIMEOUT);
+    fake.stop().await;
+    handle.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_refusal_by_the_controller_is_422_with_its_code_and_path() {
+    let (_dir, handle, mut fake) = with_controller(Answer::Refuse).await;
+    let s = handle.state().clone();
+    let got = call(
+        &s,
+        "PUT",
+        "/v1/robots/jvrc1/behaviour",
+        Some("secret"),
+        Some(json!({"name": "reach"}).to_string()),
+    )
+    .await;
+    assert_problem(&got, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(got.2["code"], "unknown_frame");
+    assert_eq!(got.2["path"], "levels[0].primitives[0].kind.frame");
+    assert_eq!(fake.next_received().await.name, "reach");
+    // Still the adopted one.
+    let (_, _, active) = call(&s, "GET", "/v1/robots/jvrc1/behaviour", None, None).await;
+    assert_eq!(active["name"], "stand");
+    fake.stop().await;
+    handle.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn activation_by_name_and_inline_send_the_spec_and_report_the_reply() {
+    let (_dir, handle, mut fake) = with_controller(Answer::Accept).await;
+    let s = handle.state().clone();
+    let (status, _, body) = call(
+        &s,
+        "PUT",
+        "/v1/robots/jvrc1/behaviour",
+        Some("secret"),
+        Some(json!({"name": "reach"}).to_string()),
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    assert_eq!(body, serde_json::to_value(spec(&fixture("reach"))).unwrap());
+    assert_eq!(fake.next_received().await, spec(&fixture("reach")));
+    assert_eq!(fake.active().name, "reach");
+    let (_, _, active) = call(&s, "GET", "/v1/robots/jvrc1/behaviour", None, None).await;
+    assert_eq!(active["name"], "reach");
+
+    let mut inline = fixture("stand");
+    inline["name"] = json!("stand_wide");
+    let (status, _, body) = call(
+        &s,
+        "PUT",
+        "/v1/robots/jvrc1/behaviour",
+        Some("secret"),
+        Some(inline.to_string()),
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    assert_eq!(fake.next_received().await.name, "stand_wide");
+    let (_, _, robots) = call(&s, "GET", "/v1/robots", None, None).await;
+    assert_eq!(robots[0]["alive"], true);
+    assert_eq!(robots[0]["active_behaviour"], "stand_wide");
+
+    let mut bad = fixture("stand");
+    bad["levels"][0]["primitives"][0]["kind"]["sole"] = json!("third_foot");
+    let got = call(
+        &s,
+        "PUT",
+        "/v1/robots/jvrc1/behaviour",
+        Some("secret"),
+        Some(bad.to_string()),
+    )
+    .await;
+    assert_problem(&got, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(got.2["path"], "levels[0].primitives[0].kind.sole");
+    fake.stop().await;
+    handle.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn primitives_list_the_controller_entries_with_their_latest_state() {
+    let (_dir, handle, fake) = with_controller(Answer::Accept).await;
+    let s = handle.state().clone();
+    let mut events = s.subscribe();
+    fake.wait_for_listener().await;
+    fake.state("hip", vec![0.8]).await;
+    // An event after the state, on the same session: the state is in when it is.
+    fake.feasibility("hip", true).await;
+    next_event(&mut events, |e| e.event.kind() == "feasibility").await;
+    let (status, _, list) = call(&s, "GET", "/v1/robots/jvrc1/primitives", None, None).await;
+    assert_eq!(status, StatusCode::OK, "{list}");
+    let hip = list
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["info"]["name"] == "hip")
+        .unwrap();
+    assert_eq!(hip["info"]["category"], "task");
+    assert_eq!(hip["state"]["position"], json!([0.8]));
+    let posture = list
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["info"]["name"] == "posture")
+        .unwrap();
+    assert_eq!(posture["state"], Value::Null);
+    fake.stop().await;
+    handle.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_patch_puts_the_goal_and_gains_and_refuses_bad_numbers() {
+    let (_dir, handle, mut fake) = with_controller(Answer::Accept).await;
+    let s = handle.state().clone();
+    let patch = json!({"goal": {"position": [0.0, 0.0, 0.75]}, "gains": {"stiffness": 50}});
+    let (status, _, body) = call(
+        &s,
+        "PATCH",
+        "/v1/robots/jvrc1/primitives/hip",
+        Some("secret"),
+        Some(patch.to_string()),
+    )
+    .await;
+    assert_eq!(status, StatusCode::ACCEPTED, "{body}");
+    let (p, g) = fake.next_goal().await;
+    assert_eq!((p.as_str(), g.position), ("hip", Some([0.0, 0.0, 0.75])));
+    let cases = [
+        (json!({"goal": {"position": [0, 0]}}), "goal.position"),
+        (
+            json!({"goal": {"orientation": [0, 0, 0, 2]}}),
+            "goal.orientation",
+        ),
+        (json!({"gains": {"damping": -3}}), "gains.damping"),
+        (json!({"gains": {"stiffness": [1, 2]}}), "gains.stiffness"),
+        (json!({"goal": {"velocity": [0, 0, 0, 0]}}), "goal.velocity"),
+        (json!({"goals": {}}), "goals"),
+        (json!({}), ""),
+    ];
+    for (body, path) in cases {
+        let got = call(
+            &s,
+            "PATCH",
+            "/v1/robots/jvrc1/primitives/hip",
+            Some("secret"),
+            Some(body.to_string()),
+        )
+        .await;
+        assert_problem(&got, StatusCode::UNPROCESSABLE_ENTITY);
+        assert_eq!(got.2["path"], path, "{body}: {}", got.2);
+    }
+    fake.stop().await;
+    handle.shutdown().await;
+}
