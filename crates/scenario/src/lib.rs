@@ -36,7 +36,7 @@
 //!
 //! ## Per-sample hook
 //! [`ScenarioOptions::recorder`] receives a [`Sample`] every cycle: time,
-//! `q`, task goals and positions, obstacles, planned and measured support
+//! `q`, task goals and positions, constraint distances and activity, obstacles, planned and measured support
 //! forces, and the effective masses `Lambda`, `Lambda*` of the operational
 //! tasks.
 //!
@@ -59,7 +59,9 @@ use std::path::Path;
 
 pub use error::ScenarioError;
 pub use options::{Length, ScenarioOptions, SharedRecorder};
-pub use record::{EffectiveMassSample, Recorder, Sample, SupportSample, TaskSample};
+pub use record::{
+    ConstraintSample, EffectiveMassSample, Recorder, Sample, SupportSample, TaskSample,
+};
 pub use robot::{ROBOT, Robot};
 pub use summary::{Check, ScenarioSummary};
 

@@ -36,6 +36,21 @@ pub struct EffectiveMassSample {
     pub lambda_star: Vec<f64>,
 }
 
+/// A constraint (joint limits, obstacles, self-collision) at one cycle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConstraintSample {
+    /// Primitive name.
+    pub name: String,
+    /// Whether any of its rows is active.
+    pub active: bool,
+    /// Its smallest distance (m, or rad for joint limits) as the controller sees it.
+    pub distance: f64,
+    /// Active rows.
+    pub rows: usize,
+    /// Feasibility margin.
+    pub margin: f64,
+}
+
 /// A support's contact wrench at one cycle: what the controller planned and
 /// what the simulated contact delivered.
 #[derive(Clone, Debug, PartialEq)]
@@ -57,6 +72,8 @@ pub struct Sample {
     pub q: Vec<f64>,
     /// Operational tasks and the CoM.
     pub tasks: Vec<TaskSample>,
+    /// Constraints.
+    pub constraints: Vec<ConstraintSample>,
     /// World obstacles the controller avoids.
     pub obstacles: Vec<Shape>,
     /// Supports.

@@ -12,7 +12,7 @@ use strata_sim::{Against, Geometry, Obstacle, SimConfig, Simulator, World};
 
 use crate::error::ScenarioError;
 use crate::options::ScenarioOptions;
-use crate::record::{EffectiveMassSample, Sample, SupportSample, TaskSample};
+use crate::record::{ConstraintSample, EffectiveMassSample, Sample, SupportSample, TaskSample};
 use crate::robot::Robot;
 
 /// The robot standing in the simulator under one behaviour's controller.
@@ -253,6 +253,7 @@ impl Rig {
         s.q.clear();
         s.q.extend_from_slice(self.sim.q());
         s.tasks.clear();
+        s.constraints.clear();
         s.effective_masses.clear();
         let mut lambda = [0.0; 36];
         let mut lambda_star = [0.0; 36];
@@ -263,6 +264,15 @@ impl Rig {
                     | PrimitiveKind::Pose { .. }
                     | PrimitiveKind::CenterOfMass { .. }
             );
+            if p.kind.category() == strata_control::Category::Constraint {
+                s.constraints.push(ConstraintSample {
+                    name: p.name.clone(),
+                    active: p.state.active,
+                    distance: p.state.x[0],
+                    rows: p.state.rows,
+                    margin: p.state.margin,
+                });
+            }
             if !positional {
                 continue;
             }

@@ -74,7 +74,7 @@ fn reach_brings_the_hand_to_three_targets_within_a_centimetre() {
 }
 
 #[test]
-#[ignore = "under investigation: fails in closed loop with strata-sim"]
+#[ignore = "fails: the hand's margin never drops below the feasibility threshold in closed loop (min margin ~0.2) while the stretched arm stops 0.3-0.7 m short; see report"]
 fn joint_limits_hold_while_an_unreachable_target_flags_the_hand_infeasible() {
     let s = run("joint_limits");
     assert_passed(&s);
@@ -82,7 +82,6 @@ fn joint_limits_hold_while_an_unreachable_target_flags_the_hand_infeasible() {
 }
 
 #[test]
-#[ignore = "under investigation: fails in closed loop with strata-sim"]
 fn obstacle_keeps_the_arm_clear_of_an_approaching_sphere() {
     let s = run("obstacle");
     assert_passed(&s);
@@ -90,7 +89,7 @@ fn obstacle_keeps_the_arm_clear_of_an_approaching_sphere() {
 }
 
 #[test]
-#[ignore = "under investigation: fails in closed loop with strata-sim"]
+#[ignore = "fails: when the wall row activates the controller plans a pulling (negative) foot force, a foot lifts and the robot falls; see planned_support_forces_stay_unilateral_when_a_distance_constraint_activates"]
 fn wall_keeps_the_arm_off_the_wall_and_the_robot_balanced() {
     let s = run("wall");
     assert_passed(&s);
@@ -103,7 +102,7 @@ fn push_on_the_torso_is_recovered_without_a_fall() {
 }
 
 #[test]
-#[ignore = "under investigation: fails in closed loop with strata-sim"]
+#[ignore = "fails: the hands close at 0.6 m/s, the constraint level (self-collision + joint limits) goes rank-deficient (margin 0), the hands touch, planned foot forces turn negative and the robot falls; see report"]
 fn self_collision_keeps_the_crossing_arms_apart() {
     let s = run("self_collision");
     assert_passed(&s);
@@ -168,4 +167,38 @@ fn the_recorder_receives_every_cycle_with_tasks_supports_and_effective_masses() 
     assert_eq!(c.supports, 2);
     assert!(c.tasks >= 2, "com and hip");
     assert_eq!(c.masses, c.tasks);
+}
+
+/// Regression test for the closed-loop fall of `wall` (issue #3, supports):
+/// the support forces the hierarchy plans must stay unilateral (normal force
+/// >= 0) when an obstacle row enters its zone while the hand moves toward
+/// the wall. In closed loop with strata-sim the left foot's planned normal
+/// force drops to about -900 N within 50 ms of the wall row activating
+/// (t = 0.40 s), the foot lifts (measured 0 N) and the robot falls. With
+/// exact support constraints (crates/control/tests/closed_loop.rs) nothing
+/// checks the sign of the planned forces, so this is only visible here.
+#[test]
+#[ignore = "fails: strata-control plans pulling foot forces (about -900 N) when the wall row activates; reported to the control crate's owner"]
+fn planned_support_forces_stay_unilateral_when_a_distance_constraint_activates() {
+    use std::cell::RefCell;
+    use std::rc::Rc;
+    let worst = Rc::new(RefCell::new((f64::INFINITY, 0.0)));
+    let w = worst.clone();
+    let mut o =
+        ScenarioOptions::new(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../robots"));
+    o.length = Length::Short;
+    o.recorder = Some(Rc::new(RefCell::new(move |s: &strata_scenario::Sample| {
+        for f in &s.supports {
+            let mut w = w.borrow_mut();
+            if f.planned[2] < w.0 {
+                *w = (f.planned[2], s.time);
+            }
+        }
+    })));
+    strata_scenario::run("wall", &o).unwrap();
+    let (force, time) = *worst.borrow();
+    assert!(
+        force >= 0.0,
+        "a planned foot normal force of {force:.0} N at t = {time:.3} s"
+    );
 }

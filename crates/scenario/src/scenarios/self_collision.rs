@@ -32,8 +32,8 @@ pub(crate) fn run(
     // Each hand to a point in front of the chest on the other side.
     let ahead = Vec3::new(0.25, 0.0, 0.25);
     let mid_y = 0.5 * (right.y() + left.y());
-    let right_target = Vec3::new(right.x(), mid_y + 0.1, right.z()) + ahead;
-    let left_target = Vec3::new(left.x(), mid_y - 0.1, left.z()) + ahead;
+    let right_target = Vec3::new(right.x(), mid_y + 0.05, right.z()) + ahead;
+    let left_target = Vec3::new(left.x(), mid_y - 0.05, left.z()) + ahead;
     run.rig.set_target("right_hand", right_target)?;
     run.rig.set_target("left_hand", left_target)?;
     let safety = run
