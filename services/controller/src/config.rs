@@ -1,0 +1,174 @@
+//! What a controller runs: robot, rates, backend, clock, watchdogs; and the
+//! Zenoh session configuration.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use strata_schemas::BehaviourSpec;
+use strata_schemas::keys::Id;
+use strata_sim::SimConfig;
+
+use crate::error::ControllerError;
+
+/// Highest control rate accepted (Hz).
+pub const MAX_RATE: f64 = 10_000.0;
+
+/// How the loop keeps time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Clock {
+    /// Paced by the operating system's clock: one cycle per period.
+    RealTime,
+    /// In-process backend only: no pacing; each cycle advances the simulated
+    /// time by one period, so the loop runs as fast as it computes
+    /// (tests in a debug build do not depend on wall-clock speed).
+    Simulated,
+}
+
+/// Where robot state comes from and torques go.
+// Built once per controller: the size of the simulator settings does not matter.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Debug)]
+pub enum Backend {
+    /// `strata-sim` stepped by the loop itself (one step per cycle, the step
+    /// being the control period; `sim.dt` is overridden). The robot starts
+    /// standing in the collision model's `standing_posture`.
+    InProcess {
+        /// Simulation settings (contacts, noise, ...).
+        sim: SimConfig,
+        /// Pacing.
+        clock: Clock,
+    },
+    /// A robot (or simulator) speaking the robot protocol on Zenoh:
+    /// `strata/<robot>/state` in, `strata/<robot>/command` out. Real-time
+    /// paced.
+    External,
+}
+
+/// Everything [`crate::start`] needs.
+#[derive(Clone, Debug)]
+pub struct ControllerConfig {
+    /// Robot id: the `<robot>` of every key.
+    pub robot: Id,
+    /// The robot's folder: `<id>.urdf` and `collision.json` beside it.
+    pub robot_dir: PathBuf,
+    /// Control rate (Hz), default 1000, at most [`MAX_RATE`].
+    pub rate: f64,
+    /// Rate of the primitive state publications (Hz), default 100.
+    pub publish_rate: f64,
+    /// Rate of the telemetry publication (Hz), default 10.
+    pub telemetry_rate: f64,
+    /// The behaviour the controller starts with.
+    pub behaviour: BehaviourSpec,
+    /// The robot.
+    pub backend: Backend,
+    /// A `continuous` goal stream silent for this long trips the goal
+    /// watchdog: the primitive holds where it is. Default 100 ms.
+    pub goal_timeout: Duration,
+    /// Robot state silent for this long (external backend) trips the state
+    /// watchdog: the controller commands `damping`. Default 20 ms.
+    pub state_timeout: Duration,
+    /// Blend time of a behaviour swap. Default 0.2 s.
+    pub blend_time: Duration,
+    /// Shutdown ramps the torques to the damping hold over this time.
+    /// Default 0.2 s.
+    pub shutdown_ramp: Duration,
+    /// Joint damping of the shutdown hold (N m s/rad). Default 5.
+    pub hold_damping: f64,
+    /// At most one deadline-miss event per this interval (misses are all
+    /// counted). Default 1 s.
+    pub deadline_event_interval: Duration,
+}
+
+impl ControllerConfig {
+    /// Defaults for `robot` in `robot_dir` running `behaviour` on the
+    /// in-process simulator in real time.
+    pub fn new(robot: Id, robot_dir: impl Into<PathBuf>, behaviour: BehaviourSpec) -> Self {
+        ControllerConfig {
+            robot,
+            robot_dir: robot_dir.into(),
+            rate: 1000.0,
+            publish_rate: 100.0,
+            telemetry_rate: 10.0,
+            behaviour,
+            backend: Backend::InProcess {
+                sim: SimConfig::default(),
+                clock: Clock::RealTime,
+            },
+            goal_timeout: Duration::from_millis(100),
+            state_timeout: Duration::from_millis(20),
+            blend_time: Duration::from_millis(200),
+            shutdown_ramp: Duration::from_millis(200),
+            hold_damping: 5.0,
+            deadline_event_interval: Duration::from_secs(1),
+        }
+    }
+
+    /// The URDF: `<robot_dir>/<robot>.urdf`.
+    pub fn urdf_path(&self) -> PathBuf {
+        self.robot_dir.join(format!("{}.urdf", self.robot))
+    }
+
+    /// Checks rates and times.
+    pub fn validate(&self) -> Result<(), ControllerError> {
+        let bad = |field, reason: &str| ControllerError::Config {
+            field,
+            reason: reason.to_string(),
+        };
+        if !(self.rate.is_finite() && self.rate > 0.0 && self.rate <= MAX_RATE) {
+            return Err(bad("rate", "must be in (0, 10000] Hz"));
+        }
+        for (field, r) in [
+            ("publish_rate", self.publish_rate),
+            ("telemetry_rate", self.telemetry_rate),
+        ] {
+            if !(r.is_finite() && r > 0.0 && r <= self.rate) {
+                return Err(bad(field, "must be > 0 and at most the control rate"));
+            }
+        }
+        if !(self.hold_damping.is_finite() && self.hold_damping >= 0.0) {
+            return Err(bad("hold_damping", "must be finite and >= 0"));
+        }
+        Ok(())
+    }
+}
+
+/// A Zenoh configuration for Strata: peer mode, multicast scouting off and
+/// the explicit `listen` and `connect` endpoints (`tcp/127.0.0.1:7447`); or,
+/// with `file`, the user's configuration file as it is (a router
+/// deployment, other transports), the endpoints given here added to it.
+pub fn zenoh_config(
+    listen: &[String],
+    connect: &[String],
+    file: Option<&Path>,
+) -> Result<zenoh::Config, ControllerError> {
+    let zerr = |e: zenoh::Error| ControllerError::Zenoh(e.to_string());
+    let mut config = match file {
+        Some(path) => zenoh::Config::from_file(path).map_err(zerr)?,
+        None => {
+            let mut c = zenoh::Config::default();
+            c.insert_json5("mode", "\"peer\"").map_err(zerr)?;
+            c.insert_json5("scouting/multicast/enabled", "false")
+                .map_err(zerr)?;
+            c.insert_json5("listen/endpoints", &endpoints(listen))
+                .map_err(zerr)?;
+            c.insert_json5("connect/endpoints", &endpoints(connect))
+                .map_err(zerr)?;
+            return Ok(c);
+        }
+    };
+    if !listen.is_empty() {
+        config
+            .insert_json5("listen/endpoints", &endpoints(listen))
+            .map_err(zerr)?;
+    }
+    if !connect.is_empty() {
+        config
+            .insert_json5("connect/endpoints", &endpoints(connect))
+            .map_err(zerr)?;
+    }
+    Ok(config)
+}
+
+fn endpoints(list: &[String]) -> String {
+    serde_json::to_string(list).unwrap_or_else(|_| "[]".to_string())
+}

@@ -1,0 +1,54 @@
+//! Why the controller could not start.
+
+use std::path::PathBuf;
+
+use strata_schemas::WireError;
+
+/// Why [`crate::start`] (or [`crate::realtime::split`]) refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ControllerError {
+    /// The robot's URDF did not load.
+    #[error("robot model {path}: {source}")]
+    Model {
+        /// The URDF path.
+        path: PathBuf,
+        /// Why.
+        source: strata_model::ModelError,
+    },
+    /// The robot's collision model (`collision.json`) did not load.
+    #[error("robot collision model beside {path}: {source}")]
+    Collision {
+        /// The URDF path.
+        path: PathBuf,
+        /// Why.
+        source: strata_model::CollisionError,
+    },
+    /// The robot has more degrees of freedom than the loop's fixed buffers.
+    #[error("robot has {nv} degrees of freedom, the loop handles at most {max}")]
+    TooManyDofs {
+        /// The model's `nv`.
+        nv: usize,
+        /// [`crate::realtime::MAX_NV`].
+        max: usize,
+    },
+    /// A configuration value is out of range.
+    #[error("invalid configuration: {field}: {reason}")]
+    Config {
+        /// The field.
+        field: &'static str,
+        /// Why.
+        reason: String,
+    },
+    /// The initial behaviour was refused.
+    #[error("initial behaviour: {0}")]
+    Behaviour(WireError),
+    /// The in-process simulator could not be set up.
+    #[error("simulator: {0}")]
+    Sim(#[from] strata_sim::SimError),
+    /// A Zenoh declaration failed.
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    /// The control thread could not be spawned.
+    #[error("control thread: {0}")]
+    Thread(#[from] std::io::Error),
+}

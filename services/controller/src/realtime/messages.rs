@@ -1,0 +1,191 @@
+//! What crosses between the loop and the rest: fixed-size values moved
+//! through preallocated rings. Anything that owns heap memory (a goal's
+//! posture, a hierarchy, a read buffer) goes back out through the returns
+//! ring, so that the loop never frees.
+
+use std::time::Instant;
+
+use strata_control::{
+    CycleError, Gains, Goal, MAX_LEVEL_ROWS, MAX_OBSTACLES, PrimitiveState, Shape,
+};
+
+use super::built::Built;
+
+/// Most velocity coordinates a robot may have (fixed buffers of the loop).
+pub const MAX_NV: usize = 64;
+
+/// One robot state, fixed size.
+#[derive(Clone, Copy, Debug)]
+pub struct StateSample {
+    /// Robot time (s).
+    pub stamp: f64,
+    /// `nq`.
+    pub nq: usize,
+    /// `nv`.
+    pub nv: usize,
+    /// `q[..nq]`.
+    pub q: [f64; MAX_NV + 1],
+    /// `v[..nv]`.
+    pub v: [f64; MAX_NV],
+}
+
+impl StateSample {
+    pub(crate) fn new(nq: usize, nv: usize) -> Self {
+        StateSample {
+            stamp: 0.0,
+            nq,
+            nv,
+            q: [0.0; MAX_NV + 1],
+            v: [0.0; MAX_NV],
+        }
+    }
+    pub(crate) fn set(&mut self, stamp: f64, q: &[f64], v: &[f64]) {
+        self.stamp = stamp;
+        self.q[..self.nq].copy_from_slice(&q[..self.nq]);
+        self.v[..self.nv].copy_from_slice(&v[..self.nv]);
+    }
+    /// `q`.
+    pub fn q(&self) -> &[f64] {
+        &self.q[..self.nq]
+    }
+    /// `v`.
+    pub fn v(&self) -> &[f64] {
+        &self.v[..self.nv]
+    }
+}
+
+/// One command to the robot, fixed size.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct CommandOut {
+    pub stamp: f64,
+    pub damping: bool,
+    pub n: usize,
+    pub tau: [f64; MAX_NV],
+}
+
+/// A Jacobian and effective-mass read-out, loaned into the loop and filled.
+#[derive(Debug)]
+pub(crate) struct ReadBuf {
+    pub id: u64,
+    pub generation: u64,
+    pub index: usize,
+    /// Whether the loop filled it (false: the behaviour changed meanwhile).
+    pub filled: bool,
+    pub stamp: f64,
+    pub rows: usize,
+    pub nv: usize,
+    pub jacobian: Vec<f64>,
+    pub prioritized: Vec<f64>,
+    pub lambda: Vec<f64>,
+    pub lambda_star: Vec<f64>,
+}
+
+impl ReadBuf {
+    pub(crate) fn new(nv: usize) -> Self {
+        ReadBuf {
+            id: 0,
+            generation: 0,
+            index: 0,
+            filled: false,
+            stamp: 0.0,
+            rows: 0,
+            nv,
+            jacobian: vec![0.0; MAX_LEVEL_ROWS * nv],
+            prioritized: vec![0.0; MAX_LEVEL_ROWS * nv],
+            lambda: vec![0.0; MAX_LEVEL_ROWS * MAX_LEVEL_ROWS],
+            lambda_star: vec![0.0; MAX_LEVEL_ROWS * MAX_LEVEL_ROWS],
+        }
+    }
+}
+
+/// An input to the loop (and, for the heap-owning ones, back out of it).
+// Ring slots are fixed-size values: boxing the large variants would allocate.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug)]
+pub(crate) enum Input {
+    /// A validated goal for primitive `index` of behaviour `generation`.
+    Goal {
+        generation: u64,
+        index: usize,
+        goal: Goal,
+        continuous: bool,
+        received: Instant,
+    },
+    /// Validated gains.
+    Gains {
+        generation: u64,
+        index: usize,
+        gains: Gains,
+    },
+    /// The world obstacles (controller and in-process simulator).
+    Obstacles {
+        shapes: [Shape; MAX_OBSTACLES],
+        n: usize,
+    },
+    /// A built hierarchy to blend in; back out: a retired one.
+    Behaviour(Box<Built>),
+    /// A read-out request; back out: filled.
+    Read(Box<ReadBuf>),
+}
+
+/// Events seen by the loop; the host names them.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum LoopEvent {
+    Feasibility {
+        generation: u64,
+        index: usize,
+        feasible: bool,
+        margin: f64,
+        stamp: f64,
+    },
+    Activation {
+        generation: u64,
+        index: usize,
+        active: bool,
+        stamp: f64,
+    },
+    GoalWatchdog {
+        generation: u64,
+        index: usize,
+        silence: f64,
+        stamp: f64,
+    },
+    StateWatchdog {
+        silence: f64,
+        stamp: f64,
+    },
+    StateResumed {
+        stamp: f64,
+    },
+    DeadlineMiss {
+        cycle: u64,
+        overrun_ns: u64,
+        stamp: f64,
+    },
+    CycleFailed {
+        error: CycleError,
+        stamp: f64,
+    },
+    /// An input for a behaviour that is no longer active was ignored.
+    Stale {
+        generation: u64,
+        index: usize,
+        stamp: f64,
+    },
+}
+
+/// An output of the loop.
+// Ring slots are fixed-size values: boxing the large variants would allocate.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Debug)]
+pub(crate) enum Output {
+    Primitive {
+        generation: u64,
+        index: usize,
+        stamp: f64,
+        state: PrimitiveState,
+    },
+    Event(LoopEvent),
+    Stats(crate::LoopStats),
+    Robot(StateSample),
+}

@@ -1,0 +1,166 @@
+//! The real-time loop and its off-loop host, wired by lock-free SPSC rings
+//! (`rtrb`), for the service ([`crate::start`]), the tests and the
+//! benchmark.
+//!
+//! ```text
+//!   Host ──inputs──▶ RtLoop      goals, gains, obstacles, behaviours, read-outs
+//!   Host ──states──▶ RtLoop      robot states (external backend)
+//!   Host ◀─returns── RtLoop      whatever owns heap memory, to be freed here
+//!   Host ◀─outputs── RtLoop      primitive states, events, statistics, robot state
+//!   Host ◀─commands─ RtLoop      torques or damping (external backend)
+//! ```
+//!
+//! Every ring is allocated by [`split`]; a full ring refuses and the refusal
+//! is counted (`dropped_inputs`, `dropped_outputs`), nothing grows.
+
+mod built;
+mod host;
+mod messages;
+mod rt;
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64};
+
+use strata_model::{ModelBuilder, RobotCollision};
+use strata_sim::{Obstacle, Simulator, World};
+
+pub use built::Built;
+pub use host::{Host, Prepared, ReadKind, ReadReply, Sink};
+pub use messages::{MAX_NV, StateSample};
+pub use rt::{CycleStatus, RtLoop};
+
+use crate::config::{Backend, Clock, ControllerConfig};
+use crate::error::ControllerError;
+use host::HostRings;
+use rt::{LoopRings, LoopSettings, Robot};
+
+/// Capacity of the input ring (goals, gains, obstacles, behaviours, reads).
+pub const INPUT_CAPACITY: usize = 256;
+/// Capacity of the output ring.
+pub const OUTPUT_CAPACITY: usize = 8192;
+/// Capacity of the robot state and command rings.
+pub const ROBOT_CAPACITY: usize = 64;
+
+/// A controller's two halves and its shutdown flag.
+pub struct Parts {
+    /// The off-loop side.
+    pub host: Host,
+    /// The loop.
+    pub rt: RtLoop,
+    /// Set it to make the loop ramp its torques to the hold and stop.
+    pub shutdown: Arc<AtomicBool>,
+}
+
+/// Loads the robot, builds the initial behaviour and the backend, and
+/// allocates every ring: nothing runs yet.
+pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
+    config.validate()?;
+    let urdf = config.urdf_path();
+    let model = ModelBuilder::new()
+        .floating(true)
+        .build_from_file(&urdf)
+        .map_err(|source| ControllerError::Model {
+            path: urdf.clone(),
+            source,
+        })?;
+    if model.nv > MAX_NV {
+        return Err(ControllerError::TooManyDofs {
+            nv: model.nv,
+            max: MAX_NV,
+        });
+    }
+    let model = Arc::new(model);
+    let collision =
+        RobotCollision::for_urdf_file(&urdf).map_err(|source| ControllerError::Collision {
+            path: urdf.clone(),
+            source,
+        })?;
+    let prepared = host::prepare_spec(&model, Some(&collision), config.behaviour.clone())
+        .map_err(ControllerError::Behaviour)?;
+    let built = Box::new(Built::new(0, prepared.controller().clone()));
+
+    let (inputs_tx, inputs_rx) = rtrb::RingBuffer::new(INPUT_CAPACITY);
+    let (returns_tx, returns_rx) = rtrb::RingBuffer::new(2 * INPUT_CAPACITY);
+    let (outputs_tx, outputs_rx) = rtrb::RingBuffer::new(OUTPUT_CAPACITY);
+    let (robot, states, commands, clock) = match &config.backend {
+        Backend::InProcess { sim, clock } => {
+            let mut sim_config = sim.clone();
+            sim_config.dt = 1.0 / config.rate;
+            let mut world = World::default();
+            for i in 0..strata_control::MAX_OBSTACLES {
+                let mut o = Obstacle::new(
+                    format!("slot{i}"),
+                    strata_sim::Shape::Sphere { radius: 0.01 },
+                    rt::PARKED,
+                );
+                rt::park(&mut o);
+                world = world.with(o);
+            }
+            let mut simulator = Simulator::new(&model, &collision, world, sim_config)?;
+            let posture = collision.standing_configuration(&model).map_err(|source| {
+                ControllerError::Collision {
+                    path: urdf.clone(),
+                    source,
+                }
+            })?;
+            simulator.stand(&posture)?;
+            (Robot::Sim(Box::new(simulator)), None, None, *clock)
+        }
+        Backend::External => {
+            let (states_tx, states_rx) = rtrb::RingBuffer::new(ROBOT_CAPACITY);
+            let (commands_tx, commands_rx) = rtrb::RingBuffer::new(ROBOT_CAPACITY);
+            (
+                Robot::External {
+                    states: states_rx,
+                    commands: commands_tx,
+                },
+                Some(states_tx),
+                Some(commands_rx),
+                Clock::RealTime,
+            )
+        }
+    };
+    let dropped_inputs = Arc::new(AtomicU64::new(0));
+    let shutdown = Arc::new(AtomicBool::new(false));
+    let settings = LoopSettings {
+        rate: config.rate,
+        clock,
+        publish_rate: config.publish_rate,
+        telemetry_rate: config.telemetry_rate,
+        goal_timeout: config.goal_timeout.as_secs_f64(),
+        state_timeout: config.state_timeout.as_secs_f64(),
+        blend_time: config.blend_time.as_secs_f64(),
+        shutdown_ramp: config.shutdown_ramp.as_secs_f64(),
+        hold_damping: config.hold_damping,
+        deadline_event_interval: config.deadline_event_interval.as_secs_f64(),
+    };
+    let mut rt = RtLoop::new(
+        robot,
+        LoopRings {
+            inputs: inputs_rx,
+            returns: returns_tx,
+            outputs: outputs_tx,
+        },
+        built,
+        settings,
+        dropped_inputs.clone(),
+        shutdown.clone(),
+    );
+    rt.init_obstacles(prepared.obstacles());
+    let host = Host::new(
+        config.robot.clone(),
+        model,
+        Some(Arc::new(collision)),
+        HostRings {
+            inputs: inputs_tx,
+            returns: returns_rx,
+            outputs: outputs_rx,
+            states,
+            commands,
+        },
+        prepared,
+        0,
+        dropped_inputs,
+    );
+    Ok(Parts { host, rt, shutdown })
+}

@@ -1,0 +1,178 @@
+//! The loop body allocates and frees nothing (DESIGN.md §2): a counting
+//! global allocator, armed only around `RtLoop::cycle` on this thread, sees
+//! no heap operation while every kind of input is in flight — goals (one
+//! with a posture vector, continuous ones that then trip the watchdog),
+//! gains, obstacles, behaviour swaps mid-blend, Jacobian and effective-mass
+//! read-outs — on the in-process simulator and on the external backend.
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::time::Instant;
+
+use common::*;
+use strata_controller::Backend;
+use strata_controller::realtime::{self, Host, Parts, ReadKind, Sink};
+
+struct Counting;
+
+thread_local! {
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+fn note() {
+    let _ = ARMED.try_with(|armed| {
+        if armed.get() {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+    });
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        note();
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn heap_ops<R>(f: impl FnOnce() -> R) -> (usize, R) {
+    COUNT.with(|c| c.set(0));
+    ARMED.with(|a| a.set(true));
+    let r = f();
+    ARMED.with(|a| a.set(false));
+    (COUNT.with(|c| c.get()), r)
+}
+
+struct Null;
+impl Sink for Null {
+    fn put(&mut self, _: &str, _: Vec<u8>) {}
+}
+
+#[test]
+fn the_counter_sees_an_allocation_and_a_free_on_its_own_thread() {
+    let (n, _) = heap_ops(|| drop(std::hint::black_box(vec![1.0f64; 16])));
+    assert_eq!(n, 2);
+}
+
+/// Off the loop, between cycles: one input of each kind, chosen by cycle.
+fn feed(host: &mut Host, i: usize, hand_x: f64) {
+    let now = Instant::now();
+    let goal = format!(
+        r#"{{"position":[{},-0.368,0.85],"continuous":{}}}"#,
+        hand_x + 0.0001 * (i % 50) as f64,
+        i < 150
+    );
+    host.goal("right_hand", goal.as_bytes(), now).unwrap();
+    if i.is_multiple_of(10) {
+        host.gains(
+            "right_hand",
+            br#"{"stiffness":[90,100,110],"max_velocity":0.4}"#,
+        )
+        .unwrap();
+    }
+    if i.is_multiple_of(25) {
+        let r = if i.is_multiple_of(50) { 0.1 } else { 0.12 };
+        let obstacles = format!(r#"[{{"type":"sphere","center":[0.6,-0.3,1.0],"radius":{r}}}]"#);
+        host.obstacles(obstacles.as_bytes()).unwrap();
+    }
+    if i.is_multiple_of(7) {
+        // Dropped here: the reply (or its refusal) is not what this test checks.
+        let _ = host.read("right_hand", ReadKind::Jacobian);
+        let _ = host.read("com", ReadKind::EffectiveMass);
+    }
+    if i % 120 == 60 || i == 70 {
+        let (model, collision) = host.models();
+        let mut spec = reach();
+        spec.name = format!("reach_{i}");
+        let body = serde_json::to_vec(&spec).unwrap();
+        let prepared = Host::prepare(&model, collision.as_deref(), &body).unwrap();
+        host.install(prepared).unwrap();
+    }
+    if i.is_multiple_of(30) {
+        let posture = host
+            .primitives()
+            .into_iter()
+            .find(|p| p.name == "posture")
+            .unwrap();
+        let goal = serde_json::json!({ "posture": posture.goal.posture }).to_string();
+        host.goal("posture", goal.as_bytes(), now).unwrap();
+    }
+}
+
+fn count_cycles(
+    parts: &mut Parts,
+    cycles: usize,
+    mut before: impl FnMut(&mut Host, usize),
+) -> usize {
+    let mut total = 0;
+    for i in 0..cycles {
+        before(&mut parts.host, i);
+        let (n, _) = heap_ops(|| parts.rt.cycle());
+        total += n;
+        parts.host.drain(&mut Null);
+    }
+    total
+}
+
+#[test]
+fn the_loop_body_allocates_nothing_with_every_input_in_flight_on_the_simulator() {
+    let mut parts = realtime::split(&sim_config()).unwrap();
+    for _ in 0..5 {
+        parts.rt.cycle();
+        parts.host.drain(&mut Null);
+    }
+    let hand_x = 0.13;
+    let n = count_cycles(&mut parts, 400, |host, i| feed(host, i, hand_x));
+    assert_eq!(n, 0, "heap operations in 400 cycles");
+    assert!(parts.rt.stats().goals_applied >= 400);
+}
+
+#[test]
+fn the_loop_body_allocates_nothing_on_the_external_backend_nor_when_its_watchdog_trips() {
+    let mut config = sim_config();
+    config.backend = Backend::External;
+    let mut parts = realtime::split(&config).unwrap();
+    // A state at rest in the standing posture.
+    let mut sim = realtime::split(&sim_config()).unwrap();
+    sim.rt.cycle();
+    sim.host.drain(&mut Null);
+    let state = sim.host.robot_state().unwrap();
+    let mut stamp = 0.0;
+    let state_json = |stamp: f64| {
+        let mut s = state.clone();
+        s.stamp = stamp;
+        serde_json::to_vec(&s).unwrap()
+    };
+    for _ in 0..5 {
+        stamp += 0.001;
+        parts.host.robot_state_in(&state_json(stamp)).unwrap();
+        parts.rt.cycle();
+        parts.host.drain(&mut Null);
+    }
+    let n = count_cycles(&mut parts, 300, |host, i| {
+        // States stop after 200 cycles: the state watchdog trips.
+        if i < 200 {
+            stamp += 0.001;
+            host.robot_state_in(&state_json(stamp)).unwrap();
+        }
+        feed(host, i, 0.13);
+    });
+    assert_eq!(n, 0, "heap operations in 300 cycles");
+    assert!(!parts.rt.stats().commanding, "the state watchdog tripped");
+}

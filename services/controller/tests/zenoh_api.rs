@@ -1,0 +1,344 @@
+//! The Zenoh API of DESIGN.md §5 over real sessions on loopback, against the
+//! in-process simulator on the simulated clock.
+mod common;
+
+use common::*;
+use strata_schemas::keys::{self, Id, PrimitiveTopic};
+use strata_schemas::{
+    BehaviourSpec, EffectiveMassMsg, ErrorMsg, EventMsg, JacobianMsg, PrimitiveInfo,
+    PrimitiveStateMsg, TelemetryMsg, Watchdog, code, from_json_slice,
+};
+
+fn hand() -> Id {
+    Id::new("right_hand").unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn the_primitives_listing_names_every_primitive_with_its_kind_and_level() {
+    let (handle, _a, b) = controller(sim_config()).await;
+    let body = get(&b, &keys::primitives(&robot()), None).await.unwrap();
+    let list: Vec<PrimitiveInfo> = from_json_slice(&body).unwrap();
+    let names: Vec<&str> = list.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(
+        names,
+        ["left_foot", "right_foot", "com", "right_hand", "posture"]
+    );
+    let hand = &list[3];
+    assert_eq!((hand.level, hand.level_name.as_str()), (2, "tasks"));
+    assert!(hand.writable.iter().any(|w| w == "goal.position"));
+    assert!(hand.readable.iter().any(|r| r == "jacobian"));
+    handle.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn state_publications_carry_name_kind_position_activity_feasibility_margin_and_stamp() {
+    let (a, b) = sessions().await;
+    let states = subscribe(&b, keys::every_primitive(&robot(), PrimitiveTopic::State)).await;
+    let handle = within(strata_controller::start(a.clone(), sim_config()))
+        .await
+        .unwrap();
+    wait_alive(&b).await;
+    let s: PrimitiveStateMsg =
+        next_where(&states, |s: &PrimitiveStateMsg| s.name == "right_hand").await;
+    assert_eq!(s.kind, "position");
+    assert_eq!(s.position.len(), 3);
+    assert!(s.active && s.feasible);
+    assert!(s.margin > 0.0 && s.margin <= 1.0 + 1e-9);
+    let later: PrimitiveStateMsg = next_where(&states, |t: &PrimitiveStateMsg| {
+        t.name == "right_hand" && t.stamp > s.stamp
+    })
+    .await;
+    assert!(later.stamp > s.stamp);
+    let raw = serde_json::to_value(&later).unwrap();
+    for field in [
+        "name", "kind", "position", "active", "feasible", "margin", "stamp",
+    ] {
+        assert!(raw.get(field).is_some(), "{field} missing");
+    }
+    handle.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_hand_goal_put_over_zenoh_moves_the_hand_and_the_robot_stays_up() {
+    let (a, b) = sessions().await;
+    let states = subscribe(&b, keys::primitive_state(&robot(), &hand())).await;
+    let handle = within(strata_controller::start(a.clone(), sim_config()))
+        .await
+        .unwrap();
+    wait_alive(&b).await;
+    let before: PrimitiveStateMsg =
+        next_where(&states, |s: &PrimitiveStateMsg| s.stamp > 0.2).await;
+    let p = &before.position;
+    // A step of 3.6 cm: larger steps (10 cm) make JVRC-1 fall in strata-sim
+    // with these gains (the coupling is being tuned in crates/scenario).
+    let target = [p[0] + 0.03, p[1], p[2] + 0.02];
+    let goal = serde_json::json!({ "position": target }).to_string();
+    within(b.put(keys::goal(&robot(), &hand()), goal))
+        .await
+        .unwrap();
+    let first: PrimitiveStateMsg =
+        next_where(&states, |s: &PrimitiveStateMsg| s.error > 0.02).await;
+    let t0 = first.stamp;
+    let reached: PrimitiveStateMsg = next_where(&states, |s: &PrimitiveStateMsg| {
+        s.stamp > t0 + 1.5 || s.error < 0.005
+    })
+    .await;
+    assert!(
+        reached.error < 0.5 * first.error,
+        "error {} -> {}",
+        first.error,
+        reached.error
+    );
+    let q = handle.robot_state().unwrap().q;
+    assert!(q[2] > 0.6, "pelvis height {} m: the robot fell", q[2]);
+    handle.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn behaviour_get_replies_the_active_spec_and_a_valid_set_swaps_it_in() {
+    let (handle, _a, b) = controller(sim_config()).await;
+    let key = keys::behaviour(&robot());
+    let active: BehaviourSpec = from_json_slice(&get(&b, &key, None).await.unwrap()).unwrap();
+    assert_eq!(active, reach());
+    let mut next = reach();
+    next.name = "reach_high".into();
+    next.levels.remove(1);
+    let body = serde_json::to_vec(&next).unwrap();
+    let accepted: BehaviourSpec =
+        from_json_slice(&get(&b, &key, Some(body)).await.unwrap()).unwrap();
+    assert_eq!(accepted, next);
+    let now: BehaviourSpec = from_json_slice(&get(&b, &key, None).await.unwrap()).unwrap();
+    assert_eq!(now.name, "reach_high");
+    let list: Vec<PrimitiveInfo> =
+        from_json_slice(&get(&b, &keys::primitives(&robot()), None).await.unwrap()).unwrap();
+    assert!(list.iter().all(|p| p.name != "com"));
+    // A goal for a primitive the new behaviour lacks is refused.
+    let events = subscribe(&b, keys::events(&robot())).await;
+    let com_goal = keys::goal(&robot(), &Id::new("com").unwrap());
+    within(b.put(com_goal.clone(), r#"{"position":[0,0,0.8]}"#))
+        .await
+        .unwrap();
+    assert_eq!(
+        rejection(&events, &com_goal).await.0,
+        code::UNKNOWN_PRIMITIVE
+    );
+    handle.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn an_invalid_behaviour_is_refused_with_an_error_reply_carrying_the_path() {
+    let (handle, _a, b) = controller(sim_config()).await;
+    let events = subscribe(&b, keys::events(&robot())).await;
+    let key = keys::behaviour(&robot());
+    let mut bad = serde_json::to_value(reach()).unwrap();
+    bad["levels"][2]["primitives"][0]["kind"]["frame"] = "no_such_link".into();
+    let err = get(&b, &key, Some(serde_json::to_vec(&bad).unwrap()))
+        .await
+        .unwrap_err();
+    let err: ErrorMsg = from_json_slice(&err).unwrap();
+    assert_eq!(err.code, code::UNKNOWN_FRAME);
+    assert_eq!(err.path, "levels[2].primitives[0].kind.frame");
+    assert_eq!(rejection(&events, &key).await.0, code::UNKNOWN_FRAME);
+    let err = get(&b, &key, Some(b"{\"name\":".to_vec()))
+        .await
+        .unwrap_err();
+    assert_eq!(
+        from_json_slice::<ErrorMsg>(&err).unwrap().code,
+        code::INVALID_JSON
+    );
+    let active: BehaviourSpec = from_json_slice(&get(&b, &key, None).await.unwrap()).unwrap();
+    assert_eq!(active, reach());
+    handle.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn every_bad_input_is_refused_with_an_event_and_never_reaches_the_loop() {
+    let (handle, _a, b) = controller(sim_config()).await;
+    let events = subscribe(&b, keys::events(&robot())).await;
+    let goal = keys::goal(&robot(), &hand());
+    let gains = keys::gains(&robot(), &hand());
+    let obstacles = keys::obstacles(&robot());
+    let unknown = keys::goal(&robot(), &Id::new("left_hand").unwrap());
+    let cases: [(&str, &str, &str, &str); 11] = [
+        (&goal, "{\"position\":[0.3,", code::INVALID_JSON, "position"),
+        (
+            &goal,
+            r#"{"position":[0.3,1e400,1.0]}"#,
+            code::NON_FINITE,
+            "position[1]",
+        ),
+        (
+            &goal,
+            r#"{"position":[0.3,0.1]}"#,
+            code::WRONG_LENGTH,
+            "position",
+        ),
+        (
+            &goal,
+            r#"{"velocity":[0,0,0,0]}"#,
+            code::WRONG_LENGTH,
+            "velocity",
+        ),
+        (
+            &goal,
+            r#"{"orientation":[0,0,0,1]}"#,
+            code::NOT_APPLICABLE,
+            "orientation",
+        ),
+        (
+            &goal,
+            r#"{"positon":[0.3,0.1,1.0]}"#,
+            code::UNKNOWN_FIELD,
+            "positon",
+        ),
+        (
+            &unknown,
+            r#"{"position":[0.3,0.1,1.0]}"#,
+            code::UNKNOWN_PRIMITIVE,
+            "",
+        ),
+        (
+            &gains,
+            r#"{"stiffness":-1}"#,
+            code::OUT_OF_RANGE,
+            "stiffness",
+        ),
+        (
+            &gains,
+            r#"{"damping":[1,2]}"#,
+            code::WRONG_LENGTH,
+            "damping",
+        ),
+        (
+            &obstacles,
+            r#"[{"type":"sphere","center":[0,0,1],"radius":-0.1}]"#,
+            code::OUT_OF_RANGE,
+            "[0].radius",
+        ),
+        (
+            &obstacles,
+            r#"[{"type":"cone"}]"#,
+            code::UNKNOWN_VARIANT,
+            "[0].type",
+        ),
+    ];
+    for (key, payload, expected, path) in cases {
+        within(b.put(key.to_string(), payload)).await.unwrap();
+        let (got, got_path) = rejection(&events, key).await;
+        assert_eq!(
+            (got.as_str(), got_path.as_str()),
+            (expected, path),
+            "{payload} on {key}"
+        );
+    }
+    // Queries refuse bad input with an error reply and an event.
+    for topic in [PrimitiveTopic::Jacobian, PrimitiveTopic::EffectiveMass] {
+        let key = keys::every_primitive(&robot(), topic).replace('*', "left_hand");
+        let err: ErrorMsg = from_json_slice(&get(&b, &key, None).await.unwrap_err()).unwrap();
+        assert_eq!(err.code, code::UNKNOWN_PRIMITIVE);
+        assert_eq!(rejection(&events, &key).await.0, code::UNKNOWN_PRIMITIVE);
+    }
+    // Nothing reached the hierarchy: the hand keeps its gains.
+    let list: Vec<PrimitiveInfo> =
+        from_json_slice(&get(&b, &keys::primitives(&robot()), None).await.unwrap()).unwrap();
+    let hand = list.iter().find(|p| p.name == "right_hand").unwrap();
+    assert_eq!(
+        serde_json::to_value(&hand.gains).unwrap()["stiffness"],
+        100.0
+    );
+    handle.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_silent_continuous_goal_stream_trips_the_watchdog_and_the_hand_holds() {
+    let (handle, _a, b) = controller(sim_config()).await;
+    let events = subscribe(&b, keys::events(&robot())).await;
+    let states = subscribe(&b, keys::primitive_state(&robot(), &hand())).await;
+    let s: PrimitiveStateMsg = next_where(&states, |_: &PrimitiveStateMsg| true).await;
+    let goal = keys::goal(&robot(), &hand());
+    for i in 0..5 {
+        let target = [
+            s.position[0] + 0.3 + 0.01 * f64::from(i),
+            s.position[1],
+            s.position[2] + 0.2,
+        ];
+        let g = serde_json::json!({ "position": target, "continuous": true }).to_string();
+        within(b.put(goal.clone(), g)).await.unwrap();
+    }
+    let tripped: EventMsg = next_where(&events, |e: &EventMsg| {
+        matches!(e, EventMsg::Watchdog { .. })
+    })
+    .await;
+    let EventMsg::Watchdog {
+        tripped,
+        primitive,
+        silence,
+        stamp,
+    } = tripped
+    else {
+        unreachable!()
+    };
+    assert_eq!(tripped, Watchdog::GoalStream);
+    assert_eq!(primitive.as_deref(), Some("right_hand"));
+    assert!(silence > 0.1);
+    // Holding: the goal is where the hand was, so the error stays small.
+    let held: PrimitiveStateMsg =
+        next_where(&states, |t: &PrimitiveStateMsg| t.stamp > stamp + 0.2).await;
+    assert!(held.error < 0.05, "error {} while holding", held.error);
+    handle.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn telemetry_reports_cycles_and_compute_times_and_shutdown_reports_them() {
+    let (handle, _a, b) = controller(sim_config()).await;
+    let telemetry = subscribe(&b, keys::telemetry(&robot())).await;
+    let t: TelemetryMsg = next_where(&telemetry, |t: &TelemetryMsg| t.cycles > 100).await;
+    assert_eq!(t.rate, 1000.0);
+    assert!(t.compute_median_ns > 0 && t.compute_p99_ns >= t.compute_median_ns);
+    assert!(t.commanding);
+    let report = handle.shutdown().await;
+    assert!(report.ramped);
+    assert!(report.stats.cycles >= t.cycles);
+    assert!(report.to_string().contains("cycles at 1000 Hz"));
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn obstacles_replace_the_world_of_the_controller() {
+    let (handle, _a, b) = controller(sim_config()).await;
+    let events = subscribe(&b, keys::events(&robot())).await;
+    let key = keys::obstacles(&robot());
+    within(b.put(
+        key.clone(),
+        r#"[{"type":"sphere","center":[0.5,-0.3,1.0],"radius":0.1}]"#,
+    ))
+    .await
+    .unwrap();
+    // A bad one after the good one: only the bad one is refused.
+    within(b.put(key.clone(), r#"[1]"#)).await.unwrap();
+    let (code_, _) = rejection(&events, &key).await;
+    assert_eq!(code_, code::INVALID_TYPE);
+    handle.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn jacobian_and_effective_mass_queries_have_the_shapes_of_the_primitive() {
+    let (a, b) = sessions().await;
+    let states = subscribe(&b, keys::primitive_state(&robot(), &hand())).await;
+    let handle = within(strata_controller::start(a.clone(), sim_config()))
+        .await
+        .unwrap();
+    wait_alive(&b).await;
+    next_where(&states, |s: &PrimitiveStateMsg| s.rows == 3).await;
+    let key = keys::jacobian(&robot(), &hand());
+    let j: JacobianMsg = from_json_slice(&get(&b, &key, None).await.unwrap()).unwrap();
+    j.validate().unwrap();
+    assert_eq!(j.rows, ["x", "y", "z"]);
+    assert_eq!(j.dof_names.len(), 50);
+    assert_eq!(j.dof_names[0], "base_x");
+    let key = keys::effective_mass(&robot(), &hand());
+    let m: EffectiveMassMsg = from_json_slice(&get(&b, &key, None).await.unwrap()).unwrap();
+    m.validate().unwrap();
+    assert_eq!(m.rows, ["x", "y", "z"]);
+    assert!(m.lambda[0][0] > 0.0);
+    handle.shutdown().await;
+}
