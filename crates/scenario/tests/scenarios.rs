@@ -74,7 +74,7 @@ fn reach_brings_the_hand_to_three_targets_within_a_centimetre() {
 }
 
 #[test]
-#[ignore = "fails: the hand's margin never drops below the feasibility threshold in closed loop (min margin ~0.2) while the stretched arm stops 0.3-0.7 m short; see report"]
+#[ignore = "fails: the flag drops when the arm stretches (2.8 s), then the robot falls: planned foot forces turn negative at the singular stretch; see report"]
 fn joint_limits_hold_while_an_unreachable_target_flags_the_hand_infeasible() {
     let s = run("joint_limits");
     assert_passed(&s);
@@ -170,11 +170,12 @@ fn the_recorder_receives_every_cycle_with_tasks_supports_and_effective_masses() 
 }
 
 /// Regression test for the closed-loop fall of `wall` (issue #3, supports):
-/// the support forces the hierarchy plans must stay unilateral (normal force
-/// >= 0) when an obstacle row enters its zone while the hand moves toward
-/// the wall. In closed loop with strata-sim the left foot's planned normal
-/// force drops to about -900 N within 50 ms of the wall row activating
-/// (t = 0.40 s), the foot lifts (measured 0 N) and the robot falls. With
+/// the support forces the hierarchy plans must stay unilateral (no pulling
+/// normal force) when an obstacle row enters its zone while the hand moves
+/// toward the wall. In closed loop with strata-sim the left foot's planned
+/// normal force drops to about -900 N within 50 ms of the wall row
+/// activating (t = 0.40 s in the full run), the foot lifts (measured 0 N)
+/// and the robot falls. With
 /// exact support constraints (crates/control/tests/closed_loop.rs) nothing
 /// checks the sign of the planned forces, so this is only visible here.
 #[test]

@@ -28,8 +28,8 @@ pub(crate) fn run(
     let duration = run.seconds(5.0, 2.5);
     run.rig.step()?;
     let start = run.rig.position("right_hand");
-    // 1.2 m ahead of the hand at shoulder height: beyond the arm's reach.
-    let target = Vec3::new(start.x() + 1.2, start.y(), 1.35);
+    // 1 m straight ahead of the shoulder: beyond the stretched arm.
+    let target = run.rig.frame_position(SHOULDER) + Vec3::new(1.0, 0.0, 0.0);
     let hand = run.rig.index("right_hand")?;
     let model = run.rig.robot.model.clone();
     let lim = model.dof_limits();
