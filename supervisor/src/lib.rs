@@ -108,8 +108,13 @@ pub async fn start(
     session: zenoh::Session,
     config: SupervisorConfig,
 ) -> Result<SupervisorHandle, SupervisorError> {
-    let bind = config.bind;
-    let state = AppState::new(session.clone(), config)?;
+    serve(AppState::new(session, config)?).await
+}
+
+/// [`start`] with a state made beforehand (to subscribe to its events
+/// before anything is discovered).
+pub async fn serve(state: AppState) -> Result<SupervisorHandle, SupervisorError> {
+    let bind = state.config().bind;
     let listener =
         tokio::net::TcpListener::bind(bind)
             .await
@@ -121,7 +126,7 @@ pub async fn start(
         addr: bind.to_string(),
         message: e.to_string(),
     })?;
-    let subs = link::subscribe(&session).await?;
+    let subs = link::subscribe(state.session()).await?;
     let ingest = tokio::spawn(link::run(state.clone(), subs, state.stopping()));
     let app = router(state.clone()).into_make_service_with_connect_info::<SocketAddr>();
     let mut until = state.stopping();

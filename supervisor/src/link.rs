@@ -229,15 +229,19 @@ pub(crate) async fn put_gains(
     put_json(state, keys::gains(&id(robot)?, &id(primitive)?), gains).await
 }
 
-/// Publishes one of the supervisor's events on `strata/<robot>/events` and
-/// streams it.
-async fn publish(state: &AppState, robot: &str, event: EventMsg) {
+/// Puts one of the supervisor's events on `strata/<robot>/events`.
+async fn put_event(state: &AppState, robot: &str, event: &EventMsg) {
     if let Ok(robot_id) = Id::new(robot)
-        && let Err(e) = put_json(state, keys::events(&robot_id), &event).await
+        && let Err(e) = put_json(state, keys::events(&robot_id), event).await
     {
         tracing::warn!(robot, detail = %e.detail, "policy event not published");
     }
-    state.broadcast(robot, AnyEvent::Wire(event));
+}
+
+/// Streams one of the supervisor's events and puts it on `strata/<robot>/events`.
+async fn publish(state: &AppState, robot: &str, event: EventMsg) {
+    state.broadcast(robot, AnyEvent::Wire(event.clone()));
+    put_event(state, robot, &event).await;
 }
 
 /// The running subscriptions; dropping them undeclares them.
@@ -486,21 +490,24 @@ async fn react(
             let state = state.clone();
             let detail = decision.detail.clone();
             // The activation waits for the controller's reply: off the loop.
+            // The `policy` event is streamed as the spec leaves, so it comes
+            // before the `behaviour` event of the reply.
             tokio::spawn(async move {
                 let (tx, rx) = tokio::sync::oneshot::channel();
-                let r = robot.clone();
-                let activation =
-                    activate(&state, &robot, &spec, ActivationSource::Policy, move || {
-                        let reaction = at.elapsed().as_secs_f64();
-                        r.record_reaction(reaction);
-                        let _ = tx.send(reaction);
-                    });
-                let result = activation.await;
+                let (st, r, on_sent) = (state.clone(), robot.clone(), event.clone());
+                let result = activate(&state, &robot, &spec, ActivationSource::Policy, move || {
+                    let reaction = at.elapsed().as_secs_f64();
+                    r.record_reaction(reaction);
+                    let e = on_sent(detail, reaction);
+                    st.broadcast(&r.id, AnyEvent::Wire(e.clone()));
+                    let _ = tx.send(e);
+                })
+                .await;
                 match (rx.await, result) {
-                    (Ok(reaction), _) => publish(&state, &robot.id, event(detail, reaction)).await,
-                    (Err(_), Err(e)) => {
+                    (Ok(e), _) => put_event(&state, &robot.id, &e).await,
+                    (Err(_), Err(err)) => {
                         let reaction = at.elapsed().as_secs_f64();
-                        let detail = format!("switch to {} not sent: {}", spec.name, e.detail);
+                        let detail = format!("switch to {} not sent: {}", spec.name, err.detail);
                         publish(&state, &robot.id, event(detail, reaction)).await;
                     }
                     (Err(_), Ok(_)) => {}

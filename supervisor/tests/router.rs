@@ -406,7 +406,7 @@ async fn with_controller(
         .await
         .unwrap();
     let mut events = handle.state().subscribe();
-    let fake = FakeController::start(port, spec(&fixture("stand")), answer).await;
+    let fake = FakeController::start(Link::Connect(port), spec(&fixture("stand")), answer).await;
     next_event(&mut events, |e| {
         matches!(
             &e.event,

@@ -187,6 +187,15 @@ pub async fn next_event(
     .expect("event within the timeout")
 }
 
+/// How a fake controller joins the network.
+#[derive(Clone, Copy, Debug)]
+pub enum Link {
+    /// Connects to a peer listening on this port.
+    Connect(u16),
+    /// Listens on this port.
+    Listen(u16),
+}
+
 /// How the fake controller answers behaviour queries.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Answer {
@@ -232,9 +241,13 @@ fn infos(spec: &BehaviourSpec) -> Vec<PrimitiveInfo> {
 }
 
 impl FakeController {
-    /// Connects to `port`, runs `active` and answers as `answer` says.
-    pub async fn start(port: u16, active: BehaviourSpec, answer: Answer) -> FakeController {
-        let session = peer(None, Some(port)).await;
+    /// Joins the network through `link`, runs `active` and answers as
+    /// `answer` says.
+    pub async fn start(link: Link, active: BehaviourSpec, answer: Answer) -> FakeController {
+        let session = match link {
+            Link::Connect(port) => peer(None, Some(port)).await,
+            Link::Listen(port) => peer(Some(port), None).await,
+        };
         let robot = ROBOT.to_string();
         let active = Arc::new(Mutex::new(active));
         let (tx, received) = mpsc::unbounded_channel();
