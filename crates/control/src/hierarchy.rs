@@ -98,11 +98,16 @@ struct ConstraintRow {
     distance: f64,
     /// Positive when the lower levels would move away from the limit.
     pressure: f64,
+    /// Last cycle's desired distance acceleration from the constraint law
+    /// (positive while it brakes an approach or pushes back).
+    demand: f64,
     /// Row of this cycle's level, when live.
     row: Option<usize>,
     /// Distance rows (obstacles, self-collision): this cycle's closest
     /// points, found once by the activation test and reused for the row.
     proximity: Proximity,
+    /// Whether the row has a row in its level (see [`update_row_activation`]).
+    engaged: bool,
 }
 
 impl ConstraintRow {
@@ -111,6 +116,7 @@ impl ConstraintRow {
             blend: Blend::new(false),
             distance: f64::INFINITY,
             pressure: 0.0,
+            demand: 0.0,
             row: None,
             proximity: Proximity {
                 distance: f64::INFINITY,
@@ -118,6 +124,7 @@ impl ConstraintRow {
                 point_other: Vec3::ZERO,
                 normal: Vec3::new(0.0, 0.0, 1.0),
             },
+            engaged: false,
         }
     }
 }
@@ -239,6 +246,9 @@ pub struct PrimitiveState {
     pub margin: f64,
     /// Number of directions discarded as infeasible.
     pub discarded: usize,
+    /// Constraints: rows in the level that the lower levels have released
+    /// (they pull away from the limit): blending out, or held at zero weight.
+    pub released: usize,
     /// Blend weight in [0, 1].
     pub activation: f64,
     /// Supports: contact wrench at the contact point (world axes, N and N m).
@@ -260,6 +270,7 @@ impl PrimitiveState {
             feasible: true,
             margin: 1.0,
             discarded: 0,
+            released: 0,
             activation: 0.0,
             wrench: [0.0; 6],
             error: 0.0,
@@ -453,6 +464,9 @@ struct Workspace {
     held_jac: Vec<f64>,
     held_gram: Vec<f64>,
     held_coef: Vec<f64>,
+    /// The basis in decreasing projection weight, and those weights.
+    held_order: Vec<usize>,
+    held_weight: Vec<f64>,
     chol: Vec<f64>,
     /// Gram matrices and eigen scratch.
     gram: Vec<f64>,
@@ -830,6 +844,8 @@ impl Controller {
             held_jac: vec![0.0; total_rank.max(1) * nv],
             held_gram: vec![0.0; total_rank.max(1) * total_rank.max(1)],
             held_coef: vec![0.0; total_rank.max(1)],
+            held_order: vec![0; total_rank.max(1)],
+            held_weight: vec![0.0; total_rank.max(1)],
             chol: vec![0.0; MAX_DIM * MAX_DIM],
             gram: vec![0.0; max_rows * max_rows],
             gram0_diag: vec![0.0; max_rows],
@@ -1168,6 +1184,7 @@ impl Controller {
             );
             let was_active = self.primitives[pi].state.active;
             let mut any_active = false;
+            let mut released = 0;
             let mut min_d = f64::INFINITY;
             let q = &self.q;
             match &mut self.primitives[pi].resolved {
@@ -1186,6 +1203,7 @@ impl Controller {
                             blend_time,
                         );
                         any_active |= r.state.blend.target;
+                        released += usize::from(r.state.engaged && !r.state.blend.target);
                         min_d = min_d.min(dist);
                     }
                 }
@@ -1212,6 +1230,7 @@ impl Controller {
                                 blend_time,
                             );
                             any_active |= r.blend.target;
+                            released += usize::from(r.engaged && !r.blend.target);
                             min_d = min_d.min(r.distance);
                         }
                     }
@@ -1237,6 +1256,7 @@ impl Controller {
                             blend_time,
                         );
                         any_active |= r.blend.target;
+                        released += usize::from(r.engaged && !r.blend.target);
                         min_d = min_d.min(r.distance);
                     }
                 }
@@ -1245,6 +1265,7 @@ impl Controller {
             let p = &mut self.primitives[pi];
             p.state.active = any_active;
             p.state.x[0] = min_d;
+            p.state.released = released;
             if any_active != was_active
                 && self.events.activations.len() < self.events.activations.capacity()
             {
@@ -1412,7 +1433,7 @@ impl Controller {
                 let g = p.gains;
                 for r in rows.iter_mut() {
                     r.state.row = None;
-                    if !r.state.blend.live() || row >= cap {
+                    if !r.state.engaged || row >= cap {
                         continue;
                     }
                     let out = &mut ws.jac[row * nv..(row + 1) * nv];
@@ -1421,6 +1442,7 @@ impl Controller {
                     let rate = r.side * v[r.dof];
                     ws.drift[row] = 0.0;
                     ws.fstar[row] = constraint_law(&g, r.state.distance, rate);
+                    r.state.demand = ws.fstar[row];
                     ws.weight[row] = alpha_p * r.state.weight(&g);
                     r.state.row = Some(ws.dir_base + row);
                     ws.block[row] = usize::MAX - row;
@@ -1436,7 +1458,7 @@ impl Controller {
                     for oi in 0..self.obstacles.len() {
                         let r = &mut rows[ci * MAX_OBSTACLES + oi];
                         r.row = None;
-                        if !r.blend.live() || row >= cap {
+                        if !r.engaged || row >= cap {
                             continue;
                         }
                         let prox = r.proximity;
@@ -1448,6 +1470,7 @@ impl Controller {
                             .normal
                             .dot(&point_classical_acceleration(d, capr.body, &local));
                         ws.fstar[row] = constraint_law(&g, prox.distance, rate);
+                        r.demand = ws.fstar[row];
                         ws.weight[row] = alpha_p * r.weight(&g);
                         r.row = Some(ws.dir_base + row);
                         ws.block[row] = usize::MAX - row;
@@ -1461,7 +1484,7 @@ impl Controller {
                 for (k, &(c1, c2)) in pairs.iter().enumerate() {
                     let r = &mut rows[k];
                     r.row = None;
-                    if !r.blend.live() || row >= cap {
+                    if !r.engaged || row >= cap {
                         continue;
                     }
                     let (k1, k2) = (&self.capsules[c1], &self.capsules[c2]);
@@ -1479,6 +1502,7 @@ impl Controller {
                     let a2 = point_classical_acceleration(d, k2.body, &o2.inv_act_point(&s2));
                     ws.drift[row] = n.dot(&(a1 - a2));
                     ws.fstar[row] = constraint_law(&g, prox.distance, rate);
+                    r.demand = ws.fstar[row];
                     ws.weight[row] = alpha_p * r.weight(&g);
                     r.row = Some(ws.dir_base + row);
                     ws.block[row] = usize::MAX - row;
@@ -1815,12 +1839,37 @@ impl Controller {
                 } else {
                     (lam / tau) * (lam / tau)
                 };
-                let f = if lam > 0.0 { (keep / lam).sqrt() } else { 0.0 };
+                let (f, keep) = if lam > 0.0 {
+                    ((keep / lam).sqrt(), keep)
+                } else {
+                    (0.0, 0.0)
+                };
                 for i in 0..n {
                     ws.eig_vecs[k * n + i] = ws.chol[i * n + k] * f;
                 }
                 ws.eig_vals[k] = keep;
             }
+        }
+        // Rows in transit (weight w < 1): the directions T Omega proj are
+        // neither orthonormal nor fully removed from the lower levels. What
+        // the level takes from them is the soft projector
+        // S = (T Z)^T (T Z), Z = Omega proj, whose eigenvalues in [0, 1]
+        // fade with w (0 at w = 0) and with the damping keep weights. Its
+        // n x n image C = T Z Z^T T^T = diag(keep) - T (I - W) T^T
+        // (T Gn T^T = diag(keep)) is eigen-decomposed, C = U Gamma U^T, and
+        // the basis becomes the orthonormal eigenvectors (rows U^T T) with
+        // Gamma as their projection weights. (Force rows, weight 0 in the
+        // solve, are not in transit: they reach the basis below.)
+        let in_transit = (0..n).any(|i| ws.weight[i] < 1.0 && ws.force_row[i].is_nan());
+        if in_transit {
+            transit_basis(
+                n,
+                &ws.weight[..n],
+                &mut ws.eig_vecs,
+                &mut ws.eig_vals,
+                &mut ws.eig_a,
+                &mut ws.chol,
+            );
         }
         for i in 0..n {
             ws.rhs[i] *= ws.coef[i];
@@ -2084,33 +2133,55 @@ impl Controller {
         // that each free joint tracks its own goal; any such change leaves
         // the higher levels' accelerations untouched). The directions are the
         // whitened basis mapped back to joint-space rows, b_k = R^T q_k, with
-        // their projection weights w_k: D' = D - B^T W (W B B^T W + E)^-1 W B D,
-        // E = diag((1 - w) |b|^2), exact where w = 1, fading with w.
+        // their projection weights g_k in [0, 1] (what the higher levels hold
+        // of each direction: 1 once settled, fading to 0 with a blend weight
+        // or a damped direction). The projection is the average over a
+        // threshold t in [0, 1] of the exact projection onto the null space
+        // of the directions with g_k >= t:
+        //   D' = integral_0^1 N({k : g_k >= t}) D dt
+        //      = D - sum_k g_(k) (c_k . D) c_k,
+        // with c_k the Gram-Schmidt orthonormalisation (Euclidean, joint
+        // space) of the b_k sorted by decreasing weight: as
+        // D - B^T L^-T G L^-1 B D with M = B B^T = L L^T in that order.
+        // Exact where every g = 1; a direction fades out continuously as its
+        // g goes to 0; settled directions are never disturbed (every term
+        // projects them out); directions of equal weight enter together,
+        // so neither ties nor the basis spanning them matter.
         ws.posture_white.copy_from_slice(&ws.tmp2);
         cholesky_r_mul(m, &self.data, &mut ws.posture_white);
         let nh = ws.basis_rank;
-        for i in 0..nh {
-            let wi = ws.basis_keep[i];
-            let hi = ws.basis_hi[i];
-            let bi = &ws.held_jac[i * nv..i * nv + hi];
-            ws.held_coef[i] = wi * dot(bi, &ws.tmp2[..hi]);
-            for j in i..nh {
-                let h = hi.min(ws.basis_hi[j]);
-                let g = wi * ws.basis_keep[j] * dot(&bi[..h], &ws.held_jac[j * nv..j * nv + h]);
+        let order = &mut ws.held_order[..nh];
+        for (i, o) in order.iter_mut().enumerate() {
+            *o = i;
+        }
+        // Stable insertion sort by decreasing weight (a few dozen entries).
+        for i in 1..nh {
+            let mut j = i;
+            while j > 0 && ws.basis_keep[order[j - 1]] < ws.basis_keep[order[j]] {
+                order.swap(j - 1, j);
+                j -= 1;
+            }
+        }
+        for (i, &oi) in order.iter().enumerate() {
+            ws.held_weight[i] = ws.basis_keep[oi];
+            let hi = ws.basis_hi[oi];
+            let bi = &ws.held_jac[oi * nv..oi * nv + hi];
+            ws.held_coef[i] = dot(bi, &ws.tmp2[..hi]);
+            for (j, &oj) in order.iter().enumerate().skip(i) {
+                let h = hi.min(ws.basis_hi[oj]);
+                let g = dot(&bi[..h], &ws.held_jac[oj * nv..oj * nv + h]);
                 ws.held_gram[i * nh + j] = g;
                 ws.held_gram[j * nh + i] = g;
             }
-            let norm2 = dot(bi, bi);
-            ws.held_gram[i * nh + i] += (1.0 - wi) * norm2;
         }
-        semidefinite_solve(&mut ws.held_gram, nh, &mut ws.held_coef);
-        for i in 0..nh {
-            let c = ws.basis_keep[i] * ws.held_coef[i];
-            let hi = ws.basis_hi[i];
+        weighted_semidefinite_solve(&mut ws.held_gram, nh, &mut ws.held_coef, &ws.held_weight);
+        for (i, &oi) in order.iter().enumerate() {
+            let c = ws.held_coef[i];
+            let hi = ws.basis_hi[oi];
             if c != 0.0 {
                 for (x, y) in ws.tmp2[..hi]
                     .iter_mut()
-                    .zip(&ws.held_jac[i * nv..i * nv + hi])
+                    .zip(&ws.held_jac[oi * nv..oi * nv + hi])
                 {
                     *x -= c * y;
                 }
@@ -2322,12 +2393,17 @@ fn constraint_law(g: &Gains, distance: f64, rate: f64) -> f64 {
     (spring - kd * rate).max(braking)
 }
 
-/// Updates a constraint row's activation. A row goes live as soon as it
-/// enters the activation zone (its weight, [`ConstraintRow::weight`], is then
-/// still zero, so nothing jumps); it is released beyond
-/// `activation_distance * (1 + hysteresis)`, or, outside the safety distance,
-/// when the lower levels pull away from the limit (it then blends out over
-/// the blend time, and blends back in five times faster if they push again).
+/// Updates a constraint row's activation. A row is engaged (it has a row in
+/// its level, weighted by [`ConstraintRow::weight`]) from the cycle it
+/// enters the activation zone, at full blend weight (its proximity weight is
+/// zero at the zone's edge, so nothing jumps), until it is beyond
+/// `activation_distance * (1 + hysteresis)` (or its primitive is disabled)
+/// and has blended out. Inside the zone and outside the safety distance it is
+/// released while the lower levels pull away from the limit and its law asks
+/// for no push (the distance is not closing): its blend
+/// weight fades to zero over the blend time and stays there, the row still
+/// engaged so that the lower levels' pull keeps being measured along it, and
+/// blends back in over the blend time once they push toward the limit again.
 fn update_row_activation(
     r: &mut ConstraintRow,
     enabled: bool,
@@ -2337,23 +2413,20 @@ fn update_row_activation(
     dt: f64,
     blend_time: f64,
 ) {
-    let was_live = r.blend.live();
     if !enabled || r.distance > release {
         r.blend.target = false;
     } else if r.distance < zone {
-        if !was_live {
-            // Entering the zone: the proximity weight starts at zero.
-            r.blend = Blend::new(true);
+        if r.engaged {
+            r.blend.target = !(r.distance >= safety && r.pressure > 0.0 && r.demand <= 0.0);
         } else {
-            r.blend.target = !(r.distance >= safety && r.pressure > 0.0);
+            r.engaged = true;
+            r.blend = Blend::new(true);
         }
     }
-    let time = if r.blend.target {
-        0.2 * blend_time
-    } else {
-        blend_time
-    };
-    r.blend.step(dt, time);
+    r.blend.step(dt, blend_time);
+    if r.blend.alpha == 0.0 && (!enabled || r.distance > release) {
+        r.engaged = false;
+    }
 }
 
 impl ConstraintRow {
@@ -2500,6 +2573,50 @@ fn solve_support_forces(ws: &mut Workspace, f: &[f64], nv: usize, ns: usize) {
     ldlt_solve(kb, nk, rhs);
 }
 
+/// The orthonormal directions of a level with rows in transit and their
+/// projection weights (see the level solve): on entry `t` holds
+/// `T` (row `k`: direction `k` as a combination of the weighted rows) and
+/// `keep` its weights, with `T Gn T^T = diag(keep)`; on exit `t` holds
+/// `U^T T` and `keep` the eigenvalues of `C = diag(keep) - T (I - W) T^T`,
+/// clamped to [0, 1]. `c` and `u` are `n x n` scratch.
+fn transit_basis(
+    n: usize,
+    w: &[f64],
+    t: &mut [f64],
+    keep: &mut [f64],
+    c: &mut [f64],
+    u: &mut [f64],
+) {
+    for k in 0..n {
+        for l in k..n {
+            let mut s = 0.0;
+            for (i, &wi) in w.iter().enumerate() {
+                if wi < 1.0 {
+                    s += (1.0 - wi) * t[k * n + i] * t[l * n + i];
+                }
+            }
+            let diag = if k == l { keep[k] } else { 0.0 };
+            c[k * n + l] = diag - s;
+            c[l * n + k] = diag - s;
+        }
+    }
+    symmetric_eigen(n, c, keep, u);
+    for g in keep[..n].iter_mut() {
+        *g = g.clamp(0.0, 1.0);
+    }
+    // c <- U^T T
+    for j in 0..n {
+        for i in 0..n {
+            let mut s = 0.0;
+            for k in 0..n {
+                s += u[k * n + j] * t[k * n + i];
+            }
+            c[j * n + i] = s;
+        }
+    }
+    t[..n * n].copy_from_slice(&c[..n * n]);
+}
+
 /// Smallest eigenvalue of the symmetric positive-definite `a` (factor `l`)
 /// by three steps of inverse iteration from `x` (updated in place), as the
 /// Rayleigh quotient, which never falls below the true value.
@@ -2561,10 +2678,11 @@ fn negative_pivots(a: &[f64], n: usize, shift: f64, scratch: &mut [f64]) -> usiz
     negative
 }
 
-/// Solves `A x = b` for a symmetric positive semi-definite `A` by Cholesky,
-/// treating pivots below `1e-10` of the diagonal as dependent rows (their
-/// unknowns are set to zero).
-fn semidefinite_solve(a: &mut [f64], n: usize, b: &mut [f64]) {
+/// `x = L^-T W L^-1 b` for a symmetric positive semi-definite `A = L L^T`
+/// (Cholesky in place) and the diagonal weights `W = diag(w)`: with `w = 1`
+/// the solve of `A x = b`. Pivots below `1e-10` of the diagonal are treated
+/// as dependent rows (their unknowns are set to zero).
+fn weighted_semidefinite_solve(a: &mut [f64], n: usize, b: &mut [f64], w: &[f64]) {
     let scale = (0..n).map(|i| a[i * n + i]).fold(0.0, f64::max).max(1e-300);
     for j in 0..n {
         let mut d = a[j * n + j];
@@ -2598,6 +2716,9 @@ fn semidefinite_solve(a: &mut [f64], n: usize, b: &mut [f64]) {
             s -= a[i * n + k] * b[k];
         }
         b[i] = s / a[i * n + i];
+    }
+    for (x, wi) in b[..n].iter_mut().zip(w) {
+        *x *= wi;
     }
     for i in (0..n).rev() {
         if a[i * n + i] == 0.0 {

@@ -45,16 +45,29 @@
 //! from a Cholesky test and inverse iteration when a block is well
 //! conditioned, from a Householder + QL eigen-decomposition otherwise.
 //!
+//! ## Blending
+//! A primitive switched on or off, or a constraint row entering its zone or
+//! released, has a blend weight `w` in [0, 1] (smoothstep over
+//! `Options::blend_time`). Its rows enter the level solve weighted and damped,
+//! `Gn = Omega G Omega + diag(1 - w)`. What the level then holds of each
+//! direction is the soft projector `S = sum_j g_j e_j e_j^T` (orthonormal
+//! whitened directions `e_j`, weights `g_j` in [0, 1]: 0 at `w = 0`, 1 for a
+//! settled, feasible direction, the damping weight `(lambda / tau)^2` for a
+//! damped one). Lower levels act in `I - S`; the posture's joint-space
+//! projection averages the exact projections onto the null spaces of the
+//! directions with `g_j >= t` over `t` in [0, 1]. Everything is continuous in
+//! the weights, and exact (strict priority) once every weight is 1.
+//!
 //! ## Limits
-//! - Blending is continuous for the tasks and constraints themselves, but the
-//!   posture's projection does not yet fade with the blend weight of a
-//!   direction entering or leaving, so the torque can step by a few N m at
-//!   the start or end of some transitions.
+//! - While a transition runs, the rows in transit are soft: lower levels and
+//!   the posture keep part of their motion along them, so priorities are
+//!   exact only once every transition has finished. Constraint rows between
+//!   the safety and the activation distance stay soft (their proximity
+//!   weight is below 1).
+//! - A constraint row that appears deep inside its zone (an obstacle placed
+//!   there at once) enters at its proximity weight in one cycle.
 //! - A level has at most [`MAX_LEVEL_ROWS`] live rows; the controller tracks
 //!   at most [`MAX_OBSTACLES`] world obstacles.
-//! - Blending (a primitive switched on or off, a constraint row entering its
-//!   zone) weights and damps the rows in transit, so priorities are exact only
-//!   once every transition has finished.
 //! - The effort posture differentiates gravity torques analytically for
 //!   revolute joints; prismatic joints are skipped.
 #![warn(missing_docs)]

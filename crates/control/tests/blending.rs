@@ -201,13 +201,11 @@ fn enabling_a_task_blends_it_in_over_the_blend_time() {
 /// damped direction (its smallest normalised eigenvalue is 0.0024, below
 /// `discard_threshold` = 0.05). During the blend the damping term `1 - w`
 /// of the level solve holds that direction's eigenvalue above the
-/// threshold; near `w = 0.96` it falls through the threshold (about 0.055
-/// -> 0.042 in one cycle) and the direction's projection weight
-/// `keep = (lambda / tau)^2` drops from 1 to about 0.7: an 8.1 N m step on
-/// WAIST_R in that cycle (instant switch: 22.9 N m). Without the posture
-/// level there is no step, so it is the posture's projection that jumps.
+/// threshold; near `w = 0.96` it falls through it. The posture's projection
+/// weight of a direction is what the level holds of it, which stays small
+/// for the damped one throughout (it used to be its damping weight alone,
+/// 1 -> 0.7 in that cycle: an 8.1 N m step against a 22.9 N m instant switch).
 #[test]
-#[ignore = "bug: blending in a task with a damped direction steps the torque when the posture's projection weight for it drops"]
 fn enabling_a_pose_task_with_a_damped_direction_blends_it_in() {
     let pose = |blend_time| {
         let mut s = switch_spec(blend_time);
@@ -238,13 +236,11 @@ fn enabling_a_pose_task_with_a_damped_direction_blends_it_in() {
     );
 }
 
-/// At the last cycle of the blend-out (weight 0.0012 -> 0) the torques step
-/// by 9.9 N m, more than the instant switch (7.3 N m): while the task is
-/// live, whatever its weight, its directions are removed from the posture's
-/// projection in full; the posture regains them in the one cycle the task
-/// stops being live.
+/// A task blended out hands its directions back to the posture as its
+/// weight fades (the posture's projection weight of a direction goes to zero
+/// with it); they used to stay blocked in full until the last cycle of the
+/// blend-out: 9.9 N m in that cycle, more than the instant switch (7.3 N m).
 #[test]
-#[ignore = "bug: the end of a blend-out steps the torque (posture projection ignores blend weights)"]
 fn disabling_a_task_blends_it_out_over_the_blend_time() {
     // Enabled from the start; the hand reaches for its goal, then the task is
     // switched off while the posture pulls the arm back.
@@ -321,6 +317,7 @@ struct Approach {
     torques: Vec<Vec<f64>>,
     distance: Vec<f64>,
     rows: Vec<usize>,
+    released: Vec<usize>,
     entered: usize,
 }
 
@@ -341,6 +338,7 @@ fn approach(cycles: usize) -> Approach {
         torques: Vec::new(),
         distance: Vec::new(),
         rows: Vec::new(),
+        released: Vec::new(),
         entered: usize::MAX,
     };
     for k in 0..cycles {
@@ -358,6 +356,7 @@ fn approach(cycles: usize) -> Approach {
         let p = sim.c.primitive("obstacles").unwrap();
         a.distance.push(p.state.x[0]);
         a.rows.push(p.state.rows);
+        a.released.push(p.state.released);
         if p.state.active && a.entered == usize::MAX {
             a.entered = k;
         }
@@ -418,22 +417,21 @@ fn an_obstacle_entering_the_activation_zone_ramps_the_constraint_in_without_a_to
 
 const WINDOW: usize = 500;
 
-/// Deeper in the zone, rows are released (the lower levels pull away; they
-/// blend out over the blend time) and, once out, re-enter the next cycle
-/// (still inside the zone), about every 50 ms, with their commanded force
-/// near zero. Each release and each re-entry moves the torques by 7-14 N m
-/// in one cycle: a row blocks the posture's projection in full for as long
-/// as it is live, whatever its weight, so the posture regains (loses) its
-/// direction in the single cycle it stops (starts) being live. Without the
-/// posture level the same events step by at most 0.8 N m (what remains is
-/// the re-entry at full blend weight, `Blend::new(true)`, deep in the zone).
+/// Deeper in the zone, once the arm retreats as fast as the sphere comes
+/// (the constraint law no longer asks for a push) and the lower levels pull
+/// away, a row is released: it stays in the level and its blend weight fades
+/// over the blend time (it would blend back in the same way). A release used
+/// to drop the row when its weight reached zero and re-enter it at full
+/// weight the next cycle, and a live row blocked the posture's projection in
+/// full whatever its weight: 7-14 N m in one cycle at each end.
 #[test]
-#[ignore = "bug: a constraint row's release or re-entry jumps the torque (posture projection ignores blend weights)"]
 fn a_constraint_row_released_and_re_entering_keeps_the_torque_continuous() {
     let a = approach(STOP);
     let s = steps(&a.torques);
     let from = a.entered + WINDOW;
-    let changes = (from..STOP).filter(|&k| a.rows[k] != a.rows[k - 1]).count();
+    let changes = (from..STOP)
+        .filter(|&k| a.released[k] != a.released[k - 1])
+        .count();
     let (k_max, largest) =
         s[from..STOP - 1]
             .iter()
@@ -444,7 +442,7 @@ fn a_constraint_row_released_and_re_entering_keeps_the_torque_continuous() {
                 |m, (k, x)| if x > m.1 { (k + from + 1, x) } else { m },
             );
     println!(
-        "{changes} row count changes while approaching; largest step {largest:.3} N m at cycle {k_max} ({} -> {} rows)",
+        "{changes} releases or re-entries while approaching; largest step {largest:.3} N m at cycle {k_max} ({} -> {} rows)",
         a.rows[k_max - 1],
         a.rows[k_max]
     );
