@@ -458,6 +458,8 @@ struct Workspace {
     basis_hi: Vec<usize>,
     /// One past the last non-zero entry of each projected row.
     row_hi: Vec<usize>,
+    /// One past the last non-zero entry of each whitened row.
+    white_hi: Vec<usize>,
     basis_rank: usize,
     /// Posture projection scratch: the higher levels' directions as
     /// joint-space rows `R^T q`, their Gram and solve.
@@ -840,6 +842,7 @@ impl Controller {
             basis_keep: vec![0.0; total_rank.max(1)],
             basis_hi: vec![0; total_rank.max(1)],
             row_hi: vec![0; max_rows],
+            white_hi: vec![0; max_rows],
             basis_rank: 0,
             held_jac: vec![0.0; total_rank.max(1) * nv],
             held_gram: vec![0.0; total_rank.max(1) * total_rank.max(1)],
@@ -1569,7 +1572,6 @@ impl Controller {
             let w = &mut ws.white[r * nv..(r + 1) * nv];
             w.copy_from_slice(&ws.jac[r * nv..(r + 1) * nv]);
             cholesky_rt_solve(m, d, w);
-            ws.gram0_diag[r] = dot(w, w);
             // Rows and basis vectors vanish past their last non-zero DoF
             // (supports only touch the base and legs): work on that prefix.
             let mut hi = nv;
@@ -1577,6 +1579,8 @@ impl Controller {
                 hi -= 1;
             }
             let own_hi = hi;
+            ws.white_hi[r] = own_hi;
+            ws.gram0_diag[r] = dot(&w[..own_hi], &w[..own_hi]);
             let p = &mut ws.proj[r * nv..(r + 1) * nv];
             p.copy_from_slice(w);
             // The same projection carried out on the raw row (R^T proj), with
@@ -2018,12 +2022,13 @@ impl Controller {
                 let n = rows.min(MAX_DIM);
                 let mut dmax: f64 = 0.0;
                 for i in 0..n {
-                    for j in 0..n {
-                        let g = dot(
-                            &ws.white[i * nv..(i + 1) * nv],
-                            &ws.white[j * nv..(j + 1) * nv],
-                        );
+                    let hi = ws.white_hi[i];
+                    let wi = &ws.white[i * nv..i * nv + hi];
+                    for j in i..n {
+                        let h = hi.min(ws.white_hi[j]);
+                        let g = dot(&wi[..h], &ws.white[j * nv..j * nv + h]);
                         ws.eig_a[i * n + j] = g;
+                        ws.eig_a[j * n + i] = g;
                     }
                     dmax = dmax.max(ws.eig_a[i * n + i]);
                     ws.scaled[i] = ws.fstar[i] - ws.drift[i];
@@ -2035,8 +2040,8 @@ impl Controller {
                 let out = &mut ws.lower_u[slot * nv..(slot + 1) * nv];
                 out.fill(0.0);
                 for i in 0..n {
-                    let y = ws.scaled[i];
-                    for (o, w) in out.iter_mut().zip(&ws.white[i * nv..(i + 1) * nv]) {
+                    let (y, hi) = (ws.scaled[i], ws.white_hi[i]);
+                    for (o, w) in out[..hi].iter_mut().zip(&ws.white[i * nv..i * nv + hi]) {
                         *o += y * w;
                     }
                 }
