@@ -499,6 +499,8 @@ struct Workspace {
     support_end: Vec<usize>,
     /// Support force solve scratch.
     h: Vec<f64>,
+    /// `LDL^T` scratch (one row).
+    ldl: Vec<f64>,
     kb: Vec<f64>,
     lambda: Vec<f64>,
     subtree_mass: Vec<f64>,
@@ -873,6 +875,7 @@ impl Controller {
             support_end: vec![0; support_rows],
             h: vec![0.0; (support_rows + 6) * (support_rows + 6)],
             kb: vec![0.0; (support_rows + 6) * (support_rows + 6)],
+            ldl: vec![0.0; (support_rows + 6).max(MAX_DIM)],
             lambda: vec![0.0; support_rows + 6],
             subtree_mass: vec![0.0; nb],
             subtree_moment: vec![Vec3::ZERO; nb],
@@ -2036,7 +2039,7 @@ impl Controller {
                 for i in 0..n {
                     ws.eig_a[i * n + i] += 1e-6 * dmax;
                 }
-                ldlt_solve(&mut ws.eig_a, n, &mut ws.scaled);
+                ldlt_solve(&mut ws.eig_a, n, &mut ws.scaled, &mut ws.ldl);
                 let out = &mut ws.lower_u[slot * nv..(slot + 1) * nv];
                 out.fill(0.0);
                 for i in 0..n {
@@ -2575,7 +2578,7 @@ fn solve_support_forces(ws: &mut Workspace, f: &[f64], nv: usize, ns: usize) {
     // multipliers.
     let kb = &mut ws.kb;
     kb[..nk * nk].copy_from_slice(&h[..nk * nk]);
-    ldlt_solve(kb, nk, rhs);
+    ldlt_solve(kb, nk, rhs, &mut ws.ldl);
 }
 
 /// The orthonormal directions of a level with rows in transit and their
@@ -2690,37 +2693,30 @@ fn negative_pivots(a: &[f64], n: usize, shift: f64, scratch: &mut [f64]) -> usiz
 fn weighted_semidefinite_solve(a: &mut [f64], n: usize, b: &mut [f64], w: &[f64]) {
     let scale = (0..n).map(|i| a[i * n + i]).fold(0.0, f64::max).max(1e-300);
     for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
-        }
+        let (top, bottom) = a[..n * n].split_at_mut((j + 1) * n);
+        let row_j = &mut top[j * n..];
+        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
         if d <= 1e-10 * scale {
-            a[j * n + j] = 0.0;
-            for i in j + 1..n {
-                a[i * n + j] = 0.0;
+            row_j[j] = 0.0;
+            for row_i in bottom.chunks_exact_mut(n) {
+                row_i[j] = 0.0;
             }
             continue;
         }
         let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = s / d;
+        row_j[j] = d;
+        let lj = &row_j[..j];
+        for row_i in bottom.chunks_exact_mut(n) {
+            row_i[j] = (row_i[j] - dot(&row_i[..j], lj)) / d;
         }
     }
     for i in 0..n {
-        if a[i * n + i] == 0.0 {
+        let l = &a[i * n..i * n + i + 1];
+        if l[i] == 0.0 {
             b[i] = 0.0;
             continue;
         }
-        let mut s = b[i];
-        for k in 0..i {
-            s -= a[i * n + k] * b[k];
-        }
-        b[i] = s / a[i * n + i];
+        b[i] = (b[i] - dot(&l[..i], &b[..i])) / l[i];
     }
     for (x, wi) in b[..n].iter_mut().zip(w) {
         *x *= wi;
@@ -2740,30 +2736,27 @@ fn weighted_semidefinite_solve(a: &mut [f64], n: usize, b: &mut [f64], w: &[f64]
 
 /// In-place `LDL^T` solve of a symmetric quasi-definite matrix (H positive
 /// definite, then the negative definite Schur block): stable without pivoting.
-fn ldlt_solve(a: &mut [f64], n: usize, b: &mut [f64]) {
+/// `scratch` holds at least `n` values.
+fn ldlt_solve(a: &mut [f64], n: usize, b: &mut [f64], scratch: &mut [f64]) {
+    let t = &mut scratch[..n];
     for j in 0..n {
-        let mut dj = a[j * n + j];
-        for k in 0..j {
-            dj -= a[j * n + k] * a[j * n + k] * a[k * n + k];
+        let (top, bottom) = a[..n * n].split_at_mut((j + 1) * n);
+        let (above, row_j) = top.split_at_mut(j * n);
+        // t_k = L_jk d_k, so that row i's update is L_i . t.
+        for (k, tk) in t[..j].iter_mut().enumerate() {
+            *tk = row_j[k] * above[k * n + k];
         }
+        let mut dj = row_j[j] - dot(&row_j[..j], &t[..j]);
         if dj.abs() < 1e-300 {
             dj = -1e-12;
         }
-        a[j * n + j] = dj;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k] * a[k * n + k];
-            }
-            a[i * n + j] = s / dj;
+        row_j[j] = dj;
+        for row_i in bottom.chunks_exact_mut(n) {
+            row_i[j] = (row_i[j] - dot(&row_i[..j], &t[..j])) / dj;
         }
     }
     for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= a[i * n + k] * b[k];
-        }
-        b[i] = s;
+        b[i] -= dot(&a[i * n..i * n + i], &b[..i]);
     }
     for i in 0..n {
         b[i] /= a[i * n + i];
