@@ -7,22 +7,24 @@
 /// is not positive definite (a pivot is not finite and positive), with `a`
 /// partly overwritten.
 pub fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
+    // Row slices instead of indexed loops (no per-element bounds checks);
+    // the sums run in the same order as the textbook loops.
     for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
-        }
+        let (top, bottom) = a[..n * n].split_at_mut((j + 1) * n);
+        let row_j = &mut top[j * n..];
+        let d = row_j[..j].iter().fold(row_j[j], |d, x| d - x * x);
         if !(d > 0.0 && d.is_finite()) {
             return false;
         }
         let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = s / d;
+        row_j[j] = d;
+        let lj = &row_j[..j];
+        for row_i in bottom.chunks_exact_mut(n) {
+            let s = row_i[..j]
+                .iter()
+                .zip(lj)
+                .fold(row_i[j], |s, (x, y)| s - x * y);
+            row_i[j] = s / d;
         }
     }
     true
@@ -31,11 +33,13 @@ pub fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
 /// `x <- L^-1 x` for the factor of [`cholesky_in_place`].
 pub fn forward_substitute(l: &[f64], n: usize, x: &mut [f64]) {
     for i in 0..n {
-        let mut s = x[i];
-        for k in 0..i {
-            s -= l[i * n + k] * x[k];
-        }
-        x[i] = s / l[i * n + i];
+        let li = &l[i * n..i * n + i + 1];
+        let (done, rest) = x.split_at_mut(i);
+        let s = li[..i]
+            .iter()
+            .zip(&*done)
+            .fold(rest[0], |s, (a, b)| s - a * b);
+        rest[0] = s / li[i];
     }
 }
 
