@@ -33,8 +33,8 @@ pub struct Data {
     pub axes_world: Vec<Motion>,
     /// `A`: joint-space inertia matrix, `nv x nv` column-major, both triangles ([`crate::crba`]).
     pub mass_matrix: Vec<f64>,
-    /// `L^T D L` factor of `A` (unit lower `L` below the diagonal, `D` on it),
-    /// row-major ([`crate::cholesky_decompose`]).
+    /// `L^T D L` factor of `A` (unit lower `L` below the diagonal, `D` on it,
+    /// zero above), row-major ([`crate::cholesky_decompose`]).
     pub mass_factor: Vec<f64>,
     /// `sqrt(D)` and `1 / sqrt(D)` of the factor ([`crate::cholesky_decompose`]).
     pub factor_sqrt_d: Vec<f64>,

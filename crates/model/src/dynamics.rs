@@ -93,8 +93,17 @@ fn accumulate(m: &mut [f64], nv: usize, a: usize, b: usize, val: f64, same_axis:
 pub fn cholesky_decompose(model: &Model, data: &mut Data) {
     let nv = model.nv;
     let h = &mut data.mass_factor;
-    // Row-major copy; A is symmetric so the column-major layout reads the same.
-    h.copy_from_slice(&data.mass_matrix);
+    // Row-major copy of the pattern (the diagonal and each row's ancestors;
+    // A is symmetric, so the column-major layout reads the same): nothing
+    // else of A is read, and nothing else of the factor is written, so the
+    // rest of the lower triangle keeps the zeros of `Data::new`.
+    for k in 0..nv {
+        let row = k * nv;
+        h[row + k] = data.mass_matrix[row + k];
+        for &j in model.dof_ancestors(k) {
+            h[row + j] = data.mass_matrix[row + j];
+        }
+    }
     for k in (0..nv).rev() {
         let anc = model.dof_ancestors(k);
         let (upper, lower) = h.split_at_mut(k * nv);
