@@ -23,8 +23,13 @@ pub fn symmetric_eigen(n: usize, a: &mut [f64], values: &mut [f64], vectors: &mu
     }
     let mut off = [0.0f64; MAX_DIM];
     tridiagonalize(n, a, values, &mut off);
-    // `a` now holds the accumulated orthogonal transform Q (row-major).
-    if !tridiagonal_ql(n, values, &mut off, a) {
+    // `a` now holds the accumulated orthogonal transform Q (row-major); the
+    // QL rotations combine its columns, so they run on Q^T, whose rows are
+    // contiguous.
+    transpose(n, a, vectors);
+    let converged = tridiagonal_ql(n, values, &mut off, vectors);
+    transpose(n, vectors, a);
+    if !converged {
         // No convergence (never seen in practice): fall back to Jacobi on
         // the original matrix, which `a` no longer holds; rebuild it.
         for i in 0..n {
@@ -115,10 +120,19 @@ fn tridiagonalize(n: usize, a: &mut [f64], d: &mut [f64], e: &mut [f64; MAX_DIM]
     }
 }
 
+/// `out = a^T` for `n x n` row-major matrices.
+fn transpose(n: usize, a: &[f64], out: &mut [f64]) {
+    for i in 0..n {
+        for j in 0..n {
+            out[j * n + i] = a[i * n + j];
+        }
+    }
+}
+
 /// Implicit-shift QL on the tridiagonal `(d, e)`, accumulating rotations
-/// into `z` (row-major, columns are eigenvectors). False if it does not
+/// into `zt` (row-major, rows are eigenvectors). False if it does not
 /// converge in 60 iterations per eigenvalue.
-fn tridiagonal_ql(n: usize, d: &mut [f64], e: &mut [f64; MAX_DIM], z: &mut [f64]) -> bool {
+fn tridiagonal_ql(n: usize, d: &mut [f64], e: &mut [f64; MAX_DIM], zt: &mut [f64]) -> bool {
     for i in 1..n {
         e[i - 1] = e[i];
     }
@@ -166,10 +180,11 @@ fn tridiagonal_ql(n: usize, d: &mut [f64], e: &mut [f64; MAX_DIM], z: &mut [f64]
                 p = s * r;
                 d[i + 1] = g + p;
                 g = c * r - b;
-                for k in 0..n {
-                    let f = z[k * n + i + 1];
-                    z[k * n + i + 1] = s * z[k * n + i] + c * f;
-                    z[k * n + i] = c * z[k * n + i] - s * f;
+                let (zi, zi1) = zt[i * n..(i + 2) * n].split_at_mut(n);
+                for (x, y) in zi.iter_mut().zip(zi1.iter_mut()) {
+                    let f = *y;
+                    *y = s * *x + c * f;
+                    *x = c * *x - s * f;
                 }
             }
             if underflow {
