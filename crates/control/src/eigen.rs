@@ -101,13 +101,18 @@ fn tridiagonalize(n: usize, a: &mut [f64], d: &mut [f64], e: &mut [f64; MAX_DIM]
     e[0] = 0.0;
     for i in 0..n {
         if d[i] != 0.0 {
-            for j in 0..i {
-                let mut g = 0.0;
-                for k in 0..i {
-                    g += a[i * n + k] * a[k * n + j];
+            // g_j = sum_k a_ik a_kj, then a_kj -= g_j a_ki (j, k < i), by rows.
+            let mut g = [0.0f64; MAX_DIM];
+            for k in 0..i {
+                let aik = a[i * n + k];
+                for (gj, akj) in g[..i].iter_mut().zip(&a[k * n..k * n + i]) {
+                    *gj += aik * akj;
                 }
-                for k in 0..i {
-                    a[k * n + j] -= g * a[k * n + i];
+            }
+            for k in 0..i {
+                let aki = a[k * n + i];
+                for (akj, gj) in a[k * n..k * n + i].iter_mut().zip(&g[..i]) {
+                    *akj -= gj * aki;
                 }
             }
         }
