@@ -12,6 +12,11 @@ use crate::error::CliError;
 /// The Zenoh endpoint `strata up` listens on and the clients connect to.
 pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
 
+/// What the clients (simulator, supervisor, teleop, watch) listen on by
+/// default besides connecting to [`DEFAULT_ENDPOINT`]: a port of their own,
+/// so that Zenoh's gossip can connect every peer to every other directly.
+pub const ANY_PORT: &str = "tcp/127.0.0.1:0";
+
 /// Zenoh session options: peer mode, multicast scouting off, explicit
 /// endpoints; `--zenoh-config` for a router or any other deployment.
 #[derive(Debug, Clone, Args)]

@@ -209,7 +209,7 @@ pub fn run_controller(args: ControllerCmd) -> Result<(), CliError> {
 /// Runs the supervisor until ctrl-c.
 pub fn run_supervisor(args: SupervisorCmd) -> Result<(), CliError> {
     net::block_on(async move {
-        let session = args.zenoh.open(&[], &[DEFAULT_ENDPOINT]).await?;
+        let session = args.zenoh.open(&[net::ANY_PORT], &[DEFAULT_ENDPOINT]).await?;
         let sup = start_supervisor(&session, &args.robots, args.http, args.closed_reads).await?;
         eprintln!(
             "strata supervisor: http://{} (ctrl-c stops)",
