@@ -45,13 +45,15 @@
 //!   supervisor publishes its own `policy` events there.
 //!
 //! ## Policies
-//! See [`policy`]: on a `feasibility` event with `feasible: false` for a
-//! primitive of the active behaviour, `BehaviourSpec::policy_for` picks
+//! See [`policy`]: when a primitive of the active behaviour becomes
+//! infeasible, `BehaviourSpec::policy_for` picks
 //! halt, retreat, switch or notify. The reaction time (event receipt to
 //! action sent) ends the `policy` event's detail (`(reaction 0.120 ms)`)
 //! and is summed up per robot on `GET /v1/robots` (`policy_reaction`: last,
-//! max and a histogram). A primitive's feasibility is tracked from the
-//! `feasibility` events only (not from its state publications).
+//! max and a histogram). A flip is seen on whichever comes first: a
+//! `feasibility` event, or a state publication whose `feasible` flag
+//! dropped (the same flag, with the controller's hysteresis); the second
+//! sighting of one flip does nothing.
 //!
 //! ## Resilience
 //! When a controller's token returns, the active behaviour is re-applied;

@@ -52,6 +52,7 @@ enum Input {
         robot: String,
         primitive: String,
         state: PrimitiveStateMsg,
+        at: Instant,
     },
 }
 
@@ -320,6 +321,7 @@ pub(crate) async fn subscribe(session: &zenoh::Session) -> Result<Subscriptions,
                             robot,
                             primitive,
                             state,
+                            at: Instant::now(),
                         }),
                     };
                     match input {
@@ -409,12 +411,24 @@ async fn handle(state: &AppState, input: Input) {
             robot,
             primitive,
             state: msg,
+            at,
         } => {
             let r = state.robots().get_or_discover(&robot);
-            r.with_live(|l| {
+            let decision = r.with_live(|l| {
                 l.stamp = l.stamp.max(msg.stamp);
-                l.primitives.entry(primitive).or_default().state = Some(msg);
+                let (feasible, stamp) = (msg.feasible, msg.stamp);
+                let track = l.primitives.entry(primitive.clone()).or_default();
+                let flipped = track.feasible && !feasible;
+                track.feasibility(feasible);
+                track.state = Some(msg);
+                if !flipped {
+                    return None;
+                }
+                decide(l, &primitive).map(|d| (d, primitive.clone(), stamp))
             });
+            if let Some((decision, primitive, stamp)) = decision {
+                react(state, r, decision, primitive, stamp, at).await;
+            }
         }
         Input::Event { robot, at, event } => {
             let r = state.robots().get_or_discover(&robot);
@@ -429,11 +443,10 @@ async fn handle(state: &AppState, input: Input) {
                     return None;
                 };
                 l.stamp = l.stamp.max(*stamp);
-                l.primitives
-                    .entry(primitive.clone())
-                    .or_default()
-                    .feasibility(*feasible);
-                if *feasible {
+                let track = l.primitives.entry(primitive.clone()).or_default();
+                let flipped = track.feasible && !*feasible;
+                track.feasibility(*feasible);
+                if !flipped {
                     return None;
                 }
                 decide(l, primitive).map(|d| (d, primitive.clone(), *stamp))

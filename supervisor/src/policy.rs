@@ -1,5 +1,6 @@
 //! Infeasibility policies (issue #6): what the supervisor does when a
-//! primitive of the active behaviour reports `feasible: false`.
+//! primitive of the active behaviour becomes infeasible (a `feasibility`
+//! event, or a state publication whose `feasible` flag dropped).
 //!
 //! - `halt`: every task of the behaviour with a position readout gets a
 //!   goal at its current position (the operating coordinates of its latest
