@@ -1,0 +1,119 @@
+//! The control loop at 1 kHz in real time against the in-process simulator,
+//! with every primitive's state published at 100 Hz and a teleoperation
+//! stream of continuous right-hand goals at 500 Hz over Zenoh (loopback).
+//! Reports cycle compute median/p99, period jitter p99, deadline misses and
+//! the latency from a goal's arrival at the controller's subscriber to the
+//! first torques computed with it (p99), plus the publications received.
+//!
+//! `cargo bench -p strata-controller --bench loop` runs 60 s;
+//! `STRATA_BENCH_SECONDS=10` (or a number as the first argument) shortens it.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use strata_controller::{Backend, Clock, ControllerConfig, start, zenoh_config};
+use strata_schemas::keys::{self, Id, PrimitiveTopic};
+use strata_schemas::{BehaviourSpec, from_json_slice};
+
+fn seconds() -> f64 {
+    std::env::args()
+        .skip(1)
+        .find_map(|a| a.parse::<f64>().ok())
+        .or_else(|| std::env::var("STRATA_BENCH_SECONDS").ok()?.parse().ok())
+        .unwrap_or(60.0)
+}
+
+#[tokio::main(flavor = "multi_thread", worker_threads = 2)]
+async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    let duration = seconds();
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let behaviour: BehaviourSpec =
+        from_json_slice(&std::fs::read(root.join("tests/fixtures/reach.json"))?)?;
+    let robot = Id::new("jvrc1")?;
+    let mut config =
+        ControllerConfig::new(robot.clone(), root.join("../../robots/jvrc1"), behaviour);
+    config.backend = Backend::InProcess {
+        sim: strata_sim::SimConfig::default(),
+        clock: Clock::RealTime,
+    };
+    let port = std::net::TcpListener::bind("127.0.0.1:0")?
+        .local_addr()?
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let a = zenoh::open(zenoh_config(std::slice::from_ref(&endpoint), &[], None)?).await?;
+    let b = zenoh::open(zenoh_config(&[], &[endpoint], None)?).await?;
+
+    let received = Arc::new(AtomicU64::new(0));
+    let counter = received.clone();
+    let _states = b
+        .declare_subscriber(keys::every_primitive(&robot, PrimitiveTopic::State))
+        .callback(move |_| {
+            counter.fetch_add(1, Ordering::Relaxed);
+        })
+        .await?;
+    let handle = start(a.clone(), config).await?;
+    let alive = b
+        .liveliness()
+        .declare_subscriber(keys::alive(&robot))
+        .history(true)
+        .await?;
+    tokio::time::timeout(Duration::from_secs(30), alive.recv_async()).await??;
+
+    let hand = Id::new("right_hand")?;
+    let publisher = b.declare_publisher(keys::goal(&robot, &hand)).await?;
+    let start_at = Instant::now();
+    let mut tick = tokio::time::interval(Duration::from_micros(2000));
+    let mut sent = 0u64;
+    while start_at.elapsed().as_secs_f64() < duration {
+        tick.tick().await;
+        let t = start_at.elapsed().as_secs_f64();
+        // A 2 cm circle around the standing hand position.
+        let (s, c) = (t * 2.0).sin_cos();
+        let goal = serde_json::json!({
+            "position": [0.115 + 0.02 * c, -0.368 + 0.02 * s, 0.84],
+            "continuous": true
+        });
+        publisher.put(goal.to_string()).await?;
+        sent += 1;
+    }
+    let height = handle.robot_state().map(|s| s.q[2]).unwrap_or(f64::NAN);
+    let report = handle.shutdown().await;
+    let s = report.stats;
+    println!("loop benchmark: {duration} s at 1 kHz, real time, in-process strata-sim (JVRC-1)");
+    println!("  cycles                 {}", s.cycles);
+    println!(
+        "  compute median         {:.1} us",
+        s.compute_median_ns as f64 / 1e3
+    );
+    println!(
+        "  compute p99            {:.1} us",
+        s.compute_p99_ns as f64 / 1e3
+    );
+    println!(
+        "  compute max            {:.1} us",
+        s.compute_max_ns as f64 / 1e3
+    );
+    println!(
+        "  period jitter p99      {:.1} us",
+        s.jitter_p99_ns as f64 / 1e3
+    );
+    println!("  deadline misses        {}", s.deadline_misses);
+    println!(
+        "  goal -> torque p99     {:.1} us ({} goals applied of {sent} sent)",
+        s.goal_latency_p99_ns as f64 / 1e3,
+        s.goals_applied
+    );
+    println!(
+        "  state publications     {} received",
+        received.load(Ordering::Relaxed)
+    );
+    println!(
+        "  dropped                {} inputs, {} outputs",
+        s.dropped_inputs, s.dropped_outputs
+    );
+    println!("  pelvis height at end   {height:.3} m");
+    println!("{report}");
+    Ok(())
+}
