@@ -102,7 +102,7 @@ fn push_on_the_torso_is_recovered_without_a_fall() {
 }
 
 #[test]
-#[ignore = "fails: the hands close at 0.6 m/s, the constraint level (self-collision + joint limits) goes rank-deficient (margin 0), the hands touch, planned foot forces turn negative and the robot falls; see report"]
+#[ignore = "fails: the arms stay apart (24.5 mm, safety 30 mm) and the robot stands, but L_WRIST_R ends on its hard stop: the joint-limit rows share the constraint level with the self-collision rows and lose; see report"]
 fn self_collision_keeps_the_crossing_arms_apart() {
     let s = run("self_collision");
     assert_passed(&s);

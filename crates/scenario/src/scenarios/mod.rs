@@ -96,7 +96,7 @@ impl Run {
         s.check(
             "joint limits held",
             r.max_violation <= 0.0,
-            format!("largest violation {:.4} rad", r.max_violation),
+            format!("largest violation {:+.2e} rad", r.max_violation),
         );
         s.check(
             "feet did not slip",
