@@ -608,3 +608,31 @@ async fn a_patch_puts_the_goal_and_gains_and_refuses_bad_numbers() {
     fake.stop().await;
     handle.shutdown().await;
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_request_past_the_request_timeout_is_408() {
+    let dir = robots_dir();
+    let port = free_port();
+    let config = strata_supervisor::SupervisorConfig {
+        request_timeout: std::time::Duration::from_millis(100),
+        ..config(dir.path())
+    };
+    let handle = strata_supervisor::start(peer(Some(port), None).await, config)
+        .await
+        .unwrap();
+    let mut events = handle.state().subscribe();
+    let fake =
+        FakeController::start(Link::Connect(port), spec(&fixture("stand")), Answer::Silent).await;
+    next_event(&mut events, |e| e.event.kind() == "controller").await;
+    let got = call(
+        handle.state(),
+        "GET",
+        "/v1/robots/jvrc1/primitives",
+        None,
+        None,
+    )
+    .await;
+    assert_problem(&got, StatusCode::REQUEST_TIMEOUT);
+    fake.stop().await;
+    handle.shutdown().await;
+}

@@ -388,3 +388,30 @@ async fn the_event_stream_carries_controller_events_as_sse() {
     fake.stop().await;
     handle.shutdown().await;
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_state_whose_feasible_flag_drops_triggers_the_policy_once() {
+    let (_set, handle, fake, mut events) = setup(fixture("stand")).await;
+    fake.state_with("com", vec![0.0, 0.0], false).await;
+    // The controller's event for the same flip, then a marker.
+    fake.feasibility("com", false).await;
+    let marker = EventMsg::Activation {
+        primitive: "joint_limits".into(),
+        active: true,
+        stamp: 3.0,
+    };
+    fake.event(&marker).await;
+    let kinds = ["feasibility", "policy", "activation"];
+    let (b, p, action, _) = policy_of(&next_of(&mut events, &kinds).await);
+    assert_eq!(
+        (b.as_str(), p.as_str(), action),
+        ("stand", "com", Policy::Notify)
+    );
+    assert!(matches!(
+        next_of(&mut events, &kinds).await,
+        AnyEvent::Wire(EventMsg::Feasibility { .. })
+    ));
+    assert_eq!(next_of(&mut events, &kinds).await, AnyEvent::Wire(marker));
+    fake.stop().await;
+    handle.shutdown().await;
+}

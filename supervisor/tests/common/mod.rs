@@ -375,8 +375,13 @@ impl FakeController {
         self.event(&e).await;
     }
 
-    /// Publishes a state of a point task at `position` (its row values).
+    /// Publishes a feasible state of a point task at `position` (its row values).
     pub async fn state(&self, primitive: &str, position: Vec<f64>) {
+        self.state_with(primitive, position, true).await;
+    }
+
+    /// Publishes a state of a point task at `position` with the `feasible` flag.
+    pub async fn state_with(&self, primitive: &str, position: Vec<f64>, feasible: bool) {
         let s = PrimitiveStateMsg {
             name: primitive.into(),
             kind: "position".into(),
@@ -389,8 +394,8 @@ impl FakeController {
             wrench: None,
             active: true,
             activation: 1.0,
-            feasible: true,
-            margin: 0.5,
+            feasible,
+            margin: if feasible { 0.5 } else { 0.01 },
             discarded: 0,
             error: 0.0,
         };
