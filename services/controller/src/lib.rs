@@ -6,7 +6,7 @@
 //! Zenoh API that exposes every primitive.
 //!
 //! ```no_run
-//! # async fn run(behaviour: strata_schemas::BehaviourSpec) -> Result<(), Box<dyn std::error::Error>> {
+//! # async fn run(behaviour: strata_schemas::BehaviourSpec) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
 //! use strata_controller::{ControllerConfig, start, zenoh_config};
 //! use strata_schemas::keys::Id;
 //! let session = zenoh::open(zenoh_config(&["tcp/127.0.0.1:7447".into()], &[], None)?).await?;
