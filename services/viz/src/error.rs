@@ -1,0 +1,45 @@
+//! Why the view could not start or log.
+
+use std::path::PathBuf;
+
+/// Errors of `strata-viz`.
+#[derive(Debug, thiserror::Error)]
+pub enum VizError {
+    /// The robot's URDF did not load.
+    #[error("robot model {path}: {source}")]
+    Model {
+        /// The URDF path.
+        path: PathBuf,
+        /// Why.
+        source: strata_model::ModelError,
+    },
+    /// The robot's collision description did not load or does not fit the model.
+    #[error("robot collision model beside {path}: {source}")]
+    Collision {
+        /// The URDF path.
+        path: PathBuf,
+        /// Why.
+        source: strata_model::CollisionError,
+    },
+    /// A configuration that the model cannot pose: wrong size, non-finite
+    /// values or a zero base quaternion.
+    #[error("configuration of {got} values cannot be posed (expected {expected} finite values)")]
+    Configuration {
+        /// The model's `nq`.
+        expected: usize,
+        /// Values given.
+        got: usize,
+    },
+    /// Rerun refused to open the recording (bad viewer URL, file not writable).
+    #[error("rerun recording: {0}")]
+    Recording(String),
+    /// Rerun could not flush the recording.
+    #[error("rerun flush: {0}")]
+    Flush(String),
+    /// A Zenoh declaration failed.
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    /// The logging thread could not be started.
+    #[error("cannot start the logging thread: {0}")]
+    Thread(#[from] std::io::Error),
+}

@@ -1,0 +1,371 @@
+//! What the view draws, on one Rerun recording: every call sets the
+//! timeline [`TIMELINE`] to the controller's stamp, then logs.
+//!
+//! Rerun's time is per thread: a [`Scene`] is used from one thread only
+//! (the view's logging thread, or the scenario's loop).
+//!
+//! | entity | what |
+//! |---|---|
+//! | `world/robot/<link>` | `world_from_link` (Transform3D) and the link frame's axes |
+//! | `world/robot/<link>/{capsules,boxes,soles}` | the link's collision geometry in its frame (static) |
+//! | `world/tasks/<p>/{position,goal,error}` | a task's point, its goal and the segment between them |
+//! | `world/tasks/<p>/{lambda,lambda_star}` | effective-inertia ellipsoids (see [`crate::ellipsoid`]) |
+//! | `world/supports/<p>/{planned,measured}` | support forces as arrows at the contact point |
+//! | `world/obstacles/{spheres,capsules,boxes}` | world obstacles |
+//! | `world/clearance` | closest robot-obstacle segment of each obstacle, labelled with its distance |
+//! | `plots/...` | time series: margins, feasibility, activations, distances, errors, effective masses, loop times |
+//! | `events` | controller events as text |
+
+use rerun::{
+    Arrows3D, Boxes3D, Capsules3D, Ellipsoids3D, FillMode, LineStrips3D, Points3D, Quaternion,
+    RecordingStream, Rgba32, Scalars, TextLog, Transform3D, TransformAxes3D, ViewCoordinates,
+};
+use strata_control::Shape;
+use strata_model::spatial::Vec3;
+
+use crate::body::{CapsulePlacement, RobotBody, box_quaternion};
+use crate::ellipsoid::Ellipsoid;
+use crate::error::VizError;
+
+/// The timeline: the controller's stamp (robot time, s).
+pub const TIMELINE: &str = "stamp";
+
+/// Longest wait of [`Scene::flush`].
+pub const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// Metres of arrow per newton of support force (500 N draws 0.5 m).
+pub const FORCE_SCALE: f64 = 0.001;
+
+const LINK_AXES: f32 = 0.05;
+const ROBOT_COLOR: Rgba32 = Rgba32::from_unmultiplied_rgba(170, 170, 180, 255);
+const POSITION_COLOR: Rgba32 = Rgba32::from_rgb(40, 200, 80);
+const GOAL_COLOR: Rgba32 = Rgba32::from_rgb(230, 50, 50);
+const LAMBDA_COLOR: Rgba32 = Rgba32::from_rgb(60, 140, 255);
+const LAMBDA_STAR_COLOR: Rgba32 = Rgba32::from_rgb(255, 150, 30);
+const PLANNED_COLOR: Rgba32 = Rgba32::from_rgb(255, 210, 0);
+const MEASURED_COLOR: Rgba32 = Rgba32::from_rgb(0, 200, 220);
+const OBSTACLE_COLOR: Rgba32 = Rgba32::from_unmultiplied_rgba(200, 60, 200, 160);
+const CLEARANCE_COLOR: Rgba32 = Rgba32::from_rgb(255, 80, 160);
+
+fn f32s(v: &Vec3) -> [f32; 3] {
+    v.0.map(|x| x as f32)
+}
+
+fn quat(q: &[f64; 4]) -> Quaternion {
+    Quaternion::from_xyzw(q.map(|x| x as f32))
+}
+
+/// One point of a time series.
+fn scalar(value: f64) -> Scalars {
+    Scalars::single(value)
+}
+
+/// One Rerun recording of one robot.
+pub struct Scene {
+    rec: RecordingStream,
+    body: RobotBody,
+    obstacles: Vec<Shape>,
+    posed: bool,
+}
+
+impl Scene {
+    /// A scene on `rec`: logs the static parts (Z up, the link geometry).
+    pub fn new(rec: RecordingStream, body: RobotBody) -> Scene {
+        let scene = Scene {
+            rec,
+            body,
+            obstacles: Vec::new(),
+            posed: false,
+        };
+        scene.log_static("world", &ViewCoordinates::RIGHT_HAND_Z_UP());
+        for link in scene.body.links() {
+            let path = format!("world/robot/{}", link.link);
+            scene.log_static(&path, &TransformAxes3D::new(LINK_AXES));
+            if !link.capsules.is_empty() {
+                let placements: Vec<CapsulePlacement> = link
+                    .capsules
+                    .iter()
+                    .map(|c| CapsulePlacement::of_segment(&Vec3(c.a), &Vec3(c.b)))
+                    .collect();
+                let capsules = Capsules3D::from_lengths_and_radii(
+                    placements.iter().map(|p| p.length as f32),
+                    link.capsules.iter().map(|c| c.radius as f32),
+                )
+                .with_translations(placements.iter().map(|p| f32s(&p.translation)))
+                .with_quaternions(placements.iter().map(|p| quat(&p.quaternion)))
+                .with_labels(link.capsules.iter().map(|c| c.name.clone()))
+                .with_colors([ROBOT_COLOR]);
+                scene.log_static(&format!("{path}/capsules"), &capsules);
+            }
+            if !link.boxes.is_empty() {
+                let boxes = Boxes3D::from_centers_and_half_sizes(
+                    link.boxes.iter().map(|b| b.center.map(|x| x as f32)),
+                    link.boxes.iter().map(|b| b.half_extents.map(|x| x as f32)),
+                )
+                .with_quaternions(link.boxes.iter().map(|b| quat(&box_quaternion(b))))
+                .with_labels(link.boxes.iter().map(|b| b.name.clone()))
+                .with_fill_mode(FillMode::Solid)
+                .with_colors([ROBOT_COLOR]);
+                scene.log_static(&format!("{path}/boxes"), &boxes);
+            }
+            if !link.soles.is_empty() {
+                let strips = link.soles.iter().map(|s| {
+                    let mut corners: Vec<[f32; 3]> =
+                        s.corners.iter().map(|c| c.map(|x| x as f32)).collect();
+                    corners.push(corners[0]);
+                    corners
+                });
+                let soles = LineStrips3D::new(strips)
+                    .with_labels(link.soles.iter().map(|s| s.name.clone()))
+                    .with_colors([PLANNED_COLOR]);
+                scene.log_static(&format!("{path}/soles"), &soles);
+            }
+        }
+        scene
+    }
+
+    /// The robot's model and geometry.
+    pub fn body(&self) -> &RobotBody {
+        &self.body
+    }
+
+    fn log_static(&self, path: &str, what: &impl rerun::AsComponents) {
+        if let Err(e) = self.rec.log_static(path, what) {
+            tracing::debug!("rerun refused {path}: {e}");
+        }
+    }
+
+    fn log(&self, path: &str, what: &impl rerun::AsComponents) {
+        if let Err(e) = self.rec.log(path, what) {
+            tracing::debug!("rerun refused {path}: {e}");
+        }
+    }
+
+    fn at(&self, stamp: f64) {
+        self.rec.set_duration_secs(
+            TIMELINE,
+            if stamp.is_finite() {
+                stamp.max(0.0)
+            } else {
+                0.0
+            },
+        );
+    }
+
+    /// The robot at configuration `q` (`nq` values): each link's placement,
+    /// then the clearance to the obstacles.
+    pub fn robot(&mut self, stamp: f64, q: &[f64]) -> Result<(), VizError> {
+        self.body.update(q)?;
+        self.posed = true;
+        self.at(stamp);
+        for link in self.body.links() {
+            let x = self.body.world_from_link(link);
+            let t = Transform3D::from_translation(f32s(&x.translation))
+                .with_quaternion(quat(&x.rotation.to_quaternion()));
+            self.log(&format!("world/robot/{}", link.link), &t);
+        }
+        self.clearance();
+        Ok(())
+    }
+
+    fn clearance(&self) {
+        if !self.posed || self.obstacles.is_empty() {
+            return;
+        }
+        let pairs: Vec<_> = self.body.clearance(&self.obstacles);
+        let strips = pairs
+            .iter()
+            .flatten()
+            .map(|p| [f32s(&p.point_robot), f32s(&p.point_other)]);
+        let labels = pairs
+            .iter()
+            .flatten()
+            .map(|p| format!("{:.3} m", p.distance));
+        self.log(
+            "world/clearance",
+            &LineStrips3D::new(strips)
+                .with_labels(labels)
+                .with_colors([CLEARANCE_COLOR]),
+        );
+        for (i, p) in pairs.iter().enumerate() {
+            if let Some(p) = p {
+                self.log(
+                    &format!("plots/clearance/obstacle_{i}"),
+                    &scalar(p.distance),
+                );
+            }
+        }
+    }
+
+    /// The world obstacles (replacing the previous ones).
+    pub fn obstacles(&mut self, stamp: f64, obstacles: &[Shape]) {
+        self.obstacles = obstacles.iter().filter(|s| s.is_valid()).copied().collect();
+        self.at(stamp);
+        let (mut sphere_c, mut sphere_r) = (Vec::new(), Vec::new());
+        let (mut caps, mut cap_r) = (Vec::new(), Vec::new());
+        let (mut box_c, mut box_h, mut box_q) = (Vec::new(), Vec::new(), Vec::new());
+        for shape in &self.obstacles {
+            match shape {
+                Shape::Sphere { center, radius } => {
+                    sphere_c.push(f32s(center));
+                    sphere_r.push([*radius as f32; 3]);
+                }
+                Shape::Capsule { a, b, radius } => {
+                    caps.push(CapsulePlacement::of_segment(a, b));
+                    cap_r.push(*radius as f32);
+                }
+                Shape::Box {
+                    center,
+                    rotation,
+                    half_extents,
+                } => {
+                    box_c.push(f32s(center));
+                    box_h.push(f32s(half_extents));
+                    box_q.push(quat(&rotation.to_quaternion()));
+                }
+            }
+        }
+        self.log(
+            "world/obstacles/spheres",
+            &Ellipsoids3D::from_centers_and_half_sizes(sphere_c, sphere_r)
+                .with_fill_mode(FillMode::Solid)
+                .with_colors([OBSTACLE_COLOR]),
+        );
+        self.log(
+            "world/obstacles/capsules",
+            &Capsules3D::from_lengths_and_radii(caps.iter().map(|p| p.length as f32), cap_r)
+                .with_translations(caps.iter().map(|p| f32s(&p.translation)))
+                .with_quaternions(caps.iter().map(|p| quat(&p.quaternion)))
+                .with_fill_mode(FillMode::Solid)
+                .with_colors([OBSTACLE_COLOR]),
+        );
+        self.log(
+            "world/obstacles/boxes",
+            &Boxes3D::from_centers_and_half_sizes(box_c, box_h)
+                .with_quaternions(box_q)
+                .with_fill_mode(FillMode::Solid)
+                .with_colors([OBSTACLE_COLOR]),
+        );
+        self.clearance();
+    }
+
+    /// A task's current point (world).
+    pub fn task_position(&self, stamp: f64, task: &str, position: &[f64; 3]) {
+        self.at(stamp);
+        self.log(
+            &format!("world/tasks/{task}/position"),
+            &Points3D::new([position.map(|x| x as f32)])
+                .with_radii([0.015])
+                .with_colors([POSITION_COLOR])
+                .with_labels([task]),
+        );
+    }
+
+    /// A task's goal (world), with the segment from its point when known.
+    pub fn task_goal(&self, stamp: f64, task: &str, goal: &[f64; 3], position: Option<&[f64; 3]>) {
+        self.at(stamp);
+        let g = goal.map(|x| x as f32);
+        self.log(
+            &format!("world/tasks/{task}/goal"),
+            &Points3D::new([g])
+                .with_radii([0.02])
+                .with_colors([GOAL_COLOR]),
+        );
+        if let Some(p) = position {
+            self.log(
+                &format!("world/tasks/{task}/error"),
+                &LineStrips3D::new([[p.map(|x| x as f32), g]]).with_colors([GOAL_COLOR]),
+            );
+        }
+    }
+
+    /// The effective-inertia ellipsoids of a task centred at its point:
+    /// `Lambda` (unconstrained) and `Lambda*` (prioritized), 3 x 3 linear
+    /// blocks, with their mean eigenvalues (trace / 3) as time series.
+    pub fn effective_mass(
+        &self,
+        stamp: f64,
+        task: &str,
+        center: &[f64; 3],
+        lambda: &[f64; 9],
+        lambda_star: &[f64; 9],
+    ) {
+        self.at(stamp);
+        let c = center.map(|x| x as f32);
+        for (name, m, color) in [
+            ("lambda", lambda, LAMBDA_COLOR),
+            ("lambda_star", lambda_star, LAMBDA_STAR_COLOR),
+        ] {
+            let Some(e) = Ellipsoid::of_inertia(m) else {
+                continue;
+            };
+            self.log(
+                &format!("world/tasks/{task}/{name}"),
+                &Ellipsoids3D::from_centers_and_half_sizes([c], [e.radii.map(|r| r as f32)])
+                    .with_quaternions([quat(&e.quaternion())])
+                    .with_fill_mode(FillMode::MajorWireframe)
+                    .with_colors([color]),
+            );
+            let mean = e.eigenvalues.iter().sum::<f64>() / 3.0;
+            self.log(
+                &format!("plots/effective_mass/{task}/{name}"),
+                &scalar(mean),
+            );
+        }
+    }
+
+    /// A support's force arrows at its contact point: the force the
+    /// controller planned and, when known, the measured one (world, N).
+    pub fn support(
+        &self,
+        stamp: f64,
+        support: &str,
+        point: &[f64; 3],
+        planned: &[f64; 3],
+        measured: Option<&[f64; 3]>,
+    ) {
+        self.at(stamp);
+        let origin = point.map(|x| x as f32);
+        let arrow = |f: &[f64; 3], color: Rgba32| {
+            Arrows3D::from_vectors([f.map(|x| (x * FORCE_SCALE) as f32)])
+                .with_origins([origin])
+                .with_colors([color])
+        };
+        self.log(
+            &format!("world/supports/{support}/planned"),
+            &arrow(planned, PLANNED_COLOR),
+        );
+        if let Some(m) = measured {
+            self.log(
+                &format!("world/supports/{support}/measured"),
+                &arrow(m, MEASURED_COLOR),
+            );
+        }
+        self.log(
+            &format!("plots/support_force/{support}"),
+            &scalar(planned[2]),
+        );
+    }
+
+    /// One value of the time series `plots/<series>`.
+    pub fn series(&self, stamp: f64, series: &str, value: f64) {
+        if value.is_finite() {
+            self.at(stamp);
+            self.log(&format!("plots/{series}"), &scalar(value));
+        }
+    }
+
+    /// A line of the event log (`level` one of Rerun's `TextLogLevel`s).
+    pub fn event(&self, stamp: f64, text: &str, level: &str) {
+        self.at(stamp);
+        self.log("events", &TextLog::new(text).with_level(level));
+    }
+
+    /// Sends everything logged so far to the sink and waits for it, at most
+    /// [`FLUSH_TIMEOUT`] (a viewer that is not there does not hang the caller).
+    pub fn flush(&self) -> Result<(), VizError> {
+        self.rec
+            .flush_with_timeout(FLUSH_TIMEOUT)
+            .map_err(|e| VizError::Flush(e.to_string()))
+    }
+}

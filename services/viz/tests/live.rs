@@ -1,0 +1,345 @@
+//! The live view over a real Zenoh session, fed by a fake controller (puts
+//! and queryables on the same session), recording to an `.rrd` file.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use strata_model::ModelBuilder;
+use strata_schemas::keys::{self, Id};
+use strata_schemas::{
+    CategoryMsg, EffectiveMassMsg, EventMsg, GainsMsg, GoalMsg, KindMsg, LawMsg, PrimitiveInfo,
+    PrimitiveStateMsg, RobotStateMsg, ShapeMsg, TelemetryMsg,
+};
+use strata_viz::{Sink, VizStats, start};
+use tokio::time::timeout;
+
+const LIMIT: Duration = Duration::from_secs(20);
+
+fn robot_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/jvrc1")
+}
+
+async fn session() -> zenoh::Session {
+    let mut config = zenoh::Config::default();
+    for (key, value) in [
+        ("mode", r#""peer""#),
+        ("scouting/multicast/enabled", "false"),
+        ("listen/endpoints", r#"["tcp/127.0.0.1:0"]"#),
+        ("connect/endpoints", "[]"),
+    ] {
+        config.insert_json5(key, value).unwrap();
+    }
+    timeout(LIMIT, zenoh::open(config)).await.unwrap().unwrap()
+}
+
+/// The JSON bytes of a wire payload.
+macro_rules! json {
+    ($x:expr) => {
+        serde_json::to_vec(&$x).unwrap()
+    };
+}
+
+fn hand_state(stamp: f64) -> PrimitiveStateMsg {
+    PrimitiveStateMsg {
+        name: "right_hand".into(),
+        kind: "position".into(),
+        stamp,
+        rows: 3,
+        position: vec![0.3, -0.2, 0.9],
+        velocity: vec![0.0; 3],
+        force: vec![0.0; 3],
+        distance: None,
+        wrench: None,
+        active: true,
+        activation: 1.0,
+        feasible: true,
+        margin: 0.4,
+        discarded: 0,
+        error: 0.05,
+    }
+}
+
+fn foot_state(stamp: f64) -> PrimitiveStateMsg {
+    PrimitiveStateMsg {
+        name: "left_foot".into(),
+        kind: "foot".into(),
+        stamp,
+        rows: 6,
+        position: vec![0.0, 0.1, 0.0],
+        velocity: vec![0.0; 6],
+        force: Vec::new(),
+        distance: None,
+        wrench: Some([0.0, 0.0, 300.0, 0.0, 0.0, 0.0]),
+        active: true,
+        activation: 1.0,
+        feasible: true,
+        margin: 0.8,
+        discarded: 0,
+        error: 0.0,
+    }
+}
+
+fn listing() -> Vec<PrimitiveInfo> {
+    vec![PrimitiveInfo {
+        name: "right_hand".into(),
+        kind: KindMsg::Position {
+            frame: "R_WRIST_Y_S".into(),
+            offset: [0.0; 3],
+            axes: [true; 3],
+        },
+        level: 3,
+        level_name: "tasks".into(),
+        category: CategoryMsg::Task,
+        law: LawMsg::Pd,
+        enabled: true,
+        gains: GainsMsg::default(),
+        goal: GoalMsg {
+            position: Some([0.35, -0.2, 0.95]),
+            ..GoalMsg::default()
+        },
+        readable: vec!["position".into()],
+        writable: vec!["goal.position".into()],
+    }]
+}
+
+fn effective_mass(stamp: f64) -> EffectiveMassMsg {
+    EffectiveMassMsg {
+        primitive: "right_hand".into(),
+        stamp,
+        rows: vec!["x".into(), "y".into(), "z".into()],
+        lambda: vec![
+            vec![2.0, 0.1, 0.0],
+            vec![0.1, 3.0, 0.0],
+            vec![0.0, 0.0, 4.0],
+        ],
+        prioritized_lambda: vec![
+            vec![4.0, 0.2, 0.0],
+            vec![0.2, 6.0, 0.0],
+            vec![0.0, 0.0, 8.0],
+        ],
+    }
+}
+
+/// Answers `key` with `body` until the session closes.
+async fn serve(
+    session: &zenoh::Session,
+    key: String,
+    body: Vec<u8>,
+) -> tokio::task::JoinHandle<()> {
+    let q = session.declare_queryable(key).await.unwrap();
+    tokio::spawn(async move {
+        while let Ok(query) = q.recv_async().await {
+            let _ = query.reply(query.key_expr().clone(), body.clone()).await;
+        }
+    })
+}
+
+async fn wait_for(view: &strata_viz::VizHandle, what: impl Fn(&VizStats) -> bool) -> VizStats {
+    let mut rx = view.watch();
+    let stats = timeout(LIMIT, rx.wait_for(|s| what(s)))
+        .await
+        .expect("the view did not log in time")
+        .unwrap();
+    *stats
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
+    let robot = Id::new("jvrc1").unwrap();
+    let hand = Id::new("right_hand").unwrap();
+    let session = session().await;
+    let listing_q = serve(&session, keys::primitives(&robot), json!(listing())).await;
+    let mass_q = serve(
+        &session,
+        keys::effective_mass(&robot, &hand),
+        json!(effective_mass(1.0)),
+    )
+    .await;
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("live.rrd");
+    let view = timeout(
+        LIMIT,
+        start(
+            session.clone(),
+            robot.clone(),
+            &robot_dir(),
+            Sink::Save(path.clone()),
+        ),
+    )
+    .await
+    .unwrap()
+    .unwrap();
+
+    let model = ModelBuilder::new()
+        .floating(true)
+        .build_from_file(robot_dir().join("jvrc1.urdf"))
+        .unwrap();
+    let put = |key: String, body: Vec<u8>| {
+        let session = session.clone();
+        async move {
+            timeout(LIMIT, session.put(key, body))
+                .await
+                .unwrap()
+                .unwrap()
+        }
+    };
+    for i in 0..3 {
+        let stamp = 1.0 + 0.1 * f64::from(i);
+        let state = RobotStateMsg {
+            stamp,
+            q: model.neutral(),
+            v: vec![0.0; model.nv],
+            contact_forces: Vec::new(),
+            dof_names: None,
+        };
+        put(keys::state(&robot), json!(state)).await;
+        put(
+            keys::primitive_state(&robot, &hand),
+            json!(hand_state(stamp)),
+        )
+        .await;
+        let foot = Id::new("left_foot").unwrap();
+        put(
+            keys::primitive_state(&robot, &foot),
+            json!(foot_state(stamp)),
+        )
+        .await;
+    }
+    let goal = GoalMsg {
+        position: Some([0.4, -0.2, 1.0]),
+        ..GoalMsg::default()
+    };
+    put(keys::goal(&robot, &hand), json!(goal)).await;
+    let obstacles = vec![ShapeMsg::Sphere {
+        center: [0.5, 0.0, 1.0],
+        radius: 0.1,
+    }];
+    put(keys::obstacles(&robot), json!(obstacles)).await;
+    let event = EventMsg::Feasibility {
+        primitive: "right_hand".into(),
+        feasible: false,
+        margin: 0.01,
+        stamp: 1.2,
+    };
+    put(keys::events(&robot), json!(event)).await;
+    let telemetry = TelemetryMsg {
+        stamp: 1.2,
+        rate: 1000.0,
+        cycles: 1200,
+        compute_median_ns: 40_000,
+        compute_p99_ns: 60_000,
+        compute_max_ns: 90_000,
+        jitter_p99_ns: 10_000,
+        deadline_misses: 0,
+        dropped_inputs: 0,
+        dropped_outputs: 0,
+        goal_latency_p99_ns: 500_000,
+        commanding: true,
+    };
+    put(keys::telemetry(&robot), json!(telemetry)).await;
+
+    let seen = wait_for(&view, |s| {
+        s.robot_poses >= 1 && s.primitive_states >= 6 && s.events >= 1 && s.effective_masses >= 1
+    })
+    .await;
+    assert_eq!(seen.dropped, 0);
+
+    let stats = timeout(LIMIT, view.shutdown()).await.unwrap().unwrap();
+    assert!(stats.received >= seen.received);
+    listing_q.abort();
+    mass_q.abort();
+    let len = std::fs::metadata(&path).unwrap().len();
+    assert!(len > 0, "{} is empty", path.display());
+    timeout(LIMIT, session.close()).await.unwrap().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn malformed_payloads_are_refused_and_counted_without_stopping_the_view() {
+    let robot = Id::new("jvrc1").unwrap();
+    let session = session().await;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.rrd");
+    let view = timeout(
+        LIMIT,
+        start(
+            session.clone(),
+            robot.clone(),
+            &robot_dir(),
+            Sink::Save(path.clone()),
+        ),
+    )
+    .await
+    .unwrap()
+    .unwrap();
+    let bad = [
+        (
+            keys::state(&robot),
+            br#"{"stamp":1,"q":[0,0],"v":[]}"#.to_vec(),
+        ),
+        (keys::telemetry(&robot), b"not json".to_vec()),
+        (keys::obstacles(&robot), br#"[{"type":"cube"}]"#.to_vec()),
+        (keys::events(&robot), br#"{"type":"feasibility"}"#.to_vec()),
+    ];
+    for (key, body) in bad {
+        timeout(LIMIT, session.put(key, body))
+            .await
+            .unwrap()
+            .unwrap();
+    }
+    let seen = wait_for(&view, |s| s.refused >= 4).await;
+    assert_eq!(seen.robot_poses, 0);
+    assert_eq!(seen.events, 0);
+    // Still logging: a good event after the bad ones.
+    let event = EventMsg::Activation {
+        primitive: "obstacles".into(),
+        active: true,
+        stamp: 2.0,
+    };
+    timeout(LIMIT, session.put(keys::events(&robot), json!(event)))
+        .await
+        .unwrap()
+        .unwrap();
+    wait_for(&view, |s| s.events == 1).await;
+    timeout(LIMIT, view.shutdown()).await.unwrap().unwrap();
+    assert!(std::fs::metadata(&path).unwrap().len() > 0);
+    timeout(LIMIT, session.close()).await.unwrap().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn connecting_to_an_absent_viewer_starts_and_shuts_down_in_bounded_time() {
+    let port = {
+        let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        l.local_addr().unwrap().port()
+    };
+    let robot = Id::new("jvrc1").unwrap();
+    let session = session().await;
+    let url = format!("rerun+http://127.0.0.1:{port}/proxy");
+    let view = timeout(
+        LIMIT,
+        start(
+            session.clone(),
+            robot,
+            &robot_dir(),
+            Sink::Connect(Some(url)),
+        ),
+    )
+    .await
+    .unwrap()
+    .unwrap();
+    // Nothing listens: the flush may fail, but shutdown returns.
+    let _ = timeout(LIMIT, view.shutdown()).await.unwrap();
+    timeout(LIMIT, session.close()).await.unwrap().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_viewer_url_that_is_not_a_proxy_endpoint_is_refused() {
+    let session = session().await;
+    let robot = Id::new("jvrc1").unwrap();
+    let sink = Sink::Connect(Some("not a url".into()));
+    let err = timeout(LIMIT, start(session.clone(), robot, &robot_dir(), sink))
+        .await
+        .unwrap();
+    assert!(matches!(err, Err(strata_viz::VizError::Recording(_))));
+    timeout(LIMIT, session.close()).await.unwrap().unwrap();
+}
