@@ -16,7 +16,8 @@
 //!   tasks ([`MASS_QUERY_PERIOD`], 4 Hz).
 //! - [`RerunRecorder`]: a `strata_scenario::Recorder` for
 //!   `strata scenario NAME --rerun-save FILE`, decimated to 30 Hz (robot),
-//!   100 Hz (series) and 10 Hz (ellipsoids) of simulated time.
+//!   100 Hz (series) and 10 Hz (ellipsoids) of simulated time, with the
+//!   overlaid ellipsoid sequence of Fig. 5 every [`SEQUENCE_PERIOD`].
 //!
 //! ```no_run
 //! # async fn run(session: zenoh::Session) -> Result<(), Box<dyn std::error::Error>> {
@@ -78,7 +79,9 @@ use strata_schemas::keys::Id;
 
 pub use error::VizError;
 pub use live::{CHANNEL_CAPACITY, LISTING_PERIOD, MASS_QUERY_PERIOD, VizHandle, VizStats};
-pub use record::{MASS_PERIOD, POSE_PERIOD, RerunRecorder, SERIES_PERIOD};
+pub use record::{
+    MASS_PERIOD, POSE_PERIOD, RecordCounts, RerunRecorder, SEQUENCE_PERIOD, SERIES_PERIOD,
+};
 pub use scene::TIMELINE;
 
 /// The Rerun application id of Strata's recordings.

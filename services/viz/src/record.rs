@@ -18,6 +18,9 @@ pub const POSE_PERIOD: f64 = 1.0 / 30.0;
 pub const SERIES_PERIOD: f64 = 0.01;
 /// Period of the effective-inertia ellipsoids.
 pub const MASS_PERIOD: f64 = 0.1;
+/// Period of the overlaid ellipsoid sequence (paper Fig. 5), as the
+/// `effective_inertia` scenario reports its samples.
+pub const SEQUENCE_PERIOD: f64 = 0.25;
 
 /// Passes a stream of stamps once per `period`, on a fixed phase (the
 /// stamps `t0 + k period`, within a nanosecond) so that rounding in the
@@ -70,13 +73,16 @@ pub struct RecordCounts {
     pub series: u64,
     /// Effective-inertia ellipsoid pairs (`Lambda`, `Lambda*`) logged.
     pub ellipsoids: u64,
+    /// Pairs of the overlaid sequence logged.
+    pub sequence: u64,
 }
 
 /// Records the [`Sample`]s of a scenario run: the robot (posed from `q`),
 /// each task's goal and point, obstacles and clearance, planned and
 /// measured support forces at the soles, the effective-inertia ellipsoids
 /// `Lambda` and `Lambda*` of every operational task (the
-/// `effective_inertia` scenario's sequence), and the margins, activations,
+/// `effective_inertia` scenario's sequence, also overlaid every
+/// [`SEQUENCE_PERIOD`]), and the margins, activations,
 /// distances and errors as time series, on the simulated time. Decimated to
 /// [`POSE_PERIOD`], [`SERIES_PERIOD`] and [`MASS_PERIOD`] so that the
 /// scenario's loop stays fast.
@@ -102,6 +108,8 @@ pub struct RerunRecorder {
     pose: Every,
     series: Every,
     mass: Every,
+    sequence: Every,
+    snapshots: usize,
     obstacles: Option<Vec<Shape>>,
     refused_q: bool,
 }
@@ -117,6 +125,8 @@ impl RerunRecorder {
             pose: Every::new(POSE_PERIOD),
             series: Every::new(SERIES_PERIOD),
             mass: Every::new(MASS_PERIOD),
+            sequence: Every::new(SEQUENCE_PERIOD),
+            snapshots: 0,
             obstacles: None,
             refused_q: false,
         })
@@ -180,7 +190,7 @@ impl RerunRecorder {
         }
     }
 
-    fn masses(&mut self, s: &Sample) {
+    fn masses(&mut self, s: &Sample, snapshot: bool) {
         for m in &s.effective_masses {
             let (Some(lambda), Some(lambda_star)) = (
                 leading_block(m.rows, &m.lambda),
@@ -194,6 +204,20 @@ impl RerunRecorder {
             self.scene
                 .effective_mass(s.time, &m.name, &task.position, &lambda, &lambda_star);
             self.counts.ellipsoids += 1;
+            if snapshot {
+                self.counts.sequence += 1;
+                self.scene.effective_mass_snapshot(
+                    s.time,
+                    &m.name,
+                    self.snapshots,
+                    &task.position,
+                    &lambda,
+                    &lambda_star,
+                );
+            }
+        }
+        if snapshot {
+            self.snapshots += 1;
         }
     }
 }
@@ -211,8 +235,9 @@ impl Recorder for RerunRecorder {
         if self.series.due(sample.time) {
             self.series(sample);
         }
-        if self.mass.due(sample.time) {
-            self.masses(sample);
+        let snapshot = self.sequence.due(sample.time);
+        if self.mass.due(sample.time) || snapshot {
+            self.masses(sample, snapshot);
         }
     }
 }
@@ -299,6 +324,7 @@ mod tests {
             assert_eq!(c.poses, 8);
             assert_eq!(c.series, 25);
             assert_eq!(c.ellipsoids, 3);
+            assert_eq!(c.sequence, 1);
         }
         let len = std::fs::metadata(&path).unwrap().len();
         assert!(len > 0, "{} is empty", path.display());

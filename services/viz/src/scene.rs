@@ -10,6 +10,7 @@
 //! | `world/robot/<link>/{capsules,boxes,soles}` | the link's collision geometry in its frame (static) |
 //! | `world/tasks/<p>/{position,goal,error}` | a task's point, its goal and the segment between them |
 //! | `world/tasks/<p>/{lambda,lambda_star}` | effective-inertia ellipsoids (see [`crate::ellipsoid`]) |
+//! | `world/tasks/<p>/sequence/<k>/{lambda,lambda_star}` | scenario recordings: the overlaid sequence of Fig. 5, one pair every [`crate::SEQUENCE_PERIOD`] |
 //! | `world/supports/<p>/{planned,measured}` | support forces as arrows at the contact point |
 //! | `world/obstacles/{spheres,capsules,boxes}` | world obstacles |
 //! | `world/clearance` | closest robot-obstacle segment of each obstacle, labelled with its distance |
@@ -291,7 +292,44 @@ impl Scene {
         lambda_star: &[f64; 9],
     ) {
         self.at(stamp);
+        for (name, e) in
+            self.ellipsoids(&format!("world/tasks/{task}"), center, lambda, lambda_star)
+        {
+            let mean = e.eigenvalues.iter().sum::<f64>() / 3.0;
+            self.log(
+                &format!("plots/effective_mass/{task}/{name}"),
+                &scalar(mean),
+            );
+        }
+    }
+
+    /// The `index`-th ellipsoid pair of a task's overlaid sequence (paper
+    /// Fig. 5): logged once under `world/tasks/<p>/sequence/<index>`, so it
+    /// stays in view for the rest of the timeline.
+    pub fn effective_mass_snapshot(
+        &self,
+        stamp: f64,
+        task: &str,
+        index: usize,
+        center: &[f64; 3],
+        lambda: &[f64; 9],
+        lambda_star: &[f64; 9],
+    ) {
+        self.at(stamp);
+        let path = format!("world/tasks/{task}/sequence/{index}");
+        self.ellipsoids(&path, center, lambda, lambda_star);
+    }
+
+    /// Logs `<path>/lambda` and `<path>/lambda_star`; returns what it drew.
+    fn ellipsoids(
+        &self,
+        path: &str,
+        center: &[f64; 3],
+        lambda: &[f64; 9],
+        lambda_star: &[f64; 9],
+    ) -> Vec<(&'static str, Ellipsoid)> {
         let c = center.map(|x| x as f32);
+        let mut drawn = Vec::new();
         for (name, m, color) in [
             ("lambda", lambda, LAMBDA_COLOR),
             ("lambda_star", lambda_star, LAMBDA_STAR_COLOR),
@@ -300,18 +338,15 @@ impl Scene {
                 continue;
             };
             self.log(
-                &format!("world/tasks/{task}/{name}"),
+                &format!("{path}/{name}"),
                 &Ellipsoids3D::from_centers_and_half_sizes([c], [e.radii.map(|r| r as f32)])
                     .with_quaternions([quat(&e.quaternion())])
                     .with_fill_mode(FillMode::MajorWireframe)
                     .with_colors([color]),
             );
-            let mean = e.eigenvalues.iter().sum::<f64>() / 3.0;
-            self.log(
-                &format!("plots/effective_mass/{task}/{name}"),
-                &scalar(mean),
-            );
+            drawn.push((name, e));
         }
+        drawn
     }
 
     /// A support's force arrows at its contact point: the force the

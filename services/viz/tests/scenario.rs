@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
 use strata_scenario::{Length, ROBOT, ScenarioOptions};
-use strata_viz::{MASS_PERIOD, RerunRecorder, Sink};
+use strata_viz::{MASS_PERIOD, RerunRecorder, SEQUENCE_PERIOD, Sink};
 
 #[test]
 fn effective_inertia_scenario_records_its_ellipsoid_sequence() {
@@ -23,6 +23,7 @@ fn effective_inertia_scenario_records_its_ellipsoid_sequence() {
     let recorder = recorder.borrow();
     recorder.flush().unwrap();
     let c = recorder.counts();
+    assert!(summary.sim_seconds >= 1.0, "{summary}");
     assert_eq!(c.samples as f64, (summary.sim_seconds * 1000.0).round());
     // At least the right hand's pair every MASS_PERIOD of the run.
     let periods = (summary.sim_seconds / MASS_PERIOD).floor() as u64;
@@ -32,5 +33,7 @@ fn effective_inertia_scenario_records_its_ellipsoid_sequence() {
         summary.sim_seconds
     );
     assert!(c.poses > 0);
+    // The overlaid sequence: one pair every SEQUENCE_PERIOD.
+    assert!(c.sequence >= (summary.sim_seconds / SEQUENCE_PERIOD).floor() as u64);
     assert!(std::fs::metadata(&path).unwrap().len() > 0);
 }
