@@ -458,13 +458,15 @@ impl Worker {
         if m.validate().is_err() {
             return false;
         }
-        let blocks = (
+        let (Some(lambda), Some(lambda_star)) = (
             linear_block(&m.rows, &m.lambda),
             linear_block(&m.rows, &m.prioritized_lambda),
-            self.positions.get(&m.primitive),
-        );
-        let (Some(lambda), Some(lambda_star), Some(center)) = blocks else {
+        ) else {
             return false;
+        };
+        // Drawn at the task's point: not before its first state.
+        let Some(center) = self.positions.get(&m.primitive) else {
+            return true;
         };
         self.scene
             .effective_mass(m.stamp, &m.primitive, center, &lambda, &lambda_star);

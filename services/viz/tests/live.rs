@@ -244,6 +244,7 @@ async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
     })
     .await;
     assert_eq!(seen.dropped, 0);
+    assert_eq!(seen.refused, 0);
 
     let stats = timeout(LIMIT, view.shutdown()).await.unwrap().unwrap();
     assert!(stats.received >= seen.received);
