@@ -78,7 +78,7 @@ fn read_script(path: &PathBuf) -> Result<Script, CliError> {
             .iter()
             .chain(w.orientation.iter().flatten())
             .all(|x| x.is_finite());
-        if !finite || !(w.hold.is_finite() && w.hold >= 0.0) {
+        if !(finite && w.hold.is_finite() && w.hold >= 0.0) {
             return Err(CliError::InvalidValue {
                 path: path.clone(),
                 field: format!("waypoints[{i}]"),

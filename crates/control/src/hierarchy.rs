@@ -420,12 +420,36 @@ pub struct ActivationChange {
 }
 
 /// Events of the last cycle (preallocated, cleared each cycle).
-#[derive(Clone, Debug, Default)]
+#[derive(Debug, Default)]
 pub struct CycleEvents {
     /// Feasibility flips.
     pub feasibility: Vec<FeasibilityFlip>,
     /// Constraint activations and releases.
     pub activations: Vec<ActivationChange>,
+}
+
+/// At most this many feasibility flips and this many activation changes
+/// are reported per cycle (the buffers are preallocated; more are dropped).
+pub const MAX_CYCLE_EVENTS: usize = 64;
+
+impl CycleEvents {
+    fn preallocated() -> Self {
+        CycleEvents {
+            feasibility: Vec::with_capacity(MAX_CYCLE_EVENTS),
+            activations: Vec::with_capacity(MAX_CYCLE_EVENTS),
+        }
+    }
+}
+
+impl Clone for CycleEvents {
+    /// Keeps the preallocated capacity (a derived clone would not, and the
+    /// cycle, which never grows a buffer, would then report nothing).
+    fn clone(&self) -> Self {
+        let mut events = CycleEvents::preallocated();
+        events.feasibility.extend_from_slice(&self.feasibility);
+        events.activations.extend_from_slice(&self.activations);
+        events
+    }
 }
 
 /// Preallocated per-cycle buffers.
@@ -899,10 +923,7 @@ impl Controller {
                 support_forces: vec![0.0; support_rows],
                 unsupported: false,
             },
-            events: CycleEvents {
-                feasibility: Vec::with_capacity(64),
-                activations: Vec::with_capacity(64),
-            },
+            events: CycleEvents::preallocated(),
             actuated,
             effort,
             limits,

@@ -83,7 +83,8 @@ mod switcher;
 pub use error::{ControlError, CycleError};
 pub use geometry::Shape;
 pub use hierarchy::{
-    ActivationChange, Controller, CycleEvents, CycleOutput, FeasibilityFlip, MAX_LEVEL_ROWS,
+    ActivationChange, Controller, CycleEvents, CycleOutput, FeasibilityFlip, MAX_CYCLE_EVENTS,
+    MAX_LEVEL_ROWS,
     MAX_OBSTACLES, Primitive, PrimitiveJacobians, PrimitiveState,
 };
 pub use spec::{

@@ -39,3 +39,16 @@ fn reference_cycle_torques_reproduce_the_commanded_acceleration_and_support_forc
         "vertical support force {fz} vs M (g + com_zdd) = {expect}"
     );
 }
+
+/// A cloned controller (the service keeps a validation copy and sends a
+/// clone to its loop) still has room for the events of a cycle, so its
+/// feasibility flips and activations are reported.
+#[test]
+fn a_cloned_controller_keeps_room_for_its_cycle_events() {
+    let (model, collision) = jvrc1();
+    let c = Controller::new(model, Some(&collision), &reference_spec()).unwrap();
+    let copy = c.clone();
+    assert!(copy.events().feasibility.capacity() >= MAX_CYCLE_EVENTS);
+    assert!(copy.events().activations.capacity() >= MAX_CYCLE_EVENTS);
+    assert!(copy.events().clone().feasibility.capacity() >= MAX_CYCLE_EVENTS);
+}

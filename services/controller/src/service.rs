@@ -32,6 +32,16 @@ fn lock(host: &SharedHost) -> MutexGuard<'_, Host> {
     host.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
+/// What one drain produced, published once the host is unlocked.
+#[derive(Default)]
+struct Collected(Vec<(String, Vec<u8>)>);
+
+impl Sink for Collected {
+    fn put(&mut self, key: &str, payload: Vec<u8>) {
+        self.0.push((key.to_string(), payload));
+    }
+}
+
 /// Publishes on Zenoh, one declared publisher per key.
 struct ZenohSink {
     session: zenoh::Session,
@@ -161,9 +171,15 @@ pub async fn start(
         std::thread::Builder::new()
             .name(format!("strata-drain-{robot}"))
             .spawn(move || {
+                let mut pending = Collected::default();
                 loop {
                     let done = stop.load(Ordering::Acquire);
-                    lock(&host).drain(&mut sink);
+                    // Collect under the lock, publish after it: a blocking
+                    // put must never hold the host that Zenoh callbacks lock.
+                    lock(&host).drain(&mut pending);
+                    for (key, payload) in pending.0.drain(..) {
+                        sink.put(&key, payload);
+                    }
                     if done {
                         return;
                     }

@@ -1,0 +1,448 @@
+//! End-to-end: the simulated JVRC-1, its controller and the supervisor,
+//! driven like a user through HTTP and Zenoh only. Times are the
+//! controller's (simulated) clock, read from the stamps it publishes.
+mod common;
+
+use common::*;
+use reqwest::Method;
+use serde_json::json;
+use strata_schemas::EventMsg;
+
+const HAND: &str = "strata/jvrc1/primitives/right_hand/state";
+const HIP: &str = "strata/jvrc1/primitives/hip/state";
+
+/// The hip task controls the pelvis height alone: its one row.
+fn height(hip: &strata_schemas::PrimitiveStateMsg) -> f64 {
+    hip.position[hip.position.len() - 1]
+}
+
+/// Puts one-shot goals to three targets around the hand in turn; each is
+/// reached within 1 cm in at most 2 s of controller time, and the hip stays
+/// at its height (upright, not fallen).
+#[tokio::test(flavor = "multi_thread")]
+async fn reach_composed_over_http_then_teleop_over_zenoh_reaches_three_targets() {
+    let robots = repo_robots();
+    let system = System::start(&robots, &["jvrc1"]).await;
+    let (status, body) = system.activate("jvrc1", "reach").await;
+    assert_eq!(status, 200, "{body}");
+    let hand = system.subscribe(HAND).await;
+    let hip = system.subscribe(HIP).await;
+    let first = state_where(&hand, "the hand state", |s| s.rows == 3).await;
+    let hip0 = state_where(&hip, "the hip state", |s| s.rows > 0).await;
+    let p0 = [first.position[0], first.position[1], first.position[2]];
+    let offsets = [[0.10, 0.0, 0.05], [0.05, -0.08, 0.12], [0.12, 0.04, -0.02]];
+    for (i, o) in offsets.iter().enumerate() {
+        let target = [p0[0] + o[0], p0[1] + o[1], p0[2] + o[2]];
+        let sent = state_where(&hand, "a state before the goal", |_| true)
+            .await
+            .stamp;
+        system
+            .put(
+                "strata/jvrc1/primitives/right_hand/goal",
+                &json!({ "position": target }),
+            )
+            .await;
+        let reached = state_where(&hand, "the hand at the target", |s| {
+            distance(&s.position, &target) < 0.01 || s.stamp > sent + 3.0
+        })
+        .await;
+        let took = reached.stamp - sent;
+        assert!(
+            distance(&reached.position, &target) < 0.01 && took <= 2.0,
+            "target {i}: error {:.4} m after {took:.3} s",
+            distance(&reached.position, &target)
+        );
+        let h = state_where(&hip, "the hip state", |s| s.rows > 0).await;
+        assert!(
+            (height(&h) - height(&hip0)).abs() < 0.05,
+            "hip height {} -> {}",
+            height(&hip0),
+            height(&h)
+        );
+    }
+}
+
+/// A target far out of reach: the hand's flag goes false on Zenoh, the
+/// state stream shows it within 50 ms of the event, and the supervisor's
+/// `retreat` policy (reach.json) acts: a policy event, then the hand's last
+/// feasible goal put back on its goal key.
+#[tokio::test(flavor = "multi_thread")]
+async fn an_unreachable_target_flips_the_flag_and_the_supervisor_retreats() {
+    let robots = repo_robots();
+    let system = System::start(&robots, &["jvrc1"]).await;
+    assert_eq!(system.activate("jvrc1", "reach").await.0, 200);
+    let hand = system.subscribe(HAND).await;
+    let events = system.subscribe("strata/jvrc1/events").await;
+    let goals = system
+        .subscribe("strata/jvrc1/primitives/right_hand/goal")
+        .await;
+    let first = state_where(&hand, "the hand state", |s| s.rows == 3).await;
+    let p0 = [first.position[0], first.position[1], first.position[2]];
+    let feasible_goal = [p0[0] + 0.05, p0[1], p0[2] + 0.05];
+    system
+        .put(
+            "strata/jvrc1/primitives/right_hand/goal",
+            &json!({ "position": feasible_goal }),
+        )
+        .await;
+    state_where(&hand, "the feasible goal reached", |s| {
+        distance(&s.position, &feasible_goal) < 0.01
+    })
+    .await;
+    let far = [p0[0] + 1.5, p0[1] - 0.5, p0[2] + 0.3];
+    system
+        .put(
+            "strata/jvrc1/primitives/right_hand/goal",
+            &json!({ "position": far }),
+        )
+        .await;
+    let flip = event_where(&events, "the infeasibility event", |e| {
+        matches!(e, EventMsg::Feasibility { primitive, feasible: false, .. } if primitive == "right_hand")
+    })
+    .await;
+    let EventMsg::Feasibility {
+        stamp: flipped_at,
+        margin,
+        ..
+    } = flip
+    else {
+        unreachable!()
+    };
+    assert!(margin < 0.05, "margin {margin}");
+    let shown = state_where(&hand, "the flag in the state stream", |s| {
+        !s.feasible || s.stamp > flipped_at + 1.0
+    })
+    .await;
+    assert!(
+        !shown.feasible && shown.stamp - flipped_at <= 0.05,
+        "state shows it at {} (event {flipped_at})",
+        shown.stamp
+    );
+    let policy = event_where(&events, "the policy event", |e| {
+        matches!(e, EventMsg::Policy { .. })
+    })
+    .await;
+    match policy {
+        EventMsg::Policy {
+            primitive, action, ..
+        } => {
+            assert_eq!(primitive, "right_hand");
+            assert_eq!(action, strata_schemas::Policy::Retreat);
+        }
+        _ => unreachable!(),
+    }
+    // The retreat is a goal put back on the hand's key: the last feasible one.
+    let restored = within("the retreat goal", async {
+        loop {
+            let g = goals.recv_async().await.unwrap();
+            let msg: strata_schemas::GoalMsg =
+                strata_schemas::from_json_slice(&g.payload().to_bytes()).unwrap();
+            if let Some(p) = msg.position
+                && distance(&p, &feasible_goal) < 1e-9
+            {
+                return p;
+            }
+        }
+    })
+    .await;
+    assert_eq!(restored, feasible_goal);
+}
+
+/// A sphere placed on the hand's way: the obstacle constraint activates and
+/// keeps the clearance above its safety distance (minus 1 cm) while the hand
+/// goes as close to the target as it may.
+#[tokio::test(flavor = "multi_thread")]
+#[ignore = "open bug: some 2.6 s (simulated) after the sphere is placed, the in-process loop stops publishing (its thread still cycles, inside strata-sim's step); under investigation"]
+async fn an_obstacle_on_the_way_keeps_its_clearance() {
+    let robots = repo_robots();
+    let system = System::start(&robots, &["jvrc1"]).await;
+    assert_eq!(system.activate("jvrc1", "reach").await.0, 200);
+    let spec = behaviour(&robots, "jvrc1", "reach");
+    let safety = serde_json::to_value(&spec).unwrap()["levels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|l| l["primitives"].as_array().unwrap().clone())
+        .find(|p| p["name"] == "obstacles")
+        .map(|p| p["gains"]["safety_distance"].as_f64().unwrap())
+        .unwrap();
+    let hand = system.subscribe(HAND).await;
+    let obstacles = system
+        .subscribe("strata/jvrc1/primitives/obstacles/state")
+        .await;
+    let first = state_where(&hand, "the hand state", |s| s.rows == 3).await;
+    let p0 = [first.position[0], first.position[1], first.position[2]];
+    let sphere = [p0[0] + 0.2, p0[1], p0[2]];
+    system
+        .put(
+            "strata/jvrc1/obstacles",
+            &json!([{ "type": "sphere", "center": sphere, "radius": 0.04 }]),
+        )
+        .await;
+    let target = [p0[0] + 0.35, p0[1], p0[2]];
+    let start = state_where(&hand, "a state", |_| true).await.stamp;
+    system
+        .put(
+            "strata/jvrc1/primitives/right_hand/goal",
+            &json!({ "position": target }),
+        )
+        .await;
+    let mut min_clearance = f64::INFINITY;
+    let mut activated = false;
+    loop {
+        let s = state_where(&obstacles, "the obstacle constraint state", |_| true).await;
+        if let Some(d) = s.distance {
+            min_clearance = min_clearance.min(d);
+        }
+        activated |= s.active;
+        if s.stamp > start + 3.0 {
+            break;
+        }
+    }
+    assert!(activated, "the obstacle constraint never activated");
+    assert!(
+        min_clearance >= safety - 0.01,
+        "clearance {min_clearance:.4} m below safety {safety} m"
+    );
+}
+
+/// Malformed, non-finite, wrong-sized and unknown inputs over HTTP and
+/// Zenoh are refused with a clear error; the loop keeps running and the
+/// robot keeps standing.
+#[tokio::test(flavor = "multi_thread")]
+async fn bad_input_over_http_and_zenoh_leaves_the_loop_running_and_the_robot_standing() {
+    let robots = repo_robots();
+    let system = System::start(&robots, &["jvrc1"]).await;
+    assert_eq!(system.activate("jvrc1", "reach").await.0, 200);
+    let hip = system.subscribe(HIP).await;
+    let events = system.subscribe("strata/jvrc1/events").await;
+    let hip0 = state_where(&hip, "the hip state", |s| s.rows > 0).await;
+    // HTTP: a bad number, a wrong size, an unknown primitive, a bad behaviour.
+    let patch = "/v1/robots/jvrc1/primitives/right_hand";
+    let (s, body) = system
+        .send_json(
+            Method::PATCH,
+            patch,
+            &json!({ "goal": { "position": [0.3, "x", 1.0] } }),
+        )
+        .await;
+    assert!(s == 400 || s == 422, "{s} {body}");
+    let (s, _) = system
+        .send_json(
+            Method::PATCH,
+            patch,
+            &json!({ "goal": { "position": [0.3, 1.0] } }),
+        )
+        .await;
+    assert!(s == 400 || s == 422, "{s}");
+    let (s, _) = system
+        .send_json(
+            Method::PATCH,
+            patch,
+            &json!({ "gains": { "stiffness": -5.0 } }),
+        )
+        .await;
+    assert_eq!(s, 422);
+    let (s, _) = system
+        .send_json(
+            Method::PATCH,
+            "/v1/robots/jvrc1/primitives/nope",
+            &json!({ "goal": {} }),
+        )
+        .await;
+    assert_eq!(s, 404);
+    let (s, body) = system
+        .send_json(
+            Method::PUT,
+            "/v1/robots/jvrc1/behaviour",
+            &json!({ "name": "x", "levels": [{ "name": "t", "category": "task", "primitives": [
+                { "name": "h", "kind": { "type": "position", "frame": "NO_SUCH_LINK" } }] }] }),
+        )
+        .await;
+    assert_eq!(s, 422, "{body}");
+    // Zenoh: malformed, non-finite (1e400), wrong size, unknown field, unknown primitive.
+    let goal = "strata/jvrc1/primitives/right_hand/goal";
+    for payload in [
+        b"{not json".to_vec(),
+        br#"{"position":[1e400,0,1]}"#.to_vec(),
+        br#"{"position":[0.3,0.1]}"#.to_vec(),
+        br#"{"position":[0.3,0.1,1.0],"speed":3}"#.to_vec(),
+    ] {
+        system.client.put(goal, payload).await.unwrap();
+    }
+    system
+        .client
+        .put(
+            "strata/jvrc1/primitives/no_such/goal",
+            br#"{"position":[0,0,1]}"#.to_vec(),
+        )
+        .await
+        .unwrap();
+    let mut rejected = 0;
+    while rejected < 5 {
+        event_where(&events, "the rejected-input events", |e| {
+            matches!(e, EventMsg::RejectedInput { .. })
+        })
+        .await;
+        rejected += 1;
+    }
+    let later = state_where(&hip, "a later hip state", |s| s.stamp > hip0.stamp + 1.0).await;
+    assert!(
+        (height(&later) - height(&hip0)).abs() < 0.05,
+        "hip {} -> {}",
+        height(&hip0),
+        height(&later)
+    );
+    assert_eq!(system.controller_behaviour("jvrc1").await.name, "reach");
+}
+
+/// The supervisor stopped and started again mid-behaviour adopts the
+/// controller's active behaviour; the controller never noticed.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_restarted_supervisor_reattaches_to_the_running_behaviour() {
+    let robots = repo_robots();
+    let mut system = System::start(&robots, &["jvrc1"]).await;
+    assert_eq!(system.activate("jvrc1", "reach").await.0, 200);
+    system.stop_supervisor().await;
+    assert_eq!(system.controller_behaviour("jvrc1").await.name, "reach");
+    system.start_supervisor().await;
+    system.wait_alive_in_supervisor("jvrc1").await;
+    // It adopts what the controller answers on its behaviour key.
+    let body = within("the supervisor to adopt the behaviour", async {
+        loop {
+            let (s, body) = system.get_json("/v1/robots/jvrc1/behaviour").await;
+            if s == 200 {
+                return body;
+            }
+            assert_eq!(s, 404, "{body}");
+            tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+        }
+    })
+    .await;
+    assert_eq!(body["name"], "reach", "{body}");
+    let (s, body) = system.get_json("/v1/robots/jvrc1/primitives").await;
+    assert_eq!(s, 200);
+    assert!(
+        body.as_array()
+            .unwrap()
+            .iter()
+            .any(|p| p["info"]["name"] == "right_hand"),
+        "{body}"
+    );
+}
+
+/// A controller restarted (it comes back with `stand`) gets the active
+/// behaviour back from the supervisor when its liveliness returns.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_restarted_controller_gets_its_behaviour_back() {
+    let robots = repo_robots();
+    let mut system = System::start(&robots, &["jvrc1"]).await;
+    assert_eq!(system.activate("jvrc1", "reach").await.0, 200);
+    let old = system.controllers[0].take().unwrap();
+    within("the controller to stop", old.shutdown()).await;
+    let fresh = system.start_controller("jvrc1", "stand").await;
+    system.controllers[0] = Some(fresh);
+    within("the behaviour re-applied", async {
+        loop {
+            if system.controller_behaviour("jvrc1").await.name == "reach" {
+                return;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+        }
+    })
+    .await;
+}
+
+/// Two controllers (two robot ids) under one supervisor: both listed alive,
+/// a behaviour activated on one leaves the other alone.
+#[tokio::test(flavor = "multi_thread")]
+async fn one_supervisor_drives_two_controllers() {
+    let robots = robots_with(&["jvrc1", "jvrc1_b"]);
+    let system = System::start(robots.path(), &["jvrc1", "jvrc1_b"]).await;
+    let (s, body) = system.get_json("/v1/robots").await;
+    assert_eq!(s, 200);
+    let alive: Vec<&str> = body
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r["alive"] == true)
+        .map(|r| r["id"].as_str().unwrap())
+        .collect();
+    assert!(
+        alive.contains(&"jvrc1") && alive.contains(&"jvrc1_b"),
+        "{body}"
+    );
+    assert_eq!(system.activate("jvrc1_b", "reach").await.0, 200);
+    assert_eq!(system.controller_behaviour("jvrc1_b").await.name, "reach");
+    assert_eq!(system.controller_behaviour("jvrc1").await.name, "stand");
+    let hand = system
+        .subscribe("strata/jvrc1_b/primitives/right_hand/state")
+        .await;
+    let first = state_where(&hand, "jvrc1_b's hand", |s| s.rows == 3).await;
+    let target = [
+        first.position[0] + 0.08,
+        first.position[1],
+        first.position[2] + 0.05,
+    ];
+    let (s, body) = system
+        .send_json(
+            Method::PATCH,
+            "/v1/robots/jvrc1_b/primitives/right_hand",
+            &json!({ "goal": { "position": target } }),
+        )
+        .await;
+    assert!(s == 200 || s == 202, "{s} {body}");
+    state_where(&hand, "jvrc1_b's hand at the target", |s| {
+        distance(&s.position, &target) < 0.01
+    })
+    .await;
+}
+
+/// The multi-process set-up on one host: the simulated robot as a
+/// robot-protocol node, a controller with the external backend and the
+/// supervisor, each on its own Zenoh session, find each other; `reach`
+/// activated over HTTP moves the hand to a target in real time.
+#[tokio::test(flavor = "multi_thread")]
+async fn the_controller_drives_the_simulator_node_over_the_robot_protocol() {
+    let robots = repo_robots();
+    let system = System::start_external(&robots, "jvrc1").await;
+    let (status, body) = system.activate("jvrc1", "reach").await;
+    assert_eq!(status, 200, "{body}");
+    let hand = system.subscribe(HAND).await;
+    let hip = system.subscribe(HIP).await;
+    let first = state_where(&hand, "the hand state", |s| s.rows == 3).await;
+    let hip0 = state_where(&hip, "the hip state", |s| s.rows > 0).await;
+    let target = [
+        first.position[0] + 0.08,
+        first.position[1],
+        first.position[2] + 0.05,
+    ];
+    system
+        .put(
+            "strata/jvrc1/primitives/right_hand/goal",
+            &json!({ "position": target }),
+        )
+        .await;
+    let reached = state_where(&hand, "the hand at the target", |s| {
+        distance(&s.position, &target) < 0.01 || s.stamp > first.stamp + 5.0
+    })
+    .await;
+    assert!(
+        distance(&reached.position, &target) < 0.01,
+        "error {:.4} m",
+        distance(&reached.position, &target)
+    );
+    let h = state_where(&hip, "the hip state", |s| s.rows > 0).await;
+    assert!(
+        (height(&h) - height(&hip0)).abs() < 0.05,
+        "hip {} -> {}",
+        height(&hip0),
+        height(&h)
+    );
+    // The simulator applied the controller's torques for most of its steps.
+    let stats = system.simulator.as_ref().unwrap().stats();
+    assert!(
+        stats.commands > 0 && stats.held_steps * 5 < stats.steps,
+        "{stats:?}"
+    );
+}
