@@ -20,7 +20,9 @@
 //! rows fix the support forces' resultant and whose actuated rows give
 //! `Gamma` (Eq. 21). Among the support-force distributions that realise the
 //! same motion (internal forces between feet), the one of least torque norm
-//! is chosen. This equals the paper's `Gamma = sum J*^T (Lambda* F* + mu* + p*)`
+//! is chosen, subject to the contact inequalities (unilaterality, friction
+//! pyramid, centre of pressure) when the internal forces can satisfy them
+//! (see `contact`). This equals the paper's `Gamma = sum J*^T (Lambda* F* + mu* + p*)`
 //! up to those internal forces, with `mu*` and `p*` compensated exactly.
 //!
 //! Postures are the exception to the whitened metric: a posture's desired
@@ -44,6 +46,7 @@ use strata_model::{
     frame_jacobian, point_classical_acceleration, point_jacobian_row, update_dynamics,
 };
 
+use crate::contact::ContactRows;
 use crate::eigen::{MAX_DIM, symmetric_eigen};
 use crate::error::{ControlError, CycleError};
 use crate::geometry::{Proximity, Shape, capsule_shape, segment_segment};
@@ -380,6 +383,10 @@ struct Level {
     category: Category,
     primitives: Vec<usize>,
     max_rows: usize,
+    /// The second half of a specified level split in two (a constraint
+    /// level's distance rows after its joint limits): not listed by
+    /// [`Controller::levels`].
+    sub: bool,
 }
 
 /// The result of a cycle.
@@ -503,6 +510,8 @@ struct Workspace {
     ldl: Vec<f64>,
     kb: Vec<f64>,
     lambda: Vec<f64>,
+    /// Contact inequalities of the support forces.
+    contact: ContactRows,
     subtree_mass: Vec<f64>,
     subtree_moment: Vec<Vec3>,
     grad: Vec<f64>,
@@ -725,6 +734,7 @@ impl Controller {
                 category: lspec.category,
                 primitives: Vec::new(),
                 max_rows: 0,
+                sub: false,
             };
             for ps in &lspec.primitives {
                 if primitives.iter().any(|p| p.name == ps.name) {
@@ -814,6 +824,35 @@ impl Controller {
                 });
             }
             level.max_rows = level.max_rows.min(cap);
+            // Joint limits are hard stops: in a constraint level they take
+            // precedence over the distance constraints (solved as a sub-level
+            // first, the distance rows in its null space), so that a
+            // distance row never drives a joint through its limit.
+            let (limits_first, rest): (Vec<usize>, Vec<usize>) = level
+                .primitives
+                .iter()
+                .partition(|&&i| matches!(primitives[i].resolved, Resolved::JointLimits { .. }));
+            if level.category == Category::Constraint
+                && !limits_first.is_empty()
+                && !rest.is_empty()
+            {
+                let rows = |ids: &[usize]| {
+                    ids.iter()
+                        .map(|&i| primitives[i].max_rows())
+                        .sum::<usize>()
+                        .min(MAX_LEVEL_ROWS)
+                };
+                levels.push(Level {
+                    name: level.name.clone(),
+                    category: level.category,
+                    max_rows: rows(&limits_first),
+                    primitives: limits_first,
+                    sub: false,
+                });
+                level.max_rows = rows(&rest);
+                level.primitives = rest;
+                level.sub = true;
+            }
             levels.push(level);
         }
         let max_rows = levels.iter().map(|l| l.max_rows).max().unwrap_or(0).max(6);
@@ -877,6 +916,7 @@ impl Controller {
             kb: vec![0.0; (support_rows + 6) * (support_rows + 6)],
             ldl: vec![0.0; (support_rows + 6).max(MAX_DIM)],
             lambda: vec![0.0; support_rows + 6],
+            contact: ContactRows::new(ContactRows::max_rows(support_rows), support_rows),
             subtree_mass: vec![0.0; nb],
             subtree_moment: vec![Vec3::ZERO; nb],
             grad: vec![0.0; nv],
@@ -931,7 +971,10 @@ impl Controller {
     }
     /// Names and categories of the levels, highest priority first.
     pub fn levels(&self) -> impl Iterator<Item = (&str, Category)> {
-        self.levels.iter().map(|l| (l.name.as_str(), l.category))
+        self.levels
+            .iter()
+            .filter(|l| !l.sub)
+            .map(|l| (l.name.as_str(), l.category))
     }
     /// The kinematics and dynamics workspace of the last cycle.
     pub fn data(&self) -> &Data {
@@ -2296,6 +2339,8 @@ impl Controller {
         out.unsupported = floating && !have_support;
         if floating && have_support && ns > 0 {
             solve_support_forces(ws, &out.generalized_force, nv, ns);
+            fill_contact_rows(&self.primitives, d, &mut ws.contact, &ws.lambda, ns);
+            constrain_support_forces(ws, ns);
             out.support_forces[..ns].copy_from_slice(&ws.lambda[..ns]);
         }
         // Gamma = f_act - J_s,act^T lambda.
@@ -2581,6 +2626,72 @@ fn solve_support_forces(ws: &mut Workspace, f: &[f64], nv: usize, ns: usize) {
     ldlt_solve(kb, nk, rhs, &mut ws.ldl);
 }
 
+/// The contact inequalities of the live supports, in their row order, for
+/// the least-torque forces `lambda` (their resultant's normal force sets the
+/// smallest normal force per contact).
+fn fill_contact_rows(
+    primitives: &[Primitive],
+    d: &Data,
+    contact: &mut ContactRows,
+    lambda: &[f64],
+    ns: usize,
+) {
+    let sole = |p: &Primitive| match &p.resolved {
+        Resolved::Foot {
+            sole_from_body,
+            half,
+            friction,
+            body,
+            ..
+        } if p.row_count > 0 => Some((
+            d.world_from_body[body.0]
+                .rotation
+                .mul_mat(&sole_from_body.transpose()),
+            *friction,
+            Some(*half),
+            6,
+        )),
+        Resolved::Point { friction, .. } if p.row_count > 0 => {
+            Some((Mat3::IDENTITY, *friction, None, 3))
+        }
+        _ => None,
+    };
+    let (mut normal, mut count, mut col) = (0.0, 0, 0);
+    for p in primitives {
+        if let Some((r, _, _, n)) = sole(p) {
+            let z = r.mul_vec(&Vec3::new(0.0, 0.0, 1.0));
+            normal += z.dot(&Vec3::new(lambda[col], lambda[col + 1], lambda[col + 2]));
+            count += 1;
+            col += n;
+        }
+    }
+    let f_min = ContactRows::min_normal(normal, count);
+    contact.clear(ns);
+    col = 0;
+    for p in primitives {
+        if let Some((r, friction, half, n)) = sole(p) {
+            let w = p.blend.weight();
+            contact.add_contact(col, &r, friction, half.as_ref(), w * f_min);
+            col += n;
+        }
+    }
+}
+
+/// Imposes the contact inequalities on the least-torque support forces of
+/// [`solve_support_forces`] (whose KKT factor `ws.kb` it reuses): the
+/// reduced inverse `K c^T` of every inequality row, then the dual solve.
+fn constrain_support_forces(ws: &mut Workspace, ns: usize) {
+    let nk = ns + 6;
+    for i in 0..ws.contact.len() {
+        let t = &mut ws.ldl[..nk];
+        t[..ns].copy_from_slice(ws.contact.row(i));
+        t[ns..].fill(0.0);
+        ldlt_apply(&ws.kb, nk, t);
+        ws.contact.kc_mut(i).copy_from_slice(&t[..ns]);
+    }
+    ws.contact.solve(&mut ws.lambda[..ns]);
+}
+
 /// The orthonormal directions of a level with rows in transit and their
 /// projection weights (see the level solve): on entry `t` holds
 /// `T` (row `k`: direction `k` as a combination of the weighted rows) and
@@ -2738,6 +2849,13 @@ fn weighted_semidefinite_solve(a: &mut [f64], n: usize, b: &mut [f64], w: &[f64]
 /// definite, then the negative definite Schur block): stable without pivoting.
 /// `scratch` holds at least `n` values.
 fn ldlt_solve(a: &mut [f64], n: usize, b: &mut [f64], scratch: &mut [f64]) {
+    ldlt_factor(a, n, scratch);
+    ldlt_apply(a, n, b);
+}
+
+/// `A = L D L^T` in place (unit `L` below the diagonal, `D` on it), without
+/// pivoting; `scratch` holds `n` entries.
+fn ldlt_factor(a: &mut [f64], n: usize, scratch: &mut [f64]) {
     let t = &mut scratch[..n];
     for j in 0..n {
         let (top, bottom) = a[..n * n].split_at_mut((j + 1) * n);
@@ -2755,6 +2873,10 @@ fn ldlt_solve(a: &mut [f64], n: usize, b: &mut [f64], scratch: &mut [f64]) {
             row_i[j] = (row_i[j] - dot(&row_i[..j], &t[..j])) / dj;
         }
     }
+}
+
+/// Solves `L D L^T x = b` in place with the factor of [`ldlt_factor`].
+fn ldlt_apply(a: &[f64], n: usize, b: &mut [f64]) {
     for i in 0..n {
         b[i] -= dot(&a[i * n..i * n + i], &b[..i]);
     }

@@ -15,7 +15,11 @@
 //! null spaces into orthogonal projections; levels are solved in priority
 //! order for the whitened acceleration; the torques are its inverse dynamics
 //! under the support constraint, with the internal support forces chosen for
-//! least torque.
+//! least torque within the contact constraints (normal force, friction
+//! pyramid, centre of pressure inside the sole) whenever the internal forces
+//! can meet them (`contact`). In a constraint level the joint-limit rows are
+//! solved first and the distance rows (obstacles, self-collision) in their
+//! null space, so that no distance row drives a joint through its hard stop.
 //!
 //! ## Notation (paper symbol -> name here)
 //! | paper | here | meaning |
@@ -38,7 +42,7 @@
 //! unprioritized diagonal entry of its block (the primitive's linear or
 //! angular rows): the fraction of its mobility that the higher levels and the
 //! configuration leave it (1 for a well-conditioned, unconstrained task, 0 at
-//! a singularity). Directions below `discard_threshold` (5 % by default) are
+//! a singularity). Directions below `discard_threshold` (15 % by default) are
 //! damped — their gain fades as `lambda / threshold^2` — so an infeasible task
 //! keeps controlling its feasible directions; the flag drops below
 //! `feasibility_threshold` and recovers with hysteresis. Eigenvalues come
@@ -72,6 +76,7 @@
 //!   revolute joints; prismatic joints are skipped.
 #![warn(missing_docs)]
 
+mod contact;
 pub mod eigen;
 mod error;
 pub mod geometry;

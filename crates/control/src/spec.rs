@@ -327,8 +327,8 @@ pub struct Options {
 impl Default for Options {
     fn default() -> Self {
         Options {
-            discard_threshold: 5e-2,
-            feasibility_threshold: 5e-2,
+            discard_threshold: 0.15,
+            feasibility_threshold: 0.15,
             feasibility_hysteresis: 0.5,
             blend_time: 0.05,
             saturate_torques: true,

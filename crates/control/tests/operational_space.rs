@@ -45,11 +45,19 @@ fn planar_arm_torques_match_the_closed_form_operational_space_law() {
     let mut c = Controller::new(model.clone(), None, &planar_spec()).unwrap();
     let mut rng = SplitMix64(3);
     let mut d = Data::new(&model);
-    for _ in 0..20 {
+    let mut checked = 0;
+    for _ in 0..40 {
         let q: Vec<f64> = (0..3).map(|_| rng.range(-1.5, 1.5)).collect();
         let v: Vec<f64> = (0..3).map(|_| rng.range(-1.0, 1.0)).collect();
         let tau = c.update(&q, &v, 0.001).unwrap().torque.clone();
-        let fstar = c.primitive("tool").unwrap().state.fstar;
+        let tool = &c.primitive("tool").unwrap().state;
+        // The closed form is the law of a feasible task: near-singular
+        // configurations (margin below the discard threshold) are damped.
+        if tool.margin < c.options().discard_threshold {
+            continue;
+        }
+        checked += 1;
+        let fstar = tool.fstar;
         // Closed form, from the model's kinematics and dynamics.
         crba(&model, &mut d, &q);
         update_frame_placements(&model, &mut d);
@@ -78,6 +86,7 @@ fn planar_arm_torques_match_the_closed_form_operational_space_law() {
             );
         }
     }
+    assert!(checked >= 20, "{checked} feasible configurations of 40");
 }
 
 /// A hierarchy whose every constraint row is inactive at the standing

@@ -397,3 +397,37 @@ fn a_support_feasibility_flip_is_reported_as_an_event() {
         c.events().feasibility
     );
 }
+
+/// The internal support forces (those that leave the resultant unchanged)
+/// are chosen within the contact constraints when they can be: for CoM
+/// accelerations the support polygon can deliver, every foot presses on the
+/// floor with its centre of pressure inside the sole and its force inside the
+/// friction cone, while the resultant is the one the motion needs.
+#[test]
+fn a_deliverable_demand_plans_every_foot_pressing_inside_its_sole_and_cone() {
+    let (_, collision) = jvrc1();
+    let half = collision.sole("left_foot").unwrap().half_extents;
+    for a in [[0.0, 1.0], [0.3, 0.0], [-0.3, 0.5], [0.2, -0.8]] {
+        let c = with_com_acceleration(a);
+        let m = c.model().total_mass();
+        let (l, r) = (wrench(&c, "left_foot"), wrench(&c, "right_foot"));
+        assert!(
+            (l[0] + r[0] - m * a[0]).abs() < 1e-6 * m && (l[1] + r[1] - m * a[1]).abs() < 1e-6 * m,
+            "{a:?}: the resultant accelerates the whole mass"
+        );
+        for (name, w) in [("left_foot", l), ("right_foot", r)] {
+            let s = &c.primitive(name).unwrap().state;
+            let (cx, cy) = (-w[4] / w[2], w[3] / w[2]);
+            println!(
+                "{a:?} {name}: fz {:.1} N, CoP ({cx:.3}, {cy:.3}) m, margin {:.3}",
+                w[2], s.margin
+            );
+            assert!(w[2] > 0.0, "{a:?}: {name} presses on the floor");
+            assert!(
+                cx.abs() <= half[0] && cy.abs() <= half[1],
+                "{a:?}: {name}'s centre of pressure is inside the sole"
+            );
+            assert!(s.margin > 0.0 && s.feasible, "{a:?}: {name} is feasible");
+        }
+    }
+}
