@@ -89,7 +89,6 @@ fn obstacle_keeps_the_arm_clear_of_an_approaching_sphere() {
 }
 
 #[test]
-#[ignore = "fails: when the wall row activates the controller plans a pulling (negative) foot force, a foot lifts and the robot falls; see planned_support_forces_stay_unilateral_when_a_distance_constraint_activates"]
 fn wall_keeps_the_arm_off_the_wall_and_the_robot_balanced() {
     let s = run("wall");
     assert_passed(&s);
@@ -102,7 +101,6 @@ fn push_on_the_torso_is_recovered_without_a_fall() {
 }
 
 #[test]
-#[ignore = "fails: the arms stay apart (24.5 mm, safety 30 mm) and the robot stands, but L_WRIST_R ends on its hard stop: the joint-limit rows share the constraint level with the self-collision rows and lose; see report"]
 fn self_collision_keeps_the_crossing_arms_apart() {
     let s = run("self_collision");
     assert_passed(&s);
@@ -179,7 +177,6 @@ fn the_recorder_receives_every_cycle_with_tasks_supports_and_effective_masses() 
 /// exact support constraints (crates/control/tests/closed_loop.rs) nothing
 /// checks the sign of the planned forces, so this is only visible here.
 #[test]
-#[ignore = "fails: strata-control plans pulling foot forces (about -900 N) when the wall row activates; reported to the control crate's owner"]
 fn planned_support_forces_stay_unilateral_when_a_distance_constraint_activates() {
     use std::cell::RefCell;
     use std::rc::Rc;
