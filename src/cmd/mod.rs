@@ -9,6 +9,7 @@ pub mod services;
 pub mod sim;
 pub mod simulator;
 pub mod teleop;
+pub mod view;
 pub mod watch;
 
 use std::path::{Path, PathBuf};

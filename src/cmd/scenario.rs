@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use clap::Args;
 use strata_scenario::{Length, ScenarioOptions};
 
+use crate::cmd::view::{ViewArgs, with_recorder};
 use crate::error::CliError;
 use crate::output::{emit, to_json_line};
 
@@ -37,6 +38,9 @@ pub struct ScenarioArgs {
     /// A TrueType font for the plot's text (default: a system font if any).
     #[arg(long, value_name = "FILE")]
     pub font: Option<PathBuf>,
+    /// The Rerun recording (`--rerun-save FILE.rrd`).
+    #[command(flatten)]
+    pub view: ViewArgs,
 }
 
 /// Runs one scenario; exits 1 when its acceptance fails.
@@ -52,9 +56,14 @@ pub fn run(args: ScenarioArgs) -> Result<(), CliError> {
     if args.short {
         options.length = Length::Short;
     }
-    let summary = strata_scenario::run(&name, &options).map_err(|e| match e {
-        strata_scenario::ScenarioError::UnknownScenario { .. } => CliError::Input(e.to_string()),
-        other => CliError::Service(other.to_string()),
+    let robot_dir = args.robots.join(strata_scenario::ROBOT);
+    let summary = with_recorder(&args.view, &robot_dir, &mut options, |options| {
+        strata_scenario::run(&name, options).map_err(|e| match e {
+            strata_scenario::ScenarioError::UnknownScenario { .. } => {
+                CliError::Input(e.to_string())
+            }
+            other => CliError::Service(other.to_string()),
+        })
     })?;
     let text = if args.json {
         to_json_line(&summary)

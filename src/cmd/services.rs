@@ -16,6 +16,7 @@ use strata_sim::SimConfig;
 use strata_supervisor::{SupervisorConfig, SupervisorHandle};
 
 use crate::cmd::net::{self, DEFAULT_ENDPOINT, ZenohArgs};
+use crate::cmd::view::{LiveView, ViewArgs};
 use crate::error::CliError;
 
 /// Where the robot is.
@@ -105,6 +106,9 @@ pub struct UpCmd {
     /// Stop after this many seconds (default: run until ctrl-c).
     #[arg(long)]
     pub seconds: Option<f64>,
+    /// The Rerun view.
+    #[command(flatten)]
+    pub view: ViewArgs,
     /// Zenoh session (default: listen on tcp/127.0.0.1:7447).
     #[command(flatten)]
     pub zenoh: ZenohArgs,
@@ -209,7 +213,10 @@ pub fn run_controller(args: ControllerCmd) -> Result<(), CliError> {
 /// Runs the supervisor until ctrl-c.
 pub fn run_supervisor(args: SupervisorCmd) -> Result<(), CliError> {
     net::block_on(async move {
-        let session = args.zenoh.open(&[net::ANY_PORT], &[DEFAULT_ENDPOINT]).await?;
+        let session = args
+            .zenoh
+            .open(&[net::ANY_PORT], &[DEFAULT_ENDPOINT])
+            .await?;
         let sup = start_supervisor(&session, &args.robots, args.http, args.closed_reads).await?;
         eprintln!(
             "strata supervisor: http://{} (ctrl-c stops)",
@@ -230,6 +237,8 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
         let session = args.zenoh.open(&[DEFAULT_ENDPOINT], &[]).await?;
         let robot = config.robot.clone();
         let behaviour = config.behaviour.name.clone();
+        let robot_dir = config.robot_dir.clone();
+        let view = LiveView::start(&args.view, &session, &robot, &robot_dir).await?;
         let controller = start_controller(&session, config).await?;
         let sup = match start_supervisor(&session, &args.controller.robots, args.http, false).await
         {
@@ -256,8 +265,15 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
             "  teleop      strata teleop --robot {r} --primitive right_hand  (after activating `reach`)"
         );
         eprintln!("  watch       strata watch --robot {r} primitives");
+        if view.active() {
+            eprintln!("  rerun       streaming the view (robot, targets, ellipsoids, margins)");
+        } else {
+            eprintln!(
+                "  rerun       build with --features rerun and add --rerun for the live view"
+            );
+        }
         eprintln!("  ctrl-c stops");
-        let status = status_line(&session, &controller, &robot);
+        let status = status_line(&session, &controller, &robot, &view);
         match args.seconds {
             Some(s) => {
                 tokio::select! {
@@ -276,6 +292,7 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
         eprintln!();
         sup.shutdown().await;
         eprintln!("{}", controller.shutdown().await);
+        view.shutdown().await;
         Ok(())
     })
 }
@@ -285,6 +302,7 @@ async fn status_line(
     session: &zenoh::Session,
     controller: &ControllerHandle,
     robot: &Id,
+    view: &LiveView,
 ) -> Result<(), CliError> {
     let states = session
         .declare_subscriber(keys::every_primitive(robot, PrimitiveTopic::State))
@@ -292,6 +310,7 @@ async fn status_line(
         .map_err(|e| CliError::Service(format!("zenoh: {e}")))?;
     let mut feasible: BTreeMap<String, bool> = BTreeMap::new();
     let mut tick = tokio::time::interval(Duration::from_millis(500));
+    let mut pose = tokio::time::interval(Duration::from_millis(33));
     let start_height = controller.robot_state().map(|s| s.q[2]);
     loop {
         tokio::select! {
@@ -301,6 +320,7 @@ async fn status_line(
                     feasible.insert(m.name, m.feasible);
                 }
             }
+            _ = pose.tick(), if view.active() => view.robot_state(controller.robot_state()),
             _ = tick.tick() => {
                 let stats = controller.stats();
                 let infeasible: Vec<&str> = feasible.iter().filter(|(_, f)| !**f).map(|(n, _)| n.as_str()).collect();

@@ -47,7 +47,10 @@ pub fn run(args: SimulatorArgs) -> Result<(), CliError> {
     config.sim.dt = 1.0 / args.rate;
     config.command_timeout = Duration::from_millis(args.command_timeout_ms);
     net::block_on(async move {
-        let session = args.zenoh.open(&[net::ANY_PORT], &[DEFAULT_ENDPOINT]).await?;
+        let session = args
+            .zenoh
+            .open(&[net::ANY_PORT], &[DEFAULT_ENDPOINT])
+            .await?;
         let node = strata_simulator::start(session, config)
             .await
             .map_err(|e| CliError::Input(e.to_string()))?;

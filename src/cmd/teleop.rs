@@ -102,7 +102,10 @@ pub fn run(args: TeleopArgs) -> Result<(), CliError> {
     }
     let script = args.script.as_ref().map(read_script).transpose()?;
     net::block_on(async move {
-        let session = args.zenoh.open(&[net::ANY_PORT], &[DEFAULT_ENDPOINT]).await?;
+        let session = args
+            .zenoh
+            .open(&[net::ANY_PORT], &[DEFAULT_ENDPOINT])
+            .await?;
         let teleop = Teleop::connect(&session, &robot, &primitive).await?;
         match script {
             Some(s) => teleop.run_script(&s, args.rate).await,

@@ -50,7 +50,10 @@ pub fn run(args: WatchArgs) -> Result<(), CliError> {
         return Err(CliError::Input("--rate must be in (0, 100] Hz".into()));
     }
     net::block_on(async move {
-        let session = args.zenoh.open(&[net::ANY_PORT], &[DEFAULT_ENDPOINT]).await?;
+        let session = args
+            .zenoh
+            .open(&[net::ANY_PORT], &[DEFAULT_ENDPOINT])
+            .await?;
         let mut printer = Printer {
             json: args.json,
             left: args.count,
