@@ -108,7 +108,8 @@ async fn an_unreachable_target_flips_the_flag_and_the_supervisor_retreats() {
     else {
         unreachable!()
     };
-    assert!(margin < 0.05, "margin {margin}");
+    let threshold = strata_control::Options::default().feasibility_threshold;
+    assert!(margin < threshold, "margin {margin} at the flip, threshold {threshold}");
     let shown = state_where(&hand, "the flag in the state stream", |s| {
         !s.feasible || s.stamp > flipped_at + 1.0
     })
@@ -152,7 +153,7 @@ async fn an_unreachable_target_flips_the_flag_and_the_supervisor_retreats() {
 /// keeps the clearance above its safety distance (minus 1 cm) while the hand
 /// goes as close to the target as it may.
 #[tokio::test(flavor = "multi_thread")]
-#[ignore = "open bug: some 2.6 s (simulated) after the sphere is placed, the in-process loop stops publishing (its thread still cycles, inside strata-sim's step); under investigation"]
+#[ignore = "open bug: about 2.6 s (simulated) after the sphere is placed on the hand's way the in-process loop stops publishing; its thread still cycles (seen inside strata-sim's step); under investigation"]
 async fn an_obstacle_on_the_way_keeps_its_clearance() {
     let robots = repo_robots();
     let system = System::start(&robots, &["jvrc1"]).await;
