@@ -1,9 +1,8 @@
 //! The supervisor with the real controller (`strata-controller`) on the
 //! in-process simulated JVRC-1 (simulated clock) and the shipped
 //! behaviours: activate `reach`, move the hand, send an unreachable goal
-//! and see each policy act. Those three are `#[ignore]`d: they passed on an
-//! idle machine but depend on timing (see the reason); the policies'
-//! event sequences are asserted deterministically in `tests/zenoh.rs`.
+//! and see each policy act (halt, retreat, switch). The policies' event
+//! sequences are also asserted against a fake controller in `tests/zenoh.rs`.
 
 mod common;
 
@@ -185,7 +184,6 @@ fn reach_with(policy: &str) -> Value {
 }
 
 #[tokio::test(flavor = "multi_thread")]
-#[ignore = "timing-dependent: whether and when the hand flips infeasible depends on wall-clock pacing of the goals against the simulated clock (and strata-controller publishes no feasibility events yet, so flips are seen only in the 100 Hz state publications); run with --ignored"]
 async fn an_unreachable_hand_goal_makes_reach_retreat_to_the_reachable_one() {
     let mut rig = rig().await;
     let ((behaviour, action, detail), reachable) = rig.unreachable(json!({"name": "reach"})).await;
@@ -198,7 +196,6 @@ async fn an_unreachable_hand_goal_makes_reach_retreat_to_the_reachable_one() {
 }
 
 #[tokio::test(flavor = "multi_thread")]
-#[ignore = "timing-dependent: whether and when the hand flips infeasible depends on wall-clock pacing of the goals against the simulated clock (and strata-controller publishes no feasibility events yet, so flips are seen only in the 100 Hz state publications); run with --ignored"]
 async fn an_unreachable_hand_goal_under_halt_holds_the_hand() {
     let mut rig = rig().await;
     let ((behaviour, action, detail), _) = rig.unreachable(reach_with("halt")).await;
@@ -208,7 +205,6 @@ async fn an_unreachable_hand_goal_under_halt_holds_the_hand() {
 }
 
 #[tokio::test(flavor = "multi_thread")]
-#[ignore = "timing-dependent: whether and when the hand flips infeasible depends on wall-clock pacing of the goals against the simulated clock (and strata-controller publishes no feasibility events yet, so flips are seen only in the 100 Hz state publications); run with --ignored"]
 async fn an_unreachable_hand_goal_under_switch_activates_stand() {
     let mut rig = rig().await;
     let ((_, action, _), _) = rig.unreachable(reach_with("switch")).await;
