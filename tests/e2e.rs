@@ -109,7 +109,10 @@ async fn an_unreachable_target_flips_the_flag_and_the_supervisor_retreats() {
         unreachable!()
     };
     let threshold = strata_control::Options::default().feasibility_threshold;
-    assert!(margin < threshold, "margin {margin} at the flip, threshold {threshold}");
+    assert!(
+        margin < threshold,
+        "margin {margin} at the flip, threshold {threshold}"
+    );
     let shown = state_where(&hand, "the flag in the state stream", |s| {
         !s.feasible || s.stamp > flipped_at + 1.0
     })

@@ -89,8 +89,7 @@ pub use error::{ControlError, CycleError};
 pub use geometry::Shape;
 pub use hierarchy::{
     ActivationChange, Controller, CycleEvents, CycleOutput, FeasibilityFlip, MAX_CYCLE_EVENTS,
-    MAX_LEVEL_ROWS,
-    MAX_OBSTACLES, Primitive, PrimitiveJacobians, PrimitiveState,
+    MAX_LEVEL_ROWS, MAX_OBSTACLES, Primitive, PrimitiveJacobians, PrimitiveState,
 };
 pub use spec::{
     Category, Gains, Goal, HierarchySpec, Law, LevelSpec, MirrorPair, Options, PrimitiveKind,
