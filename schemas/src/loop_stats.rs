@@ -31,7 +31,8 @@ pub struct TelemetryMsg {
     pub dropped_inputs: u64,
     /// Outputs (primitive states, events, commands) dropped because a queue was full.
     pub dropped_outputs: u64,
-    /// 99th percentile latency from a goal's arrival to the first torques computed with it.
+    /// 99th percentile latency from a goal's put to the first torques computed with it: from the
+    /// sample's Zenoh timestamp when the client sets one (same host clock), else from its arrival.
     pub goal_latency_p99_ns: u64,
     /// Whether the controller commands torques (`false`: damping, holding, stopped).
     pub commanding: bool,

@@ -47,6 +47,10 @@ pub struct ControllerArgs {
     /// Rate of the primitive state publications (Hz).
     #[arg(long, default_value_t = 100.0)]
     pub publish_rate: f64,
+    /// Run the control loop under SCHED_FIFO at this priority (1-99; Linux,
+    /// needs CAP_SYS_NICE or an rtprio limit). Without it, the normal scheduler.
+    #[arg(long, value_name = "PRIORITY", value_parser = clap::value_parser!(u8).range(1..=99))]
+    pub rt_priority: Option<u8>,
 }
 
 impl ControllerArgs {
@@ -57,6 +61,7 @@ impl ControllerArgs {
         let mut config = ControllerConfig::new(robot, robot_dir, behaviour);
         config.rate = self.rate;
         config.publish_rate = self.publish_rate.min(self.rate);
+        config.realtime_priority = self.rt_priority;
         config.backend = backend;
         config
             .validate()
@@ -199,9 +204,10 @@ pub fn run_controller(args: ControllerCmd) -> Result<(), CliError> {
         let behaviour = config.behaviour.name.clone();
         let controller = start_controller(&session, config).await?;
         eprintln!(
-            "strata controller: robot '{}' running '{behaviour}' at {} Hz (keys strata/{}/...; ctrl-c stops)",
+            "strata controller: robot '{}' running '{behaviour}' at {} Hz, {} (keys strata/{}/...; ctrl-c stops)",
             robot.as_str(),
             args.controller.rate,
+            controller.scheduling(),
             robot.as_str()
         );
         net::ctrl_c().await;
@@ -261,6 +267,7 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
         );
         print_token(&sup);
         eprintln!("  zenoh       {endpoints}  (keys strata/{r}/...)");
+        eprintln!("  loop        {} Hz, {}", args.controller.rate, controller.scheduling());
         eprintln!(
             "  teleop      strata teleop --robot {r} --primitive right_hand  (after activating `reach`)"
         );

@@ -2,11 +2,14 @@
 //! with every primitive's state published at 100 Hz and a teleoperation
 //! stream of continuous right-hand goals at 500 Hz over Zenoh (loopback).
 //! Reports cycle compute median/p99, period jitter p99, deadline misses and
-//! the latency from a goal's arrival at the controller's subscriber to the
-//! first torques computed with it (p99), plus the publications received.
+//! the latency from a goal's `put` by the client to the first torques
+//! computed with it (p99; every put carries its Zenoh timestamp, so the
+//! loopback hop is included), plus the publications received.
 //!
 //! `cargo bench -p strata-controller --bench loop` runs 60 s;
 //! `STRATA_BENCH_SECONDS=10` (or a number as the first argument) shortens it.
+//! The loop asks for `SCHED_FIFO` priority 80 (`STRATA_BENCH_RT_PRIORITY`
+//! changes it, `0` keeps the normal scheduler); what it got is printed.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -25,6 +28,14 @@ fn seconds() -> f64 {
         .unwrap_or(60.0)
 }
 
+fn rt_priority() -> Option<u8> {
+    let p = std::env::var("STRATA_BENCH_RT_PRIORITY")
+        .ok()
+        .and_then(|p| p.parse::<u8>().ok())
+        .unwrap_or(80);
+    (p > 0).then_some(p)
+}
+
 #[tokio::main(flavor = "multi_thread", worker_threads = 2)]
 async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     let duration = seconds();
@@ -38,6 +49,7 @@ async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         sim: strata_sim::SimConfig::default(),
         clock: Clock::RealTime,
     };
+    config.realtime_priority = rt_priority();
     let port = std::net::TcpListener::bind("127.0.0.1:0")?
         .local_addr()?
         .port();
@@ -54,6 +66,7 @@ async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         })
         .await?;
     let handle = start(a.clone(), config).await?;
+    let scheduling = handle.scheduling().clone();
     let alive = b
         .liveliness()
         .declare_subscriber(keys::alive(&robot))
@@ -75,13 +88,17 @@ async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
             "position": [0.115 + 0.02 * c, -0.368 + 0.02 * s, 0.84],
             "continuous": true
         });
-        publisher.put(goal.to_string()).await?;
+        publisher
+            .put(goal.to_string())
+            .timestamp(b.new_timestamp())
+            .await?;
         sent += 1;
     }
     let height = handle.robot_state().map(|s| s.q[2]).unwrap_or(f64::NAN);
     let report = handle.shutdown().await;
     let s = report.stats;
     println!("loop benchmark: {duration} s at 1 kHz, real time, in-process strata-sim (JVRC-1)");
+    println!("  scheduling             {scheduling}");
     println!("  cycles                 {}", s.cycles);
     println!(
         "  compute median         {:.1} us",
@@ -101,7 +118,7 @@ async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     );
     println!("  deadline misses        {}", s.deadline_misses);
     println!(
-        "  goal -> torque p99     {:.1} us ({} goals applied of {sent} sent)",
+        "  goal put -> torque p99 {:.1} us ({} goals applied of {sent} sent)",
         s.goal_latency_p99_ns as f64 / 1e3,
         s.goals_applied
     );

@@ -77,6 +77,12 @@ pub struct ControllerConfig {
     /// At most one deadline-miss event per this interval (misses are all
     /// counted). Default 1 s.
     pub deadline_event_interval: Duration,
+    /// Run the loop thread under `SCHED_FIFO` at this priority
+    /// ([`crate::PRIORITY_RANGE`]); `None` (default) keeps the normal
+    /// scheduler. Real-time pacing only: a simulated clock runs cycles back
+    /// to back and would starve a core. A refusal (no `CAP_SYS_NICE`) is
+    /// reported by [`crate::ControllerHandle::scheduling`], not an error.
+    pub realtime_priority: Option<u8>,
 }
 
 impl ControllerConfig {
@@ -100,6 +106,7 @@ impl ControllerConfig {
             shutdown_ramp: Duration::from_millis(200),
             hold_damping: 5.0,
             deadline_event_interval: Duration::from_secs(1),
+            realtime_priority: None,
         }
     }
 
@@ -127,6 +134,23 @@ impl ControllerConfig {
         }
         if !(self.hold_damping.is_finite() && self.hold_damping >= 0.0) {
             return Err(bad("hold_damping", "must be finite and >= 0"));
+        }
+        if let Some(p) = self.realtime_priority {
+            if !crate::PRIORITY_RANGE.contains(&p) {
+                return Err(bad("realtime_priority", "must be in 1..=99"));
+            }
+            if matches!(
+                self.backend,
+                Backend::InProcess {
+                    clock: Clock::Simulated,
+                    ..
+                }
+            ) {
+                return Err(bad(
+                    "realtime_priority",
+                    "needs real-time pacing (the simulated clock runs cycles back to back)",
+                ));
+            }
         }
         Ok(())
     }
@@ -171,4 +195,58 @@ pub fn zenoh_config(
 
 fn endpoints(list: &[String]) -> String {
     serde_json::to_string(list).unwrap_or_else(|_| "[]".to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config() -> ControllerConfig {
+        let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/reach.json");
+        let behaviour = strata_schemas::from_json_slice(&std::fs::read(spec).unwrap()).unwrap();
+        ControllerConfig::new(Id::new("jvrc1").unwrap(), "robots/jvrc1", behaviour)
+    }
+
+    fn refused_field(c: &ControllerConfig) -> Option<&'static str> {
+        match c.validate() {
+            Err(ControllerError::Config { field, .. }) => Some(field),
+            _ => None,
+        }
+    }
+
+    #[test]
+    fn a_realtime_priority_outside_1_to_99_is_refused_by_name() {
+        let mut c = config();
+        for p in [0, 100, 255] {
+            c.realtime_priority = Some(p);
+            assert_eq!(refused_field(&c), Some("realtime_priority"), "{p}");
+        }
+        for p in [1, 80, 99] {
+            c.realtime_priority = Some(p);
+            assert!(c.validate().is_ok(), "{p}");
+        }
+    }
+
+    #[test]
+    fn a_realtime_priority_needs_real_time_pacing() {
+        let mut c = config();
+        c.realtime_priority = Some(80);
+        c.backend = Backend::InProcess {
+            sim: SimConfig::default(),
+            clock: Clock::Simulated,
+        };
+        assert_eq!(refused_field(&c), Some("realtime_priority"));
+        c.backend = Backend::External;
+        assert!(c.validate().is_ok());
+    }
+
+    #[test]
+    fn bad_rates_are_refused_by_name() {
+        let mut c = config();
+        c.rate = f64::NAN;
+        assert_eq!(refused_field(&c), Some("rate"));
+        c.rate = 1000.0;
+        c.publish_rate = 2000.0;
+        assert_eq!(refused_field(&c), Some("publish_rate"));
+    }
 }

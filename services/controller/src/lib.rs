@@ -118,5 +118,6 @@ mod stats;
 
 pub use config::{Backend, Clock, ControllerConfig, MAX_RATE, zenoh_config};
 pub use error::ControllerError;
+pub use realtime::{PRIORITY_RANGE, Scheduling};
 pub use service::{ControllerHandle, start};
 pub use stats::{LoopReport, LoopStats};

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::{Duration, Instant, SystemTime};
 
 use strata_schemas::keys::{self, Id, PrimitiveTopic};
 use strata_schemas::{BehaviourSpec, ControllerStatus, ErrorMsg, RobotStateMsg, WireError, code};
@@ -15,10 +15,11 @@ use zenoh::handlers::FifoChannelHandler;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::query::{Query, Queryable};
+use zenoh::sample::Sample;
 
 use crate::config::{Backend, ControllerConfig};
 use crate::error::ControllerError;
-use crate::realtime::{self, Host, Parts, ReadKind, Sink};
+use crate::realtime::{self, Host, Parts, ReadKind, Scheduling, Sink};
 use crate::stats::{LoopReport, LoopStats};
 
 /// How often the drain thread empties the loop's output rings.
@@ -69,6 +70,28 @@ impl Sink for ZenohSink {
     }
 }
 
+/// When `sample` was put: its Zenoh timestamp when the publisher set one
+/// (a clock on the same host, or one kept in sync), else now (its arrival).
+/// Goal latency counts from here, so it includes the network hop when
+/// the client timestamps its puts.
+fn sent_at(sample: &Sample) -> Instant {
+    let now = Instant::now();
+    sample
+        .timestamp()
+        .and_then(|ts| {
+            SystemTime::now()
+                .duration_since(ts.get_time().to_system_time())
+                .ok()
+        })
+        .filter(|age| *age < MAX_TIMESTAMP_AGE)
+        .and_then(|age| now.checked_sub(age))
+        .unwrap_or(now)
+}
+
+/// A sample timestamp older than this is taken for a clock offset, not a
+/// latency, and ignored.
+const MAX_TIMESTAMP_AGE: Duration = Duration::from_secs(1);
+
 /// A running controller. Dropping it stops the loop too (with the ramp),
 /// without waiting; [`ControllerHandle::shutdown`] waits and reports.
 pub struct ControllerHandle {
@@ -79,6 +102,7 @@ pub struct ControllerHandle {
     stop_drain: Arc<AtomicBool>,
     loop_thread: Option<JoinHandle<LoopStats>>,
     drain_thread: Option<JoinHandle<()>>,
+    scheduling: Scheduling,
     token: Option<LivelinessToken>,
     subscribers: Vec<Subscriber<()>>,
     tasks: Vec<tokio::task::JoinHandle<()>>,
@@ -88,6 +112,11 @@ impl ControllerHandle {
     /// The robot id.
     pub fn robot(&self) -> &Id {
         &self.robot
+    }
+
+    /// How the loop thread is scheduled.
+    pub fn scheduling(&self) -> &Scheduling {
+        &self.scheduling
     }
 
     /// The loop's latest statistics (updated with the telemetry, ~10 Hz).
@@ -158,9 +187,19 @@ pub async fn start(
     let host: SharedHost = Arc::new(Mutex::new(host));
     let zerr = |e: zenoh::Error| ControllerError::Zenoh(e.to_string());
 
+    let (scheduled_tx, scheduled_rx) = std::sync::mpsc::sync_channel(1);
+    let priority = config.realtime_priority;
     let loop_thread = std::thread::Builder::new()
         .name(format!("strata-rt-{robot}"))
-        .spawn(move || rt.run())?;
+        .spawn(move || {
+            let _ = scheduled_tx.send(Scheduling::apply(priority));
+            rt.run()
+        })?;
+    // The thread's first act; it cannot block longer than a system call.
+    let scheduling = scheduled_rx.recv().unwrap_or(Scheduling::Normal);
+    if let Scheduling::Refused { .. } = &scheduling {
+        tracing::warn!("control loop of {robot}: {scheduling}");
+    }
     let stop_drain = Arc::new(AtomicBool::new(false));
     let drain_thread = {
         let (host, stop) = (host.clone(), stop_drain.clone());
@@ -195,6 +234,7 @@ pub async fn start(
         stop_drain,
         loop_thread: Some(loop_thread),
         drain_thread: Some(drain_thread),
+        scheduling,
         token: None,
         subscribers: Vec::new(),
         tasks: Vec::new(),
@@ -229,7 +269,7 @@ pub async fn start(
         let sub = session
             .declare_subscriber(key)
             .callback(move |sample| {
-                let at = Instant::now();
+                let at = sent_at(&sample);
                 let key = sample.key_expr().as_str();
                 let bytes = sample.payload().to_bytes();
                 let mut h = lock(&host);

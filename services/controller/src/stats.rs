@@ -73,7 +73,8 @@ pub struct LoopStats {
     pub dropped_inputs: u64,
     /// Outputs dropped because a queue from the loop was full.
     pub dropped_outputs: u64,
-    /// 99th percentile from a goal's arrival to the first torques computed with it (ns).
+    /// 99th percentile from a goal's put (its Zenoh timestamp when the client
+    /// sets one, else its arrival) to the first torques computed with it (ns).
     pub goal_latency_p99_ns: u64,
     /// Goals applied.
     pub goals_applied: u64,

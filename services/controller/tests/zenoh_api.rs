@@ -342,3 +342,26 @@ async fn jacobian_and_effective_mass_queries_have_the_shapes_of_the_primitive() 
     assert!(m.lambda[0][0] > 0.0);
     handle.shutdown().await;
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn goal_latency_counts_from_the_puts_zenoh_timestamp() {
+    let (handle, _a, b) = controller(sim_config()).await;
+    // A put stamped 200 ms ago: its latency is at least that, far beyond
+    // anything the loop itself could add in a debug build.
+    let sent = std::time::SystemTime::now() - std::time::Duration::from_millis(200);
+    let since_epoch = sent.duration_since(std::time::UNIX_EPOCH).unwrap();
+    let stamp = zenoh::time::Timestamp::new(since_epoch.into(), b.zid().into());
+    let goal = serde_json::json!({ "position": [0.2, -0.3, 0.8] }).to_string();
+    within(b.put(keys::goal(&robot(), &hand()), goal).timestamp(stamp))
+        .await
+        .unwrap();
+    let telemetry = subscribe(&b, keys::telemetry(&robot())).await;
+    let t: TelemetryMsg =
+        next_where(&telemetry, |t: &TelemetryMsg| t.goal_latency_p99_ns > 0).await;
+    assert!(
+        t.goal_latency_p99_ns >= 5_000_000,
+        "latency {} ns for a put stamped 200 ms ago",
+        t.goal_latency_p99_ns
+    );
+    handle.shutdown().await;
+}

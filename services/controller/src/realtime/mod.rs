@@ -17,6 +17,7 @@ mod built;
 mod host;
 mod messages;
 mod rt;
+mod sched;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64};
@@ -28,6 +29,7 @@ pub use built::Built;
 pub use host::{Host, Prepared, ReadKind, ReadReply, Sink};
 pub use messages::{MAX_NV, StateSample};
 pub use rt::{CycleStatus, RtLoop};
+pub use sched::{PRIORITY_RANGE, Scheduling};
 
 use crate::config::{Backend, Clock, ControllerConfig};
 use crate::error::ControllerError;
