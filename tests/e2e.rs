@@ -152,11 +152,59 @@ async fn an_unreachable_target_flips_the_flag_and_the_supervisor_retreats() {
     assert_eq!(restored, feasible_goal);
 }
 
+/// Regression test for issue #7 (the obstacle test stopped receiving states
+/// 2.6 s after it stopped reading the hand's): a client stream that the test
+/// never reads does not hold up another stream of the same session, however
+/// many samples arrive on it. With Zenoh's default subscriber (a FIFO of 256
+/// that blocks the session's receive task when full) the read stream stopped
+/// after 256 samples; the obstacle test's unread 100 Hz hand stream filled it
+/// 2.56 s (simulated) after its last read.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_stream_the_test_never_reads_does_not_hold_up_the_others() {
+    let system = System::start(&repo_robots(), &[]).await;
+    let unread = system.subscribe("e2e/unread").await;
+    let read = system.subscribe("e2e/read").await;
+    let peer = system.session().await;
+    let publisher = |key: &'static str| {
+        peer.declare_publisher(key)
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+    };
+    let (to_unread, to_read) = (
+        within("a publisher", publisher("e2e/unread"))
+            .await
+            .unwrap(),
+        within("a publisher", publisher("e2e/read")).await.unwrap(),
+    );
+    for p in [&to_unread, &to_read] {
+        within("the client's subscription", async {
+            let listener = p.matching_listener().await.unwrap();
+            if !p.matching_status().await.unwrap().matching() {
+                while !listener.recv_async().await.unwrap().matching() {}
+            }
+        })
+        .await;
+    }
+    let samples = 4 * 256;
+    for i in 0..samples {
+        within("a put", to_unread.put(i.to_string())).await.unwrap();
+        within("a put", to_read.put(i.to_string())).await.unwrap();
+        let s = within("the read stream", read.recv_async()).await.unwrap();
+        assert_eq!(s.payload().try_to_string().unwrap(), i.to_string());
+    }
+    // Fewer than it keeps: the unread stream lost none of them either.
+    assert!(samples <= KEPT_SAMPLES);
+    for i in 0..samples {
+        let s = within("the unread stream", unread.recv_async())
+            .await
+            .unwrap();
+        assert_eq!(s.payload().try_to_string().unwrap(), i.to_string());
+    }
+}
+
 /// A sphere placed on the hand's way: the obstacle constraint activates and
 /// keeps the clearance above its safety distance (minus 1 cm) while the hand
 /// goes as close to the target as it may.
 #[tokio::test(flavor = "multi_thread")]
-#[ignore = "open bug: about 2.6 s (simulated) after the sphere is placed on the hand's way the in-process loop stops publishing; its thread still cycles (seen inside strata-sim's step); under investigation"]
 async fn an_obstacle_on_the_way_keeps_its_clearance() {
     let robots = repo_robots();
     let system = System::start(&robots, &["jvrc1"]).await;

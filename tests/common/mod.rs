@@ -3,7 +3,9 @@
 //! controller per robot (in-process simulated JVRC-1 on a simulated clock,
 //! so sim time does not depend on the debug build's speed), the supervisor
 //! on a free HTTP port, and client sessions. Every wait has a timeout and
-//! readiness comes from liveliness.
+//! readiness comes from liveliness. Client subscriptions keep their newest
+//! samples in a ring ([`subscribe`]), so that a stream a test stops reading
+//! never holds up the others.
 #![allow(dead_code)]
 
 use std::future::IntoFuture;
@@ -16,7 +18,7 @@ use strata_controller::{Backend, Clock, ControllerConfig, ControllerHandle};
 use strata_schemas::keys::{self, Id};
 use strata_schemas::{BehaviourSpec, EventMsg, PrimitiveStateMsg, from_json_slice};
 use strata_supervisor::{SupervisorConfig, SupervisorHandle};
-use zenoh::handlers::FifoChannelHandler;
+use zenoh::handlers::{RingChannel, RingChannelHandler};
 use zenoh::pubsub::Subscriber;
 use zenoh::sample::Sample;
 
@@ -29,7 +31,11 @@ pub const TOKEN: &str = "e2e-token";
 /// Wall-clock bound of any single wait.
 pub const WAIT: Duration = Duration::from_secs(90);
 
-pub type Samples = Subscriber<FifoChannelHandler<Sample>>;
+/// Samples a client subscription keeps when it is not read: 40 s of a
+/// 100 Hz stream.
+pub const KEPT_SAMPLES: usize = 4096;
+
+pub type Samples = Subscriber<RingChannelHandler<Sample>>;
 
 /// `future` under the wall-clock bound, with what was awaited in the panic.
 pub async fn within<T>(what: &str, future: impl IntoFuture<Output = T>) -> T {
@@ -299,9 +305,9 @@ impl System {
         .await;
     }
 
-    /// Subscribes the client to `key`.
+    /// Subscribes the client to `key` (see [`subscribe`]).
     pub async fn subscribe(&self, key: &str) -> Samples {
-        self.client.declare_subscriber(key).await.unwrap()
+        subscribe(&self.client, key).await
     }
 
     /// Puts JSON on `key` from the client.
@@ -323,6 +329,23 @@ impl System {
         })
         .await
     }
+}
+
+/// Subscribes `session` to `key`, keeping the newest [`KEPT_SAMPLES`]
+/// samples until they are read. Zenoh's default handler is a FIFO of 256
+/// whose callback blocks when it is full, and it blocks the session's
+/// receive task with it: a stream that a test stops reading (a 100 Hz state
+/// read only at the start) would stop every other stream of the session
+/// 2.56 s later. A ring drops the oldest sample instead.
+pub async fn subscribe(session: &zenoh::Session, key: &str) -> Samples {
+    within(
+        "a subscription",
+        session
+            .declare_subscriber(key.to_string())
+            .with(RingChannel::new(KEPT_SAMPLES)),
+    )
+    .await
+    .unwrap()
 }
 
 /// The next state of a primitive stream for which `pred` holds.
