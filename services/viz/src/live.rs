@@ -248,7 +248,7 @@ async fn query_loop(session: zenoh::Session, robot: Id, feed: Feed) {
             {
                 tasks = listing
                     .iter()
-                    .filter(|p| positional(p))
+                    .filter(|p| p.enabled && positional(p))
                     .filter_map(|p| Id::new(&p.name).ok())
                     .collect();
                 feed.send(Input::Listing(listing));
@@ -364,7 +364,7 @@ impl Worker {
             Input::Listing(listing) => {
                 self.positional = listing
                     .iter()
-                    .filter(|p| positional(p))
+                    .filter(|p| p.enabled && positional(p))
                     .map(|p| p.name.clone())
                     .collect();
                 for p in listing.iter().filter(|p| positional(p)) {
@@ -457,6 +457,10 @@ impl Worker {
     fn effective_mass(&mut self, m: &EffectiveMassMsg) -> bool {
         if m.validate().is_err() {
             return false;
+        }
+        // A disabled task has no rows: nothing to draw, nothing wrong.
+        if m.rows.is_empty() {
+            return true;
         }
         let (Some(lambda), Some(lambda_star)) = (
             linear_block(&m.rows, &m.lambda),

@@ -80,7 +80,7 @@ fn foot_state(stamp: f64) -> PrimitiveStateMsg {
 }
 
 fn listing() -> Vec<PrimitiveInfo> {
-    vec![PrimitiveInfo {
+    let hand = PrimitiveInfo {
         name: "right_hand".into(),
         kind: KindMsg::Position {
             frame: "R_WRIST_Y_S".into(),
@@ -99,7 +99,25 @@ fn listing() -> Vec<PrimitiveInfo> {
         },
         readable: vec!["position".into()],
         writable: vec!["goal.position".into()],
-    }]
+    };
+    // A disabled task (as `left_hand` in `reach`): its effective mass has no
+    // rows, which is nothing to draw and nothing to refuse.
+    let disabled = PrimitiveInfo {
+        name: "left_hand".into(),
+        enabled: false,
+        ..hand.clone()
+    };
+    vec![hand, disabled]
+}
+
+fn no_rows(stamp: f64) -> EffectiveMassMsg {
+    EffectiveMassMsg {
+        primitive: "left_hand".into(),
+        stamp,
+        rows: Vec::new(),
+        lambda: Vec::new(),
+        prioritized_lambda: Vec::new(),
+    }
 }
 
 fn effective_mass(stamp: f64) -> EffectiveMassMsg {
@@ -153,6 +171,12 @@ async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
         &session,
         keys::effective_mass(&robot, &hand),
         json!(effective_mass(1.0)),
+    )
+    .await;
+    let disabled_q = serve(
+        &session,
+        keys::effective_mass(&robot, &Id::new("left_hand").unwrap()),
+        json!(no_rows(1.0)),
     )
     .await;
 
@@ -250,6 +274,7 @@ async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
     assert!(stats.received >= seen.received);
     listing_q.abort();
     mass_q.abort();
+    disabled_q.abort();
     let len = std::fs::metadata(&path).unwrap().len();
     assert!(len > 0, "{} is empty", path.display());
     timeout(LIMIT, session.close()).await.unwrap().unwrap();
