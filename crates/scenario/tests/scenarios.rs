@@ -1,4 +1,4 @@
-//! Every scenario runs (short variant) against the simulator and meets its
+//! Every scenario runs (short variant, joint_limits at full length) against the simulator and meets its
 //! own acceptance; its summary JSON has every required key; its plot is a
 //! PNG file.
 
@@ -20,11 +20,11 @@ const REQUIRED_KEYS: [&str; 11] = [
     "real_time_factor",
 ];
 
-fn options(out: &Path) -> ScenarioOptions {
+fn options(out: &Path, length: Length) -> ScenarioOptions {
     let mut o =
         ScenarioOptions::new(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../robots"));
     o.output_dir = Some(out.to_path_buf());
-    o.length = Length::Short;
+    o.length = length;
     o
 }
 
@@ -42,8 +42,12 @@ fn assert_png(path: &Path) {
 }
 
 fn run(name: &str) -> ScenarioSummary {
+    run_for(name, Length::Short)
+}
+
+fn run_for(name: &str, length: Length) -> ScenarioSummary {
     let dir = tempfile::tempdir().unwrap();
-    let summary = strata_scenario::run(name, &options(dir.path())).unwrap();
+    let summary = strata_scenario::run(name, &options(dir.path(), length)).unwrap();
     println!("{summary}");
     let json: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(dir.path().join(format!("{name}.json"))).unwrap(),
@@ -73,10 +77,11 @@ fn reach_brings_the_hand_to_three_targets_within_a_centimetre() {
     assert_eq!(s.figures["settling_times"].as_array().unwrap().len(), 3);
 }
 
+/// At full length: the short phases end before the feasible directions
+/// have converged (the flag drops 2.5 s after the command).
 #[test]
-#[ignore = "too long for a debug build: passes at full length (release: flag at 2.5 s, feasible directions converge, no fall); the short run ends before the feasible directions have converged"]
 fn joint_limits_hold_while_an_unreachable_target_flags_the_hand_infeasible() {
-    let s = run("joint_limits");
+    let s = run_for("joint_limits", Length::Full);
     assert_passed(&s);
     assert!(s.infeasible_event_after.is_some());
 }
@@ -118,7 +123,7 @@ fn effective_inertia_reports_lambda_and_lambda_star_along_a_reach() {
 fn every_listed_scenario_is_known_and_an_unknown_one_is_an_error() {
     assert_eq!(strata_scenario::list().len(), 7);
     let dir = tempfile::tempdir().unwrap();
-    let err = strata_scenario::run("dance", &options(dir.path())).unwrap_err();
+    let err = strata_scenario::run("dance", &options(dir.path(), Length::Short)).unwrap_err();
     assert!(err.to_string().contains("dance"));
     assert!(err.to_string().contains("effective_inertia"));
 }
@@ -126,7 +131,7 @@ fn every_listed_scenario_is_known_and_an_unknown_one_is_an_error() {
 #[test]
 fn the_plot_is_written_without_labels_when_no_font_is_found() {
     let dir = tempfile::tempdir().unwrap();
-    let mut o = options(dir.path());
+    let mut o = options(dir.path(), Length::Short);
     o.font = Some(dir.path().join("no-such-font.ttf"));
     strata_scenario::run("push", &o).unwrap();
     assert_png(&dir.path().join("push.png"));
