@@ -1,6 +1,12 @@
-//! The robot's drawable body: the collision geometry of each link (capsules,
-//! boxes, soles of `robots/<id>/collision.json`, or the URDF's own
-//! `<collision>` primitives), posed by forward kinematics of `q`.
+//! The robot's drawable body, posed by forward kinematics of `q`: for each
+//! link, the URDF's visual meshes that Rerun loads (see [`crate::mesh`])
+//! and the collision geometry (capsules, boxes, soles of
+//! `robots/<id>/collision.json`, or the URDF's own `<collision>`
+//! primitives). A link whose every `<visual>` is a drawable mesh is drawn
+//! with its meshes; any other link (a visual primitive shape, a mesh file
+//! that is missing or in a format Rerun does not load, no visual at all)
+//! with its collision geometry, plus whatever meshes it has. Soles are
+//! always drawn.
 
 use std::path::{Path, PathBuf};
 
@@ -13,6 +19,7 @@ use strata_model::{
 };
 
 use crate::error::VizError;
+use crate::mesh::{SkippedMesh, VisualMesh, Visuals};
 
 /// The geometry attached to one link, in the link's frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -27,6 +34,12 @@ pub struct LinkGeometry {
     pub boxes: Vec<CollisionBox>,
     /// Foot soles on the link.
     pub soles: Vec<Sole>,
+    /// The link's drawable visual meshes.
+    pub meshes: Vec<VisualMesh>,
+    /// Whether `meshes` are all of the link's `<visual>`s (none is a
+    /// primitive shape or a skipped mesh): then they replace its capsules
+    /// and boxes in the view.
+    pub meshes_complete: bool,
 }
 
 /// Where a capsule of length `length` along +Z starting at the origin must
@@ -76,13 +89,15 @@ pub struct RobotBody {
     model: Model,
     collision: RobotCollision,
     links: Vec<LinkGeometry>,
+    skipped_meshes: Vec<SkippedMesh>,
     data: Data,
 }
 
 impl RobotBody {
     /// Loads `<robot_dir>/<robot>.urdf` (floating base, as the controller
-    /// does) and its collision description (`collision.json` beside it, or
-    /// the URDF's `<collision>` primitives).
+    /// does), its collision description (`collision.json` beside it, or
+    /// the URDF's `<collision>` primitives) and its visual meshes
+    /// ([`Visuals::of_urdf`], resolved against `robot_dir`).
     pub fn load(robot: &str, robot_dir: &Path) -> Result<RobotBody, VizError> {
         let urdf: PathBuf = robot_dir.join(format!("{robot}.urdf"));
         let model = ModelBuilder::new()
@@ -97,14 +112,25 @@ impl RobotBody {
                 path: urdf.clone(),
                 source,
             })?;
-        RobotBody::new(model, collision)
+        let visuals = std::fs::read_to_string(&urdf)
+            .map_err(|e| e.to_string())
+            .and_then(|text| urdf_rs::read_from_string(&text).map_err(|e| e.to_string()))
+            .map(|description| Visuals::of_urdf(&description, robot_dir))
+            .map_err(|message| VizError::Visuals {
+                path: urdf.clone(),
+                message,
+            })?;
+        RobotBody::new(model, collision, visuals)
             .map_err(|source| VizError::Collision { path: urdf, source })
     }
 
-    /// Groups `collision` by link after checking it against `model`.
+    /// Groups `collision` and `visuals` by link after checking the collision
+    /// geometry against `model`; a visual mesh of a link that is not a frame
+    /// of `model` is left out.
     pub fn new(
         model: Model,
         collision: RobotCollision,
+        visuals: Visuals,
     ) -> Result<RobotBody, strata_model::CollisionError> {
         collision.validate(&model)?;
         let mut links: Vec<LinkGeometry> = Vec::new();
@@ -120,11 +146,20 @@ impl RobotBody {
             let i = link_entry(&mut links, &model, &s.link);
             links[i].soles.push(s.clone());
         }
+        for v in visuals.links {
+            if model.frame_id(&v.link).is_none() {
+                continue;
+            }
+            let i = link_entry(&mut links, &model, &v.link);
+            links[i].meshes = v.meshes;
+            links[i].meshes_complete = v.complete;
+        }
         let data = Data::new(&model);
         Ok(RobotBody {
             model,
             collision,
             links,
+            skipped_meshes: visuals.skipped,
             data,
         })
     }
@@ -134,9 +169,17 @@ impl RobotBody {
         &self.model
     }
 
-    /// The links that carry geometry, in the order of the collision file.
+    /// The links that carry geometry: those with collision geometry in the
+    /// order of the collision description, then those with visual meshes
+    /// only, in URDF order.
     pub fn links(&self) -> &[LinkGeometry] {
         &self.links
+    }
+
+    /// The URDF's visual meshes that are not drawn (missing file or a
+    /// format Rerun does not load), in URDF order.
+    pub fn skipped_meshes(&self) -> &[SkippedMesh] {
+        &self.skipped_meshes
     }
 
     /// Forward kinematics at `q` (`nq` finite values); the poses below are
@@ -216,11 +259,14 @@ fn link_entry(links: &mut Vec<LinkGeometry>, model: &Model, link: &str) -> usize
     }
     links.push(LinkGeometry {
         link: link.to_string(),
-        // `RobotCollision::validate` checked that every link is a frame.
+        // `RobotCollision::validate` and `RobotBody::new` checked that every
+        // link is a frame.
         frame: model.frame_id(link).unwrap_or(FrameId(0)),
         capsules: Vec::new(),
         boxes: Vec::new(),
         soles: Vec::new(),
+        meshes: Vec::new(),
+        meshes_complete: false,
     });
     links.len() - 1
 }

@@ -21,6 +21,14 @@ pub enum VizError {
         /// Why.
         source: strata_model::CollisionError,
     },
+    /// The URDF's `<visual>` elements could not be read.
+    #[error("robot visuals in {path}: {message}")]
+    Visuals {
+        /// The URDF path.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
     /// A configuration that the model cannot pose: wrong size, non-finite
     /// values or a zero base quaternion.
     #[error("configuration of {got} values cannot be posed (expected {expected} finite values)")]

@@ -54,10 +54,25 @@
 //! the scenario's simulated time. The scene's entities are listed in
 //! [`scene`]; the ellipsoid convention is in [`ellipsoid`].
 //!
+//! ## Link geometry
+//! Each link is drawn with the URDF's `<visual>` meshes where Rerun can
+//! load them ([`mesh`]: `.glb`, `.gltf`, `.obj`, `.stl`; `package://<pkg>/<rest>`
+//! is looked up as `<urdf dir>/<rest>` then `<urdf dir>/../<rest>`, `file://`
+//! and plain paths as given, relative ones against the URDF's folder), logged
+//! once as static `Asset3D`s with the visual's origin and scale. Every other
+//! link, and every link with a visual primitive shape or a mesh that is
+//! missing or in another format (JVRC-1's `.dae` files are not shipped), is
+//! drawn with its collision geometry (capsules, boxes of
+//! `robots/<id>/collision.json`, or the URDF's `<collision>` primitives);
+//! soles are always drawn. One `info` log line per robot says how many
+//! meshes were drawn and skipped ([`RecordCounts::meshes`] in recordings).
+//!
 //! ## Limits
-//! - Link geometry is the collision model (capsules, boxes, soles of
-//!   `robots/<id>/collision.json`, or the URDF's `<collision>` primitives);
-//!   URDF meshes are not drawn.
+//! - Visual primitive shapes (`<box>`, `<cylinder>`, `<sphere>`) are not
+//!   drawn; the collision geometry stands in for them.
+//! - COLLADA (`.dae`), the ROS default, is not in `Asset3D`'s documented
+//!   formats and is skipped; a `.gltf` must embed its buffers; an `.obj`'s
+//!   `.mtl` is ignored by the viewer. No ROS package path is searched.
 //! - Live support forces are the planned wrenches (the primitive state); the
 //!   measured ones are drawn in scenario recordings.
 //! - A task's point is drawn when its first three rows are x, y, z (all
@@ -69,6 +84,7 @@ pub mod body;
 pub mod ellipsoid;
 mod error;
 mod live;
+pub mod mesh;
 mod record;
 pub mod scene;
 
@@ -82,7 +98,7 @@ pub use live::{CHANNEL_CAPACITY, LISTING_PERIOD, MASS_QUERY_PERIOD, VizHandle, V
 pub use record::{
     MASS_PERIOD, POSE_PERIOD, RecordCounts, RerunRecorder, SEQUENCE_PERIOD, SERIES_PERIOD,
 };
-pub use scene::TIMELINE;
+pub use scene::{MeshCounts, TIMELINE};
 
 /// The Rerun application id of Strata's recordings.
 pub const APPLICATION_ID: &str = "strata";

@@ -10,7 +10,7 @@ use crate::Sink;
 use crate::body::RobotBody;
 use crate::ellipsoid::leading_block;
 use crate::error::VizError;
-use crate::scene::Scene;
+use crate::scene::{MeshCounts, Scene};
 
 /// Period (simulated s) of the robot, tasks and support forces in the recording.
 pub const POSE_PERIOD: f64 = 1.0 / 30.0;
@@ -75,6 +75,8 @@ pub struct RecordCounts {
     pub ellipsoids: u64,
     /// Pairs of the overlaid sequence logged.
     pub sequence: u64,
+    /// The URDF visual meshes logged (once, static) and skipped.
+    pub meshes: MeshCounts,
 }
 
 /// Records the [`Sample`]s of a scenario run: the robot (posed from `q`),
@@ -119,9 +121,14 @@ impl RerunRecorder {
     pub fn new(robot: &str, robot_dir: &Path, sink: &Sink) -> Result<RerunRecorder, VizError> {
         let body = RobotBody::load(robot, robot_dir)?;
         let rec = sink.open(robot)?;
+        let scene = Scene::new(rec, body);
+        let counts = RecordCounts {
+            meshes: scene.meshes(),
+            ..RecordCounts::default()
+        };
         Ok(RerunRecorder {
-            scene: Scene::new(rec, body),
-            counts: RecordCounts::default(),
+            scene,
+            counts,
             pose: Every::new(POSE_PERIOD),
             series: Every::new(SERIES_PERIOD),
             mass: Every::new(MASS_PERIOD),

@@ -7,7 +7,9 @@
 //! | entity | what |
 //! |---|---|
 //! | `world/robot/<link>` | `world_from_link` (Transform3D) and the link frame's axes |
-//! | `world/robot/<link>/{capsules,boxes,soles}` | the link's collision geometry in its frame (static) |
+//! | `world/robot/<link>/visual/<k>` | the link's `k`-th `<visual>` when it is a drawable mesh ([`crate::mesh`]): Asset3D, with the visual's origin and scale as Transform3D (static) |
+//! | `world/robot/<link>/{capsules,boxes}` | the link's collision geometry in its frame, unless its meshes replace it ([`crate::body`]) (static) |
+//! | `world/robot/<link>/soles` | foot soles (static) |
 //! | `world/tasks/<p>/{position,goal,error}` | a task's point, its goal and the segment between them |
 //! | `world/tasks/<p>/{lambda,lambda_star}` | effective-inertia ellipsoids (see [`crate::ellipsoid`]) |
 //! | `world/tasks/<p>/sequence/<k>/{lambda,lambda_star}` | scenario recordings: the overlaid sequence of Fig. 5, one pair every [`crate::SEQUENCE_PERIOD`] |
@@ -18,15 +20,17 @@
 //! | `events` | controller events as text |
 
 use rerun::{
-    Arrows3D, Boxes3D, Capsules3D, Ellipsoids3D, FillMode, LineStrips3D, Points3D, Quaternion,
-    RecordingStream, Rgba32, Scalars, TextLog, Transform3D, TransformAxes3D, ViewCoordinates,
+    Arrows3D, Asset3D, Boxes3D, Capsules3D, Ellipsoids3D, FillMode, LineStrips3D, Points3D,
+    Quaternion, RecordingStream, Rgba32, Scalars, TextLog, Transform3D, TransformAxes3D,
+    ViewCoordinates,
 };
 use strata_control::Shape;
 use strata_model::spatial::Vec3;
 
-use crate::body::{CapsulePlacement, RobotBody, box_quaternion};
+use crate::body::{CapsulePlacement, LinkGeometry, RobotBody, box_quaternion};
 use crate::ellipsoid::Ellipsoid;
 use crate::error::VizError;
+use crate::mesh::SkipReason;
 
 /// The timeline: the controller's stamp (robot time, s).
 pub const TIMELINE: &str = "stamp";
@@ -61,68 +65,156 @@ fn scalar(value: f64) -> Scalars {
     Scalars::single(value)
 }
 
+/// The URDF visual meshes of a [`Scene`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MeshCounts {
+    /// Meshes logged as `Asset3D`.
+    pub drawn: usize,
+    /// Meshes not drawn: a format Rerun does not load.
+    pub skipped_format: usize,
+    /// Meshes not drawn: no file found, or it could not be read.
+    pub skipped_missing: usize,
+}
+
 /// One Rerun recording of one robot.
 pub struct Scene {
     rec: RecordingStream,
     body: RobotBody,
     obstacles: Vec<Shape>,
     posed: bool,
+    meshes: MeshCounts,
 }
 
 impl Scene {
-    /// A scene on `rec`: logs the static parts (Z up, the link geometry).
+    /// A scene on `rec`: logs the static parts (Z up, the link geometry),
+    /// then says once how many of the URDF's visual meshes it drew.
     pub fn new(rec: RecordingStream, body: RobotBody) -> Scene {
-        let scene = Scene {
+        let mut meshes = MeshCounts::default();
+        for s in body.skipped_meshes() {
+            match s.reason {
+                SkipReason::Format => meshes.skipped_format += 1,
+                SkipReason::Missing => meshes.skipped_missing += 1,
+            }
+        }
+        let mut scene = Scene {
             rec,
             body,
             obstacles: Vec::new(),
             posed: false,
+            meshes,
         };
         scene.log_static("world", &ViewCoordinates::RIGHT_HAND_Z_UP());
+        let mut drawn = 0;
+        let mut unread = 0;
         for link in scene.body.links() {
             let path = format!("world/robot/{}", link.link);
             scene.log_static(&path, &TransformAxes3D::new(LINK_AXES));
-            if !link.capsules.is_empty() {
-                let placements: Vec<CapsulePlacement> = link
-                    .capsules
-                    .iter()
-                    .map(|c| CapsulePlacement::of_segment(&Vec3(c.a), &Vec3(c.b)))
-                    .collect();
-                let capsules = Capsules3D::from_lengths_and_radii(
-                    placements.iter().map(|p| p.length as f32),
-                    link.capsules.iter().map(|c| c.radius as f32),
-                )
-                .with_translations(placements.iter().map(|p| f32s(&p.translation)))
-                .with_quaternions(placements.iter().map(|p| quat(&p.quaternion)))
-                .with_labels(link.capsules.iter().map(|c| c.name.clone()))
-                .with_colors([ROBOT_COLOR]);
-                scene.log_static(&format!("{path}/capsules"), &capsules);
+            let n = scene.log_meshes(&path, link);
+            drawn += n;
+            unread += link.meshes.len() - n;
+            if !link.meshes_complete || n < link.meshes.len() {
+                scene.log_collision(&path, link);
             }
-            if !link.boxes.is_empty() {
-                let boxes = Boxes3D::from_centers_and_half_sizes(
-                    link.boxes.iter().map(|b| b.center.map(|x| x as f32)),
-                    link.boxes.iter().map(|b| b.half_extents.map(|x| x as f32)),
-                )
-                .with_quaternions(link.boxes.iter().map(|b| quat(&box_quaternion(b))))
-                .with_labels(link.boxes.iter().map(|b| b.name.clone()))
-                .with_fill_mode(FillMode::Solid)
-                .with_colors([ROBOT_COLOR]);
-                scene.log_static(&format!("{path}/boxes"), &boxes);
-            }
-            if !link.soles.is_empty() {
-                let strips = link.soles.iter().map(|s| {
-                    let mut corners: Vec<[f32; 3]> =
-                        s.corners.iter().map(|c| c.map(|x| x as f32)).collect();
-                    corners.push(corners[0]);
-                    corners
-                });
-                let soles = LineStrips3D::new(strips)
-                    .with_labels(link.soles.iter().map(|s| s.name.clone()))
-                    .with_colors([PLANNED_COLOR]);
-                scene.log_static(&format!("{path}/soles"), &soles);
-            }
+            scene.log_soles(&path, link);
+        }
+        scene.meshes.drawn = drawn;
+        scene.meshes.skipped_missing += unread;
+        let m = scene.meshes;
+        if m.drawn + m.skipped_format + m.skipped_missing > 0 {
+            tracing::info!(
+                "{}: {} URDF visual meshes drawn, {} skipped ({} in a format Rerun does not load, {} not found); links without a drawn mesh show their collision geometry",
+                scene.body.model().name,
+                m.drawn,
+                m.skipped_format + m.skipped_missing,
+                m.skipped_format,
+                m.skipped_missing,
+            );
         }
         scene
+    }
+
+    /// The URDF visual meshes drawn and skipped.
+    pub fn meshes(&self) -> MeshCounts {
+        self.meshes
+    }
+
+    /// Logs `link`'s visual meshes under `path/visual/<k>`; returns how many.
+    fn log_meshes(&self, path: &str, link: &LinkGeometry) -> usize {
+        let mut drawn = 0;
+        for mesh in &link.meshes {
+            let contents = match std::fs::read(&mesh.path) {
+                Ok(contents) => contents,
+                Err(e) => {
+                    tracing::debug!("mesh {} not read: {e}", mesh.path.display());
+                    continue;
+                }
+            };
+            let mut asset = Asset3D::from_file_contents(contents, Some(mesh.media_type));
+            if let Some([r, g, b, a]) = mesh.color {
+                let byte = |x: f64| (x.clamp(0.0, 1.0) * 255.0).round() as u8;
+                asset = asset.with_albedo_factor(Rgba32::from_unmultiplied_rgba(
+                    byte(r),
+                    byte(g),
+                    byte(b),
+                    byte(a),
+                ));
+            }
+            let at = format!("{path}/visual/{}", mesh.index);
+            let placed = Transform3D::from_translation(mesh.translation.map(|x| x as f32))
+                .with_quaternion(quat(&mesh.quaternion))
+                .with_scale(mesh.scale.map(|x| x as f32));
+            if self.log_static(&at, &placed) && self.log_static(&at, &asset) {
+                drawn += 1;
+            }
+        }
+        drawn
+    }
+
+    /// Logs `link`'s capsules and boxes under `path`.
+    fn log_collision(&self, path: &str, link: &LinkGeometry) {
+        if !link.capsules.is_empty() {
+            let placements: Vec<CapsulePlacement> = link
+                .capsules
+                .iter()
+                .map(|c| CapsulePlacement::of_segment(&Vec3(c.a), &Vec3(c.b)))
+                .collect();
+            let capsules = Capsules3D::from_lengths_and_radii(
+                placements.iter().map(|p| p.length as f32),
+                link.capsules.iter().map(|c| c.radius as f32),
+            )
+            .with_translations(placements.iter().map(|p| f32s(&p.translation)))
+            .with_quaternions(placements.iter().map(|p| quat(&p.quaternion)))
+            .with_labels(link.capsules.iter().map(|c| c.name.clone()))
+            .with_colors([ROBOT_COLOR]);
+            self.log_static(&format!("{path}/capsules"), &capsules);
+        }
+        if !link.boxes.is_empty() {
+            let boxes = Boxes3D::from_centers_and_half_sizes(
+                link.boxes.iter().map(|b| b.center.map(|x| x as f32)),
+                link.boxes.iter().map(|b| b.half_extents.map(|x| x as f32)),
+            )
+            .with_quaternions(link.boxes.iter().map(|b| quat(&box_quaternion(b))))
+            .with_labels(link.boxes.iter().map(|b| b.name.clone()))
+            .with_fill_mode(FillMode::Solid)
+            .with_colors([ROBOT_COLOR]);
+            self.log_static(&format!("{path}/boxes"), &boxes);
+        }
+    }
+
+    /// Logs `link`'s soles under `path`.
+    fn log_soles(&self, path: &str, link: &LinkGeometry) {
+        if !link.soles.is_empty() {
+            let strips = link.soles.iter().map(|s| {
+                let mut corners: Vec<[f32; 3]> =
+                    s.corners.iter().map(|c| c.map(|x| x as f32)).collect();
+                corners.push(corners[0]);
+                corners
+            });
+            let soles = LineStrips3D::new(strips)
+                .with_labels(link.soles.iter().map(|s| s.name.clone()))
+                .with_colors([PLANNED_COLOR]);
+            self.log_static(&format!("{path}/soles"), &soles);
+        }
     }
 
     /// The robot's model and geometry.
@@ -130,10 +222,13 @@ impl Scene {
         &self.body
     }
 
-    fn log_static(&self, path: &str, what: &impl rerun::AsComponents) {
-        if let Err(e) = self.rec.log_static(path, what) {
+    /// Logs `what` as static at `path`; whether Rerun took it.
+    fn log_static(&self, path: &str, what: &impl rerun::AsComponents) -> bool {
+        let logged = self.rec.log_static(path, what);
+        if let Err(e) = &logged {
             tracing::debug!("rerun refused {path}: {e}");
         }
+        logged.is_ok()
     }
 
     fn log(&self, path: &str, what: &impl rerun::AsComponents) {
