@@ -7,10 +7,9 @@
 //! is skipped and its link keeps its collision geometry. (The 0.36.3 viewer
 //! carries a partial COLLADA importer, `<triangles>` only, but `Asset3D`
 //! does not list the format, and a mesh it cannot draw would leave its link
-//! empty.) A `.gltf` must
-//! embed its buffers (the asset is that one file) and an `.obj`'s `.mtl` is
-//! ignored by the viewer; a URDF `<material>` colour (inline or by name) is
-//! the asset's albedo factor.
+//! empty.) A `.gltf` must embed its buffers (the asset is that one file)
+//! and an `.obj`'s `.mtl` is ignored by the viewer; a URDF `<material>`
+//! colour (inline or by name) is the asset's albedo factor.
 
 use std::path::{Path, PathBuf};
 
