@@ -1,5 +1,7 @@
 //! `strata/<robot>/telemetry`: the control loop measuring itself.
 
+use std::fmt;
+
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -8,7 +10,7 @@ use serde::{Deserialize, Serialize};
 /// microsecond bins (values past its last bin read as that bin).
 ///
 /// `{"stamp":12.5,"cycles":12500,"rate":1000,"compute_median_ns":41000,...}`
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TelemetryMsg {
     /// Controller time (s): the stamp of the latest robot state.
@@ -34,6 +36,33 @@ pub struct TelemetryMsg {
     /// 99th percentile latency from a goal's put to the first torques computed with it: from the
     /// sample's Zenoh timestamp when the client sets one (same host clock), else from its arrival.
     pub goal_latency_p99_ns: u64,
+    /// Goals applied by the loop.
+    pub goals_applied: u64,
     /// Whether the controller commands torques (`false`: damping, holding, stopped).
     pub commanding: bool,
+}
+
+/// One line for people: `12500 cycles at 1000 Hz (12.500 s): compute median ...`.
+impl fmt::Display for TelemetryMsg {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let us = |ns: u64| ns as f64 / 1000.0;
+        write!(
+            f,
+            "{} cycles at {} Hz ({:.3} s): compute median {:.1} us, p99 {:.1} us, max {:.1} us; \
+             jitter p99 {:.1} us; {} deadline misses; dropped {} inputs, {} outputs; \
+             goal latency p99 {:.1} us over {} goals",
+            self.cycles,
+            self.rate,
+            self.stamp,
+            us(self.compute_median_ns),
+            us(self.compute_p99_ns),
+            us(self.compute_max_ns),
+            us(self.jitter_p99_ns),
+            self.deadline_misses,
+            self.dropped_inputs,
+            self.dropped_outputs,
+            us(self.goal_latency_p99_ns),
+            self.goals_applied,
+        )
+    }
 }

@@ -50,81 +50,9 @@ impl Histogram {
     }
 }
 
-/// The loop's statistics since it started.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct LoopStats {
-    /// Controller time (s) of the latest cycle.
-    pub stamp: f64,
-    /// Control rate (Hz).
-    pub rate: f64,
-    /// Cycles run.
-    pub cycles: u64,
-    /// Median cycle compute time (ns).
-    pub compute_median_ns: u64,
-    /// 99th percentile compute time (ns).
-    pub compute_p99_ns: u64,
-    /// Longest compute time (ns).
-    pub compute_max_ns: u64,
-    /// 99th percentile of the period error (ns; real-time pacing only).
-    pub jitter_p99_ns: u64,
-    /// Cycles whose compute time exceeded the period.
-    pub deadline_misses: u64,
-    /// Inputs refused because a queue to the loop was full.
-    pub dropped_inputs: u64,
-    /// Outputs dropped because a queue from the loop was full.
-    pub dropped_outputs: u64,
-    /// 99th percentile from a goal's put (its Zenoh timestamp when the client
-    /// sets one, else its arrival) to the first torques computed with it (ns).
-    pub goal_latency_p99_ns: u64,
-    /// Goals applied.
-    pub goals_applied: u64,
-    /// Whether the controller commands torques.
-    pub commanding: bool,
-}
-
-impl LoopStats {
-    /// The telemetry message.
-    pub fn to_msg(&self) -> TelemetryMsg {
-        TelemetryMsg {
-            stamp: self.stamp,
-            rate: self.rate,
-            cycles: self.cycles,
-            compute_median_ns: self.compute_median_ns,
-            compute_p99_ns: self.compute_p99_ns,
-            compute_max_ns: self.compute_max_ns,
-            jitter_p99_ns: self.jitter_p99_ns,
-            deadline_misses: self.deadline_misses,
-            dropped_inputs: self.dropped_inputs,
-            dropped_outputs: self.dropped_outputs,
-            goal_latency_p99_ns: self.goal_latency_p99_ns,
-            commanding: self.commanding,
-        }
-    }
-}
-
-impl fmt::Display for LoopStats {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let us = |ns: u64| ns as f64 / 1000.0;
-        write!(
-            f,
-            "{} cycles at {} Hz ({:.3} s): compute median {:.1} us, p99 {:.1} us, max {:.1} us; \
-             jitter p99 {:.1} us; {} deadline misses; dropped {} inputs, {} outputs; \
-             goal latency p99 {:.1} us over {} goals",
-            self.cycles,
-            self.rate,
-            self.stamp,
-            us(self.compute_median_ns),
-            us(self.compute_p99_ns),
-            us(self.compute_max_ns),
-            us(self.jitter_p99_ns),
-            self.deadline_misses,
-            self.dropped_inputs,
-            self.dropped_outputs,
-            us(self.goal_latency_p99_ns),
-            self.goals_applied,
-        )
-    }
-}
+/// The loop's statistics since it started: exactly what it publishes on
+/// `strata/<robot>/telemetry`.
+pub type LoopStats = TelemetryMsg;
 
 /// What [`crate::ControllerHandle::shutdown`] returns: the final statistics
 /// and how the loop ended.

@@ -428,7 +428,7 @@ impl Host {
                 Output::Stats(s) => {
                     self.stats = s;
                     self.stamp = s.stamp;
-                    sink.put(&self.keys.telemetry, json(&s.to_msg()));
+                    sink.put(&self.keys.telemetry, json(&s));
                 }
                 Output::Robot(s) => {
                     self.stamp = s.stamp;
