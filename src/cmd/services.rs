@@ -267,7 +267,11 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
         );
         print_token(&sup);
         eprintln!("  zenoh       {endpoints}  (keys strata/{r}/...)");
-        eprintln!("  loop        {} Hz, {}", args.controller.rate, controller.scheduling());
+        eprintln!(
+            "  loop        {} Hz, {}",
+            args.controller.rate,
+            controller.scheduling()
+        );
         eprintln!(
             "  teleop      strata teleop --robot {r} --primitive right_hand  (after activating `reach`)"
         );
