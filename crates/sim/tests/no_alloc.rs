@@ -1,38 +1,15 @@
-//! `Simulator::step` (and the standing controller) allocate nothing: a
-//! counting global allocator over many steps with every feature on.
+//! `Simulator::step` (and the standing controller) touch no heap: the
+//! counting allocator of strata-heap-count (allocations and frees on this
+//! thread) over many steps with every feature on.
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use common::*;
+use strata_heap_count::{CountingAllocator, heap_ops};
 use strata_sim::{Against, SensorNoise, SimConfig};
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn step_and_standing_controller_allocate_nothing() {
@@ -65,31 +42,28 @@ fn step_and_standing_controller_allocate_nothing() {
     for _ in 0..20 {
         s.cycle();
     }
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let (probe, ()) = heap_ops(|| drop(std::hint::black_box(vec![0u8; 8])));
+    assert_eq!(probe, 2, "the counting allocator is installed");
     // Contacts seen against the ground and each obstacle (no allocation to count them).
     let mut seen = [0usize; 4];
     let mut rows = 0;
-    for _ in 0..600 {
-        let r = s.cycle();
-        rows = rows.max(r.constraint_rows);
-        for c in s.sim.contacts() {
-            match c.against {
-                Against::Ground => seen[0] += 1,
-                Against::Obstacle(i) => seen[1 + i] += 1,
-                Against::Capsule(_) => {}
+    let (ops, ()) = heap_ops(|| {
+        for _ in 0..600 {
+            let r = s.cycle();
+            rows = rows.max(r.constraint_rows);
+            for c in s.sim.contacts() {
+                match c.against {
+                    Against::Ground => seen[0] += 1,
+                    Against::Obstacle(i) => seen[1 + i] += 1,
+                    Against::Capsule(_) => {}
+                }
             }
         }
-    }
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    });
     println!("contacts with ground, table, ball, pole: {seen:?}; at most {rows} rows");
     assert!(
         seen.iter().all(|&n| n > 0),
         "every obstacle should be touched: {seen:?}"
     );
-    assert_eq!(
-        after - before,
-        0,
-        "{} allocations in 600 control cycles",
-        after - before
-    );
+    assert_eq!(ops, 0, "{ops} heap operations in 600 control cycles");
 }
