@@ -280,7 +280,7 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
             eprintln!("  rerun       streaming the view (robot, targets, ellipsoids, margins)");
         } else {
             eprintln!(
-                "  rerun       build with --features rerun and add --rerun for the live view"
+                "  rerun       add --rerun (a viewer) or --rerun-save FILE.rrd for the live view"
             );
         }
         eprintln!("  ctrl-c stops");

@@ -1,6 +1,6 @@
 //! The Rerun view for `strata up` and `strata scenario`, present when the
-//! CLI is built with `--features rerun`; without it the flags give a clear
-//! error instead.
+//! CLI is built with the `rerun` feature (the default); a build with
+//! `--no-default-features` refuses the flags with a clear error.
 
 use std::path::{Path, PathBuf};
 
@@ -11,10 +11,10 @@ use crate::error::CliError;
 /// `--rerun` / `--rerun-save FILE`.
 #[derive(Debug, Clone, Default, Args)]
 pub struct ViewArgs {
-    /// Stream the live view to a Rerun viewer (needs `--features rerun`).
+    /// Stream the live view to a Rerun viewer (needs the default `rerun` feature).
     #[arg(long)]
     pub rerun: bool,
-    /// Record the view to an `.rrd` file (needs `--features rerun`).
+    /// Record the view to an `.rrd` file (needs the default `rerun` feature).
     #[arg(long, value_name = "FILE")]
     pub rerun_save: Option<PathBuf>,
 }
@@ -35,8 +35,8 @@ impl ViewArgs {
     fn refuse(&self) -> Result<(), CliError> {
         if self.rerun || self.rerun_save.is_some() {
             return Err(CliError::Input(
-                "this strata was built without the Rerun view; rebuild with \
-                 `cargo run --release --features rerun -- ...`"
+                "this strata was built without the Rerun view (--no-default-features); \
+                 rebuild with `cargo run --release -- ...`"
                     .into(),
             ));
         }
