@@ -13,6 +13,12 @@
 //! pulling force) its diagonal `c K c^T` is zero and it is skipped, so the
 //! result is the least-torque distribution that satisfies what the internal
 //! forces can satisfy.
+//!
+//! Cost: when `l0` already meets every inequality (`mu = 0` is optimal)
+//! nothing more is computed. Otherwise `K` is formed once from the KKT
+//! matrix's `LDL^T` factor (`K = Y^T D^-1 Y`, `Y` the first `ns` columns of
+//! `L^-1`), and each `K c_i^T` is a product with the few non-zero entries of
+//! a row (one contact's force and torque columns).
 
 use strata_model::spatial::{Mat3, Vec3};
 
@@ -39,6 +45,17 @@ pub(crate) struct ContactRows {
     diag: Vec<f64>,
     mu: Vec<f64>,
     l0: Vec<f64>,
+    /// First column and number of columns of each row's non-zero block.
+    start: Vec<usize>,
+    width: Vec<usize>,
+    /// The reduced inverse `K` (`ns x ns`) and the columns of `L^-1` and
+    /// `D^-1 L^-1` it is made of (`ns` rows of `ns + 6`).
+    k: Vec<f64>,
+    y: Vec<f64>,
+    yd: Vec<f64>,
+    /// The dual's Hessian `C K C^T` and the rows' violations `C l - d`.
+    g: Vec<f64>,
+    viol: Vec<f64>,
     rows: usize,
     ns: usize,
 }
@@ -60,6 +77,13 @@ impl ContactRows {
             diag: vec![0.0; max_rows],
             mu: vec![0.0; max_rows],
             l0: vec![0.0; max_ns],
+            start: vec![0; max_rows],
+            width: vec![0; max_rows],
+            k: vec![0.0; max_ns * max_ns],
+            y: vec![0.0; max_ns * (max_ns + 6)],
+            yd: vec![0.0; max_ns * (max_ns + 6)],
+            g: vec![0.0; max_rows * max_rows],
+            viol: vec![0.0; max_rows],
             rows: 0,
             ns: 0,
         }
@@ -79,9 +103,13 @@ impl ContactRows {
         let row = &mut self.c[i * ns..(i + 1) * ns];
         row.fill(0.0);
         row[col..col + 3].copy_from_slice(f);
+        let mut width = 3;
         if t.iter().any(|x| *x != 0.0) {
             row[col + 3..col + 6].copy_from_slice(t);
+            width = 6;
         }
+        self.start[i] = col;
+        self.width[i] = width;
         self.d[i] = d;
         self.rows += 1;
     }
@@ -143,20 +171,58 @@ impl ContactRows {
         MIN_NORMAL_FRACTION * total_normal.max(0.0) / supports as f64
     }
 
-    /// Row `i` of the inequality matrix `C` (`ns` entries).
-    pub(crate) fn row(&self, i: usize) -> &[f64] {
-        &self.c[i * self.ns..(i + 1) * self.ns]
+    /// `c_i . lambda` over the non-zero block of row `i` (the same sum as
+    /// over the whole row: the other terms are zeros).
+    fn row_dot(&self, i: usize, lambda: &[f64]) -> f64 {
+        let (a, b) = (self.start[i], self.start[i] + self.width[i]);
+        dot(&self.c[i * self.ns + a..i * self.ns + b], &lambda[a..b])
     }
 
-    /// Number of inequality rows this cycle.
-    pub(crate) fn len(&self) -> usize {
-        self.rows
+    /// Whether `lambda` meets every inequality row (then it is the
+    /// constrained optimum as it is: every multiplier stays zero).
+    pub(crate) fn satisfied(&self, lambda: &[f64]) -> bool {
+        (0..self.rows).all(|i| self.row_dot(i, lambda) <= self.d[i])
     }
 
-    /// Where the caller stores `K c_i^T` (length `ns`).
-    pub(crate) fn kc_mut(&mut self, i: usize) -> &mut [f64] {
+    /// The reduced inverse `K` (the top-left `ns x ns` block of the inverse
+    /// of the KKT matrix) and every `K c_i^T`, from the matrix's `LDL^T`
+    /// factor `f` (`nk x nk` row-major, unit `L` below the diagonal, `D` on
+    /// it, `nk = ns + 6`): `K_ab = y_a^T D^-1 y_b` with `y_a = L^-1 e_a`,
+    /// which is zero above entry `a`.
+    pub(crate) fn set_reduced_inverse(&mut self, f: &[f64]) {
         let ns = self.ns;
-        &mut self.kc[i * ns..(i + 1) * ns]
+        let nk = ns + 6;
+        for a in 0..ns {
+            let y = &mut self.y[a * nk..(a + 1) * nk];
+            y[..a].fill(0.0);
+            y[a] = 1.0;
+            for r in a + 1..nk {
+                y[r] = -dot(&f[r * nk + a..r * nk + r], &y[a..r]);
+            }
+            let yd = &mut self.yd[a * nk..(a + 1) * nk];
+            for r in a..nk {
+                yd[r] = y[r] / f[r * nk + r];
+            }
+        }
+        for a in 0..ns {
+            let ya = &self.y[a * nk..(a + 1) * nk];
+            for b in a..ns {
+                let v = dot(&ya[b..], &self.yd[b * nk + b..(b + 1) * nk]);
+                self.k[a * ns + b] = v;
+                self.k[b * ns + a] = v;
+            }
+        }
+        for i in 0..self.rows {
+            let kc = &mut self.kc[i * ns..(i + 1) * ns];
+            kc.fill(0.0);
+            let (a, b) = (self.start[i], self.start[i] + self.width[i]);
+            for j in a..b {
+                let cj = self.c[i * ns + j];
+                for (x, k) in kc.iter_mut().zip(&self.k[j * ns..(j + 1) * ns]) {
+                    *x += cj * k;
+                }
+            }
+        }
     }
 
     /// Projected Gauss-Seidel on the dual: moves `lambda` (the least-torque
@@ -165,43 +231,56 @@ impl ContactRows {
     /// resultant's centre of pressure outside the support polygon, a foot
     /// that would have to pull), the dual is unbounded and `lambda` is left
     /// at `l0`: no distribution is feasible, and the support monitor reports
-    /// which contact fails.
+    /// which contact fails. Requires [`ContactRows::set_reduced_inverse`].
     pub(crate) fn solve(&mut self, lambda: &mut [f64]) {
         let (ns, m) = (self.ns, self.rows);
         self.l0[..ns].copy_from_slice(&lambda[..ns]);
+        // The dual's Hessian G = C K C^T (each entry over row i's block) and
+        // the violations C l - d, kept up to date as the multipliers move:
+        // a step on row i changes row j's violation by -step G_ji.
         let mut scale: f64 = 0.0;
         for i in 0..m {
-            let c = &self.c[i * ns..(i + 1) * ns];
-            let kc = &self.kc[i * ns..(i + 1) * ns];
-            self.diag[i] = dot(c, kc);
+            let (a, b) = (self.start[i], self.start[i] + self.width[i]);
+            let c = &self.c[i * ns + a..i * ns + b];
+            for j in 0..m {
+                self.g[j * m + i] = dot(c, &self.kc[j * ns + a..j * ns + b]);
+            }
+            self.diag[i] = self.g[i * m + i];
             scale = scale.max(self.diag[i]);
             self.mu[i] = 0.0;
+            self.viol[i] = self.row_dot(i, lambda) - self.d[i];
         }
         let floor = 1e-9 * scale.max(1e-300);
         let force: f64 = lambda[..ns].iter().map(|x| x.abs()).fold(0.0, f64::max);
         let tol = 1e-6 * force.max(1.0);
+        let (diag, mu, viol) = (&self.diag[..m], &mut self.mu[..m], &mut self.viol[..m]);
         for _ in 0..SWEEPS {
             let mut worst: f64 = 0.0;
             for i in 0..m {
-                if self.diag[i] <= floor {
+                if diag[i] <= floor {
                     continue;
                 }
-                let c = &self.c[i * ns..(i + 1) * ns];
-                let viol = dot(c, &lambda[..ns]) - self.d[i];
-                let new = (self.mu[i] + viol / self.diag[i]).max(0.0);
-                let step = new - self.mu[i];
+                let new = (mu[i] + viol[i] / diag[i]).max(0.0);
+                let step = new - mu[i];
                 if step == 0.0 {
                     continue;
                 }
-                self.mu[i] = new;
-                worst = worst.max((step * self.diag[i]).abs());
-                let kc = &self.kc[i * ns..(i + 1) * ns];
-                for (l, k) in lambda[..ns].iter_mut().zip(kc) {
-                    *l -= step * k;
+                mu[i] = new;
+                worst = worst.max((step * diag[i]).abs());
+                for (v, g) in viol.iter_mut().zip(&self.g[i * m..(i + 1) * m]) {
+                    *v -= step * g;
                 }
             }
             if worst < tol {
                 break;
+            }
+        }
+        // lambda = l0 - K C^T mu.
+        for (i, &step) in mu.iter().enumerate() {
+            if step != 0.0 {
+                for (l, k) in lambda[..ns].iter_mut().zip(&self.kc[i * ns..(i + 1) * ns]) {
+                    *l -= step * k;
+                }
             }
         }
         let mut normal: f64 = 0.0;
@@ -209,8 +288,7 @@ impl ContactRows {
         for i in 0..m {
             normal = normal.max(self.d[i].abs());
             if self.diag[i] > floor {
-                let c = &self.c[i * ns..(i + 1) * ns];
-                violation = violation.max(dot(c, &lambda[..ns]) - self.d[i]);
+                violation = violation.max(self.row_dot(i, lambda) - self.d[i]);
             }
         }
         if violation > FEASIBLE_VIOLATION * (normal / MIN_NORMAL_FRACTION).max(1.0) {

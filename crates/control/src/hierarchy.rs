@@ -2699,17 +2699,14 @@ fn fill_contact_rows(
 }
 
 /// Imposes the contact inequalities on the least-torque support forces of
-/// [`solve_support_forces`] (whose KKT factor `ws.kb` it reuses): the
-/// reduced inverse `K c^T` of every inequality row, then the dual solve.
+/// [`solve_support_forces`] (whose KKT factor `ws.kb` it reuses): nothing to
+/// do when they already hold; otherwise the reduced inverse `K` and the
+/// dual solve.
 fn constrain_support_forces(ws: &mut Workspace, ns: usize) {
-    let nk = ns + 6;
-    for i in 0..ws.contact.len() {
-        let t = &mut ws.ldl[..nk];
-        t[..ns].copy_from_slice(ws.contact.row(i));
-        t[ns..].fill(0.0);
-        ldlt_apply(&ws.kb, nk, t);
-        ws.contact.kc_mut(i).copy_from_slice(&t[..ns]);
+    if ws.contact.satisfied(&ws.lambda[..ns]) {
+        return;
     }
+    ws.contact.set_reduced_inverse(&ws.kb);
     ws.contact.solve(&mut ws.lambda[..ns]);
 }
 
