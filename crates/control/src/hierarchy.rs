@@ -590,20 +590,63 @@ fn finite(x: &[f64]) -> bool {
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
     let tail: f64 = ca
         .remainder()
         .iter()
         .zip(cb.remainder())
         .map(|(x, y)| x * y)
         .sum();
-    let mut acc = [0.0f64; 4];
+    let mut acc = [0.0f64; 8];
     for (x, y) in ca.zip(cb) {
-        for k in 0..4 {
+        for k in 0..8 {
             acc[k] += x[k] * y[k];
         }
     }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+    ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7])) + tail
+}
+
+/// Four dot products of `a` with the first `a.len()` entries of each `b[r]`
+/// at once (`a` is loaded once for the four; the kernel of the Gram matrices).
+#[inline]
+fn dot4(a: &[f64], b: [&[f64]; 4]) -> [f64; 4] {
+    let n = a.len();
+    let mut s = [[0.0f64; 2]; 4];
+    let chunks = a
+        .chunks_exact(2)
+        .zip(b[0][..n].chunks_exact(2))
+        .zip(b[1][..n].chunks_exact(2))
+        .zip(b[2][..n].chunks_exact(2))
+        .zip(b[3][..n].chunks_exact(2));
+    for ((((x, y0), y1), y2), y3) in chunks {
+        for (s, y) in s.iter_mut().zip([y0, y1, y2, y3]) {
+            s[0] += x[0] * y[0];
+            s[1] += x[1] * y[1];
+        }
+    }
+    if n % 2 == 1 {
+        for r in 0..4 {
+            s[r][0] += a[n - 1] * b[r][n - 1];
+        }
+    }
+    [
+        s[0][0] + s[0][1],
+        s[1][0] + s[1][1],
+        s[2][0] + s[2][1],
+        s[3][0] + s[3][1],
+    ]
+}
+
+/// `x -= c a` and `y -= c b` in one pass (a whitened vector and its
+/// joint-space image move together); all four slices have one length.
+#[inline]
+fn sub_scaled_pair(x: &mut [f64], y: &mut [f64], c: f64, a: &[f64], b: &[f64]) {
+    let n = x.len();
+    let (y, a, b) = (&mut y[..n], &a[..n], &b[..n]);
+    for j in 0..n {
+        x[j] -= c * a[j];
+        y[j] -= c * b[j];
+    }
 }
 
 /// Validates gains for a primitive.
@@ -1663,12 +1706,13 @@ impl Controller {
                     continue;
                 }
                 hi = hi.max(hb);
-                for (x, y) in p[..hb].iter_mut().zip(q) {
-                    *x -= c * y;
-                }
-                for (x, y) in rp[..hb].iter_mut().zip(&ws.held_jac[b * nv..b * nv + hb]) {
-                    *x -= c * y;
-                }
+                sub_scaled_pair(
+                    &mut p[..hb],
+                    &mut rp[..hb],
+                    c,
+                    q,
+                    &ws.held_jac[b * nv..b * nv + hb],
+                );
             }
             ws.row_hi[r] = hi;
             // Residual: F* - Jdot v - J qdd_so_far (= ĵ . u).
@@ -2008,18 +2052,13 @@ impl Controller {
                 if c != 0.0 {
                     let h = ws.row_hi[i];
                     hb = hb.max(h);
-                    for (x, y) in ws.basis[b0..b0 + h]
-                        .iter_mut()
-                        .zip(&ws.proj[i * nv..i * nv + h])
-                    {
-                        *x += c * y;
-                    }
-                    for (x, y) in ws.held_jac[b0..b0 + h]
-                        .iter_mut()
-                        .zip(&ws.raw_proj[i * nv..i * nv + h])
-                    {
-                        *x += c * y;
-                    }
+                    sub_scaled_pair(
+                        &mut ws.basis[b0..b0 + h],
+                        &mut ws.held_jac[b0..b0 + h],
+                        -c,
+                        &ws.proj[i * nv..i * nv + h],
+                        &ws.raw_proj[i * nv..i * nv + h],
+                    );
                 }
             }
             ws.basis_hi[ws.basis_rank] = hb;
@@ -2234,14 +2273,25 @@ impl Controller {
                 j -= 1;
             }
         }
+        // Rows are zero past their `basis_hi`: each dot runs over row i's
+        // prefix, four rows j at a time.
         for (i, &oi) in order.iter().enumerate() {
             ws.held_weight[i] = ws.basis_keep[oi];
             let hi = ws.basis_hi[oi];
             let bi = &ws.held_jac[oi * nv..oi * nv + hi];
             ws.held_coef[i] = dot(bi, &ws.tmp2[..hi]);
-            for (j, &oj) in order.iter().enumerate().skip(i) {
-                let h = hi.min(ws.basis_hi[oj]);
-                let g = dot(&bi[..h], &ws.held_jac[oj * nv..oj * nv + h]);
+            let row = |j: usize| &ws.held_jac[order[j] * nv..order[j] * nv + hi];
+            let mut j = i;
+            while j + 4 <= nh {
+                let g = dot4(bi, [row(j), row(j + 1), row(j + 2), row(j + 3)]);
+                for (r, g) in g.into_iter().enumerate() {
+                    ws.held_gram[i * nh + j + r] = g;
+                    ws.held_gram[(j + r) * nh + i] = g;
+                }
+                j += 4;
+            }
+            for j in j..nh {
+                let g = dot(bi, row(j));
                 ws.held_gram[i * nh + j] = g;
                 ws.held_gram[j * nh + i] = g;
             }
