@@ -1,6 +1,6 @@
 //! Runs the reference control cycle (`strata_control::reference`, the one
 //! the criterion bench times) a fixed number of times, for instruction-count
-//! profiling: `valgrind --tool=callgrind --toggle-collect='*Controller::update*'
+//! profiling: `valgrind --tool=callgrind --toggle-collect='*Controller::update_probed*'
 //! target/release/examples/reference_cycles 1000`.
 
 use std::sync::Arc;

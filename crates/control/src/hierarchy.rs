@@ -50,6 +50,7 @@ use crate::contact::ContactRows;
 use crate::eigen::{MAX_DIM, symmetric_eigen};
 use crate::error::{ControlError, CycleError};
 use crate::geometry::{Proximity, Shape, capsule_shape, segment_segment};
+use crate::probe::{CyclePhase, CycleProbe};
 use crate::spec::{Category, Gains, Goal, HierarchySpec, Law, Options, PrimitiveKind};
 
 /// Most world obstacles the controller tracks at once.
@@ -1199,6 +1200,20 @@ impl Controller {
     /// Runs one control cycle at state `(q, v)` advancing blends by `dt`.
     /// Allocation-free. On error the caller should hold safely.
     pub fn update(&mut self, q: &[f64], v: &[f64], dt: f64) -> Result<&CycleOutput, CycleError> {
+        self.update_probed(q, v, dt, &mut ())
+    }
+
+    /// [`Controller::update`], telling `probe` each time the cycle moves
+    /// from one [`CyclePhase`] to the next (for profiling; the result is the
+    /// same). The cycle starts in [`CyclePhase::Dynamics`] and ends in
+    /// [`CyclePhase::Projections`].
+    pub fn update_probed(
+        &mut self,
+        q: &[f64],
+        v: &[f64],
+        dt: f64,
+        probe: &mut dyn CycleProbe,
+    ) -> Result<&CycleOutput, CycleError> {
         let model = self.model.clone();
         let m = &*model;
         let nv = m.nv;
@@ -1214,7 +1229,9 @@ impl Controller {
         self.events.activations.clear();
 
         // Model update: A and its factor, b + g, drift accelerations.
+        probe.enter(CyclePhase::Dynamics);
         update_dynamics(m, &mut self.data, q, v);
+        probe.enter(CyclePhase::Projections);
 
         if self.first_cycle {
             self.hold_current_goals();
@@ -1243,12 +1260,12 @@ impl Controller {
                     if category == Category::Support {
                         have_support = true;
                     }
-                    self.solve_level(li, rows);
+                    self.solve_level(li, rows, probe);
                 }
             }
         }
         self.update_constraint_pressure();
-        self.compute_torques(have_support)?;
+        self.compute_torques(have_support, probe)?;
         Ok(&self.output)
     }
 
@@ -1671,7 +1688,7 @@ impl Controller {
     }
 
     /// Solves one level of `rows` rows (already filled).
-    fn solve_level(&mut self, li: usize, rows: usize) {
+    fn solve_level(&mut self, li: usize, rows: usize, probe: &mut dyn CycleProbe) {
         let m = &*self.model;
         let nv = m.nv;
         let d = &self.data;
@@ -1801,6 +1818,7 @@ impl Controller {
         }
         ws.gram0_diag[..rows].copy_from_slice(&ws.scaled[..rows]);
         // Per-primitive feasibility from its normalised diagonal block.
+        probe.enter(CyclePhase::Feasibility);
         let level_prims = self.levels[li].primitives.len();
         let opts = self.options;
         for k in 0..level_prims {
@@ -1870,6 +1888,7 @@ impl Controller {
                 });
             }
         }
+        probe.enter(CyclePhase::Projections);
         // Weighted, damped level solve (exact when every weight is 1):
         // omega_i = w_i s_i, Gn = Omega G Omega + diag(1 - w).
         let n = rows.min(MAX_DIM);
@@ -1923,6 +1942,7 @@ impl Controller {
                 }
             }
         } else {
+            probe.enter(CyclePhase::Feasibility);
             symmetric_eigen(n, &mut ws.eig_a, &mut ws.eig_vals, &mut ws.eig_vecs);
             for i in 0..n {
                 ws.rhs[i] = 0.0;
@@ -1964,6 +1984,7 @@ impl Controller {
                 }
                 ws.eig_vals[k] = keep;
             }
+            probe.enter(CyclePhase::Projections);
         }
         // Rows in transit (weight w < 1): the directions T Omega proj are
         // neither orthonormal nor fully removed from the lower levels. What
@@ -1977,6 +1998,7 @@ impl Controller {
         // solve, are not in transit: they reach the basis below.)
         let in_transit = (0..n).any(|i| ws.weight[i] < 1.0 && ws.force_row[i].is_nan());
         if in_transit {
+            probe.enter(CyclePhase::Feasibility);
             transit_basis(
                 n,
                 &ws.weight[..n],
@@ -1985,6 +2007,7 @@ impl Controller {
                 &mut ws.eig_a,
                 &mut ws.chol,
             );
+            probe.enter(CyclePhase::Projections);
         }
         for i in 0..n {
             ws.rhs[i] *= ws.coef[i];
@@ -2373,7 +2396,11 @@ impl Controller {
     }
 
     /// Inverse dynamics of the commanded acceleration and the support forces.
-    fn compute_torques(&mut self, have_support: bool) -> Result<(), CycleError> {
+    fn compute_torques(
+        &mut self,
+        have_support: bool,
+        probe: &mut dyn CycleProbe,
+    ) -> Result<(), CycleError> {
         let m = &*self.model;
         let nv = m.nv;
         let d = &self.data;
@@ -2409,10 +2436,12 @@ impl Controller {
         out.support_forces.fill(0.0);
         out.unsupported = floating && !have_support;
         if floating && have_support && ns > 0 {
+            probe.enter(CyclePhase::SupportForces);
             solve_support_forces(ws, &out.generalized_force, nv, ns);
             fill_contact_rows(&self.primitives, d, &mut ws.contact, &ws.lambda, ns);
             constrain_support_forces(ws, ns);
             out.support_forces[..ns].copy_from_slice(&ws.lambda[..ns]);
+            probe.enter(CyclePhase::Projections);
         }
         // Gamma = f_act - J_s,act^T lambda.
         out.saturated = false;

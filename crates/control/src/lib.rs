@@ -62,6 +62,12 @@
 //! directions with `g_j >= t` over `t` in [0, 1]. Everything is continuous in
 //! the weights, and exact (strict priority) once every weight is 1.
 //!
+//! ## Profiling
+//! [`Controller::update_probed`] runs the same cycle and tells a
+//! [`CycleProbe`] each time it moves from one [`CyclePhase`] to the next
+//! (dynamics, projections, feasibility, support forces); `strata bench --cycle`
+//! times the stages that way.
+//!
 //! ## Limits
 //! - While a transition runs, the rows in transit are soft: lower levels and
 //!   the posture keep part of their motion along them, so priorities are
@@ -81,6 +87,7 @@ pub mod eigen;
 mod error;
 pub mod geometry;
 pub mod hierarchy;
+mod probe;
 pub mod reference;
 mod spec;
 mod switcher;
@@ -91,6 +98,7 @@ pub use hierarchy::{
     ActivationChange, Controller, CycleEvents, CycleOutput, FeasibilityFlip, MAX_CYCLE_EVENTS,
     MAX_LEVEL_ROWS, MAX_OBSTACLES, Primitive, PrimitiveJacobians, PrimitiveState,
 };
+pub use probe::{CyclePhase, CycleProbe};
 pub use spec::{
     Category, Gains, Goal, HierarchySpec, Law, LevelSpec, MirrorPair, Options, PrimitiveKind,
     PrimitiveSpec,
