@@ -14,10 +14,24 @@
 //! `strata_control::reference` (two feet, joint limits live on three joints,
 //! an obstacle, CoM, right-hand 6D, head orientation, whole-body posture) on
 //! that humanoid, with the collision model `collision.json` beside the URDF,
-//! and adds `"control_cycle": {"median_ns", "p99_ns", "breakdown": {"dynamics",
-//! "hierarchy"}}` to the report: `dynamics` is the model update of the cycle
-//! (one fused pass, CRBA, factorization), `hierarchy` the rest (projections,
-//! feasibility, torques), as the difference of medians.
+//! and adds `"control_cycle": {"median_ns", "p99_ns", "breakdown": {..}}` to
+//! the report. The total is timed with `Controller::update` as above. The
+//! breakdown comes from a second, probed run (`Controller::update_probed`
+//! with a probe that reads `Instant::now` at each stage change, about a
+//! dozen per cycle, and adds the time since the previous change to the stage
+//! left): per batch, each stage's time per cycle, then the median and p99 of
+//! those over the batches, for
+//! - `dynamics`: the model update (one fused pass, CRBA, factorization,
+//!   `b + g`, drifts, CoM);
+//! - `projections`: primitive rows, whitening, projections, level solves,
+//!   postures, inverse dynamics;
+//! - `feasibility`: the feasibility monitor and the eigen-decompositions
+//!   (per-primitive margins, filtered level solves, rows in transit);
+//! - `support_forces`: least-torque support forces and contact inequalities;
+//!
+//! and `hierarchy`, the total minus `dynamics` (difference of medians). The
+//! probed parts include the timer reads, so they add up to a little more
+//! than the total.
 
 use std::fmt::Write as _;
 use std::hint::black_box;
@@ -26,6 +40,7 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 use serde::Serialize;
+use strata_control::{CyclePhase, CycleProbe};
 use strata_model::{
     Data, Model, SplitMix64, aba, com_jacobian, compute_joint_jacobians, crba, forward_kinematics,
     random_configuration, rnea,
@@ -177,6 +192,86 @@ pub fn time_per_call(plan: &Plan, mut call: impl FnMut(usize)) -> Measured {
     }
 }
 
+/// The stages of the cycle breakdown, in report order, with their names.
+const PHASES: [(CyclePhase, &str); 4] = [
+    (CyclePhase::Dynamics, "dynamics"),
+    (CyclePhase::Projections, "projections"),
+    (CyclePhase::Feasibility, "feasibility"),
+    (CyclePhase::SupportForces, "support_forces"),
+];
+
+/// A [`CycleProbe`] that adds the time between stage changes to the stage
+/// being left.
+struct PhaseClock {
+    phase: usize,
+    since: Instant,
+    spent: [Duration; PHASES.len()],
+}
+
+impl PhaseClock {
+    fn new() -> Self {
+        PhaseClock {
+            phase: 0,
+            since: Instant::now(),
+            spent: [Duration::ZERO; PHASES.len()],
+        }
+    }
+
+    /// Adds the time since the last change to the current stage.
+    fn settle(&mut self) {
+        let now = Instant::now();
+        self.spent[self.phase] += now - self.since;
+        self.since = now;
+    }
+}
+
+impl CycleProbe for PhaseClock {
+    fn enter(&mut self, phase: CyclePhase) {
+        self.settle();
+        self.phase = PHASES.iter().position(|(p, _)| *p == phase).unwrap_or(0);
+    }
+}
+
+/// Times the stages of `cycle(i, probe)` (one probed cycle) following
+/// `plan`, with `calls_per_batch` cycles a batch: per stage of [`PHASES`],
+/// the median and p99 over the batches of its time per cycle.
+fn time_phases(
+    plan: &Plan,
+    calls_per_batch: usize,
+    mut cycle: impl FnMut(usize, &mut PhaseClock),
+) -> [Timing; PHASES.len()] {
+    let mut clock = PhaseClock::new();
+    let mut i = 0;
+    let start = Instant::now();
+    while i == 0 || start.elapsed() < plan.warmup {
+        cycle(i, &mut clock);
+        i += 1;
+    }
+    let samples = plan.samples.max(1);
+    let mut per_phase: [Vec<f64>; PHASES.len()] =
+        core::array::from_fn(|_| Vec::with_capacity(samples));
+    for _ in 0..samples {
+        clock.spent = [Duration::ZERO; PHASES.len()];
+        for _ in 0..calls_per_batch {
+            clock.phase = 0;
+            clock.since = Instant::now();
+            cycle(i, &mut clock);
+            clock.settle();
+            i += 1;
+        }
+        for (v, t) in per_phase.iter_mut().zip(&clock.spent) {
+            v.push(t.as_nanos() as f64 / calls_per_batch as f64);
+        }
+    }
+    per_phase.map(|mut v| {
+        v.sort_by(f64::total_cmp);
+        Timing {
+            median_ns: percentile(&v, 0.5),
+            p99_ns: percentile(&v, 0.99),
+        }
+    })
+}
+
 /// Linear interpolation between the closest ranks of a sorted, non-empty slice.
 fn percentile(sorted: &[f64], p: f64) -> f64 {
     let pos = p * (sorted.len() - 1) as f64;
@@ -283,7 +378,8 @@ pub struct CycleTiming {
     /// The whole cycle.
     #[serde(flatten)]
     pub total: Timing,
-    /// `dynamics` (model update) and `hierarchy` (the rest).
+    /// `dynamics`, `projections`, `feasibility`, `support_forces` (probed
+    /// run) and `hierarchy` (the total minus `dynamics`); see the module doc.
     pub breakdown: OrderedMap<&'static str, Timing>,
 }
 
@@ -327,19 +423,25 @@ pub fn bench_cycle(model: Model, urdf: &Path, plan: &Plan) -> Result<CycleTiming
     if let Some(e) = failure {
         return Err(CliError::Input(format!("the reference cycle failed: {e}")));
     }
-    let mut data = Data::new(&model);
-    let dynamics = time_per_call(plan, |i| {
+    let parts = time_phases(plan, total.calls_per_batch, |i, clock| {
         let (q, v) = &states[i % states.len()];
-        strata_model::update_dynamics(&model, &mut data, black_box(q), black_box(v));
-        black_box(&data);
+        if let Err(e) = ctrl.update_probed(black_box(q), black_box(v), 0.001, clock) {
+            failure = Some(e);
+        }
     });
+    if let Some(e) = failure {
+        return Err(CliError::Input(format!("the reference cycle failed: {e}")));
+    }
     let mut breakdown = OrderedMap::default();
-    breakdown.push("dynamics", dynamics.timing);
+    for ((_, name), t) in PHASES.iter().zip(parts) {
+        breakdown.push(*name, t);
+    }
+    let dynamics = parts[0];
     breakdown.push(
         "hierarchy",
         Timing {
-            median_ns: (total.timing.median_ns - dynamics.timing.median_ns).max(0.0),
-            p99_ns: (total.timing.p99_ns - dynamics.timing.p99_ns).max(0.0),
+            median_ns: (total.timing.median_ns - dynamics.median_ns).max(0.0),
+            p99_ns: (total.timing.p99_ns - dynamics.p99_ns).max(0.0),
         },
     );
     Ok(CycleTiming {
