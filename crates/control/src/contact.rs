@@ -242,8 +242,10 @@ impl ContactRows {
         for i in 0..m {
             let (a, b) = (self.start[i], self.start[i] + self.width[i]);
             let c = &self.c[i * ns + a..i * ns + b];
-            for j in 0..m {
-                self.g[j * m + i] = dot(c, &self.kc[j * ns + a..j * ns + b]);
+            for j in i..m {
+                let g = dot(c, &self.kc[j * ns + a..j * ns + b]);
+                self.g[j * m + i] = g;
+                self.g[i * m + j] = g;
             }
             self.diag[i] = self.g[i * m + i];
             scale = scale.max(self.diag[i]);
