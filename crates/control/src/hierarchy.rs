@@ -1927,12 +1927,17 @@ impl Controller {
             // rhs = Gn^-1 scaled
             ws.rhs[..n].copy_from_slice(&ws.scaled[..n]);
             dense::solve(&ws.chol, n, &mut ws.rhs);
-            // T = L^-1 (lower triangular), keep = 1.
+            // T = L^-1 (lower triangular), keep = 1: column k is the forward
+            // substitution of e_k, zero above entry k (so it starts there).
             for k in 0..n {
-                for i in 0..n {
-                    ws.eig_vecs[k * n + i] = if i == k { 1.0 } else { 0.0 };
+                let x = &mut ws.eig_vecs[k * n..(k + 1) * n];
+                x[..k].fill(0.0);
+                x[k] = 1.0 / ws.chol[k * n + k];
+                for i in k + 1..n {
+                    let li = &ws.chol[i * n + k..i * n + i];
+                    let s = li.iter().zip(&x[k..i]).fold(0.0, |s, (a, b)| s - a * b);
+                    x[i] = s / ws.chol[i * n + i];
                 }
-                dense::forward_substitute(&ws.chol, n, &mut ws.eig_vecs[k * n..(k + 1) * n]);
                 ws.eig_vals[k] = 1.0;
             }
             // eig_vecs row k now holds L^-1 e_k as a column: transpose into T.
