@@ -50,6 +50,7 @@ use crate::contact::ContactRows;
 use crate::eigen::{MAX_DIM, symmetric_eigen};
 use crate::error::{ControlError, CycleError};
 use crate::geometry::{Proximity, Shape, capsule_shape, segment_segment};
+use crate::kernels::{dot, dot4, sub_scaled_pair};
 use crate::probe::{CyclePhase, CycleProbe};
 use crate::spec::{Category, Gains, Goal, HierarchySpec, Law, Options, PrimitiveKind};
 
@@ -583,71 +584,6 @@ fn normalize_rows(axes: &[bool]) -> ([usize; 6], usize) {
 
 fn finite(x: &[f64]) -> bool {
     x.iter().all(|v| v.is_finite())
-}
-
-/// Dot product with four independent accumulators (the sequential sum of an
-/// iterator cannot be vectorised; this is the kernel of every projection).
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    let mut acc = [0.0f64; 8];
-    for (x, y) in ca.zip(cb) {
-        for k in 0..8 {
-            acc[k] += x[k] * y[k];
-        }
-    }
-    ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7])) + tail
-}
-
-/// Four dot products of `a` with the first `a.len()` entries of each `b[r]`
-/// at once (`a` is loaded once for the four; the kernel of the Gram matrices).
-#[inline]
-fn dot4(a: &[f64], b: [&[f64]; 4]) -> [f64; 4] {
-    let n = a.len();
-    let mut s = [[0.0f64; 2]; 4];
-    let chunks = a
-        .chunks_exact(2)
-        .zip(b[0][..n].chunks_exact(2))
-        .zip(b[1][..n].chunks_exact(2))
-        .zip(b[2][..n].chunks_exact(2))
-        .zip(b[3][..n].chunks_exact(2));
-    for ((((x, y0), y1), y2), y3) in chunks {
-        for (s, y) in s.iter_mut().zip([y0, y1, y2, y3]) {
-            s[0] += x[0] * y[0];
-            s[1] += x[1] * y[1];
-        }
-    }
-    if n % 2 == 1 {
-        for r in 0..4 {
-            s[r][0] += a[n - 1] * b[r][n - 1];
-        }
-    }
-    [
-        s[0][0] + s[0][1],
-        s[1][0] + s[1][1],
-        s[2][0] + s[2][1],
-        s[3][0] + s[3][1],
-    ]
-}
-
-/// `x -= c a` and `y -= c b` in one pass (a whitened vector and its
-/// joint-space image move together); all four slices have one length.
-#[inline]
-fn sub_scaled_pair(x: &mut [f64], y: &mut [f64], c: f64, a: &[f64], b: &[f64]) {
-    let n = x.len();
-    let (y, a, b) = (&mut y[..n], &a[..n], &b[..n]);
-    for j in 0..n {
-        x[j] -= c * a[j];
-        y[j] -= c * b[j];
-    }
 }
 
 /// Validates gains for a primitive.

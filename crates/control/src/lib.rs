@@ -87,6 +87,7 @@ pub mod eigen;
 mod error;
 pub mod geometry;
 pub mod hierarchy;
+mod kernels;
 mod probe;
 pub mod reference;
 mod spec;
