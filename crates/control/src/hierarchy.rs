@@ -50,7 +50,7 @@ use crate::contact::ContactRows;
 use crate::eigen::{MAX_DIM, symmetric_eigen};
 use crate::error::{ControlError, CycleError};
 use crate::geometry::{Proximity, Shape, capsule_shape, segment_segment};
-use crate::kernels::{dot, dot4, sub_scaled_pair};
+use crate::kernels::{dot, dot4, short_dot, sub_scaled_pair};
 use crate::probe::{CyclePhase, CycleProbe};
 use crate::spec::{Category, Gains, Goal, HierarchySpec, Law, Options, PrimitiveKind};
 
@@ -2645,14 +2645,14 @@ fn solve_support_forces(ws: &mut Workspace, f: &[f64], nv: usize, ns: usize) {
         for j in i..ns {
             let jj = &ws.support_jac[j * nv..(j + 1) * nv];
             let h_ij = hi.min(ws.support_end[j]);
-            let s = dot(&ji[6..h_ij], &jj[6..h_ij]);
+            let s = short_dot(&ji[6..h_ij], &jj[6..h_ij]);
             h[i * nk + j] = s;
             h[j * nk + i] = s;
         }
         let w = ws.support_weight[i].max(1e-3);
         let eps = if i % 6 < 3 { 1e-6 } else { 1e-4 };
         h[i * nk + i] += eps / (w * w);
-        rhs[i] = dot(&ji[6..hi], &f[6..hi]);
+        rhs[i] = short_dot(&ji[6..hi], &f[6..hi]);
         for b in 0..6 {
             h[i * nk + ns + b] = ji[b];
             h[(ns + b) * nk + i] = ji[b];
@@ -2844,7 +2844,7 @@ fn weighted_semidefinite_solve(a: &mut [f64], n: usize, b: &mut [f64], w: &[f64]
     for j in 0..n {
         let (top, bottom) = a[..n * n].split_at_mut((j + 1) * n);
         let row_j = &mut top[j * n..];
-        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
+        let d = row_j[j] - short_dot(&row_j[..j], &row_j[..j]);
         if d <= 1e-10 * scale {
             row_j[j] = 0.0;
             for row_i in bottom.chunks_exact_mut(n) {
@@ -2856,7 +2856,7 @@ fn weighted_semidefinite_solve(a: &mut [f64], n: usize, b: &mut [f64], w: &[f64]
         row_j[j] = d;
         let lj = &row_j[..j];
         for row_i in bottom.chunks_exact_mut(n) {
-            row_i[j] = (row_i[j] - dot(&row_i[..j], lj)) / d;
+            row_i[j] = (row_i[j] - short_dot(&row_i[..j], lj)) / d;
         }
     }
     for i in 0..n {
@@ -2865,7 +2865,7 @@ fn weighted_semidefinite_solve(a: &mut [f64], n: usize, b: &mut [f64], w: &[f64]
             b[i] = 0.0;
             continue;
         }
-        b[i] = (b[i] - dot(&l[..i], &b[..i])) / l[i];
+        b[i] = (b[i] - short_dot(&l[..i], &b[..i])) / l[i];
     }
     for (x, wi) in b[..n].iter_mut().zip(w) {
         *x *= wi;
@@ -2902,13 +2902,13 @@ fn ldlt_factor(a: &mut [f64], n: usize, scratch: &mut [f64]) {
         for (k, tk) in t[..j].iter_mut().enumerate() {
             *tk = row_j[k] * above[k * n + k];
         }
-        let mut dj = row_j[j] - dot(&row_j[..j], &t[..j]);
+        let mut dj = row_j[j] - short_dot(&row_j[..j], &t[..j]);
         if dj.abs() < 1e-300 {
             dj = -1e-12;
         }
         row_j[j] = dj;
         for row_i in bottom.chunks_exact_mut(n) {
-            row_i[j] = (row_i[j] - dot(&row_i[..j], &t[..j])) / dj;
+            row_i[j] = (row_i[j] - short_dot(&row_i[..j], &t[..j])) / dj;
         }
     }
 }
@@ -2916,7 +2916,7 @@ fn ldlt_factor(a: &mut [f64], n: usize, scratch: &mut [f64]) {
 /// Solves `L D L^T x = b` in place with the factor of [`ldlt_factor`].
 fn ldlt_apply(a: &[f64], n: usize, b: &mut [f64]) {
     for i in 0..n {
-        b[i] -= dot(&a[i * n..i * n + i], &b[..i]);
+        b[i] -= short_dot(&a[i * n..i * n + i], &b[..i]);
     }
     for i in 0..n {
         b[i] /= a[i * n + i];

@@ -16,6 +16,14 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     portable::dot(a, b)
 }
 
+/// [`dot`] inlined, without the run-time dispatch: for the rows of a few
+/// entries of the small factorizations, where a call costs more than the
+/// wider registers save.
+#[inline(always)]
+pub(crate) fn short_dot(a: &[f64], b: &[f64]) -> f64 {
+    portable::dot(a, b)
+}
+
 /// Four dot products of `a` with the first `a.len()` entries of each
 /// `b[r]` at once (`a` is loaded once for the four).
 #[inline]
