@@ -1630,46 +1630,67 @@ impl Controller {
         let d = &self.data;
         let ws = &mut self.ws;
         let is_support = self.levels[li].category == Category::Support;
-        // Whiten and project.
+        // Whiten each row. Rows and basis vectors vanish past their last
+        // non-zero DoF (supports only touch the base and legs): every
+        // product below works on that prefix.
         for r in 0..rows {
             let w = &mut ws.white[r * nv..(r + 1) * nv];
             w.copy_from_slice(&ws.jac[r * nv..(r + 1) * nv]);
             cholesky_rt_solve(m, d, w);
-            // Rows and basis vectors vanish past their last non-zero DoF
-            // (supports only touch the base and legs): work on that prefix.
             let mut hi = nv;
             while hi > 0 && w[hi - 1] == 0.0 {
                 hi -= 1;
             }
-            let own_hi = hi;
-            ws.white_hi[r] = own_hi;
-            ws.gram0_diag[r] = dot(&w[..own_hi], &w[..own_hi]);
-            let p = &mut ws.proj[r * nv..(r + 1) * nv];
-            p.copy_from_slice(w);
-            // The same projection carried out on the raw row (R^T proj), with
-            // the joint-space images b = R^T q of the basis: the posture needs
-            // the joint-space rows and this avoids a triangular product each.
-            let rp = &mut ws.raw_proj[r * nv..(r + 1) * nv];
-            rp.copy_from_slice(&ws.jac[r * nv..(r + 1) * nv]);
-            for b in 0..ws.basis_rank {
-                let hb = ws.basis_hi[b];
-                let q = &ws.basis[b * nv..b * nv + hb];
-                let c = ws.basis_keep[b] * dot(q, &p[..hb]);
-                if c == 0.0 {
-                    continue;
-                }
-                hi = hi.max(hb);
-                sub_scaled_pair(
-                    &mut p[..hb],
-                    &mut rp[..hb],
-                    c,
-                    q,
-                    &ws.held_jac[b * nv..b * nv + hb],
-                );
-            }
+            ws.white_hi[r] = hi;
             ws.row_hi[r] = hi;
+            ws.gram0_diag[r] = dot(&w[..hi], &w[..hi]);
             // Residual: F* - Jdot v - J qdd_so_far (= ĵ . u).
-            ws.rhs[r] = ws.fstar[r] - ws.drift[r] - dot(&w[..own_hi], &ws.u[..own_hi]);
+            ws.rhs[r] = ws.fstar[r] - ws.drift[r] - dot(&w[..hi], &ws.u[..hi]);
+            ws.proj[r * nv..(r + 1) * nv].copy_from_slice(w);
+            ws.raw_proj[r * nv..(r + 1) * nv].copy_from_slice(&ws.jac[r * nv..(r + 1) * nv]);
+        }
+        // Project the rows onto the complement of the higher levels' basis
+        // by modified Gram-Schmidt (one basis vector after the other, each
+        // row seeing the previous removals), four rows at a time. The same
+        // projection is carried out on the raw rows (R^T proj) with the
+        // joint-space images b = R^T q of the basis: the posture needs the
+        // joint-space rows and this avoids a triangular product each.
+        for b in 0..ws.basis_rank {
+            let hb = ws.basis_hi[b];
+            let q = &ws.basis[b * nv..b * nv + hb];
+            let keep = ws.basis_keep[b];
+            let mut r0 = 0;
+            while r0 < rows {
+                let k = (rows - r0).min(4);
+                let mut c = [0.0; 4];
+                if k == 4 {
+                    let p = |r: usize| &ws.proj[r * nv..r * nv + hb];
+                    let g = dot4(q, [p(r0), p(r0 + 1), p(r0 + 2), p(r0 + 3)]);
+                    for (c, g) in c.iter_mut().zip(g) {
+                        *c = keep * g;
+                    }
+                } else {
+                    for (i, c) in c[..k].iter_mut().enumerate() {
+                        let r = r0 + i;
+                        *c = keep * dot(q, &ws.proj[r * nv..r * nv + hb]);
+                    }
+                }
+                for (i, &c) in c[..k].iter().enumerate() {
+                    if c == 0.0 {
+                        continue;
+                    }
+                    let r = r0 + i;
+                    ws.row_hi[r] = ws.row_hi[r].max(hb);
+                    sub_scaled_pair(
+                        &mut ws.proj[r * nv..r * nv + hb],
+                        &mut ws.raw_proj[r * nv..r * nv + hb],
+                        c,
+                        q,
+                        &ws.held_jac[b * nv..b * nv + hb],
+                    );
+                }
+                r0 += k;
+            }
         }
         // Keep each primitive's rows for the read-out API.
         for k in 0..self.levels[li].primitives.len() {
@@ -1703,11 +1724,24 @@ impl Controller {
             ws.support_weight[n0..n0 + rows].copy_from_slice(&ws.weight[..rows]);
             ws.support_rows += rows;
         }
-        // Gram of the projected rows: the prioritized inverse inertia.
+        // Gram of the projected rows: the prioritized inverse inertia. Rows
+        // are zero past their `row_hi`, so row i's prefix covers each dot;
+        // four rows j at a time.
         for i in 0..rows {
-            for j in i..rows {
-                let h = ws.row_hi[i].min(ws.row_hi[j]);
-                let g = dot(&ws.proj[i * nv..i * nv + h], &ws.proj[j * nv..j * nv + h]);
+            let hi = ws.row_hi[i];
+            let pi = &ws.proj[i * nv..i * nv + hi];
+            let row = |j: usize| &ws.proj[j * nv..j * nv + hi];
+            let mut j = i;
+            while j + 4 <= rows {
+                let g = dot4(pi, [row(j), row(j + 1), row(j + 2), row(j + 3)]);
+                for (r, g) in g.into_iter().enumerate() {
+                    ws.gram[i * rows + j + r] = g;
+                    ws.gram[(j + r) * rows + i] = g;
+                }
+                j += 4;
+            }
+            for j in j..rows {
+                let g = dot(pi, row(j));
                 ws.gram[i * rows + j] = g;
                 ws.gram[j * rows + i] = g;
             }
