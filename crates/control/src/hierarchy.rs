@@ -522,6 +522,9 @@ struct Workspace {
     lower_u: Vec<f64>,
     lower_levels: usize,
     posture_white: Vec<f64>,
+    /// Whether `posture_white` still holds the joint-space change, to be
+    /// whitened when a constraint row first asks for it.
+    posture_white_pending: bool,
     /// Normalised projected whitened directions of live constraint rows.
     dirs: Vec<f64>,
     dir_base: usize,
@@ -910,6 +913,7 @@ impl Controller {
             lower_u: vec![0.0; levels.len() * nv],
             lower_levels: 0,
             posture_white: vec![0.0; nv],
+            posture_white_pending: false,
             dirs: vec![0.0; constraint_rows.max(1) * nv],
             dir_base: 0,
             support_jac: vec![0.0; support_rows * nv],
@@ -1185,6 +1189,7 @@ impl Controller {
         self.ws.lower_levels = 0;
         self.ws.dir_base = 0;
         self.ws.posture_white.fill(0.0);
+        self.ws.posture_white_pending = false;
         let mut have_support = false;
         for li in 0..self.levels.len() {
             let category = self.levels[li].category;
@@ -2257,7 +2262,7 @@ impl Controller {
         // projects them out); directions of equal weight enter together,
         // so neither ties nor the basis spanning them matter.
         ws.posture_white.copy_from_slice(&ws.tmp2);
-        cholesky_r_mul(m, &self.data, &mut ws.posture_white);
+        ws.posture_white_pending = true;
         let nh = ws.basis_rank;
         let order = &mut ws.held_order[..nh];
         for (i, o) in order.iter_mut().enumerate() {
@@ -2337,11 +2342,13 @@ impl Controller {
     /// (positive when moving away from the limit would help them).
     fn update_constraint_pressure(&mut self) {
         let m = &*self.model;
+        let d = &self.data;
         let nv = m.nv;
-        let ws = &self.ws;
+        let ws = &mut self.ws;
         // The highest lower level with an opinion along the row decides;
-        // postures only when no task cares.
-        let pressure = |row: Option<usize>| -> f64 {
+        // postures only when no task cares (their whitened change is formed
+        // then, once).
+        let mut pressure = |row: Option<usize>| -> f64 {
             let Some(i) = row else { return 0.0 };
             let dir = &ws.dirs[i * nv..(i + 1) * nv];
             for l in 0..ws.lower_levels {
@@ -2350,6 +2357,10 @@ impl Controller {
                 if p.abs() > 1e-3 * dot(u, u).sqrt() {
                     return p;
                 }
+            }
+            if ws.posture_white_pending {
+                cholesky_r_mul(m, d, &mut ws.posture_white);
+                ws.posture_white_pending = false;
             }
             dot(dir, &ws.posture_white)
         };
