@@ -525,6 +525,9 @@ struct Workspace {
     /// Whether `posture_white` still holds the joint-space change, to be
     /// whitened when a constraint row first asks for it.
     posture_white_pending: bool,
+    /// Whether `CycleOutput::qdd` already holds `R^-1 u` (set by a posture
+    /// level, cleared by any level after it).
+    qdd_current: bool,
     /// Normalised projected whitened directions of live constraint rows.
     dirs: Vec<f64>,
     dir_base: usize,
@@ -914,6 +917,7 @@ impl Controller {
             lower_levels: 0,
             posture_white: vec![0.0; nv],
             posture_white_pending: false,
+            qdd_current: false,
             dirs: vec![0.0; constraint_rows.max(1) * nv],
             dir_base: 0,
             support_jac: vec![0.0; support_rows * nv],
@@ -1190,6 +1194,7 @@ impl Controller {
         self.ws.dir_base = 0;
         self.ws.posture_white.fill(0.0);
         self.ws.posture_white_pending = false;
+        self.ws.qdd_current = false;
         let mut have_support = false;
         for li in 0..self.levels.len() {
             let category = self.levels[li].category;
@@ -1634,6 +1639,7 @@ impl Controller {
         let nv = m.nv;
         let d = &self.data;
         let ws = &mut self.ws;
+        ws.qdd_current = false;
         let is_support = self.levels[li].category == Category::Support;
         // Whiten each row. Rows and basis vectors vanish past their last
         // non-zero DoF (supports only touch the base and legs): every
@@ -2312,6 +2318,12 @@ impl Controller {
                 }
             }
         }
+        // qdd = R^-1 u is now the higher levels' qdd plus the projected
+        // change: no triangular solve for it unless a later level moves u.
+        for ((q, a), b) in self.output.qdd.iter_mut().zip(&ws.tmp).zip(&ws.tmp2) {
+            *q = a + b;
+        }
+        ws.qdd_current = true;
         cholesky_r_mul(m, &self.data, &mut ws.tmp2);
         for (x, y) in ws.u.iter_mut().zip(&ws.tmp2) {
             *x += y;
@@ -2392,8 +2404,10 @@ impl Controller {
         let d = &self.data;
         let ws = &mut self.ws;
         let out = &mut self.output;
-        out.qdd.copy_from_slice(&ws.u);
-        cholesky_r_solve(m, d, &mut out.qdd);
+        if !ws.qdd_current {
+            out.qdd.copy_from_slice(&ws.u);
+            cholesky_r_solve(m, d, &mut out.qdd);
+        }
         out.generalized_force.copy_from_slice(&ws.u);
         cholesky_rt_mul(m, d, &mut out.generalized_force);
         for (f, n) in out.generalized_force.iter_mut().zip(&d.nonlinear_effects) {
