@@ -50,6 +50,8 @@ use crate::contact::ContactRows;
 use crate::eigen::{MAX_DIM, symmetric_eigen};
 use crate::error::{ControlError, CycleError};
 use crate::geometry::{Proximity, Shape, capsule_shape, segment_segment};
+use crate::kernels::{dot, dot4, short_dot, sub_scaled_pair};
+use crate::probe::{CyclePhase, CycleProbe};
 use crate::spec::{Category, Gains, Goal, HierarchySpec, Law, Options, PrimitiveKind};
 
 /// Most world obstacles the controller tracks at once.
@@ -520,6 +522,12 @@ struct Workspace {
     lower_u: Vec<f64>,
     lower_levels: usize,
     posture_white: Vec<f64>,
+    /// Whether `posture_white` still holds the joint-space change, to be
+    /// whitened when a constraint row first asks for it.
+    posture_white_pending: bool,
+    /// Whether `CycleOutput::qdd` already holds `R^-1 u` (set by a posture
+    /// level, cleared by any level after it).
+    qdd_current: bool,
     /// Normalised projected whitened directions of live constraint rows.
     dirs: Vec<f64>,
     dir_base: usize,
@@ -582,28 +590,6 @@ fn normalize_rows(axes: &[bool]) -> ([usize; 6], usize) {
 
 fn finite(x: &[f64]) -> bool {
     x.iter().all(|v| v.is_finite())
-}
-
-/// Dot product with four independent accumulators (the sequential sum of an
-/// iterator cannot be vectorised; this is the kernel of every projection).
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    let mut acc = [0.0f64; 4];
-    for (x, y) in ca.zip(cb) {
-        for k in 0..4 {
-            acc[k] += x[k] * y[k];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// Validates gains for a primitive.
@@ -930,6 +916,8 @@ impl Controller {
             lower_u: vec![0.0; levels.len() * nv],
             lower_levels: 0,
             posture_white: vec![0.0; nv],
+            posture_white_pending: false,
+            qdd_current: false,
             dirs: vec![0.0; constraint_rows.max(1) * nv],
             dir_base: 0,
             support_jac: vec![0.0; support_rows * nv],
@@ -1156,6 +1144,20 @@ impl Controller {
     /// Runs one control cycle at state `(q, v)` advancing blends by `dt`.
     /// Allocation-free. On error the caller should hold safely.
     pub fn update(&mut self, q: &[f64], v: &[f64], dt: f64) -> Result<&CycleOutput, CycleError> {
+        self.update_probed(q, v, dt, &mut ())
+    }
+
+    /// [`Controller::update`], telling `probe` each time the cycle moves
+    /// from one [`CyclePhase`] to the next (for profiling; the result is the
+    /// same). The cycle starts in [`CyclePhase::Dynamics`] and ends in
+    /// [`CyclePhase::Projections`].
+    pub fn update_probed(
+        &mut self,
+        q: &[f64],
+        v: &[f64],
+        dt: f64,
+        probe: &mut dyn CycleProbe,
+    ) -> Result<&CycleOutput, CycleError> {
         let model = self.model.clone();
         let m = &*model;
         let nv = m.nv;
@@ -1171,7 +1173,9 @@ impl Controller {
         self.events.activations.clear();
 
         // Model update: A and its factor, b + g, drift accelerations.
+        probe.enter(CyclePhase::Dynamics);
         update_dynamics(m, &mut self.data, q, v);
+        probe.enter(CyclePhase::Projections);
 
         if self.first_cycle {
             self.hold_current_goals();
@@ -1189,6 +1193,8 @@ impl Controller {
         self.ws.lower_levels = 0;
         self.ws.dir_base = 0;
         self.ws.posture_white.fill(0.0);
+        self.ws.posture_white_pending = false;
+        self.ws.qdd_current = false;
         let mut have_support = false;
         for li in 0..self.levels.len() {
             let category = self.levels[li].category;
@@ -1200,12 +1206,12 @@ impl Controller {
                     if category == Category::Support {
                         have_support = true;
                     }
-                    self.solve_level(li, rows);
+                    self.solve_level(li, rows, probe);
                 }
             }
         }
         self.update_constraint_pressure();
-        self.compute_torques(have_support)?;
+        self.compute_torques(have_support, probe)?;
         Ok(&self.output)
     }
 
@@ -1628,51 +1634,74 @@ impl Controller {
     }
 
     /// Solves one level of `rows` rows (already filled).
-    fn solve_level(&mut self, li: usize, rows: usize) {
+    fn solve_level(&mut self, li: usize, rows: usize, probe: &mut dyn CycleProbe) {
         let m = &*self.model;
         let nv = m.nv;
         let d = &self.data;
         let ws = &mut self.ws;
+        ws.qdd_current = false;
         let is_support = self.levels[li].category == Category::Support;
-        // Whiten and project.
+        // Whiten each row. Rows and basis vectors vanish past their last
+        // non-zero DoF (supports only touch the base and legs): every
+        // product below works on that prefix.
         for r in 0..rows {
             let w = &mut ws.white[r * nv..(r + 1) * nv];
             w.copy_from_slice(&ws.jac[r * nv..(r + 1) * nv]);
             cholesky_rt_solve(m, d, w);
-            // Rows and basis vectors vanish past their last non-zero DoF
-            // (supports only touch the base and legs): work on that prefix.
             let mut hi = nv;
             while hi > 0 && w[hi - 1] == 0.0 {
                 hi -= 1;
             }
-            let own_hi = hi;
-            ws.white_hi[r] = own_hi;
-            ws.gram0_diag[r] = dot(&w[..own_hi], &w[..own_hi]);
-            let p = &mut ws.proj[r * nv..(r + 1) * nv];
-            p.copy_from_slice(w);
-            // The same projection carried out on the raw row (R^T proj), with
-            // the joint-space images b = R^T q of the basis: the posture needs
-            // the joint-space rows and this avoids a triangular product each.
-            let rp = &mut ws.raw_proj[r * nv..(r + 1) * nv];
-            rp.copy_from_slice(&ws.jac[r * nv..(r + 1) * nv]);
-            for b in 0..ws.basis_rank {
-                let hb = ws.basis_hi[b];
-                let q = &ws.basis[b * nv..b * nv + hb];
-                let c = ws.basis_keep[b] * dot(q, &p[..hb]);
-                if c == 0.0 {
-                    continue;
-                }
-                hi = hi.max(hb);
-                for (x, y) in p[..hb].iter_mut().zip(q) {
-                    *x -= c * y;
-                }
-                for (x, y) in rp[..hb].iter_mut().zip(&ws.held_jac[b * nv..b * nv + hb]) {
-                    *x -= c * y;
-                }
-            }
+            ws.white_hi[r] = hi;
             ws.row_hi[r] = hi;
+            ws.gram0_diag[r] = dot(&w[..hi], &w[..hi]);
             // Residual: F* - Jdot v - J qdd_so_far (= ĵ . u).
-            ws.rhs[r] = ws.fstar[r] - ws.drift[r] - dot(&w[..own_hi], &ws.u[..own_hi]);
+            ws.rhs[r] = ws.fstar[r] - ws.drift[r] - dot(&w[..hi], &ws.u[..hi]);
+            ws.proj[r * nv..(r + 1) * nv].copy_from_slice(w);
+            ws.raw_proj[r * nv..(r + 1) * nv].copy_from_slice(&ws.jac[r * nv..(r + 1) * nv]);
+        }
+        // Project the rows onto the complement of the higher levels' basis
+        // by modified Gram-Schmidt (one basis vector after the other, each
+        // row seeing the previous removals), four rows at a time. The same
+        // projection is carried out on the raw rows (R^T proj) with the
+        // joint-space images b = R^T q of the basis: the posture needs the
+        // joint-space rows and this avoids a triangular product each.
+        for b in 0..ws.basis_rank {
+            let hb = ws.basis_hi[b];
+            let q = &ws.basis[b * nv..b * nv + hb];
+            let keep = ws.basis_keep[b];
+            let mut r0 = 0;
+            while r0 < rows {
+                let k = (rows - r0).min(4);
+                let mut c = [0.0; 4];
+                if k == 4 {
+                    let p = |r: usize| &ws.proj[r * nv..r * nv + hb];
+                    let g = dot4(q, [p(r0), p(r0 + 1), p(r0 + 2), p(r0 + 3)]);
+                    for (c, g) in c.iter_mut().zip(g) {
+                        *c = keep * g;
+                    }
+                } else {
+                    for (i, c) in c[..k].iter_mut().enumerate() {
+                        let r = r0 + i;
+                        *c = keep * dot(q, &ws.proj[r * nv..r * nv + hb]);
+                    }
+                }
+                for (i, &c) in c[..k].iter().enumerate() {
+                    if c == 0.0 {
+                        continue;
+                    }
+                    let r = r0 + i;
+                    ws.row_hi[r] = ws.row_hi[r].max(hb);
+                    sub_scaled_pair(
+                        &mut ws.proj[r * nv..r * nv + hb],
+                        &mut ws.raw_proj[r * nv..r * nv + hb],
+                        c,
+                        q,
+                        &ws.held_jac[b * nv..b * nv + hb],
+                    );
+                }
+                r0 += k;
+            }
         }
         // Keep each primitive's rows for the read-out API.
         for k in 0..self.levels[li].primitives.len() {
@@ -1706,11 +1735,24 @@ impl Controller {
             ws.support_weight[n0..n0 + rows].copy_from_slice(&ws.weight[..rows]);
             ws.support_rows += rows;
         }
-        // Gram of the projected rows: the prioritized inverse inertia.
+        // Gram of the projected rows: the prioritized inverse inertia. Rows
+        // are zero past their `row_hi`, so row i's prefix covers each dot;
+        // four rows j at a time.
         for i in 0..rows {
-            for j in i..rows {
-                let h = ws.row_hi[i].min(ws.row_hi[j]);
-                let g = dot(&ws.proj[i * nv..i * nv + h], &ws.proj[j * nv..j * nv + h]);
+            let hi = ws.row_hi[i];
+            let pi = &ws.proj[i * nv..i * nv + hi];
+            let row = |j: usize| &ws.proj[j * nv..j * nv + hi];
+            let mut j = i;
+            while j + 4 <= rows {
+                let g = dot4(pi, [row(j), row(j + 1), row(j + 2), row(j + 3)]);
+                for (r, g) in g.into_iter().enumerate() {
+                    ws.gram[i * rows + j + r] = g;
+                    ws.gram[(j + r) * rows + i] = g;
+                }
+                j += 4;
+            }
+            for j in j..rows {
+                let g = dot(pi, row(j));
                 ws.gram[i * rows + j] = g;
                 ws.gram[j * rows + i] = g;
             }
@@ -1757,6 +1799,7 @@ impl Controller {
         }
         ws.gram0_diag[..rows].copy_from_slice(&ws.scaled[..rows]);
         // Per-primitive feasibility from its normalised diagonal block.
+        probe.enter(CyclePhase::Feasibility);
         let level_prims = self.levels[li].primitives.len();
         let opts = self.options;
         for k in 0..level_prims {
@@ -1826,6 +1869,7 @@ impl Controller {
                 });
             }
         }
+        probe.enter(CyclePhase::Projections);
         // Weighted, damped level solve (exact when every weight is 1):
         // omega_i = w_i s_i, Gn = Omega G Omega + diag(1 - w).
         let n = rows.min(MAX_DIM);
@@ -1864,12 +1908,17 @@ impl Controller {
             // rhs = Gn^-1 scaled
             ws.rhs[..n].copy_from_slice(&ws.scaled[..n]);
             dense::solve(&ws.chol, n, &mut ws.rhs);
-            // T = L^-1 (lower triangular), keep = 1.
+            // T = L^-1 (lower triangular), keep = 1: column k is the forward
+            // substitution of e_k, zero above entry k (so it starts there).
             for k in 0..n {
-                for i in 0..n {
-                    ws.eig_vecs[k * n + i] = if i == k { 1.0 } else { 0.0 };
+                let x = &mut ws.eig_vecs[k * n..(k + 1) * n];
+                x[..k].fill(0.0);
+                x[k] = 1.0 / ws.chol[k * n + k];
+                for i in k + 1..n {
+                    let li = &ws.chol[i * n + k..i * n + i];
+                    let s = li.iter().zip(&x[k..i]).fold(0.0, |s, (a, b)| s - a * b);
+                    x[i] = s / ws.chol[i * n + i];
                 }
-                dense::forward_substitute(&ws.chol, n, &mut ws.eig_vecs[k * n..(k + 1) * n]);
                 ws.eig_vals[k] = 1.0;
             }
             // eig_vecs row k now holds L^-1 e_k as a column: transpose into T.
@@ -1879,6 +1928,7 @@ impl Controller {
                 }
             }
         } else {
+            probe.enter(CyclePhase::Feasibility);
             symmetric_eigen(n, &mut ws.eig_a, &mut ws.eig_vals, &mut ws.eig_vecs);
             for i in 0..n {
                 ws.rhs[i] = 0.0;
@@ -1920,6 +1970,7 @@ impl Controller {
                 }
                 ws.eig_vals[k] = keep;
             }
+            probe.enter(CyclePhase::Projections);
         }
         // Rows in transit (weight w < 1): the directions T Omega proj are
         // neither orthonormal nor fully removed from the lower levels. What
@@ -1933,6 +1984,7 @@ impl Controller {
         // solve, are not in transit: they reach the basis below.)
         let in_transit = (0..n).any(|i| ws.weight[i] < 1.0 && ws.force_row[i].is_nan());
         if in_transit {
+            probe.enter(CyclePhase::Feasibility);
             transit_basis(
                 n,
                 &ws.weight[..n],
@@ -1941,6 +1993,7 @@ impl Controller {
                 &mut ws.eig_a,
                 &mut ws.chol,
             );
+            probe.enter(CyclePhase::Projections);
         }
         for i in 0..n {
             ws.rhs[i] *= ws.coef[i];
@@ -2008,18 +2061,13 @@ impl Controller {
                 if c != 0.0 {
                     let h = ws.row_hi[i];
                     hb = hb.max(h);
-                    for (x, y) in ws.basis[b0..b0 + h]
-                        .iter_mut()
-                        .zip(&ws.proj[i * nv..i * nv + h])
-                    {
-                        *x += c * y;
-                    }
-                    for (x, y) in ws.held_jac[b0..b0 + h]
-                        .iter_mut()
-                        .zip(&ws.raw_proj[i * nv..i * nv + h])
-                    {
-                        *x += c * y;
-                    }
+                    sub_scaled_pair(
+                        &mut ws.basis[b0..b0 + h],
+                        &mut ws.held_jac[b0..b0 + h],
+                        -c,
+                        &ws.proj[i * nv..i * nv + h],
+                        &ws.raw_proj[i * nv..i * nv + h],
+                    );
                 }
             }
             ws.basis_hi[ws.basis_rank] = hb;
@@ -2220,7 +2268,7 @@ impl Controller {
         // projects them out); directions of equal weight enter together,
         // so neither ties nor the basis spanning them matter.
         ws.posture_white.copy_from_slice(&ws.tmp2);
-        cholesky_r_mul(m, &self.data, &mut ws.posture_white);
+        ws.posture_white_pending = true;
         let nh = ws.basis_rank;
         let order = &mut ws.held_order[..nh];
         for (i, o) in order.iter_mut().enumerate() {
@@ -2234,14 +2282,25 @@ impl Controller {
                 j -= 1;
             }
         }
+        // Rows are zero past their `basis_hi`: each dot runs over row i's
+        // prefix, four rows j at a time.
         for (i, &oi) in order.iter().enumerate() {
             ws.held_weight[i] = ws.basis_keep[oi];
             let hi = ws.basis_hi[oi];
             let bi = &ws.held_jac[oi * nv..oi * nv + hi];
             ws.held_coef[i] = dot(bi, &ws.tmp2[..hi]);
-            for (j, &oj) in order.iter().enumerate().skip(i) {
-                let h = hi.min(ws.basis_hi[oj]);
-                let g = dot(&bi[..h], &ws.held_jac[oj * nv..oj * nv + h]);
+            let row = |j: usize| &ws.held_jac[order[j] * nv..order[j] * nv + hi];
+            let mut j = i;
+            while j + 4 <= nh {
+                let g = dot4(bi, [row(j), row(j + 1), row(j + 2), row(j + 3)]);
+                for (r, g) in g.into_iter().enumerate() {
+                    ws.held_gram[i * nh + j + r] = g;
+                    ws.held_gram[(j + r) * nh + i] = g;
+                }
+                j += 4;
+            }
+            for j in j..nh {
+                let g = dot(bi, row(j));
                 ws.held_gram[i * nh + j] = g;
                 ws.held_gram[j * nh + i] = g;
             }
@@ -2259,6 +2318,12 @@ impl Controller {
                 }
             }
         }
+        // qdd = R^-1 u is now the higher levels' qdd plus the projected
+        // change: no triangular solve for it unless a later level moves u.
+        for ((q, a), b) in self.output.qdd.iter_mut().zip(&ws.tmp).zip(&ws.tmp2) {
+            *q = a + b;
+        }
+        ws.qdd_current = true;
         cholesky_r_mul(m, &self.data, &mut ws.tmp2);
         for (x, y) in ws.u.iter_mut().zip(&ws.tmp2) {
             *x += y;
@@ -2289,11 +2354,13 @@ impl Controller {
     /// (positive when moving away from the limit would help them).
     fn update_constraint_pressure(&mut self) {
         let m = &*self.model;
+        let d = &self.data;
         let nv = m.nv;
-        let ws = &self.ws;
+        let ws = &mut self.ws;
         // The highest lower level with an opinion along the row decides;
-        // postures only when no task cares.
-        let pressure = |row: Option<usize>| -> f64 {
+        // postures only when no task cares (their whitened change is formed
+        // then, once).
+        let mut pressure = |row: Option<usize>| -> f64 {
             let Some(i) = row else { return 0.0 };
             let dir = &ws.dirs[i * nv..(i + 1) * nv];
             for l in 0..ws.lower_levels {
@@ -2302,6 +2369,10 @@ impl Controller {
                 if p.abs() > 1e-3 * dot(u, u).sqrt() {
                     return p;
                 }
+            }
+            if ws.posture_white_pending {
+                cholesky_r_mul(m, d, &mut ws.posture_white);
+                ws.posture_white_pending = false;
             }
             dot(dir, &ws.posture_white)
         };
@@ -2323,14 +2394,20 @@ impl Controller {
     }
 
     /// Inverse dynamics of the commanded acceleration and the support forces.
-    fn compute_torques(&mut self, have_support: bool) -> Result<(), CycleError> {
+    fn compute_torques(
+        &mut self,
+        have_support: bool,
+        probe: &mut dyn CycleProbe,
+    ) -> Result<(), CycleError> {
         let m = &*self.model;
         let nv = m.nv;
         let d = &self.data;
         let ws = &mut self.ws;
         let out = &mut self.output;
-        out.qdd.copy_from_slice(&ws.u);
-        cholesky_r_solve(m, d, &mut out.qdd);
+        if !ws.qdd_current {
+            out.qdd.copy_from_slice(&ws.u);
+            cholesky_r_solve(m, d, &mut out.qdd);
+        }
         out.generalized_force.copy_from_slice(&ws.u);
         cholesky_rt_mul(m, d, &mut out.generalized_force);
         for (f, n) in out.generalized_force.iter_mut().zip(&d.nonlinear_effects) {
@@ -2359,10 +2436,12 @@ impl Controller {
         out.support_forces.fill(0.0);
         out.unsupported = floating && !have_support;
         if floating && have_support && ns > 0 {
+            probe.enter(CyclePhase::SupportForces);
             solve_support_forces(ws, &out.generalized_force, nv, ns);
             fill_contact_rows(&self.primitives, d, &mut ws.contact, &ws.lambda, ns);
             constrain_support_forces(ws, ns);
             out.support_forces[..ns].copy_from_slice(&ws.lambda[..ns]);
+            probe.enter(CyclePhase::Projections);
         }
         // Gamma = f_act - J_s,act^T lambda.
         out.saturated = false;
@@ -2625,14 +2704,14 @@ fn solve_support_forces(ws: &mut Workspace, f: &[f64], nv: usize, ns: usize) {
         for j in i..ns {
             let jj = &ws.support_jac[j * nv..(j + 1) * nv];
             let h_ij = hi.min(ws.support_end[j]);
-            let s = dot(&ji[6..h_ij], &jj[6..h_ij]);
+            let s = short_dot(&ji[6..h_ij], &jj[6..h_ij]);
             h[i * nk + j] = s;
             h[j * nk + i] = s;
         }
         let w = ws.support_weight[i].max(1e-3);
         let eps = if i % 6 < 3 { 1e-6 } else { 1e-4 };
         h[i * nk + i] += eps / (w * w);
-        rhs[i] = dot(&ji[6..hi], &f[6..hi]);
+        rhs[i] = short_dot(&ji[6..hi], &f[6..hi]);
         for b in 0..6 {
             h[i * nk + ns + b] = ji[b];
             h[(ns + b) * nk + i] = ji[b];
@@ -2699,17 +2778,14 @@ fn fill_contact_rows(
 }
 
 /// Imposes the contact inequalities on the least-torque support forces of
-/// [`solve_support_forces`] (whose KKT factor `ws.kb` it reuses): the
-/// reduced inverse `K c^T` of every inequality row, then the dual solve.
+/// [`solve_support_forces`] (whose KKT factor `ws.kb` it reuses): nothing to
+/// do when they already hold; otherwise the reduced inverse `K` and the
+/// dual solve.
 fn constrain_support_forces(ws: &mut Workspace, ns: usize) {
-    let nk = ns + 6;
-    for i in 0..ws.contact.len() {
-        let t = &mut ws.ldl[..nk];
-        t[..ns].copy_from_slice(ws.contact.row(i));
-        t[ns..].fill(0.0);
-        ldlt_apply(&ws.kb, nk, t);
-        ws.contact.kc_mut(i).copy_from_slice(&t[..ns]);
+    if ws.contact.satisfied(&ws.lambda[..ns]) {
+        return;
     }
+    ws.contact.set_reduced_inverse(&ws.kb);
     ws.contact.solve(&mut ws.lambda[..ns]);
 }
 
@@ -2827,7 +2903,7 @@ fn weighted_semidefinite_solve(a: &mut [f64], n: usize, b: &mut [f64], w: &[f64]
     for j in 0..n {
         let (top, bottom) = a[..n * n].split_at_mut((j + 1) * n);
         let row_j = &mut top[j * n..];
-        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
+        let d = row_j[j] - short_dot(&row_j[..j], &row_j[..j]);
         if d <= 1e-10 * scale {
             row_j[j] = 0.0;
             for row_i in bottom.chunks_exact_mut(n) {
@@ -2839,7 +2915,7 @@ fn weighted_semidefinite_solve(a: &mut [f64], n: usize, b: &mut [f64], w: &[f64]
         row_j[j] = d;
         let lj = &row_j[..j];
         for row_i in bottom.chunks_exact_mut(n) {
-            row_i[j] = (row_i[j] - dot(&row_i[..j], lj)) / d;
+            row_i[j] = (row_i[j] - short_dot(&row_i[..j], lj)) / d;
         }
     }
     for i in 0..n {
@@ -2848,7 +2924,7 @@ fn weighted_semidefinite_solve(a: &mut [f64], n: usize, b: &mut [f64], w: &[f64]
             b[i] = 0.0;
             continue;
         }
-        b[i] = (b[i] - dot(&l[..i], &b[..i])) / l[i];
+        b[i] = (b[i] - short_dot(&l[..i], &b[..i])) / l[i];
     }
     for (x, wi) in b[..n].iter_mut().zip(w) {
         *x *= wi;
@@ -2885,13 +2961,13 @@ fn ldlt_factor(a: &mut [f64], n: usize, scratch: &mut [f64]) {
         for (k, tk) in t[..j].iter_mut().enumerate() {
             *tk = row_j[k] * above[k * n + k];
         }
-        let mut dj = row_j[j] - dot(&row_j[..j], &t[..j]);
+        let mut dj = row_j[j] - short_dot(&row_j[..j], &t[..j]);
         if dj.abs() < 1e-300 {
             dj = -1e-12;
         }
         row_j[j] = dj;
         for row_i in bottom.chunks_exact_mut(n) {
-            row_i[j] = (row_i[j] - dot(&row_i[..j], &t[..j])) / dj;
+            row_i[j] = (row_i[j] - short_dot(&row_i[..j], &t[..j])) / dj;
         }
     }
 }
@@ -2899,7 +2975,7 @@ fn ldlt_factor(a: &mut [f64], n: usize, scratch: &mut [f64]) {
 /// Solves `L D L^T x = b` in place with the factor of [`ldlt_factor`].
 fn ldlt_apply(a: &[f64], n: usize, b: &mut [f64]) {
     for i in 0..n {
-        b[i] -= dot(&a[i * n..i * n + i], &b[..i]);
+        b[i] -= short_dot(&a[i * n..i * n + i], &b[..i]);
     }
     for i in 0..n {
         b[i] /= a[i * n + i];
