@@ -171,8 +171,11 @@ pub fn hierarchy() -> HierarchySpec {
 
 /// A state of the reference cycle: standing, with three guarded joints
 /// inside their activation zones (waist yaw, left elbow, left wrist roll —
-/// away from the right hand and the head, so that every task stays feasible)
-/// and a small random velocity from `seed`.
+/// away from the right hand and the head) and a small random velocity from
+/// `seed`. The right hand's 6D task reads a margin of about 0.04 there,
+/// below the default 0.15 threshold: one orientation direction is discarded,
+/// so the cycle also pays for the infeasible path (the level's full
+/// eigen-decomposition and the discarded-direction report).
 pub fn state(model: &Model, collision: &RobotCollision, seed: u64) -> (Vec<f64>, Vec<f64>) {
     let mut q = collision
         .standing_configuration(model)
