@@ -1,70 +1,23 @@
 //! After `Data::new`, no algorithm of strata-model touches the heap
-//! (DESIGN.md §2, the real-time rule): a counting global allocator wraps the
-//! system allocator and counts allocations, zeroed allocations and
-//! reallocations made on the current thread while counting is switched on.
-//!
-//! The flag and the counter are thread-local, so the test harness's other
-//! threads (other tests, output capture) never pollute the count; this file is
-//! its own test binary so that the allocator wraps nothing else.
+//! (DESIGN.md §2, the real-time rule): the counting allocator of
+//! strata-heap-count sees every allocation, reallocation and free made on
+//! the current thread while counting is switched on (other test threads are
+//! not counted); this file is its own test binary so that the allocator
+//! wraps nothing else.
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use common::*;
 use faer::Mat;
+use strata_heap_count::{CountingAllocator, heap_ops};
 use strata_model::*;
-
-struct CountingAllocator;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn note_allocation() {
-    // `try_with`: the allocator may run while thread-locals are torn down.
-    if COUNTING.try_with(Cell::get).unwrap_or(false) {
-        let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-    }
-}
-
-// SAFETY: every call is forwarded unchanged to `System`; the bookkeeping
-// only touches const-initialised thread-locals without destructors, which
-// never allocate.
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note_allocation();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note_allocation();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note_allocation();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
-/// Number of heap allocations `f` makes on this thread.
+/// Heap operations (allocations, reallocations, frees) `f` makes on this thread.
 fn allocations(f: impl FnOnce()) -> usize {
-    ALLOCATIONS.with(|n| n.set(0));
-    COUNTING.with(|c| c.set(true));
-    f();
-    COUNTING.with(|c| c.set(false));
-    ALLOCATIONS.with(Cell::get)
+    heap_ops(f).0
 }
 
 #[test]
@@ -74,7 +27,7 @@ fn the_counter_sees_allocations() {
         let v: Vec<u64> = Vec::with_capacity(16);
         std::hint::black_box(&v);
     });
-    assert_eq!(n, 1);
+    assert_eq!(n, 2, "an allocation and its free");
     let n = allocations(|| {
         let mut v: Vec<u64> = Vec::with_capacity(1);
         v.extend([1, 2, 3, 4, 5]);
