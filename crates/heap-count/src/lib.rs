@@ -4,12 +4,18 @@
 //! heap; the tests that prove it install [`CountingAllocator`] as their
 //! binary's global allocator and wrap the code under test in [`heap_ops`]:
 //!
-//! ```ignore
+//! ```
 //! #[global_allocator]
 //! static GLOBAL: strata_heap_count::CountingAllocator = strata_heap_count::CountingAllocator;
 //!
-//! let (ops, torque) = strata_heap_count::heap_ops(|| controller.update(&q, &v, dt));
-//! assert_eq!(ops, 0);
+//! fn main() {
+//!     let q = vec![0.1_f64; 37];
+//!     let (ops, norm) = strata_heap_count::heap_ops(|| q.iter().map(|x| x * x).sum::<f64>());
+//!     assert_eq!(ops, 0, "a real-time path touches no heap");
+//!     assert!(norm > 0.0);
+//!     let (ops, _) = strata_heap_count::heap_ops(|| q.clone());
+//!     assert_eq!(ops, 1, "a clone allocates");
+//! }
 //! ```
 //!
 //! Every allocation, zeroed allocation, reallocation and free counts, but
