@@ -10,7 +10,7 @@
 //! - `switch`: the fallback behaviour is activated;
 //! - `notify`: nothing but the `policy` event.
 //!
-//! [`decide`] is pure; the reaction time (event receipt to action sent) is
+//! `decide` is pure; the reaction time (event receipt to action sent) is
 //! recorded in [`ReactionStats`].
 
 use strata_schemas::{
