@@ -32,6 +32,17 @@ async fn session() -> zenoh::Session {
     timeout(LIMIT, zenoh::open(config)).await.unwrap().unwrap()
 }
 
+/// The live view of `robot` on `session`, started (within the limit) with `sink`.
+async fn view(session: &zenoh::Session, robot: &Id, sink: Sink) -> strata_viz::VizHandle {
+    timeout(
+        LIMIT,
+        start(session.clone(), robot.clone(), &robot_dir(), sink),
+    )
+    .await
+    .unwrap()
+    .unwrap()
+}
+
 /// The JSON bytes of a wire payload.
 macro_rules! json {
     ($x:expr) => {
@@ -182,18 +193,7 @@ async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
 
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("live.rrd");
-    let view = timeout(
-        LIMIT,
-        start(
-            session.clone(),
-            robot.clone(),
-            &robot_dir(),
-            Sink::Save(path.clone()),
-        ),
-    )
-    .await
-    .unwrap()
-    .unwrap();
+    let view = view(&session, &robot, Sink::Save(path.clone())).await;
 
     let model = ModelBuilder::new()
         .floating(true)
@@ -287,18 +287,7 @@ async fn malformed_payloads_are_refused_and_counted_without_stopping_the_view() 
     let session = session().await;
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad.rrd");
-    let view = timeout(
-        LIMIT,
-        start(
-            session.clone(),
-            robot.clone(),
-            &robot_dir(),
-            Sink::Save(path.clone()),
-        ),
-    )
-    .await
-    .unwrap()
-    .unwrap();
+    let view = view(&session, &robot, Sink::Save(path.clone())).await;
     let bad = [
         (
             keys::state(&robot),
@@ -342,18 +331,7 @@ async fn connecting_to_an_absent_viewer_starts_and_shuts_down_in_bounded_time() 
     let robot = Id::new("jvrc1").unwrap();
     let session = session().await;
     let url = format!("rerun+http://127.0.0.1:{port}/proxy");
-    let view = timeout(
-        LIMIT,
-        start(
-            session.clone(),
-            robot,
-            &robot_dir(),
-            Sink::Connect(Some(url)),
-        ),
-    )
-    .await
-    .unwrap()
-    .unwrap();
+    let view = view(&session, &robot, Sink::Connect(Some(url))).await;
     // Nothing listens: the flush may fail, but shutdown returns.
     let _ = timeout(LIMIT, view.shutdown()).await.unwrap();
     timeout(LIMIT, session.close()).await.unwrap().unwrap();
