@@ -6,14 +6,21 @@ mod common;
 use common::*;
 use reqwest::Method;
 use serde_json::json;
-use strata_schemas::EventMsg;
+use strata_schemas::{EventMsg, PrimitiveStateMsg};
 
 const HAND: &str = "strata/jvrc1/primitives/right_hand/state";
 const HIP: &str = "strata/jvrc1/primitives/hip/state";
 
-/// The hip task controls the pelvis height alone: its one row.
-fn height(hip: &strata_schemas::PrimitiveStateMsg) -> f64 {
-    hip.position[hip.position.len() - 1]
+/// The robot stood throughout: the pelvis height (the hip task's one row)
+/// is within 5 cm of where it was at the start.
+fn assert_hip_kept(start: &PrimitiveStateMsg, later: &PrimitiveStateMsg) {
+    let height = |hip: &PrimitiveStateMsg| hip.position[hip.position.len() - 1];
+    assert!(
+        (height(later) - height(start)).abs() < 0.05,
+        "hip height {} -> {}",
+        height(start),
+        height(later)
+    );
 }
 
 /// Puts one-shot goals to three targets around the hand in turn; each is
@@ -53,12 +60,7 @@ async fn reach_composed_over_http_then_teleop_over_zenoh_reaches_three_targets()
             distance(&reached.position, &target)
         );
         let h = state_where(&hip, "the hip state", |s| s.rows > 0).await;
-        assert!(
-            (height(&h) - height(&hip0)).abs() < 0.05,
-            "hip height {} -> {}",
-            height(&hip0),
-            height(&h)
-        );
+        assert_hip_kept(&hip0, &h);
     }
 }
 
@@ -339,12 +341,7 @@ async fn bad_input_over_http_and_zenoh_leaves_the_loop_running_and_the_robot_sta
         rejected += 1;
     }
     let later = state_where(&hip, "a later hip state", |s| s.stamp > hip0.stamp + 1.0).await;
-    assert!(
-        (height(&later) - height(&hip0)).abs() < 0.05,
-        "hip {} -> {}",
-        height(&hip0),
-        height(&later)
-    );
+    assert_hip_kept(&hip0, &later);
     assert_eq!(system.controller_behaviour("jvrc1").await.name, "reach");
 }
 
@@ -485,12 +482,7 @@ async fn the_controller_drives_the_simulator_node_over_the_robot_protocol() {
         distance(&reached.position, &target)
     );
     let h = state_where(&hip, "the hip state", |s| s.rows > 0).await;
-    assert!(
-        (height(&h) - height(&hip0)).abs() < 0.05,
-        "hip {} -> {}",
-        height(&hip0),
-        height(&h)
-    );
+    assert_hip_kept(&hip0, &h);
     // The simulator applied the controller's torques and refused none. How
     // many of its real-time steps it had to hold depends on the machine's
     // load (a debug build on two busy cores misses the 20 ms command

@@ -348,16 +348,16 @@ pub async fn subscribe(session: &zenoh::Session, key: &str) -> Samples {
     .unwrap()
 }
 
-/// The next state of a primitive stream for which `pred` holds.
-pub async fn state_where(
-    states: &Samples,
+/// The next message of `samples` that parses as a `T` for which `pred` holds.
+async fn message_where<T: serde::de::DeserializeOwned>(
+    samples: &Samples,
     what: &str,
-    mut pred: impl FnMut(&PrimitiveStateMsg) -> bool,
-) -> PrimitiveStateMsg {
+    mut pred: impl FnMut(&T) -> bool,
+) -> T {
     within(what, async {
         loop {
-            let s = states.recv_async().await.unwrap();
-            if let Ok(m) = from_json_slice::<PrimitiveStateMsg>(&s.payload().to_bytes())
+            let s = samples.recv_async().await.unwrap();
+            if let Ok(m) = from_json_slice::<T>(&s.payload().to_bytes())
                 && pred(&m)
             {
                 return m;
@@ -367,23 +367,22 @@ pub async fn state_where(
     .await
 }
 
+/// The next state of a primitive stream for which `pred` holds.
+pub async fn state_where(
+    states: &Samples,
+    what: &str,
+    pred: impl FnMut(&PrimitiveStateMsg) -> bool,
+) -> PrimitiveStateMsg {
+    message_where(states, what, pred).await
+}
+
 /// The next event for which `pred` holds.
 pub async fn event_where(
     events: &Samples,
     what: &str,
-    mut pred: impl FnMut(&EventMsg) -> bool,
+    pred: impl FnMut(&EventMsg) -> bool,
 ) -> EventMsg {
-    within(what, async {
-        loop {
-            let s = events.recv_async().await.unwrap();
-            if let Ok(e) = from_json_slice::<EventMsg>(&s.payload().to_bytes())
-                && pred(&e)
-            {
-                return e;
-            }
-        }
-    })
-    .await
+    message_where(events, what, pred).await
 }
 
 pub fn distance(a: &[f64], b: &[f64; 3]) -> f64 {
