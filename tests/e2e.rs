@@ -124,19 +124,16 @@ async fn an_unreachable_target_flips_the_flag_and_the_supervisor_retreats() {
         "state shows it at {} (event {flipped_at})",
         shown.stamp
     );
-    let policy = event_where(&events, "the policy event", |e| {
-        matches!(e, EventMsg::Policy { .. })
+    // Other primitives may flip too while the hand strains (the hip does on
+    // a loaded machine); their `notify` policy events are not the hand's.
+    let policy = event_where(&events, "the hand's policy event", |e| {
+        matches!(e, EventMsg::Policy { primitive, .. } if primitive == "right_hand")
     })
     .await;
-    match policy {
-        EventMsg::Policy {
-            primitive, action, ..
-        } => {
-            assert_eq!(primitive, "right_hand");
-            assert_eq!(action, strata_schemas::Policy::Retreat);
-        }
-        _ => unreachable!(),
-    }
+    let EventMsg::Policy { action, .. } = policy else {
+        unreachable!()
+    };
+    assert_eq!(action, strata_schemas::Policy::Retreat);
     // The retreat is a goal put back on the hand's key: the last feasible one.
     let restored = within("the retreat goal", async {
         loop {
