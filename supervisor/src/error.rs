@@ -22,13 +22,8 @@ pub enum SupervisorError {
         message: String,
     },
     /// A robot model could not be loaded.
-    #[error("cannot load the robot model {path}: {message}")]
-    Model {
-        /// The URDF file.
-        path: String,
-        /// Why.
-        message: String,
-    },
+    #[error(transparent)]
+    Robot(#[from] strata_model::RobotLoadError),
     /// A Zenoh declaration failed.
     #[error("zenoh: {0}")]
     Zenoh(String),

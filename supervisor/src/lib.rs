@@ -18,8 +18,10 @@
 //!
 //! ## Robots and behaviours
 //! Every `<robots_dir>/<robot>/<robot>.urdf` is a robot (its id is the
-//! folder name), loaded with a floating base as the controller does, with
-//! `collision.json` beside it when present. Its `behaviours/*.json` are the
+//! folder name), loaded as the controller loads it (`strata_model::robot`:
+//! floating base, `collision.json` beside it when present, else the URDF's
+//! `<collision>` elements; a collision model that does not load is logged
+//! as a warning and the robot has none). Its `behaviours/*.json` are the
 //! library, loaded at start; a file that does not validate is skipped with
 //! a warning. `POST /v1/robots/{robot}/behaviours` adds to the library in
 //! memory only (nothing is written to disk). A composition is validated

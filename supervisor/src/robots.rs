@@ -230,7 +230,7 @@ impl Robots {
             .collect();
         names.sort();
         for name in names {
-            let urdf = dir.join(&name).join(format!("{name}.urdf"));
+            let urdf = strata_model::robot::urdf_path(&dir.join(&name), &name);
             if !urdf.is_file() {
                 continue;
             }

@@ -7,13 +7,14 @@
 use std::sync::Arc;
 
 use strata_control::Controller;
-use strata_model::{Model, ModelBuilder, RobotCollision};
+use strata_model::{Model, RobotCollision, robot};
 use strata_schemas::{BehaviourSpec, WireError, code};
 
 use crate::error::SupervisorError;
 
-/// A robot's model, as its controller builds it: floating base, collision
-/// model from `collision.json` beside the URDF or the URDF's own elements.
+/// A robot's model, as its controller loads it (`strata_model::robot`):
+/// floating base, collision model from `collision.json` beside the URDF or
+/// the URDF's own elements.
 #[derive(Clone, Debug)]
 pub(crate) struct RobotModel {
     model: Arc<Model>,
@@ -24,14 +25,8 @@ impl RobotModel {
     /// Loads `<dir>/<robot>.urdf`. A robot without a usable collision model
     /// still validates everything that does not need one.
     pub(crate) fn load(urdf: &std::path::Path) -> Result<Self, SupervisorError> {
-        let model = ModelBuilder::new()
-            .floating(true)
-            .build_from_file(urdf)
-            .map_err(|e| SupervisorError::Model {
-                path: urdf.display().to_string(),
-                message: e.to_string(),
-            })?;
-        let collision = match RobotCollision::for_urdf_file(urdf) {
+        let model = robot::load_model(urdf)?;
+        let collision = match robot::load_collision(urdf) {
             Ok(c) => Some(c),
             Err(e) => {
                 tracing::warn!(urdf = %urdf.display(), error = %e, "no collision model");

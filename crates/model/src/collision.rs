@@ -339,16 +339,26 @@ impl RobotCollision {
     /// same directory when it exists, otherwise the URDF's own `<collision>`
     /// elements ([`RobotCollision::from_urdf_str`]).
     pub fn for_urdf_file(urdf_path: impl AsRef<std::path::Path>) -> Result<Self, CollisionError> {
-        let urdf_path = urdf_path.as_ref();
+        Self::read_for_urdf(urdf_path.as_ref()).1
+    }
+
+    /// [`RobotCollision::for_urdf_file`], with the file it read (or failed
+    /// to read): `collision.json` or the URDF.
+    pub(crate) fn read_for_urdf(
+        urdf_path: &std::path::Path,
+    ) -> (std::path::PathBuf, Result<Self, CollisionError>) {
         let beside = urdf_path.with_file_name("collision.json");
         if beside.is_file() {
-            return Self::from_json_file(beside);
+            let result = Self::from_json_file(&beside);
+            return (beside, result);
         }
-        let text = std::fs::read_to_string(urdf_path).map_err(|e| CollisionError::Io {
-            path: urdf_path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        Self::from_urdf_str(&text)
+        let result = std::fs::read_to_string(urdf_path)
+            .map_err(|e| CollisionError::Io {
+                path: urdf_path.display().to_string(),
+                message: e.to_string(),
+            })
+            .and_then(|text| Self::from_urdf_str(&text));
+        (urdf_path.to_path_buf(), result)
     }
 
     /// Checks the description against a model: every link exists, no

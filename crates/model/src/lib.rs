@@ -8,6 +8,11 @@
 //! after `Data::new` no algorithm allocates. Every algorithm has the shape
 //! `algo(&model, &mut data, inputs)` (Pinocchio's Model/Data split).
 //!
+//! [`LoadedRobot`] (module [`robot`]) loads a robot as every service does:
+//! `<robot_dir>/<id>.urdf` with a floating base, and its collision
+//! description ([`RobotCollision`], module [`collision`]), with errors that
+//! name the file at fault.
+//!
 //! ## Conventions (DESIGN.md §3)
 //! - Floating base: `q = [p_base (3), quat_base (4, x y z w), joints]`,
 //!   `v = [v_base (3), w_base (3), joint rates]`, base twist in the base frame.
@@ -60,6 +65,7 @@ mod error;
 pub mod geometry;
 mod kinematics;
 mod model;
+pub mod robot;
 pub mod spatial;
 mod urdf;
 
@@ -81,4 +87,5 @@ pub use kinematics::{
     update_frame_placements,
 };
 pub use model::{Body, BodyId, Frame, FrameId, JointKind, JointLimits, Mimic, Model};
+pub use robot::{LoadedRobot, RobotLoadError};
 pub use urdf::ModelBuilder;

@@ -24,15 +24,10 @@ pub enum ScenarioError {
         /// The cause.
         source: std::io::Error,
     },
-    /// The robot model could not be built.
-    #[error("robot model {path}: {source}")]
-    Model {
-        /// The URDF file.
-        path: PathBuf,
-        /// The cause.
-        source: strata_model::ModelError,
-    },
-    /// The collision description could not be read.
+    /// The robot model or its collision description could not be loaded.
+    #[error(transparent)]
+    Robot(#[from] strata_model::RobotLoadError),
+    /// The collision description gives no standing posture for the model.
     #[error("collision description {path}: {source}")]
     Collision {
         /// The collision file.

@@ -4,7 +4,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use strata_control::Controller;
-use strata_model::{Model, ModelBuilder, RobotCollision};
+use strata_model::robot::urdf_path;
+use strata_model::{LoadedRobot, Model, RobotCollision};
 use strata_schemas::BehaviourSpec;
 
 use crate::error::ScenarioError;
@@ -24,17 +25,14 @@ pub struct Robot {
 }
 
 impl Robot {
-    /// Loads `robots_dir/jvrc1/jvrc1.urdf` and `collision.json`.
+    /// Loads `robots_dir/jvrc1/jvrc1.urdf` and `collision.json`, which must
+    /// exist: the scenarios need its soles, which the URDF's `<collision>`
+    /// elements do not give.
     pub fn load(robots_dir: &Path) -> Result<Robot, ScenarioError> {
         let dir = robots_dir.join(ROBOT);
-        let urdf = dir.join(format!("{ROBOT}.urdf"));
-        let model = ModelBuilder::new()
-            .floating(true)
-            .build_from_file(&urdf)
-            .map_err(|source| ScenarioError::Model { path: urdf, source })?;
-        let path = dir.join("collision.json");
-        let collision = RobotCollision::from_json_file(&path)
-            .map_err(|source| ScenarioError::Collision { path, source })?;
+        let LoadedRobot {
+            model, collision, ..
+        } = LoadedRobot::with_collision_file(urdf_path(&dir, ROBOT), &dir.join("collision.json"))?;
         Ok(Robot {
             model: Arc::new(model),
             collision,

@@ -112,7 +112,7 @@ impl ControllerConfig {
 
     /// The URDF: `<robot_dir>/<robot>.urdf`.
     pub fn urdf_path(&self) -> PathBuf {
-        self.robot_dir.join(format!("{}.urdf", self.robot))
+        strata_model::robot::urdf_path(&self.robot_dir, self.robot.as_str())
     }
 
     /// Checks rates and times.

@@ -7,15 +7,10 @@ use strata_schemas::WireError;
 /// Why [`crate::start`] (or [`crate::realtime::split`]) refused.
 #[derive(Debug, thiserror::Error)]
 pub enum ControllerError {
-    /// The robot's URDF did not load.
-    #[error("robot model {path}: {source}")]
-    Model {
-        /// The URDF path.
-        path: PathBuf,
-        /// Why.
-        source: strata_model::ModelError,
-    },
-    /// The robot's collision model (`collision.json`) did not load.
+    /// The robot's URDF or its collision model (`collision.json`) did not load.
+    #[error(transparent)]
+    Robot(#[from] strata_model::RobotLoadError),
+    /// The robot's collision model gives no standing posture for its model.
     #[error("robot collision model beside {path}: {source}")]
     Collision {
         /// The URDF path.

@@ -10,7 +10,7 @@ use common::*;
 use strata_control::Controller;
 use strata_controller::Backend;
 use strata_controller::realtime::{self, Sink};
-use strata_model::{ModelBuilder, RobotCollision};
+use strata_model::LoadedRobot;
 use strata_schemas::keys::{self, Id};
 use strata_schemas::{
     CommandMode, CommandMsg, EventMsg, JacobianMsg, RobotStateMsg, TelemetryMsg, Watchdog,
@@ -111,14 +111,10 @@ async fn the_jacobian_query_matches_controller_jacobians_at_the_robot_state() {
     let j: JacobianMsg = from_json_slice(&body).unwrap();
     run.store(false, Ordering::Release);
 
-    let urdf = robot_dir().join("jvrc1.urdf");
-    let model = Arc::new(
-        ModelBuilder::new()
-            .floating(true)
-            .build_from_file(&urdf)
-            .unwrap(),
-    );
-    let collision = RobotCollision::for_urdf_file(&urdf).unwrap();
+    let LoadedRobot {
+        model, collision, ..
+    } = LoadedRobot::load(&robot_dir(), "jvrc1").unwrap();
+    let model = Arc::new(model);
     let mut c =
         Controller::new(model.clone(), Some(&collision), &reach().to_spec().unwrap()).unwrap();
     for _ in 0..400 {

@@ -35,7 +35,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use strata_model::{Model, ModelBuilder, RobotCollision};
+use strata_model::LoadedRobot;
 use strata_schemas::keys::Id;
 use strata_sim::{SimConfig, Simulator, World};
 
@@ -74,18 +74,14 @@ impl SimulatorConfig {
 /// Why the simulator could not start.
 #[derive(Debug, thiserror::Error)]
 pub enum SimulatorError {
-    /// The robot's URDF did not load.
-    #[error("robot model {path}: {source}")]
-    Model {
-        /// The URDF path.
-        path: PathBuf,
-        /// Why.
-        source: strata_model::ModelError,
-    },
-    /// The robot's collision description did not load.
+    /// The robot's URDF or its collision description did not load.
+    #[error(transparent)]
+    Robot(#[from] strata_model::RobotLoadError),
+    /// The robot's collision description gives no standing posture for its
+    /// model.
     #[error("collision model of {path}: {source}")]
     Collision {
-        /// The URDF path.
+        /// The robot's folder.
         path: PathBuf,
         /// Why.
         source: strata_model::CollisionError,
@@ -177,34 +173,15 @@ impl Drop for SimulatorHandle {
     }
 }
 
-/// Loads `robot_dir/<robot>.urdf` (floating base) and its collision model.
-pub fn load_robot(
-    robot: &Id,
-    robot_dir: &std::path::Path,
-) -> Result<(Model, RobotCollision), SimulatorError> {
-    let urdf = robot_dir.join(format!("{}.urdf", robot.as_str()));
-    let model = ModelBuilder::new()
-        .floating(true)
-        .build_from_file(&urdf)
-        .map_err(|source| SimulatorError::Model {
-            path: urdf.clone(),
-            source,
-        })?;
-    let collision =
-        RobotCollision::for_urdf_file(&urdf).map_err(|source| SimulatorError::Collision {
-            path: urdf.clone(),
-            source,
-        })?;
-    Ok((model, collision))
-}
-
 /// Starts the simulator node on `session`: the robot stands in its standing
 /// posture, then steps on its own thread until [`SimulatorHandle::shutdown`].
 pub async fn start(
     session: zenoh::Session,
     config: SimulatorConfig,
 ) -> Result<SimulatorHandle, SimulatorError> {
-    let (model, collision) = load_robot(&config.robot, &config.robot_dir)?;
+    let LoadedRobot {
+        model, collision, ..
+    } = LoadedRobot::load(&config.robot_dir, config.robot.as_str())?;
     let mut sim = Simulator::new(&model, &collision, config.world.clone(), config.sim.clone())?;
     let posture =
         collision

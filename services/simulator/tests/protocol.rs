@@ -80,7 +80,9 @@ async fn publishes_states_that_follow_the_model_conventions_and_holds_the_robot_
         .unwrap();
     let sim = start(node, config(false)).await.unwrap();
     let first = wait_state(&states, |_| true).await;
-    let (model, _) = strata_simulator::load_robot(&robot, &robot_dir()).unwrap();
+    let model = strata_model::LoadedRobot::load(&robot_dir(), robot.as_str())
+        .unwrap()
+        .model;
     first.validate(&model).unwrap();
     assert_eq!(first.contact_forces.len(), 2, "one wrench per sole");
     let z0 = first.q[2];

@@ -8,13 +8,13 @@
 //! with its collision geometry, plus whatever meshes it has. Soles are
 //! always drawn.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use strata_control::Shape;
 use strata_control::geometry::{Proximity, capsule_shape};
 use strata_model::spatial::{Mat3, Se3, Vec3};
 use strata_model::{
-    Capsule, CollisionBox, Data, FrameId, Model, ModelBuilder, RobotCollision, Sole,
+    Capsule, CollisionBox, Data, FrameId, LoadedRobot, Model, RobotCollision, Sole,
     frames_forward_kinematics,
 };
 
@@ -94,24 +94,16 @@ pub struct RobotBody {
 }
 
 impl RobotBody {
-    /// Loads `<robot_dir>/<robot>.urdf` (floating base, as the controller
-    /// does), its collision description (`collision.json` beside it, or
-    /// the URDF's `<collision>` primitives) and its visual meshes
-    /// ([`Visuals::of_urdf`], resolved against `robot_dir`).
+    /// Loads `<robot_dir>/<robot>.urdf` (floating base) and its collision
+    /// description (`collision.json` beside it, or the URDF's `<collision>`
+    /// primitives) as the controller does ([`LoadedRobot::load`]), and its
+    /// visual meshes ([`Visuals::of_urdf`], resolved against `robot_dir`).
     pub fn load(robot: &str, robot_dir: &Path) -> Result<RobotBody, VizError> {
-        let urdf: PathBuf = robot_dir.join(format!("{robot}.urdf"));
-        let model = ModelBuilder::new()
-            .floating(true)
-            .build_from_file(&urdf)
-            .map_err(|source| VizError::Model {
-                path: urdf.clone(),
-                source,
-            })?;
-        let collision =
-            RobotCollision::for_urdf_file(&urdf).map_err(|source| VizError::Collision {
-                path: urdf.clone(),
-                source,
-            })?;
+        let LoadedRobot {
+            model,
+            collision,
+            urdf,
+        } = LoadedRobot::load(robot_dir, robot)?;
         let visuals = std::fs::read_to_string(&urdf)
             .map_err(|e| e.to_string())
             .and_then(|text| urdf_rs::read_from_string(&text).map_err(|e| e.to_string()))
@@ -279,6 +271,8 @@ pub fn box_quaternion(b: &CollisionBox) -> [f64; 4] {
 
 #[cfg(test)]
 mod tests {
+    use std::path::PathBuf;
+
     use super::*;
 
     fn robots() -> PathBuf {

@@ -5,15 +5,10 @@ use std::path::PathBuf;
 /// Errors of `strata-viz`.
 #[derive(Debug, thiserror::Error)]
 pub enum VizError {
-    /// The robot's URDF did not load.
-    #[error("robot model {path}: {source}")]
-    Model {
-        /// The URDF path.
-        path: PathBuf,
-        /// Why.
-        source: strata_model::ModelError,
-    },
-    /// The robot's collision description did not load or does not fit the model.
+    /// The robot's URDF or its collision description did not load.
+    #[error(transparent)]
+    Robot(#[from] strata_model::RobotLoadError),
+    /// The robot's collision description does not fit its model.
     #[error("robot collision model beside {path}: {source}")]
     Collision {
         /// The URDF path.

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use strata_model::ModelBuilder;
+use strata_model::LoadedRobot;
 use strata_schemas::keys::{self, Id};
 use strata_schemas::{
     CategoryMsg, EffectiveMassMsg, EventMsg, GainsMsg, GoalMsg, KindMsg, LawMsg, PrimitiveInfo,
@@ -195,10 +195,7 @@ async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
     let path = dir.path().join("live.rrd");
     let view = view(&session, &robot, Sink::Save(path.clone())).await;
 
-    let model = ModelBuilder::new()
-        .floating(true)
-        .build_from_file(robot_dir().join("jvrc1.urdf"))
-        .unwrap();
+    let model = LoadedRobot::load(&robot_dir(), "jvrc1").unwrap().model;
     let put = |key: String, body: Vec<u8>| {
         let session = session.clone();
         async move {

@@ -13,7 +13,7 @@ use axum::http::{Request, StatusCode};
 use http_body_util::BodyExt;
 use serde_json::Value;
 use strata_control::Controller;
-use strata_model::{ModelBuilder, RobotCollision};
+use strata_model::LoadedRobot;
 use strata_schemas::{
     BehaviourSpec, ErrorMsg, EventMsg, GoalMsg, PrimitiveInfo, PrimitiveStateMsg,
 };
@@ -223,12 +223,9 @@ pub struct FakeController {
 }
 
 fn infos(spec: &BehaviourSpec) -> Vec<PrimitiveInfo> {
-    let urdf = repo().join("robots/jvrc1/jvrc1.urdf");
-    let model = ModelBuilder::new()
-        .floating(true)
-        .build_from_file(&urdf)
-        .unwrap();
-    let collision = RobotCollision::for_urdf_file(&urdf).unwrap();
+    let LoadedRobot {
+        model, collision, ..
+    } = LoadedRobot::load(&repo().join("robots/jvrc1"), "jvrc1").unwrap();
     let c = Controller::new(Arc::new(model), Some(&collision), &spec.to_spec().unwrap()).unwrap();
     let levels: Vec<_> = c.levels().collect();
     c.primitives()

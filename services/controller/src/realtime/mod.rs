@@ -22,7 +22,7 @@ mod sched;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64};
 
-use strata_model::{ModelBuilder, RobotCollision};
+use strata_model::LoadedRobot;
 use strata_sim::{Obstacle, Simulator, World};
 
 pub use built::Built;
@@ -57,14 +57,11 @@ pub struct Parts {
 /// allocates every ring: nothing runs yet.
 pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
     config.validate()?;
-    let urdf = config.urdf_path();
-    let model = ModelBuilder::new()
-        .floating(true)
-        .build_from_file(&urdf)
-        .map_err(|source| ControllerError::Model {
-            path: urdf.clone(),
-            source,
-        })?;
+    let LoadedRobot {
+        model,
+        collision,
+        urdf,
+    } = LoadedRobot::from_urdf(config.urdf_path())?;
     if model.nv > MAX_NV {
         return Err(ControllerError::TooManyDofs {
             nv: model.nv,
@@ -72,11 +69,6 @@ pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
         });
     }
     let model = Arc::new(model);
-    let collision =
-        RobotCollision::for_urdf_file(&urdf).map_err(|source| ControllerError::Collision {
-            path: urdf.clone(),
-            source,
-        })?;
     let prepared = host::prepare_spec(&model, Some(&collision), config.behaviour.clone())
         .map_err(ControllerError::Behaviour)?;
     let built = Box::new(Built::new(0, prepared.controller().clone()));
