@@ -3,6 +3,9 @@
 //! collision description ([`RobotCollision::for_urdf_file`]:
 //! `collision.json` beside the URDF, or else the URDF's own `<collision>`
 //! elements). Every [`RobotLoadError`] names the file at fault.
+//! [`LoadedRobot::with_collision_file`] reads a given JSON file instead,
+//! with no fallback; [`load_model`] and [`load_collision`] are the two
+//! halves, for a caller that can do without a collision model.
 //!
 //! ```no_run
 //! let robot = strata_model::LoadedRobot::load("robots/jvrc1".as_ref(), "jvrc1")?;
