@@ -126,9 +126,11 @@ async fn an_unreachable_target_flips_the_flag_and_the_supervisor_retreats() {
     );
     // Other primitives may flip too while the hand strains (the hip does on
     // a loaded machine); their `notify` policy events are not the hand's.
-    let policy = event_where(&events, "the hand's policy event", |e| {
-        matches!(e, EventMsg::Policy { primitive, .. } if primitive == "right_hand")
-    })
+    let policy = event_where(
+        &events,
+        "the hand's policy event",
+        |e| matches!(e, EventMsg::Policy { primitive, .. } if primitive == "right_hand"),
+    )
     .await;
     let EventMsg::Policy { action, .. } = policy else {
         unreachable!()
