@@ -94,6 +94,58 @@ async fn a_hand_goal_put_over_zenoh_moves_the_hand_and_the_robot_stays_up() {
     handle.shutdown().await;
 }
 
+/// The issue asks for rates up to at least 5 kHz: at 5 kHz the simulator
+/// steps 0.2 ms per cycle, the hand reaches a goal put over Zenoh and the
+/// robot stands, and the loop reports the rate and as many cycles as its
+/// clock says.
+#[tokio::test(flavor = "multi_thread")]
+async fn at_5_khz_a_hand_goal_is_reached_and_the_robot_stays_up() {
+    let (a, b) = sessions().await;
+    let states = subscribe(&b, keys::primitive_state(&robot(), &hand())).await;
+    let mut config = sim_config();
+    config.rate = 5000.0;
+    let handle = within(strata_controller::start(a.clone(), config))
+        .await
+        .unwrap();
+    wait_alive(&b).await;
+    let before: PrimitiveStateMsg =
+        next_where(&states, |s: &PrimitiveStateMsg| s.stamp > 0.2).await;
+    let p = &before.position;
+    let target = [p[0] + 0.03, p[1], p[2] + 0.02];
+    let goal = serde_json::json!({ "position": target }).to_string();
+    within(b.put(keys::goal(&robot(), &hand()), goal))
+        .await
+        .unwrap();
+    let first: PrimitiveStateMsg =
+        next_where(&states, |s: &PrimitiveStateMsg| s.error > 0.02).await;
+    let reached: PrimitiveStateMsg = next_where(&states, |s: &PrimitiveStateMsg| {
+        s.stamp > first.stamp + 1.5 || s.error < 0.005
+    })
+    .await;
+    assert!(
+        reached.error < 0.005,
+        "error {} -> {} at 5 kHz",
+        first.error,
+        reached.error
+    );
+    let state = handle.robot_state().unwrap();
+    assert!(
+        state.q[2] > 0.6,
+        "pelvis height {} m: the robot fell",
+        state.q[2]
+    );
+    let report = handle.shutdown().await;
+    assert_eq!(report.stats.rate, 5000.0);
+    // The simulator's own clock: 0.2 ms per cycle, not 1 ms.
+    let simulated = (state.stamp * 5000.0).round() as u64;
+    assert!(
+        simulated <= report.stats.cycles && report.stats.cycles - simulated < 5000,
+        "simulator at {} s after {} cycles",
+        state.stamp,
+        report.stats.cycles
+    );
+}
+
 #[tokio::test(flavor = "multi_thread")]
 async fn behaviour_get_replies_the_active_spec_and_a_valid_set_swaps_it_in() {
     let (handle, _a, b) = controller(sim_config()).await;
