@@ -58,11 +58,20 @@ async fn state_publications_carry_name_kind_position_activity_feasibility_margin
     handle.shutdown().await;
 }
 
-#[tokio::test(flavor = "multi_thread")]
-async fn a_hand_goal_put_over_zenoh_moves_the_hand_and_the_robot_stays_up() {
+/// Starts a controller with `config`, puts a hand goal 3.6 cm from the
+/// standing hand once 0.2 s have passed, and returns the controller, the
+/// first state that shows the new goal's error and the first that either
+/// reached it (5 mm) or is 1.5 s later.
+async fn hand_step(
+    config: strata_controller::ControllerConfig,
+) -> (
+    strata_controller::ControllerHandle,
+    PrimitiveStateMsg,
+    PrimitiveStateMsg,
+) {
     let (a, b) = sessions().await;
     let states = subscribe(&b, keys::primitive_state(&robot(), &hand())).await;
-    let handle = within(strata_controller::start(a.clone(), sim_config()))
+    let handle = within(strata_controller::start(a.clone(), config))
         .await
         .unwrap();
     wait_alive(&b).await;
@@ -78,11 +87,16 @@ async fn a_hand_goal_put_over_zenoh_moves_the_hand_and_the_robot_stays_up() {
         .unwrap();
     let first: PrimitiveStateMsg =
         next_where(&states, |s: &PrimitiveStateMsg| s.error > 0.02).await;
-    let t0 = first.stamp;
     let reached: PrimitiveStateMsg = next_where(&states, |s: &PrimitiveStateMsg| {
-        s.stamp > t0 + 1.5 || s.error < 0.005
+        s.stamp > first.stamp + 1.5 || s.error < 0.005
     })
     .await;
+    (handle, first, reached)
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_hand_goal_put_over_zenoh_moves_the_hand_and_the_robot_stays_up() {
+    let (handle, first, reached) = hand_step(sim_config()).await;
     assert!(
         reached.error < 0.5 * first.error,
         "error {} -> {}",
@@ -100,28 +114,9 @@ async fn a_hand_goal_put_over_zenoh_moves_the_hand_and_the_robot_stays_up() {
 /// clock says.
 #[tokio::test(flavor = "multi_thread")]
 async fn at_5_khz_a_hand_goal_is_reached_and_the_robot_stays_up() {
-    let (a, b) = sessions().await;
-    let states = subscribe(&b, keys::primitive_state(&robot(), &hand())).await;
     let mut config = sim_config();
     config.rate = 5000.0;
-    let handle = within(strata_controller::start(a.clone(), config))
-        .await
-        .unwrap();
-    wait_alive(&b).await;
-    let before: PrimitiveStateMsg =
-        next_where(&states, |s: &PrimitiveStateMsg| s.stamp > 0.2).await;
-    let p = &before.position;
-    let target = [p[0] + 0.03, p[1], p[2] + 0.02];
-    let goal = serde_json::json!({ "position": target }).to_string();
-    within(b.put(keys::goal(&robot(), &hand()), goal))
-        .await
-        .unwrap();
-    let first: PrimitiveStateMsg =
-        next_where(&states, |s: &PrimitiveStateMsg| s.error > 0.02).await;
-    let reached: PrimitiveStateMsg = next_where(&states, |s: &PrimitiveStateMsg| {
-        s.stamp > first.stamp + 1.5 || s.error < 0.005
-    })
-    .await;
+    let (handle, first, reached) = hand_step(config).await;
     assert!(
         reached.error < 0.005,
         "error {} -> {} at 5 kHz",
