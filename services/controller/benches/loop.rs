@@ -11,14 +11,14 @@
 //! The loop asks for `SCHED_FIFO` priority 80 (`STRATA_BENCH_RT_PRIORITY`
 //! changes it, `0` keeps the normal scheduler); what it got is printed.
 
-use std::path::PathBuf;
+mod common;
+
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use strata_controller::{Backend, Clock, ControllerConfig, start, zenoh_config};
+use strata_controller::{Clock, start, zenoh_config};
 use strata_schemas::keys::{self, Id, PrimitiveTopic};
-use strata_schemas::{BehaviourSpec, from_json_slice};
 
 fn seconds() -> f64 {
     std::env::args()
@@ -37,18 +37,10 @@ fn rt_priority() -> Option<u8> {
 }
 
 #[tokio::main(flavor = "multi_thread", worker_threads = 2)]
-async fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+async fn main() -> Result<(), common::Error> {
     let duration = seconds();
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let behaviour: BehaviourSpec =
-        from_json_slice(&std::fs::read(root.join("tests/fixtures/reach.json"))?)?;
-    let robot = Id::new("jvrc1")?;
-    let mut config =
-        ControllerConfig::new(robot.clone(), root.join("../../robots/jvrc1"), behaviour);
-    config.backend = Backend::InProcess {
-        sim: strata_sim::SimConfig::default(),
-        clock: Clock::RealTime,
-    };
+    let robot = common::robot()?;
+    let mut config = common::reach_in_process(Clock::RealTime)?;
     config.realtime_priority = rt_priority();
     let port = std::net::TcpListener::bind("127.0.0.1:0")?
         .local_addr()?

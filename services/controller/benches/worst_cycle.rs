@@ -11,28 +11,20 @@
 //! `cargo bench -p strata-controller --bench worst_cycle` runs 3 x 60 000
 //! cycles; `-- CYCLES RUNS` changes them.
 
+mod common;
+
 use std::collections::BTreeSet;
-use std::path::PathBuf;
 use std::time::Duration;
 
-use strata_controller::{Backend, Clock, ControllerConfig, start, zenoh_config};
-use strata_schemas::keys::{self, Id};
-use strata_schemas::{BehaviourSpec, EventMsg, from_json_slice};
-
-type Error = Box<dyn std::error::Error + Send + Sync>;
+use common::Error;
+use strata_controller::{Clock, start, zenoh_config};
+use strata_schemas::keys;
+use strata_schemas::{EventMsg, from_json_slice};
 
 /// One run: the loop's report and the cycles that missed their deadline.
 async fn run(cycles: u64) -> Result<(String, BTreeSet<u64>), Error> {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let behaviour: BehaviourSpec =
-        from_json_slice(&std::fs::read(root.join("tests/fixtures/reach.json"))?)?;
-    let robot = Id::new("jvrc1")?;
-    let mut config =
-        ControllerConfig::new(robot.clone(), root.join("../../robots/jvrc1"), behaviour);
-    config.backend = Backend::InProcess {
-        sim: strata_sim::SimConfig::default(),
-        clock: Clock::Simulated,
-    };
+    let robot = common::robot()?;
+    let mut config = common::reach_in_process(Clock::Simulated)?;
     // An event for every miss, with its cycle number.
     config.deadline_event_interval = Duration::ZERO;
     let session = zenoh::open(zenoh_config(&["tcp/127.0.0.1:0".into()], &[], None)?).await?;
