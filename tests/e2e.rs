@@ -98,10 +98,30 @@ async fn an_unreachable_target_flips_the_flag_and_the_supervisor_retreats() {
             &json!({ "position": far }),
         )
         .await;
-    let flip = event_where(&events, "the infeasibility event", |e| {
-        matches!(e, EventMsg::Feasibility { primitive, feasible: false, .. } if primitive == "right_hand")
+    // The controller's flip and the supervisor's policy event come from two
+    // publishers, in either order (the supervisor may react to the flag in
+    // the state stream before the event reaches this client); other
+    // primitives may flip too while the hand strains (the hip does on a
+    // loaded machine), and their `notify` policy events are not the hand's.
+    let (mut flip, mut policy) = (None, None);
+    event_where(&events, "the hand's infeasibility and policy events", |e| {
+        match e {
+            EventMsg::Feasibility {
+                primitive,
+                feasible: false,
+                ..
+            } if primitive == "right_hand" && flip.is_none() => flip = Some(e.clone()),
+            EventMsg::Policy { primitive, .. } if primitive == "right_hand" && policy.is_none() => {
+                policy = Some(e.clone())
+            }
+            _ => {}
+        }
+        flip.is_some() && policy.is_some()
     })
     .await;
+    let (Some(flip), Some(policy)) = (flip, policy) else {
+        unreachable!()
+    };
     let EventMsg::Feasibility {
         stamp: flipped_at,
         margin,
@@ -124,14 +144,6 @@ async fn an_unreachable_target_flips_the_flag_and_the_supervisor_retreats() {
         "state shows it at {} (event {flipped_at})",
         shown.stamp
     );
-    // Other primitives may flip too while the hand strains (the hip does on
-    // a loaded machine); their `notify` policy events are not the hand's.
-    let policy = event_where(
-        &events,
-        "the hand's policy event",
-        |e| matches!(e, EventMsg::Policy { primitive, .. } if primitive == "right_hand"),
-    )
-    .await;
     let EventMsg::Policy { action, .. } = policy else {
         unreachable!()
     };
