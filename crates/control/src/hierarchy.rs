@@ -159,13 +159,15 @@ fn capsule_pair_proximity(k1: &CapsuleRef, o1: &Se3, k2: &CapsuleRef, o2: &Se3) 
     }
 }
 
+/// One side of a joint's position limit.
 #[derive(Clone, Debug)]
 struct LimitRow {
+    /// The DoF (velocity index).
     dof: usize,
     /// +1: the lower limit (distance `q - lower`); -1: the upper limit (`upper - q`).
     side: f64,
+    /// The limit's position (rad or m).
     limit: f64,
-    state: ConstraintRow,
 }
 
 #[derive(Clone, Debug)]
@@ -205,11 +207,9 @@ enum Resolved {
     },
     Obstacles {
         capsules: Vec<usize>,
-        rows: Vec<ConstraintRow>,
     },
     SelfCollision {
         pairs: Vec<(usize, usize)>,
-        rows: Vec<ConstraintRow>,
     },
     Foot {
         frame: FrameId,
@@ -299,8 +299,11 @@ pub struct Primitive {
     pub gains: Gains,
     /// Last cycle's readouts.
     pub state: PrimitiveState,
-    resolved: Resolved,
     blend: Blend,
+    /// Constraints: the state of each row (joint limits: one per limit
+    /// side; obstacles: `MAX_OBSTACLES` per capsule; self-collision: one
+    /// per pair), in the order of the primitive's [`Resolved`] rows.
+    rows: Vec<ConstraintRow>,
     goal_position: Vec3,
     goal_orientation: Mat3,
     goal_velocity: [f64; 6],
@@ -366,14 +369,24 @@ impl Primitive {
     pub fn enabled(&self) -> bool {
         self.blend.target
     }
-    /// Number of rows it can have at most.
+}
+
+impl Resolved {
+    /// Number of rows the primitive can have at most.
     fn max_rows(&self) -> usize {
-        match &self.resolved {
+        match self {
             Resolved::Frame { n, .. } | Resolved::Com { n, .. } => *n,
-            Resolved::JointLimits { rows } => rows.len(),
-            Resolved::Obstacles { rows, .. } | Resolved::SelfCollision { rows, .. } => rows.len(),
             Resolved::Foot { .. } => 6,
             Resolved::Point { .. } => 3,
+            _ => self.constraint_rows(),
+        }
+    }
+    /// Number of constraint rows (distance-type rows with a state).
+    fn constraint_rows(&self) -> usize {
+        match self {
+            Resolved::JointLimits { rows } => rows.len(),
+            Resolved::Obstacles { capsules } => capsules.len() * MAX_OBSTACLES,
+            Resolved::SelfCollision { pairs } => pairs.len(),
             _ => 0,
         }
     }
@@ -549,6 +562,61 @@ struct Workspace {
     grad: Vec<f64>,
 }
 
+/// What a hierarchy is built from once, and never changes: the robot, the
+/// options, the levels in solve order, each primitive's resolved frames,
+/// DoFs and rows, the robot's capsules, the actuated DoFs and their limits
+/// (the `Model` half, as in Pinocchio).
+#[derive(Clone, Debug)]
+struct HierarchyModel {
+    /// The robot's kinematics and inertias.
+    robot: Arc<Model>,
+    /// The solver options.
+    options: Options,
+    /// The levels in solve order (a constraint level with joint limits split
+    /// in two, see [`Level::sub`]).
+    levels: Vec<Level>,
+    /// What each primitive controls, resolved against the robot (indexed as
+    /// [`HierarchyData::primitives`]).
+    resolved: Vec<Resolved>,
+    /// The robot's collision capsules, in their bodies.
+    capsules: Vec<CapsuleRef>,
+    /// The actuated DoFs (velocity indices), in torque order.
+    actuated: Vec<usize>,
+    /// Effort limit of each actuated DoF (N m or N), in torque order.
+    effort: Vec<f64>,
+    /// Position limits of every DoF (velocity index).
+    limits: Vec<strata_model::JointLimits>,
+}
+
+/// What the cycle writes, and the goals, gains and obstacles set between
+/// cycles (the `Data` half, as in Pinocchio): every buffer is allocated when
+/// the hierarchy is built.
+#[derive(Clone, Debug)]
+struct HierarchyData {
+    /// Kinematics and dynamics of the last cycle's state (`A`, its factor
+    /// `R`, `b + g`, frame placements and drifts).
+    dynamics: Data,
+    /// The primitives: their goals, gains, blends, constraint rows and
+    /// read-outs (indexed as [`HierarchyModel::resolved`]).
+    primitives: Vec<Primitive>,
+    /// The world obstacles.
+    obstacles: Vec<Shape>,
+    /// Their linear velocities (world).
+    obstacle_velocity: Vec<Vec3>,
+    /// The cycle's buffers.
+    ws: Workspace,
+    /// The last cycle's result.
+    output: CycleOutput,
+    /// The last cycle's events.
+    events: CycleEvents,
+    /// Whether no cycle has run yet (unset goals then hold the first state).
+    first_cycle: bool,
+    /// The last cycle's configuration (nq).
+    q: Vec<f64>,
+    /// The last cycle's velocity (nv).
+    v: Vec<f64>,
+}
+
 /// The prioritized whole-body controller for one robot.
 ///
 /// Build it once from a [`HierarchySpec`] (validation and every allocation
@@ -557,23 +625,8 @@ struct Workspace {
 /// [`Controller::set_gains`] without rebuilding.
 #[derive(Clone, Debug)]
 pub struct Controller {
-    model: Arc<Model>,
-    data: Data,
-    options: Options,
-    levels: Vec<Level>,
-    primitives: Vec<Primitive>,
-    capsules: Vec<CapsuleRef>,
-    obstacles: Vec<Shape>,
-    obstacle_velocity: Vec<Vec3>,
-    ws: Workspace,
-    output: CycleOutput,
-    events: CycleEvents,
-    actuated: Vec<usize>,
-    effort: Vec<f64>,
-    limits: Vec<strata_model::JointLimits>,
-    first_cycle: bool,
-    q: Vec<f64>,
-    v: Vec<f64>,
+    model: HierarchyModel,
+    data: HierarchyData,
 }
 
 fn normalize_rows(axes: &[bool]) -> ([usize; 6], usize) {
@@ -722,6 +775,7 @@ impl Controller {
         }
         let mut levels = Vec::new();
         let mut primitives: Vec<Primitive> = Vec::new();
+        let mut resolved_all: Vec<Resolved> = Vec::new();
         let mut previous: Option<Category> = None;
         for (li, lspec) in spec.levels.iter().enumerate() {
             if let Some(p) = previous
@@ -779,8 +833,8 @@ impl Controller {
                     law: ps.law,
                     gains: ps.gains,
                     state: PrimitiveState::new(),
-                    resolved,
                     blend: Blend::new(ps.enabled),
+                    rows: vec![ConstraintRow::new(); resolved.constraint_rows()],
                     goal_position: Vec3::ZERO,
                     goal_orientation: Mat3::IDENTITY,
                     goal_velocity: [0.0; 6],
@@ -796,7 +850,7 @@ impl Controller {
                     min_vector: [1.0; 6],
                     readout: RowsReadout::default(),
                 };
-                let cap = prim.max_rows().min(MAX_LEVEL_ROWS);
+                let cap = resolved.max_rows().min(MAX_LEVEL_ROWS);
                 prim.readout = RowsReadout {
                     rows: 0,
                     jacobian: vec![0.0; cap * nv],
@@ -806,15 +860,16 @@ impl Controller {
                     drift: vec![0.0; cap],
                     hi: vec![nv; cap],
                 };
-                let n_posture = match &prim.resolved {
+                let n_posture = match &resolved {
                     Resolved::JointPosture { dofs } => dofs.len(),
                     _ => 0,
                 };
                 prim.goal_posture = vec![0.0; n_posture];
-                apply_goal(&model, &limits, &mut prim, &ps.goal)?;
-                level.max_rows += prim.max_rows();
+                apply_goal(&model, &limits, &mut prim, &resolved, &ps.goal)?;
+                level.max_rows += resolved.max_rows();
                 level.primitives.push(primitives.len());
                 primitives.push(prim);
+                resolved_all.push(resolved);
             }
             // Constraint levels activate only a few rows at once; cap them.
             let cap = if lspec.category == Category::Support {
@@ -841,14 +896,14 @@ impl Controller {
             let (limits_first, rest): (Vec<usize>, Vec<usize>) = level
                 .primitives
                 .iter()
-                .partition(|&&i| matches!(primitives[i].resolved, Resolved::JointLimits { .. }));
+                .partition(|&&i| matches!(resolved_all[i], Resolved::JointLimits { .. }));
             if level.category == Category::Constraint
                 && !limits_first.is_empty()
                 && !rest.is_empty()
             {
                 let rows = |ids: &[usize]| {
                     ids.iter()
-                        .map(|&i| primitives[i].max_rows())
+                        .map(|&i| resolved_all[i].max_rows())
                         .sum::<usize>()
                         .min(MAX_LEVEL_ROWS)
                 };
@@ -934,12 +989,9 @@ impl Controller {
             grad: vec![0.0; nv],
         };
         let na = actuated.len();
-        Ok(Controller {
-            data: Data::new(&model),
-            options: spec.options,
-            levels,
+        let data = HierarchyData {
+            dynamics: Data::new(&model),
             primitives,
-            capsules,
             obstacles: Vec::with_capacity(MAX_OBSTACLES),
             obstacle_velocity: Vec::with_capacity(MAX_OBSTACLES),
             ws,
@@ -952,60 +1004,68 @@ impl Controller {
                 unsupported: false,
             },
             events: CycleEvents::preallocated(),
-            actuated,
-            effort,
-            limits,
             first_cycle: true,
             q: vec![0.0; model.nq],
             v: vec![0.0; nv],
-            model,
-        })
+        };
+        let model = HierarchyModel {
+            robot: model,
+            options: spec.options,
+            levels,
+            resolved: resolved_all,
+            capsules,
+            actuated,
+            effort,
+            limits,
+        };
+        Ok(Controller { model, data })
     }
 
     /// The model.
     pub fn model(&self) -> &Model {
-        &self.model
+        &self.model.robot
     }
     /// Every primitive, in level order.
     pub fn primitives(&self) -> &[Primitive] {
-        &self.primitives
+        &self.data.primitives
     }
     /// A primitive's index by name.
     pub fn primitive_index(&self, name: &str) -> Option<usize> {
-        self.primitives.iter().position(|p| p.name == name)
+        self.data.primitives.iter().position(|p| p.name == name)
     }
     /// A primitive by name.
     pub fn primitive(&self, name: &str) -> Option<&Primitive> {
-        self.primitives.iter().find(|p| p.name == name)
+        self.data.primitives.iter().find(|p| p.name == name)
     }
     /// Names and categories of the levels, highest priority first.
     pub fn levels(&self) -> impl Iterator<Item = (&str, Category)> {
-        self.levels
+        self.model
+            .levels
             .iter()
             .filter(|l| !l.sub)
             .map(|l| (l.name.as_str(), l.category))
     }
     /// The kinematics and dynamics workspace of the last cycle.
     pub fn data(&self) -> &Data {
-        &self.data
+        &self.data.dynamics
     }
     /// Last cycle's output.
     pub fn output(&self) -> &CycleOutput {
-        &self.output
+        &self.data.output
     }
     /// Last cycle's events.
     pub fn events(&self) -> &CycleEvents {
-        &self.events
+        &self.data.events
     }
     /// Options.
     pub fn options(&self) -> &Options {
-        &self.options
+        &self.model.options
     }
 
     /// The Jacobians of primitive `index` from the last cycle.
     pub fn jacobians(&self, index: usize) -> PrimitiveJacobians<'_> {
-        let r = &self.primitives[index].readout;
-        let nv = self.model.nv;
+        let r = &self.data.primitives[index].readout;
+        let nv = self.model.robot.nv;
         PrimitiveJacobians {
             rows: r.rows,
             jacobian: &r.jacobian[..r.rows * nv],
@@ -1026,8 +1086,8 @@ impl Controller {
         lambda: &mut [f64],
         lambda_star: &mut [f64],
     ) -> usize {
-        let r = &self.primitives[index].readout;
-        let (n, nv) = (r.rows.min(MAX_DIM), self.model.nv);
+        let r = &self.data.primitives[index].readout;
+        let (n, nv) = (r.rows.min(MAX_DIM), self.model.robot.nv);
         for (rows, out) in [
             (&r.white, &mut *lambda),
             (&r.white_prioritized, &mut *lambda_star),
@@ -1064,7 +1124,13 @@ impl Controller {
             .ok_or_else(|| ControlError::UnknownPrimitive {
                 name: name.to_string(),
             })?;
-        apply_goal(&self.model, &self.limits, &mut self.primitives[i], goal)
+        apply_goal(
+            &self.model.robot,
+            &self.model.limits,
+            &mut self.data.primitives[i],
+            &self.model.resolved[i],
+            goal,
+        )
     }
 
     /// Writes gains (validated).
@@ -1074,7 +1140,7 @@ impl Controller {
             .ok_or_else(|| ControlError::UnknownPrimitive {
                 name: name.to_string(),
             })?;
-        let p = &mut self.primitives[i];
+        let p = &mut self.data.primitives[i];
         check_gains(&p.name, &p.law, gains)?;
         p.gains = *gains;
         Ok(())
@@ -1087,7 +1153,7 @@ impl Controller {
             .ok_or_else(|| ControlError::UnknownPrimitive {
                 name: name.to_string(),
             })?;
-        self.primitives[i].blend.target = enabled;
+        self.data.primitives[i].blend.target = enabled;
         Ok(())
     }
 
@@ -1126,11 +1192,12 @@ impl Controller {
                 expected: obstacles.len(),
             });
         }
-        self.obstacles.clear();
-        self.obstacles.extend_from_slice(obstacles);
-        self.obstacle_velocity.clear();
+        self.data.obstacles.clear();
+        self.data.obstacles.extend_from_slice(obstacles);
+        self.data.obstacle_velocity.clear();
         for i in 0..obstacles.len() {
-            self.obstacle_velocity
+            self.data
+                .obstacle_velocity
                 .push(velocities.get(i).copied().unwrap_or(Vec3::ZERO));
         }
         Ok(())
@@ -1138,7 +1205,7 @@ impl Controller {
 
     /// The world obstacles.
     pub fn obstacles(&self) -> &[Shape] {
-        &self.obstacles
+        &self.data.obstacles
     }
 
     /// Runs one control cycle at state `(q, v)` advancing blends by `dt`.
@@ -1158,7 +1225,7 @@ impl Controller {
         dt: f64,
         probe: &mut dyn CycleProbe,
     ) -> Result<&CycleOutput, CycleError> {
-        let model = self.model.clone();
+        let model = self.model.robot.clone();
         let m = &*model;
         let nv = m.nv;
         if q.len() != m.nq || v.len() != nv {
@@ -1167,37 +1234,37 @@ impl Controller {
         if !finite(q) || !finite(v) || !dt.is_finite() {
             return Err(CycleError::NonFiniteState);
         }
-        self.q.copy_from_slice(q);
-        self.v.copy_from_slice(v);
-        self.events.feasibility.clear();
-        self.events.activations.clear();
+        self.data.q.copy_from_slice(q);
+        self.data.v.copy_from_slice(v);
+        self.data.events.feasibility.clear();
+        self.data.events.activations.clear();
 
         // Model update: A and its factor, b + g, drift accelerations.
         probe.enter(CyclePhase::Dynamics);
-        update_dynamics(m, &mut self.data, q, v);
+        update_dynamics(m, &mut self.data.dynamics, q, v);
         probe.enter(CyclePhase::Projections);
 
-        if self.first_cycle {
+        if self.data.first_cycle {
             self.hold_current_goals();
-            self.first_cycle = false;
+            self.data.first_cycle = false;
         }
-        let blend_time = self.options.blend_time;
-        for p in &mut self.primitives {
+        let blend_time = self.model.options.blend_time;
+        for p in &mut self.data.primitives {
             p.blend.step(dt, blend_time);
         }
         self.update_constraint_activation(dt);
 
-        self.ws.u.fill(0.0);
-        self.ws.basis_rank = 0;
-        self.ws.support_rows = 0;
-        self.ws.lower_levels = 0;
-        self.ws.dir_base = 0;
-        self.ws.posture_white.fill(0.0);
-        self.ws.posture_white_pending = false;
-        self.ws.qdd_current = false;
+        self.data.ws.u.fill(0.0);
+        self.data.ws.basis_rank = 0;
+        self.data.ws.support_rows = 0;
+        self.data.ws.lower_levels = 0;
+        self.data.ws.dir_base = 0;
+        self.data.ws.posture_white.fill(0.0);
+        self.data.ws.posture_white_pending = false;
+        self.data.ws.qdd_current = false;
         let mut have_support = false;
-        for li in 0..self.levels.len() {
-            let category = self.levels[li].category;
+        for li in 0..self.model.levels.len() {
+            let category = self.model.levels[li].category;
             if category == Category::Posture {
                 self.solve_postures(li);
             } else {
@@ -1212,14 +1279,14 @@ impl Controller {
         }
         self.update_constraint_pressure();
         self.compute_torques(have_support, probe)?;
-        Ok(&self.output)
+        Ok(&self.data.output)
     }
 
     /// Goals left unset hold the state of the first cycle.
     fn hold_current_goals(&mut self) {
-        let d = &self.data;
-        for p in &mut self.primitives {
-            match &p.resolved {
+        let d = &self.data.dynamics;
+        for (p, resolved) in self.data.primitives.iter_mut().zip(&self.model.resolved) {
+            match resolved {
                 Resolved::Frame { frame, offset, .. } => {
                     let o = d.world_from_frame[frame.0];
                     if !p.has_goal_position {
@@ -1238,7 +1305,7 @@ impl Controller {
                 Resolved::JointPosture { dofs } if !p.has_goal_posture => {
                     for (k, &dof) in dofs.iter().enumerate() {
                         p.goal_posture[k] =
-                            self.q[dof + 1 - usize::from(!self.model.is_floating())];
+                            self.data.q[dof + 1 - usize::from(!self.model.robot.is_floating())];
                     }
                     p.has_goal_posture = true;
                 }
@@ -1249,28 +1316,29 @@ impl Controller {
 
     /// Distances and activation of constraint rows.
     fn update_constraint_activation(&mut self, dt: f64) {
-        let blend_time = self.options.blend_time;
-        let floating = self.model.is_floating();
-        for pi in 0..self.primitives.len() {
-            let gains = self.primitives[pi].gains;
-            let enabled = self.primitives[pi].blend.target;
+        let blend_time = self.model.options.blend_time;
+        let floating = self.model.robot.is_floating();
+        for pi in 0..self.data.primitives.len() {
+            let gains = self.data.primitives[pi].gains;
+            let enabled = self.data.primitives[pi].blend.target;
             let (zone, release) = (
                 gains.activation_distance,
                 gains.activation_distance * (1.0 + gains.hysteresis),
             );
-            let was_active = self.primitives[pi].state.active;
+            let was_active = self.data.primitives[pi].state.active;
             let mut any_active = false;
             let mut released = 0;
             let mut min_d = f64::INFINITY;
-            let q = &self.q;
-            match &mut self.primitives[pi].resolved {
-                Resolved::JointLimits { rows } => {
-                    for r in rows.iter_mut() {
-                        let qj = if floating { q[r.dof + 1] } else { q[r.dof] };
-                        let dist = r.side * (qj - r.limit);
-                        r.state.distance = dist;
+            let q = &self.data.q;
+            let rows = &mut self.data.primitives[pi].rows;
+            match &self.model.resolved[pi] {
+                Resolved::JointLimits { rows: limits } => {
+                    for (l, r) in limits.iter().zip(rows.iter_mut()) {
+                        let qj = if floating { q[l.dof + 1] } else { q[l.dof] };
+                        let dist = l.side * (qj - l.limit);
+                        r.distance = dist;
                         update_row_activation(
-                            &mut r.state,
+                            r,
                             enabled,
                             zone,
                             release,
@@ -1278,19 +1346,19 @@ impl Controller {
                             dt,
                             blend_time,
                         );
-                        any_active |= r.state.blend.target;
-                        released += usize::from(r.state.engaged && !r.state.blend.target);
+                        any_active |= r.blend.target;
+                        released += usize::from(r.engaged && !r.blend.target);
                         min_d = min_d.min(dist);
                     }
                 }
-                Resolved::Obstacles { capsules, rows } => {
+                Resolved::Obstacles { capsules } => {
                     for (ci, &c) in capsules.iter().enumerate() {
-                        let cap = &self.capsules[c];
-                        let o = self.data.world_from_body[cap.body.0];
+                        let cap = &self.model.capsules[c];
+                        let o = self.data.dynamics.world_from_body[cap.body.0];
                         let (a, b) = (o.act_point(&cap.a), o.act_point(&cap.b));
                         for oi in 0..MAX_OBSTACLES {
                             let r = &mut rows[ci * MAX_OBSTACLES + oi];
-                            if let Some(s) = self.obstacles.get(oi) {
+                            if let Some(s) = self.data.obstacles.get(oi) {
                                 r.proximity = capsule_shape(&a, &b, cap.radius, s);
                                 r.distance = r.proximity.distance;
                             } else {
@@ -1311,15 +1379,15 @@ impl Controller {
                         }
                     }
                 }
-                Resolved::SelfCollision { pairs, rows } => {
+                Resolved::SelfCollision { pairs } => {
                     for (k, &(c1, c2)) in pairs.iter().enumerate() {
-                        let (k1, k2) = (&self.capsules[c1], &self.capsules[c2]);
+                        let (k1, k2) = (&self.model.capsules[c1], &self.model.capsules[c2]);
                         let r = &mut rows[k];
                         r.proximity = capsule_pair_proximity(
                             k1,
-                            &self.data.world_from_body[k1.body.0],
+                            &self.data.dynamics.world_from_body[k1.body.0],
                             k2,
-                            &self.data.world_from_body[k2.body.0],
+                            &self.data.dynamics.world_from_body[k2.body.0],
                         );
                         r.distance = r.proximity.distance;
                         update_row_activation(
@@ -1338,14 +1406,14 @@ impl Controller {
                 }
                 _ => continue,
             }
-            let p = &mut self.primitives[pi];
+            let p = &mut self.data.primitives[pi];
             p.state.active = any_active;
             p.state.x[0] = min_d;
             p.state.released = released;
             if any_active != was_active
-                && self.events.activations.len() < self.events.activations.capacity()
+                && self.data.events.activations.len() < self.data.events.activations.capacity()
             {
-                self.events.activations.push(ActivationChange {
+                self.data.events.activations.push(ActivationChange {
                     primitive: pi,
                     active: any_active,
                 });
@@ -1357,20 +1425,20 @@ impl Controller {
     /// level (constraint and support rows only when live). Returns the row count.
     fn fill_level_rows(&mut self, li: usize) -> usize {
         let mut row = 0;
-        let level_cap = self.levels[li].max_rows;
-        for k in 0..self.levels[li].primitives.len() {
-            let pi = self.levels[li].primitives[k];
+        let level_cap = self.model.levels[li].max_rows;
+        for k in 0..self.model.levels[li].primitives.len() {
+            let pi = self.model.levels[li].primitives[k];
             let start = row;
-            let alpha_p = self.primitives[pi].blend.weight();
-            if !self.primitives[pi].blend.live() {
-                self.primitives[pi].row_start = start;
-                self.primitives[pi].row_count = 0;
-                self.primitives[pi].state.rows = 0;
-                self.primitives[pi].state.activation = 0.0;
+            let alpha_p = self.data.primitives[pi].blend.weight();
+            if !self.data.primitives[pi].blend.live() {
+                self.data.primitives[pi].row_start = start;
+                self.data.primitives[pi].row_count = 0;
+                self.data.primitives[pi].state.rows = 0;
+                self.data.primitives[pi].state.activation = 0.0;
                 continue;
             }
             row = self.fill_primitive_rows(pi, row, level_cap, alpha_p);
-            let p = &mut self.primitives[pi];
+            let p = &mut self.data.primitives[pi];
             p.row_start = start;
             p.row_count = row - start;
             p.state.rows = row - start;
@@ -1389,17 +1457,18 @@ impl Controller {
         cap: usize,
         alpha_p: f64,
     ) -> usize {
-        let m = &*self.model;
+        let m = &*self.model.robot;
         let nv = m.nv;
-        let d = &self.data;
-        let ws = &mut self.ws;
-        let v = &self.v;
-        let p = &mut self.primitives[pi];
-        let support_rows = match p.resolved {
+        let d = &self.data.dynamics;
+        let ws = &mut self.data.ws;
+        let v = &self.data.v;
+        let p = &mut self.data.primitives[pi];
+        let resolved = &self.model.resolved[pi];
+        let support_rows = match resolved {
             Resolved::Foot { .. } => 6,
             _ => 3,
         };
-        match &mut p.resolved {
+        match resolved {
             Resolved::Frame {
                 frame,
                 body,
@@ -1505,33 +1574,34 @@ impl Controller {
                 p.state.error = err2.sqrt();
                 row += *n;
             }
-            Resolved::JointLimits { rows } => {
+            Resolved::JointLimits { rows: limits } => {
                 let g = p.gains;
-                for r in rows.iter_mut() {
-                    r.state.row = None;
-                    if !r.state.engaged || row >= cap {
+                for (l, r) in limits.iter().zip(p.rows.iter_mut()) {
+                    r.row = None;
+                    if !r.engaged || row >= cap {
                         continue;
                     }
                     let out = &mut ws.jac[row * nv..(row + 1) * nv];
                     out.fill(0.0);
-                    out[r.dof] = r.side;
-                    let rate = r.side * v[r.dof];
+                    out[l.dof] = l.side;
+                    let rate = l.side * v[l.dof];
                     ws.drift[row] = 0.0;
-                    ws.fstar[row] = constraint_law(&g, r.state.distance, rate);
-                    r.state.demand = ws.fstar[row];
-                    ws.weight[row] = alpha_p * r.state.weight(&g);
-                    r.state.row = Some(ws.dir_base + row);
+                    ws.fstar[row] = constraint_law(&g, r.distance, rate);
+                    r.demand = ws.fstar[row];
+                    ws.weight[row] = alpha_p * r.weight(&g);
+                    r.row = Some(ws.dir_base + row);
                     ws.block[row] = usize::MAX - row;
                     ws.force_row[row] = f64::NAN;
                     row += 1;
                 }
             }
-            Resolved::Obstacles { capsules, rows } => {
+            Resolved::Obstacles { capsules } => {
                 let g = p.gains;
+                let rows = &mut p.rows;
                 for (ci, &c) in capsules.iter().enumerate() {
-                    let capr = &self.capsules[c];
+                    let capr = &self.model.capsules[c];
                     let o = d.world_from_body[capr.body.0];
-                    for oi in 0..self.obstacles.len() {
+                    for oi in 0..self.data.obstacles.len() {
                         let r = &mut rows[ci * MAX_OBSTACLES + oi];
                         r.row = None;
                         if !r.engaged || row >= cap {
@@ -1541,7 +1611,7 @@ impl Controller {
                         let out = &mut ws.jac[row * nv..(row + 1) * nv];
                         point_jacobian_row(m, d, capr.body, &prox.point_robot, &prox.normal, out);
                         let local = o.inv_act_point(&prox.point_robot);
-                        let rate = dot(out, v) - prox.normal.dot(&self.obstacle_velocity[oi]);
+                        let rate = dot(out, v) - prox.normal.dot(&self.data.obstacle_velocity[oi]);
                         ws.drift[row] = prox
                             .normal
                             .dot(&point_classical_acceleration(d, capr.body, &local));
@@ -1555,15 +1625,16 @@ impl Controller {
                     }
                 }
             }
-            Resolved::SelfCollision { pairs, rows } => {
+            Resolved::SelfCollision { pairs } => {
                 let g = p.gains;
+                let rows = &mut p.rows;
                 for (k, &(c1, c2)) in pairs.iter().enumerate() {
                     let r = &mut rows[k];
                     r.row = None;
                     if !r.engaged || row >= cap {
                         continue;
                     }
-                    let (k1, k2) = (&self.capsules[c1], &self.capsules[c2]);
+                    let (k1, k2) = (&self.model.capsules[c1], &self.model.capsules[c2]);
                     let (o1, o2) = (d.world_from_body[k1.body.0], d.world_from_body[k2.body.0]);
                     let prox = r.proximity;
                     let (s1, s2, n) = (prox.point_robot, prox.point_other, prox.normal);
@@ -1635,12 +1706,12 @@ impl Controller {
 
     /// Solves one level of `rows` rows (already filled).
     fn solve_level(&mut self, li: usize, rows: usize, probe: &mut dyn CycleProbe) {
-        let m = &*self.model;
+        let m = &*self.model.robot;
         let nv = m.nv;
-        let d = &self.data;
-        let ws = &mut self.ws;
+        let d = &self.data.dynamics;
+        let ws = &mut self.data.ws;
         ws.qdd_current = false;
-        let is_support = self.levels[li].category == Category::Support;
+        let is_support = self.model.levels[li].category == Category::Support;
         // Whiten each row. Rows and basis vectors vanish past their last
         // non-zero DoF (supports only touch the base and legs): every
         // product below works on that prefix.
@@ -1704,8 +1775,8 @@ impl Controller {
             }
         }
         // Keep each primitive's rows for the read-out API.
-        for k in 0..self.levels[li].primitives.len() {
-            let p = &mut self.primitives[self.levels[li].primitives[k]];
+        for k in 0..self.model.levels[li].primitives.len() {
+            let p = &mut self.data.primitives[self.model.levels[li].primitives[k]];
             let (start, count) = (p.row_start, p.row_count.min(p.readout.drift.len()));
             let r = &mut p.readout;
             r.rows = count;
@@ -1800,11 +1871,14 @@ impl Controller {
         ws.gram0_diag[..rows].copy_from_slice(&ws.scaled[..rows]);
         // Per-primitive feasibility from its normalised diagonal block.
         probe.enter(CyclePhase::Feasibility);
-        let level_prims = self.levels[li].primitives.len();
-        let opts = self.options;
+        let level_prims = self.model.levels[li].primitives.len();
+        let opts = self.model.options;
         for k in 0..level_prims {
-            let pi = self.levels[li].primitives[k];
-            let (start, count) = (self.primitives[pi].row_start, self.primitives[pi].row_count);
+            let pi = self.model.levels[li].primitives[k];
+            let (start, count) = (
+                self.data.primitives[pi].row_start,
+                self.data.primitives[pi].row_count,
+            );
             if count == 0 || is_support {
                 continue;
             }
@@ -1829,7 +1903,7 @@ impl Controller {
                 // Positive definite: the smallest eigenvalue by inverse
                 // iteration; the damped directions, if any, are counted by
                 // Sylvester's law of inertia on Gn - tau I.
-                let x = &mut self.primitives[pi].min_vector;
+                let x = &mut self.data.primitives[pi].min_vector;
                 let margin = smallest_eigenvalue(&ws.eig_a, &ws.chol, n, x);
                 let discarded = if well_conditioned {
                     0
@@ -1839,7 +1913,7 @@ impl Controller {
                 (margin, discarded)
             } else {
                 symmetric_eigen(n, &mut ws.eig_a, &mut ws.eig_vals, &mut ws.eig_vecs);
-                let x = &mut self.primitives[pi].min_vector;
+                let x = &mut self.data.primitives[pi].min_vector;
                 for i in 0..n.min(6) {
                     x[i] = ws.eig_vecs[i * n];
                 }
@@ -1851,7 +1925,7 @@ impl Controller {
                         .count(),
                 )
             };
-            let p = &mut self.primitives[pi];
+            let p = &mut self.data.primitives[pi];
             p.state.margin = margin;
             p.state.discarded = discarded;
             let was = p.state.feasible;
@@ -1861,8 +1935,10 @@ impl Controller {
                 margin > opts.feasibility_threshold * (1.0 + opts.feasibility_hysteresis)
             };
             p.state.feasible = now;
-            if now != was && self.events.feasibility.len() < self.events.feasibility.capacity() {
-                self.events.feasibility.push(FeasibilityFlip {
+            if now != was
+                && self.data.events.feasibility.len() < self.data.events.feasibility.capacity()
+            {
+                self.data.events.feasibility.push(FeasibilityFlip {
                     primitive: pi,
                     feasible: now,
                     margin,
@@ -2010,9 +2086,12 @@ impl Controller {
         // Commanded task forces Lambda* r per primitive (reporting) and the
         // max-force limit.
         for k in 0..level_prims {
-            let pi = self.levels[li].primitives[k];
-            let (start, count) = (self.primitives[pi].row_start, self.primitives[pi].row_count);
-            let p = &mut self.primitives[pi];
+            let pi = self.model.levels[li].primitives[k];
+            let (start, count) = (
+                self.data.primitives[pi].row_start,
+                self.data.primitives[pi].row_count,
+            );
+            let p = &mut self.data.primitives[pi];
             if count == 0 {
                 continue;
             }
@@ -2112,7 +2191,7 @@ impl Controller {
                 ws.basis_rank += 1;
             }
         }
-        if self.levels[li].category == Category::Constraint {
+        if self.model.levels[li].category == Category::Constraint {
             let base = ws.dir_base;
             for r in 0..rows {
                 let p = &ws.proj[r * nv..(r + 1) * nv];
@@ -2131,7 +2210,8 @@ impl Controller {
         // For the release test of live constraint rows: what this level
         // would do on its own, its minimum-norm whitened acceleration
         // u_l = Ĵ^T (Ĵ Ĵ^T)^-1 (F* - Jdot v), ignoring every higher level.
-        if !is_support && self.levels[li].category != Category::Constraint && ws.dir_base > 0 {
+        if !is_support && self.model.levels[li].category != Category::Constraint && ws.dir_base > 0
+        {
             let slot = ws.lower_levels;
             if slot < ws.lower_u.len() / nv {
                 let n = rows.min(MAX_DIM);
@@ -2168,37 +2248,37 @@ impl Controller {
     /// Postures of a level: the desired joint-acceleration change, projected
     /// onto the residual null space of the higher levels, is added.
     fn solve_postures(&mut self, li: usize) {
-        if self.levels[li]
+        if self.model.levels[li]
             .primitives
             .iter()
-            .any(|&p| matches!(self.primitives[p].resolved, Resolved::EffortPosture { .. }))
+            .any(|&p| matches!(self.model.resolved[p], Resolved::EffortPosture { .. }))
         {
             self.compute_subtree_moments();
         }
-        let m = &*self.model;
+        let m = &*self.model.robot;
         let nv = m.nv;
         let floating = m.is_floating();
         let qoff = usize::from(floating);
         // Current qdd of the higher levels.
-        self.ws.tmp.copy_from_slice(&self.ws.u);
-        cholesky_r_solve(m, &self.data, &mut self.ws.tmp);
-        self.ws.tmp2.fill(0.0);
-        for k in 0..self.levels[li].primitives.len() {
-            let pi = self.levels[li].primitives[k];
-            let alpha = self.primitives[pi].blend.weight();
-            let p = &self.primitives[pi];
+        self.data.ws.tmp.copy_from_slice(&self.data.ws.u);
+        cholesky_r_solve(m, &self.data.dynamics, &mut self.data.ws.tmp);
+        self.data.ws.tmp2.fill(0.0);
+        for k in 0..self.model.levels[li].primitives.len() {
+            let pi = self.model.levels[li].primitives[k];
+            let alpha = self.data.primitives[pi].blend.weight();
+            let p = &self.data.primitives[pi];
             if alpha <= 0.0 {
                 continue;
             }
             let g = p.gains;
             let (kp, kd) = (g.stiffness[0], g.damping[0]);
             let vmax = g.max_velocity;
-            let ws = &mut self.ws;
+            let ws = &mut self.data.ws;
             let mut err2 = 0.0;
-            match &p.resolved {
+            match &self.model.resolved[pi] {
                 Resolved::JointPosture { dofs } => {
                     for (i, &dof) in dofs.iter().enumerate() {
-                        let e = p.goal_posture[i] - self.q[dof + qoff];
+                        let e = p.goal_posture[i] - self.data.q[dof + qoff];
                         err2 += e * e;
                         let vdes = if kd > 0.0 {
                             (kp / kd * e).clamp(-vmax, vmax)
@@ -2206,7 +2286,7 @@ impl Controller {
                             0.0
                         };
                         let acc = if kd > 0.0 {
-                            kd * (vdes - self.v[dof])
+                            kd * (vdes - self.data.v[dof])
                         } else {
                             kp * e
                         };
@@ -2216,7 +2296,7 @@ impl Controller {
                 Resolved::EffortPosture { dofs } => {
                     effort_gradient(
                         m,
-                        &self.data,
+                        &self.data.dynamics,
                         dofs,
                         &ws.subtree_mass,
                         &ws.subtree_moment,
@@ -2226,14 +2306,14 @@ impl Controller {
                         let gr = ws.grad[dof];
                         err2 += gr * gr;
                         let vdes = (-kp * gr / kd.max(1e-9)).clamp(-vmax, vmax);
-                        let acc = kd * (vdes - self.v[dof]);
+                        let acc = kd * (vdes - self.data.v[dof]);
                         ws.tmp2[dof] += alpha * (acc - ws.tmp[dof]);
                     }
                 }
                 Resolved::Symmetry { pairs } => {
                     for &(l, r, s) in pairs.iter() {
-                        let e = self.q[l + qoff] - s * self.q[r + qoff];
-                        let ed = self.v[l] - s * self.v[r];
+                        let e = self.data.q[l + qoff] - s * self.data.q[r + qoff];
+                        let ed = self.data.v[l] - s * self.data.v[r];
                         err2 += e * e;
                         // Desired change of (qdd_l - s qdd_r), split between the two joints.
                         let change = -(kp * e + kd * ed) - (ws.tmp[l] - s * ws.tmp[r]);
@@ -2243,11 +2323,11 @@ impl Controller {
                 }
                 _ => {}
             }
-            self.primitives[pi].state.error = err2.sqrt();
-            self.primitives[pi].state.activation = alpha;
-            self.primitives[pi].state.active = self.primitives[pi].blend.target;
+            self.data.primitives[pi].state.error = err2.sqrt();
+            self.data.primitives[pi].state.activation = alpha;
+            self.data.primitives[pi].state.active = self.data.primitives[pi].blend.target;
         }
-        let ws = &mut self.ws;
+        let ws = &mut self.data.ws;
         // Project the desired joint-acceleration change onto the null space
         // of every higher level's directions, Euclidean in joint space (so
         // that each free joint tracks its own goal; any such change leaves
@@ -2320,11 +2400,11 @@ impl Controller {
         }
         // qdd = R^-1 u is now the higher levels' qdd plus the projected
         // change: no triangular solve for it unless a later level moves u.
-        for ((q, a), b) in self.output.qdd.iter_mut().zip(&ws.tmp).zip(&ws.tmp2) {
+        for ((q, a), b) in self.data.output.qdd.iter_mut().zip(&ws.tmp).zip(&ws.tmp2) {
             *q = a + b;
         }
         ws.qdd_current = true;
-        cholesky_r_mul(m, &self.data, &mut ws.tmp2);
+        cholesky_r_mul(m, &self.data.dynamics, &mut ws.tmp2);
         for (x, y) in ws.u.iter_mut().zip(&ws.tmp2) {
             *x += y;
         }
@@ -2332,9 +2412,9 @@ impl Controller {
 
     /// Subtree masses and first moments (world) for the effort posture.
     fn compute_subtree_moments(&mut self) {
-        let m = &*self.model;
-        let d = &self.data;
-        let ws = &mut self.ws;
+        let m = &*self.model.robot;
+        let d = &self.data.dynamics;
+        let ws = &mut self.data.ws;
         for (i, b) in m.bodies.iter().enumerate() {
             ws.subtree_mass[i] = b.inertia.mass;
             ws.subtree_moment[i] = d.world_from_body[i]
@@ -2353,10 +2433,10 @@ impl Controller {
     /// After the solve: the lower levels' pull on each live constraint row
     /// (positive when moving away from the limit would help them).
     fn update_constraint_pressure(&mut self) {
-        let m = &*self.model;
-        let d = &self.data;
+        let m = &*self.model.robot;
+        let d = &self.data.dynamics;
         let nv = m.nv;
-        let ws = &mut self.ws;
+        let ws = &mut self.data.ws;
         // The highest lower level with an opinion along the row decides;
         // postures only when no task cares (their whitened change is formed
         // then, once).
@@ -2376,19 +2456,9 @@ impl Controller {
             }
             dot(dir, &ws.posture_white)
         };
-        for p in &mut self.primitives {
-            match &mut p.resolved {
-                Resolved::JointLimits { rows } => {
-                    for r in rows.iter_mut() {
-                        r.state.pressure = pressure(r.state.row);
-                    }
-                }
-                Resolved::Obstacles { rows, .. } | Resolved::SelfCollision { rows, .. } => {
-                    for r in rows.iter_mut() {
-                        r.pressure = pressure(r.row);
-                    }
-                }
-                _ => {}
+        for p in &mut self.data.primitives {
+            for r in p.rows.iter_mut() {
+                r.pressure = pressure(r.row);
             }
         }
     }
@@ -2399,11 +2469,11 @@ impl Controller {
         have_support: bool,
         probe: &mut dyn CycleProbe,
     ) -> Result<(), CycleError> {
-        let m = &*self.model;
+        let m = &*self.model.robot;
         let nv = m.nv;
-        let d = &self.data;
-        let ws = &mut self.ws;
-        let out = &mut self.output;
+        let d = &self.data.dynamics;
+        let ws = &mut self.data.ws;
+        let out = &mut self.data.output;
         if !ws.qdd_current {
             out.qdd.copy_from_slice(&ws.u);
             cholesky_r_solve(m, d, &mut out.qdd);
@@ -2416,8 +2486,8 @@ impl Controller {
         // Interaction-force compensation of impedance tasks (Eq. 10): the
         // measured force acts on the robot (A qdd + b + g = Gamma + J^T f),
         // so cancelling it takes -J^T f.
-        for p in &self.primitives {
-            if let (Law::Impedance, Resolved::Frame { frame, .. }) = (&p.law, &p.resolved)
+        for (p, resolved) in self.data.primitives.iter().zip(&self.model.resolved) {
+            if let (Law::Impedance, Resolved::Frame { frame, .. }) = (&p.law, resolved)
                 && p.measured_force.iter().any(|x| *x != 0.0)
             {
                 let fj = faer::MatMut::from_row_major_slice_mut(&mut ws.frame_j, 6, nv);
@@ -2438,14 +2508,21 @@ impl Controller {
         if floating && have_support && ns > 0 {
             probe.enter(CyclePhase::SupportForces);
             solve_support_forces(ws, &out.generalized_force, nv, ns);
-            fill_contact_rows(&self.primitives, d, &mut ws.contact, &ws.lambda, ns);
+            fill_contact_rows(
+                &self.model.resolved,
+                &self.data.primitives,
+                d,
+                &mut ws.contact,
+                &ws.lambda,
+                ns,
+            );
             constrain_support_forces(ws, ns);
             out.support_forces[..ns].copy_from_slice(&ws.lambda[..ns]);
             probe.enter(CyclePhase::Projections);
         }
         // Gamma = f_act - J_s,act^T lambda.
         out.saturated = false;
-        for (i, &dof) in self.actuated.iter().enumerate() {
+        for (i, &dof) in self.model.actuated.iter().enumerate() {
             let mut t = out.generalized_force[dof];
             if floating && have_support {
                 for r in 0..ns {
@@ -2455,16 +2532,16 @@ impl Controller {
             if !t.is_finite() {
                 return Err(CycleError::NonFiniteTorque);
             }
-            if self.options.saturate_torques && t.abs() > self.effort[i] {
-                t = t.signum() * self.effort[i];
+            if self.model.options.saturate_torques && t.abs() > self.model.effort[i] {
+                t = t.signum() * self.model.effort[i];
                 out.saturated = true;
             }
             out.torque[i] = t;
         }
         // Support feasibility and wrenches.
         let mut row = 0;
-        for (pi, p) in self.primitives.iter_mut().enumerate() {
-            match &p.resolved {
+        for (pi, p) in self.data.primitives.iter_mut().enumerate() {
+            match &self.model.resolved[pi] {
                 Resolved::Foot {
                     sole_from_body,
                     half,
@@ -2504,8 +2581,10 @@ impl Controller {
             };
             p.state.feasible = now;
             p.state.active = p.row_count > 0;
-            if now != was && self.events.feasibility.len() < self.events.feasibility.capacity() {
-                self.events.feasibility.push(FeasibilityFlip {
+            if now != was
+                && self.data.events.feasibility.len() < self.data.events.feasibility.capacity()
+            {
+                self.data.events.feasibility.push(FeasibilityFlip {
                     primitive: pi,
                     feasible: now,
                     margin: p.state.margin,
@@ -2730,13 +2809,14 @@ fn solve_support_forces(ws: &mut Workspace, f: &[f64], nv: usize, ns: usize) {
 /// the least-torque forces `lambda` (their resultant's normal force sets the
 /// smallest normal force per contact).
 fn fill_contact_rows(
+    resolved: &[Resolved],
     primitives: &[Primitive],
     d: &Data,
     contact: &mut ContactRows,
     lambda: &[f64],
     ns: usize,
 ) {
-    let sole = |p: &Primitive| match &p.resolved {
+    let sole = |(p, resolved): (&Primitive, &Resolved)| match resolved {
         Resolved::Foot {
             sole_from_body,
             half,
@@ -2757,7 +2837,7 @@ fn fill_contact_rows(
         _ => None,
     };
     let (mut normal, mut count, mut col) = (0.0, 0, 0);
-    for p in primitives {
+    for p in primitives.iter().zip(resolved) {
         if let Some((r, _, _, n)) = sole(p) {
             let z = r.mul_vec(&Vec3::new(0.0, 0.0, 1.0));
             normal += z.dot(&Vec3::new(lambda[col], lambda[col + 1], lambda[col + 2]));
@@ -2768,9 +2848,9 @@ fn fill_contact_rows(
     let f_min = ContactRows::min_normal(normal, count);
     contact.clear(ns);
     col = 0;
-    for p in primitives {
+    for p in primitives.iter().zip(resolved) {
         if let Some((r, friction, half, n)) = sole(p) {
-            let w = p.blend.weight();
+            let w = p.0.blend.weight();
             contact.add_contact(col, &r, friction, half.as_ref(), w * f_min);
             col += n;
         }
@@ -3057,6 +3137,7 @@ fn apply_goal(
     model: &Model,
     limits: &[strata_model::JointLimits],
     p: &mut Primitive,
+    resolved: &Resolved,
     goal: &Goal,
 ) -> Result<(), ControlError> {
     let name = &p.name;
@@ -3069,7 +3150,7 @@ fn apply_goal(
         kind: p.kind.name(),
         field,
     };
-    let is_task = matches!(p.resolved, Resolved::Frame { .. } | Resolved::Com { .. });
+    let is_task = matches!(resolved, Resolved::Frame { .. } | Resolved::Com { .. });
     let has_orientation = matches!(
         p.kind,
         PrimitiveKind::Orientation { .. } | PrimitiveKind::Pose { .. }
@@ -3120,7 +3201,7 @@ fn apply_goal(
         }
     }
     if let Some(x) = &goal.posture {
-        let Resolved::JointPosture { dofs } = &p.resolved else {
+        let Resolved::JointPosture { dofs } = resolved else {
             return Err(na("posture"));
         };
         if x.len() != dofs.len() {
@@ -3335,7 +3416,6 @@ fn resolve(
                         dof: d,
                         side: 1.0,
                         limit: l.lower,
-                        state: ConstraintRow::new(),
                     });
                 }
                 if l.upper.is_finite() {
@@ -3343,7 +3423,6 @@ fn resolve(
                         dof: d,
                         side: -1.0,
                         limit: l.upper,
-                        state: ConstraintRow::new(),
                     });
                 }
             }
@@ -3359,11 +3438,7 @@ fn resolve(
                     .map(|c| capsule_index(c))
                     .collect::<Result<_, _>>()?
             };
-            let rows = vec![ConstraintRow::new(); idx.len() * MAX_OBSTACLES];
-            Resolved::Obstacles {
-                capsules: idx,
-                rows,
-            }
+            Resolved::Obstacles { capsules: idx }
         }
         PrimitiveKind::SelfCollision { pairs } => {
             let c = need_collision()?;
@@ -3376,8 +3451,7 @@ fn resolve(
             for [a, b] in &list {
                 out.push((capsule_index(a)?, capsule_index(b)?));
             }
-            let rows = vec![ConstraintRow::new(); out.len()];
-            Resolved::SelfCollision { pairs: out, rows }
+            Resolved::SelfCollision { pairs: out }
         }
         PrimitiveKind::Foot { sole, friction } => {
             let c = need_collision()?;
