@@ -1,6 +1,14 @@
 //! Small dense symmetric positive-definite solves (row-major, `n x n`),
 //! shared by the articulated-body root solve, the controller's level solves
-//! and the simulator's contact active sets. Allocation-free.
+//! and the simulator's contact active sets. Allocation-free. The `LDL^T`,
+//! inertia, inverse-iteration and semi-definite solves are in [`ldlt`].
+
+pub mod ldlt;
+
+pub use ldlt::{
+    ldlt_apply, ldlt_factor, ldlt_solve, negative_pivots, smallest_eigenvalue,
+    weighted_semidefinite_solve,
+};
 
 /// In-place Cholesky `A = L L^T`: reads the lower triangle of `a` and
 /// overwrites it with `L` (the upper triangle is left alone). False when `A`
