@@ -22,19 +22,32 @@
 //! null space, so that no distance row drives a joint through its hard stop.
 //!
 //! ## Notation (paper symbol -> name here)
+//! The hierarchy is split as Pinocchio splits `Model` and `Data`: a
+//! `HierarchyModel` built once from the spec (levels, resolved primitives,
+//! capsules, actuated DoFs, limits, options) and a `HierarchyData` the cycle
+//! writes (dynamics, primitives' goals, blends and states, the `Workspace`,
+//! outputs, events). Workspace buffers (`ws.*`, in `hierarchy/data.rs`)
+//! each hold one quantity:
+//!
 //! | paper | here | meaning |
 //! |---|---|---|
 //! | `A` | `Data::mass_matrix` | joint-space inertia |
+//! | `A = R^T R` | `strata_model::cholesky_r_*` | its tree-sparse square-root factor |
 //! | `b + g` | `Data::nonlinear_effects` | Coriolis/centrifugal and gravity forces |
-//! | `J_k`, `J_s` | raw rows of a level | task / support Jacobian (world-aligned, linear first) |
-//! | `J_{k\|prev}` | projected rows (`Ĵ P_prev`, un-whitened by `R^T`) | prioritized Jacobian (Eq. 4, 5, 25) |
-//! | `Lambda_k` | `(Ĵ_k Ĵ_k^T)^-1` | unconstrained task inertia |
-//! | `Lambda*_{k\|prev}` | `(Ĵ_{k\|prev} Ĵ_{k\|prev}^T)^+` | prioritized task inertia (Eq. 7) |
-//! | `N_prev` | `P_prev = I - Q Q^T` (whitened) | dynamically consistent null space |
-//! | `F*` | `fstar` | desired task acceleration from the control law (Eq. 11, 13, 14) |
+//! | `J_k`, `J_s` | `ws.jac`, `ws.support_jac` | task / support Jacobian rows (world-aligned, linear first) |
+//! | `Jdot v` | `ws.drift` | drift acceleration of each row |
+//! | `Ĵ = J R^-1` | `ws.white` | whitened rows |
+//! | `J_{k\|prev}` | `ws.raw_proj` (`Ĵ_{k\|prev}`: `ws.proj`) | prioritized Jacobian (Eq. 4, 5, 25) |
+//! | `Lambda_k` | `(Ĵ_k Ĵ_k^T)^-1`, [`Controller::effective_masses`] | unconstrained task inertia |
+//! | `Lambda*_{k\|prev}^-1` | `ws.gram` = `Ĵ_{k\|prev} Ĵ_{k\|prev}^T` | prioritized inverse inertia (Eq. 7) |
+//! | `N_prev` | `P_prev = I - Q Q^T`, `Q` = `ws.basis` (`R^T Q`: `ws.held_jac`) | dynamically consistent null space |
+//! | `F*` | `ws.fstar` | desired task acceleration from the control law (Eq. 11, 13, 14) |
+//! | `u = R qdd` | `ws.u` | whitened acceleration |
+//! | `Lambda* (F* - ...)` | `ws.row_force` | the level's row forces |
+//! | `w`, `s`, `omega`, `g` | `ws.weight`, `ws.row_scale`, `ws.omega`, `ws.keep` / `ws.basis_keep` | blend weight, row scale, their product, projection weight |
 //! | `mu, p` | implicit | compensated exactly by the inverse dynamics |
 //! | `Gamma` | [`CycleOutput::torque`] | actuated joint torques |
-//! | `F_support` | [`CycleOutput::support_forces`] | implied support reactions (Eq. 21) |
+//! | `F_support` | [`CycleOutput::support_forces`] (`ws.support_force`) | implied support reactions (Eq. 21) |
 //!
 //! ## Feasibility
 //! A primitive's margin is the smallest eigenvalue of its prioritized inverse
