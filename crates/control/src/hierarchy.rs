@@ -39,15 +39,15 @@
 //! # Model, data and stages
 //!
 //! As Pinocchio splits `Model` and `Data`, a [`Controller`] holds a
-//! `HierarchyModel` ([`model`]: built once by [`build`] from the spec, read
-//! by the cycle) and a `HierarchyData` ([`data`]: every buffer the cycle
-//! writes, allocated at build time, one meaning per buffer). Every stage is
-//! a function over the pieces it reads and writes, one module each, run in
-//! the order of [`cycle`]: [`goals`], [`activation`], [`rows`] (with the
-//! control laws of [`laws`]), [`whiten`], [`project`], [`readout`],
-//! [`gram`], [`feasibility`], [`solve`], [`basis`], [`postures`],
-//! [`torques`]. Building uses [`resolve`] and [`validate`]; the numerical
-//! tolerances are named in [`tolerances`].
+//! `HierarchyModel` (`hierarchy/model.rs`: built once by `build.rs` from the
+//! spec, read by the cycle) and a `HierarchyData` (`hierarchy/data.rs`:
+//! every buffer the cycle writes, allocated at build time, one meaning per
+//! buffer). Every stage is a function over the pieces it reads and writes,
+//! one module each under `hierarchy/`, run in the order of `cycle.rs`:
+//! `goals`, `activation`, `rows` (with the control laws of `laws`),
+//! `whiten`, `project`, `readout`, `gram`, `feasibility`, `solve`, `basis`,
+//! `postures`, `torques`. Building uses `resolve` and `validate`; the
+//! numerical tolerances are named in `tolerances`.
 
 mod activation;
 mod basis;

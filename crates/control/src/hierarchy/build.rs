@@ -211,7 +211,8 @@ impl Built {
         Ok(())
     }
 
-    /// Joint limits are hard stops: in a constraint level they take
+    /// The constraint level stacks joint limits and distance rows
+    /// (Eq. 18, 19). Joint limits are hard stops: in a constraint level they take
     /// precedence over the distance constraints (solved as a level of their
     /// own first, the distance rows in its null space), so that a distance
     /// row never drives a joint through its limit. Pushes the limits' level

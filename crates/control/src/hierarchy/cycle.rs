@@ -3,7 +3,7 @@
 //! 1. the robot's dynamics at `(q, v)` (`strata_model::update_dynamics`);
 //! 2. goals held at the first state ([`super::goals`]), blends stepped,
 //!    constraint activation and release ([`super::activation`]);
-//! 3. each level in priority order: postures ([`super::postures`]), or its
+//! 3. each level in priority order (the nesting of Eq. 20): postures ([`super::postures`]), or its
 //!    rows ([`super::rows`]), whitening ([`super::whiten`]), projection onto
 //!    the higher levels ([`super::project`]), read-outs
 //!    ([`super::readout`]), its Gram ([`super::gram`]), feasibility

@@ -26,8 +26,8 @@ pub(crate) fn constraint_law(g: &Gains, distance: f64, rate: f64) -> f64 {
     (spring - kd * rate).max(braking)
 }
 
-/// PD (with velocity saturation, Eq. 11), impedance (Eq. 10) or hybrid
-/// (Eq. 13, motion rows) law for 6 task rows: `F*` from the error `err`,
+/// PD (with velocity saturation: Eq. 11 with unit inertia and no contact
+/// force), impedance (Eq. 11) or hybrid (Eq. 13, motion rows) law for 6 task rows: `F*` from the error `err`,
 /// the velocity `vel`, the goal's velocity, acceleration and the measured
 /// interaction force `f_int`.
 pub(crate) fn task_law(

@@ -136,9 +136,7 @@ fn frame_rows(
 ) -> usize {
     let (m, d, v) = (x.m, x.d, x.v);
     let nv = m.nv;
-    let RowSlot {
-        pi, row, alpha_p, ..
-    } = slot;
+    let row = slot.row;
     let fj = faer::MatMut::from_row_major_slice_mut(&mut ws.frame_j, 6, nv);
     frame_jacobian(m, d, frame, Reference::LocalWorldAligned, fj);
     let o = d.world_from_frame[frame.0];
@@ -173,31 +171,17 @@ fn frame_rows(
     for (r, out) in vel6.iter_mut().enumerate() {
         *out = dot(&ws.frame_j[r * nv..(r + 1) * nv], v);
     }
-    let fstar = task_law(
-        p.law,
-        &p.gains,
-        &err6,
-        &vel6,
-        &p.goal_velocity,
-        &p.goal_acceleration,
-        &p.measured_force,
-    );
-    let mut err2 = 0.0;
     for (i, &s) in sel.iter().enumerate() {
         ws.jac[(row + i) * nv..(row + i + 1) * nv]
             .copy_from_slice(&ws.frame_j[s * nv..(s + 1) * nv]);
-        ws.drift[row + i] = drift6[s];
-        ws.fstar[row + i] = fstar[s];
-        ws.weight[row + i] = alpha_p;
-        ws.block[row + i] = 2 * pi + usize::from(s >= 3);
-        ws.force_row[row + i] = hybrid_force(&p.law, &p.gains, s, &p.goal_force, &p.measured_force);
-        p.state.fstar[i] = fstar[s];
-        p.state.x[i] = x6[s];
-        p.state.xdot[i] = vel6[s];
-        err2 += err6[s] * err6[s];
     }
-    p.state.error = err2.sqrt();
-    row + sel.len()
+    let task = TaskState {
+        drift: drift6,
+        x: x6,
+        vel: vel6,
+        err: err6,
+    };
+    task_rows(ws, p, slot, sel, &task)
 }
 
 /// The centre of mass's selected rows `sel`.
@@ -210,9 +194,7 @@ fn com_rows(
 ) -> usize {
     let (d, v) = (x.d, x.v);
     let nv = x.m.nv;
-    let RowSlot {
-        pi, row, alpha_p, ..
-    } = slot;
+    let row = slot.row;
     let com = d.com;
     let err = p.goal_position - com;
     let mut vel = [0.0; 6];
@@ -220,33 +202,69 @@ fn com_rows(
         *out = (0..nv).map(|c| d.com_jacobian[3 * c + r] * v[c]).sum();
     }
     let err6 = [err.x(), err.y(), err.z(), 0.0, 0.0, 0.0];
+    for (i, &s) in sel.iter().enumerate() {
+        let out = &mut ws.jac[(row + i) * nv..(row + i + 1) * nv];
+        for (c, o) in out.iter_mut().enumerate() {
+            *o = d.com_jacobian[3 * c + s];
+        }
+    }
+    let [cx, cy, cz] = d.com_drift.0;
+    let task = TaskState {
+        drift: [cx, cy, cz, 0.0, 0.0, 0.0],
+        x: [com.x(), com.y(), com.z(), 0.0, 0.0, 0.0],
+        vel,
+        err: err6,
+    };
+    task_rows(ws, p, slot, sel, &task)
+}
+
+/// A task's kinematics at its controlled point (rows 0-2 linear, 3-5
+/// angular).
+struct TaskState {
+    /// `Jdot v`.
+    drift: [f64; 6],
+    /// Operating coordinates (position; angular rows 0).
+    x: [f64; 6],
+    /// `J v`.
+    vel: [f64; 6],
+    /// Goal error (position, then orientation as a rotation vector).
+    err: [f64; 6],
+}
+
+/// Everything of a task's selected rows `sel` but their Jacobian: `F*` from
+/// its law (Eq. 11, 13), drift, weight, block, hybrid force command,
+/// and the primitive's read-outs. Returns the next free row.
+fn task_rows(
+    ws: &mut Workspace,
+    p: &mut Primitive,
+    slot: RowSlot,
+    sel: &[usize],
+    t: &TaskState,
+) -> usize {
     let fstar = task_law(
         p.law,
         &p.gains,
-        &err6,
-        &vel,
+        &t.err,
+        &t.vel,
         &p.goal_velocity,
         &p.goal_acceleration,
         &p.measured_force,
     );
     let mut err2 = 0.0;
     for (i, &s) in sel.iter().enumerate() {
-        let out = &mut ws.jac[(row + i) * nv..(row + i + 1) * nv];
-        for (c, o) in out.iter_mut().enumerate() {
-            *o = d.com_jacobian[3 * c + s];
-        }
-        ws.drift[row + i] = d.com_drift.0[s];
-        ws.fstar[row + i] = fstar[s];
-        ws.weight[row + i] = alpha_p;
-        ws.block[row + i] = 2 * pi;
-        ws.force_row[row + i] = hybrid_force(&p.law, &p.gains, s, &p.goal_force, &p.measured_force);
+        let r = slot.row + i;
+        ws.drift[r] = t.drift[s];
+        ws.fstar[r] = fstar[s];
+        ws.weight[r] = slot.alpha_p;
+        ws.block[r] = 2 * slot.pi + usize::from(s >= 3);
+        ws.force_row[r] = hybrid_force(&p.law, &p.gains, s, &p.goal_force, &p.measured_force);
         p.state.fstar[i] = fstar[s];
-        p.state.x[i] = com.0[s];
-        p.state.xdot[i] = vel[s];
-        err2 += err6[s] * err6[s];
+        p.state.x[i] = t.x[s];
+        p.state.xdot[i] = t.vel[s];
+        err2 += t.err[s] * t.err[s];
     }
     p.state.error = err2.sqrt();
-    row + sel.len()
+    slot.row + sel.len()
 }
 
 /// Engaged joint-limit rows: `+-e_dof`, the constraint law (Eq. 14).
