@@ -482,9 +482,9 @@ impl Controller {
     }
 
     /// [`Controller::update`], telling `probe` each time the cycle moves
-    /// from one [`CyclePhase`] to the next (for profiling; the result is the
-    /// same). The cycle starts in [`CyclePhase::Dynamics`] and ends in
-    /// [`CyclePhase::Projections`].
+    /// from one [`CyclePhase`](crate::CyclePhase) to the next (for profiling; the result is the
+    /// same). The cycle starts in [`crate::CyclePhase::Dynamics`] and ends in
+    /// [`crate::CyclePhase::Projections`].
     pub fn update_probed(
         &mut self,
         q: &[f64],
