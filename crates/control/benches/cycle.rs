@@ -7,7 +7,8 @@ use std::sync::Arc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use strata_control::{Controller, eigen::symmetric_eigen, reference};
+use strata_control::{Controller, reference};
+use strata_model::dense::symmetric_eigen;
 use strata_model::*;
 
 fn bench(c: &mut Criterion) {

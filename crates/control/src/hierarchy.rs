@@ -39,6 +39,7 @@
 use std::sync::Arc;
 
 use strata_model::dense;
+use strata_model::dense::{MAX_DIM, symmetric_eigen};
 use strata_model::spatial::{Mat3, Se3, Vec3};
 use strata_model::{
     BodyId, Data, FrameId, JointKind, Model, Reference, RobotCollision, cholesky_r_mul,
@@ -47,7 +48,6 @@ use strata_model::{
 };
 
 use crate::contact::ContactRows;
-use crate::eigen::{MAX_DIM, symmetric_eigen};
 use crate::error::{ControlError, CycleError};
 use crate::geometry::{Proximity, Shape, capsule_shape, segment_segment};
 use crate::kernels::{dot, dot4, short_dot, sub_scaled_pair};

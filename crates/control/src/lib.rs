@@ -83,7 +83,6 @@
 #![warn(missing_docs)]
 
 mod contact;
-pub mod eigen;
 mod error;
 pub mod geometry;
 pub mod hierarchy;

@@ -1,6 +1,13 @@
 //! Small dense symmetric positive-definite solves (row-major, `n x n`),
 //! shared by the articulated-body root solve, the controller's level solves
 //! and the simulator's contact active sets. Allocation-free.
+//!
+//! [`eigen`]: eigen-decomposition of small symmetric matrices (the
+//! controller's feasibility monitor and filtered solves).
+
+pub mod eigen;
+
+pub use eigen::{MAX_DIM, jacobi_eigen, symmetric_eigen};
 
 /// In-place Cholesky `A = L L^T`: reads the lower triangle of `a` and
 /// overwrites it with `L` (the upper triangle is left alone). False when `A`

@@ -12,7 +12,7 @@
 //! swamp the view. `Lambda*` is a pseudo-inverse: a discarded (infeasible)
 //! direction has eigenvalue 0 and draws flat.
 
-use strata_control::eigen::symmetric_eigen;
+use strata_model::dense::symmetric_eigen;
 use strata_model::spatial::{Mat3, Vec3};
 
 /// Metres of radius per square root of a kilogram: a 4 kg direction draws

@@ -8,7 +8,7 @@
 
 use serde::Serialize;
 use strata_control::Goal;
-use strata_control::eigen::symmetric_eigen;
+use strata_model::dense::symmetric_eigen;
 use strata_model::spatial::Vec3;
 use strata_sim::World;
 
