@@ -40,6 +40,8 @@ pub struct Data {
     pub factor_sqrt_d: Vec<f64>,
     /// See `factor_sqrt_d`.
     pub factor_inv_sqrt_d: Vec<f64>,
+    /// `D^-1` of the factor ([`crate::cholesky_decompose`]).
+    pub factor_inv_d: Vec<f64>,
     /// `A^-1`, `nv x nv` column-major ([`crate::mass_matrix_inverse`]).
     pub mass_matrix_inv: Vec<f64>,
     /// `tau`: generalized forces from [`crate::rnea`].
@@ -92,6 +94,7 @@ impl Data {
             mass_matrix_inv: vec![0.0; nv * nv],
             factor_sqrt_d: vec![0.0; nv],
             factor_inv_sqrt_d: vec![0.0; nv],
+            factor_inv_d: vec![0.0; nv],
             tau: vec![0.0; nv],
             nonlinear_effects: vec![0.0; nv],
             gravity_torque: vec![0.0; nv],

@@ -89,8 +89,28 @@ fn accumulate(m: &mut [f64], nv: usize, a: usize, b: usize, val: f64, same_axis:
 /// Factorizes `A = L^T D L` exploiting the tree's sparsity (Featherstone's
 /// LTDL, RBDA §6.5: no fill-in outside the ancestor pattern).
 ///
-/// Requires [`crba`]. Writes `data.mass_factor`.
+/// Requires [`crba`]. Writes `data.mass_factor`, `data.factor_sqrt_d`,
+/// `data.factor_inv_sqrt_d` and `data.factor_inv_d`.
 pub fn cholesky_decompose(model: &Model, data: &mut Data) {
+    factor_tree(model, data, None);
+}
+
+/// Factorizes `A + diag(shift)` like [`cholesky_decompose`] (`shift`: nv
+/// entries, e.g. the simulator's implicit joint damping `h b`). Returns
+/// false when a pivot of `D` is not positive (the matrix is not positive
+/// definite); the factor is then meaningless.
+///
+/// Requires [`crba`]. Writes what [`cholesky_decompose`] writes; `data.mass_matrix`
+/// is left as it is.
+pub fn cholesky_decompose_shifted(model: &Model, data: &mut Data, shift: &[f64]) -> bool {
+    assert_eq!(shift.len(), model.nv, "shift has the wrong size");
+    factor_tree(model, data, Some(shift));
+    let nv = model.nv;
+    (0..nv).all(|k| data.mass_factor[k * nv + k] > 0.0)
+}
+
+/// The LTDL factorization of `A + diag(shift)` (no shift: `A`).
+fn factor_tree(model: &Model, data: &mut Data, shift: Option<&[f64]>) {
     let nv = model.nv;
     let h = &mut data.mass_factor;
     // Row-major copy of the pattern (the diagonal and each row's ancestors;
@@ -99,7 +119,10 @@ pub fn cholesky_decompose(model: &Model, data: &mut Data) {
     // rest of the lower triangle keeps the zeros of `Data::new`.
     for k in 0..nv {
         let row = k * nv;
-        h[row + k] = data.mass_matrix[row + k];
+        h[row + k] = match shift {
+            Some(s) => data.mass_matrix[row + k] + s[k],
+            None => data.mass_matrix[row + k],
+        };
         for &j in model.dof_ancestors(k) {
             h[row + j] = data.mass_matrix[row + j];
         }
@@ -109,6 +132,7 @@ pub fn cholesky_decompose(model: &Model, data: &mut Data) {
         let (upper, lower) = h.split_at_mut(k * nv);
         let row_k = &mut lower[..nv];
         let inv_dk = 1.0 / row_k[k];
+        data.factor_inv_d[k] = inv_dk;
         for (idx, &i) in anc.iter().enumerate() {
             let a = row_k[i] * inv_dk;
             // Row i's pattern is i and its ancestors: the tail of k's list.
@@ -132,19 +156,94 @@ pub fn cholesky_solve(model: &Model, data: &Data, x: &mut [f64]) {
     assert_eq!(x.len(), nv, "right-hand side has the wrong size");
     let h = &data.mass_factor;
     // L^T y = b
-    for i in (0..nv).rev() {
-        let xi = x[i];
-        if xi != 0.0 {
-            let row = &h[i * nv..(i + 1) * nv];
-            for &j in model.dof_ancestors(i) {
-                x[j] -= row[j] * xi;
-            }
-        }
-    }
+    cholesky_lt_solve(model, data, x);
     // D z = y, then L x = z
     for i in 0..nv {
         let row = &h[i * nv..(i + 1) * nv];
         let mut acc = x[i] / row[i];
+        for &j in model.dof_ancestors(i) {
+            acc -= row[j] * x[j];
+        }
+        x[i] = acc;
+    }
+}
+
+/// `x <- L^-T x` (nv) for the unit factor `L` of `A = L^T D L`. Requires
+/// [`cholesky_decompose`] or [`cholesky_decompose_shifted`].
+///
+/// With `X = L^-T J^T`, `J A^-1 J^T = X^T D^-1 X` (`D^-1` is
+/// `data.factor_inv_d`), and `X` keeps the sparsity of `J` (a contact on a
+/// foot touches only the base and that leg): the contact-space (Delassus)
+/// matrix costs `O(m^2 depth)` instead of `m` full solves (RBDA §6.5, §8.3).
+pub fn cholesky_lt_solve(model: &Model, data: &Data, x: &mut [f64]) {
+    let nv = model.nv;
+    assert_eq!(x.len(), nv, "vector has the wrong size");
+    for i in (0..nv).rev() {
+        lt_solve_entry(model, data, i, x);
+    }
+}
+
+/// [`cholesky_lt_solve`] for an `x` that is zero outside `support` (DoF
+/// indices sorted ascending, closed under [`Model::dof_ancestors`]); the
+/// result has the same support. O(`support.len()` depth).
+pub fn cholesky_lt_solve_sparse(model: &Model, data: &Data, x: &mut [f64], support: &[usize]) {
+    assert_eq!(x.len(), model.nv, "vector has the wrong size");
+    for &i in support.iter().rev() {
+        lt_solve_entry(model, data, i, x);
+    }
+}
+
+/// [`cholesky_lt_solve_sparse`] on three vectors with the same support (the
+/// three rows of a contact) in one pass.
+pub fn cholesky_lt_solve_sparse3(
+    model: &Model,
+    data: &Data,
+    x: [&mut [f64]; 3],
+    support: &[usize],
+) {
+    let nv = model.nv;
+    let [x0, x1, x2] = x;
+    assert!(
+        x0.len() == nv && x1.len() == nv && x2.len() == nv,
+        "vector has the wrong size"
+    );
+    let h = &data.mass_factor;
+    for &i in support.iter().rev() {
+        let (a, b, c) = (x0[i], x1[i], x2[i]);
+        let row = &h[i * nv..(i + 1) * nv];
+        for &j in model.dof_ancestors(i) {
+            let l = row[j];
+            x0[j] -= l * a;
+            x1[j] -= l * b;
+            x2[j] -= l * c;
+        }
+    }
+}
+
+/// Step `i` of `x <- L^-T x`: moves `x[i]` onto `i`'s ancestors.
+#[inline(always)]
+fn lt_solve_entry(model: &Model, data: &Data, i: usize, x: &mut [f64]) {
+    let xi = x[i];
+    if xi != 0.0 {
+        let nv = model.nv;
+        let row = &data.mass_factor[i * nv..(i + 1) * nv];
+        for &j in model.dof_ancestors(i) {
+            x[j] -= row[j] * xi;
+        }
+    }
+}
+
+/// `x <- L^-1 x` (nv) for the unit factor `L` of `A = L^T D L`; with
+/// [`cholesky_lt_solve`] and a scaling by `data.factor_inv_d` in between,
+/// `x <- A^-1 x`. Requires [`cholesky_decompose`] or
+/// [`cholesky_decompose_shifted`].
+pub fn cholesky_l_solve(model: &Model, data: &Data, x: &mut [f64]) {
+    let nv = model.nv;
+    assert_eq!(x.len(), nv, "vector has the wrong size");
+    let h = &data.mass_factor;
+    for i in 0..nv {
+        let row = &h[i * nv..(i + 1) * nv];
+        let mut acc = x[i];
         for &j in model.dof_ancestors(i) {
             acc -= row[j] * x[j];
         }

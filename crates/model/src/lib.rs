@@ -30,6 +30,7 @@
 //! | [`compute_joint_jacobians`], [`frame_jacobian`] | world motion axes; a frame's 6 x nv Jacobian |
 //! | [`frame_velocity`], [`frame_classical_acceleration`] | frame twist; `Jdot v` |
 //! | [`crba`], [`cholesky_decompose`], [`cholesky_solve`], [`mass_matrix_inverse`] | `A`, its tree-sparse `L^T D L` factor, `A^-1 b`, `A^-1` |
+//! | [`cholesky_decompose_shifted`], [`cholesky_lt_solve`], [`cholesky_lt_solve_sparse`], [`cholesky_lt_solve_sparse3`], [`cholesky_l_solve`] | the factor of `A + diag(shift)`; half solves `L^-T x`, `L^-1 x` (with `D^-1`: the contact-space matrix `J A^-1 J^T`) |
 //! | [`cholesky_rt_solve`], [`cholesky_r_solve`], [`cholesky_r_mul`], [`cholesky_rt_mul`] | products with the square-root factor `R = D^{1/2} L`, `A = R^T R` |
 //! | [`point_jacobian_row`], [`point_classical_acceleration`], [`point_velocity`] | distance-constraint rows for points on bodies |
 //! | [`rnea`], [`nonlinear_effects`], [`gravity_torques`] | `tau`, `b + g`, `g` |
@@ -73,11 +74,12 @@ pub use collision::{Capsule, CollisionBox, CollisionError, RobotCollision, Sole}
 pub use configuration::{SplitMix64, difference, integrate, normalize, random_configuration};
 pub use data::Data;
 pub use dynamics::{
-    aba, center_of_mass, cholesky_decompose, cholesky_r_mul, cholesky_r_solve, cholesky_rt_mul,
-    cholesky_rt_solve, cholesky_solve, cholesky_solve_columns, com_drift,
-    com_drift_from_kinematics, com_jacobian, com_jacobian_from_kinematics, crba, forward_dynamics,
-    forward_dynamics_cholesky, gravity_torques, kinetic_energy, mass_matrix_inverse,
-    nonlinear_effects, potential_energy, rnea, update_dynamics,
+    aba, center_of_mass, cholesky_decompose, cholesky_decompose_shifted, cholesky_l_solve,
+    cholesky_lt_solve, cholesky_lt_solve_sparse, cholesky_lt_solve_sparse3, cholesky_r_mul,
+    cholesky_r_solve, cholesky_rt_mul, cholesky_rt_solve, cholesky_solve, cholesky_solve_columns,
+    com_drift, com_drift_from_kinematics, com_jacobian, com_jacobian_from_kinematics, crba,
+    forward_dynamics, forward_dynamics_cholesky, gravity_torques, kinetic_energy,
+    mass_matrix_inverse, nonlinear_effects, potential_energy, rnea, update_dynamics,
 };
 pub use error::ModelError;
 pub use kinematics::{

@@ -120,6 +120,23 @@ fn allocating_algorithms(model: &Model) -> Vec<(&'static str, usize)> {
     check!("crba", crba(model, &mut data, &q));
     check!("cholesky_decompose", cholesky_decompose(model, &mut data));
     check!("cholesky_solve", cholesky_solve(model, &data, &mut x));
+    let shift = vec![0.5; model.nv];
+    check!(
+        "cholesky_decompose_shifted",
+        cholesky_decompose_shifted(model, &mut data, &shift)
+    );
+    check!("cholesky_lt_solve", cholesky_lt_solve(model, &data, &mut x));
+    check!("cholesky_l_solve", cholesky_l_solve(model, &data, &mut x));
+    let support: Vec<usize> = (0..model.nv).collect();
+    check!(
+        "cholesky_lt_solve_sparse",
+        cholesky_lt_solve_sparse(model, &data, &mut x, &support)
+    );
+    let (mut x1, mut x2) = (x.clone(), x.clone());
+    check!(
+        "cholesky_lt_solve_sparse3",
+        cholesky_lt_solve_sparse3(model, &data, [&mut x, &mut x1, &mut x2], &support)
+    );
     check!(
         "cholesky_solve_columns",
         cholesky_solve_columns(model, &data, b.as_mut())

@@ -22,7 +22,8 @@
 //!
 //! ## The step (velocity-level, semi-implicit)
 //! 1. `A(q)` by CRBA and `b + g` by RNEA (strata-model); `A + dt D` (joint
-//!    damping `D`, implicit) is factorized tree-sparse as `L^T D L`.
+//!    damping `D`, implicit) is factorized tree-sparse as `L^T D L`
+//!    (strata-model's [`strata_model::cholesky_decompose_shifted`]).
 //! 2. Free velocity `v_f = v + dt (A + dt D)^-1 (tau + tau_push - b - g - D v)`.
 //! 3. Contacts: every sole corner, box corner and capsule against the ground
 //!    plane, the obstacles (box, sphere, capsule) and, for the listed pairs,
@@ -88,7 +89,6 @@
 
 mod config;
 mod error;
-mod factor;
 mod geometry;
 mod sensors;
 mod sim;

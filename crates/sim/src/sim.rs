@@ -6,7 +6,6 @@ use strata_model::{BodyId, Data, JointKind, Model, RobotCollision, SplitMix64};
 
 use crate::config::{Integrator, ModelMismatch, SimConfig};
 use crate::error::{SimError, StepError};
-use crate::factor::TreeFactor;
 use crate::geometry::Placed;
 use crate::sensors::{FootWrench, Gaussian, Sensors, add_noise};
 use crate::world::World;
@@ -212,7 +211,6 @@ pub struct Simulator {
     /// DoFs of each body's chain to the root, ascending.
     chain_off: Vec<usize>,
     chain: Vec<usize>,
-    factor: TreeFactor,
     points: Vec<PointGeom>,
     capsules: Vec<CapsuleGeom>,
     soles: Vec<SoleGeom>,
@@ -368,7 +366,6 @@ impl Simulator {
         let floating = plant.is_floating();
         let n_act = plant.n_actuated();
         let data = Data::new(&plant);
-        let factor = TreeFactor::new(&plant);
 
         // Joint parameters per DoF.
         let mut damping = vec![0.0; nv];
@@ -394,7 +391,7 @@ impl Simulator {
             let last = b.idx_v + b.kind.nv() - 1;
             let start = chain.len();
             chain.push(last);
-            chain.extend_from_slice(factor.ancestors(last));
+            chain.extend_from_slice(plant.dof_ancestors(last));
             chain[start..].reverse();
         }
         chain_off.push(chain.len());
@@ -516,7 +513,6 @@ impl Simulator {
             ax_rot: vec![false; nv],
             chain_off,
             chain,
-            factor,
             points,
             capsules,
             soles,
@@ -963,7 +959,7 @@ impl Simulator {
             for k in 0..nv {
                 self.xd[k] = h * self.damping[k];
             }
-            if !self.factor.factor(&self.data.mass_matrix, &self.xd) {
+            if !strata_model::cholesky_decompose_shifted(&self.model, &mut self.data, &self.xd) {
                 return Err(StepError::SingularMassMatrix);
             }
             for k in 0..nv {
@@ -972,7 +968,11 @@ impl Simulator {
                         - self.data.nonlinear_effects[k]
                         - self.damping[k] * self.v[k]);
             }
-            self.factor.solve(&mut self.v_free);
+            strata_model::cholesky_lt_solve(&self.model, &self.data, &mut self.v_free);
+            for (x, di) in self.v_free.iter_mut().zip(&self.data.factor_inv_d) {
+                *x *= di;
+            }
+            strata_model::cholesky_l_solve(&self.model, &self.data, &mut self.v_free);
             for k in 0..nv {
                 self.v_free[k] += self.v[k];
             }

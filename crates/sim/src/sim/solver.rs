@@ -118,7 +118,7 @@ impl Simulator {
         let rows = &mut self.rows;
         let r = rows.n;
         let start = rows.sup_fill;
-        let anc = self.factor.ancestors(k);
+        let anc = self.model.dof_ancestors(k);
         let len = anc.len() + 1;
         for (i, &j) in anc.iter().rev().enumerate() {
             rows.sup[start + i] = j;
@@ -138,7 +138,9 @@ impl Simulator {
         };
         rows.kind[r] = kind;
         rows.path[r] = true;
-        self.factor.solve_lt_sparse(
+        strata_model::cholesky_lt_solve_sparse(
+            &self.model,
+            &self.data,
             &mut rows.x[r * nv..(r + 1) * nv],
             &rows.sup[start..start + len],
         );
@@ -263,8 +265,12 @@ impl Simulator {
                 let rows = &mut self.rows;
                 let (x0, rest) = rows.x[r0 * nv..(r0 + 3) * nv].split_at_mut(nv);
                 let (x1, x2) = rest.split_at_mut(nv);
-                self.factor
-                    .solve_lt_sparse3([x0, x1, x2], &rows.sup[start..start + len]);
+                strata_model::cholesky_lt_solve_sparse3(
+                    &self.model,
+                    &self.data,
+                    [x0, x1, x2],
+                    &rows.sup[start..start + len],
+                );
             }
             self.rows.n += 3;
         }
@@ -327,7 +333,7 @@ impl Simulator {
         // the common ancestor) and W_rs is a contiguous dot product on it.
         let n = self.rows.n;
         let reg = cp.regularization;
-        let dinv = self.factor.dinv();
+        let dinv = &self.data.factor_inv_d;
         let rows = &mut self.rows;
         for r in 0..n {
             let (s0, l) = (rows.sup_start[r], rows.sup_len[r]);
@@ -673,10 +679,10 @@ impl Simulator {
                 self.dv[k] += l * rows.x[r * nv + k];
             }
         }
-        for (d, di) in self.dv.iter_mut().zip(self.factor.dinv()) {
+        for (d, di) in self.dv.iter_mut().zip(&self.data.factor_inv_d) {
             *d *= di;
         }
-        self.factor.solve_l(&mut self.dv);
+        strata_model::cholesky_l_solve(&self.model, &self.data, &mut self.dv);
         for k in 0..nv {
             self.v_next[k] = self.v_free[k] + self.dv[k];
         }
