@@ -3,61 +3,11 @@
 //! Eq. 14 and Eq. 17.
 
 use strata_model::geometry;
-use strata_model::spatial::{Mat3, Vec3};
+use strata_model::spatial::Vec3;
 
-/// A world obstacle.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Shape {
-    /// A sphere.
-    Sphere {
-        /// Centre (world, m).
-        center: Vec3,
-        /// Radius (m).
-        radius: f64,
-    },
-    /// A capsule: the set of points within `radius` of the segment `a`-`b`.
-    Capsule {
-        /// Segment start (world).
-        a: Vec3,
-        /// Segment end (world).
-        b: Vec3,
-        /// Radius (m).
-        radius: f64,
-    },
-    /// An oriented box (a wall is a thin box).
-    Box {
-        /// Centre (world).
-        center: Vec3,
-        /// Rotation of the box axes in the world.
-        rotation: Mat3,
-        /// Half extents along the box axes (m).
-        half_extents: Vec3,
-    },
-}
-
-impl Shape {
-    /// True when every number is finite and sizes are non-negative.
-    pub fn is_valid(&self) -> bool {
-        match self {
-            Shape::Sphere { center, radius } => {
-                center.is_finite() && radius.is_finite() && *radius >= 0.0
-            }
-            Shape::Capsule { a, b, radius } => {
-                a.is_finite() && b.is_finite() && radius.is_finite() && *radius >= 0.0
-            }
-            Shape::Box {
-                center,
-                rotation,
-                half_extents,
-            } => {
-                center.is_finite()
-                    && rotation.0.iter().flatten().all(|x| x.is_finite())
-                    && half_extents.is_finite()
-                    && half_extents.0.iter().all(|x| *x >= 0.0)
-            }
-        }
-    }
-}
+/// A world obstacle: strata-model's world shape, re-exported so that
+/// `strata_control::Shape` names it.
+pub use strata_model::Shape;
 
 /// Closest points between segments `p0`-`p1` and `q0`-`q1`.
 pub fn segment_segment(p0: &Vec3, p1: &Vec3, q0: &Vec3, q1: &Vec3) -> (Vec3, Vec3) {
@@ -135,6 +85,7 @@ pub fn capsule_shape(a: &Vec3, b: &Vec3, r: f64, shape: &Shape) -> Proximity {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use strata_model::spatial::Mat3;
 
     #[test]
     fn capsule_to_sphere_distance_is_exact() {

@@ -13,6 +13,10 @@
 //! description ([`RobotCollision`], module [`collision`]), with errors that
 //! name the file at fault.
 //!
+//! [`Shape`] (module [`shape`]) is the world shape (sphere, capsule,
+//! oriented box) that the controller's obstacles and the simulator's placed
+//! obstacles share; [`geometry`] holds the distance queries on it.
+//!
 //! ## Conventions (DESIGN.md §3)
 //! - Floating base: `q = [p_base (3), quat_base (4, x y z w), joints]`,
 //!   `v = [v_base (3), w_base (3), joint rates]`, base twist in the base frame.
@@ -67,6 +71,7 @@ pub mod geometry;
 mod kinematics;
 mod model;
 pub mod robot;
+pub mod shape;
 pub mod spatial;
 mod urdf;
 
@@ -90,4 +95,5 @@ pub use kinematics::{
 };
 pub use model::{Body, BodyId, Frame, FrameId, JointKind, JointLimits, Mimic, Model};
 pub use robot::{LoadedRobot, RobotLoadError};
+pub use shape::Shape;
 pub use urdf::ModelBuilder;

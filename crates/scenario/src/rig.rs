@@ -48,58 +48,6 @@ pub(crate) struct Rig {
     dt: f64,
 }
 
-/// A controller obstacle as a simulated rigid body.
-pub(crate) fn sim_obstacle(name: &str, shape: &Shape) -> Obstacle {
-    match *shape {
-        Shape::Sphere { center, radius } => {
-            Obstacle::new(name, strata_sim::Shape::Sphere { radius }, center.0)
-        }
-        Shape::Capsule { a, b, radius } => {
-            let axis = b - a;
-            let len = axis.norm();
-            let z = Vec3::new(0.0, 0.0, 1.0);
-            let rot = z.cross(&axis);
-            let angle = if len > 1e-12 {
-                (z.dot(&axis) / len).clamp(-1.0, 1.0).acos()
-            } else {
-                0.0
-            };
-            let rv = if rot.norm() > 1e-12 {
-                rot.scale(angle / rot.norm())
-            } else if angle > 1.0 {
-                Vec3::new(std::f64::consts::PI, 0.0, 0.0)
-            } else {
-                Vec3::ZERO
-            };
-            let mid = (a + b).scale(0.5);
-            Obstacle::new(
-                name,
-                strata_sim::Shape::Capsule {
-                    half_length: 0.5 * len,
-                    radius,
-                },
-                mid.0,
-            )
-            .rotated(rv.0)
-        }
-        Shape::Box {
-            center,
-            rotation,
-            half_extents,
-        } => {
-            let mut o = Obstacle::new(
-                name,
-                strata_sim::Shape::Box {
-                    half_extents: half_extents.0,
-                },
-                center.0,
-            );
-            o.orientation = rotation.to_quaternion();
-            o
-        }
-    }
-}
-
 impl Rig {
     /// Stands the robot (the collision file's standing posture) in `world`
     /// under `behaviour`, whose obstacles are also placed in the simulated
@@ -116,7 +64,7 @@ impl Rig {
         for (i, shape) in controller.obstacles().iter().enumerate() {
             world
                 .obstacles
-                .push(sim_obstacle(&format!("{behaviour}_{i}"), shape));
+                .push(Obstacle::from_shape(format!("{behaviour}_{i}"), shape));
         }
         let config = SimConfig {
             seed: options.seed,

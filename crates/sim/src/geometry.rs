@@ -4,10 +4,11 @@
 //! shape towards the robot, and the point on the robot's surface where the
 //! contact force acts. Fixed iteration counts keep them deterministic.
 
+use strata_model::Shape;
 use strata_model::geometry::{
     box_sdf, lerp, segment_box_param, segment_param, segment_segment, unit_or,
 };
-use strata_model::spatial::{Mat3, Vec3};
+use strata_model::spatial::Vec3;
 
 /// Result of a distance query.
 #[derive(Clone, Copy, Debug)]
@@ -20,41 +21,22 @@ pub(crate) struct Hit {
     pub point: Vec3,
 }
 
-/// A world shape placed in the world.
-#[derive(Clone, Copy, Debug)]
-pub(crate) enum Placed {
-    Box {
-        rotation: Mat3,
-        center: Vec3,
-        half: Vec3,
-    },
-    Sphere {
-        center: Vec3,
-        radius: f64,
-    },
-    Capsule {
-        a: Vec3,
-        b: Vec3,
-        radius: f64,
-    },
-}
-
 /// A sphere of the robot (centre `c`, radius `r`, `r = 0` for a point) against a world shape.
-pub(crate) fn sphere_vs(c: &Vec3, r: f64, shape: &Placed) -> Hit {
+pub(crate) fn sphere_vs(c: &Vec3, r: f64, shape: &Shape) -> Hit {
     match *shape {
-        Placed::Box {
-            rotation,
+        Shape::Box {
             center,
-            half,
+            rotation,
+            half_extents,
         } => {
-            let (d, n) = box_sdf(&rotation, &center, &half, c);
+            let (d, n) = box_sdf(&rotation, &center, &half_extents, c);
             Hit {
                 distance: d - r,
                 normal: n,
                 point: *c - n.scale(r),
             }
         }
-        Placed::Sphere { center, radius } => {
+        Shape::Sphere { center, radius } => {
             let (n, d) = unit_or(*c - center, Vec3::new(0.0, 0.0, 1.0));
             Hit {
                 distance: d - radius - r,
@@ -62,7 +44,7 @@ pub(crate) fn sphere_vs(c: &Vec3, r: f64, shape: &Placed) -> Hit {
                 point: *c - n.scale(r),
             }
         }
-        Placed::Capsule { a, b, radius } => {
+        Shape::Capsule { a, b, radius } => {
             let s = lerp(&a, &b, segment_param(&a, &b, c));
             let (n, d) = unit_or(*c - s, Vec3::new(0.0, 0.0, 1.0));
             Hit {
@@ -81,16 +63,16 @@ pub(crate) fn capsule_vs(
     a: &Vec3,
     b: &Vec3,
     r: f64,
-    shape: &Placed,
+    shape: &Shape,
     out: &mut [(u8, Hit); 3],
 ) -> usize {
     match *shape {
-        Placed::Box {
-            rotation,
+        Shape::Box {
             center,
-            half,
+            rotation,
+            half_extents,
         } => {
-            let t = segment_box_param(a, b, &rotation, &center, &half);
+            let t = segment_box_param(a, b, &rotation, &center, &half_extents);
             out[0] = (0, sphere_vs(&lerp(a, b, t), r, shape));
             let mut n = 1;
             // The ends, so that a capsule lying on a face rests on two points.
@@ -102,14 +84,14 @@ pub(crate) fn capsule_vs(
             }
             n
         }
-        Placed::Sphere { center, .. } => {
+        Shape::Sphere { center, .. } => {
             out[0] = (
                 0,
                 sphere_vs(&lerp(a, b, segment_param(a, b, &center)), r, shape),
             );
             1
         }
-        Placed::Capsule { a: a2, b: b2, .. } => {
+        Shape::Capsule { a: a2, b: b2, .. } => {
             let (s, _) = segment_segment(a, b, &a2, &b2);
             out[0] = (0, sphere_vs(&lerp(a, b, s), r, shape));
             1
@@ -134,6 +116,7 @@ pub(crate) fn capsule_capsule(a1: &Vec3, b1: &Vec3, r1: f64, a2: &Vec3, b2: &Vec
 #[cfg(test)]
 mod tests {
     use super::*;
+    use strata_model::spatial::Mat3;
 
     #[test]
     fn box_distance_and_normal() {
@@ -170,10 +153,10 @@ mod tests {
 
     #[test]
     fn capsule_into_box_finds_the_deepest_point() {
-        let shape = Placed::Box {
-            rotation: Mat3::IDENTITY,
+        let shape = Shape::Box {
             center: Vec3::ZERO,
-            half: Vec3::new(1.0, 1.0, 1.0),
+            rotation: Mat3::IDENTITY,
+            half_extents: Vec3::new(1.0, 1.0, 1.0),
         };
         // A tilted capsule poking into the top face at x = 0.3.
         let a = Vec3::new(0.3, 0.0, 0.95);

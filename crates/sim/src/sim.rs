@@ -6,7 +6,6 @@ use strata_model::{BodyId, Data, JointKind, Model, RobotCollision, SplitMix64};
 
 use crate::config::{Integrator, ModelMismatch, SimConfig};
 use crate::error::{SimError, StepError};
-use crate::geometry::Placed;
 use crate::sensors::{FootWrench, Gaussian, Sensors, add_noise};
 use crate::world::World;
 
@@ -216,7 +215,8 @@ pub struct Simulator {
     soles: Vec<SoleGeom>,
     sole_names: Vec<String>,
     pairs: Vec<(usize, usize)>,
-    placed: Vec<Placed>,
+    /// Every obstacle placed at its current pose (world coordinates).
+    placed: Vec<strata_model::Shape>,
     obstacle_radius: Vec<f64>,
     /// World end points of every capsule at the current configuration.
     cap_world: Vec<(Vec3, Vec3)>,
@@ -676,7 +676,7 @@ impl Simulator {
         }
         let n = world.obstacles.len();
         self.placed = vec![
-            Placed::Sphere {
+            strata_model::Shape::Sphere {
                 center: Vec3::ZERO,
                 radius: 0.0
             };

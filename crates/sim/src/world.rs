@@ -4,7 +4,8 @@
 use serde::{Deserialize, Serialize};
 use strata_model::spatial::{Mat3, Vec3};
 
-/// Shape of an obstacle, in its own frame.
+/// Shape of an obstacle, in its own frame (the world description's form);
+/// [`Shape::placed`] turns it into strata-model's world [`strata_model::Shape`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Shape {
@@ -25,6 +26,38 @@ pub enum Shape {
         /// Radius (m).
         radius: f64,
     },
+}
+
+impl Shape {
+    /// The shape at the pose `(rotation, center)` of its frame in the world,
+    /// and the radius of a ball about `center` that holds it (the broad phase).
+    pub(crate) fn placed(&self, rotation: Mat3, center: Vec3) -> (strata_model::Shape, f64) {
+        match *self {
+            Shape::Box { half_extents } => (
+                strata_model::Shape::Box {
+                    center,
+                    rotation,
+                    half_extents: Vec3(half_extents),
+                },
+                Vec3(half_extents).norm(),
+            ),
+            Shape::Sphere { radius } => (strata_model::Shape::Sphere { center, radius }, radius),
+            Shape::Capsule {
+                half_length,
+                radius,
+            } => {
+                let ax = rotation.col(2).scale(half_length);
+                (
+                    strata_model::Shape::Capsule {
+                        a: center + ax,
+                        b: center - ax,
+                        radius,
+                    },
+                    half_length + radius,
+                )
+            }
+        }
+    }
 }
 
 /// A rigid obstacle. Its pose moves with its twist at every step.
@@ -61,6 +94,60 @@ impl Obstacle {
             linear_velocity: [0.0; 3],
             angular_velocity: [0.0; 3],
             friction: None,
+        }
+    }
+    /// A static obstacle occupying the world shape `shape` (a controller's
+    /// obstacle): its frame at the shape's centre, a capsule along the frame's
+    /// z axis (turned from the world's z by the shortest rotation), a box
+    /// along its own axes.
+    pub fn from_shape(name: impl Into<String>, shape: &strata_model::Shape) -> Self {
+        match *shape {
+            strata_model::Shape::Sphere { center, radius } => {
+                Obstacle::new(name, Shape::Sphere { radius }, center.0)
+            }
+            strata_model::Shape::Capsule { a, b, radius } => {
+                let axis = b - a;
+                let len = axis.norm();
+                let z = Vec3::new(0.0, 0.0, 1.0);
+                let rot = z.cross(&axis);
+                let angle = if len > 1e-12 {
+                    (z.dot(&axis) / len).clamp(-1.0, 1.0).acos()
+                } else {
+                    0.0
+                };
+                let rv = if rot.norm() > 1e-12 {
+                    rot.scale(angle / rot.norm())
+                } else if angle > 1.0 {
+                    Vec3::new(std::f64::consts::PI, 0.0, 0.0)
+                } else {
+                    Vec3::ZERO
+                };
+                let mid = (a + b).scale(0.5);
+                Obstacle::new(
+                    name,
+                    Shape::Capsule {
+                        half_length: 0.5 * len,
+                        radius,
+                    },
+                    mid.0,
+                )
+                .rotated(rv.0)
+            }
+            strata_model::Shape::Box {
+                center,
+                rotation,
+                half_extents,
+            } => {
+                let mut o = Obstacle::new(
+                    name,
+                    Shape::Box {
+                        half_extents: half_extents.0,
+                    },
+                    center.0,
+                );
+                o.orientation = rotation.to_quaternion();
+                o
+            }
         }
     }
     /// Sets the orientation from a rotation vector (axis times angle, rad).

@@ -7,13 +7,12 @@ use std::f64::consts::TAU;
 
 use strata_control::{Goal, Shape};
 use strata_model::spatial::Vec3;
-use strata_sim::World;
+use strata_sim::{Obstacle, World};
 
 use super::Run;
 use crate::error::ScenarioError;
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
-use crate::rig::sim_obstacle;
 use crate::summary::ScenarioSummary;
 
 /// The right arm's capsules, which the constraint guards.
@@ -48,7 +47,7 @@ pub(crate) fn run(
     };
     run.rig
         .sim
-        .set_world(World::default().with(sim_obstacle("sphere", &sphere(start))))?;
+        .set_world(World::default().with(Obstacle::from_shape("sphere", &sphere(start))))?;
     let safety = run
         .rig
         .controller

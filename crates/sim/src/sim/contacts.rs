@@ -5,8 +5,7 @@ use strata_model::BodyId;
 use strata_model::spatial::Vec3;
 
 use super::{Against, Contact, ContactWork, Geometry, Simulator, quat_rotation, tangents};
-use crate::geometry::{self, Hit, Placed};
-use crate::world::Shape;
+use crate::geometry::{self, Hit};
 
 impl Simulator {
     fn add_contact(
@@ -62,31 +61,7 @@ impl Simulator {
         for (i, o) in self.world.obstacles.iter().enumerate() {
             let r = quat_rotation(&o.orientation);
             let c = Vec3(o.position);
-            let (placed, bound) = match o.shape {
-                Shape::Box { half_extents } => (
-                    Placed::Box {
-                        rotation: r,
-                        center: c,
-                        half: Vec3(half_extents),
-                    },
-                    Vec3(half_extents).norm(),
-                ),
-                Shape::Sphere { radius } => (Placed::Sphere { center: c, radius }, radius),
-                Shape::Capsule {
-                    half_length,
-                    radius,
-                } => {
-                    let ax = r.col(2).scale(half_length);
-                    (
-                        Placed::Capsule {
-                            a: c + ax,
-                            b: c - ax,
-                            radius,
-                        },
-                        half_length + radius,
-                    )
-                }
-            };
+            let (placed, bound) = o.shape.placed(r, c);
             self.placed[i] = placed;
             self.obstacle_radius[i] = bound;
         }
