@@ -62,6 +62,22 @@ pub fn solve(l: &[f64], n: usize, x: &mut [f64]) {
     }
 }
 
+/// Solves the symmetric positive-definite 6 x 6 system `a x = b` by
+/// [`cholesky_in_place`] and [`solve`]; `None` when `a` is not positive
+/// definite. The articulated-body root solve and the simulator's sole-wrench
+/// split.
+pub fn solve6(a: &[[f64; 6]; 6], mut b: [f64; 6]) -> Option<[f64; 6]> {
+    let mut l = [0.0; 36];
+    for (i, row) in a.iter().enumerate() {
+        l[6 * i..6 * i + 6].copy_from_slice(row);
+    }
+    if !cholesky_in_place(&mut l, 6) {
+        return None;
+    }
+    solve(&l, 6, &mut b);
+    Some(b)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -79,5 +95,27 @@ mod tests {
         }
         let mut bad = [1.0, 2.0, 2.0, 1.0];
         assert!(!cholesky_in_place(&mut bad, 2));
+    }
+
+    #[test]
+    fn solve6_solves_a_positive_definite_system_and_refuses_an_indefinite_one() {
+        let mut a = [[0.0; 6]; 6];
+        for (i, row) in a.iter_mut().enumerate() {
+            for (j, x) in row.iter_mut().enumerate() {
+                *x = if i == j {
+                    4.0 + i as f64
+                } else {
+                    0.5 / (1.0 + (i + j) as f64)
+                };
+            }
+        }
+        let b = [1.0, -2.0, 0.5, 0.0, 3.0, -1.0];
+        let x = solve6(&a, b).unwrap();
+        for i in 0..6 {
+            let ax: f64 = (0..6).map(|j| a[i][j] * x[j]).sum();
+            assert!((ax - b[i]).abs() < 1e-14);
+        }
+        a[2][2] = -1.0;
+        assert!(solve6(&a, b).is_none());
     }
 }

@@ -518,7 +518,8 @@ pub fn aba<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[f64], tau: &[f
                 for r in 0..6 {
                     rhs[r] = t[r] - rf[r];
                 }
-                let qdd = solve6(&ia.0, rhs);
+                // NaN when IA is not positive definite.
+                let qdd = crate::dense::solve6(&ia.0, rhs).unwrap_or([f64::NAN; 6]);
                 data.ddq[b.idx_v..b.idx_v + 6].copy_from_slice(&qdd);
                 data.acceleration_gravity[i] = a_pre + Motion::from_array(&qdd);
             }
@@ -532,20 +533,6 @@ pub fn aba<'d>(model: &Model, data: &'d mut Data, q: &[f64], v: &[f64], tau: &[f
         }
     }
     &data.ddq
-}
-
-/// Solves the symmetric positive-definite 6x6 system `a x = b` (NaN when
-/// `a` is not positive definite).
-fn solve6(a: &[[f64; 6]; 6], mut b: [f64; 6]) -> [f64; 6] {
-    let mut l = [0.0; 36];
-    for (i, row) in a.iter().enumerate() {
-        l[6 * i..6 * i + 6].copy_from_slice(row);
-    }
-    if !crate::dense::cholesky_in_place(&mut l, 6) {
-        return [f64::NAN; 6];
-    }
-    crate::dense::solve(&l, 6, &mut b);
-    b
 }
 
 /// Forward dynamics by CRBA, RNEA and the sparse factorization:

@@ -37,20 +37,6 @@ pub struct GravityCompensation {
     g: Vec<f64>,
 }
 
-/// Solves the 6 x 6 symmetric positive-definite system `a x = b` by Cholesky
-/// (`None` when `a` is not positive definite).
-fn solve6(a: &[[f64; 6]; 6], mut b: [f64; 6]) -> Option<[f64; 6]> {
-    let mut l = [0.0; 36];
-    for (i, row) in a.iter().enumerate() {
-        l[6 * i..6 * i + 6].copy_from_slice(row);
-    }
-    if !strata_model::dense::cholesky_in_place(&mut l, 6) {
-        return None;
-    }
-    strata_model::dense::solve(&l, 6, &mut b);
-    Some(b)
-}
-
 impl GravityCompensation {
     /// With every sole of `collision` as a support. `model` is the
     /// controller's (nominal) model.
@@ -152,7 +138,9 @@ impl GravityCompensation {
         let gb = [
             self.g[0], self.g[1], self.g[2], self.g[3], self.g[4], self.g[5],
         ];
-        let Some(y) = solve6(&gm, gb) else { return };
+        let Some(y) = strata_model::dense::solve6(&gm, gb) else {
+            return;
+        };
         for i in 0..nf {
             let jac = &self.jac[6 * nv * i..6 * nv * (i + 1)];
             for r in 0..6 {
