@@ -5,12 +5,19 @@
 
 use strata_model::*;
 
-fn jvrc1() -> Model {
+/// JVRC-1 and its mass matrix `A` (CRBA) at a random configuration drawn
+/// from `seed`, with the generator for the test's vectors.
+fn jvrc1_mass_matrix(seed: u64) -> (Model, Data, SplitMix64) {
     let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/jvrc1/jvrc1.urdf");
-    ModelBuilder::new()
+    let model = ModelBuilder::new()
         .floating(true)
         .build_from_file(urdf)
-        .unwrap()
+        .unwrap();
+    let mut data = Data::new(&model);
+    let mut rng = SplitMix64(seed);
+    let q = random_configuration(&model, &mut || rng.uniform());
+    crba(&model, &mut data, &q);
+    (model, data, rng)
 }
 
 /// `x <- L^-1 D^-1 L^-T x`.
@@ -24,11 +31,7 @@ fn half_solves(model: &Model, data: &Data, x: &mut [f64]) {
 
 #[test]
 fn half_solves_match_the_full_solve_and_the_contact_space_matrix() {
-    let model = jvrc1();
-    let mut data = Data::new(&model);
-    let mut rng = SplitMix64(3);
-    let q = random_configuration(&model, &mut || rng.uniform());
-    crba(&model, &mut data, &q);
+    let (model, mut data, mut rng) = jvrc1_mass_matrix(3);
     cholesky_decompose(&model, &mut data);
     let b: Vec<f64> = (0..model.nv).map(|_| rng.range(-1.0, 1.0)).collect();
     let mut x1 = b.clone();
@@ -53,11 +56,7 @@ fn half_solves_match_the_full_solve_and_the_contact_space_matrix() {
 
 #[test]
 fn sparse_half_solves_equal_the_dense_one_on_a_limb() {
-    let model = jvrc1();
-    let mut data = Data::new(&model);
-    let mut rng = SplitMix64(5);
-    let q = random_configuration(&model, &mut || rng.uniform());
-    crba(&model, &mut data, &q);
+    let (model, mut data, mut rng) = jvrc1_mass_matrix(5);
     cholesky_decompose(&model, &mut data);
     // The last DoF and its ancestors, ascending.
     let k = model.nv - 1;
@@ -95,11 +94,7 @@ fn sparse_half_solves_equal_the_dense_one_on_a_limb() {
 
 #[test]
 fn shifted_factor_solves_the_shifted_matrix_and_refuses_an_indefinite_one() {
-    let model = jvrc1();
-    let mut data = Data::new(&model);
-    let mut rng = SplitMix64(3);
-    let q = random_configuration(&model, &mut || rng.uniform());
-    crba(&model, &mut data, &q);
+    let (model, mut data, mut rng) = jvrc1_mass_matrix(3);
     let nv = model.nv;
     let shift: Vec<f64> = (0..nv).map(|k| if k >= 6 { 0.5 } else { 0.0 }).collect();
     assert!(cholesky_decompose_shifted(&model, &mut data, &shift));
