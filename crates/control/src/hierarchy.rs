@@ -75,7 +75,6 @@ use std::sync::Arc;
 use strata_model::spatial::{Mat3, Vec3};
 use strata_model::{Data, Model, RobotCollision};
 
-use crate::eigen::MAX_DIM;
 use crate::error::{ControlError, CycleError};
 use crate::geometry::Shape;
 use crate::probe::CycleProbe;
@@ -84,6 +83,7 @@ pub(crate) use data::HierarchyData;
 use data::{Blend, ConstraintRow, RowsReadout};
 use goals::apply_goal;
 pub(crate) use model::{HierarchyModel, Resolved};
+use strata_model::dense::MAX_DIM;
 use validate::check_gains;
 
 /// Most world obstacles the controller tracks at once.

@@ -11,8 +11,8 @@ use strata_model::dense::{self, negative_pivots, smallest_eigenvalue};
 
 use super::data::Workspace;
 use super::{CycleEvents, FeasibilityFlip, Primitive};
-use crate::eigen::{MAX_DIM, symmetric_eigen};
 use crate::spec::Options;
+use strata_model::dense::{MAX_DIM, symmetric_eigen};
 
 /// Largest block whose margin comes from inverse iteration (larger blocks
 /// are eigen-decomposed).

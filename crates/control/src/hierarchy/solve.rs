@@ -17,8 +17,8 @@ use strata_model::dense;
 use super::data::Workspace;
 use super::tolerances::SUPPORT_RANK_THRESHOLD;
 use super::{MAX_LEVEL_ROWS, Primitive};
-use crate::eigen::symmetric_eigen;
 use crate::probe::{CyclePhase, CycleProbe};
+use strata_model::dense::symmetric_eigen;
 
 /// Solves a level of `rows` rows; returns the number of rows solved
 /// (`rows`, at most [`MAX_LEVEL_ROWS`]).
