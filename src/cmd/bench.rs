@@ -11,7 +11,7 @@
 //! kernels.
 //!
 //! `--cycle` also times the reference control cycle of
-//! `strata_control::reference` (two feet, joint limits live on three joints,
+//! `strata_testkit::reference` (two feet, joint limits live on three joints,
 //! an obstacle, CoM, right-hand 6D, head orientation, whole-body posture) on
 //! that humanoid, with the collision model `collision.json` beside the URDF,
 //! and adds `"control_cycle": {"median_ns", "p99_ns", "breakdown": {..}}` to
@@ -398,18 +398,16 @@ pub fn bench_cycle(model: Model, urdf: &Path, plan: &Plan) -> Result<CycleTiming
     let mut ctrl = strata_control::Controller::new(
         model.clone(),
         Some(&collision),
-        &strata_control::reference::hierarchy(),
+        &strata_testkit::reference::hierarchy(),
     )
     .map_err(|e| {
         CliError::Input(format!(
             "the reference hierarchy does not fit this robot: {e}"
         ))
     })?;
-    let states: Vec<_> = (0..64)
-        .map(|s| strata_control::reference::state(&model, &collision, s))
-        .collect();
+    let states = strata_testkit::reference::states(&model, &collision);
     ctrl.set_obstacles(
-        &[strata_control::reference::obstacle(&model, &states[0].0)],
+        &[strata_testkit::reference::obstacle(&model, &states[0].0)],
         &[],
     )
     .map_err(|e| CliError::Input(e.to_string()))?;

@@ -1,4 +1,4 @@
-//! The reference control cycle on JVRC-1 (see `strata_control::reference`)
+//! The reference control cycle on JVRC-1 (see `strata_testkit::reference`)
 //! and its parts: the model update (CRBA, factorization, b + g, drift
 //! accelerations, CoM), and the small eigen-decompositions of the
 //! feasibility monitor. Projections are the rest.
@@ -7,25 +7,15 @@ use std::sync::Arc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use strata_control::{Controller, eigen::symmetric_eigen, reference};
+use strata_control::eigen::symmetric_eigen;
 use strata_model::*;
+use strata_testkit::reference;
 
 fn bench(c: &mut Criterion) {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/jvrc1");
-    let model = Arc::new(
-        ModelBuilder::new()
-            .floating(true)
-            .build_from_file(format!("{root}/jvrc1.urdf"))
-            .unwrap(),
-    );
-    let collision = RobotCollision::from_json_file(format!("{root}/collision.json")).unwrap();
-    let mut ctrl =
-        Controller::new(model.clone(), Some(&collision), &reference::hierarchy()).unwrap();
-    let states: Vec<_> = (0..64)
-        .map(|s| reference::state(&model, &collision, s))
-        .collect();
-    ctrl.set_obstacles(&[reference::obstacle(&model, &states[0].0)], &[])
-        .unwrap();
+    let (model, collision) = strata_testkit::jvrc1();
+    let model = Arc::new(model);
+    let states = reference::states(&model, &collision);
+    let mut ctrl = reference::controller(model.clone(), &collision, &states[0].0).unwrap();
     for _ in 0..200 {
         ctrl.update(&states[0].0, &states[0].1, 0.001).unwrap();
     }

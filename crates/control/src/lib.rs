@@ -89,7 +89,6 @@ pub mod geometry;
 pub mod hierarchy;
 mod kernels;
 mod probe;
-pub mod reference;
 mod spec;
 mod switcher;
 

@@ -87,7 +87,7 @@ fn the_test_specs_themselves_are_valid() {
         PrimitiveKind::JointLimits { joints: vec![] },
     )))
     .unwrap();
-    build(&reference_spec()).unwrap();
+    build(&reference::hierarchy()).unwrap();
 }
 
 #[test]
@@ -806,7 +806,7 @@ fn an_invalid_initial_goal_is_refused_at_build() {
 /// The reference hierarchy after one cycle at the standing posture, and that state.
 fn running() -> (Controller, Vec<f64>, Vec<f64>) {
     let (model, collision) = robot();
-    let mut c = build(&reference_spec()).unwrap();
+    let mut c = build(&reference::hierarchy()).unwrap();
     let q = standing(model, collision);
     let v: Vec<f64> = (0..model.nv)
         .map(|k| 0.01 * ((k % 5) as f64 - 2.0))
@@ -1357,7 +1357,7 @@ proptest! {
     #[test]
     fn random_valid_goals_gains_and_states_give_finite_torques(case in cases()) {
         let (model, collision) = robot();
-        let mut c = build(&reference_spec()).unwrap();
+        let mut c = build(&reference::hierarchy()).unwrap();
         let limits = model.dof_limits();
         let posture: Vec<f64> = (6..model.nv)
             .map(|k| limits[k].lower + case.posture[k - 6] * (limits[k].upper - limits[k].lower))

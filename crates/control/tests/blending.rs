@@ -21,18 +21,7 @@ fn start() -> Vec<f64> {
 fn hand_at(q: &[f64], frame: &str) -> [f64; 3] {
     let (model, _) = jvrc1();
     let spec = HierarchySpec {
-        levels: vec![level(
-            "tasks",
-            Category::Task,
-            vec![PrimitiveSpec::new(
-                "probe",
-                PrimitiveKind::Position {
-                    frame: frame.into(),
-                    offset: [0.0; 3],
-                    axes: [true; 3],
-                },
-            )],
-        )],
+        levels: vec![tasks(vec![position("probe", frame)])],
         options: Options::default(),
     };
     let mut c = Controller::new(model.clone(), None, &spec).unwrap();
@@ -45,66 +34,20 @@ fn hand_at(q: &[f64], frame: &str) -> [f64; 3] {
 fn switch_spec(blend_time: f64) -> HierarchySpec {
     let h = hand_at(&start(), "l_wrist");
     HierarchySpec {
-        levels: vec![
-            feet(),
-            level(
-                "balance",
-                Category::Balance,
-                vec![
-                    PrimitiveSpec::new(
-                        "com",
-                        PrimitiveKind::CenterOfMass {
-                            axes: [true, true, false],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                ],
-            ),
-            level(
-                "tasks",
-                Category::Task,
-                vec![
-                    PrimitiveSpec::new(
-                        "right_hand",
-                        PrimitiveKind::Position {
-                            frame: "r_wrist".into(),
-                            offset: [0.0; 3],
-                            axes: [true; 3],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                    PrimitiveSpec {
-                        enabled: false,
-                        ..PrimitiveSpec::new(
-                            "left_hand",
-                            PrimitiveKind::Position {
-                                frame: "l_wrist".into(),
-                                offset: [0.0; 3],
-                                axes: [true; 3],
-                            },
-                        )
-                        .with_gains(gains(100.0, 20.0))
-                        .with_goal(Goal {
-                            position: Some([h[0] + 0.1, h[1], h[2]]),
-                            ..Goal::default()
-                        })
-                    },
-                ],
-            ),
-            level(
-                "postures",
-                Category::Posture,
-                vec![
-                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
-                        .with_gains(gains(30.0, 11.0)),
-                ],
-            ),
-        ],
         options: Options {
             blend_time,
             saturate_torques: false,
             ..Options::default()
         },
+        ..standing_hierarchy(vec![
+            position("right_hand", "r_wrist").with_gains(gains(100.0, 20.0)),
+            PrimitiveSpec {
+                enabled: false,
+                ..position("left_hand", "l_wrist")
+                    .with_gains(gains(100.0, 20.0))
+                    .with_goal(goal_at([h[0] + 0.1, h[1], h[2]]))
+            },
+        ])
     }
 }
 
@@ -209,11 +152,7 @@ fn enabling_a_task_blends_it_in_over_the_blend_time() {
 fn enabling_a_pose_task_with_a_damped_direction_blends_it_in() {
     let pose = |blend_time| {
         let mut s = switch_spec(blend_time);
-        s.levels[2].primitives[1].kind = PrimitiveKind::Pose {
-            frame: "l_wrist".into(),
-            offset: [0.0; 3],
-            axes: [true; 6],
-        };
+        s.levels[2].primitives[1].kind = pose("left_hand", "l_wrist").kind;
         s
     };
     let enable = |k: usize, c: &mut Controller| {
@@ -278,32 +217,18 @@ fn disabling_a_task_blends_it_out_over_the_blend_time() {
 /// in place, and a sphere approaching the forearm from the side.
 fn obstacle_spec() -> HierarchySpec {
     let mut s = switch_spec(0.05);
-    s.levels[2].primitives[1] = PrimitiveSpec::new(
-        "left_hand",
-        PrimitiveKind::Position {
-            frame: "l_wrist".into(),
-            offset: [0.0; 3],
-            axes: [true; 3],
-        },
-    )
-    .with_gains(gains(100.0, 20.0));
+    s.levels[2].primitives[1] = position("left_hand", "l_wrist").with_gains(gains(100.0, 20.0));
     s.levels.insert(
         1,
         level(
             "constraints",
             Category::Constraint,
             vec![
-                PrimitiveSpec::new(
-                    "obstacles",
-                    PrimitiveKind::Obstacles {
-                        capsules: names(&["left_forearm", "left_upper_arm", "left_hand"]),
-                    },
-                )
-                .with_gains(Gains {
-                    safety_distance: 0.05,
-                    activation_distance: 0.15,
-                    ..gains(400.0, 40.0)
-                }),
+                obstacles(&["left_forearm", "left_upper_arm", "left_hand"]).with_gains(zone(
+                    0.05,
+                    0.15,
+                    gains(400.0, 40.0),
+                )),
             ],
         ),
     );

@@ -10,162 +10,79 @@ const DT: f64 = 0.002;
 
 /// The joints whose limits the tests guard: waist, knees and the right arm
 /// (the joints of the paper's Fig. 7).
-fn body_joints() -> Vec<String> {
-    [
-        "WAIST_Y",
-        "WAIST_P",
-        "WAIST_R",
-        "R_KNEE",
-        "L_KNEE",
-        "R_SHOULDER_P",
-        "R_SHOULDER_R",
-        "R_SHOULDER_Y",
-        "R_ELBOW_P",
-        "R_ELBOW_Y",
-        "R_WRIST_R",
-        "R_WRIST_Y",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect()
-}
+const BODY_JOINTS: [&str; 12] = [
+    "WAIST_Y",
+    "WAIST_P",
+    "WAIST_R",
+    "R_KNEE",
+    "L_KNEE",
+    "R_SHOULDER_P",
+    "R_SHOULDER_R",
+    "R_SHOULDER_Y",
+    "R_ELBOW_P",
+    "R_ELBOW_Y",
+    "R_WRIST_R",
+    "R_WRIST_Y",
+];
 
 fn reach_spec(target: [f64; 3], with_obstacles: bool) -> HierarchySpec {
-    let mut constraints = vec![
-        PrimitiveSpec::new(
-            "joint_limits",
-            PrimitiveKind::JointLimits {
-                joints: body_joints(),
-            },
-        )
-        .with_gains(Gains {
-            safety_distance: 0.05,
-            activation_distance: 0.2,
-            ..gains(400.0, 40.0)
-        }),
-    ];
+    let mut constraints =
+        vec![joint_limits(&BODY_JOINTS).with_gains(zone(0.05, 0.2, gains(400.0, 40.0)))];
     if with_obstacles {
         constraints.push(
-            PrimitiveSpec::new(
-                "obstacles",
-                PrimitiveKind::Obstacles {
-                    capsules: vec![
-                        "right_forearm".into(),
-                        "right_upper_arm".into(),
-                        "right_hand".into(),
-                    ],
-                },
-            )
-            .with_gains(Gains {
-                safety_distance: 0.05,
-                activation_distance: 0.15,
-                ..gains(400.0, 40.0)
-            }),
+            obstacles(&["right_forearm", "right_upper_arm", "right_hand"]).with_gains(zone(
+                0.05,
+                0.15,
+                gains(400.0, 40.0),
+            )),
         );
     }
     HierarchySpec {
         levels: vec![
             feet(),
             level("constraints", Category::Constraint, constraints),
-            level(
-                "balance",
-                Category::Balance,
-                vec![
-                    PrimitiveSpec::new(
-                        "com",
-                        PrimitiveKind::CenterOfMass {
-                            axes: [true, true, false],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                ],
-            ),
-            level(
-                "tasks",
-                Category::Task,
-                vec![
-                    PrimitiveSpec::new(
-                        "right_hand",
-                        PrimitiveKind::Position {
-                            frame: "r_wrist".into(),
-                            offset: [0.0; 3],
-                            axes: [true; 3],
-                        },
-                    )
+            balance(gains(100.0, 20.0)),
+            tasks(vec![
+                position("right_hand", "r_wrist")
                     .with_gains(Gains {
                         max_velocity: 0.25,
                         ..gains(100.0, 20.0)
                     })
-                    .with_goal(Goal {
-                        position: Some(target),
-                        ..Goal::default()
-                    }),
-                ],
-            ),
-            level(
-                "postures",
-                Category::Posture,
-                vec![
-                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
-                        .with_gains(Gains {
-                            max_velocity: 1.0,
-                            ..gains(30.0, 11.0)
-                        }),
-                ],
-            ),
+                    .with_goal(goal_at(target)),
+            ]),
+            postures(Gains {
+                max_velocity: 1.0,
+                ..gains(30.0, 11.0)
+            }),
         ],
         options: Options::default(),
     }
 }
 
-struct Sim {
-    c: Controller,
-    q: Vec<f64>,
-    v: Vec<f64>,
-    supports: SupportSet,
-    d: strata_model::Data,
-    t: f64,
+/// JVRC-1 standing under `spec`, on the model-matched plant.
+fn standing_sim(spec: &HierarchySpec) -> ExactSim {
+    let (model, collision) = jvrc1();
+    ExactSim::new(spec, standing(&model, &collision), DT)
 }
 
-impl Sim {
-    fn new(spec: &HierarchySpec) -> Sim {
-        let (model, collision) = jvrc1();
-        let c = Controller::new(model.clone(), Some(&collision), spec).unwrap();
-        let q = standing(&model, &collision);
-        Sim {
-            supports: SupportSet::feet(&model, &collision),
-            d: strata_model::Data::new(&model),
-            v: vec![0.0; model.nv],
-            q,
-            c,
-            t: 0.0,
-        }
+/// How far the worst of [`BODY_JOINTS`] is past its limit (rad; negative
+/// inside).
+fn joint_limit_violation(sim: &ExactSim) -> f64 {
+    let m = sim.c.model();
+    let lim = m.dof_limits();
+    let mut worst = f64::NEG_INFINITY;
+    for name in BODY_JOINTS {
+        let k = m.dof_index(name).unwrap();
+        let q = sim.q[k + 1];
+        worst = worst.max(lim[k].lower - q).max(q - lim[k].upper);
     }
-    fn step(&mut self) {
-        let tau = match self.c.update(&self.q, &self.v, DT) {
-            Ok(o) => o.torque.clone(),
-            Err(e) => panic!("{e} at t = {:.3} s", self.t),
-        };
-        let m = self.c.model().clone();
-        let (qdd, _) = constrained_qdd(&m, &mut self.d, &self.q, &self.v, &tau, &self.supports);
-        step(&m, &mut self.q, &mut self.v, &qdd, DT);
-        self.t += DT;
-    }
-    fn joint_limit_violation(&self) -> f64 {
-        let m = self.c.model();
-        let lim = m.dof_limits();
-        let mut worst = f64::NEG_INFINITY;
-        for name in body_joints() {
-            let k = m.dof_index(&name).unwrap();
-            let q = self.q[k + 1];
-            worst = worst.max(lim[k].lower - q).max(q - lim[k].upper);
-        }
-        worst
-    }
-    fn hand(&self) -> Vec3 {
-        let p = self.c.primitive("right_hand").unwrap();
-        Vec3::new(p.state.x[0], p.state.x[1], p.state.x[2])
-    }
+    worst
+}
+
+/// Where the right hand is (its primitive's position).
+fn hand(c: &Controller) -> Vec3 {
+    let p = c.primitive("right_hand").unwrap();
+    Vec3::new(p.state.x[0], p.state.x[1], p.state.x[2])
 }
 
 #[test]
@@ -180,28 +97,25 @@ fn an_unreachable_hand_target_flips_feasibility_while_limits_hold_and_feasible_d
     )
     .unwrap();
     probe.update(&q0, &vec![0.0; model.nv], DT).unwrap();
-    let start = {
-        let p = probe.primitive("right_hand").unwrap();
-        Vec3::new(p.state.x[0], p.state.x[1], p.state.x[2])
-    };
+    let start = hand(&probe);
     // 1.2 m straight ahead of the hand, at shoulder height: out of reach.
     let target = Vec3::new(start.x() + 1.2, start.y(), 1.35);
-    let mut sim = Sim::new(&reach_spec(target.0, false));
+    let mut sim = standing_sim(&reach_spec(target.0, false));
     let mut worst_violation = f64::NEG_INFINITY;
     let mut infeasible_at = None;
     let mut limits_active = false;
     let mut min_margin = f64::INFINITY;
     while sim.t < 5.0 {
         sim.step();
-        worst_violation = worst_violation.max(sim.joint_limit_violation());
-        let hand = sim.c.primitive("right_hand").unwrap();
-        min_margin = min_margin.min(hand.state.margin);
-        if !hand.state.feasible && infeasible_at.is_none() {
+        worst_violation = worst_violation.max(joint_limit_violation(&sim));
+        let state = &sim.c.primitive("right_hand").unwrap().state;
+        min_margin = min_margin.min(state.margin);
+        if !state.feasible && infeasible_at.is_none() {
             infeasible_at = Some(sim.t);
         }
         limits_active |= sim.c.primitive("joint_limits").unwrap().state.active;
     }
-    let hand = sim.hand();
+    let hand = hand(&sim.c);
     let dir = (target - hand).scale(1.0 / (target - hand).norm());
     let e = target - hand;
     let lateral = (e - dir.scale(e.dot(&dir))).norm();
@@ -227,18 +141,10 @@ fn an_unreachable_hand_target_flips_feasibility_while_limits_hold_and_feasible_d
 
 #[test]
 fn an_obstacle_pushed_into_the_forearm_keeps_its_clearance_while_the_hand_holds() {
-    let mut sim = Sim::new(&reach_spec([0.0; 3], true));
+    let mut sim = standing_sim(&reach_spec([0.0; 3], true));
     sim.step();
-    let hand0 = sim.hand();
-    sim.c
-        .set_goal(
-            "right_hand",
-            &Goal {
-                position: Some(hand0.0),
-                ..Goal::default()
-            },
-        )
-        .unwrap();
+    let hand0 = hand(&sim.c);
+    sim.c.set_goal("right_hand", &goal_at(hand0.0)).unwrap();
     // Locate the right forearm and drive a sphere at it from the side.
     let m = sim.c.model().clone();
     let f = m.frame("R_ELBOW_P_S").unwrap();
@@ -264,7 +170,7 @@ fn an_obstacle_pushed_into_the_forearm_keeps_its_clearance_while_the_hand_holds(
         activated |= obs.state.active;
         min_clearance = min_clearance.min(obs.state.x[0]);
         if sim.t > 0.2 {
-            max_hand_err = max_hand_err.max((sim.hand() - hand0).norm());
+            max_hand_err = max_hand_err.max((hand(&sim.c) - hand0).norm());
         }
     }
     println!(

@@ -30,50 +30,19 @@ fn wrist0() -> Vec3 {
 /// Feet, CoM, `tasks`, a whole-body posture.
 fn spec(tasks: Vec<PrimitiveSpec>) -> HierarchySpec {
     HierarchySpec {
-        levels: vec![
-            feet(),
-            level(
-                "balance",
-                Category::Balance,
-                vec![
-                    PrimitiveSpec::new(
-                        "com",
-                        PrimitiveKind::CenterOfMass {
-                            axes: [true, true, false],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                ],
-            ),
-            level("tasks", Category::Task, tasks),
-            level(
-                "postures",
-                Category::Posture,
-                vec![
-                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
-                        .with_gains(gains(30.0, 11.0)),
-                ],
-            ),
-        ],
         options: Options {
             saturate_torques: false,
             ..Options::default()
         },
+        ..standing_hierarchy(tasks)
     }
 }
 
 fn hand_task(law: Law, g: Gains, goal: Goal) -> PrimitiveSpec {
-    PrimitiveSpec::new(
-        "hand",
-        PrimitiveKind::Position {
-            frame: "r_wrist".into(),
-            offset: [0.0; 3],
-            axes: [true; 3],
-        },
-    )
-    .with_law(law)
-    .with_gains(g)
-    .with_goal(goal)
+    position("hand", "r_wrist")
+        .with_law(law)
+        .with_gains(g)
+        .with_goal(goal)
 }
 
 fn norm3(x: &[f64]) -> f64 {
@@ -101,21 +70,15 @@ fn pd_toward_a_far_target_commands_the_capped_speed_and_the_hand_never_exceeds_i
                 ..Goal::default()
             },
         ),
-        PrimitiveSpec::new(
-            "head",
-            PrimitiveKind::Orientation {
-                frame: "NECK_P_S".into(),
-                axes: [true; 3],
-            },
-        )
-        .with_gains(Gains {
-            max_angular_velocity: wmax,
-            ..gains(kp, kd)
-        })
-        .with_goal(Goal {
-            orientation: Some(head_goal),
-            ..Goal::default()
-        }),
+        orientation("head", "NECK_P_S")
+            .with_gains(Gains {
+                max_angular_velocity: wmax,
+                ..gains(kp, kd)
+            })
+            .with_goal(Goal {
+                orientation: Some(head_goal),
+                ..Goal::default()
+            }),
     ]);
     let mut sim = ExactSim::new(&s, start(), DT);
     let (mut top_speed, mut top_rate): (f64, f64) = (0.0, 0.0);

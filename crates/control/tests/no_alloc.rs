@@ -39,17 +39,8 @@ fn every_kind_spec() -> HierarchySpec {
             friction: 0.6,
         },
     ));
-    let constraint_gains = Gains {
-        safety_distance: 0.03,
-        activation_distance: 0.15,
-        ..gains(400.0, 40.0)
-    };
+    let constraint_gains = zone(0.03, 0.15, gains(400.0, 40.0));
     let arms: Vec<String> = ARM_L.iter().chain(&ARM_R).map(|s| s.to_string()).collect();
-    let mirror = |joint: &str, sign: f64| MirrorPair {
-        left: format!("L_{joint}"),
-        right: format!("R_{joint}"),
-        sign,
-    };
     HierarchySpec {
         levels: vec![
             supports,
@@ -57,16 +48,11 @@ fn every_kind_spec() -> HierarchySpec {
                 "constraints",
                 Category::Constraint,
                 vec![
-                    PrimitiveSpec::new(
-                        "joint_limits",
-                        PrimitiveKind::JointLimits { joints: vec![] },
-                    )
-                    .with_gains(Gains {
+                    joint_limits(&[]).with_gains(Gains {
                         activation_distance: 0.1,
                         ..constraint_gains
                     }),
-                    PrimitiveSpec::new("obstacles", PrimitiveKind::Obstacles { capsules: vec![] })
-                        .with_gains(constraint_gains),
+                    obstacles(&[]).with_gains(constraint_gains),
                     PrimitiveSpec::new(
                         "self_collision",
                         PrimitiveKind::SelfCollision { pairs: vec![] },
@@ -74,64 +60,26 @@ fn every_kind_spec() -> HierarchySpec {
                     .with_gains(constraint_gains),
                 ],
             ),
-            level(
-                "balance",
-                Category::Balance,
-                vec![
-                    PrimitiveSpec::new(
-                        "com",
-                        PrimitiveKind::CenterOfMass {
-                            axes: [true, true, false],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                ],
-            ),
-            level(
-                "tasks",
-                Category::Task,
-                vec![
-                    PrimitiveSpec::new(
-                        "left_hand",
-                        PrimitiveKind::Pose {
-                            frame: "l_wrist".into(),
-                            offset: [0.0; 3],
-                            axes: [true; 6],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                    PrimitiveSpec::new(
-                        "right_hand",
-                        PrimitiveKind::Position {
-                            frame: "r_wrist".into(),
-                            offset: [0.0; 3],
-                            axes: [true; 3],
-                        },
-                    )
+            balance(gains(100.0, 20.0)),
+            tasks(vec![
+                pose("left_hand", "l_wrist").with_gains(gains(100.0, 20.0)),
+                position("right_hand", "r_wrist")
                     .with_law(Law::Hybrid {
                         force_axes: [false, false, true, false, false, false],
                     })
                     .with_gains(gains(100.0, 20.0)),
-                    PrimitiveSpec::new(
-                        "head",
-                        PrimitiveKind::Orientation {
-                            frame: "NECK_P_S".into(),
-                            axes: [true; 3],
-                        },
-                    )
+                orientation("head", "NECK_P_S")
                     .with_law(Law::Impedance)
                     .with_gains(Gains {
                         inertia: [2.0; 6],
                         ..gains(50.0, 15.0)
                     }),
-                ],
-            ),
+            ]),
             level(
                 "postures",
                 Category::Posture,
                 vec![
-                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
-                        .with_gains(gains(30.0, 11.0)),
+                    posture(gains(30.0, 11.0)),
                     PrimitiveSpec::new("effort", PrimitiveKind::EffortPosture { joints: arms })
                         .with_gains(gains(5.0, 5.0)),
                     PrimitiveSpec::new(

@@ -13,25 +13,18 @@ use strata_model::*;
 
 fn planar_spec() -> HierarchySpec {
     HierarchySpec {
-        levels: vec![level(
-            "tasks",
-            Category::Task,
-            vec![
-                PrimitiveSpec::new(
-                    "tool",
-                    PrimitiveKind::Position {
-                        frame: "tool".into(),
-                        offset: [0.0; 3],
-                        axes: [true, false, true],
-                    },
-                )
-                .with_gains(gains(30.0, 8.0))
-                .with_goal(Goal {
-                    position: Some([1.2, 0.0, 0.9]),
-                    ..Goal::default()
-                }),
-            ],
-        )],
+        levels: vec![tasks(vec![
+            PrimitiveSpec::new(
+                "tool",
+                PrimitiveKind::Position {
+                    frame: "tool".into(),
+                    offset: [0.0; 3],
+                    axes: [true, false, true],
+                },
+            )
+            .with_gains(gains(30.0, 8.0))
+            .with_goal(goal_at([1.2, 0.0, 0.9])),
+        ])],
         options: Options {
             saturate_torques: false,
             ..Options::default()
@@ -92,7 +85,7 @@ fn planar_arm_torques_match_the_closed_form_operational_space_law() {
 /// A hierarchy whose every constraint row is inactive at the standing
 /// posture (arm joints only), so priorities are exact from the first cycle.
 fn exact_spec(hand_goal: [f64; 3], posture_goal: Option<Vec<f64>>) -> HierarchySpec {
-    let arm: Vec<String> = [
+    let arm = [
         "R_SHOULDER_P",
         "R_SHOULDER_R",
         "R_SHOULDER_Y",
@@ -100,21 +93,11 @@ fn exact_spec(hand_goal: [f64; 3], posture_goal: Option<Vec<f64>>) -> HierarchyS
         "R_ELBOW_Y",
         "R_WRIST_R",
         "R_WRIST_Y",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let mut spec = reference_spec();
-    spec.levels[1].primitives[0].kind = PrimitiveKind::JointLimits { joints: arm };
-    spec.levels[3].primitives[0].kind = PrimitiveKind::Position {
-        frame: "r_wrist".into(),
-        offset: [0.0; 3],
-        axes: [true; 3],
-    };
-    spec.levels[3].primitives[0].goal = Goal {
-        position: Some(hand_goal),
-        ..Goal::default()
-    };
+    ];
+    let mut spec = reference::hierarchy();
+    spec.levels[1].primitives[0].kind = joint_limits(&arm).kind;
+    spec.levels[3].primitives[0].kind = position("right_hand", "r_wrist").kind;
+    spec.levels[3].primitives[0].goal = goal_at(hand_goal);
     spec.levels[4].primitives[0].goal.posture = posture_goal;
     spec.options.saturate_torques = false;
     spec

@@ -48,6 +48,16 @@ fn posture_spec(postures: Vec<PrimitiveSpec>, held_apart: &[&str]) -> HierarchyS
     }
 }
 
+/// The `effort` posture on [`EFFORT_JOINTS`].
+fn effort_posture() -> PrimitiveSpec {
+    PrimitiveSpec::new(
+        "effort",
+        PrimitiveKind::EffortPosture {
+            joints: names(&EFFORT_JOINTS),
+        },
+    )
+}
+
 /// `1/2 sum g_j^2` over `joints` at `q`.
 fn effort(sim: &mut ExactSim, joints: &[&str]) -> f64 {
     let m = sim.c.model().clone();
@@ -61,18 +71,10 @@ fn effort(sim: &mut ExactSim, joints: &[&str]) -> f64 {
 #[test]
 fn the_effort_posture_lowers_the_gravity_torques_of_its_joints() {
     let spec = posture_spec(
-        vec![
-            PrimitiveSpec::new(
-                "effort",
-                PrimitiveKind::EffortPosture {
-                    joints: names(&EFFORT_JOINTS),
-                },
-            )
-            .with_gains(Gains {
-                max_velocity: 0.5,
-                ..gains(2.0, 10.0)
-            }),
-        ],
+        vec![effort_posture().with_gains(Gains {
+            max_velocity: 0.5,
+            ..gains(2.0, 10.0)
+        })],
         &EFFORT_JOINTS,
     );
     // Arms forward and bent: the shoulders and elbows hold the forearms.
@@ -121,15 +123,7 @@ fn the_effort_gradient_matches_finite_differences_of_the_gravity_torques() {
     let kp = 1e-3;
     let kd = 1.0;
     let spec = posture_spec(
-        vec![
-            PrimitiveSpec::new(
-                "effort",
-                PrimitiveKind::EffortPosture {
-                    joints: names(&EFFORT_JOINTS),
-                },
-            )
-            .with_gains(gains(kp, kd)),
-        ],
+        vec![effort_posture().with_gains(gains(kp, kd))],
         &EFFORT_JOINTS,
     );
     let q0 = standing_with(&[
@@ -175,14 +169,7 @@ const PAIRS: [(&str, f64); 4] = [
 
 #[test]
 fn the_symmetry_posture_drives_mirror_joints_to_mirror_values() {
-    let pairs: Vec<MirrorPair> = PAIRS
-        .iter()
-        .map(|(j, s)| MirrorPair {
-            left: format!("L_{j}"),
-            right: format!("R_{j}"),
-            sign: *s,
-        })
-        .collect();
+    let pairs: Vec<MirrorPair> = PAIRS.iter().map(|&(j, s)| mirror(j, s)).collect();
     let arm: Vec<String> = PAIRS
         .iter()
         .flat_map(|(j, _)| [format!("L_{j}"), format!("R_{j}")])
@@ -270,32 +257,19 @@ fn a_joint_posture_reaches_its_goal_in_the_null_space_of_the_supports_and_the_co
     let spec = HierarchySpec {
         levels: vec![
             feet(),
-            level(
-                "balance",
-                Category::Balance,
-                vec![
-                    PrimitiveSpec::new(
-                        "com",
-                        PrimitiveKind::CenterOfMass {
-                            axes: [true, true, false],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                ],
-            ),
+            balance(gains(100.0, 20.0)),
             level(
                 "postures",
                 Category::Posture,
                 vec![
-                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
-                        .with_gains(Gains {
-                            max_velocity: 1.0,
-                            ..gains(30.0, 11.0)
-                        })
-                        .with_goal(Goal {
-                            posture: Some(goal),
-                            ..Goal::default()
-                        }),
+                    posture(Gains {
+                        max_velocity: 1.0,
+                        ..gains(30.0, 11.0)
+                    })
+                    .with_goal(Goal {
+                        posture: Some(goal),
+                        ..Goal::default()
+                    }),
                 ],
             ),
         ],

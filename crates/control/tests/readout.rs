@@ -5,7 +5,6 @@
 mod common;
 use common::*;
 use faer::linalg::solvers::DenseSolveCore;
-use strata_control::*;
 use strata_model::*;
 
 fn mat(rows: usize, cols: usize, x: &[f64]) -> faer::Mat<f64> {
@@ -15,10 +14,8 @@ fn mat(rows: usize, cols: usize, x: &[f64]) -> faer::Mat<f64> {
 #[test]
 fn jacobians_and_effective_masses_match_the_model_and_respect_priority() {
     let (model, collision) = jvrc1();
-    let mut c = Controller::new(model.clone(), Some(&collision), &reference::hierarchy()).unwrap();
     let (q, v) = reference::state(&model, &collision, 3);
-    c.set_obstacles(&[reference::obstacle(&model, &q)], &[])
-        .unwrap();
+    let mut c = reference::controller(model.clone(), &collision, &q).unwrap();
     c.update(&q, &v, 0.001).unwrap();
     let nv = model.nv;
     let mut d = Data::new(&model);

@@ -2,24 +2,14 @@
 //! joint-limit rows, live obstacle rows, feasible CoM and head tasks and a
 //! right-hand 6D task close to its feasibility threshold (one direction
 //! damped: the arm also carries two obstacle rows).
-use std::sync::Arc;
-use strata_control::{Controller, reference};
-use strata_model::*;
+mod common;
+use common::*;
 
 #[test]
 fn reference_cycle_has_three_live_limit_rows_one_obstacle_row_and_feasible_tasks() {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/jvrc1");
-    let model = Arc::new(
-        ModelBuilder::new()
-            .floating(true)
-            .build_from_file(format!("{root}/jvrc1.urdf"))
-            .unwrap(),
-    );
-    let collision = RobotCollision::from_json_file(format!("{root}/collision.json")).unwrap();
-    let mut c = Controller::new(model.clone(), Some(&collision), &reference::hierarchy()).unwrap();
+    let (model, collision) = jvrc1();
     let (q, v) = reference::state(&model, &collision, 0);
-    c.set_obstacles(&[reference::obstacle(&model, &q)], &[])
-        .unwrap();
+    let mut c = reference::controller(model, &collision, &q).unwrap();
     for _ in 0..100 {
         c.update(&q, &v, 0.001).unwrap();
     }

@@ -8,7 +8,7 @@ use strata_control::*;
 #[test]
 fn reference_cycle_torques_reproduce_the_commanded_acceleration_and_support_forces() {
     let (model, collision) = jvrc1();
-    let mut c = Controller::new(model.clone(), Some(&collision), &reference_spec()).unwrap();
+    let mut c = Controller::new(model.clone(), Some(&collision), &reference::hierarchy()).unwrap();
     let q = standing(&model, &collision);
     let v = vec![0.0; model.nv];
     let out = c.update(&q, &v, 0.001).unwrap().clone();
@@ -46,7 +46,7 @@ fn reference_cycle_torques_reproduce_the_commanded_acceleration_and_support_forc
 #[test]
 fn a_cloned_controller_keeps_room_for_its_cycle_events() {
     let (model, collision) = jvrc1();
-    let c = Controller::new(model, Some(&collision), &reference_spec()).unwrap();
+    let c = Controller::new(model, Some(&collision), &reference::hierarchy()).unwrap();
     let copy = c.clone();
     assert!(copy.events().feasibility.capacity() >= MAX_CYCLE_EVENTS);
     assert!(copy.events().activations.capacity() >= MAX_CYCLE_EVENTS);

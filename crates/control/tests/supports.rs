@@ -16,49 +16,13 @@ const G: f64 = 9.81;
 /// Feet, CoM (x, y), a right-hand position, a whole-body posture.
 fn standing_spec() -> HierarchySpec {
     HierarchySpec {
-        levels: vec![
-            feet(),
-            level(
-                "balance",
-                Category::Balance,
-                vec![
-                    PrimitiveSpec::new(
-                        "com",
-                        PrimitiveKind::CenterOfMass {
-                            axes: [true, true, false],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                ],
-            ),
-            level(
-                "tasks",
-                Category::Task,
-                vec![
-                    PrimitiveSpec::new(
-                        "hand",
-                        PrimitiveKind::Position {
-                            frame: "r_wrist".into(),
-                            offset: [0.0; 3],
-                            axes: [true; 3],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                ],
-            ),
-            level(
-                "postures",
-                Category::Posture,
-                vec![
-                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
-                        .with_gains(gains(30.0, 11.0)),
-                ],
-            ),
-        ],
         options: Options {
             saturate_torques: false,
             ..Options::default()
         },
+        ..standing_hierarchy(vec![
+            position("hand", "r_wrist").with_gains(gains(100.0, 20.0)),
+        ])
     }
 }
 

@@ -7,60 +7,15 @@ use common::*;
 use strata_control::*;
 
 fn stand() -> HierarchySpec {
-    HierarchySpec {
-        levels: vec![
-            feet(),
-            level(
-                "balance",
-                Category::Balance,
-                vec![
-                    PrimitiveSpec::new(
-                        "com",
-                        PrimitiveKind::CenterOfMass {
-                            axes: [true, true, false],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                ],
-            ),
-            level(
-                "postures",
-                Category::Posture,
-                vec![
-                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
-                        .with_gains(gains(30.0, 11.0)),
-                ],
-            ),
-        ],
-        options: Options::default(),
-    }
+    standing_hierarchy(vec![])
 }
 
 fn reach(target: [f64; 3]) -> HierarchySpec {
-    let mut s = stand();
-    s.levels.insert(
-        2,
-        level(
-            "tasks",
-            Category::Task,
-            vec![
-                PrimitiveSpec::new(
-                    "right_hand",
-                    PrimitiveKind::Position {
-                        frame: "r_wrist".into(),
-                        offset: [0.0; 3],
-                        axes: [true; 3],
-                    },
-                )
-                .with_gains(gains(100.0, 20.0))
-                .with_goal(Goal {
-                    position: Some(target),
-                    ..Goal::default()
-                }),
-            ],
-        ),
-    );
-    s
+    standing_hierarchy(vec![
+        position("right_hand", "r_wrist")
+            .with_gains(gains(100.0, 20.0))
+            .with_goal(goal_at(target)),
+    ])
 }
 
 fn largest_step(blend_time: f64) -> (f64, bool) {

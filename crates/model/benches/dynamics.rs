@@ -30,11 +30,7 @@ fn pool(model: &Model) -> Pool {
 }
 
 fn bench(c: &mut Criterion) {
-    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/jvrc1/jvrc1.urdf");
-    let model = ModelBuilder::new()
-        .floating(true)
-        .build_from_file(urdf)
-        .unwrap();
+    let (model, _) = strata_testkit::jvrc1();
     let mut data = Data::new(&model);
     let p = pool(&model);
     let mut g = c.benchmark_group("jvrc1");

@@ -6,11 +6,10 @@ use strata_model::spatial::Vec3;
 use strata_model::*;
 
 fn jvrc1(honour_mimic: bool) -> Model {
-    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/jvrc1/jvrc1.urdf");
     ModelBuilder::new()
         .floating(true)
         .honour_mimic(honour_mimic)
-        .build_from_file(urdf)
+        .build_from_file(strata_testkit::robots::urdf("jvrc1"))
         .unwrap()
 }
 

@@ -4,12 +4,12 @@ use strata_model::*;
 
 #[test]
 fn fused_update_matches_the_separate_algorithms() {
-    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/jvrc1/jvrc1.urdf");
+    let urdf = strata_testkit::robots::urdf("jvrc1");
     for mimic in [false, true] {
         let m = ModelBuilder::new()
             .floating(true)
             .honour_mimic(mimic)
-            .build_from_file(urdf)
+            .build_from_file(&urdf)
             .unwrap();
         let (mut a, mut b) = (Data::new(&m), Data::new(&m));
         let mut rng = SplitMix64(21);

@@ -28,6 +28,20 @@ pub(crate) struct Series {
     pub points: Vec<(f64, f64)>,
 }
 
+impl Series {
+    /// The smallest value (`+inf` for no points).
+    pub fn min(&self) -> f64 {
+        self.points
+            .iter()
+            .map(|p| p.1)
+            .fold(f64::INFINITY, f64::min)
+    }
+    /// The largest value, and at least 0 (for distances and errors).
+    pub fn max_from_zero(&self) -> f64 {
+        self.points.iter().map(|p| p.1).fold(0.0, f64::max)
+    }
+}
+
 /// One panel: a title, the unit of its values, its lines.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Panel {

@@ -317,6 +317,20 @@ impl Rig {
         })
     }
 
+    /// The feasibility margin of a primitive (NaN when there is none).
+    pub fn margin(&self, name: &str) -> f64 {
+        self.controller
+            .primitive(name)
+            .map_or(f64::NAN, |p| p.state.margin)
+    }
+
+    /// The safety distance of a constraint's gains (0 when there is none).
+    pub fn safety_distance(&self, name: &str) -> f64 {
+        self.controller
+            .primitive(name)
+            .map_or(0.0, |p| p.gains.safety_distance)
+    }
+
     /// The goal position of a task.
     pub fn goal(&self, name: &str) -> Vec3 {
         self.controller

@@ -24,10 +24,11 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use strata_control::{Controller, Goal, HierarchySpec, Law, Shape, reference};
+use strata_control::{Controller, Goal, HierarchySpec, Law, Shape};
 use strata_model::spatial::Vec3;
 use strata_scenario::Robot;
 use strata_sim::{SimConfig, Simulator, World};
+use strata_testkit::reference;
 
 const CYCLES: usize = 4000;
 const CHECKPOINT: usize = 250;

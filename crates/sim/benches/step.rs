@@ -11,18 +11,8 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use strata_model::{Model, ModelBuilder, RobotCollision};
 use strata_sim::{SimConfig, Simulator, StandingController, StandingGains, World};
-
-fn jvrc1() -> (Model, RobotCollision) {
-    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/jvrc1/jvrc1.urdf");
-    let model = ModelBuilder::new()
-        .floating(true)
-        .build_from_file(urdf)
-        .unwrap();
-    let collision = RobotCollision::for_urdf_file(urdf).unwrap();
-    (model, collision)
-}
+use strata_testkit::jvrc1;
 
 fn bench(c: &mut Criterion) {
     let (model, collision) = jvrc1();

@@ -31,7 +31,7 @@ fn jvrc1_collision_file_loads_and_validates_against_the_model() {
 #[test]
 fn an_unknown_link_in_the_collision_file_is_named_in_the_error() {
     let (model, _) = jvrc1();
-    let text = std::fs::read_to_string(robot_path("jvrc1/collision.json"))
+    let text = std::fs::read_to_string(robot_dir("jvrc1").join("collision.json"))
         .unwrap()
         .replacen("L_KNEE_S", "L_SHIN", 1);
     let c = RobotCollision::from_json_str(&text).unwrap();

@@ -64,7 +64,7 @@ fn jvrc1_floating_without_gravity() -> (Model, Vec<f64>, Vec<f64>) {
     let model = ModelBuilder::new()
         .floating(true)
         .gravity([0.0; 3])
-        .build_from_file(robot_path("jvrc1/jvrc1.urdf"))
+        .build_from_file(urdf("jvrc1"))
         .unwrap();
     let mut rng = SplitMix64(11);
     let v = (0..model.nv)
@@ -109,9 +109,7 @@ fn passive_jvrc1_semi_implicit_energy_drift_is_small_over_one_second() {
 /// drift of RK4 over 10 s stays below 1e-4 of the peak kinetic energy.
 #[test]
 fn swinging_xarm7_total_energy_drift_is_bounded_with_rk4() {
-    let model = ModelBuilder::new()
-        .build_from_file(robot_path("xarm7/xarm7.urdf"))
-        .unwrap();
+    let model = strata_testkit::xarm7();
     let mut q = model.neutral();
     q[1] = 1.2;
     q[3] = 0.5;
@@ -129,9 +127,7 @@ fn swinging_xarm7_total_energy_drift_is_bounded_with_rk4() {
 /// energy drift is reported (it is first order in dt) and bounded.
 #[test]
 fn swinging_planar3_total_energy_drift_with_semi_implicit_euler_is_reported() {
-    let model = ModelBuilder::new()
-        .build_from_file(robot_path("planar3/planar3.urdf"))
-        .unwrap();
+    let model = strata_testkit::planar3();
     let q = [0.3, 0.5, -0.4];
     for (integrator, bound) in [
         (Integrator::SemiImplicitEuler, 0.1),

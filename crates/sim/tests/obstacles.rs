@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use strata_model::{ModelBuilder, RobotCollision};
+use strata_model::RobotCollision;
 use strata_sim::{Against, Geometry, Obstacle, Shape, SimConfig, Simulator, World};
 
 /// A wall (a box) moving at 0.2 m/s pushes a box along the ground ahead of it.
@@ -53,11 +53,7 @@ fn a_capsule_lands_on_a_table_and_lies_flat() {
       <inertial><mass value="1"/><inertia ixx="0.0021" ixy="0" ixz="0" iyy="0.0021" iyz="0" izz="0.0002"/></inertial>
       <collision><origin rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.02" length="0.5"/></geometry></collision>
     </link></robot>"#;
-    let model = ModelBuilder::new()
-        .floating(true)
-        .build_from_str(urdf)
-        .unwrap();
-    let collision = RobotCollision::from_urdf_str(urdf).unwrap();
+    let (model, collision) = floating_body(urdf);
     let table = Obstacle::new(
         "table",
         Shape::Box {
@@ -107,11 +103,7 @@ fn a_rod_falling_on_a_ball_and_a_bar_rests_on_both() {
       <inertial><mass value="1"/><inertia ixx="0.0002" ixy="0" ixz="0" iyy="0.0301" iyz="0" izz="0.0301"/></inertial>
       <collision><origin rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.02" length="0.6"/></geometry></collision>
     </link></robot>"#;
-    let model = ModelBuilder::new()
-        .floating(true)
-        .build_from_str(urdf)
-        .unwrap();
-    let collision = RobotCollision::from_urdf_str(urdf).unwrap();
+    let (model, collision) = floating_body(urdf);
     let world = World::empty()
         .with(Obstacle::new(
             "ball",
@@ -162,12 +154,8 @@ fn a_rod_falling_on_a_ball_and_a_bar_rests_on_both() {
 /// each other and the torso; without self-collision they interpenetrate.
 #[test]
 fn self_collision_keeps_the_arms_from_passing_through_each_other() {
-    let urdf = robot_path("jvrc1/jvrc1.urdf");
-    let model = ModelBuilder::new()
-        .floating(false)
-        .build_from_file(&urdf)
-        .unwrap();
-    let collision = RobotCollision::for_urdf_file(&urdf).unwrap();
+    let model = strata_testkit::robots::fixed("jvrc1");
+    let (_, collision) = jvrc1();
     // Arms forward, elbows bent, forearms turned inwards across the chest.
     let target: Vec<(usize, f64)> = [
         ("R_SHOULDER_P", -1.5),

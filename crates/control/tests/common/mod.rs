@@ -1,6 +1,8 @@
-//! Shared fixtures for the control tests: JVRC-1, the reference hierarchy,
-//! and a model-matched plant that imposes the support constraints exactly.
-#![allow(dead_code)]
+//! Shared fixtures for the control tests: the robots, the reference
+//! hierarchy and the level builders of `strata-testkit`, and a
+//! model-matched plant that imposes the support constraints exactly.
+// Each test file uses part of what is here (and of what it re-exports).
+#![allow(dead_code, unused_imports)]
 
 use std::sync::Arc;
 
@@ -8,90 +10,24 @@ use strata_control::*;
 use strata_model::spatial::Vec3;
 use strata_model::*;
 
-pub fn root() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+pub use strata_testkit::levels::*;
+pub use strata_testkit::{reference, standing};
 
+/// JVRC-1 (floating base) and its collision model, the model shared as the
+/// controller takes it.
 pub fn jvrc1() -> (Arc<Model>, RobotCollision) {
-    let urdf = root().join("robots/jvrc1/jvrc1.urdf");
-    let model = ModelBuilder::new()
-        .floating(true)
-        .build_from_file(&urdf)
-        .unwrap();
-    let collision =
-        RobotCollision::from_json_file(root().join("robots/jvrc1/collision.json")).unwrap();
+    let (model, collision) = strata_testkit::jvrc1();
     (Arc::new(model), collision)
 }
 
+/// planar3, fixed base.
 pub fn planar3() -> Arc<Model> {
-    Arc::new(
-        ModelBuilder::new()
-            .build_from_file(root().join("robots/planar3/planar3.urdf"))
-            .unwrap(),
-    )
+    Arc::new(strata_testkit::planar3())
 }
 
+/// xArm 7, fixed base.
 pub fn xarm7() -> Arc<Model> {
-    Arc::new(
-        ModelBuilder::new()
-            .build_from_file(root().join("robots/xarm7/xarm7.urdf"))
-            .unwrap(),
-    )
-}
-
-/// The standing posture of the collision file, base at 0.8 m.
-pub fn standing(model: &Model, collision: &RobotCollision) -> Vec<f64> {
-    let mut q = collision.standing_configuration(model).unwrap();
-    q[2] = 0.8;
-    q
-}
-
-pub fn gains(kp: f64, kd: f64) -> Gains {
-    Gains {
-        stiffness: [kp; 6],
-        damping: [kd; 6],
-        max_velocity: 10.0,
-        max_angular_velocity: 10.0,
-        ..Gains::default()
-    }
-}
-
-pub fn level(name: &str, category: Category, primitives: Vec<PrimitiveSpec>) -> LevelSpec {
-    LevelSpec {
-        name: name.into(),
-        category,
-        primitives,
-    }
-}
-
-pub fn feet() -> LevelSpec {
-    level(
-        "supports",
-        Category::Support,
-        vec![
-            PrimitiveSpec::new(
-                "left_foot",
-                PrimitiveKind::Foot {
-                    sole: "left_foot".into(),
-                    friction: 0.8,
-                },
-            ),
-            PrimitiveSpec::new(
-                "right_foot",
-                PrimitiveKind::Foot {
-                    sole: "right_foot".into(),
-                    friction: 0.8,
-                },
-            ),
-        ],
-    )
-}
-
-/// The reference hierarchy of the benchmarks (`strata_control::reference`):
-/// two feet, joint limits, an obstacle constraint, CoM, right-hand 6D, head
-/// orientation, whole-body posture.
-pub fn reference_spec() -> HierarchySpec {
-    reference::hierarchy()
+    Arc::new(strata_testkit::xarm7())
 }
 
 /// Stacked support Jacobian (rows) and drift of the controller's supports,
@@ -357,11 +293,6 @@ pub fn standing_with(joints: &[(&str, f64)]) -> Vec<f64> {
         q[model.dof_index(name).unwrap() + 1] = *x;
     }
     q
-}
-
-/// Names as owned strings.
-pub fn names(list: &[&str]) -> Vec<String> {
-    list.iter().map(|s| s.to_string()).collect()
 }
 
 /// Largest per-joint change between two torque vectors.

@@ -3,26 +3,15 @@
 //! algebra written here (so that a check never trusts the code it checks).
 //!
 //! Not a test binary: each test file includes it with `mod common;`.
-#![allow(dead_code)]
-
-use std::path::{Path, PathBuf};
+// Each test file uses part of what is here (and of what it re-exports).
+#![allow(dead_code, unused_imports)]
 
 use faer::{Mat, MatRef};
 use strata_model::spatial::{Mat3, Vec3};
 use strata_model::*;
 
-/// The repository root.
-pub fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-/// `robots/<name>/<name>.urdf`.
-pub fn robot_path(name: &str) -> PathBuf {
-    repo_root()
-        .join("robots")
-        .join(name)
-        .join(format!("{name}.urdf"))
-}
+pub use strata_testkit::robots::{repo_root, urdf as robot_path};
+pub use strata_testkit::{planar3, xarm7};
 
 /// The text of `robots/<name>/<name>.urdf`.
 pub fn robot_text(name: &str) -> String {
@@ -31,24 +20,7 @@ pub fn robot_text(name: &str) -> String {
 
 /// JVRC-1 with a free-flyer root (nq 51, nv 50).
 pub fn jvrc1() -> Model {
-    ModelBuilder::new()
-        .floating(true)
-        .build_from_file(robot_path("jvrc1"))
-        .unwrap()
-}
-
-/// xArm 7, fixed base (nq = nv = 7).
-pub fn xarm7() -> Model {
-    ModelBuilder::new()
-        .build_from_file(robot_path("xarm7"))
-        .unwrap()
-}
-
-/// planar3, fixed base (nq = nv = 3).
-pub fn planar3() -> Model {
-    ModelBuilder::new()
-        .build_from_file(robot_path("planar3"))
-        .unwrap()
+    strata_testkit::jvrc1().0
 }
 
 /// A random configuration of `model` drawn from `rng`.

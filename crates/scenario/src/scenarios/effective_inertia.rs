@@ -135,7 +135,7 @@ pub(crate) fn run(
         })
         .fold(0.0, f64::max);
     let errors = &run.panels[2].series[0].points;
-    let max_error = errors.iter().map(|p| p.1).fold(0.0, f64::max);
+    let max_error = run.panels[2].series[0].max_from_zero();
     let final_error = errors.last().map(|p| p.1);
     let s = &mut run.summary;
     s.final_task_error = final_error;

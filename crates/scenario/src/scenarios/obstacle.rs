@@ -49,20 +49,13 @@ pub(crate) fn run(
     run.rig
         .sim
         .set_world(World::default().with(sim_obstacle("sphere", &sphere(start))))?;
-    let safety = run
-        .rig
-        .controller
-        .primitive("obstacles")
-        .map_or(0.0, |p| p.gains.safety_distance);
+    let safety = run.rig.safety_distance("obstacles");
     run.panels = vec![
         Panel::new("arm clearance", "m", &["clearance", "safety distance"]),
         Panel::new("right hand tracking error", "m", &["error"]),
         Panel::new("feasibility margin", "-", &["right_hand", "obstacles"]),
     ];
     let t0 = run.rig.time();
-    let mut min_clearance = f64::INFINITY;
-    let mut max_error: f64 = 0.0;
-    let mut activated = false;
     run.until(
         t0 + approach + hold,
         |rig| {
@@ -93,21 +86,12 @@ pub(crate) fn run(
             let e = (rig.position("right_hand") - rig.goal("right_hand")).norm();
             panels[0].push(t, &[c, safety]);
             panels[1].push(t, &[e]);
-            let m = |n: &str| {
-                rig.controller
-                    .primitive(n)
-                    .map_or(f64::NAN, |p| p.state.margin)
-            };
-            panels[2].push(t, &[m("right_hand"), m("obstacles")]);
+            panels[2].push(t, &[rig.margin("right_hand"), rig.margin("obstacles")]);
         },
     )?;
-    for &(_, c) in &run.panels[0].series[0].points {
-        min_clearance = min_clearance.min(c);
-    }
-    for &(_, e) in &run.panels[1].series[0].points {
-        max_error = max_error.max(e);
-    }
-    activated |= run
+    let min_clearance = run.panels[0].series[0].min();
+    let max_error = run.panels[1].series[0].max_from_zero();
+    let activated = run
         .rig
         .controller
         .primitive("obstacles")

@@ -45,12 +45,7 @@ pub(crate) fn run(
             let c = rig.com() - com0;
             panels[0].push(t, &[c.x(), c.y()]);
             panels[1].push(t, &[rig.sim.q()[2] - z0]);
-            let m = |n: &str| {
-                rig.controller
-                    .primitive(n)
-                    .map_or(f64::NAN, |p| p.state.margin)
-            };
-            panels[2].push(t, &[m("left_foot"), m("right_foot")]);
+            panels[2].push(t, &[rig.margin("left_foot"), rig.margin("right_foot")]);
         },
     )?;
     let offset = run.rig.com() - com0;

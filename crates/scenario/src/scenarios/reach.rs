@@ -46,12 +46,7 @@ pub(crate) fn run(
                 panels[0].push(t, &[e, TOLERANCE]);
                 let dc = rig.position("com") - com0;
                 panels[1].push(t, &[dc.x().hypot(dc.y())]);
-                let m = |n: &str| {
-                    rig.controller
-                        .primitive(n)
-                        .map_or(f64::NAN, |p| p.state.margin)
-                };
-                panels[2].push(t, &[m("right_hand"), m("com")]);
+                panels[2].push(t, &[rig.margin("right_hand"), rig.margin("com")]);
             },
         )?;
         // Settling from the trace of this phase (1 cm band).

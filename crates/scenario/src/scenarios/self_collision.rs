@@ -7,7 +7,7 @@ use strata_sim::World;
 use super::Run;
 use crate::error::ScenarioError;
 use crate::options::ScenarioOptions;
-use crate::plot::Panel;
+use crate::plot::{Panel, Series};
 use crate::summary::ScenarioSummary;
 
 /// The capsule pairs between the two arms that are watched.
@@ -36,11 +36,7 @@ pub(crate) fn run(
     let left_target = Vec3::new(left.x(), mid_y - 0.05, left.z()) + ahead;
     run.rig.set_target("right_hand", right_target)?;
     run.rig.set_target("left_hand", left_target)?;
-    let safety = run
-        .rig
-        .controller
-        .primitive("self_collision")
-        .map_or(0.0, |p| p.gains.safety_distance);
+    let safety = run.rig.safety_distance("self_collision");
     let labels: Vec<String> = PAIRS.iter().map(|[a, b]| format!("{a} - {b}")).collect();
     let mut all: Vec<&str> = labels.iter().map(String::as_str).collect();
     all.push("safety distance");
@@ -66,20 +62,13 @@ pub(crate) fn run(
                 t,
                 &[e("right_hand", right_target), e("left_hand", left_target)],
             );
-            let m = |n: &str| {
-                rig.controller
-                    .primitive(n)
-                    .map_or(f64::NAN, |p| p.state.margin)
-            };
-            panels[2].push(t, &[m("right_hand"), m("left_hand")]);
+            panels[2].push(t, &[rig.margin("right_hand"), rig.margin("left_hand")]);
         },
     )?;
-    let mut min_distance = f64::INFINITY;
-    for s in &run.panels[0].series[..PAIRS.len()] {
-        for &(_, d) in &s.points {
-            min_distance = min_distance.min(d);
-        }
-    }
+    let min_distance = run.panels[0].series[..PAIRS.len()]
+        .iter()
+        .map(Series::min)
+        .fold(f64::INFINITY, f64::min);
     let final_error = (run.rig.position("right_hand") - right_target)
         .norm()
         .max((run.rig.position("left_hand") - left_target).norm());

@@ -34,11 +34,7 @@ pub(crate) fn run(
             message: "obstacles: the behaviour needs a wall (a box) as its first obstacle".into(),
         });
     };
-    let safety = run
-        .rig
-        .controller
-        .primitive("obstacles")
-        .map_or(0.0, |p| p.gains.safety_distance);
+    let safety = run.rig.safety_distance("obstacles");
     run.panels = vec![
         Panel::new(
             "arm clearance to the wall",
@@ -67,24 +63,11 @@ pub(crate) fn run(
                 .primitive("com")
                 .map_or(f64::NAN, |p| p.state.error);
             panels[2].push(t, &[com_error]);
-            let m = |n: &str| {
-                rig.controller
-                    .primitive(n)
-                    .map_or(f64::NAN, |p| p.state.margin)
-            };
-            panels[3].push(t, &[m("right_hand"), m("com")]);
+            panels[3].push(t, &[rig.margin("right_hand"), rig.margin("com")]);
         },
     )?;
-    let min_clearance = run.panels[0].series[0]
-        .points
-        .iter()
-        .map(|p| p.1)
-        .fold(f64::INFINITY, f64::min);
-    let max_com_error = run.panels[2].series[0]
-        .points
-        .iter()
-        .map(|p| p.1)
-        .fold(0.0, f64::max);
+    let min_clearance = run.panels[0].series[0].min();
+    let max_com_error = run.panels[2].series[0].max_from_zero();
     let p = run.rig.position("right_hand");
     let final_error = (p - target).norm();
     let initial_error = (start - target).norm();

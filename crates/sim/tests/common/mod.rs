@@ -1,23 +1,11 @@
 //! Shared fixtures of the strata-sim tests.
-#![allow(dead_code)]
+// Each test file uses part of what is here (and of what it re-exports).
+#![allow(dead_code, unused_imports)]
 
 use strata_model::{Model, ModelBuilder, RobotCollision};
 use strata_sim::{SimConfig, Simulator, StandingController, StandingGains, World};
-
-pub fn robot_path(rel: &str) -> String {
-    format!("{}/../../robots/{rel}", env!("CARGO_MANIFEST_DIR"))
-}
-
-/// JVRC-1 with a floating base and its collision file.
-pub fn jvrc1() -> (Model, RobotCollision) {
-    let urdf = robot_path("jvrc1/jvrc1.urdf");
-    let model = ModelBuilder::new()
-        .floating(true)
-        .build_from_file(&urdf)
-        .unwrap();
-    let collision = RobotCollision::for_urdf_file(&urdf).unwrap();
-    (model, collision)
-}
+pub use strata_testkit::jvrc1;
+pub use strata_testkit::robots::{robot_dir, urdf};
 
 /// A free-floating box body: one link with a `<box>` collision element, whose
 /// eight corners are its contact points (via the URDF fallback).
@@ -39,12 +27,17 @@ pub fn box_urdf(size: [f64; 3], mass: f64) -> String {
 }
 
 pub fn box_body(size: [f64; 3], mass: f64) -> (Model, RobotCollision) {
-    let urdf = box_urdf(size, mass);
+    floating_body(&box_urdf(size, mass))
+}
+
+/// The free-floating body of the URDF text `urdf`, its contact geometry
+/// from the URDF's `<collision>` elements.
+pub fn floating_body(urdf: &str) -> (Model, RobotCollision) {
     let model = ModelBuilder::new()
         .floating(true)
-        .build_from_str(&urdf)
+        .build_from_str(urdf)
         .unwrap();
-    let collision = RobotCollision::from_urdf_str(&urdf).unwrap();
+    let collision = RobotCollision::from_urdf_str(urdf).unwrap();
     (model, collision)
 }
 
