@@ -220,17 +220,13 @@ fn obstacle_spec() -> HierarchySpec {
     s.levels[2].primitives[1] = position("left_hand", "l_wrist").with_gains(gains(100.0, 20.0));
     s.levels.insert(
         1,
-        level(
-            "constraints",
-            Category::Constraint,
-            vec![
-                obstacles(&["left_forearm", "left_upper_arm", "left_hand"]).with_gains(zone(
-                    0.05,
-                    0.15,
-                    gains(400.0, 40.0),
-                )),
-            ],
-        ),
+        constraints(vec![
+            obstacles(&["left_forearm", "left_upper_arm", "left_hand"]).with_gains(zone(
+                0.05,
+                0.15,
+                gains(400.0, 40.0),
+            )),
+        ]),
     );
     s
 }

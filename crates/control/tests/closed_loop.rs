@@ -10,24 +10,16 @@ const DT: f64 = 0.002;
 
 /// The joints whose limits the tests guard: waist, knees and the right arm
 /// (the joints of the paper's Fig. 7).
-const BODY_JOINTS: [&str; 12] = [
-    "WAIST_Y",
-    "WAIST_P",
-    "WAIST_R",
-    "R_KNEE",
-    "L_KNEE",
-    "R_SHOULDER_P",
-    "R_SHOULDER_R",
-    "R_SHOULDER_Y",
-    "R_ELBOW_P",
-    "R_ELBOW_Y",
-    "R_WRIST_R",
-    "R_WRIST_Y",
-];
+fn body_joints() -> Vec<String> {
+    let mut joints = names(&WAIST);
+    joints.extend(names(&["R_KNEE", "L_KNEE"]));
+    joints.extend(arm('R'));
+    joints
+}
 
 fn reach_spec(target: [f64; 3], with_obstacles: bool) -> HierarchySpec {
     let mut constraints =
-        vec![joint_limits(&BODY_JOINTS).with_gains(zone(0.05, 0.2, gains(400.0, 40.0)))];
+        vec![joint_limits(body_joints()).with_gains(zone(0.05, 0.2, gains(400.0, 40.0)))];
     if with_obstacles {
         constraints.push(
             obstacles(&["right_forearm", "right_upper_arm", "right_hand"]).with_gains(zone(
@@ -40,20 +32,14 @@ fn reach_spec(target: [f64; 3], with_obstacles: bool) -> HierarchySpec {
     HierarchySpec {
         levels: vec![
             feet(),
-            level("constraints", Category::Constraint, constraints),
+            self::constraints(constraints),
             balance(gains(100.0, 20.0)),
             tasks(vec![
                 position("right_hand", "r_wrist")
-                    .with_gains(Gains {
-                        max_velocity: 0.25,
-                        ..gains(100.0, 20.0)
-                    })
+                    .with_gains(capped(0.25, gains(100.0, 20.0)))
                     .with_goal(goal_at(target)),
             ]),
-            postures(Gains {
-                max_velocity: 1.0,
-                ..gains(30.0, 11.0)
-            }),
+            postures(vec![posture(capped(1.0, gains(30.0, 11.0)))]),
         ],
         options: Options::default(),
     }
@@ -65,14 +51,14 @@ fn standing_sim(spec: &HierarchySpec) -> ExactSim {
     ExactSim::new(spec, standing(&model, &collision), DT)
 }
 
-/// How far the worst of [`BODY_JOINTS`] is past its limit (rad; negative
+/// How far the worst of [`body_joints`] is past its limit (rad; negative
 /// inside).
 fn joint_limit_violation(sim: &ExactSim) -> f64 {
     let m = sim.c.model();
     let lim = m.dof_limits();
     let mut worst = f64::NEG_INFINITY;
-    for name in BODY_JOINTS {
-        let k = m.dof_index(name).unwrap();
+    for name in body_joints() {
+        let k = m.dof_index(&name).unwrap();
         let q = sim.q[k + 1];
         worst = worst.max(lim[k].lower - q).max(q - lim[k].upper);
     }

@@ -44,22 +44,18 @@ fn every_kind_spec() -> HierarchySpec {
     HierarchySpec {
         levels: vec![
             supports,
-            level(
-                "constraints",
-                Category::Constraint,
-                vec![
-                    joint_limits(&[]).with_gains(Gains {
-                        activation_distance: 0.1,
-                        ..constraint_gains
-                    }),
-                    obstacles(&[]).with_gains(constraint_gains),
-                    PrimitiveSpec::new(
-                        "self_collision",
-                        PrimitiveKind::SelfCollision { pairs: vec![] },
-                    )
-                    .with_gains(constraint_gains),
-                ],
-            ),
+            constraints(vec![
+                joint_limits(vec![]).with_gains(Gains {
+                    activation_distance: 0.1,
+                    ..constraint_gains
+                }),
+                obstacles(&[]).with_gains(constraint_gains),
+                PrimitiveSpec::new(
+                    "self_collision",
+                    PrimitiveKind::SelfCollision { pairs: vec![] },
+                )
+                .with_gains(constraint_gains),
+            ]),
             balance(gains(100.0, 20.0)),
             tasks(vec![
                 pose("left_hand", "l_wrist").with_gains(gains(100.0, 20.0)),

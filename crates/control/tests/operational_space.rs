@@ -85,17 +85,8 @@ fn planar_arm_torques_match_the_closed_form_operational_space_law() {
 /// A hierarchy whose every constraint row is inactive at the standing
 /// posture (arm joints only), so priorities are exact from the first cycle.
 fn exact_spec(hand_goal: [f64; 3], posture_goal: Option<Vec<f64>>) -> HierarchySpec {
-    let arm = [
-        "R_SHOULDER_P",
-        "R_SHOULDER_R",
-        "R_SHOULDER_Y",
-        "R_ELBOW_P",
-        "R_ELBOW_Y",
-        "R_WRIST_R",
-        "R_WRIST_Y",
-    ];
     let mut spec = reference::hierarchy();
-    spec.levels[1].primitives[0].kind = joint_limits(&arm).kind;
+    spec.levels[1].primitives[0].kind = joint_limits(arm('R')).kind;
     spec.levels[3].primitives[0].kind = position("right_hand", "r_wrist").kind;
     spec.levels[3].primitives[0].goal = goal_at(hand_goal);
     spec.levels[4].primitives[0].goal.posture = posture_goal;

@@ -43,7 +43,7 @@ fn posture_spec(postures: Vec<PrimitiveSpec>, held_apart: &[&str]) -> HierarchyS
         .with_gains(gains(50.0, 14.0)),
     );
     HierarchySpec {
-        levels: vec![feet(), level("postures", Category::Posture, level_postures)],
+        levels: vec![feet(), self::postures(level_postures)],
         options: Options::default(),
     }
 }
@@ -258,20 +258,12 @@ fn a_joint_posture_reaches_its_goal_in_the_null_space_of_the_supports_and_the_co
         levels: vec![
             feet(),
             balance(gains(100.0, 20.0)),
-            level(
-                "postures",
-                Category::Posture,
-                vec![
-                    posture(Gains {
-                        max_velocity: 1.0,
-                        ..gains(30.0, 11.0)
-                    })
-                    .with_goal(Goal {
-                        posture: Some(goal),
-                        ..Goal::default()
-                    }),
-                ],
-            ),
+            postures(vec![posture(capped(1.0, gains(30.0, 11.0))).with_goal(
+                Goal {
+                    posture: Some(goal),
+                    ..Goal::default()
+                },
+            )]),
         ],
         options: Options::default(),
     };

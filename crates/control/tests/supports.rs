@@ -177,9 +177,18 @@ fn a_point_contact_reports_its_force_and_the_plant_agrees() {
     );
 }
 
-/// One cycle at rest with the CoM commanded to accelerate by `a` (world
-/// x, y): feed-forward only, no feedback gains.
-fn with_com_acceleration(a: [f64; 2]) -> Controller {
+/// A feed-forward CoM goal: accelerate by `a` (world x, y).
+fn com_acceleration(a: [f64; 2]) -> Goal {
+    Goal {
+        acceleration: Some([a[0], a[1], 0.0, 0.0, 0.0, 0.0]),
+        ..Goal::default()
+    }
+}
+
+/// The standing controller, its CoM without feedback gains and commanded
+/// to accelerate by `a` (world x, y), after one cycle at rest; and that
+/// state.
+fn commanding_com_acceleration(a: [f64; 2]) -> (Controller, Vec<f64>, Vec<f64>) {
     let (mut c, q, v) = standing_controller();
     c.set_gains(
         "com",
@@ -190,15 +199,15 @@ fn with_com_acceleration(a: [f64; 2]) -> Controller {
         },
     )
     .unwrap();
-    c.set_goal(
-        "com",
-        &Goal {
-            acceleration: Some([a[0], a[1], 0.0, 0.0, 0.0, 0.0]),
-            ..Goal::default()
-        },
-    )
-    .unwrap();
+    c.set_goal("com", &com_acceleration(a)).unwrap();
     c.update(&q, &v, 0.001).unwrap();
+    (c, q, v)
+}
+
+/// One cycle at rest with the CoM commanded to accelerate by `a` (world
+/// x, y): feed-forward only, no feedback gains.
+fn with_com_acceleration(a: [f64; 2]) -> Controller {
+    let (c, _, _) = commanding_com_acceleration(a);
     let com = &c.primitive("com").unwrap().state;
     assert!((com.fstar[0] - a[0]).abs() < 1e-12 && (com.fstar[1] - a[1]).abs() < 1e-12);
     c
@@ -306,34 +315,9 @@ fn a_com_goal_far_outside_the_support_polygon_makes_the_feet_infeasible() {
 
 #[test]
 fn a_support_regains_feasibility_when_the_demand_is_lifted() {
-    let (mut c, q, v) = standing_controller();
-    c.set_gains(
-        "com",
-        &Gains {
-            stiffness: [0.0; 6],
-            damping: [0.0; 6],
-            ..gains(0.0, 0.0)
-        },
-    )
-    .unwrap();
-    c.set_goal(
-        "com",
-        &Goal {
-            acceleration: Some([0.0, 4.0, 0.0, 0.0, 0.0, 0.0]),
-            ..Goal::default()
-        },
-    )
-    .unwrap();
-    c.update(&q, &v, 0.001).unwrap();
+    let (mut c, q, v) = commanding_com_acceleration([0.0, 4.0]);
     assert!(!c.primitive("left_foot").unwrap().state.feasible);
-    c.set_goal(
-        "com",
-        &Goal {
-            acceleration: Some([0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
-            ..Goal::default()
-        },
-    )
-    .unwrap();
+    c.set_goal("com", &com_acceleration([0.0, 0.0])).unwrap();
     c.update(&q, &v, 0.001).unwrap();
     let s = &c.primitive("left_foot").unwrap().state;
     assert!(

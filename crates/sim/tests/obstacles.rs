@@ -19,13 +19,8 @@ fn a_moving_wall_pushes_a_box_along_the_ground() {
         [-0.35, 0.0, 0.5],
     )
     .moving([0.2, 0.0, 0.0], [0.0; 3]);
-    let mut sim = Simulator::new(
-        &model,
-        &collision,
-        World::default().with(wall),
-        SimConfig::default(),
-    )
-    .unwrap();
+    let world = World::default().with(wall);
+    let mut sim = Simulator::new(&model, &collision, world, SimConfig::default()).unwrap();
     sim.set_state(&[0.0, 0.0, 0.05, 0.0, 0.0, 0.0, 1.0], &[0.0; 6])
         .unwrap();
     for _ in 0..3000 {
@@ -61,13 +56,8 @@ fn a_capsule_lands_on_a_table_and_lies_flat() {
         },
         [0.0, 0.0, 0.7],
     );
-    let mut sim = Simulator::new(
-        &model,
-        &collision,
-        World::empty().with(table),
-        SimConfig::default(),
-    )
-    .unwrap();
+    let world = World::empty().with(table);
+    let mut sim = Simulator::new(&model, &collision, world, SimConfig::default()).unwrap();
     let tilt = strata_model::spatial::Mat3::exp(&strata_model::spatial::Vec3([0.05, 0.1, 0.0]))
         .to_quaternion();
     sim.set_state(

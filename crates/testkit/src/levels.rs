@@ -32,6 +32,14 @@ pub fn gains(kp: f64, kd: f64) -> Gains {
     }
 }
 
+/// `base` gains with the speed cap `max_velocity` (m/s, rad/s for joints).
+pub fn capped(max_velocity: f64, base: Gains) -> Gains {
+    Gains {
+        max_velocity,
+        ..base
+    }
+}
+
 /// A level named `name` of `category`.
 pub fn level(name: &str, category: Category, primitives: Vec<PrimitiveSpec>) -> LevelSpec {
     LevelSpec {
@@ -74,13 +82,8 @@ pub fn zone(safety: f64, activation: f64, base: Gains) -> Gains {
 }
 
 /// A `joint_limits` constraint on `joints`.
-pub fn joint_limits(joints: &[&str]) -> PrimitiveSpec {
-    PrimitiveSpec::new(
-        "joint_limits",
-        PrimitiveKind::JointLimits {
-            joints: names(joints),
-        },
-    )
+pub fn joint_limits(joints: Vec<String>) -> PrimitiveSpec {
+    PrimitiveSpec::new("joint_limits", PrimitiveKind::JointLimits { joints })
 }
 
 /// An `obstacles` constraint on the collision capsules `capsules`.
@@ -107,6 +110,11 @@ pub fn com(gains: Gains) -> PrimitiveSpec {
 /// The `balance` level holding [`com`].
 pub fn balance(gains: Gains) -> LevelSpec {
     level("balance", Category::Balance, vec![com(gains)])
+}
+
+/// A `constraints` level.
+pub fn constraints(primitives: Vec<PrimitiveSpec>) -> LevelSpec {
+    level("constraints", Category::Constraint, primitives)
 }
 
 /// A `tasks` level.
@@ -155,9 +163,9 @@ pub fn posture(gains: Gains) -> PrimitiveSpec {
     PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] }).with_gains(gains)
 }
 
-/// The `postures` level holding [`posture`].
-pub fn postures(gains: Gains) -> LevelSpec {
-    level("postures", Category::Posture, vec![posture(gains)])
+/// A `postures` level.
+pub fn postures(primitives: Vec<PrimitiveSpec>) -> LevelSpec {
+    level("postures", Category::Posture, primitives)
 }
 
 /// The mirror pair `L_<joint>` / `R_<joint>` of a symmetry posture, which
@@ -186,7 +194,7 @@ pub fn standing_hierarchy(tasks: Vec<PrimitiveSpec>) -> HierarchySpec {
     if !tasks.is_empty() {
         levels.push(self::tasks(tasks));
     }
-    levels.push(postures(gains(30.0, 11.0)));
+    levels.push(postures(vec![posture(gains(30.0, 11.0))]));
     HierarchySpec {
         levels,
         options: Options::default(),

@@ -6,51 +6,26 @@
 
 use std::sync::Arc;
 
-use strata_control::{
-    Category, ControlError, Controller, Gains, Goal, HierarchySpec, Options, Shape,
-};
+use strata_control::{ControlError, Controller, Goal, HierarchySpec, Options, Shape};
 use strata_model::spatial::Vec3;
 use strata_model::{Model, RobotCollision};
 
 use crate::levels::{
-    balance, feet, joint_limits, level, obstacles, orientation, pd, pose, posture, tasks, zone,
+    balance, capped, constraints, feet, joint_limits, names, obstacles, orientation, pd, pose,
+    posture, postures, tasks, zone,
 };
+use crate::robots::{NECK, WAIST, arm, leg};
 
-/// Body joints (no fingers) whose limits the reference cycle guards.
-pub const GUARDED_JOINTS: [&str; 32] = [
-    "WAIST_Y",
-    "WAIST_P",
-    "WAIST_R",
-    "NECK_Y",
-    "NECK_R",
-    "NECK_P",
-    "R_HIP_P",
-    "R_HIP_R",
-    "R_HIP_Y",
-    "R_KNEE",
-    "R_ANKLE_R",
-    "R_ANKLE_P",
-    "L_HIP_P",
-    "L_HIP_R",
-    "L_HIP_Y",
-    "L_KNEE",
-    "L_ANKLE_R",
-    "L_ANKLE_P",
-    "R_SHOULDER_P",
-    "R_SHOULDER_R",
-    "R_SHOULDER_Y",
-    "R_ELBOW_P",
-    "R_ELBOW_Y",
-    "R_WRIST_R",
-    "R_WRIST_Y",
-    "L_SHOULDER_P",
-    "L_SHOULDER_R",
-    "L_SHOULDER_Y",
-    "L_ELBOW_P",
-    "L_ELBOW_Y",
-    "L_WRIST_R",
-    "L_WRIST_Y",
-];
+/// Body joints (no fingers) whose limits the reference cycle guards: waist,
+/// neck, right and left leg, right and left arm.
+pub fn guarded_joints() -> Vec<String> {
+    let mut joints = names(&WAIST);
+    joints.extend(names(&NECK));
+    for limb in [leg('R'), leg('L'), arm('R'), arm('L')] {
+        joints.extend(limb);
+    }
+    joints
+}
 
 /// How many states [`states`] gives the benchmarks to cycle through.
 pub const STATES: u64 = 64;
@@ -60,33 +35,18 @@ pub fn hierarchy() -> HierarchySpec {
     HierarchySpec {
         levels: vec![
             feet(),
-            level(
-                "constraints",
-                Category::Constraint,
-                vec![
-                    joint_limits(&GUARDED_JOINTS).with_gains(zone(0.05, 0.2, pd(400.0, 40.0))),
-                    obstacles(&["right_forearm"]).with_gains(zone(0.05, 0.15, pd(400.0, 40.0))),
-                ],
-            ),
+            constraints(vec![
+                joint_limits(guarded_joints()).with_gains(zone(0.05, 0.2, pd(400.0, 40.0))),
+                obstacles(&["right_forearm"]).with_gains(zone(0.05, 0.15, pd(400.0, 40.0))),
+            ]),
             balance(pd(100.0, 20.0)),
             tasks(vec![
-                pose("right_hand", "r_wrist").with_gains(Gains {
-                    max_velocity: 0.5,
-                    ..pd(100.0, 20.0)
-                }),
+                pose("right_hand", "r_wrist").with_gains(capped(0.5, pd(100.0, 20.0))),
                 orientation("head", "NECK_P_S").with_gains(pd(100.0, 20.0)),
             ]),
-            level(
-                "postures",
-                Category::Posture,
-                vec![
-                    posture(Gains {
-                        max_velocity: 1.0,
-                        ..pd(30.0, 11.0)
-                    })
-                    .with_goal(Goal::default()),
-                ],
-            ),
+            postures(vec![
+                posture(capped(1.0, pd(30.0, 11.0))).with_goal(Goal::default()),
+            ]),
         ],
         options: Options::default(),
     }

@@ -70,3 +70,30 @@ pub fn standing(model: &Model, collision: &RobotCollision) -> Vec<f64> {
     q[2] = STANDING_HEIGHT;
     q
 }
+
+/// JVRC-1's waist joints.
+pub const WAIST: [&str; 3] = ["WAIST_Y", "WAIST_P", "WAIST_R"];
+
+/// JVRC-1's neck joints.
+pub const NECK: [&str; 3] = ["NECK_Y", "NECK_R", "NECK_P"];
+
+/// The joints of a JVRC-1 leg, hip to ankle, without the side prefix.
+const LEG: &str = "HIP_P HIP_R HIP_Y KNEE ANKLE_R ANKLE_P";
+
+/// The joints of a JVRC-1 arm, shoulder to wrist (no fingers), without the
+/// side prefix.
+const ARM: &str = "SHOULDER_P SHOULDER_R SHOULDER_Y ELBOW_P ELBOW_Y WRIST_R WRIST_Y";
+
+/// JVRC-1's leg joints on `side` (`'R'` or `'L'`), hip to ankle.
+pub fn leg(side: char) -> Vec<String> {
+    sided(side, LEG)
+}
+
+/// JVRC-1's arm joints on `side` (`'R'` or `'L'`), shoulder to wrist.
+pub fn arm(side: char) -> Vec<String> {
+    sided(side, ARM)
+}
+
+fn sided(side: char, joints: &str) -> Vec<String> {
+    joints.split(' ').map(|j| format!("{side}_{j}")).collect()
+}

@@ -11,6 +11,7 @@ use strata_model::spatial::Vec3;
 use strata_model::*;
 
 pub use strata_testkit::levels::*;
+pub use strata_testkit::robots::{WAIST, arm};
 pub use strata_testkit::{reference, standing};
 
 /// JVRC-1 (floating base) and its collision model, the model shared as the
@@ -176,22 +177,18 @@ pub fn point_force_generalized(
         .collect()
 }
 
-/// [`constrained_qdd`] with external world-frame point forces on the robot
-/// (`(frame, offset in the frame, force)`):
-/// `A qdd + b + g = U^T tau + J_s^T lambda + sum J_p^T f_p`.
-pub fn constrained_qdd_with_forces(
+/// The generalized force `sum J_p^T f_p` of external world-frame point
+/// forces on the robot (`(frame, offset in the frame, force)`) at `q`
+/// (runs `crba` and `update_frame_placements` on `d` first).
+pub fn point_forces_generalized(
     m: &Model,
     d: &mut Data,
     q: &[f64],
-    v: &[f64],
-    tau: &[f64],
-    s: &SupportSet,
     forces: &[(FrameId, Vec3, Vec3)],
-) -> (Vec<f64>, Vec<f64>) {
-    let nv = m.nv;
+) -> Vec<f64> {
     crba(m, d, q);
     update_frame_placements(m, d);
-    let mut ext = vec![0.0; nv];
+    let mut ext = vec![0.0; m.nv];
     for &(f, offset, force) in forces {
         for (e, x) in ext
             .iter_mut()
@@ -200,14 +197,7 @@ pub fn constrained_qdd_with_forces(
             *e += x;
         }
     }
-    // The external force enters like actuation on every DoF: fold it into a
-    // full-size (nv) "torque", which `constrained_qdd` applies to all rows.
-    let off = nv - tau.len();
-    let mut full = ext;
-    for (i, t) in tau.iter().enumerate() {
-        full[off + i] += t;
-    }
-    constrained_qdd(m, d, q, v, &full, s)
+    ext
 }
 
 /// A model-matched JVRC-1 with exact foot supports (the plant of
@@ -257,15 +247,16 @@ impl ExactSim {
         let (qdd, lambda) = if self.forces.is_empty() {
             constrained_qdd(&m, &mut self.d, &self.q, &self.v, &tau, &self.supports)
         } else {
-            constrained_qdd_with_forces(
-                &m,
-                &mut self.d,
-                &self.q,
-                &self.v,
-                &tau,
-                &self.supports,
-                &self.forces,
-            )
+            // `A qdd + b + g = U^T tau + J_s^T lambda + sum J_p^T f_p`: the
+            // external force enters like actuation on every DoF, folded into
+            // a full-size (nv) "torque" that `constrained_qdd` applies to
+            // all rows.
+            let mut full = point_forces_generalized(&m, &mut self.d, &self.q, &self.forces);
+            let off = m.nv - tau.len();
+            for (i, t) in tau.iter().enumerate() {
+                full[off + i] += t;
+            }
+            constrained_qdd(&m, &mut self.d, &self.q, &self.v, &full, &self.supports)
         };
         step(&m, &mut self.q, &mut self.v, &qdd, self.dt);
         self.t += self.dt;

@@ -56,24 +56,20 @@ pub(crate) fn run(
     let threshold = run.rig.controller.options().feasibility_threshold;
     run.rig.set_target("right_hand", target)?;
     let t_cmd = run.rig.time();
-    run.until(
-        t_cmd + duration,
-        |_| Ok(()),
-        |rig, panels| {
-            let t = rig.time();
-            let p = rig.position("right_hand");
-            let shoulder = rig.frame_position(SHOULDER);
-            panels[0].push(t, &[(target - p).norm(), lateral(shoulder, target, p)]);
-            let q = rig.sim.q();
-            let rel: Vec<f64> = dofs
-                .iter()
-                .flat_map(|&k| [q[k + 1] - lim[k].upper, q[k + 1] - lim[k].lower])
-                .collect();
-            panels[1].push(t, &rel);
-            let m = rig.controller.primitives()[hand].state.margin;
-            panels[2].push(t, &[m, threshold]);
-        },
-    )?;
+    run.watch(t_cmd + duration, |rig, panels| {
+        let t = rig.time();
+        let p = rig.position("right_hand");
+        let shoulder = rig.frame_position(SHOULDER);
+        panels[0].push(t, &[(target - p).norm(), lateral(shoulder, target, p)]);
+        let q = rig.sim.q();
+        let rel: Vec<f64> = dofs
+            .iter()
+            .flat_map(|&k| [q[k + 1] - lim[k].upper, q[k + 1] - lim[k].lower])
+            .collect();
+        panels[1].push(t, &rel);
+        let m = rig.controller.primitives()[hand].state.margin;
+        panels[2].push(t, &[m, threshold]);
+    })?;
     let p = run.rig.position("right_hand");
     let lat = lateral(run.rig.frame_position(SHOULDER), target, p);
     let advanced = (p - start).dot(&(target - start)) / (target - start).norm();

@@ -72,6 +72,16 @@ impl Run {
         Ok(())
     }
 
+    /// Runs until `t` with nothing to do between cycles; `plot` as in
+    /// [`Run::until`].
+    pub fn watch(
+        &mut self,
+        t: f64,
+        plot: impl FnMut(&Rig, &mut [Panel]),
+    ) -> Result<(), ScenarioError> {
+        self.until(t, |_| Ok(()), plot)
+    }
+
     /// Fills the figures every scenario shares and the common checks (did
     /// not fall, joint limits held, feet did not slip).
     pub fn finish(mut self) -> (ScenarioSummary, Vec<Panel>) {
@@ -105,6 +115,31 @@ impl Run {
         );
         (self.summary, self.panels)
     }
+}
+
+/// How far the clearance may dip below the safety distance (m).
+pub(crate) const CLEARANCE_TOLERANCE: f64 = 0.01;
+
+/// Records the smallest clearance and the safety distance in `s`, and
+/// checks (as `name`) that the clearance stayed within
+/// [`CLEARANCE_TOLERANCE`] of the safety distance.
+pub(crate) fn check_clearance(
+    s: &mut ScenarioSummary,
+    name: &str,
+    min_clearance: f64,
+    safety: f64,
+) {
+    s.min_clearance = Some(min_clearance);
+    s.safety_distance = Some(safety);
+    s.check(
+        name,
+        min_clearance >= safety - CLEARANCE_TOLERANCE,
+        format!(
+            "min clearance {:.1} mm vs safety distance {:.1} mm",
+            1e3 * min_clearance,
+            1e3 * safety
+        ),
+    );
 }
 
 /// Largest sole displacement (m) a scenario tolerates.

@@ -9,7 +9,7 @@ use strata_control::{Goal, Shape};
 use strata_model::spatial::Vec3;
 use strata_sim::World;
 
-use super::Run;
+use super::{Run, check_clearance};
 use crate::error::ScenarioError;
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
@@ -22,8 +22,6 @@ pub(crate) const ARM: [&str; 3] = ["right_hand", "right_forearm", "right_upper_a
 const RADIUS: f64 = 0.06;
 /// Sphere speed toward the forearm (m/s).
 const SPEED: f64 = 0.2;
-/// Clearance may dip this far below the safety distance (m).
-const CLEARANCE_TOLERANCE: f64 = 0.01;
 /// Circle the hand target follows: radius (m) and frequency (Hz).
 const CIRCLE: (f64, f64) = (0.03, 0.25);
 /// Largest tolerated hand tracking error (m).
@@ -98,20 +96,10 @@ pub(crate) fn run(
         .is_some_and(|p| p.state.active);
     let final_error = (run.rig.position("right_hand") - run.rig.goal("right_hand")).norm();
     let s = &mut run.summary;
-    s.min_clearance = Some(min_clearance);
-    s.safety_distance = Some(safety);
     s.final_task_error = Some(final_error);
     s.max_task_error = Some(max_error);
     s.figure("constraint_active_at_end", activated);
-    s.check(
-        "clearance kept",
-        min_clearance >= safety - CLEARANCE_TOLERANCE,
-        format!(
-            "min clearance {:.1} mm vs safety distance {:.1} mm",
-            1e3 * min_clearance,
-            1e3 * safety
-        ),
-    );
+    check_clearance(s, "clearance kept", min_clearance, safety);
     s.check(
         "the hand kept tracking",
         max_error < TRACKING_TOLERANCE,

@@ -37,17 +37,13 @@ pub(crate) fn run(
         .schedule_push(LINK, force, [0.0; 3], None, before, duration)?;
     let com0 = run.rig.com0;
     let z0 = run.rig.z0;
-    run.until(
-        before + after,
-        |_| Ok(()),
-        |rig, panels| {
-            let t = rig.time();
-            let c = rig.com() - com0;
-            panels[0].push(t, &[c.x(), c.y()]);
-            panels[1].push(t, &[rig.sim.q()[2] - z0]);
-            panels[2].push(t, &[rig.margin("left_foot"), rig.margin("right_foot")]);
-        },
-    )?;
+    run.watch(before + after, |rig, panels| {
+        let t = rig.time();
+        let c = rig.com() - com0;
+        panels[0].push(t, &[c.x(), c.y()]);
+        panels[1].push(t, &[rig.sim.q()[2] - z0]);
+        panels[2].push(t, &[rig.margin("left_foot"), rig.margin("right_foot")]);
+    })?;
     let offset = run.rig.com() - com0;
     let final_offset = offset.x().hypot(offset.y());
     let s = &mut run.summary;

@@ -37,18 +37,14 @@ pub(crate) fn run(
         run.rig.set_target("right_hand", target)?;
         let t0 = run.rig.time();
         let mut last_outside = t0;
-        run.until(
-            t0 + phase,
-            |_| Ok(()),
-            |rig, panels| {
-                let t = rig.time();
-                let e = (rig.position("right_hand") - target).norm();
-                panels[0].push(t, &[e, TOLERANCE]);
-                let dc = rig.position("com") - com0;
-                panels[1].push(t, &[dc.x().hypot(dc.y())]);
-                panels[2].push(t, &[rig.margin("right_hand"), rig.margin("com")]);
-            },
-        )?;
+        run.watch(t0 + phase, |rig, panels| {
+            let t = rig.time();
+            let e = (rig.position("right_hand") - target).norm();
+            panels[0].push(t, &[e, TOLERANCE]);
+            let dc = rig.position("com") - com0;
+            panels[1].push(t, &[dc.x().hypot(dc.y())]);
+            panels[2].push(t, &[rig.margin("right_hand"), rig.margin("com")]);
+        })?;
         // Settling from the trace of this phase (1 cm band).
         let trace = &run.panels[0].series[0].points;
         for &(t, e) in trace.iter().filter(|(t, _)| *t >= t0) {

@@ -46,25 +46,21 @@ pub(crate) fn run(
         Panel::new("feasibility margin", "-", &["right_hand", "left_hand"]),
     ];
     let t0 = run.rig.time();
-    run.until(
-        t0 + duration,
-        |_| Ok(()),
-        |rig, panels| {
-            let t = rig.time();
-            let mut d: Vec<f64> = PAIRS
-                .iter()
-                .map(|[a, b]| rig.capsule_distance(a, b))
-                .collect();
-            d.push(safety);
-            panels[0].push(t, &d);
-            let e = |n: &str, g: Vec3| (rig.position(n) - g).norm();
-            panels[1].push(
-                t,
-                &[e("right_hand", right_target), e("left_hand", left_target)],
-            );
-            panels[2].push(t, &[rig.margin("right_hand"), rig.margin("left_hand")]);
-        },
-    )?;
+    run.watch(t0 + duration, |rig, panels| {
+        let t = rig.time();
+        let mut d: Vec<f64> = PAIRS
+            .iter()
+            .map(|[a, b]| rig.capsule_distance(a, b))
+            .collect();
+        d.push(safety);
+        panels[0].push(t, &d);
+        let e = |n: &str, g: Vec3| (rig.position(n) - g).norm();
+        panels[1].push(
+            t,
+            &[e("right_hand", right_target), e("left_hand", left_target)],
+        );
+        panels[2].push(t, &[rig.margin("right_hand"), rig.margin("left_hand")]);
+    })?;
     let min_distance = run.panels[0].series[..PAIRS.len()]
         .iter()
         .map(Series::min)

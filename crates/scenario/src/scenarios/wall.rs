@@ -5,15 +5,13 @@
 use strata_model::spatial::Vec3;
 use strata_sim::World;
 
-use super::Run;
 use super::obstacle::ARM;
+use super::{Run, check_clearance};
 use crate::error::ScenarioError;
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
 use crate::summary::ScenarioSummary;
 
-/// Clearance may dip this far below the safety distance (m).
-const CLEARANCE_TOLERANCE: f64 = 0.01;
 /// Target behind the wall, from the wall's centre (m, world).
 const BEHIND: [f64; 3] = [0.12, 0.0, -0.05];
 
@@ -51,21 +49,17 @@ pub(crate) fn run(
     run.rig.set_target("right_hand", target)?;
     let hand = run.rig.index("right_hand")?;
     let t_cmd = run.rig.time();
-    run.until(
-        t_cmd + duration,
-        |_| Ok(()),
-        |rig, panels| {
-            let t = rig.time();
-            panels[0].push(t, &[rig.clearance(&ARM), safety]);
-            panels[1].push(t, &[(rig.position("right_hand") - target).norm()]);
-            let com_error = rig
-                .controller
-                .primitive("com")
-                .map_or(f64::NAN, |p| p.state.error);
-            panels[2].push(t, &[com_error]);
-            panels[3].push(t, &[rig.margin("right_hand"), rig.margin("com")]);
-        },
-    )?;
+    run.watch(t_cmd + duration, |rig, panels| {
+        let t = rig.time();
+        panels[0].push(t, &[rig.clearance(&ARM), safety]);
+        panels[1].push(t, &[(rig.position("right_hand") - target).norm()]);
+        let com_error = rig
+            .controller
+            .primitive("com")
+            .map_or(f64::NAN, |p| p.state.error);
+        panels[2].push(t, &[com_error]);
+        panels[3].push(t, &[rig.margin("right_hand"), rig.margin("com")]);
+    })?;
     let min_clearance = run.panels[0].series[0].min();
     let max_com_error = run.panels[2].series[0].max_from_zero();
     let p = run.rig.position("right_hand");
@@ -73,23 +67,13 @@ pub(crate) fn run(
     let initial_error = (start - target).norm();
     let event = run.rig.first_infeasible(hand, t_cmd).map(|t| t - t_cmd);
     let s = &mut run.summary;
-    s.min_clearance = Some(min_clearance);
-    s.safety_distance = Some(safety);
     s.final_task_error = Some(final_error);
     s.max_task_error = Some(initial_error);
     s.infeasible_event_after = event;
     s.figure("max_com_error", max_com_error);
     s.figure("target", target.0);
     s.figure("wall_center", center.0);
-    s.check(
-        "the arm kept off the wall",
-        min_clearance >= safety - CLEARANCE_TOLERANCE,
-        format!(
-            "min clearance {:.1} mm vs safety distance {:.1} mm",
-            1e3 * min_clearance,
-            1e3 * safety
-        ),
-    );
+    check_clearance(s, "the arm kept off the wall", min_clearance, safety);
     s.check(
         "the hand got closer to the target",
         final_error < 0.5 * initial_error,
