@@ -771,10 +771,7 @@ fn a_non_positive_friction_or_bad_options_are_refused() {
 
 #[test]
 fn an_invalid_initial_goal_is_refused_at_build() {
-    let s = spec_with_task(hand(wrist()).with_goal(Goal {
-        position: Some([0.3, f64::NAN, 1.0]),
-        ..Goal::default()
-    }));
+    let s = spec_with_task(hand(wrist()).with_goal(goal_at([0.3, f64::NAN, 1.0])));
     assert_eq!(
         refused(&s, "position"),
         ControlError::NonFinite {
@@ -831,24 +828,15 @@ fn assert_same_cycles(a: &mut Controller, b: &mut Controller, q: &[f64], v: &[f6
 fn set_goal_refuses_bad_goals_and_keeps_the_previous_one() {
     let (mut c, q, v) = running();
     let nj = c.model().nv - 6;
-    c.set_goal(
-        "right_hand",
-        &Goal {
-            position: Some([0.3, -0.3, 1.0]),
-            ..Goal::default()
-        },
-    )
-    .unwrap();
+    c.set_goal("right_hand", &goal_at([0.3, -0.3, 1.0]))
+        .unwrap();
     let mut reference = c.clone();
     let nan = f64::NAN;
     let posture_ok: Vec<f64> = (0..nj).map(|k| q[k + 7]).collect();
     let cases: Vec<(&str, Goal, ControlError)> = vec![
         (
             "nobody",
-            Goal {
-                position: Some([0.0; 3]),
-                ..Goal::default()
-            },
+            goal_at([0.0; 3]),
             ControlError::UnknownPrimitive {
                 name: "nobody".into(),
             },
@@ -868,10 +856,7 @@ fn set_goal_refuses_bad_goals_and_keeps_the_previous_one() {
         ),
         (
             "right_hand",
-            Goal {
-                position: Some([f64::INFINITY, 0.0, 1.0]),
-                ..Goal::default()
-            },
+            goal_at([f64::INFINITY, 0.0, 1.0]),
             ControlError::NonFinite {
                 primitive: "right_hand".into(),
                 field: "position",
@@ -965,10 +950,7 @@ fn set_goal_refuses_bad_goals_and_keeps_the_previous_one() {
         ),
         (
             "head",
-            Goal {
-                position: Some([0.0, 0.0, 1.5]),
-                ..Goal::default()
-            },
+            goal_at([0.0, 0.0, 1.5]),
             ControlError::NotApplicable {
                 primitive: "head".into(),
                 kind: "orientation",
@@ -1001,10 +983,7 @@ fn set_goal_refuses_bad_goals_and_keeps_the_previous_one() {
         ),
         (
             "joint_limits",
-            Goal {
-                position: Some([0.0; 3]),
-                ..Goal::default()
-            },
+            goal_at([0.0; 3]),
             ControlError::NotApplicable {
                 primitive: "joint_limits".into(),
                 kind: "joint_limits",
@@ -1082,14 +1061,8 @@ fn set_goal_refuses_bad_goals_and_keeps_the_previous_one() {
     );
     assert_same_cycles(&mut c, &mut reference, &q, &v);
     // And a valid goal still goes through.
-    c.set_goal(
-        "right_hand",
-        &Goal {
-            position: Some([0.5, -0.2, 0.9]),
-            ..Goal::default()
-        },
-    )
-    .unwrap();
+    c.set_goal("right_hand", &goal_at([0.5, -0.2, 0.9]))
+        .unwrap();
     assert_eq!(
         c.primitive("right_hand").unwrap().goal_position(),
         [0.5, -0.2, 0.9]

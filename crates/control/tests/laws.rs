@@ -65,10 +65,7 @@ fn pd_toward_a_far_target_commands_the_capped_speed_and_the_hand_never_exceeds_i
                 max_velocity: vmax,
                 ..gains(kp, kd)
             },
-            Goal {
-                position: Some(goal.0),
-                ..Goal::default()
-            },
+            goal_at(goal.0),
         ),
         orientation("head", "NECK_P_S")
             .with_gains(Gains {
@@ -189,14 +186,7 @@ fn without_interaction_the_impedance_hand_moves_as_its_mass_damper_spring() {
     let w0 = wrist0();
     let step = [0.02, -0.02, 0.02];
     let goal = w0 + Vec3(step);
-    let s = spec(vec![hand_task(
-        Law::Impedance,
-        g,
-        Goal {
-            position: Some(goal.0),
-            ..Goal::default()
-        },
-    )]);
+    let s = spec(vec![hand_task(Law::Impedance, g, goal_at(goal.0))]);
     let mut sim = ExactSim::new(&s, start(), DT);
     // Model state: deviation from the goal and its rate, semi-implicit Euler
     // like the plant.
@@ -298,10 +288,7 @@ fn hybrid_motion_rows_track_position_and_force_rows_carry_no_motion_law() {
             force_axes: [false, false, true, false, false, false],
         },
         gains(100.0, 20.0),
-        Goal {
-            position: Some(goal.0),
-            ..Goal::default()
-        },
+        goal_at(goal.0),
     )]);
     let mut sim = ExactSim::new(&s, start(), DT);
     while sim.t < 1.5 {
@@ -405,19 +392,9 @@ fn max_force_caps_the_commanded_task_force() {
             max_force: cap,
             ..g
         },
-        Goal {
-            position: Some(goal.0),
-            ..Goal::default()
-        },
+        goal_at(goal.0),
     )]);
-    let free = spec(vec![hand_task(
-        Law::Pd,
-        g,
-        Goal {
-            position: Some(goal.0),
-            ..Goal::default()
-        },
-    )]);
+    let free = spec(vec![hand_task(Law::Pd, g, goal_at(goal.0))]);
     let mut probe = ExactSim::new(&free, start(), DT);
     probe.step();
     let uncapped = norm3(&probe.c.primitive("hand").unwrap().state.force);

@@ -34,6 +34,30 @@ fn standing_controller() -> (Controller, Vec<f64>, Vec<f64>) {
     (c, q, v)
 }
 
+/// The model-matched plant driven by `out.torque` at `(q, v)` has the
+/// support forces `out` implies (to 1e-6 of the largest).
+fn assert_plant_support_forces(
+    model: &Model,
+    d: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    out: &CycleOutput,
+    supports: &SupportSet,
+) {
+    let (_, lambda) = constrained_qdd(model, d, q, v, &out.torque, supports);
+    let e = max_abs(
+        &lambda
+            .iter()
+            .zip(&out.support_forces)
+            .map(|(a, b)| a - b)
+            .collect::<Vec<_>>(),
+    );
+    assert!(
+        e < 1e-6 * max_abs(&lambda),
+        "plant support forces differ by {e:e}"
+    );
+}
+
 fn wrench(c: &Controller, name: &str) -> [f64; 6] {
     c.primitive(name).unwrap().state.wrench
 }
@@ -80,22 +104,8 @@ fn the_reported_wrenches_are_the_support_force_slices_and_what_the_plant_produce
     let mut rng = SplitMix64(7);
     let q0 = standing(&model, &collision);
     c.update(&q0, &vec![0.0; model.nv], 0.001).unwrap();
-    c.set_goal(
-        "hand",
-        &Goal {
-            position: Some([0.3, -0.25, 1.0]),
-            ..Goal::default()
-        },
-    )
-    .unwrap();
-    c.set_goal(
-        "com",
-        &Goal {
-            position: Some([0.05, 0.02, 0.0]),
-            ..Goal::default()
-        },
-    )
-    .unwrap();
+    c.set_goal("hand", &goal_at([0.3, -0.25, 1.0])).unwrap();
+    c.set_goal("com", &goal_at([0.05, 0.02, 0.0])).unwrap();
     let mut d = Data::new(&model);
     for _ in 0..5 {
         let mut q = q0.clone();
@@ -107,18 +117,7 @@ fn the_reported_wrenches_are_the_support_force_slices_and_what_the_plant_produce
         assert_eq!(out.support_forces.len(), 12);
         assert_eq!(&wrench(&c, "left_foot")[..], &out.support_forces[..6]);
         assert_eq!(&wrench(&c, "right_foot")[..], &out.support_forces[6..12]);
-        let (_, lambda) = constrained_qdd(&model, &mut d, &q, &v, &out.torque, &supports);
-        let e = max_abs(
-            &lambda
-                .iter()
-                .zip(&out.support_forces)
-                .map(|(a, b)| a - b)
-                .collect::<Vec<_>>(),
-        );
-        assert!(
-            e < 1e-6 * max_abs(&lambda),
-            "plant support forces differ by {e:e}"
-        );
+        assert_plant_support_forces(&model, &mut d, &q, &v, &out, &supports);
     }
 }
 
@@ -150,18 +149,7 @@ fn a_point_contact_reports_its_force_and_the_plant_agrees() {
     assert_eq!(&w[..3], &out.support_forces[12..15]);
     assert_eq!(&w[3..], &[0.0; 3]);
     let mut d = Data::new(&model);
-    let (_, lambda) = constrained_qdd(&model, &mut d, &q, &v, &out.torque, &supports);
-    let e = max_abs(
-        &lambda
-            .iter()
-            .zip(&out.support_forces)
-            .map(|(a, b)| a - b)
-            .collect::<Vec<_>>(),
-    );
-    assert!(
-        e < 1e-6 * max_abs(&lambda),
-        "plant support forces differ by {e:e}"
-    );
+    assert_plant_support_forces(&model, &mut d, &q, &v, &out, &supports);
     // Newton: the supports carry the weight plus the CoM's acceleration.
     let mut d2 = Data::new(&model);
     com_jacobian(&model, &mut d2, &q);
@@ -288,14 +276,8 @@ fn a_com_goal_far_outside_the_support_polygon_makes_the_feet_infeasible() {
     let com = c.primitive("com").unwrap().state.x;
     // 0.5 m ahead of the toes: the PD law (K_p 100, K_d 20) commands a
     // forward CoM acceleration the feet cannot provide.
-    c.set_goal(
-        "com",
-        &Goal {
-            position: Some([com[0] + 0.5, com[1], 0.0]),
-            ..Goal::default()
-        },
-    )
-    .unwrap();
+    c.set_goal("com", &goal_at([com[0] + 0.5, com[1], 0.0]))
+        .unwrap();
     c.update(&q, &v, 0.001).unwrap();
     let infeasible: Vec<&str> = ["left_foot", "right_foot"]
         .into_iter()

@@ -2,6 +2,9 @@
 //! are consistent with `A`, and whitened Jacobian rows turn `J A^-1 J^T` into
 //! a Gram matrix; point-Jacobian rows agree with frame Jacobians.
 
+mod common;
+
+use common::random_q;
 use strata_model::spatial::Vec3;
 use strata_model::*;
 
@@ -26,7 +29,7 @@ fn square_root_factor_products_reproduce_the_mass_matrix() {
         let m = jvrc1(mimic);
         let mut d = Data::new(&m);
         let mut rng = SplitMix64(11);
-        let q = random_configuration(&m, &mut || rng.uniform());
+        let q = random_q(&m, &mut rng);
         crba(&m, &mut d, &q);
         cholesky_decompose(&m, &mut d);
         let x: Vec<f64> = (0..m.nv).map(|_| rng.range(-1.0, 1.0)).collect();
@@ -61,7 +64,7 @@ fn point_jacobian_row_is_the_normal_projection_of_the_shifted_frame_jacobian() {
     let m = jvrc1(false);
     let mut d = Data::new(&m);
     let mut rng = SplitMix64(5);
-    let q = random_configuration(&m, &mut || rng.uniform());
+    let q = random_q(&m, &mut rng);
     compute_joint_jacobians(&m, &mut d, &q);
     update_frame_placements(&m, &mut d);
     let f = m.frame("R_WRIST_Y_S").unwrap();

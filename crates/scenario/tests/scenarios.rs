@@ -69,6 +69,11 @@ fn assert_passed(s: &ScenarioSummary) {
     assert!(s.max_joint_limit_violation.unwrap() <= 0.0);
 }
 
+/// The smallest clearance stayed within 1 cm of the safety distance.
+fn assert_clearance_kept(s: &ScenarioSummary) {
+    assert!(s.min_clearance.unwrap() >= s.safety_distance.unwrap() - 0.01);
+}
+
 #[test]
 fn reach_brings_the_hand_to_three_targets_within_a_centimetre() {
     let s = run("reach");
@@ -90,7 +95,7 @@ fn joint_limits_hold_while_an_unreachable_target_flags_the_hand_infeasible() {
 fn obstacle_keeps_the_arm_clear_of_an_approaching_sphere() {
     let s = run("obstacle");
     assert_passed(&s);
-    assert!(s.min_clearance.unwrap() >= s.safety_distance.unwrap() - 0.01);
+    assert_clearance_kept(&s);
 }
 
 #[test]
@@ -109,7 +114,7 @@ fn push_on_the_torso_is_recovered_without_a_fall() {
 fn self_collision_keeps_the_crossing_arms_apart() {
     let s = run("self_collision");
     assert_passed(&s);
-    assert!(s.min_clearance.unwrap() >= s.safety_distance.unwrap() - 0.01);
+    assert_clearance_kept(&s);
 }
 
 #[test]

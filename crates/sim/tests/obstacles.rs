@@ -40,15 +40,23 @@ fn a_moving_wall_pushes_a_box_along_the_ground() {
     );
 }
 
+/// A free-floating rod of 1 kg along x: a URDF cylinder of radius 2 cm and
+/// `length` (simulated as a capsule) with principal inertia `[ixx, iyy, izz]`.
+fn rod(inertia: [f64; 3], length: f64) -> (strata_model::Model, RobotCollision) {
+    let [ixx, iyy, izz] = inertia;
+    floating_body(&format!(
+        r#"<robot name="rod"><link name="rod">
+      <inertial><mass value="1"/><inertia ixx="{ixx}" ixy="0" ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/></inertial>
+      <collision><origin rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.02" length="{length}"/></geometry></collision>
+    </link></robot>"#
+    ))
+}
+
 /// A rod (a URDF cylinder, simulated as a capsule) dropped onto a table
 /// comes to rest lying on it, on both ends.
 #[test]
 fn a_capsule_lands_on_a_table_and_lies_flat() {
-    let urdf = r#"<robot name="rod"><link name="rod">
-      <inertial><mass value="1"/><inertia ixx="0.0021" ixy="0" ixz="0" iyy="0.0021" iyz="0" izz="0.0002"/></inertial>
-      <collision><origin rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.02" length="0.5"/></geometry></collision>
-    </link></robot>"#;
-    let (model, collision) = floating_body(urdf);
+    let (model, collision) = rod([0.0021, 0.0021, 0.0002], 0.5);
     let table = Obstacle::new(
         "table",
         Shape::Box {
@@ -89,11 +97,7 @@ fn a_capsule_lands_on_a_table_and_lies_flat() {
 /// comes to rest on both, level, without passing through either.
 #[test]
 fn a_rod_falling_on_a_ball_and_a_bar_rests_on_both() {
-    let urdf = r#"<robot name="rod"><link name="rod">
-      <inertial><mass value="1"/><inertia ixx="0.0002" ixy="0" ixz="0" iyy="0.0301" iyz="0" izz="0.0301"/></inertial>
-      <collision><origin rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.02" length="0.6"/></geometry></collision>
-    </link></robot>"#;
-    let (model, collision) = floating_body(urdf);
+    let (model, collision) = rod([0.0002, 0.0301, 0.0301], 0.6);
     let world = World::empty()
         .with(Obstacle::new(
             "ball",

@@ -12,11 +12,9 @@ use strata_control::eigen::symmetric_eigen;
 use strata_model::spatial::Vec3;
 use strata_sim::World;
 
-use super::Run;
-use crate::error::ScenarioError;
+use super::{Outcome, Run};
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
-use crate::summary::ScenarioSummary;
 
 /// The reach: from the hand's start, this far (m, world) at constant speed.
 const REACH: [f64; 3] = [0.25, 0.0, 0.2];
@@ -48,9 +46,7 @@ fn eigenvalues(n: usize, m: &[f64]) -> Vec<f64> {
     vals
 }
 
-pub(crate) fn run(
-    options: &ScenarioOptions,
-) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError> {
+pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("effective_inertia", options, "reach", World::default())?;
     let duration = run.seconds(3.0, 1.5);
     run.rig.step()?;

@@ -6,11 +6,9 @@
 use strata_model::spatial::Vec3;
 use strata_sim::World;
 
-use super::Run;
-use crate::error::ScenarioError;
+use super::{Outcome, Run};
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
-use crate::summary::ScenarioSummary;
 
 /// Arm joints plotted against their limits.
 const PLOTTED: [&str; 3] = ["R_SHOULDER_P", "R_ELBOW_P", "WAIST_P"];
@@ -21,9 +19,7 @@ const LATERAL_TOLERANCE: f64 = 0.02;
 /// The frame at the right shoulder.
 const SHOULDER: &str = "R_SHOULDER_P_S";
 
-pub(crate) fn run(
-    options: &ScenarioOptions,
-) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError> {
+pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("joint_limits", options, "reach", World::default())?;
     let duration = run.seconds(5.0, 2.5);
     run.rig.step()?;

@@ -17,6 +17,9 @@ use crate::plot::Panel;
 use crate::rig::Rig;
 use crate::summary::ScenarioSummary;
 
+/// What a scenario's `run` gives: its summary and its plot panels.
+pub(crate) type Outcome = Result<(ScenarioSummary, Vec<Panel>), ScenarioError>;
+
 /// Plot samples are taken every this many control cycles.
 pub(crate) const PLOT_EVERY: u64 = 10;
 

@@ -9,12 +9,10 @@ use strata_control::{Goal, Shape};
 use strata_model::spatial::Vec3;
 use strata_sim::World;
 
-use super::{Run, check_clearance};
-use crate::error::ScenarioError;
+use super::{Outcome, Run, check_clearance};
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
 use crate::rig::sim_obstacle;
-use crate::summary::ScenarioSummary;
 
 /// The right arm's capsules, which the constraint guards.
 pub(crate) const ARM: [&str; 3] = ["right_hand", "right_forearm", "right_upper_arm"];
@@ -27,9 +25,7 @@ const CIRCLE: (f64, f64) = (0.03, 0.25);
 /// Largest tolerated hand tracking error (m).
 const TRACKING_TOLERANCE: f64 = 0.03;
 
-pub(crate) fn run(
-    options: &ScenarioOptions,
-) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError> {
+pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("obstacle", options, "reach", World::default())?;
     let approach = run.seconds(1.5, 1.0);
     let hold = run.seconds(1.5, 0.5);

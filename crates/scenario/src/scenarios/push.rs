@@ -3,11 +3,9 @@
 
 use strata_sim::World;
 
-use super::Run;
-use crate::error::ScenarioError;
+use super::{Outcome, Run};
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
-use crate::summary::ScenarioSummary;
 
 /// The pushed link (the torso).
 const LINK: &str = "WAIST_R_S";
@@ -16,9 +14,7 @@ const PUSH: ([f64; 3], f64) = ([80.0, 0.0, 0.0], 0.1);
 /// Recovered: CoM back within this distance of its start (m).
 const RECOVERED_WITHIN: f64 = 0.005;
 
-pub(crate) fn run(
-    options: &ScenarioOptions,
-) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError> {
+pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("push", options, "stand", World::default())?;
     let before = 0.5;
     let after = run.seconds(3.5, 1.5);

@@ -4,11 +4,9 @@
 use strata_model::spatial::Vec3;
 use strata_sim::World;
 
-use super::Run;
-use crate::error::ScenarioError;
+use super::{Outcome, Run};
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
-use crate::summary::ScenarioSummary;
 
 /// A target is reached when the hand is within this distance (m).
 pub(crate) const TOLERANCE: f64 = 0.01;
@@ -16,9 +14,7 @@ pub(crate) const TOLERANCE: f64 = 0.01;
 /// Target offsets from the hand's start (m, world).
 const OFFSETS: [[f64; 3]; 3] = [[0.15, 0.0, 0.15], [0.2, 0.1, 0.25], [0.1, -0.1, 0.05]];
 
-pub(crate) fn run(
-    options: &ScenarioOptions,
-) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError> {
+pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("reach", options, "reach", World::default())?;
     let phase = run.seconds(3.0, 1.5);
     run.panels = vec![

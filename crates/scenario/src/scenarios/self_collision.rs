@@ -4,11 +4,9 @@
 use strata_model::spatial::Vec3;
 use strata_sim::World;
 
-use super::Run;
-use crate::error::ScenarioError;
+use super::{Outcome, Run};
 use crate::options::ScenarioOptions;
 use crate::plot::{Panel, Series};
-use crate::summary::ScenarioSummary;
 
 /// The capsule pairs between the two arms that are watched.
 const PAIRS: [[&str; 2]; 4] = [
@@ -20,9 +18,7 @@ const PAIRS: [[&str; 2]; 4] = [
 /// Distance may dip this far below the safety distance (m).
 const DISTANCE_TOLERANCE: f64 = 0.01;
 
-pub(crate) fn run(
-    options: &ScenarioOptions,
-) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError> {
+pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("self_collision", options, "reach", World::default())?;
     let duration = run.seconds(4.0, 2.0);
     run.rig.controller.set_enabled("left_hand", true)?;

@@ -6,18 +6,15 @@ use strata_model::spatial::Vec3;
 use strata_sim::World;
 
 use super::obstacle::ARM;
-use super::{Run, check_clearance};
+use super::{Outcome, Run, check_clearance};
 use crate::error::ScenarioError;
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
-use crate::summary::ScenarioSummary;
 
 /// Target behind the wall, from the wall's centre (m, world).
 const BEHIND: [f64; 3] = [0.12, 0.0, -0.05];
 
-pub(crate) fn run(
-    options: &ScenarioOptions,
-) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError> {
+pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("wall", options, "reach_beyond_wall", World::default())?;
     let duration = run.seconds(5.0, 2.5);
     let Some(strata_control::Shape::Box { center, .. }) =
