@@ -16,26 +16,15 @@ fn every_key_of_the_design() {
     assert_eq!(keys::behaviour(&r), "strata/jvrc1/behaviour");
     assert_eq!(keys::events(&r), "strata/jvrc1/events");
     assert_eq!(keys::alive(&r), "strata/jvrc1/alive");
-    assert_eq!(
-        keys::primitive_state(&r, &p),
-        "strata/jvrc1/primitives/right_hand/state"
-    );
-    assert_eq!(
-        keys::jacobian(&r, &p),
-        "strata/jvrc1/primitives/right_hand/jacobian"
-    );
-    assert_eq!(
-        keys::effective_mass(&r, &p),
-        "strata/jvrc1/primitives/right_hand/effective_mass"
-    );
-    assert_eq!(
-        keys::goal(&r, &p),
-        "strata/jvrc1/primitives/right_hand/goal"
-    );
-    assert_eq!(
-        keys::gains(&r, &p),
-        "strata/jvrc1/primitives/right_hand/gains"
-    );
+    for (key, topic) in [
+        (keys::primitive_state(&r, &p), "state"),
+        (keys::jacobian(&r, &p), "jacobian"),
+        (keys::effective_mass(&r, &p), "effective_mass"),
+        (keys::goal(&r, &p), "goal"),
+        (keys::gains(&r, &p), "gains"),
+    ] {
+        assert_eq!(key, format!("strata/jvrc1/primitives/right_hand/{topic}"));
+    }
 }
 
 #[test]

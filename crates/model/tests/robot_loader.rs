@@ -28,6 +28,13 @@ fn assert_names(err: &RobotLoadError, file: &Path) {
     );
 }
 
+/// Asserts that `$e` matches `$p`, printing `$e` when it does not.
+macro_rules! assert_matches {
+    ($e:expr, $p:pat) => {
+        assert!(matches!($e, $p), "{:?}", $e)
+    };
+}
+
 #[test]
 fn load_gives_jvrc1_with_a_floating_base_and_its_collision_json() {
     let dir = common::repo_root().join("robots/jvrc1");
@@ -57,15 +64,12 @@ fn without_collision_json_the_urdf_collision_elements_are_used() {
 fn a_missing_urdf_is_a_model_error_naming_the_urdf() {
     let dir = tempfile::tempdir().unwrap();
     let err = LoadedRobot::load(dir.path(), "nobody").unwrap_err();
-    assert!(
-        matches!(
-            &err,
-            RobotLoadError::Model {
-                source: ModelError::Io { .. },
-                ..
-            }
-        ),
-        "{err:?}"
+    assert_matches!(
+        &err,
+        RobotLoadError::Model {
+            source: ModelError::Io { .. },
+            ..
+        }
     );
     assert_names(&err, &dir.path().join("nobody.urdf"));
 }
@@ -74,15 +78,12 @@ fn a_missing_urdf_is_a_model_error_naming_the_urdf() {
 fn a_broken_collision_json_is_a_collision_error_naming_that_file() {
     let dir = jvrc1_folder(Some("{ \"robot\": \"jvrc1\", \"capsules\": [ }"));
     let err = LoadedRobot::load(dir.path(), "jvrc1").unwrap_err();
-    assert!(
-        matches!(
-            &err,
-            RobotLoadError::Collision {
-                source: CollisionError::Json { .. },
-                ..
-            }
-        ),
-        "{err:?}"
+    assert_matches!(
+        &err,
+        RobotLoadError::Collision {
+            source: CollisionError::Json { .. },
+            ..
+        }
     );
     assert_names(&err, &dir.path().join("collision.json"));
     assert_eq!(load_collision(&dir.path().join("jvrc1.urdf")), Err(err));
@@ -112,15 +113,12 @@ fn with_collision_file_refuses_a_missing_file_and_names_it() {
     let dir = jvrc1_folder(None);
     let json = dir.path().join("collision.json");
     let err = LoadedRobot::with_collision_file(dir.path().join("jvrc1.urdf"), &json).unwrap_err();
-    assert!(
-        matches!(
-            &err,
-            RobotLoadError::Collision {
-                source: CollisionError::Io { .. },
-                ..
-            }
-        ),
-        "{err:?}"
+    assert_matches!(
+        &err,
+        RobotLoadError::Collision {
+            source: CollisionError::Io { .. },
+            ..
+        }
     );
     assert_names(&err, &json);
 }

@@ -134,16 +134,17 @@ pub fn position(name: &str, frame: &str) -> PrimitiveSpec {
     )
 }
 
-/// A 6D pose task `name` at the origin of `frame`.
+/// A 6D pose task `name` at the origin of `frame`: [`position`] with the
+/// orientation axes too.
 pub fn pose(name: &str, frame: &str) -> PrimitiveSpec {
-    PrimitiveSpec::new(
-        name,
-        PrimitiveKind::Pose {
+    PrimitiveSpec {
+        kind: PrimitiveKind::Pose {
             frame: frame.into(),
             offset: [0.0; 3],
             axes: [true; 6],
         },
-    )
+        ..position(name, frame)
+    }
 }
 
 /// A 3D orientation task `name` of `frame`.
