@@ -1,8 +1,5 @@
 //! The `strata model` and `strata bench` commands, run as a user runs them:
 //! the built binary, files in a temporary directory, exit codes and output.
-
-use std::path::PathBuf;
-
 use assert_cmd::Command;
 use serde_json::{Value, json};
 use strata_model::{
@@ -11,29 +8,16 @@ use strata_model::{
 
 const TOL: f64 = 1e-12;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod cli_support;
 
-fn urdf(robot: &str) -> PathBuf {
-    repo()
-        .join("robots")
-        .join(robot)
-        .join(format!("{robot}.urdf"))
-}
+use cli_support::{json_report, strata, text_report};
+use strata_testkit::robots::urdf;
 
 fn model(robot: &str, floating: bool) -> Model {
     ModelBuilder::new()
         .floating(floating)
         .build_from_file(urdf(robot))
         .unwrap()
-}
-
-/// `strata ...` run from the repository root.
-fn strata() -> Command {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_strata"));
-    cmd.current_dir(repo());
-    cmd
 }
 
 /// Writes `input` to a temporary file and runs `model eval` on it.
@@ -80,6 +64,15 @@ fn eval_err(robot: &str, floating: bool, input: &str) -> String {
     assert_bad_input(&eval(robot, floating, input))
 }
 
+/// [`eval_err`], whose message must say each of `needles`.
+#[track_caller]
+fn eval_refuses(robot: &str, floating: bool, input: &str, needles: &[&str]) {
+    let err = eval_err(robot, floating, input);
+    for needle in needles {
+        assert!(err.contains(needle), "{err}");
+    }
+}
+
 fn floats(v: &Value) -> Vec<f64> {
     v.as_array()
         .unwrap()
@@ -124,13 +117,11 @@ fn urdf_link_names(robot: &str) -> Vec<String> {
 
 #[test]
 fn info_on_jvrc1_lists_fifty_dofs_and_mass_62_4() {
-    let out = strata()
-        .args(["model", "info", "--floating", "--urdf"])
-        .arg(urdf("jvrc1"))
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = text_report(
+        strata()
+            .args(["model", "info", "--floating", "--urdf"])
+            .arg(urdf("jvrc1")),
+    );
     assert!(text.contains("robot    jvrc1"), "{text}");
     assert!(text.contains("nq, nv   51, 50"), "{text}");
     assert!(text.contains("mass     62.4 kg"), "{text}");
@@ -146,13 +137,11 @@ fn info_on_jvrc1_lists_fifty_dofs_and_mass_62_4() {
         );
     }
 
-    let out = strata()
-        .args(["model", "info", "--json", "--floating", "--urdf"])
-        .arg(urdf("jvrc1"))
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let info: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let info = json_report(
+        strata()
+            .args(["model", "info", "--json", "--floating", "--urdf"])
+            .arg(urdf("jvrc1")),
+    );
     assert_eq!(info["name"], "jvrc1");
     assert_eq!(info["nv"], 50);
     assert_eq!(info["dof_names"].as_array().unwrap().len(), 50);
@@ -171,13 +160,11 @@ fn info_on_jvrc1_lists_fifty_dofs_and_mass_62_4() {
 
 #[test]
 fn info_shows_the_tree_limits_and_fixed_joint_frames_of_planar3() {
-    let out = strata()
-        .args(["model", "info", "--urdf"])
-        .arg(urdf("planar3"))
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = text_report(
+        strata()
+            .args(["model", "info", "--urdf"])
+            .arg(urdf("planar3")),
+    );
     assert!(
         text.contains("base     fixed (welded to the world: base)"),
         "{text}"
@@ -408,12 +395,12 @@ fn eval_names_every_unknown_joint_and_exits_2() {
 
 #[test]
 fn eval_refuses_base_dof_names_as_joints() {
-    let err = eval_err(
+    eval_refuses(
         "planar3",
         true,
         r#"{"samples":[{"joints":{"base_x":{"q":1}}}]}"#,
+        &["'base_x'"],
     );
-    assert!(err.contains("'base_x'"), "{err}");
 }
 
 #[test]
@@ -436,34 +423,34 @@ fn eval_rejects_malformed_json_with_exit_2() {
 
 #[test]
 fn eval_rejects_an_out_of_range_number_naming_sample_and_field() {
-    let err = eval_err(
+    eval_refuses(
         "planar3",
         false,
         r#"{"samples":[{},{"joints":{"joint2":{"v":1e400}}}]}"#,
+        &["samples[1].joints.joint2.v"],
     );
-    assert!(err.contains("samples[1].joints.joint2.v"), "{err}");
-    let err = eval_err(
+    eval_refuses(
         "planar3",
         true,
         r#"{"samples":[{"base":{"angular_velocity":[0,-1e999,0]}}]}"#,
+        &["samples[0].base.angular_velocity"],
     );
-    assert!(err.contains("samples[0].base.angular_velocity"), "{err}");
 }
 
 #[test]
 fn eval_rejects_a_wrong_length_array_naming_sample_and_field() {
-    let err = eval_err(
+    eval_refuses(
         "jvrc1",
         true,
         r#"{"samples":[{},{},{"base":{"position":[0,0]}}]}"#,
+        &["samples[2].base.position"],
     );
-    assert!(err.contains("samples[2].base.position"), "{err}");
-    let err = eval_err(
+    eval_refuses(
         "jvrc1",
         true,
         r#"{"samples":[{"base":{"orientation_xyzw":[0,0,0,1,0]}}]}"#,
+        &["samples[0].base.orientation_xyzw"],
     );
-    assert!(err.contains("samples[0].base.orientation_xyzw"), "{err}");
 }
 
 #[test]
@@ -479,64 +466,53 @@ fn eval_rejects_a_non_unit_quaternion_naming_sample_and_field() {
 
 #[test]
 fn eval_rejects_unknown_fields_naming_them() {
-    let err = eval_err(
+    eval_refuses(
         "planar3",
         false,
         r#"{"samples":[{"joints":{"joint1":{"q":0,"qd":1}}}]}"#,
+        &["samples[0].joints.joint1", "`qd`"],
     );
-    assert!(
-        err.contains("samples[0].joints.joint1") && err.contains("`qd`"),
-        "{err}"
-    );
-    let err = eval_err(
+    eval_refuses(
         "jvrc1",
         true,
         r#"{"samples":[{"base":{"orientation_wxyz":[1,0,0,0]}}]}"#,
+        &["samples[0].base", "`orientation_wxyz`"],
     );
-    assert!(
-        err.contains("samples[0].base") && err.contains("`orientation_wxyz`"),
-        "{err}"
+    eval_refuses(
+        "planar3",
+        false,
+        r#"{"samples":[],"robot":"planar3"}"#,
+        &["`robot`"],
     );
-    let err = eval_err("planar3", false, r#"{"samples":[],"robot":"planar3"}"#);
-    assert!(err.contains("`robot`"), "{err}");
 }
 
 #[test]
 fn eval_rejects_a_joint_given_twice_in_one_sample() {
-    let err = eval_err(
+    eval_refuses(
         "planar3",
         false,
         r#"{"samples":[{"joints":{"joint1":{"q":1},"joint1":{"q":2}}}]}"#,
-    );
-    assert!(
-        err.contains("samples[0].joints") && err.contains("`joint1` is given twice"),
-        "{err}"
+        &["samples[0].joints", "`joint1` is given twice"],
     );
 }
 
 #[test]
 fn eval_explains_a_joint_given_as_a_bare_number() {
-    let err = eval_err(
+    eval_refuses(
         "planar3",
         false,
         r#"{"samples":[{"joints":{"joint1":0.5}}]}"#,
-    );
-    assert!(
-        err.contains("samples[0].joints.joint1") && err.contains("expected a joint object"),
-        "{err}"
+        &["samples[0].joints.joint1", "expected a joint object"],
     );
 }
 
 #[test]
 fn eval_rejects_a_base_for_a_fixed_base_robot() {
-    let err = eval_err(
+    eval_refuses(
         "planar3",
         false,
         r#"{"samples":[{"base":{"position":[0,0,1]}}]}"#,
-    );
-    assert!(
-        err.contains("samples[0].base") && err.contains("fixed base"),
-        "{err}"
+        &["samples[0].base", "fixed base"],
     );
 }
 
@@ -587,33 +563,15 @@ fn a_file_that_is_not_urdf_exits_2() {
 
 #[test]
 fn bad_arguments_exit_2() {
-    assert_eq!(
-        strata()
-            .args(["model", "info"])
-            .output()
-            .unwrap()
-            .status
-            .code(),
-        Some(2)
-    );
-    assert_eq!(
-        strata()
-            .args(["bench", "--samples", "0"])
-            .output()
-            .unwrap()
-            .status
-            .code(),
-        Some(2)
-    );
-    assert_eq!(
-        strata()
-            .args(["no-such-command"])
-            .output()
-            .unwrap()
-            .status
-            .code(),
-        Some(2)
-    );
+    let runs: [&[&str]; 3] = [
+        &["model", "info"],
+        &["bench", "--samples", "0"],
+        &["no-such-command"],
+    ];
+    for args in runs {
+        let out = strata().args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+    }
 }
 
 // ------------------------------------------------------------------ bench
@@ -629,17 +587,11 @@ const KERNELS: [&str; 6] = [
 
 #[test]
 fn bench_json_has_the_six_kernels_with_positive_medians() {
-    let out = strata()
-        .args(["bench", "--json", "--samples", "3", "--urdf"])
-        .arg(urdf("xarm7"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let report = json_report(
+        strata()
+            .args(["bench", "--json", "--samples", "3", "--urdf"])
+            .arg(urdf("xarm7")),
     );
-    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
     let top: Vec<&String> = report.as_object().unwrap().keys().collect();
     assert_eq!(top, ["kernels", "nv"]);
     assert_eq!(report["nv"], 7);
@@ -665,16 +617,7 @@ fn bench_json_has_the_six_kernels_with_positive_medians() {
 
 #[test]
 fn bench_defaults_to_floating_jvrc1_in_the_repository() {
-    let out = strata()
-        .args(["bench", "--json", "--samples", "2"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let report = json_report(strata().args(["bench", "--json", "--samples", "2"]));
     assert_eq!(report["nv"], 50);
 }
 
@@ -695,13 +638,11 @@ fn bench_without_urdf_outside_the_repository_explains_the_default() {
 
 #[test]
 fn bench_prints_a_table_of_the_kernels() {
-    let out = strata()
-        .args(["bench", "--samples", "2", "--urdf"])
-        .arg(urdf("planar3"))
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = text_report(
+        strata()
+            .args(["bench", "--samples", "2", "--urdf"])
+            .arg(urdf("planar3")),
+    );
     assert!(
         text.contains("median ns") && text.contains("p99 ns"),
         "{text}"
@@ -716,16 +657,7 @@ fn bench_prints_a_table_of_the_kernels() {
 
 #[test]
 fn bench_cycle_adds_the_reference_control_cycle_with_its_breakdown() {
-    let out = strata()
-        .args(["bench", "--cycle", "--json", "--samples", "2"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let report = json_report(strata().args(["bench", "--cycle", "--json", "--samples", "2"]));
     let cycle = &report["control_cycle"];
     assert!(cycle["median_ns"].as_f64().unwrap() > 0.0);
     assert!(cycle["p99_ns"].as_f64().is_some());

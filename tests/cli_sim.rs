@@ -1,25 +1,11 @@
 //! `strata sim`: the headless standing simulation and its summary.
-use assert_cmd::Command;
-use serde_json::Value;
+mod cli_support;
 
-fn strata() -> Command {
-    let mut c = Command::cargo_bin("strata").unwrap();
-    c.current_dir(concat!(env!("CARGO_MANIFEST_DIR")));
-    c
-}
+use cli_support::{json_report, strata};
 
 #[test]
 fn sim_json_reports_a_standing_robot_that_does_not_sink_or_fall() {
-    let out = strata()
-        .args(["sim", "--seconds", "0.5", "--json"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let s: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let s = json_report(strata().args(["sim", "--seconds", "0.5", "--json"]));
     for key in [
         "real_time_factor",
         "sim_seconds",
@@ -38,23 +24,14 @@ fn sim_json_reports_a_standing_robot_that_does_not_sink_or_fall() {
 
 #[test]
 fn sim_with_a_push_reports_it_and_a_malformed_push_is_a_clear_error() {
-    let out = strata()
-        .args([
-            "sim",
-            "--seconds",
-            "0.3",
-            "--push",
-            "PELVIS_S:20,0,0@0.1",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let s: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let s = json_report(strata().args([
+        "sim",
+        "--seconds",
+        "0.3",
+        "--push",
+        "PELVIS_S:20,0,0@0.1",
+        "--json",
+    ]));
     assert_eq!(s["pushes"], 1);
     let bad = strata()
         .args(["sim", "--seconds", "0.1", "--push", "PELVIS_S:20,0@0.1"])
