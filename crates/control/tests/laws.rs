@@ -30,50 +30,19 @@ fn wrist0() -> Vec3 {
 /// Feet, CoM, `tasks`, a whole-body posture.
 fn spec(tasks: Vec<PrimitiveSpec>) -> HierarchySpec {
     HierarchySpec {
-        levels: vec![
-            feet(),
-            level(
-                "balance",
-                Category::Balance,
-                vec![
-                    PrimitiveSpec::new(
-                        "com",
-                        PrimitiveKind::CenterOfMass {
-                            axes: [true, true, false],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                ],
-            ),
-            level("tasks", Category::Task, tasks),
-            level(
-                "postures",
-                Category::Posture,
-                vec![
-                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
-                        .with_gains(gains(30.0, 11.0)),
-                ],
-            ),
-        ],
         options: Options {
             saturate_torques: false,
             ..Options::default()
         },
+        ..standing_hierarchy(tasks)
     }
 }
 
 fn hand_task(law: Law, g: Gains, goal: Goal) -> PrimitiveSpec {
-    PrimitiveSpec::new(
-        "hand",
-        PrimitiveKind::Position {
-            frame: "r_wrist".into(),
-            offset: [0.0; 3],
-            axes: [true; 3],
-        },
-    )
-    .with_law(law)
-    .with_gains(g)
-    .with_goal(goal)
+    position("hand", "r_wrist")
+        .with_law(law)
+        .with_gains(g)
+        .with_goal(goal)
 }
 
 fn norm3(x: &[f64]) -> f64 {
@@ -96,26 +65,17 @@ fn pd_toward_a_far_target_commands_the_capped_speed_and_the_hand_never_exceeds_i
                 max_velocity: vmax,
                 ..gains(kp, kd)
             },
-            Goal {
-                position: Some(goal.0),
-                ..Goal::default()
-            },
+            goal_at(goal.0),
         ),
-        PrimitiveSpec::new(
-            "head",
-            PrimitiveKind::Orientation {
-                frame: "NECK_P_S".into(),
-                axes: [true; 3],
-            },
-        )
-        .with_gains(Gains {
-            max_angular_velocity: wmax,
-            ..gains(kp, kd)
-        })
-        .with_goal(Goal {
-            orientation: Some(head_goal),
-            ..Goal::default()
-        }),
+        orientation("head", "NECK_P_S")
+            .with_gains(Gains {
+                max_angular_velocity: wmax,
+                ..gains(kp, kd)
+            })
+            .with_goal(Goal {
+                orientation: Some(head_goal),
+                ..Goal::default()
+            }),
     ]);
     let mut sim = ExactSim::new(&s, start(), DT);
     let (mut top_speed, mut top_rate): (f64, f64) = (0.0, 0.0);
@@ -226,14 +186,7 @@ fn without_interaction_the_impedance_hand_moves_as_its_mass_damper_spring() {
     let w0 = wrist0();
     let step = [0.02, -0.02, 0.02];
     let goal = w0 + Vec3(step);
-    let s = spec(vec![hand_task(
-        Law::Impedance,
-        g,
-        Goal {
-            position: Some(goal.0),
-            ..Goal::default()
-        },
-    )]);
+    let s = spec(vec![hand_task(Law::Impedance, g, goal_at(goal.0))]);
     let mut sim = ExactSim::new(&s, start(), DT);
     // Model state: deviation from the goal and its rate, semi-implicit Euler
     // like the plant.
@@ -335,10 +288,7 @@ fn hybrid_motion_rows_track_position_and_force_rows_carry_no_motion_law() {
             force_axes: [false, false, true, false, false, false],
         },
         gains(100.0, 20.0),
-        Goal {
-            position: Some(goal.0),
-            ..Goal::default()
-        },
+        goal_at(goal.0),
     )]);
     let mut sim = ExactSim::new(&s, start(), DT);
     while sim.t < 1.5 {
@@ -442,19 +392,9 @@ fn max_force_caps_the_commanded_task_force() {
             max_force: cap,
             ..g
         },
-        Goal {
-            position: Some(goal.0),
-            ..Goal::default()
-        },
+        goal_at(goal.0),
     )]);
-    let free = spec(vec![hand_task(
-        Law::Pd,
-        g,
-        Goal {
-            position: Some(goal.0),
-            ..Goal::default()
-        },
-    )]);
+    let free = spec(vec![hand_task(Law::Pd, g, goal_at(goal.0))]);
     let mut probe = ExactSim::new(&free, start(), DT);
     probe.step();
     let uncapped = norm3(&probe.c.primitive("hand").unwrap().state.force);

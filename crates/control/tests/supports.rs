@@ -16,49 +16,13 @@ const G: f64 = 9.81;
 /// Feet, CoM (x, y), a right-hand position, a whole-body posture.
 fn standing_spec() -> HierarchySpec {
     HierarchySpec {
-        levels: vec![
-            feet(),
-            level(
-                "balance",
-                Category::Balance,
-                vec![
-                    PrimitiveSpec::new(
-                        "com",
-                        PrimitiveKind::CenterOfMass {
-                            axes: [true, true, false],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                ],
-            ),
-            level(
-                "tasks",
-                Category::Task,
-                vec![
-                    PrimitiveSpec::new(
-                        "hand",
-                        PrimitiveKind::Position {
-                            frame: "r_wrist".into(),
-                            offset: [0.0; 3],
-                            axes: [true; 3],
-                        },
-                    )
-                    .with_gains(gains(100.0, 20.0)),
-                ],
-            ),
-            level(
-                "postures",
-                Category::Posture,
-                vec![
-                    PrimitiveSpec::new("posture", PrimitiveKind::JointPosture { joints: vec![] })
-                        .with_gains(gains(30.0, 11.0)),
-                ],
-            ),
-        ],
         options: Options {
             saturate_torques: false,
             ..Options::default()
         },
+        ..standing_hierarchy(vec![
+            position("hand", "r_wrist").with_gains(gains(100.0, 20.0)),
+        ])
     }
 }
 
@@ -68,6 +32,30 @@ fn standing_controller() -> (Controller, Vec<f64>, Vec<f64>) {
     let q = standing(&model, &collision);
     let v = vec![0.0; model.nv];
     (c, q, v)
+}
+
+/// The model-matched plant driven by `out.torque` at `(q, v)` has the
+/// support forces `out` implies (to 1e-6 of the largest).
+fn assert_plant_support_forces(
+    model: &Model,
+    d: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    out: &CycleOutput,
+    supports: &SupportSet,
+) {
+    let (_, lambda) = constrained_qdd(model, d, q, v, &out.torque, supports);
+    let e = max_abs(
+        &lambda
+            .iter()
+            .zip(&out.support_forces)
+            .map(|(a, b)| a - b)
+            .collect::<Vec<_>>(),
+    );
+    assert!(
+        e < 1e-6 * max_abs(&lambda),
+        "plant support forces differ by {e:e}"
+    );
 }
 
 fn wrench(c: &Controller, name: &str) -> [f64; 6] {
@@ -116,22 +104,8 @@ fn the_reported_wrenches_are_the_support_force_slices_and_what_the_plant_produce
     let mut rng = SplitMix64(7);
     let q0 = standing(&model, &collision);
     c.update(&q0, &vec![0.0; model.nv], 0.001).unwrap();
-    c.set_goal(
-        "hand",
-        &Goal {
-            position: Some([0.3, -0.25, 1.0]),
-            ..Goal::default()
-        },
-    )
-    .unwrap();
-    c.set_goal(
-        "com",
-        &Goal {
-            position: Some([0.05, 0.02, 0.0]),
-            ..Goal::default()
-        },
-    )
-    .unwrap();
+    c.set_goal("hand", &goal_at([0.3, -0.25, 1.0])).unwrap();
+    c.set_goal("com", &goal_at([0.05, 0.02, 0.0])).unwrap();
     let mut d = Data::new(&model);
     for _ in 0..5 {
         let mut q = q0.clone();
@@ -143,18 +117,7 @@ fn the_reported_wrenches_are_the_support_force_slices_and_what_the_plant_produce
         assert_eq!(out.support_forces.len(), 12);
         assert_eq!(&wrench(&c, "left_foot")[..], &out.support_forces[..6]);
         assert_eq!(&wrench(&c, "right_foot")[..], &out.support_forces[6..12]);
-        let (_, lambda) = constrained_qdd(&model, &mut d, &q, &v, &out.torque, &supports);
-        let e = max_abs(
-            &lambda
-                .iter()
-                .zip(&out.support_forces)
-                .map(|(a, b)| a - b)
-                .collect::<Vec<_>>(),
-        );
-        assert!(
-            e < 1e-6 * max_abs(&lambda),
-            "plant support forces differ by {e:e}"
-        );
+        assert_plant_support_forces(&model, &mut d, &q, &v, &out, &supports);
     }
 }
 
@@ -186,18 +149,7 @@ fn a_point_contact_reports_its_force_and_the_plant_agrees() {
     assert_eq!(&w[..3], &out.support_forces[12..15]);
     assert_eq!(&w[3..], &[0.0; 3]);
     let mut d = Data::new(&model);
-    let (_, lambda) = constrained_qdd(&model, &mut d, &q, &v, &out.torque, &supports);
-    let e = max_abs(
-        &lambda
-            .iter()
-            .zip(&out.support_forces)
-            .map(|(a, b)| a - b)
-            .collect::<Vec<_>>(),
-    );
-    assert!(
-        e < 1e-6 * max_abs(&lambda),
-        "plant support forces differ by {e:e}"
-    );
+    assert_plant_support_forces(&model, &mut d, &q, &v, &out, &supports);
     // Newton: the supports carry the weight plus the CoM's acceleration.
     let mut d2 = Data::new(&model);
     com_jacobian(&model, &mut d2, &q);
@@ -213,9 +165,18 @@ fn a_point_contact_reports_its_force_and_the_plant_agrees() {
     );
 }
 
-/// One cycle at rest with the CoM commanded to accelerate by `a` (world
-/// x, y): feed-forward only, no feedback gains.
-fn with_com_acceleration(a: [f64; 2]) -> Controller {
+/// A feed-forward CoM goal: accelerate by `a` (world x, y).
+fn com_acceleration(a: [f64; 2]) -> Goal {
+    Goal {
+        acceleration: Some([a[0], a[1], 0.0, 0.0, 0.0, 0.0]),
+        ..Goal::default()
+    }
+}
+
+/// The standing controller, its CoM without feedback gains and commanded
+/// to accelerate by `a` (world x, y), after one cycle at rest; and that
+/// state.
+fn commanding_com_acceleration(a: [f64; 2]) -> (Controller, Vec<f64>, Vec<f64>) {
     let (mut c, q, v) = standing_controller();
     c.set_gains(
         "com",
@@ -226,15 +187,15 @@ fn with_com_acceleration(a: [f64; 2]) -> Controller {
         },
     )
     .unwrap();
-    c.set_goal(
-        "com",
-        &Goal {
-            acceleration: Some([a[0], a[1], 0.0, 0.0, 0.0, 0.0]),
-            ..Goal::default()
-        },
-    )
-    .unwrap();
+    c.set_goal("com", &com_acceleration(a)).unwrap();
     c.update(&q, &v, 0.001).unwrap();
+    (c, q, v)
+}
+
+/// One cycle at rest with the CoM commanded to accelerate by `a` (world
+/// x, y): feed-forward only, no feedback gains.
+fn with_com_acceleration(a: [f64; 2]) -> Controller {
+    let (c, _, _) = commanding_com_acceleration(a);
     let com = &c.primitive("com").unwrap().state;
     assert!((com.fstar[0] - a[0]).abs() < 1e-12 && (com.fstar[1] - a[1]).abs() < 1e-12);
     c
@@ -315,14 +276,8 @@ fn a_com_goal_far_outside_the_support_polygon_makes_the_feet_infeasible() {
     let com = c.primitive("com").unwrap().state.x;
     // 0.5 m ahead of the toes: the PD law (K_p 100, K_d 20) commands a
     // forward CoM acceleration the feet cannot provide.
-    c.set_goal(
-        "com",
-        &Goal {
-            position: Some([com[0] + 0.5, com[1], 0.0]),
-            ..Goal::default()
-        },
-    )
-    .unwrap();
+    c.set_goal("com", &goal_at([com[0] + 0.5, com[1], 0.0]))
+        .unwrap();
     c.update(&q, &v, 0.001).unwrap();
     let infeasible: Vec<&str> = ["left_foot", "right_foot"]
         .into_iter()
@@ -342,34 +297,9 @@ fn a_com_goal_far_outside_the_support_polygon_makes_the_feet_infeasible() {
 
 #[test]
 fn a_support_regains_feasibility_when_the_demand_is_lifted() {
-    let (mut c, q, v) = standing_controller();
-    c.set_gains(
-        "com",
-        &Gains {
-            stiffness: [0.0; 6],
-            damping: [0.0; 6],
-            ..gains(0.0, 0.0)
-        },
-    )
-    .unwrap();
-    c.set_goal(
-        "com",
-        &Goal {
-            acceleration: Some([0.0, 4.0, 0.0, 0.0, 0.0, 0.0]),
-            ..Goal::default()
-        },
-    )
-    .unwrap();
-    c.update(&q, &v, 0.001).unwrap();
+    let (mut c, q, v) = commanding_com_acceleration([0.0, 4.0]);
     assert!(!c.primitive("left_foot").unwrap().state.feasible);
-    c.set_goal(
-        "com",
-        &Goal {
-            acceleration: Some([0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
-            ..Goal::default()
-        },
-    )
-    .unwrap();
+    c.set_goal("com", &com_acceleration([0.0, 0.0])).unwrap();
     c.update(&q, &v, 0.001).unwrap();
     let s = &c.primitive("left_foot").unwrap().state;
     assert!(

@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use strata_model::{ModelBuilder, RobotCollision};
+use strata_model::RobotCollision;
 use strata_sim::{Against, Geometry, Obstacle, Shape, SimConfig, Simulator, World};
 
 /// A wall (a box) moving at 0.2 m/s pushes a box along the ground ahead of it.
@@ -19,13 +19,8 @@ fn a_moving_wall_pushes_a_box_along_the_ground() {
         [-0.35, 0.0, 0.5],
     )
     .moving([0.2, 0.0, 0.0], [0.0; 3]);
-    let mut sim = Simulator::new(
-        &model,
-        &collision,
-        World::default().with(wall),
-        SimConfig::default(),
-    )
-    .unwrap();
+    let world = World::default().with(wall);
+    let mut sim = Simulator::new(&model, &collision, world, SimConfig::default()).unwrap();
     sim.set_state(&[0.0, 0.0, 0.05, 0.0, 0.0, 0.0, 1.0], &[0.0; 6])
         .unwrap();
     for _ in 0..3000 {
@@ -45,19 +40,23 @@ fn a_moving_wall_pushes_a_box_along_the_ground() {
     );
 }
 
+/// A free-floating rod of 1 kg along x: a URDF cylinder of radius 2 cm and
+/// `length` (simulated as a capsule) with principal inertia `[ixx, iyy, izz]`.
+fn rod(inertia: [f64; 3], length: f64) -> (strata_model::Model, RobotCollision) {
+    let [ixx, iyy, izz] = inertia;
+    floating_body(&format!(
+        r#"<robot name="rod"><link name="rod">
+      <inertial><mass value="1"/><inertia ixx="{ixx}" ixy="0" ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/></inertial>
+      <collision><origin rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.02" length="{length}"/></geometry></collision>
+    </link></robot>"#
+    ))
+}
+
 /// A rod (a URDF cylinder, simulated as a capsule) dropped onto a table
 /// comes to rest lying on it, on both ends.
 #[test]
 fn a_capsule_lands_on_a_table_and_lies_flat() {
-    let urdf = r#"<robot name="rod"><link name="rod">
-      <inertial><mass value="1"/><inertia ixx="0.0021" ixy="0" ixz="0" iyy="0.0021" iyz="0" izz="0.0002"/></inertial>
-      <collision><origin rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.02" length="0.5"/></geometry></collision>
-    </link></robot>"#;
-    let model = ModelBuilder::new()
-        .floating(true)
-        .build_from_str(urdf)
-        .unwrap();
-    let collision = RobotCollision::from_urdf_str(urdf).unwrap();
+    let (model, collision) = rod([0.0021, 0.0021, 0.0002], 0.5);
     let table = Obstacle::new(
         "table",
         Shape::Box {
@@ -65,13 +64,8 @@ fn a_capsule_lands_on_a_table_and_lies_flat() {
         },
         [0.0, 0.0, 0.7],
     );
-    let mut sim = Simulator::new(
-        &model,
-        &collision,
-        World::empty().with(table),
-        SimConfig::default(),
-    )
-    .unwrap();
+    let world = World::empty().with(table);
+    let mut sim = Simulator::new(&model, &collision, world, SimConfig::default()).unwrap();
     let tilt = strata_model::spatial::Mat3::exp(&strata_model::spatial::Vec3([0.05, 0.1, 0.0]))
         .to_quaternion();
     sim.set_state(
@@ -103,15 +97,7 @@ fn a_capsule_lands_on_a_table_and_lies_flat() {
 /// comes to rest on both, level, without passing through either.
 #[test]
 fn a_rod_falling_on_a_ball_and_a_bar_rests_on_both() {
-    let urdf = r#"<robot name="rod"><link name="rod">
-      <inertial><mass value="1"/><inertia ixx="0.0002" ixy="0" ixz="0" iyy="0.0301" iyz="0" izz="0.0301"/></inertial>
-      <collision><origin rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.02" length="0.6"/></geometry></collision>
-    </link></robot>"#;
-    let model = ModelBuilder::new()
-        .floating(true)
-        .build_from_str(urdf)
-        .unwrap();
-    let collision = RobotCollision::from_urdf_str(urdf).unwrap();
+    let (model, collision) = rod([0.0002, 0.0301, 0.0301], 0.6);
     let world = World::empty()
         .with(Obstacle::new(
             "ball",
@@ -162,12 +148,8 @@ fn a_rod_falling_on_a_ball_and_a_bar_rests_on_both() {
 /// each other and the torso; without self-collision they interpenetrate.
 #[test]
 fn self_collision_keeps_the_arms_from_passing_through_each_other() {
-    let urdf = robot_path("jvrc1/jvrc1.urdf");
-    let model = ModelBuilder::new()
-        .floating(false)
-        .build_from_file(&urdf)
-        .unwrap();
-    let collision = RobotCollision::for_urdf_file(&urdf).unwrap();
+    let model = strata_testkit::robots::fixed("jvrc1");
+    let (_, collision) = jvrc1();
     // Arms forward, elbows bent, forearms turned inwards across the chest.
     let target: Vec<(usize, f64)> = [
         ("R_SHOULDER_P", -1.5),

@@ -6,11 +6,9 @@
 use strata_model::spatial::Vec3;
 use strata_sim::World;
 
-use super::Run;
-use crate::error::ScenarioError;
+use super::{Outcome, Run};
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
-use crate::summary::ScenarioSummary;
 
 /// Arm joints plotted against their limits.
 const PLOTTED: [&str; 3] = ["R_SHOULDER_P", "R_ELBOW_P", "WAIST_P"];
@@ -21,9 +19,7 @@ const LATERAL_TOLERANCE: f64 = 0.02;
 /// The frame at the right shoulder.
 const SHOULDER: &str = "R_SHOULDER_P_S";
 
-pub(crate) fn run(
-    options: &ScenarioOptions,
-) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError> {
+pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("joint_limits", options, "reach", World::default())?;
     let duration = run.seconds(5.0, 2.5);
     run.rig.step()?;
@@ -56,24 +52,20 @@ pub(crate) fn run(
     let threshold = run.rig.controller.options().feasibility_threshold;
     run.rig.set_target("right_hand", target)?;
     let t_cmd = run.rig.time();
-    run.until(
-        t_cmd + duration,
-        |_| Ok(()),
-        |rig, panels| {
-            let t = rig.time();
-            let p = rig.position("right_hand");
-            let shoulder = rig.frame_position(SHOULDER);
-            panels[0].push(t, &[(target - p).norm(), lateral(shoulder, target, p)]);
-            let q = rig.sim.q();
-            let rel: Vec<f64> = dofs
-                .iter()
-                .flat_map(|&k| [q[k + 1] - lim[k].upper, q[k + 1] - lim[k].lower])
-                .collect();
-            panels[1].push(t, &rel);
-            let m = rig.controller.primitives()[hand].state.margin;
-            panels[2].push(t, &[m, threshold]);
-        },
-    )?;
+    run.watch(t_cmd + duration, |rig, panels| {
+        let t = rig.time();
+        let p = rig.position("right_hand");
+        let shoulder = rig.frame_position(SHOULDER);
+        panels[0].push(t, &[(target - p).norm(), lateral(shoulder, target, p)]);
+        let q = rig.sim.q();
+        let rel: Vec<f64> = dofs
+            .iter()
+            .flat_map(|&k| [q[k + 1] - lim[k].upper, q[k + 1] - lim[k].lower])
+            .collect();
+        panels[1].push(t, &rel);
+        let m = rig.controller.primitives()[hand].state.margin;
+        panels[2].push(t, &[m, threshold]);
+    })?;
     let p = run.rig.position("right_hand");
     let lat = lateral(run.rig.frame_position(SHOULDER), target, p);
     let advanced = (p - start).dot(&(target - start)) / (target - start).norm();

@@ -9,11 +9,9 @@ use strata_control::{Goal, Shape};
 use strata_model::spatial::Vec3;
 use strata_sim::{Obstacle, World};
 
-use super::Run;
-use crate::error::ScenarioError;
+use super::{Outcome, Run, check_clearance};
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
-use crate::summary::ScenarioSummary;
 
 /// The right arm's capsules, which the constraint guards.
 pub(crate) const ARM: [&str; 3] = ["right_hand", "right_forearm", "right_upper_arm"];
@@ -21,16 +19,12 @@ pub(crate) const ARM: [&str; 3] = ["right_hand", "right_forearm", "right_upper_a
 const RADIUS: f64 = 0.06;
 /// Sphere speed toward the forearm (m/s).
 const SPEED: f64 = 0.2;
-/// Clearance may dip this far below the safety distance (m).
-const CLEARANCE_TOLERANCE: f64 = 0.01;
 /// Circle the hand target follows: radius (m) and frequency (Hz).
 const CIRCLE: (f64, f64) = (0.03, 0.25);
 /// Largest tolerated hand tracking error (m).
 const TRACKING_TOLERANCE: f64 = 0.03;
 
-pub(crate) fn run(
-    options: &ScenarioOptions,
-) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError> {
+pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("obstacle", options, "reach", World::default())?;
     let approach = run.seconds(1.5, 1.0);
     let hold = run.seconds(1.5, 0.5);
@@ -48,20 +42,13 @@ pub(crate) fn run(
     run.rig
         .sim
         .set_world(World::default().with(Obstacle::from_shape("sphere", &sphere(start))))?;
-    let safety = run
-        .rig
-        .controller
-        .primitive("obstacles")
-        .map_or(0.0, |p| p.gains.safety_distance);
+    let safety = run.rig.safety_distance("obstacles");
     run.panels = vec![
         Panel::new("arm clearance", "m", &["clearance", "safety distance"]),
         Panel::new("right hand tracking error", "m", &["error"]),
         Panel::new("feasibility margin", "-", &["right_hand", "obstacles"]),
     ];
     let t0 = run.rig.time();
-    let mut min_clearance = f64::INFINITY;
-    let mut max_error: f64 = 0.0;
-    let mut activated = false;
     run.until(
         t0 + approach + hold,
         |rig| {
@@ -92,41 +79,22 @@ pub(crate) fn run(
             let e = (rig.position("right_hand") - rig.goal("right_hand")).norm();
             panels[0].push(t, &[c, safety]);
             panels[1].push(t, &[e]);
-            let m = |n: &str| {
-                rig.controller
-                    .primitive(n)
-                    .map_or(f64::NAN, |p| p.state.margin)
-            };
-            panels[2].push(t, &[m("right_hand"), m("obstacles")]);
+            panels[2].push(t, &[rig.margin("right_hand"), rig.margin("obstacles")]);
         },
     )?;
-    for &(_, c) in &run.panels[0].series[0].points {
-        min_clearance = min_clearance.min(c);
-    }
-    for &(_, e) in &run.panels[1].series[0].points {
-        max_error = max_error.max(e);
-    }
-    activated |= run
+    let min_clearance = run.panels[0].series[0].min();
+    let max_error = run.panels[1].series[0].max_from_zero();
+    let activated = run
         .rig
         .controller
         .primitive("obstacles")
         .is_some_and(|p| p.state.active);
     let final_error = (run.rig.position("right_hand") - run.rig.goal("right_hand")).norm();
     let s = &mut run.summary;
-    s.min_clearance = Some(min_clearance);
-    s.safety_distance = Some(safety);
     s.final_task_error = Some(final_error);
     s.max_task_error = Some(max_error);
     s.figure("constraint_active_at_end", activated);
-    s.check(
-        "clearance kept",
-        min_clearance >= safety - CLEARANCE_TOLERANCE,
-        format!(
-            "min clearance {:.1} mm vs safety distance {:.1} mm",
-            1e3 * min_clearance,
-            1e3 * safety
-        ),
-    );
+    check_clearance(s, "clearance kept", min_clearance, safety);
     s.check(
         "the hand kept tracking",
         max_error < TRACKING_TOLERANCE,

@@ -3,11 +3,9 @@
 
 use strata_sim::World;
 
-use super::Run;
-use crate::error::ScenarioError;
+use super::{Outcome, Run};
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
-use crate::summary::ScenarioSummary;
 
 /// The pushed link (the torso).
 const LINK: &str = "WAIST_R_S";
@@ -16,9 +14,7 @@ const PUSH: ([f64; 3], f64) = ([80.0, 0.0, 0.0], 0.1);
 /// Recovered: CoM back within this distance of its start (m).
 const RECOVERED_WITHIN: f64 = 0.005;
 
-pub(crate) fn run(
-    options: &ScenarioOptions,
-) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError> {
+pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("push", options, "stand", World::default())?;
     let before = 0.5;
     let after = run.seconds(3.5, 1.5);
@@ -37,22 +33,13 @@ pub(crate) fn run(
         .schedule_push(LINK, force, [0.0; 3], None, before, duration)?;
     let com0 = run.rig.com0;
     let z0 = run.rig.z0;
-    run.until(
-        before + after,
-        |_| Ok(()),
-        |rig, panels| {
-            let t = rig.time();
-            let c = rig.com() - com0;
-            panels[0].push(t, &[c.x(), c.y()]);
-            panels[1].push(t, &[rig.sim.q()[2] - z0]);
-            let m = |n: &str| {
-                rig.controller
-                    .primitive(n)
-                    .map_or(f64::NAN, |p| p.state.margin)
-            };
-            panels[2].push(t, &[m("left_foot"), m("right_foot")]);
-        },
-    )?;
+    run.watch(before + after, |rig, panels| {
+        let t = rig.time();
+        let c = rig.com() - com0;
+        panels[0].push(t, &[c.x(), c.y()]);
+        panels[1].push(t, &[rig.sim.q()[2] - z0]);
+        panels[2].push(t, &[rig.margin("left_foot"), rig.margin("right_foot")]);
+    })?;
     let offset = run.rig.com() - com0;
     let final_offset = offset.x().hypot(offset.y());
     let s = &mut run.summary;

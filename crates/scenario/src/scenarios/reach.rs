@@ -4,11 +4,9 @@
 use strata_model::spatial::Vec3;
 use strata_sim::World;
 
-use super::Run;
-use crate::error::ScenarioError;
+use super::{Outcome, Run};
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
-use crate::summary::ScenarioSummary;
 
 /// A target is reached when the hand is within this distance (m).
 pub(crate) const TOLERANCE: f64 = 0.01;
@@ -16,9 +14,7 @@ pub(crate) const TOLERANCE: f64 = 0.01;
 /// Target offsets from the hand's start (m, world).
 const OFFSETS: [[f64; 3]; 3] = [[0.15, 0.0, 0.15], [0.2, 0.1, 0.25], [0.1, -0.1, 0.05]];
 
-pub(crate) fn run(
-    options: &ScenarioOptions,
-) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError> {
+pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("reach", options, "reach", World::default())?;
     let phase = run.seconds(3.0, 1.5);
     run.panels = vec![
@@ -37,23 +33,14 @@ pub(crate) fn run(
         run.rig.set_target("right_hand", target)?;
         let t0 = run.rig.time();
         let mut last_outside = t0;
-        run.until(
-            t0 + phase,
-            |_| Ok(()),
-            |rig, panels| {
-                let t = rig.time();
-                let e = (rig.position("right_hand") - target).norm();
-                panels[0].push(t, &[e, TOLERANCE]);
-                let dc = rig.position("com") - com0;
-                panels[1].push(t, &[dc.x().hypot(dc.y())]);
-                let m = |n: &str| {
-                    rig.controller
-                        .primitive(n)
-                        .map_or(f64::NAN, |p| p.state.margin)
-                };
-                panels[2].push(t, &[m("right_hand"), m("com")]);
-            },
-        )?;
+        run.watch(t0 + phase, |rig, panels| {
+            let t = rig.time();
+            let e = (rig.position("right_hand") - target).norm();
+            panels[0].push(t, &[e, TOLERANCE]);
+            let dc = rig.position("com") - com0;
+            panels[1].push(t, &[dc.x().hypot(dc.y())]);
+            panels[2].push(t, &[rig.margin("right_hand"), rig.margin("com")]);
+        })?;
         // Settling from the trace of this phase (1 cm band).
         let trace = &run.panels[0].series[0].points;
         for &(t, e) in trace.iter().filter(|(t, _)| *t >= t0) {

@@ -4,11 +4,9 @@
 use strata_model::spatial::Vec3;
 use strata_sim::World;
 
-use super::Run;
-use crate::error::ScenarioError;
+use super::{Outcome, Run};
 use crate::options::ScenarioOptions;
-use crate::plot::Panel;
-use crate::summary::ScenarioSummary;
+use crate::plot::{Panel, Series};
 
 /// The capsule pairs between the two arms that are watched.
 const PAIRS: [[&str; 2]; 4] = [
@@ -20,9 +18,7 @@ const PAIRS: [[&str; 2]; 4] = [
 /// Distance may dip this far below the safety distance (m).
 const DISTANCE_TOLERANCE: f64 = 0.01;
 
-pub(crate) fn run(
-    options: &ScenarioOptions,
-) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError> {
+pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("self_collision", options, "reach", World::default())?;
     let duration = run.seconds(4.0, 2.0);
     run.rig.controller.set_enabled("left_hand", true)?;
@@ -36,11 +32,7 @@ pub(crate) fn run(
     let left_target = Vec3::new(left.x(), mid_y - 0.05, left.z()) + ahead;
     run.rig.set_target("right_hand", right_target)?;
     run.rig.set_target("left_hand", left_target)?;
-    let safety = run
-        .rig
-        .controller
-        .primitive("self_collision")
-        .map_or(0.0, |p| p.gains.safety_distance);
+    let safety = run.rig.safety_distance("self_collision");
     let labels: Vec<String> = PAIRS.iter().map(|[a, b]| format!("{a} - {b}")).collect();
     let mut all: Vec<&str> = labels.iter().map(String::as_str).collect();
     all.push("safety distance");
@@ -50,36 +42,25 @@ pub(crate) fn run(
         Panel::new("feasibility margin", "-", &["right_hand", "left_hand"]),
     ];
     let t0 = run.rig.time();
-    run.until(
-        t0 + duration,
-        |_| Ok(()),
-        |rig, panels| {
-            let t = rig.time();
-            let mut d: Vec<f64> = PAIRS
-                .iter()
-                .map(|[a, b]| rig.capsule_distance(a, b))
-                .collect();
-            d.push(safety);
-            panels[0].push(t, &d);
-            let e = |n: &str, g: Vec3| (rig.position(n) - g).norm();
-            panels[1].push(
-                t,
-                &[e("right_hand", right_target), e("left_hand", left_target)],
-            );
-            let m = |n: &str| {
-                rig.controller
-                    .primitive(n)
-                    .map_or(f64::NAN, |p| p.state.margin)
-            };
-            panels[2].push(t, &[m("right_hand"), m("left_hand")]);
-        },
-    )?;
-    let mut min_distance = f64::INFINITY;
-    for s in &run.panels[0].series[..PAIRS.len()] {
-        for &(_, d) in &s.points {
-            min_distance = min_distance.min(d);
-        }
-    }
+    run.watch(t0 + duration, |rig, panels| {
+        let t = rig.time();
+        let mut d: Vec<f64> = PAIRS
+            .iter()
+            .map(|[a, b]| rig.capsule_distance(a, b))
+            .collect();
+        d.push(safety);
+        panels[0].push(t, &d);
+        let e = |n: &str, g: Vec3| (rig.position(n) - g).norm();
+        panels[1].push(
+            t,
+            &[e("right_hand", right_target), e("left_hand", left_target)],
+        );
+        panels[2].push(t, &[rig.margin("right_hand"), rig.margin("left_hand")]);
+    })?;
+    let min_distance = run.panels[0].series[..PAIRS.len()]
+        .iter()
+        .map(Series::min)
+        .fold(f64::INFINITY, f64::min);
     let final_error = (run.rig.position("right_hand") - right_target)
         .norm()
         .max((run.rig.position("left_hand") - left_target).norm());
