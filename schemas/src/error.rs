@@ -8,7 +8,6 @@ use serde::de::{self, DeserializeOwned, Deserializer};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 use serde_path_to_error::{Segment, Track};
-use strata_control::ControlError;
 use thiserror::Error;
 
 /// The stable error codes of [`WireError::code`]. Clients may match on them;
@@ -110,34 +109,10 @@ impl WireError {
         self.path = join(prefix, &self.path);
         self
     }
-
-    /// The error of a goal or gain write that the controller refused
-    /// ([`strata_control::Controller::set_goal`], `set_gains`), with the
-    /// field inside that goal or gains payload as the path when the
-    /// controller names one. [`crate::BehaviourSpec::locate`] places the
-    /// errors of `Controller::new` in a behaviour.
-    pub fn from_control(err: &ControlError) -> Self {
-        let (code, field) = match err {
-            ControlError::UnknownFrame { .. } => (code::UNKNOWN_FRAME, ""),
-            ControlError::UnknownJoint { .. } => (code::UNKNOWN_JOINT, ""),
-            ControlError::UnknownGeometry { .. } => (code::UNKNOWN_GEOMETRY, ""),
-            ControlError::NoCollisionModel { .. } => (code::NO_COLLISION_MODEL, ""),
-            ControlError::DuplicateName { .. } => (code::DUPLICATE_NAME, ""),
-            ControlError::UnknownPrimitive { .. } => (code::UNKNOWN_PRIMITIVE, ""),
-            ControlError::WrongCategory { .. } => (code::WRONG_CATEGORY, ""),
-            ControlError::LevelOrder { .. } => (code::LEVEL_ORDER, ""),
-            ControlError::NonFinite { field, .. } => (code::NON_FINITE, *field),
-            ControlError::WrongSize { field, .. } => (code::WRONG_LENGTH, *field),
-            ControlError::OutOfRange { field, .. } => (code::OUT_OF_RANGE, *field),
-            ControlError::NotApplicable { field, .. } => (code::NOT_APPLICABLE, *field),
-            ControlError::Invalid { .. } => (code::INVALID_HIERARCHY, ""),
-        };
-        WireError::new(code, field, err.to_string())
-    }
 }
 
 /// Joins two JSON paths (`a` + `b.c` = `a.b.c`, `a` + `[1]` = `a[1]`).
-pub(crate) fn join(prefix: &str, path: &str) -> String {
+pub fn join(prefix: &str, path: &str) -> String {
     match (prefix.is_empty(), path.is_empty()) {
         (true, _) => path.to_string(),
         (false, true) => prefix.to_string(),
@@ -354,7 +329,7 @@ where
 }
 
 /// Checks that every value is finite; the path names the first bad element.
-pub(crate) fn check_finite(field: &str, values: &[f64]) -> Result<(), WireError> {
+pub fn check_finite(field: &str, values: &[f64]) -> Result<(), WireError> {
     match values.iter().position(|x| !x.is_finite()) {
         None => Ok(()),
         Some(i) => Err(WireError::new(

@@ -3,7 +3,6 @@
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
-use strata_control::{CycleEvents, Primitive};
 
 use crate::behaviour::Policy;
 use crate::error::WireError;
@@ -124,27 +123,5 @@ impl EventMsg {
             reason: err.message.clone(),
             stamp,
         }
-    }
-
-    /// The events of a cycle: feasibility flips, then activation changes;
-    /// `primitives` are the controller's (`Controller::primitives`).
-    pub fn from_cycle(events: &CycleEvents, primitives: &[Primitive], stamp: f64) -> Vec<EventMsg> {
-        let name = |i: usize| {
-            primitives
-                .get(i)
-                .map_or_else(|| format!("#{i}"), |p| p.name.clone())
-        };
-        let flips = events.feasibility.iter().map(|f| EventMsg::Feasibility {
-            primitive: name(f.primitive),
-            feasible: f.feasible,
-            margin: f.margin,
-            stamp,
-        });
-        let activations = events.activations.iter().map(|a| EventMsg::Activation {
-            primitive: name(a.primitive),
-            active: a.active,
-            stamp,
-        });
-        flips.chain(activations).collect()
     }
 }

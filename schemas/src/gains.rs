@@ -6,7 +6,6 @@ use std::fmt;
 use schemars::{JsonSchema, Schema, SchemaGenerator, json_schema};
 use serde::de::{self, SeqAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize};
-use strata_control::Gains;
 
 use crate::error::{WireError, code};
 
@@ -25,7 +24,7 @@ pub enum PerAxis {
 impl PerAxis {
     /// The six row values, each finite and `>= 0` (`> 0` when `strict`);
     /// paths name the bad element (`[4]`).
-    fn rows(&self, strict: bool) -> Result<[f64; 6], WireError> {
+    pub fn rows(&self, strict: bool) -> Result<[f64; 6], WireError> {
         let v = match self {
             PerAxis::Uniform(x) => return check_number(*x, strict).map(|()| [*x; 6]),
             PerAxis::Axes(v) => v,
@@ -169,7 +168,7 @@ fn limit<'de, D: Deserializer<'de>>(deserializer: D) -> Result<Option<Option<f64
 }
 
 /// A finite number `>= 0` (`> 0` when `strict`).
-fn check_number(x: f64, strict: bool) -> Result<(), WireError> {
+pub fn check_number(x: f64, strict: bool) -> Result<(), WireError> {
     if !x.is_finite() {
         return Err(WireError::new(code::NON_FINITE, "", "value is not finite"));
     }
@@ -182,91 +181,4 @@ fn check_number(x: f64, strict: bool) -> Result<(), WireError> {
         ));
     }
     Ok(())
-}
-
-impl GainsMsg {
-    /// `current` with the fields of this message replaced, validated. Errors
-    /// name the field (`damping`, `stiffness[2]`, `max_force`).
-    pub fn apply_to(&self, current: &Gains) -> Result<Gains, WireError> {
-        let mut g = *current;
-        let axes = |field: &str, v: &Option<PerAxis>, keep: [f64; 6], strict: bool| match v {
-            Some(v) => v.rows(strict).map_err(|e| e.within(field)),
-            None => Ok(keep),
-        };
-        g.stiffness = axes("stiffness", &self.stiffness, g.stiffness, false)?;
-        g.damping = axes("damping", &self.damping, g.damping, false)?;
-        g.inertia = axes("inertia", &self.inertia, g.inertia, true)?;
-        for (field, v, out) in [
-            ("max_velocity", self.max_velocity, &mut g.max_velocity),
-            (
-                "max_angular_velocity",
-                self.max_angular_velocity,
-                &mut g.max_angular_velocity,
-            ),
-            ("max_force", self.max_force, &mut g.max_force),
-        ] {
-            match v {
-                Some(Some(x)) => {
-                    check_number(x, true).map_err(|e| e.within(field))?;
-                    *out = x;
-                }
-                Some(None) => *out = f64::INFINITY,
-                None => {}
-            }
-        }
-        for (field, v, out) in [
-            ("force_gain", self.force_gain, &mut g.force_gain),
-            (
-                "safety_distance",
-                self.safety_distance,
-                &mut g.safety_distance,
-            ),
-            (
-                "activation_distance",
-                self.activation_distance,
-                &mut g.activation_distance,
-            ),
-            ("hysteresis", self.hysteresis, &mut g.hysteresis),
-        ] {
-            if let Some(x) = v {
-                check_number(x, false).map_err(|e| e.within(field))?;
-                *out = x;
-            }
-        }
-        if g.activation_distance <= g.safety_distance {
-            let field = if self.activation_distance.is_some() || self.safety_distance.is_none() {
-                "activation_distance"
-            } else {
-                "safety_distance"
-            };
-            return Err(WireError::new(
-                code::OUT_OF_RANGE,
-                field,
-                format!(
-                    "activation_distance ({}) must exceed safety_distance ({})",
-                    g.activation_distance, g.safety_distance
-                ),
-            ));
-        }
-        Ok(g)
-    }
-}
-
-impl From<&Gains> for GainsMsg {
-    /// Every field present; infinite maxima as `null`.
-    fn from(g: &Gains) -> Self {
-        let max = |x: f64| Some(if x.is_finite() { Some(x) } else { None });
-        GainsMsg {
-            stiffness: Some(g.stiffness.into()),
-            damping: Some(g.damping.into()),
-            inertia: Some(g.inertia.into()),
-            max_velocity: max(g.max_velocity),
-            max_angular_velocity: max(g.max_angular_velocity),
-            max_force: max(g.max_force),
-            force_gain: Some(g.force_gain),
-            safety_distance: Some(g.safety_distance),
-            activation_distance: Some(g.activation_distance),
-            hysteresis: Some(g.hysteresis),
-        }
-    }
 }

@@ -2,7 +2,6 @@
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
-use strata_control::Goal;
 
 use crate::error::{WireError, check_finite, code};
 
@@ -61,61 +60,9 @@ pub struct GoalMsg {
     pub continuous: bool,
 }
 
-impl GoalMsg {
-    /// Validates and converts: every number finite, spatial vectors of 3 or
-    /// 6 values, a unit quaternion (normalised). Errors name the field path
-    /// (`velocity[4]`, `orientation`). `continuous` is for the controller's
-    /// watchdog and has no counterpart in [`Goal`].
-    pub fn to_goal(&self) -> Result<Goal, WireError> {
-        let position = match &self.position {
-            Some(p) => {
-                check_finite("position", p)?;
-                Some(*p)
-            }
-            None => None,
-        };
-        let orientation = match &self.orientation {
-            Some(q) => Some(unit_quaternion(q).map_err(|e| e.within("orientation"))?),
-            None => None,
-        };
-        let posture = match &self.posture {
-            Some(p) => {
-                check_finite("posture", p)?;
-                Some(p.clone())
-            }
-            None => None,
-        };
-        Ok(Goal {
-            position,
-            orientation,
-            velocity: spatial("velocity", self.velocity.as_deref())?,
-            acceleration: spatial("acceleration", self.acceleration.as_deref())?,
-            force: spatial("force", self.force.as_deref())?,
-            measured_force: spatial("measured_force", self.measured_force.as_deref())?,
-            posture,
-        })
-    }
-}
-
-impl From<&Goal> for GoalMsg {
-    /// The wire form of a goal (spatial vectors with all 6 values).
-    fn from(g: &Goal) -> Self {
-        GoalMsg {
-            position: g.position,
-            orientation: g.orientation,
-            velocity: g.velocity.map(Vec::from),
-            acceleration: g.acceleration.map(Vec::from),
-            force: g.force.map(Vec::from),
-            measured_force: g.measured_force.map(Vec::from),
-            posture: g.posture.clone(),
-            continuous: false,
-        }
-    }
-}
-
 /// A quaternion of norm `1 +- QUATERNION_TOLERANCE`, normalised; paths are
 /// relative to the quaternion.
-pub(crate) fn unit_quaternion(q: &[f64; 4]) -> Result<[f64; 4], WireError> {
+pub fn unit_quaternion(q: &[f64; 4]) -> Result<[f64; 4], WireError> {
     check_finite("", q)?;
     let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
     if (n - 1.0).abs() > QUATERNION_TOLERANCE {
@@ -128,22 +75,4 @@ pub(crate) fn unit_quaternion(q: &[f64; 4]) -> Result<[f64; 4], WireError> {
         ));
     }
     Ok(q.map(|x| x / n))
-}
-
-/// A 3-vector (linear part) or 6-vector (linear then angular) as 6 values.
-fn spatial(field: &str, values: Option<&[f64]>) -> Result<Option<[f64; 6]>, WireError> {
-    let Some(v) = values else { return Ok(None) };
-    check_finite(field, v)?;
-    let mut out = [0.0; 6];
-    match v.len() {
-        3 | 6 => out[..v.len()].copy_from_slice(v),
-        n => {
-            return Err(WireError::new(
-                code::WRONG_LENGTH,
-                field,
-                format!("{n} values, expected 3 (linear) or 6 (linear then angular)"),
-            ));
-        }
-    }
-    Ok(Some(out))
 }

@@ -65,7 +65,7 @@ impl fmt::Display for Id {
 }
 
 /// Checks the id rule, reporting `path` on failure.
-pub(crate) fn check_id(name: &str, path: &str) -> Result<(), WireError> {
+pub fn check_id(name: &str, path: &str) -> Result<(), WireError> {
     let ok_chars = name
         .bytes()
         .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_');

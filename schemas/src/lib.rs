@@ -3,10 +3,16 @@
 //! The wire contract of Strata (DESIGN.md §5): the Zenoh key expressions,
 //! the JSON payloads that travel on them, the behaviour composition the
 //! HTTP supervisor accepts, and their JSON Schemas. Data types only (serde
-//! and schemars), plus pure validation and conversion into
-//! `strata-control` types: no I/O, no threads, no async. Input is checked
-//! here, at the boundary, so that nothing malformed, non-finite, of the
-//! wrong size or out of range reaches the control cycle.
+//! and schemars) and the wire's own rules (ids, finite numbers, unit
+//! quaternions, shapes of matrices: [`check`]): no I/O, no threads, no
+//! async, and no Strata math crate, so that a client that only speaks the
+//! wire builds this crate alone. The conversions into and out of
+//! `strata-control` and `strata-model` types, which validate what needs
+//! the controller's types or limits (a behaviour into a hierarchy, goals,
+//! gains, obstacles, the robot protocol against a model), live in
+//! `strata-behaviours`; between them, input is checked at the boundary so
+//! that nothing malformed, non-finite, of the wrong size or out of range
+//! reaches the control cycle.
 //!
 //! ## Keys and payloads
 //! | key (`strata/<robot>/...`) | direction | payload |
@@ -76,7 +82,8 @@
 //!   values apply to the linear and the angular rows alike.
 //! - What needs the robot model (frame, joint and geometry names, posture
 //!   limits, row counts) is checked by `strata_control::Controller::new`;
-//!   [`BehaviourSpec::locate`] puts the JSON path on its errors.
+//!   `strata_behaviours::BehaviourSpecExt::locate` puts the JSON path on
+//!   its errors.
 //! - The schemas describe structure (types, array lengths, tags, required
 //!   and unknown fields) and simple ranges. Finiteness, unit quaternions,
 //!   names and rules that relate fields (`activation_distance >
@@ -105,4 +112,14 @@ pub use goal::{GoalMsg, QUATERNION_TOLERANCE};
 pub use loop_stats::TelemetryMsg;
 pub use robot::{CommandMode, CommandMsg, ContactForceMsg, RobotStateMsg};
 pub use schema::{all_schemas, schema_files};
-pub use telemetry::{EffectiveMassMsg, JacobianMsg, PrimitiveInfo, PrimitiveStateMsg, row_labels};
+pub use telemetry::{EffectiveMassMsg, JacobianMsg, PrimitiveInfo, PrimitiveStateMsg};
+
+/// The wire's value rules and JSON path building, for the conversions that
+/// live beside the controller (`strata-behaviours`): every refusal there is
+/// worded and located as it is here.
+pub mod check {
+    pub use crate::error::{check_finite, join};
+    pub use crate::gains::check_number;
+    pub use crate::goal::unit_quaternion;
+    pub use crate::keys::check_id;
+}

@@ -3,7 +3,6 @@
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
-use strata_control::{Category, Law, Primitive, PrimitiveKind, PrimitiveState};
 
 use crate::behaviour::{CategoryMsg, KindMsg, LawMsg};
 use crate::error::{WireError, code};
@@ -57,78 +56,6 @@ pub struct PrimitiveStateMsg {
     pub discarded: usize,
     /// Task error norm (m, rad; joint-space rad for postures).
     pub error: f64,
-}
-
-impl PrimitiveStateMsg {
-    /// The readouts of `state`, a primitive of `kind`, at `stamp`.
-    pub fn from_state(
-        name: &str,
-        kind: &PrimitiveKind,
-        state: &PrimitiveState,
-        stamp: f64,
-    ) -> Self {
-        let n = state.rows.min(6);
-        let mut msg = PrimitiveStateMsg {
-            name: name.to_string(),
-            kind: kind.name().to_string(),
-            stamp,
-            rows: state.rows,
-            position: Vec::new(),
-            velocity: Vec::new(),
-            force: Vec::new(),
-            distance: None,
-            wrench: None,
-            active: state.active,
-            activation: state.activation,
-            feasible: state.feasible,
-            margin: state.margin,
-            discarded: state.discarded,
-            error: state.error,
-        };
-        match kind.category() {
-            Category::Task | Category::Balance => {
-                msg.position = state.x[..n].to_vec();
-                msg.velocity = state.xdot[..n].to_vec();
-                msg.force = state.force[..n].to_vec();
-            }
-            Category::Support => {
-                if n > 0 {
-                    msg.position = state.x[..3].to_vec();
-                }
-                msg.velocity = state.xdot[..n].to_vec();
-                msg.wrench = Some(state.wrench);
-            }
-            Category::Constraint => msg.distance = Some(state.x[0]).filter(|d| d.is_finite()),
-            Category::Posture => {}
-        }
-        msg
-    }
-}
-
-/// Labels of the rows of a kind whose rows are fixed: `x`, `y`, `z` (linear,
-/// world axes) and `rx`, `ry`, `rz` (angular). `None` for postures (one row
-/// per joint of the model) and constraints (rows come and go).
-pub fn row_labels(kind: &PrimitiveKind) -> Option<Vec<String>> {
-    const ALL: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
-    let pick = |axes: &[bool], first: usize| {
-        Some(
-            axes.iter()
-                .enumerate()
-                .filter(|(_, on)| **on)
-                .map(|(i, _)| ALL[first + i].to_string())
-                .collect(),
-        )
-    };
-    match kind {
-        PrimitiveKind::Position { axes, .. } | PrimitiveKind::CenterOfMass { axes } => {
-            pick(axes, 0)
-        }
-        PrimitiveKind::Orientation { axes, .. } => pick(axes, 3),
-        PrimitiveKind::Pose { axes, .. } => pick(axes, 0),
-        PrimitiveKind::Foot { .. } => pick(&[true; 6], 0),
-        PrimitiveKind::PointContact { .. } => pick(&[true; 3], 0),
-        _ => None,
-    }
 }
 
 /// Checks a matrix of `rows` rows of `cols` finite values.
@@ -239,90 +166,4 @@ pub struct PrimitiveInfo {
     /// What can be written: `goal.<field>` on its `goal` key, `gains.<field>`
     /// on its `gains` key.
     pub writable: Vec<String>,
-}
-
-impl PrimitiveInfo {
-    /// The listing entry of a built primitive whose level has `level_name`
-    /// and `category`.
-    pub fn new(p: &Primitive, level_name: &str, category: Category) -> Self {
-        let goal = GoalMsg {
-            position: has_position(&p.kind).then(|| p.goal_position()),
-            orientation: has_orientation(&p.kind).then(|| p.goal_orientation()),
-            posture: matches!(p.kind, PrimitiveKind::JointPosture { .. })
-                .then(|| p.goal_posture().to_vec()),
-            ..GoalMsg::default()
-        };
-        let mut readable: Vec<&str> = vec![
-            "active",
-            "activation",
-            "feasible",
-            "margin",
-            "discarded",
-            "rows",
-        ];
-        let mut writable: Vec<&str> = Vec::new();
-        match p.kind.category() {
-            Category::Task | Category::Balance => {
-                readable.extend(["position", "velocity", "force", "error"]);
-                writable.extend(goal.position.map(|_| "goal.position"));
-                writable.extend(goal.orientation.map(|_| "goal.orientation"));
-                writable.extend([
-                    "goal.velocity",
-                    "goal.acceleration",
-                    "goal.force",
-                    "goal.measured_force",
-                ]);
-                writable.extend(["gains.stiffness", "gains.damping", "gains.max_velocity"]);
-                writable.extend(["gains.max_angular_velocity", "gains.max_force"]);
-                match p.law {
-                    Law::Impedance => writable.push("gains.inertia"),
-                    Law::Hybrid { .. } => writable.push("gains.force_gain"),
-                    Law::Pd => {}
-                }
-            }
-            Category::Posture => {
-                readable.push("error");
-                writable.extend(goal.posture.as_ref().map(|_| "goal.posture"));
-                writable.extend(["gains.stiffness", "gains.damping", "gains.max_velocity"]);
-            }
-            Category::Constraint => {
-                readable.push("distance");
-                writable.extend(["gains.stiffness", "gains.damping", "gains.safety_distance"]);
-                writable.extend(["gains.activation_distance", "gains.hysteresis"]);
-            }
-            Category::Support => readable.extend(["position", "velocity", "wrench"]),
-        }
-        if matches!(p.kind.category(), Category::Task | Category::Support) {
-            readable.extend(["jacobian", "effective_mass"]);
-        }
-        PrimitiveInfo {
-            name: p.name.clone(),
-            kind: KindMsg::from(&p.kind),
-            level: p.level,
-            level_name: level_name.to_string(),
-            category: category.into(),
-            law: p.law.into(),
-            enabled: p.enabled(),
-            gains: GainsMsg::from(&p.gains),
-            goal,
-            readable: readable.into_iter().map(String::from).collect(),
-            writable: writable.into_iter().map(String::from).collect(),
-        }
-    }
-}
-
-fn has_position(kind: &PrimitiveKind) -> bool {
-    matches!(
-        kind,
-        PrimitiveKind::Position { .. }
-            | PrimitiveKind::Pose { .. }
-            | PrimitiveKind::CenterOfMass { .. }
-    )
-}
-
-fn has_orientation(kind: &PrimitiveKind) -> bool {
-    matches!(
-        kind,
-        PrimitiveKind::Orientation { .. } | PrimitiveKind::Pose { .. }
-    )
 }

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use clap::{Args, ValueEnum};
+use strata_behaviours::{BehaviourSpecExt, LoadError, behaviour_path, read_behaviour};
 use strata_controller::{Backend, Clock, ControllerConfig, ControllerHandle};
 use strata_schemas::keys::{self, Id, PrimitiveTopic};
 use strata_schemas::{BehaviourSpec, PrimitiveStateMsg, from_json_slice};
@@ -125,18 +126,18 @@ pub fn load_behaviour(robot_dir: &Path, name_or_path: &str) -> Result<BehaviourS
     let path = if as_path.extension().is_some_and(|e| e == "json") || as_path.is_file() {
         as_path
     } else {
-        robot_dir
-            .join("behaviours")
-            .join(format!("{name_or_path}.json"))
+        behaviour_path(robot_dir, name_or_path)
     };
-    let text = std::fs::read(&path).map_err(|e| CliError::ReadInput {
-        path: path.clone(),
-        message: e.to_string(),
-    })?;
-    let spec: BehaviourSpec = from_json_slice(&text).map_err(|e| CliError::InvalidJson {
-        path: path.clone(),
-        field: e.path.clone(),
-        message: e.message.clone(),
+    let spec = read_behaviour(&path).map_err(|e| match e {
+        LoadError::Read { path, source } => CliError::ReadInput {
+            path,
+            message: source.to_string(),
+        },
+        LoadError::Parse { path, source } => CliError::InvalidJson {
+            path,
+            field: source.path,
+            message: source.message,
+        },
     })?;
     spec.to_spec().map_err(|e| CliError::InvalidValue {
         path: path.clone(),

@@ -22,11 +22,13 @@
 //! floating base, `collision.json` beside it when present, else the URDF's
 //! `<collision>` elements; a collision model that does not load is logged
 //! as a warning and the robot has none). Its `behaviours/*.json` are the
-//! library, loaded at start; a file that does not validate is skipped with
+//! library, loaded at start (`strata_behaviours::library_files` and
+//! `read_behaviour`); a file that does not validate is skipped with
 //! a warning. `POST /v1/robots/{robot}/behaviours` adds to the library in
 //! memory only (nothing is written to disk). A composition is validated
-//! before anything is sent: `BehaviourSpec` parsing, `to_spec`, a trial
-//! `strata_control::Controller::new` on the model, the obstacles, and
+//! before anything is sent: `BehaviourSpec` parsing, a trial build of its
+//! controller on the model (`strata_behaviours::build_controller`: `to_spec`,
+//! the obstacles, `strata_control::Controller::new`), and
 //! fallbacks that must name behaviours of the library; each failure is a
 //! 422 with the JSON path of the field. Robots discovered alive that have
 //! no folder are listed, without a model; behaviours cannot be validated,
@@ -52,7 +54,7 @@
 //! halt, retreat, switch or notify. The reaction time (event receipt to
 //! action sent) ends the `policy` event's detail (`(reaction 0.120 ms)`)
 //! and is summed up per robot on `GET /v1/robots` (`policy_reaction`: last,
-//! max and a histogram). A flip is seen on whichever comes first: a
+//! max and a histogram; see [`reaction`]). A flip is seen on whichever comes first: a
 //! `feasibility` event, or a state publication whose `feasible` flag
 //! dropped (the same flag, with the controller's hysteresis); the second
 //! sighting of one flip does nothing.
@@ -82,6 +84,7 @@ pub mod http;
 mod link;
 pub mod policy;
 mod problem;
+pub mod reaction;
 mod robots;
 mod state;
 mod validate;

@@ -12,11 +12,12 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError, RwLock};
 
+use strata_behaviours::{library_dir, library_files, read_behaviour};
 use strata_control::Gains;
-use strata_schemas::{BehaviourSpec, GoalMsg, PrimitiveStateMsg, WireError, from_json_slice};
+use strata_schemas::{BehaviourSpec, GoalMsg, PrimitiveStateMsg};
 
 use crate::error::SupervisorError;
-use crate::policy::ReactionStats;
+use crate::reaction::ReactionStats;
 use crate::validate::RobotModel;
 
 pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -236,7 +237,7 @@ impl Robots {
             }
             let model = RobotModel::load(&urdf)?;
             let robot = Robot::new(name.clone(), Some(model));
-            load_library(&robot, &dir.join(&name).join("behaviours"));
+            load_library(&robot, &library_dir(&dir.join(&name)));
             robots.insert(robot);
         }
         Ok(robots)
@@ -275,22 +276,13 @@ impl Robots {
 /// unknown fallback is retried until no more are added.
 fn load_library(robot: &Robot, dir: &Path) {
     let Some(model) = &robot.model else { return };
-    let Ok(entries) = std::fs::read_dir(dir) else {
+    let Ok(files) = library_files(dir) else {
         return;
     };
-    let mut files: Vec<_> = entries
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "json"))
-        .collect();
-    files.sort();
     let mut pending: Vec<(String, BehaviourSpec)> = Vec::new();
     for path in files {
         let shown = path.display().to_string();
-        let parsed: Result<BehaviourSpec, WireError> = std::fs::read(&path)
-            .map_err(|e| WireError::new(strata_schemas::code::INVALID_JSON, "", e.to_string()))
-            .and_then(|bytes| from_json_slice(&bytes));
-        match parsed {
+        match read_behaviour(&path) {
             Ok(spec) => pending.push((shown, spec)),
             Err(e) => tracing::warn!(file = %shown, error = %e, "behaviour skipped"),
         }

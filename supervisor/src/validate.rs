@@ -1,12 +1,13 @@
-//! Validation of a behaviour before anything is sent: the composition's own
-//! rules (`BehaviourSpec::to_spec`), a trial build of the hierarchy on the
-//! robot model (`strata_control::Controller::new`, which checks frame, joint
-//! and geometry names, posture limits and row counts), its obstacles, and
-//! the fallbacks it names. Every failure carries the JSON path of the field.
+//! Validation of a behaviour before anything is sent: a trial build of its
+//! controller on the robot model (`strata_behaviours::build_controller`: the
+//! composition's own rules, its obstacles, and `strata_control::Controller::new`,
+//! which checks frame, joint and geometry names, posture limits and row
+//! counts), and the fallbacks it names. Every failure carries the JSON path
+//! of the field.
 
 use std::sync::Arc;
 
-use strata_control::Controller;
+use strata_behaviours::build_controller;
 use strata_model::{Model, RobotCollision, robot};
 use strata_schemas::{BehaviourSpec, WireError, code};
 
@@ -46,14 +47,7 @@ impl RobotModel {
         spec: &BehaviourSpec,
         known: impl Fn(&str) -> bool,
     ) -> Result<(), WireError> {
-        let hierarchy = spec.to_spec()?;
-        let obstacles = spec.obstacles()?;
-        let mut controller =
-            Controller::new(self.model.clone(), self.collision.as_ref(), &hierarchy)
-                .map_err(|e| spec.locate(&e))?;
-        controller
-            .set_obstacles(&obstacles, &[])
-            .map_err(|e| spec.locate(&e).within("obstacles"))?;
+        build_controller(&self.model, self.collision.as_ref(), spec)?;
         check_fallbacks(spec, known)
     }
 }

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use strata_behaviours::LoadError;
 use thiserror::Error;
 
 /// A scenario could not be set up or run to its end. A scenario that runs
@@ -73,4 +74,18 @@ pub enum ScenarioError {
         /// The cause.
         message: String,
     },
+}
+
+impl From<LoadError> for ScenarioError {
+    /// A behaviour file that does not load: [`ScenarioError::Io`] when it
+    /// cannot be read, [`ScenarioError::Behaviour`] when it does not parse.
+    fn from(e: LoadError) -> Self {
+        match e {
+            LoadError::Read { path, source } => ScenarioError::Io { path, source },
+            LoadError::Parse { path, source } => ScenarioError::Behaviour {
+                path,
+                message: source.to_string(),
+            },
+        }
+    }
 }

@@ -3,6 +3,9 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use strata_behaviours::{
+    behaviour_path, build_controller, library_dir, read_behaviour, read_library,
+};
 use strata_control::Controller;
 use strata_model::robot::urdf_path;
 use strata_model::{LoadedRobot, Model, RobotCollision};
@@ -42,64 +45,26 @@ impl Robot {
 
     /// The folder of the shipped behaviours.
     pub fn behaviours_dir(&self) -> PathBuf {
-        self.dir.join("behaviours")
+        library_dir(&self.dir)
     }
 
     /// Reads and parses `behaviours/<name>.json`.
     pub fn behaviour(&self, name: &str) -> Result<BehaviourSpec, ScenarioError> {
-        read_behaviour(&self.behaviours_dir().join(format!("{name}.json")))
+        Ok(read_behaviour(&behaviour_path(&self.dir, name))?)
     }
 
     /// Every `behaviours/*.json`, sorted by file name.
     pub fn behaviours(&self) -> Result<Vec<(PathBuf, BehaviourSpec)>, ScenarioError> {
-        let dir = self.behaviours_dir();
-        let entries = std::fs::read_dir(&dir).map_err(|source| ScenarioError::Io {
-            path: dir.clone(),
-            source,
-        })?;
-        let mut paths = Vec::new();
-        for entry in entries {
-            let path = entry
-                .map_err(|source| ScenarioError::Io {
-                    path: dir.clone(),
-                    source,
-                })?
-                .path();
-            if path.extension().is_some_and(|e| e == "json") {
-                paths.push(path);
-            }
-        }
-        paths.sort();
-        paths
-            .into_iter()
-            .map(|p| read_behaviour(&p).map(|b| (p, b)))
-            .collect()
+        Ok(read_library(&self.behaviours_dir())?)
     }
 
     /// Builds the controller of a behaviour, with its world obstacles set.
     pub fn controller(&self, behaviour: &BehaviourSpec) -> Result<Controller, ScenarioError> {
-        let invalid = |message: String| ScenarioError::Behaviour {
-            path: self
-                .behaviours_dir()
-                .join(format!("{}.json", behaviour.name)),
-            message,
-        };
-        let spec = behaviour.to_spec().map_err(|e| invalid(e.to_string()))?;
-        let mut controller = Controller::new(self.model.clone(), Some(&self.collision), &spec)
-            .map_err(|e| invalid(behaviour.locate(&e).to_string()))?;
-        let obstacles = behaviour.obstacles().map_err(|e| invalid(e.to_string()))?;
-        controller.set_obstacles(&obstacles, &[])?;
-        Ok(controller)
+        build_controller(&self.model, Some(&self.collision), behaviour).map_err(|e| {
+            ScenarioError::Behaviour {
+                path: behaviour_path(&self.dir, &behaviour.name),
+                message: e.to_string(),
+            }
+        })
     }
-}
-
-fn read_behaviour(path: &Path) -> Result<BehaviourSpec, ScenarioError> {
-    let bytes = std::fs::read(path).map_err(|source| ScenarioError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    strata_schemas::from_json_slice(&bytes).map_err(|e| ScenarioError::Behaviour {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })
 }

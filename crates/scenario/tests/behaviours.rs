@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use strata_behaviours::BehaviourSpecExt;
 use strata_scenario::Robot;
 
 fn robots() -> PathBuf {

@@ -24,6 +24,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use strata_behaviours::BehaviourSpecExt;
 use strata_control::{Controller, Goal, HierarchySpec, Law, Shape, reference};
 use strata_model::spatial::Vec3;
 use strata_scenario::Robot;

@@ -78,8 +78,8 @@
 //!
 //! Behaviour: a get on `strata/<robot>/behaviour` without payload replies the
 //! active `BehaviourSpec`. A get with a `BehaviourSpec` payload validates it
-//! (`to_spec`, `obstacles`, `Controller::new`, paths by `locate`), builds it
-//! off the loop, swaps it in with blending and replies the accepted spec;
+//! and builds it off the loop (`strata_behaviours::build_controller`:
+//! `to_spec`, `obstacles`, `Controller::new`, paths by `locate`), swaps it in with blending and replies the accepted spec;
 //! its `obstacles` replace the world's. On failure the reply is a
 //! `reply_err` carrying an `ErrorMsg` (`code`, `message`, `path`) and a
 //! `rejected_input` event is published.

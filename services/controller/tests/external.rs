@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use common::*;
+use strata_behaviours::BehaviourSpecExt;
 use strata_control::Controller;
 use strata_controller::Backend;
 use strata_controller::realtime::{self, Sink};

@@ -4,6 +4,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use strata_behaviours::ModelCheck;
 use strata_model::{Model, RobotCollision};
 use strata_schemas::{CommandMode, CommandMsg, ContactForceMsg, RobotStateMsg, from_json_slice};
 use strata_sim::{Simulator, StandingController, StandingGains};

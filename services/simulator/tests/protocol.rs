@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
+use strata_behaviours::ModelCheck;
 use strata_schemas::keys::{self, Id};
 use strata_schemas::{CommandMode, CommandMsg, RobotStateMsg};
 use strata_simulator::{SimulatorConfig, start};

@@ -10,6 +10,7 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
+use strata_behaviours::{ModelCheck, ShapeMsgExt};
 use strata_schemas::keys::{self, Id, PrimitiveTopic};
 use strata_schemas::{
     CategoryMsg, EffectiveMassMsg, EventMsg, GoalMsg, KindMsg, PrimitiveInfo, PrimitiveStateMsg,

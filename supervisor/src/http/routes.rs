@@ -7,6 +7,7 @@ use axum::body::Bytes;
 use axum::extract::{FromRequest, Path, Request, State};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
+use strata_behaviours::{GainsMsgExt, GoalMsgExt};
 use strata_control::Gains;
 use strata_schemas::{BehaviourSpec, WireError, code, from_json_slice};
 

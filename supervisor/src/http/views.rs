@@ -8,7 +8,7 @@ use strata_schemas::{GainsMsg, GoalMsg, PrimitiveInfo, PrimitiveStateMsg};
 use utoipa::openapi::{ObjectBuilder, RefOr, Schema};
 use utoipa::{PartialSchema, ToSchema};
 
-use crate::policy::ReactionStats;
+use crate::reaction::ReactionStats;
 
 /// A robot, as `GET /v1/robots` lists it.
 #[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]

@@ -12,6 +12,7 @@ use axum::extract::ConnectInfo;
 use axum::http::{Request, StatusCode};
 use http_body_util::BodyExt;
 use serde_json::Value;
+use strata_behaviours::{BehaviourSpecExt, primitive_info};
 use strata_control::Controller;
 use strata_model::LoadedRobot;
 use strata_schemas::{
@@ -232,7 +233,7 @@ fn infos(spec: &BehaviourSpec) -> Vec<PrimitiveInfo> {
         .iter()
         .map(|p| {
             let (name, category) = levels[p.level];
-            PrimitiveInfo::new(p, name, category)
+            primitive_info(p, name, category)
         })
         .collect()
 }

@@ -9,14 +9,18 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use rtrb::{Consumer, Producer};
+use strata_behaviours::{
+    GainsMsgExt, GoalMsgExt, ModelCheck, build_controller, primitive_info, primitive_state_msg,
+    row_labels, shapes, wire_error,
+};
 use strata_control::{Category, Controller, MAX_OBSTACLES, PrimitiveKind, Shape};
 use strata_model::spatial::Vec3;
 use strata_model::{Model, RobotCollision};
 use strata_schemas::keys::{self, Id};
 use strata_schemas::{
     BehaviourSpec, CommandMode, CommandMsg, ControllerStatus, EffectiveMassMsg, EventMsg, GainsMsg,
-    GoalMsg, JacobianMsg, PrimitiveInfo, PrimitiveStateMsg, RobotStateMsg, ShapeMsg, Watchdog,
-    WireError, code, from_json_slice, row_labels,
+    GoalMsg, JacobianMsg, PrimitiveInfo, RobotStateMsg, ShapeMsg, Watchdog, WireError, code,
+    from_json_slice,
 };
 use tokio::sync::oneshot;
 
@@ -49,7 +53,6 @@ pub type ReadReply = Result<Vec<u8>, WireError>;
 pub struct Prepared {
     spec: BehaviourSpec,
     controller: Controller,
-    obstacles: Vec<Shape>,
 }
 
 impl Prepared {
@@ -61,7 +64,7 @@ impl Prepared {
         &self.controller
     }
     pub(crate) fn obstacles(&self) -> &[Shape] {
-        &self.obstacles
+        self.controller.obstacles()
     }
 }
 
@@ -182,7 +185,7 @@ impl Host {
             .iter()
             .map(|p| {
                 let (name, category) = &self.active.levels[p.level];
-                PrimitiveInfo::new(p, name, *category)
+                primitive_info(p, name, *category)
             })
             .collect()
     }
@@ -239,7 +242,7 @@ impl Host {
         self.active
             .validator
             .set_goal(primitive, &goal)
-            .map_err(|e| WireError::from_control(&e))?;
+            .map_err(|e| wire_error(&e))?;
         self.push(Input::Goal {
             generation: self.active.generation,
             index,
@@ -258,7 +261,7 @@ impl Host {
         self.active
             .validator
             .set_gains(primitive, &gains)
-            .map_err(|e| WireError::from_control(&e))?;
+            .map_err(|e| wire_error(&e))?;
         self.push(Input::Gains {
             generation: self.active.generation,
             index,
@@ -270,11 +273,11 @@ impl Host {
     /// obstacles of the controller and of the in-process simulator.
     pub fn obstacles(&mut self, payload: &[u8]) -> Result<(), WireError> {
         let msg: Vec<ShapeMsg> = from_json_slice(payload)?;
-        let shapes = shapes_of(&msg)?;
+        let shapes = shapes(&msg)?;
         self.active
             .validator
             .set_obstacles(&shapes, &[])
-            .map_err(|e| WireError::from_control(&e))?;
+            .map_err(|e| wire_error(&e))?;
         self.push(obstacles_input(&shapes))
     }
 
@@ -331,9 +334,9 @@ impl Host {
         }
         let generation = self.active.generation + 1;
         let mut built = Box::new(Built::new(generation, prepared.controller.clone()));
-        let _ = built.controller.set_obstacles(&prepared.obstacles, &[]);
+        let _ = built.controller.set_obstacles(prepared.obstacles(), &[]);
         self.push(Input::Behaviour(built))?;
-        self.push(obstacles_input(&prepared.obstacles))?;
+        self.push(obstacles_input(prepared.obstacles()))?;
         let spec = prepared.spec.clone();
         let old = std::mem::replace(
             &mut self.active,
@@ -412,12 +415,7 @@ impl Host {
                         continue;
                     }
                     let a = &self.active;
-                    let msg = PrimitiveStateMsg::from_state(
-                        &a.names[index],
-                        &a.kinds[index],
-                        &state,
-                        stamp,
-                    );
+                    let msg = primitive_state_msg(&a.names[index], &a.kinds[index], &state, stamp);
                     sink.put(&a.state_keys[index], json(&msg));
                 }
                 Output::Event(e) => {
@@ -637,32 +635,8 @@ pub(crate) fn prepare_spec(
     collision: Option<&RobotCollision>,
     spec: BehaviourSpec,
 ) -> Result<Prepared, WireError> {
-    let hierarchy = spec.to_spec()?;
-    let obstacles = spec.obstacles()?;
-    let mut controller =
-        Controller::new(model.clone(), collision, &hierarchy).map_err(|e| spec.locate(&e))?;
-    controller
-        .set_obstacles(&obstacles, &[])
-        .map_err(|e| WireError::from_control(&e).within("obstacles"))?;
-    Ok(Prepared {
-        spec,
-        controller,
-        obstacles,
-    })
-}
-
-fn shapes_of(msg: &[ShapeMsg]) -> Result<Vec<Shape>, WireError> {
-    if msg.len() > MAX_OBSTACLES {
-        return Err(WireError::new(
-            code::OUT_OF_RANGE,
-            "",
-            format!("{} obstacles, at most {MAX_OBSTACLES}", msg.len()),
-        ));
-    }
-    msg.iter()
-        .enumerate()
-        .map(|(i, s)| s.to_shape().map_err(|e| e.within(&format!("[{i}]"))))
-        .collect()
+    let controller = build_controller(model, collision, &spec)?;
+    Ok(Prepared { spec, controller })
 }
 
 fn obstacles_input(shapes: &[Shape]) -> Input {

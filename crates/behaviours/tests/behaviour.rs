@@ -4,12 +4,13 @@
 use std::sync::Arc;
 
 use serde_json::{Value, json};
+use strata_behaviours::*;
 use strata_control::{Category, Controller, Gains, Law, MirrorPair, PrimitiveKind, Shape};
 use strata_model::{Model, ModelBuilder, RobotCollision};
 use strata_schemas::*;
 
 fn root() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 fn jvrc1() -> (Arc<Model>, RobotCollision) {
@@ -23,7 +24,7 @@ fn jvrc1() -> (Arc<Model>, RobotCollision) {
 }
 
 fn stand_text() -> String {
-    std::fs::read_to_string(root().join("schemas/tests/fixtures/stand.json")).unwrap()
+    std::fs::read_to_string(root().join("crates/behaviours/tests/fixtures/stand.json")).unwrap()
 }
 
 fn stand() -> BehaviourSpec {
@@ -74,7 +75,7 @@ fn a_stand_behaviour_builds_a_controller_on_jvrc1() {
     let listing: Vec<PrimitiveInfo> = ctl
         .primitives()
         .iter()
-        .map(|p| PrimitiveInfo::new(p, &levels[p.level].0, levels[p.level].1))
+        .map(|p| primitive_info(p, &levels[p.level].0, levels[p.level].1))
         .collect();
     let text = serde_json::to_string(&listing).unwrap();
     assert_eq!(from_json::<Vec<PrimitiveInfo>>(&text).unwrap(), listing);
@@ -92,7 +93,7 @@ fn a_stand_behaviour_builds_a_controller_on_jvrc1() {
             "{}",
             info.name
         );
-        let state = PrimitiveStateMsg::from_state(&p.name, &p.kind, &p.state, 12.5);
+        let state = primitive_state_msg(&p.name, &p.kind, &p.state, 12.5);
         let text = serde_json::to_string(&state).unwrap();
         assert_eq!(
             from_json::<PrimitiveStateMsg>(&text).unwrap(),
@@ -122,7 +123,7 @@ fn a_stand_behaviour_builds_a_controller_on_jvrc1() {
     );
 
     let com = ctl.primitive("com").unwrap();
-    let state = PrimitiveStateMsg::from_state(&com.name, &com.kind, &com.state, 12.5);
+    let state = primitive_state_msg(&com.name, &com.kind, &com.state, 12.5);
     assert_eq!(
         (state.kind.as_str(), state.rows, state.position.len()),
         ("center_of_mass", 2, 2)
@@ -132,16 +133,16 @@ fn a_stand_behaviour_builds_a_controller_on_jvrc1() {
         Some(vec!["x".to_string(), "y".to_string()])
     );
     let foot = ctl.primitive("left_foot").unwrap();
-    let state = PrimitiveStateMsg::from_state(&foot.name, &foot.kind, &foot.state, 12.5);
+    let state = primitive_state_msg(&foot.name, &foot.kind, &foot.state, 12.5);
     assert!(
         state.wrench.unwrap()[2] > 0.0,
         "the left foot carries weight: {state:?}"
     );
     let limits = ctl.primitive("joint_limits").unwrap();
-    let state = PrimitiveStateMsg::from_state(&limits.name, &limits.kind, &limits.state, 12.5);
+    let state = primitive_state_msg(&limits.name, &limits.kind, &limits.state, 12.5);
     assert!(state.distance.is_some() && state.position.is_empty());
 
-    for e in EventMsg::from_cycle(ctl.events(), ctl.primitives(), 12.5) {
+    for e in cycle_events(ctl.events(), ctl.primitives(), 12.5) {
         let text = serde_json::to_string(&e).unwrap();
         assert_eq!(from_json::<EventMsg>(&text).unwrap(), e);
     }
@@ -616,7 +617,7 @@ fn every_kind_converts_both_ways() {
         },
     ];
     for kind in &kinds {
-        let msg = KindMsg::from(kind);
+        let msg = kind_msg(kind);
         assert_eq!(&msg.to_kind().unwrap(), kind);
         let text = serde_json::to_string(&msg).unwrap();
         assert_eq!(from_json::<KindMsg>(&text).unwrap(), msg);
@@ -633,8 +634,8 @@ fn every_kind_converts_both_ways() {
             force_axes: [false, false, true, false, false, false],
         },
     ] {
-        let msg = LawMsg::from(law);
-        assert_eq!(Law::from(msg), law);
+        let msg = law_msg(law);
+        assert_eq!(to_law(msg), law);
         assert_eq!(
             from_json::<LawMsg>(&serde_json::to_string(&msg).unwrap()).unwrap(),
             msg
@@ -648,8 +649,8 @@ fn every_kind_converts_both_ways() {
         Category::Task,
         Category::Posture,
     ] {
-        let msg = CategoryMsg::from(c);
-        assert_eq!(Category::from(msg), c);
+        let msg = category_msg(c);
+        assert_eq!(to_category(msg), c);
         assert_eq!(serde_json::to_value(msg).unwrap(), json!(c.name()));
     }
     for s in [
@@ -737,20 +738,12 @@ fn controller_refusals_get_a_json_path() {
     let err = ctl
         .set_goal("posture", &goal.to_goal().unwrap())
         .unwrap_err();
-    assert_err(
-        &WireError::from_control(&err),
-        code::WRONG_LENGTH,
-        "posture",
-    );
+    assert_err(&wire_error(&err), code::WRONG_LENGTH, "posture");
     let goal: GoalMsg = from_json(r#"{"orientation":[0,0,0,1]}"#).unwrap();
     let err = ctl.set_goal("com", &goal.to_goal().unwrap()).unwrap_err();
-    assert_err(
-        &WireError::from_control(&err),
-        code::NOT_APPLICABLE,
-        "orientation",
-    );
+    assert_err(&wire_error(&err), code::NOT_APPLICABLE, "orientation");
     let err = ctl
         .set_goal("nobody", &goal.to_goal().unwrap())
         .unwrap_err();
-    assert_err(&WireError::from_control(&err), code::UNKNOWN_PRIMITIVE, "");
+    assert_err(&wire_error(&err), code::UNKNOWN_PRIMITIVE, "");
 }

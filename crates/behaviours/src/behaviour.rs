@@ -1,0 +1,293 @@
+//! A behaviour composition ([`BehaviourSpec`]) into the hierarchy of
+//! `strata-control` ([`HierarchySpec`]), and the controller's refusals back
+//! onto the JSON path of the field at fault.
+
+use strata_control::{
+    Category, ControlError, Gains, HierarchySpec, LevelSpec, Options, PrimitiveSpec, Shape,
+};
+use strata_schemas::check::{check_id, join};
+use strata_schemas::{BehaviourSpec, OptionsMsg, Policy, PrimitiveMsg, WireError, code};
+
+use crate::error::wire_error;
+use crate::gains::GainsMsgExt;
+use crate::goal::GoalMsgExt;
+use crate::kind::{KindMsgExt, name_path, to_category, to_law};
+use crate::shape::shapes;
+
+/// [`BehaviourSpec`] into what `strata_control::Controller::new` takes.
+pub trait BehaviourSpecExt {
+    /// Validates the composition and converts it for
+    /// `strata_control::Controller::new`. Every error carries the JSON path
+    /// of the bad field (`levels[2].primitives[0].gains.stiffness`). What
+    /// needs the robot model (frame, joint and geometry names; posture
+    /// limits; row counts) is checked by the controller: [`Self::locate`]
+    /// gives its errors a path too.
+    fn to_spec(&self) -> Result<HierarchySpec, WireError>;
+
+    /// The world obstacles, validated (at most `strata_control::MAX_OBSTACLES`).
+    fn obstacles(&self) -> Result<Vec<Shape>, WireError>;
+
+    /// A refusal of `strata_control::Controller::new` for this behaviour's
+    /// [`Self::to_spec`], with the JSON path of the field at fault
+    /// (`levels[3].primitives[0].kind.frame`).
+    fn locate(&self, err: &ControlError) -> WireError;
+}
+
+impl BehaviourSpecExt for BehaviourSpec {
+    fn to_spec(&self) -> Result<HierarchySpec, WireError> {
+        check_id(&self.name, "name")?;
+        if let Some(f) = &self.fallback {
+            check_id(f, "fallback")?;
+            if *f == self.name {
+                return Err(WireError::new(
+                    code::INVALID_VALUE,
+                    "fallback",
+                    "a behaviour cannot fall back to itself",
+                ));
+            }
+        }
+        if self.policy == Policy::Switch && self.fallback.is_none() {
+            return Err(WireError::new(
+                code::MISSING_FIELD,
+                "fallback",
+                "the switch policy needs a fallback behaviour",
+            ));
+        }
+        if self.levels.is_empty() {
+            return Err(WireError::new(
+                code::EMPTY,
+                "levels",
+                "a behaviour needs at least one level",
+            ));
+        }
+        let options = self.options.to_options().map_err(|e| e.within("options"))?;
+        let mut levels: Vec<LevelSpec> = Vec::with_capacity(self.levels.len());
+        for (li, level) in self.levels.iter().enumerate() {
+            let lp = format!("levels[{li}]");
+            check_id(&level.name, &join(&lp, "name"))?;
+            if levels.iter().any(|l| l.name == level.name) {
+                let msg = format!("a level named '{}' comes earlier", level.name);
+                return Err(WireError::new(code::DUPLICATE_NAME, join(&lp, "name"), msg));
+            }
+            let category = to_category(level.category);
+            if let Some(prev) = levels.last().filter(|l| l.category > category) {
+                let msg = format!(
+                    "a {} level cannot come after a {} level",
+                    category.name(),
+                    prev.category.name()
+                );
+                return Err(WireError::new(
+                    code::LEVEL_ORDER,
+                    join(&lp, "category"),
+                    msg,
+                ));
+            }
+            if level.primitives.is_empty() {
+                return Err(WireError::new(
+                    code::EMPTY,
+                    join(&lp, "primitives"),
+                    "a level needs at least one primitive",
+                ));
+            }
+            let mut primitives = Vec::with_capacity(level.primitives.len());
+            for (pi, p) in level.primitives.iter().enumerate() {
+                let pp = format!("{lp}.primitives[{pi}]");
+                let spec = p.to_primitive_spec().map_err(|e| e.within(&pp))?;
+                let taken = levels
+                    .iter()
+                    .flat_map(|l| &l.primitives)
+                    .chain(&primitives)
+                    .any(|q| q.name == spec.name);
+                if taken {
+                    let msg = format!("a primitive named '{}' comes earlier", spec.name);
+                    return Err(WireError::new(code::DUPLICATE_NAME, join(&pp, "name"), msg));
+                }
+                let own = spec.kind.category();
+                if !(own == category || (own == Category::Task && category == Category::Balance)) {
+                    let msg = format!(
+                        "a {} primitive cannot be in a {} level",
+                        own.name(),
+                        category.name()
+                    );
+                    return Err(WireError::new(code::WRONG_CATEGORY, join(&pp, "kind"), msg));
+                }
+                if p.policy == Some(Policy::Switch)
+                    && p.fallback.is_none()
+                    && self.fallback.is_none()
+                {
+                    let msg = "the switch policy needs a fallback behaviour";
+                    return Err(WireError::new(
+                        code::MISSING_FIELD,
+                        join(&pp, "fallback"),
+                        msg,
+                    ));
+                }
+                primitives.push(spec);
+            }
+            levels.push(LevelSpec {
+                name: level.name.clone(),
+                category,
+                primitives,
+            });
+        }
+        Ok(HierarchySpec { levels, options })
+    }
+
+    fn obstacles(&self) -> Result<Vec<Shape>, WireError> {
+        shapes(&self.obstacles).map_err(|e| e.within("obstacles"))
+    }
+
+    fn locate(&self, err: &ControlError) -> WireError {
+        let mut out = wire_error(err);
+        let primitives: Vec<(String, &PrimitiveMsg)> = self
+            .levels
+            .iter()
+            .enumerate()
+            .flat_map(|(li, l)| {
+                l.primitives
+                    .iter()
+                    .enumerate()
+                    .map(move |(pi, p)| (format!("levels[{li}].primitives[{pi}]"), p))
+            })
+            .collect();
+        let find = |name: &str| primitives.iter().find(|(_, p)| p.name == name);
+        let field = out.path.clone();
+        out.path = match err {
+            ControlError::LevelOrder { level, .. } => self
+                .levels
+                .iter()
+                .position(|l| l.name == *level)
+                .map_or_else(|| "levels".into(), |i| format!("levels[{i}].category")),
+            ControlError::Invalid { .. } => "levels".into(),
+            ControlError::UnknownPrimitive { .. } => String::new(),
+            // The second of the two is the duplicate.
+            ControlError::DuplicateName { name } => {
+                let second = primitives.iter().filter(|(_, p)| p.name == *name).nth(1);
+                second.map_or_else(String::new, |(p, _)| join(p, "name"))
+            }
+            ControlError::OutOfRange { primitive, .. }
+            | ControlError::NonFinite { primitive, .. }
+                if primitive == "options" =>
+            {
+                join("options", &field)
+            }
+            ControlError::UnknownFrame { primitive, name }
+            | ControlError::UnknownJoint { primitive, name }
+            | ControlError::UnknownGeometry { primitive, name } => match find(primitive) {
+                Some((path, p)) => join(path, &join("kind", &name_path(&p.kind, name))),
+                None => String::new(),
+            },
+            ControlError::NoCollisionModel { primitive }
+            | ControlError::WrongCategory { primitive, .. } => {
+                find(primitive).map_or_else(String::new, |(p, _)| join(p, "kind"))
+            }
+            ControlError::NonFinite { primitive, .. }
+            | ControlError::WrongSize { primitive, .. }
+            | ControlError::OutOfRange { primitive, .. }
+            | ControlError::NotApplicable { primitive, .. } => match find(primitive) {
+                Some((path, _)) => join(path, &join(section(&field), &field)),
+                None => String::new(),
+            },
+        };
+        out
+    }
+}
+
+/// The part of a primitive that a field of a `ControlError` belongs to.
+fn section(field: &str) -> &'static str {
+    match field {
+        "position" | "orientation" | "velocity" | "acceleration" | "force" | "measured_force"
+        | "posture" => "goal",
+        "frame" | "offset" | "axes" | "friction" | "sign" | "joints" | "capsules" | "pairs"
+        | "sole" => "kind",
+        _ => "gains",
+    }
+}
+
+/// [`PrimitiveMsg`] into a [`PrimitiveSpec`].
+pub trait PrimitiveMsgExt {
+    /// Validates and converts one primitive; paths are relative to it.
+    fn to_primitive_spec(&self) -> Result<PrimitiveSpec, WireError>;
+}
+
+impl PrimitiveMsgExt for PrimitiveMsg {
+    fn to_primitive_spec(&self) -> Result<PrimitiveSpec, WireError> {
+        check_id(&self.name, "name")?;
+        let kind = self.kind.to_kind().map_err(|e| e.within("kind"))?;
+        let gains = self
+            .gains
+            .apply_to(&Gains::default())
+            .map_err(|e| e.within("gains"))?;
+        if self.goal.continuous {
+            return Err(WireError::new(
+                code::NOT_APPLICABLE,
+                "goal.continuous",
+                "an initial goal is not part of a stream",
+            ));
+        }
+        let goal = self.goal.to_goal().map_err(|e| e.within("goal"))?;
+        if let Some(f) = &self.fallback {
+            check_id(f, "fallback")?;
+        }
+        Ok(PrimitiveSpec {
+            name: self.name.clone(),
+            kind,
+            law: to_law(self.law),
+            gains,
+            goal,
+            enabled: self.enabled,
+        })
+    }
+}
+
+/// [`OptionsMsg`] into the hierarchy's [`Options`].
+pub trait OptionsMsgExt {
+    /// Validates (finite, >= 0) over the defaults; paths name the field.
+    fn to_options(&self) -> Result<Options, WireError>;
+}
+
+impl OptionsMsgExt for OptionsMsg {
+    fn to_options(&self) -> Result<Options, WireError> {
+        let mut o = Options::default();
+        for (field, v, out) in [
+            (
+                "discard_threshold",
+                self.discard_threshold,
+                &mut o.discard_threshold,
+            ),
+            (
+                "feasibility_threshold",
+                self.feasibility_threshold,
+                &mut o.feasibility_threshold,
+            ),
+            (
+                "feasibility_hysteresis",
+                self.feasibility_hysteresis,
+                &mut o.feasibility_hysteresis,
+            ),
+            ("blend_time", self.blend_time, &mut o.blend_time),
+        ] {
+            if let Some(x) = v {
+                if !x.is_finite() {
+                    return Err(WireError::new(
+                        code::NON_FINITE,
+                        field,
+                        "value is not finite",
+                    ));
+                }
+                if x < 0.0 {
+                    return Err(WireError::new(
+                        code::OUT_OF_RANGE,
+                        field,
+                        format!("{x} is out of range: must be >= 0"),
+                    ));
+                }
+                *out = x;
+            }
+        }
+        if let Some(s) = self.saturate_torques {
+            o.saturate_torques = s;
+        }
+        Ok(o)
+    }
+}

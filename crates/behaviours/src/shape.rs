@@ -1,0 +1,82 @@
+//! World obstacles: [`ShapeMsg`] into the controller's [`Shape`].
+
+use strata_control::{MAX_OBSTACLES, Shape};
+use strata_model::spatial::{Mat3, Vec3};
+use strata_schemas::check::{check_finite, unit_quaternion};
+use strata_schemas::{ShapeMsg, WireError, code};
+
+/// [`ShapeMsg`] into a [`Shape`].
+pub trait ShapeMsgExt {
+    /// Validates and converts; paths are relative to the shape.
+    fn to_shape(&self) -> Result<Shape, WireError>;
+}
+
+impl ShapeMsgExt for ShapeMsg {
+    fn to_shape(&self) -> Result<Shape, WireError> {
+        let non_negative = |field: &str, values: &[f64]| {
+            check_finite(field, values)?;
+            match values.iter().position(|x| *x < 0.0) {
+                None => Ok(()),
+                Some(i) => {
+                    let path = if values.len() == 1 {
+                        field.to_string()
+                    } else {
+                        format!("{field}[{i}]")
+                    };
+                    Err(WireError::new(code::OUT_OF_RANGE, path, "must be >= 0"))
+                }
+            }
+        };
+        Ok(match self {
+            ShapeMsg::Sphere { center, radius } => {
+                check_finite("center", center)?;
+                non_negative("radius", &[*radius])?;
+                Shape::Sphere {
+                    center: Vec3(*center),
+                    radius: *radius,
+                }
+            }
+            ShapeMsg::Capsule { a, b, radius } => {
+                check_finite("a", a)?;
+                check_finite("b", b)?;
+                non_negative("radius", &[*radius])?;
+                Shape::Capsule {
+                    a: Vec3(*a),
+                    b: Vec3(*b),
+                    radius: *radius,
+                }
+            }
+            ShapeMsg::Box {
+                center,
+                orientation,
+                half_extents,
+            } => {
+                check_finite("center", center)?;
+                let q = unit_quaternion(orientation).map_err(|e| e.within("orientation"))?;
+                non_negative("half_extents", half_extents)?;
+                Shape::Box {
+                    center: Vec3(*center),
+                    rotation: Mat3::from_quaternion(&q),
+                    half_extents: Vec3(*half_extents),
+                }
+            }
+        })
+    }
+}
+
+/// A list of world obstacles (the `obstacles` payload, a behaviour's
+/// `obstacles`), validated: at most `strata_control::MAX_OBSTACLES`, each
+/// shape at `[i]`; paths are relative to the list.
+pub fn shapes(msgs: &[ShapeMsg]) -> Result<Vec<Shape>, WireError> {
+    if msgs.len() > MAX_OBSTACLES {
+        return Err(WireError::new(
+            code::OUT_OF_RANGE,
+            "",
+            format!("{} obstacles, at most {MAX_OBSTACLES}", msgs.len()),
+        ));
+    }
+    msgs.iter()
+        .enumerate()
+        .map(|(i, s)| s.to_shape().map_err(|e| e.within(&format!("[{i}]"))))
+        .collect()
+}
