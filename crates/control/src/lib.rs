@@ -99,7 +99,6 @@ mod contact;
 mod error;
 pub mod geometry;
 pub mod hierarchy;
-mod kernels;
 mod probe;
 mod spec;
 mod switcher;

@@ -2,15 +2,20 @@
 //! shared by the articulated-body root solve, the controller's level solves
 //! and the simulator's contact active sets. Allocation-free.
 //!
+//! - [`kernels`]: the dot products and paired `axpy` updates of the
+//!   factorizations and of the controller's projections (AVX2 when the
+//!   processor has it, same bits either way).
 //! - [`ldlt`]: the `LDL^T`, inertia, inverse-iteration and semi-definite
 //!   solves (the controller's level solves and feasibility monitor).
 //! - [`eigen`]: eigen-decomposition of small symmetric matrices (the
 //!   controller's feasibility monitor and filtered solves).
 
 pub mod eigen;
+pub mod kernels;
 pub mod ldlt;
 
 pub use eigen::{MAX_DIM, jacobi_eigen, symmetric_eigen};
+pub use kernels::{dot, dot4, short_dot, sub_scaled_pair};
 pub use ldlt::{
     ldlt_apply, ldlt_factor, ldlt_solve, negative_pivots, smallest_eigenvalue,
     weighted_semidefinite_solve,

@@ -13,8 +13,8 @@ use super::model::CapsuleRef;
 use super::tolerances::{COINCIDENT_POINTS, MIN_ZONE_SPAN, PRESSURE_OPINION};
 use super::{ActivationChange, HierarchyData, HierarchyModel, MAX_OBSTACLES, Primitive, Resolved};
 use crate::geometry::{Proximity, Shape, capsule_shape, segment_segment};
-use crate::kernels::dot;
 use crate::spec::Gains;
+use strata_model::dense::dot;
 
 /// Distances and activation of every constraint row: reads the body
 /// placements (`dynamics`), `q`, the obstacles and each row's last

@@ -13,8 +13,7 @@
 
 use super::data::Workspace;
 use super::tolerances::{FREE_GRAM_REGULARISATION, MIN_DIRECTION_WEIGHT, MIN_FORCE_DIRECTION_NORM};
-use crate::kernels::{dot, sub_scaled_pair};
-use strata_model::dense::ldlt_solve;
+use strata_model::dense::{dot, ldlt_solve, sub_scaled_pair};
 
 /// `u += Ĵ_{k|prev}^T c` over the level's `n` solved rows.
 pub(crate) fn add_level_acceleration(ws: &mut Workspace, nv: usize, n: usize) {

@@ -8,7 +8,7 @@
 
 use super::data::Workspace;
 use super::tolerances::MIN_UNPRIORITIZED_DIAGONAL;
-use crate::kernels::{dot, dot4};
+use strata_model::dense::{dot, dot4};
 
 /// `gram = Ĵ_{k|prev} Ĵ_{k|prev}^T` of the first `rows` projected rows.
 pub(crate) fn level_gram(ws: &mut Workspace, nv: usize, rows: usize) {

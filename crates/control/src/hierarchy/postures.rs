@@ -10,14 +10,13 @@
 //! the postures' goals and gains; writes `u`, `CycleOutput::qdd` (then
 //! current), the posture buffers and each posture's error and activation.
 
-use strata_model::dense::weighted_semidefinite_solve;
+use strata_model::dense::{dot, dot4, weighted_semidefinite_solve};
 use strata_model::spatial::Vec3;
 use strata_model::{Data, JointKind, Model, cholesky_r_mul, cholesky_r_solve};
 
 use super::data::Workspace;
 use super::tolerances::EFFORT_DAMPING_FLOOR;
 use super::{HierarchyData, HierarchyModel, Resolved};
-use crate::kernels::{dot, dot4};
 
 /// Solves posture level `li`.
 pub(crate) fn solve_postures(model: &HierarchyModel, data: &mut HierarchyData, li: usize) {

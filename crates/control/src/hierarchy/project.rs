@@ -9,7 +9,7 @@
 //! writes `proj`, `raw_proj` and `row_hi` as [`super::whiten`] started them.
 
 use super::data::Workspace;
-use crate::kernels::{dot, dot4, sub_scaled_pair};
+use strata_model::dense::{dot, dot4, sub_scaled_pair};
 
 /// Projects the level's first `rows` rows (`nv` entries each).
 pub(crate) fn project_rows(ws: &mut Workspace, nv: usize, rows: usize) {

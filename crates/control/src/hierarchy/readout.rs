@@ -6,8 +6,7 @@
 use super::data::{RowsReadout, Workspace};
 use super::tolerances::PSEUDO_INVERSE_CUTOFF;
 use super::{Primitive, PrimitiveJacobians};
-use crate::kernels::dot;
-use strata_model::dense::{MAX_DIM, symmetric_eigen};
+use strata_model::dense::{MAX_DIM, dot, symmetric_eigen};
 
 /// Keeps the rows of each primitive of a level for the read-out API. Reads
 /// `jac`, `raw_proj`, `white`, `proj`, `drift`, `row_hi` (after

@@ -20,8 +20,8 @@ use super::laws::{constraint_law, hybrid_force, task_law};
 use super::model::{CapsuleRef, LimitRow};
 use super::{HierarchyData, HierarchyModel, MAX_OBSTACLES, Primitive, Resolved};
 use crate::geometry::Shape;
-use crate::kernels::dot;
 use crate::spec::{Category, Gains};
+use strata_model::dense::dot;
 
 /// What filling rows reads besides the primitive.
 struct RowInputs<'a> {

@@ -10,7 +10,7 @@
 //! tasks' measured forces; writes the [`super::CycleOutput`], the support buffers,
 //! each support's wrench, margin and flag, and the feasibility events.
 
-use strata_model::dense::ldlt_solve;
+use strata_model::dense::{ldlt_solve, short_dot};
 use strata_model::spatial::{Mat3, Vec3};
 use strata_model::{Data, Reference, cholesky_r_solve, cholesky_rt_mul, frame_jacobian};
 
@@ -22,7 +22,6 @@ use super::tolerances::{
 use super::{FeasibilityFlip, HierarchyData, HierarchyModel, Primitive, Resolved};
 use crate::contact::ContactRows;
 use crate::error::CycleError;
-use crate::kernels::short_dot;
 use crate::probe::{CyclePhase, CycleProbe};
 use crate::spec::Law;
 

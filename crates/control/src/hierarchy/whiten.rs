@@ -10,7 +10,7 @@
 use strata_model::{Data, Model, cholesky_rt_solve};
 
 use super::data::Workspace;
-use crate::kernels::dot;
+use strata_model::dense::dot;
 
 /// Whitens the level's first `rows` rows.
 pub(crate) fn whiten_rows(m: &Model, d: &Data, ws: &mut Workspace, rows: usize) {

@@ -6,6 +6,7 @@
 //! feasibility monitor and its support-force KKT system use them.
 //! Allocation-free.
 
+use super::kernels::short_dot as dot;
 use super::solve;
 
 /// The smallest pivot magnitude an `LDL^T` keeps: smaller pivots are
@@ -31,29 +32,6 @@ const INVERSE_ITERATIONS: usize = 3;
 
 /// Largest size [`smallest_eigenvalue`] iterates on (its vector's length).
 pub const MAX_INVERSE_ITERATION_DIM: usize = 6;
-
-/// `a . b` over the common length, with eight independent accumulators in
-/// the order of the controller's kernels (so that results are the same bit
-/// for bit wherever a factorization runs).
-#[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    let mut acc = [0.0f64; 8];
-    for (x, y) in ca.zip(cb) {
-        for k in 0..8 {
-            acc[k] += x[k] * y[k];
-        }
-    }
-    ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7])) + tail
-}
 
 /// In-place `LDL^T` solve of a symmetric quasi-definite matrix (a positive
 /// definite block, then the negative definite Schur block): stable without
