@@ -17,7 +17,7 @@ pub mod ldlt;
 pub use eigen::{MAX_DIM, jacobi_eigen, symmetric_eigen};
 pub use kernels::{dot, dot4, short_dot, sub_scaled_pair};
 pub use ldlt::{
-    ldlt_apply, ldlt_factor, ldlt_solve, negative_pivots, smallest_eigenvalue,
+    PIVOT_FLOOR, ldlt_apply, ldlt_factor, ldlt_solve, negative_pivots, smallest_eigenvalue,
     weighted_semidefinite_solve,
 };
 
@@ -26,15 +26,44 @@ pub use ldlt::{
 /// is not positive definite (a pivot is not finite and positive), with `a`
 /// partly overwritten.
 pub fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
+    cholesky_lower(a, n, |d| (d > 0.0 && d.is_finite()).then_some(d))
+}
+
+/// In-place Cholesky `A = L L^T` of a symmetric positive semi-definite `A`
+/// that never fails: as [`cholesky_in_place`] (the same bits wherever that
+/// one succeeds), but a pivot below [`PIVOT_FLOOR`] (zero, negative by
+/// rounding) or NaN is replaced by [`PIVOT_FLOOR`] instead of refusing, so
+/// `L_jj >= 1e-150` and no square root of a negative number enters the
+/// factor.
+///
+/// A dependent row (a sole listed twice, or a contact whose rows repeat
+/// another's) is the case this is for, and it is only half handled: its
+/// pivot is rounding noise, and the entries below it in `L` are the
+/// rounding residuals of the other rows divided by that tiny `L_jj`, so a
+/// solve through a dependent row is meaningless (large or zero depending on
+/// the noise). Callers that may see dependent rows and need a solution use
+/// [`weighted_semidefinite_solve`], which drops them. The simulator's
+/// standing controller uses this one: its soles are independent (one per
+/// leg), and the floor only keeps its set-up free of NaN.
+pub fn cholesky_clamped_in_place(a: &mut [f64], n: usize) {
+    cholesky_lower(a, n, |d| Some(d.max(PIVOT_FLOOR)));
+}
+
+/// The loops of [`cholesky_in_place`] and [`cholesky_clamped_in_place`]:
+/// `pivot` maps each pivot `d = A_jj - L_j. L_j.` to the value whose square
+/// root goes on the diagonal, or `None` to stop (the function then returns
+/// false).
+#[inline(always)]
+fn cholesky_lower(a: &mut [f64], n: usize, pivot: impl Fn(f64) -> Option<f64>) -> bool {
     // Row slices instead of indexed loops (no per-element bounds checks);
     // the sums run in the same order as the textbook loops.
     for j in 0..n {
         let (top, bottom) = a[..n * n].split_at_mut((j + 1) * n);
         let row_j = &mut top[j * n..];
         let d = row_j[..j].iter().fold(row_j[j], |d, x| d - x * x);
-        if !(d > 0.0 && d.is_finite()) {
+        let Some(d) = pivot(d) else {
             return false;
-        }
+        };
         let d = d.sqrt();
         row_j[j] = d;
         let lj = &row_j[..j];
@@ -107,6 +136,24 @@ mod tests {
         }
         let mut bad = [1.0, 2.0, 2.0, 1.0];
         assert!(!cholesky_in_place(&mut bad, 2));
+    }
+
+    #[test]
+    fn clamped_cholesky_matches_cholesky_on_a_definite_matrix_and_floors_a_dependent_pivot() {
+        let a = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0];
+        let (mut l, mut c) = (a, a);
+        assert!(cholesky_in_place(&mut l, 3));
+        cholesky_clamped_in_place(&mut c, 3);
+        assert_eq!(l.map(f64::to_bits), c.map(f64::to_bits));
+        // The second row repeats the first: its pivot is exactly zero.
+        let mut dependent = [1.0, 1.0, 1.0, 1.0];
+        cholesky_clamped_in_place(&mut dependent, 2);
+        assert_eq!(dependent[3], PIVOT_FLOOR.sqrt());
+        assert!(dependent.iter().all(|x| x.is_finite()));
+        // A pivot negative by rounding is floored, not square-rooted.
+        let mut indefinite = [1.0, 2.0, 2.0, 1.0];
+        cholesky_clamped_in_place(&mut indefinite, 2);
+        assert_eq!(indefinite[3], PIVOT_FLOOR.sqrt());
     }
 
     #[test]

@@ -14,6 +14,7 @@ use std::fmt;
 use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
+use strata_model::dense;
 use strata_model::spatial::Vec3;
 use strata_model::{Data, FrameId, Model, Reference, RobotCollision};
 
@@ -138,7 +139,7 @@ impl GravityCompensation {
         let gb = [
             self.g[0], self.g[1], self.g[2], self.g[3], self.g[4], self.g[5],
         ];
-        let Some(y) = strata_model::dense::solve6(&gm, gb) else {
+        let Some(y) = dense::solve6(&gm, gb) else {
             return;
         };
         for i in 0..nf {
@@ -250,29 +251,12 @@ fn support_inverse_inertia(model: &Model, feet: &[(FrameId, Vec3)], q: &[f64]) -
         }
     }
     // Cholesky L = C C^T; Z = C^-1 Y_act^T; Phi* = A^-1_act - Z^T Z.
-    for c in 0..m {
-        for r in c..m {
-            let mut v = l[r * m + c];
-            for k in 0..c {
-                v -= l[r * m + k] * l[c * m + k];
-            }
-            l[r * m + c] = if r == c {
-                v.max(1e-300).sqrt()
-            } else {
-                v / l[c * m + c]
-            };
-        }
-    }
+    dense::cholesky_clamped_in_place(&mut l, m);
     let mut z = vec![0.0; na * m];
     for a in 0..na {
         let zr = &mut z[a * m..(a + 1) * m];
         zr.copy_from_slice(&y[(off + a) * m..(off + a + 1) * m]);
-        for r in 0..m {
-            for c in 0..r {
-                zr[r] -= l[r * m + c] * zr[c];
-            }
-            zr[r] /= l[r * m + r];
-        }
+        dense::forward_substitute(&l, m, zr);
     }
     for a in 0..na {
         for b in 0..na {
