@@ -267,61 +267,6 @@ fn support_inverse_inertia(model: &Model, feet: &[(FrameId, Vec3)], q: &[f64]) -
     out
 }
 
-/// Eigen-decomposition of a symmetric `n x n` row-major matrix by cyclic
-/// Jacobi rotations: eigenvalues and the eigenvectors as columns (row-major).
-/// Set-up code.
-fn symmetric_eigen(a: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
-    let mut a = a.to_vec();
-    let mut v = vec![0.0; n * n];
-    for i in 0..n {
-        v[i * n + i] = 1.0;
-    }
-    let scale: f64 = a
-        .iter()
-        .map(|x| x * x)
-        .sum::<f64>()
-        .sqrt()
-        .max(f64::MIN_POSITIVE);
-    for _sweep in 0..100 {
-        let off: f64 = (0..n)
-            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| a[i * n + j] * a[i * n + j])
-            .sum();
-        if off.sqrt() <= 1e-15 * scale {
-            break;
-        }
-        for p in 0..n {
-            for q in p + 1..n {
-                let apq = a[p * n + q];
-                if apq.abs() <= 1e-300 {
-                    continue;
-                }
-                let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (a[k * n + p], a[k * n + q]);
-                    a[k * n + p] = c * akp - s * akq;
-                    a[k * n + q] = s * akp + c * akq;
-                }
-                for k in 0..n {
-                    let (apk, aqk) = (a[p * n + k], a[q * n + k]);
-                    a[p * n + k] = c * apk - s * aqk;
-                    a[q * n + k] = s * apk + c * aqk;
-                }
-                for k in 0..n {
-                    let (vkp, vkq) = (v[k * n + p], v[k * n + q]);
-                    v[k * n + p] = c * vkp - s * vkq;
-                    v[k * n + q] = s * vkp + c * vkq;
-                }
-            }
-        }
-    }
-    ((0..n).map(|i| a[i * n + i]).collect(), v)
-}
-
 /// Gravity compensation with the soles as supports plus a joint PD around a
 /// reference posture: the standing controller of [`run_standing`].
 #[derive(Clone, Debug)]
@@ -364,8 +309,9 @@ impl StandingController {
         }
         let compensation = GravityCompensation::new(model, collision)?;
         let na = model.n_actuated();
-        let phi = support_inverse_inertia(model, &compensation.feet, q_ref);
-        let (values, vectors) = symmetric_eigen(&phi, na);
+        let mut phi = support_inverse_inertia(model, &compensation.feet, q_ref);
+        let (mut values, mut vectors) = (vec![0.0; na], vec![0.0; na * na]);
+        dense::jacobi_eigen(na, &mut phi, &mut values, &mut vectors);
         // Pseudo-inverse: directions the supports lock (zero eigenvalues) get no gain.
         let top = values.iter().fold(0.0f64, |a, b| a.max(*b));
         let mut inertia = vec![0.0; na * na];

@@ -227,10 +227,13 @@ fn sort_ascending(n: usize, values: &mut [f64], vectors: &mut [f64]) {
     }
 }
 
-/// Cyclic Jacobi eigen-decomposition (same contract as [`symmetric_eigen`]):
-/// slower, kept as the fallback and as the reference in tests.
+/// Cyclic Jacobi eigen-decomposition (same contract as [`symmetric_eigen`],
+/// but of any size: it keeps no fixed-size buffer): slower, kept as the
+/// fallback, as the reference in tests and for the simulator's set-up of
+/// matrices larger than [`MAX_DIM`] (the standing controller's joint-space
+/// inertia).
 pub fn jacobi_eigen(n: usize, a: &mut [f64], values: &mut [f64], vectors: &mut [f64]) {
-    debug_assert!(n <= MAX_DIM && a.len() >= n * n && vectors.len() >= n * n && values.len() >= n);
+    debug_assert!(a.len() >= n * n && vectors.len() >= n * n && values.len() >= n);
     for i in 0..n {
         for j in 0..n {
             vectors[i * n + j] = if i == j { 1.0 } else { 0.0 };
