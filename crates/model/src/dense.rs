@@ -1,6 +1,7 @@
 //! Small dense symmetric positive-definite solves (row-major, `n x n`),
 //! shared by the articulated-body root solve, the controller's level solves
-//! and the simulator's contact active sets. Allocation-free.
+//! and the simulator's contact active sets and standing controller.
+//! Allocation-free.
 //!
 //! - [`kernels`]: the dot products and paired `axpy` updates of the
 //!   factorizations and of the controller's projections (AVX2 when the
