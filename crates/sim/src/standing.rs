@@ -14,6 +14,7 @@ use std::fmt;
 use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
+use strata_model::dense;
 use strata_model::spatial::Vec3;
 use strata_model::{Data, FrameId, Model, Reference, RobotCollision};
 
@@ -138,7 +139,7 @@ impl GravityCompensation {
         let gb = [
             self.g[0], self.g[1], self.g[2], self.g[3], self.g[4], self.g[5],
         ];
-        let Some(y) = strata_model::dense::solve6(&gm, gb) else {
+        let Some(y) = dense::solve6(&gm, gb) else {
             return;
         };
         for i in 0..nf {
@@ -250,29 +251,12 @@ fn support_inverse_inertia(model: &Model, feet: &[(FrameId, Vec3)], q: &[f64]) -
         }
     }
     // Cholesky L = C C^T; Z = C^-1 Y_act^T; Phi* = A^-1_act - Z^T Z.
-    for c in 0..m {
-        for r in c..m {
-            let mut v = l[r * m + c];
-            for k in 0..c {
-                v -= l[r * m + k] * l[c * m + k];
-            }
-            l[r * m + c] = if r == c {
-                v.max(1e-300).sqrt()
-            } else {
-                v / l[c * m + c]
-            };
-        }
-    }
+    dense::cholesky_clamped_in_place(&mut l, m);
     let mut z = vec![0.0; na * m];
     for a in 0..na {
         let zr = &mut z[a * m..(a + 1) * m];
         zr.copy_from_slice(&y[(off + a) * m..(off + a + 1) * m]);
-        for r in 0..m {
-            for c in 0..r {
-                zr[r] -= l[r * m + c] * zr[c];
-            }
-            zr[r] /= l[r * m + r];
-        }
+        dense::forward_substitute(&l, m, zr);
     }
     for a in 0..na {
         for b in 0..na {
@@ -281,61 +265,6 @@ fn support_inverse_inertia(model: &Model, feet: &[(FrameId, Vec3)], q: &[f64]) -
         }
     }
     out
-}
-
-/// Eigen-decomposition of a symmetric `n x n` row-major matrix by cyclic
-/// Jacobi rotations: eigenvalues and the eigenvectors as columns (row-major).
-/// Set-up code.
-fn symmetric_eigen(a: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
-    let mut a = a.to_vec();
-    let mut v = vec![0.0; n * n];
-    for i in 0..n {
-        v[i * n + i] = 1.0;
-    }
-    let scale: f64 = a
-        .iter()
-        .map(|x| x * x)
-        .sum::<f64>()
-        .sqrt()
-        .max(f64::MIN_POSITIVE);
-    for _sweep in 0..100 {
-        let off: f64 = (0..n)
-            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| a[i * n + j] * a[i * n + j])
-            .sum();
-        if off.sqrt() <= 1e-15 * scale {
-            break;
-        }
-        for p in 0..n {
-            for q in p + 1..n {
-                let apq = a[p * n + q];
-                if apq.abs() <= 1e-300 {
-                    continue;
-                }
-                let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (a[k * n + p], a[k * n + q]);
-                    a[k * n + p] = c * akp - s * akq;
-                    a[k * n + q] = s * akp + c * akq;
-                }
-                for k in 0..n {
-                    let (apk, aqk) = (a[p * n + k], a[q * n + k]);
-                    a[p * n + k] = c * apk - s * aqk;
-                    a[q * n + k] = s * apk + c * aqk;
-                }
-                for k in 0..n {
-                    let (vkp, vkq) = (v[k * n + p], v[k * n + q]);
-                    v[k * n + p] = c * vkp - s * vkq;
-                    v[k * n + q] = s * vkp + c * vkq;
-                }
-            }
-        }
-    }
-    ((0..n).map(|i| a[i * n + i]).collect(), v)
 }
 
 /// Gravity compensation with the soles as supports plus a joint PD around a
@@ -380,8 +309,9 @@ impl StandingController {
         }
         let compensation = GravityCompensation::new(model, collision)?;
         let na = model.n_actuated();
-        let phi = support_inverse_inertia(model, &compensation.feet, q_ref);
-        let (values, vectors) = symmetric_eigen(&phi, na);
+        let mut phi = support_inverse_inertia(model, &compensation.feet, q_ref);
+        let (mut values, mut vectors) = (vec![0.0; na], vec![0.0; na * na]);
+        dense::jacobi_eigen(na, &mut phi, &mut values, &mut vectors);
         // Pseudo-inverse: directions the supports lock (zero eigenvalues) get no gain.
         let top = values.iter().fold(0.0f64, |a, b| a.max(*b));
         let mut inertia = vec![0.0; na * na];
