@@ -87,7 +87,7 @@ fn malformed_xml_is_malformed() {
         robot(&arm()).replace(r#"xyz="0 0 1""#, r#"xyz="0 1""#),
     ] {
         let err = build(&text).unwrap_err();
-        assert!(matches!(err, ModelError::Malformed { .. }), "{text:?}: {err:?}");
+        assert_matches!(err, ModelError::Malformed { .. }, "{text:?}");
         assert_names(&err, &["malformed"]);
     }
 }
@@ -111,10 +111,7 @@ fn a_moving_link_with_non_positive_definite_inertia_is_invalid_inertia() {
         let mut parts = arm();
         parts[2] = link_with("link2", &format!(r#"<mass value="1"/>{inertia}"#));
         let err = build(&robot(&parts)).unwrap_err();
-        assert!(
-            matches!(&err, ModelError::InvalidInertia { link, .. } if link == "link2"),
-            "{why}: {err:?}"
-        );
+        assert_matches!(&err, ModelError::InvalidInertia { link, .. } if link == "link2", "{why}");
         assert_names(&err, &["link2"]);
     }
     let mut parts = arm();
@@ -123,10 +120,8 @@ fn a_moving_link_with_non_positive_definite_inertia_is_invalid_inertia() {
         r#"<mass value="-1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>"#,
     );
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(
-        matches!(&err, ModelError::InvalidInertia { link, .. } if link == "link2"),
-        "negative mass: {err:?}"
-    );
+    assert_matches!(&err, ModelError::InvalidInertia { link, .. }
+        if link == "link2", "negative mass");
 }
 
 #[test]
@@ -134,10 +129,8 @@ fn a_moving_leaf_link_without_inertial_is_missing_inertia() {
     let mut parts = arm();
     parts[2] = r#"<link name="link2"/>"#.to_string();
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(
-        matches!(&err, ModelError::MissingInertia { link, joint } if link == "link2" && joint == "j2"),
-        "{err:?}"
-    );
+    assert_matches!(&err, ModelError::MissingInertia { link, joint }
+        if link == "link2" && joint == "j2");
     assert_names(&err, &["link2", "j2"]);
     // A massless leaf on a fixed joint is fine (a sensor frame).
     let mut parts = arm();
@@ -154,10 +147,8 @@ fn an_unknown_joint_type_is_unknown_joint_type() {
         1,
     );
     let err = build(&text).unwrap_err();
-    assert!(
-        matches!(&err, ModelError::UnknownJointType { joint, kind } if joint == "j2" && kind == "hinge"),
-        "{err:?}"
-    );
+    assert_matches!(&err, ModelError::UnknownJointType { joint, kind }
+        if joint == "j2" && kind == "hinge");
     assert_names(&err, &["j2", "hinge"]);
 }
 
@@ -170,10 +161,8 @@ fn urdf_joint_types_that_strata_does_not_model_are_unsupported() {
             1,
         );
         let err = build(&text).unwrap_err();
-        assert!(
-            matches!(&err, ModelError::UnsupportedJointType { joint, kind: k } if joint == "j2" && k == kind),
-            "{err:?}"
-        );
+        assert_matches!(&err, ModelError::UnsupportedJointType { joint, kind: k }
+            if joint == "j2" && k == kind);
         assert_names(&err, &["j2", kind]);
     }
 }
@@ -190,7 +179,7 @@ fn a_joint_cycle_is_joint_cycle() {
         joint("ca", "c", "a"),
     ];
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(matches!(err, ModelError::JointCycle { .. }), "{err:?}");
+    assert_matches!(err, ModelError::JointCycle { .. });
     assert_names(&err, &["cycle"]);
     // A cycle beside a valid tree: the root is found, the cycle is not reachable.
     let mut parts = arm();
@@ -201,20 +190,14 @@ fn a_joint_cycle_is_joint_cycle() {
         joint("yx", "y", "x"),
     ]);
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(
-        matches!(&err, ModelError::JointCycle { link } if link == "x" || link == "y"),
-        "{err:?}"
-    );
+    assert_matches!(&err, ModelError::JointCycle { link } if link == "x" || link == "y");
     // A joint from a link to itself.
     let mut parts = arm();
     parts.push(joint("self", "link2", "link2"));
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(
-        matches!(
-            err,
-            ModelError::JointCycle { .. } | ModelError::MultipleParents { .. }
-        ),
-        "{err:?}"
+    assert_matches!(
+        err,
+        ModelError::JointCycle { .. } | ModelError::MultipleParents { .. }
     );
 }
 
@@ -223,10 +206,8 @@ fn two_root_links_are_multiple_roots() {
     let mut parts = arm();
     parts.push(link("orphan"));
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(
-        matches!(&err, ModelError::MultipleRoots { roots } if roots.contains(&"base".to_string()) && roots.contains(&"orphan".to_string())),
-        "{err:?}"
-    );
+    assert_matches!(&err, ModelError::MultipleRoots { roots }
+        if roots.contains(&"base".to_string()) && roots.contains(&"orphan".to_string()));
     assert_names(&err, &["base", "orphan"]);
 }
 
@@ -235,10 +216,7 @@ fn a_link_with_two_parent_joints_is_multiple_parents() {
     let mut parts = arm();
     parts.push(joint("j3", "base", "link2"));
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(
-        matches!(&err, ModelError::MultipleParents { link, .. } if link == "link2"),
-        "{err:?}"
-    );
+    assert_matches!(&err, ModelError::MultipleParents { link, .. } if link == "link2");
     assert_names(&err, &["link2", "j2", "j3"]);
 }
 
@@ -249,7 +227,7 @@ fn a_xacro_file_is_xacro() {
         r#"<robot name="bad" xmlns:xacro="http://www.ros.org/wiki/xacro">"#,
     );
     let err = build(&text).unwrap_err();
-    assert!(matches!(err, ModelError::Xacro { .. }), "{err:?}");
+    assert_matches!(err, ModelError::Xacro { .. });
     assert_names(&err, &["xacro"]);
     // From a file, the message names the file.
     let path = std::env::temp_dir().join(format!(
@@ -259,10 +237,7 @@ fn a_xacro_file_is_xacro() {
     std::fs::write(&path, &text).unwrap();
     let err = ModelBuilder::new().build_from_file(&path).unwrap_err();
     std::fs::remove_file(&path).unwrap();
-    assert!(
-        matches!(&err, ModelError::Xacro { path: p } if p.contains("strata-model-bad-urdf")),
-        "{err:?}"
-    );
+    assert_matches!(&err, ModelError::Xacro { path: p } if p.contains("strata-model-bad-urdf"));
     assert_names(&err, &["strata-model-bad-urdf"]);
 }
 
@@ -315,10 +290,8 @@ fn non_finite_numbers_are_non_finite() {
             "the case for {element} {field} did not change the text"
         );
         let err = build(&text).unwrap_err();
-        assert!(
-            matches!(&err, ModelError::NonFinite { element: e, field: f } if e.contains(element) && f.contains(field)),
-            "{element} {field}: {err:?}"
-        );
+        assert_matches!(&err, ModelError::NonFinite { element: e, field: f }
+            if e.contains(element) && f.contains(field), "{element} {field}");
         assert_names(&err, &[element, field]);
     }
 }
@@ -329,10 +302,8 @@ fn a_joint_referencing_an_unknown_link_is_unknown_link() {
         let mut parts = arm();
         parts[4] = joint("j2", parent, child);
         let err = build(&robot(&parts)).unwrap_err();
-        assert!(
-            matches!(&err, ModelError::UnknownLink { joint, link } if joint == "j2" && link == "nowhere"),
-            "{err:?}"
-        );
+        assert_matches!(&err, ModelError::UnknownLink { joint, link }
+            if joint == "j2" && link == "nowhere");
         assert_names(&err, &["j2", "nowhere"]);
     }
 }
@@ -342,19 +313,13 @@ fn duplicate_names_are_duplicate_name() {
     let mut parts = arm();
     parts.push(link("link1"));
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(
-        matches!(&err, ModelError::DuplicateName { kind: "link", name } if name == "link1"),
-        "{err:?}"
-    );
+    assert_matches!(&err, ModelError::DuplicateName { kind: "link", name } if name == "link1");
     assert_names(&err, &["link", "link1"]);
     let mut parts = arm();
     parts.push(link("link3"));
     parts.push(joint("j2", "link2", "link3"));
     let err = build(&robot(&parts)).unwrap_err();
-    assert!(
-        matches!(&err, ModelError::DuplicateName { kind: "joint", name } if name == "j2"),
-        "{err:?}"
-    );
+    assert_matches!(&err, ModelError::DuplicateName { kind: "joint", name } if name == "j2");
     assert_names(&err, &["joint", "j2"]);
 }
 
@@ -370,10 +335,7 @@ fn a_zero_axis_is_zero_axis() {
             r#"<axis xyz="0 0 0"/><limit lower="-1" upper="1" effort="10" velocity="1"/>"#,
         );
         let err = build(&robot(&parts)).unwrap_err();
-        assert!(
-            matches!(&err, ModelError::ZeroAxis { joint } if joint == "j2"),
-            "{kind}: {err:?}"
-        );
+        assert_matches!(&err, ModelError::ZeroAxis { joint } if joint == "j2", "{kind}");
         assert_names(&err, &["j2"]);
     }
 }
@@ -382,10 +344,8 @@ fn a_zero_axis_is_zero_axis() {
 fn lower_limit_above_upper_is_invalid_limits() {
     let text = robot(&arm()).replacen(r#"lower="-1" upper="1""#, r#"lower="0.5" upper="-0.5""#, 1);
     let err = build(&text).unwrap_err();
-    assert!(
-        matches!(&err, ModelError::InvalidLimits { joint, lower, upper } if joint == "j1" && *lower == 0.5 && *upper == -0.5),
-        "{err:?}"
-    );
+    assert_matches!(&err, ModelError::InvalidLimits { joint, lower, upper }
+        if joint == "j1" && *lower == 0.5 && *upper == -0.5);
     assert_names(&err, &["j1", "0.5", "-0.5"]);
 }
 
@@ -395,39 +355,27 @@ fn locking_an_unknown_joint_is_unknown_joint() {
         .lock_joint("elbow", 0.1)
         .build_from_str(&robot(&arm()))
         .unwrap_err();
-    assert!(
-        matches!(&err, ModelError::UnknownJoint { name } if name == "elbow"),
-        "{err:?}"
-    );
+    assert_matches!(&err, ModelError::UnknownJoint { name } if name == "elbow");
     assert_names(&err, &["elbow"]);
     let err = ModelBuilder::new()
         .lock_joint("nope", 0.0)
         .build_from_file(robot_path("jvrc1"))
         .unwrap_err();
-    assert!(
-        matches!(&err, ModelError::UnknownJoint { name } if name == "nope"),
-        "{err:?}"
-    );
+    assert_matches!(&err, ModelError::UnknownJoint { name } if name == "nope");
 }
 
 #[test]
 fn a_file_that_does_not_exist_is_io() {
     let path = repo_root().join("robots/no_such_robot/no_such_robot.urdf");
     let err = ModelBuilder::new().build_from_file(&path).unwrap_err();
-    assert!(
-        matches!(&err, ModelError::Io { path: p, .. } if p.contains("no_such_robot.urdf")),
-        "{err:?}"
-    );
+    assert_matches!(&err, ModelError::Io { path: p, .. } if p.contains("no_such_robot.urdf"));
     assert_names(&err, &["no_such_robot.urdf"]);
 }
 
 #[test]
 fn a_urdf_without_links_is_refused() {
     let err = build(r#"<robot name="empty"></robot>"#).unwrap_err();
-    assert!(
-        matches!(err, ModelError::NoLinks | ModelError::Malformed { .. }),
-        "{err:?}"
-    );
+    assert_matches!(err, ModelError::NoLinks | ModelError::Malformed { .. });
 }
 
 #[test]
@@ -451,10 +399,8 @@ fn a_mimic_of_a_fixed_or_locked_joint_is_invalid_mimic() {
         .lock_joint("j1", 0.2)
         .build_from_str(&text)
         .unwrap_err();
-    assert!(
-        matches!(&err, ModelError::InvalidMimic { joint, master } if joint == "j2" && master == "j1"),
-        "{err:?}"
-    );
+    assert_matches!(&err, ModelError::InvalidMimic { joint, master }
+        if joint == "j2" && master == "j1");
     assert_names(&err, &["j2", "j1"]);
     let fixed = text.replacen(
         r#"name="j1" type="revolute""#,
@@ -465,10 +411,8 @@ fn a_mimic_of_a_fixed_or_locked_joint_is_invalid_mimic() {
         .honour_mimic(true)
         .build_from_str(&fixed)
         .unwrap_err();
-    assert!(
-        matches!(&err, ModelError::InvalidMimic { joint, master } if joint == "j2" && master == "j1"),
-        "{err:?}"
-    );
+    assert_matches!(&err, ModelError::InvalidMimic { joint, master }
+        if joint == "j2" && master == "j1");
 }
 
 #[test]
@@ -480,10 +424,7 @@ fn a_mimic_of_an_unknown_joint_is_unknown_joint() {
         .honour_mimic(true)
         .build_from_str(&robot(&parts))
         .unwrap_err();
-    assert!(
-        matches!(&err, ModelError::UnknownJoint { name } if name == "ghost"),
-        "{err:?}"
-    );
+    assert_matches!(&err, ModelError::UnknownJoint { name } if name == "ghost");
 }
 
 #[test]

@@ -498,6 +498,20 @@ const LOCKED: [(&str, f64); 12] = [
     ("L_LLITTLE", -0.1),
 ];
 
+/// Every frame of `red` in state `s` sits where the full model puts it
+/// (`df` after `frames_forward_kinematics` of the full model, same frames).
+#[track_caller]
+fn assert_frames_agree(s: usize, red: &Model, dr: &Data, df: &Data) {
+    for (fi, f) in red.frames.iter().enumerate() {
+        assert_se3_close(
+            &format!("state {s}: frame {}", f.name),
+            &dr.world_from_frame[fi],
+            &df.world_from_frame[fi],
+            1e-12,
+        );
+    }
+}
+
 /// The full model's `q` for a reduced model's `q`: shared joints copied by
 /// name, the others from `other(joint, q_reduced)`.
 fn full_q(
@@ -576,14 +590,7 @@ fn locked_joints_give_the_full_dynamics_with_those_joints_fixed() {
         // Every frame, the locked fingers included, is where the full model puts it.
         frames_forward_kinematics(&full, &mut df, &qf);
         frames_forward_kinematics(&red, &mut dr, &qr);
-        for (fi, f) in red.frames.iter().enumerate() {
-            assert_se3_close(
-                &format!("state {s}: frame {}", f.name),
-                &dr.world_from_frame[fi],
-                &df.world_from_frame[fi],
-                1e-12,
-            );
-        }
+        assert_frames_agree(s, &red, &dr, &df);
         let qdd = aba(&red, &mut dr, &qr, &vr, &tr).to_vec();
         assert_vec_close(&format!("state {s}: reduced aba(rnea(a))"), &qdd, &ar, 1e-9);
     }
@@ -665,13 +672,21 @@ fn mimic_case() -> MimicCase {
     }
 }
 
+/// One random state of a [`MimicCase`], in the full and the reduced model.
+struct MimicState {
+    /// The state's index, for failure messages.
+    s: usize,
+    qf: Vec<f64>,
+    vf: Vec<f64>,
+    af: Vec<f64>,
+    qr: Vec<f64>,
+    vr: Vec<f64>,
+    ar: Vec<f64>,
+}
+
 impl MimicCase {
-    /// `(q_full, v_full, a_full, q_red, v_red, a_red)` for a random reduced state.
-    #[allow(clippy::type_complexity)]
-    fn state(
-        &self,
-        rng: &mut SplitMix64,
-    ) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+    /// State `s`: a random reduced state and the full state it stands for.
+    fn state(&self, s: usize, rng: &mut SplitMix64) -> MimicState {
         let qr = random_q(&self.red, rng);
         let vr = random_vec(self.red.nv, rng, 1.0);
         let ar = random_vec(self.red.nv, rng, 1.0);
@@ -682,8 +697,33 @@ impl MimicCase {
         });
         let vf = mat_vec(self.g.as_ref(), &vr);
         let af = mat_vec(self.g.as_ref(), &ar);
-        (qf, vf, af, qr, vr, ar)
+        MimicState {
+            s,
+            qf,
+            vf,
+            af,
+            qr,
+            vr,
+            ar,
+        }
     }
+
+    /// Runs `check` on three states drawn from `SplitMix64(seed)`, with the
+    /// full and the reduced model's `Data` (reused) and the generator.
+    fn for_three_states(
+        &self,
+        seed: u64,
+        mut check: impl FnMut(&MimicState, &mut Data, &mut Data, &mut SplitMix64),
+    ) {
+        let (mut df, mut dr) = (Data::new(&self.full), Data::new(&self.red));
+        let mut rng = SplitMix64(seed);
+        for s in 0..3 {
+            let st = self.state(s, &mut rng);
+            check(&st, &mut df, &mut dr, &mut rng);
+        }
+    }
+
+    /// `Gᵀ x`.
     fn gt(&self, x: &[f64]) -> Vec<f64> {
         mat_vec(self.g.transpose(), x)
     }
@@ -710,23 +750,14 @@ fn honoured_mimic_joints_have_no_dof_and_follow_their_master() {
             "master {master} has no dof"
         );
     }
-    let (mut df, mut dr) = (Data::new(&c.full), Data::new(&c.red));
-    let mut rng = SplitMix64(204);
-    for s in 0..3 {
-        let (qf, vf, _, qr, vr, _) = c.state(&mut rng);
-        frames_forward_kinematics(&c.full, &mut df, &qf);
-        frames_forward_kinematics(&c.red, &mut dr, &qr);
-        for (fi, f) in c.red.frames.iter().enumerate() {
-            assert_se3_close(
-                &format!("state {s}: frame {}", f.name),
-                &dr.world_from_frame[fi],
-                &df.world_from_frame[fi],
-                1e-12,
-            );
-        }
+    c.for_three_states(204, |st, df, dr, _| {
+        let s = st.s;
+        frames_forward_kinematics(&c.full, df, &st.qf);
+        frames_forward_kinematics(&c.red, dr, &st.qr);
+        assert_frames_agree(s, &c.red, dr, df);
         // Frame Jacobians: J = J_full G; frame velocities agree.
-        compute_joint_jacobians(&c.full, &mut df, &qf);
-        compute_joint_jacobians(&c.red, &mut dr, &qr);
+        compute_joint_jacobians(&c.full, df, &st.qf);
+        compute_joint_jacobians(&c.red, dr, &st.qr);
         for fname in [
             "R_LTHUMB_S",
             "R_LINDEX_S",
@@ -740,8 +771,8 @@ fn honoured_mimic_joints_have_no_dof_and_follow_their_master() {
                 Reference::Local,
                 Reference::World,
             ] {
-                let jr = jacobian(&c.red, &dr, f, r);
-                let jf = mat_mul(jacobian(&c.full, &df, f, r).as_ref(), c.g.as_ref());
+                let jr = jacobian(&c.red, dr, f, r);
+                let jf = mat_mul(jacobian(&c.full, df, f, r).as_ref(), c.g.as_ref());
                 assert_mat_close(
                     &format!("state {s}: {fname} {r:?} Jacobian"),
                     jr.as_ref(),
@@ -751,8 +782,8 @@ fn honoured_mimic_joints_have_no_dof_and_follow_their_master() {
             }
         }
         // CoM Jacobian: J_com = J_com_full G.
-        com_jacobian(&c.full, &mut df, &qf);
-        com_jacobian(&c.red, &mut dr, &qr);
+        com_jacobian(&c.full, df, &st.qf);
+        com_jacobian(&c.red, dr, &st.qr);
         let want = mat_mul(df.com_jacobian(), c.g.as_ref());
         assert_mat_close(
             &format!("state {s}: J_com"),
@@ -760,12 +791,12 @@ fn honoured_mimic_joints_have_no_dof_and_follow_their_master() {
             want.as_ref(),
             1e-12,
         );
-        forward_velocity(&c.full, &mut df, &qf, &vf);
-        forward_velocity(&c.red, &mut dr, &qr, &vr);
+        forward_velocity(&c.full, df, &st.qf, &st.vf);
+        forward_velocity(&c.red, dr, &st.qr, &st.vr);
         let f = c.red.frame("R_LLITTLE_S").unwrap();
         let (a, b) = (
-            frame_velocity(&c.red, &dr, f, Reference::World),
-            frame_velocity(&c.full, &df, f, Reference::World),
+            frame_velocity(&c.red, dr, f, Reference::World),
+            frame_velocity(&c.full, df, f, Reference::World),
         );
         assert_vec_close(
             &format!("state {s}: fingertip velocity"),
@@ -774,27 +805,25 @@ fn honoured_mimic_joints_have_no_dof_and_follow_their_master() {
             1e-12,
         );
         // The mimic model's position vector integrates only the free dofs.
-        let q2 = integrated(&c.red, &qr, &vr);
+        let q2 = integrated(&c.red, &st.qr, &st.vr);
         let mut back = vec![0.0; c.red.nv];
-        difference(&c.red, &qr, &q2, &mut back);
+        difference(&c.red, &st.qr, &q2, &mut back);
         assert_vec_close(
             &format!("state {s}: difference(integrate)"),
             &back,
-            &vr,
+            &st.vr,
             1e-10,
         );
-    }
+    });
 }
 
 #[test]
 fn honoured_mimic_mass_matrix_is_g_transpose_a_full_g() {
     let c = mimic_case();
-    let (mut df, mut dr) = (Data::new(&c.full), Data::new(&c.red));
-    let mut rng = SplitMix64(205);
-    for s in 0..3 {
-        let (qf, _, _, qr, _, _) = c.state(&mut rng);
-        crba(&c.full, &mut df, &qf);
-        crba(&c.red, &mut dr, &qr);
+    c.for_three_states(205, |st, df, dr, rng| {
+        let s = st.s;
+        crba(&c.full, df, &st.qf);
+        crba(&c.red, dr, &st.qr);
         let want = mat_mul(
             mat_mul(c.g.transpose(), df.mass_matrix()).as_ref(),
             c.g.as_ref(),
@@ -806,17 +835,17 @@ fn honoured_mimic_mass_matrix_is_g_transpose_a_full_g() {
             1e-12,
         );
         // The dense factorization of the coupled A still solves A x = b.
-        cholesky_decompose(&c.red, &mut dr);
-        let b = random_vec(c.red.nv, &mut rng, 1.0);
+        cholesky_decompose(&c.red, dr);
+        let b = random_vec(c.red.nv, rng, 1.0);
         let mut x = b.clone();
-        cholesky_solve(&c.red, &dr, &mut x);
+        cholesky_solve(&c.red, dr, &mut x);
         assert_vec_close(
             &format!("state {s}: A (A⁻¹ b)"),
             &mat_vec(dr.mass_matrix(), &x),
             &b,
             1e-10,
         );
-    }
+    });
 }
 
 /// Regression: the backward pass once overwrote a master's torque after its
@@ -824,57 +853,53 @@ fn honoured_mimic_mass_matrix_is_g_transpose_a_full_g() {
 #[test]
 fn honoured_mimic_inverse_dynamics_is_g_transpose_tau_full() {
     let c = mimic_case();
-    let (mut df, mut dr) = (Data::new(&c.full), Data::new(&c.red));
-    let mut rng = SplitMix64(206);
-    for s in 0..3 {
-        let (qf, vf, af, qr, vr, ar) = c.state(&mut rng);
-        let want = c.gt(rnea(&c.full, &mut df, &qf, &vf, &af));
+    c.for_three_states(206, |st, df, dr, _| {
+        let s = st.s;
+        let want = c.gt(rnea(&c.full, df, &st.qf, &st.vf, &st.af));
         assert_vec_close(
             &format!("state {s}: rnea"),
-            rnea(&c.red, &mut dr, &qr, &vr, &ar),
+            rnea(&c.red, dr, &st.qr, &st.vr, &st.ar),
             &want,
             1e-12,
         );
-        let want = c.gt(nonlinear_effects(&c.full, &mut df, &qf, &vf));
+        let want = c.gt(nonlinear_effects(&c.full, df, &st.qf, &st.vf));
         assert_vec_close(
             &format!("state {s}: nle"),
-            nonlinear_effects(&c.red, &mut dr, &qr, &vr),
+            nonlinear_effects(&c.red, dr, &st.qr, &st.vr),
             &want,
             1e-12,
         );
-        let want = c.gt(gravity_torques(&c.full, &mut df, &qf));
+        let want = c.gt(gravity_torques(&c.full, df, &st.qf));
         assert_vec_close(
             &format!("state {s}: g"),
-            gravity_torques(&c.red, &mut dr, &qr),
+            gravity_torques(&c.red, dr, &st.qr),
             &want,
             1e-12,
         );
-    }
+    });
 }
 
 #[test]
 fn honoured_mimic_aba_inverts_rnea() {
     let c = mimic_case();
-    let (mut df, mut dr) = (Data::new(&c.full), Data::new(&c.red));
-    let mut rng = SplitMix64(207);
-    for s in 0..3 {
-        let (qf, vf, af, qr, vr, ar) = c.state(&mut rng);
-        let tau = rnea(&c.red, &mut dr, &qr, &vr, &ar).to_vec();
+    c.for_three_states(207, |st, df, dr, _| {
+        let s = st.s;
+        let tau = rnea(&c.red, dr, &st.qr, &st.vr, &st.ar).to_vec();
         assert_vec_close(
             &format!("state {s}: aba(rnea(a))"),
-            aba(&c.red, &mut dr, &qr, &vr, &tau),
-            &ar,
+            aba(&c.red, dr, &st.qr, &st.vr, &tau),
+            &st.ar,
             1e-9,
         );
         // And against the physically right torques Gᵀ tau_full.
-        let tau = c.gt(rnea(&c.full, &mut df, &qf, &vf, &af));
+        let tau = c.gt(rnea(&c.full, df, &st.qf, &st.vf, &st.af));
         assert_vec_close(
             &format!("state {s}: aba(Gᵀ tau_full)"),
-            aba(&c.red, &mut dr, &qr, &vr, &tau),
-            &ar,
+            aba(&c.red, dr, &st.qr, &st.vr, &tau),
+            &st.ar,
             1e-9,
         );
-    }
+    });
 }
 
 #[test]

@@ -5,6 +5,8 @@ mod common;
 
 use std::path::Path;
 
+use common::assert_matches;
+
 use strata_model::robot::{load_collision, load_model};
 use strata_model::{CollisionError, LoadedRobot, ModelError, RobotCollision, RobotLoadError};
 
@@ -26,13 +28,6 @@ fn assert_names(err: &RobotLoadError, file: &Path) {
         err.to_string().contains(&file.display().to_string()),
         "{err}"
     );
-}
-
-/// Asserts that `$e` matches `$p`, printing `$e` when it does not.
-macro_rules! assert_matches {
-    ($e:expr, $p:pat) => {
-        assert!(matches!($e, $p), "{:?}", $e)
-    };
 }
 
 #[test]

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::random_q;
+use common::{dot, mat_vec, random_q};
 use strata_model::spatial::Vec3;
 use strata_model::*;
 
@@ -14,6 +14,28 @@ fn jvrc1(honour_mimic: bool) -> Model {
         .honour_mimic(honour_mimic)
         .build_from_file(strata_testkit::robots::urdf("jvrc1"))
         .unwrap()
+}
+
+/// JVRC-1 at a random configuration `q` drawn from `SplitMix64(seed)`, with
+/// fresh `Data` and the generator for the test's vectors.
+fn jvrc1_at_random_q(honour_mimic: bool, seed: u64) -> (Model, Data, SplitMix64, Vec<f64>) {
+    let m = jvrc1(honour_mimic);
+    let d = Data::new(&m);
+    let mut rng = SplitMix64(seed);
+    let q = random_q(&m, &mut rng);
+    (m, d, rng, q)
+}
+
+/// One in-place product or solve of the factor: `x <- op(x)`.
+type FactorOp = fn(&Model, &Data, &mut [f64]);
+
+/// `x` after each of `ops` in turn.
+fn after(m: &Model, d: &Data, x: &[f64], ops: &[FactorOp]) -> Vec<f64> {
+    let mut y = x.to_vec();
+    for op in ops {
+        op(m, d, &mut y);
+    }
+    y
 }
 
 fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
@@ -26,45 +48,28 @@ fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
 #[test]
 fn square_root_factor_products_reproduce_the_mass_matrix() {
     for mimic in [false, true] {
-        let m = jvrc1(mimic);
-        let mut d = Data::new(&m);
-        let mut rng = SplitMix64(11);
-        let q = random_q(&m, &mut rng);
+        let (m, mut d, mut rng, q) = jvrc1_at_random_q(mimic, 11);
         crba(&m, &mut d, &q);
         cholesky_decompose(&m, &mut d);
         let x: Vec<f64> = (0..m.nv).map(|_| rng.range(-1.0, 1.0)).collect();
-        let ax: Vec<f64> = (0..m.nv)
-            .map(|i| (0..m.nv).map(|j| d.mass_matrix()[(i, j)] * x[j]).sum())
-            .collect();
-        let mut y = x.clone();
-        cholesky_r_mul(&m, &d, &mut y);
-        cholesky_rt_mul(&m, &d, &mut y);
+        let ax = mat_vec(d.mass_matrix(), &x);
+        let y = after(&m, &d, &x, &[cholesky_r_mul, cholesky_rt_mul]);
         assert!(max_abs_diff(&y, &ax) < 1e-9, "R^T R x = A x");
-        let mut z = x.clone();
-        cholesky_r_mul(&m, &d, &mut z);
-        cholesky_r_solve(&m, &d, &mut z);
+        let z = after(&m, &d, &x, &[cholesky_r_mul, cholesky_r_solve]);
         assert!(max_abs_diff(&z, &x) < 1e-10, "R^-1 R x = x");
-        let mut w = x.clone();
-        cholesky_rt_mul(&m, &d, &mut w);
-        cholesky_rt_solve(&m, &d, &mut w);
+        let w = after(&m, &d, &x, &[cholesky_rt_mul, cholesky_rt_solve]);
         assert!(max_abs_diff(&w, &x) < 1e-10, "R^-T R^T x = x");
         // x^T A^-1 x = |R^-T x|^2
-        let mut s = x.clone();
-        cholesky_solve(&m, &d, &mut s);
-        let xainvx: f64 = x.iter().zip(&s).map(|(a, b)| a * b).sum();
-        let mut t = x.clone();
-        cholesky_rt_solve(&m, &d, &mut t);
-        let n2: f64 = t.iter().map(|a| a * a).sum();
+        let xainvx = dot(&x, &after(&m, &d, &x, &[cholesky_solve]));
+        let t = after(&m, &d, &x, &[cholesky_rt_solve]);
+        let n2 = dot(&t, &t);
         assert!((xainvx - n2).abs() < 1e-10 * xainvx.abs().max(1.0));
     }
 }
 
 #[test]
 fn point_jacobian_row_is_the_normal_projection_of_the_shifted_frame_jacobian() {
-    let m = jvrc1(false);
-    let mut d = Data::new(&m);
-    let mut rng = SplitMix64(5);
-    let q = random_q(&m, &mut rng);
+    let (m, mut d, _, q) = jvrc1_at_random_q(false, 5);
     compute_joint_jacobians(&m, &mut d, &q);
     update_frame_placements(&m, &mut d);
     let f = m.frame("R_WRIST_Y_S").unwrap();
