@@ -824,6 +824,13 @@ fn assert_same_cycles(a: &mut Controller, b: &mut Controller, q: &[f64], v: &[f6
     }
 }
 
+/// The default goal with what `set` sets.
+fn with(set: impl FnOnce(&mut Goal)) -> Goal {
+    let mut g = Goal::default();
+    set(&mut g);
+    g
+}
+
 #[test]
 fn set_goal_refuses_bad_goals_and_keeps_the_previous_one() {
     let (mut c, q, v) = running();
@@ -833,6 +840,17 @@ fn set_goal_refuses_bad_goals_and_keeps_the_previous_one() {
     let mut reference = c.clone();
     let nan = f64::NAN;
     let posture_ok: Vec<f64> = (0..nj).map(|k| q[k + 7]).collect();
+    let non_finite = |primitive: &str, field| ControlError::NonFinite {
+        primitive: primitive.into(),
+        field,
+    };
+    let not_applicable = |primitive: &str, kind, field| ControlError::NotApplicable {
+        primitive: primitive.into(),
+        kind,
+        field,
+    };
+    let mut bad_posture = posture_ok.clone();
+    bad_posture[3] = nan;
     let cases: Vec<(&str, Goal, ControlError)> = vec![
         (
             "nobody",
@@ -849,69 +867,36 @@ fn set_goal_refuses_bad_goals_and_keeps_the_previous_one() {
                 velocity: Some([0.0, nan, 0.0, 0.0, 0.0, 0.0]),
                 ..Goal::default()
             },
-            ControlError::NonFinite {
-                primitive: "right_hand".into(),
-                field: "velocity",
-            },
+            non_finite("right_hand", "velocity"),
         ),
         (
             "right_hand",
             goal_at([f64::INFINITY, 0.0, 1.0]),
-            ControlError::NonFinite {
-                primitive: "right_hand".into(),
-                field: "position",
-            },
+            non_finite("right_hand", "position"),
         ),
         (
             "head",
-            Goal {
-                orientation: Some([0.0, nan, 0.0, 1.0]),
-                ..Goal::default()
-            },
-            ControlError::NonFinite {
-                primitive: "head".into(),
-                field: "orientation",
-            },
+            with(|g| g.orientation = Some([0.0, nan, 0.0, 1.0])),
+            non_finite("head", "orientation"),
         ),
         (
             "right_hand",
-            Goal {
-                force: Some([0.0, 0.0, nan, 0.0, 0.0, 0.0]),
-                ..Goal::default()
-            },
-            ControlError::NonFinite {
-                primitive: "right_hand".into(),
-                field: "force",
-            },
+            with(|g| g.force = Some([0.0, 0.0, nan, 0.0, 0.0, 0.0])),
+            non_finite("right_hand", "force"),
         ),
         (
             "right_hand",
-            Goal {
-                measured_force: Some([f64::NEG_INFINITY, 0.0, 0.0, 0.0, 0.0, 0.0]),
-                ..Goal::default()
-            },
-            ControlError::NonFinite {
-                primitive: "right_hand".into(),
-                field: "measured_force",
-            },
+            with(|g| g.measured_force = Some([f64::NEG_INFINITY, 0.0, 0.0, 0.0, 0.0, 0.0])),
+            non_finite("right_hand", "measured_force"),
         ),
         (
             "right_hand",
-            Goal {
-                acceleration: Some([nan; 6]),
-                ..Goal::default()
-            },
-            ControlError::NonFinite {
-                primitive: "right_hand".into(),
-                field: "acceleration",
-            },
+            with(|g| g.acceleration = Some([nan; 6])),
+            non_finite("right_hand", "acceleration"),
         ),
         (
             "posture",
-            Goal {
-                posture: Some(vec![0.0; nj - 1]),
-                ..Goal::default()
-            },
+            with(|g| g.posture = Some(vec![0.0; nj - 1])),
             ControlError::WrongSize {
                 primitive: "posture".into(),
                 field: "posture",
@@ -921,86 +906,38 @@ fn set_goal_refuses_bad_goals_and_keeps_the_previous_one() {
         ),
         (
             "posture",
-            Goal {
-                posture: Some(
-                    posture_ok
-                        .iter()
-                        .enumerate()
-                        .map(|(k, x)| if k == 3 { nan } else { *x })
-                        .collect(),
-                ),
-                ..Goal::default()
-            },
-            ControlError::NonFinite {
-                primitive: "posture".into(),
-                field: "posture",
-            },
+            with(|g| g.posture = Some(bad_posture)),
+            non_finite("posture", "posture"),
         ),
         (
             "com",
-            Goal {
-                orientation: Some([0.0, 0.0, 0.0, 1.0]),
-                ..Goal::default()
-            },
-            ControlError::NotApplicable {
-                primitive: "com".into(),
-                kind: "center_of_mass",
-                field: "orientation",
-            },
+            with(|g| g.orientation = Some([0.0, 0.0, 0.0, 1.0])),
+            not_applicable("com", "center_of_mass", "orientation"),
         ),
         (
             "head",
             goal_at([0.0, 0.0, 1.5]),
-            ControlError::NotApplicable {
-                primitive: "head".into(),
-                kind: "orientation",
-                field: "position",
-            },
+            not_applicable("head", "orientation", "position"),
         ),
         (
             "right_hand",
-            Goal {
-                posture: Some(posture_ok.clone()),
-                ..Goal::default()
-            },
-            ControlError::NotApplicable {
-                primitive: "right_hand".into(),
-                kind: "pose",
-                field: "posture",
-            },
+            with(|g| g.posture = Some(posture_ok.clone())),
+            not_applicable("right_hand", "pose", "posture"),
         ),
         (
             "posture",
-            Goal {
-                velocity: Some([0.0; 6]),
-                ..Goal::default()
-            },
-            ControlError::NotApplicable {
-                primitive: "posture".into(),
-                kind: "joint_posture",
-                field: "velocity",
-            },
+            with(|g| g.velocity = Some([0.0; 6])),
+            not_applicable("posture", "joint_posture", "velocity"),
         ),
         (
             "joint_limits",
             goal_at([0.0; 3]),
-            ControlError::NotApplicable {
-                primitive: "joint_limits".into(),
-                kind: "joint_limits",
-                field: "position",
-            },
+            not_applicable("joint_limits", "joint_limits", "position"),
         ),
         (
             "left_foot",
-            Goal {
-                force: Some([0.0; 6]),
-                ..Goal::default()
-            },
-            ControlError::NotApplicable {
-                primitive: "left_foot".into(),
-                kind: "foot",
-                field: "force",
-            },
+            with(|g| g.force = Some([0.0; 6])),
+            not_applicable("left_foot", "foot", "force"),
         ),
     ];
     for (name, goal, expect) in cases {
