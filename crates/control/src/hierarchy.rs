@@ -330,6 +330,13 @@ impl Controller {
     pub fn primitive_index(&self, name: &str) -> Option<usize> {
         self.data.primitives.iter().position(|p| p.name == name)
     }
+    /// A primitive's index by name, or [`ControlError::UnknownPrimitive`].
+    fn known_primitive(&self, name: &str) -> Result<usize, ControlError> {
+        self.primitive_index(name)
+            .ok_or_else(|| ControlError::UnknownPrimitive {
+                name: name.to_string(),
+            })
+    }
     /// A primitive by name.
     pub fn primitive(&self, name: &str) -> Option<&Primitive> {
         self.data.primitives.iter().find(|p| p.name == name)
@@ -386,11 +393,7 @@ impl Controller {
 
     /// Writes a goal (validated; unknown fields for the kind are errors).
     pub fn set_goal(&mut self, name: &str, goal: &Goal) -> Result<(), ControlError> {
-        let i = self
-            .primitive_index(name)
-            .ok_or_else(|| ControlError::UnknownPrimitive {
-                name: name.to_string(),
-            })?;
+        let i = self.known_primitive(name)?;
         apply_goal(
             &self.model.robot,
             &self.model.limits,
@@ -402,11 +405,7 @@ impl Controller {
 
     /// Writes gains (validated).
     pub fn set_gains(&mut self, name: &str, gains: &Gains) -> Result<(), ControlError> {
-        let i = self
-            .primitive_index(name)
-            .ok_or_else(|| ControlError::UnknownPrimitive {
-                name: name.to_string(),
-            })?;
+        let i = self.known_primitive(name)?;
         let p = &mut self.data.primitives[i];
         check_gains(&p.name, &p.law, gains)?;
         p.gains = *gains;
@@ -415,11 +414,7 @@ impl Controller {
 
     /// Enables or disables a primitive; it blends in or out over the blend time.
     pub fn set_enabled(&mut self, name: &str, enabled: bool) -> Result<(), ControlError> {
-        let i = self
-            .primitive_index(name)
-            .ok_or_else(|| ControlError::UnknownPrimitive {
-                name: name.to_string(),
-            })?;
+        let i = self.known_primitive(name)?;
         self.data.primitives[i].blend.target = enabled;
         Ok(())
     }

@@ -276,12 +276,7 @@ fn limit_rows(
     limits: &[LimitRow],
 ) -> usize {
     let (nv, v) = (x.m.nv, x.v);
-    let RowSlot {
-        mut row,
-        cap,
-        alpha_p,
-        ..
-    } = slot;
+    let (mut row, cap, alpha_p) = (slot.row, slot.cap, slot.alpha_p);
     let g = p.gains;
     for (l, r) in limits.iter().zip(p.rows.iter_mut()) {
         r.row = None;
@@ -310,12 +305,7 @@ fn obstacle_rows(
 ) -> usize {
     let (m, d, v) = (x.m, x.d, x.v);
     let nv = m.nv;
-    let RowSlot {
-        mut row,
-        cap,
-        alpha_p,
-        ..
-    } = slot;
+    let (mut row, cap, alpha_p) = (slot.row, slot.cap, slot.alpha_p);
     let g = p.gains;
     let rows = &mut p.rows;
     for (ci, &c) in capsules.iter().enumerate() {
@@ -352,12 +342,7 @@ fn self_collision_rows(
 ) -> usize {
     let (m, d, v) = (x.m, x.d, x.v);
     let nv = m.nv;
-    let RowSlot {
-        mut row,
-        cap,
-        alpha_p,
-        ..
-    } = slot;
+    let (mut row, cap, alpha_p) = (slot.row, slot.cap, slot.alpha_p);
     let g = p.gains;
     let rows = &mut p.rows;
     for (k, &(c1, c2)) in pairs.iter().enumerate() {
