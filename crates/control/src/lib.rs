@@ -89,6 +89,7 @@ pub mod geometry;
 pub mod hierarchy;
 mod kernels;
 mod probe;
+mod ramp;
 pub mod reference;
 mod spec;
 mod switcher;
@@ -100,8 +101,9 @@ pub use hierarchy::{
     MAX_LEVEL_ROWS, MAX_OBSTACLES, Primitive, PrimitiveJacobians, PrimitiveState,
 };
 pub use probe::{CyclePhase, CycleProbe};
+pub use ramp::{Ramp, smoothstep};
 pub use spec::{
     Category, Gains, Goal, HierarchySpec, Law, LevelSpec, MirrorPair, Options, PrimitiveKind,
     PrimitiveSpec,
 };
-pub use switcher::Switcher;
+pub use switcher::{Switched, Switcher};

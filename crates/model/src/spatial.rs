@@ -361,6 +361,26 @@ impl Mat3 {
     }
 }
 
+/// The shortest-arc rotation taking the +Z axis onto the direction of `d`,
+/// as a unit quaternion `[x, y, z, w]`: with `u = d / |d|`,
+/// `q = [Z x u, 1 + Z . u]` normalised (the half-angle form, no
+/// trigonometry). The identity for `|d| < 1e-12`; half a turn about X when
+/// `u` points down -Z (where the axis `Z x u` vanishes).
+pub fn shortest_arc_from_z(d: &Vec3) -> [f64; 4] {
+    let len = d.norm();
+    if len < 1e-12 {
+        return [0.0, 0.0, 0.0, 1.0];
+    }
+    let u = [d.0[0] / len, d.0[1] / len, d.0[2] / len];
+    let w = 1.0 + u[2];
+    if w < 1e-9 {
+        return [1.0, 0.0, 0.0, 0.0];
+    }
+    let (x, y) = (-u[1], u[0]);
+    let n = (x * x + y * y + w * w).sqrt();
+    [x / n, y / n, 0.0, w / n]
+}
+
 /// A rigid transform `a_from_b`: `p_a = rotation * p_b + translation`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Se3 {
@@ -869,5 +889,28 @@ mod tests {
         let rhs = i.transformed(&x).mul_motion(&x.act_motion(&v));
         assert!((lhs.linear - rhs.linear).norm() < 1e-12);
         assert!((lhs.angular - rhs.angular).norm() < 1e-12);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shortest_arc_from_z_turns_z_onto_the_direction() {
+        for d in [
+            Vec3::new(0.3, -0.2, 0.5),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 0.0, 2.0),
+            Vec3::new(0.1, 0.2, -3.0),
+            Vec3::new(0.0, 0.0, -1.0),
+        ] {
+            let q = shortest_arc_from_z(&d);
+            let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+            assert!((n - 1.0).abs() < 1e-12, "{d:?}");
+            let z = Mat3::from_quaternion(&q).col(2);
+            assert!((z - d.scale(1.0 / d.norm())).norm() < 1e-9, "{d:?}");
+        }
+        assert_eq!(shortest_arc_from_z(&Vec3::ZERO), [0.0, 0.0, 0.0, 1.0]);
     }
 }

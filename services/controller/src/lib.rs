@@ -21,9 +21,10 @@
 //! One dedicated thread per controller ([`realtime::RtLoop`]), at a fixed
 //! rate (1 kHz by default, up to [`MAX_RATE`]). Each cycle: read the robot
 //! state, apply the queued inputs, run the hierarchy (two of them, their
-//! torques blended over [`ControllerConfig::blend_time`], while a behaviour
-//! swap is in progress), write the torques (step the simulator or queue a
-//! command), send the outputs. The cycle allocates and frees nothing, takes
+//! torques blended over [`ControllerConfig::blend_time`] by
+//! [`strata_control::Switcher`], while a behaviour swap is in progress),
+//! write the torques (step the simulator or queue a command), send the
+//! outputs. The cycle allocates and frees nothing, takes
 //! no lock, formats nothing and never waits on the network: inputs arrive
 //! through preallocated SPSC rings (`rtrb`) already validated and converted
 //! by the off-loop [`realtime::Host`]; a new behaviour arrives fully built,

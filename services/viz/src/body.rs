@@ -12,7 +12,7 @@ use std::path::Path;
 
 use strata_control::Shape;
 use strata_control::geometry::{Proximity, capsule_shape};
-use strata_model::spatial::{Mat3, Se3, Vec3};
+use strata_model::spatial::{Mat3, Se3, Vec3, shortest_arc_from_z};
 use strata_model::{
     Capsule, CollisionBox, Data, FrameId, LoadedRobot, Model, RobotCollision, Sole,
     frames_forward_kinematics,
@@ -60,21 +60,7 @@ impl CapsulePlacement {
     pub fn of_segment(a: &Vec3, b: &Vec3) -> CapsulePlacement {
         let d = *b - *a;
         let length = d.norm();
-        let quaternion = if length < 1e-12 {
-            [0.0, 0.0, 0.0, 1.0]
-        } else {
-            let u = d.scale(1.0 / length);
-            let w = 1.0 + u.z();
-            if w < 1e-9 {
-                // Pointing down -Z: half a turn about X.
-                [1.0, 0.0, 0.0, 0.0]
-            } else {
-                // q = [Z x u, 1 + Z . u], normalised.
-                let q = [-u.y(), u.x(), 0.0, w];
-                let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
-                q.map(|x| x / n)
-            }
-        };
+        let quaternion = shortest_arc_from_z(&d);
         CapsulePlacement {
             translation: *a,
             quaternion,

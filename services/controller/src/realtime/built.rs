@@ -2,7 +2,7 @@
 //! names to address its primitives without allocating, how to hold each
 //! task where it is (the goal watchdog), and the goal-stream bookkeeping.
 
-use strata_control::{Controller, Goal, MAX_OBSTACLES, PrimitiveKind, Shape};
+use strata_control::{Controller, Goal, MAX_OBSTACLES, PrimitiveKind, Shape, Switched};
 use strata_model::FrameId;
 use strata_model::spatial::Vec3;
 
@@ -33,6 +33,15 @@ pub struct Built {
     pub(crate) continuous: Vec<bool>,
     /// Loop time of its last goal (s).
     pub(crate) last_goal: Vec<f64>,
+}
+
+impl Switched for Built {
+    fn controller(&self) -> &Controller {
+        &self.controller
+    }
+    fn controller_mut(&mut self) -> &mut Controller {
+        &mut self.controller
+    }
 }
 
 impl Built {

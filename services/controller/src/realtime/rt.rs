@@ -7,8 +7,8 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use rtrb::{Consumer, Producer};
-use strata_control::{CycleError, MAX_OBSTACLES, Shape};
-use strata_model::spatial::Vec3;
+use strata_control::{CycleError, MAX_OBSTACLES, Shape, Switcher};
+use strata_model::spatial::{Vec3, shortest_arc_from_z};
 use strata_sim::Simulator;
 
 use super::built::Built;
@@ -34,59 +34,18 @@ pub(crate) enum Robot {
     },
 }
 
-/// Two hierarchies mixed during a swap. `strata_control::Switcher` does the
-/// same blend but gives no mutable access to the hierarchy blending in, and
-/// goals for the new behaviour must reach it while it blends.
-struct Blender {
-    current: Box<Built>,
-    next: Option<Box<Built>>,
-    alpha: f64,
-    blend_time: f64,
-    torque: Vec<f64>,
-}
+/// The hierarchies of the loop: the current one and, during a swap, the
+/// one blending in (each with its goal bookkeeping).
+type Hierarchies = Switcher<Box<Built>>;
 
-impl Blender {
-    /// The behaviour that inputs address: the one blending in, or the current one.
-    fn target(&self) -> &Built {
-        self.next.as_deref().unwrap_or(&self.current)
+/// The hierarchy with this generation, if it is running.
+fn by_generation(h: &mut Hierarchies, generation: u64) -> Option<&mut Built> {
+    if h.current().generation == generation {
+        return Some(&mut **h.current_mut());
     }
-
-    fn by_generation(&mut self, generation: u64) -> Option<&mut Built> {
-        if self.current.generation == generation {
-            return Some(&mut self.current);
-        }
-        self.next
-            .as_deref_mut()
-            .filter(|b| b.generation == generation)
-    }
-
-    /// Runs the hierarchies; returns the one that finished blending out.
-    fn update(&mut self, q: &[f64], v: &[f64], dt: f64) -> Result<Option<Box<Built>>, CycleError> {
-        let out = self.current.controller.update(q, v, dt)?;
-        self.torque.copy_from_slice(&out.torque);
-        let Some(next) = &mut self.next else {
-            return Ok(None);
-        };
-        let rate = if self.blend_time > 0.0 {
-            dt / self.blend_time
-        } else {
-            1.0
-        };
-        self.alpha = (self.alpha + rate).min(1.0);
-        let a = self.alpha;
-        let w = a * a * (3.0 - 2.0 * a);
-        let t_next = &next.controller.update(q, v, dt)?.torque;
-        for (t, n) in self.torque.iter_mut().zip(t_next) {
-            *t = (1.0 - w) * *t + w * n;
-        }
-        if self.alpha < 1.0 {
-            return Ok(None);
-        }
-        Ok(self
-            .next
-            .take()
-            .map(|next| std::mem::replace(&mut self.current, next)))
-    }
+    h.next_mut()
+        .map(|b| &mut **b)
+        .filter(|b| b.generation == generation)
 }
 
 /// The loop's side of the rings.
@@ -115,7 +74,7 @@ pub(crate) struct LoopSettings {
 pub struct RtLoop {
     robot: Robot,
     rings: LoopRings,
-    blender: Blender,
+    hierarchies: Hierarchies,
     settings: LoopSettings,
     period: f64,
     floating: bool,
@@ -167,7 +126,7 @@ impl RtLoop {
         shutdown: Arc<AtomicBool>,
     ) -> Self {
         let model = built.controller.model();
-        let (nq, nv, na) = (model.nq, model.nv, model.n_actuated());
+        let (nq, nv) = (model.nq, model.nv);
         let floating = model.is_floating();
         let period = 1.0 / settings.rate;
         let every = |hz: f64| ((settings.rate / hz).round() as u64).max(1);
@@ -175,13 +134,7 @@ impl RtLoop {
         RtLoop {
             robot,
             rings,
-            blender: Blender {
-                current: built,
-                next: None,
-                alpha: 0.0,
-                blend_time: settings.blend_time,
-                torque: vec![0.0; na],
-            },
+            hierarchies: Switcher::new(built, settings.blend_time),
             period,
             floating,
             nv,
@@ -339,7 +292,7 @@ impl RtLoop {
                     received,
                 } => {
                     let now = self.loop_time;
-                    match self.blender.by_generation(generation) {
+                    match by_generation(&mut self.hierarchies, generation) {
                         Some(b) => {
                             // Validated off the loop against the same hierarchy.
                             let _ = b.controller.set_goal(&b.names[index], &goal);
@@ -366,7 +319,7 @@ impl RtLoop {
                     index,
                     gains,
                 } => {
-                    match self.blender.by_generation(generation) {
+                    match by_generation(&mut self.hierarchies, generation) {
                         Some(b) => {
                             let _ = b.controller.set_gains(&b.names[index], &gains);
                         }
@@ -381,13 +334,12 @@ impl RtLoop {
                 Input::Behaviour(mut built) => {
                     let _ = built
                         .controller
-                        .set_obstacles(self.blender.current.controller.obstacles(), &[]);
-                    self.blender.alpha = 0.0;
-                    self.blender.next.replace(built).map(Input::Behaviour)
+                        .set_obstacles(self.hierarchies.current().controller.obstacles(), &[]);
+                    self.hierarchies.switch_to(built).map(Input::Behaviour)
                 }
                 Input::Read(mut buf) => {
                     buf.filled = false;
-                    if let Some(b) = self.blender.by_generation(buf.generation) {
+                    if let Some(b) = by_generation(&mut self.hierarchies, buf.generation) {
                         let c = &b.controller;
                         let j = c.jacobians(buf.index);
                         let n = j.jacobian.len();
@@ -423,8 +375,12 @@ impl RtLoop {
     }
 
     fn set_obstacles(&mut self, shapes: &[Shape]) {
-        let _ = self.blender.current.controller.set_obstacles(shapes, &[]);
-        if let Some(next) = &mut self.blender.next {
+        let _ = self
+            .hierarchies
+            .current_mut()
+            .controller
+            .set_obstacles(shapes, &[]);
+        if let Some(next) = self.hierarchies.next_mut() {
             let _ = next.controller.set_obstacles(shapes, &[]);
         }
         if let Robot::Sim(sim) = &mut self.robot {
@@ -445,11 +401,10 @@ impl RtLoop {
             &self.state.q[..self.state.nq],
             &self.state.v[..self.state.nv],
         );
-        match self.blender.update(q, v, self.period) {
-            Ok(retired) => {
-                let na = self.blender.torque.len();
-                self.tau[..na].copy_from_slice(&self.blender.torque);
-                if let Some(old) = retired {
+        match self.hierarchies.update(q, v, self.period) {
+            Ok(torque) => {
+                self.tau[..torque.len()].copy_from_slice(torque);
+                if let Some(old) = self.hierarchies.take_retired() {
                     // apply_inputs left room.
                     let _ = self.rings.returns.push(Input::Behaviour(old));
                 }
@@ -482,10 +437,7 @@ impl RtLoop {
 
     fn cycle_events(&mut self) {
         let stamp = self.state.stamp;
-        for b in [Some(&*self.blender.current), self.blender.next.as_deref()]
-            .into_iter()
-            .flatten()
-        {
+        for b in self.hierarchies.hierarchies() {
             let events = b.controller.events();
             for f in &events.feasibility {
                 let e = LoopEvent::Feasibility {
@@ -516,11 +468,7 @@ impl RtLoop {
     /// Continuous goal streams silent past the timeout hold where they are.
     fn goal_watchdog(&mut self) {
         let (now, timeout, stamp) = (self.loop_time, self.settings.goal_timeout, self.state.stamp);
-        let b = self
-            .blender
-            .next
-            .as_deref_mut()
-            .unwrap_or(&mut self.blender.current);
+        let b = self.hierarchies.target_mut();
         for i in 0..b.continuous.len() {
             if b.continuous[i] && now - b.last_goal[i] > timeout {
                 b.continuous[i] = false;
@@ -602,7 +550,7 @@ impl RtLoop {
     fn publish(&mut self) {
         if self.have_state && self.cycle.is_multiple_of(self.publish_every) {
             let stamp = self.state.stamp;
-            let b = self.blender.target();
+            let b = self.hierarchies.target();
             for (index, p) in b.controller.primitives().iter().enumerate() {
                 let out = Output::Primitive {
                     generation: b.generation,
@@ -630,6 +578,13 @@ impl RtLoop {
         if self.rings.outputs.push(Output::Event(event)).is_err() {
             self.dropped_outputs += 1;
         }
+    }
+
+    /// The torques `Gamma` of the actuated joints as the last cycle
+    /// commanded them (blended during a swap, the hold after a failure,
+    /// ramped during shutdown).
+    pub fn torque(&self) -> &[f64] {
+        &self.tau[..self.nv - if self.floating { 6 } else { 0 }]
     }
 
     /// The statistics so far.
@@ -674,7 +629,7 @@ fn place(o: &mut strata_sim::Obstacle, s: &Shape) {
                 0.5 * (a.0[1] + b.0[1]),
                 0.5 * (a.0[2] + b.0[2]),
             ];
-            o.orientation = z_to(d, len);
+            o.orientation = shortest_arc_from_z(&Vec3(d));
         }
         Shape::Box {
             center,
@@ -697,20 +652,4 @@ pub(crate) fn park(o: &mut strata_sim::Obstacle) {
     o.orientation = [0.0, 0.0, 0.0, 1.0];
     o.linear_velocity = [0.0; 3];
     o.angular_velocity = [0.0; 3];
-}
-
-/// The quaternion `[x, y, z, w]` turning the z axis onto `d` (of length `len`).
-fn z_to(d: [f64; 3], len: f64) -> [f64; 4] {
-    if len < 1e-12 {
-        return [0.0, 0.0, 0.0, 1.0];
-    }
-    let u = Vec3([d[0] / len, d[1] / len, d[2] / len]);
-    let w = 1.0 + u.0[2];
-    if w < 1e-9 {
-        return [1.0, 0.0, 0.0, 0.0];
-    }
-    // axis z x u = (-u_y, u_x, 0); half-angle form.
-    let (x, y) = (-u.0[1], u.0[0]);
-    let n = (x * x + y * y + w * w).sqrt();
-    [x / n, y / n, 0.0, w / n]
 }
