@@ -7,9 +7,12 @@ use common::*;
 use reqwest::Method;
 use serde_json::json;
 use strata_schemas::{EventMsg, PrimitiveStateMsg};
+use strata_testkit::net::RobotKeys;
 
-const HAND: &str = "strata/jvrc1/primitives/right_hand/state";
-const HIP: &str = "strata/jvrc1/primitives/hip/state";
+/// The keys of the robot most tests drive.
+fn jvrc1() -> RobotKeys {
+    RobotKeys::new("jvrc1")
+}
 
 /// The robot stood throughout: the pelvis height (the hip task's one row)
 /// is within 5 cm of where it was at the start.
@@ -32,8 +35,10 @@ async fn reach_composed_over_http_then_teleop_over_zenoh_reaches_three_targets()
     let system = System::start(&robots, &["jvrc1"]).await;
     let (status, body) = system.activate("jvrc1", "reach").await;
     assert_eq!(status, 200, "{body}");
-    let hand = system.subscribe(HAND).await;
-    let hip = system.subscribe(HIP).await;
+    let hand = system
+        .subscribe(&jvrc1().primitive_state("right_hand"))
+        .await;
+    let hip = system.subscribe(&jvrc1().primitive_state("hip")).await;
     let first = state_where(&hand, "the hand state", |s| s.rows == 3).await;
     let hip0 = state_where(&hip, "the hip state", |s| s.rows > 0).await;
     let p0 = [first.position[0], first.position[1], first.position[2]];
@@ -44,10 +49,7 @@ async fn reach_composed_over_http_then_teleop_over_zenoh_reaches_three_targets()
             .await
             .stamp;
         system
-            .put(
-                "strata/jvrc1/primitives/right_hand/goal",
-                &json!({ "position": target }),
-            )
+            .put(&jvrc1().goal("right_hand"), &json!({ "position": target }))
             .await;
         let reached = state_where(&hand, "the hand at the target", |s| {
             distance(&s.position, &target) < 0.01 || s.stamp > sent + 3.0
@@ -73,17 +75,17 @@ async fn an_unreachable_target_flips_the_flag_and_the_supervisor_retreats() {
     let robots = repo_robots();
     let system = System::start(&robots, &["jvrc1"]).await;
     assert_eq!(system.activate("jvrc1", "reach").await.0, 200);
-    let hand = system.subscribe(HAND).await;
-    let events = system.subscribe("strata/jvrc1/events").await;
-    let goals = system
-        .subscribe("strata/jvrc1/primitives/right_hand/goal")
+    let hand = system
+        .subscribe(&jvrc1().primitive_state("right_hand"))
         .await;
+    let events = system.subscribe(&jvrc1().events()).await;
+    let goals = system.subscribe(&jvrc1().goal("right_hand")).await;
     let first = state_where(&hand, "the hand state", |s| s.rows == 3).await;
     let p0 = [first.position[0], first.position[1], first.position[2]];
     let feasible_goal = [p0[0] + 0.05, p0[1], p0[2] + 0.05];
     system
         .put(
-            "strata/jvrc1/primitives/right_hand/goal",
+            &jvrc1().goal("right_hand"),
             &json!({ "position": feasible_goal }),
         )
         .await;
@@ -93,10 +95,7 @@ async fn an_unreachable_target_flips_the_flag_and_the_supervisor_retreats() {
     .await;
     let far = [p0[0] + 1.5, p0[1] - 0.5, p0[2] + 0.3];
     system
-        .put(
-            "strata/jvrc1/primitives/right_hand/goal",
-            &json!({ "position": far }),
-        )
+        .put(&jvrc1().goal("right_hand"), &json!({ "position": far }))
         .await;
     // The controller's flip and the supervisor's policy event come from two
     // publishers, in either order (the supervisor may react to the flag in
@@ -231,26 +230,25 @@ async fn an_obstacle_on_the_way_keeps_its_clearance() {
         .find(|p| p["name"] == "obstacles")
         .map(|p| p["gains"]["safety_distance"].as_f64().unwrap())
         .unwrap();
-    let hand = system.subscribe(HAND).await;
+    let hand = system
+        .subscribe(&jvrc1().primitive_state("right_hand"))
+        .await;
     let obstacles = system
-        .subscribe("strata/jvrc1/primitives/obstacles/state")
+        .subscribe(&jvrc1().primitive_state("obstacles"))
         .await;
     let first = state_where(&hand, "the hand state", |s| s.rows == 3).await;
     let p0 = [first.position[0], first.position[1], first.position[2]];
     let sphere = [p0[0] + 0.2, p0[1], p0[2]];
     system
         .put(
-            "strata/jvrc1/obstacles",
+            &jvrc1().obstacles(),
             &json!([{ "type": "sphere", "center": sphere, "radius": 0.04 }]),
         )
         .await;
     let target = [p0[0] + 0.35, p0[1], p0[2]];
     let start = state_where(&hand, "a state", |_| true).await.stamp;
     system
-        .put(
-            "strata/jvrc1/primitives/right_hand/goal",
-            &json!({ "position": target }),
-        )
+        .put(&jvrc1().goal("right_hand"), &json!({ "position": target }))
         .await;
     let mut min_clearance = f64::INFINITY;
     let mut activated = false;
@@ -279,8 +277,8 @@ async fn bad_input_over_http_and_zenoh_leaves_the_loop_running_and_the_robot_sta
     let robots = repo_robots();
     let system = System::start(&robots, &["jvrc1"]).await;
     assert_eq!(system.activate("jvrc1", "reach").await.0, 200);
-    let hip = system.subscribe(HIP).await;
-    let events = system.subscribe("strata/jvrc1/events").await;
+    let hip = system.subscribe(&jvrc1().primitive_state("hip")).await;
+    let events = system.subscribe(&jvrc1().events()).await;
     let hip0 = state_where(&hip, "the hip state", |s| s.rows > 0).await;
     // HTTP: a bad number, a wrong size, an unknown primitive, a bad behaviour.
     let patch = "/v1/robots/jvrc1/primitives/right_hand";
@@ -326,21 +324,18 @@ async fn bad_input_over_http_and_zenoh_leaves_the_loop_running_and_the_robot_sta
         .await;
     assert_eq!(s, 422, "{body}");
     // Zenoh: malformed, non-finite (1e400), wrong size, unknown field, unknown primitive.
-    let goal = "strata/jvrc1/primitives/right_hand/goal";
+    let goal = jvrc1().goal("right_hand");
     for payload in [
         b"{not json".to_vec(),
         br#"{"position":[1e400,0,1]}"#.to_vec(),
         br#"{"position":[0.3,0.1]}"#.to_vec(),
         br#"{"position":[0.3,0.1,1.0],"speed":3}"#.to_vec(),
     ] {
-        system.client.put(goal, payload).await.unwrap();
+        system.client.put(goal.as_str(), payload).await.unwrap();
     }
     system
         .client
-        .put(
-            "strata/jvrc1/primitives/no_such/goal",
-            br#"{"position":[0,0,1]}"#.to_vec(),
-        )
+        .put(jvrc1().goal("no_such"), br#"{"position":[0,0,1]}"#.to_vec())
         .await
         .unwrap();
     let mut rejected = 0;
@@ -436,7 +431,7 @@ async fn one_supervisor_drives_two_controllers() {
     assert_eq!(system.controller_behaviour("jvrc1_b").await.name, "reach");
     assert_eq!(system.controller_behaviour("jvrc1").await.name, "stand");
     let hand = system
-        .subscribe("strata/jvrc1_b/primitives/right_hand/state")
+        .subscribe(&RobotKeys::new("jvrc1_b").primitive_state("right_hand"))
         .await;
     let first = state_where(&hand, "jvrc1_b's hand", |s| s.rows == 3).await;
     let target = [
@@ -468,8 +463,10 @@ async fn the_controller_drives_the_simulator_node_over_the_robot_protocol() {
     let system = System::start_external(&robots, "jvrc1").await;
     let (status, body) = system.activate("jvrc1", "reach").await;
     assert_eq!(status, 200, "{body}");
-    let hand = system.subscribe(HAND).await;
-    let hip = system.subscribe(HIP).await;
+    let hand = system
+        .subscribe(&jvrc1().primitive_state("right_hand"))
+        .await;
+    let hip = system.subscribe(&jvrc1().primitive_state("hip")).await;
     let first = state_where(&hand, "the hand state", |s| s.rows == 3).await;
     let hip0 = state_where(&hip, "the hip state", |s| s.rows > 0).await;
     let target = [
@@ -478,10 +475,7 @@ async fn the_controller_drives_the_simulator_node_over_the_robot_protocol() {
         first.position[2] + 0.05,
     ];
     system
-        .put(
-            "strata/jvrc1/primitives/right_hand/goal",
-            &json!({ "position": target }),
-        )
+        .put(&jvrc1().goal("right_hand"), &json!({ "position": target }))
         .await;
     let reached = state_where(&hand, "the hand at the target", |s| {
         distance(&s.position, &target) < 0.01 || s.stamp > first.stamp + 5.0

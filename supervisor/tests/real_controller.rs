@@ -16,6 +16,7 @@ use strata_sim::SimConfig;
 use strata_supervisor::{
     ActivationSource, AnyEvent, AppState, RobotEvent, SupervisorEvent, SupervisorHandle,
 };
+use strata_testkit::net::{RobotKeys, SYSTEM_TIMEOUT};
 use tokio::sync::broadcast::Receiver;
 
 /// A robots folder with JVRC-1 and its shipped behaviours.
@@ -49,13 +50,13 @@ struct Rig {
 
 async fn rig() -> Rig {
     let dir = shipped();
-    let port = free_port();
-    let state = AppState::new(peer(Some(port), None).await, config(dir.path())).unwrap();
+    let (session, endpoint) = listening_peer().await;
+    let state = AppState::new(session, config(dir.path())).unwrap();
     let mut events = state.subscribe();
     let supervisor = strata_supervisor::serve(state).await.unwrap();
-    let session = peer(None, Some(port)).await;
+    let session = connected_peer(&endpoint).await;
     let states = session
-        .declare_subscriber("strata/jvrc1/primitives/right_hand/state")
+        .declare_subscriber(RobotKeys::new(ROBOT).primitive_state("right_hand"))
         .await
         .unwrap();
     let mut config = ControllerConfig::new(
@@ -67,7 +68,7 @@ async fn rig() -> Rig {
         sim: SimConfig::default(),
         clock: Clock::Simulated,
     };
-    let controller = tokio::time::timeout(T, strata_controller::start(session, config))
+    let controller = tokio::time::timeout(TIMEOUT, strata_controller::start(session, config))
         .await
         .unwrap()
         .unwrap();
@@ -103,7 +104,7 @@ impl Rig {
 
     /// The hand's position from its next state publication with rows.
     async fn hand(&self) -> [f64; 3] {
-        tokio::time::timeout(T, async {
+        tokio::time::timeout(TIMEOUT, async {
             loop {
                 let s = self.states.recv_async().await.unwrap();
                 let msg: PrimitiveStateMsg =
@@ -140,7 +141,7 @@ impl Rig {
         let reachable = [h[0] + 0.05, h[1], h[2] + 0.05];
         self.goal(reachable).await;
         self.goal([h[0] + 2.0, h[1], h[2] + 0.3]).await;
-        let policy = tokio::time::timeout(std::time::Duration::from_secs(25), async {
+        let policy = tokio::time::timeout(SYSTEM_TIMEOUT, async {
             loop {
                 let e = self.events.recv().await.unwrap();
                 match e.event {
@@ -229,7 +230,7 @@ fn the_shipped_behaviours_all_load() {
         .build()
         .unwrap();
     let names = rt.block_on(async {
-        let state = AppState::new(peer(None, None).await, config(dir.path())).unwrap();
+        let state = AppState::new(lonely_peer().await, config(dir.path())).unwrap();
         let (_, _, robots) = call(&state, "GET", "/v1/robots", None, None).await;
         robots[0]["behaviours"].clone()
     });

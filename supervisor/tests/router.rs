@@ -282,7 +282,7 @@ async fn reads_are_open_on_loopback_only_unless_configured() {
     assert_eq!(got.0, StatusCode::OK);
 
     let closed = strata_supervisor::AppState::new(
-        peer(None, None).await,
+        lonely_peer().await,
         strata_supervisor::SupervisorConfig {
             open_reads: false,
             ..config(dir.path())
@@ -346,7 +346,7 @@ async fn unknown_names_are_404() {
 async fn an_oversize_body_is_413() {
     let dir = robots_dir();
     let s = strata_supervisor::AppState::new(
-        peer(None, None).await,
+        lonely_peer().await,
         strata_supervisor::SupervisorConfig {
             body_limit: 1024,
             ..config(dir.path())
@@ -400,13 +400,13 @@ async fn with_controller(
     FakeController,
 ) {
     let dir = robots_dir();
-    let port = free_port();
-    let session = peer(Some(port), None).await;
+    let (session, endpoint) = listening_peer().await;
     let handle = strata_supervisor::start(session, config(dir.path()))
         .await
         .unwrap();
     let mut events = handle.state().subscribe();
-    let fake = FakeController::start(Link::Connect(port), spec(&fixture("stand")), answer).await;
+    let fake =
+        FakeController::start(Link::Connect(&endpoint), spec(&fixture("stand")), answer).await;
     next_event(&mut events, |e| {
         matches!(
             &e.event,
@@ -454,7 +454,7 @@ async fn a_controller_that_never_answers_is_504_and_a_second_activation_meanwhil
     )
     .await;
     assert_problem(&second, StatusCode::CONFLICT);
-    let first = tokio::time::timeout(T, first).await.unwrap().unwrap();
+    let first = tokio::time::timeout(TIMEOUT, first).await.unwrap().unwrap();
     assert_problem(&first, StatusCode::GATEWAY_TIMEOUT);
     fake.stop().await;
     handle.shutdown().await;
@@ -612,17 +612,19 @@ async fn a_patch_puts_the_goal_and_gains_and_refuses_bad_numbers() {
 #[tokio::test(flavor = "multi_thread")]
 async fn a_request_past_the_request_timeout_is_408() {
     let dir = robots_dir();
-    let port = free_port();
+    let (session, endpoint) = listening_peer().await;
     let config = strata_supervisor::SupervisorConfig {
         request_timeout: std::time::Duration::from_millis(100),
         ..config(dir.path())
     };
-    let handle = strata_supervisor::start(peer(Some(port), None).await, config)
-        .await
-        .unwrap();
+    let handle = strata_supervisor::start(session, config).await.unwrap();
     let mut events = handle.state().subscribe();
-    let fake =
-        FakeController::start(Link::Connect(port), spec(&fixture("stand")), Answer::Silent).await;
+    let fake = FakeController::start(
+        Link::Connect(&endpoint),
+        spec(&fixture("stand")),
+        Answer::Silent,
+    )
+    .await;
     next_event(&mut events, |e| e.event.kind() == "controller").await;
     let got = call(
         handle.state(),

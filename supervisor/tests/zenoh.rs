@@ -41,14 +41,14 @@ async fn next_of(rx: &mut Receiver<RobotEvent>, kinds: &[&str]) -> AnyEvent {
         .event
 }
 
-/// What a test keeps: the robots folder, and the port the supervisor's
+/// What a test keeps: the robots folder, and the endpoint the supervisor's
 /// session listens on.
 struct Setup {
     _dir: tempfile::TempDir,
-    port: u16,
+    endpoint: String,
 }
 
-/// A supervisor listening on a fresh port and a fake controller running
+/// A supervisor listening on a loopback port of its own and a fake controller running
 /// `active` connected to it, found and adopted.
 async fn setup(
     active: serde_json::Value,
@@ -59,12 +59,12 @@ async fn setup(
     Receiver<RobotEvent>,
 ) {
     let dir = robots_dir();
-    let port = free_port();
-    let handle = strata_supervisor::start(peer(Some(port), None).await, config(dir.path()))
+    let (session, endpoint) = listening_peer().await;
+    let handle = strata_supervisor::start(session, config(dir.path()))
         .await
         .unwrap();
     let mut events = handle.state().subscribe();
-    let fake = FakeController::start(Link::Connect(port), spec(&active), Answer::Accept).await;
+    let fake = FakeController::start(Link::Connect(&endpoint), spec(&active), Answer::Accept).await;
     let name: &'static str = Box::leak(
         active["name"]
             .as_str()
@@ -75,7 +75,15 @@ async fn setup(
     next_event(&mut events, controller(ControllerStatus::Up)).await;
     next_event(&mut events, behaviour(name, ActivationSource::Adopted)).await;
     fake.wait_for_listener().await;
-    (Setup { _dir: dir, port }, handle, fake, events)
+    (
+        Setup {
+            _dir: dir,
+            endpoint,
+        },
+        handle,
+        fake,
+        events,
+    )
 }
 
 async fn put_behaviour(handle: &SupervisorHandle, body: serde_json::Value) -> StatusCode {
@@ -281,12 +289,15 @@ async fn the_active_behaviour_is_reapplied_when_the_controller_comes_back() {
         put_behaviour(&handle, json!({"name": "reach"})).await,
         StatusCode::OK
     );
-    let port = set.port;
     fake.stop().await;
     next_event(&mut events, controller(ControllerStatus::Down)).await;
     // The new controller starts with its own default.
-    let mut again =
-        FakeController::start(Link::Connect(port), spec(&fixture("stand")), Answer::Accept).await;
+    let mut again = FakeController::start(
+        Link::Connect(&set.endpoint),
+        spec(&fixture("stand")),
+        Answer::Accept,
+    )
+    .await;
     next_event(&mut events, controller(ControllerStatus::Up)).await;
     next_event(&mut events, behaviour("reach", ActivationSource::Reapplied)).await;
     assert_eq!(again.next_received().await.name, "reach");
@@ -298,11 +309,11 @@ async fn the_active_behaviour_is_reapplied_when_the_controller_comes_back() {
 #[tokio::test(flavor = "multi_thread")]
 async fn a_restarted_supervisor_adopts_the_running_behaviour_without_sending_one() {
     let dir = robots_dir();
-    let port = free_port();
     let mut fake =
-        FakeController::start(Link::Listen(port), spec(&fixture("stand")), Answer::Accept).await;
+        FakeController::start(Link::Listen, spec(&fixture("stand")), Answer::Accept).await;
+    let endpoint = fake.endpoint.clone().unwrap();
 
-    let state = AppState::new(peer(None, Some(port)).await, config(dir.path())).unwrap();
+    let state = AppState::new(connected_peer(&endpoint).await, config(dir.path())).unwrap();
     let mut events = state.subscribe();
     let first = strata_supervisor::serve(state).await.unwrap();
     next_event(&mut events, behaviour("stand", ActivationSource::Adopted)).await;
@@ -313,7 +324,7 @@ async fn a_restarted_supervisor_adopts_the_running_behaviour_without_sending_one
     assert_eq!(fake.next_received().await.name, "reach");
     first.shutdown().await;
 
-    let state = AppState::new(peer(None, Some(port)).await, config(dir.path())).unwrap();
+    let state = AppState::new(connected_peer(&endpoint).await, config(dir.path())).unwrap();
     let mut events = state.subscribe();
     let second = strata_supervisor::serve(state).await.unwrap();
     next_event(&mut events, behaviour("reach", ActivationSource::Adopted)).await;
@@ -360,7 +371,7 @@ async fn the_event_stream_carries_controller_events_as_sse() {
     })
     .await;
     let rejected = EventMsg::RejectedInput {
-        key: "strata/jvrc1/primitives/hip/goal".into(),
+        key: strata_testkit::net::RobotKeys::new(ROBOT).goal("hip"),
         code: "non_finite".into(),
         path: "position[0]".into(),
         reason: "value is not finite".into(),
@@ -368,7 +379,7 @@ async fn the_event_stream_carries_controller_events_as_sse() {
     };
     fake.event(&rejected).await;
     let mut text = String::new();
-    tokio::time::timeout(T, async {
+    tokio::time::timeout(TIMEOUT, async {
         while !text.contains("event: rejected_input") {
             let frame = body.frame().await.unwrap().unwrap();
             if let Some(data) = frame.data_ref() {

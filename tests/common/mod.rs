@@ -1,8 +1,8 @@
 //! The whole system in one test process, driven only through HTTP and
-//! Zenoh like a user: a Zenoh router on a free loopback port, one
-//! controller per robot (in-process simulated JVRC-1 on a simulated clock,
-//! so sim time does not depend on the debug build's speed), the supervisor
-//! on a free HTTP port, and client sessions. Every wait has a timeout and
+//! Zenoh like a user: a Zenoh router on a loopback port of its own (read
+//! back from its session), one controller per robot (in-process simulated
+//! JVRC-1 on a simulated clock, so sim time does not depend on the debug
+//! build's speed), the supervisor on a free HTTP port, and client sessions. Every wait has a timeout and
 //! readiness comes from liveliness. Client subscriptions keep their newest
 //! samples in a ring ([`subscribe`]), so that a stream a test stops reading
 //! never holds up the others.
@@ -18,18 +18,13 @@ use strata_controller::{Backend, Clock, ControllerConfig, ControllerHandle};
 use strata_schemas::keys::{self, Id};
 use strata_schemas::{BehaviourSpec, EventMsg, PrimitiveStateMsg, from_json_slice};
 use strata_supervisor::{SupervisorConfig, SupervisorHandle};
+use strata_testkit::net::{self, ANY_PORT, SYSTEM_TIMEOUT};
 use zenoh::handlers::{RingChannel, RingChannelHandler};
 use zenoh::pubsub::Subscriber;
 use zenoh::sample::Sample;
 
-/// Every peer also listens (on a port of its own), so that the router's
-/// gossip lets the peers connect to each other directly.
-const ANY_PORT: &str = "tcp/127.0.0.1:0";
-
 /// The bearer token of the test supervisors.
 pub const TOKEN: &str = "e2e-token";
-/// Wall-clock bound of any single wait.
-pub const WAIT: Duration = Duration::from_secs(90);
 
 /// Samples a client subscription keeps when it is not read: 40 s of a
 /// 100 Hz stream.
@@ -37,25 +32,16 @@ pub const KEPT_SAMPLES: usize = 4096;
 
 pub type Samples = Subscriber<RingChannelHandler<Sample>>;
 
-/// `future` under the wall-clock bound, with what was awaited in the panic.
+/// `future` under the bound of a wait on the whole system, with what was
+/// awaited in the panic.
 pub async fn within<T>(what: &str, future: impl IntoFuture<Output = T>) -> T {
-    tokio::time::timeout(WAIT, future.into_future())
-        .await
-        .unwrap_or_else(|_| panic!("timed out waiting for {what}"))
+    net::bounded(SYSTEM_TIMEOUT, what, future).await
 }
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
-fn config(mode: &str, listen: &[String], connect: &[String]) -> zenoh::Config {
-    let mut c = strata_controller::zenoh_config(listen, connect, None).unwrap();
-    c.insert_json5("mode", &format!("\"{mode}\"")).unwrap();
-    c
+/// Every peer also listens (on a port of its own), so that the router's
+/// gossip lets the peers connect to each other directly.
+fn peer_config(connect: &str) -> zenoh::Config {
+    net::config("peer", &[ANY_PORT.to_string()], &[connect.to_string()])
 }
 
 /// The robots folder of the repository.
@@ -108,23 +94,16 @@ impl System {
     /// Starts a router, a controller running `stand` for each id and the
     /// supervisor, and waits until the supervisor sees every controller alive.
     pub async fn start(robots: &Path, ids: &[&str]) -> System {
-        let endpoint = format!("tcp/127.0.0.1:{}", free_port());
         let router = within(
             "the router",
-            zenoh::open(config("router", std::slice::from_ref(&endpoint), &[])),
+            zenoh::open(net::config("router", &[ANY_PORT.to_string()], &[])),
         )
         .await
         .unwrap();
-        let client = within(
-            "a client session",
-            zenoh::open(config(
-                "peer",
-                &[ANY_PORT.to_string()],
-                std::slice::from_ref(&endpoint),
-            )),
-        )
-        .await
-        .unwrap();
+        let endpoint = net::endpoint(&router).await;
+        let client = within("a client session", zenoh::open(peer_config(&endpoint)))
+            .await
+            .unwrap();
         let mut system = System {
             robots: robots.to_path_buf(),
             simulator: None,
@@ -135,7 +114,7 @@ impl System {
             http: SocketAddr::from(([127, 0, 0, 1], 0)),
             client,
             web: reqwest::Client::builder()
-                .timeout(Duration::from_secs(30))
+                .timeout(SYSTEM_TIMEOUT)
                 .build()
                 .unwrap(),
         };
@@ -172,16 +151,9 @@ impl System {
     }
 
     pub async fn session(&self) -> zenoh::Session {
-        within(
-            "a session",
-            zenoh::open(config(
-                "peer",
-                &[ANY_PORT.to_string()],
-                std::slice::from_ref(&self.endpoint),
-            )),
-        )
-        .await
-        .unwrap()
+        within("a session", zenoh::open(peer_config(&self.endpoint)))
+            .await
+            .unwrap()
     }
 
     /// A controller for `id` starting with behaviour `name`, on its own session.

@@ -9,3 +9,7 @@
 //! - `net`: Zenoh test sessions on `tcp/127.0.0.1:0` with the chosen port
 //!   read back, and key builders. Off by default, so that the math crates'
 //!   tests do not build the network stack.
+#![warn(missing_docs)]
+
+#[cfg(feature = "net")]
+pub mod net;

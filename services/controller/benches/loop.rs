@@ -17,7 +17,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use strata_controller::{Clock, start, zenoh_config};
+use strata_controller::{Clock, start};
 use strata_schemas::keys::{self, Id, PrimitiveTopic};
 
 fn seconds() -> f64 {
@@ -42,12 +42,7 @@ async fn main() -> Result<(), common::Error> {
     let robot = common::robot()?;
     let mut config = common::reach_in_process(Clock::RealTime)?;
     config.realtime_priority = rt_priority();
-    let port = std::net::TcpListener::bind("127.0.0.1:0")?
-        .local_addr()?
-        .port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
-    let a = zenoh::open(zenoh_config(std::slice::from_ref(&endpoint), &[], None)?).await?;
-    let b = zenoh::open(zenoh_config(&[], &[endpoint], None)?).await?;
+    let (a, b) = strata_testkit::net::pair().await;
 
     let received = Arc::new(AtomicU64::new(0));
     let counter = received.clone();

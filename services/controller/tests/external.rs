@@ -48,7 +48,7 @@ fn fake_robot(session: zenoh::Session, state: RobotStateMsg, run: Arc<AtomicBool
 
 #[tokio::test(flavor = "multi_thread")]
 async fn a_fake_robot_gets_torques_for_its_states_and_damping_when_it_falls_silent() {
-    let (a, b) = sessions().await;
+    let (a, b) = pair().await;
     let commands = subscribe(&b, keys::command(&robot())).await;
     let events = subscribe(&b, keys::events(&robot())).await;
     let mut config = sim_config();
@@ -87,7 +87,7 @@ async fn a_fake_robot_gets_torques_for_its_states_and_damping_when_it_falls_sile
 
 #[tokio::test(flavor = "multi_thread")]
 async fn the_jacobian_query_matches_controller_jacobians_at_the_robot_state() {
-    let (a, b) = sessions().await;
+    let (a, b) = pair().await;
     let telemetry = subscribe(&b, keys::telemetry(&robot())).await;
     let mut config = sim_config();
     config.backend = Backend::External;

@@ -32,7 +32,7 @@ async fn the_primitives_listing_names_every_primitive_with_its_kind_and_level() 
 
 #[tokio::test(flavor = "multi_thread")]
 async fn state_publications_carry_name_kind_position_activity_feasibility_margin_and_stamp() {
-    let (a, b) = sessions().await;
+    let (a, b) = pair().await;
     let states = subscribe(&b, keys::every_primitive(&robot(), PrimitiveTopic::State)).await;
     let handle = within(strata_controller::start(a.clone(), sim_config()))
         .await
@@ -69,7 +69,7 @@ async fn hand_step(
     PrimitiveStateMsg,
     PrimitiveStateMsg,
 ) {
-    let (a, b) = sessions().await;
+    let (a, b) = pair().await;
     let states = subscribe(&b, keys::primitive_state(&robot(), &hand())).await;
     let handle = within(strata_controller::start(a.clone(), config))
         .await
@@ -369,7 +369,7 @@ async fn obstacles_replace_the_world_of_the_controller() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn jacobian_and_effective_mass_queries_have_the_shapes_of_the_primitive() {
-    let (a, b) = sessions().await;
+    let (a, b) = pair().await;
     let states = subscribe(&b, keys::primitive_state(&robot(), &hand())).await;
     let handle = within(strata_controller::start(a.clone(), sim_config()))
         .await

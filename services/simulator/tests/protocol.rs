@@ -8,41 +8,10 @@ use std::time::Duration;
 use strata_schemas::keys::{self, Id};
 use strata_schemas::{CommandMode, CommandMsg, RobotStateMsg};
 use strata_simulator::{SimulatorConfig, start};
-use tokio::time::timeout;
+use strata_testkit::net::{TIMEOUT, bounded, pair, within};
 
 fn robot_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../robots/jvrc1")
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
-fn peer(listen: Option<u16>, connect: Option<u16>) -> zenoh::Config {
-    let mut c = zenoh::Config::default();
-    c.insert_json5("mode", r#""peer""#).unwrap();
-    c.insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
-    let endpoints = |p: Option<u16>| match p {
-        Some(p) => format!(r#"["tcp/127.0.0.1:{p}"]"#),
-        None => "[]".to_string(),
-    };
-    c.insert_json5("listen/endpoints", &endpoints(listen))
-        .unwrap();
-    c.insert_json5("connect/endpoints", &endpoints(connect))
-        .unwrap();
-    c
-}
-
-async fn sessions() -> (zenoh::Session, zenoh::Session) {
-    let port = free_port();
-    let a = zenoh::open(peer(Some(port), None)).await.unwrap();
-    let b = zenoh::open(peer(None, Some(port))).await.unwrap();
-    (a, b)
 }
 
 fn config(real_time: bool) -> SimulatorConfig {
@@ -56,7 +25,7 @@ async fn wait_state(
     states: &zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>,
     mut pred: impl FnMut(&RobotStateMsg) -> bool,
 ) -> RobotStateMsg {
-    timeout(Duration::from_secs(20), async {
+    bounded(TIMEOUT, "a matching state", async {
         loop {
             let sample = states.recv_async().await.unwrap();
             let msg: RobotStateMsg =
@@ -67,12 +36,11 @@ async fn wait_state(
         }
     })
     .await
-    .expect("no matching state in time")
 }
 
 #[tokio::test(flavor = "multi_thread")]
 async fn publishes_states_that_follow_the_model_conventions_and_holds_the_robot_up() {
-    let (node, client) = sessions().await;
+    let (node, client) = pair().await;
     let robot = Id::new("jvrc1").unwrap();
     let states = client
         .declare_subscriber(keys::state(&robot))
@@ -106,7 +74,7 @@ async fn publishes_states_that_follow_the_model_conventions_and_holds_the_robot_
 
 #[tokio::test(flavor = "multi_thread")]
 async fn applies_valid_torque_commands_and_refuses_bad_ones() {
-    let (node, client) = sessions().await;
+    let (node, client) = pair().await;
     let robot = Id::new("jvrc1").unwrap();
     let states = client
         .declare_subscriber(keys::state(&robot))
@@ -119,13 +87,12 @@ async fn applies_valid_torque_commands_and_refuses_bad_ones() {
     let sim = start(node, config(true)).await.unwrap();
     let state = wait_state(&states, |_| true).await;
     let na = state.v.len() - 6;
-    timeout(Duration::from_secs(10), async {
+    within(async {
         while !commands.matching_status().await.unwrap().matching() {
             tokio::time::sleep(Duration::from_millis(5)).await;
         }
     })
-    .await
-    .unwrap();
+    .await;
     let bad = [
         "{not json".to_string(),
         r#"{"stamp":0,"mode":"torque","tau":[1,2]}"#.to_string(),
@@ -145,7 +112,7 @@ async fn applies_valid_torque_commands_and_refuses_bad_ones() {
         .put(serde_json::to_vec(&zero).unwrap())
         .await
         .unwrap();
-    timeout(Duration::from_secs(10), async {
+    bounded(TIMEOUT, "the commands to be counted", async {
         loop {
             let s = sim.stats();
             if s.commands >= 1 && s.rejected_commands >= bad.len() as u64 {
@@ -154,8 +121,7 @@ async fn applies_valid_torque_commands_and_refuses_bad_ones() {
             tokio::time::sleep(Duration::from_millis(5)).await;
         }
     })
-    .await
-    .expect("commands not counted");
+    .await;
     let stats = sim.shutdown().unwrap();
     assert_eq!(stats.rejected_commands, bad.len() as u64);
     assert_eq!(stats.commands, 1);

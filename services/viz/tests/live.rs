@@ -2,7 +2,6 @@
 //! and queryables on the same session), recording to an `.rrd` file.
 
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 use strata_model::LoadedRobot;
 use strata_schemas::keys::{self, Id};
@@ -10,37 +9,23 @@ use strata_schemas::{
     CategoryMsg, EffectiveMassMsg, EventMsg, GainsMsg, GoalMsg, KindMsg, LawMsg, PrimitiveInfo,
     PrimitiveStateMsg, RobotStateMsg, ShapeMsg, TelemetryMsg,
 };
+use strata_testkit::net::{TIMEOUT, bounded, listening_peer, within};
 use strata_viz::{Sink, VizStats, start};
-use tokio::time::timeout;
-
-const LIMIT: Duration = Duration::from_secs(20);
 
 fn robot_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/jvrc1")
 }
 
+/// A peer on loopback that listens on a port of its own.
 async fn session() -> zenoh::Session {
-    let mut config = zenoh::Config::default();
-    for (key, value) in [
-        ("mode", r#""peer""#),
-        ("scouting/multicast/enabled", "false"),
-        ("listen/endpoints", r#"["tcp/127.0.0.1:0"]"#),
-        ("connect/endpoints", "[]"),
-    ] {
-        config.insert_json5(key, value).unwrap();
-    }
-    timeout(LIMIT, zenoh::open(config)).await.unwrap().unwrap()
+    listening_peer().await.0
 }
 
 /// The live view of `robot` on `session`, started (within the limit) with `sink`.
 async fn view(session: &zenoh::Session, robot: &Id, sink: Sink) -> strata_viz::VizHandle {
-    timeout(
-        LIMIT,
-        start(session.clone(), robot.clone(), &robot_dir(), sink),
-    )
-    .await
-    .unwrap()
-    .unwrap()
+    within(start(session.clone(), robot.clone(), &robot_dir(), sink))
+        .await
+        .unwrap()
 }
 
 /// The JSON bytes of a wire payload.
@@ -165,9 +150,8 @@ async fn serve(
 
 async fn wait_for(view: &strata_viz::VizHandle, what: impl Fn(&VizStats) -> bool) -> VizStats {
     let mut rx = view.watch();
-    let stats = timeout(LIMIT, rx.wait_for(|s| what(s)))
+    let stats = bounded(TIMEOUT, "the view to log", rx.wait_for(|s| what(s)))
         .await
-        .expect("the view did not log in time")
         .unwrap();
     *stats
 }
@@ -198,12 +182,7 @@ async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
     let model = LoadedRobot::load(&robot_dir(), "jvrc1").unwrap().model;
     let put = |key: String, body: Vec<u8>| {
         let session = session.clone();
-        async move {
-            timeout(LIMIT, session.put(key, body))
-                .await
-                .unwrap()
-                .unwrap()
-        }
+        async move { within(session.put(key, body)).await.unwrap() }
     };
     for i in 0..3 {
         let stamp = 1.0 + 0.1 * f64::from(i);
@@ -268,14 +247,14 @@ async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
     assert_eq!(seen.dropped, 0);
     assert_eq!(seen.refused, 0);
 
-    let stats = timeout(LIMIT, view.shutdown()).await.unwrap().unwrap();
+    let stats = within(view.shutdown()).await.unwrap();
     assert!(stats.received >= seen.received);
     listing_q.abort();
     mass_q.abort();
     disabled_q.abort();
     let len = std::fs::metadata(&path).unwrap().len();
     assert!(len > 0, "{} is empty", path.display());
-    timeout(LIMIT, session.close()).await.unwrap().unwrap();
+    within(session.close()).await.unwrap();
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -295,10 +274,7 @@ async fn malformed_payloads_are_refused_and_counted_without_stopping_the_view() 
         (keys::events(&robot), br#"{"type":"feasibility"}"#.to_vec()),
     ];
     for (key, body) in bad {
-        timeout(LIMIT, session.put(key, body))
-            .await
-            .unwrap()
-            .unwrap();
+        within(session.put(key, body)).await.unwrap();
     }
     let seen = wait_for(&view, |s| s.refused >= 4).await;
     assert_eq!(seen.robot_poses, 0);
@@ -309,14 +285,13 @@ async fn malformed_payloads_are_refused_and_counted_without_stopping_the_view() 
         active: true,
         stamp: 2.0,
     };
-    timeout(LIMIT, session.put(keys::events(&robot), json!(event)))
+    within(session.put(keys::events(&robot), json!(event)))
         .await
-        .unwrap()
         .unwrap();
     wait_for(&view, |s| s.events == 1).await;
-    timeout(LIMIT, view.shutdown()).await.unwrap().unwrap();
+    within(view.shutdown()).await.unwrap();
     assert!(std::fs::metadata(&path).unwrap().len() > 0);
-    timeout(LIMIT, session.close()).await.unwrap().unwrap();
+    within(session.close()).await.unwrap();
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -330,8 +305,8 @@ async fn connecting_to_an_absent_viewer_starts_and_shuts_down_in_bounded_time() 
     let url = format!("rerun+http://127.0.0.1:{port}/proxy");
     let view = view(&session, &robot, Sink::Connect(Some(url))).await;
     // Nothing listens: the flush may fail, but shutdown returns.
-    let _ = timeout(LIMIT, view.shutdown()).await.unwrap();
-    timeout(LIMIT, session.close()).await.unwrap().unwrap();
+    let _ = within(view.shutdown()).await;
+    within(session.close()).await.unwrap();
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -339,9 +314,7 @@ async fn a_viewer_url_that_is_not_a_proxy_endpoint_is_refused() {
     let session = session().await;
     let robot = Id::new("jvrc1").unwrap();
     let sink = Sink::Connect(Some("not a url".into()));
-    let err = timeout(LIMIT, start(session.clone(), robot, &robot_dir(), sink))
-        .await
-        .unwrap();
+    let err = within(start(session.clone(), robot, &robot_dir(), sink)).await;
     assert!(matches!(err, Err(strata_viz::VizError::Recording(_))));
-    timeout(LIMIT, session.close()).await.unwrap().unwrap();
+    within(session.close()).await.unwrap();
 }

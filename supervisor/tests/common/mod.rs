@@ -2,7 +2,7 @@
 //! behaviours, loopback Zenoh peers, a fake controller, and HTTP helpers.
 #![allow(dead_code)]
 
-use std::net::{SocketAddr, TcpListener};
+use std::net::SocketAddr;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -14,17 +14,18 @@ use http_body_util::BodyExt;
 use serde_json::Value;
 use strata_control::Controller;
 use strata_model::LoadedRobot;
+use strata_schemas::keys::PrimitiveTopic;
 use strata_schemas::{
     BehaviourSpec, ErrorMsg, EventMsg, GoalMsg, PrimitiveInfo, PrimitiveStateMsg,
 };
 use strata_supervisor::{AppState, RobotEvent, SupervisorConfig};
+use strata_testkit::net::RobotKeys;
 use tokio::sync::mpsc;
 use tower::ServiceExt;
 use zenoh::Session;
 use zenoh::pubsub::Publisher;
 
-/// Every await in the tests is bounded by this.
-pub const T: Duration = Duration::from_secs(10);
+pub use strata_testkit::net::{TIMEOUT, connected_peer, listening_peer, lonely_peer};
 
 pub const ROBOT: &str = "jvrc1";
 
@@ -75,44 +76,9 @@ pub fn config(dir: &Path) -> SupervisorConfig {
     }
 }
 
-pub fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
-/// A loopback peer: listening on `listen`, connecting to `connect`.
-pub async fn peer(listen: Option<u16>, connect: Option<u16>) -> Session {
-    let mut c = zenoh::Config::default();
-    c.insert_json5("mode", r#""peer""#).unwrap();
-    c.insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
-    let listen: Vec<String> = listen
-        .iter()
-        .map(|p| format!("tcp/127.0.0.1:{p}"))
-        .collect();
-    let connect: Vec<String> = connect
-        .iter()
-        .map(|p| format!("tcp/127.0.0.1:{p}"))
-        .collect();
-    c.insert_json5("listen/endpoints", &serde_json::to_string(&listen).unwrap())
-        .unwrap();
-    c.insert_json5(
-        "connect/endpoints",
-        &serde_json::to_string(&connect).unwrap(),
-    )
-    .unwrap();
-    tokio::time::timeout(T, zenoh::open(c))
-        .await
-        .unwrap()
-        .unwrap()
-}
-
 /// A session that sees no controller.
 pub async fn lonely_state(dir: &Path) -> AppState {
-    AppState::new(peer(None, None).await, config(dir)).unwrap()
+    AppState::new(lonely_peer().await, config(dir)).unwrap()
 }
 
 /// Sends a request through the router from a loopback peer.
@@ -151,17 +117,20 @@ pub async fn call_from(
     }
     let mut req = req.body(body.map_or_else(Body::empty, Body::from)).unwrap();
     req.extensions_mut().insert(ConnectInfo(peer));
-    let response = tokio::time::timeout(T, strata_supervisor::router(state.clone()).oneshot(req))
-        .await
-        .unwrap()
-        .unwrap();
+    let response = tokio::time::timeout(
+        TIMEOUT,
+        strata_supervisor::router(state.clone()).oneshot(req),
+    )
+    .await
+    .unwrap()
+    .unwrap();
     let status = response.status();
     let content_type = response
         .headers()
         .get("content-type")
         .map(|v| v.to_str().unwrap().to_string())
         .unwrap_or_default();
-    let bytes = tokio::time::timeout(T, response.into_body().collect())
+    let bytes = tokio::time::timeout(TIMEOUT, response.into_body().collect())
         .await
         .unwrap()
         .unwrap()
@@ -175,7 +144,7 @@ pub async fn next_event(
     rx: &mut tokio::sync::broadcast::Receiver<RobotEvent>,
     pick: impl Fn(&RobotEvent) -> bool,
 ) -> RobotEvent {
-    tokio::time::timeout(T, async {
+    tokio::time::timeout(TIMEOUT, async {
         loop {
             let e = rx.recv().await.unwrap();
             if pick(&e) {
@@ -188,12 +157,12 @@ pub async fn next_event(
 }
 
 /// How a fake controller joins the network.
-#[derive(Clone, Copy, Debug)]
-pub enum Link {
-    /// Connects to a peer listening on this port.
-    Connect(u16),
-    /// Listens on this port.
-    Listen(u16),
+#[derive(Clone, Debug)]
+pub enum Link<'a> {
+    /// Connects to a peer listening on this endpoint.
+    Connect(&'a str),
+    /// Listens on a loopback port of its own ([`FakeController::endpoint`]).
+    Listen,
 }
 
 /// How the fake controller answers behaviour queries.
@@ -211,6 +180,9 @@ pub enum Answer {
 pub struct FakeController {
     pub session: Session,
     pub robot: String,
+    /// Where it listens, when it was started with [`Link::Listen`].
+    pub endpoint: Option<String>,
+    keys: RobotKeys,
     /// The specs it received for activation.
     pub received: mpsc::UnboundedReceiver<BehaviourSpec>,
     /// The goals put on its primitives, by primitive.
@@ -240,19 +212,23 @@ fn infos(spec: &BehaviourSpec) -> Vec<PrimitiveInfo> {
 impl FakeController {
     /// Joins the network through `link`, runs `active` and answers as
     /// `answer` says.
-    pub async fn start(link: Link, active: BehaviourSpec, answer: Answer) -> FakeController {
-        let session = match link {
-            Link::Connect(port) => peer(None, Some(port)).await,
-            Link::Listen(port) => peer(Some(port), None).await,
+    pub async fn start(link: Link<'_>, active: BehaviourSpec, answer: Answer) -> FakeController {
+        let (session, endpoint) = match link {
+            Link::Connect(endpoint) => (connected_peer(endpoint).await, None),
+            Link::Listen => {
+                let (session, endpoint) = listening_peer().await;
+                (session, Some(endpoint))
+            }
         };
         let robot = ROBOT.to_string();
+        let keys = RobotKeys::new(&robot);
         let active = Arc::new(Mutex::new(active));
         let (tx, received) = mpsc::unbounded_channel();
         let (gtx, goals) = mpsc::unbounded_channel();
 
         let a = active.clone();
         let behaviour = session
-            .declare_queryable(format!("strata/{robot}/behaviour"))
+            .declare_queryable(keys.behaviour())
             .callback(move |q| {
                 if answer == Answer::Silent {
                     if let Some(p) = q.payload() {
@@ -293,7 +269,7 @@ impl FakeController {
             .unwrap();
         let a = active.clone();
         let primitives = session
-            .declare_queryable(format!("strata/{robot}/primitives"))
+            .declare_queryable(keys.primitives())
             .callback(move |q| {
                 if answer == Answer::Silent {
                     std::mem::forget(q);
@@ -306,28 +282,27 @@ impl FakeController {
             })
             .await
             .unwrap();
+        let goal_keys = keys.clone();
         let goal_sub = session
-            .declare_subscriber(format!("strata/{robot}/primitives/*/goal"))
+            .declare_subscriber(keys.every_primitive(PrimitiveTopic::Goal))
             .callback(move |s| {
-                let key = s.key_expr().as_str().to_string();
-                let primitive = key.split('/').nth(3).unwrap().to_string();
+                let primitive = goal_keys.primitive_of(s.key_expr().as_str()).unwrap();
                 let goal: GoalMsg = serde_json::from_slice(&s.payload().to_bytes()).unwrap();
                 let _ = gtx.send((primitive, goal));
             })
             .await
             .unwrap();
-        let events = session
-            .declare_publisher(format!("strata/{robot}/events"))
-            .await
-            .unwrap();
+        let events = session.declare_publisher(keys.events()).await.unwrap();
         let token = session
             .liveliness()
-            .declare_token(format!("strata/{robot}/alive"))
+            .declare_token(keys.alive())
             .await
             .unwrap();
         FakeController {
             session,
             robot,
+            endpoint,
+            keys,
             received,
             goals,
             events,
@@ -340,7 +315,7 @@ impl FakeController {
 
     /// Waits until the supervisor's event subscription reaches this session.
     pub async fn wait_for_listener(&self) {
-        tokio::time::timeout(T, async {
+        tokio::time::timeout(TIMEOUT, async {
             let listener = self.events.matching_listener().await.unwrap();
             if self.events.matching_status().await.unwrap().matching() {
                 return;
@@ -398,7 +373,7 @@ impl FakeController {
         };
         self.session
             .put(
-                format!("strata/{}/primitives/{primitive}/state", self.robot),
+                self.keys.primitive_state(primitive),
                 serde_json::to_vec(&s).unwrap(),
             )
             .await
@@ -412,10 +387,7 @@ impl FakeController {
             ..GoalMsg::default()
         };
         self.session
-            .put(
-                format!("strata/{}/primitives/{primitive}/goal", self.robot),
-                serde_json::to_vec(&g).unwrap(),
-            )
+            .put(self.keys.goal(primitive), serde_json::to_vec(&g).unwrap())
             .await
             .unwrap();
     }
@@ -425,14 +397,14 @@ impl FakeController {
     }
 
     pub async fn next_goal(&mut self) -> (String, GoalMsg) {
-        tokio::time::timeout(T, self.goals.recv())
+        tokio::time::timeout(TIMEOUT, self.goals.recv())
             .await
             .unwrap()
             .unwrap()
     }
 
     pub async fn next_received(&mut self) -> BehaviourSpec {
-        tokio::time::timeout(T, self.received.recv())
+        tokio::time::timeout(TIMEOUT, self.received.recv())
             .await
             .unwrap()
             .unwrap()
@@ -448,7 +420,7 @@ impl FakeController {
             ..
         } = self;
         drop((_token, _queryables, _goals, events));
-        tokio::time::timeout(T, session.close())
+        tokio::time::timeout(TIMEOUT, session.close())
             .await
             .unwrap()
             .unwrap();

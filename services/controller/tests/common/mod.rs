@@ -1,12 +1,11 @@
-//! Shared by the tests: two Zenoh peers on loopback, the test behaviour, a
-//! controller on the in-process simulator with the simulated clock.
+//! Shared by the tests: the test behaviour, a controller on the in-process
+//! simulator with the simulated clock, seen from a second Zenoh peer on
+//! loopback (`strata_testkit::net`).
 #![allow(dead_code)]
 
-use std::future::IntoFuture;
 use std::path::PathBuf;
-use std::time::Duration;
 
-use strata_controller::{Backend, Clock, ControllerConfig, ControllerHandle, zenoh_config};
+use strata_controller::{Backend, Clock, ControllerConfig, ControllerHandle};
 use strata_schemas::keys::{self, Id};
 use strata_schemas::{BehaviourSpec, EventMsg, from_json_slice};
 use strata_sim::SimConfig;
@@ -15,12 +14,7 @@ use zenoh::handlers::FifoChannelHandler;
 use zenoh::pubsub::Subscriber;
 use zenoh::sample::Sample;
 
-/// Every await of the tests is bounded by this.
-pub const TIMEOUT: Duration = Duration::from_secs(20);
-
-pub async fn within<T>(f: impl IntoFuture<Output = T>) -> T {
-    tokio::time::timeout(TIMEOUT, f).await.expect("timed out")
-}
+pub use strata_testkit::net::{TIMEOUT, pair, within};
 
 pub fn robot() -> Id {
     Id::new("jvrc1").unwrap()
@@ -51,25 +45,6 @@ pub fn sim_config() -> ControllerConfig {
     c
 }
 
-/// Two peers: the first listens on a free loopback port, the second connects.
-pub async fn sessions() -> (Session, Session) {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
-    let a = within(zenoh::open(
-        zenoh_config(std::slice::from_ref(&endpoint), &[], None).unwrap(),
-    ))
-    .await
-    .unwrap();
-    let b = within(zenoh::open(zenoh_config(&[], &[endpoint], None).unwrap()))
-        .await
-        .unwrap();
-    (a, b)
-}
-
 /// Waits for the controller's liveliness token as seen from `client`.
 pub async fn wait_alive(client: &Session) {
     let sub = within(
@@ -85,7 +60,7 @@ pub async fn wait_alive(client: &Session) {
 
 /// A controller on session `a` (in-process sim, simulated clock), seen alive from `b`.
 pub async fn controller(config: ControllerConfig) -> (ControllerHandle, Session, Session) {
-    let (a, b) = sessions().await;
+    let (a, b) = pair().await;
     let handle = within(strata_controller::start(a.clone(), config))
         .await
         .unwrap();
