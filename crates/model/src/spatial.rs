@@ -890,11 +890,6 @@ mod tests {
         assert!((lhs.linear - rhs.linear).norm() < 1e-12);
         assert!((lhs.angular - rhs.angular).norm() < 1e-12);
     }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
 
     #[test]
     fn the_shortest_arc_from_z_turns_z_onto_the_direction() {
