@@ -100,6 +100,7 @@ mod error;
 pub mod geometry;
 pub mod hierarchy;
 mod probe;
+mod ramp;
 mod spec;
 mod switcher;
 
@@ -110,8 +111,9 @@ pub use hierarchy::{
     MAX_LEVEL_ROWS, MAX_OBSTACLES, Primitive, PrimitiveJacobians, PrimitiveState,
 };
 pub use probe::{CyclePhase, CycleProbe};
+pub use ramp::{Ramp, smoothstep};
 pub use spec::{
     Category, Gains, Goal, HierarchySpec, Law, LevelSpec, MirrorPair, Options, PrimitiveKind,
     PrimitiveSpec,
 };
-pub use switcher::Switcher;
+pub use switcher::{Switched, Switcher};

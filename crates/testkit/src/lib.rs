@@ -23,3 +23,6 @@ pub mod reference;
 pub mod robots;
 
 pub use robots::{jvrc1, planar3, standing, xarm7};
+
+#[cfg(feature = "net")]
+pub mod net;

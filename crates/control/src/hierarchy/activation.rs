@@ -13,6 +13,7 @@ use super::model::CapsuleRef;
 use super::tolerances::{COINCIDENT_POINTS, MIN_ZONE_SPAN, PRESSURE_OPINION};
 use super::{ActivationChange, HierarchyData, HierarchyModel, MAX_OBSTACLES, Primitive, Resolved};
 use crate::geometry::{Proximity, Shape, capsule_shape, segment_segment};
+use crate::ramp::smoothstep;
 use crate::spec::Gains;
 use strata_model::dense::dot;
 
@@ -193,7 +194,7 @@ impl ConstraintRow {
     pub(crate) fn weight(&self, g: &Gains) -> f64 {
         let span = (g.activation_distance - g.safety_distance).max(MIN_ZONE_SPAN);
         let x = ((g.activation_distance - self.distance) / span).clamp(0.0, 1.0);
-        x * x * (3.0 - 2.0 * x) * self.blend.weight()
+        smoothstep(x) * self.blend.weight()
     }
 }
 

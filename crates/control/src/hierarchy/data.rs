@@ -8,6 +8,7 @@ use strata_model::spatial::Vec3;
 use super::{CycleEvents, CycleOutput, MAX_LEVEL_ROWS, Primitive};
 use crate::contact::ContactRows;
 use crate::geometry::{Proximity, Shape};
+use crate::ramp::Ramp;
 
 /// What the cycle writes, and the goals, gains and obstacles set between
 /// cycles: every buffer is allocated when the hierarchy is built.
@@ -38,46 +39,9 @@ pub(crate) struct HierarchyData {
 }
 
 /// Blend state of a primitive or a constraint row: `w` of the crate docs'
-/// blending, a smoothstep of a linear ramp `alpha`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Blend {
-    /// Whether it blends in (true) or out.
-    pub(crate) target: bool,
-    /// The linear ramp in [0, 1].
-    pub(crate) alpha: f64,
-}
-
-impl Blend {
-    /// Settled on (`alpha = 1`) or off (`alpha = 0`).
-    pub(crate) fn new(on: bool) -> Self {
-        Blend {
-            target: on,
-            alpha: if on { 1.0 } else { 0.0 },
-        }
-    }
-    /// Moves the ramp toward its target over `blend_time` (at once when 0).
-    pub(crate) fn step(&mut self, dt: f64, blend_time: f64) {
-        let rate = if blend_time > 0.0 {
-            dt / blend_time
-        } else {
-            1.0
-        };
-        if self.target {
-            self.alpha = (self.alpha + rate).min(1.0);
-        } else {
-            self.alpha = (self.alpha - rate).max(0.0);
-        }
-    }
-    /// Smoothstep of the linear ramp: continuous slope at both ends.
-    pub(crate) fn weight(&self) -> f64 {
-        let a = self.alpha;
-        a * a * (3.0 - 2.0 * a)
-    }
-    /// Whether it has rows this cycle (not settled off).
-    pub(crate) fn live(&self) -> bool {
-        self.alpha > 0.0 || self.target
-    }
-}
+/// blending, a smoothstep of a linear ramp `alpha` (the crate's one
+/// [`Ramp`]).
+pub(crate) type Blend = Ramp;
 
 /// One distance-type constraint row (a joint-limit side, an obstacle pair,
 /// a self-collision pair).
