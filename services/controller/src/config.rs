@@ -10,6 +10,11 @@ use strata_sim::SimConfig;
 
 use crate::error::ControllerError;
 
+/// Lowest and highest `SCHED_FIFO` priority accepted (it lives with the
+/// configuration it bounds, so that the loop depends on the configuration
+/// and not the other way round).
+pub const PRIORITY_RANGE: std::ops::RangeInclusive<u8> = 1..=99;
+
 /// Highest control rate accepted (Hz).
 pub const MAX_RATE: f64 = 10_000.0;
 
@@ -136,7 +141,7 @@ impl ControllerConfig {
             return Err(bad("hold_damping", "must be finite and >= 0"));
         }
         if let Some(p) = self.realtime_priority {
-            if !crate::PRIORITY_RANGE.contains(&p) {
+            if !PRIORITY_RANGE.contains(&p) {
                 return Err(bad("realtime_priority", "must be in 1..=99"));
             }
             if matches!(

@@ -117,8 +117,8 @@ pub mod realtime;
 mod service;
 mod stats;
 
-pub use config::{Backend, Clock, ControllerConfig, MAX_RATE, zenoh_config};
+pub use config::{Backend, Clock, ControllerConfig, MAX_RATE, PRIORITY_RANGE, zenoh_config};
 pub use error::ControllerError;
-pub use realtime::{PRIORITY_RANGE, Scheduling};
+pub use realtime::Scheduling;
 pub use service::{ControllerHandle, start};
 pub use stats::{LoopReport, LoopStats};

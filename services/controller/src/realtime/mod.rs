@@ -29,7 +29,7 @@ pub use built::Built;
 pub use host::{Host, Prepared, ReadKind, ReadReply, Sink};
 pub use messages::{MAX_NV, StateSample};
 pub use rt::{CycleStatus, RtLoop};
-pub use sched::{PRIORITY_RANGE, Scheduling};
+pub use sched::Scheduling;
 
 use crate::config::{Backend, Clock, ControllerConfig};
 use crate::error::ControllerError;

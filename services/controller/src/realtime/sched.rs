@@ -6,9 +6,6 @@
 
 use std::fmt;
 
-/// Lowest and highest `SCHED_FIFO` priority accepted.
-pub const PRIORITY_RANGE: std::ops::RangeInclusive<u8> = 1..=99;
-
 /// How the loop thread is scheduled.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Scheduling {
