@@ -139,7 +139,7 @@ fn a_refusal_of_the_controller_carries_the_json_path() {
     let too_many = format!(
         r#"{{"name":"walls","obstacles":[{}],"levels":[{{"name":"postures","category":"posture",
             "primitives":[{{"name":"posture","kind":{{"type":"joint_posture"}}}}]}}]}}"#,
-        vec![r#"{"type":"sphere","center":[1,0,1],"radius":0.1}"#; 9].join(",")
+        [r#"{"type":"sphere","center":[1,0,1],"radius":0.1}"#; 9].join(",")
     );
     let e = build_controller(&model, Some(&collision), &from_json(&too_many).unwrap()).unwrap_err();
     assert_eq!((e.code, e.path.as_str()), (code::OUT_OF_RANGE, "obstacles"));
