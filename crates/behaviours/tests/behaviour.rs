@@ -6,20 +6,16 @@ use std::sync::Arc;
 use serde_json::{Value, json};
 use strata_behaviours::*;
 use strata_control::{Category, Controller, Gains, Law, MirrorPair, PrimitiveKind, Shape};
-use strata_model::{Model, ModelBuilder, RobotCollision};
+use strata_model::{Model, RobotCollision};
 use strata_schemas::*;
 
 fn root() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
+/// JVRC-1 as the services load it (the test kit's loader).
 fn jvrc1() -> (Arc<Model>, RobotCollision) {
-    let model = ModelBuilder::new()
-        .floating(true)
-        .build_from_file(root().join("robots/jvrc1/jvrc1.urdf"))
-        .unwrap();
-    let collision =
-        RobotCollision::from_json_file(root().join("robots/jvrc1/collision.json")).unwrap();
+    let (model, collision) = strata_testkit::jvrc1();
     (Arc::new(model), collision)
 }
 
