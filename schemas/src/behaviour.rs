@@ -7,6 +7,65 @@ use serde::{Deserialize, Deserializer, Serialize};
 use crate::error::deserialize_tagged;
 use crate::{GainsMsg, GoalMsg};
 
+/// Declares a wire enum internally tagged by `type` (`{"type": "sphere",
+/// ...}`) and deserialized through [`deserialize_tagged`], which keeps the
+/// path of the errors below the tag. One list of variants and fields makes
+/// both the enum and the externally tagged form that `deserialize_tagged`
+/// reads, so that their fields and serde defaults cannot drift apart. A
+/// field takes doc comments, then at most one `#[serde(...)]`, then at most
+/// one `#[schemars(...)]`; the externally tagged form takes the serde one.
+macro_rules! tagged_enum {
+    (
+        $(#[$attr:meta])*
+        pub enum $name:ident {
+            $(
+                $(#[doc = $variant_doc:literal])*
+                $variant:ident {
+                    $(
+                        $(#[doc = $field_doc:literal])*
+                        $(#[serde($($serde:tt)*)])?
+                        $(#[schemars($($schemars:tt)*)])?
+                        $field:ident: $ty:ty,
+                    )*
+                },
+            )*
+        }
+    ) => {
+        $(#[$attr])*
+        #[derive(Serialize, JsonSchema)]
+        #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+        pub enum $name {
+            $(
+                $(#[doc = $variant_doc])*
+                $variant {
+                    $(
+                        $(#[doc = $field_doc])*
+                        $(#[serde($($serde)*)])?
+                        $(#[schemars($($schemars)*)])?
+                        $field: $ty,
+                    )*
+                },
+            )*
+        }
+
+        impl<'de> Deserialize<'de> for $name {
+            fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+                /// The externally tagged form: `{"sphere": {...}}`.
+                #[derive(Deserialize)]
+                #[serde(rename_all = "snake_case", deny_unknown_fields)]
+                enum External {
+                    $($variant { $($(#[serde($($serde)*)])? $field: $ty,)* },)*
+                }
+                deserialize_tagged(deserializer, |de| {
+                    Ok(match External::deserialize(de)? {
+                        $(External::$variant { $($field),* } => $name::$variant { $($field),* },)*
+                    })
+                })
+            }
+        }
+    };
+}
+
 /// A behaviour: levels of primitives, highest priority first, with the
 /// supervisor's infeasibility policy.
 ///
@@ -160,197 +219,129 @@ fn all6() -> [bool; 6] {
     [true; 6]
 }
 
-/// What a primitive controls, tagged by `type` (the kinds of
-/// `strata_control::PrimitiveKind`). Frames are URDF link names; joints are
-/// model DoF names; capsules and soles are names of the robot's collision
-/// model. Axes are world axes.
-#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
-pub enum KindMsg {
-    /// Position of a point of a frame (task).
-    Position {
-        /// Link name.
-        frame: String,
-        /// The point in the frame (m); default the frame origin.
-        #[serde(default)]
-        offset: [f64; 3],
-        /// Controlled axes x y z; default all.
-        #[serde(default = "all3")]
-        axes: [bool; 3],
-    },
-    /// Orientation of a frame (task).
-    Orientation {
-        /// Link name.
-        frame: String,
-        /// Controlled rotation axes x y z; default all.
-        #[serde(default = "all3")]
-        axes: [bool; 3],
-    },
-    /// Position and orientation of a frame (task).
-    Pose {
-        /// Link name.
-        frame: String,
-        /// The point in the frame (m); default the frame origin.
-        #[serde(default)]
-        offset: [f64; 3],
-        /// Controlled rows: linear x y z, angular x y z; default all.
-        #[serde(default = "all6")]
-        axes: [bool; 6],
-    },
-    /// The centre of mass (task; usually in the balance level).
-    CenterOfMass {
-        /// Controlled axes x y z; default all (`[true, true, false]` for
-        /// balance over the feet).
-        #[serde(default = "all3")]
-        axes: [bool; 3],
-    },
-    /// Joint posture toward the goal's `posture` (posture).
-    JointPosture {
-        /// Joints; default every actuated joint.
-        #[serde(default)]
-        joints: Vec<String>,
-    },
-    /// Effort-minimizing posture: least gravity torques (posture).
-    EffortPosture {
-        /// Joints; default every actuated revolute joint.
-        #[serde(default)]
-        joints: Vec<String>,
-    },
-    /// Symmetry posture (posture).
-    SymmetryPosture {
-        /// Mirror pairs.
-        pairs: Vec<MirrorPairMsg>,
-    },
-    /// Joint-limit avoidance (constraint).
-    JointLimits {
-        /// Joints; default every actuated joint with finite limits.
-        #[serde(default)]
-        joints: Vec<String>,
-    },
-    /// Near-body obstacle avoidance against the world obstacles (constraint).
-    Obstacles {
-        /// Robot capsules; default all.
-        #[serde(default)]
-        capsules: Vec<String>,
-    },
-    /// Self-collision avoidance (constraint).
-    SelfCollision {
-        /// Capsule pairs; default the collision model's pair list.
-        #[serde(default)]
-        pairs: Vec<[String; 2]>,
-    },
-    /// A rigid 6D foot contact at a sole (support).
-    Foot {
-        /// Sole name (`left_foot`).
-        sole: String,
-        /// Coulomb friction coefficient, > 0.
-        #[schemars(extend("exclusiveMinimum" = 0))]
-        friction: f64,
-    },
-    /// A point contact (support).
-    PointContact {
-        /// Link name.
-        frame: String,
-        /// The point in the frame (m); default the frame origin.
-        #[serde(default)]
-        offset: [f64; 3],
-        /// Coulomb friction coefficient, > 0.
-        #[schemars(extend("exclusiveMinimum" = 0))]
-        friction: f64,
-    },
-}
-
-/// [`KindMsg`] externally tagged, for [`deserialize_tagged`]: the same
-/// variants, fields and defaults (the compiler checks the first two).
-#[derive(Deserialize)]
-#[serde(remote = "KindMsg", rename_all = "snake_case", deny_unknown_fields)]
-enum KindRepr {
-    Position {
-        frame: String,
-        #[serde(default)]
-        offset: [f64; 3],
-        #[serde(default = "all3")]
-        axes: [bool; 3],
-    },
-    Orientation {
-        frame: String,
-        #[serde(default = "all3")]
-        axes: [bool; 3],
-    },
-    Pose {
-        frame: String,
-        #[serde(default)]
-        offset: [f64; 3],
-        #[serde(default = "all6")]
-        axes: [bool; 6],
-    },
-    CenterOfMass {
-        #[serde(default = "all3")]
-        axes: [bool; 3],
-    },
-    JointPosture {
-        #[serde(default)]
-        joints: Vec<String>,
-    },
-    EffortPosture {
-        #[serde(default)]
-        joints: Vec<String>,
-    },
-    SymmetryPosture {
-        pairs: Vec<MirrorPairMsg>,
-    },
-    JointLimits {
-        #[serde(default)]
-        joints: Vec<String>,
-    },
-    Obstacles {
-        #[serde(default)]
-        capsules: Vec<String>,
-    },
-    SelfCollision {
-        #[serde(default)]
-        pairs: Vec<[String; 2]>,
-    },
-    Foot {
-        sole: String,
-        friction: f64,
-    },
-    PointContact {
-        frame: String,
-        #[serde(default)]
-        offset: [f64; 3],
-        friction: f64,
-    },
-}
-
-impl<'de> Deserialize<'de> for KindMsg {
-    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        deserialize_tagged(deserializer, |de| KindRepr::deserialize(de))
+tagged_enum! {
+    /// What a primitive controls, tagged by `type` (the kinds of
+    /// `strata_control::PrimitiveKind`). Frames are URDF link names; joints are
+    /// model DoF names; capsules and soles are names of the robot's collision
+    /// model. Axes are world axes.
+    #[derive(Clone, Debug, PartialEq)]
+    pub enum KindMsg {
+        /// Position of a point of a frame (task).
+        Position {
+            /// Link name.
+            frame: String,
+            /// The point in the frame (m); default the frame origin.
+            #[serde(default)]
+            offset: [f64; 3],
+            /// Controlled axes x y z; default all.
+            #[serde(default = "all3")]
+            axes: [bool; 3],
+        },
+        /// Orientation of a frame (task).
+        Orientation {
+            /// Link name.
+            frame: String,
+            /// Controlled rotation axes x y z; default all.
+            #[serde(default = "all3")]
+            axes: [bool; 3],
+        },
+        /// Position and orientation of a frame (task).
+        Pose {
+            /// Link name.
+            frame: String,
+            /// The point in the frame (m); default the frame origin.
+            #[serde(default)]
+            offset: [f64; 3],
+            /// Controlled rows: linear x y z, angular x y z; default all.
+            #[serde(default = "all6")]
+            axes: [bool; 6],
+        },
+        /// The centre of mass (task; usually in the balance level).
+        CenterOfMass {
+            /// Controlled axes x y z; default all (`[true, true, false]` for
+            /// balance over the feet).
+            #[serde(default = "all3")]
+            axes: [bool; 3],
+        },
+        /// Joint posture toward the goal's `posture` (posture).
+        JointPosture {
+            /// Joints; default every actuated joint.
+            #[serde(default)]
+            joints: Vec<String>,
+        },
+        /// Effort-minimizing posture: least gravity torques (posture).
+        EffortPosture {
+            /// Joints; default every actuated revolute joint.
+            #[serde(default)]
+            joints: Vec<String>,
+        },
+        /// Symmetry posture (posture).
+        SymmetryPosture {
+            /// Mirror pairs.
+            pairs: Vec<MirrorPairMsg>,
+        },
+        /// Joint-limit avoidance (constraint).
+        JointLimits {
+            /// Joints; default every actuated joint with finite limits.
+            #[serde(default)]
+            joints: Vec<String>,
+        },
+        /// Near-body obstacle avoidance against the world obstacles (constraint).
+        Obstacles {
+            /// Robot capsules; default all.
+            #[serde(default)]
+            capsules: Vec<String>,
+        },
+        /// Self-collision avoidance (constraint).
+        SelfCollision {
+            /// Capsule pairs; default the collision model's pair list.
+            #[serde(default)]
+            pairs: Vec<[String; 2]>,
+        },
+        /// A rigid 6D foot contact at a sole (support).
+        Foot {
+            /// Sole name (`left_foot`).
+            sole: String,
+            /// Coulomb friction coefficient, > 0.
+            #[schemars(extend("exclusiveMinimum" = 0))]
+            friction: f64,
+        },
+        /// A point contact (support).
+        PointContact {
+            /// Link name.
+            frame: String,
+            /// The point in the frame (m); default the frame origin.
+            #[serde(default)]
+            offset: [f64; 3],
+            /// Coulomb friction coefficient, > 0.
+            #[schemars(extend("exclusiveMinimum" = 0))]
+            friction: f64,
+        },
     }
 }
 
 /// Options of the hierarchy; absent fields take `strata_control::Options::default()`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct OptionsMsg {
     /// Normalised eigenvalue below which a direction is damped (default 0.05).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     #[schemars(range(min = 0))]
     pub discard_threshold: Option<f64>,
     /// Margin below which a primitive is infeasible (default 0.05).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     #[schemars(range(min = 0))]
     pub feasibility_threshold: Option<f64>,
     /// Feasible again above `feasibility_threshold * (1 + feasibility_hysteresis)` (default 0.5).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     #[schemars(range(min = 0))]
     pub feasibility_hysteresis: Option<f64>,
     /// Time over which primitives and constraint rows blend in and out (s, default 0.05).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     #[schemars(range(min = 0))]
     pub blend_time: Option<f64>,
     /// Saturate torques at the URDF effort limits (default true).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub saturate_torques: Option<bool>,
 }
 
@@ -358,64 +349,38 @@ fn identity_quaternion() -> [f64; 4] {
     [0.0, 0.0, 0.0, 1.0]
 }
 
-/// A world obstacle, tagged by `type`; world coordinates (m).
-#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ShapeMsg {
-    /// `{"type":"sphere","center":[0.5,0,1],"radius":0.1}`
-    Sphere {
-        /// Centre.
-        center: [f64; 3],
-        /// Radius, >= 0.
-        #[schemars(range(min = 0))]
-        radius: f64,
-    },
-    /// The points within `radius` of the segment `a`-`b`.
-    Capsule {
-        /// Segment start.
-        a: [f64; 3],
-        /// Segment end.
-        b: [f64; 3],
-        /// Radius, >= 0.
-        #[schemars(range(min = 0))]
-        radius: f64,
-    },
-    /// An oriented box (a wall is a thin box).
-    Box {
-        /// Centre.
-        center: [f64; 3],
-        /// Orientation of the box axes, quaternion `[x, y, z, w]`; default identity.
-        #[serde(default = "identity_quaternion")]
-        orientation: [f64; 4],
-        /// Half extents along the box axes, >= 0.
-        half_extents: [f64; 3],
-    },
-}
-
-/// [`ShapeMsg`] externally tagged, for [`deserialize_tagged`].
-#[derive(Deserialize)]
-#[serde(remote = "ShapeMsg", rename_all = "snake_case", deny_unknown_fields)]
-enum ShapeRepr {
-    Sphere {
-        center: [f64; 3],
-        radius: f64,
-    },
-    Capsule {
-        a: [f64; 3],
-        b: [f64; 3],
-        radius: f64,
-    },
-    Box {
-        center: [f64; 3],
-        #[serde(default = "identity_quaternion")]
-        orientation: [f64; 4],
-        half_extents: [f64; 3],
-    },
-}
-
-impl<'de> Deserialize<'de> for ShapeMsg {
-    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        deserialize_tagged(deserializer, |de| ShapeRepr::deserialize(de))
+tagged_enum! {
+    /// A world obstacle, tagged by `type`; world coordinates (m).
+    #[derive(Clone, Debug, PartialEq)]
+    pub enum ShapeMsg {
+        /// `{"type":"sphere","center":[0.5,0,1],"radius":0.1}`
+        Sphere {
+            /// Centre.
+            center: [f64; 3],
+            /// Radius, >= 0.
+            #[schemars(range(min = 0))]
+            radius: f64,
+        },
+        /// The points within `radius` of the segment `a`-`b`.
+        Capsule {
+            /// Segment start.
+            a: [f64; 3],
+            /// Segment end.
+            b: [f64; 3],
+            /// Radius, >= 0.
+            #[schemars(range(min = 0))]
+            radius: f64,
+        },
+        /// An oriented box (a wall is a thin box).
+        Box {
+            /// Centre.
+            center: [f64; 3],
+            /// Orientation of the box axes, quaternion `[x, y, z, w]`; default identity.
+            #[serde(default = "identity_quaternion")]
+            orientation: [f64; 4],
+            /// Half extents along the box axes, >= 0.
+            half_extents: [f64; 3],
+        },
     }
 }
 

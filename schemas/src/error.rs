@@ -279,9 +279,10 @@ const SUBPATH: char = '\u{1f}';
 
 /// Deserializes an internally tagged object (`{"type": "sphere", ...}`)
 /// through `external`, a deserializer of its externally tagged form
-/// (`{"sphere": {...}}`, a serde `remote` mirror of the enum). serde's own
-/// internally tagged enums buffer the object and lose the path of the
-/// errors inside it (`kind` instead of `kind.axes`); this keeps it.
+/// (`{"sphere": {...}}`, the mirror that `tagged_enum!` in `behaviour.rs`
+/// declares with the enum). serde's own internally tagged enums buffer the
+/// object and lose the path of the errors inside it (`kind` instead of
+/// `kind.axes`); this keeps it.
 pub(crate) fn deserialize_tagged<'de, D, T>(
     deserializer: D,
     external: impl FnOnce(

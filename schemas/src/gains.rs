@@ -107,57 +107,45 @@ impl JsonSchema for PerAxis {
 /// `activation_distance - safety_distance` must be positive. A maximum set
 /// to `null` means no limit.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct GainsMsg {
     /// Stiffness `K_p` (1/s^2; N/m or N m/rad for the impedance law).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub stiffness: Option<PerAxis>,
     /// Damping `K_d` (1/s; N s/m or N m s/rad for the impedance law).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub damping: Option<PerAxis>,
     /// Desired apparent inertia of the impedance law (kg, kg m^2), > 0.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub inertia: Option<PerAxis>,
     /// Largest linear velocity the PD law commands (m/s; rad/s for
     /// postures); `null` for none.
-    #[serde(
-        default,
-        skip_serializing_if = "Option::is_none",
-        deserialize_with = "limit"
-    )]
+    #[serde(skip_serializing_if = "Option::is_none", deserialize_with = "limit")]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub max_velocity: Option<Option<f64>>,
     /// Largest angular velocity the PD law commands (rad/s); `null` for none.
-    #[serde(
-        default,
-        skip_serializing_if = "Option::is_none",
-        deserialize_with = "limit"
-    )]
+    #[serde(skip_serializing_if = "Option::is_none", deserialize_with = "limit")]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub max_angular_velocity: Option<Option<f64>>,
     /// Largest task force `|Lambda* F*|` (N); `null` for none.
-    #[serde(
-        default,
-        skip_serializing_if = "Option::is_none",
-        deserialize_with = "limit"
-    )]
+    #[serde(skip_serializing_if = "Option::is_none", deserialize_with = "limit")]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub max_force: Option<Option<f64>>,
     /// Gain of the force loop of the hybrid law (dimensionless).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     #[schemars(range(min = 0))]
     pub force_gain: Option<f64>,
     /// Constraints: the distance to keep (m; rad for joint limits).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     #[schemars(range(min = 0))]
     pub safety_distance: Option<f64>,
     /// Constraints: the distance below which the constraint activates; must
     /// exceed `safety_distance`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     #[schemars(range(min = 0))]
     pub activation_distance: Option<f64>,
     /// Constraints: released beyond `activation_distance * (1 + hysteresis)`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     #[schemars(range(min = 0))]
     pub hysteresis: Option<f64>,
 }

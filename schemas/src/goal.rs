@@ -22,41 +22,41 @@ pub const QUATERNION_TOLERANCE: f64 = 1e-3;
 /// list of its entry in the `primitives` listing); the controller refuses
 /// the others with `not_applicable`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct GoalMsg {
     /// Desired position (m, world): a frame point or the centre of mass.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub position: Option<[f64; 3]>,
     /// Desired orientation, quaternion `[x, y, z, w]`; normalised when its
     /// norm is within 1e-3 of 1, refused otherwise.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub orientation: Option<[f64; 4]>,
     /// Desired velocity (m/s, rad/s): 3 or 6 values.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     #[schemars(schema_with = "crate::schema::linear_or_spatial")]
     pub velocity: Option<Vec<f64>>,
     /// Feed-forward acceleration (m/s^2, rad/s^2): 3 or 6 values.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     #[schemars(schema_with = "crate::schema::linear_or_spatial")]
     pub acceleration: Option<Vec<f64>>,
     /// Desired force of the force-controlled rows of a hybrid law (N, N m):
     /// 3 or 6 values.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     #[schemars(schema_with = "crate::schema::linear_or_spatial")]
     pub force: Option<Vec<f64>>,
     /// Measured interaction force at the task point for the impedance law
     /// (N, N m): 3 or 6 values.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     #[schemars(schema_with = "crate::schema::linear_or_spatial")]
     pub measured_force: Option<Vec<f64>>,
     /// Joint posture: optimal joint values (rad or m), one per joint of the
     /// posture primitive, inside the joint limits.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub posture: Option<Vec<f64>>,
     /// Part of a teleoperation stream: the controller's watchdog holds the
     /// primitive at its current state when the stream stops. One-shot goals
     /// (`false`, the default) stay until replaced.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub continuous: bool,
 }
 

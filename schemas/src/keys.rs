@@ -204,9 +204,7 @@ impl Key {
         let robot = || Id::new(chunks[1]);
         match chunks.len() {
             3 => {
-                let topic = RobotTopic::ALL
-                    .into_iter()
-                    .find(|t| t.as_str() == chunks[2])
+                let topic = find_topic(RobotTopic::ALL, RobotTopic::as_str, chunks[2])
                     .ok_or_else(|| bad("unknown robot topic"))?;
                 Ok(Key::Robot {
                     robot: robot()?,
@@ -214,9 +212,7 @@ impl Key {
                 })
             }
             5 if chunks[2] == "primitives" => {
-                let topic = PrimitiveTopic::ALL
-                    .into_iter()
-                    .find(|t| t.as_str() == chunks[4])
+                let topic = find_topic(PrimitiveTopic::ALL, PrimitiveTopic::as_str, chunks[4])
                     .ok_or_else(|| bad("unknown primitive topic"))?;
                 Ok(Key::Primitive {
                     robot: robot()?,
@@ -236,6 +232,15 @@ impl Key {
             Key::Robot { robot, .. } | Key::Primitive { robot, .. } => robot,
         }
     }
+}
+
+/// The topic among `all` whose key chunk (`as_str`) is `chunk`.
+fn find_topic<T: Copy, const N: usize>(
+    all: [T; N],
+    as_str: fn(T) -> &'static str,
+    chunk: &str,
+) -> Option<T> {
+    all.into_iter().find(|t| as_str(*t) == chunk)
 }
 
 impl fmt::Display for Key {
@@ -290,59 +295,62 @@ fn primitive_key(robot: &Id, primitive: &Id, topic: PrimitiveTopic) -> String {
     .to_string()
 }
 
-/// `strata/<robot>/state`.
-pub fn state(robot: &Id) -> String {
-    robot_key(robot, RobotTopic::State)
-}
-/// `strata/<robot>/command`.
-pub fn command(robot: &Id) -> String {
-    robot_key(robot, RobotTopic::Command)
-}
-/// `strata/<robot>/primitives`.
-pub fn primitives(robot: &Id) -> String {
-    robot_key(robot, RobotTopic::Primitives)
-}
-/// `strata/<robot>/behaviour`.
-pub fn behaviour(robot: &Id) -> String {
-    robot_key(robot, RobotTopic::Behaviour)
-}
-/// `strata/<robot>/events`.
-pub fn events(robot: &Id) -> String {
-    robot_key(robot, RobotTopic::Events)
-}
-/// `strata/<robot>/alive`.
-pub fn alive(robot: &Id) -> String {
-    robot_key(robot, RobotTopic::Alive)
-}
-/// `strata/<robot>/telemetry`.
-pub fn telemetry(robot: &Id) -> String {
-    robot_key(robot, RobotTopic::Telemetry)
+/// Declares one key builder per topic: `robot_keys!` for
+/// `strata/<robot>/<topic>` (`fn state(robot)`), `primitive_keys!` for
+/// `strata/<robot>/primitives/<p>/<topic>` (`fn goal(robot, primitive)`).
+macro_rules! robot_keys {
+    ($($(#[$doc:meta])* $name:ident => $topic:ident;)*) => {
+        $(
+            $(#[$doc])*
+            pub fn $name(robot: &Id) -> String {
+                robot_key(robot, RobotTopic::$topic)
+            }
+        )*
+    };
 }
 
-/// `strata/<robot>/obstacles`.
-pub fn obstacles(robot: &Id) -> String {
-    robot_key(robot, RobotTopic::Obstacles)
+/// See [`robot_keys`].
+macro_rules! primitive_keys {
+    ($($(#[$doc:meta])* $name:ident => $topic:ident;)*) => {
+        $(
+            $(#[$doc])*
+            pub fn $name(robot: &Id, primitive: &Id) -> String {
+                primitive_key(robot, primitive, PrimitiveTopic::$topic)
+            }
+        )*
+    };
 }
 
-/// `strata/<robot>/primitives/<p>/state`.
-pub fn primitive_state(robot: &Id, primitive: &Id) -> String {
-    primitive_key(robot, primitive, PrimitiveTopic::State)
+robot_keys! {
+    /// `strata/<robot>/state`.
+    state => State;
+    /// `strata/<robot>/command`.
+    command => Command;
+    /// `strata/<robot>/primitives`.
+    primitives => Primitives;
+    /// `strata/<robot>/behaviour`.
+    behaviour => Behaviour;
+    /// `strata/<robot>/events`.
+    events => Events;
+    /// `strata/<robot>/alive`.
+    alive => Alive;
+    /// `strata/<robot>/telemetry`.
+    telemetry => Telemetry;
+    /// `strata/<robot>/obstacles`.
+    obstacles => Obstacles;
 }
-/// `strata/<robot>/primitives/<p>/jacobian`.
-pub fn jacobian(robot: &Id, primitive: &Id) -> String {
-    primitive_key(robot, primitive, PrimitiveTopic::Jacobian)
-}
-/// `strata/<robot>/primitives/<p>/effective_mass`.
-pub fn effective_mass(robot: &Id, primitive: &Id) -> String {
-    primitive_key(robot, primitive, PrimitiveTopic::EffectiveMass)
-}
-/// `strata/<robot>/primitives/<p>/goal`.
-pub fn goal(robot: &Id, primitive: &Id) -> String {
-    primitive_key(robot, primitive, PrimitiveTopic::Goal)
-}
-/// `strata/<robot>/primitives/<p>/gains`.
-pub fn gains(robot: &Id, primitive: &Id) -> String {
-    primitive_key(robot, primitive, PrimitiveTopic::Gains)
+
+primitive_keys! {
+    /// `strata/<robot>/primitives/<p>/state`.
+    primitive_state => State;
+    /// `strata/<robot>/primitives/<p>/jacobian`.
+    jacobian => Jacobian;
+    /// `strata/<robot>/primitives/<p>/effective_mass`.
+    effective_mass => EffectiveMass;
+    /// `strata/<robot>/primitives/<p>/goal`.
+    goal => Goal;
+    /// `strata/<robot>/primitives/<p>/gains`.
+    gains => Gains;
 }
 
 /// The subscription to one topic of every primitive of a robot:

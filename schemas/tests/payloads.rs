@@ -1,33 +1,10 @@
 //! Wire payloads: the minimal forms parse, every type round-trips, and every
 //! malformed input gives a `WireError` with the right code and path.
 
-use std::fmt::Debug;
+mod common;
 
-use serde::Serialize;
-use serde::de::DeserializeOwned;
+use common::{assert_err, assert_parse_errs, parse_err, round_trip};
 use strata_schemas::*;
-
-/// Serializes, parses back, and compares; also through `serde_json::Value`.
-fn round_trip<T: Serialize + DeserializeOwned + PartialEq + Debug>(value: &T) {
-    let text = serde_json::to_string(value).unwrap();
-    let back: T = from_json(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
-    assert_eq!(&back, value, "{text}");
-    let again: T = serde_json::from_value(serde_json::to_value(value).unwrap()).unwrap();
-    assert_eq!(&again, value);
-}
-
-/// The error of parsing `json` as a `T`.
-fn parse_err<T: DeserializeOwned + Debug>(json: &str) -> WireError {
-    match from_json::<T>(json) {
-        Ok(v) => panic!("{json} parsed as {v:?}"),
-        Err(e) => e,
-    }
-}
-
-fn assert_err(e: &WireError, code: &str, path: &str) {
-    assert_eq!((e.code, e.path.as_str()), (code, path), "{e}");
-    assert!(!e.message.is_empty());
-}
 
 #[test]
 fn malformed_json_is_refused() {
@@ -39,8 +16,10 @@ fn malformed_json_is_refused() {
     ] {
         assert_err(&parse_err::<GoalMsg>(json), code::INVALID_JSON, "");
     }
-    assert_err(&parse_err::<GoalMsg>("true"), code::INVALID_TYPE, "");
-    assert_err(&parse_err::<GoalMsg>(r#""goal""#), code::INVALID_TYPE, "");
+    assert_parse_errs::<GoalMsg>(&[
+        ("true", code::INVALID_TYPE, ""),
+        (r#""goal""#, code::INVALID_TYPE, ""),
+    ]);
     // Bytes (a Zenoh payload) behave the same.
     let e = from_json_slice::<GoalMsg>(br#"{"position":[0,0,1e400]}"#).unwrap_err();
     assert_err(&e, code::NON_FINITE, "position[2]");
@@ -64,30 +43,24 @@ fn the_feasibility_event_has_its_documented_form() {
         serde_json::from_str::<serde_json::Value>(json).unwrap()
     );
 
-    assert_err(
-        &parse_err::<EventMsg>(r#"{"type":"feasibilty","primitive":"a"}"#),
-        code::UNKNOWN_VARIANT,
-        "type",
-    );
-    assert_err(
-        &parse_err::<EventMsg>(
+    assert_parse_errs::<EventMsg>(&[
+        (
+            r#"{"type":"feasibilty","primitive":"a"}"#,
+            code::UNKNOWN_VARIANT,
+            "type",
+        ),
+        (
             r#"{"type":"feasibility","primitive":"a","feasible":true,"stamp":1}"#,
+            code::MISSING_FIELD,
+            "margin",
         ),
-        code::MISSING_FIELD,
-        "margin",
-    );
-    assert_err(
-        &parse_err::<EventMsg>(
+        (
             r#"{"type":"activation","primitive":"a","active":true,"stamp":1,"x":0}"#,
+            code::UNKNOWN_FIELD,
+            "x",
         ),
-        code::UNKNOWN_FIELD,
-        "x",
-    );
-    assert_err(
-        &parse_err::<EventMsg>(r#"{"primitive":"a"}"#),
-        code::MISSING_FIELD,
-        "type",
-    );
+        (r#"{"primitive":"a"}"#, code::MISSING_FIELD, "type"),
+    ]);
 }
 
 #[test]

@@ -9,7 +9,7 @@ use strata_schemas::check::{check_id, join};
 use strata_schemas::{BehaviourSpec, OptionsMsg, Policy, PrimitiveMsg, WireError, code};
 
 use crate::error::wire_error;
-use crate::gains::GainsMsgExt;
+use crate::gains::{GainsMsgExt, non_negative};
 use crate::goal::GoalMsgExt;
 use crate::kind::{KindMsgExt, name_path, to_category, to_law};
 use crate::shape::shapes;
@@ -248,46 +248,25 @@ pub trait OptionsMsgExt {
 
 impl OptionsMsgExt for OptionsMsg {
     fn to_options(&self) -> Result<Options, WireError> {
-        let mut o = Options::default();
-        for (field, v, out) in [
-            (
+        let d = Options::default();
+        Ok(Options {
+            discard_threshold: non_negative(
                 "discard_threshold",
                 self.discard_threshold,
-                &mut o.discard_threshold,
-            ),
-            (
+                d.discard_threshold,
+            )?,
+            feasibility_threshold: non_negative(
                 "feasibility_threshold",
                 self.feasibility_threshold,
-                &mut o.feasibility_threshold,
-            ),
-            (
+                d.feasibility_threshold,
+            )?,
+            feasibility_hysteresis: non_negative(
                 "feasibility_hysteresis",
                 self.feasibility_hysteresis,
-                &mut o.feasibility_hysteresis,
-            ),
-            ("blend_time", self.blend_time, &mut o.blend_time),
-        ] {
-            if let Some(x) = v {
-                if !x.is_finite() {
-                    return Err(WireError::new(
-                        code::NON_FINITE,
-                        field,
-                        "value is not finite",
-                    ));
-                }
-                if x < 0.0 {
-                    return Err(WireError::new(
-                        code::OUT_OF_RANGE,
-                        field,
-                        format!("{x} is out of range: must be >= 0"),
-                    ));
-                }
-                *out = x;
-            }
-        }
-        if let Some(s) = self.saturate_torques {
-            o.saturate_torques = s;
-        }
-        Ok(o)
+                d.feasibility_hysteresis,
+            )?,
+            blend_time: non_negative("blend_time", self.blend_time, d.blend_time)?,
+            saturate_torques: self.saturate_torques.unwrap_or(d.saturate_torques),
+        })
     }
 }

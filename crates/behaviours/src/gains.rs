@@ -39,25 +39,15 @@ impl GainsMsgExt for GainsMsg {
                 None => {}
             }
         }
-        for (field, v, out) in [
-            ("force_gain", self.force_gain, &mut g.force_gain),
-            (
-                "safety_distance",
-                self.safety_distance,
-                &mut g.safety_distance,
-            ),
-            (
-                "activation_distance",
-                self.activation_distance,
-                &mut g.activation_distance,
-            ),
-            ("hysteresis", self.hysteresis, &mut g.hysteresis),
-        ] {
-            if let Some(x) = v {
-                check_number(x, false).map_err(|e| e.within(field))?;
-                *out = x;
-            }
-        }
+        g.force_gain = non_negative("force_gain", self.force_gain, g.force_gain)?;
+        g.safety_distance =
+            non_negative("safety_distance", self.safety_distance, g.safety_distance)?;
+        g.activation_distance = non_negative(
+            "activation_distance",
+            self.activation_distance,
+            g.activation_distance,
+        )?;
+        g.hysteresis = non_negative("hysteresis", self.hysteresis, g.hysteresis)?;
         if g.activation_distance <= g.safety_distance {
             let field = if self.activation_distance.is_some() || self.safety_distance.is_none() {
                 "activation_distance"
@@ -74,6 +64,21 @@ impl GainsMsgExt for GainsMsg {
             ));
         }
         Ok(g)
+    }
+}
+
+/// `value` when present, `current` when absent; a present value must be
+/// finite and `>= 0`, and its errors name `field`.
+pub(crate) fn non_negative(
+    field: &str,
+    value: Option<f64>,
+    current: f64,
+) -> Result<f64, WireError> {
+    match value {
+        Some(x) => check_number(x, false)
+            .map(|()| x)
+            .map_err(|e| e.within(field)),
+        None => Ok(current),
     }
 }
 

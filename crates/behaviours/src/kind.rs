@@ -17,143 +17,156 @@ pub trait KindMsgExt {
 
 impl KindMsgExt for KindMsg {
     fn to_kind(&self) -> Result<PrimitiveKind, WireError> {
-        let name = |field: &str, s: &str| {
-            if s.is_empty() {
-                Err(WireError::new(
-                    code::INVALID_VALUE,
-                    field,
-                    "must not be empty",
-                ))
-            } else {
-                Ok(s.to_string())
-            }
-        };
-        let names = |field: &str, list: &[String]| -> Result<Vec<String>, WireError> {
-            list.iter()
-                .enumerate()
-                .map(|(i, s)| name(&format!("{field}[{i}]"), s))
-                .collect()
-        };
-        let axes = |a: &[bool]| {
-            if a.iter().any(|x| *x) {
-                Ok(())
-            } else {
-                Err(WireError::new(
-                    code::INVALID_VALUE,
-                    "axes",
-                    "no axis selected",
-                ))
-            }
-        };
-        let friction = |mu: f64| {
-            if mu.is_finite() && mu > 0.0 {
-                Ok(mu)
-            } else {
-                Err(WireError::new(
-                    code::OUT_OF_RANGE,
-                    "friction",
-                    format!("{mu} is out of range: must be > 0"),
-                ))
-            }
-        };
-        Ok(match self {
-            KindMsg::Position {
-                frame,
-                offset,
-                axes: a,
-            } => {
-                check_finite("offset", offset)?;
-                axes(a)?;
-                PrimitiveKind::Position {
-                    frame: name("frame", frame)?,
-                    offset: *offset,
-                    axes: *a,
-                }
-            }
-            KindMsg::Orientation { frame, axes: a } => {
-                axes(a)?;
-                PrimitiveKind::Orientation {
-                    frame: name("frame", frame)?,
-                    axes: *a,
-                }
-            }
-            KindMsg::Pose {
-                frame,
-                offset,
-                axes: a,
-            } => {
-                check_finite("offset", offset)?;
-                axes(a)?;
-                PrimitiveKind::Pose {
-                    frame: name("frame", frame)?,
-                    offset: *offset,
-                    axes: *a,
-                }
-            }
-            KindMsg::CenterOfMass { axes: a } => {
-                axes(a)?;
-                PrimitiveKind::CenterOfMass { axes: *a }
-            }
-            KindMsg::JointPosture { joints } => PrimitiveKind::JointPosture {
-                joints: names("joints", joints)?,
-            },
-            KindMsg::EffortPosture { joints } => PrimitiveKind::EffortPosture {
-                joints: names("joints", joints)?,
-            },
-            KindMsg::SymmetryPosture { pairs } => {
-                let mut out = Vec::with_capacity(pairs.len());
-                for (i, p) in pairs.iter().enumerate() {
-                    let at = format!("pairs[{i}]");
-                    if p.sign != 1.0 && p.sign != -1.0 {
-                        let msg = format!("{} is not 1 or -1", p.sign);
-                        return Err(WireError::new(
-                            code::INVALID_VALUE,
-                            format!("{at}.sign"),
-                            msg,
-                        ));
-                    }
-                    out.push(MirrorPair {
-                        left: name(&format!("{at}.left"), &p.left)?,
-                        right: name(&format!("{at}.right"), &p.right)?,
-                        sign: p.sign,
-                    });
-                }
-                PrimitiveKind::SymmetryPosture { pairs: out }
-            }
-            KindMsg::JointLimits { joints } => PrimitiveKind::JointLimits {
-                joints: names("joints", joints)?,
-            },
-            KindMsg::Obstacles { capsules } => PrimitiveKind::Obstacles {
-                capsules: names("capsules", capsules)?,
-            },
-            KindMsg::SelfCollision { pairs } => {
-                let mut out = Vec::with_capacity(pairs.len());
-                for (i, [a, b]) in pairs.iter().enumerate() {
-                    out.push([
-                        name(&format!("pairs[{i}][0]"), a)?,
-                        name(&format!("pairs[{i}][1]"), b)?,
-                    ]);
-                }
-                PrimitiveKind::SelfCollision { pairs: out }
-            }
-            KindMsg::Foot { sole, friction: mu } => PrimitiveKind::Foot {
-                sole: name("sole", sole)?,
-                friction: friction(*mu)?,
-            },
-            KindMsg::PointContact {
-                frame,
-                offset,
-                friction: mu,
-            } => {
-                check_finite("offset", offset)?;
-                PrimitiveKind::PointContact {
-                    frame: name("frame", frame)?,
-                    offset: *offset,
-                    friction: friction(*mu)?,
-                }
-            }
-        })
+        checked_kind(self)
     }
+}
+
+/// The wire form of a primitive kind.
+pub fn kind_msg(k: &PrimitiveKind) -> KindMsg {
+    wire_kind(k.clone())
+}
+
+/// Declares `checked_kind` (wire to control) and `wire_kind` (control to
+/// wire) from one list of the variants, which carry the same fields on
+/// both sides. Into the controller, each field goes through its check,
+/// given its field name as the path, in the order listed (the order in
+/// which errors are found); back to the wire, it goes as it is, or through
+/// the function after the `/`.
+macro_rules! kind_conversions {
+    ($($variant:ident { $($field:ident: $check:ident $(/ $back:ident)?),* })*) => {
+        fn checked_kind(kind: &KindMsg) -> Result<PrimitiveKind, WireError> {
+            Ok(match kind {
+                $(KindMsg::$variant { $($field),* } => PrimitiveKind::$variant {
+                    $($field: $check(stringify!($field), $field)?),*
+                },)*
+            })
+        }
+
+        fn wire_kind(kind: PrimitiveKind) -> KindMsg {
+            match kind {
+                $(PrimitiveKind::$variant { $($field),* } => KindMsg::$variant {
+                    $($field: $($back)?($field)),*
+                },)*
+            }
+        }
+    };
+}
+
+kind_conversions! {
+    Position { offset: finite, axes: some_axis, frame: name }
+    Orientation { axes: some_axis, frame: name }
+    Pose { offset: finite, axes: some_axis, frame: name }
+    CenterOfMass { axes: some_axis }
+    JointPosture { joints: names }
+    EffortPosture { joints: names }
+    SymmetryPosture { pairs: mirror_pairs / mirror_pair_msgs }
+    JointLimits { joints: names }
+    Obstacles { capsules: names }
+    SelfCollision { pairs: name_pairs }
+    Foot { sole: name, friction: positive }
+    PointContact { offset: finite, frame: name, friction: positive }
+}
+
+/// A name, which must not be empty.
+fn name(field: &str, s: &str) -> Result<String, WireError> {
+    if s.is_empty() {
+        Err(WireError::new(
+            code::INVALID_VALUE,
+            field,
+            "must not be empty",
+        ))
+    } else {
+        Ok(s.to_string())
+    }
+}
+
+/// A list of [`name`]s; the path names the bad element.
+fn names(field: &str, list: &[String]) -> Result<Vec<String>, WireError> {
+    list.iter()
+        .enumerate()
+        .map(|(i, s)| name(&format!("{field}[{i}]"), s))
+        .collect()
+}
+
+/// Pairs of [`name`]s (self-collision capsule pairs).
+fn name_pairs(field: &str, pairs: &[[String; 2]]) -> Result<Vec<[String; 2]>, WireError> {
+    pairs
+        .iter()
+        .enumerate()
+        .map(|(i, [a, b])| {
+            Ok([
+                name(&format!("{field}[{i}][0]"), a)?,
+                name(&format!("{field}[{i}][1]"), b)?,
+            ])
+        })
+        .collect()
+}
+
+/// A point in a frame, every coordinate finite.
+fn finite(field: &str, offset: &[f64; 3]) -> Result<[f64; 3], WireError> {
+    check_finite(field, offset)?;
+    Ok(*offset)
+}
+
+/// Controlled axes, at least one of them selected.
+fn some_axis<const N: usize>(field: &str, axes: &[bool; N]) -> Result<[bool; N], WireError> {
+    if axes.iter().any(|x| *x) {
+        Ok(*axes)
+    } else {
+        Err(WireError::new(
+            code::INVALID_VALUE,
+            field,
+            "no axis selected",
+        ))
+    }
+}
+
+/// A coefficient (Coulomb friction) that must be finite and positive.
+fn positive(field: &str, mu: &f64) -> Result<f64, WireError> {
+    if mu.is_finite() && *mu > 0.0 {
+        Ok(*mu)
+    } else {
+        Err(WireError::new(
+            code::OUT_OF_RANGE,
+            field,
+            format!("{mu} is out of range: must be > 0"),
+        ))
+    }
+}
+
+/// Mirror pairs of a symmetry posture: signs +-1, then both joints named,
+/// pair by pair.
+fn mirror_pairs(field: &str, pairs: &[MirrorPairMsg]) -> Result<Vec<MirrorPair>, WireError> {
+    let mut out = Vec::with_capacity(pairs.len());
+    for (i, p) in pairs.iter().enumerate() {
+        let at = format!("{field}[{i}]");
+        if p.sign != 1.0 && p.sign != -1.0 {
+            let msg = format!("{} is not 1 or -1", p.sign);
+            return Err(WireError::new(
+                code::INVALID_VALUE,
+                format!("{at}.sign"),
+                msg,
+            ));
+        }
+        out.push(MirrorPair {
+            left: name(&format!("{at}.left"), &p.left)?,
+            right: name(&format!("{at}.right"), &p.right)?,
+            sign: p.sign,
+        });
+    }
+    Ok(out)
+}
+
+/// The wire form of mirror pairs.
+fn mirror_pair_msgs(pairs: Vec<MirrorPair>) -> Vec<MirrorPairMsg> {
+    pairs
+        .into_iter()
+        .map(|p| MirrorPairMsg {
+            left: p.left,
+            right: p.right,
+            sign: p.sign,
+        })
+        .collect()
 }
 
 /// The path (relative to the kind) of a joint, capsule or sole name, for
@@ -193,57 +206,6 @@ pub(crate) fn name_path(kind: &KindMsg, target: &str) -> String {
         | KindMsg::Pose { .. }
         | KindMsg::PointContact { .. } => "frame".into(),
         KindMsg::CenterOfMass { .. } => String::new(),
-    }
-}
-
-/// The wire form of a primitive kind.
-pub fn kind_msg(k: &PrimitiveKind) -> KindMsg {
-    match k.clone() {
-        PrimitiveKind::Position {
-            frame,
-            offset,
-            axes,
-        } => KindMsg::Position {
-            frame,
-            offset,
-            axes,
-        },
-        PrimitiveKind::Orientation { frame, axes } => KindMsg::Orientation { frame, axes },
-        PrimitiveKind::Pose {
-            frame,
-            offset,
-            axes,
-        } => KindMsg::Pose {
-            frame,
-            offset,
-            axes,
-        },
-        PrimitiveKind::CenterOfMass { axes } => KindMsg::CenterOfMass { axes },
-        PrimitiveKind::JointPosture { joints } => KindMsg::JointPosture { joints },
-        PrimitiveKind::EffortPosture { joints } => KindMsg::EffortPosture { joints },
-        PrimitiveKind::SymmetryPosture { pairs } => KindMsg::SymmetryPosture {
-            pairs: pairs
-                .into_iter()
-                .map(|p| MirrorPairMsg {
-                    left: p.left,
-                    right: p.right,
-                    sign: p.sign,
-                })
-                .collect(),
-        },
-        PrimitiveKind::JointLimits { joints } => KindMsg::JointLimits { joints },
-        PrimitiveKind::Obstacles { capsules } => KindMsg::Obstacles { capsules },
-        PrimitiveKind::SelfCollision { pairs } => KindMsg::SelfCollision { pairs },
-        PrimitiveKind::Foot { sole, friction } => KindMsg::Foot { sole, friction },
-        PrimitiveKind::PointContact {
-            frame,
-            offset,
-            friction,
-        } => KindMsg::PointContact {
-            frame,
-            offset,
-            friction,
-        },
     }
 }
 

@@ -5,9 +5,14 @@ use std::sync::Arc;
 
 use serde_json::{Value, json};
 use strata_behaviours::*;
-use strata_control::{Category, Controller, Gains, Law, MirrorPair, PrimitiveKind, Shape};
+use strata_control::{Category, Controller, Gains, Law, PrimitiveKind, Shape};
 use strata_model::{Model, RobotCollision};
 use strata_schemas::*;
+use strata_testkit::levels;
+
+#[path = "../../../schemas/tests/common/mod.rs"]
+mod common;
+use common::{assert_err, round_trip};
 
 fn root() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -34,6 +39,21 @@ fn edited(edit: impl FnOnce(&mut Value)) -> Value {
     v
 }
 
+/// The stand fixture with `value` at `path` (`levels[3].primitives[1].law`),
+/// an object field created where it is absent.
+fn with_field(path: &str, value: Value) -> Value {
+    edited(|v| {
+        let field = path
+            .split(['.', '[', ']'])
+            .filter(|key| !key.is_empty())
+            .fold(v, |v, key| match key.parse::<usize>() {
+                Ok(i) => &mut v[i],
+                Err(_) => &mut v[key],
+            });
+        *field = value;
+    })
+}
+
 /// The first error of parsing and converting `v`.
 fn spec_error(v: &Value) -> WireError {
     match from_json::<BehaviourSpec>(&v.to_string()) {
@@ -43,10 +63,6 @@ fn spec_error(v: &Value) -> WireError {
             (Ok(_), Ok(_)) => panic!("{v} was accepted"),
         },
     }
-}
-
-fn assert_err(e: &WireError, code: &str, path: &str) {
-    assert_eq!((e.code, e.path.as_str()), (code, path), "{e}");
 }
 
 #[test]
@@ -73,8 +89,7 @@ fn a_stand_behaviour_builds_a_controller_on_jvrc1() {
         .iter()
         .map(|p| primitive_info(p, &levels[p.level].0, levels[p.level].1))
         .collect();
-    let text = serde_json::to_string(&listing).unwrap();
-    assert_eq!(from_json::<Vec<PrimitiveInfo>>(&text).unwrap(), listing);
+    round_trip(&listing);
     for (info, p) in listing.iter().zip(ctl.primitives()) {
         let declared = behaviour
             .levels
@@ -90,12 +105,7 @@ fn a_stand_behaviour_builds_a_controller_on_jvrc1() {
             info.name
         );
         let state = primitive_state_msg(&p.name, &p.kind, &p.state, 12.5);
-        let text = serde_json::to_string(&state).unwrap();
-        assert_eq!(
-            from_json::<PrimitiveStateMsg>(&text).unwrap(),
-            state,
-            "{text}"
-        );
+        round_trip(&state);
     }
     let info = |name: &str| listing.iter().find(|i| i.name == name).unwrap();
     let torso = info("torso");
@@ -139,16 +149,14 @@ fn a_stand_behaviour_builds_a_controller_on_jvrc1() {
     assert!(state.distance.is_some() && state.position.is_empty());
 
     for e in cycle_events(ctl.events(), ctl.primitives(), 12.5) {
-        let text = serde_json::to_string(&e).unwrap();
-        assert_eq!(from_json::<EventMsg>(&text).unwrap(), e);
+        round_trip(&e);
     }
 }
 
 #[test]
 fn the_stand_behaviour_converts_field_by_field() {
     let behaviour = stand();
-    let text = serde_json::to_string(&behaviour).unwrap();
-    assert_eq!(from_json::<BehaviourSpec>(&text).unwrap(), behaviour);
+    round_trip(&behaviour);
 
     let spec = behaviour.to_spec().unwrap();
     let names: Vec<(&str, Category)> = spec
@@ -225,41 +233,147 @@ fn the_minimal_documented_behaviour_is_accepted() {
 
 #[test]
 fn bad_fields_are_refused_with_their_json_path() {
-    let cases: Vec<(Value, &str, &str)> = vec![
+    // A bad value: the error names its field.
+    for (path, value, code) in [
         (
-            edited(|v| v["levels"][3]["primitives"][0]["kind"]["type"] = json!("positon")),
-            code::UNKNOWN_VARIANT,
             "levels[3].primitives[0].kind.type",
-        ),
-        (
-            edited(|v| v["levels"][1]["category"] = json!("constraints")),
+            json!("positon"),
             code::UNKNOWN_VARIANT,
-            "levels[1].category",
         ),
         (
-            edited(|v| v["levels"][2]["primitives"][0]["gains"]["stiffness"] = json!(-100)),
-            code::OUT_OF_RANGE,
-            "levels[2].primitives[0].gains.stiffness",
+            "levels[1].category",
+            json!("constraints"),
+            code::UNKNOWN_VARIANT,
         ),
+        (
+            "levels[2].primitives[0].gains.stiffness",
+            json!(-100),
+            code::OUT_OF_RANGE,
+        ),
+        (
+            "levels[3].primitives[1].gains.stiffness",
+            json!([1, 2]),
+            code::WRONG_LENGTH,
+        ),
+        (
+            "levels[2].primitives[0].gains.stifness",
+            json!(1),
+            code::UNKNOWN_FIELD,
+        ),
+        (
+            "levels[0].primitives[0].kind.frame",
+            json!("l_ankle"),
+            code::UNKNOWN_FIELD,
+        ),
+        (
+            "levels[0].primitives[0].kind.friction",
+            json!(0),
+            code::OUT_OF_RANGE,
+        ),
+        (
+            "levels[3].primitives[0].kind.axes",
+            json!([false, false, false]),
+            code::INVALID_VALUE,
+        ),
+        (
+            "levels[3].primitives[0].kind.axes",
+            json!([true, true]),
+            code::WRONG_LENGTH,
+        ),
+        (
+            "levels[3].primitives[0].kind.frame",
+            json!(""),
+            code::INVALID_VALUE,
+        ),
+        (
+            "levels[3].primitives[1].goal.orientation",
+            json!([0, 0, 1, 1]),
+            code::NON_UNIT_QUATERNION,
+        ),
+        (
+            "levels[3].primitives[1].goal.velocity",
+            json!([0, 0]),
+            code::WRONG_LENGTH,
+        ),
+        (
+            "levels[3].primitives[1].goal.continuous",
+            json!(true),
+            code::NOT_APPLICABLE,
+        ),
+        (
+            "levels[3].primitives[1].law",
+            json!("p_d"),
+            code::UNKNOWN_VARIANT,
+        ),
+        (
+            "levels[3].primitives[1].policy",
+            json!("panic"),
+            code::UNKNOWN_VARIANT,
+        ),
+        (
+            "levels[3].primitives[1].fallback",
+            json!("Sit"),
+            code::INVALID_ID,
+        ),
+        (
+            "levels[3].primitives[1].enabled",
+            json!("yes"),
+            code::INVALID_TYPE,
+        ),
+        (
+            "levels[3].primitives[1].name",
+            json!("Torso"),
+            code::INVALID_ID,
+        ),
+        (
+            "levels[3].primitives[1].name",
+            json!("com"),
+            code::DUPLICATE_NAME,
+        ),
+        ("levels[4].name", json!("tasks"), code::DUPLICATE_NAME),
+        ("levels[4].name", json!(""), code::INVALID_ID),
+        ("levels[1].primitives", json!([]), code::EMPTY),
+        ("levels", json!([]), code::EMPTY),
+        ("name", json!("stand up"), code::INVALID_ID),
+        ("fallback", json!("stand"), code::INVALID_VALUE),
+        ("options.blend_time", json!(-1), code::OUT_OF_RANGE),
+        ("options.blend", json!(1), code::UNKNOWN_FIELD),
+        ("obstacles[0].radius", json!(-0.1), code::OUT_OF_RANGE),
+        ("obstacles[0].type", json!("cube"), code::UNKNOWN_VARIANT),
+        (
+            "obstacles[1].orientation",
+            json!([0, 0, 0, 3]),
+            code::NON_UNIT_QUATERNION,
+        ),
+        (
+            "obstacles",
+            json!(vec![
+                json!({"type": "sphere", "center": [0, 0, 0], "radius": 1});
+                9
+            ]),
+            code::OUT_OF_RANGE,
+        ),
+        (
+            "levels[3].primitives[0].kind.type",
+            json!(3),
+            code::INVALID_TYPE,
+        ),
+        (
+            "levels[3].primitives[0].kind",
+            json!("position"),
+            code::INVALID_TYPE,
+        ),
+        ("obstacles[0].center", json!([0, 0]), code::WRONG_LENGTH),
+        ("extra", json!(1), code::UNKNOWN_FIELD),
+    ] {
+        assert_err(&spec_error(&with_field(path, value)), code, path);
+    }
+    // Other edits: the error names the field at fault.
+    let cases = [
         (
             edited(|v| v["levels"][3]["primitives"][1]["gains"]["stiffness"] = json!([1, -2, 3])),
             code::OUT_OF_RANGE,
             "levels[3].primitives[1].gains.stiffness[1]",
-        ),
-        (
-            edited(|v| v["levels"][3]["primitives"][1]["gains"]["stiffness"] = json!([1, 2])),
-            code::WRONG_LENGTH,
-            "levels[3].primitives[1].gains.stiffness",
-        ),
-        (
-            edited(|v| v["levels"][2]["primitives"][0]["gains"]["stifness"] = json!(1)),
-            code::UNKNOWN_FIELD,
-            "levels[2].primitives[0].gains.stifness",
-        ),
-        (
-            edited(|v| v["levels"][0]["primitives"][0]["kind"]["frame"] = json!("l_ankle")),
-            code::UNKNOWN_FIELD,
-            "levels[0].primitives[0].kind.frame",
         ),
         (
             edited(|v| {
@@ -274,55 +388,11 @@ fn bad_fields_are_refused_with_their_json_path() {
             "levels[0].primitives[0].kind.friction",
         ),
         (
-            edited(|v| v["levels"][0]["primitives"][0]["kind"]["friction"] = json!(0)),
-            code::OUT_OF_RANGE,
-            "levels[0].primitives[0].kind.friction",
-        ),
-        (
-            edited(|v| {
-                v["levels"][3]["primitives"][0]["kind"]["axes"] = json!([false, false, false])
-            }),
-            code::INVALID_VALUE,
-            "levels[3].primitives[0].kind.axes",
-        ),
-        (
-            edited(|v| v["levels"][3]["primitives"][0]["kind"]["axes"] = json!([true, true])),
-            code::WRONG_LENGTH,
-            "levels[3].primitives[0].kind.axes",
-        ),
-        (
-            edited(|v| v["levels"][3]["primitives"][0]["kind"]["frame"] = json!("")),
-            code::INVALID_VALUE,
-            "levels[3].primitives[0].kind.frame",
-        ),
-        (
-            edited(|v| {
-                v["levels"][3]["primitives"][1]["goal"]["orientation"] = json!([0, 0, 1, 1])
-            }),
-            code::NON_UNIT_QUATERNION,
-            "levels[3].primitives[1].goal.orientation",
-        ),
-        (
             edited(|v| {
                 v["levels"][3]["primitives"][1]["goal"]["orientation"] = json!([0, 0, "NaN", 1])
             }),
             code::NON_FINITE,
             "levels[3].primitives[1].goal.orientation[2]",
-        ),
-        (
-            edited(|v| v["levels"][3]["primitives"][1]["goal"]["velocity"] = json!([0, 0])),
-            code::WRONG_LENGTH,
-            "levels[3].primitives[1].goal.velocity",
-        ),
-        (
-            edited(|v| v["levels"][3]["primitives"][1]["goal"]["continuous"] = json!(true)),
-            code::NOT_APPLICABLE,
-            "levels[3].primitives[1].goal.continuous",
-        ),
-        (
-            edited(|v| v["levels"][3]["primitives"][1]["law"] = json!("p_d")),
-            code::UNKNOWN_VARIANT,
-            "levels[3].primitives[1].law",
         ),
         (
             edited(|v| {
@@ -332,44 +402,9 @@ fn bad_fields_are_refused_with_their_json_path() {
             "levels[3].primitives[1].law.hybrid.force_axes",
         ),
         (
-            edited(|v| v["levels"][3]["primitives"][1]["policy"] = json!("panic")),
-            code::UNKNOWN_VARIANT,
-            "levels[3].primitives[1].policy",
-        ),
-        (
             edited(|v| v["levels"][3]["primitives"][1]["policy"] = json!("switch")),
             code::MISSING_FIELD,
             "levels[3].primitives[1].fallback",
-        ),
-        (
-            edited(|v| v["levels"][3]["primitives"][1]["fallback"] = json!("Sit")),
-            code::INVALID_ID,
-            "levels[3].primitives[1].fallback",
-        ),
-        (
-            edited(|v| v["levels"][3]["primitives"][1]["enabled"] = json!("yes")),
-            code::INVALID_TYPE,
-            "levels[3].primitives[1].enabled",
-        ),
-        (
-            edited(|v| v["levels"][3]["primitives"][1]["name"] = json!("Torso")),
-            code::INVALID_ID,
-            "levels[3].primitives[1].name",
-        ),
-        (
-            edited(|v| v["levels"][3]["primitives"][1]["name"] = json!("com")),
-            code::DUPLICATE_NAME,
-            "levels[3].primitives[1].name",
-        ),
-        (
-            edited(|v| v["levels"][4]["name"] = json!("tasks")),
-            code::DUPLICATE_NAME,
-            "levels[4].name",
-        ),
-        (
-            edited(|v| v["levels"][4]["name"] = json!("")),
-            code::INVALID_ID,
-            "levels[4].name",
         ),
         (
             edited(
@@ -389,65 +424,14 @@ fn bad_fields_are_refused_with_their_json_path() {
             "levels[1].category",
         ),
         (
-            edited(|v| v["levels"][1]["primitives"] = json!([])),
-            code::EMPTY,
-            "levels[1].primitives",
-        ),
-        (edited(|v| v["levels"] = json!([])), code::EMPTY, "levels"),
-        (
-            edited(|v| v["name"] = json!("stand up")),
-            code::INVALID_ID,
-            "name",
-        ),
-        (
             edited(|v| v["policy"] = json!("switch")),
             code::MISSING_FIELD,
             "fallback",
         ),
         (
-            edited(|v| v["fallback"] = json!("stand")),
-            code::INVALID_VALUE,
-            "fallback",
-        ),
-        (
-            edited(|v| v["options"]["blend_time"] = json!(-1)),
-            code::OUT_OF_RANGE,
-            "options.blend_time",
-        ),
-        (
-            edited(|v| v["options"]["blend"] = json!(1)),
-            code::UNKNOWN_FIELD,
-            "options.blend",
-        ),
-        (
-            edited(|v| v["obstacles"][0]["radius"] = json!(-0.1)),
-            code::OUT_OF_RANGE,
-            "obstacles[0].radius",
-        ),
-        (
-            edited(|v| v["obstacles"][0]["type"] = json!("cube")),
-            code::UNKNOWN_VARIANT,
-            "obstacles[0].type",
-        ),
-        (
             edited(|v| v["obstacles"][1]["half_extents"] = json!([0.1, -1, 0.1])),
             code::OUT_OF_RANGE,
             "obstacles[1].half_extents[1]",
-        ),
-        (
-            edited(|v| v["obstacles"][1]["orientation"] = json!([0, 0, 0, 3])),
-            code::NON_UNIT_QUATERNION,
-            "obstacles[1].orientation",
-        ),
-        (
-            edited(|v| {
-                v["obstacles"] = json!(vec![
-                    json!({"type": "sphere", "center": [0, 0, 0], "radius": 1});
-                    9
-                ])
-            }),
-            code::OUT_OF_RANGE,
-            "obstacles",
         ),
         (
             edited(|v| {
@@ -462,19 +446,9 @@ fn bad_fields_are_refused_with_their_json_path() {
             "levels[3].primitives[0].kind.type",
         ),
         (
-            edited(|v| v["levels"][3]["primitives"][0]["kind"]["type"] = json!(3)),
-            code::INVALID_TYPE,
-            "levels[3].primitives[0].kind.type",
-        ),
-        (
             edited(|v| v["levels"][3]["primitives"][0]["kind"]["axes"] = json!([true, "no", true])),
             code::INVALID_TYPE,
             "levels[3].primitives[0].kind.axes[1]",
-        ),
-        (
-            edited(|v| v["levels"][3]["primitives"][0]["kind"] = json!("position")),
-            code::INVALID_TYPE,
-            "levels[3].primitives[0].kind",
         ),
         (
             edited(
@@ -482,16 +456,6 @@ fn bad_fields_are_refused_with_their_json_path() {
             ),
             code::MISSING_FIELD,
             "levels[4].primitives[0].kind.pairs[0].sign",
-        ),
-        (
-            edited(|v| v["obstacles"][0]["center"] = json!([0, 0])),
-            code::WRONG_LENGTH,
-            "obstacles[0].center",
-        ),
-        (
-            edited(|v| v["extra"] = json!(1)),
-            code::UNKNOWN_FIELD,
-            "extra",
         ),
         (
             edited(|v| drop(v.as_object_mut().unwrap().remove("name"))),
@@ -570,28 +534,19 @@ fn every_kind_converts_both_ways() {
             offset: [0.0, 0.0, -0.1],
             axes: [true, false, true],
         },
-        PrimitiveKind::Orientation {
-            frame: "NECK_P_S".into(),
-            axes: [true; 3],
-        },
+        levels::orientation("neck", "NECK_P_S").kind,
         PrimitiveKind::Pose {
             frame: "r_wrist".into(),
             offset: [0.0; 3],
             axes: [true, true, true, false, false, true],
         },
-        PrimitiveKind::CenterOfMass {
-            axes: [true, true, false],
-        },
-        PrimitiveKind::JointPosture { joints: vec![] },
+        levels::com(Gains::default()).kind,
+        levels::posture(Gains::default()).kind,
         PrimitiveKind::EffortPosture {
             joints: vec!["R_KNEE".into()],
         },
         PrimitiveKind::SymmetryPosture {
-            pairs: vec![MirrorPair {
-                left: "L_HIP_R".into(),
-                right: "R_HIP_R".into(),
-                sign: -1.0,
-            }],
+            pairs: vec![levels::mirror("HIP_R", -1.0)],
         },
         PrimitiveKind::JointLimits {
             joints: vec!["R_KNEE".into(), "L_KNEE".into()],
@@ -615,8 +570,7 @@ fn every_kind_converts_both_ways() {
     for kind in &kinds {
         let msg = kind_msg(kind);
         assert_eq!(&msg.to_kind().unwrap(), kind);
-        let text = serde_json::to_string(&msg).unwrap();
-        assert_eq!(from_json::<KindMsg>(&text).unwrap(), msg);
+        round_trip(&msg);
         let tag = serde_json::to_value(&msg).unwrap()["type"]
             .as_str()
             .unwrap()
@@ -632,10 +586,7 @@ fn every_kind_converts_both_ways() {
     ] {
         let msg = law_msg(law);
         assert_eq!(to_law(msg), law);
-        assert_eq!(
-            from_json::<LawMsg>(&serde_json::to_string(&msg).unwrap()).unwrap(),
-            msg
-        );
+        round_trip(&msg);
     }
     assert_eq!(serde_json::to_value(LawMsg::Pd).unwrap(), json!("pd"));
     for c in [
@@ -666,10 +617,7 @@ fn every_kind_converts_both_ways() {
         },
     ] {
         assert!(s.to_shape().unwrap().is_valid());
-        assert_eq!(
-            from_json::<ShapeMsg>(&serde_json::to_string(&s).unwrap()).unwrap(),
-            s
-        );
+        round_trip(&s);
     }
 }
 

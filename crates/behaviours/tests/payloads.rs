@@ -3,15 +3,17 @@
 //! robot protocol follows the model. Moved from strata-schemas' payload
 //! tests with the conversions.
 
-use std::fmt::Debug;
 use std::sync::Arc;
 
-use serde::Serialize;
-use serde::de::DeserializeOwned;
+use serde_json::{Value, json};
 use strata_behaviours::*;
 use strata_control::{Gains, Goal};
 use strata_model::{Model, ModelBuilder};
 use strata_schemas::*;
+
+#[path = "../../../schemas/tests/common/mod.rs"]
+mod common;
+use common::{assert_err, assert_parse_errs, parse_err, round_trip};
 
 fn root() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -24,28 +26,6 @@ fn jvrc1() -> Arc<Model> {
             .build_from_file(root().join("robots/jvrc1/jvrc1.urdf"))
             .unwrap(),
     )
-}
-
-/// Serializes, parses back, and compares; also through `serde_json::Value`.
-fn round_trip<T: Serialize + DeserializeOwned + PartialEq + Debug>(value: &T) {
-    let text = serde_json::to_string(value).unwrap();
-    let back: T = from_json(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
-    assert_eq!(&back, value, "{text}");
-    let again: T = serde_json::from_value(serde_json::to_value(value).unwrap()).unwrap();
-    assert_eq!(&again, value);
-}
-
-/// The error of parsing `json` as a `T`.
-fn parse_err<T: DeserializeOwned + Debug>(json: &str) -> WireError {
-    match from_json::<T>(json) {
-        Ok(v) => panic!("{json} parsed as {v:?}"),
-        Err(e) => e,
-    }
-}
-
-fn assert_err(e: &WireError, code: &str, path: &str) {
-    assert_eq!((e.code, e.path.as_str()), (code, path), "{e}");
-    assert!(!e.message.is_empty());
 }
 
 #[test]
@@ -108,31 +88,17 @@ fn a_near_unit_quaternion_is_normalised_and_others_refused() {
 
 #[test]
 fn goal_errors_name_the_field() {
-    assert_err(
-        &parse_err::<GoalMsg>(r#"{"postion":[0,0,1]}"#),
-        code::UNKNOWN_FIELD,
-        "postion",
-    );
-    assert_err(
-        &parse_err::<GoalMsg>(r#"{"position":[0,0]}"#),
-        code::WRONG_LENGTH,
-        "position",
-    );
-    assert_err(
-        &parse_err::<GoalMsg>(r#"{"orientation":[0,0,1]}"#),
-        code::WRONG_LENGTH,
-        "orientation",
-    );
-    assert_err(
-        &parse_err::<GoalMsg>(r#"{"position":"up"}"#),
-        code::INVALID_TYPE,
-        "position",
-    );
-    assert_err(
-        &parse_err::<GoalMsg>(r#"{"continuous":1}"#),
-        code::INVALID_TYPE,
-        "continuous",
-    );
+    assert_parse_errs::<GoalMsg>(&[
+        (r#"{"postion":[0,0,1]}"#, code::UNKNOWN_FIELD, "postion"),
+        (r#"{"position":[0,0]}"#, code::WRONG_LENGTH, "position"),
+        (
+            r#"{"orientation":[0,0,1]}"#,
+            code::WRONG_LENGTH,
+            "orientation",
+        ),
+        (r#"{"position":"up"}"#, code::INVALID_TYPE, "position"),
+        (r#"{"continuous":1}"#, code::INVALID_TYPE, "continuous"),
+    ]);
     let g: GoalMsg = from_json(r#"{"velocity":[1,2,3,4]}"#).unwrap();
     assert_err(&g.to_goal().unwrap_err(), code::WRONG_LENGTH, "velocity");
     let g: GoalMsg = from_json(r#"{"measured_force":[]}"#).unwrap();
@@ -161,16 +127,10 @@ fn non_finite_numbers_are_refused() {
     ] {
         assert_err(&parse_err::<GoalMsg>(json), code::NON_FINITE, path);
     }
-    assert_err(
-        &parse_err::<GainsMsg>(r#"{"stiffness":1e400}"#),
-        code::NON_FINITE,
-        "stiffness",
-    );
-    assert_err(
-        &parse_err::<GainsMsg>(r#"{"damping":[1,2,"NaN"]}"#),
-        code::NON_FINITE,
-        "damping[2]",
-    );
+    assert_parse_errs::<GainsMsg>(&[
+        (r#"{"stiffness":1e400}"#, code::NON_FINITE, "stiffness"),
+        (r#"{"damping":[1,2,"NaN"]}"#, code::NON_FINITE, "damping[2]"),
+    ]);
     // Other strings are plain type errors.
     assert_err(
         &parse_err::<GoalMsg>(r#"{"position":[0,0,"one"]}"#),
@@ -179,47 +139,53 @@ fn non_finite_numbers_are_refused() {
     );
 
     // Values built in Rust are checked by the conversions.
-    let g = GoalMsg {
-        position: Some([0.0, f64::NAN, 0.0]),
-        ..GoalMsg::default()
-    };
-    assert_err(&g.to_goal().unwrap_err(), code::NON_FINITE, "position[1]");
-    let g = GoalMsg {
-        orientation: Some([0.0, 0.0, 0.0, f64::INFINITY]),
-        ..GoalMsg::default()
-    };
-    assert_err(
-        &g.to_goal().unwrap_err(),
-        code::NON_FINITE,
-        "orientation[3]",
-    );
-    let g = GoalMsg {
-        acceleration: Some(vec![0.0, 0.0, f64::NAN]),
-        ..GoalMsg::default()
-    };
-    assert_err(
-        &g.to_goal().unwrap_err(),
-        code::NON_FINITE,
-        "acceleration[2]",
-    );
-    let g = GainsMsg {
-        force_gain: Some(f64::NAN),
-        ..GainsMsg::default()
-    };
-    assert_err(
-        &g.apply_to(&Gains::default()).unwrap_err(),
-        code::NON_FINITE,
-        "force_gain",
-    );
-    let g = GainsMsg {
-        damping: Some(PerAxis::Axes(vec![1.0, f64::INFINITY, 1.0])),
-        ..GainsMsg::default()
-    };
-    assert_err(
-        &g.apply_to(&Gains::default()).unwrap_err(),
-        code::NON_FINITE,
-        "damping[1]",
-    );
+    for (goal, path) in [
+        (
+            GoalMsg {
+                position: Some([0.0, f64::NAN, 0.0]),
+                ..GoalMsg::default()
+            },
+            "position[1]",
+        ),
+        (
+            GoalMsg {
+                orientation: Some([0.0, 0.0, 0.0, f64::INFINITY]),
+                ..GoalMsg::default()
+            },
+            "orientation[3]",
+        ),
+        (
+            GoalMsg {
+                acceleration: Some(vec![0.0, 0.0, f64::NAN]),
+                ..GoalMsg::default()
+            },
+            "acceleration[2]",
+        ),
+    ] {
+        assert_err(&goal.to_goal().unwrap_err(), code::NON_FINITE, path);
+    }
+    for (gains, path) in [
+        (
+            GainsMsg {
+                force_gain: Some(f64::NAN),
+                ..GainsMsg::default()
+            },
+            "force_gain",
+        ),
+        (
+            GainsMsg {
+                damping: Some(PerAxis::Axes(vec![1.0, f64::INFINITY, 1.0])),
+                ..GainsMsg::default()
+            },
+            "damping[1]",
+        ),
+    ] {
+        assert_err(
+            &gains.apply_to(&Gains::default()).unwrap_err(),
+            code::NON_FINITE,
+            path,
+        );
+    }
 }
 
 #[test]
@@ -278,66 +244,40 @@ fn minimal_gains_parse_and_absent_fields_keep_current() {
 
 #[test]
 fn bad_gains_name_the_field() {
-    let cases = [
-        (r#"{"stiffness":-1}"#, code::OUT_OF_RANGE, "stiffness"),
+    let refused = |field: &str, value: &Value| {
+        let json = format!(r#"{{"{field}":{value}}}"#);
+        let g: GainsMsg = from_json(&json).unwrap_or_else(|e| panic!("{json}: {e}"));
+        g.apply_to(&Gains::default()).unwrap_err()
+    };
+    for (field, value, path) in [
+        ("stiffness", json!(-1), "stiffness"),
+        ("stiffness", json!([1, -2, 3]), "stiffness[1]"),
+        ("damping", json!(-0.1), "damping"),
+        ("inertia", json!(0), "inertia"),
+        ("max_velocity", json!(0), "max_velocity"),
+        ("max_angular_velocity", json!(-1), "max_angular_velocity"),
+        ("max_force", json!(-5), "max_force"),
+        ("force_gain", json!(-1), "force_gain"),
+        ("hysteresis", json!(-0.5), "hysteresis"),
+        ("safety_distance", json!(-0.01), "safety_distance"),
+        ("activation_distance", json!(0.01), "activation_distance"),
+        ("safety_distance", json!(0.5), "safety_distance"),
+    ] {
+        assert_err(&refused(field, &value), code::OUT_OF_RANGE, path);
+    }
+    for (field, value) in [("stiffness", json!([1, 2])), ("damping", json!([]))] {
+        assert_err(&refused(field, &value), code::WRONG_LENGTH, field);
+    }
+    assert_parse_errs::<GainsMsg>(&[
+        (r#"{"stifness":1}"#, code::UNKNOWN_FIELD, "stifness"),
+        (r#"{"stiffness":"high"}"#, code::INVALID_TYPE, "stiffness"),
         (
-            r#"{"stiffness":[1,-2,3]}"#,
-            code::OUT_OF_RANGE,
+            r#"{"stiffness":[1,true,3]}"#,
+            code::INVALID_TYPE,
             "stiffness[1]",
         ),
-        (r#"{"damping":-0.1}"#, code::OUT_OF_RANGE, "damping"),
-        (r#"{"inertia":0}"#, code::OUT_OF_RANGE, "inertia"),
-        (r#"{"max_velocity":0}"#, code::OUT_OF_RANGE, "max_velocity"),
-        (
-            r#"{"max_angular_velocity":-1}"#,
-            code::OUT_OF_RANGE,
-            "max_angular_velocity",
-        ),
-        (r#"{"max_force":-5}"#, code::OUT_OF_RANGE, "max_force"),
-        (r#"{"force_gain":-1}"#, code::OUT_OF_RANGE, "force_gain"),
-        (r#"{"hysteresis":-0.5}"#, code::OUT_OF_RANGE, "hysteresis"),
-        (
-            r#"{"safety_distance":-0.01}"#,
-            code::OUT_OF_RANGE,
-            "safety_distance",
-        ),
-        (
-            r#"{"activation_distance":0.01}"#,
-            code::OUT_OF_RANGE,
-            "activation_distance",
-        ),
-        (
-            r#"{"safety_distance":0.5}"#,
-            code::OUT_OF_RANGE,
-            "safety_distance",
-        ),
-        (r#"{"stiffness":[1,2]}"#, code::WRONG_LENGTH, "stiffness"),
-        (r#"{"damping":[]}"#, code::WRONG_LENGTH, "damping"),
-    ];
-    for (json, code, path) in cases {
-        let g: GainsMsg = from_json(json).unwrap_or_else(|e| panic!("{json}: {e}"));
-        assert_err(&g.apply_to(&Gains::default()).unwrap_err(), code, path);
-    }
-    assert_err(
-        &parse_err::<GainsMsg>(r#"{"stifness":1}"#),
-        code::UNKNOWN_FIELD,
-        "stifness",
-    );
-    assert_err(
-        &parse_err::<GainsMsg>(r#"{"stiffness":"high"}"#),
-        code::INVALID_TYPE,
-        "stiffness",
-    );
-    assert_err(
-        &parse_err::<GainsMsg>(r#"{"stiffness":[1,true,3]}"#),
-        code::INVALID_TYPE,
-        "stiffness[1]",
-    );
-    assert_err(
-        &parse_err::<GainsMsg>(r#"{"max_force":"none"}"#),
-        code::INVALID_TYPE,
-        "max_force",
-    );
+        (r#"{"max_force":"none"}"#, code::INVALID_TYPE, "max_force"),
+    ]);
 }
 
 #[test]
@@ -428,16 +368,14 @@ fn robot_state_and_command_follow_the_model() {
         code::WRONG_LENGTH,
         "dof_names",
     );
-    assert_err(
-        &parse_err::<RobotStateMsg>(r#"{"stamp":0,"q":[],"v":[],"tau":[]}"#),
-        code::UNKNOWN_FIELD,
-        "tau",
-    );
-    assert_err(
-        &parse_err::<RobotStateMsg>(r#"{"stamp":0,"q":[]}"#),
-        code::MISSING_FIELD,
-        "v",
-    );
+    assert_parse_errs::<RobotStateMsg>(&[
+        (
+            r#"{"stamp":0,"q":[],"v":[],"tau":[]}"#,
+            code::UNKNOWN_FIELD,
+            "tau",
+        ),
+        (r#"{"stamp":0,"q":[]}"#, code::MISSING_FIELD, "v"),
+    ]);
 
     let na = model.n_actuated();
     let cmd: CommandMsg = from_json(&format!(

@@ -2,7 +2,7 @@
 //! `A`, RNEA, ABA, and the centre of mass.
 
 use crate::data::Data;
-use crate::kinematics::{forward_kinematics, joint_motion, joint_placement, update_axes};
+use crate::kinematics::{forward_kinematics, joint_motion, joint_placement, place_body, update_axes};
 use crate::model::{JointKind, Model};
 use crate::spatial::{Force, Motion, Se3, Vec3};
 
@@ -158,9 +158,20 @@ pub fn cholesky_solve(model: &Model, data: &Data, x: &mut [f64]) {
     // L^T y = b
     cholesky_lt_solve(model, data, x);
     // D z = y, then L x = z
+    l_substitute(model, data, x, |i, xi| xi / h[i * nv + i]);
+}
+
+/// Forward substitution through the unit factor `L` with the diagonal folded
+/// in: for `i` in order, `x_i <- scale(i, x_i) - sum_j L_ij x_j` over the
+/// ancestors `j` of `i`. With `scale` dividing by `D_i` it solves `D L x = y`;
+/// multiplying by `D_i^{-1/2}`, `D^{1/2} L x = y`.
+#[inline(always)]
+fn l_substitute(model: &Model, data: &Data, x: &mut [f64], scale: impl Fn(usize, f64) -> f64) {
+    let nv = model.nv;
+    let h = &data.mass_factor;
     for i in 0..nv {
         let row = &h[i * nv..(i + 1) * nv];
-        let mut acc = x[i] / row[i];
+        let mut acc = scale(i, x[i]);
         for &j in model.dof_ancestors(i) {
             acc -= row[j] * x[j];
         }
@@ -679,15 +690,7 @@ pub fn cholesky_rt_solve(model: &Model, data: &Data, x: &mut [f64]) {
 pub fn cholesky_r_solve(model: &Model, data: &Data, x: &mut [f64]) {
     let nv = model.nv;
     assert_eq!(x.len(), nv, "vector has the wrong size");
-    let h = &data.mass_factor;
-    for i in 0..nv {
-        let row = &h[i * nv..(i + 1) * nv];
-        let mut acc = x[i] * data.factor_inv_sqrt_d[i];
-        for &j in model.dof_ancestors(i) {
-            acc -= row[j] * x[j];
-        }
-        x[i] = acc;
-    }
+    l_substitute(model, data, x, |i, xi| xi * data.factor_inv_sqrt_d[i]);
 }
 
 /// `x <- R x = D^{1/2} L x` (whitens an acceleration). Requires [`cholesky_decompose`].
@@ -816,18 +819,8 @@ pub fn update_dynamics(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
     assert_eq!(v.len(), model.nv, "v has the wrong size");
     let g = model.gravity;
     for (i, b) in model.bodies.iter().enumerate() {
-        let li_m_i = joint_placement(b, q);
-        data.parent_from_body[i] = li_m_i;
-        let (o_m_p, v_p, a_p) = match b.parent {
-            Some(p) => (
-                data.world_from_body[p.0],
-                data.velocity[p.0],
-                data.acceleration[p.0],
-            ),
-            None => (Se3::IDENTITY, Motion::ZERO, Motion::ZERO),
-        };
-        let o_m_i = o_m_p.compose(&li_m_i);
-        data.world_from_body[i] = o_m_i;
+        let (li_m_i, v_p, a_p) = place_body(data, i, b, q);
+        let o_m_i = data.world_from_body[i];
         let sq = joint_motion(b, v);
         let vi = li_m_i.inv_act_motion(&v_p) + sq;
         let ai = li_m_i.inv_act_motion(&a_p) + vi.cross_motion(&sq);

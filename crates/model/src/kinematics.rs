@@ -119,6 +119,26 @@ fn check(model: &Model, q: &[f64], v: Option<&[f64]>, a: Option<&[f64]>) {
     }
 }
 
+/// The first step of every forward pass for body `i` (`b`): writes
+/// `data.parent_from_body[i]` (`^{λ(i)}M_i`) and `data.world_from_body[i]`
+/// (`^oM_i = ^oM_{λ(i)} ^{λ(i)}M_i`) and returns `^{λ(i)}M_i` with the
+/// parent's twist and acceleration (zero at a root). The parent must be placed.
+#[inline(always)]
+pub(crate) fn place_body(data: &mut Data, i: usize, b: &Body, q: &[f64]) -> (Se3, Motion, Motion) {
+    let li_m_i = joint_placement(b, q);
+    data.parent_from_body[i] = li_m_i;
+    let (o_m_p, v_p, a_p) = match b.parent {
+        Some(p) => (
+            data.world_from_body[p.0],
+            data.velocity[p.0],
+            data.acceleration[p.0],
+        ),
+        None => (Se3::IDENTITY, Motion::ZERO, Motion::ZERO),
+    };
+    data.world_from_body[i] = o_m_p.compose(&li_m_i);
+    (li_m_i, v_p, a_p)
+}
+
 /// One forward pass; `VEL`/`ACC` select which quantities are propagated.
 #[inline(always)]
 fn forward_pass<const VEL: bool, const ACC: bool>(
@@ -129,17 +149,7 @@ fn forward_pass<const VEL: bool, const ACC: bool>(
     a: &[f64],
 ) {
     for (i, b) in model.bodies.iter().enumerate() {
-        let li_m_i = joint_placement(b, q);
-        data.parent_from_body[i] = li_m_i;
-        let (o_m_p, v_p, a_p) = match b.parent {
-            Some(p) => (
-                data.world_from_body[p.0],
-                data.velocity[p.0],
-                data.acceleration[p.0],
-            ),
-            None => (Se3::IDENTITY, Motion::ZERO, Motion::ZERO),
-        };
-        data.world_from_body[i] = o_m_p.compose(&li_m_i);
+        let (li_m_i, v_p, a_p) = place_body(data, i, b, q);
         if VEL {
             let sq = joint_motion(b, v);
             let vi = li_m_i.inv_act_motion(&v_p) + sq;

@@ -23,36 +23,27 @@ pub(crate) struct Hit {
 
 /// A sphere of the robot (centre `c`, radius `r`, `r = 0` for a point) against a world shape.
 pub(crate) fn sphere_vs(c: &Vec3, r: f64, shape: &Shape) -> Hit {
-    match *shape {
+    // Distance from the centre to the shape's surface, and the normal.
+    let (d, n) = match *shape {
         Shape::Box {
             center,
             rotation,
             half_extents,
-        } => {
-            let (d, n) = box_sdf(&rotation, &center, &half_extents, c);
-            Hit {
-                distance: d - r,
-                normal: n,
-                point: *c - n.scale(r),
-            }
-        }
+        } => box_sdf(&rotation, &center, &half_extents, c),
         Shape::Sphere { center, radius } => {
             let (n, d) = unit_or(*c - center, Vec3::new(0.0, 0.0, 1.0));
-            Hit {
-                distance: d - radius - r,
-                normal: n,
-                point: *c - n.scale(r),
-            }
+            (d - radius, n)
         }
         Shape::Capsule { a, b, radius } => {
             let s = lerp(&a, &b, segment_param(&a, &b, c));
             let (n, d) = unit_or(*c - s, Vec3::new(0.0, 0.0, 1.0));
-            Hit {
-                distance: d - radius - r,
-                normal: n,
-                point: *c - n.scale(r),
-            }
+            (d - radius, n)
         }
+    };
+    Hit {
+        distance: d - r,
+        normal: n,
+        point: *c - n.scale(r),
     }
 }
 

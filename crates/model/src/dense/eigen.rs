@@ -270,22 +270,13 @@ pub fn jacobi_eigen(n: usize, a: &mut [f64], values: &mut [f64], vectors: &mut [
                 let c = 1.0 / (t * t + 1.0).sqrt();
                 let s = t * c;
                 for k in 0..n {
-                    let akp = a[k * n + p];
-                    let akq = a[k * n + q];
-                    a[k * n + p] = c * akp - s * akq;
-                    a[k * n + q] = s * akp + c * akq;
+                    rotate_pair(a, k * n + p, k * n + q, c, s);
                 }
                 for k in 0..n {
-                    let apk = a[p * n + k];
-                    let aqk = a[q * n + k];
-                    a[p * n + k] = c * apk - s * aqk;
-                    a[q * n + k] = s * apk + c * aqk;
+                    rotate_pair(a, p * n + k, q * n + k, c, s);
                 }
                 for k in 0..n {
-                    let vkp = vectors[k * n + p];
-                    let vkq = vectors[k * n + q];
-                    vectors[k * n + p] = c * vkp - s * vkq;
-                    vectors[k * n + q] = s * vkp + c * vkq;
+                    rotate_pair(vectors, k * n + p, k * n + q, c, s);
                 }
             }
         }
@@ -294,6 +285,15 @@ pub fn jacobi_eigen(n: usize, a: &mut [f64], values: &mut [f64], vectors: &mut [
         values[i] = a[i * n + i];
     }
     sort_ascending(n, values, vectors);
+}
+
+/// `(x_p, x_q) <- (c x_p - s x_q, s x_p + c x_q)` for the entries `ip`, `iq`
+/// of `m`: one plane (Givens) rotation of a pair of entries.
+#[inline(always)]
+fn rotate_pair(m: &mut [f64], ip: usize, iq: usize, c: f64, s: f64) {
+    let (xp, xq) = (m[ip], m[iq]);
+    m[ip] = c * xp - s * xq;
+    m[iq] = s * xp + c * xq;
 }
 
 #[cfg(test)]
