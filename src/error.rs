@@ -88,6 +88,20 @@ pub enum CliError {
     /// missing collision model, a hierarchy that does not fit the robot).
     #[error("{0}")]
     Input(String),
+    /// `--robot ID` is in none of the folders searched.
+    #[error(
+        "unknown robot '{id}': no {id}/{id}.urdf in {}; robots found there: {}",
+        searched.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", "),
+        if found.is_empty() { "none".to_string() } else { found.join(", ") }
+    )]
+    UnknownRobot {
+        /// The id asked for.
+        id: String,
+        /// Every folder searched, in order.
+        searched: Vec<PathBuf>,
+        /// The robot ids found in them.
+        found: Vec<String>,
+    },
     /// A service (Zenoh session, controller, supervisor) failed to start or
     /// stopped with an error.
     #[error("{0}")]
@@ -114,6 +128,7 @@ impl CliError {
             | CliError::InvalidValue { .. }
             | CliError::UnknownJoints { .. }
             | CliError::NonFiniteResult { .. }
+            | CliError::UnknownRobot { .. }
             | CliError::Input(_) => 2,
             CliError::WriteOutput { .. } | CliError::Service(_) => 1,
         }

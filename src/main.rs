@@ -16,6 +16,7 @@ mod cmd;
 mod error;
 mod json;
 mod output;
+mod robots;
 
 use std::process::ExitCode;
 

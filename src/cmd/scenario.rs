@@ -10,6 +10,7 @@ use strata_scenario::{Length, ScenarioOptions};
 use crate::cmd::view::{ViewArgs, with_recorder};
 use crate::error::CliError;
 use crate::output::{emit, to_json_line};
+use crate::robots::RobotArgs;
 
 /// `strata scenario reach --json`
 #[derive(Debug, Args)]
@@ -26,9 +27,9 @@ pub struct ScenarioArgs {
     /// Where `<name>.json` and `<name>.png` are written.
     #[arg(long, default_value = "scenario-output", value_name = "DIR")]
     pub out: PathBuf,
-    /// Folder of the robot folders.
-    #[arg(long, default_value = "robots", value_name = "DIR")]
-    pub robots: PathBuf,
+    /// Which robot, and where its folder is.
+    #[command(flatten)]
+    pub robot: RobotArgs,
     /// Seed of the simulator's noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -49,15 +50,16 @@ pub fn run(args: ScenarioArgs) -> Result<(), CliError> {
         return emit(&(strata_scenario::list().join("\n") + "\n"), None);
     }
     let name = args.name.unwrap_or_default();
-    let mut options = ScenarioOptions::new(&args.robots);
+    let found = args.robot.find()?;
+    let mut options = ScenarioOptions::new(found.robots_dir());
+    options.robot = found.id.as_str().to_string();
     options.output_dir = Some(args.out.clone());
     options.seed = args.seed;
     options.font = args.font;
     if args.short {
         options.length = Length::Short;
     }
-    let robot_dir = args.robots.join(strata_scenario::ROBOT);
-    let summary = with_recorder(&args.view, &robot_dir, &mut options, |options| {
+    let summary = with_recorder(&args.view, &found.dir, &mut options, |options| {
         strata_scenario::run(&name, options).map_err(|e| match e {
             strata_scenario::ScenarioError::UnknownScenario { .. } => {
                 CliError::Input(e.to_string())

@@ -19,6 +19,7 @@ use strata_supervisor::{SupervisorConfig, SupervisorHandle};
 use crate::cmd::net::{self, DEFAULT_ENDPOINT, ZenohArgs};
 use crate::cmd::view::{LiveView, ViewArgs};
 use crate::error::CliError;
+use crate::robots::{FoundRobot, RobotArgs};
 
 /// Where the robot is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -32,14 +33,11 @@ pub enum BackendArg {
 /// What the controller runs.
 #[derive(Debug, Args)]
 pub struct ControllerArgs {
-    /// Robot id: its folder under `--robots` and the `<robot>` of the keys.
-    #[arg(long, default_value = "jvrc1")]
-    pub robot: String,
-    /// Folder of the robot folders.
-    #[arg(long, default_value = "robots", value_name = "DIR")]
-    pub robots: PathBuf,
-    /// The behaviour to start with: a name in `<robots>/<robot>/behaviours/`
-    /// or a JSON file.
+    /// Which robot, and where its folder is.
+    #[command(flatten)]
+    pub robot: RobotArgs,
+    /// The behaviour to start with: a name in the robot folder's
+    /// `behaviours/` or a JSON file.
     #[arg(long, default_value = "stand")]
     pub behaviour: String,
     /// Control rate (Hz).
@@ -56,10 +54,9 @@ pub struct ControllerArgs {
 
 impl ControllerArgs {
     fn config(&self, backend: Backend) -> Result<ControllerConfig, CliError> {
-        let robot = net::robot_id(&self.robot)?;
-        let robot_dir = self.robots.join(robot.as_str());
-        let behaviour = load_behaviour(&robot_dir, &self.behaviour)?;
-        let mut config = ControllerConfig::new(robot, robot_dir, behaviour);
+        let FoundRobot { id, dir } = self.robot.find()?;
+        let behaviour = load_behaviour(&dir, &self.behaviour)?;
+        let mut config = ControllerConfig::new(id, dir, behaviour);
         config.rate = self.rate;
         config.publish_rate = self.publish_rate.min(self.rate);
         config.realtime_priority = self.rt_priority;
@@ -87,9 +84,11 @@ pub struct ControllerCmd {
 /// `strata supervisor`
 #[derive(Debug, Args)]
 pub struct SupervisorCmd {
-    /// Folder of the robot folders (URDFs and behaviour libraries).
-    #[arg(long, default_value = "robots", value_name = "DIR")]
-    pub robots: PathBuf,
+    /// Folder of the robot folders (URDFs and behaviour libraries) [default:
+    /// the first of `$STRATA_ROBOTS`, `./robots`, the folders beside the
+    /// executable, the shipped robots].
+    #[arg(long, value_name = "DIR")]
+    pub robots: Option<PathBuf>,
     /// HTTP address (loopback by default).
     #[arg(long, default_value = "127.0.0.1:8080")]
     pub http: SocketAddr,
@@ -224,7 +223,11 @@ pub fn run_supervisor(args: SupervisorCmd) -> Result<(), CliError> {
             .zenoh
             .open(&[net::ANY_PORT], &[DEFAULT_ENDPOINT])
             .await?;
-        let sup = start_supervisor(&session, &args.robots, args.http, args.closed_reads).await?;
+        let robots = match args.robots {
+            Some(dir) => dir,
+            None => crate::robots::search_path(&[])?.remove(0),
+        };
+        let sup = start_supervisor(&session, &robots, args.http, args.closed_reads).await?;
         eprintln!(
             "strata supervisor: http://{} (ctrl-c stops)",
             sup.local_addr()
@@ -247,8 +250,10 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
         let robot_dir = config.robot_dir.clone();
         let view = LiveView::start(&args.view, &session, &robot, &robot_dir).await?;
         let controller = start_controller(&session, config).await?;
-        let sup = match start_supervisor(&session, &args.controller.robots, args.http, false).await
-        {
+        let robots = robot_dir
+            .parent()
+            .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+        let sup = match start_supervisor(&session, &robots, args.http, false).await {
             Ok(s) => s,
             Err(e) => {
                 controller.shutdown().await;

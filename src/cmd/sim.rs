@@ -11,14 +11,19 @@ use strata_sim::{PushSpec, StandingOptions, run_standing};
 use crate::cmd::load_model;
 use crate::error::CliError;
 use crate::output::{emit, to_json_line};
+use crate::robots::RobotArgs;
 
-/// `strata sim --urdf PATH --seconds S [--push LINK:FX,FY,FZ@T[+DURATION]] [--seed N] [--json]`.
+/// `strata sim [--robot ID | --urdf PATH] --seconds S [--push LINK:FX,FY,FZ@T[+DURATION]] [--seed N] [--json]`.
 #[derive(Debug, Args)]
 pub struct SimArgs {
     /// The humanoid's URDF (a floating base is added); its collision model is
-    /// `collision.json` beside it, or the URDF's collision tags.
-    #[arg(long, value_name = "PATH", default_value = "robots/jvrc1/jvrc1.urdf")]
-    urdf: PathBuf,
+    /// `collision.json` beside it, or the URDF's collision tags [default: the
+    /// URDF of `--robot`].
+    #[arg(long, value_name = "PATH", conflicts_with = "robot")]
+    urdf: Option<PathBuf>,
+    /// Which robot, and where its folder is (when `--urdf` is not given).
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Simulated time (s).
     #[arg(long, value_name = "S", default_value_t = 5.0)]
     seconds: f64,
@@ -41,9 +46,16 @@ pub fn run(args: SimArgs) -> Result<(), CliError> {
             args.seconds
         )));
     }
-    let model = load_model(&args.urdf, true)?;
-    let collision = RobotCollision::for_urdf_file(&args.urdf)
-        .map_err(|e| CliError::Input(format!("{}: collision model: {e}", args.urdf.display())))?;
+    let urdf = match args.urdf {
+        Some(urdf) => urdf,
+        None => {
+            let found = args.robot.find()?;
+            found.dir.join(format!("{}.urdf", found.id.as_str()))
+        }
+    };
+    let model = load_model(&urdf, true)?;
+    let collision = RobotCollision::for_urdf_file(&urdf)
+        .map_err(|e| CliError::Input(format!("{}: collision model: {e}", urdf.display())))?;
     let pushes = args
         .push
         .iter()

@@ -1,7 +1,6 @@
 //! `strata simulator`: the simulated robot as a Zenoh node (the robot
 //! protocol), for a controller started with `--backend external`.
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 use clap::Args;
@@ -9,16 +8,14 @@ use strata_simulator::SimulatorConfig;
 
 use crate::cmd::net::{self, DEFAULT_ENDPOINT, ZenohArgs};
 use crate::error::CliError;
+use crate::robots::{FoundRobot, RobotArgs};
 
 /// `strata simulator --robot jvrc1`
 #[derive(Debug, Args)]
 pub struct SimulatorArgs {
-    /// Robot id: its folder under `--robots` and the `<robot>` of the keys.
-    #[arg(long, default_value = "jvrc1")]
-    pub robot: String,
-    /// Folder of the robot folders.
-    #[arg(long, default_value = "robots", value_name = "DIR")]
-    pub robots: PathBuf,
+    /// Which robot, and where its folder is.
+    #[command(flatten)]
+    pub robot: RobotArgs,
     /// Simulation and state rate (Hz).
     #[arg(long, default_value_t = 1000.0)]
     pub rate: f64,
@@ -36,14 +33,14 @@ pub struct SimulatorArgs {
 
 /// Runs the node until ctrl-c (or `--seconds`).
 pub fn run(args: SimulatorArgs) -> Result<(), CliError> {
-    let robot = net::robot_id(&args.robot)?;
+    let FoundRobot { id: robot, dir } = args.robot.find()?;
     if !(args.rate.is_finite() && args.rate >= 100.0 && args.rate <= 10_000.0) {
         return Err(CliError::Input(format!(
             "--rate {}: must be between 100 and 10000 Hz",
             args.rate
         )));
     }
-    let mut config = SimulatorConfig::new(robot.clone(), args.robots.join(robot.as_str()));
+    let mut config = SimulatorConfig::new(robot.clone(), dir);
     config.sim.dt = 1.0 / args.rate;
     config.command_timeout = Duration::from_millis(args.command_timeout_ms);
     net::block_on(async move {

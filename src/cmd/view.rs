@@ -123,7 +123,7 @@ pub fn with_recorder<T>(
             return run(options);
         };
         let recorder = std::rc::Rc::new(std::cell::RefCell::new(
-            strata_viz::RerunRecorder::new(strata_scenario::ROBOT, robot_dir, &sink)
+            strata_viz::RerunRecorder::new(&options.robot, robot_dir, &sink)
                 .map_err(|e| CliError::Service(format!("rerun recording: {e}")))?,
         ));
         options.recorder = Some(recorder.clone());

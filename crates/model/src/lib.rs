@@ -13,6 +13,10 @@
 //! description ([`RobotCollision`], module [`collision`]), with errors that
 //! name the file at fault.
 //!
+//! [`PackagePath`] (module [`package`]) finds the files a URDF names
+//! (`package://NAME/...`) through `--package-path` folders,
+//! `STRATA_PACKAGE_PATH` and the usual layouts beside the URDF.
+//!
 //! [`Shape`] (module [`shape`]) is the world shape (sphere, capsule,
 //! oriented box) that the controller's obstacles and the simulator's placed
 //! obstacles share; [`geometry`] holds the distance queries on it.
@@ -70,6 +74,7 @@ mod error;
 pub mod geometry;
 mod kinematics;
 mod model;
+pub mod package;
 pub mod robot;
 pub mod shape;
 pub mod spatial;
@@ -78,6 +83,7 @@ mod urdf;
 pub use collision::{Capsule, CollisionBox, CollisionError, RobotCollision, Sole};
 pub use configuration::{SplitMix64, difference, integrate, normalize, random_configuration};
 pub use data::Data;
+pub use package::PackagePath;
 pub use dynamics::{
     aba, center_of_mass, cholesky_decompose, cholesky_decompose_shifted, cholesky_l_solve,
     cholesky_lt_solve, cholesky_lt_solve_sparse, cholesky_lt_solve_sparse3, cholesky_r_mul,
@@ -94,6 +100,6 @@ pub use kinematics::{
     update_frame_placements,
 };
 pub use model::{Body, BodyId, Frame, FrameId, JointKind, JointLimits, Mimic, Model};
-pub use robot::{LoadedRobot, RobotLoadError};
+pub use robot::{Base, LoadedRobot, RobotLoadError, RobotManifest};
 pub use shape::Shape;
 pub use urdf::ModelBuilder;

@@ -1,5 +1,6 @@
 //! Loading a robot as every Strata service does: `<robot_dir>/<id>.urdf`
-//! built with a floating base ([`ModelBuilder::floating`]), and its
+//! built with a floating base ([`ModelBuilder::floating`]) unless the
+//! folder's `robot.json` ([`RobotManifest`]) says `"base": "fixed"`, and its
 //! collision description ([`RobotCollision::for_urdf_file`]:
 //! `collision.json` beside the URDF, or else the URDF's own `<collision>`
 //! elements). Every [`RobotLoadError`] names the file at fault.
@@ -27,11 +28,12 @@ use crate::error::ModelError;
 use crate::model::Model;
 use crate::urdf::ModelBuilder;
 
-/// A robot's model (floating base) and collision description, with the URDF
+/// A robot's model (floating base unless `robot.json` says fixed) and collision description, with the URDF
 /// they came from.
 #[derive(Clone, Debug)]
 pub struct LoadedRobot {
-    /// The kinematic and dynamic model, with a free-flyer root.
+    /// The kinematic and dynamic model, with a free-flyer root unless the
+    /// robot's manifest welds its base.
     pub model: Model,
     /// Capsules, boxes, soles, self-collision pairs and the standing posture.
     pub collision: RobotCollision,
@@ -39,9 +41,69 @@ pub struct LoadedRobot {
     pub urdf: PathBuf,
 }
 
+/// How a robot's base moves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Base {
+    /// A free-flyer root: a humanoid (the default).
+    #[default]
+    Floating,
+    /// The root link welded to the world: an arm on a table.
+    Fixed,
+}
+
+/// `robot.json` of a robot folder: what the URDF does not say about how the
+/// robot is used. Optional; without it the base is floating.
+///
+/// ```json
+/// { "base": "fixed" }
+/// ```
+#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotManifest {
+    /// Floating (default) or fixed base.
+    #[serde(default)]
+    pub base: Base,
+}
+
+/// The file name of [`RobotManifest`] in a robot folder.
+pub const MANIFEST_FILE: &str = "robot.json";
+
+impl RobotManifest {
+    /// The manifest beside the URDF at `urdf` (its folder's `robot.json`),
+    /// or the default when there is none.
+    pub fn for_urdf(urdf: &Path) -> Result<RobotManifest, RobotLoadError> {
+        let path = urdf.with_file_name(MANIFEST_FILE);
+        let text = match std::fs::read_to_string(&path) {
+            Ok(text) => text,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                return Ok(RobotManifest::default());
+            }
+            Err(e) => {
+                return Err(RobotLoadError::Manifest {
+                    path,
+                    message: e.to_string(),
+                });
+            }
+        };
+        serde_json::from_str(&text).map_err(|e| RobotLoadError::Manifest {
+            path,
+            message: e.to_string(),
+        })
+    }
+}
+
 /// Why a robot did not load; each variant names the file it read.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum RobotLoadError {
+    /// `robot.json` could not be read or is not a [`RobotManifest`].
+    #[error("robot manifest {path}: {message}")]
+    Manifest {
+        /// The `robot.json` file.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
     /// The URDF did not build into a model.
     #[error("robot model {path}: {source}")]
     Model {
@@ -65,7 +127,9 @@ impl RobotLoadError {
     /// The file at fault.
     pub fn path(&self) -> &Path {
         match self {
-            RobotLoadError::Model { path, .. } | RobotLoadError::Collision { path, .. } => path,
+            RobotLoadError::Manifest { path, .. }
+            | RobotLoadError::Model { path, .. }
+            | RobotLoadError::Collision { path, .. } => path,
         }
     }
 }
@@ -118,10 +182,12 @@ pub fn urdf_path(robot_dir: &Path, id: &str) -> PathBuf {
     robot_dir.join(format!("{id}.urdf"))
 }
 
-/// The model of the URDF at `urdf`, with a floating base.
+/// The model of the URDF at `urdf`, with a floating base unless the
+/// folder's [`RobotManifest`] says the base is fixed.
 pub fn load_model(urdf: &Path) -> Result<Model, RobotLoadError> {
+    let manifest = RobotManifest::for_urdf(urdf)?;
     ModelBuilder::new()
-        .floating(true)
+        .floating(manifest.base == Base::Floating)
         .build_from_file(urdf)
         .map_err(|source| RobotLoadError::Model {
             path: urdf.to_path_buf(),
@@ -134,4 +200,43 @@ pub fn load_model(urdf: &Path) -> Result<Model, RobotLoadError> {
 pub fn load_collision(urdf: &Path) -> Result<RobotCollision, RobotLoadError> {
     let (path, collision) = RobotCollision::read_for_urdf(urdf);
     collision.map_err(|source| RobotLoadError::Collision { path, source })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A robot folder holding a copy of the shipped xArm 7 as `arm.urdf`.
+    fn arm_folder(manifest: Option<&str>) -> tempfile::TempDir {
+        let dir = tempfile::tempdir().unwrap();
+        let src =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/xarm7/xarm7.urdf");
+        std::fs::copy(src, dir.path().join("arm.urdf")).unwrap();
+        if let Some(text) = manifest {
+            std::fs::write(dir.path().join(MANIFEST_FILE), text).unwrap();
+        }
+        dir
+    }
+
+    #[test]
+    fn a_fixed_base_manifest_welds_the_base_and_none_means_floating() {
+        let floating = arm_folder(None);
+        let fixed = arm_folder(Some(r#"{"base": "fixed"}"#));
+        let explicit = arm_folder(Some(r#"{"base": "floating"}"#));
+        let nv = |d: &tempfile::TempDir| load_model(&d.path().join("arm.urdf")).unwrap().nv;
+        assert_eq!(nv(&floating), 7 + 6);
+        assert_eq!(nv(&fixed), 7);
+        assert_eq!(nv(&explicit), 7 + 6);
+    }
+
+    #[test]
+    fn a_bad_manifest_is_an_error_naming_the_file() {
+        for text in [r#"{"base": "welded"}"#, r#"{"bse": "fixed"}"#, "{"] {
+            let dir = arm_folder(Some(text));
+            let err = load_model(&dir.path().join("arm.urdf")).unwrap_err();
+            assert!(matches!(err, RobotLoadError::Manifest { .. }), "{err}");
+            assert_eq!(err.path(), dir.path().join(MANIFEST_FILE));
+            assert!(err.to_string().contains("robot.json"), "{err}");
+        }
+    }
 }

@@ -72,7 +72,7 @@ impl ModelBuilder {
 
     fn build_named(&self, text: &str, origin: &str) -> Result<Model, ModelError> {
         let markup = without_comments(text);
-        if markup.contains("xmlns:xacro") || markup.contains("<xacro:") {
+        if is_unexpanded_xacro(&markup) {
             return Err(ModelError::Xacro {
                 path: origin.to_string(),
             });
@@ -575,14 +575,7 @@ fn validate_numbers(robot: &urdf_rs::Robot) -> Result<(), ModelError> {
     for l in &robot.links {
         let i = &l.inertial;
         let el = || format!("link '{}'", l.name);
-        if !i
-            .origin
-            .xyz
-            .0
-            .iter()
-            .chain(&i.origin.rpy.0)
-            .all(|x| x.is_finite())
-        {
+        if !pose_is_finite(&i.origin) {
             return Err(nf(el(), "inertial origin"));
         }
         if !i.mass.value.is_finite() {
@@ -598,14 +591,7 @@ fn validate_numbers(robot: &urdf_rs::Robot) -> Result<(), ModelError> {
     }
     for j in &robot.joints {
         let el = || format!("joint '{}'", j.name);
-        if !j
-            .origin
-            .xyz
-            .0
-            .iter()
-            .chain(&j.origin.rpy.0)
-            .all(|x| x.is_finite())
-        {
+        if !pose_is_finite(&j.origin) {
             return Err(nf(el(), "origin"));
         }
         if !j.axis.xyz.0.iter().all(|x| x.is_finite()) {
@@ -636,6 +622,29 @@ fn validate_numbers(robot: &urdf_rs::Robot) -> Result<(), ModelError> {
         }
     }
     Ok(())
+}
+
+/// Whether `markup` (comments blanked) is xacro source rather than its
+/// output: a `<xacro:...>` element (`include`, `macro`, `property`, ...) or a
+/// `${...}` / `$(...)` substitution inside a tag. The `xmlns:xacro`
+/// declaration alone is not: xacro keeps it on the `<robot>` it writes.
+fn is_unexpanded_xacro(markup: &str) -> bool {
+    markup.contains("<xacro:")
+        || markup
+            .split('<')
+            .skip(1)
+            .filter_map(|rest| rest.split_once('>').map(|(tag, _)| tag))
+            .any(|tag| tag.contains("${") || tag.contains("$("))
+}
+
+/// Whether every number of an `<origin xyz rpy>` is finite.
+fn pose_is_finite(origin: &urdf_rs::Pose) -> bool {
+    origin
+        .xyz
+        .0
+        .iter()
+        .chain(&origin.rpy.0)
+        .all(|x| x.is_finite())
 }
 
 /// The text with XML comments and CDATA sections blanked out, so that tag

@@ -220,11 +220,49 @@ fn a_link_with_two_parent_joints_is_multiple_parents() {
     assert_names(&err, &["link2", "j2", "j3"]);
 }
 
+/// Issue 12: xacro output keeps `xmlns:xacro` on `<robot>` and may keep
+/// xacro text in comments; it is plain URDF and loads.
+#[test]
+fn xacro_output_with_its_namespace_and_commented_macros_loads() {
+    let text = robot(&arm()).replace(
+        r#"<robot name="bad">"#,
+        r#"<robot name="bad" xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <!-- <xacro:macro name="leg" params="side"> ${side} </xacro:macro> -->"#,
+    );
+    let model = build(&text).unwrap();
+    assert_eq!(model.nv, build(&robot(&arm())).unwrap().nv);
+}
+
+/// Unexpanded xacro: an element of the xacro namespace, or a `${...}` or
+/// `$(...)` substitution in an attribute.
+#[test]
+fn unexpanded_xacro_elements_and_substitutions_are_xacro() {
+    let base = robot(&arm());
+    let cases = [
+        base.replace(
+            r#"<robot name="bad">"#,
+            r#"<robot name="bad" xmlns:xacro="http://www.ros.org/wiki/xacro"><xacro:include filename="leg.xacro"/>"#,
+        ),
+        base.replace(
+            r#"<robot name="bad">"#,
+            r#"<robot name="bad"><xacro:macro name="m" params="x"></xacro:macro>"#,
+        ),
+        base.replace(r#"xyz="0 0 0.2""#, r#"xyz="0 0 ${length}""#),
+        base.replace(r#"xyz="0 0 0.2""#, r#"xyz="$(arg offset) 0 0.2""#),
+    ];
+    for text in &cases {
+        assert_ne!(text, &base, "the case must change the arm");
+        let err = build(text).unwrap_err();
+        assert_matches!(err, ModelError::Xacro { .. });
+        assert_names(&err, &["xacro"]);
+    }
+}
+
 #[test]
 fn a_xacro_file_is_xacro() {
     let text = robot(&arm()).replace(
         r#"<robot name="bad">"#,
-        r#"<robot name="bad" xmlns:xacro="http://www.ros.org/wiki/xacro">"#,
+        r#"<robot name="bad" xmlns:xacro="http://www.ros.org/wiki/xacro"><xacro:property name="l" value="0.2"/>"#,
     );
     let err = build(&text).unwrap_err();
     assert_matches!(err, ModelError::Xacro { .. });

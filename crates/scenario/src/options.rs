@@ -25,9 +25,11 @@ pub enum Length {
 /// Options of [`crate::run`].
 #[derive(Clone)]
 pub struct ScenarioOptions {
-    /// The `robots/` folder (holding `jvrc1/jvrc1.urdf`, `jvrc1/collision.json`
-    /// and `jvrc1/behaviours/*.json`).
+    /// The folder of robot folders (holding `<robot>/<robot>.urdf`,
+    /// `<robot>/collision.json` and `<robot>/behaviours/*.json`).
     pub robots_dir: PathBuf,
+    /// The robot's folder name in `robots_dir` (default [`crate::ROBOT`]).
+    pub robot: String,
     /// Where `<scenario>.json` and `<scenario>.png` are written; `None`
     /// writes nothing.
     pub output_dir: Option<PathBuf>,
@@ -43,10 +45,12 @@ pub struct ScenarioOptions {
 }
 
 impl ScenarioOptions {
-    /// Options for `robots_dir`, writing nothing, seed 0, full length.
+    /// Options for robot [`crate::ROBOT`] of `robots_dir`, writing nothing,
+    /// seed 0, full length.
     pub fn new(robots_dir: impl Into<PathBuf>) -> Self {
         ScenarioOptions {
             robots_dir: robots_dir.into(),
+            robot: crate::ROBOT.to_string(),
             output_dir: None,
             seed: 0,
             length: Length::Full,
@@ -60,6 +64,7 @@ impl fmt::Debug for ScenarioOptions {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("ScenarioOptions")
             .field("robots_dir", &self.robots_dir)
+            .field("robot", &self.robot)
             .field("output_dir", &self.output_dir)
             .field("seed", &self.seed)
             .field("length", &self.length)

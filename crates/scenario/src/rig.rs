@@ -57,7 +57,7 @@ impl Rig {
         behaviour: &str,
         world: World,
     ) -> Result<Rig, ScenarioError> {
-        let robot = Robot::load(&options.robots_dir)?;
+        let robot = Robot::open(&options.robots_dir.join(&options.robot))?;
         let spec = robot.behaviour(behaviour)?;
         let controller = robot.controller(&spec)?;
         let mut world = world;

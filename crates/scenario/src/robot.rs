@@ -13,7 +13,7 @@ use strata_schemas::BehaviourSpec;
 
 use crate::error::ScenarioError;
 
-/// The robot every scenario runs: its folder name in `robots/`.
+/// The robot scenarios run by default: its folder name in `robots/`.
 pub const ROBOT: &str = "jvrc1";
 
 /// The robot's model (floating base) and collision description.
@@ -32,10 +32,17 @@ impl Robot {
     /// exist: the scenarios need its soles, which the URDF's `<collision>`
     /// elements do not give.
     pub fn load(robots_dir: &Path) -> Result<Robot, ScenarioError> {
-        let dir = robots_dir.join(ROBOT);
+        Robot::open(&robots_dir.join(ROBOT))
+    }
+
+    /// Loads the robot of folder `dir` (`<dir>/<folder name>.urdf` and
+    /// `collision.json`, which must exist).
+    pub fn open(dir: &Path) -> Result<Robot, ScenarioError> {
+        let id = dir.file_name().and_then(|n| n.to_str()).unwrap_or_default();
         let LoadedRobot {
             model, collision, ..
-        } = LoadedRobot::with_collision_file(urdf_path(&dir, ROBOT), &dir.join("collision.json"))?;
+        } = LoadedRobot::with_collision_file(urdf_path(dir, id), &dir.join("collision.json"))?;
+        let dir = dir.to_path_buf();
         Ok(Robot {
             model: Arc::new(model),
             collision,

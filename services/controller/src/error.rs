@@ -19,8 +19,13 @@ pub enum ControllerError {
         source: strata_model::CollisionError,
     },
     /// The robot has more degrees of freedom than the loop's fixed buffers.
-    #[error("robot has {nv} degrees of freedom, the loop handles at most {max}")]
+    #[error(
+        "robot {} has {nv} velocity coordinates; the control loop's fixed buffers (MAX_NV) hold at most {max}",
+        path.display()
+    )]
     TooManyDofs {
+        /// The URDF path.
+        path: PathBuf,
         /// The model's `nv`.
         nv: usize,
         /// [`crate::realtime::MAX_NV`].

@@ -57,8 +57,9 @@
 //! ## Link geometry
 //! Each link is drawn with the URDF's `<visual>` meshes where Rerun can
 //! load them ([`mesh`]: `.glb`, `.gltf`, `.obj`, `.stl`; `package://<pkg>/<rest>`
-//! is looked up as `<urdf dir>/<rest>` then `<urdf dir>/../<rest>`, `file://`
-//! and plain paths as given, relative ones against the URDF's folder), logged
+//! through `$STRATA_PACKAGE_PATH` and the layouts beside the URDF, as
+//! [`strata_model::PackagePath`] finds it; `file://` and plain paths as given,
+//! relative ones against the URDF's folder), logged
 //! once as static `Asset3D`s with the visual's origin and scale. Every other
 //! link, and every link with a visual primitive shape or a mesh that is
 //! missing or in another format (JVRC-1's `.dae` files are not shipped), is
@@ -72,7 +73,7 @@
 //!   drawn; the collision geometry stands in for them.
 //! - COLLADA (`.dae`), the ROS default, is not in `Asset3D`'s documented
 //!   formats and is skipped; a `.gltf` must embed its buffers; an `.obj`'s
-//!   `.mtl` is ignored by the viewer. No ROS package path is searched.
+//!   `.mtl` is ignored by the viewer.
 //! - Live support forces are the planned wrenches (the primitive state); the
 //!   measured ones are drawn in scenario recordings.
 //! - A task's point is drawn when its first three rows are x, y, z (all

@@ -150,26 +150,12 @@ pub fn media_type(filename: &str) -> Option<&'static str> {
         .map(|(_, m)| *m)
 }
 
-/// The file a URDF mesh `filename` names, for a URDF in `urdf_dir`: the
-/// first existing file of
-/// - `package://<pkg>/<rest>`: `<urdf_dir>/<rest>`, then
-///   `<urdf_dir>/../<rest>` (no ROS package path is searched);
-/// - `file://<path>`: `<path>` (relative to `urdf_dir` when relative);
-/// - a plain path: `<urdf_dir>/<path>` (or itself when absolute).
-///
-/// Other URL schemes resolve to nothing.
+/// The file a URDF mesh `filename` names, for a URDF in `urdf_dir`, as
+/// every Strata tool finds it ([`strata_model::PackagePath::resolve`]:
+/// `package://` through `$STRATA_PACKAGE_PATH` and the layouts beside the
+/// URDF, `file://`, relative paths). Other URL schemes resolve to nothing.
 pub fn resolve(filename: &str, urdf_dir: &Path) -> Option<PathBuf> {
-    let candidates: Vec<PathBuf> = if let Some(rest) = filename.strip_prefix("package://") {
-        let (_package, rest) = rest.split_once('/')?;
-        vec![urdf_dir.join(rest), urdf_dir.join("..").join(rest)]
-    } else if let Some(path) = filename.strip_prefix("file://") {
-        vec![urdf_dir.join(path)]
-    } else if filename.contains("://") {
-        Vec::new()
-    } else {
-        vec![urdf_dir.join(filename)]
-    };
-    candidates.into_iter().find(|p| p.is_file())
+    strata_model::PackagePath::from_env(Vec::new()).resolve(filename, urdf_dir)
 }
 
 /// A visual's colour: its inline `<color rgba>`, else that of the robot's

@@ -11,8 +11,10 @@ use strata_control::{
 
 use super::built::Built;
 
-/// Most velocity coordinates a robot may have (fixed buffers of the loop).
-pub const MAX_NV: usize = 64;
+/// Most velocity coordinates a robot may have (fixed buffers of the loop):
+/// 128, a humanoid with dexterous hands and a floating base. A larger robot
+/// is refused at load time ([`crate::ControllerError::TooManyDofs`]).
+pub const MAX_NV: usize = 128;
 
 /// One robot state, fixed size.
 #[derive(Clone, Copy, Debug)]

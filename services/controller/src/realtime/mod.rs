@@ -64,6 +64,7 @@ pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
     } = LoadedRobot::from_urdf(config.urdf_path())?;
     if model.nv > MAX_NV {
         return Err(ControllerError::TooManyDofs {
+            path: urdf,
             nv: model.nv,
             max: MAX_NV,
         });
