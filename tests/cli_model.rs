@@ -20,16 +20,20 @@ fn model(robot: &str, floating: bool) -> Model {
         .unwrap()
 }
 
+/// `strata <args> --urdf <robot's URDF>`.
+fn strata_on(robot: &str, args: &[&str]) -> Command {
+    let mut cmd = strata();
+    cmd.args(args).arg("--urdf").arg(urdf(robot));
+    cmd
+}
+
 /// Writes `input` to a temporary file and runs `model eval` on it.
 fn eval(robot: &str, floating: bool, input: &str) -> std::process::Output {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("in.json");
     std::fs::write(&path, input).unwrap();
-    let mut cmd = strata();
-    cmd.args(["model", "eval", "--urdf"])
-        .arg(urdf(robot))
-        .arg("--input")
-        .arg(&path);
+    let mut cmd = strata_on(robot, &["model", "eval"]);
+    cmd.arg("--input").arg(&path);
     if floating {
         cmd.arg("--floating");
     }
@@ -117,11 +121,7 @@ fn urdf_link_names(robot: &str) -> Vec<String> {
 
 #[test]
 fn info_on_jvrc1_lists_fifty_dofs_and_mass_62_4() {
-    let text = text_report(
-        strata()
-            .args(["model", "info", "--floating", "--urdf"])
-            .arg(urdf("jvrc1")),
-    );
+    let text = text_report(&mut strata_on("jvrc1", &["model", "info", "--floating"]));
     assert!(text.contains("robot    jvrc1"), "{text}");
     assert!(text.contains("nq, nv   51, 50"), "{text}");
     assert!(text.contains("mass     62.4 kg"), "{text}");
@@ -137,11 +137,10 @@ fn info_on_jvrc1_lists_fifty_dofs_and_mass_62_4() {
         );
     }
 
-    let info = json_report(
-        strata()
-            .args(["model", "info", "--json", "--floating", "--urdf"])
-            .arg(urdf("jvrc1")),
-    );
+    let info = json_report(&mut strata_on(
+        "jvrc1",
+        &["model", "info", "--json", "--floating"],
+    ));
     assert_eq!(info["name"], "jvrc1");
     assert_eq!(info["nv"], 50);
     assert_eq!(info["dof_names"].as_array().unwrap().len(), 50);
@@ -160,11 +159,7 @@ fn info_on_jvrc1_lists_fifty_dofs_and_mass_62_4() {
 
 #[test]
 fn info_shows_the_tree_limits_and_fixed_joint_frames_of_planar3() {
-    let text = text_report(
-        strata()
-            .args(["model", "info", "--urdf"])
-            .arg(urdf("planar3")),
-    );
+    let text = text_report(&mut strata_on("planar3", &["model", "info"]));
     assert!(
         text.contains("base     fixed (welded to the world: base)"),
         "{text}"
@@ -183,9 +178,7 @@ fn info_shows_the_tree_limits_and_fixed_joint_frames_of_planar3() {
         "the fixed tool link is a frame of link3: {text}"
     );
 
-    let out = strata()
-        .args(["model", "info", "--json", "--urdf"])
-        .arg(urdf("planar3"))
+    let out = strata_on("planar3", &["model", "info", "--json"])
         .output()
         .unwrap();
     let info: Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -366,9 +359,7 @@ fn eval_writes_the_output_file_when_given() {
     let input = dir.path().join("in.json");
     let output = dir.path().join("out.json");
     std::fs::write(&input, r#"{"samples":[{"joints":{"joint1":{"q":0.2}}}]}"#).unwrap();
-    let out = strata()
-        .args(["model", "eval", "--urdf"])
-        .arg(urdf("planar3"))
+    let out = strata_on("planar3", &["model", "eval"])
         .arg("--input")
         .arg(&input)
         .arg("--output")
@@ -518,9 +509,7 @@ fn eval_rejects_a_base_for_a_fixed_base_robot() {
 
 #[test]
 fn eval_on_a_missing_input_file_exits_2() {
-    let out = strata()
-        .args(["model", "eval", "--urdf"])
-        .arg(urdf("planar3"))
+    let out = strata_on("planar3", &["model", "eval"])
         .args(["--input", "no/such/input.json"])
         .output()
         .unwrap();
@@ -587,11 +576,10 @@ const KERNELS: [&str; 6] = [
 
 #[test]
 fn bench_json_has_the_six_kernels_with_positive_medians() {
-    let report = json_report(
-        strata()
-            .args(["bench", "--json", "--samples", "3", "--urdf"])
-            .arg(urdf("xarm7")),
-    );
+    let report = json_report(&mut strata_on(
+        "xarm7",
+        &["bench", "--json", "--samples", "3"],
+    ));
     let top: Vec<&String> = report.as_object().unwrap().keys().collect();
     assert_eq!(top, ["kernels", "nv"]);
     assert_eq!(report["nv"], 7);
@@ -638,11 +626,7 @@ fn bench_without_urdf_outside_the_repository_explains_the_default() {
 
 #[test]
 fn bench_prints_a_table_of_the_kernels() {
-    let text = text_report(
-        strata()
-            .args(["bench", "--samples", "2", "--urdf"])
-            .arg(urdf("planar3")),
-    );
+    let text = text_report(&mut strata_on("planar3", &["bench", "--samples", "2"]));
     assert!(
         text.contains("median ns") && text.contains("p99 ns"),
         "{text}"
@@ -671,11 +655,12 @@ fn bench_cycle_adds_the_reference_control_cycle_with_its_breakdown() {
 
 #[test]
 fn bench_cycle_on_a_robot_without_collision_model_is_a_clear_error() {
-    let out = strata()
-        .args(["bench", "--cycle", "--samples", "2", "--floating", "--urdf"])
-        .arg(urdf("xarm7"))
-        .output()
-        .unwrap();
+    let out = strata_on(
+        "xarm7",
+        &["bench", "--cycle", "--samples", "2", "--floating"],
+    )
+    .output()
+    .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("collision.json"));
 }

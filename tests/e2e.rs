@@ -26,6 +26,44 @@ fn assert_hip_kept(start: &PrimitiveStateMsg, later: &PrimitiveStateMsg) {
     );
 }
 
+/// The right hand's state stream of `keys`' robot and its first state with
+/// its three rows.
+async fn hand_of(
+    system: &System,
+    keys: &RobotKeys,
+) -> (Messages<PrimitiveStateMsg>, PrimitiveStateMsg) {
+    let hand = system.states(&keys.primitive_state("right_hand")).await;
+    let what = format!("{}'s hand state", keys.robot());
+    let first = hand.next_where(&what, |s| s.rows == 3).await;
+    (hand, first)
+}
+
+/// JVRC-1's hip state stream and its first state with rows (the height
+/// [`assert_hip_kept`] compares with).
+async fn hip_of(system: &System) -> (Messages<PrimitiveStateMsg>, PrimitiveStateMsg) {
+    let hip = system.states(&jvrc1().primitive_state("hip")).await;
+    let first = next_hip(&hip).await;
+    (hip, first)
+}
+
+/// The next hip state with rows.
+async fn next_hip(hip: &Messages<PrimitiveStateMsg>) -> PrimitiveStateMsg {
+    hip.next_where("the hip state", |s| s.rows > 0).await
+}
+
+/// The point of a task state (its first three rows) moved by `by` (world, m).
+fn offset(state: &PrimitiveStateMsg, by: [f64; 3]) -> [f64; 3] {
+    let p = &state.position;
+    [p[0] + by[0], p[1] + by[1], p[2] + by[2]]
+}
+
+/// Puts a one-shot goal at `target` on JVRC-1's right hand from the client.
+async fn put_hand_goal(system: &System, target: [f64; 3]) {
+    system
+        .put(&jvrc1().goal("right_hand"), &json!({ "position": target }))
+        .await;
+}
+
 /// Puts one-shot goals to three targets around the hand in turn; each is
 /// reached within 1 cm in at most 2 s of controller time, and the hip stays
 /// at its height (upright, not fallen).
@@ -35,34 +73,28 @@ async fn reach_composed_over_http_then_teleop_over_zenoh_reaches_three_targets()
     let system = System::start(&robots, &["jvrc1"]).await;
     let (status, body) = system.activate("jvrc1", "reach").await;
     assert_eq!(status, 200, "{body}");
-    let hand = system
-        .subscribe(&jvrc1().primitive_state("right_hand"))
-        .await;
-    let hip = system.subscribe(&jvrc1().primitive_state("hip")).await;
-    let first = state_where(&hand, "the hand state", |s| s.rows == 3).await;
-    let hip0 = state_where(&hip, "the hip state", |s| s.rows > 0).await;
-    let p0 = [first.position[0], first.position[1], first.position[2]];
+    let (hand, first) = hand_of(&system, &jvrc1()).await;
+    let (hip, hip0) = hip_of(&system).await;
     let offsets = [[0.10, 0.0, 0.05], [0.05, -0.08, 0.12], [0.12, 0.04, -0.02]];
     for (i, o) in offsets.iter().enumerate() {
-        let target = [p0[0] + o[0], p0[1] + o[1], p0[2] + o[2]];
-        let sent = state_where(&hand, "a state before the goal", |_| true)
+        let target = offset(&first, *o);
+        let sent = hand
+            .next_where("a state before the goal", |_| true)
             .await
             .stamp;
-        system
-            .put(&jvrc1().goal("right_hand"), &json!({ "position": target }))
+        put_hand_goal(&system, target).await;
+        let reached = hand
+            .next_where("the hand at the target", |s| {
+                distance(&s.position, &target) < 0.01 || s.stamp > sent + 3.0
+            })
             .await;
-        let reached = state_where(&hand, "the hand at the target", |s| {
-            distance(&s.position, &target) < 0.01 || s.stamp > sent + 3.0
-        })
-        .await;
         let took = reached.stamp - sent;
         assert!(
             distance(&reached.position, &target) < 0.01 && took <= 2.0,
             "target {i}: error {:.4} m after {took:.3} s",
             distance(&reached.position, &target)
         );
-        let h = state_where(&hip, "the hip state", |s| s.rows > 0).await;
-        assert_hip_kept(&hip0, &h);
+        assert_hip_kept(&hip0, &next_hip(&hip).await);
     }
 }
 
@@ -75,49 +107,40 @@ async fn an_unreachable_target_flips_the_flag_and_the_supervisor_retreats() {
     let robots = repo_robots();
     let system = System::start(&robots, &["jvrc1"]).await;
     assert_eq!(system.activate("jvrc1", "reach").await.0, 200);
-    let hand = system
-        .subscribe(&jvrc1().primitive_state("right_hand"))
-        .await;
-    let events = system.subscribe(&jvrc1().events()).await;
+    let (hand, first) = hand_of(&system, &jvrc1()).await;
+    let events = system.events(&jvrc1().events()).await;
     let goals = system.subscribe(&jvrc1().goal("right_hand")).await;
-    let first = state_where(&hand, "the hand state", |s| s.rows == 3).await;
-    let p0 = [first.position[0], first.position[1], first.position[2]];
-    let feasible_goal = [p0[0] + 0.05, p0[1], p0[2] + 0.05];
-    system
-        .put(
-            &jvrc1().goal("right_hand"),
-            &json!({ "position": feasible_goal }),
-        )
-        .await;
-    state_where(&hand, "the feasible goal reached", |s| {
+    let feasible_goal = offset(&first, [0.05, 0.0, 0.05]);
+    put_hand_goal(&system, feasible_goal).await;
+    hand.next_where("the feasible goal reached", |s| {
         distance(&s.position, &feasible_goal) < 0.01
     })
     .await;
-    let far = [p0[0] + 1.5, p0[1] - 0.5, p0[2] + 0.3];
-    system
-        .put(&jvrc1().goal("right_hand"), &json!({ "position": far }))
-        .await;
+    put_hand_goal(&system, offset(&first, [1.5, -0.5, 0.3])).await;
     // The controller's flip and the supervisor's policy event come from two
     // publishers, in either order (the supervisor may react to the flag in
     // the state stream before the event reaches this client); other
     // primitives may flip too while the hand strains (the hip does on a
     // loaded machine), and their `notify` policy events are not the hand's.
     let (mut flip, mut policy) = (None, None);
-    event_where(&events, "the hand's infeasibility and policy events", |e| {
-        match e {
-            EventMsg::Feasibility {
-                primitive,
-                feasible: false,
-                ..
-            } if primitive == "right_hand" && flip.is_none() => flip = Some(e.clone()),
-            EventMsg::Policy { primitive, .. } if primitive == "right_hand" && policy.is_none() => {
-                policy = Some(e.clone())
+    events
+        .next_where("the hand's infeasibility and policy events", |e| {
+            match e {
+                EventMsg::Feasibility {
+                    primitive,
+                    feasible: false,
+                    ..
+                } if primitive == "right_hand" && flip.is_none() => flip = Some(e.clone()),
+                EventMsg::Policy { primitive, .. }
+                    if primitive == "right_hand" && policy.is_none() =>
+                {
+                    policy = Some(e.clone())
+                }
+                _ => {}
             }
-            _ => {}
-        }
-        flip.is_some() && policy.is_some()
-    })
-    .await;
+            flip.is_some() && policy.is_some()
+        })
+        .await;
     let (Some(flip), Some(policy)) = (flip, policy) else {
         unreachable!()
     };
@@ -134,10 +157,11 @@ async fn an_unreachable_target_flips_the_flag_and_the_supervisor_retreats() {
         margin < threshold,
         "margin {margin} at the flip, threshold {threshold}"
     );
-    let shown = state_where(&hand, "the flag in the state stream", |s| {
-        !s.feasible || s.stamp > flipped_at + 1.0
-    })
-    .await;
+    let shown = hand
+        .next_where("the flag in the state stream", |s| {
+            !s.feasible || s.stamp > flipped_at + 1.0
+        })
+        .await;
     assert!(
         !shown.feasible && shown.stamp - flipped_at <= 0.05,
         "state shows it at {} (event {flipped_at})",
@@ -230,30 +254,24 @@ async fn an_obstacle_on_the_way_keeps_its_clearance() {
         .find(|p| p["name"] == "obstacles")
         .map(|p| p["gains"]["safety_distance"].as_f64().unwrap())
         .unwrap();
-    let hand = system
-        .subscribe(&jvrc1().primitive_state("right_hand"))
-        .await;
-    let obstacles = system
-        .subscribe(&jvrc1().primitive_state("obstacles"))
-        .await;
-    let first = state_where(&hand, "the hand state", |s| s.rows == 3).await;
-    let p0 = [first.position[0], first.position[1], first.position[2]];
-    let sphere = [p0[0] + 0.2, p0[1], p0[2]];
+    let (hand, first) = hand_of(&system, &jvrc1()).await;
+    let obstacles = system.states(&jvrc1().primitive_state("obstacles")).await;
+    let sphere = offset(&first, [0.2, 0.0, 0.0]);
     system
         .put(
             &jvrc1().obstacles(),
             &json!([{ "type": "sphere", "center": sphere, "radius": 0.04 }]),
         )
         .await;
-    let target = [p0[0] + 0.35, p0[1], p0[2]];
-    let start = state_where(&hand, "a state", |_| true).await.stamp;
-    system
-        .put(&jvrc1().goal("right_hand"), &json!({ "position": target }))
-        .await;
+    let target = offset(&first, [0.35, 0.0, 0.0]);
+    let start = hand.next_where("a state", |_| true).await.stamp;
+    put_hand_goal(&system, target).await;
     let mut min_clearance = f64::INFINITY;
     let mut activated = false;
     loop {
-        let s = state_where(&obstacles, "the obstacle constraint state", |_| true).await;
+        let s = obstacles
+            .next_where("the obstacle constraint state", |_| true)
+            .await;
         if let Some(d) = s.distance {
             min_clearance = min_clearance.min(d);
         }
@@ -277,52 +295,48 @@ async fn bad_input_over_http_and_zenoh_leaves_the_loop_running_and_the_robot_sta
     let robots = repo_robots();
     let system = System::start(&robots, &["jvrc1"]).await;
     assert_eq!(system.activate("jvrc1", "reach").await.0, 200);
-    let hip = system.subscribe(&jvrc1().primitive_state("hip")).await;
-    let events = system.subscribe(&jvrc1().events()).await;
-    let hip0 = state_where(&hip, "the hip state", |s| s.rows > 0).await;
+    let (hip, hip0) = hip_of(&system).await;
+    let events = system.events(&jvrc1().events()).await;
     // HTTP: a bad number, a wrong size, an unknown primitive, a bad behaviour.
     let patch = "/v1/robots/jvrc1/primitives/right_hand";
-    let (s, body) = system
-        .send_json(
+    let bad_behaviour = json!({ "name": "x", "levels": [{ "name": "t", "category": "task", "primitives": [
+        { "name": "h", "kind": { "type": "position", "frame": "NO_SUCH_LINK" } }] }] });
+    let refusals = [
+        (
             Method::PATCH,
             patch,
-            &json!({ "goal": { "position": [0.3, "x", 1.0] } }),
-        )
-        .await;
-    assert!(s == 400 || s == 422, "{s} {body}");
-    let (s, _) = system
-        .send_json(
+            json!({ "goal": { "position": [0.3, "x", 1.0] } }),
+            &[400, 422][..],
+        ),
+        (
             Method::PATCH,
             patch,
-            &json!({ "goal": { "position": [0.3, 1.0] } }),
-        )
-        .await;
-    assert!(s == 400 || s == 422, "{s}");
-    let (s, _) = system
-        .send_json(
+            json!({ "goal": { "position": [0.3, 1.0] } }),
+            &[400, 422],
+        ),
+        (
             Method::PATCH,
             patch,
-            &json!({ "gains": { "stiffness": -5.0 } }),
-        )
-        .await;
-    assert_eq!(s, 422);
-    let (s, _) = system
-        .send_json(
+            json!({ "gains": { "stiffness": -5.0 } }),
+            &[422],
+        ),
+        (
             Method::PATCH,
             "/v1/robots/jvrc1/primitives/nope",
-            &json!({ "goal": {} }),
-        )
-        .await;
-    assert_eq!(s, 404);
-    let (s, body) = system
-        .send_json(
+            json!({ "goal": {} }),
+            &[404],
+        ),
+        (
             Method::PUT,
             "/v1/robots/jvrc1/behaviour",
-            &json!({ "name": "x", "levels": [{ "name": "t", "category": "task", "primitives": [
-                { "name": "h", "kind": { "type": "position", "frame": "NO_SUCH_LINK" } }] }] }),
-        )
-        .await;
-    assert_eq!(s, 422, "{body}");
+            bad_behaviour,
+            &[422],
+        ),
+    ];
+    for (method, path, request, statuses) in refusals {
+        let (s, body) = system.send_json(method, path, &request).await;
+        assert!(statuses.contains(&s), "{path} {request}: {s} {body}");
+    }
     // Zenoh: malformed, non-finite (1e400), wrong size, unknown field, unknown primitive.
     let goal = jvrc1().goal("right_hand");
     for payload in [
@@ -340,13 +354,16 @@ async fn bad_input_over_http_and_zenoh_leaves_the_loop_running_and_the_robot_sta
         .unwrap();
     let mut rejected = 0;
     while rejected < 5 {
-        event_where(&events, "the rejected-input events", |e| {
-            matches!(e, EventMsg::RejectedInput { .. })
-        })
-        .await;
+        events
+            .next_where("the rejected-input events", |e| {
+                matches!(e, EventMsg::RejectedInput { .. })
+            })
+            .await;
         rejected += 1;
     }
-    let later = state_where(&hip, "a later hip state", |s| s.stamp > hip0.stamp + 1.0).await;
+    let later = hip
+        .next_where("a later hip state", |s| s.stamp > hip0.stamp + 1.0)
+        .await;
     assert_hip_kept(&hip0, &later);
     assert_eq!(system.controller_behaviour("jvrc1").await.name, "reach");
 }
@@ -430,15 +447,8 @@ async fn one_supervisor_drives_two_controllers() {
     assert_eq!(system.activate("jvrc1_b", "reach").await.0, 200);
     assert_eq!(system.controller_behaviour("jvrc1_b").await.name, "reach");
     assert_eq!(system.controller_behaviour("jvrc1").await.name, "stand");
-    let hand = system
-        .subscribe(&RobotKeys::new("jvrc1_b").primitive_state("right_hand"))
-        .await;
-    let first = state_where(&hand, "jvrc1_b's hand", |s| s.rows == 3).await;
-    let target = [
-        first.position[0] + 0.08,
-        first.position[1],
-        first.position[2] + 0.05,
-    ];
+    let (hand, first) = hand_of(&system, &RobotKeys::new("jvrc1_b")).await;
+    let target = offset(&first, [0.08, 0.0, 0.05]);
     let (s, body) = system
         .send_json(
             Method::PATCH,
@@ -447,7 +457,7 @@ async fn one_supervisor_drives_two_controllers() {
         )
         .await;
     assert!(s == 200 || s == 202, "{s} {body}");
-    state_where(&hand, "jvrc1_b's hand at the target", |s| {
+    hand.next_where("jvrc1_b's hand at the target", |s| {
         distance(&s.position, &target) < 0.01
     })
     .await;
@@ -463,31 +473,21 @@ async fn the_controller_drives_the_simulator_node_over_the_robot_protocol() {
     let system = System::start_external(&robots, "jvrc1").await;
     let (status, body) = system.activate("jvrc1", "reach").await;
     assert_eq!(status, 200, "{body}");
-    let hand = system
-        .subscribe(&jvrc1().primitive_state("right_hand"))
+    let (hand, first) = hand_of(&system, &jvrc1()).await;
+    let (hip, hip0) = hip_of(&system).await;
+    let target = offset(&first, [0.08, 0.0, 0.05]);
+    put_hand_goal(&system, target).await;
+    let reached = hand
+        .next_where("the hand at the target", |s| {
+            distance(&s.position, &target) < 0.01 || s.stamp > first.stamp + 5.0
+        })
         .await;
-    let hip = system.subscribe(&jvrc1().primitive_state("hip")).await;
-    let first = state_where(&hand, "the hand state", |s| s.rows == 3).await;
-    let hip0 = state_where(&hip, "the hip state", |s| s.rows > 0).await;
-    let target = [
-        first.position[0] + 0.08,
-        first.position[1],
-        first.position[2] + 0.05,
-    ];
-    system
-        .put(&jvrc1().goal("right_hand"), &json!({ "position": target }))
-        .await;
-    let reached = state_where(&hand, "the hand at the target", |s| {
-        distance(&s.position, &target) < 0.01 || s.stamp > first.stamp + 5.0
-    })
-    .await;
     assert!(
         distance(&reached.position, &target) < 0.01,
         "error {:.4} m",
         distance(&reached.position, &target)
     );
-    let h = state_where(&hip, "the hip state", |s| s.rows > 0).await;
-    assert_hip_kept(&hip0, &h);
+    assert_hip_kept(&hip0, &next_hip(&hip).await);
     // The simulator applied the controller's torques and refused none. How
     // many of its real-time steps it had to hold depends on the machine's
     // load (a debug build on two busy cores misses the 20 ms command

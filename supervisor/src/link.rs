@@ -13,8 +13,8 @@ use std::time::Instant;
 
 use strata_schemas::keys::{self, Id, PrimitiveTopic, RobotTopic};
 use strata_schemas::{
-    BehaviourSpec, ControllerStatus, ErrorMsg, EventMsg, GainsMsg, GoalMsg, PrimitiveInfo,
-    PrimitiveStateMsg, from_json_slice,
+    BehaviourSpec, ControllerStatus, ErrorMsg, EventMsg, GoalMsg, PrimitiveInfo, PrimitiveStateMsg,
+    from_json_slice,
 };
 use tokio::sync::{mpsc, watch};
 use zenoh::handlers::FifoChannelHandler;
@@ -210,24 +210,17 @@ async fn put_json(
     })
 }
 
-/// Puts a goal on `strata/<robot>/primitives/<p>/goal`.
-pub(crate) async fn put_goal(
+/// Puts `value` on the key of `robot`'s `primitive` that `key` builds: a
+/// goal on `strata/<robot>/primitives/<p>/goal` ([`keys::goal`]), gains on
+/// `.../gains` ([`keys::gains`]).
+pub(crate) async fn put_on_primitive(
     state: &AppState,
     robot: &str,
     primitive: &str,
-    goal: &GoalMsg,
+    key: fn(&Id, &Id) -> String,
+    value: &impl serde::Serialize,
 ) -> Result<(), ApiError> {
-    put_json(state, keys::goal(&id(robot)?, &id(primitive)?), goal).await
-}
-
-/// Puts gains on `strata/<robot>/primitives/<p>/gains`.
-pub(crate) async fn put_gains(
-    state: &AppState,
-    robot: &str,
-    primitive: &str,
-    gains: &GainsMsg,
-) -> Result<(), ApiError> {
-    put_json(state, keys::gains(&id(robot)?, &id(primitive)?), gains).await
+    put_json(state, key(&id(robot)?, &id(primitive)?), value).await
 }
 
 /// Puts one of the supervisor's events on `strata/<robot>/events`.
@@ -485,7 +478,7 @@ async fn react(
         Action::Goals(ref goals) => {
             let mut detail = decision.detail.clone();
             for (p, goal) in goals {
-                if let Err(e) = put_goal(state, &robot.id, p, goal).await {
+                if let Err(e) = put_on_primitive(state, &robot.id, p, keys::goal, goal).await {
                     detail = format!("{detail}; {p}: {}", e.detail);
                 }
             }

@@ -148,6 +148,8 @@ fn describe(goal: &GoalMsg) -> String {
 
 #[cfg(test)]
 mod tests {
+    use strata_testkit::net::task_state;
+
     use super::*;
     use crate::robots::PrimitiveTrack;
 
@@ -163,37 +165,21 @@ mod tests {
         .unwrap()
     }
 
-    fn state(name: &str, position: Vec<f64>) -> PrimitiveStateMsg {
-        PrimitiveStateMsg {
-            name: name.into(),
-            kind: String::new(),
-            stamp: 1.0,
-            rows: position.len(),
-            position,
-            velocity: vec![],
-            force: vec![],
-            distance: None,
-            wrench: None,
-            active: true,
-            activation: 1.0,
-            feasible: true,
-            margin: 0.5,
-            discarded: 0,
-            error: 0.0,
-        }
-    }
-
     fn live(policy: &str) -> Live {
         let mut live = Live {
             active: Some(spec(policy)),
             ..Live::default()
         };
         let hand = PrimitiveTrack {
-            state: Some(state("right_hand", vec![0.3, -0.2, 1.0, 0.0, 0.0, 0.0])),
+            state: Some(task_state(
+                "right_hand",
+                vec![0.3, -0.2, 1.0, 0.0, 0.0, 0.0],
+                true,
+            )),
             ..PrimitiveTrack::default()
         };
         let com = PrimitiveTrack {
-            state: Some(state("com", vec![0.01, 0.02])),
+            state: Some(task_state("com", vec![0.01, 0.02], true)),
             goal: Some(GoalMsg {
                 position: Some([0.0, 0.0, 0.7]),
                 ..GoalMsg::default()

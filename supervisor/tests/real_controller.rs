@@ -13,9 +13,7 @@ use strata_controller::{Backend, Clock, ControllerConfig, ControllerHandle};
 use strata_schemas::keys::Id;
 use strata_schemas::{EventMsg, Policy, PrimitiveStateMsg};
 use strata_sim::SimConfig;
-use strata_supervisor::{
-    ActivationSource, AnyEvent, AppState, RobotEvent, SupervisorEvent, SupervisorHandle,
-};
+use strata_supervisor::{ActivationSource, AnyEvent, AppState, RobotEvent, SupervisorHandle};
 use strata_testkit::net::{RobotKeys, SYSTEM_TIMEOUT};
 use tokio::sync::broadcast::Receiver;
 
@@ -72,14 +70,7 @@ async fn rig() -> Rig {
         .await
         .unwrap()
         .unwrap();
-    next_event(&mut events, |e| {
-        e.event
-            == AnyEvent::Supervisor(SupervisorEvent::Behaviour {
-                behaviour: "stand".into(),
-                source: ActivationSource::Adopted,
-            })
-    })
-    .await;
+    next_event(&mut events, activated("stand", ActivationSource::Adopted)).await;
     Rig {
         _dir: dir,
         supervisor,
@@ -91,14 +82,7 @@ async fn rig() -> Rig {
 
 impl Rig {
     async fn put(&self, uri: &str, method: &str, body: Value) -> (StatusCode, Value) {
-        let (s, _, v) = call(
-            self.supervisor.state(),
-            method,
-            uri,
-            Some("secret"),
-            Some(body.to_string()),
-        )
-        .await;
+        let (s, _, v) = send(self.supervisor.state(), method, uri, body).await;
         (s, v)
     }
 
@@ -210,13 +194,10 @@ async fn an_unreachable_hand_goal_under_switch_activates_stand() {
     let mut rig = rig().await;
     let ((_, action, _), _) = rig.unreachable(reach_with("switch")).await;
     assert_eq!(action, Policy::Switch);
-    next_event(&mut rig.events, |e| {
-        e.event
-            == AnyEvent::Supervisor(SupervisorEvent::Behaviour {
-                behaviour: "stand".into(),
-                source: ActivationSource::Policy,
-            })
-    })
+    next_event(
+        &mut rig.events,
+        activated("stand", ActivationSource::Policy),
+    )
     .await;
     assert_eq!(rig.controller.behaviour().name, "stand");
     rig.stop().await;
@@ -230,7 +211,7 @@ fn the_shipped_behaviours_all_load() {
         .build()
         .unwrap();
     let names = rt.block_on(async {
-        let state = AppState::new(lonely_peer().await, config(dir.path())).unwrap();
+        let state = lonely_state(dir.path()).await;
         let (_, _, robots) = call(&state, "GET", "/v1/robots", None, None).await;
         robots[0]["behaviours"].clone()
     });

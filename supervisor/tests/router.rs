@@ -10,6 +10,29 @@ use common::*;
 use serde_json::{Value, json};
 use strata_supervisor::PROBLEM_JSON;
 
+/// The library of JVRC-1 (`POST` adds to it).
+const LIBRARY: &str = "/v1/robots/jvrc1/behaviours";
+
+/// The fake controller's hip task (`PATCH` sends it a goal or gains).
+const HIP: &str = "/v1/robots/jvrc1/primitives/hip";
+
+/// Every write route of JVRC-1, by method and path.
+const WRITES: [(&str, &str); 3] = [
+    ("POST", LIBRARY),
+    ("PUT", "/v1/robots/jvrc1/behaviour"),
+    ("PATCH", "/v1/robots/jvrc1/primitives/right_hand"),
+];
+
+/// A robots folder ([`robots_dir`]) and a state on it that sees no
+/// controller.
+async fn lonely() -> (tempfile::TempDir, strata_supervisor::AppState) {
+    let dir = robots_dir();
+    let s = lonely_state(dir.path()).await;
+    (dir, s)
+}
+
+/// Asserts a problem response with `status`: its content type, its status
+/// and a detail.
 fn assert_problem(got: &(StatusCode, String, Value), status: StatusCode) {
     assert_eq!(got.0, status, "{:?}", got.2);
     assert_eq!(got.1, PROBLEM_JSON);
@@ -19,8 +42,7 @@ fn assert_problem(got: &(StatusCode, String, Value), status: StatusCode) {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn healthz_and_openapi_are_open() {
-    let dir = robots_dir();
-    let s = lonely_state(dir.path()).await;
+    let (_dir, s) = lonely().await;
     let h = call(&s, "GET", "/healthz", None, None).await;
     assert_eq!((h.0, h.2), (StatusCode::OK, json!({"status": "ok"})));
     let (status, _, doc) = call(&s, "GET", "/openapi.json", None, None).await;
@@ -61,8 +83,7 @@ async fn healthz_and_openapi_are_open() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn robots_and_the_library_load_from_the_robots_folder() {
-    let dir = robots_dir();
-    let s = lonely_state(dir.path()).await;
+    let (_dir, s) = lonely().await;
     let (status, _, robots) = call(&s, "GET", "/v1/robots", None, None).await;
     assert_eq!(status, StatusCode::OK);
     assert_eq!(robots[0]["id"], ROBOT);
@@ -70,7 +91,7 @@ async fn robots_and_the_library_load_from_the_robots_folder() {
     assert_eq!(robots[0]["model"], true);
     assert_eq!(robots[0]["behaviours"], json!(["reach", "stand"]));
     assert_eq!(robots[0]["policy_reaction"]["count"], 0);
-    let (status, _, lib) = call(&s, "GET", "/v1/robots/jvrc1/behaviours", None, None).await;
+    let (status, _, lib) = call(&s, "GET", LIBRARY, None, None).await;
     assert_eq!(status, StatusCode::OK);
     assert_eq!(lib.as_array().unwrap().len(), 2);
     assert_eq!(lib[0]["name"], "reach");
@@ -95,32 +116,17 @@ async fn a_behaviour_file_that_does_not_validate_is_skipped() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn a_valid_composition_is_added_to_the_library() {
-    let dir = robots_dir();
-    let s = lonely_state(dir.path()).await;
+    let (_dir, s) = lonely().await;
     let mut b = fixture("reach");
     b["name"] = json!("reach_left");
     b["levels"][3]["primitives"][0]["kind"]["frame"] = json!("l_wrist");
-    let (status, _, body) = call(
-        &s,
-        "POST",
-        "/v1/robots/jvrc1/behaviours",
-        Some("secret"),
-        Some(b.to_string()),
-    )
-    .await;
+    let (status, _, body) = send(&s, "POST", LIBRARY, &b).await;
     assert_eq!(status, StatusCode::CREATED, "{body}");
     assert_eq!(body["name"], "reach_left");
-    let (_, _, lib) = call(&s, "GET", "/v1/robots/jvrc1/behaviours", None, None).await;
+    let (_, _, lib) = call(&s, "GET", LIBRARY, None, None).await;
     assert_eq!(lib.as_array().unwrap().len(), 3);
     // The same name again conflicts.
-    let again = call(
-        &s,
-        "POST",
-        "/v1/robots/jvrc1/behaviours",
-        Some("secret"),
-        Some(b.to_string()),
-    )
-    .await;
+    let again = send(&s, "POST", LIBRARY, &b).await;
     assert_problem(&again, StatusCode::CONFLICT);
 }
 
@@ -130,8 +136,7 @@ type Edit = Box<dyn Fn(&mut Value)>;
 /// Each refusal is a 422 with the JSON path of the bad field.
 #[tokio::test(flavor = "multi_thread")]
 async fn invalid_compositions_are_422_with_the_json_path() {
-    let dir = robots_dir();
-    let s = lonely_state(dir.path()).await;
+    let (_dir, s) = lonely().await;
     let cases: Vec<(&str, Edit, &str, &str)> = vec![
         (
             "unknown link",
@@ -203,14 +208,7 @@ async fn invalid_compositions_are_422_with_the_json_path() {
         let mut b = fixture("reach");
         b["name"] = json!("candidate");
         edit(&mut b);
-        let got = call(
-            &s,
-            "POST",
-            "/v1/robots/jvrc1/behaviours",
-            Some("secret"),
-            Some(b.to_string()),
-        )
-        .await;
+        let got = send(&s, "POST", LIBRARY, &b).await;
         assert_problem(&got, StatusCode::UNPROCESSABLE_ENTITY);
         assert_eq!(
             (got.2["code"].as_str(), got.2["path"].as_str()),
@@ -223,27 +221,15 @@ async fn invalid_compositions_are_422_with_the_json_path() {
     let text = fixture("reach")
         .to_string()
         .replacen("\"stiffness\":100", "\"stiffness\":1e400", 1);
-    let got = call(
-        &s,
-        "POST",
-        "/v1/robots/jvrc1/behaviours",
-        Some("secret"),
-        Some(text),
-    )
-    .await;
+    let got = send(&s, "POST", LIBRARY, text).await;
     assert_problem(&got, StatusCode::UNPROCESSABLE_ENTITY);
     assert_eq!(got.2["code"], "non_finite");
 }
 
 #[tokio::test(flavor = "multi_thread")]
 async fn malformed_json_is_400() {
-    let dir = robots_dir();
-    let s = lonely_state(dir.path()).await;
-    for (method, uri) in [
-        ("POST", "/v1/robots/jvrc1/behaviours"),
-        ("PUT", "/v1/robots/jvrc1/behaviour"),
-        ("PATCH", "/v1/robots/jvrc1/primitives/right_hand"),
-    ] {
+    let (_dir, s) = lonely().await;
+    for (method, uri) in WRITES {
         let got = call(&s, method, uri, Some("secret"), Some("{\"name\": ".into())).await;
         assert_problem(&got, StatusCode::BAD_REQUEST);
         assert_eq!(got.2["code"], "invalid_json");
@@ -252,14 +238,9 @@ async fn malformed_json_is_400() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn write_routes_need_the_token() {
-    let dir = robots_dir();
-    let s = lonely_state(dir.path()).await;
+    let (_dir, s) = lonely().await;
     let body = Some(json!({"name": "stand"}).to_string());
-    for (method, uri) in [
-        ("POST", "/v1/robots/jvrc1/behaviours"),
-        ("PUT", "/v1/robots/jvrc1/behaviour"),
-        ("PATCH", "/v1/robots/jvrc1/primitives/right_hand"),
-    ] {
+    for (method, uri) in WRITES {
         assert_problem(
             &call(&s, method, uri, None, body.clone()).await,
             StatusCode::UNAUTHORIZED,
@@ -273,8 +254,7 @@ async fn write_routes_need_the_token() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn reads_are_open_on_loopback_only_unless_configured() {
-    let dir = robots_dir();
-    let s = lonely_state(dir.path()).await;
+    let (dir, s) = lonely().await;
     let remote = SocketAddr::from(([192, 168, 1, 20], 40000));
     let got = call_from(&s, "GET", "/v1/robots", None, None, remote).await;
     assert_problem(&got, StatusCode::UNAUTHORIZED);
@@ -303,8 +283,7 @@ async fn reads_are_open_on_loopback_only_unless_configured() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn unknown_names_are_404() {
-    let dir = robots_dir();
-    let s = lonely_state(dir.path()).await;
+    let (_dir, s) = lonely().await;
     let cases = [
         ("GET", "/v1/robots/nobody/behaviours", None),
         ("GET", "/v1/robots/nobody/behaviour", None),
@@ -355,21 +334,13 @@ async fn an_oversize_body_is_413() {
     .unwrap();
     let mut b = fixture("reach");
     b["description"] = json!("x".repeat(4096));
-    let got = call(
-        &s,
-        "POST",
-        "/v1/robots/jvrc1/behaviours",
-        Some("secret"),
-        Some(b.to_string()),
-    )
-    .await;
+    let got = send(&s, "POST", LIBRARY, &b).await;
     assert_problem(&got, StatusCode::PAYLOAD_TOO_LARGE);
 }
 
 #[tokio::test(flavor = "multi_thread")]
 async fn controller_routes_without_a_live_controller_are_503() {
-    let dir = robots_dir();
-    let s = lonely_state(dir.path()).await;
+    let (_dir, s) = lonely().await;
     let cases = [
         ("GET", "/v1/robots/jvrc1/primitives", None),
         (
@@ -399,14 +370,13 @@ async fn with_controller(
     strata_supervisor::SupervisorHandle,
     FakeController,
 ) {
-    let dir = robots_dir();
-    let (session, endpoint) = listening_peer().await;
-    let handle = strata_supervisor::start(session, config(dir.path()))
-        .await
-        .unwrap();
-    let mut events = handle.state().subscribe();
-    let fake =
-        FakeController::start(Link::Connect(&endpoint), spec(&fixture("stand")), answer).await;
+    let Supervised {
+        dir,
+        handle,
+        fake,
+        mut events,
+        ..
+    } = supervised(|c| c, &fixture("stand"), answer).await;
     next_event(&mut events, |e| {
         matches!(
             &e.event,
@@ -433,45 +403,21 @@ async fn a_controller_that_never_answers_is_504_and_a_second_activation_meanwhil
     );
     let first = {
         let s = s.clone();
-        tokio::spawn(async move {
-            call(
-                &s,
-                "PUT",
-                "/v1/robots/jvrc1/behaviour",
-                Some("secret"),
-                Some(json!({"name": "reach"}).to_string()),
-            )
-            .await
-        })
+        tokio::spawn(async move { activate(&s, json!({"name": "reach"})).await })
     };
     assert_eq!(fake.next_received().await.name, "reach");
-    let second = call(
-        &s,
-        "PUT",
-        "/v1/robots/jvrc1/behaviour",
-        Some("secret"),
-        Some(json!({"name": "stand"}).to_string()),
-    )
-    .await;
+    let second = activate(&s, json!({"name": "stand"})).await;
     assert_problem(&second, StatusCode::CONFLICT);
     let first = tokio::time::timeout(TIMEOUT, first).await.unwrap().unwrap();
     assert_problem(&first, StatusCode::GATEWAY_TIMEOUT);
-    fake.stop().await;
-    handle.shutdown().await;
+    stop_both(fake, handle).await;
 }
 
 #[tokio::test(flavor = "multi_thread")]
 async fn a_refusal_by_the_controller_is_422_with_its_code_and_path() {
     let (_dir, handle, mut fake) = with_controller(Answer::Refuse).await;
     let s = handle.state().clone();
-    let got = call(
-        &s,
-        "PUT",
-        "/v1/robots/jvrc1/behaviour",
-        Some("secret"),
-        Some(json!({"name": "reach"}).to_string()),
-    )
-    .await;
+    let got = activate(&s, json!({"name": "reach"})).await;
     assert_problem(&got, StatusCode::UNPROCESSABLE_ENTITY);
     assert_eq!(got.2["code"], "unknown_frame");
     assert_eq!(got.2["path"], "levels[0].primitives[0].kind.frame");
@@ -479,22 +425,14 @@ async fn a_refusal_by_the_controller_is_422_with_its_code_and_path() {
     // Still the adopted one.
     let (_, _, active) = call(&s, "GET", "/v1/robots/jvrc1/behaviour", None, None).await;
     assert_eq!(active["name"], "stand");
-    fake.stop().await;
-    handle.shutdown().await;
+    stop_both(fake, handle).await;
 }
 
 #[tokio::test(flavor = "multi_thread")]
 async fn activation_by_name_and_inline_send_the_spec_and_report_the_reply() {
     let (_dir, handle, mut fake) = with_controller(Answer::Accept).await;
     let s = handle.state().clone();
-    let (status, _, body) = call(
-        &s,
-        "PUT",
-        "/v1/robots/jvrc1/behaviour",
-        Some("secret"),
-        Some(json!({"name": "reach"}).to_string()),
-    )
-    .await;
+    let (status, _, body) = activate(&s, json!({"name": "reach"})).await;
     assert_eq!(status, StatusCode::OK, "{body}");
     assert_eq!(body, serde_json::to_value(spec(&fixture("reach"))).unwrap());
     assert_eq!(fake.next_received().await, spec(&fixture("reach")));
@@ -504,14 +442,7 @@ async fn activation_by_name_and_inline_send_the_spec_and_report_the_reply() {
 
     let mut inline = fixture("stand");
     inline["name"] = json!("stand_wide");
-    let (status, _, body) = call(
-        &s,
-        "PUT",
-        "/v1/robots/jvrc1/behaviour",
-        Some("secret"),
-        Some(inline.to_string()),
-    )
-    .await;
+    let (status, _, body) = activate(&s, &inline).await;
     assert_eq!(status, StatusCode::OK, "{body}");
     assert_eq!(fake.next_received().await.name, "stand_wide");
     let (_, _, robots) = call(&s, "GET", "/v1/robots", None, None).await;
@@ -520,18 +451,10 @@ async fn activation_by_name_and_inline_send_the_spec_and_report_the_reply() {
 
     let mut bad = fixture("stand");
     bad["levels"][0]["primitives"][0]["kind"]["sole"] = json!("third_foot");
-    let got = call(
-        &s,
-        "PUT",
-        "/v1/robots/jvrc1/behaviour",
-        Some("secret"),
-        Some(bad.to_string()),
-    )
-    .await;
+    let got = activate(&s, &bad).await;
     assert_problem(&got, StatusCode::UNPROCESSABLE_ENTITY);
     assert_eq!(got.2["path"], "levels[0].primitives[0].kind.sole");
-    fake.stop().await;
-    handle.shutdown().await;
+    stop_both(fake, handle).await;
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -546,23 +469,19 @@ async fn primitives_list_the_controller_entries_with_their_latest_state() {
     next_event(&mut events, |e| e.event.kind() == "feasibility").await;
     let (status, _, list) = call(&s, "GET", "/v1/robots/jvrc1/primitives", None, None).await;
     assert_eq!(status, StatusCode::OK, "{list}");
-    let hip = list
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|p| p["info"]["name"] == "hip")
-        .unwrap();
+    let entry = |name: &str| {
+        list.as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["info"]["name"] == name)
+            .unwrap()
+    };
+    let hip = entry("hip");
     assert_eq!(hip["info"]["category"], "task");
     assert_eq!(hip["state"]["position"], json!([0.8]));
-    let posture = list
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|p| p["info"]["name"] == "posture")
-        .unwrap();
+    let posture = entry("posture");
     assert_eq!(posture["state"], Value::Null);
-    fake.stop().await;
-    handle.shutdown().await;
+    stop_both(fake, handle).await;
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -570,14 +489,7 @@ async fn a_patch_puts_the_goal_and_gains_and_refuses_bad_numbers() {
     let (_dir, handle, mut fake) = with_controller(Answer::Accept).await;
     let s = handle.state().clone();
     let patch = json!({"goal": {"position": [0.0, 0.0, 0.75]}, "gains": {"stiffness": 50}});
-    let (status, _, body) = call(
-        &s,
-        "PATCH",
-        "/v1/robots/jvrc1/primitives/hip",
-        Some("secret"),
-        Some(patch.to_string()),
-    )
-    .await;
+    let (status, _, body) = send(&s, "PATCH", HIP, &patch).await;
     assert_eq!(status, StatusCode::ACCEPTED, "{body}");
     let (p, g) = fake.next_goal().await;
     assert_eq!((p.as_str(), g.position), ("hip", Some([0.0, 0.0, 0.75])));
@@ -594,34 +506,27 @@ async fn a_patch_puts_the_goal_and_gains_and_refuses_bad_numbers() {
         (json!({}), ""),
     ];
     for (body, path) in cases {
-        let got = call(
-            &s,
-            "PATCH",
-            "/v1/robots/jvrc1/primitives/hip",
-            Some("secret"),
-            Some(body.to_string()),
-        )
-        .await;
+        let got = send(&s, "PATCH", HIP, &body).await;
         assert_problem(&got, StatusCode::UNPROCESSABLE_ENTITY);
         assert_eq!(got.2["path"], path, "{body}: {}", got.2);
     }
-    fake.stop().await;
-    handle.shutdown().await;
+    stop_both(fake, handle).await;
 }
 
 #[tokio::test(flavor = "multi_thread")]
 async fn a_request_past_the_request_timeout_is_408() {
-    let dir = robots_dir();
-    let (session, endpoint) = listening_peer().await;
-    let config = strata_supervisor::SupervisorConfig {
-        request_timeout: std::time::Duration::from_millis(100),
-        ..config(dir.path())
-    };
-    let handle = strata_supervisor::start(session, config).await.unwrap();
-    let mut events = handle.state().subscribe();
-    let fake = FakeController::start(
-        Link::Connect(&endpoint),
-        spec(&fixture("stand")),
+    let Supervised {
+        dir: _dir,
+        handle,
+        fake,
+        mut events,
+        ..
+    } = supervised(
+        |c| strata_supervisor::SupervisorConfig {
+            request_timeout: std::time::Duration::from_millis(100),
+            ..c
+        },
+        &fixture("stand"),
         Answer::Silent,
     )
     .await;
@@ -635,6 +540,5 @@ async fn a_request_past_the_request_timeout_is_408() {
     )
     .await;
     assert_problem(&got, StatusCode::REQUEST_TIMEOUT);
-    fake.stop().await;
-    handle.shutdown().await;
+    stop_both(fake, handle).await;
 }

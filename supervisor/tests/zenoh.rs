@@ -6,6 +6,8 @@
 
 mod common;
 
+use std::path::Path;
+
 use axum::body::Body;
 use axum::extract::ConnectInfo;
 use axum::http::{Request, StatusCode};
@@ -21,16 +23,6 @@ use tower::ServiceExt;
 
 fn controller(status: ControllerStatus) -> impl Fn(&RobotEvent) -> bool {
     move |e| matches!(&e.event, AnyEvent::Wire(EventMsg::Controller { status: s, .. }) if *s == status)
-}
-
-fn behaviour(name: &'static str, source: ActivationSource) -> impl Fn(&RobotEvent) -> bool {
-    move |e| {
-        e.event
-            == AnyEvent::Supervisor(SupervisorEvent::Behaviour {
-                behaviour: name.into(),
-                source,
-            })
-    }
 }
 
 /// The next event of these kinds (others, such as controller up/down, are skipped).
@@ -58,22 +50,16 @@ async fn setup(
     FakeController,
     Receiver<RobotEvent>,
 ) {
-    let dir = robots_dir();
-    let (session, endpoint) = listening_peer().await;
-    let handle = strata_supervisor::start(session, config(dir.path()))
-        .await
-        .unwrap();
-    let mut events = handle.state().subscribe();
-    let fake = FakeController::start(Link::Connect(&endpoint), spec(&active), Answer::Accept).await;
-    let name: &'static str = Box::leak(
-        active["name"]
-            .as_str()
-            .unwrap()
-            .to_string()
-            .into_boxed_str(),
-    );
+    let Supervised {
+        dir,
+        endpoint,
+        handle,
+        fake,
+        mut events,
+    } = supervised(|c| c, &active, Answer::Accept).await;
+    let name = active["name"].as_str().unwrap();
     next_event(&mut events, controller(ControllerStatus::Up)).await;
-    next_event(&mut events, behaviour(name, ActivationSource::Adopted)).await;
+    next_event(&mut events, activated(name, ActivationSource::Adopted)).await;
     fake.wait_for_listener().await;
     (
         Setup {
@@ -86,34 +72,58 @@ async fn setup(
     )
 }
 
-async fn put_behaviour(handle: &SupervisorHandle, body: serde_json::Value) -> StatusCode {
-    call(
-        handle.state(),
-        "PUT",
-        "/v1/robots/jvrc1/behaviour",
-        Some("secret"),
-        Some(body.to_string()),
-    )
-    .await
-    .0
+/// Activates `body` (a name or a composition), which must succeed.
+async fn assert_activates(handle: &SupervisorHandle, body: serde_json::Value) {
+    let (status, _, answer) = activate(handle.state(), body).await;
+    assert_eq!(status, StatusCode::OK, "{answer}");
 }
 
-fn policy_of(e: &AnyEvent) -> (String, String, Policy, String) {
-    match e {
-        AnyEvent::Wire(EventMsg::Policy {
-            behaviour,
-            primitive,
-            action,
-            detail,
-            ..
-        }) => (
-            behaviour.clone(),
-            primitive.clone(),
-            *action,
-            detail.clone(),
+/// A supervisor on a peer connected to `endpoint` with the robots folder
+/// `dir`, served, once it adopted the controller's `running` behaviour.
+async fn serve_adopting(endpoint: &str, dir: &Path, running: &str) -> SupervisorHandle {
+    let state = AppState::new(connected_peer(endpoint).await, config(dir)).unwrap();
+    let mut events = state.subscribe();
+    let handle = strata_supervisor::serve(state).await.unwrap();
+    next_event(&mut events, activated(running, ActivationSource::Adopted)).await;
+    handle
+}
+
+/// Asserts that `e` is the policy event of `behaviour` on `primitive` with
+/// `action` (`want`); returns its detail.
+fn assert_policy(e: &AnyEvent, want: (&str, &str, Policy)) -> String {
+    let AnyEvent::Wire(EventMsg::Policy {
+        behaviour,
+        primitive,
+        action,
+        detail,
+        ..
+    }) = e
+    else {
+        panic!("not a policy event: {e:?}")
+    };
+    assert_eq!((behaviour.as_str(), primitive.as_str(), *action), want);
+    detail.clone()
+}
+
+/// Reads from `events` (of `kinds`) an infeasibility event, then the policy
+/// event it caused ([`assert_policy`] with `want`); returns its detail.
+async fn assert_flip_then_policy(
+    events: &mut Receiver<RobotEvent>,
+    kinds: &[&str],
+    want: (&str, &str, Policy),
+) -> String {
+    let flip = next_of(events, kinds).await;
+    assert!(
+        matches!(
+            flip,
+            AnyEvent::Wire(EventMsg::Feasibility {
+                feasible: false,
+                ..
+            })
         ),
-        other => panic!("not a policy event: {other:?}"),
-    }
+        "{flip:?}"
+    );
+    assert_policy(&next_of(events, kinds).await, want)
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -132,31 +142,15 @@ async fn controllers_are_discovered_by_liveliness_and_their_departure_is_an_even
 #[tokio::test(flavor = "multi_thread")]
 async fn halt_holds_every_task_at_its_current_position() {
     let (_dir, handle, mut fake, mut events) = setup(fixture("stand")).await;
-    assert_eq!(
-        put_behaviour(&handle, reach_with("halt")).await,
-        StatusCode::OK
-    );
+    assert_activates(&handle, reach_with("halt")).await;
     next_of(&mut events, &["behaviour"]).await;
     fake.state("right_hand", vec![0.31, -0.22, 1.05]).await;
     fake.state("hip", vec![0.79]).await;
     fake.feasibility("right_hand", false).await;
 
-    let flip = next_of(&mut events, &["feasibility", "policy"]).await;
-    assert!(
-        matches!(
-            flip,
-            AnyEvent::Wire(EventMsg::Feasibility {
-                feasible: false,
-                ..
-            })
-        ),
-        "{flip:?}"
-    );
-    let (b, p, action, detail) = policy_of(&next_of(&mut events, &["feasibility", "policy"]).await);
-    assert_eq!(
-        (b.as_str(), p.as_str(), action),
-        ("reach", "right_hand", Policy::Halt)
-    );
+    let kinds = ["feasibility", "policy"];
+    let want = ("reach", "right_hand", Policy::Halt);
+    let detail = assert_flip_then_policy(&mut events, &kinds, want).await;
     assert!(detail.contains("reaction"), "{detail}");
 
     let mut held = [fake.next_goal().await, fake.next_goal().await];
@@ -170,39 +164,22 @@ async fn halt_holds_every_task_at_its_current_position() {
     let (_, _, robots) = call(handle.state(), "GET", "/v1/robots", None, None).await;
     assert_eq!(robots[0]["policy_reaction"]["count"], 1);
     assert!(robots[0]["policy_reaction"]["last_ms"].as_f64().unwrap() >= 0.0);
-    fake.stop().await;
-    handle.shutdown().await;
+    stop_both(fake, handle).await;
 }
 
 #[tokio::test(flavor = "multi_thread")]
 async fn retreat_restores_the_last_goal_under_which_the_primitive_was_feasible() {
     let (_dir, handle, mut fake, mut events) = setup(fixture("stand")).await;
-    assert_eq!(
-        put_behaviour(&handle, json!({"name": "reach"})).await,
-        StatusCode::OK
-    );
+    assert_activates(&handle, json!({"name": "reach"})).await;
     next_of(&mut events, &["behaviour"]).await;
     // A teleoperation client moves the hand, then asks for the unreachable.
     fake.teleop("right_hand", [0.3, -0.2, 1.0]).await;
     fake.teleop("right_hand", [2.0, -0.2, 1.0]).await;
     fake.feasibility("right_hand", false).await;
 
-    let flip = next_of(&mut events, &["feasibility", "policy"]).await;
-    assert!(
-        matches!(
-            flip,
-            AnyEvent::Wire(EventMsg::Feasibility {
-                feasible: false,
-                ..
-            })
-        ),
-        "{flip:?}"
-    );
-    let (b, p, action, detail) = policy_of(&next_of(&mut events, &["feasibility", "policy"]).await);
-    assert_eq!(
-        (b.as_str(), p.as_str(), action),
-        ("reach", "right_hand", Policy::Retreat)
-    );
+    let kinds = ["feasibility", "policy"];
+    let want = ("reach", "right_hand", Policy::Retreat);
+    let detail = assert_flip_then_policy(&mut events, &kinds, want).await;
     assert!(detail.contains("[0.3,-0.2,1.0]"), "{detail}");
 
     // The fake sees its own two teleop goals, then the supervisor's.
@@ -213,38 +190,20 @@ async fn retreat_restores_the_last_goal_under_which_the_primitive_was_feasible()
         (p.as_str(), g.position),
         ("right_hand", Some([0.3, -0.2, 1.0]))
     );
-    fake.stop().await;
-    handle.shutdown().await;
+    stop_both(fake, handle).await;
 }
 
 #[tokio::test(flavor = "multi_thread")]
 async fn switch_activates_the_fallback_behaviour() {
     let (_dir, handle, mut fake, mut events) = setup(fixture("stand")).await;
-    assert_eq!(
-        put_behaviour(&handle, reach_with("switch")).await,
-        StatusCode::OK
-    );
+    assert_activates(&handle, reach_with("switch")).await;
     assert_eq!(fake.next_received().await.name, "reach");
     next_of(&mut events, &["behaviour"]).await;
     fake.feasibility("right_hand", false).await;
 
     let kinds = ["feasibility", "policy", "behaviour"];
-    let flip = next_of(&mut events, &kinds).await;
-    assert!(
-        matches!(
-            flip,
-            AnyEvent::Wire(EventMsg::Feasibility {
-                feasible: false,
-                ..
-            })
-        ),
-        "{flip:?}"
-    );
-    let (b, p, action, detail) = policy_of(&next_of(&mut events, &kinds).await);
-    assert_eq!(
-        (b.as_str(), p.as_str(), action),
-        ("reach", "right_hand", Policy::Switch)
-    );
+    let want = ("reach", "right_hand", Policy::Switch);
+    let detail = assert_flip_then_policy(&mut events, &kinds, want).await;
     assert!(detail.starts_with("switched to stand"), "{detail}");
     assert_eq!(
         next_of(&mut events, &kinds).await,
@@ -255,8 +214,7 @@ async fn switch_activates_the_fallback_behaviour() {
     );
     assert_eq!(fake.next_received().await.name, "stand");
     assert_eq!(fake.active().name, "stand");
-    fake.stop().await;
-    handle.shutdown().await;
+    stop_both(fake, handle).await;
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -272,23 +230,18 @@ async fn notify_only_reports_and_flips_of_other_primitives_are_ignored() {
             other => panic!("{other:?}"),
         }
     }
-    let (b, p, action, _) = policy_of(&next_of(&mut events, &kinds).await);
-    assert_eq!(
-        (b.as_str(), p.as_str(), action),
-        ("stand", "com", Policy::Notify)
+    assert_policy(
+        &next_of(&mut events, &kinds).await,
+        ("stand", "com", Policy::Notify),
     );
     assert!(fake.goals.try_recv().is_err());
-    fake.stop().await;
-    handle.shutdown().await;
+    stop_both(fake, handle).await;
 }
 
 #[tokio::test(flavor = "multi_thread")]
 async fn the_active_behaviour_is_reapplied_when_the_controller_comes_back() {
     let (set, handle, fake, mut events) = setup(fixture("stand")).await;
-    assert_eq!(
-        put_behaviour(&handle, json!({"name": "reach"})).await,
-        StatusCode::OK
-    );
+    assert_activates(&handle, json!({"name": "reach"})).await;
     fake.stop().await;
     next_event(&mut events, controller(ControllerStatus::Down)).await;
     // The new controller starts with its own default.
@@ -299,7 +252,7 @@ async fn the_active_behaviour_is_reapplied_when_the_controller_comes_back() {
     )
     .await;
     next_event(&mut events, controller(ControllerStatus::Up)).await;
-    next_event(&mut events, behaviour("reach", ActivationSource::Reapplied)).await;
+    next_event(&mut events, activated("reach", ActivationSource::Reapplied)).await;
     assert_eq!(again.next_received().await.name, "reach");
     assert_eq!(again.active().name, "reach");
     again.stop().await;
@@ -313,21 +266,12 @@ async fn a_restarted_supervisor_adopts_the_running_behaviour_without_sending_one
         FakeController::start(Link::Listen, spec(&fixture("stand")), Answer::Accept).await;
     let endpoint = fake.endpoint.clone().unwrap();
 
-    let state = AppState::new(connected_peer(&endpoint).await, config(dir.path())).unwrap();
-    let mut events = state.subscribe();
-    let first = strata_supervisor::serve(state).await.unwrap();
-    next_event(&mut events, behaviour("stand", ActivationSource::Adopted)).await;
-    assert_eq!(
-        put_behaviour(&first, json!({"name": "reach"})).await,
-        StatusCode::OK
-    );
+    let first = serve_adopting(&endpoint, dir.path(), "stand").await;
+    assert_activates(&first, json!({"name": "reach"})).await;
     assert_eq!(fake.next_received().await.name, "reach");
     first.shutdown().await;
 
-    let state = AppState::new(connected_peer(&endpoint).await, config(dir.path())).unwrap();
-    let mut events = state.subscribe();
-    let second = strata_supervisor::serve(state).await.unwrap();
-    next_event(&mut events, behaviour("reach", ActivationSource::Adopted)).await;
+    let second = serve_adopting(&endpoint, dir.path(), "reach").await;
     let (_, _, active) = call(
         second.state(),
         "GET",
@@ -396,8 +340,7 @@ async fn the_event_stream_carries_controller_events_as_sse() {
         "{text}"
     );
     assert!(text.contains("\"path\":\"position[0]\""), "{text}");
-    fake.stop().await;
-    handle.shutdown().await;
+    stop_both(fake, handle).await;
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -413,16 +356,14 @@ async fn a_state_whose_feasible_flag_drops_triggers_the_policy_once() {
     };
     fake.event(&marker).await;
     let kinds = ["feasibility", "policy", "activation"];
-    let (b, p, action, _) = policy_of(&next_of(&mut events, &kinds).await);
-    assert_eq!(
-        (b.as_str(), p.as_str(), action),
-        ("stand", "com", Policy::Notify)
+    assert_policy(
+        &next_of(&mut events, &kinds).await,
+        ("stand", "com", Policy::Notify),
     );
     assert!(matches!(
         next_of(&mut events, &kinds).await,
         AnyEvent::Wire(EventMsg::Feasibility { .. })
     ));
     assert_eq!(next_of(&mut events, &kinds).await, AnyEvent::Wire(marker));
-    fake.stop().await;
-    handle.shutdown().await;
+    stop_both(fake, handle).await;
 }

@@ -9,10 +9,12 @@
 #![allow(dead_code)]
 
 use std::future::IntoFuture;
+use std::marker::PhantomData;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use serde::de::DeserializeOwned;
 use serde_json::Value;
 use strata_controller::{Backend, Clock, ControllerConfig, ControllerHandle};
 use strata_schemas::keys::{self, Id};
@@ -282,6 +284,24 @@ impl System {
         subscribe(&self.client, key).await
     }
 
+    /// Subscribes the client to the primitive states on `key`.
+    pub async fn states(&self, key: &str) -> Messages<PrimitiveStateMsg> {
+        self.messages(key).await
+    }
+
+    /// Subscribes the client to the events on `key`.
+    pub async fn events(&self, key: &str) -> Messages<EventMsg> {
+        self.messages(key).await
+    }
+
+    /// Subscribes the client to `key`, read as `T` messages.
+    async fn messages<T>(&self, key: &str) -> Messages<T> {
+        Messages {
+            samples: self.subscribe(key).await,
+            message: PhantomData,
+        }
+    }
+
     /// Puts JSON on `key` from the client.
     pub async fn put(&self, key: &str, body: &Value) {
         self.client
@@ -320,41 +340,27 @@ pub async fn subscribe(session: &zenoh::Session, key: &str) -> Samples {
     .unwrap()
 }
 
-/// The next message of `samples` that parses as a `T` for which `pred` holds.
-async fn message_where<T: serde::de::DeserializeOwned>(
-    samples: &Samples,
-    what: &str,
-    mut pred: impl FnMut(&T) -> bool,
-) -> T {
-    within(what, async {
-        loop {
-            let s = samples.recv_async().await.unwrap();
-            if let Ok(m) = from_json_slice::<T>(&s.payload().to_bytes())
-                && pred(&m)
-            {
-                return m;
+/// A client subscription read as messages of type `T` (see [`subscribe`]).
+pub struct Messages<T> {
+    samples: Samples,
+    message: PhantomData<fn() -> T>,
+}
+
+impl<T: DeserializeOwned> Messages<T> {
+    /// The next message that parses as a `T` for which `pred` holds.
+    pub async fn next_where(&self, what: &str, mut pred: impl FnMut(&T) -> bool) -> T {
+        within(what, async {
+            loop {
+                let s = self.samples.recv_async().await.unwrap();
+                if let Ok(m) = from_json_slice::<T>(&s.payload().to_bytes())
+                    && pred(&m)
+                {
+                    return m;
+                }
             }
-        }
-    })
-    .await
-}
-
-/// The next state of a primitive stream for which `pred` holds.
-pub async fn state_where(
-    states: &Samples,
-    what: &str,
-    pred: impl FnMut(&PrimitiveStateMsg) -> bool,
-) -> PrimitiveStateMsg {
-    message_where(states, what, pred).await
-}
-
-/// The next event for which `pred` holds.
-pub async fn event_where(
-    events: &Samples,
-    what: &str,
-    pred: impl FnMut(&EventMsg) -> bool,
-) -> EventMsg {
-    message_where(events, what, pred).await
+        })
+        .await
+    }
 }
 
 pub fn distance(a: &[f64], b: &[f64; 3]) -> f64 {

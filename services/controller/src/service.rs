@@ -282,45 +282,36 @@ pub async fn start(
         handle.subscribers.push(sub);
     }
 
-    // Queries.
-    let primitives = session
-        .declare_queryable(keys::primitives(&robot))
-        .await
-        .map_err(zerr)?;
-    handle.tasks.push(tokio::spawn(serve(
-        primitives,
-        host.clone(),
-        |host, query| {
+    // Queries, each answered in turn by a task of its own.
+    let queries: [(String, Answer); 4] = [
+        (keys::primitives(&robot), |host, query| {
             Box::pin(async move {
                 let body = serde_json::to_vec(&lock(&host).primitives()).unwrap_or_default();
                 let _ = query.reply(query.key_expr().clone(), body).await;
             })
-        },
-    )));
-    for (topic, kind) in [
-        (PrimitiveTopic::Jacobian, ReadKind::Jacobian),
-        (PrimitiveTopic::EffectiveMass, ReadKind::EffectiveMass),
-    ] {
-        let q = session
-            .declare_queryable(keys::every_primitive(&robot, topic))
-            .await
-            .map_err(zerr)?;
-        let host = host.clone();
-        handle.tasks.push(tokio::spawn(async move {
-            while let Ok(query) = q.recv_async().await {
-                read_out(&host, &query, kind).await;
-            }
-        }));
+        }),
+        (
+            keys::every_primitive(&robot, PrimitiveTopic::Jacobian),
+            |host, query| {
+                Box::pin(async move { read_out(&host, &query, ReadKind::Jacobian).await })
+            },
+        ),
+        (
+            keys::every_primitive(&robot, PrimitiveTopic::EffectiveMass),
+            |host, query| {
+                Box::pin(async move { read_out(&host, &query, ReadKind::EffectiveMass).await })
+            },
+        ),
+        (keys::behaviour(&robot), |host, query| {
+            Box::pin(async move { behaviour_query(&host, &query).await })
+        }),
+    ];
+    for (key, answer) in queries {
+        let queryable = session.declare_queryable(key).await.map_err(zerr)?;
+        handle
+            .tasks
+            .push(tokio::spawn(serve(queryable, host.clone(), answer)));
     }
-    let behaviour = session
-        .declare_queryable(keys::behaviour(&robot))
-        .await
-        .map_err(zerr)?;
-    handle.tasks.push(tokio::spawn(serve(
-        behaviour,
-        host.clone(),
-        |host, query| Box::pin(async move { behaviour_query(&host, &query).await }),
-    )));
 
     let (key, payload) = lock(&host).status_event(ControllerStatus::Up, None);
     session.put(key, payload).await.map_err(zerr)?;
@@ -336,11 +327,10 @@ pub async fn start(
 
 type QueryFuture = std::pin::Pin<Box<dyn std::future::Future<Output = ()> + Send>>;
 
-async fn serve(
-    queryable: Queryable<FifoChannelHandler<Query>>,
-    host: SharedHost,
-    answer: fn(SharedHost, Query) -> QueryFuture,
-) {
+/// How a queryable's task answers each query.
+type Answer = fn(SharedHost, Query) -> QueryFuture;
+
+async fn serve(queryable: Queryable<FifoChannelHandler<Query>>, host: SharedHost, answer: Answer) {
     while let Ok(query) = queryable.recv_async().await {
         answer(host.clone(), query).await;
     }

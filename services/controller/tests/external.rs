@@ -9,8 +9,8 @@ use std::time::Duration;
 use common::*;
 use strata_behaviours::BehaviourSpecExt;
 use strata_control::Controller;
-use strata_controller::Backend;
 use strata_controller::realtime::{self, Sink};
+use strata_controller::{Backend, ControllerHandle};
 use strata_model::LoadedRobot;
 use strata_schemas::keys::{self, Id};
 use strata_schemas::{
@@ -31,13 +31,16 @@ fn standing_state() -> RobotStateMsg {
     parts.host.robot_state().unwrap()
 }
 
-/// Publishes the same state every millisecond with a growing stamp, until `run` clears.
-fn fake_robot(session: zenoh::Session, state: RobotStateMsg, run: Arc<AtomicBool>) {
+/// Publishes the same state every millisecond with a growing stamp, until
+/// the flag it returns clears.
+fn fake_robot(session: zenoh::Session, state: RobotStateMsg) -> Arc<AtomicBool> {
+    let run = Arc::new(AtomicBool::new(true));
+    let running = run.clone();
     tokio::spawn(async move {
         let key = keys::state(&robot());
         let mut tick = tokio::time::interval(Duration::from_millis(1));
         let mut stamp = 0.0;
-        while run.load(Ordering::Acquire) {
+        while running.load(Ordering::Acquire) {
             tick.tick().await;
             stamp += 0.001;
             let mut s = state.clone();
@@ -45,6 +48,19 @@ fn fake_robot(session: zenoh::Session, state: RobotStateMsg, run: Arc<AtomicBool
             let _ = session.put(&key, serde_json::to_vec(&s).unwrap()).await;
         }
     });
+    run
+}
+
+/// A controller with the external backend on session `a`, once `b` sees
+/// it alive.
+async fn external_controller(a: &zenoh::Session, b: &zenoh::Session) -> ControllerHandle {
+    let mut config = sim_config();
+    config.backend = Backend::External;
+    let handle = within(strata_controller::start(a.clone(), config))
+        .await
+        .unwrap();
+    wait_alive(b).await;
+    handle
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -52,14 +68,8 @@ async fn a_fake_robot_gets_torques_for_its_states_and_damping_when_it_falls_sile
     let (a, b) = pair().await;
     let commands = subscribe(&b, keys::command(&robot())).await;
     let events = subscribe(&b, keys::events(&robot())).await;
-    let mut config = sim_config();
-    config.backend = Backend::External;
-    let handle = within(strata_controller::start(a.clone(), config))
-        .await
-        .unwrap();
-    wait_alive(&b).await;
-    let run = Arc::new(AtomicBool::new(true));
-    fake_robot(b.clone(), standing_state(), run.clone());
+    let handle = external_controller(&a, &b).await;
+    let run = fake_robot(b.clone(), standing_state());
 
     let cmd: CommandMsg =
         next_where(&commands, |c: &CommandMsg| c.mode == CommandMode::Torque).await;
@@ -90,15 +100,9 @@ async fn a_fake_robot_gets_torques_for_its_states_and_damping_when_it_falls_sile
 async fn the_jacobian_query_matches_controller_jacobians_at_the_robot_state() {
     let (a, b) = pair().await;
     let telemetry = subscribe(&b, keys::telemetry(&robot())).await;
-    let mut config = sim_config();
-    config.backend = Backend::External;
-    let handle = within(strata_controller::start(a.clone(), config))
-        .await
-        .unwrap();
-    wait_alive(&b).await;
+    let handle = external_controller(&a, &b).await;
     let state = standing_state();
-    let run = Arc::new(AtomicBool::new(true));
-    fake_robot(b.clone(), state.clone(), run.clone());
+    let run = fake_robot(b.clone(), state.clone());
     // Every blend has settled (blend time 0.1 s).
     next_where(&telemetry, |t: &TelemetryMsg| {
         t.cycles > 400 && t.commanding

@@ -10,20 +10,39 @@ use strata_schemas::keys::{self, Id};
 use strata_schemas::{CommandMode, CommandMsg, RobotStateMsg};
 use strata_simulator::{SimulatorConfig, start};
 use strata_testkit::net::{TIMEOUT, bounded, pair, within};
+use zenoh::Session;
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::pubsub::Subscriber;
+use zenoh::sample::Sample;
 
 fn robot_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../robots/jvrc1")
 }
 
+fn jvrc1() -> Id {
+    Id::new("jvrc1").unwrap()
+}
+
 fn config(real_time: bool) -> SimulatorConfig {
-    let mut c = SimulatorConfig::new(Id::new("jvrc1").unwrap(), robot_dir());
+    let mut c = SimulatorConfig::new(jvrc1(), robot_dir());
     c.real_time = real_time;
     c
 }
 
+/// Two loopback peers: one for the node and a client subscribed to JVRC-1's
+/// states.
+async fn node_and_client() -> (Session, Session, Subscriber<FifoChannelHandler<Sample>>) {
+    let (node, client) = pair().await;
+    let states = client
+        .declare_subscriber(keys::state(&jvrc1()))
+        .await
+        .unwrap();
+    (node, client, states)
+}
+
 /// Receives states until `pred` holds for one (or the timeout expires).
 async fn wait_state(
-    states: &zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>,
+    states: &FifoChannelHandler<Sample>,
     mut pred: impl FnMut(&RobotStateMsg) -> bool,
 ) -> RobotStateMsg {
     bounded(TIMEOUT, "a matching state", async {
@@ -41,15 +60,10 @@ async fn wait_state(
 
 #[tokio::test(flavor = "multi_thread")]
 async fn publishes_states_that_follow_the_model_conventions_and_holds_the_robot_up() {
-    let (node, client) = pair().await;
-    let robot = Id::new("jvrc1").unwrap();
-    let states = client
-        .declare_subscriber(keys::state(&robot))
-        .await
-        .unwrap();
+    let (node, _client, states) = node_and_client().await;
     let sim = start(node, config(false)).await.unwrap();
     let first = wait_state(&states, |_| true).await;
-    let model = strata_model::LoadedRobot::load(&robot_dir(), robot.as_str())
+    let model = strata_model::LoadedRobot::load(&robot_dir(), jvrc1().as_str())
         .unwrap()
         .model;
     first.validate(&model).unwrap();
@@ -75,14 +89,9 @@ async fn publishes_states_that_follow_the_model_conventions_and_holds_the_robot_
 
 #[tokio::test(flavor = "multi_thread")]
 async fn applies_valid_torque_commands_and_refuses_bad_ones() {
-    let (node, client) = pair().await;
-    let robot = Id::new("jvrc1").unwrap();
-    let states = client
-        .declare_subscriber(keys::state(&robot))
-        .await
-        .unwrap();
+    let (node, client, states) = node_and_client().await;
     let commands = client
-        .declare_publisher(keys::command(&robot))
+        .declare_publisher(keys::command(&jvrc1()))
         .await
         .unwrap();
     let sim = start(node, config(true)).await.unwrap();

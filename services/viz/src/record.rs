@@ -175,25 +175,23 @@ impl RerunRecorder {
 
     fn series(&mut self, s: &Sample) {
         self.counts.series += 1;
-        let sc = &self.scene;
+        let flag = |on: bool| f64::from(u8::from(on));
         for t in &s.tasks {
-            sc.series(s.time, &format!("margin/{}", t.name), t.margin);
-            sc.series(
-                s.time,
-                &format!("feasible/{}", t.name),
-                f64::from(u8::from(t.feasible)),
-            );
-            sc.series(s.time, &format!("error/{}", t.name), t.error);
+            let values = [
+                ("margin", t.margin),
+                ("feasible", flag(t.feasible)),
+                ("error", t.error),
+            ];
+            self.scene.primitive_series(s.time, &t.name, &values);
         }
         for c in &s.constraints {
-            sc.series(s.time, &format!("margin/{}", c.name), c.margin);
-            sc.series(
-                s.time,
-                &format!("active/{}", c.name),
-                f64::from(u8::from(c.active)),
-            );
-            sc.series(s.time, &format!("active_rows/{}", c.name), c.rows as f64);
-            sc.series(s.time, &format!("distance/{}", c.name), c.distance);
+            let values = [
+                ("margin", c.margin),
+                ("active", flag(c.active)),
+                ("active_rows", c.rows as f64),
+                ("distance", c.distance),
+            ];
+            self.scene.primitive_series(s.time, &c.name, &values);
         }
     }
 

@@ -485,6 +485,14 @@ impl Scene {
         }
     }
 
+    /// One value of each of the time series `plots/<series>/<primitive>`
+    /// of a primitive, as `(series, value)` pairs.
+    pub fn primitive_series(&self, stamp: f64, primitive: &str, values: &[(&str, f64)]) {
+        for (series, value) in values {
+            self.series(stamp, &format!("{series}/{primitive}"), *value);
+        }
+    }
+
     /// A line of the event log (`level` one of Rerun's `TextLogLevel`s).
     pub fn event(&self, stamp: f64, text: &str, level: &str) {
         self.at(stamp);

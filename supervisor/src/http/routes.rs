@@ -1,5 +1,6 @@
 //! The handlers of HTTP API v1.
 
+use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use axum::Json;
@@ -9,14 +10,16 @@ use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use strata_behaviours::{GainsMsgExt, GoalMsgExt};
 use strata_control::Gains;
-use strata_schemas::{BehaviourSpec, WireError, code, from_json_slice};
+use strata_schemas::{BehaviourSpec, WireError, code, from_json_slice, keys};
+use utoipa::openapi::{self, ContentBuilder, RefOr, ResponseBuilder};
+use utoipa::{IntoResponses, ToSchema};
 
 use crate::events::ActivationSource;
 use crate::http::views::{
     ActivateByName, BehaviourSchema, Health, PrimitivePatch, PrimitiveView, RobotSummary,
 };
 use crate::link;
-use crate::problem::{ApiError, Problem};
+use crate::problem::{ApiError, PROBLEM_JSON, Problem};
 use crate::robots::Robot;
 use crate::state::AppState;
 
@@ -42,6 +45,45 @@ impl<S: Send + Sync> FromRequest<S> for Body {
                     )
                 }
             })
+    }
+}
+
+/// Problem responses (`application/problem+json`) with these `statuses`,
+/// for the OpenAPI document.
+fn problems(statuses: &[u16]) -> BTreeMap<String, RefOr<openapi::Response>> {
+    statuses
+        .iter()
+        .map(|status| {
+            let content = ContentBuilder::new()
+                .schema(Some(openapi::Ref::from_schema_name(Problem::name())))
+                .build();
+            let response = ResponseBuilder::new()
+                .description("")
+                .content(PROBLEM_JSON, content)
+                .build();
+            (status.to_string(), RefOr::T(response))
+        })
+        .collect()
+}
+
+/// The problems every write route may answer: a body that is not JSON
+/// (400), no token or a wrong one (401, 403), an unknown robot or name
+/// (404), an oversize body (413), an invalid one (422).
+pub(crate) struct WriteProblems;
+
+impl IntoResponses for WriteProblems {
+    fn responses() -> BTreeMap<String, RefOr<openapi::Response>> {
+        problems(&[400, 401, 403, 404, 413, 422])
+    }
+}
+
+/// The problems of a route that asks the controller: none alive (503), no
+/// answer in time (504).
+pub(crate) struct ControllerProblems;
+
+impl IntoResponses for ControllerProblems {
+    fn responses() -> BTreeMap<String, RefOr<openapi::Response>> {
+        problems(&[503, 504])
     }
 }
 
@@ -126,8 +168,7 @@ pub(crate) async fn list_robots(State(state): State<AppState>) -> Json<Vec<Robot
     responses(
         (status = 200, body = [PrimitiveView]),
         (status = 404, body = Problem, content_type = "application/problem+json"),
-        (status = 503, body = Problem, content_type = "application/problem+json"),
-        (status = 504, body = Problem, content_type = "application/problem+json"),
+        ControllerProblems,
     ))]
 pub(crate) async fn list_primitives(
     State(state): State<AppState>,
@@ -168,13 +209,8 @@ pub(crate) async fn list_behaviours(
     security(("bearer" = [])),
     responses(
         (status = 201, body = BehaviourSchema),
-        (status = 400, body = Problem, content_type = "application/problem+json"),
-        (status = 401, body = Problem, content_type = "application/problem+json"),
-        (status = 403, body = Problem, content_type = "application/problem+json"),
-        (status = 404, body = Problem, content_type = "application/problem+json"),
         (status = 409, body = Problem, content_type = "application/problem+json"),
-        (status = 413, body = Problem, content_type = "application/problem+json"),
-        (status = 422, body = Problem, content_type = "application/problem+json"),
+        WriteProblems,
     ))]
 pub(crate) async fn add_behaviour(
     State(state): State<AppState>,
@@ -217,15 +253,9 @@ pub(crate) async fn active_behaviour(
     security(("bearer" = [])),
     responses(
         (status = 200, body = BehaviourSchema),
-        (status = 400, body = Problem, content_type = "application/problem+json"),
-        (status = 401, body = Problem, content_type = "application/problem+json"),
-        (status = 403, body = Problem, content_type = "application/problem+json"),
-        (status = 404, body = Problem, content_type = "application/problem+json"),
         (status = 409, body = Problem, content_type = "application/problem+json"),
-        (status = 413, body = Problem, content_type = "application/problem+json"),
-        (status = 422, body = Problem, content_type = "application/problem+json"),
-        (status = 503, body = Problem, content_type = "application/problem+json"),
-        (status = 504, body = Problem, content_type = "application/problem+json"),
+        WriteProblems,
+        ControllerProblems,
     ))]
 pub(crate) async fn activate(
     State(state): State<AppState>,
@@ -256,12 +286,7 @@ pub(crate) async fn activate(
     security(("bearer" = [])),
     responses(
         (status = 202, body = PrimitivePatch),
-        (status = 400, body = Problem, content_type = "application/problem+json"),
-        (status = 401, body = Problem, content_type = "application/problem+json"),
-        (status = 403, body = Problem, content_type = "application/problem+json"),
-        (status = 404, body = Problem, content_type = "application/problem+json"),
-        (status = 413, body = Problem, content_type = "application/problem+json"),
-        (status = 422, body = Problem, content_type = "application/problem+json"),
+        WriteProblems,
         (status = 503, body = Problem, content_type = "application/problem+json"),
     ))]
 pub(crate) async fn patch_primitive(
@@ -307,10 +332,10 @@ pub(crate) async fn patch_primitive(
         return Err(ApiError::not_alive(&id));
     }
     if let Some(goal) = &patch.goal {
-        link::put_goal(&state, &id, &name, goal).await?;
+        link::put_on_primitive(&state, &id, &name, keys::goal, goal).await?;
     }
     if let (Some(msg), Some(g)) = (&patch.gains, gains) {
-        link::put_gains(&state, &id, &name, msg).await?;
+        link::put_on_primitive(&state, &id, &name, keys::gains, msg).await?;
         r.with_live(|l| l.primitives.entry(name.clone()).or_default().gains = Some(g));
     }
     Ok((StatusCode::ACCEPTED, Json(patch)).into_response())

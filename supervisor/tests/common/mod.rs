@@ -16,11 +16,13 @@ use strata_behaviours::{BehaviourSpecExt, primitive_info};
 use strata_control::Controller;
 use strata_model::LoadedRobot;
 use strata_schemas::keys::PrimitiveTopic;
-use strata_schemas::{
-    BehaviourSpec, ErrorMsg, EventMsg, GoalMsg, PrimitiveInfo, PrimitiveStateMsg,
+use strata_schemas::{BehaviourSpec, ErrorMsg, EventMsg, GoalMsg, PrimitiveInfo};
+use strata_supervisor::{
+    ActivationSource, AnyEvent, AppState, RobotEvent, SupervisorConfig, SupervisorEvent,
+    SupervisorHandle,
 };
-use strata_supervisor::{AppState, RobotEvent, SupervisorConfig};
-use strata_testkit::net::RobotKeys;
+use strata_testkit::net::{RobotKeys, task_state};
+use tokio::sync::broadcast::Receiver;
 use tokio::sync::mpsc;
 use tower::ServiceExt;
 use zenoh::Session;
@@ -101,6 +103,24 @@ pub async fn call(
     .await
 }
 
+/// Sends `body` as JSON with the token through the router from a loopback
+/// peer (the write routes).
+pub async fn send(
+    state: &AppState,
+    method: &str,
+    uri: &str,
+    body: impl ToString,
+) -> (StatusCode, String, Value) {
+    call(state, method, uri, Some("secret"), Some(body.to_string())).await
+}
+
+/// `PUT /v1/robots/jvrc1/behaviour` with `body` (a name or a composition),
+/// with the token.
+pub async fn activate(state: &AppState, body: impl ToString) -> (StatusCode, String, Value) {
+    send(state, "PUT", "/v1/robots/jvrc1/behaviour", body).await
+}
+
+/// Sends a request through the router from `peer`.
 pub async fn call_from(
     state: &AppState,
     method: &str,
@@ -142,7 +162,7 @@ pub async fn call_from(
 
 /// Waits for the next event that `pick` accepts.
 pub async fn next_event(
-    rx: &mut tokio::sync::broadcast::Receiver<RobotEvent>,
+    rx: &mut Receiver<RobotEvent>,
     pick: impl Fn(&RobotEvent) -> bool,
 ) -> RobotEvent {
     tokio::time::timeout(TIMEOUT, async {
@@ -155,6 +175,61 @@ pub async fn next_event(
     })
     .await
     .expect("event within the timeout")
+}
+
+/// Whether an event is the supervisor's activation of behaviour `name` from
+/// `source`.
+pub fn activated(name: &str, source: ActivationSource) -> impl Fn(&RobotEvent) -> bool {
+    move |e| {
+        e.event
+            == AnyEvent::Supervisor(SupervisorEvent::Behaviour {
+                behaviour: name.into(),
+                source,
+            })
+    }
+}
+
+/// A started supervisor and a fake controller connected to it, from
+/// [`supervised`].
+pub struct Supervised {
+    /// The robots folder (see [`robots_dir`]).
+    pub dir: tempfile::TempDir,
+    /// Where the supervisor's session listens.
+    pub endpoint: String,
+    pub handle: SupervisorHandle,
+    pub fake: FakeController,
+    /// Subscribed before the fake controller started: its discovery is in it.
+    pub events: Receiver<RobotEvent>,
+}
+
+/// A supervisor with [`config`] as `configure` changes it, on a peer
+/// listening on a loopback port of its own, and a fake controller running
+/// `active` connected to it and answering as `answer` says.
+pub async fn supervised(
+    configure: impl FnOnce(SupervisorConfig) -> SupervisorConfig,
+    active: &Value,
+    answer: Answer,
+) -> Supervised {
+    let dir = robots_dir();
+    let (session, endpoint) = listening_peer().await;
+    let handle = strata_supervisor::start(session, configure(config(dir.path())))
+        .await
+        .unwrap();
+    let events = handle.state().subscribe();
+    let fake = FakeController::start(Link::Connect(&endpoint), spec(active), answer).await;
+    Supervised {
+        dir,
+        endpoint,
+        handle,
+        fake,
+        events,
+    }
+}
+
+/// Stops the fake controller, then the supervisor.
+pub async fn stop_both(fake: FakeController, handle: SupervisorHandle) {
+    fake.stop().await;
+    handle.shutdown().await;
 }
 
 /// How a fake controller joins the network.
@@ -355,23 +430,7 @@ impl FakeController {
 
     /// Publishes a state of a point task at `position` with the `feasible` flag.
     pub async fn state_with(&self, primitive: &str, position: Vec<f64>, feasible: bool) {
-        let s = PrimitiveStateMsg {
-            name: primitive.into(),
-            kind: "position".into(),
-            stamp: 1.5,
-            rows: position.len(),
-            position,
-            velocity: vec![],
-            force: vec![],
-            distance: None,
-            wrench: None,
-            active: true,
-            activation: 1.0,
-            feasible,
-            margin: if feasible { 0.5 } else { 0.01 },
-            discarded: 0,
-            error: 0.0,
-        };
+        let s = task_state(primitive, position, feasible);
         self.session
             .put(
                 self.keys.primitive_state(primitive),

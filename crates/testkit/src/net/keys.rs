@@ -10,6 +10,33 @@ pub struct RobotKeys {
     robot: Id,
 }
 
+/// A method `<topic>(&self) -> String` for each of these robot topics, the
+/// key `strata_schemas::keys::<topic>` builds for the robot.
+macro_rules! robot_keys {
+    ($($topic:ident: $doc:literal;)*) => {
+        $(
+            #[doc = $doc]
+            pub fn $topic(&self) -> String {
+                keys::$topic(&self.robot)
+            }
+        )*
+    };
+}
+
+/// A method `<topic>(&self, primitive: &str) -> String` for each of these
+/// primitive topics, the key `strata_schemas::keys::<topic>` builds for the
+/// robot and `primitive`.
+macro_rules! primitive_keys {
+    ($($topic:ident: $doc:literal;)*) => {
+        $(
+            #[doc = $doc]
+            pub fn $topic(&self, primitive: &str) -> String {
+                keys::$topic(&self.robot, &id(primitive))
+            }
+        )*
+    };
+}
+
 fn id(name: &str) -> Id {
     Id::new(name).unwrap_or_else(|e| panic!("'{name}' is not a key name: {e}"))
 }
@@ -23,57 +50,22 @@ impl RobotKeys {
     pub fn robot(&self) -> &Id {
         &self.robot
     }
-    /// `strata/<robot>/state`.
-    pub fn state(&self) -> String {
-        keys::state(&self.robot)
+    robot_keys! {
+        state: "`strata/<robot>/state`.";
+        command: "`strata/<robot>/command`.";
+        primitives: "`strata/<robot>/primitives`.";
+        behaviour: "`strata/<robot>/behaviour`.";
+        events: "`strata/<robot>/events`.";
+        alive: "`strata/<robot>/alive`.";
+        telemetry: "`strata/<robot>/telemetry`.";
+        obstacles: "`strata/<robot>/obstacles`.";
     }
-    /// `strata/<robot>/command`.
-    pub fn command(&self) -> String {
-        keys::command(&self.robot)
-    }
-    /// `strata/<robot>/primitives`.
-    pub fn primitives(&self) -> String {
-        keys::primitives(&self.robot)
-    }
-    /// `strata/<robot>/behaviour`.
-    pub fn behaviour(&self) -> String {
-        keys::behaviour(&self.robot)
-    }
-    /// `strata/<robot>/events`.
-    pub fn events(&self) -> String {
-        keys::events(&self.robot)
-    }
-    /// `strata/<robot>/alive`.
-    pub fn alive(&self) -> String {
-        keys::alive(&self.robot)
-    }
-    /// `strata/<robot>/telemetry`.
-    pub fn telemetry(&self) -> String {
-        keys::telemetry(&self.robot)
-    }
-    /// `strata/<robot>/obstacles`.
-    pub fn obstacles(&self) -> String {
-        keys::obstacles(&self.robot)
-    }
-    /// `strata/<robot>/primitives/<p>/state`.
-    pub fn primitive_state(&self, primitive: &str) -> String {
-        keys::primitive_state(&self.robot, &id(primitive))
-    }
-    /// `strata/<robot>/primitives/<p>/jacobian`.
-    pub fn jacobian(&self, primitive: &str) -> String {
-        keys::jacobian(&self.robot, &id(primitive))
-    }
-    /// `strata/<robot>/primitives/<p>/effective_mass`.
-    pub fn effective_mass(&self, primitive: &str) -> String {
-        keys::effective_mass(&self.robot, &id(primitive))
-    }
-    /// `strata/<robot>/primitives/<p>/goal`.
-    pub fn goal(&self, primitive: &str) -> String {
-        keys::goal(&self.robot, &id(primitive))
-    }
-    /// `strata/<robot>/primitives/<p>/gains`.
-    pub fn gains(&self, primitive: &str) -> String {
-        keys::gains(&self.robot, &id(primitive))
+    primitive_keys! {
+        primitive_state: "`strata/<robot>/primitives/<p>/state`.";
+        jacobian: "`strata/<robot>/primitives/<p>/jacobian`.";
+        effective_mass: "`strata/<robot>/primitives/<p>/effective_mass`.";
+        goal: "`strata/<robot>/primitives/<p>/goal`.";
+        gains: "`strata/<robot>/primitives/<p>/gains`.";
     }
     /// `strata/<robot>/primitives/*/<topic>`.
     pub fn every_primitive(&self, topic: PrimitiveTopic) -> String {

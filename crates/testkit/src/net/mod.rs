@@ -1,5 +1,5 @@
-//! Zenoh test sessions on loopback, the bounds of every wait, and key
-//! builders (feature `net`).
+//! Zenoh test sessions on loopback, the bounds of every wait, key builders
+//! and the wire messages fake controllers publish (feature `net`).
 //!
 //! A listener opens on `tcp/127.0.0.1:0` and the port the system gave it is
 //! read back from the session ([`endpoint`]), as Zenoh's own tests do
@@ -19,9 +19,11 @@
 //! ```
 
 mod keys;
+mod messages;
 mod session;
 mod timeout;
 
 pub use keys::RobotKeys;
+pub use messages::task_state;
 pub use session::{ANY_PORT, config, connected_peer, endpoint, listening_peer, lonely_peer, pair};
 pub use timeout::{SYSTEM_TIMEOUT, TIMEOUT, bounded, within};

@@ -13,7 +13,7 @@ use strata_behaviours::{
     GainsMsgExt, GoalMsgExt, ModelCheck, build_controller, primitive_info, primitive_state_msg,
     row_labels, shapes, wire_error,
 };
-use strata_control::{Category, Controller, MAX_OBSTACLES, PrimitiveKind, Shape};
+use strata_control::{Category, ControlError, Controller, MAX_OBSTACLES, PrimitiveKind, Shape};
 use strata_model::spatial::Vec3;
 use strata_model::{Model, RobotCollision};
 use strata_schemas::keys::{self, Id};
@@ -228,6 +228,18 @@ impl Host {
         })
     }
 
+    /// Queues `input` once `checked`, the same change made to the host's
+    /// copy of the active hierarchy, succeeded: the loop only gets inputs
+    /// that copy accepted.
+    fn push_checked(
+        &mut self,
+        checked: Result<(), ControlError>,
+        input: Input,
+    ) -> Result<(), WireError> {
+        checked.map_err(|e| wire_error(&e))?;
+        self.push(input)
+    }
+
     /// A goal payload for `primitive`: parsed, validated against the active
     /// hierarchy and queued. `received` is when it arrived (goal latency).
     pub fn goal(
@@ -239,17 +251,17 @@ impl Host {
         let msg: GoalMsg = from_json_slice(payload)?;
         let goal = msg.to_goal()?;
         let index = self.index(primitive)?;
-        self.active
-            .validator
-            .set_goal(primitive, &goal)
-            .map_err(|e| wire_error(&e))?;
-        self.push(Input::Goal {
-            generation: self.active.generation,
-            index,
-            goal,
-            continuous: msg.continuous,
-            received,
-        })
+        let checked = self.active.validator.set_goal(primitive, &goal);
+        self.push_checked(
+            checked,
+            Input::Goal {
+                generation: self.active.generation,
+                index,
+                goal,
+                continuous: msg.continuous,
+                received,
+            },
+        )
     }
 
     /// A gains payload for `primitive`: parsed, merged into its current
@@ -258,15 +270,15 @@ impl Host {
         let msg: GainsMsg = from_json_slice(payload)?;
         let index = self.index(primitive)?;
         let gains = msg.apply_to(&self.active.validator.primitives()[index].gains)?;
-        self.active
-            .validator
-            .set_gains(primitive, &gains)
-            .map_err(|e| wire_error(&e))?;
-        self.push(Input::Gains {
-            generation: self.active.generation,
-            index,
-            gains,
-        })
+        let checked = self.active.validator.set_gains(primitive, &gains);
+        self.push_checked(
+            checked,
+            Input::Gains {
+                generation: self.active.generation,
+                index,
+                gains,
+            },
+        )
     }
 
     /// An obstacles payload (a JSON array of shapes): replaces the world
@@ -274,11 +286,8 @@ impl Host {
     pub fn obstacles(&mut self, payload: &[u8]) -> Result<(), WireError> {
         let msg: Vec<ShapeMsg> = from_json_slice(payload)?;
         let shapes = shapes(&msg)?;
-        self.active
-            .validator
-            .set_obstacles(&shapes, &[])
-            .map_err(|e| wire_error(&e))?;
-        self.push(obstacles_input(&shapes))
+        let checked = self.active.validator.set_obstacles(&shapes, &[]);
+        self.push_checked(checked, obstacles_input(&shapes))
     }
 
     /// A robot state payload (external backend): parsed, validated against

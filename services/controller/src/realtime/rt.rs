@@ -48,6 +48,14 @@ fn by_generation(h: &mut Hierarchies, generation: u64) -> Option<&mut Built> {
         .filter(|b| b.generation == generation)
 }
 
+/// Pushes `item` to the host through `ring`, or counts it in `dropped` when
+/// the ring is full: the loop never waits for the host.
+fn send<T>(ring: &mut Producer<T>, dropped: &mut u64, item: T) {
+    if ring.push(item).is_err() {
+        *dropped += 1;
+    }
+}
+
 /// The loop's side of the rings.
 pub(crate) struct LoopRings {
     pub inputs: Consumer<Input>,
@@ -439,28 +447,25 @@ impl RtLoop {
         let stamp = self.state.stamp;
         for b in self.hierarchies.hierarchies() {
             let events = b.controller.events();
-            for f in &events.feasibility {
-                let e = LoopEvent::Feasibility {
-                    generation: b.generation,
-                    index: f.primitive,
-                    feasible: f.feasible,
-                    margin: f.margin,
-                    stamp,
-                };
-                if self.rings.outputs.push(Output::Event(e)).is_err() {
-                    self.dropped_outputs += 1;
-                }
-            }
-            for a in &events.activations {
-                let e = LoopEvent::Activation {
-                    generation: b.generation,
-                    index: a.primitive,
-                    active: a.active,
-                    stamp,
-                };
-                if self.rings.outputs.push(Output::Event(e)).is_err() {
-                    self.dropped_outputs += 1;
-                }
+            let flips = events.feasibility.iter().map(|f| LoopEvent::Feasibility {
+                generation: b.generation,
+                index: f.primitive,
+                feasible: f.feasible,
+                margin: f.margin,
+                stamp,
+            });
+            let activations = events.activations.iter().map(|a| LoopEvent::Activation {
+                generation: b.generation,
+                index: a.primitive,
+                active: a.active,
+                stamp,
+            });
+            for e in flips.chain(activations) {
+                send(
+                    &mut self.rings.outputs,
+                    &mut self.dropped_outputs,
+                    Output::Event(e),
+                );
             }
         }
     }
@@ -479,9 +484,11 @@ impl RtLoop {
                     silence: now - b.last_goal[i],
                     stamp,
                 };
-                if self.rings.outputs.push(Output::Event(e)).is_err() {
-                    self.dropped_outputs += 1;
-                }
+                send(
+                    &mut self.rings.outputs,
+                    &mut self.dropped_outputs,
+                    Output::Event(e),
+                );
             }
         }
     }
@@ -540,9 +547,7 @@ impl RtLoop {
                     n: na,
                     tau: self.tau,
                 };
-                if commands.push(cmd).is_err() {
-                    self.dropped_outputs += 1;
-                }
+                send(commands, &mut self.dropped_outputs, cmd);
             }
         }
     }
@@ -558,26 +563,23 @@ impl RtLoop {
                     stamp,
                     state: p.state.clone(),
                 };
-                if self.rings.outputs.push(out).is_err() {
-                    self.dropped_outputs += 1;
-                }
+                send(&mut self.rings.outputs, &mut self.dropped_outputs, out);
             }
-            if self.rings.outputs.push(Output::Robot(self.state)).is_err() {
-                self.dropped_outputs += 1;
-            }
+            let robot = Output::Robot(self.state);
+            send(&mut self.rings.outputs, &mut self.dropped_outputs, robot);
         }
         if self.cycle.is_multiple_of(self.telemetry_every) || self.stopped {
-            let stats = self.stats();
-            if self.rings.outputs.push(Output::Stats(stats)).is_err() {
-                self.dropped_outputs += 1;
-            }
+            let stats = Output::Stats(self.stats());
+            send(&mut self.rings.outputs, &mut self.dropped_outputs, stats);
         }
     }
 
     fn emit(&mut self, event: LoopEvent) {
-        if self.rings.outputs.push(Output::Event(event)).is_err() {
-            self.dropped_outputs += 1;
-        }
+        send(
+            &mut self.rings.outputs,
+            &mut self.dropped_outputs,
+            Output::Event(event),
+        );
     }
 
     /// The torques `Gamma` of the actuated joints as the last cycle
