@@ -11,14 +11,14 @@ use strata_control::*;
 
 const DT: f64 = 0.002;
 
-const EFFORT_JOINTS: [&str; 6] = [
-    "L_SHOULDER_P",
-    "L_SHOULDER_R",
-    "L_ELBOW_P",
-    "R_SHOULDER_P",
-    "R_SHOULDER_R",
-    "R_ELBOW_P",
+/// The shoulder pitch, shoulder roll and elbow of the left arm, then of the right.
+const EFFORT_ARMS: [[&str; 3]; 2] = [
+    ["L_SHOULDER_P", "L_SHOULDER_R", "L_ELBOW_P"],
+    ["R_SHOULDER_P", "R_SHOULDER_R", "R_ELBOW_P"],
 ];
+
+/// The joints of the effort posture: both arms of [`EFFORT_ARMS`].
+const EFFORT_JOINTS: &[&str] = EFFORT_ARMS.as_flattened();
 
 /// Every actuated joint not in `except`.
 fn all_joints_but(except: &[&str]) -> Vec<String> {
@@ -53,7 +53,7 @@ fn effort_posture() -> PrimitiveSpec {
     PrimitiveSpec::new(
         "effort",
         PrimitiveKind::EffortPosture {
-            joints: names(&EFFORT_JOINTS),
+            joints: names(EFFORT_JOINTS),
         },
     )
 }
@@ -75,7 +75,7 @@ fn the_effort_posture_lowers_the_gravity_torques_of_its_joints() {
             max_velocity: 0.5,
             ..gains(2.0, 10.0)
         })],
-        &EFFORT_JOINTS,
+        EFFORT_JOINTS,
     );
     // Arms forward and bent: the shoulders and elbows hold the forearms.
     let q0 = standing_with(&[
@@ -85,11 +85,11 @@ fn the_effort_posture_lowers_the_gravity_torques_of_its_joints() {
         ("R_ELBOW_P", -1.0),
     ]);
     let mut sim = ExactSim::new(&spec, q0, DT);
-    let e0 = effort(&mut sim, &EFFORT_JOINTS);
+    let e0 = effort(&mut sim, EFFORT_JOINTS);
     let mut samples = vec![e0];
     for _ in 0..6 {
         sim.run_until(sim.t + 0.5);
-        samples.push(effort(&mut sim, &EFFORT_JOINTS));
+        samples.push(effort(&mut sim, EFFORT_JOINTS));
     }
     let end = *samples.last().unwrap();
     println!(
@@ -124,7 +124,7 @@ fn the_effort_gradient_matches_finite_differences_of_the_gravity_torques() {
     let kd = 1.0;
     let spec = posture_spec(
         vec![effort_posture().with_gains(gains(kp, kd))],
-        &EFFORT_JOINTS,
+        EFFORT_JOINTS,
     );
     let q0 = standing_with(&[
         ("L_SHOULDER_P", -0.4),
@@ -147,9 +147,9 @@ fn the_effort_gradient_matches_finite_differences_of_the_gravity_torques() {
         let mut qm = q0.clone();
         qm[k] -= h;
         sim.q = qp;
-        let ep = effort(&mut sim, &EFFORT_JOINTS);
+        let ep = effort(&mut sim, EFFORT_JOINTS);
         sim.q = qm;
-        let em = effort(&mut sim, &EFFORT_JOINTS);
+        let em = effort(&mut sim, EFFORT_JOINTS);
         let grad = (ep - em) / (2.0 * h);
         let commanded = qdd[k - 1];
         assert!(

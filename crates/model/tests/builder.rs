@@ -214,11 +214,20 @@ fn every_urdf_link_is_a_frame_in_declaration_order() {
     );
 }
 
+/// The symmetric inertia tensor of a URDF `<inertia>` element.
+fn inertia_tensor(t: &urdf_rs::Inertia) -> Mat3 {
+    Mat3([
+        [t.ixx, t.ixy, t.ixz],
+        [t.ixy, t.iyy, t.iyz],
+        [t.ixz, t.iyz, t.izz],
+    ])
+}
+
 #[test]
 fn every_frame_sits_where_the_urdf_tree_puts_it() {
     for (name, robot, model, floating) in cases() {
-        let mut data = Data::new(&model);
         let mut rng = SplitMix64(201);
+        let mut data = Data::new(&model);
         for _ in 0..3 {
             let q = random_q(&model, &mut rng);
             frames_forward_kinematics(&model, &mut data, &q);
@@ -257,12 +266,7 @@ fn fixed_joint_children_inertia_is_merged_into_the_moving_ancestor() {
                 if ml == 0.0 {
                     continue;
                 }
-                let t = &i.inertia;
-                let tensor = Mat3([
-                    [t.ixx, t.ixy, t.ixz],
-                    [t.ixy, t.iyy, t.iyz],
-                    [t.ixz, t.iyz, t.izz],
-                ]);
+                let tensor = inertia_tensor(&i.inertia);
                 let x = f.body_from_frame.compose(&pose(&i.origin));
                 let c = x.translation;
                 let at_com = x.rotation.mul_mat(&tensor).mul_mat_tr(&x.rotation);
@@ -365,12 +369,7 @@ fn kinetic_energy_equals_the_sum_over_urdf_links() {
                 if i.mass.value == 0.0 || model.frames[fi].body.is_none() {
                     continue;
                 }
-                let t = &i.inertia;
-                let tensor = Mat3([
-                    [t.ixx, t.ixy, t.ixz],
-                    [t.ixy, t.iyy, t.iyz],
-                    [t.ixz, t.iyz, t.izz],
-                ]);
+                let tensor = inertia_tensor(&i.inertia);
                 let o = data.world_from_frame[fi].compose(&pose(&i.origin));
                 let tw = frame_velocity(&model, &data, FrameId(fi), Reference::LocalWorldAligned);
                 let r = o.translation - data.world_from_frame[fi].translation;
@@ -635,6 +634,9 @@ fn jvrc1_text_with_offsets() -> String {
     text
 }
 
+/// An inverse-dynamics term of a model at a state `(q, v, a)`.
+type Term = fn(&Model, &mut Data, &[f64], &[f64], &[f64]) -> Vec<f64>;
+
 struct MimicCase {
     full: Model,
     red: Model,
@@ -682,6 +684,13 @@ struct MimicState {
     qr: Vec<f64>,
     vr: Vec<f64>,
     ar: Vec<f64>,
+}
+
+impl MimicState {
+    /// `what`, named for failure messages as a check of this state.
+    fn label(&self, what: &str) -> String {
+        format!("state {}: {what}", self.s)
+    }
 }
 
 impl MimicCase {
@@ -751,10 +760,9 @@ fn honoured_mimic_joints_have_no_dof_and_follow_their_master() {
         );
     }
     c.for_three_states(204, |st, df, dr, _| {
-        let s = st.s;
         frames_forward_kinematics(&c.full, df, &st.qf);
         frames_forward_kinematics(&c.red, dr, &st.qr);
-        assert_frames_agree(s, &c.red, dr, df);
+        assert_frames_agree(st.s, &c.red, dr, df);
         // Frame Jacobians: J = J_full G; frame velocities agree.
         compute_joint_jacobians(&c.full, df, &st.qf);
         compute_joint_jacobians(&c.red, dr, &st.qr);
@@ -774,7 +782,7 @@ fn honoured_mimic_joints_have_no_dof_and_follow_their_master() {
                 let jr = jacobian(&c.red, dr, f, r);
                 let jf = mat_mul(jacobian(&c.full, df, f, r).as_ref(), c.g.as_ref());
                 assert_mat_close(
-                    &format!("state {s}: {fname} {r:?} Jacobian"),
+                    &st.label(&format!("{fname} {r:?} Jacobian")),
                     jr.as_ref(),
                     jf.as_ref(),
                     1e-12,
@@ -785,12 +793,7 @@ fn honoured_mimic_joints_have_no_dof_and_follow_their_master() {
         com_jacobian(&c.full, df, &st.qf);
         com_jacobian(&c.red, dr, &st.qr);
         let want = mat_mul(df.com_jacobian(), c.g.as_ref());
-        assert_mat_close(
-            &format!("state {s}: J_com"),
-            dr.com_jacobian(),
-            want.as_ref(),
-            1e-12,
-        );
+        assert_mat_close(&st.label("J_com"), dr.com_jacobian(), want.as_ref(), 1e-12);
         forward_velocity(&c.full, df, &st.qf, &st.vf);
         forward_velocity(&c.red, dr, &st.qr, &st.vr);
         let f = c.red.frame("R_LLITTLE_S").unwrap();
@@ -798,22 +801,13 @@ fn honoured_mimic_joints_have_no_dof_and_follow_their_master() {
             frame_velocity(&c.red, dr, f, Reference::World),
             frame_velocity(&c.full, df, f, Reference::World),
         );
-        assert_vec_close(
-            &format!("state {s}: fingertip velocity"),
-            &a.to_array(),
-            &b.to_array(),
-            1e-12,
-        );
+        let fingertip = st.label("fingertip velocity");
+        assert_vec_close(&fingertip, &a.to_array(), &b.to_array(), 1e-12);
         // The mimic model's position vector integrates only the free dofs.
         let q2 = integrated(&c.red, &st.qr, &st.vr);
         let mut back = vec![0.0; c.red.nv];
         difference(&c.red, &st.qr, &q2, &mut back);
-        assert_vec_close(
-            &format!("state {s}: difference(integrate)"),
-            &back,
-            &st.vr,
-            1e-10,
-        );
+        assert_vec_close(&st.label("difference(integrate)"), &back, &st.vr, 1e-10);
     });
 }
 
@@ -821,30 +815,20 @@ fn honoured_mimic_joints_have_no_dof_and_follow_their_master() {
 fn honoured_mimic_mass_matrix_is_g_transpose_a_full_g() {
     let c = mimic_case();
     c.for_three_states(205, |st, df, dr, rng| {
-        let s = st.s;
         crba(&c.full, df, &st.qf);
         crba(&c.red, dr, &st.qr);
         let want = mat_mul(
             mat_mul(c.g.transpose(), df.mass_matrix()).as_ref(),
             c.g.as_ref(),
         );
-        assert_mat_close(
-            &format!("state {s}: A"),
-            dr.mass_matrix(),
-            want.as_ref(),
-            1e-12,
-        );
+        assert_mat_close(&st.label("A"), dr.mass_matrix(), want.as_ref(), 1e-12);
         // The dense factorization of the coupled A still solves A x = b.
         cholesky_decompose(&c.red, dr);
         let b = random_vec(c.red.nv, rng, 1.0);
         let mut x = b.clone();
         cholesky_solve(&c.red, dr, &mut x);
-        assert_vec_close(
-            &format!("state {s}: A (A⁻¹ b)"),
-            &mat_vec(dr.mass_matrix(), &x),
-            &b,
-            1e-10,
-        );
+        let ax = mat_vec(dr.mass_matrix(), &x);
+        assert_vec_close(&st.label("A (A⁻¹ b)"), &ax, &b, 1e-10);
     });
 }
 
@@ -853,29 +837,19 @@ fn honoured_mimic_mass_matrix_is_g_transpose_a_full_g() {
 #[test]
 fn honoured_mimic_inverse_dynamics_is_g_transpose_tau_full() {
     let c = mimic_case();
+    let terms: [(&str, Term); 3] = [
+        ("rnea", |m, d, q, v, a| rnea(m, d, q, v, a).to_vec()),
+        ("nle", |m, d, q, v, _| {
+            nonlinear_effects(m, d, q, v).to_vec()
+        }),
+        ("g", |m, d, q, _, _| gravity_torques(m, d, q).to_vec()),
+    ];
     c.for_three_states(206, |st, df, dr, _| {
-        let s = st.s;
-        let want = c.gt(rnea(&c.full, df, &st.qf, &st.vf, &st.af));
-        assert_vec_close(
-            &format!("state {s}: rnea"),
-            rnea(&c.red, dr, &st.qr, &st.vr, &st.ar),
-            &want,
-            1e-12,
-        );
-        let want = c.gt(nonlinear_effects(&c.full, df, &st.qf, &st.vf));
-        assert_vec_close(
-            &format!("state {s}: nle"),
-            nonlinear_effects(&c.red, dr, &st.qr, &st.vr),
-            &want,
-            1e-12,
-        );
-        let want = c.gt(gravity_torques(&c.full, df, &st.qf));
-        assert_vec_close(
-            &format!("state {s}: g"),
-            gravity_torques(&c.red, dr, &st.qr),
-            &want,
-            1e-12,
-        );
+        for (what, term) in terms {
+            let want = c.gt(&term(&c.full, df, &st.qf, &st.vf, &st.af));
+            let got = term(&c.red, dr, &st.qr, &st.vr, &st.ar);
+            assert_vec_close(&st.label(what), &got, &want, 1e-12);
+        }
     });
 }
 
@@ -883,22 +857,13 @@ fn honoured_mimic_inverse_dynamics_is_g_transpose_tau_full() {
 fn honoured_mimic_aba_inverts_rnea() {
     let c = mimic_case();
     c.for_three_states(207, |st, df, dr, _| {
-        let s = st.s;
         let tau = rnea(&c.red, dr, &st.qr, &st.vr, &st.ar).to_vec();
-        assert_vec_close(
-            &format!("state {s}: aba(rnea(a))"),
-            aba(&c.red, dr, &st.qr, &st.vr, &tau),
-            &st.ar,
-            1e-9,
-        );
+        let back = aba(&c.red, dr, &st.qr, &st.vr, &tau);
+        assert_vec_close(&st.label("aba(rnea(a))"), back, &st.ar, 1e-9);
         // And against the physically right torques Gᵀ tau_full.
         let tau = c.gt(rnea(&c.full, df, &st.qf, &st.vf, &st.af));
-        assert_vec_close(
-            &format!("state {s}: aba(Gᵀ tau_full)"),
-            aba(&c.red, dr, &st.qr, &st.vr, &tau),
-            &st.ar,
-            1e-9,
-        );
+        let back = aba(&c.red, dr, &st.qr, &st.vr, &tau);
+        assert_vec_close(&st.label("aba(Gᵀ tau_full)"), back, &st.ar, 1e-9);
     });
 }
 

@@ -76,12 +76,48 @@ fn assert_column(what: &str, j: &Mat<f64>, k: usize, lin: Vec3, ang: Vec3) {
     }
 }
 
+/// `n` random configurations of `model`, numbered, drawn from `SplitMix64(seed)`.
+fn random_configurations(
+    model: &Model,
+    seed: u64,
+    n: usize,
+) -> impl Iterator<Item = (usize, Vec<f64>)> + '_ {
+    let mut rng = SplitMix64(seed);
+    (0..n).map(move |s| (s, random_q(model, &mut rng)))
+}
+
+/// `n` random states `(q, v)` of `model`, numbered, drawn from
+/// `SplitMix64(seed)`: each `v` (entries in `[-1, 1]`) right after its `q`.
+fn random_states(
+    model: &Model,
+    seed: u64,
+    n: usize,
+) -> impl Iterator<Item = (usize, Vec<f64>, Vec<f64>)> + '_ {
+    let mut rng = SplitMix64(seed);
+    (0..n).map(move |s| {
+        let q = random_q(model, &mut rng);
+        let v = random_vec(model.nv, &mut rng, 1.0);
+        (s, q, v)
+    })
+}
+
+/// One `#[test]` per `name => (model, seed, states), …;` line, running
+/// `check(&model, seed, states)` on each of its robots in turn.
+macro_rules! robot_tests {
+    ($check:ident: $($name:ident => $(($model:expr, $seed:expr, $states:expr)),+;)+) => {
+        $(
+            #[test]
+            fn $name() {
+                $($check(&$model, $seed, $states);)+
+            }
+        )+
+    };
+}
+
 /// All three references of every frame's Jacobian against finite differences.
 fn check_frame_jacobians(model: &Model, seed: u64, states: usize) {
-    let mut rng = SplitMix64(seed);
     let mut data = Data::new(model);
-    for s in 0..states {
-        let q = random_q(model, &mut rng);
+    for (s, q) in random_configurations(model, seed, states) {
         let d = placement_derivatives(model, &mut data, &q);
         compute_joint_jacobians(model, &mut data, &q);
         update_frame_placements(model, &mut data);
@@ -178,6 +214,12 @@ fn local_and_world_jacobians_are_the_world_aligned_jacobian_re_expressed() {
     check_reference_relations(&oblique(true), 23);
 }
 
+robot_tests! { check_jdot_v:
+    jdot_v_matches_time_derivative_of_jacobian_times_velocity_jvrc1_floating => (jvrc1(), 31, 2);
+    jdot_v_matches_time_derivative_of_jacobian_times_velocity_xarm7 => (xarm7(), 32, 3);
+    jdot_v_matches_time_derivative_of_jacobian_times_velocity_oblique_axes => (oblique(false), 33, 3), (oblique(true), 34, 3);
+}
+
 /// `frame_classical_acceleration(a = 0, LWA)` is `d/dt (J_LWA v)` and
 /// `frame_acceleration(a = 0, Local | World)` is `d/dt (J v)` in that reference,
 /// along `q(t) = integrate(q, t v)` (constant `v`, so `qdd = 0`).
@@ -270,21 +312,9 @@ fn world_from_frame_rotation(model: &Model, data: &Data, f: FrameId) -> Mat3 {
     }
 }
 
-#[test]
-fn jdot_v_matches_time_derivative_of_jacobian_times_velocity_jvrc1_floating() {
-    check_jdot_v(&jvrc1(), 31, 2);
-}
-
-#[test]
-fn jdot_v_matches_time_derivative_of_jacobian_times_velocity_xarm7() {
-    check_jdot_v(&xarm7(), 32, 3);
-}
-
 fn check_com_jacobian(model: &Model, seed: u64, states: usize) {
-    let mut rng = SplitMix64(seed);
     let mut data = Data::new(model);
-    for s in 0..states {
-        let q = random_q(model, &mut rng);
+    for (s, q) in random_configurations(model, seed, states) {
         com_jacobian(model, &mut data, &q);
         let jcom = data.com_jacobian().to_owned();
         let com0 = data.com;
@@ -315,36 +345,23 @@ fn check_com_jacobian(model: &Model, seed: u64, states: usize) {
     }
 }
 
-#[test]
-fn jdot_v_matches_time_derivative_of_jacobian_times_velocity_oblique_axes() {
-    check_jdot_v(&oblique(false), 33, 3);
-    check_jdot_v(&oblique(true), 34, 3);
+robot_tests! { check_com_jacobian:
+    com_jacobian_matches_finite_differences_of_center_of_mass_jvrc1_floating => (jvrc1(), 41, 2);
+    com_jacobian_matches_finite_differences_of_center_of_mass_xarm7 => (xarm7(), 42, 3);
+    com_jacobian_matches_finite_differences_of_center_of_mass_oblique_axes => (oblique(false), 43, 3), (oblique(true), 44, 3);
 }
 
-#[test]
-fn com_jacobian_matches_finite_differences_of_center_of_mass_jvrc1_floating() {
-    check_com_jacobian(&jvrc1(), 41, 2);
-}
-
-#[test]
-fn com_jacobian_matches_finite_differences_of_center_of_mass_xarm7() {
-    check_com_jacobian(&xarm7(), 42, 3);
-}
-
-#[test]
-fn com_jacobian_matches_finite_differences_of_center_of_mass_oblique_axes() {
-    check_com_jacobian(&oblique(false), 43, 3);
-    check_com_jacobian(&oblique(true), 44, 3);
+robot_tests! { check_com_drift:
+    com_drift_matches_time_derivative_of_com_jacobian_times_velocity_jvrc1_floating => (jvrc1(), 51, 2);
+    com_drift_matches_time_derivative_of_com_jacobian_times_velocity_xarm7 => (xarm7(), 52, 3);
+    com_drift_matches_time_derivative_of_com_jacobian_times_velocity_oblique_axes => (oblique(false), 53, 3), (oblique(true), 54, 3);
 }
 
 /// `com_drift(q, v) = d/dt (J_com(q(t)) v)`, and the CoM velocity of
 /// `center_of_mass(q, Some(v))` is `J_com v`.
 fn check_com_drift(model: &Model, seed: u64, states: usize) {
-    let mut rng = SplitMix64(seed);
     let mut data = Data::new(model);
-    for s in 0..states {
-        let q = random_q(model, &mut rng);
-        let v = random_vec(model.nv, &mut rng, 1.0);
+    for (s, q, v) in random_states(model, seed, states) {
         let jv_at = |data: &mut Data, t: f64| {
             com_jacobian(model, data, &integrated(model, &q, &scaled(&v, t)));
             mat_vec(data.com_jacobian(), &v)
@@ -367,28 +384,9 @@ fn check_com_drift(model: &Model, seed: u64, states: usize) {
     }
 }
 
-#[test]
-fn com_drift_matches_time_derivative_of_com_jacobian_times_velocity_jvrc1_floating() {
-    check_com_drift(&jvrc1(), 51, 2);
-}
-
-#[test]
-fn com_drift_matches_time_derivative_of_com_jacobian_times_velocity_xarm7() {
-    check_com_drift(&xarm7(), 52, 3);
-}
-
-#[test]
-fn com_drift_matches_time_derivative_of_com_jacobian_times_velocity_oblique_axes() {
-    check_com_drift(&oblique(false), 53, 3);
-    check_com_drift(&oblique(true), 54, 3);
-}
-
 fn check_frame_velocity(model: &Model, seed: u64, states: usize) {
-    let mut rng = SplitMix64(seed);
     let mut data = Data::new(model);
-    for s in 0..states {
-        let q = random_q(model, &mut rng);
-        let v = random_vec(model.nv, &mut rng, 1.0);
+    for (s, q, v) in random_states(model, seed, states) {
         compute_joint_jacobians(model, &mut data, &q);
         let jv: Vec<Vec<Vec<f64>>> = (0..model.frames.len())
             .map(|fi| {

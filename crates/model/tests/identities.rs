@@ -90,16 +90,20 @@ fn factor_product(nv: usize, h: &[f64]) -> (Mat<f64>, Vec<f64>) {
     (ltdl, d)
 }
 
+/// The mass matrix `A(q)` of `model`, by CRBA into `data`.
+fn mass_matrix(model: &Model, data: &mut Data, q: &[f64]) -> Mat<f64> {
+    crba(model, data, q);
+    data.mass_matrix().to_owned()
+}
+
 proptest! {
     #![proptest_config(config())]
 
     #[test]
     fn mass_matrix_is_symmetric_positive_definite(seed in any::<u64>()) {
         for (name, model) in robots() {
-            let (q, x, _) = state(model, seed);
-            let mut data = Data::new(model);
-            crba(model, &mut data, &q);
-            let a = data.mass_matrix().to_owned();
+            let ((q, x, _), mut data) = (state(model, seed), Data::new(model));
+            let a = mass_matrix(model, &mut data, &q);
             for r in 0..model.nv {
                 for c in 0..r {
                     prop_assert!(close(a[(r, c)], a[(c, r)], 1e-12), "{name}: A[{r}][{c}] {} != A[{c}][{r}] {}", a[(r, c)], a[(c, r)]);
@@ -119,10 +123,8 @@ proptest! {
     #[test]
     fn crba_columns_equal_rnea_differences(seed in any::<u64>()) {
         for (name, model) in robots() {
-            let (q, _, _) = state(model, seed);
-            let mut data = Data::new(model);
-            crba(model, &mut data, &q);
-            let a = data.mass_matrix().to_owned();
+            let ((q, _, _), mut data) = (state(model, seed), Data::new(model));
+            let a = mass_matrix(model, &mut data, &q);
             let zero = vec![0.0; model.nv];
             let g = rnea(model, &mut data, &q, &zero, &zero).to_vec();
             for k in 0..model.nv {
@@ -136,8 +138,7 @@ proptest! {
     #[test]
     fn rnea_is_mass_matrix_times_acceleration_plus_nonlinear_effects(seed in any::<u64>()) {
         for (name, model) in robots() {
-            let (q, v, a) = state(model, seed);
-            let mut data = Data::new(model);
+            let ((q, v, a), mut data) = (state(model, seed), Data::new(model));
             let tau = rnea(model, &mut data, &q, &v, &a).to_vec();
             let zero = vec![0.0; model.nv];
             let rnea_v0 = rnea(model, &mut data, &q, &v, &zero).to_vec();
@@ -156,8 +157,7 @@ proptest! {
     #[test]
     fn forward_dynamics_inverts_rnea(seed in any::<u64>()) {
         for (name, model) in robots() {
-            let (q, v, a) = state(model, seed);
-            let mut data = Data::new(model);
+            let ((q, v, a), mut data) = (state(model, seed), Data::new(model));
             let tau = rnea(model, &mut data, &q, &v, &a).to_vec();
             // Observed worst case over 3000 states: 2e-11 (JVRC-1, Cholesky path).
             let qdd = aba(model, &mut data, &q, &v, &tau).to_vec();
@@ -197,8 +197,7 @@ proptest! {
     #[test]
     fn kinetic_energy_is_half_v_transpose_a_v(seed in any::<u64>()) {
         for (name, model) in robots() {
-            let (q, v, _) = state(model, seed);
-            let mut data = Data::new(model);
+            let ((q, v, _), mut data) = (state(model, seed), Data::new(model));
             crba(model, &mut data, &q);
             let want = 0.5 * dot(&v, &mat_vec(data.mass_matrix(), &v));
             forward_velocity(model, &mut data, &q, &v);
@@ -216,10 +215,8 @@ proptest! {
     #[test]
     fn floating_base_rows_of_a_are_the_mass_times_the_com_jacobian(seed in any::<u64>()) {
         for (name, model) in [("jvrc1", jvrc1_model()), ("oblique floating", oblique_model())] {
-            let (q, _, _) = state(model, seed);
-            let mut data = Data::new(model);
-            crba(model, &mut data, &q);
-            let a = data.mass_matrix().to_owned();
+            let ((q, _, _), mut data) = (state(model, seed), Data::new(model));
+            let a = mass_matrix(model, &mut data, &q);
             com_jacobian(model, &mut data, &q);
             let r = data.world_from_body[0].rotation;
             let m = model.total_mass();
@@ -255,18 +252,10 @@ fn a_free_rigid_body_at_rest_falls_with_gravity() {
         forward_kinematics(&model, &mut data, &q);
         let g = data.world_from_body[0].rotation.tr_mul_vec(&model.gravity);
         let want = [g.0[0], g.0[1], g.0[2], 0.0, 0.0, 0.0];
-        assert_vec_close(
-            &format!("state {s}: aba"),
-            aba(&model, &mut data, &q, &[0.0; 6], &[0.0; 6]),
-            &want,
-            1e-12,
-        );
-        assert_vec_close(
-            &format!("state {s}: rnea"),
-            rnea(&model, &mut data, &q, &[0.0; 6], &want),
-            &[0.0; 6],
-            1e-12,
-        );
+        let qdd = aba(&model, &mut data, &q, &[0.0; 6], &[0.0; 6]);
+        assert_vec_close(&format!("state {s}: aba"), qdd, &want, 1e-12);
+        let tau = rnea(&model, &mut data, &q, &[0.0; 6], &want);
+        assert_vec_close(&format!("state {s}: rnea"), tau, &[0.0; 6], 1e-12);
     }
 }
 
@@ -378,6 +367,13 @@ fn planar3_gravity(q: &[f64]) -> [f64; 3] {
     g
 }
 
+/// planar3, fresh `Data` for it and the generator `SplitMix64(seed)`.
+fn planar3_with_rng(seed: u64) -> (Model, Data, SplitMix64) {
+    let model = planar3();
+    let data = Data::new(&model);
+    (model, data, SplitMix64(seed))
+}
+
 #[test]
 fn planar3_closed_form_reproduces_the_readme_values_at_zero() {
     // Guards the hand derivation itself against the README's numbers.
@@ -406,9 +402,7 @@ fn planar3_closed_form_reproduces_the_readme_values_at_zero() {
 
 #[test]
 fn planar3_mass_matrix_and_gravity_match_closed_form() {
-    let model = planar3();
-    let mut data = Data::new(&model);
-    let mut rng = SplitMix64(101);
+    let (model, mut data, mut rng) = planar3_with_rng(101);
     for s in 0..20 {
         let q = random_q(&model, &mut rng);
         crba(&model, &mut data, &q);
@@ -424,43 +418,27 @@ fn planar3_mass_matrix_and_gravity_match_closed_form() {
 
 #[test]
 fn planar3_inverse_dynamics_matches_closed_form() {
-    let model = planar3();
-    let mut data = Data::new(&model);
-    let mut rng = SplitMix64(102);
+    let (model, mut data, mut rng) = planar3_with_rng(102);
     for s in 0..20 {
         let q = random_q(&model, &mut rng);
         let v = random_vec(3, &mut rng, 3.0);
         let a = random_vec(3, &mut rng, 3.0);
         let want = planar3_tau(&q, &v, &a);
-        assert_vec_close(
-            &format!("state {s} rnea"),
-            rnea(&model, &mut data, &q, &v, &a),
-            &want,
-            1e-12,
-        );
+        let tau = rnea(&model, &mut data, &q, &v, &a);
+        assert_vec_close(&format!("state {s} rnea"), tau, &want, 1e-12);
         let nle = planar3_tau(&q, &v, &[0.0; 3]);
-        assert_vec_close(
-            &format!("state {s} nle"),
-            nonlinear_effects(&model, &mut data, &q, &v),
-            &nle,
-            1e-12,
-        );
+        let got = nonlinear_effects(&model, &mut data, &q, &v);
+        assert_vec_close(&format!("state {s} nle"), got, &nle, 1e-12);
         // And forward dynamics recovers a from the closed-form torques.
-        assert_vec_close(
-            &format!("state {s} aba"),
-            aba(&model, &mut data, &q, &v, &want),
-            &a,
-            1e-10,
-        );
+        let qdd = aba(&model, &mut data, &q, &v, &want);
+        assert_vec_close(&format!("state {s} aba"), qdd, &a, 1e-10);
     }
 }
 
 #[test]
 fn planar3_tool_frame_and_com_match_closed_form() {
-    let model = planar3();
-    let mut data = Data::new(&model);
+    let (model, mut data, mut rng) = planar3_with_rng(103);
     let tool = model.frame("tool").unwrap();
-    let mut rng = SplitMix64(103);
     for s in 0..10 {
         let q = random_q(&model, &mut rng);
         let phi = angles(&q);

@@ -30,6 +30,13 @@ fn assert_names(err: &RobotLoadError, file: &Path) {
     );
 }
 
+/// The error of loading `name` from `dir`, which must name `file` there.
+fn load_error(dir: &Path, name: &str, file: &str) -> RobotLoadError {
+    let err = LoadedRobot::load(dir, name).unwrap_err();
+    assert_names(&err, &dir.join(file));
+    err
+}
+
 #[test]
 fn load_gives_jvrc1_with_a_floating_base_and_its_collision_json() {
     let dir = common::repo_root().join("robots/jvrc1");
@@ -58,21 +65,19 @@ fn without_collision_json_the_urdf_collision_elements_are_used() {
 #[test]
 fn a_missing_urdf_is_a_model_error_naming_the_urdf() {
     let dir = tempfile::tempdir().unwrap();
-    let err = LoadedRobot::load(dir.path(), "nobody").unwrap_err();
     assert_matches!(
-        &err,
+        &load_error(dir.path(), "nobody", "nobody.urdf"),
         RobotLoadError::Model {
             source: ModelError::Io { .. },
             ..
         }
     );
-    assert_names(&err, &dir.path().join("nobody.urdf"));
 }
 
 #[test]
 fn a_broken_collision_json_is_a_collision_error_naming_that_file() {
     let dir = jvrc1_folder(Some("{ \"robot\": \"jvrc1\", \"capsules\": [ }"));
-    let err = LoadedRobot::load(dir.path(), "jvrc1").unwrap_err();
+    let err = load_error(dir.path(), "jvrc1", "collision.json");
     assert_matches!(
         &err,
         RobotLoadError::Collision {
@@ -80,7 +85,6 @@ fn a_broken_collision_json_is_a_collision_error_naming_that_file() {
             ..
         }
     );
-    assert_names(&err, &dir.path().join("collision.json"));
     assert_eq!(load_collision(&dir.path().join("jvrc1.urdf")), Err(err));
 }
 

@@ -100,14 +100,12 @@ fn obstacle_keeps_the_arm_clear_of_an_approaching_sphere() {
 
 #[test]
 fn wall_keeps_the_arm_off_the_wall_and_the_robot_balanced() {
-    let s = run("wall");
-    assert_passed(&s);
+    assert_passed(&run("wall"));
 }
 
 #[test]
 fn push_on_the_torso_is_recovered_without_a_fall() {
-    let s = run("push");
-    assert_passed(&s);
+    assert_passed(&run("push"));
 }
 
 #[test]

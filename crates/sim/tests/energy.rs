@@ -79,34 +79,30 @@ fn jvrc1_floating_without_gravity() -> (Model, Vec<f64>, Vec<f64>) {
     (model.clone(), model.neutral(), v)
 }
 
-/// `max |dKE| / KE0` and `KE0` of the passive JVRC-1 tumbling without
-/// gravity for `seconds` at 1 kHz with `integrator`.
-fn passive_jvrc1_drift(integrator: Integrator, seconds: f64) -> (f64, f64) {
+/// `max |dKE| / KE0` of the passive JVRC-1 tumbling without gravity for
+/// `seconds` at 1 kHz with `integrator` (named `label` in the printed line).
+fn passive_jvrc1_drift(integrator: Integrator, label: &str, seconds: f64) -> f64 {
     let (model, q, v) = jvrc1_floating_without_gravity();
     let (max_de, _, k0) = run(&model, integrator, &q, &v, seconds);
-    (max_de / k0, k0)
+    let drift = max_de / k0;
+    println!(
+        "JVRC-1, no gravity, {label}, {seconds} s at 1 kHz: max |dKE| / KE0 = {drift:.3e} (KE0 {k0:.4} J)"
+    );
+    drift
 }
 
 /// A passive JVRC-1 tumbling without gravity keeps its kinetic energy to
 /// 1e-4 (relative) over 10 s at 1 kHz with the RK4 integrator.
 #[test]
 fn passive_jvrc1_keeps_its_kinetic_energy_for_ten_seconds_with_rk4() {
-    let (drift, k0) = passive_jvrc1_drift(Integrator::RungeKutta4, 10.0);
-    println!(
-        "JVRC-1, no gravity, RK4, 10 s at 1 kHz: max |dKE| / KE0 = {drift:.3e} (KE0 {k0:.4} J)"
-    );
-    assert!(drift < 1e-4);
+    assert!(passive_jvrc1_drift(Integrator::RungeKutta4, "RK4", 10.0) < 1e-4);
 }
 
 /// The semi-implicit Euler step used with contacts is only first order: its
 /// drift on the same motion is reported and kept below 1e-3 over 1 s.
 #[test]
 fn passive_jvrc1_semi_implicit_energy_drift_is_small_over_one_second() {
-    let (drift, _) = passive_jvrc1_drift(Integrator::SemiImplicitEuler, 1.0);
-    println!(
-        "JVRC-1, no gravity, semi-implicit Euler, 1 s at 1 kHz: max |dKE| / KE0 = {drift:.3e}"
-    );
-    assert!(drift < 1e-3);
+    assert!(passive_jvrc1_drift(Integrator::SemiImplicitEuler, "semi-implicit Euler", 1.0) < 1e-3);
 }
 
 /// With gravity (a swinging xArm 7, no damping, no limits), the total energy

@@ -7,6 +7,14 @@ use strata_sim::{
     LinkOffset, LinkScale, ModelMismatch, SimConfig, Simulator, StandingOptions, World,
 };
 
+/// The torso's centre of mass moved by `offset`, as the only offset.
+fn torso_com_offset(offset: [f64; 3]) -> Vec<LinkOffset> {
+    vec![LinkOffset {
+        link: "WAIST_R_S".into(),
+        offset,
+    }]
+}
+
 #[test]
 fn scaled_masses_and_moved_centres_of_mass_change_the_plant_only() {
     let (model, collision) = jvrc1();
@@ -16,10 +24,7 @@ fn scaled_masses_and_moved_centres_of_mass_change_the_plant_only() {
             link: "WAIST_R_S".into(),
             scale: 1.5,
         }],
-        com_offsets: vec![LinkOffset {
-            link: "WAIST_R_S".into(),
-            offset: [0.02, 0.0, 0.0],
-        }],
+        com_offsets: torso_com_offset([0.02, 0.0, 0.0]),
         ..ModelMismatch::default()
     };
     let sim = Simulator::new(
@@ -56,10 +61,7 @@ fn the_nominal_controller_stands_a_heavier_plant() {
     let (model, collision) = jvrc1();
     let mismatch = ModelMismatch {
         mass_scale: 1.05,
-        com_offsets: vec![LinkOffset {
-            link: "WAIST_R_S".into(),
-            offset: [0.01, 0.005, 0.0],
-        }],
+        com_offsets: torso_com_offset([0.01, 0.005, 0.0]),
         ..ModelMismatch::default()
     };
     let options = StandingOptions {

@@ -29,15 +29,9 @@ fn step_and_standing_controller_allocate_nothing() {
     s.sim
         .push("WAIST_R_S", [20.0, 0.0, 0.0], [0.0; 3], 0.3)
         .unwrap();
+    let (down, below_wrist) = ([0.0, 0.0, -10.0], Some([0.0, 0.0, -0.1]));
     s.sim
-        .schedule_push(
-            "L_WRIST_Y_S",
-            [0.0, 0.0, -10.0],
-            [0.0; 3],
-            Some([0.0, 0.0, -0.1]),
-            0.35,
-            0.2,
-        )
+        .schedule_push("L_WRIST_Y_S", down, [0.0; 3], below_wrist, 0.35, 0.2)
         .unwrap();
     for _ in 0..20 {
         s.cycle();

@@ -7,18 +7,16 @@ use common::*;
 use strata_model::RobotCollision;
 use strata_sim::{Against, Geometry, Obstacle, Shape, SimConfig, Simulator, World};
 
+/// A box obstacle `name` of half extents `half_extents`, centred at `position`.
+fn slab(name: &str, half_extents: [f64; 3], position: [f64; 3]) -> Obstacle {
+    Obstacle::new(name, Shape::Box { half_extents }, position)
+}
+
 /// A wall (a box) moving at 0.2 m/s pushes a box along the ground ahead of it.
 #[test]
 fn a_moving_wall_pushes_a_box_along_the_ground() {
     let (model, collision) = box_body([0.3, 0.2, 0.1], 2.0);
-    let wall = Obstacle::new(
-        "wall",
-        Shape::Box {
-            half_extents: [0.05, 1.0, 0.5],
-        },
-        [-0.35, 0.0, 0.5],
-    )
-    .moving([0.2, 0.0, 0.0], [0.0; 3]);
+    let wall = slab("wall", [0.05, 1.0, 0.5], [-0.35, 0.0, 0.5]).moving([0.2, 0.0, 0.0], [0.0; 3]);
     let world = World::default().with(wall);
     let mut sim = Simulator::new(&model, &collision, world, SimConfig::default()).unwrap();
     sim.set_state(&[0.0, 0.0, 0.05, 0.0, 0.0, 0.0, 1.0], &[0.0; 6])
@@ -57,13 +55,7 @@ fn rod(inertia: [f64; 3], length: f64) -> (strata_model::Model, RobotCollision) 
 #[test]
 fn a_capsule_lands_on_a_table_and_lies_flat() {
     let (model, collision) = rod([0.0021, 0.0021, 0.0002], 0.5);
-    let table = Obstacle::new(
-        "table",
-        Shape::Box {
-            half_extents: [0.5, 0.5, 0.02],
-        },
-        [0.0, 0.0, 0.7],
-    );
+    let table = slab("table", [0.5, 0.5, 0.02], [0.0, 0.0, 0.7]);
     let world = World::empty().with(table);
     let mut sim = Simulator::new(&model, &collision, world, SimConfig::default()).unwrap();
     let tilt = strata_model::spatial::Mat3::exp(&strata_model::spatial::Vec3([0.05, 0.1, 0.0]))

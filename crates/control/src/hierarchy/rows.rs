@@ -303,11 +303,9 @@ fn obstacle_rows(
     slot: RowSlot,
     capsules: &[usize],
 ) -> usize {
-    let (m, d, v) = (x.m, x.d, x.v);
-    let nv = m.nv;
+    let (m, d, v, nv) = (x.m, x.d, x.v, x.m.nv);
     let (mut row, cap, alpha_p) = (slot.row, slot.cap, slot.alpha_p);
-    let g = p.gains;
-    let rows = &mut p.rows;
+    let (g, rows) = (p.gains, &mut p.rows);
     for (ci, &c) in capsules.iter().enumerate() {
         let capr = &x.capsules[c];
         let o = d.world_from_body[capr.body.0];
@@ -340,11 +338,9 @@ fn self_collision_rows(
     slot: RowSlot,
     pairs: &[(usize, usize)],
 ) -> usize {
-    let (m, d, v) = (x.m, x.d, x.v);
-    let nv = m.nv;
+    let (m, d, v, nv) = (x.m, x.d, x.v, x.m.nv);
     let (mut row, cap, alpha_p) = (slot.row, slot.cap, slot.alpha_p);
-    let g = p.gains;
-    let rows = &mut p.rows;
+    let (g, rows) = (p.gains, &mut p.rows);
     for (k, &(c1, c2)) in pairs.iter().enumerate() {
         let r = &mut rows[k];
         r.row = None;
