@@ -121,6 +121,15 @@ pub enum RobotLoadError {
         /// Why.
         source: CollisionError,
     },
+    /// The collision description loaded but does not fit the model (a link
+    /// it names is not in the URDF, no standing posture for this model).
+    #[error("robot collision model beside {path}: {source}")]
+    Mismatch {
+        /// The URDF path.
+        path: PathBuf,
+        /// Why.
+        source: CollisionError,
+    },
 }
 
 impl RobotLoadError {
@@ -129,7 +138,8 @@ impl RobotLoadError {
         match self {
             RobotLoadError::Manifest { path, .. }
             | RobotLoadError::Model { path, .. }
-            | RobotLoadError::Collision { path, .. } => path,
+            | RobotLoadError::Collision { path, .. }
+            | RobotLoadError::Mismatch { path, .. } => path,
         }
     }
 }

@@ -7,17 +7,10 @@ use strata_schemas::WireError;
 /// Why [`crate::start`] (or [`crate::realtime::split`]) refused.
 #[derive(Debug, thiserror::Error)]
 pub enum ControllerError {
-    /// The robot's URDF or its collision model (`collision.json`) did not load.
+    /// The robot's URDF or its collision model (`collision.json`) did not
+    /// load, or the collision model gives no standing posture for the model.
     #[error(transparent)]
     Robot(#[from] strata_model::RobotLoadError),
-    /// The robot's collision model gives no standing posture for its model.
-    #[error("robot collision model beside {path}: {source}")]
-    Collision {
-        /// The URDF path.
-        path: PathBuf,
-        /// Why.
-        source: strata_model::CollisionError,
-    },
     /// The robot has more degrees of freedom than the loop's fixed buffers.
     #[error(
         "robot {} has {nv} velocity coordinates; the control loop's fixed buffers (MAX_NV) hold at most {max}",

@@ -14,7 +14,7 @@ use strata_control::Shape;
 use strata_control::geometry::{Proximity, capsule_shape};
 use strata_model::spatial::{Mat3, Se3, Vec3, shortest_arc_from_z};
 use strata_model::{
-    Capsule, CollisionBox, Data, FrameId, LoadedRobot, Model, RobotCollision, Sole,
+    Capsule, CollisionBox, Data, FrameId, LoadedRobot, Model, RobotCollision, RobotLoadError, Sole,
     frames_forward_kinematics,
 };
 
@@ -99,7 +99,7 @@ impl RobotBody {
                 message,
             })?;
         RobotBody::new(model, collision, visuals)
-            .map_err(|source| VizError::Collision { path: urdf, source })
+            .map_err(|source| VizError::Robot(RobotLoadError::Mismatch { path: urdf, source }))
     }
 
     /// Groups `collision` and `visuals` by link after checking the collision

@@ -5,17 +5,10 @@ use std::path::PathBuf;
 /// Errors of `strata-viz`.
 #[derive(Debug, thiserror::Error)]
 pub enum VizError {
-    /// The robot's URDF or its collision description did not load.
+    /// The robot's URDF or its collision description did not load, or the
+    /// description does not fit the model.
     #[error(transparent)]
     Robot(#[from] strata_model::RobotLoadError),
-    /// The robot's collision description does not fit its model.
-    #[error("robot collision model beside {path}: {source}")]
-    Collision {
-        /// The URDF path.
-        path: PathBuf,
-        /// Why.
-        source: strata_model::CollisionError,
-    },
     /// The URDF's `<visual>` elements could not be read.
     #[error("robot visuals in {path}: {message}")]
     Visuals {

@@ -22,7 +22,7 @@ mod sched;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64};
 
-use strata_model::LoadedRobot;
+use strata_model::{LoadedRobot, RobotLoadError};
 use strata_sim::{Obstacle, Simulator, World};
 
 pub use built::Built;
@@ -93,10 +93,10 @@ pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
             }
             let mut simulator = Simulator::new(&model, &collision, world, sim_config)?;
             let posture = collision.standing_configuration(&model).map_err(|source| {
-                ControllerError::Collision {
+                ControllerError::Robot(RobotLoadError::Mismatch {
                     path: urdf.clone(),
                     source,
-                }
+                })
             })?;
             simulator.stand(&posture)?;
             (Robot::Sim(Box::new(simulator)), None, None, *clock)
