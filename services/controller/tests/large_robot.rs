@@ -71,7 +71,7 @@ fn config(dir: &Path, n: usize) -> ControllerConfig {
 
 #[test]
 fn a_robot_of_128_velocity_coordinates_loads_into_the_loop() {
-    assert!(MAX_NV >= 128);
+    const { assert!(MAX_NV >= 128) };
     let dir = Scratch::new("fits");
     let parts = realtime::split(&config(&dir.0, 128)).unwrap();
     assert_eq!(
