@@ -2,7 +2,9 @@
 //! `A`, RNEA, ABA, and the centre of mass.
 
 use crate::data::Data;
-use crate::kinematics::{forward_kinematics, joint_motion, joint_placement, place_body, update_axes};
+use crate::kinematics::{
+    forward_kinematics, joint_motion, joint_placement, place_body, update_axes,
+};
 use crate::model::{JointKind, Model};
 use crate::spatial::{Force, Motion, Se3, Vec3};
 

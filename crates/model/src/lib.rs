@@ -83,7 +83,6 @@ mod urdf;
 pub use collision::{Capsule, CollisionBox, CollisionError, RobotCollision, Sole};
 pub use configuration::{SplitMix64, difference, integrate, normalize, random_configuration};
 pub use data::Data;
-pub use package::PackagePath;
 pub use dynamics::{
     aba, center_of_mass, cholesky_decompose, cholesky_decompose_shifted, cholesky_l_solve,
     cholesky_lt_solve, cholesky_lt_solve_sparse, cholesky_lt_solve_sparse3, cholesky_r_mul,
@@ -100,6 +99,7 @@ pub use kinematics::{
     update_frame_placements,
 };
 pub use model::{Body, BodyId, Frame, FrameId, JointKind, JointLimits, Mimic, Model};
+pub use package::PackagePath;
 pub use robot::{Base, LoadedRobot, RobotLoadError, RobotManifest};
 pub use shape::Shape;
 pub use urdf::ModelBuilder;
