@@ -116,12 +116,21 @@ impl RobotArgs {
             return robot_folder(given);
         }
         let id = net::robot_id(&self.robot)?;
-        let searched = search_path(&self.robots)?;
-        for dir in &searched {
-            let candidate = dir.join(id.as_str());
-            if candidate.join(format!("{}.urdf", id.as_str())).is_file() {
-                return Ok(FoundRobot { id, dir: candidate });
-            }
+        let holds = |dir: &Path| {
+            dir.join(id.as_str())
+                .join(format!("{}.urdf", id.as_str()))
+                .is_file()
+        };
+        let mut searched = local_dirs(&self.robots);
+        // The shipped robots are written out only when no folder on disk has the robot.
+        if let Some(dir) = searched.iter().find(|d| holds(d)) {
+            let dir = dir.join(id.as_str());
+            return Ok(FoundRobot { id, dir });
+        }
+        searched.push(shipped_dir()?);
+        if let Some(dir) = searched.last().filter(|d| holds(d)) {
+            let dir = dir.join(id.as_str());
+            return Ok(FoundRobot { id, dir });
         }
         let mut found: Vec<String> = searched.iter().flat_map(|d| robots_in(d)).collect();
         found.sort();
@@ -155,9 +164,18 @@ fn robot_folder(path: &Path) -> Result<FoundRobot, CliError> {
     })
 }
 
-/// The folders searched for robot ids, in order; only those that exist,
-/// the shipped robots last.
-pub fn search_path(robots: &[PathBuf]) -> Result<Vec<PathBuf>, CliError> {
+/// The folder of robot folders the supervisor serves by default: the first
+/// folder on disk of the search path, else the shipped robots.
+pub fn default_robots_dir() -> Result<PathBuf, CliError> {
+    match local_dirs(&[]).into_iter().next() {
+        Some(dir) => Ok(dir),
+        None => shipped_dir(),
+    }
+}
+
+/// The folders on disk searched for robot ids, in order (only those that
+/// exist); the shipped robots come after them.
+fn local_dirs(robots: &[PathBuf]) -> Vec<PathBuf> {
     let mut dirs: Vec<PathBuf> = robots.to_vec();
     if let Some(value) = std::env::var_os(ROBOTS_VARIABLE) {
         dirs.extend(std::env::split_paths(&value).filter(|d| !d.as_os_str().is_empty()));
@@ -176,8 +194,7 @@ pub fn search_path(robots: &[PathBuf]) -> Result<Vec<PathBuf>, CliError> {
             out.push(d);
         }
     }
-    out.push(shipped_dir()?);
-    Ok(out)
+    out
 }
 
 /// The ids of the robot folders in `dir`, sorted.

@@ -225,7 +225,7 @@ pub fn run_supervisor(args: SupervisorCmd) -> Result<(), CliError> {
             .await?;
         let robots = match args.robots {
             Some(dir) => dir,
-            None => crate::robots::search_path(&[])?.remove(0),
+            None => crate::robots::default_robots_dir()?,
         };
         let sup = start_supervisor(&session, &robots, args.http, args.closed_reads).await?;
         eprintln!(
