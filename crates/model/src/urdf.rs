@@ -276,7 +276,8 @@ impl ModelBuilder {
         let mut frames = Vec::with_capacity(robot.links.len());
         for (li, link) in robot.links.iter().enumerate() {
             let (body, body_from_link) = placed[li].expect("all links placed");
-            let inertia = link_inertia(link)?;
+            let welded = body.is_none_or(|b| st.bodies[b].name != link.name);
+            let inertia = link_inertia(link, welded)?;
             if let Some(b) = body {
                 st.bodies[b].inertia = st.bodies[b]
                     .inertia
@@ -526,7 +527,12 @@ fn joint_limits(j: &urdf_rs::Joint) -> Result<JointLimits, ModelError> {
     }
 }
 
-fn link_inertia(link: &urdf_rs::Link) -> Result<Inertia, ModelError> {
+/// The link's spatial inertia at its frame. A point mass (a mass with a
+/// zero rotational inertia, as sensor frames of published URDFs carry) is
+/// accepted on a link `welded` by a fixed joint to a moving body, whose own
+/// link gives the body its rotational inertia; a moving body's own link must
+/// have a positive-definite tensor.
+fn link_inertia(link: &urdf_rs::Link, welded: bool) -> Result<Inertia, ModelError> {
     let i = &link.inertial;
     let m = i.mass.value;
     let t = &i.inertia;
@@ -547,6 +553,9 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<Inertia, ModelError> {
             return Err(bad("zero mass with a non-zero rotational inertia".into()));
         }
         return Ok(Inertia::ZERO);
+    }
+    if welded && tensor.0.iter().flatten().all(|x| *x == 0.0) {
+        return Ok(Inertia::from_com(m, pose(&i.origin).translation, tensor));
     }
     // Positive definite: leading principal minors (Sylvester).
     let d1 = t.ixx;

@@ -124,6 +124,31 @@ fn a_moving_link_with_non_positive_definite_inertia_is_invalid_inertia() {
         if link == "link2", "negative mass");
 }
 
+/// A point mass (Talos' sensor frames: a mass, a zero tensor) welded to a
+/// moving body adds its mass there; as a moving body's own link it is
+/// refused like any singular tensor.
+#[test]
+fn a_point_mass_is_accepted_welded_to_a_body_and_refused_as_a_moving_link() {
+    let point = r#"<mass value="0.5"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>"#;
+    let mut parts = arm();
+    parts.push(link_with("sensor", point));
+    parts.push(joint_with(
+        "sensor_joint",
+        "fixed",
+        "link2",
+        "sensor",
+        r#"<origin xyz="0 0 0.1" rpy="0 0 0"/>"#,
+    ));
+    let with_sensor = build(&robot(&parts)).unwrap();
+    let without = build(&robot(&arm())).unwrap();
+    let mass = |m: &Model| m.bodies.iter().map(|b| b.inertia.mass).sum::<f64>();
+    assert!((mass(&with_sensor) - mass(&without) - 0.5).abs() < 1e-12);
+    let mut parts = arm();
+    parts[2] = link_with("link2", point);
+    let err = build(&robot(&parts)).unwrap_err();
+    assert_matches!(&err, ModelError::InvalidInertia { link, .. } if link == "link2");
+}
+
 #[test]
 fn a_moving_leaf_link_without_inertial_is_missing_inertia() {
     let mut parts = arm();

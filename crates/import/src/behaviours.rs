@@ -1,0 +1,323 @@
+//! The `stand` and `reach` behaviours of an imported robot, in the layout
+//! of JVRC-1's (`robots/jvrc1/behaviours/`), with its gains scaled to the
+//! robot's size.
+//!
+//! The gains are accelerations per unit of error (stiffness 1/s^2, damping
+//! 1/s): the operational-space law multiplies them by each task's own
+//! inertia, so the robot's mass enters through the model and needs no
+//! factor. Its size does: a robot `s` times JVRC-1's size keeps JVRC-1's
+//! dynamics under Froude scaling (times scale with `sqrt(s)`), so
+//! stiffness scales with `1/s`, damping with `1/sqrt(s)`, linear velocity
+//! limits with `sqrt(s)`, angular ones with `1/sqrt(s)`, distances with
+//! `s`; angles (joint-limit margins) do not scale.
+
+use strata_schemas::behaviour::{CategoryMsg, KindMsg, LevelMsg, PrimitiveMsg};
+use strata_schemas::{BehaviourSpec, GainsMsg, GoalMsg, PerAxis, Policy};
+
+use crate::sole::round_dec;
+
+/// Coulomb friction of the feet (JVRC-1's).
+pub(crate) const FRICTION: f64 = 0.6;
+
+/// Which links and capsules the behaviours name.
+pub(crate) struct Names {
+    /// Soles `left_foot`, `right_foot`; empty for a fixed base.
+    pub(crate) soles: Vec<String>,
+    /// Every actuated joint.
+    pub(crate) joints: Vec<String>,
+    /// Self-collision pairs.
+    pub(crate) pairs: Vec<[String; 2]>,
+    /// Capsules of the reaching arm, for obstacle avoidance.
+    pub(crate) arm_capsules: Vec<String>,
+    /// Hand frames with their primitive names: `right_hand` (the one that
+    /// reaches) then `left_hand` for two arms; `hand` for one.
+    pub(crate) hands: Vec<(String, String)>,
+    /// The head frame.
+    pub(crate) head: Option<String>,
+    /// The root link (hip height), floating base only.
+    pub(crate) hip: Option<String>,
+    /// The torso link, floating base only.
+    pub(crate) torso: Option<String>,
+}
+
+/// Size relative to JVRC-1 and the gains that follow.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Scale(pub(crate) f64);
+
+impl Scale {
+    fn stiffness(&self, x: f64) -> f64 {
+        sig(x / self.0)
+    }
+    fn damping(&self, x: f64) -> f64 {
+        sig(x / self.0.sqrt())
+    }
+    fn speed(&self, x: f64) -> f64 {
+        sig(x * self.0.sqrt())
+    }
+    fn angular_speed(&self, x: f64) -> f64 {
+        sig(x / self.0.sqrt())
+    }
+    /// A distance (m) for this size.
+    pub(crate) fn distance(&self, x: f64) -> f64 {
+        sig(x * self.0)
+    }
+
+    /// A task's gains: JVRC-1's 100, 20 and a velocity limit.
+    fn task(&self, angular: bool) -> GainsMsg {
+        GainsMsg {
+            stiffness: Some(PerAxis::Uniform(self.stiffness(100.0))),
+            damping: Some(PerAxis::Uniform(self.damping(20.0))),
+            max_velocity: (!angular).then_some(Some(self.speed(0.3))),
+            max_angular_velocity: angular.then_some(Some(self.angular_speed(1.0))),
+            ..GainsMsg::default()
+        }
+    }
+
+    /// A constraint's gains: JVRC-1's 400, 40 and its distances (scaled
+    /// unless they are angles).
+    fn constraint(&self, safety: f64, activation: f64, angles: bool) -> GainsMsg {
+        let d = |x: f64| if angles { x } else { self.distance(x) };
+        GainsMsg {
+            stiffness: Some(PerAxis::Uniform(self.stiffness(400.0))),
+            damping: Some(PerAxis::Uniform(self.damping(40.0))),
+            safety_distance: Some(d(safety)),
+            activation_distance: Some(d(activation)),
+            ..GainsMsg::default()
+        }
+    }
+
+    /// The posture's gains: JVRC-1's 30, 11, 1 rad/s.
+    fn posture(&self) -> GainsMsg {
+        GainsMsg {
+            stiffness: Some(PerAxis::Uniform(self.stiffness(30.0))),
+            damping: Some(PerAxis::Uniform(self.damping(11.0))),
+            max_velocity: Some(Some(self.angular_speed(1.0))),
+            ..GainsMsg::default()
+        }
+    }
+}
+
+/// Three significant digits.
+fn sig(x: f64) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let digits = (2 - x.abs().log10().floor() as i32).max(0) as usize;
+    round_dec(x, digits)
+}
+
+fn primitive(name: &str, kind: KindMsg, gains: GainsMsg) -> PrimitiveMsg {
+    PrimitiveMsg {
+        name: name.to_string(),
+        kind,
+        law: Default::default(),
+        gains,
+        goal: GoalMsg::default(),
+        enabled: true,
+        policy: None,
+        fallback: None,
+    }
+}
+
+fn level(name: &str, category: CategoryMsg, primitives: Vec<PrimitiveMsg>) -> Option<LevelMsg> {
+    (!primitives.is_empty()).then(|| LevelMsg {
+        name: name.to_string(),
+        category,
+        primitives,
+    })
+}
+
+/// `stand` and `reach`.
+pub(crate) fn behaviours(names: &Names, scale: Scale) -> [BehaviourSpec; 2] {
+    let floating = !names.soles.is_empty();
+    let supports = || {
+        names
+            .soles
+            .iter()
+            .map(|s| {
+                primitive(
+                    s,
+                    KindMsg::Foot {
+                        sole: s.clone(),
+                        friction: FRICTION,
+                    },
+                    GainsMsg::default(),
+                )
+            })
+            .collect::<Vec<_>>()
+    };
+    let joint_limits = || {
+        primitive(
+            "joint_limits",
+            KindMsg::JointLimits {
+                joints: names.joints.clone(),
+            },
+            scale.constraint(0.05, 0.2, true),
+        )
+    };
+    let self_collision = || {
+        (!names.pairs.is_empty()).then(|| {
+            primitive(
+                "self_collision",
+                KindMsg::SelfCollision {
+                    pairs: names.pairs.clone(),
+                },
+                scale.constraint(0.03, 0.12, false),
+            )
+        })
+    };
+    let balance = || {
+        if floating {
+            vec![primitive(
+                "com",
+                KindMsg::CenterOfMass {
+                    axes: [true, true, false],
+                },
+                scale.task(false),
+            )]
+        } else {
+            Vec::new()
+        }
+    };
+    let body = || {
+        let mut out = Vec::new();
+        if let Some(hip) = &names.hip {
+            out.push(primitive(
+                "hip",
+                KindMsg::Position {
+                    frame: hip.clone(),
+                    offset: [0.0; 3],
+                    axes: [false, false, true],
+                },
+                scale.task(false),
+            ));
+        }
+        if let Some(torso) = &names.torso {
+            out.push(primitive(
+                "torso",
+                KindMsg::Orientation {
+                    frame: torso.clone(),
+                    axes: [true; 3],
+                },
+                scale.task(true),
+            ));
+        }
+        out
+    };
+    let posture = || {
+        vec![primitive(
+            "posture",
+            KindMsg::JointPosture { joints: Vec::new() },
+            scale.posture(),
+        )]
+    };
+
+    let mut stand_constraints = vec![joint_limits()];
+    stand_constraints.extend(self_collision());
+    let stand_levels = [
+        level("supports", CategoryMsg::Support, supports()),
+        level("constraints", CategoryMsg::Constraint, stand_constraints),
+        level("balance", CategoryMsg::Balance, balance()),
+        level("tasks", CategoryMsg::Task, body()),
+        level("postures", CategoryMsg::Posture, posture()),
+    ];
+    let stand = BehaviourSpec {
+        name: "stand".into(),
+        description: if floating {
+            "Stand on both feet: supports, joint limits, self-collision, centre of mass over the support polygon, hip height, torso orientation, whole-body posture (derived by strata robot import).".into()
+        } else {
+            "Hold still: joint limits, self-collision, whole-body posture (derived by strata robot import).".into()
+        },
+        levels: stand_levels.into_iter().flatten().collect(),
+        options: Default::default(),
+        obstacles: Vec::new(),
+        policy: Policy::Notify,
+        fallback: None,
+    };
+
+    let mut reach_constraints = vec![joint_limits()];
+    if !names.arm_capsules.is_empty() {
+        reach_constraints.push(primitive(
+            "obstacles",
+            KindMsg::Obstacles {
+                capsules: names.arm_capsules.clone(),
+            },
+            scale.constraint(0.05, 0.15, false),
+        ));
+    }
+    reach_constraints.extend(self_collision());
+    let mut tasks = Vec::new();
+    for (i, (primitive_name, frame)) in names.hands.iter().enumerate() {
+        let mut p = primitive(
+            primitive_name,
+            KindMsg::Position {
+                frame: frame.clone(),
+                offset: [0.0; 3],
+                axes: [true; 3],
+            },
+            scale.task(false),
+        );
+        if i == 0 {
+            p.policy = Some(Policy::Retreat);
+        } else {
+            p.enabled = false;
+        }
+        tasks.push(p);
+    }
+    if let Some(head) = &names.head {
+        tasks.push(primitive(
+            "head",
+            KindMsg::Orientation {
+                frame: head.clone(),
+                axes: [true; 3],
+            },
+            scale.task(true),
+        ));
+    }
+    let reacher = names.hands.first().map_or("hand", |h| h.0.as_str());
+    let reach_levels = [
+        level("supports", CategoryMsg::Support, supports()),
+        level("constraints", CategoryMsg::Constraint, reach_constraints),
+        level("balance", CategoryMsg::Balance, balance()),
+        level("tasks", CategoryMsg::Task, tasks),
+        level("body", CategoryMsg::Task, body()),
+        level("postures", CategoryMsg::Posture, posture()),
+    ];
+    let reach = BehaviourSpec {
+        name: "reach".into(),
+        description: format!(
+            "{} and reach with the {} (position task, retreat to the last feasible goal when infeasible){}; arm obstacle avoidance against the obstacles given at run time (derived by strata robot import).",
+            if floating { "Stand" } else { "Hold" },
+            reacher.replace('_', " "),
+            if names.head.is_some() {
+                " while the head keeps its orientation"
+            } else {
+                ""
+            },
+        ),
+        levels: reach_levels.into_iter().flatten().collect(),
+        options: Default::default(),
+        obstacles: Vec::new(),
+        policy: Policy::Notify,
+        fallback: None,
+    };
+    [stand, reach]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gains_keep_three_significant_digits_and_scale_as_froude() {
+        assert_eq!(sig(123.456), 123.0);
+        assert_eq!(sig(0.012345), 0.0123);
+        let s = Scale(4.0);
+        assert_eq!(s.stiffness(100.0), 25.0);
+        assert_eq!(s.damping(20.0), 10.0);
+        assert_eq!(s.speed(0.3), 0.6);
+        assert_eq!(s.distance(0.03), 0.12);
+        let one = Scale(1.0);
+        assert_eq!(one.task(false).stiffness, Some(PerAxis::Uniform(100.0)));
+    }
+}

@@ -1,0 +1,458 @@
+//! Bad robots (issue 12, part 5): each flaw gives a clear error or a
+//! warning naming the link or joint and what was assumed, never a panic and
+//! never a half-written folder. The robot is a small synthetic humanoid
+//! made here (6-DoF legs, 3-DoF arms, a neck), in every flawed variant.
+
+mod common;
+
+use std::path::Path;
+
+use strata_import::{ImportError, ImportOptions, ImportReport, import};
+
+const INERTIA: &str = r#"<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>"#;
+
+/// What to break.
+#[derive(Default, Clone)]
+struct Flaws {
+    no_inertias: bool,
+    massless: Option<&'static str>,
+    foot_without_geometry: bool,
+    /// A mesh (file name as written in the URDF) for the right hand's only geometry.
+    hand_mesh: Option<String>,
+    /// The same for the left foot.
+    foot_mesh: Option<String>,
+    no_limits: Option<&'static str>,
+    one_leg: bool,
+}
+
+fn link(name: &str, mass: f64, origin: &str, geometry: &str, flaws: &Flaws) -> String {
+    let inertial = if flaws.no_inertias || flaws.massless == Some(name) {
+        String::new()
+    } else {
+        format!(r#"<inertial><mass value="{mass}"/>{INERTIA}</inertial>"#)
+    };
+    let geometry = if geometry.is_empty() {
+        String::new()
+    } else {
+        format!(r#"<collision><origin xyz="{origin}"/><geometry>{geometry}</geometry></collision>"#)
+    };
+    format!(r#"<link name="{name}">{inertial}{geometry}</link>"#)
+}
+
+fn joint(name: &str, parent: &str, child: &str, xyz: &str, axis: &str, flaws: &Flaws) -> String {
+    let limit = if flaws.no_limits == Some(name) {
+        String::new()
+    } else {
+        r#"<limit lower="-2" upper="2" effort="200" velocity="10"/>"#.to_string()
+    };
+    format!(
+        r#"<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/><origin xyz="{xyz}"/><axis xyz="{axis}"/>{limit}</joint>"#
+    )
+}
+
+/// The synthetic humanoid's URDF.
+fn humanoid(flaws: &Flaws) -> String {
+    let mut links = vec![
+        link(
+            "pelvis",
+            8.0,
+            "0 0 0",
+            r#"<box size="0.2 0.3 0.12"/>"#,
+            flaws,
+        ),
+        link(
+            "torso",
+            12.0,
+            "0 0 0.2",
+            r#"<box size="0.2 0.32 0.4"/>"#,
+            flaws,
+        ),
+        link("neck", 0.5, "0 0 0", "", flaws),
+        link("head", 3.0, "0 0 0.1", r#"<sphere radius="0.1"/>"#, flaws),
+    ];
+    let mut joints = vec![
+        joint("waist", "pelvis", "torso", "0 0 0.3", "0 0 1", flaws),
+        joint("neck_yaw", "torso", "neck", "0 0 0.25", "0 0 1", flaws),
+        joint("neck_pitch", "neck", "head", "0 0 0.08", "0 1 0", flaws),
+    ];
+    let sides: &[(&str, f64)] = if flaws.one_leg {
+        &[("l", 1.0)]
+    } else {
+        &[("l", 1.0), ("r", -1.0)]
+    };
+    for &(s, y) in sides {
+        let leg = [
+            (
+                "hip_yaw",
+                "0 0 1",
+                format!("0 {} -0.06", 0.1 * y),
+                1.0,
+                String::new(),
+            ),
+            ("hip_roll", "1 0 0", "0 0 0".into(), 1.0, String::new()),
+            (
+                "hip_pitch",
+                "0 1 0",
+                "0 0 0".into(),
+                3.0,
+                r#"<cylinder radius="0.06" length="0.3"/>"#.into(),
+            ),
+            (
+                "knee",
+                "0 1 0",
+                "0 0 -0.4".into(),
+                2.5,
+                r#"<cylinder radius="0.05" length="0.3"/>"#.into(),
+            ),
+            (
+                "ankle_pitch",
+                "0 1 0",
+                "0 0 -0.4".into(),
+                0.5,
+                String::new(),
+            ),
+            (
+                "ankle_roll",
+                "1 0 0",
+                "0 0 0".into(),
+                1.0,
+                r#"<box size="0.22 0.1 0.04"/>"#.into(),
+            ),
+        ];
+        let mut parent = "pelvis".to_string();
+        for (j, axis, xyz, mass, geometry) in leg {
+            let name = format!("{s}_{j}");
+            let origin = match j {
+                "hip_pitch" | "knee" => "0 0 -0.2",
+                "ankle_roll" => "0.03 0 -0.06",
+                _ => "0 0 0",
+            };
+            let mut geometry = geometry;
+            if j == "ankle_roll" && s == "l" {
+                if flaws.foot_without_geometry {
+                    geometry.clear();
+                }
+                if let Some(mesh) = &flaws.foot_mesh {
+                    geometry = format!(r#"<mesh filename="{mesh}"/>"#);
+                }
+            }
+            links.push(link(&name, mass, origin, &geometry, flaws));
+            joints.push(joint(
+                &format!("{s}_{j}_joint"),
+                &parent,
+                &name,
+                &xyz,
+                axis,
+                flaws,
+            ));
+            parent = name;
+        }
+    }
+    for (s, y) in [("l", 1.0), ("r", -1.0)] {
+        let hand_geometry = match (&flaws.hand_mesh, s) {
+            (Some(mesh), "r") => format!(r#"<mesh filename="{mesh}"/>"#),
+            _ => r#"<box size="0.08 0.04 0.1"/>"#.to_string(),
+        };
+        let arm = [
+            (
+                "shoulder_pitch",
+                "0 1 0",
+                format!("0 {} 0.18", 0.2 * y),
+                0.5,
+                String::new(),
+            ),
+            (
+                "shoulder_roll",
+                "1 0 0",
+                "0 0 0".into(),
+                2.0,
+                r#"<cylinder radius="0.04" length="0.25"/>"#.into(),
+            ),
+            (
+                "elbow",
+                "0 1 0",
+                "0 0 -0.28".into(),
+                1.5,
+                r#"<cylinder radius="0.035" length="0.22"/>"#.into(),
+            ),
+            ("wrist", "0 0 1", "0 0 -0.25".into(), 0.4, hand_geometry),
+        ];
+        let mut parent = "torso".to_string();
+        for (j, axis, xyz, mass, geometry) in arm {
+            let name = format!("{s}_{j}");
+            let origin = if j == "wrist" {
+                "0 0 -0.05"
+            } else {
+                "0 0 -0.12"
+            };
+            links.push(link(&name, mass, origin, &geometry, flaws));
+            joints.push(joint(
+                &format!("{s}_{j}_joint"),
+                &parent,
+                &name,
+                &xyz,
+                axis,
+                flaws,
+            ));
+            parent = name;
+        }
+    }
+    format!(
+        "<robot name=\"synthetic\">{}{}</robot>",
+        links.join(""),
+        joints.join("")
+    )
+}
+
+/// Writes `urdf` as `dir/synthetic.urdf` and imports it into `dir/out`.
+fn try_import(dir: &Path, urdf: &str) -> Result<ImportReport, ImportError> {
+    let path = dir.join("synthetic.urdf");
+    std::fs::write(&path, urdf).unwrap();
+    import(&ImportOptions {
+        urdf: path,
+        out: dir.join("out"),
+        ..ImportOptions::default()
+    })
+}
+
+fn nothing_written(dir: &Path) {
+    let out = dir.join("out");
+    assert!(
+        !out.exists() || std::fs::read_dir(&out).unwrap().count() == 0,
+        "something was written"
+    );
+}
+
+#[test]
+fn the_sound_synthetic_humanoid_imports_stands_and_builds() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = try_import(dir.path(), &humanoid(&Flaws::default())).unwrap();
+    println!("{report}");
+    assert_eq!(
+        report.feet,
+        Some(["l_ankle_roll".to_string(), "r_ankle_roll".to_string()])
+    );
+    assert_eq!(report.hands, ["l_wrist", "r_wrist"]);
+    assert_eq!(report.head.as_deref(), Some("head"));
+    assert!(report.warnings.is_empty(), "{:?}", report.warnings);
+    let out = dir.path().join("out");
+    assert_eq!(
+        common::build_behaviours(&out, "synthetic"),
+        ["reach", "stand"]
+    );
+    common::assert_stands(&out, "synthetic");
+}
+
+/// Imports the humanoid with `flaws`, which must be refused: the error,
+/// after checking that nothing was written.
+fn refused(flaws: Flaws) -> ImportError {
+    let dir = tempfile::tempdir().unwrap();
+    let e = try_import(dir.path(), &humanoid(&flaws)).unwrap_err();
+    nothing_written(dir.path());
+    e
+}
+
+/// Imports the humanoid with `flaws`, which must be accepted: its warnings
+/// (one per line), after checking that its behaviours build.
+fn warned(flaws: Flaws) -> (ImportReport, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let report = try_import(dir.path(), &humanoid(&flaws)).unwrap();
+    let out = dir.path().join("out");
+    common::build_behaviours(&out, "synthetic");
+    let readme = std::fs::read_to_string(out.join("synthetic/README.md")).unwrap();
+    for w in &report.warnings {
+        assert!(readme.contains(w.as_str()), "README lacks warning {w:?}");
+    }
+    let warnings = report.warnings.join("\n");
+    (report, warnings)
+}
+
+#[test]
+fn a_urdf_without_inertias_is_refused_naming_a_link() {
+    let e = refused(Flaws {
+        no_inertias: true,
+        ..Flaws::default()
+    });
+    assert!(matches!(e, ImportError::Model { .. }), "{e}");
+    let text = e.to_string();
+    assert!(
+        text.contains("carry no inertia") && text.contains("link '"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_zero_mass_link_is_a_warning_naming_it() {
+    let (_, w) = warned(Flaws {
+        massless: Some("l_hip_yaw"),
+        ..Flaws::default()
+    });
+    assert!(w.contains("'l_hip_yaw'") && w.contains("no mass"), "{w}");
+}
+
+#[test]
+fn a_foot_without_geometry_is_refused_naming_it() {
+    let e = refused(Flaws {
+        foot_without_geometry: true,
+        ..Flaws::default()
+    });
+    assert!(matches!(e, ImportError::FootWithoutGeometry { .. }), "{e}");
+    assert!(e.to_string().contains("'l_ankle_roll'"), "{e}");
+}
+
+#[test]
+fn a_missing_mesh_is_a_warning_naming_the_link_the_file_and_where_it_was_looked_for() {
+    let (report, w) = warned(Flaws {
+        hand_mesh: Some("package://nowhere/meshes/hand.stl".into()),
+        ..Flaws::default()
+    });
+    assert!(
+        w.contains("link 'r_wrist'")
+            && w.contains("package://nowhere/meshes/hand.stl")
+            && w.contains("not found (looked in"),
+        "{w}"
+    );
+    assert!(w.contains("no capsule"), "{w}");
+    // The hand is still found and reached for; it has no capsule.
+    assert_eq!(report.hands[1], "r_wrist");
+}
+
+#[test]
+fn a_missing_mesh_on_a_foot_is_refused_with_the_mesh_named() {
+    let e = refused(Flaws {
+        foot_mesh: Some("meshes/foot.stl".into()),
+        ..Flaws::default()
+    });
+    assert!(matches!(e, ImportError::FootWithoutGeometry { .. }), "{e}");
+    let text = e.to_string();
+    assert!(
+        text.contains("meshes/foot.stl") && text.contains("not found"),
+        "{e}"
+    );
+}
+
+#[test]
+fn malformed_meshes_are_warnings_naming_the_file() {
+    for (name, bytes) in [
+        (
+            "hand.stl",
+            b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 nope\n".to_vec(),
+        ),
+        (
+            "hand.dae",
+            b"<COLLADA><library_geometries><geometry".to_vec(),
+        ),
+        ("hand.obj", b"v 0 0\nf 1 2 3\n".to_vec()),
+        ("hand.stl", Vec::new()),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir_all(dir.path().join("meshes")).unwrap();
+        std::fs::write(dir.path().join("meshes").join(name), &bytes).unwrap();
+        let flaws = Flaws {
+            hand_mesh: Some(format!("meshes/{name}")),
+            ..Flaws::default()
+        };
+        let report = try_import(dir.path(), &humanoid(&flaws)).unwrap();
+        let w = report.warnings.join("\n");
+        assert!(
+            w.contains("link 'r_wrist'")
+                && w.contains(&format!("meshes/{name}"))
+                && w.contains("cannot be read"),
+            "{name}: {w}"
+        );
+    }
+}
+
+#[test]
+fn a_joint_without_limits_is_a_warning_naming_it() {
+    let (_, w) = warned(Flaws {
+        no_limits: Some("l_elbow_joint"),
+        ..Flaws::default()
+    });
+    assert!(
+        w.contains("joint 'l_elbow_joint' has no position limits")
+            && w.contains("assumed unbounded"),
+        "{w}"
+    );
+    assert!(
+        w.contains("joint 'l_elbow_joint' has no effort limit"),
+        "{w}"
+    );
+}
+
+#[test]
+fn one_leg_is_refused_asking_for_feet() {
+    let e = refused(Flaws {
+        one_leg: true,
+        ..Flaws::default()
+    });
+    assert!(matches!(e, ImportError::OneLeg { .. }), "{e}");
+    let text = e.to_string();
+    assert!(
+        text.contains("found one leg chain, not two")
+            && text.contains("'l_ankle_roll'")
+            && text.contains("--feet"),
+        "{text}"
+    );
+}
+
+#[test]
+fn options_naming_unknown_or_contradictory_links_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("synthetic.urdf");
+    std::fs::write(&path, humanoid(&Flaws::default())).unwrap();
+    let base = ImportOptions {
+        urdf: path,
+        out: dir.path().join("out"),
+        ..ImportOptions::default()
+    };
+    let e = import(&ImportOptions {
+        feet: Some(["l_ankle_roll".into(), "toe".into()]),
+        ..base.clone()
+    })
+    .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "--feet names link 'toe', which the URDF does not have"
+    );
+    let e = import(&ImportOptions {
+        feet: Some(["l_ankle_roll".into(), "r_ankle_roll".into()]),
+        fixed_base: true,
+        ..base.clone()
+    })
+    .unwrap_err();
+    assert!(matches!(e, ImportError::Conflict(_)), "{e}");
+    let e = import(&ImportOptions {
+        id: Some("Not An Id".into()),
+        ..base.clone()
+    })
+    .unwrap_err();
+    assert!(matches!(e, ImportError::InvalidId { .. }), "{e}");
+    let e = import(&ImportOptions {
+        urdf: dir.path().join("none.urdf"),
+        ..base
+    })
+    .unwrap_err();
+    assert!(e.to_string().contains("none.urdf"), "{e}");
+    nothing_written(dir.path());
+}
+
+#[test]
+fn a_robot_whose_meshes_are_all_missing_is_refused_asking_for_the_package_path() {
+    // The shipped xArm 7 without its meshes (they are not shipped).
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = dir.path().join("xarm7.urdf");
+    std::fs::copy(common::robots().join("xarm7/xarm7.urdf"), &urdf).unwrap();
+    let e = import(&ImportOptions {
+        urdf,
+        out: dir.path().join("out"),
+        ..ImportOptions::default()
+    })
+    .unwrap_err();
+    assert!(matches!(e, ImportError::NoGeometry { .. }), "{e}");
+    assert!(
+        e.to_string().contains("--package-path") && e.to_string().contains("link_base.stl"),
+        "{e}"
+    );
+    nothing_written(dir.path());
+}
