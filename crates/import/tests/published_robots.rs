@@ -28,12 +28,13 @@ use std::path::Path;
 
 use strata_import::{ImportOptions, ImportReport, import};
 use strata_model::PackagePath;
+use strata_testkit::published;
 
 /// Imports `urdf` (relative to example-robot-data's robots folder, which
 /// must hold `robot`) into `out` as `id` (default: from the file name);
 /// `None` when the package cannot be fetched.
 fn import_named(robot: &str, urdf: &str, id: &str, out: &Path) -> Option<ImportReport> {
-    let robots = common::example_robot_data(&[robot])?;
+    let robots = published::example_robot_data(&[robot])?;
     let opts = ImportOptions {
         urdf: robots.join(urdf),
         id: (!id.is_empty()).then(|| id.to_string()),
@@ -150,7 +151,7 @@ fn panda_imports_as_a_fixed_base_arm() {
 #[test]
 fn the_shipped_xarm7_imports_as_a_fixed_base_arm() {
     let out = tempfile::tempdir().unwrap();
-    let Some(robots) = common::example_robot_data(&["xarm_description"]) else {
+    let Some(robots) = published::example_robot_data(&["xarm_description"]) else {
         return;
     };
     // The shipped URDF, its meshes found through the package path.
