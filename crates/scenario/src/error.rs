@@ -17,6 +17,17 @@ pub enum ScenarioError {
         /// The known names, comma-separated.
         known: String,
     },
+    /// The robot lacks something the scenario needs (a behaviour, feet, a
+    /// hand, a named capsule).
+    #[error("scenario '{scenario}' cannot run on robot '{robot}': it needs {missing}")]
+    Unsupported {
+        /// The scenario.
+        scenario: String,
+        /// The robot's folder name.
+        robot: String,
+        /// What the robot lacks.
+        missing: String,
+    },
     /// A robot or behaviour file could not be read.
     #[error("cannot read {path}: {source}")]
     Io {

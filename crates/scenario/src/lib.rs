@@ -1,38 +1,54 @@
 //! # strata-scenario
 //!
-//! Scripted scenarios of the paper's behaviours on the simulated JVRC-1:
-//! the `strata-control` hierarchy of a shipped behaviour
-//! (`robots/jvrc1/behaviours/*.json`) in closed loop with `strata-sim`
-//! (floating base, PGS contacts), headless, synchronous and faster than real
-//! time. Each run returns a [`ScenarioSummary`] (JSON via serde, text via
+//! Scripted scenarios of the paper's behaviours on a simulated robot
+//! (JVRC-1 by default, or any robot folder, such as one `strata-import`
+//! wrote): the `strata-control` hierarchy of one of its behaviours
+//! (`robots/<robot>/behaviours/*.json`) in closed loop with `strata-sim`
+//! (floating or fixed base, PGS contacts), headless, synchronous and faster
+//! than real time. Each run returns a [`ScenarioSummary`] (JSON via serde, text via
 //! `Display`) and, given an output folder, writes `<scenario>.json` and a
 //! PNG plot `<scenario>.png` beside it.
 //!
 //! | scenario | behaviour | what it shows |
 //! |---|---|---|
-//! | `reach` | `reach` | three right-hand targets in turn: error, settling time, CoM excursion |
+//! | `stand` | `stand` | standing still, then a push of 10 % of the weight at the torso: sink, slip, recovery (an arm: held still, no push) |
+//! | `reach` | `reach` | a hand step of 10 % of the arm length, then two more targets: error, settling time, feasibility at rest |
 //! | `joint_limits` | `reach` | paper Fig. 7: a target out of reach; limits hold, the flag drops, feasible directions converge |
 //! | `obstacle` | `reach` | paper Fig. 8: a sphere approaches the forearm while the hand tracks a circle |
 //! | `wall` | `reach_beyond_wall` | paper Fig. 10: a target behind a wall; clearance, hand error, balance |
-//! | `push` | `stand` | a push on the torso; recovery without a step |
+//! | `push` | `stand` | a push of 13 % of the weight on the torso; recovery without a step |
 //! | `self_collision` | `reach` | both hands commanded across each other; capsule distances |
 //! | `effective_inertia` | `reach` | paper Fig. 5: the hand's `Lambda` and `Lambda*` along a reach |
+//!
+//! ## Sized to the robot
+//! Targets, obstacles and pushes come from the robot's [`Dimensions`]: its
+//! arm length `L` (distances written for JVRC-1 are scaled by
+//! `L /` [`JVRC1_ARM_LENGTH`], so JVRC-1 keeps its numbers), its weight
+//! (pushes), its torso link (the pushed link) and its hand primitive
+//! (`right_hand`, else `hand`, else `left_hand`). A scenario that needs
+//! what the robot lacks (a behaviour file, feet, a second hand) is a
+//! [`ScenarioError::Unsupported`] naming the scenario, the robot and what
+//! is missing.
 //!
 //! ## The loop
 //! One control cycle per simulator step (1 ms): the controller reads the
 //! simulated sensors (`Simulator::sensors`) and its torques drive the next
 //! step. The robot starts at rest on the ground in the collision file's
-//! standing posture (`Simulator::stand`); unset task goals hold the first
-//! cycle's state. Obstacles of a behaviour are also rigid bodies of the
+//! standing posture (`Simulator::stand`; a fixed base at rest in it); unset
+//! task goals hold the first cycle's state. Obstacles of a behaviour are also rigid bodies of the
 //! simulated world.
 //!
 //! ## Common figures
 //! `fell` (base below half its start height, or a non-foot geometry on the
-//! ground), `max_joint_limit_violation` (over the joints the behaviour's
-//! joint-limit constraint guards), `max_foot_slip`, `max_com_excursion`,
-//! `sim_seconds` and `real_time_factor` (wall clock, not reproducible) are
-//! measured in every scenario; every scenario also checks that the robot did
-//! not fall, the limits held and the feet did not slip (< 5 mm).
+//! ground; never for a fixed base), `max_joint_limit_violation` (over the
+//! joints the behaviour's joint-limit constraint guards), `max_foot_slip`,
+//! `max_sink` (deepest sole corner below the ground; null for a fixed
+//! base), `max_com_excursion`, `sim_seconds` and `real_time_factor` (wall
+//! clock, not reproducible) are measured in every scenario, and the robot's
+//! dimensions are written as `arm_length`, `hip_height`, `foot_size`,
+//! `weight`, `torso_link`, `hand` and `shoulder`; every scenario also checks
+//! that the robot did not fall and the limits held, and on a floating base
+//! that the feet did not slip (< 5 mm) and the soles did not sink (< 1 mm).
 //!
 //! ## Per-sample hook
 //! [`ScenarioOptions::recorder`] receives a [`Sample`] every cycle: time,
@@ -41,11 +57,14 @@
 //! tasks.
 //!
 //! ## Limits
-//! - JVRC-1 only (the behaviours name its links and soles).
+//! - `self_collision` needs both hands and capsules named as JVRC-1's
+//!   (`right_hand`, `left_forearm`, ...); `wall` needs a
+//!   `reach_beyond_wall` behaviour; `push` needs feet.
 //! - Text in the plot needs a TrueType font found at run time; without one
 //!   the plot is drawn without text.
 #![warn(missing_docs)]
 
+mod dimensions;
 mod error;
 mod options;
 mod plot;
@@ -57,6 +76,7 @@ mod summary;
 
 use std::path::Path;
 
+pub use dimensions::{Dimensions, JVRC1_ARM_LENGTH};
 pub use error::ScenarioError;
 pub use options::{Length, ScenarioOptions, SharedRecorder};
 pub use record::{
@@ -69,7 +89,8 @@ use plot::Panel;
 
 type Script = fn(&ScenarioOptions) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError>;
 
-const SCENARIOS: [(&str, Script); 7] = [
+const SCENARIOS: [(&str, Script); 8] = [
+    ("stand", scenarios::stand::run),
     ("reach", scenarios::reach::run),
     ("joint_limits", scenarios::joint_limits::run),
     ("obstacle", scenarios::obstacle::run),
@@ -79,7 +100,8 @@ const SCENARIOS: [(&str, Script); 7] = [
     ("effective_inertia", scenarios::effective_inertia::run),
 ];
 
-const NAMES: [&str; 7] = [
+const NAMES: [&str; 8] = [
+    "stand",
     "reach",
     "joint_limits",
     "obstacle",

@@ -1,7 +1,8 @@
 //! The closed loop every scenario runs: the behaviour's controller at the
 //! simulator's rate (one control cycle per 1 ms step), reading the simulated
 //! sensors and writing torques, plus the measurements every summary shares
-//! (fall, joint-limit violation, foot slip) and the per-sample hook.
+//! (fall, joint-limit violation, foot slip and sink) and the per-sample hook.
+//! A fixed-base robot (an arm) has no base to fall and no soles.
 
 use std::time::Instant;
 
@@ -10,6 +11,7 @@ use strata_model::spatial::Vec3;
 use strata_model::{Data, FrameId};
 use strata_sim::{Against, Geometry, Obstacle, SimConfig, Simulator, World};
 
+use crate::dimensions::Dimensions;
 use crate::error::ScenarioError;
 use crate::options::ScenarioOptions;
 use crate::record::{ConstraintSample, EffectiveMassSample, Sample, SupportSample, TaskSample};
@@ -23,8 +25,10 @@ pub(crate) struct Rig {
     /// Measurement workspace (kinematics of the simulated state).
     pub data: Data,
     options: ScenarioOptions,
-    /// Base height at the start.
-    pub z0: f64,
+    /// The robot's size and stance.
+    pub dims: Dimensions,
+    /// Base height at the start (floating base only).
+    pub z0: Option<f64>,
     /// Horizontal CoM position at the start.
     pub com0: Vec3,
     /// Base below half its start height, or a non-foot geometry on the ground.
@@ -35,11 +39,18 @@ pub(crate) struct Rig {
     pub worst_dof: Option<usize>,
     /// Largest horizontal displacement of a sole centre (m).
     pub max_slip: f64,
+    /// Deepest sole corner below the ground (m, >= 0).
+    pub max_sink: f64,
     /// Largest horizontal CoM excursion from the start (m).
     pub max_com_excursion: f64,
     com: Vec3,
-    guarded: Vec<usize>,
+    /// Guarded DoFs with their index in `q`.
+    guarded: Vec<(usize, usize)>,
+    /// Index in `q` of each velocity coordinate of a 1-DoF joint.
+    q_index: Vec<Option<usize>>,
     soles: Vec<(FrameId, Vec3, Vec3)>,
+    corners: Vec<(FrameId, Vec3)>,
+    ground: f64,
     foot_sensors: Vec<(usize, Option<usize>)>,
     /// `(time, primitive index, feasible)` of every feasibility flip.
     pub flips: Vec<(f64, usize, bool)>,
@@ -83,13 +94,20 @@ impl Rig {
         let mut data = Data::new(&model);
         let com0 = strata_model::center_of_mass(&model, &mut data, &q0, None);
         strata_model::frames_forward_kinematics(&model, &mut data, &q0);
-        let guarded = guarded_dofs(&controller);
+        let dims = Dimensions::measure(&robot, &q0)?;
+        let q_index = q_indices(&model);
+        let guarded = guarded_dofs(&controller)
+            .into_iter()
+            .filter_map(|k| Some((k, q_index[k]?)))
+            .collect();
         let mut soles = Vec::new();
+        let mut corners = Vec::new();
         let mut foot_sensors = Vec::new();
         for sole in &robot.collision.soles {
             if let Some(f) = model.frame_id(&sole.link) {
                 let c = data.world_from_frame[f.0].act_point(&Vec3(sole.center));
                 soles.push((f, Vec3(sole.center), c));
+                corners.extend(sole.corners.iter().map(|c| (f, Vec3(*c))));
             }
         }
         for (i, p) in controller.primitives().iter().enumerate() {
@@ -98,8 +116,10 @@ impl Rig {
             }
         }
         let dt = sim.config().dt;
+        let ground = sim.world().ground.unwrap_or(f64::NEG_INFINITY);
         let mut rig = Rig {
-            z0: q0[2],
+            z0: model.is_floating().then(|| q0[2]),
+            dims,
             com0,
             robot,
             controller,
@@ -110,10 +130,14 @@ impl Rig {
             max_violation: f64::NEG_INFINITY,
             worst_dof: None,
             max_slip: 0.0,
+            max_sink: 0.0,
             max_com_excursion: 0.0,
             com: com0,
             guarded,
+            q_index,
             soles,
+            corners,
+            ground,
             foot_sensors,
             flips: Vec::new(),
             sample: Sample::default(),
@@ -122,6 +146,11 @@ impl Rig {
         };
         rig.measure();
         Ok(rig)
+    }
+
+    /// The options the rig was made with.
+    pub fn robot_options(&self) -> &ScenarioOptions {
+        &self.options
     }
 
     /// Simulated time (s).
@@ -168,8 +197,8 @@ impl Rig {
         let com = strata_model::center_of_mass(&model, &mut self.data, q, None);
         strata_model::frames_forward_kinematics(&model, &mut self.data, q);
         let lim = model.dof_limits();
-        for &k in &self.guarded {
-            let x = q[k + 1];
+        for &(k, i) in &self.guarded {
+            let x = q[i];
             let violation = (lim[k].lower - x).max(x - lim[k].upper);
             if violation > self.max_violation {
                 self.max_violation = violation;
@@ -181,10 +210,17 @@ impl Rig {
             let d = c - *start;
             self.max_slip = self.max_slip.max(d.x().hypot(d.y()));
         }
+        for (f, local) in &self.corners {
+            let z = self.data.world_from_frame[f.0].act_point(local).z();
+            self.max_sink = self.max_sink.max(self.ground - z);
+        }
         self.com = com;
         let dc = com - self.com0;
         self.max_com_excursion = self.max_com_excursion.max(dc.x().hypot(dc.y()));
-        if q[2] < 0.5 * self.z0 {
+        let Some(z0) = self.z0 else {
+            return;
+        };
+        if q[2] < 0.5 * z0 {
             self.fell = true;
         }
         let off_foot = self.sim.contacts().iter().any(|c| {
@@ -265,6 +301,31 @@ impl Rig {
         })
     }
 
+    /// Position of velocity coordinate `k`'s joint (rad or m; NaN for the
+    /// floating base's coordinates).
+    pub fn joint_position(&self, k: usize) -> f64 {
+        self.q_index
+            .get(k)
+            .copied()
+            .flatten()
+            .map_or(f64::NAN, |i| self.sim.q()[i])
+    }
+
+    /// Base height above the ground (m; floating base only).
+    pub fn base_height(&self) -> Option<f64> {
+        self.z0.map(|_| self.sim.q()[2])
+    }
+
+    /// The names of the primitives whose feasibility flag is down.
+    pub fn infeasible(&self) -> Vec<String> {
+        self.controller
+            .primitives()
+            .iter()
+            .filter(|p| !p.state.feasible)
+            .map(|p| p.name.clone())
+            .collect()
+    }
+
     /// The feasibility margin of a primitive (NaN when there is none).
     pub fn margin(&self, name: &str) -> f64 {
         self.controller
@@ -338,7 +399,7 @@ impl Rig {
 
     /// Smallest signed distance between the named robot capsules and the
     /// controller's world obstacles (m).
-    pub fn clearance(&self, capsules: &[&str]) -> f64 {
+    pub fn clearance(&self, capsules: &[String]) -> f64 {
         let mut d = f64::INFINITY;
         for name in capsules {
             if let Some((a, b, r)) = self.capsule(name) {
@@ -364,6 +425,18 @@ impl Rig {
             _ => f64::INFINITY,
         }
     }
+}
+
+/// The index in `q` of each velocity coordinate of a 1-DoF joint (mimic
+/// joints have none of their own; the floating base's are `None`).
+fn q_indices(model: &strata_model::Model) -> Vec<Option<usize>> {
+    let mut out = vec![None; model.nv];
+    for b in &model.bodies {
+        if b.mimic.is_none() && b.kind != strata_model::JointKind::Free {
+            out[b.idx_v] = Some(b.idx_q);
+        }
+    }
+    out
 }
 
 /// The DoFs of the behaviour's joint-limit constraint (every DoF with finite

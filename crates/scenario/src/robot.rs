@@ -1,4 +1,5 @@
-//! JVRC-1 and its behaviour library, loaded from `robots/`.
+//! A robot folder (JVRC-1 by default) and its behaviour library, loaded
+//! from `robots/`.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -16,7 +17,8 @@ use crate::error::ScenarioError;
 /// The robot scenarios run by default: its folder name in `robots/`.
 pub const ROBOT: &str = "jvrc1";
 
-/// The robot's model (floating base) and collision description.
+/// The robot's model (floating base unless its `robot.json` welds it) and
+/// collision description.
 #[derive(Clone, Debug)]
 pub struct Robot {
     /// The kinematic and dynamic model.
@@ -58,6 +60,20 @@ impl Robot {
     /// Reads and parses `behaviours/<name>.json`.
     pub fn behaviour(&self, name: &str) -> Result<BehaviourSpec, ScenarioError> {
         Ok(read_behaviour(&behaviour_path(&self.dir, name))?)
+    }
+
+    /// Whether the robot has `behaviours/<name>.json`.
+    pub fn has_behaviour(&self, name: &str) -> bool {
+        behaviour_path(&self.dir, name).is_file()
+    }
+
+    /// Reads and parses `behaviours/<name>.json` when the file exists.
+    pub fn optional_behaviour(&self, name: &str) -> Result<Option<BehaviourSpec>, ScenarioError> {
+        if self.has_behaviour(name) {
+            self.behaviour(name).map(Some)
+        } else {
+            Ok(None)
+        }
     }
 
     /// Every `behaviours/*.json`, sorted by file name.

@@ -74,12 +74,39 @@ fn assert_clearance_kept(s: &ScenarioSummary) {
     assert!(s.min_clearance.unwrap() >= s.safety_distance.unwrap() - 0.01);
 }
 
+/// Standing still, then a push of 10 % of the weight at the torso: no
+/// slip, no sink, the CoM back where it was.
+#[test]
+fn stand_holds_still_and_recovers_from_a_push_of_a_tenth_of_the_weight() {
+    let s = run("stand");
+    assert_passed(&s);
+    assert!(s.max_foot_slip < 1e-3);
+    assert!(s.figures["max_sink"].as_f64().unwrap() < 1e-3);
+    let weight = s.figures["weight"].as_f64().unwrap();
+    let force = s.figures["push_force"][0].as_f64().unwrap();
+    assert!((force - 0.1 * weight).abs() < 1e-9);
+    assert_eq!(s.figures["push_link"], "WAIST_R_S");
+}
+
 #[test]
 fn reach_brings_the_hand_to_three_targets_within_a_centimetre() {
     let s = run("reach");
     assert_passed(&s);
     assert!(s.final_task_error.unwrap() < 0.01);
     assert_eq!(s.figures["settling_times"].as_array().unwrap().len(), 3);
+    assert!(s.figures["hand_step_settling_time"].as_f64().unwrap() < 3.0);
+}
+
+/// JVRC-1's arm is the reference of the scaled distances: its measured
+/// arm length is [`strata_scenario::JVRC1_ARM_LENGTH`], so its targets are
+/// the ones the scripts were written with.
+#[test]
+fn jvrc1_is_the_reference_size_of_the_scenarios() {
+    let s = run("reach");
+    let arm = s.figures["arm_length"].as_f64().unwrap();
+    assert!((arm - strata_scenario::JVRC1_ARM_LENGTH).abs() < 1e-12);
+    assert_eq!(s.figures["shoulder"], "R_SHOULDER_P_S");
+    assert!((s.figures["weight"].as_f64().unwrap() - 612.1).abs() < 0.1);
 }
 
 /// At full length: the short phases end before the feasible directions
@@ -124,7 +151,7 @@ fn effective_inertia_reports_lambda_and_lambda_star_along_a_reach() {
 
 #[test]
 fn every_listed_scenario_is_known_and_an_unknown_one_is_an_error() {
-    assert_eq!(strata_scenario::list().len(), 7);
+    assert_eq!(strata_scenario::list().len(), 8);
     let dir = tempfile::tempdir().unwrap();
     let err = strata_scenario::run("dance", &options(dir.path(), Length::Short)).unwrap_err();
     assert!(err.to_string().contains("dance"));

@@ -767,6 +767,8 @@ impl Simulator {
     /// (nq; its base position x, y and orientation are kept): the base height
     /// is chosen so that the lowest sole corner (or, without soles, the
     /// lowest point of any geometry) touches the ground (`z = 0` without one).
+    /// A fixed base has nothing to place: the posture is returned as given
+    /// (normalized).
     pub fn standing_configuration(&mut self, posture: &[f64]) -> Result<Vec<f64>, SimError> {
         if posture.len() != self.model.nq {
             return Err(SimError::WrongSize {
@@ -775,13 +777,11 @@ impl Simulator {
                 expected: self.model.nq,
             });
         }
-        if !self.floating {
-            return Err(SimError::UnsupportedModel {
-                reason: "placing on the ground needs a floating base".into(),
-            });
-        }
         let mut q = posture.to_vec();
         strata_model::normalize(&self.model, &mut q);
+        if !self.floating {
+            return Ok(q);
+        }
         strata_model::forward_kinematics(&self.model, &mut self.data, &q);
         let ground = self.world.ground.unwrap_or(0.0);
         let mut lowest = f64::INFINITY;
@@ -813,7 +813,8 @@ impl Simulator {
     }
 
     /// Places the robot at rest on the ground in `posture` (see
-    /// [`Simulator::standing_configuration`]) and returns the configuration.
+    /// [`Simulator::standing_configuration`]; a fixed base at rest in
+    /// `posture`) and returns the configuration.
     pub fn stand(&mut self, posture: &[f64]) -> Result<Vec<f64>, SimError> {
         let q = self.standing_configuration(posture)?;
         let v = vec![0.0; self.model.nv];

@@ -5,8 +5,8 @@ mod common;
 
 use common::*;
 use strata_sim::{
-    Against, Geometry, SimConfig, StandingController, StandingGains, StandingOptions, World,
-    run_standing,
+    Against, Geometry, SimConfig, Simulator, StandingController, StandingGains, StandingOptions,
+    World, run_standing,
 };
 
 #[test]
@@ -127,4 +127,21 @@ fn run_standing_summarizes_a_short_run() {
     let json = serde_json::to_value(&summary).unwrap();
     assert_eq!(json["fell"], false);
     assert!(json["real_time_factor"].is_number());
+}
+
+/// A fixed base has nothing to place on the ground: `stand` sets the
+/// posture as given, at rest, and `standing_configuration` returns it.
+#[test]
+fn a_fixed_base_stands_in_its_posture_as_given_at_rest() {
+    let model = strata_testkit::robots::fixed("jvrc1");
+    let (_, collision) = jvrc1();
+    let posture = collision.standing_configuration(&model).unwrap();
+    assert_eq!(posture.len(), model.nv);
+    let mut sim =
+        Simulator::new(&model, &collision, World::default(), SimConfig::default()).unwrap();
+    assert_eq!(sim.standing_configuration(&posture).unwrap(), posture);
+    let q = sim.stand(&posture).unwrap();
+    assert_eq!(q, posture);
+    assert_eq!(sim.q(), posture.as_slice());
+    assert!(sim.v().iter().all(|&x| x == 0.0));
 }

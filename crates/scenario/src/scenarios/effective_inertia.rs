@@ -1,5 +1,5 @@
-//! `effective_inertia` (paper Fig. 5): the right hand's effective mass along
-//! a forward reach, unconstrained (`Lambda = (J A^-1 J^T)^-1`) and under the
+//! `effective_inertia` (paper Fig. 5): the hand's effective mass along a
+//! forward reach (JVRC-1's scaled by `L / L_JVRC-1`), unconstrained (`Lambda = (J A^-1 J^T)^-1`) and under the
 //! supports, constraints and balance above it
 //! (`Lambda* = (J_{k|prev} A^-1 J_{k|prev}^T)^+`). Since the prioritized
 //! inverse inertia is the unconstrained one minus a positive semi-definite
@@ -16,7 +16,8 @@ use super::{Outcome, Run};
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
 
-/// The reach: from the hand's start, this far (m, world) at constant speed.
+/// The reach: from the hand's start, this far (m, world, JVRC-1) at
+/// constant speed.
 const REACH: [f64; 3] = [0.25, 0.0, 0.2];
 /// Seconds between two reported samples.
 const EVERY: f64 = 0.25;
@@ -49,12 +50,13 @@ fn eigenvalues(n: usize, m: &[f64]) -> Vec<f64> {
 pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("effective_inertia", options, "reach", World::default())?;
     let duration = run.seconds(3.0, 1.5);
+    let name = run.hand()?;
     run.rig.step()?;
-    let start = run.rig.position("right_hand");
-    let hand = run.rig.index("right_hand")?;
+    let start = run.rig.position(&name);
+    let hand = run.rig.index(&name)?;
     run.panels = vec![
         Panel::new(
-            "right hand effective mass (trace / 3)",
+            &format!("{name} effective mass (trace / 3)"),
             "kg",
             &[
                 "Lambda (unconstrained)",
@@ -66,9 +68,9 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
             "kg",
             &["min gain"],
         ),
-        Panel::new("right hand error", "m", &["error"]),
+        Panel::new(&format!("{name} error"), "m", &["error"]),
     ];
-    let reach = Vec3(REACH);
+    let reach = Vec3(REACH).scale(run.rig.dims.scale());
     let velocity = reach.scale(1.0 / duration);
     let t0 = run.rig.time();
     let mut samples: Vec<MassSample> = Vec::new();
@@ -82,7 +84,7 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
             velocity: Some([velocity.x(), velocity.y(), velocity.z(), 0.0, 0.0, 0.0]),
             ..Goal::default()
         };
-        run.rig.controller.set_goal("right_hand", &goal)?;
+        run.rig.controller.set_goal(&name, &goal)?;
         run.until(run.rig.time() + 0.01, |_| Ok(()), |_, _| {})?;
         if run.rig.time() + 1e-9 < next {
             continue;
@@ -97,7 +99,7 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
         let gain = eigenvalues(n, &diff);
         let sample = MassSample {
             time: run.rig.time(),
-            hand: run.rig.position("right_hand").0,
+            hand: run.rig.position(&name).0,
             lambda_eigenvalues: eigenvalues(n, &l),
             lambda_star_eigenvalues: eigenvalues(n, &ls),
             min_gain: gain.first().copied().unwrap_or(f64::NAN),
@@ -108,7 +110,7 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
         let t = sample.time;
         run.panels[0].push(t, &[trace(&sample.lambda), trace(&sample.lambda_star)]);
         run.panels[1].push(t, &[sample.min_gain]);
-        let e = (run.rig.position("right_hand") - run.rig.goal("right_hand")).norm();
+        let e = (run.rig.position(&name) - run.rig.goal(&name)).norm();
         run.panels[2].push(t, &[e]);
         samples.push(sample);
     }

@@ -1,7 +1,8 @@
-//! `joint_limits` (paper Fig. 7): a right-hand target out of reach. The
-//! joint-limit constraint keeps every guarded joint inside its limits, the
-//! hand task becomes infeasible, and it keeps converging in the directions
-//! it can still move.
+//! `joint_limits` (paper Fig. 7): a hand target out of reach, two arm
+//! lengths ahead of the shoulder. The joint-limit constraint keeps every
+//! guarded joint inside its limits, the hand task becomes infeasible, and it
+//! keeps converging in the directions it can still move. Distances are
+//! JVRC-1's scaled by `L / L_JVRC-1`.
 
 use strata_model::spatial::Vec3;
 use strata_sim::World;
@@ -10,64 +11,81 @@ use super::{Outcome, Run};
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
 
-/// Arm joints plotted against their limits.
-const PLOTTED: [&str; 3] = ["R_SHOULDER_P", "R_ELBOW_P", "WAIST_P"];
+/// How many of the arm chain's joints (from the shoulder) are plotted
+/// against their limits.
+const PLOTTED: usize = 3;
 
-/// Largest tolerated hand error across the arm (m).
+/// Largest tolerated hand error across the arm (m, JVRC-1).
 const LATERAL_TOLERANCE: f64 = 0.02;
 
-/// The frame at the right shoulder.
-const SHOULDER: &str = "R_SHOULDER_P_S";
+/// The target's distance ahead of the shoulder (m, JVRC-1): beyond the
+/// stretched arm.
+const AHEAD: f64 = 1.0;
+
+/// How far the hand must advance toward the target (m, JVRC-1).
+const ADVANCE: f64 = 0.15;
 
 pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("joint_limits", options, "reach", World::default())?;
     let duration = run.seconds(5.0, 2.5);
+    let name = run.hand()?;
+    let (_, shoulder) = run.arm()?;
+    let scale = run.rig.dims.scale();
     run.rig.step()?;
-    let start = run.rig.position("right_hand");
-    // 1 m straight ahead of the shoulder: beyond the stretched arm.
-    let target = run.rig.frame_position(SHOULDER) + Vec3::new(1.0, 0.0, 0.0);
-    let hand = run.rig.index("right_hand")?;
+    let start = run.rig.position(&name);
+    let target = run.rig.frame_position(&shoulder) + Vec3::new(AHEAD * scale, 0.0, 0.0);
+    let hand = run.rig.index(&name)?;
     let model = run.rig.robot.model.clone();
     let lim = model.dof_limits();
-    let dofs: Vec<usize> = PLOTTED.iter().filter_map(|j| model.dof_index(j)).collect();
+    let dofs: Vec<usize> = run
+        .rig
+        .dims
+        .arm_dofs
+        .iter()
+        .take(PLOTTED)
+        .copied()
+        .collect();
     let mut labels = Vec::new();
-    for j in PLOTTED {
+    for &k in &dofs {
+        let j = &model.dof_names[k];
         labels.push(format!("{j} - upper"));
         labels.push(format!("{j} - lower"));
     }
     let label_refs: Vec<&str> = labels.iter().map(String::as_str).collect();
     run.panels = vec![
-        Panel::new("right hand error", "m", &["error", "across the arm"]),
+        Panel::new(&format!("{name} error"), "m", &["error", "across the arm"]),
         Panel::new(
             "joint positions relative to their limits",
             "rad",
             &label_refs,
         ),
         Panel::new(
-            "right hand feasibility margin",
+            &format!("{name} feasibility margin"),
             "-",
             &["margin", "threshold"],
         ),
     ];
     let threshold = run.rig.controller.options().feasibility_threshold;
-    run.rig.set_target("right_hand", target)?;
+    run.rig.set_target(&name, target)?;
     let t_cmd = run.rig.time();
     run.watch(t_cmd + duration, |rig, panels| {
         let t = rig.time();
-        let p = rig.position("right_hand");
-        let shoulder = rig.frame_position(SHOULDER);
-        panels[0].push(t, &[(target - p).norm(), lateral(shoulder, target, p)]);
-        let q = rig.sim.q();
+        let p = rig.position(&name);
+        let at = rig.frame_position(&shoulder);
+        panels[0].push(t, &[(target - p).norm(), lateral(at, target, p)]);
         let rel: Vec<f64> = dofs
             .iter()
-            .flat_map(|&k| [q[k + 1] - lim[k].upper, q[k + 1] - lim[k].lower])
+            .flat_map(|&k| {
+                let x = rig.joint_position(k);
+                [x - lim[k].upper, x - lim[k].lower]
+            })
             .collect();
         panels[1].push(t, &rel);
         let m = rig.controller.primitives()[hand].state.margin;
         panels[2].push(t, &[m, threshold]);
     })?;
-    let p = run.rig.position("right_hand");
-    let lat = lateral(run.rig.frame_position(SHOULDER), target, p);
+    let p = run.rig.position(&name);
+    let lat = lateral(run.rig.frame_position(&shoulder), target, p);
     let advanced = (p - start).dot(&(target - start)) / (target - start).norm();
     let event = run.rig.first_infeasible(hand, t_cmd).map(|t| t - t_cmd);
     let s = &mut run.summary;
@@ -86,12 +104,12 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     );
     s.check(
         "feasible directions converged",
-        lat < LATERAL_TOLERANCE,
+        lat < LATERAL_TOLERANCE * scale,
         format!("error across the arm {:.2} mm", 1e3 * lat),
     );
     s.check(
         "the hand moved toward the target",
-        advanced > 0.15,
+        advanced > ADVANCE * scale,
         format!("{advanced:.3} m along the line"),
     );
     Ok(run.finish())

@@ -7,8 +7,10 @@ pub(crate) mod obstacle;
 pub(crate) mod push;
 pub(crate) mod reach;
 pub(crate) mod self_collision;
+pub(crate) mod stand;
 pub(crate) mod wall;
 
+use strata_control::PrimitiveKind;
 use strata_sim::World;
 
 use crate::error::ScenarioError;
@@ -33,12 +35,22 @@ pub(crate) struct Run {
 }
 
 impl Run {
+    /// The robot of `options` standing under `behaviour` in `world`; an
+    /// [`ScenarioError::Unsupported`] when the robot has no such behaviour.
     pub fn new(
         name: &str,
         options: &ScenarioOptions,
         behaviour: &str,
         world: World,
     ) -> Result<Run, ScenarioError> {
+        let dir = options.robots_dir.join(&options.robot);
+        if dir.is_dir() && !strata_behaviours::behaviour_path(&dir, behaviour).is_file() {
+            return Err(unsupported(
+                name,
+                options,
+                format!("the behaviour behaviours/{behaviour}.json"),
+            ));
+        }
         Ok(Run {
             rig: Rig::new(options, behaviour, world)?,
             summary: ScenarioSummary::new(name),
@@ -46,6 +58,53 @@ impl Run {
             length: options.length,
             cycles: 0,
         })
+    }
+
+    /// The error of a robot that lacks `missing` for this scenario.
+    pub fn unsupported(&self, missing: impl Into<String>) -> ScenarioError {
+        unsupported(&self.summary.scenario, self.rig.robot_options(), missing)
+    }
+
+    /// The hand primitive to move ([`crate::Dimensions::hand`]).
+    pub fn hand(&self) -> Result<String, ScenarioError> {
+        self.rig
+            .dims
+            .hand
+            .clone()
+            .ok_or_else(|| self.unsupported("a hand task (right_hand, hand or left_hand) in reach"))
+    }
+
+    /// The torso link ([`crate::Dimensions::torso`]).
+    pub fn torso(&self) -> Result<String, ScenarioError> {
+        self.rig
+            .dims
+            .torso
+            .clone()
+            .ok_or_else(|| self.unsupported("a torso orientation task in stand"))
+    }
+
+    /// The arm length ([`crate::Dimensions::arm_length`]) and the shoulder link.
+    pub fn arm(&self) -> Result<(f64, String), ScenarioError> {
+        let d = &self.rig.dims;
+        d.arm_length
+            .zip(d.shoulder.clone())
+            .ok_or_else(|| self.unsupported("an arm chain from the hand's frame"))
+    }
+
+    /// The capsules the behaviour's obstacle constraint guards (the
+    /// reaching arm's, hand first).
+    pub fn guarded_capsules(&self) -> Result<Vec<String>, ScenarioError> {
+        self.rig
+            .controller
+            .primitives()
+            .iter()
+            .find_map(|p| match &p.kind {
+                PrimitiveKind::Obstacles { capsules } if !capsules.is_empty() => {
+                    Some(capsules.clone())
+                }
+                _ => None,
+            })
+            .ok_or_else(|| self.unsupported("an obstacle constraint listing the arm's capsules"))
     }
 
     /// `full` seconds, or `short` seconds for a short run.
@@ -85,8 +144,9 @@ impl Run {
         self.until(t, |_| Ok(()), plot)
     }
 
-    /// Fills the figures every scenario shares and the common checks (did
-    /// not fall, joint limits held, feet did not slip).
+    /// Fills the figures every scenario shares (the robot's dimensions
+    /// among them) and the common checks (did not fall, joint limits held;
+    /// on a floating base, feet did not slip and soles did not sink).
     pub fn finish(mut self) -> (ScenarioSummary, Vec<Panel>) {
         let r = &self.rig;
         let s = &mut self.summary;
@@ -95,16 +155,36 @@ impl Run {
         s.real_time_factor = r.real_time_factor();
         s.max_joint_limit_violation = Some(r.max_violation);
         s.max_foot_slip = r.max_slip;
+        let d = &r.dims;
+        s.figure("robot", &r.robot_options().robot);
+        s.figure("arm_length", d.arm_length);
+        s.figure("hip_height", d.hip_height);
+        s.figure("foot_size", d.foot_size);
+        s.figure("weight", d.weight);
+        s.figure("torso_link", &d.torso);
+        s.figure("hand", &d.hand);
+        s.figure("shoulder", &d.shoulder);
         s.figure("max_com_excursion", r.max_com_excursion);
         let names = &r.robot.model.dof_names;
         s.figure(
             "worst_joint",
             r.worst_dof.and_then(|k| names.get(k)).cloned(),
         );
+        let (Some(z0), Some(z)) = (r.z0, r.base_height()) else {
+            s.figure("max_sink", None::<f64>);
+            s.check("did not fall", !r.fell, "fixed base".into());
+            s.check(
+                "joint limits held",
+                r.max_violation <= 0.0,
+                format!("largest violation {:+.2e} rad", r.max_violation),
+            );
+            return (self.summary, self.panels);
+        };
+        s.figure("max_sink", r.max_sink);
         s.check(
             "did not fall",
             !r.fell,
-            format!("base height {:.3} m (start {:.3} m)", r.sim.q()[2], r.z0),
+            format!("base height {z:.3} m (start {z0:.3} m)"),
         );
         s.check(
             "joint limits held",
@@ -115,6 +195,14 @@ impl Run {
             "feet did not slip",
             r.max_slip < MAX_SLIP,
             format!("largest sole displacement {:.2} mm", 1e3 * r.max_slip),
+        );
+        s.check(
+            "soles did not sink",
+            r.max_sink < MAX_SINK,
+            format!(
+                "deepest sole corner {:.3} mm below the ground",
+                1e3 * r.max_sink
+            ),
         );
         (self.summary, self.panels)
     }
@@ -147,3 +235,19 @@ pub(crate) fn check_clearance(
 
 /// Largest sole displacement (m) a scenario tolerates.
 pub(crate) const MAX_SLIP: f64 = 0.005;
+
+/// Deepest a sole corner may go below the ground (m).
+pub(crate) const MAX_SINK: f64 = 0.001;
+
+/// The error of robot `options.robot` lacking `missing` for `scenario`.
+fn unsupported(
+    scenario: &str,
+    options: &ScenarioOptions,
+    missing: impl Into<String>,
+) -> ScenarioError {
+    ScenarioError::Unsupported {
+        scenario: scenario.to_string(),
+        robot: options.robot.clone(),
+        missing: missing.into(),
+    }
+}

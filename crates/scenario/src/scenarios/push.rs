@@ -1,5 +1,7 @@
-//! `push`: a push on the torso while standing under `stand`; the balance
-//! task brings the centre of mass back without a step.
+//! `push`: a push on the torso link ([`crate::Dimensions::torso`]) while
+//! standing under `stand`; the balance task brings the centre of mass back
+//! without a step. The push is [`PUSH_FRACTION`] of the robot's weight (80 N
+//! on JVRC-1's 612 N) for 0.1 s.
 
 use strata_sim::World;
 
@@ -7,15 +9,19 @@ use super::{Outcome, Run};
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
 
-/// The pushed link (the torso).
-const LINK: &str = "WAIST_R_S";
-/// The push: force (N, world) and duration (s).
-const PUSH: ([f64; 3], f64) = ([80.0, 0.0, 0.0], 0.1);
+/// The push (world `+x`) as a fraction of the robot's weight `m g`.
+const PUSH_FRACTION: f64 = 0.13;
+/// How long the push lasts (s).
+const PUSH_DURATION: f64 = 0.1;
 /// Recovered: CoM back within this distance of its start (m).
 const RECOVERED_WITHIN: f64 = 0.005;
 
 pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("push", options, "stand", World::default())?;
+    if run.rig.z0.is_none() {
+        return Err(run.unsupported("feet to stand on (a floating base)"));
+    }
+    let link = run.torso()?;
     let before = 0.5;
     let after = run.seconds(3.5, 1.5);
     run.panels = vec![
@@ -27,23 +33,27 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
             &["left_foot", "right_foot"],
         ),
     ];
-    let (force, duration) = PUSH;
+    let (force, duration) = (
+        [PUSH_FRACTION * run.rig.dims.weight, 0.0, 0.0],
+        PUSH_DURATION,
+    );
     run.rig
         .sim
-        .schedule_push(LINK, force, [0.0; 3], None, before, duration)?;
+        .schedule_push(&link, force, [0.0; 3], None, before, duration)?;
     let com0 = run.rig.com0;
-    let z0 = run.rig.z0;
+    let z0 = run.rig.z0.unwrap_or_default();
     run.watch(before + after, |rig, panels| {
         let t = rig.time();
         let c = rig.com() - com0;
         panels[0].push(t, &[c.x(), c.y()]);
-        panels[1].push(t, &[rig.sim.q()[2] - z0]);
+        panels[1].push(t, &[rig.base_height().unwrap_or(z0) - z0]);
         panels[2].push(t, &[rig.margin("left_foot"), rig.margin("right_foot")]);
     })?;
     let offset = run.rig.com() - com0;
     let final_offset = offset.x().hypot(offset.y());
     let s = &mut run.summary;
     s.final_task_error = Some(final_offset);
+    s.figure("push_link", &link);
     s.figure("push_force", force);
     s.figure("push_duration", duration);
     s.figure("push_impulse", force[0].hypot(force[1]) * duration);

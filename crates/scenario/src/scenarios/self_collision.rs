@@ -1,5 +1,7 @@
 //! `self_collision`: both hands commanded across each other in front of
 //! the chest; the self-collision constraint keeps the arms' capsules apart.
+//! It needs both hand tasks and the arm capsules named as JVRC-1's
+//! ([`PAIRS`]); the offsets are JVRC-1's scaled by `L / L_JVRC-1`.
 
 use strata_model::spatial::Vec3;
 use strata_sim::World;
@@ -20,16 +22,31 @@ const DISTANCE_TOLERANCE: f64 = 0.01;
 
 pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let mut run = Run::new("self_collision", options, "reach", World::default())?;
+    for hand in ["right_hand", "left_hand"] {
+        if run.rig.controller.primitive(hand).is_none() {
+            return Err(run.unsupported(format!("a {hand} task in reach")));
+        }
+    }
+    let missing: Vec<&str> = PAIRS
+        .iter()
+        .flatten()
+        .copied()
+        .filter(|c| run.rig.robot.collision.capsule(c).is_none())
+        .collect();
+    if !missing.is_empty() {
+        return Err(run.unsupported(format!("the capsules {}", missing.join(", "))));
+    }
+    let scale = run.rig.dims.scale();
     let duration = run.seconds(4.0, 2.0);
     run.rig.controller.set_enabled("left_hand", true)?;
     run.rig.step()?;
     let right = run.rig.position("right_hand");
     let left = run.rig.position("left_hand");
     // Each hand to a point in front of the chest on the other side.
-    let ahead = Vec3::new(0.25, 0.0, 0.25);
+    let ahead = Vec3::new(0.25, 0.0, 0.25).scale(scale);
     let mid_y = 0.5 * (right.y() + left.y());
-    let right_target = Vec3::new(right.x(), mid_y + 0.05, right.z()) + ahead;
-    let left_target = Vec3::new(left.x(), mid_y - 0.05, left.z()) + ahead;
+    let right_target = Vec3::new(right.x(), mid_y + 0.05 * scale, right.z()) + ahead;
+    let left_target = Vec3::new(left.x(), mid_y - 0.05 * scale, left.z()) + ahead;
     run.rig.set_target("right_hand", right_target)?;
     run.rig.set_target("left_hand", left_target)?;
     let safety = run.rig.safety_distance("self_collision");

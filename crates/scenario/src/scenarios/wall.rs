@@ -1,11 +1,12 @@
-//! `wall` (paper Fig. 10): `reach_beyond_wall`, a right-hand target behind
-//! a wall. The wall constraint keeps the arm off the wall, the hand gets as
-//! close as the wall lets it, and the robot keeps its balance.
+//! `wall` (paper Fig. 10): `reach_beyond_wall`, a hand target behind a
+//! wall (JVRC-1's offset from the wall scaled by `L / L_JVRC-1`). The wall
+//! constraint keeps the arm (the capsules the obstacle constraint guards)
+//! off the wall, the hand gets as close as the wall lets it, and a
+//! floating-base robot keeps its balance.
 
 use strata_model::spatial::Vec3;
 use strata_sim::World;
 
-use super::obstacle::ARM;
 use super::{Outcome, Run, check_clearance};
 use crate::error::ScenarioError;
 use crate::options::ScenarioOptions;
@@ -29,6 +30,8 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
             message: "obstacles: the behaviour needs a wall (a box) as its first obstacle".into(),
         });
     };
+    let hand = run.hand()?;
+    let arm = run.guarded_capsules()?;
     let safety = run.rig.safety_distance("obstacles");
     run.panels = vec![
         Panel::new(
@@ -36,33 +39,34 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
             "m",
             &["clearance", "safety distance"],
         ),
-        Panel::new("right hand error", "m", &["distance to the target"]),
+        Panel::new(&format!("{hand} error"), "m", &["distance to the target"]),
         Panel::new("balance", "m", &["horizontal CoM error"]),
-        Panel::new("feasibility margin", "-", &["right_hand", "com"]),
+        Panel::new("feasibility margin", "-", &[hand.as_str(), "com"]),
     ];
     run.rig.step()?;
-    let start = run.rig.position("right_hand");
-    let target = center + Vec3(BEHIND);
-    run.rig.set_target("right_hand", target)?;
-    let hand = run.rig.index("right_hand")?;
+    let start = run.rig.position(&hand);
+    let target = center + Vec3(BEHIND).scale(run.rig.dims.scale());
+    run.rig.set_target(&hand, target)?;
+    let index = run.rig.index(&hand)?;
     let t_cmd = run.rig.time();
     run.watch(t_cmd + duration, |rig, panels| {
         let t = rig.time();
-        panels[0].push(t, &[rig.clearance(&ARM), safety]);
-        panels[1].push(t, &[(rig.position("right_hand") - target).norm()]);
+        panels[0].push(t, &[rig.clearance(&arm), safety]);
+        panels[1].push(t, &[(rig.position(&hand) - target).norm()]);
         let com_error = rig
             .controller
             .primitive("com")
             .map_or(f64::NAN, |p| p.state.error);
         panels[2].push(t, &[com_error]);
-        panels[3].push(t, &[rig.margin("right_hand"), rig.margin("com")]);
+        panels[3].push(t, &[rig.margin(&hand), rig.margin("com")]);
     })?;
     let min_clearance = run.panels[0].series[0].min();
     let max_com_error = run.panels[2].series[0].max_from_zero();
-    let p = run.rig.position("right_hand");
+    let p = run.rig.position(&hand);
     let final_error = (p - target).norm();
     let initial_error = (start - target).norm();
-    let event = run.rig.first_infeasible(hand, t_cmd).map(|t| t - t_cmd);
+    let event = run.rig.first_infeasible(index, t_cmd).map(|t| t - t_cmd);
+    let floating = run.rig.z0.is_some();
     let s = &mut run.summary;
     s.final_task_error = Some(final_error);
     s.max_task_error = Some(initial_error);
@@ -79,10 +83,12 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
             final_error, initial_error
         ),
     );
-    s.check(
-        "balance kept",
-        max_com_error < 0.02,
-        format!("largest CoM error {:.1} mm", 1e3 * max_com_error),
-    );
+    if floating {
+        s.check(
+            "balance kept",
+            max_com_error < 0.02,
+            format!("largest CoM error {:.1} mm", 1e3 * max_com_error),
+        );
+    }
     Ok(run.finish())
 }
