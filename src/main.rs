@@ -45,6 +45,8 @@ enum Command {
     Scenario(cmd::scenario::ScenarioArgs),
     /// Inspect a URDF model and evaluate its kinematics and dynamics.
     Model(cmd::model::ModelArgs),
+    /// Import a URDF robot into a robot folder every command runs.
+    Robot(cmd::robot::RobotCmdArgs),
     /// Time the kinematics and dynamics kernels on a model.
     Bench(cmd::bench::BenchArgs),
     /// Simulate a humanoid standing (gravity compensation), with pushes.
@@ -64,6 +66,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Supervisor(args) => cmd::services::run_supervisor(args),
         Command::Scenario(args) => cmd::scenario::run(args),
         Command::Model(args) => cmd::model::run(args),
+        Command::Robot(args) => cmd::robot::run(args),
         Command::Bench(args) => cmd::bench::run(args),
         Command::Sim(args) => cmd::sim::run(args),
         Command::Simulator(args) => cmd::simulator::run(args),

@@ -65,8 +65,28 @@ pub const SHIPPED: &[(&str, &[u8])] = &[
         include_bytes!("../robots/planar3/planar3.urdf"),
     ),
     (
+        "xarm7/IMPORT.md",
+        include_bytes!("../robots/xarm7/IMPORT.md"),
+    ),
+    (
         "xarm7/README.md",
         include_bytes!("../robots/xarm7/README.md"),
+    ),
+    (
+        "xarm7/behaviours/reach.json",
+        include_bytes!("../robots/xarm7/behaviours/reach.json"),
+    ),
+    (
+        "xarm7/behaviours/stand.json",
+        include_bytes!("../robots/xarm7/behaviours/stand.json"),
+    ),
+    (
+        "xarm7/collision.json",
+        include_bytes!("../robots/xarm7/collision.json"),
+    ),
+    (
+        "xarm7/robot.json",
+        include_bytes!("../robots/xarm7/robot.json"),
     ),
     (
         "xarm7/xarm7.urdf",

@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod model;
 pub mod net;
+pub mod robot;
 pub mod scenario;
 pub mod services;
 pub mod sim;

@@ -17,10 +17,19 @@ pub struct ViewArgs {
     /// Record the view to an `.rrd` file (needs the default `rerun` feature).
     #[arg(long, value_name = "FILE")]
     pub rerun_save: Option<PathBuf>,
+    /// A folder where the view finds the meshes of `package://NAME/...` as
+    /// `DIR/NAME/...` (repeatable; before `$STRATA_PACKAGE_PATH` and the
+    /// layouts beside the URDF).
+    #[arg(long = "package-path", value_name = "DIR")]
+    pub package_path: Vec<PathBuf>,
 }
 
 #[cfg(feature = "rerun")]
 impl ViewArgs {
+    fn packages(&self) -> strata_model::PackagePath {
+        strata_model::PackagePath::from_env(self.package_path.clone())
+    }
+
     fn sink(&self) -> Option<strata_viz::Sink> {
         match (&self.rerun_save, self.rerun) {
             (Some(file), _) => Some(strata_viz::Sink::Save(file.clone())),
@@ -62,9 +71,15 @@ impl LiveView {
         {
             let handle = match args.sink() {
                 Some(sink) => Some(
-                    strata_viz::start(session.clone(), robot.clone(), robot_dir, sink)
-                        .await
-                        .map_err(|e| CliError::Service(format!("rerun view: {e}")))?,
+                    strata_viz::start(
+                        session.clone(),
+                        robot.clone(),
+                        robot_dir,
+                        &args.packages(),
+                        sink,
+                    )
+                    .await
+                    .map_err(|e| CliError::Service(format!("rerun view: {e}")))?,
                 ),
                 None => None,
             };
@@ -123,7 +138,7 @@ pub fn with_recorder<T>(
             return run(options);
         };
         let recorder = std::rc::Rc::new(std::cell::RefCell::new(
-            strata_viz::RerunRecorder::new(&options.robot, robot_dir, &sink)
+            strata_viz::RerunRecorder::new(&options.robot, robot_dir, &args.packages(), &sink)
                 .map_err(|e| CliError::Service(format!("rerun recording: {e}")))?,
         ));
         options.recorder = Some(recorder.clone());

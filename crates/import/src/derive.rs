@@ -418,14 +418,22 @@ pub(crate) fn derive(opts: &ImportOptions) -> Result<(Files, ImportReport), Impo
             apply(
                 &mut q,
                 "shoulder roll",
-                posture::first_roll(&tree, chain, &end, &out, posture::SHOULDER_ROLL),
+                posture::first_about(&tree, chain, 0, &end, &out, posture::SHOULDER_ROLL),
             );
         }
         let forward = Vec3::new(1.0, 0.0, 0.0);
+        let elbow = if floating {
+            posture::ELBOW_BEND
+        } else {
+            let shoulder =
+                posture::first_about(&tree, chain, 1, &end, &forward, posture::ARM_SHOULDER_PITCH);
+            apply(&mut q, "shoulder pitch", shoulder);
+            posture::ARM_ELBOW_BEND
+        };
         apply(
             &mut q,
             "elbow",
-            posture::middle_pitch(&tree, chain, &end, &forward, posture::ELBOW_BEND),
+            posture::middle_pitch(&tree, chain, &end, &forward, elbow),
         );
     }
     let mut knees = Vec::new();

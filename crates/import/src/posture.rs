@@ -27,6 +27,13 @@ pub(crate) const KNEE_BEND: f64 = 0.6;
 pub(crate) const ELBOW_BEND: f64 = 0.5;
 /// Shoulder roll outward (rad), arms clear of the torso and thighs (JVRC-1's 0.25).
 pub(crate) const SHOULDER_ROLL: f64 = 0.25;
+/// A fixed-base arm's rest posture: the shoulder pitched forward and the
+/// elbow bent about a right angle (rad), the hand ahead of the base, away
+/// from the singularities of the arm held straight up (every joint at zero
+/// for most arms), where reaching along the arm has little mobility.
+pub(crate) const ARM_SHOULDER_PITCH: f64 = 0.5;
+/// See [`ARM_SHOULDER_PITCH`].
+pub(crate) const ARM_ELBOW_BEND: f64 = 1.2;
 /// A joint's posture stays this far inside its limits (rad or m), or a
 /// quarter of its range when that is smaller.
 const LIMIT_MARGIN: f64 = 0.1;
@@ -116,18 +123,20 @@ pub(crate) fn middle_pitch(
     best.map(|(_, b, a)| signed(tree, b, &a, end, towards, angle))
 }
 
-/// The first roll joint of `chain` (a shoulder): its axis within 25 degrees
-/// of the world x axis; rolled by `angle` so that `end` moves along `towards`.
-pub(crate) fn first_roll(
+/// The first joint of `chain` whose axis is within 25 degrees of world
+/// axis `axis` (0 = x: a shoulder roll; 1 = y: a shoulder pitch); turned by
+/// `angle` so that `end` moves along `towards`.
+pub(crate) fn first_about(
     tree: &Tree,
     chain: &[usize],
+    axis: usize,
     end: &Vec3,
     towards: &Vec3,
     angle: f64,
 ) -> Option<Bend> {
     chain.iter().find_map(|&b| {
         let a = world_axis(tree, b)?;
-        (a.0[0].abs() >= 0.9).then(|| signed(tree, b, &a, end, towards, angle))
+        (a.0[axis].abs() >= 0.9).then(|| signed(tree, b, &a, end, towards, angle))
     })
 }
 

@@ -6,7 +6,7 @@ use std::fmt::Write;
 
 use strata_model::Sole;
 
-use crate::posture::{ELBOW_BEND, KNEE_BEND, SHOULDER_ROLL};
+use crate::posture::{ARM_ELBOW_BEND, ARM_SHOULDER_PITCH, ELBOW_BEND, KNEE_BEND, SHOULDER_ROLL};
 use crate::sole::{FOOTPRINT_TOLERANCE, MIN_SOLE_WIDTH};
 
 /// A link chosen, and why.
@@ -258,7 +258,8 @@ fn write_all(s: &mut String, f: &Facts) -> std::fmt::Result {
     if f.fixed_base {
         writeln!(
             s,
-            "The arm's rest posture: elbow bent {ELBOW_BEND} rad with the hand forward; every other joint at zero."
+            "The arm's rest posture: shoulder pitched {ARM_SHOULDER_PITCH} rad and elbow bent {ARM_ELBOW_BEND} rad, both \
+             moving the hand forward, away from the singularities of the arm held straight; every other joint at zero."
         )?;
     } else {
         writeln!(

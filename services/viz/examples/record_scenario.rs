@@ -17,6 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let recorder = Rc::new(RefCell::new(RerunRecorder::new(
         ROBOT,
         &robots.join(ROBOT),
+        &strata_model::PackagePath::from_env([]),
         &Sink::Save(file.clone()),
     )?));
     let mut options = ScenarioOptions::new(&robots);

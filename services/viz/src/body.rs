@@ -14,8 +14,8 @@ use strata_control::Shape;
 use strata_control::geometry::{Proximity, capsule_shape};
 use strata_model::spatial::{Mat3, Se3, Vec3, shortest_arc_from_z};
 use strata_model::{
-    Capsule, CollisionBox, Data, FrameId, LoadedRobot, Model, RobotCollision, RobotLoadError, Sole,
-    frames_forward_kinematics,
+    Capsule, CollisionBox, Data, FrameId, LoadedRobot, Model, PackagePath, RobotCollision,
+    RobotLoadError, Sole, frames_forward_kinematics,
 };
 
 use crate::error::VizError;
@@ -84,7 +84,11 @@ impl RobotBody {
     /// description (`collision.json` beside it, or the URDF's `<collision>`
     /// primitives) as the controller does ([`LoadedRobot::load`]), and its
     /// visual meshes ([`Visuals::of_urdf`], resolved against `robot_dir`).
-    pub fn load(robot: &str, robot_dir: &Path) -> Result<RobotBody, VizError> {
+    pub fn load(
+        robot: &str,
+        robot_dir: &Path,
+        packages: &PackagePath,
+    ) -> Result<RobotBody, VizError> {
         let LoadedRobot {
             model,
             collision,
@@ -93,7 +97,7 @@ impl RobotBody {
         let visuals = std::fs::read_to_string(&urdf)
             .map_err(|e| e.to_string())
             .and_then(|text| urdf_rs::read_from_string(&text).map_err(|e| e.to_string()))
-            .map(|description| Visuals::of_urdf(&description, robot_dir))
+            .map(|description| Visuals::of_urdf(&description, robot_dir, packages))
             .map_err(|message| VizError::Visuals {
                 path: urdf.clone(),
                 message,
@@ -266,7 +270,7 @@ mod tests {
     }
 
     fn jvrc1() -> RobotBody {
-        RobotBody::load("jvrc1", &robots().join("jvrc1")).unwrap()
+        RobotBody::load("jvrc1", &robots().join("jvrc1"), &PackagePath::new()).unwrap()
     }
 
     fn rotate_z(q: &[f64; 4]) -> Vec3 {
@@ -374,7 +378,8 @@ mod tests {
 
     #[test]
     fn fixed_base_urdf_without_collision_file_uses_its_collision_elements() {
-        let body = RobotBody::load("planar3", &robots().join("planar3")).unwrap();
+        let body =
+            RobotBody::load("planar3", &robots().join("planar3"), &PackagePath::new()).unwrap();
         assert!(body.model().nq > 0);
         for link in body.links() {
             assert!(body.model().frame_id(&link.link).is_some());

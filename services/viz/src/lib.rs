@@ -27,6 +27,7 @@
 //!     session,
 //!     Id::new("jvrc1")?,
 //!     std::path::Path::new("robots/jvrc1"),
+//!     &strata_model::PackagePath::from_env([]),
 //!     Sink::Save("live.rrd".into()),
 //! )
 //! .await?;
@@ -136,9 +137,10 @@ pub async fn start(
     session: zenoh::Session,
     robot: Id,
     robot_dir: &Path,
+    packages: &strata_model::PackagePath,
     sink: Sink,
 ) -> Result<VizHandle, VizError> {
-    let body = body::RobotBody::load(robot.as_str(), robot_dir)?;
+    let body = body::RobotBody::load(robot.as_str(), robot_dir, packages)?;
     let rec = sink.open(robot.as_str())?;
     live::run(session, robot, scene::Scene::new(rec, body)).await
 }

@@ -88,8 +88,13 @@ pub struct Visuals {
 }
 
 impl Visuals {
-    /// The visual meshes of `robot`, whose URDF file is in `urdf_dir`.
-    pub fn of_urdf(robot: &urdf_rs::Robot, urdf_dir: &Path) -> Visuals {
+    /// The visual meshes of `robot`, whose URDF file is in `urdf_dir`,
+    /// `package://` names found through `packages`.
+    pub fn of_urdf(
+        robot: &urdf_rs::Robot,
+        urdf_dir: &Path,
+        packages: &strata_model::PackagePath,
+    ) -> Visuals {
         let mut out = Visuals::default();
         for link in &robot.links {
             let mut visuals = LinkVisuals {
@@ -104,7 +109,14 @@ impl Visuals {
                 };
                 let found = media_type(filename)
                     .ok_or(SkipReason::Format)
-                    .and_then(|m| Ok((m, resolve(filename, urdf_dir).ok_or(SkipReason::Missing)?)));
+                    .and_then(|m| {
+                        Ok((
+                            m,
+                            packages
+                                .resolve(filename, urdf_dir)
+                                .ok_or(SkipReason::Missing)?,
+                        ))
+                    });
                 let (media_type, path) = match found {
                     Ok(found) => found,
                     Err(reason) => {

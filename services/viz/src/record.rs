@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use strata_control::Shape;
+use strata_model::PackagePath;
 use strata_scenario::{Recorder, Sample};
 
 use crate::Sink;
@@ -96,6 +97,7 @@ pub struct RecordCounts {
 /// let recorder = Rc::new(RefCell::new(RerunRecorder::new(
 ///     "jvrc1",
 ///     Path::new("robots/jvrc1"),
+///     &strata_model::PackagePath::from_env([]),
 ///     &Sink::Save("reach.rrd".into()),
 /// )?));
 /// let mut options = strata_scenario::ScenarioOptions::new("robots");
@@ -117,9 +119,15 @@ pub struct RerunRecorder {
 }
 
 impl RerunRecorder {
-    /// A recorder of robot `robot` (`<robot_dir>/<robot>.urdf`) into `sink`.
-    pub fn new(robot: &str, robot_dir: &Path, sink: &Sink) -> Result<RerunRecorder, VizError> {
-        let body = RobotBody::load(robot, robot_dir)?;
+    /// A recorder of robot `robot` (`<robot_dir>/<robot>.urdf`, its meshes
+    /// found through `packages`) into `sink`.
+    pub fn new(
+        robot: &str,
+        robot_dir: &Path,
+        packages: &PackagePath,
+        sink: &Sink,
+    ) -> Result<RerunRecorder, VizError> {
+        let body = RobotBody::load(robot, robot_dir, packages)?;
         let rec = sink.open(robot)?;
         let scene = Scene::new(rec, body);
         let counts = RecordCounts {
@@ -315,10 +323,15 @@ mod tests {
     fn a_few_samples_record_to_a_non_empty_rrd_file() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("scenario.rrd");
-        let body = RobotBody::load("jvrc1", &robot_dir()).unwrap();
+        let body = RobotBody::load("jvrc1", &robot_dir(), &PackagePath::new()).unwrap();
         {
-            let mut rec =
-                RerunRecorder::new("jvrc1", &robot_dir(), &Sink::Save(path.clone())).unwrap();
+            let mut rec = RerunRecorder::new(
+                "jvrc1",
+                &robot_dir(),
+                &PackagePath::new(),
+                &Sink::Save(path.clone()),
+            )
+            .unwrap();
             for s in samples(&body, 250) {
                 rec.record(&s);
             }
@@ -339,8 +352,14 @@ mod tests {
     fn a_sample_of_the_wrong_size_is_skipped_without_panicking() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("bad.rrd");
-        let body = RobotBody::load("jvrc1", &robot_dir()).unwrap();
-        let mut rec = RerunRecorder::new("jvrc1", &robot_dir(), &Sink::Save(path.clone())).unwrap();
+        let body = RobotBody::load("jvrc1", &robot_dir(), &PackagePath::new()).unwrap();
+        let mut rec = RerunRecorder::new(
+            "jvrc1",
+            &robot_dir(),
+            &PackagePath::new(),
+            &Sink::Save(path.clone()),
+        )
+        .unwrap();
         let mut s = samples(&body, 1).remove(0);
         s.q.truncate(3);
         s.effective_masses[0].rows = 5;
@@ -355,7 +374,12 @@ mod tests {
     fn a_recording_into_a_missing_folder_is_refused() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("no/such/folder/x.rrd");
-        let err = RerunRecorder::new("jvrc1", &robot_dir(), &Sink::Save(path));
+        let err = RerunRecorder::new(
+            "jvrc1",
+            &robot_dir(),
+            &PackagePath::new(),
+            &Sink::Save(path),
+        );
         assert!(matches!(err, Err(VizError::Recording(_))));
     }
 }

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use strata_model::LoadedRobot;
+use strata_model::{LoadedRobot, PackagePath};
 use strata_schemas::keys::{self, Id};
 use strata_schemas::{
     CategoryMsg, EffectiveMassMsg, EventMsg, GainsMsg, GoalMsg, KindMsg, LawMsg, PrimitiveInfo,
@@ -23,9 +23,15 @@ async fn session() -> zenoh::Session {
 
 /// The live view of `robot` on `session`, started (within the limit) with `sink`.
 async fn view(session: &zenoh::Session, robot: &Id, sink: Sink) -> strata_viz::VizHandle {
-    within(start(session.clone(), robot.clone(), &robot_dir(), sink))
-        .await
-        .unwrap()
+    within(start(
+        session.clone(),
+        robot.clone(),
+        &robot_dir(),
+        &PackagePath::new(),
+        sink,
+    ))
+    .await
+    .unwrap()
 }
 
 /// The JSON bytes of a wire payload.
@@ -314,7 +320,14 @@ async fn a_viewer_url_that_is_not_a_proxy_endpoint_is_refused() {
     let session = session().await;
     let robot = Id::new("jvrc1").unwrap();
     let sink = Sink::Connect(Some("not a url".into()));
-    let err = within(start(session.clone(), robot, &robot_dir(), sink)).await;
+    let err = within(start(
+        session.clone(),
+        robot,
+        &robot_dir(),
+        &PackagePath::new(),
+        sink,
+    ))
+    .await;
     assert!(matches!(err, Err(strata_viz::VizError::Recording(_))));
     within(session.close()).await.unwrap();
 }

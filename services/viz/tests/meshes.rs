@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use strata_model::PackagePath;
 use strata_scenario::{Recorder, Sample};
 use strata_viz::body::RobotBody;
 use strata_viz::mesh::SkipReason;
@@ -126,8 +127,14 @@ fn robots() -> PathBuf {
 /// Records the robot of `dir` at its neutral pose into `path`; returns the
 /// recorder's counts.
 fn record(robot: &str, dir: &Path, path: &Path) -> strata_viz::RecordCounts {
-    let body = RobotBody::load(robot, dir).unwrap();
-    let mut rec = RerunRecorder::new(robot, dir, &Sink::Save(path.to_path_buf())).unwrap();
+    let body = RobotBody::load(robot, dir, &PackagePath::new()).unwrap();
+    let mut rec = RerunRecorder::new(
+        robot,
+        dir,
+        &PackagePath::new(),
+        &Sink::Save(path.to_path_buf()),
+    )
+    .unwrap();
     rec.record(&Sample {
         time: 0.0,
         q: body.model().neutral(),
@@ -145,7 +152,7 @@ fn record(robot: &str, dir: &Path, path: &Path) -> strata_viz::RecordCounts {
 fn package_meshes_resolve_beside_and_above_the_urdf_and_a_missing_one_falls_back() {
     let root = tempfile::tempdir().unwrap();
     let dir = tiny_robot(root.path());
-    let body = RobotBody::load("tiny", &dir).unwrap();
+    let body = RobotBody::load("tiny", &dir, &PackagePath::new()).unwrap();
     let link = |name: &str| body.links().iter().find(|l| l.link == name);
 
     let base = link("base").unwrap();
@@ -216,7 +223,7 @@ fn a_recording_carries_each_resolved_mesh_once() {
 #[test]
 fn jvrc1_draws_its_collision_geometry_with_every_dae_skipped() {
     let dir = robots().join("jvrc1");
-    let body = RobotBody::load("jvrc1", &dir).unwrap();
+    let body = RobotBody::load("jvrc1", &dir, &PackagePath::new()).unwrap();
     assert!(body.links().iter().all(|l| l.meshes.is_empty()));
     assert_eq!(body.skipped_meshes().len(), 35);
     assert!(

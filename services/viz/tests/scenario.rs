@@ -5,6 +5,7 @@ use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
+use strata_model::PackagePath;
 use strata_scenario::{Length, ROBOT, ScenarioOptions};
 use strata_viz::{MASS_PERIOD, RerunRecorder, SEQUENCE_PERIOD, Sink};
 
@@ -14,7 +15,13 @@ fn effective_inertia_scenario_records_its_ellipsoid_sequence() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("effective_inertia.rrd");
     let recorder = Rc::new(RefCell::new(
-        RerunRecorder::new(ROBOT, &robots.join(ROBOT), &Sink::Save(path.clone())).unwrap(),
+        RerunRecorder::new(
+            ROBOT,
+            &robots.join(ROBOT),
+            &PackagePath::new(),
+            &Sink::Save(path.clone()),
+        )
+        .unwrap(),
     ));
     let mut options = ScenarioOptions::new(&robots);
     options.length = Length::Short;
