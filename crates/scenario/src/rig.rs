@@ -223,8 +223,12 @@ impl Rig {
         if q[2] < 0.5 * z0 {
             self.fell = true;
         }
+        // A speculative contact (within the simulator's margin, carrying
+        // nothing) is not on the ground: an imported shin may stop 5 mm above it.
         let off_foot = self.sim.contacts().iter().any(|c| {
-            c.against == Against::Ground && !matches!(c.geometry, Geometry::SoleCorner { .. })
+            c.against == Against::Ground
+                && !matches!(c.geometry, Geometry::SoleCorner { .. })
+                && (c.distance <= 0.0 || c.normal_force() > 0.0)
         });
         if off_foot {
             self.fell = true;
