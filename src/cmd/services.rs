@@ -11,6 +11,7 @@ use std::time::Duration;
 use clap::{Args, ValueEnum};
 use strata_behaviours::{BehaviourSpecExt, LoadError, behaviour_path, read_behaviour};
 use strata_controller::{Backend, Clock, ControllerConfig, ControllerHandle};
+use strata_model::robot::{Base, RobotManifest, urdf_path};
 use strata_schemas::keys::{self, Id, PrimitiveTopic};
 use strata_schemas::{BehaviourSpec, PrimitiveStateMsg, from_json_slice};
 use strata_sim::SimConfig;
@@ -239,6 +240,22 @@ pub fn run_supervisor(args: SupervisorCmd) -> Result<(), CliError> {
     })
 }
 
+/// The hand task of the robot's `reach` behaviour that `strata teleop`
+/// drives (`right_hand`, else `hand`, else `left_hand`), if it has one.
+fn reach_hand(robot_dir: &Path) -> Option<String> {
+    let reach = read_behaviour(&behaviour_path(robot_dir, "reach")).ok()?;
+    let names: Vec<&str> = reach
+        .levels
+        .iter()
+        .flat_map(|l| &l.primitives)
+        .map(|p| p.name.as_str())
+        .collect();
+    ["right_hand", "hand", "left_hand"]
+        .into_iter()
+        .find(|h| names.contains(h))
+        .map(String::from)
+}
+
 /// Runs the simulated robot, its controller and the supervisor in one
 /// process until ctrl-c (or `--seconds`).
 pub fn run_up(args: UpCmd) -> Result<(), CliError> {
@@ -266,7 +283,12 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
             args.zenoh.listen.join(", ")
         };
         let r = robot.as_str();
-        eprintln!("strata up: simulated '{r}' standing, behaviour '{behaviour}'");
+        let floating = RobotManifest::for_urdf(&urdf_path(&robot_dir, r))
+            .map_err(|e| CliError::Input(e.to_string()))?
+            .base
+            == Base::Floating;
+        let pose = if floating { "standing" } else { "fixed base" };
+        eprintln!("strata up: simulated '{r}' ({pose}), behaviour '{behaviour}'");
         eprintln!(
             "  http        http://{}/v1/robots  (API: /openapi.json)",
             sup.local_addr()
@@ -278,9 +300,11 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
             args.controller.rate,
             controller.scheduling()
         );
-        eprintln!(
-            "  teleop      strata teleop --robot {r} --primitive right_hand  (after activating `reach`)"
-        );
+        if let Some(hand) = reach_hand(&robot_dir) {
+            eprintln!(
+                "  teleop      strata teleop --robot {r} --primitive {hand}  (after activating `reach`)"
+            );
+        }
         eprintln!("  watch       strata watch --robot {r} primitives");
         if view.active() {
             eprintln!("  rerun       streaming the view (robot, targets, ellipsoids, margins)");
@@ -290,7 +314,7 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
             );
         }
         eprintln!("  ctrl-c stops");
-        let status = status_line(&session, &controller, &robot, &view);
+        let status = status_line(&session, &controller, &robot, &view, floating);
         match args.seconds {
             Some(s) => {
                 tokio::select! {
@@ -320,6 +344,7 @@ async fn status_line(
     controller: &ControllerHandle,
     robot: &Id,
     view: &LiveView,
+    floating: bool,
 ) -> Result<(), CliError> {
     let states = session
         .declare_subscriber(keys::every_primitive(robot, PrimitiveTopic::State))
@@ -343,6 +368,7 @@ async fn status_line(
                 let infeasible: Vec<&str> = feasible.iter().filter(|(_, f)| !**f).map(|(n, _)| n.as_str()).collect();
                 let height = controller.robot_state().map(|s| s.q[2]);
                 let balance = match (height, start_height) {
+                    _ if !floating => "fixed base".to_string(),
                     (Some(h), Some(h0)) if h < 0.5 * h0 => "FALLEN".to_string(),
                     (Some(h), _) => format!("base {h:.3} m"),
                     _ => "no state".to_string(),

@@ -18,13 +18,22 @@ use crate::sole::round_dec;
 
 /// Coulomb friction of the feet (JVRC-1's).
 pub(crate) const FRICTION: f64 = 0.6;
+/// Safety distance of a prismatic joint's limits, as a fraction of the
+/// smallest prismatic range.
+pub(crate) const PRISMATIC_SAFETY: f64 = 0.05;
+/// Activation distance of a prismatic joint's limits, as a fraction of the
+/// smallest prismatic range (the posture starts a quarter of the range in).
+pub(crate) const PRISMATIC_ACTIVATION: f64 = 0.2;
 
 /// Which links and capsules the behaviours name.
 pub(crate) struct Names {
     /// Soles `left_foot`, `right_foot`; empty for a fixed base.
     pub(crate) soles: Vec<String>,
-    /// Every actuated joint.
+    /// Every actuated revolute joint (limits in rad).
     pub(crate) joints: Vec<String>,
+    /// Every actuated prismatic joint (limits in m), with the smallest of
+    /// their ranges (m).
+    pub(crate) prismatic: Option<(Vec<String>, f64)>,
     /// Self-collision pairs.
     pub(crate) pairs: Vec<[String; 2]>,
     /// Capsules of the reaching arm, for obstacle avoidance.
@@ -32,12 +41,15 @@ pub(crate) struct Names {
     /// Hand frames with their primitive names: `right_hand` (the one that
     /// reaches) then `left_hand` for two arms; `hand` for one.
     pub(crate) hands: Vec<(String, String)>,
-    /// The head frame.
-    pub(crate) head: Option<String>,
+    /// The head frame, with the world axes its task controls (those the
+    /// joints between the torso and the head turn about).
+    pub(crate) head: Option<(String, [bool; 3])>,
     /// The root link (hip height), floating base only.
     pub(crate) hip: Option<String>,
-    /// The torso link, floating base only.
-    pub(crate) torso: Option<String>,
+    /// The torso link, floating base only, with the world axes its task
+    /// controls (those the joints between the root and the torso turn
+    /// about).
+    pub(crate) torso: Option<(String, [bool; 3])>,
 }
 
 /// Size relative to JVRC-1 and the gains that follow.
@@ -155,6 +167,23 @@ pub(crate) fn behaviours(names: &Names, scale: Scale) -> [BehaviourSpec; 2] {
             scale.constraint(0.05, 0.2, true),
         )
     };
+    // Slides (gripper fingers: a few centimetres) keep distances that are
+    // fractions of their range: the revolute joints' 0.05 would exceed it.
+    let prismatic_limits = || {
+        names.prismatic.as_ref().map(|(joints, range)| {
+            primitive(
+                "prismatic_limits",
+                KindMsg::JointLimits {
+                    joints: joints.clone(),
+                },
+                scale.constraint(
+                    sig(PRISMATIC_SAFETY * range),
+                    sig(PRISMATIC_ACTIVATION * range),
+                    true,
+                ),
+            )
+        })
+    };
     let self_collision = || {
         (!names.pairs.is_empty()).then(|| {
             primitive(
@@ -192,12 +221,12 @@ pub(crate) fn behaviours(names: &Names, scale: Scale) -> [BehaviourSpec; 2] {
                 scale.task(false),
             ));
         }
-        if let Some(torso) = &names.torso {
+        if let Some((torso, axes)) = names.torso.as_ref().filter(|(_, a)| a.contains(&true)) {
             out.push(primitive(
                 "torso",
                 KindMsg::Orientation {
                     frame: torso.clone(),
-                    axes: [true; 3],
+                    axes: *axes,
                 },
                 scale.task(true),
             ));
@@ -213,6 +242,7 @@ pub(crate) fn behaviours(names: &Names, scale: Scale) -> [BehaviourSpec; 2] {
     };
 
     let mut stand_constraints = vec![joint_limits()];
+    stand_constraints.extend(prismatic_limits());
     stand_constraints.extend(self_collision());
     let stand_levels = [
         level("supports", CategoryMsg::Support, supports()),
@@ -236,6 +266,7 @@ pub(crate) fn behaviours(names: &Names, scale: Scale) -> [BehaviourSpec; 2] {
     };
 
     let mut reach_constraints = vec![joint_limits()];
+    reach_constraints.extend(prismatic_limits());
     if !names.arm_capsules.is_empty() {
         reach_constraints.push(primitive(
             "obstacles",
@@ -264,12 +295,13 @@ pub(crate) fn behaviours(names: &Names, scale: Scale) -> [BehaviourSpec; 2] {
         }
         tasks.push(p);
     }
-    if let Some(head) = &names.head {
+    let head = names.head.as_ref().filter(|(_, a)| a.contains(&true));
+    if let Some((frame, axes)) = head {
         tasks.push(primitive(
             "head",
             KindMsg::Orientation {
-                frame: head.clone(),
-                axes: [true; 3],
+                frame: frame.clone(),
+                axes: *axes,
             },
             scale.task(true),
         ));
@@ -289,7 +321,7 @@ pub(crate) fn behaviours(names: &Names, scale: Scale) -> [BehaviourSpec; 2] {
             "{} and reach with the {} (position task, retreat to the last feasible goal when infeasible){}; arm obstacle avoidance against the obstacles given at run time (derived by strata robot import).",
             if floating { "Stand" } else { "Hold" },
             reacher.replace('_', " "),
-            if names.head.is_some() {
+            if head.is_some() {
                 " while the head keeps its orientation"
             } else {
                 ""

@@ -640,24 +640,58 @@ pub(crate) fn derive(opts: &ImportOptions) -> Result<(Files, ImportReport), Impo
         (Some(chain), Some(&hand)) => reaching_capsules(&collision, &capsule_body, chain, hand),
         _ => Vec::new(),
     };
-    let names = Names {
-        soles: collision.soles.iter().map(|s| s.name.clone()).collect(),
-        joints: model
+    let actuated = |prismatic: bool| {
+        model
             .bodies
             .iter()
-            .filter(|b| b.kind != JointKind::Free && b.mimic.is_none())
-            .map(|b| b.joint_name.clone())
-            .collect(),
+            .enumerate()
+            .filter(|(_, b)| b.kind != JointKind::Free && b.mimic.is_none())
+            .filter(move |(_, b)| matches!(b.kind, JointKind::Prismatic { .. }) == prismatic)
+    };
+    let slides: Vec<String> = actuated(true).map(|(_, b)| b.joint_name.clone()).collect();
+    let slide_range = actuated(true)
+        .map(|(i, _)| {
+            let l = model.body_limits(strata_model::BodyId(i));
+            l.upper - l.lower
+        })
+        .filter(|r| r.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    let torso_axes = torso.map(|t| turning_axes(&tree, t, None));
+    let head_axes = head
+        .as_deref()
+        .and_then(|h| body_of(&model, h))
+        .map(|h| turning_axes(&tree, h, torso));
+    let mut names = Names {
+        soles: collision.soles.iter().map(|s| s.name.clone()).collect(),
+        joints: actuated(false).map(|(_, b)| b.joint_name.clone()).collect(),
+        prismatic: (!slides.is_empty() && slide_range.is_finite()).then_some((slides, slide_range)),
         pairs: collision.self_collision_pairs.clone(),
         arm_capsules,
         hands: hand_names
             .iter()
             .map(|(p, l)| (p.clone(), l.clone()))
             .collect(),
-        head: head.clone(),
+        head: head.clone().zip(head_axes),
         hip: floating.then(|| model.bodies[0].name.clone()),
-        torso: if floating { torso_link.clone() } else { None },
+        torso: if floating {
+            torso_link.clone().zip(torso_axes)
+        } else {
+            None
+        },
     };
+    let mut axis_notes: Vec<String> = [
+        ("torso", &names.torso, "root"),
+        ("head", &names.head, "torso"),
+    ]
+    .into_iter()
+    .filter_map(|(task, named, from)| {
+        let (link, axes) = named.as_ref()?;
+        Some(readme::task_axes(task, link, axes, from))
+    })
+    .collect();
+    axis_notes.extend(trim_axes_at_rest(
+        &model, &collision, &q_stand, &mut names, scale,
+    )?);
     let [stand, reach] = behaviours(&names, scale);
 
     // The files.
@@ -742,6 +776,8 @@ pub(crate) fn derive(opts: &ImportOptions) -> Result<(Files, ImportReport), Impo
         length,
         measure: measure.to_string(),
         arm_capsules: names.arm_capsules.clone(),
+        task_axes: axis_notes,
+        prismatic: names.prismatic.clone(),
         warnings: warnings.clone(),
     };
     files.insert(
@@ -844,6 +880,132 @@ fn default_id(path: &Path) -> String {
 /// The frame of a link known to exist.
 fn frame(model: &Model, link: &str) -> FrameId {
     model.frame_id(link).unwrap_or(FrameId(0))
+}
+
+/// Control cycles run at the standing posture before the margins of
+/// `reach` are read: its primitives have blended in.
+const REST_CYCLES: usize = 300;
+
+/// The margin of each primitive of `spec` at rest in configuration `q`.
+fn margins_at_rest(
+    model: &Arc<Model>,
+    collision: &RobotCollision,
+    spec: &strata_schemas::BehaviourSpec,
+    q: &[f64],
+) -> Result<(f64, Vec<(String, f64)>), ImportError> {
+    let invalid = |message: String| ImportError::Invalid {
+        what: "behaviours/reach.json".into(),
+        message,
+    };
+    let mut controller = strata_behaviours::build_controller(model, Some(collision), spec)
+        .map_err(|e| invalid(e.to_string()))?;
+    let v = vec![0.0; model.nv];
+    for _ in 0..REST_CYCLES {
+        controller
+            .update(q, &v, 0.001)
+            .map_err(|e| invalid(e.to_string()))?;
+    }
+    let margins = controller
+        .primitives()
+        .iter()
+        .map(|p| (p.name.clone(), p.state.margin))
+        .collect();
+    Ok((controller.options().feasibility_threshold, margins))
+}
+
+/// Makes the orientation tasks of `reach` (torso, head) feasible at rest:
+/// while one of them, controlling two axes or more, has a margin below the
+/// feasibility threshold at the standing posture `q` (the robot can turn it
+/// about one axis far less readily than about another: Talos' head yaws
+/// through a 2-DoF neck), the axis whose removal leaves it the largest
+/// margin is dropped. Returns one README line per axis dropped.
+fn trim_axes_at_rest(
+    model: &Model,
+    collision: &RobotCollision,
+    q: &[f64],
+    names: &mut Names,
+    scale: Scale,
+) -> Result<Vec<String>, ImportError> {
+    const AXES: [&str; 3] = ["x (roll)", "y (pitch)", "z (yaw)"];
+    let model = Arc::new(model.clone());
+    let mut notes = Vec::new();
+    loop {
+        let [_, reach] = behaviours(names, scale);
+        let (threshold, margins) = margins_at_rest(&model, collision, &reach, q)?;
+        let margin = |task: &str| {
+            margins
+                .iter()
+                .find(|(n, _)| n == task)
+                .map_or(1.0, |(_, m)| *m)
+        };
+        let weak = ["head", "torso"].into_iter().find(|task| {
+            let axes = task_axes(names, task);
+            axes.iter().filter(|a| **a).count() > 1 && margin(task) < threshold
+        });
+        let Some(task) = weak else {
+            return Ok(notes);
+        };
+        let before = margin(task);
+        let axes = task_axes(names, task);
+        let mut best: Option<(usize, f64)> = None;
+        for i in (0..3).filter(|&i| axes[i]) {
+            let mut without = axes;
+            without[i] = false;
+            set_task_axes(names, task, without);
+            let [_, reach] = behaviours(names, scale);
+            let (_, m) = margins_at_rest(&model, collision, &reach, q)?;
+            let after = m.iter().find(|(n, _)| n == task).map_or(1.0, |(_, m)| *m);
+            if best.is_none_or(|(_, b)| after > b) {
+                best = Some((i, after));
+            }
+        }
+        let (axis, after) = best.expect("two axes or more");
+        let mut kept = axes;
+        kept[axis] = false;
+        set_task_axes(names, task, kept);
+        notes.push(format!(
+            "`{task}` leaves out rotation about {}: with it the task's margin at rest is {before:.3}, below the feasibility threshold {threshold}; without it {after:.3}",
+            AXES[axis]
+        ));
+    }
+}
+
+fn task_axes(names: &Names, task: &str) -> [bool; 3] {
+    let named = if task == "head" {
+        &names.head
+    } else {
+        &names.torso
+    };
+    named.as_ref().map_or([false; 3], |(_, a)| *a)
+}
+
+fn set_task_axes(names: &mut Names, task: &str, axes: [bool; 3]) {
+    let named = if task == "head" {
+        &mut names.head
+    } else {
+        &mut names.torso
+    };
+    if let Some((_, a)) = named {
+        *a = axes;
+    }
+}
+
+/// The world axes (x, y, z) about which the revolute joints from body
+/// `from` up to body `to` (excluded; the root when `None`) turn at the
+/// neutral configuration, each within 25 degrees of one: what an
+/// orientation task on `from` can control relative to `to`.
+fn turning_axes(tree: &Tree, from: usize, to: Option<usize>) -> [bool; 3] {
+    let mut axes = [false; 3];
+    let mut body = Some(from);
+    while let Some(b) = body.filter(|&b| Some(b) != to) {
+        if let Some(a) = posture::world_axis(tree, b) {
+            for (i, on) in axes.iter_mut().enumerate() {
+                *on |= a.0[i].abs() >= 0.9;
+            }
+        }
+        body = tree.model.bodies[b].parent.map(|p| p.0);
+    }
+    axes
 }
 
 /// The body carrying a link (`None`: welded to the world, or unknown).

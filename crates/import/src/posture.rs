@@ -24,7 +24,7 @@ use crate::tree::Tree;
 /// Knee bend of the standing posture (rad): knees slightly bent.
 pub(crate) const KNEE_BEND: f64 = 0.6;
 /// Elbow bend (rad): the forearm forward, away from the straight-arm singularity.
-pub(crate) const ELBOW_BEND: f64 = 0.5;
+pub(crate) const ELBOW_BEND: f64 = 1.0;
 /// Shoulder roll outward (rad), arms clear of the torso and thighs (JVRC-1's 0.25).
 pub(crate) const SHOULDER_ROLL: f64 = 0.25;
 /// A fixed-base arm's rest posture: the shoulder pitched forward and the
@@ -68,7 +68,7 @@ pub(crate) fn inside_limits(lim: &JointLimits, x: f64) -> f64 {
 }
 
 /// The world axis of body `b`'s revolute joint at the neutral configuration.
-fn world_axis(tree: &Tree, b: usize) -> Option<Vec3> {
+pub(crate) fn world_axis(tree: &Tree, b: usize) -> Option<Vec3> {
     match tree.model.bodies[b].kind {
         JointKind::Revolute { axis } if tree.model.bodies[b].mimic.is_none() => {
             Some(tree.world[b].rotation.mul_vec(&axis))

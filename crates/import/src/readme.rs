@@ -6,6 +6,7 @@ use std::fmt::Write;
 
 use strata_model::Sole;
 
+use crate::behaviours::{PRISMATIC_ACTIVATION, PRISMATIC_SAFETY};
 use crate::posture::{ARM_ELBOW_BEND, ARM_SHOULDER_PITCH, ELBOW_BEND, KNEE_BEND, SHOULDER_ROLL};
 use crate::sole::{FOOTPRINT_TOLERANCE, MIN_SOLE_WIDTH};
 
@@ -79,6 +80,10 @@ pub(crate) struct Facts {
     pub(crate) length: f64,
     pub(crate) measure: String,
     pub(crate) arm_capsules: Vec<String>,
+    /// One line per orientation task: the axes it controls, and why.
+    pub(crate) task_axes: Vec<String>,
+    /// The prismatic joints and their smallest range (m).
+    pub(crate) prismatic: Option<(Vec<String>, f64)>,
     pub(crate) warnings: Vec<String>,
 }
 
@@ -318,6 +323,21 @@ fn write_all(s: &mut String, f: &Facts) -> std::fmt::Result {
         f.scale.sqrt()
     )?;
 
+    for line in &f.task_axes {
+        writeln!(s, "- {line}")?;
+    }
+    if let Some((joints, range)) = &f.prismatic {
+        writeln!(
+            s,
+            "- `prismatic_limits` guards the prismatic joints ({}) with distances that are fractions of their smallest \
+             range, {range:.4} m: safety {PRISMATIC_SAFETY}, activation {PRISMATIC_ACTIVATION} of it.",
+            list(joints)
+        )?;
+    }
+    if !f.task_axes.is_empty() || f.prismatic.is_some() {
+        writeln!(s)?;
+    }
+
     writeln!(s, "## Warnings\n")?;
     if f.warnings.is_empty() {
         writeln!(s, "None.")?;
@@ -342,4 +362,24 @@ fn list(names: &[String]) -> String {
         .map(|n| format!("`{n}`"))
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// The README line of an orientation task on `link` controlling `axes`,
+/// whose joints are those between `from` and the link.
+pub(crate) fn task_axes(task: &str, link: &str, axes: &[bool; 3], from: &str) -> String {
+    let names: Vec<&str> = ["x (roll)", "y (pitch)", "z (yaw)"]
+        .into_iter()
+        .zip(axes)
+        .filter_map(|(n, on)| on.then_some(n))
+        .collect();
+    if names.is_empty() {
+        format!(
+            "no `{task}` task: no joint between the {from} and `{link}` turns it, so it would only take directions from the tasks above it"
+        )
+    } else {
+        format!(
+            "the joints between the {from} and `{link}` turn it about {}: the `{task}` task's axes",
+            names.join(", ")
+        )
+    }
 }

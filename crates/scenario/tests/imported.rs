@@ -124,7 +124,6 @@ fn talos_reaches_a_hand_step_of_a_tenth_of_its_arm_without_slipping() {
 /// (margins 0.045 and 0.0008 at rest) and drags the right hand's margin
 /// (0.11) below the threshold (0.15).
 #[test]
-#[ignore = "the imported torso and head tasks control a roll Talos' torso and neck cannot turn"]
 fn every_primitive_of_talos_reach_is_feasible_at_rest() {
     let Some(s) = run(TALOS, "reach") else {
         return;
@@ -154,7 +153,6 @@ fn g1_reaches_a_hand_step_of_a_tenth_of_its_arm_without_slipping() {
 /// (level `tasks`) already fixes the `torso` task below it (level `body`),
 /// which is left no direction of its own.
 #[test]
-#[ignore = "G1's head is fixed to its torso: the imported head task leaves the torso task infeasible"]
 fn every_primitive_of_g1_reach_is_feasible_at_rest() {
     let Some(s) = run(G1, "reach") else {
         return;
@@ -187,7 +185,6 @@ fn panda_reaches_a_hand_step_of_a_tenth_of_its_arm() {
 /// angle applied to a length, more than their whole range), so
 /// `joint_limits` is infeasible from the first cycle.
 #[test]
-#[ignore = "the imported joint-limit safety distance (0.05) exceeds the range of Panda's prismatic fingers"]
 fn every_primitive_of_panda_reach_is_feasible_at_rest() {
     let Some(s) = run(PANDA, "reach") else {
         return;
