@@ -22,6 +22,16 @@ fn sim_json_reports_a_standing_robot_that_does_not_sink_or_fall() {
     assert!(s["max_penetration"].as_f64().unwrap() < 1e-3);
 }
 
+/// The shipped xArm 7 (fixed base, imported): held in its posture, nothing
+/// of it on the ground it is mounted on, so it does not count as fallen.
+#[test]
+fn sim_holds_the_fixed_base_xarm7_without_touching_the_ground() {
+    let s = json_report(strata().args(["sim", "--robot", "xarm7", "--seconds", "0.5", "--json"]));
+    assert_eq!(s["fell"], false, "{s}");
+    assert_eq!(s["max_contacts"], 0, "{s}");
+    assert_eq!(s["final_base_height"], 0.0, "{s}");
+}
+
 #[test]
 fn sim_with_a_push_reports_it_and_a_malformed_push_is_a_clear_error() {
     let s = json_report(strata().args([

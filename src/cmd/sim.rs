@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use strata_model::RobotCollision;
+use strata_model::robot::{Base, RobotManifest};
 use strata_sim::{PushSpec, StandingOptions, run_standing};
 
 use crate::cmd::load_model;
@@ -16,7 +17,8 @@ use crate::robots::RobotArgs;
 /// `strata sim [--robot ID | --urdf PATH] --seconds S [--push LINK:FX,FY,FZ@T[+DURATION]] [--seed N] [--json]`.
 #[derive(Debug, Args)]
 pub struct SimArgs {
-    /// The humanoid's URDF (a floating base is added); its collision model is
+    /// The robot's URDF (a floating base is added unless `robot.json` beside
+    /// it says `{"base": "fixed"}`); its collision model is
     /// `collision.json` beside it, or the URDF's collision tags [default: the
     /// URDF of `--robot`].
     #[arg(long, value_name = "PATH", conflicts_with = "robot")]
@@ -53,7 +55,12 @@ pub fn run(args: SimArgs) -> Result<(), CliError> {
             found.dir.join(format!("{}.urdf", found.id.as_str()))
         }
     };
-    let model = load_model(&urdf, true)?;
+    // Floating unless the robot folder's `robot.json` welds the base.
+    let floating = RobotManifest::for_urdf(&urdf)
+        .map_err(|e| CliError::Input(e.to_string()))?
+        .base
+        == Base::Floating;
+    let model = load_model(&urdf, floating)?;
     let collision = RobotCollision::for_urdf_file(&urdf)
         .map_err(|e| CliError::Input(format!("{}: collision model: {e}", urdf.display())))?;
     let pushes = args

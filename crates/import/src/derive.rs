@@ -542,9 +542,10 @@ pub(crate) fn derive(opts: &ImportOptions) -> Result<(Files, ImportReport), Impo
     }
 
     // Capsules at the standing posture: the soles, and nothing else, on
-    // the ground; then the pairs.
+    // the ground (an arm is mounted on it: none of its capsules touches
+    // it); then the pairs.
     strata_model::frames_forward_kinematics(&model, &mut data, &q_stand);
-    if floating {
+    {
         let mut keep = vec![true; collision.capsules.len()];
         for (i, c) in collision.capsules.iter_mut().enumerate() {
             let x = data.world_from_body[capsule_body[i]];

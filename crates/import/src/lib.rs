@@ -27,8 +27,9 @@
 //!   gives each one's volume against the points' bounding box). Feet get
 //!   none: their contact geometry is the sole, and a bounding capsule would
 //!   reach below the sole plane. A capsule that would come within 5 mm of
-//!   the ground at the standing posture (a shin around the ankle) is
-//!   shortened at its lower end, so that only the soles touch the ground.
+//!   the ground at the standing posture (a shin around the ankle; an arm's
+//!   first link at its mount) is shortened at its lower end, so that only
+//!   the soles touch the ground (nothing, for an arm).
 //! - **Feet** (floating base): the lowest bodies of two limbs that reach
 //!   far below the root and split well above the floor, left the one with
 //!   larger y; or `--feet`. No such limb and no `--feet`: the robot is an

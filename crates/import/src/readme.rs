@@ -205,8 +205,9 @@ fn write_all(s: &mut String, f: &Facts) -> std::fmt::Result {
          contain them, meshes by their vertices. Tightness is the capsule's volume over the volume of its points' \
          bounding box along the capsule's axes (a capsule around a cylinder is about 0.8 to 1.1 of it; larger means \
          looser). Feet have no capsule: their soles are their contact geometry. A capsule that would reach within \
-         5 mm of the ground at the standing posture (a shin around the ankle) is shortened at its lower end until \
-         it clears it, so that the soles alone touch the ground; it then no longer bounds that part of the body.\n"
+         5 mm of the ground at the standing posture (a shin around the ankle, an arm's first link at its mount) is \
+         shortened at its lower end until it clears it, so that the soles alone (nothing, for an arm) touch the \
+         ground; it then no longer bounds that part of the body.\n"
     )?;
     writeln!(
         s,

@@ -43,8 +43,9 @@
 //! ground; never for a fixed base), `max_joint_limit_violation` (over the
 //! joints the behaviour's joint-limit constraint guards), `max_foot_slip`,
 //! `max_sink` (deepest sole corner below the ground; null for a fixed
-//! base), `max_com_excursion`, `sim_seconds` and `real_time_factor` (wall
-//! clock, not reproducible) are measured in every scenario, and the robot's
+//! base), `max_com_excursion`, `sim_seconds`, and `real_time_factor`,
+//! `control_cycle_median_us` and `control_cycle_p99_us` (`Controller::update`
+//! alone; wall clock, not reproducible) are measured in every scenario, and the robot's
 //! dimensions are written as `arm_length`, `hip_height`, `foot_size`,
 //! `weight`, `torso_link`, `hand` and `shoulder`; every scenario also checks
 //! that the robot did not fall and the limits held, and on a floating base

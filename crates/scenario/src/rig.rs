@@ -56,6 +56,8 @@ pub(crate) struct Rig {
     pub flips: Vec<(f64, usize, bool)>,
     sample: Sample,
     wall: f64,
+    /// Wall-clock time of each `Controller::update` (ns).
+    cycle_ns: Vec<u64>,
     dt: f64,
 }
 
@@ -142,6 +144,7 @@ impl Rig {
             flips: Vec::new(),
             sample: Sample::default(),
             wall: 0.0,
+            cycle_ns: Vec::new(),
             dt,
         };
         rig.measure();
@@ -158,6 +161,18 @@ impl Rig {
         self.sim.time()
     }
 
+    /// The median and 99th percentile of the control cycles so far (µs,
+    /// wall clock: `Controller::update` alone, without the simulator).
+    pub fn cycle_time(&self) -> Option<(f64, f64)> {
+        let mut t = self.cycle_ns.clone();
+        if t.is_empty() {
+            return None;
+        }
+        t.sort_unstable();
+        let at = |f: f64| t[((t.len() - 1) as f64 * f).round() as usize] as f64 / 1e3;
+        Some((at(0.5), at(0.99)))
+    }
+
     /// Simulated seconds over wall-clock seconds of the loop so far.
     pub fn real_time_factor(&self) -> f64 {
         if self.wall > 0.0 {
@@ -172,10 +187,13 @@ impl Rig {
         let start = Instant::now();
         let time = self.time();
         let sensors = self.sim.sensors();
+        let cycle = Instant::now();
         let out = self
             .controller
             .update(&sensors.q, &sensors.v, self.dt)
             .map_err(|source| ScenarioError::Cycle { time, source })?;
+        self.cycle_ns
+            .push(u64::try_from(cycle.elapsed().as_nanos()).unwrap_or(u64::MAX));
         self.sim
             .step(&out.torque)
             .map_err(|source| ScenarioError::Step { time, source })?;

@@ -507,9 +507,9 @@ pub struct StandingSummary {
     pub wall_seconds: f64,
     /// `sim_seconds / wall_seconds`.
     pub real_time_factor: f64,
-    /// Base height at the start (m).
+    /// Base height at the start (m; 0 for a fixed base).
     pub initial_base_height: f64,
-    /// Base height at the end (m).
+    /// Base height at the end (m; 0 for a fixed base).
     pub final_base_height: f64,
     /// Largest drop of the base below its start height (m).
     pub max_sink: f64,
@@ -605,7 +605,10 @@ pub fn run_standing(
         None => collision.standing_configuration(model)?,
     };
     let q0 = sim.stand(&posture)?;
-    let z0 = q0[2];
+    // A fixed base has no height: 0, so it neither sinks nor falls by it.
+    let floating = model.is_floating();
+    let base_height = |q: &[f64]| if floating { q[2] } else { 0.0 };
+    let z0 = base_height(&q0);
     for p in &options.pushes {
         sim.schedule_push(&p.link, p.force, p.torque, None, p.start, p.duration)?;
     }
@@ -621,7 +624,7 @@ pub fn run_standing(
             ctrl.compute(model, &s.q, &s.v, &mut tau);
         }
         let report = sim.step(&tau)?;
-        let z = sim.q()[2];
+        let z = base_height(sim.q());
         max_sink = max_sink.max(z0 - z);
         let mut touched = false;
         for c in sim.contacts() {
@@ -664,7 +667,7 @@ pub fn run_standing(
             f64::INFINITY
         },
         initial_base_height: z0,
-        final_base_height: sim.q()[2],
+        final_base_height: base_height(sim.q()),
         max_sink: max_sink.max(0.0),
         max_penetration: max_pen,
         fell: fell_at.is_some(),

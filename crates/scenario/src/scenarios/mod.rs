@@ -165,6 +165,10 @@ impl Run {
         s.figure("hand", &d.hand);
         s.figure("shoulder", &d.shoulder);
         s.figure("max_com_excursion", r.max_com_excursion);
+        if let Some((median, p99)) = r.cycle_time() {
+            s.figure("control_cycle_median_us", median);
+            s.figure("control_cycle_p99_us", p99);
+        }
         let names = &r.robot.model.dof_names;
         s.figure(
             "worst_joint",
