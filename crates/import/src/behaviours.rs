@@ -10,11 +10,67 @@
 //! stiffness scales with `1/s`, damping with `1/sqrt(s)`, linear velocity
 //! limits with `sqrt(s)`, angular ones with `1/sqrt(s)`, distances with
 //! `s`; angles (joint-limit margins) do not scale.
+//!
+//! ## Balance: the robot's own inverted pendulum
+//! The centre-of-mass task is the one gain that Froude similarity cannot
+//! carry over from JVRC-1, because what bounds it is the sole, and the
+//! sole's length against the height of the centre of mass is a proportion
+//! of the robot, not of its size. Every acceleration `a` the CoM task asks
+//! for must be made by moving the centre of pressure: on the linear
+//! inverted pendulum (CoM height `z`, `omega = sqrt(g / z)`) the CoM obeys
+//! `x'' = omega^2 (x - p)`, so a law `x'' = -kp e - kd e'` asks for the CoP
+//! `p = x + (kp e + kd e') / omega^2`, and the feet tip as soon as that
+//! leaves the sole. With JVRC-1's task gains (100/s^2, 20/s, scaled) the
+//! law cancels a push almost as it comes: under a push of 10 % of the
+//! weight at the torso for 0.1 s (the `stand` scenario) the planned
+//! support force equals the push (-92 N against 89 N on Talos at the end
+//! of the push, a deceleration of 0.1 g), which needs the CoP `0.1 z`
+//! ahead of the CoM;
+//! Talos (CoM 0.905 m high, sole half-length 9.76 cm: at most 0.108 g)
+//! planned it 11.0 to 11.3 cm ahead of the sole centre (9.4 cm for the
+//! deceleration, 1.6 cm for the angular momentum the lower levels ask
+//! for, mostly the posture resisting the joint motion the push causes:
+//! with the posture all but off, 8.2 cm and Talos stands), and fell.
+//! JVRC-1 (0.874 m, 9.94 cm) and G1 (0.688 m, 8.78 cm) have the longer
+//! feet for their height and stood.
+//!
+//! So `com` gets the gains of capture-point control of the robot's own
+//! pendulum: the capture point `xi = x + x' / omega` diverges as
+//! `xi' = omega (xi - p)`, and `p = xi + (k / omega) (xi - xi_goal)` makes
+//! it converge at rate `k`; written as a CoM law that is
+//! `kp = k omega`, `kd = omega + k`. With `k = omega` (critically damped,
+//! both poles at `-omega`): `kp = omega^2 = g / z`, `kd = 2 omega`, and the
+//! CoP asked for is `p - x_goal = 2 (xi - xi_goal)`, twice the capture
+//! point's offset (the least CoP that stops the pendulum is the capture
+//! point itself): a push whose capture point stays within half the sole
+//! is taken by the ankles alone, whatever the robot's proportions (10 %
+//! of the weight for 0.1 s leaves `x' = 0.098 m/s`, a capture point
+//! `x' / omega` of 3.2 cm on Talos).
+//!
+//! The pendulum length is the leg length the scale is measured on (hip
+//! joint to sole centre; the CoM of JVRC-1, Talos and G1 stands 1.02, 1.11
+//! and 1.00 times as high), which puts `omega` at most 6 % above the
+//! pendulum's and keeps the law Froude consistent (`g / l` scales as
+//! `1 / s`, like every other stiffness). JVRC-1's size gets 11.5/s^2 and
+//! 6.77/s, Talos 12.1/s^2 and 6.95/s: under the same push Talos plans its
+//! CoP at most 6.1 cm ahead of the sole centre (62 % of the half-length),
+//! the CoM moves 10 mm and comes back; JVRC-1 plans 5.7 cm (57 %, 7.8 cm
+//! with its task gains).
+//!
+//! The other tasks keep JVRC-1's gains scaled by size. The hip height is
+//! vertical; the torso's orientation keeps the trunk's angular momentum
+//! out of the CoP (with JVRC-1's CoM gains, softening the torso or the hip
+//! to 10/s^2, 3/s did not save Talos), and with the balance law above the
+//! posture's share of the CoP is 4 mm.
 
 use strata_schemas::behaviour::{CategoryMsg, KindMsg, LevelMsg, PrimitiveMsg};
 use strata_schemas::{BehaviourSpec, GainsMsg, GoalMsg, PerAxis, Policy};
 
+use crate::derive::JVRC1_LEG_LENGTH;
 use crate::sole::round_dec;
+
+/// Gravity (m/s^2), for the balance gains.
+const GRAVITY: f64 = 9.81;
 
 /// Coulomb friction of the feet (JVRC-1's).
 pub(crate) const FRICTION: f64 = 0.6;
@@ -81,6 +137,26 @@ impl Scale {
             damping: Some(PerAxis::Uniform(self.damping(20.0))),
             max_velocity: (!angular).then_some(Some(self.speed(0.3))),
             max_angular_velocity: angular.then_some(Some(self.angular_speed(1.0))),
+            ..GainsMsg::default()
+        }
+    }
+
+    /// The pendulum frequency `omega = sqrt(g / l)` (1/s) of a leg `l`
+    /// long (the scale's reference, JVRC-1's leg, times the scale).
+    fn pendulum_frequency(&self) -> f64 {
+        (GRAVITY / (JVRC1_LEG_LENGTH * self.0)).sqrt()
+    }
+
+    /// The centre-of-mass task's gains: capture-point control of the
+    /// robot's inverted pendulum converging at its own rate `omega`,
+    /// `omega^2` and `2 omega` (see the module's doc), and JVRC-1's velocity
+    /// limit.
+    fn balance(&self) -> GainsMsg {
+        let omega = self.pendulum_frequency();
+        GainsMsg {
+            stiffness: Some(PerAxis::Uniform(sig(omega * omega))),
+            damping: Some(PerAxis::Uniform(sig(2.0 * omega))),
+            max_velocity: Some(Some(self.speed(0.3))),
             ..GainsMsg::default()
         }
     }
@@ -202,7 +278,7 @@ pub(crate) fn behaviours(names: &Names, scale: Scale) -> [BehaviourSpec; 2] {
                 KindMsg::CenterOfMass {
                     axes: [true, true, false],
                 },
-                scale.task(false),
+                scale.balance(),
             )]
         } else {
             Vec::new()
@@ -351,5 +427,18 @@ mod tests {
         assert_eq!(s.distance(0.03), 0.12);
         let one = Scale(1.0);
         assert_eq!(one.task(false).stiffness, Some(PerAxis::Uniform(100.0)));
+    }
+
+    #[test]
+    fn balance_gains_are_the_pendulum_s_and_scale_as_froude() {
+        // JVRC-1's leg, 0.8557 m: omega = 3.386/s.
+        let one = Scale(1.0).balance();
+        assert_eq!(one.stiffness, Some(PerAxis::Uniform(11.5)));
+        assert_eq!(one.damping, Some(PerAxis::Uniform(6.77)));
+        assert_eq!(one.max_velocity, Some(Some(0.3)));
+        // A quarter of the leg: omega doubles.
+        let s = Scale(0.25).balance();
+        assert_eq!(s.stiffness, Some(PerAxis::Uniform(45.9)));
+        assert_eq!(s.damping, Some(PerAxis::Uniform(13.5)));
     }
 }

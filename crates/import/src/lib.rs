@@ -50,7 +50,10 @@
 //!   posture (overlapping, or active from the first cycle in the posture
 //!   the robot stands in).
 //! - **Behaviours**: `stand` and `reach` with every actuated joint in the
-//!   joint-limit constraint, gains JVRC-1's scaled to the robot's size.
+//!   joint-limit constraint, gains JVRC-1's scaled to the robot's size
+//!   (Froude similarity), but the centre of mass's: capture-point control
+//!   of the robot's own inverted pendulum, `g / l` and `2 sqrt(g / l)` for
+//!   a leg `l` long (the `behaviours` module derives why).
 //!
 //! The same input (URDF, meshes, options) gives the same bytes: every
 //! collection is ordered, numbers are rounded and written by `serde_json`,

@@ -323,6 +323,19 @@ fn write_all(s: &mut String, f: &Facts) -> std::fmt::Result {
         f.scale,
         f.scale.sqrt()
     )?;
+    if !f.fixed_base {
+        let omega = (9.81 / f.length).sqrt();
+        writeln!(
+            s,
+            "- `com` is the exception: its gains are capture-point control of the robot's own inverted pendulum, \
+             stiffness g / l = {:.3} /s^2 and damping 2 sqrt(g / l) = {:.3} /s for the leg length l = {:.4} m, so \
+             that a push is taken by the ankles as long as its capture point stays within half the sole (JVRC-1's \
+             task gains would ask a centre of pressure beyond short feet).",
+            omega * omega,
+            2.0 * omega,
+            f.length
+        )?;
+    }
 
     for line in &f.task_axes {
         writeln!(s, "- {line}")?;

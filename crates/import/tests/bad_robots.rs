@@ -267,68 +267,114 @@ fn warned(flaws: Flaws) -> (ImportReport, String) {
     (report, warnings)
 }
 
+/// A flaw, the error kind it must give, and what the message must name.
+type Refusal = (
+    &'static str,
+    Flaws,
+    fn(&ImportError) -> bool,
+    &'static [&'static str],
+);
+
+/// Each flaw that leaves nothing to stand on is refused, nothing written,
+/// with a message naming the link, the file or the option to pass.
 #[test]
-fn a_urdf_without_inertias_is_refused_naming_a_link() {
-    let e = refused(Flaws {
-        no_inertias: true,
-        ..Flaws::default()
-    });
-    assert!(matches!(e, ImportError::Model { .. }), "{e}");
-    let text = e.to_string();
-    assert!(
-        text.contains("carry no inertia") && text.contains("link '"),
-        "{e}"
-    );
+fn flaws_that_leave_no_robot_are_refused_naming_what_is_missing() {
+    let cases: [Refusal; 4] = [
+        (
+            "no inertias",
+            Flaws {
+                no_inertias: true,
+                ..Flaws::default()
+            },
+            |e| matches!(e, ImportError::Model { .. }),
+            &["carry no inertia", "link '"],
+        ),
+        (
+            "a foot without geometry",
+            Flaws {
+                foot_without_geometry: true,
+                ..Flaws::default()
+            },
+            |e| matches!(e, ImportError::FootWithoutGeometry { .. }),
+            &["'l_ankle_roll'"],
+        ),
+        (
+            "a missing mesh on a foot",
+            Flaws {
+                foot_mesh: Some("meshes/foot.stl".into()),
+                ..Flaws::default()
+            },
+            |e| matches!(e, ImportError::FootWithoutGeometry { .. }),
+            &["meshes/foot.stl", "not found"],
+        ),
+        (
+            "one leg",
+            Flaws {
+                one_leg: true,
+                ..Flaws::default()
+            },
+            |e| matches!(e, ImportError::OneLeg { .. }),
+            &["found one leg chain, not two", "'l_ankle_roll'", "--feet"],
+        ),
+    ];
+    for (what, flaws, kind, named) in cases {
+        let e = refused(flaws);
+        assert!(kind(&e), "{what}: {e}");
+        let text = e.to_string();
+        for n in named {
+            assert!(text.contains(n), "{what}: {text:?} does not name {n:?}");
+        }
+    }
 }
 
+/// Each flaw the import can make up for is a warning naming the link or
+/// joint and what was assumed; the robot still imports and its behaviours
+/// build.
 #[test]
-fn a_zero_mass_link_is_a_warning_naming_it() {
-    let (_, w) = warned(Flaws {
-        massless: Some("l_hip_yaw"),
-        ..Flaws::default()
-    });
-    assert!(w.contains("'l_hip_yaw'") && w.contains("no mass"), "{w}");
-}
-
-#[test]
-fn a_foot_without_geometry_is_refused_naming_it() {
-    let e = refused(Flaws {
-        foot_without_geometry: true,
-        ..Flaws::default()
-    });
-    assert!(matches!(e, ImportError::FootWithoutGeometry { .. }), "{e}");
-    assert!(e.to_string().contains("'l_ankle_roll'"), "{e}");
-}
-
-#[test]
-fn a_missing_mesh_is_a_warning_naming_the_link_the_file_and_where_it_was_looked_for() {
-    let (report, w) = warned(Flaws {
-        hand_mesh: Some("package://nowhere/meshes/hand.stl".into()),
-        ..Flaws::default()
-    });
-    assert!(
-        w.contains("link 'r_wrist'")
-            && w.contains("package://nowhere/meshes/hand.stl")
-            && w.contains("not found (looked in"),
-        "{w}"
-    );
-    assert!(w.contains("no capsule"), "{w}");
-    // The hand is still found and reached for; it has no capsule.
-    assert_eq!(report.hands[1], "r_wrist");
-}
-
-#[test]
-fn a_missing_mesh_on_a_foot_is_refused_with_the_mesh_named() {
-    let e = refused(Flaws {
-        foot_mesh: Some("meshes/foot.stl".into()),
-        ..Flaws::default()
-    });
-    assert!(matches!(e, ImportError::FootWithoutGeometry { .. }), "{e}");
-    let text = e.to_string();
-    assert!(
-        text.contains("meshes/foot.stl") && text.contains("not found"),
-        "{e}"
-    );
+fn flaws_that_can_be_assumed_away_are_warnings_naming_the_link_and_the_assumption() {
+    let cases: [(&str, Flaws, &[&str]); 3] = [
+        (
+            "a massless link",
+            Flaws {
+                massless: Some("l_hip_yaw"),
+                ..Flaws::default()
+            },
+            &["'l_hip_yaw'", "no mass"],
+        ),
+        (
+            "a missing hand mesh",
+            Flaws {
+                hand_mesh: Some("package://nowhere/meshes/hand.stl".into()),
+                ..Flaws::default()
+            },
+            &[
+                "link 'r_wrist'",
+                "package://nowhere/meshes/hand.stl",
+                "not found (looked in",
+                "no capsule",
+            ],
+        ),
+        (
+            "a joint without limits",
+            Flaws {
+                no_limits: Some("l_elbow_joint"),
+                ..Flaws::default()
+            },
+            &[
+                "joint 'l_elbow_joint' has no position limits",
+                "assumed unbounded",
+                "joint 'l_elbow_joint' has no effort limit",
+            ],
+        ),
+    ];
+    for (what, flaws, named) in cases {
+        let (report, w) = warned(flaws);
+        for n in named {
+            assert!(w.contains(n), "{what}: {w:?} does not name {n:?}");
+        }
+        // The hand is still found and reached for, with or without a capsule.
+        assert_eq!(report.hands[1], "r_wrist", "{what}");
+    }
 }
 
 #[test]
@@ -361,39 +407,6 @@ fn malformed_meshes_are_warnings_naming_the_file() {
             "{name}: {w}"
         );
     }
-}
-
-#[test]
-fn a_joint_without_limits_is_a_warning_naming_it() {
-    let (_, w) = warned(Flaws {
-        no_limits: Some("l_elbow_joint"),
-        ..Flaws::default()
-    });
-    assert!(
-        w.contains("joint 'l_elbow_joint' has no position limits")
-            && w.contains("assumed unbounded"),
-        "{w}"
-    );
-    assert!(
-        w.contains("joint 'l_elbow_joint' has no effort limit"),
-        "{w}"
-    );
-}
-
-#[test]
-fn one_leg_is_refused_asking_for_feet() {
-    let e = refused(Flaws {
-        one_leg: true,
-        ..Flaws::default()
-    });
-    assert!(matches!(e, ImportError::OneLeg { .. }), "{e}");
-    let text = e.to_string();
-    assert!(
-        text.contains("found one leg chain, not two")
-            && text.contains("'l_ankle_roll'")
-            && text.contains("--feet"),
-        "{text}"
-    );
 }
 
 #[test]

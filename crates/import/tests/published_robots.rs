@@ -61,47 +61,53 @@ fn check_humanoid(out: &Path, report: &ImportReport, feet: [&str; 2], hands: [&s
     assert!(report.self_collision_pairs > 0 && report.capsules > 10);
 }
 
+/// Imports the humanoid `(package folder, URDF, id)` into a temporary
+/// folder and checks it ([`check_humanoid`]); `None` when the package
+/// cannot be fetched.
+fn humanoid(
+    (robot, urdf, id): (&str, &str, &str),
+    feet: [&str; 2],
+    hands: [&str; 2],
+) -> Option<ImportReport> {
+    let out = tempfile::tempdir().unwrap();
+    let report = import_named(robot, urdf, id, out.path())?;
+    check_humanoid(out.path(), &report, feet, hands);
+    Some(report)
+}
+
 /// Talos as published: its sensor frames are point masses (a mass and a
 /// zero rotational inertia, welded to a moving body), which the model
 /// accepts.
 #[test]
 fn talos_imports_and_stands() {
-    let out = tempfile::tempdir().unwrap();
-    let Some(report) = import_named(
-        "talos_data",
-        "talos_data/robots/talos_reduced.urdf",
-        "talos",
-        out.path(),
+    let Some(report) = humanoid(
+        (
+            "talos_data",
+            "talos_data/robots/talos_reduced.urdf",
+            "talos",
+        ),
+        ["leg_left_6_link", "leg_right_6_link"],
+        ["arm_left_7_link", "arm_right_7_link"],
     ) else {
         return;
     };
-    check_humanoid(
-        out.path(),
-        &report,
-        ["leg_left_6_link", "leg_right_6_link"],
-        ["arm_left_7_link", "arm_right_7_link"],
-    );
     assert_eq!(report.head.as_deref(), Some("head_2_link"));
     assert_eq!(report.torso.as_deref(), Some("torso_2_link"));
 }
 
 #[test]
 fn g1_imports_and_stands() {
-    let out = tempfile::tempdir().unwrap();
-    let Some(report) = import_named(
-        "g1_description",
-        "g1_description/urdf/g1_29dof_rev_1_0.urdf",
-        "",
-        out.path(),
+    let Some(report) = humanoid(
+        (
+            "g1_description",
+            "g1_description/urdf/g1_29dof_rev_1_0.urdf",
+            "",
+        ),
+        ["left_ankle_roll_link", "right_ankle_roll_link"],
+        ["left_wrist_yaw_link", "right_wrist_yaw_link"],
     ) else {
         return;
     };
-    check_humanoid(
-        out.path(),
-        &report,
-        ["left_ankle_roll_link", "right_ankle_roll_link"],
-        ["left_wrist_yaw_link", "right_wrist_yaw_link"],
-    );
     // G1's head is a link fixed to the torso.
     assert_eq!(report.head.as_deref(), Some("head_link"));
 }

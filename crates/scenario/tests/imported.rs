@@ -9,8 +9,7 @@
 //! Asserted: the robot did not fall; on a humanoid the soles neither
 //! slipped nor sank by 1 mm; the hand step of 10 % of the arm length was
 //! reached within 1 cm in 3 s; every primitive of `reach` was feasible at
-//! rest. The tests that the imported behaviours do not pass yet are
-//! ignored, each with the cause found.
+//! rest.
 
 use std::path::Path;
 
@@ -95,13 +94,10 @@ fn assert_feasible_at_rest(s: &ScenarioSummary) {
     assert!(infeasible.is_empty(), "infeasible at rest: {infeasible:?}");
 }
 
-/// Talos recovers 45 N at its torso but not 89 N (10 % of its weight): the
-/// planned ankle torque exceeds what its soles carry (a 10 % push at the
-/// torso link, about 1.1 m high, is 98 N m against the 81 N m of the
-/// weight over the sole's front edge, 9.2 cm ahead of the ankle); the feet
-/// turn infeasible during the push, tip and the robot falls.
+/// Talos has short feet for its height (sole half-length 9.8 cm, CoM
+/// 0.9 m high): it recovers because the imported balance gains are its own
+/// pendulum's (`strata-import`'s `behaviours` module), not JVRC-1's.
 #[test]
-#[ignore = "Talos falls under a push of 10 % of its weight: the planned ankle torque exceeds its soles' (see the doc comment)"]
 fn talos_stands_and_recovers_from_a_push_of_a_tenth_of_its_weight() {
     let Some(s) = run(TALOS, "stand") else {
         return;

@@ -319,19 +319,21 @@ mod tests {
             .collect()
     }
 
+    /// JVRC-1's body and a recorder of it into `path`.
+    fn jvrc1_recorder(path: &std::path::Path) -> (RobotBody, RerunRecorder) {
+        let body = RobotBody::load("jvrc1", &robot_dir(), &PackagePath::new()).unwrap();
+        let sink = Sink::Save(path.to_path_buf());
+        let rec = RerunRecorder::new("jvrc1", &robot_dir(), &PackagePath::new(), &sink).unwrap();
+        (body, rec)
+    }
+
     #[test]
     fn a_few_samples_record_to_a_non_empty_rrd_file() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("scenario.rrd");
-        let body = RobotBody::load("jvrc1", &robot_dir(), &PackagePath::new()).unwrap();
+        let (body, rec) = jvrc1_recorder(&path);
         {
-            let mut rec = RerunRecorder::new(
-                "jvrc1",
-                &robot_dir(),
-                &PackagePath::new(),
-                &Sink::Save(path.clone()),
-            )
-            .unwrap();
+            let mut rec = rec;
             for s in samples(&body, 250) {
                 rec.record(&s);
             }
@@ -352,14 +354,7 @@ mod tests {
     fn a_sample_of_the_wrong_size_is_skipped_without_panicking() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("bad.rrd");
-        let body = RobotBody::load("jvrc1", &robot_dir(), &PackagePath::new()).unwrap();
-        let mut rec = RerunRecorder::new(
-            "jvrc1",
-            &robot_dir(),
-            &PackagePath::new(),
-            &Sink::Save(path.clone()),
-        )
-        .unwrap();
+        let (body, mut rec) = jvrc1_recorder(&path);
         let mut s = samples(&body, 1).remove(0);
         s.q.truncate(3);
         s.effective_masses[0].rows = 5;

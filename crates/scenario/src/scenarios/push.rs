@@ -8,22 +8,34 @@ use strata_sim::World;
 use super::{Outcome, Run};
 use crate::options::ScenarioOptions;
 use crate::plot::Panel;
+use crate::rig::Rig;
 
 /// The push (world `+x`) as a fraction of the robot's weight `m g`.
 const PUSH_FRACTION: f64 = 0.13;
 /// How long the push lasts (s).
-const PUSH_DURATION: f64 = 0.1;
+pub(crate) const PUSH_DURATION: f64 = 0.1;
 /// Recovered: CoM back within this distance of its start (m).
 const RECOVERED_WITHIN: f64 = 0.005;
 
 pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
-    let mut run = Run::new("push", options, "stand", World::default())?;
+    let run = Run::new("push", options, "stand", World::default())?;
     if run.rig.z0.is_none() {
         return Err(run.unsupported("feet to stand on (a floating base)"));
     }
+    let recovery = run.seconds(3.4, 1.4);
+    recover(run, PUSH_FRACTION, 0.5, recovery)
+}
+
+/// Stands until `at`, pushes the torso link forward (world `+x`) with
+/// `fraction` of the robot's weight for [`PUSH_DURATION`], and checks that
+/// the CoM is back within [`RECOVERED_WITHIN`] of its start `recovery`
+/// seconds after the push (what `push` and `stand` share).
+pub(crate) fn recover(mut run: Run, fraction: f64, at: f64, recovery: f64) -> Outcome {
     let link = run.torso()?;
-    let before = 0.5;
-    let after = run.seconds(3.5, 1.5);
+    let force = [fraction * run.rig.dims.weight, 0.0, 0.0];
+    run.rig
+        .sim
+        .schedule_push(&link, force, [0.0; 3], None, at, PUSH_DURATION)?;
     run.panels = vec![
         Panel::new("CoM offset from its start", "m", &["x", "y"]),
         Panel::new("base height change", "m", &["z - z0"]),
@@ -33,34 +45,38 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
             &["left_foot", "right_foot"],
         ),
     ];
-    let (force, duration) = (
-        [PUSH_FRACTION * run.rig.dims.weight, 0.0, 0.0],
-        PUSH_DURATION,
-    );
-    run.rig
-        .sim
-        .schedule_push(&link, force, [0.0; 3], None, before, duration)?;
     let com0 = run.rig.com0;
     let z0 = run.rig.z0.unwrap_or_default();
-    run.watch(before + after, |rig, panels| {
+    let plot = |rig: &Rig, panels: &mut [Panel]| {
         let t = rig.time();
         let c = rig.com() - com0;
         panels[0].push(t, &[c.x(), c.y()]);
         panels[1].push(t, &[rig.base_height().unwrap_or(z0) - z0]);
         panels[2].push(t, &[rig.margin("left_foot"), rig.margin("right_foot")]);
-    })?;
+    };
+    run.watch(at, plot)?;
+    let before = run.rig.com() - com0;
+    let standing_drift = run.rig.max_com_excursion;
+    run.watch(at + PUSH_DURATION + recovery, plot)?;
     let offset = run.rig.com() - com0;
     let final_offset = offset.x().hypot(offset.y());
     let s = &mut run.summary;
     s.final_task_error = Some(final_offset);
     s.figure("push_link", &link);
     s.figure("push_force", force);
-    s.figure("push_duration", duration);
-    s.figure("push_impulse", force[0].hypot(force[1]) * duration);
+    s.figure("push_duration", PUSH_DURATION);
+    s.figure("push_impulse", force[0] * PUSH_DURATION);
+    s.figure("com_offset_before_push", before.x().hypot(before.y()));
+    s.figure("com_excursion_while_standing", standing_drift);
+    s.figure("recovered_com_offset", final_offset);
     s.check(
         "recovered",
         final_offset < RECOVERED_WITHIN,
-        format!("CoM {:.2} mm from its start at the end", 1e3 * final_offset),
+        format!(
+            "CoM {:.2} mm from its start {recovery:.1} s after a {:.0} N push",
+            1e3 * final_offset,
+            force[0]
+        ),
     );
     Ok(run.finish())
 }
