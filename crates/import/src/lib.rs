@@ -65,7 +65,7 @@
 //!   `--feet`, `--hands` and `--head`, and its soles may be wrong.
 //! - Only one capsule per body (no boxes); a body of two distant parts gets
 //!   a long capsule. Every pair that passes the rules is kept: a robot with
-//!   fingers gets hundreds of pairs (JVRC-1: 421, against the 32 of its
+//!   fingers gets hundreds of pairs (JVRC-1: 420, against the 36 of its
 //!   hand-made file), which the controller checks every cycle.
 //! - `--fixed-base` on a robot with legs finds its hands among all limb
 //!   ends, legs included: pass `--hands` (and `--head`) for it. Links welded to the world of a fixed-base robot get no
