@@ -656,7 +656,7 @@ fn bench_cycle_adds_the_reference_control_cycle_with_its_breakdown() {
 #[test]
 fn bench_cycle_on_a_robot_without_collision_model_is_a_clear_error() {
     let out = strata_on(
-        "xarm7",
+        "planar3",
         &["bench", "--cycle", "--samples", "2", "--floating"],
     )
     .output()

@@ -8,6 +8,7 @@ mod common;
 use std::path::Path;
 
 use strata_import::{ImportError, ImportOptions, ImportReport, import};
+use strata_testkit::published;
 
 const INERTIA: &str = r#"<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>"#;
 
@@ -374,6 +375,99 @@ fn flaws_that_can_be_assumed_away_are_warnings_naming_the_link_and_the_assumptio
         }
         // The hand is still found and reached for, with or without a capsule.
         assert_eq!(report.hands[1], "r_wrist", "{what}");
+    }
+}
+
+/// The hand's mesh read from each supported format: a box 8 x 4 x 10 cm
+/// as STL and OBJ written here, and a published COLLADA file (Panda's
+/// `link7.dae`, from example-robot-data); each gives the hand a capsule
+/// that bounds it and no warning.
+#[test]
+fn stl_obj_and_collada_meshes_give_the_hand_a_bounding_capsule() {
+    let corners: Vec<[f64; 3]> = (0..8)
+        .map(|i| {
+            let pick = |bit: usize, half: f64| if i & bit == 0 { -half } else { half };
+            [pick(1, 0.04), pick(2, 0.02), pick(4, 0.05)]
+        })
+        .collect();
+    // Twelve triangles of the box, by corner index.
+    let faces = [
+        [0, 1, 3],
+        [0, 3, 2],
+        [4, 6, 7],
+        [4, 7, 5],
+        [0, 4, 5],
+        [0, 5, 1],
+        [2, 3, 7],
+        [2, 7, 6],
+        [0, 2, 6],
+        [0, 6, 4],
+        [1, 5, 7],
+        [1, 7, 3],
+    ];
+    let v = |c: &[f64; 3]| format!("{} {} {}", c[0], c[1], c[2]);
+    let obj: String = corners
+        .iter()
+        .map(|c| format!("v {}\n", v(c)))
+        .collect::<String>()
+        + &faces
+            .iter()
+            .map(|f| format!("f {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1))
+            .collect::<String>();
+    let stl = format!(
+        "solid box\n{}endsolid box\n",
+        faces
+            .iter()
+            .map(|f| format!(
+                "facet normal 0 0 0\nouter loop\nvertex {}\nvertex {}\nvertex {}\nendloop\nendfacet\n",
+                v(&corners[f[0]]),
+                v(&corners[f[1]]),
+                v(&corners[f[2]])
+            ))
+            .collect::<String>()
+    );
+    let mut meshes = vec![
+        ("hand.stl".to_string(), Some(stl.into_bytes()), 0.1),
+        ("hand.obj".to_string(), Some(obj.into_bytes()), 0.1),
+    ];
+    if let Some(robots) = published::example_robot_data(&["panda_description"]) {
+        let dae = robots.join("panda_description/meshes/visual/link7.dae");
+        meshes.push((dae.display().to_string(), None, 0.05));
+    }
+    for (name, bytes, longest) in meshes {
+        let dir = tempfile::tempdir().unwrap();
+        let filename = match bytes {
+            Some(bytes) => {
+                std::fs::create_dir_all(dir.path().join("meshes")).unwrap();
+                std::fs::write(dir.path().join("meshes").join(&name), bytes).unwrap();
+                format!("meshes/{name}")
+            }
+            None => name.clone(),
+        };
+        let flaws = Flaws {
+            hand_mesh: Some(filename),
+            ..Flaws::default()
+        };
+        let report = try_import(dir.path(), &humanoid(&flaws)).unwrap();
+        assert!(report.warnings.is_empty(), "{name}: {:?}", report.warnings);
+        let collision = strata_model::RobotCollision::from_json_file(
+            dir.path().join("out/synthetic/collision.json"),
+        )
+        .unwrap();
+        let hand = collision
+            .capsules
+            .iter()
+            .find(|c| c.link == "r_wrist")
+            .unwrap_or_else(|| panic!("{name}: no capsule on the hand"));
+        let span = (0..3)
+            .map(|k| (hand.a[k] - hand.b[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(
+            span + 2.0 * hand.radius >= longest - 1e-6,
+            "{name}: capsule {span} + 2 x {} shorter than the mesh's {longest}",
+            hand.radius
+        );
     }
 }
 
