@@ -212,8 +212,9 @@ pub(crate) struct Robots {
 
 impl Robots {
     /// Loads every `<dir>/<robot>/<robot>.urdf` and its
-    /// `behaviours/*.json`. Behaviours that do not validate are skipped with
-    /// a warning. A missing folder gives no robots.
+    /// `behaviours/*.json`. A robot whose model or collision file does not
+    /// load, and behaviours that do not validate, are skipped with a
+    /// warning naming them. A missing folder gives no robots.
     pub fn load(dir: &Path) -> Result<Robots, SupervisorError> {
         let robots = Robots::default();
         if !dir.is_dir() {
@@ -235,7 +236,13 @@ impl Robots {
             if !urdf.is_file() {
                 continue;
             }
-            let model = RobotModel::load(&urdf)?;
+            let model = match RobotModel::load(&urdf) {
+                Ok(model) => model,
+                Err(e) => {
+                    tracing::warn!(robot = %name, error = %e, "robot folder skipped");
+                    continue;
+                }
+            };
             let robot = Robot::new(name.clone(), Some(model));
             load_library(&robot, &library_dir(&dir.join(&name)));
             robots.insert(robot);
@@ -319,6 +326,23 @@ mod tests {
             position: Some([x, 0.0, 1.0]),
             ..GoalMsg::default()
         }
+    }
+
+    #[test]
+    fn a_broken_robot_folder_is_skipped_and_the_others_load() {
+        let dir = tempfile::tempdir().unwrap();
+        let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/planar3");
+        std::fs::create_dir_all(dir.path().join("planar3")).unwrap();
+        std::fs::copy(
+            shipped.join("planar3.urdf"),
+            dir.path().join("planar3/planar3.urdf"),
+        )
+        .unwrap();
+        std::fs::create_dir_all(dir.path().join("broken")).unwrap();
+        std::fs::write(dir.path().join("broken/broken.urdf"), "<robot name=").unwrap();
+        let robots = Robots::load(dir.path()).unwrap();
+        assert!(robots.get("planar3").is_some_and(|r| r.model.is_some()));
+        assert!(robots.get("broken").is_none());
     }
 
     #[test]
