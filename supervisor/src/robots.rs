@@ -328,6 +328,36 @@ mod tests {
         }
     }
 
+    /// Behaviours that name each other as fallbacks (a -> b -> a) never
+    /// enter the library: a fallback must name a behaviour already in it,
+    /// so a cycle has no first member; one that names a loaded behaviour
+    /// does enter it.
+    #[test]
+    fn a_fallback_cycle_is_refused_and_a_fallback_to_a_loaded_behaviour_is_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let robot_dir = dir.path().join("planar3");
+        std::fs::create_dir_all(robot_dir.join("behaviours")).unwrap();
+        let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/planar3");
+        std::fs::copy(shipped.join("planar3.urdf"), robot_dir.join("planar3.urdf")).unwrap();
+        let behaviour = |name: &str, fallback: Option<&str>| {
+            let fallback = fallback.map_or(String::new(), |f| {
+                format!(r#""policy":"switch","fallback":"{f}","#)
+            });
+            let text = format!(
+                r#"{{"name":"{name}",{fallback}"levels":[{{"name":"postures","category":"posture","primitives":[{{"name":"posture","kind":{{"type":"joint_posture"}}}}]}}]}}"#
+            );
+            std::fs::write(robot_dir.join(format!("behaviours/{name}.json")), text).unwrap();
+        };
+        behaviour("a", Some("b"));
+        behaviour("b", Some("a"));
+        behaviour("c", Some("hold"));
+        behaviour("hold", None);
+        let robots = Robots::load(dir.path()).unwrap();
+        let robot = robots.get("planar3").unwrap();
+        assert!(!robot.has_behaviour("a") && !robot.has_behaviour("b"));
+        assert!(robot.has_behaviour("hold") && robot.has_behaviour("c"));
+    }
+
     #[test]
     fn a_broken_robot_folder_is_skipped_and_the_others_load() {
         let dir = tempfile::tempdir().unwrap();
