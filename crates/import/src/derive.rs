@@ -1148,11 +1148,5 @@ fn model_warnings(model: &Model, robot: &urdf_rs::Robot, warnings: &mut Vec<Stri
                 body.joint_name
             ));
         }
-        if !lim.effort.is_finite() {
-            warnings.push(format!(
-                "joint '{}' has no effort limit; assumed unlimited torque (no saturation)",
-                body.joint_name
-            ));
-        }
     }
 }

@@ -22,7 +22,10 @@ struct Flaws {
     hand_mesh: Option<String>,
     /// The same for the left foot.
     foot_mesh: Option<String>,
+    /// A joint whose `<limit>` has an effort but no position limits.
     no_limits: Option<&'static str>,
+    /// A joint without `<limit>` at all (no effort limit either).
+    no_limit_element: Option<&'static str>,
     one_leg: bool,
 }
 
@@ -41,8 +44,10 @@ fn link(name: &str, mass: f64, origin: &str, geometry: &str, flaws: &Flaws) -> S
 }
 
 fn joint(name: &str, parent: &str, child: &str, xyz: &str, axis: &str, flaws: &Flaws) -> String {
-    let limit = if flaws.no_limits == Some(name) {
+    let limit = if flaws.no_limit_element == Some(name) {
         String::new()
+    } else if flaws.no_limits == Some(name) {
+        r#"<limit effort="200" velocity="10"/>"#.to_string()
     } else {
         r#"<limit lower="-2" upper="2" effort="200" velocity="10"/>"#.to_string()
     };
@@ -280,7 +285,7 @@ type Refusal = (
 /// with a message naming the link, the file or the option to pass.
 #[test]
 fn flaws_that_leave_no_robot_are_refused_naming_what_is_missing() {
-    let cases: [Refusal; 4] = [
+    let cases: [Refusal; 5] = [
         (
             "no inertias",
             Flaws {
@@ -298,6 +303,15 @@ fn flaws_that_leave_no_robot_are_refused_naming_what_is_missing() {
             },
             |e| matches!(e, ImportError::FootWithoutGeometry { .. }),
             &["'l_ankle_roll'"],
+        ),
+        (
+            "a joint without <limit>: no effort limit",
+            Flaws {
+                no_limit_element: Some("l_elbow_joint"),
+                ..Flaws::default()
+            },
+            |e| matches!(e, ImportError::Model { .. }),
+            &["joint 'l_elbow_joint'", "no effort limit"],
         ),
         (
             "a missing mesh on a foot",
@@ -364,7 +378,6 @@ fn flaws_that_can_be_assumed_away_are_warnings_naming_the_link_and_the_assumptio
             &[
                 "joint 'l_elbow_joint' has no position limits",
                 "assumed unbounded",
-                "joint 'l_elbow_joint' has no effort limit",
             ],
         ),
     ];

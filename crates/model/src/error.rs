@@ -121,6 +121,16 @@ pub enum ModelError {
         /// The joint.
         joint: String,
     },
+    /// A moving joint has no effort limit (`effort="0"`, or no `<limit>`):
+    /// its actuator's torque or force limit is unknown, and an infinite one
+    /// would never saturate.
+    #[error(
+        "joint '{joint}' moves but has no effort limit (effort=\"0\" or no <limit>): give its actuator's torque or force limit as <limit effort=\"...\">"
+    )]
+    NoEffortLimit {
+        /// The joint.
+        joint: String,
+    },
     /// A joint's lower limit is above its upper limit.
     #[error("joint '{joint}' has lower limit {lower} above upper limit {upper}")]
     InvalidLimits {

@@ -72,7 +72,9 @@ pub struct JointLimits {
     pub lower: f64,
     /// Upper position limit (rad or m); `+inf` for continuous joints.
     pub upper: f64,
-    /// Maximum effort (N m or N); `+inf` when the URDF gives none.
+    /// Maximum effort (N m or N). The URDF must give it for every moving
+    /// joint (`ModelError::NoEffortLimit`); `+inf` only for a mimic joint
+    /// without one.
     pub effort: f64,
     /// Maximum velocity (rad/s or m/s); `+inf` when the URDF gives none.
     pub velocity: f64,

@@ -492,8 +492,16 @@ fn pose(p: &urdf_rs::Pose) -> Se3 {
     Se3::new(Mat3::from_rpy(r, pi, y), Vec3(p.xyz.0))
 }
 
+/// A moving joint's limits. Its effort limit must be given (a mimic
+/// joint's may be left at zero: its master drives it); a zero velocity
+/// limit means none.
 fn joint_limits(j: &urdf_rs::Joint) -> Result<JointLimits, ModelError> {
     let l = &j.limit;
+    if l.effort <= 0.0 && j.mimic.is_none() {
+        return Err(ModelError::NoEffortLimit {
+            joint: j.name.clone(),
+        });
+    }
     let inf_if_zero = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
     match j.joint_type {
         urdf_rs::JointType::Continuous => Ok(JointLimits {

@@ -149,6 +149,29 @@ fn a_point_mass_is_accepted_welded_to_a_body_and_refused_as_a_moving_link() {
     assert_matches!(&err, ModelError::InvalidInertia { link, .. } if link == "link2");
 }
 
+/// A moving joint must say what its actuator can give: `effort="0"` and a
+/// missing `<limit>` are load errors naming the joint, not an infinite
+/// limit that never saturates.
+#[test]
+fn a_moving_joint_without_an_effort_limit_is_an_error_naming_it() {
+    for (inner, why) in [
+        (
+            r#"<origin xyz="0 0 0.2"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="0" velocity="1"/>"#,
+            "effort 0",
+        ),
+        (
+            r#"<origin xyz="0 0 0.2"/><axis xyz="0 0 1"/>"#,
+            "no <limit>",
+        ),
+    ] {
+        let mut parts = arm();
+        parts[4] = joint_with("j2", "revolute", "link1", "link2", inner);
+        let err = build(&robot(&parts)).unwrap_err();
+        assert_matches!(&err, ModelError::NoEffortLimit { joint } if joint == "j2", "{why}");
+        assert_names(&err, &["j2", "effort"]);
+    }
+}
+
 #[test]
 fn a_moving_leaf_link_without_inertial_is_missing_inertia() {
     let mut parts = arm();

@@ -435,7 +435,7 @@ fn dof_names_follow_the_depth_first_walk_in_declaration_order() {
     ] {
         star += &format!(
             r#"<link name="{child}"><inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>
-<joint name="{j}" type="continuous"><parent link="{parent}"/><child link="{child}"/><origin xyz="0.1 0 0"/><axis xyz="0 0 1"/></joint>"#
+<joint name="{j}" type="continuous"><parent link="{parent}"/><child link="{child}"/><origin xyz="0.1 0 0"/><axis xyz="0 0 1"/><limit effort="10" velocity="10"/></joint>"#
         );
     }
     star += "</robot>";
@@ -955,7 +955,7 @@ fn tiny_urdf(second: &str) -> String {
 #[test]
 fn continuous_joint_has_infinite_position_limits() {
     let text = tiny_urdf(
-        r#"<joint name="free_elbow" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0.3 0 0"/><axis xyz="0 1 0"/></joint>"#,
+        r#"<joint name="free_elbow" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0.3 0 0"/><axis xyz="0 1 0"/><limit effort="10" velocity="10"/></joint>"#,
     );
     let model = ModelBuilder::new().build_from_str(&text).unwrap();
     assert_eq!(model.dof_names, ["spin", "free_elbow"]);
@@ -974,10 +974,16 @@ fn continuous_joint_has_infinite_position_limits() {
             velocity: 2.0
         }
     );
-    // A revolute joint without <limit> (URDF 1.0) is read as unlimited too.
+    // A revolute joint whose <limit> has no lower and upper (URDF 1.0: both
+    // zero) is read as unbounded in position too.
     assert_eq!(
         model.body_limits(model.joint_body("free_elbow").unwrap()),
-        JointLimits::NONE
+        JointLimits {
+            lower: f64::NEG_INFINITY,
+            upper: f64::INFINITY,
+            effort: 10.0,
+            velocity: 10.0
+        }
     );
     // Random configurations of unbounded joints fall in [-pi, pi]; the
     // continuous joint integrates past pi without wrapping.

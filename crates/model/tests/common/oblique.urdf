@@ -53,6 +53,7 @@
   <joint name="j4" type="continuous">
     <parent link="l3"/><child link="l4"/>
     <origin xyz="0 0.1 0.05" rpy="-0.3 0 1.0"/><axis xyz="0 -1 0"/>
+    <limit effort="30" velocity="5"/>
   </joint>
   <joint name="j5" type="revolute">
     <parent link="l2"/><child link="l5"/>
