@@ -340,7 +340,8 @@ pub struct OptionsMsg {
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schemars(range(min = 0))]
     pub blend_time: Option<f64>,
-    /// Saturate torques at the URDF effort limits (default true).
+    /// Saturate torques at the URDF effort limits: always on; `false` is
+    /// refused (`invalid_value`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub saturate_torques: Option<bool>,
 }

@@ -243,12 +243,21 @@ impl PrimitiveMsgExt for PrimitiveMsg {
 /// [`OptionsMsg`] into the hierarchy's [`Options`].
 pub trait OptionsMsgExt {
     /// Validates (finite, >= 0) over the defaults; paths name the field.
+    /// `saturate_torques` may only be `true`: saturation at the actuator
+    /// limits is always on for a behaviour from a file or the wire.
     fn to_options(&self) -> Result<Options, WireError>;
 }
 
 impl OptionsMsgExt for OptionsMsg {
     fn to_options(&self) -> Result<Options, WireError> {
         let d = Options::default();
+        if self.saturate_torques == Some(false) {
+            return Err(WireError::new(
+                code::INVALID_VALUE,
+                "saturate_torques",
+                "torques are always saturated at the actuator limits; a behaviour cannot turn that off",
+            ));
+        }
         Ok(Options {
             discard_threshold: non_negative(
                 "discard_threshold",

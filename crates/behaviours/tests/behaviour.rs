@@ -337,6 +337,11 @@ fn bad_fields_are_refused_with_their_json_path() {
         ("name", json!("stand up"), code::INVALID_ID),
         ("fallback", json!("stand"), code::INVALID_VALUE),
         ("options.blend_time", json!(-1), code::OUT_OF_RANGE),
+        (
+            "options.saturate_torques",
+            json!(false),
+            code::INVALID_VALUE,
+        ),
         ("options.blend", json!(1), code::UNKNOWN_FIELD),
         ("obstacles[0].radius", json!(-0.1), code::OUT_OF_RANGE),
         ("obstacles[0].type", json!("cube"), code::UNKNOWN_VARIANT),
