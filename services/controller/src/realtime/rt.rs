@@ -94,6 +94,8 @@ pub struct RtLoop {
     state_tripped: bool,
     failed: bool,
     tau: [f64; MAX_NV],
+    /// The actuators' effort limits, actuated joints in order (N m or N).
+    effort: [f64; MAX_NV],
     obstacles_applied: usize,
     loop_time: f64,
     cycle: u64,
@@ -113,6 +115,15 @@ pub struct RtLoop {
     ramp: Option<u64>,
     ramp_cycles: u64,
     stopped: bool,
+}
+
+/// Clamps each torque to its actuator's limit `effort[i]`; a non-finite
+/// one (the hold of a non-finite velocity) becomes zero: the hold and the
+/// shutdown ramp never command more than the actuators give, nor a NaN.
+fn saturate(tau: &mut [f64], effort: &[f64]) {
+    for (t, e) in tau.iter_mut().zip(effort) {
+        *t = if t.is_finite() { t.clamp(-e, *e) } else { 0.0 };
+    }
 }
 
 /// What a cycle left the loop doing.
@@ -139,6 +150,11 @@ impl RtLoop {
         let period = 1.0 / settings.rate;
         let every = |hz: f64| ((settings.rate / hz).round() as u64).max(1);
         let now = Instant::now();
+        let first = if floating { 6 } else { 0 };
+        let mut effort = [f64::INFINITY; MAX_NV];
+        for (e, lim) in effort.iter_mut().zip(&model.dof_limits()[first..]) {
+            *e = lim.effort;
+        }
         RtLoop {
             robot,
             rings,
@@ -153,6 +169,7 @@ impl RtLoop {
             state_tripped: false,
             failed: false,
             tau: [0.0; MAX_NV],
+            effort,
             obstacles_applied: 0,
             loop_time: 0.0,
             cycle: 0,
@@ -496,9 +513,11 @@ impl RtLoop {
     /// The damping hold: `tau = -D qdot` on the actuated joints.
     fn hold_torques(&mut self) {
         let first = if self.floating { 6 } else { 0 };
-        for i in 0..self.nv - first {
+        let na = self.nv - first;
+        for i in 0..na {
             self.tau[i] = -self.settings.hold_damping * self.state.v[first + i];
         }
+        saturate(&mut self.tau[..na], &self.effort[..na]);
     }
 
     fn shutdown_ramp(&mut self) {
@@ -512,6 +531,8 @@ impl RtLoop {
             let hold = -self.settings.hold_damping * self.state.v[first + i];
             self.tau[i] = (1.0 - w) * self.tau[i] + w * hold;
         }
+        let na = self.nv - first;
+        saturate(&mut self.tau[..na], &self.effort[..na]);
         self.ramp = Some(k + 1);
         if k + 1 >= self.ramp_cycles {
             self.stopped = true;
@@ -654,4 +675,16 @@ pub(crate) fn park(o: &mut strata_sim::Obstacle) {
     o.orientation = [0.0, 0.0, 0.0, 1.0];
     o.linear_velocity = [0.0; 3];
     o.angular_velocity = [0.0; 3];
+}
+
+#[cfg(test)]
+mod tests {
+    use super::saturate;
+
+    #[test]
+    fn hold_torques_are_clamped_to_the_actuator_limits_and_never_nan() {
+        let mut tau = [5.0, -50.0, f64::NAN, f64::INFINITY, 0.5];
+        saturate(&mut tau, &[10.0, 20.0, 10.0, 10.0, f64::INFINITY]);
+        assert_eq!(tau, [5.0, -20.0, 0.0, 0.0, 0.5]);
+    }
 }
