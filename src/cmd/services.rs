@@ -96,6 +96,9 @@ pub struct SupervisorCmd {
     /// Require the token on read routes too.
     #[arg(long)]
     pub closed_reads: bool,
+    /// Where behaviours added over HTTP are kept.
+    #[command(flatten)]
+    pub state: StateArgs,
     /// Zenoh session (default: connect to tcp/127.0.0.1:7447).
     #[command(flatten)]
     pub zenoh: ZenohArgs,
@@ -115,6 +118,9 @@ pub struct UpCmd {
     /// The Rerun view.
     #[command(flatten)]
     pub view: ViewArgs,
+    /// Where behaviours added over HTTP are kept.
+    #[command(flatten)]
+    pub state: StateArgs,
     /// Zenoh session (default: listen on tcp/127.0.0.1:7447).
     #[command(flatten)]
     pub zenoh: ZenohArgs,
@@ -163,16 +169,45 @@ async fn start_controller(
         .map_err(|e| CliError::Service(format!("controller: {e}")))
 }
 
+/// `--state-dir DIR`: where the supervisor keeps the behaviours added over
+/// HTTP.
+#[derive(Debug, Args)]
+pub struct StateArgs {
+    /// Folder for the behaviours added over HTTP (`behaviours/<robot>/*.json`),
+    /// loaded again at the next start [default: `$XDG_DATA_HOME/strata`, or
+    /// `~/.local/share/strata`].
+    #[arg(long, value_name = "DIR")]
+    pub state_dir: Option<PathBuf>,
+}
+
+impl StateArgs {
+    /// The folder given, else the user's data folder.
+    fn dir(&self) -> Option<PathBuf> {
+        let var = |name: &str| {
+            std::env::var_os(name)
+                .filter(|v| !v.is_empty())
+                .map(PathBuf::from)
+        };
+        self.state_dir.clone().or_else(|| {
+            var("XDG_DATA_HOME")
+                .or_else(|| var("HOME").map(|h| h.join(".local/share")))
+                .map(|d| d.join("strata"))
+        })
+    }
+}
+
 async fn start_supervisor(
     session: &zenoh::Session,
     robots: &Path,
     http: SocketAddr,
     closed_reads: bool,
+    state: &StateArgs,
 ) -> Result<SupervisorHandle, CliError> {
     let config = SupervisorConfig {
         robots_dir: robots.to_path_buf(),
         bind: http,
         open_reads: !closed_reads,
+        state_dir: state.dir(),
         ..SupervisorConfig::from_env()
     };
     strata_supervisor::start(session.clone(), config)
@@ -228,7 +263,8 @@ pub fn run_supervisor(args: SupervisorCmd) -> Result<(), CliError> {
             Some(dir) => dir,
             None => crate::robots::default_robots_dir()?,
         };
-        let sup = start_supervisor(&session, &robots, args.http, args.closed_reads).await?;
+        let sup =
+            start_supervisor(&session, &robots, args.http, args.closed_reads, &args.state).await?;
         eprintln!(
             "strata supervisor: http://{} (ctrl-c stops)",
             sup.local_addr()
@@ -270,7 +306,7 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
         let robots = robot_dir
             .parent()
             .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
-        let sup = match start_supervisor(&session, &robots, args.http, false).await {
+        let sup = match start_supervisor(&session, &robots, args.http, false, &args.state).await {
             Ok(s) => s,
             Err(e) => {
                 controller.shutdown().await;
@@ -294,6 +330,12 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
             sup.local_addr()
         );
         print_token(&sup);
+        if let Some(dir) = args.state.dir() {
+            eprintln!(
+                "  state       {}  (behaviours added over HTTP)",
+                dir.display()
+            );
+        }
         eprintln!("  zenoh       {endpoints}  (keys strata/{r}/...)");
         eprintln!(
             "  loop        {} Hz, {}",

@@ -30,6 +30,11 @@ pub struct SupervisorConfig {
     pub request_timeout: Duration,
     /// Largest request body (bytes) before a 413 (default 256 KiB).
     pub body_limit: usize,
+    /// Where behaviours added over HTTP are kept, as
+    /// `<state_dir>/behaviours/<robot>/<name>.json` (written atomically and
+    /// synced before the 201), and read back at start like the robots'
+    /// libraries; `None` (the default) keeps them in memory only.
+    pub state_dir: Option<PathBuf>,
 }
 
 impl Default for SupervisorConfig {
@@ -42,6 +47,7 @@ impl Default for SupervisorConfig {
             query_timeout: Duration::from_secs(2),
             request_timeout: Duration::from_secs(10),
             body_limit: 256 * 1024,
+            state_dir: None,
         }
     }
 }

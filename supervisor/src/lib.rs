@@ -24,8 +24,10 @@
 //! as a warning and the robot has none). Its `behaviours/*.json` are the
 //! library, loaded at start (`strata_behaviours::library_files` and
 //! `read_behaviour`); a file that does not validate is skipped with
-//! a warning. `POST /v1/robots/{robot}/behaviours` adds to the library in
-//! memory only (nothing is written to disk). A composition is validated
+//! a warning. `POST /v1/robots/{robot}/behaviours` adds to the library; with
+//! a state folder (`SupervisorConfig::state_dir`, `--state-dir`) the
+//! behaviour is also written there (`behaviours/<robot>/<name>.json`,
+//! atomically and synced before the 201) and read back at the next start. A composition is validated
 //! before anything is sent: `BehaviourSpec` parsing, a trial build of its
 //! controller on the model (`strata_behaviours::build_controller`: `to_spec`,
 //! the obstacles, `strata_control::Controller::new`), and

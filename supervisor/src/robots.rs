@@ -163,12 +163,24 @@ impl Robot {
 
     /// Adds a behaviour unless its name is taken; `false` when it is.
     pub fn add_behaviour(&self, spec: BehaviourSpec) -> bool {
+        self.add_saved_behaviour(spec, |_| Ok(())).unwrap_or(false)
+    }
+
+    /// Adds a behaviour unless its name is taken (`Ok(false)`), after
+    /// `save` kept it (its error adds nothing): no two requests can both
+    /// save one name.
+    pub fn add_saved_behaviour(
+        &self,
+        spec: BehaviourSpec,
+        save: impl FnOnce(&BehaviourSpec) -> std::io::Result<()>,
+    ) -> std::io::Result<bool> {
         let mut lib = self.library.write().unwrap_or_else(PoisonError::into_inner);
         if lib.contains_key(&spec.name) {
-            return false;
+            return Ok(false);
         }
+        save(&spec)?;
         lib.insert(spec.name.clone(), spec);
-        true
+        Ok(true)
     }
 
     /// Starts an activation; `None` while another one is in flight.
@@ -212,10 +224,12 @@ pub(crate) struct Robots {
 
 impl Robots {
     /// Loads every `<dir>/<robot>/<robot>.urdf` and its
-    /// `behaviours/*.json`. A robot whose model or collision file does not
-    /// load, and behaviours that do not validate, are skipped with a
-    /// warning naming them. A missing folder gives no robots.
-    pub fn load(dir: &Path) -> Result<Robots, SupervisorError> {
+    /// `behaviours/*.json`, then the behaviours kept in
+    /// `<state_dir>/behaviours/<robot>/` ([`saved_behaviours_dir`]). A robot
+    /// whose model or collision file does not load, and behaviours that do
+    /// not validate, are skipped with a warning naming them. A missing
+    /// folder gives no robots.
+    pub fn load(dir: &Path, state_dir: Option<&Path>) -> Result<Robots, SupervisorError> {
         let robots = Robots::default();
         if !dir.is_dir() {
             tracing::warn!(dir = %dir.display(), "no robots folder: no robot models");
@@ -245,6 +259,9 @@ impl Robots {
             };
             let robot = Robot::new(name.clone(), Some(model));
             load_library(&robot, &library_dir(&dir.join(&name)));
+            if let Some(state) = state_dir {
+                load_library(&robot, &saved_behaviours_dir(state, &name));
+            }
             robots.insert(robot);
         }
         Ok(robots)
@@ -276,6 +293,30 @@ impl Robots {
         let map = self.map.read().unwrap_or_else(PoisonError::into_inner);
         map.values().cloned().collect()
     }
+}
+
+/// `<state_dir>/behaviours/<robot>`: where the behaviours added over HTTP
+/// to `robot` are kept.
+pub(crate) fn saved_behaviours_dir(state_dir: &Path, robot: &str) -> std::path::PathBuf {
+    state_dir.join("behaviours").join(robot)
+}
+
+/// Writes `spec` as `<dir>/<name>.json` all at once: a temporary file
+/// beside it, synced, renamed into place, and the folder synced, so that a
+/// crash leaves the old state or the new one.
+pub(crate) fn save_behaviour(dir: &Path, spec: &BehaviourSpec) -> std::io::Result<()> {
+    use std::io::Write;
+    std::fs::create_dir_all(dir)?;
+    let path = dir.join(format!("{}.json", spec.name));
+    let temp = dir.join(format!(".{}.json.{}", spec.name, std::process::id()));
+    let mut text = serde_json::to_vec_pretty(spec).map_err(std::io::Error::other)?;
+    text.push(b'\n');
+    let mut file = std::fs::File::create(&temp)?;
+    file.write_all(&text)?;
+    file.sync_all()?;
+    drop(file);
+    std::fs::rename(&temp, &path)?;
+    std::fs::File::open(dir)?.sync_all()
 }
 
 /// Reads, validates and adds the behaviour files of `dir`. Fallbacks may
@@ -352,7 +393,7 @@ mod tests {
         behaviour("b", Some("a"));
         behaviour("c", Some("hold"));
         behaviour("hold", None);
-        let robots = Robots::load(dir.path()).unwrap();
+        let robots = Robots::load(dir.path(), None).unwrap();
         let robot = robots.get("planar3").unwrap();
         assert!(!robot.has_behaviour("a") && !robot.has_behaviour("b"));
         assert!(robot.has_behaviour("hold") && robot.has_behaviour("c"));
@@ -370,7 +411,7 @@ mod tests {
         .unwrap();
         std::fs::create_dir_all(dir.path().join("broken")).unwrap();
         std::fs::write(dir.path().join("broken/broken.urdf"), "<robot name=").unwrap();
-        let robots = Robots::load(dir.path()).unwrap();
+        let robots = Robots::load(dir.path(), None).unwrap();
         assert!(robots.get("planar3").is_some_and(|r| r.model.is_some()));
         assert!(robots.get("broken").is_none());
     }

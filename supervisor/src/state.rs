@@ -34,7 +34,7 @@ impl AppState {
     /// Nothing runs yet: [`crate::start`] also discovers controllers and
     /// serves HTTP; a state made here alone sees every controller as absent.
     pub fn new(session: zenoh::Session, config: SupervisorConfig) -> Result<Self, SupervisorError> {
-        let robots = Robots::load(&config.robots_dir)?;
+        let robots = Robots::load(&config.robots_dir, config.state_dir.as_deref())?;
         let token = config.token.clone().unwrap_or_else(generate_token);
         let (events, _) = broadcast::channel(EVENT_BACKLOG);
         let (stop, _) = watch::channel(false);

@@ -130,6 +130,67 @@ async fn a_valid_composition_is_added_to_the_library() {
     assert_problem(&again, StatusCode::CONFLICT);
 }
 
+/// With a state folder, a behaviour added over HTTP is written there and
+/// is in the library of the next supervisor started on it; a save that
+/// fails adds nothing and says why.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_behaviour_added_over_http_is_kept_in_the_state_folder_across_a_restart() {
+    let dir = robots_dir();
+    let state = tempfile::tempdir().unwrap();
+    let start = || async {
+        strata_supervisor::AppState::new(
+            lonely_peer().await,
+            strata_supervisor::SupervisorConfig {
+                state_dir: Some(state.path().to_path_buf()),
+                ..config(dir.path())
+            },
+        )
+        .unwrap()
+    };
+    let mut b = fixture("reach");
+    b["name"] = json!("reach_left");
+    b["levels"][3]["primitives"][0]["kind"]["frame"] = json!("l_wrist");
+    let first = start().await;
+    let (status, _, body) = send(&first, "POST", LIBRARY, &b).await;
+    assert_eq!(status, StatusCode::CREATED, "{body}");
+    let saved = state.path().join("behaviours/jvrc1/reach_left.json");
+    let on_disk: Value = serde_json::from_slice(&std::fs::read(&saved).unwrap()).unwrap();
+    assert_eq!(on_disk["name"], "reach_left");
+    drop(first);
+    let restarted = start().await;
+    let (_, _, lib) = call(&restarted, "GET", LIBRARY, None, None).await;
+    let names: Vec<&str> = lib
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["reach", "reach_left", "stand"]);
+    // A state folder that cannot be written: a 500 that says so, nothing added.
+    let blocked = state.path().join("blocked");
+    std::fs::write(&blocked, b"a file, not a folder").unwrap();
+    let s = strata_supervisor::AppState::new(
+        lonely_peer().await,
+        strata_supervisor::SupervisorConfig {
+            state_dir: Some(blocked),
+            ..config(dir.path())
+        },
+    )
+    .unwrap();
+    let got = send(&s, "POST", LIBRARY, &b).await;
+    assert_problem(&got, StatusCode::INTERNAL_SERVER_ERROR);
+    assert!(
+        got.2["detail"]
+            .as_str()
+            .unwrap()
+            .contains("could not be saved"),
+        "{}",
+        got.2
+    );
+    let (_, _, lib) = call(&s, "GET", LIBRARY, None, None).await;
+    assert_eq!(lib.as_array().unwrap().len(), 2);
+}
+
 /// A change to a fixture.
 type Edit = Box<dyn Fn(&mut Value)>;
 

@@ -20,7 +20,7 @@ use crate::http::views::{
 };
 use crate::link;
 use crate::problem::{ApiError, PROBLEM_JSON, Problem};
-use crate::robots::Robot;
+use crate::robots::{Robot, save_behaviour, saved_behaviours_dir};
 use crate::state::AppState;
 
 /// The raw body; an oversize one is a 413 problem.
@@ -202,7 +202,9 @@ pub(crate) async fn list_behaviours(
     Ok(Json(robot(&state, &id)?.behaviours()))
 }
 
-/// Adds a composition to the library (in memory) after validating it.
+/// Adds a composition to the library after validating it; with a state
+/// folder (`SupervisorConfig::state_dir`) it is written there, synced,
+/// before the 201, and loaded again at the next start.
 #[utoipa::path(post, path = "/v1/robots/{robot}/behaviours",
     params(("robot" = String, Path, description = "robot id")),
     request_body = BehaviourSchema,
@@ -219,7 +221,20 @@ pub(crate) async fn add_behaviour(
 ) -> Result<Response, ApiError> {
     let r = modelled(&state, &id)?;
     let spec = checked(&r, &body)?;
-    if !r.add_behaviour(spec.clone()) {
+    let saved = match &state.config().state_dir {
+        Some(dir) => {
+            let dir = saved_behaviours_dir(dir, &id);
+            r.add_saved_behaviour(spec.clone(), |s| save_behaviour(&dir, s))
+        }
+        None => Ok(r.add_behaviour(spec.clone())),
+    };
+    let added = saved.map_err(|e| {
+        ApiError::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            format!("the behaviour could not be saved, so it was not added: {e}"),
+        )
+    })?;
+    if !added {
         return Err(ApiError::new(
             StatusCode::CONFLICT,
             format!("the library already has a behaviour named '{}'", spec.name),
