@@ -14,7 +14,8 @@
 //! | `GET /v1/events` | read | Server-Sent Events |
 //!
 //! Every error is `application/problem+json`, including axum's own (unknown
-//! route, wrong method) and the request timeout (408).
+//! route, wrong method), the request timeout (408) and a handler that
+//! panics (500: the panic is caught, the server goes on).
 
 use axum::Router;
 use axum::extract::{DefaultBodyLimit, Request};
@@ -22,6 +23,7 @@ use axum::http::{StatusCode, header};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
+use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::timeout::TimeoutLayer;
 
 use crate::problem::{ApiError, PROBLEM_JSON};
@@ -66,14 +68,22 @@ pub fn router(state: AppState) -> Router {
             state.clone(),
             auth::require_token,
         ));
-    Router::new()
+    let all = Router::new()
         .route("/healthz", get(routes::healthz))
         .route("/openapi.json", get(openapi_json))
         .merge(api)
         .fallback(not_found)
-        .layer(DefaultBodyLimit::max(config.body_limit))
+        .layer(DefaultBodyLimit::max(config.body_limit));
+    guarded(all).with_state(state)
+}
+
+/// The outermost layers of every route: a handler that panics answers a
+/// 500 (the server and the other requests go on), and every error response
+/// is problem+json ([`problems`]).
+fn guarded<S: Clone + Send + Sync + 'static>(router: Router<S>) -> Router<S> {
+    router
+        .layer(CatchPanicLayer::new())
         .layer(middleware::from_fn(problems))
-        .with_state(state)
 }
 
 async fn openapi_json() -> Response {
@@ -108,4 +118,35 @@ async fn problems(req: Request, next: Next) -> Response {
         }
     }
     problem
+}
+
+#[cfg(test)]
+mod tests {
+    use axum::body::Body;
+    use axum::http::Request;
+    use tower::ServiceExt;
+
+    use super::*;
+
+    async fn boom() -> &'static str {
+        panic!("a bug in a handler")
+    }
+
+    #[tokio::test]
+    async fn a_handler_that_panics_is_a_problem_500_and_the_router_goes_on() {
+        let router = guarded(
+            Router::new()
+                .route("/boom", get(boom))
+                .route("/fine", get(|| async { "fine" })),
+        );
+        let get = |uri: &str| Request::get(uri).body(Body::empty()).unwrap();
+        let boom = router.clone().oneshot(get("/boom")).await.unwrap();
+        assert_eq!(boom.status(), StatusCode::INTERNAL_SERVER_ERROR);
+        assert_eq!(
+            boom.headers().get(header::CONTENT_TYPE).unwrap(),
+            PROBLEM_JSON
+        );
+        let fine = router.oneshot(get("/fine")).await.unwrap();
+        assert_eq!(fine.status(), StatusCode::OK);
+    }
 }
