@@ -143,7 +143,7 @@ impl Scale {
 
     /// The pendulum frequency `omega = sqrt(g / l)` (1/s) of a leg `l`
     /// long (the scale's reference, JVRC-1's leg, times the scale).
-    fn pendulum_frequency(&self) -> f64 {
+    pub(crate) fn pendulum_frequency(&self) -> f64 {
         (GRAVITY / (JVRC1_LEG_LENGTH * self.0)).sqrt()
     }
 

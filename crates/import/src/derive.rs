@@ -887,13 +887,16 @@ fn frame(model: &Model, link: &str) -> FrameId {
 /// `reach` are read: its primitives have blended in.
 const REST_CYCLES: usize = 300;
 
+/// Each primitive's name and margin.
+type Margins = Vec<(String, f64)>;
+
 /// The margin of each primitive of `spec` at rest in configuration `q`.
 fn margins_at_rest(
     model: &Arc<Model>,
     collision: &RobotCollision,
     spec: &strata_schemas::BehaviourSpec,
     q: &[f64],
-) -> Result<(f64, Vec<(String, f64)>), ImportError> {
+) -> Result<(f64, Margins), ImportError> {
     let invalid = |message: String| ImportError::Invalid {
         what: "behaviours/reach.json".into(),
         message,
@@ -929,41 +932,46 @@ fn trim_axes_at_rest(
 ) -> Result<Vec<String>, ImportError> {
     const AXES: [&str; 3] = ["x (roll)", "y (pitch)", "z (yaw)"];
     let model = Arc::new(model.clone());
+    let at_rest = |names: &Names| {
+        let [_, reach] = behaviours(names, scale);
+        margins_at_rest(&model, collision, &reach, q)
+    };
+    let margin = |margins: &[(String, f64)], task: &str| {
+        margins
+            .iter()
+            .find(|(n, _)| n == task)
+            .map_or(1.0, |(_, m)| *m)
+    };
+    let (threshold, mut margins) = at_rest(names)?;
     let mut notes = Vec::new();
     loop {
-        let [_, reach] = behaviours(names, scale);
-        let (threshold, margins) = margins_at_rest(&model, collision, &reach, q)?;
-        let margin = |task: &str| {
-            margins
-                .iter()
-                .find(|(n, _)| n == task)
-                .map_or(1.0, |(_, m)| *m)
-        };
         let weak = ["head", "torso"].into_iter().find(|task| {
             let axes = task_axes(names, task);
-            axes.iter().filter(|a| **a).count() > 1 && margin(task) < threshold
+            axes.iter().filter(|a| **a).count() > 1 && margin(&margins, task) < threshold
         });
         let Some(task) = weak else {
             return Ok(notes);
         };
-        let before = margin(task);
+        let before = margin(&margins, task);
         let axes = task_axes(names, task);
-        let mut best: Option<(usize, f64)> = None;
+        // The axis whose removal leaves the task the largest margin, with
+        // the margins of every primitive then (the next round's).
+        let mut best: Option<(usize, f64, Margins)> = None;
         for i in (0..3).filter(|&i| axes[i]) {
             let mut without = axes;
             without[i] = false;
             set_task_axes(names, task, without);
-            let [_, reach] = behaviours(names, scale);
-            let (_, m) = margins_at_rest(&model, collision, &reach, q)?;
-            let after = m.iter().find(|(n, _)| n == task).map_or(1.0, |(_, m)| *m);
-            if best.is_none_or(|(_, b)| after > b) {
-                best = Some((i, after));
+            let (_, m) = at_rest(names)?;
+            let after = margin(&m, task);
+            if best.as_ref().is_none_or(|(_, b, _)| after > *b) {
+                best = Some((i, after, m));
             }
         }
-        let (axis, after) = best.expect("two axes or more");
+        let (axis, after, kept_margins) = best.expect("two axes or more");
         let mut kept = axes;
         kept[axis] = false;
         set_task_axes(names, task, kept);
+        margins = kept_margins;
         notes.push(format!(
             "`{task}` leaves out rotation about {}: with it the task's margin at rest is {before:.3}, below the feasibility threshold {threshold}; without it {after:.3}",
             AXES[axis]

@@ -6,7 +6,7 @@ use std::fmt::Write;
 
 use strata_model::Sole;
 
-use crate::behaviours::{PRISMATIC_ACTIVATION, PRISMATIC_SAFETY};
+use crate::behaviours::{PRISMATIC_ACTIVATION, PRISMATIC_SAFETY, Scale};
 use crate::posture::{ARM_ELBOW_BEND, ARM_SHOULDER_PITCH, ELBOW_BEND, KNEE_BEND, SHOULDER_ROLL};
 use crate::sole::{FOOTPRINT_TOLERANCE, MIN_SOLE_WIDTH};
 
@@ -324,7 +324,7 @@ fn write_all(s: &mut String, f: &Facts) -> std::fmt::Result {
         f.scale.sqrt()
     )?;
     if !f.fixed_base {
-        let omega = (9.81 / f.length).sqrt();
+        let omega = Scale(f.scale).pendulum_frequency();
         writeln!(
             s,
             "- `com` is the exception: its gains are capture-point control of the robot's own inverted pendulum, \
