@@ -121,10 +121,14 @@ impl FoundRobot {
     /// The folder of robot folders this robot is in (what the supervisor
     /// serves).
     pub fn robots_dir(&self) -> PathBuf {
-        self.dir
-            .parent()
-            .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+        robots_dir_of(&self.dir)
     }
+}
+
+/// The folder of robot folders that robot folder `dir` is in.
+pub fn robots_dir_of(dir: &Path) -> PathBuf {
+    dir.parent()
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
 }
 
 impl RobotArgs {
@@ -271,16 +275,23 @@ pub fn shipped_dir() -> Result<PathBuf, CliError> {
 }
 
 /// `$XDG_CACHE_HOME/strata`, `$HOME/.cache/strata`, or the temporary
-/// folder's `strata-<user id>`.
+/// folder's `strata`.
 fn cache_root() -> PathBuf {
-    let from = |var: &str, rest: &str| {
-        std::env::var_os(var)
+    user_dir("XDG_CACHE_HOME", ".cache").unwrap_or_else(|| std::env::temp_dir().join("strata"))
+}
+
+/// Strata's folder of a kind of user data, as the XDG base directories
+/// say: `$<xdg_var>/strata`, else `$HOME/<home_default>/strata`; `None`
+/// when neither variable is set.
+pub fn user_dir(xdg_var: &str, home_default: &str) -> Option<PathBuf> {
+    let var = |name: &str| {
+        std::env::var_os(name)
             .filter(|v| !v.is_empty())
-            .map(|v| PathBuf::from(v).join(rest))
+            .map(PathBuf::from)
     };
-    from("XDG_CACHE_HOME", "strata")
-        .or_else(|| from("HOME", ".cache/strata"))
-        .unwrap_or_else(|| std::env::temp_dir().join("strata"))
+    var(xdg_var)
+        .or_else(|| var("HOME").map(|h| h.join(home_default)))
+        .map(|d| d.join("strata"))
 }
 
 /// FNV-1a over every shipped file's name and contents.

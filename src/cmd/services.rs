@@ -20,7 +20,7 @@ use strata_supervisor::{SupervisorConfig, SupervisorHandle};
 use crate::cmd::net::{self, DEFAULT_ENDPOINT, ZenohArgs};
 use crate::cmd::view::{LiveView, ViewArgs};
 use crate::error::CliError;
-use crate::robots::{FoundRobot, RobotArgs};
+use crate::robots::{FoundRobot, RobotArgs, robots_dir_of, user_dir};
 
 /// Where the robot is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -183,16 +183,9 @@ pub struct StateArgs {
 impl StateArgs {
     /// The folder given, else the user's data folder.
     fn dir(&self) -> Option<PathBuf> {
-        let var = |name: &str| {
-            std::env::var_os(name)
-                .filter(|v| !v.is_empty())
-                .map(PathBuf::from)
-        };
-        self.state_dir.clone().or_else(|| {
-            var("XDG_DATA_HOME")
-                .or_else(|| var("HOME").map(|h| h.join(".local/share")))
-                .map(|d| d.join("strata"))
-        })
+        self.state_dir
+            .clone()
+            .or_else(|| user_dir("XDG_DATA_HOME", ".local/share"))
     }
 }
 
@@ -286,7 +279,7 @@ fn reach_hand(robot_dir: &Path) -> Option<String> {
         .flat_map(|l| &l.primitives)
         .map(|p| p.name.as_str())
         .collect();
-    ["right_hand", "hand", "left_hand"]
+    strata_scenario::HAND_PRIMITIVES
         .into_iter()
         .find(|h| names.contains(h))
         .map(String::from)
@@ -303,9 +296,7 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
         let robot_dir = config.robot_dir.clone();
         let view = LiveView::start(&args.view, &session, &robot, &robot_dir).await?;
         let controller = start_controller(&session, config).await?;
-        let robots = robot_dir
-            .parent()
-            .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+        let robots = robots_dir_of(&robot_dir);
         let sup = match start_supervisor(&session, &robots, args.http, false, &args.state).await {
             Ok(s) => s,
             Err(e) => {

@@ -5,11 +5,10 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use strata_model::RobotCollision;
-use strata_model::robot::{Base, RobotManifest};
+use strata_model::robot::{self, urdf_path};
+use strata_model::{RobotCollision, RobotLoadError};
 use strata_sim::{PushSpec, StandingOptions, run_standing};
 
-use crate::cmd::load_model;
 use crate::error::CliError;
 use crate::output::{emit, to_json_line};
 use crate::robots::RobotArgs;
@@ -52,15 +51,14 @@ pub fn run(args: SimArgs) -> Result<(), CliError> {
         Some(urdf) => urdf,
         None => {
             let found = args.robot.find()?;
-            found.dir.join(format!("{}.urdf", found.id.as_str()))
+            urdf_path(&found.dir, found.id.as_str())
         }
     };
     // Floating unless the robot folder's `robot.json` welds the base.
-    let floating = RobotManifest::for_urdf(&urdf)
-        .map_err(|e| CliError::Input(e.to_string()))?
-        .base
-        == Base::Floating;
-    let model = load_model(&urdf, floating)?;
+    let model = robot::load_model(&urdf).map_err(|e| match e {
+        RobotLoadError::Model { path, source } => CliError::Urdf { path, source },
+        e => CliError::Input(e.to_string()),
+    })?;
     let collision = RobotCollision::for_urdf_file(&urdf)
         .map_err(|e| CliError::Input(format!("{}: collision model: {e}", urdf.display())))?;
     let pushes = args

@@ -14,8 +14,10 @@ use crate::robot::Robot;
 /// reference the scenarios' distances were written for.
 pub const JVRC1_ARM_LENGTH: f64 = 0.544_059_698_840_131;
 
-/// The hand primitives a scenario moves, in order of preference.
-const HANDS: [&str; 3] = ["right_hand", "hand", "left_hand"];
+/// The hand primitives of `reach` a scenario (and `strata teleop`'s hint)
+/// moves, in order of preference: the names `strata robot import` and
+/// JVRC-1's behaviours give them.
+pub const HAND_PRIMITIVES: [&str; 3] = ["right_hand", "hand", "left_hand"];
 
 /// The dimensions of one robot. Written into every summary as figures.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -53,7 +55,7 @@ impl Dimensions {
         let reach = robot.optional_behaviour("reach")?;
         let stand = robot.optional_behaviour("stand")?;
         let hand = reach.as_ref().and_then(|spec| {
-            HANDS.iter().find_map(|h| {
+            HAND_PRIMITIVES.iter().find_map(|h| {
                 primitive_frame(spec, h).map(|frame| (h.to_string(), frame.to_string()))
             })
         });

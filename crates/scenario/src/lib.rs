@@ -77,7 +77,7 @@ mod summary;
 
 use std::path::Path;
 
-pub use dimensions::{Dimensions, JVRC1_ARM_LENGTH};
+pub use dimensions::{Dimensions, HAND_PRIMITIVES, JVRC1_ARM_LENGTH};
 pub use error::ScenarioError;
 pub use options::{Length, ScenarioOptions, SharedRecorder};
 pub use record::{
