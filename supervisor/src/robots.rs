@@ -369,17 +369,28 @@ mod tests {
         }
     }
 
+    /// A robots folder holding a copy of the shipped planar3's URDF.
+    fn planar3_robots() -> tempfile::TempDir {
+        let dir = tempfile::tempdir().unwrap();
+        let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/planar3");
+        std::fs::create_dir_all(dir.path().join("planar3")).unwrap();
+        std::fs::copy(
+            shipped.join("planar3.urdf"),
+            dir.path().join("planar3/planar3.urdf"),
+        )
+        .unwrap();
+        dir
+    }
+
     /// Behaviours that name each other as fallbacks (a -> b -> a) never
     /// enter the library: a fallback must name a behaviour already in it,
     /// so a cycle has no first member; one that names a loaded behaviour
     /// does enter it.
     #[test]
     fn a_fallback_cycle_is_refused_and_a_fallback_to_a_loaded_behaviour_is_kept() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = planar3_robots();
         let robot_dir = dir.path().join("planar3");
         std::fs::create_dir_all(robot_dir.join("behaviours")).unwrap();
-        let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/planar3");
-        std::fs::copy(shipped.join("planar3.urdf"), robot_dir.join("planar3.urdf")).unwrap();
         let behaviour = |name: &str, fallback: Option<&str>| {
             let fallback = fallback.map_or(String::new(), |f| {
                 format!(r#""policy":"switch","fallback":"{f}","#)
@@ -401,14 +412,7 @@ mod tests {
 
     #[test]
     fn a_broken_robot_folder_is_skipped_and_the_others_load() {
-        let dir = tempfile::tempdir().unwrap();
-        let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/planar3");
-        std::fs::create_dir_all(dir.path().join("planar3")).unwrap();
-        std::fs::copy(
-            shipped.join("planar3.urdf"),
-            dir.path().join("planar3/planar3.urdf"),
-        )
-        .unwrap();
+        let dir = planar3_robots();
         std::fs::create_dir_all(dir.path().join("broken")).unwrap();
         std::fs::write(dir.path().join("broken/broken.urdf"), "<robot name=").unwrap();
         let robots = Robots::load(dir.path(), None).unwrap();
