@@ -100,11 +100,13 @@ pub enum RobotTopic {
     Telemetry,
     /// `obstacles`: subscribed; replaces the world obstacles.
     Obstacles,
+    /// `actions`: queryable; the supervisor's policy goals.
+    Actions,
 }
 
 impl RobotTopic {
     /// Every robot-level topic.
-    pub const ALL: [RobotTopic; 8] = [
+    pub const ALL: [RobotTopic; 9] = [
         RobotTopic::State,
         RobotTopic::Command,
         RobotTopic::Primitives,
@@ -113,6 +115,7 @@ impl RobotTopic {
         RobotTopic::Alive,
         RobotTopic::Telemetry,
         RobotTopic::Obstacles,
+        RobotTopic::Actions,
     ];
     /// The key chunk.
     pub fn as_str(self) -> &'static str {
@@ -125,6 +128,7 @@ impl RobotTopic {
             RobotTopic::Alive => "alive",
             RobotTopic::Telemetry => "telemetry",
             RobotTopic::Obstacles => "obstacles",
+            RobotTopic::Actions => "actions",
         }
     }
 }
@@ -338,6 +342,8 @@ robot_keys! {
     telemetry => Telemetry;
     /// `strata/<robot>/obstacles`.
     obstacles => Obstacles;
+    /// `strata/<robot>/actions`.
+    actions => Actions;
 }
 
 primitive_keys! {

@@ -29,6 +29,7 @@
 //! | `events` | published | [`EventMsg`] |
 //! | `telemetry` | published | [`TelemetryMsg`] |
 //! | `obstacles` | subscribed | a JSON array of [`ShapeMsg`] |
+//! | `actions` | query | [`ActionMsg`]: the supervisor's policy goals, on a reserved lane |
 //! | `alive` | liveliness token | none |
 //!
 //! [`keys`] builds and parses them; robot ids and primitive names are
@@ -90,6 +91,7 @@
 //!   safety_distance`, level order) are checked by the conversions only.
 #![warn(missing_docs)]
 
+mod action;
 pub mod behaviour;
 mod error;
 mod event;
@@ -101,6 +103,7 @@ mod robot;
 mod schema;
 mod telemetry;
 
+pub use action::{ActionGoal, ActionMsg, MAX_ACTION_GOALS};
 pub use behaviour::{
     BehaviourSpec, CategoryMsg, KindMsg, LawMsg, LevelMsg, MirrorPairMsg, OptionsMsg, Policy,
     PrimitiveMsg, ShapeMsg,

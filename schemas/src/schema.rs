@@ -6,7 +6,7 @@ use schemars::{JsonSchema, Schema, SchemaGenerator, json_schema};
 use serde_json::Value;
 
 use crate::{
-    BehaviourSpec, CommandMsg, EffectiveMassMsg, ErrorMsg, EventMsg, GainsMsg, GoalMsg,
+    ActionMsg, BehaviourSpec, CommandMsg, EffectiveMassMsg, ErrorMsg, EventMsg, GainsMsg, GoalMsg,
     JacobianMsg, PrimitiveInfo, PrimitiveStateMsg, RobotStateMsg, ShapeMsg, TelemetryMsg,
 };
 
@@ -19,6 +19,7 @@ fn schema_of<T: JsonSchema>() -> Value {
 /// supervisor's composition and `error` for error replies.
 pub fn all_schemas() -> Vec<(&'static str, Value)> {
     vec![
+        ("actions", schema_of::<ActionMsg>()),
         ("behaviour", schema_of::<BehaviourSpec>()),
         ("command", schema_of::<CommandMsg>()),
         ("effective_mass", schema_of::<EffectiveMassMsg>()),
