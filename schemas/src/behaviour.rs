@@ -1,10 +1,17 @@
 //! A behaviour as data: the composition that `robots/<robot>/behaviours/*.json`
 //! hold, the HTTP supervisor accepts and `strata/<robot>/behaviour` answers.
 
+use std::fmt;
+
 use schemars::JsonSchema;
+use serde::de::{IgnoredAny, SeqAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize};
 
-use crate::error::deserialize_tagged;
+use crate::bounded::{
+    BoundedVec, MAX_CAPSULE_PAIRS, MAX_CAPSULES, MAX_DOFS, MAX_LEVELS, MAX_MIRROR_PAIRS,
+    MAX_OBSTACLES, MAX_PRIMITIVES, TOO_MANY_OPENING,
+};
+use crate::error::{deserialize_tagged, error_below};
 use crate::{GainsMsg, GoalMsg};
 
 /// Declares a wire enum internally tagged by `type` (`{"type": "sphere",
@@ -89,13 +96,22 @@ pub struct BehaviourSpec {
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub description: String,
     /// Levels, highest priority first, in category order: support,
-    /// constraint, balance, task, posture.
+    /// constraint, balance, task, posture. At most 32 (`MAX_LEVELS`) levels
+    /// and 64 (`MAX_PRIMITIVES`) primitives in all, counted while parsing.
+    #[serde(deserialize_with = "levels")]
+    #[schemars(length(max = MAX_LEVELS))]
     pub levels: Vec<LevelMsg>,
     /// Options of the hierarchy; absent fields take the controller's defaults.
     #[serde(default)]
     pub options: OptionsMsg,
-    /// World obstacles for the obstacle constraints (at most 8).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    /// World obstacles for the obstacle constraints (at most
+    /// 8, `MAX_OBSTACLES`).
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        deserialize_with = "crate::bounded::vec::<MAX_OBSTACLES, _, _>"
+    )]
+    #[schemars(length(max = MAX_OBSTACLES))]
     pub obstacles: Vec<ShapeMsg>,
     /// What the supervisor does when a primitive becomes infeasible, unless
     /// the primitive says otherwise.
@@ -114,7 +130,10 @@ pub struct LevelMsg {
     pub name: String,
     /// Its category.
     pub category: CategoryMsg,
-    /// Primitives stacked at this level (at least one).
+    /// Primitives stacked at this level (at least one, at most
+    /// 64, `MAX_PRIMITIVES`).
+    #[serde(deserialize_with = "crate::bounded::vec::<MAX_PRIMITIVES, _, _>")]
+    #[schemars(length(max = MAX_PRIMITIVES))]
     pub primitives: Vec<PrimitiveMsg>,
 }
 
@@ -265,37 +284,44 @@ tagged_enum! {
         },
         /// Joint posture toward the goal's `posture` (posture).
         JointPosture {
-            /// Joints; default every actuated joint.
-            #[serde(default)]
+            /// Joints; default every actuated joint; at most 128 (`MAX_DOFS`).
+            #[serde(default, deserialize_with = "crate::bounded::vec::<MAX_DOFS, _, _>")]
+            #[schemars(length(max = MAX_DOFS))]
             joints: Vec<String>,
         },
         /// Effort-minimizing posture: least gravity torques (posture).
         EffortPosture {
-            /// Joints; default every actuated revolute joint.
-            #[serde(default)]
+            /// Joints; default every actuated revolute joint; at most 128 (`MAX_DOFS`).
+            #[serde(default, deserialize_with = "crate::bounded::vec::<MAX_DOFS, _, _>")]
+            #[schemars(length(max = MAX_DOFS))]
             joints: Vec<String>,
         },
         /// Symmetry posture (posture).
         SymmetryPosture {
-            /// Mirror pairs.
+            /// Mirror pairs; at most 64 (`MAX_MIRROR_PAIRS`).
+            #[serde(deserialize_with = "crate::bounded::vec::<MAX_MIRROR_PAIRS, _, _>")]
+            #[schemars(length(max = MAX_MIRROR_PAIRS))]
             pairs: Vec<MirrorPairMsg>,
         },
         /// Joint-limit avoidance (constraint).
         JointLimits {
-            /// Joints; default every actuated joint with finite limits.
-            #[serde(default)]
+            /// Joints; default every actuated joint with finite limits; at most 128 (`MAX_DOFS`).
+            #[serde(default, deserialize_with = "crate::bounded::vec::<MAX_DOFS, _, _>")]
+            #[schemars(length(max = MAX_DOFS))]
             joints: Vec<String>,
         },
         /// Near-body obstacle avoidance against the world obstacles (constraint).
         Obstacles {
-            /// Robot capsules; default all.
-            #[serde(default)]
+            /// Robot capsules; default all; at most 64 (`MAX_CAPSULES`).
+            #[serde(default, deserialize_with = "crate::bounded::vec::<MAX_CAPSULES, _, _>")]
+            #[schemars(length(max = MAX_CAPSULES))]
             capsules: Vec<String>,
         },
         /// Self-collision avoidance (constraint).
         SelfCollision {
-            /// Capsule pairs; default the collision model's pair list.
-            #[serde(default)]
+            /// Capsule pairs; default the collision model's pair list; at most 2016 (`MAX_CAPSULE_PAIRS`).
+            #[serde(default, deserialize_with = "crate::bounded::vec::<MAX_CAPSULE_PAIRS, _, _>")]
+            #[schemars(length(max = MAX_CAPSULE_PAIRS))]
             pairs: Vec<[String; 2]>,
         },
         /// A rigid 6D foot contact at a sole (support).
@@ -383,6 +409,50 @@ tagged_enum! {
             half_extents: [f64; 3],
         },
     }
+}
+
+/// The `strata/<robot>/obstacles` payload: a list of at most
+/// 8 (`MAX_OBSTACLES`) shapes, refused at the first one beyond while parsing.
+pub type ObstaclesMsg = BoundedVec<ShapeMsg, MAX_OBSTACLES>;
+
+/// A behaviour's levels: at most 32 (`MAX_LEVELS`), and at most
+/// 64 (`MAX_PRIMITIVES`) primitives in all, refused at the first level that
+/// goes beyond (so does a level).
+fn levels<'de, D: Deserializer<'de>>(deserializer: D) -> Result<Vec<LevelMsg>, D::Error> {
+    struct Levels;
+    impl<'de> Visitor<'de> for Levels {
+        type Value = Vec<LevelMsg>;
+        fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            write!(f, "an array of at most {MAX_LEVELS} levels")
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<LevelMsg>, A::Error> {
+            let mut out = Vec::new();
+            let mut primitives = 0;
+            while out.len() < MAX_LEVELS {
+                let Some(level) = seq.next_element::<LevelMsg>()? else {
+                    return Ok(out);
+                };
+                primitives += level.primitives.len();
+                if primitives > MAX_PRIMITIVES {
+                    let message = format!(
+                        "{TOO_MANY_OPENING}: a behaviour holds at most {MAX_PRIMITIVES} primitives, all levels together"
+                    );
+                    return Err(error_below(
+                        &format!("[{}].primitives", out.len()),
+                        &message,
+                    ));
+                }
+                out.push(level);
+            }
+            match seq.next_element::<IgnoredAny>()? {
+                Some(_) => Err(serde::de::Error::custom(format!(
+                    "{TOO_MANY_OPENING}: a behaviour holds at most {MAX_LEVELS} levels"
+                ))),
+                None => Ok(out),
+            }
+        }
+    }
+    deserializer.deserialize_seq(Levels)
 }
 
 impl BehaviourSpec {

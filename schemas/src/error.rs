@@ -10,6 +10,8 @@ use serde_json::{Map, Value};
 use serde_path_to_error::{Segment, Track};
 use thiserror::Error;
 
+use crate::bounded::{TOO_MANY_OPENING, buffered_object};
+
 /// The stable error codes of [`WireError::code`]. Clients may match on them;
 /// they never change meaning (new codes may be added).
 pub mod code {
@@ -29,6 +31,11 @@ pub mod code {
     pub const NON_FINITE: &str = "non_finite";
     /// An array of the wrong length.
     pub const WRONG_LENGTH: &str = "wrong_length";
+    /// A list longer than its documented maximum (the crate docs'
+    /// `## Limits`), refused while parsing at its first value too many; or
+    /// a tagged object (a kind, a shape) with more fields or nesting than
+    /// any has.
+    pub const TOO_MANY: &str = "too_many";
     /// An orientation quaternion whose norm is not within 1e-3 of 1.
     pub const NON_UNIT_QUATERNION: &str = "non_unit_quaternion";
     /// A number outside its range (a negative gain, a zero inertia).
@@ -64,6 +71,8 @@ pub mod code {
     /// The controller's queue toward its control loop is full: the input was
     /// dropped (send it again; a teleoperation stream just sends the next).
     pub const QUEUE_FULL: &str = "queue_full";
+    /// A payload larger than its key's maximum: refused before it is parsed.
+    pub const TOO_LARGE: &str = "too_large";
     /// A hierarchy that the controller cannot build for other reasons (too
     /// many rows for its workspace limits).
     pub const INVALID_HIERARCHY: &str = "invalid_hierarchy";
@@ -212,6 +221,8 @@ fn classify(bytes: &[u8], mut path: String, e: &serde_json::Error) -> WireError 
                 (code::NON_FINITE, path)
             } else if message.starts_with("invalid type") {
                 (code::INVALID_TYPE, path)
+            } else if message.starts_with(TOO_MANY_OPENING) {
+                (code::TOO_MANY, path)
             } else if message.starts_with("invalid length") {
                 (code::WRONG_LENGTH, path)
             } else if message.starts_with("unknown variant") {
@@ -277,12 +288,20 @@ fn non_finite_literal(bytes: &[u8], line: usize, column: usize) -> bool {
 /// being deserialized; [`classify`] joins it to the path serde saw.
 const SUBPATH: char = '\u{1f}';
 
+/// A custom serde error at `path` below the value being deserialized
+/// (`[3].primitives` below `levels`).
+pub(crate) fn error_below<E: de::Error>(path: &str, message: &dyn Display) -> E {
+    E::custom(format!("{SUBPATH}{path}{SUBPATH}{message}"))
+}
+
 /// Deserializes an internally tagged object (`{"type": "sphere", ...}`)
 /// through `external`, a deserializer of its externally tagged form
 /// (`{"sphere": {...}}`, the mirror that `tagged_enum!` in `behaviour.rs`
 /// declares with the enum). serde's own internally tagged enums buffer the
 /// object and lose the path of the errors inside it (`kind` instead of
-/// `kind.axes`); this keeps it.
+/// `kind.axes`); this keeps it. The object is buffered within caps
+/// (`bounded::buffered_object`: fields, nesting, list lengths), so that no
+/// payload makes it store more than a kind can hold.
 pub(crate) fn deserialize_tagged<'de, D, T>(
     deserializer: D,
     external: impl FnOnce(
@@ -292,10 +311,8 @@ pub(crate) fn deserialize_tagged<'de, D, T>(
 where
     D: Deserializer<'de>,
 {
-    let nested = |path: &str, message: &dyn Display| {
-        <D::Error as de::Error>::custom(format!("{SUBPATH}{path}{SUBPATH}{message}"))
-    };
-    let mut map = Map::<String, Value>::deserialize(deserializer)?;
+    let nested = |path: &str, message: &dyn Display| error_below::<D::Error>(path, message);
+    let mut map = buffered_object(deserializer)?;
     let tag = match map.remove("type") {
         Some(Value::String(tag)) => tag,
         Some(_) => {

@@ -7,11 +7,13 @@ use schemars::{JsonSchema, Schema, SchemaGenerator, json_schema};
 use serde::de::{self, SeqAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize};
 
+use crate::bounded::{MAX_SPATIAL, collect};
 use crate::error::{WireError, code};
 
 /// A gain for every task row (one number), or per axis: 3 values for x y z
 /// (used for the linear and the angular rows alike) or 6 values (linear
-/// x y z, then angular x y z). Postures and constraints read the first.
+/// x y z, then angular x y z). Postures and constraints read the first. A
+/// list is refused at its 7th value, while parsing (`too_many`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum PerAxis {
@@ -72,12 +74,8 @@ impl<'de> Deserialize<'de> for PerAxis {
             fn visit_u64<E: de::Error>(self, x: u64) -> Result<PerAxis, E> {
                 Ok(PerAxis::Uniform(x as f64))
             }
-            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<PerAxis, A::Error> {
-                let mut v = Vec::with_capacity(6);
-                while let Some(x) = seq.next_element::<f64>()? {
-                    v.push(x);
-                }
-                Ok(PerAxis::Axes(v))
+            fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<PerAxis, A::Error> {
+                collect(seq, MAX_SPATIAL).map(PerAxis::Axes)
             }
         }
         deserializer.deserialize_any(PerAxisVisitor)

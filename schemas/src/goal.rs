@@ -3,6 +3,7 @@
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+use crate::bounded::{MAX_DOFS, MAX_SPATIAL};
 use crate::error::{WireError, check_finite, code};
 
 /// Tolerance on the norm of an orientation quaternion: within it the
@@ -32,26 +33,42 @@ pub struct GoalMsg {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub orientation: Option<[f64; 4]>,
     /// Desired velocity (m/s, rad/s): 3 or 6 values.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::bounded::option_vec::<MAX_SPATIAL, _, _>"
+    )]
     #[schemars(schema_with = "crate::schema::linear_or_spatial")]
     pub velocity: Option<Vec<f64>>,
     /// Feed-forward acceleration (m/s^2, rad/s^2): 3 or 6 values.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::bounded::option_vec::<MAX_SPATIAL, _, _>"
+    )]
     #[schemars(schema_with = "crate::schema::linear_or_spatial")]
     pub acceleration: Option<Vec<f64>>,
     /// Desired force of the force-controlled rows of a hybrid law (N, N m):
     /// 3 or 6 values.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::bounded::option_vec::<MAX_SPATIAL, _, _>"
+    )]
     #[schemars(schema_with = "crate::schema::linear_or_spatial")]
     pub force: Option<Vec<f64>>,
     /// Measured interaction force at the task point for the impedance law
     /// (N, N m): 3 or 6 values.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::bounded::option_vec::<MAX_SPATIAL, _, _>"
+    )]
     #[schemars(schema_with = "crate::schema::linear_or_spatial")]
     pub measured_force: Option<Vec<f64>>,
     /// Joint posture: optimal joint values (rad or m), one per joint of the
-    /// posture primitive, inside the joint limits.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    /// posture primitive, inside the joint limits; at most 128 (`MAX_DOFS`).
+    #[serde(
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::bounded::option_vec::<MAX_DOFS, _, _>"
+    )]
+    #[schemars(length(max = MAX_DOFS))]
     pub posture: Option<Vec<f64>>,
     /// Part of a teleoperation stream: the controller's watchdog holds the
     /// primitive at its current state when the stream stops. One-shot goals

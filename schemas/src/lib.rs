@@ -28,7 +28,7 @@
 //! | `behaviour` | query | [`BehaviourSpec`] |
 //! | `events` | published | [`EventMsg`] |
 //! | `telemetry` | published | [`TelemetryMsg`] |
-//! | `obstacles` | subscribed | a JSON array of [`ShapeMsg`] |
+//! | `obstacles` | subscribed | [`ObstaclesMsg`]: a JSON array of at most [`MAX_OBSTACLES`] [`ShapeMsg`] |
 //! | `actions` | query | [`ActionMsg`]: the supervisor's policy goals, on a reserved lane |
 //! | `alive` | liveliness token | none |
 //!
@@ -76,9 +76,42 @@
 //! types (`cargo run -p strata-schemas --bin generate-schemas` rewrites them).
 //!
 //! ## Limits
+//! - Every list has a maximum, checked while parsing: a list is refused
+//!   with `too_many` (at the list's path) at its first value beyond the
+//!   cap, which is skipped unread, so that no payload makes the parser
+//!   store more than the caps allow. The caps, also the schemas' `maxItems`:
+//!
+//!   | list | at most |
+//!   |---|---|
+//!   | a goal's `velocity`, `acceleration`, `force`, `measured_force`; a per-axis gain | [`MAX_SPATIAL`] (6) |
+//!   | a goal's `posture`; a state's `v` and `dof_names`; a command's `tau` and `dof_names`; a kind's `joints` | [`MAX_DOFS`] (128, the controller's preallocated `nv`) |
+//!   | a state's `q` | [`MAX_DOFS`]` + 1` (a floating base's quaternion) |
+//!   | a state's `contact_forces` | [`MAX_CONTACTS`] (16) |
+//!   | the obstacles ([`ObstaclesMsg`], a behaviour's `obstacles`) | [`MAX_OBSTACLES`] (8, `strata_control::MAX_OBSTACLES`) |
+//!   | a behaviour's levels | [`MAX_LEVELS`] (32) |
+//!   | primitives, in a level and in a whole behaviour | [`MAX_PRIMITIVES`] (64) |
+//!   | an obstacle kind's `capsules` | [`MAX_CAPSULES`] (64) |
+//!   | a self-collision kind's `pairs` | [`MAX_CAPSULE_PAIRS`] (2016: every pair of 64 capsules) |
+//!   | a symmetry kind's `pairs` | [`MAX_MIRROR_PAIRS`] (64) |
+//!
+//!   A tagged object (a kind, a shape) is buffered to keep its errors'
+//!   paths, within at most 8 fields, 3 levels of nesting and lists of
+//!   [`MAX_CAPSULE_PAIRS`] values (`too_many` beyond). Strings (names, a
+//!   description) have no cap of their own here: the message size bounds
+//!   them; ids are 1 to 64 characters once parsed.
 //! - JSON carries no NaN or infinity: non-finite numbers are refused
 //!   (`1e400` and `NaN` literals give `non_finite`). An unlimited maximum
-//!   gain is written `null`.
+//!   velocity is written `null`; a `null` `max_force` is the robot's force
+//!   cap (see below).
+//! - Magnitudes need the model and the loop rate, so they are checked by
+//!   `strata_control::Controller` (`strata_control::bounds`): every row's
+//!   stiffness and damping must give a stable discrete loop at the period
+//!   with a gain margin of 2 (`Kd dt < 1`, `Kp dt^2 + 2 Kd dt < 2`,
+//!   `Kp dt < 2 Kd`: no stiffness without damping; impedance: over the
+//!   inertia), `force_gain < 0.5`, and velocity goals, feed-forward
+//!   accelerations, force goals, measured forces and `max_force` stay
+//!   within caps from the robot's weight and reach (10 m g, 10 g, ...);
+//!   refusals are `out_of_range` with the bound in the message.
 //! - A goal's 3-value spatial vector is the linear part; a per-axis gain's 3
 //!   values apply to the linear and the angular rows alike.
 //! - What needs the robot model (frame, joint and geometry names, posture
@@ -93,6 +126,7 @@
 
 mod action;
 pub mod behaviour;
+mod bounded;
 mod error;
 mod event;
 mod gains;
@@ -105,8 +139,12 @@ mod telemetry;
 
 pub use action::{ActionGoal, ActionMsg, MAX_ACTION_GOALS};
 pub use behaviour::{
-    BehaviourSpec, CategoryMsg, KindMsg, LawMsg, LevelMsg, MirrorPairMsg, OptionsMsg, Policy,
-    PrimitiveMsg, ShapeMsg,
+    BehaviourSpec, CategoryMsg, KindMsg, LawMsg, LevelMsg, MirrorPairMsg, ObstaclesMsg, OptionsMsg,
+    Policy, PrimitiveMsg, ShapeMsg,
+};
+pub use bounded::{
+    BoundedVec, MAX_CAPSULE_PAIRS, MAX_CAPSULES, MAX_CONTACTS, MAX_DOFS, MAX_LEVELS,
+    MAX_MIRROR_PAIRS, MAX_OBSTACLES, MAX_PRIMITIVES, MAX_SPATIAL,
 };
 pub use error::{ErrorMsg, WireError, code, from_json, from_json_slice};
 pub use event::{ControllerStatus, EventMsg, Watchdog};

@@ -5,6 +5,8 @@
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+use crate::bounded::{MAX_CONTACTS, MAX_DOFS};
+
 /// `strata/<robot>/state`: the robot's measured state at `stamp`.
 ///
 /// `q = [p_base (3), quat_base (4, x y z w), joints]` and `v = [v_base (3),
@@ -15,16 +17,32 @@ use serde::{Deserialize, Serialize};
 pub struct RobotStateMsg {
     /// Robot time (s): monotonic, from the robot's clock.
     pub stamp: f64,
-    /// Generalized coordinates (`nq` values).
+    /// Generalized coordinates (`nq` values; at most 129, `MAX_DOFS + 1`).
+    #[serde(deserialize_with = "crate::bounded::vec::<{ MAX_DOFS + 1 }, _, _>")]
+    #[schemars(length(max = MAX_DOFS + 1))]
     pub q: Vec<f64>,
-    /// Generalized velocities (`nv` values).
+    /// Generalized velocities (`nv` values; at most 128, `MAX_DOFS`).
+    #[serde(deserialize_with = "crate::bounded::vec::<MAX_DOFS, _, _>")]
+    #[schemars(length(max = MAX_DOFS))]
     pub v: Vec<f64>,
-    /// Measured contact wrenches, if the robot has force sensors.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    /// Measured contact wrenches, if the robot has force sensors (at most
+    /// 16, `MAX_CONTACTS`).
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        deserialize_with = "crate::bounded::vec::<MAX_CONTACTS, _, _>"
+    )]
+    #[schemars(length(max = MAX_CONTACTS))]
     pub contact_forces: Vec<ContactForceMsg>,
     /// The name of each velocity coordinate (`base_x .. base_rz`, then
     /// joints); when present, the controller checks it against its model.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// At most 128 (`MAX_DOFS`).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::bounded::option_vec::<MAX_DOFS, _, _>"
+    )]
+    #[schemars(length(max = MAX_DOFS))]
     pub dof_names: Option<Vec<String>>,
 }
 
@@ -60,10 +78,20 @@ pub struct CommandMsg {
     /// What to do.
     pub mode: CommandMode,
     /// Actuated joint torques (N m, N), in the model's DoF order after the
-    /// base; empty in `damping` mode.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    /// base; empty in `damping` mode. At most 128 (`MAX_DOFS`).
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        deserialize_with = "crate::bounded::vec::<MAX_DOFS, _, _>"
+    )]
+    #[schemars(length(max = MAX_DOFS))]
     pub tau: Vec<f64>,
-    /// The joint of each torque, when present.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// The joint of each torque, when present (at most 128, `MAX_DOFS`).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::bounded::option_vec::<MAX_DOFS, _, _>"
+    )]
+    #[schemars(length(max = MAX_DOFS))]
     pub dof_names: Option<Vec<String>>,
 }

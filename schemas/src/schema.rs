@@ -7,7 +7,7 @@ use serde_json::Value;
 
 use crate::{
     ActionMsg, BehaviourSpec, CommandMsg, EffectiveMassMsg, ErrorMsg, EventMsg, GainsMsg, GoalMsg,
-    JacobianMsg, PrimitiveInfo, PrimitiveStateMsg, RobotStateMsg, ShapeMsg, TelemetryMsg,
+    JacobianMsg, ObstaclesMsg, PrimitiveInfo, PrimitiveStateMsg, RobotStateMsg, TelemetryMsg,
 };
 
 fn schema_of<T: JsonSchema>() -> Value {
@@ -28,7 +28,7 @@ pub fn all_schemas() -> Vec<(&'static str, Value)> {
         ("gains", schema_of::<GainsMsg>()),
         ("goal", schema_of::<GoalMsg>()),
         ("jacobian", schema_of::<JacobianMsg>()),
-        ("obstacles", schema_of::<Vec<ShapeMsg>>()),
+        ("obstacles", schema_of::<ObstaclesMsg>()),
         ("primitive_state", schema_of::<PrimitiveStateMsg>()),
         ("primitives", schema_of::<Vec<PrimitiveInfo>>()),
         ("robot_state", schema_of::<RobotStateMsg>()),
