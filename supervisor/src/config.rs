@@ -25,11 +25,24 @@ pub struct SupervisorConfig {
     pub open_reads: bool,
     /// How long a query to a controller may take before a 504 (default 2 s).
     pub query_timeout: Duration,
+    /// How long the controller may take to answer a policy's goals (the
+    /// `actions` query of `halt` and `retreat`) before the `policy` event
+    /// says they were not applied (default 500 ms).
+    pub action_timeout: Duration,
     /// How long a request (other than the event stream) may take before a
     /// 408 (default 10 s).
     pub request_timeout: Duration,
     /// Largest request body (bytes) before a 413 (default 256 KiB).
     pub body_limit: usize,
+    /// Most HTTP connections open at once (default 256, at least 1); a
+    /// connection beyond it waits, unanswered, in the listening socket's
+    /// queue until one of the open ones closes.
+    pub max_connections: usize,
+    /// How many of the latest events `GET /v1/events` can replay to a
+    /// client that resumes with `Last-Event-ID` (default 4096).
+    pub event_log: usize,
+    /// How often an idle event stream sends a keep-alive comment (default 15 s).
+    pub sse_keep_alive: Duration,
     /// Where behaviours added over HTTP are kept, as
     /// `<state_dir>/behaviours/<robot>/<name>.json` (written atomically and
     /// synced before the 201), and read back at start like the robots'
@@ -45,8 +58,12 @@ impl Default for SupervisorConfig {
             token: None,
             open_reads: true,
             query_timeout: Duration::from_secs(2),
+            action_timeout: Duration::from_millis(500),
             request_timeout: Duration::from_secs(10),
             body_limit: 256 * 1024,
+            max_connections: 256,
+            event_log: 4096,
+            sse_keep_alive: Duration::from_secs(15),
             state_dir: None,
         }
     }

@@ -1,6 +1,6 @@
 //! The events the supervisor streams (`GET /v1/events`): the controllers'
 //! own (`strata/<robot>/events`), controller up/down from liveliness, its
-//! policy actions, and behaviour activations.
+//! policy actions, behaviour activations, and its own faults.
 
 use serde::{Deserialize, Serialize};
 use strata_schemas::EventMsg;
@@ -32,6 +32,12 @@ pub enum SupervisorEvent {
         /// Why.
         source: ActivationSource,
     },
+    /// Something of the supervisor's own failed and it went on: handling
+    /// one input of the ingest loop panicked (the input was dropped).
+    Fault {
+        /// What failed.
+        detail: String,
+    },
 }
 
 /// Any event of the stream.
@@ -49,6 +55,7 @@ impl AnyEvent {
     pub fn kind(&self) -> &'static str {
         match self {
             AnyEvent::Supervisor(SupervisorEvent::Behaviour { .. }) => "behaviour",
+            AnyEvent::Supervisor(SupervisorEvent::Fault { .. }) => "fault",
             AnyEvent::Wire(e) => match e {
                 EventMsg::Feasibility { .. } => "feasibility",
                 EventMsg::Activation { .. } => "activation",
@@ -65,6 +72,12 @@ impl AnyEvent {
 /// One event of one robot: the `data` of an SSE message.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RobotEvent {
+    /// Its place in the supervisor's event log: ids increase by one an
+    /// event, from the supervisor's start time in microseconds since the
+    /// Unix epoch (so a later run's ids are above an earlier one's). It is
+    /// the SSE `id`, not part of `data`.
+    #[serde(skip)]
+    pub id: u64,
     /// The robot.
     pub robot: String,
     /// The event.

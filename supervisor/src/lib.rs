@@ -21,10 +21,14 @@
 //! folder name), loaded as the controller loads it (`strata_model::robot`:
 //! floating base, `collision.json` beside it when present, else the URDF's
 //! `<collision>` elements; a collision model that does not load is logged
-//! as a warning and the robot has none). Its `behaviours/*.json` are the
+//! as a warning and the robot has none; a robot whose model does not load
+//! is skipped with a warning naming it). Its `behaviours/*.json` are the
 //! library, loaded at start (`strata_behaviours::library_files` and
-//! `read_behaviour`); a file that does not validate is skipped with
-//! a warning. `POST /v1/robots/{robot}/behaviours` adds to the library; with
+//! `read_behaviour`); a file that does not validate is skipped with a
+//! warning naming it. A behaviour name belongs to the first file declaring
+//! it (the robot's folder before the state folder, each in file-name
+//! order): a later file declaring it too is skipped with a warning naming
+//! both files. `POST /v1/robots/{robot}/behaviours` adds to the library; with
 //! a state folder (`SupervisorConfig::state_dir`, `--state-dir`) the
 //! behaviour is also written there (`behaviours/<robot>/<name>.json`,
 //! atomically and synced before the 201) and read back at the next start. A composition is validated
@@ -47,16 +51,24 @@
 //! - `strata/*/primitives/*/state` and `.../goal` are followed: the latest
 //!   state of each primitive, and every goal sent (by this supervisor or a
 //!   teleoperation client).
+//! - `strata/<robot>/actions`: a query whose payload is an `ActionMsg`
+//!   carries the goals of a `halt` or `retreat` to the controller's reserved
+//!   lane (at most `MAX_ACTION_GOALS` a query); its reply says whether they
+//!   were applied.
 //! - `strata/*/events` is followed (from other sessions) and streamed; the
 //!   supervisor publishes its own `policy` events there.
 //!
 //! ## Policies
 //! See [`policy`]: when a primitive of the active behaviour becomes
 //! infeasible, `BehaviourSpec::policy_for` picks
-//! halt, retreat, switch or notify. The reaction time (event receipt to
-//! action sent) ends the `policy` event's detail (`(reaction 0.120 ms)`)
+//! halt, retreat, switch or notify. The reaction time (event receipt to the
+//! controller's reply accepting a `halt` or `retreat`, or to a `switch`'s
+//! spec sent) ends the `policy` event's detail (`(reaction 0.120 ms)`)
 //! and is summed up per robot on `GET /v1/robots` (`policy_reaction`: last,
-//! max and a histogram; see [`reaction`]). A flip is seen on whichever comes first: a
+//! max and a histogram; see [`reaction`]). Goals the controller refuses or
+//! does not answer within `SupervisorConfig::action_timeout` are said in the
+//! `policy` event (`not applied: ...`) and are not counted as a reaction.
+//! A flip is seen on whichever comes first: a
 //! `feasibility` event, or a state publication whose `feasible` flag
 //! dropped (the same flag, with the controller's hysteresis); the second
 //! sighting of one flip does nothing.
@@ -65,7 +77,25 @@
 //! When a controller's token returns, the active behaviour is re-applied;
 //! when the supervisor finds a running controller and knows no active
 //! behaviour for it (its own restart), it adopts the controller's. Locks
-//! are never held across an await.
+//! are never held across an await. A panic while the ingest loop handles
+//! one input drops that input, is logged and streamed as a `fault` event,
+//! and the loop goes on; a handler of an HTTP request that panics answers
+//! a 500 problem.
+//!
+//! ## Events
+//! Every event streamed gets the next id and goes into a log of the latest
+//! `SupervisorConfig::event_log` (4096); `GET /v1/events` with
+//! `Last-Event-ID` (or `?since=`) replays the logged events after that id,
+//! then goes on live, without a gap or a repeat, and says with a
+//! `lagged: <n> events lost` comment what left the log before it could be
+//! sent (see [`http`]).
+//!
+//! ## HTTP limits
+//! At most `SupervisorConfig::max_connections` (256) connections are open
+//! at once (the next ones wait to be accepted); request bodies are limited
+//! to `body_limit` (256 KiB, a 413); every request but the event stream
+//! ends at `request_timeout` (10 s, a 408, also for a body that stalls);
+//! event streams send a keep-alive comment every `sse_keep_alive` (15 s).
 //!
 //! ## Limits
 //! - A `PATCH` is checked for numbers and shapes (and gains against what
@@ -74,7 +104,13 @@
 //!   `rejected_input` event.
 //! - `halt` holds point tasks (position, pose, centre of mass) only: a
 //!   state publication has no orientation or posture readout.
-//! - Behaviours added over HTTP are lost on restart.
+//! - Without a state folder, behaviours added over HTTP are lost on restart.
+//! - Event ids count from the supervisor's start time (microseconds since
+//!   the Unix epoch), so that a client resuming with an id of an earlier run
+//!   is told its events are not kept; the log is in memory only.
+//! - An idle connection (kept alive, or one that never sends a request)
+//!   holds its place under the connection limit until the client closes
+//!   it; an event stream's dead client is noticed at the next keep-alive.
 //! - Events of the supervisor's own (a behaviour activated) are the
 //!   `behaviour` type of [`SupervisorEvent`], not part of `EventMsg`.
 #![warn(missing_docs)]
@@ -84,6 +120,7 @@ mod error;
 pub mod events;
 pub mod http;
 mod link;
+mod listener;
 pub mod policy;
 mod problem;
 pub mod reaction;
@@ -91,9 +128,16 @@ mod robots;
 mod state;
 mod validate;
 
+use std::convert::Infallible;
 use std::net::SocketAddr;
 
+use axum::Extension;
+use axum::extract::ConnectInfo;
+use axum::serve::IncomingStream;
 use tokio::task::JoinHandle;
+use tower::Layer;
+
+use crate::listener::Limited;
 
 pub use config::{SupervisorConfig, TOKEN_ENV};
 pub use error::SupervisorError;
@@ -137,7 +181,14 @@ pub async fn serve(state: AppState) -> Result<SupervisorHandle, SupervisorError>
     })?;
     let subs = link::subscribe(state.session()).await?;
     let ingest = tokio::spawn(link::run(state.clone(), subs, state.stopping()));
-    let app = router(state.clone()).into_make_service_with_connect_info::<SocketAddr>();
+    let listener = Limited::new(listener, state.config().max_connections);
+    // Each connection's router gets its peer's address (what
+    // `into_make_service_with_connect_info` gives a plain `TcpListener`).
+    let routes = router(state.clone());
+    let app = tower::service_fn(move |incoming: IncomingStream<'_, Limited>| {
+        let peer = ConnectInfo(*incoming.remote_addr());
+        std::future::ready(Ok::<_, Infallible>(Extension(peer).layer(routes.clone())))
+    });
     let mut until = state.stopping();
     let server = tokio::spawn(async move {
         let served = axum::serve(listener, app)

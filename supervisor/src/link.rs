@@ -8,13 +8,15 @@
 //! just before a feasibility flip is known when the flip is handled) and
 //! the policy reaction time starts when the event arrived.
 
+use std::panic::AssertUnwindSafe;
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
+use futures_util::FutureExt;
 use strata_schemas::keys::{self, Id, PrimitiveTopic, RobotTopic};
 use strata_schemas::{
-    BehaviourSpec, ControllerStatus, ErrorMsg, EventMsg, GoalMsg, PrimitiveInfo, PrimitiveStateMsg,
-    from_json_slice,
+    ActionGoal, ActionMsg, BehaviourSpec, ControllerStatus, ErrorMsg, EventMsg, GoalMsg,
+    MAX_ACTION_GOALS, PrimitiveInfo, PrimitiveStateMsg, from_json_slice,
 };
 use tokio::sync::{mpsc, watch};
 use zenoh::handlers::FifoChannelHandler;
@@ -54,6 +56,24 @@ enum Input {
         state: PrimitiveStateMsg,
         at: Instant,
     },
+    /// Panics when handled: the loop's survival test.
+    #[cfg(test)]
+    Panic {
+        robot: String,
+    },
+}
+
+impl Input {
+    fn robot(&self) -> &str {
+        match self {
+            Input::Alive { robot, .. }
+            | Input::Event { robot, .. }
+            | Input::Goal { robot, .. }
+            | Input::State { robot, .. } => robot,
+            #[cfg(test)]
+            Input::Panic { robot } => robot,
+        }
+    }
 }
 
 fn id(name: &str) -> Result<Id, ApiError> {
@@ -69,13 +89,12 @@ fn require_alive(robot: &Robot) -> Result<(), ApiError> {
     }
 }
 
-/// The first reply of a query, as bytes; 504 when none comes in time.
+/// The first reply of a query within `timeout`, as bytes; 504 when none comes in time.
 async fn first_reply(
-    state: &AppState,
+    timeout: Duration,
     robot: &str,
     replies: FifoChannelHandler<Reply>,
 ) -> Result<Result<Vec<u8>, Vec<u8>>, ApiError> {
-    let timeout = state.config().query_timeout;
     match tokio::time::timeout(timeout, replies.recv_async()).await {
         Ok(Ok(reply)) => Ok(match reply.result() {
             Ok(sample) => Ok(sample.payload().to_bytes().into_owned()),
@@ -85,20 +104,19 @@ async fn first_reply(
     }
 }
 
-/// Sends a query and returns its reply channel.
+/// Sends a query whose answer is awaited for `timeout`, and returns its
+/// reply channel.
 async fn query(
     state: &AppState,
     robot: &str,
     key: String,
     payload: Option<Vec<u8>>,
+    timeout: Duration,
 ) -> Result<FifoChannelHandler<Reply>, ApiError> {
     // Zenoh's own timeout ends the query with an error reply ("Timeout");
     // it is set beyond ours so that a silent controller is a 504, not an
     // unreadable error.
-    let get = state
-        .session()
-        .get(key)
-        .timeout(2 * state.config().query_timeout);
+    let get = state.session().get(key).timeout(2 * timeout);
     let sent = match payload {
         Some(p) => get.payload(p).await,
         None => get.await,
@@ -116,7 +134,7 @@ async fn accepted_spec(
     robot: &str,
     replies: FifoChannelHandler<Reply>,
 ) -> Result<BehaviourSpec, ApiError> {
-    match first_reply(state, robot, replies).await? {
+    match first_reply(state.config().query_timeout, robot, replies).await? {
         Ok(bytes) => from_json_slice(&bytes).map_err(|e| {
             tracing::warn!(robot, error = %e, "unreadable behaviour reply");
             ApiError::bad_gateway(robot)
@@ -156,7 +174,8 @@ pub(crate) async fn activate(
     };
     let key = keys::behaviour(&id(&robot.id)?);
     let payload = serde_json::to_vec(spec).map_err(|_| ApiError::bad_gateway(&robot.id))?;
-    let replies = query(state, &robot.id, key, Some(payload)).await?;
+    let timeout = state.config().query_timeout;
+    let replies = query(state, &robot.id, key, Some(payload), timeout).await?;
     sent();
     let accepted = accepted_spec(state, &robot.id, replies).await?;
     robot.set_active(accepted.clone());
@@ -177,7 +196,8 @@ pub(crate) async fn active_behaviour(
 ) -> Result<BehaviourSpec, ApiError> {
     require_alive(robot)?;
     let key = keys::behaviour(&id(&robot.id)?);
-    let replies = query(state, &robot.id, key, None).await?;
+    let timeout = state.config().query_timeout;
+    let replies = query(state, &robot.id, key, None, timeout).await?;
     accepted_spec(state, &robot.id, replies).await
 }
 
@@ -188,8 +208,9 @@ pub(crate) async fn primitives(
 ) -> Result<Vec<PrimitiveInfo>, ApiError> {
     require_alive(robot)?;
     let key = keys::primitives(&id(&robot.id)?);
-    let replies = query(state, &robot.id, key, None).await?;
-    match first_reply(state, &robot.id, replies).await? {
+    let timeout = state.config().query_timeout;
+    let replies = query(state, &robot.id, key, None, timeout).await?;
+    match first_reply(timeout, &robot.id, replies).await? {
         Ok(bytes) => from_json_slice(&bytes).map_err(|e| {
             tracing::warn!(robot = %robot.id, error = %e, "unreadable primitives reply");
             ApiError::bad_gateway(&robot.id)
@@ -355,7 +376,10 @@ fn robot_of(s: &Sample) -> Option<String> {
     Id::new(robot).ok().map(|_| robot.to_string())
 }
 
-/// The ingest loop: runs until `stop` turns true or is dropped.
+/// The ingest loop: runs until `stop` turns true or is dropped. A panic
+/// while handling one input drops that input only: it is logged and
+/// streamed as a `fault` event of its robot, and the loop goes on (the
+/// robots' locks are taken over after a panic, see [`crate::robots`]).
 pub(crate) async fn run(state: AppState, mut subs: Subscriptions, mut stop: watch::Receiver<bool>) {
     loop {
         let input = tokio::select! {
@@ -365,12 +389,27 @@ pub(crate) async fn run(state: AppState, mut subs: Subscriptions, mut stop: watc
                 None => return,
             },
         };
-        handle(&state, input).await;
+        let robot = input.robot().to_string();
+        if let Err(panic) = AssertUnwindSafe(handle(&state, input)).catch_unwind().await {
+            let why = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "a panic".to_string());
+            let detail = format!("handling an input panicked ({why}); the input was dropped");
+            tracing::error!(robot, detail, "ingest fault");
+            state.broadcast(
+                &robot,
+                AnyEvent::Supervisor(SupervisorEvent::Fault { detail }),
+            );
+        }
     }
 }
 
 async fn handle(state: &AppState, input: Input) {
     match input {
+        #[cfg(test)]
+        Input::Panic { .. } => panic!("an injected fault"),
         Input::Alive { robot, up } => {
             let r = state.robots().get_or_discover(&robot);
             let (changed, stamp) =
@@ -453,7 +492,11 @@ async fn handle(state: &AppState, input: Input) {
 }
 
 /// Carries out a policy decision and publishes its `policy` event, whose
-/// detail ends with the reaction time.
+/// detail ends with the reaction time. `halt` and `retreat` send their
+/// goals together as one `actions` query and wait for the controller's
+/// answer (`SupervisorConfig::action_timeout`): the reaction time ends at
+/// its reply, and a refusal or no answer is said in the event's detail (and
+/// not counted as a reaction). `switch` times the spec leaving.
 async fn react(
     state: &AppState,
     robot: Arc<Robot>,
@@ -476,15 +519,34 @@ async fn react(
             publish(state, &robot.id, event(decision.detail.clone(), reaction)).await;
         }
         Action::Goals(ref goals) => {
-            let mut detail = decision.detail.clone();
-            for (p, goal) in goals {
-                if let Err(e) = put_on_primitive(state, &robot.id, p, keys::goal, goal).await {
-                    detail = format!("{detail}; {p}: {}", e.detail);
-                }
-            }
-            let reaction = at.elapsed().as_secs_f64();
-            robot.record_reaction(reaction);
-            publish(state, &robot.id, event(detail, reaction)).await;
+            let sent = send_actions(state, &robot.id, decision.policy, goals).await;
+            let state = state.clone();
+            let detail = decision.detail.clone();
+            let goals = goals.clone();
+            // The reply is awaited off the loop, which goes on with the
+            // inputs of every robot meanwhile.
+            tokio::spawn(async move {
+                let applied = match sent {
+                    Ok(replies) => actions_applied(&state, &robot.id, replies).await,
+                    Err(e) => Err(e.detail),
+                };
+                let reaction = at.elapsed().as_secs_f64();
+                let detail = match applied {
+                    Ok(()) => {
+                        robot.record_reaction(reaction);
+                        // What the controller now holds is the goal in
+                        // force (its puts are not seen on the goal keys).
+                        robot.with_live(|l| {
+                            for (p, goal) in &goals {
+                                l.primitives.entry(p.clone()).or_default().goal_seen(goal);
+                            }
+                        });
+                        detail
+                    }
+                    Err(why) => format!("{detail}; not applied: {why}"),
+                };
+                publish(&state, &robot.id, event(detail, reaction)).await;
+            });
         }
         Action::Switch(ref fallback) => {
             let Some(spec) = robot.behaviour(fallback) else {
@@ -523,6 +585,66 @@ async fn react(
     }
 }
 
+/// Sends a policy's goals on `strata/<robot>/actions` (the controller's
+/// reserved lane), [`MAX_ACTION_GOALS`] a query; returns their reply channels.
+async fn send_actions(
+    state: &AppState,
+    robot: &str,
+    policy: strata_schemas::Policy,
+    goals: &[(String, GoalMsg)],
+) -> Result<Vec<FifoChannelHandler<Reply>>, ApiError> {
+    let key = keys::actions(&id(robot)?);
+    let policy = serde_json::to_value(policy)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default();
+    let mut sent = Vec::new();
+    for chunk in goals.chunks(MAX_ACTION_GOALS) {
+        let msg = ActionMsg {
+            policy: policy.clone(),
+            goals: chunk
+                .iter()
+                .map(|(primitive, goal)| ActionGoal {
+                    primitive: primitive.clone(),
+                    goal: goal.clone(),
+                })
+                .collect(),
+        };
+        let payload = serde_json::to_vec(&msg).map_err(|_| ApiError::bad_gateway(robot))?;
+        let timeout = state.config().action_timeout;
+        sent.push(query(state, robot, key.clone(), Some(payload), timeout).await?);
+    }
+    Ok(sent)
+}
+
+/// Waits for the controller's answer to each `actions` query; the first
+/// refusal (its code and message) or missing answer is the error.
+async fn actions_applied(
+    state: &AppState,
+    robot: &str,
+    replies: Vec<FifoChannelHandler<Reply>>,
+) -> Result<(), String> {
+    let timeout = state.config().action_timeout;
+    for r in replies {
+        match first_reply(timeout, robot, r).await {
+            Ok(Ok(_)) => {}
+            Ok(Err(bytes)) => {
+                return Err(match from_json_slice::<ErrorMsg>(&bytes) {
+                    Ok(e) => format!("refused by the controller ({}: {})", e.code, e.message),
+                    Err(_) => "refused by the controller".to_string(),
+                });
+            }
+            Err(_) => {
+                return Err(format!(
+                    "no answer from the controller within {} ms",
+                    timeout.as_millis()
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// A controller came up: re-apply the active behaviour, or adopt the
 /// controller's when the supervisor knows none.
 async fn controller_up(state: AppState, robot: Arc<Robot>) {
@@ -553,5 +675,61 @@ async fn controller_up(state: AppState, robot: Arc<Robot>) {
                 tracing::warn!(robot = %robot.id, detail = %e.detail, "reading the controller's behaviour failed")
             }
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use strata_testkit::net::{TIMEOUT, lonely_peer};
+
+    use super::*;
+    use crate::config::SupervisorConfig;
+    use crate::events::RobotEvent;
+
+    /// A panic while handling one input (injected) is a `fault` event of
+    /// its robot, and the next input is handled as usual.
+    #[tokio::test(flavor = "multi_thread")]
+    async fn a_panic_handling_one_input_is_a_fault_event_and_the_ingest_loop_goes_on() {
+        let robots = tempfile::tempdir().unwrap();
+        let config = SupervisorConfig {
+            robots_dir: robots.path().to_path_buf(),
+            ..SupervisorConfig::default()
+        };
+        let state = AppState::new(lonely_peer().await, config).unwrap();
+        let mut events = state.subscribe();
+        let (tx, inputs) = mpsc::channel(4);
+        let subs = Subscriptions {
+            _held: Vec::new(),
+            inputs,
+        };
+        let ingest = tokio::spawn(run(state.clone(), subs, state.stopping()));
+        tx.send(Input::Panic { robot: "r1".into() }).await.unwrap();
+        tx.send(Input::Alive {
+            robot: "r2".into(),
+            up: true,
+        })
+        .await
+        .unwrap();
+        let mut next = async || {
+            tokio::time::timeout(TIMEOUT, events.recv())
+                .await
+                .unwrap()
+                .unwrap()
+        };
+        let RobotEvent { robot, event, .. } = next().await;
+        assert_eq!(robot, "r1");
+        let AnyEvent::Supervisor(SupervisorEvent::Fault { detail }) = event else {
+            panic!("{event:?}")
+        };
+        assert!(detail.contains("an injected fault"), "{detail}");
+        let RobotEvent { robot, event, .. } = next().await;
+        assert_eq!(robot, "r2");
+        assert_eq!(event.kind(), "controller");
+        assert!(state.robots().get("r2").unwrap().with_live(|l| l.alive));
+        state.stop();
+        tokio::time::timeout(TIMEOUT, ingest)
+            .await
+            .unwrap()
+            .unwrap();
     }
 }

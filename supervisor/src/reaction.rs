@@ -1,5 +1,9 @@
 //! Policy reaction times (issue #6): from the receipt of the feasibility
-//! event to the action sent, per robot, as `GET /v1/robots` serves them.
+//! event to the action taking effect, per robot, as `GET /v1/robots` serves
+//! them: for `halt` and `retreat` the controller's reply accepting the
+//! goals (issue 14: they go as one `actions` query; a refused or
+//! unanswered one is not a reaction), for `switch` the spec sent, for
+//! `notify` its decision.
 //! Kept apart from [`crate::policy`], which decides, so that the robots'
 //! state can hold the statistics without importing the policies.
 
@@ -8,7 +12,7 @@
 pub const REACTION_BUCKETS_MS: [f64; 6] = [0.1, 0.5, 1.0, 2.0, 5.0, 10.0];
 
 /// Policy reaction times: from the receipt of the feasibility event to the
-/// action sent.
+/// action taking effect (see the module docs).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ReactionStats {
     /// Reactions so far.

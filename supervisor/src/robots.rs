@@ -226,8 +226,9 @@ impl Robots {
     /// Loads every `<dir>/<robot>/<robot>.urdf` and its
     /// `behaviours/*.json`, then the behaviours kept in
     /// `<state_dir>/behaviours/<robot>/` ([`saved_behaviours_dir`]). A robot
-    /// whose model or collision file does not load, and behaviours that do
-    /// not validate, are skipped with a warning naming them. A missing
+    /// whose model or collision file does not load, behaviours that do not
+    /// validate, and a second file declaring a name already declared (see
+    /// [`load_library`]) are skipped with a warning naming them. A missing
     /// folder gives no robots.
     pub fn load(dir: &Path, state_dir: Option<&Path>) -> Result<Robots, SupervisorError> {
         let robots = Robots::default();
@@ -258,9 +259,10 @@ impl Robots {
                 }
             };
             let robot = Robot::new(name.clone(), Some(model));
-            load_library(&robot, &library_dir(&dir.join(&name)));
-            if let Some(state) = state_dir {
-                load_library(&robot, &saved_behaviours_dir(state, &name));
+            let mut folders = vec![library_dir(&dir.join(&name))];
+            folders.extend(state_dir.map(|state| saved_behaviours_dir(state, &name)));
+            for skipped in load_library(&robot, &folders) {
+                tracing::warn!(file = %skipped.file, reason = %skipped.reason, "behaviour skipped");
             }
             robots.insert(robot);
         }
@@ -319,20 +321,68 @@ pub(crate) fn save_behaviour(dir: &Path, spec: &BehaviourSpec) -> std::io::Resul
     std::fs::File::open(dir)?.sync_all()
 }
 
-/// Reads, validates and adds the behaviour files of `dir`. Fallbacks may
-/// name behaviours of later files, so a file whose only fault is an
-/// unknown fallback is retried until no more are added.
-fn load_library(robot: &Robot, dir: &Path) {
-    let Some(model) = &robot.model else { return };
-    let Ok(files) = library_files(dir) else {
-        return;
+/// A behaviour file left out of a library, and why.
+#[derive(Debug)]
+pub(crate) struct Skipped {
+    /// The file.
+    pub file: String,
+    /// Why it was left out.
+    pub reason: String,
+}
+
+/// Reads, validates and adds the behaviour files of `folders` (the robot's
+/// library, then the state folder's), each sorted by file name; returns
+/// the files left out. A name belongs to the first file that declares it:
+/// a later file declaring it too is refused, naming both files, whether
+/// or not either validates (so which one is loaded never depends on the
+/// other's faults). Fallbacks may name behaviours of later files, so a file
+/// whose only fault is an unknown fallback is retried until no more are
+/// added.
+fn load_library(robot: &Robot, folders: &[std::path::PathBuf]) -> Vec<Skipped> {
+    let mut skipped = Vec::new();
+    let Some(model) = &robot.model else {
+        return skipped;
     };
+    let mut declared: BTreeMap<String, String> = BTreeMap::new();
     let mut pending: Vec<(String, BehaviourSpec)> = Vec::new();
-    for path in files {
-        let shown = path.display().to_string();
-        match read_behaviour(&path) {
-            Ok(spec) => pending.push((shown, spec)),
-            Err(e) => tracing::warn!(file = %shown, error = %e, "behaviour skipped"),
+    for folder in folders {
+        let files = match library_files(folder) {
+            Ok(files) => files,
+            Err(_) if !folder.exists() => continue,
+            Err(e) => {
+                let file = folder.display().to_string();
+                skipped.push(Skipped {
+                    file,
+                    reason: e.to_string(),
+                });
+                continue;
+            }
+        };
+        for path in files {
+            let file = path.display().to_string();
+            let spec = match read_behaviour(&path) {
+                Ok(spec) => spec,
+                Err(e) => {
+                    skipped.push(Skipped {
+                        file,
+                        reason: e.to_string(),
+                    });
+                    continue;
+                }
+            };
+            match declared.get(&spec.name) {
+                Some(first) => skipped.push(Skipped {
+                    reason: format!(
+                        "the behaviour name '{}' is already declared by {first}",
+                        spec.name
+                    ),
+                    file,
+                }),
+                None => {
+                    declared.insert(spec.name.clone(), file.clone());
+                    pending.push((file, spec));
+                }
+            }
         }
     }
     loop {
@@ -341,18 +391,17 @@ fn load_library(robot: &Robot, dir: &Path) {
         for (file, spec) in pending {
             match model.check(&spec, |f| robot.has_behaviour(f)) {
                 Ok(()) => {
-                    if !robot.add_behaviour(spec) {
-                        tracing::warn!(file = %file, "behaviour skipped: its name is taken");
-                    }
+                    robot.add_behaviour(spec);
                 }
                 Err(e) => failed.push((file, spec, e)),
             }
         }
         if failed.len() == before || failed.is_empty() {
-            for (file, _, e) in failed {
-                tracing::warn!(file = %file, error = %e, "behaviour skipped");
-            }
-            return;
+            skipped.extend(failed.into_iter().map(|(file, _, e)| Skipped {
+                file,
+                reason: e.to_string(),
+            }));
+            return skipped;
         }
         pending = failed.into_iter().map(|(f, s, _)| (f, s)).collect();
     }
@@ -408,6 +457,51 @@ mod tests {
         let robot = robots.get("planar3").unwrap();
         assert!(!robot.has_behaviour("a") && !robot.has_behaviour("b"));
         assert!(robot.has_behaviour("hold") && robot.has_behaviour("c"));
+    }
+
+    /// Writes a one-posture behaviour named `name` as `<dir>/<file>.json`.
+    fn write_posture_behaviour(dir: &Path, file: &str, name: &str, description: &str) {
+        std::fs::create_dir_all(dir).unwrap();
+        let text = format!(
+            r#"{{"name":"{name}","description":"{description}","levels":[{{"name":"postures","category":"posture","primitives":[{{"name":"posture","kind":{{"type":"joint_posture"}}}}]}}]}}"#
+        );
+        std::fs::write(dir.join(format!("{file}.json")), text).unwrap();
+    }
+
+    /// Two files declaring one behaviour name, in the robot's library or
+    /// in the state folder: the first (by folder, then file name) is kept,
+    /// every later one is refused with a reason naming the first, never
+    /// silently.
+    #[test]
+    fn a_second_file_declaring_a_taken_name_is_refused_naming_both_files() {
+        let dir = planar3_robots();
+        let state = tempfile::tempdir().unwrap();
+        let library = library_dir(&dir.path().join("planar3"));
+        let saved = saved_behaviours_dir(state.path(), "planar3");
+        write_posture_behaviour(&library, "a", "hold", "first");
+        write_posture_behaviour(&library, "b", "hold", "second");
+        write_posture_behaviour(&saved, "hold", "hold", "saved");
+        write_posture_behaviour(&saved, "other", "other", "saved");
+        let urdf = dir.path().join("planar3/planar3.urdf");
+        let robot = Robot::new("planar3".into(), Some(RobotModel::load(&urdf).unwrap()));
+        let skipped = load_library(&robot, &[library.clone(), saved.clone()]);
+
+        assert_eq!(robot.behaviour("hold").unwrap().description, "first");
+        assert!(robot.has_behaviour("other"));
+        let first = library.join("a.json").display().to_string();
+        let refused: Vec<(String, String)> =
+            skipped.into_iter().map(|s| (s.file, s.reason)).collect();
+        assert_eq!(
+            refused.iter().map(|r| r.0.clone()).collect::<Vec<_>>(),
+            [
+                library.join("b.json").display().to_string(),
+                saved.join("hold.json").display().to_string()
+            ]
+        );
+        for (file, reason) in &refused {
+            assert!(reason.contains(&first), "{file}: {reason}");
+            assert!(reason.contains("'hold'"), "{file}: {reason}");
+        }
     }
 
     #[test]

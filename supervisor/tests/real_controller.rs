@@ -186,6 +186,7 @@ async fn an_unreachable_hand_goal_under_halt_holds_the_hand() {
     let ((behaviour, action, detail), _) = rig.unreachable(reach_with("halt")).await;
     assert_eq!((behaviour.as_str(), action), ("reach", Policy::Halt));
     assert!(detail.contains("right_hand held at"), "{detail}");
+    assert!(!detail.contains("not applied"), "{detail}");
     rig.stop().await;
 }
 

@@ -383,7 +383,7 @@ async fn unknown_names_are_404() {
 }
 
 #[tokio::test(flavor = "multi_thread")]
-async fn an_oversize_body_is_413() {
+async fn an_oversize_body_is_413_on_every_write_route() {
     let dir = robots_dir();
     let s = strata_supervisor::AppState::new(
         lonely_peer().await,
@@ -395,8 +395,59 @@ async fn an_oversize_body_is_413() {
     .unwrap();
     let mut b = fixture("reach");
     b["description"] = json!("x".repeat(4096));
-    let got = send(&s, "POST", LIBRARY, &b).await;
-    assert_problem(&got, StatusCode::PAYLOAD_TOO_LARGE);
+    for (method, uri) in WRITES {
+        let got = send(&s, method, uri, &b).await;
+        assert_problem(&got, StatusCode::PAYLOAD_TOO_LARGE);
+    }
+}
+
+/// A client that sends the start of a body and then nothing (a slow or
+/// stalled upload) gets a 408 problem at the request timeout, on every
+/// write route.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_write_whose_body_never_ends_is_408_on_every_write_route() {
+    use axum::body::{Body, Bytes};
+    use axum::extract::ConnectInfo;
+    use axum::http::Request;
+    use futures_util::stream::{self, StreamExt};
+    use http_body_util::BodyExt;
+    use tower::ServiceExt;
+
+    let dir = robots_dir();
+    let config = strata_supervisor::SupervisorConfig {
+        request_timeout: std::time::Duration::from_millis(100),
+        ..config(dir.path())
+    };
+    let s = strata_supervisor::AppState::new(lonely_peer().await, config).unwrap();
+    for (method, uri) in WRITES {
+        let start = stream::once(async { Ok::<_, std::io::Error>(Bytes::from_static(b"{")) });
+        let body = Body::from_stream(start.chain(stream::pending()));
+        let mut req = Request::builder()
+            .method(method)
+            .uri(uri)
+            .header("authorization", "Bearer secret")
+            .header("content-type", "application/json")
+            .body(body)
+            .unwrap();
+        req.extensions_mut()
+            .insert(ConnectInfo(SocketAddr::from(([127, 0, 0, 1], 40000))));
+        let response =
+            tokio::time::timeout(TIMEOUT, strata_supervisor::router(s.clone()).oneshot(req))
+                .await
+                .unwrap()
+                .unwrap();
+        let status = response.status();
+        let content_type = response.headers()["content-type"]
+            .to_str()
+            .unwrap()
+            .to_string();
+        let bytes = response.into_body().collect().await.unwrap().to_bytes();
+        let problem: Value = serde_json::from_slice(&bytes).unwrap();
+        assert_problem(
+            &(status, content_type, problem),
+            StatusCode::REQUEST_TIMEOUT,
+        );
+    }
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -602,4 +653,92 @@ async fn a_request_past_the_request_timeout_is_408() {
     .await;
     assert_problem(&got, StatusCode::REQUEST_TIMEOUT);
     stop_both(fake, handle).await;
+}
+
+/// A raw HTTP/1.1 client on its own TCP connection.
+struct RawClient(tokio::net::TcpStream);
+
+impl RawClient {
+    /// Connects to `addr` and sends `GET path`.
+    async fn get(addr: SocketAddr, path: &str) -> RawClient {
+        use tokio::io::AsyncWriteExt;
+        let mut tcp = tokio::time::timeout(TIMEOUT, tokio::net::TcpStream::connect(addr))
+            .await
+            .unwrap()
+            .unwrap();
+        let request = format!("GET {path} HTTP/1.1\r\nhost: 127.0.0.1\r\n\r\n");
+        tcp.write_all(request.as_bytes()).await.unwrap();
+        RawClient(tcp)
+    }
+
+    /// The status line of the response, once its head has arrived.
+    async fn status_line(&mut self) -> String {
+        use tokio::io::AsyncReadExt;
+        let mut head = Vec::new();
+        let mut byte = [0u8; 1];
+        while !head.ends_with(b"\r\n\r\n") {
+            assert_eq!(
+                self.0.read(&mut byte).await.unwrap(),
+                1,
+                "connection closed"
+            );
+            head.push(byte[0]);
+        }
+        let head = String::from_utf8(head).unwrap();
+        head.lines().next().unwrap().to_string()
+    }
+}
+
+/// With a limit of 4 connections, 4 event streams held open fill it: 4
+/// more connections wait unanswered, are served as the streams close, and
+/// the server answers new connections afterwards.
+#[tokio::test(flavor = "multi_thread")]
+async fn connections_beyond_the_limit_wait_until_open_ones_close() {
+    let dir = robots_dir();
+    let config = strata_supervisor::SupervisorConfig {
+        max_connections: 4,
+        // A closed stream is noticed at its next write.
+        sse_keep_alive: std::time::Duration::from_millis(50),
+        ..config(dir.path())
+    };
+    let handle = strata_supervisor::start(lonely_peer().await, config)
+        .await
+        .unwrap();
+    let addr = handle.local_addr();
+    let mut streams = Vec::new();
+    for _ in 0..4 {
+        let mut c = RawClient::get(addr, "/v1/events").await;
+        let line = tokio::time::timeout(TIMEOUT, c.status_line())
+            .await
+            .unwrap();
+        assert_eq!(line, "HTTP/1.1 200 OK");
+        streams.push(c);
+    }
+    let mut waiting = Vec::new();
+    for _ in 0..4 {
+        waiting.push(RawClient::get(addr, "/healthz").await);
+    }
+    for w in &mut waiting {
+        let answered =
+            tokio::time::timeout(std::time::Duration::from_millis(200), w.status_line()).await;
+        assert!(
+            answered.is_err(),
+            "a connection beyond the limit was served"
+        );
+    }
+    drop(streams);
+    for mut w in waiting {
+        let line = tokio::time::timeout(TIMEOUT, w.status_line())
+            .await
+            .unwrap();
+        assert_eq!(line, "HTTP/1.1 200 OK");
+    }
+    for _ in 0..8 {
+        let mut c = RawClient::get(addr, "/healthz").await;
+        let line = tokio::time::timeout(TIMEOUT, c.status_line())
+            .await
+            .unwrap();
+        assert_eq!(line, "HTTP/1.1 200 OK");
+    }
+    handle.shutdown().await;
 }

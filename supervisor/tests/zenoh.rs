@@ -167,6 +167,42 @@ async fn halt_holds_every_task_at_its_current_position() {
     stop_both(fake, handle).await;
 }
 
+/// `halt` goes to the controller as one `actions` query; a refusal, or no
+/// answer within the action timeout, is said in the `policy` event and is
+/// not counted as a reaction.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_halt_the_controller_refuses_or_leaves_unanswered_is_a_policy_event_saying_so() {
+    for (actions, says) in [
+        (
+            Answer::Refuse,
+            "not applied: refused by the controller (unknown_primitive",
+        ),
+        (
+            Answer::Silent,
+            "not applied: no answer from the controller within 500 ms",
+        ),
+    ] {
+        let Supervised {
+            dir: _dir,
+            handle,
+            fake,
+            mut events,
+            ..
+        } = supervised_answering(|c| c, &reach_with("halt"), Answer::Accept, actions).await;
+        next_event(&mut events, activated("reach", ActivationSource::Adopted)).await;
+        fake.wait_for_listener().await;
+        fake.state("right_hand", vec![0.31, -0.22, 1.05]).await;
+        fake.feasibility("right_hand", false).await;
+        let kinds = ["feasibility", "policy"];
+        let want = ("reach", "right_hand", Policy::Halt);
+        let detail = assert_flip_then_policy(&mut events, &kinds, want).await;
+        assert!(detail.contains(says), "{detail}");
+        let (_, _, robots) = call(handle.state(), "GET", "/v1/robots", None, None).await;
+        assert_eq!(robots[0]["policy_reaction"]["count"], 0);
+        stop_both(fake, handle).await;
+    }
+}
+
 #[tokio::test(flavor = "multi_thread")]
 async fn retreat_restores_the_last_goal_under_which_the_primitive_was_feasible() {
     let (_dir, handle, mut fake, mut events) = setup(fixture("stand")).await;
@@ -319,6 +355,7 @@ async fn the_event_stream_carries_controller_events_as_sse() {
         code: "non_finite".into(),
         path: "position[0]".into(),
         reason: "value is not finite".into(),
+        count: 1,
         stamp: 3.1,
     };
     fake.event(&rejected).await;

@@ -11,11 +11,14 @@
 //! | `GET /v1/robots/{robot}/behaviour` | read | the active behaviour |
 //! | `PUT /v1/robots/{robot}/behaviour` | write | activate `{"name": ...}` or an inline composition |
 //! | `PATCH /v1/robots/{robot}/primitives/{name}` | write | `{"goal": ..., "gains": ...}` (202) |
-//! | `GET /v1/events` | read | Server-Sent Events |
+//! | `GET /v1/events` | read | Server-Sent Events with ids; `Last-Event-ID` or `?since=` resumes from the log |
 //!
 //! Every error is `application/problem+json`, including axum's own (unknown
 //! route, wrong method), the request timeout (408) and a handler that
-//! panics (500: the panic is caught, the server goes on).
+//! panics (500: the panic is caught, the server goes on). Every route has
+//! the body limit (413) and the catch-panic layer; every route but the
+//! event stream has the request timeout (408), which also ends a request
+//! whose body stalls.
 
 use axum::Router;
 use axum::extract::{DefaultBodyLimit, Request};

@@ -16,7 +16,7 @@ use strata_behaviours::{BehaviourSpecExt, primitive_info};
 use strata_control::Controller;
 use strata_model::LoadedRobot;
 use strata_schemas::keys::PrimitiveTopic;
-use strata_schemas::{BehaviourSpec, ErrorMsg, EventMsg, GoalMsg, PrimitiveInfo};
+use strata_schemas::{ActionMsg, BehaviourSpec, ErrorMsg, EventMsg, GoalMsg, PrimitiveInfo};
 use strata_supervisor::{
     ActivationSource, AnyEvent, AppState, RobotEvent, SupervisorConfig, SupervisorEvent,
     SupervisorHandle,
@@ -210,13 +210,25 @@ pub async fn supervised(
     active: &Value,
     answer: Answer,
 ) -> Supervised {
+    supervised_answering(configure, active, answer, answer).await
+}
+
+/// [`supervised`] with a fake controller that answers behaviour queries as
+/// `answer` says and the policies' `actions` queries as `actions` says.
+pub async fn supervised_answering(
+    configure: impl FnOnce(SupervisorConfig) -> SupervisorConfig,
+    active: &Value,
+    answer: Answer,
+    actions: Answer,
+) -> Supervised {
     let dir = robots_dir();
     let (session, endpoint) = listening_peer().await;
     let handle = strata_supervisor::start(session, configure(config(dir.path())))
         .await
         .unwrap();
     let events = handle.state().subscribe();
-    let fake = FakeController::start(Link::Connect(&endpoint), spec(active), answer).await;
+    let link = Link::Connect(&endpoint);
+    let fake = FakeController::start_answering(link, spec(active), answer, actions).await;
     Supervised {
         dir,
         endpoint,
@@ -241,7 +253,7 @@ pub enum Link<'a> {
     Listen,
 }
 
-/// How the fake controller answers behaviour queries.
+/// How the fake controller answers behaviour (or `actions`) queries.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Answer {
     /// Accepts every spec.
@@ -261,7 +273,8 @@ pub struct FakeController {
     keys: RobotKeys,
     /// The specs it received for activation.
     pub received: mpsc::UnboundedReceiver<BehaviourSpec>,
-    /// The goals put on its primitives, by primitive.
+    /// The goals put on its primitives or sent in an `actions` query it
+    /// accepted, by primitive.
     pub goals: mpsc::UnboundedReceiver<(String, GoalMsg)>,
     events: Publisher<'static>,
     active: Arc<Mutex<BehaviourSpec>>,
@@ -286,9 +299,21 @@ fn infos(spec: &BehaviourSpec) -> Vec<PrimitiveInfo> {
 }
 
 impl FakeController {
-    /// Joins the network through `link`, runs `active` and answers as
-    /// `answer` says.
+    /// Joins the network through `link`, runs `active` and answers every
+    /// query as `answer` says.
     pub async fn start(link: Link<'_>, active: BehaviourSpec, answer: Answer) -> FakeController {
+        FakeController::start_answering(link, active, answer, answer).await
+    }
+
+    /// Joins the network through `link`, runs `active`, answers behaviour
+    /// and primitive queries as `answer` says and `actions` queries as
+    /// `actions` says.
+    pub async fn start_answering(
+        link: Link<'_>,
+        active: BehaviourSpec,
+        answer: Answer,
+        actions: Answer,
+    ) -> FakeController {
         let (session, endpoint) = match link {
             Link::Connect(endpoint) => (connected_peer(endpoint).await, None),
             Link::Listen => {
@@ -358,6 +383,38 @@ impl FakeController {
             })
             .await
             .unwrap();
+        let action_goals = gtx.clone();
+        let action_queryable = session
+            .declare_queryable(strata_schemas::keys::actions(keys.robot()))
+            .callback(move |q| {
+                if actions == Answer::Silent {
+                    std::mem::forget(q);
+                    return;
+                }
+                let bytes = q.payload().unwrap().to_bytes().into_owned();
+                let msg: ActionMsg = serde_json::from_slice(&bytes).unwrap();
+                let reply = if actions == Answer::Refuse {
+                    let e = ErrorMsg {
+                        code: "unknown_primitive".into(),
+                        message: "no primitive named 'x'".into(),
+                        path: "goals[0].primitive".into(),
+                    };
+                    Err(serde_json::to_vec(&e).unwrap())
+                } else {
+                    for g in msg.goals {
+                        let _ = action_goals.send((g.primitive, g.goal));
+                    }
+                    Ok(bytes)
+                };
+                tokio::spawn(async move {
+                    match reply {
+                        Ok(b) => q.reply(q.key_expr().clone(), b).await.unwrap(),
+                        Err(b) => q.reply_err(b).await.unwrap(),
+                    }
+                });
+            })
+            .await
+            .unwrap();
         let goal_keys = keys.clone();
         let goal_sub = session
             .declare_subscriber(keys.every_primitive(PrimitiveTopic::Goal))
@@ -384,7 +441,7 @@ impl FakeController {
             events,
             active,
             _token: token,
-            _queryables: vec![behaviour, primitives],
+            _queryables: vec![behaviour, primitives, action_queryable],
             _goals: goal_sub,
         }
     }
