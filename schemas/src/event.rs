@@ -64,6 +64,12 @@ pub enum EventMsg {
         path: String,
         /// What is wrong.
         reason: String,
+        /// How many refused inputs this event stands for: the controller
+        /// publishes the first refusal of a key and code at once and the
+        /// ones after it in the same interval as one event carrying their
+        /// count (`key`, `path` and `reason` of the last); absent means 1.
+        #[serde(default = "one", skip_serializing_if = "is_one")]
+        count: u64,
         /// Controller time (s).
         stamp: f64,
     },
@@ -121,7 +127,16 @@ impl EventMsg {
             code: err.code.to_string(),
             path: err.path.clone(),
             reason: err.message.clone(),
+            count: 1,
             stamp,
         }
     }
+}
+
+fn one() -> u64 {
+    1
+}
+
+fn is_one(n: &u64) -> bool {
+    *n == 1
 }

@@ -38,6 +38,17 @@ pub struct TelemetryMsg {
     pub goal_latency_p99_ns: u64,
     /// Goals applied by the loop.
     pub goals_applied: u64,
+    /// Goals, gains and policy-action goals applied by the loop.
+    #[serde(default)]
+    pub inputs_applied: u64,
+    /// Goals and gains replaced by a newer value for the same primitive
+    /// before the loop took them (latest-value slots: the newest wins).
+    #[serde(default)]
+    pub inputs_coalesced: u64,
+    /// Inputs refused at the boundary (malformed, too large, out of range,
+    /// unknown primitive, a full queue).
+    #[serde(default)]
+    pub inputs_rejected: u64,
     /// Whether the controller commands torques (`false`: damping, holding, stopped).
     pub commanding: bool,
 }
@@ -50,7 +61,7 @@ impl fmt::Display for TelemetryMsg {
             f,
             "{} cycles at {} Hz ({:.3} s): compute median {:.1} us, p99 {:.1} us, max {:.1} us; \
              jitter p99 {:.1} us; {} deadline misses; dropped {} inputs, {} outputs; \
-             goal latency p99 {:.1} us over {} goals",
+             goal latency p99 {:.1} us over {} goals; inputs {} applied, {} coalesced, {} rejected",
             self.cycles,
             self.rate,
             self.stamp,
@@ -63,6 +74,9 @@ impl fmt::Display for TelemetryMsg {
             self.dropped_outputs,
             us(self.goal_latency_p99_ns),
             self.goals_applied,
+            self.inputs_applied,
+            self.inputs_coalesced,
+            self.inputs_rejected,
         )
     }
 }

@@ -182,9 +182,15 @@ fn describe(e: &EventMsg) -> String {
             code,
             path,
             reason,
+            count,
             stamp,
         } => {
-            format!("{stamp:10.3}  rejected     {key}: {code} at '{path}': {reason}")
+            let times = if *count > 1 {
+                format!(" ({count} times)")
+            } else {
+                String::new()
+            };
+            format!("{stamp:10.3}  rejected     {key}: {code} at '{path}': {reason}{times}")
         }
         EventMsg::Watchdog {
             tripped,

@@ -9,6 +9,7 @@ use strata_schemas::keys::Id;
 use strata_sim::SimConfig;
 
 use crate::error::ControllerError;
+use crate::limits::MAX_MESSAGE_SIZE;
 
 /// Lowest and highest `SCHED_FIFO` priority accepted (it lives with the
 /// configuration it bounds, so that the loop depends on the configuration
@@ -88,6 +89,18 @@ pub struct ControllerConfig {
     /// to back and would starve a core. A refusal (no `CAP_SYS_NICE`) is
     /// reported by [`crate::ControllerHandle::scheduling`], not an error.
     pub realtime_priority: Option<u8>,
+    /// Slew limit: the most a commanded torque may change per second
+    /// (N m/s, or N/s for a prismatic joint; every actuated joint),
+    /// applied after saturation to every torque command, from the second
+    /// one after start or after a damping command. `None` (default): no
+    /// limit.
+    pub max_torque_rate: Option<f64>,
+    /// The loop is declared dead when it runs no cycle for this long (wall
+    /// clock): a final `damping` command, the `alive` token withdrawn, a
+    /// `controller` down event, [`crate::ControllerHandle::failed`].
+    /// Default 250 ms (250 periods at 1 kHz). With the simulated clock at
+    /// least [`crate::SIMULATED_STALL_TIMEOUT`], cycles having no deadline.
+    pub stall_timeout: Duration,
 }
 
 impl ControllerConfig {
@@ -112,6 +125,8 @@ impl ControllerConfig {
             hold_damping: 5.0,
             deadline_event_interval: Duration::from_secs(1),
             realtime_priority: None,
+            max_torque_rate: None,
+            stall_timeout: Duration::from_millis(250),
         }
     }
 
@@ -140,6 +155,14 @@ impl ControllerConfig {
         if !(self.hold_damping.is_finite() && self.hold_damping >= 0.0) {
             return Err(bad("hold_damping", "must be finite and >= 0"));
         }
+        if let Some(r) = self.max_torque_rate
+            && !(r.is_finite() && r > 0.0)
+        {
+            return Err(bad("max_torque_rate", "must be finite and > 0"));
+        }
+        if self.stall_timeout.is_zero() {
+            return Err(bad("stall_timeout", "must be > 0"));
+        }
         if let Some(p) = self.realtime_priority {
             if !PRIORITY_RANGE.contains(&p) {
                 return Err(bad("realtime_priority", "must be in 1..=99"));
@@ -165,6 +188,9 @@ impl ControllerConfig {
 /// the explicit `listen` and `connect` endpoints (`tcp/127.0.0.1:7447`); or,
 /// with `file`, the user's configuration file as it is (a router
 /// deployment, other transports), the endpoints given here added to it.
+/// Either way the largest message accepted
+/// (`transport/link/rx/max_message_size`) is [`crate::MAX_MESSAGE_SIZE`]
+/// instead of Zenoh's 1 GiB, unless the file sets another value.
 pub fn zenoh_config(
     listen: &[String],
     connect: &[String],
@@ -182,6 +208,8 @@ pub fn zenoh_config(
                 .map_err(zerr)?;
             c.insert_json5("connect/endpoints", &endpoints(connect))
                 .map_err(zerr)?;
+            c.insert_json5(MAX_MESSAGE_SIZE_KEY, &MAX_MESSAGE_SIZE.to_string())
+                .map_err(zerr)?;
             return Ok(c);
         }
     };
@@ -195,8 +223,19 @@ pub fn zenoh_config(
             .insert_json5("connect/endpoints", &endpoints(connect))
             .map_err(zerr)?;
     }
+    // A file that leaves it at Zenoh's default gets Strata's maximum.
+    if config.get_json(MAX_MESSAGE_SIZE_KEY).ok().as_deref() == Some(ZENOH_MAX_MESSAGE_SIZE) {
+        config
+            .insert_json5(MAX_MESSAGE_SIZE_KEY, &MAX_MESSAGE_SIZE.to_string())
+            .map_err(zerr)?;
+    }
     Ok(config)
 }
+
+/// Zenoh 1.x's key of the largest message a link reassembles.
+const MAX_MESSAGE_SIZE_KEY: &str = "transport/link/rx/max_message_size";
+/// Its default (1 GiB), as `get_json` gives it.
+const ZENOH_MAX_MESSAGE_SIZE: &str = "1073741824";
 
 fn endpoints(list: &[String]) -> String {
     serde_json::to_string(list).unwrap_or_else(|_| "[]".to_string())
@@ -242,6 +281,51 @@ mod tests {
         };
         assert_eq!(refused_field(&c), Some("realtime_priority"));
         c.backend = Backend::External;
+        assert!(c.validate().is_ok());
+    }
+
+    fn max_message_size(c: &zenoh::Config) -> String {
+        c.get_json(MAX_MESSAGE_SIZE_KEY).unwrap()
+    }
+
+    #[test]
+    fn zenoh_sessions_take_messages_up_to_strata_s_maximum_not_a_gibibyte() {
+        let c = zenoh_config(&[], &[], None).unwrap();
+        assert_eq!(max_message_size(&c), MAX_MESSAGE_SIZE.to_string());
+        assert_eq!(
+            max_message_size(&zenoh::Config::default()),
+            ZENOH_MAX_MESSAGE_SIZE,
+            "zenoh's default moved"
+        );
+        let dir = std::env::temp_dir().join(format!("strata-zenoh-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let plain = dir.join("plain.json5");
+        std::fs::write(&plain, r#"{ mode: "peer" }"#).unwrap();
+        let c = zenoh_config(&[], &[], Some(&plain)).unwrap();
+        assert_eq!(max_message_size(&c), MAX_MESSAGE_SIZE.to_string());
+        let own = dir.join("own.json5");
+        std::fs::write(
+            &own,
+            r#"{ transport: { link: { rx: { max_message_size: 1000000 } } } }"#,
+        )
+        .unwrap();
+        let c = zenoh_config(&[], &[], Some(&own)).unwrap();
+        assert_eq!(
+            max_message_size(&c),
+            "1000000",
+            "the file's own value is kept"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_slew_limit_must_be_positive_and_finite() {
+        let mut c = config();
+        for r in [0.0, -1.0, f64::INFINITY, f64::NAN] {
+            c.max_torque_rate = Some(r);
+            assert_eq!(refused_field(&c), Some("max_torque_rate"), "{r}");
+        }
+        c.max_torque_rate = Some(500.0);
         assert!(c.validate().is_ok());
     }
 

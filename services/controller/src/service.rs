@@ -1,15 +1,24 @@
 //! The Zenoh face of a controller (DESIGN.md §5): subscribers and
 //! queryables feed the host, a drain thread publishes what the loop sends
-//! out, and the control thread runs the loop.
+//! out, the control thread runs the loop, and a watch task declares the
+//! loop dead when it ends without a shutdown request or stalls.
+//!
+//! Payloads are size-checked before they are read and parsed before the
+//! host's lock is taken. A panic in a subscriber callback, a query handler
+//! or a drain is caught and logged, and that subscriber, queryable or the
+//! drain thread goes on.
 
 use std::collections::HashMap;
+use std::panic::{self, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime};
 
+use futures_util::FutureExt;
 use strata_schemas::keys::{self, Id, PrimitiveTopic};
 use strata_schemas::{BehaviourSpec, ControllerStatus, ErrorMsg, RobotStateMsg, WireError, code};
+use tokio::sync::{oneshot, watch};
 use zenoh::Wait;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::liveliness::LivelinessToken;
@@ -17,15 +26,23 @@ use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::query::{Query, Queryable};
 use zenoh::sample::Sample;
 
-use crate::config::{Backend, ControllerConfig};
+use crate::config::{Backend, Clock, ControllerConfig};
 use crate::error::ControllerError;
-use crate::realtime::{self, Host, Parts, ReadKind, Scheduling, Sink};
+use crate::limits::{
+    MAX_ACTION_PAYLOAD, MAX_BEHAVIOUR_PAYLOAD, MAX_GOAL_PAYLOAD, MAX_OBSTACLES_PAYLOAD,
+    MAX_STATE_PAYLOAD, check_size,
+};
+use crate::realtime::{self, Host, LoopEnd, Parts, ReadKind, Scheduling, Shared, Sink};
 use crate::stats::{LoopReport, LoopStats};
 
 /// How often the drain thread empties the loop's output rings.
 const DRAIN_PERIOD: Duration = Duration::from_micros(250);
 /// How long a read-out query waits for the loop.
 const READ_TIMEOUT: Duration = Duration::from_secs(2);
+/// With the simulated clock, a loop that runs no cycle for this long (wall
+/// clock) is declared stalled: its cycles have no deadline, so only a hang
+/// is a fault.
+pub const SIMULATED_STALL_TIMEOUT: Duration = Duration::from_secs(10);
 
 type SharedHost = Arc<Mutex<Host>>;
 
@@ -92,18 +109,44 @@ fn sent_at(sample: &Sample) -> Instant {
 /// latency, and ignored.
 const MAX_TIMESTAMP_AGE: Duration = Duration::from_secs(1);
 
+/// The drain thread: its stop flag and its handle, joined by whoever stops
+/// it first (a shutdown, or the watch task when the loop dies).
+#[derive(Clone)]
+struct Drain {
+    stop: Arc<AtomicBool>,
+    thread: Arc<Mutex<Option<JoinHandle<()>>>>,
+}
+
+impl Drain {
+    /// Stops the thread after one last drain and waits for it.
+    async fn stop(&self) {
+        self.stop.store(true, Ordering::Release);
+        let thread = self.thread.lock().unwrap_or_else(|p| p.into_inner()).take();
+        let _ = tokio::task::spawn_blocking(move || thread.map(|t| t.join())).await;
+    }
+}
+
+type SharedToken = Arc<Mutex<Option<LivelinessToken>>>;
+
+async fn withdraw(token: &SharedToken) {
+    let token = token.lock().unwrap_or_else(|p| p.into_inner()).take();
+    if let Some(token) = token {
+        let _ = token.undeclare().await;
+    }
+}
+
 /// A running controller. Dropping it stops the loop too (with the ramp),
 /// without waiting; [`ControllerHandle::shutdown`] waits and reports.
 pub struct ControllerHandle {
     robot: Id,
     host: SharedHost,
     session: zenoh::Session,
-    shutdown: Arc<AtomicBool>,
-    stop_drain: Arc<AtomicBool>,
+    shared: Arc<Shared>,
+    drain: Drain,
     loop_thread: Option<JoinHandle<LoopStats>>,
-    drain_thread: Option<JoinHandle<()>>,
     scheduling: Scheduling,
-    token: Option<LivelinessToken>,
+    token: SharedToken,
+    failed: watch::Receiver<Option<String>>,
     subscribers: Vec<Subscriber<()>>,
     tasks: Vec<tokio::task::JoinHandle<()>>,
 }
@@ -134,44 +177,141 @@ impl ControllerHandle {
         lock(&self.host).behaviour().clone()
     }
 
+    /// Why the loop died, once it has: it ended without a shutdown request
+    /// (a cycle panicked, the simulator failed) or stalled. By then the
+    /// final `damping` command (external backend) and the `controller`
+    /// down event carrying the reason are published and the `alive` token
+    /// is withdrawn.
+    pub fn failure(&self) -> Option<String> {
+        self.failed.borrow().clone()
+    }
+
+    /// Resolves with the reason of [`ControllerHandle::failure`] when the
+    /// loop dies; never, while it runs or after a shutdown.
+    pub fn failed(&self) -> impl Future<Output = String> + Send + 'static {
+        let mut failed = self.failed.clone();
+        async move {
+            let reason = failed
+                .wait_for(Option::is_some)
+                .await
+                .ok()
+                .and_then(|r| r.clone());
+            match reason {
+                Some(reason) => reason,
+                None => std::future::pending().await,
+            }
+        }
+    }
+
     /// Ramps the torques to the damping hold, stops the loop, publishes the
     /// `controller` down event, withdraws the liveliness token and every
     /// declaration, and reports.
     pub async fn shutdown(mut self) -> LoopReport {
-        self.shutdown.store(true, Ordering::Release);
-        let loop_thread = self.loop_thread.take();
+        self.shared.request_shutdown();
+        // A loop declared stalled may never return: it is not waited for.
+        let failed = self.failure().is_some();
+        let loop_thread = self
+            .loop_thread
+            .take()
+            .filter(|t| !failed || t.is_finished());
         let ended = tokio::task::spawn_blocking(move || loop_thread.map(|t| t.join()))
             .await
             .ok()
             .flatten();
-        self.stop_drain.store(true, Ordering::Release);
-        let drain_thread = self.drain_thread.take();
-        let _ = tokio::task::spawn_blocking(move || drain_thread.map(|t| t.join())).await;
+        self.drain.stop().await;
         let (stats, ramped) = match ended {
-            Some(Ok(stats)) => (stats, true),
+            Some(Ok(stats)) => (stats, !failed),
             _ => (lock(&self.host).stats(), false),
         };
-        let (key, payload) =
-            lock(&self.host).status_event(ControllerStatus::Down, Some("shut down".into()));
-        let _ = self.session.put(key, payload).await;
+        if !failed {
+            let (key, payload) =
+                lock(&self.host).status_event(ControllerStatus::Down, Some("shut down".into()));
+            let _ = self.session.put(key, payload).await;
+        }
         for t in self.tasks.drain(..) {
             t.abort();
         }
         self.subscribers.clear();
-        if let Some(token) = self.token.take() {
-            let _ = token.undeclare().await;
-        }
+        withdraw(&self.token).await;
         LoopReport { stats, ramped }
     }
 }
 
 impl Drop for ControllerHandle {
     fn drop(&mut self) {
-        self.shutdown.store(true, Ordering::Release);
-        self.stop_drain.store(true, Ordering::Release);
+        self.shared.request_shutdown();
+        self.drain.stop.store(true, Ordering::Release);
         for t in &self.tasks {
             t.abort();
         }
+    }
+}
+
+/// What the watch task needs to declare the loop dead.
+struct LoopWatch {
+    robot: Id,
+    shared: Arc<Shared>,
+    host: SharedHost,
+    session: zenoh::Session,
+    external: bool,
+    stall_timeout: Duration,
+    ended: oneshot::Receiver<LoopEnd>,
+    drain: Drain,
+    token: SharedToken,
+    failed: watch::Sender<Option<String>>,
+}
+
+impl LoopWatch {
+    /// Waits for the loop to end or stall; when it dies, makes it safe and
+    /// visible.
+    async fn run(mut self) {
+        let mut tick =
+            tokio::time::interval((self.stall_timeout / 10).max(Duration::from_millis(1)));
+        let mut last = (self.shared.cycles(), Instant::now());
+        let reason = loop {
+            tokio::select! {
+                ended = &mut self.ended => match ended {
+                    Ok(LoopEnd::Shutdown) => return,
+                    Ok(LoopEnd::Failed(reason)) => break reason,
+                    Err(_) if self.shared.shutdown_requested() => return,
+                    Err(_) => break "the control thread ended without a report".to_string(),
+                },
+                _ = tick.tick() => {
+                    let cycles = self.shared.cycles();
+                    if cycles != last.0 || self.shared.shutdown_requested() {
+                        last = (cycles, Instant::now());
+                    } else if last.1.elapsed() > self.stall_timeout {
+                        self.shared.abort();
+                        break format!(
+                            "the control loop stalled: no cycle for {:?} (after cycle {cycles})",
+                            self.stall_timeout
+                        );
+                    }
+                }
+            }
+        };
+        self.declare_dead(reason).await;
+    }
+
+    /// After the drain's last publication: the final `damping` command
+    /// (external backend), the `controller` down event with the reason, the
+    /// `alive` token withdrawn.
+    async fn declare_dead(self, reason: String) {
+        tracing::error!("controller of {}: {reason}", self.robot);
+        self.drain.stop().await;
+        let (command, event) = {
+            let h = lock(&self.host);
+            (
+                h.damping_command(),
+                h.status_event(ControllerStatus::Down, Some(reason.clone())),
+            )
+        };
+        if self.external {
+            let _ = self.session.put(command.0, command.1).await;
+        }
+        let _ = self.session.put(event.0, event.1).await;
+        withdraw(&self.token).await;
+        let _ = self.failed.send(Some(reason));
     }
 }
 
@@ -182,18 +322,33 @@ pub async fn start(
     session: zenoh::Session,
     config: ControllerConfig,
 ) -> Result<ControllerHandle, ControllerError> {
-    let Parts { host, rt, shutdown } = realtime::split(&config)?;
+    let parts = realtime::split(&config)?;
+    start_parts(session, config, parts).await
+}
+
+/// [`start`] with the two halves already split (the crate's tests inject
+/// faults into them first).
+pub(crate) async fn start_parts(
+    session: zenoh::Session,
+    config: ControllerConfig,
+    parts: Parts,
+) -> Result<ControllerHandle, ControllerError> {
+    let Parts { host, rt, shared } = parts;
     let robot = config.robot.clone();
+    let (model, _) = host.models();
     let host: SharedHost = Arc::new(Mutex::new(host));
     let zerr = |e: zenoh::Error| ControllerError::Zenoh(e.to_string());
 
     let (scheduled_tx, scheduled_rx) = std::sync::mpsc::sync_channel(1);
+    let (ended_tx, ended_rx) = oneshot::channel();
     let priority = config.realtime_priority;
     let loop_thread = std::thread::Builder::new()
         .name(format!("strata-rt-{robot}"))
         .spawn(move || {
             let _ = scheduled_tx.send(Scheduling::apply(priority));
-            rt.run()
+            let outcome = rt.run();
+            let _ = ended_tx.send(outcome.end);
+            outcome.stats
         })?;
     // The thread's first act; it cannot block longer than a system call.
     let scheduling = scheduled_rx.recv().unwrap_or(Scheduling::Normal);
@@ -207,6 +362,7 @@ pub async fn start(
             session: session.clone(),
             publishers: HashMap::new(),
         };
+        let robot = robot.clone();
         std::thread::Builder::new()
             .name(format!("strata-drain-{robot}"))
             .spawn(move || {
@@ -215,7 +371,19 @@ pub async fn start(
                     let done = stop.load(Ordering::Acquire);
                     // Collect under the lock, publish after it: a blocking
                     // put must never hold the host that Zenoh callbacks lock.
-                    lock(&host).drain(&mut pending);
+                    let drained = panic::catch_unwind(AssertUnwindSafe(|| {
+                        let mut h = lock(&host);
+                        if done {
+                            h.flush_rejections();
+                        }
+                        h.drain(&mut pending);
+                    }));
+                    if let Err(p) = drained {
+                        tracing::error!(
+                            "controller of {robot}: a drain panicked ({}); the drain thread goes on",
+                            realtime::panic_message(&*p)
+                        );
+                    }
                     for (key, payload) in pending.0.drain(..) {
                         sink.put(&key, payload);
                     }
@@ -226,64 +394,77 @@ pub async fn start(
                 }
             })?
     };
+    let drain = Drain {
+        stop: stop_drain,
+        thread: Arc::new(Mutex::new(Some(drain_thread))),
+    };
+    let (failed_tx, failed_rx) = watch::channel(None);
     let mut handle = ControllerHandle {
         robot: robot.clone(),
         host: host.clone(),
         session: session.clone(),
-        shutdown,
-        stop_drain,
+        shared: shared.clone(),
+        drain: drain.clone(),
         loop_thread: Some(loop_thread),
-        drain_thread: Some(drain_thread),
         scheduling,
-        token: None,
+        token: Arc::new(Mutex::new(None)),
+        failed: failed_rx,
         subscribers: Vec::new(),
         tasks: Vec::new(),
     };
 
-    // Writes: goals, gains, obstacles, robot state.
-    type Handler = fn(&mut Host, &str, &[u8], Instant) -> Result<(), WireError>;
-    let mut writes: Vec<(String, Handler)> = vec![
+    // Writes: goals, gains, obstacles, robot state; each parsed before the
+    // host is locked.
+    let mut writes: Vec<(String, usize, WriteHandler)> = vec![
         (
             keys::every_primitive(&robot, PrimitiveTopic::Goal),
-            |h, key, bytes, at| {
+            MAX_GOAL_PAYLOAD,
+            handler(|host, key, bytes, at| {
                 let (_, p, _) = keys::parse_primitive_key(key)?;
-                h.goal(p.as_str(), bytes, at)
-            },
+                let parsed = Host::parse_goal(bytes, at)?;
+                lock(host).queue_goal(p.as_str(), parsed)
+            }),
         ),
         (
             keys::every_primitive(&robot, PrimitiveTopic::Gains),
-            |h, key, bytes, _| {
+            MAX_GOAL_PAYLOAD,
+            handler(|host, key, bytes, _| {
                 let (_, p, _) = keys::parse_primitive_key(key)?;
-                h.gains(p.as_str(), bytes)
-            },
+                let parsed = Host::parse_gains(bytes)?;
+                lock(host).queue_gains(p.as_str(), parsed)
+            }),
         ),
-        (keys::obstacles(&robot), |h, _, bytes, _| h.obstacles(bytes)),
+        (
+            keys::obstacles(&robot),
+            MAX_OBSTACLES_PAYLOAD,
+            handler(|host, _, bytes, _| {
+                let parsed = Host::parse_obstacles(bytes)?;
+                lock(host).queue_obstacles(parsed)
+            }),
+        ),
     ];
     if matches!(config.backend, Backend::External) {
-        writes.push((keys::state(&robot), |h, _, bytes, _| {
-            h.robot_state_in(bytes)
-        }));
+        writes.push((
+            keys::state(&robot),
+            MAX_STATE_PAYLOAD,
+            handler(move |host, _, bytes, _| {
+                let parsed = Host::parse_state(&model, bytes)?;
+                lock(host).queue_state(parsed)
+            }),
+        ));
     }
-    for (key, handler) in writes {
+    for (key, max, handler) in writes {
         let host = host.clone();
         let sub = session
             .declare_subscriber(key)
-            .callback(move |sample| {
-                let at = sent_at(&sample);
-                let key = sample.key_expr().as_str();
-                let bytes = sample.payload().to_bytes();
-                let mut h = lock(&host);
-                if let Err(e) = handler(&mut h, key, &bytes, at) {
-                    h.reject(key, &e);
-                }
-            })
+            .callback(move |sample| write(&host, &sample, max, &handler))
             .await
             .map_err(zerr)?;
         handle.subscribers.push(sub);
     }
 
     // Queries, each answered in turn by a task of its own.
-    let queries: [(String, Answer); 4] = [
+    let queries: [(String, Answer); 5] = [
         (keys::primitives(&robot), |host, query| {
             Box::pin(async move {
                 let body = serde_json::to_vec(&lock(&host).primitives()).unwrap_or_default();
@@ -305,6 +486,9 @@ pub async fn start(
         (keys::behaviour(&robot), |host, query| {
             Box::pin(async move { behaviour_query(&host, &query).await })
         }),
+        (keys::actions(&robot), |host, query| {
+            Box::pin(async move { action_query(&host, &query).await })
+        }),
     ];
     for (key, answer) in queries {
         let queryable = session.declare_queryable(key).await.map_err(zerr)?;
@@ -313,16 +497,70 @@ pub async fn start(
             .push(tokio::spawn(serve(queryable, host.clone(), answer)));
     }
 
+    let stall_timeout = match config.backend {
+        Backend::InProcess {
+            clock: Clock::Simulated,
+            ..
+        } => config.stall_timeout.max(SIMULATED_STALL_TIMEOUT),
+        _ => config.stall_timeout,
+    };
+    handle.tasks.push(tokio::spawn(
+        LoopWatch {
+            robot: robot.clone(),
+            shared,
+            host: host.clone(),
+            session: session.clone(),
+            external: matches!(config.backend, Backend::External),
+            stall_timeout,
+            ended: ended_rx,
+            drain,
+            token: handle.token.clone(),
+            failed: failed_tx,
+        }
+        .run(),
+    ));
+
     let (key, payload) = lock(&host).status_event(ControllerStatus::Up, None);
     session.put(key, payload).await.map_err(zerr)?;
-    handle.token = Some(
-        session
-            .liveliness()
-            .declare_token(keys::alive(&robot))
-            .await
-            .map_err(zerr)?,
-    );
+    let token = session
+        .liveliness()
+        .declare_token(keys::alive(&robot))
+        .await
+        .map_err(zerr)?;
+    *handle.token.lock().unwrap_or_else(|p| p.into_inner()) = Some(token);
     Ok(handle)
+}
+
+/// How a subscriber hands a payload (already size-checked) to the host:
+/// `(host, key, payload, sent_at)`.
+type WriteHandler =
+    Box<dyn Fn(&SharedHost, &str, &[u8], Instant) -> Result<(), WireError> + Send + Sync>;
+
+fn handler(
+    f: impl Fn(&SharedHost, &str, &[u8], Instant) -> Result<(), WireError> + Send + Sync + 'static,
+) -> WriteHandler {
+    Box::new(f)
+}
+
+/// One sample on a write key: refused as `too_large` past `max` bytes
+/// before it is read, else handled; a refusal is reported, a panic caught
+/// and logged (the subscriber goes on).
+fn write(host: &SharedHost, sample: &Sample, max: usize, handler: &WriteHandler) {
+    let key = sample.key_expr().as_str();
+    let handled = panic::catch_unwind(AssertUnwindSafe(|| {
+        check_size(sample.payload().len(), max)?;
+        let at = sent_at(sample);
+        let bytes = sample.payload().to_bytes();
+        handler(host, key, &bytes, at)
+    }));
+    match handled {
+        Ok(Ok(())) => {}
+        Ok(Err(e)) => lock(host).reject(key, &e),
+        Err(p) => tracing::error!(
+            "the handler of {key} panicked ({}); the subscriber goes on",
+            realtime::panic_message(&*p)
+        ),
+    }
 }
 
 type QueryFuture = std::pin::Pin<Box<dyn std::future::Future<Output = ()> + Send>>;
@@ -330,9 +568,20 @@ type QueryFuture = std::pin::Pin<Box<dyn std::future::Future<Output = ()> + Send
 /// How a queryable's task answers each query.
 type Answer = fn(SharedHost, Query) -> QueryFuture;
 
+/// Answers the queries of `queryable` in turn; one whose handler panics is
+/// dropped (its client sees no reply) and logged, and the next is answered.
 async fn serve(queryable: Queryable<FifoChannelHandler<Query>>, host: SharedHost, answer: Answer) {
     while let Ok(query) = queryable.recv_async().await {
-        answer(host.clone(), query).await;
+        let key = query.key_expr().to_string();
+        if let Err(p) = AssertUnwindSafe(answer(host.clone(), query))
+            .catch_unwind()
+            .await
+        {
+            tracing::error!(
+                "the query on {key} panicked ({}); the queryable goes on",
+                realtime::panic_message(&*p)
+            );
+        }
     }
 }
 
@@ -340,6 +589,18 @@ async fn reply_error(host: &SharedHost, query: &Query, err: &WireError) {
     lock(host).reject(query.key_expr().as_str(), err);
     let body = serde_json::to_vec(&ErrorMsg::from(err)).unwrap_or_default();
     let _ = query.reply_err(body).await;
+}
+
+/// The query's payload, refused as `too_large` past `max` bytes before it
+/// is read; `None` without one.
+fn query_payload(query: &Query, max: usize) -> Result<Option<Vec<u8>>, WireError> {
+    match query.payload() {
+        Some(p) if !p.is_empty() => {
+            check_size(p.len(), max)?;
+            Ok(Some(p.to_bytes().into_owned()))
+        }
+        _ => Ok(None),
+    }
 }
 
 async fn read_out(host: &SharedHost, query: &Query, kind: ReadKind) {
@@ -366,14 +627,14 @@ async fn read_out(host: &SharedHost, query: &Query, kind: ReadKind) {
 }
 
 async fn behaviour_query(host: &SharedHost, query: &Query) {
-    let payload = query
-        .payload()
-        .map(|p| p.to_bytes().into_owned())
-        .filter(|p| !p.is_empty());
-    let Some(bytes) = payload else {
-        let body = serde_json::to_vec(lock(host).behaviour()).unwrap_or_default();
-        let _ = query.reply(query.key_expr().clone(), body).await;
-        return;
+    let bytes = match query_payload(query, MAX_BEHAVIOUR_PAYLOAD) {
+        Ok(Some(bytes)) => bytes,
+        Ok(None) => {
+            let body = serde_json::to_vec(lock(host).behaviour()).unwrap_or_default();
+            let _ = query.reply(query.key_expr().clone(), body).await;
+            return;
+        }
+        Err(e) => return reply_error(host, query, &e).await,
     };
     let (model, collision) = lock(host).models();
     let prepared =
@@ -388,3 +649,23 @@ async fn behaviour_query(host: &SharedHost, query: &Query) {
         Err(e) => reply_error(host, query, &e).await,
     }
 }
+
+/// `strata/<robot>/actions`: a policy's goals, parsed before the lock,
+/// checked all or nothing and queued on the reserved lane; the reply is the
+/// accepted `ActionMsg`.
+async fn action_query(host: &SharedHost, query: &Query) {
+    let accepted = query_payload(query, MAX_ACTION_PAYLOAD)
+        .and_then(|bytes| Host::parse_action(&bytes.unwrap_or_default()))
+        .and_then(|parsed| lock(host).queue_action(parsed));
+    match accepted {
+        Ok(msg) => {
+            let body = serde_json::to_vec(&msg).unwrap_or_default();
+            let _ = query.reply(query.key_expr().clone(), body).await;
+        }
+        Err(e) => reply_error(host, query, &e).await,
+    }
+}
+
+#[cfg(test)]
+#[path = "service_tests.rs"]
+mod tests;

@@ -52,19 +52,17 @@ fn chain_robot(dir: &Path, n: usize) -> std::path::PathBuf {
     robot
 }
 
-/// A joint posture over every joint of the chain.
-fn hold(n: usize) -> BehaviourSpec {
-    let joints: Vec<String> = (1..=n).map(|i| format!("\"j{i}\"")).collect();
-    let json = format!(
-        r#"{{"name": "hold", "levels": [{{"name": "posture", "category": "posture", "primitives": [
-            {{"name": "posture", "kind": {{"type": "joint_posture", "joints": [{}]}}}}]}}]}}"#,
-        joints.join(", ")
-    );
+/// A joint posture over every joint of the chain (the default: naming
+/// them would pass a behaviour's own limit of 128 joints for the robot
+/// beyond the loop buffers).
+fn hold() -> BehaviourSpec {
+    let json = r#"{"name": "hold", "levels": [{"name": "posture", "category": "posture", "primitives": [
+            {"name": "posture", "kind": {"type": "joint_posture"}}]}]}"#;
     from_json_slice(json.as_bytes()).unwrap()
 }
 
 fn config(dir: &Path, n: usize) -> ControllerConfig {
-    let mut config = ControllerConfig::new(Id::new("chain").unwrap(), chain_robot(dir, n), hold(n));
+    let mut config = ControllerConfig::new(Id::new("chain").unwrap(), chain_robot(dir, n), hold());
     config.backend = Backend::External;
     config
 }

@@ -1,8 +1,9 @@
 //! The loop body allocates and frees nothing (DESIGN.md §2): a counting
 //! global allocator, armed only around `RtLoop::cycle` on this thread, sees
 //! no heap operation while every kind of input is in flight — goals (one
-//! with a posture vector, continuous ones that then trip the watchdog),
-//! gains, obstacles, behaviour swaps mid-blend, Jacobian and effective-mass
+//! with a posture vector, continuous ones that then trip the watchdog,
+//! floods that coalesce in their latest-value slots), gains, obstacles,
+//! policy actions, behaviour swaps mid-blend, Jacobian and effective-mass
 //! read-outs — on the in-process simulator and on the external backend.
 mod common;
 
@@ -36,6 +37,12 @@ fn feed(host: &mut Host, i: usize, hand_x: f64) {
         i < 150
     );
     host.goal("right_hand", goal.as_bytes(), now).unwrap();
+    // A flood: all but the last of these are replaced before the loop
+    // takes them.
+    for k in 0..4 {
+        let g = format!(r#"{{"position":[{},0.0,0.8]}}"#, 0.0001 * f64::from(k));
+        host.goal("com", g.as_bytes(), now).unwrap();
+    }
     if i.is_multiple_of(10) {
         host.gains(
             "right_hand",
@@ -47,6 +54,12 @@ fn feed(host: &mut Host, i: usize, hand_x: f64) {
         let r = if i.is_multiple_of(50) { 0.1 } else { 0.12 };
         let obstacles = format!(r#"[{{"type":"sphere","center":[0.6,-0.3,1.0],"radius":{r}}}]"#);
         host.obstacles(obstacles.as_bytes()).unwrap();
+    }
+    if i.is_multiple_of(11) {
+        let action = format!(
+            r#"{{"policy":"retreat","goals":[{{"primitive":"right_hand","goal":{{"position":[{hand_x},-0.368,0.85]}}}},{{"primitive":"com","goal":{{"position":[0.0,0.0,0.8]}}}}]}}"#
+        );
+        host.action(action.as_bytes()).unwrap();
     }
     if i.is_multiple_of(7) {
         // Dropped here: the reply (or its refusal) is not what this test checks.
@@ -97,7 +110,9 @@ fn the_loop_body_allocates_nothing_with_every_input_in_flight_on_the_simulator()
     let hand_x = 0.13;
     let n = count_cycles(&mut parts, 400, |host, i| feed(host, i, hand_x));
     assert_eq!(n, 0, "heap operations in 400 cycles");
-    assert!(parts.rt.stats().goals_applied >= 400);
+    let stats = parts.rt.stats();
+    assert!(stats.goals_applied >= 400);
+    assert!(stats.inputs_coalesced >= 3 * 400, "the flood coalesced");
 }
 
 #[test]

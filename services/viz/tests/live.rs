@@ -242,6 +242,9 @@ async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
         dropped_outputs: 0,
         goal_latency_p99_ns: 500_000,
         goals_applied: 0,
+        inputs_applied: 0,
+        inputs_coalesced: 0,
+        inputs_rejected: 0,
         commanding: true,
     };
     put(keys::telemetry(&robot), json!(telemetry)).await;

@@ -2,9 +2,13 @@
 //! names to address its primitives without allocating, how to hold each
 //! task where it is (the goal watchdog), and the goal-stream bookkeeping.
 
+use std::sync::Arc;
+
 use strata_control::{Controller, Goal, MAX_OBSTACLES, PrimitiveKind, Shape, Switched};
 use strata_model::FrameId;
 use strata_model::spatial::Vec3;
+
+use super::slots::Slots;
 
 /// How a primitive holds its current position.
 #[derive(Clone, Copy, Debug)]
@@ -33,6 +37,8 @@ pub struct Built {
     pub(crate) continuous: Vec<bool>,
     /// Loop time of its last goal (s).
     pub(crate) last_goal: Vec<f64>,
+    /// Its primitives' latest-value goal and gains slots, shared with the host.
+    pub(crate) slots: Arc<Slots>,
 }
 
 impl Switched for Built {
@@ -47,7 +53,7 @@ impl Switched for Built {
 impl Built {
     /// Wraps `controller` (off the loop). Its obstacle buffers are grown to
     /// `MAX_OBSTACLES` here, so that obstacle updates in the loop never
-    /// allocate; its obstacles are then empty.
+    /// allocate; its obstacles are then empty. Its slots are new and empty.
     pub(crate) fn new(generation: u64, mut controller: Controller) -> Self {
         let full = [Shape::Sphere {
             center: Vec3::ZERO,
@@ -85,6 +91,7 @@ impl Built {
             holds,
             continuous: vec![false; n],
             last_goal: vec![0.0; n],
+            slots: Arc::new(Slots::new(n)),
         }
     }
 

@@ -1,11 +1,19 @@
-//! The off-loop side: validates and converts every input before it is
-//! queued to the loop, builds behaviours, and turns the loop's outputs into
+//! The off-loop side: parses, validates and converts every input before it
+//! reaches the loop, builds behaviours, and turns the loop's outputs into
 //! wire messages. Owned by the Zenoh callbacks and the drain thread (behind
 //! a mutex that the loop never touches).
+//!
+//! Parsing happens before the lock: each input has a `parse_*` function
+//! (size check, JSON, conversion) that needs no host, and a `queue_*`
+//! method that only checks the parsed value against the active hierarchy
+//! and hands it to the loop. `goal`, `gains`, `obstacles`,
+//! `robot_state_in` and `action` do both, for callers that hold the host.
 
+#[cfg(test)]
+use std::cell::Cell;
 use std::collections::HashMap;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use rtrb::{Consumer, Producer};
@@ -13,23 +21,39 @@ use strata_behaviours::{
     GainsMsgExt, GoalMsgExt, ModelCheck, build_controller, primitive_info, primitive_state_msg,
     row_labels, shapes, wire_error,
 };
-use strata_control::{Category, ControlError, Controller, MAX_OBSTACLES, PrimitiveKind, Shape};
+use strata_control::{Category, Controller, Gains, Goal, MAX_OBSTACLES, PrimitiveKind, Shape};
 use strata_model::spatial::Vec3;
 use strata_model::{Model, RobotCollision};
 use strata_schemas::keys::{self, Id};
 use strata_schemas::{
-    BehaviourSpec, CommandMode, CommandMsg, ControllerStatus, EffectiveMassMsg, EventMsg, GainsMsg,
-    GoalMsg, JacobianMsg, PrimitiveInfo, RobotStateMsg, ShapeMsg, Watchdog, WireError, code,
-    from_json_slice,
+    ActionMsg, BehaviourSpec, CommandMode, CommandMsg, ControllerStatus, EffectiveMassMsg,
+    EventMsg, GainsMsg, GoalMsg, JacobianMsg, MAX_ACTION_GOALS, ObstaclesMsg, PrimitiveInfo,
+    RobotStateMsg, Watchdog, WireError, code, from_json_slice,
 };
 use tokio::sync::oneshot;
 
 use super::built::Built;
-use super::messages::{CommandOut, Input, LoopEvent, Output, ReadBuf, StateSample};
+use super::messages::{Action, Back, CommandOut, Input, LoopEvent, Output, ReadBuf, StateSample};
+use super::slots::{GoalValue, Slots, merge_goal};
+use super::{LANE_RESERVE, Shared};
+use crate::limits::{
+    MAX_ACTION_PAYLOAD, MAX_BEHAVIOUR_PAYLOAD, MAX_GOAL_PAYLOAD, MAX_OBSTACLES_PAYLOAD,
+    MAX_STATE_PAYLOAD, check_size,
+};
 use crate::stats::LoopStats;
 
 /// Read-outs in flight at most.
 const MAX_READS: usize = 8;
+
+/// Rejection events are coalesced over this much loop time (s): the first
+/// refusal of a key and code in an interval is published at once, the
+/// ones after it as one event with their `count` when the interval ends
+/// (at the first telemetry after it).
+pub const REJECTION_INTERVAL: f64 = 0.1;
+
+/// Keys and codes whose refusals an interval tells apart; refusals beyond
+/// them are counted together in one more event.
+pub const MAX_REJECTION_REASONS: usize = 32;
 
 /// Where the host's wire messages go (Zenoh in the service; a recorder in tests).
 pub trait Sink {
@@ -68,6 +92,47 @@ impl Prepared {
     }
 }
 
+/// A goal payload parsed and converted ([`Host::parse_goal`]).
+#[derive(Debug)]
+pub struct ParsedGoal {
+    goal: Goal,
+    continuous: bool,
+    received: Instant,
+}
+
+/// A gains payload parsed ([`Host::parse_gains`]); merged into the
+/// primitive's gains when queued.
+#[derive(Debug)]
+pub struct ParsedGains(GainsMsg);
+
+/// An obstacles payload parsed and converted ([`Host::parse_obstacles`]).
+#[derive(Debug)]
+pub struct ParsedObstacles(Vec<Shape>);
+
+/// A robot state parsed and checked against the model ([`Host::parse_state`]).
+#[derive(Debug)]
+pub struct ParsedState(Box<StateSample>);
+
+/// An action payload parsed and converted ([`Host::parse_action`]).
+#[derive(Debug)]
+pub struct ParsedAction {
+    msg: ActionMsg,
+    /// (primitive, goal, continuous), in the message's order.
+    goals: Vec<(String, Goal, bool)>,
+}
+
+/// A handler of the host that the crate's tests make panic once.
+#[cfg(test)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum PanicIn {
+    /// `Host::primitives` (the listing query).
+    Listing,
+    /// `Host::queue_goal` (the goal subscriber).
+    Goal,
+    /// `Host::drain` (the drain thread).
+    Drain,
+}
+
 /// The active behaviour as the host knows it.
 struct Active {
     generation: u64,
@@ -75,6 +140,8 @@ struct Active {
     /// A copy of the hierarchy that never runs: goals and gains are
     /// validated against it (and it keeps them for the listing).
     validator: Controller,
+    /// The latest-value slots of the loop's copy.
+    slots: Arc<Slots>,
     levels: Vec<(String, Category)>,
     names: Vec<String>,
     kinds: Vec<PrimitiveKind>,
@@ -83,11 +150,52 @@ struct Active {
 
 /// The host's side of the rings.
 pub(crate) struct HostRings {
+    /// The reserved lane.
     pub inputs: Producer<Input>,
-    pub returns: Consumer<Input>,
+    pub returns: Consumer<Back>,
     pub outputs: Consumer<Output>,
     pub states: Option<Producer<StateSample>>,
     pub commands: Option<Consumer<CommandOut>>,
+}
+
+/// The refusals of one key and code in the current interval.
+struct Reason {
+    key: String,
+    code: &'static str,
+    path: String,
+    reason: String,
+    stamp: f64,
+    /// Refusals not published yet.
+    pending: u64,
+}
+
+impl Reason {
+    fn update(&mut self, err: &WireError, stamp: f64) {
+        self.path.clone_from(&err.path);
+        self.reason.clone_from(&err.message);
+        self.stamp = stamp;
+        self.pending += 1;
+    }
+    fn event(&self, reason: String) -> EventMsg {
+        EventMsg::RejectedInput {
+            key: self.key.clone(),
+            code: self.code.to_string(),
+            path: self.path.clone(),
+            reason,
+            count: self.pending,
+            stamp: self.stamp,
+        }
+    }
+}
+
+/// Rejection events, coalesced per interval ([`REJECTION_INTERVAL`]).
+#[derive(Default)]
+struct Rejections {
+    /// Loop time the interval began (s).
+    started: f64,
+    reasons: Vec<Reason>,
+    /// Refusals beyond [`MAX_REJECTION_REASONS`] keys and codes.
+    overflow: Option<Reason>,
 }
 
 /// The off-loop side of a controller.
@@ -99,23 +207,30 @@ pub struct Host {
     active: Active,
     /// Names of the behaviour before the active one (events of a blend).
     previous: Option<(u64, Vec<String>)>,
-    dropped_inputs: Arc<AtomicU64>,
+    shared: Arc<Shared>,
     /// Boxes, because a box is what moves through the rings.
     #[allow(clippy::vec_box)]
     spare_reads: Vec<Box<ReadBuf>>,
     reads: HashMap<u64, (ReadKind, oneshot::Sender<ReadReply>)>,
     next_read: u64,
+    /// Events to publish at the next drain (bounded by the coalescing).
     pending_events: Vec<EventMsg>,
+    rejections: Rejections,
     stamp: f64,
+    /// Loop time of the latest statistics (s).
+    loop_time: f64,
     stats: LoopStats,
     robot_state: Option<RobotStateMsg>,
     keys: Keys,
+    #[cfg(test)]
+    pub(crate) panic_in: Cell<Option<PanicIn>>,
 }
 
 struct Keys {
     events: String,
     telemetry: String,
     command: String,
+    actions: String,
 }
 
 impl Host {
@@ -125,15 +240,16 @@ impl Host {
         collision: Option<Arc<RobotCollision>>,
         rings: HostRings,
         prepared: Prepared,
-        generation: u64,
-        dropped_inputs: Arc<AtomicU64>,
+        slots: Arc<Slots>,
+        shared: Arc<Shared>,
     ) -> Self {
-        let active = active(&robot, generation, prepared.spec, prepared.controller);
+        let active = active(&robot, 0, prepared.spec, prepared.controller, slots);
         Host {
             keys: Keys {
                 events: keys::events(&robot),
                 telemetry: keys::telemetry(&robot),
                 command: keys::command(&robot),
+                actions: keys::actions(&robot),
             },
             robot,
             model,
@@ -141,14 +257,26 @@ impl Host {
             rings,
             active,
             previous: None,
-            dropped_inputs,
+            shared,
             spare_reads: Vec::new(),
             reads: HashMap::new(),
             next_read: 0,
             pending_events: Vec::new(),
+            rejections: Rejections::default(),
             stamp: 0.0,
+            loop_time: 0.0,
             stats: LoopStats::default(),
             robot_state: None,
+            #[cfg(test)]
+            panic_in: Cell::new(None),
+        }
+    }
+
+    #[cfg(test)]
+    fn injected(&self, at: PanicIn) {
+        if self.panic_in.get() == Some(at) {
+            self.panic_in.set(None);
+            panic!("injected in {at:?}");
         }
     }
 
@@ -179,6 +307,8 @@ impl Host {
 
     /// The `strata/<robot>/primitives` listing, in level order.
     pub fn primitives(&self) -> Vec<PrimitiveInfo> {
+        #[cfg(test)]
+        self.injected(PanicIn::Listing);
         self.active
             .validator
             .primitives()
@@ -190,15 +320,61 @@ impl Host {
             .collect()
     }
 
-    /// Queues an event for publication (a rejected input).
-    pub fn report(&mut self, event: EventMsg) {
-        self.pending_events.push(event);
+    /// Counts a refused input on `key` and publishes it coalesced: the
+    /// first refusal of a key and code in an interval at once, the ones
+    /// after it as one event with their count when the interval ends.
+    pub fn reject(&mut self, key: &str, err: &WireError) {
+        self.shared.rejected.fetch_add(1, Ordering::Relaxed);
+        let stamp = self.stamp;
+        let r = &mut self.rejections;
+        if let Some(reason) = r
+            .reasons
+            .iter_mut()
+            .find(|x| x.code == err.code && x.key == key)
+        {
+            reason.update(err, stamp);
+        } else if r.reasons.len() < MAX_REJECTION_REASONS {
+            r.reasons.push(Reason {
+                key: key.to_string(),
+                code: err.code,
+                path: err.path.clone(),
+                reason: err.message.clone(),
+                stamp,
+                pending: 0,
+            });
+            self.pending_events
+                .push(EventMsg::rejected(key, err, stamp));
+        } else {
+            r.overflow
+                .get_or_insert_with(|| Reason {
+                    key: key.to_string(),
+                    code: err.code,
+                    path: String::new(),
+                    reason: String::new(),
+                    stamp,
+                    pending: 0,
+                })
+                .update(err, stamp);
+        }
     }
 
-    /// A rejected-input event for `key`, stamped now.
-    pub fn reject(&mut self, key: &str, err: &WireError) {
-        let e = EventMsg::rejected(key, err, self.stamp);
-        self.report(e);
+    /// Publishes (at the next drain) the refusals counted in the current
+    /// interval and starts the next one.
+    pub fn flush_rejections(&mut self) {
+        let r = &mut self.rejections;
+        for reason in r.reasons.drain(..).filter(|x| x.pending > 0) {
+            let text = reason.reason.clone();
+            self.pending_events.push(reason.event(text));
+        }
+        if let Some(o) = r.overflow.take() {
+            let text = format!(
+                "refused on keys and codes beyond the first {MAX_REJECTION_REASONS} of this \
+                 interval; the last, on {}: {}",
+                o.key, o.reason
+            );
+            self.pending_events.push(o.event(text));
+        }
+        r.started = self.loop_time;
     }
 
     fn index(&self, primitive: &str) -> Result<usize, WireError> {
@@ -217,84 +393,152 @@ impl Host {
             })
     }
 
-    fn push(&mut self, input: Input) -> Result<(), WireError> {
-        self.rings.inputs.push(input).map_err(|_| {
-            self.dropped_inputs.fetch_add(1, Ordering::Relaxed);
-            WireError::new(
-                code::QUEUE_FULL,
-                "",
-                "the control loop's input queue is full",
-            )
+    fn queue_full(&self, what: &str) -> WireError {
+        self.shared.dropped_inputs.fetch_add(1, Ordering::Relaxed);
+        WireError::new(
+            code::QUEUE_FULL,
+            "",
+            format!("the control loop's {what} queue is full"),
+        )
+    }
+
+    /// Room on the reserved lane for `n` inputs, beyond `reserve` places.
+    fn lane_room(&self, n: usize, reserve: usize) -> Result<(), WireError> {
+        if self.rings.inputs.slots() < n + reserve {
+            return Err(self.queue_full("input"));
+        }
+        Ok(())
+    }
+
+    /// Parses a goal payload (at most [`MAX_GOAL_PAYLOAD`] bytes) and
+    /// converts it; `received` is when it arrived (goal latency). Needs no
+    /// host: call it before taking the host's lock.
+    pub fn parse_goal(payload: &[u8], received: Instant) -> Result<ParsedGoal, WireError> {
+        check_size(payload.len(), MAX_GOAL_PAYLOAD)?;
+        let msg: GoalMsg = from_json_slice(payload)?;
+        Ok(ParsedGoal {
+            goal: msg.to_goal()?,
+            continuous: msg.continuous,
+            received,
         })
     }
 
-    /// Queues `input` once `checked`, the same change made to the host's
-    /// copy of the active hierarchy, succeeded: the loop only gets inputs
-    /// that copy accepted.
-    fn push_checked(
-        &mut self,
-        checked: Result<(), ControlError>,
-        input: Input,
-    ) -> Result<(), WireError> {
-        checked.map_err(|e| wire_error(&e))?;
-        self.push(input)
+    /// Checks a parsed goal for `primitive` against the active hierarchy
+    /// and puts it in the primitive's latest-value slot: a goal the loop
+    /// has not taken yet is replaced (its fields that this one leaves
+    /// unset are kept) and counted as coalesced. Never blocks, never full.
+    pub fn queue_goal(&mut self, primitive: &str, parsed: ParsedGoal) -> Result<(), WireError> {
+        #[cfg(test)]
+        self.injected(PanicIn::Goal);
+        let index = self.index(primitive)?;
+        self.active
+            .validator
+            .set_goal(primitive, &parsed.goal)
+            .map_err(|e| wire_error(&e))?;
+        let mut value = Box::new(GoalValue {
+            goal: parsed.goal,
+            continuous: parsed.continuous,
+            received: parsed.received,
+        });
+        let slot = self.active.slots.goal(index);
+        if let Some(older) = slot.take() {
+            merge_goal(&mut value.goal, older.goal);
+            self.shared.coalesced.fetch_add(1, Ordering::Relaxed);
+        }
+        // Only the host puts, under its lock: the slot is empty here.
+        drop(slot.put(value));
+        Ok(())
     }
 
-    /// A goal payload for `primitive`: parsed, validated against the active
-    /// hierarchy and queued. `received` is when it arrived (goal latency).
+    /// A goal payload for `primitive`: [`Host::parse_goal`], then
+    /// [`Host::queue_goal`].
     pub fn goal(
         &mut self,
         primitive: &str,
         payload: &[u8],
         received: Instant,
     ) -> Result<(), WireError> {
-        let msg: GoalMsg = from_json_slice(payload)?;
-        let goal = msg.to_goal()?;
-        let index = self.index(primitive)?;
-        let checked = self.active.validator.set_goal(primitive, &goal);
-        self.push_checked(
-            checked,
-            Input::Goal {
-                generation: self.active.generation,
-                index,
-                goal,
-                continuous: msg.continuous,
-                received,
-            },
-        )
+        let parsed = Self::parse_goal(payload, received)?;
+        self.queue_goal(primitive, parsed)
     }
 
-    /// A gains payload for `primitive`: parsed, merged into its current
-    /// gains, validated and queued.
+    /// Parses a gains payload (at most [`MAX_GOAL_PAYLOAD`] bytes).
+    pub fn parse_gains(payload: &[u8]) -> Result<ParsedGains, WireError> {
+        check_size(payload.len(), MAX_GOAL_PAYLOAD)?;
+        Ok(ParsedGains(from_json_slice(payload)?))
+    }
+
+    /// Merges parsed gains into `primitive`'s current gains, validates them
+    /// and puts them in its latest-value slot (replacing, and counting as
+    /// coalesced, gains the loop has not taken yet).
+    pub fn queue_gains(&mut self, primitive: &str, parsed: ParsedGains) -> Result<(), WireError> {
+        let index = self.index(primitive)?;
+        let gains: Gains = parsed
+            .0
+            .apply_to(&self.active.validator.primitives()[index].gains)?;
+        self.active
+            .validator
+            .set_gains(primitive, &gains)
+            .map_err(|e| wire_error(&e))?;
+        if self
+            .active
+            .slots
+            .gains(index)
+            .put(Box::new(gains))
+            .is_some()
+        {
+            self.shared.coalesced.fetch_add(1, Ordering::Relaxed);
+        }
+        Ok(())
+    }
+
+    /// A gains payload for `primitive`: [`Host::parse_gains`], then
+    /// [`Host::queue_gains`].
     pub fn gains(&mut self, primitive: &str, payload: &[u8]) -> Result<(), WireError> {
-        let msg: GainsMsg = from_json_slice(payload)?;
-        let index = self.index(primitive)?;
-        let gains = msg.apply_to(&self.active.validator.primitives()[index].gains)?;
-        let checked = self.active.validator.set_gains(primitive, &gains);
-        self.push_checked(
-            checked,
-            Input::Gains {
-                generation: self.active.generation,
-                index,
-                gains,
-            },
-        )
+        let parsed = Self::parse_gains(payload)?;
+        self.queue_gains(primitive, parsed)
     }
 
-    /// An obstacles payload (a JSON array of shapes): replaces the world
-    /// obstacles of the controller and of the in-process simulator.
+    /// Parses an obstacles payload (a JSON array of shapes, at most
+    /// [`MAX_OBSTACLES_PAYLOAD`] bytes) and converts it.
+    pub fn parse_obstacles(payload: &[u8]) -> Result<ParsedObstacles, WireError> {
+        check_size(payload.len(), MAX_OBSTACLES_PAYLOAD)?;
+        let msg: ObstaclesMsg = from_json_slice(payload)?;
+        Ok(ParsedObstacles(shapes(&msg)?))
+    }
+
+    /// Queues parsed obstacles on the reserved lane, leaving
+    /// [`LANE_RESERVE`] places free: they replace the world obstacles of
+    /// the controller and of the in-process simulator.
+    pub fn queue_obstacles(&mut self, parsed: ParsedObstacles) -> Result<(), WireError> {
+        self.lane_room(1, LANE_RESERVE)?;
+        self.active
+            .validator
+            .set_obstacles(&parsed.0, &[])
+            .map_err(|e| wire_error(&e))?;
+        self.push(obstacles_input(&parsed.0))
+    }
+
+    /// An obstacles payload: [`Host::parse_obstacles`], then
+    /// [`Host::queue_obstacles`].
     pub fn obstacles(&mut self, payload: &[u8]) -> Result<(), WireError> {
-        let msg: Vec<ShapeMsg> = from_json_slice(payload)?;
-        let shapes = shapes(&msg)?;
-        let checked = self.active.validator.set_obstacles(&shapes, &[]);
-        self.push_checked(checked, obstacles_input(&shapes))
+        let parsed = Self::parse_obstacles(payload)?;
+        self.queue_obstacles(parsed)
     }
 
-    /// A robot state payload (external backend): parsed, validated against
-    /// the model and queued.
-    pub fn robot_state_in(&mut self, payload: &[u8]) -> Result<(), WireError> {
+    /// Parses a robot state payload (external backend, at most
+    /// [`MAX_STATE_PAYLOAD`] bytes) and validates it against `model`.
+    pub fn parse_state(model: &Model, payload: &[u8]) -> Result<ParsedState, WireError> {
+        check_size(payload.len(), MAX_STATE_PAYLOAD)?;
         let msg: RobotStateMsg = from_json_slice(payload)?;
-        msg.validate(&self.model)?;
+        msg.validate(model)?;
+        let mut s = Box::new(StateSample::new(model.nq, model.nv));
+        s.set(msg.stamp, &msg.q, &msg.v);
+        Ok(ParsedState(s))
+    }
+
+    /// Queues a parsed robot state for the loop.
+    pub fn queue_state(&mut self, parsed: ParsedState) -> Result<(), WireError> {
         let Some(states) = &mut self.rings.states else {
             return Err(WireError::new(
                 code::INVALID_VALUE,
@@ -302,25 +546,125 @@ impl Host {
                 "this controller drives its in-process simulator",
             ));
         };
-        let mut s = StateSample::new(self.model.nq, self.model.nv);
-        s.set(msg.stamp, &msg.q, &msg.v);
-        states.push(s).map_err(|_| {
-            self.dropped_inputs.fetch_add(1, Ordering::Relaxed);
-            WireError::new(
-                code::QUEUE_FULL,
-                "",
-                "the control loop's state queue is full",
-            )
-        })
+        if states.push(*parsed.0).is_err() {
+            return Err(self.queue_full("state"));
+        }
+        Ok(())
     }
 
-    /// Validates a behaviour and builds its hierarchy (slow: call it
-    /// without holding the host's lock); see [`Host::install`].
+    /// A robot state payload: [`Host::parse_state`], then
+    /// [`Host::queue_state`].
+    pub fn robot_state_in(&mut self, payload: &[u8]) -> Result<(), WireError> {
+        let parsed = Self::parse_state(&self.model, payload)?;
+        self.queue_state(parsed)
+    }
+
+    /// Parses an `actions` payload (an `ActionMsg` of at most
+    /// [`MAX_ACTION_GOALS`] goals, at most [`MAX_ACTION_PAYLOAD`] bytes)
+    /// and converts its goals.
+    pub fn parse_action(payload: &[u8]) -> Result<ParsedAction, WireError> {
+        check_size(payload.len(), MAX_ACTION_PAYLOAD)?;
+        let msg: ActionMsg = from_json_slice(payload)?;
+        if msg.goals.len() > MAX_ACTION_GOALS {
+            return Err(WireError::new(
+                code::WRONG_LENGTH,
+                "goals",
+                format!(
+                    "an action carries at most {MAX_ACTION_GOALS} goals, not {}",
+                    msg.goals.len()
+                ),
+            ));
+        }
+        let goals = msg
+            .goals
+            .iter()
+            .enumerate()
+            .map(|(i, g)| {
+                let goal = g
+                    .goal
+                    .to_goal()
+                    .map_err(|e| e.within(&format!("goals[{i}].goal")))?;
+                Ok((g.primitive.clone(), goal, g.goal.continuous))
+            })
+            .collect::<Result<_, WireError>>()?;
+        Ok(ParsedAction { msg, goals })
+    }
+
+    /// Checks every goal of a parsed action against the active hierarchy
+    /// and queues them together on the reserved lane (a goal flood cannot
+    /// fill it): all or nothing. Goals still waiting in the slots of these
+    /// primitives are merged under the action's (they were put before it).
+    /// Returns the accepted action.
+    pub fn queue_action(&mut self, parsed: ParsedAction) -> Result<ActionMsg, WireError> {
+        self.lane_room(1, 0)?;
+        let mut goals = Vec::with_capacity(parsed.goals.len());
+        for (i, (name, goal, continuous)) in parsed.goals.into_iter().enumerate() {
+            let index = self
+                .index(&name)
+                .map_err(|e| e.within(&format!("goals[{i}].primitive")))?;
+            goals.push((index, goal, continuous));
+        }
+        let saved: Vec<Goal> = goals.iter().map(|g| self.listed_goal(g.0)).collect();
+        for (k, (index, goal, _)) in goals.iter().enumerate() {
+            let name = &self.active.names[*index];
+            if let Err(e) = self.active.validator.set_goal(name, goal) {
+                for ((index, ..), goal) in goals[..k].iter().zip(&saved).rev() {
+                    let _ = self
+                        .active
+                        .validator
+                        .set_goal(&self.active.names[*index], goal);
+                }
+                return Err(wire_error(&e).within(&format!("goals[{k}].goal")));
+            }
+        }
+        for (index, goal, _) in &mut goals {
+            if let Some(older) = self.active.slots.goal(*index).take() {
+                merge_goal(goal, older.goal);
+                self.shared.coalesced.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        self.push(Input::Action(Box::new(Action {
+            generation: self.active.generation,
+            goals,
+            received: Instant::now(),
+        })))?;
+        Ok(parsed.msg)
+    }
+
+    /// An `actions` payload: [`Host::parse_action`], then
+    /// [`Host::queue_action`].
+    pub fn action(&mut self, payload: &[u8]) -> Result<ActionMsg, WireError> {
+        let parsed = Self::parse_action(payload)?;
+        self.queue_action(parsed)
+    }
+
+    /// Primitive `index`'s goal as the listing shows it (position,
+    /// orientation, posture): what an action that is refused restores.
+    fn listed_goal(&self, index: usize) -> Goal {
+        let p = &self.active.validator.primitives()[index];
+        let (level, category) = &self.active.levels[p.level];
+        primitive_info(p, level, *category)
+            .goal
+            .to_goal()
+            .unwrap_or_default()
+    }
+
+    fn push(&mut self, input: Input) -> Result<(), WireError> {
+        if self.rings.inputs.push(input).is_err() {
+            return Err(self.queue_full("input"));
+        }
+        Ok(())
+    }
+
+    /// Validates a behaviour (at most [`MAX_BEHAVIOUR_PAYLOAD`] bytes) and
+    /// builds its hierarchy (slow: call it without holding the host's
+    /// lock); see [`Host::install`].
     pub fn prepare(
         model: &Arc<Model>,
         collision: Option<&RobotCollision>,
         payload: &[u8],
     ) -> Result<Prepared, WireError> {
+        check_size(payload.len(), MAX_BEHAVIOUR_PAYLOAD)?;
         let spec: BehaviourSpec = from_json_slice(payload)?;
         prepare_spec(model, collision, spec)
     }
@@ -330,26 +674,26 @@ impl Host {
         (self.model.clone(), self.collision.clone())
     }
 
-    /// Queues a prepared behaviour to blend in; its obstacles replace the
-    /// world's. Returns the accepted behaviour.
+    /// Queues a prepared behaviour on the reserved lane to blend in; its
+    /// obstacles replace the world's. Returns the accepted behaviour.
     pub fn install(&mut self, prepared: Prepared) -> Result<BehaviourSpec, WireError> {
-        if self.rings.inputs.slots() < 2 {
-            self.dropped_inputs.fetch_add(1, Ordering::Relaxed);
-            return Err(WireError::new(
-                code::QUEUE_FULL,
-                "",
-                "the control loop's input queue is full",
-            ));
-        }
+        self.lane_room(2, 0)?;
         let generation = self.active.generation + 1;
         let mut built = Box::new(Built::new(generation, prepared.controller.clone()));
         let _ = built.controller.set_obstacles(prepared.obstacles(), &[]);
+        let slots = built.slots.clone();
         self.push(Input::Behaviour(built))?;
         self.push(obstacles_input(prepared.obstacles()))?;
         let spec = prepared.spec.clone();
         let old = std::mem::replace(
             &mut self.active,
-            active(&self.robot, generation, prepared.spec, prepared.controller),
+            active(
+                &self.robot,
+                generation,
+                prepared.spec,
+                prepared.controller,
+                slots,
+            ),
         );
         self.previous = Some((old.generation, old.names));
         Ok(spec)
@@ -384,23 +728,42 @@ impl Host {
         Ok(rx)
     }
 
-    /// Takes everything the loop sent and publishes it on `sink`; drops
+    /// A behaviour the loop retired: goals or gains still in its slots
+    /// arrived after it was replaced, and are refused.
+    fn retire(&mut self, built: &Built) {
+        for index in built.slots.clear() {
+            let name = built.names[index].clone();
+            let key = Id::new(&name)
+                .map(|p| keys::goal(&self.robot, &p))
+                .unwrap_or_default();
+            let err = WireError::new(
+                code::UNKNOWN_PRIMITIVE,
+                "",
+                format!("a goal or gains for '{name}' arrived after its behaviour was replaced"),
+            );
+            self.reject(&key, &err);
+        }
+    }
+
+    /// Takes everything the loop sent and publishes it on `sink`; frees
     /// what the loop handed back.
     pub fn drain(&mut self, sink: &mut dyn Sink) {
+        #[cfg(test)]
+        self.injected(PanicIn::Drain);
         while let Ok(back) = self.rings.returns.pop() {
-            if let Input::Read(buf) = back {
-                self.answer(buf);
+            match back {
+                Back::Read(buf) => self.answer(buf),
+                Back::Behaviour(built) => self.retire(&built),
+                // Freed here, off the loop.
+                Back::Action(action) => drop(action),
+                Back::Goal(goal) => drop(goal),
+                Back::Gains(gains) => drop(gains),
             }
         }
         if let Some(commands) = &mut self.rings.commands {
             while let Ok(c) = commands.pop() {
                 let msg = if c.damping {
-                    CommandMsg {
-                        stamp: c.stamp,
-                        mode: CommandMode::Damping,
-                        tau: Vec::new(),
-                        dof_names: None,
-                    }
+                    damping(c.stamp)
                 } else {
                     CommandMsg {
                         stamp: c.stamp,
@@ -427,6 +790,20 @@ impl Host {
                     let msg = primitive_state_msg(&a.names[index], &a.kinds[index], &state, stamp);
                     sink.put(&a.state_keys[index], json(&msg));
                 }
+                Output::Event(LoopEvent::Stale {
+                    generation, index, ..
+                }) => {
+                    let err = WireError::new(
+                        code::UNKNOWN_PRIMITIVE,
+                        "",
+                        format!(
+                            "an action for '{}' arrived after its behaviour was replaced",
+                            self.name(generation, index)
+                        ),
+                    );
+                    let key = self.keys.actions.clone();
+                    self.reject(&key, &err);
+                }
                 Output::Event(e) => {
                     if let Some(msg) = self.event(e) {
                         sink.put(&self.keys.events, json(&msg));
@@ -435,6 +812,10 @@ impl Host {
                 Output::Stats(s) => {
                     self.stats = s;
                     self.stamp = s.stamp;
+                    self.loop_time = s.cycles as f64 / s.rate;
+                    if self.loop_time - self.rejections.started >= REJECTION_INTERVAL {
+                        self.flush_rejections();
+                    }
                     sink.put(&self.keys.telemetry, json(&s));
                 }
                 Output::Robot(s) => {
@@ -449,7 +830,7 @@ impl Host {
                 }
             }
         }
-        for e in std::mem::take(&mut self.pending_events) {
+        for e in self.pending_events.drain(..) {
             sink.put(&self.keys.events, json(&e));
         }
     }
@@ -466,6 +847,12 @@ impl Host {
             stamp: self.stamp,
         };
         (self.keys.events.clone(), json(&e))
+    }
+
+    /// A `damping` command on `strata/<robot>/command`, stamped with the
+    /// latest state: the final command when the loop is declared dead.
+    pub fn damping_command(&self) -> (String, Vec<u8>) {
+        (self.keys.command.clone(), json(&damping(self.stamp)))
     }
 
     fn name(&self, generation: u64, index: usize) -> String {
@@ -538,20 +925,7 @@ impl Host {
                 reason: Some(format!("{error}: holding with joint damping")),
                 stamp,
             },
-            LoopEvent::Stale {
-                generation,
-                index,
-                stamp,
-            } => EventMsg::RejectedInput {
-                key: String::new(),
-                code: code::UNKNOWN_PRIMITIVE.to_string(),
-                path: String::new(),
-                reason: format!(
-                    "input for '{}' arrived after its behaviour was replaced",
-                    self.name(generation, index)
-                ),
-                stamp,
-            },
+            LoopEvent::Stale { .. } => return None,
         })
     }
 
@@ -604,7 +978,13 @@ impl Host {
     }
 }
 
-fn active(robot: &Id, generation: u64, spec: BehaviourSpec, validator: Controller) -> Active {
+fn active(
+    robot: &Id,
+    generation: u64,
+    spec: BehaviourSpec,
+    validator: Controller,
+    slots: Arc<Slots>,
+) -> Active {
     let levels = validator
         .levels()
         .map(|(n, c)| (n.to_string(), c))
@@ -631,6 +1011,7 @@ fn active(robot: &Id, generation: u64, spec: BehaviourSpec, validator: Controlle
         generation,
         spec,
         validator,
+        slots,
         levels,
         names,
         kinds,
@@ -656,6 +1037,15 @@ fn obstacles_input(shapes: &[Shape]) -> Input {
     let n = shapes.len().min(MAX_OBSTACLES);
     fixed[..n].copy_from_slice(&shapes[..n]);
     Input::Obstacles { shapes: fixed, n }
+}
+
+fn damping(stamp: f64) -> CommandMsg {
+    CommandMsg {
+        stamp,
+        mode: CommandMode::Damping,
+        tau: Vec::new(),
+        dof_names: None,
+    }
 }
 
 fn json<T: serde::Serialize>(value: &T) -> Vec<u8> {

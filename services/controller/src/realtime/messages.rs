@@ -1,7 +1,8 @@
 //! What crosses between the loop and the rest: fixed-size values moved
-//! through preallocated rings. Anything that owns heap memory (a goal's
-//! posture, a hierarchy, a read buffer) goes back out through the returns
-//! ring, so that the loop never frees.
+//! through preallocated rings (and boxed values through the latest-value
+//! slots). Anything that owns heap memory (a goal, a hierarchy, a read
+//! buffer, an action) goes back out through the returns ring, so that the
+//! loop never frees.
 
 use std::time::Instant;
 
@@ -10,6 +11,7 @@ use strata_control::{
 };
 
 use super::built::Built;
+use super::slots::GoalValue;
 
 /// Most velocity coordinates a robot may have (fixed buffers of the loop):
 /// 128, a humanoid with dexterous hands and a floating base. A larger robot
@@ -100,34 +102,49 @@ impl ReadBuf {
     }
 }
 
-/// An input to the loop (and, for the heap-owning ones, back out of it).
+/// An input on the reserved lane: behaviours, obstacles, read-outs and
+/// policy actions. Goals and gains do not use it (they have latest-value
+/// slots), so a flood of them cannot fill it.
 // Ring slots are fixed-size values: boxing the large variants would allocate.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug)]
 pub(crate) enum Input {
-    /// A validated goal for primitive `index` of behaviour `generation`.
-    Goal {
-        generation: u64,
-        index: usize,
-        goal: Goal,
-        continuous: bool,
-        received: Instant,
-    },
-    /// Validated gains.
-    Gains {
-        generation: u64,
-        index: usize,
-        gains: Gains,
-    },
     /// The world obstacles (controller and in-process simulator).
     Obstacles {
         shapes: [Shape; MAX_OBSTACLES],
         n: usize,
     },
-    /// A built hierarchy to blend in; back out: a retired one.
+    /// A built hierarchy to blend in.
     Behaviour(Box<Built>),
-    /// A read-out request; back out: filled.
+    /// A read-out request.
     Read(Box<ReadBuf>),
+    /// A policy action's goals, applied together in one cycle.
+    Action(Box<Action>),
+}
+
+/// What the loop hands back to be freed (or answered) off the loop.
+#[derive(Debug)]
+pub(crate) enum Back {
+    /// A retired hierarchy (or a blend-in replaced before it finished).
+    Behaviour(Box<Built>),
+    /// A filled read-out.
+    Read(Box<ReadBuf>),
+    /// An applied action.
+    Action(Box<Action>),
+    /// A goal taken from its slot.
+    Goal(Box<GoalValue>),
+    /// Gains taken from their slot.
+    Gains(Box<Gains>),
+}
+
+/// The goals of one `strata/<robot>/actions` query, validated off the loop
+/// against behaviour `generation`.
+#[derive(Debug)]
+pub(crate) struct Action {
+    pub generation: u64,
+    /// (primitive index, goal, continuous).
+    pub goals: Vec<(usize, Goal, bool)>,
+    pub received: Instant,
 }
 
 /// Events seen by the loop; the host names them.
@@ -168,11 +185,10 @@ pub(crate) enum LoopEvent {
         error: CycleError,
         stamp: f64,
     },
-    /// An input for a behaviour that is no longer active was ignored.
+    /// An action for a behaviour that is no longer running was ignored.
     Stale {
         generation: u64,
         index: usize,
-        stamp: f64,
     },
 }
 

@@ -3,7 +3,8 @@
 //! benchmark.
 //!
 //! ```text
-//!   Host ──inputs──▶ RtLoop      goals, gains, obstacles, behaviours, read-outs
+//!   Host ──slots───▶ RtLoop      goals and gains: the latest value per primitive
+//!   Host ──lane────▶ RtLoop      behaviours, obstacles, read-outs, policy actions
 //!   Host ──states──▶ RtLoop      robot states (external backend)
 //!   Host ◀─returns── RtLoop      whatever owns heap memory, to be freed here
 //!   Host ◀─outputs── RtLoop      primitive states, events, statistics, robot state
@@ -11,46 +12,99 @@
 //! ```
 //!
 //! Every ring is allocated by [`split`]; a full ring refuses and the refusal
-//! is counted (`dropped_inputs`, `dropped_outputs`), nothing grows.
+//! is counted (`dropped_inputs`, `dropped_outputs`), nothing grows. Goals
+//! and gains never queue: each primitive of a behaviour has a latest-value
+//! slot for each, and a newer value replaces one the loop has not taken yet
+//! (counted as coalesced), so a flood of them cannot fill the lane.
+//! Obstacles leave [`LANE_RESERVE`] places of the lane free, so that a
+//! flood of them cannot block a behaviour install or a policy action.
 
 mod built;
 mod host;
 mod messages;
 mod rt;
 mod sched;
+mod slots;
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 use strata_model::{LoadedRobot, RobotLoadError};
 use strata_sim::{Obstacle, Simulator, World};
 
 pub use built::Built;
-pub use host::{Host, Prepared, ReadKind, ReadReply, Sink};
+pub use host::{
+    Host, MAX_REJECTION_REASONS, ParsedAction, ParsedGains, ParsedGoal, ParsedObstacles,
+    ParsedState, Prepared, REJECTION_INTERVAL, ReadKind, ReadReply, Sink,
+};
 pub use messages::{MAX_NV, StateSample};
-pub use rt::{CycleStatus, RtLoop};
+pub(crate) use rt::panic_message;
+pub use rt::{CycleStatus, LoopEnd, LoopOutcome, RtLoop};
 pub use sched::Scheduling;
+#[cfg(test)]
+pub(crate) use {host::PanicIn, rt::Fault};
 
 use crate::config::{Backend, Clock, ControllerConfig};
 use crate::error::ControllerError;
 use host::HostRings;
 use rt::{LoopRings, LoopSettings, Robot};
 
-/// Capacity of the input ring (goals, gains, obstacles, behaviours, reads).
+/// Capacity of the reserved lane (behaviours, obstacles, reads, actions).
 pub const INPUT_CAPACITY: usize = 256;
+/// Places of the lane that obstacles leave free for behaviours, read-outs
+/// and policy actions.
+pub const LANE_RESERVE: usize = 64;
 /// Capacity of the output ring.
 pub const OUTPUT_CAPACITY: usize = 8192;
 /// Capacity of the robot state and command rings.
 pub const ROBOT_CAPACITY: usize = 64;
 
-/// A controller's two halves and its shutdown flag.
+/// What the loop and the rest share: flags and counters, atomics only.
+#[derive(Debug, Default)]
+pub struct Shared {
+    /// Set: the loop ramps its torques to the hold and stops.
+    shutdown: AtomicBool,
+    /// Set: the loop commands the damping hold at once and stops (it was
+    /// declared stalled).
+    abort: AtomicBool,
+    /// Cycles run: the stall watchdog's measure of progress.
+    cycles: AtomicU64,
+    /// Inputs refused because a queue was full.
+    dropped_inputs: AtomicU64,
+    /// Goals and gains replaced in their slot before the loop took them.
+    coalesced: AtomicU64,
+    /// Inputs refused at the boundary.
+    rejected: AtomicU64,
+}
+
+impl Shared {
+    /// Asks the loop to ramp its torques to the damping hold and stop.
+    pub fn request_shutdown(&self) {
+        self.shutdown.store(true, Ordering::Release);
+    }
+    /// Whether a shutdown was asked for.
+    pub fn shutdown_requested(&self) -> bool {
+        self.shutdown.load(Ordering::Acquire)
+    }
+    /// Makes the loop command the damping hold at once and stop, at its next
+    /// cycle (or at the end of the one it is stuck in).
+    pub fn abort(&self) {
+        self.abort.store(true, Ordering::Release);
+    }
+    /// Cycles the loop has run.
+    pub fn cycles(&self) -> u64 {
+        self.cycles.load(Ordering::Relaxed)
+    }
+}
+
+/// A controller's two halves and what they share.
 pub struct Parts {
     /// The off-loop side.
     pub host: Host,
     /// The loop.
     pub rt: RtLoop,
-    /// Set it to make the loop ramp its torques to the hold and stop.
-    pub shutdown: Arc<AtomicBool>,
+    /// Shutdown and abort flags, progress and input counters.
+    pub shared: Arc<Shared>,
 }
 
 /// Loads the robot, builds the initial behaviour and the backend, and
@@ -73,6 +127,7 @@ pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
     let prepared = host::prepare_spec(&model, Some(&collision), config.behaviour.clone())
         .map_err(ControllerError::Behaviour)?;
     let built = Box::new(Built::new(0, prepared.controller().clone()));
+    let slots = built.slots.clone();
 
     let (inputs_tx, inputs_rx) = rtrb::RingBuffer::new(INPUT_CAPACITY);
     let (returns_tx, returns_rx) = rtrb::RingBuffer::new(2 * INPUT_CAPACITY);
@@ -115,8 +170,7 @@ pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
             )
         }
     };
-    let dropped_inputs = Arc::new(AtomicU64::new(0));
-    let shutdown = Arc::new(AtomicBool::new(false));
+    let shared = Arc::new(Shared::default());
     let settings = LoopSettings {
         rate: config.rate,
         clock,
@@ -128,6 +182,7 @@ pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
         shutdown_ramp: config.shutdown_ramp.as_secs_f64(),
         hold_damping: config.hold_damping,
         deadline_event_interval: config.deadline_event_interval.as_secs_f64(),
+        max_torque_rate: config.max_torque_rate,
     };
     let mut rt = RtLoop::new(
         robot,
@@ -138,8 +193,7 @@ pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
         },
         built,
         settings,
-        dropped_inputs.clone(),
-        shutdown.clone(),
+        shared.clone(),
     );
     rt.init_obstacles(prepared.obstacles());
     let host = Host::new(
@@ -154,8 +208,8 @@ pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
             commands,
         },
         prepared,
-        0,
-        dropped_inputs,
+        slots,
+        shared.clone(),
     );
-    Ok(Parts { host, rt, shutdown })
+    Ok(Parts { host, rt, shared })
 }

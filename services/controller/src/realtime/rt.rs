@@ -1,9 +1,10 @@
 //! The control loop: one cycle reads the robot state, applies the queued
 //! inputs, runs the hierarchy (blending during a swap), writes torques and
-//! sends its outputs. Nothing here allocates, frees, locks or formats.
+//! sends its outputs. Nothing in a cycle allocates, frees, locks or formats.
 
+use std::panic::{self, AssertUnwindSafe};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use rtrb::{Consumer, Producer};
@@ -11,12 +12,14 @@ use strata_control::{CycleError, MAX_OBSTACLES, Shape, Switcher};
 use strata_model::spatial::{Vec3, shortest_arc_from_z};
 use strata_sim::Simulator;
 
+use super::Shared;
 use super::built::Built;
-use super::messages::{CommandOut, Input, LoopEvent, MAX_NV, Output, StateSample};
+use super::messages::{Back, CommandOut, Input, LoopEvent, MAX_NV, Output, StateSample};
 use crate::config::Clock;
 use crate::stats::{Histogram, LoopStats};
 
-/// Inputs applied per cycle at most (the rest wait for the next cycle).
+/// Reserved-lane inputs applied per cycle at most (the rest wait for the
+/// next cycle). Goal and gains slots are all taken every cycle.
 const INPUTS_PER_CYCLE: usize = 32;
 /// Goals whose latency one cycle records at most.
 const LATENCY_SLOTS: usize = 16;
@@ -48,6 +51,51 @@ fn by_generation(h: &mut Hierarchies, generation: u64) -> Option<&mut Built> {
         .filter(|b| b.generation == generation)
 }
 
+/// Where applied goals' arrival times go (goal latency).
+struct LatencySlots<'a> {
+    at: &'a mut [Instant; LATENCY_SLOTS],
+    n: &'a mut usize,
+}
+
+/// Takes hierarchy `b`'s waiting goals and gains out of its slots, applies
+/// them and hands their boxes back through `returns` (leaving a value in
+/// its slot when `returns` is full: it is taken next cycle). Returns the
+/// number of goals applied; counts goals and gains in `applied`.
+fn take_slots(
+    b: &mut Built,
+    returns: &mut Producer<Back>,
+    latency: &mut LatencySlots<'_>,
+    now: f64,
+    applied: &mut u64,
+) -> u64 {
+    let mut goals = 0;
+    for index in 0..b.slots.len() {
+        if returns.slots() < 2 {
+            break;
+        }
+        if let Some(g) = b.slots.goal(index).take() {
+            // Validated off the loop against the same hierarchy.
+            let _ = b.controller.set_goal(&b.names[index], &g.goal);
+            b.continuous[index] = g.continuous;
+            b.last_goal[index] = now;
+            if *latency.n < LATENCY_SLOTS {
+                latency.at[*latency.n] = g.received;
+                *latency.n += 1;
+            }
+            goals += 1;
+            // Room was checked above.
+            let _ = returns.push(Back::Goal(g));
+        }
+        if let Some(gains) = b.slots.gains(index).take() {
+            let _ = b.controller.set_gains(&b.names[index], &gains);
+            *applied += 1;
+            let _ = returns.push(Back::Gains(gains));
+        }
+    }
+    *applied += goals;
+    goals
+}
+
 /// Pushes `item` to the host through `ring`, or counts it in `dropped` when
 /// the ring is full: the loop never waits for the host.
 fn send<T>(ring: &mut Producer<T>, dropped: &mut u64, item: T) {
@@ -58,8 +106,9 @@ fn send<T>(ring: &mut Producer<T>, dropped: &mut u64, item: T) {
 
 /// The loop's side of the rings.
 pub(crate) struct LoopRings {
+    /// The reserved lane.
     pub inputs: Consumer<Input>,
-    pub returns: Producer<Input>,
+    pub returns: Producer<Back>,
     pub outputs: Producer<Output>,
 }
 
@@ -75,6 +124,37 @@ pub(crate) struct LoopSettings {
     pub shutdown_ramp: f64,
     pub hold_damping: f64,
     pub deadline_event_interval: f64,
+    /// Largest change of a commanded torque per second (N m/s), if limited.
+    pub max_torque_rate: Option<f64>,
+}
+
+/// How [`RtLoop::run`] ended.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum LoopEnd {
+    /// A shutdown was requested: the torques were ramped to the hold.
+    Shutdown,
+    /// It stopped without a shutdown request, for this reason: a cycle
+    /// panicked, the simulator failed, or it was aborted as stalled.
+    Failed(String),
+}
+
+/// What [`RtLoop::run`] returns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopOutcome {
+    /// The final statistics.
+    pub stats: LoopStats,
+    /// Why it ended.
+    pub end: LoopEnd,
+}
+
+/// A fault injected into the loop by the crate's tests.
+#[cfg(test)]
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Fault {
+    /// The cycle panics.
+    Panic,
+    /// The cycle hangs until the loop is aborted.
+    Stall,
 }
 
 /// The control loop. [`RtLoop::cycle`] is one cycle; [`RtLoop::run`] paces
@@ -94,6 +174,11 @@ pub struct RtLoop {
     state_tripped: bool,
     failed: bool,
     tau: [f64; MAX_NV],
+    /// The torques of the last torque command, for the slew limit.
+    last_tau: [f64; MAX_NV],
+    /// Whether `last_tau` was commanded by the previous cycle (false at
+    /// the start and after damping): the slew limit starts from it.
+    slewing: bool,
     /// The actuators' effort limits, actuated joints in order (N m or N).
     effort: [f64; MAX_NV],
     obstacles_applied: usize,
@@ -107,14 +192,18 @@ pub struct RtLoop {
     applied_at: [Instant; LATENCY_SLOTS],
     applied: usize,
     goals_applied: u64,
+    inputs_applied: u64,
     deadline_misses: u64,
     last_deadline_event: f64,
     dropped_outputs: u64,
-    dropped_inputs: Arc<AtomicU64>,
-    shutdown: Arc<AtomicBool>,
+    shared: Arc<Shared>,
     ramp: Option<u64>,
     ramp_cycles: u64,
     stopped: bool,
+    /// Why the loop stopped by itself (a simulator failure, an abort).
+    failure: Option<&'static str>,
+    #[cfg(test)]
+    pub(crate) fault: Option<(u64, Fault)>,
 }
 
 /// Clamps each torque to its actuator's limit `effort[i]`; a non-finite
@@ -124,6 +213,23 @@ fn saturate(tau: &mut [f64], effort: &[f64]) {
     for (t, e) in tau.iter_mut().zip(effort) {
         *t = if t.is_finite() { t.clamp(-e, *e) } else { 0.0 };
     }
+}
+
+/// The slew limit: moves each torque at most `max_step` away from the one
+/// commanded the cycle before (`max_step` = rate limit x period).
+fn slew(tau: &mut [f64], last: &[f64], max_step: f64) {
+    for (t, l) in tau.iter_mut().zip(last) {
+        *t = t.clamp(l - max_step, l + max_step);
+    }
+}
+
+/// The text of a panic's payload.
+pub(crate) fn panic_message(payload: &(dyn std::any::Any + Send)) -> &str {
+    payload
+        .downcast_ref::<&str>()
+        .copied()
+        .or_else(|| payload.downcast_ref::<String>().map(String::as_str))
+        .unwrap_or("a panic without a message")
 }
 
 /// What a cycle left the loop doing.
@@ -141,8 +247,7 @@ impl RtLoop {
         rings: LoopRings,
         built: Box<Built>,
         settings: LoopSettings,
-        dropped_inputs: Arc<AtomicU64>,
-        shutdown: Arc<AtomicBool>,
+        shared: Arc<Shared>,
     ) -> Self {
         let model = built.controller.model();
         let (nq, nv) = (model.nq, model.nv);
@@ -169,6 +274,8 @@ impl RtLoop {
             state_tripped: false,
             failed: false,
             tau: [0.0; MAX_NV],
+            last_tau: [0.0; MAX_NV],
+            slewing: false,
             effort,
             obstacles_applied: 0,
             loop_time: 0.0,
@@ -181,21 +288,26 @@ impl RtLoop {
             applied_at: [now; LATENCY_SLOTS],
             applied: 0,
             goals_applied: 0,
+            inputs_applied: 0,
             deadline_misses: 0,
             last_deadline_event: f64::NEG_INFINITY,
             dropped_outputs: 0,
-            dropped_inputs,
-            shutdown,
+            shared,
             ramp: None,
             ramp_cycles: ((settings.shutdown_ramp * settings.rate).round() as u64).max(1),
             settings,
             stopped: false,
+            failure: None,
+            #[cfg(test)]
+            fault: None,
         }
     }
 
     /// Runs cycles until shutdown: paced by the clock for real time, back to
-    /// back for the simulated clock. Returns the final statistics.
-    pub fn run(mut self) -> LoopStats {
+    /// back for the simulated clock. Returns the final statistics and why it
+    /// ended. A cycle that panics is caught: the loop then commands the
+    /// damping hold (external backend) and ends with [`LoopEnd::Failed`].
+    pub fn run(mut self) -> LoopOutcome {
         let period = Duration::from_secs_f64(self.period);
         let paced = self.settings.clock == Clock::RealTime;
         let mut deadline = Instant::now();
@@ -216,9 +328,59 @@ impl RtLoop {
             } else {
                 std::thread::yield_now();
             }
-            if self.cycle() == CycleStatus::Stopped {
-                return self.stats();
+            match panic::catch_unwind(AssertUnwindSafe(|| self.cycle())) {
+                Ok(CycleStatus::Running) => {}
+                Ok(CycleStatus::Stopped) => {
+                    let end = match self.failure {
+                        Some(reason) => LoopEnd::Failed(reason.to_string()),
+                        None => LoopEnd::Shutdown,
+                    };
+                    return self.outcome(end);
+                }
+                Err(payload) => {
+                    let reason = format!("a control cycle panicked: {}", panic_message(&*payload));
+                    self.stop_with_damping();
+                    return self.outcome(LoopEnd::Failed(reason));
+                }
             }
+        }
+    }
+
+    fn outcome(&self, end: LoopEnd) -> LoopOutcome {
+        LoopOutcome {
+            stats: self.stats(),
+            end,
+        }
+    }
+
+    /// Stops now, commanding the damping hold (external backend) and
+    /// sending the final statistics.
+    fn stop_with_damping(&mut self) {
+        self.stopped = true;
+        self.hold_torques();
+        if let Robot::External { commands, .. } = &mut self.robot {
+            let cmd = CommandOut {
+                stamp: self.state.stamp,
+                damping: true,
+                n: self.nv - if self.floating { 6 } else { 0 },
+                tau: self.tau,
+            };
+            send(commands, &mut self.dropped_outputs, cmd);
+        }
+        let stats = Output::Stats(self.stats());
+        send(&mut self.rings.outputs, &mut self.dropped_outputs, stats);
+    }
+
+    #[cfg(test)]
+    fn inject(&mut self) {
+        match self.fault {
+            Some((at, Fault::Panic)) if self.cycle == at => panic!("injected at cycle {at}"),
+            Some((at, Fault::Stall)) if self.cycle == at => {
+                while !self.shared.abort.load(Ordering::Acquire) {
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+            }
+            _ => {}
         }
     }
 
@@ -227,6 +389,8 @@ impl RtLoop {
         if self.stopped {
             return CycleStatus::Stopped;
         }
+        #[cfg(test)]
+        self.inject();
         let start = Instant::now();
         self.read_state();
         self.apply_inputs();
@@ -253,6 +417,7 @@ impl RtLoop {
             }
         }
         self.cycle += 1;
+        self.shared.cycles.store(self.cycle, Ordering::Relaxed);
         self.loop_time += self.period;
         if self.stopped {
             CycleStatus::Stopped
@@ -299,6 +464,30 @@ impl RtLoop {
 
     fn apply_inputs(&mut self) {
         self.applied = 0;
+        let now = self.loop_time;
+        // Slots first, then the lane: an action queued after a goal wins.
+        let mut goals = 0;
+        let mut latency = LatencySlots {
+            at: &mut self.applied_at,
+            n: &mut self.applied,
+        };
+        goals += take_slots(
+            self.hierarchies.current_mut(),
+            &mut self.rings.returns,
+            &mut latency,
+            now,
+            &mut self.inputs_applied,
+        );
+        if let Some(next) = self.hierarchies.next_mut() {
+            goals += take_slots(
+                next,
+                &mut self.rings.returns,
+                &mut latency,
+                now,
+                &mut self.inputs_applied,
+            );
+        }
+        self.goals_applied += goals;
         for _ in 0..INPUTS_PER_CYCLE {
             // Room to hand back the input and a hierarchy it retires, so
             // nothing is ever dropped here.
@@ -309,49 +498,6 @@ impl RtLoop {
                 return;
             };
             let back = match input {
-                Input::Goal {
-                    generation,
-                    index,
-                    goal,
-                    continuous,
-                    received,
-                } => {
-                    let now = self.loop_time;
-                    match by_generation(&mut self.hierarchies, generation) {
-                        Some(b) => {
-                            // Validated off the loop against the same hierarchy.
-                            let _ = b.controller.set_goal(&b.names[index], &goal);
-                            b.continuous[index] = continuous;
-                            b.last_goal[index] = now;
-                            if self.applied < LATENCY_SLOTS {
-                                self.applied_at[self.applied] = received;
-                                self.applied += 1;
-                            }
-                            self.goals_applied += 1;
-                        }
-                        None => self.stale(generation, index),
-                    }
-                    Some(Input::Goal {
-                        generation,
-                        index,
-                        goal,
-                        continuous,
-                        received,
-                    })
-                }
-                Input::Gains {
-                    generation,
-                    index,
-                    gains,
-                } => {
-                    match by_generation(&mut self.hierarchies, generation) {
-                        Some(b) => {
-                            let _ = b.controller.set_gains(&b.names[index], &gains);
-                        }
-                        None => self.stale(generation, index),
-                    }
-                    None
-                }
                 Input::Obstacles { shapes, n } => {
                     self.set_obstacles(&shapes[..n]);
                     None
@@ -360,7 +506,7 @@ impl RtLoop {
                     let _ = built
                         .controller
                         .set_obstacles(self.hierarchies.current().controller.obstacles(), &[]);
-                    self.hierarchies.switch_to(built).map(Input::Behaviour)
+                    self.hierarchies.switch_to(built).map(Back::Behaviour)
                 }
                 Input::Read(mut buf) => {
                     buf.filled = false;
@@ -375,7 +521,31 @@ impl RtLoop {
                         buf.stamp = self.state.stamp;
                         buf.filled = true;
                     }
-                    Some(Input::Read(buf))
+                    Some(Back::Read(buf))
+                }
+                Input::Action(action) => {
+                    match by_generation(&mut self.hierarchies, action.generation) {
+                        Some(b) => {
+                            for (index, goal, continuous) in &action.goals {
+                                // Validated off the loop against the same hierarchy.
+                                let _ = b.controller.set_goal(&b.names[*index], goal);
+                                b.continuous[*index] = *continuous;
+                                b.last_goal[*index] = now;
+                            }
+                            let n = action.goals.len() as u64;
+                            self.goals_applied += n;
+                            self.inputs_applied += n;
+                            if self.applied < LATENCY_SLOTS {
+                                self.applied_at[self.applied] = action.received;
+                                self.applied += 1;
+                            }
+                        }
+                        None => {
+                            let index = action.goals.first().map_or(0, |g| g.0);
+                            self.stale(action.generation, index);
+                        }
+                    }
+                    Some(Back::Action(action))
                 }
             };
             if let Some(back) = back {
@@ -386,12 +556,7 @@ impl RtLoop {
     }
 
     fn stale(&mut self, generation: u64, index: usize) {
-        let stamp = self.state.stamp;
-        self.emit(LoopEvent::Stale {
-            generation,
-            index,
-            stamp,
-        });
+        self.emit(LoopEvent::Stale { generation, index });
     }
 
     /// Sets the world obstacles before the first cycle.
@@ -431,7 +596,7 @@ impl RtLoop {
                 self.tau[..torque.len()].copy_from_slice(torque);
                 if let Some(old) = self.hierarchies.take_retired() {
                     // apply_inputs left room.
-                    let _ = self.rings.returns.push(Input::Behaviour(old));
+                    let _ = self.rings.returns.push(Back::Behaviour(old));
                 }
                 if self.failed {
                     self.failed = false;
@@ -521,7 +686,7 @@ impl RtLoop {
     }
 
     fn shutdown_ramp(&mut self) {
-        if self.ramp.is_none() && self.shutdown.load(Ordering::Acquire) {
+        if self.ramp.is_none() && self.shared.shutdown.load(Ordering::Acquire) {
             self.ramp = Some(0);
         }
         let Some(k) = self.ramp else { return };
@@ -540,9 +705,37 @@ impl RtLoop {
     }
 
     fn write_command(&mut self, commanding: bool) {
+        if self.shared.abort.load(Ordering::Acquire) {
+            self.failure = Some("aborted: the control loop was declared stalled");
+            self.stop_with_damping();
+            return;
+        }
         let na = self.nv - if self.floating { 6 } else { 0 };
         if self.failed && self.ramp.is_none() {
             self.hold_torques();
+        }
+        // What goes out: torques (the simulator steps with every commanded
+        // cycle), a damping command (external), or nothing (external, no
+        // new state: the robot keeps the last torques).
+        let (torque, damping) = match &self.robot {
+            Robot::Sim(_) => (commanding, false),
+            Robot::External { .. } => {
+                let damping = !commanding || self.failed || self.stopped;
+                (!damping && (self.fresh || self.ramp.is_some()), damping)
+            }
+        };
+        if let Some(rate) = self.settings.max_torque_rate {
+            if torque {
+                if self.slewing {
+                    slew(
+                        &mut self.tau[..na],
+                        &self.last_tau[..na],
+                        rate * self.period,
+                    );
+                }
+                self.last_tau[..na].copy_from_slice(&self.tau[..na]);
+            }
+            self.slewing = torque || (self.slewing && !damping);
         }
         match &mut self.robot {
             Robot::Sim(sim) => {
@@ -551,6 +744,7 @@ impl RtLoop {
                 }
                 if sim.step(&self.tau[..na]).is_err() {
                     self.stopped = true;
+                    self.failure = Some("the simulator failed: non-finite state");
                     self.emit(LoopEvent::CycleFailed {
                         error: CycleError::NonFiniteState,
                         stamp: self.state.stamp,
@@ -558,8 +752,7 @@ impl RtLoop {
                 }
             }
             Robot::External { commands, .. } => {
-                let damping = !commanding || self.failed || self.stopped;
-                if !damping && !self.fresh && self.ramp.is_none() {
+                if !damping && !torque {
                     return;
                 }
                 let cmd = CommandOut {
@@ -621,10 +814,13 @@ impl RtLoop {
             compute_max_ns: self.compute.quantile(1.0),
             jitter_p99_ns: self.jitter.quantile(0.99),
             deadline_misses: self.deadline_misses,
-            dropped_inputs: self.dropped_inputs.load(Ordering::Relaxed),
+            dropped_inputs: self.shared.dropped_inputs.load(Ordering::Relaxed),
             dropped_outputs: self.dropped_outputs,
             goal_latency_p99_ns: self.latency.quantile(0.99),
             goals_applied: self.goals_applied,
+            inputs_applied: self.inputs_applied,
+            inputs_coalesced: self.shared.coalesced.load(Ordering::Relaxed),
+            inputs_rejected: self.shared.rejected.load(Ordering::Relaxed),
             commanding: self.have_state && !self.state_tripped && !self.failed && !self.stopped,
         }
     }
@@ -679,7 +875,14 @@ pub(crate) fn park(o: &mut strata_sim::Obstacle) {
 
 #[cfg(test)]
 mod tests {
-    use super::saturate;
+    use super::{saturate, slew};
+
+    #[test]
+    fn the_slew_limit_moves_each_torque_at_most_its_step_from_the_last() {
+        let mut tau = [10.0, -10.0, 0.05, 1.0];
+        slew(&mut tau, &[0.0, 0.0, 0.0, 1.5], 0.1);
+        assert_eq!(tau, [0.1, -0.1, 0.05, 1.4]);
+    }
 
     #[test]
     fn hold_torques_are_clamped_to_the_actuator_limits_and_never_nan() {
