@@ -1,0 +1,81 @@
+//! Regression tests of what the fuzzer found, each named after the bug,
+//! with the minimal input.
+
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+use strata_fuzz::{Input, Outcome, Robot, Target, replay};
+
+fn robot() -> &'static Robot {
+    static ROBOT: OnceLock<Robot> = OnceLock::new();
+    ROBOT.get_or_init(|| {
+        Robot::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../robots/jvrc1")).unwrap()
+    })
+}
+
+fn input(bytes: &str) -> Input {
+    Input {
+        primitive: None,
+        bytes: bytes.as_bytes().to_vec(),
+    }
+}
+
+fn jvrc1_urdf() -> String {
+    std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../robots/jvrc1/jvrc1.urdf"),
+    )
+    .unwrap()
+}
+
+/// Fuzz finding (obstacles, seed 14): a box obstacle enclosing the robot
+/// (2 km across, centred on it) is accepted; some ten cycles later the
+/// hierarchy's torques are non-finite and the in-process simulator's step
+/// fails, which stops the loop. Such an obstacle must be refused, or the
+/// loop must keep running on finite torques.
+#[test]
+fn an_obstacle_box_enclosing_the_robot_neither_fails_the_cycle_nor_stops_the_loop() {
+    let enclosing =
+        r#"[{"type":"box","center":[0.0,-0.3,0.9],"half_extents":[0.03,1000.0,1000.0]}]"#;
+    for behaviour in ["drill", "reach"] {
+        // Each input runs 4 cycles: the failure shows in the third.
+        let inputs = [enclosing, "[]", "[]", "[]"].map(input);
+        let outcomes = replay(robot(), Target::Obstacles, behaviour, &inputs).unwrap();
+        let failed: Vec<&Outcome> = outcomes
+            .iter()
+            .filter(|o| matches!(o, Outcome::Failed(_)))
+            .collect();
+        assert!(failed.is_empty(), "{behaviour}: {failed:?}");
+    }
+}
+
+/// Fuzz finding (urdf, seed 14): an `<inertial>` origin of 1e308 m is
+/// finite, but the inertia about the body frame it gives is not; the
+/// builder accepted it. A URDF whose inertias are not finite must be a load
+/// error naming the link.
+#[test]
+fn an_inertial_origin_of_1e308_is_refused_rather_than_a_non_finite_inertia() {
+    let urdf = jvrc1_urdf().replacen(
+        r#"<origin rpy="0 -0 0" xyz="0.0 0.0 -0.07"/>"#,
+        r#"<origin rpy="0 -0 0" xyz="0.0 0.0 1e308"/>"#,
+        1,
+    );
+    let outcomes = replay(robot(), Target::Urdf, "", &[input(&urdf)]).unwrap();
+    assert_eq!(outcomes, [Outcome::Refused]);
+}
+
+/// Fuzz finding (goal, seed 1): a centre-of-mass goal at -1e308 m is
+/// finite and accepted, but the PD error times the stiffness overflows and
+/// the next cycle's torques are non-finite (the loop falls back to the
+/// damping hold). A goal that far must be refused with the bound in the
+/// message.
+#[test]
+fn a_com_goal_at_minus_1e308_is_refused_rather_than_failing_the_cycle() {
+    for behaviour in ["drill", "reach", "stand"] {
+        let goal = Input {
+            primitive: Some("com".into()),
+            bytes: br#"{"position":[-1e308,0.0,0.0]}"#.to_vec(),
+        };
+        let outcomes = replay(robot(), Target::Goal, behaviour, &[goal]).unwrap();
+        assert_eq!(outcomes, [Outcome::Refused], "{behaviour}");
+    }
+}
