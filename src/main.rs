@@ -49,6 +49,8 @@ enum Command {
     Robot(cmd::robot::RobotCmdArgs),
     /// Time the kinematics and dynamics kernels on a model.
     Bench(cmd::bench::BenchArgs),
+    /// Fuzz every decoder that takes outside bytes; report cases and failures.
+    Fuzz(cmd::fuzz::FuzzArgs),
     /// Simulate a humanoid standing (gravity compensation), with pushes.
     Sim(cmd::sim::SimArgs),
     /// Run the simulated robot as a Zenoh node (the robot protocol).
@@ -68,6 +70,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Model(args) => cmd::model::run(args),
         Command::Robot(args) => cmd::robot::run(args),
         Command::Bench(args) => cmd::bench::run(args),
+        Command::Fuzz(args) => cmd::fuzz::run(args),
         Command::Sim(args) => cmd::sim::run(args),
         Command::Simulator(args) => cmd::simulator::run(args),
         Command::Teleop(args) => cmd::teleop::run(args),
