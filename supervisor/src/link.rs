@@ -519,10 +519,19 @@ async fn react(
             publish(state, &robot.id, event(decision.detail.clone(), reaction)).await;
         }
         Action::Goals(ref goals) => {
+            // The goals are in force from now on for the loop, which goes
+            // on with the primitive's states before the reply comes: were
+            // they recorded at the reply, a feasible state arriving first
+            // would make the unreachable goal they replace the next retreat
+            // target.
+            robot.with_live(|l| {
+                for (p, goal) in goals {
+                    l.primitives.entry(p.clone()).or_default().goal_seen(goal);
+                }
+            });
             let sent = send_actions(state, &robot.id, decision.policy, goals).await;
             let state = state.clone();
             let detail = decision.detail.clone();
-            let goals = goals.clone();
             // The reply is awaited off the loop, which goes on with the
             // inputs of every robot meanwhile.
             tokio::spawn(async move {
@@ -534,13 +543,6 @@ async fn react(
                 let detail = match applied {
                     Ok(()) => {
                         robot.record_reaction(reaction);
-                        // What the controller now holds is the goal in
-                        // force (its puts are not seen on the goal keys).
-                        robot.with_live(|l| {
-                            for (p, goal) in &goals {
-                                l.primitives.entry(p.clone()).or_default().goal_seen(goal);
-                            }
-                        });
                         detail
                     }
                     Err(why) => format!("{detail}; not applied: {why}"),
