@@ -239,10 +239,21 @@ pub fn run_controller(args: ControllerCmd) -> Result<(), CliError> {
             controller.scheduling(),
             robot.as_str()
         );
-        net::ctrl_c().await;
+        tokio::select! {
+            () = net::ctrl_c() => {}
+            reason = controller.failed() => return Err(loop_died(controller, reason).await),
+        }
         eprintln!("{}", controller.shutdown().await);
         Ok(())
     })
+}
+
+/// The error of a controller whose loop died (the damping command, the
+/// down event and the withdrawn token are already out): exit non-zero with
+/// the reason.
+async fn loop_died(controller: ControllerHandle, reason: String) -> CliError {
+    eprintln!("{}", controller.shutdown().await);
+    CliError::Service(format!("controller: the control loop died: {reason}"))
 }
 
 /// Runs the supervisor until ctrl-c.
@@ -348,22 +359,30 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
         }
         eprintln!("  ctrl-c stops");
         let status = status_line(&session, &controller, &robot, &view, floating);
-        match args.seconds {
+        let failed = controller.failed();
+        let died = match args.seconds {
             Some(s) => {
                 tokio::select! {
-                    () = net::ctrl_c() => {}
-                    () = tokio::time::sleep(Duration::from_secs_f64(s.max(0.0))) => {}
-                    r = status => r?,
+                    () = net::ctrl_c() => None,
+                    () = tokio::time::sleep(Duration::from_secs_f64(s.max(0.0))) => None,
+                    r = status => { r?; None }
+                    reason = failed => Some(reason),
                 }
             }
             None => {
                 tokio::select! {
-                    () = net::ctrl_c() => {}
-                    r = status => r?,
+                    () = net::ctrl_c() => None,
+                    r = status => { r?; None }
+                    reason = failed => Some(reason),
                 }
             }
-        }
+        };
         eprintln!();
+        if let Some(reason) = died {
+            sup.shutdown().await;
+            view.shutdown().await;
+            return Err(loop_died(controller, reason).await);
+        }
         sup.shutdown().await;
         eprintln!("{}", controller.shutdown().await);
         view.shutdown().await;
