@@ -102,8 +102,11 @@ impl JsonSchema for PerAxis {
 ///
 /// `{"stiffness":100,"damping":20,"max_velocity":0.5}`. Every value must be
 /// finite and non-negative; `inertia`, the three maxima and
-/// `activation_distance - safety_distance` must be positive. A maximum set
-/// to `null` means no limit.
+/// `activation_distance - safety_distance` must be positive. A maximum
+/// velocity set to `null` means no limit; `max_force` set to `null` means
+/// the robot's force cap. The controller also refuses gains whose discrete
+/// loop is unstable at its rate, and forces beyond the cap (see the crate
+/// docs' `## Limits`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct GainsMsg {
@@ -125,11 +128,12 @@ pub struct GainsMsg {
     #[serde(skip_serializing_if = "Option::is_none", deserialize_with = "limit")]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub max_angular_velocity: Option<Option<f64>>,
-    /// Largest task force `|Lambda* F*|` (N); `null` for none.
+    /// Largest task force `|Lambda* F*|` (N), at most the robot's force cap
+    /// (10 times its weight); `null` for that cap.
     #[serde(skip_serializing_if = "Option::is_none", deserialize_with = "limit")]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub max_force: Option<Option<f64>>,
-    /// Gain of the force loop of the hybrid law (dimensionless).
+    /// Gain of the force loop of the hybrid law (dimensionless, below 0.5).
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schemars(range(min = 0))]
     pub force_gain: Option<f64>,

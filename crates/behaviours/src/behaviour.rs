@@ -2,6 +2,8 @@
 //! `strata-control` ([`HierarchySpec`]), and the controller's refusals back
 //! onto the JSON path of the field at fault.
 
+use std::collections::HashSet;
+
 use strata_control::{
     Category, ControlError, Gains, HierarchySpec, LevelSpec, Options, PrimitiveSpec, Shape,
 };
@@ -62,10 +64,14 @@ impl BehaviourSpecExt for BehaviourSpec {
         }
         let options = self.options.to_options().map_err(|e| e.within("options"))?;
         let mut levels: Vec<LevelSpec> = Vec::with_capacity(self.levels.len());
+        // Names seen so far: the duplicate checks stay linear in the
+        // primitives (a behaviour holds at most `MAX_PRIMITIVES`).
+        let mut level_names = HashSet::new();
+        let mut primitive_names = HashSet::new();
         for (li, level) in self.levels.iter().enumerate() {
             let lp = format!("levels[{li}]");
             check_id(&level.name, &join(&lp, "name"))?;
-            if levels.iter().any(|l| l.name == level.name) {
+            if !level_names.insert(level.name.as_str()) {
                 let msg = format!("a level named '{}' comes earlier", level.name);
                 return Err(WireError::new(code::DUPLICATE_NAME, join(&lp, "name"), msg));
             }
@@ -93,12 +99,7 @@ impl BehaviourSpecExt for BehaviourSpec {
             for (pi, p) in level.primitives.iter().enumerate() {
                 let pp = format!("{lp}.primitives[{pi}]");
                 let spec = p.to_primitive_spec().map_err(|e| e.within(&pp))?;
-                let taken = levels
-                    .iter()
-                    .flat_map(|l| &l.primitives)
-                    .chain(&primitives)
-                    .any(|q| q.name == spec.name);
-                if taken {
+                if !primitive_names.insert(p.name.as_str()) {
                     let msg = format!("a primitive named '{}' comes earlier", spec.name);
                     return Err(WireError::new(code::DUPLICATE_NAME, join(&pp, "name"), msg));
                 }

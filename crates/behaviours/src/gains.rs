@@ -6,8 +6,13 @@ use strata_schemas::{GainsMsg, PerAxis, WireError, code};
 
 /// [`GainsMsg`] over a primitive's [`Gains`].
 pub trait GainsMsgExt {
-    /// `current` with the fields of this message replaced, validated. Errors
-    /// name the field (`damping`, `stiffness[2]`, `max_force`).
+    /// `current` with the fields of this message replaced, validated (the
+    /// wire's rules: finite, in range). Errors name the field (`damping`,
+    /// `stiffness[2]`, `max_force`). A `null` maximum is infinite: no
+    /// velocity limit, and for `max_force` the robot's force cap, which
+    /// `strata_control::Controller` puts in its place. Stability at the loop
+    /// rate and the caps need the controller: `Controller::set_gains` and
+    /// `Controller::new` check them ([`crate::wire_error`] locates them).
     fn apply_to(&self, current: &Gains) -> Result<Gains, WireError>;
 }
 
@@ -82,7 +87,8 @@ pub(crate) fn non_negative(
     }
 }
 
-/// The wire form of gains: every field present; infinite maxima as `null`.
+/// The wire form of gains: every field present; infinite maxima as `null`
+/// (a controller's `max_force` is always finite: its force cap by default).
 pub fn gains_msg(g: &Gains) -> GainsMsg {
     let max = |x: f64| Some(if x.is_finite() { Some(x) } else { None });
     GainsMsg {

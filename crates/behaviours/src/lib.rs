@@ -31,6 +31,25 @@
 //! except through its extension traits: bring the trait into scope
 //! (`use strata_behaviours::BehaviourSpecExt;`) to call `spec.to_spec()`.
 //!
+//! ## Limits
+//! - Lists are bounded while parsing, by `strata-schemas` (its `## Limits`:
+//!   6 values per spatial vector or per-axis gain, 128 DoFs, 8 obstacles,
+//!   32 levels, 64 primitives in a behaviour, 64 capsules, 2016 capsule
+//!   pairs, 64 mirror pairs); [`shapes`] checks the obstacle cap again for
+//!   lists built in Rust (`too_many`).
+//! - Magnitudes are `strata_control::Controller`'s (`strata_control::bounds`),
+//!   reached through [`build_controller`] and `set_gains` / `set_goal`, and
+//!   located here (`levels[3].primitives[0].gains.stiffness`,
+//!   `goal.acceleration`; code `out_of_range`, the bound in the message): at
+//!   the controller's period (1 ms until `Controller::set_period`) every
+//!   row's loop must be stable with a gain margin of 2 (`Kd dt < 1`,
+//!   `Kp dt^2 + 2 Kd dt < 2`, `Kp dt < 2 Kd`, over the inertia for the
+//!   impedance law), `force_gain < 0.5`; velocity goals (`sqrt(2 · 10 g · L)`
+//!   m/s), feed-forward accelerations (10 g), force goals, measured forces
+//!   and `max_force` (10 times the robot's weight, N; times its reach `L`
+//!   for N m) stay within the robot's caps. A `null` `max_force` is that
+//!   force cap: every task's is finite.
+//!
 //! ## What it is not
 //! No I/O but reading behaviour files, no threads, no async, no network: it
 //! is not the controller service (`strata-controller`) nor the supervisor's

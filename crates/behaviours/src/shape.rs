@@ -65,12 +65,14 @@ impl ShapeMsgExt for ShapeMsg {
 }
 
 /// A list of world obstacles (the `obstacles` payload, a behaviour's
-/// `obstacles`), validated: at most `strata_control::MAX_OBSTACLES`, each
-/// shape at `[i]`; paths are relative to the list.
+/// `obstacles`), validated: at most `strata_control::MAX_OBSTACLES` (the
+/// wire's [`strata_schemas::MAX_OBSTACLES`] already refuses more while
+/// parsing; a list built in Rust is checked here), each shape at `[i]`;
+/// paths are relative to the list.
 pub fn shapes(msgs: &[ShapeMsg]) -> Result<Vec<Shape>, WireError> {
     if msgs.len() > MAX_OBSTACLES {
         return Err(WireError::new(
-            code::OUT_OF_RANGE,
+            code::TOO_MANY,
             "",
             format!("{} obstacles, at most {MAX_OBSTACLES}", msgs.len()),
         ));

@@ -356,7 +356,7 @@ fn bad_fields_are_refused_with_their_json_path() {
                 json!({"type": "sphere", "center": [0, 0, 0], "radius": 1});
                 9
             ]),
-            code::OUT_OF_RANGE,
+            code::TOO_MANY,
         ),
         (
             "levels[3].primitives[0].kind.type",

@@ -137,6 +137,7 @@ fn a_refusal_of_the_controller_carries_the_json_path() {
             "primitives":[{{"name":"posture","kind":{{"type":"joint_posture"}}}}]}}]}}"#,
         [r#"{"type":"sphere","center":[1,0,1],"radius":0.1}"#; 9].join(",")
     );
-    let e = build_controller(&model, Some(&collision), &from_json(&too_many).unwrap()).unwrap_err();
-    assert_eq!((e.code, e.path.as_str()), (code::OUT_OF_RANGE, "obstacles"));
+    // Refused while parsing now (issue 14, item 1), at the same path.
+    let e = from_json::<BehaviourSpec>(&too_many).unwrap_err();
+    assert_eq!((e.code, e.path.as_str()), (code::TOO_MANY, "obstacles"));
 }

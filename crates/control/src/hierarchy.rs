@@ -75,6 +75,7 @@ use std::sync::Arc;
 use strata_model::spatial::{Mat3, Vec3};
 use strata_model::{Data, Model, RobotCollision};
 
+use crate::bounds::{Bounds, DEFAULT_PERIOD};
 use crate::error::{ControlError, CycleError};
 use crate::geometry::Shape;
 use crate::probe::CycleProbe;
@@ -297,25 +298,60 @@ impl Clone for CycleEvents {
 /// Build it once from a [`HierarchySpec`] (validation and every allocation
 /// happen here); then call [`Controller::update`] every cycle. Goals and
 /// gains change between cycles through [`Controller::set_goal`] and
-/// [`Controller::set_gains`] without rebuilding.
+/// [`Controller::set_gains`] without rebuilding. Gains and goals are
+/// checked against the robot's [`Bounds`] at the loop period
+/// ([`DEFAULT_PERIOD`], 1 ms, until [`Controller::set_period`]).
 #[derive(Clone, Debug)]
 pub struct Controller {
     /// What is built once from the spec.
     model: HierarchyModel,
     /// What the cycle writes.
     data: HierarchyData,
+    /// The bounds of gains and goals at the loop period.
+    bounds: Bounds,
 }
 
 impl Controller {
     /// Builds and validates a hierarchy for `model`. `collision` is needed by
-    /// obstacle, self-collision and foot primitives.
+    /// obstacle, self-collision and foot primitives. Gains must give a
+    /// stable loop at [`DEFAULT_PERIOD`] and goals keep the model's caps
+    /// ([`Bounds`]); an infinite `max_force` becomes the force cap.
     pub fn new(
         model: Arc<Model>,
         collision: Option<&RobotCollision>,
         spec: &HierarchySpec,
     ) -> Result<Controller, ControlError> {
-        let (model, data) = build::build(model, collision, spec)?;
-        Ok(Controller { model, data })
+        let bounds = Bounds::new(&model, DEFAULT_PERIOD)?;
+        let (model, data) = build::build(model, collision, spec, &bounds)?;
+        Ok(Controller {
+            model,
+            data,
+            bounds,
+        })
+    }
+
+    /// The bounds gains and goals are checked against.
+    pub fn bounds(&self) -> &Bounds {
+        &self.bounds
+    }
+
+    /// The loop period the gains must be stable at (s).
+    pub fn period(&self) -> f64 {
+        self.bounds.period
+    }
+
+    /// Sets the loop period (s, finite and > 0; `1 / rate`) that gains are
+    /// checked against, after checking every primitive's current gains at
+    /// it: on a refusal (the first unstable primitive, with its bound)
+    /// nothing changes. Not for the cycle: call it once after building, or
+    /// when the rate changes.
+    pub fn set_period(&mut self, period: f64) -> Result<(), ControlError> {
+        let bounds = self.bounds.at_period(period)?;
+        for p in &self.data.primitives {
+            check_gains(&p.name, &p.law, &p.gains, &bounds)?;
+        }
+        self.bounds = bounds;
+        Ok(())
     }
 
     /// The model.
@@ -391,24 +427,26 @@ impl Controller {
         )
     }
 
-    /// Writes a goal (validated; unknown fields for the kind are errors).
+    /// Writes a goal (validated; unknown fields for the kind are errors,
+    /// magnitudes beyond the [`Bounds`] too).
     pub fn set_goal(&mut self, name: &str, goal: &Goal) -> Result<(), ControlError> {
         let i = self.known_primitive(name)?;
         apply_goal(
             &self.model.robot,
             &self.model.limits,
+            &self.bounds,
             &mut self.data.primitives[i],
             &self.model.resolved[i],
             goal,
         )
     }
 
-    /// Writes gains (validated).
+    /// Writes gains (validated: in range and stable at the loop period,
+    /// see [`Bounds`]; an infinite `max_force` becomes the force cap).
     pub fn set_gains(&mut self, name: &str, gains: &Gains) -> Result<(), ControlError> {
         let i = self.known_primitive(name)?;
         let p = &mut self.data.primitives[i];
-        check_gains(&p.name, &p.law, gains)?;
-        p.gains = *gains;
+        p.gains = check_gains(&p.name, &p.law, gains, &self.bounds)?;
         Ok(())
     }
 

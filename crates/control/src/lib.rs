@@ -91,10 +91,17 @@
 //!   there at once) enters at its proximity weight in one cycle.
 //! - A level has at most [`MAX_LEVEL_ROWS`] live rows; the controller tracks
 //!   at most [`MAX_OBSTACLES`] world obstacles.
+//! - Gains must give a stable discrete loop at the loop period, with a gain
+//!   margin of 2, and goals' velocities, feed-forward accelerations and
+//!   forces keep caps derived from the robot's weight and reach; every
+//!   task's `max_force` is finite (the force cap by default): see
+//!   [`bounds`]. The period is [`DEFAULT_PERIOD`] (1 kHz) until
+//!   [`Controller::set_period`].
 //! - The effort posture differentiates gravity torques analytically for
 //!   revolute joints; prismatic joints are skipped.
 #![warn(missing_docs)]
 
+pub mod bounds;
 mod contact;
 mod error;
 pub mod geometry;
@@ -104,6 +111,7 @@ mod ramp;
 mod spec;
 mod switcher;
 
+pub use bounds::{Bounds, DEFAULT_PERIOD};
 pub use error::{ControlError, CycleError};
 pub use geometry::Shape;
 pub use hierarchy::{

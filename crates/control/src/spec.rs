@@ -183,7 +183,8 @@ pub enum Law {
 
 /// Gains and limits of a primitive. Arrays are per task row in the task's
 /// row order (linear x y z then angular x y z); postures and constraints use
-/// the first entry.
+/// the first entry. Every row's stiffness and damping must give a stable
+/// discrete loop at the controller's period ([`crate::bounds`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Gains {
     /// Stiffness `K_p` (1/s^2, or N/m for impedance).
@@ -196,9 +197,12 @@ pub struct Gains {
     pub max_velocity: f64,
     /// Maximum angular velocity the PD law commands (rad/s).
     pub max_angular_velocity: f64,
-    /// Maximum task force `|Lambda* F*|` (N); infinity for none.
+    /// Maximum task force `|Lambda* F*|` (N), at most the robot's force
+    /// cap ([`crate::Bounds::force`]); infinity (the default) is that cap,
+    /// which the controller writes in its place.
     pub max_force: f64,
-    /// Gain of the force loop in hybrid control (dimensionless).
+    /// Gain of the force loop in hybrid control (dimensionless, below 0.5:
+    /// see [`crate::bounds`]).
     pub force_gain: f64,
     /// Constraints: the distance to keep (m, or rad for joint limits).
     pub safety_distance: f64,

@@ -1197,11 +1197,13 @@ fn unit_quaternion() -> impl Strategy<Value = [f64; 4]> {
         })
 }
 
-/// Valid gains: any law-independent values in their allowed ranges.
+/// Valid gains: any law-independent values in their allowed ranges, the
+/// damping above the `Kp dt / 2` that a sampled spring needs at 1 kHz
+/// (`strata_control::bounds`).
 fn valid_gains() -> impl Strategy<Value = Gains> {
     (
         prop::array::uniform6(0.0f64..1000.0),
-        prop::array::uniform6(0.0f64..100.0),
+        prop::array::uniform6(0.01f64..100.0),
         (0.01f64..5.0, 0.01f64..5.0, 1.0f64..1000.0),
         (0.0f64..0.1, 0.01f64..0.3, 0.0f64..1.0),
     )
@@ -1213,7 +1215,7 @@ fn valid_gains() -> impl Strategy<Value = Gains> {
                 (safety, span, hysteresis),
             )| Gains {
                 stiffness,
-                damping,
+                damping: std::array::from_fn(|i| damping[i] + stiffness[i] * 0.0005),
                 max_velocity,
                 max_angular_velocity,
                 max_force,

@@ -149,9 +149,10 @@ fn a_point_mass_is_accepted_welded_to_a_body_and_refused_as_a_moving_link() {
     assert_matches!(&err, ModelError::InvalidInertia { link, .. } if link == "link2");
 }
 
-/// A moving joint must say what its actuator can give: `effort="0"` and a
-/// missing `<limit>` are load errors naming the joint, not an infinite
-/// limit that never saturates.
+/// A moving joint must say what its actuator can give: `effort="0"`, a
+/// missing `<limit>` and a `<limit>` without `effort` are load errors
+/// naming the joint, not an infinite limit that never saturates (issue
+/// 14, item 2).
 #[test]
 fn a_moving_joint_without_an_effort_limit_is_an_error_naming_it() {
     for (inner, why) in [
@@ -162,6 +163,10 @@ fn a_moving_joint_without_an_effort_limit_is_an_error_naming_it() {
         (
             r#"<origin xyz="0 0 0.2"/><axis xyz="0 0 1"/>"#,
             "no <limit>",
+        ),
+        (
+            r#"<origin xyz="0 0 0.2"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1"/>"#,
+            "a <limit> without effort",
         ),
     ] {
         let mut parts = arm();

@@ -5,6 +5,7 @@
 //! model; writes the [`HierarchyModel`] and a fresh [`HierarchyData`]. The
 //! only step that allocates.
 
+use std::collections::HashSet;
 use std::sync::Arc;
 
 use strata_model::spatial::{Mat3, Vec3};
@@ -19,17 +20,20 @@ use super::{
     CycleEvents, CycleOutput, HierarchyData, HierarchyModel, MAX_LEVEL_ROWS, MAX_OBSTACLES,
     Primitive, PrimitiveState,
 };
+use crate::bounds::Bounds;
 use crate::error::ControlError;
 use crate::spec::{Category, HierarchySpec, LevelSpec, Options, PrimitiveSpec};
 
 /// Most rows of one support level.
 const MAX_SUPPORT_LEVEL_ROWS: usize = 6 * 4;
 
-/// Builds and validates a hierarchy for `model` (see [`crate::Controller::new`]).
+/// Builds and validates a hierarchy for `model` (see [`crate::Controller::new`]),
+/// its gains and goals within `bounds`.
 pub(crate) fn build(
     model: Arc<Model>,
     collision: Option<&RobotCollision>,
     spec: &HierarchySpec,
+    bounds: &Bounds,
 ) -> Result<(HierarchyModel, HierarchyData), ControlError> {
     let nv = model.nv;
     let actuated: Vec<usize> = if model.is_floating() {
@@ -58,6 +62,8 @@ pub(crate) fn build(
         levels: Vec::new(),
         primitives: Vec::new(),
         resolved: Vec::new(),
+        names: HashSet::new(),
+        bounds,
     };
     let mut previous: Option<Category> = None;
     for (li, lspec) in spec.levels.iter().enumerate() {
@@ -155,14 +161,18 @@ fn robot_capsules(
     Ok((capsules, capsule_names))
 }
 
-/// The levels, primitives and resolved primitives built so far.
-struct Built {
+/// The levels, primitives and resolved primitives built so far, the
+/// primitives' names (a set: the duplicate check stays linear in the
+/// primitives) and the bounds their gains and goals must keep.
+struct Built<'a> {
     levels: Vec<Level>,
     primitives: Vec<Primitive>,
     resolved: Vec<Resolved>,
+    names: HashSet<String>,
+    bounds: &'a Bounds,
 }
 
-impl Built {
+impl Built<'_> {
     /// Adds spec level `li` (two levels for a constraint level with joint
     /// limits and distance constraints).
     fn add_level(
@@ -252,7 +262,7 @@ impl Built {
         category: Category,
         ps: &PrimitiveSpec,
     ) -> Result<&Resolved, ControlError> {
-        if self.primitives.iter().any(|p| p.name == ps.name) {
+        if !self.names.insert(ps.name.clone()) {
             return Err(ControlError::DuplicateName {
                 name: ps.name.clone(),
             });
@@ -266,7 +276,7 @@ impl Built {
                 level: category.name(),
             });
         }
-        check_gains(&ps.name, &ps.law, &ps.gains)?;
+        let gains = check_gains(&ps.name, &ps.law, &ps.gains, self.bounds)?;
         let resolved = resolver.resolve(ps)?;
         let nv = resolver.model.nv;
         let n_posture = match &resolved {
@@ -278,7 +288,7 @@ impl Built {
             kind: ps.kind.clone(),
             level: li,
             law: ps.law,
-            gains: ps.gains,
+            gains,
             state: PrimitiveState::new(),
             blend: Blend::new(ps.enabled),
             rows: vec![ConstraintRow::new(); resolved.constraint_rows()],
@@ -300,6 +310,7 @@ impl Built {
         apply_goal(
             resolver.model,
             resolver.limits,
+            self.bounds,
             &mut prim,
             &resolved,
             &ps.goal,

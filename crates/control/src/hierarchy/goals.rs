@@ -8,13 +8,16 @@ use strata_model::{JointLimits, Model};
 use super::tolerances::QUATERNION_NORM_TOLERANCE;
 use super::validate::finite;
 use super::{HierarchyData, HierarchyModel, Primitive, Resolved};
+use crate::bounds::Bounds;
 use crate::error::ControlError;
 use crate::spec::{Goal, PrimitiveKind};
 
-/// Validates `goal` for primitive `p`.
+/// Validates `goal` for primitive `p`: fields of its kind, finite, within
+/// the joint limits and the robot's caps (`bounds`).
 fn check_goal(
     model: &Model,
     limits: &[JointLimits],
+    bounds: &Bounds,
     p: &Primitive,
     resolved: &Resolved,
     goal: &Goal,
@@ -79,6 +82,7 @@ fn check_goal(
             }
         }
     }
+    bounds.goal(name, goal)?;
     if let Some(x) = &goal.posture {
         let Resolved::JointPosture { dofs } = resolved else {
             return Err(na("posture"));
@@ -112,16 +116,17 @@ fn check_goal(
 }
 
 /// Validates `goal` for primitive `p` (unknown fields for its kind are
-/// errors) and writes it into `p`'s goals; nothing is written when any
-/// field is invalid.
+/// errors, magnitudes beyond `bounds` too) and writes it into `p`'s goals;
+/// nothing is written when any field is invalid.
 pub(crate) fn apply_goal(
     model: &Model,
     limits: &[JointLimits],
+    bounds: &Bounds,
     p: &mut Primitive,
     resolved: &Resolved,
     goal: &Goal,
 ) -> Result<(), ControlError> {
-    check_goal(model, limits, p, resolved, goal)?;
+    check_goal(model, limits, bounds, p, resolved, goal)?;
     if let Some(x) = goal.position {
         p.goal_position = Vec3(x);
         p.has_goal_position = true;

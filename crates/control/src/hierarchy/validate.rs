@@ -1,6 +1,8 @@
 //! Validation of what a spec or a caller gives a hierarchy: finite values,
-//! gains in range. Reads its arguments only.
+//! gains in range and within the robot's [`Bounds`]. Reads its arguments
+//! only.
 
+use crate::bounds::Bounds;
 use crate::error::ControlError;
 use crate::spec::{Gains, Law};
 
@@ -9,8 +11,15 @@ pub(crate) fn finite(x: &[f64]) -> bool {
     x.iter().all(|v| v.is_finite())
 }
 
-/// Validates gains for a primitive.
-pub(crate) fn check_gains(name: &str, law: &Law, g: &Gains) -> Result<(), ControlError> {
+/// Validates gains for a primitive: finite, in range, stable at the
+/// bounds' period; returns them with an infinite `max_force` set to the
+/// force cap ([`Bounds`]).
+pub(crate) fn check_gains(
+    name: &str,
+    law: &Law,
+    g: &Gains,
+    bounds: &Bounds,
+) -> Result<Gains, ControlError> {
     let bad = |field: &'static str, reason: &str| ControlError::OutOfRange {
         primitive: name.to_string(),
         field,
@@ -75,5 +84,5 @@ pub(crate) fn check_gains(name: &str, law: &Law, g: &Gains) -> Result<(), Contro
     if g.hysteresis < 0.0 {
         return Err(bad("hysteresis", "must be >= 0"));
     }
-    Ok(())
+    bounds.gains(name, law, g)
 }

@@ -1,0 +1,323 @@
+//! Safe magnitudes (issue 14, item 2): the bounds that gains, goals and
+//! feed-forwards are checked against, derived from the robot model and the
+//! loop period.
+//!
+//! # Discrete stability of the task laws
+//!
+//! Every motion law of the hierarchy is, per row, a PD on an error `e`:
+//! `a* = -Kp e - Kd ė` (the PD and hybrid motion rows with `Kp`, `Kd`; the
+//! impedance law with `Kp / M_des`, `Kd / M_des`; postures and constraints
+//! with their first entries). The controller computes `a*` once a period
+//! `dt` and the plant holds it until the next one. Two discretisations of
+//! that loop matter, the simulator's semi-implicit Euler and the exact
+//! zero-order hold of a continuous plant (its RK4 integrator, a real robot).
+//!
+//! Semi-implicit Euler, `ė+ = ė + dt a*`, `e+ = e + dt ė+`:
+//! `[e+, ė+] = [[1 - Kp dt², dt (1 - Kd dt)], [-Kp dt, 1 - Kd dt]] [e, ė]`,
+//! trace `T = 2 - Kp dt² - Kd dt`, determinant `D = 1 - Kd dt`. By Jury's
+//! test (`|D| < 1`, `1 - T + D > 0`, `1 + T + D > 0`) the loop is stable
+//! iff `0 < Kd dt < 2`, `Kp > 0` and `Kp dt² + 2 Kd dt < 4`.
+//!
+//! Zero-order hold, `e+ = e + dt ė + dt²/2 a*`, `ė+ = ė + dt a*`:
+//! `T = 2 - Kp dt²/2 - Kd dt`, `D = 1 - Kd dt + Kp dt²/2`; stable iff
+//! `Kd dt < 2` and `Kp dt < 2 Kd` (`D < 1`: a sampled spring adds energy
+//! each period unless the damping takes it out; with `Kd = 0` every
+//! stiffness is unstable).
+//!
+//! The bounds keep a gain margin of [`GAIN_MARGIN`] = 2 on top: the loop
+//! must stay stable with its gains doubled, because the hierarchy
+//! realises `a*` through the model's inertias (`Lambda*`), and a plant
+//! lighter than its model (a payload dropped, links' inertias off) scales
+//! the gains it feels. So, for every row with `Kp` or `Kd` positive:
+//!
+//! - `Kd dt < 1`;
+//! - `Kp dt² + 2 Kd dt < 2`;
+//! - `Kp dt < 2 Kd` (homogeneous in the gains: the margin leaves it as is).
+//!
+//! `Kp = Kd = 0` (feed-forward only) is accepted: nothing is fed back.
+//! `crates/control/tests/magnitudes.rs` simulates the scalar closed loop
+//! for both discretisations and checks that accepted gains decay.
+//!
+//! The hybrid law's force rows command `f_d + k_f (f_d - f_m)`; in a stiff
+//! contact the measured force is last period's command, so the force error
+//! follows `e+ = -k_f e`: stable iff `k_f < 1`, and with the gain margin
+//! `force_gain < 0.5`.
+//!
+//! # Caps from the model
+//!
+//! With `m` the robot's mass (at least [`MIN_MASS`]), `g` = [`GRAVITY`] and
+//! `L` its reach (the farthest frame from the root at the neutral
+//! configuration, at least [`MIN_REACH`]):
+//!
+//! | quantity | cap |
+//! |---|---|
+//! | task force, `max_force`, force and measured-force goals, linear rows | [`FORCE_CAP_IN_WEIGHTS`] `m g` (N) |
+//! | their angular rows | `10 m g L` (N m) |
+//! | feed-forward acceleration, linear rows | [`ACCELERATION_CAP_IN_G`] `g` (m/s²) |
+//! | angular rows | `10 g / L` (rad/s²) |
+//! | velocity goal, linear rows | `sqrt(2 · 10 g · L)` (m/s): the speed reached from rest at the acceleration cap over the reach |
+//! | angular rows | that over `L` (rad/s) |
+//!
+//! A primitive's `max_force` left infinite (`Gains::default()`, a wire
+//! `null`) is the force cap, so that every task has a finite one.
+
+use strata_model::{Data, Model, forward_kinematics};
+
+use crate::error::ControlError;
+use crate::spec::{Gains, Goal, Law};
+
+/// The period the bounds assume until [`crate::Controller::set_period`]
+/// says otherwise: 1 ms, the controller service's default rate of 1 kHz.
+pub const DEFAULT_PERIOD: f64 = 1e-3;
+/// The factor by which accepted gains may be multiplied and still give a
+/// stable discrete loop (see the module docs).
+pub const GAIN_MARGIN: f64 = 2.0;
+/// Standard gravity (m/s²), the unit of the weight and acceleration caps.
+pub const GRAVITY: f64 = 9.81;
+/// The force cap in robot weights.
+pub const FORCE_CAP_IN_WEIGHTS: f64 = 10.0;
+/// The acceleration cap in `g`.
+pub const ACCELERATION_CAP_IN_G: f64 = 10.0;
+/// The smallest mass (kg) the force cap is computed from, so that a model
+/// of near-massless links still takes forces.
+pub const MIN_MASS: f64 = 1.0;
+/// The smallest reach (m) the caps are computed from.
+pub const MIN_REACH: f64 = 0.1;
+
+/// The bounds of one robot at one loop period (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bounds {
+    /// The loop period `dt` (s).
+    pub period: f64,
+    /// The robot's reach `L` (m).
+    pub reach: f64,
+    /// Largest force on a linear row (N).
+    pub force: f64,
+    /// Largest moment on an angular row (N m).
+    pub moment: f64,
+    /// Largest feed-forward acceleration of a linear row (m/s²).
+    pub acceleration: f64,
+    /// Largest feed-forward acceleration of an angular row (rad/s²).
+    pub angular_acceleration: f64,
+    /// Largest velocity goal of a linear row (m/s).
+    pub velocity: f64,
+    /// Largest velocity goal of an angular row (rad/s).
+    pub angular_velocity: f64,
+}
+
+impl Bounds {
+    /// The bounds of `model` at `period`, which must be finite and > 0.
+    pub fn new(model: &Model, period: f64) -> Result<Bounds, ControlError> {
+        check_period(period)?;
+        let mut data = Data::new(model);
+        forward_kinematics(model, &mut data, &model.neutral());
+        let root = data
+            .world_from_body
+            .first()
+            .map_or(strata_model::spatial::Vec3::ZERO, |x| x.translation);
+        let reach = data
+            .world_from_frame
+            .iter()
+            .map(|x| (x.translation - root).norm())
+            .fold(MIN_REACH, f64::max);
+        let force = FORCE_CAP_IN_WEIGHTS * model.total_mass().max(MIN_MASS) * GRAVITY;
+        let acceleration = ACCELERATION_CAP_IN_G * GRAVITY;
+        let velocity = (2.0 * acceleration * reach).sqrt();
+        Ok(Bounds {
+            period,
+            reach,
+            force,
+            moment: force * reach,
+            acceleration,
+            angular_acceleration: acceleration / reach,
+            velocity,
+            angular_velocity: velocity / reach,
+        })
+    }
+
+    /// The same robot at another period.
+    pub(crate) fn at_period(&self, period: f64) -> Result<Bounds, ControlError> {
+        check_period(period)?;
+        Ok(Bounds { period, ..*self })
+    }
+
+    /// The loop rate `1 / dt` (Hz).
+    pub fn rate(&self) -> f64 {
+        1.0 / self.period
+    }
+
+    /// Checks `gains` of primitive `name` under `law` against the bounds
+    /// and returns them with an infinite `max_force` set to the force cap.
+    /// The gains' own ranges (finite, non-negative) are checked first, by
+    /// the caller.
+    pub(crate) fn gains(&self, name: &str, law: &Law, g: &Gains) -> Result<Gains, ControlError> {
+        let bad = |field: &'static str, reason: String| ControlError::OutOfRange {
+            primitive: name.to_string(),
+            field,
+            reason,
+        };
+        let impedance = matches!(law, Law::Impedance);
+        for i in 0..6 {
+            let (kp, kd) = if impedance {
+                (g.stiffness[i] / g.inertia[i], g.damping[i] / g.inertia[i])
+            } else {
+                (g.stiffness[i], g.damping[i])
+            };
+            if let Err((field, reason)) = self.stable(kp, kd) {
+                let row = if g.stiffness.iter().all(|x| *x == g.stiffness[0])
+                    && g.damping.iter().all(|x| *x == g.damping[0])
+                {
+                    String::new()
+                } else {
+                    format!(" (row {i})")
+                };
+                let law = if impedance {
+                    format!(
+                        " (impedance: Kp and Kd are stiffness and damping over the inertia {})",
+                        g.inertia[i]
+                    )
+                } else {
+                    String::new()
+                };
+                return Err(bad(field, format!("{reason}{row}{law}")));
+            }
+        }
+        if g.force_gain >= 0.5 {
+            return Err(bad(
+                "force_gain",
+                format!(
+                    "force gain {} is unstable in a stiff contact: the force error follows e+ = -k_f e, so k_f must stay below 1, and below 0.5 with the gain margin of {GAIN_MARGIN}",
+                    g.force_gain
+                ),
+            ));
+        }
+        let mut out = *g;
+        if g.max_force.is_infinite() {
+            out.max_force = self.force;
+        } else if g.max_force > self.force {
+            return Err(bad(
+                "max_force",
+                format!(
+                    "{} N is beyond the robot's force cap of {} N ({FORCE_CAP_IN_WEIGHTS} times its weight); null means that cap",
+                    g.max_force,
+                    shown(self.force)
+                ),
+            ));
+        }
+        Ok(out)
+    }
+
+    /// Whether the scalar loop `a* = -Kp e - Kd ė` is stable at this period
+    /// with the gain margin; on refusal, the field at fault and why.
+    fn stable(&self, kp: f64, kd: f64) -> Result<(), (&'static str, String)> {
+        let dt = self.period;
+        let hz = shown(self.rate());
+        let m = GAIN_MARGIN;
+        if m * kd * dt >= 2.0 {
+            return Err((
+                "damping",
+                format!(
+                    "damping {kd} is unstable at {hz} Hz: Kd dt must stay below {} (the bound 2 over the gain margin {m}); largest damping: {}",
+                    2.0 / m,
+                    shown(2.0 / (m * dt))
+                ),
+            ));
+        }
+        if m * (kp * dt * dt + 2.0 * kd * dt) >= 4.0 {
+            return Err((
+                "stiffness",
+                format!(
+                    "stiffness {kp} is unstable at {hz} Hz: Kp dt^2 + 2 Kd dt must stay below {} (the bound 4 over the gain margin {m}); largest stiffness with this damping: {}",
+                    4.0 / m,
+                    shown((4.0 / m - 2.0 * kd * dt) / (dt * dt))
+                ),
+            ));
+        }
+        if kp > 0.0 && kp * dt >= 2.0 * kd {
+            return Err((
+                "damping",
+                format!(
+                    "damping {kd} leaves stiffness {kp} undamped at {hz} Hz: a sampled spring needs Kd > Kp dt / 2; smallest damping with this stiffness: {}",
+                    shown(kp * dt / 2.0)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Checks the magnitudes of a task goal's velocity, feed-forward
+    /// acceleration, force and measured force against the caps.
+    pub(crate) fn goal(&self, name: &str, goal: &Goal) -> Result<(), ControlError> {
+        for (field, values, linear, angular, unit) in [
+            (
+                "velocity",
+                &goal.velocity,
+                self.velocity,
+                self.angular_velocity,
+                ["m/s", "rad/s"],
+            ),
+            (
+                "acceleration",
+                &goal.acceleration,
+                self.acceleration,
+                self.angular_acceleration,
+                ["m/s^2", "rad/s^2"],
+            ),
+            ("force", &goal.force, self.force, self.moment, ["N", "N m"]),
+            (
+                "measured_force",
+                &goal.measured_force,
+                self.force,
+                self.moment,
+                ["N", "N m"],
+            ),
+        ] {
+            let Some(v) = values else { continue };
+            for (block, cap, unit) in [(0, linear, unit[0]), (1, angular, unit[1])] {
+                let part = &v[3 * block..3 * block + 3];
+                let norm = part.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if norm > cap {
+                    let what = if block == 0 { "linear" } else { "angular" };
+                    return Err(ControlError::OutOfRange {
+                        primitive: name.to_string(),
+                        field,
+                        reason: format!(
+                            "its {what} part has norm {norm} {unit}, beyond the robot's cap of {} {unit}",
+                            shown(cap)
+                        ),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `x` rounded to 6 significant digits, for a bound in a message
+/// (`1960000`, not `1959999.9999999998`).
+fn shown(x: f64) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let k = x.abs().log10().floor() as i32 - 5;
+    if k >= 0 {
+        let p = 10f64.powi(k);
+        (x / p).round() * p
+    } else {
+        let p = 10f64.powi(-k);
+        (x * p).round() / p
+    }
+}
+
+/// A loop period: finite and > 0.
+fn check_period(period: f64) -> Result<(), ControlError> {
+    if period.is_finite() && period > 0.0 {
+        Ok(())
+    } else {
+        Err(ControlError::OutOfRange {
+            primitive: "controller".into(),
+            field: "period",
+            reason: format!("{period} s: the loop period must be finite and > 0"),
+        })
+    }
+}
