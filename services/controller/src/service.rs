@@ -16,6 +16,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime};
 
 use futures_util::FutureExt;
+use strata_model::Model;
 use strata_schemas::keys::{self, Id, PrimitiveTopic};
 use strata_schemas::{BehaviourSpec, ControllerStatus, ErrorMsg, RobotStateMsg, WireError, code};
 use tokio::sync::{oneshot, watch};
@@ -32,7 +33,7 @@ use crate::limits::{
     MAX_ACTION_PAYLOAD, MAX_BEHAVIOUR_PAYLOAD, MAX_GOAL_PAYLOAD, MAX_OBSTACLES_PAYLOAD,
     MAX_STATE_PAYLOAD, check_size,
 };
-use crate::realtime::{self, Host, LoopEnd, Parts, ReadKind, Scheduling, Shared, Sink};
+use crate::realtime::{self, Host, LoopEnd, Parts, ReadKind, RtLoop, Scheduling, Shared, Sink};
 use crate::stats::{LoopReport, LoopStats};
 
 /// How often the drain thread empties the loop's output rings.
@@ -46,8 +47,12 @@ pub const SIMULATED_STALL_TIMEOUT: Duration = Duration::from_secs(10);
 
 type SharedHost = Arc<Mutex<Host>>;
 
-fn lock(host: &SharedHost) -> MutexGuard<'_, Host> {
-    host.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+/// Locks `mutex`, poisoned or not: a panic under the lock is caught and
+/// logged where it happens, and what it guards stays usable.
+fn lock<T>(mutex: &Mutex<T>) -> MutexGuard<'_, T> {
+    mutex
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
 /// What one drain produced, published once the host is unlocked.
@@ -121,7 +126,7 @@ impl Drain {
     /// Stops the thread after one last drain and waits for it.
     async fn stop(&self) {
         self.stop.store(true, Ordering::Release);
-        let thread = self.thread.lock().unwrap_or_else(|p| p.into_inner()).take();
+        let thread = lock(&self.thread).take();
         let _ = tokio::task::spawn_blocking(move || thread.map(|t| t.join())).await;
     }
 }
@@ -129,7 +134,7 @@ impl Drain {
 type SharedToken = Arc<Mutex<Option<LivelinessToken>>>;
 
 async fn withdraw(token: &SharedToken) {
-    let token = token.lock().unwrap_or_else(|p| p.into_inner()).take();
+    let token = lock(token).take();
     if let Some(token) = token {
         let _ = token.undeclare().await;
     }
@@ -328,6 +333,12 @@ pub async fn start(
 
 /// [`start`] with the two halves already split (the crate's tests inject
 /// faults into them first).
+///
+/// The steps run in this order: the control thread, the drain thread, the
+/// write subscribers, the queryables, the watch task, then the `controller`
+/// up event and the `alive` token. A step after the two threads that fails
+/// drops the handle built so far, which requests the loop's shutdown, stops
+/// the drain and aborts the tasks.
 pub(crate) async fn start_parts(
     session: zenoh::Session,
     config: ControllerConfig,
@@ -337,11 +348,47 @@ pub(crate) async fn start_parts(
     let robot = config.robot.clone();
     let (model, _) = host.models();
     let host: SharedHost = Arc::new(Mutex::new(host));
-    let zerr = |e: zenoh::Error| ControllerError::Zenoh(e.to_string());
 
+    let (loop_thread, scheduling, ended) = spawn_loop(&robot, rt, config.realtime_priority)?;
+    let drain = Drain::spawn(&robot, &host, &session)?;
+    let (failed_tx, failed_rx) = watch::channel(None);
+    let mut handle = ControllerHandle {
+        robot: robot.clone(),
+        host,
+        session,
+        shared,
+        drain,
+        loop_thread: Some(loop_thread),
+        scheduling,
+        token: Arc::new(Mutex::new(None)),
+        failed: failed_rx,
+        subscribers: Vec::new(),
+        tasks: Vec::new(),
+    };
+    handle
+        .declare_writes(writes(&robot, &config.backend, model))
+        .await?;
+    handle.declare_queryables(queries(&robot)).await?;
+    handle.watch_loop(&config, ended, failed_tx);
+    handle.announce().await?;
+    Ok(handle)
+}
+
+/// Spawns the control thread (`strata-rt-<robot>`), which schedules itself
+/// at `priority`, runs `rt` until it ends and reports how on the returned
+/// receiver. Returns once the thread has said what scheduling it got (a
+/// refusal is logged).
+fn spawn_loop(
+    robot: &Id,
+    rt: RtLoop,
+    priority: Option<u8>,
+) -> std::io::Result<(
+    JoinHandle<LoopStats>,
+    Scheduling,
+    oneshot::Receiver<LoopEnd>,
+)> {
     let (scheduled_tx, scheduled_rx) = std::sync::mpsc::sync_channel(1);
     let (ended_tx, ended_rx) = oneshot::channel();
-    let priority = config.realtime_priority;
     let loop_thread = std::thread::Builder::new()
         .name(format!("strata-rt-{robot}"))
         .spawn(move || {
@@ -355,69 +402,74 @@ pub(crate) async fn start_parts(
     if let Scheduling::Refused { .. } = &scheduling {
         tracing::warn!("control loop of {robot}: {scheduling}");
     }
-    let stop_drain = Arc::new(AtomicBool::new(false));
-    let drain_thread = {
-        let (host, stop) = (host.clone(), stop_drain.clone());
-        let mut sink = ZenohSink {
+    Ok((loop_thread, scheduling, ended_rx))
+}
+
+impl Drain {
+    /// Spawns the drain thread (`strata-drain-<robot>`), publishing what the
+    /// loop sends out on `session`.
+    fn spawn(robot: &Id, host: &SharedHost, session: &zenoh::Session) -> std::io::Result<Drain> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let sink = ZenohSink {
             session: session.clone(),
             publishers: HashMap::new(),
         };
-        let robot = robot.clone();
-        std::thread::Builder::new()
-            .name(format!("strata-drain-{robot}"))
-            .spawn(move || {
-                let mut pending = Collected::default();
-                loop {
-                    let done = stop.load(Ordering::Acquire);
-                    // Collect under the lock, publish after it: a blocking
-                    // put must never hold the host that Zenoh callbacks lock.
-                    let drained = panic::catch_unwind(AssertUnwindSafe(|| {
-                        let mut h = lock(&host);
-                        if done {
-                            h.flush_rejections();
-                        }
-                        h.drain(&mut pending);
-                    }));
-                    if let Err(p) = drained {
-                        tracing::error!(
-                            "controller of {robot}: a drain panicked ({}); the drain thread goes on",
-                            realtime::panic_message(&*p)
-                        );
-                    }
-                    for (key, payload) in pending.0.drain(..) {
-                        sink.put(&key, payload);
-                    }
-                    if done {
-                        return;
-                    }
-                    std::thread::sleep(DRAIN_PERIOD);
-                }
-            })?
-    };
-    let drain = Drain {
-        stop: stop_drain,
-        thread: Arc::new(Mutex::new(Some(drain_thread))),
-    };
-    let (failed_tx, failed_rx) = watch::channel(None);
-    let mut handle = ControllerHandle {
-        robot: robot.clone(),
-        host: host.clone(),
-        session: session.clone(),
-        shared: shared.clone(),
-        drain: drain.clone(),
-        loop_thread: Some(loop_thread),
-        scheduling,
-        token: Arc::new(Mutex::new(None)),
-        failed: failed_rx,
-        subscribers: Vec::new(),
-        tasks: Vec::new(),
-    };
+        let thread = {
+            let (robot, host, stop) = (robot.clone(), host.clone(), stop.clone());
+            std::thread::Builder::new()
+                .name(format!("strata-drain-{robot}"))
+                .spawn(move || drain_until_stopped(&robot, &host, &stop, sink))?
+        };
+        Ok(Drain {
+            stop,
+            thread: Arc::new(Mutex::new(Some(thread))),
+        })
+    }
+}
 
-    // Writes: goals, gains, obstacles, robot state; each parsed before the
-    // host is locked.
-    let mut writes: Vec<(String, usize, WriteHandler)> = vec![
+/// The drain thread's body: every [`DRAIN_PERIOD`], empties the host's
+/// output rings into `sink`; once `stop` is set, flushes the pending
+/// rejections, drains a last time and returns. A panicking drain is logged
+/// and the thread goes on.
+fn drain_until_stopped(robot: &Id, host: &SharedHost, stop: &AtomicBool, mut sink: ZenohSink) {
+    let mut pending = Collected::default();
+    loop {
+        let done = stop.load(Ordering::Acquire);
+        // Collect under the lock, publish after it: a blocking put must
+        // never hold the host that Zenoh callbacks lock.
+        let drained = panic::catch_unwind(AssertUnwindSafe(|| {
+            let mut h = lock(host);
+            if done {
+                h.flush_rejections();
+            }
+            h.drain(&mut pending);
+        }));
+        if let Err(p) = drained {
+            tracing::error!(
+                "controller of {robot}: a drain panicked ({}); the drain thread goes on",
+                realtime::panic_message(&*p)
+            );
+        }
+        for (key, payload) in pending.0.drain(..) {
+            sink.put(&key, payload);
+        }
+        if done {
+            return;
+        }
+        std::thread::sleep(DRAIN_PERIOD);
+    }
+}
+
+/// A write key: its key expression, its payload cap in bytes, its handler.
+type Write = (String, usize, WriteHandler);
+
+/// The write keys: goals, gains, obstacles and, with the external backend,
+/// the robot state (parsed against `model`); each payload parsed before the
+/// host is locked.
+fn writes(robot: &Id, backend: &Backend, model: Arc<Model>) -> Vec<Write> {
+    let mut writes: Vec<Write> = vec![
         (
-            keys::every_primitive(&robot, PrimitiveTopic::Goal),
+            keys::every_primitive(robot, PrimitiveTopic::Goal),
             MAX_GOAL_PAYLOAD,
             handler(|host, key, bytes, at| {
                 let (_, p, _) = keys::parse_primitive_key(key)?;
@@ -426,7 +478,7 @@ pub(crate) async fn start_parts(
             }),
         ),
         (
-            keys::every_primitive(&robot, PrimitiveTopic::Gains),
+            keys::every_primitive(robot, PrimitiveTopic::Gains),
             MAX_GOAL_PAYLOAD,
             handler(|host, key, bytes, _| {
                 let (_, p, _) = keys::parse_primitive_key(key)?;
@@ -435,7 +487,7 @@ pub(crate) async fn start_parts(
             }),
         ),
         (
-            keys::obstacles(&robot),
+            keys::obstacles(robot),
             MAX_OBSTACLES_PAYLOAD,
             handler(|host, _, bytes, _| {
                 let parsed = Host::parse_obstacles(bytes)?;
@@ -443,9 +495,9 @@ pub(crate) async fn start_parts(
             }),
         ),
     ];
-    if matches!(config.backend, Backend::External) {
+    if matches!(backend, Backend::External) {
         writes.push((
-            keys::state(&robot),
+            keys::state(robot),
             MAX_STATE_PAYLOAD,
             handler(move |host, _, bytes, _| {
                 let parsed = Host::parse_state(&model, bytes)?;
@@ -453,82 +505,131 @@ pub(crate) async fn start_parts(
             }),
         ));
     }
-    for (key, max, handler) in writes {
-        let host = host.clone();
-        let sub = session
-            .declare_subscriber(key)
-            .callback(move |sample| write(&host, &sample, max, &handler))
-            .await
-            .map_err(zerr)?;
-        handle.subscribers.push(sub);
-    }
+    writes
+}
 
-    // Queries, each answered in turn by a task of its own.
-    let queries: [(String, Answer); 5] = [
-        (keys::primitives(&robot), |host, query| {
+/// The queryables: the primitive list, the Jacobian and effective-mass
+/// read-outs, the behaviour and the actions.
+fn queries(robot: &Id) -> [(String, Answer); 5] {
+    [
+        (keys::primitives(robot), |host, query| {
             Box::pin(async move {
                 let body = serde_json::to_vec(&lock(&host).primitives()).unwrap_or_default();
                 let _ = query.reply(query.key_expr().clone(), body).await;
             })
         }),
         (
-            keys::every_primitive(&robot, PrimitiveTopic::Jacobian),
+            keys::every_primitive(robot, PrimitiveTopic::Jacobian),
             |host, query| {
                 Box::pin(async move { read_out(&host, &query, ReadKind::Jacobian).await })
             },
         ),
         (
-            keys::every_primitive(&robot, PrimitiveTopic::EffectiveMass),
+            keys::every_primitive(robot, PrimitiveTopic::EffectiveMass),
             |host, query| {
                 Box::pin(async move { read_out(&host, &query, ReadKind::EffectiveMass).await })
             },
         ),
-        (keys::behaviour(&robot), |host, query| {
+        (keys::behaviour(robot), |host, query| {
             Box::pin(async move { behaviour_query(&host, &query).await })
         }),
-        (keys::actions(&robot), |host, query| {
+        (keys::actions(robot), |host, query| {
             Box::pin(async move { action_query(&host, &query).await })
         }),
-    ];
-    for (key, answer) in queries {
-        let queryable = session.declare_queryable(key).await.map_err(zerr)?;
-        handle
-            .tasks
-            .push(tokio::spawn(serve(queryable, host.clone(), answer)));
-    }
+    ]
+}
 
-    let stall_timeout = match config.backend {
+/// How long the loop may run no cycle before it is declared stalled: the
+/// configured timeout, at least [`SIMULATED_STALL_TIMEOUT`] with the
+/// simulated clock.
+fn stall_timeout(config: &ControllerConfig) -> Duration {
+    match config.backend {
         Backend::InProcess {
             clock: Clock::Simulated,
             ..
         } => config.stall_timeout.max(SIMULATED_STALL_TIMEOUT),
         _ => config.stall_timeout,
-    };
-    handle.tasks.push(tokio::spawn(
-        LoopWatch {
-            robot: robot.clone(),
-            shared,
-            host: host.clone(),
-            session: session.clone(),
-            external: matches!(config.backend, Backend::External),
-            stall_timeout,
-            ended: ended_rx,
-            drain,
-            token: handle.token.clone(),
-            failed: failed_tx,
-        }
-        .run(),
-    ));
+    }
+}
 
-    let (key, payload) = lock(&host).status_event(ControllerStatus::Up, None);
-    session.put(key, payload).await.map_err(zerr)?;
-    let token = session
-        .liveliness()
-        .declare_token(keys::alive(&robot))
-        .await
-        .map_err(zerr)?;
-    *handle.token.lock().unwrap_or_else(|p| p.into_inner()) = Some(token);
-    Ok(handle)
+fn zenoh_error(e: zenoh::Error) -> ControllerError {
+    ControllerError::Zenoh(e.to_string())
+}
+
+/// The start-up steps of [`start_parts`] after the two threads, each adding
+/// what it declares or spawns to the handle (so that a later failure drops
+/// it).
+impl ControllerHandle {
+    /// Declares a subscriber on each write key, in order.
+    async fn declare_writes(&mut self, writes: Vec<Write>) -> Result<(), ControllerError> {
+        for (key, max, handler) in writes {
+            let host = self.host.clone();
+            let sub = self
+                .session
+                .declare_subscriber(key)
+                .callback(move |sample| write(&host, &sample, max, &handler))
+                .await
+                .map_err(zenoh_error)?;
+            self.subscribers.push(sub);
+        }
+        Ok(())
+    }
+
+    /// Declares each queryable, in order, answered in turn by a task of
+    /// its own.
+    async fn declare_queryables(
+        &mut self,
+        queries: impl IntoIterator<Item = (String, Answer)>,
+    ) -> Result<(), ControllerError> {
+        for (key, answer) in queries {
+            let queryable = self
+                .session
+                .declare_queryable(key)
+                .await
+                .map_err(zenoh_error)?;
+            self.tasks
+                .push(tokio::spawn(serve(queryable, self.host.clone(), answer)));
+        }
+        Ok(())
+    }
+
+    /// Spawns the watch task: it declares the loop dead on `failed` when it
+    /// reports an end on `ended` without a shutdown request, or stalls.
+    fn watch_loop(
+        &mut self,
+        config: &ControllerConfig,
+        ended: oneshot::Receiver<LoopEnd>,
+        failed: watch::Sender<Option<String>>,
+    ) {
+        let watch = LoopWatch {
+            robot: self.robot.clone(),
+            shared: self.shared.clone(),
+            host: self.host.clone(),
+            session: self.session.clone(),
+            external: matches!(config.backend, Backend::External),
+            stall_timeout: stall_timeout(config),
+            ended,
+            drain: self.drain.clone(),
+            token: self.token.clone(),
+            failed,
+        };
+        self.tasks.push(tokio::spawn(watch.run()));
+    }
+
+    /// Publishes the `controller` up event, then declares the `alive`
+    /// token: ready.
+    async fn announce(&self) -> Result<(), ControllerError> {
+        let (key, payload) = lock(&self.host).status_event(ControllerStatus::Up, None);
+        self.session.put(key, payload).await.map_err(zenoh_error)?;
+        let token = self
+            .session
+            .liveliness()
+            .declare_token(keys::alive(&self.robot))
+            .await
+            .map_err(zenoh_error)?;
+        *lock(&self.token) = Some(token);
+        Ok(())
+    }
 }
 
 /// How a subscriber hands a payload (already size-checked) to the host:
