@@ -117,8 +117,7 @@ impl Controller {
 
     /// A behaviour query's payload: prepared off the host, then installed.
     pub(crate) fn behaviour(&mut self, payload: &[u8]) -> Result<(), WireError> {
-        let (model, collision) = self.parts.host.models();
-        let prepared = realtime::Host::prepare(&model, collision.as_deref(), payload)?;
+        let prepared = self.parts.host.preparer().prepare(payload)?;
         self.parts.host.install(prepared).map(drop)
     }
 

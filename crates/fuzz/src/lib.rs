@@ -8,7 +8,7 @@
 //! | `goal` | `Host::goal` of a controller from `realtime::split` (in-process simulator, simulated clock) | 4 cycles |
 //! | `gains` | `Host::gains` | 4 cycles |
 //! | `obstacles` | `Host::obstacles` | 4 cycles |
-//! | `behaviour` | `Host::prepare` + `Host::install` | the blend and 4 cycles |
+//! | `behaviour` | `Preparer::prepare` + `Host::install` | the blend and 4 cycles |
 //! | `robot_state` | `Host::robot_state_in` (external backend) | 1 cycle (after every case) |
 //! | `command` | `from_json_slice::<CommandMsg>` + `ModelCheck::validate` (the simulator's driver) | — |
 //! | `collision_json` | `RobotCollision::from_json_str` + `validate`, then the standing posture, the simulator and the stand behaviour on it | one controller update |

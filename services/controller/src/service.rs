@@ -346,11 +346,14 @@ pub(crate) async fn start_parts(
 ) -> Result<ControllerHandle, ControllerError> {
     let Parts { host, rt, shared } = parts;
     let robot = config.robot.clone();
-    let (model, _) = host.models();
+    let model = host.model().clone();
     let host: SharedHost = Arc::new(Mutex::new(host));
 
     let (loop_thread, scheduling, ended) = spawn_loop(&robot, rt, config.realtime_priority)?;
-    let drain = Drain::spawn(&robot, &host, &session)?;
+    let drain = Drain::spawn(&robot, &host, &session).inspect_err(|_| {
+        // No handle owns the loop yet: stop it here (with the ramp).
+        shared.request_shutdown();
+    })?;
     let (failed_tx, failed_rx) = watch::channel(None);
     let mut handle = ControllerHandle {
         robot: robot.clone(),
@@ -737,11 +740,10 @@ async fn behaviour_query(host: &SharedHost, query: &Query) {
         }
         Err(e) => return reply_error(host, query, &e).await,
     };
-    let (model, collision) = lock(host).models();
-    let prepared =
-        tokio::task::spawn_blocking(move || Host::prepare(&model, collision.as_deref(), &bytes))
-            .await
-            .unwrap_or_else(|e| Err(WireError::new(code::INVALID_HIERARCHY, "", e.to_string())));
+    let preparer = lock(host).preparer();
+    let prepared = tokio::task::spawn_blocking(move || preparer.prepare(&bytes))
+        .await
+        .unwrap_or_else(|e| Err(WireError::new(code::INVALID_HIERARCHY, "", e.to_string())));
     match prepared.and_then(|p| lock(host).install(p)) {
         Ok(spec) => {
             let body = serde_json::to_vec(&spec).unwrap_or_default();

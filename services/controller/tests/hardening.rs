@@ -54,15 +54,11 @@ fn hand_goal(x: f64) -> Vec<u8> {
 }
 
 fn new_behaviour(host: &Host, name: &str) -> realtime::Prepared {
-    let (model, collision) = host.models();
     let mut spec = reach();
     spec.name = name.into();
-    Host::prepare(
-        &model,
-        collision.as_deref(),
-        &serde_json::to_vec(&spec).unwrap(),
-    )
-    .unwrap()
+    host.preparer()
+        .prepare(&serde_json::to_vec(&spec).unwrap())
+        .unwrap()
 }
 
 fn action(goals: &[(&str, GoalMsg)]) -> Vec<u8> {
@@ -261,10 +257,7 @@ fn an_oversize_payload_is_refused_before_it_is_parsed() {
     }
     let e = parts.host.robot_state_in(&huge).unwrap_err();
     assert_eq!(e.code, code::TOO_LARGE);
-    let (model, collision) = parts.host.models();
-    let e = Host::prepare(&model, collision.as_deref(), &huge)
-        .err()
-        .unwrap();
+    let e = parts.host.preparer().prepare(&huge).err().unwrap();
     assert_eq!(e.code, code::TOO_LARGE);
     assert!(
         e.message.contains(&MAX_BEHAVIOUR_PAYLOAD.to_string()),
@@ -428,4 +421,42 @@ async fn over_zenoh_oversize_is_refused_and_a_flood_leaves_installs_and_actions_
     );
     let report = handle.shutdown().await;
     assert_eq!(report.stats.dropped_inputs, 0);
+}
+
+/// The discrete stability bounds are those of the loop's own period: gains
+/// stable at 1 kHz (`Kp dt^2 + 2 Kd dt` = 0.49) are refused at 100 Hz (4.9),
+/// at start and in a behaviour sent later, with the bound in the message.
+#[test]
+fn gains_are_checked_against_the_loop_rate_not_the_default_one() {
+    let mut stiff = reach();
+    let hand = stiff
+        .levels
+        .iter_mut()
+        .flat_map(|l| &mut l.primitives)
+        .find(|p| p.name == "right_hand")
+        .unwrap();
+    let gains = &mut hand.gains;
+    gains.stiffness = Some(strata_schemas::PerAxis::Uniform(2500.0));
+    gains.damping = Some(strata_schemas::PerAxis::Uniform(120.0));
+    let mut config = sim_config();
+    config.behaviour = stiff.clone();
+    let at_1_khz = realtime::split(&config).unwrap();
+    drop(at_1_khz);
+    config.rate = 100.0;
+    config.publish_rate = 50.0;
+    config.telemetry_rate = 10.0;
+    let Err(refused) = realtime::split(&config) else {
+        panic!("stiffness 2500 with damping 120 is unstable at 100 Hz")
+    };
+    assert!(refused.to_string().contains("100 Hz"), "{refused}");
+    config.behaviour = reach();
+    let parts = realtime::split(&config).unwrap();
+    let e = parts
+        .host
+        .preparer()
+        .prepare(&serde_json::to_vec(&stiff).unwrap())
+        .err()
+        .unwrap();
+    assert_eq!(e.code, code::OUT_OF_RANGE, "{e}");
+    assert!(e.path.contains("gains"), "{e}");
 }

@@ -73,7 +73,7 @@ fn a_robot_of_128_velocity_coordinates_loads_into_the_loop() {
     let dir = Scratch::new("fits");
     let parts = realtime::split(&config(&dir.0, 128)).unwrap();
     assert_eq!(
-        parts.host.models().0.nv,
+        parts.host.model().nv,
         128,
         "the base is welded by robot.json"
     );

@@ -67,11 +67,10 @@ fn feed(host: &mut Host, i: usize, hand_x: f64) {
         let _ = host.read("com", ReadKind::EffectiveMass);
     }
     if i % 120 == 60 || i == 70 {
-        let (model, collision) = host.models();
         let mut spec = reach();
         spec.name = format!("reach_{i}");
         let body = serde_json::to_vec(&spec).unwrap();
-        let prepared = Host::prepare(&model, collision.as_deref(), &body).unwrap();
+        let prepared = host.preparer().prepare(&body).unwrap();
         host.install(prepared).unwrap();
     }
     if i.is_multiple_of(30) {

@@ -7,7 +7,7 @@ mod common;
 use std::time::Duration;
 
 use common::*;
-use strata_controller::realtime::{self, CycleStatus, Host, Sink};
+use strata_controller::realtime::{self, CycleStatus, Sink};
 use strata_schemas::keys::{self, Id};
 use strata_schemas::{PrimitiveStateMsg, from_json_slice};
 
@@ -57,9 +57,8 @@ fn largest_step_across_a_swap(blend_time: Duration) -> f64 {
         .find(|m| m.name == hand.as_str())
         .unwrap();
     primitive.goal.position = Some([p[0] + 0.03, p[1], p[2] + 0.02]);
-    let (model, collision) = parts.host.models();
     let body = serde_json::to_vec(&spec).unwrap();
-    let prepared = Host::prepare(&model, collision.as_deref(), &body).unwrap();
+    let prepared = parts.host.preparer().prepare(&body).unwrap();
     parts.host.install(prepared).unwrap();
     let mut previous = parts.rt.torque().to_vec();
     let mut largest: f64 = 0.0;

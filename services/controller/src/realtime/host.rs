@@ -18,8 +18,8 @@ use std::time::Instant;
 
 use rtrb::{Consumer, Producer};
 use strata_behaviours::{
-    GainsMsgExt, GoalMsgExt, ModelCheck, build_controller, primitive_info, primitive_state_msg,
-    row_labels, shapes, wire_error,
+    BehaviourSpecExt, GainsMsgExt, GoalMsgExt, ModelCheck, build_controller, primitive_info,
+    primitive_state_msg, row_labels, shapes, wire_error,
 };
 use strata_control::{Category, Controller, Gains, Goal, MAX_OBSTACLES, PrimitiveKind, Shape};
 use strata_model::spatial::Vec3;
@@ -203,6 +203,8 @@ pub struct Host {
     robot: Id,
     model: Arc<Model>,
     collision: Option<Arc<RobotCollision>>,
+    /// The loop's period `dt` (s): behaviours are built for it.
+    period: f64,
     rings: HostRings,
     active: Active,
     /// Names of the behaviour before the active one (events of a blend).
@@ -236,13 +238,17 @@ struct Keys {
 impl Host {
     pub(crate) fn new(
         robot: Id,
-        model: Arc<Model>,
-        collision: Option<Arc<RobotCollision>>,
+        models: Preparer,
         rings: HostRings,
         prepared: Prepared,
         slots: Arc<Slots>,
         shared: Arc<Shared>,
     ) -> Self {
+        let Preparer {
+            model,
+            collision,
+            period,
+        } = models;
         let active = active(&robot, 0, prepared.spec, prepared.controller, slots);
         Host {
             keys: Keys {
@@ -254,6 +260,7 @@ impl Host {
             robot,
             model,
             collision,
+            period,
             rings,
             active,
             previous: None,
@@ -656,22 +663,19 @@ impl Host {
         Ok(())
     }
 
-    /// Validates a behaviour (at most [`MAX_BEHAVIOUR_PAYLOAD`] bytes) and
-    /// builds its hierarchy (slow: call it without holding the host's
-    /// lock); see [`Host::install`].
-    pub fn prepare(
-        model: &Arc<Model>,
-        collision: Option<&RobotCollision>,
-        payload: &[u8],
-    ) -> Result<Prepared, WireError> {
-        check_size(payload.len(), MAX_BEHAVIOUR_PAYLOAD)?;
-        let spec: BehaviourSpec = from_json_slice(payload)?;
-        prepare_spec(model, collision, spec)
+    /// What building a behaviour needs, to build it off the host's lock
+    /// ([`Preparer::prepare`], then [`Host::install`]).
+    pub fn preparer(&self) -> Preparer {
+        Preparer {
+            model: self.model.clone(),
+            collision: self.collision.clone(),
+            period: self.period,
+        }
     }
 
-    /// The model and collision model, for [`Host::prepare`].
-    pub fn models(&self) -> (Arc<Model>, Option<Arc<RobotCollision>>) {
-        (self.model.clone(), self.collision.clone())
+    /// The robot model.
+    pub fn model(&self) -> &Arc<Model> {
+        &self.model
     }
 
     /// Queues a prepared behaviour on the reserved lane to blend in; its
@@ -1019,13 +1023,48 @@ fn active(
     }
 }
 
-/// Validates `spec` and builds its hierarchy with its obstacles.
+/// Builds behaviours for a controller: its models and its loop period.
+#[derive(Clone)]
+pub struct Preparer {
+    model: Arc<Model>,
+    collision: Option<Arc<RobotCollision>>,
+    period: f64,
+}
+
+impl Preparer {
+    pub(crate) fn new(
+        model: Arc<Model>,
+        collision: Option<Arc<RobotCollision>>,
+        period: f64,
+    ) -> Self {
+        Preparer {
+            model,
+            collision,
+            period,
+        }
+    }
+
+    /// Validates a behaviour (at most [`MAX_BEHAVIOUR_PAYLOAD`] bytes) and
+    /// builds its hierarchy (slow: call it without holding the host's
+    /// lock); see [`Host::install`].
+    pub fn prepare(&self, payload: &[u8]) -> Result<Prepared, WireError> {
+        check_size(payload.len(), MAX_BEHAVIOUR_PAYLOAD)?;
+        let spec: BehaviourSpec = from_json_slice(payload)?;
+        prepare_spec(&self.model, self.collision.as_deref(), spec, self.period)
+    }
+}
+
+/// Validates `spec` and builds its hierarchy with its obstacles, its gains
+/// checked against the loop's period `dt` (the discrete stability bounds of
+/// `strata_control::Bounds`).
 pub(crate) fn prepare_spec(
     model: &Arc<Model>,
     collision: Option<&RobotCollision>,
     spec: BehaviourSpec,
+    period: f64,
 ) -> Result<Prepared, WireError> {
-    let controller = build_controller(model, collision, &spec)?;
+    let mut controller = build_controller(model, collision, &spec)?;
+    controller.set_period(period).map_err(|e| spec.locate(&e))?;
     Ok(Prepared { spec, controller })
 }
 

@@ -35,7 +35,7 @@ use strata_sim::{Obstacle, Simulator, World};
 pub use built::Built;
 pub use host::{
     Host, MAX_REJECTION_REASONS, ParsedAction, ParsedGains, ParsedGoal, ParsedObstacles,
-    ParsedState, Prepared, REJECTION_INTERVAL, ReadKind, ReadReply, Sink,
+    ParsedState, Prepared, Preparer, REJECTION_INTERVAL, ReadKind, ReadReply, Sink,
 };
 pub use messages::{MAX_NV, StateSample};
 pub(crate) use rt::panic_message;
@@ -124,7 +124,8 @@ pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
         });
     }
     let model = Arc::new(model);
-    let prepared = host::prepare_spec(&model, Some(&collision), config.behaviour.clone())
+    let period = 1.0 / config.rate;
+    let prepared = host::prepare_spec(&model, Some(&collision), config.behaviour.clone(), period)
         .map_err(ControllerError::Behaviour)?;
     let built = Box::new(Built::new(0, prepared.controller().clone()));
     let slots = built.slots.clone();
@@ -198,8 +199,7 @@ pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
     rt.init_obstacles(prepared.obstacles());
     let host = Host::new(
         config.robot.clone(),
-        model,
-        Some(Arc::new(collision)),
+        host::Preparer::new(model, Some(Arc::new(collision)), period),
         HostRings {
             inputs: inputs_tx,
             returns: returns_rx,
