@@ -115,6 +115,21 @@ pub enum ModelError {
         /// What is wrong.
         reason: String,
     },
+    /// A number in the URDF is finite but beyond a physical bound (see
+    /// [`crate::urdf_bounds`]): a mass, a length, an inertia, a joint limit,
+    /// an effort, a velocity, a damping or a mimic coefficient no robot has,
+    /// whose products in the dynamics would overflow.
+    #[error("{element}: {field} is {value}, beyond the bound {bound}")]
+    OutOfBounds {
+        /// The element, e.g. `joint 'knee'` or `link 'thigh'`.
+        element: String,
+        /// The field, e.g. `inertial mass`.
+        field: String,
+        /// The value given.
+        value: f64,
+        /// The bound, with its unit and the constant's name.
+        bound: String,
+    },
     /// A joint axis is zero.
     #[error("joint '{joint}' has a zero axis")]
     ZeroAxis {

@@ -61,6 +61,9 @@
 //!   joint has a singular `A` (the base can follow that joint); such models
 //!   build (their kinematics are fine) but their forward dynamics are not
 //!   defined.
+//! - A URDF's numbers must be finite and within the physical bounds of
+//!   [`urdf_bounds`] (mass, lengths, inertia, limits, effort, velocity,
+//!   damping); a mimic joint without an effort limit takes its master's.
 //! - Algorithms panic on inputs of the wrong size (a programming error);
 //!   validate untrusted input at the boundary.
 #![warn(missing_docs)]
@@ -79,6 +82,7 @@ pub mod robot;
 pub mod shape;
 pub mod spatial;
 mod urdf;
+pub mod urdf_bounds;
 
 pub use collision::{Capsule, CollisionBox, CollisionError, RobotCollision, Sole};
 pub use configuration::{SplitMix64, difference, integrate, normalize, random_configuration};

@@ -4,12 +4,18 @@
 //! `<limit>`, `<dynamics>`, `<mimic>`). What is ignored: visual and collision
 //! geometry (other crates read it), materials, transmissions, Gazebo tags,
 //! `<calibration>` and `<safety_controller>`. Mesh files are never opened.
+//!
+//! Every number must be finite and within the physical bounds of
+//! [`crate::urdf_bounds`]. A mimic joint without an effort limit (no
+//! `<limit>`, or `effort="0"`) takes its master's: the master's actuator
+//! drives the coupled mechanism, so no joint has an infinite limit.
 
 use std::collections::HashMap;
 
 use crate::error::ModelError;
 use crate::model::{Body, BodyId, Frame, JointKind, JointLimits, Mimic, Model};
 use crate::spatial::{Inertia, Mat3, Se3, Vec3};
+use crate::urdf_bounds::*;
 
 /// Options for building a [`Model`] from URDF.
 ///
@@ -86,6 +92,7 @@ impl ModelBuilder {
 
     fn build(&self, robot: &urdf_rs::Robot) -> Result<Model, ModelError> {
         validate_numbers(robot)?;
+        validate_bounds(robot)?;
         if robot.links.is_empty() {
             return Err(ModelError::NoLinks);
         }
@@ -225,7 +232,7 @@ impl ModelBuilder {
                 }
             };
             if moving {
-                let limits = joint_limits(j)?;
+                let limits = joint_limits(j, robot)?;
                 let damping = j
                     .dynamics
                     .as_ref()
@@ -492,22 +499,29 @@ fn pose(p: &urdf_rs::Pose) -> Se3 {
     Se3::new(Mat3::from_rpy(r, pi, y), Vec3(p.xyz.0))
 }
 
-/// A moving joint's limits. Its effort limit must be given (a mimic
-/// joint's may be left at zero: its master drives it); a zero velocity
-/// limit means none.
-fn joint_limits(j: &urdf_rs::Joint) -> Result<JointLimits, ModelError> {
+/// A moving joint's limits. Its effort limit must be given, except a
+/// mimic joint's, which is then its master's (the master's actuator drives
+/// the coupled mechanism); a zero velocity limit means none.
+fn joint_limits(j: &urdf_rs::Joint, robot: &urdf_rs::Robot) -> Result<JointLimits, ModelError> {
     let l = &j.limit;
-    if l.effort <= 0.0 && j.mimic.is_none() {
-        return Err(ModelError::NoEffortLimit {
-            joint: j.name.clone(),
-        });
-    }
+    let effort = if l.effort > 0.0 {
+        l.effort
+    } else {
+        j.mimic
+            .as_ref()
+            .and_then(|m| robot.joints.iter().find(|k| k.name == m.joint))
+            .map(|master| master.limit.effort)
+            .filter(|&e| e > 0.0)
+            .ok_or_else(|| ModelError::NoEffortLimit {
+                joint: j.name.clone(),
+            })?
+    };
     let inf_if_zero = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
     match j.joint_type {
         urdf_rs::JointType::Continuous => Ok(JointLimits {
             lower: f64::NEG_INFINITY,
             upper: f64::INFINITY,
-            effort: inf_if_zero(l.effort),
+            effort,
             velocity: inf_if_zero(l.velocity),
         }),
         _ => {
@@ -528,7 +542,7 @@ fn joint_limits(j: &urdf_rs::Joint) -> Result<JointLimits, ModelError> {
             Ok(JointLimits {
                 lower,
                 upper,
-                effort: inf_if_zero(l.effort),
+                effort,
                 velocity: inf_if_zero(l.velocity),
             })
         }
@@ -636,6 +650,130 @@ fn validate_numbers(robot: &urdf_rs::Robot) -> Result<(), ModelError> {
                 || m.offset.is_some_and(|x| !x.is_finite()))
         {
             return Err(nf(el(), "mimic"));
+        }
+    }
+    Ok(())
+}
+
+/// Every number within the physical bounds of [`crate::urdf_bounds`]
+/// (after [`validate_numbers`]: all are finite).
+fn validate_bounds(robot: &urdf_rs::Robot) -> Result<(), ModelError> {
+    let check = |element: &dyn Fn() -> String, field: &str, value: f64, bound: f64, unit: &str| {
+        if value.abs() <= bound {
+            Ok(())
+        } else {
+            Err(ModelError::OutOfBounds {
+                element: element(),
+                field: field.to_string(),
+                value,
+                bound: format!("|{field}| <= {bound:e} {unit}"),
+            })
+        }
+    };
+    let non_negative = |element: &dyn Fn() -> String, field: &str, value: f64| {
+        if value >= 0.0 {
+            Ok(())
+        } else {
+            Err(ModelError::OutOfBounds {
+                element: element(),
+                field: field.to_string(),
+                value,
+                bound: format!("{field} >= 0"),
+            })
+        }
+    };
+    for l in &robot.links {
+        let el = || format!("link '{}'", l.name);
+        let i = &l.inertial;
+        for x in i.origin.xyz.0 {
+            check(&el, "inertial origin xyz", x, MAX_LENGTH, "m (MAX_LENGTH)")?;
+        }
+        let m = i.mass.value;
+        check(&el, "inertial mass", m, MAX_MASS, "kg (MAX_MASS)")?;
+        let t = &i.inertia;
+        // A massless link's tensor must be zero: link_inertia says so.
+        let most = m * MAX_GYRATION * MAX_GYRATION;
+        for x in [t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz] {
+            if m > 0.0 && x.abs() > most {
+                return Err(ModelError::OutOfBounds {
+                    element: el(),
+                    field: "inertial inertia".into(),
+                    value: x,
+                    bound: format!(
+                        "|I| <= mass * MAX_GYRATION^2 = {m} kg * ({MAX_GYRATION:e} m)^2 = {most:e} kg m^2"
+                    ),
+                });
+            }
+        }
+    }
+    for j in &robot.joints {
+        let el = || format!("joint '{}'", j.name);
+        for x in j.origin.xyz.0 {
+            check(&el, "origin xyz", x, MAX_LENGTH, "m (MAX_LENGTH)")?;
+        }
+        let l = &j.limit;
+        let range = match j.joint_type {
+            urdf_rs::JointType::Prismatic => Some((MAX_LENGTH, "m (MAX_LENGTH)")),
+            urdf_rs::JointType::Revolute => Some((MAX_ANGLE, "rad (MAX_ANGLE)")),
+            _ => None,
+        };
+        // Both infinite (no position limit) was accepted by validate_numbers.
+        if let Some((range, unit)) = range
+            && (l.lower.is_finite() || l.upper.is_finite())
+        {
+            check(&el, "limit lower", l.lower, range, unit)?;
+            check(&el, "limit upper", l.upper, range, unit)?;
+        }
+        if !matches!(j.joint_type, urdf_rs::JointType::Fixed) {
+            check(
+                &el,
+                "limit effort",
+                l.effort,
+                MAX_EFFORT,
+                "N m or N (MAX_EFFORT)",
+            )?;
+            check(
+                &el,
+                "limit velocity",
+                l.velocity,
+                MAX_VELOCITY,
+                "rad/s or m/s (MAX_VELOCITY)",
+            )?;
+            non_negative(&el, "limit velocity", l.velocity)?;
+        }
+        if let Some(d) = &j.dynamics {
+            check(
+                &el,
+                "dynamics damping",
+                d.damping,
+                MAX_DAMPING,
+                "N m s/rad or N s/m (MAX_DAMPING)",
+            )?;
+            non_negative(&el, "dynamics damping", d.damping)?;
+            check(
+                &el,
+                "dynamics friction",
+                d.friction,
+                MAX_FRICTION,
+                "N m or N (MAX_FRICTION)",
+            )?;
+            non_negative(&el, "dynamics friction", d.friction)?;
+        }
+        if let Some(m) = &j.mimic {
+            check(
+                &el,
+                "mimic multiplier",
+                m.multiplier.unwrap_or(1.0),
+                MAX_MIMIC,
+                "(MAX_MIMIC)",
+            )?;
+            check(
+                &el,
+                "mimic offset",
+                m.offset.unwrap_or(0.0),
+                MAX_MIMIC,
+                "rad or m (MAX_MIMIC)",
+            )?;
         }
     }
     Ok(())

@@ -177,6 +177,213 @@ fn a_moving_joint_without_an_effort_limit_is_an_error_naming_it() {
     }
 }
 
+/// Fuzz finding (urdf, seed 14; issue 14 item 6): finite numbers no robot
+/// has (an inertial origin at 1e308 m, a mass of 1e308 kg) loaded into a
+/// model whose inertias and gravity torques were not finite. Each physical
+/// magnitude beyond its `urdf_bounds` bound is `OutOfBounds`, naming the
+/// link or joint, the field and the bound; a model at the bounds still
+/// computes finite dynamics.
+#[test]
+fn magnitudes_beyond_the_physical_bounds_are_out_of_bounds_naming_the_element() {
+    let inertial = |origin: &str, mass: &str, ixx: &str| {
+        format!(
+            r#"<origin xyz="{origin}" rpy="0 0 0"/><mass value="{mass}"/><inertia ixx="{ixx}" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>"#
+        )
+    };
+    let joint_inner = |origin: &str, limit: &str, extra: &str| {
+        format!(r#"<origin xyz="{origin}"/><axis xyz="0 0 1"/><limit {limit}/>{extra}"#)
+    };
+    let ok_limit = r#"lower="-1" upper="1" effort="10" velocity="1""#;
+    let links = [
+        (
+            inertial("0 0 1e308", "1", "0.1"),
+            "inertial origin xyz",
+            "MAX_LENGTH",
+        ),
+        (
+            inertial("0 0 1001", "1", "0.1"),
+            "inertial origin xyz",
+            "MAX_LENGTH",
+        ),
+        (
+            inertial("0 0 0.1", "1e308", "0.1"),
+            "inertial mass",
+            "MAX_MASS",
+        ),
+        (
+            inertial("0 0 0.1", "1.1e5", "0.1"),
+            "inertial mass",
+            "MAX_MASS",
+        ),
+        (
+            inertial("0 0 0.1", "1", "2e6"),
+            "inertial inertia",
+            "MAX_GYRATION",
+        ),
+    ];
+    for (inner, field, bound) in links {
+        let mut parts = arm();
+        parts[2] = link_with("link2", &inner);
+        let err = build(&robot(&parts)).unwrap_err();
+        assert_matches!(&err, ModelError::OutOfBounds { element, field: f, .. }
+            if element == "link 'link2'" && f == field, "{inner}");
+        assert_names(&err, &["link2", field, bound]);
+    }
+    let joints = [
+        (
+            joint_inner("0 0 1e308", ok_limit, ""),
+            "origin xyz",
+            "MAX_LENGTH",
+        ),
+        (
+            joint_inner(
+                "0 0 0.2",
+                r#"lower="-1e308" upper="1" effort="10" velocity="1""#,
+                "",
+            ),
+            "limit lower",
+            "MAX_ANGLE",
+        ),
+        (
+            joint_inner(
+                "0 0 0.2",
+                r#"lower="-1" upper="1" effort="1e308" velocity="1""#,
+                "",
+            ),
+            "limit effort",
+            "MAX_EFFORT",
+        ),
+        (
+            joint_inner(
+                "0 0 0.2",
+                r#"lower="-1" upper="1" effort="10" velocity="1e308""#,
+                "",
+            ),
+            "limit velocity",
+            "MAX_VELOCITY",
+        ),
+        (
+            joint_inner(
+                "0 0 0.2",
+                r#"lower="-1" upper="1" effort="10" velocity="-1""#,
+                "",
+            ),
+            "limit velocity",
+            ">= 0",
+        ),
+        (
+            joint_inner(
+                "0 0 0.2",
+                ok_limit,
+                r#"<dynamics damping="1e308" friction="0"/>"#,
+            ),
+            "dynamics damping",
+            "MAX_DAMPING",
+        ),
+        (
+            joint_inner(
+                "0 0 0.2",
+                ok_limit,
+                r#"<dynamics damping="-1" friction="0"/>"#,
+            ),
+            "dynamics damping",
+            ">= 0",
+        ),
+        (
+            joint_inner(
+                "0 0 0.2",
+                ok_limit,
+                r#"<dynamics damping="0" friction="1e308"/>"#,
+            ),
+            "dynamics friction",
+            "MAX_FRICTION",
+        ),
+        (
+            joint_inner(
+                "0 0 0.2",
+                ok_limit,
+                r#"<mimic joint="j1" multiplier="1e308"/>"#,
+            ),
+            "mimic multiplier",
+            "MAX_MIMIC",
+        ),
+    ];
+    for (inner, field, bound) in joints {
+        let mut parts = arm();
+        parts[4] = joint_with("j2", "revolute", "link1", "link2", &inner);
+        let err = build(&robot(&parts)).unwrap_err();
+        assert_matches!(&err, ModelError::OutOfBounds { element, field: f, .. }
+            if element == "joint 'j2'" && f == field, "{inner}");
+        assert_names(&err, &["j2", field, bound]);
+    }
+    let mut parts = arm();
+    parts[4] = joint_with(
+        "j2",
+        "prismatic",
+        "link1",
+        "link2",
+        &joint_inner(
+            "0 0 0.2",
+            r#"lower="-2e3" upper="1" effort="10" velocity="1""#,
+            "",
+        ),
+    );
+    let err = build(&robot(&parts)).unwrap_err();
+    assert_names(&err, &["j2", "limit lower", "MAX_LENGTH"]);
+
+    // At the bounds: loads, and its gravity torques are finite.
+    let mut parts = arm();
+    parts[2] = link_with("link2", &inertial("0 0 1000", "1e5", "1e11"));
+    parts[4] = joint_with(
+        "j2",
+        "revolute",
+        "link1",
+        "link2",
+        &joint_inner(
+            "1000 0 0",
+            r#"lower="-1000" upper="1000" effort="1e6" velocity="1e4""#,
+            "",
+        ),
+    );
+    let model = ModelBuilder::new()
+        .floating(true)
+        .build_from_str(&robot(&parts))
+        .unwrap();
+    let mut data = Data::new(&model);
+    let zero = vec![0.0; model.nv];
+    let tau = rnea(&model, &mut data, &model.neutral(), &zero, &zero);
+    assert!(tau.iter().all(|t| t.is_finite()), "{tau:?}");
+}
+
+/// Fuzz finding (urdf; issue 14 item 6): a mimic joint whose `<limit>` was
+/// removed (as JVRC-1's `L_LTHUMB` can be) loaded as an independent joint
+/// with an infinite effort limit, never saturated. It takes its master's
+/// effort limit; a mimic of an unknown joint without one is `NoEffortLimit`.
+#[test]
+fn a_mimic_joint_without_an_effort_limit_takes_its_masters() {
+    let mimic = r#"<origin xyz="0 0 0.2"/><axis xyz="0 0 1"/><mimic joint="j1" multiplier="2"/>"#;
+    let mut parts = arm();
+    parts[4] = joint_with("j2", "revolute", "link1", "link2", mimic);
+    let text = robot(&parts);
+    for honour in [false, true] {
+        let model = ModelBuilder::new()
+            .honour_mimic(honour)
+            .build_from_str(&text)
+            .unwrap();
+        assert!(
+            model.limits.iter().all(|l| l.effort == 10.0),
+            "{:?}",
+            model.limits
+        );
+    }
+    let no_master_limit = text.replacen(r#"effort="10""#, r#"effort="0""#, 1);
+    let err = build(&no_master_limit).unwrap_err();
+    assert_matches!(&err, ModelError::NoEffortLimit { joint } if joint == "j1");
+    let ghost = text.replacen(r#"joint="j1""#, r#"joint="ghost""#, 1);
+    let err = build(&ghost).unwrap_err();
+    assert_matches!(&err, ModelError::NoEffortLimit { joint } if joint == "j2");
+}
+
 #[test]
 fn a_moving_leaf_link_without_inertial_is_missing_inertia() {
     let mut parts = arm();
