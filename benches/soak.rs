@@ -3,7 +3,8 @@
 //! controller runs JVRC-1 on the real-time clock (1 kHz); see
 //! `tests/load/mod.rs` for the load. Prints the report and exits non-zero
 //! when a target is missed: policy reaction p99 < 10 ms, no retreat missed,
-//! no HTTP failure, no task died, resident memory growth < 10 MB.
+//! no HTTP failure, no task died, torques finite and within limits,
+//! resident memory growth < 10 MB.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -46,6 +47,12 @@ fn main() {
     }
     if !(report.controller_alive && report.supervisor_healthy) {
         missed.push("no task died");
+    }
+    let torques_held = report
+        .telemetry_end
+        .is_some_and(|t| t.non_finite_torques == 0 && t.max_torque_fraction <= 1.0 + 1e-12);
+    if !torques_held {
+        missed.push("torques all finite and within limits");
     }
     if report.rss_growth_kib() >= 10 * 1024 {
         missed.push("resident memory growth < 10 MB");

@@ -49,6 +49,14 @@ pub struct TelemetryMsg {
     /// unknown primitive, a full queue).
     #[serde(default)]
     pub inputs_rejected: u64,
+    /// The largest `|tau_i| / effort_i` of every torque commanded so far:
+    /// at most 1, since torques are saturated at the actuators' limits.
+    #[serde(default)]
+    pub max_torque_fraction: f64,
+    /// Commanded torques that were not finite (the loop never sends one:
+    /// it is replaced by 0 and counted here; 0 in a healthy run).
+    #[serde(default)]
+    pub non_finite_torques: u64,
     /// Whether the controller commands torques (`false`: damping, holding, stopped).
     pub commanding: bool,
 }
@@ -61,7 +69,8 @@ impl fmt::Display for TelemetryMsg {
             f,
             "{} cycles at {} Hz ({:.3} s): compute median {:.1} us, p99 {:.1} us, max {:.1} us; \
              jitter p99 {:.1} us; {} deadline misses; dropped {} inputs, {} outputs; \
-             goal latency p99 {:.1} us over {} goals; inputs {} applied, {} coalesced, {} rejected",
+             goal latency p99 {:.1} us over {} goals; inputs {} applied, {} coalesced, {} rejected; \
+             torques at most {:.3} of their limits, {} non-finite",
             self.cycles,
             self.rate,
             self.stamp,
@@ -77,6 +86,8 @@ impl fmt::Display for TelemetryMsg {
             self.inputs_applied,
             self.inputs_coalesced,
             self.inputs_rejected,
+            self.max_torque_fraction,
+            self.non_finite_torques,
         )
     }
 }

@@ -3,11 +3,17 @@
 //! queryables, goal and gain writes, and the ingest loop that follows
 //! events, goals and primitive states and applies the policies.
 //!
-//! Every subscription feeds one channel from its callback, stamped at
-//! receipt, so that the loop sees samples in arrival order (a goal sent
-//! just before a feasibility flip is known when the flip is handled) and
-//! the policy reaction time starts when the event arrived.
+//! The subscriptions feed the loop through two lanes, stamped at receipt
+//! so that the policy reaction time starts when the event arrived:
+//! liveliness and events go through a channel of their own, which a flood
+//! of goals or states cannot fill; goals and primitive states go through
+//! latest-value slots per robot and primitive ([`Latest`]). Before each
+//! input of the first lane the loop handles the pending slots, so that a
+//! goal sent just before a feasibility flip is known when the flip is
+//! handled.
 
+use std::collections::HashMap;
+use std::collections::hash_map::Entry;
 use std::panic::AssertUnwindSafe;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -27,11 +33,80 @@ use crate::error::SupervisorError;
 use crate::events::{ActivationSource, AnyEvent, SupervisorEvent};
 use crate::policy::{Action, decide};
 use crate::problem::ApiError;
-use crate::robots::Robot;
+use crate::robots::{Robot, merge};
 use crate::state::AppState;
 
-/// Samples waiting for the loop; beyond it, the newest are dropped (and logged).
+/// Liveliness changes and events waiting for the loop; beyond it, the
+/// newest are dropped (and logged).
 const INGEST_BACKLOG: usize = 8192;
+
+/// Goals and primitive states not yet handled, per robot and primitive:
+/// the newest state; the newest goal and, merged, the goals it replaced.
+/// Handling the merged one then the newest has the effect of handling
+/// every goal in turn (a goal's fields override those of the one before),
+/// so that the goal in force before the newest one is still known: the
+/// retreat target when the newest proves unreachable.
+#[derive(Default)]
+pub(crate) struct Latest {
+    slots: std::sync::Mutex<Slots>,
+    ready: tokio::sync::Notify,
+}
+
+/// A robot and one of its primitives.
+type Primitive = (String, String);
+
+#[derive(Default)]
+struct Slots {
+    goals: HashMap<Primitive, (Option<GoalMsg>, GoalMsg)>,
+    states: HashMap<Primitive, Input>,
+}
+
+impl Latest {
+    /// Keeps `input`, a goal or a state of `robot`'s `primitive`.
+    fn put(&self, robot: &str, primitive: &str, input: Input) {
+        let key = (robot.to_string(), primitive.to_string());
+        let mut slots = self.slots.lock().unwrap_or_else(|p| p.into_inner());
+        match input {
+            Input::Goal { goal, .. } => match slots.goals.entry(key) {
+                Entry::Vacant(slot) => {
+                    slot.insert((None, goal));
+                }
+                Entry::Occupied(mut slot) => {
+                    let (before, newest) = slot.get_mut();
+                    let replaced = std::mem::replace(newest, goal);
+                    *before = Some(match before.take() {
+                        Some(b) => merge(b, &replaced),
+                        None => replaced,
+                    });
+                }
+            },
+            state => {
+                slots.states.insert(key, state);
+            }
+        }
+        drop(slots);
+        self.ready.notify_one();
+    }
+
+    /// Every pending input: the goals (each merged one before its newest),
+    /// then the states.
+    fn take(&self) -> Vec<Input> {
+        let Slots { goals, states } =
+            std::mem::take(&mut *self.slots.lock().unwrap_or_else(|p| p.into_inner()));
+        let mut inputs = Vec::with_capacity(2 * goals.len() + states.len());
+        for ((robot, primitive), (before, newest)) in goals {
+            for goal in before.into_iter().chain([newest]) {
+                inputs.push(Input::Goal {
+                    robot: robot.clone(),
+                    primitive: primitive.clone(),
+                    goal,
+                });
+            }
+        }
+        inputs.extend(states.into_values());
+        inputs
+    }
+}
 
 /// What the loop handles.
 #[derive(Debug)]
@@ -263,6 +338,7 @@ async fn publish(state: &AppState, robot: &str, event: EventMsg) {
 pub(crate) struct Subscriptions {
     _held: Vec<zenoh::pubsub::Subscriber<()>>,
     inputs: mpsc::Receiver<Input>,
+    latest: Arc<Latest>,
 }
 
 /// Declares the subscriptions and asks who is alive.
@@ -312,8 +388,9 @@ pub(crate) async fn subscribe(session: &zenoh::Session) -> Result<Subscriptions,
             .await
             .map_err(zerr)?,
     );
+    let latest = Arc::new(Latest::default());
     for topic in [PrimitiveTopic::Goal, PrimitiveTopic::State] {
-        let t = tx.clone();
+        let slots = latest.clone();
         held.push(
             session
                 .declare_subscriber(format!("{}/*/primitives/*/{}", keys::ROOT, topic.as_str()))
@@ -327,19 +404,19 @@ pub(crate) async fn subscribe(session: &zenoh::Session) -> Result<Subscriptions,
                     let bytes = s.payload().to_bytes();
                     let input = match topic {
                         PrimitiveTopic::Goal => from_json_slice(&bytes).map(|goal| Input::Goal {
-                            robot,
-                            primitive,
+                            robot: robot.clone(),
+                            primitive: primitive.clone(),
                             goal,
                         }),
                         _ => from_json_slice(&bytes).map(|state| Input::State {
-                            robot,
-                            primitive,
+                            robot: robot.clone(),
+                            primitive: primitive.clone(),
                             state,
                             at: Instant::now(),
                         }),
                     };
                     match input {
-                        Ok(i) => send(&t, i),
+                        Ok(i) => slots.put(&robot, &primitive, i),
                         Err(e) => {
                             tracing::debug!(key = %s.key_expr(), error = %e, "unreadable sample")
                         }
@@ -365,6 +442,7 @@ pub(crate) async fn subscribe(session: &zenoh::Session) -> Result<Subscriptions,
     Ok(Subscriptions {
         _held: held,
         inputs,
+        latest,
     })
 }
 
@@ -382,27 +460,40 @@ fn robot_of(s: &Sample) -> Option<String> {
 /// robots' locks are taken over after a panic, see [`crate::robots`]).
 pub(crate) async fn run(state: AppState, mut subs: Subscriptions, mut stop: watch::Receiver<bool>) {
     loop {
-        let input = tokio::select! {
+        let first_lane = tokio::select! {
+            biased;
             _ = stop.wait_for(|s| *s) => return,
             input = subs.inputs.recv() => match input {
-                Some(i) => i,
+                Some(i) => Some(i),
                 None => return,
             },
+            () = subs.latest.ready.notified() => None,
         };
-        let robot = input.robot().to_string();
-        if let Err(panic) = AssertUnwindSafe(handle(&state, input)).catch_unwind().await {
-            let why = panic
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| panic.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "a panic".to_string());
-            let detail = format!("handling an input panicked ({why}); the input was dropped");
-            tracing::error!(robot, detail, "ingest fault");
-            state.broadcast(
-                &robot,
-                AnyEvent::Supervisor(SupervisorEvent::Fault { detail }),
-            );
+        for input in subs.latest.take() {
+            guarded(&state, input).await;
         }
+        if let Some(input) = first_lane {
+            guarded(&state, input).await;
+        }
+    }
+}
+
+/// Handles one input; a panic drops that input only: it is logged and
+/// streamed as a `fault` event of its robot.
+async fn guarded(state: &AppState, input: Input) {
+    let robot = input.robot().to_string();
+    if let Err(panic) = AssertUnwindSafe(handle(state, input)).catch_unwind().await {
+        let why = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic".to_string());
+        let detail = format!("handling an input panicked ({why}); the input was dropped");
+        tracing::error!(robot, detail, "ingest fault");
+        state.broadcast(
+            &robot,
+            AnyEvent::Supervisor(SupervisorEvent::Fault { detail }),
+        );
     }
 }
 
@@ -703,6 +794,7 @@ mod tests {
         let subs = Subscriptions {
             _held: Vec::new(),
             inputs,
+            latest: Arc::default(),
         };
         let ingest = tokio::spawn(run(state.clone(), subs, state.stopping()));
         tx.send(Input::Panic { robot: "r1".into() }).await.unwrap();
@@ -728,6 +820,99 @@ mod tests {
         assert_eq!(robot, "r2");
         assert_eq!(event.kind(), "controller");
         assert!(state.robots().get("r2").unwrap().with_live(|l| l.alive));
+        state.stop();
+        tokio::time::timeout(TIMEOUT, ingest)
+            .await
+            .unwrap()
+            .unwrap();
+    }
+
+    fn goal(robot: &str, primitive: &str, x: f64) -> Input {
+        Input::Goal {
+            robot: robot.into(),
+            primitive: primitive.into(),
+            goal: GoalMsg {
+                position: Some([x, 0.0, 0.0]),
+                ..GoalMsg::default()
+            },
+        }
+    }
+
+    /// A goal flood leaves two pending goals per robot and primitive, the
+    /// newest and the merge of those it replaced: the loop's work does not
+    /// grow with the flood, and the goal before the newest is still known.
+    #[test]
+    fn a_goal_flood_keeps_the_newest_goal_of_each_primitive_and_the_one_before() {
+        let latest = Latest::default();
+        for i in 0..10_000 {
+            latest.put("r1", "hand", goal("r1", "hand", i as f64));
+        }
+        latest.put("r1", "head", goal("r1", "head", -1.0));
+        latest.put("r2", "hand", goal("r2", "hand", -2.0));
+        let mut pending: Vec<(String, String, f64)> = latest
+            .take()
+            .into_iter()
+            .map(|i| match i {
+                Input::Goal {
+                    robot,
+                    primitive,
+                    goal,
+                } => (robot, primitive, goal.position.unwrap()[0]),
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        pending.sort_by(|a, b| (&a.0, &a.1).cmp(&(&b.0, &b.1)).then(a.2.total_cmp(&b.2)));
+        assert_eq!(
+            pending,
+            [
+                ("r1".into(), "hand".into(), 9998.0),
+                ("r1".into(), "hand".into(), 9999.0),
+                ("r1".into(), "head".into(), -1.0),
+                ("r2".into(), "hand".into(), -2.0),
+            ]
+        );
+        assert!(latest.take().is_empty());
+    }
+
+    /// Under a flood of goals, a liveliness change on the first lane is
+    /// handled at once: it never waits behind the flood.
+    #[tokio::test(flavor = "multi_thread")]
+    async fn a_goal_flood_does_not_hold_up_liveliness_and_events() {
+        let robots = tempfile::tempdir().unwrap();
+        let config = SupervisorConfig {
+            robots_dir: robots.path().to_path_buf(),
+            ..SupervisorConfig::default()
+        };
+        let state = AppState::new(lonely_peer().await, config).unwrap();
+        let mut events = state.subscribe();
+        let (tx, inputs) = mpsc::channel(4);
+        let latest = Arc::new(Latest::default());
+        let subs = Subscriptions {
+            _held: Vec::new(),
+            inputs,
+            latest: latest.clone(),
+        };
+        let ingest = tokio::spawn(run(state.clone(), subs, state.stopping()));
+        let flood = {
+            let latest = latest.clone();
+            std::thread::spawn(move || {
+                for i in 0..200_000 {
+                    latest.put("r1", "hand", goal("r1", "hand", i as f64));
+                }
+            })
+        };
+        tx.send(Input::Alive {
+            robot: "r1".into(),
+            up: true,
+        })
+        .await
+        .unwrap();
+        let RobotEvent { robot, event, .. } = tokio::time::timeout(TIMEOUT, events.recv())
+            .await
+            .unwrap()
+            .unwrap();
+        assert_eq!((robot.as_str(), event.kind()), ("r1", "controller"));
+        flood.join().unwrap();
         state.stop();
         tokio::time::timeout(TIMEOUT, ingest)
             .await

@@ -73,7 +73,7 @@ impl PrimitiveTrack {
 }
 
 /// `base` with the fields that `update` sets replaced.
-fn merge(mut base: GoalMsg, update: &GoalMsg) -> GoalMsg {
+pub(crate) fn merge(mut base: GoalMsg, update: &GoalMsg) -> GoalMsg {
     macro_rules! take {
         ($($f:ident),*) => { $( if update.$f.is_some() { base.$f = update.$f.clone(); } )* };
     }

@@ -245,6 +245,8 @@ async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
         inputs_applied: 0,
         inputs_coalesced: 0,
         inputs_rejected: 0,
+        max_torque_fraction: 0.0,
+        non_finite_torques: 0,
         commanding: true,
     };
     put(keys::telemetry(&robot), json!(telemetry)).await;

@@ -193,6 +193,10 @@ pub struct RtLoop {
     applied: usize,
     goals_applied: u64,
     inputs_applied: u64,
+    /// The largest `|tau_i| / effort_i` commanded.
+    max_torque_fraction: f64,
+    /// Non-finite torques found at the command and replaced by 0.
+    non_finite_torques: u64,
     deadline_misses: u64,
     last_deadline_event: f64,
     dropped_outputs: u64,
@@ -289,6 +293,8 @@ impl RtLoop {
             applied: 0,
             goals_applied: 0,
             inputs_applied: 0,
+            max_torque_fraction: 0.0,
+            non_finite_torques: 0,
             deadline_misses: 0,
             last_deadline_event: f64::NEG_INFINITY,
             dropped_outputs: 0,
@@ -704,6 +710,22 @@ impl RtLoop {
         }
     }
 
+    /// The last guard before the actuators: a non-finite torque becomes 0
+    /// (and is counted); records the largest fraction of its effort limit
+    /// that any torque uses.
+    fn check_command(&mut self, na: usize) {
+        for (t, e) in self.tau[..na].iter_mut().zip(&self.effort[..na]) {
+            if !t.is_finite() {
+                *t = 0.0;
+                self.non_finite_torques += 1;
+            }
+            let fraction = t.abs() / e;
+            if fraction > self.max_torque_fraction {
+                self.max_torque_fraction = fraction;
+            }
+        }
+    }
+
     fn write_command(&mut self, commanding: bool) {
         if self.shared.abort.load(Ordering::Acquire) {
             self.failure = Some("aborted: the control loop was declared stalled");
@@ -736,6 +758,9 @@ impl RtLoop {
                 self.last_tau[..na].copy_from_slice(&self.tau[..na]);
             }
             self.slewing = torque || (self.slewing && !damping);
+        }
+        if torque {
+            self.check_command(na);
         }
         match &mut self.robot {
             Robot::Sim(sim) => {
@@ -819,6 +844,8 @@ impl RtLoop {
             goal_latency_p99_ns: self.latency.quantile(0.99),
             goals_applied: self.goals_applied,
             inputs_applied: self.inputs_applied,
+            max_torque_fraction: self.max_torque_fraction,
+            non_finite_torques: self.non_finite_torques,
             inputs_coalesced: self.shared.coalesced.load(Ordering::Relaxed),
             inputs_rejected: self.shared.rejected.load(Ordering::Relaxed),
             commanding: self.have_state && !self.state_tripped && !self.failed && !self.stopped,
