@@ -1,5 +1,6 @@
 //! World obstacles: [`ShapeMsg`] into the controller's [`Shape`].
 
+use strata_control::bounds::obstacle_out_of_bounds;
 use strata_control::{MAX_OBSTACLES, Shape};
 use strata_model::spatial::{Mat3, Vec3};
 use strata_schemas::check::{check_finite, unit_quaternion};
@@ -7,12 +8,36 @@ use strata_schemas::{ShapeMsg, WireError, code};
 
 /// [`ShapeMsg`] into a [`Shape`].
 pub trait ShapeMsgExt {
-    /// Validates and converts; paths are relative to the shape.
+    /// Validates and converts; paths are relative to the shape. Sizes and
+    /// placements beyond `strata_control::bounds` (an obstacle larger than
+    /// `MAX_OBSTACLE_SIZE`, or farther than `WORKSPACE` from the world
+    /// origin) are `out_of_range`, naming the bound.
     fn to_shape(&self) -> Result<Shape, WireError>;
 }
 
 impl ShapeMsgExt for ShapeMsg {
     fn to_shape(&self) -> Result<Shape, WireError> {
+        let shape = self.to_shape_unbounded()?;
+        match obstacle_out_of_bounds(&shape) {
+            None => Ok(shape),
+            Some((field, why)) => {
+                let field = match field {
+                    "half length" => "b",
+                    f => f,
+                };
+                Err(WireError::new(code::OUT_OF_RANGE, field, why))
+            }
+        }
+    }
+}
+
+trait Unbounded {
+    /// Validates the values' own ranges and converts.
+    fn to_shape_unbounded(&self) -> Result<Shape, WireError>;
+}
+
+impl Unbounded for ShapeMsg {
+    fn to_shape_unbounded(&self) -> Result<Shape, WireError> {
         let non_negative = |field: &str, values: &[f64]| {
             check_finite(field, values)?;
             match values.iter().position(|x| *x < 0.0) {

@@ -192,3 +192,51 @@ fn every_shipped_behaviour_is_within_the_bounds_at_1_khz() {
 fn the_wire_obstacle_cap_is_the_controllers() {
     assert_eq!(strata_schemas::MAX_OBSTACLES, strata_control::MAX_OBSTACLES);
 }
+
+/// Fuzz finding (obstacles, seed 14; issue 14 item 6): a box 2 km across
+/// enclosing the robot, and a sphere of radius 1e300 m, were accepted.
+/// Obstacles larger than `MAX_OBSTACLE_SIZE` or placed beyond the
+/// `WORKSPACE` are `out_of_range` at the field, naming the bound; room-sized
+/// ones are accepted.
+#[test]
+fn obstacles_beyond_the_size_and_workspace_bounds_are_out_of_range() {
+    let refused = [
+        (
+            json!({"type": "box", "center": [0.0, -0.3, 0.9], "half_extents": [0.03, 1000.0, 1000.0]}),
+            "half_extents",
+            "obstacle size bound of 100 m",
+        ),
+        (
+            json!({"type": "sphere", "center": [0.6, -0.74, 0.75], "radius": 1e300}),
+            "radius",
+            "obstacle size bound of 100 m",
+        ),
+        (
+            json!({"type": "sphere", "center": [1e308, 0.0, 0.0], "radius": 0.1}),
+            "center",
+            "workspace bound of 1000 m",
+        ),
+        (
+            json!({"type": "capsule", "a": [0.0, 0.0, 0.0], "b": [0.0, 0.0, 2e3], "radius": 0.1}),
+            "b",
+            "workspace bound of 1000 m",
+        ),
+        (
+            json!({"type": "capsule", "a": [0.0, 0.0, -150.0], "b": [0.0, 0.0, 150.0], "radius": 0.1}),
+            "b",
+            "obstacle size bound of 100 m",
+        ),
+    ];
+    for (shape, path, bound) in refused {
+        let msg: ShapeMsg = serde_json::from_value(shape.clone()).unwrap();
+        let err = msg.to_shape().unwrap_err();
+        assert_eq!(err.code, code::OUT_OF_RANGE, "{shape}");
+        assert_eq!(err.path, path, "{shape}");
+        assert!(err.message.contains(bound), "{shape}: {}", err.message);
+    }
+    let wall: ShapeMsg = serde_json::from_value(
+        json!({"type": "box", "center": [2.0, 0.0, 1.0], "half_extents": [0.1, 50.0, 1.5]}),
+    )
+    .unwrap();
+    assert!(wall.to_shape().is_ok());
+}

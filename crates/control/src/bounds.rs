@@ -58,10 +58,26 @@
 //! | velocity goal, linear rows | `sqrt(2 · 10 g · L)` (m/s): the speed reached from rest at the acceleration cap over the reach |
 //! | angular rows | that over `L` (rad/s) |
 //!
+//! | position goal (a frame's point, the centre of mass) | [`WORKSPACE`] from the world origin (m) |
+//! | posture goal of a joint without position limits | [`MAX_POSTURE`] (rad or m) |
+//!
+//! | obstacle size (a radius, a half extent, half a capsule's length) | [`MAX_OBSTACLE_SIZE`] (m) |
+//! | obstacle placement (a centre, a capsule's ends) | [`WORKSPACE`] from the world origin (m) |
+//! | obstacle velocity | the linear velocity cap (m/s) |
+//!
+//! The position and posture caps keep every PD error finite and small
+//! enough that `Kp e` (with `Kp dt² < 2`, at most `2 / dt²`) and the
+//! velocity cap's `|Kp / Kd e|` stay many orders of magnitude from
+//! overflow: a goal at 1e308 m was finite but its `Kp e` was not. The
+//! workspace is absolute rather than relative to the robot so that the
+//! check needs no state; it is [`strata_model::urdf_bounds::MAX_LENGTH`],
+//! the largest length a URDF may give.
+//!
 //! A primitive's `max_force` left infinite (`Gains::default()`, a wire
 //! `null`) is the force cap, so that every task has a finite one.
 
-use strata_model::{Data, Model, forward_kinematics};
+use strata_model::spatial::Vec3;
+use strata_model::{Data, Model, Shape, forward_kinematics};
 
 use crate::error::ControlError;
 use crate::spec::{Gains, Goal, Law};
@@ -84,6 +100,58 @@ pub const MIN_MASS: f64 = 1.0;
 /// The smallest reach (m) the caps are computed from.
 pub const MIN_REACH: f64 = 0.1;
 
+/// The farthest a position goal may be from the world origin (m).
+pub const WORKSPACE: f64 = strata_model::urdf_bounds::MAX_LENGTH;
+/// The largest posture goal of a joint without position limits (a
+/// continuous joint), rad or m.
+pub const MAX_POSTURE: f64 = strata_model::urdf_bounds::MAX_ANGLE;
+
+/// The largest obstacle (m): a sphere's or capsule's radius, a box's half
+/// extent, half a capsule's length. Room-sized obstacles (walls, tables,
+/// a floor) fit; a box 2 km across that encloses the robot does not.
+pub const MAX_OBSTACLE_SIZE: f64 = 100.0;
+
+/// Why `shape` is beyond [`MAX_OBSTACLE_SIZE`] or placed beyond
+/// [`WORKSPACE`], as `(field, reason)`; `None` when within. The shape's
+/// own validity (finite, non-negative sizes) is checked first, by the
+/// caller.
+pub fn obstacle_out_of_bounds(shape: &Shape) -> Option<(&'static str, String)> {
+    let far = |field: &'static str, p: &Vec3| {
+        let d = p.x().hypot(p.y()).hypot(p.z());
+        (d > WORKSPACE).then(|| {
+            (
+                field,
+                format!(
+                    "it is {d} m from the world origin, beyond the workspace bound of {WORKSPACE} m"
+                ),
+            )
+        })
+    };
+    let big = |field: &'static str, x: f64| {
+        (x > MAX_OBSTACLE_SIZE).then(|| {
+            (
+                field,
+                format!("{x} m is beyond the obstacle size bound of {MAX_OBSTACLE_SIZE} m"),
+            )
+        })
+    };
+    match shape {
+        Shape::Sphere { center, radius } => {
+            far("center", center).or_else(|| big("radius", *radius))
+        }
+        Shape::Capsule { a, b, radius } => far("a", a)
+            .or_else(|| far("b", b))
+            .or_else(|| big("radius", *radius))
+            .or_else(|| big("half length", 0.5 * (*b - *a).norm())),
+        Shape::Box {
+            center,
+            half_extents,
+            ..
+        } => far("center", center)
+            .or_else(|| half_extents.0.iter().find_map(|x| big("half_extents", *x))),
+    }
+}
+
 /// The bounds of one robot at one loop period (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bounds {
@@ -103,6 +171,10 @@ pub struct Bounds {
     pub velocity: f64,
     /// Largest velocity goal of an angular row (rad/s).
     pub angular_velocity: f64,
+    /// Largest distance of a position goal from the world origin (m).
+    pub workspace: f64,
+    /// Largest posture goal of a joint without position limits.
+    pub posture: f64,
 }
 
 impl Bounds {
@@ -132,6 +204,8 @@ impl Bounds {
             angular_acceleration: acceleration / reach,
             velocity,
             angular_velocity: velocity / reach,
+            workspace: WORKSPACE,
+            posture: MAX_POSTURE,
         })
     }
 
@@ -245,9 +319,23 @@ impl Bounds {
         Ok(())
     }
 
-    /// Checks the magnitudes of a task goal's velocity, feed-forward
-    /// acceleration, force and measured force against the caps.
+    /// Checks the magnitudes of a task goal's position, velocity,
+    /// feed-forward acceleration, force and measured force against the caps.
     pub(crate) fn goal(&self, name: &str, goal: &Goal) -> Result<(), ControlError> {
+        if let Some(p) = &goal.position {
+            // hypot: the squares of a finite goal may overflow.
+            let norm = p[0].hypot(p[1]).hypot(p[2]);
+            if norm > self.workspace {
+                return Err(ControlError::OutOfRange {
+                    primitive: name.to_string(),
+                    field: "position",
+                    reason: format!(
+                        "it is {norm} m from the world origin, beyond the workspace bound of {} m",
+                        shown(self.workspace)
+                    ),
+                });
+            }
+        }
         for (field, values, linear, angular, unit) in [
             (
                 "velocity",

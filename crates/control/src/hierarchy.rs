@@ -478,10 +478,32 @@ impl Controller {
                 reason: format!("obstacle {i} has a non-finite or negative size"),
             });
         }
+        if let Some((i, (field, why))) = obstacles
+            .iter()
+            .enumerate()
+            .find_map(|(i, s)| crate::bounds::obstacle_out_of_bounds(s).map(|e| (i, e)))
+        {
+            return Err(ControlError::OutOfRange {
+                primitive: "obstacles".into(),
+                field: "shape",
+                reason: format!("obstacle {i}: {field}: {why}"),
+            });
+        }
         if let Some(i) = velocities.iter().position(|v| !v.is_finite()) {
             return Err(ControlError::NonFinite {
                 primitive: format!("obstacle {i}"),
                 field: "velocity",
+            });
+        }
+        let cap = self.bounds.velocity;
+        if let Some((i, v)) = velocities.iter().enumerate().find(|(_, v)| v.norm() > cap) {
+            return Err(ControlError::OutOfRange {
+                primitive: format!("obstacle {i}"),
+                field: "velocity",
+                reason: format!(
+                    "{} m/s is beyond the robot's velocity cap of {cap} m/s",
+                    v.norm()
+                ),
             });
         }
         if !velocities.is_empty() && velocities.len() != obstacles.len() {

@@ -215,6 +215,49 @@ fn feed_forwards_velocities_and_forces_of_1e300_are_refused() {
     .unwrap();
 }
 
+/// Fuzz finding (goal, seed 1; issue 14 item 6): a centre-of-mass goal at
+/// -1e308 m was finite and accepted, and the next cycle's `Kp e`
+/// overflowed. Position goals farther than the workspace bound from the
+/// world origin are refused naming the bound; goals within it give finite
+/// torques.
+#[test]
+fn a_position_goal_beyond_the_workspace_is_refused_naming_the_bound() {
+    let mut c = reference_controller();
+    let b = *c.bounds();
+    assert_eq!(b.workspace, bounds::WORKSPACE);
+    for (name, p) in [
+        ("com", [-1e308, 0.0, 0.0]),
+        ("com", [1e308, 1e308, 1e308]),
+        ("right_hand", [0.0, 0.0, 1.01 * b.workspace]),
+    ] {
+        let goal = Goal {
+            position: Some(p),
+            ..Goal::default()
+        };
+        let reason = out_of_range(c.set_goal(name, &goal), "position");
+        assert!(
+            reason.contains("workspace bound of 1000 m"),
+            "{name}: {reason}"
+        );
+    }
+    // At the bound: accepted, and the cycle's torques are finite.
+    let (model, collision) = robot();
+    let q = standing(model, collision);
+    let v = vec![0.0; model.nv];
+    c.set_goal(
+        "com",
+        &Goal {
+            position: Some([-0.999 * b.workspace, 0.0, 0.0]),
+            ..Goal::default()
+        },
+    )
+    .unwrap();
+    for _ in 0..3 {
+        let out = c.update(&q, &v, 1e-3).unwrap();
+        assert!(out.torque.iter().all(|t| t.is_finite()), "{:?}", out.torque);
+    }
+}
+
 #[test]
 fn set_period_rechecks_the_gains_and_changes_nothing_on_a_refusal() {
     let mut c = reference_controller();
@@ -312,6 +355,66 @@ proptest! {
             let (largest, last) = simulate(kp, kd, dt, zoh, 1000);
             prop_assert!(last < 1.0 && largest.is_finite() && largest < 10.0,
                 "largest {} last {} (zoh {})", largest, last, zoh);
+        }
+    }
+}
+
+/// Fuzz finding (obstacles, seed 14; issue 14 item 6): an obstacle box 2 km
+/// across enclosing the robot was accepted. Obstacles beyond the size or
+/// workspace bounds (or moving faster than the velocity cap) are refused;
+/// one within them that encloses the robot's bodies still gives finite
+/// torques (every body point inside, at distances down to minus its
+/// radius).
+#[test]
+fn an_obstacle_enclosing_the_robot_gives_finite_torques_and_oversized_ones_are_refused() {
+    use strata_model::spatial::{Mat3, Vec3};
+    let mut c = reference_controller();
+    let slab = Shape::Box {
+        center: Vec3::new(0.0, -0.3, 0.9),
+        rotation: Mat3::IDENTITY,
+        half_extents: Vec3::new(0.03, 1000.0, 1000.0),
+    };
+    let huge = Shape::Sphere {
+        center: Vec3::new(0.6, -0.74, 0.75),
+        radius: 1e300,
+    };
+    for s in [slab, huge] {
+        let reason = out_of_range(c.set_obstacles(&[s], &[]), "shape");
+        assert!(reason.contains("obstacle size bound of 100 m"), "{reason}");
+    }
+    let fast = Shape::Sphere {
+        center: Vec3::new(0.6, -0.74, 0.75),
+        radius: 0.1,
+    };
+    let reason = out_of_range(
+        c.set_obstacles(&[fast], &[Vec3::new(1e300, 0.0, 0.0)]),
+        "velocity",
+    );
+    assert!(reason.contains("velocity cap"), "{reason}");
+
+    let (model, collision) = robot();
+    let q = standing(model, collision);
+    let v = vec![0.0; model.nv];
+    let enclosing = [
+        Shape::Sphere {
+            center: Vec3::new(0.0, 0.0, 0.8),
+            radius: bounds::MAX_OBSTACLE_SIZE,
+        },
+        Shape::Box {
+            center: Vec3::new(0.0, -0.3, 0.9),
+            rotation: Mat3::IDENTITY,
+            half_extents: Vec3::new(0.03, 100.0, 100.0),
+        },
+    ];
+    for s in enclosing {
+        c.set_obstacles(&[s], &[]).unwrap();
+        for _ in 0..3 {
+            let out = c.update(&q, &v, 1e-3).unwrap();
+            assert!(
+                out.torque.iter().all(|t| t.is_finite()),
+                "{s:?}: {:?}",
+                out.torque
+            );
         }
     }
 }

@@ -39,6 +39,25 @@ pub struct ContactParams {
     /// Relative diagonal regularization of the Delassus matrix
     /// (`W_ii (1 + eps)`), which makes redundant contact sets well posed.
     pub regularization: f64,
+    /// The largest separating velocity (m/s) the Baumgarte term asks of a
+    /// contact. A deep penetration (an obstacle placed through a body, or
+    /// enclosing it) is then pushed out at this speed over many steps
+    /// rather than in one: uncapped, a 10 cm penetration asked for 20 m/s
+    /// at 1 ms, and a body pierced from two sides was driven apart until
+    /// the state diverged (fuzz finding, issue 14 item 6). Resting contacts
+    /// (penetrations of a few slops) are far below it.
+    pub max_correction_velocity: f64,
+    /// How deep (m) a contact point (a sole corner) may be inside an
+    /// obstacle before its contact is ignored; a capsule's contacts with an
+    /// obstacle are ignored as soon as its axis is inside it. Deeper, the
+    /// body is pierced or enclosed: its contacts push its parts out through
+    /// opposite faces (a set no velocity satisfies) and the nearest face
+    /// flips as it moves; the robot inside a thin box obstacle was
+    /// squeezed until its state diverged (fuzz finding, issue 14 item 6).
+    /// Such a body passes through the obstacle, as through a ghost, until
+    /// it comes out on a side. The ground is a half space with one normal:
+    /// its contacts are never ignored.
+    pub enclosed_depth: f64,
 }
 
 impl Default for ContactParams {
@@ -48,6 +67,8 @@ impl Default for ContactParams {
             slop: 1e-4,
             margin: 0.01,
             regularization: 1e-6,
+            max_correction_velocity: 1.0,
+            enclosed_depth: 0.01,
         }
     }
 }
@@ -238,6 +259,15 @@ impl SimConfig {
         let c = &self.contact;
         if !(c.baumgarte.is_finite() && (0.0..=1.0).contains(&c.baumgarte)) {
             return bad("contact.baumgarte", "must be in [0, 1]");
+        }
+        if !(c.max_correction_velocity.is_finite() && c.max_correction_velocity > 0.0) {
+            return bad(
+                "contact.max_correction_velocity",
+                "must be finite and positive",
+            );
+        }
+        if !(c.enclosed_depth.is_finite() && c.enclosed_depth > 0.0) {
+            return bad("contact.enclosed_depth", "must be finite and positive");
         }
         if !nonneg(c.slop) {
             return bad("contact.slop", "must be finite and non-negative");

@@ -232,3 +232,35 @@ fn closest_pair(model: &strata_model::Model, c: &RobotCollision, q: &[f64]) -> (
     }
     out
 }
+
+/// Fuzz finding (obstacles, seed 14; issue 14 item 6): JVRC-1 standing
+/// inside a thin box obstacle (6 cm thick, through its body) was pushed out
+/// through both faces at once at up to 28 m/s (the Baumgarte term of a
+/// 14 cm penetration at 1 ms) and its state diverged within 15 steps. Its
+/// pierced capsules now ignore the obstacle, the correction is capped at
+/// `max_correction_velocity`, and two seconds later the state is finite
+/// and no speed came near the divergence.
+#[test]
+fn a_robot_standing_inside_a_thin_box_obstacle_does_not_diverge() {
+    let (model, collision) = strata_testkit::jvrc1();
+    let posture = collision.standing_configuration(&model).unwrap();
+    for (name, obstacle) in [
+        ("slab", slab("slab", [0.03, 100.0, 100.0], [0.0, -0.3, 0.9])),
+        (
+            "sphere",
+            Obstacle::new("sphere", Shape::Sphere { radius: 0.3 }, [0.0, 0.0, 0.8]),
+        ),
+    ] {
+        let world = World::default().with(obstacle);
+        let mut sim = Simulator::new(&model, &collision, world, SimConfig::default()).unwrap();
+        sim.stand(&posture).unwrap();
+        let zero = vec![0.0; sim.n_actuated()];
+        let mut fastest = 0.0f64;
+        for _ in 0..2000 {
+            sim.step(&zero).unwrap();
+            fastest = sim.v().iter().fold(fastest, |m, v| m.max(v.abs()));
+        }
+        assert!(sim.q().iter().all(|x| x.is_finite()), "{name}");
+        assert!(fastest < 100.0, "{name}: a speed of {fastest}");
+    }
+}

@@ -100,6 +100,16 @@ fn check_goal(
         }
         for (k, (&dof, &val)) in dofs.iter().zip(x).enumerate() {
             let l = limits[dof];
+            if val.abs() > bounds.posture && !(l.lower.is_finite() && l.upper.is_finite()) {
+                return Err(ControlError::OutOfRange {
+                    primitive: name.clone(),
+                    field: "posture",
+                    reason: format!(
+                        "value {k} ({}) = {val} is beyond the bound {} for a joint without position limits",
+                        model.dof_names[dof], bounds.posture
+                    ),
+                });
+            }
             if val < l.lower || val > l.upper {
                 return Err(ControlError::OutOfRange {
                     primitive: name.clone(),

@@ -57,6 +57,7 @@ impl Simulator {
         self.work.clear();
         self.dropped = 0;
         let margin = self.config.contact.margin;
+        let enclosed = self.config.contact.enclosed_depth;
         let nobs = self.world.obstacles.len();
         for (i, o) in self.world.obstacles.iter().enumerate() {
             let r = quat_rotation(&o.orientation);
@@ -97,7 +98,7 @@ impl Simulator {
                     continue;
                 }
                 let hit = geometry::sphere_vs(&p, 0.0, &self.placed[oi]);
-                if hit.distance < margin {
+                if hit.distance < margin && hit.distance > -enclosed {
                     self.add_contact(
                         pg.geometry,
                         Against::Obstacle(oi),
@@ -166,6 +167,12 @@ impl Simulator {
                     continue;
                 }
                 let n = geometry::capsule_vs(&a, &b, r, &self.placed[oi], &mut buf);
+                // Pierced: its axis is inside the obstacle (the surface is
+                // `r` in front of it), and the contacts would push its
+                // parts out through opposite faces. None is kept.
+                if buf[..n].iter().any(|(_, hit)| hit.distance + r < 0.0) {
+                    continue;
+                }
                 for &(sub, hit) in &buf[..n] {
                     if hit.distance < margin {
                         self.add_contact(

@@ -229,7 +229,7 @@ impl Simulator {
             let bias = if phi >= 0.0 {
                 -phi / h
             } else {
-                cp.baumgarte * (-phi - cp.slop).max(0.0) / h
+                (cp.baumgarte * (-phi - cp.slop).max(0.0) / h).min(cp.max_correction_velocity)
             };
             let target = [
                 cw.n.dot(&cw.v_other) + bias,
