@@ -21,7 +21,10 @@ pub const MAX_ACTION_GOALS: usize = 64;
 pub struct ActionMsg {
     /// The policy that sent it, for the events (`halt`, `retreat`).
     pub policy: String,
-    /// The goals, by primitive; at most [`MAX_ACTION_GOALS`].
+    /// The goals, by primitive; at most [`MAX_ACTION_GOALS`] (more are
+    /// refused while parsing, before they are stored).
+    #[serde(deserialize_with = "crate::bounded::vec::<MAX_ACTION_GOALS, _, _>")]
+    #[schemars(length(max = MAX_ACTION_GOALS))]
     pub goals: Vec<ActionGoal>,
 }
 

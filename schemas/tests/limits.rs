@@ -120,6 +120,25 @@ fn the_obstacle_list_stops_at_the_controllers_cap_without_reading_further() {
     );
 }
 
+/// Fuzz finding (issue 14 item 6): an action's `goals` were parsed
+/// whatever their number and refused only after; the list stops at
+/// `MAX_ACTION_GOALS` while parsing, without reading further.
+#[test]
+fn an_actions_goals_stop_at_their_cap_without_reading_further() {
+    let action = |goals: String| format!(r#"{{"policy":"halt","goals":{goals}}}"#);
+    let goal = r#"{"primitive":"com","goal":{}}"#;
+    let ok: ActionMsg = from_json(&action(list(goal, MAX_ACTION_GOALS))).unwrap();
+    assert_eq!(ok.goals.len(), MAX_ACTION_GOALS);
+    let e = parse_err::<ActionMsg>(&action(list(goal, MAX_ACTION_GOALS + 1)));
+    assert_err(&e, code::TOO_MANY, "goals");
+    let beyond = format!("[{},\"x\"]", [goal; MAX_ACTION_GOALS].join(","));
+    assert_err(
+        &parse_err::<ActionMsg>(&action(beyond)),
+        code::TOO_MANY,
+        "goals",
+    );
+}
+
 /// A behaviour of `levels` task levels of `per_level` position primitives.
 fn behaviour(levels: usize, per_level: usize) -> String {
     let prim = r#"{"name":"p","kind":{"type":"position","frame":"hand"}}"#;
@@ -259,6 +278,7 @@ fn the_schemas_carry_the_caps_as_max_items() {
         ),
         ("robot_state", "/properties/dof_names/maxItems", MAX_DOFS),
         ("command", "/properties/tau/maxItems", MAX_DOFS),
+        ("actions", "/properties/goals/maxItems", MAX_ACTION_GOALS),
     ] {
         assert_eq!(schema_at(name, pointer), json!(max), "{name} {pointer}");
     }
