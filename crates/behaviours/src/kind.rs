@@ -2,6 +2,7 @@
 //! ([`KindMsg`], [`CategoryMsg`], [`LawMsg`]) and `strata-control`
 //! ([`PrimitiveKind`], [`Category`], [`Law`]).
 
+use strata_control::bounds::kind_out_of_bounds;
 use strata_control::{Category, Law, MirrorPair, PrimitiveKind};
 use strata_schemas::check::check_finite;
 use strata_schemas::{CategoryMsg, KindMsg, LawMsg, MirrorPairMsg, WireError, code};
@@ -10,14 +11,21 @@ use strata_schemas::{CategoryMsg, KindMsg, LawMsg, MirrorPairMsg, WireError, cod
 pub trait KindMsgExt {
     /// Validates and converts: names non-empty, offsets finite, some axis
     /// selected, friction positive, mirror signs +-1. Paths are relative to
-    /// the kind (`axes`, `pairs[1].sign`). Names are checked against the
+    /// the kind (`axes`, `pairs[1].sign`). Magnitudes beyond
+    /// `strata_control::bounds` (an offset farther than `MAX_OFFSET` from
+    /// its frame, a friction outside `MIN_FRICTION` to `MAX_FRICTION`) are
+    /// `out_of_range`, naming the bound. Names are checked against the
     /// model by the controller.
     fn to_kind(&self) -> Result<PrimitiveKind, WireError>;
 }
 
 impl KindMsgExt for KindMsg {
     fn to_kind(&self) -> Result<PrimitiveKind, WireError> {
-        checked_kind(self)
+        let kind = checked_kind(self)?;
+        match kind_out_of_bounds(&kind) {
+            None => Ok(kind),
+            Some((field, why)) => Err(WireError::new(code::OUT_OF_RANGE, field, why)),
+        }
     }
 }
 

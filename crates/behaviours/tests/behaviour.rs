@@ -482,6 +482,40 @@ fn bad_fields_are_refused_with_their_json_path() {
     );
 }
 
+/// Fuzz finding (behaviour, seed 2; issue 14 item 6): a frame offset of
+/// 1e300 m was finite and accepted, and the cycle's torques were not. Every
+/// magnitude of a kind has a bound (`strata_control::bounds`), and one
+/// beyond it is refused at its path, naming the bound.
+#[test]
+fn a_kind_magnitude_beyond_its_bound_is_refused_at_its_path_naming_the_bound() {
+    for (path, value, bound) in [
+        (
+            "levels[3].primitives[0].kind.offset",
+            json!([0.0, 0.0, -1e300]),
+            "1000 m",
+        ),
+        (
+            "levels[3].primitives[0].kind.offset",
+            json!([800.0, 0.0, 800.0]),
+            "1000 m",
+        ),
+        ("levels[0].primitives[1].kind.friction", json!(1e300), "10"),
+        ("levels[0].primitives[0].kind.friction", json!(1e-300), "0.01"),
+    ] {
+        let e = spec_error(&with_field(path, value));
+        assert_err(&e, code::OUT_OF_RANGE, path);
+        assert!(e.message.contains(bound), "{path}: {}", e.message);
+    }
+    // Within the bounds: accepted, and a controller is built.
+    let (model, collision) = jvrc1();
+    let v = edited(|v| {
+        v["levels"][3]["primitives"][0]["kind"]["offset"] = json!([0.0, 0.0, -999.0]);
+        v["levels"][0]["primitives"][0]["kind"]["friction"] = json!(10.0);
+    });
+    let b: BehaviourSpec = from_json(&v.to_string()).unwrap();
+    Controller::new(model, Some(&collision), &b.to_spec().unwrap()).unwrap();
+}
+
 #[test]
 fn kind_details_are_checked_with_paths() {
     let sym = KindMsg::SymmetryPosture {

@@ -65,6 +65,9 @@
 //! | obstacle placement (a centre, a capsule's ends) | [`WORKSPACE`] from the world origin (m) |
 //! | obstacle velocity | the linear velocity cap (m/s) |
 //!
+//! | a primitive's point in its frame (`offset` of a position, pose or point contact) | [`MAX_OFFSET`] from the frame origin (m) |
+//! | a support's Coulomb friction coefficient | [`MIN_FRICTION`] to [`MAX_FRICTION`] |
+//!
 //! The position and posture caps keep every PD error finite and small
 //! enough that `Kp e` (with `Kp dt² < 2`, at most `2 / dt²`) and the
 //! velocity cap's `|Kp / Kd e|` stay many orders of magnitude from
@@ -73,6 +76,14 @@
 //! check needs no state; it is [`strata_model::urdf_bounds::MAX_LENGTH`],
 //! the largest length a URDF may give.
 //!
+//! A frame offset is a fixed joint that the behaviour adds to the robot,
+//! so it takes the bound of a URDF joint origin: an offset of 1e300 m was
+//! finite, but the point's Jacobian, velocity and `Kp e` were not, and the
+//! first cycle's torques were non-finite. The friction coefficient scales
+//! the rows of the friction cones and divides the contact margin: outside
+//! its range (real contacts lie between about 0.05, wet ice, and 2, rubber
+//! on a rough floor), `mu f_z` overflows or underflows.
+//!
 //! A primitive's `max_force` left infinite (`Gains::default()`, a wire
 //! `null`) is the force cap, so that every task has a finite one.
 
@@ -80,7 +91,7 @@ use strata_model::spatial::Vec3;
 use strata_model::{Data, Model, Shape, forward_kinematics};
 
 use crate::error::ControlError;
-use crate::spec::{Gains, Goal, Law};
+use crate::spec::{Gains, Goal, Law, PrimitiveKind};
 
 /// The period the bounds assume until [`crate::Controller::set_period`]
 /// says otherwise: 1 ms, the controller service's default rate of 1 kHz.
@@ -105,6 +116,17 @@ pub const WORKSPACE: f64 = strata_model::urdf_bounds::MAX_LENGTH;
 /// The largest posture goal of a joint without position limits (a
 /// continuous joint), rad or m.
 pub const MAX_POSTURE: f64 = strata_model::urdf_bounds::MAX_ANGLE;
+
+/// The farthest a primitive's point may be from its frame's origin (m):
+/// the `offset` of a position, pose or point-contact primitive, bounded as
+/// a URDF joint origin is ([`strata_model::urdf_bounds::MAX_LENGTH`]).
+pub const MAX_OFFSET: f64 = strata_model::urdf_bounds::MAX_LENGTH;
+/// The smallest Coulomb friction coefficient of a support, a fifth of wet
+/// ice's.
+pub const MIN_FRICTION: f64 = 0.01;
+/// The largest Coulomb friction coefficient of a support, five times
+/// rubber's on a rough floor.
+pub const MAX_FRICTION: f64 = 10.0;
 
 /// The largest obstacle (m): a sphere's or capsule's radius, a box's half
 /// extent, half a capsule's length. Room-sized obstacles (walls, tables,
@@ -149,6 +171,53 @@ pub fn obstacle_out_of_bounds(shape: &Shape) -> Option<(&'static str, String)> {
             ..
         } => far("center", center)
             .or_else(|| half_extents.0.iter().find_map(|x| big("half_extents", *x))),
+    }
+}
+
+/// Why a primitive kind's numbers are beyond their bounds, as `(field,
+/// reason)`: an `offset` farther than [`MAX_OFFSET`] from its frame, a
+/// `friction` outside [`MIN_FRICTION`, `MAX_FRICTION`]; `None` when within.
+/// Non-finite offsets are left to the caller's finiteness check (they are
+/// `non_finite`, not out of range); a non-finite friction is out of range.
+pub fn kind_out_of_bounds(kind: &PrimitiveKind) -> Option<(&'static str, String)> {
+    let far = |offset: &[f64; 3]| {
+        // hypot: the squares of a finite offset may overflow.
+        let d = offset[0].hypot(offset[1]).hypot(offset[2]);
+        (d.is_finite() && d > MAX_OFFSET).then(|| {
+            (
+                "offset",
+                format!(
+                    "the point is {d} m from its frame, beyond the offset bound of {MAX_OFFSET} m"
+                ),
+            )
+        })
+    };
+    let friction = |mu: f64| {
+        (!(MIN_FRICTION..=MAX_FRICTION).contains(&mu)).then(|| {
+            (
+                "friction",
+                format!(
+                    "{mu} is out of range: a friction coefficient must be within [{MIN_FRICTION}, {MAX_FRICTION}]"
+                ),
+            )
+        })
+    };
+    match kind {
+        PrimitiveKind::Position { offset, .. } | PrimitiveKind::Pose { offset, .. } => far(offset),
+        PrimitiveKind::PointContact {
+            offset,
+            friction: mu,
+            ..
+        } => far(offset).or_else(|| friction(*mu)),
+        PrimitiveKind::Foot { friction: mu, .. } => friction(*mu),
+        PrimitiveKind::Orientation { .. }
+        | PrimitiveKind::CenterOfMass { .. }
+        | PrimitiveKind::JointPosture { .. }
+        | PrimitiveKind::EffortPosture { .. }
+        | PrimitiveKind::SymmetryPosture { .. }
+        | PrimitiveKind::JointLimits { .. }
+        | PrimitiveKind::Obstacles { .. }
+        | PrimitiveKind::SelfCollision { .. } => None,
     }
 }
 
@@ -407,5 +476,58 @@ fn check_period(period: f64) -> Result<(), ControlError> {
             field: "period",
             reason: format!("{period} s: the loop period must be finite and > 0"),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(offset: [f64; 3]) -> PrimitiveKind {
+        PrimitiveKind::Pose {
+            frame: "r_wrist".into(),
+            offset,
+            axes: [true; 6],
+        }
+    }
+
+    fn foot(friction: f64) -> PrimitiveKind {
+        PrimitiveKind::Foot {
+            sole: "left_foot".into(),
+            friction,
+        }
+    }
+
+    #[test]
+    fn an_offset_beyond_max_offset_is_out_of_bounds_and_names_the_bound() {
+        let (field, reason) = kind_out_of_bounds(&pose([0.0, 0.0, -1e300])).unwrap();
+        assert_eq!(field, "offset");
+        assert!(reason.contains("1000 m"), "{reason}");
+        // The norm, not each coordinate: 800 m on two axes is 1131 m away.
+        assert!(kind_out_of_bounds(&pose([800.0, 0.0, 800.0])).is_some());
+        // hypot: a norm whose squares overflow is still measured.
+        assert!(kind_out_of_bounds(&pose([1e200, 1e200, 0.0])).is_some());
+        assert_eq!(kind_out_of_bounds(&pose([0.0, 0.0, -MAX_OFFSET])), None);
+        assert_eq!(kind_out_of_bounds(&pose([0.0, 0.0, -0.12])), None);
+        // Non-finite offsets are the finiteness check's.
+        assert_eq!(kind_out_of_bounds(&pose([f64::NAN, 0.0, 0.0])), None);
+        let point = PrimitiveKind::PointContact {
+            frame: "r_wrist".into(),
+            offset: [2e3, 0.0, 0.0],
+            friction: 0.5,
+        };
+        assert_eq!(kind_out_of_bounds(&point).unwrap().0, "offset");
+    }
+
+    #[test]
+    fn a_friction_outside_its_range_is_out_of_bounds() {
+        for mu in [0.0, -1.0, 1e-300, 0.009, 10.5, 1e300, f64::INFINITY, f64::NAN] {
+            let (field, reason) = kind_out_of_bounds(&foot(mu)).expect("out of range");
+            assert_eq!(field, "friction");
+            assert!(reason.contains("[0.01, 10]"), "{reason}");
+        }
+        for mu in [MIN_FRICTION, 0.6, MAX_FRICTION] {
+            assert_eq!(kind_out_of_bounds(&foot(mu)), None, "{mu}");
+        }
     }
 }

@@ -9,6 +9,7 @@ use strata_model::{BodyId, FrameId, JointLimits, Model, RobotCollision};
 use super::model::{CapsuleRef, LimitRow, Resolved};
 use super::tolerances::PARALLEL_AXES;
 use super::validate::finite;
+use crate::bounds::kind_out_of_bounds;
 use crate::error::ControlError;
 use crate::spec::{MirrorPair, PrimitiveKind, PrimitiveSpec};
 
@@ -45,6 +46,13 @@ impl Resolver<'_> {
     /// Resolves primitive `ps`.
     pub(crate) fn resolve(&self, ps: &PrimitiveSpec) -> Result<Resolved, ControlError> {
         let name = &ps.name;
+        if let Some((field, reason)) = kind_out_of_bounds(&ps.kind) {
+            return Err(ControlError::OutOfRange {
+                primitive: name.to_string(),
+                field,
+                reason,
+            });
+        }
         Ok(match &ps.kind {
             PrimitiveKind::Position {
                 frame: f,
@@ -89,7 +97,6 @@ impl Resolver<'_> {
                 friction,
             } => {
                 self.check3(name, offset, "offset")?;
-                check_friction(name, *friction)?;
                 let (fid, body) = self.frame(name, f)?;
                 let x = self.model.frames[fid.0].body_from_frame;
                 Resolved::Point {
@@ -198,7 +205,6 @@ impl Resolver<'_> {
             primitive: name.to_string(),
             name: sole.to_string(),
         })?;
-        check_friction(name, friction)?;
         let (fid, body) = self.frame(name, &s.link)?;
         let x = self.model.frames[fid.0].body_from_frame;
         let n_body = x.rotation.mul_vec(&Vec3(s.normal));
@@ -291,18 +297,6 @@ fn no_rows(name: &str, axes: &[bool]) -> Result<(), ControlError> {
             reason: "no axis selected".into(),
         })
     }
-}
-
-/// A finite, positive friction coefficient.
-fn check_friction(name: &str, friction: f64) -> Result<(), ControlError> {
-    if !friction.is_finite() || friction <= 0.0 {
-        return Err(ControlError::OutOfRange {
-            primitive: name.to_string(),
-            field: "friction",
-            reason: "must be > 0".into(),
-        });
-    }
-    Ok(())
 }
 
 /// A rotation `body_from_sole` whose z axis is the sole normal (in the body)
