@@ -79,3 +79,41 @@ fn a_com_goal_at_minus_1e308_is_refused_rather_than_failing_the_cycle() {
         assert_eq!(outcomes, [Outcome::Refused], "{behaviour}");
     }
 }
+
+/// A behaviour of the robot's library as JSON, to be edited by a test.
+fn behaviour_json(name: &str) -> serde_json::Value {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join(format!("../../robots/jvrc1/behaviours/{name}.json"));
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// Fuzz finding (behaviour, seed 2, case 338): the drill behaviour with
+/// its tool point at `offset: [0, 0, -1e300]` from the wrist was accepted;
+/// the offset is finite, but the tool point's Jacobian and velocity are
+/// not, and the next cycle's torques were non-finite (the loop fell back to
+/// the damping hold). A frame point that far must be refused, naming the
+/// bound (`strata_control::bounds::MAX_OFFSET`); one at the bound is
+/// accepted and leaves the cycles finite.
+#[test]
+fn a_frame_offset_of_1e300_is_refused_rather_than_failing_the_cycle() {
+    let drill_with_tool_at = |offset: [f64; 3]| {
+        let mut drill = behaviour_json("drill");
+        let tool = drill["levels"]
+            .as_array_mut()
+            .unwrap()
+            .iter_mut()
+            .flat_map(|l| l["primitives"].as_array_mut().unwrap())
+            .find(|p| p["name"] == "tool")
+            .unwrap();
+        tool["kind"]["offset"] = serde_json::json!(offset);
+        input(&drill.to_string())
+    };
+    for behaviour in ["reach", "drill"] {
+        let far = [drill_with_tool_at([0.0, 0.0, -1e300])];
+        let outcomes = replay(robot(), Target::Behaviour, behaviour, &far).unwrap();
+        assert_eq!(outcomes, [Outcome::Refused], "from {behaviour}");
+        let at_bound = [drill_with_tool_at([0.0, 0.0, -1e3])];
+        let outcomes = replay(robot(), Target::Behaviour, behaviour, &at_bound).unwrap();
+        assert_eq!(outcomes, [Outcome::Accepted], "from {behaviour}");
+    }
+}
