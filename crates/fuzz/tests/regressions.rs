@@ -117,3 +117,34 @@ fn a_frame_offset_of_1e300_is_refused_rather_than_failing_the_cycle() {
         assert_eq!(outcomes, [Outcome::Accepted], "from {behaviour}");
     }
 }
+
+/// Fuzz finding (obstacles, seed 2, case 57669, reported at a thin wall
+/// through the right hand; the cause was two inputs before it): under the
+/// reach behaviour, a box through JVRC-1's trunk (0.24 x 0.4 x 0.3 m at
+/// (0.02, 0, 0.9)) penetrated the torso from below and both thighs from
+/// above. The simulator pushed each contact out through its face, which
+/// asks the chain between them to stretch; the singular contact set
+/// answered with impulses of some 10^6 N s, the ankles reached 70 rad/s in
+/// one step, the state diverged over the next inputs (torques saturated but
+/// finite, so they passed) and the hierarchy's torques went non-finite at
+/// the wall, which stopped the loop. A valid obstacle, whatever it pinches,
+/// must leave every cycle finite.
+#[test]
+fn an_obstacle_pinching_the_torso_and_thighs_neither_diverges_the_robot_nor_stops_the_loop() {
+    let trunk = r#"[{"center":[0.02,-1e-300,0.9],"half_extents":[0.1197368446280553,0.2,0.15],"type":"box"}]"#;
+    let inputs = [trunk, "[]", "[]", "[]"].map(input);
+    let outcomes = replay(robot(), Target::Obstacles, "reach", &inputs).unwrap();
+    assert!(outcomes.iter().all(|o| *o == Outcome::Accepted), "{outcomes:?}");
+    // The whole saved case, up to the wall at the hand and past it.
+    let saved = [
+        r#"[{"a":[0.5,1.0459025439484706,0.8],"b":[0.5,-0.2,0.8],"radius":0.05,"type":"capsule"}]"#,
+        r#"[{"center":[0.25351480234822893,-0.3,0.0],"half_extents":[0.02,0.39505143827060096,0.5052565073445736],"type":"box"}]"#,
+        trunk,
+        r#"[{"center":[0.3017008672469933,-0.3,1.7815372617322194],"half_extents":[0.02,0.39505143827060096,0.5052565073445736],"type":"box"}]"#,
+        r#"[{"center":[0.45,-0.3,0.9],"half_extents":[0.0118004851336029,0.2,0.1702156606983706],"type":"box"}]"#,
+        "[]",
+    ]
+    .map(input);
+    let outcomes = replay(robot(), Target::Obstacles, "reach", &saved).unwrap();
+    assert!(outcomes.iter().all(|o| *o == Outcome::Accepted), "{outcomes:?}");
+}

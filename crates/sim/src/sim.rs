@@ -155,6 +155,10 @@ struct ContactWork {
     mu: f64,
     v_other: Vec3,
     key: u64,
+    /// A world contact whose normal opposes another penetrating world
+    /// contact's: the robot is pinched between them, and it gets no
+    /// Baumgarte push (see [`Simulator::mark_pinched`]).
+    pinched: bool,
 }
 
 #[derive(Clone, Copy, Debug)]

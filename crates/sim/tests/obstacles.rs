@@ -264,3 +264,44 @@ fn a_robot_standing_inside_a_thin_box_obstacle_does_not_diverge() {
         assert!(fastest < 100.0, "{name}: a speed of {fastest}");
     }
 }
+
+/// Fuzz finding (obstacles, seed 2; issue 14 item 6): a box through
+/// JVRC-1's trunk (0.24 x 0.4 x 0.3 m) penetrates the torso from below and
+/// both thighs from above, while the feet stand on the ground. Pushing each
+/// contact out through its face asks the chain between them to stretch: the
+/// contact set was singular up to its regularization and its impulses drove
+/// an ankle to 70 rad/s in the first step. Pinched contacts now get no
+/// push, only their non-penetration: the robot, unactuated, collapses
+/// onto the box at the speeds of a fall (within twice those of the same
+/// fall without it; before, the step diverged).
+#[test]
+fn a_box_pinching_the_torso_and_thighs_does_not_kick_the_robot() {
+    let (model, collision) = strata_testkit::jvrc1();
+    let posture = collision.standing_configuration(&model).unwrap();
+    // The fastest speed over the first 0.2 s, unactuated, and the obstacle
+    // contacts at the end.
+    let sag = |world: World| {
+        let mut sim = Simulator::new(&model, &collision, world, SimConfig::default()).unwrap();
+        sim.stand(&posture).unwrap();
+        let zero = vec![0.0; sim.n_actuated()];
+        let mut fastest = 0.0f64;
+        for _ in 0..200 {
+            sim.step(&zero).unwrap();
+            fastest = sim.v().iter().fold(fastest, |m, v| m.max(v.abs()));
+        }
+        let touching = sim
+            .contacts()
+            .iter()
+            .filter(|c| matches!(c.against, Against::Obstacle(_)))
+            .count();
+        (fastest, touching)
+    };
+    let trunk = slab("trunk", [0.12, 0.2, 0.15], [0.02, 0.0, 0.9]);
+    let (pinched, touching) = sag(World::default().with(trunk));
+    let (free, _) = sag(World::default());
+    assert!(touching > 0, "the box touches the robot");
+    assert!(
+        pinched < 2.0 * free,
+        "a speed of {pinched}, {free} without the box"
+    );
+}

@@ -48,6 +48,7 @@ impl Simulator {
             mu,
             v_other,
             key,
+            pinched: false,
         });
     }
 
@@ -211,6 +212,38 @@ impl Simulator {
                         hit,
                         k,
                     );
+                }
+            }
+        }
+        self.mark_pinched();
+    }
+
+    /// Marks the world contacts (ground, obstacles) that penetrate beyond
+    /// the slop with a normal opposing another such contact's (`n_i . n_j
+    /// < 0`): the robot is pinched between them, an obstacle through the
+    /// trunk pushing the torso up and the thighs down while the feet stand
+    /// on the ground, or a box on a foot. Pushing both out (Baumgarte) asks
+    /// the chain between them to stretch, which no velocity does: the
+    /// active set is then singular up to its regularization, and its
+    /// impulses, about the push over the regularization, drove JVRC-1's
+    /// ankle to 70 rad/s in one step and the state to divergence (fuzz
+    /// finding, obstacles seed 2, issue 14 item 6). A pinched contact keeps
+    /// its non-penetration row (it goes no deeper) without the push, a set
+    /// that standing still satisfies. Contacts between the robot's own
+    /// capsules are relative, and left as they are.
+    fn mark_pinched(&mut self) {
+        let slop = self.config.contact.slop;
+        let n = self.contacts.len();
+        let deep =
+            |s: &Self, i: usize| s.work[i].body_b.is_none() && s.contacts[i].distance < -slop;
+        for i in 0..n {
+            if !deep(self, i) {
+                continue;
+            }
+            for j in i + 1..n {
+                if deep(self, j) && self.work[i].n.dot(&self.work[j].n) < 0.0 {
+                    self.work[i].pinched = true;
+                    self.work[j].pinched = true;
                 }
             }
         }

@@ -228,6 +228,8 @@ impl Simulator {
             let phi = con.distance;
             let bias = if phi >= 0.0 {
                 -phi / h
+            } else if cw.pinched {
+                0.0
             } else {
                 (cp.baumgarte * (-phi - cp.slop).max(0.0) / h).min(cp.max_correction_velocity)
             };
