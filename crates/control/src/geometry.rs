@@ -122,6 +122,55 @@ mod tests {
         assert!(p.normal.z() > 0.9);
     }
 
+    /// The obstacle fuzz finding of seed 2 (issue 14 item 6) was first
+    /// suspected here: a capsule inside or on a thin box. Its gradient is
+    /// well defined there: the normal of the face of least penetration, a
+    /// unit vector, and a finite signed distance.
+    #[test]
+    fn a_capsule_inside_or_on_a_thin_box_has_the_normal_of_its_nearest_face() {
+        let wall = Shape::Box {
+            center: Vec3::new(0.45, -0.3, 0.9),
+            rotation: Mat3::IDENTITY,
+            half_extents: Vec3::new(0.0118, 0.2, 0.17),
+        };
+        for (a, b, normal, distance) in [
+            // On the wall's mid-plane, across it: out through -x or +x
+            // (a tie, broken to +x), 0.0118 m deep, then the radius.
+            (
+                Vec3::new(0.45, -0.35, 0.9),
+                Vec3::new(0.45, -0.25, 0.9),
+                Vec3::new(1.0, 0.0, 0.0),
+                -0.0118 - 0.04,
+            ),
+            // Off the mid-plane: the nearer +x face.
+            (
+                Vec3::new(0.455, -0.35, 0.9),
+                Vec3::new(0.455, -0.25, 0.9),
+                Vec3::new(1.0, 0.0, 0.0),
+                -0.0068 - 0.04,
+            ),
+            // The axis on the +x face.
+            (
+                Vec3::new(0.4618, -0.35, 0.9),
+                Vec3::new(0.4618, -0.25, 0.9),
+                Vec3::new(1.0, 0.0, 0.0),
+                -0.04,
+            ),
+        ] {
+            let p = capsule_shape(&a, &b, 0.04, &wall);
+            assert!((p.normal.norm() - 1.0).abs() < 1e-12, "{p:?}");
+            assert!((p.normal - normal).norm() < 1e-12, "{p:?}");
+            assert!((p.distance - distance).abs() < 1e-9, "{p:?} vs {distance}");
+            assert!(
+                p.point_robot
+                    .0
+                    .iter()
+                    .chain(&p.point_other.0)
+                    .all(|x| x.is_finite())
+            );
+        }
+    }
+
     #[test]
     fn parallel_segments_have_a_closest_pair() {
         let (p, q) = segment_segment(
