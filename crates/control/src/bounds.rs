@@ -521,7 +521,16 @@ mod tests {
 
     #[test]
     fn a_friction_outside_its_range_is_out_of_bounds() {
-        for mu in [0.0, -1.0, 1e-300, 0.009, 10.5, 1e300, f64::INFINITY, f64::NAN] {
+        for mu in [
+            0.0,
+            -1.0,
+            1e-300,
+            0.009,
+            10.5,
+            1e300,
+            f64::INFINITY,
+            f64::NAN,
+        ] {
             let (field, reason) = kind_out_of_bounds(&foot(mu)).expect("out of range");
             assert_eq!(field, "friction");
             assert!(reason.contains("[0.01, 10]"), "{reason}");
