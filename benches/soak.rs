@@ -1,5 +1,7 @@
 //! The 60 s soak of issue 14 (item 7): `cargo bench --bench soak`, or
-//! `cargo bench --bench soak -- --seconds 10` for a shorter one. The
+//! `cargo bench --bench soak -- --seconds 10` for a shorter one
+//! (`--http-clients`, `--sse-subscribers`, `--publishers` and `--goal-rate`
+//! change the load). The
 //! controller runs JVRC-1 on the real-time clock (1 kHz); see
 //! `tests/load/mod.rs` for the load. Prints the report and exits non-zero
 //! when a target is missed: policy reaction p99 < 10 ms, no retreat missed,
@@ -13,12 +15,12 @@ mod load;
 
 use std::time::Duration;
 
-fn seconds_arg() -> u64 {
+/// The value after `--name` on the command line, if any.
+fn arg<T: std::str::FromStr>(name: &str) -> Option<T> {
     let args: Vec<String> = std::env::args().collect();
     args.iter()
-        .position(|a| a == "--seconds")
+        .position(|a| a == name)
         .and_then(|i| args.get(i + 1)?.parse().ok())
-        .unwrap_or(60)
 }
 
 fn main() {
@@ -26,9 +28,14 @@ fn main() {
         .enable_all()
         .build()
         .expect("a tokio runtime");
+    let soak = load::Load::soak();
     let load = load::Load {
-        duration: Duration::from_secs(seconds_arg()),
-        ..load::Load::soak()
+        duration: Duration::from_secs(arg("--seconds").unwrap_or(60)),
+        http_clients: arg("--http-clients").unwrap_or(soak.http_clients),
+        sse_subscribers: arg("--sse-subscribers").unwrap_or(soak.sse_subscribers),
+        publishers: arg("--publishers").unwrap_or(soak.publishers),
+        goal_rate: arg("--goal-rate").unwrap_or(soak.goal_rate),
+        ..soak
     };
     let report = runtime.block_on(async {
         let system = load::system(strata_controller::Clock::RealTime).await;

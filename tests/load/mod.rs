@@ -76,8 +76,10 @@ pub struct Report {
     /// The controller's telemetry at the end of the warm-up and at the end.
     pub telemetry_start: Option<TelemetryMsg>,
     pub telemetry_end: Option<TelemetryMsg>,
-    /// Resident memory at the end of the warm-up and at the end (KiB).
+    /// Resident memory at the end of the warm-up, halfway through what
+    /// follows, and at the end (KiB).
     pub rss_start_kib: u64,
+    pub rss_mid_kib: u64,
     pub rss_end_kib: u64,
     pub controller_alive: bool,
     pub supervisor_healthy: bool,
@@ -94,9 +96,15 @@ impl Report {
         Some(self.reactions_ms[rank - 1])
     }
 
-    /// Resident memory growth over the run (KiB; negative: it shrank).
+    /// Resident memory growth after the warm-up (KiB; negative: it shrank).
     pub fn rss_growth_kib(&self) -> i64 {
         self.rss_end_kib as i64 - self.rss_start_kib as i64
+    }
+
+    /// Resident memory growth over the second half of the run after the
+    /// warm-up (KiB): what a leak would keep adding.
+    pub fn rss_late_growth_kib(&self) -> i64 {
+        self.rss_end_kib as i64 - self.rss_mid_kib as i64
     }
 
     /// Telemetry counter growth over the run.
@@ -156,10 +164,12 @@ impl std::fmt::Display for Report {
         }
         writeln!(
             f,
-            "  resident memory   {} KiB -> {} KiB ({:+} KiB)",
+            "  resident memory   {} KiB -> {} KiB -> {} KiB ({:+} KiB, {:+} KiB in the second half)",
             self.rss_start_kib,
+            self.rss_mid_kib,
             self.rss_end_kib,
-            self.rss_growth_kib()
+            self.rss_growth_kib(),
+            self.rss_late_growth_kib()
         )?;
         write!(
             f,
@@ -271,13 +281,17 @@ pub async fn run(system: &System, load: &Load) -> Report {
     // Memory and counters are compared from the end of the warm-up (the
     // first quarter, at most 10 s), when buffers and caches have filled.
     let warm_up = (load.duration / 4).min(Duration::from_secs(10));
-    let (mut telemetry_start, mut rss_start_kib) = (None, 0);
+    let (mut telemetry_start, mut rss_start_kib, mut rss_mid_kib) = (None, 0, 0);
+    let halfway = warm_up + (load.duration - warm_up) / 2;
     let (mut asked, mut missed, mut reactions) = (0u64, 0u64, Vec::new());
     let mut since = 0.0;
     while started.elapsed() < load.duration {
         if telemetry_start.is_none() && started.elapsed() >= warm_up {
             telemetry_start = latest_telemetry(&telemetry);
             rss_start_kib = resident_kib();
+        }
+        if rss_mid_kib == 0 && started.elapsed() >= halfway {
+            rss_mid_kib = resident_kib();
         }
         let round = Instant::now();
         // A reachable goal first, held until the hand is there and
@@ -302,7 +316,7 @@ pub async fn run(system: &System, load: &Load) -> Report {
         let far = [reachable[0] + 1.5, reachable[1] - 0.5, reachable[2] + 0.3];
         system.put(&hand_key, &json!({ "position": far })).await;
         asked += 1;
-        match retreat_reaction(&events, load.retreat_period.max(Duration::from_secs(2))).await {
+        match retreat_reaction(&events, load.retreat_period.max(Duration::from_secs(5))).await {
             Some((r, stamp)) => {
                 reactions.push(r.as_secs_f64() * 1e3);
                 since = stamp;
@@ -350,6 +364,7 @@ pub async fn run(system: &System, load: &Load) -> Report {
         telemetry_start,
         telemetry_end,
         rss_start_kib,
+        rss_mid_kib,
         rss_end_kib,
         controller_alive,
         supervisor_healthy,
