@@ -500,7 +500,11 @@ fn a_kind_magnitude_beyond_its_bound_is_refused_at_its_path_naming_the_bound() {
             "1000 m",
         ),
         ("levels[0].primitives[1].kind.friction", json!(1e300), "10"),
-        ("levels[0].primitives[0].kind.friction", json!(1e-300), "0.01"),
+        (
+            "levels[0].primitives[0].kind.friction",
+            json!(1e-300),
+            "0.01",
+        ),
     ] {
         let e = spec_error(&with_field(path, value));
         assert_err(&e, code::OUT_OF_RANGE, path);

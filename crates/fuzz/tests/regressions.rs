@@ -134,7 +134,10 @@ fn an_obstacle_pinching_the_torso_and_thighs_neither_diverges_the_robot_nor_stop
     let trunk = r#"[{"center":[0.02,-1e-300,0.9],"half_extents":[0.1197368446280553,0.2,0.15],"type":"box"}]"#;
     let inputs = [trunk, "[]", "[]", "[]"].map(input);
     let outcomes = replay(robot(), Target::Obstacles, "reach", &inputs).unwrap();
-    assert!(outcomes.iter().all(|o| *o == Outcome::Accepted), "{outcomes:?}");
+    assert!(
+        outcomes.iter().all(|o| *o == Outcome::Accepted),
+        "{outcomes:?}"
+    );
     // The whole saved case, up to the wall at the hand and past it.
     let saved = [
         r#"[{"a":[0.5,1.0459025439484706,0.8],"b":[0.5,-0.2,0.8],"radius":0.05,"type":"capsule"}]"#,
@@ -146,5 +149,8 @@ fn an_obstacle_pinching_the_torso_and_thighs_neither_diverges_the_robot_nor_stop
     ]
     .map(input);
     let outcomes = replay(robot(), Target::Obstacles, "reach", &saved).unwrap();
-    assert!(outcomes.iter().all(|o| *o == Outcome::Accepted), "{outcomes:?}");
+    assert!(
+        outcomes.iter().all(|o| *o == Outcome::Accepted),
+        "{outcomes:?}"
+    );
 }
