@@ -62,12 +62,16 @@ struct Slots {
 }
 
 impl Latest {
-    /// Keeps `input`, a goal or a state of `robot`'s `primitive`.
-    fn put(&self, robot: &str, primitive: &str, input: Input) {
-        let key = (robot.to_string(), primitive.to_string());
+    /// Keeps `input`, a goal or a state, in its primitive's slot; other
+    /// inputs belong to the first lane and are not kept.
+    fn put(&self, input: Input) {
         let mut slots = self.slots.lock().unwrap_or_else(|p| p.into_inner());
         match input {
-            Input::Goal { goal, .. } => match slots.goals.entry(key) {
+            Input::Goal {
+                robot,
+                primitive,
+                goal,
+            } => match slots.goals.entry((robot, primitive)) {
                 Entry::Vacant(slot) => {
                     slot.insert((None, goal));
                 }
@@ -80,9 +84,15 @@ impl Latest {
                     });
                 }
             },
-            state => {
-                slots.states.insert(key, state);
+            Input::State {
+                ref robot,
+                ref primitive,
+                ..
+            } => {
+                let key = (robot.clone(), primitive.clone());
+                slots.states.insert(key, input);
             }
+            _ => return,
         }
         drop(slots);
         self.ready.notify_one();
@@ -404,19 +414,19 @@ pub(crate) async fn subscribe(session: &zenoh::Session) -> Result<Subscriptions,
                     let bytes = s.payload().to_bytes();
                     let input = match topic {
                         PrimitiveTopic::Goal => from_json_slice(&bytes).map(|goal| Input::Goal {
-                            robot: robot.clone(),
-                            primitive: primitive.clone(),
+                            robot,
+                            primitive,
                             goal,
                         }),
                         _ => from_json_slice(&bytes).map(|state| Input::State {
-                            robot: robot.clone(),
-                            primitive: primitive.clone(),
+                            robot,
+                            primitive,
                             state,
                             at: Instant::now(),
                         }),
                     };
                     match input {
-                        Ok(i) => slots.put(&robot, &primitive, i),
+                        Ok(i) => slots.put(i),
                         Err(e) => {
                             tracing::debug!(key = %s.key_expr(), error = %e, "unreadable sample")
                         }
@@ -779,24 +789,66 @@ mod tests {
     use crate::config::SupervisorConfig;
     use crate::events::RobotEvent;
 
+    /// The ingest loop on a supervisor with an empty robots folder, fed by
+    /// hand: `tx` is the first lane, `latest` the slots.
+    struct Ingest {
+        state: AppState,
+        events: tokio::sync::broadcast::Receiver<RobotEvent>,
+        tx: mpsc::Sender<Input>,
+        latest: Arc<Latest>,
+        ingest: tokio::task::JoinHandle<()>,
+        _robots: tempfile::TempDir,
+    }
+
+    impl Ingest {
+        async fn start() -> Ingest {
+            let robots = tempfile::tempdir().unwrap();
+            let config = SupervisorConfig {
+                robots_dir: robots.path().to_path_buf(),
+                ..SupervisorConfig::default()
+            };
+            let state = AppState::new(lonely_peer().await, config).unwrap();
+            let events = state.subscribe();
+            let (tx, inputs) = mpsc::channel(4);
+            let latest = Arc::new(Latest::default());
+            let subs = Subscriptions {
+                _held: Vec::new(),
+                inputs,
+                latest: latest.clone(),
+            };
+            let ingest = tokio::spawn(run(state.clone(), subs, state.stopping()));
+            Ingest {
+                state,
+                events,
+                tx,
+                latest,
+                ingest,
+                _robots: robots,
+            }
+        }
+    }
+
+    /// Stops the supervisor and waits for its ingest loop to end.
+    async fn stop(state: &AppState, ingest: tokio::task::JoinHandle<()>) {
+        state.stop();
+        tokio::time::timeout(TIMEOUT, ingest)
+            .await
+            .unwrap()
+            .unwrap();
+    }
+
     /// A panic while handling one input (injected) is a `fault` event of
     /// its robot, and the next input is handled as usual.
     #[tokio::test(flavor = "multi_thread")]
     async fn a_panic_handling_one_input_is_a_fault_event_and_the_ingest_loop_goes_on() {
-        let robots = tempfile::tempdir().unwrap();
-        let config = SupervisorConfig {
-            robots_dir: robots.path().to_path_buf(),
-            ..SupervisorConfig::default()
-        };
-        let state = AppState::new(lonely_peer().await, config).unwrap();
-        let mut events = state.subscribe();
-        let (tx, inputs) = mpsc::channel(4);
-        let subs = Subscriptions {
-            _held: Vec::new(),
-            inputs,
-            latest: Arc::default(),
-        };
-        let ingest = tokio::spawn(run(state.clone(), subs, state.stopping()));
+        let Ingest {
+            state,
+            mut events,
+            tx,
+            latest: _,
+            ingest,
+            _robots,
+        } = Ingest::start().await;
         tx.send(Input::Panic { robot: "r1".into() }).await.unwrap();
         tx.send(Input::Alive {
             robot: "r2".into(),
@@ -820,11 +872,7 @@ mod tests {
         assert_eq!(robot, "r2");
         assert_eq!(event.kind(), "controller");
         assert!(state.robots().get("r2").unwrap().with_live(|l| l.alive));
-        state.stop();
-        tokio::time::timeout(TIMEOUT, ingest)
-            .await
-            .unwrap()
-            .unwrap();
+        stop(&state, ingest).await;
     }
 
     fn goal(robot: &str, primitive: &str, x: f64) -> Input {
@@ -845,10 +893,10 @@ mod tests {
     fn a_goal_flood_keeps_the_newest_goal_of_each_primitive_and_the_one_before() {
         let latest = Latest::default();
         for i in 0..10_000 {
-            latest.put("r1", "hand", goal("r1", "hand", i as f64));
+            latest.put(goal("r1", "hand", i as f64));
         }
-        latest.put("r1", "head", goal("r1", "head", -1.0));
-        latest.put("r2", "hand", goal("r2", "hand", -2.0));
+        latest.put(goal("r1", "head", -1.0));
+        latest.put(goal("r2", "hand", -2.0));
         let mut pending: Vec<(String, String, f64)> = latest
             .take()
             .into_iter()
@@ -878,26 +926,19 @@ mod tests {
     /// handled at once: it never waits behind the flood.
     #[tokio::test(flavor = "multi_thread")]
     async fn a_goal_flood_does_not_hold_up_liveliness_and_events() {
-        let robots = tempfile::tempdir().unwrap();
-        let config = SupervisorConfig {
-            robots_dir: robots.path().to_path_buf(),
-            ..SupervisorConfig::default()
-        };
-        let state = AppState::new(lonely_peer().await, config).unwrap();
-        let mut events = state.subscribe();
-        let (tx, inputs) = mpsc::channel(4);
-        let latest = Arc::new(Latest::default());
-        let subs = Subscriptions {
-            _held: Vec::new(),
-            inputs,
-            latest: latest.clone(),
-        };
-        let ingest = tokio::spawn(run(state.clone(), subs, state.stopping()));
+        let Ingest {
+            state,
+            mut events,
+            tx,
+            latest,
+            ingest,
+            _robots,
+        } = Ingest::start().await;
         let flood = {
             let latest = latest.clone();
             std::thread::spawn(move || {
                 for i in 0..200_000 {
-                    latest.put("r1", "hand", goal("r1", "hand", i as f64));
+                    latest.put(goal("r1", "hand", i as f64));
                 }
             })
         };
@@ -913,10 +954,6 @@ mod tests {
             .unwrap();
         assert_eq!((robot.as_str(), event.kind()), ("r1", "controller"));
         flood.join().unwrap();
-        state.stop();
-        tokio::time::timeout(TIMEOUT, ingest)
-            .await
-            .unwrap()
-            .unwrap();
+        stop(&state, ingest).await;
     }
 }
