@@ -405,48 +405,24 @@ fn refused_with(message: String) -> Outcome {
 /// The goal a primitive lists, and that goal with every field its kind
 /// writes (zero vectors, a unit quaternion, `continuous`).
 fn goal_seeds(p: &PrimitiveInfo) -> Vec<Entry> {
-    let listed = serde_json::to_value(&p.goal).unwrap_or_else(|_| json!({}));
-    let mut full = listed.clone();
     let six = p.writable.iter().any(|w| w == "goal.orientation");
-    for w in &p.writable {
-        let Some(field) = w.strip_prefix("goal.") else {
-            continue;
-        };
-        if full.get(field).is_some() {
-            continue;
-        }
-        let value = match field {
+    seeds(p, serde_json::to_value(&p.goal), "goal.", |field| {
+        Some(match field {
             "velocity" | "acceleration" | "force" | "measured_force" => {
                 json!(vec![0.0; if six { 6 } else { 3 }])
             }
             "orientation" => json!([0.0, 0.0, 0.0, 1.0]),
             "position" => json!([0.3, -0.2, 1.0]),
             "continuous" => json!(true),
-            _ => continue,
-        };
-        full[field] = value;
-    }
-    [listed, full]
-        .into_iter()
-        .map(|value| Entry {
-            primitive: Some(p.name.clone()),
-            value,
+            _ => return None,
         })
-        .collect()
+    })
 }
 
 /// The gains a primitive lists, and gains with every field its kind has.
 fn gains_seeds(p: &PrimitiveInfo) -> Vec<Entry> {
-    let listed = serde_json::to_value(&p.gains).unwrap_or_else(|_| json!({}));
-    let mut full = listed.clone();
-    for w in &p.writable {
-        let Some(field) = w.strip_prefix("gains.") else {
-            continue;
-        };
-        if full.get(field).is_some() {
-            continue;
-        }
-        let value = match field {
+    seeds(p, serde_json::to_value(&p.gains), "gains.", |field| {
+        Some(match field {
             "stiffness" => json!([100.0, 100.0, 100.0]),
             "damping" => json!([20.0, 20.0, 20.0, 10.0, 10.0, 10.0]),
             "inertia" => json!(1.0),
@@ -457,9 +433,28 @@ fn gains_seeds(p: &PrimitiveInfo) -> Vec<Entry> {
             "safety_distance" => json!(0.05),
             "activation_distance" => json!(0.2),
             "hysteresis" => json!(0.1),
-            _ => continue,
-        };
-        full[field] = value;
+            _ => return None,
+        })
+    })
+}
+
+/// Two seeds for `p`: the value it lists, and that value with each field
+/// it writes (`writable` entries under `prefix`) that the listing leaves
+/// out set to `value(field)`.
+fn seeds(
+    p: &PrimitiveInfo,
+    listed: serde_json::Result<Value>,
+    prefix: &str,
+    value: impl Fn(&str) -> Option<Value>,
+) -> Vec<Entry> {
+    let listed = listed.unwrap_or_else(|_| json!({}));
+    let mut full = listed.clone();
+    for field in p.writable.iter().filter_map(|w| w.strip_prefix(prefix)) {
+        if full.get(field).is_none()
+            && let Some(v) = value(field)
+        {
+            full[field] = v;
+        }
     }
     [listed, full]
         .into_iter()
