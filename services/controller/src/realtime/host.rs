@@ -201,10 +201,8 @@ struct Rejections {
 /// The off-loop side of a controller.
 pub struct Host {
     robot: Id,
-    model: Arc<Model>,
-    collision: Option<Arc<RobotCollision>>,
-    /// The loop's period `dt` (s): behaviours are built for it.
-    period: f64,
+    /// The models and the loop's period `dt`: behaviours are built for it.
+    models: Preparer,
     rings: HostRings,
     active: Active,
     /// Names of the behaviour before the active one (events of a blend).
@@ -244,11 +242,6 @@ impl Host {
         slots: Arc<Slots>,
         shared: Arc<Shared>,
     ) -> Self {
-        let Preparer {
-            model,
-            collision,
-            period,
-        } = models;
         let active = active(&robot, 0, prepared.spec, prepared.controller, slots);
         Host {
             keys: Keys {
@@ -258,9 +251,7 @@ impl Host {
                 actions: keys::actions(&robot),
             },
             robot,
-            model,
-            collision,
-            period,
+            models,
             rings,
             active,
             previous: None,
@@ -562,7 +553,7 @@ impl Host {
     /// A robot state payload: [`Host::parse_state`], then
     /// [`Host::queue_state`].
     pub fn robot_state_in(&mut self, payload: &[u8]) -> Result<(), WireError> {
-        let parsed = Self::parse_state(&self.model, payload)?;
+        let parsed = Self::parse_state(&self.models.model, payload)?;
         self.queue_state(parsed)
     }
 
@@ -666,16 +657,12 @@ impl Host {
     /// What building a behaviour needs, to build it off the host's lock
     /// ([`Preparer::prepare`], then [`Host::install`]).
     pub fn preparer(&self) -> Preparer {
-        Preparer {
-            model: self.model.clone(),
-            collision: self.collision.clone(),
-            period: self.period,
-        }
+        self.models.clone()
     }
 
     /// The robot model.
     pub fn model(&self) -> &Arc<Model> {
-        &self.model
+        &self.models.model
     }
 
     /// Queues a prepared behaviour on the reserved lane to blend in; its
@@ -721,7 +708,7 @@ impl Host {
         let mut buf = self
             .spare_reads
             .pop()
-            .unwrap_or_else(|| Box::new(ReadBuf::new(self.model.nv)));
+            .unwrap_or_else(|| Box::new(ReadBuf::new(self.models.model.nv)));
         self.next_read += 1;
         buf.id = self.next_read;
         buf.generation = self.active.generation;
@@ -966,7 +953,7 @@ impl Host {
             ReadKind::Jacobian => json(&JacobianMsg {
                 primitive: name,
                 stamp: buf.stamp,
-                dof_names: self.model.dof_names.clone(),
+                dof_names: self.models.model.dof_names.clone(),
                 rows: labels,
                 jacobian: matrix(&buf.jacobian, nv),
                 prioritized_jacobian: matrix(&buf.prioritized, nv),
