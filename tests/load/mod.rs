@@ -24,7 +24,7 @@ use serde_json::json;
 use strata_schemas::keys::Id;
 use strata_schemas::{EventMsg, TelemetryMsg, from_json_slice, keys};
 
-use crate::common::{System, TOKEN, behaviour, repo_robots};
+use crate::common::{System, TOKEN, behaviour, distance, repo_robots};
 
 /// The load and how long it lasts.
 #[derive(Clone, Debug)]
@@ -302,8 +302,7 @@ pub async fn run(system: &System, load: &Load) -> Report {
         let settled = tokio::time::timeout(Duration::from_secs(5), async {
             loop {
                 let s = hand_state.next_where("the hand", |_| true).await;
-                let d: f64 = (0..3).map(|i| (s.position[i] - near[i]).powi(2)).sum();
-                if s.stamp > since && s.feasible && d.sqrt() < 0.02 {
+                if s.stamp > since && s.feasible && distance(&s.position, &near) < 0.02 {
                     return;
                 }
             }
