@@ -55,8 +55,10 @@
 //!   carries the goals of a `halt` or `retreat` to the controller's reserved
 //!   lane (at most `MAX_ACTION_GOALS` a query); its reply says whether they
 //!   were applied.
-//! - `strata/*/events` is followed (from other sessions) and streamed; the
-//!   supervisor publishes its own `policy` events there.
+//! - `strata/*/events` is followed and streamed, from other sessions and
+//!   from its own (a controller sharing it, as in `strata up`); the
+//!   supervisor publishes its own `policy` events there and streams them
+//!   once.
 //!
 //! ## Policies
 //! See [`policy`]: when a primitive of the active behaviour becomes

@@ -382,22 +382,30 @@ pub(crate) async fn subscribe(session: &zenoh::Session) -> Result<Subscriptions,
             .await
             .map_err(zerr)?,
     );
-    let t = tx.clone();
-    held.push(
-        session
-            .declare_subscriber(keys::every_robot(RobotTopic::Events))
-            .allowed_origin(Locality::Remote)
-            .callback(move |s: Sample| {
-                let at = Instant::now();
-                let Some(robot) = robot_of(&s) else { return };
-                match from_json_slice::<EventMsg>(&s.payload().to_bytes()) {
-                    Ok(event) => send(&t, Input::Event { robot, at, event }),
-                    Err(e) => tracing::debug!(key = %s.key_expr(), error = %e, "unreadable event"),
-                }
-            })
-            .await
-            .map_err(zerr)?,
-    );
+    // Events from other sessions, all of them; from this session (a
+    // controller sharing it, as in `strata up`), all but the `policy`
+    // events this supervisor puts itself and has streamed already.
+    for (origin, keep_policies) in [(Locality::Remote, true), (Locality::SessionLocal, false)] {
+        let t = tx.clone();
+        held.push(
+            session
+                .declare_subscriber(keys::every_robot(RobotTopic::Events))
+                .allowed_origin(origin)
+                .callback(move |s: Sample| {
+                    let at = Instant::now();
+                    let Some(robot) = robot_of(&s) else { return };
+                    match from_json_slice::<EventMsg>(&s.payload().to_bytes()) {
+                        Ok(EventMsg::Policy { .. }) if !keep_policies => {}
+                        Ok(event) => send(&t, Input::Event { robot, at, event }),
+                        Err(e) => {
+                            tracing::debug!(key = %s.key_expr(), error = %e, "unreadable event")
+                        }
+                    }
+                })
+                .await
+                .map_err(zerr)?,
+        );
+    }
     let latest = Arc::new(Latest::default());
     for topic in [PrimitiveTopic::Goal, PrimitiveTopic::State] {
         let slots = latest.clone();

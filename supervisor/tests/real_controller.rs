@@ -47,12 +47,27 @@ struct Rig {
 }
 
 async fn rig() -> Rig {
+    rig_on(Sessions::Two).await
+}
+
+/// Whether the controller has a session of its own or shares the
+/// supervisor's (as in `strata up`).
+#[derive(PartialEq)]
+enum Sessions {
+    Two,
+    Shared,
+}
+
+async fn rig_on(sessions: Sessions) -> Rig {
     let dir = shipped();
     let (session, endpoint) = listening_peer().await;
-    let state = AppState::new(session, config(dir.path())).unwrap();
+    let state = AppState::new(session.clone(), config(dir.path())).unwrap();
     let mut events = state.subscribe();
     let supervisor = strata_supervisor::serve(state).await.unwrap();
-    let session = connected_peer(&endpoint).await;
+    let session = match sessions {
+        Sessions::Two => connected_peer(&endpoint).await,
+        Sessions::Shared => session,
+    };
     let states = session
         .declare_subscriber(RobotKeys::new(ROBOT).primitive_state("right_hand"))
         .await
@@ -177,6 +192,62 @@ async fn an_unreachable_hand_goal_makes_reach_retreat_to_the_reachable_one() {
     assert!(detail.contains(&shown), "{detail} vs {shown}");
     let (_, _, robots) = call(rig.supervisor.state(), "GET", "/v1/robots", None, None).await;
     assert!(robots[0]["policy_reaction"]["count"].as_u64().unwrap() >= 1);
+    rig.stop().await;
+}
+
+/// With the controller on its session, the supervisor streams the
+/// controller's events and reacts to them, and streams each event once
+/// (its own `policy` events are not streamed again as they come back).
+#[tokio::test(flavor = "multi_thread")]
+async fn on_the_controllers_session_the_supervisor_streams_each_event_once() {
+    let mut rig = rig_on(Sessions::Shared).await;
+    let (s, v) = rig
+        .put(
+            "/v1/robots/jvrc1/behaviour",
+            "PUT",
+            json!({"name": "reach"}),
+        )
+        .await;
+    assert_eq!(s, StatusCode::OK, "{v}");
+    let h = rig.hand().await;
+    rig.goal([h[0] + 2.0, h[1], h[2] + 0.3]).await;
+    let mut seen = Vec::new();
+    let kind = |seen: &[String], kind: &str| {
+        let tag = format!("\"type\":\"{kind}\"");
+        seen.iter().filter(|e| e.contains(&tag)).count()
+    };
+    let _ = tokio::time::timeout(SYSTEM_TIMEOUT, async {
+        while kind(&seen, "feasibility") == 0 || kind(&seen, "policy") == 0 {
+            if let AnyEvent::Wire(e) = rig.events.recv().await.unwrap().event {
+                seen.push(serde_json::to_string(&e).unwrap());
+            }
+        }
+    })
+    .await;
+    assert!(
+        kind(&seen, "feasibility") >= 1,
+        "the controller's events are streamed: {seen:?}"
+    );
+    assert!(
+        kind(&seen, "policy") >= 1,
+        "the supervisor reacts: {seen:?}"
+    );
+    let _ = tokio::time::timeout(std::time::Duration::from_millis(500), async {
+        loop {
+            if let AnyEvent::Wire(e) = rig.events.recv().await.unwrap().event {
+                seen.push(serde_json::to_string(&e).unwrap());
+            }
+        }
+    })
+    .await;
+    let mut distinct = seen.clone();
+    distinct.sort();
+    distinct.dedup();
+    assert_eq!(
+        distinct.len(),
+        seen.len(),
+        "an event streamed twice: {seen:?}"
+    );
     rig.stop().await;
 }
 
