@@ -59,6 +59,8 @@ enum Command {
     Teleop(cmd::teleop::TeleopArgs),
     /// Print live events, feasibility flags and margins from Zenoh.
     Watch(cmd::watch::WatchArgs),
+    /// Write a deployment across hosts: certificates, router and role configurations.
+    Deploy(cmd::deploy::DeployArgs),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
@@ -75,6 +77,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Simulator(args) => cmd::simulator::run(args),
         Command::Teleop(args) => cmd::teleop::run(args),
         Command::Watch(args) => cmd::watch::run(args),
+        Command::Deploy(args) => cmd::deploy::run(args),
     }
 }
 

@@ -2,6 +2,7 @@
 //! `pub fn run(args) -> Result<(), CliError>`.
 
 pub mod bench;
+pub mod deploy;
 pub mod fuzz;
 pub mod model;
 pub mod net;

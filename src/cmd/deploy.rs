@@ -1,0 +1,97 @@
+//! `strata deploy init`: a deployment folder for hosts joined by a Zenoh
+//! router over TLS, with access control (`strata_deploy`).
+
+use std::path::PathBuf;
+
+use clap::{Args, Subcommand};
+use strata_deploy::{DEFAULT_ROUTER, DeployError, InitOptions, Role, RouterEndpoint};
+
+use crate::error::CliError;
+
+/// `strata deploy <COMMAND>`.
+#[derive(Debug, Args)]
+pub struct DeployArgs {
+    #[command(subcommand)]
+    command: DeployCommand,
+}
+
+#[derive(Debug, Subcommand)]
+enum DeployCommand {
+    /// Write a certificate authority, a certificate and key per role, the
+    /// router's configuration with the access-control policy, and a Zenoh
+    /// client configuration per role.
+    Init(InitArgs),
+}
+
+/// `strata deploy init --out DIR [...]`.
+#[derive(Debug, Args)]
+pub struct InitArgs {
+    /// The deployment folder (made if missing; must be empty unless --force).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Where the router listens and every client connects: tls/HOST:PORT,
+    /// HOST a DNS name or an IP address (named in the router's certificate).
+    #[arg(long, value_name = "tls/HOST:PORT", default_value = DEFAULT_ROUTER)]
+    router: String,
+    /// A robot id the policy covers (repeatable; default jvrc1).
+    #[arg(long = "robot", value_name = "ID")]
+    robots: Vec<String>,
+    /// Replace the files of a folder that is not empty (its certificates
+    /// and keys are lost).
+    #[arg(long)]
+    force: bool,
+}
+
+/// Runs `strata deploy <COMMAND>`.
+pub fn run(args: DeployArgs) -> Result<(), CliError> {
+    match args.command {
+        DeployCommand::Init(args) => init(args),
+    }
+}
+
+fn cli_error(e: DeployError) -> CliError {
+    match &e {
+        DeployError::Io { path, source } => CliError::WriteOutput {
+            target: path.display().to_string(),
+            message: source.to_string(),
+        },
+        _ if e.is_bad_input() => CliError::Input(e.to_string()),
+        _ => CliError::Service(e.to_string()),
+    }
+}
+
+fn init(args: InitArgs) -> Result<(), CliError> {
+    let options = InitOptions {
+        router: RouterEndpoint::parse(&args.router).map_err(cli_error)?,
+        robots: strata_deploy::robots(&args.robots).map_err(cli_error)?,
+        out: args.out,
+        force: args.force,
+    };
+    let deployment = strata_deploy::init(&options).map_err(cli_error)?;
+    let robots: Vec<&str> = options.robots.iter().map(|r| r.as_str()).collect();
+    println!(
+        "strata deploy init: {} for router {} and robots {}",
+        deployment.dir.display(),
+        options.router,
+        robots.join(", ")
+    );
+    for file in &deployment.files {
+        let name = file.path.file_name().unwrap_or_default().to_string_lossy();
+        let mode = if file.private { "  (mode 0600)" } else { "" };
+        println!("  {name:<18} {}{mode}", file.what);
+    }
+    let dir = deployment.dir.display();
+    println!("next steps:");
+    println!("  router host: zenohd -c {dir}/router.json5  (Zenoh 1.10 built with TLS)");
+    println!(
+        "  each host:   copy ca.pem and its role's <role>.json5, <role>.pem and <role>.key \
+         (roles: {}), keep the paths or edit them in the .json5",
+        Role::ALL.map(Role::name).join(", ")
+    );
+    println!(
+        "  run:         strata controller|simulator|supervisor|teleop|watch \
+         --zenoh-config <role>.json5 (controller, driver, supervisor, operator, observer)"
+    );
+    println!("  keep ca.key off the robots' hosts: whoever holds it can make any role");
+    Ok(())
+}
