@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use clap::{Args, ValueEnum};
 use strata_behaviours::{BehaviourSpecExt, LoadError, behaviour_path, read_behaviour};
-use strata_controller::{Backend, Clock, ControllerConfig, ControllerHandle};
+use strata_controller::{Backend, Clock, ControllerConfig, ControllerHandle, FaultDrill};
 use strata_model::robot::{Base, RobotManifest, urdf_path};
 use strata_schemas::keys::{self, Id, PrimitiveTopic};
 use strata_schemas::{BehaviourSpec, PrimitiveStateMsg, from_json_slice};
@@ -51,6 +51,13 @@ pub struct ControllerArgs {
     /// needs CAP_SYS_NICE or an rtprio limit). Without it, the normal scheduler.
     #[arg(long, value_name = "PRIORITY", value_parser = clap::value_parser!(u8).range(1..=99))]
     pub rt_priority: Option<u8>,
+    /// Rehearse a failure of the control loop: `panic:N` makes cycle N
+    /// panic, `stall:N` hangs it. The robot gets its final damping command,
+    /// the controller's `alive` token goes, a down event says why and the
+    /// process exits 1: what a real failure gets. For drills with the robot
+    /// on its stand, and for tests.
+    #[arg(long, value_name = "panic:CYCLE|stall:CYCLE")]
+    pub fault_drill: Option<FaultDrill>,
 }
 
 impl ControllerArgs {
@@ -61,6 +68,7 @@ impl ControllerArgs {
         config.rate = self.rate;
         config.publish_rate = self.publish_rate.min(self.rate);
         config.realtime_priority = self.rt_priority;
+        config.fault_drill = self.fault_drill;
         config.backend = backend;
         config
             .validate()

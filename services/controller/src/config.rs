@@ -19,6 +19,35 @@ pub const PRIORITY_RANGE: std::ops::RangeInclusive<u8> = 1..=99;
 /// Highest control rate accepted (Hz).
 pub const MAX_RATE: f64 = 10_000.0;
 
+/// A failure of the loop rehearsed on purpose
+/// ([`ControllerConfig::fault_drill`]): the safe stop that follows (final
+/// damping, `alive` withdrawn, down event, [`crate::ControllerHandle::failed`],
+/// a non-zero exit of the CLI) is the one a real failure gets. For drills
+/// with the robot on its stand, and for tests.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FaultDrill {
+    /// Cycle `n` (counted from 0) panics.
+    Panic(u64),
+    /// Cycle `n` hangs until the loop is given up as stalled.
+    Stall(u64),
+}
+
+impl std::str::FromStr for FaultDrill {
+    type Err = String;
+
+    /// `panic:N` or `stall:N`, N the cycle.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = || format!("'{s}' is not a fault drill: expected panic:CYCLE or stall:CYCLE");
+        let (kind, cycle) = s.split_once(':').ok_or_else(bad)?;
+        let cycle = cycle.parse::<u64>().map_err(|_| bad())?;
+        match kind {
+            "panic" => Ok(FaultDrill::Panic(cycle)),
+            "stall" => Ok(FaultDrill::Stall(cycle)),
+            _ => Err(bad()),
+        }
+    }
+}
+
 /// How the loop keeps time.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Clock {
@@ -101,6 +130,9 @@ pub struct ControllerConfig {
     /// Default 250 ms (250 periods at 1 kHz). With the simulated clock at
     /// least [`crate::SIMULATED_STALL_TIMEOUT`], cycles having no deadline.
     pub stall_timeout: Duration,
+    /// A loop failure to rehearse ([`FaultDrill`]); `None` (default) in
+    /// normal running.
+    pub fault_drill: Option<FaultDrill>,
 }
 
 impl ControllerConfig {
@@ -127,6 +159,7 @@ impl ControllerConfig {
             realtime_priority: None,
             max_torque_rate: None,
             stall_timeout: Duration::from_millis(250),
+            fault_drill: None,
         }
     }
 
@@ -255,6 +288,23 @@ mod tests {
         match c.validate() {
             Err(ControllerError::Config { field, .. }) => Some(field),
             _ => None,
+        }
+    }
+
+    #[test]
+    fn a_fault_drill_reads_as_kind_colon_cycle_and_nothing_else() {
+        assert_eq!("panic:12".parse(), Ok(FaultDrill::Panic(12)));
+        assert_eq!("stall:0".parse(), Ok(FaultDrill::Stall(0)));
+        for bad in [
+            "panic",
+            "panic:",
+            "panic:-1",
+            "stall:1.5",
+            "boom:3",
+            ":3",
+            "",
+        ] {
+            assert!(bad.parse::<FaultDrill>().is_err(), "{bad}");
         }
     }
 

@@ -158,7 +158,9 @@ pub mod realtime;
 mod service;
 mod stats;
 
-pub use config::{Backend, Clock, ControllerConfig, MAX_RATE, PRIORITY_RANGE, zenoh_config};
+pub use config::{
+    Backend, Clock, ControllerConfig, FaultDrill, MAX_RATE, PRIORITY_RANGE, zenoh_config,
+};
 pub use error::ControllerError;
 pub use limits::{
     MAX_ACTION_PAYLOAD, MAX_BEHAVIOUR_PAYLOAD, MAX_GOAL_PAYLOAD, MAX_MESSAGE_SIZE,

@@ -16,7 +16,8 @@ use zenoh::pubsub::Subscriber;
 use zenoh::sample::{Sample, SampleKind};
 
 use super::start_parts;
-use crate::realtime::{self, Fault, PanicIn, Sink};
+use crate::FaultDrill;
+use crate::realtime::{self, PanicIn, Sink};
 use crate::{Backend, Clock, ControllerConfig, ControllerHandle};
 
 fn robot() -> Id {
@@ -148,8 +149,8 @@ async fn a_panicking_loop_ends_with_damping_a_down_event_and_the_alive_token_wit
     // Printing the panic (with a backtrace, under RUST_BACKTRACE) takes a
     // while: this test is about the panic, not a stall.
     config.stall_timeout = Duration::from_secs(10);
-    let mut parts = realtime::split(&config).unwrap();
-    parts.rt.fault = Some((1500, Fault::Panic));
+    config.fault_drill = Some(FaultDrill::Panic(1500));
+    let parts = realtime::split(&config).unwrap();
     let (handle, b, alive) = started(config, parts).await;
     let commands = subscribe(&b, keys::command(&robot())).await;
     let events = subscribe(&b, keys::events(&robot())).await;
@@ -157,7 +158,7 @@ async fn a_panicking_loop_ends_with_damping_a_down_event_and_the_alive_token_wit
     next(&commands, |c: &CommandMsg| c.mode == CommandMode::Torque).await;
     next(&commands, |c: &CommandMsg| c.mode == CommandMode::Damping).await;
     let e: EventMsg = next(&events, down).await;
-    assert!(reason(e).contains("panicked: injected at cycle 1500"));
+    assert!(reason(e).contains("panicked: fault drill at cycle 1500"));
     withdrawn(&alive).await;
     let failure = within(handle.failed()).await;
     assert!(failure.contains("panicked"), "{failure}");
@@ -188,8 +189,8 @@ async fn a_stalled_loop_is_declared_dead_after_the_stall_timeout() {
         clock: Clock::RealTime,
     });
     config.stall_timeout = Duration::from_millis(100);
-    let mut parts = realtime::split(&config).unwrap();
-    parts.rt.fault = Some((1000, Fault::Stall));
+    config.fault_drill = Some(FaultDrill::Stall(1000));
+    let parts = realtime::split(&config).unwrap();
     let (handle, b, alive) = started(config, parts).await;
     let events = subscribe(&b, keys::events(&robot())).await;
     let e: EventMsg = next(&events, down).await;

@@ -33,6 +33,8 @@ use strata_model::{LoadedRobot, RobotLoadError};
 use strata_sim::{Obstacle, Simulator, World};
 
 pub use built::Built;
+#[cfg(test)]
+pub(crate) use host::PanicIn;
 pub use host::{
     Host, MAX_REJECTION_REASONS, ParsedAction, ParsedGains, ParsedGoal, ParsedObstacles,
     ParsedState, Prepared, Preparer, REJECTION_INTERVAL, ReadKind, ReadReply, Sink,
@@ -41,8 +43,6 @@ pub use messages::{MAX_NV, StateSample};
 pub(crate) use rt::panic_message;
 pub use rt::{CycleStatus, LoopEnd, LoopOutcome, RtLoop};
 pub use sched::Scheduling;
-#[cfg(test)]
-pub(crate) use {host::PanicIn, rt::Fault};
 
 use crate::config::{Backend, Clock, ControllerConfig};
 use crate::error::ControllerError;
@@ -196,6 +196,7 @@ pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
         settings,
         shared.clone(),
     );
+    rt.fault_drill = config.fault_drill;
     rt.init_obstacles(prepared.obstacles());
     let host = Host::new(
         config.robot.clone(),

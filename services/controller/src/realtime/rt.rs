@@ -15,7 +15,7 @@ use strata_sim::Simulator;
 use super::Shared;
 use super::built::Built;
 use super::messages::{Back, CommandOut, Input, LoopEvent, MAX_NV, Output, StateSample};
-use crate::config::Clock;
+use crate::config::{Clock, FaultDrill};
 use crate::stats::{Histogram, LoopStats};
 
 /// Reserved-lane inputs applied per cycle at most (the rest wait for the
@@ -147,16 +147,6 @@ pub struct LoopOutcome {
     pub end: LoopEnd,
 }
 
-/// A fault injected into the loop by the crate's tests.
-#[cfg(test)]
-#[derive(Clone, Copy, Debug)]
-pub(crate) enum Fault {
-    /// The cycle panics.
-    Panic,
-    /// The cycle hangs until the loop is aborted.
-    Stall,
-}
-
 /// The control loop. [`RtLoop::cycle`] is one cycle; [`RtLoop::run`] paces
 /// cycles until shutdown on the thread that calls it.
 pub struct RtLoop {
@@ -206,8 +196,8 @@ pub struct RtLoop {
     stopped: bool,
     /// Why the loop stopped by itself (a simulator failure, an abort).
     failure: Option<&'static str>,
-    #[cfg(test)]
-    pub(crate) fault: Option<(u64, Fault)>,
+    /// A failure to rehearse (`ControllerConfig::fault_drill`).
+    pub(crate) fault_drill: Option<FaultDrill>,
 }
 
 /// Clamps each torque to its actuator's limit `effort[i]`; a non-finite
@@ -304,8 +294,7 @@ impl RtLoop {
             settings,
             stopped: false,
             failure: None,
-            #[cfg(test)]
-            fault: None,
+            fault_drill: None,
         }
     }
 
@@ -377,11 +366,13 @@ impl RtLoop {
         send(&mut self.rings.outputs, &mut self.dropped_outputs, stats);
     }
 
-    #[cfg(test)]
-    fn inject(&mut self) {
-        match self.fault {
-            Some((at, Fault::Panic)) if self.cycle == at => panic!("injected at cycle {at}"),
-            Some((at, Fault::Stall)) if self.cycle == at => {
+    /// Rehearses the drilled failure at its cycle.
+    fn drill(&mut self) {
+        match self.fault_drill {
+            Some(FaultDrill::Panic(at)) if self.cycle == at => {
+                panic!("fault drill at cycle {at}")
+            }
+            Some(FaultDrill::Stall(at)) if self.cycle == at => {
                 while !self.shared.abort.load(Ordering::Acquire) {
                     std::thread::sleep(Duration::from_millis(1));
                 }
@@ -395,8 +386,9 @@ impl RtLoop {
         if self.stopped {
             return CycleStatus::Stopped;
         }
-        #[cfg(test)]
-        self.inject();
+        if self.fault_drill.is_some() {
+            self.drill();
+        }
         let start = Instant::now();
         self.read_state();
         self.apply_inputs();

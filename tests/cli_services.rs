@@ -1,0 +1,62 @@
+//! `strata controller` and `strata up` when the control loop dies (issue
+//! 14, item 4): the process exits 1 and says why, after the safe stop.
+//! The failure is a `--fault-drill`; what the robot gets (the final damping
+//! command, the withdrawn token, the down event) is shown by the
+//! controller's own tests.
+mod cli_support;
+
+use std::time::Duration;
+
+use cli_support::strata;
+
+/// Runs `strata <args>` on loopback ports of its own and returns its exit
+/// code and stderr.
+fn died(args: &[&str]) -> (Option<i32>, String) {
+    let out = strata()
+        .args(args)
+        .args(["--zenoh-listen", "tcp/127.0.0.1:0"])
+        .timeout(Duration::from_secs(120))
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_controller_whose_loop_panics_exits_1_with_the_reason() {
+    let (code, stderr) = died(&["controller", "--fault-drill", "panic:300"]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("the control loop died") && stderr.contains("fault drill at cycle 300"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn strata_up_whose_loop_stalls_exits_1_with_the_reason() {
+    let state = tempfile::tempdir().unwrap();
+    let state_dir = state.path().to_str().unwrap();
+    let (code, stderr) = died(&[
+        "up",
+        "--fault-drill",
+        "stall:300",
+        "--http",
+        "127.0.0.1:0",
+        "--state-dir",
+        state_dir,
+    ]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("the control loop died") && stderr.contains("stalled"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_malformed_fault_drill_is_bad_input() {
+    let (code, stderr) = died(&["controller", "--fault-drill", "explode:3"]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("panic:CYCLE or stall:CYCLE"), "{stderr}");
+}
