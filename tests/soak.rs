@@ -8,7 +8,29 @@ mod load;
 
 use std::time::Duration;
 
+use common::{System, behaviour, repo_robots};
 use load::{Load, Report};
+use strata_schemas::keys::Id;
+
+/// JVRC-1's controller (in-process simulator on the simulated clock) and
+/// the supervisor, on a loopback router.
+async fn system() -> System {
+    let robots = repo_robots();
+    let mut system = System::start(&robots, &[]).await;
+    let mut cfg = strata_controller::ControllerConfig::new(
+        Id::new("jvrc1").unwrap(),
+        robots.join("jvrc1"),
+        behaviour(&robots, "jvrc1", "stand"),
+    );
+    cfg.backend = strata_controller::Backend::InProcess {
+        sim: strata_sim::SimConfig::default(),
+        clock: strata_controller::Clock::Simulated,
+    };
+    let controller = system.start_controller_with(cfg).await;
+    system.controllers.push(Some(controller));
+    system.wait_alive_in_supervisor("jvrc1").await;
+    system
+}
 
 fn assert_held(report: &Report, load: &Load) {
     assert!(report.controller_alive, "the controller died\n{report}");
@@ -18,6 +40,7 @@ fn assert_held(report: &Report, load: &Load) {
         "a retreat did not come\n{report}"
     );
     assert!(report.retreats_asked >= 2, "{report}");
+    assert!(report.standing(), "the robot fell\n{report}");
     assert_eq!(report.http_failed, 0, "{report}");
     assert!(report.http_ok > 0, "{report}");
     assert_eq!(report.sse_events.len(), load.sse_subscribers);
@@ -35,7 +58,7 @@ fn assert_held(report: &Report, load: &Load) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn under_a_goal_flood_http_and_sse_load_the_retreat_policy_still_acts() {
-    let system = load::system(strata_controller::Clock::Simulated).await;
+    let system = system().await;
     let load = Load {
         duration: Duration::from_secs(4),
         http_clients: 10,
@@ -45,7 +68,7 @@ async fn under_a_goal_flood_http_and_sse_load_the_retreat_policy_still_acts() {
         goal_rate: 2_000.0,
         ..Load::soak()
     };
-    let report = load::run(&system, &load).await;
+    let report = load::run(&system, &load, std::process::id()).await;
     println!("{report}");
     assert_held(&report, &load);
 }

@@ -84,7 +84,7 @@ pub struct System {
     pub robots: PathBuf,
     pub simulator: Option<strata_simulator::SimulatorHandle>,
     endpoint: String,
-    _router: zenoh::Session,
+    _router: Option<zenoh::Session>,
     pub controllers: Vec<Option<ControllerHandle>>,
     pub supervisor: Option<SupervisorHandle>,
     pub http: SocketAddr,
@@ -110,7 +110,7 @@ impl System {
             robots: robots.to_path_buf(),
             simulator: None,
             endpoint,
-            _router: router,
+            _router: Some(router),
             controllers: Vec::new(),
             supervisor: None,
             http: SocketAddr::from(([127, 0, 0, 1], 0)),
@@ -129,6 +129,28 @@ impl System {
             system.wait_alive_in_supervisor(id).await;
         }
         system
+    }
+
+    /// A client of services that run elsewhere (another process): Zenoh
+    /// peers connect to `endpoint`, HTTP goes to `http`. Nothing is started.
+    pub async fn attach(robots: &Path, endpoint: &str, http: SocketAddr) -> System {
+        let client = within("a client session", zenoh::open(peer_config(endpoint)))
+            .await
+            .unwrap();
+        System {
+            robots: robots.to_path_buf(),
+            simulator: None,
+            endpoint: endpoint.to_string(),
+            _router: None,
+            controllers: Vec::new(),
+            supervisor: None,
+            http,
+            client,
+            web: reqwest::Client::builder()
+                .timeout(SYSTEM_TIMEOUT)
+                .build()
+                .unwrap(),
+        }
     }
 
     /// The multi-process set-up, each part on its own session: the
@@ -360,6 +382,18 @@ impl<T: DeserializeOwned> Messages<T> {
             }
         })
         .await
+    }
+
+    /// The newest message queued that parses as a `T` (the older ones are
+    /// read and dropped), if any.
+    pub fn latest(&self) -> Option<T> {
+        let mut latest = None;
+        while let Ok(Some(s)) = self.samples.try_recv() {
+            if let Ok(m) = from_json_slice::<T>(&s.payload().to_bytes()) {
+                latest = Some(m);
+            }
+        }
+        latest
     }
 }
 

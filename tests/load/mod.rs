@@ -20,11 +20,16 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use futures_util::StreamExt;
-use serde_json::json;
+use serde_json::{Value, json};
 use strata_schemas::keys::Id;
 use strata_schemas::{EventMsg, TelemetryMsg, from_json_slice, keys};
 
-use crate::common::{System, TOKEN, behaviour, distance, repo_robots};
+use crate::common::{System, TOKEN, distance};
+
+/// How near the reachable goal the hand must be before the unreachable one
+/// is sent (m): near enough that it is the goal in force when the hand was
+/// last feasible, which is all the retreat needs.
+const SETTLED: f64 = 0.05;
 
 /// The load and how long it lasts.
 #[derive(Clone, Debug)]
@@ -73,6 +78,15 @@ pub struct Report {
     pub reactions_ms: Vec<f64>,
     /// Retreats asked for that no policy event answered.
     pub retreats_missed: u64,
+    /// Rounds in which the hand did not come near the reachable goal
+    /// within 5 s (no retreat asked): the last state's stamp, distance to
+    /// the goal and feasibility.
+    pub unsettled: Vec<Option<(f64, f64, bool)>>,
+    /// The hip's height and the centre of mass's horizontal position
+    /// (`[z, x, y]`: the `hip` and `com` primitives' states) at the end of
+    /// the warm-up and at the end.
+    pub pose_start: Option<Vec<f64>>,
+    pub pose_end: Option<Vec<f64>>,
     /// The controller's telemetry at the end of the warm-up and at the end.
     pub telemetry_start: Option<TelemetryMsg>,
     pub telemetry_end: Option<TelemetryMsg>,
@@ -83,6 +97,10 @@ pub struct Report {
     pub rss_end_kib: u64,
     pub controller_alive: bool,
     pub supervisor_healthy: bool,
+    /// The supervisor's own reaction times at the end (`policy_reaction`
+    /// of `GET /v1/robots`: from its receipt of the flag to the
+    /// controller's reply).
+    pub supervisor_reaction: Value,
 }
 
 impl Report {
@@ -105,6 +123,18 @@ impl Report {
     /// warm-up (KiB): what a leak would keep adding.
     pub fn rss_late_growth_kib(&self) -> i64 {
         self.rss_end_kib as i64 - self.rss_mid_kib as i64
+    }
+
+    /// Whether the robot is still up at the end: its hip within 10 % of
+    /// its height after the warm-up, and its centre of mass within 0.2 m
+    /// of where it was horizontally.
+    pub fn standing(&self) -> bool {
+        match (&self.pose_start, &self.pose_end) {
+            (Some(a), Some(b)) if a.len() == 3 && b.len() == 3 => {
+                (b[0] - a[0]).abs() < 0.1 * a[0] && (b[1] - a[1]).hypot(b[2] - a[2]) < 0.2
+            }
+            _ => false,
+        }
     }
 
     /// Telemetry counter growth over the run.
@@ -143,13 +173,29 @@ impl std::fmt::Display for Report {
         )?;
         writeln!(
             f,
-            "  retreats          {} asked, {} answered, {} missed; reaction p50 {}, p99 {}, max {}",
+            "  retreats          {} asked, {} answered, {} missed ({} rounds unsettled); reaction p50 {}, p99 {}, max {}",
             self.retreats_asked,
             self.reactions_ms.len(),
             self.retreats_missed,
+            self.unsettled.len(),
             ms(0.5),
             ms(0.99),
             ms(1.0)
+        )?;
+        for (stamp, d, feasible) in self.unsettled.iter().flatten() {
+            writeln!(
+                f,
+                "    unsettled: at {stamp:.2} s the hand was {d:.3} m from the goal, feasible {feasible}"
+            )?;
+        }
+        let at =
+            |c: &Option<Vec<f64>>| c.as_ref().map_or("-".to_string(), |c| format!("{:.3?}", c));
+        writeln!(
+            f,
+            "  hip z, CoM x y    {} -> {} (standing: {})",
+            at(&self.pose_start),
+            at(&self.pose_end),
+            self.standing()
         )?;
         if let Some(t) = &self.telemetry_end {
             writeln!(f, "  controller        {t}")?;
@@ -171,6 +217,12 @@ impl std::fmt::Display for Report {
             self.rss_growth_kib(),
             self.rss_late_growth_kib()
         )?;
+        let r = &self.supervisor_reaction;
+        writeln!(
+            f,
+            "  supervisor's own  {} reactions, max {} ms, histogram {} (<= 0.1, 0.5, 1, 2, 5, 10, > 10 ms)",
+            r["count"], r["max_ms"], r["histogram"]
+        )?;
         write!(
             f,
             "  alive at the end  controller {}, supervisor {}",
@@ -179,34 +231,13 @@ impl std::fmt::Display for Report {
     }
 }
 
-/// This process's resident set (KiB), from `/proc/self/statm`.
-pub fn resident_kib() -> u64 {
-    let pages = std::fs::read_to_string("/proc/self/statm")
+/// The resident set (KiB) of process `pid`, from `/proc/<pid>/statm`.
+pub fn resident_kib(pid: u32) -> u64 {
+    let pages = std::fs::read_to_string(format!("/proc/{pid}/statm"))
         .ok()
         .and_then(|s| s.split_whitespace().nth(1)?.parse::<u64>().ok())
         .unwrap_or(0);
     pages * 4
-}
-
-/// The system of the soak: JVRC-1's controller (in-process simulator, on
-/// `clock`: simulated in the test suite, real time in the bench) and the
-/// supervisor, on a loopback router.
-pub async fn system(clock: strata_controller::Clock) -> System {
-    let robots = repo_robots();
-    let mut system = System::start(&robots, &[]).await;
-    let mut cfg = strata_controller::ControllerConfig::new(
-        Id::new("jvrc1").unwrap(),
-        robots.join("jvrc1"),
-        behaviour(&robots, "jvrc1", "stand"),
-    );
-    cfg.backend = strata_controller::Backend::InProcess {
-        sim: strata_sim::SimConfig::default(),
-        clock,
-    };
-    let controller = system.start_controller_with(cfg).await;
-    system.controllers.push(Some(controller));
-    system.wait_alive_in_supervisor("jvrc1").await;
-    system
 }
 
 /// Counters the load tasks share.
@@ -219,8 +250,9 @@ struct Counters {
 }
 
 /// Runs `load` against `system` (JVRC-1 running `reach`, activated here)
-/// and reports. Every task stops at the end of the run.
-pub async fn run(system: &System, load: &Load) -> Report {
+/// and reports; the memory is that of process `service` (this one when
+/// the services run in it). Every task stops at the end of the run.
+pub async fn run(system: &System, load: &Load, service: u32) -> Report {
     assert_eq!(system.activate("jvrc1", "reach").await.0, 200);
     let robot = Id::new("jvrc1").unwrap();
     let telemetry = system.subscribe(&keys::telemetry(&robot)).await;
@@ -236,6 +268,13 @@ pub async fn run(system: &System, load: &Load) -> Report {
         .next_where("the hand's state", |s| s.rows == 3)
         .await;
     let reachable = start_hand.position.clone();
+    let hip = system
+        .states(&keys::primitive_state(&robot, &Id::new("hip").unwrap()))
+        .await;
+    let com = system
+        .states(&keys::primitive_state(&robot, &Id::new("com").unwrap()))
+        .await;
+    let pose = || Some([hip.latest()?.position, com.latest()?.position].concat());
     let latest_telemetry = |samples: &crate::common::Samples| {
         let mut last = None;
         while let Ok(Some(s)) = samples.try_recv() {
@@ -282,33 +321,40 @@ pub async fn run(system: &System, load: &Load) -> Report {
     // first quarter, at most 10 s), when buffers and caches have filled.
     let warm_up = (load.duration / 4).min(Duration::from_secs(10));
     let (mut telemetry_start, mut rss_start_kib, mut rss_mid_kib) = (None, 0, 0);
+    let mut pose_start = None;
     let halfway = warm_up + (load.duration - warm_up) / 2;
     let (mut asked, mut missed, mut reactions) = (0u64, 0u64, Vec::new());
+    let mut unsettled = Vec::new();
     let mut since = 0.0;
     while started.elapsed() < load.duration {
         if telemetry_start.is_none() && started.elapsed() >= warm_up {
             telemetry_start = latest_telemetry(&telemetry);
-            rss_start_kib = resident_kib();
+            rss_start_kib = resident_kib(service);
+            pose_start = pose();
         }
         if rss_mid_kib == 0 && started.elapsed() >= halfway {
-            rss_mid_kib = resident_kib();
+            rss_mid_kib = resident_kib(service);
         }
         let round = Instant::now();
-        // A reachable goal first, held until the hand is there and
+        // A reachable goal first, held until the hand is near it and
         // feasible (in a state published after the last retreat: the
         // stream keeps older ones): the goal the retreat must come back to.
         let near = [reachable[0] + 0.05, reachable[1], reachable[2] + 0.05];
         system.put(&hand_key, &json!({ "position": near })).await;
+        let mut last = None;
         let settled = tokio::time::timeout(Duration::from_secs(5), async {
             loop {
                 let s = hand_state.next_where("the hand", |_| true).await;
-                if s.stamp > since && s.feasible && distance(&s.position, &near) < 0.02 {
+                let d = distance(&s.position, &near);
+                if s.stamp > since && s.feasible && d < SETTLED {
                     return;
                 }
+                last = Some((s.stamp, d, s.feasible));
             }
         })
         .await;
         if settled.is_err() {
+            unsettled.push(last);
             continue;
         }
         while events.try_recv().ok().flatten().is_some() {}
@@ -327,8 +373,9 @@ pub async fn run(system: &System, load: &Load) -> Report {
         }
     }
     let seconds = started.elapsed().as_secs_f64();
-    let rss_end_kib = resident_kib();
+    let rss_end_kib = resident_kib(service);
     let telemetry_end = latest_telemetry(&telemetry);
+    let pose_end = pose();
     stop.store(true, Ordering::Release);
     for t in tasks {
         let _ = t.await;
@@ -340,10 +387,12 @@ pub async fn run(system: &System, load: &Load) -> Report {
     sse_events.sort_unstable();
     reactions.sort_by(f64::total_cmp);
     let (status, robots) = system.get_json("/v1/robots").await;
-    let controller_alive = status == 200
-        && robots
-            .as_array()
-            .is_some_and(|a| a.iter().any(|r| r["id"] == "jvrc1" && r["alive"] == true));
+    let jvrc1 = robots
+        .as_array()
+        .and_then(|a| a.iter().find(|r| r["id"] == "jvrc1"))
+        .cloned()
+        .unwrap_or_default();
+    let controller_alive = status == 200 && jvrc1["alive"] == true;
     let supervisor_healthy = system
         .web
         .get(system.url("/healthz"))
@@ -360,6 +409,9 @@ pub async fn run(system: &System, load: &Load) -> Report {
         retreats_asked: asked,
         reactions_ms: reactions,
         retreats_missed: missed,
+        unsettled,
+        pose_start,
+        pose_end,
         telemetry_start,
         telemetry_end,
         rss_start_kib,
@@ -367,6 +419,7 @@ pub async fn run(system: &System, load: &Load) -> Report {
         rss_end_kib,
         controller_alive,
         supervisor_healthy,
+        supervisor_reaction: jvrc1["policy_reaction"].clone(),
     }
 }
 
