@@ -61,6 +61,8 @@ enum Command {
     Watch(cmd::watch::WatchArgs),
     /// Write a deployment across hosts: certificates, router and role configurations.
     Deploy(cmd::deploy::DeployArgs),
+    /// Run a Zenoh router from a configuration file (e.g. a deployment's router.json5).
+    Router(cmd::router::RouterArgs),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
@@ -78,6 +80,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Teleop(args) => cmd::teleop::run(args),
         Command::Watch(args) => cmd::watch::run(args),
         Command::Deploy(args) => cmd::deploy::run(args),
+        Command::Router(args) => cmd::router::run(args),
     }
 }
 

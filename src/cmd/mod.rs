@@ -7,6 +7,7 @@ pub mod fuzz;
 pub mod model;
 pub mod net;
 pub mod robot;
+pub mod router;
 pub mod scenario;
 pub mod services;
 pub mod sim;

@@ -25,8 +25,9 @@
 //! - The CA key stays in the folder; keep it off the robots' hosts.
 //! - No revocation: a lost key means a new deployment (or a policy without
 //!   that role's subject).
-//! - The files open with any Zenoh 1.10 (`zenoh::Config::from_file`), but
-//!   a session over them needs Zenoh's `transport_tls` feature.
+//! - The files open with any Zenoh 1.10 (`zenoh::Config::from_file`); a
+//!   session over them needs Zenoh's `transport_tls` feature, which
+//!   Strata's build has.
 
 #![warn(missing_docs)]
 

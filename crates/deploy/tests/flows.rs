@@ -2,10 +2,11 @@
 //! (a declared publisher reaching a wildcard subscription, queries and
 //! replies, liveliness) pass and the denied ones do not.
 //!
-//! This build of Zenoh has no TLS transport yet (issue 13 item 1), so the
-//! router listens on loopback TCP and each role's subject is its session's
-//! Zenoh id instead of its certificate's common name; the rules, policies
-//! and the router's enforcement are the ones a TLS deployment gets.
+//! Here the router listens on loopback TCP and each role's subject is its
+//! session's Zenoh id instead of its certificate's common name, so that
+//! every flow of the matrix is cheap to run; the rules, policies and the
+//! router's enforcement are the ones a TLS deployment gets, and
+//! `tests/tls.rs` runs the written files as they are, over TLS.
 
 use std::collections::HashMap;
 use std::time::Duration;
