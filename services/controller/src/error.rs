@@ -38,6 +38,15 @@ pub enum ControllerError {
     /// The in-process simulator could not be set up.
     #[error("simulator: {0}")]
     Sim(#[from] strata_sim::SimError),
+    /// Another controller holds the robot's `alive` token: two loops would
+    /// command one robot.
+    #[error(
+        "robot '{robot}' already has a running controller (its strata/{robot}/alive token is declared); stop it first, or give this robot another id"
+    )]
+    RobotAlive {
+        /// The robot id.
+        robot: String,
+    },
     /// A Zenoh declaration failed.
     #[error("zenoh: {0}")]
     Zenoh(String),

@@ -346,6 +346,7 @@ pub(crate) async fn start_parts(
 ) -> Result<ControllerHandle, ControllerError> {
     let Parts { host, rt, shared } = parts;
     let robot = config.robot.clone();
+    refuse_if_alive(&session, &robot).await?;
     let model = host.model().clone();
     let host: SharedHost = Arc::new(Mutex::new(host));
 
@@ -375,6 +376,30 @@ pub(crate) async fn start_parts(
     handle.watch_loop(&config, ended, failed_tx);
     handle.announce().await?;
     Ok(handle)
+}
+
+/// The longest [`refuse_if_alive`] waits for the replies (it ends as soon
+/// as Zenoh says they are all in).
+const ALIVE_QUERY_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// Refuses `robot` when another controller's `alive` token for it is
+/// declared (seen by this session: through a router, or once the peers
+/// have met). Two controllers starting at the same instant can both pass.
+async fn refuse_if_alive(session: &zenoh::Session, robot: &Id) -> Result<(), ControllerError> {
+    let replies = session
+        .liveliness()
+        .get(keys::alive(robot))
+        .timeout(ALIVE_QUERY_TIMEOUT)
+        .await
+        .map_err(zenoh_error)?;
+    while let Ok(reply) = replies.recv_async().await {
+        if reply.result().is_ok() {
+            return Err(ControllerError::RobotAlive {
+                robot: robot.to_string(),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Spawns the control thread (`strata-rt-<robot>`), which schedules itself

@@ -31,6 +31,30 @@ async fn the_primitives_listing_names_every_primitive_with_its_kind_and_level() 
 }
 
 #[tokio::test(flavor = "multi_thread")]
+async fn a_second_controller_for_a_robot_that_is_alive_is_refused_and_the_first_runs_on() {
+    let (first, _a, b) = controller(sim_config()).await;
+    let second = within(strata_controller::start(b.clone(), sim_config())).await;
+    match second {
+        Err(e @ strata_controller::ControllerError::RobotAlive { .. }) => {
+            assert!(
+                e.to_string().contains("already has a running controller"),
+                "{e}"
+            );
+        }
+        Err(e) => panic!("refused for another reason: {e}"),
+        Ok(_) => panic!("a second controller for jvrc1 started"),
+    }
+    assert!(get(&b, &keys::primitives(&robot()), None).await.is_ok());
+    assert!(first.failure().is_none());
+    first.shutdown().await;
+    // Once the first is gone, the id is free again.
+    let again = within(strata_controller::start(b, sim_config()))
+        .await
+        .unwrap();
+    again.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
 async fn state_publications_carry_name_kind_position_activity_feasibility_margin_and_stamp() {
     let (a, b) = pair().await;
     let states = subscribe(&b, keys::every_primitive(&robot(), PrimitiveTopic::State)).await;
