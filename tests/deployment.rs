@@ -3,13 +3,17 @@
 //! `strata controller --zenoh-config controller.json5`, and clients in this
 //! test opened from the `operator` and `observer` files. The observer reads
 //! the controller's telemetry through the router; its goals never reach
-//! the loop, the operator's do.
+//! the loop, the operator's do. With `strata supervisor` too, a router
+//! restart moves nothing: the supervisor keeps the running behaviour and
+//! the goals in force, and sends nothing (issue 13, item 7).
 
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use strata_schemas::{TelemetryMsg, from_json_slice};
+use futures_util::StreamExt;
+use strata_schemas::{PrimitiveStateMsg, TelemetryMsg, from_json_slice};
 use strata_testkit::net::within;
 
 /// A child process killed when dropped.
@@ -34,6 +38,72 @@ fn strata(args: &[&str], dir: &Path) -> Running {
     Running(child)
 }
 
+/// `strata deploy init` for a router on a free loopback port, in
+/// `dir/deploy`; the folder and the port.
+fn deploy(dir: &Path) -> (std::path::PathBuf, u16) {
+    let port = free_port();
+    let router = format!("tls/127.0.0.1:{port}");
+    let out = dir.join("deploy");
+    let init = Command::new(env!("CARGO_BIN_EXE_strata"))
+        .args(["deploy", "init", "--router", &router, "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        init.status.success(),
+        "{}",
+        String::from_utf8_lossy(&init.stderr)
+    );
+    (out, port)
+}
+
+/// `strata router` for the deployment in `out`, once it accepts
+/// connections on `port` (a client started before would give up).
+async fn router(out: &Path, port: u16, dir: &Path) -> Running {
+    let running = strata(&["router", "--config", &role(out, "router")], dir);
+    within(async {
+        while tokio::net::TcpStream::connect(("127.0.0.1", port))
+            .await
+            .is_err()
+        {
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    })
+    .await;
+    running
+}
+
+/// `strata controller` for JVRC-1 running `reach`, as the `controller` role.
+fn controller(out: &Path, dir: &Path) -> Running {
+    let repo = env!("CARGO_MANIFEST_DIR");
+    strata(
+        &[
+            "controller",
+            "--robots",
+            &format!("{repo}/robots"),
+            "--behaviour",
+            "reach",
+            "--zenoh-config",
+            &role(out, "controller"),
+        ],
+        dir,
+    )
+}
+
+/// A client session of `name`'s role, retried until the router listens.
+async fn open(out: &Path, name: &str) -> zenoh::Session {
+    let config = zenoh::Config::from_file(role(out, name)).unwrap();
+    within(async {
+        loop {
+            if let Ok(s) = zenoh::open(config.clone()).await {
+                return s;
+            }
+            tokio::time::sleep(Duration::from_millis(200)).await;
+        }
+    })
+    .await
+}
+
 fn free_port() -> u16 {
     let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     l.local_addr().unwrap().port()
@@ -55,49 +125,11 @@ async fn telemetry(
 async fn through_the_router_over_tls_only_the_operator_s_goals_reach_the_loop() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let router = format!("tls/127.0.0.1:{}", free_port());
-    let out = d.join("deploy");
-    let init = Command::new(env!("CARGO_BIN_EXE_strata"))
-        .args(["deploy", "init", "--router", &router, "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        init.status.success(),
-        "{}",
-        String::from_utf8_lossy(&init.stderr)
-    );
-    let _router = strata(&["router", "--config", &role(&out, "router")], d);
-    let repo = env!("CARGO_MANIFEST_DIR");
-    let _controller = strata(
-        &[
-            "controller",
-            "--robots",
-            &format!("{repo}/robots"),
-            "--behaviour",
-            "reach",
-            "--zenoh-config",
-            &role(&out, "controller"),
-        ],
-        d,
-    );
-    // The clients retry until the router listens.
-    let open = |name: &str| {
-        let config = zenoh::Config::from_file(role(&out, name)).unwrap();
-        async move {
-            within(async {
-                loop {
-                    if let Ok(s) = zenoh::open(config.clone()).await {
-                        return s;
-                    }
-                    tokio::time::sleep(Duration::from_millis(200)).await;
-                }
-            })
-            .await
-        }
-    };
-    let observer = open("observer").await;
-    let operator = open("operator").await;
+    let (out, port) = deploy(d);
+    let _router = router(&out, port, d).await;
+    let _controller = controller(&out, d);
+    let observer = open(&out, "observer").await;
+    let operator = open(&out, "operator").await;
     let sub = within(observer.declare_subscriber("strata/jvrc1/telemetry"))
         .await
         .unwrap();
@@ -121,4 +153,147 @@ async fn through_the_router_over_tls_only_the_operator_s_goals_reach_the_loop() 
         }
     })
     .await;
+}
+
+/// The hand's position in its next state with three rows.
+async fn hand(
+    states: &zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+) -> [f64; 3] {
+    within(async {
+        loop {
+            let s = states.recv_async().await.unwrap();
+            let m: PrimitiveStateMsg = from_json_slice(&s.payload().to_bytes()).unwrap();
+            if m.rows == 3 {
+                return [m.position[0], m.position[1], m.position[2]];
+            }
+        }
+    })
+    .await
+}
+
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
+}
+
+/// `GET /v1/robots`: whether jvrc1 is alive in the supervisor, and its
+/// active behaviour.
+async fn supervised(web: &reqwest::Client, http: &str) -> (bool, String) {
+    let Ok(r) = web.get(format!("http://{http}/v1/robots")).send().await else {
+        return (false, String::new());
+    };
+    let robots: serde_json::Value = r.json().await.unwrap_or_default();
+    let jvrc1 = robots
+        .as_array()
+        .and_then(|a| a.iter().find(|r| r["id"] == "jvrc1"))
+        .cloned()
+        .unwrap_or_default();
+    let active = jvrc1["active_behaviour"].as_str().unwrap_or("").to_string();
+    (jvrc1["alive"] == true, active)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_router_restart_under_a_teleop_goal_moves_nothing_and_sends_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (out, port) = deploy(d);
+    let first_router = router(&out, port, d).await;
+    let _controller = controller(&out, d);
+    let http = format!("127.0.0.1:{}", free_port());
+    let repo = env!("CARGO_MANIFEST_DIR");
+    let supervisor = Command::new(env!("CARGO_BIN_EXE_strata"))
+        .args([
+            "supervisor",
+            "--robots",
+            &format!("{repo}/robots"),
+            "--http",
+            &http,
+        ])
+        .args(["--zenoh-config", &role(&out, "supervisor"), "--state-dir"])
+        .arg(d.join("state"))
+        .env("STRATA_TOKEN", "flap")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let _supervisor = Running(supervisor);
+    let web = reqwest::Client::new();
+    within(async {
+        while supervised(&web, &http).await != (true, "reach".to_string()) {
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    })
+    .await;
+    // Everything the supervisor streams from here on.
+    let streamed = Arc::new(Mutex::new(String::new()));
+    let events = web
+        .get(format!("http://{http}/v1/events?robot=jvrc1"))
+        .bearer_auth("flap")
+        .send()
+        .await
+        .unwrap();
+    let log = streamed.clone();
+    tokio::spawn(async move {
+        let mut body = events.bytes_stream();
+        while let Some(Ok(chunk)) = body.next().await {
+            log.lock()
+                .unwrap()
+                .push_str(&String::from_utf8_lossy(&chunk));
+        }
+    });
+    let observer = open(&out, "observer").await;
+    let operator = open(&out, "operator").await;
+    let states = within(observer.declare_subscriber("strata/jvrc1/primitives/right_hand/state"))
+        .await
+        .unwrap();
+    let start = hand(&states).await;
+    let goal = [start[0] + 0.04, start[1], start[2] + 0.04];
+    let payload = serde_json::json!({ "position": goal }).to_string();
+    within(async {
+        loop {
+            operator
+                .put("strata/jvrc1/primitives/right_hand/goal", payload.clone())
+                .await
+                .unwrap();
+            if distance(hand(&states).await, goal) < 0.005 {
+                return;
+            }
+        }
+    })
+    .await;
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    while states.try_recv().ok().flatten().is_some() {}
+    let held = hand(&states).await;
+
+    drop(first_router);
+    within(async {
+        while supervised(&web, &http).await.0 {
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    })
+    .await;
+    let _router = router(&out, port, d).await;
+    within(async {
+        while supervised(&web, &http).await != (true, "reach".to_string()) {
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    })
+    .await;
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    while states.try_recv().ok().flatten().is_some() {}
+    let after = hand(&states).await;
+    assert!(
+        distance(after, held) < 0.005,
+        "the hand moved {:.4} m",
+        distance(after, held)
+    );
+    let log = streamed.lock().unwrap().clone();
+    assert!(
+        log.contains("\"status\":\"up\""),
+        "the supervisor saw the controller come back: {log}"
+    );
+    assert!(
+        !log.contains("reapplied"),
+        "the behaviour was sent again: {log}"
+    );
 }

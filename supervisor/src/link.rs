@@ -756,36 +756,60 @@ async fn actions_applied(
     Ok(())
 }
 
-/// A controller came up: re-apply the active behaviour, or adopt the
-/// controller's when the supervisor knows none.
+/// A controller came up (or back). The behaviour it runs is read first:
+/// the supervisor's own still running there (a link flap, a router
+/// restart) is kept as it is, with the goals in force read from the
+/// controller and nothing sent, so nothing moves that was not commanded;
+/// one the supervisor had not recorded is adopted; a controller that came
+/// back running another (a restart with its default) gets the
+/// supervisor's applied again.
 async fn controller_up(state: AppState, robot: Arc<Robot>) {
+    let running = match active_behaviour(&state, &robot).await {
+        Ok(spec) => spec,
+        Err(e) => {
+            tracing::warn!(robot = %robot.id, detail = %e.detail, "reading the controller's behaviour failed");
+            return;
+        }
+    };
     match robot.with_live(|l| l.active.clone()) {
-        Some(spec) => {
+        Some(ours) if ours != running => {
             if let Err(e) =
-                activate(&state, &robot, &spec, ActivationSource::Reapplied, || {}).await
+                activate(&state, &robot, &ours, ActivationSource::Reapplied, || {}).await
             {
                 tracing::warn!(robot = %robot.id, detail = %e.detail, "re-applying the active behaviour failed");
             }
         }
-        None => match active_behaviour(&state, &robot).await {
-            Ok(spec) => {
-                let adopted = robot.with_live(|l| l.active.is_none());
-                if adopted {
-                    let name = spec.name.clone();
-                    robot.set_active(spec);
-                    state.broadcast(
-                        &robot.id,
-                        AnyEvent::Supervisor(SupervisorEvent::Behaviour {
-                            behaviour: name,
-                            source: ActivationSource::Adopted,
-                        }),
-                    );
-                }
+        Some(_) => adopt_goals(&state, &robot).await,
+        None => {
+            let adopted = robot.with_live(|l| l.active.is_none());
+            if adopted {
+                let name = running.name.clone();
+                robot.set_active(running);
+                adopt_goals(&state, &robot).await;
+                state.broadcast(
+                    &robot.id,
+                    AnyEvent::Supervisor(SupervisorEvent::Behaviour {
+                        behaviour: name,
+                        source: ActivationSource::Adopted,
+                    }),
+                );
             }
-            Err(e) => {
-                tracing::warn!(robot = %robot.id, detail = %e.detail, "reading the controller's behaviour failed")
+        }
+    }
+}
+
+/// Records the goals in force on `robot`'s controller (its primitives
+/// listing) as the goals seen, for the policies that restore or hold them.
+async fn adopt_goals(state: &AppState, robot: &Robot) {
+    match primitives(state, robot).await {
+        Ok(listing) => robot.with_live(|l| {
+            for p in listing {
+                l.primitives.entry(p.name).or_default().goal_seen(&p.goal);
             }
-        },
+        }),
+        Err(e) => {
+            tracing::warn!(robot = %robot.id, detail = %e.detail, "reading the controller's goals failed")
+        }
     }
 }
 
