@@ -1,5 +1,7 @@
 //! `strata controller` and `strata up` when the control loop dies (issue
 //! 14, item 4): the process exits 1 and says why, after the safe stop.
+//! And the supervisor's plain HTTP, refused beyond loopback unless asked
+//! for (issue 13, item 3).
 //! The failure is a `--fault-drill`; what the robot gets (the final damping
 //! command, the withdrawn token, the down event) is shown by the
 //! controller's own tests.
@@ -59,4 +61,18 @@ fn a_malformed_fault_drill_is_bad_input() {
     let (code, stderr) = died(&["controller", "--fault-drill", "explode:3"]);
     assert_eq!(code, Some(2), "{stderr}");
     assert!(stderr.contains("panic:CYCLE or stall:CYCLE"), "{stderr}");
+}
+
+#[test]
+fn plain_http_beyond_loopback_is_refused_without_insecure_http() {
+    for command in ["supervisor", "up"] {
+        let out = strata()
+            .args([command, "--http", "0.0.0.0:0"])
+            .timeout(Duration::from_secs(60))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{command}: {stderr}");
+        assert!(stderr.contains("--insecure-http"), "{command}: {stderr}");
+    }
 }

@@ -101,6 +101,10 @@ pub struct SupervisorCmd {
     /// HTTP address (loopback by default).
     #[arg(long, default_value = "127.0.0.1:8080")]
     pub http: SocketAddr,
+    /// Serve plain HTTP on an address other than loopback: the bearer token
+    /// and every request cross the network readable by anyone on it.
+    #[arg(long)]
+    pub insecure_http: bool,
     /// Require the token on read routes too.
     #[arg(long)]
     pub closed_reads: bool,
@@ -120,6 +124,10 @@ pub struct UpCmd {
     /// HTTP address of the supervisor.
     #[arg(long, default_value = "127.0.0.1:8080")]
     pub http: SocketAddr,
+    /// Serve plain HTTP on an address other than loopback: the bearer token
+    /// and every request cross the network readable by anyone on it.
+    #[arg(long)]
+    pub insecure_http: bool,
     /// Stop after this many seconds (default: run until ctrl-c).
     #[arg(long)]
     pub seconds: Option<f64>,
@@ -197,6 +205,19 @@ impl StateArgs {
     }
 }
 
+/// Refuses plain HTTP on an address other than loopback unless `insecure`:
+/// the supervisor serves no TLS itself, so across hosts its token would
+/// travel in clear text.
+fn plain_http(http: SocketAddr, insecure: bool) -> Result<(), CliError> {
+    if http.ip().is_loopback() || insecure {
+        return Ok(());
+    }
+    Err(CliError::Input(format!(
+        "--http {http}: the supervisor serves plain HTTP, so its bearer token would cross the network in clear text; \
+         serve it on loopback behind a TLS proxy (or an SSH tunnel), or give --insecure-http to accept that"
+    )))
+}
+
 async fn start_supervisor(
     session: &zenoh::Session,
     robots: &Path,
@@ -266,6 +287,7 @@ async fn loop_died(controller: ControllerHandle, reason: String) -> CliError {
 
 /// Runs the supervisor until ctrl-c.
 pub fn run_supervisor(args: SupervisorCmd) -> Result<(), CliError> {
+    plain_http(args.http, args.insecure_http)?;
     net::block_on(async move {
         let session = args
             .zenoh
@@ -307,6 +329,7 @@ fn reach_hand(robot_dir: &Path) -> Option<String> {
 /// Runs the simulated robot, its controller and the supervisor in one
 /// process until ctrl-c (or `--seconds`).
 pub fn run_up(args: UpCmd) -> Result<(), CliError> {
+    plain_http(args.http, args.insecure_http)?;
     let config = args.controller.config(in_process())?;
     net::block_on(async move {
         let session = args.zenoh.open(&[DEFAULT_ENDPOINT], &[]).await?;
