@@ -43,7 +43,7 @@ struct Rig {
     supervisor: SupervisorHandle,
     controller: ControllerHandle,
     events: Receiver<RobotEvent>,
-    states: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    states: zenoh::pubsub::Subscriber<zenoh::handlers::RingChannelHandler<zenoh::sample::Sample>>,
 }
 
 async fn rig() -> Rig {
@@ -68,8 +68,11 @@ async fn rig_on(sessions: Sessions) -> Rig {
         Sessions::Two => connected_peer(&endpoint).await,
         Sessions::Shared => session,
     };
+    // A ring, not a bounded queue: a full queue on the controller's session
+    // would hold up its publications (local delivery waits for room).
     let states = session
         .declare_subscriber(RobotKeys::new(ROBOT).primitive_state("right_hand"))
+        .with(zenoh::handlers::RingChannel::new(256))
         .await
         .unwrap();
     let mut config = ControllerConfig::new(
