@@ -429,8 +429,11 @@ async fn status_line(
     view: &LiveView,
     floating: bool,
 ) -> Result<(), CliError> {
+    // A ring, not a bounded queue: this session is the controller's, whose
+    // drain thread would wait for room in a full queue (local delivery).
     let states = session
         .declare_subscriber(keys::every_primitive(robot, PrimitiveTopic::State))
+        .with(zenoh::handlers::RingChannel::new(256))
         .await
         .map_err(|e| CliError::Service(format!("zenoh: {e}")))?;
     let mut feasible: BTreeMap<String, bool> = BTreeMap::new();
