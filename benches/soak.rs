@@ -23,10 +23,12 @@ mod common;
 #[path = "../tests/load/mod.rs"]
 mod load;
 
-use std::net::{SocketAddr, TcpListener};
+use std::net::SocketAddr;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+
+use strata_testkit::net::free_port;
 
 /// The value after `--name` on the command line, if any.
 fn arg<T: std::str::FromStr>(name: &str) -> Option<T> {
@@ -34,12 +36,6 @@ fn arg<T: std::str::FromStr>(name: &str) -> Option<T> {
     args.iter()
         .position(|a| a == name)
         .and_then(|i| args.get(i + 1)?.parse().ok())
-}
-
-/// A free port on loopback (the listener is closed before it is used).
-fn free_port() -> u16 {
-    let l = TcpListener::bind("127.0.0.1:0").expect("a loopback port");
-    l.local_addr().expect("its address").port()
 }
 
 /// `strata up` in a child process, its output in a log file.

@@ -7,14 +7,17 @@
 //! restart moves nothing: the supervisor keeps the running behaviour and
 //! the goals in force, and sends nothing (issue 13, item 7).
 
+mod common;
+
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+use common::distance;
 use futures_util::StreamExt;
 use strata_schemas::{PrimitiveStateMsg, TelemetryMsg, from_json_slice};
-use strata_testkit::net::within;
+use strata_testkit::net::{free_port, within};
 
 /// A child process killed when dropped.
 struct Running(Child);
@@ -26,10 +29,15 @@ impl Drop for Running {
     }
 }
 
+/// The supervisor's bearer token.
+const TOKEN: &str = "deployment";
+
+/// `strata <args>` in `dir`, its output dropped, `$STRATA_TOKEN` set.
 fn strata(args: &[&str], dir: &Path) -> Running {
     let child = Command::new(env!("CARGO_BIN_EXE_strata"))
         .args(args)
         .current_dir(dir)
+        .env("STRATA_TOKEN", TOKEN)
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -104,11 +112,6 @@ async fn open(out: &Path, name: &str) -> zenoh::Session {
     .await
 }
 
-fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    l.local_addr().unwrap().port()
-}
-
 fn role(dir: &Path, name: &str) -> String {
     dir.join(format!("{name}.json5")).display().to_string()
 }
@@ -171,10 +174,6 @@ async fn hand(
     .await
 }
 
-fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
-    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
-}
-
 /// `GET /v1/robots`: whether jvrc1 is alive in the supervisor, and its
 /// active behaviour.
 async fn supervised(web: &reqwest::Client, http: &str) -> (bool, String) {
@@ -191,6 +190,20 @@ async fn supervised(web: &reqwest::Client, http: &str) -> (bool, String) {
     (jvrc1["alive"] == true, active)
 }
 
+/// Waits until [`supervised`] says what `want` is looking for.
+async fn until_supervised(web: &reqwest::Client, http: &str, want: impl Fn(bool, &str) -> bool) {
+    within(async {
+        loop {
+            let (alive, active) = supervised(web, http).await;
+            if want(alive, &active) {
+                return;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    })
+    .await;
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_router_restart_under_a_teleop_goal_moves_nothing_and_sends_nothing() {
     let dir = tempfile::tempdir().unwrap();
@@ -199,36 +212,33 @@ async fn a_router_restart_under_a_teleop_goal_moves_nothing_and_sends_nothing() 
     let first_router = router(&out, port, d).await;
     let _controller = controller(&out, d);
     let http = format!("127.0.0.1:{}", free_port());
-    let repo = env!("CARGO_MANIFEST_DIR");
-    let supervisor = Command::new(env!("CARGO_BIN_EXE_strata"))
-        .args([
+    let (robots, state) = (
+        format!("{}/robots", env!("CARGO_MANIFEST_DIR")),
+        d.join("state").display().to_string(),
+    );
+    let supervisor_config = role(&out, "supervisor");
+    let _supervisor = strata(
+        &[
             "supervisor",
             "--robots",
-            &format!("{repo}/robots"),
+            &robots,
             "--http",
             &http,
-        ])
-        .args(["--zenoh-config", &role(&out, "supervisor"), "--state-dir"])
-        .arg(d.join("state"))
-        .env("STRATA_TOKEN", "flap")
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let _supervisor = Running(supervisor);
+            "--zenoh-config",
+            &supervisor_config,
+            "--state-dir",
+            &state,
+        ],
+        d,
+    );
     let web = reqwest::Client::new();
-    within(async {
-        while supervised(&web, &http).await != (true, "reach".to_string()) {
-            tokio::time::sleep(Duration::from_millis(100)).await;
-        }
-    })
-    .await;
+    let running_reach = |alive: bool, active: &str| alive && active == "reach";
+    until_supervised(&web, &http, running_reach).await;
     // Everything the supervisor streams from here on.
     let streamed = Arc::new(Mutex::new(String::new()));
     let events = web
         .get(format!("http://{http}/v1/events?robot=jvrc1"))
-        .bearer_auth("flap")
+        .bearer_auth(TOKEN)
         .send()
         .await
         .unwrap();
@@ -255,7 +265,7 @@ async fn a_router_restart_under_a_teleop_goal_moves_nothing_and_sends_nothing() 
                 .put("strata/jvrc1/primitives/right_hand/goal", payload.clone())
                 .await
                 .unwrap();
-            if distance(hand(&states).await, goal) < 0.005 {
+            if distance(&hand(&states).await, &goal) < 0.005 {
                 return;
             }
         }
@@ -266,26 +276,16 @@ async fn a_router_restart_under_a_teleop_goal_moves_nothing_and_sends_nothing() 
     let held = hand(&states).await;
 
     drop(first_router);
-    within(async {
-        while supervised(&web, &http).await.0 {
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
-    })
-    .await;
+    until_supervised(&web, &http, |alive, _| !alive).await;
     let _router = router(&out, port, d).await;
-    within(async {
-        while supervised(&web, &http).await != (true, "reach".to_string()) {
-            tokio::time::sleep(Duration::from_millis(100)).await;
-        }
-    })
-    .await;
+    until_supervised(&web, &http, running_reach).await;
     tokio::time::sleep(Duration::from_secs(2)).await;
     while states.try_recv().ok().flatten().is_some() {}
     let after = hand(&states).await;
     assert!(
-        distance(after, held) < 0.005,
+        distance(&after, &held) < 0.005,
         "the hand moved {:.4} m",
-        distance(after, held)
+        distance(&after, &held)
     );
     let log = streamed.lock().unwrap().clone();
     assert!(

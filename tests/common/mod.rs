@@ -18,7 +18,7 @@ use serde::de::DeserializeOwned;
 use serde_json::Value;
 use strata_controller::{Backend, Clock, ControllerConfig, ControllerHandle};
 use strata_schemas::keys::{self, Id};
-use strata_schemas::{BehaviourSpec, EventMsg, PrimitiveStateMsg, from_json_slice};
+use strata_schemas::{BehaviourSpec, EventMsg, PrimitiveStateMsg, TelemetryMsg, from_json_slice};
 use strata_supervisor::{SupervisorConfig, SupervisorHandle};
 use strata_testkit::net::{self, ANY_PORT, SYSTEM_TIMEOUT};
 use zenoh::handlers::{RingChannel, RingChannelHandler};
@@ -313,6 +313,11 @@ impl System {
 
     /// Subscribes the client to the events on `key`.
     pub async fn events(&self, key: &str) -> Messages<EventMsg> {
+        self.messages(key).await
+    }
+
+    /// Subscribes the client to the controller's telemetry on `key`.
+    pub async fn telemetry(&self, key: &str) -> Messages<TelemetryMsg> {
         self.messages(key).await
     }
 

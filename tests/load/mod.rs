@@ -255,7 +255,7 @@ struct Counters {
 pub async fn run(system: &System, load: &Load, service: u32) -> Report {
     assert_eq!(system.activate("jvrc1", "reach").await.0, 200);
     let robot = Id::new("jvrc1").unwrap();
-    let telemetry = system.subscribe(&keys::telemetry(&robot)).await;
+    let telemetry = system.telemetry(&keys::telemetry(&robot)).await;
     let events = system.subscribe(&keys::events(&robot)).await;
     let hand_key = keys::goal(&robot, &Id::new("right_hand").unwrap());
     let hand_state = system
@@ -275,15 +275,6 @@ pub async fn run(system: &System, load: &Load, service: u32) -> Report {
         .states(&keys::primitive_state(&robot, &Id::new("com").unwrap()))
         .await;
     let pose = || Some([hip.latest()?.position, com.latest()?.position].concat());
-    let latest_telemetry = |samples: &crate::common::Samples| {
-        let mut last = None;
-        while let Ok(Some(s)) = samples.try_recv() {
-            if let Ok(t) = from_json_slice::<TelemetryMsg>(&s.payload().to_bytes()) {
-                last = Some(t);
-            }
-        }
-        last
-    };
 
     let stop = Arc::new(AtomicBool::new(false));
     let counters = Arc::new(Counters::default());
@@ -328,7 +319,7 @@ pub async fn run(system: &System, load: &Load, service: u32) -> Report {
     let mut since = 0.0;
     while started.elapsed() < load.duration {
         if telemetry_start.is_none() && started.elapsed() >= warm_up {
-            telemetry_start = latest_telemetry(&telemetry);
+            telemetry_start = telemetry.latest();
             rss_start_kib = resident_kib(service);
             pose_start = pose();
         }
@@ -374,7 +365,7 @@ pub async fn run(system: &System, load: &Load, service: u32) -> Report {
     }
     let seconds = started.elapsed().as_secs_f64();
     let rss_end_kib = resident_kib(service);
-    let telemetry_end = latest_telemetry(&telemetry);
+    let telemetry_end = telemetry.latest();
     let pose_end = pose();
     stop.store(true, Ordering::Release);
     for t in tasks {

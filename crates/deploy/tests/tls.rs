@@ -10,14 +10,8 @@ use std::path::Path;
 use std::time::Duration;
 
 use strata_deploy::{InitOptions, Role, RouterEndpoint, init, robots};
-use strata_testkit::net::within;
+use strata_testkit::net::{free_port, within};
 use zenoh::Session;
-
-/// A free loopback port (the listener is closed before the router opens).
-fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    l.local_addr().unwrap().port()
-}
 
 /// A deployment in `dir` for a router on loopback `port`.
 fn deployment(dir: &Path, port: u16) {

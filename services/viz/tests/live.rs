@@ -307,10 +307,7 @@ async fn malformed_payloads_are_refused_and_counted_without_stopping_the_view() 
 
 #[tokio::test(flavor = "multi_thread")]
 async fn connecting_to_an_absent_viewer_starts_and_shuts_down_in_bounded_time() {
-    let port = {
-        let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-        l.local_addr().unwrap().port()
-    };
+    let port = strata_testkit::net::free_port();
     let robot = Id::new("jvrc1").unwrap();
     let session = session().await;
     let url = format!("rerun+http://127.0.0.1:{port}/proxy");

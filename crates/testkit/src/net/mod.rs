@@ -25,5 +25,7 @@ mod timeout;
 
 pub use keys::RobotKeys;
 pub use messages::task_state;
-pub use session::{ANY_PORT, config, connected_peer, endpoint, listening_peer, lonely_peer, pair};
+pub use session::{
+    ANY_PORT, config, connected_peer, endpoint, free_port, listening_peer, lonely_peer, pair,
+};
 pub use timeout::{SYSTEM_TIMEOUT, TIMEOUT, bounded, within};

@@ -8,6 +8,14 @@ use super::timeout::within;
 /// A loopback listen endpoint on a port the system chooses.
 pub const ANY_PORT: &str = "tcp/127.0.0.1:0";
 
+/// A loopback port free now, for a server that must be told its port
+/// before it starts (another process, a TLS certificate naming it): the
+/// listener that found it is closed before it returns.
+pub fn free_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("a loopback port");
+    l.local_addr().expect("the port's address").port()
+}
+
 /// A configuration in `mode` (`"peer"`, `"router"`, `"client"`) with
 /// multicast scouting off, listening on `listen` and connecting to
 /// `connect` (endpoints such as `tcp/127.0.0.1:7447`).
