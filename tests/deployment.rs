@@ -5,7 +5,9 @@
 //! the controller's telemetry through the router; its goals never reach
 //! the loop, the operator's do. With `strata supervisor` too, a router
 //! restart moves nothing: the supervisor keeps the running behaviour and
-//! the goals in force, and sends nothing (issue 13, item 7).
+//! the goals in force, and sends nothing (issue 13, item 7). And the
+//! supervisor's HTTPS with the deployment's certificate, which a client of
+//! the deployment's CA accepts and one of another CA refuses (item 3).
 
 mod common;
 
@@ -295,5 +297,109 @@ async fn a_router_restart_under_a_teleop_goal_moves_nothing_and_sends_nothing() 
     assert!(
         !log.contains("reapplied"),
         "the behaviour was sent again: {log}"
+    );
+}
+
+/// `GET path` over HTTPS on loopback `port`, trusting only the certificate
+/// authority in `ca` (the server's certificate must name 127.0.0.1): the
+/// response as text, or the error of the handshake.
+async fn https_get(port: u16, ca: &Path, path: &str) -> std::io::Result<String> {
+    use rustls::pki_types::pem::PemObject;
+    use rustls::pki_types::{CertificateDer, ServerName};
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+
+    let mut roots = rustls::RootCertStore::empty();
+    for cert in CertificateDer::pem_file_iter(ca).unwrap() {
+        roots.add(cert.unwrap()).unwrap();
+    }
+    #[allow(deprecated)]
+    let provider = Arc::new(rustls::crypto::ring::default_provider());
+    let config = rustls::ClientConfig::builder_with_provider(provider)
+        .with_safe_default_protocol_versions()
+        .unwrap()
+        .with_root_certificates(roots)
+        .with_no_client_auth();
+    let tcp = tokio::net::TcpStream::connect(("127.0.0.1", port)).await?;
+    let name = ServerName::try_from("127.0.0.1").unwrap();
+    let mut tls = tokio_rustls::TlsConnector::from(Arc::new(config))
+        .connect(name, tcp)
+        .await?;
+    let request = format!("GET {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+    tls.write_all(request.as_bytes()).await?;
+    let mut response = Vec::new();
+    match tls.read_to_end(&mut response).await {
+        Err(e) if response.is_empty() || e.kind() != std::io::ErrorKind::UnexpectedEof => {
+            return Err(e);
+        }
+        _ => {}
+    }
+    Ok(String::from_utf8_lossy(&response).into_owned())
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_supervisor_serves_https_with_the_deployment_s_certificate_to_clients_of_its_ca_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (out, _) = deploy(d);
+    let port = free_port();
+    let http = format!("127.0.0.1:{port}");
+    let robots = format!("{}/robots", env!("CARGO_MANIFEST_DIR"));
+    let file = |name: &str| out.join(name).display().to_string();
+    let (cert, key) = (file("https.pem"), file("https.key"));
+    let _supervisor = strata(
+        &[
+            "supervisor",
+            "--robots",
+            &robots,
+            "--http",
+            &http,
+            "--tls-cert",
+            &cert,
+            "--tls-key",
+            &key,
+            "--zenoh-listen",
+            "tcp/127.0.0.1:0",
+        ],
+        d,
+    );
+    let ca = out.join("ca.pem");
+    let response = within(async {
+        loop {
+            match https_get(port, &ca, "/v1/robots").await {
+                Ok(response) => return response,
+                Err(_) => tokio::time::sleep(Duration::from_millis(50)).await,
+            }
+        }
+    })
+    .await;
+    assert!(response.starts_with("HTTP/1.1 200"), "{response}");
+    assert!(response.contains("\"jvrc1\""), "{response}");
+
+    // A client of another certificate authority refuses the server's
+    // certificate (rustls says BadSignature: both authorities have the
+    // same name, and the other's key did not sign it).
+    let other = tempfile::tempdir().unwrap();
+    let (other_out, _) = deploy(other.path());
+    let refused = https_get(port, &other_out.join("ca.pem"), "/v1/robots")
+        .await
+        .unwrap_err();
+    assert!(
+        refused.to_string().contains("invalid peer certificate"),
+        "not refused for its certificate: {refused}"
+    );
+    // Plain HTTP gets no HTTP answer.
+    let mut plain = tokio::net::TcpStream::connect(("127.0.0.1", port))
+        .await
+        .unwrap();
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    plain
+        .write_all(b"GET /v1/robots HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n")
+        .await
+        .unwrap();
+    let mut answer = Vec::new();
+    let _ = within(plain.read_to_end(&mut answer)).await;
+    assert!(
+        !String::from_utf8_lossy(&answer).contains("HTTP/1.1"),
+        "plain HTTP was answered"
     );
 }

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
-use strata_deploy::{DEFAULT_ROUTER, DeployError, InitOptions, Role, RouterEndpoint};
+use strata_deploy::{DEFAULT_ROUTER, DeployError, Host, InitOptions, Role, RouterEndpoint};
 
 use crate::error::CliError;
 
@@ -33,6 +33,10 @@ pub struct InitArgs {
     /// HOST a DNS name or an IP address (named in the router's certificate).
     #[arg(long, value_name = "tls/HOST:PORT", default_value = DEFAULT_ROUTER)]
     router: String,
+    /// A name (DNS or IP) the supervisor's HTTPS is reached at, written in
+    /// https.pem (repeatable; default the router's host).
+    #[arg(long = "http-host", value_name = "HOST")]
+    http_hosts: Vec<String>,
     /// A robot id the policy covers (repeatable; default jvrc1).
     #[arg(long = "robot", value_name = "ID")]
     robots: Vec<String>,
@@ -64,6 +68,12 @@ fn init(args: InitArgs) -> Result<(), CliError> {
     let options = InitOptions {
         router: RouterEndpoint::parse(&args.router).map_err(cli_error)?,
         robots: strata_deploy::robots(&args.robots).map_err(cli_error)?,
+        http_hosts: args
+            .http_hosts
+            .iter()
+            .map(|h| Host::parse(h))
+            .collect::<Result<_, _>>()
+            .map_err(cli_error)?,
         out: args.out,
         force: args.force,
     };
@@ -91,6 +101,10 @@ fn init(args: InitArgs) -> Result<(), CliError> {
     println!(
         "  run:         strata controller|simulator|supervisor|teleop|watch \
          --zenoh-config <role>.json5 (controller, driver, supervisor, operator, observer)"
+    );
+    println!(
+        "  supervisor:  strata supervisor --http ADDR:PORT --tls-cert {dir}/https.pem --tls-key {dir}/https.key \
+         (HTTPS for the names in https.pem; clients trust ca.pem)"
     );
     println!("  keep ca.key off the robots' hosts: whoever holds it can make any role");
     Ok(())

@@ -15,7 +15,7 @@ use strata_model::robot::{Base, RobotManifest, urdf_path};
 use strata_schemas::keys::{self, Id, PrimitiveTopic};
 use strata_schemas::{BehaviourSpec, PrimitiveStateMsg, from_json_slice};
 use strata_sim::SimConfig;
-use strata_supervisor::{SupervisorConfig, SupervisorHandle};
+use strata_supervisor::{SupervisorConfig, SupervisorHandle, TlsIdentity};
 
 use crate::cmd::net::{self, DEFAULT_ENDPOINT, ZenohArgs};
 use crate::cmd::view::{LiveView, ViewArgs};
@@ -101,10 +101,9 @@ pub struct SupervisorCmd {
     /// HTTP address (loopback by default).
     #[arg(long, default_value = "127.0.0.1:8080")]
     pub http: SocketAddr,
-    /// Serve plain HTTP on an address other than loopback: the bearer token
-    /// and every request cross the network readable by anyone on it.
-    #[arg(long)]
-    pub insecure_http: bool,
+    /// HTTPS, or plain HTTP beyond loopback.
+    #[command(flatten)]
+    pub https: HttpsArgs,
     /// Require the token on read routes too.
     #[arg(long)]
     pub closed_reads: bool,
@@ -124,10 +123,9 @@ pub struct UpCmd {
     /// HTTP address of the supervisor.
     #[arg(long, default_value = "127.0.0.1:8080")]
     pub http: SocketAddr,
-    /// Serve plain HTTP on an address other than loopback: the bearer token
-    /// and every request cross the network readable by anyone on it.
-    #[arg(long)]
-    pub insecure_http: bool,
+    /// HTTPS, or plain HTTP beyond loopback.
+    #[command(flatten)]
+    pub https: HttpsArgs,
     /// Stop after this many seconds (default: run until ctrl-c).
     #[arg(long)]
     pub seconds: Option<f64>,
@@ -205,29 +203,80 @@ impl StateArgs {
     }
 }
 
-/// Refuses plain HTTP on an address other than loopback unless `insecure`:
-/// the supervisor serves no TLS itself, so across hosts its token would
-/// travel in clear text.
-fn plain_http(http: SocketAddr, insecure: bool) -> Result<(), CliError> {
-    if http.ip().is_loopback() || insecure {
-        return Ok(());
+/// The supervisor's HTTPS: its certificate and key, or plain HTTP on an
+/// address other than loopback.
+#[derive(Debug, Args)]
+pub struct HttpsArgs {
+    /// Serve HTTPS with this certificate chain (PEM, leaf first; `strata
+    /// deploy init` writes https.pem) [default beyond loopback: the
+    /// https.pem beside --zenoh-config's file].
+    #[arg(long, value_name = "FILE", requires = "tls_key")]
+    pub tls_cert: Option<PathBuf>,
+    /// The certificate's private key (PEM) [default beyond loopback: the
+    /// https.key beside --zenoh-config's file].
+    #[arg(long, value_name = "FILE", requires = "tls_cert")]
+    pub tls_key: Option<PathBuf>,
+    /// Serve plain HTTP on an address other than loopback: the bearer token
+    /// and every request cross the network readable by anyone on it.
+    #[arg(long, conflicts_with = "tls_cert")]
+    pub insecure_http: bool,
+}
+
+impl HttpsArgs {
+    /// The identity to serve HTTPS with on `http`: the one given; beyond
+    /// loopback, else the deployment's (`https.pem`, `https.key` in the
+    /// folder of the Zenoh configuration `zenoh_config`); else plain HTTP,
+    /// refused beyond loopback without --insecure-http, since the token
+    /// would travel in clear text.
+    fn identity(
+        &self,
+        http: SocketAddr,
+        zenoh_config: Option<&Path>,
+    ) -> Result<Option<TlsIdentity>, CliError> {
+        if let (Some(cert), Some(key)) = (&self.tls_cert, &self.tls_key) {
+            return Ok(Some(TlsIdentity {
+                cert: cert.clone(),
+                key: key.clone(),
+            }));
+        }
+        if http.ip().is_loopback() || self.insecure_http {
+            return Ok(None);
+        }
+        let deployed = zenoh_config.and_then(Path::parent).map(|dir| TlsIdentity {
+            cert: dir.join("https.pem"),
+            key: dir.join("https.key"),
+        });
+        match deployed {
+            Some(identity) if identity.cert.is_file() && identity.key.is_file() => {
+                Ok(Some(identity))
+            }
+            _ => Err(CliError::Input(format!(
+                "--http {http}: beyond loopback the supervisor serves HTTPS, so that its bearer token \
+                 does not cross the network in clear text: give --tls-cert and --tls-key (`strata deploy \
+                 init` writes https.pem and https.key; with --zenoh-config FILE they are taken from \
+                 FILE's folder), or --insecure-http to serve plain HTTP anyway"
+            ))),
+        }
     }
-    Err(CliError::Input(format!(
-        "--http {http}: the supervisor serves plain HTTP, so its bearer token would cross the network in clear text; \
-         serve it on loopback behind a TLS proxy (or an SSH tunnel), or give --insecure-http to accept that"
-    )))
+}
+
+/// `http` or `https`, for the addresses printed.
+fn scheme(tls: &Option<TlsIdentity>) -> &'static str {
+    if tls.is_some() { "https" } else { "http" }
 }
 
 async fn start_supervisor(
     session: &zenoh::Session,
     robots: &Path,
     http: SocketAddr,
+    tls: Option<TlsIdentity>,
     closed_reads: bool,
     state: &StateArgs,
 ) -> Result<SupervisorHandle, CliError> {
     let config = SupervisorConfig {
         robots_dir: robots.to_path_buf(),
         bind: http,
+        tls,
         open_reads: !closed_reads,
         state_dir: state.dir(),
         ..SupervisorConfig::from_env()
@@ -287,7 +336,10 @@ async fn loop_died(controller: ControllerHandle, reason: String) -> CliError {
 
 /// Runs the supervisor until ctrl-c.
 pub fn run_supervisor(args: SupervisorCmd) -> Result<(), CliError> {
-    plain_http(args.http, args.insecure_http)?;
+    let tls = args
+        .https
+        .identity(args.http, args.zenoh.config.as_deref())?;
+    let scheme = scheme(&tls);
     net::block_on(async move {
         let session = args
             .zenoh
@@ -297,10 +349,17 @@ pub fn run_supervisor(args: SupervisorCmd) -> Result<(), CliError> {
             Some(dir) => dir,
             None => crate::robots::default_robots_dir()?,
         };
-        let sup =
-            start_supervisor(&session, &robots, args.http, args.closed_reads, &args.state).await?;
+        let sup = start_supervisor(
+            &session,
+            &robots,
+            args.http,
+            tls,
+            args.closed_reads,
+            &args.state,
+        )
+        .await?;
         eprintln!(
-            "strata supervisor: http://{} (ctrl-c stops)",
+            "strata supervisor: {scheme}://{} (ctrl-c stops)",
             sup.local_addr()
         );
         print_token(&sup);
@@ -329,7 +388,10 @@ fn reach_hand(robot_dir: &Path) -> Option<String> {
 /// Runs the simulated robot, its controller and the supervisor in one
 /// process until ctrl-c (or `--seconds`).
 pub fn run_up(args: UpCmd) -> Result<(), CliError> {
-    plain_http(args.http, args.insecure_http)?;
+    let tls = args
+        .https
+        .identity(args.http, args.zenoh.config.as_deref())?;
+    let scheme = scheme(&tls);
     let config = args.controller.config(in_process())?;
     net::block_on(async move {
         let session = args.zenoh.open(&[DEFAULT_ENDPOINT], &[]).await?;
@@ -339,13 +401,14 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
         let view = LiveView::start(&args.view, &session, &robot, &robot_dir).await?;
         let controller = start_controller(&session, config).await?;
         let robots = robots_dir_of(&robot_dir);
-        let sup = match start_supervisor(&session, &robots, args.http, false, &args.state).await {
-            Ok(s) => s,
-            Err(e) => {
-                controller.shutdown().await;
-                return Err(e);
-            }
-        };
+        let sup =
+            match start_supervisor(&session, &robots, args.http, tls, false, &args.state).await {
+                Ok(s) => s,
+                Err(e) => {
+                    controller.shutdown().await;
+                    return Err(e);
+                }
+            };
         let endpoints = if args.zenoh.listen.is_empty() && args.zenoh.config.is_none() {
             DEFAULT_ENDPOINT.to_string()
         } else {
@@ -359,7 +422,7 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
         let pose = if floating { "standing" } else { "fixed base" };
         eprintln!("strata up: simulated '{r}' ({pose}), behaviour '{behaviour}'");
         eprintln!(
-            "  http        http://{}/v1/robots  (API: /openapi.json)",
+            "  http        {scheme}://{}/v1/robots  (API: /openapi.json)",
             sup.local_addr()
         );
         print_token(&sup);
@@ -470,5 +533,62 @@ async fn status_line(
                 let _ = std::io::stderr().flush();
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn https(cert: Option<&str>, insecure: bool) -> HttpsArgs {
+        HttpsArgs {
+            tls_cert: cert.map(PathBuf::from),
+            tls_key: cert.map(|c| PathBuf::from(c).with_extension("key")),
+            insecure_http: insecure,
+        }
+    }
+
+    const LAN: &str = "10.0.0.2:8443";
+
+    #[test]
+    fn beyond_loopback_the_deployment_s_https_files_beside_the_zenoh_config_are_the_default() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = dir.path().join("supervisor.json5");
+        let none = https(None, false);
+        let refused = none
+            .identity(LAN.parse().unwrap(), Some(&config))
+            .unwrap_err();
+        assert!(refused.to_string().contains("--tls-cert"), "{refused}");
+        for name in ["https.pem", "https.key"] {
+            std::fs::write(dir.path().join(name), "").unwrap();
+        }
+        let found = none.identity(LAN.parse().unwrap(), Some(&config)).unwrap();
+        assert_eq!(
+            found,
+            Some(TlsIdentity {
+                cert: dir.path().join("https.pem"),
+                key: dir.path().join("https.key"),
+            })
+        );
+        // On loopback the default stays plain HTTP.
+        let local = none.identity("127.0.0.1:8080".parse().unwrap(), Some(&config));
+        assert_eq!(local.unwrap(), None);
+    }
+
+    #[test]
+    fn given_files_serve_https_anywhere_and_insecure_http_serves_plain_http_beyond_loopback() {
+        let given = https(Some("/etc/strata/https.pem"), false);
+        for addr in [LAN, "127.0.0.1:8080"] {
+            let identity = given
+                .identity(addr.parse().unwrap(), None)
+                .unwrap()
+                .unwrap();
+            assert_eq!(identity.cert, PathBuf::from("/etc/strata/https.pem"));
+            assert_eq!(identity.key, PathBuf::from("/etc/strata/https.key"));
+        }
+        let plain = https(None, true).identity(LAN.parse().unwrap(), None);
+        assert_eq!(plain.unwrap(), None);
+        let refused = https(None, false).identity(LAN.parse().unwrap(), None);
+        assert!(refused.unwrap_err().to_string().contains("--insecure-http"));
     }
 }

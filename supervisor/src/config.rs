@@ -48,6 +48,9 @@ pub struct SupervisorConfig {
     /// synced before the 201), and read back at start like the robots'
     /// libraries; `None` (the default) keeps them in memory only.
     pub state_dir: Option<PathBuf>,
+    /// Serve HTTPS with this certificate and key (`None`, the default:
+    /// plain HTTP, for loopback).
+    pub tls: Option<crate::TlsIdentity>,
 }
 
 impl Default for SupervisorConfig {
@@ -65,6 +68,7 @@ impl Default for SupervisorConfig {
             event_log: 4096,
             sse_keep_alive: Duration::from_secs(15),
             state_dir: None,
+            tls: None,
         }
     }
 }

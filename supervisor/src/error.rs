@@ -13,6 +13,14 @@ pub enum SupervisorError {
         /// Why.
         message: String,
     },
+    /// The HTTPS certificate or key could not be used.
+    #[error("TLS: {path}: {message}")]
+    Tls {
+        /// The certificate or key file.
+        path: String,
+        /// Why.
+        message: String,
+    },
     /// The robots folder could not be read.
     #[error("cannot read the robots folder {path}: {message}")]
     RobotsDir {

@@ -128,6 +128,7 @@ mod problem;
 pub mod reaction;
 mod robots;
 mod state;
+mod tls;
 mod validate;
 
 use std::convert::Infallible;
@@ -140,6 +141,7 @@ use tokio::task::JoinHandle;
 use tower::Layer;
 
 use crate::listener::Limited;
+use crate::tls::TlsListener;
 
 pub use config::{SupervisorConfig, TOKEN_ENV};
 pub use error::SupervisorError;
@@ -147,6 +149,7 @@ pub use events::{ActivationSource, AnyEvent, RobotEvent, SupervisorEvent};
 pub use http::router;
 pub use problem::{ApiError, PROBLEM_JSON, Problem};
 pub use state::AppState;
+pub use tls::{HANDSHAKE_TIMEOUT, TlsIdentity};
 
 /// A running supervisor.
 #[derive(Debug)]
@@ -181,18 +184,46 @@ pub async fn serve(state: AppState) -> Result<SupervisorHandle, SupervisorError>
         addr: bind.to_string(),
         message: e.to_string(),
     })?;
+    let tls = match &state.config().tls {
+        Some(identity) => Some(identity.server_config()?),
+        None => None,
+    };
     let subs = link::subscribe(state.session()).await?;
     let ingest = tokio::spawn(link::run(state.clone(), subs, state.stopping()));
     let listener = Limited::new(listener, state.config().max_connections);
-    // Each connection's router gets its peer's address (what
-    // `into_make_service_with_connect_info` gives a plain `TcpListener`).
+    let server = match tls {
+        Some(config) => {
+            let listener =
+                TlsListener::new(listener, config).map_err(|e| SupervisorError::Bind {
+                    addr: bind.to_string(),
+                    message: e.to_string(),
+                })?;
+            spawn_server(&state, listener)
+        }
+        None => spawn_server(&state, listener),
+    };
+    Ok(SupervisorHandle {
+        state,
+        local_addr,
+        server,
+        ingest,
+    })
+}
+
+/// Serves the API on `listener` until the state stops. Each connection's
+/// router gets its peer's address (what `into_make_service_with_connect_info`
+/// gives a plain `TcpListener`).
+fn spawn_server<L>(state: &AppState, listener: L) -> JoinHandle<()>
+where
+    L: axum::serve::Listener<Addr = SocketAddr>,
+{
     let routes = router(state.clone());
-    let app = tower::service_fn(move |incoming: IncomingStream<'_, Limited>| {
+    let app = tower::service_fn(move |incoming: IncomingStream<'_, L>| {
         let peer = ConnectInfo(*incoming.remote_addr());
         std::future::ready(Ok::<_, Infallible>(Extension(peer).layer(routes.clone())))
     });
     let mut until = state.stopping();
-    let server = tokio::spawn(async move {
+    tokio::spawn(async move {
         let served = axum::serve(listener, app)
             .with_graceful_shutdown(async move {
                 let _ = until.wait_for(|s| *s).await;
@@ -201,12 +232,6 @@ pub async fn serve(state: AppState) -> Result<SupervisorHandle, SupervisorError>
         if let Err(e) = served {
             tracing::error!(error = %e, "HTTP server failed");
         }
-    });
-    Ok(SupervisorHandle {
-        state,
-        local_addr,
-        server,
-        ingest,
     })
 }
 

@@ -18,6 +18,8 @@ pub const CA_VALIDITY_DAYS: i64 = 3650;
 pub const CA_COMMON_NAME: &str = "Strata deployment CA";
 /// The router certificate's common name.
 pub const ROUTER_COMMON_NAME: &str = "router";
+/// The common name of the supervisor's HTTPS certificate.
+pub const HTTPS_COMMON_NAME: &str = "strata-supervisor";
 /// Certificates start this long before they are made, for hosts whose
 /// clocks run behind.
 const BACKDATE: Duration = Duration::hours(1);
@@ -90,21 +92,28 @@ impl Authority {
     /// subject alternative name), and client authentication for the
     /// router's own connections to other routers.
     pub fn router(&self, host: &Host, now: OffsetDateTime) -> Result<Issued, DeployError> {
-        let san = match host {
-            Host::Ip(ip) => SanType::IpAddress(*ip),
-            Host::Dns(name) => SanType::DnsName(
-                name.as_str()
-                    .try_into()
-                    .map_err(failed("router certificate's DNS name"))?,
-            ),
-        };
         self.sign(
             ROUTER_COMMON_NAME,
-            vec![san],
+            vec![san(host, "router certificate's DNS name")?],
             &[
                 ExtendedKeyUsagePurpose::ServerAuth,
                 ExtendedKeyUsagePurpose::ClientAuth,
             ],
+            now,
+        )
+    }
+
+    /// The supervisor's HTTPS certificate: server authentication for
+    /// `hosts` (its subject alternative names, at least one).
+    pub fn https(&self, hosts: &[Host], now: OffsetDateTime) -> Result<Issued, DeployError> {
+        let sans = hosts
+            .iter()
+            .map(|h| san(h, "HTTPS certificate's DNS name"))
+            .collect::<Result<Vec<_>, _>>()?;
+        self.sign(
+            HTTPS_COMMON_NAME,
+            sans,
+            &[ExtendedKeyUsagePurpose::ServerAuth],
             now,
         )
     }
@@ -135,4 +144,12 @@ impl Authority {
             key_pem: key.serialize_pem(),
         })
     }
+}
+
+/// `host` as a subject alternative name.
+fn san(host: &Host, what: &str) -> Result<SanType, DeployError> {
+    Ok(match host {
+        Host::Ip(ip) => SanType::IpAddress(*ip),
+        Host::Dns(name) => SanType::DnsName(name.as_str().try_into().map_err(failed(what))?),
+    })
 }

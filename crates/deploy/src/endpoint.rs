@@ -71,6 +71,26 @@ impl RouterEndpoint {
     }
 }
 
+impl Host {
+    /// Parses a host: a DNS name, an IPv4 or an IPv6 address (brackets
+    /// optional).
+    pub fn parse(value: &str) -> Result<Host, DeployError> {
+        let bare = value
+            .strip_prefix('[')
+            .and_then(|h| h.strip_suffix(']'))
+            .unwrap_or(value);
+        if let Ok(ip) = bare.parse::<IpAddr>() {
+            return Ok(Host::Ip(ip));
+        }
+        dns_name(value)
+            .map(Host::Dns)
+            .map_err(|reason| DeployError::InvalidHttpHost {
+                value: value.to_string(),
+                reason,
+            })
+    }
+}
+
 /// Checks a DNS name (letters, digits and `-` in dot-separated labels of
 /// 1 to 63 characters, none starting or ending with `-`) and lower-cases it.
 fn dns_name(host: &str) -> Result<String, String> {

@@ -15,6 +15,14 @@ pub enum DeployError {
         /// What is wrong with it.
         reason: String,
     },
+    /// An `--http-host` is not a DNS name or an IP address.
+    #[error("--http-host '{value}': {reason}")]
+    InvalidHttpHost {
+        /// The value given.
+        value: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A `--robot` id breaks the id rule of the key space.
     #[error("--robot: {message}")]
     InvalidRobot {
@@ -57,12 +65,13 @@ pub enum DeployError {
 
 impl DeployError {
     /// True when the user can fix the failure by changing the options
-    /// (a bad `--router` or `--robot`, an output folder in the way); false
+    /// (a bad `--router`, `--http-host` or `--robot`, an output folder in the way); false
     /// for a failure of the machine (a write, key generation).
     pub fn is_bad_input(&self) -> bool {
         matches!(
             self,
             DeployError::InvalidRouter { .. }
+                | DeployError::InvalidHttpHost { .. }
                 | DeployError::InvalidRobot { .. }
                 | DeployError::NotEmpty { .. }
                 | DeployError::NotAFolder { .. }

@@ -11,6 +11,7 @@
 //! | `router.pem`, `router.key` | the router's certificate, named for the router's host |
 //! | `router.json5` | the router's Zenoh configuration with the access-control policy |
 //! | `<role>.pem`, `<role>.key` | one client certificate per [`Role`], its common name the role's name |
+//! | `https.pem`, `https.key` | the supervisor's HTTPS certificate, named for [`InitOptions::http_hosts`] |
 //! | `<role>.json5` | the role's Zenoh configuration: client mode, the router only |
 //!
 //! Keys are ECDSA P-256 (PKCS#8 PEM), written mode 0600. The policy is the
@@ -60,6 +61,9 @@ pub struct InitOptions {
     pub router: RouterEndpoint,
     /// The robots the policy covers (at least one).
     pub robots: Vec<Id>,
+    /// The names (DNS or IP) the supervisor's HTTPS is reached at; empty:
+    /// the router's host.
+    pub http_hosts: Vec<Host>,
     /// Replace the files of a folder that is not empty.
     pub force: bool,
 }
@@ -189,6 +193,16 @@ pub fn init(options: &InitOptions) -> Result<Deployment, DeployError> {
             false,
         )?;
     }
+    let hosts = if options.http_hosts.is_empty() {
+        std::slice::from_ref(&options.router.host)
+    } else {
+        options.http_hosts.as_slice()
+    };
+    w.pair(
+        "https",
+        &ca.https(hosts, now)?,
+        "supervisor's HTTPS (--tls-cert, --tls-key)",
+    )?;
     Ok(Deployment {
         dir: w.dir,
         files: w.files,

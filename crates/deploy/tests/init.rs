@@ -6,7 +6,9 @@ use std::fs;
 use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
 
-use strata_deploy::{DeployError, InitOptions, Role, RouterEndpoint, init, matrix, policy, robots};
+use strata_deploy::{
+    DeployError, Host, InitOptions, Role, RouterEndpoint, init, matrix, policy, robots,
+};
 use x509_parser::certificate::X509Certificate;
 use x509_parser::extensions::GeneralName;
 use x509_parser::pem::Pem;
@@ -17,6 +19,7 @@ fn options(out: &Path, router: &str, robot_ids: &[&str]) -> InitOptions {
         out: out.to_path_buf(),
         router: RouterEndpoint::parse(router).unwrap(),
         robots: robots(&ids).unwrap(),
+        http_hosts: Vec::new(),
         force: false,
     }
 }
@@ -55,7 +58,12 @@ fn mode(path: &Path) -> u32 {
 #[test]
 fn init_writes_the_ca_the_router_and_a_certificate_key_and_configuration_per_role() {
     let (_tmp, out) = deployed("tls/127.0.0.1:7447", &[]);
-    let mut expected = vec!["ca.key".to_string(), "ca.pem".to_string()];
+    let mut expected = vec![
+        "ca.key".to_string(),
+        "ca.pem".to_string(),
+        "https.key".to_string(),
+        "https.pem".to_string(),
+    ];
     for stem in stems() {
         for ext in ["pem", "key", "json5"] {
             expected.push(format!("{stem}.{ext}"));
@@ -118,7 +126,11 @@ fn every_certificate_names_its_role_and_is_signed_by_the_ca() {
 }
 
 fn router_names(out: &Path) -> Vec<String> {
-    let cert_pem = pem(&out.join("router.pem"));
+    names(&out.join("router.pem"))
+}
+
+fn names(path: &Path) -> Vec<String> {
+    let cert_pem = pem(path);
     let cert = cert_pem.parse_x509().unwrap();
     let san = cert.subject_alternative_name().unwrap().unwrap().value;
     san.general_names
@@ -139,6 +151,46 @@ fn the_router_certificate_names_the_router_host_a_dns_name_or_an_ip_address() {
     assert_eq!(router_names(&out), ["router.lab"]);
     let client = fs::read_to_string(out.join("operator.json5")).unwrap();
     assert!(client.contains("\"tls/router.lab:7448\""), "{client}");
+}
+
+#[test]
+fn the_https_certificate_is_a_server_certificate_for_the_http_hosts_or_the_routers() {
+    let (_tmp, out) = deployed("tls/router.lab:7447", &[]);
+    let https = out.join("https.pem");
+    assert_eq!(names(&https), ["router.lab"]);
+    let cert_pem = pem(&https);
+    let cert = cert_pem.parse_x509().unwrap();
+    assert_eq!(common_name(&cert), strata_deploy::certs::HTTPS_COMMON_NAME);
+    let eku = cert.extended_key_usage().unwrap().unwrap().value;
+    assert!(eku.server_auth && !eku.client_auth);
+    let ca_pem = pem(&out.join("ca.pem"));
+    let ca = ca_pem.parse_x509().unwrap();
+    cert.verify_signature(Some(ca.public_key())).unwrap();
+
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("deploy");
+    let mut opts = options(&out, "tls/127.0.0.1:7447", &[]);
+    opts.http_hosts = ["ops.lab", "10.0.0.2", "::1"]
+        .map(|h| Host::parse(h).unwrap())
+        .to_vec();
+    init(&opts).unwrap();
+    assert_eq!(
+        names(&out.join("https.pem")),
+        [
+            "ops.lab",
+            "ip [10, 0, 0, 2]",
+            "ip [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1]"
+        ]
+    );
+}
+
+#[test]
+fn an_http_host_that_is_no_name_or_address_is_bad_input() {
+    for bad in ["", "ops_lab", "-ops.lab", "300.1.1.1"] {
+        let err = Host::parse(bad).unwrap_err();
+        assert!(err.is_bad_input(), "{bad}");
+        assert!(err.to_string().starts_with("--http-host"), "{err}");
+    }
 }
 
 #[test]

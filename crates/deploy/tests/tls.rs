@@ -19,6 +19,7 @@ fn deployment(dir: &Path, port: u16) {
         out: dir.to_path_buf(),
         router: RouterEndpoint::parse(&format!("tls/127.0.0.1:{port}")).unwrap(),
         robots: robots(&["jvrc1".into()]).unwrap(),
+        http_hosts: Vec::new(),
         force: false,
     })
     .unwrap();
