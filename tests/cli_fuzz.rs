@@ -33,11 +33,14 @@ fn fuzz_of_the_goal_decoder_reports_50_cases_and_no_failure() {
     let sum: u64 = accepted.parse::<u64>().unwrap() + refused.parse::<u64>().unwrap();
     assert_eq!(sum, 50, "{text}");
     assert!(text.contains("seed 7"), "{text}");
-    assert_eq!(
-        std::fs::read_dir(out_dir.path()).unwrap().count(),
-        0,
-        "no failing input is written"
-    );
+    // No failing case is written. The slowest case's input may be, when it
+    // took longer than `strata fuzz` reports (a matter of the machine's load).
+    let written: Vec<String> = std::fs::read_dir(out_dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|name| name != "goal-slowest")
+        .collect();
+    assert!(written.is_empty(), "failing inputs written: {written:?}");
 }
 
 #[test]

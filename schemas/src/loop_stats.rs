@@ -33,6 +33,10 @@ pub struct TelemetryMsg {
     pub dropped_inputs: u64,
     /// Outputs (primitive states, events, commands) dropped because a queue was full.
     pub dropped_outputs: u64,
+    /// Median latency from a goal's put to the first torques computed with
+    /// it (as `goal_latency_p99_ns`).
+    #[serde(default)]
+    pub goal_latency_median_ns: u64,
     /// 99th percentile latency from a goal's put to the first torques computed with it: from the
     /// sample's Zenoh timestamp when the client sets one (same host clock), else from its arrival.
     pub goal_latency_p99_ns: u64,
@@ -69,7 +73,7 @@ impl fmt::Display for TelemetryMsg {
             f,
             "{} cycles at {} Hz ({:.3} s): compute median {:.1} us, p99 {:.1} us, max {:.1} us; \
              jitter p99 {:.1} us; {} deadline misses; dropped {} inputs, {} outputs; \
-             goal latency p99 {:.1} us over {} goals; inputs {} applied, {} coalesced, {} rejected; \
+             goal latency median {:.1} us, p99 {:.1} us over {} goals; inputs {} applied, {} coalesced, {} rejected; \
              torques at most {:.3} of their limits, {} non-finite",
             self.cycles,
             self.rate,
@@ -81,6 +85,7 @@ impl fmt::Display for TelemetryMsg {
             self.deadline_misses,
             self.dropped_inputs,
             self.dropped_outputs,
+            us(self.goal_latency_median_ns),
             us(self.goal_latency_p99_ns),
             self.goals_applied,
             self.inputs_applied,

@@ -240,6 +240,7 @@ async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
         deadline_misses: 0,
         dropped_inputs: 0,
         dropped_outputs: 0,
+        goal_latency_median_ns: 300_000,
         goal_latency_p99_ns: 500_000,
         goals_applied: 0,
         inputs_applied: 0,

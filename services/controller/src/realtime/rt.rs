@@ -833,6 +833,7 @@ impl RtLoop {
             deadline_misses: self.deadline_misses,
             dropped_inputs: self.shared.dropped_inputs.load(Ordering::Relaxed),
             dropped_outputs: self.dropped_outputs,
+            goal_latency_median_ns: self.latency.quantile(0.5),
             goal_latency_p99_ns: self.latency.quantile(0.99),
             goals_applied: self.goals_applied,
             inputs_applied: self.inputs_applied,
