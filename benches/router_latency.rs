@@ -13,39 +13,17 @@
 //! `cargo bench --bench router_latency --no-default-features` runs 20 s
 //! each; `-- --seconds N` changes it.
 
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+#[path = "../tests/deployed/mod.rs"]
+mod deployed;
+
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use strata_schemas::{PrimitiveStateMsg, TelemetryMsg, from_json_slice};
+use deployed::{controller, deploy, hand, open, open_config, router};
+use strata_schemas::{TelemetryMsg, from_json_slice};
 use strata_testkit::net::free_port;
 
 /// Goals a second.
 const GOAL_RATE: f64 = 500.0;
-/// Longest wait for a process or a first message.
-const PATIENCE: Duration = Duration::from_secs(60);
-
-/// A child process killed when dropped.
-struct Running(Child);
-
-impl Drop for Running {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn strata(args: &[&str], dir: &Path) -> Running {
-    let child = Command::new(env!("CARGO_BIN_EXE_strata"))
-        .args(args)
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("strata starts");
-    Running(child)
-}
 
 fn seconds() -> f64 {
     let args: Vec<String> = std::env::args().collect();
@@ -64,35 +42,6 @@ fn rt_priority() -> String {
         .unwrap_or_else(|| "80".into())
 }
 
-/// `strata controller` for JVRC-1 running `reach`, on `zenoh` (its flags).
-fn controller(zenoh: &[&str], dir: &Path) -> Running {
-    let robots = format!("{}/robots", env!("CARGO_MANIFEST_DIR"));
-    let priority = rt_priority();
-    let mut args = vec![
-        "controller",
-        "--robots",
-        &robots,
-        "--behaviour",
-        "reach",
-        "--rt-priority",
-        &priority,
-    ];
-    args.extend_from_slice(zenoh);
-    strata(&args, dir)
-}
-
-/// `config` opened, retried until its peer or router answers.
-async fn open(config: zenoh::Config) -> zenoh::Session {
-    let deadline = Instant::now() + PATIENCE;
-    loop {
-        if let Ok(s) = zenoh::open(config.clone()).await {
-            return s;
-        }
-        assert!(Instant::now() < deadline, "no Zenoh session in 60 s");
-        tokio::time::sleep(Duration::from_millis(200)).await;
-    }
-}
-
 /// Puts right-hand goals stamped with the client's clock for `seconds`
 /// once the controller publishes the hand's state; the controller's
 /// telemetry at the end.
@@ -105,17 +54,7 @@ async fn run(session: &zenoh::Session, seconds: f64) -> TelemetryMsg {
         .declare_subscriber("strata/jvrc1/telemetry")
         .await
         .unwrap();
-    let start = tokio::time::timeout(PATIENCE, async {
-        loop {
-            let s = states.recv_async().await.unwrap();
-            let m: PrimitiveStateMsg = from_json_slice(&s.payload().to_bytes()).unwrap();
-            if m.rows == 3 {
-                return [m.position[0], m.position[1], m.position[2]];
-            }
-        }
-    })
-    .await
-    .expect("the hand's state within 60 s");
+    let start = hand(&states).await;
     // Undeclared: its queue, full, would hold up the session's receiving.
     states.undeclare().await.unwrap();
     let key = "strata/jvrc1/primitives/right_hand/goal";
@@ -151,28 +90,6 @@ async fn run(session: &zenoh::Session, seconds: f64) -> TelemetryMsg {
     from_json_slice(&s.payload().to_bytes()).unwrap()
 }
 
-/// `strata deploy init` for a router on `port`, in `dir/deploy`.
-fn deploy(dir: &Path, port: u16) -> PathBuf {
-    let out = dir.join("deploy");
-    let init = Command::new(env!("CARGO_BIN_EXE_strata"))
-        .args([
-            "deploy",
-            "init",
-            "--router",
-            &format!("tls/127.0.0.1:{port}"),
-        ])
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        init.status.success(),
-        "{}",
-        String::from_utf8_lossy(&init.stderr)
-    );
-    out
-}
-
 fn row(name: &str, t: &TelemetryMsg) {
     println!(
         "  {name:<22} median {:>7.1} us  p99 {:>7.1} us  over {} goals applied, {} coalesced ({} deadline misses)",
@@ -190,10 +107,14 @@ async fn main() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
 
+    let priority = rt_priority();
     let port = free_port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let direct = {
-        let _controller = controller(&["--zenoh-listen", &endpoint], d);
+        let _controller = controller(
+            &["--zenoh-listen", &endpoint, "--rt-priority", &priority],
+            d,
+        );
         let mut config = zenoh::Config::default();
         config
             .insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
@@ -202,28 +123,25 @@ async fn main() {
         config
             .insert_json5("scouting/multicast/enabled", "false")
             .unwrap();
-        let session = open(config).await;
+        let session = open_config(config).await;
         let t = run(&session, seconds).await;
         session.close().await.unwrap();
         t
     };
 
-    let port = free_port();
-    let out = deploy(d, port);
-    let file = |name: &str| out.join(format!("{name}.json5")).display().to_string();
-    let router_config = file("router");
-    let _router = strata(&["router", "--config", &router_config], d);
-    let deadline = Instant::now() + PATIENCE;
-    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(
-            Instant::now() < deadline,
-            "the router did not listen in 60 s"
-        );
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
-    let controller_config = file("controller");
-    let _controller = controller(&["--zenoh-config", &controller_config], d);
-    let session = open(zenoh::Config::from_file(file("operator")).unwrap()).await;
+    let (out, port) = deploy(d);
+    let _router = router(&out, port, d).await;
+    let controller_config = deployed::role(&out, "controller");
+    let _controller = controller(
+        &[
+            "--zenoh-config",
+            &controller_config,
+            "--rt-priority",
+            &priority,
+        ],
+        d,
+    );
+    let session = open(&out, "operator").await;
     let routed = run(&session, seconds).await;
 
     println!("goal put -> first torques with it, {seconds} s at {GOAL_RATE} Hz each (loopback)");

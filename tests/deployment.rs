@@ -10,112 +10,26 @@
 //! the deployment's CA accepts and one of another CA refuses (item 3).
 
 mod common;
+mod deployed;
 
-use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use common::distance;
+use deployed::{Running, TOKEN, controller, deploy, hand, open, role, router, supervisor};
 use futures_util::StreamExt;
-use strata_schemas::{PrimitiveStateMsg, TelemetryMsg, from_json_slice};
+use strata_schemas::{TelemetryMsg, from_json_slice};
 use strata_testkit::net::{free_port, within};
 
-/// A child process killed when dropped.
-struct Running(Child);
-
-impl Drop for Running {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// The supervisor's bearer token.
-const TOKEN: &str = "deployment";
-
-/// `strata <args>` in `dir`, its output dropped, `$STRATA_TOKEN` set.
-fn strata(args: &[&str], dir: &Path) -> Running {
-    let child = Command::new(env!("CARGO_BIN_EXE_strata"))
-        .args(args)
-        .current_dir(dir)
-        .env("STRATA_TOKEN", TOKEN)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    Running(child)
-}
-
-/// `strata deploy init` for a router on a free loopback port, in
-/// `dir/deploy`; the folder and the port.
-fn deploy(dir: &Path) -> (std::path::PathBuf, u16) {
-    let port = free_port();
-    let router = format!("tls/127.0.0.1:{port}");
-    let out = dir.join("deploy");
-    let init = Command::new(env!("CARGO_BIN_EXE_strata"))
-        .args(["deploy", "init", "--router", &router, "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        init.status.success(),
-        "{}",
-        String::from_utf8_lossy(&init.stderr)
-    );
-    (out, port)
-}
-
-/// `strata router` for the deployment in `out`, once it accepts
-/// connections on `port` (a client started before would give up).
-async fn router(out: &Path, port: u16, dir: &Path) -> Running {
-    let running = strata(&["router", "--config", &role(out, "router")], dir);
-    within(async {
-        while tokio::net::TcpStream::connect(("127.0.0.1", port))
-            .await
-            .is_err()
-        {
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
-    })
-    .await;
-    running
-}
-
-/// `strata controller` for JVRC-1 running `reach`, as the `controller` role.
-fn controller(out: &Path, dir: &Path) -> Running {
-    let repo = env!("CARGO_MANIFEST_DIR");
-    strata(
-        &[
-            "controller",
-            "--robots",
-            &format!("{repo}/robots"),
-            "--behaviour",
-            "reach",
-            "--zenoh-config",
-            &role(out, "controller"),
-        ],
-        dir,
-    )
-}
-
-/// A client session of `name`'s role, retried until the router listens.
-async fn open(out: &Path, name: &str) -> zenoh::Session {
-    let config = zenoh::Config::from_file(role(out, name)).unwrap();
-    within(async {
-        loop {
-            if let Ok(s) = zenoh::open(config.clone()).await {
-                return s;
-            }
-            tokio::time::sleep(Duration::from_millis(200)).await;
-        }
-    })
-    .await
-}
-
-fn role(dir: &Path, name: &str) -> String {
-    dir.join(format!("{name}.json5")).display().to_string()
+/// A deployment in `dir` with its router and `strata controller` (as the
+/// `controller` role) running: the folder, the router's port, the router
+/// and the controller.
+async fn routed(dir: &Path) -> (PathBuf, u16, Running, Running) {
+    let (out, port) = deploy(dir);
+    let router = router(&out, port, dir).await;
+    let controller = controller(&["--zenoh-config", &role(&out, "controller")], dir);
+    (out, port, router, controller)
 }
 
 /// The next telemetry message on `sub`.
@@ -130,9 +44,7 @@ async fn telemetry(
 async fn through_the_router_over_tls_only_the_operator_s_goals_reach_the_loop() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (out, port) = deploy(d);
-    let _router = router(&out, port, d).await;
-    let _controller = controller(&out, d);
+    let (out, _, _router, _controller) = routed(d).await;
     let observer = open(&out, "observer").await;
     let operator = open(&out, "operator").await;
     let sub = within(observer.declare_subscriber("strata/jvrc1/telemetry"))
@@ -158,22 +70,6 @@ async fn through_the_router_over_tls_only_the_operator_s_goals_reach_the_loop() 
         }
     })
     .await;
-}
-
-/// The hand's position in its next state with three rows.
-async fn hand(
-    states: &zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
-) -> [f64; 3] {
-    within(async {
-        loop {
-            let s = states.recv_async().await.unwrap();
-            let m: PrimitiveStateMsg = from_json_slice(&s.payload().to_bytes()).unwrap();
-            if m.rows == 3 {
-                return [m.position[0], m.position[1], m.position[2]];
-            }
-        }
-    })
-    .await
 }
 
 /// `GET /v1/robots`: whether jvrc1 is alive in the supervisor, and its
@@ -210,27 +106,13 @@ async fn until_supervised(web: &reqwest::Client, http: &str, want: impl Fn(bool,
 async fn a_router_restart_under_a_teleop_goal_moves_nothing_and_sends_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (out, port) = deploy(d);
-    let first_router = router(&out, port, d).await;
-    let _controller = controller(&out, d);
+    let (out, port, first_router, _controller) = routed(d).await;
     let http = format!("127.0.0.1:{}", free_port());
-    let (robots, state) = (
-        format!("{}/robots", env!("CARGO_MANIFEST_DIR")),
-        d.join("state").display().to_string(),
-    );
+    let state = d.join("state").display().to_string();
     let supervisor_config = role(&out, "supervisor");
-    let _supervisor = strata(
-        &[
-            "supervisor",
-            "--robots",
-            &robots,
-            "--http",
-            &http,
-            "--zenoh-config",
-            &supervisor_config,
-            "--state-dir",
-            &state,
-        ],
+    let _supervisor = supervisor(
+        &http,
+        &["--zenoh-config", &supervisor_config, "--state-dir", &state],
         d,
     );
     let web = reqwest::Client::new();
@@ -343,16 +225,11 @@ async fn the_supervisor_serves_https_with_the_deployment_s_certificate_to_client
     let (out, _) = deploy(d);
     let port = free_port();
     let http = format!("127.0.0.1:{port}");
-    let robots = format!("{}/robots", env!("CARGO_MANIFEST_DIR"));
     let file = |name: &str| out.join(name).display().to_string();
     let (cert, key) = (file("https.pem"), file("https.key"));
-    let _supervisor = strata(
+    let _supervisor = supervisor(
+        &http,
         &[
-            "supervisor",
-            "--robots",
-            &robots,
-            "--http",
-            &http,
             "--tls-cert",
             &cert,
             "--tls-key",

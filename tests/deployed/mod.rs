@@ -1,0 +1,143 @@
+//! What the tests and benches that run Strata as processes of a generated
+//! deployment share (`tests/deployment.rs`, `benches/router_latency.rs`):
+//! `strata deploy init` on a free loopback port, `strata router`, `strata
+//! controller` (JVRC-1 running `reach`), `strata supervisor`, client
+//! sessions retried until their peer answers, and the hand's position from
+//! its state stream. Every child is killed when its [`Running`] is dropped.
+//!
+//! Not a test binary: each user includes it with `mod deployed;` (a bench
+//! with `#[path]`).
+
+// Each user uses part of it.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use strata_schemas::{PrimitiveStateMsg, from_json_slice};
+use strata_testkit::net::{free_port, within};
+
+/// The supervisor's bearer token.
+pub const TOKEN: &str = "deployment";
+
+/// A child process killed when dropped.
+pub struct Running(Child);
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// `strata <args>` in `dir`, its output dropped, `$STRATA_TOKEN` set.
+pub fn strata(args: &[&str], dir: &Path) -> Running {
+    let child = Command::new(env!("CARGO_BIN_EXE_strata"))
+        .args(args)
+        .current_dir(dir)
+        .env("STRATA_TOKEN", TOKEN)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    Running(child)
+}
+
+/// `strata deploy init` for a router on a free loopback port, in
+/// `dir/deploy`; the folder and the port.
+pub fn deploy(dir: &Path) -> (PathBuf, u16) {
+    let port = free_port();
+    let router = format!("tls/127.0.0.1:{port}");
+    let out = dir.join("deploy");
+    let init = Command::new(env!("CARGO_BIN_EXE_strata"))
+        .args(["deploy", "init", "--router", &router, "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        init.status.success(),
+        "{}",
+        String::from_utf8_lossy(&init.stderr)
+    );
+    (out, port)
+}
+
+/// The Zenoh configuration file of role (or router) `name` in `dir`.
+pub fn role(dir: &Path, name: &str) -> String {
+    dir.join(format!("{name}.json5")).display().to_string()
+}
+
+/// `strata router` for the deployment in `out`, once it accepts
+/// connections on `port` (a client started before would give up).
+pub async fn router(out: &Path, port: u16, dir: &Path) -> Running {
+    let running = strata(&["router", "--config", &role(out, "router")], dir);
+    within(async {
+        while tokio::net::TcpStream::connect(("127.0.0.1", port))
+            .await
+            .is_err()
+        {
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    })
+    .await;
+    running
+}
+
+/// The shipped robots.
+pub fn robots() -> String {
+    format!("{}/robots", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `strata controller` for JVRC-1 running `reach`, with `more` (its Zenoh
+/// session, ...).
+pub fn controller(more: &[&str], dir: &Path) -> Running {
+    let robots = robots();
+    let mut args = vec!["controller", "--robots", &robots, "--behaviour", "reach"];
+    args.extend_from_slice(more);
+    strata(&args, dir)
+}
+
+/// `strata supervisor` of the shipped robots on `http`, with `more` (its
+/// Zenoh session, TLS, ...).
+pub fn supervisor(http: &str, more: &[&str], dir: &Path) -> Running {
+    let robots = robots();
+    let mut args = vec!["supervisor", "--robots", &robots, "--http", http];
+    args.extend_from_slice(more);
+    strata(&args, dir)
+}
+
+/// A session of `config`, retried until its peer or router answers.
+pub async fn open_config(config: zenoh::Config) -> zenoh::Session {
+    within(async {
+        loop {
+            if let Ok(s) = zenoh::open(config.clone()).await {
+                return s;
+            }
+            tokio::time::sleep(Duration::from_millis(200)).await;
+        }
+    })
+    .await
+}
+
+/// A client session of `name`'s role in the deployment `out`.
+pub async fn open(out: &Path, name: &str) -> zenoh::Session {
+    open_config(zenoh::Config::from_file(role(out, name)).unwrap()).await
+}
+
+/// The hand's position in its next state with three rows.
+pub async fn hand(
+    states: &zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+) -> [f64; 3] {
+    within(async {
+        loop {
+            let s = states.recv_async().await.unwrap();
+            let m: PrimitiveStateMsg = from_json_slice(&s.payload().to_bytes()).unwrap();
+            if m.rows == 3 {
+                return [m.position[0], m.position[1], m.position[2]];
+            }
+        }
+    })
+    .await
+}
