@@ -92,8 +92,13 @@ pub enum RobotTopic {
     Primitives,
     /// `behaviour`: queryable current composition.
     Behaviour,
-    /// `events`: feasibility flips, activations, rejected inputs, ...
+    /// `events`: feasibility flips, activations, rejected inputs, ...,
+    /// published by the controller only.
     Events,
+    /// `policy`: the supervisor's policy actions (halt, retreat, switch),
+    /// published by the supervisor; on a key of their own so that the
+    /// router's policy can tell them from the controller's events.
+    Policy,
     /// `alive`: the liveliness token of a running controller.
     Alive,
     /// `telemetry`: the control loop's own statistics, published.
@@ -106,12 +111,13 @@ pub enum RobotTopic {
 
 impl RobotTopic {
     /// Every robot-level topic.
-    pub const ALL: [RobotTopic; 9] = [
+    pub const ALL: [RobotTopic; 10] = [
         RobotTopic::State,
         RobotTopic::Command,
         RobotTopic::Primitives,
         RobotTopic::Behaviour,
         RobotTopic::Events,
+        RobotTopic::Policy,
         RobotTopic::Alive,
         RobotTopic::Telemetry,
         RobotTopic::Obstacles,
@@ -125,6 +131,7 @@ impl RobotTopic {
             RobotTopic::Primitives => "primitives",
             RobotTopic::Behaviour => "behaviour",
             RobotTopic::Events => "events",
+            RobotTopic::Policy => "policy",
             RobotTopic::Alive => "alive",
             RobotTopic::Telemetry => "telemetry",
             RobotTopic::Obstacles => "obstacles",
@@ -336,6 +343,8 @@ robot_keys! {
     behaviour => Behaviour;
     /// `strata/<robot>/events`.
     events => Events;
+    /// `strata/<robot>/policy`.
+    policy => Policy;
     /// `strata/<robot>/alive`.
     alive => Alive;
     /// `strata/<robot>/telemetry`.

@@ -15,6 +15,7 @@ fn every_key_of_the_design() {
     assert_eq!(keys::primitives(&r), "strata/jvrc1/primitives");
     assert_eq!(keys::behaviour(&r), "strata/jvrc1/behaviour");
     assert_eq!(keys::events(&r), "strata/jvrc1/events");
+    assert_eq!(keys::policy(&r), "strata/jvrc1/policy");
     assert_eq!(keys::alive(&r), "strata/jvrc1/alive");
     for (key, topic) in [
         (keys::primitive_state(&r, &p), "state"),

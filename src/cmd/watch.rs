@@ -90,6 +90,30 @@ impl Printer {
     }
 }
 
+/// Prints a controller's (`events`) or the supervisor's (`policy`) event
+/// if `target` wants it; false once the printer has printed enough.
+fn print_event(target: &Target, sample: &zenoh::sample::Sample, out: &mut Printer) -> bool {
+    let bytes = sample.payload().to_bytes();
+    let Ok(event) = from_json_slice::<EventMsg>(&bytes) else {
+        return true;
+    };
+    let relevant = match (target, &event) {
+        (Target::Events, _) => true,
+        (Target::Primitives, EventMsg::Feasibility { .. }) => true,
+        (Target::One(p), e) => event_primitive(e) == Some(p.as_str()),
+        _ => false,
+    };
+    if !relevant {
+        return true;
+    }
+    let text = if out.json {
+        String::from_utf8_lossy(&bytes).into_owned()
+    } else {
+        describe(&event)
+    };
+    out.line(&text)
+}
+
 async fn watch(
     session: &zenoh::Session,
     robot: &Id,
@@ -100,6 +124,10 @@ async fn watch(
     let zerr = |e: zenoh::Error| CliError::Service(format!("zenoh: {e}"));
     let events = session
         .declare_subscriber(keys::events(robot))
+        .await
+        .map_err(zerr)?;
+    let policies = session
+        .declare_subscriber(keys::policy(robot))
         .await
         .map_err(zerr)?;
     let state_key = match target {
@@ -115,18 +143,11 @@ async fn watch(
         tokio::select! {
             sample = events.recv_async() => {
                 let Ok(sample) = sample else { return Ok(()) };
-                let bytes = sample.payload().to_bytes();
-                let Ok(event) = from_json_slice::<EventMsg>(&bytes) else { continue };
-                let relevant = match (target, &event) {
-                    (Target::Events, _) => true,
-                    (Target::Primitives, EventMsg::Feasibility { .. }) => true,
-                    (Target::One(p), e) => event_primitive(e) == Some(p.as_str()),
-                    _ => false,
-                };
-                if relevant {
-                    let text = if out.json { String::from_utf8_lossy(&bytes).into_owned() } else { describe(&event) };
-                    if !out.line(&text) { return Ok(()); }
-                }
+                if !print_event(target, &sample, out) { return Ok(()); }
+            }
+            sample = policies.recv_async() => {
+                let Ok(sample) = sample else { return Ok(()) };
+                if !print_event(target, &sample, out) { return Ok(()); }
             }
             sample = states.recv_async(), if !matches!(target, Target::Events) => {
                 let Ok(sample) = sample else { return Ok(()) };

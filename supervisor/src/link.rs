@@ -329,16 +329,17 @@ pub(crate) async fn put_on_primitive(
     put_json(state, key(&id(robot)?, &id(primitive)?), value).await
 }
 
-/// Puts one of the supervisor's events on `strata/<robot>/events`.
+/// Puts one of the supervisor's events on `strata/<robot>/policy` (the
+/// controller's `events` are the controller's alone).
 async fn put_event(state: &AppState, robot: &str, event: &EventMsg) {
     if let Ok(robot_id) = Id::new(robot)
-        && let Err(e) = put_json(state, keys::events(&robot_id), event).await
+        && let Err(e) = put_json(state, keys::policy(&robot_id), event).await
     {
         tracing::warn!(robot, detail = %e.detail, "policy event not published");
     }
 }
 
-/// Streams one of the supervisor's events and puts it on `strata/<robot>/events`.
+/// Streams one of the supervisor's events and puts it on `strata/<robot>/policy`.
 async fn publish(state: &AppState, robot: &str, event: EventMsg) {
     state.broadcast(robot, AnyEvent::Wire(event.clone()));
     put_event(state, robot, &event).await;
@@ -382,21 +383,28 @@ pub(crate) async fn subscribe(session: &zenoh::Session) -> Result<Subscriptions,
             .await
             .map_err(zerr)?,
     );
-    // Events from other sessions, all of them; from this session (a
-    // controller sharing it, as in `strata up`), all but the `policy`
-    // events this supervisor puts itself and has streamed already.
-    for (origin, keep_policies) in [(Locality::Remote, true), (Locality::SessionLocal, false)] {
+    // The controllers' events, from every session (a controller may share
+    // this one, as in `strata up`), and the policy events of other
+    // supervisors: this one's own are streamed already. A policy event is
+    // taken only from `policy`, and a controller's only from `events`.
+    let streams = [
+        (RobotTopic::Events, Locality::Any, false),
+        (RobotTopic::Policy, Locality::Remote, true),
+    ];
+    for (topic, origin, policies) in streams {
         let t = tx.clone();
         held.push(
             session
-                .declare_subscriber(keys::every_robot(RobotTopic::Events))
+                .declare_subscriber(keys::every_robot(topic))
                 .allowed_origin(origin)
                 .callback(move |s: Sample| {
                     let at = Instant::now();
                     let Some(robot) = robot_of(&s) else { return };
                     match from_json_slice::<EventMsg>(&s.payload().to_bytes()) {
-                        Ok(EventMsg::Policy { .. }) if !keep_policies => {}
-                        Ok(event) => send(&t, Input::Event { robot, at, event }),
+                        Ok(event) if matches!(event, EventMsg::Policy { .. }) == policies => {
+                            send(&t, Input::Event { robot, at, event })
+                        }
+                        Ok(_) => tracing::debug!(key = %s.key_expr(), "event on the wrong key"),
                         Err(e) => {
                             tracing::debug!(key = %s.key_expr(), error = %e, "unreadable event")
                         }

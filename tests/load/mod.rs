@@ -257,6 +257,7 @@ pub async fn run(system: &System, load: &Load, service: u32) -> Report {
     let robot = Id::new("jvrc1").unwrap();
     let telemetry = system.telemetry(&keys::telemetry(&robot)).await;
     let events = system.subscribe(&keys::events(&robot)).await;
+    let policies = system.subscribe(&keys::policy(&robot)).await;
     let hand_key = keys::goal(&robot, &Id::new("right_hand").unwrap());
     let hand_state = system
         .states(&keys::primitive_state(
@@ -349,10 +350,17 @@ pub async fn run(system: &System, load: &Load, service: u32) -> Report {
             continue;
         }
         while events.try_recv().ok().flatten().is_some() {}
+        while policies.try_recv().ok().flatten().is_some() {}
         let far = [reachable[0] + 1.5, reachable[1] - 0.5, reachable[2] + 0.3];
         system.put(&hand_key, &json!({ "position": far })).await;
         asked += 1;
-        match retreat_reaction(&events, load.retreat_period.max(Duration::from_secs(5))).await {
+        match retreat_reaction(
+            &events,
+            &policies,
+            load.retreat_period.max(Duration::from_secs(5)),
+        )
+        .await
+        {
             Some((r, stamp)) => {
                 reactions.push(r.as_secs_f64() * 1e3);
                 since = stamp;
@@ -414,20 +422,25 @@ pub async fn run(system: &System, load: &Load, service: u32) -> Report {
     }
 }
 
-/// Waits for the hand's infeasibility event, then for the supervisor's
-/// policy event on it: the time between their arrivals and the policy
-/// event's stamp, or `None` when either does not come within `bound`.
+/// Waits for the hand's infeasibility event (the controller's, on
+/// `events`), then for the supervisor's policy event on it (on `policy`):
+/// the time between their arrivals and the policy event's stamp, or
+/// `None` when either does not come within `bound`.
 async fn retreat_reaction(
     events: &crate::common::Samples,
+    policies: &crate::common::Samples,
     bound: Duration,
 ) -> Option<(Duration, f64)> {
     let deadline = tokio::time::Instant::now() + bound;
     let mut flipped = None;
     loop {
-        let sample = tokio::time::timeout_at(deadline, events.recv_async())
-            .await
-            .ok()?
-            .ok()?;
+        let next = async {
+            tokio::select! {
+                s = events.recv_async() => s,
+                s = policies.recv_async() => s,
+            }
+        };
+        let sample = tokio::time::timeout_at(deadline, next).await.ok()?.ok()?;
         let at = Instant::now();
         match from_json_slice::<EventMsg>(&sample.payload().to_bytes()) {
             Ok(EventMsg::Feasibility {

@@ -160,6 +160,7 @@ const PUBLISHED: &[Topic] = &[
     r(RobotTopic::State),
     r(RobotTopic::Command),
     r(RobotTopic::Events),
+    r(RobotTopic::Policy),
     r(RobotTopic::Telemetry),
     r(RobotTopic::Obstacles),
     p(PrimitiveTopic::State),
@@ -232,14 +233,14 @@ pub const GRANTS: &[Grant] = &[
         topics: &[r(RobotTopic::Command)],
     },
     // The supervisor's policy events (halt, retreat, switch) go on the
-    // robot's `events` beside the controller's.
+    // robot's `policy`: `events` is the controller's alone.
     Grant {
         role: Supervisor,
         access: Put,
         scope: EachRobot,
         topics: &[
             r(RobotTopic::Obstacles),
-            r(RobotTopic::Events),
+            r(RobotTopic::Policy),
             p(PrimitiveTopic::Goal),
             p(PrimitiveTopic::Gains),
         ],
@@ -387,6 +388,9 @@ mod tests {
                 .collect()
         };
         assert_eq!(writers(r(RobotTopic::Command), Put), [Controller]);
+        assert_eq!(writers(r(RobotTopic::Events), Put), [Controller]);
+        assert_eq!(writers(r(RobotTopic::Policy), Put), [Supervisor]);
+        assert_eq!(writers(r(RobotTopic::Telemetry), Put), [Controller]);
         assert_eq!(writers(p(PrimitiveTopic::State), Put), [Controller]);
         assert_eq!(writers(r(RobotTopic::Alive), Token), [Controller]);
         assert_eq!(writers(r(RobotTopic::State), Put), [Driver]);

@@ -176,7 +176,7 @@ pub(crate) async fn run(
     };
 
     type Wrap = fn(&str, Vec<u8>) -> Option<Input>;
-    let subscriptions: [(String, Wrap); 6] = [
+    let subscriptions: [(String, Wrap); 7] = [
         (keys::state(&robot), |_, b| Some(Input::Robot(b))),
         (
             keys::every_primitive(&robot, PrimitiveTopic::State),
@@ -191,6 +191,7 @@ pub(crate) async fn run(
         ),
         (keys::obstacles(&robot), |_, b| Some(Input::Obstacles(b))),
         (keys::events(&robot), |_, b| Some(Input::Event(b))),
+        (keys::policy(&robot), |_, b| Some(Input::Event(b))),
         (keys::telemetry(&robot), |_, b| Some(Input::Telemetry(b))),
     ];
     for (key, wrap) in subscriptions {
