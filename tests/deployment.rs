@@ -17,7 +17,9 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use common::distance;
-use deployed::{Running, TOKEN, controller, deploy, hand, open, role, router, supervisor};
+use deployed::{
+    Running, TOKEN, controller, deploy, hand, open, role, router, supervisor, until_supervised,
+};
 use futures_util::StreamExt;
 use strata_schemas::{TelemetryMsg, from_json_slice};
 use strata_testkit::net::{free_port, within};
@@ -67,36 +69,6 @@ async fn through_the_router_over_tls_only_the_operator_s_goals_reach_the_loop() 
             if telemetry(&sub).await.goals_applied > before.goals_applied {
                 return;
             }
-        }
-    })
-    .await;
-}
-
-/// `GET /v1/robots`: whether jvrc1 is alive in the supervisor, and its
-/// active behaviour.
-async fn supervised(web: &reqwest::Client, http: &str) -> (bool, String) {
-    let Ok(r) = web.get(format!("http://{http}/v1/robots")).send().await else {
-        return (false, String::new());
-    };
-    let robots: serde_json::Value = r.json().await.unwrap_or_default();
-    let jvrc1 = robots
-        .as_array()
-        .and_then(|a| a.iter().find(|r| r["id"] == "jvrc1"))
-        .cloned()
-        .unwrap_or_default();
-    let active = jvrc1["active_behaviour"].as_str().unwrap_or("").to_string();
-    (jvrc1["alive"] == true, active)
-}
-
-/// Waits until [`supervised`] says what `want` is looking for.
-async fn until_supervised(web: &reqwest::Client, http: &str, want: impl Fn(bool, &str) -> bool) {
-    within(async {
-        loop {
-            let (alive, active) = supervised(web, http).await;
-            if want(alive, &active) {
-                return;
-            }
-            tokio::time::sleep(Duration::from_millis(50)).await;
         }
     })
     .await;

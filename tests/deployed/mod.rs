@@ -99,6 +99,15 @@ pub fn controller(more: &[&str], dir: &Path) -> Running {
     strata(&args, dir)
 }
 
+/// `strata simulator` of JVRC-1 (a driver of the robot protocol), with
+/// `more` (its Zenoh session, ...).
+pub fn simulator(more: &[&str], dir: &Path) -> Running {
+    let robots = robots();
+    let mut args = vec!["simulator", "--robots", &robots];
+    args.extend_from_slice(more);
+    strata(&args, dir)
+}
+
 /// `strata supervisor` of the shipped robots on `http`, with `more` (its
 /// Zenoh session, TLS, ...).
 pub fn supervisor(http: &str, more: &[&str], dir: &Path) -> Running {
@@ -140,4 +149,38 @@ pub async fn hand(
         }
     })
     .await
+}
+
+/// `GET /v1/robots`: whether jvrc1 is alive in the supervisor, and its
+/// active behaviour.
+pub async fn supervised(web: &reqwest::Client, http: &str) -> (bool, String) {
+    let Ok(r) = web.get(format!("http://{http}/v1/robots")).send().await else {
+        return (false, String::new());
+    };
+    let robots: serde_json::Value = r.json().await.unwrap_or_default();
+    let jvrc1 = robots
+        .as_array()
+        .and_then(|a| a.iter().find(|r| r["id"] == "jvrc1"))
+        .cloned()
+        .unwrap_or_default();
+    let active = jvrc1["active_behaviour"].as_str().unwrap_or("").to_string();
+    (jvrc1["alive"] == true, active)
+}
+
+/// Waits until [`supervised`] says what `want` is looking for.
+pub async fn until_supervised(
+    web: &reqwest::Client,
+    http: &str,
+    want: impl Fn(bool, &str) -> bool,
+) {
+    within(async {
+        loop {
+            let (alive, active) = supervised(web, http).await;
+            if want(alive, &active) {
+                return;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    })
+    .await;
 }
