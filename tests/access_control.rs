@@ -337,18 +337,7 @@ async fn clients_without_a_certificate_or_of_another_authority_cannot_connect_to
     assert!(connect(anonymous).await.is_err());
     let other = tempfile::tempdir().unwrap();
     let other_out = other.path().join("deploy");
-    let init = std::process::Command::new(env!("CARGO_BIN_EXE_strata"))
-        .args([
-            "deploy",
-            "init",
-            "--router",
-            &format!("tls/127.0.0.1:{port}"),
-            "--out",
-        ])
-        .arg(&other_out)
-        .output()
-        .unwrap();
-    assert!(init.status.success());
+    deployed::deploy_with(&other_out, &["--router", &format!("tls/127.0.0.1:{port}")]);
     assert!(connect(config_of(&other_out, "supervisor")).await.is_err());
     assert!(connect(config_of(&out, "supervisor")).await.is_ok());
 }

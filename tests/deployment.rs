@@ -158,36 +158,8 @@ async fn a_router_restart_under_a_teleop_goal_moves_nothing_and_sends_nothing() 
 /// authority in `ca` (the server's certificate must name 127.0.0.1): the
 /// response as text, or the error of the handshake.
 async fn https_get(port: u16, ca: &Path, path: &str) -> std::io::Result<String> {
-    use rustls::pki_types::pem::PemObject;
-    use rustls::pki_types::{CertificateDer, ServerName};
-    use tokio::io::{AsyncReadExt, AsyncWriteExt};
-
-    let mut roots = rustls::RootCertStore::empty();
-    for cert in CertificateDer::pem_file_iter(ca).unwrap() {
-        roots.add(cert.unwrap()).unwrap();
-    }
-    #[allow(deprecated)]
-    let provider = Arc::new(rustls::crypto::ring::default_provider());
-    let config = rustls::ClientConfig::builder_with_provider(provider)
-        .with_safe_default_protocol_versions()
-        .unwrap()
-        .with_root_certificates(roots)
-        .with_no_client_auth();
     let tcp = tokio::net::TcpStream::connect(("127.0.0.1", port)).await?;
-    let name = ServerName::try_from("127.0.0.1").unwrap();
-    let mut tls = tokio_rustls::TlsConnector::from(Arc::new(config))
-        .connect(name, tcp)
-        .await?;
-    let request = format!("GET {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
-    tls.write_all(request.as_bytes()).await?;
-    let mut response = Vec::new();
-    match tls.read_to_end(&mut response).await {
-        Err(e) if response.is_empty() || e.kind() != std::io::ErrorKind::UnexpectedEof => {
-            return Err(e);
-        }
-        _ => {}
-    }
-    Ok(String::from_utf8_lossy(&response).into_owned())
+    deployed::https(tcp, "127.0.0.1", ca, "GET", path, None).await
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -349,6 +349,8 @@ async fn publish(state: &AppState, robot: &str, event: EventMsg) {
 pub(crate) struct Subscriptions {
     _held: Vec<zenoh::pubsub::Subscriber<()>>,
     inputs: mpsc::Receiver<Input>,
+    /// Where the replies of [`ask_who_is_alive`] go.
+    asking: mpsc::Sender<Input>,
     latest: Arc<Latest>,
 }
 
@@ -452,24 +454,44 @@ pub(crate) async fn subscribe(session: &zenoh::Session) -> Result<Subscriptions,
                 .map_err(zerr)?,
         );
     }
-    let t = tx;
+    ask_who_is_alive(session, &tx).await?;
+    Ok(Subscriptions {
+        _held: held,
+        inputs,
+        asking: tx,
+        latest,
+    })
+}
+
+/// How often the supervisor asks who is alive again. The liveliness
+/// subscription reports tokens as they come and go; the question finds a
+/// controller whose token declaration this session missed (seen through a
+/// router when the supervisor and the controller start together), within
+/// this period. It only ever finds controllers up: a token's withdrawal
+/// comes through the subscription, after any reply that still held it.
+const ASK_ALIVE_EVERY: Duration = Duration::from_secs(2);
+
+/// A liveliness query on `strata/*/alive`: each token found is an `Alive`
+/// input (up).
+async fn ask_who_is_alive(
+    session: &zenoh::Session,
+    tx: &mpsc::Sender<Input>,
+) -> Result<(), SupervisorError> {
+    let t = tx.clone();
     session
         .liveliness()
         .get(keys::every_robot(RobotTopic::Alive))
         .callback(move |reply: Reply| {
             if let Ok(s) = reply.result()
                 && let Some(robot) = robot_of(s)
+                && t.try_send(Input::Alive { robot, up: true }).is_err()
             {
-                send(&t, Input::Alive { robot, up: true });
+                tracing::warn!("ingest backlog full: liveliness reply dropped");
             }
         })
         .await
-        .map_err(zerr)?;
-    Ok(Subscriptions {
-        _held: held,
-        inputs,
-        latest,
-    })
+        .map_err(|e| SupervisorError::Zenoh(e.to_string()))?;
+    Ok(())
 }
 
 /// The `<robot>` of `strata/<robot>/...`.
@@ -485,10 +507,21 @@ fn robot_of(s: &Sample) -> Option<String> {
 /// streamed as a `fault` event of its robot, and the loop goes on (the
 /// robots' locks are taken over after a panic, see [`crate::robots`]).
 pub(crate) async fn run(state: AppState, mut subs: Subscriptions, mut stop: watch::Receiver<bool>) {
+    let mut ask = tokio::time::interval(ASK_ALIVE_EVERY);
+    ask.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
         let first_lane = tokio::select! {
             biased;
             _ = stop.wait_for(|s| *s) => return,
+            _ = ask.tick() => {
+                let (session, asking) = (state.session().clone(), subs.asking.clone());
+                tokio::spawn(async move {
+                    if let Err(e) = ask_who_is_alive(&session, &asking).await {
+                        tracing::warn!(error = %e, "asking who is alive failed");
+                    }
+                });
+                continue;
+            }
             input = subs.inputs.recv() => match input {
                 Some(i) => Some(i),
                 None => return,
@@ -854,6 +887,7 @@ mod tests {
             let subs = Subscriptions {
                 _held: Vec::new(),
                 inputs,
+                asking: tx.clone(),
                 latest: latest.clone(),
             };
             let ingest = tokio::spawn(run(state.clone(), subs, state.stopping()));

@@ -33,7 +33,19 @@ impl Drop for Running {
 
 /// `strata <args>` in `dir`, its output dropped, `$STRATA_TOKEN` set.
 pub fn strata(args: &[&str], dir: &Path) -> Running {
-    let child = Command::new(env!("CARGO_BIN_EXE_strata"))
+    spawn(Command::new(env!("CARGO_BIN_EXE_strata")), args, dir)
+}
+
+/// [`strata`] in the network namespace `netns` (`ip netns exec`, which
+/// runs `strata` in its own process: killing it kills `strata`).
+pub fn strata_in(netns: &str, args: &[&str], dir: &Path) -> Running {
+    let mut command = Command::new("ip");
+    command.args(["netns", "exec", netns, env!("CARGO_BIN_EXE_strata")]);
+    spawn(command, args, dir)
+}
+
+fn spawn(mut command: Command, args: &[&str], dir: &Path) -> Running {
+    let child = command
         .args(args)
         .current_dir(dir)
         .env("STRATA_TOKEN", TOKEN)
@@ -49,11 +61,17 @@ pub fn strata(args: &[&str], dir: &Path) -> Running {
 /// `dir/deploy`; the folder and the port.
 pub fn deploy(dir: &Path) -> (PathBuf, u16) {
     let port = free_port();
-    let router = format!("tls/127.0.0.1:{port}");
     let out = dir.join("deploy");
+    deploy_with(&out, &["--router", &format!("tls/127.0.0.1:{port}")]);
+    (out, port)
+}
+
+/// `strata deploy init --out out <args>`, which must succeed.
+pub fn deploy_with(out: &Path, args: &[&str]) {
     let init = Command::new(env!("CARGO_BIN_EXE_strata"))
-        .args(["deploy", "init", "--router", &router, "--out"])
-        .arg(&out)
+        .args(["deploy", "init", "--out"])
+        .arg(out)
+        .args(args)
         .output()
         .unwrap();
     assert!(
@@ -61,7 +79,6 @@ pub fn deploy(dir: &Path) -> (PathBuf, u16) {
         "{}",
         String::from_utf8_lossy(&init.stderr)
     );
-    (out, port)
 }
 
 /// The Zenoh configuration file of role (or router) `name` in `dir`.
@@ -183,4 +200,53 @@ pub async fn until_supervised(
         }
     })
     .await;
+}
+
+/// An HTTP/1.1 request with the bearer token over TLS on `tcp`, trusting
+/// only the certificate authority in `ca`, to the server `host` (a name or
+/// address its certificate must have): the response as text (status line,
+/// headers and body), or the error of the handshake.
+pub async fn https(
+    tcp: tokio::net::TcpStream,
+    host: &str,
+    ca: &Path,
+    method: &str,
+    path: &str,
+    body: Option<&str>,
+) -> std::io::Result<String> {
+    use rustls::pki_types::pem::PemObject;
+    use rustls::pki_types::{CertificateDer, ServerName};
+    use std::sync::Arc;
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+
+    let mut roots = rustls::RootCertStore::empty();
+    for cert in CertificateDer::pem_file_iter(ca).unwrap() {
+        roots.add(cert.unwrap()).unwrap();
+    }
+    #[allow(deprecated)]
+    let provider = Arc::new(rustls::crypto::ring::default_provider());
+    let config = rustls::ClientConfig::builder_with_provider(provider)
+        .with_safe_default_protocol_versions()
+        .unwrap()
+        .with_root_certificates(roots)
+        .with_no_client_auth();
+    let name = ServerName::try_from(host.to_string()).unwrap();
+    let mut tls = tokio_rustls::TlsConnector::from(Arc::new(config))
+        .connect(name, tcp)
+        .await?;
+    let body = body.unwrap_or("");
+    let request = format!(
+        "{method} {path} HTTP/1.1\r\nHost: {host}\r\nAuthorization: Bearer {TOKEN}\r\n\
+         Content-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        body.len()
+    );
+    tls.write_all(request.as_bytes()).await?;
+    let mut response = Vec::new();
+    match tls.read_to_end(&mut response).await {
+        Err(e) if response.is_empty() || e.kind() != std::io::ErrorKind::UnexpectedEof => {
+            return Err(e);
+        }
+        _ => {}
+    }
+    Ok(String::from_utf8_lossy(&response).into_owned())
 }
