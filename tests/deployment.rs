@@ -224,3 +224,43 @@ async fn the_supervisor_serves_https_with_the_deployment_s_certificate_to_client
         "plain HTTP was answered"
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn through_the_router_a_second_controller_of_a_robot_that_is_alive_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (out, _, _router, _controller) = routed(d).await;
+    let observer = open(&out, "observer").await;
+    let sub = within(observer.declare_subscriber("strata/jvrc1/telemetry"))
+        .await
+        .unwrap();
+    telemetry(&sub).await;
+    let robots = deployed::robots();
+    let config = role(&out, "controller");
+    let mut second = std::process::Command::new(env!("CARGO_BIN_EXE_strata"))
+        .args(["controller", "--robots", &robots, "--zenoh-config", &config])
+        .current_dir(d)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let status = within(async {
+        loop {
+            if let Some(status) = second.try_wait().unwrap() {
+                return status;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    })
+    .await;
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut second.stderr.take().unwrap(), &mut stderr).unwrap();
+    assert!(!status.success(), "{stderr}");
+    assert!(
+        stderr.contains("jvrc1") && stderr.contains("alive"),
+        "{stderr}"
+    );
+    // The first one still runs.
+    telemetry(&sub).await;
+}

@@ -27,7 +27,7 @@ use std::time::Duration;
 
 use deployed::{Running, deploy_with, role, strata_in};
 use serde_json::{Value, json};
-use strata_testkit::net::within;
+use strata_testkit::net::TIMEOUT;
 
 /// The router's address, on its namespace's loopback.
 const ROUTER: &str = "10.77.0.1";
@@ -180,20 +180,14 @@ impl Network {
             )?;
         }
         let forward = Command::new("ip")
-            .args([
-                "netns",
-                "exec",
-                &router,
-                "sysctl",
-                "-qw",
-                "net.ipv4.ip_forward=1",
-            ])
+            .args(["netns", "exec", &router, "sh", "-c"])
+            .arg("echo 1 > /proc/sys/net/ipv4/ip_forward")
             .status()
-            .map_err(|e| format!("sysctl: {e}"))?;
+            .map_err(|e| format!("ip netns exec: {e}"))?;
         forward
             .success()
             .then_some(())
-            .ok_or_else(|| "sysctl net.ipv4.ip_forward in the router's namespace failed".into())
+            .ok_or_else(|| "turning forwarding on in the router's namespace failed".into())
     }
 
     /// Every namespace of the test.
@@ -271,37 +265,45 @@ impl Operator<'_> {
         Ok((status, json))
     }
 
-    /// `GET path`, retried until `want` accepts the body.
+    /// `GET path`, retried until `want` accepts the body; panics with the
+    /// last answer when it does not within the tests' timeout.
     async fn until(&self, path: &str, want: impl Fn(&Value) -> bool) -> Value {
-        within(async {
-            loop {
-                if let Ok((200, body)) = self.call("GET", path, None).await
-                    && want(&body)
-                {
-                    return body;
-                }
-                tokio::time::sleep(Duration::from_millis(200)).await;
+        let deadline = tokio::time::Instant::now() + TIMEOUT;
+        loop {
+            let answer = self.call("GET", path, None).await;
+            if let Ok((200, body)) = &answer
+                && want(body)
+            {
+                return body.clone();
             }
-        })
-        .await
+            assert!(
+                tokio::time::Instant::now() < deadline,
+                "GET {path}: the last answer was {answer:?}"
+            );
+            tokio::time::sleep(Duration::from_millis(200)).await;
+        }
     }
 
     /// `PUT path` with `reach`, until it is accepted. Right after the
-    /// supervisor has seen a controller's token, its session may not yet
-    /// know the controller's queryables (they reach it through the router
-    /// on another path): the query then ends unanswered, a 504.
+    /// supervisor has seen a controller's token, two things can still
+    /// happen through the router when everything starts at once: the
+    /// supervisor's session may not know the controller's queryables yet
+    /// (the query ends unanswered, a 504), or it may see the token
+    /// withdrawn and declared again (a 503 until it asks who is alive, at
+    /// most 2 s later). Each retry is counted on standard error.
     async fn activate(&self, path: &str) {
         let reach = json!({ "name": "reach" });
-        within(async {
-            loop {
-                match self.call("PUT", path, Some(&reach)).await {
-                    Ok((200, _)) => return,
-                    Ok((504, _)) => tokio::time::sleep(Duration::from_millis(200)).await,
-                    other => panic!("{path}: {other:?}"),
+        let deadline = tokio::time::Instant::now() + TIMEOUT;
+        loop {
+            match self.call("PUT", path, Some(&reach)).await {
+                Ok((200, _)) => return,
+                Ok((status @ (503 | 504), body)) if tokio::time::Instant::now() < deadline => {
+                    eprintln!("retrying PUT {path}: {status} {}", body["detail"]);
+                    tokio::time::sleep(Duration::from_millis(200)).await;
                 }
+                other => panic!("PUT {path}: {other:?}"),
             }
-        })
-        .await;
+        }
     }
 
     /// The right hand's position on `robot`, once its state has three rows.
@@ -327,6 +329,27 @@ fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
         .map(|(x, y)| (x - y).powi(2))
         .sum::<f64>()
         .sqrt()
+}
+
+/// The folder of the processes' logs, printed when the test fails.
+struct Logs(PathBuf);
+
+impl Logs {
+    fn of(&self, name: &str) -> PathBuf {
+        self.0.join(format!("{name}.log"))
+    }
+}
+
+impl Drop for Logs {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            return;
+        }
+        for entry in std::fs::read_dir(&self.0).into_iter().flatten().flatten() {
+            let text = std::fs::read_to_string(entry.path()).unwrap_or_default();
+            eprintln!("--- {}:\n{text}", entry.path().display());
+        }
+    }
 }
 
 /// A folder of robots in `dir`: the shipped JVRC-1 as `jvrc1` and as
@@ -385,24 +408,30 @@ async fn controller_supervisor_and_operator_on_three_hosts_through_a_router_on_a
         ],
     );
     let mut running: Vec<Running> = Vec::new();
+    let logs = Logs(d.join("logs"));
+    std::fs::create_dir_all(&logs.0).unwrap();
     running.push(strata_in(
         &network.router(),
         &["router", "--config", &role(&out, "router")],
         d,
+        &logs.of("router"),
     ));
     // A node started before the router listens gives up.
-    within(async {
-        while connect_from(&network.router(), ROUTER, PORT).await.is_err() {
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
-    })
-    .await;
+    let deadline = tokio::time::Instant::now() + TIMEOUT;
+    while connect_from(&network.router(), ROUTER, PORT).await.is_err() {
+        assert!(
+            tokio::time::Instant::now() < deadline,
+            "the router does not listen"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
     let robot = network.of(Host::Robot);
     let (driver, controller) = (role(&out, "driver"), role(&out, "controller"));
     running.push(strata_in(
         &robot,
         &["simulator", "--robots", &robots, "--zenoh-config", &driver],
         d,
+        &logs.of("simulator"),
     ));
     let controller_of = |id: &'static str, backend: &'static str| {
         let args = [
@@ -416,7 +445,7 @@ async fn controller_supervisor_and_operator_on_three_hosts_through_a_router_on_a
             "--zenoh-config",
             &controller,
         ];
-        strata_in(&robot, &args, d)
+        strata_in(&robot, &args, d, &logs.of(&format!("controller-{id}")))
     };
     running.push(controller_of("jvrc1", "external"));
     running.push(controller_of("jvrc1b", "sim"));
@@ -435,6 +464,7 @@ async fn controller_supervisor_and_operator_on_three_hosts_through_a_router_on_a
         &network.of(Host::Supervisor),
         &supervisor_args,
         d,
+        &logs.of("supervisor"),
     ));
 
     let ca = out.join("ca.pem");
@@ -483,17 +513,21 @@ async fn controller_supervisor_and_operator_on_three_hosts_through_a_router_on_a
         "--zenoh-config",
         &operator_config,
     ];
-    running.push(strata_in(&operator.netns, &teleop, d));
-    let reached = within(async {
-        loop {
-            let hand = operator.hand("jvrc1").await;
-            if distance(&hand, &target) < 0.005 {
-                return hand;
-            }
-            tokio::time::sleep(Duration::from_millis(200)).await;
+    running.push(strata_in(&operator.netns, &teleop, d, &logs.of("teleop")));
+    let deadline = tokio::time::Instant::now() + TIMEOUT;
+    let reached = loop {
+        let hand = operator.hand("jvrc1").await;
+        if distance(&hand, &target) < 0.005 {
+            break hand;
         }
-    })
-    .await;
+        assert!(
+            tokio::time::Instant::now() < deadline,
+            "the hand is {:.4} m from the teleop target, {:.4} m from where it started",
+            distance(&hand, &target),
+            distance(&hand, &start)
+        );
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    };
     let still = operator.hand("jvrc1b").await;
     assert!(
         distance(&still, &other) < 0.005,

@@ -996,6 +996,56 @@ mod tests {
         assert!(latest.take().is_empty());
     }
 
+    /// A controller whose token is declared but whose `Put` this session
+    /// never delivered, or whose token it was told had gone while it had
+    /// not (both seen through a router), is alive again once the ingest
+    /// loop asks who is alive.
+    #[tokio::test(flavor = "multi_thread")]
+    async fn asking_who_is_alive_finds_a_token_the_subscription_missed() {
+        let Ingest {
+            state, tx, ingest, ..
+        } = Ingest::start().await;
+        let _token = state
+            .session()
+            .liveliness()
+            .declare_token("strata/r1/alive")
+            .await
+            .unwrap();
+        let alive = || {
+            state
+                .robots()
+                .get("r1")
+                .is_some_and(|r| r.with_live(|l| l.alive))
+        };
+        let until_alive = async {
+            while !alive() {
+                tokio::time::sleep(Duration::from_millis(20)).await;
+            }
+        };
+        tokio::time::timeout(TIMEOUT, until_alive).await.unwrap();
+        tx.send(Input::Alive {
+            robot: "r1".into(),
+            up: false,
+        })
+        .await
+        .unwrap();
+        let until_down = async {
+            while alive() {
+                tokio::time::sleep(Duration::from_millis(5)).await;
+            }
+        };
+        tokio::time::timeout(TIMEOUT, until_down).await.unwrap();
+        let again = async {
+            while !alive() {
+                tokio::time::sleep(Duration::from_millis(20)).await;
+            }
+        };
+        tokio::time::timeout(2 * ASK_ALIVE_EVERY + TIMEOUT / 10, again)
+            .await
+            .expect("not found alive again by asking");
+        stop(&state, ingest).await;
+    }
+
     /// Under a flood of goals, a liveliness change on the first lane is
     /// handled at once: it never waits behind the flood.
     #[tokio::test(flavor = "multi_thread")]

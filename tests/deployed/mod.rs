@@ -33,25 +33,30 @@ impl Drop for Running {
 
 /// `strata <args>` in `dir`, its output dropped, `$STRATA_TOKEN` set.
 pub fn strata(args: &[&str], dir: &Path) -> Running {
-    spawn(Command::new(env!("CARGO_BIN_EXE_strata")), args, dir)
-}
-
-/// [`strata`] in the network namespace `netns` (`ip netns exec`, which
-/// runs `strata` in its own process: killing it kills `strata`).
-pub fn strata_in(netns: &str, args: &[&str], dir: &Path) -> Running {
-    let mut command = Command::new("ip");
-    command.args(["netns", "exec", netns, env!("CARGO_BIN_EXE_strata")]);
+    let mut command = Command::new(env!("CARGO_BIN_EXE_strata"));
+    command.stdout(Stdio::null()).stderr(Stdio::null());
     spawn(command, args, dir)
 }
 
+/// [`strata`] in the network namespace `netns` (`ip netns exec`, which
+/// runs `strata` in its own process: killing it kills `strata`), its
+/// standard output and error written to `log`.
+pub fn strata_in(netns: &str, args: &[&str], dir: &Path, log: &Path) -> Running {
+    let mut command = Command::new("ip");
+    command.args(["netns", "exec", netns, env!("CARGO_BIN_EXE_strata")]);
+    let file = std::fs::File::create(log).unwrap();
+    command.stdout(file.try_clone().unwrap()).stderr(file);
+    spawn(command, args, dir)
+}
+
+/// Starts `command` with `args` in `dir`, `$STRATA_TOKEN` set, its output
+/// dropped unless the command says where it goes.
 fn spawn(mut command: Command, args: &[&str], dir: &Path) -> Running {
     let child = command
         .args(args)
         .current_dir(dir)
         .env("STRATA_TOKEN", TOKEN)
         .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
         .spawn()
         .unwrap();
     Running(child)

@@ -220,6 +220,15 @@ pub const GRANTS: &[Grant] = &[
         scope: EachRobot,
         topics: &[r(RobotTopic::Alive)],
     },
+    // A controller asks whether its robot's token is declared already
+    // before it declares its own: a second controller of a robot that is
+    // alive refuses to start.
+    Grant {
+        role: Controller,
+        access: Watch,
+        scope: EachRobot,
+        topics: &[r(RobotTopic::Alive)],
+    },
     Grant {
         role: Driver,
         access: Put,
