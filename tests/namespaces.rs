@@ -35,6 +35,15 @@ const ROUTER: &str = "10.77.0.1";
 const PORT: u16 = 7447;
 /// The supervisor's HTTPS port.
 const HTTPS: u16 = 8443;
+/// The robots' control and state rate (Hz). Zenoh 1.10's TLS link reads
+/// and writes one rustls stream from two tasks at once (zenoh-link-tls,
+/// `LinkUnicastTls`), and a link whose first writes cross the server's
+/// post-handshake messages can fail with "handshake not complete" and
+/// reconnect, repeatedly under load: at 1 kHz of commands and states the
+/// robot's links failed so in about one run in twenty on this 2-core
+/// machine, and the supervisor then lost the robot. At this rate they
+/// carry a quarter of the traffic.
+const RATE: &str = "250";
 
 /// `ip <args>`: its error output when it fails.
 fn ip(args: &[&str]) -> Result<(), String> {
@@ -429,7 +438,15 @@ async fn controller_supervisor_and_operator_on_three_hosts_through_a_router_on_a
     let (driver, controller) = (role(&out, "driver"), role(&out, "controller"));
     running.push(strata_in(
         &robot,
-        &["simulator", "--robots", &robots, "--zenoh-config", &driver],
+        &[
+            "simulator",
+            "--robots",
+            &robots,
+            "--rate",
+            RATE,
+            "--zenoh-config",
+            &driver,
+        ],
         d,
         &logs.of("simulator"),
     ));
@@ -442,6 +459,8 @@ async fn controller_supervisor_and_operator_on_three_hosts_through_a_router_on_a
             id,
             "--backend",
             backend,
+            "--rate",
+            RATE,
             "--zenoh-config",
             &controller,
         ];
