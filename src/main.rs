@@ -84,7 +84,28 @@ fn run(cli: Cli) -> Result<(), CliError> {
     }
 }
 
+/// What is logged on standard error unless `RUST_LOG` says otherwise: the
+/// warnings and errors of Strata's services (a control loop that died and
+/// why, a policy event that could not be published, a dropped sample) and
+/// Zenoh's errors.
+const DEFAULT_LOG: &str = "error,strata=warn,strata_controller=warn,strata_supervisor=warn,\
+                           strata_simulator=warn,strata_viz=warn,strata_deploy=warn";
+
+/// Logs to standard error, filtered by `RUST_LOG` or [`DEFAULT_LOG`],
+/// coloured on a terminal only.
+fn init_logging() {
+    use std::io::IsTerminal;
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(DEFAULT_LOG));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
+        .try_init();
+}
+
 fn main() -> ExitCode {
+    init_logging();
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,

@@ -109,6 +109,7 @@ async fn an_unreachable_target_flips_the_flag_and_the_supervisor_retreats() {
     assert_eq!(system.activate("jvrc1", "reach").await.0, 200);
     let (hand, first) = hand_of(&system, &jvrc1()).await;
     let events = system.events(&jvrc1().events()).await;
+    let policies = system.events(&jvrc1().policy()).await;
     let goals = system.subscribe(&jvrc1().goal("right_hand")).await;
     let feasible_goal = offset(&first, [0.05, 0.0, 0.05]);
     put_hand_goal(&system, feasible_goal).await;
@@ -117,33 +118,23 @@ async fn an_unreachable_target_flips_the_flag_and_the_supervisor_retreats() {
     })
     .await;
     put_hand_goal(&system, offset(&first, [1.5, -0.5, 0.3])).await;
-    // The controller's flip and the supervisor's policy event come from two
-    // publishers, in either order (the supervisor may react to the flag in
-    // the state stream before the event reaches this client); other
-    // primitives may flip too while the hand strains (the hip does on a
-    // loaded machine), and their `notify` policy events are not the hand's.
-    let (mut flip, mut policy) = (None, None);
-    events
-        .next_where("the hand's infeasibility and policy events", |e| {
-            match e {
-                EventMsg::Feasibility {
-                    primitive,
-                    feasible: false,
-                    ..
-                } if primitive == "right_hand" && flip.is_none() => flip = Some(e.clone()),
-                EventMsg::Policy { primitive, .. }
-                    if primitive == "right_hand" && policy.is_none() =>
-                {
-                    policy = Some(e.clone())
-                }
-                _ => {}
-            }
-            flip.is_some() && policy.is_some()
+    // The controller's flip (on `events`) and the supervisor's policy event
+    // (on `policy`) may come in either order (the supervisor may react to
+    // the flag in the state stream before the event reaches this client);
+    // other primitives may flip too while the hand strains (the hip does on
+    // a loaded machine), and their `notify` policy events are not the hand's.
+    let flip = events
+        .next_where("the hand's infeasibility event", |e| {
+            matches!(e, EventMsg::Feasibility { primitive, feasible: false, .. }
+                if primitive == "right_hand")
         })
         .await;
-    let (Some(flip), Some(policy)) = (flip, policy) else {
-        unreachable!()
-    };
+    let policy = policies
+        .next_where(
+            "the hand's policy event",
+            |e| matches!(e, EventMsg::Policy { primitive, .. } if primitive == "right_hand"),
+        )
+        .await;
     let EventMsg::Feasibility {
         stamp: flipped_at,
         margin,

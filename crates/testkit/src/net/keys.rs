@@ -56,6 +56,7 @@ impl RobotKeys {
         primitives: "`strata/<robot>/primitives`.";
         behaviour: "`strata/<robot>/behaviour`.";
         events: "`strata/<robot>/events`.";
+        policy: "`strata/<robot>/policy`.";
         alive: "`strata/<robot>/alive`.";
         telemetry: "`strata/<robot>/telemetry`.";
         obstacles: "`strata/<robot>/obstacles`.";
