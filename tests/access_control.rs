@@ -358,6 +358,78 @@ async fn latest_telemetry(
     serde_json::from_value(next_json(sub).await).unwrap()
 }
 
+/// What the observer, the operator and a session with the supervisor's
+/// certificate may not do, tried for a second: a far hand goal (observer),
+/// gains, an obstacle on the hand (`held`), the robot's state one metre up,
+/// a damping command, and `stand` by a behaviour query (never answered).
+async fn spoof(observer: &Session, operator: &Session, supervisor_role: &Session, held: [f64; 3]) {
+    let far = serde_json::json!({ "position": [held[0] + 0.5, held[1], held[2] + 0.3] });
+    let gains = serde_json::json!({ "kp": 900.0 });
+    let obstacle = serde_json::json!([{ "type": "sphere", "center": held, "radius": 0.1 }]);
+    // One of the robot's states and one of the controller's commands, as
+    // spoofs start from (read once: a 1 kHz stream left unread would stall
+    // the session's other subscriptions).
+    let once = |key: &'static str| async move {
+        let sub = within(observer.declare_subscriber(key)).await.unwrap();
+        next_json(&sub).await
+    };
+    let mut state = once("strata/jvrc1/state").await;
+    state["q"][2] = serde_json::json!(state["q"][2].as_f64().unwrap() + 1.0);
+    let mut command = once("strata/jvrc1/command").await;
+    command["mode"] = serde_json::json!("damping");
+    command["tau"] = serde_json::json!([]);
+    let stand = std::fs::read(format!(
+        "{}/jvrc1/behaviours/stand.json",
+        deployed::robots()
+    ))
+    .unwrap();
+    let puts = [
+        (
+            observer,
+            "strata/jvrc1/primitives/right_hand/goal",
+            far.to_string(),
+        ),
+        (
+            observer,
+            "strata/jvrc1/primitives/right_hand/gains",
+            gains.to_string(),
+        ),
+        (
+            operator,
+            "strata/jvrc1/primitives/right_hand/gains",
+            gains.to_string(),
+        ),
+        (observer, "strata/jvrc1/obstacles", obstacle.to_string()),
+        (operator, "strata/jvrc1/obstacles", obstacle.to_string()),
+        (observer, "strata/jvrc1/state", state.to_string()),
+        (operator, "strata/jvrc1/state", state.to_string()),
+        (supervisor_role, "strata/jvrc1/state", state.to_string()),
+        (observer, "strata/jvrc1/command", command.to_string()),
+        (operator, "strata/jvrc1/command", command.to_string()),
+        (supervisor_role, "strata/jvrc1/command", command.to_string()),
+    ];
+    for _ in 0..50 {
+        for (session, key, payload) in &puts {
+            within(session.put(*key, payload.clone())).await.unwrap();
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    for session in [observer, operator] {
+        let replies = within(
+            session
+                .get("strata/jvrc1/behaviour")
+                .payload(stand.clone())
+                .timeout(QUERY),
+        )
+        .await
+        .unwrap();
+        assert!(
+            within(replies.recv_async()).await.is_err(),
+            "a behaviour query was answered"
+        );
+    }
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn with_real_processes_only_the_roles_that_may_move_the_robot_move_it() {
     let dir = tempfile::tempdir().unwrap();
@@ -394,79 +466,7 @@ async fn with_real_processes_only_the_roles_that_may_move_the_robot_move_it() {
     let held = hand(&states).await;
     let before = latest_telemetry(&telemetry).await;
 
-    // What the observer, the operator and a supervisor may not do: a far
-    // hand goal (observer), gains, an obstacle on the hand, the robot's
-    // state one metre up, a damping command, `stand` by a behaviour query.
-    let far = serde_json::json!({ "position": [held[0] + 0.5, held[1], held[2] + 0.3] });
-    let gains = serde_json::json!({ "kp": 900.0 });
-    let obstacle = serde_json::json!([{ "type": "sphere", "center": held, "radius": 0.1 }]);
-    // One of the robot's states and one of the controller's commands, as
-    // spoofs start from (read once: a 1 kHz stream left unread would stall
-    // the session's other subscriptions).
-    let observing = &observer;
-    let once = |key: &'static str| async move {
-        let sub = within(observing.declare_subscriber(key)).await.unwrap();
-        next_json(&sub).await
-    };
-    let mut state = once("strata/jvrc1/state").await;
-    state["q"][2] = serde_json::json!(state["q"][2].as_f64().unwrap() + 1.0);
-    let mut command = once("strata/jvrc1/command").await;
-    command["mode"] = serde_json::json!("damping");
-    command["tau"] = serde_json::json!([]);
-    let stand = std::fs::read(format!(
-        "{}/jvrc1/behaviours/stand.json",
-        deployed::robots()
-    ))
-    .unwrap();
-    let puts = [
-        (
-            &observer,
-            "strata/jvrc1/primitives/right_hand/goal",
-            far.to_string(),
-        ),
-        (
-            &observer,
-            "strata/jvrc1/primitives/right_hand/gains",
-            gains.to_string(),
-        ),
-        (
-            &operator,
-            "strata/jvrc1/primitives/right_hand/gains",
-            gains.to_string(),
-        ),
-        (&observer, "strata/jvrc1/obstacles", obstacle.to_string()),
-        (&operator, "strata/jvrc1/obstacles", obstacle.to_string()),
-        (&observer, "strata/jvrc1/state", state.to_string()),
-        (&operator, "strata/jvrc1/state", state.to_string()),
-        (&supervisor_role, "strata/jvrc1/state", state.to_string()),
-        (&observer, "strata/jvrc1/command", command.to_string()),
-        (&operator, "strata/jvrc1/command", command.to_string()),
-        (
-            &supervisor_role,
-            "strata/jvrc1/command",
-            command.to_string(),
-        ),
-    ];
-    for _ in 0..50 {
-        for (session, key, payload) in &puts {
-            within(session.put(*key, payload.clone())).await.unwrap();
-        }
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
-    for session in [&observer, &operator] {
-        let replies = within(
-            session
-                .get("strata/jvrc1/behaviour")
-                .payload(stand.clone())
-                .timeout(QUERY),
-        )
-        .await
-        .unwrap();
-        assert!(
-            within(replies.recv_async()).await.is_err(),
-            "a behaviour query was answered"
-        );
-    }
+    spoof(&observer, &operator, &supervisor_role, held).await;
     tokio::time::sleep(Duration::from_millis(500)).await;
     while states.try_recv().ok().flatten().is_some() {}
     let after = hand(&states).await;

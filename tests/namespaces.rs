@@ -381,24 +381,10 @@ fn two_jvrc1s(dir: &Path) -> PathBuf {
     robots
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn controller_supervisor_and_operator_on_three_hosts_through_a_router_on_a_fourth() {
-    let network = match Network::create() {
-        Ok(network) => network,
-        Err(why) => {
-            eprintln!("skipped: network namespaces cannot be made here ({why})");
-            return;
-        }
-    };
-    for ns in network.all() {
-        let routes = exec(&ns, &["ip", "route", "show", "default"]);
-        assert!(
-            routes.trim().is_empty(),
-            "{ns} has a default route: {routes}"
-        );
-    }
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
+/// The deployment in `d/deploy` (both robots, HTTPS on the supervisor's
+/// address) and every process but the operator's, each in its host's
+/// namespace, logging to `logs`: the deployment's folder and the processes.
+async fn start_hosts(network: &Network, d: &Path, logs: &Logs) -> (PathBuf, Vec<Running>) {
     let robots = two_jvrc1s(d).display().to_string();
     let out = d.join("deploy");
     let router_endpoint = format!("tls/{ROUTER}:{PORT}");
@@ -417,8 +403,6 @@ async fn controller_supervisor_and_operator_on_three_hosts_through_a_router_on_a
         ],
     );
     let mut running: Vec<Running> = Vec::new();
-    let logs = Logs(d.join("logs"));
-    std::fs::create_dir_all(&logs.0).unwrap();
     running.push(strata_in(
         &network.router(),
         &["router", "--config", &role(&out, "router")],
@@ -486,6 +470,30 @@ async fn controller_supervisor_and_operator_on_three_hosts_through_a_router_on_a
         &logs.of("supervisor"),
     ));
 
+    (out, running)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn controller_supervisor_and_operator_on_three_hosts_through_a_router_on_a_fourth() {
+    let network = match Network::create() {
+        Ok(network) => network,
+        Err(why) => {
+            eprintln!("skipped: network namespaces cannot be made here ({why})");
+            return;
+        }
+    };
+    for ns in network.all() {
+        let routes = exec(&ns, &["ip", "route", "show", "default"]);
+        assert!(
+            routes.trim().is_empty(),
+            "{ns} has a default route: {routes}"
+        );
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let logs = Logs(d.join("logs"));
+    std::fs::create_dir_all(&logs.0).unwrap();
+    let (out, mut running) = start_hosts(&network, d, &logs).await;
     let ca = out.join("ca.pem");
     let operator = Operator {
         netns: network.of(Host::Operator),

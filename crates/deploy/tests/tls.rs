@@ -1,10 +1,11 @@
 //! The written deployment over real TLS (issue 13, items 1 and 5): a router
 //! opened from `router.json5` and clients from `<role>.json5`, with the
-//! certificates `init` made. Every role connects; a client without a
-//! certificate, or with one of another authority, cannot; the router
-//! knows each client by its certificate's common name, which the policy's
+//! certificates `init` made. Every role connects, and the router knows
+//! each client by its certificate's common name, which the policy's
 //! subjects use (an observer's goal does not reach the controller, an
-//! operator's does).
+//! operator's does). That a client without a certificate, or with one of
+//! another authority, cannot connect is shown against the `strata router`
+//! process, in the workspace's `tests/access_control.rs`.
 
 use std::path::Path;
 use std::time::Duration;
@@ -48,35 +49,6 @@ async fn every_role_connects_to_the_router_over_mutual_tls() {
         let session = client(config(dir.path(), role.name())).await;
         assert!(session.is_ok(), "{}: {:?}", role.name(), session.err());
     }
-}
-
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_client_without_a_certificate_cannot_connect() {
-    let dir = tempfile::tempdir().unwrap();
-    deployment(dir.path(), free_port());
-    let _router = router(dir.path()).await;
-    let mut anonymous = config(dir.path(), "observer");
-    for key in ["connect_private_key", "connect_certificate"] {
-        anonymous
-            .insert_json5(&format!("transport/link/tls/{key}"), "null")
-            .unwrap();
-    }
-    anonymous
-        .insert_json5("transport/link/tls/enable_mtls", "false")
-        .unwrap();
-    assert!(client(anonymous).await.is_err());
-    assert!(client(config(dir.path(), "observer")).await.is_ok());
-}
-
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_client_with_a_certificate_of_another_authority_cannot_connect() {
-    let (ours, theirs) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-    let port = free_port();
-    deployment(ours.path(), port);
-    deployment(theirs.path(), port);
-    let _router = router(ours.path()).await;
-    assert!(client(config(theirs.path(), "supervisor")).await.is_err());
-    assert!(client(config(ours.path(), "supervisor")).await.is_ok());
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
