@@ -279,34 +279,7 @@ pub async fn run(system: &System, load: &Load, service: u32) -> Report {
 
     let stop = Arc::new(AtomicBool::new(false));
     let counters = Arc::new(Counters::default());
-    let mut tasks = Vec::new();
-    for _ in 0..load.http_clients {
-        tasks.push(tokio::spawn(http_client(
-            system.web.clone(),
-            system.url(""),
-            load.http_pause,
-            stop.clone(),
-            counters.clone(),
-        )));
-    }
-    let mut sse = Vec::new();
-    for _ in 0..load.sse_subscribers {
-        sse.push(tokio::spawn(sse_subscriber(
-            system.url("/v1/events?robot=jvrc1"),
-            stop.clone(),
-        )));
-    }
-    let head_key = keys::goal(&robot, &Id::new("head").unwrap());
-    for _ in 0..load.publishers {
-        tasks.push(tokio::spawn(publisher(
-            system.session().await,
-            head_key.clone(),
-            load.goal_rate / load.publishers.max(1) as f64,
-            load.malformed_every,
-            stop.clone(),
-            counters.clone(),
-        )));
-    }
+    let (tasks, sse) = start_load(system, load, &robot, &stop, &counters).await;
 
     let started = Instant::now();
     // Memory and counters are compared from the end of the warm-up (the
@@ -385,19 +358,7 @@ pub async fn run(system: &System, load: &Load, service: u32) -> Report {
     }
     sse_events.sort_unstable();
     reactions.sort_by(f64::total_cmp);
-    let (status, robots) = system.get_json("/v1/robots").await;
-    let jvrc1 = robots
-        .as_array()
-        .and_then(|a| a.iter().find(|r| r["id"] == "jvrc1"))
-        .cloned()
-        .unwrap_or_default();
-    let controller_alive = status == 200 && jvrc1["alive"] == true;
-    let supervisor_healthy = system
-        .web
-        .get(system.url("/healthz"))
-        .send()
-        .await
-        .is_ok_and(|r| r.status().is_success());
+    let (controller_alive, supervisor_healthy, supervisor_reaction) = health(system).await;
     Report {
         seconds,
         goals_sent: counters.goals.load(Ordering::Relaxed),
@@ -418,8 +379,75 @@ pub async fn run(system: &System, load: &Load, service: u32) -> Report {
         rss_end_kib,
         controller_alive,
         supervisor_healthy,
-        supervisor_reaction: jvrc1["policy_reaction"].clone(),
+        supervisor_reaction,
     }
+}
+
+/// After the load: whether the controller is alive and the supervisor
+/// healthy, and the supervisor's own reaction timings of jvrc1.
+async fn health(system: &System) -> (bool, bool, serde_json::Value) {
+    let (status, robots) = system.get_json("/v1/robots").await;
+    let jvrc1 = robots
+        .as_array()
+        .and_then(|a| a.iter().find(|r| r["id"] == "jvrc1"))
+        .cloned()
+        .unwrap_or_default();
+    let controller_alive = status == 200 && jvrc1["alive"] == true;
+    let supervisor_healthy = system
+        .web
+        .get(system.url("/healthz"))
+        .send()
+        .await
+        .is_ok_and(|r| r.status().is_success());
+    (
+        controller_alive,
+        supervisor_healthy,
+        jvrc1["policy_reaction"].clone(),
+    )
+}
+
+/// Starts the load's HTTP clients, SSE subscribers and goal publishers on
+/// `robot`'s head, all stopping at `stop`: the tasks, and the SSE tasks
+/// (which return the number of events they received).
+async fn start_load(
+    system: &System,
+    load: &Load,
+    robot: &Id,
+    stop: &Arc<AtomicBool>,
+    counters: &Arc<Counters>,
+) -> (
+    Vec<tokio::task::JoinHandle<()>>,
+    Vec<tokio::task::JoinHandle<u64>>,
+) {
+    let mut tasks = Vec::new();
+    for _ in 0..load.http_clients {
+        tasks.push(tokio::spawn(http_client(
+            system.web.clone(),
+            system.url(""),
+            load.http_pause,
+            stop.clone(),
+            counters.clone(),
+        )));
+    }
+    let mut sse = Vec::new();
+    for _ in 0..load.sse_subscribers {
+        sse.push(tokio::spawn(sse_subscriber(
+            system.url("/v1/events?robot=jvrc1"),
+            stop.clone(),
+        )));
+    }
+    let head_key = keys::goal(&robot, &Id::new("head").unwrap());
+    for _ in 0..load.publishers {
+        tasks.push(tokio::spawn(publisher(
+            system.session().await,
+            head_key.clone(),
+            load.goal_rate / load.publishers.max(1) as f64,
+            load.malformed_every,
+            stop.clone(),
+            counters.clone(),
+        )));
+    }
+    (tasks, sse)
 }
 
 /// Waits for the hand's infeasibility event (the controller's, on
