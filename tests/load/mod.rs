@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use futures_util::StreamExt;
 use serde_json::{Value, json};
 use strata_schemas::keys::Id;
-use strata_schemas::{EventMsg, TelemetryMsg, from_json_slice, keys};
+use strata_schemas::{EventMsg, PrimitiveStateMsg, TelemetryMsg, from_json_slice, keys};
 
 use crate::common::{System, TOKEN, distance};
 
@@ -306,19 +306,7 @@ pub async fn run(system: &System, load: &Load, service: u32) -> Report {
         // stream keeps older ones): the goal the retreat must come back to.
         let near = [reachable[0] + 0.05, reachable[1], reachable[2] + 0.05];
         system.put(&hand_key, &json!({ "position": near })).await;
-        let mut last = None;
-        let settled = tokio::time::timeout(Duration::from_secs(5), async {
-            loop {
-                let s = hand_state.next_where("the hand", |_| true).await;
-                let d = distance(&s.position, &near);
-                if s.stamp > since && s.feasible && d < SETTLED {
-                    return;
-                }
-                last = Some((s.stamp, d, s.feasible));
-            }
-        })
-        .await;
-        if settled.is_err() {
+        if let Err(last) = settle(&hand_state, &near, since).await {
             unsettled.push(last);
             continue;
         }
@@ -383,6 +371,29 @@ pub async fn run(system: &System, load: &Load, service: u32) -> Report {
     }
 }
 
+/// Waits at most 5 s for a hand state after `since` that is feasible and
+/// within [`SETTLED`] of `near`; else the last state's stamp, distance and
+/// flag.
+async fn settle(
+    hand_state: &crate::common::Messages<PrimitiveStateMsg>,
+    near: &[f64; 3],
+    since: f64,
+) -> Result<(), Option<(f64, f64, bool)>> {
+    let mut last = None;
+    let settled = tokio::time::timeout(Duration::from_secs(5), async {
+        loop {
+            let s = hand_state.next_where("the hand", |_| true).await;
+            let d = distance(&s.position, near);
+            if s.stamp > since && s.feasible && d < SETTLED {
+                return;
+            }
+            last = Some((s.stamp, d, s.feasible));
+        }
+    })
+    .await;
+    settled.map_err(|_| last)
+}
+
 /// After the load: whether the controller is alive and the supervisor
 /// healthy, and the supervisor's own reaction timings of jvrc1.
 async fn health(system: &System) -> (bool, bool, serde_json::Value) {
@@ -436,7 +447,7 @@ async fn start_load(
             stop.clone(),
         )));
     }
-    let head_key = keys::goal(&robot, &Id::new("head").unwrap());
+    let head_key = keys::goal(robot, &Id::new("head").unwrap());
     for _ in 0..load.publishers {
         tasks.push(tokio::spawn(publisher(
             system.session().await,
