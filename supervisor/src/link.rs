@@ -354,25 +354,13 @@ pub(crate) struct Subscriptions {
     latest: Arc<Latest>,
 }
 
-/// Samples dropped because the ingest backlog was full, in this process.
-static DROPPED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-
-/// Counts a sample dropped at a full ingest backlog, and logs the 1st, 2nd,
-/// 4th, 8th ... (a flood is counted, not printed sample by sample).
-fn dropped_sample() {
-    let dropped = DROPPED.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-    if dropped.is_power_of_two() {
-        tracing::warn!(dropped, "ingest backlog full: samples dropped");
-    }
-}
-
 /// Declares the subscriptions and asks who is alive.
 pub(crate) async fn subscribe(session: &zenoh::Session) -> Result<Subscriptions, SupervisorError> {
     let (tx, inputs) = mpsc::channel(INGEST_BACKLOG);
     let zerr = |e: zenoh::Error| SupervisorError::Zenoh(e.to_string());
     let send = |tx: &mpsc::Sender<Input>, input: Input| {
         if tx.try_send(input).is_err() {
-            dropped_sample();
+            tracing::warn!("ingest backlog full: sample dropped");
         }
     };
     let mut held = Vec::new();
@@ -498,7 +486,7 @@ async fn ask_who_is_alive(
                 && let Some(robot) = robot_of(s)
                 && t.try_send(Input::Alive { robot, up: true }).is_err()
             {
-                dropped_sample();
+                tracing::warn!("ingest backlog full: liveliness reply dropped");
             }
         })
         .await

@@ -52,12 +52,8 @@ pub(crate) fn command_callback(
                 }
             }
             Err(e) => {
-                // Logged at the 1st, 2nd, 4th, 8th ... refusal: a flood of
-                // bad commands is counted, not printed one by one.
-                let refused = counters.rejected_commands.fetch_add(1, Ordering::Relaxed) + 1;
-                if refused.is_power_of_two() {
-                    tracing::warn!(refused, code = e.code, path = %e.path, "command refused: {}", e.message);
-                }
+                counters.rejected_commands.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!(code = e.code, path = %e.path, "command refused: {}", e.message);
             }
         }
     }
