@@ -44,6 +44,10 @@ use zenoh::sample::Locality;
 /// How long a query waits for its replies (a denied query is dropped by
 /// the router and ends only when this expires).
 const QUERY: Duration = Duration::from_secs(1);
+/// The robot's control and state rate (Hz) with the robot's processes: at
+/// 1 kHz, Zenoh 1.10's TLS link race (see `tests/namespaces.rs`) broke the
+/// simulator's or the controller's link in most runs on an idle machine.
+const RATE: &str = "250";
 /// How long denied puts are given to arrive before the check.
 const SETTLE: Duration = Duration::from_millis(500);
 
@@ -436,12 +440,17 @@ async fn with_real_processes_only_the_roles_that_may_move_the_robot_move_it() {
     let d = dir.path();
     let (out, port) = deploy(d);
     let _router = router(&out, port, d).await;
-    let _driver = simulator(&["--zenoh-config", &role(&out, "driver")], d);
+    let _driver = simulator(
+        &["--rate", RATE, "--zenoh-config", &role(&out, "driver")],
+        d,
+    );
     let controller_config = role(&out, "controller");
     let _controller = controller(
         &[
             "--backend",
             "external",
+            "--rate",
+            RATE,
             "--zenoh-config",
             &controller_config,
         ],
@@ -494,17 +503,23 @@ async fn with_real_processes_only_the_roles_that_may_move_the_robot_move_it() {
     // (over its HTTP API) switches the behaviour.
     let goal = [held[0] + 0.03, held[1], held[2] + 0.03];
     let near = serde_json::json!({ "position": goal }).to_string();
-    within(async {
-        loop {
-            within(operator.put("strata/jvrc1/primitives/right_hand/goal", near.clone()))
-                .await
-                .unwrap();
-            if distance(&hand(&states).await, &goal) < 0.005 {
-                return;
-            }
+    let deadline = tokio::time::Instant::now() + strata_testkit::net::TIMEOUT;
+    loop {
+        within(operator.put("strata/jvrc1/primitives/right_hand/goal", near.clone()))
+            .await
+            .unwrap();
+        let at = hand(&states).await;
+        if distance(&at, &goal) < 0.005 {
+            break;
         }
-    })
-    .await;
+        let telemetry = latest_telemetry(&telemetry).await;
+        assert!(
+            tokio::time::Instant::now() < deadline,
+            "the hand is {:.4} m from the operator's goal, {:.4} m from where it was held; {telemetry:?}",
+            distance(&at, &goal),
+            distance(&at, &held),
+        );
+    }
     let switched = web
         .put(format!("http://{http}/v1/robots/jvrc1/behaviour"))
         .bearer_auth(TOKEN)
