@@ -354,15 +354,17 @@ pub(crate) struct Subscriptions {
     latest: Arc<Latest>,
 }
 
+/// Queues `input` on the first lane; a full backlog drops it (logged).
+fn send(tx: &mpsc::Sender<Input>, input: Input) {
+    if tx.try_send(input).is_err() {
+        tracing::warn!("ingest backlog full: sample dropped");
+    }
+}
+
 /// Declares the subscriptions and asks who is alive.
 pub(crate) async fn subscribe(session: &zenoh::Session) -> Result<Subscriptions, SupervisorError> {
     let (tx, inputs) = mpsc::channel(INGEST_BACKLOG);
     let zerr = |e: zenoh::Error| SupervisorError::Zenoh(e.to_string());
-    let send = |tx: &mpsc::Sender<Input>, input: Input| {
-        if tx.try_send(input).is_err() {
-            tracing::warn!("ingest backlog full: sample dropped");
-        }
-    };
     let mut held = Vec::new();
 
     let t = tx.clone();
@@ -484,9 +486,8 @@ async fn ask_who_is_alive(
         .callback(move |reply: Reply| {
             if let Ok(s) = reply.result()
                 && let Some(robot) = robot_of(s)
-                && t.try_send(Input::Alive { robot, up: true }).is_err()
             {
-                tracing::warn!("ingest backlog full: liveliness reply dropped");
+                send(&t, Input::Alive { robot, up: true });
             }
         })
         .await
@@ -507,7 +508,11 @@ fn robot_of(s: &Sample) -> Option<String> {
 /// streamed as a `fault` event of its robot, and the loop goes on (the
 /// robots' locks are taken over after a panic, see [`crate::robots`]).
 pub(crate) async fn run(state: AppState, mut subs: Subscriptions, mut stop: watch::Receiver<bool>) {
-    let mut ask = tokio::time::interval(ASK_ALIVE_EVERY);
+    // The first question is `subscribe`'s; the next one period later.
+    let mut ask = tokio::time::interval_at(
+        tokio::time::Instant::now() + ASK_ALIVE_EVERY,
+        ASK_ALIVE_EVERY,
+    );
     ask.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
         let first_lane = tokio::select! {
