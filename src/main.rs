@@ -63,6 +63,8 @@ enum Command {
     Deploy(cmd::deploy::DeployArgs),
     /// Run a Zenoh router from a configuration file (e.g. a deployment's router.json5).
     Router(cmd::router::RouterArgs),
+    /// Run a recorded controller again (`--record FILE.mcap`) and compare every output.
+    Replay(cmd::replay::ReplayArgs),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
@@ -81,6 +83,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Watch(args) => cmd::watch::run(args),
         Command::Deploy(args) => cmd::deploy::run(args),
         Command::Router(args) => cmd::router::run(args),
+        Command::Replay(args) => cmd::replay::run(args),
     }
 }
 

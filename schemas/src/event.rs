@@ -104,6 +104,14 @@ pub enum EventMsg {
         /// Controller time (s).
         stamp: f64,
     },
+    /// The recording (`--record`) stopped: the file could not be written,
+    /// or the recording could not keep up. The control loop goes on.
+    Recording {
+        /// Why.
+        reason: String,
+        /// Controller time (s).
+        stamp: f64,
+    },
     /// The supervisor applied an infeasibility policy.
     Policy {
         /// The behaviour.

@@ -6,6 +6,7 @@ pub mod deploy;
 pub mod fuzz;
 pub mod model;
 pub mod net;
+pub mod replay;
 pub mod robot;
 pub mod router;
 pub mod scenario;

@@ -10,7 +10,9 @@ use std::time::Duration;
 
 use clap::{Args, ValueEnum};
 use strata_behaviours::{BehaviourSpecExt, LoadError, behaviour_path, read_behaviour};
-use strata_controller::{Backend, Clock, ControllerConfig, ControllerHandle, FaultDrill};
+use strata_controller::{
+    Backend, Clock, ControllerConfig, ControllerHandle, FaultDrill, RecordConfig,
+};
 use strata_model::robot::{Base, RobotManifest, urdf_path};
 use strata_schemas::keys::{self, Id, PrimitiveTopic};
 use strata_schemas::{BehaviourSpec, PrimitiveStateMsg, from_json_slice};
@@ -18,6 +20,7 @@ use strata_sim::SimConfig;
 use strata_supervisor::{SupervisorConfig, SupervisorHandle, TlsIdentity};
 
 use crate::cmd::net::{self, DEFAULT_ENDPOINT, ZenohArgs};
+use crate::cmd::replay::GIT_REVISION;
 use crate::cmd::view::{LiveView, ViewArgs};
 use crate::error::CliError;
 use crate::robots::{FoundRobot, RobotArgs, robots_dir_of, user_dir};
@@ -58,13 +61,28 @@ pub struct ControllerArgs {
     /// on its stand, and for tests.
     #[arg(long, value_name = "panic:CYCLE|stall:CYCLE")]
     pub fault_drill: Option<FaultDrill>,
+    /// Record the run to this MCAP file: every input the controller
+    /// consumed, at the cycle it consumed it, and every output (`strata
+    /// replay FILE` runs it again and compares).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
 }
 
 impl ControllerArgs {
     fn config(&self, backend: Backend) -> Result<ControllerConfig, CliError> {
         let FoundRobot { id, dir } = self.robot.find()?;
         let behaviour = load_behaviour(&dir, &self.behaviour)?;
+        let record = self.record.as_ref().map(|path| RecordConfig {
+            path: path.clone(),
+            behaviour_files: vec![behaviour_file(&dir, &self.behaviour)],
+            options: BTreeMap::from([(
+                "command".to_string(),
+                std::env::args().collect::<Vec<_>>().join(" "),
+            )]),
+            git_revision: GIT_REVISION.to_string(),
+        });
         let mut config = ControllerConfig::new(id, dir, behaviour);
+        config.record = record;
         config.rate = self.rate;
         config.publish_rate = self.publish_rate.min(self.rate);
         config.realtime_priority = self.rt_priority;
@@ -140,14 +158,19 @@ pub struct UpCmd {
     pub zenoh: ZenohArgs,
 }
 
-/// A behaviour by name (`<robot_dir>/behaviours/<name>.json`) or path.
-pub fn load_behaviour(robot_dir: &Path, name_or_path: &str) -> Result<BehaviourSpec, CliError> {
+/// The file of a behaviour given by name (`<robot_dir>/behaviours/<name>.json`) or path.
+fn behaviour_file(robot_dir: &Path, name_or_path: &str) -> PathBuf {
     let as_path = PathBuf::from(name_or_path);
-    let path = if as_path.extension().is_some_and(|e| e == "json") || as_path.is_file() {
+    if as_path.extension().is_some_and(|e| e == "json") || as_path.is_file() {
         as_path
     } else {
         behaviour_path(robot_dir, name_or_path)
-    };
+    }
+}
+
+/// A behaviour by name (`<robot_dir>/behaviours/<name>.json`) or path.
+pub fn load_behaviour(robot_dir: &Path, name_or_path: &str) -> Result<BehaviourSpec, CliError> {
+    let path = behaviour_file(robot_dir, name_or_path);
     let spec = read_behaviour(&path).map_err(|e| match e {
         LoadError::Read { path, source } => CliError::ReadInput {
             path,

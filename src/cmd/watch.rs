@@ -244,6 +244,9 @@ fn describe(e: &EventMsg) -> String {
                 reason.as_deref().unwrap_or("")
             )
         }
+        EventMsg::Recording { reason, stamp } => {
+            format!("{stamp:10.3}  recording    stopped: {reason}")
+        }
         EventMsg::Policy {
             behaviour,
             primitive,

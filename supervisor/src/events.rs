@@ -63,6 +63,7 @@ impl AnyEvent {
                 EventMsg::Watchdog { .. } => "watchdog",
                 EventMsg::DeadlineMiss { .. } => "deadline_miss",
                 EventMsg::Controller { .. } => "controller",
+                EventMsg::Recording { .. } => "recording",
                 EventMsg::Policy { .. } => "policy",
             },
         }

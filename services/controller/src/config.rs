@@ -10,6 +10,7 @@ use strata_sim::SimConfig;
 
 use crate::error::ControllerError;
 use crate::limits::MAX_MESSAGE_SIZE;
+use crate::record::RecordConfig;
 
 /// Lowest and highest `SCHED_FIFO` priority accepted (it lives with the
 /// configuration it bounds, so that the loop depends on the configuration
@@ -133,6 +134,9 @@ pub struct ControllerConfig {
     /// A loop failure to rehearse ([`FaultDrill`]); `None` (default) in
     /// normal running.
     pub fault_drill: Option<FaultDrill>,
+    /// Record the run to an MCAP file (`--record`, [`crate::record`]);
+    /// `None` (default): no recording.
+    pub record: Option<RecordConfig>,
 }
 
 impl ControllerConfig {
@@ -160,6 +164,7 @@ impl ControllerConfig {
             max_torque_rate: None,
             stall_timeout: Duration::from_millis(250),
             fault_drill: None,
+            record: None,
         }
     }
 

@@ -47,6 +47,9 @@ pub enum ControllerError {
         /// The robot id.
         robot: String,
     },
+    /// The recording file could not be created (`--record`).
+    #[error(transparent)]
+    Record(#[from] crate::record::RecordError),
     /// A Zenoh declaration failed.
     #[error("zenoh: {0}")]
     Zenoh(String),

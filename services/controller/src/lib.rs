@@ -155,6 +155,8 @@ mod config;
 mod error;
 mod limits;
 pub mod realtime;
+pub mod record;
+pub mod replay;
 mod service;
 mod stats;
 
@@ -167,5 +169,7 @@ pub use limits::{
     MAX_OBSTACLES_PAYLOAD, MAX_STATE_PAYLOAD,
 };
 pub use realtime::Scheduling;
+pub use record::{RecordConfig, RecordError, RecordingMeta};
+pub use replay::{Divergence, ReplayError, ReplayReport, recording_meta, replay};
 pub use service::{ControllerHandle, SIMULATED_STALL_TIMEOUT, start};
 pub use stats::{LoopReport, LoopStats};

@@ -131,6 +131,13 @@ impl Drain {
     }
 }
 
+/// Closes the recording, if there is one, after the drain's last pass
+/// (its reason to have stopped early is already logged and published).
+async fn finish_recording(host: &SharedHost) {
+    let host = host.clone();
+    let _ = tokio::task::spawn_blocking(move || lock(&host).finish_recording()).await;
+}
+
 type SharedToken = Arc<Mutex<Option<LivelinessToken>>>;
 
 async fn withdraw(token: &SharedToken) {
@@ -224,6 +231,7 @@ impl ControllerHandle {
             .ok()
             .flatten();
         self.drain.stop().await;
+        finish_recording(&self.host).await;
         let (stats, ramped) = match ended {
             Some(Ok(stats)) => (stats, !failed),
             _ => (lock(&self.host).stats(), false),
@@ -304,6 +312,7 @@ impl LoopWatch {
     async fn declare_dead(self, reason: String) {
         tracing::error!("controller of {}: {reason}", self.robot);
         self.drain.stop().await;
+        finish_recording(&self.host).await;
         let (command, event) = {
             let h = lock(&self.host);
             (

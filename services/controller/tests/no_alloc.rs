@@ -115,6 +115,24 @@ fn the_loop_body_allocates_nothing_with_every_input_in_flight_on_the_simulator()
 }
 
 #[test]
+fn the_loop_body_allocates_nothing_while_it_records_every_input_and_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = sim_config();
+    config.record = Some(strata_controller::RecordConfig {
+        path: dir.path().join("run.mcap"),
+        ..Default::default()
+    });
+    let mut parts = realtime::split(&config).unwrap();
+    for _ in 0..5 {
+        parts.rt.cycle();
+        parts.host.drain(&mut Null);
+    }
+    let n = count_cycles(&mut parts, 400, |host, i| feed(host, i, 0.13));
+    assert_eq!(n, 0, "heap operations in 400 recorded cycles");
+    assert!(parts.rt.stats().goals_applied >= 400);
+}
+
+#[test]
 fn the_loop_body_allocates_nothing_on_the_external_backend_nor_when_its_watchdog_trips() {
     let mut config = sim_config();
     config.backend = Backend::External;

@@ -499,6 +499,7 @@ impl Worker {
             EventMsg::RejectedInput { stamp, .. }
             | EventMsg::Watchdog { stamp, .. }
             | EventMsg::DeadlineMiss { stamp, .. }
+            | EventMsg::Recording { stamp, .. }
             | EventMsg::Policy { stamp, .. } => (*stamp, TextLogLevel::WARN),
         };
         let stamp = if stamp.is_finite() { stamp } else { self.stamp };

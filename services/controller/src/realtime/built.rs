@@ -8,6 +8,7 @@ use strata_control::{Controller, Goal, MAX_OBSTACLES, PrimitiveKind, Shape, Swit
 use strata_model::FrameId;
 use strata_model::spatial::Vec3;
 
+use super::messages::NO_SEQ;
 use super::slots::Slots;
 
 /// How a primitive holds its current position.
@@ -39,6 +40,9 @@ pub struct Built {
     pub(crate) last_goal: Vec<f64>,
     /// Its primitives' latest-value goal and gains slots, shared with the host.
     pub(crate) slots: Arc<Slots>,
+    /// The host's number of the behaviour input that brought it
+    /// ([`NO_SEQ`] for the first behaviour).
+    pub(crate) seq: u64,
 }
 
 impl Switched for Built {
@@ -92,6 +96,7 @@ impl Built {
             continuous: vec![false; n],
             last_goal: vec![0.0; n],
             slots: Arc::new(Slots::new(n)),
+            seq: NO_SEQ,
         }
     }
 

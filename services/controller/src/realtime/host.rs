@@ -33,13 +33,16 @@ use strata_schemas::{
 use tokio::sync::oneshot;
 
 use super::built::Built;
-use super::messages::{Action, Back, CommandOut, Input, LoopEvent, Output, ReadBuf, StateSample};
-use super::slots::{GoalValue, Slots, merge_goal};
+use super::messages::{
+    Action, Back, CommandOut, Input, LoopEvent, NO_SEQ, Out, Output, ReadBuf, StateSample, Tap,
+};
+use super::slots::{GainsValue, GoalValue, Slots, merge_goal};
 use super::{LANE_RESERVE, Shared};
 use crate::limits::{
     MAX_ACTION_PAYLOAD, MAX_BEHAVIOUR_PAYLOAD, MAX_GOAL_PAYLOAD, MAX_OBSTACLES_PAYLOAD,
     MAX_STATE_PAYLOAD, check_size,
 };
+use crate::record::{Item, Recorder};
 use crate::stats::LoopStats;
 
 /// Read-outs in flight at most.
@@ -77,6 +80,8 @@ pub type ReadReply = Result<Vec<u8>, WireError>;
 pub struct Prepared {
     spec: BehaviourSpec,
     controller: Controller,
+    /// The payload it came from (the recording's input).
+    payload: Vec<u8>,
 }
 
 impl Prepared {
@@ -98,16 +103,17 @@ pub struct ParsedGoal {
     goal: Goal,
     continuous: bool,
     received: Instant,
+    payload: Vec<u8>,
 }
 
 /// A gains payload parsed ([`Host::parse_gains`]); merged into the
 /// primitive's gains when queued.
 #[derive(Debug)]
-pub struct ParsedGains(GainsMsg);
+pub struct ParsedGains(GainsMsg, Vec<u8>);
 
 /// An obstacles payload parsed and converted ([`Host::parse_obstacles`]).
 #[derive(Debug)]
-pub struct ParsedObstacles(Vec<Shape>);
+pub struct ParsedObstacles(Vec<Shape>, Vec<u8>);
 
 /// A robot state parsed and checked against the model ([`Host::parse_state`]).
 #[derive(Debug)]
@@ -119,6 +125,7 @@ pub struct ParsedAction {
     msg: ActionMsg,
     /// (primitive, goal, continuous), in the message's order.
     goals: Vec<(String, Goal, bool)>,
+    payload: Vec<u8>,
 }
 
 /// A handler of the host that the crate's tests make panic once.
@@ -153,9 +160,14 @@ pub(crate) struct HostRings {
     /// The reserved lane.
     pub inputs: Producer<Input>,
     pub returns: Consumer<Back>,
-    pub outputs: Consumer<Output>,
+    pub outputs: Consumer<Out>,
     pub states: Option<Producer<StateSample>>,
     pub commands: Option<Consumer<CommandOut>>,
+    /// Whether the commands go to the robot (external) or only to the
+    /// recording (the in-process simulator's torques).
+    pub publish_commands: bool,
+    /// What each cycle consumed, for the recording.
+    pub taps: Option<Consumer<Tap>>,
 }
 
 /// The refusals of one key and code in the current interval.
@@ -206,7 +218,7 @@ pub struct Host {
     rings: HostRings,
     active: Active,
     /// Names of the behaviour before the active one (events of a blend).
-    previous: Option<(u64, Vec<String>)>,
+    previous: Option<Active>,
     shared: Arc<Shared>,
     /// Boxes, because a box is what moves through the rings.
     #[allow(clippy::vec_box)]
@@ -222,6 +234,14 @@ pub struct Host {
     stats: LoopStats,
     robot_state: Option<RobotStateMsg>,
     keys: Keys,
+    /// The recording (`--record`), if any.
+    recorder: Option<Recorder>,
+    /// The number of the next input accepted (the recording's order).
+    next_seq: u64,
+    /// The latest cycle seen in an output.
+    cycle: u64,
+    /// Inputs the loop's recording ring missed, as last reported.
+    unrecorded: u64,
     #[cfg(test)]
     pub(crate) panic_in: Cell<Option<PanicIn>>,
 }
@@ -231,6 +251,8 @@ struct Keys {
     telemetry: String,
     command: String,
     actions: String,
+    obstacles: String,
+    behaviour: String,
 }
 
 impl Host {
@@ -249,6 +271,8 @@ impl Host {
                 telemetry: keys::telemetry(&robot),
                 command: keys::command(&robot),
                 actions: keys::actions(&robot),
+                obstacles: keys::obstacles(&robot),
+                behaviour: keys::behaviour(&robot),
             },
             robot,
             models,
@@ -265,6 +289,10 @@ impl Host {
             loop_time: 0.0,
             stats: LoopStats::default(),
             robot_state: None,
+            recorder: None,
+            next_seq: 0,
+            cycle: 0,
+            unrecorded: 0,
             #[cfg(test)]
             panic_in: Cell::new(None),
         }
@@ -418,6 +446,7 @@ impl Host {
             goal: msg.to_goal()?,
             continuous: msg.continuous,
             received,
+            payload: payload.to_vec(),
         })
     }
 
@@ -433,14 +462,18 @@ impl Host {
             .validator
             .set_goal(primitive, &parsed.goal)
             .map_err(|e| wire_error(&e))?;
+        let key = primitive_key(&self.robot, primitive, keys::goal);
+        let seq = self.accepted(key, parsed.payload);
         let mut value = Box::new(GoalValue {
             goal: parsed.goal,
             continuous: parsed.continuous,
             received: parsed.received,
+            seqs: vec![seq],
         });
         let slot = self.active.slots.goal(index);
         if let Some(older) = slot.take() {
             merge_goal(&mut value.goal, older.goal);
+            value.seqs.splice(0..0, older.seqs);
             self.shared.coalesced.fetch_add(1, Ordering::Relaxed);
         }
         // Only the host puts, under its lock: the slot is empty here.
@@ -463,7 +496,7 @@ impl Host {
     /// Parses a gains payload (at most [`MAX_GOAL_PAYLOAD`] bytes).
     pub fn parse_gains(payload: &[u8]) -> Result<ParsedGains, WireError> {
         check_size(payload.len(), MAX_GOAL_PAYLOAD)?;
-        Ok(ParsedGains(from_json_slice(payload)?))
+        Ok(ParsedGains(from_json_slice(payload)?, payload.to_vec()))
     }
 
     /// Merges parsed gains into `primitive`'s current gains, validates them
@@ -478,15 +511,19 @@ impl Host {
             .validator
             .set_gains(primitive, &gains)
             .map_err(|e| wire_error(&e))?;
-        if self
-            .active
-            .slots
-            .gains(index)
-            .put(Box::new(gains))
-            .is_some()
-        {
+        let key = primitive_key(&self.robot, primitive, keys::gains);
+        let seq = self.accepted(key, parsed.1);
+        let mut value = Box::new(GainsValue {
+            gains,
+            seqs: vec![seq],
+        });
+        let slot = self.active.slots.gains(index);
+        if let Some(older) = slot.take() {
+            value.seqs.splice(0..0, older.seqs);
             self.shared.coalesced.fetch_add(1, Ordering::Relaxed);
         }
+        // Only the host puts, under its lock: the slot is empty here.
+        drop(slot.put(value));
         Ok(())
     }
 
@@ -502,7 +539,7 @@ impl Host {
     pub fn parse_obstacles(payload: &[u8]) -> Result<ParsedObstacles, WireError> {
         check_size(payload.len(), MAX_OBSTACLES_PAYLOAD)?;
         let msg: ObstaclesMsg = from_json_slice(payload)?;
-        Ok(ParsedObstacles(shapes(&msg)?))
+        Ok(ParsedObstacles(shapes(&msg)?, payload.to_vec()))
     }
 
     /// Queues parsed obstacles on the reserved lane, leaving
@@ -514,7 +551,8 @@ impl Host {
             .validator
             .set_obstacles(&parsed.0, &[])
             .map_err(|e| wire_error(&e))?;
-        self.push(obstacles_input(&parsed.0))
+        let seq = self.accepted(self.keys.obstacles.clone(), parsed.1);
+        self.push(obstacles_input(&parsed.0, seq))
     }
 
     /// An obstacles payload: [`Host::parse_obstacles`], then
@@ -585,7 +623,11 @@ impl Host {
                 Ok((g.primitive.clone(), goal, g.goal.continuous))
             })
             .collect::<Result<_, WireError>>()?;
-        Ok(ParsedAction { msg, goals })
+        Ok(ParsedAction {
+            msg,
+            goals,
+            payload: payload.to_vec(),
+        })
     }
 
     /// Checks every goal of a parsed action against the active hierarchy
@@ -615,16 +657,20 @@ impl Host {
                 return Err(wire_error(&e).within(&format!("goals[{k}].goal")));
             }
         }
+        let mut seqs = Vec::new();
         for (index, goal, _) in &mut goals {
             if let Some(older) = self.active.slots.goal(*index).take() {
                 merge_goal(goal, older.goal);
+                seqs.extend(older.seqs);
                 self.shared.coalesced.fetch_add(1, Ordering::Relaxed);
             }
         }
+        seqs.push(self.accepted(self.keys.actions.clone(), parsed.payload));
         self.push(Input::Action(Box::new(Action {
             generation: self.active.generation,
             goals,
             received: Instant::now(),
+            seqs,
         })))?;
         Ok(parsed.msg)
     }
@@ -667,14 +713,16 @@ impl Host {
 
     /// Queues a prepared behaviour on the reserved lane to blend in; its
     /// obstacles replace the world's. Returns the accepted behaviour.
-    pub fn install(&mut self, prepared: Prepared) -> Result<BehaviourSpec, WireError> {
+    pub fn install(&mut self, mut prepared: Prepared) -> Result<BehaviourSpec, WireError> {
         self.lane_room(2, 0)?;
         let generation = self.active.generation + 1;
         let mut built = Box::new(Built::new(generation, prepared.controller.clone()));
         let _ = built.controller.set_obstacles(prepared.obstacles(), &[]);
+        let payload = std::mem::take(&mut prepared.payload);
+        built.seq = self.accepted(self.keys.behaviour.clone(), payload);
         let slots = built.slots.clone();
         self.push(Input::Behaviour(built))?;
-        self.push(obstacles_input(prepared.obstacles()))?;
+        self.push(obstacles_input(prepared.obstacles(), NO_SEQ))?;
         let spec = prepared.spec.clone();
         let old = std::mem::replace(
             &mut self.active,
@@ -686,7 +734,7 @@ impl Host {
                 slots,
             ),
         );
-        self.previous = Some((old.generation, old.names));
+        self.previous = Some(old);
         Ok(spec)
     }
 
@@ -751,35 +799,136 @@ impl Host {
                 Back::Gains(gains) => drop(gains),
             }
         }
-        if let Some(commands) = &mut self.rings.commands {
-            while let Ok(c) = commands.pop() {
-                let msg = if c.damping {
-                    damping(c.stamp)
-                } else {
-                    CommandMsg {
-                        stamp: c.stamp,
-                        mode: CommandMode::Torque,
-                        tau: c.tau[..c.n].to_vec(),
-                        dof_names: None,
-                    }
-                };
-                sink.put(&self.keys.command, json(&msg));
+        if let Some(taps) = &mut self.rings.taps {
+            while let Ok(tap) = taps.pop() {
+                if let Some(r) = &mut self.recorder {
+                    r.send(Item::Tap(tap));
+                }
             }
         }
-        while let Ok(out) = self.rings.outputs.pop() {
-            match out {
+        self.drain_commands(sink);
+        self.drain_outputs(sink);
+        self.check_recording();
+        for e in std::mem::take(&mut self.pending_events) {
+            let payload = json(&e);
+            self.record(self.cycle, &self.keys.events.clone(), &payload, None);
+            sink.put(&self.keys.events, payload);
+        }
+    }
+
+    fn drain_commands(&mut self, sink: &mut dyn Sink) {
+        let Some(commands) = &mut self.rings.commands else {
+            return;
+        };
+        while let Ok(c) = commands.pop() {
+            let msg = if c.damping {
+                damping(c.stamp)
+            } else {
+                CommandMsg {
+                    stamp: c.stamp,
+                    mode: CommandMode::Torque,
+                    tau: c.tau[..c.n].to_vec(),
+                    dof_names: None,
+                }
+            };
+            let payload = json(&msg);
+            if let Some(r) = &mut self.recorder {
+                r.send(Item::Output {
+                    cycle: c.cycle,
+                    key: self.keys.command.clone(),
+                    payload: payload.clone(),
+                    stamp: Some(c.stamp),
+                });
+            }
+            if self.rings.publish_commands {
+                sink.put(&self.keys.command, payload);
+            }
+        }
+    }
+
+    /// Hands output `payload` of `cycle` on `key` to the recording.
+    fn record(&mut self, cycle: u64, key: &str, payload: &[u8], stamp: Option<f64>) {
+        if let Some(r) = &mut self.recorder {
+            r.send(Item::Output {
+                cycle,
+                key: key.to_string(),
+                payload: payload.to_vec(),
+                stamp,
+            });
+        }
+    }
+
+    /// Numbers an accepted input (the recording's order) and hands its
+    /// payload to the recording.
+    fn accepted(&mut self, key: String, payload: Vec<u8>) -> u64 {
+        let seq = self.next_seq;
+        self.next_seq += 1;
+        if let Some(r) = &mut self.recorder {
+            r.send(Item::Accepted { seq, key, payload });
+        }
+        seq
+    }
+
+    /// Records this run into `recorder` (set before the loop starts).
+    pub(crate) fn record_to(&mut self, recorder: Recorder) {
+        self.recorder = Some(recorder);
+    }
+
+    /// Writes what the recording has queued and closes it.
+    pub(crate) fn finish_recording(&mut self) {
+        if let Some(Recorder::File(mut f)) = self.recorder.take() {
+            f.finish();
+        }
+    }
+
+    /// The outputs recorded in memory since the last call (replay).
+    pub(crate) fn take_recorded(&mut self) -> Vec<(u64, String, Vec<u8>)> {
+        match &mut self.recorder {
+            Some(Recorder::Memory(outputs)) => std::mem::take(outputs),
+            _ => Vec::new(),
+        }
+    }
+
+    /// A recording that stopped, or that missed inputs, gets its event once.
+    fn check_recording(&mut self) {
+        let Some(r) = &mut self.recorder else { return };
+        let unrecorded = self.shared.unrecorded.load(Ordering::Relaxed);
+        if unrecorded > self.unrecorded {
+            self.unrecorded = unrecorded;
+            r.stop(format!(
+                "the loop's recording ring was full: {unrecorded} inputs were not recorded"
+            ));
+        }
+        if let Some(reason) = r.take_problem() {
+            self.pending_events.push(EventMsg::Recording {
+                reason,
+                stamp: self.stamp,
+            });
+        }
+    }
+
+    fn drain_outputs(&mut self, sink: &mut dyn Sink) {
+        while let Ok(Out { cycle, output }) = self.rings.outputs.pop() {
+            self.cycle = cycle;
+            match output {
                 Output::Primitive {
                     generation,
                     index,
                     stamp,
                     state,
                 } => {
-                    if generation != self.active.generation {
-                        continue;
-                    }
-                    let a = &self.active;
+                    let active = generation == self.active.generation;
+                    let a = match &self.previous {
+                        _ if active => &self.active,
+                        Some(p) if p.generation == generation => p,
+                        _ => continue,
+                    };
                     let msg = primitive_state_msg(&a.names[index], &a.kinds[index], &state, stamp);
-                    sink.put(&a.state_keys[index], json(&msg));
+                    let (key, payload) = (a.state_keys[index].clone(), json(&msg));
+                    self.record(cycle, &key, &payload, None);
+                    if active {
+                        sink.put(&key, payload);
+                    }
                 }
                 Output::Event(LoopEvent::Stale {
                     generation, index, ..
@@ -797,7 +946,9 @@ impl Host {
                 }
                 Output::Event(e) => {
                     if let Some(msg) = self.event(e) {
-                        sink.put(&self.keys.events, json(&msg));
+                        let (key, payload) = (self.keys.events.clone(), json(&msg));
+                        self.record(cycle, &key, &payload, None);
+                        sink.put(&key, payload);
                     }
                 }
                 Output::Stats(s) => {
@@ -807,7 +958,9 @@ impl Host {
                     if self.loop_time - self.rejections.started >= REJECTION_INTERVAL {
                         self.flush_rejections();
                     }
-                    sink.put(&self.keys.telemetry, json(&s));
+                    let (key, payload) = (self.keys.telemetry.clone(), json(&s));
+                    self.record(cycle, &key, &payload, None);
+                    sink.put(&key, payload);
                 }
                 Output::Robot(s) => {
                     self.stamp = s.stamp;
@@ -820,9 +973,6 @@ impl Host {
                     });
                 }
             }
-        }
-        for e in self.pending_events.drain(..) {
-            sink.put(&self.keys.events, json(&e));
         }
     }
 
@@ -851,7 +1001,9 @@ impl Host {
             return self.active.names.get(index).cloned().unwrap_or_default();
         }
         match &self.previous {
-            Some((g, names)) if *g == generation => names.get(index).cloned().unwrap_or_default(),
+            Some(p) if p.generation == generation => {
+                p.names.get(index).cloned().unwrap_or_default()
+            }
             _ => format!("#{index}"),
         }
     }
@@ -1037,7 +1189,9 @@ impl Preparer {
     pub fn prepare(&self, payload: &[u8]) -> Result<Prepared, WireError> {
         check_size(payload.len(), MAX_BEHAVIOUR_PAYLOAD)?;
         let spec: BehaviourSpec = from_json_slice(payload)?;
-        prepare_spec(&self.model, self.collision.as_deref(), spec, self.period)
+        let mut prepared = prepare_spec(&self.model, self.collision.as_deref(), spec, self.period)?;
+        prepared.payload = payload.to_vec();
+        Ok(prepared)
     }
 }
 
@@ -1052,17 +1206,33 @@ pub(crate) fn prepare_spec(
 ) -> Result<Prepared, WireError> {
     let mut controller = build_controller(model, collision, &spec)?;
     controller.set_period(period).map_err(|e| spec.locate(&e))?;
-    Ok(Prepared { spec, controller })
+    Ok(Prepared {
+        spec,
+        controller,
+        payload: Vec::new(),
+    })
 }
 
-fn obstacles_input(shapes: &[Shape]) -> Input {
+fn obstacles_input(shapes: &[Shape], seq: u64) -> Input {
     let mut fixed = [Shape::Sphere {
         center: Vec3::ZERO,
         radius: 0.0,
     }; MAX_OBSTACLES];
     let n = shapes.len().min(MAX_OBSTACLES);
     fixed[..n].copy_from_slice(&shapes[..n]);
-    Input::Obstacles { shapes: fixed, n }
+    Input::Obstacles {
+        shapes: fixed,
+        n,
+        seq,
+    }
+}
+
+/// `strata/<robot>/primitives/<primitive>/<topic>` by `key`, empty for a
+/// name that is not an id (never one of a built behaviour).
+fn primitive_key(robot: &Id, primitive: &str, key: fn(&Id, &Id) -> String) -> String {
+    Id::new(primitive)
+        .map(|p| key(robot, &p))
+        .unwrap_or_default()
 }
 
 fn damping(stamp: f64) -> CommandMsg {

@@ -6,12 +6,10 @@
 
 use std::time::Instant;
 
-use strata_control::{
-    CycleError, Gains, Goal, MAX_LEVEL_ROWS, MAX_OBSTACLES, PrimitiveState, Shape,
-};
+use strata_control::{CycleError, Goal, MAX_LEVEL_ROWS, MAX_OBSTACLES, PrimitiveState, Shape};
 
 use super::built::Built;
-use super::slots::GoalValue;
+use super::slots::{GainsValue, GoalValue};
 
 /// Most velocity coordinates a robot may have (fixed buffers of the loop):
 /// 128, a humanoid with dexterous hands and a floating base. A larger robot
@@ -61,6 +59,8 @@ impl StateSample {
 /// One command to the robot, fixed size.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct CommandOut {
+    /// The loop cycle that computed it.
+    pub cycle: u64,
     pub stamp: f64,
     pub damping: bool,
     pub n: usize,
@@ -109,10 +109,13 @@ impl ReadBuf {
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug)]
 pub(crate) enum Input {
-    /// The world obstacles (controller and in-process simulator).
+    /// The world obstacles (controller and in-process simulator): input
+    /// `seq` of the host ([`NO_SEQ`] for a behaviour's own obstacles, which
+    /// come with it).
     Obstacles {
         shapes: [Shape; MAX_OBSTACLES],
         n: usize,
+        seq: u64,
     },
     /// A built hierarchy to blend in.
     Behaviour(Box<Built>),
@@ -134,7 +137,35 @@ pub(crate) enum Back {
     /// A goal taken from its slot.
     Goal(Box<GoalValue>),
     /// Gains taken from their slot.
-    Gains(Box<Gains>),
+    Gains(Box<GainsValue>),
+}
+
+/// The sequence number of an input that the host did not accept on its
+/// own (a behaviour's obstacles, the first behaviour).
+pub(crate) const NO_SEQ: u64 = u64::MAX;
+
+/// What a cycle consumed, for the recording (`--record`): the host numbers
+/// every input it accepts, and the loop says at which cycle it consumed
+/// which (the boxes carry their numbers, and are freed by the recorder).
+// Ring slots are fixed-size values: boxing the state would allocate.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug)]
+pub(crate) enum Consumed {
+    /// The robot state the cycle ran on.
+    State(StateSample),
+    /// A goal, gains or action box, with the inputs merged into it.
+    Back(Back),
+    /// Input `seq` (obstacles, a behaviour).
+    Seq(u64),
+    /// The shutdown ramp began.
+    Shutdown,
+}
+
+/// One [`Consumed`] and its cycle.
+#[derive(Debug)]
+pub(crate) struct Tap {
+    pub cycle: u64,
+    pub consumed: Consumed,
 }
 
 /// The goals of one `strata/<robot>/actions` query, validated off the loop
@@ -145,6 +176,8 @@ pub(crate) struct Action {
     /// (primitive index, goal, continuous).
     pub goals: Vec<(usize, Goal, bool)>,
     pub received: Instant,
+    /// The host's numbers of the action and of the slot goals merged into it.
+    pub seqs: Vec<u64>,
 }
 
 /// Events seen by the loop; the host names them.
@@ -190,6 +223,13 @@ pub(crate) enum LoopEvent {
         generation: u64,
         index: usize,
     },
+}
+
+/// An output of the loop and the cycle that produced it.
+#[derive(Clone, Debug)]
+pub(crate) struct Out {
+    pub cycle: u64,
+    pub output: Output,
 }
 
 /// An output of the loop.

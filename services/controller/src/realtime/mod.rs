@@ -39,6 +39,7 @@ pub use host::{
     Host, MAX_REJECTION_REASONS, ParsedAction, ParsedGains, ParsedGoal, ParsedObstacles,
     ParsedState, Prepared, Preparer, REJECTION_INTERVAL, ReadKind, ReadReply, Sink,
 };
+pub(crate) use messages::{Back, Consumed, Tap};
 pub use messages::{MAX_NV, StateSample};
 pub(crate) use rt::panic_message;
 pub use rt::{CycleStatus, LoopEnd, LoopOutcome, RtLoop};
@@ -46,6 +47,7 @@ pub use sched::Scheduling;
 
 use crate::config::{Backend, Clock, ControllerConfig};
 use crate::error::ControllerError;
+use crate::record::{FileRecorder, Recorder, RecordingMeta};
 use host::HostRings;
 use rt::{LoopRings, LoopSettings, Robot};
 
@@ -58,6 +60,9 @@ pub const LANE_RESERVE: usize = 64;
 pub const OUTPUT_CAPACITY: usize = 8192;
 /// Capacity of the robot state and command rings.
 pub const ROBOT_CAPACITY: usize = 64;
+/// Capacity of the recording's ring (what each cycle consumed): a second
+/// of states at 1 kHz and the inputs of the same cycles.
+pub const TAP_CAPACITY: usize = 2048;
 
 /// What the loop and the rest share: flags and counters, atomics only.
 #[derive(Debug, Default)]
@@ -75,6 +80,8 @@ pub struct Shared {
     coalesced: AtomicU64,
     /// Inputs refused at the boundary.
     rejected: AtomicU64,
+    /// Inputs the recording missed (its ring was full).
+    unrecorded: AtomicU64,
 }
 
 impl Shared {
@@ -108,71 +115,116 @@ pub struct Parts {
 }
 
 /// Loads the robot, builds the initial behaviour and the backend, and
-/// allocates every ring: nothing runs yet.
+/// allocates every ring: nothing runs yet. With `config.record`, the
+/// recording file is created here.
 pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
-    config.validate()?;
+    split_with(config, Wiring::Run)
+}
+
+/// How [`split_with`] wires the robot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Wiring {
+    /// For a run of `config.backend`.
+    Run,
+    /// To replay a recording of it: states in and commands out through
+    /// rings whatever the backend was, the outputs kept in memory.
+    Replay,
+}
+
+/// The robot end of the loop: the robot, the host's ends of its rings,
+/// the clock, and whether commands go to the robot.
+type RobotWiring = (
+    Robot,
+    Option<rtrb::Producer<StateSample>>,
+    Option<rtrb::Consumer<messages::CommandOut>>,
+    Clock,
+    bool,
+);
+
+fn wire_robot(
+    config: &ControllerConfig,
+    loaded: &LoadedRobot,
+    wiring: Wiring,
+) -> Result<RobotWiring, ControllerError> {
+    let recording = wiring == Wiring::Run && config.record.is_some();
+    let rings = || {
+        let (states_tx, states_rx) = rtrb::RingBuffer::new(ROBOT_CAPACITY);
+        let (commands_tx, commands_rx) = rtrb::RingBuffer::new(ROBOT_CAPACITY);
+        (states_tx, states_rx, commands_tx, commands_rx)
+    };
+    Ok(match (&config.backend, wiring) {
+        (Backend::InProcess { sim, clock }, Wiring::Run) => {
+            let simulator = in_process(config, loaded, sim.clone())?;
+            let (recorded, commands) = if recording {
+                let (tx, rx) = rtrb::RingBuffer::new(ROBOT_CAPACITY);
+                (Some(tx), Some(rx))
+            } else {
+                (None, None)
+            };
+            let sim = Box::new(simulator);
+            (Robot::Sim { sim, recorded }, None, commands, *clock, false)
+        }
+        (Backend::InProcess { .. }, Wiring::Replay) => {
+            let (states_tx, states, commands, commands_rx) = rings();
+            let robot = Robot::Replayed { states, commands };
+            (
+                robot,
+                Some(states_tx),
+                Some(commands_rx),
+                Clock::Simulated,
+                false,
+            )
+        }
+        (Backend::External, _) => {
+            let (states_tx, states, commands, commands_rx) = rings();
+            let robot = Robot::External { states, commands };
+            (
+                robot,
+                Some(states_tx),
+                Some(commands_rx),
+                Clock::RealTime,
+                true,
+            )
+        }
+    })
+}
+
+/// The in-process simulator, standing in the collision model's posture,
+/// with a parked slot for every world obstacle.
+fn in_process(
+    config: &ControllerConfig,
+    loaded: &LoadedRobot,
+    mut sim_config: strata_sim::SimConfig,
+) -> Result<Simulator, ControllerError> {
     let LoadedRobot {
         model,
         collision,
         urdf,
-    } = LoadedRobot::from_urdf(config.urdf_path())?;
-    if model.nv > MAX_NV {
-        return Err(ControllerError::TooManyDofs {
-            path: urdf,
-            nv: model.nv,
-            max: MAX_NV,
-        });
+    } = loaded;
+    sim_config.dt = 1.0 / config.rate;
+    let mut world = World::default();
+    for i in 0..strata_control::MAX_OBSTACLES {
+        let mut o = Obstacle::new(
+            format!("slot{i}"),
+            strata_sim::Shape::Sphere { radius: 0.01 },
+            rt::PARKED,
+        );
+        rt::park(&mut o);
+        world = world.with(o);
     }
-    let model = Arc::new(model);
-    let period = 1.0 / config.rate;
-    let prepared = host::prepare_spec(&model, Some(&collision), config.behaviour.clone(), period)
-        .map_err(ControllerError::Behaviour)?;
-    let built = Box::new(Built::new(0, prepared.controller().clone()));
-    let slots = built.slots.clone();
+    let mut simulator = Simulator::new(model, collision, world, sim_config)?;
+    let posture = collision.standing_configuration(model).map_err(|source| {
+        ControllerError::Robot(RobotLoadError::Mismatch {
+            path: urdf.clone(),
+            source,
+        })
+    })?;
+    simulator.stand(&posture)?;
+    Ok(simulator)
+}
 
-    let (inputs_tx, inputs_rx) = rtrb::RingBuffer::new(INPUT_CAPACITY);
-    let (returns_tx, returns_rx) = rtrb::RingBuffer::new(2 * INPUT_CAPACITY);
-    let (outputs_tx, outputs_rx) = rtrb::RingBuffer::new(OUTPUT_CAPACITY);
-    let (robot, states, commands, clock) = match &config.backend {
-        Backend::InProcess { sim, clock } => {
-            let mut sim_config = sim.clone();
-            sim_config.dt = 1.0 / config.rate;
-            let mut world = World::default();
-            for i in 0..strata_control::MAX_OBSTACLES {
-                let mut o = Obstacle::new(
-                    format!("slot{i}"),
-                    strata_sim::Shape::Sphere { radius: 0.01 },
-                    rt::PARKED,
-                );
-                rt::park(&mut o);
-                world = world.with(o);
-            }
-            let mut simulator = Simulator::new(&model, &collision, world, sim_config)?;
-            let posture = collision.standing_configuration(&model).map_err(|source| {
-                ControllerError::Robot(RobotLoadError::Mismatch {
-                    path: urdf.clone(),
-                    source,
-                })
-            })?;
-            simulator.stand(&posture)?;
-            (Robot::Sim(Box::new(simulator)), None, None, *clock)
-        }
-        Backend::External => {
-            let (states_tx, states_rx) = rtrb::RingBuffer::new(ROBOT_CAPACITY);
-            let (commands_tx, commands_rx) = rtrb::RingBuffer::new(ROBOT_CAPACITY);
-            (
-                Robot::External {
-                    states: states_rx,
-                    commands: commands_tx,
-                },
-                Some(states_tx),
-                Some(commands_rx),
-                Clock::RealTime,
-            )
-        }
-    };
-    let shared = Arc::new(Shared::default());
-    let settings = LoopSettings {
+fn settings(config: &ControllerConfig, clock: Clock) -> LoopSettings {
+    LoopSettings {
         rate: config.rate,
         clock,
         publish_rate: config.publish_rate,
@@ -184,21 +236,72 @@ pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
         hold_damping: config.hold_damping,
         deadline_event_interval: config.deadline_event_interval.as_secs_f64(),
         max_torque_rate: config.max_torque_rate,
+    }
+}
+
+/// [`split`], wired for a run or a replay.
+pub(crate) fn split_with(
+    config: &ControllerConfig,
+    wiring: Wiring,
+) -> Result<Parts, ControllerError> {
+    config.validate()?;
+    let loaded = LoadedRobot::from_urdf(config.urdf_path())?;
+    if loaded.model.nv > MAX_NV {
+        return Err(ControllerError::TooManyDofs {
+            path: loaded.urdf.clone(),
+            nv: loaded.model.nv,
+            max: MAX_NV,
+        });
+    }
+    let (robot, states, commands, clock, publish_commands) = wire_robot(config, &loaded, wiring)?;
+    let LoadedRobot {
+        model, collision, ..
+    } = loaded;
+    let model = Arc::new(model);
+    let period = 1.0 / config.rate;
+    let prepared = host::prepare_spec(&model, Some(&collision), config.behaviour.clone(), period)
+        .map_err(ControllerError::Behaviour)?;
+    let built = Box::new(Built::new(0, prepared.controller().clone()));
+    let slots = built.slots.clone();
+    let recorder = match (&config.record, wiring) {
+        (Some(record), Wiring::Run) => {
+            let meta = RecordingMeta::of(config, record);
+            Some(Recorder::File(FileRecorder::create(
+                &config.robot,
+                &meta,
+                record,
+            )?))
+        }
+        (_, Wiring::Replay) => Some(Recorder::Memory(Vec::new())),
+        (None, Wiring::Run) => None,
     };
+
+    let (inputs_tx, inputs_rx) = rtrb::RingBuffer::new(INPUT_CAPACITY);
+    let (returns_tx, returns_rx) = rtrb::RingBuffer::new(2 * INPUT_CAPACITY);
+    let (outputs_tx, outputs_rx) = rtrb::RingBuffer::new(OUTPUT_CAPACITY);
+    let (taps_tx, taps_rx) = match recorder {
+        Some(Recorder::File(_)) => {
+            let (tx, rx) = rtrb::RingBuffer::new(TAP_CAPACITY);
+            (Some(tx), Some(rx))
+        }
+        _ => (None, None),
+    };
+    let shared = Arc::new(Shared::default());
     let mut rt = RtLoop::new(
         robot,
         LoopRings {
             inputs: inputs_rx,
             returns: returns_tx,
             outputs: outputs_tx,
+            taps: taps_tx,
         },
         built,
-        settings,
+        settings(config, clock),
         shared.clone(),
     );
     rt.fault_drill = config.fault_drill;
     rt.init_obstacles(prepared.obstacles());
-    let host = Host::new(
+    let mut host = Host::new(
         config.robot.clone(),
         host::Preparer::new(model, Some(Arc::new(collision)), period),
         HostRings {
@@ -207,10 +310,15 @@ pub fn split(config: &ControllerConfig) -> Result<Parts, ControllerError> {
             outputs: outputs_rx,
             states,
             commands,
+            publish_commands,
+            taps: taps_rx,
         },
         prepared,
         slots,
         shared.clone(),
     );
+    if let Some(recorder) = recorder {
+        host.record_to(recorder);
+    }
     Ok(Parts { host, rt, shared })
 }

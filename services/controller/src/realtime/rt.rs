@@ -4,7 +4,7 @@
 
 use std::panic::{self, AssertUnwindSafe};
 use std::sync::Arc;
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use rtrb::{Consumer, Producer};
@@ -14,7 +14,9 @@ use strata_sim::Simulator;
 
 use super::Shared;
 use super::built::Built;
-use super::messages::{Back, CommandOut, Input, LoopEvent, MAX_NV, Output, StateSample};
+use super::messages::{
+    Back, CommandOut, Consumed, Input, LoopEvent, MAX_NV, NO_SEQ, Out, Output, StateSample, Tap,
+};
 use crate::config::{Clock, FaultDrill};
 use crate::stats::{Histogram, LoopStats};
 
@@ -28,10 +30,21 @@ pub(crate) const PARKED: [f64; 3] = [0.0, 0.0, -1.0e4];
 
 /// The robot the loop drives.
 pub(crate) enum Robot {
-    /// `strata-sim`, stepped once per cycle.
-    Sim(Box<Simulator>),
+    /// `strata-sim`, stepped once per cycle; with `recorded`, each cycle's
+    /// torques also go to the recording.
+    Sim {
+        sim: Box<Simulator>,
+        recorded: Option<Producer<CommandOut>>,
+    },
     /// States from a ring, commands to a ring.
     External {
+        states: Consumer<StateSample>,
+        commands: Producer<CommandOut>,
+    },
+    /// A recorded run of the in-process simulator, replayed (`strata
+    /// replay`): its states from a ring, and the torques it would have
+    /// stepped the simulator with to a ring.
+    Replayed {
         states: Consumer<StateSample>,
         commands: Producer<CommandOut>,
     },
@@ -51,6 +64,56 @@ fn by_generation(h: &mut Hierarchies, generation: u64) -> Option<&mut Built> {
         .filter(|b| b.generation == generation)
 }
 
+/// Where the boxes of consumed inputs go: to the recording when there is
+/// one (it frees them), else back to the host.
+struct Handback<'a> {
+    returns: &'a mut Producer<Back>,
+    taps: &'a mut Option<Producer<Tap>>,
+    cycle: u64,
+    /// Inputs the recording missed because its ring was full.
+    unrecorded: &'a AtomicU64,
+}
+
+impl Handback<'_> {
+    /// Room for `n` more boxes.
+    fn room(&self, n: usize) -> bool {
+        self.returns.slots() >= n
+    }
+
+    /// Hands `back` on; the caller checked the room.
+    fn give(&mut self, back: Back) {
+        let cycle = self.cycle;
+        let back = match self.taps {
+            Some(taps) => match taps.push(Tap {
+                cycle,
+                consumed: Consumed::Back(back),
+            }) {
+                Ok(()) => return,
+                Err(rtrb::PushError::Full(Tap {
+                    consumed: Consumed::Back(back),
+                    ..
+                })) => {
+                    self.unrecorded.fetch_add(1, Ordering::Relaxed);
+                    back
+                }
+                Err(rtrb::PushError::Full(_)) => return,
+            },
+            None => back,
+        };
+        let _ = self.returns.push(back);
+    }
+}
+
+/// Tells the recording, if there is one, what cycle `cycle` consumed
+/// (counted in `unrecorded` when its ring is full).
+fn tap(taps: &mut Option<Producer<Tap>>, unrecorded: &AtomicU64, cycle: u64, consumed: Consumed) {
+    if let Some(taps) = taps
+        && taps.push(Tap { cycle, consumed }).is_err()
+    {
+        unrecorded.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
 /// Where applied goals' arrival times go (goal latency).
 struct LatencySlots<'a> {
     at: &'a mut [Instant; LATENCY_SLOTS],
@@ -58,19 +121,19 @@ struct LatencySlots<'a> {
 }
 
 /// Takes hierarchy `b`'s waiting goals and gains out of its slots, applies
-/// them and hands their boxes back through `returns` (leaving a value in
-/// its slot when `returns` is full: it is taken next cycle). Returns the
-/// number of goals applied; counts goals and gains in `applied`.
+/// them and hands their boxes back (leaving a value in its slot when the
+/// returns ring is full: it is taken next cycle). Returns the number of
+/// goals applied; counts goals and gains in `applied`.
 fn take_slots(
     b: &mut Built,
-    returns: &mut Producer<Back>,
+    handback: &mut Handback<'_>,
     latency: &mut LatencySlots<'_>,
     now: f64,
     applied: &mut u64,
 ) -> u64 {
     let mut goals = 0;
     for index in 0..b.slots.len() {
-        if returns.slots() < 2 {
+        if !handback.room(2) {
             break;
         }
         if let Some(g) = b.slots.goal(index).take() {
@@ -84,12 +147,12 @@ fn take_slots(
             }
             goals += 1;
             // Room was checked above.
-            let _ = returns.push(Back::Goal(g));
+            handback.give(Back::Goal(g));
         }
         if let Some(gains) = b.slots.gains(index).take() {
-            let _ = b.controller.set_gains(&b.names[index], &gains);
+            let _ = b.controller.set_gains(&b.names[index], &gains.gains);
             *applied += 1;
-            let _ = returns.push(Back::Gains(gains));
+            handback.give(Back::Gains(gains));
         }
     }
     *applied += goals;
@@ -109,7 +172,9 @@ pub(crate) struct LoopRings {
     /// The reserved lane.
     pub inputs: Consumer<Input>,
     pub returns: Producer<Back>,
-    pub outputs: Producer<Output>,
+    pub outputs: Producer<Out>,
+    /// What each cycle consumed, for the recording (`--record`).
+    pub taps: Option<Producer<Tap>>,
 }
 
 /// Settings of the loop, in loop units.
@@ -355,6 +420,7 @@ impl RtLoop {
         self.hold_torques();
         if let Robot::External { commands, .. } = &mut self.robot {
             let cmd = CommandOut {
+                cycle: self.cycle,
                 stamp: self.state.stamp,
                 damping: true,
                 n: self.nv - if self.floating { 6 } else { 0 },
@@ -362,8 +428,7 @@ impl RtLoop {
             };
             send(commands, &mut self.dropped_outputs, cmd);
         }
-        let stats = Output::Stats(self.stats());
-        send(&mut self.rings.outputs, &mut self.dropped_outputs, stats);
+        self.emit_output(Output::Stats(self.stats()));
     }
 
     /// Rehearses the drilled failure at its cycle.
@@ -427,12 +492,12 @@ impl RtLoop {
     fn read_state(&mut self) {
         self.fresh = false;
         match &mut self.robot {
-            Robot::Sim(sim) => {
+            Robot::Sim { sim, .. } => {
                 let s = sim.sensors();
                 self.state.set(s.time, &s.q, &s.v);
                 self.fresh = true;
             }
-            Robot::External { states, .. } => {
+            Robot::External { states, .. } | Robot::Replayed { states, .. } => {
                 while let Ok(s) = states.pop() {
                     self.state = s;
                     self.fresh = true;
@@ -440,6 +505,13 @@ impl RtLoop {
             }
         }
         if self.fresh {
+            let state = Consumed::State(self.state);
+            tap(
+                &mut self.rings.taps,
+                &self.shared.unrecorded,
+                self.cycle,
+                state,
+            );
             self.have_state = true;
             self.last_state_time = self.loop_time;
             if self.state_tripped {
@@ -469,9 +541,15 @@ impl RtLoop {
             at: &mut self.applied_at,
             n: &mut self.applied,
         };
+        let mut handback = Handback {
+            returns: &mut self.rings.returns,
+            taps: &mut self.rings.taps,
+            cycle: self.cycle,
+            unrecorded: &self.shared.unrecorded,
+        };
         goals += take_slots(
             self.hierarchies.current_mut(),
-            &mut self.rings.returns,
+            &mut handback,
             &mut latency,
             now,
             &mut self.inputs_applied,
@@ -479,13 +557,19 @@ impl RtLoop {
         if let Some(next) = self.hierarchies.next_mut() {
             goals += take_slots(
                 next,
-                &mut self.rings.returns,
+                &mut handback,
                 &mut latency,
                 now,
                 &mut self.inputs_applied,
             );
         }
         self.goals_applied += goals;
+        self.apply_lane();
+    }
+
+    /// Applies up to [`INPUTS_PER_CYCLE`] inputs of the reserved lane, in order.
+    fn apply_lane(&mut self) {
+        let now = self.loop_time;
         for _ in 0..INPUTS_PER_CYCLE {
             // Room to hand back the input and a hierarchy it retires, so
             // nothing is ever dropped here.
@@ -496,14 +580,16 @@ impl RtLoop {
                 return;
             };
             let back = match input {
-                Input::Obstacles { shapes, n } => {
+                Input::Obstacles { shapes, n, seq } => {
                     self.set_obstacles(&shapes[..n]);
+                    self.consumed_seq(seq);
                     None
                 }
                 Input::Behaviour(mut built) => {
                     let _ = built
                         .controller
                         .set_obstacles(self.hierarchies.current().controller.obstacles(), &[]);
+                    self.consumed_seq(built.seq);
                     self.hierarchies.switch_to(built).map(Back::Behaviour)
                 }
                 Input::Read(mut buf) => {
@@ -546,10 +632,35 @@ impl RtLoop {
                     Some(Back::Action(action))
                 }
             };
-            if let Some(back) = back {
-                // Room was checked above.
-                let _ = self.rings.returns.push(back);
+            match back {
+                Some(back @ Back::Action(_)) => {
+                    let mut handback = Handback {
+                        returns: &mut self.rings.returns,
+                        taps: &mut self.rings.taps,
+                        cycle: self.cycle,
+                        unrecorded: &self.shared.unrecorded,
+                    };
+                    handback.give(back);
+                }
+                Some(back) => {
+                    // Room was checked above.
+                    let _ = self.rings.returns.push(back);
+                }
+                None => {}
             }
+        }
+    }
+
+    /// Tells the recording that this cycle consumed input `seq`.
+    fn consumed_seq(&mut self, seq: u64) {
+        if seq != NO_SEQ {
+            let consumed = Consumed::Seq(seq);
+            tap(
+                &mut self.rings.taps,
+                &self.shared.unrecorded,
+                self.cycle,
+                consumed,
+            );
         }
     }
 
@@ -571,7 +682,7 @@ impl RtLoop {
         if let Some(next) = self.hierarchies.next_mut() {
             let _ = next.controller.set_obstacles(shapes, &[]);
         }
-        if let Robot::Sim(sim) = &mut self.robot {
+        if let Robot::Sim { sim, .. } = &mut self.robot {
             for i in 0..MAX_OBSTACLES.max(self.obstacles_applied) {
                 if let Some(o) = sim.obstacle_mut(i) {
                     match shapes.get(i) {
@@ -624,7 +735,7 @@ impl RtLoop {
     }
 
     fn cycle_events(&mut self) {
-        let stamp = self.state.stamp;
+        let (stamp, cycle) = (self.state.stamp, self.cycle);
         for b in self.hierarchies.hierarchies() {
             let events = b.controller.events();
             let flips = events.feasibility.iter().map(|f| LoopEvent::Feasibility {
@@ -641,10 +752,11 @@ impl RtLoop {
                 stamp,
             });
             for e in flips.chain(activations) {
+                let output = Output::Event(e);
                 send(
                     &mut self.rings.outputs,
                     &mut self.dropped_outputs,
-                    Output::Event(e),
+                    Out { cycle, output },
                 );
             }
         }
@@ -653,6 +765,7 @@ impl RtLoop {
     /// Continuous goal streams silent past the timeout hold where they are.
     fn goal_watchdog(&mut self) {
         let (now, timeout, stamp) = (self.loop_time, self.settings.goal_timeout, self.state.stamp);
+        let cycle = self.cycle;
         let b = self.hierarchies.target_mut();
         for i in 0..b.continuous.len() {
             if b.continuous[i] && now - b.last_goal[i] > timeout {
@@ -664,10 +777,11 @@ impl RtLoop {
                     silence: now - b.last_goal[i],
                     stamp,
                 };
+                let output = Output::Event(e);
                 send(
                     &mut self.rings.outputs,
                     &mut self.dropped_outputs,
-                    Output::Event(e),
+                    Out { cycle, output },
                 );
             }
         }
@@ -686,6 +800,13 @@ impl RtLoop {
     fn shutdown_ramp(&mut self) {
         if self.ramp.is_none() && self.shared.shutdown.load(Ordering::Acquire) {
             self.ramp = Some(0);
+            let shutdown = Consumed::Shutdown;
+            tap(
+                &mut self.rings.taps,
+                &self.shared.unrecorded,
+                self.cycle,
+                shutdown,
+            );
         }
         let Some(k) = self.ramp else { return };
         let first = if self.floating { 6 } else { 0 };
@@ -732,7 +853,7 @@ impl RtLoop {
         // cycle), a damping command (external), or nothing (external, no
         // new state: the robot keeps the last torques).
         let (torque, damping) = match &self.robot {
-            Robot::Sim(_) => (commanding, false),
+            Robot::Sim { .. } | Robot::Replayed { .. } => (commanding, false),
             Robot::External { .. } => {
                 let damping = !commanding || self.failed || self.stopped;
                 (!damping && (self.fresh || self.ramp.is_some()), damping)
@@ -754,10 +875,20 @@ impl RtLoop {
         if torque {
             self.check_command(na);
         }
+        let cmd = CommandOut {
+            cycle: self.cycle,
+            stamp: self.state.stamp,
+            damping,
+            n: na,
+            tau: self.tau,
+        };
         match &mut self.robot {
-            Robot::Sim(sim) => {
+            Robot::Sim { sim, recorded } => {
                 if !commanding {
                     return;
+                }
+                if let Some(recorded) = recorded {
+                    send(recorded, &mut self.dropped_outputs, cmd);
                 }
                 if sim.step(&self.tau[..na]).is_err() {
                     self.stopped = true;
@@ -769,16 +900,14 @@ impl RtLoop {
                 }
             }
             Robot::External { commands, .. } => {
-                if !damping && !torque {
-                    return;
+                if damping || torque {
+                    send(commands, &mut self.dropped_outputs, cmd);
                 }
-                let cmd = CommandOut {
-                    stamp: self.state.stamp,
-                    damping,
-                    n: na,
-                    tau: self.tau,
-                };
-                send(commands, &mut self.dropped_outputs, cmd);
+            }
+            Robot::Replayed { commands, .. } => {
+                if commanding {
+                    send(commands, &mut self.dropped_outputs, cmd);
+                }
             }
         }
     }
@@ -787,30 +916,34 @@ impl RtLoop {
         if self.have_state && self.cycle.is_multiple_of(self.publish_every) {
             let stamp = self.state.stamp;
             let b = self.hierarchies.target();
+            let cycle = self.cycle;
             for (index, p) in b.controller.primitives().iter().enumerate() {
-                let out = Output::Primitive {
+                let output = Output::Primitive {
                     generation: b.generation,
                     index,
                     stamp,
                     state: p.state.clone(),
                 };
+                let out = Out { cycle, output };
                 send(&mut self.rings.outputs, &mut self.dropped_outputs, out);
             }
-            let robot = Output::Robot(self.state);
-            send(&mut self.rings.outputs, &mut self.dropped_outputs, robot);
+            self.emit_output(Output::Robot(self.state));
         }
         if self.cycle.is_multiple_of(self.telemetry_every) || self.stopped {
-            let stats = Output::Stats(self.stats());
-            send(&mut self.rings.outputs, &mut self.dropped_outputs, stats);
+            self.emit_output(Output::Stats(self.stats()));
         }
     }
 
     fn emit(&mut self, event: LoopEvent) {
-        send(
-            &mut self.rings.outputs,
-            &mut self.dropped_outputs,
-            Output::Event(event),
-        );
+        self.emit_output(Output::Event(event));
+    }
+
+    fn emit_output(&mut self, output: Output) {
+        let out = Out {
+            cycle: self.cycle,
+            output,
+        };
+        send(&mut self.rings.outputs, &mut self.dropped_outputs, out);
     }
 
     /// The torques `Gamma` of the actuated joints as the last cycle

@@ -27,6 +27,17 @@ pub(crate) struct GoalValue {
     pub continuous: bool,
     /// When it arrived (goal latency).
     pub received: Instant,
+    /// The host's numbers of the goals merged into it, oldest first.
+    pub seqs: Vec<u64>,
+}
+
+/// Gains waiting in their slot.
+#[derive(Debug)]
+pub(crate) struct GainsValue {
+    /// The primitive's full gains, validated off the loop.
+    pub gains: Gains,
+    /// The host's numbers of the gains messages applied in it, oldest first.
+    pub seqs: Vec<u64>,
 }
 
 /// At most one value, owned by whoever swaps it out.
@@ -81,7 +92,7 @@ impl<T> Drop for Slot<T> {
 /// goes back to the host).
 pub(crate) struct Slots {
     goals: Box<[Slot<GoalValue>]>,
-    gains: Box<[Slot<Gains>]>,
+    gains: Box<[Slot<GainsValue>]>,
 }
 
 impl Slots {
@@ -99,7 +110,7 @@ impl Slots {
     }
 
     /// Primitive `index`'s gains slot.
-    pub(crate) fn gains(&self, index: usize) -> &Slot<Gains> {
+    pub(crate) fn gains(&self, index: usize) -> &Slot<GainsValue> {
         &self.gains[index]
     }
 
