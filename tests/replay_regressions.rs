@@ -55,7 +55,7 @@ fn every_recorded_run_replays_bit_for_bit() {
             report.first_divergence
         );
         assert!(
-            report.cycles >= 800,
+            report.cycles >= 200,
             "{}: {} cycles",
             file.display(),
             report.cycles
@@ -83,7 +83,7 @@ fn strata_replay(file: &Path) -> (Option<i32>, Value) {
     (out.status.code(), report)
 }
 
-/// Copies `from` to `to` with the 300th torque command's first torque
+/// Copies `from` to `to` with the 200th torque command's first torque
 /// moved by one bit; returns that command's cycle (1 kHz).
 fn move_one_torque_bit(from: &Path, to: &Path) -> u64 {
     let bytes = std::fs::read(from).unwrap();
@@ -98,7 +98,7 @@ fn move_one_torque_bit(from: &Path, to: &Path) -> u64 {
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let mut m = m.unwrap();
         if m.channel.topic == "strata/jvrc1/command" {
-            if seen == 300 {
+            if seen == 200 {
                 let mut v: Value = serde_json::from_slice(&m.data).unwrap();
                 let t = v["tau"][0].as_f64().unwrap();
                 v["tau"][0] = f64::from_bits(t.to_bits() ^ 1).into();
@@ -121,7 +121,7 @@ fn strata_replay_reports_as_json_and_exits_1_with_the_cycle_and_channel_of_a_mov
     assert_eq!(report["identical"], true);
     assert_eq!(report["first_divergence"], Value::Null);
     assert_eq!(report["max_abs_torque_difference"], 0.0);
-    assert!(report["cycles"].as_u64().unwrap() >= 800);
+    assert!(report["cycles"].as_u64().unwrap() >= 200);
     assert!(report["cycles_per_second"].as_f64().unwrap() > 0.0);
 
     let dir = tempfile::tempdir().unwrap();

@@ -8,9 +8,10 @@
 //! cargo run --release -p strata-controller --example record_regressions
 //! ```
 //!
-//! Each run is about a second of robot time; the inputs are sent at given
-//! cycles (the cycle that consumes each is whatever the loop's, and is
-//! recorded).
+//! Each run is 0.2-0.3 s of robot time at 1 kHz; the inputs are sent at
+//! given cycles (the cycle that consumes each is the loop's, and is
+//! recorded). The files are then rewritten at zstd level 19 (about a fifth
+//! smaller than the live recording's level), messages unchanged.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -60,6 +61,12 @@ fn hand_goal(p: [f64; 3], continuous: bool) -> Send {
     )
 }
 
+/// Stiffer right-hand gains: the arm reaches its limits sooner.
+fn stiff_hand() -> Send {
+    let key = keys::gains(&robot(), &Id::new("right_hand").expect("an id"));
+    Send::Put(key, r#"{"stiffness":400}"#.into())
+}
+
 fn sphere(center: [f64; 3]) -> Send {
     Send::Put(
         keys::obstacles(&robot()),
@@ -71,14 +78,14 @@ fn sphere(center: [f64; 3]) -> Send {
 }
 
 fn runs() -> Vec<Run> {
-    let teleop = (0..30)
+    let teleop = (0..15)
         .map(|i| {
-            let x = 0.3 + 0.002 * i as f64;
-            (100 + 10 * i, hand_goal([x, -0.368, 0.85], true))
+            let x = 0.3 + 0.004 * i as f64;
+            (30 + 8 * i, hand_goal([x, -0.368, 0.85], true))
         })
         .collect();
-    let approach = (0..12)
-        .map(|i| (100 + 50 * i, sphere([0.45, -0.55 + 0.015 * i as f64, 1.0])))
+    let approach = (0..10)
+        .map(|i| (30 + 20 * i, sphere([0.12, -0.7 + 0.02 * i as f64, 0.84])))
         .collect();
     let reach = serde_json::to_string(&behaviour("reach")).expect("JSON");
     let retreat = r#"{"policy":"retreat","goals":[{"primitive":"right_hand","goal":{"position":[0.3,-0.368,0.85]}}]}"#;
@@ -86,43 +93,46 @@ fn runs() -> Vec<Run> {
         Run {
             name: "stand",
             behaviour: "stand",
-            cycles: 800,
+            cycles: 200,
             script: Vec::new(),
         },
         Run {
             name: "reach_teleop",
             behaviour: "reach",
-            cycles: 900,
+            cycles: 260,
             script: teleop,
         },
         Run {
             name: "joint_limits",
             behaviour: "reach",
-            cycles: 900,
-            script: vec![(100, hand_goal([0.9, -0.3, 1.1], false))],
+            cycles: 400,
+            script: vec![
+                (20, stiff_hand()),
+                (30, hand_goal([0.6, -0.368, 0.7], false)),
+            ],
         },
         Run {
             name: "obstacle",
             behaviour: "reach",
-            cycles: 900,
+            cycles: 250,
             script: approach,
         },
         Run {
             name: "behaviour_switch",
             behaviour: "stand",
-            cycles: 900,
+            cycles: 300,
             script: vec![
-                (150, Send::Query(keys::behaviour(&robot()), reach)),
-                (500, hand_goal([0.32, -0.368, 0.9], false)),
+                (50, Send::Query(keys::behaviour(&robot()), reach)),
+                (270, hand_goal([0.32, -0.368, 0.9], false)),
             ],
         },
         Run {
             name: "policy_retreat",
             behaviour: "reach",
-            cycles: 900,
+            cycles: 250,
             script: vec![
-                (100, hand_goal([1.2, -0.368, 0.85], false)),
-                (400, Send::Query(keys::actions(&robot()), retreat.into())),
+                (30, hand_goal([1.2, -0.368, 0.85], false)),
+                (150, Send::Query(keys::actions(&robot()), retreat.into())),
             ],
         },
     ]
@@ -160,6 +170,8 @@ async fn record(run: &Run, dir: &Path, revision: &str) {
         sim: SimConfig::default(),
         clock: Clock::Simulated,
     };
+    // A short ramp: the files stay small.
+    config.shutdown_ramp = Duration::from_millis(20);
     config.record = Some(RecordConfig {
         path: path.clone(),
         behaviour_files: vec![PathBuf::from(format!(
@@ -179,8 +191,31 @@ async fn record(run: &Run, dir: &Path, revision: &str) {
     }
     until_cycle(&handle, run.cycles).await;
     handle.shutdown().await;
+    recompress(&path);
     let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
     println!("{}: {} KiB", path.display(), size / 1024);
+}
+
+/// Rewrites the recording at `path` at zstd level 19: the same metadata,
+/// channels, schemas and messages (sequence and times included).
+fn recompress(path: &Path) {
+    let bytes = std::fs::read(path).expect("the recording");
+    let file = std::io::BufWriter::new(std::fs::File::create(path).expect("the recording"));
+    let mut out = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_level(19)
+        .profile("strata")
+        .create(file)
+        .expect("a writer");
+    for record in mcap::read::LinearReader::new(&bytes).expect("an MCAP file") {
+        if let Ok(mcap::records::Record::Metadata(m)) = record {
+            out.write_metadata(&m).expect("the metadata");
+        }
+    }
+    for message in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
+        out.write(&message.expect("a message")).expect("a message");
+    }
+    out.finish().expect("the summary");
 }
 
 fn revision() -> String {
