@@ -489,3 +489,53 @@ async fn the_controller_drives_the_simulator_node_over_the_robot_protocol() {
         "{stats:?}"
     );
 }
+
+/// The primitive `p` of a `GET .../primitives` listing.
+fn listed(list: &serde_json::Value, p: &str) -> serde_json::Value {
+    list.as_array()
+        .unwrap()
+        .iter()
+        .find(|v| v["info"]["name"] == p)
+        .unwrap_or_else(|| panic!("no {p} in {list}"))
+        .clone()
+}
+
+/// Issue #17: `GET .../primitives` says which goal is in force. Under
+/// `stand` the centre of mass and the posture hold where the robot stood
+/// at activation (the behaviour gives them no goal and none was sent), so
+/// `goal_in_force` has no position or posture for them, whatever the
+/// listing's `info.goal` reads; a goal sent over HTTP is then in force.
+/// Each primitive carries the feasibility threshold.
+#[tokio::test(flavor = "multi_thread")]
+async fn the_listing_reports_the_goal_in_force_and_none_for_a_goal_held_since_activation() {
+    let system = System::start(&repo_robots(), &["jvrc1"]).await;
+    let (status, list) = system.get_json("/v1/robots/jvrc1/primitives").await;
+    assert_eq!(status, 200, "{list}");
+    let com = listed(&list, "com");
+    assert!(com["info"]["goal"]["position"].is_array(), "{com}");
+    assert_eq!(com["goal_in_force"], json!({}), "{com}");
+    assert_eq!(listed(&list, "posture")["goal_in_force"], json!({}));
+    let threshold = strata_control::Options::default().feasibility_threshold;
+    assert_eq!(com["threshold"], json!(threshold));
+
+    let (_, first) = hip_of(&system).await;
+    let goal = [0.0, 0.0, first.position[0]];
+    let (s, body) = system
+        .send_json(
+            Method::PATCH,
+            "/v1/robots/jvrc1/primitives/hip",
+            &json!({ "goal": { "position": goal } }),
+        )
+        .await;
+    assert_eq!(s, 202, "{body}");
+    within("the hip's goal in force", async {
+        loop {
+            let (_, list) = system.get_json("/v1/robots/jvrc1/primitives").await;
+            if listed(&list, "hip")["goal_in_force"]["position"] == json!(goal) {
+                return;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+        }
+    })
+    .await;
+}

@@ -362,6 +362,7 @@ pub fn run_supervisor(args: SupervisorCmd) -> Result<(), CliError> {
             "strata supervisor: {scheme}://{} (ctrl-c stops)",
             sup.local_addr()
         );
+        eprintln!("  console     {scheme}://{}/", sup.local_addr());
         print_token(&sup);
         net::ctrl_c().await;
         sup.shutdown().await;
@@ -421,6 +422,7 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
             == Base::Floating;
         let pose = if floating { "standing" } else { "fixed base" };
         eprintln!("strata up: simulated '{r}' ({pose}), behaviour '{behaviour}'");
+        eprintln!("  console     {scheme}://{}/", sup.local_addr());
         eprintln!(
             "  http        {scheme}://{}/v1/robots  (API: /openapi.json)",
             sup.local_addr()

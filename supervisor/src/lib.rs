@@ -55,6 +55,8 @@
 //!   carries the goals of a `halt` or `retreat` to the controller's reserved
 //!   lane (at most `MAX_ACTION_GOALS` a query); its reply says whether they
 //!   were applied.
+//! - `strata/*/telemetry` is followed: the latest of each robot's
+//!   controller is on `GET /v1/robots` (`telemetry`).
 //! - `strata/*/events` is followed and streamed, from other sessions and
 //!   from its own (a controller sharing it, as in `strata up`); the
 //!   supervisor publishes its own `policy` events there and streams them

@@ -7,7 +7,8 @@
 //! so that the policy reaction time starts when the event arrived:
 //! liveliness and events go through a channel of their own, which a flood
 //! of goals or states cannot fill; goals and primitive states go through
-//! latest-value slots per robot and primitive ([`Latest`]). Before each
+//! latest-value slots per robot and primitive ([`Latest`]), the loop
+//! telemetry through one per robot. Before each
 //! input of the first lane the loop handles the pending slots, so that a
 //! goal sent just before a feasibility flip is known when the flip is
 //! handled.
@@ -22,7 +23,7 @@ use futures_util::FutureExt;
 use strata_schemas::keys::{self, Id, PrimitiveTopic, RobotTopic};
 use strata_schemas::{
     ActionGoal, ActionMsg, BehaviourSpec, ControllerStatus, ErrorMsg, EventMsg, GoalMsg,
-    MAX_ACTION_GOALS, PrimitiveInfo, PrimitiveStateMsg, from_json_slice,
+    MAX_ACTION_GOALS, PrimitiveInfo, PrimitiveStateMsg, TelemetryMsg, from_json_slice,
 };
 use tokio::sync::{mpsc, watch};
 use zenoh::handlers::FifoChannelHandler;
@@ -59,11 +60,14 @@ type Primitive = (String, String);
 struct Slots {
     goals: HashMap<Primitive, (Option<GoalMsg>, GoalMsg)>,
     states: HashMap<Primitive, Input>,
+    /// The newest telemetry of each robot.
+    telemetry: HashMap<String, TelemetryMsg>,
 }
 
 impl Latest {
-    /// Keeps `input`, a goal or a state, in its primitive's slot; other
-    /// inputs belong to the first lane and are not kept.
+    /// Keeps `input`, a goal or a state, in its primitive's slot, and
+    /// telemetry in its robot's; other inputs belong to the first lane and
+    /// are not kept.
     fn put(&self, input: Input) {
         let mut slots = self.slots.lock().unwrap_or_else(|p| p.into_inner());
         match input {
@@ -92,6 +96,9 @@ impl Latest {
                 let key = (robot.clone(), primitive.clone());
                 slots.states.insert(key, input);
             }
+            Input::Telemetry { robot, telemetry } => {
+                slots.telemetry.insert(robot, telemetry);
+            }
             _ => return,
         }
         drop(slots);
@@ -99,10 +106,13 @@ impl Latest {
     }
 
     /// Every pending input: the goals (each merged one before its newest),
-    /// then the states.
+    /// then the states, then the telemetry.
     fn take(&self) -> Vec<Input> {
-        let Slots { goals, states } =
-            std::mem::take(&mut *self.slots.lock().unwrap_or_else(|p| p.into_inner()));
+        let Slots {
+            goals,
+            states,
+            telemetry,
+        } = std::mem::take(&mut *self.slots.lock().unwrap_or_else(|p| p.into_inner()));
         let mut inputs = Vec::with_capacity(2 * goals.len() + states.len());
         for ((robot, primitive), (before, newest)) in goals {
             for goal in before.into_iter().chain([newest]) {
@@ -114,6 +124,11 @@ impl Latest {
             }
         }
         inputs.extend(states.into_values());
+        inputs.extend(
+            telemetry
+                .into_iter()
+                .map(|(robot, telemetry)| Input::Telemetry { robot, telemetry }),
+        );
         inputs
     }
 }
@@ -141,6 +156,10 @@ enum Input {
         state: PrimitiveStateMsg,
         at: Instant,
     },
+    Telemetry {
+        robot: String,
+        telemetry: TelemetryMsg,
+    },
     /// Panics when handled: the loop's survival test.
     #[cfg(test)]
     Panic {
@@ -154,7 +173,8 @@ impl Input {
             Input::Alive { robot, .. }
             | Input::Event { robot, .. }
             | Input::Goal { robot, .. }
-            | Input::State { robot, .. } => robot,
+            | Input::State { robot, .. }
+            | Input::Telemetry { robot, .. } => robot,
             #[cfg(test)]
             Input::Panic { robot } => robot,
         }
@@ -456,6 +476,22 @@ pub(crate) async fn subscribe(session: &zenoh::Session) -> Result<Subscriptions,
                 .map_err(zerr)?,
         );
     }
+    let slots = latest.clone();
+    held.push(
+        session
+            .declare_subscriber(keys::every_robot(RobotTopic::Telemetry))
+            .callback(move |s: Sample| {
+                let Some(robot) = robot_of(&s) else { return };
+                match from_json_slice::<TelemetryMsg>(&s.payload().to_bytes()) {
+                    Ok(telemetry) => slots.put(Input::Telemetry { robot, telemetry }),
+                    Err(e) => {
+                        tracing::debug!(key = %s.key_expr(), error = %e, "unreadable telemetry")
+                    }
+                }
+            })
+            .await
+            .map_err(zerr)?,
+    );
     ask_who_is_alive(session, &tx).await?;
     Ok(Subscriptions {
         _held: held,
@@ -615,6 +651,12 @@ async fn handle(state: &AppState, input: Input) {
             });
             if let Some((decision, primitive, stamp)) = decision {
                 react(state, r, decision, primitive, stamp, at).await;
+            }
+        }
+        Input::Telemetry { robot, telemetry } => {
+            // Only robots known otherwise: telemetry alone discovers none.
+            if let Some(r) = state.robots().get(&robot) {
+                r.with_live(|l| l.telemetry = Some(telemetry));
             }
         }
         Input::Event { robot, at, event } => {

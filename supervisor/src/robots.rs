@@ -14,7 +14,7 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError, RwLock};
 
 use strata_behaviours::{library_dir, library_files, read_behaviour};
 use strata_control::Gains;
-use strata_schemas::{BehaviourSpec, GoalMsg, PrimitiveStateMsg};
+use strata_schemas::{BehaviourSpec, GoalMsg, PrimitiveStateMsg, TelemetryMsg};
 
 use crate::error::SupervisorError;
 use crate::reaction::ReactionStats;
@@ -101,6 +101,8 @@ pub(crate) struct Live {
     pub primitives: BTreeMap<String, PrimitiveTrack>,
     /// The latest controller time seen (s).
     pub stamp: f64,
+    /// The latest loop telemetry of its controller.
+    pub telemetry: Option<TelemetryMsg>,
 }
 
 /// A robot.

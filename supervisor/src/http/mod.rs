@@ -2,10 +2,11 @@
 //!
 //! | route | auth | what |
 //! |---|---|---|
+//! | `GET /` | none | the operator console (`console.rs`) and its files under `/console/` |
 //! | `GET /healthz` | none | liveness |
 //! | `GET /openapi.json` | none | the OpenAPI document |
-//! | `GET /v1/robots` | read | robots, liveness, active behaviour, policy reaction times |
-//! | `GET /v1/robots/{robot}/primitives` | read | listing and latest state of each primitive |
+//! | `GET /v1/robots` | read | robots, liveness, active behaviour, policy reaction times, loop telemetry |
+//! | `GET /v1/robots/{robot}/primitives` | read | listing and latest state of each primitive, and the feasibility threshold |
 //! | `GET /v1/robots/{robot}/behaviours` | read | the behaviour library |
 //! | `POST /v1/robots/{robot}/behaviours` | write | add a composition (201) |
 //! | `GET /v1/robots/{robot}/behaviour` | read | the active behaviour |
@@ -33,6 +34,7 @@ use crate::problem::{ApiError, PROBLEM_JSON};
 use crate::state::AppState;
 
 mod auth;
+mod console;
 pub(crate) mod openapi;
 mod routes;
 mod sse;
@@ -74,6 +76,7 @@ pub fn router(state: AppState) -> Router {
     let all = Router::new()
         .route("/healthz", get(routes::healthz))
         .route("/openapi.json", get(openapi_json))
+        .merge(console::routes())
         .merge(api)
         .fallback(not_found)
         .layer(DefaultBodyLimit::max(config.body_limit));

@@ -20,7 +20,7 @@ use crate::http::views::{
 };
 use crate::link;
 use crate::problem::{ApiError, PROBLEM_JSON, Problem};
-use crate::robots::{Robot, save_behaviour, saved_behaviours_dir};
+use crate::robots::{Robot, merge, save_behaviour, saved_behaviours_dir};
 use crate::state::AppState;
 
 /// The raw body; an oversize one is a 413 problem.
@@ -146,16 +146,19 @@ pub(crate) async fn list_robots(State(state): State<AppState>) -> Json<Vec<Robot
         .all()
         .into_iter()
         .map(|r| {
-            let live =
-                r.with_live(|l| (l.alive, l.active.as_ref().map(|s| s.name.clone()), l.stamp));
+            let (alive, active, stamp, telemetry) = r.with_live(|l| {
+                let active = l.active.as_ref().map(|s| s.name.clone());
+                (l.alive, active, l.stamp, l.telemetry.clone())
+            });
             RobotSummary {
                 id: r.id.clone(),
-                alive: live.0,
+                alive,
                 model: r.model.is_some(),
-                active_behaviour: live.1,
+                active_behaviour: active,
                 behaviours: r.behaviours().into_iter().map(|b| b.name).collect(),
-                stamp: live.2,
+                stamp,
                 policy_reaction: r.reactions().into(),
+                telemetry,
             }
         })
         .collect();
@@ -177,11 +180,35 @@ pub(crate) async fn list_primitives(
     let r = robot(&state, &id)?;
     let infos = link::primitives(&state, &r).await?;
     let views = r.with_live(|l| {
+        let threshold = l
+            .active
+            .as_ref()
+            .and_then(|s| s.options.feasibility_threshold)
+            .unwrap_or(strata_control::Options::default().feasibility_threshold);
+        let given = |name: &str| {
+            l.active
+                .iter()
+                .flat_map(|s| &s.levels)
+                .flat_map(|lv| &lv.primitives)
+                .find(|p| p.name == name)
+                .map(|p| p.goal.clone())
+                .unwrap_or_default()
+        };
         infos
             .into_iter()
-            .map(|info| PrimitiveView {
-                state: l.primitives.get(&info.name).and_then(|t| t.state.clone()),
-                info,
+            .map(|info| {
+                let track = l.primitives.get(&info.name);
+                let sent = track.and_then(|t| t.goal.as_ref());
+                let mut goal_in_force = given(&info.name);
+                if let Some(sent) = sent {
+                    goal_in_force = merge(goal_in_force, sent);
+                }
+                PrimitiveView {
+                    state: track.and_then(|t| t.state.clone()),
+                    info,
+                    goal_in_force,
+                    threshold,
+                }
             })
             .collect()
     });

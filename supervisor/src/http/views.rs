@@ -4,7 +4,7 @@
 use std::borrow::Cow;
 
 use serde::{Deserialize, Serialize};
-use strata_schemas::{GainsMsg, GoalMsg, PrimitiveInfo, PrimitiveStateMsg};
+use strata_schemas::{GainsMsg, GoalMsg, PrimitiveInfo, PrimitiveStateMsg, TelemetryMsg};
 use utoipa::openapi::{ObjectBuilder, RefOr, Schema};
 use utoipa::{PartialSchema, ToSchema};
 
@@ -27,6 +27,9 @@ pub struct RobotSummary {
     pub stamp: f64,
     /// Infeasibility-policy reaction times.
     pub policy_reaction: ReactionStatsView,
+    /// The latest loop telemetry its controller published (none yet: `null`).
+    #[schema(value_type = Option<TelemetrySchema>)]
+    pub telemetry: Option<TelemetryMsg>,
 }
 
 /// [`ReactionStats`] as served.
@@ -63,6 +66,18 @@ pub struct PrimitiveView {
     /// Its latest state publication (none yet: `null`).
     #[schema(value_type = Option<PrimitiveStateSchema>)]
     pub state: Option<PrimitiveStateMsg>,
+    /// The goal in force as far as the supervisor can tell: the active
+    /// behaviour's goal for the primitive, merged with every goal sent on
+    /// its `goal` key since the activation (by any client) and every goal
+    /// of a policy. A field the primitive's kind has (as in `info.goal`)
+    /// but this lacks is held where the robot was at the activation: the
+    /// controller does not publish it, and `info.goal` then shows the
+    /// kind's default instead.
+    #[schema(value_type = GoalSchema)]
+    pub goal_in_force: GoalMsg,
+    /// The margin below which it is infeasible: the active behaviour's
+    /// `options.feasibility_threshold`, or the controller's default.
+    pub threshold: f64,
 }
 
 /// `PATCH /v1/robots/{robot}/primitives/{name}`: a goal, gains, or both.
@@ -117,3 +132,4 @@ wire_schema!(GoalSchema, "GoalMsg");
 wire_schema!(GainsSchema, "GainsMsg");
 wire_schema!(PrimitiveInfoSchema, "PrimitiveInfo");
 wire_schema!(PrimitiveStateSchema, "PrimitiveStateMsg");
+wire_schema!(TelemetrySchema, "TelemetryMsg");
