@@ -87,8 +87,8 @@ impl Driver {
         format!("http://127.0.0.1:{}{path}", self.port)
     }
 
-    /// A headless Chromium session at 1280x800 that keeps the page's
-    /// console messages.
+    /// A headless Chromium session that keeps the page's console
+    /// messages.
     async fn session(&self, chromium: &Path) -> Client {
         let caps = json!({
             "browserName": "chrome",
@@ -136,6 +136,22 @@ async fn screenshot(page: &Client, step: &str) {
     std::fs::create_dir_all(&dir).unwrap();
     let png = page.screenshot().await.unwrap();
     std::fs::write(dir.join(format!("{step}.png")), png).unwrap();
+}
+
+/// Sizes the window so that the page gets `width` x `height` pixels (the
+/// window's own frame, even headless, takes some).
+async fn viewport(page: &Client, width: u32, height: u32) {
+    let frame = page
+        .execute(
+            "return [window.outerWidth - window.innerWidth, window.outerHeight - window.innerHeight];",
+            vec![],
+        )
+        .await
+        .unwrap();
+    let frame: [u32; 2] = serde_json::from_value(frame).unwrap();
+    page.set_window_size(width + frame[0], height + frame[1])
+        .await
+        .unwrap();
 }
 
 /// Scrolls the element `css` to the top of the window (for a screenshot).
@@ -229,6 +245,7 @@ async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_b
     within("the console to load", page.goto(&system.url("/")))
         .await
         .unwrap();
+    viewport(&page, 1280, 800).await;
     let (status, listing) = system.get_json("/v1/robots/jvrc1/primitives").await;
     assert_eq!(status, 200, "{listing}");
     let names: Vec<&str> = listing
@@ -433,7 +450,7 @@ async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_b
     screenshot(&page, "4-behaviour-422-path").await;
 
     // 5. A phone's width: nothing wider than the screen.
-    page.set_window_size(390, 844).await.unwrap();
+    viewport(&page, 390, 844).await;
     let fits = wait_for(
         &page,
         "the page within a phone's width",

@@ -53,7 +53,8 @@ function showProblem(e) {
   const box = $("problem");
   box.replaceChildren();
   if (e instanceof Problem) {
-    box.append(text("strong", `${e.status ? e.status + " " : ""}${e.title}`, "title"));
+    const code = e.code ? ` (${e.code})` : "";
+    box.append(text("strong", `${e.status ? e.status + " " : ""}${e.title}${code}`, "title"));
     box.append(text("p", e.detail, "detail"));
     if (e.path !== null && e.path !== undefined) {
       box.append(text("p", `at ${e.path === "" ? "(the whole body)" : e.path}`, "path"));
@@ -226,8 +227,8 @@ function sparkline(points, threshold) {
 }
 
 // The goal in force and where the task is. A field the kind has but the
-// supervisor knows no value for is held where the robot was when the
-// behaviour became active (the controller does not publish it).
+// supervisor knows no value for is, as a rule, held where the robot was
+// when the behaviour became active (the controller does not publish it).
 function goalText(p) {
   const known = p.goal_in_force;
   const parts = [];
@@ -237,9 +238,9 @@ function goalText(p) {
     }
     const v = known[field];
     if (field === "posture") {
-      parts.push(v ? `posture goal of ${v.length} joints` : "posture held since activation");
+      parts.push(v ? `posture goal of ${v.length} joints` : "posture goal held since activation (not published)");
     } else {
-      parts.push(v ? `${field} goal ${vec(v)}` : `${field} held since activation`);
+      parts.push(v ? `${field} goal ${vec(v)}` : `${field} goal held since activation (not published)`);
     }
   }
   // Angular rows read 0 (their error is the state's `error`): only points

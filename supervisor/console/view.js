@@ -11,7 +11,7 @@ const SVG = "http://www.w3.org/2000/svg";
 let dragging = false;
 
 // Horizontal and vertical world axes of each view.
-export const VIEWS = {
+const VIEWS = {
   front: { h: 1, v: 2 },
   side: { h: 0, v: 2 },
 };
@@ -48,7 +48,7 @@ export function pointOf(p) {
   return coords(p, p.state && p.state.position);
 }
 
-export function goalOf(p) {
+function goalOf(p) {
   const g = p.goal_in_force.position;
   if (!g) {
     return null;

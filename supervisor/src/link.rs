@@ -892,7 +892,10 @@ async fn adopt_goals(state: &AppState, robot: &Robot) {
     match primitives(state, robot).await {
         Ok(listing) => robot.with_live(|l| {
             for p in listing {
-                l.primitives.entry(p.name).or_default().goal_seen(&p.goal);
+                l.primitives
+                    .entry(p.name)
+                    .or_default()
+                    .goal_adopted(&p.goal);
             }
         }),
         Err(e) => {

@@ -36,6 +36,12 @@ pub(crate) struct PrimitiveTrack {
     pub goal: Option<GoalMsg>,
     /// The last goal under which the primitive was feasible (the `retreat` target).
     pub feasible_goal: Option<GoalMsg>,
+    /// The goals sent since the activation (on the primitive's `goal` key
+    /// or by a policy), merged; unlike [`PrimitiveTrack::goal`], not the
+    /// goals read from the controller's listing when its behaviour is
+    /// adopted, where a goal held from the robot's state reads as the
+    /// kind's default.
+    pub sent: Option<GoalMsg>,
     /// Its gains as far as the supervisor has set them.
     pub gains: Option<Gains>,
 }
@@ -47,6 +53,7 @@ impl Default for PrimitiveTrack {
             feasible: true,
             goal: None,
             feasible_goal: None,
+            sent: None,
             gains: None,
         }
     }
@@ -56,6 +63,13 @@ impl PrimitiveTrack {
     /// A goal arrived. The goal it replaces was in force while the
     /// primitive was feasible, so it becomes the retreat target.
     pub fn goal_seen(&mut self, goal: &GoalMsg) {
+        self.goal_adopted(goal);
+        self.sent = Some(merge(self.sent.take().unwrap_or_default(), goal));
+    }
+
+    /// A goal in force read from the controller's listing: for the
+    /// policies, as [`PrimitiveTrack::goal_seen`], but not a goal sent.
+    pub fn goal_adopted(&mut self, goal: &GoalMsg) {
         if self.feasible && self.goal.is_some() {
             self.feasible_goal = self.goal.clone();
         }
@@ -210,6 +224,7 @@ impl Robot {
         for track in live.primitives.values_mut() {
             track.goal = None;
             track.feasible_goal = None;
+            track.sent = None;
             track.gains = None;
             track.feasible = true;
         }
@@ -543,5 +558,17 @@ mod tests {
         assert_eq!(g.position, Some([0.3, 0.0, 1.0]));
         assert_eq!(g.orientation, Some([0.0, 0.0, 0.0, 1.0]));
         assert!(!g.continuous);
+    }
+
+    #[test]
+    fn a_goal_read_from_the_listing_is_in_force_for_the_policies_but_not_counted_as_sent() {
+        let mut t = PrimitiveTrack::default();
+        t.goal_adopted(&at(0.0));
+        assert_eq!(t.goal, Some(at(0.0)));
+        assert_eq!(t.sent, None);
+        t.goal_seen(&at(0.3));
+        assert_eq!(t.goal, Some(at(0.3)));
+        assert_eq!(t.sent, Some(at(0.3)));
+        assert_eq!(t.feasible_goal, Some(at(0.0)));
     }
 }

@@ -198,7 +198,7 @@ pub(crate) async fn list_primitives(
             .into_iter()
             .map(|info| {
                 let track = l.primitives.get(&info.name);
-                let sent = track.and_then(|t| t.goal.as_ref());
+                let sent = track.and_then(|t| t.sent.as_ref());
                 let mut goal_in_force = given(&info.name);
                 if let Some(sent) = sent {
                     goal_in_force = merge(goal_in_force, sent);

@@ -70,9 +70,10 @@ pub struct PrimitiveView {
     /// behaviour's goal for the primitive, merged with every goal sent on
     /// its `goal` key since the activation (by any client) and every goal
     /// of a policy. A field the primitive's kind has (as in `info.goal`)
-    /// but this lacks is held where the robot was at the activation: the
-    /// controller does not publish it, and `info.goal` then shows the
-    /// kind's default instead.
+    /// but this lacks is not known: the controller holds where the robot
+    /// was at the activation (and does not publish it; `info.goal` then
+    /// shows the kind's default), or the goal was sent before this
+    /// supervisor started.
     #[schema(value_type = GoalSchema)]
     pub goal_in_force: GoalMsg,
     /// The margin below which it is infeasible: the active behaviour's
