@@ -198,6 +198,7 @@ async fn enabled(page: &Client, id: &str) -> bool {
         .unwrap()
 }
 
+/// Now on the host's clock, as the page's `Date.now()` reads it (ms).
 fn epoch_ms() -> f64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
@@ -220,12 +221,14 @@ fn errors(log: &[Value]) -> Vec<&Value> {
 
 /// One operator session, in order: the page loads without a console
 /// error and shows `stand`'s primitives with their flags as text and the
-/// loop telemetry while it is read-only; the token unlocks the controls; `reach` is activated, a
-/// hand target out of reach is typed in, and the page shows `right_hand`
-/// infeasible within 1 s of the controller's flip reaching this process,
-/// then the supervisor's policy event; a behaviour naming a link JVRC-1
-/// does not have is refused and the page shows the API's 422 with its JSON
-/// path. Then the page at a phone's width still fits its screen.
+/// loop telemetry while it is read-only; the token unlocks the controls;
+/// `reach` is activated, a hand target out of reach is typed in, and the
+/// page shows `right_hand` infeasible within 1 s of the controller's flip
+/// reaching this process (both on this host's clock; the flip itself comes
+/// when the arm has strained, in simulated time), then the supervisor's
+/// policy event; a behaviour naming a link JVRC-1 does not have is refused
+/// and the page shows the API's 422 with its JSON path. Then the page at a
+/// phone's width still fits its screen.
 #[tokio::test(flavor = "multi_thread")]
 async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_behaviour_is_wrong()
 {

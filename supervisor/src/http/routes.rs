@@ -148,7 +148,7 @@ pub(crate) async fn list_robots(State(state): State<AppState>) -> Json<Vec<Robot
         .map(|r| {
             let (alive, active, stamp, telemetry) = r.with_live(|l| {
                 let active = l.active.as_ref().map(|s| s.name.clone());
-                (l.alive, active, l.stamp, l.telemetry.clone())
+                (l.alive, active, l.stamp, l.telemetry)
             });
             RobotSummary {
                 id: r.id.clone(),
