@@ -67,6 +67,7 @@ async fn healthz_and_openapi_are_open() {
         "PrimitiveInfo",
         "Problem",
         "RobotSummary",
+        "TelemetryMsg",
     ] {
         assert!(schemas[name].is_object(), "{name} missing");
     }
