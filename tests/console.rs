@@ -9,6 +9,7 @@
 //! test prints `SKIPPED` with the reason and passes.
 mod common;
 
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -42,7 +43,9 @@ fn browser() -> Result<(PathBuf, PathBuf), String> {
     Ok((chromium, driver))
 }
 
-/// chromedriver on a loopback port, killed when dropped.
+/// chromedriver on a loopback port, in a process group of its own that
+/// the browsers it starts join: dropping it kills the group, so that a
+/// test that fails before it closes its session leaves no browser behind.
 struct Driver {
     child: Child,
     port: u16,
@@ -50,7 +53,10 @@ struct Driver {
 
 impl Drop for Driver {
     fn drop(&mut self) {
-        let _ = self.child.kill();
+        let group = self.child.id() as libc::pid_t;
+        // SAFETY: kill(2) with a negative pid signals that process group,
+        // the one `process_group(0)` made for this child.
+        unsafe { libc::kill(-group, libc::SIGKILL) };
         let _ = self.child.wait();
     }
 }
@@ -61,6 +67,7 @@ impl Driver {
         let port = free_port();
         let child = Command::new(driver)
             .arg(format!("--port={port}"))
+            .process_group(0)
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::null())
@@ -95,7 +102,8 @@ impl Driver {
             "goog:chromeOptions": {
                 "binary": chromium,
                 "args": ["--headless=new", "--no-sandbox", "--disable-gpu",
-                         "--disable-dev-shm-usage", "--window-size=1280,800"],
+                         "--disable-dev-shm-usage", "--disable-crash-reporter",
+                         "--window-size=1280,800"],
             },
             "goog:loggingPrefs": { "browser": "ALL" },
         });
@@ -228,7 +236,8 @@ fn errors(log: &[Value]) -> Vec<&Value> {
 /// when the arm has strained, in simulated time), then the supervisor's
 /// policy event; a behaviour naming a link JVRC-1 does not have is refused
 /// and the page shows the API's 422 with its JSON path. Then the page at a
-/// phone's width still fits its screen.
+/// phone's width still fits its screen, and when the supervisor stops and
+/// starts again the page says its event stream was lost, then resumed.
 #[tokio::test(flavor = "multi_thread")]
 async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_behaviour_is_wrong()
 {
@@ -240,7 +249,7 @@ async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_b
         }
     };
     let robots = repo_robots();
-    let system = System::start(&robots, &["jvrc1"]).await;
+    let mut system = System::start(&robots, &["jvrc1"]).await;
     let driver = Driver::start(&chromedriver).await;
     let page = driver.session(&chromium).await;
 
@@ -463,8 +472,34 @@ async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_b
     assert_eq!(fits, true);
     screenshot(&page, "5-phone-width").await;
 
+    // 6. The supervisor stops and comes back on the same address: the page
+    // says the event stream is lost, then resumes it with Last-Event-ID.
+    system.stop_supervisor().await;
+    wait_for(
+        &page,
+        "the event stream lost",
+        "return document.getElementById('stream').dataset.ok === 'false';",
+    )
+    .await;
+    screenshot(&page, "6-events-lost").await;
+    system.start_supervisor().await;
+    let resumed = wait_for(
+        &page,
+        "the event stream resumed",
+        "const s = document.getElementById('stream');
+         return s.dataset.ok === 'true' && s.textContent.includes('resumed after') ? s.textContent : null;",
+    )
+    .await;
+    assert!(resumed.as_str().unwrap().contains("live"), "{resumed}");
+
+    // The browser notes each request refused while the supervisor was
+    // away as a network error; nothing else may be an error.
     let log = driver.console(&page).await;
-    assert!(errors(&log).is_empty(), "console errors: {log:?}");
+    let unexpected: Vec<_> = errors(&log)
+        .into_iter()
+        .filter(|e| e["source"] != "network")
+        .collect();
+    assert!(unexpected.is_empty(), "console errors: {log:?}");
     page.close().await.unwrap();
 }
 
