@@ -197,6 +197,16 @@ fn flag_of(primitive: &str) -> String {
     )
 }
 
+/// Clicks the element with id `id`.
+async fn click(page: &Client, id: &str) {
+    page.find(Locator::Id(id))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
+}
+
 async fn enabled(page: &Client, id: &str) -> bool {
     page.find(Locator::Id(id))
         .await
@@ -235,7 +245,8 @@ fn errors(log: &[Value]) -> Vec<&Value> {
 /// reaching this process (both on this host's clock; the flip itself comes
 /// when the arm has strained, in simulated time), then the supervisor's
 /// policy event; a behaviour naming a link JVRC-1 does not have is refused
-/// and the page shows the API's 422 with its JSON path. Then the page at a
+/// and the page shows the API's 422 with its JSON path, and once put right
+/// it is saved and activated from the page. Then the page at a
 /// phone's width still fits its screen, and when the supervisor stops and
 /// starts again the page says its event stream was lost, then resumed.
 #[tokio::test(flavor = "multi_thread")]
@@ -294,12 +305,7 @@ async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_b
     // 2. The token unlocks the controls.
     let field = page.find(Locator::Id("token")).await.unwrap();
     field.send_keys(TOKEN).await.unwrap();
-    page.find(Locator::Id("token-save"))
-        .await
-        .unwrap()
-        .click()
-        .await
-        .unwrap();
+    click(&page, "token-save").await;
     wait_for(
         &page,
         "the controls unlocked",
@@ -318,12 +324,7 @@ async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_b
         .click()
         .await
         .unwrap();
-    page.find(Locator::Id("activate"))
-        .await
-        .unwrap()
-        .click()
-        .await
-        .unwrap();
+    click(&page, "activate").await;
     wait_for(
         &page,
         "reach activated",
@@ -354,6 +355,14 @@ async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_b
     .await;
     let start: Vec<f64> = serde_json::from_value(hand_at).unwrap();
     assert_eq!(flag_of_page(&page, "right_hand").await, "feasible");
+    // The gains the fields show (the hand's own) go back as a PATCH.
+    click(&page, "gains-send").await;
+    wait_for(
+        &page,
+        "the gains set",
+        "return document.getElementById('done').textContent.includes(\"gains of 'right_hand' set\");",
+    )
+    .await;
     let keys = RobotKeys::new("jvrc1");
     let events = system.events(&keys.events()).await;
     let target = [start[0] + 1.5, start[1] - 0.5, start[2] + 0.3];
@@ -365,12 +374,7 @@ async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_b
         input.clear().await.unwrap();
         input.send_keys(&format!("{v:.3}")).await.unwrap();
     }
-    page.find(Locator::Id("goal-send"))
-        .await
-        .unwrap()
-        .click()
-        .await
-        .unwrap();
+    click(&page, "goal-send").await;
     events
         .next_where("the hand's infeasibility event", |e| {
             matches!(e, EventMsg::Feasibility { primitive, feasible: false, .. }
@@ -440,12 +444,7 @@ async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_b
     )
     .await
     .unwrap();
-    page.find(Locator::Id("composer-save"))
-        .await
-        .unwrap()
-        .click()
-        .await
-        .unwrap();
+    click(&page, "composer-save").await;
     let shown = wait_for(
         &page,
         "the 422 problem",
@@ -460,6 +459,33 @@ async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_b
     );
     show(&page, "#composer-save").await;
     screenshot(&page, "4-behaviour-422-path").await;
+
+    // The same with the link put right and a name of its own: saved to
+    // the library, then active.
+    let mut good = bad;
+    good["name"] = json!("stand_console");
+    good["levels"][3]["primitives"][0]["kind"]["frame"] = json!("PELVIS_S");
+    page.execute(
+        "arguments[0].value = arguments[1];",
+        vec![
+            serde_json::to_value(&editor).unwrap(),
+            json!(serde_json::to_string_pretty(&good).unwrap()),
+        ],
+    )
+    .await
+    .unwrap();
+    click(&page, "composer-save-activate").await;
+    wait_for(
+        &page,
+        "the composed behaviour saved and active",
+        "return document.getElementById('done').textContent.includes(\"'stand_console' saved and activated\")
+           && [...document.querySelectorAll('#robots li')].some((li) => li.textContent.includes('behaviour stand_console'));",
+    )
+    .await;
+    assert_eq!(
+        system.controller_behaviour("jvrc1").await.name,
+        "stand_console"
+    );
 
     // 5. A phone's width: nothing wider than the screen.
     viewport(&page, 390, 844).await;
