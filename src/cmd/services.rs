@@ -340,6 +340,9 @@ pub fn run_controller(args: ControllerCmd) -> Result<(), CliError> {
             controller.scheduling(),
             robot.as_str()
         );
+        if let Some(file) = &args.controller.record {
+            eprintln!("  recording to {}", file.display());
+        }
         tokio::select! {
             () = net::ctrl_c() => {}
             reason = controller.failed() => return Err(loop_died(controller, reason).await),
@@ -469,6 +472,10 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
             );
         }
         eprintln!("  watch       strata watch --robot {r} primitives");
+        if let Some(file) = &args.controller.record {
+            let f = file.display();
+            eprintln!("  record      {f}  (strata replay {f} runs it again)");
+        }
         if view.active() {
             eprintln!("  rerun       streaming the view (robot, targets, ellipsoids, margins)");
         } else {

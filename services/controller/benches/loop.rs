@@ -10,6 +10,8 @@
 //! `STRATA_BENCH_SECONDS=10` (or a number as the first argument) shortens it.
 //! The loop asks for `SCHED_FIFO` priority 80 (`STRATA_BENCH_RT_PRIORITY`
 //! changes it, `0` keeps the normal scheduler); what it got is printed.
+//! `STRATA_BENCH_RECORD=FILE.mcap` records the run (`--record`): run it
+//! with and without, back to back, to see what recording costs the loop.
 
 mod common;
 
@@ -42,6 +44,11 @@ async fn main() -> Result<(), common::Error> {
     let robot = common::robot()?;
     let mut config = common::reach_in_process(Clock::RealTime)?;
     config.realtime_priority = rt_priority();
+    let record = std::env::var_os("STRATA_BENCH_RECORD").map(std::path::PathBuf::from);
+    config.record = record.clone().map(|path| strata_controller::RecordConfig {
+        path,
+        ..Default::default()
+    });
     let (a, b) = strata_testkit::net::pair().await;
 
     let received = Arc::new(AtomicU64::new(0));
@@ -118,6 +125,14 @@ async fn main() -> Result<(), common::Error> {
         s.dropped_inputs, s.dropped_outputs
     );
     println!("  pelvis height at end   {height:.3} m");
+    if let Some(path) = record {
+        let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+        println!(
+            "  recorded               {} ({:.1} MB)",
+            path.display(),
+            size as f64 / 1e6
+        );
+    }
     println!("{report}");
     Ok(())
 }

@@ -8,7 +8,8 @@
 //!   Host ──states──▶ RtLoop      robot states (external backend)
 //!   Host ◀─returns── RtLoop      whatever owns heap memory, to be freed here
 //!   Host ◀─outputs── RtLoop      primitive states, events, statistics, robot state
-//!   Host ◀─commands─ RtLoop      torques or damping (external backend)
+//!   Host ◀─commands─ RtLoop      torques or damping (external backend; recorded sim torques)
+//!   Host ◀─taps───── RtLoop      what each cycle consumed (`--record` only)
 //! ```
 //!
 //! Every ring is allocated by [`split`]; a full ring refuses and the refusal
