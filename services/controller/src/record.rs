@@ -35,9 +35,9 @@ use strata_schemas::{BehaviourSpec, RobotStateMsg, all_schemas};
 use crate::config::{Backend, ControllerConfig};
 use crate::realtime::{Back, Consumed, StateSample, Tap};
 
-/// Items waiting for the writer at most: past this, the recording is
-/// incomplete and stops (the drain never waits for it).
-const WRITER_QUEUE: usize = 1 << 16;
+/// Items waiting for the writer at most (about 4 s at 1 kHz): past this,
+/// the recording is incomplete and stops (the drain never waits for it).
+const WRITER_QUEUE: usize = 1 << 14;
 
 /// Name of the MCAP metadata record.
 pub const METADATA_NAME: &str = "strata";
@@ -203,8 +203,9 @@ pub(crate) enum Item {
         key: String,
         payload: Vec<u8>,
     },
-    /// What a cycle consumed.
-    Tap(Tap),
+    /// What a cycle consumed (boxed: a state is 2 KB, the queue's slots
+    /// are not).
+    Tap(Box<Tap>),
     /// An output of `cycle` on `key`, with the robot stamp of a command.
     Output {
         cycle: u64,
@@ -434,7 +435,10 @@ impl Writing {
                 sequence: None,
                 stamp,
             }),
-            Item::Tap(Tap { cycle, consumed }) => self.consumed(cycle, consumed),
+            Item::Tap(tap) => {
+                let Tap { cycle, consumed } = *tap;
+                self.consumed(cycle, consumed)
+            }
         }
     }
 

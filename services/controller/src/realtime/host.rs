@@ -802,7 +802,7 @@ impl Host {
         if let Some(taps) = &mut self.rings.taps {
             while let Ok(tap) = taps.pop() {
                 if let Some(r) = &mut self.recorder {
-                    r.send(Item::Tap(tap));
+                    r.send(Item::Tap(Box::new(tap)));
                 }
             }
         }
