@@ -211,3 +211,32 @@ fn the_mcap_package_from_pypi_reads_the_channels_schemas_and_message_counts_of_a
         assert_eq!(channels[topic]["schema"], schema, "{topic}");
     }
 }
+
+#[test]
+fn strata_replay_plays_a_recording_to_the_rerun_view() {
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("stand.rrd");
+    let out = Command::new(env!("CARGO_BIN_EXE_strata"))
+        .arg("replay")
+        .arg(workspace().join("tests/recordings/stand.mcap"))
+        .args(["--robots", &workspace().join("robots").to_string_lossy()])
+        .arg("--rerun-save")
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000, "{stderr}");
+    let stat = |name: &str| {
+        stderr
+            .split(&format!("{name}: "))
+            .nth(1)
+            .and_then(|s| s.split([',', ' ']).next())
+            .and_then(|n| n.parse::<u64>().ok())
+            .unwrap_or(0)
+    };
+    // The view logs poses at its own rate (0.22 s of robot time here).
+    assert!(stat("robot_poses") >= 5, "{stderr}");
+    assert!(stat("primitive_states") >= 100, "{stderr}");
+    assert_eq!(stat("dropped"), 0, "{stderr}");
+}

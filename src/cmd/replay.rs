@@ -1,14 +1,19 @@
 //! `strata replay FILE.mcap`: runs a recorded controller again from its
 //! recording (`--record`), with no clock and no network, and says whether
-//! every output is bit for bit the recorded one.
+//! every output is bit for bit the recorded one; with `--rerun` or
+//! `--rerun-save`, also plays the recording to the Rerun view.
 
-use std::path::PathBuf;
-use std::time::Instant;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use clap::Args;
 use serde::Serialize;
 use strata_controller::{ReplayReport, recording_meta};
+use strata_schemas::keys::{self, Id};
+use strata_schemas::{RobotStateMsg, from_json_slice};
 
+use crate::cmd::net::{self, ZenohArgs};
+use crate::cmd::view::{LiveView, ViewArgs};
 use crate::error::CliError;
 use crate::output::{emit, to_json_line};
 use crate::robots::RobotArgs;
@@ -30,6 +35,9 @@ pub struct ReplayArgs {
     /// search (`$STRATA_ROBOTS`, `./robots`, ..., the shipped robots)].
     #[arg(long = "robots", value_name = "DIR")]
     pub robots: Vec<PathBuf>,
+    /// Also play the recording to the Rerun view, at its own pace.
+    #[command(flatten)]
+    pub view: ViewArgs,
 }
 
 /// The report and how fast the replay ran.
@@ -73,6 +81,10 @@ pub fn run(args: ReplayArgs) -> Result<(), CliError> {
         }
         emit(&summary(&replayed, &meta.robot), None)?;
     }
+    if args.view.rerun || args.view.rerun_save.is_some() {
+        let robot = net::robot_id(&meta.robot)?;
+        show(&args, &robot, &robot_dir)?;
+    }
     if identical {
         Ok(())
     } else {
@@ -80,6 +92,44 @@ pub fn run(args: ReplayArgs) -> Result<(), CliError> {
             "the replay differs from the recording".into(),
         ))
     }
+}
+
+/// Plays the recording to the Rerun view at its own pace (log time): the
+/// robot states to the view, every other message onto a Zenoh session of
+/// its own on loopback, where the view reads them as it reads a live
+/// controller's.
+fn show(args: &ReplayArgs, robot: &Id, robot_dir: &Path) -> Result<(), CliError> {
+    let bytes = std::fs::read(&args.file).map_err(|e| CliError::ReadInput {
+        path: args.file.clone(),
+        message: e.to_string(),
+    })?;
+    let bad = |e: mcap::McapError| CliError::Input(format!("{}: {e}", args.file.display()));
+    net::block_on(async {
+        let zenoh = ZenohArgs {
+            listen: Vec::new(),
+            connect: Vec::new(),
+            config: None,
+        };
+        let session = zenoh.open(&[net::ANY_PORT], &[]).await?;
+        let view = LiveView::start(&args.view, &session, robot, robot_dir).await?;
+        let state_key = keys::state(robot);
+        let start = Instant::now();
+        for m in mcap::MessageStream::new(&bytes).map_err(bad)? {
+            let m = m.map_err(bad)?;
+            if let Some(wait) = Duration::from_nanos(m.log_time).checked_sub(start.elapsed()) {
+                tokio::time::sleep(wait).await;
+            }
+            if m.channel.topic == state_key {
+                view.robot_state(from_json_slice::<RobotStateMsg>(&m.data).ok());
+            } else {
+                let _ = session
+                    .put(m.channel.topic.as_str(), m.data.into_owned())
+                    .await;
+            }
+        }
+        view.shutdown().await;
+        Ok(())
+    })
 }
 
 fn summary(r: &Replayed, robot: &str) -> String {
