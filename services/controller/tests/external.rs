@@ -143,3 +143,35 @@ async fn the_jacobian_query_matches_controller_jacobians_at_the_robot_state() {
     }
     handle.shutdown().await;
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_recorded_external_run_with_its_watchdog_replays_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("external.mcap");
+    let (a, b) = pair().await;
+    let mut config = sim_config();
+    config.backend = Backend::External;
+    config.record = Some(strata_controller::RecordConfig {
+        path: path.clone(),
+        ..Default::default()
+    });
+    let commands = subscribe(&b, keys::command(&robot())).await;
+    let handle = within(strata_controller::start(a.clone(), config))
+        .await
+        .unwrap();
+    wait_alive(&b).await;
+    let run = fake_robot(b.clone(), standing_state());
+    let _: CommandMsg = next_where(&commands, |c: &CommandMsg| c.mode == CommandMode::Torque).await;
+    let goal = keys::goal(&robot(), &Id::new("right_hand").unwrap());
+    within(b.put(goal, r#"{"position":[0.14,-0.368,0.84]}"#))
+        .await
+        .unwrap();
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    run.store(false, Ordering::Release);
+    let _: CommandMsg =
+        next_where(&commands, |c: &CommandMsg| c.mode == CommandMode::Damping).await;
+    handle.shutdown().await;
+    let report = strata_controller::replay(&path, None, "unknown").unwrap();
+    assert!(report.identical, "{:?}", report.first_divergence);
+    assert!(report.compared > 100, "{} compared", report.compared);
+}
