@@ -387,6 +387,11 @@ tagged_enum! {
             /// Radius, >= 0.
             #[schemars(range(min = 0))]
             radius: f64,
+            /// Linear velocity (m/s, world): how fast it moves now, for
+            /// the constraint's distance rate; absent is at rest. Only on
+            /// the `obstacles` key: a behaviour's obstacles are fixed.
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            velocity: Option<[f64; 3]>,
         },
         /// The points within `radius` of the segment `a`-`b`.
         Capsule {
@@ -397,6 +402,11 @@ tagged_enum! {
             /// Radius, >= 0.
             #[schemars(range(min = 0))]
             radius: f64,
+            /// Linear velocity (m/s, world): how fast it moves now, for
+            /// the constraint's distance rate; absent is at rest. Only on
+            /// the `obstacles` key: a behaviour's obstacles are fixed.
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            velocity: Option<[f64; 3]>,
         },
         /// An oriented box (a wall is a thin box).
         Box {
@@ -407,6 +417,11 @@ tagged_enum! {
             orientation: [f64; 4],
             /// Half extents along the box axes, >= 0.
             half_extents: [f64; 3],
+            /// Linear velocity (m/s, world): how fast it moves now, for
+            /// the constraint's distance rate; absent is at rest. Only on
+            /// the `obstacles` key: a behaviour's obstacles are fixed.
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            velocity: Option<[f64; 3]>,
         },
     }
 }

@@ -2,11 +2,17 @@
 //! the simulated humanoid, headless and faster than real time, with a
 //! summary (text or `--json`) and a PNG plot.
 
+use std::cell::RefCell;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::rc::Rc;
 
 use clap::Args;
-use strata_scenario::{Length, ScenarioOptions};
+use strata_controller::{DirectRecorder, RecordConfig, RecordingMeta};
+use strata_scenario::{CycleTap, Length, ScenarioInput, ScenarioOptions, TapCycle, TapStart};
+use strata_schemas::keys::Id;
 
+use crate::cmd::replay::GIT_REVISION;
 use crate::cmd::view::{ViewArgs, with_recorder};
 use crate::error::CliError;
 use crate::output::{emit, to_json_line};
@@ -42,6 +48,54 @@ pub struct ScenarioArgs {
     /// The Rerun recording (`--rerun-save FILE.rrd`).
     #[command(flatten)]
     pub view: ViewArgs,
+    /// Record the controller's side of the run to this MCAP file: the
+    /// goals and obstacles it took, the state of every cycle and its
+    /// outputs (`strata replay FILE` runs it again and compares).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
+}
+
+/// `--record`: the scenario's cycle tap, writing a direct recording.
+struct Recording {
+    path: PathBuf,
+    config: RecordConfig,
+    robot: Id,
+    recorder: Option<DirectRecorder>,
+    cycles: u64,
+}
+
+impl CycleTap for Recording {
+    fn start(&mut self, start: &TapStart<'_>) -> Result<(), String> {
+        self.config
+            .options
+            .insert("scenario".into(), start.scenario.to_string());
+        self.config.behaviour_files = vec![strata_behaviours::behaviour_path(
+            start.robot_dir,
+            &start.behaviour.name,
+        )];
+        let meta = RecordingMeta::direct(
+            &self.robot,
+            start.robot_dir,
+            start.behaviour,
+            start.dt,
+            &self.config,
+        );
+        let recorder = DirectRecorder::create(&self.path, &meta).map_err(|e| e.to_string())?;
+        self.recorder = Some(recorder);
+        Ok(())
+    }
+
+    fn cycle(&mut self, c: &TapCycle<'_>) {
+        let Some(r) = &mut self.recorder else { return };
+        for input in c.inputs {
+            match input {
+                ScenarioInput::Goal { primitive, goal } => r.goal(c.cycle, primitive, goal),
+                ScenarioInput::Obstacles(shapes) => r.obstacles(c.cycle, shapes),
+            }
+        }
+        r.cycle(c.cycle, c.stamp, c.q, c.v, c.controller);
+        self.cycles = c.cycle + 1;
+    }
 }
 
 /// Runs one scenario; exits 1 when its acceptance fails.
@@ -59,6 +113,30 @@ pub fn run(args: ScenarioArgs) -> Result<(), CliError> {
     if args.short {
         options.length = Length::Short;
     }
+    let recording = match &args.record {
+        Some(path) => Some(Rc::new(RefCell::new(Recording {
+            path: path.clone(),
+            config: RecordConfig {
+                path: path.clone(),
+                behaviour_files: Vec::new(),
+                options: BTreeMap::from([
+                    ("seed".to_string(), args.seed.to_string()),
+                    (
+                        "length".to_string(),
+                        if args.short { "short" } else { "full" }.to_string(),
+                    ),
+                ]),
+                git_revision: GIT_REVISION.to_string(),
+            },
+            robot: found.id.clone(),
+            recorder: None,
+            cycles: 0,
+        }))),
+        None => None,
+    };
+    if let Some(r) = &recording {
+        options.tap = Some(r.clone());
+    }
     let summary = with_recorder(&args.view, &found.dir, &mut options, |options| {
         strata_scenario::run(&name, options).map_err(|e| match e {
             strata_scenario::ScenarioError::UnknownScenario { .. } => {
@@ -67,6 +145,7 @@ pub fn run(args: ScenarioArgs) -> Result<(), CliError> {
             other => CliError::Service(other.to_string()),
         })
     })?;
+    finish_recording(recording)?;
     let text = if args.json {
         to_json_line(&summary)
     } else {
@@ -81,4 +160,20 @@ pub fn run(args: ScenarioArgs) -> Result<(), CliError> {
             args.out.display()
         )))
     }
+}
+
+/// Closes the recording, saying where it went (on stderr: stdout is the
+/// summary's).
+fn finish_recording(recording: Option<Rc<RefCell<Recording>>>) -> Result<(), CliError> {
+    let Some(r) = recording else { return Ok(()) };
+    let mut r = r.borrow_mut();
+    let cycles = r.cycles;
+    let path = r.path.display().to_string();
+    if let Some(recorder) = r.recorder.take() {
+        recorder
+            .finish()
+            .map_err(|e| CliError::Service(e.to_string()))?;
+        eprintln!("recorded {cycles} cycles to {path} (strata replay {path} runs them again)");
+    }
+    Ok(())
 }

@@ -14,7 +14,7 @@ use crate::error::wire_error;
 use crate::gains::{GainsMsgExt, non_negative};
 use crate::goal::GoalMsgExt;
 use crate::kind::{KindMsgExt, name_path, to_category, to_law};
-use crate::shape::shapes;
+use crate::shape::{check_fixed, shapes};
 
 /// [`BehaviourSpec`] into what `strata_control::Controller::new` takes.
 pub trait BehaviourSpecExt {
@@ -135,7 +135,9 @@ impl BehaviourSpecExt for BehaviourSpec {
     }
 
     fn obstacles(&self) -> Result<Vec<Shape>, WireError> {
-        shapes(&self.obstacles).map_err(|e| e.within("obstacles"))
+        check_fixed(&self.obstacles)
+            .and_then(|()| shapes(&self.obstacles))
+            .map_err(|e| e.within("obstacles"))
     }
 
     fn locate(&self, err: &ControlError) -> WireError {

@@ -53,7 +53,7 @@ impl Unbounded for ShapeMsg {
             }
         };
         Ok(match self {
-            ShapeMsg::Sphere { center, radius } => {
+            ShapeMsg::Sphere { center, radius, .. } => {
                 check_finite("center", center)?;
                 non_negative("radius", &[*radius])?;
                 Shape::Sphere {
@@ -61,7 +61,7 @@ impl Unbounded for ShapeMsg {
                     radius: *radius,
                 }
             }
-            ShapeMsg::Capsule { a, b, radius } => {
+            ShapeMsg::Capsule { a, b, radius, .. } => {
                 check_finite("a", a)?;
                 check_finite("b", b)?;
                 non_negative("radius", &[*radius])?;
@@ -75,6 +75,7 @@ impl Unbounded for ShapeMsg {
                 center,
                 orientation,
                 half_extents,
+                ..
             } => {
                 check_finite("center", center)?;
                 let q = unit_quaternion(orientation).map_err(|e| e.within("orientation"))?;
@@ -106,4 +107,44 @@ pub fn shapes(msgs: &[ShapeMsg]) -> Result<Vec<Shape>, WireError> {
         .enumerate()
         .map(|(i, s)| s.to_shape().map_err(|e| e.within(&format!("[{i}]"))))
         .collect()
+}
+
+/// The linear velocity of a world obstacle (m/s, world; zero when absent),
+/// finite; the path is relative to the shape.
+fn velocity(msg: &ShapeMsg) -> Result<Vec3, WireError> {
+    let v = match msg {
+        ShapeMsg::Sphere { velocity, .. }
+        | ShapeMsg::Capsule { velocity, .. }
+        | ShapeMsg::Box { velocity, .. } => velocity,
+    };
+    match v {
+        Some(v) => {
+            check_finite("velocity", v)?;
+            Ok(Vec3(*v))
+        }
+        None => Ok(Vec3::ZERO),
+    }
+}
+
+/// The velocities of a list of world obstacles (the `obstacles` payload),
+/// one per shape, each at `[i].velocity`; the controller bounds their
+/// magnitude (`strata_control::Controller::set_obstacles`).
+pub fn velocities(msgs: &[ShapeMsg]) -> Result<Vec<Vec3>, WireError> {
+    msgs.iter()
+        .enumerate()
+        .map(|(i, s)| velocity(s).map_err(|e| e.within(&format!("[{i}]"))))
+        .collect()
+}
+
+/// A behaviour's obstacles are fixed: a velocity there is refused at
+/// `[i].velocity` (it belongs on the `obstacles` key).
+pub(crate) fn check_fixed(msgs: &[ShapeMsg]) -> Result<(), WireError> {
+    match velocities(msgs)?.iter().position(|v| *v != Vec3::ZERO) {
+        None => Ok(()),
+        Some(i) => Err(WireError::new(
+            code::INVALID_VALUE,
+            format!("[{i}].velocity"),
+            "a behaviour's obstacles are fixed; a moving obstacle's velocity goes on the obstacles key",
+        )),
+    }
 }

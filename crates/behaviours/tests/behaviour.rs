@@ -369,6 +369,11 @@ fn bad_fields_are_refused_with_their_json_path() {
             code::INVALID_TYPE,
         ),
         ("obstacles[0].center", json!([0, 0]), code::WRONG_LENGTH),
+        (
+            "obstacles[0].velocity",
+            json!([0, 0.3, 0]),
+            code::INVALID_VALUE,
+        ),
         ("extra", json!(1), code::UNKNOWN_FIELD),
     ] {
         assert_err(&spec_error(&with_field(path, value)), code, path);
@@ -647,16 +652,19 @@ fn every_kind_converts_both_ways() {
         ShapeMsg::Sphere {
             center: [1.0, 0.0, 1.0],
             radius: 0.1,
+            velocity: Some([0.0, 0.3, 0.0]),
         },
         ShapeMsg::Capsule {
             a: [0.0; 3],
             b: [0.0, 0.0, 1.0],
             radius: 0.05,
+            velocity: None,
         },
         ShapeMsg::Box {
             center: [1.0, 0.0, 0.5],
             orientation: [0.0, 0.0, 0.0, 1.0],
             half_extents: [0.1, 1.0, 0.5],
+            velocity: None,
         },
     ] {
         assert!(s.to_shape().unwrap().is_valid());

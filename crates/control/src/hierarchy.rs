@@ -530,6 +530,11 @@ impl Controller {
         &self.data.obstacles
     }
 
+    /// The world obstacles' linear velocities (m/s, world), one per obstacle.
+    pub fn obstacle_velocities(&self) -> &[Vec3] {
+        &self.data.obstacle_velocity
+    }
+
     /// Runs one control cycle at state `(q, v)` advancing blends by `dt`.
     /// Allocation-free. On error the caller should hold safely.
     pub fn update(&mut self, q: &[f64], v: &[f64], dt: f64) -> Result<&CycleOutput, CycleError> {

@@ -55,6 +55,14 @@ pub enum ScenarioError {
         /// The field path and reason.
         message: String,
     },
+    /// A goal or obstacles of the script refused in their wire form.
+    #[error("{what}: {message}")]
+    Input {
+        /// Which input.
+        what: String,
+        /// The field path and reason.
+        message: String,
+    },
     /// The controller refused a hierarchy, a goal or an obstacle.
     #[error("controller: {0}")]
     Control(#[from] strata_control::ControlError),
@@ -76,6 +84,12 @@ pub enum ScenarioError {
         time: f64,
         /// The cause.
         source: strata_sim::StepError,
+    },
+    /// The cycle tap refused the run (a recording that cannot be created).
+    #[error("{message}")]
+    Tap {
+        /// Why.
+        message: String,
     },
     /// The plot or the summary could not be written.
     #[error("output {path}: {message}")]

@@ -57,6 +57,14 @@
 //! forces, and the effective masses `Lambda`, `Lambda*` of the operational
 //! tasks.
 //!
+//! ## Cycle tap
+//! [`ScenarioOptions::tap`] receives the controller's side of the run (a
+//! [`CycleTap`]): the behaviour it was built from, then every cycle the
+//! inputs it took ([`ScenarioInput`], in their wire form: goals and
+//! obstacles go through the same conversion as on the service's keys), the
+//! state it ran on and the controller after the cycle. `strata scenario
+//! --record` writes it to an MCAP file that `strata replay` replays.
+//!
 //! ## Limits
 //! - `self_collision` needs both hands and capsules named as JVRC-1's
 //!   (`right_hand`, `left_forearm`, ...); `wall` needs a
@@ -74,17 +82,19 @@ mod rig;
 mod robot;
 mod scenarios;
 mod summary;
+mod tap;
 
 use std::path::Path;
 
 pub use dimensions::{Dimensions, HAND_PRIMITIVES, JVRC1_ARM_LENGTH};
 pub use error::ScenarioError;
-pub use options::{Length, ScenarioOptions, SharedRecorder};
+pub use options::{Length, ScenarioOptions, SharedRecorder, SharedTap};
 pub use record::{
     ConstraintSample, EffectiveMassSample, Recorder, Sample, SupportSample, TaskSample,
 };
 pub use robot::{ROBOT, Robot};
 pub use summary::{Check, ScenarioSummary};
+pub use tap::{CycleTap, ScenarioInput, TapCycle, TapStart};
 
 use plot::Panel;
 

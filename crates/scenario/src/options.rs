@@ -7,9 +7,13 @@ use std::path::PathBuf;
 use std::rc::Rc;
 
 use crate::record::Recorder;
+use crate::tap::CycleTap;
 
 /// A recorder shared with the caller, who reads it back after the run.
 pub type SharedRecorder = Rc<RefCell<dyn Recorder>>;
+
+/// A cycle tap shared with the caller.
+pub type SharedTap = Rc<RefCell<dyn CycleTap>>;
 
 /// How long a scenario runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -42,6 +46,8 @@ pub struct ScenarioOptions {
     pub font: Option<PathBuf>,
     /// Receives every control cycle's [`crate::Sample`].
     pub recorder: Option<SharedRecorder>,
+    /// Receives the controller's inputs, states and outputs of every cycle.
+    pub tap: Option<SharedTap>,
 }
 
 impl ScenarioOptions {
@@ -56,6 +62,7 @@ impl ScenarioOptions {
             length: Length::Full,
             font: None,
             recorder: None,
+            tap: None,
         }
     }
 }
@@ -70,6 +77,7 @@ impl fmt::Debug for ScenarioOptions {
             .field("length", &self.length)
             .field("font", &self.font)
             .field("recorder", &self.recorder.is_some())
+            .field("tap", &self.tap.is_some())
             .finish()
     }
 }

@@ -6,9 +6,11 @@
 
 use std::time::Instant;
 
+use strata_behaviours::{GoalMsgExt, goal_msg, shapes, velocities};
 use strata_control::{Controller, Goal, PrimitiveKind, Shape};
 use strata_model::spatial::Vec3;
 use strata_model::{Data, FrameId};
+use strata_schemas::{BehaviourSpec, ShapeMsg};
 use strata_sim::{Against, Geometry, Obstacle, SimConfig, Simulator, World};
 
 use crate::dimensions::Dimensions;
@@ -16,6 +18,7 @@ use crate::error::ScenarioError;
 use crate::options::ScenarioOptions;
 use crate::record::{ConstraintSample, EffectiveMassSample, Sample, SupportSample, TaskSample};
 use crate::robot::Robot;
+use crate::tap::{ScenarioInput, TapCycle, TapStart};
 
 /// The robot standing in the simulator under one behaviour's controller.
 pub(crate) struct Rig {
@@ -59,19 +62,26 @@ pub(crate) struct Rig {
     /// Wall-clock time of each `Controller::update` (ns).
     cycle_ns: Vec<u64>,
     dt: f64,
+    /// Control cycles run.
+    cycles: u64,
+    /// Inputs applied since the last cycle, for the tap.
+    inputs: Vec<ScenarioInput>,
 }
 
 impl Rig {
     /// Stands the robot (the collision file's standing posture) in `world`
-    /// under `behaviour`, whose obstacles are also placed in the simulated
-    /// world.
+    /// under `behaviour` as `edit` leaves it, whose obstacles are also
+    /// placed in the simulated world; `scenario` names the run for the tap.
     pub fn new(
         options: &ScenarioOptions,
+        scenario: &str,
         behaviour: &str,
         world: World,
+        edit: impl FnOnce(&mut BehaviourSpec),
     ) -> Result<Rig, ScenarioError> {
         let robot = Robot::open(&options.robots_dir.join(&options.robot))?;
-        let spec = robot.behaviour(behaviour)?;
+        let mut spec = robot.behaviour(behaviour)?;
+        edit(&mut spec);
         let controller = robot.controller(&spec)?;
         let mut world = world;
         for (i, shape) in controller.obstacles().iter().enumerate() {
@@ -119,6 +129,16 @@ impl Rig {
         }
         let dt = sim.config().dt;
         let ground = sim.world().ground.unwrap_or(f64::NEG_INFINITY);
+        if let Some(tap) = &options.tap {
+            tap.borrow_mut()
+                .start(&TapStart {
+                    scenario,
+                    robot_dir: &robot.dir,
+                    behaviour: &spec,
+                    dt,
+                })
+                .map_err(|message| ScenarioError::Tap { message })?;
+        }
         let mut rig = Rig {
             z0: model.is_floating().then(|| q0[2]),
             dims,
@@ -146,6 +166,8 @@ impl Rig {
             wall: 0.0,
             cycle_ns: Vec::new(),
             dt,
+            cycles: 0,
+            inputs: Vec::new(),
         };
         rig.measure();
         Ok(rig)
@@ -188,16 +210,32 @@ impl Rig {
         let time = self.time();
         let sensors = self.sim.sensors();
         let cycle = Instant::now();
-        let out = self
-            .controller
+        self.controller
             .update(&sensors.q, &sensors.v, self.dt)
             .map_err(|source| ScenarioError::Cycle { time, source })?;
         self.cycle_ns
             .push(u64::try_from(cycle.elapsed().as_nanos()).unwrap_or(u64::MAX));
+        let torque = &self.controller.output().torque;
+        let tapping = Instant::now();
+        if let Some(tap) = &self.options.tap {
+            tap.borrow_mut().cycle(&TapCycle {
+                cycle: self.cycles,
+                stamp: time,
+                q: &sensors.q,
+                v: &sensors.v,
+                inputs: &self.inputs,
+                controller: &self.controller,
+                torque,
+            });
+        }
+        self.inputs.clear();
+        self.cycles += 1;
+        // The tap's time is the recorder's, not the loop's.
+        let tapped = tapping.elapsed();
         self.sim
-            .step(&out.torque)
+            .step(torque)
             .map_err(|source| ScenarioError::Step { time, source })?;
-        self.wall += start.elapsed().as_secs_f64();
+        self.wall += (start.elapsed() - tapped).as_secs_f64();
         for flip in &self.controller.events().feasibility {
             self.flips.push((time, flip.primitive, flip.feasible));
         }
@@ -371,13 +409,50 @@ impl Rig {
 
     /// Sets a task's goal position.
     pub fn set_target(&mut self, name: &str, target: Vec3) -> Result<(), ScenarioError> {
-        self.controller.set_goal(
+        self.set_goal(
             name,
             &Goal {
                 position: Some(target.0),
                 ..Goal::default()
             },
-        )?;
+        )
+    }
+
+    /// Sets a task's goal as its goal key would: in its wire form,
+    /// converted back (a quaternion normalised, vectors given all 6
+    /// values), so that a replay of the recorded message applies the same.
+    pub fn set_goal(&mut self, name: &str, goal: &Goal) -> Result<(), ScenarioError> {
+        let msg = goal_msg(goal);
+        let wire = msg.to_goal().map_err(|e| ScenarioError::Input {
+            what: format!("the goal of {name}"),
+            message: e.to_string(),
+        })?;
+        self.controller.set_goal(name, &wire)?;
+        if self.options.tap.is_some() {
+            self.inputs.push(ScenarioInput::Goal {
+                primitive: name.to_string(),
+                goal: msg,
+            });
+        }
+        Ok(())
+    }
+
+    /// Replaces the controller's world obstacles as the obstacles key
+    /// would (the simulated world's are the caller's to move).
+    pub fn set_obstacles(&mut self, obstacles: &[ShapeMsg]) -> Result<(), ScenarioError> {
+        let input = |e: strata_schemas::WireError| ScenarioError::Input {
+            what: "the obstacles".into(),
+            message: e.to_string(),
+        };
+        let (s, v) = (
+            shapes(obstacles).map_err(input)?,
+            velocities(obstacles).map_err(input)?,
+        );
+        self.controller.set_obstacles(&s, &v)?;
+        if self.options.tap.is_some() {
+            self.inputs
+                .push(ScenarioInput::Obstacles(obstacles.to_vec()));
+        }
         Ok(())
     }
 

@@ -93,7 +93,7 @@
 //! | `primitives/<p>/effective_mass` | query | `EffectiveMassMsg` (`Lambda`, `Lambda*`) |
 //! | `primitives/<p>/goal` | sub | `GoalMsg` |
 //! | `primitives/<p>/gains` | sub | `GainsMsg` (merged into the current gains) |
-//! | `obstacles` | sub | JSON array of `ShapeMsg`: replaces the world obstacles of the controller and of the in-process simulator |
+//! | `obstacles` | sub | JSON array of `ShapeMsg`: replaces the world obstacles of the controller and of the in-process simulator; a shape's optional `velocity` enters the obstacle constraint's distance rate |
 //! | `behaviour` | query | see below |
 //! | `actions` | query | `ActionMsg`: a policy's goals, checked all or nothing, applied together in one cycle from the reserved lane; replies the accepted `ActionMsg` or an `ErrorMsg` |
 //! | `events` | pub | `EventMsg`: feasibility flips, activations, rejected inputs, watchdogs, deadline misses, controller up/down |
@@ -135,7 +135,8 @@
 //! ## Limits
 //! - The in-process simulator has [`strata_control::MAX_OBSTACLES`]
 //!   obstacle slots, parked far below the ground when unused (the obstacle
-//!   update then never allocates); obstacles are static.
+//!   update then never allocates); they stand still between updates (a
+//!   `velocity` is the controller's, not the simulator's).
 //! - Real-time pacing uses the operating system's sleep; a cycle later than
 //!   a period is not made up.
 //! - Read-outs (Jacobian, effective mass) are of the last cycle and are
@@ -152,6 +153,7 @@
 #![warn(missing_docs)]
 
 mod config;
+pub mod direct;
 mod error;
 mod limits;
 pub mod realtime;
@@ -163,6 +165,7 @@ mod stats;
 pub use config::{
     Backend, Clock, ControllerConfig, FaultDrill, MAX_RATE, PRIORITY_RANGE, zenoh_config,
 };
+pub use direct::DirectRecorder;
 pub use error::ControllerError;
 pub use limits::{
     MAX_ACTION_PAYLOAD, MAX_BEHAVIOUR_PAYLOAD, MAX_GOAL_PAYLOAD, MAX_MESSAGE_SIZE,

@@ -278,26 +278,13 @@ impl FileRecorder {
             path: config.path.display().to_string(),
             reason,
         };
-        let file = File::create(&config.path).map_err(|e| error(describe(&e)))?;
-        let mut writer = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .profile("strata")
-            .create(BufWriter::new(file))
-            .map_err(|e| error(describe(&e)))?;
-        writer
-            .write_metadata(&meta.record())
-            .map_err(|e| error(describe(&e)))?;
+        let channels = Channels::create(&config.path, meta).map_err(error)?;
         let (tx, rx) = std::sync::mpsc::sync_channel(WRITER_QUEUE);
         let problem = Arc::new(Mutex::new(None));
         let writing = Writing {
-            writer: Some(writer),
+            channels: Some(channels),
             robot: robot.clone(),
-            period_ns: meta.period_ns,
-            nq_nv: None,
-            schemas: HashMap::new(),
-            channels: HashMap::new(),
             pending: BTreeMap::new(),
-            sequences: HashMap::new(),
             problem: problem.clone(),
         };
         let thread = std::thread::Builder::new()
@@ -353,7 +340,7 @@ impl Drop for FileRecorder {
 
 /// An error and its sources: MCAP's I/O error names the OS error only as
 /// its source (`No space left on device`).
-fn describe(e: &dyn std::error::Error) -> String {
+pub(crate) fn describe(e: &dyn std::error::Error) -> String {
     let mut text = e.to_string();
     let mut source = e.source();
     while let Some(s) = source {
@@ -377,41 +364,47 @@ fn stop(problem: &Mutex<Option<String>>, reason: String) {
 /// The writer thread's state.
 struct Writing {
     /// `None` once a write failed.
-    writer: Option<mcap::Writer<BufWriter<File>>>,
+    channels: Option<Channels>,
     robot: Id,
-    period_ns: u64,
-    nq_nv: Option<(usize, usize)>,
-    schemas: HashMap<&'static str, u16>,
-    channels: HashMap<String, u16>,
     /// Accepted inputs not consumed yet, by number.
     pending: BTreeMap<u64, (String, Vec<u8>)>,
-    /// Messages written per output channel.
-    sequences: HashMap<u16, u32>,
     problem: Arc<Mutex<Option<String>>>,
 }
 
-/// A message to write: channel key, payload, cycle, MCAP sequence and
-/// publish time.
-struct Message<'a> {
-    key: &'a str,
-    payload: &'a [u8],
-    cycle: u64,
-    sequence: Option<u32>,
-    stamp: Option<f64>,
+/// An MCAP file of Strata channels: the metadata record first, then one
+/// channel per key with its payload's JSON Schema, each message at log
+/// time `cycle * period_ns`.
+pub(crate) struct Channels {
+    writer: mcap::Writer<BufWriter<File>>,
+    period_ns: u64,
+    schemas: HashMap<&'static str, u16>,
+    channels: HashMap<String, u16>,
+    /// Messages written per output channel.
+    sequences: HashMap<u16, u32>,
+}
+
+/// A message to write: channel key, payload, cycle, MCAP sequence (the
+/// channel's count when `None`) and publish time.
+pub(crate) struct Message<'a> {
+    pub key: &'a str,
+    pub payload: &'a [u8],
+    pub cycle: u64,
+    pub sequence: Option<u32>,
+    pub stamp: Option<f64>,
 }
 
 impl Writing {
     fn run(mut self, rx: Receiver<Item>) {
         while let Ok(item) = rx.recv() {
-            if self.writer.is_some()
+            if self.channels.is_some()
                 && let Err(e) = self.item(item)
             {
                 stop(&self.problem, describe(&e));
-                self.writer = None;
+                self.channels = None;
             }
         }
-        if let Some(mut w) = self.writer.take()
-            && let Err(e) = w.finish()
+        if let Some(mut c) = self.channels.take()
+            && let Err(e) = c.finish()
         {
             stop(&self.problem, describe(&e));
         }
@@ -478,9 +471,6 @@ impl Writing {
     }
 
     fn state(&mut self, cycle: u64, s: &StateSample) -> Result<(), mcap::McapError> {
-        if self.nq_nv.is_none() {
-            self.nq_nv = Some((s.nq, s.nv));
-        }
         let msg = RobotStateMsg {
             stamp: s.stamp,
             q: s.q().to_vec(),
@@ -499,27 +489,60 @@ impl Writing {
         })
     }
 
+    fn write(&mut self, m: Message<'_>) -> Result<(), mcap::McapError> {
+        self.channels
+            .as_mut()
+            .ok_or(mcap::McapError::UnexpectedEof)?
+            .write(m)
+    }
+}
+
+impl Channels {
+    /// Creates the file at `path` and writes the metadata record of `meta`.
+    pub(crate) fn create(path: &Path, meta: &RecordingMeta) -> Result<Self, String> {
+        let file = File::create(path).map_err(|e| describe(&e))?;
+        let mut writer = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .profile("strata")
+            .create(BufWriter::new(file))
+            .map_err(|e| describe(&e))?;
+        writer
+            .write_metadata(&meta.record())
+            .map_err(|e| describe(&e))?;
+        Ok(Channels {
+            writer,
+            period_ns: meta.period_ns,
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            sequences: HashMap::new(),
+        })
+    }
+
     fn channel(&mut self, key: &str) -> Result<u16, mcap::McapError> {
         if let Some(&id) = self.channels.get(key) {
             return Ok(id);
         }
-        let writer = self.writer.as_mut().ok_or(mcap::McapError::UnexpectedEof)?;
         let name = schema_name(key);
         let schema = match self.schemas.get(name) {
             Some(&id) => id,
             None => {
                 let text = schema_text(name);
-                let id = writer.add_schema(name, SCHEMA_ENCODING, text.as_bytes())?;
+                let id = self
+                    .writer
+                    .add_schema(name, SCHEMA_ENCODING, text.as_bytes())?;
                 self.schemas.insert(name, id);
                 id
             }
         };
-        let id = writer.add_channel(schema, key, MESSAGE_ENCODING, &BTreeMap::new())?;
+        let id = self
+            .writer
+            .add_channel(schema, key, MESSAGE_ENCODING, &BTreeMap::new())?;
         self.channels.insert(key.to_string(), id);
         Ok(id)
     }
 
-    fn write(&mut self, m: Message<'_>) -> Result<(), mcap::McapError> {
+    /// Writes one message.
+    pub(crate) fn write(&mut self, m: Message<'_>) -> Result<(), mcap::McapError> {
         let channel_id = self.channel(m.key)?;
         let log_time = m.cycle * self.period_ns;
         let sequence = match m.sequence {
@@ -540,8 +563,12 @@ impl Writing {
             log_time,
             publish_time,
         };
-        let writer = self.writer.as_mut().ok_or(mcap::McapError::UnexpectedEof)?;
-        writer.write_to_known_channel(&header, m.payload)
+        self.writer.write_to_known_channel(&header, m.payload)
+    }
+
+    /// Writes the summary and closes the file.
+    pub(crate) fn finish(&mut self) -> Result<(), mcap::McapError> {
+        self.writer.finish().map(drop)
     }
 }
 

@@ -68,6 +68,13 @@ pub enum ReplayError {
     /// refused).
     #[error("cannot rebuild the recorded controller: {0}")]
     Controller(#[from] ControllerError),
+    /// The controller of a direct recording ([`crate::direct`]) cannot be
+    /// rebuilt.
+    #[error("cannot rebuild the recorded controller: {reason}")]
+    Direct {
+        /// Why.
+        reason: String,
+    },
 }
 
 /// The first output that differs.
@@ -107,16 +114,27 @@ pub struct ReplayReport {
 }
 
 /// A recording read into memory.
-struct Recording {
-    meta: RecordingMeta,
+pub(crate) struct Recording {
+    pub meta: RecordingMeta,
     /// Per cycle: the inputs consumed, `(sequence, key, payload)`.
-    inputs: BTreeMap<u64, Vec<(u32, String, Vec<u8>)>>,
+    pub inputs: BTreeMap<u64, Vec<(u32, String, Vec<u8>)>>,
     /// Per cycle: the robot state it ran on.
-    states: HashMap<u64, Vec<u8>>,
+    pub states: HashMap<u64, Vec<u8>>,
     shutdown: Option<u64>,
     /// Per output channel: `(cycle, payload)` in order.
     outputs: BTreeMap<String, Vec<(u64, Vec<u8>)>>,
-    last_cycle: u64,
+    pub last_cycle: u64,
+}
+
+/// What running a recording again gave.
+pub(crate) struct Rerun {
+    /// Cycles run.
+    pub cycles: u64,
+    /// Per output channel: `(cycle, payload)` in order.
+    pub outputs: BTreeMap<String, Vec<(u64, Vec<u8>)>>,
+    /// The first recorded input (or state) the replay refused: its cycle,
+    /// key and why.
+    pub refused: Option<(u64, String, WireError)>,
 }
 
 /// The outputs go nowhere: the memory recorder keeps them.
@@ -137,38 +155,15 @@ pub fn replay(
     let recording = read(path)?;
     let config = rebuild(&recording.meta, robot_dir);
     let warnings = warnings(&recording.meta, &config, git_revision);
-    let Parts {
-        mut host,
-        mut rt,
-        shared,
-    } = split_with(&config, Wiring::Replay)?;
-    let mut replayed: BTreeMap<String, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
-    let mut refused = None;
-    let mut cycles = 0;
-    for cycle in 0..=recording.last_cycle {
-        if recording.shutdown == Some(cycle) {
-            shared.request_shutdown();
-        }
-        for (_, key, payload) in recording.inputs.get(&cycle).into_iter().flatten() {
-            if let Err(e) = feed(&mut host, key, payload) {
-                refused.get_or_insert((cycle, key.clone(), e));
-            }
-        }
-        if let Some(state) = recording.states.get(&cycle)
-            && let Err(e) = host.robot_state_in(state)
-        {
-            refused.get_or_insert((cycle, "state".into(), e));
-        }
-        let status = rt.cycle();
-        cycles += 1;
-        host.drain(&mut Nowhere);
-        for (c, key, payload) in host.take_recorded() {
-            replayed.entry(key).or_default().push((c, payload));
-        }
-        if status == CycleStatus::Stopped {
-            break;
-        }
-    }
+    let Rerun {
+        cycles,
+        outputs: replayed,
+        refused,
+    } = if recording.meta.backend == crate::direct::DIRECT {
+        crate::direct::rerun(&recording, &config.robot_dir)?
+    } else {
+        rerun(&recording, &config)?
+    };
     let mut report = compare(&recording.outputs, &replayed);
     if let Some((cycle, channel, e)) = refused {
         let refusal = Divergence {
@@ -190,6 +185,45 @@ pub fn replay(
     report.cycles = cycles;
     report.warnings = warnings;
     Ok(report)
+}
+
+/// Runs a recording of the service again through its host and loop.
+fn rerun(recording: &Recording, config: &ControllerConfig) -> Result<Rerun, ReplayError> {
+    let Parts {
+        mut host,
+        mut rt,
+        shared,
+    } = split_with(config, Wiring::Replay)?;
+    let mut run = Rerun {
+        cycles: 0,
+        outputs: BTreeMap::new(),
+        refused: None,
+    };
+    for cycle in 0..=recording.last_cycle {
+        if recording.shutdown == Some(cycle) {
+            shared.request_shutdown();
+        }
+        for (_, key, payload) in recording.inputs.get(&cycle).into_iter().flatten() {
+            if let Err(e) = feed(&mut host, key, payload) {
+                run.refused.get_or_insert((cycle, key.clone(), e));
+            }
+        }
+        if let Some(state) = recording.states.get(&cycle)
+            && let Err(e) = host.robot_state_in(state)
+        {
+            run.refused.get_or_insert((cycle, "state".into(), e));
+        }
+        let status = rt.cycle();
+        run.cycles += 1;
+        host.drain(&mut Nowhere);
+        for (c, key, payload) in host.take_recorded() {
+            run.outputs.entry(key).or_default().push((c, payload));
+        }
+        if status == CycleStatus::Stopped {
+            break;
+        }
+    }
+    Ok(run)
 }
 
 /// Hands a recorded input to the host as its Zenoh handler would.

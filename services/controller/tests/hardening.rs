@@ -460,3 +460,29 @@ fn gains_are_checked_against_the_loop_rate_not_the_default_one() {
     assert_eq!(e.code, code::OUT_OF_RANGE, "{e}");
     assert!(e.path.contains("gains"), "{e}");
 }
+
+/// An obstacle's velocity is checked as the constraint will use it: finite
+/// and within the robot's velocity cap; a moving sphere within it is taken.
+#[test]
+fn an_obstacle_velocity_is_checked_before_it_reaches_the_loop() {
+    let mut parts = realtime::split(&sim_config()).unwrap();
+    let sphere = |v: &str| {
+        format!(r#"[{{"type":"sphere","center":[0.5,-0.3,1.0],"radius":0.1,"velocity":{v}}}]"#)
+    };
+    parts
+        .host
+        .obstacles(sphere("[0, 0.3, 0]").as_bytes())
+        .unwrap();
+    let e = parts
+        .host
+        .obstacles(sphere("[0, 300, 0]").as_bytes())
+        .unwrap_err();
+    assert_eq!(e.code, code::OUT_OF_RANGE, "{e}");
+    assert!(e.message.contains("velocity"), "{e}");
+    let e = parts
+        .host
+        .obstacles(sphere("[0, 1]").as_bytes())
+        .unwrap_err();
+    assert_eq!(e.code, code::WRONG_LENGTH, "{e}");
+    assert_eq!(e.path, "[0].velocity", "{e}");
+}

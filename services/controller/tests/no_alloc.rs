@@ -52,7 +52,9 @@ fn feed(host: &mut Host, i: usize, hand_x: f64) {
     }
     if i.is_multiple_of(25) {
         let r = if i.is_multiple_of(50) { 0.1 } else { 0.12 };
-        let obstacles = format!(r#"[{{"type":"sphere","center":[0.6,-0.3,1.0],"radius":{r}}}]"#);
+        let obstacles = format!(
+            r#"[{{"type":"sphere","center":[0.6,-0.3,1.0],"radius":{r},"velocity":[0,0.2,0]}}]"#
+        );
         host.obstacles(obstacles.as_bytes()).unwrap();
     }
     if i.is_multiple_of(11) {

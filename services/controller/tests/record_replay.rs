@@ -102,7 +102,7 @@ async fn another_revision_replays_with_a_warning_naming_it() {
     let path = dir.path().join("run.mcap");
     recorded_run(&path).await;
     let report = replay(&path, None, "other-revision").unwrap();
-    assert!(report.identical);
+    assert!(report.identical, "{:?}", report.first_divergence);
     assert_eq!(
         report.warnings,
         ["recorded at revision test-revision, replayed at other-revision"]

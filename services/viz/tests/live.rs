@@ -220,6 +220,7 @@ async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
     let obstacles = vec![ShapeMsg::Sphere {
         center: [0.5, 0.0, 1.0],
         radius: 0.1,
+        velocity: None,
     }];
     put(keys::obstacles(&robot), json!(obstacles)).await;
     let event = EventMsg::Feasibility {

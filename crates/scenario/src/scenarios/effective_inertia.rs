@@ -84,7 +84,7 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
             velocity: Some([velocity.x(), velocity.y(), velocity.z(), 0.0, 0.0, 0.0]),
             ..Goal::default()
         };
-        run.rig.controller.set_goal(&name, &goal)?;
+        run.rig.set_goal(&name, &goal)?;
         run.until(run.rig.time() + 0.01, |_| Ok(()), |_, _| {})?;
         if run.rig.time() + 1e-9 < next {
             continue;

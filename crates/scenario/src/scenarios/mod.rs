@@ -11,6 +11,7 @@ pub(crate) mod stand;
 pub(crate) mod wall;
 
 use strata_control::PrimitiveKind;
+use strata_schemas::BehaviourSpec;
 use strata_sim::World;
 
 use crate::error::ScenarioError;
@@ -43,6 +44,17 @@ impl Run {
         behaviour: &str,
         world: World,
     ) -> Result<Run, ScenarioError> {
+        Run::edited(name, options, behaviour, world, |_| {})
+    }
+
+    /// [`Run::new`] with the behaviour as `edit` leaves it.
+    pub fn edited(
+        name: &str,
+        options: &ScenarioOptions,
+        behaviour: &str,
+        world: World,
+        edit: impl FnOnce(&mut BehaviourSpec),
+    ) -> Result<Run, ScenarioError> {
         let dir = options.robots_dir.join(&options.robot);
         if dir.is_dir() && !strata_behaviours::behaviour_path(&dir, behaviour).is_file() {
             return Err(unsupported(
@@ -52,7 +64,7 @@ impl Run {
             ));
         }
         Ok(Run {
-            rig: Rig::new(options, behaviour, world)?,
+            rig: Rig::new(options, name, behaviour, world, edit)?,
             summary: ScenarioSummary::new(name),
             panels: Vec::new(),
             length: options.length,

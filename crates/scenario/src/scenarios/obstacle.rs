@@ -9,6 +9,7 @@ use std::f64::consts::TAU;
 
 use strata_control::{Goal, Shape};
 use strata_model::spatial::Vec3;
+use strata_schemas::ShapeMsg;
 use strata_sim::{Obstacle, World};
 
 use super::{Outcome, Run, check_clearance};
@@ -66,8 +67,11 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
             let moving = t < approach;
             let center = start + Vec3::new(0.0, side * speed * t.min(approach), 0.0);
             let velocity = Vec3::new(0.0, if moving { side * speed } else { 0.0 }, 0.0);
-            rig.controller
-                .set_obstacles(&[sphere(center)], &[velocity])?;
+            rig.set_obstacles(&[ShapeMsg::Sphere {
+                center: center.0,
+                radius,
+                velocity: Some(velocity.0),
+            }])?;
             if let Some(o) = rig.sim.obstacle_mut(0) {
                 o.position = center.0;
                 o.linear_velocity = velocity.0;
@@ -80,7 +84,7 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
                 velocity: Some([0.0, r * w * c, -r * w * s, 0.0, 0.0, 0.0]),
                 ..Goal::default()
             };
-            rig.controller.set_goal(&hand, &goal)?;
+            rig.set_goal(&hand, &goal)?;
             Ok(())
         },
         |rig, panels| {

@@ -21,7 +21,20 @@ const PAIRS: [[&str; 2]; 4] = [
 const DISTANCE_TOLERANCE: f64 = 0.01;
 
 pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
-    let mut run = Run::new("self_collision", options, "reach", World::default())?;
+    // Both hands from the start (`reach` enables the right one only).
+    let mut run = Run::edited(
+        "self_collision",
+        options,
+        "reach",
+        World::default(),
+        |spec| {
+            for p in spec.levels.iter_mut().flat_map(|l| &mut l.primitives) {
+                if p.name == "left_hand" {
+                    p.enabled = true;
+                }
+            }
+        },
+    )?;
     for hand in ["right_hand", "left_hand"] {
         if run.rig.controller.primitive(hand).is_none() {
             return Err(run.unsupported(format!("a {hand} task in reach")));
@@ -38,7 +51,6 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     }
     let scale = run.rig.dims.scale();
     let duration = run.seconds(4.0, 2.0);
-    run.rig.controller.set_enabled("left_hand", true)?;
     run.rig.step()?;
     let right = run.rig.position("right_hand");
     let left = run.rig.position("left_hand");

@@ -19,7 +19,7 @@ use std::time::Instant;
 use rtrb::{Consumer, Producer};
 use strata_behaviours::{
     BehaviourSpecExt, GainsMsgExt, GoalMsgExt, ModelCheck, build_controller, primitive_info,
-    primitive_state_msg, row_labels, shapes, wire_error,
+    primitive_state_msg, row_labels, shapes, velocities, wire_error,
 };
 use strata_control::{Category, Controller, Gains, Goal, MAX_OBSTACLES, PrimitiveKind, Shape};
 use strata_model::spatial::Vec3;
@@ -111,9 +111,10 @@ pub struct ParsedGoal {
 #[derive(Debug)]
 pub struct ParsedGains(GainsMsg, Vec<u8>);
 
-/// An obstacles payload parsed and converted ([`Host::parse_obstacles`]).
+/// An obstacles payload parsed and converted ([`Host::parse_obstacles`]):
+/// the shapes, their velocities and the payload.
 #[derive(Debug)]
-pub struct ParsedObstacles(Vec<Shape>, Vec<u8>);
+pub struct ParsedObstacles(Vec<Shape>, Vec<Vec3>, Vec<u8>);
 
 /// A robot state parsed and checked against the model ([`Host::parse_state`]).
 #[derive(Debug)]
@@ -539,7 +540,11 @@ impl Host {
     pub fn parse_obstacles(payload: &[u8]) -> Result<ParsedObstacles, WireError> {
         check_size(payload.len(), MAX_OBSTACLES_PAYLOAD)?;
         let msg: ObstaclesMsg = from_json_slice(payload)?;
-        Ok(ParsedObstacles(shapes(&msg)?, payload.to_vec()))
+        Ok(ParsedObstacles(
+            shapes(&msg)?,
+            velocities(&msg)?,
+            payload.to_vec(),
+        ))
     }
 
     /// Queues parsed obstacles on the reserved lane, leaving
@@ -549,10 +554,10 @@ impl Host {
         self.lane_room(1, LANE_RESERVE)?;
         self.active
             .validator
-            .set_obstacles(&parsed.0, &[])
+            .set_obstacles(&parsed.0, &parsed.1)
             .map_err(|e| wire_error(&e))?;
-        let seq = self.accepted(self.keys.obstacles.clone(), parsed.1);
-        self.push(obstacles_input(&parsed.0, seq))
+        let seq = self.accepted(self.keys.obstacles.clone(), parsed.2);
+        self.push(obstacles_input(&parsed.0, &parsed.1, seq))
     }
 
     /// An obstacles payload: [`Host::parse_obstacles`], then
@@ -722,7 +727,7 @@ impl Host {
         built.seq = self.accepted(self.keys.behaviour.clone(), payload);
         let slots = built.slots.clone();
         self.push(Input::Behaviour(built))?;
-        self.push(obstacles_input(prepared.obstacles(), NO_SEQ))?;
+        self.push(obstacles_input(prepared.obstacles(), &[], NO_SEQ))?;
         let spec = prepared.spec.clone();
         let old = std::mem::replace(
             &mut self.active,
@@ -952,6 +957,14 @@ impl Host {
                     }
                 }
                 Output::Stats(s) => {
+                    if s.dropped_outputs > self.stats.dropped_outputs
+                        && let Some(r) = &mut self.recorder
+                    {
+                        r.stop(format!(
+                            "the loop's output ring was full: {} outputs were neither published nor recorded",
+                            s.dropped_outputs
+                        ));
+                    }
                     self.stats = s;
                     self.stamp = s.stamp;
                     self.loop_time = s.cycles as f64 / s.rate;
@@ -1213,15 +1226,21 @@ pub(crate) fn prepare_spec(
     })
 }
 
-fn obstacles_input(shapes: &[Shape], seq: u64) -> Input {
+/// The obstacles input of `shapes` moving at `velocities` (at rest where
+/// there is none).
+fn obstacles_input(shapes: &[Shape], velocities: &[Vec3], seq: u64) -> Input {
     let mut fixed = [Shape::Sphere {
         center: Vec3::ZERO,
         radius: 0.0,
     }; MAX_OBSTACLES];
+    let mut moving = [Vec3::ZERO; MAX_OBSTACLES];
     let n = shapes.len().min(MAX_OBSTACLES);
     fixed[..n].copy_from_slice(&shapes[..n]);
+    let m = velocities.len().min(n);
+    moving[..m].copy_from_slice(&velocities[..m]);
     Input::Obstacles {
         shapes: fixed,
+        velocities: moving,
         n,
         seq,
     }

@@ -7,6 +7,7 @@
 use std::time::Instant;
 
 use strata_control::{CycleError, Goal, MAX_LEVEL_ROWS, MAX_OBSTACLES, PrimitiveState, Shape};
+use strata_model::spatial::Vec3;
 
 use super::built::Built;
 use super::slots::{GainsValue, GoalValue};
@@ -114,6 +115,8 @@ pub(crate) enum Input {
     /// come with it).
     Obstacles {
         shapes: [Shape; MAX_OBSTACLES],
+        /// Their linear velocities (m/s, world).
+        velocities: [Vec3; MAX_OBSTACLES],
         n: usize,
         seq: u64,
     },

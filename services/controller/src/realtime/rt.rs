@@ -10,13 +10,14 @@ use std::time::{Duration, Instant};
 use rtrb::{Consumer, Producer};
 use strata_control::{CycleError, MAX_OBSTACLES, Shape, Switcher};
 use strata_model::spatial::{Vec3, shortest_arc_from_z};
+use strata_schemas::MAX_PRIMITIVES;
 use strata_sim::Simulator;
 
-use super::Shared;
 use super::built::Built;
 use super::messages::{
     Back, CommandOut, Consumed, Input, LoopEvent, MAX_NV, NO_SEQ, Out, Output, StateSample, Tap,
 };
+use super::{INPUT_CAPACITY, Shared};
 use crate::config::{Clock, FaultDrill};
 use crate::stats::{Histogram, LoopStats};
 
@@ -63,6 +64,13 @@ fn by_generation(h: &mut Hierarchies, generation: u64) -> Option<&mut Built> {
         .map(|b| &mut **b)
         .filter(|b| b.generation == generation)
 }
+
+/// The room in the output ring a cycle may need: a state of every
+/// primitive of two hierarchies, and events.
+const CYCLE_OUTPUTS: usize = 2 * MAX_PRIMITIVES + 32;
+
+/// The longest the simulated clock waits for the host before a cycle.
+const HOST_WAIT: Duration = Duration::from_secs(1);
 
 /// Where the boxes of consumed inputs go: to the recording when there is
 /// one (it frees them), else back to the host.
@@ -387,6 +395,7 @@ impl RtLoop {
                 }
             } else {
                 std::thread::yield_now();
+                self.wait_for_host();
             }
             match panic::catch_unwind(AssertUnwindSafe(|| self.cycle())) {
                 Ok(CycleStatus::Running) => {}
@@ -403,6 +412,36 @@ impl RtLoop {
                     return self.outcome(LoopEnd::Failed(reason));
                 }
             }
+        }
+    }
+
+    /// Whether a ring to the host lacks the room of a cycle's outputs
+    /// (primitive states of two hierarchies and events; a recorded
+    /// command; the recording's share of the reserved lane and a state).
+    fn host_behind(&self) -> bool {
+        let outputs = self.rings.outputs.slots() < CYCLE_OUTPUTS;
+        let taps = self
+            .rings
+            .taps
+            .as_ref()
+            .is_some_and(|t| t.slots() < INPUT_CAPACITY + 1);
+        let commands =
+            matches!(&self.robot, Robot::Sim { recorded: Some(r), .. } if r.slots() == 0);
+        outputs || taps || commands
+    }
+
+    /// With the simulated clock, which runs cycles back to back, waits (at
+    /// most [`HOST_WAIT`]) for the host to make room rather than drop what
+    /// it could not take: a loaded machine then slows the run down instead
+    /// of losing its outputs or its recording. Real-time pacing never
+    /// waits.
+    fn wait_for_host(&self) {
+        let start = Instant::now();
+        while self.host_behind()
+            && start.elapsed() < HOST_WAIT
+            && !self.shared.abort.load(Ordering::Acquire)
+        {
+            std::thread::sleep(Duration::from_micros(100));
         }
     }
 
@@ -580,15 +619,21 @@ impl RtLoop {
                 return;
             };
             let back = match input {
-                Input::Obstacles { shapes, n, seq } => {
-                    self.set_obstacles(&shapes[..n]);
+                Input::Obstacles {
+                    shapes,
+                    velocities,
+                    n,
+                    seq,
+                } => {
+                    self.set_obstacles(&shapes[..n], &velocities[..n]);
                     self.consumed_seq(seq);
                     None
                 }
                 Input::Behaviour(mut built) => {
+                    let current = &self.hierarchies.current().controller;
                     let _ = built
                         .controller
-                        .set_obstacles(self.hierarchies.current().controller.obstacles(), &[]);
+                        .set_obstacles(current.obstacles(), current.obstacle_velocities());
                     self.consumed_seq(built.seq);
                     self.hierarchies.switch_to(built).map(Back::Behaviour)
                 }
@@ -670,17 +715,19 @@ impl RtLoop {
 
     /// Sets the world obstacles before the first cycle.
     pub(crate) fn init_obstacles(&mut self, shapes: &[Shape]) {
-        self.set_obstacles(shapes);
+        self.set_obstacles(shapes, &[]);
     }
 
-    fn set_obstacles(&mut self, shapes: &[Shape]) {
+    /// The world obstacles of both hierarchies, moving at `velocities`
+    /// (the constraint's distance rate), and of the in-process simulator.
+    fn set_obstacles(&mut self, shapes: &[Shape], velocities: &[Vec3]) {
         let _ = self
             .hierarchies
             .current_mut()
             .controller
-            .set_obstacles(shapes, &[]);
+            .set_obstacles(shapes, velocities);
         if let Some(next) = self.hierarchies.next_mut() {
-            let _ = next.controller.set_obstacles(shapes, &[]);
+            let _ = next.controller.set_obstacles(shapes, velocities);
         }
         if let Robot::Sim { sim, .. } = &mut self.robot {
             for i in 0..MAX_OBSTACLES.max(self.obstacles_applied) {
