@@ -2,8 +2,8 @@
 //! re-recorded by `cargo run --release -p strata-controller --example
 //! record_regressions`): each replays bit for bit, so a change that moves a
 //! torque bit fails here with the cycle and channel. `strata replay` reports
-//! as JSON and exits 1 on a difference; the `mcap` package from PyPI reads
-//! the files.
+//! as JSON and exits 1 on a difference; the `mcap` package from PyPI and
+//! Foxglove's TypeScript reader (`@mcap/core` from npm) read the files.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -164,32 +164,19 @@ fn python_mcap() -> Option<PathBuf> {
     }
 }
 
-#[test]
-fn the_mcap_package_from_pypi_reads_the_channels_schemas_and_message_counts_of_a_recording() {
-    let Some(site) = python_mcap() else { return };
-    let file = workspace().join("tests/recordings/behaviour_switch.mcap");
-    let out = Command::new("python3")
-        .arg(workspace().join("tools/mcap_summary.py"))
-        .arg(&file)
-        .env("PYTHONPATH", &site)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let python: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(python["profile"], "strata");
-    let meta = &python["metadata"]["strata"];
+/// Checks a reader's summary of `file` (the JSON of `tools/mcap_summary.py`
+/// or `tools/mcap_info.mjs`) against the file as the `mcap` crate reads it.
+fn check_summary(file: &Path, summary: &Value) {
+    assert_eq!(summary["profile"], "strata");
+    let meta = &summary["metadata"]["strata"];
     assert_eq!(meta["robot"], "jvrc1");
     assert_eq!(meta["rate"], "1000");
-    let bytes = std::fs::read(&file).unwrap();
+    let bytes = std::fs::read(file).unwrap();
     let mut counts = std::collections::BTreeMap::<String, u64>::new();
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         *counts.entry(m.unwrap().channel.topic.clone()).or_default() += 1;
     }
-    let channels = python["channels"].as_object().unwrap();
+    let channels = summary["channels"].as_object().unwrap();
     assert_eq!(channels.len(), counts.len());
     for (topic, n) in &counts {
         let c = &channels[topic];
@@ -210,6 +197,72 @@ fn the_mcap_package_from_pypi_reads_the_channels_schemas_and_message_counts_of_a
     ] {
         assert_eq!(channels[topic]["schema"], schema, "{topic}");
     }
+}
+
+/// Runs a reader's summary command; its JSON.
+fn summary_of(mut command: Command) -> Value {
+    let out = command.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn the_mcap_package_from_pypi_reads_the_channels_schemas_and_message_counts_of_a_recording() {
+    let Some(site) = python_mcap() else { return };
+    let file = workspace().join("tests/recordings/behaviour_switch.mcap");
+    let mut python = Command::new("python3");
+    python
+        .arg(workspace().join("tools/mcap_summary.py"))
+        .arg(&file)
+        .env("PYTHONPATH", &site);
+    check_summary(&file, &summary_of(python));
+}
+
+/// Where Foxglove's TypeScript reader (`@mcap/core`, pinned, and `fzstd`
+/// for its zstd chunks) is installed from npm for the tests, once per
+/// machine.
+fn node_mcap() -> Option<PathBuf> {
+    let dir = strata_testkit::published::cache_dir().join("node-mcap-core-2.2.2");
+    if dir.join("node_modules/@mcap/core").is_dir() && dir.join("node_modules/fzstd").is_dir() {
+        return Some(dir);
+    }
+    let out = Command::new("npm")
+        .args(["install", "--silent", "--no-audit", "--no-fund", "--prefix"])
+        .arg(&dir)
+        .args(["@mcap/core@2.2.2", "fzstd@0.1.1"])
+        .output();
+    match out {
+        Ok(o) if o.status.success() => Some(dir),
+        Ok(o) => {
+            println!(
+                "SKIPPED: npm could not install @mcap/core@2.2.2: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            None
+        }
+        Err(e) => {
+            println!("SKIPPED: npm cannot run ({e})");
+            None
+        }
+    }
+}
+
+#[test]
+fn foxglove_s_typescript_reader_opens_a_recording_through_its_summary_index() {
+    let Some(modules) = node_mcap() else { return };
+    let file = workspace().join("tests/recordings/behaviour_switch.mcap");
+    let mut node = Command::new("node");
+    node.arg(workspace().join("tools/mcap_info.mjs"))
+        .arg(&file)
+        .env("MCAP_NODE_MODULES", &modules);
+    let summary = summary_of(node);
+    check_summary(&file, &summary);
+    assert_eq!(summary["read"], summary["messages"], "{summary}");
+    assert!(summary["chunks"].as_u64().unwrap() >= 1);
 }
 
 #[test]

@@ -385,6 +385,8 @@ async fn over_zenoh_oversize_is_refused_and_a_flood_leaves_installs_and_actions_
         .await
         .unwrap();
     assert_eq!(rejection(&events, &goal).await.0, code::TOO_LARGE);
+    // Not read from here on: a FIFO left unread holds up the session.
+    drop(events);
     let behaviour = keys::behaviour(&robot());
     let err = get(&b, &behaviour, Some(vec![b'{'; 2 * MAX_BEHAVIOUR_PAYLOAD]))
         .await
