@@ -109,9 +109,9 @@ pub fn shapes(msgs: &[ShapeMsg]) -> Result<Vec<Shape>, WireError> {
         .collect()
 }
 
-/// The linear velocity of a world obstacle (m/s, world) when it has one,
+/// The linear velocity of a world obstacle (m/s, world; zero when absent),
 /// finite; the path is relative to the shape.
-fn velocity(msg: &ShapeMsg) -> Result<Option<Vec3>, WireError> {
+fn velocity(msg: &ShapeMsg) -> Result<Vec3, WireError> {
     let v = match msg {
         ShapeMsg::Sphere { velocity, .. }
         | ShapeMsg::Capsule { velocity, .. }
@@ -120,35 +120,26 @@ fn velocity(msg: &ShapeMsg) -> Result<Option<Vec3>, WireError> {
     match v {
         Some(v) => {
             check_finite("velocity", v)?;
-            Ok(Some(Vec3(*v)))
+            Ok(Vec3(*v))
         }
-        None => Ok(None),
+        None => Ok(Vec3::ZERO),
     }
 }
 
-/// The velocities given with a list of world obstacles (the `obstacles`
-/// payload), one per shape (`None` where it has none), each at
-/// `[i].velocity`; the controller bounds their magnitude
-/// (`strata_control::Controller::set_obstacles`).
-pub fn given_velocities(msgs: &[ShapeMsg]) -> Result<Vec<Option<Vec3>>, WireError> {
+/// The velocities of a list of world obstacles (the `obstacles` payload),
+/// one per shape, each at `[i].velocity`; the controller bounds their
+/// magnitude (`strata_control::Controller::set_obstacles`).
+pub fn velocities(msgs: &[ShapeMsg]) -> Result<Vec<Vec3>, WireError> {
     msgs.iter()
         .enumerate()
         .map(|(i, s)| velocity(s).map_err(|e| e.within(&format!("[{i}]"))))
         .collect()
 }
 
-/// [`given_velocities`], at rest where none is given.
-pub fn velocities(msgs: &[ShapeMsg]) -> Result<Vec<Vec3>, WireError> {
-    Ok(given_velocities(msgs)?
-        .into_iter()
-        .map(|v| v.unwrap_or(Vec3::ZERO))
-        .collect())
-}
-
 /// A behaviour's obstacles are fixed: a velocity there is refused at
 /// `[i].velocity` (it belongs on the `obstacles` key).
 pub(crate) fn check_fixed(msgs: &[ShapeMsg]) -> Result<(), WireError> {
-    match given_velocities(msgs)?.iter().position(Option::is_some) {
+    match velocities(msgs)?.iter().position(|v| *v != Vec3::ZERO) {
         None => Ok(()),
         Some(i) => Err(WireError::new(
             code::INVALID_VALUE,

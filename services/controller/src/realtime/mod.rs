@@ -23,7 +23,6 @@
 mod built;
 mod host;
 mod messages;
-mod moving;
 mod rt;
 mod sched;
 mod slots;
