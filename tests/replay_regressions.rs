@@ -136,32 +136,38 @@ fn strata_replay_reports_as_json_and_exits_1_with_the_cycle_and_channel_of_a_mov
     assert_eq!(d["field"], "tau[0]");
 }
 
-/// Where the `mcap` package from PyPI (pinned, with its zstd and lz4
-/// readers) is installed for the tests, once per machine.
-fn python_mcap() -> Option<PathBuf> {
-    let dir = strata_testkit::published::cache_dir().join("python-mcap-1.6.0");
-    if dir.join("mcap").is_dir() {
+/// `dir`, once `ready` says it holds what `install` (a package manager's
+/// command) puts there; `None`, having said SKIPPED, when it cannot be
+/// installed.
+fn installed(dir: PathBuf, ready: fn(&Path) -> bool, mut install: Command) -> Option<PathBuf> {
+    if ready(&dir) {
         return Some(dir);
     }
-    let out = Command::new("python3")
-        .args(["-m", "pip", "install", "-q", "--target"])
-        .arg(&dir)
-        .arg("mcap==1.6.0")
-        .output();
-    match out {
+    match install.output() {
         Ok(o) if o.status.success() => Some(dir),
         Ok(o) => {
             println!(
-                "SKIPPED: pip could not install mcap==1.6.0: {}",
+                "SKIPPED: {install:?} failed: {}",
                 String::from_utf8_lossy(&o.stderr)
             );
             None
         }
         Err(e) => {
-            println!("SKIPPED: python3 cannot run ({e})");
+            println!("SKIPPED: {install:?} cannot run ({e})");
             None
         }
     }
+}
+
+/// Where the `mcap` package from PyPI (pinned, with its zstd and lz4
+/// readers) is installed for the tests, once per machine.
+fn python_mcap() -> Option<PathBuf> {
+    let dir = strata_testkit::published::cache_dir().join("python-mcap-1.6.0");
+    let mut pip = Command::new("python3");
+    pip.args(["-m", "pip", "install", "-q", "--target"])
+        .arg(&dir)
+        .arg("mcap==1.6.0");
+    installed(dir, |d| d.join("mcap").is_dir(), pip)
 }
 
 /// Checks a reader's summary of `file` (the JSON of `tools/mcap_summary.py`
@@ -227,28 +233,15 @@ fn the_mcap_package_from_pypi_reads_the_channels_schemas_and_message_counts_of_a
 /// machine.
 fn node_mcap() -> Option<PathBuf> {
     let dir = strata_testkit::published::cache_dir().join("node-mcap-core-2.2.2");
-    if dir.join("node_modules/@mcap/core").is_dir() && dir.join("node_modules/fzstd").is_dir() {
-        return Some(dir);
-    }
-    let out = Command::new("npm")
-        .args(["install", "--silent", "--no-audit", "--no-fund", "--prefix"])
+    let mut npm = Command::new("npm");
+    npm.args(["install", "--silent", "--no-audit", "--no-fund", "--prefix"])
         .arg(&dir)
-        .args(["@mcap/core@2.2.2", "fzstd@0.1.1"])
-        .output();
-    match out {
-        Ok(o) if o.status.success() => Some(dir),
-        Ok(o) => {
-            println!(
-                "SKIPPED: npm could not install @mcap/core@2.2.2: {}",
-                String::from_utf8_lossy(&o.stderr)
-            );
-            None
-        }
-        Err(e) => {
-            println!("SKIPPED: npm cannot run ({e})");
-            None
-        }
-    }
+        .args(["@mcap/core@2.2.2", "fzstd@0.1.1"]);
+    installed(
+        dir,
+        |d| d.join("node_modules/@mcap/core").is_dir() && d.join("node_modules/fzstd").is_dir(),
+        npm,
+    )
 }
 
 #[test]

@@ -139,6 +139,33 @@ pub struct ControllerConfig {
     pub record: Option<RecordConfig>,
 }
 
+/// The loop's rates and timings in loop units (Hz, s): what the loop runs
+/// with ([`ControllerConfig::timings`]) and what a recording says it ran
+/// with.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LoopTimings {
+    /// Loop rate (Hz).
+    pub rate: f64,
+    /// Primitive state publication rate (Hz).
+    pub publish_rate: f64,
+    /// Telemetry rate (Hz).
+    pub telemetry_rate: f64,
+    /// Goal watchdog timeout (s).
+    pub goal_timeout: f64,
+    /// Robot-state watchdog timeout (s).
+    pub state_timeout: f64,
+    /// Behaviour blend time (s).
+    pub blend_time: f64,
+    /// Shutdown ramp (s).
+    pub shutdown_ramp: f64,
+    /// Damping of the hold (N m s/rad).
+    pub hold_damping: f64,
+    /// Least time between deadline-miss events (s).
+    pub deadline_event_interval: f64,
+    /// Largest change of a commanded torque per second (N m/s), if limited.
+    pub max_torque_rate: Option<f64>,
+}
+
 impl ControllerConfig {
     /// Defaults for `robot` in `robot_dir` running `behaviour` on the
     /// in-process simulator in real time.
@@ -166,6 +193,37 @@ impl ControllerConfig {
             fault_drill: None,
             record: None,
         }
+    }
+
+    /// The loop's rates and timings, in loop units.
+    pub fn timings(&self) -> LoopTimings {
+        LoopTimings {
+            rate: self.rate,
+            publish_rate: self.publish_rate,
+            telemetry_rate: self.telemetry_rate,
+            goal_timeout: self.goal_timeout.as_secs_f64(),
+            state_timeout: self.state_timeout.as_secs_f64(),
+            blend_time: self.blend_time.as_secs_f64(),
+            shutdown_ramp: self.shutdown_ramp.as_secs_f64(),
+            hold_damping: self.hold_damping,
+            deadline_event_interval: self.deadline_event_interval.as_secs_f64(),
+            max_torque_rate: self.max_torque_rate,
+        }
+    }
+
+    /// Sets the loop's rates and timings ([`Self::timings`] back).
+    pub fn set_timings(&mut self, t: &LoopTimings) {
+        let secs = Duration::from_secs_f64;
+        self.rate = t.rate;
+        self.publish_rate = t.publish_rate;
+        self.telemetry_rate = t.telemetry_rate;
+        self.goal_timeout = secs(t.goal_timeout);
+        self.state_timeout = secs(t.state_timeout);
+        self.blend_time = secs(t.blend_time);
+        self.shutdown_ramp = secs(t.shutdown_ramp);
+        self.hold_damping = t.hold_damping;
+        self.deadline_event_interval = secs(t.deadline_event_interval);
+        self.max_torque_rate = t.max_torque_rate;
     }
 
     /// The URDF: `<robot_dir>/<robot>.urdf`.

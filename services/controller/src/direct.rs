@@ -28,6 +28,7 @@ use strata_schemas::{
     WireError, code, from_json_slice,
 };
 
+use crate::config::LoopTimings;
 use crate::record::{
     Channels, Message, RecordConfig, RecordError, RecordingMeta, period_ns, sha256_hex,
 };
@@ -68,17 +69,19 @@ impl RecordingMeta {
             urdf_sha256: sha256_hex(&strata_model::robot::urdf_path(robot_dir, robot.as_str())),
             collision_sha256: sha256_hex(&robot_dir.join("collision.json")),
             backend: DIRECT.to_string(),
-            rate,
+            timings: LoopTimings {
+                rate,
+                publish_rate: rate / STATE_EVERY as f64,
+                telemetry_rate: 0.0,
+                goal_timeout: 0.0,
+                state_timeout: 0.0,
+                blend_time: 0.0,
+                shutdown_ramp: 0.0,
+                hold_damping: 0.0,
+                deadline_event_interval: 0.0,
+                max_torque_rate: None,
+            },
             period_ns: period_ns(rate),
-            publish_rate: rate / STATE_EVERY as f64,
-            telemetry_rate: 0.0,
-            goal_timeout: 0.0,
-            state_timeout: 0.0,
-            blend_time: 0.0,
-            shutdown_ramp: 0.0,
-            hold_damping: 0.0,
-            deadline_event_interval: 0.0,
-            max_torque_rate: None,
             behaviour: behaviour.clone(),
             behaviour_files: record
                 .behaviour_files
@@ -260,7 +263,7 @@ pub(crate) fn rerun(recording: &Recording, robot_dir: &Path) -> Result<Rerun, Re
         .options
         .get(DT_OPTION)
         .and_then(|d| d.parse::<f64>().ok())
-        .unwrap_or(1.0 / meta.rate);
+        .unwrap_or(1.0 / meta.timings.rate);
     let mut run = Rerun {
         cycles: 0,
         outputs: BTreeMap::new(),

@@ -163,7 +163,8 @@ mod service;
 mod stats;
 
 pub use config::{
-    Backend, Clock, ControllerConfig, FaultDrill, MAX_RATE, PRIORITY_RANGE, zenoh_config,
+    Backend, Clock, ControllerConfig, FaultDrill, LoopTimings, MAX_RATE, PRIORITY_RANGE,
+    zenoh_config,
 };
 pub use direct::DirectRecorder;
 pub use error::ControllerError;

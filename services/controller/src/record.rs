@@ -32,7 +32,7 @@ use sha2::{Digest, Sha256};
 use strata_schemas::keys::{self, Id, Key, PrimitiveTopic, RobotTopic};
 use strata_schemas::{BehaviourSpec, RobotStateMsg, all_schemas};
 
-use crate::config::{Backend, ControllerConfig};
+use crate::config::{Backend, ControllerConfig, LoopTimings};
 use crate::realtime::{Back, Consumed, StateSample, Tap};
 
 /// Items waiting for the writer at most (about 4 s at 1 kHz): past this,
@@ -77,28 +77,12 @@ pub struct RecordingMeta {
     pub collision_sha256: String,
     /// `in-process` (the loop stepped its own simulator) or `external`.
     pub backend: String,
-    /// Loop rate (Hz).
-    pub rate: f64,
+    /// The loop's rates and timings (flattened: `rate`, `publish_rate`,
+    /// ... at the top level of the JSON).
+    #[serde(flatten)]
+    pub timings: LoopTimings,
     /// `log_time` of cycle `k` is `k * period_ns`.
     pub period_ns: u64,
-    /// Primitive state publication rate (Hz).
-    pub publish_rate: f64,
-    /// Telemetry rate (Hz).
-    pub telemetry_rate: f64,
-    /// Goal watchdog timeout (s).
-    pub goal_timeout: f64,
-    /// Robot-state watchdog timeout (s).
-    pub state_timeout: f64,
-    /// Behaviour blend time (s).
-    pub blend_time: f64,
-    /// Shutdown ramp (s).
-    pub shutdown_ramp: f64,
-    /// Damping of the hold (N m s/rad).
-    pub hold_damping: f64,
-    /// Least time between deadline-miss events (s).
-    pub deadline_event_interval: f64,
-    /// Slew limit of the torques (N m/s), if any.
-    pub max_torque_rate: Option<f64>,
     /// The behaviour the controller started with.
     pub behaviour: BehaviourSpec,
     /// The behaviour files of the run.
@@ -142,17 +126,8 @@ impl RecordingMeta {
                 Backend::External => "external",
             }
             .to_string(),
-            rate: config.rate,
+            timings: config.timings(),
             period_ns: period_ns(config.rate),
-            publish_rate: config.publish_rate,
-            telemetry_rate: config.telemetry_rate,
-            goal_timeout: config.goal_timeout.as_secs_f64(),
-            state_timeout: config.state_timeout.as_secs_f64(),
-            blend_time: config.blend_time.as_secs_f64(),
-            shutdown_ramp: config.shutdown_ramp.as_secs_f64(),
-            hold_damping: config.hold_damping,
-            deadline_event_interval: config.deadline_event_interval.as_secs_f64(),
-            max_torque_rate: config.max_torque_rate,
             behaviour: config.behaviour.clone(),
             behaviour_files: record
                 .behaviour_files
@@ -172,7 +147,7 @@ impl RecordingMeta {
             ("robot".into(), self.robot.clone()),
             ("urdf_sha256".into(), self.urdf_sha256.clone()),
             ("collision_sha256".into(), self.collision_sha256.clone()),
-            ("rate".into(), self.rate.to_string()),
+            ("rate".into(), self.timings.rate.to_string()),
         ]);
         metadata.insert(
             "recording".into(),

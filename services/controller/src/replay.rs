@@ -345,17 +345,7 @@ fn rebuild(meta: &RecordingMeta, robot_dir: Option<&Path>) -> ControllerConfig {
     let robot = Id::new(&meta.robot).unwrap_or_else(|_| Id::new("robot").expect("an id"));
     let dir = robot_dir.map_or_else(|| PathBuf::from(&meta.robot_dir), Path::to_path_buf);
     let mut config = ControllerConfig::new(robot, dir, meta.behaviour.clone());
-    let secs = std::time::Duration::from_secs_f64;
-    config.rate = meta.rate;
-    config.publish_rate = meta.publish_rate;
-    config.telemetry_rate = meta.telemetry_rate;
-    config.goal_timeout = secs(meta.goal_timeout);
-    config.state_timeout = secs(meta.state_timeout);
-    config.blend_time = secs(meta.blend_time);
-    config.shutdown_ramp = secs(meta.shutdown_ramp);
-    config.hold_damping = meta.hold_damping;
-    config.deadline_event_interval = secs(meta.deadline_event_interval);
-    config.max_torque_rate = meta.max_torque_rate;
+    config.set_timings(&meta.timings);
     config.backend = match meta.backend.as_str() {
         "external" => Backend::External,
         _ => Backend::InProcess {

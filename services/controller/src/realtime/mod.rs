@@ -226,17 +226,8 @@ fn in_process(
 
 fn settings(config: &ControllerConfig, clock: Clock) -> LoopSettings {
     LoopSettings {
-        rate: config.rate,
         clock,
-        publish_rate: config.publish_rate,
-        telemetry_rate: config.telemetry_rate,
-        goal_timeout: config.goal_timeout.as_secs_f64(),
-        state_timeout: config.state_timeout.as_secs_f64(),
-        blend_time: config.blend_time.as_secs_f64(),
-        shutdown_ramp: config.shutdown_ramp.as_secs_f64(),
-        hold_damping: config.hold_damping,
-        deadline_event_interval: config.deadline_event_interval.as_secs_f64(),
-        max_torque_rate: config.max_torque_rate,
+        timings: config.timings(),
     }
 }
 

@@ -18,7 +18,7 @@ use super::messages::{
     Back, CommandOut, Consumed, Input, LoopEvent, MAX_NV, NO_SEQ, Out, Output, StateSample, Tap,
 };
 use super::{INPUT_CAPACITY, Shared};
-use crate::config::{Clock, FaultDrill};
+use crate::config::{Clock, FaultDrill, LoopTimings};
 use crate::stats::{Histogram, LoopStats};
 
 /// Reserved-lane inputs applied per cycle at most (the rest wait for the
@@ -185,20 +185,10 @@ pub(crate) struct LoopRings {
     pub taps: Option<Producer<Tap>>,
 }
 
-/// Settings of the loop, in loop units.
+/// Settings of the loop: its clock, rates and timings.
 pub(crate) struct LoopSettings {
-    pub rate: f64,
     pub clock: Clock,
-    pub publish_rate: f64,
-    pub telemetry_rate: f64,
-    pub goal_timeout: f64,
-    pub state_timeout: f64,
-    pub blend_time: f64,
-    pub shutdown_ramp: f64,
-    pub hold_damping: f64,
-    pub deadline_event_interval: f64,
-    /// Largest change of a commanded torque per second (N m/s), if limited.
-    pub max_torque_rate: Option<f64>,
+    pub timings: LoopTimings,
 }
 
 /// How [`RtLoop::run`] ended.
@@ -319,8 +309,8 @@ impl RtLoop {
         let model = built.controller.model();
         let (nq, nv) = (model.nq, model.nv);
         let floating = model.is_floating();
-        let period = 1.0 / settings.rate;
-        let every = |hz: f64| ((settings.rate / hz).round() as u64).max(1);
+        let period = 1.0 / settings.timings.rate;
+        let every = |hz: f64| ((settings.timings.rate / hz).round() as u64).max(1);
         let now = Instant::now();
         let first = if floating { 6 } else { 0 };
         let mut effort = [f64::INFINITY; MAX_NV];
@@ -330,7 +320,7 @@ impl RtLoop {
         RtLoop {
             robot,
             rings,
-            hierarchies: Switcher::new(built, settings.blend_time),
+            hierarchies: Switcher::new(built, settings.timings.blend_time),
             period,
             floating,
             nv,
@@ -347,8 +337,8 @@ impl RtLoop {
             obstacles_applied: 0,
             loop_time: 0.0,
             cycle: 0,
-            publish_every: every(settings.publish_rate),
-            telemetry_every: every(settings.telemetry_rate),
+            publish_every: every(settings.timings.publish_rate),
+            telemetry_every: every(settings.timings.telemetry_rate),
             compute: Histogram::new(),
             jitter: Histogram::new(),
             latency: Histogram::new(),
@@ -363,7 +353,8 @@ impl RtLoop {
             dropped_outputs: 0,
             shared,
             ramp: None,
-            ramp_cycles: ((settings.shutdown_ramp * settings.rate).round() as u64).max(1),
+            ramp_cycles: ((settings.timings.shutdown_ramp * settings.timings.rate).round() as u64)
+                .max(1),
             settings,
             stopped: false,
             failure: None,
@@ -509,7 +500,9 @@ impl RtLoop {
         let period_ns = (self.period * 1e9) as u64;
         if compute > period_ns {
             self.deadline_misses += 1;
-            if self.loop_time - self.last_deadline_event >= self.settings.deadline_event_interval {
+            if self.loop_time - self.last_deadline_event
+                >= self.settings.timings.deadline_event_interval
+            {
                 self.last_deadline_event = self.loop_time;
                 self.emit(LoopEvent::DeadlineMiss {
                     cycle: self.cycle,
@@ -561,7 +554,7 @@ impl RtLoop {
             }
         } else if self.have_state
             && !self.state_tripped
-            && self.loop_time - self.last_state_time > self.settings.state_timeout
+            && self.loop_time - self.last_state_time > self.settings.timings.state_timeout
         {
             self.state_tripped = true;
             self.emit(LoopEvent::StateWatchdog {
@@ -811,7 +804,11 @@ impl RtLoop {
 
     /// Continuous goal streams silent past the timeout hold where they are.
     fn goal_watchdog(&mut self) {
-        let (now, timeout, stamp) = (self.loop_time, self.settings.goal_timeout, self.state.stamp);
+        let (now, timeout, stamp) = (
+            self.loop_time,
+            self.settings.timings.goal_timeout,
+            self.state.stamp,
+        );
         let cycle = self.cycle;
         let b = self.hierarchies.target_mut();
         for i in 0..b.continuous.len() {
@@ -839,7 +836,7 @@ impl RtLoop {
         let first = if self.floating { 6 } else { 0 };
         let na = self.nv - first;
         for i in 0..na {
-            self.tau[i] = -self.settings.hold_damping * self.state.v[first + i];
+            self.tau[i] = -self.settings.timings.hold_damping * self.state.v[first + i];
         }
         saturate(&mut self.tau[..na], &self.effort[..na]);
     }
@@ -859,7 +856,7 @@ impl RtLoop {
         let first = if self.floating { 6 } else { 0 };
         let w = ((k + 1) as f64 / self.ramp_cycles as f64).min(1.0);
         for i in 0..self.nv - first {
-            let hold = -self.settings.hold_damping * self.state.v[first + i];
+            let hold = -self.settings.timings.hold_damping * self.state.v[first + i];
             self.tau[i] = (1.0 - w) * self.tau[i] + w * hold;
         }
         let na = self.nv - first;
@@ -906,7 +903,7 @@ impl RtLoop {
                 (!damping && (self.fresh || self.ramp.is_some()), damping)
             }
         };
-        if let Some(rate) = self.settings.max_torque_rate {
+        if let Some(rate) = self.settings.timings.max_torque_rate {
             if torque {
                 if self.slewing {
                     slew(
@@ -1004,7 +1001,7 @@ impl RtLoop {
     pub fn stats(&self) -> LoopStats {
         LoopStats {
             stamp: self.state.stamp,
-            rate: self.settings.rate,
+            rate: self.settings.timings.rate,
             cycles: self.cycle,
             compute_median_ns: self.compute.quantile(0.5),
             compute_p99_ns: self.compute.quantile(0.99),
