@@ -502,19 +502,36 @@ fn listed(list: &serde_json::Value, p: &str) -> serde_json::Value {
 
 /// Issue #17: `GET .../primitives` says which goal is in force. Under
 /// `stand` the centre of mass and the posture hold where the robot stood
-/// at activation (the behaviour gives them no goal and none was sent), so
-/// `goal_in_force` has no position or posture for them, whatever the
-/// listing's `info.goal` reads; a goal sent over HTTP is then in force.
-/// Each primitive carries the feasibility threshold.
+/// at activation (the behaviour gives them no goal and none was sent):
+/// the controller reports those held goals, not the kind's default (a CoM
+/// at `[0, 0, 0]`, a posture of zeros); a goal sent over HTTP is then in
+/// force. Each primitive carries the feasibility threshold.
 #[tokio::test(flavor = "multi_thread")]
-async fn the_listing_reports_the_goal_in_force_and_none_for_a_goal_held_since_activation() {
+async fn the_listing_reports_the_goal_in_force_including_the_goals_held_since_activation() {
     let system = System::start(&repo_robots(), &["jvrc1"]).await;
-    let (status, list) = system.get_json("/v1/robots/jvrc1/primitives").await;
-    assert_eq!(status, 200, "{list}");
+    // Until the first cycle the held goals are not known yet.
+    let list = within("the goals of the first cycle", async {
+        loop {
+            let (status, list) = system.get_json("/v1/robots/jvrc1/primitives").await;
+            assert_eq!(status, 200, "{list}");
+            if listed(&list, "com")["goal_in_force"]["position"][2].as_f64() > Some(0.5) {
+                return list;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+        }
+    })
+    .await;
     let com = listed(&list, "com");
-    assert!(com["info"]["goal"]["position"].is_array(), "{com}");
-    assert_eq!(com["goal_in_force"], json!({}), "{com}");
-    assert_eq!(listed(&list, "posture")["goal_in_force"], json!({}));
+    assert_eq!(
+        com["goal_in_force"]["position"],
+        com["info"]["goal"]["position"]
+    );
+    let posture = listed(&list, "posture")["goal_in_force"]["posture"].clone();
+    let bent = posture.as_array().unwrap().iter();
+    assert!(
+        bent.filter(|x| x.as_f64().unwrap().abs() > 0.1).count() > 0,
+        "{posture}"
+    );
     let threshold = strata_control::Options::default().feasibility_threshold;
     assert_eq!(com["threshold"], json!(threshold));
 

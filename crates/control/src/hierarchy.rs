@@ -217,6 +217,19 @@ impl Primitive {
     pub fn goal_posture(&self) -> &[f64] {
         &self.goal_posture
     }
+    /// Whether its position goal is set: given (by the behaviour or a
+    /// goal), or held from the state of the first cycle.
+    pub fn has_goal_position(&self) -> bool {
+        self.has_goal_position
+    }
+    /// Whether its orientation goal is set (as [`Self::has_goal_position`]).
+    pub fn has_goal_orientation(&self) -> bool {
+        self.has_goal_orientation
+    }
+    /// Whether its posture goal is set (as [`Self::has_goal_position`]).
+    pub fn has_goal_posture(&self) -> bool {
+        self.has_goal_posture
+    }
     /// Whether the primitive is enabled (its blend target).
     pub fn enabled(&self) -> bool {
         self.blend.target

@@ -30,6 +30,49 @@ async fn the_primitives_listing_names_every_primitive_with_its_kind_and_level() 
     handle.shutdown().await;
 }
 
+/// Issue 17: a task given no goal holds where the robot was at the first
+/// cycle, and the listing says so, not the kind's default (the CoM at
+/// `[0, 0, 0]`, a posture of zeros).
+#[tokio::test(flavor = "multi_thread")]
+async fn the_listing_shows_the_goals_held_from_the_first_cycle_not_the_defaults() {
+    let (a, b) = pair().await;
+    let states = subscribe(&b, keys::every_primitive(&robot(), PrimitiveTopic::State)).await;
+    let handle = within(strata_controller::start(a.clone(), sim_config()))
+        .await
+        .unwrap();
+    wait_alive(&b).await;
+    let com: PrimitiveStateMsg = next_where(&states, |s: &PrimitiveStateMsg| s.name == "com").await;
+    let hand: PrimitiveStateMsg =
+        next_where(&states, |s: &PrimitiveStateMsg| s.name == "right_hand").await;
+    drop(states);
+    let body = get(&b, &keys::primitives(&robot()), None).await.unwrap();
+    let list: Vec<PrimitiveInfo> = from_json_slice(&body).unwrap();
+    let goal = |name: &str| list.iter().find(|p| p.name == name).unwrap().goal.clone();
+    for (name, state) in [("com", &com), ("right_hand", &hand)] {
+        let held = goal(name).position.unwrap();
+        assert!(
+            held[2] > 0.5,
+            "{name}: goal {held:?} is not above the ground"
+        );
+        // The rows are the controlled axes: x and y of the CoM, all of the hand.
+        let off = (state.position.iter().enumerate())
+            .map(|(k, x)| (held[k] - x).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(
+            off < 0.01,
+            "{name}: goal {held:?} is {off} m from {:?}",
+            state.position
+        );
+    }
+    let posture = goal("posture").posture.unwrap();
+    assert!(
+        posture.iter().any(|x| x.abs() > 0.1),
+        "the posture goal is the zero default: {posture:?}"
+    );
+    handle.shutdown().await;
+}
+
 #[tokio::test(flavor = "multi_thread")]
 async fn a_second_controller_for_a_robot_that_is_alive_is_refused_and_the_first_runs_on() {
     let (first, _a, b) = controller(sim_config()).await;
@@ -356,6 +399,21 @@ async fn a_silent_continuous_goal_stream_trips_the_watchdog_and_the_hand_holds()
     let held: PrimitiveStateMsg =
         next_where(&states, |t: &PrimitiveStateMsg| t.stamp > stamp + 0.2).await;
     assert!(held.error < 0.05, "error {} while holding", held.error);
+    // The listing shows the held goal, not the stream's last target.
+    drop(states);
+    let body = get(&b, &keys::primitives(&robot()), None).await.unwrap();
+    let list: Vec<PrimitiveInfo> = from_json_slice(&body).unwrap();
+    let listed = list.iter().find(|p| p.name == "right_hand").unwrap();
+    let listed = listed.goal.position.unwrap();
+    let off = (0..3)
+        .map(|k| (listed[k] - held.position[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        off < 0.05,
+        "listed goal {listed:?}, hand at {:?}",
+        held.position
+    );
     handle.shutdown().await;
 }
 

@@ -203,6 +203,7 @@ pub(crate) async fn list_primitives(
                 if let Some(sent) = sent {
                     goal_in_force = merge(goal_in_force, sent);
                 }
+                let goal_in_force = merge(goal_in_force, &info.goal);
                 PrimitiveView {
                     state: track.and_then(|t| t.state.clone()),
                     info,

@@ -66,14 +66,12 @@ pub struct PrimitiveView {
     /// Its latest state publication (none yet: `null`).
     #[schema(value_type = Option<PrimitiveStateSchema>)]
     pub state: Option<PrimitiveStateMsg>,
-    /// The goal in force as far as the supervisor can tell: the active
-    /// behaviour's goal for the primitive, merged with every goal sent on
-    /// its `goal` key since the activation (by any client) and every goal
-    /// of a policy. A field the primitive's kind has (as in `info.goal`)
-    /// but this lacks is not known: the controller holds where the robot
-    /// was at the activation (and does not publish it; `info.goal` then
-    /// shows the kind's default), or the goal was sent before this
-    /// supervisor started.
+    /// The goal in force: the position, orientation and posture the
+    /// controller tracks (`info.goal`: given, sent, or held where the robot
+    /// was at the activation's first cycle), with the other fields
+    /// (velocity, acceleration, force) of the active behaviour's goal for
+    /// the primitive merged with every goal sent on its `goal` key since
+    /// the activation (by any client) and every goal of a policy.
     #[schema(value_type = GoalSchema)]
     pub goal_in_force: GoalMsg,
     /// The margin below which it is infeasible: the active behaviour's

@@ -43,6 +43,8 @@ pub struct Built {
     /// The host's number of the behaviour input that brought it
     /// ([`NO_SEQ`] for the first behaviour).
     pub(crate) seq: u64,
+    /// Whether the host has been told the goals of its first cycle.
+    pub(crate) announced: bool,
 }
 
 impl Switched for Built {
@@ -97,6 +99,7 @@ impl Built {
             last_goal: vec![0.0; n],
             slots: Arc::new(Slots::new(n)),
             seq: NO_SEQ,
+            announced: false,
         }
     }
 

@@ -34,7 +34,8 @@ use tokio::sync::oneshot;
 
 use super::built::Built;
 use super::messages::{
-    Action, Back, CommandOut, Input, LoopEvent, NO_SEQ, Out, Output, ReadBuf, StateSample, Tap,
+    Action, Back, CommandOut, HeldGoal, Input, LoopEvent, NO_SEQ, Out, Output, ReadBuf,
+    StateSample, Tap,
 };
 use super::slots::{GainsValue, GoalValue, Slots, merge_goal};
 use super::{LANE_RESERVE, Shared};
@@ -935,6 +936,16 @@ impl Host {
                         sink.put(&key, payload);
                     }
                 }
+                Output::Held {
+                    generation,
+                    index,
+                    goal,
+                    unset_only,
+                } => {
+                    if generation == self.active.generation {
+                        self.adopt_held(index, &goal, unset_only);
+                    }
+                }
                 Output::Event(LoopEvent::Stale {
                     generation, index, ..
                 }) => {
@@ -986,6 +997,31 @@ impl Host {
                     });
                 }
             }
+        }
+    }
+
+    /// Takes into the active behaviour's validator (what the listing
+    /// shows) a goal the loop set: with `unset_only`, only the fields still
+    /// unset there, since a goal accepted since then is newer.
+    fn adopt_held(&mut self, index: usize, held: &HeldGoal, unset_only: bool) {
+        let v = &mut self.active.validator;
+        let p = &v.primitives()[index];
+        let keep = |set: bool| !unset_only || !set;
+        let goal = Goal {
+            position: held.position.filter(|_| keep(p.has_goal_position())),
+            orientation: held.orientation.filter(|_| keep(p.has_goal_orientation())),
+            posture: held
+                .posture()
+                .filter(|_| keep(p.has_goal_posture()))
+                .map(<[f64]>::to_vec),
+            ..Goal::default()
+        };
+        if goal == Goal::default() {
+            return;
+        }
+        let name = p.name.clone();
+        if let Err(e) = v.set_goal(&name, &goal) {
+            tracing::debug!(primitive = %name, error = %e, "a goal the loop holds is outside the listing's bounds");
         }
     }
 

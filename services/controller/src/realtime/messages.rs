@@ -6,7 +6,10 @@
 
 use std::time::Instant;
 
-use strata_control::{CycleError, Goal, MAX_LEVEL_ROWS, MAX_OBSTACLES, PrimitiveState, Shape};
+use strata_control::{
+    CycleError, Goal, MAX_LEVEL_ROWS, MAX_OBSTACLES, Primitive, PrimitiveKind, PrimitiveState,
+    Shape,
+};
 use strata_model::spatial::Vec3;
 
 use super::built::Built;
@@ -54,6 +57,54 @@ impl StateSample {
     /// `v`.
     pub fn v(&self) -> &[f64] {
         &self.v[..self.nv]
+    }
+}
+
+/// A task's or posture's goal as the loop set it, fixed size.
+#[derive(Clone, Copy, Debug)]
+pub struct HeldGoal {
+    /// Frame point or centre of mass (m).
+    pub position: Option<[f64; 3]>,
+    /// Unit quaternion `[x, y, z, w]`.
+    pub orientation: Option<[f64; 4]>,
+    /// Posture: how many joints `posture` holds (0: none).
+    pub joints: usize,
+    /// Posture: `posture[..joints]`.
+    pub posture: [f64; MAX_NV],
+}
+
+impl HeldGoal {
+    /// The goal of `p`: the fields its kind has (position, orientation,
+    /// posture), none for a support or a constraint.
+    pub(crate) fn of(p: &Primitive) -> Option<Self> {
+        let mut held = HeldGoal {
+            position: None,
+            orientation: None,
+            joints: 0,
+            posture: [0.0; MAX_NV],
+        };
+        match p.kind {
+            PrimitiveKind::Position { .. } | PrimitiveKind::CenterOfMass { .. } => {
+                held.position = Some(p.goal_position());
+            }
+            PrimitiveKind::Orientation { .. } => held.orientation = Some(p.goal_orientation()),
+            PrimitiveKind::Pose { .. } => {
+                held.position = Some(p.goal_position());
+                held.orientation = Some(p.goal_orientation());
+            }
+            PrimitiveKind::JointPosture { .. } => {
+                let posture = p.goal_posture();
+                held.joints = posture.len();
+                held.posture[..posture.len()].copy_from_slice(posture);
+            }
+            _ => return None,
+        }
+        Some(held)
+    }
+
+    /// The posture goal, if it has one.
+    pub fn posture(&self) -> Option<&[f64]> {
+        (self.joints > 0).then(|| &self.posture[..self.joints])
     }
 }
 
@@ -245,6 +296,16 @@ pub(crate) enum Output {
         index: usize,
         stamp: f64,
         state: PrimitiveState,
+    },
+    /// Goals the loop set itself, for the host's listing: after a
+    /// hierarchy's first cycle the goals it tracks (`unset_only`: those the
+    /// behaviour and the goals so far left unset hold the first state), or
+    /// the goal watchdog's hold (replacing the goal).
+    Held {
+        generation: u64,
+        index: usize,
+        goal: HeldGoal,
+        unset_only: bool,
     },
     Event(LoopEvent),
     Stats(crate::LoopStats),

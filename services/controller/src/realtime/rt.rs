@@ -15,7 +15,8 @@ use strata_sim::Simulator;
 
 use super::built::Built;
 use super::messages::{
-    Back, CommandOut, Consumed, Input, LoopEvent, MAX_NV, NO_SEQ, Out, Output, StateSample, Tap,
+    Back, CommandOut, Consumed, HeldGoal, Input, LoopEvent, MAX_NV, NO_SEQ, Out, Output,
+    StateSample, Tap,
 };
 use super::{INPUT_CAPACITY, Shared};
 use crate::config::{Clock, FaultDrill, LoopTimings};
@@ -66,8 +67,9 @@ fn by_generation(h: &mut Hierarchies, generation: u64) -> Option<&mut Built> {
 }
 
 /// The room in the output ring a cycle may need: a state of every
-/// primitive of two hierarchies, and events.
-const CYCLE_OUTPUTS: usize = 2 * MAX_PRIMITIVES + 32;
+/// primitive of two hierarchies, the goals of a hierarchy's first cycle,
+/// and events.
+const CYCLE_OUTPUTS: usize = 3 * MAX_PRIMITIVES + 32;
 
 /// The longest the simulated clock waits for the host before a cycle.
 const HOST_WAIT: Duration = Duration::from_secs(1);
@@ -760,6 +762,7 @@ impl RtLoop {
                 }
                 self.applied = 0;
                 self.cycle_events();
+                self.announce_goals();
             }
             Err(error) => {
                 self.hold_torques();
@@ -802,6 +805,33 @@ impl RtLoop {
         }
     }
 
+    /// After the first cycle of the hierarchy blending in (or running),
+    /// tells the host the goals it tracks: the listing then shows the goal
+    /// held where the robot was, not the kind's default.
+    fn announce_goals(&mut self) {
+        let cycle = self.cycle;
+        let b = self.hierarchies.target_mut();
+        if b.announced {
+            return;
+        }
+        b.announced = true;
+        for (index, p) in b.controller.primitives().iter().enumerate() {
+            if let Some(goal) = HeldGoal::of(p) {
+                let output = Output::Held {
+                    generation: b.generation,
+                    index,
+                    goal,
+                    unset_only: true,
+                };
+                send(
+                    &mut self.rings.outputs,
+                    &mut self.dropped_outputs,
+                    Out { cycle, output },
+                );
+            }
+        }
+    }
+
     /// Continuous goal streams silent past the timeout hold where they are.
     fn goal_watchdog(&mut self) {
         let (now, timeout, stamp) = (
@@ -814,7 +844,21 @@ impl RtLoop {
         for i in 0..b.continuous.len() {
             if b.continuous[i] && now - b.last_goal[i] > timeout {
                 b.continuous[i] = false;
-                b.hold(i);
+                if b.hold(i)
+                    && let Some(goal) = HeldGoal::of(&b.controller.primitives()[i])
+                {
+                    let output = Output::Held {
+                        generation: b.generation,
+                        index: i,
+                        goal,
+                        unset_only: false,
+                    };
+                    send(
+                        &mut self.rings.outputs,
+                        &mut self.dropped_outputs,
+                        Out { cycle, output },
+                    );
+                }
                 let e = LoopEvent::GoalWatchdog {
                     generation: b.generation,
                     index: i,
