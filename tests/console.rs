@@ -15,6 +15,10 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use common::*;
+use fantoccini::actions::{
+    InputSource, KeyAction, KeyActions, MOUSE_BUTTON_LEFT, MouseActions, PointerAction,
+};
+use fantoccini::key::Key;
 use fantoccini::{Client, ClientBuilder, Locator};
 use serde_json::{Value, json};
 use strata_schemas::EventMsg;
@@ -298,14 +302,22 @@ async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_b
     );
     let lock = page.find(Locator::Id("lock-state")).await.unwrap();
     assert!(lock.text().await.unwrap().contains("read-only"));
+    let (links, capsules) = body_drawn(&page).await;
+    let (_, body) = system.get_json("/v1/robots/jvrc1/body").await;
+    assert_eq!(links, body["links"].as_array().unwrap().len() as u64);
+    assert_eq!(capsules, body["capsules"].as_array().unwrap().len() as u64);
+    assert!(capsules > 0, "{body}");
     let log = driver.console(&page).await;
     assert!(errors(&log).is_empty(), "console errors at load: {log:?}");
     screenshot(&page, "1-stand-read-only").await;
 
-    // 2. The token unlocks the controls.
-    let field = page.find(Locator::Id("token")).await.unwrap();
+    // 2. The token unlocks the controls, from the keyboard alone: Tab to
+    // the field, type, Tab to the button, Enter.
+    tab_to(&page, "token").await;
+    let field = page.active_element().await.unwrap();
     field.send_keys(TOKEN).await.unwrap();
-    click(&page, "token-save").await;
+    tab_to(&page, "token-save").await;
+    press(&page, Key::Enter).await;
     wait_for(
         &page,
         "the controls unlocked",
@@ -363,7 +375,104 @@ async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_b
         "return document.getElementById('done').textContent.includes(\"gains of 'right_hand' set\");",
     )
     .await;
+    // Dragging the hand's goal ring in the front view moves its goal in y
+    // and z by what the mouse moved, and leaves x.
+    let before = hand_goal(&system).await;
+    let (dx, dy) = (-20.0, -20.0);
+    let metres_per_px = drag_goal_ring(&page, dx, dy).await;
+    let dragged = within("the dragged goal in force", async {
+        loop {
+            let g = hand_goal(&system).await;
+            if (g[1] - before[1]).abs() > 0.01 {
+                return g;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    })
+    .await;
+    let moved = [dragged[1] - before[1], dragged[2] - before[2]];
+    let expected = [dx * metres_per_px, -dy * metres_per_px];
+    for k in 0..2 {
+        assert!(
+            (moved[k] - expected[k]).abs() < 0.01,
+            "dragged by {moved:?} m, the mouse moved {expected:?} m"
+        );
+    }
+    assert!(
+        (dragged[0] - before[0]).abs() < 1e-6,
+        "{before:?} -> {dragged:?}"
+    );
+    let fields = page
+        .execute(
+            "return ['x', 'y', 'z'].map((a) => Number(document.getElementById('goal-' + a).value));",
+            vec![],
+        )
+        .await
+        .unwrap();
+    let fields: Vec<f64> = serde_json::from_value(fields).unwrap();
+    for k in 0..3 {
+        assert!(
+            (fields[k] - dragged[k]).abs() < 1e-3,
+            "fields {fields:?}, goal {dragged:?}"
+        );
+    }
+    screenshot(&page, "3a-goal-dragged").await;
+
+    // An obstacle put on Zenoh is drawn with the clearance the obstacle
+    // constraint measures.
     let keys = RobotKeys::new("jvrc1");
+    let sphere = [dragged[0], dragged[1] - 0.35, dragged[2]];
+    system
+        .put(
+            &keys.obstacles(),
+            &json!([{ "type": "sphere", "center": sphere, "radius": 0.05 }]),
+        )
+        .await;
+    wait_for(
+        &page,
+        "the obstacle and its clearance",
+        "return document.querySelectorAll('#view-front circle.obstacle').length === 1
+           && document.getElementById('clearance').dataset.clearance !== '';",
+    )
+    .await;
+    // The arm still moves to the dragged goal: the page and the API agree
+    // once it has settled.
+    let (shown, measured) = within("the page's clearance to match the constraint's", async {
+        loop {
+            let shown = page
+                .execute(
+                    "return Number(document.getElementById('clearance').dataset.clearance);",
+                    vec![],
+                )
+                .await
+                .unwrap()
+                .as_f64()
+                .unwrap();
+            let (_, list) = system.get_json("/v1/robots/jvrc1/primitives").await;
+            let constraint = list
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|p| p["info"]["kind"]["type"] == "obstacles")
+                .unwrap()
+                .clone();
+            let measured = constraint["state"]["distance"].as_f64().unwrap();
+            if (shown - measured).abs() < 0.002 {
+                return (shown, measured);
+            }
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    })
+    .await;
+    // Beyond `reach`'s 50 mm safety distance: the arm is left alone.
+    assert!(
+        measured > 0.05,
+        "the page shows {shown} m, the constraint {measured} m"
+    );
+    show(&page, "#view-panel").await;
+    screenshot(&page, "3b-obstacle-clearance").await;
+    system.put(&keys.obstacles(), &json!([])).await;
+
     let events = system.events(&keys.events()).await;
     let target = [start[0] + 1.5, start[1] - 0.5, start[2] + 0.3];
     for (axis, v) in ["x", "y", "z"].iter().zip(target) {
@@ -527,6 +636,94 @@ async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_b
         .collect();
     assert!(unexpected.is_empty(), "console errors: {log:?}");
     page.close().await.unwrap();
+}
+
+/// Presses `key` on the keyboard (wherever the focus is).
+async fn press(page: &Client, key: Key) {
+    let keys = KeyActions::new("keyboard".into())
+        .then(KeyAction::Down { value: key.into() })
+        .then(KeyAction::Up { value: key.into() });
+    page.perform_actions(keys).await.unwrap();
+}
+
+/// Presses Tab until the element with id `id` has the focus: it is
+/// reachable from the keyboard, in the page's order.
+async fn tab_to(page: &Client, id: &str) {
+    let focused = "return document.activeElement ? document.activeElement.id : null;";
+    for _ in 0..80 {
+        if page.execute(focused, vec![]).await.unwrap() == json!(id) {
+            return;
+        }
+        press(page, Key::Tab).await;
+    }
+    screenshot(page, "failed").await;
+    panic!("#{id} was not reached with Tab in 80 presses (screenshot failed.png)");
+}
+
+/// The body the page draws: links, capsules and, once the controller
+/// has had a state, in both views.
+async fn body_drawn(page: &Client) -> (u64, u64) {
+    let v = wait_for(
+        page,
+        "the robot's links and capsules in both views",
+        "const n = (v, c) => document.querySelectorAll(`#view-${v} .${c}`).length;
+         return n('front', 'link') > 0 && n('side', 'capsule') > 0
+           ? [n('front', 'link'), n('front', 'capsule')] : null;",
+    )
+    .await;
+    serde_json::from_value(v).unwrap()
+}
+
+/// Drags the selected task's goal ring in the front view by `(dx, dy)`
+/// pixels with the mouse, and answers the page's world metres per pixel.
+/// The views are redrawn every 100 ms until the ring is grabbed, so the
+/// mouse goes to where the ring is, not to an element that may be gone.
+async fn drag_goal_ring(page: &Client, dx: f64, dy: f64) -> f64 {
+    show(page, "#view-panel").await;
+    let at = wait_for(
+        page,
+        "the goal ring to drag",
+        "const ring = document.querySelector('#view-front circle.goal.draggable');
+         if (!ring) return null;
+         const r = ring.getBoundingClientRect();
+         const view = document.getElementById('view-front').getBoundingClientRect();
+         return [r.x + r.width / 2, r.y + r.height / 2, 2 / view.width];",
+    )
+    .await;
+    let [x, y, metres_per_px]: [f64; 3] = serde_json::from_value(at).unwrap();
+    let step = |x: f64, y: f64| PointerAction::MoveBy {
+        duration: Some(Duration::from_millis(50)),
+        x,
+        y,
+    };
+    let mouse = MouseActions::new("mouse".into())
+        .then(PointerAction::MoveTo {
+            duration: None,
+            x: x.round(),
+            y: y.round(),
+        })
+        .then(PointerAction::Down {
+            button: MOUSE_BUTTON_LEFT,
+        })
+        .then(step(dx / 2.0, dy / 2.0))
+        .then(step(dx / 2.0, dy / 2.0))
+        .then(PointerAction::Up {
+            button: MOUSE_BUTTON_LEFT,
+        });
+    page.perform_actions(mouse).await.unwrap();
+    metres_per_px
+}
+
+/// The right hand's goal in force, as the API lists it.
+async fn hand_goal(system: &System) -> [f64; 3] {
+    let (_, list) = system.get_json("/v1/robots/jvrc1/primitives").await;
+    let hand = list
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["info"]["name"] == "right_hand")
+        .unwrap();
+    serde_json::from_value(hand["goal_in_force"]["position"].clone()).unwrap()
 }
 
 async fn flag_of_page(page: &Client, primitive: &str) -> String {

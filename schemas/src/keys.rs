@@ -10,6 +10,7 @@
 //! strata/<robot>/primitives/<p>/goal            subscribed         (GoalMsg)
 //! strata/<robot>/primitives/<p>/gains           subscribed         (GainsMsg)
 //! strata/<robot>/behaviour                      query              (BehaviourSpec)
+//! strata/<robot>/body                           query              (BodyMsg)
 //! strata/<robot>/events                         events             (EventMsg)
 //! strata/<robot>/telemetry                      loop statistics    (TelemetryMsg)
 //! strata/<robot>/obstacles                      subscribed         (Vec<ShapeMsg>)
@@ -107,11 +108,14 @@ pub enum RobotTopic {
     Obstacles,
     /// `actions`: queryable; the supervisor's policy goals.
     Actions,
+    /// `body`: queryable; link frames, collision capsules and obstacles
+    /// in the world.
+    Body,
 }
 
 impl RobotTopic {
     /// Every robot-level topic.
-    pub const ALL: [RobotTopic; 10] = [
+    pub const ALL: [RobotTopic; 11] = [
         RobotTopic::State,
         RobotTopic::Command,
         RobotTopic::Primitives,
@@ -122,6 +126,7 @@ impl RobotTopic {
         RobotTopic::Telemetry,
         RobotTopic::Obstacles,
         RobotTopic::Actions,
+        RobotTopic::Body,
     ];
     /// The key chunk.
     pub fn as_str(self) -> &'static str {
@@ -136,6 +141,7 @@ impl RobotTopic {
             RobotTopic::Telemetry => "telemetry",
             RobotTopic::Obstacles => "obstacles",
             RobotTopic::Actions => "actions",
+            RobotTopic::Body => "body",
         }
     }
 }
@@ -353,6 +359,8 @@ robot_keys! {
     obstacles => Obstacles;
     /// `strata/<robot>/actions`.
     actions => Actions;
+    /// `strata/<robot>/body`.
+    body => Body;
 }
 
 primitive_keys! {

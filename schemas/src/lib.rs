@@ -26,6 +26,7 @@
 //! | `primitives/<p>/goal` | subscribed | [`GoalMsg`] |
 //! | `primitives/<p>/gains` | subscribed | [`GainsMsg`] |
 //! | `behaviour` | query | [`BehaviourSpec`] |
+//! | `body` | query | [`BodyMsg`]: link frames, collision capsules and obstacles in the world |
 //! | `events` | published | [`EventMsg`] |
 //! | `telemetry` | published | [`TelemetryMsg`] |
 //! | `obstacles` | subscribed | [`ObstaclesMsg`]: a JSON array of at most [`MAX_OBSTACLES`] [`ShapeMsg`] |
@@ -153,7 +154,9 @@ pub use goal::{GoalMsg, QUATERNION_TOLERANCE};
 pub use loop_stats::TelemetryMsg;
 pub use robot::{CommandMode, CommandMsg, ContactForceMsg, RobotStateMsg};
 pub use schema::{all_schemas, schema_files};
-pub use telemetry::{EffectiveMassMsg, JacobianMsg, PrimitiveInfo, PrimitiveStateMsg};
+pub use telemetry::{
+    BodyMsg, CapsuleMsg, EffectiveMassMsg, JacobianMsg, LinkMsg, PrimitiveInfo, PrimitiveStateMsg,
+};
 
 /// The wire's value rules and JSON path building, for the conversions that
 /// live beside the controller (`strata-behaviours`): every refusal there is

@@ -6,8 +6,9 @@ use schemars::{JsonSchema, Schema, SchemaGenerator, json_schema};
 use serde_json::Value;
 
 use crate::{
-    ActionMsg, BehaviourSpec, CommandMsg, EffectiveMassMsg, ErrorMsg, EventMsg, GainsMsg, GoalMsg,
-    JacobianMsg, ObstaclesMsg, PrimitiveInfo, PrimitiveStateMsg, RobotStateMsg, TelemetryMsg,
+    ActionMsg, BehaviourSpec, BodyMsg, CommandMsg, EffectiveMassMsg, ErrorMsg, EventMsg, GainsMsg,
+    GoalMsg, JacobianMsg, ObstaclesMsg, PrimitiveInfo, PrimitiveStateMsg, RobotStateMsg,
+    TelemetryMsg,
 };
 
 fn schema_of<T: JsonSchema>() -> Value {
@@ -21,6 +22,7 @@ pub fn all_schemas() -> Vec<(&'static str, Value)> {
     vec![
         ("actions", schema_of::<ActionMsg>()),
         ("behaviour", schema_of::<BehaviourSpec>()),
+        ("body", schema_of::<BodyMsg>()),
         ("command", schema_of::<CommandMsg>()),
         ("effective_mass", schema_of::<EffectiveMassMsg>()),
         ("error", schema_of::<ErrorMsg>()),

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::behaviour::{CategoryMsg, KindMsg, LawMsg};
 use crate::error::{WireError, code};
-use crate::{GainsMsg, GoalMsg};
+use crate::{GainsMsg, GoalMsg, ShapeMsg};
 
 /// `strata/<robot>/primitives/<p>/state`: one primitive's readouts of a cycle.
 ///
@@ -166,4 +166,56 @@ pub struct PrimitiveInfo {
     /// What can be written: `goal.<field>` on its `goal` key, `gains.<field>`
     /// on its `gains` key.
     pub writable: Vec<String>,
+}
+
+/// The `strata/<robot>/body` reply: where the robot and its world are, for
+/// a view of them (the operator console draws it). Link frames and
+/// collision capsules are placed by forward kinematics from the latest
+/// robot state the loop used (published at the publish rate).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct BodyMsg {
+    /// The stamp of that robot state (s, robot clock).
+    pub stamp: f64,
+    /// Every moving body's frame, in the model's order (a parent before
+    /// its children).
+    pub links: Vec<LinkMsg>,
+    /// Every capsule (and sphere) of the robot's collision model (none
+    /// without one).
+    pub capsules: Vec<CapsuleMsg>,
+    /// The world obstacles the controller avoids now: the behaviour's, or
+    /// the last list put on `obstacles`.
+    pub obstacles: Vec<ShapeMsg>,
+}
+
+/// One link frame of a [`BodyMsg`], world axes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LinkMsg {
+    /// The URDF link.
+    pub name: String,
+    /// Its parent link (none for the root).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parent: Option<String>,
+    /// Origin (m).
+    pub position: [f64; 3],
+    /// Orientation, unit quaternion `[x, y, z, w]`.
+    pub orientation: [f64; 4],
+}
+
+/// One collision capsule of a [`BodyMsg`]: the points within `radius` of
+/// the segment `a`-`b`, world coordinates.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CapsuleMsg {
+    /// Its name in the collision model.
+    pub name: String,
+    /// The link it is attached to.
+    pub link: String,
+    /// Segment start (m).
+    pub a: [f64; 3],
+    /// Segment end (m).
+    pub b: [f64; 3],
+    /// Radius (m).
+    pub radius: f64,
 }

@@ -5,7 +5,7 @@
 // event (a feasibility flip first of all) from `/v1/events` as it comes.
 
 import { Problem, followEvents, request, setToken, token } from "./api.js";
-import { draw, pointOf } from "./view.js";
+import { clearanceOf, draw, pointOf } from "./view.js";
 
 const POLL_MS = 100;
 const ROBOTS_MS = 1000;
@@ -22,6 +22,8 @@ const state = {
   robots: [],
   robot: null,
   primitives: [],
+  // `GET .../body`: link frames, capsules and obstacles (null while unknown).
+  body: null,
   // name -> [[Date.now(), margin], ...] over the last HISTORY_MS.
   history: new Map(),
   // name -> { feasible, stamp }: the newest flag from a state or an event.
@@ -227,8 +229,8 @@ function sparkline(points, threshold) {
 }
 
 // The goal in force and where the task is. A field the kind has but the
-// supervisor knows no value for is, as a rule, held where the robot was
-// when the behaviour became active (the controller does not publish it).
+// listing has no value for is not known yet: the controller has not run
+// the behaviour's first cycle, which holds such goals where the robot is.
 function goalText(p) {
   const known = p.goal_in_force;
   const parts = [];
@@ -238,9 +240,9 @@ function goalText(p) {
     }
     const v = known[field];
     if (field === "posture") {
-      parts.push(v ? `posture goal of ${v.length} joints` : "posture goal held since activation (not published)");
+      parts.push(v ? `posture goal of ${v.length} joints` : "posture goal not known yet");
     } else {
-      parts.push(v ? `${field} goal ${vec(v)}` : `${field} goal held since activation (not published)`);
+      parts.push(v ? `${field} goal ${vec(v)}` : `${field} goal not known yet`);
     }
   }
   // Angular rows read 0 (their error is the state's `error`): only points
@@ -337,19 +339,48 @@ function fillGoalFields() {
 }
 
 function renderViews() {
-  const onDrag = token() ? (goal) => sendGoal(goal) : null;
+  // A dragged goal also goes into the goal fields, which then say what was sent.
+  const onDrag = token()
+    ? (goal) => {
+      ["x", "y", "z"].forEach((a, i) => {
+        $(`goal-${a}`).value = goal[i].toFixed(3);
+      });
+      sendGoal(goal);
+    }
+    : null;
   const selected = $("goal-primitive").value;
-  draw($("view-front"), "front", state.primitives, selected, onDrag);
-  draw($("view-side"), "side", state.primitives, selected, onDrag);
+  draw($("view-front"), "front", state.primitives, state.body, selected, onDrag);
+  draw($("view-side"), "side", state.primitives, state.body, selected, onDrag);
+  const c = clearanceOf(state.primitives);
+  const n = state.body ? state.body.obstacles.length : 0;
+  const line = $("clearance");
+  line.dataset.clearance = c ? c.distance : "";
+  line.classList.toggle("infeasible", c !== null && c.distance < c.safety);
+  line.textContent = c
+    ? `obstacles: ${n}; smallest clearance ${(1000 * c.distance).toFixed(1)} mm, safety distance ${(1000 * c.safety).toFixed(1)} mm${c.distance < c.safety ? " (UNDER)" : ""}`
+    : `obstacles: ${n}; no clearance measured`;
+}
+
+// The body, or null while the controller has none (before its first state).
+async function readBody(robot) {
+  try {
+    return await request("GET", `/v1/robots/${encodeURIComponent(robot)}/body`);
+  } catch (e) {
+    return null;
+  }
 }
 
 async function poll() {
   const robot = state.robot;
   if (robot) {
     try {
-      const list = await request("GET", `/v1/robots/${encodeURIComponent(robot)}/primitives`);
+      const [list, body] = await Promise.all([
+        request("GET", `/v1/robots/${encodeURIComponent(robot)}/primitives`),
+        readBody(robot),
+      ]);
       if (robot === state.robot) {
         state.primitives = list;
+        state.body = body;
         const now = Date.now();
         for (const p of list) {
           if (!p.state) {

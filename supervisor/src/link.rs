@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use futures_util::FutureExt;
 use strata_schemas::keys::{self, Id, PrimitiveTopic, RobotTopic};
 use strata_schemas::{
-    ActionGoal, ActionMsg, BehaviourSpec, ControllerStatus, ErrorMsg, EventMsg, GoalMsg,
+    ActionGoal, ActionMsg, BehaviourSpec, BodyMsg, ControllerStatus, ErrorMsg, EventMsg, GoalMsg,
     MAX_ACTION_GOALS, PrimitiveInfo, PrimitiveStateMsg, TelemetryMsg, from_json_slice,
 };
 use tokio::sync::{mpsc, watch};
@@ -321,6 +321,25 @@ pub(crate) async fn primitives(
             ApiError::bad_gateway(&robot.id)
         }),
         Err(_) => Err(ApiError::bad_gateway(&robot.id)),
+    }
+}
+
+/// Where the robot's links, capsules and obstacles are (the controller's
+/// `body` reply); 503 with the controller's error before its first state.
+pub(crate) async fn body(state: &AppState, robot: &Robot) -> Result<BodyMsg, ApiError> {
+    require_alive(robot)?;
+    let key = keys::body(&id(&robot.id)?);
+    let timeout = state.config().query_timeout;
+    let replies = query(state, &robot.id, key, None, timeout).await?;
+    match first_reply(timeout, &robot.id, replies).await? {
+        Ok(bytes) => from_json_slice(&bytes).map_err(|e| {
+            tracing::warn!(robot = %robot.id, error = %e, "unreadable body reply");
+            ApiError::bad_gateway(&robot.id)
+        }),
+        Err(bytes) => Err(match from_json_slice::<ErrorMsg>(&bytes) {
+            Ok(msg) => ApiError::refused(axum::http::StatusCode::SERVICE_UNAVAILABLE, msg),
+            Err(_) => ApiError::bad_gateway(&robot.id),
+        }),
     }
 }
 

@@ -136,6 +136,35 @@ pub fn velocities(msgs: &[ShapeMsg]) -> Result<Vec<Vec3>, WireError> {
         .collect()
 }
 
+/// `shape` moving at `velocity` in its wire form: the inverse of
+/// [`ShapeMsgExt::to_shape`] (a velocity of zero is left out).
+pub fn shape_msg(shape: &Shape, velocity: Vec3) -> ShapeMsg {
+    let velocity = (velocity != Vec3::ZERO).then_some(velocity.0);
+    match *shape {
+        Shape::Sphere { center, radius } => ShapeMsg::Sphere {
+            center: center.0,
+            radius,
+            velocity,
+        },
+        Shape::Capsule { a, b, radius } => ShapeMsg::Capsule {
+            a: a.0,
+            b: b.0,
+            radius,
+            velocity,
+        },
+        Shape::Box {
+            center,
+            rotation,
+            half_extents,
+        } => ShapeMsg::Box {
+            center: center.0,
+            orientation: rotation.to_quaternion(),
+            half_extents: half_extents.0,
+            velocity,
+        },
+    }
+}
+
 /// A behaviour's obstacles are fixed: a velocity there is refused at
 /// `[i].velocity` (it belongs on the `obstacles` key).
 pub(crate) fn check_fixed(msgs: &[ShapeMsg]) -> Result<(), WireError> {
@@ -146,5 +175,42 @@ pub(crate) fn check_fixed(msgs: &[ShapeMsg]) -> Result<(), WireError> {
             format!("[{i}].velocity"),
             "a behaviour's obstacles are fixed; a moving obstacle's velocity goes on the obstacles key",
         )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_shape_written_back_to_the_wire_reads_as_the_same_shape_and_velocity() {
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        let msgs: Vec<ShapeMsg> = serde_json::from_str(
+            &format!(
+                r#"[{{"type":"sphere","center":[0.5,-0.3,1.0],"radius":0.1,"velocity":[0.0,0.3,0.0]}},
+                    {{"type":"capsule","a":[0.4,0.0,1.0],"b":[0.4,0.0,1.2],"radius":0.05}},
+                    {{"type":"box","center":[0.6,0.0,1.0],"orientation":[0,0,{s},{s}],"half_extents":[0.01,0.5,0.5]}}]"#
+            ),
+        )
+        .unwrap();
+        let (list, speeds) = (shapes(&msgs).unwrap(), velocities(&msgs).unwrap());
+        for (i, (shape, v)) in list.iter().zip(&speeds).enumerate() {
+            let back = shape_msg(shape, *v);
+            let again = back.to_shape().unwrap();
+            match (shape, &again) {
+                (Shape::Box { rotation: r, .. }, Shape::Box { rotation: r2, .. }) => {
+                    let d = (r.0.iter().flatten().zip(r2.0.iter().flatten()))
+                        .map(|(x, y)| (x - y).abs())
+                        .fold(0.0, f64::max);
+                    assert!(d < 1e-12, "[{i}] rotation off by {d}");
+                }
+                _ => assert_eq!(&again, shape, "[{i}]"),
+            }
+            assert_eq!(
+                velocities(std::slice::from_ref(&back)).unwrap()[0],
+                *v,
+                "[{i}]"
+            );
+        }
     }
 }

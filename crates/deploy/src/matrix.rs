@@ -168,12 +168,13 @@ const PUBLISHED: &[Topic] = &[
     p(PrimitiveTopic::Gains),
 ];
 
-/// The read-only queries: primitive listing, Jacobians, effective masses.
+/// The read-only queries: primitive listing, body, Jacobians, effective masses.
 /// Not `behaviour`: a query on it without a payload only reads, but one
 /// with a payload activates a behaviour, and the router's policy cannot
 /// tell payloads apart.
 const READ_QUERIES: &[Topic] = &[
     r(RobotTopic::Primitives),
+    r(RobotTopic::Body),
     p(PrimitiveTopic::Jacobian),
     p(PrimitiveTopic::EffectiveMass),
 ];
@@ -208,6 +209,7 @@ pub const GRANTS: &[Grant] = &[
         scope: EachRobot,
         topics: &[
             r(RobotTopic::Primitives),
+            r(RobotTopic::Body),
             r(RobotTopic::Behaviour),
             r(RobotTopic::Actions),
             p(PrimitiveTopic::Jacobian),
@@ -260,6 +262,7 @@ pub const GRANTS: &[Grant] = &[
         scope: EachRobot,
         topics: &[
             r(RobotTopic::Primitives),
+            r(RobotTopic::Body),
             r(RobotTopic::Behaviour),
             r(RobotTopic::Actions),
             p(PrimitiveTopic::Jacobian),

@@ -95,6 +95,7 @@
 //! | `primitives/<p>/gains` | sub | `GainsMsg` (merged into the current gains) |
 //! | `obstacles` | sub | JSON array of `ShapeMsg`: replaces the world obstacles of the controller and of the in-process simulator; a shape's optional `velocity` enters the obstacle constraint's distance rate |
 //! | `behaviour` | query | see below |
+//! | `body` | query | `BodyMsg`: link frames and collision capsules placed from the latest robot state, and the world obstacles; an `ErrorMsg` (`not_applicable`) before the first state |
 //! | `actions` | query | `ActionMsg`: a policy's goals, checked all or nothing, applied together in one cycle from the reserved lane; replies the accepted `ActionMsg` or an `ErrorMsg` |
 //! | `events` | pub | `EventMsg`: feasibility flips, activations, rejected inputs, watchdogs, deadline misses, controller up/down |
 //! | `telemetry` | pub | `TelemetryMsg` at [`ControllerConfig::telemetry_rate`] |
@@ -152,6 +153,7 @@
 //!   hand steps (a few cm) but falls for a 10 cm step of the right hand.
 #![warn(missing_docs)]
 
+mod body;
 mod config;
 pub mod direct;
 mod error;

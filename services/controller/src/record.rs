@@ -558,6 +558,7 @@ pub(crate) fn schema_name(key: &str) -> &'static str {
             RobotTopic::Telemetry => "telemetry",
             RobotTopic::Obstacles => "obstacles",
             RobotTopic::Actions => "actions",
+            RobotTopic::Body => "body",
             RobotTopic::Primitives | RobotTopic::Alive => "primitives",
         },
         Ok(Key::Primitive { topic, .. }) => match topic {

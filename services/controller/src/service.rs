@@ -546,9 +546,12 @@ fn writes(robot: &Id, backend: &Backend, model: Arc<Model>) -> Vec<Write> {
 }
 
 /// The queryables: the primitive list, the Jacobian and effective-mass
-/// read-outs, the behaviour and the actions.
-fn queries(robot: &Id) -> [(String, Answer); 5] {
+/// read-outs, the behaviour, the actions and the body.
+fn queries(robot: &Id) -> [(String, Answer); 6] {
     [
+        (keys::body(robot), |host, query| {
+            Box::pin(async move { body_query(&host, &query).await })
+        }),
         (keys::primitives(robot), |host, query| {
             Box::pin(async move {
                 let body = serde_json::to_vec(&lock(&host).primitives()).unwrap_or_default();
@@ -760,6 +763,23 @@ async fn read_out(host: &SharedHost, query: &Query, kind: ReadKind) {
                 "the control loop did not answer in time",
             );
             reply_error(host, query, &e).await;
+        }
+    }
+}
+
+/// Replies the body, or before the first robot state an error (not
+/// counted as a refused input: nothing was wrong with the query).
+async fn body_query(host: &SharedHost, query: &Query) {
+    let body = lock(host).body();
+    match body {
+        Some(body) => {
+            let body = serde_json::to_vec(&body).unwrap_or_default();
+            let _ = query.reply(query.key_expr().clone(), body).await;
+        }
+        None => {
+            let e = WireError::new(code::NOT_APPLICABLE, "", "no robot state yet");
+            let body = serde_json::to_vec(&ErrorMsg::from(&e)).unwrap_or_default();
+            let _ = query.reply_err(body).await;
         }
     }
 }

@@ -5,7 +5,7 @@ mod common;
 use common::*;
 use strata_schemas::keys::{self, Id, PrimitiveTopic};
 use strata_schemas::{
-    BehaviourSpec, EffectiveMassMsg, ErrorMsg, EventMsg, JacobianMsg, PrimitiveInfo,
+    BehaviourSpec, BodyMsg, EffectiveMassMsg, ErrorMsg, EventMsg, JacobianMsg, PrimitiveInfo,
     PrimitiveStateMsg, TelemetryMsg, Watchdog, code, from_json_slice,
 };
 
@@ -35,12 +35,11 @@ async fn the_primitives_listing_names_every_primitive_with_its_kind_and_level() 
 /// `[0, 0, 0]`, a posture of zeros).
 #[tokio::test(flavor = "multi_thread")]
 async fn the_listing_shows_the_goals_held_from_the_first_cycle_not_the_defaults() {
-    let (a, b) = pair().await;
-    let states = subscribe(&b, keys::every_primitive(&robot(), PrimitiveTopic::State)).await;
-    let handle = within(strata_controller::start(a.clone(), sim_config()))
-        .await
-        .unwrap();
-    wait_alive(&b).await;
+    let (handle, b, states) = watched(
+        sim_config(),
+        keys::every_primitive(&robot(), PrimitiveTopic::State),
+    )
+    .await;
     let com: PrimitiveStateMsg = next_where(&states, |s: &PrimitiveStateMsg| s.name == "com").await;
     let hand: PrimitiveStateMsg =
         next_where(&states, |s: &PrimitiveStateMsg| s.name == "right_hand").await;
@@ -99,12 +98,11 @@ async fn a_second_controller_for_a_robot_that_is_alive_is_refused_and_the_first_
 
 #[tokio::test(flavor = "multi_thread")]
 async fn state_publications_carry_name_kind_position_activity_feasibility_margin_and_stamp() {
-    let (a, b) = pair().await;
-    let states = subscribe(&b, keys::every_primitive(&robot(), PrimitiveTopic::State)).await;
-    let handle = within(strata_controller::start(a.clone(), sim_config()))
-        .await
-        .unwrap();
-    wait_alive(&b).await;
+    let (handle, _b, states) = watched(
+        sim_config(),
+        keys::every_primitive(&robot(), PrimitiveTopic::State),
+    )
+    .await;
     let s: PrimitiveStateMsg =
         next_where(&states, |s: &PrimitiveStateMsg| s.name == "right_hand").await;
     assert_eq!(s.kind, "position");
@@ -449,14 +447,62 @@ async fn obstacles_replace_the_world_of_the_controller() {
     handle.shutdown().await;
 }
 
+/// The `body` query places the links and capsules where the robot is (the
+/// right hand's capsule around the hand task's point, the base above the
+/// ground) and lists the obstacles put on `obstacles`.
 #[tokio::test(flavor = "multi_thread")]
-async fn jacobian_and_effective_mass_queries_have_the_shapes_of_the_primitive() {
-    let (a, b) = pair().await;
-    let states = subscribe(&b, keys::primitive_state(&robot(), &hand())).await;
-    let handle = within(strata_controller::start(a.clone(), sim_config()))
+async fn the_body_query_places_links_and_capsules_at_the_robot_and_lists_the_obstacles() {
+    let (handle, b, states) = watched(sim_config(), keys::primitive_state(&robot(), &hand())).await;
+    let sphere =
+        r#"[{"type":"sphere","center":[0.5,-0.3,1.0],"radius":0.1,"velocity":[0.0,0.1,0.0]}]"#;
+    within(b.put(keys::obstacles(&robot()), sphere))
         .await
         .unwrap();
-    wait_alive(&b).await;
+    let s: PrimitiveStateMsg = next_where(&states, |s: &PrimitiveStateMsg| s.rows == 3).await;
+    drop(states);
+    let body: BodyMsg = within(async {
+        loop {
+            let body: BodyMsg =
+                from_json_slice(&get(&b, &keys::body(&robot()), None).await.unwrap()).unwrap();
+            if !body.obstacles.is_empty() {
+                return body;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+        }
+    })
+    .await;
+    let model = strata_model::robot::load_model(&robot_dir().join("jvrc1.urdf")).unwrap();
+    assert_eq!(body.links.len(), model.bodies.len());
+    assert_eq!(body.links[0].parent, None);
+    let root = &body.links[0];
+    assert!(
+        root.position[2] > 0.6,
+        "the base above the ground: {root:?}"
+    );
+    let hand = body
+        .capsules
+        .iter()
+        .find(|c| c.name == "right_hand")
+        .unwrap();
+    let mid: Vec<f64> = (0..3).map(|k| (hand.a[k] + hand.b[k]) / 2.0).collect();
+    let off = (0..3)
+        .map(|k| (mid[k] - s.position[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        off < 0.15,
+        "the hand's capsule is {off} m from the hand task's point"
+    );
+    assert_eq!(
+        serde_json::to_value(&body.obstacles).unwrap(),
+        serde_json::from_str::<serde_json::Value>(sphere).unwrap()
+    );
+    handle.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn jacobian_and_effective_mass_queries_have_the_shapes_of_the_primitive() {
+    let (handle, b, states) = watched(sim_config(), keys::primitive_state(&robot(), &hand())).await;
     next_where(&states, |s: &PrimitiveStateMsg| s.rows == 3).await;
     let key = keys::jacobian(&robot(), &hand());
     let j: JacobianMsg = from_json_slice(&get(&b, &key, None).await.unwrap()).unwrap();

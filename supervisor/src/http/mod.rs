@@ -52,6 +52,7 @@ pub fn router(state: AppState) -> Router {
             "/v1/robots/{robot}/primitives",
             get(routes::list_primitives),
         )
+        .route("/v1/robots/{robot}/body", get(routes::body))
         .route(
             "/v1/robots/{robot}/primitives/{name}",
             axum::routing::patch(routes::patch_primitive),

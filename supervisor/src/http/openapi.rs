@@ -17,6 +17,7 @@ use crate::problem::Problem;
         routes::healthz,
         routes::list_robots,
         routes::list_primitives,
+        routes::body,
         routes::list_behaviours,
         routes::add_behaviour,
         routes::active_behaviour,

@@ -10,13 +10,14 @@ use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use strata_behaviours::{GainsMsgExt, GoalMsgExt};
 use strata_control::Gains;
-use strata_schemas::{BehaviourSpec, WireError, code, from_json_slice, keys};
+use strata_schemas::{BehaviourSpec, BodyMsg, WireError, code, from_json_slice, keys};
 use utoipa::openapi::{self, ContentBuilder, RefOr, ResponseBuilder};
 use utoipa::{IntoResponses, ToSchema};
 
 use crate::events::ActivationSource;
 use crate::http::views::{
-    ActivateByName, BehaviourSchema, Health, PrimitivePatch, PrimitiveView, RobotSummary,
+    ActivateByName, BehaviourSchema, BodySchema, Health, PrimitivePatch, PrimitiveView,
+    RobotSummary,
 };
 use crate::link;
 use crate::problem::{ApiError, PROBLEM_JSON, Problem};
@@ -214,6 +215,24 @@ pub(crate) async fn list_primitives(
             .collect()
     });
     Ok(Json(views))
+}
+
+/// Where the robot is: its link frames and collision capsules in the world
+/// (from the latest robot state its controller used) and the obstacles its
+/// controller avoids.
+#[utoipa::path(get, path = "/v1/robots/{robot}/body",
+    params(("robot" = String, Path, description = "robot id")),
+    responses(
+        (status = 200, body = BodySchema),
+        (status = 404, body = Problem, content_type = "application/problem+json"),
+        ControllerProblems,
+    ))]
+pub(crate) async fn body(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<BodyMsg>, ApiError> {
+    let r = robot(&state, &id)?;
+    Ok(Json(link::body(&state, &r).await?))
 }
 
 /// The robot's behaviour library.

@@ -126,6 +126,7 @@ macro_rules! wire_schema {
 }
 
 wire_schema!(BehaviourSchema, "BehaviourSpec");
+wire_schema!(BodySchema, "BodyMsg");
 wire_schema!(EventSchema, "EventMsg");
 wire_schema!(GoalSchema, "GoalMsg");
 wire_schema!(GainsSchema, "GainsMsg");

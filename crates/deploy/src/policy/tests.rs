@@ -124,7 +124,7 @@ fn the_policy_allows_exactly_the_matrix_for_every_role_message_flow_and_key() {
             }
         }
     }
-    assert_eq!(checked, 5 * 3 * 15 * 2 * 9);
+    assert_eq!(checked, 5 * 3 * 16 * 2 * 9);
 }
 
 #[test]

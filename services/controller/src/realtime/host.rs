@@ -26,7 +26,7 @@ use strata_model::spatial::Vec3;
 use strata_model::{Model, RobotCollision};
 use strata_schemas::keys::{self, Id};
 use strata_schemas::{
-    ActionMsg, BehaviourSpec, CommandMode, CommandMsg, ControllerStatus, EffectiveMassMsg,
+    ActionMsg, BehaviourSpec, BodyMsg, CommandMode, CommandMsg, ControllerStatus, EffectiveMassMsg,
     EventMsg, GainsMsg, GoalMsg, JacobianMsg, MAX_ACTION_GOALS, ObstaclesMsg, PrimitiveInfo,
     RobotStateMsg, Watchdog, WireError, code, from_json_slice,
 };
@@ -331,6 +331,19 @@ impl Host {
     /// The active behaviour.
     pub fn behaviour(&self) -> &BehaviourSpec {
         &self.active.spec
+    }
+
+    /// The `strata/<robot>/body` reply, from the latest robot state the
+    /// loop used; none before it used one.
+    pub fn body(&self) -> Option<BodyMsg> {
+        let v = &self.active.validator;
+        Some(crate::body::body_msg(
+            &self.models.model,
+            self.models.collision.as_deref(),
+            self.robot_state.as_ref()?,
+            v.obstacles(),
+            v.obstacle_velocities(),
+        ))
     }
 
     /// The `strata/<robot>/primitives` listing, in level order.

@@ -58,6 +58,24 @@ pub async fn wait_alive(client: &Session) {
     within(sub.recv_async()).await.unwrap();
 }
 
+/// A controller (in-process sim, simulated clock) seen alive from session
+/// `b`, whose publications on `key` `b` subscribed to before it started,
+/// so that none is missed.
+pub async fn watched(
+    config: ControllerConfig,
+    key: String,
+) -> (
+    ControllerHandle,
+    Session,
+    Subscriber<FifoChannelHandler<Sample>>,
+) {
+    let (a, b) = pair().await;
+    let sub = subscribe(&b, key).await;
+    let handle = within(strata_controller::start(a, config)).await.unwrap();
+    wait_alive(&b).await;
+    (handle, b, sub)
+}
+
 /// A controller on session `a` (in-process sim, simulated clock), seen alive from `b`.
 pub async fn controller(config: ControllerConfig) -> (ControllerHandle, Session, Session) {
     let (a, b) = pair().await;
