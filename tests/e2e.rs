@@ -556,3 +556,66 @@ async fn the_listing_reports_the_goal_in_force_including_the_goals_held_since_ac
     })
     .await;
 }
+
+/// Issue #17: `GET /v1/robots/{robot}/live` streams what the console draws
+/// as Server-Sent Events: `snapshot` events, 10 a second, each with every
+/// primitive (as the listing) and the body; an unknown robot is a 404.
+#[tokio::test(flavor = "multi_thread")]
+async fn the_live_stream_sends_snapshots_of_the_primitives_and_the_body() {
+    use futures_util::StreamExt;
+    let system = System::start(&repo_robots(), &["jvrc1"]).await;
+    let (status, _) = system.get_json("/v1/robots/nobody/live").await;
+    assert_eq!(status, 404);
+    let web = reqwest::Client::new();
+    let response = within(
+        "the live stream",
+        web.get(system.url("/v1/robots/jvrc1/live")).send(),
+    )
+    .await
+    .unwrap();
+    assert_eq!(response.status().as_u16(), 200);
+    let mut body = response.bytes_stream();
+    let mut text = String::new();
+    let snapshots: Vec<serde_json::Value> = within("three snapshots with a body", async {
+        let mut found = Vec::new();
+        while found.len() < 3 {
+            let chunk = body.next().await.unwrap().unwrap();
+            text.push_str(&String::from_utf8_lossy(&chunk));
+            while let Some(end) = text.find("\n\n") {
+                let block: String = text.drain(..end + 2).collect();
+                if !block.contains("event: snapshot") {
+                    continue;
+                }
+                let data = block
+                    .lines()
+                    .filter_map(|l| l.strip_prefix("data: "))
+                    .collect::<String>();
+                let snapshot: serde_json::Value = serde_json::from_str(&data).unwrap();
+                if snapshot["body"].is_object() {
+                    found.push(snapshot);
+                }
+            }
+        }
+        found
+    })
+    .await;
+    for s in &snapshots {
+        let names: Vec<&str> = s["primitives"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["info"]["name"].as_str().unwrap())
+            .collect();
+        assert!(
+            names.contains(&"com") && names.contains(&"posture"),
+            "{names:?}"
+        );
+        assert!(!s["body"]["links"].as_array().unwrap().is_empty(), "{s}");
+        assert!(!s["body"]["capsules"].as_array().unwrap().is_empty(), "{s}");
+    }
+    let stamp = |s: &serde_json::Value| s["body"]["stamp"].as_f64().unwrap();
+    assert!(
+        stamp(&snapshots[2]) > stamp(&snapshots[0]),
+        "the snapshots move on"
+    );
+}

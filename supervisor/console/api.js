@@ -65,11 +65,13 @@ export async function request(method, path, body) {
   return parsed;
 }
 
-// Reads `GET /v1/events` with fetch (so that the token goes in a header,
-// which an EventSource cannot send) and resumes after a lost connection
-// with `Last-Event-ID`, as an EventSource would. `onEvent(type, data, id)`
-// gets each event, `onStatus(text, ok)` each change of the connection.
-export function followEvents(onEvent, onStatus) {
+// Reads a Server-Sent Events stream with fetch (so that the token goes in
+// a header, which an EventSource cannot send) and resumes after a lost
+// connection with `Last-Event-ID`, as an EventSource would, until
+// `signal` (an AbortSignal, optional) aborts. `onEvent(type, data, id)`
+// gets each event, `onStatus(text, ok)` each change of the connection;
+// `label` starts each status text.
+export function follow(path, label, onEvent, onStatus, signal) {
   let last = null;
   let retry = 500;
   async function once() {
@@ -77,11 +79,12 @@ export function followEvents(onEvent, onStatus) {
     if (last !== null) {
       h["Last-Event-ID"] = last;
     }
-    const response = await fetch("/v1/events", { headers: h });
+    const response = await fetch(path, { headers: h, signal });
     if (!response.ok) {
       throw new Error(`HTTP ${response.status}`);
     }
-    onStatus(last === null ? "events: live" : `events: live (resumed after ${last})`, true);
+    const resumed = last === null ? "" : ` (resumed after ${last})`;
+    onStatus(`${label}: live${resumed}`, true);
     retry = 500;
     const reader = response.body.pipeThrough(new TextDecoderStream()).getReader();
     let buffer = "";
@@ -124,16 +127,24 @@ export function followEvents(onEvent, onStatus) {
     }
   }
   async function loop() {
-    for (;;) {
+    while (!(signal && signal.aborted)) {
       try {
         await once();
-        onStatus("events: connection closed, reconnecting", false);
+        onStatus(`${label}: connection closed, reconnecting`, false);
       } catch (e) {
-        onStatus(`events: connection lost (${e.message}), retrying in ${retry / 1000} s`, false);
+        if (signal && signal.aborted) {
+          return;
+        }
+        onStatus(`${label}: connection lost (${e.message}), retrying in ${retry / 1000} s`, false);
       }
       await new Promise((r) => setTimeout(r, retry));
       retry = Math.min(retry * 2, 8000);
     }
   }
   loop();
+}
+
+// `GET /v1/events`, every event as it comes ([`follow`]).
+export function followEvents(onEvent, onStatus) {
+  follow("/v1/events", "events", onEvent, onStatus);
 }

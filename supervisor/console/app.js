@@ -1,13 +1,13 @@
 // The operator console: robots, primitives with their flags and margins,
 // the front and side views, the event log, and (with the token) behaviour
 // activation, composition, goals and gains. Everything comes from the
-// supervisor's public API: the primitives are read at 10 Hz, and every
-// event (a feasibility flip first of all) from `/v1/events` as it comes.
+// supervisor's public API: the primitives and the body come at 10 Hz from
+// `/v1/robots/{robot}/live`, and every event (a feasibility flip first of
+// all) from `/v1/events` as it comes, both Server-Sent Events.
 
-import { Problem, followEvents, request, setToken, token } from "./api.js";
+import { Problem, follow, followEvents, request, setToken, token } from "./api.js";
 import { clearanceOf, draw, pointOf } from "./view.js";
 
-const POLL_MS = 100;
 const ROBOTS_MS = 1000;
 const HISTORY_MS = 10000;
 const MAX_EVENTS = 500;
@@ -161,6 +161,7 @@ async function selectRobot(id) {
     return;
   }
   state.robot = id;
+  followLive(id);
   state.primitives = [];
   state.history.clear();
   state.flags.clear();
@@ -361,49 +362,56 @@ function renderViews() {
     : `obstacles: ${n}; no clearance measured`;
 }
 
-// The body, or null while the controller has none (before its first state).
-async function readBody(robot) {
-  try {
-    return await request("GET", `/v1/robots/${encodeURIComponent(robot)}/body`);
-  } catch (e) {
-    return null;
+// Shows a `snapshot` of the live stream: the primitives (with the margin
+// history) and the body.
+function showSnapshot(list, body) {
+  state.primitives = list;
+  state.body = body;
+  const now = Date.now();
+  for (const p of list) {
+    if (!p.state) {
+      continue;
+    }
+    const h = state.history.get(p.info.name) || [];
+    h.push([now, p.state.margin]);
+    while (h.length && now - h[0][0] > HISTORY_MS) {
+      h.shift();
+    }
+    state.history.set(p.info.name, h);
   }
+  $("primitives-panel").dataset.status = "live";
+  renderPrimitives();
+  renderGoalChoices();
+  renderViews();
 }
 
-async function poll() {
-  const robot = state.robot;
-  if (robot) {
-    try {
-      const [list, body] = await Promise.all([
-        request("GET", `/v1/robots/${encodeURIComponent(robot)}/primitives`),
-        readBody(robot),
-      ]);
-      if (robot === state.robot) {
-        state.primitives = list;
-        state.body = body;
-        const now = Date.now();
-        for (const p of list) {
-          if (!p.state) {
-            continue;
-          }
-          const h = state.history.get(p.info.name) || [];
-          h.push([now, p.state.margin]);
-          while (h.length && now - h[0][0] > HISTORY_MS) {
-            h.shift();
-          }
-          state.history.set(p.info.name, h);
-        }
-        $("primitives-panel").dataset.status = "live";
-        renderPrimitives();
-        renderGoalChoices();
-        renderViews();
-      }
-    } catch (e) {
-      $("primitives-panel").dataset.status = "unavailable";
-      $("threshold").textContent = `primitives unavailable: ${e.title}: ${e.detail}`;
-    }
+// The selected robot's primitives and body, 10 times a second, from the
+// Server-Sent Events of `GET /v1/robots/{robot}/live`; the stream of the
+// robot selected before is closed.
+let live = null;
+function followLive(robot) {
+  if (live) {
+    live.abort();
   }
-  setTimeout(poll, POLL_MS);
+  live = new AbortController();
+  const unavailable = (text) => {
+    $("primitives-panel").dataset.status = "unavailable";
+    $("threshold").textContent = text;
+  };
+  follow(`/v1/robots/${encodeURIComponent(robot)}/live`, "view", (type, data) => {
+    if (robot !== state.robot) {
+      return;
+    }
+    if (type === "snapshot") {
+      showSnapshot(data.primitives, data.body);
+    } else if (type === "unavailable") {
+      unavailable(`primitives unavailable: ${data.title}: ${data.detail}`);
+    }
+  }, (text, ok) => {
+    if (!ok) {
+      unavailable(`primitives unavailable: ${text}`);
+    }
+  }, live.signal);
 }
 
 // ---- controls ---------------------------------------------------------------------
@@ -569,4 +577,3 @@ showLock();
 followEvents(onEvent, onStatus);
 refreshRobots();
 setInterval(refreshRobots, ROBOTS_MS);
-poll();

@@ -35,6 +35,7 @@ use crate::state::AppState;
 
 mod auth;
 mod console;
+mod live;
 pub(crate) mod openapi;
 mod routes;
 mod sse;
@@ -70,6 +71,7 @@ pub fn router(state: AppState) -> Router {
             config.request_timeout,
         ))
         .route("/v1/events", get(sse::events))
+        .route("/v1/robots/{robot}/live", get(live::live))
         .layer(middleware::from_fn_with_state(
             state.clone(),
             auth::require_token,

@@ -7,7 +7,7 @@ use serde_json::{Map, Value};
 use utoipa::OpenApi;
 use utoipa::openapi::security::{Http, HttpAuthScheme, SecurityScheme};
 
-use crate::http::{routes, sse, views};
+use crate::http::{live, routes, sse, views};
 use crate::problem::Problem;
 
 #[derive(OpenApi)]
@@ -24,12 +24,14 @@ use crate::problem::Problem;
         routes::activate,
         routes::patch_primitive,
         sse::events,
+        live::live,
     ),
     components(schemas(
         Problem,
         views::RobotSummary,
         views::ReactionStatsView,
         views::PrimitiveView,
+        live::Snapshot,
         views::PrimitivePatch,
         views::ActivateByName,
         views::Health,

@@ -97,7 +97,7 @@ fn parse<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     from_json_slice(bytes).map_err(|e| ApiError::input(&e))
 }
 
-fn robot(state: &AppState, id: &str) -> Result<Arc<Robot>, ApiError> {
+pub(crate) fn robot(state: &AppState, id: &str) -> Result<Arc<Robot>, ApiError> {
     state
         .robots()
         .get(id)
@@ -179,7 +179,16 @@ pub(crate) async fn list_primitives(
     Path(id): Path<String>,
 ) -> Result<Json<Vec<PrimitiveView>>, ApiError> {
     let r = robot(&state, &id)?;
-    let infos = link::primitives(&state, &r).await?;
+    Ok(Json(primitive_views(&state, &r).await?))
+}
+
+/// The controller's listing with the supervisor's latest state, goal in
+/// force and threshold of each primitive.
+pub(crate) async fn primitive_views(
+    state: &AppState,
+    r: &Robot,
+) -> Result<Vec<PrimitiveView>, ApiError> {
+    let infos = link::primitives(state, r).await?;
     let views = r.with_live(|l| {
         let threshold = l
             .active
@@ -214,7 +223,7 @@ pub(crate) async fn list_primitives(
             })
             .collect()
     });
-    Ok(Json(views))
+    Ok(views)
 }
 
 /// Where the robot is: its link frames and collision capsules in the world
