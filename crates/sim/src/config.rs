@@ -126,6 +126,19 @@ pub struct SensorNoise {
     pub accelerometer: f64,
 }
 
+/// Standard deviations of the Gaussian noise on every measured wrench (the
+/// soles' and the force sensors'), per axis (zero disables). A field of its
+/// own so that configurations written before force sensors keep their
+/// meaning and their random stream.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WrenchNoise {
+    /// Force (N), each world axis.
+    pub force: f64,
+    /// Moment (N m), each world axis.
+    pub torque: f64,
+}
+
 /// Scale the mass of one link's body.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -210,6 +223,8 @@ pub struct SimConfig {
     pub max_contacts: usize,
     /// Measurement noise.
     pub noise: SensorNoise,
+    /// Noise on the measured wrenches (soles and force sensors).
+    pub wrench_noise: WrenchNoise,
     /// Measurements are delivered this many steps late.
     pub sensor_delay_steps: usize,
     /// Simulate a plant that differs from the model given.
@@ -233,6 +248,7 @@ impl Default for SimConfig {
             joint_friction: None,
             max_contacts: 64,
             noise: SensorNoise::default(),
+            wrench_noise: WrenchNoise::default(),
             sensor_delay_steps: 0,
             mismatch: None,
             seed: 0,
@@ -303,6 +319,8 @@ impl SimConfig {
             ("noise.base_angular_velocity", n.base_angular_velocity),
             ("noise.gyroscope", n.gyroscope),
             ("noise.accelerometer", n.accelerometer),
+            ("wrench_noise.force", self.wrench_noise.force),
+            ("wrench_noise.torque", self.wrench_noise.torque),
         ] {
             if !nonneg(x) {
                 return bad(field, "must be finite and non-negative");

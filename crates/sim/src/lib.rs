@@ -59,6 +59,11 @@
 //! change of the base velocity over the step), one wrench per sole at its
 //! centre in world axes, the applied torques and a time stamp, with Gaussian
 //! noise (Box–Muller on SplitMix64) and a delay of N steps (preallocated ring).
+//! Force-torque sensors ([`Simulator::set_force_sensors`], e.g. a wrist
+//! sensor) measure the wrench of the external forces on the links distal
+//! to them (pushes and contacts), reduced to the sensor frame's origin in
+//! world axes: an ideal gravity- and tool-inertia-compensated reading,
+//! with the wrench noise ([`SimConfig::wrench_noise`]) and the same delay.
 //! [`Simulator::ground_truth`] and [`Simulator::contacts`] are exact.
 //!
 //! ## Parameters (defaults)
@@ -97,10 +102,10 @@ mod world;
 
 pub use config::{
     ContactParams, Integrator, LinkOffset, LinkScale, ModelMismatch, SensorNoise, SimConfig,
-    SolverParams,
+    SolverParams, WrenchNoise,
 };
 pub use error::{SimError, StepError};
-pub use sensors::{FootWrench, Imu, Sensors};
+pub use sensors::{FootWrench, ForceSensor, Imu, SensorWrench, Sensors};
 pub use sim::{Against, Contact, Geometry, MAX_PUSHES, Simulator, State, StepReport};
 pub use standing::{
     DEFAULT_PUSH_DURATION, FootForce, GravityCompensation, PushSpec, StandingController,

@@ -1,10 +1,10 @@
 //! What the simulated robot measures.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use strata_model::SplitMix64;
 use strata_model::spatial::{Mat3, Vec3};
 
-use crate::config::SensorNoise;
+use crate::config::{SensorNoise, WrenchNoise};
 
 /// An inertial measurement unit on the base body, at its origin, in the base frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -29,6 +29,35 @@ pub struct FootWrench {
     pub active_corners: usize,
 }
 
+/// A force-torque sensor: where it is mounted. It measures the wrench of
+/// the external forces (pushes, contacts with the ground, obstacles and
+/// the robot's other links) acting on the bodies distal to it: the body
+/// its frame is fixed to and that body's descendants.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForceSensor {
+    /// The sensor's name, as the robot state names its wrench
+    /// (`right_wrist`).
+    pub name: String,
+    /// The URDF link (frame) it is mounted at; the wrench is reduced to the
+    /// frame's origin.
+    pub frame: String,
+}
+
+/// What a [`ForceSensor`] measures: the wrench the environment exerts on
+/// the links distal to it, as an ideal gravity- and tool-inertia-compensated
+/// F/T reading (the weight and the inertial forces of the distal links are
+/// not in it, only forces from outside the robot's distal chain).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SensorWrench {
+    /// Force (N, world axes), over the last step.
+    pub force: [f64; 3],
+    /// Moment about the sensor frame's origin (N m, world axes).
+    pub torque: [f64; 3],
+    /// Position of the sensor frame's origin in the world (m).
+    pub point: [f64; 3],
+}
+
 /// One set of measurements. `q` and `v` follow the model's conventions
 /// (DESIGN.md §3: base pose then joints; base twist in the base frame).
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -43,6 +72,9 @@ pub struct Sensors {
     pub imu: Imu,
     /// One wrench per sole, in the order of the collision description's soles.
     pub feet: Vec<FootWrench>,
+    /// One wrench per force sensor, in the order of
+    /// [`crate::Simulator::set_force_sensors`].
+    pub wrenches: Vec<SensorWrench>,
     /// Torques applied to the actuated joints in the last step, after clamping.
     pub tau: Vec<f64>,
     /// How many commanded torques were clamped to their effort limit in the last step.
@@ -57,6 +89,7 @@ impl Sensors {
             v: vec![0.0; nv],
             imu: Imu::default(),
             feet: vec![FootWrench::default(); n_feet],
+            wrenches: Vec::new(),
             tau: vec![0.0; n_act],
             clamped_torques: 0,
         }
@@ -69,6 +102,7 @@ impl Sensors {
         self.v.copy_from_slice(&o.v);
         self.imu = o.imu;
         self.feet.copy_from_slice(&o.feet);
+        self.wrenches.copy_from_slice(&o.wrenches);
         self.tau.copy_from_slice(&o.tau);
         self.clamped_torques = o.clamped_torques;
     }
@@ -131,7 +165,13 @@ impl Gaussian {
 }
 
 /// Adds noise to `out` (a copy of the ground truth) in place.
-pub(crate) fn add_noise(out: &mut Sensors, noise: &SensorNoise, floating: bool, g: &mut Gaussian) {
+pub(crate) fn add_noise(
+    out: &mut Sensors,
+    noise: &SensorNoise,
+    wrench: &WrenchNoise,
+    floating: bool,
+    g: &mut Gaussian,
+) {
     let mut n = |sigma: f64, x: &mut f64| {
         if sigma > 0.0 {
             *x += sigma * g.sample();
@@ -163,6 +203,18 @@ pub(crate) fn add_noise(out: &mut Sensors, noise: &SensorNoise, floating: bool, 
     for k in 0..3 {
         n(noise.gyroscope, &mut out.imu.angular_velocity[k]);
         n(noise.accelerometer, &mut out.imu.linear_acceleration[k]);
+    }
+    for f in &mut out.feet {
+        for k in 0..3 {
+            n(wrench.force, &mut f.force[k]);
+            n(wrench.torque, &mut f.torque[k]);
+        }
+    }
+    for w in &mut out.wrenches {
+        for k in 0..3 {
+            n(wrench.force, &mut w.force[k]);
+            n(wrench.torque, &mut w.torque[k]);
+        }
     }
 }
 

@@ -6,10 +6,11 @@ use strata_model::{BodyId, Data, JointKind, Model, RobotCollision, SplitMix64};
 
 use crate::config::{Integrator, ModelMismatch, SimConfig};
 use crate::error::{SimError, StepError};
-use crate::sensors::{FootWrench, Gaussian, Sensors, add_noise};
+use crate::sensors::{FootWrench, Gaussian, SensorWrench, Sensors, add_noise};
 use crate::world::World;
 
 mod contacts;
+mod force;
 mod solver;
 
 use solver::{Direct, RowState, Rows};
@@ -218,6 +219,8 @@ pub struct Simulator {
     capsules: Vec<CapsuleGeom>,
     soles: Vec<SoleGeom>,
     sole_names: Vec<String>,
+    /// Force sensors: their names, mounts, and which bodies are distal.
+    force_sensors: force::ForceSensors,
     pairs: Vec<(usize, usize)>,
     /// Every obstacle placed at its current pose (world coordinates).
     placed: Vec<strata_model::Shape>,
@@ -521,6 +524,7 @@ impl Simulator {
             capsules,
             soles,
             sole_names,
+            force_sensors: force::ForceSensors::default(),
             pairs,
             placed: Vec::new(),
             obstacle_radius: Vec::new(),
@@ -751,6 +755,7 @@ impl Simulator {
         };
         self.truth.imu.linear_acceleration = r.tr_mul_vec(&(-g)).0;
         self.truth.feet.fill(FootWrench::default());
+        self.truth.wrenches.fill(SensorWrench::default());
         self.truth.tau.fill(0.0);
         self.truth.clamped_torques = 0;
         for i in 0..self.ring.len() {
@@ -759,6 +764,7 @@ impl Simulator {
             add_noise(
                 &mut ring[i],
                 &self.config.noise,
+                &self.config.wrench_noise,
                 self.floating,
                 &mut self.gauss,
             );
@@ -1213,6 +1219,7 @@ impl Simulator {
                 }
             }
         }
+        self.measure_wrenches(self.time());
     }
 
     /// Pushes the new measurement into the delay ring, with noise.
@@ -1220,7 +1227,13 @@ impl Simulator {
         let len = self.ring.len();
         let slot = &mut self.ring[self.ring_head];
         slot.copy_from(&self.truth);
-        add_noise(slot, &self.config.noise, self.floating, &mut self.gauss);
+        add_noise(
+            slot,
+            &self.config.noise,
+            &self.config.wrench_noise,
+            self.floating,
+            &mut self.gauss,
+        );
         self.ring_head = (self.ring_head + 1) % len;
     }
 
