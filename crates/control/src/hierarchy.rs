@@ -213,6 +213,14 @@ impl Primitive {
     pub fn goal_orientation(&self) -> [f64; 4] {
         self.goal_orientation.to_quaternion()
     }
+    /// The desired force of a hybrid task's force rows (world axes).
+    pub fn goal_force(&self) -> [f64; 6] {
+        self.goal_force
+    }
+    /// The measured interaction force `f_int` last written (world axes).
+    pub fn measured_force(&self) -> [f64; 6] {
+        self.measured_force
+    }
     /// The posture's optimal joint values.
     pub fn goal_posture(&self) -> &[f64] {
         &self.goal_posture
@@ -447,6 +455,19 @@ impl Controller {
         let i = self.known_primitive(name)?;
         let p = &mut self.data.primitives[i];
         p.gains = check_gains(&p.name, &p.law, gains, &self.bounds)?;
+        Ok(())
+    }
+
+    /// Changes a task's control law between cycles (its gains are checked
+    /// again under the new law, see [`Bounds`]). The rows stay the same;
+    /// from the next cycle they follow the new law: a hybrid task switched
+    /// to [`Law::Pd`] holds its goal along its former force rows, which is
+    /// how [`crate::force::ForceBinding`] falls back when its sensor fails.
+    pub fn set_law(&mut self, name: &str, law: Law) -> Result<(), ControlError> {
+        let i = self.known_primitive(name)?;
+        let p = &mut self.data.primitives[i];
+        p.gains = check_gains(&p.name, &law, &p.gains, &self.bounds)?;
+        p.law = law;
         Ok(())
     }
 

@@ -104,6 +104,7 @@
 pub mod bounds;
 mod contact;
 mod error;
+pub mod force;
 pub mod geometry;
 pub mod hierarchy;
 mod probe;
@@ -113,6 +114,7 @@ mod switcher;
 
 pub use bounds::{Bounds, DEFAULT_PERIOD};
 pub use error::{ControlError, CycleError};
+pub use force::{ForceBinding, SensorFault, WrenchFilter, WrenchFilterSettings, WrenchReading};
 pub use geometry::Shape;
 pub use hierarchy::{
     ActivationChange, Controller, CycleEvents, CycleOutput, FeasibilityFlip, MAX_CYCLE_EVENTS,

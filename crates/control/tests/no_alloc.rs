@@ -1,7 +1,8 @@
 //! The control cycle allocates nothing (DESIGN §2): a counting global
 //! allocator, armed only on the test's own thread, sees no allocation in
 //! `Controller::update` after the first call, nor in `set_goal`,
-//! `set_gains`, `set_enabled` and `set_obstacles` between cycles, on JVRC-1
+//! `set_gains`, `set_enabled` and `set_obstacles` between cycles, nor in a
+//! `ForceBinding`'s reading and fallback, on JVRC-1
 //! with every primitive kind of the crate live at once.
 // Per-axis and per-cycle loops index several arrays in step.
 #![allow(clippy::needless_range_loop)]
@@ -229,4 +230,35 @@ fn set_goal_with_a_posture_allocates_nothing() {
     let (n, r) = heap_ops(|| c.set_goal("posture", &goal));
     r.unwrap();
     assert_eq!(n, 0, "set_goal with a posture made {n} heap operations");
+}
+
+/// The measured-wrench pipeline runs in the cycle: taking a reading, and
+/// falling back to holding position on a stale one, allocate nothing.
+#[test]
+fn a_force_binding_allocates_nothing_when_it_measures_or_falls_back() {
+    let (model, collision) = jvrc1();
+    let mut c = Controller::new(model.clone(), Some(&collision), &every_kind_spec()).unwrap();
+    let q = standing(&model, &collision);
+    c.update(&q, &vec![0.0; model.nv], 0.001).unwrap();
+    let mut b = ForceBinding::new(
+        &c,
+        "right_hand",
+        "right_wrist",
+        WrenchFilterSettings::default(),
+    )
+    .unwrap();
+    let reading = |stamp| WrenchReading {
+        stamp,
+        wrench: [1.0, 2.0, 3.0, 0.1, 0.2, 0.3],
+        point: [0.3, -0.2, 0.8],
+    };
+    let (n, r) = heap_ops(|| b.apply(&mut c, 0.001, Some(&reading(0.001))));
+    assert_eq!(r.unwrap(), None);
+    assert_eq!(n, 0, "a reading made {n} heap operations");
+    let (n, r) = heap_ops(|| b.apply(&mut c, 0.5, Some(&reading(0.001))));
+    assert!(matches!(r.unwrap(), Some(SensorFault::Stale { .. })));
+    assert_eq!(n, 0, "the fallback made {n} heap operations");
+    let (n, r) = heap_ops(|| b.rearm(&mut c));
+    r.unwrap();
+    assert_eq!(n, 0, "rearming made {n} heap operations");
 }
