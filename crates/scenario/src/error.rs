@@ -55,6 +55,15 @@ pub enum ScenarioError {
         /// The field path and reason.
         message: String,
     },
+    /// The robot's force sensors (`sensors.json`) cannot be read, or a
+    /// primitive is bound to a sensor the robot does not have.
+    #[error("force sensors {path}: {message}")]
+    Sensors {
+        /// The sensors file.
+        path: PathBuf,
+        /// What is wrong (the JSON position, or the unknown sensor).
+        message: String,
+    },
     /// A goal or obstacles of the script refused in their wire form.
     #[error("{what}: {message}")]
     Input {

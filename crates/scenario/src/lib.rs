@@ -19,6 +19,7 @@
 //! | `push` | `stand` | a push of 13 % of the weight on the torso; recovery without a step |
 //! | `self_collision` | `reach` | both hands commanded across each other; capsule distances |
 //! | `effective_inertia` | `reach` | paper Fig. 5: the hand's `Lambda` and `Lambda*` along a reach |
+//! | `impedance` | `reach`, hand under the impedance law | Eq. 10-11: a 10 N push on the hand held at stiffness K; deflection against F/K (from the wrist force sensor), return after release, balance |
 //!
 //! ## Sized to the robot
 //! Targets, obstacles and pushes come from the robot's [`Dimensions`]: its
@@ -100,7 +101,7 @@ use plot::Panel;
 
 type Script = fn(&ScenarioOptions) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError>;
 
-const SCENARIOS: [(&str, Script); 8] = [
+const SCENARIOS: [(&str, Script); 9] = [
     ("stand", scenarios::stand::run),
     ("reach", scenarios::reach::run),
     ("joint_limits", scenarios::joint_limits::run),
@@ -109,9 +110,10 @@ const SCENARIOS: [(&str, Script); 8] = [
     ("push", scenarios::push::run),
     ("self_collision", scenarios::self_collision::run),
     ("effective_inertia", scenarios::effective_inertia::run),
+    ("impedance", scenarios::impedance::run),
 ];
 
-const NAMES: [&str; 8] = [
+const NAMES: [&str; 9] = [
     "stand",
     "reach",
     "joint_limits",
@@ -120,6 +122,7 @@ const NAMES: [&str; 8] = [
     "push",
     "self_collision",
     "effective_inertia",
+    "impedance",
 ];
 
 /// The scenario names, in the order of the table above.

@@ -7,7 +7,10 @@
 use std::time::Instant;
 
 use strata_behaviours::{GoalMsgExt, goal_msg, shapes, velocities};
-use strata_control::{Controller, Goal, PrimitiveKind, Shape};
+use strata_control::{
+    Controller, ForceBinding, Goal, PrimitiveKind, SensorFault, Shape, WrenchFilterSettings,
+    WrenchReading,
+};
 use strata_model::spatial::Vec3;
 use strata_model::{Data, FrameId};
 use strata_schemas::{BehaviourSpec, ShapeMsg};
@@ -66,18 +69,26 @@ pub(crate) struct Rig {
     cycles: u64,
     /// Inputs applied since the last cycle, for the tap.
     inputs: Vec<ScenarioInput>,
+    /// Tasks reading a force sensor, with the sensor's index in the
+    /// simulator's wrenches.
+    bindings: Vec<(ForceBinding, usize)>,
+    /// `(time, primitive, fault)` of every fall back to holding position.
+    pub sensor_faults: Vec<(f64, String, SensorFault)>,
 }
 
 impl Rig {
     /// Stands the robot (the collision file's standing posture) in `world`
     /// under `behaviour` as `edit` leaves it, whose obstacles are also
-    /// placed in the simulated world; `scenario` names the run for the tap.
+    /// placed in the simulated world, in a simulator configured as
+    /// `configure` leaves the default (seeded by the options), with the
+    /// robot's force sensors mounted; `scenario` names the run for the tap.
     pub fn new(
         options: &ScenarioOptions,
         scenario: &str,
         behaviour: &str,
         world: World,
         edit: impl FnOnce(&mut BehaviourSpec),
+        configure: impl FnOnce(&mut SimConfig),
     ) -> Result<Rig, ScenarioError> {
         let robot = Robot::open(&options.robots_dir.join(&options.robot))?;
         let mut spec = robot.behaviour(behaviour)?;
@@ -89,11 +100,13 @@ impl Rig {
                 .obstacles
                 .push(Obstacle::from_shape(format!("{behaviour}_{i}"), shape));
         }
-        let config = SimConfig {
+        let mut config = SimConfig {
             seed: options.seed,
             ..SimConfig::default()
         };
+        configure(&mut config);
         let mut sim = Simulator::new(&robot.model, &robot.collision, world, config)?;
+        sim.set_force_sensors(&robot.force_sensors)?;
         let posture = robot
             .collision
             .standing_configuration(&robot.model)
@@ -168,6 +181,8 @@ impl Rig {
             dt,
             cycles: 0,
             inputs: Vec::new(),
+            bindings: Vec::new(),
+            sensor_faults: Vec::new(),
         };
         rig.measure();
         Ok(rig)
@@ -208,6 +223,7 @@ impl Rig {
     pub fn step(&mut self) -> Result<(), ScenarioError> {
         let start = Instant::now();
         let time = self.time();
+        self.read_force_sensors(time)?;
         let sensors = self.sim.sensors();
         let cycle = Instant::now();
         self.controller
@@ -243,6 +259,77 @@ impl Rig {
         if let Some(recorder) = self.options.recorder.clone() {
             self.fill_sample();
             recorder.borrow_mut().record(&self.sample);
+        }
+        Ok(())
+    }
+
+    /// Binds task `primitive` to the robot's force sensor `sensor`: from the
+    /// next cycle it reads the sensor's wrench, filtered as `settings` say,
+    /// and holds its position if the reading goes missing or stale.
+    pub fn bind_force_sensor(
+        &mut self,
+        primitive: &str,
+        sensor: &str,
+        settings: WrenchFilterSettings,
+    ) -> Result<(), ScenarioError> {
+        let index = self
+            .sim
+            .force_sensor_index(sensor)
+            .ok_or_else(|| ScenarioError::Sensors {
+                path: self.robot.sensors_path(),
+                message: format!(
+                    "primitive '{primitive}' reads force sensor '{sensor}', which the robot does not have (it has: {})",
+                    self.sim.force_sensor_names().join(", ")
+                ),
+            })?;
+        let binding = ForceBinding::new(&self.controller, primitive, sensor, settings)?;
+        self.bindings.push((binding, index));
+        Ok(())
+    }
+
+    /// The binding of task `primitive`, if it reads a force sensor.
+    pub fn force_binding(&self, primitive: &str) -> Option<&ForceBinding> {
+        self.bindings
+            .iter()
+            .map(|(b, _)| b)
+            .find(|b| b.primitive() == primitive)
+    }
+
+    /// Every bound task takes its sensor's reading of this cycle (the
+    /// simulator's measurement, with its noise and delay, stamped with its
+    /// time); a fall back to holding position is recorded.
+    fn read_force_sensors(&mut self, time: f64) -> Result<(), ScenarioError> {
+        let sensors = self.sim.sensors();
+        for (binding, index) in &mut self.bindings {
+            let reading = sensors.wrenches.get(*index).map(|w| WrenchReading {
+                stamp: sensors.time,
+                wrench: [
+                    w.force[0],
+                    w.force[1],
+                    w.force[2],
+                    w.torque[0],
+                    w.torque[1],
+                    w.torque[2],
+                ],
+                point: w.point,
+            });
+            if let Some(fault) = binding.apply(&mut self.controller, time, reading.as_ref())? {
+                self.sensor_faults
+                    .push((time, binding.primitive().to_string(), fault));
+            }
+            if self.options.tap.is_some() {
+                let measured = self
+                    .controller
+                    .primitive(binding.primitive())
+                    .map(|p| p.measured_force());
+                self.inputs.push(ScenarioInput::Goal {
+                    primitive: binding.primitive().to_string(),
+                    goal: goal_msg(&Goal {
+                        measured_force: measured,
+                        ..Goal::default()
+                    }),
+                });
+            }
         }
         Ok(())
     }

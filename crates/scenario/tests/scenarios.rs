@@ -151,7 +151,7 @@ fn effective_inertia_reports_lambda_and_lambda_star_along_a_reach() {
 
 #[test]
 fn every_listed_scenario_is_known_and_an_unknown_one_is_an_error() {
-    assert_eq!(strata_scenario::list().len(), 8);
+    assert_eq!(strata_scenario::list().len(), 9);
     let dir = tempfile::tempdir().unwrap();
     let err = strata_scenario::run("dance", &options(dir.path(), Length::Short)).unwrap_err();
     assert!(err.to_string().contains("dance"));
@@ -234,4 +234,23 @@ fn planned_support_forces_stay_unilateral_when_a_distance_constraint_activates()
         force >= 0.0,
         "a planned foot normal force of {force:.0} N at t = {time:.3} s"
     );
+}
+
+/// Issue 16 item 3: the hand under the impedance law, pushed in the
+/// simulator, settles at F/K within 10 % (its wrist sensor's reading
+/// compensated and fed to the law) and comes back within 5 mm.
+#[test]
+fn impedance_deflects_the_pushed_hand_by_f_over_k_and_returns() {
+    let s = run("impedance");
+    assert_passed(&s);
+    let expected = s.figures["expected_deflection"].as_f64().unwrap();
+    let k = s.figures["stiffness"].as_f64().unwrap();
+    let f = s.figures["applied_force"].as_f64().unwrap();
+    assert!((expected - f / k).abs() < 1e-12);
+    let deflection = s.figures["deflection"].as_f64().unwrap();
+    assert!(
+        (deflection - expected).abs() < 0.1 * expected,
+        "{deflection}"
+    );
+    assert!(s.figures["return_error"].as_f64().unwrap() < 0.005);
 }

@@ -2,6 +2,7 @@
 //! the closed loop that fills the common figures and the plot panels.
 
 pub(crate) mod effective_inertia;
+pub(crate) mod impedance;
 pub(crate) mod joint_limits;
 pub(crate) mod obstacle;
 pub(crate) mod push;
@@ -12,7 +13,7 @@ pub(crate) mod wall;
 
 use strata_control::PrimitiveKind;
 use strata_schemas::BehaviourSpec;
-use strata_sim::World;
+use strata_sim::{SimConfig, World};
 
 use crate::error::ScenarioError;
 use crate::options::{Length, ScenarioOptions};
@@ -55,6 +56,19 @@ impl Run {
         world: World,
         edit: impl FnOnce(&mut BehaviourSpec),
     ) -> Result<Run, ScenarioError> {
+        Run::configured(name, options, behaviour, world, edit, |_| {})
+    }
+
+    /// [`Run::edited`] in a simulator configured as `configure` leaves the
+    /// default (sensor noise, delay).
+    pub fn configured(
+        name: &str,
+        options: &ScenarioOptions,
+        behaviour: &str,
+        world: World,
+        edit: impl FnOnce(&mut BehaviourSpec),
+        configure: impl FnOnce(&mut SimConfig),
+    ) -> Result<Run, ScenarioError> {
         let dir = options.robots_dir.join(&options.robot);
         if dir.is_dir() && !strata_behaviours::behaviour_path(&dir, behaviour).is_file() {
             return Err(unsupported(
@@ -64,7 +78,7 @@ impl Run {
             ));
         }
         Ok(Run {
-            rig: Rig::new(options, name, behaviour, world, edit)?,
+            rig: Rig::new(options, name, behaviour, world, edit, configure)?,
             summary: ScenarioSummary::new(name),
             panels: Vec::new(),
             length: options.length,
