@@ -21,8 +21,11 @@
 //! - [`ForceBinding`]: a primitive of a [`Controller`] and the sensor it
 //!   reads. Each cycle, before [`Controller::update`], [`ForceBinding::apply`]
 //!   filters the reading, moves its moment to the task's controlled point
-//!   and writes it as the goal's `measured_force` (`f_int` of Eq. 10-11;
-//!   `f_m` of Eq. 13). On a fault it falls back once: the task's goal is
+//!   and writes it as the goal's `measured_force`: as read for the
+//!   impedance law (`f_int` of Eq. 10-11, the environment's force on the
+//!   robot), its opposite for the hybrid law (`f_m` of Eq. 13 is the force
+//!   the task applies, in the sense of its goal force, so that
+//!   `f_d + k_f (f_d - f_m)` corrects toward the goal). On a fault it falls back once: the task's goal is
 //!   frozen at its current position and orientation, its force goal and
 //!   measured force are zeroed, and a hybrid task is switched to the PD law
 //!   (its force rows then hold position too); the fault is returned so the
@@ -330,8 +333,16 @@ impl ForceBinding {
                 let (force, moment) = (Vec3::new(w[0], w[1], w[2]), Vec3::new(w[3], w[4], w[5]));
                 let (point, _) = self.controlled_pose(controller);
                 let moment = moment + (Vec3(self.filter.point()) - point).cross(&force);
-                let [fx, fy, fz] = force.0;
-                let [mx, my, mz] = moment.0;
+                // The reading is the environment's wrench on the robot: the
+                // impedance law's `f_int`. The hybrid law's `f_m` is the force
+                // the task applies, in the sense of its goal force: the opposite.
+                let sign = if matches!(self.law, Law::Hybrid { .. }) {
+                    -1.0
+                } else {
+                    1.0
+                };
+                let [fx, fy, fz] = force.scale(sign).0;
+                let [mx, my, mz] = moment.scale(sign).0;
                 let goal = Goal {
                     measured_force: Some([fx, fy, fz, mx, my, mz]),
                     ..Goal::default()
