@@ -25,7 +25,10 @@
 //!   impedance law (`f_int` of Eq. 10-11, the environment's force on the
 //!   robot), its opposite for the hybrid law (`f_m` of Eq. 13 is the force
 //!   the task applies, in the sense of its goal force, so that
-//!   `f_d + k_f (f_d - f_m)` corrects toward the goal). On a fault it falls back once: the task's goal is
+//!   `f_d + k_f (f_d - f_m)` corrects toward the goal). The law is the
+//!   task's of that cycle: a caller may switch it with
+//!   [`Controller::set_law`] (to hybrid at contact). On a fault it falls
+//!   back once: the task's goal is
 //!   frozen at its current position and orientation, its force goal and
 //!   measured force are zeroed, and a hybrid task is switched to the PD law
 //!   (its force rows then hold position too); the fault is returned so the
@@ -237,7 +240,8 @@ pub struct ForceBinding {
     primitive: String,
     sensor: String,
     filter: WrenchFilter,
-    /// The task's law as built, restored by [`ForceBinding::rearm`].
+    /// The task's law when it fell back (as built before any fault),
+    /// restored by [`ForceBinding::rearm`].
     law: Law,
     /// The task's frame and controlled point in it.
     frame: strata_model::FrameId,
@@ -336,7 +340,8 @@ impl ForceBinding {
                 // The reading is the environment's wrench on the robot: the
                 // impedance law's `f_int`. The hybrid law's `f_m` is the force
                 // the task applies, in the sense of its goal force: the opposite.
-                let sign = if matches!(self.law, Law::Hybrid { .. }) {
+                let law = controller.primitive(&self.primitive).map(|p| p.law);
+                let sign = if matches!(law, Some(Law::Hybrid { .. })) {
                     -1.0
                 } else {
                     1.0
@@ -361,7 +366,10 @@ impl ForceBinding {
     /// Freezes the task where it is: goal position and orientation at the
     /// current state, no goal velocity, acceleration, force or measured
     /// force, and the PD law for a hybrid task.
-    fn hold(&self, controller: &mut Controller) -> Result<(), ControlError> {
+    fn hold(&mut self, controller: &mut Controller) -> Result<(), ControlError> {
+        if let Some(law) = controller.primitive(&self.primitive).map(|p| p.law) {
+            self.law = law;
+        }
         if matches!(self.law, Law::Hybrid { .. }) {
             controller.set_law(&self.primitive, Law::Pd)?;
         }
@@ -390,7 +398,7 @@ impl ForceBinding {
         controller.set_goal(&self.primitive, &goal)
     }
 
-    /// Leaves the fallback: the task's law as built is restored and the
+    /// Leaves the fallback: the task's law before the fault is restored and the
     /// filter starts afresh from the next reading. The goal stays where
     /// the fallback froze it until the caller sets another.
     pub fn rearm(&mut self, controller: &mut Controller) -> Result<(), ControlError> {

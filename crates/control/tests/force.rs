@@ -182,18 +182,20 @@ fn the_reading_reaches_the_task_with_its_moment_at_the_task_point() {
 }
 
 /// The hybrid law's measured force is the force the task applies, in the
-/// sense of its goal force: the opposite of the environment's reading.
+/// sense of its goal force: the opposite of the environment's reading. The
+/// law that counts is the task's when the reading is taken (here switched
+/// to hybrid at contact, after the binding was made under PD).
 #[test]
 fn a_hybrid_task_takes_the_opposite_of_the_reading_as_the_force_it_applies() {
-    let task = position("hand", "r_wrist")
-        .with_law(Law::Hybrid {
-            force_axes: [true, false, false, false, false, false],
-        })
-        .with_gains(gains(100.0, 20.0));
+    let task = position("hand", "r_wrist").with_gains(gains(100.0, 20.0));
     let mut sim = ExactSim::new(&standing_hierarchy(vec![task]), start(), DT);
     sim.step();
     let mut binding =
         ForceBinding::new(&sim.c, "hand", "wrist", WrenchFilterSettings::default()).unwrap();
+    let hybrid = Law::Hybrid {
+        force_axes: [true, false, false, false, false, false],
+    };
+    sim.c.set_law("hand", hybrid).unwrap();
     let p = sim.c.primitive("hand").unwrap().state.x;
     // The wall pushes back on the hand along -x.
     let r = WrenchReading {
