@@ -101,7 +101,7 @@ use plot::Panel;
 
 type Script = fn(&ScenarioOptions) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError>;
 
-const SCENARIOS: [(&str, Script); 9] = [
+const SCENARIOS: [(&str, Script); 10] = [
     ("stand", scenarios::stand::run),
     ("reach", scenarios::reach::run),
     ("joint_limits", scenarios::joint_limits::run),
@@ -111,9 +111,10 @@ const SCENARIOS: [(&str, Script); 9] = [
     ("self_collision", scenarios::self_collision::run),
     ("effective_inertia", scenarios::effective_inertia::run),
     ("impedance", scenarios::impedance::run),
+    ("drill", scenarios::drill::run),
 ];
 
-const NAMES: [&str; 9] = [
+const NAMES: [&str; 10] = [
     "stand",
     "reach",
     "joint_limits",
@@ -123,6 +124,7 @@ const NAMES: [&str; 9] = [
     "self_collision",
     "effective_inertia",
     "impedance",
+    "drill",
 ];
 
 /// The scenario names, in the order of the table above.

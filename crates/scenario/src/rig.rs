@@ -573,6 +573,15 @@ impl Rig {
             .map_or(Vec3::ZERO, |f| self.data.world_from_frame[f.0].translation)
     }
 
+    /// A point of a frame (m, frame coordinates) in the simulated world; the
+    /// point itself for an unknown frame.
+    pub fn frame_point(&self, name: &str, point: Vec3) -> Vec3 {
+        self.robot
+            .model
+            .frame_id(name)
+            .map_or(point, |f| self.data.world_from_frame[f.0].act_point(&point))
+    }
+
     /// World endpoints and radius of a robot capsule.
     pub fn capsule(&self, name: &str) -> Option<(Vec3, Vec3, f64)> {
         let c = self.robot.collision.capsule(name)?;

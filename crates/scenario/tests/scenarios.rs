@@ -151,7 +151,7 @@ fn effective_inertia_reports_lambda_and_lambda_star_along_a_reach() {
 
 #[test]
 fn every_listed_scenario_is_known_and_an_unknown_one_is_an_error() {
-    assert_eq!(strata_scenario::list().len(), 9);
+    assert_eq!(strata_scenario::list().len(), 10);
     let dir = tempfile::tempdir().unwrap();
     let err = strata_scenario::run("dance", &options(dir.path(), Length::Short)).unwrap_err();
     assert!(err.to_string().contains("dance"));

@@ -1,6 +1,7 @@
 //! The scripted scenarios, one module each, and what they share: a run of
 //! the closed loop that fills the common figures and the plot panels.
 
+pub(crate) mod drill;
 pub(crate) mod effective_inertia;
 pub(crate) mod impedance;
 pub(crate) mod joint_limits;
