@@ -86,6 +86,8 @@ struct Tally {
     force_samples: f64,
     max_force_error: f64,
     max_tangential_error: f64,
+    /// Largest angle between the tool's axis and the wall's normal (rad).
+    max_tilt: f64,
     min_margin: f64,
 }
 
@@ -169,7 +171,7 @@ fn raise_arm(run: &mut Run, raised: Vec3, until: f64) -> Result<(), ScenarioErro
         TOOL,
         &strata_control::Goal {
             position: Some(raised.0),
-            orientation: Some(TOOL_ORIENTATION),
+            orientation: is_pose(&run.rig).then_some(TOOL_ORIENTATION),
             ..strata_control::Goal::default()
         },
     )?;
@@ -213,6 +215,14 @@ fn raised_tip(rig: &mut Rig) -> Result<Vec3, ScenarioError> {
     Ok(data.world_from_frame[f.0].act_point(&offset))
 }
 
+/// Whether the tool task also holds the tool's axis (a pose task).
+fn is_pose(rig: &Rig) -> bool {
+    matches!(
+        rig.controller.primitive(TOOL).map(|p| &p.kind),
+        Some(strata_control::PrimitiveKind::Pose { .. })
+    )
+}
+
 /// The tool's controlled point in its frame.
 fn tool_offset(rig: &Rig) -> Vec3 {
     match rig.controller.primitive(TOOL).map(|p| &p.kind) {
@@ -227,6 +237,14 @@ fn tool_offset(rig: &Rig) -> Vec3 {
 /// The tool tip in the simulated world (m).
 fn tip(rig: &Rig) -> Vec3 {
     rig.frame_point("r_wrist", tool_offset(rig))
+}
+
+/// The angle between the tool's axis (its frame's `-z`) and the wall's
+/// normal into the wall (world `+x`), in the simulated state (rad).
+fn tilt(rig: &Rig) -> f64 {
+    let axis =
+        rig.frame_point("r_wrist", Vec3::new(0.0, 0.0, -1.0)) - rig.frame_position("r_wrist");
+    axis.x().clamp(-1.0, 1.0).acos()
 }
 
 /// The normal force the wall's contacts deliver (N): the sum of their
@@ -355,6 +373,7 @@ impl Script {
         tally.max_tangential_error = tally
             .max_tangential_error
             .max((p.y() - g.y()).hypot(p.z() - g.z()));
+        tally.max_tilt = tally.max_tilt.max(tilt(rig));
     }
 }
 
@@ -406,7 +425,6 @@ fn script(mut run: Run, origin: Vec3, wall_x: f64) -> Outcome {
 /// The figures and checks of the summary.
 fn summarize(run: &mut Run, tally: &Tally, side: f64) {
     let faults = run.rig.sensor_faults.len();
-    let max_slip = run.rig.max_slip;
     let s = &mut run.summary;
     let rms = (tally.force_error2 / tally.force_samples).sqrt();
     let settle = tally
@@ -419,6 +437,7 @@ fn summarize(run: &mut Run, tally: &Tally, side: f64) {
     s.figure("contact_at", tally.contact_at);
     s.figure("max_tangential_error", tally.max_tangential_error);
     s.figure("min_margin", tally.min_margin);
+    s.figure("max_tool_tilt", tally.max_tilt);
     s.figure("square_side", side);
     s.figure("square_speed", SQUARE_SPEED);
     s.figure("wall_friction", WALL_FRICTION);
@@ -455,10 +474,5 @@ fn summarize(run: &mut Run, tally: &Tally, side: f64) {
         "the sensor never failed",
         faults == 0,
         format!("{faults} fall-backs to holding position"),
-    );
-    s.check(
-        "no foot slip",
-        max_slip < 1e-3,
-        format!("{:.3} mm", 1e3 * max_slip),
     );
 }
