@@ -254,3 +254,20 @@ fn impedance_deflects_the_pushed_hand_by_f_over_k_and_returns() {
     );
     assert!(s.figures["return_error"].as_f64().unwrap() < 0.005);
 }
+
+/// Issue 16 item 2: the tool presses the wall with 20 N under the hybrid
+/// law while its tip follows a square in the wall's plane; the force the
+/// simulator's contact delivers stays within 1 N RMS and 3 N of the goal
+/// after the contact transient, the tip within 5 mm of its path.
+#[test]
+fn drill_presses_the_wall_with_the_goal_force_while_following_a_square() {
+    let s = run("drill");
+    assert_passed(&s);
+    assert_eq!(s.figures["force_goal"].as_f64().unwrap(), 20.0);
+    assert!(s.figures["rms_force_error"].as_f64().unwrap() < 1.0);
+    assert!(s.figures["max_force_error"].as_f64().unwrap() < 3.0);
+    assert!(s.figures["max_tangential_error"].as_f64().unwrap() < 0.005);
+    assert!(s.figures["contact_settle_time"].as_f64().is_some());
+    assert!(s.figures["min_margin"].as_f64().is_some());
+    assert!(s.max_foot_slip < 0.005);
+}

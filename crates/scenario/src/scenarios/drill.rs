@@ -35,6 +35,8 @@ const FORCE_GOAL: f64 = 20.0;
 const SQUARE_SIDE: f64 = 0.04;
 /// Speed along the square (m/s).
 const SQUARE_SPEED: f64 = 0.01;
+/// Time over which the tip's goal speeds up to [`SQUARE_SPEED`] (s).
+const SQUARE_START: f64 = 0.5;
 /// Speed of the approach to the wall (m/s).
 const APPROACH_SPEED: f64 = 0.02;
 /// Gap between the raised tip and the wall (m).
@@ -85,6 +87,8 @@ struct Tally {
     force_error2: f64,
     force_samples: f64,
     max_force_error: f64,
+    /// When it was reached (s).
+    max_force_error_at: f64,
     max_tangential_error: f64,
     /// Largest angle between the tool's axis and the wall's normal (rad).
     max_tilt: f64,
@@ -184,11 +188,20 @@ fn raise_arm(run: &mut Run, raised: Vec3, until: f64) -> Result<(), ScenarioErro
 }
 
 /// The joints the arm is raised with, and their values: the upper arm
-/// down, the forearm level and forward.
-const RAISED: [(&str, f64); 2] = [
+/// down, the forearm level and forward, yawed by the shoulder and the hand
+/// yawed back by the wrist's roll joint so that the tool points along the
+/// wall's normal with `R_WRIST_R` away from zero: at zero the elbow's and
+/// the wrist's yaw axes align, and the pose task's rows turn them against
+/// each other along the singular direction until a joint limit.
+const RAISED: [(&str, f64); 4] = [
     ("R_SHOULDER_P", 0.0),
     ("R_ELBOW_P", -std::f64::consts::FRAC_PI_2),
+    ("R_SHOULDER_Y", -WRIST_OFFSET),
+    ("R_WRIST_R", WRIST_OFFSET),
 ];
+
+/// The yaw taken by the shoulder and given back by the wrist (rad).
+const WRIST_OFFSET: f64 = 0.4;
 
 /// Where the tip will be with the arm raised ([`RAISED`]) from the
 /// standing configuration, by forward kinematics.
@@ -291,6 +304,17 @@ fn square(c0: Vec3, side: f64, s: f64) -> Vec3 {
     c0 + Vec3::new(0.0, dy, dz)
 }
 
+/// How far along the square the tip's goal is `t` seconds after it
+/// starts (m): at [`SQUARE_SPEED`] after a constant acceleration over
+/// [`SQUARE_START`], so that the tip does not jerk out of static friction.
+fn path_length(t: f64) -> f64 {
+    if t < SQUARE_START {
+        0.5 * SQUARE_SPEED * t * t / SQUARE_START
+    } else {
+        SQUARE_SPEED * (t - 0.5 * SQUARE_START)
+    }
+}
+
 /// The script's state between cycles.
 struct Script {
     phase: Phase,
@@ -336,10 +360,10 @@ impl Script {
                 }
             }
             Phase::Square { since } => {
-                let g = square(self.corner, self.side, SQUARE_SPEED * (t - since));
+                let g = square(self.corner, self.side, path_length(t - since));
                 goal.position = Some(g.0);
                 self.measure(rig);
-                if t - since >= 4.0 * self.side / SQUARE_SPEED {
+                if path_length(t - since) >= 4.0 * self.side {
                     self.phase = Phase::Release { since: t };
                 }
             }
@@ -368,7 +392,10 @@ impl Script {
         let tally = &mut self.tally;
         tally.force_error2 += e * e;
         tally.force_samples += 1.0;
-        tally.max_force_error = tally.max_force_error.max(e.abs());
+        if e.abs() > tally.max_force_error {
+            tally.max_force_error = e.abs();
+            tally.max_force_error_at = rig.time();
+        }
         let (p, g) = (tip(rig), rig.goal(TOOL));
         tally.max_tangential_error = tally
             .max_tangential_error
@@ -433,6 +460,7 @@ fn summarize(run: &mut Run, tally: &Tally, side: f64) {
     s.figure("force_goal", FORCE_GOAL);
     s.figure("rms_force_error", rms);
     s.figure("max_force_error", tally.max_force_error);
+    s.figure("max_force_error_at", tally.max_force_error_at);
     s.figure("contact_settle_time", settle);
     s.figure("contact_at", tally.contact_at);
     s.figure("max_tangential_error", tally.max_tangential_error);
