@@ -20,6 +20,7 @@
 //! | `self_collision` | `reach` | both hands commanded across each other; capsule distances |
 //! | `effective_inertia` | `reach` | paper Fig. 5: the hand's `Lambda` and `Lambda*` along a reach |
 //! | `impedance` | `reach`, hand under the impedance law | Eq. 10-11: a 10 N push on the hand held at stiffness K; deflection against F/K (from the wrist force sensor), return after release, balance |
+//! | `drill` | `drill` | paper Sec. II-A, Eq. 13: the tool presses a wall with 20 N (hybrid, from the wrist force sensor) while its tip follows a 4 cm square; delivered force against goal, tangential error, slip |
 //!
 //! ## Sized to the robot
 //! Targets, obstacles and pushes come from the robot's [`Dimensions`]: its
@@ -69,7 +70,9 @@
 //! ## Limits
 //! - `self_collision` needs both hands and capsules named as JVRC-1's
 //!   (`right_hand`, `left_forearm`, ...); `wall` needs a
-//!   `reach_beyond_wall` behaviour; `push` needs feet.
+//!   `reach_beyond_wall` behaviour; `push` needs feet; `impedance` and
+//!   `drill` need a `right_wrist` force sensor (`sensors.json`), and
+//!   `drill` JVRC-1's right arm and a `drill` behaviour with a `tool` task.
 //! - Text in the plot needs a TrueType font found at run time; without one
 //!   the plot is drawn without text.
 #![warn(missing_docs)]

@@ -1,23 +1,40 @@
 //! `drill` (paper Sec. II-A and Eq. 13): the `drill` behaviour before a
-//! wall within reach. The tool tip (the end of the right hand's capsule)
-//! is raised to the wall with the forearm level, approaches it at
-//! [`APPROACH_SPEED`] under the PD law until its wrist sensor feels the
-//! contact, then the tool task switches to the hybrid law (force along the
-//! wall's normal, world `x`; motion in the wall's plane and in orientation):
-//! the force goal ramps to [`FORCE_GOAL`], the tip follows a square of side
+//! wall within reach. The arm is raised in joint space (the posture's goal,
+//! the tool task off: [`RAISED`]) so that the tool tip (the end of the
+//! right hand's capsule) stands [`GAP`] before the wall with the forearm
+//! level; the tool task (a 6D pose at the tip) takes over, approaches the
+//! wall at [`APPROACH_SPEED`] under the PD law until its wrist sensor feels
+//! the contact, then switches to the hybrid law (force along the wall's
+//! normal, world `x`; motion in the wall's plane and in orientation): the
+//! force goal ramps to [`FORCE_GOAL`], the tip follows a square of side
 //! [`SQUARE_SIDE`] in the wall's plane at [`SQUARE_SPEED`], then the force
 //! goal ramps back to zero and the tool withdraws under PD.
 //!
 //! The force that counts is the one the simulator's contact delivers (the
 //! sum of the wall's contact forces on the robot along the normal), not the
 //! command; the wrist sensor's reading (with [`FORCE_NOISE`] of noise,
-//! filtered) is what the law sees. The wall is placed from the robot's arm
-//! (shoulder, elbow and wrist at the standing posture) so that the tip
-//! reaches it with the upper arm down and the forearm level, and its surface
-//! has a friction coefficient of [`WALL_FRICTION`] (a smooth panel): the
-//! motion rows carry no friction compensation, and at the simulator's
-//! default 0.8 the 16 N of friction would hold the tip centimetres behind
-//! its goal.
+//! filtered) is what the law sees. The wall is placed by forward kinematics
+//! of the raised arm. Its surface has a friction coefficient of
+//! [`WALL_FRICTION`] (a smooth panel): the motion rows carry no friction
+//! compensation, and at the simulator's default 0.8 the run fails (the arm
+//! folds before the square is done and the robot falls).
+//!
+//! Choices the physics forced, in `drill.json` and here:
+//! - The tool's gains are stiff (2500 / 100 per row, within the discrete
+//!   bounds): pressing along the hand is a compressive load, and the hand's
+//!   rotational stiffness (its small rotational inertia times the gain)
+//!   must exceed `F L` (20 N times the 18 cm from the wrist, 3.6 N m/rad),
+//!   else the wrist buckles; at 400 / 40 it folded mid-square.
+//! - Its directions are kept down to a normalized eigenvalue of 0.003 (the
+//!   behaviour's `discard_threshold`): a 6D task on a hand whose roll is
+//!   far lighter than its pitch has a margin of about 0.008 here, and the
+//!   default threshold damped it into millimetres of lag.
+//! - The shoulder's yaw is given back by the wrist's roll joint
+//!   ([`WRIST_OFFSET`]) so that the elbow's and the wrist's yaw axes are not
+//!   aligned (a wrist singularity along which the pose rows drove them
+//!   against each other until a joint limit).
+//! - The square's goal speeds up over [`SQUARE_START`] rather than jumping
+//!   to speed (the tip's break from static friction cost 3 N of force).
 
 use strata_control::{Law, WrenchFilterSettings};
 use strata_model::spatial::Vec3;
