@@ -19,12 +19,16 @@
 //! compensation, and at the simulator's default 0.8 the run fails (the arm
 //! folds before the square is done and the robot falls).
 //!
-//! Choices the physics forced, in `drill.json` and here:
-//! - The tool's gains are stiff (2500 / 100 per row, within the discrete
-//!   bounds): pressing along the hand is a compressive load, and the hand's
-//!   rotational stiffness (its small rotational inertia times the gain)
-//!   must exceed `F L` (20 N times the 18 cm from the wrist, 3.6 N m/rad),
-//!   else the wrist buckles; at 400 / 40 it folded mid-square.
+//! Choices the physics forced, made on `drill.json` by [`tune`] (the file
+//! stays as the golden test recorded it):
+//! - The tool's point is the hand capsule's end ([`TIP`]; the file's 12 cm
+//!   is inside the capsule, which touches first).
+//! - The tool's gains are stiff (2500 / 100 linear, 10 000 / 200 angular,
+//!   within the discrete bounds): pressing along the hand is a compressive
+//!   load, and the hand's rotational stiffness (its small rotational
+//!   inertia times the gain) must exceed `F L` (20 N times the 18 cm from
+//!   the wrist, 3.6 N m/rad), else the wrist buckles; at 400 / 40 it folded
+//!   mid-square. The posture is raised to 200 / 28 for the same reason.
 //! - Its directions are kept down to a normalized eigenvalue of 0.003 (the
 //!   behaviour's `discard_threshold`): a 6D task on a hand whose roll is
 //!   far lighter than its pitch has a margin of about 0.008 here, and the
@@ -38,6 +42,7 @@
 
 use strata_control::{Law, WrenchFilterSettings};
 use strata_model::spatial::Vec3;
+use strata_schemas::{BehaviourSpec, KindMsg, PerAxis};
 use strata_sim::{Against, Obstacle, Shape, SimConfig, World, WrenchNoise};
 
 use super::{Outcome, Run};
@@ -134,7 +139,7 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
         options,
         "drill",
         World::default().with(wall),
-        |_| {},
+        tune,
         configure,
     )?;
     if run.rig.controller.primitive(TOOL).is_none() {
@@ -219,6 +224,37 @@ const RAISED: [(&str, f64); 4] = [
 
 /// The yaw taken by the shoulder and given back by the wrist (rad).
 const WRIST_OFFSET: f64 = 0.4;
+
+/// The tool tip in the hand's frame: the end of the `right_hand` capsule.
+const TIP: [f64; 3] = [0.0, 0.0085, -0.183];
+
+/// `drill.json` as this scenario runs it (the file itself is the golden
+/// test's, `crates/scenario/tests/golden.rs`, and stays as recorded): the
+/// tool's point at [`TIP`], its gains stiff (2500 / 100 on the linear rows,
+/// 10 000 / 200 on the angular ones) with a hybrid force gain of 0.3, the
+/// directions kept down to a normalized eigenvalue of 0.003 (feasible above
+/// 0.002), the posture at 200 / 28. See the module docs for why.
+fn tune(spec: &mut BehaviourSpec) {
+    spec.options.discard_threshold = Some(0.003);
+    spec.options.feasibility_threshold = Some(0.002);
+    for p in spec.levels.iter_mut().flat_map(|l| l.primitives.iter_mut()) {
+        if p.name == TOOL {
+            if let KindMsg::Pose { offset, .. } = &mut p.kind {
+                *offset = TIP;
+            }
+            p.gains.stiffness = Some(PerAxis::Axes(vec![
+                2500.0, 2500.0, 2500.0, 10_000.0, 10_000.0, 10_000.0,
+            ]));
+            p.gains.damping = Some(PerAxis::Axes(vec![
+                100.0, 100.0, 100.0, 200.0, 200.0, 200.0,
+            ]));
+            p.gains.force_gain = Some(0.3);
+        } else if matches!(p.kind, KindMsg::JointPosture { .. }) {
+            p.gains.stiffness = Some(PerAxis::Uniform(200.0));
+            p.gains.damping = Some(PerAxis::Uniform(28.0));
+        }
+    }
+}
 
 /// Where the tip will be with the arm raised ([`RAISED`]) from the
 /// standing configuration, by forward kinematics.
