@@ -228,3 +228,46 @@ fn hand_frame(rig: &Rig, hand: &str) -> String {
         _ => hand.to_string(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::options::Length;
+    use strata_control::SensorFault;
+
+    /// The wrist sensor drops out of the robot state mid-run (the simulator
+    /// unmounts it): the hand task reports the fault once, on the cycle it
+    /// is seen, and holds where it was.
+    #[test]
+    fn a_wrist_sensor_that_drops_out_makes_the_hand_hold_and_is_reported_once() {
+        let mut options =
+            ScenarioOptions::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots"));
+        options.length = Length::Short;
+        let damping = 2.0 * (STIFFNESS * INERTIA).sqrt();
+        let mut run = Run::edited("impedance", &options, "reach", World::default(), |spec| {
+            impedance_hand(spec, damping);
+        })
+        .unwrap();
+        run.rig
+            .bind_force_sensor("right_hand", SENSOR, WrenchFilterSettings::default())
+            .unwrap();
+        run.watch(0.3, |_, _| {}).unwrap();
+        assert!(run.rig.sensor_faults.is_empty());
+        run.rig.sim.set_force_sensors(&[]).unwrap();
+        run.watch(0.31, |_, _| {}).unwrap();
+        let held = run.rig.goal("right_hand");
+        run.watch(0.8, |_, _| {}).unwrap();
+        let faults = &run.rig.sensor_faults;
+        assert_eq!(faults.len(), 1, "{faults:?}");
+        let (at, primitive, fault) = &faults[0];
+        assert_eq!(primitive, "right_hand");
+        assert_eq!(*fault, SensorFault::Missing);
+        assert!((*at - 0.3).abs() < 2e-3, "reported at {at}");
+        let drift = (run.rig.position("right_hand") - held).norm();
+        assert!(drift < 1e-3, "the hand held within {drift:.2e} m");
+        assert_eq!(
+            run.rig.force_binding("right_hand").and_then(|b| b.fault()),
+            Some(SensorFault::Missing)
+        );
+    }
+}
