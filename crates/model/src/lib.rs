@@ -104,6 +104,6 @@ pub use kinematics::{
 };
 pub use model::{Body, BodyId, Frame, FrameId, JointKind, JointLimits, Mimic, Model};
 pub use package::PackagePath;
-pub use robot::{Base, LoadedRobot, RobotLoadError, RobotManifest};
+pub use robot::{Base, ForceSensor, LoadedRobot, RobotLoadError, RobotManifest, RobotSensors};
 pub use shape::Shape;
 pub use urdf::ModelBuilder;

@@ -4,7 +4,8 @@
 //! collision description ([`RobotCollision::for_urdf_file`]:
 //! `collision.json` beside the URDF, or else the URDF's own `<collision>`
 //! elements). Every [`RobotLoadError`] names the file at fault.
-//! [`LoadedRobot::with_collision_file`] reads a given JSON file instead,
+//! A folder's `sensors.json` ([`RobotSensors`]) names its force-torque
+//! sensors. [`LoadedRobot::with_collision_file`] reads a given JSON file instead,
 //! with no fallback; [`load_model`] and [`load_collision`] are the two
 //! halves, for a caller that can do without a collision model.
 //!
@@ -93,6 +94,63 @@ impl RobotManifest {
     }
 }
 
+/// A force-torque sensor of the robot: its name (how the robot state names
+/// its wrench, `ContactForceMsg::name` on the wire) and the URDF link
+/// (frame) it is mounted at; its wrench is reduced to that frame's origin,
+/// in world axes. The soles' wrenches need no entry: they are the collision
+/// description's soles.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForceSensor {
+    /// The sensor's name (`right_wrist`).
+    pub name: String,
+    /// The frame it is mounted at (`rhsensor`).
+    pub frame: String,
+}
+
+/// `sensors.json` of a robot folder: its force-torque sensors. Optional;
+/// without it the robot has none. Names are not checked against the model
+/// here (the simulator checks the frames where it mounts them).
+///
+/// ```json
+/// { "force_sensors": [{ "name": "right_wrist", "frame": "rhsensor" }] }
+/// ```
+#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSensors {
+    /// The force-torque sensors.
+    #[serde(default)]
+    pub force_sensors: Vec<ForceSensor>,
+}
+
+/// The file name of [`RobotSensors`] in a robot folder.
+pub const SENSORS_FILE: &str = "sensors.json";
+
+impl RobotSensors {
+    /// The sensors of the robot folder `robot_dir` (its `sensors.json`), or
+    /// none when there is no such file.
+    pub fn in_dir(robot_dir: &Path) -> Result<RobotSensors, RobotLoadError> {
+        let path = robot_dir.join(SENSORS_FILE);
+        let error = |message: String| RobotLoadError::Sensors {
+            path: path.clone(),
+            message,
+        };
+        let text = match std::fs::read_to_string(&path) {
+            Ok(text) => text,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                return Ok(RobotSensors::default());
+            }
+            Err(e) => return Err(error(e.to_string())),
+        };
+        serde_json::from_str(&text).map_err(|e| error(e.to_string()))
+    }
+
+    /// The index of force sensor `name`.
+    pub fn force_sensor_index(&self, name: &str) -> Option<usize> {
+        self.force_sensors.iter().position(|s| s.name == name)
+    }
+}
+
 /// Why a robot did not load; each variant names the file it read.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum RobotLoadError {
@@ -121,6 +179,14 @@ pub enum RobotLoadError {
         /// Why.
         source: CollisionError,
     },
+    /// `sensors.json` could not be read or is not a [`RobotSensors`].
+    #[error("robot sensors {path}: {message}")]
+    Sensors {
+        /// The `sensors.json` file.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
     /// The collision description loaded but does not fit the model (a link
     /// it names is not in the URDF, no standing posture for this model).
     #[error("robot collision model beside {path}: {source}")]
@@ -137,6 +203,7 @@ impl RobotLoadError {
     pub fn path(&self) -> &Path {
         match self {
             RobotLoadError::Manifest { path, .. }
+            | RobotLoadError::Sensors { path, .. }
             | RobotLoadError::Model { path, .. }
             | RobotLoadError::Collision { path, .. }
             | RobotLoadError::Mismatch { path, .. } => path,

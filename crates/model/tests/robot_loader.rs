@@ -133,3 +133,31 @@ fn with_collision_file_reads_the_file_given() {
         LoadedRobot::load(&robots, "jvrc1").unwrap().collision
     );
 }
+
+/// `sensors.json` names JVRC-1's wrist force sensors, each at a frame of
+/// the model; a folder without the file has no sensor; a malformed file is
+/// an error naming it.
+#[test]
+fn sensors_json_names_force_sensors_at_frames_of_the_model() {
+    use strata_model::RobotSensors;
+    let dir = common::repo_root().join("robots/jvrc1");
+    let robot = LoadedRobot::load(&dir, "jvrc1").unwrap();
+    let sensors = RobotSensors::in_dir(&dir).unwrap();
+    assert_eq!(sensors.force_sensor_index("right_wrist"), Some(0));
+    for s in &sensors.force_sensors {
+        assert!(robot.model.frame_id(&s.frame).is_some(), "{s:?}");
+    }
+    let empty = jvrc1_folder(None);
+    assert_eq!(
+        RobotSensors::in_dir(empty.path()).unwrap(),
+        RobotSensors::default()
+    );
+    std::fs::write(
+        empty.path().join("sensors.json"),
+        r#"{"force_sensors": [{"name": "wrist"}]}"#,
+    )
+    .unwrap();
+    let err = RobotSensors::in_dir(empty.path()).unwrap_err();
+    assert_names(&err, &empty.path().join("sensors.json"));
+    assert!(err.to_string().contains("frame"), "{err}");
+}

@@ -106,7 +106,7 @@ impl Rig {
         };
         configure(&mut config);
         let mut sim = Simulator::new(&robot.model, &robot.collision, world, config)?;
-        sim.set_force_sensors(&robot.force_sensors)?;
+        sim.set_force_sensors(&robot.sensors.force_sensors)?;
         let posture = robot
             .collision
             .standing_configuration(&robot.model)

@@ -9,9 +9,8 @@ use strata_behaviours::{
 };
 use strata_control::Controller;
 use strata_model::robot::urdf_path;
-use strata_model::{LoadedRobot, Model, RobotCollision};
+use strata_model::{LoadedRobot, Model, RobotCollision, RobotSensors};
 use strata_schemas::BehaviourSpec;
-use strata_sim::ForceSensor;
 
 use crate::error::ScenarioError;
 
@@ -29,17 +28,7 @@ pub struct Robot {
     /// `robots/<robot>/`.
     pub dir: PathBuf,
     /// Its force-torque sensors (`sensors.json`; none without the file).
-    pub force_sensors: Vec<ForceSensor>,
-}
-
-/// `robots/<robot>/sensors.json`: the robot's force-torque sensors, each a
-/// name (how the robot state names its wrench) and the frame it is
-/// mounted at (the wrench is reduced to that frame's origin, world axes).
-/// The soles' wrenches are the collision file's soles and need no entry.
-#[derive(Debug, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SensorsFile {
-    force_sensors: Vec<ForceSensor>,
+    pub sensors: RobotSensors,
 }
 
 impl Robot {
@@ -57,19 +46,19 @@ impl Robot {
         let LoadedRobot {
             model, collision, ..
         } = LoadedRobot::with_collision_file(urdf_path(dir, id), &dir.join("collision.json"))?;
-        let force_sensors = read_sensors(&dir.join("sensors.json"))?;
+        let sensors = RobotSensors::in_dir(dir)?;
         let dir = dir.to_path_buf();
         Ok(Robot {
             model: Arc::new(model),
             collision,
             dir,
-            force_sensors,
+            sensors,
         })
     }
 
     /// The path of the force sensors file.
     pub fn sensors_path(&self) -> PathBuf {
-        self.dir.join("sensors.json")
+        self.dir.join(strata_model::robot::SENSORS_FILE)
     }
 
     /// The folder of the shipped behaviours.
@@ -110,18 +99,4 @@ impl Robot {
             }
         })
     }
-}
-
-/// The force sensors of `path`, none when the file does not exist.
-fn read_sensors(path: &Path) -> Result<Vec<ForceSensor>, ScenarioError> {
-    if !path.is_file() {
-        return Ok(Vec::new());
-    }
-    let error = |message: String| ScenarioError::Sensors {
-        path: path.to_path_buf(),
-        message,
-    };
-    let text = std::fs::read_to_string(path).map_err(|e| error(e.to_string()))?;
-    let file: SensorsFile = serde_json::from_str(&text).map_err(|e| error(e.to_string()))?;
-    Ok(file.force_sensors)
 }

@@ -105,10 +105,12 @@ pub use config::{
     SolverParams, WrenchNoise,
 };
 pub use error::{SimError, StepError};
-pub use sensors::{FootWrench, ForceSensor, Imu, SensorWrench, Sensors};
+pub use sensors::{FootWrench, Imu, SensorWrench, Sensors};
 pub use sim::{Against, Contact, Geometry, MAX_PUSHES, Simulator, State, StepReport};
 pub use standing::{
     DEFAULT_PUSH_DURATION, FootForce, GravityCompensation, PushSpec, StandingController,
     StandingGains, StandingOptions, StandingSummary, run_standing,
 };
+/// The robot description's force sensor, which [`Simulator::set_force_sensors`] mounts.
+pub use strata_model::ForceSensor;
 pub use world::{Obstacle, Shape, World};

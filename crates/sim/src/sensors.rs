@@ -1,6 +1,6 @@
 //! What the simulated robot measures.
 
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use strata_model::SplitMix64;
 use strata_model::spatial::{Mat3, Vec3};
 
@@ -29,22 +29,7 @@ pub struct FootWrench {
     pub active_corners: usize,
 }
 
-/// A force-torque sensor: where it is mounted. It measures the wrench of
-/// the external forces (pushes, contacts with the ground, obstacles and
-/// the robot's other links) acting on the bodies distal to it: the body
-/// its frame is fixed to and that body's descendants.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ForceSensor {
-    /// The sensor's name, as the robot state names its wrench
-    /// (`right_wrist`).
-    pub name: String,
-    /// The URDF link (frame) it is mounted at; the wrench is reduced to the
-    /// frame's origin.
-    pub frame: String,
-}
-
-/// What a [`ForceSensor`] measures: the wrench the environment exerts on
+/// What a force sensor ([`strata_model::ForceSensor`]) measures: the wrench the environment exerts on
 /// the links distal to it, as an ideal gravity- and tool-inertia-compensated
 /// F/T reading (the weight and the inertial forces of the distal links are
 /// not in it, only forces from outside the robot's distal chain).

@@ -5,7 +5,8 @@ use strata_model::spatial::Vec3;
 
 use super::{Against, MAX_PUSHES, Simulator};
 use crate::error::SimError;
-use crate::sensors::{ForceSensor, SensorWrench};
+use crate::sensors::SensorWrench;
+use strata_model::ForceSensor;
 
 /// The force sensors as placed on the plant.
 #[derive(Clone, Debug, Default)]
