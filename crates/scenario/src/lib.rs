@@ -73,6 +73,11 @@
 //!   `reach_beyond_wall` behaviour; `push` needs feet; `impedance` and
 //!   `drill` need a `right_wrist` force sensor (`sensors.json`), and
 //!   `drill` JVRC-1's right arm and a `drill` behaviour with a `tool` task.
+//! - `drill` switches its tool task's law at contact and at the withdrawal
+//!   (`Controller::set_law`), and a sensor's fallback switches a hybrid task
+//!   to PD; the cycle tap carries goals (measured forces among them) and
+//!   obstacles, not laws, so a recorded `drill` does not replay bit for bit
+//!   past its contact.
 //! - Text in the plot needs a TrueType font found at run time; without one
 //!   the plot is drawn without text.
 #![warn(missing_docs)]
