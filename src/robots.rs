@@ -57,6 +57,10 @@ pub const SHIPPED: &[(&str, &[u8])] = &[
         include_bytes!("../robots/jvrc1/jvrc1.urdf"),
     ),
     (
+        "jvrc1/sensors.json",
+        include_bytes!("../robots/jvrc1/sensors.json"),
+    ),
+    (
         "planar3/README.md",
         include_bytes!("../robots/planar3/README.md"),
     ),
