@@ -1,12 +1,13 @@
 //! `Simulator::step` (and the standing controller) touch no heap: the
 //! counting allocator of strata-heap-count (allocations and frees on this
-//! thread) over many steps with every feature on.
+//! thread) over many steps with every feature on (force sensors on both
+//! wrists among them, one touching the table and pushed).
 
 mod common;
 
 use common::*;
 use strata_heap_count::{CountingAllocator, heap_ops};
-use strata_sim::{Against, SensorNoise, SimConfig};
+use strata_sim::{Against, ForceSensor, SensorNoise, SimConfig, WrenchNoise};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
@@ -20,12 +21,26 @@ fn step_and_standing_controller_allocate_nothing() {
             gyroscope: 1e-3,
             ..SensorNoise::default()
         },
+        wrench_noise: WrenchNoise {
+            force: 0.2,
+            torque: 0.01,
+        },
         sensor_delay_steps: 3,
         joint_friction: Some(0.05),
         ..SimConfig::default()
     };
     let world = busy_world();
     let mut s = Standing::new(config, world);
+    let wrist = |name: &str, frame: &str| ForceSensor {
+        name: name.into(),
+        frame: frame.into(),
+    };
+    s.sim
+        .set_force_sensors(&[
+            wrist("right_wrist", "rhsensor"),
+            wrist("left_wrist", "lhsensor"),
+        ])
+        .unwrap();
     s.sim
         .push("WAIST_R_S", [20.0, 0.0, 0.0], [0.0; 3], 0.3)
         .unwrap();
