@@ -19,6 +19,8 @@
 //! | `push` | `stand` | a push of 13 % of the weight on the torso; recovery without a step |
 //! | `self_collision` | `reach` | both hands commanded across each other; capsule distances |
 //! | `effective_inertia` | `reach` | paper Fig. 5: the hand's `Lambda` and `Lambda*` along a reach |
+//! | `impedance` | `reach`, hand under the impedance law | Eq. 10-11: a 10 N push on the hand held at stiffness K; deflection against F/K (from the wrist force sensor), return after release, balance |
+//! | `drill` | `drill` | paper Sec. II-A, Eq. 13: the tool presses a wall with 20 N (hybrid, from the wrist force sensor) while its tip follows a 4 cm square; delivered force against goal, tangential error, slip |
 //!
 //! ## Sized to the robot
 //! Targets, obstacles and pushes come from the robot's [`Dimensions`]: its
@@ -68,7 +70,14 @@
 //! ## Limits
 //! - `self_collision` needs both hands and capsules named as JVRC-1's
 //!   (`right_hand`, `left_forearm`, ...); `wall` needs a
-//!   `reach_beyond_wall` behaviour; `push` needs feet.
+//!   `reach_beyond_wall` behaviour; `push` needs feet; `impedance` and
+//!   `drill` need a `right_wrist` force sensor (`sensors.json`), and
+//!   `drill` JVRC-1's right arm and a `drill` behaviour with a `tool` task.
+//! - `drill` switches its tool task's law at contact and at the withdrawal
+//!   (`Controller::set_law`), and a sensor's fallback switches a hybrid task
+//!   to PD; the cycle tap carries goals (measured forces among them) and
+//!   obstacles, not laws, so a recorded `drill` does not replay bit for bit
+//!   past its contact.
 //! - Text in the plot needs a TrueType font found at run time; without one
 //!   the plot is drawn without text.
 #![warn(missing_docs)]
@@ -100,7 +109,7 @@ use plot::Panel;
 
 type Script = fn(&ScenarioOptions) -> Result<(ScenarioSummary, Vec<Panel>), ScenarioError>;
 
-const SCENARIOS: [(&str, Script); 8] = [
+const SCENARIOS: [(&str, Script); 10] = [
     ("stand", scenarios::stand::run),
     ("reach", scenarios::reach::run),
     ("joint_limits", scenarios::joint_limits::run),
@@ -109,9 +118,11 @@ const SCENARIOS: [(&str, Script); 8] = [
     ("push", scenarios::push::run),
     ("self_collision", scenarios::self_collision::run),
     ("effective_inertia", scenarios::effective_inertia::run),
+    ("impedance", scenarios::impedance::run),
+    ("drill", scenarios::drill::run),
 ];
 
-const NAMES: [&str; 8] = [
+const NAMES: [&str; 10] = [
     "stand",
     "reach",
     "joint_limits",
@@ -120,6 +131,8 @@ const NAMES: [&str; 8] = [
     "push",
     "self_collision",
     "effective_inertia",
+    "impedance",
+    "drill",
 ];
 
 /// The scenario names, in the order of the table above.

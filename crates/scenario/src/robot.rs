@@ -9,7 +9,7 @@ use strata_behaviours::{
 };
 use strata_control::Controller;
 use strata_model::robot::urdf_path;
-use strata_model::{LoadedRobot, Model, RobotCollision};
+use strata_model::{LoadedRobot, Model, RobotCollision, RobotSensors};
 use strata_schemas::BehaviourSpec;
 
 use crate::error::ScenarioError;
@@ -27,6 +27,8 @@ pub struct Robot {
     pub collision: RobotCollision,
     /// `robots/<robot>/`.
     pub dir: PathBuf,
+    /// Its force-torque sensors (`sensors.json`; none without the file).
+    pub sensors: RobotSensors,
 }
 
 impl Robot {
@@ -44,12 +46,19 @@ impl Robot {
         let LoadedRobot {
             model, collision, ..
         } = LoadedRobot::with_collision_file(urdf_path(dir, id), &dir.join("collision.json"))?;
+        let sensors = RobotSensors::in_dir(dir)?;
         let dir = dir.to_path_buf();
         Ok(Robot {
             model: Arc::new(model),
             collision,
             dir,
+            sensors,
         })
+    }
+
+    /// The path of the force sensors file.
+    pub fn sensors_path(&self) -> PathBuf {
+        self.dir.join(strata_model::robot::SENSORS_FILE)
     }
 
     /// The folder of the shipped behaviours.
