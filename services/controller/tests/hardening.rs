@@ -15,6 +15,7 @@ use strata_schemas::{
     ActionGoal, ActionMsg, BehaviourSpec, ErrorMsg, EventMsg, GoalMsg, PrimitiveInfo,
     PrimitiveStateMsg, code, from_json_slice,
 };
+use zenoh::qos::CongestionControl;
 
 /// Keeps every publication.
 #[derive(Default)]
@@ -381,9 +382,16 @@ async fn over_zenoh_oversize_is_refused_and_a_flood_leaves_installs_and_actions_
     let (handle, _a, b) = controller(sim_config()).await;
     let events = subscribe(&b, keys::events(&robot())).await;
     let goal = keys::goal(&robot(), &Id::new("right_hand").unwrap());
-    within(b.put(goal.clone(), vec![b' '; 10_000_000]))
-        .await
-        .unwrap();
+    // Blocking, not Zenoh's default of dropping under congestion: a 10 MB
+    // sample is fragmented, and on a loaded machine its fragments can find
+    // the queue full; dropped, it would never reach the controller to be
+    // refused (this test then timed out, a few runs in twenty under load).
+    within(
+        b.put(goal.clone(), vec![b' '; 10_000_000])
+            .congestion_control(CongestionControl::Block),
+    )
+    .await
+    .unwrap();
     assert_eq!(rejection(&events, &goal).await.0, code::TOO_LARGE);
     // Not read from here on: a FIFO left unread holds up the session.
     drop(events);
