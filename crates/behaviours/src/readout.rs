@@ -82,9 +82,14 @@ pub fn row_labels(kind: &PrimitiveKind) -> Option<Vec<String>> {
 /// and `category`.
 pub fn primitive_info(p: &Primitive, level_name: &str, category: Category) -> PrimitiveInfo {
     let goal = GoalMsg {
-        position: has_position(&p.kind).then(|| p.goal_position()),
-        orientation: has_orientation(&p.kind).then(|| p.goal_orientation()),
-        posture: matches!(p.kind, PrimitiveKind::JointPosture { .. })
+        position: p.kind.takes_position_goal().then(|| p.goal_position()),
+        orientation: p
+            .kind
+            .takes_orientation_goal()
+            .then(|| p.goal_orientation()),
+        posture: p
+            .kind
+            .takes_posture_goal()
             .then(|| p.goal_posture().to_vec()),
         ..GoalMsg::default()
     };
@@ -144,22 +149,6 @@ pub fn primitive_info(p: &Primitive, level_name: &str, category: Category) -> Pr
         readable: readable.into_iter().map(String::from).collect(),
         writable: writable.into_iter().map(String::from).collect(),
     }
-}
-
-fn has_position(kind: &PrimitiveKind) -> bool {
-    matches!(
-        kind,
-        PrimitiveKind::Position { .. }
-            | PrimitiveKind::Pose { .. }
-            | PrimitiveKind::CenterOfMass { .. }
-    )
-}
-
-fn has_orientation(kind: &PrimitiveKind) -> bool {
-    matches!(
-        kind,
-        PrimitiveKind::Orientation { .. } | PrimitiveKind::Pose { .. }
-    )
 }
 
 /// The events of a cycle: feasibility flips, then activation changes;

@@ -143,6 +143,26 @@ impl PrimitiveKind {
             PrimitiveKind::Foot { .. } | PrimitiveKind::PointContact { .. } => Category::Support,
         }
     }
+    /// Whether its goal has a position: a frame point or the CoM.
+    pub fn takes_position_goal(&self) -> bool {
+        matches!(
+            self,
+            PrimitiveKind::Position { .. }
+                | PrimitiveKind::Pose { .. }
+                | PrimitiveKind::CenterOfMass { .. }
+        )
+    }
+    /// Whether its goal has an orientation.
+    pub fn takes_orientation_goal(&self) -> bool {
+        matches!(
+            self,
+            PrimitiveKind::Orientation { .. } | PrimitiveKind::Pose { .. }
+        )
+    }
+    /// Whether its goal has a posture (joint values).
+    pub fn takes_posture_goal(&self) -> bool {
+        matches!(self, PrimitiveKind::JointPosture { .. })
+    }
     /// A short snake_case name of the kind.
     pub fn name(&self) -> &'static str {
         match self {

@@ -10,7 +10,7 @@ use super::validate::finite;
 use super::{HierarchyData, HierarchyModel, Primitive, Resolved};
 use crate::bounds::Bounds;
 use crate::error::ControlError;
-use crate::spec::{Goal, PrimitiveKind};
+use crate::spec::Goal;
 
 /// Validates `goal` for primitive `p`: fields of its kind, finite, within
 /// the joint limits and the robot's caps (`bounds`).
@@ -33,16 +33,8 @@ fn check_goal(
         field,
     };
     let is_task = matches!(resolved, Resolved::Frame { .. } | Resolved::Com { .. });
-    let has_orientation = matches!(
-        p.kind,
-        PrimitiveKind::Orientation { .. } | PrimitiveKind::Pose { .. }
-    );
-    let has_position = matches!(
-        p.kind,
-        PrimitiveKind::Position { .. }
-            | PrimitiveKind::Pose { .. }
-            | PrimitiveKind::CenterOfMass { .. }
-    );
+    let has_orientation = p.kind.takes_orientation_goal();
+    let has_position = p.kind.takes_position_goal();
     if let Some(x) = &goal.position {
         if !has_position {
             return Err(na("position"));

@@ -7,8 +7,7 @@
 use std::time::Instant;
 
 use strata_control::{
-    CycleError, Goal, MAX_LEVEL_ROWS, MAX_OBSTACLES, Primitive, PrimitiveKind, PrimitiveState,
-    Shape,
+    CycleError, Goal, MAX_LEVEL_ROWS, MAX_OBSTACLES, Primitive, PrimitiveState, Shape,
 };
 use strata_model::spatial::Vec3;
 
@@ -77,27 +76,20 @@ impl HeldGoal {
     /// The goal of `p`: the fields its kind has (position, orientation,
     /// posture), none for a support or a constraint.
     pub(crate) fn of(p: &Primitive) -> Option<Self> {
+        let k = &p.kind;
+        if !(k.takes_position_goal() || k.takes_orientation_goal() || k.takes_posture_goal()) {
+            return None;
+        }
         let mut held = HeldGoal {
-            position: None,
-            orientation: None,
+            position: k.takes_position_goal().then(|| p.goal_position()),
+            orientation: k.takes_orientation_goal().then(|| p.goal_orientation()),
             joints: 0,
             posture: [0.0; MAX_NV],
         };
-        match p.kind {
-            PrimitiveKind::Position { .. } | PrimitiveKind::CenterOfMass { .. } => {
-                held.position = Some(p.goal_position());
-            }
-            PrimitiveKind::Orientation { .. } => held.orientation = Some(p.goal_orientation()),
-            PrimitiveKind::Pose { .. } => {
-                held.position = Some(p.goal_position());
-                held.orientation = Some(p.goal_orientation());
-            }
-            PrimitiveKind::JointPosture { .. } => {
-                let posture = p.goal_posture();
-                held.joints = posture.len();
-                held.posture[..posture.len()].copy_from_slice(posture);
-            }
-            _ => return None,
+        if k.takes_posture_goal() {
+            let posture = p.goal_posture();
+            held.joints = posture.len();
+            held.posture[..posture.len()].copy_from_slice(posture);
         }
         Some(held)
     }
