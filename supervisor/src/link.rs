@@ -234,26 +234,51 @@ async fn query(
 
 /// The controller's reply to a behaviour: the accepted spec, or its refusal
 /// (422 with the controller's code and path).
-async fn accepted_spec(
+fn accepted_spec(robot: &str, reply: Result<Vec<u8>, Vec<u8>>) -> Result<BehaviourSpec, ApiError> {
+    match reply {
+        Ok(bytes) => read_reply(robot, "behaviour", &bytes),
+        Err(bytes) => Err(refusal(
+            robot,
+            axum::http::StatusCode::UNPROCESSABLE_ENTITY,
+            &bytes,
+        )),
+    }
+}
+
+/// The first reply of `robot`'s controller to a query on `key` without a
+/// payload: its bytes, or the bytes of its error reply.
+async fn ask(
     state: &AppState,
+    robot: &Robot,
+    key: String,
+) -> Result<Result<Vec<u8>, Vec<u8>>, ApiError> {
+    require_alive(robot)?;
+    let timeout = state.config().query_timeout;
+    let replies = query(state, &robot.id, key, None, timeout).await?;
+    first_reply(timeout, &robot.id, replies).await
+}
+
+/// A controller's reply read as `what`; 502 when it cannot be read.
+fn read_reply<T: serde::de::DeserializeOwned>(
     robot: &str,
-    replies: FifoChannelHandler<Reply>,
-) -> Result<BehaviourSpec, ApiError> {
-    match first_reply(state.config().query_timeout, robot, replies).await? {
-        Ok(bytes) => from_json_slice(&bytes).map_err(|e| {
-            tracing::warn!(robot, error = %e, "unreadable behaviour reply");
+    what: &str,
+    bytes: &[u8],
+) -> Result<T, ApiError> {
+    from_json_slice(bytes).map_err(|e| {
+        tracing::warn!(robot, error = %e, "unreadable {what} reply");
+        ApiError::bad_gateway(robot)
+    })
+}
+
+/// A controller's error reply: `status` with its code and path, or 502
+/// when it is not an `ErrorMsg`.
+fn refusal(robot: &str, status: axum::http::StatusCode, bytes: &[u8]) -> ApiError {
+    match from_json_slice::<ErrorMsg>(bytes) {
+        Ok(msg) => ApiError::refused(status, msg),
+        Err(e) => {
+            tracing::warn!(robot, error = %e, "unreadable error reply");
             ApiError::bad_gateway(robot)
-        }),
-        Err(bytes) => match from_json_slice::<ErrorMsg>(&bytes) {
-            Ok(msg) => Err(ApiError::refused(
-                axum::http::StatusCode::UNPROCESSABLE_ENTITY,
-                msg,
-            )),
-            Err(e) => {
-                tracing::warn!(robot, error = %e, "unreadable error reply");
-                Err(ApiError::bad_gateway(robot))
-            }
-        },
+        }
     }
 }
 
@@ -282,7 +307,8 @@ pub(crate) async fn activate(
     let timeout = state.config().query_timeout;
     let replies = query(state, &robot.id, key, Some(payload), timeout).await?;
     sent();
-    let accepted = accepted_spec(state, &robot.id, replies).await?;
+    let reply = first_reply(timeout, &robot.id, replies).await?;
+    let accepted = accepted_spec(&robot.id, reply)?;
     robot.set_active(accepted.clone());
     state.broadcast(
         &robot.id,
@@ -299,11 +325,8 @@ pub(crate) async fn active_behaviour(
     state: &AppState,
     robot: &Robot,
 ) -> Result<BehaviourSpec, ApiError> {
-    require_alive(robot)?;
-    let key = keys::behaviour(&id(&robot.id)?);
-    let timeout = state.config().query_timeout;
-    let replies = query(state, &robot.id, key, None, timeout).await?;
-    accepted_spec(state, &robot.id, replies).await
+    let reply = ask(state, robot, keys::behaviour(&id(&robot.id)?)).await?;
+    accepted_spec(&robot.id, reply)
 }
 
 /// The controller's primitive listing.
@@ -311,15 +334,8 @@ pub(crate) async fn primitives(
     state: &AppState,
     robot: &Robot,
 ) -> Result<Vec<PrimitiveInfo>, ApiError> {
-    require_alive(robot)?;
-    let key = keys::primitives(&id(&robot.id)?);
-    let timeout = state.config().query_timeout;
-    let replies = query(state, &robot.id, key, None, timeout).await?;
-    match first_reply(timeout, &robot.id, replies).await? {
-        Ok(bytes) => from_json_slice(&bytes).map_err(|e| {
-            tracing::warn!(robot = %robot.id, error = %e, "unreadable primitives reply");
-            ApiError::bad_gateway(&robot.id)
-        }),
+    match ask(state, robot, keys::primitives(&id(&robot.id)?)).await? {
+        Ok(bytes) => read_reply(&robot.id, "primitives", &bytes),
         Err(_) => Err(ApiError::bad_gateway(&robot.id)),
     }
 }
@@ -327,19 +343,13 @@ pub(crate) async fn primitives(
 /// Where the robot's links, capsules and obstacles are (the controller's
 /// `body` reply); 503 with the controller's error before its first state.
 pub(crate) async fn body(state: &AppState, robot: &Robot) -> Result<BodyMsg, ApiError> {
-    require_alive(robot)?;
-    let key = keys::body(&id(&robot.id)?);
-    let timeout = state.config().query_timeout;
-    let replies = query(state, &robot.id, key, None, timeout).await?;
-    match first_reply(timeout, &robot.id, replies).await? {
-        Ok(bytes) => from_json_slice(&bytes).map_err(|e| {
-            tracing::warn!(robot = %robot.id, error = %e, "unreadable body reply");
-            ApiError::bad_gateway(&robot.id)
-        }),
-        Err(bytes) => Err(match from_json_slice::<ErrorMsg>(&bytes) {
-            Ok(msg) => ApiError::refused(axum::http::StatusCode::SERVICE_UNAVAILABLE, msg),
-            Err(_) => ApiError::bad_gateway(&robot.id),
-        }),
+    match ask(state, robot, keys::body(&id(&robot.id)?)).await? {
+        Ok(bytes) => read_reply(&robot.id, "body", &bytes),
+        Err(bytes) => Err(refusal(
+            &robot.id,
+            axum::http::StatusCode::SERVICE_UNAVAILABLE,
+            &bytes,
+        )),
     }
 }
 
