@@ -275,12 +275,7 @@ async fn the_console_shows_flags_live_unlocks_with_the_token_and_shows_where_a_b
     viewport(&page, 1280, 800).await;
     let (status, listing) = system.get_json("/v1/robots/jvrc1/primitives").await;
     assert_eq!(status, 200, "{listing}");
-    let names: Vec<&str> = listing
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| p["info"]["name"].as_str().unwrap())
-        .collect();
+    let names = primitive_names(&listing);
     assert!(
         names.contains(&"com") && names.contains(&"posture"),
         "{names:?}"
@@ -717,12 +712,7 @@ async fn drag_goal_ring(page: &Client, dx: f64, dy: f64) -> f64 {
 /// The right hand's goal in force, as the API lists it.
 async fn hand_goal(system: &System) -> [f64; 3] {
     let (_, list) = system.get_json("/v1/robots/jvrc1/primitives").await;
-    let hand = list
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|p| p["info"]["name"] == "right_hand")
-        .unwrap();
+    let hand = listed(&list, "right_hand");
     serde_json::from_value(hand["goal_in_force"]["position"].clone()).unwrap()
 }
 

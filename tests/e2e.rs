@@ -490,16 +490,6 @@ async fn the_controller_drives_the_simulator_node_over_the_robot_protocol() {
     );
 }
 
-/// The primitive `p` of a `GET .../primitives` listing.
-fn listed(list: &serde_json::Value, p: &str) -> serde_json::Value {
-    list.as_array()
-        .unwrap()
-        .iter()
-        .find(|v| v["info"]["name"] == p)
-        .unwrap_or_else(|| panic!("no {p} in {list}"))
-        .clone()
-}
-
 /// Issue #17: `GET .../primitives` says which goal is in force. Under
 /// `stand` the centre of mass and the posture hold where the robot stood
 /// at activation (the behaviour gives them no goal and none was sent):
@@ -600,12 +590,7 @@ async fn the_live_stream_sends_snapshots_of_the_primitives_and_the_body() {
     })
     .await;
     for s in &snapshots {
-        let names: Vec<&str> = s["primitives"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|p| p["info"]["name"].as_str().unwrap())
-            .collect();
+        let names = primitive_names(&s["primitives"]);
         assert!(
             names.contains(&"com") && names.contains(&"posture"),
             "{names:?}"

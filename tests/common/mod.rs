@@ -402,6 +402,25 @@ impl<T: DeserializeOwned> Messages<T> {
     }
 }
 
+/// Primitive `p` of a `GET .../primitives` listing.
+pub fn listed(list: &Value, p: &str) -> Value {
+    list.as_array()
+        .unwrap()
+        .iter()
+        .find(|v| v["info"]["name"] == p)
+        .unwrap_or_else(|| panic!("no {p} in {list}"))
+        .clone()
+}
+
+/// The names of a `GET .../primitives` listing, in its order.
+pub fn primitive_names(list: &Value) -> Vec<&str> {
+    list.as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["info"]["name"].as_str().unwrap())
+        .collect()
+}
+
 pub fn distance(a: &[f64], b: &[f64; 3]) -> f64 {
     (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
 }
