@@ -81,4 +81,4 @@ pub use library::{
 };
 pub use protocol::ModelCheck;
 pub use readout::{cycle_events, primitive_info, primitive_state_msg, row_labels};
-pub use shape::{ShapeMsgExt, shape_msg, shapes, velocities};
+pub use shape::{ShapeMsgExt, given_velocities, shape_msg, shapes, velocities};

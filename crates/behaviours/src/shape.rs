@@ -109,9 +109,9 @@ pub fn shapes(msgs: &[ShapeMsg]) -> Result<Vec<Shape>, WireError> {
         .collect()
 }
 
-/// The linear velocity of a world obstacle (m/s, world; zero when absent),
+/// The linear velocity of a world obstacle (m/s, world) when it has one,
 /// finite; the path is relative to the shape.
-fn velocity(msg: &ShapeMsg) -> Result<Vec3, WireError> {
+fn velocity(msg: &ShapeMsg) -> Result<Option<Vec3>, WireError> {
     let v = match msg {
         ShapeMsg::Sphere { velocity, .. }
         | ShapeMsg::Capsule { velocity, .. }
@@ -120,16 +120,17 @@ fn velocity(msg: &ShapeMsg) -> Result<Vec3, WireError> {
     match v {
         Some(v) => {
             check_finite("velocity", v)?;
-            Ok(Vec3(*v))
+            Ok(Some(Vec3(*v)))
         }
-        None => Ok(Vec3::ZERO),
+        None => Ok(None),
     }
 }
 
-/// The velocities of a list of world obstacles (the `obstacles` payload),
-/// one per shape, each at `[i].velocity`; the controller bounds their
-/// magnitude (`strata_control::Controller::set_obstacles`).
-pub fn velocities(msgs: &[ShapeMsg]) -> Result<Vec<Vec3>, WireError> {
+/// The velocities given with a list of world obstacles (the `obstacles`
+/// payload), one per shape (`None` where it has none), each at
+/// `[i].velocity`; the controller bounds their magnitude
+/// (`strata_control::Controller::set_obstacles`).
+pub fn given_velocities(msgs: &[ShapeMsg]) -> Result<Vec<Option<Vec3>>, WireError> {
     msgs.iter()
         .enumerate()
         .map(|(i, s)| velocity(s).map_err(|e| e.within(&format!("[{i}]"))))
@@ -165,10 +166,18 @@ pub fn shape_msg(shape: &Shape, velocity: Vec3) -> ShapeMsg {
     }
 }
 
+/// [`given_velocities`], at rest where none is given.
+pub fn velocities(msgs: &[ShapeMsg]) -> Result<Vec<Vec3>, WireError> {
+    Ok(given_velocities(msgs)?
+        .into_iter()
+        .map(|v| v.unwrap_or(Vec3::ZERO))
+        .collect())
+}
+
 /// A behaviour's obstacles are fixed: a velocity there is refused at
 /// `[i].velocity` (it belongs on the `obstacles` key).
 pub(crate) fn check_fixed(msgs: &[ShapeMsg]) -> Result<(), WireError> {
-    match velocities(msgs)?.iter().position(|v| *v != Vec3::ZERO) {
+    match given_velocities(msgs)?.iter().position(Option::is_some) {
         None => Ok(()),
         Some(i) => Err(WireError::new(
             code::INVALID_VALUE,

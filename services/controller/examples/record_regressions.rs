@@ -5,8 +5,10 @@
 //! say why in the commit:
 //!
 //! ```text
-//! cargo run --release -p strata-controller --example record_regressions
+//! cargo run --release -p strata-controller --example record_regressions [RUN ...]
 //! ```
+//!
+//! With run names (`obstacle`), only those are re-recorded.
 //!
 //! Each run is 0.2-0.3 s of robot time at 1 kHz; the inputs are sent at
 //! given cycles (the cycle that consumes each is the loop's, and is
@@ -233,7 +235,10 @@ async fn main() {
     let dir = workspace().join("tests/recordings");
     std::fs::create_dir_all(&dir).expect("the recordings folder");
     let revision = revision();
+    let only: Vec<String> = std::env::args().skip(1).collect();
     for run in runs() {
-        record(&run, &dir, &revision).await;
+        if only.is_empty() || only.iter().any(|n| n == run.name) {
+            record(&run, &dir, &revision).await;
+        }
     }
 }

@@ -93,7 +93,7 @@
 //! | `primitives/<p>/effective_mass` | query | `EffectiveMassMsg` (`Lambda`, `Lambda*`) |
 //! | `primitives/<p>/goal` | sub | `GoalMsg` |
 //! | `primitives/<p>/gains` | sub | `GainsMsg` (merged into the current gains) |
-//! | `obstacles` | sub | JSON array of `ShapeMsg`: replaces the world obstacles of the controller and of the in-process simulator; a shape's optional `velocity` enters the obstacle constraint's distance rate |
+//! | `obstacles` | sub | JSON array of `ShapeMsg`: replaces the world obstacles of the controller and of the in-process simulator; a shape's optional `velocity` enters the obstacle constraint's distance rate, and one without a velocity gets an estimate (`realtime/moving.rs`) |
 //! | `behaviour` | query | see below |
 //! | `body` | query | `BodyMsg`: link frames and collision capsules placed from the latest robot state, and the world obstacles; an `ErrorMsg` (`not_applicable`) before the first state |
 //! | `actions` | query | `ActionMsg`: a policy's goals, checked all or nothing, applied together in one cycle from the reserved lane; replies the accepted `ActionMsg` or an `ErrorMsg` |
@@ -136,8 +136,8 @@
 //! ## Limits
 //! - The in-process simulator has [`strata_control::MAX_OBSTACLES`]
 //!   obstacle slots, parked far below the ground when unused (the obstacle
-//!   update then never allocates); they stand still between updates (a
-//!   `velocity` is the controller's, not the simulator's).
+//!   update then never allocates); they move with the controller's
+//!   obstacles between updates.
 //! - Real-time pacing uses the operating system's sleep; a cycle later than
 //!   a period is not made up.
 //! - Read-outs (Jacobian, effective mass) are of the last cycle and are

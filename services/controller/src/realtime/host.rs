@@ -18,8 +18,8 @@ use std::time::Instant;
 
 use rtrb::{Consumer, Producer};
 use strata_behaviours::{
-    BehaviourSpecExt, GainsMsgExt, GoalMsgExt, ModelCheck, build_controller, primitive_info,
-    primitive_state_msg, row_labels, shapes, velocities, wire_error,
+    BehaviourSpecExt, GainsMsgExt, GoalMsgExt, ModelCheck, build_controller, given_velocities,
+    primitive_info, primitive_state_msg, row_labels, shapes, wire_error,
 };
 use strata_control::{Category, Controller, Gains, Goal, MAX_OBSTACLES, PrimitiveKind, Shape};
 use strata_model::spatial::Vec3;
@@ -113,9 +113,9 @@ pub struct ParsedGoal {
 pub struct ParsedGains(GainsMsg, Vec<u8>);
 
 /// An obstacles payload parsed and converted ([`Host::parse_obstacles`]):
-/// the shapes, their velocities and the payload.
+/// the shapes, the velocities given with them and the payload.
 #[derive(Debug)]
-pub struct ParsedObstacles(Vec<Shape>, Vec<Vec3>, Vec<u8>);
+pub struct ParsedObstacles(Vec<Shape>, Vec<Option<Vec3>>, Vec<u8>);
 
 /// A robot state parsed and checked against the model ([`Host::parse_state`]).
 #[derive(Debug)]
@@ -556,7 +556,7 @@ impl Host {
         let msg: ObstaclesMsg = from_json_slice(payload)?;
         Ok(ParsedObstacles(
             shapes(&msg)?,
-            velocities(&msg)?,
+            given_velocities(&msg)?,
             payload.to_vec(),
         ))
     }
@@ -568,7 +568,7 @@ impl Host {
         self.lane_room(1, LANE_RESERVE)?;
         self.active
             .validator
-            .set_obstacles(&parsed.0, &parsed.1)
+            .set_obstacles(&parsed.0, &at_rest_where_none(&parsed.1))
             .map_err(|e| wire_error(&e))?;
         let seq = self.accepted(self.keys.obstacles.clone(), parsed.2);
         self.push(obstacles_input(&parsed.0, &parsed.1, seq))
@@ -741,7 +741,7 @@ impl Host {
         built.seq = self.accepted(self.keys.behaviour.clone(), payload);
         let slots = built.slots.clone();
         self.push(Input::Behaviour(built))?;
-        self.push(obstacles_input(prepared.obstacles(), &[], NO_SEQ))?;
+        self.push(obstacles_input(prepared.obstacles(), &FIXED, NO_SEQ))?;
         let spec = prepared.spec.clone();
         let old = std::mem::replace(
             &mut self.active,
@@ -1275,14 +1275,23 @@ pub(crate) fn prepare_spec(
     })
 }
 
-/// The obstacles input of `shapes` moving at `velocities` (at rest where
-/// there is none).
-fn obstacles_input(shapes: &[Shape], velocities: &[Vec3], seq: u64) -> Input {
+/// The velocities of a behaviour's own obstacles: none, and none to
+/// estimate.
+const FIXED: [Option<Vec3>; MAX_OBSTACLES] = [Some(Vec3::ZERO); MAX_OBSTACLES];
+
+/// Given velocities, at rest where none is given.
+fn at_rest_where_none(given: &[Option<Vec3>]) -> Vec<Vec3> {
+    given.iter().map(|v| v.unwrap_or(Vec3::ZERO)).collect()
+}
+
+/// The obstacles input of `shapes` with the velocities given for them
+/// (`None`: the loop estimates one).
+fn obstacles_input(shapes: &[Shape], velocities: &[Option<Vec3>], seq: u64) -> Input {
     let mut fixed = [Shape::Sphere {
         center: Vec3::ZERO,
         radius: 0.0,
     }; MAX_OBSTACLES];
-    let mut moving = [Vec3::ZERO; MAX_OBSTACLES];
+    let mut moving = [None; MAX_OBSTACLES];
     let n = shapes.len().min(MAX_OBSTACLES);
     fixed[..n].copy_from_slice(&shapes[..n]);
     let m = velocities.len().min(n);

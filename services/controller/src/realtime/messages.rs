@@ -166,8 +166,9 @@ pub(crate) enum Input {
     /// come with it).
     Obstacles {
         shapes: [Shape; MAX_OBSTACLES],
-        /// Their linear velocities (m/s, world).
-        velocities: [Vec3; MAX_OBSTACLES],
+        /// Their linear velocities (m/s, world) where given; the loop
+        /// estimates the others ([`super::moving`]).
+        velocities: [Option<Vec3>; MAX_OBSTACLES],
         n: usize,
         seq: u64,
     },

@@ -23,6 +23,7 @@
 mod built;
 mod host;
 mod messages;
+mod moving;
 mod rt;
 mod sched;
 mod slots;

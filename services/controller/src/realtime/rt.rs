@@ -18,6 +18,7 @@ use super::messages::{
     Back, CommandOut, Consumed, HeldGoal, Input, LoopEvent, MAX_NV, NO_SEQ, Out, Output,
     StateSample, Tap,
 };
+use super::moving::MovingObstacles;
 use super::{INPUT_CAPACITY, Shared};
 use crate::config::{Clock, FaultDrill, LoopTimings};
 use crate::stats::{Histogram, LoopStats};
@@ -236,6 +237,8 @@ pub struct RtLoop {
     slewing: bool,
     /// The actuators' effort limits, actuated joints in order (N m or N).
     effort: [f64; MAX_NV],
+    /// The world obstacles and how they move between updates.
+    world: MovingObstacles,
     obstacles_applied: usize,
     loop_time: f64,
     cycle: u64,
@@ -336,6 +339,7 @@ impl RtLoop {
             last_tau: [0.0; MAX_NV],
             slewing: false,
             effort,
+            world: MovingObstacles::new(),
             obstacles_applied: 0,
             loop_time: 0.0,
             cycle: 0,
@@ -489,6 +493,10 @@ impl RtLoop {
         let start = Instant::now();
         self.read_state();
         self.apply_inputs();
+        if self.world.moving() {
+            self.world.advance(self.loop_time);
+            self.place_world();
+        }
         let commanding = self.have_state && !self.state_tripped;
         if commanding && self.fresh {
             self.compute_torques();
@@ -620,7 +628,8 @@ impl RtLoop {
                     n,
                     seq,
                 } => {
-                    self.set_obstacles(&shapes[..n], &velocities[..n]);
+                    self.world.update(&shapes[..n], &velocities[..n], now);
+                    self.place_world();
                     self.consumed_seq(seq);
                     None
                 }
@@ -708,27 +717,35 @@ impl RtLoop {
         self.emit(LoopEvent::Stale { generation, index });
     }
 
-    /// Sets the world obstacles before the first cycle.
+    /// Sets the world obstacles before the first cycle (a behaviour's own:
+    /// fixed).
     pub(crate) fn init_obstacles(&mut self, shapes: &[Shape]) {
-        self.set_obstacles(shapes, &[]);
+        self.world
+            .update(shapes, &[Some(Vec3::ZERO); MAX_OBSTACLES], self.loop_time);
+        self.place_world();
     }
 
-    /// The world obstacles of both hierarchies, moving at `velocities`
-    /// (the constraint's distance rate), and of the in-process simulator.
-    fn set_obstacles(&mut self, shapes: &[Shape], velocities: &[Vec3]) {
-        let _ = self
-            .hierarchies
-            .current_mut()
-            .controller
-            .set_obstacles(shapes, velocities);
+    /// The world obstacles where they are now, moving at their velocities
+    /// (the constraint's distance rate), into both hierarchies and the
+    /// in-process simulator.
+    fn place_world(&mut self) {
+        let (shapes, velocities) = (self.world.shapes(), self.world.velocities());
+        set_world(
+            &mut self.hierarchies.current_mut().controller,
+            shapes,
+            velocities,
+        );
         if let Some(next) = self.hierarchies.next_mut() {
-            let _ = next.controller.set_obstacles(shapes, velocities);
+            set_world(&mut next.controller, shapes, velocities);
         }
         if let Robot::Sim { sim, .. } = &mut self.robot {
             for i in 0..MAX_OBSTACLES.max(self.obstacles_applied) {
                 if let Some(o) = sim.obstacle_mut(i) {
                     match shapes.get(i) {
-                        Some(s) => place(o, s),
+                        Some(s) => {
+                            place(o, s);
+                            o.linear_velocity = velocities[i].0;
+                        }
                         None => park(o),
                     }
                 }
@@ -1064,6 +1081,15 @@ impl RtLoop {
             inputs_rejected: self.shared.rejected.load(Ordering::Relaxed),
             commanding: self.have_state && !self.state_tripped && !self.failed && !self.stopped,
         }
+    }
+}
+
+/// Sets a controller's world obstacles; at rest if it refuses their
+/// velocities (an estimate beyond a small robot's velocity bound), and
+/// left as they were if it refuses the shapes.
+fn set_world(controller: &mut strata_control::Controller, shapes: &[Shape], velocities: &[Vec3]) {
+    if controller.set_obstacles(shapes, velocities).is_err() {
+        let _ = controller.set_obstacles(shapes, &[]);
     }
 }
 
