@@ -163,6 +163,13 @@ pub struct PrimitiveMsg {
     /// Overrides the behaviour's fallback for this primitive.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fallback: Option<String>,
+    /// The force sensor whose measured wrench the task's law reads: a name
+    /// in the robot folder's `sensors.json` (`right_wrist`). Only for a
+    /// frame's position, orientation or pose task under the `impedance`
+    /// or `hybrid` law. Without it such a law reads the `measured_force`
+    /// of its goals.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor: Option<String>,
 }
 
 fn enabled_by_default() -> bool {

@@ -68,6 +68,8 @@ pub mod code {
     pub const NO_COLLISION_MODEL: &str = "no_collision_model";
     /// No primitive of that name.
     pub const UNKNOWN_PRIMITIVE: &str = "unknown_primitive";
+    /// A force sensor the robot folder's `sensors.json` does not name.
+    pub const UNKNOWN_SENSOR: &str = "unknown_sensor";
     /// The controller's queue toward its control loop is full: the input was
     /// dropped (send it again; a teleoperation stream just sends the next).
     pub const QUEUE_FULL: &str = "queue_full";

@@ -85,6 +85,20 @@ pub enum EventMsg {
         /// Controller time (s).
         stamp: f64,
     },
+    /// The force sensor a primitive reads gave no usable reading (missing
+    /// from the robot state, stale, not finite, or older than the last
+    /// one): the primitive holds where it is under the PD law until a goal
+    /// with a `force` re-arms it. Reported once per fault.
+    Sensor {
+        /// The primitive.
+        primitive: String,
+        /// The sensor (a name of `sensors.json`).
+        sensor: String,
+        /// What was wrong.
+        reason: String,
+        /// Controller time (s).
+        stamp: f64,
+    },
     /// A cycle finished after its deadline.
     DeadlineMiss {
         /// Cycle number since the controller started.

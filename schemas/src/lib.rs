@@ -55,6 +55,12 @@
 //!    joints]`, `v = [v (3), w (3), joint rates]`, the base twist in the base
 //!    frame; joints in the URDF's depth-first order), optionally the
 //!    measured `contact_forces` and the `dof_names` the controller will check.
+//!    A measured wrench is the environment's on the robot, world axes,
+//!    named after a sole of the collision model (torque about its centre)
+//!    or a force sensor of the robot folder's `sensors.json` (torque about
+//!    its frame's origin), with its own `stamp` if sampled on another
+//!    clock; a task that reads a sensor holds when its reading is missing,
+//!    or more than 20 ms older than the state.
 //! 2. Subscribe to `strata/<robot>/command`. A [`CommandMsg`] with
 //!    `"mode":"torque"` carries one torque per actuated joint (`tau`, same
 //!    order, no base) computed from the state of the same `stamp`; apply it

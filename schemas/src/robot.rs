@@ -50,11 +50,18 @@ pub struct RobotStateMsg {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ContactForceMsg {
-    /// The contact: a sole of the collision model (`left_foot`) or a link.
+    /// The contact: a sole of the collision model (`left_foot`), or a
+    /// force sensor of the robot folder's `sensors.json` (`right_wrist`).
     pub name: String,
-    /// Wrench of the environment on the robot, world axes, at the contact
-    /// point (sole centre); force then torque (N, N m).
+    /// Wrench of the environment on the robot, world axes; force then
+    /// torque (N, N m). A sole's torque is about its centre, a force
+    /// sensor's about the origin of its frame.
     pub wrench: [f64; 6],
+    /// When it was measured (s, robot clock), if not at the state's
+    /// `stamp`: a sensor sampled on its own clock. A force sensor's
+    /// reading older than the controller's limit (20 ms) is stale.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stamp: Option<f64>,
 }
 
 /// What the robot does with a command.

@@ -39,7 +39,9 @@ pub struct PrimitiveStateMsg {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub distance: Option<f64>,
     /// Supports: the contact wrench (world axes, at the contact point,
-    /// linear then angular; N, N m).
+    /// linear then angular; N, N m). A task that reads a force sensor: the
+    /// filtered measured wrench of the environment on the robot, its
+    /// torque about the task's controlled point.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wrench: Option<[f64; 6]>,
     /// Constraints: any row active; others: enabled.

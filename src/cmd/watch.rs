@@ -247,6 +247,14 @@ fn describe(e: &EventMsg) -> String {
         EventMsg::Recording { reason, stamp } => {
             format!("{stamp:10.3}  recording    stopped: {reason}")
         }
+        EventMsg::Sensor {
+            primitive,
+            sensor,
+            reason,
+            stamp,
+        } => {
+            format!("{stamp:10.3}  sensor       {primitive} holds: {sensor}: {reason}")
+        }
         EventMsg::Policy {
             behaviour,
             primitive,

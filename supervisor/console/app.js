@@ -13,7 +13,7 @@ const HISTORY_MS = 10000;
 const MAX_EVENTS = 500;
 const EVENT_TYPES = [
   "feasibility", "activation", "rejected_input", "policy", "watchdog",
-  "deadline_miss", "controller", "behaviour", "fault", "lagged",
+  "deadline_miss", "controller", "recording", "sensor", "behaviour", "fault", "lagged",
 ];
 
 const $ = (id) => document.getElementById(id);
@@ -504,6 +504,10 @@ function summary(type, e) {
       return `cycle ${e.cycle} overran by ${(e.overrun_ns / 1e3).toFixed(0)} us`;
     case "controller":
       return `controller ${e.status}${e.reason ? `: ${e.reason}` : ""}`;
+    case "recording":
+      return `recording stopped: ${e.reason}`;
+    case "sensor":
+      return `${e.primitive} holds: sensor ${e.sensor}: ${e.reason}`;
     case "behaviour":
       return `behaviour ${e.behaviour} (${e.source})`;
     default:

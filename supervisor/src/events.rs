@@ -64,6 +64,7 @@ impl AnyEvent {
                 EventMsg::DeadlineMiss { .. } => "deadline_miss",
                 EventMsg::Controller { .. } => "controller",
                 EventMsg::Recording { .. } => "recording",
+                EventMsg::Sensor { .. } => "sensor",
                 EventMsg::Policy { .. } => "policy",
             },
         }

@@ -5,10 +5,12 @@
 use std::collections::HashSet;
 
 use strata_control::{
-    Category, ControlError, Gains, HierarchySpec, LevelSpec, Options, PrimitiveSpec, Shape,
+    Category, ControlError, Gains, HierarchySpec, LevelSpec, Options, PrimitiveKind, PrimitiveSpec,
+    Shape,
 };
+use strata_model::RobotSensors;
 use strata_schemas::check::{check_id, join};
-use strata_schemas::{BehaviourSpec, OptionsMsg, Policy, PrimitiveMsg, WireError, code};
+use strata_schemas::{BehaviourSpec, LawMsg, OptionsMsg, Policy, PrimitiveMsg, WireError, code};
 
 use crate::error::wire_error;
 use crate::gains::{GainsMsgExt, non_negative};
@@ -232,6 +234,9 @@ impl PrimitiveMsgExt for PrimitiveMsg {
         if let Some(f) = &self.fallback {
             check_id(f, "fallback")?;
         }
+        if let Some(sensor) = &self.sensor {
+            check_sensor_use(sensor, &kind, &self.law)?;
+        }
         Ok(PrimitiveSpec {
             name: self.name.clone(),
             kind,
@@ -241,6 +246,83 @@ impl PrimitiveMsgExt for PrimitiveMsg {
             enabled: self.enabled,
         })
     }
+}
+
+/// A primitive's `sensor`: an id, on a frame task whose law reads a force.
+fn check_sensor_use(sensor: &str, kind: &PrimitiveKind, law: &LawMsg) -> Result<(), WireError> {
+    check_id(sensor, "sensor")?;
+    if !matches!(
+        kind,
+        PrimitiveKind::Position { .. }
+            | PrimitiveKind::Orientation { .. }
+            | PrimitiveKind::Pose { .. }
+    ) {
+        return Err(WireError::new(
+            code::NOT_APPLICABLE,
+            "sensor",
+            "only a frame's position, orientation or pose task reads a force sensor",
+        ));
+    }
+    if matches!(law, LawMsg::Pd) {
+        return Err(WireError::new(
+            code::NOT_APPLICABLE,
+            "sensor",
+            "the pd law reads no force: a sensor needs the impedance or hybrid law",
+        ));
+    }
+    Ok(())
+}
+
+/// A primitive of a behaviour that reads one of the robot's force sensors.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SensorUse {
+    /// The primitive's name.
+    pub primitive: String,
+    /// The sensor's index in the robot's `sensors.json` (its
+    /// `force_sensors`).
+    pub sensor: usize,
+}
+
+/// The primitives of `spec` that read a force sensor, each with the index
+/// of its sensor in `sensors`. A sensor not named in the robot folder's
+/// `sensors.json` is refused at `levels[i].primitives[j].sensor`. What
+/// else a `sensor` must satisfy is checked by [`BehaviourSpecExt::to_spec`].
+pub fn sensor_uses(
+    spec: &BehaviourSpec,
+    sensors: &RobotSensors,
+) -> Result<Vec<SensorUse>, WireError> {
+    let mut uses = Vec::new();
+    for (li, level) in spec.levels.iter().enumerate() {
+        for (pi, p) in level.primitives.iter().enumerate() {
+            let Some(name) = &p.sensor else {
+                continue;
+            };
+            let Some(sensor) = sensors.force_sensors.iter().position(|s| s.name == *name) else {
+                let known: Vec<&str> = sensors
+                    .force_sensors
+                    .iter()
+                    .map(|s| s.name.as_str())
+                    .collect();
+                return Err(WireError::new(
+                    code::UNKNOWN_SENSOR,
+                    format!("levels[{li}].primitives[{pi}].sensor"),
+                    format!(
+                        "the robot has no force sensor '{name}' (its sensors.json names: {})",
+                        if known.is_empty() {
+                            "none".to_string()
+                        } else {
+                            known.join(", ")
+                        }
+                    ),
+                ));
+            };
+            uses.push(SensorUse {
+                primitive: p.name.clone(),
+                sensor,
+            });
+        }
+    }
+    Ok(uses)
 }
 
 /// [`OptionsMsg`] into the hierarchy's [`Options`].

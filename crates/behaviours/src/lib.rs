@@ -8,7 +8,8 @@
 //!   (`to_spec`, `obstacles`, and `locate`, which puts the JSON path of the
 //!   field at fault on a refusal of `Controller::new`), with
 //!   [`PrimitiveMsgExt`], [`KindMsgExt`], [`OptionsMsgExt`] and
-//!   [`ShapeMsgExt`] / [`shapes`] for its parts;
+//!   [`ShapeMsgExt`] / [`shapes`] for its parts, and [`sensor_uses`]: which
+//!   primitives read which of the robot's force sensors;
 //! - goals and gains both ways: [`GoalMsgExt`] / [`goal_msg`],
 //!   [`GainsMsgExt`] / [`gains_msg`]; kinds, categories and laws:
 //!   [`kind_msg`], [`to_category`] / [`category_msg`], [`to_law`] /
@@ -69,7 +70,7 @@ mod protocol;
 mod readout;
 mod shape;
 
-pub use behaviour::{BehaviourSpecExt, OptionsMsgExt, PrimitiveMsgExt};
+pub use behaviour::{BehaviourSpecExt, OptionsMsgExt, PrimitiveMsgExt, SensorUse, sensor_uses};
 pub use build::build_controller;
 pub use error::wire_error;
 pub use gains::{GainsMsgExt, gains_msg};

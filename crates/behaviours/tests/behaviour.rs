@@ -742,3 +742,59 @@ fn controller_refusals_get_a_json_path() {
         .unwrap_err();
     assert_err(&wire_error(&err), code::UNKNOWN_PRIMITIVE, "");
 }
+
+/// JVRC-1's force sensors, as its folder names them.
+fn jvrc1_sensors() -> strata_model::RobotSensors {
+    strata_model::RobotSensors::in_dir(&root().join("robots/jvrc1")).unwrap()
+}
+
+#[test]
+fn a_task_names_a_force_sensor_of_the_robot_folder_and_its_index_is_found() {
+    let mut v = with_field("levels[3].primitives[0].law", json!("impedance"));
+    v["levels"][3]["primitives"][0]["sensor"] = json!("left_wrist");
+    v["levels"][3]["primitives"][0]["gains"]["inertia"] = json!(2.0);
+    let spec: BehaviourSpec = from_json(&v.to_string()).unwrap();
+    spec.to_spec().unwrap();
+    let uses = sensor_uses(&spec, &jvrc1_sensors()).unwrap();
+    assert_eq!(
+        uses,
+        [SensorUse {
+            primitive: "pelvis_height".into(),
+            sensor: 1
+        }]
+    );
+    assert!(sensor_uses(&stand(), &jvrc1_sensors()).unwrap().is_empty());
+}
+
+#[test]
+fn a_sensor_unknown_to_the_robot_is_refused_at_its_path_naming_the_known_ones() {
+    let mut v = with_field("levels[3].primitives[1].law", json!("impedance"));
+    v["levels"][3]["primitives"][1]["sensor"] = json!("right_ankle");
+    v["levels"][3]["primitives"][1]["gains"]["inertia"] = json!(0.1);
+    let spec: BehaviourSpec = from_json(&v.to_string()).unwrap();
+    let e = sensor_uses(&spec, &jvrc1_sensors()).unwrap_err();
+    assert_err(&e, code::UNKNOWN_SENSOR, "levels[3].primitives[1].sensor");
+    assert!(e.message.contains("right_wrist, left_wrist"), "{e}");
+    let e = sensor_uses(&spec, &strata_model::RobotSensors::default()).unwrap_err();
+    assert!(e.message.contains("none"), "{e}");
+}
+
+#[test]
+fn a_sensor_is_refused_on_a_pd_task_and_on_a_primitive_that_is_not_a_frame_task() {
+    let e = spec_error(&with_field(
+        "levels[3].primitives[0].sensor",
+        json!("right_wrist"),
+    ));
+    assert_err(&e, code::NOT_APPLICABLE, "levels[3].primitives[0].sensor");
+    assert!(e.message.contains("impedance or hybrid"), "{e}");
+    let e = spec_error(&with_field(
+        "levels[2].primitives[0].sensor",
+        json!("right_wrist"),
+    ));
+    assert_err(&e, code::NOT_APPLICABLE, "levels[2].primitives[0].sensor");
+    let e = spec_error(&with_field(
+        "levels[3].primitives[0].sensor",
+        json!("Right Wrist"),
+    ));
+    assert_err(&e, code::INVALID_ID, "levels[3].primitives[0].sensor");
+}

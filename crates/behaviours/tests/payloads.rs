@@ -330,6 +330,7 @@ fn robot_state_and_command_follow_the_model() {
 
     let full = RobotStateMsg {
         contact_forces: vec![ContactForceMsg {
+            stamp: None,
             name: "left_foot".into(),
             wrench: [0.0, 0.0, 300.0, 0.0, 1.0, 0.0],
         }],

@@ -247,6 +247,8 @@ pub struct ForceBinding {
     frame: strata_model::FrameId,
     offset: Vec3,
     fault: Option<SensorFault>,
+    /// The wrench last written, before the hybrid law's change of sign.
+    measured: [f64; 6],
 }
 
 impl ForceBinding {
@@ -293,6 +295,7 @@ impl ForceBinding {
             frame: frame_id,
             offset,
             fault: None,
+            measured: [0.0; 6],
         })
     }
 
@@ -309,6 +312,13 @@ impl ForceBinding {
     /// The filter (its value, delay and settings).
     pub fn filter(&self) -> &WrenchFilter {
         &self.filter
+    }
+
+    /// The filtered wrench of the environment on the robot that the last
+    /// [`ForceBinding::apply`] wrote (force, then the moment about the
+    /// task's controlled point; world axes); zero after a fault.
+    pub fn measured(&self) -> [f64; 6] {
+        self.measured
     }
 
     /// The fault the binding fell back on, while it holds.
@@ -337,6 +347,9 @@ impl ForceBinding {
                 let (force, moment) = (Vec3::new(w[0], w[1], w[2]), Vec3::new(w[3], w[4], w[5]));
                 let (point, _) = self.controlled_pose(controller);
                 let moment = moment + (Vec3(self.filter.point()) - point).cross(&force);
+                let [fx, fy, fz] = force.0;
+                let [mx, my, mz] = moment.0;
+                self.measured = [fx, fy, fz, mx, my, mz];
                 // The reading is the environment's wrench on the robot: the
                 // impedance law's `f_int`. The hybrid law's `f_m` is the force
                 // the task applies, in the sense of its goal force: the opposite.
@@ -356,6 +369,7 @@ impl ForceBinding {
                 Ok(None)
             }
             Err(fault) => {
+                self.measured = [0.0; 6];
                 self.hold(controller)?;
                 self.fault = Some(fault);
                 Ok(Some(fault))

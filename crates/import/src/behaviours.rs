@@ -204,6 +204,7 @@ fn primitive(name: &str, kind: KindMsg, gains: GainsMsg) -> PrimitiveMsg {
         enabled: true,
         policy: None,
         fallback: None,
+        sensor: None,
     }
 }
 

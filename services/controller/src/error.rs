@@ -24,6 +24,26 @@ pub enum ControllerError {
         /// [`crate::realtime::MAX_NV`].
         max: usize,
     },
+    /// The robot folder's `sensors.json` names more force sensors than the
+    /// loop's fixed buffers hold.
+    #[error(
+        "the robot has {count} force sensors; the control loop holds at most {max} (MAX_FORCE_SENSORS)"
+    )]
+    TooManySensors {
+        /// How many `sensors.json` names.
+        count: usize,
+        /// [`crate::realtime::MAX_FORCE_SENSORS`].
+        max: usize,
+    },
+    /// A force sensor of `sensors.json` is mounted on a frame the model
+    /// does not have.
+    #[error("force sensor '{sensor}': the robot model has no frame '{frame}'")]
+    UnknownSensorFrame {
+        /// The sensor.
+        sensor: String,
+        /// Its frame.
+        frame: String,
+    },
     /// A configuration value is out of range.
     #[error("invalid configuration: {field}: {reason}")]
     Config {

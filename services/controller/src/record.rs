@@ -33,7 +33,7 @@ use strata_schemas::keys::{self, Id, Key, PrimitiveTopic, RobotTopic};
 use strata_schemas::{BehaviourSpec, RobotStateMsg, all_schemas};
 
 use crate::config::{Backend, ControllerConfig, LoopTimings};
-use crate::realtime::{Back, Consumed, StateSample, Tap};
+use crate::realtime::{Back, Consumed, SensorTable, StateSample, Tap};
 
 /// Items waiting for the writer at most (about 4 s at 1 kHz): past this,
 /// the recording is incomplete and stops (the drain never waits for it).
@@ -246,6 +246,7 @@ impl FileRecorder {
     /// takes it from there.
     pub(crate) fn create(
         robot: &Id,
+        sensors: Arc<SensorTable>,
         meta: &RecordingMeta,
         config: &RecordConfig,
     ) -> Result<Self, RecordError> {
@@ -259,6 +260,7 @@ impl FileRecorder {
         let writing = Writing {
             channels: Some(channels),
             robot: robot.clone(),
+            sensors,
             pending: BTreeMap::new(),
             problem: problem.clone(),
         };
@@ -341,6 +343,8 @@ struct Writing {
     /// `None` once a write failed.
     channels: Option<Channels>,
     robot: Id,
+    /// The force sensors whose readings a state carries.
+    sensors: Arc<SensorTable>,
     /// Accepted inputs not consumed yet, by number.
     pending: BTreeMap<u64, (String, Vec<u8>)>,
     problem: Arc<Mutex<Option<String>>>,
@@ -450,7 +454,7 @@ impl Writing {
             stamp: s.stamp,
             q: s.q().to_vec(),
             v: s.v().to_vec(),
-            contact_forces: Vec::new(),
+            contact_forces: self.sensors.contact_forces(s),
             dof_names: None,
         };
         let payload = serde_json::to_vec(&msg).unwrap_or_default();

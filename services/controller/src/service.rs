@@ -16,7 +16,6 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime};
 
 use futures_util::FutureExt;
-use strata_model::Model;
 use strata_schemas::keys::{self, Id, PrimitiveTopic};
 use strata_schemas::{BehaviourSpec, ControllerStatus, ErrorMsg, RobotStateMsg, WireError, code};
 use tokio::sync::{oneshot, watch};
@@ -33,7 +32,9 @@ use crate::limits::{
     MAX_ACTION_PAYLOAD, MAX_BEHAVIOUR_PAYLOAD, MAX_GOAL_PAYLOAD, MAX_OBSTACLES_PAYLOAD,
     MAX_STATE_PAYLOAD, check_size,
 };
-use crate::realtime::{self, Host, LoopEnd, Parts, ReadKind, RtLoop, Scheduling, Shared, Sink};
+use crate::realtime::{
+    self, Host, LoopEnd, Parts, Preparer, ReadKind, RtLoop, Scheduling, Shared, Sink,
+};
 use crate::stats::{LoopReport, LoopStats};
 
 /// How often the drain thread empties the loop's output rings.
@@ -356,7 +357,7 @@ pub(crate) async fn start_parts(
     let Parts { host, rt, shared } = parts;
     let robot = config.robot.clone();
     refuse_if_alive(&session, &robot).await?;
-    let model = host.model().clone();
+    let preparer = host.preparer();
     let host: SharedHost = Arc::new(Mutex::new(host));
 
     let (loop_thread, scheduling, ended) = spawn_loop(&robot, rt, config.realtime_priority)?;
@@ -379,7 +380,7 @@ pub(crate) async fn start_parts(
         tasks: Vec::new(),
     };
     handle
-        .declare_writes(writes(&robot, &config.backend, model))
+        .declare_writes(writes(&robot, &config.backend, preparer))
         .await?;
     handle.declare_queryables(queries(&robot)).await?;
     handle.watch_loop(&config, ended, failed_tx);
@@ -501,9 +502,9 @@ fn drain_until_stopped(robot: &Id, host: &SharedHost, stop: &AtomicBool, mut sin
 type Write = (String, usize, WriteHandler);
 
 /// The write keys: goals, gains, obstacles and, with the external backend,
-/// the robot state (parsed against `model`); each payload parsed before the
-/// host is locked.
-fn writes(robot: &Id, backend: &Backend, model: Arc<Model>) -> Vec<Write> {
+/// the robot state (parsed by `preparer`, against the model); each payload
+/// parsed before the host is locked.
+fn writes(robot: &Id, backend: &Backend, preparer: Preparer) -> Vec<Write> {
     let mut writes: Vec<Write> = vec![
         (
             keys::every_primitive(robot, PrimitiveTopic::Goal),
@@ -537,7 +538,7 @@ fn writes(robot: &Id, backend: &Backend, model: Arc<Model>) -> Vec<Write> {
             keys::state(robot),
             MAX_STATE_PAYLOAD,
             handler(move |host, _, bytes, _| {
-                let parsed = Host::parse_state(&model, bytes)?;
+                let parsed = preparer.parse_state(bytes)?;
                 lock(host).queue_state(parsed)
             }),
         ));

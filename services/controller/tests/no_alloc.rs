@@ -89,6 +89,7 @@ fn feed(host: &mut Host, i: usize, hand_x: f64) {
 fn count_cycles(
     parts: &mut Parts,
     cycles: usize,
+    sink: &mut dyn Sink,
     mut before: impl FnMut(&mut Host, usize),
 ) -> usize {
     let mut total = 0;
@@ -96,7 +97,7 @@ fn count_cycles(
         before(&mut parts.host, i);
         let (n, _) = heap_ops(|| parts.rt.cycle());
         total += n;
-        parts.host.drain(&mut Null);
+        parts.host.drain(sink);
     }
     total
 }
@@ -109,7 +110,7 @@ fn the_loop_body_allocates_nothing_with_every_input_in_flight_on_the_simulator()
         parts.host.drain(&mut Null);
     }
     let hand_x = 0.13;
-    let n = count_cycles(&mut parts, 400, |host, i| feed(host, i, hand_x));
+    let n = count_cycles(&mut parts, 400, &mut Null, |host, i| feed(host, i, hand_x));
     assert_eq!(n, 0, "heap operations in 400 cycles");
     let stats = parts.rt.stats();
     assert!(stats.goals_applied >= 400);
@@ -129,7 +130,7 @@ fn the_loop_body_allocates_nothing_while_it_records_every_input_and_output() {
         parts.rt.cycle();
         parts.host.drain(&mut Null);
     }
-    let n = count_cycles(&mut parts, 400, |host, i| feed(host, i, 0.13));
+    let n = count_cycles(&mut parts, 400, &mut Null, |host, i| feed(host, i, 0.13));
     assert_eq!(n, 0, "heap operations in 400 recorded cycles");
     assert!(parts.rt.stats().goals_applied >= 400);
 }
@@ -156,7 +157,7 @@ fn the_loop_body_allocates_nothing_on_the_external_backend_nor_when_its_watchdog
         parts.rt.cycle();
         parts.host.drain(&mut Null);
     }
-    let n = count_cycles(&mut parts, 300, |host, i| {
+    let n = count_cycles(&mut parts, 300, &mut Null, |host, i| {
         // States stop after 200 cycles: the state watchdog trips.
         if i < 200 {
             stamp += 0.001;
@@ -166,4 +167,97 @@ fn the_loop_body_allocates_nothing_on_the_external_backend_nor_when_its_watchdog
     });
     assert_eq!(n, 0, "heap operations in 300 cycles");
     assert!(!parts.rt.stats().commanding, "the state watchdog tripped");
+}
+
+/// `behaviour` with a left-hand impedance task that reads the left
+/// wrist's force sensor.
+fn with_sensing(behaviour: strata_schemas::BehaviourSpec) -> strata_schemas::BehaviourSpec {
+    let mut v = serde_json::to_value(&behaviour).unwrap();
+    v["levels"][2]["primitives"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!({
+            "name": "left_hand",
+            "kind": {"type": "position", "frame": "l_wrist"},
+            "law": "impedance",
+            "sensor": "left_wrist",
+            "gains": {"stiffness": 200, "damping": 40, "inertia": 2.0},
+        }));
+    serde_json::from_value(v).unwrap()
+}
+
+/// A force goal for the left hand every 40 cycles: it re-arms the law
+/// after a sensor fault.
+fn press_left(host: &mut Host, i: usize) {
+    if i.is_multiple_of(40) {
+        let goal = br#"{"force":[0.0,0.0,-1.0]}"#;
+        host.goal("left_hand", goal, Instant::now()).unwrap();
+    }
+}
+
+#[test]
+fn a_task_reading_a_force_sensor_allocates_nothing_in_the_loop_through_a_fault_and_its_rearm() {
+    let mut config = sim_config();
+    config.behaviour = with_sensing(reach());
+    let mut parts = realtime::split(&config).unwrap();
+    for _ in 0..5 {
+        parts.rt.cycle();
+        parts.host.drain(&mut Null);
+    }
+    let n = count_cycles(&mut parts, 200, &mut Null, |host, i| {
+        // Every input but feed's swaps, to a behaviour without the left hand.
+        if i < 60 {
+            feed(host, i, 0.13);
+        }
+        if i == 100 {
+            let mut spec = with_sensing(reach());
+            spec.name = "reach_sensing".into();
+            let body = serde_json::to_vec(&spec).unwrap();
+            let prepared = host.preparer().prepare(&body).unwrap();
+            host.install(prepared).unwrap();
+        }
+        press_left(host, i);
+    });
+    assert_eq!(n, 0, "heap operations in 200 cycles on the simulator");
+
+    config.backend = Backend::External;
+    let mut parts = realtime::split(&config).unwrap();
+    let mut sim = realtime::split(&sim_config()).unwrap();
+    sim.rt.cycle();
+    sim.host.drain(&mut Null);
+    let state = sim.host.robot_state().unwrap();
+    assert_eq!(state.contact_forces.len(), 2, "the wrist sensors' readings");
+    let mut stamp = 0.0;
+    let mut events = Events(Vec::new());
+    let n = count_cycles(&mut parts, 300, &mut events, |host, i| {
+        // The sensors' readings are missing for 50 cycles: the task falls back.
+        let mut s = state.clone();
+        if (100..150).contains(&i) {
+            s.contact_forces.clear();
+        }
+        stamp += 0.001;
+        s.stamp = stamp;
+        host.robot_state_in(&serde_json::to_vec(&s).unwrap())
+            .unwrap();
+        press_left(host, i);
+    });
+    assert_eq!(
+        n, 0,
+        "heap operations in 300 cycles on the external backend"
+    );
+    let faults = events.0.iter().filter(|e| e.contains(r#""type":"sensor""#));
+    // At cycle 100, and again after the force goal of cycle 120 re-armed
+    // the law while the readings were still missing; the re-arm of cycle
+    // 160, with the readings back, holds.
+    assert_eq!(faults.count(), 2, "the faults of the missing readings");
+}
+
+/// Keeps the events a drain publishes.
+struct Events(Vec<String>);
+impl Sink for Events {
+    fn put(&mut self, key: &str, payload: Vec<u8>) {
+        if key.ends_with("/events") {
+            self.0.push(String::from_utf8_lossy(&payload).into_owned());
+        }
+    }
 }

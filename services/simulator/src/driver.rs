@@ -145,20 +145,15 @@ impl Driver {
     fn publish_state(&self) -> Result<(), String> {
         let sensors = self.sim.sensors();
         let names = self.sim.foot_names();
-        let contact_forces = sensors
-            .feet
-            .iter()
+        let soles = sensors.feet.iter().map(|f| (f.force, f.torque));
+        let wrists = sensors.wrenches.iter().map(|w| (w.force, w.torque));
+        let contact_forces = soles
             .zip(names)
-            .map(|(f, name)| ContactForceMsg {
+            .chain(wrists.zip(self.sim.force_sensor_names()))
+            .map(|(([fx, fy, fz], [mx, my, mz]), name)| ContactForceMsg {
                 name: name.clone(),
-                wrench: [
-                    f.force[0],
-                    f.force[1],
-                    f.force[2],
-                    f.torque[0],
-                    f.torque[1],
-                    f.torque[2],
-                ],
+                wrench: [fx, fy, fz, mx, my, mz],
+                stamp: None,
             })
             .collect();
         let msg = RobotStateMsg {

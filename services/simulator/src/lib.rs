@@ -5,7 +5,8 @@
 //! `strata-schemas` (its crate docs), exactly as a hardware driver would:
 //!
 //! - every step it publishes a `RobotStateMsg` on `strata/<robot>/state`
-//!   (`q`, `v`, the sole wrenches as `contact_forces`, the DoF names, the
+//!   (`q`, `v`, the sole wrenches and the readings of the force sensors of
+//!   the robot folder's `sensors.json` as `contact_forces`, the DoF names, the
 //!   simulated time as `stamp`);
 //! - it applies the torques of the latest `CommandMsg` received on
 //!   `strata/<robot>/command` (validated against the model; a bad command is
@@ -35,7 +36,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use strata_model::LoadedRobot;
+use strata_model::{LoadedRobot, RobotSensors};
 use strata_schemas::keys::Id;
 use strata_sim::{SimConfig, Simulator, World};
 
@@ -183,6 +184,7 @@ pub async fn start(
         model, collision, ..
     } = LoadedRobot::load(&config.robot_dir, config.robot.as_str())?;
     let mut sim = Simulator::new(&model, &collision, config.world.clone(), config.sim.clone())?;
+    sim.set_force_sensors(&RobotSensors::in_dir(&config.robot_dir)?.force_sensors)?;
     let posture =
         collision
             .standing_configuration(&model)

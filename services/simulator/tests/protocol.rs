@@ -67,7 +67,16 @@ async fn publishes_states_that_follow_the_model_conventions_and_holds_the_robot_
         .unwrap()
         .model;
     first.validate(&model).unwrap();
-    assert_eq!(first.contact_forces.len(), 2, "one wrench per sole");
+    let names: Vec<&str> = first
+        .contact_forces
+        .iter()
+        .map(|c| c.name.as_str())
+        .collect();
+    assert_eq!(
+        names,
+        ["left_foot", "right_foot", "right_wrist", "left_wrist"],
+        "one wrench per sole, then per force sensor"
+    );
     let z0 = first.q[2];
     // No controller: the simulator's own safe hold keeps it standing.
     let later = wait_state(&states, |s| s.stamp > 1.0).await;
@@ -77,7 +86,7 @@ async fn publishes_states_that_follow_the_model_conventions_and_holds_the_robot_
         z0,
         later.q[2]
     );
-    let support: f64 = later.contact_forces.iter().map(|c| c.wrench[2]).sum();
+    let support: f64 = later.contact_forces[..2].iter().map(|c| c.wrench[2]).sum();
     assert!(
         support > 0.9 * model.total_mass() * 9.81,
         "feet carry {support} N"

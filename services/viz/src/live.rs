@@ -500,6 +500,7 @@ impl Worker {
             | EventMsg::Watchdog { stamp, .. }
             | EventMsg::DeadlineMiss { stamp, .. }
             | EventMsg::Recording { stamp, .. }
+            | EventMsg::Sensor { stamp, .. }
             | EventMsg::Policy { stamp, .. } => (*stamp, TextLogLevel::WARN),
         };
         let stamp = if stamp.is_finite() { stamp } else { self.stamp };

@@ -1,14 +1,18 @@
 //! A hierarchy built off the loop, with what the loop needs besides it:
 //! names to address its primitives without allocating, how to hold each
-//! task where it is (the goal watchdog), and the goal-stream bookkeeping.
+//! task where it is (the goal watchdog), the goal-stream bookkeeping, and
+//! the tasks bound to force sensors.
 
 use std::sync::Arc;
 
-use strata_control::{Controller, Goal, MAX_OBSTACLES, PrimitiveKind, Shape, Switched};
+use strata_control::{
+    Controller, Goal, MAX_OBSTACLES, PrimitiveKind, SensorFault, Shape, Switched,
+};
 use strata_model::FrameId;
 use strata_model::spatial::Vec3;
 
-use super::messages::NO_SEQ;
+use super::messages::{HeldGoal, NO_SEQ, StateSample};
+use super::sensing::Bound;
 use super::slots::Slots;
 
 /// How a primitive holds its current position.
@@ -45,6 +49,8 @@ pub struct Built {
     pub(crate) seq: u64,
     /// Whether the host has been told the goals of its first cycle.
     pub(crate) announced: bool,
+    /// Its tasks that read a force sensor.
+    sensing: Vec<Bound>,
 }
 
 impl Switched for Built {
@@ -57,10 +63,11 @@ impl Switched for Built {
 }
 
 impl Built {
-    /// Wraps `controller` (off the loop). Its obstacle buffers are grown to
-    /// `MAX_OBSTACLES` here, so that obstacle updates in the loop never
-    /// allocate; its obstacles are then empty. Its slots are new and empty.
-    pub(crate) fn new(generation: u64, mut controller: Controller) -> Self {
+    /// Wraps `controller` (off the loop), its tasks bound to force sensors
+    /// by `sensing`. Its obstacle buffers are grown to `MAX_OBSTACLES`
+    /// here, so that obstacle updates in the loop never allocate; its
+    /// obstacles are then empty. Its slots are new and empty.
+    pub(crate) fn new(generation: u64, mut controller: Controller, sensing: Vec<Bound>) -> Self {
         let full = [Shape::Sphere {
             center: Vec3::ZERO,
             radius: 0.0,
@@ -100,7 +107,45 @@ impl Built {
             slots: Arc::new(Slots::new(n)),
             seq: NO_SEQ,
             announced: false,
+            sensing,
         }
+    }
+
+    /// Feeds this cycle's force readings of `state` to the tasks bound to
+    /// sensors, before the update; calls `fault` with the primitive's
+    /// index, the fault and the goal it now holds, for each task that falls
+    /// back this cycle. Allocation-free.
+    pub(crate) fn sense(
+        &mut self,
+        state: &StateSample,
+        mut fault: impl FnMut(usize, SensorFault, Option<HeldGoal>),
+    ) {
+        for bound in &mut self.sensing {
+            if let Some(f) = bound.sense(&mut self.controller, state) {
+                let held =
+                    HeldGoal::of(&self.controller.primitives()[bound.index]).map(|h| HeldGoal {
+                        force: Some([0.0; 6]),
+                        ..h
+                    });
+                fault(bound.index, f, held);
+            }
+        }
+    }
+
+    /// A goal with a force for primitive `index` arrived: if it reads a
+    /// sensor and fell back, its law is restored.
+    pub(crate) fn rearm(&mut self, index: usize) {
+        for bound in self.sensing.iter_mut().filter(|b| b.index == index) {
+            bound.rearm(&mut self.controller);
+        }
+    }
+
+    /// The filtered wrench primitive `index` reads, if it reads a sensor.
+    pub(crate) fn measured(&self, index: usize) -> Option<[f64; 6]> {
+        self.sensing
+            .iter()
+            .find(|b| b.index == index)
+            .map(Bound::measured)
     }
 
     /// Holds primitive `index` at its position and orientation of the last

@@ -37,6 +37,7 @@ use super::messages::{
     Action, Back, CommandOut, HeldGoal, Input, LoopEvent, NO_SEQ, Out, Output, ReadBuf,
     StateSample, Tap,
 };
+use super::sensing::{Bound, SensorTable};
 use super::slots::{GainsValue, GoalValue, Slots, merge_goal};
 use super::{LANE_RESERVE, Shared};
 use crate::limits::{
@@ -81,6 +82,8 @@ pub type ReadReply = Result<Vec<u8>, WireError>;
 pub struct Prepared {
     spec: BehaviourSpec,
     controller: Controller,
+    /// Its tasks bound to force sensors.
+    sensing: Vec<Bound>,
     /// The payload it came from (the recording's input).
     payload: Vec<u8>,
 }
@@ -90,11 +93,12 @@ impl Prepared {
     pub fn spec(&self) -> &BehaviourSpec {
         &self.spec
     }
-    pub(crate) fn controller(&self) -> &Controller {
-        &self.controller
-    }
     pub(crate) fn obstacles(&self) -> &[Shape] {
         self.controller.obstacles()
+    }
+    /// The hierarchy for the loop, generation `generation`.
+    pub(crate) fn built(&self, generation: u64) -> Built {
+        Built::new(generation, self.controller.clone(), self.sensing.clone())
     }
 }
 
@@ -154,6 +158,8 @@ struct Active {
     levels: Vec<(String, Category)>,
     names: Vec<String>,
     kinds: Vec<PrimitiveKind>,
+    /// The force sensor each primitive reads, if any.
+    sensors: Vec<Option<String>>,
     state_keys: Vec<String>,
 }
 
@@ -581,17 +587,6 @@ impl Host {
         self.queue_obstacles(parsed)
     }
 
-    /// Parses a robot state payload (external backend, at most
-    /// [`MAX_STATE_PAYLOAD`] bytes) and validates it against `model`.
-    pub fn parse_state(model: &Model, payload: &[u8]) -> Result<ParsedState, WireError> {
-        check_size(payload.len(), MAX_STATE_PAYLOAD)?;
-        let msg: RobotStateMsg = from_json_slice(payload)?;
-        msg.validate(model)?;
-        let mut s = Box::new(StateSample::new(model.nq, model.nv));
-        s.set(msg.stamp, &msg.q, &msg.v);
-        Ok(ParsedState(s))
-    }
-
     /// Queues a parsed robot state for the loop.
     pub fn queue_state(&mut self, parsed: ParsedState) -> Result<(), WireError> {
         let Some(states) = &mut self.rings.states else {
@@ -607,10 +602,10 @@ impl Host {
         Ok(())
     }
 
-    /// A robot state payload: [`Host::parse_state`], then
+    /// A robot state payload: [`Preparer::parse_state`], then
     /// [`Host::queue_state`].
     pub fn robot_state_in(&mut self, payload: &[u8]) -> Result<(), WireError> {
-        let parsed = Self::parse_state(&self.models.model, payload)?;
+        let parsed = self.models.parse_state(payload)?;
         self.queue_state(parsed)
     }
 
@@ -735,7 +730,7 @@ impl Host {
     pub fn install(&mut self, mut prepared: Prepared) -> Result<BehaviourSpec, WireError> {
         self.lane_room(2, 0)?;
         let generation = self.active.generation + 1;
-        let mut built = Box::new(Built::new(generation, prepared.controller.clone()));
+        let mut built = Box::new(prepared.built(generation));
         let _ = built.controller.set_obstacles(prepared.obstacles(), &[]);
         let payload = std::mem::take(&mut prepared.payload);
         built.seq = self.accepted(self.keys.behaviour.clone(), payload);
@@ -942,7 +937,11 @@ impl Host {
                         Some(p) if p.generation == generation => p,
                         _ => continue,
                     };
-                    let msg = primitive_state_msg(&a.names[index], &a.kinds[index], &state, stamp);
+                    let mut msg =
+                        primitive_state_msg(&a.names[index], &a.kinds[index], &state, stamp);
+                    if a.sensors[index].is_some() {
+                        msg.wrench = Some(state.wrench);
+                    }
                     let (key, payload) = (a.state_keys[index].clone(), json(&msg));
                     self.record(cycle, &key, &payload, None);
                     if active {
@@ -1005,7 +1004,7 @@ impl Host {
                         stamp: s.stamp,
                         q: s.q().to_vec(),
                         v: s.v().to_vec(),
-                        contact_forces: Vec::new(),
+                        contact_forces: self.models.sensors.contact_forces(&s),
                         dof_names: None,
                     });
                 }
@@ -1027,6 +1026,7 @@ impl Host {
                 .posture()
                 .filter(|_| keep(p.has_goal_posture()))
                 .map(<[f64]>::to_vec),
+            force: held.force,
             ..Goal::default()
         };
         if goal == Goal::default() {
@@ -1058,15 +1058,20 @@ impl Host {
         (self.keys.command.clone(), json(&damping(self.stamp)))
     }
 
-    fn name(&self, generation: u64, index: usize) -> String {
+    /// The behaviour of generation `generation`, if the host still knows it.
+    fn generation(&self, generation: u64) -> Option<&Active> {
         if generation == self.active.generation {
-            return self.active.names.get(index).cloned().unwrap_or_default();
+            return Some(&self.active);
         }
-        match &self.previous {
-            Some(p) if p.generation == generation => {
-                p.names.get(index).cloned().unwrap_or_default()
-            }
-            _ => format!("#{index}"),
+        self.previous
+            .as_ref()
+            .filter(|p| p.generation == generation)
+    }
+
+    fn name(&self, generation: u64, index: usize) -> String {
+        match self.generation(generation) {
+            Some(a) => a.names.get(index).cloned().unwrap_or_default(),
+            None => format!("#{index}"),
         }
     }
 
@@ -1128,6 +1133,20 @@ impl Host {
             LoopEvent::CycleFailed { error, stamp } => EventMsg::Controller {
                 status: ControllerStatus::Down,
                 reason: Some(format!("{error}: holding with joint damping")),
+                stamp,
+            },
+            LoopEvent::SensorFault {
+                generation,
+                index,
+                fault,
+                stamp,
+            } => EventMsg::Sensor {
+                primitive: self.name(generation, index),
+                sensor: self
+                    .generation(generation)
+                    .and_then(|a| a.sensors.get(index).cloned().flatten())
+                    .unwrap_or_default(),
+                reason: format!("{fault}: holding position until a goal with a force"),
                 stamp,
             },
             LoopEvent::Stale { .. } => return None,
@@ -1204,6 +1223,16 @@ fn active(
         .iter()
         .map(|p| p.kind.clone())
         .collect();
+    let sensors = names
+        .iter()
+        .map(|n| {
+            spec.levels
+                .iter()
+                .flat_map(|l| &l.primitives)
+                .find(|p| p.name == *n)
+                .and_then(|p| p.sensor.clone())
+        })
+        .collect();
     let state_keys = names
         .iter()
         .map(|n| {
@@ -1220,15 +1249,18 @@ fn active(
         levels,
         names,
         kinds,
+        sensors,
         state_keys,
     }
 }
 
-/// Builds behaviours for a controller: its models and its loop period.
+/// Builds behaviours and reads robot states for a controller: its models,
+/// its force sensors and its loop period.
 #[derive(Clone)]
 pub struct Preparer {
     model: Arc<Model>,
     collision: Option<Arc<RobotCollision>>,
+    sensors: Arc<SensorTable>,
     period: f64,
 }
 
@@ -1236,13 +1268,29 @@ impl Preparer {
     pub(crate) fn new(
         model: Arc<Model>,
         collision: Option<Arc<RobotCollision>>,
+        sensors: Arc<SensorTable>,
         period: f64,
     ) -> Self {
         Preparer {
             model,
             collision,
+            sensors,
             period,
         }
+    }
+
+    /// Parses a robot state payload (external backend, at most
+    /// [`MAX_STATE_PAYLOAD`] bytes), validates it against the model and
+    /// takes the readings of the robot's force sensors from its
+    /// `contact_forces`.
+    pub fn parse_state(&self, payload: &[u8]) -> Result<ParsedState, WireError> {
+        check_size(payload.len(), MAX_STATE_PAYLOAD)?;
+        let msg: RobotStateMsg = from_json_slice(payload)?;
+        msg.validate(&self.model)?;
+        let mut s = Box::new(StateSample::new(self.model.nq, self.model.nv));
+        s.set(msg.stamp, &msg.q, &msg.v);
+        self.sensors.read(&mut s, msg.stamp, &msg.contact_forces);
+        Ok(ParsedState(s))
     }
 
     /// Validates a behaviour (at most [`MAX_BEHAVIOUR_PAYLOAD`] bytes) and
@@ -1251,7 +1299,13 @@ impl Preparer {
     pub fn prepare(&self, payload: &[u8]) -> Result<Prepared, WireError> {
         check_size(payload.len(), MAX_BEHAVIOUR_PAYLOAD)?;
         let spec: BehaviourSpec = from_json_slice(payload)?;
-        let mut prepared = prepare_spec(&self.model, self.collision.as_deref(), spec, self.period)?;
+        let mut prepared = prepare_spec(
+            &self.model,
+            self.collision.as_deref(),
+            &self.sensors,
+            spec,
+            self.period,
+        )?;
         prepared.payload = payload.to_vec();
         Ok(prepared)
     }
@@ -1259,18 +1313,22 @@ impl Preparer {
 
 /// Validates `spec` and builds its hierarchy with its obstacles, its gains
 /// checked against the loop's period `dt` (the discrete stability bounds of
-/// `strata_control::Bounds`).
+/// `strata_control::Bounds`), and its tasks' bindings to the robot's force
+/// `sensors`.
 pub(crate) fn prepare_spec(
     model: &Arc<Model>,
     collision: Option<&RobotCollision>,
+    sensors: &SensorTable,
     spec: BehaviourSpec,
     period: f64,
 ) -> Result<Prepared, WireError> {
     let mut controller = build_controller(model, collision, &spec)?;
     controller.set_period(period).map_err(|e| spec.locate(&e))?;
+    let sensing = sensors.bindings(&spec, &controller)?;
     Ok(Prepared {
         spec,
         controller,
+        sensing,
         payload: Vec::new(),
     })
 }

@@ -7,11 +7,12 @@
 use std::time::Instant;
 
 use strata_control::{
-    CycleError, Goal, MAX_LEVEL_ROWS, MAX_OBSTACLES, Primitive, PrimitiveState, Shape,
+    CycleError, Goal, MAX_LEVEL_ROWS, MAX_OBSTACLES, Primitive, PrimitiveState, SensorFault, Shape,
 };
 use strata_model::spatial::Vec3;
 
 use super::built::Built;
+use super::sensing::{MAX_FORCE_SENSORS, WrenchSample};
 use super::slots::{GainsValue, GoalValue};
 
 /// Most velocity coordinates a robot may have (fixed buffers of the loop):
@@ -32,6 +33,9 @@ pub struct StateSample {
     pub q: [f64; MAX_NV + 1],
     /// `v[..nv]`.
     pub v: [f64; MAX_NV],
+    /// The readings of the robot's force sensors, in its `sensors.json`
+    /// order; `None` where the state has none.
+    pub wrenches: [Option<WrenchSample>; MAX_FORCE_SENSORS],
 }
 
 impl StateSample {
@@ -42,6 +46,7 @@ impl StateSample {
             nv,
             q: [0.0; MAX_NV + 1],
             v: [0.0; MAX_NV],
+            wrenches: [None; MAX_FORCE_SENSORS],
         }
     }
     pub(crate) fn set(&mut self, stamp: f64, q: &[f64], v: &[f64]) {
@@ -70,6 +75,9 @@ pub struct HeldGoal {
     pub joints: usize,
     /// Posture: `posture[..joints]`.
     pub posture: [f64; MAX_NV],
+    /// The force goal, when the loop set it (a task whose force sensor
+    /// failed holds with none).
+    pub force: Option<[f64; 6]>,
 }
 
 impl HeldGoal {
@@ -85,6 +93,7 @@ impl HeldGoal {
             orientation: k.takes_orientation_goal().then(|| p.goal_orientation()),
             joints: 0,
             posture: [0.0; MAX_NV],
+            force: None,
         };
         if k.takes_posture_goal() {
             let posture = p.goal_posture();
@@ -263,6 +272,13 @@ pub(crate) enum LoopEvent {
     },
     CycleFailed {
         error: CycleError,
+        stamp: f64,
+    },
+    /// A task's force sensor gave no usable reading: it holds.
+    SensorFault {
+        generation: u64,
+        index: usize,
+        fault: SensorFault,
         stamp: f64,
     },
     /// An action for a behaviour that is no longer running was ignored.

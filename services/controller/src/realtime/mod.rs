@@ -26,12 +26,13 @@ mod messages;
 mod moving;
 mod rt;
 mod sched;
+mod sensing;
 mod slots;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
-use strata_model::{LoadedRobot, RobotLoadError};
+use strata_model::{LoadedRobot, Model, RobotLoadError, RobotSensors};
 use strata_sim::{Obstacle, Simulator, World};
 
 pub use built::Built;
@@ -46,6 +47,8 @@ pub use messages::{MAX_NV, StateSample};
 pub(crate) use rt::panic_message;
 pub use rt::{CycleStatus, LoopEnd, LoopOutcome, RtLoop};
 pub use sched::Scheduling;
+pub(crate) use sensing::SensorTable;
+pub use sensing::{MAX_FORCE_SENSORS, WrenchSample};
 
 use crate::config::{Backend, Clock, ControllerConfig};
 use crate::error::ControllerError;
@@ -215,6 +218,7 @@ fn in_process(
         world = world.with(o);
     }
     let mut simulator = Simulator::new(model, collision, world, sim_config)?;
+    simulator.set_force_sensors(&RobotSensors::in_dir(&config.robot_dir)?.force_sensors)?;
     let posture = collision.standing_configuration(model).map_err(|source| {
         ControllerError::Robot(RobotLoadError::Mismatch {
             path: urdf.clone(),
@@ -223,6 +227,11 @@ fn in_process(
     })?;
     simulator.stand(&posture)?;
     Ok(simulator)
+}
+
+/// The force sensors of the robot folder (its `sensors.json`; none without one).
+fn sensor_table(config: &ControllerConfig, model: &Model) -> Result<SensorTable, ControllerError> {
+    SensorTable::new(model, RobotSensors::in_dir(&config.robot_dir)?)
 }
 
 fn settings(config: &ControllerConfig, clock: Clock) -> LoopSettings {
@@ -251,16 +260,24 @@ pub(crate) fn split_with(
         model, collision, ..
     } = loaded;
     let model = Arc::new(model);
+    let sensors = Arc::new(sensor_table(config, &model)?);
     let period = 1.0 / config.rate;
-    let prepared = host::prepare_spec(&model, Some(&collision), config.behaviour.clone(), period)
-        .map_err(ControllerError::Behaviour)?;
-    let built = Box::new(Built::new(0, prepared.controller().clone()));
+    let prepared = host::prepare_spec(
+        &model,
+        Some(&collision),
+        &sensors,
+        config.behaviour.clone(),
+        period,
+    )
+    .map_err(ControllerError::Behaviour)?;
+    let built = Box::new(prepared.built(0));
     let slots = built.slots.clone();
     let recorder = match (&config.record, wiring) {
         (Some(record), Wiring::Run) => {
             let meta = RecordingMeta::of(config, record);
             Some(Recorder::File(FileRecorder::create(
                 &config.robot,
+                sensors.clone(),
                 &meta,
                 record,
             )?))
@@ -296,7 +313,7 @@ pub(crate) fn split_with(
     rt.init_obstacles(prepared.obstacles());
     let mut host = Host::new(
         config.robot.clone(),
-        host::Preparer::new(model, Some(Arc::new(collision)), period),
+        host::Preparer::new(model, Some(Arc::new(collision)), sensors, period),
         HostRings {
             inputs: inputs_tx,
             returns: returns_rx,

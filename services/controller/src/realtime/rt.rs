@@ -19,6 +19,7 @@ use super::messages::{
     StateSample, Tap,
 };
 use super::moving::MovingObstacles;
+use super::sensing::WrenchSample;
 use super::{INPUT_CAPACITY, Shared};
 use crate::config::{Clock, FaultDrill, LoopTimings};
 use crate::stats::{Histogram, LoopStats};
@@ -150,6 +151,9 @@ fn take_slots(
         if let Some(g) = b.slots.goal(index).take() {
             // Validated off the loop against the same hierarchy.
             let _ = b.controller.set_goal(&b.names[index], &g.goal);
+            if g.goal.force.is_some() {
+                b.rearm(index);
+            }
             b.continuous[index] = g.continuous;
             b.last_goal[index] = now;
             if *latency.n < LATENCY_SLOTS {
@@ -537,6 +541,14 @@ impl RtLoop {
             Robot::Sim { sim, .. } => {
                 let s = sim.sensors();
                 self.state.set(s.time, &s.q, &s.v);
+                for (slot, w) in self.state.wrenches.iter_mut().zip(&s.wrenches) {
+                    let [fx, fy, fz] = w.force;
+                    let [mx, my, mz] = w.torque;
+                    *slot = Some(WrenchSample {
+                        stamp: s.time,
+                        wrench: [fx, fy, fz, mx, my, mz],
+                    });
+                }
                 self.fresh = true;
             }
             Robot::External { states, .. } | Robot::Replayed { states, .. } => {
@@ -662,6 +674,9 @@ impl RtLoop {
                             for (index, goal, continuous) in &action.goals {
                                 // Validated off the loop against the same hierarchy.
                                 let _ = b.controller.set_goal(&b.names[*index], goal);
+                                if goal.force.is_some() {
+                                    b.rearm(*index);
+                                }
                                 b.continuous[*index] = *continuous;
                                 b.last_goal[*index] = now;
                             }
@@ -754,7 +769,44 @@ impl RtLoop {
         self.obstacles_applied = shapes.len();
     }
 
+    /// Feeds the force readings to the tasks bound to sensors (both
+    /// hierarchies during a swap); reports each task that falls back.
+    fn sense(&mut self) {
+        let (state, cycle) = (&self.state, self.cycle);
+        let (outputs, dropped) = (&mut self.rings.outputs, &mut self.dropped_outputs);
+        let current = self.hierarchies.current_mut();
+        let generation = current.generation;
+        let mut report = |generation, index, fault, held: Option<HeldGoal>| {
+            if let Some(goal) = held {
+                let output = Output::Held {
+                    generation,
+                    index,
+                    goal,
+                    unset_only: false,
+                };
+                send(outputs, dropped, Out { cycle, output });
+            }
+            let output = Output::Event(LoopEvent::SensorFault {
+                generation,
+                index,
+                fault,
+                stamp: state.stamp,
+            });
+            send(outputs, dropped, Out { cycle, output });
+        };
+        current.sense(state, |index, fault, held| {
+            report(generation, index, fault, held)
+        });
+        if let Some(next) = self.hierarchies.next_mut() {
+            let generation = next.generation;
+            next.sense(state, |index, fault, held| {
+                report(generation, index, fault, held)
+            });
+        }
+    }
+
     fn compute_torques(&mut self) {
+        self.sense();
         let (q, v) = (
             &self.state.q[..self.state.nq],
             &self.state.v[..self.state.nv],
@@ -1023,11 +1075,15 @@ impl RtLoop {
             let b = self.hierarchies.target();
             let cycle = self.cycle;
             for (index, p) in b.controller.primitives().iter().enumerate() {
+                let mut state = p.state.clone();
+                if let Some(wrench) = b.measured(index) {
+                    state.wrench = wrench;
+                }
                 let output = Output::Primitive {
                     generation: b.generation,
                     index,
                     stamp,
-                    state: p.state.clone(),
+                    state,
                 };
                 let out = Out { cycle, output };
                 send(&mut self.rings.outputs, &mut self.dropped_outputs, out);
