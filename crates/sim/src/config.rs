@@ -124,6 +124,13 @@ pub struct SensorNoise {
     pub gyroscope: f64,
     /// IMU linear acceleration (m/s^2).
     pub accelerometer: f64,
+    /// A constant bias added to the IMU angular velocity (rad/s, base frame),
+    /// as a MEMS gyroscope has after power-up; zero by default. Deterministic
+    /// (no random draw), so that it leaves the noise stream unchanged.
+    pub gyroscope_bias: [f64; 3],
+    /// A constant bias added to the IMU specific force (m/s^2, base frame);
+    /// zero by default, deterministic like `gyroscope_bias`.
+    pub accelerometer_bias: [f64; 3],
 }
 
 /// Standard deviations of the Gaussian noise on every measured wrench (the
@@ -324,6 +331,14 @@ impl SimConfig {
         ] {
             if !nonneg(x) {
                 return bad(field, "must be finite and non-negative");
+            }
+        }
+        for (field, b) in [
+            ("noise.gyroscope_bias", n.gyroscope_bias),
+            ("noise.accelerometer_bias", n.accelerometer_bias),
+        ] {
+            if !b.iter().all(|x| x.is_finite()) {
+                return bad(field, "must be finite");
             }
         }
         if self.sensor_delay_steps > 10_000 {

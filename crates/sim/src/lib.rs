@@ -58,7 +58,9 @@
 //! IMU at the base origin (angular velocity; specific force `a - g`, from the
 //! change of the base velocity over the step), one wrench per sole at its
 //! centre in world axes, the applied torques and a time stamp, with Gaussian
-//! noise (Box–Muller on SplitMix64) and a delay of N steps (preallocated ring).
+//! noise (Box–Muller on SplitMix64), optional constant IMU biases
+//! ([`SensorNoise::gyroscope_bias`], [`SensorNoise::accelerometer_bias`]) and
+//! a delay of N steps (preallocated ring).
 //! Force-torque sensors ([`Simulator::set_force_sensors`], e.g. a wrist
 //! sensor) measure the wrench of the external forces on the links distal
 //! to them (pushes and contacts), reduced to the sensor frame's origin in

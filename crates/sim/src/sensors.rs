@@ -188,6 +188,8 @@ pub(crate) fn add_noise(
     for k in 0..3 {
         n(noise.gyroscope, &mut out.imu.angular_velocity[k]);
         n(noise.accelerometer, &mut out.imu.linear_acceleration[k]);
+        out.imu.angular_velocity[k] += noise.gyroscope_bias[k];
+        out.imu.linear_acceleration[k] += noise.accelerometer_bias[k];
     }
     for f in &mut out.feet {
         for k in 0..3 {

@@ -1,0 +1,141 @@
+//! The estimator's tuning: gains, noise levels, contact thresholds, fault limits.
+
+use crate::error::BuildError;
+
+/// Every tunable of the estimator, with defaults for a 1 kHz humanoid such
+/// as JVRC-1 ([`Settings::default`]). SI units; symbols as in the crate docs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings {
+    /// `k_g` (1/s): gain of the tilt correction from the gravity direction
+    /// the accelerometer measures. The tilt follows the accelerometer with
+    /// a time constant `1 / k_g`; lower rejects more of the base's own
+    /// accelerations.
+    pub tilt_gain: f64,
+    /// `k_h` (1/s): gain of the heading (yaw) correction from the soles in
+    /// contact, whose world orientation is held from their touchdown.
+    pub heading_gain: f64,
+    /// `k_b` (1/s): gyroscope bias integrator, `db/dt = -k_b e`. The
+    /// orientation error and bias then settle with natural frequency
+    /// `sqrt(k k_b)` for a correction gain `k`.
+    pub bias_gain: f64,
+    /// The accelerometer corrects the tilt only while its specific force
+    /// `|f|` is within this fraction of `|g|`: a base accelerating hard
+    /// (a push, an impact) does not tilt the estimate.
+    pub gravity_band: f64,
+    /// `sigma_a` (m/s^2): standard deviation of the world acceleration
+    /// `R f + g` the filter integrates (accelerometer noise plus `|g|` times
+    /// the tilt error), per axis and sample.
+    pub acceleration_noise: f64,
+    /// `sigma_c` (m/sqrt(s)): random walk of a sole in contact (slip,
+    /// ground compliance), per axis.
+    pub foot_drift: f64,
+    /// `sigma_p` (m): error of the sole position from leg kinematics
+    /// (encoder noise, link flexibility), per axis.
+    pub kinematic_position_noise: f64,
+    /// `sigma_v` (m/s): error of the base velocity from the legs of
+    /// stationary soles, with measured joint velocities.
+    pub kinematic_velocity_noise: f64,
+    /// `sigma_v` (m/s) when joint velocities are not given and are the
+    /// difference of successive joint positions (noisier).
+    pub differentiated_velocity_noise: f64,
+    /// A sole makes contact when its normal force exceeds this fraction of
+    /// the robot's weight `m |g|`.
+    pub contact_on: f64,
+    /// A sole in contact breaks it when its normal force falls below this
+    /// fraction of the weight; below `contact_on` (the hysteresis).
+    pub contact_off: f64,
+    /// The foot sensors' range (N, each axis): a reading at or beyond it in
+    /// any axis is saturated ([`crate::Fault::FootSaturated`]). `None`: no check.
+    pub force_range: Option<f64>,
+    /// The IMU is stale ([`crate::Fault::ImuStale`]) once its newest
+    /// reading is this much older (s) than the sample.
+    pub imu_timeout: f64,
+    /// `R_bi`: orientation of the IMU in the base frame, quaternion `x y z w`
+    /// (the IMU is at the base origin; see the crate's limits).
+    pub base_from_imu: [f64; 4],
+    /// Standard deviation (m) of the base position given at the start.
+    pub initial_position_std: f64,
+    /// Standard deviation (m/s) of the base velocity at the start (at rest).
+    pub initial_velocity_std: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            tilt_gain: 3.0,
+            heading_gain: 3.0,
+            bias_gain: 0.75,
+            gravity_band: 0.05,
+            acceleration_noise: 0.3,
+            foot_drift: 1e-4,
+            kinematic_position_noise: 3e-3,
+            kinematic_velocity_noise: 0.03,
+            differentiated_velocity_noise: 0.1,
+            contact_on: 0.1,
+            contact_off: 0.05,
+            force_range: None,
+            imu_timeout: 0.02,
+            base_from_imu: [0.0, 0.0, 0.0, 1.0],
+            initial_position_std: 1e-3,
+            initial_velocity_std: 1e-2,
+        }
+    }
+}
+
+impl Settings {
+    /// Checks every field; the error names the first one out of range.
+    pub fn validate(&self) -> Result<(), BuildError> {
+        let bad = |field: &'static str, reason: &'static str| {
+            Err(BuildError::InvalidSetting { field, reason })
+        };
+        for (field, x) in [
+            ("tilt_gain", self.tilt_gain),
+            ("heading_gain", self.heading_gain),
+            ("bias_gain", self.bias_gain),
+            ("foot_drift", self.foot_drift),
+        ] {
+            if !(x.is_finite() && x >= 0.0) {
+                return bad(field, "must be finite and non-negative");
+            }
+        }
+        for (field, x) in [
+            ("gravity_band", self.gravity_band),
+            ("acceleration_noise", self.acceleration_noise),
+            ("kinematic_position_noise", self.kinematic_position_noise),
+            ("kinematic_velocity_noise", self.kinematic_velocity_noise),
+            (
+                "differentiated_velocity_noise",
+                self.differentiated_velocity_noise,
+            ),
+            ("imu_timeout", self.imu_timeout),
+            ("initial_position_std", self.initial_position_std),
+            ("initial_velocity_std", self.initial_velocity_std),
+        ] {
+            if !(x.is_finite() && x > 0.0) {
+                return bad(field, "must be finite and positive");
+            }
+        }
+        if !(self.contact_off.is_finite()
+            && self.contact_off > 0.0
+            && self.contact_on.is_finite()
+            && self.contact_on > self.contact_off)
+        {
+            return bad(
+                "contact_on",
+                "must exceed contact_off, which must be positive",
+            );
+        }
+        if self
+            .force_range
+            .is_some_and(|r| !(r.is_finite() && r > 0.0))
+        {
+            return bad("force_range", "must be finite and positive");
+        }
+        let q = self.base_from_imu;
+        let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !(n.is_finite() && (n - 1.0).abs() < 1e-6) {
+            return bad("base_from_imu", "must be a unit quaternion");
+        }
+        Ok(())
+    }
+}
