@@ -34,3 +34,85 @@ fn standing_30_s_meets_the_orientation_height_and_velocity_targets() {
     assert!(bias_err < 1e-3, "bias error {bias_err}");
     assert!(e.contacts[..2].iter().all(|c| *c));
 }
+
+/// A push on the torso (10 % of the weight, world `+x`, for 0.1 s) 1 s
+/// after the start, then 4 s of recovery: the errors stay within the
+/// targets over the whole run and the soles stay in contact. The `push`
+/// scenario's 13 % topples this joint-PD standing controller (it has no
+/// balance task), so the push is the largest it survives.
+#[test]
+fn a_push_on_the_torso_keeps_the_errors_within_the_targets() {
+    let mut rig = Rig::new(hardware_like());
+    let (est, mut data) = rig.estimator(Settings::default());
+    let weight = rig.model.total_mass() * 9.81;
+    let at = rig.sim.time() + 1.0;
+    rig.sim
+        .schedule_push(
+            "WAIST_R_S",
+            [0.10 * weight, 0.0, 0.0],
+            [0.0; 3],
+            None,
+            at,
+            0.1,
+        )
+        .unwrap();
+    let mut stats = Stats::default();
+    let mut peak_speed = 0.0f64;
+    for _ in 0..5000 {
+        run(&mut rig, &est, &mut data, 1, 0.0, |_| 0.0, &mut stats);
+        let v = &rig.sim.ground_truth().v;
+        peak_speed = peak_speed.max(v[0].hypot(v[1]));
+    }
+    println!(
+        "{} (true base speed up to {:.1} cm/s)",
+        stats.report("push"),
+        1e2 * peak_speed
+    );
+    assert!(stats.orientation_deg() < 0.5);
+    assert!(stats.max_height < 5e-3);
+    assert!(stats.velocity() < 0.02);
+    assert!(data.estimate().contacts[..2].iter().all(|c| *c));
+}
+
+/// Both arms raised forward by 1.2 rad (shoulder pitch) and the elbows bent
+/// over 1.5 s, held, then lowered: the centre of mass and the base move,
+/// the errors stay within the targets.
+#[test]
+fn an_arm_motion_keeps_the_errors_within_the_targets() {
+    let mut rig = Rig::new(hardware_like());
+    let mut q_alt = rig.q0.clone();
+    for (joint, delta) in [
+        ("R_SHOULDER_P", -1.2),
+        ("L_SHOULDER_P", -1.2),
+        ("R_ELBOW_P", -0.8),
+        ("L_ELBOW_P", -0.8),
+    ] {
+        q_alt[1 + rig.model.dof_index(joint).unwrap()] += delta;
+    }
+    rig.alt = Some(
+        strata_sim::StandingController::new(
+            &rig.model,
+            &rig.collision,
+            &q_alt,
+            strata_sim::StandingGains::default(),
+        )
+        .unwrap(),
+    );
+    let (est, mut data) = rig.estimator(Settings::default());
+    let t0 = rig.sim.time();
+    // Up over [0.5, 2] s, held, down over [3.5, 5] s.
+    let smooth = |s: f64| {
+        let s = s.clamp(0.0, 1.0);
+        s * s * (3.0 - 2.0 * s)
+    };
+    let blend = move |t: f64| {
+        let t = t - t0;
+        smooth((t - 0.5) / 1.5) - smooth((t - 3.5) / 1.5)
+    };
+    let mut stats = Stats::default();
+    run(&mut rig, &est, &mut data, 6000, 0.0, blend, &mut stats);
+    println!("{}", stats.report("arm motion"));
+    assert!(stats.orientation_deg() < 0.5);
+    assert!(stats.max_height < 5e-3);
+    assert!(stats.velocity() < 0.02);
+}
