@@ -28,8 +28,8 @@ pub(crate) struct Step {
     /// `omega_m - b`: the bias-corrected angular velocity (rad/s, base frame).
     pub(crate) angular_velocity: Vec3,
     /// Angle between the measured and the estimated up direction (rad),
-    /// `NaN` when no gravity direction was used.
-    pub(crate) tilt_residual: f64,
+    /// `None` when no gravity direction was used.
+    pub(crate) tilt_residual: Option<f64>,
 }
 
 impl Attitude {
@@ -47,7 +47,7 @@ impl Attitude {
     }
 
     /// `R_wb` measured by stance sole `i`: `R_{w,i} R_{b,i}^T`.
-    fn from_sole(&self, i: usize, sole: &SoleKinematics) -> Mat3 {
+    fn measured_by_sole(&self, i: usize, sole: &SoleKinematics) -> Mat3 {
         self.anchors[i].mul_mat_tr(&sole.rotation)
     }
 
@@ -72,15 +72,18 @@ impl Attitude {
         stance: impl Iterator<Item = (usize, &'a SoleKinematics)>,
     ) -> Step {
         let z_b = self.rotation.tr_mul_vec(&UP);
-        let (mut e, mut tilt_residual) = (Vec3::ZERO, f64::NAN);
+        let (mut e, mut tilt_residual) = (Vec3::ZERO, None);
         if let Some(u) = up {
             let e_g = u.cross(&z_b);
-            tilt_residual = e_g.norm().atan2(u.dot(&z_b));
+            tilt_residual = Some(e_g.norm().atan2(u.dot(&z_b)));
             e += e_g.scale(settings.tilt_gain);
         }
         let (mut e_h, mut n) = (Vec3::ZERO, 0.0);
         for (i, sole) in stance {
-            let theta = self.rotation.tr_mul_mat(&self.from_sole(i, sole)).log();
+            let theta = self
+                .rotation
+                .tr_mul_mat(&self.measured_by_sole(i, sole))
+                .log();
             e_h += z_b.scale(theta.dot(&z_b));
             n += 1.0;
         }
@@ -99,8 +102,8 @@ impl Attitude {
     /// The orientation from stance sole `i` alone (no IMU):
     /// `R_wb = R_{w,i} R_{b,i}^T`, and the angular velocity that keeps the
     /// sole still, `omega = -omega_{b,i}`.
-    pub(crate) fn from_legs(&mut self, i: usize, sole: &SoleKinematics) -> Vec3 {
-        self.rotation = self.from_sole(i, sole);
+    pub(crate) fn follow_legs(&mut self, i: usize, sole: &SoleKinematics) -> Vec3 {
+        self.rotation = self.measured_by_sole(i, sole);
         -sole.angular_velocity
     }
 

@@ -95,9 +95,9 @@ pub enum Fault {
     /// bias is frozen.
     #[error("IMU reading of {imu_stamp} s is {age} s old: orientation from the stance foot")]
     ImuStale {
-        /// The newest IMU stamp seen (s).
+        /// The newest IMU stamp seen (s); `NaN` before the first reading.
         imu_stamp: f64,
-        /// How old it is at this sample (s).
+        /// How old it is at this sample (s); infinite before the first reading.
         age: f64,
     },
     /// A foot force reading is at the sensor's range

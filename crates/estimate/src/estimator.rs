@@ -110,7 +110,7 @@ impl Estimator {
             base_twist: [0.0; 6],
             position_std: 0.0,
             linear_velocity_std: 0.0,
-            tilt_residual: f64::NAN,
+            tilt_residual: None,
             gyro_bias: [0.0; 3],
             contacts: [false; MAX_FEET],
             orientation_source: OrientationSource::Held,
@@ -170,7 +170,7 @@ impl Estimator {
         d.started = true;
         d.stamp = s.stamp;
         let omega = s.imu.map_or(Vec3::ZERO, |r| self.gyro(&r));
-        self.publish(d, s.stamp, omega, f64::NAN, OrientationSource::Imu);
+        self.publish(d, s.stamp, omega, None, OrientationSource::Imu);
         Ok(())
     }
 
@@ -226,7 +226,8 @@ impl Estimator {
         if !d.started {
             return Err(Fault::NotStarted);
         }
-        if !(s.stamp > d.stamp) {
+        // Both finite (checked above).
+        if s.stamp <= d.stamp {
             return Err(Fault::StampNotIncreasing {
                 previous: d.stamp,
                 stamp: s.stamp,
@@ -412,7 +413,7 @@ impl Estimator {
         imu: Option<&ImuReading>,
         dt: f64,
         restart: &[bool; MAX_FEET],
-    ) -> (Vec3, f64, OrientationSource) {
+    ) -> (Vec3, Option<f64>, OrientationSource) {
         let (contact, saturated, kin) = (&d.contact, &d.saturated, &d.kin);
         let anchored = |i: &usize| contact[*i] && !saturated[*i] && !restart[*i];
         let out = match imu {
@@ -430,11 +431,11 @@ impl Estimator {
             }
             None => match (0..self.feet).find(anchored) {
                 Some(i) => (
-                    d.attitude.from_legs(i, &kin[i]),
-                    f64::NAN,
+                    d.attitude.follow_legs(i, &kin[i]),
+                    None,
                     OrientationSource::Legs,
                 ),
-                None => (Vec3::ZERO, f64::NAN, OrientationSource::Held),
+                None => (Vec3::ZERO, None, OrientationSource::Held),
             },
         };
         for i in (0..self.feet).filter(|&i| restart[i]) {
@@ -490,7 +491,7 @@ impl Estimator {
         d: &mut EstimatorData,
         stamp: f64,
         omega: Vec3,
-        tilt_residual: f64,
+        tilt_residual: Option<f64>,
         orientation_source: OrientationSource,
     ) {
         let r = d.attitude.rotation;

@@ -81,6 +81,8 @@
 //! - The base position is observable only relative to the soles: `x`, `y`
 //!   and the yaw drift as the feet slip or as steps accumulate errors; the
 //!   height holds while the soles stay on the ground they started on.
+//! - An accelerometer bias `beta` (horizontal) tilts the estimate by about
+//!   `beta / |g|` (0.15 deg for the tests' 0.025 m/s^2): it is not estimated.
 //! - The orientation has no covariance: [`Estimate::tilt_residual`] is its
 //!   confidence.
 //! - At most [`MAX_FEET`] soles.

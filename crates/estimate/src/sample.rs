@@ -88,9 +88,10 @@ pub struct Estimate {
     /// Standard deviation of each linear velocity coordinate (m/s).
     pub linear_velocity_std: f64,
     /// Angle (rad) between the measured and the estimated gravity
-    /// direction: near zero when the orientation is consistent; `NaN` when
-    /// no gravity measurement was used at this sample.
-    pub tilt_residual: f64,
+    /// direction: near zero when the orientation is consistent; `None` when
+    /// no gravity measurement was used at this sample (accelerating base,
+    /// stale IMU).
+    pub tilt_residual: Option<f64>,
     /// `b`: the estimated gyroscope bias (rad/s, base frame).
     pub gyro_bias: [f64; 3],
     /// Contact flag of each sole (collision description order); soles

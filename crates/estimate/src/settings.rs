@@ -14,9 +14,11 @@ pub struct Settings {
     /// `k_h` (1/s): gain of the heading (yaw) correction from the soles in
     /// contact, whose world orientation is held from their touchdown.
     pub heading_gain: f64,
-    /// `k_b` (1/s): gyroscope bias integrator, `db/dt = -k_b e`. The
-    /// orientation error and bias then settle with natural frequency
-    /// `sqrt(k k_b)` for a correction gain `k`.
+    /// `k_b` (1/s): gyroscope bias integrator, `db/dt = -k_b e`. About an
+    /// axis corrected with gain `k` the orientation error obeys
+    /// `theta'' + k theta' + k k_b theta = 0`: natural frequency
+    /// `sqrt(k k_b)`, damping `sqrt(k / k_b) / 2` (the defaults `k = 3`,
+    /// `k_b = 0.75`: 1.5 rad/s, critically damped).
     pub bias_gain: f64,
     /// The accelerometer corrects the tilt only while its specific force
     /// `|f|` is within this fraction of `|g|`: a base accelerating hard

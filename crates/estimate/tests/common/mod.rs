@@ -212,6 +212,16 @@ impl Stats {
         self.max_height = self.max_height.max(e.position[2].abs());
         self.max_velocity = self.max_velocity.max(v);
     }
+    /// Adds the samples of `o`.
+    pub fn merge(&mut self, o: &Stats) {
+        self.n += o.n;
+        self.orientation_sq += o.orientation_sq;
+        self.height_sq += o.height_sq;
+        self.velocity_sq += o.velocity_sq;
+        self.max_orientation = self.max_orientation.max(o.max_orientation);
+        self.max_height = self.max_height.max(o.max_height);
+        self.max_velocity = self.max_velocity.max(o.max_velocity);
+    }
     /// RMS orientation error (deg).
     pub fn orientation_deg(&self) -> f64 {
         (self.orientation_sq / self.n).sqrt().to_degrees()
