@@ -285,3 +285,29 @@ fn malformed_samples_are_refused_with_the_input_named() {
         })
     );
 }
+
+/// A sole whose force drops below `contact_off` for 0.3 s and comes back:
+/// its contact breaks and remakes, the sole restarts where the legs put
+/// it (it did not move), and the estimate does not jump.
+#[test]
+fn a_sole_that_unloads_and_reloads_restarts_its_contact_without_a_jump() {
+    let mut rig = Rig::new(hardware_like());
+    let (est, mut data) = rig.estimator(Settings::default());
+    let mut stats = Stats::default();
+    run(&mut rig, &est, &mut data, 500, 0.0, |_| 0.0, &mut stats);
+    run_altered(
+        &mut rig,
+        &est,
+        &mut data,
+        300,
+        |_, feet, _| feet[0] = [0.0; 3],
+        &mut stats,
+    );
+    assert!(!data.estimate().contacts[0]);
+    run(&mut rig, &est, &mut data, 1000, 0.0, |_| 0.0, &mut stats);
+    assert!(data.estimate().contacts[0]);
+    println!("{}", stats.report("left sole unloaded 0.3 s"));
+    assert!(stats.orientation_deg() < 0.5);
+    assert!(stats.max_height < 5e-3);
+    assert!(stats.velocity() < 0.02);
+}

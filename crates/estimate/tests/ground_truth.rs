@@ -116,3 +116,40 @@ fn an_arm_motion_keeps_the_errors_within_the_targets() {
     assert!(stats.max_height < 5e-3);
     assert!(stats.velocity() < 0.02);
 }
+
+/// Sensors 5 ms late (`sensor_delay_steps`): the estimate of a sample is
+/// compared with the truth of its own instant, kept for the delay; the
+/// targets hold (the estimator needs no knowledge of the delay).
+#[test]
+fn delayed_sensors_meet_the_targets_at_their_own_instant() {
+    let delay = 5;
+    let mut rig = Rig::new(strata_sim::SimConfig {
+        sensor_delay_steps: delay,
+        ..hardware_like()
+    });
+    let (est, mut data) = rig.estimator(Settings::default());
+    let mut history = std::collections::VecDeque::new();
+    let mut stats = Stats::default();
+    for _ in 0..5000 {
+        rig.cycle(0.0);
+        let truth = rig.sim.ground_truth();
+        history.push_back((truth.time, truth.q.clone(), truth.v.clone()));
+        let s = rig.hw.read(&rig.model, rig.sim.sensors(), true);
+        est.update(&mut data, &s).unwrap();
+        let stamp = data.estimate().stamp;
+        while history.front().is_some_and(|(t, _, _)| *t < stamp - 1e-9) {
+            history.pop_front();
+        }
+        // The first samples are from before the history starts.
+        if let Some((t, q, v)) = history.front()
+            && (t - stamp).abs() < 1e-9
+        {
+            stats.add(&errors(data.estimate(), q, v));
+        }
+    }
+    println!("{}", stats.report("sensors 5 ms late, 5 s"));
+    assert!(stats.samples() > 4900.0);
+    assert!(stats.orientation_deg() < 0.5);
+    assert!(stats.max_height < 5e-3);
+    assert!(stats.velocity() < 0.02);
+}

@@ -18,6 +18,8 @@ fn busy_config(seed: u64) -> SimConfig {
             base_angular_velocity: 1e-3,
             gyroscope: 1e-3,
             accelerometer: 1e-2,
+            gyroscope_bias: [1e-3, -2e-3, 5e-4],
+            accelerometer_bias: [0.01, 0.0, -0.02],
         },
         sensor_delay_steps: 2,
         joint_friction: Some(0.05),

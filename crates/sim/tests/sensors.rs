@@ -121,3 +121,44 @@ fn delayed_sensors_are_the_ground_truth_of_n_steps_ago() {
         }
     }
 }
+
+/// The IMU biases are constant offsets on the noisy readings and leave
+/// the noise stream unchanged: the same seed with and without them differs
+/// by exactly the bias in every IMU reading, and in nothing else.
+#[test]
+fn imu_biases_offset_the_readings_and_leave_the_noise_stream_unchanged() {
+    let noise = SensorNoise {
+        joint_position: 1e-4,
+        gyroscope: 1e-3,
+        accelerometer: 1e-2,
+        ..SensorNoise::default()
+    };
+    let biased = SensorNoise {
+        gyroscope_bias: [0.01, -0.02, 0.03],
+        accelerometer_bias: [0.1, 0.2, -0.3],
+        ..noise
+    };
+    let mut runs = [noise, biased].map(|noise| {
+        Standing::new(
+            SimConfig {
+                noise,
+                seed: 3,
+                ..SimConfig::default()
+            },
+            World::default(),
+        )
+    });
+    for _ in 0..50 {
+        let [a, b] = &mut runs;
+        a.cycle();
+        b.cycle();
+        let (a, b) = (a.sim.sensors(), b.sim.sensors());
+        assert_eq!(a.q, b.q);
+        for k in 0..3 {
+            let dw = b.imu.angular_velocity[k] - a.imu.angular_velocity[k];
+            let da = b.imu.linear_acceleration[k] - a.imu.linear_acceleration[k];
+            assert!((dw - biased.gyroscope_bias[k]).abs() < 1e-12);
+            assert!((da - biased.accelerometer_bias[k]).abs() < 1e-12);
+        }
+    }
+}

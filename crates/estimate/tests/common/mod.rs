@@ -222,6 +222,10 @@ impl Stats {
         self.max_height = self.max_height.max(o.max_height);
         self.max_velocity = self.max_velocity.max(o.max_velocity);
     }
+    /// How many samples were added.
+    pub fn samples(&self) -> f64 {
+        self.n
+    }
     /// RMS orientation error (deg).
     pub fn orientation_deg(&self) -> f64 {
         (self.orientation_sq / self.n).sqrt().to_degrees()
