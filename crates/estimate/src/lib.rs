@@ -73,6 +73,27 @@
 //! from the stance soles), a saturated foot sensor (its contact held, its
 //! leg unused), a stamp that does not increase (sample refused).
 //!
+//! ## Measured (JVRC-1 in strata-sim, hardware-like sensors)
+//! Encoders 0.1 mrad, gyroscope 2 mrad/s with a (0.01, -0.008, 0.006)
+//! rad/s bias, accelerometer 0.05 m/s^2 with a (0.02, -0.015, 0.01) m/s^2
+//! bias, foot forces 2 N (`tests/common`); errors against ground truth
+//! (`tests/ground_truth.rs`, `tests/faults.rs`):
+//!
+//! | run | orientation RMS | height max | velocity RMS |
+//! |---|---|---|---|
+//! | standing 30 s | 0.15 deg | 0.31 mm | 0.19 cm/s |
+//! | push, 10 % of the weight for 0.1 s | 0.22 deg | 0.58 mm | 0.50 cm/s |
+//! | both arms raised and lowered, 6 s | 0.20 deg | 0.45 mm | 0.51 cm/s |
+//! | sensors 5 ms late, 5 s | 0.18 deg | 0.32 mm | 0.42 cm/s |
+//! | joint positions only (differenced), 5 s | 0.18 deg | 0.29 mm | 0.34 cm/s |
+//! | IMU frozen 2 s (orientation from the soles) | 0.03 deg | 0.29 mm | 0.36 cm/s |
+//!
+//! Over 60 s of standing (`cargo run -p strata-estimate --example
+//! standing_drift`): drift x -1.5 mm, y +1.0 mm, z -0.13 mm, yaw +0.003 deg.
+//! One update costs 2.7 us (criterion median, `cargo bench -p
+//! strata-estimate`; 3.3 us with joint positions only; measured on a shared
+//! two-core machine under load).
+//!
 //! ## Limits
 //! - The IMU is at the base origin: a lever arm's `omega' x r + omega x
 //!   (omega x r)` is not compensated (Strata's simulator puts it there).
