@@ -10,7 +10,7 @@ the `strata-schemas` crate docs, exactly as a hardware bridge would:
   `strata/<robot>/state`: `q = [base position, base quaternion x y z w,
   joints]`, `v = [base linear velocity, base angular velocity (both in the
   BASE frame), joint rates]`, joints in the controller's DoF order (the
-  URDF's depth-first walk, children in joint-name order), one
+  URDF's depth-first walk, children in file order), one
   `contact_forces` wrench per sole (the wrench of the floor on the robot,
   world axes, at the sole centre, force then torque), the `dof_names`
   (which the controller checks against its model) and `stamp` = MuJoCo
@@ -199,14 +199,15 @@ class Urdf:
         if len(roots) != 1:
             raise SystemExit(f"{path}: {len(roots)} root links, expected one")
         self.root = roots[0]
-        # The controller's order (Pinocchio's): depth-first, the children of
-        # a link in joint-name order. MuJoCo numbers DoFs in the order of
-        # the bodies in the MJCF, so the bodies are written in this order.
-        for kids in self.children.values():
-            kids.sort(key=lambda j: j.get("name"))
+        # The controller's order (strata-model's): depth-first, the children
+        # of a link in the order their joints appear in the file (not
+        # Pinocchio's joint-name order: the controller refuses a state whose
+        # `dof_names` differ, which is how this was found). MuJoCo numbers
+        # DoFs in the order of the bodies in the MJCF, so the bodies are
+        # written in this order.
 
     def actuated(self):
-        """Names of the moving joints, depth-first, children by name."""
+        """Names of the moving joints, depth-first, children in file order."""
         out = []
 
         def walk(link):
@@ -562,9 +563,12 @@ def main():
                         help="hold when the newest command is older than this (s: wall time, and robot time for its stamp)")
     parser.add_argument("--hold-kp", type=float, default=300.0, help="hold stiffness (N m/rad), at most")
     parser.add_argument("--hold-kd", type=float, default=10.0, help="hold damping (N m s/rad), at most")
-    parser.add_argument("--seconds", type=float, default=None, help="stop after this much MuJoCo time")
+    parser.add_argument("--seconds", type=float, default=None,
+                        help="stop after this much MuJoCo time under control (from the first command)")
+    parser.add_argument("--first-command-timeout", type=float, default=math.inf,
+                        help="give up when no command has come after this many wall seconds")
     parser.add_argument("--push", type=parse_push, default=None, metavar="AT:FX:DURATION[:LINK]",
-                        help="a push (world +x) on a link, as the push scenario's (0.5:80:0.1)")
+                        help="a push (world +x) on a link AT s after the first command, as the push scenario's (0.5:80:0.1)")
     parser.add_argument("--no-zenoh", action="store_true", help="no controller: the hold only (model experiments)")
     parser.add_argument("--listen", action="append", default=None, help="Zenoh endpoint (default tcp/127.0.0.1:0)")
     parser.add_argument("--connect", action="append", default=None, help="Zenoh endpoint (default tcp/127.0.0.1:7447)")
@@ -592,7 +596,7 @@ def main():
         session.declare_subscriber(f"strata/{args.robot}/command", commands.on_sample)
         publisher = session.declare_publisher(f"strata/{args.robot}/state")
 
-    stats = {"steps": 0, "held_steps": 0, "lockstep_timeouts": 0, "late_steps": 0, "diverged": False}
+    stats = {"push_at": None, "steps": 0, "held_steps": 0, "lockstep_timeouts": 0, "late_steps": 0, "diverged": False}
     com0 = plant.com()
     base0 = plant.data.qpos[0:7].copy()
     soles0 = plant.sole_positions()
@@ -603,6 +607,7 @@ def main():
     wall0 = time.monotonic()
     next_tick = wall0
     first_command_time = None
+    wall_first = wall0
 
     def publish():
         stamp, q, v, wrenches = plant.read()
@@ -612,11 +617,20 @@ def main():
 
     try:
         stamp = publish() if publisher else plant.data.time
-        while args.seconds is None or plant.data.time < args.seconds - 0.5 * dt:
+        while True:
+            start = 0.0 if args.no_zenoh else first_command_time
+            if args.seconds is not None and start is not None and plant.data.time - start >= args.seconds - 0.5 * dt:
+                break
+            if start is None and time.monotonic() - wall0 > args.first_command_timeout:
+                stats["no_controller"] = True
+                print("mujoco_driver: no command from a controller", file=sys.stderr)
+                break
+            # Lock-step once the controller answers; real time before that,
+            # so that simulated time does not run ahead while it starts.
             if args.pace == "lockstep" and publisher and commands.get() is not None:
                 if not commands.wait_for(stamp, args.lockstep_timeout):
                     stats["lockstep_timeouts"] += 1
-            elif args.pace == "realtime":
+            elif args.pace == "realtime" or (args.pace == "lockstep" and publisher):
                 now = time.monotonic()
                 if next_tick > now:
                     time.sleep(next_tick - now)
@@ -635,7 +649,11 @@ def main():
                 hold.release()
                 tau = latest[2]
                 if first_command_time is None:
+                    # The figures are measured from here: under control.
                     first_command_time = plant.data.time
+                    wall_first = time.monotonic()
+                    com0, base0, soles0 = plant.com(), plant.data.qpos[0:7].copy(), plant.sole_positions()
+                    max_com, max_slip, min_height = 0.0, 0.0, base0[2]
             else:
                 tau = hold.torques()
                 stats["held_steps"] += 1
@@ -643,7 +661,10 @@ def main():
             plant.data.xfrc_applied[:] = 0
             if push_body is not None:
                 at, fx, duration, _ = args.push
-                if at <= plant.data.time < at + duration:
+                since = plant.data.time - (first_command_time if first_command_time is not None else math.inf)
+                if at <= since < at + duration:
+                    if stats["push_at"] is None:
+                        stats["push_at"] = since
                     plant.data.xfrc_applied[push_body, 0] = fx
             plant.advance()
             stats["steps"] += 1
@@ -672,7 +693,8 @@ def main():
         "pace": args.pace,
         "sim_time": d.time,
         "wall_time": wall,
-        "real_time_factor": d.time / wall if wall > 0 else None,
+        # MuJoCo time per wall time, under control (everything if no controller).
+        "real_time_factor": (d.time - (first_command_time or 0.0)) / max(time.monotonic() - wall_first, 1e-9),
         "first_command_time": first_command_time,
         "commands_received": commands.received,
         "commands_refused": commands.refused,
