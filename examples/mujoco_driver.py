@@ -145,6 +145,9 @@ DAMPING = [
     (ARMATURE[2][0], 0.2),
 ]
 SPHERE_RADIUS = 0.005
+# The faithful model's contact and actuator settings (choices 1, 2 and 6 of
+# the module docs); `--armature-scale` etc. vary them for experiments.
+TUNE = {"armature_scale": 1.0, "damping_scale": 1.0, "friction": 0.8, "contact_time": 0.005}
 
 
 def per_joint(table, name, default=0.0):
@@ -256,7 +259,7 @@ def sole_geoms(sole, naive):
     return out
 
 
-def build_mjcf(urdf, collision, naive, timestep):
+def build_mjcf(urdf, collision, naive, timestep, tune):
     soles_by_link = {}
     for s in collision["soles"]:
         soles_by_link.setdefault(s["link"], []).append(s)
@@ -283,7 +286,8 @@ def build_mjcf(urdf, collision, naive, timestep):
             if joint.get("type") != "continuous" and limit is not None and limit.get("lower") is not None:
                 attrs.append(f'range="{limit.get("lower")} {limit.get("upper")}" limited="true"')
             if not naive:
-                attrs.append(f'armature="{per_joint(ARMATURE, name)}" damping="{per_joint(DAMPING, name)}"')
+                arm = per_joint(ARMATURE, name) * tune["armature_scale"]
+                attrs.append(f'armature="{arm:.6g}" damping="{per_joint(DAMPING, name) * tune["damping_scale"]:.6g}"')
             body_lines.append(f'{pad}  <joint {" ".join(attrs)}/>')
         inertial = inertial_xml(link)
         if inertial:
@@ -303,6 +307,10 @@ def build_mjcf(urdf, collision, naive, timestep):
         effort = float(limit.get("effort")) if limit is not None and limit.get("effort") else 0.0
         rng = f' ctrlrange="{-effort} {effort}" ctrllimited="true"' if effort > 0 else ""
         motors.append(f'    <motor name="{name}" joint="{name}"{rng}/>')
+    contact = (
+        f' friction="{tune["friction"]} 0.005 0.0001" solref="{tune["contact_time"]} 1" '
+        f'solimp="0.95 0.99 0.001"'
+    )
     if naive:
         option = f'<option timestep="{timestep}"/>'
         sole_default = '<default class="sole"><geom contype="1" conaffinity="1"/></default>'
@@ -312,8 +320,8 @@ def build_mjcf(urdf, collision, naive, timestep):
             f'noslip_iterations="0"/>'
         )
         sole_default = (
-            '<default class="sole"><geom contype="1" conaffinity="1" condim="3" '
-            'friction="0.8 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"/></default>'
+            '<default class="sole"><geom contype="1" conaffinity="1" condim="3"'
+            f'{contact}/></default>'
         )
     return "\n".join(
         [
@@ -326,7 +334,7 @@ def build_mjcf(urdf, collision, naive, timestep):
             "  </default>",
             "  <worldbody>",
             '    <geom name="floor" type="plane" size="0 0 1" contype="1" conaffinity="1"'
-            + ("" if naive else ' condim="3" friction="0.8 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"')
+            + ("" if naive else f' condim="3"{contact}')
             + "/>",
             *body_lines,
             "  </worldbody>",
@@ -341,11 +349,12 @@ def build_mjcf(urdf, collision, naive, timestep):
 class Plant:
     """The MuJoCo model and data, read and written in the robot protocol's terms."""
 
-    def __init__(self, robot_dir, robot, naive, timestep):
+    def __init__(self, robot_dir, robot, naive, timestep, tune=None):
+        tune = {**TUNE, **(tune or {})}
         urdf = Urdf(os.path.join(robot_dir, f"{robot}.urdf"))
         with open(os.path.join(robot_dir, "collision.json")) as f:
             self.collision = json.load(f)
-        self.xml = build_mjcf(urdf, self.collision, naive, timestep)
+        self.xml = build_mjcf(urdf, self.collision, naive, timestep, tune)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         self.joints = urdf.actuated()
@@ -557,6 +566,11 @@ def main():
     parser.add_argument("--robot-dir", default=None, help="default: robots/<robot> of this repository")
     parser.add_argument("--model", choices=["faithful", "naive"], default="faithful")
     parser.add_argument("--timestep", type=float, default=0.001, help="MuJoCo step = control period (s)")
+    parser.add_argument("--armature-scale", type=float, default=TUNE["armature_scale"])
+    parser.add_argument("--damping-scale", type=float, default=TUNE["damping_scale"])
+    parser.add_argument("--friction", type=float, default=TUNE["friction"])
+    parser.add_argument("--contact-time", type=float, default=TUNE["contact_time"], help="MuJoCo solref time constant (s)")
+    parser.add_argument("--trace", default=None, help="write t, base, CoM, sole wrenches every 10 ms (JSON lines)")
     parser.add_argument("--pace", choices=["realtime", "lockstep", "fast"], default="realtime")
     parser.add_argument("--lockstep-timeout", type=float, default=0.5, help="wall s to wait for a command")
     parser.add_argument("--command-timeout", type=float, default=0.02,
@@ -577,7 +591,10 @@ def main():
     args = parser.parse_args()
     robot_dir = args.robot_dir or os.path.join(here, "..", "robots", args.robot)
 
-    plant = Plant(robot_dir, args.robot, args.model == "naive", args.timestep)
+    tune = {"armature_scale": args.armature_scale, "damping_scale": args.damping_scale,
+            "friction": args.friction, "contact_time": args.contact_time}
+    plant = Plant(robot_dir, args.robot, args.model == "naive", args.timestep, tune)
+    trace = open(args.trace, "w") if args.trace else None
     if args.print_mjcf:
         print(plant.xml)
         return
@@ -658,14 +675,19 @@ def main():
                 tau = hold.torques()
                 stats["held_steps"] += 1
             plant.apply(tau)
-            plant.data.xfrc_applied[:] = 0
+            plant.data.qfrc_applied[:] = 0
             if push_body is not None:
                 at, fx, duration, _ = args.push
                 since = plant.data.time - (first_command_time if first_command_time is not None else math.inf)
                 if at <= since < at + duration:
                     if stats["push_at"] is None:
                         stats["push_at"] = since
-                    plant.data.xfrc_applied[push_body, 0] = fx
+                    # At the link origin, as the push scenario (not at the
+                    # link's centre of mass, where `xfrc_applied` would put
+                    # it: 0.24 m higher on WAIST_R_S).
+                    d = plant.data
+                    mujoco.mj_applyFT(plant.model, d, np.array([fx, 0.0, 0.0]), np.zeros(3),
+                                      d.xpos[push_body].copy(), push_body, d.qfrc_applied)
             plant.advance()
             stats["steps"] += 1
             d = plant.data
@@ -681,6 +703,13 @@ def main():
             min_height = min(min_height, float(d.qpos[2]))
             for p0, p in zip(soles0, plant.sole_positions()):
                 max_slip = max(max_slip, float(np.hypot(*(p - p0)[:2])))
+            if trace and stats["steps"] % 10 == 0:
+                trace.write(json.dumps({
+                    "t": d.time, "base": list(d.qpos[0:7]), "com": list(c), "tau": list(tau),
+                    "soles": [w["wrench"] for w in plant.sole_wrenches()],
+                    "sole_pos": [list(p) for p in plant.sole_positions()],
+                    "sole_z": [list(d.xmat[b].reshape(3, 3)[:, 2]) for _, b, _ in plant.soles],
+                }) + "\n")
             if publisher:
                 stamp = publish()
     except KeyboardInterrupt:
