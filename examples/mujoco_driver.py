@@ -119,6 +119,7 @@ their parent, as in the URDF. The free joint is on the URDF root
 from __future__ import annotations
 
 import argparse
+import collections
 import json
 import math
 import os
@@ -570,6 +571,8 @@ def main():
     parser.add_argument("--damping-scale", type=float, default=TUNE["damping_scale"])
     parser.add_argument("--friction", type=float, default=TUNE["friction"])
     parser.add_argument("--contact-time", type=float, default=TUNE["contact_time"], help="MuJoCo solref time constant (s)")
+    parser.add_argument("--delay-steps", type=int, default=0,
+                        help="apply each command this many steps late (a delay, deterministic under lockstep)")
     parser.add_argument("--trace", default=None, help="write t, base, CoM, sole wrenches every 10 ms (JSON lines)")
     parser.add_argument("--pace", choices=["realtime", "lockstep", "fast"], default="realtime")
     parser.add_argument("--lockstep-timeout", type=float, default=0.5, help="wall s to wait for a command")
@@ -625,6 +628,7 @@ def main():
     next_tick = wall0
     first_command_time = None
     wall_first = wall0
+    delayed = collections.deque(maxlen=args.delay_steps + 1)
 
     def publish():
         stamp, q, v, wrenches = plant.read()
@@ -656,6 +660,11 @@ def main():
                     next_tick = now
                 next_tick += dt
             latest = commands.get()
+            if args.delay_steps:
+                # A transport or actuator delay: the command applied is the
+                # one that was newest `--delay-steps` steps ago.
+                delayed.append(latest)
+                latest = delayed[0] if len(delayed) > args.delay_steps else None
             fresh = (
                 latest is not None
                 and latest[1] == "torque"
