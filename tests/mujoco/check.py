@@ -10,7 +10,7 @@ Cases: `stand` (the `stand` behaviour, standing still), `reach` (the `reach`
 behaviour and the three targets of examples/teleop.py, each held `--hold`
 seconds of robot time; the hand's error at the end of each), `push` (`stand`,
 the push scenario's push: 13 % of the weight, world +x, on the torso link
-WAIT_R_S, 0.1 s, 0.5 s after the controller takes over; the CoM's offset
+WAIST_R_S at its origin, 0.1 s, 0.5 s after the controller takes over; the CoM's offset
 3.4 s after the push). Everything on 127.0.0.1: the controller listens on a
 free loopback port, the driver and this script connect to it. Readiness from
 the controller's liveliness token, never from sleeps; every wait has a
@@ -72,6 +72,7 @@ def main():
     parser.add_argument("--pace", choices=["realtime", "lockstep"], default="lockstep")
     parser.add_argument("--model", choices=["faithful", "naive"], default="faithful")
     parser.add_argument("--timeout", type=float, default=600.0, help="wall seconds for the whole run")
+    parser.add_argument("--push-scale", type=float, default=1.0, help="the push times this (margin probes)")
     parser.add_argument("--driver-arg", action="append", default=[], help="passed on to the driver")
     args = parser.parse_args()
 
@@ -114,7 +115,7 @@ def main():
                    "--seconds", str(seconds), "--report", report, "--first-command-timeout", "60",
                    *args.driver_arg]
             if args.case == "push":
-                cmd += ["--push", f"{PUSH_AT}:{PUSH_FRACTION * MASS * 9.81}:{PUSH_DURATION}:WAIST_R_S"]
+                cmd += ["--push", f"{PUSH_AT}:{args.push_scale * PUSH_FRACTION * MASS * 9.81}:{PUSH_DURATION}:WAIST_R_S"]
             driver_log = open(os.path.join(logs, "driver.log"), "w")
             driver = subprocess.Popen(cmd, stdout=driver_log, stderr=subprocess.STDOUT)
             if args.case == "reach":
