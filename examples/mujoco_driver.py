@@ -73,8 +73,11 @@ joint PD. Each choice below, and why:
    weigh 0.2 kg with inertias of 1e-5 kg m^2 about their axes (and the
    wrist and neck links are light too): with a 1 ms step, an explicit
    joint PD with any useful damping has `Kd dt / I >> 2` there and blows
-   up; so does the controller's own joint-space damping, which the plant
-   integrates explicitly. A real actuator adds its rotor inertia times the
+   up (measured: diverged within 0.4 s at 300 N m/rad, 10 N m s/rad, and
+   at 50, 0.05; the controller's torques, which scale with the model's
+   own inertia, did keep the naive model standing for 3 s and through the
+   push, but every step of the driver's hold then endangers it; with the
+   armature alone the PD hold no longer diverges). A real actuator adds its rotor inertia times the
    gear ratio squared (0.01-1 kg m^2 for humanoid joints, far above those
    link inertias), which MuJoCo models as `armature` on the joint's
    diagonal of the mass matrix. Chosen small, so that the plant stays close
@@ -94,15 +97,17 @@ joint PD. Each choice below, and why:
 5. Feet: four small spheres at each sole's corners (`collision.json`
    `corners`), not a box. Strata's controller places the support forces
    at the sole corners and its own simulator has point contacts there;
-   MuJoCo's box-plane contact also gives up to four points but they move
-   among the corners and edges as the box rocks, and a thin box's
-   contacts chatter. Radius 5 mm, centres 5 mm above the sole plane, so
+   MuJoCo's box-plane contact also gives up to four points, but they move
+   among the corners and edges as the box rocks (measured under the hold,
+   everything else faithful: the base crept 19 mm in 5 s on box feet,
+   0.04 mm on the spheres). Radius 5 mm, centres 5 mm above the sole plane, so
    the contact points lie in the sole plane.
 6. Contacts: MuJoCo's own soft contacts, elliptic friction cones,
    friction 0.8 (the floor of Strata's simulator; the behaviours assume
-   0.6), `solref` time constant 5 ms (stiffer than the default 20 ms:
-   at 62 kg on 8 points the default lets the robot sink about 2 mm and
-   rock on it; 5 ms stays above MuJoCo's floor of two time steps),
+   0.6), `solref` time constant 5 ms (stiffer than the default 20 ms,
+   under which the base sank 0.9 mm in 5 s of hold and the push slipped
+   the feet 0.27 mm instead of 0.06; 5 ms stays above MuJoCo's floor of
+   two time steps),
    `solimp` 0.95-0.99 over 1 mm, `noslip_iterations` 0 (no hidden rigid
    contact: the slip measured is MuJoCo's own).
 7. Only the soles collide (with the floor). The URDF's collision meshes are
