@@ -99,6 +99,17 @@ pub enum EventMsg {
         /// Controller time (s).
         stamp: f64,
     },
+    /// The base estimator (`--estimate-base`) met a fault: a stale IMU or
+    /// a saturated foot sensor (the estimate goes on without it), or a
+    /// state refused (a stamp that does not increase, a value out of
+    /// range: no torques from it, and damping once states stay refused
+    /// past the state watchdog). Reported when the fault begins.
+    Estimation {
+        /// What, and what the estimator does about it.
+        reason: String,
+        /// Controller time (s).
+        stamp: f64,
+    },
     /// A cycle finished after its deadline.
     DeadlineMiss {
         /// Cycle number since the controller started.

@@ -157,8 +157,8 @@ pub use error::{ErrorMsg, WireError, code, from_json, from_json_slice};
 pub use event::{ControllerStatus, EventMsg, Watchdog};
 pub use gains::{GainsMsg, PerAxis};
 pub use goal::{GoalMsg, QUATERNION_TOLERANCE};
-pub use loop_stats::TelemetryMsg;
-pub use robot::{CommandMode, CommandMsg, ContactForceMsg, RobotStateMsg};
+pub use loop_stats::{BaseEstimateMsg, MAX_SOLES, TelemetryMsg};
+pub use robot::{CommandMode, CommandMsg, ContactForceMsg, ImuMsg, RobotStateMsg, WrenchAxes};
 pub use schema::{all_schemas, schema_files};
 pub use telemetry::{
     BodyMsg, CapsuleMsg, EffectiveMassMsg, JacobianMsg, LinkMsg, PrimitiveInfo, PrimitiveStateMsg,

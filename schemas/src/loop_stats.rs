@@ -63,6 +63,39 @@ pub struct TelemetryMsg {
     pub non_finite_torques: u64,
     /// Whether the controller commands torques (`false`: damping, holding, stopped).
     pub commanding: bool,
+    /// The floating base as the controller estimates it (`--estimate-base`),
+    /// when it does.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimate: Option<BaseEstimateMsg>,
+}
+
+/// Most soles a base estimate reports contact for.
+pub const MAX_SOLES: usize = 4;
+
+/// The controller's estimate of the floating base from the robot's joints,
+/// IMU and foot forces (`strata-estimate`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct BaseEstimateMsg {
+    /// The state it is for (s, robot clock).
+    pub stamp: f64,
+    /// `q[0..7]`: base position (m, world) and orientation (quaternion `x y z w`).
+    pub base_pose: [f64; 7],
+    /// `v[0..6]`: base linear then angular velocity (base frame).
+    pub base_twist: [f64; 6],
+    /// Standard deviation of each position coordinate (m).
+    pub position_std: f64,
+    /// Standard deviation of each linear velocity coordinate (m/s).
+    pub linear_velocity_std: f64,
+    /// Angle between measured and estimated gravity (rad): the
+    /// orientation's confidence; absent while no gravity measurement is used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tilt_residual: Option<f64>,
+    /// The estimated gyroscope bias (rad/s, base frame).
+    pub gyro_bias: [f64; 3],
+    /// Whether each sole (collision model order; the robot's first ones of
+    /// 4, `MAX_SOLES`) is in contact.
+    pub contacts: [bool; MAX_SOLES],
 }
 
 /// One line for people: `12500 cycles at 1000 Hz (12.500 s): compute median ...`.

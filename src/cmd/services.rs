@@ -66,6 +66,13 @@ pub struct ControllerArgs {
     /// replay FILE` runs it again and compares).
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<PathBuf>,
+    /// Estimate the floating base from the joints, the base IMU and the
+    /// sole forces (a robot that does not measure its base): the external
+    /// backend takes hardware-shaped states (joints alone, `imu`,
+    /// sensor-axes sole wrenches); the in-process simulator is read as
+    /// hardware would be. The estimate is in the telemetry.
+    #[arg(long)]
+    pub estimate_base: bool,
 }
 
 impl ControllerArgs {
@@ -87,6 +94,7 @@ impl ControllerArgs {
         config.publish_rate = self.publish_rate.min(self.rate);
         config.realtime_priority = self.rt_priority;
         config.fault_drill = self.fault_drill;
+        config.estimate_base = self.estimate_base;
         config.backend = backend;
         config
             .validate()
@@ -190,9 +198,16 @@ pub fn load_behaviour(robot_dir: &Path, name_or_path: &str) -> Result<BehaviourS
     Ok(spec)
 }
 
-fn in_process() -> Backend {
+/// The in-process simulator; with `hardware`, its sensors are hardware's
+/// (noise, biases, delay) for the base estimator to read.
+fn in_process(hardware: bool) -> Backend {
+    let sim = SimConfig::default();
     Backend::InProcess {
-        sim: SimConfig::default(),
+        sim: if hardware {
+            sim.with_hardware_sensors()
+        } else {
+            sim
+        },
         clock: Clock::RealTime,
     }
 }
@@ -324,7 +339,7 @@ fn print_token(sup: &SupervisorHandle) {
 /// Runs the controller until ctrl-c.
 pub fn run_controller(args: ControllerCmd) -> Result<(), CliError> {
     let backend = match args.backend {
-        BackendArg::Sim => in_process(),
+        BackendArg::Sim => in_process(args.controller.estimate_base),
         BackendArg::External => Backend::External,
     };
     let config = args.controller.config(backend)?;
@@ -419,7 +434,9 @@ pub fn run_up(args: UpCmd) -> Result<(), CliError> {
         .https
         .identity(args.http, args.zenoh.config.as_deref())?;
     let scheme = scheme(&tls);
-    let config = args.controller.config(in_process())?;
+    let config = args
+        .controller
+        .config(in_process(args.controller.estimate_base))?;
     net::block_on(async move {
         let session = args.zenoh.open(&[DEFAULT_ENDPOINT], &[]).await?;
         let robot = config.robot.clone();

@@ -23,6 +23,12 @@ pub struct SimulatorArgs {
     /// robot itself.
     #[arg(long, default_value_t = 20)]
     pub command_timeout_ms: u64,
+    /// Publish only what hardware measures: joints, the base IMU and
+    /// sensor-axes wrenches, not the base (for `strata controller
+    /// --estimate-base`), with hardware's noise, biases and a 2-step delay
+    /// (`SimConfig::with_hardware_sensors`).
+    #[arg(long)]
+    pub hardware_like: bool,
     /// Stop after this many simulated seconds (default: run until ctrl-c).
     #[arg(long)]
     pub seconds: Option<f64>,
@@ -43,6 +49,10 @@ pub fn run(args: SimulatorArgs) -> Result<(), CliError> {
     let mut config = SimulatorConfig::new(robot.clone(), dir);
     config.sim.dt = 1.0 / args.rate;
     config.command_timeout = Duration::from_millis(args.command_timeout_ms);
+    config.hardware_like = args.hardware_like;
+    if args.hardware_like {
+        config.sim = config.sim.with_hardware_sensors();
+    }
     net::block_on(async move {
         let session = args
             .zenoh

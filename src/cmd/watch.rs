@@ -247,6 +247,9 @@ fn describe(e: &EventMsg) -> String {
         EventMsg::Recording { reason, stamp } => {
             format!("{stamp:10.3}  recording    stopped: {reason}")
         }
+        EventMsg::Estimation { reason, stamp } => {
+            format!("{stamp:10.3}  estimation   {reason}")
+        }
         EventMsg::Sensor {
             primitive,
             sensor,

@@ -13,7 +13,7 @@ const HISTORY_MS = 10000;
 const MAX_EVENTS = 500;
 const EVENT_TYPES = [
   "feasibility", "activation", "rejected_input", "policy", "watchdog",
-  "deadline_miss", "controller", "recording", "sensor", "behaviour", "fault", "lagged",
+  "deadline_miss", "controller", "recording", "sensor", "estimation", "behaviour", "fault", "lagged",
 ];
 
 const $ = (id) => document.getElementById(id);
@@ -506,6 +506,8 @@ function summary(type, e) {
       return `controller ${e.status}${e.reason ? `: ${e.reason}` : ""}`;
     case "recording":
       return `recording stopped: ${e.reason}`;
+    case "estimation":
+      return `base estimate: ${e.reason}`;
     case "sensor":
       return `${e.primitive} holds: sensor ${e.sensor}: ${e.reason}`;
     case "behaviour":

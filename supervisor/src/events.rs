@@ -65,6 +65,7 @@ impl AnyEvent {
                 EventMsg::Controller { .. } => "controller",
                 EventMsg::Recording { .. } => "recording",
                 EventMsg::Sensor { .. } => "sensor",
+                EventMsg::Estimation { .. } => "estimation",
                 EventMsg::Policy { .. } => "policy",
             },
         }

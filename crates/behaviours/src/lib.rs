@@ -80,6 +80,6 @@ pub use library::{
     LIBRARY_DIR, LoadError, behaviour_path, library_dir, library_files, read_behaviour,
     read_library,
 };
-pub use protocol::ModelCheck;
+pub use protocol::{ModelCheck, StateShape};
 pub use readout::{cycle_events, primitive_info, primitive_state_msg, row_labels};
 pub use shape::{ShapeMsgExt, given_velocities, shape_msg, shapes, velocities};

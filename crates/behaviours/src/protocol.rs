@@ -13,7 +13,9 @@ pub trait ModelCheck {
     ///
     /// A [`RobotStateMsg`]: sizes `nq` and `nv`, finite values, a unit base
     /// quaternion (within 1e-3), a non-negative stamp, DoF names when given
-    /// (`q`, `v[7]`, `dof_names[3]`). A [`CommandMsg`]: in `torque` mode one
+    /// (`q`, `v[7]`, `dof_names[3]`); a hardware-shaped one
+    /// ([`StateShape`]): `nv - 6` joint rates or none, and a finite `imu`
+    /// with a unit orientation when given. A [`CommandMsg`]: in `torque` mode one
     /// finite torque per actuated joint; DoF names, when given, the actuated ones.
     fn validate(&self, model: &Model) -> Result<(), WireError>;
 }
@@ -26,6 +28,9 @@ impl ModelCheck for RobotStateMsg {
                 "stamp",
                 "must be finite and >= 0",
             ));
+        }
+        if self.is_hardware_shaped(model) {
+            return validate_hardware_shaped(self, model);
         }
         check_len("q", self.q.len(), model.nq)?;
         check_len("v", self.v.len(), model.nv)?;
@@ -49,6 +54,66 @@ impl ModelCheck for RobotStateMsg {
         }
         Ok(())
     }
+}
+
+/// The two shapes of a robot state.
+pub trait StateShape {
+    /// Whether the state gives the joints alone, without the floating
+    /// base (`nq - 7` positions): a hardware-shaped state, whose base the
+    /// controller estimates.
+    fn is_hardware_shaped(&self, model: &Model) -> bool;
+}
+
+impl StateShape for RobotStateMsg {
+    fn is_hardware_shaped(&self, model: &Model) -> bool {
+        model.is_floating() && self.q.len() + 7 == model.nq
+    }
+}
+
+/// A hardware-shaped state: joints, joint rates (or none), and a finite IMU
+/// reading.
+fn validate_hardware_shaped(state: &RobotStateMsg, model: &Model) -> Result<(), WireError> {
+    check_finite("q", &state.q)?;
+    if !state.v.is_empty() {
+        check_len("v", state.v.len(), model.nv - 6)?;
+        check_finite("v", &state.v)?;
+    }
+    let Some(imu) = &state.imu else {
+        return Err(WireError::new(
+            code::MISSING_FIELD,
+            "imu",
+            "a state without the floating base (joints only) needs the base's IMU",
+        ));
+    };
+    check_finite("imu.angular_velocity", &imu.angular_velocity)?;
+    check_finite("imu.linear_acceleration", &imu.linear_acceleration)?;
+    if let Some(stamp) = imu.stamp
+        && !stamp.is_finite()
+    {
+        return Err(WireError::new(
+            code::NON_FINITE,
+            "imu.stamp",
+            "value is not finite",
+        ));
+    }
+    if let Some(o) = &imu.orientation {
+        check_finite("imu.orientation", o)?;
+        let n = o.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if (n - 1.0).abs() > QUATERNION_TOLERANCE {
+            return Err(WireError::new(
+                code::NON_UNIT_QUATERNION,
+                "imu.orientation",
+                format!("norm {n}, expected 1"),
+            ));
+        }
+    }
+    for (i, c) in state.contact_forces.iter().enumerate() {
+        check_finite(&format!("contact_forces[{i}].wrench"), &c.wrench)?;
+    }
+    if let Some(names) = &state.dof_names {
+        check_names(names, &model.dof_names)?;
+    }
+    Ok(())
 }
 
 impl ModelCheck for CommandMsg {

@@ -330,11 +330,13 @@ fn robot_state_and_command_follow_the_model() {
 
     let full = RobotStateMsg {
         contact_forces: vec![ContactForceMsg {
+            axes: WrenchAxes::World,
             stamp: None,
             name: "left_foot".into(),
             wrench: [0.0, 0.0, 300.0, 0.0, 1.0, 0.0],
         }],
         dof_names: Some(model.dof_names.clone()),
+        imu: None,
         ..state.clone()
     };
     full.validate(&model).unwrap();

@@ -264,6 +264,26 @@ impl Default for SimConfig {
 }
 
 impl SimConfig {
+    /// These settings with the sensors of a typical humanoid's hardware
+    /// (`strata simulator --hardware-like`): encoders at 0.1 mrad and 5
+    /// mrad/s, a gyroscope at 2 mrad/s with a (0.01, -0.008, 0.006) rad/s
+    /// bias, an accelerometer at 0.05 m/s^2 with a (0.02, -0.015, 0.01)
+    /// m/s^2 bias, wrenches at 2 N and 0.1 N m, every measurement 2 steps
+    /// late. The other noise fields (the base's, which hardware does not
+    /// measure) are left as they are.
+    pub fn with_hardware_sensors(mut self) -> Self {
+        self.noise.joint_position = 1e-4;
+        self.noise.joint_velocity = 5e-3;
+        self.noise.gyroscope = 2e-3;
+        self.noise.accelerometer = 0.05;
+        self.noise.gyroscope_bias = [0.01, -0.008, 0.006];
+        self.noise.accelerometer_bias = [0.02, -0.015, 0.01];
+        self.wrench_noise.force = 2.0;
+        self.wrench_noise.torque = 0.1;
+        self.sensor_delay_steps = 2;
+        self
+    }
+
     /// Checks ranges; every error names the field.
     pub fn validate(&self) -> Result<(), SimError> {
         let bad = |field: &'static str, reason: &str| {

@@ -137,6 +137,12 @@ pub struct ControllerConfig {
     /// Record the run to an MCAP file (`--record`, [`crate::record`]);
     /// `None` (default): no recording.
     pub record: Option<RecordConfig>,
+    /// Estimate the floating base from the joints, the base IMU and the
+    /// sole forces (`--estimate-base`, `strata-estimate`): the external
+    /// backend then takes hardware-shaped states (joints alone), and the
+    /// in-process simulator is read as hardware would be, its base left as
+    /// the ground truth. Default `false`.
+    pub estimate_base: bool,
 }
 
 /// The loop's rates and timings in loop units (Hz, s): what the loop runs
@@ -192,6 +198,7 @@ impl ControllerConfig {
             stall_timeout: Duration::from_millis(250),
             fault_drill: None,
             record: None,
+            estimate_base: false,
         }
     }
 

@@ -159,6 +159,7 @@ impl DirectRecorder {
             v: v.to_vec(),
             contact_forces: Vec::new(),
             dof_names: None,
+            imu: None,
         };
         let key = keys::state(&self.robot);
         self.write(Message {

@@ -44,6 +44,10 @@ pub enum ControllerError {
         /// Its frame.
         frame: String,
     },
+    /// The base estimator could not be built for the robot
+    /// (`--estimate-base`: it needs a floating base and soles).
+    #[error("base estimator: {0}")]
+    Estimator(String),
     /// A configuration value is out of range.
     #[error("invalid configuration: {field}: {reason}")]
     Config {

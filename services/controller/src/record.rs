@@ -456,6 +456,7 @@ impl Writing {
             v: s.v().to_vec(),
             contact_forces: self.sensors.contact_forces(s),
             dof_names: None,
+            imu: None,
         };
         let payload = serde_json::to_vec(&msg).unwrap_or_default();
         let key = keys::state(&self.robot);

@@ -261,3 +261,23 @@ impl Sink for Events {
         }
     }
 }
+
+#[test]
+fn estimating_the_base_allocates_nothing_in_the_loop() {
+    let mut config = sim_config();
+    config.backend = Backend::InProcess {
+        sim: strata_sim::SimConfig::default().with_hardware_sensors(),
+        clock: strata_controller::Clock::Simulated,
+    };
+    config.estimate_base = true;
+    let mut parts = realtime::split(&config).unwrap();
+    for _ in 0..5 {
+        parts.rt.cycle();
+        parts.host.drain(&mut Null);
+    }
+    let n = count_cycles(&mut parts, 300, &mut Null, |host, i| {
+        feed(host, i.min(59), 0.13)
+    });
+    assert_eq!(n, 0, "heap operations in 300 cycles estimating the base");
+    assert!(parts.rt.base_estimate().is_some(), "the base was estimated");
+}

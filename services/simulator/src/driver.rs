@@ -5,8 +5,11 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use strata_behaviours::ModelCheck;
-use strata_model::{Model, RobotCollision};
-use strata_schemas::{CommandMode, CommandMsg, ContactForceMsg, RobotStateMsg, from_json_slice};
+use strata_model::spatial::Vec3;
+use strata_model::{Data, FrameId, Model, RobotCollision};
+use strata_schemas::{
+    CommandMode, CommandMsg, ContactForceMsg, ImuMsg, RobotStateMsg, WrenchAxes, from_json_slice,
+};
 use strata_sim::{Simulator, StandingController, StandingGains};
 use zenoh::Wait;
 use zenoh::sample::Sample;
@@ -69,6 +72,13 @@ pub(crate) struct Driver {
     pub stop: Arc<AtomicBool>,
     pub command_timeout: Duration,
     pub real_time: bool,
+    /// Publish hardware-shaped states (no base; sensor-axes wrenches).
+    pub hardware_like: bool,
+    /// Frames placed by forward kinematics, for the sensors' axes.
+    pub frames: Data,
+    /// The soles' links and the force sensors' frames.
+    pub sole_frames: Vec<FrameId>,
+    pub sensor_frames: Vec<FrameId>,
 }
 
 impl Driver {
@@ -142,31 +152,97 @@ impl Driver {
         .map_err(|e| e.to_string())
     }
 
-    fn publish_state(&self) -> Result<(), String> {
-        let sensors = self.sim.sensors();
-        let names = self.sim.foot_names();
-        let soles = sensors.feet.iter().map(|f| (f.force, f.torque));
-        let wrists = sensors.wrenches.iter().map(|w| (w.force, w.torque));
-        let contact_forces = soles
-            .zip(names)
-            .chain(wrists.zip(self.sim.force_sensor_names()))
-            .map(|(([fx, fy, fz], [mx, my, mz]), name)| ContactForceMsg {
-                name: name.clone(),
-                wrench: [fx, fy, fz, mx, my, mz],
-                stamp: None,
-            })
-            .collect();
-        let msg = RobotStateMsg {
-            stamp: sensors.time,
-            q: sensors.q.clone(),
-            v: sensors.v.clone(),
-            contact_forces,
-            dof_names: Some(self.model.dof_names.clone()),
+    fn publish_state(&mut self) -> Result<(), String> {
+        let msg = if self.hardware_like {
+            self.hardware_state()
+        } else {
+            self.full_state()
         };
         let payload = serde_json::to_vec(&msg).map_err(|e| e.to_string())?;
         self.publisher
             .put(payload)
             .wait()
             .map_err(|e| format!("state publication failed: {e}"))
+    }
+
+    /// What the simulator knows: the base too, every wrench in world axes.
+    fn full_state(&self) -> RobotStateMsg {
+        let sensors = self.sim.sensors();
+        let soles = sensors.feet.iter().map(|f| (f.force, f.torque));
+        let wrists = sensors.wrenches.iter().map(|w| (w.force, w.torque));
+        let contact_forces = soles
+            .zip(self.sim.foot_names())
+            .chain(wrists.zip(self.sim.force_sensor_names()))
+            .map(|((f, m), name)| wrench(name, f, m, WrenchAxes::World))
+            .collect();
+        RobotStateMsg {
+            stamp: sensors.time,
+            q: sensors.q.clone(),
+            v: sensors.v.clone(),
+            contact_forces,
+            dof_names: Some(self.model.dof_names.clone()),
+            imu: None,
+        }
+    }
+
+    /// What hardware measures (`--hardware-like`): the joints and their
+    /// rates, the base IMU, and every wrench in its sensor's axes (rotated
+    /// by the sensor frame's orientation in the simulator's configuration);
+    /// not the base.
+    fn hardware_state(&mut self) -> RobotStateMsg {
+        let sensors = self.sim.sensors();
+        strata_model::frames_forward_kinematics(&self.model, &mut self.frames, &sensors.q);
+        let local = |frame: FrameId, v: [f64; 3]| {
+            self.frames.world_from_frame[frame.0]
+                .rotation
+                .tr_mul_vec(&Vec3(v))
+                .0
+        };
+        let mut contact_forces = Vec::new();
+        let soles = sensors.feet.iter().map(|f| (f.force, f.torque));
+        for (((f, m), name), frame) in soles.zip(self.sim.foot_names()).zip(&self.sole_frames) {
+            contact_forces.push(wrench(
+                name,
+                local(*frame, f),
+                local(*frame, m),
+                WrenchAxes::Sensor,
+            ));
+        }
+        let wrists = sensors.wrenches.iter().map(|w| (w.force, w.torque));
+        for (((f, m), name), frame) in wrists
+            .zip(self.sim.force_sensor_names())
+            .zip(&self.sensor_frames)
+        {
+            contact_forces.push(wrench(
+                name,
+                local(*frame, f),
+                local(*frame, m),
+                WrenchAxes::Sensor,
+            ));
+        }
+        RobotStateMsg {
+            stamp: sensors.time,
+            q: sensors.q[7..].to_vec(),
+            v: sensors.v[6..].to_vec(),
+            contact_forces,
+            dof_names: Some(self.model.dof_names.clone()),
+            imu: Some(ImuMsg {
+                stamp: None,
+                orientation: None,
+                angular_velocity: sensors.imu.angular_velocity,
+                linear_acceleration: sensors.imu.linear_acceleration,
+            }),
+        }
+    }
+}
+
+/// One measured wrench of the robot protocol.
+fn wrench(name: &str, force: [f64; 3], torque: [f64; 3], axes: WrenchAxes) -> ContactForceMsg {
+    let ([fx, fy, fz], [mx, my, mz]) = (force, torque);
+    ContactForceMsg {
+        name: name.to_string(),
+        wrench: [fx, fy, fz, mx, my, mz],
+        stamp: None,
+        axes,
     }
 }

@@ -55,6 +55,13 @@ pub struct SimulatorConfig {
     pub command_timeout: Duration,
     /// Step in real time (`true`) or as fast as possible (`false`).
     pub real_time: bool,
+    /// Publish only what hardware measures (`--hardware-like`): the
+    /// joints and their rates, the base IMU, and each sole's and force
+    /// sensor's wrench in the sensor's own axes, with the simulator's
+    /// sensor noise, bias and delay (`sim.sensor_noise`,
+    /// `sim.sensor_delay_steps`); not the base, which a controller run
+    /// with `--estimate-base` estimates. Default `false`.
+    pub hardware_like: bool,
 }
 
 impl SimulatorConfig {
@@ -68,6 +75,7 @@ impl SimulatorConfig {
             world: World::default(),
             command_timeout: Duration::from_millis(20),
             real_time: true,
+            hardware_like: false,
         }
     }
 }
@@ -184,7 +192,19 @@ pub async fn start(
         model, collision, ..
     } = LoadedRobot::load(&config.robot_dir, config.robot.as_str())?;
     let mut sim = Simulator::new(&model, &collision, config.world.clone(), config.sim.clone())?;
-    sim.set_force_sensors(&RobotSensors::in_dir(&config.robot_dir)?.force_sensors)?;
+    let force_sensors = RobotSensors::in_dir(&config.robot_dir)?.force_sensors;
+    sim.set_force_sensors(&force_sensors)?;
+    let frame = |name: &str| model.frame_id(name);
+    let sole_frames = collision
+        .soles
+        .iter()
+        .filter_map(|s| frame(&s.link))
+        .collect();
+    let sensor_frames = force_sensors
+        .iter()
+        .filter_map(|s| frame(&s.frame))
+        .collect();
+    let frames = strata_model::Data::new(&model);
     let posture =
         collision
             .standing_configuration(&model)
@@ -221,6 +241,10 @@ pub async fn start(
         stop: stop.clone(),
         command_timeout: config.command_timeout,
         real_time: config.real_time,
+        hardware_like: config.hardware_like,
+        frames,
+        sole_frames,
+        sensor_frames,
     };
     let thread = std::thread::Builder::new()
         .name(format!("strata-sim-{}", config.robot.as_str()))

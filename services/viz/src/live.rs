@@ -501,6 +501,7 @@ impl Worker {
             | EventMsg::DeadlineMiss { stamp, .. }
             | EventMsg::Recording { stamp, .. }
             | EventMsg::Sensor { stamp, .. }
+            | EventMsg::Estimation { stamp, .. }
             | EventMsg::Policy { stamp, .. } => (*stamp, TextLogLevel::WARN),
         };
         let stamp = if stamp.is_finite() { stamp } else { self.stamp };

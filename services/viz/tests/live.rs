@@ -198,6 +198,7 @@ async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
             v: vec![0.0; model.nv],
             contact_forces: Vec::new(),
             dof_names: None,
+            imu: None,
         };
         put(keys::state(&robot), json!(state)).await;
         put(

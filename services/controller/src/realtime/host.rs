@@ -18,17 +18,18 @@ use std::time::Instant;
 
 use rtrb::{Consumer, Producer};
 use strata_behaviours::{
-    BehaviourSpecExt, GainsMsgExt, GoalMsgExt, ModelCheck, build_controller, given_velocities,
-    primitive_info, primitive_state_msg, row_labels, shapes, wire_error,
+    BehaviourSpecExt, GainsMsgExt, GoalMsgExt, ModelCheck, StateShape, build_controller,
+    given_velocities, primitive_info, primitive_state_msg, row_labels, shapes, wire_error,
 };
 use strata_control::{Category, Controller, Gains, Goal, MAX_OBSTACLES, PrimitiveKind, Shape};
+use strata_estimate::ImuReading;
 use strata_model::spatial::Vec3;
 use strata_model::{Model, RobotCollision};
 use strata_schemas::keys::{self, Id};
 use strata_schemas::{
     ActionMsg, BehaviourSpec, BodyMsg, CommandMode, CommandMsg, ControllerStatus, EffectiveMassMsg,
     EventMsg, GainsMsg, GoalMsg, JacobianMsg, MAX_ACTION_GOALS, ObstaclesMsg, PrimitiveInfo,
-    RobotStateMsg, Watchdog, WireError, code, from_json_slice,
+    RobotStateMsg, Watchdog, WireError, WrenchAxes, code, from_json_slice,
 };
 use tokio::sync::oneshot;
 
@@ -1006,6 +1007,7 @@ impl Host {
                         v: s.v().to_vec(),
                         contact_forces: self.models.sensors.contact_forces(&s),
                         dof_names: None,
+                        imu: None,
                     });
                 }
             }
@@ -1149,6 +1151,10 @@ impl Host {
                 reason: format!("{fault}: holding position until a goal with a force"),
                 stamp,
             },
+            LoopEvent::Estimation { fault, stamp } => EventMsg::Estimation {
+                reason: fault.to_string(),
+                stamp,
+            },
             LoopEvent::Stale { .. } => return None,
         })
     }
@@ -1262,6 +1268,8 @@ pub struct Preparer {
     collision: Option<Arc<RobotCollision>>,
     sensors: Arc<SensorTable>,
     period: f64,
+    /// Whether the loop estimates the base (hardware-shaped states are taken).
+    estimating: bool,
 }
 
 impl Preparer {
@@ -1270,12 +1278,14 @@ impl Preparer {
         collision: Option<Arc<RobotCollision>>,
         sensors: Arc<SensorTable>,
         period: f64,
+        estimating: bool,
     ) -> Self {
         Preparer {
             model,
             collision,
             sensors,
             period,
+            estimating,
         }
     }
 
@@ -1288,9 +1298,64 @@ impl Preparer {
         let msg: RobotStateMsg = from_json_slice(payload)?;
         msg.validate(&self.model)?;
         let mut s = Box::new(StateSample::new(self.model.nq, self.model.nv));
-        s.set(msg.stamp, &msg.q, &msg.v);
+        if msg.is_hardware_shaped(&self.model) {
+            self.hardware_shaped(&msg, &mut s)?;
+        } else {
+            s.set(msg.stamp, &msg.q, &msg.v);
+        }
         self.sensors.read(&mut s, msg.stamp, &msg.contact_forces);
         Ok(ParsedState(s))
+    }
+
+    /// A state without the floating base: its joints, IMU and a
+    /// sensor-axes force per sole, for the estimator.
+    fn hardware_shaped(&self, msg: &RobotStateMsg, s: &mut StateSample) -> Result<(), WireError> {
+        if !self.estimating {
+            return Err(WireError::new(
+                code::MISSING_FIELD,
+                "q",
+                format!(
+                    "{} values are the joints alone: the floating base (q[0..7], v[0..6]) is missing, \
+                     and this controller does not estimate it (run it with --estimate-base)",
+                    msg.q.len()
+                ),
+            ));
+        }
+        let soles = self.collision.as_deref().map_or(&[][..], |c| &c.soles[..]);
+        for (i, sole) in soles.iter().enumerate().take(s.feet.len()) {
+            let Some((k, c)) = msg
+                .contact_forces
+                .iter()
+                .enumerate()
+                .find(|(_, c)| c.name == sole.name)
+            else {
+                return Err(WireError::new(
+                    code::MISSING_FIELD,
+                    "contact_forces",
+                    format!(
+                        "no wrench for the sole '{}': the base estimator needs every sole's force",
+                        sole.name
+                    ),
+                ));
+            };
+            if c.axes != WrenchAxes::Sensor {
+                return Err(WireError::new(
+                    code::INVALID_VALUE,
+                    format!("contact_forces[{k}].axes"),
+                    "a sole's wrench in a state without the base must be in the sensor's axes",
+                ));
+            }
+            s.feet[i] = [c.wrench[0], c.wrench[1], c.wrench[2]];
+        }
+        let imu = msg.imu.as_ref().map(|m| ImuReading {
+            stamp: m.stamp.unwrap_or(msg.stamp),
+            orientation: m.orientation,
+            angular_velocity: m.angular_velocity,
+            linear_acceleration: m.linear_acceleration,
+        });
+        s.set_joints(msg.stamp, &msg.q, (!msg.v.is_empty()).then_some(&msg.v[..]));
+        s.imu = imu;
+        Ok(())
     }
 
     /// Validates a behaviour (at most [`MAX_BEHAVIOUR_PAYLOAD`] bytes) and

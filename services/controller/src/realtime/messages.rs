@@ -14,6 +14,7 @@ use strata_model::spatial::Vec3;
 use super::built::Built;
 use super::sensing::{MAX_FORCE_SENSORS, WrenchSample};
 use super::slots::{GainsValue, GoalValue};
+use strata_estimate::{Fault, ImuReading, MAX_FEET};
 
 /// Most velocity coordinates a robot may have (fixed buffers of the loop):
 /// 128, a humanoid with dexterous hands and a floating base. A larger robot
@@ -36,6 +37,18 @@ pub struct StateSample {
     /// The readings of the robot's force sensors, in its `sensors.json`
     /// order; `None` where the state has none.
     pub wrenches: [Option<WrenchSample>; MAX_FORCE_SENSORS],
+    /// Whether `q[..7]` and `v[..6]` hold the floating base as measured;
+    /// `false` for a hardware-shaped state, whose base the loop estimates
+    /// from the joints, `imu` and `feet`.
+    pub base_given: bool,
+    /// Whether `v[6..]` holds measured joint rates (else the estimator
+    /// differences the positions).
+    pub rates_given: bool,
+    /// The base IMU's reading (hardware-shaped states).
+    pub imu: Option<ImuReading>,
+    /// Force of the ground on each sole, in the sole link's axes
+    /// (hardware-shaped states; collision model order).
+    pub feet: [[f64; 3]; MAX_FEET],
 }
 
 impl StateSample {
@@ -47,12 +60,30 @@ impl StateSample {
             q: [0.0; MAX_NV + 1],
             v: [0.0; MAX_NV],
             wrenches: [None; MAX_FORCE_SENSORS],
+            base_given: true,
+            rates_given: true,
+            imu: None,
+            feet: [[0.0; 3]; MAX_FEET],
         }
     }
     pub(crate) fn set(&mut self, stamp: f64, q: &[f64], v: &[f64]) {
         self.stamp = stamp;
         self.q[..self.nq].copy_from_slice(&q[..self.nq]);
         self.v[..self.nv].copy_from_slice(&v[..self.nv]);
+        self.base_given = true;
+        self.rates_given = true;
+    }
+    /// A hardware-shaped state: the joints (`q[7..]`) and, if given, their
+    /// rates (`v[6..]`, else zero); the base is left to the estimator.
+    pub(crate) fn set_joints(&mut self, stamp: f64, joints: &[f64], rates: Option<&[f64]>) {
+        self.stamp = stamp;
+        self.q[7..self.nq].copy_from_slice(joints);
+        match rates {
+            Some(r) => self.v[6..self.nv].copy_from_slice(r),
+            None => self.v[6..self.nv].fill(0.0),
+        }
+        self.base_given = false;
+        self.rates_given = rates.is_some();
     }
     /// `q`.
     pub fn q(&self) -> &[f64] {
@@ -272,6 +303,11 @@ pub(crate) enum LoopEvent {
     },
     CycleFailed {
         error: CycleError,
+        stamp: f64,
+    },
+    /// The base estimator met a fault (reported when it begins).
+    Estimation {
+        fault: Fault,
         stamp: f64,
     },
     /// A task's force sensor gave no usable reading: it holds.

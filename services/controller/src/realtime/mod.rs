@@ -21,6 +21,7 @@
 //! flood of them cannot block a behaviour install or a policy action.
 
 mod built;
+mod estimation;
 mod host;
 mod messages;
 mod moving;
@@ -36,6 +37,7 @@ use strata_model::{LoadedRobot, Model, RobotLoadError, RobotSensors};
 use strata_sim::{Obstacle, Simulator, World};
 
 pub use built::Built;
+use estimation::BaseEstimation;
 #[cfg(test)]
 pub(crate) use host::PanicIn;
 pub use host::{
@@ -226,7 +228,38 @@ fn in_process(
         })
     })?;
     simulator.stand(&posture)?;
+    if config.estimate_base {
+        settle(&mut simulator, model, collision, &posture)?;
+    }
     Ok(simulator)
+}
+
+/// Steps the simulator that many times (at 1 kHz, 0.1 s) under its own
+/// standing controller before the loop starts.
+const SETTLE_STEPS: usize = 100;
+
+/// Loads the soles before a base estimator reads the simulator: it starts
+/// with no contact force, and an estimate starts standing on the ground.
+fn settle(
+    sim: &mut Simulator,
+    model: &strata_model::Model,
+    collision: &strata_model::RobotCollision,
+    posture: &[f64],
+) -> Result<(), ControllerError> {
+    let mut hold = strata_sim::StandingController::new(
+        model,
+        collision,
+        posture,
+        strata_sim::StandingGains::default(),
+    )?;
+    let mut tau = vec![0.0; sim.n_actuated()];
+    for _ in 0..SETTLE_STEPS {
+        let state = sim.state();
+        hold.compute(model, state.q, state.v, &mut tau);
+        sim.step(&tau)
+            .map_err(|e| ControllerError::Estimator(format!("settling the simulator: {e}")))?;
+    }
+    Ok(())
 }
 
 /// The force sensors of the robot folder (its `sensors.json`; none without one).
@@ -310,10 +343,19 @@ pub(crate) fn split_with(
         shared.clone(),
     );
     rt.fault_drill = config.fault_drill;
+    if config.estimate_base {
+        rt.estimation = Some(Box::new(BaseEstimation::new(&model, &collision)?));
+    }
     rt.init_obstacles(prepared.obstacles());
     let mut host = Host::new(
         config.robot.clone(),
-        host::Preparer::new(model, Some(Arc::new(collision)), sensors, period),
+        host::Preparer::new(
+            model,
+            Some(Arc::new(collision)),
+            sensors,
+            period,
+            config.estimate_base,
+        ),
         HostRings {
             inputs: inputs_tx,
             returns: returns_rx,

@@ -14,6 +14,7 @@ use strata_schemas::MAX_PRIMITIVES;
 use strata_sim::Simulator;
 
 use super::built::Built;
+use super::estimation::BaseEstimation;
 use super::messages::{
     Back, CommandOut, Consumed, HeldGoal, Input, LoopEvent, MAX_NV, NO_SEQ, Out, Output,
     StateSample, Tap,
@@ -244,6 +245,8 @@ pub struct RtLoop {
     /// The world obstacles and how they move between updates.
     world: MovingObstacles,
     obstacles_applied: usize,
+    /// The floating base's estimator (`--estimate-base`).
+    pub(crate) estimation: Option<Box<BaseEstimation>>,
     loop_time: f64,
     cycle: u64,
     publish_every: u64,
@@ -345,6 +348,7 @@ impl RtLoop {
             effort,
             world: MovingObstacles::new(),
             obstacles_applied: 0,
+            estimation: None,
             loop_time: 0.0,
             cycle: 0,
             publish_every: every(settings.timings.publish_rate),
@@ -540,13 +544,17 @@ impl RtLoop {
         match &mut self.robot {
             Robot::Sim { sim, .. } => {
                 let s = sim.sensors();
-                self.state.set(s.time, &s.q, &s.v);
+                match &mut self.estimation {
+                    Some(e) => e.read_sim(s, &mut self.state),
+                    None => self.state.set(s.time, &s.q, &s.v),
+                }
                 for (slot, w) in self.state.wrenches.iter_mut().zip(&s.wrenches) {
                     let [fx, fy, fz] = w.force;
                     let [mx, my, mz] = w.torque;
                     *slot = Some(WrenchSample {
                         stamp: s.time,
                         wrench: [fx, fy, fz, mx, my, mz],
+                        local: false,
                     });
                 }
                 self.fresh = true;
@@ -557,6 +565,9 @@ impl RtLoop {
                     self.fresh = true;
                 }
             }
+        }
+        if self.fresh && !self.state.base_given {
+            self.fresh = self.estimate_base();
         }
         if self.fresh {
             let state = Consumed::State(self.state);
@@ -584,6 +595,50 @@ impl RtLoop {
                 stamp: self.state.stamp,
             });
         }
+    }
+
+    /// Fills the base of a hardware-shaped state from the estimator;
+    /// reports the faults that begin. False when the state is not to be used.
+    fn estimate_base(&mut self) -> bool {
+        let Some(e) = &mut self.estimation else {
+            return false;
+        };
+        let mut faults = [None; 2 + strata_estimate::MAX_FEET];
+        let mut n = 0;
+        let usable = e.fill(&mut self.state, |f| {
+            if n < faults.len() {
+                faults[n] = Some(f);
+                n += 1;
+            }
+        });
+        let stamp = self.state.stamp;
+        for fault in faults.into_iter().flatten() {
+            self.emit(LoopEvent::Estimation { fault, stamp });
+        }
+        usable
+    }
+
+    /// The in-process simulator's time and true configuration and
+    /// velocity `(t, q, v)`: what a base estimate is compared with.
+    pub fn ground_truth(&self) -> Option<(f64, &[f64], &[f64])> {
+        match &self.robot {
+            Robot::Sim { sim, .. } => Some((sim.time(), sim.q(), sim.v())),
+            _ => None,
+        }
+    }
+
+    /// The in-process simulator, for scenarios and tests that act on the
+    /// plant (a push).
+    pub fn simulator_mut(&mut self) -> Option<&mut Simulator> {
+        match &mut self.robot {
+            Robot::Sim { sim, .. } => Some(sim),
+            _ => None,
+        }
+    }
+
+    /// The base estimate of the last state (`--estimate-base`).
+    pub fn base_estimate(&self) -> Option<strata_schemas::BaseEstimateMsg> {
+        self.estimation.as_ref().and_then(|e| e.telemetry())
     }
 
     fn apply_inputs(&mut self) {
@@ -1136,6 +1191,7 @@ impl RtLoop {
             inputs_coalesced: self.shared.coalesced.load(Ordering::Relaxed),
             inputs_rejected: self.shared.rejected.load(Ordering::Relaxed),
             commanding: self.have_state && !self.state_tripped && !self.failed && !self.stopped,
+            estimate: self.estimation.as_ref().and_then(|e| e.telemetry()),
         }
     }
 }

@@ -4,7 +4,8 @@
 //!
 //! - A robot state carries a force sensor's reading as a `contact_forces`
 //!   entry named after the sensor (`right_wrist`): the wrench of the
-//!   environment on the robot in world axes, its torque about the origin of
+//!   environment on the robot in world axes (or the sensor's, rotated to
+//!   world by the last cycle's kinematics), its torque about the origin of
 //!   the sensor's frame, measured at the entry's `stamp` (the state's when
 //!   absent). The in-process simulator measures the same at every step.
 //! - A task whose behaviour names a `sensor` reads it through a
@@ -24,8 +25,9 @@
 
 use strata_behaviours::BehaviourSpecExt;
 use strata_control::{Controller, ForceBinding, SensorFault, WrenchFilterSettings, WrenchReading};
+use strata_model::spatial::Vec3;
 use strata_model::{FrameId, Model, RobotSensors};
-use strata_schemas::{BehaviourSpec, ContactForceMsg, WireError};
+use strata_schemas::{BehaviourSpec, ContactForceMsg, WireError, WrenchAxes};
 
 use super::messages::StateSample;
 use crate::error::ControllerError;
@@ -40,9 +42,11 @@ pub const MAX_FORCE_SENSORS: usize = 8;
 pub struct WrenchSample {
     /// When it was measured (s, robot clock).
     pub stamp: f64,
-    /// Force then torque of the environment on the robot (N, N m, world
-    /// axes), the torque about the sensor frame's origin.
+    /// Force then torque of the environment on the robot (N, N m), the
+    /// torque about the sensor frame's origin.
     pub wrench: [f64; 6],
+    /// Whether `wrench` is in the sensor frame's axes (else world axes).
+    pub local: bool,
 }
 
 /// The robot's force sensors: names and frames, in `sensors.json` order.
@@ -92,6 +96,7 @@ impl SensorTable {
                 .map(|c| WrenchSample {
                     stamp: c.stamp.unwrap_or(stamp),
                     wrench: c.wrench,
+                    local: c.axes == WrenchAxes::Sensor,
                 });
         }
     }
@@ -101,6 +106,11 @@ impl SensorTable {
         (0..self.frames.len())
             .filter_map(|i| {
                 sample.wrenches[i].map(|w| ContactForceMsg {
+                    axes: if w.local {
+                        WrenchAxes::Sensor
+                    } else {
+                        WrenchAxes::World
+                    },
                     name: self.name(i).to_string(),
                     wrench: w.wrench,
                     stamp: (w.stamp != sample.stamp).then_some(w.stamp),
@@ -162,13 +172,19 @@ impl Bound {
         controller: &mut Controller,
         state: &StateSample,
     ) -> Option<SensorFault> {
-        let point = controller.data().world_from_frame[self.frame.0]
-            .translation
-            .0;
-        let reading = state.wrenches[self.sensor].map(|w| WrenchReading {
-            stamp: w.stamp,
-            wrench: w.wrench,
-            point,
+        let sensor = controller.data().world_from_frame[self.frame.0];
+        let reading = state.wrenches[self.sensor].map(|w| {
+            let [fx, fy, fz, mx, my, mz] = w.wrench;
+            let (mut f, mut m) = (Vec3::new(fx, fy, fz), Vec3::new(mx, my, mz));
+            if w.local {
+                (f, m) = (sensor.rotation.mul_vec(&f), sensor.rotation.mul_vec(&m));
+            }
+            let ([fx, fy, fz], [mx, my, mz]) = (f.0, m.0);
+            WrenchReading {
+                stamp: w.stamp,
+                wrench: [fx, fy, fz, mx, my, mz],
+                point: sensor.translation.0,
+            }
         });
         // The goal is the binding's own, of the hierarchy's kind: never refused.
         self.binding

@@ -1,0 +1,207 @@
+//! The floating base estimated in the loop (`--estimate-base`, issue 18):
+//! a hardware-shaped state (joints, the base IMU, a force per sole) gets
+//! its `q[..7]` and `v[..6]` from `strata-estimate` before the cycle uses
+//! it. With the in-process simulator, the loop reads the simulator's
+//! sensors as hardware would report them (joints, IMU, each sole's force
+//! in the sole's axes; the simulator's own noise, bias and delay) and
+//! never its base: the simulator's base stays the ground truth to compare
+//! with ([`crate::realtime::RtLoop::ground_truth`]).
+//!
+//! - The estimate starts at the first state, standing on level ground at
+//!   height 0, at the origin, heading 0 (`Start::OnGround`).
+//! - A degraded sample (a stale IMU, a saturated foot sensor) is estimated
+//!   without the faulty sensor; a refused one (a stamp that does not
+//!   increase, a non-finite value) gives no state to the cycle, so the loop
+//!   holds its last torques and, past the state watchdog, commands damping.
+//!   Each fault is reported as an `estimation` event when it begins.
+//!
+//! Allocation-free after construction.
+
+use std::sync::Arc;
+
+use strata_estimate::{
+    Estimate, Estimator, EstimatorData, Fault, ImuReading, Sample, Settings, Start,
+};
+use strata_model::spatial::Vec3;
+use strata_model::{Data, FrameId, Model, RobotCollision};
+use strata_schemas::{BaseEstimateMsg, MAX_SOLES};
+use strata_sim::Sensors;
+
+use super::messages::StateSample;
+use crate::error::ControllerError;
+
+/// `k_g` (1/s): the tilt follows the accelerometer with a 1 s time
+/// constant, slower than `strata-estimate`'s default (1/3 s): in the
+/// closed loop the faster correction let the balance task's own
+/// accelerations tilt the estimate, and a push made JVRC-1 fall.
+const TILT_GAIN: f64 = 1.0;
+
+/// `sigma_v` (m/s): the legs' base velocity trusted more than
+/// `strata-estimate`'s default (0.03): with the default the velocity lagged
+/// the robot's sway, and standing JVRC-1 rocked itself over within a
+/// second once any sensor noise was present.
+const KINEMATIC_VELOCITY_NOISE: f64 = 0.01;
+
+/// A foot sensor reading beyond this many times the robot's weight (any
+/// axis) is saturated.
+const FORCE_RANGE: f64 = 5.0;
+
+/// Kinds of fault tracked for reporting when they begin: the IMU, each
+/// sole's sensor, refused samples.
+const TRACKED: usize = 2 + strata_estimate::MAX_FEET;
+
+/// The estimator and its state in the loop.
+pub(crate) struct BaseEstimation {
+    model: Arc<Model>,
+    estimator: Estimator,
+    data: EstimatorData,
+    started: bool,
+    /// Which tracked faults held at the last sample.
+    active: [bool; TRACKED],
+    /// In-process: the simulator's sole forces in the soles' axes.
+    hardware: Hardware,
+}
+
+/// The simulator's sensors as hardware reports them.
+struct Hardware {
+    data: Data,
+    soles: Vec<FrameId>,
+}
+
+impl BaseEstimation {
+    /// The estimator for `model` standing on the soles of `collision`.
+    pub fn new(model: &Arc<Model>, collision: &RobotCollision) -> Result<Self, ControllerError> {
+        let settings = Settings {
+            tilt_gain: TILT_GAIN,
+            kinematic_velocity_noise: KINEMATIC_VELOCITY_NOISE,
+            force_range: Some(FORCE_RANGE * model.total_mass() * 9.81),
+            ..Settings::default()
+        };
+        let estimator = Estimator::new(model, collision, settings)
+            .map_err(|e| ControllerError::Estimator(e.to_string()))?;
+        let soles = collision
+            .soles
+            .iter()
+            .filter_map(|s| model.frame_id(&s.link))
+            .collect();
+        Ok(BaseEstimation {
+            model: model.clone(),
+            data: estimator.data(),
+            estimator,
+            started: false,
+            active: [false; TRACKED],
+            hardware: Hardware {
+                data: Data::new(model),
+                soles,
+            },
+        })
+    }
+
+    /// The latest estimate, once started.
+    pub fn estimate(&self) -> Option<&Estimate> {
+        self.started.then(|| self.data.estimate())
+    }
+
+    /// The latest estimate as telemetry.
+    pub fn telemetry(&self) -> Option<BaseEstimateMsg> {
+        self.estimate().map(|e| {
+            let mut contacts = [false; MAX_SOLES];
+            for (c, e) in contacts.iter_mut().zip(e.contacts) {
+                *c = e;
+            }
+            BaseEstimateMsg {
+                stamp: e.stamp,
+                base_pose: e.base_pose,
+                base_twist: e.base_twist,
+                position_std: e.position_std,
+                linear_velocity_std: e.linear_velocity_std,
+                tilt_residual: e.tilt_residual,
+                gyro_bias: e.gyro_bias,
+                contacts,
+            }
+        })
+    }
+
+    /// Writes into `state` what hardware would measure of the simulator's
+    /// `sensors`: the joints, the IMU, each sole's force in its own axes
+    /// (rotated by the sole's orientation in the simulator's configuration,
+    /// as a sensor fixed to the foot measures it).
+    pub fn read_sim(&mut self, sensors: &Sensors, state: &mut StateSample) {
+        state.set_joints(sensors.time, &sensors.q[7..], Some(&sensors.v[6..]));
+        state.imu = Some(ImuReading {
+            stamp: sensors.time,
+            orientation: None,
+            angular_velocity: sensors.imu.angular_velocity,
+            linear_acceleration: sensors.imu.linear_acceleration,
+        });
+        let h = &mut self.hardware;
+        strata_model::frames_forward_kinematics(&self.model, &mut h.data, &sensors.q);
+        for ((f, w), sole) in state.feet.iter_mut().zip(&sensors.feet).zip(&h.soles) {
+            let r = h.data.world_from_frame[sole.0].rotation;
+            *f = r.tr_mul_vec(&Vec3(w.force)).0;
+        }
+    }
+
+    /// Fills the base of the hardware-shaped `state` from its joints, IMU
+    /// and feet; calls `report` with each fault that begins. False when the
+    /// sample was refused: the state is not to be used.
+    pub fn fill(&mut self, state: &mut StateSample, mut report: impl FnMut(Fault)) -> bool {
+        let (nq, nv) = (state.nq, state.nv);
+        let feet = self.estimator.feet();
+        let sample = Sample {
+            stamp: state.stamp,
+            joint_positions: &state.q[7..nq],
+            joint_velocities: state.rates_given.then_some(&state.v[6..nv]),
+            imu: state.imu,
+            foot_forces: &state.feet[..feet],
+        };
+        let mut now = [false; TRACKED];
+        let accepted = if self.started {
+            match self.estimator.update(&mut self.data, &sample) {
+                Ok(faults) => {
+                    for f in faults.iter() {
+                        let slot = match f {
+                            Fault::FootSaturated { foot } => 1 + foot.min(TRACKED - 2),
+                            _ => 0,
+                        };
+                        if !self.active[slot] {
+                            report(f);
+                        }
+                        now[slot] = true;
+                    }
+                    true
+                }
+                Err(f) => {
+                    if !self.active[TRACKED - 1] {
+                        report(f);
+                    }
+                    now[TRACKED - 1] = true;
+                    false
+                }
+            }
+        } else {
+            let start = Start::OnGround {
+                ground_height: 0.0,
+                xy: [0.0; 2],
+                yaw: 0.0,
+            };
+            match self.estimator.start(&mut self.data, &sample, start) {
+                Ok(()) => self.started = true,
+                Err(f) => {
+                    if !self.active[TRACKED - 1] {
+                        report(f);
+                    }
+                    now[TRACKED - 1] = true;
+                }
+            }
+            self.started
+        };
+        self.active = now;
+        if accepted {
+            let e = self.data.estimate();
+            state.q[..7].copy_from_slice(&e.base_pose);
+            state.v[..6].copy_from_slice(&e.base_twist);
+        }
+        accepted
+    }
+}
