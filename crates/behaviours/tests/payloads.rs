@@ -377,8 +377,11 @@ fn robot_state_and_command_follow_the_model() {
             code::UNKNOWN_FIELD,
             "tau",
         ),
-        (r#"{"stamp":0,"q":[]}"#, code::MISSING_FIELD, "v"),
     ]);
+    // Only a hardware-shaped state (the joints alone) may leave `v` out.
+    let mut no_v = full.clone();
+    no_v.v.clear();
+    assert_eq!(no_v.validate(&model).unwrap_err().path, "v");
 
     let na = model.n_actuated();
     let cmd: CommandMsg = from_json(&format!(
