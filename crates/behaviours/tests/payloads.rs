@@ -371,13 +371,11 @@ fn robot_state_and_command_follow_the_model() {
         code::WRONG_LENGTH,
         "dof_names",
     );
-    assert_parse_errs::<RobotStateMsg>(&[
-        (
-            r#"{"stamp":0,"q":[],"v":[],"tau":[]}"#,
-            code::UNKNOWN_FIELD,
-            "tau",
-        ),
-    ]);
+    assert_parse_errs::<RobotStateMsg>(&[(
+        r#"{"stamp":0,"q":[],"v":[],"tau":[]}"#,
+        code::UNKNOWN_FIELD,
+        "tau",
+    )]);
     // Only a hardware-shaped state (the joints alone) may leave `v` out.
     let mut no_v = full.clone();
     no_v.v.clear();

@@ -145,3 +145,45 @@ async fn applies_valid_torque_commands_and_refuses_bad_ones() {
     assert_eq!(stats.rejected_commands, bad.len() as u64);
     assert_eq!(stats.commands, 1);
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_hardware_like_node_publishes_the_joints_the_imu_and_sensor_axes_wrenches_not_the_base() {
+    let (node, _client, states) = node_and_client().await;
+    let mut c = config(false);
+    c.hardware_like = true;
+    c.sim = c.sim.with_hardware_sensors();
+    let sim = start(node, c).await.unwrap();
+    let model = strata_model::LoadedRobot::load(&robot_dir(), jvrc1().as_str())
+        .unwrap()
+        .model;
+    let later = wait_state(&states, |s| s.stamp > 0.5).await;
+    use strata_behaviours::StateShape;
+    assert!(later.is_hardware_shaped(&model), "{} values", later.q.len());
+    later.validate(&model).unwrap();
+    assert_eq!(later.v.len(), model.nv - 6);
+    let imu = later.imu.expect("the IMU");
+    assert!((imu.linear_acceleration[2] - 9.81).abs() < 0.5, "{imu:?}");
+    let names: Vec<&str> = later
+        .contact_forces
+        .iter()
+        .map(|c| c.name.as_str())
+        .collect();
+    assert_eq!(
+        names,
+        ["left_foot", "right_foot", "right_wrist", "left_wrist"]
+    );
+    assert!(
+        later
+            .contact_forces
+            .iter()
+            .all(|c| c.axes == strata_schemas::WrenchAxes::Sensor)
+    );
+    // Standing: the soles carry the weight along their own z.
+    let support: f64 = later.contact_forces[..2].iter().map(|c| c.wrench[2]).sum();
+    let weight = model.total_mass() * 9.81;
+    assert!(
+        (support - weight).abs() < 0.1 * weight,
+        "{support} N of {weight} N"
+    );
+    sim.shutdown().unwrap();
+}
