@@ -64,6 +64,7 @@
 //! | obstacle size (a radius, a half extent, half a capsule's length) | [`MAX_OBSTACLE_SIZE`] (m) |
 //! | obstacle placement (a centre, a capsule's ends) | [`WORKSPACE`] from the world origin (m) |
 //! | obstacle velocity | the linear velocity cap (m/s) |
+//! | obstacle angular velocity | the angular velocity cap (rad/s) |
 //!
 //! | a primitive's point in its frame (`offset` of a position, pose or point contact) | [`MAX_OFFSET`] from the frame origin (m) |
 //! | a support's Coulomb friction coefficient | [`MIN_FRICTION`] to [`MAX_FRICTION`] |

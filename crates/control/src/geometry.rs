@@ -1,9 +1,10 @@
 //! Closest points between the robot's capsules and world shapes
 //! (spheres, capsules, oriented boxes), for the distance constraints of
-//! Eq. 14 and Eq. 17.
+//! Eq. 14 and Eq. 17; how an obstacle moves as a rigid body
+//! ([`reference_point`], [`moved`], [`obstacle_normal_velocity`]).
 
 use strata_model::geometry;
-use strata_model::spatial::Vec3;
+use strata_model::spatial::{Mat3, Vec3};
 
 /// A world obstacle: strata-model's world shape, re-exported so that
 /// `strata_control::Shape` names it.
@@ -80,6 +81,78 @@ pub fn capsule_shape(a: &Vec3, b: &Vec3, r: f64, shape: &Shape) -> Proximity {
             }
         }
     }
+}
+
+/// A shape's reference point, about which its angular velocity turns it:
+/// a sphere's or box's centre, a capsule's midpoint.
+pub fn reference_point(shape: &Shape) -> Vec3 {
+    match *shape {
+        Shape::Sphere { center, .. } | Shape::Box { center, .. } => center,
+        Shape::Capsule { a, b, .. } => (a + b).scale(0.5),
+    }
+}
+
+/// `shape` turned by the rotation vector `turn` (axis times angle, rad,
+/// world axes) about its [`reference_point`], then translated by `d`: where
+/// an obstacle moving at `(v, w)` is after `t` with `d = v t` and
+/// `turn = w t`. A sphere only translates; with `turn` zero every shape
+/// only translates, each point by exactly `d`.
+pub fn moved(shape: &Shape, d: Vec3, turn: Vec3) -> Shape {
+    let turning = turn != Vec3::ZERO;
+    match *shape {
+        Shape::Sphere { center, radius } => Shape::Sphere {
+            center: center + d,
+            radius,
+        },
+        Shape::Capsule { a, b, radius } if turning => {
+            let (c, r) = (reference_point(shape), Mat3::exp(&turn));
+            Shape::Capsule {
+                a: c + d + r.mul_vec(&(a - c)),
+                b: c + d + r.mul_vec(&(b - c)),
+                radius,
+            }
+        }
+        Shape::Capsule { a, b, radius } => Shape::Capsule {
+            a: a + d,
+            b: b + d,
+            radius,
+        },
+        Shape::Box {
+            center,
+            rotation,
+            half_extents,
+        } => Shape::Box {
+            center: center + d,
+            rotation: if turning {
+                Mat3::exp(&turn).mul_mat(&rotation)
+            } else {
+                rotation
+            },
+            half_extents,
+        },
+    }
+}
+
+/// The velocity along `proximity.normal` of the obstacle's material point
+/// at its closest point, for an obstacle `shape` whose reference point
+/// moves at `linear` (m/s, world) while it turns at `angular` (rad/s,
+/// world axes) about it: `n . (v + w x (p - c))`. The distance's rate is
+/// the robot point's normal velocity less this. Any point on the normal
+/// line through the closest points gives the same value (`n . (w x n)` is
+/// zero), so a sphere's rotation never changes it; with `angular` zero it
+/// is exactly `n . v`.
+pub fn obstacle_normal_velocity(
+    proximity: &Proximity,
+    shape: &Shape,
+    linear: &Vec3,
+    angular: &Vec3,
+) -> f64 {
+    let n = &proximity.normal;
+    if *angular == Vec3::ZERO {
+        return n.dot(linear);
+    }
+    let r = proximity.point_other - reference_point(shape);
+    n.dot(&(*linear + angular.cross(&r)))
 }
 
 #[cfg(test)]

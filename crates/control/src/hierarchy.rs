@@ -127,6 +127,12 @@ pub struct PrimitiveState {
     pub error: f64,
     /// The desired task acceleration `F*` of each row from the control law.
     pub fstar: [f64; 6],
+    /// Constraints: the rate of change of the distance of the closest row
+    /// with a row in the level this cycle (m/s, rad/s; negative while it
+    /// approaches its limit), the rate the constraint law damps: for an
+    /// obstacle, the robot point's velocity less the obstacle's material
+    /// point's, along the normal. 0 when no row is live.
+    pub distance_rate: f64,
 }
 
 impl PrimitiveState {
@@ -145,6 +151,7 @@ impl PrimitiveState {
             wrench: [0.0; 6],
             error: 0.0,
             fstar: [0.0; 6],
+            distance_rate: 0.0,
         }
     }
 }
@@ -492,11 +499,35 @@ impl Controller {
     }
 
     /// Replaces the world obstacles (at most [`MAX_OBSTACLES`]); velocities
-    /// are optional (zero when absent).
+    /// are optional (zero when absent), linear only: the obstacles do not
+    /// turn ([`Controller::set_moving_obstacles`] with no angular
+    /// velocities).
     pub fn set_obstacles(
         &mut self,
         obstacles: &[Shape],
         velocities: &[Vec3],
+    ) -> Result<(), ControlError> {
+        self.set_moving_obstacles(obstacles, velocities, &[])
+    }
+
+    /// Replaces the world obstacles (at most [`MAX_OBSTACLES`]) with their
+    /// rigid motion: `linear[i]` the velocity of obstacle `i`'s reference
+    /// point ([`crate::geometry::reference_point`]: a sphere's or box's
+    /// centre, a capsule's midpoint; m/s, world) and `angular[i]` its
+    /// angular velocity about that point (rad/s, world axes). Either slice
+    /// may be empty (zero for every obstacle), or else has one entry per
+    /// obstacle; speeds are within the robot's velocity caps
+    /// ([`Bounds::velocity`], [`Bounds::angular_velocity`]). The obstacle
+    /// rows' distance rate takes the velocity of the obstacle's material
+    /// point at its closest point,
+    /// [`crate::geometry::obstacle_normal_velocity`]; the obstacle's
+    /// acceleration (a turning one's centripetal) is not modelled. Nothing
+    /// changes on a refusal.
+    pub fn set_moving_obstacles(
+        &mut self,
+        obstacles: &[Shape],
+        linear: &[Vec3],
+        angular: &[Vec3],
     ) -> Result<(), ControlError> {
         if obstacles.len() > MAX_OBSTACLES {
             return Err(ControlError::OutOfRange {
@@ -523,38 +554,32 @@ impl Controller {
                 reason: format!("obstacle {i}: {field}: {why}"),
             });
         }
-        if let Some(i) = velocities.iter().position(|v| !v.is_finite()) {
-            return Err(ControlError::NonFinite {
-                primitive: format!("obstacle {i}"),
-                field: "velocity",
-            });
-        }
-        let cap = self.bounds.velocity;
-        if let Some((i, v)) = velocities.iter().enumerate().find(|(_, v)| v.norm() > cap) {
-            return Err(ControlError::OutOfRange {
-                primitive: format!("obstacle {i}"),
-                field: "velocity",
-                reason: format!(
-                    "{} m/s is beyond the robot's velocity cap of {cap} m/s",
-                    v.norm()
-                ),
-            });
-        }
-        if !velocities.is_empty() && velocities.len() != obstacles.len() {
-            return Err(ControlError::WrongSize {
-                primitive: "obstacles".into(),
-                field: "velocities",
-                got: velocities.len(),
-                expected: obstacles.len(),
-            });
-        }
+        check_obstacle_velocities(
+            linear,
+            obstacles.len(),
+            ("velocity", "velocities", "m/s", self.bounds.velocity),
+        )?;
+        check_obstacle_velocities(
+            angular,
+            obstacles.len(),
+            (
+                "angular_velocity",
+                "angular_velocities",
+                "rad/s",
+                self.bounds.angular_velocity,
+            ),
+        )?;
         self.data.obstacles.clear();
         self.data.obstacles.extend_from_slice(obstacles);
         self.data.obstacle_velocity.clear();
+        self.data.obstacle_angular_velocity.clear();
         for i in 0..obstacles.len() {
             self.data
                 .obstacle_velocity
-                .push(velocities.get(i).copied().unwrap_or(Vec3::ZERO));
+                .push(linear.get(i).copied().unwrap_or(Vec3::ZERO));
+            self.data
+                .obstacle_angular_velocity
+                .push(angular.get(i).copied().unwrap_or(Vec3::ZERO));
         }
         Ok(())
     }
@@ -564,9 +589,16 @@ impl Controller {
         &self.data.obstacles
     }
 
-    /// The world obstacles' linear velocities (m/s, world), one per obstacle.
+    /// The world obstacles' linear velocities (m/s, world: their reference
+    /// points'), one per obstacle.
     pub fn obstacle_velocities(&self) -> &[Vec3] {
         &self.data.obstacle_velocity
+    }
+
+    /// The world obstacles' angular velocities (rad/s, world axes, about
+    /// their reference points), one per obstacle.
+    pub fn obstacle_angular_velocities(&self) -> &[Vec3] {
+        &self.data.obstacle_angular_velocity
     }
 
     /// Runs one control cycle at state `(q, v)` advancing blends by `dt`.
@@ -589,4 +621,39 @@ impl Controller {
         cycle::run(&self.model, &mut self.data, q, v, dt, probe)?;
         Ok(&self.data.output)
     }
+}
+
+/// Checks one kind of obstacle velocity, `(field, list, unit, cap)`: each
+/// finite and at most `cap`, and none or one per obstacle.
+fn check_obstacle_velocities(
+    velocities: &[Vec3],
+    obstacles: usize,
+    (field, list, unit, cap): (&'static str, &'static str, &str, f64),
+) -> Result<(), ControlError> {
+    if let Some(i) = velocities.iter().position(|v| !v.is_finite()) {
+        return Err(ControlError::NonFinite {
+            primitive: format!("obstacle {i}"),
+            field,
+        });
+    }
+    if let Some((i, v)) = velocities.iter().enumerate().find(|(_, v)| v.norm() > cap) {
+        return Err(ControlError::OutOfRange {
+            primitive: format!("obstacle {i}"),
+            field,
+            reason: format!(
+                "{} {unit} is beyond the robot's {} cap of {cap} {unit}",
+                v.norm(),
+                field.replace('_', " ")
+            ),
+        });
+    }
+    if !velocities.is_empty() && velocities.len() != obstacles {
+        return Err(ControlError::WrongSize {
+            primitive: "obstacles".into(),
+            field: list,
+            got: velocities.len(),
+            expected: obstacles,
+        });
+    }
+    Ok(())
 }

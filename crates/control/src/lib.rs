@@ -75,6 +75,19 @@
 //! directions with `g_j >= t` over `t` in [0, 1]. Everything is continuous in
 //! the weights, and exact (strict priority) once every weight is 1.
 //!
+//! ## Moving obstacles
+//! [`Controller::set_moving_obstacles`] gives each world obstacle a rigid
+//! motion: the linear velocity `v` of its reference point `c` (a sphere's
+//! or box's centre, a capsule's midpoint) and its angular velocity `w`
+//! about `c` (world axes). An obstacle row's distance rate (the damping
+//! term of Eq. 14) is the robot point's normal velocity less that of the
+//! obstacle's material point at its closest point `p`,
+//! `n . (v + w x (p - c))` ([`geometry::obstacle_normal_velocity`]);
+//! [`PrimitiveState::distance_rate`] reports it for the closest live row.
+//! The obstacle's acceleration is not modelled (a turning obstacle's
+//! centripetal one included). [`Controller::set_obstacles`] is the same
+//! with no angular velocities, bit for bit.
+//!
 //! ## Profiling
 //! [`Controller::update_probed`] runs the same cycle and tells a
 //! [`CycleProbe`] each time it moves from one [`CyclePhase`] to the next

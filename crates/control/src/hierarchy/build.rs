@@ -84,6 +84,7 @@ pub(crate) fn build(
         primitives: built.primitives,
         obstacles: Vec::with_capacity(MAX_OBSTACLES),
         obstacle_velocity: Vec::with_capacity(MAX_OBSTACLES),
+        obstacle_angular_velocity: Vec::with_capacity(MAX_OBSTACLES),
         ws: Workspace::new(workspace_sizes(&model, &built.levels)),
         output: CycleOutput {
             torque: vec![0.0; actuated.len()],

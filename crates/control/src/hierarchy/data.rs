@@ -22,8 +22,11 @@ pub(crate) struct HierarchyData {
     pub(crate) primitives: Vec<Primitive>,
     /// The world obstacles.
     pub(crate) obstacles: Vec<Shape>,
-    /// Their linear velocities (world).
+    /// Their linear velocities (world): each reference point's
+    /// ([`crate::geometry::reference_point`]).
     pub(crate) obstacle_velocity: Vec<Vec3>,
+    /// Their angular velocities (world axes) about their reference points.
+    pub(crate) obstacle_angular_velocity: Vec<Vec3>,
     /// The cycle's buffers.
     pub(crate) ws: Workspace,
     /// The last cycle's result.
@@ -56,6 +59,9 @@ pub(crate) struct ConstraintRow {
     /// Last cycle's desired distance acceleration from the constraint law
     /// (positive while it brakes an approach or pushes back).
     pub(crate) demand: f64,
+    /// The distance rate the constraint law damped when the row was last
+    /// live (m/s or rad/s).
+    pub(crate) rate: f64,
     /// Its index among the cycle's constraint directions
     /// ([`Workspace::dirs`]), when live.
     pub(crate) row: Option<usize>,
@@ -75,6 +81,7 @@ impl ConstraintRow {
             distance: f64::INFINITY,
             pressure: 0.0,
             demand: 0.0,
+            rate: 0.0,
             row: None,
             proximity: Proximity {
                 distance: f64::INFINITY,

@@ -19,7 +19,7 @@ use super::data::{ConstraintRow, Workspace};
 use super::laws::{constraint_law, hybrid_force, task_law};
 use super::model::{CapsuleRef, LimitRow};
 use super::{HierarchyData, HierarchyModel, MAX_OBSTACLES, Primitive, Resolved};
-use crate::geometry::Shape;
+use crate::geometry::{Shape, obstacle_normal_velocity};
 use crate::spec::{Category, Gains};
 use strata_model::dense::dot;
 
@@ -31,6 +31,7 @@ struct RowInputs<'a> {
     capsules: &'a [CapsuleRef],
     obstacles: &'a [Shape],
     obstacle_velocity: &'a [Vec3],
+    obstacle_angular_velocity: &'a [Vec3],
 }
 
 /// Where a primitive's rows go: the first free row of the level, and the
@@ -59,6 +60,7 @@ pub(crate) fn fill_level_rows(
         capsules: &model.capsules,
         obstacles: &data.obstacles,
         obstacle_velocity: &data.obstacle_velocity,
+        obstacle_angular_velocity: &data.obstacle_angular_velocity,
     };
     for &pi in &level.primitives {
         let start = row;
@@ -69,6 +71,7 @@ pub(crate) fn fill_level_rows(
             p.row_count = 0;
             p.state.rows = 0;
             p.state.activation = 0.0;
+            p.state.distance_rate = 0.0;
             continue;
         }
         let slot = RowSlot {
@@ -82,11 +85,28 @@ pub(crate) fn fill_level_rows(
         p.row_count = row - start;
         p.state.rows = row - start;
         p.state.activation = alpha_p;
-        if !matches!(p.kind.category(), Category::Constraint) {
+        if matches!(p.kind.category(), Category::Constraint) {
+            p.state.distance_rate = closest_live_rate(&p.rows);
+        } else {
             p.state.active = p.blend.target;
         }
     }
     row
+}
+
+/// The distance rate of the closest of `rows` that is live this cycle, 0
+/// when none is.
+fn closest_live_rate(rows: &[ConstraintRow]) -> f64 {
+    rows.iter()
+        .filter(|r| r.row.is_some())
+        .fold((f64::INFINITY, 0.0), |(d, rate), r| {
+            if r.distance < d {
+                (r.distance, r.rate)
+            } else {
+                (d, rate)
+            }
+        })
+        .1
 }
 
 /// One primitive's rows from `slot.row` on; returns the next free row.
@@ -319,7 +339,13 @@ fn obstacle_rows(
             let out = &mut ws.jac[row * nv..(row + 1) * nv];
             point_jacobian_row(m, d, capr.body, &prox.point_robot, &prox.normal, out);
             let local = o.inv_act_point(&prox.point_robot);
-            let rate = dot(out, v) - prox.normal.dot(&x.obstacle_velocity[oi]);
+            let rate = dot(out, v)
+                - obstacle_normal_velocity(
+                    &prox,
+                    &x.obstacles[oi],
+                    &x.obstacle_velocity[oi],
+                    &x.obstacle_angular_velocity[oi],
+                );
             ws.drift[row] = prox
                 .normal
                 .dot(&point_classical_acceleration(d, capr.body, &local));
@@ -381,6 +407,7 @@ fn constraint_row_law(
 ) {
     ws.fstar[row] = constraint_law(g, distance, rate);
     r.demand = ws.fstar[row];
+    r.rate = rate;
     ws.weight[row] = alpha_p * r.weight(g);
     r.row = Some(ws.dir_base + row);
     ws.block[row] = usize::MAX - row;
