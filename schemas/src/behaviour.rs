@@ -394,11 +394,17 @@ tagged_enum! {
             /// Radius, >= 0.
             #[schemars(range(min = 0))]
             radius: f64,
-            /// Linear velocity (m/s, world): how fast it moves now, for
-            /// the constraint's distance rate; absent is at rest. Only on
-            /// the `obstacles` key: a behaviour's obstacles are fixed.
+            /// Linear velocity (m/s, world) of its centre: how fast
+            /// it moves now, for the constraint's distance rate; absent is
+            /// at rest. Only on the `obstacles` key: a behaviour's
+            /// obstacles are fixed.
             #[serde(default, skip_serializing_if = "Option::is_none")]
             velocity: Option<[f64; 3]>,
+            /// Angular velocity (rad/s, world axes) about its centre:
+            /// how fast it turns now; absent does not turn. Only on the
+            /// `obstacles` key.
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            angular_velocity: Option<[f64; 3]>,
         },
         /// The points within `radius` of the segment `a`-`b`.
         Capsule {
@@ -409,11 +415,17 @@ tagged_enum! {
             /// Radius, >= 0.
             #[schemars(range(min = 0))]
             radius: f64,
-            /// Linear velocity (m/s, world): how fast it moves now, for
-            /// the constraint's distance rate; absent is at rest. Only on
-            /// the `obstacles` key: a behaviour's obstacles are fixed.
+            /// Linear velocity (m/s, world) of its midpoint: how fast
+            /// it moves now, for the constraint's distance rate; absent is
+            /// at rest. Only on the `obstacles` key: a behaviour's
+            /// obstacles are fixed.
             #[serde(default, skip_serializing_if = "Option::is_none")]
             velocity: Option<[f64; 3]>,
+            /// Angular velocity (rad/s, world axes) about its midpoint:
+            /// how fast it turns now; absent does not turn. Only on the
+            /// `obstacles` key.
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            angular_velocity: Option<[f64; 3]>,
         },
         /// An oriented box (a wall is a thin box).
         Box {
@@ -424,11 +436,17 @@ tagged_enum! {
             orientation: [f64; 4],
             /// Half extents along the box axes, >= 0.
             half_extents: [f64; 3],
-            /// Linear velocity (m/s, world): how fast it moves now, for
-            /// the constraint's distance rate; absent is at rest. Only on
-            /// the `obstacles` key: a behaviour's obstacles are fixed.
+            /// Linear velocity (m/s, world) of its centre: how fast
+            /// it moves now, for the constraint's distance rate; absent is
+            /// at rest. Only on the `obstacles` key: a behaviour's
+            /// obstacles are fixed.
             #[serde(default, skip_serializing_if = "Option::is_none")]
             velocity: Option<[f64; 3]>,
+            /// Angular velocity (rad/s, world axes) about its centre:
+            /// how fast it turns now; absent does not turn. Only on the
+            /// `obstacles` key.
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            angular_velocity: Option<[f64; 3]>,
         },
     }
 }

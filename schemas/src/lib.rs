@@ -29,7 +29,7 @@
 //! | `body` | query | [`BodyMsg`]: link frames, collision capsules and obstacles in the world |
 //! | `events` | published | [`EventMsg`] |
 //! | `telemetry` | published | [`TelemetryMsg`] |
-//! | `obstacles` | subscribed | [`ObstaclesMsg`]: a JSON array of at most [`MAX_OBSTACLES`] [`ShapeMsg`] |
+//! | `obstacles` | subscribed | [`ObstaclesMsg`]: a JSON array of at most [`MAX_OBSTACLES`] [`ShapeMsg`], each with an optional `velocity` (m/s, of its centre or a capsule's midpoint) and `angular_velocity` (rad/s, world axes, about that point) |
 //! | `actions` | query | [`ActionMsg`]: the supervisor's policy goals, on a reserved lane |
 //! | `alive` | liveliness token | none |
 //!

@@ -10,6 +10,11 @@
 //!   [`PrimitiveMsgExt`], [`KindMsgExt`], [`OptionsMsgExt`] and
 //!   [`ShapeMsgExt`] / [`shapes`] for its parts, and [`sensor_uses`]: which
 //!   primitives read which of the robot's force sensors;
+//! - world obstacles and their motion both ways: [`shapes`],
+//!   [`given_velocities`] / [`velocities`] (of each shape's centre, a
+//!   capsule's midpoint), [`angular_velocities`] (about that point) and
+//!   [`shape_msg`]; velocities and angular velocities are refused in a
+//!   behaviour's own obstacles, which are fixed;
 //! - goals and gains both ways: [`GoalMsgExt`] / [`goal_msg`],
 //!   [`GainsMsgExt`] / [`gains_msg`]; kinds, categories and laws:
 //!   [`kind_msg`], [`to_category`] / [`category_msg`], [`to_law`] /
@@ -82,4 +87,4 @@ pub use library::{
 };
 pub use protocol::ModelCheck;
 pub use readout::{cycle_events, primitive_info, primitive_state_msg, row_labels};
-pub use shape::{ShapeMsgExt, given_velocities, shape_msg, shapes, velocities};
+pub use shape::{ShapeMsgExt, angular_velocities, given_velocities, shape_msg, shapes, velocities};

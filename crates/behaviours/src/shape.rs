@@ -109,49 +109,86 @@ pub fn shapes(msgs: &[ShapeMsg]) -> Result<Vec<Shape>, WireError> {
         .collect()
 }
 
-/// The linear velocity of a world obstacle (m/s, world) when it has one,
-/// finite; the path is relative to the shape.
-fn velocity(msg: &ShapeMsg) -> Result<Option<Vec3>, WireError> {
-    let v = match msg {
-        ShapeMsg::Sphere { velocity, .. }
-        | ShapeMsg::Capsule { velocity, .. }
-        | ShapeMsg::Box { velocity, .. } => velocity,
-    };
-    match v {
-        Some(v) => {
-            check_finite("velocity", v)?;
-            Ok(Some(Vec3(*v)))
+/// A world obstacle's linear and angular velocities as given.
+fn motion(msg: &ShapeMsg) -> (&Option<[f64; 3]>, &Option<[f64; 3]>) {
+    match msg {
+        ShapeMsg::Sphere {
+            velocity,
+            angular_velocity,
+            ..
         }
-        None => Ok(None),
+        | ShapeMsg::Capsule {
+            velocity,
+            angular_velocity,
+            ..
+        }
+        | ShapeMsg::Box {
+            velocity,
+            angular_velocity,
+            ..
+        } => (velocity, angular_velocity),
     }
 }
 
-/// The velocities given with a list of world obstacles (the `obstacles`
-/// payload), one per shape (`None` where it has none), each at
-/// `[i].velocity`; the controller bounds their magnitude
-/// (`strata_control::Controller::set_obstacles`).
-pub fn given_velocities(msgs: &[ShapeMsg]) -> Result<Vec<Option<Vec3>>, WireError> {
+/// The vectors `pick` gives of each of `msgs`, finite, at `[i].field`
+/// (`None` where it has none).
+fn given(
+    msgs: &[ShapeMsg],
+    field: &str,
+    pick: fn(&ShapeMsg) -> &Option<[f64; 3]>,
+) -> Result<Vec<Option<Vec3>>, WireError> {
     msgs.iter()
         .enumerate()
-        .map(|(i, s)| velocity(s).map_err(|e| e.within(&format!("[{i}]"))))
+        .map(|(i, s)| match pick(s) {
+            Some(v) => check_finite(field, v)
+                .map(|()| Some(Vec3(*v)))
+                .map_err(|e| e.within(&format!("[{i}]"))),
+            None => Ok(None),
+        })
         .collect()
 }
 
-/// `shape` moving at `velocity` in its wire form: the inverse of
-/// [`ShapeMsgExt::to_shape`] (a velocity of zero is left out).
-pub fn shape_msg(shape: &Shape, velocity: Vec3) -> ShapeMsg {
+/// The linear velocities given with a list of world obstacles (the
+/// `obstacles` payload), one per shape (`None` where it has none), each
+/// finite at `[i].velocity`: the velocity of the shape's reference point
+/// (a sphere's or box's centre, a capsule's midpoint). The controller
+/// bounds their magnitude
+/// (`strata_control::Controller::set_moving_obstacles`).
+pub fn given_velocities(msgs: &[ShapeMsg]) -> Result<Vec<Option<Vec3>>, WireError> {
+    given(msgs, "velocity", |s| motion(s).0)
+}
+
+/// The angular velocities given with a list of world obstacles (rad/s,
+/// world axes, about each shape's reference point), one per shape, each
+/// finite at `[i].angular_velocity`; zero (not turning) where none is
+/// given. The controller bounds their magnitude
+/// (`strata_control::Controller::set_moving_obstacles`).
+pub fn angular_velocities(msgs: &[ShapeMsg]) -> Result<Vec<Vec3>, WireError> {
+    Ok(given(msgs, "angular_velocity", |s| motion(s).1)?
+        .into_iter()
+        .map(|w| w.unwrap_or(Vec3::ZERO))
+        .collect())
+}
+
+/// `shape` moving at `velocity` and turning at `angular_velocity` in its
+/// wire form: the inverse of [`ShapeMsgExt::to_shape`] (a velocity of zero
+/// is left out).
+pub fn shape_msg(shape: &Shape, velocity: Vec3, angular_velocity: Vec3) -> ShapeMsg {
     let velocity = (velocity != Vec3::ZERO).then_some(velocity.0);
+    let angular_velocity = (angular_velocity != Vec3::ZERO).then_some(angular_velocity.0);
     match *shape {
         Shape::Sphere { center, radius } => ShapeMsg::Sphere {
             center: center.0,
             radius,
             velocity,
+            angular_velocity,
         },
         Shape::Capsule { a, b, radius } => ShapeMsg::Capsule {
             a: a.0,
             b: b.0,
             radius,
             velocity,
+            angular_velocity,
         },
         Shape::Box {
             center,
@@ -162,6 +199,7 @@ pub fn shape_msg(shape: &Shape, velocity: Vec3) -> ShapeMsg {
             orientation: rotation.to_quaternion(),
             half_extents: half_extents.0,
             velocity,
+            angular_velocity,
         },
     }
 }
@@ -174,14 +212,20 @@ pub fn velocities(msgs: &[ShapeMsg]) -> Result<Vec<Vec3>, WireError> {
         .collect())
 }
 
-/// A behaviour's obstacles are fixed: a velocity there is refused at
-/// `[i].velocity` (it belongs on the `obstacles` key).
+/// A behaviour's obstacles are fixed: a velocity or an angular velocity
+/// there is refused at `[i].velocity` or `[i].angular_velocity` (they
+/// belong on the `obstacles` key).
 pub(crate) fn check_fixed(msgs: &[ShapeMsg]) -> Result<(), WireError> {
-    match given_velocities(msgs)?.iter().position(Option::is_some) {
+    let moving = msgs.iter().enumerate().find_map(|(i, s)| match motion(s) {
+        (Some(_), _) => Some(format!("[{i}].velocity")),
+        (None, Some(_)) => Some(format!("[{i}].angular_velocity")),
+        (None, None) => None,
+    });
+    match moving {
         None => Ok(()),
-        Some(i) => Err(WireError::new(
+        Some(path) => Err(WireError::new(
             code::INVALID_VALUE,
-            format!("[{i}].velocity"),
+            path,
             "a behaviour's obstacles are fixed; a moving obstacle's velocity goes on the obstacles key",
         )),
     }
@@ -192,19 +236,24 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_shape_written_back_to_the_wire_reads_as_the_same_shape_and_velocity() {
+    fn a_shape_written_back_to_the_wire_reads_as_the_same_shape_and_velocities() {
         let s = std::f64::consts::FRAC_1_SQRT_2;
         let msgs: Vec<ShapeMsg> = serde_json::from_str(
             &format!(
                 r#"[{{"type":"sphere","center":[0.5,-0.3,1.0],"radius":0.1,"velocity":[0.0,0.3,0.0]}},
-                    {{"type":"capsule","a":[0.4,0.0,1.0],"b":[0.4,0.0,1.2],"radius":0.05}},
+                    {{"type":"capsule","a":[0.4,0.0,1.0],"b":[0.4,0.0,1.2],"radius":0.05,"angular_velocity":[0.0,0.0,1.5]}},
                     {{"type":"box","center":[0.6,0.0,1.0],"orientation":[0,0,{s},{s}],"half_extents":[0.01,0.5,0.5]}}]"#
             ),
         )
         .unwrap();
-        let (list, speeds) = (shapes(&msgs).unwrap(), velocities(&msgs).unwrap());
-        for (i, (shape, v)) in list.iter().zip(&speeds).enumerate() {
-            let back = shape_msg(shape, *v);
+        let (list, speeds, turns) = (
+            shapes(&msgs).unwrap(),
+            velocities(&msgs).unwrap(),
+            angular_velocities(&msgs).unwrap(),
+        );
+        assert_eq!(turns[1], Vec3::new(0.0, 0.0, 1.5));
+        for (i, ((shape, v), w)) in list.iter().zip(&speeds).zip(&turns).enumerate() {
+            let back = shape_msg(shape, *v, *w);
             let again = back.to_shape().unwrap();
             match (shape, &again) {
                 (Shape::Box { rotation: r, .. }, Shape::Box { rotation: r2, .. }) => {
@@ -215,11 +264,24 @@ mod tests {
                 }
                 _ => assert_eq!(&again, shape, "[{i}]"),
             }
-            assert_eq!(
-                velocities(std::slice::from_ref(&back)).unwrap()[0],
-                *v,
-                "[{i}]"
-            );
+            let back = std::slice::from_ref(&back);
+            assert_eq!(velocities(back).unwrap()[0], *v, "[{i}]");
+            assert_eq!(angular_velocities(back).unwrap()[0], *w, "[{i}]");
         }
+    }
+
+    #[test]
+    fn a_non_finite_angular_velocity_is_refused_at_its_path() {
+        let bar = |angular_velocity| ShapeMsg::Box {
+            center: [0.6, 0.0, 1.0],
+            orientation: [0.0, 0.0, 0.0, 1.0],
+            half_extents: [0.01, 0.5, 0.5],
+            velocity: None,
+            angular_velocity,
+        };
+        let msgs = [bar(None), bar(Some([0.0, f64::INFINITY, 0.0]))];
+        let e = angular_velocities(&msgs).unwrap_err();
+        assert_eq!(e.code, code::NON_FINITE, "{e}");
+        assert_eq!(e.path, "[1].angular_velocity[1]", "{e}");
     }
 }

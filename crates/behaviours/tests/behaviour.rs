@@ -374,6 +374,11 @@ fn bad_fields_are_refused_with_their_json_path() {
             json!([0, 0.3, 0]),
             code::INVALID_VALUE,
         ),
+        (
+            "obstacles[0].angular_velocity",
+            json!([0, 0, 1]),
+            code::INVALID_VALUE,
+        ),
         ("extra", json!(1), code::UNKNOWN_FIELD),
     ] {
         assert_err(&spec_error(&with_field(path, value)), code, path);
@@ -653,18 +658,21 @@ fn every_kind_converts_both_ways() {
             center: [1.0, 0.0, 1.0],
             radius: 0.1,
             velocity: Some([0.0, 0.3, 0.0]),
+            angular_velocity: None,
         },
         ShapeMsg::Capsule {
             a: [0.0; 3],
             b: [0.0, 0.0, 1.0],
             radius: 0.05,
             velocity: None,
+            angular_velocity: Some([0.0, 0.0, 1.0]),
         },
         ShapeMsg::Box {
             center: [1.0, 0.0, 0.5],
             orientation: [0.0, 0.0, 0.0, 1.0],
             half_extents: [0.1, 1.0, 0.5],
             velocity: None,
+            angular_velocity: Some([0.5, 0.0, 0.0]),
         },
     ] {
         assert!(s.to_shape().unwrap().is_valid());

@@ -6,7 +6,7 @@
 
 use std::time::Instant;
 
-use strata_behaviours::{GoalMsgExt, goal_msg, shapes, velocities};
+use strata_behaviours::{GoalMsgExt, angular_velocities, goal_msg, shapes, velocities};
 use strata_control::{
     Controller, ForceBinding, Goal, PrimitiveKind, SensorFault, Shape, WrenchFilterSettings,
     WrenchReading,
@@ -531,11 +531,12 @@ impl Rig {
             what: "the obstacles".into(),
             message: e.to_string(),
         };
-        let (s, v) = (
+        let (s, v, w) = (
             shapes(obstacles).map_err(input)?,
             velocities(obstacles).map_err(input)?,
+            angular_velocities(obstacles).map_err(input)?,
         );
-        self.controller.set_obstacles(&s, &v)?;
+        self.controller.set_moving_obstacles(&s, &v, &w)?;
         if self.options.tap.is_some() {
             self.inputs
                 .push(ScenarioInput::Obstacles(obstacles.to_vec()));

@@ -10,13 +10,15 @@ use strata_model::{Data, Model, RobotCollision, frames_forward_kinematics};
 use strata_schemas::{BodyMsg, CapsuleMsg, LinkMsg, RobotStateMsg};
 
 /// The body at `state`: every moving body's frame, every capsule of
-/// `collision`, and `obstacles` moving at `velocities` (zero where absent).
+/// `collision`, and `obstacles` moving at `velocities` and turning at
+/// `angular_velocities` (zero where absent).
 pub(crate) fn body_msg(
     model: &Model,
     collision: Option<&RobotCollision>,
     state: &RobotStateMsg,
     obstacles: &[Shape],
     velocities: &[Vec3],
+    angular_velocities: &[Vec3],
 ) -> BodyMsg {
     let mut data = Data::new(model);
     frames_forward_kinematics(model, &mut data, &state.q);
@@ -46,7 +48,10 @@ pub(crate) fn body_msg(
     let obstacles = obstacles
         .iter()
         .enumerate()
-        .map(|(i, s)| shape_msg(s, velocities.get(i).copied().unwrap_or(Vec3::ZERO)))
+        .map(|(i, s)| {
+            let at = |v: &[Vec3]| v.get(i).copied().unwrap_or(Vec3::ZERO);
+            shape_msg(s, at(velocities), at(angular_velocities))
+        })
         .collect();
     BodyMsg {
         stamp: state.stamp,

@@ -18,7 +18,8 @@ use std::path::Path;
 use std::sync::Arc;
 
 use strata_behaviours::{
-    GoalMsgExt, build_controller, cycle_events, primitive_state_msg, shapes, velocities,
+    GoalMsgExt, angular_velocities, build_controller, cycle_events, primitive_state_msg, shapes,
+    velocities,
 };
 use strata_control::Controller;
 use strata_model::LoadedRobot;
@@ -315,7 +316,11 @@ fn apply(controller: &mut Controller, key: &str, payload: &[u8]) -> Result<(), W
         } => {
             let msg: ObstaclesMsg = from_json_slice(payload)?;
             controller
-                .set_obstacles(&shapes(&msg)?, &velocities(&msg)?)
+                .set_moving_obstacles(
+                    &shapes(&msg)?,
+                    &velocities(&msg)?,
+                    &angular_velocities(&msg)?,
+                )
                 .map_err(refused)
         }
         _ => Err(WireError::new(

@@ -93,7 +93,7 @@
 //! | `primitives/<p>/effective_mass` | query | `EffectiveMassMsg` (`Lambda`, `Lambda*`) |
 //! | `primitives/<p>/goal` | sub | `GoalMsg` |
 //! | `primitives/<p>/gains` | sub | `GainsMsg` (merged into the current gains) |
-//! | `obstacles` | sub | JSON array of `ShapeMsg`: replaces the world obstacles of the controller and of the in-process simulator; a shape's optional `velocity` enters the obstacle constraint's distance rate, and one without a velocity gets an estimate (`realtime/moving.rs`) |
+//! | `obstacles` | sub | JSON array of `ShapeMsg`: replaces the world obstacles of the controller and of the in-process simulator; a shape's optional `velocity` (of its centre, a capsule's midpoint) and `angular_velocity` (about that point) enter the obstacle constraint's distance rate and move and turn it between updates, and one without a velocity gets an estimate (`realtime/moving.rs`; angular velocities are never estimated) |
 //! | `behaviour` | query | see below |
 //! | `body` | query | `BodyMsg`: link frames and collision capsules placed from the latest robot state, and the world obstacles; an `ErrorMsg` (`not_applicable`) before the first state |
 //! | `actions` | query | `ActionMsg`: a policy's goals, checked all or nothing, applied together in one cycle from the reserved lane; replies the accepted `ActionMsg` or an `ErrorMsg` |

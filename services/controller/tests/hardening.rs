@@ -471,8 +471,9 @@ fn gains_are_checked_against_the_loop_rate_not_the_default_one() {
     assert!(e.path.contains("gains"), "{e}");
 }
 
-/// An obstacle's velocity is checked as the constraint will use it: finite
-/// and within the robot's velocity cap; a moving sphere within it is taken.
+/// An obstacle's velocity and angular velocity are checked as the
+/// constraint will use them: finite and within the robot's velocity caps;
+/// a moving sphere and a turning bar within them are taken.
 #[test]
 fn an_obstacle_velocity_is_checked_before_it_reaches_the_loop() {
     let mut parts = realtime::split(&sim_config()).unwrap();
@@ -495,4 +496,26 @@ fn an_obstacle_velocity_is_checked_before_it_reaches_the_loop() {
         .unwrap_err();
     assert_eq!(e.code, code::WRONG_LENGTH, "{e}");
     assert_eq!(e.path, "[0].velocity", "{e}");
+    // So is an angular velocity, against the angular velocity cap.
+    let turning = |w: &str| {
+        format!(
+            r#"[{{"type":"box","center":[0.5,-0.6,1.0],"half_extents":[0.3,0.01,0.02],"angular_velocity":{w}}}]"#
+        )
+    };
+    parts
+        .host
+        .obstacles(turning("[0, 0, 1.5]").as_bytes())
+        .unwrap();
+    let e = parts
+        .host
+        .obstacles(turning("[0, 0, 300]").as_bytes())
+        .unwrap_err();
+    assert_eq!(e.code, code::OUT_OF_RANGE, "{e}");
+    assert!(e.message.contains("angular velocity"), "{e}");
+    let e = parts
+        .host
+        .obstacles(turning("[0, 1]").as_bytes())
+        .unwrap_err();
+    assert_eq!(e.code, code::WRONG_LENGTH, "{e}");
+    assert_eq!(e.path, "[0].angular_velocity", "{e}");
 }

@@ -2,9 +2,10 @@
 //! global allocator, armed only around `RtLoop::cycle` on this thread, sees
 //! no heap operation while every kind of input is in flight — goals (one
 //! with a posture vector, continuous ones that then trip the watchdog,
-//! floods that coalesce in their latest-value slots), gains, obstacles,
-//! policy actions, behaviour swaps mid-blend, Jacobian and effective-mass
-//! read-outs — on the in-process simulator and on the external backend.
+//! floods that coalesce in their latest-value slots), gains, obstacles
+//! (moving and turning), policy actions, behaviour swaps mid-blend,
+//! Jacobian and effective-mass read-outs — on the in-process simulator and
+//! on the external backend.
 mod common;
 
 use std::time::Instant;
@@ -52,8 +53,13 @@ fn feed(host: &mut Host, i: usize, hand_x: f64) {
     }
     if i.is_multiple_of(25) {
         let r = if i.is_multiple_of(50) { 0.1 } else { 0.12 };
+        // A moving sphere, and a bar that turns (and, without a given
+        // velocity, gets a linear estimate).
         let obstacles = format!(
-            r#"[{{"type":"sphere","center":[0.6,-0.3,1.0],"radius":{r},"velocity":[0,0.2,0]}}]"#
+            r#"[{{"type":"sphere","center":[0.6,-0.3,1.0],"radius":{r},"velocity":[0,0.2,0]}},
+                {{"type":"box","center":[0.5,-0.6,1.0],"orientation":[0,0,{s},{c}],"half_extents":[0.3,0.01,0.02],"angular_velocity":[0,0,1.5]}}]"#,
+            s = (0.01 * i as f64).sin(),
+            c = (0.01 * i as f64).cos(),
         );
         host.obstacles(obstacles.as_bytes()).unwrap();
     }

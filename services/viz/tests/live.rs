@@ -221,6 +221,7 @@ async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
         center: [0.5, 0.0, 1.0],
         radius: 0.1,
         velocity: None,
+        angular_velocity: None,
     }];
     put(keys::obstacles(&robot), json!(obstacles)).await;
     let event = EventMsg::Feasibility {

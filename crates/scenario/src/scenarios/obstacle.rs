@@ -71,6 +71,7 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
                 center: center.0,
                 radius,
                 velocity: Some(velocity.0),
+                angular_velocity: None,
             }])?;
             if let Some(o) = rig.sim.obstacle_mut(0) {
                 o.position = center.0;

@@ -18,8 +18,8 @@ use std::time::Instant;
 
 use rtrb::{Consumer, Producer};
 use strata_behaviours::{
-    BehaviourSpecExt, GainsMsgExt, GoalMsgExt, ModelCheck, build_controller, given_velocities,
-    primitive_info, primitive_state_msg, row_labels, shapes, wire_error,
+    BehaviourSpecExt, GainsMsgExt, GoalMsgExt, ModelCheck, angular_velocities, build_controller,
+    given_velocities, primitive_info, primitive_state_msg, row_labels, shapes, wire_error,
 };
 use strata_control::{Category, Controller, Gains, Goal, MAX_OBSTACLES, PrimitiveKind, Shape};
 use strata_model::spatial::Vec3;
@@ -119,7 +119,7 @@ pub struct ParsedGains(GainsMsg, Vec<u8>);
 /// An obstacles payload parsed and converted ([`Host::parse_obstacles`]):
 /// the shapes, the velocities given with them and the payload.
 #[derive(Debug)]
-pub struct ParsedObstacles(Vec<Shape>, Vec<Option<Vec3>>, Vec<u8>);
+pub struct ParsedObstacles(Vec<Shape>, Vec<Option<Vec3>>, Vec<Vec3>, Vec<u8>);
 
 /// A robot state parsed and checked against the model ([`Host::parse_state`]).
 #[derive(Debug)]
@@ -349,6 +349,7 @@ impl Host {
             self.robot_state.as_ref()?,
             v.obstacles(),
             v.obstacle_velocities(),
+            v.obstacle_angular_velocities(),
         ))
     }
 
@@ -563,6 +564,7 @@ impl Host {
         Ok(ParsedObstacles(
             shapes(&msg)?,
             given_velocities(&msg)?,
+            angular_velocities(&msg)?,
             payload.to_vec(),
         ))
     }
@@ -574,10 +576,10 @@ impl Host {
         self.lane_room(1, LANE_RESERVE)?;
         self.active
             .validator
-            .set_obstacles(&parsed.0, &at_rest_where_none(&parsed.1))
+            .set_moving_obstacles(&parsed.0, &at_rest_where_none(&parsed.1), &parsed.2)
             .map_err(|e| wire_error(&e))?;
-        let seq = self.accepted(self.keys.obstacles.clone(), parsed.2);
-        self.push(obstacles_input(&parsed.0, &parsed.1, seq))
+        let seq = self.accepted(self.keys.obstacles.clone(), parsed.3);
+        self.push(obstacles_input(&parsed.0, (&parsed.1, &parsed.2), seq))
     }
 
     /// An obstacles payload: [`Host::parse_obstacles`], then
@@ -736,7 +738,7 @@ impl Host {
         built.seq = self.accepted(self.keys.behaviour.clone(), payload);
         let slots = built.slots.clone();
         self.push(Input::Behaviour(built))?;
-        self.push(obstacles_input(prepared.obstacles(), &FIXED, NO_SEQ))?;
+        self.push(obstacles_input(prepared.obstacles(), (&FIXED, &[]), NO_SEQ))?;
         let spec = prepared.spec.clone();
         let old = std::mem::replace(
             &mut self.active,
@@ -1343,20 +1345,29 @@ fn at_rest_where_none(given: &[Option<Vec3>]) -> Vec<Vec3> {
 }
 
 /// The obstacles input of `shapes` with the velocities given for them
-/// (`None`: the loop estimates one).
-fn obstacles_input(shapes: &[Shape], velocities: &[Option<Vec3>], seq: u64) -> Input {
+/// (`None`: the loop estimates one) and their angular velocities (none:
+/// not turning).
+fn obstacles_input(
+    shapes: &[Shape],
+    (velocities, angular): (&[Option<Vec3>], &[Vec3]),
+    seq: u64,
+) -> Input {
     let mut fixed = [Shape::Sphere {
         center: Vec3::ZERO,
         radius: 0.0,
     }; MAX_OBSTACLES];
     let mut moving = [None; MAX_OBSTACLES];
+    let mut turning = [Vec3::ZERO; MAX_OBSTACLES];
     let n = shapes.len().min(MAX_OBSTACLES);
     fixed[..n].copy_from_slice(&shapes[..n]);
     let m = velocities.len().min(n);
     moving[..m].copy_from_slice(&velocities[..m]);
+    let m = angular.len().min(n);
+    turning[..m].copy_from_slice(&angular[..m]);
     Input::Obstacles {
         shapes: fixed,
         velocities: moving,
+        angular_velocities: turning,
         n,
         seq,
     }

@@ -170,6 +170,9 @@ pub(crate) enum Input {
         /// Their linear velocities (m/s, world) where given; the loop
         /// estimates the others ([`super::moving`]).
         velocities: [Option<Vec3>; MAX_OBSTACLES],
+        /// Their angular velocities (rad/s, world axes; zero where none
+        /// was given).
+        angular_velocities: [Vec3; MAX_OBSTACLES],
         n: usize,
         seq: u64,
     },

@@ -1,24 +1,38 @@
 //! The world obstacles as the loop keeps them between updates: each moves
 //! with its velocity (given on the wire, or estimated from successive
-//! updates), so that a steadily moving obstacle arrives at its next update
-//! where the controller already has it, and the constraint sees no jump.
+//! updates) and turns with its angular velocity (given on the wire), so
+//! that a steadily moving obstacle arrives at its next update where the
+//! controller already has it, and the constraint sees no jump.
 //!
-//! - A velocity given with an obstacle is used as given.
-//! - An obstacle without one gets an estimate from the finite difference
-//!   `(p_k - p_{k-1}) / (t_k - t_{k-1})` of its reference point (a
-//!   sphere's or box's centre, a capsule's midpoint) between its last two
-//!   updates, by the loop time at which the loop took them, smoothed
-//!   ([`SMOOTHING`]) and capped ([`ESTIMATE_CAP`]). This needs the same body
-//!   at the same index (same kind, size and orientation) and two updates at
-//!   most [`ESTIMATE_GAP`] apart; otherwise the obstacle is at rest.
-//!   Updates closer than [`MIN_GAP`] keep the previous estimate.
-//! - Between updates each obstacle is translated by `v (t - t_k)` for at
+//! - A velocity or angular velocity given with an obstacle is used as
+//!   given: the velocity of its reference point (a sphere's or box's
+//!   centre, a capsule's midpoint) and its angular velocity about it.
+//! - An obstacle without a velocity gets an estimate from the finite
+//!   difference `(p_k - p_{k-1}) / (t_k - t_{k-1})` of its reference point
+//!   between its last two updates, by the loop time at which the loop took
+//!   them, smoothed ([`SMOOTHING`]) and capped ([`ESTIMATE_CAP`]). This
+//!   needs the same body at the same index (same kind and size, and the
+//!   same orientation unless the update gives an angular velocity, which
+//!   explains the turn) and two updates at most [`ESTIMATE_GAP`] apart;
+//!   otherwise the obstacle is at rest. Updates closer than [`MIN_GAP`]
+//!   keep the previous estimate.
+//! - An obstacle without an angular velocity does not turn: no angular
+//!   velocity is estimated. A box's orientation from successive updates
+//!   is ambiguous up to its symmetries (a sender may report a cube turned
+//!   by 90 degrees as another orientation), and a capsule's turn about its
+//!   own axis cannot be seen, so an estimate would be neither cheap nor
+//!   robust.
+//! - Between updates each obstacle is turned by `w (t - t_k)` about its
+//!   reference point and translated by `v (t - t_k)`
+//!   ([`strata_control::geometry::moved`]: a box's orientation, a
+//!   capsule's ends about its midpoint; a sphere only translates) for at
 //!   most [`EXTRAPOLATION`] after its update; after that it stands still
-//!   (velocity 0) until the next update.
+//!   (velocities 0) until the next update.
 //!
 //! Everything is in loop time, so a replay moves the obstacles as the run
 //! did. Allocation-free.
 
+use strata_control::geometry::{moved, reference_point};
 use strata_control::{MAX_OBSTACLES, Shape};
 use strata_model::spatial::Vec3;
 
@@ -62,12 +76,14 @@ pub(crate) struct MovingObstacles {
     /// As given at the last update.
     given: [Shape; MAX_OBSTACLES],
     velocity: [Vec3; MAX_OBSTACLES],
+    angular: [Vec3; MAX_OBSTACLES],
     n: usize,
     /// Loop time of the last update.
     at: f64,
     /// Where they are at the last [`Self::advance`], and how fast.
     now: [Shape; MAX_OBSTACLES],
     now_velocity: [Vec3; MAX_OBSTACLES],
+    now_angular: [Vec3; MAX_OBSTACLES],
 }
 
 impl MovingObstacles {
@@ -75,28 +91,33 @@ impl MovingObstacles {
         MovingObstacles {
             given: [REST; MAX_OBSTACLES],
             velocity: [Vec3::ZERO; MAX_OBSTACLES],
+            angular: [Vec3::ZERO; MAX_OBSTACLES],
             n: 0,
             at: f64::NEG_INFINITY,
             now: [REST; MAX_OBSTACLES],
             now_velocity: [Vec3::ZERO; MAX_OBSTACLES],
+            now_angular: [Vec3::ZERO; MAX_OBSTACLES],
         }
     }
 
     /// An update at loop time `t`: `shapes`, with the velocities given for
-    /// them (`None`: estimate one). Extra shapes beyond the fixed capacity
+    /// them (`None`: estimate one) and their angular velocities (zero
+    /// where absent: not turning). Extra shapes beyond the fixed capacity
     /// are ignored (the host refuses them first).
-    pub fn update(&mut self, shapes: &[Shape], given: &[Option<Vec3>], t: f64) {
+    pub fn update(&mut self, shapes: &[Shape], given: &[Option<Vec3>], angular: &[Vec3], t: f64) {
         let n = shapes.len().min(MAX_OBSTACLES);
         let gap = t - self.at;
         for i in 0..n {
             let s = shapes[i];
+            let w = angular.get(i).copied().unwrap_or(Vec3::ZERO);
             self.velocity[i] = match given.get(i).copied().flatten() {
                 Some(v) => v,
-                None if i < self.n && same_body(&self.given[i], &s) => {
+                None if i < self.n && same_body(&self.given[i], &s, w != Vec3::ZERO) => {
                     if gap < MIN_GAP {
                         self.velocity[i]
                     } else if gap <= ESTIMATE_GAP {
-                        let raw = (reference(&s) - reference(&self.given[i])).scale(1.0 / gap);
+                        let raw = (reference_point(&s) - reference_point(&self.given[i]))
+                            .scale(1.0 / gap);
                         let v = self.velocity[i];
                         capped(v + (raw - v).scale((gap / SMOOTHING).min(1.0)))
                     } else {
@@ -105,6 +126,7 @@ impl MovingObstacles {
                 }
                 None => Vec3::ZERO,
             };
+            self.angular[i] = w;
             self.given[i] = s;
         }
         self.n = n;
@@ -112,20 +134,22 @@ impl MovingObstacles {
         self.advance(t);
     }
 
-    /// Whether any obstacle moves (so that [`Self::advance`] is worth a
-    /// cycle).
+    /// Whether any obstacle moves or turns (so that [`Self::advance`] is
+    /// worth a cycle).
     pub fn moving(&self) -> bool {
-        self.velocity[..self.n].iter().any(|v| *v != Vec3::ZERO)
+        let n = self.n;
+        (self.velocity[..n].iter().chain(&self.angular[..n])).any(|v| *v != Vec3::ZERO)
     }
 
-    /// Moves the obstacles to loop time `t`.
+    /// Moves and turns the obstacles to loop time `t`.
     pub fn advance(&mut self, t: f64) {
         let elapsed = (t - self.at).clamp(0.0, EXTRAPOLATION);
         let still = t - self.at > EXTRAPOLATION;
         for i in 0..self.n {
-            let v = self.velocity[i];
-            self.now[i] = translated(&self.given[i], v.scale(elapsed));
+            let (v, w) = (self.velocity[i], self.angular[i]);
+            self.now[i] = moved(&self.given[i], v.scale(elapsed), w.scale(elapsed));
             self.now_velocity[i] = if still { Vec3::ZERO } else { v };
+            self.now_angular[i] = if still { Vec3::ZERO } else { w };
         }
     }
 
@@ -134,26 +158,38 @@ impl MovingObstacles {
         &self.now[..self.n]
     }
 
-    /// Their velocities.
+    /// Their velocities (their reference points').
     pub fn velocities(&self) -> &[Vec3] {
         &self.now_velocity[..self.n]
     }
-}
 
-/// A shape's reference point: a sphere's or box's centre, a capsule's
-/// midpoint.
-fn reference(s: &Shape) -> Vec3 {
-    match *s {
-        Shape::Sphere { center, .. } | Shape::Box { center, .. } => center,
-        Shape::Capsule { a, b, .. } => (a + b).scale(0.5),
+    /// Their angular velocities about their reference points.
+    pub fn angular_velocities(&self) -> &[Vec3] {
+        &self.now_angular[..self.n]
     }
 }
 
-/// Whether `b` is `a` moved without turning: same kind, size and
-/// orientation.
-fn same_body(a: &Shape, b: &Shape) -> bool {
+/// How far apart (m) a capsule's lengths may be and still be one body's:
+/// a sender that turns a capsule's ends rounds their distance.
+const SAME_LENGTH: f64 = 1e-9;
+
+/// Whether `b` is `a` moved: same kind and size, and unless `turning`
+/// (the update explains a turn), the same orientation.
+fn same_body(a: &Shape, b: &Shape, turning: bool) -> bool {
     match (*a, *b) {
         (Shape::Sphere { radius: r, .. }, Shape::Sphere { radius: s, .. }) => r == s,
+        (
+            Shape::Capsule {
+                a: a0,
+                b: b0,
+                radius: r,
+            },
+            Shape::Capsule {
+                a: a1,
+                b: b1,
+                radius: s,
+            },
+        ) if turning => r == s && ((b0 - a0).norm() - (b1 - a1).norm()).abs() <= SAME_LENGTH,
         (
             Shape::Capsule {
                 a: a0,
@@ -177,38 +213,15 @@ fn same_body(a: &Shape, b: &Shape) -> bool {
                 half_extents: k,
                 ..
             },
-        ) => q == p && h == k,
+        ) => (turning || q == p) && h == k,
         _ => false,
-    }
-}
-
-/// `s` moved by `d`.
-fn translated(s: &Shape, d: Vec3) -> Shape {
-    match *s {
-        Shape::Sphere { center, radius } => Shape::Sphere {
-            center: center + d,
-            radius,
-        },
-        Shape::Capsule { a, b, radius } => Shape::Capsule {
-            a: a + d,
-            b: b + d,
-            radius,
-        },
-        Shape::Box {
-            center,
-            rotation,
-            half_extents,
-        } => Shape::Box {
-            center: center + d,
-            rotation,
-            half_extents,
-        },
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use strata_model::spatial::Mat3;
 
     fn sphere(x: f64, y: f64, z: f64) -> Shape {
         Shape::Sphere {
@@ -218,13 +231,13 @@ mod tests {
     }
 
     fn center(s: &Shape) -> Vec3 {
-        reference(s)
+        reference_point(s)
     }
 
     #[test]
     fn an_obstacle_without_velocity_moves_at_the_rate_of_its_updates() {
         let mut w = MovingObstacles::new();
-        w.update(&[sphere(0.5, -0.6, 1.0)], &[None], 1.0);
+        w.update(&[sphere(0.5, -0.6, 1.0)], &[None], &[], 1.0);
         assert!(!w.moving(), "one update gives no velocity");
         // Updates of a steady 0.3 m/s every 20 ms: the estimate converges
         // on it; between updates the sphere moves on, so that the next
@@ -235,7 +248,7 @@ mod tests {
             w.advance(t);
             let predicted = center(&w.shapes()[0]);
             let y = -0.6 + 0.3 * 0.02 * f64::from(k);
-            w.update(&[sphere(0.5, y, 1.0)], &[None], t);
+            w.update(&[sphere(0.5, y, 1.0)], &[None], &[], t);
             jump = (center(&w.shapes()[0]) - predicted).norm();
         }
         let v = w.velocities()[0];
@@ -247,7 +260,7 @@ mod tests {
     fn a_given_velocity_is_used_as_given_and_moving_stops_after_the_extrapolation_time() {
         let mut w = MovingObstacles::new();
         let v = Vec3::new(0.0, 0.3, 0.0);
-        w.update(&[sphere(0.5, -0.6, 1.0)], &[Some(v)], 2.0);
+        w.update(&[sphere(0.5, -0.6, 1.0)], &[Some(v)], &[], 2.0);
         assert_eq!(w.velocities(), &[v]);
         w.advance(2.1);
         assert!((center(&w.shapes()[0]) - Vec3::new(0.5, -0.57, 1.0)).norm() < 1e-12);
@@ -260,19 +273,114 @@ mod tests {
     #[test]
     fn another_body_or_a_long_gap_gives_no_estimate() {
         let mut w = MovingObstacles::new();
-        w.update(&[sphere(0.5, -0.6, 1.0)], &[None], 1.0);
+        w.update(&[sphere(0.5, -0.6, 1.0)], &[None], &[], 1.0);
         let bigger = Shape::Sphere {
             center: Vec3::new(0.5, -0.5, 1.0),
             radius: 0.1,
         };
-        w.update(&[bigger], &[None], 1.02);
+        w.update(&[bigger], &[None], &[], 1.02);
         assert!(!w.moving());
-        w.update(&[sphere(0.5, -0.6, 1.0)], &[None], 1.04);
+        w.update(&[sphere(0.5, -0.6, 1.0)], &[None], &[], 1.04);
         w.update(
             &[sphere(0.5, -0.5, 1.0)],
             &[None],
+            &[],
             1.04 + ESTIMATE_GAP + 0.01,
         );
         assert!(!w.moving());
+    }
+
+    fn bar(center: Vec3, rotation: Mat3) -> Shape {
+        Shape::Box {
+            center,
+            rotation,
+            half_extents: Vec3::new(0.3, 0.01, 0.02),
+        }
+    }
+
+    fn rod(center: Vec3, half: Vec3) -> Shape {
+        Shape::Capsule {
+            a: center - half,
+            b: center + half,
+            radius: 0.02,
+        }
+    }
+
+    #[test]
+    fn a_given_angular_velocity_turns_boxes_and_capsules_about_their_reference_points_until_the_extrapolation_time()
+     {
+        let mut w = MovingObstacles::new();
+        let (c, r0, half) = (
+            Vec3::new(0.5, -0.4, 1.0),
+            Mat3::exp(&Vec3::new(0.0, 0.0, 0.3)),
+            Vec3::new(0.2, 0.0, 0.0),
+        );
+        let spin = Vec3::new(0.0, 0.0, 2.0);
+        let v = Vec3::new(0.0, 0.1, 0.0);
+        w.update(
+            &[bar(c, r0), rod(c, half), sphere(0.5, -0.4, 1.0)],
+            &[Some(v), Some(Vec3::ZERO), None],
+            &[spin, spin, spin],
+            2.0,
+        );
+        assert!(w.moving());
+        assert_eq!(w.angular_velocities(), &[spin; 3]);
+        w.advance(2.1);
+        let turn = Mat3::exp(&spin.scale(0.1));
+        match w.shapes()[0] {
+            Shape::Box {
+                center, rotation, ..
+            } => {
+                assert!((center - (c + v.scale(0.1))).norm() < 1e-12);
+                let expect = turn.mul_mat(&r0);
+                let d = (rotation.0.iter().flatten().zip(expect.0.iter().flatten()))
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0, f64::max);
+                assert!(d < 1e-12, "{rotation:?}");
+            }
+            s => panic!("{s:?}"),
+        }
+        match w.shapes()[1] {
+            Shape::Capsule { a, b, .. } => {
+                assert!(
+                    ((a + b).scale(0.5) - c).norm() < 1e-12,
+                    "about its midpoint"
+                );
+                assert!((b - c - turn.mul_vec(&half)).norm() < 1e-12);
+            }
+            s => panic!("{s:?}"),
+        }
+        assert_eq!(
+            w.shapes()[2],
+            sphere(0.5, -0.4, 1.0),
+            "a sphere only translates"
+        );
+        w.advance(3.0);
+        let held = Mat3::exp(&spin.scale(EXTRAPOLATION)).mul_vec(&half);
+        match w.shapes()[1] {
+            Shape::Capsule { b, .. } => assert!((b - c - held).norm() < 1e-12),
+            s => panic!("{s:?}"),
+        }
+        assert_eq!(w.angular_velocities(), &[Vec3::ZERO; 3]);
+    }
+
+    /// A capsule that turns as it moves: with its angular velocity given,
+    /// its midpoint's velocity is still estimated; without, the turned
+    /// capsule is taken for another body and stands.
+    #[test]
+    fn a_turning_obstacle_gets_a_velocity_estimate_only_with_its_angular_velocity() {
+        for (turning, expect) in [(true, Vec3::new(0.0, 0.3, 0.0)), (false, Vec3::ZERO)] {
+            let mut w = MovingObstacles::new();
+            let spin = Vec3::new(0.0, 0.0, 1.0);
+            let given = if turning { spin } else { Vec3::ZERO };
+            for k in 0..=40 {
+                let t = 0.02 * f64::from(k);
+                let c = Vec3::new(0.5, -0.6 + 0.3 * t, 1.0);
+                let half = Mat3::exp(&spin.scale(t)).mul_vec(&Vec3::new(0.2, 0.0, 0.0));
+                w.update(&[rod(c, half)], &[None], &[given], t);
+            }
+            let v = w.velocities()[0];
+            assert!((v - expect).norm() < 1e-3, "turning {turning}: {v:?}");
+        }
     }
 }

@@ -637,19 +637,27 @@ impl RtLoop {
                 Input::Obstacles {
                     shapes,
                     velocities,
+                    angular_velocities,
                     n,
                     seq,
                 } => {
-                    self.world.update(&shapes[..n], &velocities[..n], now);
+                    self.world.update(
+                        &shapes[..n],
+                        &velocities[..n],
+                        &angular_velocities[..n],
+                        now,
+                    );
                     self.place_world();
                     self.consumed_seq(seq);
                     None
                 }
                 Input::Behaviour(mut built) => {
                     let current = &self.hierarchies.current().controller;
-                    let _ = built
-                        .controller
-                        .set_obstacles(current.obstacles(), current.obstacle_velocities());
+                    let _ = built.controller.set_moving_obstacles(
+                        current.obstacles(),
+                        current.obstacle_velocities(),
+                        current.obstacle_angular_velocities(),
+                    );
                     self.consumed_seq(built.seq);
                     self.hierarchies.switch_to(built).map(Back::Behaviour)
                 }
@@ -735,23 +743,25 @@ impl RtLoop {
     /// Sets the world obstacles before the first cycle (a behaviour's own:
     /// fixed).
     pub(crate) fn init_obstacles(&mut self, shapes: &[Shape]) {
-        self.world
-            .update(shapes, &[Some(Vec3::ZERO); MAX_OBSTACLES], self.loop_time);
+        self.world.update(
+            shapes,
+            &[Some(Vec3::ZERO); MAX_OBSTACLES],
+            &[],
+            self.loop_time,
+        );
         self.place_world();
     }
 
-    /// The world obstacles where they are now, moving at their velocities
-    /// (the constraint's distance rate), into both hierarchies and the
-    /// in-process simulator.
+    /// The world obstacles where they are now, moving and turning at their
+    /// velocities (the constraint's distance rate), into both hierarchies
+    /// and the in-process simulator.
     fn place_world(&mut self) {
-        let (shapes, velocities) = (self.world.shapes(), self.world.velocities());
-        set_world(
-            &mut self.hierarchies.current_mut().controller,
-            shapes,
-            velocities,
-        );
+        let w = &self.world;
+        let motion = (w.shapes(), w.velocities(), w.angular_velocities());
+        let (shapes, velocities, angular) = motion;
+        set_world(&mut self.hierarchies.current_mut().controller, motion);
         if let Some(next) = self.hierarchies.next_mut() {
-            set_world(&mut next.controller, shapes, velocities);
+            set_world(&mut next.controller, motion);
         }
         if let Robot::Sim { sim, .. } = &mut self.robot {
             for i in 0..MAX_OBSTACLES.max(self.obstacles_applied) {
@@ -760,6 +770,7 @@ impl RtLoop {
                         Some(s) => {
                             place(o, s);
                             o.linear_velocity = velocities[i].0;
+                            o.angular_velocity = angular[i].0;
                         }
                         None => park(o),
                     }
@@ -1140,11 +1151,19 @@ impl RtLoop {
     }
 }
 
-/// Sets a controller's world obstacles; at rest if it refuses their
-/// velocities (an estimate beyond a small robot's velocity bound), and
-/// left as they were if it refuses the shapes.
-fn set_world(controller: &mut strata_control::Controller, shapes: &[Shape], velocities: &[Vec3]) {
-    if controller.set_obstacles(shapes, velocities).is_err() {
+/// Sets a controller's world obstacles `(shapes, velocities, angular
+/// velocities)`; at rest if it refuses their velocities (an estimate
+/// beyond a small robot's velocity bound: given ones were checked by the
+/// host against the same bounds), and left as they were if it refuses the
+/// shapes.
+fn set_world(
+    controller: &mut strata_control::Controller,
+    (shapes, velocities, angular): (&[Shape], &[Vec3], &[Vec3]),
+) {
+    if controller
+        .set_moving_obstacles(shapes, velocities, angular)
+        .is_err()
+    {
         let _ = controller.set_obstacles(shapes, &[]);
     }
 }
