@@ -283,6 +283,9 @@ def build_mjcf(urdf, collision, naive, timestep, tune):
         body_lines.append(f'{pad}<body name="{link_name}" pos="{fmt(pos)}" quat="{fmt(quat)}">')
         if joint is None:
             body_lines.append(f'{pad}  <freejoint name="root"/>')
+            # The IMU (`--hardware-like`): at the base link's origin, in its
+            # axes, as the robot protocol's `imu` is defined.
+            body_lines.append(f'{pad}  <site name="imu" pos="0 0 0" quat="1 0 0 0"/>')
         elif joint.get("type") in ("revolute", "continuous", "prismatic"):
             name = joint.get("name")
             axis = floats(joint.find("axis").get("xyz") if joint.find("axis") is not None else "1 0 0")
@@ -347,6 +350,10 @@ def build_mjcf(urdf, collision, naive, timestep, tune):
             "  <actuator>",
             *motors,
             "  </actuator>",
+            "  <sensor>",
+            '    <gyro name="imu_gyro" site="imu"/>',
+            '    <accelerometer name="imu_accelerometer" site="imu"/>',
+            "  </sensor>",
             "</mujoco>",
         ]
     )
@@ -382,6 +389,10 @@ class Plant:
                 if m.geom_bodyid[g] == body and m.geom_contype[g]:
                     self.geom_sole[g] = k
         self.tau = np.zeros(len(self.joints))
+        self.gyro = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "imu_gyro")]
+        self.accelerometer = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "imu_accelerometer")]
+        hand = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "r_wrist")
+        self.hand = hand if hand >= 0 else None
 
     def stand(self):
         """The collision model's standing posture, soles on the floor."""
@@ -412,6 +423,44 @@ class Plant:
         v_lin = rot.T @ d.qvel[0:3]
         v = [*v_lin, *d.qvel[3:6], *d.qvel[self.vadr]]
         return d.time, q, v, self.sole_wrenches()
+
+    def read_hardware(self, noise):
+        """(stamp, q, v, imu, contact_forces) as hardware measures them
+        (`--hardware-like`): the joints alone, the IMU at the base link's
+        origin in its axes (MuJoCo's gyro and accelerometer), each sole's
+        wrench in the sole link's own axes; never the base.
+
+        `mj_step` leaves the sensors of the state it started from (one step
+        old): `mj_forward` evaluates them, and the contacts, at the state
+        published, with the torques applied over the last step (what an
+        accelerometer feels while the last command is still applied)."""
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)
+        gyro = d.sensordata[self.gyro:self.gyro + 3].copy()
+        accel = d.sensordata[self.accelerometer:self.accelerometer + 3].copy()
+        q = d.qpos[self.qadr].copy()
+        v = d.qvel[self.vadr].copy()
+        wrenches = []
+        for (name, body, _), w in zip(self.soles, self.sole_wrenches()):
+            # A force-torque sensor fixed to the sole: the world wrench (at
+            # the sole centre) in the sole link's axes.
+            rot = d.xmat[body].reshape(3, 3)
+            f, t = np.asarray(w["wrench"][:3]), np.asarray(w["wrench"][3:])
+            wrenches.append([*(rot.T @ f), *(rot.T @ t)])
+        noise.corrupt(q, gyro, accel, wrenches)
+        imu = {"angular_velocity": list(gyro), "linear_acceleration": list(accel)}
+        forces = [{"name": s[0], "wrench": list(w), "axes": "sensor"} for s, w in zip(self.soles, wrenches)]
+        return d.time, list(q), (list(v) if noise.rates else []), imu, forces
+
+    def truth(self):
+        """Ground truth at the current state: [t, base position (3),
+        quaternion x y z w (4), base linear velocity in the base frame (3),
+        base angular velocity (3), right hand `r_wrist` position (3)]."""
+        d = self.data
+        w, x, y, z = d.qpos[3:7]
+        rot = d.xmat[self.root].reshape(3, 3)
+        hand = d.xpos[self.hand] if self.hand is not None else np.zeros(3)
+        return [d.time, *d.qpos[0:3], x, y, z, w, *(rot.T @ d.qvel[0:3]), *d.qvel[3:6], *hand]
 
     def sole_wrenches(self):
         """Per sole: the floor's wrench on the robot, world axes, at the sole centre."""
@@ -448,6 +497,34 @@ class Plant:
     def sole_positions(self):
         d = self.data
         return [d.xpos[b] + d.xmat[b].reshape(3, 3) @ c for _, b, c in self.soles]
+
+
+class Noise:
+    """Seeded sensor errors for `--hardware-like` (all zero by default):
+    white noise on the gyro, accelerometer, encoders and sole forces, a
+    constant gyro bias of a seeded random direction; `rates` False sends
+    no joint rates (the controller differences the positions)."""
+
+    def __init__(self, args):
+        self.rng = np.random.default_rng(args.seed)
+        self.gyro, self.accel = args.gyro_noise, args.accel_noise
+        self.encoder, self.force = args.encoder_noise, args.force_noise
+        direction = self.rng.normal(size=3)
+        self.bias = args.gyro_bias * direction / np.linalg.norm(direction)
+        self.rates = not args.no_joint_rates
+
+    def corrupt(self, q, gyro, accel, wrenches):
+        r = self.rng
+        gyro += self.bias
+        if self.gyro:
+            gyro += r.normal(0.0, self.gyro, 3)
+        if self.accel:
+            accel += r.normal(0.0, self.accel, 3)
+        if self.encoder:
+            q += r.normal(0.0, self.encoder, q.shape)
+        if self.force:
+            for w in wrenches:
+                w[:3] = list(np.asarray(w[:3]) + r.normal(0.0, self.force, 3))
 
 
 class Hold:
@@ -596,6 +673,18 @@ def main():
     parser.add_argument("--connect", action="append", default=None, help="Zenoh endpoint (default tcp/127.0.0.1:7447)")
     parser.add_argument("--report", default=None, help="write the run's figures (JSON) to this file")
     parser.add_argument("--print-mjcf", action="store_true")
+    parser.add_argument("--hardware-like", action="store_true",
+                        help="publish what hardware measures (joints, base IMU, sole wrenches in the soles' axes), "
+                             "never the base: for strata controller --estimate-base")
+    parser.add_argument("--truth", default=None,
+                        help="write MuJoCo's base (and right hand) at every published stamp to this file (JSON)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the sensor errors (--hardware-like)")
+    parser.add_argument("--gyro-noise", type=float, default=0.0, help="gyro white noise (rad/s, std per axis)")
+    parser.add_argument("--gyro-bias", type=float, default=0.0, help="constant gyro bias (rad/s, seeded direction)")
+    parser.add_argument("--accel-noise", type=float, default=0.0, help="accelerometer white noise (m/s^2, std)")
+    parser.add_argument("--encoder-noise", type=float, default=0.0, help="joint position white noise (rad, std)")
+    parser.add_argument("--force-noise", type=float, default=0.0, help="sole force white noise (N, std per axis)")
+    parser.add_argument("--no-joint-rates", action="store_true", help="send no joint rates (--hardware-like)")
     args = parser.parse_args()
     robot_dir = args.robot_dir or os.path.join(here, "..", "robots", args.robot)
 
@@ -635,9 +724,19 @@ def main():
     wall_first = wall0
     delayed = collections.deque(maxlen=args.delay_steps + 1)
 
+    noise = Noise(args)
+    truth = [] if args.truth else None
+
     def publish():
-        stamp, q, v, wrenches = plant.read()
-        msg = {"stamp": stamp, "q": q, "v": v, "contact_forces": wrenches, "dof_names": plant.dof_names}
+        if args.hardware_like:
+            stamp, q, v, imu, wrenches = plant.read_hardware(noise)
+            msg = {"stamp": stamp, "q": q, "v": v, "imu": imu, "contact_forces": wrenches,
+                   "dof_names": plant.dof_names}
+        else:
+            stamp, q, v, wrenches = plant.read()
+            msg = {"stamp": stamp, "q": q, "v": v, "contact_forces": wrenches, "dof_names": plant.dof_names}
+        if truth is not None:
+            truth.append(plant.truth())
         publisher.put(json.dumps(msg))
         return stamp
 
@@ -751,7 +850,12 @@ def main():
         "fell": stats.pop("fell", False),
         **stats,
     }
+    report["hardware_like"] = args.hardware_like
     print(json.dumps(report))
+    if truth is not None:
+        with open(args.truth, "w") as f:
+            json.dump({"columns": ["t", "x", "y", "z", "qx", "qy", "qz", "qw", "vx", "vy", "vz",
+                                   "wx", "wy", "wz", "hand_x", "hand_y", "hand_z"], "rows": truth}, f)
     if args.report:
         with open(args.report, "w") as f:
             json.dump(report, f, indent=1)

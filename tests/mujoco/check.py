@@ -5,6 +5,19 @@ and prints the run's figures as one JSON line (tests/mujoco.rs reads it).
     check.py --strata target/release/strata --case stand --seconds 30
     check.py --strata target/release/strata --case reach
     check.py --strata target/release/strata --case push
+    check.py --strata target/release/strata --case stand --estimate-base
+
+`--estimate-base`: the controller estimates the base (`strata controller
+--estimate-base`) from the driver's hardware-shaped states (`mujoco_driver.py
+--hardware-like`: joints, the base IMU, the soles' wrenches in their own
+axes), and the estimate (`estimate` of `strata/<robot>/telemetry`, about ten
+a second of wall time) is compared with MuJoCo's base at the same stamp (the
+driver's `--truth` file): `estimation` in the figures, over the samples
+under control (orientation error RMS and max in degrees, height error max,
+horizontal position error max and last, base linear velocity error RMS and
+max, in the base frame). For `reach`, the hand's error is also measured in
+MuJoCo (`reach_true_max_error`: MuJoCo's `r_wrist` against the target, which
+the controller set in its estimated world).
 
 Cases: `stand` (the `stand` behaviour, standing still), `reach` (the `reach`
 behaviour and the three targets of examples/teleop.py, each held `--hold`
@@ -63,6 +76,71 @@ def wait(what, predicate, timeout):
         time.sleep(0.01)
 
 
+class Truth:
+    """MuJoCo's state at each stamp the driver published (`--truth`)."""
+
+    def __init__(self, table):
+        self.rows = {row[0]: row for row in table["rows"]}
+
+    def at(self, stamp):
+        # The stamps are the same floats on both sides (JSON round-trips
+        # them exactly); a nearest match within a microsecond otherwise.
+        row = self.rows.get(stamp)
+        if row is None:
+            near = min(self.rows, key=lambda t: abs(t - stamp))
+            row = self.rows[near] if abs(near - stamp) < 1e-6 else None
+        return row
+
+
+def quat_angle(a, b):
+    """The angle (rad) between two unit quaternions (x y z w)."""
+    dot = abs(sum(x * y for x, y in zip(a, b)))
+    return 2.0 * math.acos(min(1.0, dot))
+
+
+def estimation_errors(estimates, truth, start, push_at):
+    """The estimate against MuJoCo's base, over the samples from `start`
+    (robot time: the first command); the window of a second from the push
+    separately."""
+    rows = []
+    for e in estimates:
+        if e["stamp"] < start - 1e-9:
+            continue
+        row = truth.at(e["stamp"])
+        if row is None:
+            continue
+        p, quat, v = e["base_pose"][:3], e["base_pose"][3:7], e["base_twist"][:3]
+        rows.append({
+            "t": e["stamp"] - start,
+            "orientation": math.degrees(quat_angle(quat, row[4:8])),
+            "height": p[2] - row[3],
+            "horizontal": math.hypot(p[0] - row[1], p[1] - row[2]),
+            "velocity": math.dist(v, row[8:11]),
+            "velocity_std": e.get("linear_velocity_std"),
+        })
+
+    def summary(rs):
+        if not rs:
+            return {"samples": 0}
+        rms = lambda k: math.sqrt(sum(r[k] ** 2 for r in rs) / len(rs))
+        return {
+            "samples": len(rs),
+            "orientation_rms_deg": rms("orientation"),
+            "orientation_max_deg": max(r["orientation"] for r in rs),
+            "height_max_abs_m": max(abs(r["height"]) for r in rs),
+            "height_last_m": rs[-1]["height"],
+            "horizontal_max_m": max(r["horizontal"] for r in rs),
+            "horizontal_last_m": rs[-1]["horizontal"],
+            "velocity_rms_m_s": rms("velocity"),
+            "velocity_max_m_s": max(r["velocity"] for r in rs),
+        }
+
+    out = {"estimates_received": len(estimates), **summary(rows)}
+    if push_at is not None:
+        out["push_window"] = summary([r for r in rows if push_at <= r["t"] < push_at + 1.0])
+    return out
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--strata", required=True, help="the strata executable")
@@ -74,6 +152,8 @@ def main():
     parser.add_argument("--timeout", type=float, default=600.0, help="wall seconds for the whole run")
     parser.add_argument("--push-scale", type=float, default=1.0, help="the push times this (margin probes)")
     parser.add_argument("--driver-arg", action="append", default=[], help="passed on to the driver")
+    parser.add_argument("--estimate-base", action="store_true",
+                        help="hardware-shaped states, the base estimated by the controller, compared with MuJoCo's")
     args = parser.parse_args()
 
     behaviour = "reach" if args.case == "reach" else "stand"
@@ -88,11 +168,14 @@ def main():
     controller_log = open(os.path.join(logs, "controller.log"), "w")
     controller = subprocess.Popen(
         [args.strata, "controller", "--robot", robot, "--robots", os.path.join(REPO, "robots"),
-         "--backend", "external", "--behaviour", behaviour, "--zenoh-listen", endpoint],
+         "--backend", "external", "--behaviour", behaviour, "--zenoh-listen", endpoint,
+         *(["--estimate-base"] if args.estimate_base else [])],
         stdout=controller_log, stderr=subprocess.STDOUT,
     )
     driver = None
-    result = {"case": args.case, "pace": args.pace, "model": args.model, "seconds": seconds, "logs": logs}
+    result = {"case": args.case, "pace": args.pace, "model": args.model, "seconds": seconds, "logs": logs,
+              "estimate_base": args.estimate_base}
+    truth_file = os.path.join(logs, "truth.json")
     try:
         with session(endpoint) as s:
             alive = threading.Event()
@@ -109,11 +192,21 @@ def main():
                                  lambda smp: hand.update(json.loads(smp.payload.to_bytes())))
             s.declare_subscriber(f"strata/{robot}/events",
                                  lambda smp: events.append(json.loads(smp.payload.to_bytes())))
+            estimates = []
+
+            def on_telemetry(smp):
+                e = json.loads(smp.payload.to_bytes()).get("estimate")
+                if e is not None:
+                    estimates.append(e)
+
+            s.declare_subscriber(f"strata/{robot}/telemetry", on_telemetry)
             report = os.path.join(logs, "driver.json")
             cmd = [sys.executable, os.path.join(REPO, "examples", "mujoco_driver.py"), "--robot", robot,
                    "--connect", endpoint, "--pace", args.pace, "--model", args.model,
                    "--seconds", str(seconds), "--report", report, "--first-command-timeout", "60",
                    *args.driver_arg]
+            if args.estimate_base:
+                cmd += ["--hardware-like", "--truth", truth_file]
             if args.case == "push":
                 cmd += ["--push", f"{PUSH_AT}:{args.push_scale * PUSH_FRACTION * MASS * 9.81}:{PUSH_DURATION}:WAIST_R_S"]
             driver_log = open(os.path.join(logs, "driver.log"), "w")
@@ -145,6 +238,16 @@ def main():
             with open(report) as f:
                 result["driver"] = json.load(f)
             result["events"] = [e for e in events if e.get("type") != "telemetry"][:20]
+            if args.estimate_base:
+                with open(truth_file) as f:
+                    truth = Truth(json.load(f))
+                start = result["driver"].get("first_command_time") or 0.0
+                result["estimation"] = estimation_errors(estimates, truth, start, result["driver"].get("push_at"))
+                if args.case == "reach":
+                    for e in result["reach"]:
+                        row = truth.at(e["stamp"])
+                        e["true_error"] = math.dist(row[14:17], e["target"]) if row else None
+                    result["reach_true_max_error"] = max(e["true_error"] for e in result["reach"])
     finally:
         for p in (driver, controller):
             if p is not None and p.poll() is None:
