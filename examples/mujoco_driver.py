@@ -447,7 +447,7 @@ class Plant:
             rot = d.xmat[body].reshape(3, 3)
             f, t = np.asarray(w["wrench"][:3]), np.asarray(w["wrench"][3:])
             wrenches.append([*(rot.T @ f), *(rot.T @ t)])
-        noise.corrupt(q, gyro, accel, wrenches)
+        noise.corrupt(q, v, gyro, accel, wrenches)
         imu = {"angular_velocity": list(gyro), "linear_acceleration": list(accel)}
         forces = [{"name": s[0], "wrench": list(w), "axes": "sensor"} for s, w in zip(self.soles, wrenches)]
         return d.time, list(q), (list(v) if noise.rates else []), imu, forces
@@ -501,7 +501,8 @@ class Plant:
 
 class Noise:
     """Seeded sensor errors for `--hardware-like` (all zero by default):
-    white noise on the gyro, accelerometer, encoders and sole forces, a
+    white noise on the gyro, accelerometer, encoders, joint rates and sole
+    forces, a
     constant gyro bias of a seeded random direction; `rates` False sends
     no joint rates (the controller differences the positions)."""
 
@@ -509,11 +510,12 @@ class Noise:
         self.rng = np.random.default_rng(args.seed)
         self.gyro, self.accel = args.gyro_noise, args.accel_noise
         self.encoder, self.force = args.encoder_noise, args.force_noise
+        self.rate = args.rate_noise
         direction = self.rng.normal(size=3)
         self.bias = args.gyro_bias * direction / np.linalg.norm(direction)
         self.rates = not args.no_joint_rates
 
-    def corrupt(self, q, gyro, accel, wrenches):
+    def corrupt(self, q, v, gyro, accel, wrenches):
         r = self.rng
         gyro += self.bias
         if self.gyro:
@@ -522,6 +524,8 @@ class Noise:
             accel += r.normal(0.0, self.accel, 3)
         if self.encoder:
             q += r.normal(0.0, self.encoder, q.shape)
+        if self.rate:
+            v += r.normal(0.0, self.rate, v.shape)
         if self.force:
             for w in wrenches:
                 w[:3] = list(np.asarray(w[:3]) + r.normal(0.0, self.force, 3))
@@ -683,6 +687,7 @@ def main():
     parser.add_argument("--gyro-bias", type=float, default=0.0, help="constant gyro bias (rad/s, seeded direction)")
     parser.add_argument("--accel-noise", type=float, default=0.0, help="accelerometer white noise (m/s^2, std)")
     parser.add_argument("--encoder-noise", type=float, default=0.0, help="joint position white noise (rad, std)")
+    parser.add_argument("--rate-noise", type=float, default=0.0, help="joint rate white noise (rad/s, std)")
     parser.add_argument("--force-noise", type=float, default=0.0, help="sole force white noise (N, std per axis)")
     parser.add_argument("--no-joint-rates", action="store_true", help="send no joint rates (--hardware-like)")
     args = parser.parse_args()

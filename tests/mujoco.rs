@@ -10,6 +10,13 @@
 //! build on a loaded machine sees the plant a release build sees in real
 //! time, and nothing here depends on the wall clock.
 //!
+//! Then the same three with the base estimated (issue 18, item 5, "then
+//! estimated"): the driver publishes hardware-shaped states
+//! (`--hardware-like`: joints, MuJoCo's gyro and accelerometer at the base
+//! link's origin, the soles' wrenches in their own axes), the controller
+//! runs with `--estimate-base`, and its estimate (telemetry) is compared
+//! with MuJoCo's base at the same stamps.
+//!
 //! Needs Python with the pinned `mujoco` and `eclipse-zenoh`
 //! (`examples/requirements-mujoco.txt`) in the venv `.ci/run` installs
 //! (`$STRATA_MUJOCO_VENV`, default `~/.cache/strata/venv-mujoco`); without
@@ -101,6 +108,50 @@ fn jvrc1_in_mujoco_stands_reaches_and_survives_the_push() {
     assert!(figure(&reach, "max_foot_slip") < 1e-3, "{reach}");
 
     let push = check(&python, "push", &[]);
+    assert!(figure(&push, "push_at") > 0.0, "no push: {push}");
+    assert!(figure(&push, "com_offset") < 5e-3, "not recovered: {push}");
+    assert!(figure(&push, "max_foot_slip") < 5e-3, "{push}");
+}
+
+fn estimation(v: &Value, name: &str) -> f64 {
+    v["estimation"][name]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no estimation.{name} in {v}"))
+}
+
+/// The estimate against MuJoCo's base: the issue's bounds (orientation
+/// 0.5 degree RMS, height 5 mm, velocity 2 cm/s RMS).
+fn assert_estimated_well(v: &Value) {
+    assert!(estimation(v, "samples") >= 3.0, "too few estimates compared: {v}");
+    assert!(estimation(v, "orientation_rms_deg") < 0.5, "{v}");
+    assert!(estimation(v, "height_max_abs_m") < 5e-3, "{v}");
+    assert!(estimation(v, "velocity_rms_m_s") < 0.02, "{v}");
+}
+
+/// The short versions again, the base estimated by the controller from
+/// MuJoCo's own sensors: standing 3 s, the reach sequence (the hand
+/// measured in MuJoCo), the push.
+#[test]
+fn jvrc1_in_mujoco_with_the_base_estimated() {
+    let Some(python) = python() else {
+        return;
+    };
+    let est = ["--estimate-base"];
+
+    let stand = check(&python, "stand", &["--seconds", "3", est[0]]);
+    assert_estimated_well(&stand);
+    assert!(figure(&stand, "max_foot_slip") < 1e-3, "{stand}");
+    assert!(figure(&stand, "base_drift") < 5e-3, "{stand}");
+
+    let reach = check(&python, "reach", &["--hold", "1.5", est[0]]);
+    assert_estimated_well(&reach);
+    let error = reach["reach_true_max_error"]
+        .as_f64()
+        .expect("reach_true_max_error");
+    assert!(error < 0.01, "the hand is {error} m from a target in MuJoCo: {reach}");
+
+    let push = check(&python, "push", &est);
+    assert_estimated_well(&push);
     assert!(figure(&push, "push_at") > 0.0, "no push: {push}");
     assert!(figure(&push, "com_offset") < 5e-3, "not recovered: {push}");
     assert!(figure(&push, "max_foot_slip") < 5e-3, "{push}");

@@ -15,9 +15,10 @@ a second of wall time) is compared with MuJoCo's base at the same stamp (the
 driver's `--truth` file): `estimation` in the figures, over the samples
 under control (orientation error RMS and max in degrees, height error max,
 horizontal position error max and last, base linear velocity error RMS and
-max, in the base frame). For `reach`, the hand's error is also measured in
-MuJoCo (`reach_true_max_error`: MuJoCo's `r_wrist` against the target, which
-the controller set in its estimated world).
+max, in the base frame; each sample in the logs' `estimation.json`). For
+`reach`, the hand's error is also measured in MuJoCo
+(`reach_true_max_error`: MuJoCo's `r_wrist` against the target, which the
+controller set in its estimated world).
 
 Cases: `stand` (the `stand` behaviour, standing still), `reach` (the `reach`
 behaviour and the three targets of examples/teleop.py, each held `--hold`
@@ -98,7 +99,7 @@ def quat_angle(a, b):
     return 2.0 * math.acos(min(1.0, dot))
 
 
-def estimation_errors(estimates, truth, start, push_at):
+def estimation_errors(estimates, truth, start, push_at, save=None):
     """The estimate against MuJoCo's base, over the samples from `start`
     (robot time: the first command); the window of a second from the push
     separately."""
@@ -117,7 +118,12 @@ def estimation_errors(estimates, truth, start, push_at):
             "horizontal": math.hypot(p[0] - row[1], p[1] - row[2]),
             "velocity": math.dist(v, row[8:11]),
             "velocity_std": e.get("linear_velocity_std"),
+            "gyro_bias": e.get("gyro_bias"),
+            "tilt_residual": e.get("tilt_residual"),
         })
+    if save:
+        with open(save, "w") as f:
+            json.dump(rows, f)
 
     def summary(rs):
         if not rs:
@@ -242,7 +248,8 @@ def main():
                 with open(truth_file) as f:
                     truth = Truth(json.load(f))
                 start = result["driver"].get("first_command_time") or 0.0
-                result["estimation"] = estimation_errors(estimates, truth, start, result["driver"].get("push_at"))
+                result["estimation"] = estimation_errors(estimates, truth, start, result["driver"].get("push_at"),
+                                                         os.path.join(logs, "estimation.json"))
                 if args.case == "reach":
                     for e in result["reach"]:
                         row = truth.at(e["stamp"])
