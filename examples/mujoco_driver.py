@@ -666,6 +666,10 @@ def main():
                         help="hold when the newest command is older than this (s: wall time, and robot time for its stamp)")
     parser.add_argument("--hold-kp", type=float, default=300.0, help="hold stiffness (N m/rad), at most")
     parser.add_argument("--hold-kd", type=float, default=10.0, help="hold damping (N m s/rad), at most")
+    parser.add_argument("--hold-for", type=float, default=0.0,
+                        help="keep the hold for this many seconds of MuJoCo time, commands or not: standing still "
+                             "while the controller's base estimator converges (its gyro bias), as a robot on its "
+                             "hold before control is enabled")
     parser.add_argument("--seconds", type=float, default=None,
                         help="stop after this much MuJoCo time under control (from the first command)")
     parser.add_argument("--first-command-timeout", type=float, default=math.inf,
@@ -779,6 +783,7 @@ def main():
                 and latest[1] == "torque"
                 and time.monotonic() - latest[3] <= (args.lockstep_timeout if args.pace == "lockstep" else args.command_timeout)
                 and plant.data.time - latest[0] <= args.command_timeout
+                and plant.data.time >= args.hold_for - 0.5 * dt
             )
             if fresh:
                 hold.release()

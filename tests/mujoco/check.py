@@ -160,6 +160,9 @@ def main():
     parser.add_argument("--driver-arg", action="append", default=[], help="passed on to the driver")
     parser.add_argument("--estimate-base", action="store_true",
                         help="hardware-shaped states, the base estimated by the controller, compared with MuJoCo's")
+    parser.add_argument("--settle", type=float, default=0.0,
+                        help="robot seconds the driver holds the robot still before it applies the controller's "
+                             "torques (the estimator converging first); the figures count from the end of it")
     args = parser.parse_args()
 
     behaviour = "reach" if args.case == "reach" else "stand"
@@ -180,7 +183,7 @@ def main():
     )
     driver = None
     result = {"case": args.case, "pace": args.pace, "model": args.model, "seconds": seconds, "logs": logs,
-              "estimate_base": args.estimate_base}
+              "estimate_base": args.estimate_base, "settle": args.settle}
     truth_file = os.path.join(logs, "truth.json")
     try:
         with session(endpoint) as s:
@@ -213,6 +216,8 @@ def main():
                    *args.driver_arg]
             if args.estimate_base:
                 cmd += ["--hardware-like", "--truth", truth_file]
+            if args.settle:
+                cmd += ["--hold-for", str(args.settle)]
             if args.case == "push":
                 cmd += ["--push", f"{PUSH_AT}:{args.push_scale * PUSH_FRACTION * MASS * 9.81}:{PUSH_DURATION}:WAIST_R_S"]
             driver_log = open(os.path.join(logs, "driver.log"), "w")
@@ -222,7 +227,8 @@ def main():
                 goal = s.declare_publisher(f"strata/{robot}/primitives/right_hand/goal")
                 # Settle 1 s of robot time under control first.
                 t0 = hand.get("stamp", 0.0)
-                wait("1 s of robot time", lambda: hand["stamp"] >= t0 + 1.0 or driver.poll() is not None, args.timeout)
+                wait("1 s of robot time", lambda: hand["stamp"] >= t0 + args.settle + 1.0 or driver.poll() is not None,
+                     args.timeout)
                 start = list(hand["position"][:3])
                 errors = []
                 for dx, dy, dz in REACH_OFFSETS:
