@@ -203,8 +203,12 @@ def main():
                                  lambda smp: events.append(json.loads(smp.payload.to_bytes())))
             estimates = []
 
+            telemetry = {}
+
             def on_telemetry(smp):
-                e = json.loads(smp.payload.to_bytes()).get("estimate")
+                t = json.loads(smp.payload.to_bytes())
+                telemetry.update(t)
+                e = t.get("estimate")
                 if e is not None:
                     estimates.append(e)
 
@@ -250,6 +254,9 @@ def main():
             with open(report) as f:
                 result["driver"] = json.load(f)
             result["events"] = [e for e in events if e.get("type") != "telemetry"][:20]
+            # The controller's cycle cost (estimator included with --estimate-base).
+            result["compute"] = {k: telemetry.get(k) for k in
+                                 ("cycles", "compute_median_ns", "compute_p99_ns", "compute_max_ns", "deadline_misses")}
             if args.estimate_base:
                 with open(truth_file) as f:
                     truth = Truth(json.load(f))
