@@ -15,6 +15,17 @@ the `strata-schemas` crate docs, exactly as a hardware bridge would:
   world axes, at the sole centre, force then torque), the `dof_names`
   (which the controller checks against its model) and `stamp` = MuJoCo
   time;
+- with `--hardware-like` it publishes instead what hardware measures, never
+  the base (for `strata controller --estimate-base`): `q` and `v` of the
+  joints alone, `imu` from MuJoCo's `gyro` and `accelerometer` on a site at
+  the base link's origin in its axes (angular velocity; specific force,
+  +9.81 up at rest), and each sole's wrench in the sole link's own axes
+  (`"axes": "sensor"`: the floor's wrench on the foot at the sole centre,
+  as a force-torque sensor fixed to the foot measures it), with optional
+  seeded errors (`--encoder-noise`, `--rate-noise`, `--gyro-noise`,
+  `--gyro-bias`, `--accel-noise`, `--force-noise`, `--seed`;
+  `--no-joint-rates`); `--truth FILE` keeps MuJoCo's base (the ground
+  truth) at every stamp published;
 - it applies the torques of the newest `CommandMsg` on
   `strata/<robot>/command` (`"mode":"torque"`) until the next one;
 - it holds safely on its own: before the first command, on
@@ -35,9 +46,12 @@ Usage (the controller listens on tcp/127.0.0.1:7447 by default):
 ## Starting point for a real robot's bridge
 
 Replace three functions and keep the rest (argument parsing, the Zenoh
-session, the message shapes, the hold and its timeout): `Plant.read()`
-returns the measured `q`, `v`, sole wrenches and a monotonic stamp (on
-hardware: encoders, the base estimate, the foot force-torque sensors),
+session, the message shapes, the hold and its timeout):
+`Plant.read_hardware()` returns the measured joints, the IMU, the sole
+wrenches in the sensors' axes and a monotonic stamp (on hardware: encoders,
+the IMU, the foot force-torque sensors; run the controller with
+`--estimate-base`; `Plant.read()` instead if the robot has its own base
+estimate),
 `Plant.apply(tau)` writes joint torques to the amplifiers, and
 `Plant.advance()` waits for the next control period (a hardware clock
 instead of `mj_step`). Keep the hold on the robot side: it is what keeps
