@@ -122,7 +122,10 @@ fn estimation(v: &Value, name: &str) -> f64 {
 /// The estimate against MuJoCo's base: the bounds (orientation
 /// 0.5 degree RMS, height 5 mm, velocity 2 cm/s RMS).
 fn assert_estimated_well(v: &Value) {
-    assert!(estimation(v, "samples") >= 3.0, "too few estimates compared: {v}");
+    assert!(
+        estimation(v, "samples") >= 3.0,
+        "too few estimates compared: {v}"
+    );
     assert!(estimation(v, "orientation_rms_deg") < 0.5, "{v}");
     assert!(estimation(v, "height_max_abs_m") < 5e-3, "{v}");
     assert!(estimation(v, "velocity_rms_m_s") < 0.02, "{v}");
@@ -148,7 +151,10 @@ fn jvrc1_in_mujoco_with_the_base_estimated() {
     let error = reach["reach_true_max_error"]
         .as_f64()
         .expect("reach_true_max_error");
-    assert!(error < 0.01, "the hand is {error} m from a target in MuJoCo: {reach}");
+    assert!(
+        error < 0.01,
+        "the hand is {error} m from a target in MuJoCo: {reach}"
+    );
 
     let push = check(&python, "push", &est);
     assert_estimated_well(&push);
