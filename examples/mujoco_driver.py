@@ -516,9 +516,8 @@ class Plant:
 class Noise:
     """Seeded sensor errors for `--hardware-like` (all zero by default):
     white noise on the gyro, accelerometer, encoders, joint rates and sole
-    forces, a
-    constant gyro bias of a seeded random direction; `rates` False sends
-    no joint rates (the controller differences the positions)."""
+    forces, a constant gyro bias of a seeded random direction; `rates`
+    False sends no joint rates (the controller differences the positions)."""
 
     def __init__(self, args):
         self.rng = np.random.default_rng(args.seed)
