@@ -59,6 +59,13 @@ impl EstimatorData {
     pub fn estimate(&self) -> &Estimate {
         &self.estimate
     }
+
+    /// The joint rates of the last accepted sample (or of the start): the
+    /// sample's own, or, when it gave none, the difference of its joint
+    /// positions and the previous sample's over their stamps (unfiltered).
+    pub fn joint_rates(&self) -> &[f64] {
+        &self.rates
+    }
 }
 
 impl Estimator {

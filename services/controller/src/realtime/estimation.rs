@@ -201,6 +201,13 @@ impl BaseEstimation {
             let e = self.data.estimate();
             state.q[..7].copy_from_slice(&e.base_pose);
             state.v[..6].copy_from_slice(&e.base_twist);
+            if !state.rates_given {
+                // Positions only: the cycle gets the joint rates the
+                // estimator differenced, not the zeros `set_joints` left
+                // (with zeros the tasks had no joint damping, and JVRC-1
+                // in MuJoCo fell to the push).
+                state.v[6..nv].copy_from_slice(self.data.joint_rates());
+            }
         }
         accepted
     }

@@ -42,7 +42,8 @@ pub struct StateSample {
     /// from the joints, `imu` and `feet`.
     pub base_given: bool,
     /// Whether `v[6..]` holds measured joint rates (else the estimator
-    /// differences the positions).
+    /// differences the positions, and `BaseEstimation::fill` writes its
+    /// differenced rates into `v[6..]`).
     pub rates_given: bool,
     /// The base IMU's reading (hardware-shaped states).
     pub imu: Option<ImuReading>,
