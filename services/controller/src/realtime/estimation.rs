@@ -42,6 +42,14 @@ const TILT_GAIN: f64 = 1.0;
 /// second once any sensor noise was present.
 const KINEMATIC_VELOCITY_NOISE: f64 = 0.01;
 
+/// `sigma_v` (m/s) with joint positions only (differenced rates): the same,
+/// not `strata-estimate`'s default (0.1): with the default, JVRC-1 in
+/// MuJoCo without joint rates (`mujoco_driver.py --hardware-like
+/// --no-joint-rates`) fell 1.3 s after the push (the velocity trusted to
+/// the accelerometer lagged the sway, as above); with 0.01 it survives it
+/// as with measured rates, and with 1e-4 rad encoder noise too.
+const DIFFERENTIATED_VELOCITY_NOISE: f64 = KINEMATIC_VELOCITY_NOISE;
+
 /// A foot sensor reading beyond this many times the robot's weight (any
 /// axis) is saturated.
 const FORCE_RANGE: f64 = 5.0;
@@ -74,6 +82,7 @@ impl BaseEstimation {
         let settings = Settings {
             tilt_gain: TILT_GAIN,
             kinematic_velocity_noise: KINEMATIC_VELOCITY_NOISE,
+            differentiated_velocity_noise: DIFFERENTIATED_VELOCITY_NOISE,
             force_range: Some(FORCE_RANGE * model.total_mass() * 9.81),
             ..Settings::default()
         };
