@@ -133,7 +133,7 @@ fn assert_estimated_well(v: &Value) {
 
 /// The short versions again, the base estimated by the controller from
 /// MuJoCo's own sensors: standing 3 s, the reach sequence (the hand
-/// measured in MuJoCo), the push.
+/// measured in MuJoCo), the push, and the push with joint positions only.
 #[test]
 fn jvrc1_in_mujoco_with_the_base_estimated() {
     let Some(python) = python() else {
@@ -159,6 +159,18 @@ fn jvrc1_in_mujoco_with_the_base_estimated() {
     let push = check(&python, "push", &est);
     assert_estimated_well(&push);
     assert!(figure(&push, "push_at") > 0.0, "no push: {push}");
+    assert!(figure(&push, "com_offset") < 5e-3, "not recovered: {push}");
+    assert!(figure(&push, "max_foot_slip") < 5e-3, "{push}");
+
+    // Joint positions only (`v` empty): the estimator differences them and
+    // the cycle gets its rates (with zeros, or the estimator's default
+    // velocity noise for differenced rates, this push felled the robot).
+    let push = check(
+        &python,
+        "push",
+        &["--estimate-base", "--driver-arg=--no-joint-rates"],
+    );
+    assert_estimated_well(&push);
     assert!(figure(&push, "com_offset") < 5e-3, "not recovered: {push}");
     assert!(figure(&push, "max_foot_slip") < 5e-3, "{push}");
 }
