@@ -252,6 +252,7 @@ async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
         max_torque_fraction: 0.0,
         non_finite_torques: 0,
         commanding: true,
+        estimate: None,
     };
     put(keys::telemetry(&robot), json!(telemetry)).await;
 
