@@ -30,7 +30,8 @@ impl ModelCheck for RobotStateMsg {
             ));
         }
         if self.is_hardware_shaped(model) {
-            return validate_hardware_shaped(self, model);
+            validate_hardware_shaped(self, model)?;
+            return validate_common(self, model);
         }
         check_len("q", self.q.len(), model.nq)?;
         check_len("v", self.v.len(), model.nv)?;
@@ -46,13 +47,7 @@ impl ModelCheck for RobotStateMsg {
                 ));
             }
         }
-        for (i, c) in self.contact_forces.iter().enumerate() {
-            check_finite(&format!("contact_forces[{i}].wrench"), &c.wrench)?;
-        }
-        if let Some(names) = &self.dof_names {
-            check_names(names, &model.dof_names)?;
-        }
-        Ok(())
+        validate_common(self, model)
     }
 }
 
@@ -70,8 +65,8 @@ impl StateShape for RobotStateMsg {
     }
 }
 
-/// A hardware-shaped state: joints, joint rates (or none), and a finite IMU
-/// reading.
+/// A hardware-shaped state's own part: joints, joint rates (or none), and
+/// a finite IMU reading.
 fn validate_hardware_shaped(state: &RobotStateMsg, model: &Model) -> Result<(), WireError> {
     check_finite("q", &state.q)?;
     if !state.v.is_empty() {
@@ -107,6 +102,12 @@ fn validate_hardware_shaped(state: &RobotStateMsg, model: &Model) -> Result<(), 
             ));
         }
     }
+    Ok(())
+}
+
+/// What both shapes of a state check alike: finite wrenches, and the DoF
+/// names when given.
+fn validate_common(state: &RobotStateMsg, model: &Model) -> Result<(), WireError> {
     for (i, c) in state.contact_forces.iter().enumerate() {
         check_finite(&format!("contact_forces[{i}].wrench"), &c.wrench)?;
     }
