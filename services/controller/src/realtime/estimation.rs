@@ -20,7 +20,7 @@
 use std::sync::Arc;
 
 use strata_estimate::{
-    Estimate, Estimator, EstimatorData, Fault, ImuReading, Sample, Settings, Start,
+    Estimate, Estimator, EstimatorData, Fault, Faults, ImuReading, Sample, Settings, Start,
 };
 use strata_model::spatial::Vec3;
 use strata_model::{Data, FrameId, Model, RobotCollision};
@@ -164,46 +164,40 @@ impl BaseEstimation {
             imu: state.imu,
             foot_forces: &state.feet[..feet],
         };
-        let mut now = [false; TRACKED];
-        let accepted = if self.started {
-            match self.estimator.update(&mut self.data, &sample) {
-                Ok(faults) => {
-                    for f in faults.iter() {
-                        let slot = match f {
-                            Fault::FootSaturated { foot } => 1 + foot.min(TRACKED - 2),
-                            _ => 0,
-                        };
-                        if !self.active[slot] {
-                            report(f);
-                        }
-                        now[slot] = true;
-                    }
-                    true
-                }
-                Err(f) => {
-                    if !self.active[TRACKED - 1] {
-                        report(f);
-                    }
-                    now[TRACKED - 1] = true;
-                    false
-                }
-            }
+        let result = if self.started {
+            self.estimator.update(&mut self.data, &sample)
         } else {
             let start = Start::OnGround {
                 ground_height: 0.0,
                 xy: [0.0; 2],
                 yaw: 0.0,
             };
-            match self.estimator.start(&mut self.data, &sample, start) {
-                Ok(()) => self.started = true,
-                Err(f) => {
-                    if !self.active[TRACKED - 1] {
-                        report(f);
-                    }
-                    now[TRACKED - 1] = true;
-                }
+            let started = self.estimator.start(&mut self.data, &sample, start);
+            self.started = started.is_ok();
+            started.map(|()| Faults::default())
+        };
+        let (active, mut now) = (self.active, [false; TRACKED]);
+        let mut note = |slot: usize, f: Fault| {
+            if !active[slot] {
+                report(f);
             }
-            self.started
+            now[slot] = true;
+        };
+        let accepted = match result {
+            Ok(faults) => {
+                for f in faults.iter() {
+                    let slot = match f {
+                        Fault::FootSaturated { foot } => 1 + foot.min(TRACKED - 2),
+                        _ => 0,
+                    };
+                    note(slot, f);
+                }
+                true
+            }
+            Err(f) => {
+                note(TRACKED - 1, f);
+                false
+            }
         };
         self.active = now;
         if accepted {
