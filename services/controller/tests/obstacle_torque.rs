@@ -5,10 +5,10 @@
 //! put at 10 Hz without velocity (the loop estimates one and moves it on
 //! between updates), against the same sphere put every cycle with its
 //! velocity. The largest change of any joint torque from one cycle to the
-//! next is compared; the obstacle constraint engages in both. The sparse
-//! updates step the torques about 2.4 times as much as the smooth ones:
-//! smaller than the jump of an obstacle taken as static at each update, but
-//! not none.
+//! next is compared; the obstacle constraint engages in both. The loop
+//! blends each update in over 0.1 s (`realtime::moving`), so the sparse
+//! updates step the torques no more than the smooth ones: both measured
+//! 2.97 N m. Snapped to each update, the same run stepped them by 7.2 N m.
 
 mod common;
 
@@ -103,8 +103,7 @@ fn largest_torque_step(every: usize, give_velocity: bool) -> (f64, bool) {
 }
 
 #[test]
-fn an_obstacle_updated_at_10_hz_without_velocity_steps_the_torques_at_most_three_times_a_smooth_one()
- {
+fn an_obstacle_updated_at_10_hz_without_velocity_steps_the_torques_no_more_than_a_smooth_one() {
     let (smooth, engaged_smooth) = largest_torque_step(1, true);
     let (sparse, engaged_sparse) = largest_torque_step(100, false);
     println!("largest torque step: smooth {smooth:.3} N m, 10 Hz without velocity {sparse:.3} N m");
@@ -112,10 +111,10 @@ fn an_obstacle_updated_at_10_hz_without_velocity_steps_the_torques_at_most_three
         engaged_smooth && engaged_sparse,
         "the obstacle constraint never engaged"
     );
-    // Measured: 2.97 N m smooth, 7.23 N m at 10 Hz (the first updates,
-    // before the estimate has converged, move the sphere 3 cm at a time).
+    // Measured: 2.97 N m for both; 7.23 N m at 10 Hz before updates were
+    // blended in.
     assert!(
-        sparse < 3.0 * smooth,
+        sparse < 1.1 * smooth,
         "10 Hz updates stepped a torque by {sparse} N m, against {smooth} N m when smooth"
     );
 }

@@ -29,6 +29,17 @@
 //!   most [`EXTRAPOLATION`] after its update; after that it stands still
 //!   (velocities 0) until the next update.
 //!
+//! - An update of the same body that lands within [`BLEND_LIMIT`] of where
+//!   the loop already has it does not move it there at once: the
+//!   difference in position and in velocity is blended out over
+//!   [`BLEND`] with a cubic (Hermite) correction of its reference point,
+//!   so that the obstacle's position and velocity, and with them the
+//!   constraint's torques, stay continuous. This is what keeps sparse
+//!   updates without a velocity from stepping the torques: the first of
+//!   them finds the obstacle at rest and a whole update interval behind.
+//!   A farther jump is a new placement and is taken at once, so an
+//!   obstacle put close to the robot is never held back.
+//!
 //! Everything is in loop time, so a replay moves the obstacles as the run
 //! did. Allocation-free.
 
@@ -54,6 +65,29 @@ pub const SMOOTHING: f64 = 0.1;
 /// The largest estimated speed (m/s).
 pub const ESTIMATE_CAP: f64 = 2.0;
 
+/// How long (s) the correction toward an update takes.
+pub const BLEND: f64 = 0.1;
+
+/// The largest jump (m) of an update that is blended in; a farther one is
+/// taken at once.
+pub const BLEND_LIMIT: f64 = 0.05;
+
+/// The correction `c(tau)` of a reference point `tau` after an update, and
+/// its rate: the cubic with `c(0) = c0`, `c'(0) = d0` and `c(BLEND) =
+/// c'(BLEND) = 0`; zero after [`BLEND`].
+fn correction(c0: Vec3, d0: Vec3, tau: f64) -> (Vec3, Vec3) {
+    if tau >= BLEND {
+        return (Vec3::ZERO, Vec3::ZERO);
+    }
+    let s = tau / BLEND;
+    let (h00, h10) = (1.0 + s * s * (2.0 * s - 3.0), s * (1.0 - s) * (1.0 - s));
+    let (dh00, dh10) = (6.0 * s * (s - 1.0), (3.0 * s - 1.0) * (s - 1.0));
+    (
+        c0.scale(h00) + d0.scale(BLEND * h10),
+        c0.scale(dh00 / BLEND) + d0.scale(dh10),
+    )
+}
+
 /// `v` with its norm at most [`ESTIMATE_CAP`].
 fn capped(v: Vec3) -> Vec3 {
     let n = v.norm();
@@ -77,6 +111,10 @@ pub(crate) struct MovingObstacles {
     given: [Shape; MAX_OBSTACLES],
     velocity: [Vec3; MAX_OBSTACLES],
     angular: [Vec3; MAX_OBSTACLES],
+    /// The correction toward the last update at that update, of position
+    /// (m) and of velocity (m/s): see [`correction`].
+    offset: [Vec3; MAX_OBSTACLES],
+    offset_rate: [Vec3; MAX_OBSTACLES],
     n: usize,
     /// Loop time of the last update.
     at: f64,
@@ -92,6 +130,8 @@ impl MovingObstacles {
             given: [REST; MAX_OBSTACLES],
             velocity: [Vec3::ZERO; MAX_OBSTACLES],
             angular: [Vec3::ZERO; MAX_OBSTACLES],
+            offset: [Vec3::ZERO; MAX_OBSTACLES],
+            offset_rate: [Vec3::ZERO; MAX_OBSTACLES],
             n: 0,
             at: f64::NEG_INFINITY,
             now: [REST; MAX_OBSTACLES],
@@ -107,12 +147,14 @@ impl MovingObstacles {
     pub fn update(&mut self, shapes: &[Shape], given: &[Option<Vec3>], angular: &[Vec3], t: f64) {
         let n = shapes.len().min(MAX_OBSTACLES);
         let gap = t - self.at;
+        self.advance(t);
         for i in 0..n {
             let s = shapes[i];
             let w = angular.get(i).copied().unwrap_or(Vec3::ZERO);
+            let same = i < self.n && same_body(&self.given[i], &s, w != Vec3::ZERO);
             self.velocity[i] = match given.get(i).copied().flatten() {
                 Some(v) => v,
-                None if i < self.n && same_body(&self.given[i], &s, w != Vec3::ZERO) => {
+                None if same => {
                     if gap < MIN_GAP {
                         self.velocity[i]
                     } else if gap <= ESTIMATE_GAP {
@@ -126,6 +168,12 @@ impl MovingObstacles {
                 }
                 None => Vec3::ZERO,
             };
+            let jump = reference_point(&self.now[i]) - reference_point(&s);
+            (self.offset[i], self.offset_rate[i]) = if same && jump.norm() <= BLEND_LIMIT {
+                (jump, self.now_velocity[i] - self.velocity[i])
+            } else {
+                (Vec3::ZERO, Vec3::ZERO)
+            };
             self.angular[i] = w;
             self.given[i] = s;
         }
@@ -134,22 +182,30 @@ impl MovingObstacles {
         self.advance(t);
     }
 
-    /// Whether any obstacle moves or turns (so that [`Self::advance`] is
-    /// worth a cycle).
+    /// Whether any obstacle moves, turns or is still being blended toward
+    /// its update (so that [`Self::advance`] is worth a cycle).
     pub fn moving(&self) -> bool {
         let n = self.n;
-        (self.velocity[..n].iter().chain(&self.angular[..n])).any(|v| *v != Vec3::ZERO)
+        (self.velocity[..n].iter().chain(&self.angular[..n]))
+            .chain(&self.offset[..n])
+            .chain(&self.offset_rate[..n])
+            .any(|v| *v != Vec3::ZERO)
     }
 
     /// Moves and turns the obstacles to loop time `t`.
     pub fn advance(&mut self, t: f64) {
-        let elapsed = (t - self.at).clamp(0.0, EXTRAPOLATION);
-        let still = t - self.at > EXTRAPOLATION;
+        let tau = (t - self.at).max(0.0);
+        let elapsed = tau.min(EXTRAPOLATION);
+        let still = tau > EXTRAPOLATION;
         for i in 0..self.n {
             let (v, w) = (self.velocity[i], self.angular[i]);
-            self.now[i] = moved(&self.given[i], v.scale(elapsed), w.scale(elapsed));
-            self.now_velocity[i] = if still { Vec3::ZERO } else { v };
+            let (c, dc) = correction(self.offset[i], self.offset_rate[i], tau);
+            self.now[i] = moved(&self.given[i], v.scale(elapsed) + c, w.scale(elapsed));
+            self.now_velocity[i] = if still { Vec3::ZERO } else { v } + dc;
             self.now_angular[i] = if still { Vec3::ZERO } else { w };
+            if tau >= BLEND {
+                (self.offset[i], self.offset_rate[i]) = (Vec3::ZERO, Vec3::ZERO);
+            }
         }
     }
 
@@ -254,6 +310,45 @@ mod tests {
         let v = w.velocities()[0];
         assert!((v - Vec3::new(0.0, 0.3, 0.0)).norm() < 1e-3, "{v:?}");
         assert!(jump < 1e-4, "{jump}");
+    }
+
+    /// A sphere at 0.3 m/s put at 10 Hz without velocity: the first
+    /// update after the first finds it at rest and 3 cm behind. Snapped,
+    /// it would jump 30 mm and 0.3 m/s in one cycle; blended, it moves at
+    /// most about a millimetre a cycle and its velocity changes smoothly.
+    #[test]
+    fn updates_of_the_same_body_are_blended_in_without_a_jump_in_position_or_velocity() {
+        let mut w = MovingObstacles::new();
+        let mut last: Option<(Vec3, Vec3)> = None;
+        let (mut step, mut dv) = (0.0_f64, 0.0_f64);
+        for k in 0..=1000 {
+            let t = 1e-3 * f64::from(k);
+            if k % 100 == 0 {
+                w.update(&[sphere(0.5, -0.6 + 0.3 * t, 1.0)], &[None], &[], t);
+            } else {
+                w.advance(t);
+            }
+            let (p, v) = (center(&w.shapes()[0]), w.velocities()[0]);
+            if let Some((p0, v0)) = last {
+                step = step.max((p - p0).norm());
+                dv = dv.max((v - v0).norm());
+            }
+            last = Some((p, v));
+        }
+        assert!(step < 1e-3, "moved {step} m in a cycle");
+        assert!(dv < 0.05, "velocity changed {dv} m/s in a cycle");
+        let (p, v) = last.unwrap();
+        assert!((p - Vec3::new(0.5, -0.3, 1.0)).norm() < 1e-6, "{p:?}");
+        assert!((v - Vec3::new(0.0, 0.3, 0.0)).norm() < 1e-6, "{v:?}");
+    }
+
+    #[test]
+    fn a_jump_farther_than_the_blend_limit_is_taken_at_once() {
+        let mut w = MovingObstacles::new();
+        w.update(&[sphere(0.5, -0.6, 1.0)], &[Some(Vec3::ZERO)], &[], 1.0);
+        w.update(&[sphere(0.5, -0.4, 1.0)], &[Some(Vec3::ZERO)], &[], 1.1);
+        assert_eq!(w.shapes(), &[sphere(0.5, -0.4, 1.0)]);
+        assert!(!w.moving());
     }
 
     #[test]
