@@ -60,6 +60,8 @@ pub enum Input {
     Imu,
     /// [`crate::Sample::foot_forces`].
     FootForces,
+    /// [`crate::Sample::foot_torques`].
+    FootTorques,
     /// The base pose of [`crate::Start::Pose`].
     StartPose,
 }
@@ -72,6 +74,7 @@ impl std::fmt::Display for Input {
             Input::JointVelocities => "joint_velocities",
             Input::Imu => "imu",
             Input::FootForces => "foot_forces",
+            Input::FootTorques => "foot_torques",
             Input::StartPose => "start pose",
         })
     }

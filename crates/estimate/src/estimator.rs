@@ -47,11 +47,87 @@ pub struct EstimatorData {
     stamp: f64,
     contact: [bool; MAX_FEET],
     saturated: [bool; MAX_FEET],
+    /// `o_i`: each sole's centre of pressure at the last sample, from its
+    /// centre (m, link frame); zero without moments.
+    pressure: [Vec3; MAX_FEET],
+    /// The soles whose legs the filters use: in contact, their sensor not
+    /// saturated, and flat (the centre of pressure inside the sole by
+    /// [`Settings::edge_margin`]).
+    stance: [bool; MAX_FEET],
     /// The newest IMU reading (`None` before the first).
     imu: Option<ImuReading>,
+    /// The low-passed signals of the up direction's compensation.
+    compensation: Compensation,
     attitude: Attitude,
     translation: Translation,
     estimate: Estimate,
+}
+
+/// The base's own acceleration, taken out of the specific force before it
+/// is read as the up direction. With `v_b = -(omega x r_i + J_i dq_j)` the
+/// base velocity (base frame) that keeps the stance soles still,
+/// `R_wb f_m = d(R_wb v_b)/dt + |g| e_z`: the specific force less the
+/// base's world acceleration is gravity's, whatever the base does, exact
+/// while the stance soles stand still. Both `R_wb f_m` and `R_wb v_b`
+/// (world axes, with the estimate's `R_wb`, so that the base's own turning
+/// does not smear them) pass through one first-order low-pass of time
+/// constant [`Settings::compensation_smoothing`], and the measurement is
+/// `u_m = R_wb^T (LP(R_wb f_m) - d LP(R_wb v_b)/dt) / |g|`, linear in the
+/// sensors' noise. An error `delta` of the estimate's `R_wb` rotates both
+/// signals alike, so `u_m` is the true `z_b` to first order, which is what
+/// the tilt correction needs. The filters restart whenever the anchored
+/// stance soles change or the IMU is stale; the measurement is used from
+/// the second sample on.
+/// The compensated up direction of a sample.
+enum Up {
+    /// Measured (base frame).
+    Measured(Vec3),
+    /// Made, but the legs and the IMU disagree: no up direction is used.
+    Refused,
+    /// Not made (no stance sole, an IMU orientation, a restart): the plain
+    /// specific force is used instead.
+    Unavailable,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct Compensation {
+    /// `LP(R_wb v_b)` (m/s, world).
+    velocity: Vec3,
+    /// `LP(R_wb f_m)` (m/s^2, world).
+    force: Vec3,
+    /// The anchored stance soles the filters are of.
+    stance: [bool; MAX_FEET],
+    /// Whether the filters hold a previous sample.
+    primed: bool,
+}
+
+impl Compensation {
+    /// The next sample `(R_wb v_b, R_wb f_m)` of the stance soles `stance`
+    /// over `dt` with low-pass weight `alpha`; the measured up direction
+    /// (world axes, about unit) once primed on these soles.
+    fn step(
+        &mut self,
+        stance: [bool; MAX_FEET],
+        velocity: Vec3,
+        force: Vec3,
+        dt: f64,
+        alpha: f64,
+        g: f64,
+    ) -> Option<Vec3> {
+        if !self.primed || stance != self.stance {
+            *self = Compensation {
+                velocity,
+                force,
+                stance,
+                primed: true,
+            };
+            return None;
+        }
+        let previous = self.velocity;
+        self.velocity += (velocity - self.velocity).scale(alpha);
+        self.force += (force - self.force).scale(alpha);
+        Some((self.force - (self.velocity - previous).scale(1.0 / dt)).scale(1.0 / g))
+    }
 }
 
 impl EstimatorData {
@@ -120,6 +196,7 @@ impl Estimator {
             tilt_residual: None,
             gyro_bias: [0.0; 3],
             contacts: [false; MAX_FEET],
+            stance: [false; MAX_FEET],
             orientation_source: OrientationSource::Held,
         };
         EstimatorData {
@@ -131,7 +208,10 @@ impl Estimator {
             stamp: 0.0,
             contact: [false; MAX_FEET],
             saturated: [false; MAX_FEET],
+            pressure: [Vec3::ZERO; MAX_FEET],
+            stance: [false; MAX_FEET],
             imu: None,
+            compensation: Compensation::default(),
             attitude: Attitude::new(Mat3::IDENTITY),
             translation: Translation::new(self.feet, Vec3::ZERO, &[], 0.0, 0.0, 0.0),
             estimate: unit,
@@ -140,7 +220,9 @@ impl Estimator {
 
     /// (Re)starts estimation from `sample` at `start`, at rest: the
     /// contact flags from the foot forces (`f_n > contact_on`), the soles in
-    /// contact anchored, the bias zero. On an error nothing changes.
+    /// contact anchored, the gyroscope bias its reading (at rest it reads
+    /// nothing else but its noise), zero without an IMU reading. On an
+    /// error nothing changes.
     pub fn start(&self, d: &mut EstimatorData, s: &Sample, start: Start) -> Result<(), Fault> {
         self.check(s)?;
         d.joints.copy_from_slice(s.joint_positions);
@@ -157,9 +239,16 @@ impl Estimator {
         }
         let (rotation, p) = self.start_pose(d, start, &contact)?;
         d.contact = contact;
+        d.stance = contact;
+        d.pressure = [Vec3::ZERO; MAX_FEET];
         d.saturated = [false; MAX_FEET];
         d.imu = s.imu;
+        d.compensation = Compensation::default();
         d.attitude = Attitude::new(rotation);
+        if let Some(r) = &s.imu {
+            // At rest, the gyroscope reads its bias (and its noise).
+            d.attitude.bias = self.gyro(r);
+        }
         let mut offsets = [Vec3::ZERO; MAX_FEET];
         for i in 0..self.feet {
             d.attitude.anchor(i, &d.kin[i]);
@@ -246,7 +335,8 @@ impl Estimator {
         self.legs(d);
         let touchdown = self.contacts(d, s, &mut faults);
         let imu = self.fresh_imu(d, s, &mut faults);
-        let (omega, tilt, source) = self.orient(d, imu.as_ref(), dt, &touchdown);
+        let measured_rates = s.joint_velocities.is_some();
+        let (omega, tilt, source) = self.orient(d, imu.as_ref(), dt, &touchdown, measured_rates);
         self.translate(d, imu.as_ref(), dt, &touchdown, omega, sigma_v);
         d.stamp = s.stamp;
         self.publish(d, s.stamp, omega, tilt, source);
@@ -275,6 +365,9 @@ impl Estimator {
             size(Input::JointVelocities, v.len(), self.n_joint_velocities())?;
         }
         size(Input::FootForces, s.foot_forces.len(), self.feet)?;
+        if let Some(t) = s.foot_torques {
+            size(Input::FootTorques, t.len(), self.feet)?;
+        }
         let finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
         let invalid = |input| Err(Fault::Invalid { input });
         if !s.stamp.is_finite() {
@@ -342,10 +435,35 @@ impl Estimator {
         Some(Vec3(f).dot(&self.soles[i].normal))
     }
 
+    /// `o_i = (n x tau_i) / (n . f_i)`: sole `i`'s centre of pressure
+    /// from its centre, in the sole's plane (moments about the centre, with
+    /// `f_n = n . f_i` its normal force); zero without a finite moment or a
+    /// positive normal force. The moment about the sole's normal
+    /// (friction's) does not move it.
+    fn pressure(&self, s: &Sample, i: usize, f_n: f64) -> Vec3 {
+        match s.foot_torques.map(|t| Vec3(t[i])) {
+            Some(tau) if f_n > 0.0 && tau.0.iter().all(|x| x.is_finite()) => {
+                self.soles[i].normal.cross(&tau).scale(1.0 / f_n)
+            }
+            _ => Vec3::ZERO,
+        }
+    }
+
+    /// `v_b = -(omega x r + dr/dt)` at sole `i`'s centre of pressure: the
+    /// base velocity (base frame) that keeps that point still.
+    fn stance_velocity(&self, d: &EstimatorData, i: usize, omega: &Vec3) -> Vec3 {
+        let (r, r_dot) = d.kin[i].point(&d.pressure[i]);
+        -(omega.cross(&r) + r_dot)
+    }
+
     /// Contact flags with hysteresis: a sole makes contact when
     /// `f_n > contact_on m |g|` and breaks it when `f_n < contact_off m |g|`;
-    /// a saturated sole keeps its flag. Returns the soles that (re)start
-    /// contact: touchdowns, and soles in contact whose sensor recovers.
+    /// a saturated sole keeps its flag. A sole in contact is in stance
+    /// (its leg used) while its sensor is not saturated and it is flat: a
+    /// foot whose centre of pressure reaches its edge is rolling or
+    /// landing, and the point the legs would hold still is moving. Returns
+    /// the soles that (re)start stance: touchdowns, soles back flat, and
+    /// soles whose sensor recovers.
     fn contacts(&self, d: &mut EstimatorData, s: &Sample, faults: &mut Faults) -> [bool; MAX_FEET] {
         let (on, off) = (
             self.settings.contact_on * self.weight,
@@ -355,13 +473,17 @@ impl Estimator {
         for i in 0..self.feet {
             let Some(f_n) = self.normal_force(s, i) else {
                 d.saturated[i] = true;
+                d.stance[i] = false;
                 faults.push(Fault::FootSaturated { foot: i });
                 continue;
             };
+            d.pressure[i] = self.pressure(s, i, f_n);
             let was = d.contact[i];
             let now = if was { f_n >= off } else { f_n > on };
-            restart[i] = now && (!was || d.saturated[i]);
+            let stance = now && self.soles[i].holds(&d.pressure[i], self.settings.edge_margin);
+            restart[i] = stance && !d.stance[i];
             d.contact[i] = now;
+            d.stance[i] = stance;
             d.saturated[i] = false;
         }
         restart
@@ -411,22 +533,91 @@ impl Estimator {
         (norm > 0.0 && trusted).then(|| f.scale(1.0 / norm))
     }
 
+    /// `v_b`: the base velocity (base frame) that keeps the centres of
+    /// pressure of the anchored stance soles (in stance, not restarting)
+    /// still, their mean, and which soles they are; `None` without one.
+    fn legs_velocity(
+        &self,
+        d: &EstimatorData,
+        restart: &[bool; MAX_FEET],
+        omega: &Vec3,
+    ) -> Option<([bool; MAX_FEET], Vec3)> {
+        let mut stance = [false; MAX_FEET];
+        let (mut v_b, mut n) = (Vec3::ZERO, 0.0);
+        for i in (0..self.feet).filter(|&i| d.stance[i] && !restart[i]) {
+            stance[i] = true;
+            v_b += self.stance_velocity(d, i, omega);
+            n += 1.0;
+        }
+        (n > 0.0).then(|| (stance, v_b.scale(1.0 / n)))
+    }
+
+    /// The up direction from the specific force with the base's own
+    /// acceleration taken out ([`Compensation`]), given the legs' base
+    /// velocity (`None` without a stance sole); restarts the compensation
+    /// when it cannot be made. Refused when its magnitude is off `1` by
+    /// more than [`Settings::gravity_band`]: the legs and the IMU disagree
+    /// (a foot moves that was taken to stand).
+    fn compensated_up(
+        &self,
+        c: &mut Compensation,
+        rotation: &Mat3,
+        r: &ImuReading,
+        legs: Option<([bool; MAX_FEET], Vec3)>,
+        dt: f64,
+    ) -> Up {
+        let Some((stance, v_b)) = legs.filter(|_| r.orientation.is_none()) else {
+            c.primed = false;
+            return Up::Unavailable;
+        };
+        let f = self.base_from_imu.mul_vec(&Vec3(r.linear_acceleration));
+        let alpha = dt / (self.settings.compensation_smoothing + dt);
+        let (v, f) = (rotation.mul_vec(&v_b), rotation.mul_vec(&f));
+        match c.step(stance, v, f, dt, alpha, self.gravity.norm()) {
+            None => Up::Unavailable,
+            Some(u) if (u.norm() - 1.0).abs() <= self.settings.gravity_band => {
+                Up::Measured(rotation.tr_mul_vec(&u))
+            }
+            Some(_) => Up::Refused,
+        }
+    }
+
     /// Orientation step (see [`Fault::ImuStale`] for the fallback), then
     /// the soles that restart contact anchored. Returns the angular
-    /// velocity (base frame), the tilt residual and the source.
+    /// velocity (base frame), the tilt residual and the source. The up
+    /// direction is compensated for the base's acceleration
+    /// ([`Compensation`]) only with `measured_rates`: differenced joint
+    /// positions are too noisy to difference once more.
     fn orient(
         &self,
         d: &mut EstimatorData,
         imu: Option<&ImuReading>,
         dt: f64,
         restart: &[bool; MAX_FEET],
+        measured_rates: bool,
     ) -> (Vec3, Option<f64>, OrientationSource) {
-        let (contact, saturated, kin) = (&d.contact, &d.saturated, &d.kin);
-        let anchored = |i: &usize| contact[*i] && !saturated[*i] && !restart[*i];
+        let compensated = match imu {
+            Some(r) if measured_rates => {
+                let omega = self.gyro(r) - d.attitude.bias;
+                let legs = self.legs_velocity(d, restart, &omega);
+                let rotation = d.attitude.rotation;
+                self.compensated_up(&mut d.compensation, &rotation, r, legs, dt)
+            }
+            _ => {
+                d.compensation.primed = false;
+                Up::Unavailable
+            }
+        };
+        let (stance, kin) = (&d.stance, &d.kin);
+        let anchored = |i: &usize| stance[*i] && !restart[*i];
         let out = match imu {
             Some(r) => {
+                let up = match compensated {
+                    Up::Measured(u) => Some(u),
+                    Up::Refused => None,
+                    Up::Unavailable => self.measured_up(r),
+                };
                 let stance = (0..self.feet).filter(anchored).map(|i| (i, &kin[i]));
-                let up = self.measured_up(r);
                 let step = d
                     .attitude
                     .step(&self.settings, dt, self.gyro(r), up, stance);
@@ -473,22 +664,18 @@ impl Estimator {
             }
             None => (Vec3::ZERO, STALE_ACCELERATION_NOISE),
         };
-        let mut stance = [false; MAX_FEET];
-        for i in 0..self.feet {
-            stance[i] = d.contact[i] && !d.saturated[i];
-        }
-        let t = &mut d.translation;
-        t.predict(dt, a, sigma_a, st.foot_drift, &stance[..self.feet]);
+        let stance = d.stance;
+        d.translation
+            .predict(dt, a, sigma_a, st.foot_drift, &stance[..self.feet]);
         let var_p = st.kinematic_position_noise.powi(2);
         for i in (0..self.feet).filter(|&i| stance[i]) {
-            let k = &d.kin[i];
-            let offset = r.mul_vec(&k.position);
+            let offset = r.mul_vec(&d.kin[i].position);
             if restart[i] {
-                t.touchdown(i, &offset, var_p);
+                d.translation.touchdown(i, &offset, var_p);
             }
-            t.correct_position(i, &offset, var_p);
-            let y = -r.mul_vec(&(omega.cross(&k.position) + k.velocity));
-            t.correct_velocity(&y, sigma_v * sigma_v);
+            d.translation.correct_position(i, &offset, var_p);
+            let y = r.mul_vec(&self.stance_velocity(d, i, &omega));
+            d.translation.correct_velocity(&y, sigma_v * sigma_v);
         }
     }
 
@@ -517,6 +704,7 @@ impl Estimator {
             tilt_residual,
             gyro_bias: d.attitude.bias.0,
             contacts: d.contact,
+            stance: d.stance,
             orientation_source,
         };
     }

@@ -17,6 +17,27 @@ pub(crate) struct SoleFrame {
     body_from_link: Mat3,
     /// `n`: unit normal of the sole into the foot, in the link frame.
     pub(crate) normal: Vec3,
+    /// The rectangle's two edge directions (unit, link frame) and their
+    /// half lengths (m), from its corners.
+    pub(crate) edges: [(Vec3, f64); 2],
+}
+
+impl SoleFrame {
+    /// Whether a centre of pressure at `o` from the centre (link frame)
+    /// lies within `margin` of the half lengths along both edges.
+    pub(crate) fn holds(&self, o: &Vec3, margin: f64) -> bool {
+        self.edges.iter().all(|(u, h)| o.dot(u).abs() <= margin * h)
+    }
+}
+
+/// The edge directions and half lengths of the rectangle with `corners`
+/// in order around it.
+fn edges(corners: &[[f64; 3]; 4]) -> [(Vec3, f64); 2] {
+    let c = corners.map(Vec3);
+    [c[1] - c[0], c[3] - c[0]].map(|e| {
+        let n = e.norm();
+        (e.scale(1.0 / n), 0.5 * n)
+    })
 }
 
 impl SoleFrame {
@@ -37,6 +58,7 @@ impl SoleFrame {
             center_in_body: Vec3::ZERO,
             body_from_link: Mat3::IDENTITY,
             normal: Vec3::new(0.0, 0.0, 1.0),
+            edges: [(Vec3::ZERO, 0.0); 2],
         };
         let mut out = [unit; MAX_FEET];
         for (sole, slot) in collision.soles.iter().zip(out.iter_mut()) {
@@ -56,6 +78,7 @@ impl SoleFrame {
                 center_in_body: f.body_from_frame.act_point(&Vec3(sole.center)),
                 body_from_link: f.body_from_frame.rotation,
                 normal: n.scale(1.0 / n.norm()),
+                edges: edges(&sole.corners),
             };
         }
         Ok((out, n))
@@ -74,6 +97,19 @@ pub(crate) struct SoleKinematics {
     /// `omega_{b,i}`: the sole link's angular velocity relative to the
     /// base, in the base frame (rad/s).
     pub(crate) angular_velocity: Vec3,
+}
+
+impl SoleKinematics {
+    /// The point of the sole at `offset` from its centre (link frame) and
+    /// its velocity relative to the base, both in the base frame:
+    /// `r_i + R_{b,i} o` and `dr_i/dt + omega_{b,i} x R_{b,i} o`.
+    pub(crate) fn point(&self, offset: &Vec3) -> (Vec3, Vec3) {
+        let o = self.rotation.mul_vec(offset);
+        (
+            self.position + o,
+            self.velocity + self.angular_velocity.cross(&o),
+        )
+    }
 }
 
 /// Scratch of the leg kinematics: a configuration with the base at the

@@ -36,8 +36,14 @@ pub struct Sample<'a> {
     pub imu: Option<ImuReading>,
     /// Force on each sole (N), in the frame of the sole's link, what the
     /// ground exerts on the foot (a foot force-torque sensor's force), in the
-    /// order of the collision description's soles. The moment is not used.
+    /// order of the collision description's soles.
     pub foot_forces: &'a [[f64; 3]],
+    /// Moment on each sole about its centre (N m), in the same frame, if
+    /// the sensors give one: the stance legs' velocity is then taken at
+    /// each sole's centre of pressure, the point that stays still when a
+    /// foot rolls onto an edge (see the crate docs); without it, at the
+    /// sole's centre.
+    pub foot_torques: Option<&'a [[f64; 3]]>,
 }
 
 /// Where the base is when estimation starts.
@@ -97,6 +103,10 @@ pub struct Estimate {
     /// Contact flag of each sole (collision description order); soles
     /// beyond the robot's count are `false`.
     pub contacts: [bool; MAX_FEET],
+    /// The soles whose legs this estimate used: in contact, flat (their
+    /// centre of pressure inside [`crate::Settings::edge_margin`] of their
+    /// edges) and their sensor not saturated.
+    pub stance: [bool; MAX_FEET],
     /// Where the orientation came from.
     pub orientation_source: OrientationSource,
 }

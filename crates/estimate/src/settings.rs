@@ -20,10 +20,19 @@ pub struct Settings {
     /// `sqrt(k k_b)`, damping `sqrt(k / k_b) / 2` (the defaults `k = 3`,
     /// `k_b = 0.75`: 1.5 rad/s, critically damped).
     pub bias_gain: f64,
-    /// The accelerometer corrects the tilt only while its specific force
-    /// `|f|` is within this fraction of `|g|`: a base accelerating hard
-    /// (a push, an impact) does not tilt the estimate.
+    /// Without a stance sole to take the base's own acceleration out of
+    /// the specific force (see `compensation_smoothing`), the accelerometer
+    /// corrects the tilt only while `|f|` is within this fraction of `|g|`:
+    /// a base accelerating hard (a push, an impact) does not tilt the
+    /// estimate.
     pub gravity_band: f64,
+    /// Time constant (s) of the low-pass through which the specific force
+    /// and the stance legs' base velocity pass before the base's own
+    /// acceleration, `dv_b/dt + omega x v_b`, is taken out of the former
+    /// to measure the up direction. Longer smooths the differenced joint
+    /// rates' noise in the tilt residual; the orientation itself is not
+    /// delayed by it beyond `1 / k_g`.
+    pub compensation_smoothing: f64,
     /// `sigma_a` (m/s^2): standard deviation of the world acceleration
     /// `R f + g` the filter integrates (accelerometer noise plus `|g|` times
     /// the tilt error), per axis and sample.
@@ -46,6 +55,11 @@ pub struct Settings {
     /// A sole in contact breaks it when its normal force falls below this
     /// fraction of the weight; below `contact_on` (the hysteresis).
     pub contact_off: f64,
+    /// A sole in contact is flat, and its leg used, while its centre of
+    /// pressure (from the foot moments, when given) lies within this
+    /// fraction of the sole's half lengths of its centre; beyond, the foot
+    /// is taken to roll on an edge or to be landing.
+    pub edge_margin: f64,
     /// The foot sensors' range (N, each axis): a reading at or beyond it in
     /// any axis is saturated ([`crate::Fault::FootSaturated`]). `None`: no check.
     pub force_range: Option<f64>,
@@ -68,6 +82,7 @@ impl Default for Settings {
             heading_gain: 3.0,
             bias_gain: 0.75,
             gravity_band: 0.05,
+            compensation_smoothing: 0.03,
             acceleration_noise: 0.3,
             foot_drift: 1e-4,
             kinematic_position_noise: 3e-3,
@@ -75,6 +90,7 @@ impl Default for Settings {
             differentiated_velocity_noise: 0.1,
             contact_on: 0.1,
             contact_off: 0.05,
+            edge_margin: 0.85,
             force_range: None,
             imu_timeout: 0.02,
             base_from_imu: [0.0, 0.0, 0.0, 1.0],
@@ -102,6 +118,7 @@ impl Settings {
         }
         for (field, x) in [
             ("gravity_band", self.gravity_band),
+            ("compensation_smoothing", self.compensation_smoothing),
             ("acceleration_noise", self.acceleration_noise),
             ("kinematic_position_noise", self.kinematic_position_noise),
             ("kinematic_velocity_noise", self.kinematic_velocity_noise),
@@ -126,6 +143,9 @@ impl Settings {
                 "contact_on",
                 "must exceed contact_off, which must be positive",
             );
+        }
+        if !(self.edge_margin.is_finite() && self.edge_margin > 0.0 && self.edge_margin <= 1.0) {
+            return bad("edge_margin", "must be in (0, 1]");
         }
         if self
             .force_range

@@ -175,6 +175,56 @@ fn contact_flags_follow_the_normal_force_with_hysteresis() {
     }
 }
 
+/// The left sole's moment puts its centre of pressure past the edge
+/// margin, on the toe (a foot rolling over): the sole keeps its contact but
+/// leaves stance, so its leg is not used; flat again, it is back in stance
+/// (restarted anchored) and the errors stay within the targets throughout.
+#[test]
+fn a_sole_on_its_edge_keeps_contact_but_its_leg_is_unused_until_it_is_flat() {
+    static FLAT: [[f64; 3]; 2] = [[0.0; 3]; 2];
+    // About 35 N m pitching over about 300 N puts the centre of pressure
+    // 0.11 m forward, past 85 % of JVRC-1's 0.0994 m half length.
+    static ON_TOE: [[f64; 3]; 2] = [[0.0, -35.0, 0.0], [0.0; 3]];
+    let mut rig = Rig::new(hardware_like());
+    let (est, mut data) = rig.estimator(Settings::default());
+    let mut stats = Stats::default();
+    for (torques, stance) in [(&FLAT, true), (&ON_TOE, false), (&FLAT, true)] {
+        run_altered(
+            &mut rig,
+            &est,
+            &mut data,
+            100,
+            |s, _, _| s.foot_torques = Some(torques),
+            &mut stats,
+        );
+        let e = data.estimate();
+        assert!(e.contacts[0], "the left sole stays in contact");
+        assert_eq!(e.stance[..2], [stance, true], "{torques:?}");
+    }
+    println!("{}", stats.report("left sole on its toe 0.1 s"));
+    assert!(stats.orientation_deg() < 0.5);
+    assert!(stats.max_height < 5e-3);
+    assert!(stats.velocity() < 0.02);
+}
+
+/// At the start the robot is at rest, so the gyroscope reads its bias:
+/// the estimate starts with it rather than learning it over seconds.
+#[test]
+fn the_gyroscope_bias_starts_at_its_reading_at_rest() {
+    let mut rig = Rig::new(hardware_like());
+    let (_, data) = rig.estimator(Settings::default());
+    let bias = rig.sim.config().noise.gyroscope_bias;
+    let e = data.estimate().gyro_bias;
+    let error = (0..3).map(|k| (e[k] - bias[k]).powi(2)).sum::<f64>().sqrt();
+    let norm = (0..3).map(|k| bias[k].powi(2)).sum::<f64>().sqrt();
+    // The reading's noise is 2 mrad/s per axis, against a 14 mrad/s bias
+    // that a start at zero would be off by.
+    assert!(
+        error < 0.5 * norm,
+        "bias {e:?} against {bias:?}: {error} rad/s off"
+    );
+}
+
 /// Without joint velocities (positions differenced) the standing errors
 /// still meet the targets.
 #[test]

@@ -187,21 +187,33 @@ fn the_reach_sequence_on_the_estimated_base_puts_the_true_hand_within_1_cm() {
     errors.check("reach");
 }
 
+/// The push scenario's push (13 % of the weight on the waist for 0.1 s)
+/// under the sensor noise of ten seeds: the robot stands through each, and
+/// the estimate meets the targets in each. JVRC-1 rolls onto its
+/// toes and, for a few milliseconds, off the ground under this push even
+/// with its true base given; before the estimator took the base's own
+/// acceleration out of the accelerometer, held the legs of rolling feet
+/// unused and started the gyroscope bias at its reading, 6 of 14 seeds fell
+/// (0.70 deg RMS, 8.5 mm on seed 0).
 #[test]
-fn the_push_scenarios_push_is_survived_on_the_estimated_base() {
-    let mut parts = realtime::split(&hardware(shipped("stand"))).unwrap();
-    let mut errors = Errors::default();
-    run(&mut parts, 500, &mut errors, |_, _| {});
-    let z0 = parts.rt.ground_truth().unwrap().1[2];
-    let sim = parts.rt.simulator_mut().unwrap();
-    let weight = 9.81 * sim.model().total_mass();
-    sim.push("WAIST_R_S", [0.13 * weight, 0.0, 0.0], [0.0; 3], 0.1)
-        .unwrap();
-    run(&mut parts, 3500, &mut errors, |_, _| {});
-    assert!(standing(&parts, z0), "the robot fell");
-    // Measured 0.70 deg RMS, 8.5 mm, 1.65 cm/s RMS: the push's own
-    // accelerations tilt the estimate beyond the 0.5 deg and 5 mm targets.
-    errors.within("push", 1.0, 0.01, 0.02);
+fn the_push_scenarios_push_is_survived_on_the_estimated_base_for_ten_noise_seeds() {
+    for seed in 0..10 {
+        let mut config = hardware(shipped("stand"));
+        if let Backend::InProcess { sim, .. } = &mut config.backend {
+            sim.seed = seed;
+        }
+        let mut parts = realtime::split(&config).unwrap();
+        let mut errors = Errors::default();
+        run(&mut parts, 500, &mut errors, |_, _| {});
+        let z0 = parts.rt.ground_truth().unwrap().1[2];
+        let sim = parts.rt.simulator_mut().unwrap();
+        let weight = 9.81 * sim.model().total_mass();
+        sim.push("WAIST_R_S", [0.13 * weight, 0.0, 0.0], [0.0; 3], 0.1)
+            .unwrap();
+        run(&mut parts, 3500, &mut errors, |_, _| {});
+        assert!(standing(&parts, z0), "seed {seed}: the robot fell");
+        errors.check(&format!("push, seed {seed}"));
+    }
 }
 
 /// A hardware-shaped state of JVRC-1 standing at rest: joints, the IMU

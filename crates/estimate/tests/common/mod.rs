@@ -110,9 +110,10 @@ impl Rig {
 }
 
 /// The simulator's sensors as hardware reports them: joints, IMU (no
-/// orientation), and each sole's force in the sole link's axes.
+/// orientation), and each sole's force and moment in the sole link's axes.
 pub struct Hardware {
     feet: Vec<[f64; 3]>,
+    torques: Vec<[f64; 3]>,
     links: Vec<FrameId>,
     data: Data,
 }
@@ -121,6 +122,7 @@ impl Hardware {
     pub fn new(model: &Model, collision: &RobotCollision) -> Self {
         Hardware {
             feet: vec![[0.0; 3]; collision.soles.len()],
+            torques: vec![[0.0; 3]; collision.soles.len()],
             links: collision
                 .soles
                 .iter()
@@ -131,7 +133,7 @@ impl Hardware {
     }
 
     /// A sample of `s` (with joint velocities when `rates`). The simulator
-    /// reports foot forces in world axes; a sensor fixed to the foot
+    /// reports foot wrenches in world axes; a sensor fixed to the foot
     /// measures them in the foot's axes, so they are rotated by the foot's
     /// orientation at the measurement (a sensor model, not given to the
     /// estimator).
@@ -142,9 +144,11 @@ impl Hardware {
         rates: bool,
     ) -> Sample<'a> {
         strata_model::frames_forward_kinematics(model, &mut self.data, &s.q);
-        for ((f, w), link) in self.feet.iter_mut().zip(&s.feet).zip(&self.links) {
+        let feet = self.feet.iter_mut().zip(self.torques.iter_mut());
+        for (((f, t), w), link) in feet.zip(&s.feet).zip(&self.links) {
             let r = self.data.world_from_frame[link.0].rotation;
             *f = r.tr_mul_vec(&Vec3(w.force)).0;
+            *t = r.tr_mul_vec(&Vec3(w.torque)).0;
         }
         Sample {
             stamp: s.time,
@@ -157,6 +161,7 @@ impl Hardware {
                 linear_acceleration: s.imu.linear_acceleration,
             }),
             foot_forces: &self.feet,
+            foot_torques: Some(&self.torques),
         }
     }
 }

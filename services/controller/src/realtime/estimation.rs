@@ -31,24 +31,20 @@ use super::messages::StateSample;
 use crate::error::ControllerError;
 
 /// `k_g` (1/s): the tilt follows the accelerometer with a 1 s time
-/// constant, slower than `strata-estimate`'s default (1/3 s): in the
-/// closed loop the faster correction let the balance task's own
-/// accelerations tilt the estimate, and a push made JVRC-1 fall.
+/// constant, slower than `strata-estimate`'s default (1/3 s). Measured on
+/// the push scenario's push under 14 noise seeds
+/// (`tests/estimated_base.rs`): with 3, two seeds fell and the largest
+/// orientation error was about 1 degree; with 1, none fell and it stayed
+/// under 0.6 degree.
 const TILT_GAIN: f64 = 1.0;
 
-/// `sigma_v` (m/s): the legs' base velocity trusted more than
-/// `strata-estimate`'s default (0.03): with the default the velocity lagged
-/// the robot's sway, and standing JVRC-1 rocked itself over within a
-/// second once any sensor noise was present.
-const KINEMATIC_VELOCITY_NOISE: f64 = 0.01;
-
-/// `sigma_v` (m/s) with joint positions only (differenced rates): the same,
-/// not `strata-estimate`'s default (0.1): with the default, JVRC-1 in
-/// MuJoCo without joint rates (`mujoco_driver.py --hardware-like
+/// `sigma_v` (m/s) with joint positions only (differenced rates), not
+/// `strata-estimate`'s default (0.1): with the default, JVRC-1 in MuJoCo
+/// without joint rates (`mujoco_driver.py --hardware-like
 /// --no-joint-rates`) fell 1.3 s after the push (the velocity trusted to
-/// the accelerometer lagged the sway, as above); with 0.01 it survives it
-/// as with measured rates, and with 1e-4 rad encoder noise too.
-const DIFFERENTIATED_VELOCITY_NOISE: f64 = KINEMATIC_VELOCITY_NOISE;
+/// the accelerometer lagged the sway); with 0.01 it survives it as with
+/// measured rates, and with 1e-4 rad encoder noise too.
+const DIFFERENTIATED_VELOCITY_NOISE: f64 = 0.01;
 
 /// A foot sensor reading beyond this many times the robot's weight (any
 /// axis) is saturated.
@@ -81,7 +77,6 @@ impl BaseEstimation {
     pub fn new(model: &Arc<Model>, collision: &RobotCollision) -> Result<Self, ControllerError> {
         let settings = Settings {
             tilt_gain: TILT_GAIN,
-            kinematic_velocity_noise: KINEMATIC_VELOCITY_NOISE,
             differentiated_velocity_noise: DIFFERENTIATED_VELOCITY_NOISE,
             force_range: Some(FORCE_RANGE * model.total_mass() * 9.81),
             ..Settings::default()
@@ -132,9 +127,9 @@ impl BaseEstimation {
     }
 
     /// Writes into `state` what hardware would measure of the simulator's
-    /// `sensors`: the joints, the IMU, each sole's force in its own axes
-    /// (rotated by the sole's orientation in the simulator's configuration,
-    /// as a sensor fixed to the foot measures it).
+    /// `sensors`: the joints, the IMU, each sole's force and moment in its
+    /// own axes (rotated by the sole's orientation in the simulator's
+    /// configuration, as a sensor fixed to the foot measures it).
     pub fn read_sim(&mut self, sensors: &Sensors, state: &mut StateSample) {
         state.set_joints(sensors.time, &sensors.q[7..], Some(&sensors.v[6..]));
         state.imu = Some(ImuReading {
@@ -145,9 +140,11 @@ impl BaseEstimation {
         });
         let h = &mut self.hardware;
         strata_model::frames_forward_kinematics(&self.model, &mut h.data, &sensors.q);
-        for ((f, w), sole) in state.feet.iter_mut().zip(&sensors.feet).zip(&h.soles) {
+        let feet = state.feet.iter_mut().zip(state.foot_torques.iter_mut());
+        for (((f, t), w), sole) in feet.zip(&sensors.feet).zip(&h.soles) {
             let r = h.data.world_from_frame[sole.0].rotation;
             *f = r.tr_mul_vec(&Vec3(w.force)).0;
+            *t = r.tr_mul_vec(&Vec3(w.torque)).0;
         }
     }
 
@@ -163,6 +160,7 @@ impl BaseEstimation {
             joint_velocities: state.rates_given.then_some(&state.v[6..nv]),
             imu: state.imu,
             foot_forces: &state.feet[..feet],
+            foot_torques: Some(&state.foot_torques[..feet]),
         };
         let result = if self.started {
             self.estimator.update(&mut self.data, &sample)

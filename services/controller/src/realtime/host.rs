@@ -1349,6 +1349,7 @@ impl Preparer {
                 ));
             }
             s.feet[i] = [c.wrench[0], c.wrench[1], c.wrench[2]];
+            s.foot_torques[i] = [c.wrench[3], c.wrench[4], c.wrench[5]];
         }
         let imu = msg.imu.as_ref().map(|m| ImuReading {
             stamp: m.stamp.unwrap_or(msg.stamp),

@@ -50,6 +50,9 @@ pub struct StateSample {
     /// Force of the ground on each sole, in the sole link's axes
     /// (hardware-shaped states; collision model order).
     pub feet: [[f64; 3]; MAX_FEET],
+    /// Moment of the ground on each sole about its centre, in the same
+    /// axes (the estimator's centres of pressure).
+    pub foot_torques: [[f64; 3]; MAX_FEET],
 }
 
 impl StateSample {
@@ -65,6 +68,7 @@ impl StateSample {
             rates_given: true,
             imu: None,
             feet: [[0.0; 3]; MAX_FEET],
+            foot_torques: [[0.0; 3]; MAX_FEET],
         }
     }
     pub(crate) fn set(&mut self, stamp: f64, q: &[f64], v: &[f64]) {
