@@ -112,7 +112,7 @@
 //! robot stands.
 //!
 //! Over 60 s of standing (`cargo run -p strata-estimate --example
-//! standing_drift`): drift x -1.5 mm, y +1.0 mm, z -0.13 mm, yaw +0.003 deg.
+//! standing_drift`): drift x -0.98 mm, y +1.30 mm, z -0.08 mm, yaw +0.0025 deg.
 //! One update costs 2.7 us (criterion median, `cargo bench -p
 //! strata-estimate`; 3.3 us with joint positions only; measured on a shared
 //! two-core machine under load).
