@@ -11,7 +11,7 @@ use strata_estimate::Settings;
 fn update(c: &mut Criterion) {
     let mut rig = common::Rig::new(common::hardware_like());
     let (est, mut data) = rig.estimator(Settings::default());
-    let mut sample = rig.hw.read(&rig.model, rig.sim.sensors(), true);
+    let mut sample = rig.hw.read(rig.sim.sensors(), true);
     let dt = 1e-3;
     c.bench_function("estimate_update_jvrc1", |b| {
         b.iter(|| {

@@ -1,5 +1,7 @@
 //! The estimator's tuning: gains, noise levels, contact thresholds, fault limits.
 
+use strata_model::Model;
+
 use crate::error::BuildError;
 
 /// Every tunable of the estimator, with defaults for a 1 kHz humanoid such
@@ -85,6 +87,39 @@ impl Default for Settings {
 }
 
 impl Settings {
+    /// The settings of an estimate that a whole-body controller balances
+    /// `model` on (`strata controller --estimate-base`, `strata scenario
+    /// --estimate-base`): the defaults but for
+    ///
+    /// - `k_g` ([`Settings::tilt_gain`]) 1/s: the tilt follows the
+    ///   accelerometer with a 1 s time constant, not 1/3 s: in the closed
+    ///   loop the faster correction let the balance task's own accelerations
+    ///   tilt the estimate, and a push made JVRC-1 fall;
+    /// - `sigma_v` ([`Settings::kinematic_velocity_noise`]) 0.01 m/s, not
+    ///   0.03: with the default the velocity lagged the robot's sway, and
+    ///   standing JVRC-1 rocked itself over within a second once any sensor
+    ///   noise was present;
+    /// - `sigma_v` with differenced joint rates
+    ///   ([`Settings::differentiated_velocity_noise`]) the same 0.01 m/s, not
+    ///   0.1: with the default, JVRC-1 in MuJoCo without joint rates
+    ///   (`mujoco_driver.py --hardware-like --no-joint-rates`) fell 1.3 s
+    ///   after the push (the velocity trusted to the accelerometer lagged the
+    ///   sway, as above); with 0.01 it survives it as with measured rates,
+    ///   and with 1e-4 rad encoder noise too;
+    /// - [`Settings::force_range`] 5 times the weight `m |g|` (a reading
+    ///   beyond it in any axis is saturated).
+    pub fn closed_loop(model: &Model) -> Settings {
+        let velocity_noise = 0.01;
+        let weight = model.total_mass() * model.gravity.norm();
+        Settings {
+            tilt_gain: 1.0,
+            kinematic_velocity_noise: velocity_noise,
+            differentiated_velocity_noise: velocity_noise,
+            force_range: Some(5.0 * weight),
+            ..Settings::default()
+        }
+    }
+
     /// Checks every field; the error names the first one out of range.
     pub fn validate(&self) -> Result<(), BuildError> {
         let bad = |field: &'static str, reason: &'static str| {

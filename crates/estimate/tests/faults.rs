@@ -20,7 +20,7 @@ fn run_altered(
     let mut seen = Vec::new();
     for _ in 0..steps {
         rig.cycle(0.0);
-        let s = rig.hw.read(&rig.model, rig.sim.sensors(), true);
+        let s = rig.hw.read(rig.sim.sensors(), true);
         let mut feet = [[0.0; 3]; 2];
         feet.copy_from_slice(s.foot_forces);
         let mut s = s;
@@ -44,7 +44,7 @@ fn an_imu_that_stops_is_reported_stale_and_the_soles_carry_the_orientation() {
     let (est, mut data) = rig.estimator(Settings::default());
     let mut warmup = Stats::default();
     run(&mut rig, &est, &mut data, 1000, 0.0, |_| 0.0, &mut warmup);
-    let frozen = rig.hw.read(&rig.model, rig.sim.sensors(), true).imu;
+    let frozen = rig.hw.read(rig.sim.sensors(), true).imu;
     let mut stats = Stats::default();
     let seen = run_altered(
         &mut rig,
@@ -130,7 +130,7 @@ fn a_stamp_that_goes_backwards_is_refused_and_the_estimate_held() {
     run(&mut rig, &est, &mut data, 100, 0.0, |_| 0.0, &mut stats);
     let before = *data.estimate();
     rig.cycle(0.0);
-    let mut s = rig.hw.read(&rig.model, rig.sim.sensors(), true);
+    let mut s = rig.hw.read(rig.sim.sensors(), true);
     let next = s.stamp;
     for stamp in [before.stamp - 0.05, before.stamp] {
         s.stamp = stamp;
@@ -232,7 +232,7 @@ fn malformed_samples_are_refused_with_the_input_named() {
         strata_estimate::Estimator::new(&rig.model, &rig.collision, Settings::default()).unwrap();
     let mut data = est.data();
     let sensors = rig.sim.sensors().clone();
-    let s = rig.hw.read(&rig.model, &sensors, true);
+    let s = rig.hw.read(&sensors, true);
     assert_eq!(est.update(&mut data, &s), Err(Fault::NotStarted));
     let on_ground = Start::OnGround {
         ground_height: 0.0,

@@ -134,7 +134,7 @@ fn delayed_sensors_meet_the_targets_at_their_own_instant() {
         rig.cycle(0.0);
         let truth = rig.sim.ground_truth();
         history.push_back((truth.time, truth.q.clone(), truth.v.clone()));
-        let s = rig.hw.read(&rig.model, rig.sim.sensors(), true);
+        let s = rig.hw.read(rig.sim.sensors(), true);
         est.update(&mut data, &s).unwrap();
         let stamp = data.estimate().stamp;
         while history.front().is_some_and(|(t, _, _)| *t < stamp - 1e-9) {

@@ -22,7 +22,7 @@ fn start_and_update_allocate_nothing() {
     let mut data = est.data();
     let (probe, ()) = heap_ops(|| drop(std::hint::black_box(vec![0u8; 8])));
     assert_eq!(probe, 2, "the counting allocator is installed");
-    let s = rig.hw.read(&rig.model, rig.sim.sensors(), true);
+    let s = rig.hw.read(rig.sim.sensors(), true);
     let start = Start::OnGround {
         ground_height: 0.0,
         xy: [0.0; 2],
@@ -35,7 +35,7 @@ fn start_and_update_allocate_nothing() {
     let mut frozen = None;
     for i in 0..600 {
         rig.cycle(0.0);
-        let mut s = rig.hw.read(&rig.model, rig.sim.sensors(), i % 2 == 0);
+        let mut s = rig.hw.read(rig.sim.sensors(), i % 2 == 0);
         let saturated = [[0.0, 0.0, 400.0], s.foot_forces[1]];
         match i / 100 {
             // IMU frozen for 100 samples.

@@ -57,10 +57,12 @@
 //! [`Simulator::sensors`] gives `q`, `v` (base pose and twist included), an
 //! IMU at the base origin (angular velocity; specific force `a - g`, from the
 //! change of the base velocity over the step), one wrench per sole at its
-//! centre in world axes, the applied torques and a time stamp, with Gaussian
-//! noise (Box–Muller on SplitMix64), optional constant IMU biases
-//! ([`SensorNoise::gyroscope_bias`], [`SensorNoise::accelerometer_bias`]) and
-//! a delay of N steps (preallocated ring).
+//! centre in world axes (and the same in the sole's own axes, as a foot
+//! force-torque sensor reports it: [`Sensors::feet_local`]), the applied
+//! torques and a time stamp, with Gaussian noise (Box–Muller on
+//! SplitMix64), optional constant IMU biases ([`SensorNoise::gyroscope_bias`],
+//! [`SensorNoise::accelerometer_bias`]) and a delay of N steps
+//! (preallocated ring).
 //! Force-torque sensors ([`Simulator::set_force_sensors`], e.g. a wrist
 //! sensor) measure the wrench of the external forces on the links distal
 //! to them (pushes and contacts), reduced to the sensor frame's origin in
@@ -107,7 +109,7 @@ pub use config::{
     SolverParams, WrenchNoise,
 };
 pub use error::{SimError, StepError};
-pub use sensors::{FootWrench, Imu, SensorWrench, Sensors};
+pub use sensors::{FootWrench, Imu, SensorWrench, Sensors, SoleWrench};
 pub use sim::{Against, Contact, Geometry, MAX_PUSHES, Simulator, State, StepReport};
 pub use standing::{
     DEFAULT_PUSH_DURATION, FootForce, GravityCompensation, PushSpec, StandingController,

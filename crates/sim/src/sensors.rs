@@ -29,6 +29,19 @@ pub struct FootWrench {
     pub active_corners: usize,
 }
 
+/// A sole's wrench as a force-torque sensor fixed to the foot measures it:
+/// [`FootWrench`]'s force and moment (about the sole centre) in the axes of
+/// the sole's link (`R_ws^T f` with `R_ws` the link's world orientation at
+/// the configuration the step's contacts were found in, the one that places
+/// [`FootWrench::center`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SoleWrench {
+    /// Force (N, the sole link's axes): what the ground exerts on the foot.
+    pub force: [f64; 3],
+    /// Moment about the sole centre (N m, the sole link's axes).
+    pub torque: [f64; 3],
+}
+
 /// What a force sensor ([`strata_model::ForceSensor`]) measures: the wrench the environment exerts on
 /// the links distal to it, as an ideal gravity- and tool-inertia-compensated
 /// F/T reading (the weight and the inertial forces of the distal links are
@@ -57,6 +70,10 @@ pub struct Sensors {
     pub imu: Imu,
     /// One wrench per sole, in the order of the collision description's soles.
     pub feet: Vec<FootWrench>,
+    /// The same wrenches in each sole's own axes ([`SoleWrench`]), as a
+    /// foot's force-torque sensor reports them; the same measurement as
+    /// `feet`, with its noise and delay (the noise drawn once, in world axes).
+    pub feet_local: Vec<SoleWrench>,
     /// One wrench per force sensor, in the order of
     /// [`crate::Simulator::set_force_sensors`].
     pub wrenches: Vec<SensorWrench>,
@@ -74,6 +91,7 @@ impl Sensors {
             v: vec![0.0; nv],
             imu: Imu::default(),
             feet: vec![FootWrench::default(); n_feet],
+            feet_local: vec![SoleWrench::default(); n_feet],
             wrenches: Vec::new(),
             tau: vec![0.0; n_act],
             clamped_torques: 0,
@@ -87,6 +105,7 @@ impl Sensors {
         self.v.copy_from_slice(&o.v);
         self.imu = o.imu;
         self.feet.copy_from_slice(&o.feet);
+        self.feet_local.copy_from_slice(&o.feet_local);
         self.wrenches.copy_from_slice(&o.wrenches);
         self.tau.copy_from_slice(&o.tau);
         self.clamped_torques = o.clamped_torques;
@@ -108,6 +127,20 @@ impl Sensors {
     pub fn base_angular_velocity(&self) -> [f64; 3] {
         [self.v[3], self.v[4], self.v[5]]
     }
+    /// Fills [`Sensors::feet_local`] from [`Sensors::feet`]: each sole's
+    /// wrench rotated into its axes, `world_from_sole[i]` being `R_ws` of sole `i`.
+    pub(crate) fn express_feet_locally(&mut self, world_from_sole: &[Mat3]) {
+        for ((local, w), r) in self
+            .feet_local
+            .iter_mut()
+            .zip(&self.feet)
+            .zip(world_from_sole)
+        {
+            local.force = r.tr_mul_vec(&Vec3(w.force)).0;
+            local.torque = r.tr_mul_vec(&Vec3(w.torque)).0;
+        }
+    }
+
     /// Sum of the foot forces (N, world).
     pub fn total_foot_force(&self) -> [f64; 3] {
         let mut f = [0.0; 3];

@@ -145,6 +145,8 @@ struct CapsuleGeom {
 struct SoleGeom {
     body: usize,
     center: Vec3,
+    /// `R_bs`: the sole link's axes in its body's.
+    body_from_sole: Mat3,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -218,6 +220,9 @@ pub struct Simulator {
     points: Vec<PointGeom>,
     capsules: Vec<CapsuleGeom>,
     soles: Vec<SoleGeom>,
+    /// `R_ws` of each sole at the configuration of the last measurement's
+    /// contacts: the axes of [`Sensors::feet_local`].
+    world_from_sole: Vec<Mat3>,
     sole_names: Vec<String>,
     /// Force sensors: their names, mounts, and which bodies are distal.
     force_sensors: force::ForceSensors,
@@ -419,6 +424,7 @@ impl Simulator {
                     soles.push(SoleGeom {
                         body: b,
                         center: x.act_point(&Vec3(s.center)),
+                        body_from_sole: x.rotation,
                     });
                     for (k, c) in s.corners.iter().enumerate() {
                         points.push(PointGeom {
@@ -435,6 +441,7 @@ impl Simulator {
                 None => soles.push(SoleGeom {
                     body: usize::MAX,
                     center: Vec3::ZERO,
+                    body_from_sole: Mat3::IDENTITY,
                 }),
             }
         }
@@ -522,6 +529,7 @@ impl Simulator {
             chain,
             points,
             capsules,
+            world_from_sole: vec![Mat3::IDENTITY; soles.len()],
             soles,
             sole_names,
             force_sensors: force::ForceSensors::default(),
@@ -758,6 +766,9 @@ impl Simulator {
         self.truth.wrenches.fill(SensorWrench::default());
         self.truth.tau.fill(0.0);
         self.truth.clamped_torques = 0;
+        strata_model::forward_kinematics(&self.model, &mut self.data, &self.q);
+        self.update_sole_axes();
+        self.truth.express_feet_locally(&self.world_from_sole);
         for i in 0..self.ring.len() {
             let (ring, truth) = (&mut self.ring, &self.truth);
             ring[i].copy_from(truth);
@@ -768,6 +779,7 @@ impl Simulator {
                 self.floating,
                 &mut self.gauss,
             );
+            ring[i].express_feet_locally(&self.world_from_sole);
         }
         self.ring_head = 0;
         Ok(())
@@ -1219,6 +1231,8 @@ impl Simulator {
                 }
             }
         }
+        self.update_sole_axes();
+        self.truth.express_feet_locally(&self.world_from_sole);
         self.measure_wrenches(self.time());
     }
 
@@ -1234,7 +1248,21 @@ impl Simulator {
             self.floating,
             &mut self.gauss,
         );
+        slot.express_feet_locally(&self.world_from_sole);
         self.ring_head = (self.ring_head + 1) % len;
+    }
+
+    /// `R_ws` of every sole from `data.world_from_body` (the configuration
+    /// the sole centres are placed at); a sole welded to the world keeps
+    /// world axes.
+    fn update_sole_axes(&mut self) {
+        for (r, s) in self.world_from_sole.iter_mut().zip(&self.soles) {
+            if s.body != usize::MAX {
+                *r = self.data.world_from_body[s.body]
+                    .rotation
+                    .mul_mat(&s.body_from_sole);
+            }
+        }
     }
 
     /// Moves the obstacles along their twists.

@@ -162,3 +162,49 @@ fn imu_biases_offset_the_readings_and_leave_the_noise_stream_unchanged() {
         }
     }
 }
+
+/// The foot wrenches in the soles' own axes (`feet_local`) are the world
+/// ones rotated by each sole link's orientation, in the truth and in the
+/// noisy, late measurements alike (the same noise, drawn once); standing,
+/// the soles' normals carry the weight.
+#[test]
+fn sole_wrenches_in_the_soles_axes_are_the_world_wrenches_rotated_into_them() {
+    let config = SimConfig::default().with_hardware_sensors();
+    let delay = config.sensor_delay_steps;
+    let mut s = Standing::new(config, World::default());
+    let mut data = strata_model::Data::new(&s.model);
+    let links: Vec<_> = s
+        .collision
+        .soles
+        .iter()
+        .map(|sole| s.model.frame_id(&sole.link).unwrap())
+        .collect();
+    // Sole orientations of the configurations the contacts were found in:
+    // the truth's `q` before each step.
+    let mut before: Vec<Vec<f64>> = Vec::new();
+    for _ in 0..300 {
+        before.push(s.sim.q().to_vec());
+        s.cycle();
+    }
+    let check = |m: &strata_sim::Sensors, q: &[f64], data: &mut strata_model::Data| {
+        strata_model::frames_forward_kinematics(&s.model, data, q);
+        for ((w, local), link) in m.feet.iter().zip(&m.feet_local).zip(&links) {
+            let r = data.world_from_frame[link.0].rotation;
+            for (world, local) in [(w.force, local.force), (w.torque, local.torque)] {
+                let expected = r.tr_mul_vec(&strata_model::spatial::Vec3(world)).0;
+                for k in 0..3 {
+                    assert!(
+                        (local[k] - expected[k]).abs() < 1e-9,
+                        "{local:?} against {expected:?}"
+                    );
+                }
+            }
+        }
+    };
+    let n = before.len();
+    check(s.sim.ground_truth(), &before[n - 1], &mut data);
+    check(s.sim.sensors(), &before[n - 1 - delay], &mut data);
+    let weight = s.model.total_mass() * 9.81;
+    let normal: f64 = s.sim.sensors().feet_local.iter().map(|f| f.force[2]).sum();
+    assert!((normal - weight).abs() < 0.02 * weight, "{normal} N");
+}

@@ -74,10 +74,9 @@ pub(crate) struct Driver {
     pub real_time: bool,
     /// Publish hardware-shaped states (no base; sensor-axes wrenches).
     pub hardware_like: bool,
-    /// Frames placed by forward kinematics, for the sensors' axes.
+    /// Frames placed by forward kinematics, for the force sensors' axes.
     pub frames: Data,
-    /// The soles' links and the force sensors' frames.
-    pub sole_frames: Vec<FrameId>,
+    /// The force sensors' frames.
     pub sensor_frames: Vec<FrameId>,
 }
 
@@ -186,9 +185,10 @@ impl Driver {
     }
 
     /// What hardware measures (`--hardware-like`): the joints and their
-    /// rates, the base IMU, and every wrench in its sensor's axes (rotated
-    /// by the sensor frame's orientation in the simulator's configuration);
-    /// not the base.
+    /// rates, the base IMU, each sole's wrench in the sole's axes (the
+    /// simulator's [`strata_sim::Sensors::feet_local`]) and each force
+    /// sensor's in its frame's axes (rotated by the frame's orientation in
+    /// the simulator's configuration); not the base.
     fn hardware_state(&mut self) -> RobotStateMsg {
         let sensors = self.sim.sensors();
         strata_model::frames_forward_kinematics(&self.model, &mut self.frames, &sensors.q);
@@ -199,14 +199,8 @@ impl Driver {
                 .0
         };
         let mut contact_forces = Vec::new();
-        let soles = sensors.feet.iter().map(|f| (f.force, f.torque));
-        for (((f, m), name), frame) in soles.zip(self.sim.foot_names()).zip(&self.sole_frames) {
-            contact_forces.push(wrench(
-                name,
-                local(*frame, f),
-                local(*frame, m),
-                WrenchAxes::Sensor,
-            ));
+        for (w, name) in sensors.feet_local.iter().zip(self.sim.foot_names()) {
+            contact_forces.push(wrench(name, w.force, w.torque, WrenchAxes::Sensor));
         }
         let wrists = sensors.wrenches.iter().map(|w| (w.force, w.torque));
         for (((f, m), name), frame) in wrists

@@ -194,15 +194,9 @@ pub async fn start(
     let mut sim = Simulator::new(&model, &collision, config.world.clone(), config.sim.clone())?;
     let force_sensors = RobotSensors::in_dir(&config.robot_dir)?.force_sensors;
     sim.set_force_sensors(&force_sensors)?;
-    let frame = |name: &str| model.frame_id(name);
-    let sole_frames = collision
-        .soles
-        .iter()
-        .filter_map(|s| frame(&s.link))
-        .collect();
     let sensor_frames = force_sensors
         .iter()
-        .filter_map(|s| frame(&s.frame))
+        .filter_map(|s| model.frame_id(&s.frame))
         .collect();
     let frames = strata_model::Data::new(&model);
     let posture =
@@ -243,7 +237,6 @@ pub async fn start(
         real_time: config.real_time,
         hardware_like: config.hardware_like,
         frames,
-        sole_frames,
         sensor_frames,
     };
     let thread = std::thread::Builder::new()

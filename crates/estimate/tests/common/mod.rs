@@ -5,7 +5,7 @@
 
 use strata_estimate::{Estimate, Estimator, ImuReading, Sample, Settings, Start};
 use strata_model::spatial::{Mat3, Vec3};
-use strata_model::{Data, FrameId, Model, RobotCollision};
+use strata_model::{Model, RobotCollision};
 use strata_sim::{SimConfig, Simulator, StandingController, StandingGains, World};
 
 /// The noise, biases and delay of the hardware-like tests: encoders at
@@ -58,7 +58,7 @@ impl Rig {
         let ctrl =
             StandingController::new(&model, &collision, &q0, StandingGains::default()).unwrap();
         let n = sim.n_actuated();
-        let hw = Hardware::new(&model, &collision);
+        let hw = Hardware::new(&collision);
         let mut rig = Rig {
             model,
             collision,
@@ -103,48 +103,30 @@ impl Rig {
             xy: [truth.q[0], truth.q[1]],
             yaw: yaw(&quat(&truth.q)),
         };
-        let s = self.hw.read(&self.model, self.sim.sensors(), true);
+        let s = self.hw.read(self.sim.sensors(), true);
         est.start(&mut data, &s, start).unwrap();
         (est, data)
     }
 }
 
 /// The simulator's sensors as hardware reports them: joints, IMU (no
-/// orientation), and each sole's force in the sole link's axes.
+/// orientation), and each sole's force in the sole link's axes (the
+/// simulator's `feet_local`, as a sensor fixed to the foot measures it).
 pub struct Hardware {
     feet: Vec<[f64; 3]>,
-    links: Vec<FrameId>,
-    data: Data,
 }
 
 impl Hardware {
-    pub fn new(model: &Model, collision: &RobotCollision) -> Self {
+    pub fn new(collision: &RobotCollision) -> Self {
         Hardware {
             feet: vec![[0.0; 3]; collision.soles.len()],
-            links: collision
-                .soles
-                .iter()
-                .map(|s| model.frame(&s.link).unwrap())
-                .collect(),
-            data: Data::new(model),
         }
     }
 
-    /// A sample of `s` (with joint velocities when `rates`). The simulator
-    /// reports foot forces in world axes; a sensor fixed to the foot
-    /// measures them in the foot's axes, so they are rotated by the foot's
-    /// orientation at the measurement (a sensor model, not given to the
-    /// estimator).
-    pub fn read<'a>(
-        &'a mut self,
-        model: &Model,
-        s: &'a strata_sim::Sensors,
-        rates: bool,
-    ) -> Sample<'a> {
-        strata_model::frames_forward_kinematics(model, &mut self.data, &s.q);
-        for ((f, w), link) in self.feet.iter_mut().zip(&s.feet).zip(&self.links) {
-            let r = self.data.world_from_frame[link.0].rotation;
-            *f = r.tr_mul_vec(&Vec3(w.force)).0;
+    /// A sample of `s` (with joint velocities when `rates`).
+    pub fn read<'a>(&'a mut self, s: &'a strata_sim::Sensors, rates: bool) -> Sample<'a> {
+        for (f, w) in self.feet.iter_mut().zip(&s.feet_local) {
+            *f = w.force;
         }
         Sample {
             stamp: s.time,
@@ -265,7 +247,7 @@ pub fn run(
 ) {
     for _ in 0..steps {
         rig.cycle(blend(rig.sim.time()));
-        let s = rig.hw.read(&rig.model, rig.sim.sensors(), true);
+        let s = rig.hw.read(rig.sim.sensors(), true);
         est.update(data, &s).unwrap();
         let truth = rig.sim.ground_truth();
         if truth.time >= from {

@@ -7,6 +7,8 @@
 //! never its base: the simulator's base stays the ground truth to compare
 //! with ([`crate::realtime::RtLoop::ground_truth`]).
 //!
+//! - The estimator's settings are `strata-estimate`'s closed-loop preset
+//!   (`Settings::closed_loop`), the same as `strata scenario --estimate-base`.
 //! - The estimate starts at the first state, standing on level ground at
 //!   height 0, at the origin, heading 0 (`Start::OnGround`).
 //! - A degraded sample (a stale IMU, a saturated foot sensor) is estimated
@@ -17,42 +19,15 @@
 //!
 //! Allocation-free after construction.
 
-use std::sync::Arc;
-
 use strata_estimate::{
     Estimate, Estimator, EstimatorData, Fault, Faults, ImuReading, Sample, Settings, Start,
 };
-use strata_model::spatial::Vec3;
-use strata_model::{Data, FrameId, Model, RobotCollision};
+use strata_model::{Model, RobotCollision};
 use strata_schemas::{BaseEstimateMsg, MAX_SOLES};
 use strata_sim::Sensors;
 
 use super::messages::StateSample;
 use crate::error::ControllerError;
-
-/// `k_g` (1/s): the tilt follows the accelerometer with a 1 s time
-/// constant, slower than `strata-estimate`'s default (1/3 s): in the
-/// closed loop the faster correction let the balance task's own
-/// accelerations tilt the estimate, and a push made JVRC-1 fall.
-const TILT_GAIN: f64 = 1.0;
-
-/// `sigma_v` (m/s): the legs' base velocity trusted more than
-/// `strata-estimate`'s default (0.03): with the default the velocity lagged
-/// the robot's sway, and standing JVRC-1 rocked itself over within a
-/// second once any sensor noise was present.
-const KINEMATIC_VELOCITY_NOISE: f64 = 0.01;
-
-/// `sigma_v` (m/s) with joint positions only (differenced rates): the same,
-/// not `strata-estimate`'s default (0.1): with the default, JVRC-1 in
-/// MuJoCo without joint rates (`mujoco_driver.py --hardware-like
-/// --no-joint-rates`) fell 1.3 s after the push (the velocity trusted to
-/// the accelerometer lagged the sway, as above); with 0.01 it survives it
-/// as with measured rates, and with 1e-4 rad encoder noise too.
-const DIFFERENTIATED_VELOCITY_NOISE: f64 = KINEMATIC_VELOCITY_NOISE;
-
-/// A foot sensor reading beyond this many times the robot's weight (any
-/// axis) is saturated.
-const FORCE_RANGE: f64 = 5.0;
 
 /// Kinds of fault tracked for reporting when they begin: the IMU, each
 /// sole's sensor, refused samples.
@@ -60,49 +35,23 @@ const TRACKED: usize = 2 + strata_estimate::MAX_FEET;
 
 /// The estimator and its state in the loop.
 pub(crate) struct BaseEstimation {
-    model: Arc<Model>,
     estimator: Estimator,
     data: EstimatorData,
     started: bool,
     /// Which tracked faults held at the last sample.
     active: [bool; TRACKED],
-    /// In-process: the simulator's sole forces in the soles' axes.
-    hardware: Hardware,
-}
-
-/// The simulator's sensors as hardware reports them.
-struct Hardware {
-    data: Data,
-    soles: Vec<FrameId>,
 }
 
 impl BaseEstimation {
     /// The estimator for `model` standing on the soles of `collision`.
-    pub fn new(model: &Arc<Model>, collision: &RobotCollision) -> Result<Self, ControllerError> {
-        let settings = Settings {
-            tilt_gain: TILT_GAIN,
-            kinematic_velocity_noise: KINEMATIC_VELOCITY_NOISE,
-            differentiated_velocity_noise: DIFFERENTIATED_VELOCITY_NOISE,
-            force_range: Some(FORCE_RANGE * model.total_mass() * 9.81),
-            ..Settings::default()
-        };
-        let estimator = Estimator::new(model, collision, settings)
+    pub fn new(model: &Model, collision: &RobotCollision) -> Result<Self, ControllerError> {
+        let estimator = Estimator::new(model, collision, Settings::closed_loop(model))
             .map_err(|e| ControllerError::Estimator(e.to_string()))?;
-        let soles = collision
-            .soles
-            .iter()
-            .filter_map(|s| model.frame_id(&s.link))
-            .collect();
         Ok(BaseEstimation {
-            model: model.clone(),
             data: estimator.data(),
             estimator,
             started: false,
             active: [false; TRACKED],
-            hardware: Hardware {
-                data: Data::new(model),
-                soles,
-            },
         })
     }
 
@@ -133,9 +82,8 @@ impl BaseEstimation {
 
     /// Writes into `state` what hardware would measure of the simulator's
     /// `sensors`: the joints, the IMU, each sole's force in its own axes
-    /// (rotated by the sole's orientation in the simulator's configuration,
-    /// as a sensor fixed to the foot measures it).
-    pub fn read_sim(&mut self, sensors: &Sensors, state: &mut StateSample) {
+    /// ([`Sensors::feet_local`], as a sensor fixed to the foot measures it).
+    pub fn read_sim(sensors: &Sensors, state: &mut StateSample) {
         state.set_joints(sensors.time, &sensors.q[7..], Some(&sensors.v[6..]));
         state.imu = Some(ImuReading {
             stamp: sensors.time,
@@ -143,11 +91,8 @@ impl BaseEstimation {
             angular_velocity: sensors.imu.angular_velocity,
             linear_acceleration: sensors.imu.linear_acceleration,
         });
-        let h = &mut self.hardware;
-        strata_model::frames_forward_kinematics(&self.model, &mut h.data, &sensors.q);
-        for ((f, w), sole) in state.feet.iter_mut().zip(&sensors.feet).zip(&h.soles) {
-            let r = h.data.world_from_frame[sole.0].rotation;
-            *f = r.tr_mul_vec(&Vec3(w.force)).0;
+        for (f, w) in state.feet.iter_mut().zip(&sensors.feet_local) {
+            *f = w.force;
         }
     }
 
