@@ -42,6 +42,16 @@ pub struct ScenarioArgs {
     /// The short variant (the tests' length; same acceptance).
     #[arg(long)]
     pub short: bool,
+    /// The controller balances on a base estimated from hardware-like
+    /// sensors (noise, biases, a 2-step delay; `strata-estimate`), not on
+    /// the simulator's; the summary adds the estimate's errors against the
+    /// truth and checks them.
+    #[arg(long)]
+    pub estimate_base: bool,
+    /// `stand` only: how long it stands before its push (default 10 s, 3 s
+    /// with --short); with --estimate-base the estimate's drift over it.
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
     /// A TrueType font for the plot's text (default: a system font if any).
     #[arg(long, value_name = "FILE")]
     pub font: Option<PathBuf>,
@@ -103,6 +113,7 @@ pub fn run(args: ScenarioArgs) -> Result<(), CliError> {
     if args.list {
         return emit(&(strata_scenario::list().join("\n") + "\n"), None);
     }
+    let record = record_options(&args);
     let name = args.name.unwrap_or_default();
     let found = args.robot.find()?;
     let mut options = ScenarioOptions::new(found.robots_dir());
@@ -113,19 +124,27 @@ pub fn run(args: ScenarioArgs) -> Result<(), CliError> {
     if args.short {
         options.length = Length::Short;
     }
+    options.estimate_base = args.estimate_base;
+    if let Some(d) = args.duration {
+        if name != "stand" {
+            return Err(CliError::Input(format!(
+                "--duration applies to scenario 'stand' only, not '{name}'"
+            )));
+        }
+        if !(d.is_finite() && d > 0.0) {
+            return Err(CliError::Input(format!(
+                "--duration must be a positive number of seconds, not {d}"
+            )));
+        }
+        options.stand_duration = Some(d);
+    }
     let recording = match &args.record {
         Some(path) => Some(Rc::new(RefCell::new(Recording {
             path: path.clone(),
             config: RecordConfig {
                 path: path.clone(),
                 behaviour_files: Vec::new(),
-                options: BTreeMap::from([
-                    ("seed".to_string(), args.seed.to_string()),
-                    (
-                        "length".to_string(),
-                        if args.short { "short" } else { "full" }.to_string(),
-                    ),
-                ]),
+                options: record,
                 git_revision: GIT_REVISION.to_string(),
             },
             robot: found.id.clone(),
@@ -160,6 +179,22 @@ pub fn run(args: ScenarioArgs) -> Result<(), CliError> {
             args.out.display()
         )))
     }
+}
+
+/// What a recording's metadata says of the run's options: the seed, the
+/// length, and `estimate_base` when given.
+fn record_options(args: &ScenarioArgs) -> BTreeMap<String, String> {
+    let mut options = BTreeMap::from([
+        ("seed".to_string(), args.seed.to_string()),
+        (
+            "length".to_string(),
+            if args.short { "short" } else { "full" }.to_string(),
+        ),
+    ]);
+    if args.estimate_base {
+        options.insert("estimate_base".into(), "true".into());
+    }
+    options
 }
 
 /// Closes the recording, saying where it went (on stderr: stdout is the

@@ -83,6 +83,9 @@ pub enum ScenarioError {
         /// The cause.
         source: strata_control::CycleError,
     },
+    /// The base estimator (`--estimate-base`) refused the robot.
+    #[error("base estimator: {0}")]
+    Estimator(#[from] strata_estimate::BuildError),
     /// The simulator refused its set-up.
     #[error("simulator: {0}")]
     Sim(#[from] strata_sim::SimError),

@@ -53,6 +53,27 @@
 //! that the robot did not fall and the limits held, and on a floating base
 //! that the feet did not slip (< 5 mm) and the soles did not sink (< 1 mm).
 //!
+//! ## On the estimated base (`--estimate-base`, issue 18)
+//! With [`ScenarioOptions::estimate_base`] the simulator has hardware's
+//! sensors (noise, biases, a 2-step delay; seeded) and the controller runs
+//! on the base `strata-estimate` makes of the joints, the base IMU and the
+//! soles' forces in their own axes (its closed-loop settings, as `strata
+//! controller --estimate-base`), not on the simulator's. Every measurement
+//! above stays on the truth (the hand's error is the true hand's). The
+//! summary adds `estimate_samples`, `estimate_orientation_rms_deg`,
+//! `estimate_height_max_error` (m), `estimate_velocity_rms_error` (m/s, base
+//! linear velocity), `estimate_horizontal_max_error` (m),
+//! `estimate_degraded_samples`, `estimate_refused_samples` and
+//! `estimate_held_cycles` (cycles without a new estimate, which hold the
+//! last torques), with the checks of the issue's targets: orientation
+//! within 0.5 deg RMS, height within 5 mm, velocity within 2 cm/s RMS.
+//! `stand` and `push` add the drift over the standing before the push
+//! (`estimate_drift_after` s; `estimate_drift_horizontal`,
+//! `estimate_drift_vertical` at its end, `estimate_max_drift_horizontal`,
+//! `estimate_max_drift_vertical` until then); `stand`'s standing lasts
+//! [`ScenarioOptions::stand_duration`] (`--duration`) when given. A fixed
+//! base has nothing to estimate: [`ScenarioError::Unsupported`].
+//!
 //! ## Per-sample hook
 //! [`ScenarioOptions::recorder`] receives a [`Sample`] every cycle: time,
 //! `q`, task goals and positions, constraint distances and activity, obstacles, planned and measured support
@@ -84,6 +105,7 @@
 
 mod dimensions;
 mod error;
+mod estimation;
 mod options;
 mod plot;
 mod record;

@@ -1,5 +1,5 @@
 //! How a scenario is run: where the robots are, where the outputs go, the
-//! seed, the length, and the per-sample hook.
+//! seed, the length, the per-sample hook, and whether the base is estimated.
 
 use std::cell::RefCell;
 use std::fmt;
@@ -48,11 +48,18 @@ pub struct ScenarioOptions {
     pub recorder: Option<SharedRecorder>,
     /// Receives the controller's inputs, states and outputs of every cycle.
     pub tap: Option<SharedTap>,
+    /// The controller balances on a base estimated from hardware-like
+    /// sensors (`strata scenario --estimate-base`), not on the simulator's
+    /// truth; the summary adds the estimate's errors and their checks.
+    pub estimate_base: bool,
+    /// How long `stand` stands before its push (s); `None`: the length's
+    /// (10 s, or 3 s short).
+    pub stand_duration: Option<f64>,
 }
 
 impl ScenarioOptions {
     /// Options for robot [`crate::ROBOT`] of `robots_dir`, writing nothing,
-    /// seed 0, full length.
+    /// seed 0, full length, the base from the simulator.
     pub fn new(robots_dir: impl Into<PathBuf>) -> Self {
         ScenarioOptions {
             robots_dir: robots_dir.into(),
@@ -63,6 +70,8 @@ impl ScenarioOptions {
             font: None,
             recorder: None,
             tap: None,
+            estimate_base: false,
+            stand_duration: None,
         }
     }
 }
@@ -78,6 +87,8 @@ impl fmt::Debug for ScenarioOptions {
             .field("font", &self.font)
             .field("recorder", &self.recorder.is_some())
             .field("tap", &self.tap.is_some())
+            .field("estimate_base", &self.estimate_base)
+            .field("stand_duration", &self.stand_duration)
             .finish()
     }
 }

@@ -2,9 +2,11 @@
 //! simulator's rate (one control cycle per 1 ms step), reading the simulated
 //! sensors and writing torques, plus the measurements every summary shares
 //! (fall, joint-limit violation, foot slip and sink) and the per-sample hook.
-//! A fixed-base robot (an arm) has no base to fall and no soles.
+//! A fixed-base robot (an arm) has no base to fall and no soles. With
+//! `--estimate-base` the controller runs on the estimated base
+//! ([`crate::estimation`]); every measurement stays on the simulator's truth.
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use strata_behaviours::{GoalMsgExt, angular_velocities, goal_msg, shapes, velocities};
 use strata_control::{
@@ -18,6 +20,7 @@ use strata_sim::{Against, Geometry, Obstacle, SimConfig, Simulator, World};
 
 use crate::dimensions::Dimensions;
 use crate::error::ScenarioError;
+use crate::estimation::Estimation;
 use crate::options::ScenarioOptions;
 use crate::record::{ConstraintSample, EffectiveMassSample, Sample, SupportSample, TaskSample};
 use crate::robot::Robot;
@@ -74,14 +77,17 @@ pub(crate) struct Rig {
     bindings: Vec<(ForceBinding, usize)>,
     /// `(time, primitive, fault)` of every fall back to holding position.
     pub sensor_faults: Vec<(f64, String, SensorFault)>,
+    /// With `--estimate-base`: the estimator the controller's base comes from.
+    pub estimation: Option<Estimation>,
 }
 
 impl Rig {
     /// Stands the robot (the collision file's standing posture) in `world`
     /// under `behaviour` as `edit` leaves it, whose obstacles are also
     /// placed in the simulated world, in a simulator configured as
-    /// `configure` leaves the default (seeded by the options), with the
-    /// robot's force sensors mounted; `scenario` names the run for the tap.
+    /// `configure` leaves the default (seeded by the options; with
+    /// hardware's sensors under `--estimate-base`), with the robot's force
+    /// sensors mounted; `scenario` names the run for the tap.
     pub fn new(
         options: &ScenarioOptions,
         scenario: &str,
@@ -104,6 +110,16 @@ impl Rig {
             seed: options.seed,
             ..SimConfig::default()
         };
+        if options.estimate_base {
+            if !robot.model.is_floating() {
+                return Err(ScenarioError::Unsupported {
+                    scenario: scenario.to_string(),
+                    robot: options.robot.clone(),
+                    missing: "a floating base to estimate (--estimate-base)".into(),
+                });
+            }
+            config = config.with_hardware_sensors();
+        }
         configure(&mut config);
         let mut sim = Simulator::new(&robot.model, &robot.collision, world, config)?;
         sim.set_force_sensors(&robot.sensors.force_sensors)?;
@@ -142,6 +158,19 @@ impl Rig {
         }
         let dt = sim.config().dt;
         let ground = sim.world().ground.unwrap_or(f64::NEG_INFINITY);
+        let estimation = if options.estimate_base {
+            let delay = sim.config().sensor_delay_steps;
+            let height = sim.world().ground.unwrap_or(0.0);
+            Some(Estimation::new(
+                &model,
+                &robot.collision,
+                height,
+                &q0,
+                delay,
+            )?)
+        } else {
+            None
+        };
         if let Some(tap) = &options.tap {
             tap.borrow_mut()
                 .start(&TapStart {
@@ -183,6 +212,7 @@ impl Rig {
             inputs: Vec::new(),
             bindings: Vec::new(),
             sensor_faults: Vec::new(),
+            estimation,
         };
         rig.measure();
         Ok(rig)
@@ -219,41 +249,54 @@ impl Rig {
         }
     }
 
-    /// One control cycle and one simulation step.
+    /// One control cycle and one simulation step. With `--estimate-base`
+    /// the controller runs on the estimated state, and a cycle without a new
+    /// estimate steps the simulator on the last torques.
     pub fn step(&mut self) -> Result<(), ScenarioError> {
         let start = Instant::now();
         let time = self.time();
         self.read_force_sensors(time)?;
         let sensors = self.sim.sensors();
-        let cycle = Instant::now();
-        self.controller
-            .update(&sensors.q, &sensors.v, self.dt)
-            .map_err(|source| ScenarioError::Cycle { time, source })?;
-        self.cycle_ns
-            .push(u64::try_from(cycle.elapsed().as_nanos()).unwrap_or(u64::MAX));
-        let torque = &self.controller.output().torque;
-        let tapping = Instant::now();
-        if let Some(tap) = &self.options.tap {
-            tap.borrow_mut().cycle(&TapCycle {
-                cycle: self.cycles,
-                stamp: time,
-                q: &sensors.q,
-                v: &sensors.v,
-                inputs: &self.inputs,
-                controller: &self.controller,
-                torque,
-            });
+        let state = match &mut self.estimation {
+            None => Some((sensors.q.as_slice(), sensors.v.as_slice())),
+            Some(e) => e
+                .update(sensors, self.sim.ground_truth())
+                .then_some((e.q.as_slice(), e.v.as_slice())),
+        };
+        let ran = state.is_some();
+        let mut tapped = Duration::ZERO;
+        if let Some((q, v)) = state {
+            let cycle = Instant::now();
+            self.controller
+                .update(q, v, self.dt)
+                .map_err(|source| ScenarioError::Cycle { time, source })?;
+            self.cycle_ns
+                .push(u64::try_from(cycle.elapsed().as_nanos()).unwrap_or(u64::MAX));
+            let tapping = Instant::now();
+            if let Some(tap) = &self.options.tap {
+                tap.borrow_mut().cycle(&TapCycle {
+                    cycle: self.cycles,
+                    stamp: time,
+                    q,
+                    v,
+                    inputs: &self.inputs,
+                    controller: &self.controller,
+                    torque: &self.controller.output().torque,
+                });
+            }
+            self.inputs.clear();
+            self.cycles += 1;
+            // The tap's time is the recorder's, not the loop's.
+            tapped = tapping.elapsed();
         }
-        self.inputs.clear();
-        self.cycles += 1;
-        // The tap's time is the recorder's, not the loop's.
-        let tapped = tapping.elapsed();
         self.sim
-            .step(torque)
+            .step(&self.controller.output().torque)
             .map_err(|source| ScenarioError::Step { time, source })?;
         self.wall += (start.elapsed() - tapped).as_secs_f64();
-        for flip in &self.controller.events().feasibility {
-            self.flips.push((time, flip.primitive, flip.feasible));
+        if ran {
+            for flip in &self.controller.events().feasibility {
+                self.flips.push((time, flip.primitive, flip.feasible));
+            }
         }
         self.measure();
         if let Some(recorder) = self.options.recorder.clone() {
@@ -441,11 +484,24 @@ impl Rig {
         }
     }
 
-    /// The controlled point of a position-like task (m, world).
+    /// The controlled point of a position-like task (m, world): the
+    /// controller's, or with `--estimate-base` the simulator's true point
+    /// (the controller's is where it believes the point is).
     pub fn position(&self, name: &str) -> Vec3 {
-        self.controller.primitive(name).map_or(Vec3::ZERO, |p| {
-            Vec3::new(p.state.x[0], p.state.x[1], p.state.x[2])
-        })
+        let Some(p) = self.controller.primitive(name) else {
+            return Vec3::ZERO;
+        };
+        if self.estimation.is_some() {
+            match &p.kind {
+                PrimitiveKind::Position { frame, offset, .. }
+                | PrimitiveKind::Pose { frame, offset, .. } => {
+                    return self.frame_point(frame, Vec3(*offset));
+                }
+                PrimitiveKind::CenterOfMass { .. } => return self.com,
+                _ => {}
+            }
+        }
+        Vec3::new(p.state.x[0], p.state.x[1], p.state.x[2])
     }
 
     /// Position of velocity coordinate `k`'s joint (rad or m; NaN for the

@@ -17,6 +17,7 @@ use strata_schemas::BehaviourSpec;
 use strata_sim::{SimConfig, World};
 
 use crate::error::ScenarioError;
+use crate::estimation::{self, Estimation};
 use crate::options::{Length, ScenarioOptions};
 use crate::plot::Panel;
 use crate::rig::Rig;
@@ -235,8 +236,47 @@ impl Run {
                 1e3 * r.max_sink
             ),
         );
+        if let Some(e) = &r.estimation {
+            estimation_figures(s, e);
+        }
         (self.summary, self.panels)
     }
+}
+
+/// `--estimate-base`: the estimate's errors against the truth over the
+/// whole run, and the checks of issue 18's targets (orientation RMS,
+/// largest height error, base linear velocity RMS).
+fn estimation_figures(s: &mut ScenarioSummary, e: &Estimation) {
+    let errors = &e.errors;
+    let (orientation, height, velocity) = (
+        errors.orientation_rms_deg(),
+        errors.height_max,
+        errors.velocity_rms(),
+    );
+    let compared = errors.samples > 0;
+    s.figure("estimate_samples", errors.samples);
+    s.figure("estimate_orientation_rms_deg", orientation);
+    s.figure("estimate_height_max_error", height);
+    s.figure("estimate_velocity_rms_error", velocity);
+    s.figure("estimate_horizontal_max_error", errors.horizontal_max);
+    s.figure("estimate_degraded_samples", e.degraded);
+    s.figure("estimate_refused_samples", e.refused);
+    s.figure("estimate_held_cycles", e.held);
+    s.check(
+        "estimated orientation within 0.5 deg RMS",
+        compared && orientation < estimation::ORIENTATION_RMS_DEG,
+        format!("{orientation:.3} deg RMS over {} samples", errors.samples),
+    );
+    s.check(
+        "estimated base height within 5 mm",
+        compared && height < estimation::HEIGHT_MAX,
+        format!("largest error {:.2} mm", 1e3 * height),
+    );
+    s.check(
+        "estimated base velocity within 2 cm/s RMS",
+        compared && velocity < estimation::VELOCITY_RMS,
+        format!("{:.2} cm/s RMS", 1e2 * velocity),
+    );
 }
 
 /// How far the clearance may dip below the safety distance (m).

@@ -29,7 +29,9 @@ pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
 /// Stands until `at`, pushes the torso link forward (world `+x`) with
 /// `fraction` of the robot's weight for [`PUSH_DURATION`], and checks that
 /// the CoM is back within [`RECOVERED_WITHIN`] of its start `recovery`
-/// seconds after the push (what `push` and `stand` share).
+/// seconds after the push (what `push` and `stand` share). With
+/// `--estimate-base`, the estimate's drift over the standing: its position
+/// error at `at` (horizontal, vertical) and the largest until then.
 pub(crate) fn recover(mut run: Run, fraction: f64, at: f64, recovery: f64) -> Outcome {
     let link = run.torso()?;
     let force = [fraction * run.rig.dims.weight, 0.0, 0.0];
@@ -57,6 +59,15 @@ pub(crate) fn recover(mut run: Run, fraction: f64, at: f64, recovery: f64) -> Ou
     run.watch(at, plot)?;
     let before = run.rig.com() - com0;
     let standing_drift = run.rig.max_com_excursion;
+    if let Some(e) = &run.rig.estimation {
+        let errors = e.errors;
+        let s = &mut run.summary;
+        s.figure("estimate_drift_after", at);
+        s.figure("estimate_drift_horizontal", errors.horizontal);
+        s.figure("estimate_drift_vertical", errors.vertical);
+        s.figure("estimate_max_drift_horizontal", errors.horizontal_max);
+        s.figure("estimate_max_drift_vertical", errors.height_max);
+    }
     run.watch(at + PUSH_DURATION + recovery, plot)?;
     let offset = run.rig.com() - com0;
     let final_offset = offset.x().hypot(offset.y());

@@ -1,6 +1,7 @@
 //! `stand`: the `stand` behaviour holding the robot still, then a push.
 //!
-//! A floating-base robot stands for [`Run::seconds`]`(10, 3)` s, is pushed
+//! A floating-base robot stands for [`Run::seconds`]`(10, 3)` s (or
+//! [`ScenarioOptions::stand_duration`], `--duration`), is pushed
 //! forward (world `+x`) at its torso link ([`crate::Dimensions::torso`])
 //! with [`PUSH_FRACTION`] of its weight for [`PUSH_DURATION`], and is given
 //! `(3, 1.5)` s to recover ([`push::recover`]): the CoM must come back
@@ -24,7 +25,9 @@ const HELD_WITHIN: f64 = 0.001;
 
 pub(crate) fn run(options: &ScenarioOptions) -> Outcome {
     let run = Run::new("stand", options, "stand", World::default())?;
-    let standing = run.seconds(10.0, 3.0);
+    let standing = options
+        .stand_duration
+        .unwrap_or_else(|| run.seconds(10.0, 3.0));
     let recovery = run.seconds(3.0, 1.5);
     if run.rig.z0.is_none() {
         return held(run, standing + PUSH_DURATION + recovery);
