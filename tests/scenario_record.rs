@@ -83,3 +83,53 @@ fn a_scenario_that_cannot_create_its_recording_stops_before_it_runs() {
     assert!(all.contains("missing/run.mcap"), "{all}");
     assert!(!dir.path().join("scenario-output/stand.json").exists());
 }
+
+/// `--estimate-base`: the controller runs on the estimated base; the JSON
+/// summary has the estimate's errors, the recording says so in its
+/// metadata and replays bit for bit (the state it holds is the estimated
+/// one); `--duration` is `stand`'s alone.
+#[test]
+fn a_scenario_on_the_estimated_base_reports_its_errors_and_replays() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("reach.mcap");
+    let file = file.to_str().unwrap();
+    let run = strata(
+        &[
+            "scenario",
+            "reach",
+            "--short",
+            "--estimate-base",
+            "--json",
+            "--record",
+            file,
+        ],
+        dir.path(),
+    );
+    assert!(run.status.success(), "{}", text(&run));
+    let summary: Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(summary["passed"], true, "{summary}");
+    for key in [
+        "estimate_orientation_rms_deg",
+        "estimate_height_max_error",
+        "estimate_velocity_rms_error",
+    ] {
+        assert!(
+            summary[key].as_f64().is_some_and(f64::is_finite),
+            "{key}: {summary}"
+        );
+    }
+    let meta = strata_controller::recording_meta(Path::new(file)).unwrap();
+    assert_eq!(meta.options["estimate_base"], "true");
+    let replay = strata(&["replay", file, "--json"], dir.path());
+    let report: Value =
+        serde_json::from_slice(&replay.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&replay)));
+    assert_eq!(report["identical"], true, "{report}");
+
+    let run = strata(&["scenario", "reach", "--duration", "60"], dir.path());
+    assert!(!run.status.success());
+    assert!(
+        text(&run).contains("--duration applies to scenario 'stand' only"),
+        "{}",
+        text(&run)
+    );
+}
