@@ -19,7 +19,7 @@ use strata_model::spatial::Vec3;
 use strata_model::{Data, FrameId, Model, Reference, RobotCollision};
 
 use crate::config::SimConfig;
-use crate::error::SimError;
+use crate::error::{SimError, StepError};
 use crate::sim::{Against, Geometry, Simulator};
 use crate::world::World;
 
@@ -345,6 +345,21 @@ impl StandingController {
     /// with (actuated x actuated, row-major).
     pub fn inertia(&self) -> &[f64] {
         &self.inertia
+    }
+
+    /// Steps `sim` `steps` times under this controller, on its true state:
+    /// loads the soles of a robot just put on the ground
+    /// ([`Simulator::stand`]) so that it stands at rest, as a base
+    /// estimator's start assumes. Allocates the torques once.
+    pub fn hold(&mut self, sim: &mut Simulator, steps: usize) -> Result<(), StepError> {
+        let model = sim.model().clone();
+        let mut tau = vec![0.0; sim.n_actuated()];
+        for _ in 0..steps {
+            let state = sim.state();
+            self.compute(&model, state.q, state.v, &mut tau);
+            sim.step(&tau)?;
+        }
+        Ok(())
     }
 
     /// Torques of the actuated joints for the measured `q` (nq) and `v` (nv).

@@ -239,27 +239,18 @@ fn in_process(
 const SETTLE_STEPS: usize = 100;
 
 /// Loads the soles before a base estimator reads the simulator: it starts
-/// with no contact force, and an estimate starts standing on the ground.
+/// with no contact force, and an estimate starts standing on the ground,
+/// at rest.
 fn settle(
     sim: &mut Simulator,
     model: &strata_model::Model,
     collision: &strata_model::RobotCollision,
     posture: &[f64],
 ) -> Result<(), ControllerError> {
-    let mut hold = strata_sim::StandingController::new(
-        model,
-        collision,
-        posture,
-        strata_sim::StandingGains::default(),
-    )?;
-    let mut tau = vec![0.0; sim.n_actuated()];
-    for _ in 0..SETTLE_STEPS {
-        let state = sim.state();
-        hold.compute(model, state.q, state.v, &mut tau);
-        sim.step(&tau)
-            .map_err(|e| ControllerError::Estimator(format!("settling the simulator: {e}")))?;
-    }
-    Ok(())
+    let gains = strata_sim::StandingGains::default();
+    strata_sim::StandingController::new(model, collision, posture, gains)?
+        .hold(sim, SETTLE_STEPS)
+        .map_err(|e| ControllerError::Estimator(format!("settling the simulator: {e}")))
 }
 
 /// The force sensors of the robot folder (its `sensors.json`; none without one).
