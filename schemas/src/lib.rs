@@ -157,7 +157,7 @@ pub use error::{ErrorMsg, WireError, code, from_json, from_json_slice};
 pub use event::{ControllerStatus, EventMsg, Watchdog};
 pub use gains::{GainsMsg, PerAxis};
 pub use goal::{GoalMsg, QUATERNION_TOLERANCE};
-pub use loop_stats::{BaseEstimateMsg, MAX_SOLES, TelemetryMsg};
+pub use loop_stats::{BaseEstimateMsg, BaseTruthMsg, MAX_SOLES, TelemetryMsg};
 pub use robot::{CommandMode, CommandMsg, ContactForceMsg, ImuMsg, RobotStateMsg, WrenchAxes};
 pub use schema::{all_schemas, schema_files};
 pub use telemetry::{

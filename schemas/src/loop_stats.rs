@@ -96,6 +96,28 @@ pub struct BaseEstimateMsg {
     /// Whether each sole (collision model order; the robot's first ones of
     /// 4, `MAX_SOLES`) is in contact.
     pub contacts: [bool; MAX_SOLES],
+    /// The true base at `stamp`, to compare the estimate with: known only
+    /// when the robot is the controller's in-process simulator (`strata
+    /// controller --estimate-base` without `--backend external`), absent
+    /// for a real robot or an external simulator.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth: Option<BaseTruthMsg>,
+}
+
+/// The in-process simulator's own floating base: the ground truth of a
+/// [`BaseEstimateMsg`]. The estimate is of a sensor state that is late by
+/// the simulator's sensor delay (2 steps with hardware-like sensors); this
+/// is the simulator's base when that state was measured, so `stamp` equals
+/// the estimate's.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct BaseTruthMsg {
+    /// Simulator time (s) of this base.
+    pub stamp: f64,
+    /// `q[0..7]`: base position (m, world) and orientation (quaternion `x y z w`).
+    pub base_pose: [f64; 7],
+    /// `v[0..6]`: base linear then angular velocity (base frame).
+    pub base_twist: [f64; 6],
 }
 
 /// One line for people: `12500 cycles at 1000 Hz (12.500 s): compute median ...`.

@@ -5,7 +5,9 @@
 //! sensors as hardware would report them (joints, IMU, each sole's force
 //! in the sole's axes; the simulator's own noise, bias and delay) and
 //! never its base: the simulator's base stays the ground truth to compare
-//! with ([`crate::realtime::RtLoop::ground_truth`]).
+//! with ([`crate::realtime::RtLoop::ground_truth`]), and goes in the
+//! telemetry beside the estimate (`BaseEstimateMsg::truth`), paired with the
+//! estimate's stamp through the last `sensor_delay_steps + 1` true bases.
 //!
 //! - The estimate starts at the first state, standing on level ground at
 //!   height 0, at the origin, heading 0 (`Start::OnGround`).
@@ -24,8 +26,8 @@ use strata_estimate::{
 };
 use strata_model::spatial::Vec3;
 use strata_model::{Data, FrameId, Model, RobotCollision};
-use strata_schemas::{BaseEstimateMsg, MAX_SOLES};
-use strata_sim::Sensors;
+use strata_schemas::{BaseEstimateMsg, BaseTruthMsg, MAX_SOLES};
+use strata_sim::Simulator;
 
 use super::messages::StateSample;
 use crate::error::ControllerError;
@@ -68,6 +70,52 @@ pub(crate) struct BaseEstimation {
     active: [bool; TRACKED],
     /// In-process: the simulator's sole forces in the soles' axes.
     hardware: Hardware,
+    /// In-process: the simulator's true base of the last steps.
+    truth: Option<TruthHistory>,
+}
+
+/// The in-process simulator's true base over its last `d + 1` steps, `d`
+/// its sensor delay (steps): the state read at step `k` was measured at
+/// step `k - d`, and its estimate is compared with the base of that step.
+struct TruthHistory {
+    /// Written in turn; unwritten entries have a NaN stamp.
+    ring: Vec<BaseTruthMsg>,
+    /// The entry written last.
+    head: usize,
+}
+
+impl TruthHistory {
+    /// Two stamps within this (s) are the same step's: both are
+    /// `steps * dt`, computed alike.
+    const SAME_STEP: f64 = 1e-9;
+
+    fn new(delay_steps: usize) -> TruthHistory {
+        let unwritten = BaseTruthMsg {
+            stamp: f64::NAN,
+            ..BaseTruthMsg::default()
+        };
+        TruthHistory {
+            ring: vec![unwritten; delay_steps + 1],
+            head: 0,
+        }
+    }
+
+    /// Keeps the base `(q[0..7], v[0..6])` of time `stamp`, over the oldest.
+    fn push(&mut self, stamp: f64, q: &[f64], v: &[f64]) {
+        self.head = (self.head + 1) % self.ring.len();
+        let t = &mut self.ring[self.head];
+        t.stamp = stamp;
+        t.base_pose.copy_from_slice(&q[..7]);
+        t.base_twist.copy_from_slice(&v[..6]);
+    }
+
+    /// The base of time `stamp`, when it is one of the last kept.
+    fn at(&self, stamp: f64) -> Option<BaseTruthMsg> {
+        self.ring
+            .iter()
+            .find(|t| (t.stamp - stamp).abs() <= Self::SAME_STEP)
+            .copied()
+    }
 }
 
 /// The simulator's sensors as hardware reports them.
@@ -77,8 +125,14 @@ struct Hardware {
 }
 
 impl BaseEstimation {
-    /// The estimator for `model` standing on the soles of `collision`.
-    pub fn new(model: &Arc<Model>, collision: &RobotCollision) -> Result<Self, ControllerError> {
+    /// The estimator for `model` standing on the soles of `collision`;
+    /// with `truth_delay_steps` (the in-process simulator's sensor delay),
+    /// it also keeps the simulator's true base for the telemetry.
+    pub fn new(
+        model: &Arc<Model>,
+        collision: &RobotCollision,
+        truth_delay_steps: Option<usize>,
+    ) -> Result<Self, ControllerError> {
         let settings = Settings {
             tilt_gain: TILT_GAIN,
             kinematic_velocity_noise: KINEMATIC_VELOCITY_NOISE,
@@ -103,6 +157,7 @@ impl BaseEstimation {
                 data: Data::new(model),
                 soles,
             },
+            truth: truth_delay_steps.map(TruthHistory::new),
         })
     }
 
@@ -111,7 +166,8 @@ impl BaseEstimation {
         self.started.then(|| self.data.estimate())
     }
 
-    /// The latest estimate as telemetry.
+    /// The latest estimate as telemetry, with the simulator's true base at
+    /// its stamp when the robot is the in-process simulator.
     pub fn telemetry(&self) -> Option<BaseEstimateMsg> {
         self.estimate().map(|e| {
             let mut contacts = [false; MAX_SOLES];
@@ -127,15 +183,21 @@ impl BaseEstimation {
                 tilt_residual: e.tilt_residual,
                 gyro_bias: e.gyro_bias,
                 contacts,
+                truth: self.truth.as_ref().and_then(|h| h.at(e.stamp)),
             }
         })
     }
 
     /// Writes into `state` what hardware would measure of the simulator's
-    /// `sensors`: the joints, the IMU, each sole's force in its own axes
+    /// sensors: the joints, the IMU, each sole's force in its own axes
     /// (rotated by the sole's orientation in the simulator's configuration,
-    /// as a sensor fixed to the foot measures it).
-    pub fn read_sim(&mut self, sensors: &Sensors, state: &mut StateSample) {
+    /// as a sensor fixed to the foot measures it); keeps the simulator's
+    /// true base of this step.
+    pub fn read_sim(&mut self, sim: &Simulator, state: &mut StateSample) {
+        if let Some(h) = &mut self.truth {
+            h.push(sim.time(), sim.q(), sim.v());
+        }
+        let sensors = sim.sensors();
         state.set_joints(sensors.time, &sensors.q[7..], Some(&sensors.v[6..]));
         state.imu = Some(ImuReading {
             stamp: sensors.time,

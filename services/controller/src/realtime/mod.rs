@@ -344,7 +344,14 @@ pub(crate) fn split_with(
     );
     rt.fault_drill = config.fault_drill;
     if config.estimate_base {
-        rt.estimation = Some(Box::new(BaseEstimation::new(&model, &collision)?));
+        let truth_delay = rt
+            .simulator_mut()
+            .map(|sim| sim.config().sensor_delay_steps);
+        rt.estimation = Some(Box::new(BaseEstimation::new(
+            &model,
+            &collision,
+            truth_delay,
+        )?));
     }
     rt.init_obstacles(prepared.obstacles());
     let mut host = Host::new(

@@ -545,7 +545,7 @@ impl RtLoop {
             Robot::Sim { sim, .. } => {
                 let s = sim.sensors();
                 match &mut self.estimation {
-                    Some(e) => e.read_sim(s, &mut self.state),
+                    Some(e) => e.read_sim(sim, &mut self.state),
                     None => self.state.set(s.time, &s.q, &s.v),
                 }
                 for (slot, w) in self.state.wrenches.iter_mut().zip(&s.wrenches) {
