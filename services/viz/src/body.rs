@@ -210,6 +210,12 @@ impl RobotBody {
         out
     }
 
+    /// The soles of the collision description, in its order (that of a
+    /// base estimate's contacts).
+    pub fn soles(&self) -> &[Sole] {
+        &self.collision.soles
+    }
+
     /// The world position of the centre of the sole `name`.
     pub fn sole_center(&self, name: &str) -> Option<Vec3> {
         let sole = self.collision.sole(name)?;

@@ -45,11 +45,15 @@
 //! | `primitives/<p>/effective_mass` (query) | `Lambda`, `Lambda*` ellipsoids at the task's point |
 //! | `obstacles` (sub) | obstacle shapes and the clearance to the robot's capsules |
 //! | `events` (sub) | the event log |
-//! | `telemetry` (sub) | cycle compute time (median, p99, max), jitter, deadline misses |
+//! | `telemetry` (sub) | cycle compute time (median, p99, max), jitter, deadline misses; the base estimate (`--estimate-base`), its confidence and contacts, and, with the in-process simulator, the true base and the estimate's errors ([`estimate`]) |
 //!
 //! The controller's in-process backend does not publish `state` (only an
 //! external robot or `strata simulator` does): feed
 //! `ControllerHandle::robot_state()` to [`VizHandle::log_robot_state`].
+//! A hardware-shaped state (joints only, a controller run with
+//! `--estimate-base`) is drawn on the base of the latest estimate in the
+//! telemetry (10 Hz, so up to 0.1 s older than the joints), and not drawn
+//! before the first estimate.
 //!
 //! Rerun's timeline is [`TIMELINE`] (`stamp`): the controller's stamp, or
 //! the scenario's simulated time. The scene's entities are listed in
@@ -85,6 +89,7 @@
 pub mod body;
 pub mod ellipsoid;
 mod error;
+pub mod estimate;
 mod live;
 pub mod mesh;
 mod record;

@@ -10,11 +10,11 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use strata_behaviours::{ModelCheck, ShapeMsgExt};
+use strata_behaviours::{ModelCheck, ShapeMsgExt, StateShape};
 use strata_schemas::keys::{self, Id, PrimitiveTopic};
 use strata_schemas::{
-    CategoryMsg, EffectiveMassMsg, EventMsg, GoalMsg, KindMsg, PrimitiveInfo, PrimitiveStateMsg,
-    RobotStateMsg, ShapeMsg, TelemetryMsg, from_json_slice,
+    BaseEstimateMsg, CategoryMsg, EffectiveMassMsg, EventMsg, GoalMsg, KindMsg, PrimitiveInfo,
+    PrimitiveStateMsg, RobotStateMsg, ShapeMsg, TelemetryMsg, from_json_slice,
 };
 use tokio::sync::watch;
 use zenoh::pubsub::Subscriber;
@@ -50,6 +50,10 @@ pub struct VizStats {
     pub effective_masses: u64,
     /// Events logged.
     pub events: u64,
+    /// Base estimates (telemetry of `--estimate-base`) logged.
+    pub base_estimates: u64,
+    /// Of them, those with the simulator's true base beside them.
+    pub base_truths: u64,
 }
 
 pub(crate) enum Input {
@@ -278,6 +282,8 @@ struct Worker {
     goals: HashMap<String, [f64; 3]>,
     /// Tasks of the latest listing whose first rows are x, y, z.
     positional: HashSet<String>,
+    /// The latest base estimate: where a hardware-shaped state is drawn.
+    estimate: Option<BaseEstimateMsg>,
 }
 
 impl Worker {
@@ -291,6 +297,7 @@ impl Worker {
             positions: HashMap::new(),
             goals: HashMap::new(),
             positional: HashSet::new(),
+            estimate: None,
         }
     }
 
@@ -381,15 +388,27 @@ impl Worker {
         }
     }
 
+    /// Draws a state; a hardware-shaped one (joints only) on the base of
+    /// the latest estimate, and not before there is one.
     fn robot_state(&mut self, s: RobotStateMsg) -> bool {
-        if s.validate(self.scene.body().model()).is_err() {
+        let model = self.scene.body().model();
+        if s.validate(model).is_err() {
             return false;
         }
+        let hardware_shaped = s.is_hardware_shaped(model);
         self.stamp = s.stamp;
         if !self.robot.due(s.stamp) {
             return true;
         }
-        let ok = self.scene.robot(s.stamp, &s.q).is_ok();
+        let q = if hardware_shaped {
+            let Some(e) = &self.estimate else {
+                return true;
+            };
+            e.base_pose.iter().chain(&s.q).copied().collect()
+        } else {
+            s.q
+        };
+        let ok = self.scene.robot(s.stamp, &q).is_ok();
         if ok {
             self.stats.send_modify(|st| st.robot_poses += 1);
         }
@@ -519,5 +538,214 @@ impl Worker {
         sc.series(t.stamp, "loop/jitter_p99_us", us(t.jitter_p99_ns));
         sc.series(t.stamp, "loop/deadline_misses", t.deadline_misses as f64);
         sc.series(t.stamp, "loop/dropped_outputs", t.dropped_outputs as f64);
+        if let Some(e) = t.estimate {
+            sc.base_estimate(&e);
+            let truth = e.truth.is_some();
+            self.stats.send_modify(|s| {
+                s.base_estimates += 1;
+                s.base_truths += u64::from(truth);
+            });
+            self.estimate = Some(e);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rerun::log::{Chunk, LogMsg};
+    use rerun::sink::MemorySinkStorage;
+    use rerun::{RecordingStreamBuilder, Scalars, Transform3D};
+    use strata_model::PackagePath;
+    use strata_schemas::BaseTruthMsg;
+
+    use super::*;
+    use crate::body::RobotBody;
+
+    fn jvrc1() -> RobotBody {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/jvrc1");
+        RobotBody::load("jvrc1", &dir, &PackagePath::new()).unwrap()
+    }
+
+    /// A logging thread's worker on an in-memory recording of JVRC-1.
+    fn worker() -> (Worker, MemorySinkStorage, watch::Receiver<VizStats>) {
+        let (rec, storage) = RecordingStreamBuilder::new(crate::APPLICATION_ID)
+            .memory()
+            .unwrap();
+        let (tx, rx) = watch::channel(VizStats::default());
+        (Worker::new(Scene::new(rec, jvrc1()), tx), storage, rx)
+    }
+
+    /// What was logged so far, as chunks.
+    fn logged(storage: &MemorySinkStorage) -> Vec<Chunk> {
+        storage
+            .take()
+            .iter()
+            .filter_map(|m| match m {
+                LogMsg::ArrowMsg(_, a) => Chunk::from_arrow_msg(a).ok(),
+                _ => None,
+            })
+            .collect()
+    }
+
+    fn at<'a>(chunks: &'a [Chunk], path: &'a str) -> impl Iterator<Item = &'a Chunk> {
+        chunks
+            .iter()
+            .filter(move |c| c.entity_path().to_string().trim_start_matches('/') == path)
+    }
+
+    /// The values of the time series at `path`, in order.
+    fn scalars(chunks: &[Chunk], path: &str) -> Vec<f64> {
+        let component = Scalars::descriptor_scalars().component;
+        at(chunks, path)
+            .flat_map(|c| c.iter_slices::<f64>(component).flatten().copied())
+            .collect()
+    }
+
+    /// The translations of the transforms at `path`, in order.
+    fn translations(chunks: &[Chunk], path: &str) -> Vec<[f32; 3]> {
+        let component = Transform3D::descriptor_translation().component;
+        at(chunks, path)
+            .flat_map(|c| c.iter_slices::<[f32; 3]>(component).flatten().copied())
+            .collect()
+    }
+
+    /// The estimate's base: 3 mm high, 1 deg about x from the truth's, and
+    /// 3 cm/s off in y.
+    fn estimate(truth: Option<BaseTruthMsg>) -> BaseEstimateMsg {
+        let (s, c) = (0.5f64.to_radians()).sin_cos();
+        BaseEstimateMsg {
+            stamp: 2.0,
+            base_pose: [0.5, 0.2, 0.803, s, 0.0, 0.0, c],
+            base_twist: [0.1, 0.03, 0.0, 0.0, 0.0, 0.0],
+            position_std: 0.002,
+            linear_velocity_std: 0.01,
+            tilt_residual: Some(0.5f64.to_radians()),
+            gyro_bias: [0.0; 3],
+            contacts: [true, false, false, false],
+            truth,
+        }
+    }
+
+    fn truth() -> BaseTruthMsg {
+        BaseTruthMsg {
+            stamp: 2.0,
+            base_pose: [0.5, 0.2, 0.8, 0.0, 0.0, 0.0, 1.0],
+            base_twist: [0.1, 0.0, 0.0, 0.0, 0.0, 0.0],
+        }
+    }
+
+    fn telemetry(estimate: Option<BaseEstimateMsg>) -> Input {
+        let t = TelemetryMsg {
+            stamp: 2.002,
+            rate: 1000.0,
+            estimate,
+            ..TelemetryMsg::default()
+        };
+        Input::Telemetry(serde_json::to_vec(&t).unwrap())
+    }
+
+    fn close(got: &[f64], want: f64) -> bool {
+        got.len() == 1 && (got[0] - want).abs() < 1e-6
+    }
+
+    #[test]
+    fn an_estimate_with_its_truth_logs_both_bases_the_confidence_and_the_errors() {
+        let (mut w, storage, stats) = worker();
+        assert!(w.handle(telemetry(Some(estimate(Some(truth()))))));
+        let chunks = logged(&storage);
+        assert_eq!(
+            translations(&chunks, "world/estimate/base"),
+            [[0.5, 0.2, 0.803]]
+        );
+        assert_eq!(translations(&chunks, "world/truth/base"), [[0.5, 0.2, 0.8]]);
+        assert_eq!(at(&chunks, "world/estimate/base/confidence").count(), 1);
+        assert_eq!(at(&chunks, "world/truth/base/marker").count(), 1);
+        let series = |name: &str| scalars(&chunks, &format!("plots/estimate/{name}"));
+        for (name, want) in [
+            ("error/orientation_deg", 1.0),
+            ("error/height_mm", 3.0),
+            ("error/linear_velocity_cm_s", 3.0),
+            ("position_std_mm", 2.0),
+            ("linear_velocity_std_cm_s", 1.0),
+            ("tilt_residual_deg", 0.5),
+            ("contact/left_foot", 1.0),
+            ("contact/right_foot", 0.0),
+        ] {
+            let got = series(name);
+            assert!(close(&got, want), "{name}: {got:?}, expected {want}");
+        }
+        // JVRC-1 has two soles: the two padding contacts are not plotted.
+        let contacts = chunks.iter().filter(|c| {
+            c.entity_path()
+                .to_string()
+                .contains("plots/estimate/contact/")
+        });
+        assert_eq!(contacts.count(), 2);
+        let s = *stats.borrow();
+        assert_eq!((s.base_estimates, s.base_truths), (1, 1));
+    }
+
+    #[test]
+    fn an_estimate_without_truth_logs_no_truth_and_no_errors() {
+        let (mut w, storage, stats) = worker();
+        assert!(w.handle(telemetry(Some(estimate(None)))));
+        assert!(w.handle(telemetry(None)));
+        let chunks = logged(&storage);
+        assert_eq!(translations(&chunks, "world/estimate/base").len(), 1);
+        assert_eq!(at(&chunks, "world/truth/base").count(), 0);
+        assert!(scalars(&chunks, "plots/estimate/error/height_mm").is_empty());
+        assert!(close(
+            &scalars(&chunks, "plots/estimate/position_std_mm"),
+            2.0
+        ));
+        // The loop's own series are logged for both.
+        assert_eq!(scalars(&chunks, "plots/loop/compute_median_us").len(), 2);
+        let s = *stats.borrow();
+        assert_eq!((s.base_estimates, s.base_truths), (1, 0));
+    }
+
+    /// A hardware-shaped state of JVRC-1 (joints at their neutral, the IMU
+    /// reading gravity) at `stamp`.
+    fn hardware_state(model: &strata_model::Model, stamp: f64) -> RobotStateMsg {
+        RobotStateMsg {
+            stamp,
+            q: model.neutral()[7..].to_vec(),
+            v: Vec::new(),
+            contact_forces: Vec::new(),
+            dof_names: None,
+            imu: Some(strata_schemas::ImuMsg {
+                stamp: None,
+                orientation: None,
+                angular_velocity: [0.0; 3],
+                linear_acceleration: [0.0, 0.0, 9.81],
+            }),
+        }
+    }
+
+    #[test]
+    fn a_hardware_shaped_state_is_drawn_on_the_latest_estimates_base() {
+        let (mut w, storage, stats) = worker();
+        let mut body = jvrc1();
+        let model = body.model().clone();
+        // Before any estimate: valid, so not refused, but nowhere to draw.
+        assert!(w.handle(Input::RobotState(hardware_state(&model, 1.0))));
+        assert_eq!(stats.borrow().robot_poses, 0);
+        let e = estimate(None);
+        assert!(w.handle(telemetry(Some(e))));
+        assert!(w.handle(Input::RobotState(hardware_state(&model, 2.0))));
+        assert_eq!(stats.borrow().robot_poses, 1);
+        // The pelvis where the estimate's base and the state's joints put it.
+        let q: Vec<f64> = e
+            .base_pose
+            .iter()
+            .chain(&model.neutral()[7..])
+            .copied()
+            .collect();
+        body.update(&q).unwrap();
+        let pelvis = body.links().iter().find(|l| l.link == "PELVIS_S").unwrap();
+        let want = body.world_from_link(pelvis).translation.0.map(|x| x as f32);
+        let chunks = logged(&storage);
+        assert_eq!(translations(&chunks, "world/robot/PELVIS_S"), [want]);
+        assert!(want[0] > 0.4, "the base's x of the estimate: {want:?}");
     }
 }

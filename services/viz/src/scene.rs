@@ -16,7 +16,11 @@
 //! | `world/supports/<p>/{planned,measured}` | support forces as arrows at the contact point |
 //! | `world/obstacles/{spheres,capsules,boxes}` | world obstacles |
 //! | `world/clearance` | closest robot-obstacle segment of each obstacle, labelled with its distance |
+//! | `world/estimate/base` | the controller's base estimate (`--estimate-base`): Transform3D and axes |
+//! | `world/estimate/base/confidence` | a sphere of radius [`CONFIDENCE_SIGMAS`] `position_std` about it |
+//! | `world/truth/base` | the in-process simulator's true base at the estimate's stamp: Transform3D, axes, a labelled point |
 //! | `plots/...` | time series: margins, feasibility, activations, distances, errors, effective masses, loop times |
+//! | `plots/estimate/...` | the estimate's `position_std_mm`, `linear_velocity_std_cm_s`, `tilt_residual_deg`, `contact/<sole>` (0 or 1) and, with the truth, `error/orientation_deg`, `error/height_mm`, `error/linear_velocity_cm_s` ([`crate::estimate::BaseError`]) |
 //! | `events` | controller events as text |
 
 use rerun::{
@@ -26,10 +30,12 @@ use rerun::{
 };
 use strata_control::Shape;
 use strata_model::spatial::Vec3;
+use strata_schemas::{BaseEstimateMsg, BaseTruthMsg};
 
 use crate::body::{CapsulePlacement, LinkGeometry, RobotBody, box_quaternion};
 use crate::ellipsoid::Ellipsoid;
 use crate::error::VizError;
+use crate::estimate::BaseError;
 use crate::mesh::SkipReason;
 
 /// The timeline: the controller's stamp (robot time, s).
@@ -41,7 +47,15 @@ pub const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10
 /// Metres of arrow per newton of support force (500 N draws 0.5 m).
 pub const FORCE_SCALE: f64 = 0.001;
 
+/// Radius of the base estimate's confidence sphere, in standard deviations
+/// of each position coordinate (`position_std`).
+pub const CONFIDENCE_SIGMAS: f64 = 3.0;
+
 const LINK_AXES: f32 = 0.05;
+/// Axes of the estimated and true bases: longer than a link's, to stand out.
+const BASE_AXES: f32 = 0.25;
+const ESTIMATE_COLOR: Rgba32 = Rgba32::from_unmultiplied_rgba(255, 120, 0, 90);
+const TRUTH_COLOR: Rgba32 = Rgba32::from_rgb(0, 190, 90);
 const ROBOT_COLOR: Rgba32 = Rgba32::from_unmultiplied_rgba(170, 170, 180, 255);
 const POSITION_COLOR: Rgba32 = Rgba32::from_rgb(40, 200, 80);
 const GOAL_COLOR: Rgba32 = Rgba32::from_rgb(230, 50, 50);
@@ -475,6 +489,85 @@ impl Scene {
             &format!("plots/support_force/{support}"),
             &scalar(planned[2]),
         );
+    }
+
+    /// `world_from_base` of a base pose `q[0..7]` at `path`, with its axes.
+    fn base(&self, path: &str, pose: &[f64; 7]) {
+        let t = Transform3D::from_translation([pose[0], pose[1], pose[2]].map(|x| x as f32))
+            .with_quaternion(quat(&[pose[3], pose[4], pose[5], pose[6]]));
+        self.log(path, &t);
+        self.log(path, &TransformAxes3D::new(BASE_AXES));
+    }
+
+    /// The controller's base estimate at its stamp: `world/estimate/base`,
+    /// its confidence sphere, and the series `estimate/...` of its standard
+    /// deviations, tilt residual and sole contacts (the first of
+    /// `collision.json`'s soles, by name); with the simulator's `truth`,
+    /// `world/truth/base` and the estimate's errors. Non-finite values are
+    /// not logged.
+    pub fn base_estimate(&self, estimate: &BaseEstimateMsg) {
+        let e = estimate;
+        if !e.base_pose.iter().all(|x| x.is_finite()) {
+            return;
+        }
+        self.at(e.stamp);
+        self.base("world/estimate/base", &e.base_pose);
+        if e.position_std.is_finite() && e.position_std >= 0.0 {
+            let r = (CONFIDENCE_SIGMAS * e.position_std) as f32;
+            self.log(
+                "world/estimate/base/confidence",
+                &Ellipsoids3D::from_centers_and_half_sizes([[0.0; 3]], [[r; 3]])
+                    .with_fill_mode(FillMode::Solid)
+                    .with_colors([ESTIMATE_COLOR])
+                    .with_labels(["estimate"]),
+            );
+        }
+        self.series(e.stamp, "estimate/position_std_mm", e.position_std * 1e3);
+        self.series(
+            e.stamp,
+            "estimate/linear_velocity_std_cm_s",
+            e.linear_velocity_std * 1e2,
+        );
+        if let Some(tilt) = e.tilt_residual {
+            self.series(e.stamp, "estimate/tilt_residual_deg", tilt.to_degrees());
+        }
+        for (sole, on) in self.body.soles().iter().zip(e.contacts) {
+            let series = format!("estimate/contact/{}", sole.name);
+            self.series(e.stamp, &series, f64::from(u8::from(on)));
+        }
+        if let Some(truth) = &e.truth {
+            self.base_truth(e, truth);
+        }
+    }
+
+    /// `world/truth/base` and the errors of `estimate` against `truth`.
+    fn base_truth(&self, estimate: &BaseEstimateMsg, truth: &BaseTruthMsg) {
+        if !truth.base_pose.iter().all(|x| x.is_finite()) {
+            return;
+        }
+        self.at(truth.stamp);
+        self.base("world/truth/base", &truth.base_pose);
+        self.log(
+            "world/truth/base/marker",
+            &Points3D::new([[0.0; 3]])
+                .with_radii([0.01])
+                .with_colors([TRUTH_COLOR])
+                .with_labels(["truth"]),
+        );
+        if let Some(err) = BaseError::of(estimate, truth) {
+            let t = estimate.stamp;
+            self.series(
+                t,
+                "estimate/error/orientation_deg",
+                err.orientation.to_degrees(),
+            );
+            self.series(t, "estimate/error/height_mm", err.height * 1e3);
+            self.series(
+                t,
+                "estimate/error/linear_velocity_cm_s",
+                err.linear_velocity * 1e2,
+            );
+        }
     }
 
     /// One value of the time series `plots/<series>`.
