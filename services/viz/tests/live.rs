@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use strata_model::{LoadedRobot, PackagePath};
 use strata_schemas::keys::{self, Id};
 use strata_schemas::{
-    CategoryMsg, EffectiveMassMsg, EventMsg, GainsMsg, GoalMsg, KindMsg, LawMsg, PrimitiveInfo,
-    PrimitiveStateMsg, RobotStateMsg, ShapeMsg, TelemetryMsg,
+    BaseEstimateMsg, BaseTruthMsg, CategoryMsg, EffectiveMassMsg, EventMsg, GainsMsg, GoalMsg,
+    KindMsg, LawMsg, PrimitiveInfo, PrimitiveStateMsg, RobotStateMsg, ShapeMsg, TelemetryMsg,
 };
 use strata_testkit::net::{TIMEOUT, bounded, listening_peer, within};
 use strata_viz::{Sink, VizStats, start};
@@ -252,12 +252,27 @@ async fn a_fake_controller_stream_is_logged_to_a_non_empty_rrd_file() {
         max_torque_fraction: 0.0,
         non_finite_torques: 0,
         commanding: true,
-        estimate: None,
+        estimate: Some(BaseEstimateMsg {
+            stamp: 1.199,
+            base_pose: [0.0, 0.0, 0.81, 0.0, 0.0, 0.0, 1.0],
+            position_std: 0.002,
+            contacts: [true, true, false, false],
+            truth: Some(BaseTruthMsg {
+                stamp: 1.199,
+                base_pose: [0.0, 0.0, 0.8, 0.0, 0.0, 0.0, 1.0],
+                base_twist: [0.0; 6],
+            }),
+            ..BaseEstimateMsg::default()
+        }),
     };
     put(keys::telemetry(&robot), json!(telemetry)).await;
 
     let seen = wait_for(&view, |s| {
-        s.robot_poses >= 1 && s.primitive_states >= 6 && s.events >= 1 && s.effective_masses >= 1
+        s.robot_poses >= 1
+            && s.primitive_states >= 6
+            && s.events >= 1
+            && s.effective_masses >= 1
+            && s.base_truths >= 1
     })
     .await;
     assert_eq!(seen.dropped, 0);
