@@ -204,6 +204,77 @@ fn the_push_scenarios_push_is_survived_on_the_estimated_base() {
     errors.within("push", 1.0, 0.01, 0.02);
 }
 
+/// Keeps the telemetry a drain publishes.
+struct Telemetry(Vec<serde_json::Value>);
+impl Sink for Telemetry {
+    fn put(&mut self, key: &str, payload: Vec<u8>) {
+        if key.ends_with("/telemetry") {
+            self.0.push(serde_json::from_slice(&payload).unwrap());
+        }
+    }
+}
+
+#[test]
+fn the_telemetry_carries_the_simulators_true_base_at_the_estimates_stamp() {
+    let mut parts = realtime::split(&hardware(shipped("stand"))).unwrap();
+    let mut truths = VecDeque::new();
+    let mut published = Telemetry(Vec::new());
+    for _ in 0..300 {
+        parts.rt.cycle();
+        parts.host.drain(&mut published);
+        let (t, q, v) = parts.rt.ground_truth().unwrap();
+        truths.push_back((t, q[..7].to_vec(), v[..6].to_vec()));
+    }
+    let (now, ..) = parts.rt.ground_truth().unwrap();
+    let e = parts.rt.stats().estimate.expect("an estimate");
+    let truth = e.truth.expect("the simulator's base beside the estimate");
+    assert_eq!(truth.stamp, e.stamp);
+    // The last cycle read a state measured 2 steps late, then stepped the
+    // simulator once: the truth is 3 steps behind the simulator's time.
+    assert!((now - e.stamp - 0.003).abs() < 1e-9, "{now} {}", e.stamp);
+    let (_, q, v) = truths
+        .iter()
+        .find(|(t, ..)| *t == truth.stamp)
+        .expect("the simulator stepped through the estimate's stamp");
+    assert_eq!(
+        (&truth.base_pose[..], &truth.base_twist[..]),
+        (&q[..], &v[..])
+    );
+    // On the wire too, about 10 times a second.
+    assert!(published.0.len() >= 2, "{} telemetry", published.0.len());
+    let last = published.0.last().unwrap();
+    let wire = &last["estimate"]["truth"];
+    assert_eq!(wire["stamp"], last["estimate"]["stamp"], "{last}");
+    assert_eq!(
+        wire["base_pose"].as_array().map(Vec::len),
+        Some(7),
+        "{last}"
+    );
+}
+
+#[test]
+fn without_estimation_or_without_the_simulator_the_telemetry_has_no_truth() {
+    let mut plain = hardware(shipped("stand"));
+    plain.estimate_base = false;
+    let mut parts = realtime::split(&plain).unwrap();
+    let mut published = Telemetry(Vec::new());
+    for _ in 0..200 {
+        parts.rt.cycle();
+        parts.host.drain(&mut published);
+    }
+    assert!(parts.rt.ground_truth().is_some());
+    assert_eq!(parts.rt.stats().estimate, None);
+    assert!(!published.0.is_empty());
+    for t in &published.0 {
+        assert!(t.get("estimate").is_none(), "{t}");
+    }
+    // An external robot estimated: the estimate, no truth.
+    let mut parts = external(true);
+    feed(&mut parts, 0, 100, |_, _| {});
+    let e = parts.rt.base_estimate().expect("an estimate");
+    assert_eq!(e.truth, None);
+}
+
 /// A hardware-shaped state of JVRC-1 standing at rest: joints, the IMU
 /// reading gravity, half the weight on each sole in its own axes.
 fn hardware_state(stamp: f64) -> RobotStateMsg {

@@ -285,5 +285,6 @@ fn estimating_the_base_allocates_nothing_in_the_loop() {
         feed(host, i.min(59), 0.13)
     });
     assert_eq!(n, 0, "heap operations in 300 cycles estimating the base");
-    assert!(parts.rt.base_estimate().is_some(), "the base was estimated");
+    let estimate = parts.rt.base_estimate().expect("the base was estimated");
+    assert!(estimate.truth.is_some(), "the simulator's truth was kept");
 }
