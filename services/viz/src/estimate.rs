@@ -82,9 +82,7 @@ mod tests {
             base_pose: truth.base_pose,
             ..BaseEstimateMsg::default()
         };
-        estimate.base_pose[3..]
-            .iter_mut()
-            .for_each(|x| *x = -2.0 * *x);
+        estimate.base_pose[3..].iter_mut().for_each(|x| *x *= -2.0);
         let e = BaseError::of(&estimate, &truth).unwrap();
         assert!(e.orientation < 1e-7, "{e:?}");
         estimate.base_pose[3..].fill(0.0);
