@@ -113,9 +113,10 @@
 //!
 //! Over 60 s of standing (`cargo run -p strata-estimate --example
 //! standing_drift`): drift x -0.98 mm, y +1.30 mm, z -0.08 mm, yaw +0.0025 deg.
-//! One update costs 2.7 us (criterion median, `cargo bench -p
-//! strata-estimate`; 3.3 us with joint positions only; measured on a shared
-//! two-core machine under load).
+//! One update costs 2.66 us (criterion median, `cargo bench -p
+//! strata-estimate`, 2026-12-22, on the otherwise idle two-core machine;
+//! 2.43 us with joint positions only, which skip the compensated up
+//! direction).
 //!
 //! ## Limits
 //! - The IMU is at the base origin: a lever arm's `omega' x r + omega x
