@@ -63,6 +63,17 @@ pub struct EstimatorData {
     estimate: Estimate,
 }
 
+/// The compensated up direction of a sample.
+enum Up {
+    /// Measured (base frame).
+    Measured(Vec3),
+    /// Made, but the legs and the IMU disagree: no up direction is used.
+    Refused,
+    /// Not made (no stance sole, an IMU orientation, a restart): the plain
+    /// specific force is used instead.
+    Unavailable,
+}
+
 /// The base's own acceleration, taken out of the specific force before it
 /// is read as the up direction. With `v_b = -(omega x r_i + J_i dq_j)` the
 /// base velocity (base frame) that keeps the stance soles still,
@@ -78,17 +89,6 @@ pub struct EstimatorData {
 /// the tilt correction needs. The filters restart whenever the anchored
 /// stance soles change or the IMU is stale; the measurement is used from
 /// the second sample on.
-/// The compensated up direction of a sample.
-enum Up {
-    /// Measured (base frame).
-    Measured(Vec3),
-    /// Made, but the legs and the IMU disagree: no up direction is used.
-    Refused,
-    /// Not made (no stance sole, an IMU orientation, a restart): the plain
-    /// specific force is used instead.
-    Unavailable,
-}
-
 #[derive(Clone, Copy, Debug, Default)]
 struct Compensation {
     /// `LP(R_wb v_b)` (m/s, world).

@@ -28,7 +28,6 @@
 //!   capsule's ends about its midpoint; a sphere only translates) for at
 //!   most [`EXTRAPOLATION`] after its update; after that it stands still
 //!   (velocities 0) until the next update.
-//!
 //! - An update of the same body that lands within [`BLEND_LIMIT`] of where
 //!   the loop already has it does not move it there at once: the
 //!   difference in position and in velocity is blended out over
@@ -245,19 +244,15 @@ fn same_body(a: &Shape, b: &Shape, turning: bool) -> bool {
                 b: b1,
                 radius: s,
             },
-        ) if turning => r == s && ((b0 - a0).norm() - (b1 - a1).norm()).abs() <= SAME_LENGTH,
-        (
-            Shape::Capsule {
-                a: a0,
-                b: b0,
-                radius: r,
-            },
-            Shape::Capsule {
-                a: a1,
-                b: b1,
-                radius: s,
-            },
-        ) => r == s && b0 - a0 == b1 - a1,
+        ) => {
+            let (axis0, axis1) = (b0 - a0, b1 - a1);
+            r == s
+                && if turning {
+                    (axis0.norm() - axis1.norm()).abs() <= SAME_LENGTH
+                } else {
+                    axis0 == axis1
+                }
+        }
         (
             Shape::Box {
                 rotation: q,
