@@ -99,8 +99,7 @@ pub struct BaseEstimateMsg {
     /// The true base at `stamp`, to compare the estimate with: known only
     /// when the robot is the controller's in-process simulator (`strata
     /// controller --estimate-base` without `--backend external`), absent
-    /// for a real robot or an external simulator, and for the first
-    /// estimates, of states measured before the loop started.
+    /// for a real robot or an external simulator.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub truth: Option<BaseTruthMsg>,
 }

@@ -15,12 +15,10 @@
 //!
 //! The estimate starts standing on the simulated ground, at the true
 //! horizontal position and heading (as an operator places the robot), once
-//! the soles carry weight. Its errors are taken against the truth at the
-//! estimate's stamp (the sensors are late): orientation (angle of
+//! the soles carry weight. Its errors are taken against the truth of the
+//! sensors' instant (`Simulator::measured_truth`: they are late): orientation (angle of
 //! `R_true^T R_est`), position (horizontal, vertical) and base linear
 //! velocity (base frame).
-
-use std::collections::VecDeque;
 
 use strata_estimate::{Estimator, EstimatorData, ImuReading, Sample, Settings, Start};
 use strata_model::spatial::{Mat3, Vec3};
@@ -112,9 +110,6 @@ pub(crate) struct Estimation {
     /// The state the controller runs on (nq, nv).
     pub q: Vec<f64>,
     pub v: Vec<f64>,
-    /// The truth of the last steps, to pair with the late estimate.
-    truth: VecDeque<Truth>,
-    history: usize,
     pub errors: Errors,
     /// Accepted samples with a degraded-mode fault (a stale IMU, a
     /// saturated foot sensor).
@@ -128,13 +123,12 @@ pub(crate) struct Estimation {
 impl Estimation {
     /// The estimator for `model` on the soles of `collision`, to start on
     /// ground at height `ground` from the base `truth` (nq: its `x y` and
-    /// heading), reading sensors `delay` steps late.
+    /// heading).
     pub fn new(
         model: &Model,
         collision: &RobotCollision,
         ground: f64,
         truth: &[f64],
-        delay: usize,
     ) -> Result<Self, ScenarioError> {
         let estimator = Estimator::new(model, collision, Settings::closed_loop(model))?;
         let r = Mat3::from_quaternion(&[truth[3], truth[4], truth[5], truth[6]]);
@@ -152,8 +146,6 @@ impl Estimation {
             start,
             q: vec![0.0; model.nq],
             v: vec![0.0; model.nv],
-            truth: VecDeque::with_capacity(delay + 2),
-            history: delay + 2,
             errors: Errors::default(),
             degraded: 0,
             refused: 0,
@@ -161,19 +153,11 @@ impl Estimation {
         })
     }
 
-    /// Takes the measurements `sensors` and the simulator's `truth` of this
-    /// cycle; true when a new estimate is in [`Estimation::q`] and
-    /// [`Estimation::v`] for the controller, false when the cycle is to
-    /// hold its last torques.
+    /// Takes the measurements `sensors` and the simulator's truth of their
+    /// instant (`Simulator::measured_truth`); true when a new estimate is
+    /// in [`Estimation::q`] and [`Estimation::v`] for the controller, false
+    /// when the cycle is to hold its last torques.
     pub fn update(&mut self, sensors: &Sensors, truth: &Sensors) -> bool {
-        if self.truth.len() == self.history {
-            self.truth.pop_front();
-        }
-        self.truth.push_back(Truth {
-            time: truth.time,
-            pose: truth.q[..7].try_into().unwrap_or([0.0; 7]),
-            linear_velocity: truth.base_linear_velocity(),
-        });
         let fresh = !self.started || sensors.time > self.data.estimate().stamp;
         let accepted = fresh && self.estimate(sensors);
         if !accepted {
@@ -185,8 +169,13 @@ impl Estimation {
         self.q[7..].copy_from_slice(&sensors.q[7..]);
         self.v[..6].copy_from_slice(&e.base_twist);
         self.v[6..].copy_from_slice(&sensors.v[6..]);
-        if let Some(t) = self.truth.iter().find(|t| (t.time - e.stamp).abs() < 1e-9) {
-            self.errors.add(t, &e.base_pose, &e.base_twist);
+        let truth = Truth {
+            time: truth.time,
+            pose: truth.q[..7].try_into().unwrap_or([0.0; 7]),
+            linear_velocity: truth.base_linear_velocity(),
+        };
+        if (truth.time - e.stamp).abs() < 1e-9 {
+            self.errors.add(&truth, &e.base_pose, &e.base_twist);
         }
         true
     }

@@ -174,15 +174,8 @@ impl Rig {
         let dt = sim.config().dt;
         let ground = sim.world().ground.unwrap_or(f64::NEG_INFINITY);
         let estimation = if options.estimate_base {
-            let delay = sim.config().sensor_delay_steps;
             let height = sim.world().ground.unwrap_or(0.0);
-            Some(Estimation::new(
-                &model,
-                &robot.collision,
-                height,
-                &q0,
-                delay,
-            )?)
+            Some(Estimation::new(&model, &robot.collision, height, &q0)?)
         } else {
             None
         };
@@ -275,7 +268,7 @@ impl Rig {
         let state = match &mut self.estimation {
             None => Some((sensors.q.as_slice(), sensors.v.as_slice())),
             Some(e) => e
-                .update(sensors, self.sim.ground_truth())
+                .update(sensors, self.sim.measured_truth())
                 .then_some((e.q.as_slice(), e.v.as_slice())),
         };
         let ran = state.is_some();

@@ -254,6 +254,8 @@ pub struct Simulator {
     gauss: Gaussian,
     truth: Sensors,
     ring: Vec<Sensors>,
+    /// The truth of each measurement in `ring`, without its noise.
+    measured: Vec<Sensors>,
     ring_head: usize,
     last: StepReport,
 }
@@ -571,6 +573,7 @@ impl Simulator {
             },
             pushes: [idle_push; MAX_PUSHES],
             truth,
+            measured: ring.clone(),
             ring,
             ring_head: 0,
             last: StepReport {
@@ -642,6 +645,12 @@ impl Simulator {
     /// The current measurements without noise or delay.
     pub fn ground_truth(&self) -> &Sensors {
         &self.truth
+    }
+    /// The ground truth of the instant [`Self::sensors`] were measured at:
+    /// what they would read without noise (`sensor_delay_steps` late, as
+    /// they are). What an estimate made from them is to be compared with.
+    pub fn measured_truth(&self) -> &Sensors {
+        &self.measured[self.ring_head]
     }
     /// Contacts of the last step (including speculative ones with zero force).
     pub fn contacts(&self) -> &[Contact] {
@@ -771,6 +780,7 @@ impl Simulator {
         self.truth.express_feet_locally(&self.world_from_sole);
         for i in 0..self.ring.len() {
             let (ring, truth) = (&mut self.ring, &self.truth);
+            self.measured[i].copy_from(truth);
             ring[i].copy_from(truth);
             add_noise(
                 &mut ring[i],
@@ -1239,6 +1249,8 @@ impl Simulator {
     /// Pushes the new measurement into the delay ring, with noise.
     fn publish_sensors(&mut self) {
         let len = self.ring.len();
+        self.measured[self.ring_head].copy_from(&self.truth);
+        self.measured[self.ring_head].express_feet_locally(&self.world_from_sole);
         let slot = &mut self.ring[self.ring_head];
         slot.copy_from(&self.truth);
         add_noise(

@@ -122,6 +122,36 @@ fn delayed_sensors_are_the_ground_truth_of_n_steps_ago() {
     }
 }
 
+/// With noise and a delay, `measured_truth()` is the ground truth of the
+/// instant `sensors()` were measured: same time, the true state of N steps
+/// ago, not the noisy one.
+#[test]
+fn the_measured_truth_is_the_noiseless_truth_of_the_sensors_instant() {
+    let delay = 2;
+    let mut s = Standing::new(
+        SimConfig {
+            sensor_delay_steps: delay,
+            ..SimConfig::default()
+        }
+        .with_hardware_sensors(),
+        World::default(),
+    );
+    let mut history: Vec<(f64, Vec<f64>, Vec<f64>)> = Vec::new();
+    for k in 0..50 {
+        s.cycle();
+        let t = s.sim.ground_truth();
+        history.push((t.time, t.q.clone(), t.v.clone()));
+        let (measured, noisy) = (s.sim.measured_truth(), s.sim.sensors());
+        assert_eq!(measured.time, noisy.time);
+        if k >= delay {
+            let (time, q, v) = &history[k - delay];
+            assert_eq!(measured.time, *time);
+            assert_eq!((&measured.q, &measured.v), (q, v));
+            assert_ne!(&noisy.q, q, "the sensors are noisy");
+        }
+    }
+}
+
 /// The IMU biases are constant offsets on the noisy readings and leave
 /// the noise stream unchanged: the same seed with and without them differs
 /// by exactly the bias in every IMU reading, and in nothing else.

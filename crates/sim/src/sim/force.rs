@@ -64,7 +64,7 @@ impl Simulator {
         let n = placed.names.len();
         self.force_sensors = placed;
         self.truth.wrenches = vec![SensorWrench::default(); n];
-        for slot in &mut self.ring {
+        for slot in self.ring.iter_mut().chain(&mut self.measured) {
             slot.wrenches = vec![SensorWrench::default(); n];
         }
         let (q, v) = (self.q.clone(), self.v.clone());

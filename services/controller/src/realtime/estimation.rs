@@ -6,8 +6,9 @@
 //! in the sole's axes; the simulator's own noise, bias and delay) and
 //! never its base: the simulator's base stays the ground truth to compare
 //! with ([`crate::realtime::RtLoop::ground_truth`]), and goes in the
-//! telemetry beside the estimate (`BaseEstimateMsg::truth`), paired with the
-//! estimate's stamp through the last `sensor_delay_steps + 1` true bases.
+//! telemetry beside the estimate (`BaseEstimateMsg::truth`): the
+//! simulator's base at the instant the state read was measured
+//! (`Simulator::measured_truth`, the sensors being late).
 //!
 //! - The estimator's settings are `strata-estimate`'s closed-loop preset
 //!   (`Settings::closed_loop`), the same as `strata scenario --estimate-base`.
@@ -31,6 +32,10 @@ use strata_sim::Simulator;
 use super::messages::StateSample;
 use crate::error::ControllerError;
 
+/// Two stamps within this (s) are the same instant's: both are
+/// `steps * dt`, computed alike.
+const SAME_INSTANT: f64 = 1e-9;
+
 /// Kinds of fault tracked for reporting when they begin: the IMU, each
 /// sole's sensor, refused samples.
 const TRACKED: usize = 2 + strata_estimate::MAX_FEET;
@@ -42,63 +47,14 @@ pub(crate) struct BaseEstimation {
     started: bool,
     /// Which tracked faults held at the last sample.
     active: [bool; TRACKED],
-    /// In-process: the simulator's true base of the last steps.
-    truth: Option<TruthHistory>,
-}
-
-/// The in-process simulator's true base over its last `d + 1` steps, `d`
-/// its sensor delay (steps): the state read at step `k` was measured at
-/// step `k - d`, and its estimate is compared with the base of that step.
-struct TruthHistory {
-    /// Written in turn; unwritten entries have a NaN stamp.
-    ring: Vec<BaseTruthMsg>,
-    /// The entry written last.
-    head: usize,
-}
-
-impl TruthHistory {
-    /// Two stamps within this (s) are the same step's: both are
-    /// `steps * dt`, computed alike.
-    const SAME_STEP: f64 = 1e-9;
-
-    fn new(delay_steps: usize) -> TruthHistory {
-        let unwritten = BaseTruthMsg {
-            stamp: f64::NAN,
-            ..BaseTruthMsg::default()
-        };
-        TruthHistory {
-            ring: vec![unwritten; delay_steps + 1],
-            head: 0,
-        }
-    }
-
-    /// Keeps the base `(q[0..7], v[0..6])` of time `stamp`, over the oldest.
-    fn push(&mut self, stamp: f64, q: &[f64], v: &[f64]) {
-        self.head = (self.head + 1) % self.ring.len();
-        let t = &mut self.ring[self.head];
-        t.stamp = stamp;
-        t.base_pose.copy_from_slice(&q[..7]);
-        t.base_twist.copy_from_slice(&v[..6]);
-    }
-
-    /// The base of time `stamp`, when it is one of the last kept.
-    fn at(&self, stamp: f64) -> Option<BaseTruthMsg> {
-        self.ring
-            .iter()
-            .find(|t| (t.stamp - stamp).abs() <= Self::SAME_STEP)
-            .copied()
-    }
+    /// In-process: the simulator's true base at the instant of the last
+    /// state read ([`Simulator::measured_truth`]).
+    truth: Option<BaseTruthMsg>,
 }
 
 impl BaseEstimation {
-    /// The estimator for `model` standing on the soles of `collision`;
-    /// with `truth_delay_steps` (the in-process simulator's sensor delay),
-    /// it also keeps the simulator's true base for the telemetry.
-    pub fn new(
-        model: &Model,
-        collision: &RobotCollision,
-        truth_delay_steps: Option<usize>,
-    ) -> Result<Self, ControllerError> {
+    /// The estimator for `model` standing on the soles of `collision`.
+    pub fn new(model: &Model, collision: &RobotCollision) -> Result<Self, ControllerError> {
         let estimator = Estimator::new(model, collision, Settings::closed_loop(model))
             .map_err(|e| ControllerError::Estimator(e.to_string()))?;
         Ok(BaseEstimation {
@@ -106,7 +62,7 @@ impl BaseEstimation {
             estimator,
             started: false,
             active: [false; TRACKED],
-            truth: truth_delay_steps.map(TruthHistory::new),
+            truth: None,
         })
     }
 
@@ -132,7 +88,9 @@ impl BaseEstimation {
                 tilt_residual: e.tilt_residual,
                 gyro_bias: e.gyro_bias,
                 contacts,
-                truth: self.truth.as_ref().and_then(|h| h.at(e.stamp)),
+                truth: self
+                    .truth
+                    .filter(|t| (t.stamp - e.stamp).abs() <= SAME_INSTANT),
             }
         })
     }
@@ -142,9 +100,14 @@ impl BaseEstimation {
     /// own axes ([`strata_sim::Sensors::feet_local`], as a sensor fixed to
     /// the foot measures it); keeps the simulator's true base of this step.
     pub fn read_sim(&mut self, sim: &Simulator, state: &mut StateSample) {
-        if let Some(h) = &mut self.truth {
-            h.push(sim.time(), sim.q(), sim.v());
-        }
+        let truth = sim.measured_truth();
+        let mut base = BaseTruthMsg {
+            stamp: truth.time,
+            ..BaseTruthMsg::default()
+        };
+        base.base_pose.copy_from_slice(&truth.q[..7]);
+        base.base_twist.copy_from_slice(&truth.v[..6]);
+        self.truth = Some(base);
         let sensors = sim.sensors();
         state.set_joints(sensors.time, &sensors.q[7..], Some(&sensors.v[6..]));
         state.imu = Some(ImuReading {

@@ -335,14 +335,7 @@ pub(crate) fn split_with(
     );
     rt.fault_drill = config.fault_drill;
     if config.estimate_base {
-        let truth_delay = rt
-            .simulator_mut()
-            .map(|sim| sim.config().sensor_delay_steps);
-        rt.estimation = Some(Box::new(BaseEstimation::new(
-            &model,
-            &collision,
-            truth_delay,
-        )?));
+        rt.estimation = Some(Box::new(BaseEstimation::new(&model, &collision)?));
     }
     rt.init_obstacles(prepared.obstacles());
     let mut host = Host::new(
