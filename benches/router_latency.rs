@@ -1,6 +1,7 @@
 //! Goal put -> first torques computed with it, on loopback: the operator
 //! straight to the controller (Zenoh peers over TCP), then through
-//! `strata router` over mutual TLS with the generated deployment (issue 13,
+//! `strata router` with the generated deployment, over each of its links:
+//! QUIC (the default) and TLS over TCP, both mutual TLS 1.3 (issue 13,
 //! item 8; target p99 < 2 ms through the router).
 //!
 //! Each run spawns `strata controller` (JVRC-1 on the simulated robot,
@@ -18,7 +19,7 @@ mod deployed;
 
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use deployed::{controller, deploy, hand, open, open_config, router};
+use deployed::{controller, deploy_with, hand, latest, open, open_config, router};
 use strata_schemas::{TelemetryMsg, from_json_slice};
 use strata_testkit::net::free_port;
 
@@ -46,16 +47,12 @@ fn rt_priority() -> String {
 /// once the controller publishes the hand's state; the controller's
 /// telemetry at the end.
 async fn run(session: &zenoh::Session, seconds: f64) -> TelemetryMsg {
-    let states = session
-        .declare_subscriber("strata/jvrc1/primitives/right_hand/state")
-        .await
-        .unwrap();
+    let states = latest(session, "strata/jvrc1/primitives/right_hand/state").await;
     let telemetry = session
         .declare_subscriber("strata/jvrc1/telemetry")
         .await
         .unwrap();
     let start = hand(&states).await;
-    // Undeclared: its queue, full, would hold up the session's receiving.
     states.undeclare().await.unwrap();
     let key = "strata/jvrc1/primitives/right_hand/goal";
     let publisher = session.declare_publisher(key).await.unwrap();
@@ -129,27 +126,40 @@ async fn main() {
         t
     };
 
-    let (out, port) = deploy(d);
-    let _router = router(&out, port, d).await;
+    let quic = routed(d, "quic", &priority, seconds).await;
+    let tls = routed(d, "tls", &priority, seconds).await;
+
+    println!("goal put -> first torques with it, {seconds} s at {GOAL_RATE} Hz each (loopback)");
+    row("direct (TCP, peers)", &direct);
+    row("router (QUIC, mTLS)", &quic);
+    row("router (TLS, mTLS)", &tls);
+    let target = quic.goal_latency_p99_ns < 2_000_000;
+    println!(
+        "  target p99 < 2 ms through the router (QUIC, the default): {}",
+        if target { "met" } else { "missed" }
+    );
+}
+
+/// A deployment over `link` (`quic` or `tls`) in `d/<link>`, its router and
+/// controller: the controller's telemetry after a run of the operator's
+/// goals through the router.
+async fn routed(d: &std::path::Path, link: &str, priority: &str, seconds: f64) -> TelemetryMsg {
+    let out = d.join(link);
+    let router_endpoint = format!("{link}/127.0.0.1:{}", free_port());
+    deploy_with(&out, &["--router", &router_endpoint]);
+    let _router = router(&out, d).await;
     let controller_config = deployed::role(&out, "controller");
     let _controller = controller(
         &[
             "--zenoh-config",
             &controller_config,
             "--rt-priority",
-            &priority,
+            priority,
         ],
         d,
     );
     let session = open(&out, "operator").await;
-    let routed = run(&session, seconds).await;
-
-    println!("goal put -> first torques with it, {seconds} s at {GOAL_RATE} Hz each (loopback)");
-    row("direct (TCP, peers)", &direct);
-    row("router (mutual TLS)", &routed);
-    let target = routed.goal_latency_p99_ns < 2_000_000;
-    println!(
-        "  target p99 < 2 ms through the router: {}",
-        if target { "met" } else { "missed" }
-    );
+    let telemetry = run(&session, seconds).await;
+    session.close().await.unwrap();
+    telemetry
 }

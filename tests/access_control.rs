@@ -44,10 +44,6 @@ use zenoh::sample::Locality;
 /// How long a query waits for its replies (a denied query is dropped by
 /// the router and ends only when this expires).
 const QUERY: Duration = Duration::from_secs(1);
-/// The robot's control and state rate (Hz) with the robot's processes: at
-/// 1 kHz, Zenoh 1.10's TLS link race (see `tests/namespaces.rs`) broke the
-/// simulator's or the controller's link in most runs on an idle machine.
-const RATE: &str = "250";
 /// How long denied puts are given to arrive before the check.
 const SETTLE: Duration = Duration::from_millis(500);
 
@@ -94,8 +90,8 @@ struct Deployment {
 impl Deployment {
     async fn start() -> Deployment {
         let dir = tempfile::tempdir().unwrap();
-        let (out, port) = deploy(dir.path());
-        let router = router(&out, port, dir.path()).await;
+        let (out, _) = deploy(dir.path());
+        let router = router(&out, dir.path()).await;
         let mut sessions = Vec::new();
         for r in Role::ALL {
             sessions.push((r, deployed::open(&out, r.name()).await));
@@ -328,7 +324,7 @@ fn config_of(out: &Path, name: &str) -> zenoh::Config {
 async fn clients_without_a_certificate_or_of_another_authority_cannot_connect_to_the_router() {
     let dir = tempfile::tempdir().unwrap();
     let (out, port) = deploy(dir.path());
-    let _router = router(&out, port, dir.path()).await;
+    let _router = router(&out, dir.path()).await;
     let mut anonymous = config_of(&out, "observer");
     for key in ["connect_private_key", "connect_certificate"] {
         anonymous
@@ -341,23 +337,19 @@ async fn clients_without_a_certificate_or_of_another_authority_cannot_connect_to
     assert!(connect(anonymous).await.is_err());
     let other = tempfile::tempdir().unwrap();
     let other_out = other.path().join("deploy");
-    deployed::deploy_with(&other_out, &["--router", &format!("tls/127.0.0.1:{port}")]);
+    deployed::deploy_with(&other_out, &["--router", &format!("quic/127.0.0.1:{port}")]);
     assert!(connect(config_of(&other_out, "supervisor")).await.is_err());
     assert!(connect(config_of(&out, "supervisor")).await.is_ok());
 }
 
 /// The next message on `sub`, as JSON.
-async fn next_json(
-    sub: &zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
-) -> serde_json::Value {
+async fn next_json(sub: &deployed::Latest) -> serde_json::Value {
     let s = within(sub.recv_async()).await.unwrap();
     serde_json::from_slice(&s.payload().to_bytes()).unwrap()
 }
 
 /// The latest telemetry on `sub`, once the ones queued are read.
-async fn latest_telemetry(
-    sub: &zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
-) -> TelemetryMsg {
+async fn latest_telemetry(sub: &deployed::Latest) -> TelemetryMsg {
     while sub.try_recv().ok().flatten().is_some() {}
     serde_json::from_value(next_json(sub).await).unwrap()
 }
@@ -371,12 +363,9 @@ async fn spoof(observer: &Session, operator: &Session, supervisor_role: &Session
     let gains = serde_json::json!({ "kp": 900.0 });
     let obstacle = serde_json::json!([{ "type": "sphere", "center": held, "radius": 0.1 }]);
     // One of the robot's states and one of the controller's commands, as
-    // spoofs start from (read once: a 1 kHz stream left unread would stall
-    // the session's other subscriptions).
-    let once = |key: &'static str| async move {
-        let sub = within(observer.declare_subscriber(key)).await.unwrap();
-        next_json(&sub).await
-    };
+    // spoofs start from.
+    let once =
+        |key: &'static str| async move { next_json(&deployed::latest(observer, key).await).await };
     let mut state = once("strata/jvrc1/state").await;
     state["q"][2] = serde_json::json!(state["q"][2].as_f64().unwrap() + 1.0);
     let mut command = once("strata/jvrc1/command").await;
@@ -434,27 +423,18 @@ async fn spoof(observer: &Session, operator: &Session, supervisor_role: &Session
     }
 }
 
-// Ignored: about one run in seven, the robot's processes lose their links
-// to the router (Zenoh 1.10's TLS link race, see `tests/namespaces.rs`) and
-// the hand's state stops; run it with `-- --ignored`.
-#[ignore = "flaky: Zenoh 1.10's TLS link race breaks the robot's links in about 1 run in 7"]
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn with_real_processes_only_the_roles_that_may_move_the_robot_move_it() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (out, port) = deploy(d);
-    let _router = router(&out, port, d).await;
-    let _driver = simulator(
-        &["--rate", RATE, "--zenoh-config", &role(&out, "driver")],
-        d,
-    );
+    let (out, _) = deploy(d);
+    let _router = router(&out, d).await;
+    let _driver = simulator(&["--zenoh-config", &role(&out, "driver")], d);
     let controller_config = role(&out, "controller");
     let _controller = controller(
         &[
             "--backend",
             "external",
-            "--rate",
-            RATE,
             "--zenoh-config",
             &controller_config,
         ],
@@ -469,11 +449,8 @@ async fn with_real_processes_only_the_roles_that_may_move_the_robot_move_it() {
     let operator = deployed::open(&out, "operator").await;
     // A session with the supervisor's certificate, beside the real one.
     let supervisor_role = deployed::open(&out, "supervisor").await;
-    let subscribe = |key: &'static str| observer.declare_subscriber(key);
-    let telemetry = within(subscribe("strata/jvrc1/telemetry")).await.unwrap();
-    let states = within(subscribe("strata/jvrc1/primitives/right_hand/state"))
-        .await
-        .unwrap();
+    let telemetry = deployed::latest(&observer, "strata/jvrc1/telemetry").await;
+    let states = deployed::latest(&observer, "strata/jvrc1/primitives/right_hand/state").await;
     tokio::time::sleep(Duration::from_secs(1)).await;
     while states.try_recv().ok().flatten().is_some() {}
     let held = hand(&states).await;

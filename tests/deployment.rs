@@ -25,13 +25,12 @@ use strata_schemas::{TelemetryMsg, from_json_slice};
 use strata_testkit::net::{free_port, within};
 
 /// A deployment in `dir` with its router and `strata controller` (as the
-/// `controller` role) running: the folder, the router's port, the router
-/// and the controller.
-async fn routed(dir: &Path) -> (PathBuf, u16, Running, Running) {
-    let (out, port) = deploy(dir);
-    let router = router(&out, port, dir).await;
+/// `controller` role) running: the folder, the router and the controller.
+async fn routed(dir: &Path) -> (PathBuf, Running, Running) {
+    let (out, _) = deploy(dir);
+    let router = router(&out, dir).await;
     let controller = controller(&["--zenoh-config", &role(&out, "controller")], dir);
-    (out, port, router, controller)
+    (out, router, controller)
 }
 
 /// The next telemetry message on `sub`.
@@ -46,7 +45,7 @@ async fn telemetry(
 async fn through_the_router_over_tls_only_the_operator_s_goals_reach_the_loop() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (out, _, _router, _controller) = routed(d).await;
+    let (out, _router, _controller) = routed(d).await;
     let observer = open(&out, "observer").await;
     let operator = open(&out, "operator").await;
     let sub = within(observer.declare_subscriber("strata/jvrc1/telemetry"))
@@ -78,7 +77,7 @@ async fn through_the_router_over_tls_only_the_operator_s_goals_reach_the_loop() 
 async fn a_router_restart_under_a_teleop_goal_moves_nothing_and_sends_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (out, port, first_router, _controller) = routed(d).await;
+    let (out, first_router, _controller) = routed(d).await;
     let http = format!("127.0.0.1:{}", free_port());
     let state = d.join("state").display().to_string();
     let supervisor_config = role(&out, "supervisor");
@@ -109,9 +108,7 @@ async fn a_router_restart_under_a_teleop_goal_moves_nothing_and_sends_nothing() 
     });
     let observer = open(&out, "observer").await;
     let operator = open(&out, "operator").await;
-    let states = within(observer.declare_subscriber("strata/jvrc1/primitives/right_hand/state"))
-        .await
-        .unwrap();
+    let states = deployed::latest(&observer, "strata/jvrc1/primitives/right_hand/state").await;
     let start = hand(&states).await;
     let goal = [start[0] + 0.04, start[1], start[2] + 0.04];
     let payload = serde_json::json!({ "position": goal }).to_string();
@@ -133,7 +130,7 @@ async fn a_router_restart_under_a_teleop_goal_moves_nothing_and_sends_nothing() 
 
     drop(first_router);
     until_supervised(&web, &http, |alive, _| !alive).await;
-    let _router = router(&out, port, d).await;
+    let _router = router(&out, d).await;
     until_supervised(&web, &http, running_reach).await;
     tokio::time::sleep(Duration::from_secs(2)).await;
     while states.try_recv().ok().flatten().is_some() {}
@@ -229,7 +226,7 @@ async fn the_supervisor_serves_https_with_the_deployment_s_certificate_to_client
 async fn through_the_router_a_second_controller_of_a_robot_that_is_alive_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (out, _, _router, _controller) = routed(d).await;
+    let (out, _router, _controller) = routed(d).await;
     let observer = open(&out, "observer").await;
     let sub = within(observer.declare_subscriber("strata/jvrc1/telemetry"))
         .await

@@ -35,15 +35,6 @@ const ROUTER: &str = "10.77.0.1";
 const PORT: u16 = 7447;
 /// The supervisor's HTTPS port.
 const HTTPS: u16 = 8443;
-/// The robots' control and state rate (Hz). Zenoh 1.10's TLS link reads
-/// and writes one rustls stream from two tasks at once (zenoh-link-tls,
-/// `LinkUnicastTls`), and a link whose first writes cross the server's
-/// post-handshake messages can fail with "handshake not complete" and
-/// reconnect, repeatedly under load: at 1 kHz of commands and states the
-/// robot's links failed so in about one run in twenty on this 2-core
-/// machine, and the supervisor then lost the robot. At this rate they
-/// carry a quarter of the traffic.
-const RATE: &str = "250";
 
 /// `ip <args>`: its error output when it fails.
 fn ip(args: &[&str]) -> Result<(), String> {
@@ -387,7 +378,7 @@ fn two_jvrc1s(dir: &Path) -> PathBuf {
 async fn start_hosts(network: &Network, d: &Path, logs: &Logs) -> (PathBuf, Vec<Running>) {
     let robots = two_jvrc1s(d).display().to_string();
     let out = d.join("deploy");
-    let router_endpoint = format!("tls/{ROUTER}:{PORT}");
+    let router_endpoint = format!("quic/{ROUTER}:{PORT}");
     let supervisor_address = Host::Supervisor.address();
     deploy_with(
         &out,
@@ -410,27 +401,12 @@ async fn start_hosts(network: &Network, d: &Path, logs: &Logs) -> (PathBuf, Vec<
         &logs.of("router"),
     ));
     // A node started before the router listens gives up.
-    let deadline = tokio::time::Instant::now() + TIMEOUT;
-    while connect_from(&network.router(), ROUTER, PORT).await.is_err() {
-        assert!(
-            tokio::time::Instant::now() < deadline,
-            "the router does not listen"
-        );
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
+    deployed::until_listening(&logs.of("router")).await;
     let robot = network.of(Host::Robot);
     let (driver, controller) = (role(&out, "driver"), role(&out, "controller"));
     running.push(strata_in(
         &robot,
-        &[
-            "simulator",
-            "--robots",
-            &robots,
-            "--rate",
-            RATE,
-            "--zenoh-config",
-            &driver,
-        ],
+        &["simulator", "--robots", &robots, "--zenoh-config", &driver],
         d,
         &logs.of("simulator"),
     ));
@@ -443,8 +419,6 @@ async fn start_hosts(network: &Network, d: &Path, logs: &Logs) -> (PathBuf, Vec<
             id,
             "--backend",
             backend,
-            "--rate",
-            RATE,
             "--zenoh-config",
             &controller,
         ];

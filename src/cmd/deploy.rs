@@ -29,9 +29,11 @@ pub struct InitArgs {
     /// The deployment folder (made if missing; must be empty unless --force).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
-    /// Where the router listens and every client connects: tls/HOST:PORT,
-    /// HOST a DNS name or an IP address (named in the router's certificate).
-    #[arg(long, value_name = "tls/HOST:PORT", default_value = DEFAULT_ROUTER)]
+    /// Where the router listens and every client connects: quic/HOST:PORT
+    /// (UDP) or tls/HOST:PORT (TCP; Zenoh 1.10's TLS link can drop a busy
+    /// link, see the README), HOST a DNS name or an IP address (named in the
+    /// router's certificate).
+    #[arg(long, value_name = "quic/HOST:PORT", default_value = DEFAULT_ROUTER)]
     router: String,
     /// A name (DNS or IP) the supervisor's HTTPS is reached at, written in
     /// https.pem (repeatable; default the router's host).

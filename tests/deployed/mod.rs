@@ -67,7 +67,7 @@ fn spawn(mut command: Command, args: &[&str], dir: &Path) -> Running {
 pub fn deploy(dir: &Path) -> (PathBuf, u16) {
     let port = free_port();
     let out = dir.join("deploy");
-    deploy_with(&out, &["--router", &format!("tls/127.0.0.1:{port}")]);
+    deploy_with(&out, &["--router", &format!("quic/127.0.0.1:{port}")]);
     (out, port)
 }
 
@@ -91,20 +91,30 @@ pub fn role(dir: &Path, name: &str) -> String {
     dir.join(format!("{name}.json5")).display().to_string()
 }
 
-/// `strata router` for the deployment in `out`, once it accepts
-/// connections on `port` (a client started before would give up).
-pub async fn router(out: &Path, port: u16, dir: &Path) -> Running {
-    let running = strata(&["router", "--config", &role(out, "router")], dir);
+/// `strata router` for the deployment in `out`, once it listens (a client
+/// started before would give up); its output goes to `dir/router.log`.
+pub async fn router(out: &Path, dir: &Path) -> Running {
+    let log = dir.join("router.log");
+    let mut command = Command::new(env!("CARGO_BIN_EXE_strata"));
+    let file = std::fs::File::create(&log).unwrap();
+    command.stdout(file.try_clone().unwrap()).stderr(file);
+    let running = spawn(command, &["router", "--config", &role(out, "router")], dir);
+    until_listening(&log).await;
+    running
+}
+
+/// Waits until the `strata router` logging to `log` says it listens: its
+/// QUIC endpoint is a UDP port, which no connection attempt can probe.
+pub async fn until_listening(log: &Path) {
     within(async {
-        while tokio::net::TcpStream::connect(("127.0.0.1", port))
-            .await
-            .is_err()
+        while !std::fs::read_to_string(log)
+            .unwrap_or_default()
+            .contains(" listening on ")
         {
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
     })
     .await;
-    running
 }
 
 /// The shipped robots.
@@ -157,10 +167,25 @@ pub async fn open(out: &Path, name: &str) -> zenoh::Session {
     open_config(zenoh::Config::from_file(role(out, name)).unwrap()).await
 }
 
+/// A subscriber that keeps only the latest samples of its stream.
+pub type Latest =
+    zenoh::pubsub::Subscriber<zenoh::handlers::RingChannelHandler<zenoh::sample::Sample>>;
+
+/// A subscriber of `key` on `session` keeping its latest 16 samples: a
+/// 1 kHz stream left unread drops its oldest, where a FIFO's full queue
+/// would hold up the session's receiving of every other key.
+pub async fn latest(session: &zenoh::Session, key: &str) -> Latest {
+    within(
+        session
+            .declare_subscriber(key)
+            .with(zenoh::handlers::RingChannel::new(16)),
+    )
+    .await
+    .unwrap()
+}
+
 /// The hand's position in its next state with three rows.
-pub async fn hand(
-    states: &zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
-) -> [f64; 3] {
+pub async fn hand(states: &Latest) -> [f64; 3] {
     within(async {
         loop {
             let s = states.recv_async().await.unwrap();

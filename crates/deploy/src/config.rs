@@ -16,9 +16,10 @@ fn path(p: &Path) -> String {
     p.display().to_string()
 }
 
-/// The router's configuration: router mode, listening on `endpoint` over
-/// TLS only, every client authenticated by a certificate of `ca`
-/// (`enable_mtls`), and `access_control`.
+/// The router's configuration: router mode, listening on `endpoint` over its
+/// link only (QUIC or TLS, both TLS 1.3), every client authenticated by a
+/// certificate of `ca` (`enable_mtls`), and `access_control`. Zenoh's QUIC
+/// link reads the same `transport.link.tls` section as its TLS link.
 pub fn router(
     endpoint: &RouterEndpoint,
     ca: &Path,
@@ -32,7 +33,7 @@ pub fn router(
         "connect": {"endpoints": []},
         "scouting": no_scouting(),
         "transport": {"link": {
-            "protocols": ["tls"],
+            "protocols": [endpoint.link.protocol()],
             "tls": {
                 "root_ca_certificate": path(ca),
                 "listen_private_key": path(key),
@@ -48,8 +49,8 @@ pub fn router(
 }
 
 /// A role's configuration: client mode, connected to the router only over
-/// TLS (the router's name checked against its certificate), presenting the
-/// role's certificate, listening nowhere.
+/// the endpoint's link (the router's name checked against its certificate),
+/// presenting the role's certificate, listening nowhere.
 pub fn client(endpoint: &RouterEndpoint, ca: &Path, cert: &Path, key: &Path) -> Value {
     json!({
         "mode": "client",
@@ -57,7 +58,7 @@ pub fn client(endpoint: &RouterEndpoint, ca: &Path, cert: &Path, key: &Path) -> 
         "listen": {"endpoints": []},
         "scouting": no_scouting(),
         "transport": {"link": {
-            "protocols": ["tls"],
+            "protocols": [endpoint.link.protocol()],
             "tls": {
                 "root_ca_certificate": path(ca),
                 "connect_private_key": path(key),

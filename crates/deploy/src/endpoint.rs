@@ -1,4 +1,4 @@
-//! The router's endpoint, `tls/HOST:PORT`.
+//! The router's endpoint, `quic/HOST:PORT` or `tls/HOST:PORT`.
 
 use std::fmt;
 use std::net::IpAddr;
@@ -6,7 +6,7 @@ use std::net::IpAddr;
 use crate::DeployError;
 
 /// The router endpoint of [`crate::InitOptions::router`] when none is given.
-pub const DEFAULT_ROUTER: &str = "tls/127.0.0.1:7447";
+pub const DEFAULT_ROUTER: &str = "quic/127.0.0.1:7447";
 
 /// Longest DNS name (RFC 1035, without the final dot).
 const MAX_DNS_NAME: usize = 253;
@@ -22,26 +22,61 @@ pub enum Host {
     Ip(IpAddr),
 }
 
-/// `tls/HOST:PORT`: where the router listens and every client connects.
+/// The Zenoh link that carries every session to the router: both are
+/// TLS 1.3 with a certificate on each side, and the access control sees the
+/// same common names on either.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Link {
+    /// Zenoh's QUIC link (UDP): TLS 1.3 inside QUIC, each Zenoh priority
+    /// on its own stream. The default.
+    Quic,
+    /// Zenoh's TLS link (TCP). Zenoh 1.10.2's TLS link reads and writes one
+    /// rustls stream from two tasks at once; a write that lands while a
+    /// read is decoding fails with "handshake not complete" and the link
+    /// drops (the README's known limitations). Kept for networks that pass
+    /// TCP only.
+    Tls,
+}
+
+impl Link {
+    /// The Zenoh locator's protocol: `quic` or `tls`.
+    pub fn protocol(self) -> &'static str {
+        match self {
+            Link::Quic => "quic",
+            Link::Tls => "tls",
+        }
+    }
+}
+
+/// `quic/HOST:PORT` or `tls/HOST:PORT`: where the router listens and every
+/// client connects.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RouterEndpoint {
+    /// The link every client uses.
+    pub link: Link,
     /// The host, named in the router certificate.
     pub host: Host,
-    /// The TCP port (not 0: clients need a fixed one).
+    /// The UDP (QUIC) or TCP (TLS) port (not 0: clients need a fixed one).
     pub port: u16,
 }
 
 impl RouterEndpoint {
-    /// Parses `tls/HOST:PORT`, HOST a DNS name, an IPv4 address or an IPv6
-    /// address in brackets (`tls/[::1]:7447`).
+    /// Parses `quic/HOST:PORT` or `tls/HOST:PORT`, HOST a DNS name, an IPv4
+    /// address or an IPv6 address in brackets (`quic/[::1]:7447`).
     pub fn parse(value: &str) -> Result<RouterEndpoint, DeployError> {
         let bad = |reason: &str| DeployError::InvalidRouter {
             value: value.to_string(),
             reason: reason.to_string(),
         };
-        let rest = value
-            .strip_prefix("tls/")
-            .ok_or_else(|| bad("it must start with tls/ (the router accepts TLS only)"))?;
+        let (link, rest) = if let Some(rest) = value.strip_prefix("quic/") {
+            (Link::Quic, rest)
+        } else if let Some(rest) = value.strip_prefix("tls/") {
+            (Link::Tls, rest)
+        } else {
+            return Err(bad(
+                "it must start with quic/ or tls/ (the router accepts TLS 1.3 only)",
+            ));
+        };
         let (host, port) = rest
             .rsplit_once(':')
             .ok_or_else(|| bad("no :PORT after the host"))?;
@@ -61,13 +96,13 @@ impl RouterEndpoint {
             match ip {
                 IpAddr::V4(_) => Host::Ip(ip),
                 IpAddr::V6(_) => {
-                    return Err(bad("write an IPv6 address in brackets: tls/[::1]:7447"));
+                    return Err(bad("write an IPv6 address in brackets: quic/[::1]:7447"));
                 }
             }
         } else {
             Host::Dns(dns_name(host).map_err(|reason| bad(&reason))?)
         };
-        Ok(RouterEndpoint { host, port })
+        Ok(RouterEndpoint { link, host, port })
     }
 }
 
@@ -137,7 +172,7 @@ impl fmt::Display for Host {
 
 impl fmt::Display for RouterEndpoint {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "tls/{}:{}", self.host, self.port)
+        write!(f, "{}/{}:{}", self.link.protocol(), self.host, self.port)
     }
 }
 
@@ -148,20 +183,26 @@ mod tests {
     #[test]
     fn dns_ipv4_and_bracketed_ipv6_hosts_parse_and_print_back() {
         for value in [
+            "quic/127.0.0.1:7447",
             "tls/127.0.0.1:7447",
             "tls/router.lab:7448",
-            "tls/[::1]:7447",
+            "quic/[::1]:7447",
         ] {
             assert_eq!(RouterEndpoint::parse(value).unwrap().to_string(), value);
         }
         let e = RouterEndpoint::parse("tls/Router.Lab:1").unwrap();
         assert_eq!(e.host, Host::Dns("router.lab".into()));
+        assert_eq!(e.link, Link::Tls);
+        let default = RouterEndpoint::parse(DEFAULT_ROUTER).unwrap();
+        assert_eq!(default.link, Link::Quic);
     }
 
     #[test]
     fn other_protocols_missing_ports_and_malformed_hosts_are_refused() {
         for value in [
             "tcp/127.0.0.1:7447",
+            "udp/127.0.0.1:7447",
+            "quic/127.0.0.1",
             "tls/127.0.0.1",
             "tls/127.0.0.1:0",
             "tls/127.0.0.1:70000",

@@ -7,8 +7,8 @@ use thiserror::Error;
 /// A failure of [`crate::init`] or of parsing its options.
 #[derive(Debug, Error)]
 pub enum DeployError {
-    /// `--router` is not `tls/HOST:PORT`.
-    #[error("--router '{value}' is not tls/HOST:PORT: {reason}")]
+    /// `--router` is not `quic/HOST:PORT` or `tls/HOST:PORT`.
+    #[error("--router '{value}' is not quic/HOST:PORT or tls/HOST:PORT: {reason}")]
     InvalidRouter {
         /// The value given.
         value: String,

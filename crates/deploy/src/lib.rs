@@ -45,7 +45,7 @@ use std::path::PathBuf;
 use strata_schemas::keys::Id;
 use time::OffsetDateTime;
 
-pub use endpoint::{DEFAULT_ROUTER, Host, RouterEndpoint};
+pub use endpoint::{DEFAULT_ROUTER, Host, Link, RouterEndpoint};
 pub use error::DeployError;
 pub use matrix::Role;
 

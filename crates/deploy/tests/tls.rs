@@ -1,4 +1,5 @@
-//! The written deployment over real TLS (issue 13, items 1 and 5): a router
+//! The written deployment over real TLS 1.3 (issue 13, items 1 and 5), on
+//! each of the two links (`quic/`, the default, and `tls/`): a router
 //! opened from `router.json5` and clients from `<role>.json5`, with the
 //! certificates `init` made. Every role connects, and the router knows
 //! each client by its certificate's common name, which the policy's
@@ -14,11 +15,15 @@ use strata_deploy::{InitOptions, Role, RouterEndpoint, init, robots};
 use strata_testkit::net::{free_port, within};
 use zenoh::Session;
 
-/// A deployment in `dir` for a router on loopback `port`.
-fn deployment(dir: &Path, port: u16) {
+/// The links a deployment can use.
+const LINKS: [&str; 2] = ["quic", "tls"];
+
+/// A deployment in `dir` for a router on a free loopback port over `link`.
+fn deployment(dir: &Path, link: &str) {
+    let port = free_port();
     init(&InitOptions {
         out: dir.to_path_buf(),
-        router: RouterEndpoint::parse(&format!("tls/127.0.0.1:{port}")).unwrap(),
+        router: RouterEndpoint::parse(&format!("{link}/127.0.0.1:{port}")).unwrap(),
         robots: robots(&["jvrc1".into()]).unwrap(),
         http_hosts: Vec::new(),
         force: false,
@@ -41,20 +46,35 @@ async fn client(config: zenoh::Config) -> zenoh::Result<Session> {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn every_role_connects_to_the_router_over_mutual_tls() {
-    let dir = tempfile::tempdir().unwrap();
-    deployment(dir.path(), free_port());
-    let _router = router(dir.path()).await;
-    for role in Role::ALL {
-        let session = client(config(dir.path(), role.name())).await;
-        assert!(session.is_ok(), "{}: {:?}", role.name(), session.err());
+async fn every_role_connects_to_the_router_over_mutual_tls_on_either_link() {
+    for link in LINKS {
+        let dir = tempfile::tempdir().unwrap();
+        deployment(dir.path(), link);
+        let _router = router(dir.path()).await;
+        for role in Role::ALL {
+            let session = client(config(dir.path(), role.name())).await;
+            assert!(
+                session.is_ok(),
+                "{link} {}: {:?}",
+                role.name(),
+                session.err()
+            );
+        }
     }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn the_policy_knows_each_client_by_its_certificate() {
+async fn the_policy_knows_each_client_by_its_certificate_on_either_link() {
+    for link in LINKS {
+        policy_knows_each_client(link).await;
+    }
+}
+
+/// An observer's goals do not reach the controller over `link`, an
+/// operator's do.
+async fn policy_knows_each_client(link: &str) {
     let dir = tempfile::tempdir().unwrap();
-    deployment(dir.path(), free_port());
+    deployment(dir.path(), link);
     let _router = router(dir.path()).await;
     let controller = client(config(dir.path(), "controller")).await.unwrap();
     let operator = client(config(dir.path(), "operator")).await.unwrap();
@@ -88,5 +108,5 @@ async fn the_policy_knows_each_client_by_its_certificate() {
     while let Ok(Some(s)) = goals.try_recv() {
         received.push(s.payload().try_to_string().unwrap().into_owned());
     }
-    assert_eq!(received, ["after"]);
+    assert_eq!(received, ["after"], "{link}");
 }
