@@ -13,15 +13,16 @@ fn deploy_init_writes_every_file_and_prints_them_and_the_next_steps() {
     let out = tmp.path().join("lab");
     let text = text_report(
         strata()
-            .args(["deploy", "init", "--router", "tls/10.0.0.2:7447"])
+            .args(["deploy", "init", "--router", "quic/10.0.0.2:7447"])
             .args(["--robot", "jvrc1", "--robot", "talos", "--out"])
             .arg(&out),
     );
     assert!(
-        text.contains("tls/10.0.0.2:7447") && text.contains("jvrc1, talos"),
+        text.contains("quic/10.0.0.2:7447") && text.contains("jvrc1, talos"),
         "{text}"
     );
     assert!(text.contains("next steps"), "{text}");
+    assert!(text.contains("open UDP port 7447"), "{text}");
     for stem in [
         "ca",
         "router",

@@ -1,5 +1,5 @@
-//! A deployment of `strata deploy init` with real processes over TLS
-//! (issue 13, items 4 and 5): `strata router --config router.json5` and
+//! A deployment of `strata deploy init` with real processes over mutual
+//! TLS, on the default QUIC link (issue 13, items 4 and 5): `strata router --config router.json5` and
 //! `strata controller --zenoh-config controller.json5`, and clients in this
 //! test opened from the `operator` and `observer` files. The observer reads
 //! the controller's telemetry through the router; its goals never reach
@@ -42,7 +42,7 @@ async fn telemetry(
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn through_the_router_over_tls_only_the_operator_s_goals_reach_the_loop() {
+async fn through_the_router_only_the_operator_s_goals_reach_the_loop() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let (out, _router, _controller) = routed(d).await;

@@ -1,10 +1,11 @@
 //! `strata deploy init`: a deployment folder for hosts joined by a Zenoh
-//! router over TLS, with access control (`strata_deploy`).
+//! router over mutual TLS 1.3 (on Zenoh's QUIC link, or its TLS link), with
+//! access control (`strata_deploy`).
 
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
-use strata_deploy::{DEFAULT_ROUTER, DeployError, Host, InitOptions, Role, RouterEndpoint};
+use strata_deploy::{DEFAULT_ROUTER, DeployError, Host, InitOptions, Link, Role, RouterEndpoint};
 
 use crate::error::CliError;
 
@@ -94,7 +95,15 @@ fn init(args: InitArgs) -> Result<(), CliError> {
     }
     let dir = deployment.dir.display();
     println!("next steps:");
-    println!("  router host: zenohd -c {dir}/router.json5  (Zenoh 1.10 built with TLS)");
+    let (link, transport) = match options.router.link {
+        Link::Quic => ("quic", "UDP"),
+        Link::Tls => ("tls", "TCP"),
+    };
+    println!(
+        "  router host: strata router --config {dir}/router.json5, or zenohd -c {dir}/router.json5 \
+         (Zenoh 1.10 built with {link}); open {transport} port {} to the other hosts",
+        options.router.port
+    );
     println!(
         "  each host:   copy ca.pem and its role's <role>.json5, <role>.pem and <role>.key \
          (roles: {}), keep the paths or edit them in the .json5",

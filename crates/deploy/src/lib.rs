@@ -2,7 +2,7 @@
 //!
 //! What `strata deploy init` writes: a deployment folder for Strata nodes
 //! on several hosts joined by one Zenoh router, over mutually
-//! authenticated TLS, with the router's access control deciding which role
+//! authenticated TLS 1.3 (Zenoh's QUIC link, or its TLS link: [`Link`]), with the router's access control deciding which role
 //! may do what on which key. [`init`] writes, in [`InitOptions::out`]:
 //!
 //! | file | what |
@@ -27,8 +27,9 @@
 //! - No revocation: a lost key means a new deployment (or a policy without
 //!   that role's subject).
 //! - The files open with any Zenoh 1.10 (`zenoh::Config::from_file`); a
-//!   session over them needs Zenoh's `transport_tls` feature, which
-//!   Strata's build has.
+//!   session over them needs Zenoh's `transport_quic` (or, for a `tls/`
+//!   router, `transport_tls`) feature, both in Strata's build and in
+//!   Zenoh's default features.
 
 #![warn(missing_docs)]
 
