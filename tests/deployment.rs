@@ -7,10 +7,14 @@
 //! restart moves nothing: the supervisor keeps the running behaviour and
 //! the goals in force, and sends nothing (issue 13, item 7). And the
 //! supervisor's HTTPS with the deployment's certificate, which a client of
-//! the deployment's CA accepts and one of another CA refuses (item 3).
+//! the deployment's CA accepts and one of another CA refuses (item 3). And
+//! Python's `eclipse-zenoh` opens the role files: an observer reads the
+//! telemetry, an operator's goal is applied (item 2; skipped without the
+//! venv `.ci/run` installs).
 
 mod common;
 mod deployed;
+mod venv;
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -260,4 +264,53 @@ async fn through_the_router_a_second_controller_of_a_robot_that_is_alive_is_refu
     );
     // The first one still runs.
     telemetry(&sub).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn python_eclipse_zenoh_reads_and_puts_through_the_router_with_the_role_files() {
+    let Some(python) = venv::python("zenoh", "the Python client of a deployment") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (out, _router, _controller) = routed(d).await;
+    let operator = python_client(&python, &out, "operator").await;
+    assert!(operator.0, "{}", operator.1);
+    let line = operator.1.lines().next().unwrap_or_default();
+    let seen: serde_json::Value = serde_json::from_str(line).unwrap();
+    assert!(seen["goals_applied"].as_u64() > seen["first_goals_applied"].as_u64());
+    // The observer's file read the telemetry; its own goals are not applied.
+    let observer = python_client(&python, &out, "observer").await;
+    assert!(!observer.0, "{}", observer.1);
+    assert!(
+        observer.1.contains("\"goals_applied\": null"),
+        "{}",
+        observer.1
+    );
+}
+
+/// `tests/deployed/python_client.py` reading as the observer and putting
+/// goals as `putter`: whether it saw a goal applied, and what it printed
+/// (its JSON line first, then its error output).
+async fn python_client(python: &Path, out: &Path, putter: &str) -> (bool, String) {
+    let script = format!(
+        "{}/tests/deployed/python_client.py",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let mut command = std::process::Command::new(python);
+    command
+        .arg(script)
+        .args([role(out, "observer"), role(out, putter)])
+        .arg("jvrc1");
+    // The script gives up by itself after 10 s.
+    let output = tokio::task::spawn_blocking(move || command.output())
+        .await
+        .unwrap()
+        .unwrap();
+    let printed = format!(
+        "{}{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    (output.status.success(), printed)
 }

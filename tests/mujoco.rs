@@ -22,41 +22,15 @@
 //! (`$STRATA_MUJOCO_VENV`, default `~/.cache/strata/venv-mujoco`); without
 //! it the test prints SKIPPED and passes.
 
-use std::path::{Path, PathBuf};
+mod venv;
+
+use std::path::Path;
 use std::process::Command;
 
 use serde_json::Value;
 
 fn repo() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// The venv's Python, if it imports `mujoco` and `zenoh`.
-fn python() -> Option<PathBuf> {
-    let venv = std::env::var_os("STRATA_MUJOCO_VENV")
-        .map(PathBuf::from)
-        .or_else(|| {
-            let cache = std::env::var_os("XDG_CACHE_HOME")
-                .map(PathBuf::from)
-                .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))?;
-            Some(cache.join("strata").join("venv-mujoco"))
-        })?;
-    let python = venv.join("bin").join("python");
-    let ok = Command::new(&python)
-        .args(["-c", "import mujoco, zenoh"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if ok {
-        Some(python)
-    } else {
-        println!(
-            "SKIPPED: the MuJoCo test needs the venv {} with mujoco and eclipse-zenoh \
-             (python3 -m venv DIR && DIR/bin/pip install -r examples/requirements-mujoco.txt; \
-             .ci/run does it)",
-            venv.display()
-        );
-        None
-    }
 }
 
 /// Runs one case of `tests/mujoco/check.py`; its figures.
@@ -94,7 +68,7 @@ fn figure(v: &Value, name: &str) -> f64 {
 /// push (80 N for 0.1 s on the torso, 3.4 s of recovery) in MuJoCo.
 #[test]
 fn jvrc1_in_mujoco_stands_reaches_and_survives_the_push() {
-    let Some(python) = python() else {
+    let Some(python) = venv::python("mujoco, zenoh", "the MuJoCo test") else {
         return;
     };
 
@@ -136,7 +110,7 @@ fn assert_estimated_well(v: &Value) {
 /// measured in MuJoCo), the push, and the push with joint positions only.
 #[test]
 fn jvrc1_in_mujoco_with_the_base_estimated() {
-    let Some(python) = python() else {
+    let Some(python) = venv::python("mujoco, zenoh", "the MuJoCo test") else {
         return;
     };
     let est = ["--estimate-base"];
