@@ -322,24 +322,33 @@ fn config_of(out: &Path, name: &str) -> zenoh::Config {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn clients_without_a_certificate_or_of_another_authority_cannot_connect_to_the_router() {
-    let dir = tempfile::tempdir().unwrap();
-    let (out, port) = deploy(dir.path());
-    let _router = router(&out, dir.path()).await;
-    let mut anonymous = config_of(&out, "observer");
-    for key in ["connect_private_key", "connect_certificate"] {
+    for link in ["quic", "tls"] {
+        let dir = tempfile::tempdir().unwrap();
+        let port = free_port();
+        let endpoint = format!("{link}/127.0.0.1:{port}");
+        let out = dir.path().join("deploy");
+        deployed::deploy_with(&out, &["--router", &endpoint]);
+        let _router = router(&out, dir.path()).await;
+        let mut anonymous = config_of(&out, "observer");
+        for key in ["connect_private_key", "connect_certificate"] {
+            anonymous
+                .insert_json5(&format!("transport/link/tls/{key}"), "null")
+                .unwrap();
+        }
         anonymous
-            .insert_json5(&format!("transport/link/tls/{key}"), "null")
+            .insert_json5("transport/link/tls/enable_mtls", "false")
             .unwrap();
+        assert!(connect(anonymous).await.is_err(), "{link}: no certificate");
+        let other = tempfile::tempdir().unwrap();
+        let other_out = other.path().join("deploy");
+        deployed::deploy_with(&other_out, &["--router", &endpoint]);
+        let foreign = connect(config_of(&other_out, "supervisor")).await;
+        assert!(foreign.is_err(), "{link}: another authority");
+        assert!(
+            connect(config_of(&out, "supervisor")).await.is_ok(),
+            "{link}"
+        );
     }
-    anonymous
-        .insert_json5("transport/link/tls/enable_mtls", "false")
-        .unwrap();
-    assert!(connect(anonymous).await.is_err());
-    let other = tempfile::tempdir().unwrap();
-    let other_out = other.path().join("deploy");
-    deployed::deploy_with(&other_out, &["--router", &format!("quic/127.0.0.1:{port}")]);
-    assert!(connect(config_of(&other_out, "supervisor")).await.is_err());
-    assert!(connect(config_of(&out, "supervisor")).await.is_ok());
 }
 
 /// The next message on `sub`, as JSON.
