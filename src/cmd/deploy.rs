@@ -95,13 +95,12 @@ fn init(args: InitArgs) -> Result<(), CliError> {
     }
     let dir = deployment.dir.display();
     println!("next steps:");
-    let (link, transport) = match options.router.link {
-        Link::Quic => ("quic", "UDP"),
-        Link::Tls => ("tls", "TCP"),
-    };
+    let link = options.router.link;
     println!(
         "  router host: strata router --config {dir}/router.json5, or zenohd -c {dir}/router.json5 \
-         (Zenoh 1.10 built with {link}); open {transport} port {} to the other hosts",
+         (Zenoh 1.10 built with {}); open {} port {} to the other hosts",
+        link.protocol(),
+        link.carrier(),
         options.router.port
     );
     println!(

@@ -46,6 +46,14 @@ impl Link {
             Link::Tls => "tls",
         }
     }
+
+    /// What carries it, whose port a firewall must pass: `UDP` or `TCP`.
+    pub fn carrier(self) -> &'static str {
+        match self {
+            Link::Quic => "UDP",
+            Link::Tls => "TCP",
+        }
+    }
 }
 
 /// `quic/HOST:PORT` or `tls/HOST:PORT`: where the router listens and every

@@ -246,8 +246,18 @@ fn json(config: &zenoh::Config, key: &str) -> serde_json::Value {
 }
 
 #[test]
-fn every_written_configuration_opens_with_zenoh_config_from_file() {
-    let (_tmp, out) = deployed("tls/127.0.0.1:7447", &["jvrc1", "talos"]);
+fn every_written_configuration_opens_with_zenoh_config_from_file_on_either_link() {
+    for link in ["quic", "tls"] {
+        configurations_open(link);
+    }
+}
+
+/// Every file of a deployment over `link` opens with Zenoh and says: mutual
+/// TLS with the deployment's certificates, `link` only, scouting off, the
+/// router listening and every role a client of it.
+fn configurations_open(link: &str) {
+    let endpoint = format!("{link}/127.0.0.1:7447");
+    let (_tmp, out) = deployed(&endpoint, &["jvrc1", "talos"]);
     for stem in stems() {
         let path = out.join(format!("{stem}.json5"));
         let config =
@@ -264,11 +274,11 @@ fn every_written_configuration_opens_with_zenoh_config_from_file() {
         );
         assert_eq!(
             json(&config, "transport/link/protocols"),
-            serde_json::json!(["tls"])
+            serde_json::json!([link])
         );
         assert_eq!(json(&config, "scouting/multicast/enabled"), false, "{stem}");
         assert_eq!(json(&config, "scouting/gossip/enabled"), false, "{stem}");
-        let endpoints = serde_json::json!(["tls/127.0.0.1:7447"]);
+        let endpoints = serde_json::json!([endpoint]);
         if stem == "router" {
             assert_eq!(json(&config, "mode"), "router");
             assert_eq!(json(&config, "listen/endpoints"), endpoints);
