@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
-use strata_deploy::{DEFAULT_ROUTER, DeployError, Host, InitOptions, Link, Role, RouterEndpoint};
+use strata_deploy::{DEFAULT_ROUTER, DeployError, Host, InitOptions, Role, RouterEndpoint};
 
 use crate::error::CliError;
 
