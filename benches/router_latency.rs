@@ -19,7 +19,7 @@ mod deployed;
 
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use deployed::{controller, deploy_with, hand, latest, open, open_config, router};
+use deployed::{controller, deploy_over, hand, latest, open, open_config, router};
 use strata_schemas::{TelemetryMsg, from_json_slice};
 use strata_testkit::net::free_port;
 
@@ -144,9 +144,7 @@ async fn main() {
 /// controller: the controller's telemetry after a run of the operator's
 /// goals through the router.
 async fn routed(d: &std::path::Path, link: &str, priority: &str, seconds: f64) -> TelemetryMsg {
-    let out = d.join(link);
-    let router_endpoint = format!("{link}/127.0.0.1:{}", free_port());
-    deploy_with(&out, &["--router", &router_endpoint]);
+    let (out, _) = deploy_over(&d.join(link), link);
     let _router = router(&out, d).await;
     let controller_config = deployed::role(&out, "controller");
     let _controller = controller(

@@ -90,7 +90,7 @@ struct Deployment {
 impl Deployment {
     async fn start() -> Deployment {
         let dir = tempfile::tempdir().unwrap();
-        let (out, _) = deploy(dir.path());
+        let out = deploy(dir.path());
         let router = router(&out, dir.path()).await;
         let mut sessions = Vec::new();
         for r in Role::ALL {
@@ -324,10 +324,7 @@ fn config_of(out: &Path, name: &str) -> zenoh::Config {
 async fn clients_without_a_certificate_or_of_another_authority_cannot_connect_to_the_router() {
     for link in ["quic", "tls"] {
         let dir = tempfile::tempdir().unwrap();
-        let port = free_port();
-        let endpoint = format!("{link}/127.0.0.1:{port}");
-        let out = dir.path().join("deploy");
-        deployed::deploy_with(&out, &["--router", &endpoint]);
+        let (out, endpoint) = deployed::deploy_over(dir.path(), link);
         let _router = router(&out, dir.path()).await;
         let mut anonymous = config_of(&out, "observer");
         for key in ["connect_private_key", "connect_certificate"] {
@@ -436,7 +433,7 @@ async fn spoof(observer: &Session, operator: &Session, supervisor_role: &Session
 async fn with_real_processes_only_the_roles_that_may_move_the_robot_move_it() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (out, _) = deploy(d);
+    let out = deploy(d);
     let _router = router(&out, d).await;
     let _driver = simulator(&["--zenoh-config", &role(&out, "driver")], d);
     let controller_config = role(&out, "controller");

@@ -31,7 +31,7 @@ use strata_testkit::net::{free_port, within};
 /// A deployment in `dir` with its router and `strata controller` (as the
 /// `controller` role) running: the folder, the router and the controller.
 async fn routed(dir: &Path) -> (PathBuf, Running, Running) {
-    let (out, _) = deploy(dir);
+    let out = deploy(dir);
     let router = router(&out, dir).await;
     let controller = controller(&["--zenoh-config", &role(&out, "controller")], dir);
     (out, router, controller)
@@ -167,7 +167,7 @@ async fn https_get(port: u16, ca: &Path, path: &str) -> std::io::Result<String> 
 async fn the_supervisor_serves_https_with_the_deployment_s_certificate_to_clients_of_its_ca_only() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (out, _) = deploy(d);
+    let out = deploy(d);
     let port = free_port();
     let http = format!("127.0.0.1:{port}");
     let file = |name: &str| out.join(name).display().to_string();
@@ -201,7 +201,7 @@ async fn the_supervisor_serves_https_with_the_deployment_s_certificate_to_client
     // certificate (rustls says BadSignature: both authorities have the
     // same name, and the other's key did not sign it).
     let other = tempfile::tempdir().unwrap();
-    let (other_out, _) = deploy(other.path());
+    let other_out = deploy(other.path());
     let refused = https_get(port, &other_out.join("ca.pem"), "/v1/robots")
         .await
         .unwrap_err();

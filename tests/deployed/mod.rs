@@ -44,9 +44,14 @@ pub fn strata(args: &[&str], dir: &Path) -> Running {
 pub fn strata_in(netns: &str, args: &[&str], dir: &Path, log: &Path) -> Running {
     let mut command = Command::new("ip");
     command.args(["netns", "exec", netns, env!("CARGO_BIN_EXE_strata")]);
+    logged(&mut command, log);
+    spawn(command, args, dir)
+}
+
+/// `command`'s standard output and error written to (a new) `log`.
+fn logged(command: &mut Command, log: &Path) {
     let file = std::fs::File::create(log).unwrap();
     command.stdout(file.try_clone().unwrap()).stderr(file);
-    spawn(command, args, dir)
 }
 
 /// Starts `command` with `args` in `dir`, `$STRATA_TOKEN` set, its output
@@ -62,13 +67,20 @@ fn spawn(mut command: Command, args: &[&str], dir: &Path) -> Running {
     Running(child)
 }
 
-/// `strata deploy init` for a router on a free loopback port, in
-/// `dir/deploy`; the folder and the port.
-pub fn deploy(dir: &Path) -> (PathBuf, u16) {
-    let port = free_port();
+/// `strata deploy init` in `dir/deploy` for a router on a free loopback
+/// port over the default link (QUIC); the folder.
+pub fn deploy(dir: &Path) -> PathBuf {
+    deploy_over(dir, "quic").0
+}
+
+/// `strata deploy init` in `dir/deploy` for a router on a free loopback
+/// port over `link` (`quic` or `tls`); the folder and the router's
+/// endpoint.
+pub fn deploy_over(dir: &Path, link: &str) -> (PathBuf, String) {
+    let endpoint = format!("{link}/127.0.0.1:{}", free_port());
     let out = dir.join("deploy");
-    deploy_with(&out, &["--router", &format!("quic/127.0.0.1:{port}")]);
-    (out, port)
+    deploy_with(&out, &["--router", &endpoint]);
+    (out, endpoint)
 }
 
 /// `strata deploy init --out out <args>`, which must succeed.
@@ -96,8 +108,7 @@ pub fn role(dir: &Path, name: &str) -> String {
 pub async fn router(out: &Path, dir: &Path) -> Running {
     let log = dir.join("router.log");
     let mut command = Command::new(env!("CARGO_BIN_EXE_strata"));
-    let file = std::fs::File::create(&log).unwrap();
-    command.stdout(file.try_clone().unwrap()).stderr(file);
+    logged(&mut command, &log);
     let running = spawn(command, &["router", "--config", &role(out, "router")], dir);
     until_listening(&log).await;
     running
